@@ -1,0 +1,8 @@
+//! Executables and tests of this package link Embree through irrcache-reference: give them an rpath to the
+//! directory that package's build script found (exported as DEP_IRRCACHE_EMBREE_LIBDIR).
+fn main() {
+    println!("cargo:rerun-if-env-changed=DEP_IRRCACHE_EMBREE_LIBDIR");
+    if let Ok(d) = std::env::var("DEP_IRRCACHE_EMBREE_LIBDIR") {
+        println!("cargo:rustc-link-arg=-Wl,-rpath,{d}");
+    }
+}

@@ -1,0 +1,1 @@
+//! irrcache GPU backend (wgpu). Built out in the GPU-foundation issue; nothing here yet.

@@ -1,0 +1,103 @@
+//! Embree 4 (`rtcIntersect1` / `rtcOccluded1`) through embree4-sys. embree4-rs 0.0.16 keeps the scene handle
+//! private, so occlusion rays cannot be cast through it, and its `intersect_1` polls the device error after every
+//! ray; this thin wrapper owns the three handles itself.
+use super::{AccelError, Hit, Ray, RayCaster};
+use crate::scene::Scene;
+use embree4_sys as sys;
+use std::ptr::null_mut;
+
+pub struct EmbreeCaster {
+    device: sys::RTCDevice,
+    scene: sys::RTCScene,
+}
+
+// Committed Embree scenes are safe to query from many threads.
+unsafe impl Send for EmbreeCaster {}
+unsafe impl Sync for EmbreeCaster {}
+
+fn check(device: sys::RTCDevice, what: &str) -> Result<(), AccelError> {
+    let e = unsafe { sys::rtcGetDeviceError(device) };
+    if e == sys::RTCError::NONE { Ok(()) } else { Err(AccelError::Embree(format!("{what}: {e:?}"))) }
+}
+
+impl EmbreeCaster {
+    pub fn new(scene: &Scene) -> Result<Self, AccelError> {
+        unsafe {
+            let device = sys::rtcNewDevice(null_mut());
+            if device.is_null() {
+                return Err(AccelError::Embree(format!("rtcNewDevice failed: {:?}", sys::rtcGetDeviceError(null_mut()))));
+            }
+            let geom = sys::rtcNewGeometry(device, sys::RTCGeometryType::TRIANGLE);
+            check(device, "rtcNewGeometry")?;
+            let nv = scene.positions.len();
+            let vb = sys::rtcSetNewGeometryBuffer(geom, sys::RTCBufferType::VERTEX, 0, sys::RTCFormat::FLOAT3, 12, nv) as *mut f32;
+            check(device, "vertex buffer")?;
+            let vb = std::slice::from_raw_parts_mut(vb, 3 * nv);
+            for (i, p) in scene.positions.iter().enumerate() {
+                vb[3 * i..3 * i + 3].copy_from_slice(&p.to_array());
+            }
+            let nt = scene.triangles.len();
+            let ib = sys::rtcSetNewGeometryBuffer(geom, sys::RTCBufferType::INDEX, 0, sys::RTCFormat::UINT3, 12, nt) as *mut u32;
+            check(device, "index buffer")?;
+            let ib = std::slice::from_raw_parts_mut(ib, 3 * nt);
+            for (i, t) in scene.triangles.iter().enumerate() {
+                ib[3 * i..3 * i + 3].copy_from_slice(t);
+            }
+            sys::rtcCommitGeometry(geom);
+            let rscene = sys::rtcNewScene(device);
+            sys::rtcSetSceneBuildQuality(rscene, sys::RTCBuildQuality::HIGH);
+            sys::rtcSetSceneFlags(rscene, sys::RTCSceneFlags::ROBUST);
+            sys::rtcAttachGeometry(rscene, geom);
+            sys::rtcReleaseGeometry(geom);
+            sys::rtcCommitScene(rscene);
+            check(device, "rtcCommitScene")?;
+            Ok(EmbreeCaster { device, scene: rscene })
+        }
+    }
+
+    #[inline]
+    fn rtc_ray(ray: &Ray) -> sys::RTCRay {
+        sys::RTCRay {
+            org_x: ray.origin.x,
+            org_y: ray.origin.y,
+            org_z: ray.origin.z,
+            tnear: ray.tmin,
+            dir_x: ray.dir.x,
+            dir_y: ray.dir.y,
+            dir_z: ray.dir.z,
+            time: 0.0,
+            tfar: ray.tmax,
+            mask: u32::MAX,
+            id: 0,
+            flags: 0,
+        }
+    }
+}
+
+impl Drop for EmbreeCaster {
+    fn drop(&mut self) {
+        unsafe {
+            sys::rtcReleaseScene(self.scene);
+            sys::rtcReleaseDevice(self.device);
+        }
+    }
+}
+
+impl RayCaster for EmbreeCaster {
+    fn name(&self) -> &'static str {
+        "embree"
+    }
+    #[inline]
+    fn closest(&self, ray: &Ray) -> Option<Hit> {
+        let mut rh = sys::RTCRayHit { ray: Self::rtc_ray(ray), hit: sys::RTCHit { geomID: sys::RTC_INVALID_GEOMETRY_ID, ..Default::default() } };
+        unsafe { sys::rtcIntersect1(self.scene, &mut rh, null_mut()) };
+        (rh.hit.geomID != sys::RTC_INVALID_GEOMETRY_ID).then_some(Hit { t: rh.ray.tfar, prim: rh.hit.primID })
+    }
+    #[inline]
+    fn occluded(&self, ray: &Ray) -> bool {
+        let mut r = Self::rtc_ray(ray);
+        unsafe { sys::rtcOccluded1(self.scene, &mut r, null_mut()) };
+        // Embree marks an occluded ray by setting tfar to -inf
+        r.tfar == f32::NEG_INFINITY
+    }
+}

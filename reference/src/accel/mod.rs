@@ -1,0 +1,112 @@
+//! Ray casting: one trait, several backends (Embree 4, obvhs CWBVH, brute force for tests), cross-checked by
+//! `tests/accel_oracle.rs`. Backends return only (t, primitive); everything else about a hit (barycentrics,
+//! normals, uv) is computed by [`crate::scene::Scene`]-side code, identical whichever backend found it.
+use crate::scene::Scene;
+use glam::Vec3;
+
+pub mod brute;
+#[cfg(feature = "embree")]
+pub mod embree;
+pub mod obvhs;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ray {
+    pub origin: Vec3,
+    /// unit length
+    pub dir: Vec3,
+    pub tmin: f32,
+    pub tmax: f32,
+}
+
+impl Ray {
+    #[inline]
+    pub fn new(origin: Vec3, dir: Vec3) -> Ray {
+        Ray { origin, dir, tmin: 0.0, tmax: f32::INFINITY }
+    }
+    #[inline]
+    pub fn segment(origin: Vec3, dir: Vec3, tmax: f32) -> Ray {
+        Ray { origin, dir, tmin: 0.0, tmax }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    pub t: f32,
+    pub prim: u32,
+}
+
+/// A closest-hit + any-hit query engine over a static triangle scene. Thread-safe.
+pub trait RayCaster: Send + Sync {
+    fn name(&self) -> &'static str;
+    /// closest hit with t in [tmin, tmax]
+    fn closest(&self, ray: &Ray) -> Option<Hit>;
+    /// whether any hit has t in [tmin, tmax]
+    fn occluded(&self, ray: &Ray) -> bool;
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum CasterKind {
+    Embree,
+    Obvhs,
+    Brute,
+}
+
+impl CasterKind {
+    /// The default: Embree where it is built in, else obvhs.
+    pub fn default_kind() -> CasterKind {
+        if cfg!(feature = "embree") { CasterKind::Embree } else { CasterKind::Obvhs }
+    }
+    pub fn parse(s: &str) -> Option<CasterKind> {
+        match s {
+            "embree" => Some(CasterKind::Embree),
+            "obvhs" => Some(CasterKind::Obvhs),
+            "brute" => Some(CasterKind::Brute),
+            _ => None,
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum AccelError {
+    #[error("Embree: {0}")]
+    Embree(String),
+    #[error("this build has no Embree (built without the `embree` feature)")]
+    NoEmbree,
+}
+
+pub fn build(scene: &Scene, kind: CasterKind) -> Result<Box<dyn RayCaster>, AccelError> {
+    Ok(match kind {
+        #[cfg(feature = "embree")]
+        CasterKind::Embree => Box::new(embree::EmbreeCaster::new(scene)?),
+        #[cfg(not(feature = "embree"))]
+        CasterKind::Embree => return Err(AccelError::NoEmbree),
+        CasterKind::Obvhs => Box::new(obvhs::ObvhsCaster::new(scene)),
+        CasterKind::Brute => Box::new(brute::BruteForce::new(scene)),
+    })
+}
+
+/// Möller–Trumbore, f32, both faces; returns (t, u, v) with t in [tmin, tmax]. The reference test for the
+/// brute-force caster and the barycentrics of every hit.
+#[inline]
+pub fn intersect_triangle(ray: &Ray, v: &[Vec3; 3]) -> Option<(f32, f32, f32)> {
+    let e1 = v[1] - v[0];
+    let e2 = v[2] - v[0];
+    let p = ray.dir.cross(e2);
+    let det = e1.dot(p);
+    if det == 0.0 || !det.is_finite() {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let s = ray.origin - v[0];
+    let u = s.dot(p) * inv;
+    if !(0.0..=1.0).contains(&u) {
+        return None;
+    }
+    let q = s.cross(e1);
+    let w = ray.dir.dot(q) * inv;
+    if w < 0.0 || u + w > 1.0 {
+        return None;
+    }
+    let t = e2.dot(q) * inv;
+    (t >= ray.tmin && t <= ray.tmax).then_some((t, u, w))
+}

@@ -1,0 +1,15 @@
+//! irrcache-reference: the CPU oracle. Scene model and loader, ray casting (Embree 4 + obvhs), the shared
+//! counter-based RNG, sampling, BSDFs and lights, the reference path tracer (`pt`), images and metrics.
+//! The irradiance-cache stages join here, one module per stage, in later issues.
+pub mod accel;
+pub mod bsdf;
+pub mod image;
+pub mod lights;
+pub mod metrics;
+pub mod pt;
+pub mod rng;
+pub mod sampling;
+pub mod scene;
+pub mod surface;
+
+pub use glam;

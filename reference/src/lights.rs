@@ -1,0 +1,157 @@
+//! The scene's lights as one list for next-event estimation: emissive triangles (area lights, picked by power,
+//! a point by area), directional suns, point lights and the constant environment. Selection is by (estimated)
+//! power Φ, as pbrt-v4's PowerLightSampler: area Φ = π·A·lum(Le), sun Φ = π r²·lum(E) over the scene's
+//! bounding disk, point Φ = 4π·lum(I), environment Φ = 4π²r²·lum(L).
+use crate::sampling::{luminance, uniform_sphere, uniform_triangle};
+use crate::scene::Scene;
+use glam::Vec3;
+use std::f32::consts::PI;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LightRef {
+    Triangle(u32),
+    Sun(u32),
+    Point(u32),
+    Environment,
+}
+
+pub struct Lights {
+    pub list: Vec<LightRef>,
+    /// cumulative distribution over `list` (last = 1)
+    pub cdf: Vec<f32>,
+    pub pmf: Vec<f32>,
+    /// per scene triangle: index into `list`, or u32::MAX when not emissive
+    pub tri_light: Vec<u32>,
+    pub env_light: Option<u32>,
+    pub scene_radius: f32,
+}
+
+/// A light sample as seen from a shading point.
+#[derive(Clone, Copy, Debug)]
+pub struct LightSample {
+    pub wi: Vec3,
+    /// distance to the light point (∞ for the sun and the environment)
+    pub dist: f32,
+    /// radiance arriving along wi divided by the sampling pdf (selection included)
+    pub weight: Vec3,
+    /// solid-angle pdf including selection, for MIS (0 for delta lights)
+    pub pdf: f32,
+}
+
+impl Lights {
+    pub fn new(scene: &Scene) -> Lights {
+        let (lo, hi) = scene.bounds();
+        let r = (0.5 * (hi - lo).length()).max(1e-3);
+        let mut list = Vec::new();
+        let mut power = Vec::new();
+        let mut tri_light = vec![u32::MAX; scene.triangles.len()];
+        for (i, &m) in scene.tri_material.iter().enumerate() {
+            let e = scene.materials[m as usize].emission;
+            if e.max_element() > 0.0 {
+                let [a, b, c] = scene.tri_vertices(i as u32);
+                let area = 0.5 * (b - a).cross(c - a).length();
+                tri_light[i] = list.len() as u32;
+                list.push(LightRef::Triangle(i as u32));
+                power.push(PI * area * luminance(e).max(1e-6));
+            }
+        }
+        for (i, s) in scene.suns.iter().enumerate() {
+            list.push(LightRef::Sun(i as u32));
+            power.push(PI * r * r * luminance(s.irradiance).max(1e-6));
+        }
+        for (i, p) in scene.points.iter().enumerate() {
+            list.push(LightRef::Point(i as u32));
+            power.push(4.0 * PI * luminance(p.intensity).max(1e-6));
+        }
+        let mut env_light = None;
+        if scene.environment.max_element() > 0.0 {
+            env_light = Some(list.len() as u32);
+            list.push(LightRef::Environment);
+            power.push(4.0 * PI * PI * r * r * luminance(scene.environment).max(1e-6));
+        }
+        let total: f64 = power.iter().map(|&p| p as f64).sum();
+        let pmf: Vec<f32> = power.iter().map(|&p| (p as f64 / total) as f32).collect();
+        let mut acc = 0.0f64;
+        let mut cdf: Vec<f32> = power.iter().map(|&p| { acc += p as f64 / total; acc as f32 }).collect();
+        if let Some(last) = cdf.last_mut() {
+            *last = 1.0;
+        }
+        Lights { list, cdf, pmf, tri_light, env_light, scene_radius: r }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.list.is_empty()
+    }
+
+    /// Pick a light by power with one uniform number (binary search over the CDF).
+    #[inline]
+    pub fn pick(&self, u: f32) -> usize {
+        let i = self.cdf.partition_point(|&c| c <= u);
+        i.min(self.list.len() - 1)
+    }
+
+    /// Sample a light as seen from point `p` (normal not needed: the BSDF's cosine handles the horizon).
+    pub fn sample(&self, scene: &Scene, p: Vec3, u_sel: f32, u: [f32; 2]) -> Option<LightSample> {
+        if self.list.is_empty() {
+            return None;
+        }
+        let i = self.pick(u_sel);
+        let sel = self.pmf[i];
+        match self.list[i] {
+            LightRef::Triangle(t) => {
+                let [a, b, c] = scene.tri_vertices(t);
+                let (b1, b2) = uniform_triangle(u);
+                let q = a + (b - a) * b1 + (c - a) * b2;
+                let cr = (b - a).cross(c - a);
+                let area = 0.5 * cr.length();
+                let ng = cr.normalize();
+                let d = q - p;
+                let dist2 = d.length_squared();
+                let dist = dist2.sqrt();
+                let wi = d / dist;
+                let cos_l = -ng.dot(wi);
+                if cos_l <= 0.0 || dist2 == 0.0 {
+                    return None; // back of a one-sided emitter
+                }
+                let pdf = sel * dist2 / (cos_l * area);
+                let le = scene.materials[scene.tri_material[t as usize] as usize].emission;
+                Some(LightSample { wi, dist, weight: le / pdf, pdf })
+            }
+            LightRef::Sun(s) => {
+                let sun = &scene.suns[s as usize];
+                Some(LightSample { wi: -sun.direction, dist: f32::INFINITY, weight: sun.irradiance / sel, pdf: 0.0 })
+            }
+            LightRef::Point(k) => {
+                let l = &scene.points[k as usize];
+                let d = l.position - p;
+                let dist2 = d.length_squared();
+                if dist2 == 0.0 {
+                    return None;
+                }
+                let dist = dist2.sqrt();
+                Some(LightSample { wi: d / dist, dist, weight: l.intensity / (dist2 * sel), pdf: 0.0 })
+            }
+            LightRef::Environment => {
+                let wi = uniform_sphere(u);
+                let pdf = sel / (4.0 * PI);
+                Some(LightSample { wi, dist: f32::INFINITY, weight: scene.environment / pdf, pdf })
+            }
+        }
+    }
+
+    /// Solid-angle pdf (selection included) with which `sample` would have produced the emissive triangle
+    /// point `q` seen from `p` (for MIS on BSDF-sampled hits).
+    #[inline]
+    pub fn pdf_triangle(&self, prim: u32, area: f32, cos_l: f32, dist2: f32) -> f32 {
+        let li = self.tri_light[prim as usize];
+        if li == u32::MAX || cos_l <= 0.0 {
+            return 0.0;
+        }
+        self.pmf[li as usize] * dist2 / (cos_l * area)
+    }
+
+    #[inline]
+    pub fn pdf_environment(&self) -> f32 {
+        self.env_light.map_or(0.0, |i| self.pmf[i as usize] / (4.0 * PI))
+    }
+}

@@ -1,0 +1,342 @@
+//! Stage `pt`: the reference path tracer (the oracle every later claim is measured against).
+//!
+//! Unidirectional path tracing with next-event estimation (area lights by power then by area, suns, point lights,
+//! the constant environment) combined with BSDF sampling by the power heuristic, Russian roulette from
+//! `rr_start` on. Bounce limits: light reaches the camera after at most the primary hit plus
+//! `max_diffuse_bounces` non-delta scattering events (default 2 = Mitsuba's `max_depth` 4 for diffuse scenes);
+//! delta (mirror) bounces only count against `max_depth`. Every random number comes from the counter-based
+//! stream keyed by (seed, pixel, sample, dimension) with a fixed dimension layout (`rng::dims`), so an image is
+//! bit-identical at any thread count, and the GPU twin draws the same numbers.
+use crate::accel::{Ray, RayCaster};
+use crate::bsdf::Bsdf;
+use crate::image::Image;
+use crate::lights::Lights;
+use crate::rng::{dims, Rng};
+use crate::sampling::{luminance, offset_ray_origin, power_heuristic, Frame};
+use crate::scene::{Camera, Scene};
+use glam::{DVec3, Vec3};
+use rayon::prelude::*;
+use std::time::Instant;
+
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
+pub struct PtParams {
+    pub max_diffuse_bounces: u32,
+    /// total path vertices (specular chains)
+    pub max_depth: u32,
+    /// the first bounce at which Russian roulette may end a path
+    pub rr_start: u32,
+    pub seed: u32,
+}
+
+impl Default for PtParams {
+    fn default() -> Self {
+        PtParams { max_diffuse_bounces: 2, max_depth: 16, rr_start: 3, seed: 0 }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub enum Budget {
+    /// exactly N samples per pixel
+    Spp(u32),
+    /// progressive passes over the image until the time is spent (or max_spp reached)
+    Time { seconds: f64, max_spp: u32 },
+    /// per pixel: stop once the relative standard error of the luminance mean is below `accuracy`
+    Accuracy { accuracy: f32, min_spp: u32, max_spp: u32 },
+}
+
+/// Receives progress (the CLI wraps an indicatif bar); `()` ignores it.
+pub trait Progress: Sync {
+    fn start(&self, _total: u64, _what: &str) {}
+    fn advance(&self, _n: u64) {}
+    fn finish(&self) {}
+}
+impl Progress for () {}
+
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Counters {
+    pub closest: u64,
+    pub shadow: u64,
+    pub nonfinite: u64,
+}
+
+impl std::ops::AddAssign for Counters {
+    fn add_assign(&mut self, o: Counters) {
+        self.closest += o.closest;
+        self.shadow += o.shadow;
+        self.nonfinite += o.nonfinite;
+    }
+}
+
+pub struct PtContext<'a> {
+    pub scene: &'a Scene,
+    pub lights: &'a Lights,
+    pub caster: &'a dyn RayCaster,
+    pub params: PtParams,
+}
+
+impl PtContext<'_> {
+    /// Radiance along one camera path; `rng` is positioned at (seed, pixel, sample).
+    pub fn radiance(&self, mut ray: Ray, rng: Rng, c: &mut Counters) -> Vec3 {
+        let (scene, lights) = (self.scene, self.lights);
+        let mut l = Vec3::ZERO;
+        let mut beta = Vec3::ONE;
+        let mut prev_pdf = 0.0f32;
+        let mut prev_delta = true;
+        let mut diffuse_bounces = 0u32;
+        for depth in 0..self.params.max_depth {
+            let base = dims::bounce(depth);
+            c.closest += 1;
+            let Some(hit) = self.caster.closest(&ray) else {
+                if scene.environment.max_element() > 0.0 {
+                    let w = if prev_delta { 1.0 } else { power_heuristic(prev_pdf, lights.pdf_environment()) };
+                    l += beta * scene.environment * w;
+                }
+                break;
+            };
+            let sh = scene.surface(&ray, &hit);
+            let mat = &scene.materials[sh.material as usize];
+            if sh.front && mat.is_emissive() {
+                let w = if prev_delta {
+                    1.0
+                } else {
+                    let pdf_l = lights.pdf_triangle(sh.prim, sh.area, -sh.ng.dot(ray.dir), hit.t * hit.t);
+                    power_heuristic(prev_pdf, pdf_l)
+                };
+                l += beta * mat.emission * w;
+            }
+            // shade on the side the ray came from (surfaces are two-sided for reflection)
+            let wo_w = -ray.dir;
+            let (ng, mut ns) = if sh.ng.dot(wo_w) < 0.0 { (-sh.ng, -sh.ns) } else { (sh.ng, sh.ns) };
+            if ns.dot(wo_w) <= 0.0 {
+                ns = ng;
+            }
+            let frame = Frame::new(ns);
+            let wo = frame.to_local(wo_w);
+            let bsdf = Bsdf::new(scene.albedo(mat, sh.uv), mat.metallic, mat.roughness, mat.ior);
+            let origin = offset_ray_origin(sh.p, ng);
+
+            // next-event estimation
+            let mut r = rng.at(base + dims::LIGHT_SELECT);
+            let u_sel = r.next_f32();
+            let u_pt = r.next_2d();
+            if let Some(ls) = lights.sample(scene, origin, u_sel, u_pt) {
+                if ls.wi.dot(ng) > 0.0 {
+                    let (f, pdf_b) = bsdf.eval(wo, frame.to_local(ls.wi));
+                    if f.max_element() > 0.0 {
+                        // stop just short of the light point so the emitter itself does not occlude
+                        let tmax = if ls.dist.is_finite() { ls.dist * (1.0 - 1e-4) } else { f32::INFINITY };
+                        c.shadow += 1;
+                        if !self.caster.occluded(&Ray::segment(origin, ls.wi, tmax)) {
+                            let w = if ls.pdf == 0.0 { 1.0 } else { power_heuristic(ls.pdf, pdf_b) };
+                            l += beta * f * ls.weight * w;
+                        }
+                    }
+                }
+            }
+
+            // continue the path by BSDF sampling
+            let mut r = rng.at(base + dims::BSDF_LOBE);
+            let u_lobe = r.next_f32();
+            let u_dir = r.next_2d();
+            let Some(s) = bsdf.sample(wo, u_lobe, u_dir) else { break };
+            if !s.delta {
+                if diffuse_bounces >= self.params.max_diffuse_bounces {
+                    break;
+                }
+                diffuse_bounces += 1;
+            }
+            let wi = frame.to_world(s.wi);
+            if wi.dot(ng) <= 0.0 {
+                break; // shading normal sent the ray under the surface
+            }
+            beta *= s.weight;
+            prev_pdf = s.pdf;
+            prev_delta = s.delta;
+            if depth + 1 >= self.params.rr_start {
+                let q = beta.max_element().min(0.95);
+                if rng.at(base + dims::ROULETTE).next_f32() >= q {
+                    break;
+                }
+                beta /= q;
+            }
+            ray = Ray::new(origin, wi);
+        }
+        if l.is_finite() {
+            l
+        } else {
+            c.nonfinite += 1;
+            Vec3::ZERO
+        }
+    }
+}
+
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct PtStats {
+    pub width: u32,
+    pub height: u32,
+    pub rays_closest: u64,
+    pub rays_shadow: u64,
+    pub rays_total: u64,
+    pub seconds_render: f64,
+    pub rays_per_second: f64,
+    pub samples_per_second: f64,
+    pub spp_mean: f64,
+    pub spp_min: u32,
+    pub spp_max: u32,
+    pub nonfinite_samples: u64,
+    pub threads: usize,
+}
+
+pub struct RenderOutput {
+    pub image: Image,
+    /// per-pixel variance of the mean estimate (per channel): the Z-test's denominator
+    pub variance: Image,
+    pub spp: Vec<u32>,
+    pub stats: PtStats,
+}
+
+#[derive(Clone, Copy, Default)]
+struct Accum {
+    sum: DVec3,
+    sum2: DVec3,
+    n: u32,
+}
+
+const TILE: u32 = 16;
+
+/// Render an image with the given budget. Work is split in 16×16 tiles over rayon; every pixel's samples are
+/// summed in sample order, so the result does not depend on the thread count.
+pub fn render(ctx: &PtContext, camera: &Camera, width: u32, height: u32, budget: Budget, progress: &dyn Progress) -> RenderOutput {
+    let t0 = Instant::now();
+    let mut acc = vec![Accum::default(); (width * height) as usize];
+    let tiles: Vec<(u32, u32)> = (0..height.div_ceil(TILE)).flat_map(|ty| (0..width.div_ceil(TILE)).map(move |tx| (tx * TILE, ty * TILE))).collect();
+    let mut counters = Counters::default();
+    let seed = ctx.params.seed;
+
+    // one tile for samples [s0, s1) of each pixel (or adaptively); returns the tile's accumulators
+    let run_tile = |&(x0, y0): &(u32, u32), s0: u32, s1: u32, adaptive: Option<(f32, u32)>| -> (Vec<(u32, Accum)>, Counters) {
+        let mut c = Counters::default();
+        let mut out = Vec::with_capacity((TILE * TILE) as usize);
+        for y in y0..(y0 + TILE).min(height) {
+            for x in x0..(x0 + TILE).min(width) {
+                let pix = y * width + x;
+                let mut a = Accum::default();
+                let mut s = s0;
+                loop {
+                    let mut rng = Rng::new(seed, pix, s).at(dims::PIXEL_JITTER);
+                    let j = rng.next_2d();
+                    let dir = camera.direction(x as f32 + j[0], y as f32 + j[1], width, height);
+                    let li = ctx.radiance(Ray::new(camera.position, dir), Rng::new(seed, pix, s), &mut c);
+                    let d = li.as_dvec3();
+                    a.sum += d;
+                    a.sum2 += d * d;
+                    a.n += 1;
+                    s += 1;
+                    if s >= s1 {
+                        break;
+                    }
+                    if let Some((accuracy, min_spp)) = adaptive {
+                        if a.n >= min_spp && a.n % 8 == 0 && converged(&a, accuracy) {
+                            break;
+                        }
+                    }
+                }
+                out.push((pix, a));
+            }
+        }
+        (out, c)
+    };
+    let mut merge = |results: Vec<(Vec<(u32, Accum)>, Counters)>, acc: &mut Vec<Accum>| {
+        for (px, c) in results {
+            counters += c;
+            for (p, a) in px {
+                let t = &mut acc[p as usize];
+                t.sum += a.sum;
+                t.sum2 += a.sum2;
+                t.n += a.n;
+            }
+        }
+    };
+
+    match budget {
+        Budget::Spp(n) => {
+            progress.start(tiles.len() as u64, "pt");
+            let res: Vec<_> = tiles.par_iter().map(|t| { let r = run_tile(t, 0, n.max(1), None); progress.advance(1); r }).collect();
+            merge(res, &mut acc);
+        }
+        Budget::Accuracy { accuracy, min_spp, max_spp } => {
+            progress.start(tiles.len() as u64, "pt (adaptive)");
+            let res: Vec<_> = tiles.par_iter().map(|t| { let r = run_tile(t, 0, max_spp.max(1), Some((accuracy, min_spp.max(2)))); progress.advance(1); r }).collect();
+            merge(res, &mut acc);
+        }
+        Budget::Time { seconds, max_spp } => {
+            progress.start((seconds * 1000.0) as u64, "pt (time)");
+            let mut s = 0u32;
+            let mut k = 1u32;
+            loop {
+                let tp = Instant::now();
+                let s1 = (s + k).min(max_spp.max(1));
+                let res: Vec<_> = tiles.par_iter().map(|t| run_tile(t, s, s1, None)).collect();
+                merge(res, &mut acc);
+                s = s1;
+                let pass = tp.elapsed().as_secs_f64();
+                let el = t0.elapsed().as_secs_f64();
+                progress.advance(((el * 1000.0) as u64).min((seconds * 1000.0) as u64).saturating_sub(((el - pass) * 1000.0) as u64));
+                if s >= max_spp || el + pass * 0.5 >= seconds {
+                    break;
+                }
+                if pass < 0.1 {
+                    k *= 2;
+                }
+            }
+        }
+    }
+    progress.finish();
+    let secs = t0.elapsed().as_secs_f64();
+    let mut image = Image::new(width, height);
+    let mut variance = Image::new(width, height);
+    let mut spp = Vec::with_capacity(acc.len());
+    for (i, a) in acc.iter().enumerate() {
+        let n = a.n.max(1) as f64;
+        let mean = a.sum / n;
+        let var = if a.n > 1 { (a.sum2 / n - mean * mean).max(DVec3::ZERO) * (n / (n - 1.0)) / n } else { DVec3::ZERO };
+        image.data[i] = mean.as_vec3();
+        variance.data[i] = var.as_vec3();
+        spp.push(a.n);
+    }
+    let total_spp: u64 = spp.iter().map(|&n| n as u64).sum();
+    let rays = counters.closest + counters.shadow;
+    let stats = PtStats {
+        width,
+        height,
+        rays_closest: counters.closest,
+        rays_shadow: counters.shadow,
+        rays_total: rays,
+        seconds_render: secs,
+        rays_per_second: rays as f64 / secs.max(1e-9),
+        samples_per_second: total_spp as f64 / secs.max(1e-9),
+        spp_mean: total_spp as f64 / spp.len().max(1) as f64,
+        spp_min: spp.iter().copied().min().unwrap_or(0),
+        spp_max: spp.iter().copied().max().unwrap_or(0),
+        nonfinite_samples: counters.nonfinite,
+        threads: rayon::current_num_threads(),
+    };
+    RenderOutput { image, variance, spp, stats }
+}
+
+/// Relative standard error of the luminance mean below `accuracy` (black pixels: absolute floor 1e-3).
+fn converged(a: &Accum, accuracy: f32) -> bool {
+    let n = a.n as f64;
+    let lum = |v: DVec3| 0.2126 * v.x + 0.7152 * v.y + 0.0722 * v.z;
+    // luminance is linear, so its second moment needs the cross terms; bound it by the channel variances
+    let mean = a.sum / n;
+    let var = (a.sum2 / n - mean * mean).max(DVec3::ZERO) * (n / (n - 1.0));
+    let var_l = lum(var.map(f64::sqrt)).powi(2);
+    let se = (var_l / n).sqrt();
+    se <= accuracy as f64 * lum(mean).max(1e-3)
+}
+
+#[allow(dead_code)]
+fn _lum(v: Vec3) -> f32 {
+    luminance(v)
+}

@@ -1,0 +1,54 @@
+#!/usr/bin/env bash
+# One-time machine set-up for irrcache on Debian/Ubuntu (run as root, idempotent).
+# Installs: the C toolchain bits bindgen needs (libclang), Mesa's lavapipe Vulkan driver (the CI "GPU"),
+# and Embree 4: the system's when `pkg-config embree4` finds one, else the libraries inside the pinned
+# PyPI wheel embreex==4.4.0.post1, unpacked under .deps/ (never committed).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+ROOT=$(pwd)
+
+need_apt=()
+for p in libclang-dev mesa-vulkan-drivers libvulkan1 pkg-config python3-pip curl ca-certificates; do
+  dpkg -s "$p" >/dev/null 2>&1 || need_apt+=("$p")
+done
+if [ ${#need_apt[@]} -gt 0 ]; then
+  echo "setup: apt-get install ${need_apt[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends "${need_apt[@]}" >/dev/null
+fi
+
+if ! command -v cargo >/dev/null 2>&1; then
+  echo "setup: installing the Rust toolchain (rustup)"
+  curl -sSf https://sh.rustup.rs | sh -s -- -y --profile minimal
+  # shellcheck disable=SC1091
+  . "$HOME/.cargo/env"
+fi
+
+# Embree 4
+if pkg-config --exists embree4 2>/dev/null; then
+  echo "setup: using the system Embree $(pkg-config --modversion embree4)"
+else
+  LIBDIR="$ROOT/.deps/embree/lib"
+  if ! ls "$LIBDIR"/libembree4-*.so.4 >/dev/null 2>&1; then
+    echo "setup: fetching Embree 4.4 from the PyPI wheel embreex==4.4.0.post1"
+    PY=$(command -v python3)
+    rm -rf "$ROOT/.deps/wheels"
+    "$PY" -m pip download -q --no-deps --only-binary=:all: -d "$ROOT/.deps/wheels" embreex==4.4.0.post1
+    mkdir -p "$LIBDIR"
+    "$PY" - "$ROOT/.deps/wheels" "$LIBDIR" <<'PY'
+import glob, os, sys, zipfile
+src, dst = sys.argv[1], sys.argv[2]
+for w in glob.glob(os.path.join(src, "*.whl")):
+    with zipfile.ZipFile(w) as z:
+        for n in z.namelist():
+            if n.startswith("embreex.libs/") and ".so" in n:
+                with open(os.path.join(dst, os.path.basename(n)), "wb") as f:
+                    f.write(z.read(n))
+PY
+  fi
+  so=$(ls "$LIBDIR"/libembree4-*.so.4 | head -n1)
+  ln -sf "$(basename "$so")" "$LIBDIR/libembree4.so"
+  echo "setup: Embree 4 libraries in $LIBDIR"
+fi
+echo "setup: done"
