@@ -1,1 +1,255 @@
-fn main(){}
+//! The `irrcache` command line (docs/cli-contract.md in the shared docs lists the promised flags).
+use anyhow::{bail, Context, Result};
+use clap::{Args, Parser, Subcommand};
+use irrcache::backend::Backend;
+use irrcache::render::{self, Method, RenderRequest};
+use irrcache::reference::{accel::CasterKind, image::write_file_atomic, metrics, pt::{Budget, PtParams}};
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(name = "irrcache", version, about = "GPU-friendly irradiance caching renderer, with a CPU reference path tracer")]
+struct Cli {
+    /// worker threads (default: all cores)
+    #[arg(long, global = true)]
+    threads: Option<usize>,
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Render a glTF 2.0 scene (no SCENE: the built-in Cornell box)
+    Render(RenderArgs),
+    /// Compare two EXR images: PSNR (linear [0,1] and 8-bit sRGB), RMSE, relative MSE, mean FLIP
+    Compare(CompareArgs),
+    /// Benchmarks
+    #[command(subcommand)]
+    Bench(BenchCmd),
+}
+
+#[derive(Args)]
+struct RenderArgs {
+    scene: Option<PathBuf>,
+    #[arg(long, value_enum, default_value = "pt")]
+    method: Method,
+    #[arg(long, value_enum, default_value = "cpu")]
+    backend: Backend,
+    /// GPU adapter name (GPU backend)
+    #[arg(long)]
+    adapter: Option<String>,
+    /// CPU ray caster: embree (default where built) or obvhs
+    #[arg(long)]
+    caster: Option<String>,
+    #[arg(long, default_value_t = 512)]
+    width: u32,
+    /// default: from the camera's aspect ratio, else square
+    #[arg(long)]
+    height: Option<u32>,
+    /// camera node name (default: the first camera node)
+    #[arg(long)]
+    camera: Option<String>,
+    #[arg(long, default_value_t = 0)]
+    seed: u32,
+    /// samples per pixel (default 32 when no other budget is given)
+    #[arg(long, conflicts_with_all = ["time", "accuracy"])]
+    spp: Option<u32>,
+    /// time budget in seconds (progressive passes)
+    #[arg(long, conflicts_with = "accuracy")]
+    time: Option<f64>,
+    /// adaptive: stop a pixel when its relative standard error is below A (e.g. 0.05)
+    #[arg(long)]
+    accuracy: Option<f32>,
+    #[arg(long, default_value_t = 4096)]
+    max_spp: u32,
+    #[arg(long, default_value_t = 16)]
+    min_spp: u32,
+    /// light reaches the camera after the primary hit plus this many diffuse bounces
+    #[arg(long, default_value_t = 2)]
+    max_diffuse_bounces: u32,
+    /// total path vertices (specular chains)
+    #[arg(long, default_value_t = 16)]
+    max_depth: u32,
+    /// output EXR (linear); default: <scene>.exr
+    #[arg(short = 'o', long)]
+    output: Option<PathBuf>,
+    /// output PNG (sRGB); default: beside the EXR
+    #[arg(long)]
+    png: Option<PathBuf>,
+    /// exposure in stops for the PNG
+    #[arg(long, default_value_t = 0.0)]
+    exposure: f32,
+    /// stats JSON
+    #[arg(long)]
+    stats: Option<PathBuf>,
+    #[arg(short, long)]
+    quiet: bool,
+}
+
+#[derive(Args)]
+struct CompareArgs {
+    a: PathBuf,
+    /// the reference
+    b: PathBuf,
+    /// write |A−B|×scale as a PNG
+    #[arg(long)]
+    diff: Option<PathBuf>,
+    #[arg(long, default_value_t = 16.0)]
+    scale: f32,
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Subcommand)]
+enum BenchCmd {
+    /// Mrays/s (primary, diffuse, shadow) of each CPU ray caster, and the PT's share of time outside ray queries
+    Rays {
+        scene: Option<PathBuf>,
+        #[arg(long, value_enum, default_value = "cpu")]
+        backend: Backend,
+        #[arg(long, default_value_t = 512)]
+        width: u32,
+        #[arg(long)]
+        height: Option<u32>,
+        #[arg(long)]
+        camera: Option<String>,
+        /// spp of the single-threaded PT run used for the time-outside-rays share
+        #[arg(long, default_value_t = 4)]
+        pt_spp: u32,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn caster_kind(s: Option<&str>) -> Result<CasterKind> {
+    match s {
+        None => Ok(CasterKind::default_kind()),
+        Some(s) => CasterKind::parse(s).with_context(|| format!("unknown ray caster {s:?} (embree, obvhs, brute)")),
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    if let Some(n) = cli.threads {
+        rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).build_global().ok();
+    }
+    match cli.cmd {
+        Cmd::Render(a) => {
+            if a.adapter.is_some() && a.backend == Backend::Cpu {
+                eprintln!("note: --adapter is ignored with --backend cpu");
+            }
+            let budget = match (a.spp, a.time, a.accuracy) {
+                (Some(n), _, _) => Budget::Spp(n),
+                (_, Some(t), _) => {
+                    if !(t > 0.0 && t.is_finite()) {
+                        bail!("--time must be a positive number of seconds");
+                    }
+                    Budget::Time { seconds: t, max_spp: a.max_spp }
+                }
+                (_, _, Some(acc)) => {
+                    if !(acc > 0.0 && acc < 1.0) {
+                        bail!("--accuracy must be in (0, 1), e.g. 0.05");
+                    }
+                    Budget::Accuracy { accuracy: acc, min_spp: a.min_spp, max_spp: a.max_spp }
+                }
+                _ => Budget::Spp(32),
+            };
+            let req = RenderRequest {
+                scene: a.scene.clone(),
+                camera: a.camera.clone(),
+                method: a.method,
+                backend: a.backend,
+                caster: caster_kind(a.caster.as_deref())?,
+                width: a.width,
+                height: a.height,
+                budget,
+                params: PtParams { max_diffuse_bounces: a.max_diffuse_bounces, max_depth: a.max_depth.max(1), seed: a.seed, ..PtParams::default() },
+                quiet: a.quiet,
+            };
+            let stem = a.scene.as_ref().and_then(|p| p.file_stem()).map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "cornell-box".into());
+            let exr = a.output.clone().unwrap_or_else(|| PathBuf::from(format!("{stem}.exr")));
+            let png = a.png.clone().or_else(|| Some(exr.with_extension("png")));
+            let progress = irrcache::progress::Reporter::new(a.quiet);
+            let r = render::render(&req, &progress)?;
+            render::write_outputs(&r, &exr, png.as_deref(), a.exposure, a.stats.as_deref())?;
+            if !a.quiet {
+                let s = &r.stats.pt;
+                eprintln!(
+                    "{}: {}x{} {} via {}, {:.2} s, {:.2} Mrays/s, {:.1} spp mean -> {}{}",
+                    r.stats.scene,
+                    s.width,
+                    s.height,
+                    r.stats.triangles,
+                    r.stats.caster,
+                    s.seconds_render,
+                    s.rays_per_second / 1e6,
+                    s.spp_mean,
+                    exr.display(),
+                    png.map(|p| format!(", {}", p.display())).unwrap_or_default()
+                );
+            }
+            Ok(())
+        }
+        Cmd::Compare(c) => {
+            let a = render::read_image(&c.a)?;
+            let b = render::read_image(&c.b)?;
+            let cmp = metrics::compare(&a, &b)?;
+            if let Some(d) = &c.diff {
+                metrics::difference(&a, &b, c.scale)?.write_png(d, 0.0)?;
+            }
+            if c.json {
+                println!("{}", serde_json::to_string_pretty(&cmp)?);
+            } else {
+                println!("PSNR (linear, clamped to [0,1]): {:.2} dB", cmp.psnr_linear);
+                println!("PSNR (8-bit sRGB):               {:.2} dB", cmp.psnr_srgb8);
+                println!("RMSE (linear):                   {:.6}", cmp.rmse);
+                println!("relative MSE:                    {:.6}", cmp.rel_mse);
+                println!("mean FLIP:                       {:.5}", cmp.flip);
+            }
+            Ok(())
+        }
+        Cmd::Bench(BenchCmd::Rays { scene, backend, width, height, camera, pt_spp, json }) => {
+            irrcache::backend::resolve(backend, false)?;
+            let scene = render::load_scene(scene.as_deref())?;
+            let cam = scene.camera(camera.as_deref())?;
+            let h = height.unwrap_or_else(|| cam.aspect.map_or(width, |a| ((width as f32 / a).round() as u32).max(1)));
+            let mut kinds = vec![CasterKind::Obvhs];
+            if cfg!(feature = "embree") {
+                kinds.insert(0, CasterKind::Embree);
+            }
+            let rates = irrcache::bench::ray_rates(&scene, &cam, width, h, &kinds)?;
+            let shares: Vec<_> = kinds.iter().map(|&k| irrcache::bench::pt_share(&scene, &cam, width.min(256), (h * width.min(256) / width).max(1), pt_spp, k)).collect::<Result<_>>()?;
+            let report = serde_json::json!({ "scene": scene.name, "triangles": scene.triangles.len(), "width": width, "height": h,
+                "rates": rates, "pt_share": shares, "machine": irrcache::machine::describe() });
+            if json {
+                println!("{}", serde_json::to_string_pretty(&report)?);
+            } else {
+                println!("{} ({} triangles), {}x{}, {} threads", scene.name, scene.triangles.len(), width, h, rayon::current_num_threads());
+                println!("{:<8} {:>10} {:>12} {:>12} {:>12}", "caster", "build s", "primary M/s", "diffuse M/s", "shadow M/s");
+                for r in &rates {
+                    println!("{:<8} {:>10.3} {:>12.2} {:>12.2} {:>12.2}", r.caster, r.build_seconds, r.primary_mrays_per_s, r.diffuse_mrays_per_s, r.shadow_mrays_per_s);
+                }
+                if rates.len() == 2 {
+                    println!("embree/obvhs: primary {:.2}x, diffuse {:.2}x", rates[0].primary_mrays_per_s / rates[1].primary_mrays_per_s, rates[0].diffuse_mrays_per_s / rates[1].diffuse_mrays_per_s);
+                }
+                for s in &shares {
+                    println!("PT ({}, 1 thread, {}x{} @ {} spp): {:.3} s, rays alone {:.3} s -> {:.0}% of PT time outside ray queries, {:.0} samples/s",
+                        s.caster, s.width, s.height, s.spp, s.pt_seconds, s.ray_seconds, 100.0 * s.share_outside_rays, s.samples_per_second);
+                }
+            }
+            let _ = write_file_atomic;
+            Ok(())
+        }
+    }
+}
+
+fn main() {
+    let cli = Cli::parse();
+    if let Err(e) = run(cli) {
+        // one clear line naming the problem (with its causes)
+        let mut msg = format!("irrcache: error: {e}");
+        for c in e.chain().skip(1) {
+            msg.push_str(&format!(": {c}"));
+        }
+        eprintln!("{msg}");
+        std::process::exit(1);
+    }
+}

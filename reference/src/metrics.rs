@@ -14,6 +14,7 @@ pub struct Comparison {
     pub psnr_srgb8: f64,
     pub rmse: f64,
     pub rel_mse: f64,
+    pub flip: f64,
     pub mean_a: [f32; 3],
     pub mean_b: [f32; 3],
 }
@@ -59,6 +60,7 @@ pub fn compare(a: &Image, reference: &Image) -> Result<Comparison, ImageError> {
         psnr_srgb8: psnr_srgb8(a, reference),
         rmse: rmse(a, reference),
         rel_mse: rel_mse(a, reference),
+        flip: flip(a, reference)?.0,
         mean_a: a.mean().to_array(),
         mean_b: reference.mean().to_array(),
     })
@@ -91,4 +93,15 @@ pub fn z_test_pass_fraction(a: &Image, va: &Image, b: &Image, vb: &Image, z: f32
 
 pub fn luminance_image(a: &Image) -> Vec<f32> {
     a.data.iter().map(|v: &Vec3| crate::sampling::luminance(*v)).collect()
+}
+
+/// Mean LDR ꟻLIP error (0 = identical) between the sRGB renderings of `a` and the reference `b`, and the error
+/// map (per pixel, 0..1). 67 pixels per degree: nv-flip's default viewing condition.
+pub fn flip(a: &Image, reference: &Image) -> Result<(f64, Vec<f32>), ImageError> {
+    same_size(a, reference)?;
+    let r = nv_flip::FlipImageRgb8::with_data(reference.width, reference.height, &reference.to_srgb8(0.0));
+    let t = nv_flip::FlipImageRgb8::with_data(a.width, a.height, &a.to_srgb8(0.0));
+    let map = nv_flip::flip(r, t, nv_flip::DEFAULT_PIXELS_PER_DEGREE).to_vec();
+    let mean = map.iter().map(|&v| v as f64).sum::<f64>() / map.len().max(1) as f64;
+    Ok((mean, map))
 }

@@ -83,6 +83,9 @@ impl PtContext<'_> {
         let mut prev_pdf = 0.0f32;
         let mut prev_delta = true;
         let mut diffuse_bounces = 0u32;
+        // past the bounce limit the last BSDF ray is still traced, for the emission it finds (its MIS half of
+        // the last NEE), but nothing is scattered from its hit
+        let mut emission_only = false;
         for depth in 0..self.params.max_depth {
             let base = dims::bounce(depth);
             c.closest += 1;
@@ -103,6 +106,9 @@ impl PtContext<'_> {
                     power_heuristic(prev_pdf, pdf_l)
                 };
                 l += beta * mat.emission * w;
+            }
+            if emission_only {
+                break;
             }
             // shade on the side the ray came from (surfaces are two-sided for reflection)
             let wo_w = -ray.dir;
@@ -141,7 +147,7 @@ impl PtContext<'_> {
             let Some(s) = bsdf.sample(wo, u_lobe, u_dir) else { break };
             if !s.delta {
                 if diffuse_bounces >= self.params.max_diffuse_bounces {
-                    break;
+                    emission_only = true;
                 }
                 diffuse_bounces += 1;
             }

@@ -25,9 +25,19 @@ impl ObvhsCaster {
         ObvhsCaster { bvh, tris: ordered }
     }
 
+    /// Traversal starts `SHIFT` behind the real origin: obvhs 0.4's CWBVH node test clamps t_entry to 1e-4
+    /// (`node::EPSILON`), which culls every node closer than that to the origin and misses hits at t < 1e-4
+    /// (rays leaving one wall into a corner). Triangles are still intersected with the real ray.
+    const SHIFT: f32 = 2e-4;
+
     #[inline]
     fn to_obvhs(ray: &Ray) -> obvhs::ray::Ray {
-        obvhs::ray::Ray::new(Vec3A::from(ray.origin), Vec3A::from(ray.dir), ray.tmin, ray.tmax)
+        let d = ray.dir + Vec3::ZERO;
+        let o = ray.origin - d * Self::SHIFT;
+        // `+ 0.0` turns −0.0 components into +0.0: obvhs 0.4 picks the traversal octant from the comparison
+        // d < 0 but the slab inverse from the sign bit, and with −0.0 the two disagree and the ray misses
+        // (found by tests/accel_oracle.rs on axis-aligned rays).
+        obvhs::ray::Ray::new(Vec3A::from(o), Vec3A::from(d), ray.tmin + Self::SHIFT, ray.tmax + Self::SHIFT)
     }
 }
 
@@ -40,10 +50,15 @@ impl RayCaster for ObvhsCaster {
         let r = *ray;
         // our own Möller–Trumbore (same as the brute-force oracle), so the backends differ only in traversal
         let found = self.bvh.ray_traverse(Self::to_obvhs(ray), &mut hit, |or, id| {
-            let rr = Ray { tmax: or.tmax, ..r };
-            intersect_triangle(&rr, &self.tris[id]).map_or(f32::INFINITY, |h| h.0)
+            let rr = Ray { tmax: or.tmax - Self::SHIFT, ..r };
+            intersect_triangle(&rr, &self.tris[id]).map_or(f32::INFINITY, |h| h.0 + Self::SHIFT)
         });
-        found.then(|| Hit { t: hit.t, prim: self.bvh.primitive_indices[hit.primitive_id as usize] })
+        // report the unshifted triangle distance (recomputed, so no rounding from the shift leaks out)
+        found.then(|| {
+            let id = hit.primitive_id as usize;
+            let t = intersect_triangle(&Ray { tmin: f32::NEG_INFINITY, tmax: f32::INFINITY, ..r }, &self.tris[id]).map_or(hit.t - Self::SHIFT, |h| h.0);
+            Hit { t, prim: self.bvh.primitive_indices[id] }
+        })
     }
     fn occluded(&self, ray: &Ray) -> bool {
         let r = *ray;

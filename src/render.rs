@@ -1,0 +1,134 @@
+//! `irrcache render`: load a scene (or the built-in Cornell box), build the ray caster, render with the chosen
+//! method and budget, write EXR/PNG/stats. Used by the CLI and the integration tests alike.
+use crate::backend::{self, Backend};
+use crate::machine::{describe, Machine};
+use anyhow::{bail, Context, Result};
+use irrcache_reference::{
+    accel::{self, CasterKind},
+    image::{write_file_atomic, Image},
+    lights::Lights,
+    pt::{self, Budget, Progress, PtContext, PtParams, PtStats, RenderOutput},
+    scene::{LoadStats, Scene},
+};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+pub enum Method {
+    Pt,
+    Ic,
+}
+
+#[derive(Clone, Debug)]
+pub struct RenderRequest {
+    pub scene: Option<PathBuf>,
+    pub camera: Option<String>,
+    pub method: Method,
+    pub backend: Backend,
+    pub caster: CasterKind,
+    pub width: u32,
+    pub height: Option<u32>,
+    pub budget: Budget,
+    pub params: PtParams,
+    pub quiet: bool,
+}
+
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct RenderStats {
+    pub scene: String,
+    pub scene_hash: String,
+    pub method: Method,
+    pub backend: Backend,
+    pub caster: String,
+    pub camera: String,
+    pub budget: Budget,
+    pub params: PtParams,
+    pub triangles: usize,
+    pub lights: usize,
+    pub load: LoadStats,
+    pub seconds_load: f64,
+    pub seconds_accel_build: f64,
+    pub pt: PtStats,
+    pub machine: Machine,
+}
+
+pub struct Rendered {
+    pub output: RenderOutput,
+    pub stats: RenderStats,
+}
+
+pub fn load_scene(path: Option<&Path>) -> Result<Scene> {
+    match path {
+        None => Ok(Scene::cornell_box()),
+        Some(p) => Ok(Scene::load(p)?),
+    }
+}
+
+pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> {
+    let backend = backend::resolve(req.backend, req.quiet)?;
+    if req.method == Method::Ic {
+        bail!("--method ic: the irradiance cache is not implemented in this build yet (use --method pt)");
+    }
+    if req.width == 0 || req.height == Some(0) || req.width > 16384 || req.height.unwrap_or(1) > 16384 {
+        bail!("image size must be between 1 and 16384 pixels per side");
+    }
+    let t0 = Instant::now();
+    let scene = load_scene(req.scene.as_deref())?;
+    let seconds_load = t0.elapsed().as_secs_f64();
+    if !req.quiet {
+        for w in &scene.stats.warnings {
+            eprintln!("warning: {}: {w}", scene.name);
+        }
+    }
+    if scene.cameras.is_empty() && req.camera.is_none() && !req.quiet {
+        eprintln!("warning: {}: no camera in the scene; using a framing camera", scene.name);
+    }
+    let camera = scene.camera(req.camera.as_deref())?;
+    let height = req.height.unwrap_or_else(|| camera.aspect.map_or(req.width, |a| ((req.width as f32 / a).round() as u32).max(1)));
+    let t1 = Instant::now();
+    let caster = accel::build(&scene, req.caster).context("building the ray caster")?;
+    let seconds_accel_build = t1.elapsed().as_secs_f64();
+    let lights = Lights::new(&scene);
+    let ctx = PtContext { scene: &scene, lights: &lights, caster: caster.as_ref(), params: req.params };
+    let output = pt::render(&ctx, &camera, req.width, height, req.budget, progress);
+    let stats = RenderStats {
+        scene: scene.name.clone(),
+        scene_hash: format!("{:016x}", scene.hash),
+        method: req.method,
+        backend,
+        caster: caster.name().to_string(),
+        camera: camera.name.clone(),
+        budget: req.budget,
+        params: req.params,
+        triangles: scene.triangles.len(),
+        lights: lights.list.len(),
+        load: scene.stats.clone(),
+        seconds_load,
+        seconds_accel_build,
+        pt: output.stats.clone(),
+        machine: describe(),
+    };
+    Ok(Rendered { output, stats })
+}
+
+/// Write the outputs; each file whole or not at all. Outputs are validated before anything is written.
+pub fn write_outputs(r: &Rendered, exr: &Path, png: Option<&Path>, exposure: f32, stats: Option<&Path>) -> Result<()> {
+    for p in [Some(exr), png, stats].into_iter().flatten() {
+        let dir = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        if !dir.is_dir() {
+            bail!("output directory {} does not exist", dir.display());
+        }
+    }
+    r.output.image.write_exr(exr)?;
+    if let Some(p) = png {
+        r.output.image.write_png(p, exposure)?;
+    }
+    if let Some(p) = stats {
+        write_file_atomic(p, serde_json::to_string_pretty(&r.stats)?.as_bytes())?;
+    }
+    Ok(())
+}
+
+pub fn read_image(p: &Path) -> Result<Image> {
+    Ok(Image::read_exr(p)?)
+}

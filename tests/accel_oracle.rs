@@ -1,0 +1,94 @@
+//! The ray-casting oracle ladder: Embree 4 and obvhs against each other and against brute force, on many rays
+//! (inside and outside the scenes, grazing, axis-aligned). Rule: the same hit/miss; the same primitive unless
+//! the two distances tie (the other backend's primitive is hit at the same t); t within 1e-4 relative;
+//! occlusion answers equal.
+mod common;
+use irrcache::reference::{
+    accel::{self, intersect_triangle, CasterKind, Ray, RayCaster},
+    glam::Vec3,
+    rng::Rng,
+    sampling::uniform_sphere,
+    scene::Scene,
+};
+
+fn rays(scene: &Scene, n: u32) -> Vec<Ray> {
+    let (lo, hi) = scene.bounds();
+    let ext = hi - lo;
+    let mut out = Vec::new();
+    for i in 0..n {
+        let mut r = Rng::new(42, i, 0);
+        let u = [r.next_f32(), r.next_f32(), r.next_f32()];
+        let kind = i % 4;
+        // origins inside the box, or well outside it
+        let o = if kind == 3 { lo - ext + Vec3::from(u) * ext * 3.0 } else { lo + Vec3::from(u) * ext };
+        let mut d = uniform_sphere(r.next_2d());
+        if kind == 1 {
+            // axis-aligned
+            let a = (r.next_f32() * 6.0) as usize;
+            d = [Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z][a.min(5)];
+        }
+        if kind == 2 {
+            // grazing: almost parallel to an axis plane (the walls of the boxes)
+            let a = (r.next_f32() * 3.0) as usize;
+            let mut v = d;
+            v[a.min(2)] = 1e-3 * (r.next_f32() - 0.5);
+            d = v.normalize();
+        }
+        let mut ray = Ray::new(o, d);
+        if i % 7 == 0 {
+            ray.tmax = ext.length() * r.next_f32();
+        }
+        out.push(ray);
+    }
+    out
+}
+
+fn tie(scene: &Scene, ray: &Ray, prim: u32, t: f32) -> bool {
+    let r = Ray { tmin: f32::NEG_INFINITY, tmax: f32::INFINITY, ..*ray };
+    intersect_triangle(&r, &scene.tri_vertices(prim)).is_some_and(|(t2, _, _)| (t2 - t).abs() <= 1e-4 * t.abs().max(1e-3))
+}
+
+fn cross_check(scene: &Scene, a: &dyn RayCaster, b: &dyn RayCaster, n: u32) {
+    let mut hits = 0;
+    for (i, ray) in rays(scene, n).iter().enumerate() {
+        let (ha, hb) = (a.closest(ray), b.closest(ray));
+        match (ha, hb) {
+            (None, None) => {}
+            (Some(x), Some(y)) => {
+                hits += 1;
+                assert!((x.t - y.t).abs() <= 1e-4 * x.t.abs().max(1e-3), "ray {i} {ray:?}: t {} ({}) vs {} ({})", x.t, a.name(), y.t, b.name());
+                if x.prim != y.prim {
+                    assert!(tie(scene, ray, x.prim, y.t) && tie(scene, ray, y.prim, x.t), "ray {i}: prim {} vs {} without a tie", x.prim, y.prim);
+                }
+            }
+            (x, y) => panic!("ray {i} {ray:?}: {} says {x:?}, {} says {y:?}", a.name(), b.name()),
+        }
+        assert_eq!(a.occluded(ray), b.occluded(ray), "ray {i} {ray:?}: occlusion differs ({} vs {})", a.name(), b.name());
+        assert_eq!(a.occluded(ray), ha.is_some(), "ray {i}: {} occluded() disagrees with its closest()", a.name());
+    }
+    assert!(hits as u32 > n / 4, "too few hits ({hits}) to mean anything");
+}
+
+#[test]
+fn obvhs_matches_brute_force_on_cornell() {
+    let s = common::load("cornell-box/cornell-box.gltf");
+    let (o, b) = (accel::build(&s, CasterKind::Obvhs).unwrap(), accel::build(&s, CasterKind::Brute).unwrap());
+    cross_check(&s, o.as_ref(), b.as_ref(), 20_000);
+}
+
+#[test]
+fn obvhs_matches_brute_force_on_teapot() {
+    let s = common::load("teapot/cornell-box-teapot.gltf");
+    let (o, b) = (accel::build(&s, CasterKind::Obvhs).unwrap(), accel::build(&s, CasterKind::Brute).unwrap());
+    cross_check(&s, o.as_ref(), b.as_ref(), 3_000);
+}
+
+#[cfg(feature = "embree")]
+#[test]
+fn embree_matches_obvhs() {
+    for f in ["cornell-box/cornell-box.gltf", "teapot/cornell-box-teapot.gltf", "teapot/utah-teapot.gltf"] {
+        let s = common::load(f);
+        let (e, o) = (accel::build(&s, CasterKind::Embree).unwrap(), accel::build(&s, CasterKind::Obvhs).unwrap());
+        cross_check(&s, e.as_ref(), o.as_ref(), 50_000);
+    }
+}

@@ -1,0 +1,121 @@
+//! Scenes with a closed-form answer (fixtures/analytic, written by scripts/make_fixtures.py). Each test states
+//! its bound: the image mean must lie within 4 standard errors (from the renderer's own per-pixel variance)
+//! plus a small deterministic slack, of the analytic value.
+mod common;
+use irrcache::reference::{
+    accel::{CasterKind, Ray},
+    glam::Vec3,
+    pt::{Budget, PtParams},
+    scene::Scene,
+};
+
+fn expected(scene_file: &str) -> serde_json::Value {
+    let text = std::fs::read_to_string(common::fixture(scene_file)).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["asset"]["extras"]["expected"].clone()
+}
+
+fn rgb(v: &serde_json::Value) -> Vec3 {
+    Vec3::new(v[0].as_f64().unwrap() as f32, v[1].as_f64().unwrap() as f32, v[2].as_f64().unwrap() as f32)
+}
+
+/// Mean and standard error of the image mean, per channel.
+fn mean_and_se(out: &irrcache::reference::pt::RenderOutput) -> (Vec3, Vec3) {
+    let n = out.image.data.len() as f32;
+    let var_sum = out.variance.data.iter().fold(Vec3::ZERO, |a, v| a + *v);
+    (out.image.mean(), (var_sum).powf(0.5) / n)
+}
+
+fn assert_close(what: &str, got: Vec3, se: Vec3, want: Vec3, rel_slack: f32) {
+    for k in 0..3 {
+        let tol = 4.0 * se[k] + rel_slack * want[k].abs() + 1e-6;
+        assert!((got[k] - want[k]).abs() <= tol, "{what}: channel {k}: got {} want {} (tolerance {tol}, se {})", got[k], want[k], se[k]);
+    }
+}
+
+#[test]
+fn diffuse_plane_under_constant_sky_reflects_albedo_times_radiance() {
+    let s = common::load("analytic/sky-plane.gltf");
+    let want = rgb(&expected("analytic/sky-plane.gltf")["radiance"]);
+    for bounces in [0, 2] {
+        let out = common::render(&s, 16, 16, Budget::Spp(64), PtParams { max_diffuse_bounces: bounces, ..Default::default() }, CasterKind::default_kind());
+        let (m, se) = mean_and_se(&out);
+        assert_close(&format!("sky plane, {bounces} bounces"), m, se, want, 1e-3);
+    }
+}
+
+#[test]
+fn diffuse_plane_under_the_sun_gets_cosine_irradiance() {
+    let s = common::load("analytic/sun-plane.gltf");
+    assert_eq!(s.suns.len(), 1);
+    let want = rgb(&expected("analytic/sun-plane.gltf")["radiance"]);
+    let out = common::render(&s, 16, 16, Budget::Spp(8), PtParams::default(), CasterKind::default_kind());
+    let (m, se) = mean_and_se(&out);
+    // every sample is exact (delta light, nothing above the plane): the slack is float rounding only
+    assert_close("sun plane", m, se, want, 1e-4);
+}
+
+#[test]
+fn diffuse_plane_under_a_point_light_follows_inverse_square_cosine() {
+    let s = common::load("analytic/point-plane.gltf");
+    let e = expected("analytic/point-plane.gltf");
+    let (i, h) = (e["intensity"].as_f64().unwrap() as f32, e["light_height"].as_f64().unwrap() as f32);
+    let albedo = s.materials[0].base_color;
+    let (w, hgt) = (16u32, 16u32);
+    let out = common::render(&s, w, hgt, Budget::Spp(16), PtParams::default(), CasterKind::default_kind());
+    let cam = s.camera(None).unwrap();
+    for (y, x) in [(0, 0), (8, 8), (15, 3), (2, 14)] {
+        // the analytic value averaged over the pixel with a 16×16 grid of sub-pixel positions
+        let mut want = Vec3::ZERO;
+        for sy in 0..16 {
+            for sx in 0..16 {
+                let d = cam.direction(x as f32 + (sx as f32 + 0.5) / 16.0, y as f32 + (sy as f32 + 0.5) / 16.0, w, hgt);
+                let t = -cam.position.y / d.y;
+                let p = cam.position + d * t;
+                let l = Vec3::new(0.0, h, 0.0) - p;
+                let cos = l.y / l.length();
+                want += albedo / std::f32::consts::PI * i * cos / l.length_squared();
+            }
+        }
+        want /= 256.0;
+        let got = out.image.get(x, y);
+        assert!(((got - want) / want).abs().max_element() < 2e-3, "pixel ({x},{y}): got {got} want {want}");
+    }
+}
+
+#[test]
+fn furnace_radiance_is_a_geometric_series_cut_at_the_bounce_limit() {
+    let s = common::load("analytic/furnace.gltf");
+    let e = expected("analytic/furnace.gltf");
+    let (rho, le) = (rgb(&e["albedo"]), rgb(&e["emission"]));
+    for bounces in [0u32, 1, 2, 4] {
+        // L = Le · Σ_{i=0}^{B+1} ρ^i : emission seen directly, plus B+1 reflections (the last one by NEE)
+        let want = (0..=bounces + 1).fold(Vec3::ZERO, |a, i| a + le * rho.powf(i as f32));
+        let out = common::render(&s, 16, 16, Budget::Spp(64), PtParams { max_diffuse_bounces: bounces, rr_start: 100, ..Default::default() }, CasterKind::default_kind());
+        let (m, se) = mean_and_se(&out);
+        assert_close(&format!("furnace, {bounces} bounces"), m, se, want, 1e-3);
+    }
+}
+
+#[test]
+fn russian_roulette_is_unbiased_in_the_furnace() {
+    let s = common::load("analytic/furnace.gltf");
+    let e = expected("analytic/furnace.gltf");
+    let (rho, le) = (rgb(&e["albedo"]), rgb(&e["emission"]));
+    let want = (0..=5).fold(Vec3::ZERO, |a, i| a + le * rho.powf(i as f32));
+    let out = common::render(&s, 16, 16, Budget::Spp(128), PtParams { max_diffuse_bounces: 4, rr_start: 1, ..Default::default() }, CasterKind::default_kind());
+    let (m, se) = mean_and_se(&out);
+    assert_close("furnace with roulette from bounce 1", m, se, want, 1e-3);
+}
+
+#[test]
+fn camera_rays_follow_the_gltf_convention() {
+    // the sky-plane camera looks straight down from y = 1: the centre ray hits (0, 0, 0)
+    let s: Scene = common::load("analytic/sky-plane.gltf");
+    let c = s.camera(None).unwrap();
+    let d = c.direction(8.0, 8.0, 16, 16);
+    assert!((d - Vec3::new(0.0, -1.0, 0.0)).length() < 1e-5, "{d}");
+    let caster = irrcache::reference::accel::build(&s, CasterKind::default_kind()).unwrap();
+    let h = caster.closest(&Ray::new(c.position, d)).unwrap();
+    assert!((h.t - 1.0).abs() < 1e-5);
+}
