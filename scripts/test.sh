@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# Set-up (scripts/setup.sh) + the whole test suite: what CI runs (.ci/run calls this).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+export PATH="$HOME/.cargo/bin:$PATH"
+export CARGO_TERM_COLOR=never
+# unit + integration tests of every crate, and the criterion benches once each in test mode (no timing)
+cargo test --workspace --no-fail-fast --all-targets
+# the obvhs-only build (no Embree) must keep working: it is the fallback where Embree 4 is unavailable
+cargo test -p irrcache-reference --no-default-features --lib

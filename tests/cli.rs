@@ -1,0 +1,56 @@
+//! The command line end to end: the no-argument render, compare and bench rays.
+mod common;
+use std::process::Command;
+
+fn irrcache() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_irrcache"))
+}
+
+#[test]
+fn render_compare_round_trip() {
+    let d = std::env::temp_dir().join(format!("irrcache-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    let (a, b) = (d.join("a.exr"), d.join("b.exr"));
+    let st = d.join("a.json");
+    let o = irrcache().args(["render", "--width", "32", "--spp", "8", "--seed", "1", "-q", "--stats"]).arg(&st).arg("-o").arg(&a).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(a.exists() && d.join("a.png").exists(), "EXR and PNG beside it");
+    let stats: serde_json::Value = serde_json::from_slice(&std::fs::read(&st).unwrap()).unwrap();
+    assert_eq!(stats["scene"], "cornell-box");
+    assert_eq!(stats["triangles"], 32);
+    assert!(stats["pt"]["rays_total"].as_u64().unwrap() > 32 * 32 * 8);
+    assert!(stats["pt"]["rays_per_second"].as_f64().unwrap() > 0.0);
+    assert!(stats["machine"]["cpu"].is_string());
+    let o = irrcache().args(["render", common::fixture("cornell-box/cornell-box.gltf").to_str().unwrap(), "--width", "32", "--spp", "8", "--seed", "2", "-q", "--caster", "obvhs", "-o"]).arg(&b).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let diff = d.join("diff.png");
+    let o = irrcache().arg("compare").arg(&a).arg(&b).arg("--json").arg("--diff").arg(&diff).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let c: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let psnr = c["psnr_linear"].as_f64().unwrap();
+    // two 8-spp renders of the same scene with different seeds: similar, not identical
+    assert!(psnr > 20.0 && psnr < 60.0, "psnr {psnr}");
+    assert!(c["psnr_srgb8"].as_f64().unwrap() > 15.0);
+    assert!(c["flip"].as_f64().unwrap() > 0.0 && c["flip"].as_f64().unwrap() < 0.5);
+    assert!(diff.exists());
+    // an image against itself
+    let o = irrcache().arg("compare").arg(&a).arg(&a).arg("--json").output().unwrap();
+    let c: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(c["rmse"].as_f64().unwrap(), 0.0);
+    assert!(c["psnr_linear"].is_null() || c["psnr_linear"].as_f64().is_none_or(|p| p.is_infinite()), "identical images: infinite PSNR, got {}", c["psnr_linear"]);
+}
+
+#[test]
+fn bench_rays_reports_rates() {
+    let o = irrcache().args(["bench", "rays", "--width", "32", "--pt-spp", "1", "--json"]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let rates = v["rates"].as_array().unwrap();
+    assert!(!rates.is_empty());
+    for r in rates {
+        assert!(r["primary_mrays_per_s"].as_f64().unwrap() > 0.0);
+        assert!(r["diffuse_mrays_per_s"].as_f64().unwrap() > 0.0);
+    }
+    let share = v["pt_share"][0]["share_outside_rays"].as_f64().unwrap();
+    assert!(share > -0.5 && share < 1.0, "share {share}");
+}
