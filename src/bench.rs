@@ -119,7 +119,7 @@ pub struct PtShare {
     pub share_outside_rays: f64,
 }
 
-/// Single-threaded PT render, then the same rays replayed alone through the same caster.
+/// Single-threaded PT render, then the same rays replayed alone (in the same order) through the same caster.
 pub fn pt_share(scene: &Scene, cam: &Camera, w: u32, h: u32, spp: u32, kind: CasterKind) -> anyhow::Result<PtShare> {
     let caster = accel::build(scene, kind)?;
     let lights = Lights::new(scene);
@@ -127,25 +127,34 @@ pub fn pt_share(scene: &Scene, cam: &Camera, w: u32, h: u32, spp: u32, kind: Cas
     let params = PtParams::default();
     let (pt_seconds, recorded) = pool.install(|| {
         let ctx = PtContext { scene, lights: &lights, caster: caster.as_ref(), params };
-        let t = Instant::now();
-        let _ = pt::render(&ctx, cam, w, h, Budget::Spp(spp), &());
-        let pt_seconds = t.elapsed().as_secs_f64();
+        // best of 3 for both timings: the machines are shared and noisy
+        let pt_seconds = (0..3)
+            .map(|_| {
+                let t = Instant::now();
+                let _ = pt::render(&ctx, cam, w, h, Budget::Spp(spp), &());
+                t.elapsed().as_secs_f64()
+            })
+            .fold(f64::INFINITY, f64::min);
         let rec = Recorder { inner: caster.as_ref(), rays: Mutex::new(Vec::new()) };
         let ctx = PtContext { scene, lights: &lights, caster: &rec, params };
         let _ = pt::render(&ctx, cam, w, h, Budget::Spp(spp), &());
         (pt_seconds, rec.rays.into_inner().unwrap())
     });
-    let t = Instant::now();
-    let mut n = 0usize;
-    for (r, occ) in &recorded {
-        if *occ {
-            n += caster.occluded(r) as usize;
-        } else {
-            n += caster.closest(r).is_some() as usize;
-        }
-    }
-    std::hint::black_box(n);
-    let ray_seconds = t.elapsed().as_secs_f64();
+    let ray_seconds = (0..3)
+        .map(|_| {
+            let t = Instant::now();
+            let mut n = 0usize;
+            for (r, occ) in &recorded {
+                if *occ {
+                    n += caster.occluded(r) as usize;
+                } else {
+                    n += caster.closest(r).is_some() as usize;
+                }
+            }
+            std::hint::black_box(n);
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min);
     Ok(PtShare {
         caster: caster.name().into(),
         spp,

@@ -164,6 +164,8 @@ pub struct Scene {
     pub environment: Vec3,
     pub cameras: Vec<Camera>,
     pub stats: LoadStats,
+    /// per-triangle packed shading data (derived from the arrays above at load)
+    pub shading: Vec<crate::surface::TriShading>,
     /// FNV-1a over the geometry, materials and lights: caches built for a scene are refused for another
     pub hash: u64,
 }
@@ -259,6 +261,7 @@ impl Scene {
             environment: Vec3::ZERO,
             cameras: vec![],
             stats: LoadStats::default(),
+            shading: vec![],
             hash: 0,
         };
         let scene = doc.default_scene().or_else(|| doc.scenes().next()).ok_or_else(|| gerr("the glTF has no scene".into()))?;
@@ -334,6 +337,7 @@ impl Scene {
         if s.stats.emissive_triangles == 0 && s.suns.is_empty() && s.points.is_empty() && s.environment == Vec3::ZERO {
             s.stats.warnings.push("the scene has no lights: the image will be black".into());
         }
+        s.shading = crate::surface::TriShading::build(&s);
         s.hash = s.compute_hash();
         Ok(s)
     }

@@ -4,6 +4,43 @@ use crate::accel::{Hit, Ray};
 use crate::scene::Scene;
 use glam::{Vec2, Vec3};
 
+/// Everything shading needs about one triangle, packed in 112 bytes (two cache lines), so a hit costs one
+/// scattered fetch instead of six (index, three positions, normals, uvs); also the layout the GPU will upload.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct TriShading {
+    pub p0: [f32; 3],
+    pub material: u32,
+    pub e1: [f32; 3],
+    pub _pad0: u32,
+    pub e2: [f32; 3],
+    pub _pad1: u32,
+    pub n: [[f32; 3]; 3],
+    pub uv: [[f32; 2]; 3],
+    pub _pad2: [u32; 1],
+}
+const _: () = assert!(std::mem::size_of::<TriShading>() == 112);
+
+impl TriShading {
+    pub fn build(scene: &Scene) -> Vec<TriShading> {
+        (0..scene.triangles.len())
+            .map(|i| {
+                let t = scene.triangles[i];
+                let [v0, v1, v2] = scene.tri_vertices(i as u32);
+                TriShading {
+                    p0: v0.to_array(),
+                    material: scene.tri_material[i],
+                    e1: (v1 - v0).to_array(),
+                    e2: (v2 - v0).to_array(),
+                    n: t.map(|k| scene.normals[k as usize].to_array()),
+                    uv: t.map(|k| scene.uvs[k as usize].to_array()),
+                    ..Default::default()
+                }
+            })
+            .collect()
+    }
+}
+
 #[derive(Clone, Copy, Debug)]
 pub struct SurfaceHit {
     pub p: Vec3,
@@ -22,11 +59,11 @@ pub struct SurfaceHit {
 impl Scene {
     #[inline]
     pub fn surface(&self, ray: &Ray, hit: &Hit) -> SurfaceHit {
-        let tri = self.triangles[hit.prim as usize];
-        let [v0, v1, v2] = self.tri_vertices(hit.prim);
+        let ts = &self.shading[hit.prim as usize];
+        let v0 = Vec3::from(ts.p0);
         let p = ray.origin + ray.dir * hit.t;
-        let e1 = v1 - v0;
-        let e2 = v2 - v0;
+        let e1 = Vec3::from(ts.e1);
+        let e2 = Vec3::from(ts.e2);
         let c = e1.cross(e2);
         let area2 = c.length();
         let ng = c / area2;
@@ -38,15 +75,15 @@ impl Scene {
         let b1 = ((d11 * d20 - d01 * d21) / den).clamp(0.0, 1.0);
         let b2 = ((d00 * d21 - d01 * d20) / den).clamp(0.0, 1.0 - b1);
         let b0 = 1.0 - b1 - b2;
-        let n = |i: usize| self.normals[tri[i] as usize];
+        let n = |i: usize| Vec3::from(ts.n[i]);
         let ns = (n(0) * b0 + n(1) * b1 + n(2) * b2).normalize_or(ng);
-        let uv = |i: usize| self.uvs[tri[i] as usize];
+        let uv = |i: usize| Vec2::from(ts.uv[i]);
         SurfaceHit {
             p,
             ng,
             ns,
             uv: uv(0) * b0 + uv(1) * b1 + uv(2) * b2,
-            material: self.tri_material[hit.prim as usize],
+            material: ts.material,
             prim: hit.prim,
             front: ng.dot(ray.dir) < 0.0,
             area: 0.5 * area2,
