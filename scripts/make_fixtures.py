@@ -5,6 +5,7 @@ fixtures/analytic/  scenes with a closed-form answer, stated in asset.extras.exp
   sky-plane.gltf    diffuse plane under a constant environment L: radiance = albedo * L
   sun-plane.gltf    diffuse plane under a directional sun at 60 deg: radiance = albedo/pi * E * cos(60)
   point-plane.gltf  diffuse plane under a point light of intensity I: radiance = albedo/pi * I cos(theta) / d^2
+  quad-light.gltf   plane lit by one emissive quad: a smooth irradiance field for the gradient tests
   furnace.gltf      closed cube, every face emissive Le and diffuse albedo rho, camera inside:
                     radiance = Le * sum_{i=0}^{B+1} rho^i with B = --max-diffuse-bounces
 fixtures/bad/       inputs that must give a named error or a documented warning, never a panic.
@@ -162,6 +163,14 @@ def main():
     g.camera("camera", (0.1, 0.2, 0.3), [0.3, -0.2, -0.93], 1.2)
     g.write(os.path.join(a, "furnace.gltf"),
             expected={"albedo": list(rho), "emission": list(le), "formula": "Le * sum_{i=0}^{B+1} albedo^i"})
+
+    g = Gltf(); m = g.material("grey", albedo); plane(g, m)
+    lm = g.material("light", (0.0, 0.0, 0.0), emissive=(1.0, 0.8, 0.5), strength=4.0)
+    # a 0.6 x 0.6 emitter at height 1, off to +x, facing down (CCW seen from below)
+    g.mesh("light", [(0.2, 1, -0.3), (0.8, 1, -0.3), (0.8, 1, 0.3), (0.2, 1, 0.3)], [0, 1, 2, 0, 2, 3], lm)
+    g.camera("camera", (0, 0.5, 1.5), [0.0, -0.3, -0.95], 0.8)
+    g.write(os.path.join(a, "quad-light.gltf"),
+            expected={"formula": "irradiance field of a Lambertian emitter over a plane (gradients test)"})
 
     # ---- bad inputs
     with open(os.path.join(b, "broken.gltf"), "w") as f:

@@ -12,7 +12,7 @@ use crate::bsdf::Bsdf;
 use crate::image::Image;
 use crate::lights::Lights;
 use crate::rng::{dims, Rng};
-use crate::sampling::{luminance, offset_ray_origin, power_heuristic, Frame};
+use crate::sampling::{offset_ray_origin, power_heuristic, Frame};
 use crate::scene::{Camera, Scene};
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
@@ -74,31 +74,55 @@ pub struct PtContext<'a> {
     pub params: PtParams,
 }
 
+/// Where a path starts: a camera ray counts everything; a hemisphere ray of an irradiance record has already
+/// used one diffuse bounce (the record's own) and leaves the emission of its first hit (direct light at the
+/// record, which the final render path traces) uncounted.
+#[derive(Clone, Copy, Debug)]
+pub struct PathStart {
+    pub diffuse_bounces: u32,
+    pub count_first_emission: bool,
+}
+
+impl PathStart {
+    pub const CAMERA: PathStart = PathStart { diffuse_bounces: 0, count_first_emission: true };
+}
+
 impl PtContext<'_> {
     /// Radiance along one camera path; `rng` is positioned at (seed, pixel, sample).
-    pub fn radiance(&self, mut ray: Ray, rng: Rng, c: &mut Counters) -> Vec3 {
+    pub fn radiance(&self, ray: Ray, rng: Rng, c: &mut Counters) -> Vec3 {
+        self.trace(ray, rng, c, PathStart::CAMERA).0
+    }
+
+    /// Radiance arriving along `ray` and the distance of its first hit (∞ on a miss).
+    pub fn trace(&self, mut ray: Ray, rng: Rng, c: &mut Counters, start: PathStart) -> (Vec3, f32) {
         let (scene, lights) = (self.scene, self.lights);
         let mut l = Vec3::ZERO;
         let mut beta = Vec3::ONE;
         let mut prev_pdf = 0.0f32;
         let mut prev_delta = true;
-        let mut diffuse_bounces = 0u32;
+        let mut diffuse_bounces = start.diffuse_bounces;
+        let mut first_t = f32::INFINITY;
         // past the bounce limit the last BSDF ray is still traced, for the emission it finds (its MIS half of
         // the last NEE), but nothing is scattered from its hit
         let mut emission_only = false;
         for depth in 0..self.params.max_depth {
             let base = dims::bounce(depth);
             c.closest += 1;
-            let Some(hit) = self.caster.closest(&ray) else {
-                if scene.environment.max_element() > 0.0 {
+            let hit = self.caster.closest(&ray);
+            let count_emission = depth > 0 || start.count_first_emission;
+            let Some(hit) = hit else {
+                if count_emission && scene.environment.max_element() > 0.0 {
                     let w = if prev_delta { 1.0 } else { power_heuristic(prev_pdf, lights.pdf_environment()) };
                     l += beta * scene.environment * w;
                 }
                 break;
             };
+            if depth == 0 {
+                first_t = hit.t;
+            }
             let sh = scene.surface(&ray, &hit);
             let mat = &scene.materials[sh.material as usize];
-            if sh.front && mat.is_emissive() {
+            if count_emission && sh.front && mat.is_emissive() {
                 let w = if prev_delta {
                     1.0
                 } else {
@@ -168,10 +192,10 @@ impl PtContext<'_> {
             ray = Ray::new(origin, wi);
         }
         if l.is_finite() {
-            l
+            (l, first_t)
         } else {
             c.nonfinite += 1;
-            Vec3::ZERO
+            (Vec3::ZERO, first_t)
         }
     }
 }
@@ -342,7 +366,3 @@ fn converged(a: &Accum, accuracy: f32) -> bool {
     se <= accuracy as f64 * lum(mean).max(1e-3)
 }
 
-#[allow(dead_code)]
-fn _lum(v: Vec3) -> f32 {
-    luminance(v)
-}

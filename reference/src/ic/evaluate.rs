@@ -1,0 +1,249 @@
+//! Stage `ic/evaluate` (§3.5): irradiance of a whole batch of records at once, by progressive hemisphere
+//! sampling with an active list.
+//!
+//! Round r traces, for every still-active record, two complete scrambled Hammersley sets (shared by the batch) of
+//! initial_rays·4^r / 2 rays each: 1024, 4096, 16384, 65536 rays per round up to `max_round_rays`. The sums of
+//! set A ("even") and set B ("odd") over all rounds so far give the error estimate
+//! r = |S_A − S_B| / (S_A + S_B) on luminance (≈ 0.8 × the relative standard error); a record whose r is below
+//! `accuracy` leaves the active list. Radiance along each ray is path traced with the PT's estimator and bounce
+//! limits (the record's own scattering counts as the first diffuse bounce; the emission of the first hit is
+//! direct light at the record and is not cached). The cosine-weighted estimate is E = π/N · Σ L.
+//!
+//! Radius: the harmonic mean of hit distances over rays more than 10° above the horizon, misses counting as ∞,
+//! hits closer than 1e-6 × the scene radius ignored (self-hits, cracks); R = radius_scale × HMD, limited by the
+//! translational gradient (R ≤ E/|∇E| per channel, Křivánek et al.). Gradients: rotational from every sample,
+//! translational by Mitsuba 0.6's stratified formulation (Křivánek et al. 2005) on GRAD_M × GRAD_N cells.
+use super::hemisphere::{hammersley_set, HemisphereSet, GRAD_M, GRAD_N};
+use super::record::{IcParams, IcRecord};
+use crate::accel::Ray;
+use crate::pt::{Counters, PathStart, PtContext};
+use crate::rng::Rng;
+use crate::sampling::{luminance, offset_ray_origin, Frame};
+use glam::{DVec3, Vec3};
+use rayon::prelude::*;
+use std::f64::consts::PI;
+use std::time::Instant;
+
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct RoundStats {
+    pub rays_per_record: u32,
+    pub active_records: usize,
+    pub seconds: f64,
+}
+
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct EvalStats {
+    pub records: usize,
+    pub rounds: Vec<RoundStats>,
+    pub rays_hemisphere: u64,
+    pub rays_total: u64,
+    pub seconds: f64,
+    pub mean_samples_per_record: f64,
+}
+
+const NCELL: usize = GRAD_M * GRAD_N;
+
+#[derive(Clone)]
+struct Acc {
+    s: [DVec3; 2],
+    n: u32,
+    hmd_n: u32,
+    hmd_inv: f64,
+    rot: [DVec3; 3],
+    cell_l: Vec<DVec3>,
+    cell_n: Vec<u32>,
+    cell_d: Vec<f32>,
+    active: bool,
+    error: f64,
+}
+
+impl Acc {
+    fn new() -> Acc {
+        Acc { s: [DVec3::ZERO; 2], n: 0, hmd_n: 0, hmd_inv: 0.0, rot: [DVec3::ZERO; 3], cell_l: vec![DVec3::ZERO; NCELL], cell_n: vec![0; NCELL], cell_d: vec![f32::INFINITY; NCELL], active: true, error: 1.0 }
+    }
+}
+
+/// What the hemisphere rays count at their first hit: indirect only (the cache of the IC renderer), or all
+/// incoming light (for closed-form tests of the estimator).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Content {
+    Indirect,
+    Total,
+}
+
+/// Evaluate `records` (global ids `first_id..`) in place: e, samples, error, hmd, r_unclamped, radius
+/// (= r_unclamped clamped to [r_min, r_max]), gradients.
+pub fn evaluate(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, params: &IcParams, content: Content) -> EvalStats {
+    let t0 = Instant::now();
+    let mut accs: Vec<Acc> = (0..records.len()).map(|_| Acc::new()).collect();
+    let eps_d = 1e-6 * ctx.lights.scene_radius;
+    let cos_10 = 10f32.to_radians().sin(); // cosθ > sin 10°: more than 10° above the horizon
+    let start = match content {
+        Content::Indirect => PathStart { diffuse_bounces: 1, count_first_emission: false },
+        Content::Total => PathStart { diffuse_bounces: 1, count_first_emission: true },
+    };
+    let seed = params.seed ^ 0x1C1C_0000;
+    let mut stats = EvalStats { records: records.len(), ..Default::default() };
+    let mut counters = Counters::default();
+    let mut round_rays = params.initial_rays.max(2 * params.group_rays).next_power_of_two();
+    let max_round = params.max_round_rays.max(round_rays);
+    let mut ray_base = 0u32; // index of the first ray of this round within each record's stream
+    let mut round = 0u32;
+    loop {
+        let tr = Instant::now();
+        let half = round_rays / 2;
+        let sets: [HemisphereSet; 2] = [hammersley_set(half, params.group_rays, seed, 2 * round), hammersley_set(half, params.group_rays, seed, 2 * round + 1)];
+        let active = accs.iter().filter(|a| a.active).count();
+        let c: Counters = records
+            .par_iter()
+            .zip(accs.par_iter_mut())
+            .enumerate()
+            .filter(|(_, (_, a))| a.active)
+            .map(|(i, (rec, a))| {
+                let mut c = Counters::default();
+                let n = rec.n();
+                let frame = Frame::new(n);
+                let origin = offset_ray_origin(rec.p(), n);
+                let id = first_id + i as u32;
+                for (si, set) in sets.iter().enumerate() {
+                    for (k, d) in set.dirs.iter().enumerate() {
+                        let ray_index = ray_base + (si as u32) * half + k as u32;
+                        let rng = Rng::new(seed, id, ray_index);
+                        let (l, t) = ctx.trace(Ray::new(origin, frame.to_world(*d)), rng, &mut c, start);
+                        let ld = l.as_dvec3();
+                        a.s[si] += ld;
+                        let cell = set.cell[k] as usize;
+                        a.cell_l[cell] += ld;
+                        a.cell_n[cell] += 1;
+                        if t > eps_d {
+                            a.cell_d[cell] = a.cell_d[cell].min(t);
+                        }
+                        if d.z > cos_10 {
+                            a.hmd_n += 1;
+                            if t.is_finite() && t > eps_d {
+                                a.hmd_inv += 1.0 / t as f64;
+                            }
+                        }
+                        // rotational gradient: ∫ L (n × ω) dω, estimated with pdf cosθ/π
+                        let v = DVec3::new(-d.y as f64, d.x as f64, 0.0) / d.z as f64;
+                        for ch in 0..3 {
+                            a.rot[ch] += v * ld[ch];
+                        }
+                    }
+                }
+                a.n += round_rays;
+                let (la, lb) = (luminance(a.s[0].as_vec3()) as f64, luminance(a.s[1].as_vec3()) as f64);
+                a.error = if la + lb > 0.0 { (la - lb).abs() / (la + lb) } else { 0.0 };
+                if a.error <= params.accuracy as f64 {
+                    a.active = false;
+                }
+                c
+            })
+            .reduce(Counters::default, |mut x, y| {
+                x += y;
+                x
+            });
+        counters += c;
+        stats.rounds.push(RoundStats { rays_per_record: round_rays, active_records: active, seconds: tr.elapsed().as_secs_f64() });
+        ray_base += round_rays;
+        if round_rays >= max_round || !accs.iter().any(|a| a.active) {
+            break;
+        }
+        round_rays *= 4;
+        round += 1;
+    }
+    let mut total_samples = 0u64;
+    for (rec, a) in records.iter_mut().zip(&accs) {
+        finish(rec, a, params);
+        total_samples += a.n as u64;
+    }
+    stats.rays_hemisphere = total_samples;
+    stats.rays_total = counters.closest + counters.shadow;
+    stats.seconds = t0.elapsed().as_secs_f64();
+    stats.mean_samples_per_record = total_samples as f64 / records.len().max(1) as f64;
+    stats
+}
+
+fn finish(rec: &mut IcRecord, a: &Acc, params: &IcParams) {
+    let n = a.n.max(1) as f64;
+    let e = (a.s[0] + a.s[1]) * (PI / n);
+    rec.e = e.as_vec3().to_array();
+    rec.samples = a.n;
+    rec.error = a.error as f32;
+    let hmd = if a.hmd_inv > 0.0 { (a.hmd_n as f64 / a.hmd_inv) as f32 } else { f32::INFINITY };
+    rec.hmd = hmd;
+    let frame = Frame::new(rec.n());
+    // rotational gradient (world)
+    let mut grad_r = [[0.0f32; 4]; 3];
+    for ch in 0..3 {
+        let g = frame.to_world((a.rot[ch] * (PI / n)).as_vec3());
+        grad_r[ch] = [g.x, g.y, g.z, 0.0];
+    }
+    // translational gradient on the cells (Křivánek et al. 2005 / Mitsuba 0.6 HemisphereSampler)
+    let (m, nn) = (GRAD_M, GRAD_N);
+    let l = |j: usize, k: usize| {
+        let c = j * nn + k;
+        a.cell_l[c] / a.cell_n[c].max(1) as f64
+    };
+    // a cell without samples (sets smaller than GRAD_M × GRAD_N) contributes no boundary terms
+    let has = |j: usize, k: usize| a.cell_n[j * nn + k] > 0;
+    let d = |j: usize, k: usize| a.cell_d[j * nn + k] as f64;
+    let mut gt = [DVec3::ZERO; 3];
+    for k in 0..nn {
+        let phi_k = 2.0 * PI * (k as f64 + 0.5) / nn as f64;
+        let u_k = DVec3::new(phi_k.cos(), phi_k.sin(), 0.0);
+        let phi_m = 2.0 * PI * k as f64 / nn as f64 + 0.5 * PI;
+        let v_km = DVec3::new(phi_m.cos(), phi_m.sin(), 0.0);
+        for j in 0..m {
+            let cos_tm = (1.0 - j as f64 / m as f64).sqrt();
+            let sin_tm = (j as f64 / m as f64).sqrt();
+            let cos_tp = (1.0 - (j + 1) as f64 / m as f64).max(0.0).sqrt();
+            let sin_tc = ((j as f64 + 0.5) / m as f64).sqrt();
+            let cos_tc = (1.0 - (j as f64 + 0.5) / m as f64).sqrt();
+            if j > 0 && has(j, k) && has(j - 1, k) {
+                let rmin = d(j, k).min(d(j - 1, k));
+                if rmin.is_finite() {
+                    let w = 2.0 * PI * cos_tm * cos_tm * sin_tm / (nn as f64 * rmin);
+                    let dl = l(j, k) - l(j - 1, k);
+                    for ch in 0..3 {
+                        gt[ch] += u_k * (dl[ch] * w);
+                    }
+                }
+            }
+            let km = (k + nn - 1) % nn;
+            let rmin = d(j, k).min(d(j, km));
+            if rmin.is_finite() && has(j, k) && has(j, km) {
+                let w = cos_tc * (cos_tm - cos_tp) / (rmin * sin_tc);
+                let dl = l(j, k) - l(j, km);
+                for ch in 0..3 {
+                    gt[ch] += v_km * (dl[ch] * w);
+                }
+            }
+        }
+    }
+    let mut grad_t = [[0.0f32; 4]; 3];
+    let mut r = params.radius_scale * hmd;
+    for ch in 0..3 {
+        let g = frame.to_world(gt[ch].as_vec3());
+        grad_t[ch] = [g.x, g.y, g.z, 0.0];
+        // gradient limit: the first-order change over the radius must not exceed E itself
+        let gl = g.length();
+        if params.gradients && gl > 0.0 && rec.e[ch] > 0.0 {
+            r = r.min(rec.e[ch] / gl);
+        }
+    }
+    if params.gradients {
+        rec.grad_t = grad_t;
+        rec.grad_r = grad_r;
+    } else {
+        rec.grad_t = [[0.0; 4]; 3];
+        rec.grad_r = [[0.0; 4]; 3];
+    }
+    rec.r_unclamped = r;
+    rec.radius = r.clamp(rec.r_min, rec.r_max);
+}
+
+/// Irradiance of record i, as a Vec3 (convenience for tests).
+pub fn irradiance(r: &IcRecord) -> Vec3 {
+    r.irradiance()
+}

@@ -1,0 +1,81 @@
+//! Stage `ic/interpolate` (§3.7): Tabellion–Lamorlette weights over the records found by the stackless octree
+//! walk: w = 1 − κ·max(‖p−pᵢ‖/Rᵢ, √(1−n·nᵢ)/√(1−cos 10°)); records facing away (n·nᵢ ≤ 0) or in front of p
+//! are skipped. The "in front" test is scale-free: reject when (p−pᵢ)·(n+nᵢ)/2 < −0.05·Rᵢ (Mitsuba's absolute
+//! −0.05 becomes relative to the record's radius). With gradients: Eᵢ' = Eᵢ + (nᵢ×n)·∇ᵣEᵢ + (p−pᵢ)·∇ₜEᵢ, ≥ 0.
+//! E = Σ w Eᵢ' / Σ w; Σw below `min_weight` is a miss.
+use super::octree::Octree;
+use super::record::{IcParams, IcRecord};
+use glam::Vec3;
+
+/// √(1 − cos 10°)
+pub const SQRT_1_MINUS_COS10: f32 = 0.123_257_86;
+
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Lookup {
+    pub e: Vec3,
+    pub wsum: f32,
+    /// records tested (walk cost) and records with w > 0
+    pub visited: u32,
+    pub used: u32,
+    pub nodes: u32,
+}
+
+impl Lookup {
+    pub fn hit(&self, params: &IcParams) -> bool {
+        self.wsum >= params.min_weight
+    }
+}
+
+#[inline]
+pub fn weight(r: &IcRecord, p: Vec3, n: Vec3, kappa: f32) -> f32 {
+    let ni = r.n();
+    let dn = n.dot(ni);
+    if dn <= 0.0 {
+        return 0.0;
+    }
+    let dp = p - r.p();
+    if dp.dot(n + ni) * 0.5 < -0.05 * r.radius {
+        return 0.0;
+    }
+    let ep = dp.length() / r.radius;
+    let en = (1.0 - dn.min(1.0)).max(0.0).sqrt() / SQRT_1_MINUS_COS10;
+    let w = 1.0 - kappa * ep.max(en);
+    w.max(0.0)
+}
+
+#[inline]
+pub fn extrapolate(r: &IcRecord, p: Vec3, n: Vec3, gradients: bool) -> Vec3 {
+    let e = r.irradiance();
+    if !gradients {
+        return e;
+    }
+    let dp = p - r.p();
+    let rot = r.n().cross(n);
+    let g = |a: [f32; 4]| Vec3::new(a[0], a[1], a[2]);
+    Vec3::new(
+        e.x + rot.dot(g(r.grad_r[0])) + dp.dot(g(r.grad_t[0])),
+        e.y + rot.dot(g(r.grad_r[1])) + dp.dot(g(r.grad_t[1])),
+        e.z + rot.dot(g(r.grad_r[2])) + dp.dot(g(r.grad_t[2])),
+    )
+    .max(Vec3::ZERO)
+}
+
+pub fn interpolate(octree: &Octree, records: &[IcRecord], p: Vec3, n: Vec3, params: &IcParams) -> Lookup {
+    let mut acc = Vec3::ZERO;
+    let mut out = Lookup::default();
+    let ws = octree.walk(p, |i| {
+        let r = &records[i as usize];
+        let w = weight(r, p, n, params.kappa);
+        if w > 0.0 {
+            acc += extrapolate(r, p, n, params.gradients) * w;
+            out.wsum += w;
+            out.used += 1;
+        }
+    });
+    out.visited = ws.records;
+    out.nodes = ws.nodes;
+    if out.wsum > 0.0 {
+        out.e = acc / out.wsum;
+    }
+    out
+}

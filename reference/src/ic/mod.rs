@@ -1,0 +1,20 @@
+//! The irradiance cache (Frolov et al. §3.5–3.7), CPU oracle. One module per stage, named as the paper's stages:
+//! - [`evaluate`]: batched record evaluation by progressive Hammersley hemisphere sampling (§3.5);
+//! - [`knn`]: the auxiliary point structure for k-nearest-neighbour and sphere queries (§3.6 phase 1);
+//! - [`clamp`]: validity-radius clamping (the paper's heuristic) and Křivánek neighbour clamping (§3.6);
+//! - [`octree`]: the main multiple-reference octree, flattened into Pod arrays, stackless lookup (§3.6–3.7);
+//! - [`interpolate`]: Tabellion–Lamorlette weights with optional gradients (§3.7);
+//! - [`cache`]: the paper's `Insert` procedure tying them together on a whole batch.
+//! Data are flat arrays of `#[repr(C)]` Pod structs with u32 indices and f32 values, reduced in a fixed order,
+//! so the GPU stages can mirror them line by line.
+pub mod cache;
+pub mod clamp;
+pub mod evaluate;
+pub mod hemisphere;
+pub mod interpolate;
+pub mod knn;
+pub mod octree;
+pub mod record;
+
+pub use cache::IrradianceCache;
+pub use record::{IcParams, IcRecord};

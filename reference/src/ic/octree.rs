@@ -1,0 +1,171 @@
+//! Stage `ic/octree` (§3.6 phase 4, §3.7): the main octree, multiple-reference — a record goes into every node
+//! its support (the ball of radius R/κ where its weight is positive) overlaps, at the deepest level whose node
+//! side is at least the support's diameter (so at most 8 nodes). A lookup is then one root-to-leaf walk following
+//! the child that contains the query point, gathering each visited node's records: no stack, O(depth) nodes, and
+//! every record whose support contains p is visited exactly once.
+//!
+//! Flattened into Pod arrays the GPU uploads as they are: nodes with 8 consecutive children (`child_base`, or
+//! `LEAF`), and a CSR list of record indices per node.
+use super::record::IcRecord;
+use glam::Vec3;
+use std::collections::BTreeMap;
+
+pub const MAX_DEPTH: u32 = 16;
+pub const LEAF: u32 = u32::MAX;
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct OctNode {
+    pub child_base: u32,
+    pub rec_begin: u32,
+    pub rec_count: u32,
+    pub _pad: u32,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct OctHeader {
+    /// minimum corner of the root cube
+    pub origin: [f32; 3],
+    /// side of the root cube
+    pub size: f32,
+    pub node_count: u32,
+    pub ref_count: u32,
+    pub depth: u32,
+    pub _pad: u32,
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct Octree {
+    pub header: OctHeader,
+    pub nodes: Vec<OctNode>,
+    pub refs: Vec<u32>,
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+pub struct WalkStats {
+    pub nodes: u32,
+    pub records: u32,
+}
+
+impl Octree {
+    pub fn build(records: &[IcRecord], kappa: f32) -> Octree {
+        if records.is_empty() {
+            return Octree { nodes: vec![OctNode { child_base: LEAF, ..Default::default() }], header: OctHeader { size: 1.0, node_count: 1, ..Default::default() }, refs: vec![] };
+        }
+        let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+        for r in records {
+            let s = r.support(kappa);
+            lo = lo.min(r.p() - s);
+            hi = hi.max(r.p() + s);
+        }
+        let size = (hi - lo).max_element() * 1.02 + 1e-6;
+        let origin = lo - Vec3::splat(0.01 * size);
+        let size = size * 1.0;
+        // (level, cell x, y, z) -> records, ordered for a deterministic layout
+        let mut cells: BTreeMap<(u32, u32, u32, u32), Vec<u32>> = BTreeMap::new();
+        for (i, r) in records.iter().enumerate() {
+            let s = r.support(kappa);
+            let level = if s > 0.0 { ((size / (2.0 * s)).log2().floor().max(0.0) as u32).min(MAX_DEPTH) } else { MAX_DEPTH };
+            let cell = size / (1u32 << level) as f32;
+            let n = (1u32 << level) as i64;
+            let a = ((r.p() - s - origin) / cell).floor();
+            let b = ((r.p() + s - origin) / cell).floor();
+            let cl = |v: f32| (v as i64).clamp(0, n - 1) as u32;
+            for z in cl(a.z)..=cl(b.z) {
+                for y in cl(a.y)..=cl(b.y) {
+                    for x in cl(a.x)..=cl(b.x) {
+                        cells.entry((level, x, y, z)).or_default().push(i as u32);
+                    }
+                }
+            }
+        }
+        // every ancestor of a non-empty cell exists; build top-down, breadth first, 8 children per inner node
+        let mut exists: std::collections::HashSet<(u32, u32, u32, u32)> = std::collections::HashSet::new();
+        let mut depth = 0;
+        for &(l, x, y, z) in cells.keys() {
+            depth = depth.max(l);
+            for up in 0..=l {
+                let sh = l - up;
+                exists.insert((up, x >> sh, y >> sh, z >> sh));
+            }
+        }
+        let mut nodes = vec![OctNode { child_base: LEAF, ..Default::default() }];
+        let mut refs = Vec::new();
+        let mut queue = std::collections::VecDeque::new();
+        queue.push_back((0usize, (0u32, 0u32, 0u32, 0u32)));
+        while let Some((ni, key)) = queue.pop_front() {
+            if let Some(list) = cells.get(&key) {
+                nodes[ni].rec_begin = refs.len() as u32;
+                nodes[ni].rec_count = list.len() as u32;
+                refs.extend_from_slice(list);
+            } else {
+                nodes[ni].rec_begin = refs.len() as u32;
+            }
+            let (l, x, y, z) = key;
+            let has_children = (0..8).any(|c| exists.contains(&(l + 1, 2 * x + (c & 1), 2 * y + ((c >> 1) & 1), 2 * z + ((c >> 2) & 1))));
+            if has_children {
+                let base = nodes.len();
+                nodes[ni].child_base = base as u32;
+                for c in 0..8u32 {
+                    nodes.push(OctNode { child_base: LEAF, rec_begin: 0, rec_count: 0, _pad: 0 });
+                    let ck = (l + 1, 2 * x + (c & 1), 2 * y + ((c >> 1) & 1), 2 * z + ((c >> 2) & 1));
+                    if exists.contains(&ck) {
+                        queue.push_back((base + c as usize, ck));
+                    }
+                }
+            }
+        }
+        let header = OctHeader { origin: origin.to_array(), size, node_count: nodes.len() as u32, ref_count: refs.len() as u32, depth, _pad: 0 };
+        Octree { header, nodes, refs }
+    }
+
+    /// The stackless walk: calls `f` for every record referenced by a node on the path to `p`.
+    #[inline]
+    pub fn walk(&self, p: Vec3, mut f: impl FnMut(u32)) -> WalkStats {
+        let mut st = WalkStats::default();
+        let mut lo = Vec3::from(self.header.origin);
+        let mut size = self.header.size;
+        if (p - lo).min_element() < 0.0 || (p - lo).max_element() > size {
+            return st; // outside every support
+        }
+        let mut ni = 0usize;
+        loop {
+            let n = &self.nodes[ni];
+            st.nodes += 1;
+            for &r in &self.refs[n.rec_begin as usize..(n.rec_begin + n.rec_count) as usize] {
+                st.records += 1;
+                f(r);
+            }
+            if n.child_base == LEAF {
+                break;
+            }
+            size *= 0.5;
+            let c = lo + Vec3::splat(size);
+            let (bx, by, bz) = ((p.x >= c.x) as u32, (p.y >= c.y) as u32, (p.z >= c.z) as u32);
+            lo += Vec3::new(bx as f32, by as f32, bz as f32) * size;
+            ni = (n.child_base + bx + 2 * by + 4 * bz) as usize;
+        }
+        st
+    }
+
+    /// Structural invariants: every record is referenced at least once, children in range, CSR ranges in range.
+    pub fn validate(&self, n_records: usize) -> Result<(), String> {
+        let mut seen = vec![false; n_records];
+        for (i, n) in self.nodes.iter().enumerate() {
+            if n.child_base != LEAF && n.child_base as usize + 8 > self.nodes.len() {
+                return Err(format!("node {i}: children out of range"));
+            }
+            if (n.rec_begin + n.rec_count) as usize > self.refs.len() {
+                return Err(format!("node {i}: record range out of range"));
+            }
+            for &r in &self.refs[n.rec_begin as usize..(n.rec_begin + n.rec_count) as usize] {
+                *seen.get_mut(r as usize).ok_or(format!("node {i}: record {r} out of range"))? = true;
+            }
+        }
+        match seen.iter().position(|s| !s) {
+            Some(r) => Err(format!("record {r} is in no node")),
+            None => Ok(()),
+        }
+    }
+}

@@ -1,0 +1,102 @@
+//! The cache record and the IC parameters.
+use glam::Vec3;
+
+/// One irradiance record. 160 bytes, vec3 + scalar pairs so the WGSL twin has the same layout.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct IcRecord {
+    pub pos: [f32; 3],
+    /// validity radius used by the weights (after all clamping)
+    pub radius: f32,
+    pub normal: [f32; 3],
+    /// radius before the [r_min, r_max] clamp (and before validity clamping): what neighbour clamping works on
+    pub r_unclamped: f32,
+    /// indirect irradiance, RGB [W/m²]
+    pub e: [f32; 3],
+    /// pixel-footprint bounds of the radius
+    pub r_min: f32,
+    /// translational gradient ∂E/∂x of the R, G, B channels (world space)
+    pub grad_t: [[f32; 4]; 3],
+    /// rotational gradient of the R, G, B channels (world space), E'(n) ≈ E + (n_i × n)·∇_r E
+    pub grad_r: [[f32; 4]; 3],
+    pub r_max: f32,
+    /// hemisphere rays used
+    pub samples: u32,
+    /// harmonic mean hit distance (robust; see `evaluate`)
+    pub hmd: f32,
+    /// final odd/even relative error estimate
+    pub error: f32,
+}
+const _: () = assert!(std::mem::size_of::<IcRecord>() == 160);
+
+impl IcRecord {
+    pub fn new(pos: Vec3, normal: Vec3, r_min: f32, r_max: f32) -> IcRecord {
+        IcRecord { pos: pos.to_array(), normal: normal.to_array(), r_min, r_max, ..Default::default() }
+    }
+    #[inline]
+    pub fn p(&self) -> Vec3 {
+        Vec3::from(self.pos)
+    }
+    #[inline]
+    pub fn n(&self) -> Vec3 {
+        Vec3::from(self.normal)
+    }
+    #[inline]
+    pub fn irradiance(&self) -> Vec3 {
+        Vec3::from(self.e)
+    }
+    /// radius of the region where the T&L weight is positive: R/κ
+    #[inline]
+    pub fn support(&self, kappa: f32) -> f32 {
+        self.radius / kappa
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct IcParams {
+    /// record evaluation stops when the odd/even relative error estimate is below this (paper: 10 %)
+    pub accuracy: f32,
+    /// rays of the first round (paper: 1024); each later round uses 4× the previous
+    pub initial_rays: u32,
+    /// the largest round (paper's sequence 1024, 4096, 16384, 65536)
+    pub max_round_rays: u32,
+    /// rays per sector group: 32·k (coherent groups on the GPU)
+    pub group_rays: u32,
+    /// T&L quality κ: weight w = 1 − κ·max(d/R, angle term)
+    pub kappa: f32,
+    /// T&L radius = radius_scale × harmonic mean distance, before clamping
+    pub radius_scale: f32,
+    /// validity-radius clamping (the paper's heuristic)
+    pub validity_clamping: bool,
+    /// k of the directional nearest neighbours (paper: 4–7)
+    pub clamp_k: u32,
+    /// a neighbour is skipped when its direction is within this angle of one already taken [degrees]
+    pub clamp_angle_deg: f32,
+    /// Křivánek neighbour clamping
+    pub neighbour_clamping: bool,
+    /// translational + rotational gradients in evaluation and interpolation
+    pub gradients: bool,
+    /// Σw below this is a lookup miss
+    pub min_weight: f32,
+    pub seed: u32,
+}
+
+impl Default for IcParams {
+    fn default() -> Self {
+        IcParams {
+            accuracy: 0.1,
+            initial_rays: 1024,
+            max_round_rays: 65536,
+            group_rays: 32,
+            kappa: 1.0,
+            radius_scale: 0.5,
+            validity_clamping: true,
+            clamp_k: 5,
+            clamp_angle_deg: 30.0,
+            neighbour_clamping: true,
+            gradients: true,
+            min_weight: 0.1,
+            seed: 0,
+        }
+    }
+}

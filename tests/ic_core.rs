@@ -1,0 +1,320 @@
+//! The irradiance-cache core (reference/src/ic): k-NN, clamping invariants, the octree against brute force, the
+//! interpolation, and record evaluation against closed forms.
+mod common;
+use irrcache::reference::{
+    accel::{self, CasterKind, Ray},
+    glam::Vec3,
+    ic::{
+        clamp::{directional_neighbours, neighbour_clamp, validity_radius_clamp},
+        evaluate::{evaluate, Content},
+        interpolate::{interpolate, weight},
+        knn::PointSet,
+        octree::Octree,
+        IcParams, IcRecord, IrradianceCache,
+    },
+    lights::Lights,
+    pt::{PtContext, PtParams},
+    rng::Rng,
+    sampling::uniform_sphere,
+    scene::Scene,
+};
+
+/// Random records: a cloud, plus a "wall" of records sharing x = 0 exactly (k-d trees dislike that).
+fn random_records(n: u32, seed: u32) -> Vec<IcRecord> {
+    (0..n)
+        .map(|i| {
+            let mut r = Rng::new(seed, i, 0);
+            let mut p = Vec3::new(r.next_f32(), r.next_f32(), r.next_f32());
+            if i % 3 == 0 {
+                p.x = 0.0;
+            }
+            let nrm = uniform_sphere(r.next_2d());
+            let mut rec = IcRecord::new(p, nrm, 0.01, 0.3);
+            rec.r_unclamped = 0.02 + 0.2 * r.next_f32();
+            rec.radius = rec.r_unclamped.clamp(rec.r_min, rec.r_max);
+            rec.e = [1.0, 2.0, 3.0];
+            rec
+        })
+        .collect()
+}
+
+#[test]
+fn knn_matches_brute_force() {
+    let recs = random_records(3000, 1);
+    let pts: Vec<Vec3> = recs.iter().map(|r| r.p()).collect();
+    let knn = PointSet::new(pts.clone());
+    for q in 0..300 {
+        let mut r = Rng::new(2, q, 0);
+        let p = Vec3::new(r.next_f32(), r.next_f32(), r.next_f32());
+        let mut brute: Vec<(u32, f32)> = pts.iter().enumerate().map(|(i, x)| (i as u32, (*x - p).length())).collect();
+        brute.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+        let got = knn.nearest(p, 12);
+        for (g, b) in got.iter().zip(&brute) {
+            assert!((g.1 - b.1).abs() < 1e-6, "query {q}: {got:?} vs {:?}", &brute[..12]);
+        }
+        let rad = 0.1;
+        let within: Vec<u32> = knn.within(p, rad).into_iter().map(|x| x.0).collect();
+        let mut bw: Vec<u32> = brute.iter().filter(|x| x.1 <= rad).map(|x| x.0).collect();
+        bw.sort();
+        assert_eq!(within, bw, "query {q}: sphere query");
+    }
+}
+
+#[test]
+fn validity_clamping_keeps_directional_neighbours_and_never_grows() {
+    let recs = random_records(2000, 3);
+    let knn = PointSet::new(recs.iter().map(|r| r.p()).collect());
+    let params = IcParams::default();
+    let cos_max = params.clamp_angle_deg.to_radians().cos();
+    let k = params.clamp_k as usize;
+    let bounds = validity_radius_clamp(&recs, 0..recs.len(), &knn, &params);
+    for i in (0..recs.len()).step_by(7) {
+        let nb = directional_neighbours(&recs, &knn, i, k, cos_max);
+        assert_eq!(nb.len(), k);
+        // pairwise directions at least the angle apart
+        let dirs: Vec<Vec3> = nb.iter().map(|&(j, _)| (recs[j as usize].p() - recs[i].p()).normalize()).collect();
+        for a in 0..k {
+            for b in 0..a {
+                assert!(dirs[a].dot(dirs[b]) < cos_max + 1e-6, "record {i}: neighbours {a},{b} too close in direction");
+            }
+        }
+        // greedy by distance: any record nearer than the farthest kept one was rejected for its direction
+        let far = nb[k - 1].1;
+        assert_eq!(bounds[i], far);
+        for (j, r) in recs.iter().enumerate() {
+            let d = (r.p() - recs[i].p()).length();
+            if j != i && d < far && !nb.iter().any(|x| x.0 as usize == j) {
+                let dir = (r.p() - recs[i].p()) / d;
+                let blocked = nb.iter().filter(|x| x.1 <= d).any(|x| dir.dot((recs[x.0 as usize].p() - recs[i].p()).normalize()) >= cos_max - 1e-6);
+                assert!(blocked, "record {i}: neighbour {j} at {d} was skipped without a reason");
+            }
+        }
+        // the clamped radius reaches all its directional neighbours
+        let clamped = recs[i].r_unclamped.min(bounds[i]);
+        assert!(clamped <= recs[i].r_unclamped);
+        if bounds[i] < recs[i].r_unclamped {
+            assert!(nb.iter().all(|x| x.1 <= clamped + 1e-6));
+        }
+    }
+}
+
+#[test]
+fn neighbour_clamping_is_the_triangle_inequality_fixed_point() {
+    let recs = random_records(1500, 4);
+    let knn = PointSet::new(recs.iter().map(|r| r.p()).collect());
+    let nc = neighbour_clamp(&recs, &knn);
+    for i in 0..recs.len() {
+        assert!(nc[i] <= recs[i].r_unclamped, "record {i} grew");
+        for j in (0..recs.len()).step_by(13) {
+            let d = (recs[i].p() - recs[j].p()).length();
+            assert!(nc[i] <= nc[j] + d + 1e-5, "R_{i} = {} > R_{j} + d = {}", nc[i], nc[j] + d);
+        }
+        // and it is the tightest such radius: attained by some record (itself or a neighbour)
+        let best = (0..recs.len()).map(|j| recs[j].r_unclamped + (recs[i].p() - recs[j].p()).length()).fold(f32::INFINITY, f32::min);
+        assert!((nc[i] - best).abs() < 1e-5);
+    }
+}
+
+#[test]
+fn octree_lookup_finds_exactly_the_records_whose_support_contains_the_point() {
+    let recs = random_records(4000, 5);
+    let kappa = 1.3;
+    let oct = Octree::build(&recs, kappa);
+    oct.validate(recs.len()).unwrap();
+    for q in 0..5000 {
+        let mut r = Rng::new(6, q, 0);
+        let p = Vec3::new(r.next_f32() * 1.2 - 0.1, r.next_f32() * 1.2 - 0.1, r.next_f32() * 1.2 - 0.1);
+        let mut found = Vec::new();
+        oct.walk(p, |i| {
+            if (recs[i as usize].p() - p).length() <= recs[i as usize].support(kappa) {
+                found.push(i)
+            }
+        });
+        let n_found = found.len();
+        found.sort();
+        found.dedup();
+        assert_eq!(found.len(), n_found, "query {q}: a record was visited twice");
+        let brute: Vec<u32> = (0..recs.len() as u32).filter(|&i| (recs[i as usize].p() - p).length() <= recs[i as usize].support(kappa)).collect();
+        assert_eq!(found, brute, "query {q} at {p}");
+    }
+}
+
+#[test]
+fn constant_irradiance_interpolates_to_the_constant() {
+    let mut recs = random_records(2000, 7);
+    for r in &mut recs {
+        r.normal = [0.0, 1.0, 0.0];
+    }
+    let params = IcParams { gradients: false, ..Default::default() };
+    let oct = Octree::build(&recs, params.kappa);
+    let mut hits = 0;
+    for q in 0..2000 {
+        let mut r = Rng::new(8, q, 0);
+        let p = Vec3::new(r.next_f32(), r.next_f32(), r.next_f32());
+        let l = interpolate(&oct, &recs, p, Vec3::Y, &params);
+        if l.hit(&params) {
+            hits += 1;
+            assert!((l.e - Vec3::new(1.0, 2.0, 3.0)).abs().max_element() < 1e-5, "{}", l.e);
+        }
+    }
+    assert!(hits > 1000, "{hits} hits");
+    // weight is 1 at the record and falls to 0 at R/κ; records facing away get none
+    let r = &recs[0];
+    assert!((weight(r, r.p(), r.n(), 1.0) - 1.0).abs() < 1e-6);
+    assert_eq!(weight(r, r.p(), -r.n(), 1.0), 0.0);
+}
+
+fn ctx_parts(s: &Scene) -> (Box<dyn accel::RayCaster>, Lights) {
+    (accel::build(s, CasterKind::default_kind()).unwrap(), Lights::new(s))
+}
+
+#[test]
+fn a_record_under_a_constant_sky_sees_pi_times_the_radiance() {
+    let s = common::load("analytic/sky-plane.gltf");
+    let (c, l) = ctx_parts(&s);
+    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default() };
+    let mut recs = vec![IcRecord::new(Vec3::new(0.1, 0.0, 0.2), Vec3::Y, 0.01, 1.0)];
+    let params = IcParams::default();
+    evaluate(&mut recs, 0, &ctx, &params, Content::Total);
+    let want = s.environment * std::f32::consts::PI;
+    assert!(((recs[0].irradiance() - want) / want).abs().max_element() < 1e-4, "{:?} vs {want}", recs[0].e);
+    assert_eq!(recs[0].samples, 1024, "a noiseless record stops after the first round");
+    assert!(recs[0].hmd.is_infinite(), "no hits: infinite harmonic mean distance");
+    assert_eq!(recs[0].radius, 1.0, "no hits: the radius is R_max");
+    // the same record as the IC caches it: the sky is direct light, so no indirect irradiance
+    let mut recs = vec![IcRecord::new(Vec3::new(0.1, 0.0, 0.2), Vec3::Y, 0.01, 1.0)];
+    evaluate(&mut recs, 0, &ctx, &params, Content::Indirect);
+    assert_eq!(recs[0].irradiance(), Vec3::ZERO);
+}
+
+#[test]
+fn furnace_record_has_the_indirect_series_and_stops_at_its_accuracy() {
+    let s = common::load("analytic/furnace.gltf");
+    let (c, l) = ctx_parts(&s);
+    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default() };
+    let rho = s.materials[0].base_color;
+    let le = s.materials[0].emission;
+    // indirect irradiance at a record with 2 diffuse bounces: π·Le·(ρ + ρ²)
+    let want = le * (rho + rho * rho) * std::f32::consts::PI;
+    let mut prev_samples = 0;
+    for acc in [0.1f32, 0.01, 0.002] {
+        let params = IcParams { accuracy: acc, max_round_rays: 16384, ..Default::default() };
+        let mut recs = vec![IcRecord::new(Vec3::new(0.2, -1.0, 0.1), Vec3::Y, 0.01, 1.0), IcRecord::new(Vec3::new(-0.5, 0.3, 1.0), -Vec3::Z, 0.01, 1.0)];
+        let st = evaluate(&mut recs, 0, &ctx, &params, Content::Indirect);
+        for r in &recs {
+            let rel = ((r.irradiance() - want) / want).abs().max_element();
+            // the odd/even estimate is ≈0.8 σ_rel; allow 5 of them (plus 1 % for the cut series' rounding)
+            assert!(rel < 5.0 * r.error.max(acc) + 0.01, "accuracy {acc}: {:?} vs {want} (err {})", r.e, r.error);
+            assert!(r.error <= acc || r.samples == 1024 + 4096 + 16384, "stopped early without converging");
+        }
+        assert!(st.mean_samples_per_record as u32 >= prev_samples, "a tighter accuracy must not take fewer rays");
+        prev_samples = st.mean_samples_per_record as u32;
+    }
+    assert!(prev_samples > 1024, "the tightest accuracy needed more than one round");
+}
+
+#[test]
+fn harmonic_mean_distance_in_a_closed_box_matches_a_direct_computation() {
+    let s = common::load("analytic/furnace.gltf");
+    let (c, l) = ctx_parts(&s);
+    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default() };
+    let p = Vec3::new(0.3, -1.0, -0.2);
+    let mut recs = vec![IcRecord::new(p, Vec3::Y, 0.01, 10.0)];
+    evaluate(&mut recs, 0, &ctx, &IcParams { accuracy: 0.0, max_round_rays: 4096, ..Default::default() }, Content::Indirect);
+    // direct: E[1/d] over the cosine-weighted hemisphere restricted to θ < 80°, by midpoint quadrature on (sin²θ, φ)
+    let caster = accel::build(&s, CasterKind::Brute).unwrap();
+    let (nu, nv) = (200, 400);
+    let (mut inv, mut cnt) = (0.0f64, 0.0f64);
+    for i in 0..nu {
+        for j in 0..nv {
+            let u = (i as f32 + 0.5) / nu as f32;
+            let v = (j as f32 + 0.5) / nv as f32;
+            let (st, ct) = (u.sqrt(), (1.0 - u).sqrt());
+            if ct <= 10f32.to_radians().sin() {
+                continue;
+            }
+            let phi = 2.0 * std::f32::consts::PI * v;
+            let d = Vec3::new(st * phi.cos(), ct, st * phi.sin());
+            let h = caster.closest(&Ray::new(p + Vec3::Y * 1e-5, d)).unwrap();
+            inv += 1.0 / h.t as f64;
+            cnt += 1.0;
+        }
+    }
+    let hmd = (cnt / inv) as f32;
+    assert!((recs[0].hmd - hmd).abs() < 0.02 * hmd, "hmd {} vs direct {hmd}", recs[0].hmd);
+    assert!((recs[0].r_unclamped - IcParams::default().radius_scale * hmd).abs() < 0.03 * hmd || recs[0].r_unclamped < hmd, "radius follows the HMD (or a gradient limit)");
+}
+
+#[test]
+fn gradients_predict_finite_differences() {
+    let s = common::load("analytic/quad-light.gltf");
+    let (c, l) = ctx_parts(&s);
+    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default() };
+    let params = IcParams { accuracy: 0.0, max_round_rays: 65536, ..Default::default() };
+    let p = Vec3::new(0.0, 0.0, 0.0);
+    let h = 0.05f32;
+    let ang = 0.15f32;
+    let nrot = Vec3::new(ang.sin(), ang.cos(), 0.0); // rotated towards +x, the light's side
+    let mut recs = vec![
+        IcRecord::new(p, Vec3::Y, 0.01, 1.0),
+        IcRecord::new(p + Vec3::X * h, Vec3::Y, 0.01, 1.0),
+        IcRecord::new(p - Vec3::X * h, Vec3::Y, 0.01, 1.0),
+        IcRecord::new(p + Vec3::Z * h, Vec3::Y, 0.01, 1.0),
+        IcRecord::new(p, nrot, 0.01, 1.0),
+    ];
+    evaluate(&mut recs, 0, &ctx, &params, Content::Total);
+    let e = |i: usize| recs[i].irradiance().y;
+    let fd_x = (e(1) - e(2)) / (2.0 * h);
+    let gt = recs[0].grad_t[1];
+    let gr = recs[0].grad_r[1];
+    assert!(fd_x > 0.0, "the light is towards +x: {fd_x}");
+    assert!((gt[0] - fd_x).abs() < 0.25 * fd_x.abs(), "translational ∂E/∂x: gradient {} vs finite difference {fd_x}", gt[0]);
+    // by symmetry of the light about z = 0 the z-derivative vanishes
+    let fd_z = (e(3) - e(0)) / h;
+    assert!(gt[2].abs() < 0.2 * fd_x.abs() && fd_z.abs() < 0.2 * fd_x.abs(), "∂E/∂z: {} / {fd_z}", gt[2]);
+    // rotation by 0.15 rad: first order is exact up to O(angle²) ≈ 2 %, plus the noise of two differently
+    // oriented direction sets
+    let fd_rot = e(4) - e(0);
+    let pred = Vec3::Y.cross(nrot).dot(Vec3::new(gr[0], gr[1], gr[2]));
+    eprintln!("E {} dE/dx fd {fd_x} grad {}; dz fd {fd_z} grad {}; rotation fd {fd_rot} predicted {pred}", e(0), gt[0], gt[2]);
+    assert!(fd_rot > 0.0 && (pred - fd_rot).abs() < 0.15 * fd_rot, "rotation: predicted {pred} vs {fd_rot}");
+}
+
+#[test]
+fn batch_insertion_on_the_cornell_box() {
+    let s = common::load("cornell-box/cornell-box.gltf");
+    let (c, l) = ctx_parts(&s);
+    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default() };
+    let cam = s.camera(None).unwrap();
+    let (w, h) = (24u32, 24u32);
+    let mut batch = Vec::new();
+    for y in 0..h {
+        for x in 0..w {
+            let ray = Ray::new(cam.position, cam.direction(x as f32 + 0.5, y as f32 + 0.5, w, h));
+            if let Some(hit) = c.closest(&ray) {
+                let sh = s.surface(&ray, &hit);
+                let n = if sh.ng.dot(ray.dir) > 0.0 { -sh.ng } else { sh.ng };
+                let fp = hit.t * 2.0 * (0.5 * cam.yfov).tan() / h as f32;
+                batch.push(IcRecord::new(sh.p, n, 1.5 * fp, 10.0 * fp));
+            }
+        }
+    }
+    let params = IcParams { initial_rays: 256, max_round_rays: 256, ..Default::default() };
+    let mut cache = IrradianceCache::new(params);
+    let half = batch.split_off(batch.len() / 2);
+    let st1 = cache.insert(batch, &ctx);
+    let before: Vec<f32> = cache.records.iter().map(|r| r.r_unclamped).collect();
+    let st2 = cache.insert(half, &ctx);
+    assert!(st1.records > 100 && st2.records > 100);
+    cache.octree.validate(cache.records.len()).unwrap();
+    for (i, r) in cache.records.iter().enumerate() {
+        assert!(r.radius >= r.r_min && r.radius <= r.r_max, "record {i}: radius {} outside [{}, {}]", r.radius, r.r_min, r.r_max);
+        assert!(r.e.iter().all(|v| v.is_finite() && *v >= 0.0));
+        if i < before.len() {
+            assert!(r.r_unclamped <= before[i], "the second batch may only lower old radii (neighbour clamping)");
+        }
+        let lk = cache.lookup(r.p(), r.n());
+        assert!(lk.hit(&params), "record {i}: a lookup at the record itself misses");
+    }
+    assert!(st1.validity_clamped + st2.validity_clamped > 0, "a dense batch must clamp some radii");
+}
