@@ -167,3 +167,143 @@ pub fn pt_share(scene: &Scene, cam: &Camera, w: u32, h: u32, spp: u32, kind: Cas
         share_outside_rays: 1.0 - ray_seconds / pt_seconds,
     })
 }
+
+// ---------------------------------------------------------------------------------------------------------
+// `irrcache bench lookups`: the paper's Table 1 — time of 1M cache lookups with validity-radius clamping off vs
+// on (neighbour clamping on in both), records visited per lookup, and what clamping costs in accuracy.
+
+use irrcache_reference::ic::{IcParams, IcRecord, IrradianceCache};
+
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct LookupRun {
+    pub validity_clamping: bool,
+    pub records: usize,
+    pub octree_nodes: usize,
+    pub octree_refs: usize,
+    pub lookups: usize,
+    pub seconds: f64,
+    pub ns_per_lookup: f64,
+    pub visited_per_lookup: f64,
+    pub used_per_lookup: f64,
+    pub hit_rate: f64,
+    /// PSNR (linear, [0,1]) of the interpolated indirect radiance ρ/π·E at the pixels against direct evaluation
+    pub psnr_indirect: f64,
+}
+
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct LookupBench {
+    pub scene: String,
+    pub width: u32,
+    pub height: u32,
+    pub record_stride: u32,
+    pub runs: Vec<LookupRun>,
+    pub speedup: f64,
+    pub psnr_cost_db: f64,
+}
+
+struct Visible {
+    p: irrcache_reference::glam::Vec3,
+    n: irrcache_reference::glam::Vec3,
+    albedo: irrcache_reference::glam::Vec3,
+    footprint: f32,
+}
+
+fn visible_points(scene: &Scene, cam: &Camera, caster: &dyn RayCaster, w: u32, h: u32, jitter: bool, seed: u32) -> Vec<Option<Visible>> {
+    (0..w * h)
+        .into_par_iter()
+        .map(|i| {
+            let j = if jitter { Rng::new(seed, i, 0).next_2d() } else { [0.5, 0.5] };
+            let ray = Ray::new(cam.position, cam.direction((i % w) as f32 + j[0], (i / w) as f32 + j[1], w, h));
+            let hit = caster.closest(&ray)?;
+            let s = scene.surface(&ray, &hit);
+            let n = if s.ng.dot(ray.dir) > 0.0 { -s.ng } else { s.ng };
+            let m = &scene.materials[s.material as usize];
+            let fp = hit.t * 2.0 * (0.5 * cam.yfov).tan() / h as f32 / n.dot(-ray.dir).abs().max(0.2);
+            Some(Visible { p: s.p, n, albedo: scene.albedo(m, s.uv), footprint: fp })
+        })
+        .collect()
+}
+
+/// Records at every `stride`-th pixel (a dense batch, inserted at once), lookups at `lookups` jittered visible
+/// points, both caches built from the same evaluated records.
+pub fn lookups(scene: &Scene, cam: &Camera, w: u32, h: u32, stride: u32, lookups: usize, rays: u32, kind: CasterKind) -> anyhow::Result<LookupBench> {
+    let caster = accel::build(scene, kind)?;
+    let lights = Lights::new(scene);
+    let ctx = PtContext { scene, lights: &lights, caster: caster.as_ref(), params: PtParams::default() };
+    let vis = visible_points(scene, cam, caster.as_ref(), w, h, false, 0);
+    let mut batch = Vec::new();
+    for y in (0..h).step_by(stride as usize) {
+        for x in (0..w).step_by(stride as usize) {
+            if let Some(v) = &vis[(y * w + x) as usize] {
+                batch.push(IcRecord::new(v.p, v.n, 1.5 * v.footprint, 10.0 * v.footprint * stride as f32));
+            }
+        }
+    }
+    let base = IcParams { initial_rays: rays, max_round_rays: rays, accuracy: 0.0, ..IcParams::default() };
+    irrcache_reference::ic::evaluate::evaluate(&mut batch, 0, &ctx, &base, irrcache_reference::ic::evaluate::Content::Indirect);
+    // the reference: direct evaluation at every pixel centre (4× the record rays)
+    let mut direct: Vec<IcRecord> = vis.iter().flatten().map(|v| IcRecord::new(v.p, v.n, 0.0, f32::INFINITY)).collect();
+    let ref_params = IcParams { initial_rays: 4 * rays, max_round_rays: 4 * rays, accuracy: 0.0, gradients: false, ..IcParams::default() };
+    irrcache_reference::ic::evaluate::evaluate(&mut direct, 1 << 30, &ctx, &ref_params, irrcache_reference::ic::evaluate::Content::Indirect);
+    let mut queries = Vec::with_capacity(lookups);
+    let mut s = 0u32;
+    while queries.len() < lookups {
+        let pts = visible_points(scene, cam, caster.as_ref(), w, h, true, 100 + s);
+        queries.extend(pts.into_iter().flatten().map(|v| (v.p, v.n)));
+        s += 1;
+        if s > 1000 {
+            break;
+        }
+    }
+    queries.truncate(lookups);
+    let mut runs = Vec::new();
+    for vc in [false, true] {
+        let mut cache = IrradianceCache::new(IcParams { validity_clamping: vc, ..base });
+        cache.insert_evaluated(batch.clone());
+        let t = std::time::Instant::now();
+        let res: Vec<(u32, u32, bool)> = queries
+            .par_iter()
+            .map(|(p, n)| {
+                let l = cache.lookup(*p, *n);
+                (l.visited, l.used, l.hit(&cache.params))
+            })
+            .collect();
+        let seconds = t.elapsed().as_secs_f64();
+        let n = res.len().max(1) as f64;
+        // accuracy: interpolated vs direct indirect radiance at the pixel centres
+        let mut a = irrcache_reference::image::Image::new(w, h);
+        let mut b = irrcache_reference::image::Image::new(w, h);
+        let mut k = 0;
+        for (i, v) in vis.iter().enumerate() {
+            if let Some(v) = v {
+                let l = cache.lookup(v.p, v.n);
+                let f = v.albedo / std::f32::consts::PI;
+                a.data[i] = f * l.e;
+                b.data[i] = f * direct[k].irradiance();
+                k += 1;
+            }
+        }
+        runs.push(LookupRun {
+            validity_clamping: vc,
+            records: cache.records.len(),
+            octree_nodes: cache.octree.nodes.len(),
+            octree_refs: cache.octree.refs.len(),
+            lookups: res.len(),
+            seconds,
+            ns_per_lookup: seconds * 1e9 / n,
+            visited_per_lookup: res.iter().map(|r| r.0 as f64).sum::<f64>() / n,
+            used_per_lookup: res.iter().map(|r| r.1 as f64).sum::<f64>() / n,
+            hit_rate: res.iter().filter(|r| r.2).count() as f64 / n,
+            psnr_indirect: irrcache_reference::metrics::psnr_linear(&a, &b),
+        });
+    }
+    Ok(LookupBench {
+        scene: scene.name.clone(),
+        width: w,
+        height: h,
+        record_stride: stride,
+        speedup: runs[0].seconds / runs[1].seconds,
+        psnr_cost_db: runs[0].psnr_indirect - runs[1].psnr_indirect,
+        runs,
+    })
+}

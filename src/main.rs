@@ -118,6 +118,28 @@ enum BenchCmd {
         #[arg(long)]
         json: bool,
     },
+    /// The paper's Table 1: 1M irradiance-cache lookups with validity-radius clamping off vs on
+    Lookups {
+        scene: Option<PathBuf>,
+        #[arg(long, value_enum, default_value = "cpu")]
+        backend: Backend,
+        #[arg(long, default_value_t = 256)]
+        width: u32,
+        #[arg(long)]
+        height: Option<u32>,
+        #[arg(long)]
+        camera: Option<String>,
+        /// a record at every N-th pixel in x and y (a dense batch, as the first pass inserts)
+        #[arg(long, default_value_t = 2)]
+        stride: u32,
+        #[arg(long, default_value_t = 1_000_000)]
+        lookups: usize,
+        /// hemisphere rays per record (radii only; the reference uses 4×)
+        #[arg(long, default_value_t = 256)]
+        rays: u32,
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 fn caster_kind(s: Option<&str>) -> Result<CasterKind> {
@@ -236,6 +258,24 @@ fn run(cli: Cli) -> Result<()> {
                 }
             }
             let _ = write_file_atomic;
+            Ok(())
+        }
+        Cmd::Bench(BenchCmd::Lookups { scene, backend, width, height, camera, stride, lookups, rays, json }) => {
+            irrcache::backend::resolve(backend, false)?;
+            let scene = render::load_scene(scene.as_deref())?;
+            let cam = scene.camera(camera.as_deref())?;
+            let h = height.unwrap_or_else(|| cam.aspect.map_or(width, |a| ((width as f32 / a).round() as u32).max(1)));
+            let b = irrcache::bench::lookups(&scene, &cam, width, h, stride.max(1), lookups, rays.max(64).next_power_of_two(), CasterKind::default_kind())?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&serde_json::json!({ "bench": b, "machine": irrcache::machine::describe() }))?);
+            } else {
+                println!("{} {}x{}, a record every {} px, {} threads", b.scene, b.width, b.height, b.record_stride, rayon::current_num_threads());
+                println!("{:<10} {:>8} {:>9} {:>10} {:>10} {:>9} {:>9} {:>7} {:>9}", "clamping", "records", "lookups", "time ms", "ns/lookup", "visited", "used", "hits", "PSNR dB");
+                for r in &b.runs {
+                    println!("{:<10} {:>8} {:>9} {:>10.1} {:>10.0} {:>9.1} {:>9.1} {:>6.1}% {:>9.2}", if r.validity_clamping { "on" } else { "off" }, r.records, r.lookups, r.seconds * 1e3, r.ns_per_lookup, r.visited_per_lookup, r.used_per_lookup, 100.0 * r.hit_rate, r.psnr_indirect);
+                }
+                println!("lookup acceleration {:.2}x, PSNR cost {:.2} dB (indirect radiance vs direct evaluation)", b.speedup, b.psnr_cost_db);
+            }
             Ok(())
         }
     }
