@@ -53,7 +53,7 @@ fn bench_rays(c: &mut Criterion) {
         let lights = Lights::new(&scene);
         for k in casters() {
             let caster = accel::build(&scene, k).unwrap();
-            let ctx = PtContext { scene: &scene, lights: &lights, caster: caster.as_ref(), params: PtParams::default() };
+            let ctx = PtContext { scene: &scene, lights: &lights, caster: caster.as_ref(), params: PtParams::default(), cache: None };
             let (pw, ph) = (160, 100);
             g.throughput(Throughput::Elements((pw * ph) as u64));
             g.bench_function(format!("{}/1spp", caster.name()), |b| b.iter(|| pt::render(&ctx, &cam, pw, ph, Budget::Spp(1), &()).image.data.len()));

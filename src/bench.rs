@@ -126,7 +126,7 @@ pub fn pt_share(scene: &Scene, cam: &Camera, w: u32, h: u32, spp: u32, kind: Cas
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
     let params = PtParams::default();
     let (pt_seconds, recorded) = pool.install(|| {
-        let ctx = PtContext { scene, lights: &lights, caster: caster.as_ref(), params };
+        let ctx = PtContext { scene, lights: &lights, caster: caster.as_ref(), params, cache: None };
         // best of 3 for both timings: the machines are shared and noisy
         let pt_seconds = (0..3)
             .map(|_| {
@@ -136,7 +136,7 @@ pub fn pt_share(scene: &Scene, cam: &Camera, w: u32, h: u32, spp: u32, kind: Cas
             })
             .fold(f64::INFINITY, f64::min);
         let rec = Recorder { inner: caster.as_ref(), rays: Mutex::new(Vec::new()) };
-        let ctx = PtContext { scene, lights: &lights, caster: &rec, params };
+        let ctx = PtContext { scene, lights: &lights, caster: &rec, params, cache: None };
         let _ = pt::render(&ctx, cam, w, h, Budget::Spp(spp), &());
         (pt_seconds, rec.rays.into_inner().unwrap())
     });
@@ -229,7 +229,7 @@ fn visible_points(scene: &Scene, cam: &Camera, caster: &dyn RayCaster, w: u32, h
 pub fn lookups(scene: &Scene, cam: &Camera, w: u32, h: u32, stride: u32, lookups: usize, rays: u32, kind: CasterKind) -> anyhow::Result<LookupBench> {
     let caster = accel::build(scene, kind)?;
     let lights = Lights::new(scene);
-    let ctx = PtContext { scene, lights: &lights, caster: caster.as_ref(), params: PtParams::default() };
+    let ctx = PtContext { scene, lights: &lights, caster: caster.as_ref(), params: PtParams::default(), cache: None };
     let vis = visible_points(scene, cam, caster.as_ref(), w, h, false, 0);
     let mut batch = Vec::new();
     for y in (0..h).step_by(stride as usize) {

@@ -83,6 +83,87 @@ struct RenderArgs {
     stats: Option<PathBuf>,
     #[arg(short, long)]
     quiet: bool,
+    #[command(flatten)]
+    ic: IcArgs,
+}
+
+/// Irradiance-cache parameters (`--method ic`)
+#[derive(Args)]
+struct IcArgs {
+    /// record evaluation accuracy (odd/even relative error)
+    #[arg(long, default_value_t = 0.1)]
+    ic_accuracy: f32,
+    #[arg(long, default_value_t = 20)]
+    ic_max_passes: u32,
+    #[arg(long, default_value_t = 100)]
+    ic_min_candidates: u32,
+    /// Tabellion–Lamorlette κ
+    #[arg(long, default_value_t = 1.0)]
+    ic_kappa: f32,
+    /// T&L radius = this × harmonic mean distance (before clamping)
+    #[arg(long, default_value_t = 0.5)]
+    ic_radius_scale: f32,
+    /// radius bounds in pixel footprints
+    #[arg(long, default_value_t = 1.5)]
+    ic_min_spacing: f32,
+    #[arg(long, default_value_t = 20.0)]
+    ic_max_spacing: f32,
+    /// validity-radius clamping: k directional neighbours (0 = off)
+    #[arg(long, default_value_t = 5)]
+    ic_clamp_k: u32,
+    /// validity-radius clamping: minimum angle between neighbour directions [degrees]
+    #[arg(long, default_value_t = 30.0)]
+    ic_clamp_angle: f32,
+    /// turn Křivánek neighbour clamping off
+    #[arg(long)]
+    ic_no_neighbour_clamping: bool,
+    /// turn irradiance gradients off
+    #[arg(long)]
+    ic_no_gradients: bool,
+    /// hemisphere rays of the first evaluation round
+    #[arg(long, default_value_t = 1024)]
+    ic_rays: u32,
+    /// the largest evaluation round
+    #[arg(long, default_value_t = 65536)]
+    ic_max_rays: u32,
+    /// eye paths per pixel of the world-space stage
+    #[arg(long, default_value_t = 0.25)]
+    ic_world_paths: f32,
+    /// write the build's images (G-buffer, discontinuity pyramids, dither masks, record positions) here
+    #[arg(long)]
+    dump: Option<PathBuf>,
+    /// save the built cache
+    #[arg(long)]
+    ic_save: Option<PathBuf>,
+    /// load a cache instead of building one (refused if it was built for another scene)
+    #[arg(long, conflicts_with = "ic_save")]
+    ic_load: Option<PathBuf>,
+}
+
+impl IcArgs {
+    fn options(&self) -> Result<irrcache::render::IcOptions> {
+        use irrcache::reference::ic::build::BuildParams;
+        if !(self.ic_accuracy > 0.0) || !(self.ic_kappa > 0.0) || !(self.ic_radius_scale > 0.0) || !(self.ic_min_spacing > 0.0) || self.ic_max_spacing < self.ic_min_spacing {
+            bail!("IC parameters out of range: --ic-accuracy, --ic-kappa, --ic-radius-scale, --ic-min-spacing must be > 0 and --ic-max-spacing >= --ic-min-spacing");
+        }
+        let mut b = BuildParams::default();
+        b.ic.accuracy = self.ic_accuracy;
+        b.ic.kappa = self.ic_kappa;
+        b.ic.radius_scale = self.ic_radius_scale;
+        b.ic.validity_clamping = self.ic_clamp_k > 0;
+        b.ic.clamp_k = self.ic_clamp_k.max(1);
+        b.ic.clamp_angle_deg = self.ic_clamp_angle;
+        b.ic.neighbour_clamping = !self.ic_no_neighbour_clamping;
+        b.ic.gradients = !self.ic_no_gradients;
+        b.ic.initial_rays = self.ic_rays.max(64).next_power_of_two();
+        b.ic.max_round_rays = self.ic_max_rays.max(b.ic.initial_rays);
+        b.max_passes = self.ic_max_passes;
+        b.min_candidates = self.ic_min_candidates;
+        b.r_min_px = self.ic_min_spacing;
+        b.r_max_px = self.ic_max_spacing;
+        b.world.paths_per_pixel = self.ic_world_paths;
+        Ok(irrcache::render::IcOptions { build: b, save: self.ic_save.clone(), load: self.ic_load.clone(), dump: self.dump.clone() })
+    }
 }
 
 #[derive(Args)]
@@ -185,6 +266,7 @@ fn run(cli: Cli) -> Result<()> {
                 budget,
                 params: PtParams { max_diffuse_bounces: a.max_diffuse_bounces, max_depth: a.max_depth.max(1), seed: a.seed, ..PtParams::default() },
                 quiet: a.quiet,
+                ic: a.ic.options()?,
             };
             let stem = a.scene.as_ref().and_then(|p| p.file_stem()).map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "cornell-box".into());
             let exr = a.output.clone().unwrap_or_else(|| PathBuf::from(format!("{stem}.exr")));
@@ -207,6 +289,12 @@ fn run(cli: Cli) -> Result<()> {
                     exr.display(),
                     png.map(|p| format!(", {}", p.display())).unwrap_or_default()
                 );
+                if let Some(ic) = &r.stats.ic {
+                    eprintln!(
+                        "  irradiance cache: {} records ({:.0} samples each), build {:.2} s, render {:.2} s, {} lookups, {} misses",
+                        ic.records, ic.mean_samples_per_record, ic.seconds_build, ic.seconds_render, ic.lookups, ic.misses
+                    );
+                }
             }
             Ok(())
         }

@@ -8,6 +8,8 @@ use irrcache_reference::{
     image::{write_file_atomic, Image},
     lights::Lights,
     pt::{self, Budget, Progress, PtContext, PtParams, PtStats, RenderOutput},
+    ic::build::{create_ic, BuildParams, BuildStats},
+    ic::file as ic_file,
     scene::{LoadStats, Scene},
 };
 use std::path::{Path, PathBuf};
@@ -31,6 +33,31 @@ pub struct RenderRequest {
     pub budget: Budget,
     pub params: PtParams,
     pub quiet: bool,
+    pub ic: IcOptions,
+}
+
+/// The irradiance-cache settings of `--method ic`.
+#[derive(Clone, Debug, Default)]
+pub struct IcOptions {
+    pub build: BuildParams,
+    pub save: Option<PathBuf>,
+    pub load: Option<PathBuf>,
+    pub dump: Option<PathBuf>,
+}
+
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct IcReport {
+    pub loaded_from: Option<String>,
+    pub records: usize,
+    pub build: Option<BuildStats>,
+    pub seconds_build: f64,
+    pub seconds_render: f64,
+    pub seconds_total: f64,
+    pub lookups: u64,
+    pub misses: u64,
+    pub mean_samples_per_record: f64,
+    pub mean_samples_per_pixel: f64,
+    pub params: BuildParams,
 }
 
 #[derive(Clone, Debug, serde::Serialize)]
@@ -49,6 +76,7 @@ pub struct RenderStats {
     pub seconds_load: f64,
     pub seconds_accel_build: f64,
     pub pt: PtStats,
+    pub ic: Option<IcReport>,
     pub machine: Machine,
 }
 
@@ -66,8 +94,8 @@ pub fn load_scene(path: Option<&Path>) -> Result<Scene> {
 
 pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> {
     let backend = backend::resolve(req.backend, req.quiet)?;
-    if req.method == Method::Ic {
-        bail!("--method ic: the irradiance cache is not implemented in this build yet (use --method pt)");
+    if req.method == Method::Pt && (req.ic.save.is_some() || req.ic.load.is_some()) {
+        bail!("--ic-save / --ic-load need --method ic");
     }
     if req.width == 0 || req.height == Some(0) || req.width > 16384 || req.height.unwrap_or(1) > 16384 {
         bail!("image size must be between 1 and 16384 pixels per side");
@@ -89,8 +117,49 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
     let caster = accel::build(&scene, req.caster).context("building the ray caster")?;
     let seconds_accel_build = t1.elapsed().as_secs_f64();
     let lights = Lights::new(&scene);
-    let ctx = PtContext { scene: &scene, lights: &lights, caster: caster.as_ref(), params: req.params };
+    let mut ctx = PtContext { scene: &scene, lights: &lights, caster: caster.as_ref(), params: req.params, cache: None };
+    let mut ic_report = None;
+    let cache;
+    if req.method == Method::Ic {
+        let tb = Instant::now();
+        let mut build_stats = None;
+        let mut bp = req.ic.build.clone();
+        bp.ic.seed = req.params.seed;
+        cache = match &req.ic.load {
+            Some(p) => ic_file::load(p, scene.hash)?,
+            None => {
+                let (c, _g, st) = create_ic(&ctx, &camera, req.width, height, &bp, req.ic.dump.as_deref(), progress);
+                build_stats = Some(st);
+                c
+            }
+        };
+        let seconds_build = tb.elapsed().as_secs_f64();
+        if let Some(p) = &req.ic.save {
+            ic_file::save(p, &cache, scene.hash)?;
+        }
+        ic_report = Some(IcReport {
+            loaded_from: req.ic.load.as_ref().map(|p| p.display().to_string()),
+            records: cache.records.len(),
+            mean_samples_per_record: cache.records.iter().map(|r| r.samples as f64).sum::<f64>() / cache.records.len().max(1) as f64,
+            build: build_stats,
+            seconds_build,
+            seconds_render: 0.0,
+            seconds_total: 0.0,
+            lookups: 0,
+            misses: 0,
+            mean_samples_per_pixel: 0.0,
+            params: bp,
+        });
+        ctx.cache = Some(&cache);
+    }
     let output = pt::render(&ctx, &camera, req.width, height, req.budget, progress);
+    if let Some(r) = ic_report.as_mut() {
+        r.seconds_render = output.stats.seconds_render;
+        r.seconds_total = r.seconds_build + r.seconds_render;
+        r.lookups = output.stats.ic_lookups;
+        r.misses = output.stats.ic_misses;
+        r.mean_samples_per_pixel = output.stats.spp_mean;
+    }
     let stats = RenderStats {
         scene: scene.name.clone(),
         scene_hash: format!("{:016x}", scene.hash),
@@ -106,6 +175,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         seconds_load,
         seconds_accel_build,
         pt: output.stats.clone(),
+        ic: ic_report,
         machine: describe(),
     };
     Ok(Rendered { output, stats })

@@ -172,7 +172,7 @@ fn ctx_parts(s: &Scene) -> (Box<dyn accel::RayCaster>, Lights) {
 fn a_record_under_a_constant_sky_sees_pi_times_the_radiance() {
     let s = common::load("analytic/sky-plane.gltf");
     let (c, l) = ctx_parts(&s);
-    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default() };
+    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
     let mut recs = vec![IcRecord::new(Vec3::new(0.1, 0.0, 0.2), Vec3::Y, 0.01, 1.0)];
     let params = IcParams::default();
     evaluate(&mut recs, 0, &ctx, &params, Content::Total);
@@ -191,7 +191,7 @@ fn a_record_under_a_constant_sky_sees_pi_times_the_radiance() {
 fn furnace_record_has_the_indirect_series_and_stops_at_its_accuracy() {
     let s = common::load("analytic/furnace.gltf");
     let (c, l) = ctx_parts(&s);
-    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default() };
+    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
     let rho = s.materials[0].base_color;
     let le = s.materials[0].emission;
     // indirect irradiance at a record with 2 diffuse bounces: π·Le·(ρ + ρ²)
@@ -217,7 +217,7 @@ fn furnace_record_has_the_indirect_series_and_stops_at_its_accuracy() {
 fn harmonic_mean_distance_in_a_closed_box_matches_a_direct_computation() {
     let s = common::load("analytic/furnace.gltf");
     let (c, l) = ctx_parts(&s);
-    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default() };
+    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
     let p = Vec3::new(0.3, -1.0, -0.2);
     let mut recs = vec![IcRecord::new(p, Vec3::Y, 0.01, 10.0)];
     evaluate(&mut recs, 0, &ctx, &IcParams { accuracy: 0.0, max_round_rays: 4096, ..Default::default() }, Content::Indirect);
@@ -249,7 +249,7 @@ fn harmonic_mean_distance_in_a_closed_box_matches_a_direct_computation() {
 fn gradients_predict_finite_differences() {
     let s = common::load("analytic/quad-light.gltf");
     let (c, l) = ctx_parts(&s);
-    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default() };
+    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
     let params = IcParams { accuracy: 0.0, max_round_rays: 65536, ..Default::default() };
     let p = Vec3::new(0.0, 0.0, 0.0);
     let h = 0.05f32;
@@ -284,7 +284,7 @@ fn gradients_predict_finite_differences() {
 fn batch_insertion_on_the_cornell_box() {
     let s = common::load("cornell-box/cornell-box.gltf");
     let (c, l) = ctx_parts(&s);
-    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default() };
+    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
     let cam = s.camera(None).unwrap();
     let (w, h) = (24u32, 24u32);
     let mut batch = Vec::new();

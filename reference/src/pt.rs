@@ -9,6 +9,7 @@
 //! bit-identical at any thread count, and the GPU twin draws the same numbers.
 use crate::accel::{Ray, RayCaster};
 use crate::bsdf::Bsdf;
+use crate::ic::IrradianceCache;
 use crate::image::Image;
 use crate::lights::Lights;
 use crate::rng::{dims, Rng};
@@ -57,6 +58,9 @@ pub struct Counters {
     pub closest: u64,
     pub shadow: u64,
     pub nonfinite: u64,
+    /// irradiance-cache lookups of the IC final render, and the misses among them (path traced instead)
+    pub lookups: u64,
+    pub misses: u64,
 }
 
 impl std::ops::AddAssign for Counters {
@@ -64,6 +68,8 @@ impl std::ops::AddAssign for Counters {
         self.closest += o.closest;
         self.shadow += o.shadow;
         self.nonfinite += o.nonfinite;
+        self.lookups += o.lookups;
+        self.misses += o.misses;
     }
 }
 
@@ -72,6 +78,9 @@ pub struct PtContext<'a> {
     pub lights: &'a Lights,
     pub caster: &'a dyn RayCaster,
     pub params: PtParams,
+    /// the IC final render (§3.3): at the first Lambertian vertex of a camera path, indirect diffuse light comes
+    /// from this cache; direct light (NEE + the MIS'd BSDF ray), glossy and specular paths stay path traced
+    pub cache: Option<&'a IrradianceCache>,
 }
 
 /// Where a path starts: a camera ray counts everything; a hemisphere ray of an irradiance record has already
@@ -164,13 +173,28 @@ impl PtContext<'_> {
                 }
             }
 
+            // the IC final render: cached indirect diffuse at the first diffuse vertex
+            let mut cached = false;
+            if let Some(cache) = self.cache {
+                if diffuse_bounces == 0 && bsdf.is_lambertian() {
+                    c.lookups += 1;
+                    let lk = cache.lookup(sh.p, ng);
+                    if lk.hit(&cache.params) {
+                        l += beta * bsdf.albedo * std::f32::consts::FRAC_1_PI * lk.e;
+                        cached = true;
+                    } else {
+                        c.misses += 1;
+                    }
+                }
+            }
+
             // continue the path by BSDF sampling
             let mut r = rng.at(base + dims::BSDF_LOBE);
             let u_lobe = r.next_f32();
             let u_dir = r.next_2d();
             let Some(s) = bsdf.sample(wo, u_lobe, u_dir) else { break };
             if !s.delta {
-                if diffuse_bounces >= self.params.max_diffuse_bounces {
+                if cached || diffuse_bounces >= self.params.max_diffuse_bounces {
                     emission_only = true;
                 }
                 diffuse_bounces += 1;
@@ -215,6 +239,8 @@ pub struct PtStats {
     pub spp_max: u32,
     pub nonfinite_samples: u64,
     pub threads: usize,
+    pub ic_lookups: u64,
+    pub ic_misses: u64,
 }
 
 pub struct RenderOutput {
@@ -350,6 +376,8 @@ pub fn render(ctx: &PtContext, camera: &Camera, width: u32, height: u32, budget:
         spp_max: spp.iter().copied().max().unwrap_or(0),
         nonfinite_samples: counters.nonfinite,
         threads: rayon::current_num_threads(),
+        ic_lookups: counters.lookups,
+        ic_misses: counters.misses,
     };
     RenderOutput { image, variance, spp, stats }
 }

@@ -20,7 +20,7 @@ pub fn render(scene: &Scene, w: u32, h: u32, budget: Budget, params: PtParams, k
     let caster = accel::build(scene, kind).unwrap();
     let lights = Lights::new(scene);
     let cam = scene.camera(None).unwrap();
-    let ctx = PtContext { scene, lights: &lights, caster: caster.as_ref(), params };
+    let ctx = PtContext { scene, lights: &lights, caster: caster.as_ref(), params, cache: None };
     pt::render(&ctx, &cam, w, h, budget, &())
 }
 

@@ -4,17 +4,25 @@
 //! - [`clamp`]: validity-radius clamping (the paper's heuristic) and Křivánek neighbour clamping (§3.6);
 //! - [`octree`]: the main multiple-reference octree, flattened into Pod arrays, stackless lookup (§3.6–3.7);
 //! - [`interpolate`]: Tabellion–Lamorlette weights with optional gradients (§3.7);
-//! - [`cache`]: the paper's `Insert` procedure tying them together on a whole batch.
+//! - [`cache`]: the paper's `Insert` procedure tying them together on a whole batch;
+//! - [`discontinuity`], [`dither`], [`world`], [`build`]: the multipass construction (`Create_IC`, §3.1–3.2);
+//! - [`file`]: the versioned cache file.
+//! The final render (§3.3) is the path tracer with a cache (`pt::PtContext::cache`).
 //! Data are flat arrays of `#[repr(C)]` Pod structs with u32 indices and f32 values, reduced in a fixed order,
 //! so the GPU stages can mirror them line by line.
+pub mod build;
 pub mod cache;
 pub mod clamp;
+pub mod discontinuity;
+pub mod dither;
 pub mod evaluate;
+pub mod file;
 pub mod hemisphere;
 pub mod interpolate;
 pub mod knn;
 pub mod octree;
 pub mod record;
+pub mod world;
 
 pub use cache::IrradianceCache;
 pub use record::{IcParams, IcRecord};

@@ -1,0 +1,254 @@
+//! The multipass cache construction (the paper's `Create_IC`, §3.1–3.2):
+//! 1. G-buffer → geometry discontinuity pyramid → blend → dithering → first batch → Insert;
+//! 2. passes until `candidates < min_candidates` or `max_passes`: the screen-space stage (irradiance
+//!    discontinuity from the cache's own interpolation at every pixel, pyramid, dithering, insertion of the
+//!    selected pixels that have no record yet), then the world-space stage (eye paths, misses, Z-curve clusters,
+//!    distinct normals, insertion).
+//! Every batch is evaluated and inserted at once (`IrradianceCache::insert`). With `dump`, each stage's images are
+//! written for inspection (the paper's Fig. 5 as `records_pass*.png`).
+use super::cache::{InsertStats, IrradianceCache};
+use super::discontinuity::{blend, geometry_pyramid, irradiance_pyramid, DiscParams, Map, Pyramid};
+use super::dither::{dither, DitherParams};
+use super::record::{IcParams, IcRecord};
+use super::world::{candidates, cluster, select, WorldParams};
+use crate::gbuffer::{gbuffer, GBuffer};
+use crate::image::Image;
+use crate::pt::{Progress, PtContext};
+use crate::sampling::luminance;
+use crate::scene::Camera;
+use glam::Vec3;
+use rayon::prelude::*;
+use std::path::Path;
+use std::time::Instant;
+
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct BuildParams {
+    pub ic: IcParams,
+    pub disc: DiscParams,
+    pub geometry_dither: DitherParams,
+    pub irradiance_dither: DitherParams,
+    pub world: WorldParams,
+    pub max_passes: u32,
+    pub min_candidates: u32,
+    /// radius bounds in pixel footprints
+    pub r_min_px: f32,
+    pub r_max_px: f32,
+}
+
+impl Default for BuildParams {
+    fn default() -> Self {
+        BuildParams {
+            ic: IcParams::default(),
+            disc: DiscParams::default(),
+            // F1 never fires at levels 0–1 (> 1): one record per 4×4 block on strong edges, per 8×8 block on
+            // moderate ones, and one in every 16×16 block; F2 adds single pixels along discontinuities
+            geometry_dither: DitherParams { thresholds: vec![2.0, 2.0, 0.75, 0.5, 0.0], density: 0.05 },
+            irradiance_dither: DitherParams { thresholds: vec![2.0, 2.0, 0.6, 0.4, 0.3], density: 0.05 },
+            world: WorldParams::default(),
+            max_passes: 20,
+            min_candidates: 100,
+            r_min_px: 1.5,
+            r_max_px: 20.0,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct PassStats {
+    pub pass: u32,
+    pub screen_selected: usize,
+    pub screen_records: usize,
+    pub world_candidates: usize,
+    pub world_clusters: usize,
+    pub world_records: usize,
+    pub candidates: usize,
+    pub seconds: f64,
+}
+
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct BuildStats {
+    pub records: usize,
+    pub first_pass_records: usize,
+    pub passes: Vec<PassStats>,
+    pub seconds_total: f64,
+    pub seconds_evaluate: f64,
+    pub seconds_insert: f64,
+    pub seconds_other: f64,
+    pub mean_samples_per_record: f64,
+    pub pixels: usize,
+    pub inserts: Vec<InsertStats>,
+}
+
+fn map_image(m: &Map) -> Image {
+    Image { width: m.width, height: m.height, data: m.data.iter().map(|&v| Vec3::splat(v)).collect() }
+}
+
+fn dump_pyramid(dir: &Path, name: &str, p: &Pyramid, b: &Map) {
+    for (l, m) in p.levels.iter().enumerate() {
+        let _ = map_image(m).write_png(&dir.join(format!("{name}_level{l}.png")), 0.0);
+    }
+    let _ = map_image(b).write_png(&dir.join(format!("{name}_blended.png")), 0.0);
+}
+
+fn dump_mask(dir: &Path, name: &str, w: u32, h: u32, sel: &[u32]) {
+    let mut img = Image::new(w, h);
+    for &i in sel {
+        img.data[i as usize] = Vec3::ONE;
+    }
+    let _ = img.write_png(&dir.join(format!("{name}.png")), 0.0);
+}
+
+/// Record positions over the image (the paper's Fig. 5): every record projected through the camera.
+fn dump_records(dir: &Path, name: &str, g: &GBuffer, cam: &Camera, cache: &IrradianceCache) {
+    let (w, h) = (g.width, g.height);
+    let mut img = Image::new(w, h);
+    for (i, px) in g.pixels.iter().enumerate() {
+        if px.hit() {
+            img.data[i] = Vec3::splat(0.15 + 0.1 * px.n().y.abs());
+        }
+    }
+    let t = (0.5 * cam.yfov).tan();
+    for r in &cache.records {
+        let d = r.p() - cam.position;
+        let z = d.dot(cam.forward);
+        if z <= 0.0 {
+            continue;
+        }
+        let sx = d.dot(cam.right) / z / (t * w as f32 / h as f32);
+        let sy = d.dot(cam.up) / z / t;
+        let (x, y) = (((sx + 1.0) * 0.5 * w as f32) as i64, ((1.0 - sy) * 0.5 * h as f32) as i64);
+        if x >= 0 && y >= 0 && (x as u32) < w && (y as u32) < h {
+            img.data[(y as u32 * w + x as u32) as usize] = Vec3::new(1.0, 0.2, 0.1);
+        }
+    }
+    let _ = img.write_png(&dir.join(format!("{name}.png")), 0.0);
+}
+
+/// Build the cache for the view `cam` at `w`×`h`.
+pub fn create_ic(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildParams, dump: Option<&Path>, progress: &dyn Progress) -> (IrradianceCache, GBuffer, BuildStats) {
+    let t0 = Instant::now();
+    let mut st = BuildStats { pixels: (w * h) as usize, ..Default::default() };
+    let mut cache = IrradianceCache::new(bp.ic);
+    let g = gbuffer(ctx.scene, ctx.caster, cam, w, h);
+    let visible: Vec<bool> = g.pixels.iter().map(|p| p.hit() && ctx.scene.materials[p.material as usize].is_lambertian()).collect();
+    let mut has_record = vec![false; (w * h) as usize];
+    let seed = bp.ic.seed;
+    progress.start(bp.max_passes as u64 + 1, "ic build");
+
+    let record_at = |i: u32| -> IcRecord {
+        let px = &g.pixels[i as usize];
+        IcRecord::new(px.p(), px.n(), bp.r_min_px * px.footprint, bp.r_max_px * px.footprint)
+    };
+    let run_insert = |cache: &mut IrradianceCache, batch: Vec<IcRecord>, st: &mut BuildStats| {
+        if batch.is_empty() {
+            return;
+        }
+        let s = cache.insert(batch, ctx);
+        st.seconds_evaluate += s.seconds_evaluate;
+        st.seconds_insert += s.seconds_knn + s.seconds_validity_clamp + s.seconds_neighbour_clamp + s.seconds_octree;
+        st.inserts.push(s);
+    };
+
+    // the very first pass: geometry discontinuities
+    let tp = Instant::now();
+    let pyr = geometry_pyramid(&g, &bp.disc);
+    let b = blend(&pyr);
+    let sel = dither(&pyr, &b, &bp.geometry_dither, &visible, seed, 0);
+    if let Some(d) = dump {
+        let _ = std::fs::create_dir_all(d);
+        let gb = Image { width: w, height: h, data: g.pixels.iter().map(|p| p.n() * 0.5 + Vec3::splat(0.5)).collect() };
+        let _ = gb.write_png(&d.join("gbuffer_normals.png"), 0.0);
+        let (lo, hi) = ctx.scene.bounds();
+        let gp = Image { width: w, height: h, data: g.pixels.iter().map(|p| if p.hit() { (p.p() - lo) / (hi - lo).max(Vec3::splat(1e-9)) } else { Vec3::ZERO }).collect() };
+        let _ = gp.write_png(&d.join("gbuffer_positions.png"), 0.0);
+        dump_pyramid(d, "geometry_disc", &pyr, &b);
+        dump_mask(d, "dither_pass0", w, h, &sel);
+    }
+    for &i in &sel {
+        has_record[i as usize] = true;
+    }
+    st.first_pass_records = sel.len();
+    run_insert(&mut cache, sel.iter().map(|&i| record_at(i)).collect(), &mut st);
+    st.passes.push(PassStats { pass: 0, screen_selected: sel.len(), screen_records: sel.len(), candidates: sel.len(), seconds: tp.elapsed().as_secs_f64(), ..Default::default() });
+    if let Some(d) = dump {
+        dump_records(d, "records_pass0", &g, cam, &cache);
+    }
+    progress.advance(1);
+
+    for pass in 1..=bp.max_passes {
+        let tp = Instant::now();
+        // screen-space stage: the cache's own interpolation at every pixel
+        let looks: Vec<(f32, bool, f32)> = g
+            .pixels
+            .par_iter()
+            .zip(&visible)
+            .map(|(px, &v)| {
+                if !v {
+                    return (0.0, false, f32::INFINITY);
+                }
+                let l = cache.lookup(px.p(), px.n());
+                (luminance(l.e), l.hit(&cache.params), 0.0)
+            })
+            .collect();
+        let e: Vec<f32> = looks.iter().map(|x| x.0).collect();
+        let covered: Vec<bool> = looks.iter().map(|x| x.1).collect();
+        let pyr = irradiance_pyramid(w, h, &e, &covered, &visible, &bp.disc);
+        let b = blend(&pyr);
+        let eligible: Vec<bool> = visible.iter().zip(&has_record).map(|(&v, &r)| v && !r).collect();
+        // F2's density decays with the pass: later passes refine only where F1's thresholds still fire
+        let dp = DitherParams { density: bp.irradiance_dither.density / pass as f32, ..bp.irradiance_dither.clone() };
+        let sel = dither(&pyr, &b, &dp, &eligible, seed, pass);
+        // a selected pixel within R_min of an existing record adds nothing
+        let sel: Vec<u32> = sel
+            .into_iter()
+            .filter(|&i| {
+                let px = &g.pixels[i as usize];
+                let r = bp.r_min_px * px.footprint;
+                let mut near = false;
+                cache.octree.walk(px.p(), |j| near |= (cache.records[j as usize].p() - px.p()).length() < r);
+                !near
+            })
+            .collect();
+        if let Some(d) = dump {
+            dump_pyramid(d, &format!("irradiance_disc_pass{pass}"), &pyr, &b);
+            dump_mask(d, &format!("dither_pass{pass}"), w, h, &sel);
+            let ei = Image { width: w, height: h, data: e.iter().map(|&v| Vec3::splat(v)).collect() };
+            let _ = ei.write_exr(&d.join(format!("interpolated_irradiance_pass{pass}.exr")));
+        }
+        for &i in &sel {
+            has_record[i as usize] = true;
+        }
+        let screen_records = sel.len();
+        run_insert(&mut cache, sel.iter().map(|&i| record_at(i)).collect(), &mut st);
+        // world-space stage
+        let cands = candidates(ctx, &cache, cam, w, h, &bp.world, seed, pass);
+        let cl = cluster(&cands, &bp.world);
+        let batch = select(&cands, &cl, &bp.world, bp.r_min_px, bp.r_max_px);
+        let world_records = batch.len();
+        run_insert(&mut cache, batch, &mut st);
+        let total = screen_records + world_records;
+        st.passes.push(PassStats {
+            pass,
+            screen_selected: screen_records,
+            screen_records,
+            world_candidates: cands.len(),
+            world_clusters: cl.starts.len().saturating_sub(1),
+            world_records,
+            candidates: total,
+            seconds: tp.elapsed().as_secs_f64(),
+        });
+        if let Some(d) = dump {
+            dump_records(d, &format!("records_pass{pass}"), &g, cam, &cache);
+        }
+        progress.advance(1);
+        if (total as u32) < bp.min_candidates {
+            break;
+        }
+    }
+    progress.finish();
+    st.records = cache.records.len();
+    st.seconds_total = t0.elapsed().as_secs_f64();
+    st.seconds_other = (st.seconds_total - st.seconds_evaluate - st.seconds_insert).max(0.0);
+    st.mean_samples_per_record = cache.records.iter().map(|r| r.samples as f64).sum::<f64>() / cache.records.len().max(1) as f64;
+    (cache, g, st)
+}

@@ -1,0 +1,145 @@
+//! The multipass cache construction and the IC final render (reference/src/ic/build.rs, pt.rs with a cache).
+mod common;
+use irrcache::reference::{
+    accel::{self, CasterKind},
+    gbuffer::gbuffer,
+    ic::build::{create_ic, BuildParams},
+    ic::discontinuity::{blend, geometry_pyramid},
+    image::Image,
+    lights::Lights,
+    metrics,
+    pt::{self, Budget, PtContext, PtParams},
+};
+use std::process::Command;
+
+#[test]
+fn cornell_ic_matches_the_converged_reference() {
+    let s = common::load("cornell-box/cornell-box.gltf");
+    let c = accel::build(&s, CasterKind::default_kind()).unwrap();
+    let l = Lights::new(&s);
+    let cam = s.camera(None).unwrap();
+    let mut ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
+    let (w, h) = (64, 64);
+    let bp = BuildParams::default();
+    let (cache, _g, st) = create_ic(&ctx, &cam, w, h, &bp, None, &());
+    cache.octree.validate(cache.records.len()).unwrap();
+    assert!(st.records <= (w * h / 10) as usize, "{} records for {} pixels", st.records, w * h);
+    let cands: Vec<usize> = st.passes.iter().map(|p| p.candidates).collect();
+    assert!(cands.windows(2).all(|p| p[1] < p[0]) || cands.len() == 1, "candidates per pass must fall: {cands:?}");
+    assert!(st.passes.len() >= 2, "at least one refinement pass ran");
+    ctx.cache = Some(&cache);
+    let out = pt::render(&ctx, &cam, w, h, Budget::Spp(1024), &());
+    let reference = Image::read_exr(&common::fixture("cornell-box/reference/mitsuba-64-mean.exr")).unwrap();
+    let psnr = metrics::psnr_linear(&out.image, &reference);
+    let miss_rate = out.stats.ic_misses as f64 / out.stats.ic_lookups.max(1) as f64;
+    eprintln!("IC: {} records, passes {cands:?}, PSNR {psnr:.2} dB vs Mitsuba, miss rate {miss_rate:.4}", st.records);
+    if psnr < 40.0 {
+        let d = common::artifact_dir("ic_cornell");
+        out.image.write_exr(&d.join("ic.exr")).unwrap();
+        metrics::difference(&out.image, &reference, 16.0).unwrap().write_png(&d.join("diff16.png"), 0.0).unwrap();
+    }
+    assert!(psnr >= 40.0, "IC vs converged reference: {psnr:.2} dB");
+    assert!(out.stats.ic_lookups > 0 && miss_rate < 0.02, "miss rate {miss_rate}");
+}
+
+#[test]
+fn first_pass_prefers_geometric_discontinuities() {
+    let s = common::load("cornell-box/cornell-box.gltf");
+    let c = accel::build(&s, CasterKind::default_kind()).unwrap();
+    let l = Lights::new(&s);
+    let cam = s.camera(None).unwrap();
+    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
+    let (w, h) = (96, 96);
+    let bp = BuildParams { max_passes: 0, ..Default::default() };
+    let (cache, g, _) = create_ic(&ctx, &cam, w, h, &bp, None, &());
+    let b = blend(&geometry_pyramid(&gbuffer(&s, c.as_ref(), &cam, w, h), &bp.disc));
+    // classify pixels by the blended geometry map; count first-pass records landing in each class
+    let (mut edge_px, mut flat_px, mut edge_rec, mut flat_rec) = (0, 0, 0, 0);
+    let pix_of: std::collections::HashSet<[u32; 3]> = cache.records.iter().map(|r| r.pos.map(f32::to_bits)).collect();
+    for (i, px) in g.pixels.iter().enumerate() {
+        if !px.hit() {
+            continue;
+        }
+        let has = pix_of.contains(&px.pos.map(f32::to_bits));
+        if b.data[i] >= 0.3 {
+            edge_px += 1;
+            edge_rec += has as u32;
+        } else if b.data[i] < 0.02 {
+            flat_px += 1;
+            flat_rec += has as u32;
+        }
+    }
+    let (de, df) = (edge_rec as f64 / edge_px as f64, flat_rec as f64 / flat_px as f64);
+    eprintln!("records per pixel: edges {de:.4} ({edge_rec}/{edge_px}), flat {df:.4} ({flat_rec}/{flat_px})");
+    assert!(edge_px > 100 && flat_px > 100);
+    assert!(de > 3.0 * df, "edges {de} vs flat {df}");
+}
+
+#[test]
+fn without_indirect_light_ic_equals_pt() {
+    for f in ["analytic/sky-plane.gltf", "analytic/sun-plane.gltf"] {
+        let s = common::load(f);
+        let c = accel::build(&s, CasterKind::default_kind()).unwrap();
+        let l = Lights::new(&s);
+        let cam = s.camera(None).unwrap();
+        let mut ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
+        let pt_img = pt::render(&ctx, &cam, 16, 16, Budget::Spp(16), &());
+        let (cache, _, _) = create_ic(&ctx, &cam, 16, 16, &BuildParams { max_passes: 2, ..Default::default() }, None, &());
+        assert!(cache.records.iter().all(|r| r.e == [0.0; 3]), "{f}: a plane alone has no indirect light");
+        ctx.cache = Some(&cache);
+        let ic_img = pt::render(&ctx, &cam, 16, 16, Budget::Spp(16), &());
+        let pass = metrics::z_test_pass_fraction(&ic_img.image, &ic_img.variance, &pt_img.image, &pt_img.variance, 4.0);
+        let md = ic_img.image.data.iter().zip(&pt_img.image.data).map(|(a, b)| ((*a - *b).abs() / b.max(irrcache::reference::glam::Vec3::splat(1e-6))).max_element()).fold(0.0f32, f32::max);
+        assert!(pass >= 0.997 && md < 1e-3, "{f}: z-pass {pass}, max relative difference {md}");
+    }
+}
+
+#[test]
+fn cli_ic_stats_dump_save_and_load() {
+    let d = std::env::temp_dir().join(format!("irrcache-ic-cli-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    let bin = env!("CARGO_BIN_EXE_irrcache");
+    let cache = d.join("c.icache");
+    let o = Command::new(bin)
+        .args(["render", "--method", "ic", "--width", "32", "--spp", "4", "-q", "--ic-max-passes", "3", "--ic-rays", "256", "--ic-max-rays", "1024"])
+        .arg("-o").arg(d.join("a.exr")).arg("--stats").arg(d.join("a.json")).arg("--dump").arg(d.join("dump")).arg("--ic-save").arg(&cache)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let st: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("a.json")).unwrap()).unwrap();
+    let ic = &st["ic"];
+    assert!(ic["records"].as_u64().unwrap() > 0);
+    for k in ["seconds_build", "seconds_render", "lookups", "misses", "mean_samples_per_record", "mean_samples_per_pixel"] {
+        assert!(ic[k].is_number(), "stats lack ic.{k}");
+    }
+    let b = &ic["build"];
+    for k in ["seconds_evaluate", "seconds_insert", "seconds_other"] {
+        assert!(b[k].as_f64().unwrap() >= 0.0, "stats lack build.{k}");
+    }
+    let p0 = &b["passes"][0];
+    assert!(p0["screen_records"].as_u64().unwrap() > 0 && b["passes"][1]["world_candidates"].is_number());
+    for f in ["gbuffer_normals.png", "geometry_disc_level0.png", "geometry_disc_blended.png", "dither_pass0.png", "records_pass0.png", "irradiance_disc_pass1_level0.png", "dither_pass1.png"] {
+        assert!(d.join("dump").join(f).exists(), "dump lacks {f}");
+    }
+    // load the cache: same records, no build
+    let o = Command::new(bin).args(["render", "--method", "ic", "--width", "32", "--spp", "4", "-q", "--ic-load"]).arg(&cache).arg("-o").arg(d.join("b.exr")).arg("--stats").arg(d.join("b.json")).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let st2: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("b.json")).unwrap()).unwrap();
+    assert_eq!(st2["ic"]["records"], ic["records"]);
+    assert!(st2["ic"]["build"].is_null());
+    let a = Image::read_exr(&d.join("a.exr")).unwrap();
+    let b2 = Image::read_exr(&d.join("b.exr")).unwrap();
+    assert_eq!(a, b2, "a loaded cache renders the same image");
+    // another scene: refused, named
+    let o = Command::new(bin).args(["render", common::fixture("analytic/furnace.gltf").to_str().unwrap(), "--method", "ic", "--width", "8", "--spp", "1", "-q", "--ic-load"]).arg(&cache).arg("-o").arg(d.join("c.exr")).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(err.contains("another scene") && err.contains("c.icache"), "{err}");
+    assert!(!d.join("c.exr").exists());
+    // garbage: refused
+    std::fs::write(d.join("junk.icache"), b"not a cache").unwrap();
+    let o = Command::new(bin).args(["render", "--method", "ic", "--width", "8", "--spp", "1", "-q", "--ic-load"]).arg(d.join("junk.icache")).arg("-o").arg(d.join("c.exr")).output().unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("not an irrcache cache"));
+}
