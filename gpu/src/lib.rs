@@ -1,1 +1,29 @@
-//! irrcache GPU backend (wgpu). Built out in the GPU-foundation issue; nothing here yet.
+//! irrcache-gpu: the renderer's stages as wgpu compute pipelines over the WGSL in `shaders/`, each checked against
+//! its CPU twin in `irrcache-reference` (tests/gpu_*.rs). Vulkan only: a real GPU, or Mesa's lavapipe in CI.
+pub mod context;
+pub mod scene;
+pub mod shaders;
+pub mod stages;
+pub mod types;
+
+pub use context::GpuContext;
+pub use naga;
+pub use scene::GpuScene;
+
+#[derive(Debug, thiserror::Error)]
+pub enum GpuError {
+    #[error("no GPU adapter found (Vulkan; in CI this is Mesa lavapipe from mesa-vulkan-drivers)")]
+    NoAdapter,
+    #[error("no GPU adapter matches {name:?} (available: {available})")]
+    AdapterNotFound { name: String, available: String },
+    #[error("cannot open the GPU device: {0}")]
+    Device(String),
+    #[error("shader: {0}")]
+    Shader(String),
+    #[error("GPU validation error in {0}")]
+    Validation(String),
+    #[error("GPU readback failed: {0}")]
+    Map(String),
+    #[error("the scene is too big for this GPU: {what} needs {size} bytes, {device} allows {limit} per buffer")]
+    TooLarge { what: String, size: u64, limit: u64, device: String },
+}

@@ -1,0 +1,102 @@
+//! The headless wgpu device: adapter by name or the best available (discrete > integrated > virtual > CPU),
+//! requested with the adapter's own limits (wgpu's defaults cap storage bindings at 128 MiB) and timestamp queries
+//! where supported.
+use crate::GpuError;
+
+pub struct GpuContext {
+    pub instance: wgpu::Instance,
+    pub adapter: wgpu::Adapter,
+    pub device: wgpu::Device,
+    pub queue: wgpu::Queue,
+    pub info: wgpu::AdapterInfo,
+    pub limits: wgpu::Limits,
+    pub timestamps: bool,
+    /// shader modules without bounds checks / loop bounding (benchmarks); tests keep the checks
+    pub trusted: bool,
+}
+
+fn rank(t: wgpu::DeviceType) -> u32 {
+    match t {
+        wgpu::DeviceType::DiscreteGpu => 0,
+        wgpu::DeviceType::IntegratedGpu => 1,
+        wgpu::DeviceType::VirtualGpu => 2,
+        wgpu::DeviceType::Other => 3,
+        wgpu::DeviceType::Cpu => 4,
+    }
+}
+
+/// Names of the adapters wgpu can see (Vulkan).
+pub fn adapter_names() -> Vec<String> {
+    let instance = wgpu::Instance::new(wgpu::InstanceDescriptor { backends: wgpu::Backends::VULKAN, ..wgpu::InstanceDescriptor::new_without_display_handle() });
+    pollster::block_on(instance.enumerate_adapters(wgpu::Backends::VULKAN)).iter().map(|a| a.get_info().name).collect()
+}
+
+impl GpuContext {
+    pub fn new(adapter_name: Option<&str>) -> Result<GpuContext, GpuError> {
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor { backends: wgpu::Backends::VULKAN, ..wgpu::InstanceDescriptor::new_without_display_handle() });
+        let mut adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::VULKAN));
+        if adapters.is_empty() {
+            return Err(GpuError::NoAdapter);
+        }
+        adapters.sort_by_key(|a| rank(a.get_info().device_type));
+        let adapter = match adapter_name {
+            Some(n) => {
+                let names: Vec<String> = adapters.iter().map(|a| a.get_info().name).collect();
+                let pos = adapters.iter().position(|a| a.get_info().name.to_lowercase().contains(&n.to_lowercase()));
+                match pos {
+                    Some(i) => adapters.swap_remove(i),
+                    None => return Err(GpuError::AdapterNotFound { name: n.to_string(), available: names.join(", ") }),
+                }
+            }
+            None => adapters.swap_remove(0),
+        };
+        let info = adapter.get_info();
+        let limits = adapter.limits();
+        let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
+        let mut features = wgpu::Features::empty();
+        if timestamps {
+            features |= wgpu::Features::TIMESTAMP_QUERY;
+        }
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("irrcache"),
+            required_features: features,
+            required_limits: limits.clone(),
+            experimental_features: wgpu::ExperimentalFeatures::disabled(),
+            memory_hints: wgpu::MemoryHints::Performance,
+            trace: wgpu::Trace::Off,
+        }))
+        .map_err(|e| GpuError::Device(e.to_string()))?;
+        Ok(GpuContext { instance, adapter, device, queue, info, limits, timestamps, trusted: false })
+    }
+
+    pub fn describe(&self) -> String {
+        format!("{} ({:?}, {}, driver {} {})", self.info.name, self.info.device_type, self.info.backend, self.info.driver, self.info.driver_info)
+    }
+
+    /// Compile an entry file (prelude + includes), with or without runtime checks.
+    pub fn shader(&self, entry: &str) -> Result<wgpu::ShaderModule, GpuError> {
+        let src = crate::shaders::assemble(entry).map_err(GpuError::Shader)?;
+        let desc = wgpu::ShaderModuleDescriptor { label: Some(entry), source: wgpu::ShaderSource::Wgsl(src.into()) };
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let m = if self.trusted {
+            // SAFETY: the shaders index only within arrayLength-checked ranges and bounded loops; the checked
+            // variant runs the same code in every test
+            unsafe { self.device.create_shader_module_trusted(desc, wgpu::ShaderRuntimeChecks::unchecked()) }
+        } else {
+            self.device.create_shader_module(desc)
+        };
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(GpuError::Shader(format!("{entry}: {e}")));
+        }
+        Ok(m)
+    }
+
+    /// Fail with a named error if a buffer of `size` bytes for `what` exceeds the device's limits.
+    pub fn check_size(&self, what: &str, size: u64) -> Result<(), GpuError> {
+        let limit = (self.limits.max_storage_buffer_binding_size as u64).min(self.limits.max_buffer_size);
+        if size > limit {
+            return Err(GpuError::TooLarge { what: what.to_string(), size, limit, device: self.info.name.clone() });
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,143 @@
+//! The scene on the GPU: an obvhs BVH2 (uploaded as its own node bytes; measured simpler and, in WGSL with a short
+//! stack, the layout we start from), the packed triangles (`surface::TriShading`), materials, textures, lights —
+//! all as Pod twins of `shaders/lib/types.wgsl`, bound as group 0 of every stage.
+use crate::context::GpuContext;
+use crate::types::*;
+use crate::GpuError;
+use glam::Vec3A;
+use irrcache_reference::lights::{LightRef, Lights};
+use irrcache_reference::scene::Scene;
+use obvhs::{bvh2::builder::build_bvh2_from_tris, triangle::Triangle, BvhBuildParams};
+use std::time::Duration;
+use wgpu::util::DeviceExt;
+
+pub struct GpuScene {
+    pub layout: wgpu::BindGroupLayout,
+    pub bind_group: wgpu::BindGroup,
+    pub nodes: usize,
+    pub bytes: u64,
+}
+
+fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Storage { read_only }, has_dynamic_offset: false, min_binding_size: None },
+        count: None,
+    }
+}
+
+fn uniform_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: false, min_binding_size: None },
+        count: None,
+    }
+}
+
+/// Layout entries from a compact description: 's' read-only storage, 'w' read-write storage, 'u' uniform.
+pub fn layout(ctx: &GpuContext, label: &str, kinds: &str) -> wgpu::BindGroupLayout {
+    let entries: Vec<_> = kinds
+        .chars()
+        .enumerate()
+        .map(|(i, k)| match k {
+            's' => storage_entry(i as u32, true),
+            'w' => storage_entry(i as u32, false),
+            _ => uniform_entry(i as u32),
+        })
+        .collect();
+    ctx.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(label), entries: &entries })
+}
+
+/// A storage buffer with at least one element (zero-sized bindings are not allowed).
+pub fn storage<T: bytemuck::Pod + Default>(ctx: &GpuContext, label: &str, data: &[T], usage: wgpu::BufferUsages) -> Result<wgpu::Buffer, GpuError> {
+    let one = [T::default()];
+    let d: &[T] = if data.is_empty() { &one } else { data };
+    let bytes: &[u8] = bytemuck::cast_slice(d);
+    ctx.check_size(label, bytes.len() as u64)?;
+    Ok(ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents: bytes, usage: wgpu::BufferUsages::STORAGE | usage }))
+}
+
+pub fn uniform<T: bytemuck::Pod>(ctx: &GpuContext, label: &str, v: &T) -> wgpu::Buffer {
+    ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents: bytemuck::bytes_of(v), usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST })
+}
+
+impl GpuScene {
+    pub fn upload(ctx: &GpuContext, scene: &Scene) -> Result<GpuScene, GpuError> {
+        let tris: Vec<Triangle> = (0..scene.triangles.len() as u32)
+            .map(|i| {
+                let v = scene.tri_vertices(i);
+                Triangle { v0: Vec3A::from(v[0]), v1: Vec3A::from(v[1]), v2: Vec3A::from(v[2]) }
+            })
+            .collect();
+        let bvh = build_bvh2_from_tris(&tris, BvhBuildParams::medium_build(), &mut Duration::default());
+        let mut nodes = bvh.nodes.clone();
+        if nodes.is_empty() {
+            nodes.push(Default::default());
+        }
+        let materials: Vec<GpuMaterial> = scene
+            .materials
+            .iter()
+            .map(|m| GpuMaterial {
+                base_color: m.base_color.to_array(),
+                texture: m.base_color_texture.unwrap_or(u32::MAX),
+                emission: m.emission.to_array(),
+                metallic: m.metallic,
+                roughness: m.roughness,
+                ior: m.ior,
+                ..Default::default()
+            })
+            .collect();
+        let mut texels: Vec<[f32; 4]> = Vec::new();
+        let mut texinfo = Vec::new();
+        for t in &scene.textures {
+            texinfo.push(GpuTexture { offset: texels.len() as u32, width: t.width, height: t.height, _pad: 0 });
+            texels.extend(t.texels.iter().map(|c| [c.x, c.y, c.z, 0.0]));
+        }
+        let lights = Lights::new(scene);
+        let glights: Vec<GpuLight> = lights
+            .list
+            .iter()
+            .enumerate()
+            .map(|(i, l)| {
+                let (kind, index) = match *l {
+                    LightRef::Triangle(t) => (0, t),
+                    LightRef::Sun(s) => (1, s),
+                    LightRef::Point(p) => (2, p),
+                    LightRef::Environment => (3, 0),
+                };
+                GpuLight { kind, index, cdf: lights.cdf[i], pmf: lights.pmf[i] }
+            })
+            .collect();
+        let mut punctual: Vec<GpuPunctual> = scene.suns.iter().map(|s| GpuPunctual { v: s.direction.to_array(), c: s.irradiance.to_array(), ..Default::default() }).collect();
+        punctual.extend(scene.points.iter().map(|p| GpuPunctual { v: p.position.to_array(), c: p.intensity.to_array(), ..Default::default() }));
+        let info = GpuSceneInfo {
+            environment: scene.environment.to_array(),
+            n_lights: glights.len() as u32,
+            scene_radius: lights.scene_radius,
+            n_suns: scene.suns.len() as u32,
+            env_light: lights.env_light.unwrap_or(u32::MAX),
+            n_tris: scene.triangles.len() as u32,
+        };
+        let u = wgpu::BufferUsages::empty();
+        let bufs = [
+            storage(ctx, "bvh nodes", &nodes, u)?,
+            storage(ctx, "primitive indices", &bvh.primitive_indices, u)?,
+            storage(ctx, "triangles", &scene.shading, u)?,
+            storage(ctx, "materials", &materials, u)?,
+            storage(ctx, "texels", &texels, u)?,
+            storage(ctx, "textures", &texinfo, u)?,
+            storage(ctx, "lights", &glights, u)?,
+            storage(ctx, "triangle lights", &lights.tri_light, u)?,
+            storage(ctx, "punctual lights", &punctual, u)?,
+        ];
+        let ub = uniform(ctx, "scene info", &info);
+        let layout = layout(ctx, "scene", "sssssssssu");
+        let mut entries: Vec<wgpu::BindGroupEntry> = bufs.iter().enumerate().map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() }).collect();
+        entries.push(wgpu::BindGroupEntry { binding: 9, resource: ub.as_entire_binding() });
+        let bind_group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("scene"), layout: &layout, entries: &entries });
+        let bytes = bufs.iter().map(|b| b.size()).sum();
+        Ok(GpuScene { layout, bind_group, nodes: nodes.len(), bytes })
+    }
+}

@@ -1,0 +1,234 @@
+//! The GPU stages, each a function from plain data to plain data (upload, dispatch, read back), so a test can feed
+//! one stage the CPU's input and compare its output with the CPU stage's: `raycast`, `gbuffer`, `pt`, and the RNG
+//! probe. Each dispatch is timed with timestamp queries where the device has them (else wall time).
+use crate::context::GpuContext;
+use crate::scene::{layout, storage, uniform, GpuScene};
+use crate::types::*;
+use crate::GpuError;
+use irrcache_reference::accel::Ray;
+use irrcache_reference::gbuffer::{GBuffer, GPixel};
+use irrcache_reference::image::Image;
+use irrcache_reference::pt::PtParams;
+use irrcache_reference::scene::Camera;
+use glam::Vec3;
+use std::time::Instant;
+
+pub struct Pipeline {
+    pub pipeline: wgpu::ComputePipeline,
+    pub stage_layout: wgpu::BindGroupLayout,
+}
+
+impl GpuContext {
+    pub fn pipeline(&self, entry: &str, scene: Option<&wgpu::BindGroupLayout>, stage_kinds: &str) -> Result<Pipeline, GpuError> {
+        let module = self.shader(entry)?;
+        let stage_layout = layout(self, entry, stage_kinds);
+        let layouts: Vec<Option<&wgpu::BindGroupLayout>> = match scene {
+            Some(s) => vec![Some(s), Some(&stage_layout)],
+            None => vec![Some(&stage_layout)],
+        };
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let pl = self.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor { label: Some(entry), bind_group_layouts: &layouts, immediate_size: 0 });
+        let pipeline = self.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(entry),
+            layout: Some(&pl),
+            module: &module,
+            entry_point: Some("main"),
+            compilation_options: Default::default(),
+            cache: None,
+        });
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(GpuError::Shader(format!("{entry}: {e}")));
+        }
+        Ok(Pipeline { pipeline, stage_layout })
+    }
+
+    pub fn bind(&self, p: &Pipeline, bufs: &[&wgpu::Buffer]) -> wgpu::BindGroup {
+        let entries: Vec<wgpu::BindGroupEntry> = bufs.iter().enumerate().map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() }).collect();
+        self.device.create_bind_group(&wgpu::BindGroupDescriptor { label: None, layout: &p.stage_layout, entries: &entries })
+    }
+
+    /// One compute pass; returns its duration in seconds (GPU timestamps when available).
+    pub fn dispatch(&self, p: &Pipeline, groups: &[&wgpu::BindGroup], wg: (u32, u32, u32), label: &str) -> Result<f64, GpuError> {
+        let qs = self.timestamps.then(|| self.device.create_query_set(&wgpu::QuerySetDescriptor { label: Some(label), ty: wgpu::QueryType::Timestamp, count: 2 }));
+        let resolve = qs.as_ref().map(|_| self.device.create_buffer(&wgpu::BufferDescriptor { label: None, size: 16, usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC, mapped_at_creation: false }));
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let t0 = Instant::now();
+        let mut enc = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) });
+        {
+            let tw = qs.as_ref().map(|q| wgpu::ComputePassTimestampWrites { query_set: q, beginning_of_pass_write_index: Some(0), end_of_pass_write_index: Some(1) });
+            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(label), timestamp_writes: tw });
+            pass.set_pipeline(&p.pipeline);
+            for (i, g) in groups.iter().enumerate() {
+                pass.set_bind_group(i as u32, Some(*g), &[]);
+            }
+            pass.dispatch_workgroups(wg.0, wg.1, wg.2);
+        }
+        if let (Some(q), Some(r)) = (&qs, &resolve) {
+            enc.resolve_query_set(q, 0..2, r, 0);
+        }
+        self.queue.submit([enc.finish()]);
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(GpuError::Validation(format!("{label}: {e}")));
+        }
+        let _ = self.device.poll(wgpu::PollType::wait_indefinitely());
+        let wall = t0.elapsed().as_secs_f64();
+        if let Some(r) = &resolve {
+            let ts: Vec<u64> = self.read(r, 2)?;
+            if ts[1] > ts[0] {
+                return Ok((ts[1] - ts[0]) as f64 * self.queue.get_timestamp_period() as f64 * 1e-9);
+            }
+        }
+        Ok(wall)
+    }
+
+    /// Copy `n` elements of a buffer back to the host.
+    pub fn read<T: bytemuck::Pod>(&self, buf: &wgpu::Buffer, n: usize) -> Result<Vec<T>, GpuError> {
+        let size = (n * std::mem::size_of::<T>()) as u64;
+        let staging = self.device.create_buffer(&wgpu::BufferDescriptor { label: Some("readback"), size: size.max(4), usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false });
+        let mut enc = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback") });
+        enc.copy_buffer_to_buffer(buf, 0, &staging, 0, size);
+        self.queue.submit([enc.finish()]);
+        let slice = staging.slice(..size);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        let _ = self.device.poll(wgpu::PollType::wait_indefinitely());
+        rx.recv().map_err(|e| GpuError::Map(e.to_string()))?.map_err(|e| GpuError::Map(e.to_string()))?;
+        let view = slice.get_mapped_range().map_err(|e| GpuError::Map(e.to_string()))?;
+        let out = bytemuck::cast_slice::<u8, T>(&view).to_vec();
+        drop(view);
+        staging.unmap();
+        Ok(out)
+    }
+}
+
+fn rw() -> wgpu::BufferUsages {
+    wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST
+}
+
+pub fn camera(cam: &Camera, w: u32, h: u32) -> GpuCamera {
+    GpuCamera {
+        position: cam.position.to_array(),
+        tan_half_fov: (0.5 * cam.yfov).tan(),
+        right: cam.right.to_array(),
+        width: w,
+        up: cam.up.to_array(),
+        height: h,
+        forward: cam.forward.to_array(),
+        _pad: 0,
+    }
+}
+
+/// 1D work over `n` items in workgroups of 64, split over x and y (x ≤ 65535 groups).
+fn groups_1d(n: usize) -> (u32, u32, u32) {
+    let g = (n as u32).div_ceil(64).max(1);
+    (g.min(65535), g.div_ceil(65535), 1)
+}
+
+/// Closest hit and occlusion of each ray.
+pub fn raycast(ctx: &GpuContext, gs: &GpuScene, rays: &[Ray]) -> Result<(Vec<GpuHit>, f64), GpuError> {
+    let p = ctx.pipeline("raycast.wgsl", Some(&gs.layout), "sw")?;
+    let gr: Vec<GpuRay> = rays.iter().map(|r| GpuRay { origin: r.origin.to_array(), tmin: r.tmin, dir: r.dir.to_array(), tmax: r.tmax.min(f32::MAX) }).collect();
+    let rb = storage(ctx, "rays", &gr, rw())?;
+    let hb = storage(ctx, "hits", &vec![GpuHit::default(); rays.len()], rw())?;
+    let bg = ctx.bind(&p, &[&rb, &hb]);
+    let secs = ctx.dispatch(&p, &[&gs.bind_group, &bg], groups_1d(rays.len()), "raycast")?;
+    Ok((ctx.read(&hb, rays.len())?, secs))
+}
+
+pub fn gbuffer(ctx: &GpuContext, gs: &GpuScene, cam: &Camera, w: u32, h: u32) -> Result<(GBuffer, f64), GpuError> {
+    let p = ctx.pipeline("gbuffer.wgsl", Some(&gs.layout), "uw")?;
+    let cb = uniform(ctx, "camera", &camera(cam, w, h));
+    let n = (w * h) as usize;
+    let gb = storage(ctx, "gbuffer", &vec![GPixel::default(); n], rw())?;
+    let bg = ctx.bind(&p, &[&cb, &gb]);
+    let secs = ctx.dispatch(&p, &[&gs.bind_group, &bg], (w.div_ceil(8), h.div_ceil(8), 1), "gbuffer")?;
+    Ok((GBuffer { width: w, height: h, pixels: ctx.read(&gb, n)? }, secs))
+}
+
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct GpuPtStats {
+    pub width: u32,
+    pub height: u32,
+    pub spp: u32,
+    pub dispatches: u32,
+    pub seconds_gpu: f64,
+    pub seconds_wall: f64,
+    pub rays_closest: u64,
+    pub rays_shadow: u64,
+    pub rays_per_second: f64,
+    pub samples_per_second: f64,
+}
+
+pub struct GpuRender {
+    pub image: Image,
+    pub variance: Image,
+    pub stats: GpuPtStats,
+}
+
+/// Path trace `spp` samples per pixel (samples 0..spp of the shared stream), or until `seconds` pass, in dispatches
+/// sized to stay short. Same estimator and random numbers as `reference::pt`.
+pub fn pt(ctx: &GpuContext, gs: &GpuScene, cam: &Camera, w: u32, h: u32, params: &PtParams, spp: u32, seconds: Option<f64>) -> Result<GpuRender, GpuError> {
+    let p = ctx.pipeline("pt.wgsl", Some(&gs.layout), "uuwww")?;
+    let n = (w * h) as usize;
+    let cb = uniform(ctx, "camera", &camera(cam, w, h));
+    let mut gp = GpuPtParams { seed: params.seed, max_diffuse_bounces: params.max_diffuse_bounces, max_depth: params.max_depth, rr_start: params.rr_start, sample_begin: 0, sample_count: 1, ..Default::default() };
+    let pb = uniform(ctx, "pt params", &gp);
+    let s1 = storage(ctx, "sums", &vec![[0f32; 4]; n], rw())?;
+    let s2 = storage(ctx, "sums2", &vec![[0f32; 4]; n], rw())?;
+    let cnt = storage(ctx, "counts", &vec![[0u32; 2]; n], rw())?;
+    let bg = ctx.bind(&p, &[&cb, &pb, &s1, &s2, &cnt]);
+    let mut st = GpuPtStats { width: w, height: h, ..Default::default() };
+    let t0 = Instant::now();
+    let mut done = 0u32;
+    let mut batch = 1u32;
+    while done < spp {
+        gp.sample_begin = done;
+        gp.sample_count = batch.min(spp - done);
+        ctx.queue.write_buffer(&pb, 0, bytemuck::bytes_of(&gp));
+        let secs = ctx.dispatch(&p, &[&gs.bind_group, &bg], (w.div_ceil(8), h.div_ceil(8), 1), "pt")?;
+        st.seconds_gpu += secs;
+        st.dispatches += 1;
+        done += gp.sample_count;
+        if let Some(limit) = seconds {
+            if t0.elapsed().as_secs_f64() >= limit {
+                break;
+            }
+        }
+        // keep dispatches around 50 ms (no watchdog on compute devices, but stay responsive)
+        if secs < 0.025 && batch < 256 {
+            batch *= 2;
+        }
+    }
+    st.seconds_wall = t0.elapsed().as_secs_f64();
+    st.spp = done;
+    let a: Vec<[f32; 4]> = ctx.read(&s1, n)?;
+    let b: Vec<[f32; 4]> = ctx.read(&s2, n)?;
+    let c: Vec<[u32; 2]> = ctx.read(&cnt, n)?;
+    let mut image = Image::new(w, h);
+    let mut variance = Image::new(w, h);
+    for i in 0..n {
+        let k = a[i][3].max(1.0) as f64;
+        let m = Vec3::new(a[i][0], a[i][1], a[i][2]).as_dvec3() / k;
+        let m2 = Vec3::new(b[i][0], b[i][1], b[i][2]).as_dvec3() / k;
+        image.data[i] = m.as_vec3();
+        variance.data[i] = if k > 1.0 { ((m2 - m * m).max(glam::DVec3::ZERO) * (k / (k - 1.0)) / k).as_vec3() } else { Vec3::ZERO };
+        st.rays_closest += c[i][0] as u64;
+        st.rays_shadow += c[i][1] as u64;
+    }
+    let secs = st.seconds_gpu.max(1e-9);
+    st.rays_per_second = (st.rays_closest + st.rays_shadow) as f64 / secs;
+    st.samples_per_second = (n as f64 * done as f64) / secs;
+    Ok(GpuRender { image, variance, stats: st })
+}
+
+/// The shared RNG on the GPU, for the golden vectors.
+pub fn rng_probe(ctx: &GpuContext, keys: &[[u32; 4]]) -> Result<Vec<u32>, GpuError> {
+    let p = ctx.pipeline("test/rng_probe.wgsl", None, "sw")?;
+    let kb = storage(ctx, "keys", keys, rw())?;
+    let ob = storage(ctx, "out", &vec![0u32; keys.len()], rw())?;
+    let bg = ctx.bind(&p, &[&kb, &ob]);
+    ctx.dispatch(&p, &[&bg], groups_1d(keys.len()), "rng")?;
+    ctx.read(&ob, keys.len())
+}

@@ -1,0 +1,126 @@
+//! `#[repr(C)]` Pod twins of the WGSL structs in `shaders/lib/types.wgsl`. `FIELDS` lists each struct's members
+//! with their Rust offsets; `tests/gpu_layout.rs` compares them with naga's layout of the WGSL.
+use bytemuck::{Pod, Zeroable};
+use std::mem::{offset_of, size_of};
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuMaterial {
+    pub base_color: [f32; 3],
+    pub texture: u32,
+    pub emission: [f32; 3],
+    pub metallic: f32,
+    pub roughness: f32,
+    pub ior: f32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuTexture {
+    pub offset: u32,
+    pub width: u32,
+    pub height: u32,
+    pub _pad: u32,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuLight {
+    pub kind: u32,
+    pub index: u32,
+    pub cdf: f32,
+    pub pmf: f32,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuPunctual {
+    pub v: [f32; 3],
+    pub _pad0: u32,
+    pub c: [f32; 3],
+    pub _pad1: u32,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuSceneInfo {
+    pub environment: [f32; 3],
+    pub n_lights: u32,
+    pub scene_radius: f32,
+    pub n_suns: u32,
+    pub env_light: u32,
+    pub n_tris: u32,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuCamera {
+    pub position: [f32; 3],
+    pub tan_half_fov: f32,
+    pub right: [f32; 3],
+    pub width: u32,
+    pub up: [f32; 3],
+    pub height: u32,
+    pub forward: [f32; 3],
+    pub _pad: u32,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuPtParams {
+    pub seed: u32,
+    pub max_diffuse_bounces: u32,
+    pub max_depth: u32,
+    pub rr_start: u32,
+    pub sample_begin: u32,
+    pub sample_count: u32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuRay {
+    pub origin: [f32; 3],
+    pub tmin: f32,
+    pub dir: [f32; 3],
+    pub tmax: f32,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuHit {
+    pub t: f32,
+    pub prim: u32,
+    pub occluded: u32,
+    pub _pad: u32,
+}
+
+/// (WGSL struct name, size, [(member, offset)]) for every twin.
+pub fn fields() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
+    use irrcache_reference::gbuffer::GPixel;
+    use irrcache_reference::surface::TriShading;
+    use obvhs::bvh2::node::Bvh2Node;
+    macro_rules! t {
+        ($wgsl:literal, $ty:ty, [$($f:ident => $name:literal),*]) => {
+            ($wgsl, size_of::<$ty>(), vec![$(($name, offset_of!($ty, $f))),*])
+        };
+    }
+    vec![
+        // Bvh2Node's Aabb is two Vec3A (16 bytes each): min_ / max_ are vec4 in WGSL
+        ("Bvh2Node", size_of::<Bvh2Node>(), vec![("min_", offset_of!(Bvh2Node, aabb)), ("max_", offset_of!(Bvh2Node, aabb) + 16), ("prim_count", offset_of!(Bvh2Node, prim_count)), ("first_index", offset_of!(Bvh2Node, first_index)), ("meta1", offset_of!(Bvh2Node, meta1)), ("meta2", offset_of!(Bvh2Node, meta2))]),
+        t!("TriShading", TriShading, [p0 => "p0", material => "material", e1 => "e1", _pad0 => "_pad0", e2 => "e2", _pad1 => "_pad1", n => "n", uv => "uv", _pad2 => "_pad2"]),
+        t!("Material", GpuMaterial, [base_color => "base_color", texture => "texture", emission => "emission", metallic => "metallic", roughness => "roughness", ior => "ior", _pad0 => "_pad0", _pad1 => "_pad1"]),
+        t!("TexInfo", GpuTexture, [offset => "offset", width => "width", height => "height", _pad => "_pad"]),
+        t!("LightRef", GpuLight, [kind => "kind", index => "index", cdf => "cdf", pmf => "pmf"]),
+        t!("Punctual", GpuPunctual, [v => "v", _pad0 => "_pad0", c => "c", _pad1 => "_pad1"]),
+        t!("SceneInfo", GpuSceneInfo, [environment => "environment", n_lights => "n_lights", scene_radius => "scene_radius", n_suns => "n_suns", env_light => "env_light", n_tris => "n_tris"]),
+        t!("Camera", GpuCamera, [position => "position", tan_half_fov => "tan_half_fov", right => "right", width => "width", up => "up", height => "height", forward => "forward", _pad => "_pad"]),
+        t!("PtParams", GpuPtParams, [seed => "seed", max_diffuse_bounces => "max_diffuse_bounces", max_depth => "max_depth", rr_start => "rr_start", sample_begin => "sample_begin", sample_count => "sample_count", _pad0 => "_pad0", _pad1 => "_pad1"]),
+        t!("RayIn", GpuRay, [origin => "origin", tmin => "tmin", dir => "dir", tmax => "tmax"]),
+        t!("HitOut", GpuHit, [t => "t", prim => "prim", occluded => "occluded", _pad => "_pad"]),
+        t!("GPixel", GPixel, [pos => "pos", footprint => "footprint", normal => "normal", material => "material", depth => "depth", prim => "prim", _pad => "_pad"]),
+    ]
+}

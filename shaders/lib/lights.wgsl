@@ -1,0 +1,83 @@
+// Twin of reference/src/lights.rs.
+
+struct LightSample {
+    wi: vec3<f32>,
+    dist: f32,          // < 0: infinitely far (sun, environment)
+    weight: vec3<f32>,
+    pdf: f32,
+    ok: bool,
+}
+
+fn pick_light(u: f32) -> u32 {
+    // partition_point(cdf <= u): first index whose cdf exceeds u
+    var lo = 0u;
+    var hi = scene_info.n_lights;
+    while (lo < hi) {
+        let mid = (lo + hi) / 2u;
+        if (lights[mid].cdf <= u) {
+            lo = mid + 1u;
+        } else {
+            hi = mid;
+        }
+    }
+    return min(lo, scene_info.n_lights - 1u);
+}
+
+fn sample_light(p: vec3<f32>, u_sel: f32, u: vec2<f32>) -> LightSample {
+    var none = LightSample(vec3<f32>(0.0), 0.0, vec3<f32>(0.0), 0.0, false);
+    if (scene_info.n_lights == 0u) {
+        return none;
+    }
+    let i = pick_light(u_sel);
+    let lr = lights[i];
+    let sel = lr.pmf;
+    if (lr.kind == 0u) {
+        let ts = tris[lr.index];
+        let bb = uniform_triangle(u);
+        let q = ts.p0 + ts.e1 * bb.x + ts.e2 * bb.y;
+        let cr = cross(ts.e1, ts.e2);
+        let area = 0.5 * length(cr);
+        let ng = normalize(cr);
+        let d = q - p;
+        let dist2 = dot(d, d);
+        let dist = sqrt(dist2);
+        let wi = d / dist;
+        let cos_l = -dot(ng, wi);
+        if (cos_l <= 0.0 || dist2 == 0.0) {
+            return none;
+        }
+        let pdf = sel * dist2 / (cos_l * area);
+        let le = materials[ts.material].emission;
+        return LightSample(wi, dist, le / pdf, pdf, true);
+    } else if (lr.kind == 1u) {
+        let s = punctual[lr.index];
+        return LightSample(-s.v, -1.0, s.c / sel, 0.0, true);
+    } else if (lr.kind == 2u) {
+        let pl = punctual[scene_info.n_suns + lr.index];
+        let d = pl.v - p;
+        let dist2 = dot(d, d);
+        if (dist2 == 0.0) {
+            return none;
+        }
+        let dist = sqrt(dist2);
+        return LightSample(d / dist, dist, pl.c / (dist2 * sel), 0.0, true);
+    }
+    let wi = uniform_sphere(u);
+    let pdf = sel / (4.0 * PI);
+    return LightSample(wi, -1.0, scene_info.environment / pdf, pdf, true);
+}
+
+fn pdf_triangle(prim: u32, area: f32, cos_l: f32, dist2: f32) -> f32 {
+    let li = tri_light[prim];
+    if (li == NO_LIGHT || cos_l <= 0.0) {
+        return 0.0;
+    }
+    return lights[li].pmf * dist2 / (cos_l * area);
+}
+
+fn pdf_environment() -> f32 {
+    if (scene_info.env_light == NO_LIGHT) {
+        return 0.0;
+    }
+    return lights[scene_info.env_light].pmf / (4.0 * PI);
+}

@@ -1,0 +1,129 @@
+// Twin of reference/src/pt.rs::PtContext::trace (camera paths): NEE + MIS, bounce limits, roulette.
+// Needs `pt_params: PtParams` bound by the entry file.
+
+struct PathResult {
+    l: vec3<f32>,
+    first_t: f32,
+    closest: u32,
+    shadow: u32,
+}
+
+fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, rng: Rng, start_bounces: u32, count_first_emission: bool) -> PathResult {
+    var res = PathResult(vec3<f32>(0.0), f32_inf(), 0u, 0u);
+    var o = o_in;
+    var d = d_in;
+    var l = vec3<f32>(0.0);
+    var beta = vec3<f32>(1.0);
+    var prev_pdf = 0.0;
+    var prev_delta = true;
+    var bounces = start_bounces;
+    var emission_only = false;
+    for (var depth = 0u; depth < pt_params.max_depth; depth++) {
+        let base = dim_bounce(depth);
+        res.closest += 1u;
+        let hit = closest(o, d, 0.0, f32_inf());
+        let count_emission = depth > 0u || count_first_emission;
+        if (hit.prim == NO_HIT) {
+            if (count_emission && max3(scene_info.environment) > 0.0) {
+                var w = 1.0;
+                if (!prev_delta) {
+                    w = power_heuristic(prev_pdf, pdf_environment());
+                }
+                l += beta * scene_info.environment * w;
+            }
+            break;
+        }
+        if (depth == 0u) {
+            res.first_t = hit.t;
+        }
+        let sh = surface(o, d, hit.t, hit.prim);
+        let mat = materials[sh.material];
+        if (count_emission && sh.front && max3(mat.emission) > 0.0) {
+            var w = 1.0;
+            if (!prev_delta) {
+                let pdf_l = pdf_triangle(sh.prim, sh.area, -dot(sh.ng, d), hit.t * hit.t);
+                w = power_heuristic(prev_pdf, pdf_l);
+            }
+            l += beta * mat.emission * w;
+        }
+        if (emission_only) {
+            break;
+        }
+        let wo_w = -d;
+        var ng = sh.ng;
+        var ns = sh.ns;
+        if (dot(sh.ng, wo_w) < 0.0) {
+            ng = -sh.ng;
+            ns = -sh.ns;
+        }
+        if (dot(ns, wo_w) <= 0.0) {
+            ns = ng;
+        }
+        let frame = frame_new(ns);
+        let wo = to_local(frame, wo_w);
+        let bsdf = bsdf_new(albedo(mat, sh.uv), mat.metallic, mat.roughness, mat.ior);
+        let origin = offset_ray_origin(sh.p, ng);
+
+        var r = rng_at(rng, base + DIM_LIGHT_SELECT);
+        let u_sel = rng_next(&r);
+        let u_pt0 = rng_next(&r);
+        let u_pt1 = rng_next(&r);
+        let ls = sample_light(origin, u_sel, vec2<f32>(u_pt0, u_pt1));
+        if (ls.ok && dot(ls.wi, ng) > 0.0) {
+            let e = bsdf_eval(bsdf, wo, to_local(frame, ls.wi));
+            if (max3(e.xyz) > 0.0) {
+                var tmax = f32_inf();
+                if (ls.dist >= 0.0) {
+                    tmax = ls.dist * (1.0 - 1e-4);
+                }
+                res.shadow += 1u;
+                if (!occluded(origin, ls.wi, 0.0, tmax)) {
+                    var w = 1.0;
+                    if (ls.pdf != 0.0) {
+                        w = power_heuristic(ls.pdf, e.w);
+                    }
+                    l += beta * e.xyz * ls.weight * w;
+                }
+            }
+        }
+
+        var rb = rng_at(rng, base + DIM_BSDF_LOBE);
+        let u_lobe = rng_next(&rb);
+        let u_d0 = rng_next(&rb);
+        let u_d1 = rng_next(&rb);
+        let s = bsdf_sample(bsdf, wo, u_lobe, vec2<f32>(u_d0, u_d1));
+        if (!s.ok) {
+            break;
+        }
+        if (!s.delta) {
+            if (bounces >= pt_params.max_diffuse_bounces) {
+                emission_only = true;
+            }
+            bounces += 1u;
+        }
+        let wi = to_world(frame, s.wi);
+        if (dot(wi, ng) <= 0.0) {
+            break;
+        }
+        beta *= s.weight;
+        prev_pdf = s.pdf;
+        prev_delta = s.delta;
+        if (depth + 1u >= pt_params.rr_start) {
+            let q = min(max3(beta), 0.95);
+            var rr = rng_at(rng, base + DIM_ROULETTE);
+            if (rng_next(&rr) >= q) {
+                break;
+            }
+            beta /= q;
+        }
+        o = origin;
+        d = wi;
+    }
+    // non-finite samples are dropped, as on the CPU
+    if (all(l == l) && max3(abs(l)) < 3.0e38) {
+        res.l = l;
+    } else {
+        res.l = vec3<f32>(0.0);
+    }
+    return res;
+}

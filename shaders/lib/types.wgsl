@@ -1,0 +1,110 @@
+// Shared GPU structs. Every struct here has a #[repr(C)] Pod twin in Rust (gpu/src/types.rs or the reference
+// crate); tests/gpu_layout.rs checks member offsets and sizes with naga, no GPU needed.
+
+struct Bvh2Node {          // obvhs::bvh2::node::Bvh2Node, uploaded as its own bytes (Vec3A = vec3 + pad)
+    min_: vec4<f32>,
+    max_: vec4<f32>,
+    prim_count: u32,       // 0: inner node (children at first_index, first_index + 1)
+    first_index: u32,
+    meta1: u32,
+    meta2: u32,
+}
+
+struct TriShading {        // reference::surface::TriShading
+    p0: vec3<f32>,
+    material: u32,
+    e1: vec3<f32>,
+    _pad0: u32,
+    e2: vec3<f32>,
+    _pad1: u32,
+    n: array<f32, 9>,
+    uv: array<f32, 6>,
+    _pad2: u32,
+}
+
+struct Material {          // gpu::types::GpuMaterial
+    base_color: vec3<f32>,
+    texture: u32,          // 0xffffffff: none
+    emission: vec3<f32>,
+    metallic: f32,
+    roughness: f32,
+    ior: f32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+struct TexInfo {           // gpu::types::GpuTexture
+    offset: u32,
+    width: u32,
+    height: u32,
+    _pad: u32,
+}
+
+struct LightRef {          // gpu::types::GpuLight
+    kind: u32,             // 0 triangle, 1 sun, 2 point, 3 environment
+    index: u32,
+    cdf: f32,
+    pmf: f32,
+}
+
+struct Punctual {          // gpu::types::GpuPunctual: suns (direction, irradiance), then points (position, intensity)
+    v: vec3<f32>,
+    _pad0: u32,
+    c: vec3<f32>,
+    _pad1: u32,
+}
+
+struct SceneInfo {         // gpu::types::GpuSceneInfo (uniform)
+    environment: vec3<f32>,
+    n_lights: u32,
+    scene_radius: f32,
+    n_suns: u32,
+    env_light: u32,        // index into lights, or 0xffffffff
+    n_tris: u32,
+}
+
+struct Camera {            // gpu::types::GpuCamera (uniform)
+    position: vec3<f32>,
+    tan_half_fov: f32,
+    right: vec3<f32>,
+    width: u32,
+    up: vec3<f32>,
+    height: u32,
+    forward: vec3<f32>,
+    _pad: u32,
+}
+
+struct PtParams {          // gpu::types::GpuPtParams (uniform)
+    seed: u32,
+    max_diffuse_bounces: u32,
+    max_depth: u32,
+    rr_start: u32,
+    sample_begin: u32,
+    sample_count: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+struct RayIn {             // gpu::types::GpuRay
+    origin: vec3<f32>,
+    tmin: f32,
+    dir: vec3<f32>,
+    tmax: f32,
+}
+
+struct HitOut {            // gpu::types::GpuHit
+    t: f32,
+    prim: u32,             // 0xffffffff: miss
+    occluded: u32,
+    _pad: u32,
+}
+
+struct GPixel {            // reference::gbuffer::GPixel
+    pos: vec3<f32>,
+    footprint: f32,
+    normal: vec3<f32>,
+    material: u32,
+    depth: f32,
+    prim: u32,
+    _pad: vec2<u32>,
+}

@@ -1,0 +1,168 @@
+//! GPU stages against their CPU twins, on the same inputs (lavapipe in CI; a real GPU where there is one).
+//! Rules, stage by stage:
+//! - rng: bit-exact golden vectors;
+//! - raycast: same hit/miss; same primitive unless the distances tie; t within 1e-4 relative; occlusion equal —
+//!   on ≥ 99.9 % of the rays (GPU float rounding may flip a ray that grazes an edge);
+//! - gbuffer: ids equal except at distance ties, positions and normals within 1e-4 (relative to the scene);
+//! - pt: with the same random numbers, ≥ 99 % of pixels within 1e-3 relative at 1 spp; and a per-pixel Z-test
+//!   against the CPU's mean and variance at 64 spp (≥ 99.7 % of pixel channels with |z| < 4).
+//! GPU tests fail when CI (env CI) has no adapter; elsewhere they print SKIP and return.
+mod common;
+use irrcache::reference::{
+    accel::{self, intersect_triangle, CasterKind, Ray},
+    gbuffer::gbuffer,
+    glam::Vec3,
+    metrics,
+    pt::{Budget, PtParams},
+    rng::{hash_u32, Rng},
+    sampling::uniform_sphere,
+};
+use irrcache_gpu::{stages, GpuContext, GpuScene};
+
+fn gpu() -> Option<GpuContext> {
+    match GpuContext::new(std::env::var("IRRCACHE_ADAPTER").ok().as_deref()) {
+        Ok(c) => {
+            eprintln!("GPU: {}", c.describe());
+            Some(c)
+        }
+        Err(e) => {
+            if std::env::var_os("CI").is_some() {
+                panic!("CI has no usable GPU adapter ({e}); install mesa-vulkan-drivers (scripts/setup.sh does)");
+            }
+            eprintln!("SKIP: no GPU adapter ({e})");
+            None
+        }
+    }
+}
+
+#[test]
+fn rng_golden_vectors_on_the_gpu() {
+    let Some(ctx) = gpu() else { return };
+    let keys: Vec<[u32; 4]> = (0..1000u32).map(|i| [i.wrapping_mul(2654435761), i, i / 7, i % 13]).chain([[0, 0, 0, 0], [12345, 678, 9, 10], [u32::MAX; 4]]).collect();
+    let got = stages::rng_probe(&ctx, &keys).unwrap();
+    for (k, g) in keys.iter().zip(&got) {
+        assert_eq!(*g, hash_u32(k[0], k[1], k[2], k[3]), "pcg4d{k:?}");
+    }
+    assert_eq!(got[1000], 0x0f02f829);
+    assert_eq!(got[1001], 0x74b74e04);
+}
+
+fn random_rays(lo: Vec3, hi: Vec3, n: u32) -> Vec<Ray> {
+    let ext = hi - lo;
+    (0..n)
+        .map(|i| {
+            let mut r = Rng::new(11, i, 0);
+            let u = Vec3::new(r.next_f32(), r.next_f32(), r.next_f32());
+            let o = if i % 3 == 0 { lo - ext + u * ext * 3.0 } else { lo + u * ext };
+            let mut d = uniform_sphere(r.next_2d());
+            if i % 5 == 1 {
+                d = [Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z][(i / 5 % 6) as usize];
+            }
+            let mut ray = Ray::new(o, d);
+            if i % 7 == 0 {
+                ray.tmax = ext.length() * r.next_f32();
+            }
+            ray
+        })
+        .collect()
+}
+
+#[test]
+fn raycast_matches_the_cpu_casters() {
+    let Some(ctx) = gpu() else { return };
+    for f in ["cornell-box/cornell-box.gltf", "teapot/cornell-box-teapot.gltf"] {
+        let s = common::load(f);
+        let gs = GpuScene::upload(&ctx, &s).unwrap();
+        let cpu = accel::build(&s, CasterKind::default_kind()).unwrap();
+        let (lo, hi) = s.bounds();
+        let rays = random_rays(lo, hi, 20_000);
+        let (hits, _) = stages::raycast(&ctx, &gs, &rays).unwrap();
+        let mut bad = 0;
+        for (i, (r, g)) in rays.iter().zip(&hits).enumerate() {
+            let c = cpu.closest(r);
+            let ok = match c {
+                None => g.prim == u32::MAX,
+                Some(h) => {
+                    g.prim != u32::MAX
+                        && (g.t - h.t).abs() <= 1e-4 * h.t.abs().max(1e-3)
+                        && (g.prim == h.prim || {
+                            let all = Ray { tmin: f32::NEG_INFINITY, tmax: f32::INFINITY, ..*r };
+                            intersect_triangle(&all, &s.tri_vertices(g.prim)).is_some_and(|x| (x.0 - h.t).abs() <= 1e-4 * h.t.abs().max(1e-3))
+                        })
+                }
+            };
+            let occ_ok = (g.occluded == 1) == cpu.occluded(r);
+            if !(ok && occ_ok) {
+                bad += 1;
+                if bad < 5 {
+                    eprintln!("{f} ray {i} {r:?}: cpu {c:?} gpu {g:?} occluded cpu {} gpu {}", cpu.occluded(r), g.occluded);
+                }
+            }
+        }
+        assert!(bad * 1000 <= rays.len(), "{f}: {bad} of {} rays disagree", rays.len());
+    }
+}
+
+#[test]
+fn gbuffer_matches_the_cpu() {
+    let Some(ctx) = gpu() else { return };
+    let s = common::load("teapot/cornell-box-teapot.gltf");
+    let gs = GpuScene::upload(&ctx, &s).unwrap();
+    let cpu = accel::build(&s, CasterKind::default_kind()).unwrap();
+    let cam = s.camera(None).unwrap();
+    let (w, h) = (48, 48);
+    let a = gbuffer(&s, cpu.as_ref(), &cam, w, h);
+    let (b, _) = stages::gbuffer(&ctx, &gs, &cam, w, h).unwrap();
+    let (lo, hi) = s.bounds();
+    let scale = (hi - lo).length();
+    let mut bad = 0;
+    for (i, (x, y)) in a.pixels.iter().zip(&b.pixels).enumerate() {
+        let ok = x.prim == y.prim && (x.p() - y.p()).length() <= 1e-4 * scale && (x.n() - y.n()).length() <= 1e-4 && x.material == y.material && ((x.footprint - y.footprint).abs() <= 1e-4 * x.footprint.abs().max(1e-6) || !x.hit())
+            || x.hit() && y.hit() && (x.depth - y.depth).abs() <= 1e-4 * x.depth; // a tie: another triangle at the same distance
+        if !ok {
+            bad += 1;
+            eprintln!("pixel {i}: cpu {x:?} gpu {y:?}");
+        }
+    }
+    assert_eq!(bad, 0);
+}
+
+#[test]
+fn path_tracer_matches_the_cpu_sample_for_sample() {
+    let Some(ctx) = gpu() else { return };
+    for f in ["cornell-box/cornell-box.gltf", "teapot/utah-teapot.gltf", "analytic/sun-plane.gltf", "analytic/point-plane.gltf"] {
+        let s = common::load(f);
+        let gs = GpuScene::upload(&ctx, &s).unwrap();
+        let cam = s.camera(None).unwrap();
+        let (w, h) = (24, 24);
+        let params = PtParams { seed: 3, ..Default::default() };
+        let cpu = common::render(&s, w, h, Budget::Spp(1), params, CasterKind::default_kind());
+        let gpu = stages::pt(&ctx, &gs, &cam, w, h, &params, 1, None).unwrap();
+        let close = cpu.image.data.iter().zip(&gpu.image.data).filter(|(a, b)| (**a - **b).abs().max_element() <= 1e-3 * a.max_element().max(1e-2)).count();
+        eprintln!("{f}: {close} of {} pixels within 1e-3 at 1 spp", w * h);
+        if close * 100 < 99 * (w * h) as usize {
+            let d = common::artifact_dir("gpu_pt");
+            cpu.image.write_exr(&d.join("cpu.exr")).unwrap();
+            gpu.image.write_exr(&d.join("gpu.exr")).unwrap();
+            metrics::difference(&cpu.image, &gpu.image, 16.0).unwrap().write_png(&d.join("diff16.png"), 0.0).unwrap();
+        }
+        assert!(close * 100 >= 99 * (w * h) as usize, "{f}: only {close} of {} pixels agree", w * h);
+        assert_eq!(gpu.stats.spp, 1);
+    }
+}
+
+#[test]
+fn path_tracer_passes_a_z_test_against_the_cpu() {
+    let Some(ctx) = gpu() else { return };
+    let s = common::load("cornell-box/cornell-box.gltf");
+    let gs = GpuScene::upload(&ctx, &s).unwrap();
+    let cam = s.camera(None).unwrap();
+    let (w, h) = (24, 24);
+    // different seeds: independent estimates of the same image
+    let cpu = common::render(&s, w, h, Budget::Spp(64), PtParams { seed: 1, ..Default::default() }, CasterKind::default_kind());
+    let gpu = stages::pt(&ctx, &gs, &cam, w, h, &PtParams { seed: 2, ..Default::default() }, 64, None).unwrap();
+    let pass = metrics::z_test_pass_fraction(&cpu.image, &cpu.variance, &gpu.image, &gpu.variance, 4.0);
+    eprintln!("z-test pass {pass:.4}, rays/s {:.3e}", gpu.stats.rays_per_second);
+    assert!(pass >= 0.997, "z-test pass fraction {pass}");
+    assert!(gpu.stats.rays_closest > (w * h * 64) as u64);
+}

@@ -1,0 +1,70 @@
+//! No GPU needed: every WGSL entry point parses and validates with naga (so a broken shader fails CI anywhere),
+//! the Rust Pod twins have the WGSL structs' member offsets and sizes, and no .wgsl file redefines a prelude
+//! constant.
+use irrcache_gpu::{naga, shaders, types};
+
+#[test]
+fn every_entry_point_validates() {
+    for e in shaders::ENTRIES {
+        shaders::validate(e).unwrap_or_else(|err| panic!("{err}"));
+    }
+}
+
+#[test]
+fn pod_twins_match_the_wgsl_layout() {
+    let module = shaders::validate("raycast.wgsl").unwrap();
+    let module_pt = shaders::validate("pt.wgsl").unwrap();
+    let mut checked = 0;
+    for (name, size, fields) in types::fields() {
+        let found = module.types.iter().chain(module_pt.types.iter()).find(|(_, t)| t.name.as_deref() == Some(name));
+        let Some((_, ty)) = found else {
+            // structs only used by other entries
+            let m = shaders::validate("gbuffer.wgsl").unwrap();
+            let (_, ty) = m.types.iter().find(|(_, t)| t.name.as_deref() == Some(name)).unwrap_or_else(|| panic!("WGSL struct {name} not found"));
+            check(name, size, &fields, &ty.inner);
+            checked += 1;
+            continue;
+        };
+        check(name, size, &fields, &ty.inner);
+        checked += 1;
+    }
+    assert_eq!(checked, types::fields().len());
+}
+
+fn check(name: &str, size: usize, fields: &[(&str, usize)], inner: &naga::TypeInner) {
+    let naga::TypeInner::Struct { members, span } = inner else { panic!("{name} is not a struct") };
+    assert_eq!(*span as usize, size, "{name}: WGSL span {span} vs Rust size {size}");
+    assert_eq!(members.len(), fields.len(), "{name}: WGSL has {} members, Rust lists {}", members.len(), fields.len());
+    for (m, (fname, off)) in members.iter().zip(fields) {
+        assert_eq!(m.name.as_deref(), Some(*fname), "{name}: member order");
+        assert_eq!(m.offset as usize, *off, "{name}.{fname}: WGSL offset {} vs Rust {off}", m.offset);
+    }
+}
+
+#[test]
+fn no_shader_redefines_a_prelude_constant() {
+    let names = shaders::prelude_names();
+    assert!(names.len() > 5);
+    for (path, src) in shaders::SOURCES {
+        for n in &names {
+            assert!(!src.contains(&format!("const {n}:")) && !src.contains(&format!("const {n} ")), "{path} defines {n}, which the Rust prelude owns");
+        }
+    }
+}
+
+#[test]
+fn every_shader_file_is_embedded() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
+    let mut files = Vec::new();
+    for sub in ["", "lib", "test"] {
+        for e in std::fs::read_dir(dir.join(sub)).unwrap().flatten() {
+            let p = e.path();
+            if p.extension().is_some_and(|x| x == "wgsl") {
+                files.push(if sub.is_empty() { p.file_name().unwrap().to_string_lossy().into_owned() } else { format!("{sub}/{}", p.file_name().unwrap().to_string_lossy()) });
+            }
+        }
+    }
+    for f in files {
+        assert!(shaders::SOURCES.iter().any(|(p, _)| *p == f), "shaders/{f} is not listed in gpu/src/shaders.rs::SOURCES");
+    }
+}
