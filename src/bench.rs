@@ -307,3 +307,45 @@ pub fn lookups(scene: &Scene, cam: &Camera, w: u32, h: u32, stride: u32, lookups
         runs,
     })
 }
+
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct GpuRates {
+    pub device: String,
+    pub trusted_shaders: bool,
+    pub primary_rays: usize,
+    pub diffuse_rays: usize,
+    pub primary_mrays_per_s: f64,
+    pub diffuse_mrays_per_s: f64,
+    pub shadow_mrays_per_s: f64,
+    pub pt_width: u32,
+    pub pt_height: u32,
+    pub pt_spp: u32,
+    pub pt_samples_per_s: f64,
+    pub pt_mrays_per_s: f64,
+}
+
+/// The same ray sets through the GPU (timestamp queries, best of 3 dispatches), and a GPU PT run.
+pub fn gpu_rates(ctx: &irrcache_gpu::GpuContext, scene: &Scene, cam: &Camera, w: u32, h: u32, pt_spp: u32) -> anyhow::Result<GpuRates> {
+    use irrcache_gpu::stages::{self, Query};
+    let gs = irrcache_gpu::GpuScene::upload(ctx, scene)?;
+    let reference = accel::build(scene, CasterKind::Obvhs)?;
+    let (primary, diffuse) = ray_sets(scene, cam, w, h, reference.as_ref());
+    let p = stages::ray_rate(ctx, &gs, &primary, Query::Closest, 3)?;
+    let d = stages::ray_rate(ctx, &gs, &diffuse, Query::Closest, 3)?;
+    let s = stages::ray_rate(ctx, &gs, &diffuse, Query::Occluded, 3)?;
+    let pt = stages::pt(ctx, &gs, cam, w, h, &PtParams::default(), pt_spp, None)?;
+    Ok(GpuRates {
+        device: ctx.describe(),
+        trusted_shaders: ctx.trusted,
+        primary_rays: primary.len(),
+        diffuse_rays: diffuse.len(),
+        primary_mrays_per_s: primary.len() as f64 / p / 1e6,
+        diffuse_mrays_per_s: diffuse.len() as f64 / d / 1e6,
+        shadow_mrays_per_s: diffuse.len() as f64 / s / 1e6,
+        pt_width: w,
+        pt_height: h,
+        pt_spp: pt.stats.spp,
+        pt_samples_per_s: pt.stats.samples_per_second,
+        pt_mrays_per_s: pt.stats.rays_per_second / 1e6,
+    })
+}

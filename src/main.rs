@@ -197,6 +197,11 @@ enum BenchCmd {
         #[arg(long, default_value_t = 4)]
         pt_spp: u32,
         #[arg(long)]
+        adapter: Option<String>,
+        /// skip the CPU casters (GPU runs on big images)
+        #[arg(long)]
+        gpu_only: bool,
+        #[arg(long)]
         json: bool,
     },
     /// The paper's Table 1: 1M irradiance-cache lookups with validity-radius clamping off vs on
@@ -236,7 +241,7 @@ fn run(cli: Cli) -> Result<()> {
     }
     match cli.cmd {
         Cmd::Render(a) => {
-            if a.adapter.is_some() && a.backend == Backend::Cpu {
+            if a.adapter.is_some() && a.backend == Backend::Cpu && !a.quiet {
                 eprintln!("note: --adapter is ignored with --backend cpu");
             }
             let budget = match (a.spp, a.time, a.accuracy) {
@@ -260,6 +265,7 @@ fn run(cli: Cli) -> Result<()> {
                 camera: a.camera.clone(),
                 method: a.method,
                 backend: a.backend,
+                adapter: a.adapter.clone(),
                 caster: caster_kind(a.caster.as_deref())?,
                 width: a.width,
                 height: a.height,
@@ -277,12 +283,12 @@ fn run(cli: Cli) -> Result<()> {
             if !a.quiet {
                 let s = &r.stats.pt;
                 eprintln!(
-                    "{}: {}x{} {} via {}, {:.2} s, {:.2} Mrays/s, {:.1} spp mean -> {}{}",
+                    "{}: {}x{}, {} triangles, {}, {:.2} s, {:.2} Mrays/s, {:.1} spp mean -> {}{}",
                     r.stats.scene,
                     s.width,
                     s.height,
                     r.stats.triangles,
-                    r.stats.caster,
+                    r.stats.gpu.as_ref().map(|g| format!("GPU {}", g.device)).unwrap_or_else(|| format!("CPU via {}", r.stats.caster)),
                     s.seconds_render,
                     s.rays_per_second / 1e6,
                     s.spp_mean,
@@ -316,19 +322,28 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Cmd::Bench(BenchCmd::Rays { scene, backend, width, height, camera, pt_spp, json }) => {
-            irrcache::backend::resolve(backend, false)?;
+        Cmd::Bench(BenchCmd::Rays { scene, backend, width, height, camera, pt_spp, adapter, gpu_only, json }) => {
+            let resolved = irrcache::backend::resolve(backend, adapter.as_deref(), json)?;
             let scene = render::load_scene(scene.as_deref())?;
             let cam = scene.camera(camera.as_deref())?;
             let h = height.unwrap_or_else(|| cam.aspect.map_or(width, |a| ((width as f32 / a).round() as u32).max(1)));
-            let mut kinds = vec![CasterKind::Obvhs];
-            if cfg!(feature = "embree") {
+            let gpu = match &resolved {
+                irrcache::backend::Resolved::Gpu(ctx) => {
+                    let mut c = irrcache_gpu::GpuContext::new(adapter.as_deref())?;
+                    c.trusted = true; // benchmarks run without runtime checks; the tests run with them
+                    let _ = ctx;
+                    Some(irrcache::bench::gpu_rates(&c, &scene, &cam, width, h, pt_spp)?)
+                }
+                irrcache::backend::Resolved::Cpu => None,
+            };
+            let mut kinds = if gpu_only { vec![] } else { vec![CasterKind::Obvhs] };
+            if cfg!(feature = "embree") && !gpu_only {
                 kinds.insert(0, CasterKind::Embree);
             }
             let rates = irrcache::bench::ray_rates(&scene, &cam, width, h, &kinds)?;
             let shares: Vec<_> = kinds.iter().map(|&k| irrcache::bench::pt_share(&scene, &cam, width.min(256), (h * width.min(256) / width).max(1), pt_spp, k)).collect::<Result<_>>()?;
             let report = serde_json::json!({ "scene": scene.name, "triangles": scene.triangles.len(), "width": width, "height": h,
-                "rates": rates, "pt_share": shares, "machine": irrcache::machine::describe() });
+                "rates": rates, "pt_share": shares, "gpu": gpu, "machine": irrcache::machine::describe() });
             if json {
                 println!("{}", serde_json::to_string_pretty(&report)?);
             } else {
@@ -344,12 +359,21 @@ fn run(cli: Cli) -> Result<()> {
                     println!("PT ({}, 1 thread, {}x{} @ {} spp): {:.3} s, rays alone {:.3} s -> {:.0}% of PT time outside ray queries, {:.0} samples/s",
                         s.caster, s.width, s.height, s.spp, s.pt_seconds, s.ray_seconds, 100.0 * s.share_outside_rays, s.samples_per_second);
                 }
+                if let Some(g) = &gpu {
+                    println!("gpu {}: primary {:.1} M/s, diffuse {:.1} M/s, shadow {:.1} M/s; PT {}x{} @ {} spp: {:.2} M samples/s, {:.1} Mrays/s",
+                        g.device, g.primary_mrays_per_s, g.diffuse_mrays_per_s, g.shadow_mrays_per_s, g.pt_width, g.pt_height, g.pt_spp, g.pt_samples_per_s / 1e6, g.pt_mrays_per_s);
+                    if let Some(e) = rates.first() {
+                        println!("gpu/{}: primary {:.2}x, diffuse {:.2}x", e.caster, g.primary_mrays_per_s / e.primary_mrays_per_s, g.diffuse_mrays_per_s / e.diffuse_mrays_per_s);
+                    }
+                }
             }
             let _ = write_file_atomic;
             Ok(())
         }
         Cmd::Bench(BenchCmd::Lookups { scene, backend, width, height, camera, stride, lookups, rays, json }) => {
-            irrcache::backend::resolve(backend, false)?;
+            if backend == Backend::Gpu {
+                bail!("bench lookups --backend gpu: the GPU irradiance cache is not in this build yet (use --backend cpu)");
+            }
             let scene = render::load_scene(scene.as_deref())?;
             let cam = scene.camera(camera.as_deref())?;
             let h = height.unwrap_or_else(|| cam.aspect.map_or(width, |a| ((width as f32 / a).round() as u32).max(1)));
@@ -370,6 +394,19 @@ fn run(cli: Cli) -> Result<()> {
 }
 
 fn main() {
+    // Mesa's Vulkan loader complains on every device open when XDG_RUNTIME_DIR is unset (CI, cron): give it one,
+    // so error output stays one line
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
+        let d = std::env::temp_dir().join(format!("irrcache-xdg-{}", std::process::id()));
+        if std::fs::create_dir_all(&d).is_ok() {
+            #[cfg(unix)]
+            {
+                use std::os::unix::fs::PermissionsExt;
+                let _ = std::fs::set_permissions(&d, std::fs::Permissions::from_mode(0o700));
+            }
+            std::env::set_var("XDG_RUNTIME_DIR", &d);
+        }
+    }
     let cli = Cli::parse();
     if let Err(e) = run(cli) {
         // one clear line naming the problem (with its causes)

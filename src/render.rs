@@ -1,6 +1,7 @@
 //! `irrcache render`: load a scene (or the built-in Cornell box), build the ray caster, render with the chosen
 //! method and budget, write EXR/PNG/stats. Used by the CLI and the integration tests alike.
-use crate::backend::{self, Backend};
+use crate::backend::{self, Backend, Resolved};
+use irrcache_gpu::{stages::{self, GpuPtStats}, GpuScene};
 use crate::machine::{describe, Machine};
 use anyhow::{bail, Context, Result};
 use irrcache_reference::{
@@ -27,6 +28,7 @@ pub struct RenderRequest {
     pub camera: Option<String>,
     pub method: Method,
     pub backend: Backend,
+    pub adapter: Option<String>,
     pub caster: CasterKind,
     pub width: u32,
     pub height: Option<u32>,
@@ -76,8 +78,18 @@ pub struct RenderStats {
     pub seconds_load: f64,
     pub seconds_accel_build: f64,
     pub pt: PtStats,
+    pub gpu: Option<GpuReport>,
     pub ic: Option<IcReport>,
     pub machine: Machine,
+}
+
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct GpuReport {
+    pub device: String,
+    pub scene_bytes: u64,
+    pub bvh_nodes: usize,
+    pub seconds_upload: f64,
+    pub pt: GpuPtStats,
 }
 
 pub struct Rendered {
@@ -93,7 +105,21 @@ pub fn load_scene(path: Option<&Path>) -> Result<Scene> {
 }
 
 pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> {
-    let backend = backend::resolve(req.backend, req.quiet)?;
+    let mut resolved = backend::resolve(req.backend, req.adapter.as_deref(), req.quiet)?;
+    if req.method == Method::Ic && matches!(resolved, Resolved::Gpu(_)) {
+        if req.backend == Backend::Auto {
+            if !req.quiet {
+                eprintln!("backend auto: the irradiance cache runs on the CPU in this build");
+            }
+            resolved = Resolved::Cpu;
+        } else {
+            bail!("--method ic --backend gpu: the GPU irradiance cache is not in this build yet (use --backend cpu or auto)");
+        }
+    }
+    if matches!(resolved, Resolved::Gpu(_)) && matches!(req.budget, Budget::Accuracy { .. }) {
+        bail!("--accuracy (adaptive sampling) runs on the CPU only in this build; use --spp or --time with --backend gpu");
+    }
+    let backend = resolved.backend();
     if req.method == Method::Pt && (req.ic.save.is_some() || req.ic.load.is_some()) {
         bail!("--ic-save / --ic-load need --method ic");
     }
@@ -152,7 +178,44 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         });
         ctx.cache = Some(&cache);
     }
-    let output = pt::render(&ctx, &camera, req.width, height, req.budget, progress);
+    let mut gpu_report = None;
+    let output = match &resolved {
+        Resolved::Cpu => pt::render(&ctx, &camera, req.width, height, req.budget, progress),
+        Resolved::Gpu(gctx) => {
+            let tu = Instant::now();
+            let gs = GpuScene::upload(gctx, &scene)?;
+            let seconds_upload = tu.elapsed().as_secs_f64();
+            let (spp, secs) = match req.budget {
+                Budget::Spp(n) => (n.max(1), None),
+                Budget::Time { seconds, max_spp } => (max_spp.max(1), Some(seconds)),
+                Budget::Accuracy { .. } => unreachable!("refused above"),
+            };
+            progress.start(1, "pt (gpu)");
+            let r = stages::pt(gctx, &gs, &camera, req.width, height, &req.params, spp, secs)?;
+            progress.finish();
+            let n = (req.width * height) as usize;
+            let st = &r.stats;
+            let stats = PtStats {
+                width: req.width,
+                height,
+                rays_closest: st.rays_closest,
+                rays_shadow: st.rays_shadow,
+                rays_total: st.rays_closest + st.rays_shadow,
+                seconds_render: st.seconds_wall,
+                rays_per_second: st.rays_per_second,
+                samples_per_second: st.samples_per_second,
+                spp_mean: st.spp as f64,
+                spp_min: st.spp,
+                spp_max: st.spp,
+                nonfinite_samples: 0,
+                threads: 0,
+                ic_lookups: 0,
+                ic_misses: 0,
+            };
+            gpu_report = Some(GpuReport { device: gctx.describe(), scene_bytes: gs.bytes, bvh_nodes: gs.nodes, seconds_upload, pt: r.stats.clone() });
+            RenderOutput { image: r.image, variance: r.variance, spp: vec![st.spp; n], stats }
+        }
+    };
     if let Some(r) = ic_report.as_mut() {
         r.seconds_render = output.stats.seconds_render;
         r.seconds_total = r.seconds_build + r.seconds_render;
@@ -175,6 +238,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         seconds_load,
         seconds_accel_build,
         pt: output.stats.clone(),
+        gpu: gpu_report,
         ic: ic_report,
         machine: describe(),
     };

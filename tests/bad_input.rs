@@ -102,10 +102,17 @@ fn cli_errors_are_one_clear_line_and_write_nothing() {
     let o = irrcache().args(["render", "--width", "8", "--spp", "1", "-q", "-o", "/nonexistent-dir/x.exr"]).output().unwrap();
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent-dir"));
-    // the GPU backend is not built yet: a clear error, not a silent CPU run
-    let o = irrcache().args(["render", "--backend", "gpu", "--width", "8", "--spp", "1", "-q", "-o"]).arg(dir.join("g.exr")).output().unwrap();
+    // the GPU irradiance cache is not built yet: a clear error, not a silent CPU run
+    let o = irrcache().args(["render", "--method", "ic", "--backend", "gpu", "--width", "8", "--spp", "1", "-q", "-o"]).arg(dir.join("g.exr")).output().unwrap();
     assert_eq!(o.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("GPU"));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("GPU") && e.trim().lines().count() == 1, "{e}");
+    assert!(!dir.join("g.exr").exists());
+    // an adapter that does not exist is named
+    let o = irrcache().args(["render", "--backend", "gpu", "--adapter", "no-such-gpu-9000", "--width", "8", "--spp", "1", "-q", "-o"]).arg(dir.join("g.exr")).output().unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("no-such-gpu-9000") || e.contains("no GPU adapter"), "{e}");
     assert!(!dir.join("g.exr").exists());
 }
 

@@ -166,3 +166,48 @@ fn path_tracer_passes_a_z_test_against_the_cpu() {
     assert!(pass >= 0.997, "z-test pass fraction {pass}");
     assert!(gpu.stats.rays_closest > (w * h * 64) as u64);
 }
+
+#[test]
+fn every_fixture_scene_renders_on_the_gpu() {
+    let Some(ctx) = gpu() else { return };
+    for f in [
+        "cornell-box/cornell-box.gltf",
+        "teapot/cornell-box-teapot.gltf",
+        "teapot/utah-teapot.gltf",
+        "analytic/sky-plane.gltf",
+        "analytic/sun-plane.gltf",
+        "analytic/point-plane.gltf",
+        "analytic/furnace.gltf",
+        "analytic/quad-light.gltf",
+    ] {
+        let s = common::load(f);
+        let gs = GpuScene::upload(&ctx, &s).unwrap();
+        let cam = s.camera(None).unwrap();
+        let cpu = common::render(&s, 12, 12, Budget::Spp(32), PtParams { seed: 5, ..Default::default() }, CasterKind::default_kind());
+        let gpu = stages::pt(&ctx, &gs, &cam, 12, 12, &PtParams { seed: 6, ..Default::default() }, 32, None).unwrap();
+        let pass = metrics::z_test_pass_fraction(&cpu.image, &cpu.variance, &gpu.image, &gpu.variance, 4.0);
+        assert!(gpu.image.data.iter().all(|v| v.is_finite()), "{f}: non-finite pixels");
+        assert!(pass >= 0.99, "{f}: z-test pass {pass}");
+    }
+}
+
+#[test]
+fn cli_renders_on_the_gpu_and_auto_picks_it() {
+    let Some(_ctx) = gpu() else { return };
+    let d = std::env::temp_dir().join(format!("irrcache-gpu-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    for b in ["gpu", "auto"] {
+        let st = d.join(format!("{b}.json"));
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_irrcache"))
+            .args(["render", "--backend", b, "--width", "16", "--spp", "4", "-q", "-o"])
+            .arg(d.join(format!("{b}.exr")))
+            .arg("--stats")
+            .arg(&st)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&st).unwrap()).unwrap();
+        assert_eq!(v["backend"], "Gpu");
+        assert!(v["gpu"]["device"].is_string() && v["pt"]["rays_per_second"].as_f64().unwrap() > 0.0);
+    }
+}

@@ -20,6 +20,10 @@ pub struct Pipeline {
 
 impl GpuContext {
     pub fn pipeline(&self, entry: &str, scene: Option<&wgpu::BindGroupLayout>, stage_kinds: &str) -> Result<Pipeline, GpuError> {
+        self.pipeline_at(entry, "main", scene, stage_kinds)
+    }
+
+    pub fn pipeline_at(&self, entry: &str, function: &str, scene: Option<&wgpu::BindGroupLayout>, stage_kinds: &str) -> Result<Pipeline, GpuError> {
         let module = self.shader(entry)?;
         let stage_layout = layout(self, entry, stage_kinds);
         let layouts: Vec<Option<&wgpu::BindGroupLayout>> = match scene {
@@ -32,7 +36,7 @@ impl GpuContext {
             label: Some(entry),
             layout: Some(&pl),
             module: &module,
-            entry_point: Some("main"),
+            entry_point: Some(function),
             compilation_options: Default::default(),
             cache: None,
         });
@@ -128,7 +132,35 @@ fn groups_1d(n: usize) -> (u32, u32, u32) {
 
 /// Closest hit and occlusion of each ray.
 pub fn raycast(ctx: &GpuContext, gs: &GpuScene, rays: &[Ray]) -> Result<(Vec<GpuHit>, f64), GpuError> {
-    let p = ctx.pipeline("raycast.wgsl", Some(&gs.layout), "sw")?;
+    raycast_with(ctx, gs, rays, "main")
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Query {
+    Closest,
+    Occluded,
+}
+
+/// Seconds (timestamps) to answer one kind of query for all rays (best of `repeats` dispatches).
+pub fn ray_rate(ctx: &GpuContext, gs: &GpuScene, rays: &[Ray], q: Query, repeats: u32) -> Result<f64, GpuError> {
+    let f = match q {
+        Query::Closest => "closest_only",
+        Query::Occluded => "occluded_only",
+    };
+    let p = ctx.pipeline_at("raycast.wgsl", f, Some(&gs.layout), "sw")?;
+    let gr: Vec<GpuRay> = rays.iter().map(|r| GpuRay { origin: r.origin.to_array(), tmin: r.tmin, dir: r.dir.to_array(), tmax: r.tmax.min(f32::MAX) }).collect();
+    let rb = storage(ctx, "rays", &gr, rw())?;
+    let hb = storage(ctx, "hits", &vec![GpuHit::default(); rays.len()], rw())?;
+    let bg = ctx.bind(&p, &[&rb, &hb]);
+    let mut best = f64::INFINITY;
+    for _ in 0..repeats.max(1) {
+        best = best.min(ctx.dispatch(&p, &[&gs.bind_group, &bg], groups_1d(rays.len()), "raycast")?);
+    }
+    Ok(best)
+}
+
+fn raycast_with(ctx: &GpuContext, gs: &GpuScene, rays: &[Ray], function: &str) -> Result<(Vec<GpuHit>, f64), GpuError> {
+    let p = ctx.pipeline_at("raycast.wgsl", function, Some(&gs.layout), "sw")?;
     let gr: Vec<GpuRay> = rays.iter().map(|r| GpuRay { origin: r.origin.to_array(), tmin: r.tmin, dir: r.dir.to_array(), tmax: r.tmax.min(f32::MAX) }).collect();
     let rb = storage(ctx, "rays", &gr, rw())?;
     let hb = storage(ctx, "hits", &vec![GpuHit::default(); rays.len()], rw())?;

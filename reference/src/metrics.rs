@@ -73,8 +73,9 @@ pub fn difference(a: &Image, b: &Image, scale: f32) -> Result<Image, ImageError>
 }
 
 /// Per-pixel Z-test of image `a` (variance-of-mean `va`) against `b` (`vb`): the fraction of pixel channels whose
-/// |a − b| / sqrt(va + vb) is below `z`. Channels where both are exactly equal pass; where both variances are
-/// zero but the values differ, they fail.
+/// |a − b| / sqrt(va + vb) is below `z`. Channels equal up to float rounding (1e-5 relative, as between two
+/// implementations of the same deterministic estimate) pass; where both variances are zero and the values differ
+/// by more, they fail.
 pub fn z_test_pass_fraction(a: &Image, va: &Image, b: &Image, vb: &Image, z: f32) -> f64 {
     let mut pass = 0usize;
     let mut n = 0usize;
@@ -83,7 +84,8 @@ pub fn z_test_pass_fraction(a: &Image, va: &Image, b: &Image, vb: &Image, z: f32
             let d = (a.data[i][k] - b.data[i][k]).abs();
             let s = (va.data[i][k] + vb.data[i][k]).sqrt();
             n += 1;
-            if d == 0.0 || (s > 0.0 && d / s < z) {
+            let scale = a.data[i][k].abs().max(b.data[i][k].abs());
+            if d <= 1e-5 * scale || (s > 0.0 && d / s < z) {
                 pass += 1;
             }
         }
