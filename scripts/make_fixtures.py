@@ -195,6 +195,12 @@ def main():
     g.camera("camera", (0, 1, 0), down, 0.5)
     g.write(os.path.join(b, "degenerate.gltf"), environment=env)
 
+    g = Gltf(); m = g.material("grey", albedo); plane(g, m)
+    # a sliver: kept by the loader (not degenerate), but d00*d11 - d01^2 cancels to 0 in f32
+    g.mesh("sliver", [(-1, 0.5, 0), (1, 0.5, 0), (0, 0.5, 1e-5)], None, m)
+    g.camera("camera", (0, 1, 0), down, 0.5)
+    g.write(os.path.join(b, "sliver.gltf"), environment=env)
+
     g = Gltf(); m = g.material("grey", albedo)
     g.mesh("degenerate", [(0, 0.5, 0), (0.5, 0.5, 0), (1, 0.5, 0)], None, m)
     g.write(os.path.join(b, "only-degenerate.gltf"), environment=env)

@@ -60,6 +60,19 @@ fn degenerate_triangles_are_dropped_and_counted() {
 }
 
 #[test]
+fn sliver_triangles_shade_without_nan() {
+    use irrcache::reference::{accel::{self, CasterKind, Ray}, glam::Vec3};
+    let s = common::load("bad/sliver.gltf");
+    assert_eq!(s.triangles.len(), 3, "the sliver is kept");
+    let c = accel::build(&s, CasterKind::Brute).unwrap();
+    let ray = Ray::new(Vec3::new(0.5, 1.0, 1e-6), -Vec3::Y);
+    let h = c.closest(&ray).expect("hits the sliver");
+    assert_eq!(h.prim, 2);
+    let sh = s.surface(&ray, &h);
+    assert!(sh.p.is_finite() && sh.ns.is_finite() && sh.uv.is_finite(), "{sh:?}");
+}
+
+#[test]
 fn no_lights_warns_and_renders_black() {
     let s = common::load("bad/no-lights.gltf");
     assert!(s.stats.warnings.iter().any(|w| w.contains("no lights")), "{:?}", s.stats.warnings);

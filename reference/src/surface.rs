@@ -67,13 +67,15 @@ impl Scene {
         let c = e1.cross(e2);
         let area2 = c.length();
         let ng = c / area2;
-        // barycentrics of p by projection (always defined, unlike re-intersecting)
+        // barycentrics of p by projection (always defined, unlike re-intersecting); the denominator is |e1 × e2|²
+        // (Lagrange's identity) rather than d00·d11 − d01², which cancels to 0 on slivers
         let d = p - v0;
         let (d00, d01, d11) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
         let (d20, d21) = (d.dot(e1), d.dot(e2));
-        let den = d00 * d11 - d01 * d01;
-        let b1 = ((d11 * d20 - d01 * d21) / den).clamp(0.0, 1.0);
-        let b2 = ((d00 * d21 - d01 * d20) / den).clamp(0.0, 1.0 - b1);
+        let den = area2 * area2;
+        let fix = |x: f32| if x.is_finite() { x } else { 0.0 };
+        let b1 = fix((d11 * d20 - d01 * d21) / den).max(0.0).min(1.0);
+        let b2 = fix((d00 * d21 - d01 * d20) / den).max(0.0).min(1.0 - b1);
         let b0 = 1.0 - b1 - b2;
         let n = |i: usize| Vec3::from(ts.n[i]);
         let ns = (n(0) * b0 + n(1) * b1 + n(2) * b2).normalize_or(ng);

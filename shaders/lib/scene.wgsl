@@ -16,6 +16,11 @@ fn f32_inf() -> f32 {
     return bitcast<f32>(bits);
 }
 
+// x if finite, else 0 (NaN ≠ NaN; |inf| ≥ 3e38)
+fn fin(x: f32) -> f32 {
+    return select(0.0, x, x == x && abs(x) < 3.0e38);
+}
+
 struct Surface {
     p: vec3<f32>,
     ng: vec3<f32>,
@@ -42,9 +47,9 @@ fn surface(o: vec3<f32>, d: vec3<f32>, t: f32, prim: u32) -> Surface {
     let d11 = dot(e2, e2);
     let d20 = dot(dd, e1);
     let d21 = dot(dd, e2);
-    let den = d00 * d11 - d01 * d01;
-    let b1 = clamp((d11 * d20 - d01 * d21) / den, 0.0, 1.0);
-    let b2 = clamp((d00 * d21 - d01 * d20) / den, 0.0, 1.0 - b1);
+    let den = area2 * area2;
+    let b1 = min(max(fin((d11 * d20 - d01 * d21) / den), 0.0), 1.0);
+    let b2 = min(max(fin((d00 * d21 - d01 * d20) / den), 0.0), 1.0 - b1);
     let b0 = 1.0 - b1 - b2;
     let n0 = vec3<f32>(ts.n[0], ts.n[1], ts.n[2]);
     let n1 = vec3<f32>(ts.n[3], ts.n[4], ts.n[5]);

@@ -74,7 +74,7 @@ impl IrradianceCache {
             }
         }
         for (r, &b) in self.records.iter_mut().zip(&self.validity_bound) {
-            r.radius = r.r_unclamped.min(b).clamp(r.r_min, r.r_max);
+            r.radius = r.r_unclamped.min(b).max(r.r_min).min(r.r_max); // not clamp(): never panic on odd bounds
         }
         st.seconds_neighbour_clamp = t.elapsed().as_secs_f64();
         let t = Instant::now();

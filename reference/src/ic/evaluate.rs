@@ -240,7 +240,7 @@ fn finish(rec: &mut IcRecord, a: &Acc, params: &IcParams) {
         rec.grad_r = [[0.0; 4]; 3];
     }
     rec.r_unclamped = r;
-    rec.radius = r.clamp(rec.r_min, rec.r_max);
+    rec.radius = r.max(rec.r_min).min(rec.r_max);
 }
 
 /// Irradiance of record i, as a Vec3 (convenience for tests).
