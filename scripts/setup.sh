@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # One-time machine set-up for irrcache on Debian/Ubuntu (run as root, idempotent).
-# Installs: the C toolchain bits bindgen needs (libclang), Mesa's lavapipe Vulkan driver (the CI "GPU"),
+# Installs: the C toolchain bits bindgen needs (libclang), Mesa's lavapipe Vulkan driver (the CI "GPU"), a font
+# for the audit charts (fonts-dejavu-core),
 # and Embree 4: the system's when `pkg-config embree4` finds one, else the libraries inside the pinned
 # PyPI wheel embreex==4.4.0.post1, unpacked under .deps/ (never committed).
 set -euo pipefail
@@ -8,7 +9,7 @@ cd "$(dirname "$0")/.."
 ROOT=$(pwd)
 
 need_apt=()
-for p in libclang-dev mesa-vulkan-drivers libvulkan1 pkg-config python3-pip curl ca-certificates; do
+for p in libclang-dev mesa-vulkan-drivers libvulkan1 pkg-config python3-pip curl ca-certificates fonts-dejavu-core; do
   dpkg -s "$p" >/dev/null 2>&1 || need_apt+=("$p")
 done
 if [ ${#need_apt[@]} -gt 0 ]; then

@@ -25,6 +25,36 @@ enum Cmd {
     /// Benchmarks
     #[command(subcommand)]
     Bench(BenchCmd),
+    /// Speed against accuracy: PT and IC ladders against a converged reference; report.md/json and charts
+    Audit(AuditArgs),
+}
+
+#[derive(Args)]
+struct AuditArgs {
+    /// scenes (default: the fixture scenes)
+    scenes: Vec<PathBuf>,
+    #[arg(long, value_enum, default_value = "cpu")]
+    backend: Backend,
+    #[arg(long)]
+    adapter: Option<String>,
+    #[arg(long)]
+    out: PathBuf,
+    #[arg(long, default_value_t = 64)]
+    width: u32,
+    /// spp of the converged PT reference (cached in OUT)
+    #[arg(long, default_value_t = 2048)]
+    ref_spp: u32,
+    /// PT ladder, spp
+    #[arg(long, value_delimiter = ',', default_value = "4,16,64,256")]
+    pt_spp: Vec<u32>,
+    /// IC ladder: record accuracy:final spp
+    #[arg(long, value_delimiter = ',', default_value = "0.4:4,0.2:16,0.1:64")]
+    ic: Vec<String>,
+    /// lookups for Table 1 (0: skip)
+    #[arg(long, default_value_t = 100_000)]
+    lookups: usize,
+    #[arg(short, long)]
+    quiet: bool,
 }
 
 #[derive(Args)]
@@ -368,6 +398,35 @@ fn run(cli: Cli) -> Result<()> {
                 }
             }
             let _ = write_file_atomic;
+            Ok(())
+        }
+        Cmd::Audit(a) => {
+            let mut ic = Vec::new();
+            for x in &a.ic {
+                let (acc, spp) = x.split_once(':').with_context(|| format!("--ic {x}: expected accuracy:spp, e.g. 0.1:64"))?;
+                ic.push((acc.parse::<f32>().with_context(|| format!("--ic {x}"))?, spp.parse::<u32>().with_context(|| format!("--ic {x}"))?));
+            }
+            let params = irrcache::audit::AuditParams { width: a.width.max(8), ref_spp: a.ref_spp.max(1), pt_ladder: a.pt_spp.clone(), ic_ladder: ic, lookups: a.lookups, seed: 0 };
+            let scenes: Vec<Option<PathBuf>> = if a.scenes.is_empty() {
+                let fx = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/teapot/cornell-box-teapot.gltf");
+                let mut v = vec![None];
+                if fx.exists() {
+                    v.push(Some(fx));
+                }
+                v
+            } else {
+                a.scenes.iter().cloned().map(Some).collect()
+            };
+            let progress = irrcache::progress::Reporter::new(a.quiet);
+            let r = irrcache::audit::audit(&scenes, &a.out, &params, a.backend, a.adapter.as_deref(), &progress, a.quiet)?;
+            if !a.quiet {
+                for sc in &r.scenes {
+                    if let Some(t) = &sc.table2 {
+                        eprintln!("{}: IC {:.2} s at {:.2} dB (png), PT needs {:.2} s for that: {:.2}x", sc.scene, t.total_seconds, t.psnr_srgb8, t.pt_seconds_same_psnr, t.acceleration);
+                    }
+                }
+                eprintln!("audit: wrote {}", a.out.join("report.md").display());
+            }
             Ok(())
         }
         Cmd::Bench(BenchCmd::Lookups { scene, backend, width, height, camera, stride, lookups, rays, json }) => {

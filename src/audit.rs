@@ -1,0 +1,420 @@
+//! `irrcache audit`: speed against accuracy. Per scene: a converged PT reference (cached in the output directory,
+//! keyed by scene hash and settings), PT at a ladder of spp, IC at a ladder of (record accuracy, final spp), each
+//! scored against the reference (PSNR ×2, FLIP, relMSE) with its time; then the paper's Table 1 (lookups with
+//! validity-radius clamping off/on) and Table 2 (rays/s, records, IC / render / total time, PT time to the same
+//! PSNR, acceleration, errors, samples per pixel and per record, CPU share of the IC build), the charts
+//! `psnr-vs-time` and `flip-vs-time` (SVG + PNG), equal-time crops (Fig. 3), the ×16 difference (Fig. 4), record
+//! positions (Fig. 5) and the time breakdown by stage (§3.9). Everything goes to `report.md` and `report.json`.
+//! PT + a denoiser (OIDN) is not built in yet: the report says so.
+use crate::backend::{self, Backend, Resolved};
+use crate::bench;
+use crate::machine::{describe, Machine};
+use anyhow::{Context, Result};
+use irrcache_reference::{
+    accel::{self, CasterKind},
+    ic::build::{create_ic, BuildParams},
+    image::{write_file_atomic, Image},
+    lights::Lights,
+    metrics,
+    pt::{self, Budget, Progress, PtContext, PtParams},
+    scene::Scene,
+};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct AuditParams {
+    pub width: u32,
+    pub ref_spp: u32,
+    pub pt_ladder: Vec<u32>,
+    /// (record accuracy, final-render spp)
+    pub ic_ladder: Vec<(f32, u32)>,
+    pub lookups: usize,
+    pub seed: u32,
+}
+
+impl Default for AuditParams {
+    fn default() -> Self {
+        AuditParams { width: 64, ref_spp: 2048, pt_ladder: vec![4, 16, 64, 256], ic_ladder: vec![(0.4, 4), (0.2, 16), (0.1, 64)], lookups: 100_000, seed: 0 }
+    }
+}
+
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Run {
+    pub method: String,
+    pub setting: String,
+    pub seconds: f64,
+    pub seconds_build: f64,
+    pub seconds_render: f64,
+    pub spp_mean: f64,
+    pub psnr_linear: f64,
+    pub psnr_srgb8: f64,
+    pub flip: f64,
+    pub rel_mse: f64,
+    /// mean squared error ×10⁴ on linear [0,1] and on 8-bit values
+    pub sq_error_hdr: f64,
+    pub sq_error_png: f64,
+    pub records: Option<usize>,
+    pub samples_per_record: Option<f64>,
+    pub rays_per_second: f64,
+    pub samples_per_second: f64,
+    /// share of the IC build spent in CPU insertion (k-NN, clamping, octree)
+    pub insert_share: Option<f64>,
+    pub breakdown: Option<Breakdown>,
+}
+
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Breakdown {
+    pub evaluate: f64,
+    pub insert: f64,
+    pub other_build: f64,
+    pub render: f64,
+    pub lookups: u64,
+    pub misses: u64,
+}
+
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Table2 {
+    pub triangles: usize,
+    pub rays_per_second: f64,
+    pub samples_per_second: f64,
+    pub ic_records: usize,
+    pub ic_seconds: f64,
+    pub render_seconds: f64,
+    pub total_seconds: f64,
+    pub pt_seconds_same_psnr: f64,
+    pub pt_same_psnr_extrapolated: bool,
+    pub acceleration: f64,
+    pub sq_error_hdr: f64,
+    pub sq_error_png: f64,
+    pub psnr_srgb8: f64,
+    pub pt_spp_same_psnr: f64,
+    pub samples_per_record: f64,
+    pub cpu_share: f64,
+}
+
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SceneAudit {
+    pub scene: String,
+    pub path: Option<String>,
+    pub triangles: usize,
+    pub width: u32,
+    pub height: u32,
+    pub reference_spp: u32,
+    pub reference_seconds: f64,
+    pub reference_cached: bool,
+    pub runs: Vec<Run>,
+    pub table1: Option<bench::LookupBench>,
+    pub table2: Option<Table2>,
+    pub files: Vec<String>,
+}
+
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct AuditReport {
+    pub machine: Machine,
+    pub device: String,
+    pub backend: Backend,
+    pub params: AuditParams,
+    pub scenes: Vec<SceneAudit>,
+    pub denoiser: String,
+}
+
+fn score(img: &Image, reference: &Image) -> Result<(f64, f64, f64, f64, f64, f64)> {
+    let c = metrics::compare(img, reference)?;
+    let mse_hdr = 10f64.powf(-c.psnr_linear / 10.0);
+    let mse_png = 255.0 * 255.0 * 10f64.powf(-c.psnr_srgb8 / 10.0);
+    Ok((c.psnr_linear, c.psnr_srgb8, c.flip, c.rel_mse, mse_hdr * 1e4, mse_png))
+}
+
+/// Time PT would need to reach `psnr`, interpolating log(time) over the PT runs (extrapolated past the last one
+/// with MSE ∝ 1/time, i.e. +10 dB per decade).
+pub fn pt_time_for_psnr(pt: &[(f64, f64, f64)], psnr: f64) -> Option<(f64, f64, bool)> {
+    let mut v: Vec<(f64, f64, f64)> = pt.iter().copied().filter(|p| p.1.is_finite()).collect();
+    v.sort_by(|a, b| a.0.total_cmp(&b.0));
+    if v.is_empty() {
+        return None;
+    }
+    for w in v.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        if (a.1 <= psnr && psnr <= b.1) || (b.1 <= psnr && psnr <= a.1) {
+            let f = if (b.1 - a.1).abs() > 1e-9 { (psnr - a.1) / (b.1 - a.1) } else { 0.0 };
+            let t = (a.0.ln() + f * (b.0.ln() - a.0.ln())).exp();
+            let spp = (a.2.ln() + f * (b.2.ln() - a.2.ln())).exp();
+            return Some((t, spp, false));
+        }
+    }
+    let last = *v.last().unwrap();
+    let k = 10f64.powf((psnr - last.1) / 10.0);
+    Some((last.0 * k, last.2 * k, psnr > last.1))
+}
+
+fn crop(img: &Image, x0: u32, y0: u32, w: u32, h: u32, zoom: u32) -> Image {
+    let mut out = Image::new(w * zoom, h * zoom);
+    for y in 0..h * zoom {
+        for x in 0..w * zoom {
+            out.data[(y * w * zoom + x) as usize] = img.get((x0 + x / zoom).min(img.width - 1), (y0 + y / zoom).min(img.height - 1));
+        }
+    }
+    out
+}
+
+fn side_by_side(panels: &[Image]) -> Image {
+    let h = panels.iter().map(|p| p.height).max().unwrap_or(1);
+    let gap = 2;
+    let w: u32 = panels.iter().map(|p| p.width + gap).sum::<u32>() - gap;
+    let mut out = Image::new(w, h);
+    let mut x0 = 0;
+    for p in panels {
+        for y in 0..p.height {
+            for x in 0..p.width {
+                out.data[(y * w + x0 + x) as usize] = p.get(x, y);
+            }
+        }
+        x0 += p.width + gap;
+    }
+    out
+}
+
+fn slug(s: &str) -> String {
+    s.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' }).collect()
+}
+
+#[allow(clippy::too_many_arguments)]
+fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, gpu: Option<&irrcache_gpu::GpuContext>, progress: &dyn Progress, quiet: bool) -> Result<SceneAudit> {
+    let cam = scene.camera(None)?;
+    let (w, h) = (p.width, cam.aspect.map_or(p.width, |a| ((p.width as f32 / a).round() as u32).max(1)));
+    let caster = accel::build(scene, CasterKind::default_kind())?;
+    let lights = Lights::new(scene);
+    let params = PtParams { seed: p.seed, ..PtParams::default() };
+    let ctx = PtContext { scene, lights: &lights, caster: caster.as_ref(), params, cache: None };
+    let name = slug(&scene.name);
+    let mut files = Vec::new();
+
+    // the reference, cached by scene and settings
+    let ref_path = out.join(format!("reference-{name}-{:016x}-{w}x{h}-{}spp-b{}.exr", scene.hash, p.ref_spp, params.max_diffuse_bounces));
+    let t = Instant::now();
+    let (reference, cached) = match Image::read_exr(&ref_path) {
+        Ok(img) if img.width == w && img.height == h => (img, true),
+        _ => {
+            if !quiet {
+                eprintln!("audit {}: reference {w}x{h} at {} spp", scene.name, p.ref_spp);
+            }
+            let r = pt::render(&PtContext { params: PtParams { seed: 0xEEF, ..params }, ..ctx_clone(&ctx) }, &cam, w, h, Budget::Spp(p.ref_spp), progress).image;
+            r.write_exr(&ref_path)?;
+            (r, false)
+        }
+    };
+    let reference_seconds = t.elapsed().as_secs_f64();
+    files.push(ref_path.file_name().unwrap().to_string_lossy().into_owned());
+    let mut runs = Vec::new();
+    let mut images: Vec<(String, f64, Image)> = Vec::new();
+
+    // PT ladder
+    for &spp in &p.pt_ladder {
+        let t = Instant::now();
+        let (img, rays_ps, sps) = match gpu {
+            Some(g) => {
+                let gs = irrcache_gpu::GpuScene::upload(g, scene)?;
+                let r = irrcache_gpu::stages::pt(g, &gs, &cam, w, h, &params, spp, None)?;
+                (r.image, r.stats.rays_per_second, r.stats.samples_per_second)
+            }
+            None => {
+                let r = pt::render(&ctx, &cam, w, h, Budget::Spp(spp), progress);
+                (r.image, r.stats.rays_per_second, r.stats.samples_per_second)
+            }
+        };
+        let secs = t.elapsed().as_secs_f64();
+        let (pl, ps, fl, rm, eh, ep) = score(&img, &reference)?;
+        runs.push(Run { method: "pt".into(), setting: format!("{spp} spp"), seconds: secs, seconds_build: 0.0, seconds_render: secs, spp_mean: spp as f64, psnr_linear: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, records: None, samples_per_record: None, rays_per_second: rays_ps, samples_per_second: sps, insert_share: None, breakdown: None });
+        images.push((format!("pt {spp} spp"), secs, img));
+    }
+    // IC ladder (CPU)
+    let mut best_ic: Option<(usize, Image)> = None;
+    for &(acc, spp) in &p.ic_ladder {
+        let mut bp = BuildParams::default();
+        bp.ic.accuracy = acc;
+        bp.ic.seed = p.seed;
+        let t = Instant::now();
+        let dump = out.join(format!("dump-{name}-ic{acc}"));
+        let (cache, _g, st) = create_ic(&ctx, &cam, w, h, &bp, Some(&dump), progress);
+        let seconds_build = t.elapsed().as_secs_f64();
+        let rctx = PtContext { cache: Some(&cache), ..ctx_clone(&ctx) };
+        let r = pt::render(&rctx, &cam, w, h, Budget::Spp(spp), progress);
+        let secs = t.elapsed().as_secs_f64();
+        let (pl, ps, fl, rm, eh, ep) = score(&r.image, &reference)?;
+        runs.push(Run {
+            method: "ic".into(),
+            setting: format!("accuracy {acc}, {spp} spp"),
+            seconds: secs,
+            seconds_build,
+            seconds_render: r.stats.seconds_render,
+            spp_mean: r.stats.spp_mean,
+            psnr_linear: pl,
+            psnr_srgb8: ps,
+            flip: fl,
+            rel_mse: rm,
+            sq_error_hdr: eh,
+            sq_error_png: ep,
+            records: Some(st.records),
+            samples_per_record: Some(st.mean_samples_per_record),
+            rays_per_second: r.stats.rays_per_second,
+            samples_per_second: r.stats.samples_per_second,
+            insert_share: Some(st.seconds_insert / st.seconds_total.max(1e-9)),
+            breakdown: Some(Breakdown { evaluate: st.seconds_evaluate, insert: st.seconds_insert, other_build: st.seconds_other, render: r.stats.seconds_render, lookups: r.stats.ic_lookups, misses: r.stats.ic_misses }),
+        });
+        let idx = runs.len() - 1;
+        if best_ic.as_ref().is_none_or(|(i, _)| runs[*i].psnr_linear < pl) {
+            best_ic = Some((idx, r.image.clone()));
+        }
+        images.push((format!("ic {acc}"), secs, r.image));
+    }
+    // Table 2 from the best IC run
+    let pt_pts: Vec<(f64, f64, f64)> = runs.iter().filter(|r| r.method == "pt").map(|r| (r.seconds, r.psnr_linear, r.spp_mean)).collect();
+    let pt_fast = runs.iter().filter(|r| r.method == "pt").last();
+    let table2 = best_ic.as_ref().map(|(i, _)| {
+        let ic = &runs[*i];
+        let (tp, spp, extra) = pt_time_for_psnr(&pt_pts, ic.psnr_linear).unwrap_or((f64::NAN, f64::NAN, true));
+        Table2 {
+            triangles: scene.triangles.len(),
+            rays_per_second: pt_fast.map_or(0.0, |r| r.rays_per_second),
+            samples_per_second: pt_fast.map_or(0.0, |r| r.samples_per_second),
+            ic_records: ic.records.unwrap_or(0),
+            ic_seconds: ic.seconds_build,
+            render_seconds: ic.seconds_render,
+            total_seconds: ic.seconds,
+            pt_seconds_same_psnr: tp,
+            pt_same_psnr_extrapolated: extra,
+            acceleration: tp / ic.seconds,
+            sq_error_hdr: ic.sq_error_hdr,
+            sq_error_png: ic.sq_error_png,
+            psnr_srgb8: ic.psnr_srgb8,
+            pt_spp_same_psnr: spp,
+            samples_per_record: ic.samples_per_record.unwrap_or(0.0),
+            cpu_share: ic.insert_share.unwrap_or(0.0),
+        }
+    });
+    // figures: equal-time crops (Fig. 3), ×16 difference (Fig. 4), record positions (Fig. 5)
+    if let Some((i, ic_img)) = &best_ic {
+        let t_ic = runs[*i].seconds;
+        let (_, _, pt_img) = images.iter().filter(|(n, _, _)| n.starts_with("pt")).min_by(|a, b| (a.1.ln() - t_ic.ln()).abs().total_cmp(&(b.1.ln() - t_ic.ln()).abs())).unwrap();
+        let (cw, ch) = ((w / 2).max(1), (h / 2).max(1));
+        let zoom = (256 / cw.max(1)).clamp(1, 8);
+        let fig3 = side_by_side(&[crop(&reference, w / 4, h / 4, cw, ch, zoom), crop(pt_img, w / 4, h / 4, cw, ch, zoom), crop(ic_img, w / 4, h / 4, cw, ch, zoom)]);
+        let f = format!("fig3-equal-time-{name}.png");
+        fig3.write_png(&out.join(&f), 0.0)?;
+        files.push(f);
+        let f = format!("fig4-diff16-{name}.png");
+        metrics::difference(ic_img, &reference, 16.0)?.write_png(&out.join(&f), 0.0)?;
+        files.push(f);
+        let f = format!("ic-{name}.png");
+        ic_img.write_png(&out.join(&f), 0.0)?;
+        files.push(f);
+        let f = format!("reference-{name}.png");
+        reference.write_png(&out.join(&f), 0.0)?;
+        files.push(f);
+        // the record positions of the best run's last pass
+        let acc = p.ic_ladder.iter().map(|x| x.0).nth(*i - p.pt_ladder.len()).unwrap_or(0.1);
+        let dump = out.join(format!("dump-{name}-ic{acc}"));
+        if let Some(last) = std::fs::read_dir(&dump).ok().and_then(|d| d.flatten().map(|e| e.file_name().to_string_lossy().into_owned()).filter(|n| n.starts_with("records_pass")).max_by_key(|n| n.trim_start_matches("records_pass").trim_end_matches(".png").parse::<u32>().unwrap_or(0))) {
+            let f = format!("fig5-records-{name}.png");
+            std::fs::copy(dump.join(&last), out.join(&f)).context("copying the record positions")?;
+            files.push(f);
+        }
+    }
+    let table1 = if p.lookups > 0 { Some(bench::lookups(scene, &cam, w.max(64), (h * w.max(64) / w).max(1), 2, p.lookups, 128, CasterKind::default_kind())?) } else { None };
+    Ok(SceneAudit {
+        scene: scene.name.clone(),
+        path: path.map(|p| p.display().to_string()),
+        triangles: scene.triangles.len(),
+        width: w,
+        height: h,
+        reference_spp: p.ref_spp,
+        reference_seconds,
+        reference_cached: cached,
+        runs,
+        table1,
+        table2,
+        files,
+    })
+}
+
+fn ctx_clone<'a>(c: &PtContext<'a>) -> PtContext<'a> {
+    PtContext { scene: c.scene, lights: c.lights, caster: c.caster, params: c.params, cache: c.cache }
+}
+
+/// Run the audit over `scenes` (None: the built-in Cornell box) and write everything into `out`.
+pub fn audit(scenes: &[Option<PathBuf>], out: &Path, p: &AuditParams, backend_choice: Backend, adapter: Option<&str>, progress: &dyn Progress, quiet: bool) -> Result<AuditReport> {
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let resolved = backend::resolve(backend_choice, adapter, quiet)?;
+    let gpu = match &resolved {
+        Resolved::Gpu(c) => Some(c.as_ref()),
+        Resolved::Cpu => None,
+    };
+    let mut audits = Vec::new();
+    for s in scenes {
+        let scene = crate::render::load_scene(s.as_deref())?;
+        if !quiet {
+            eprintln!("audit: {} ({} triangles)", scene.name, scene.triangles.len());
+        }
+        audits.push(audit_scene(&scene, s.as_deref(), out, p, gpu, progress, quiet)?);
+    }
+    let report = AuditReport {
+        machine: describe(),
+        device: gpu.map_or_else(|| "CPU (rayon + Embree 4)".to_string(), |g| g.describe()),
+        backend: resolved.backend(),
+        params: p.clone(),
+        scenes: audits,
+        denoiser: "PT + OIDN: not in this build (the oidn crate needs the pyoidn wheel's library; see issue 7)".into(),
+    };
+    write_file_atomic(&out.join("report.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
+    crate::charts::write_charts(&report, out)?;
+    write_file_atomic(&out.join("report.md"), markdown(&report).as_bytes())?;
+    Ok(report)
+}
+
+fn f(x: f64, d: usize) -> String {
+    if x.is_finite() { format!("{x:.d$}") } else { "—".into() }
+}
+
+pub fn markdown(r: &AuditReport) -> String {
+    let mut s = String::new();
+    s.push_str(&format!("# irrcache audit\n\nMachine: {} ({} logical CPUs, {} threads), {}. Device: {}. Backend: {:?}.\n\n", r.machine.cpu, r.machine.logical_cpus, r.machine.threads, r.machine.os, r.device, r.backend));
+    s.push_str(&format!("Settings: width {} px, reference {} spp, PT ladder {:?} spp, IC ladder (record accuracy, final spp) {:?}. {}\n\n", r.params.width, r.params.ref_spp, r.params.pt_ladder, r.params.ic_ladder, r.denoiser));
+    s.push_str("Charts: [psnr-vs-time.svg](psnr-vs-time.svg) ([png](psnr-vs-time.png)), [flip-vs-time.svg](flip-vs-time.svg) ([png](flip-vs-time.png)).\n\n");
+    s.push_str("## Table 1: 100k–1M lookups, validity-radius clamping off vs on (neighbour clamping on in both)\n\n| scene | records | off ns/lookup | on ns/lookup | acceleration | visited off/on | PSNR cost dB |\n|---|---|---|---|---|---|---|\n");
+    for sc in &r.scenes {
+        if let Some(t) = &sc.table1 {
+            s.push_str(&format!("| {} | {} | {:.0} | {:.0} | {:.1}× | {:.0} / {:.0} | {:.2} |\n", sc.scene, t.runs[0].records, t.runs[0].ns_per_lookup, t.runs[1].ns_per_lookup, t.speedup, t.runs[0].visited_per_lookup, t.runs[1].visited_per_lookup, t.psnr_cost_db));
+        }
+    }
+    s.push_str("\n## Table 2: IC against PT (best IC run of the ladder)\n\n| scene | triangles | PT rays/s / samples/s | IC records | IC time s | render s | total s | PT time to same PSNR s | acceleration | sq. error hdr×1e4 / png | PSNR (png) | PT spp for that PSNR | samples per record | CPU share (insertion) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for sc in &r.scenes {
+        if let Some(t) = &sc.table2 {
+            s.push_str(&format!(
+                "| {} | {} | {:.2}M / {:.2}M | {} | {} | {} | {} | {}{} | {}× | {} / {} | {} | {} | {:.0} | {:.1} % |\n",
+                sc.scene, t.triangles, t.rays_per_second / 1e6, t.samples_per_second / 1e6, t.ic_records, f(t.ic_seconds, 2), f(t.render_seconds, 2), f(t.total_seconds, 2),
+                f(t.pt_seconds_same_psnr, 2), if t.pt_same_psnr_extrapolated { " (extrapolated)" } else { "" }, f(t.acceleration, 2), f(t.sq_error_hdr, 2), f(t.sq_error_png, 2), f(t.psnr_srgb8, 2), f(t.pt_spp_same_psnr, 0), t.samples_per_record, 100.0 * t.cpu_share
+            ));
+        }
+    }
+    for sc in &r.scenes {
+        s.push_str(&format!("\n## {} ({} triangles, {}×{}; reference {} spp{})\n\n| method | setting | time s | PSNR lin dB | PSNR png dB | FLIP | relMSE | spp | records |\n|---|---|---|---|---|---|---|---|---|\n", sc.scene, sc.triangles, sc.width, sc.height, sc.reference_spp, if sc.reference_cached { ", cached" } else { "" }));
+        for run in &sc.runs {
+            s.push_str(&format!("| {} | {} | {} | {} | {} | {} | {} | {:.1} | {} |\n", run.method, run.setting, f(run.seconds, 3), f(run.psnr_linear, 2), f(run.psnr_srgb8, 2), f(run.flip, 4), f(run.rel_mse, 5), run.spp_mean, run.records.map_or("".into(), |n| n.to_string())));
+        }
+        s.push_str("\nTime breakdown of the IC runs (§3.9): evaluate / insert / other build / final render, lookups (misses)\n\n");
+        for run in sc.runs.iter().filter(|r| r.breakdown.is_some()) {
+            let b = run.breakdown.as_ref().unwrap();
+            let tot = (b.evaluate + b.insert + b.other_build + b.render).max(1e-9);
+            s.push_str(&format!("- {}: evaluate {:.0} %, insert {:.0} %, other {:.0} %, render {:.0} % of {:.2} s; {} lookups ({} misses)\n", run.setting, 100.0 * b.evaluate / tot, 100.0 * b.insert / tot, 100.0 * b.other_build / tot, 100.0 * b.render / tot, tot, b.lookups, b.misses));
+        }
+        s.push('\n');
+        for fl in &sc.files {
+            if fl.ends_with(".png") {
+                s.push_str(&format!("![{fl}]({fl}) "));
+            }
+        }
+        s.push('\n');
+    }
+    s
+}

@@ -1,0 +1,98 @@
+//! The audit's charts: PSNR and FLIP against time, one curve per method and scene, time on a log axis; SVG always,
+//! and PNG; both need a font for text layout (DejaVu Sans from fonts-dejavu-core, which scripts/setup.sh installs).
+use crate::audit::AuditReport;
+use anyhow::Result;
+use plotters::prelude::*;
+use std::path::Path;
+
+const FONTS: &[&str] = &["/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf", "/usr/share/fonts/dejavu/DejaVuSans.ttf"];
+
+fn register_font() -> bool {
+    static ONCE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *ONCE.get_or_init(|| {
+        for f in FONTS {
+            if let Ok(b) = std::fs::read(f) {
+                let b: &'static [u8] = Box::leak(b.into_boxed_slice());
+                if plotters::style::register_font("sans-serif", FontStyle::Normal, b).is_ok() {
+                    return true;
+                }
+            }
+        }
+        false
+    })
+}
+
+type Series = (String, Vec<(f64, f64)>);
+
+fn series(r: &AuditReport, flip: bool) -> Vec<Series> {
+    let mut out = Vec::new();
+    for sc in &r.scenes {
+        for m in ["pt", "ic"] {
+            let mut pts: Vec<(f64, f64)> = sc.runs.iter().filter(|x| x.method == m).map(|x| (x.seconds.max(1e-4), if flip { x.flip } else { x.psnr_linear })).filter(|p| p.1.is_finite()).collect();
+            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+            if !pts.is_empty() {
+                out.push((format!("{} {}", sc.scene, m.to_uppercase()), pts));
+            }
+        }
+    }
+    out
+}
+
+fn draw<DB: DrawingBackend>(root: DrawingArea<DB, plotters::coord::Shift>, title: &str, ylabel: &str, s: &[Series]) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    let (mut t0, mut t1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for (_, p) in s {
+        for &(t, y) in p {
+            t0 = t0.min(t);
+            t1 = t1.max(t);
+            y0 = y0.min(y);
+            y1 = y1.max(y);
+        }
+    }
+    if t0 > t1 {
+        (t0, t1, y0, y1) = (0.01, 1.0, 0.0, 1.0);
+    }
+    let pad = ((y1 - y0) * 0.08).max(1e-3);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(56)
+        .build_cartesian_2d((t0 * 0.8..t1 * 1.25).log_scale(), (y0 - pad)..(y1 + pad))
+        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    chart.configure_mesh().x_desc("time [s] (log)").y_desc(ylabel).draw().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    for (i, (name, pts)) in s.iter().enumerate() {
+        let c = Palette99::pick(i).to_rgba();
+        chart.draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(2))).map_err(|e| anyhow::anyhow!("{e:?}"))?.label(name.clone()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], c.stroke_width(2)));
+        chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, c.filled()))).map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    }
+    chart.configure_series_labels().background_style(WHITE.mix(0.85)).border_style(BLACK).draw().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    root.present().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    Ok(())
+}
+
+pub fn write_charts(r: &AuditReport, out: &Path) -> Result<()> {
+    // plotters lays text out with real font metrics, in SVG too
+    if !register_font() {
+        eprintln!("warning: no DejaVu Sans font found (apt-get install fonts-dejavu-core); charts not written");
+        return Ok(());
+    }
+    for (name, flip, title, ylabel) in [("psnr-vs-time", false, "PSNR against time", "PSNR (linear, [0,1]) [dB]"), ("flip-vs-time", true, "mean FLIP against time (lower is better)", "mean FLIP")] {
+        let s = series(r, flip);
+        let svg = out.join(format!("{name}.svg"));
+        let tmp = out.join(format!(".{name}.svg.tmp"));
+        draw(SVGBackend::new(&tmp, (800, 520)).into_drawing_area(), title, ylabel, &s)?;
+        std::fs::rename(&tmp, &svg)?;
+        {
+            let (w, h) = (800u32, 520u32);
+            let mut buf = vec![0u8; (w * h * 3) as usize];
+            draw(BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area(), title, ylabel, &s)?;
+            let png = out.join(format!("{name}.png"));
+            irrcache_reference::image::atomic_write(&png, |tmp| image::save_buffer_with_format(tmp, &buf, w, h, image::ColorType::Rgb8, image::ImageFormat::Png).map_err(|e| e.to_string())).map_err(anyhow::Error::msg)?;
+        }
+    }
+    Ok(())
+}

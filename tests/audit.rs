@@ -1,0 +1,47 @@
+//! `irrcache audit` in CI-sized settings: the report, tables and charts are written, the figures are finite, and
+//! they are ordered as they must be (PSNR rises with the PT budget and with the IC budget).
+use std::process::Command;
+
+#[test]
+fn audit_smoke() {
+    let d = std::env::temp_dir().join(format!("irrcache-audit-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    let o = Command::new(env!("CARGO_BIN_EXE_irrcache"))
+        .args(["audit", "--width", "24", "--ref-spp", "512", "--pt-spp", "4,16,64", "--ic", "0.4:4,0.2:64", "--lookups", "5000", "-q", "--out"])
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["report.md", "report.json", "psnr-vs-time.svg", "psnr-vs-time.png", "flip-vs-time.svg", "flip-vs-time.png", "fig3-equal-time-cornell-box.png", "fig4-diff16-cornell-box.png", "fig5-records-cornell-box.png"] {
+        let p = d.join(f);
+        assert!(p.exists() && std::fs::metadata(&p).unwrap().len() > 100, "missing or empty: {f}");
+    }
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("report.json")).unwrap()).unwrap();
+    let scenes = r["scenes"].as_array().unwrap();
+    assert_eq!(scenes.len(), 2, "the default audit covers the fixture scenes");
+    for sc in scenes {
+        let runs = sc["runs"].as_array().unwrap();
+        let psnr = |m: &str| -> Vec<f64> { runs.iter().filter(|x| x["method"] == m).map(|x| x["psnr_linear"].as_f64().unwrap()).collect() };
+        for m in ["pt", "ic"] {
+            let v = psnr(m);
+            assert!(v.len() >= 2 && v.iter().all(|x| x.is_finite() && *x > 10.0), "{m}: {v:?}");
+            assert!(v.windows(2).all(|w| w[1] > w[0]), "{} {m}: PSNR must rise with the budget: {v:?}", sc["scene"]);
+        }
+        for run in runs {
+            for k in ["seconds", "flip", "rel_mse", "psnr_srgb8"] {
+                assert!(run[k].as_f64().is_some_and(f64::is_finite), "{k} not finite in {run}");
+            }
+        }
+        let t2 = &sc["table2"];
+        assert!(t2["ic_records"].as_u64().unwrap() > 0 && t2["pt_seconds_same_psnr"].as_f64().unwrap() > 0.0 && t2["acceleration"].as_f64().unwrap() > 0.0);
+        let t1 = &sc["table1"];
+        assert!(t1["speedup"].as_f64().unwrap() > 1.0, "validity-radius clamping must speed lookups up: {t1}");
+    }
+    let md = std::fs::read_to_string(d.join("report.md")).unwrap();
+    assert!(md.contains("Table 1") && md.contains("Table 2") && md.contains("Machine:"));
+    // the reference is cached: a second run reuses it
+    let o = Command::new(env!("CARGO_BIN_EXE_irrcache")).args(["audit", "--width", "24", "--ref-spp", "512", "--pt-spp", "4,16", "--ic", "0.4:4,0.2:16", "--lookups", "0", "-q", "--out"]).arg(&d).output().unwrap();
+    assert!(o.status.success());
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("report.json")).unwrap()).unwrap();
+    assert_eq!(r["scenes"][0]["reference_cached"], true);
+}
