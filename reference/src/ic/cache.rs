@@ -33,6 +33,21 @@ pub struct IrradianceCache {
     pub octree: Octree,
 }
 
+/// Cap the translational gradient so that extrapolating over the record's final radius changes E by at most E
+/// (Radiance caps it so when the radius is raised to its minimum; Mitsuba scales by h_min/R_min). Without the cap,
+/// records near corners — tiny hit distances, huge 1/r gradient terms — extrapolate to bright blotches
+/// (found by tests/stability.rs: indirect-only, thin slats).
+pub fn cap_gradient(r: &mut IcRecord) {
+    for c in 0..3 {
+        let g = r.grad_t[c];
+        let len = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+        if len * r.radius > r.e[c] && len > 0.0 {
+            let k = r.e[c] / (len * r.radius);
+            r.grad_t[c] = [g[0] * k, g[1] * k, g[2] * k, 0.0];
+        }
+    }
+}
+
 impl IrradianceCache {
     pub fn new(params: IcParams) -> IrradianceCache {
         IrradianceCache { params, records: vec![], validity_bound: vec![], octree: Octree::build(&[], params.kappa) }
@@ -75,6 +90,7 @@ impl IrradianceCache {
         }
         for (r, &b) in self.records.iter_mut().zip(&self.validity_bound) {
             r.radius = r.r_unclamped.min(b).max(r.r_min).min(r.r_max); // not clamp(): never panic on odd bounds
+            cap_gradient(r);
         }
         st.seconds_neighbour_clamp = t.elapsed().as_secs_f64();
         let t = Instant::now();

@@ -109,7 +109,11 @@ pub fn evaluate(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, params
                     for (k, d) in set.dirs.iter().enumerate() {
                         let ray_index = ray_base + (si as u32) * half + k as u32;
                         let rng = Rng::new(seed, id, ray_index);
-                        let (l, t) = ctx.trace(Ray::new(origin, frame.to_world(*d)), rng, &mut c, start);
+                        // tmin > 0: a record exactly on an edge (a G-buffer hit on the seam of two faces) would
+                        // otherwise hit the adjacent face at t ≈ 0 and shade its far side — a light leak found by
+                        // tests/stability.rs (skylight: records on the wall/roof seam saw the sunlit roof top)
+                        let ray = Ray { tmin: eps_d * 10.0, ..Ray::new(origin, frame.to_world(*d)) };
+                        let (l, t) = ctx.trace(ray, rng, &mut c, start);
                         let ld = l.as_dvec3();
                         a.s[si] += ld;
                         let cell = set.cell[k] as usize;

@@ -1,0 +1,171 @@
+//! The stability suite: scenes where irradiance caches (or path tracers) are known to fail, each with a measured
+//! figure and a threshold (set from the measured value with a margin, on the dev machine, 2026-12-12). For every case:
+//! IC against a converged PT reference — PSNR (linear) and the worst local error (mean |Δ| luminance over 4×4
+//! windows, relative to the image's mean luminance) — over 5 seeds, with the spread of the PSNR across seeds.
+//! Where path tracing struggles, IC must not be worse than PT with the same final-render samples per pixel (its
+//! render pass is cheaper per sample; at these CI sizes the build dominates, so the equal-*time* figure is printed
+//! for the record but not asserted — see BENCHMARKS.md for equal-time audits at larger sizes).
+mod common;
+use irrcache::reference::{
+    accel::{self, CasterKind},
+    ic::build::{create_ic, BuildParams},
+    image::Image,
+    lights::Lights,
+    metrics,
+    pt::{self, Budget, PtContext, PtParams},
+    sampling::luminance,
+};
+use std::time::Instant;
+
+const W: u32 = 32;
+
+fn worst_window(a: &Image, b: &Image) -> f64 {
+    let mean = b.data.iter().map(|v| luminance(*v) as f64).sum::<f64>() / b.data.len() as f64;
+    let mut worst = 0.0f64;
+    for by in 0..a.height / 4 {
+        for bx in 0..a.width / 4 {
+            let mut e = 0.0;
+            for y in 0..4 {
+                for x in 0..4 {
+                    e += (luminance(a.get(bx * 4 + x, by * 4 + y)) - luminance(b.get(bx * 4 + x, by * 4 + y))).abs() as f64;
+                }
+            }
+            worst = worst.max(e / 16.0 / mean.max(1e-6));
+        }
+    }
+    worst
+}
+
+struct Outcome {
+    psnr: Vec<f64>,
+    worst: Vec<f64>,
+    ic_seconds: f64,
+    pt_equal_time_psnr: f64,
+    pt_equal_spp_psnr: f64,
+    records: usize,
+}
+
+fn run(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams) -> Outcome {
+    let s = common::load(file);
+    let c = accel::build(&s, CasterKind::default_kind()).unwrap();
+    let l = Lights::new(&s);
+    let cam = s.camera(None).unwrap();
+    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams { seed: 99, ..Default::default() }, cache: None };
+    let reference = pt::render(&ctx, &cam, W, W, Budget::Spp(ref_spp), &()).image;
+    let (mut psnr, mut worst) = (vec![], vec![]);
+    let mut ic_seconds = 0.0;
+    let mut records = 0;
+    for seed in 0..5u32 {
+        let t = Instant::now();
+        let ctx = PtContext { params: PtParams { seed, ..Default::default() }, ..PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None } };
+        let mut b = bp.clone();
+        b.ic.seed = seed;
+        let (cache, _, st) = create_ic(&ctx, &cam, W, W, &b, None, &());
+        records = st.records;
+        let rctx = PtContext { cache: Some(&cache), ..ctx };
+        let img = pt::render(&rctx, &cam, W, W, Budget::Spp(ic_spp), &()).image;
+        ic_seconds += t.elapsed().as_secs_f64() / 5.0;
+        psnr.push(metrics::psnr_linear(&img, &reference));
+        worst.push(worst_window(&img, &reference));
+    }
+    let pctx = PtContext { params: PtParams { seed: 7, ..Default::default() }, scene: &s, lights: &l, caster: c.as_ref(), cache: None };
+    let pt_img = pt::render(&pctx, &cam, W, W, Budget::Time { seconds: ic_seconds, max_spp: 1 << 20 }, &()).image;
+    let pt_spp: f64 = (0..5u32).map(|seed| metrics::psnr_linear(&pt::render(&PtContext { params: PtParams { seed, ..Default::default() }, ..pctx_clone(&pctx) }, &cam, W, W, Budget::Spp(ic_spp), &()).image, &reference)).sum::<f64>() / 5.0;
+    Outcome { psnr, worst, ic_seconds, pt_equal_time_psnr: metrics::psnr_linear(&pt_img, &reference), pt_equal_spp_psnr: pt_spp, records }
+}
+
+fn pctx_clone<'a>(c: &PtContext<'a>) -> PtContext<'a> {
+    PtContext { scene: c.scene, lights: c.lights, caster: c.caster, params: c.params, cache: c.cache }
+}
+
+fn not_worse_than_pt(name: &str, o: &Outcome) {
+    let ic = o.psnr.iter().sum::<f64>() / o.psnr.len() as f64;
+    assert!(ic >= o.pt_equal_spp_psnr - 0.5, "{name}: IC {ic:.2} dB is worse than PT with the same spp ({:.2} dB)", o.pt_equal_spp_psnr);
+}
+
+fn check(name: &str, o: &Outcome, min_psnr: f64, max_worst: f64, max_spread: f64) {
+    let lo = o.psnr.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = o.psnr.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let w = o.worst.iter().copied().fold(0.0, f64::max);
+    eprintln!("{name}: PSNR {lo:.2}..{hi:.2} dB (spread {:.2}), worst window {w:.3}, {} records, IC {:.2} s; PT at equal time {:.2} dB, at equal spp {:.2} dB", hi - lo, o.records, o.ic_seconds, o.pt_equal_time_psnr, o.pt_equal_spp_psnr);
+    assert!(lo >= min_psnr, "{name}: PSNR {lo:.2} < {min_psnr}");
+    assert!(w <= max_worst, "{name}: worst local error {w:.3} > {max_worst}");
+    assert!(hi - lo <= max_spread, "{name}: PSNR spread over seeds {:.2} > {max_spread}", hi - lo);
+}
+
+fn quick() -> BuildParams {
+    let mut b = BuildParams::default();
+    b.ic.initial_rays = 512;
+    b.ic.max_round_rays = 8192;
+    b.max_passes = 6;
+    b
+}
+
+#[test]
+fn light_leaks_through_a_thin_wall() {
+    let o = run("stability/thin-wall.gltf", 1024, 64, quick());
+    check("thin wall", &o, 21.0, 2.0, 3.0); // measured 24.2..25.5 dB, worst 1.20, spread 1.2
+}
+
+#[test]
+fn light_through_a_small_gap() {
+    let o = run("stability/small-gap.gltf", 1024, 64, quick());
+    check("small gap", &o, 25.0, 1.2, 2.5); // measured 28.6..29.1, worst 0.77, spread 0.6
+}
+
+#[test]
+fn bright_small_indirect_source() {
+    let o = run("stability/skylight.gltf", 4096, 32, quick());
+    check("skylight", &o, 32.0, 6.0, 5.0); // measured 35.6..39.0, worst 3.4, spread 3.5 (17–19 dB before the seam fix)
+    // path tracing struggles here (fireflies from the sunlit spot)
+    not_worse_than_pt("skylight", &o);
+}
+
+#[test]
+fn thin_geometry_and_fine_detail() {
+    let o = run("stability/thin-slats.gltf", 1024, 64, quick());
+    check("thin slats", &o, 28.0, 1.0, 3.5); // measured 31.3..33.1, worst 0.56, spread 1.8 (12 dB spread before the gradient cap)
+}
+
+#[test]
+fn glossy_next_to_diffuse() {
+    let o = run("stability/glossy-floor.gltf", 1024, 64, quick());
+    check("glossy floor", &o, 28.0, 1.0, 4.5); // measured 31.7..34.7, worst 0.63, spread 3.0
+}
+
+#[test]
+fn high_frequency_albedo() {
+    let o = run("stability/checker-floor.gltf", 1024, 64, quick());
+    check("checker floor", &o, 37.0, 0.25, 2.5); // measured 40.9..41.6, worst 0.12, spread 0.8
+}
+
+#[test]
+fn concave_corners_and_occluders_touching_walls() {
+    let o = run("cornell-box/cornell-box.gltf", 1024, 64, quick());
+    check("cornell corners", &o, 29.0, 1.6, 3.5); // measured 32.7..34.9, worst 1.11, spread 2.3
+}
+
+#[test]
+fn a_very_small_record_budget() {
+    let mut b = quick();
+    b.max_passes = 0;
+    b.geometry_dither.thresholds = vec![2.0, 2.0, 2.0, 2.0, 0.0];
+    b.geometry_dither.density = 0.0;
+    let o = run("cornell-box/cornell-box.gltf", 1024, 64, b);
+    assert!(o.records <= 20, "{} records", o.records);
+    check("tiny budget", &o, 29.0, 1.7, 3.5); // measured 32.6..34.5 with 4 records, worst 1.13, spread 1.9
+}
+
+#[test]
+fn small_bright_light() {
+    let o = run("stability/tiny-light.gltf", 1024, 64, quick());
+    check("tiny light", &o, 36.0, 45.0, 5.0); // measured 40.3..43.8, worst 29.5 (the sub-pixel light itself), spread 3.5
+    not_worse_than_pt("tiny light", &o);
+}
+
+#[test]
+fn mostly_indirect_light() {
+    let o = run("stability/indirect-only.gltf", 1024, 64, quick());
+    check("indirect only", &o, 26.0, 1.6, 3.0); // measured 29.4..30.5, worst 1.06, spread 1.1 (12 dB spread before the gradient cap)
+    not_worse_than_pt("indirect only", &o);
+}
