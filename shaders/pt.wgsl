@@ -7,6 +7,7 @@
 //#include "lib/bsdf.wgsl"
 //#include "lib/lights.wgsl"
 //#include "lib/camera.wgsl"
+//#include "lib/cache.wgsl"
 //#include "lib/pt.wgsl"
 
 @group(1) @binding(0) var<uniform> cam: Camera;
@@ -14,7 +15,7 @@
 // per pixel: Σ L (xyz) and the sample count (w); Σ L² (xyz); counters (closest, shadow) per pixel
 @group(1) @binding(2) var<storage, read_write> sums: array<vec4<f32>>;
 @group(1) @binding(3) var<storage, read_write> sums2: array<vec4<f32>>;
-@group(1) @binding(4) var<storage, read_write> counts: array<vec2<u32>>;
+@group(1) @binding(4) var<storage, read_write> counts: array<vec4<u32>>;  // closest, shadow, lookups, misses
 
 @compute @workgroup_size(8, 8)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
@@ -34,7 +35,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         let r = trace_path(cam.position, d, rng_new(pt_params.seed, pix, s), 0u, true);
         s1 += vec4<f32>(r.l, 1.0);
         s2 += vec4<f32>(r.l * r.l, 0.0);
-        c += vec2<u32>(r.closest, r.shadow);
+        c += vec4<u32>(r.closest, r.shadow, r.lookups, r.misses);
     }
     sums[pix] = s1;
     sums2[pix] = s2;

@@ -105,19 +105,12 @@ pub fn load_scene(path: Option<&Path>) -> Result<Scene> {
 }
 
 pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> {
-    let mut resolved = backend::resolve(req.backend, req.adapter.as_deref(), req.quiet)?;
-    if req.method == Method::Ic && matches!(resolved, Resolved::Gpu(_)) {
-        if req.backend == Backend::Auto {
-            if !req.quiet {
-                eprintln!("backend auto: the irradiance cache runs on the CPU in this build");
-            }
-            resolved = Resolved::Cpu;
-        } else {
-            bail!("--method ic --backend gpu: the GPU irradiance cache is not in this build yet (use --backend cpu or auto)");
-        }
+    let resolved = backend::resolve(req.backend, req.adapter.as_deref(), req.quiet)?;
+    if req.method == Method::Ic && matches!(resolved, Resolved::Gpu(_)) && !req.quiet {
+        eprintln!("note: the cache is built on the CPU (its GPU stages are not in this build); the final render runs on the GPU");
     }
     if matches!(resolved, Resolved::Gpu(_)) && matches!(req.budget, Budget::Accuracy { .. }) {
-        bail!("--accuracy (adaptive sampling) runs on the CPU only in this build; use --spp or --time with --backend gpu");
+        bail!("--accuracy (adaptive sampling) is not on the GPU backend in this build; use --spp or --time with --backend gpu, or --backend cpu");
     }
     let backend = resolved.backend();
     if req.method == Method::Pt && (req.ic.save.is_some() || req.ic.load.is_some()) {
@@ -191,7 +184,11 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
                 Budget::Accuracy { .. } => unreachable!("refused above"),
             };
             progress.start(1, "pt (gpu)");
-            let r = stages::pt(gctx, &gs, &camera, req.width, height, &req.params, spp, secs)?;
+            let gcache = match ctx.cache {
+                Some(c) => Some(stages::GpuCache::upload(gctx, Some(c))?),
+                None => None,
+            };
+            let r = stages::pt_with_cache(gctx, &gs, gcache.as_ref(), &camera, req.width, height, &req.params, spp, secs)?;
             progress.finish();
             let n = (req.width * height) as usize;
             let st = &r.stats;
@@ -209,8 +206,8 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
                 spp_max: st.spp,
                 nonfinite_samples: 0,
                 threads: 0,
-                ic_lookups: 0,
-                ic_misses: 0,
+                ic_lookups: st.ic_lookups,
+                ic_misses: st.ic_misses,
             };
             gpu_report = Some(GpuReport { device: gctx.describe(), scene_bytes: gs.bytes, bvh_nodes: gs.nodes, seconds_upload, pt: r.stats.clone() });
             RenderOutput { image: r.image, variance: r.variance, spp: vec![st.spp; n], stats }

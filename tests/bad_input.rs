@@ -115,8 +115,8 @@ fn cli_errors_are_one_clear_line_and_write_nothing() {
     let o = irrcache().args(["render", "--width", "8", "--spp", "1", "-q", "-o", "/nonexistent-dir/x.exr"]).output().unwrap();
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent-dir"));
-    // the GPU irradiance cache is not built yet: a clear error, not a silent CPU run
-    let o = irrcache().args(["render", "--method", "ic", "--backend", "gpu", "--width", "8", "--spp", "1", "-q", "-o"]).arg(dir.join("g.exr")).output().unwrap();
+    // adaptive sampling is CPU-only: a clear error on the GPU, not a silent CPU run
+    let o = irrcache().args(["render", "--accuracy", "0.05", "--backend", "gpu", "--width", "8", "-q", "-o"]).arg(dir.join("g.exr")).output().unwrap();
     assert_eq!(o.status.code(), Some(1));
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("GPU") && e.trim().lines().count() == 1, "{e}");

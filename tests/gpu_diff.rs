@@ -211,3 +211,30 @@ fn cli_renders_on_the_gpu_and_auto_picks_it() {
         assert!(v["gpu"]["device"].is_string() && v["pt"]["rays_per_second"].as_f64().unwrap() > 0.0);
     }
 }
+
+#[test]
+fn ic_final_render_matches_the_cpu_sample_for_sample() {
+    use irrcache::reference::{ic::build::{create_ic, BuildParams}, lights::Lights, pt::{self, PtContext}};
+    let Some(ctx) = gpu() else { return };
+    let s = common::load("cornell-box/cornell-box.gltf");
+    let c = accel::build(&s, CasterKind::default_kind()).unwrap();
+    let l = Lights::new(&s);
+    let cam = s.camera(None).unwrap();
+    let params = PtParams { seed: 4, ..Default::default() };
+    let pctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params, cache: None };
+    let (w, h) = (24, 24);
+    let mut bp = BuildParams::default();
+    bp.ic.initial_rays = 256;
+    bp.ic.max_round_rays = 1024;
+    bp.max_passes = 2;
+    let (cache, _, _) = create_ic(&pctx, &cam, w, h, &bp, None, &());
+    let cpu = pt::render(&PtContext { cache: Some(&cache), ..pctx }, &cam, w, h, Budget::Spp(1), &());
+    let gs = GpuScene::upload(&ctx, &s).unwrap();
+    let gc = stages::GpuCache::upload(&ctx, Some(&cache)).unwrap();
+    let gpu = stages::pt_with_cache(&ctx, &gs, Some(&gc), &cam, w, h, &params, 1, None).unwrap();
+    let close = cpu.image.data.iter().zip(&gpu.image.data).filter(|(a, b)| (**a - **b).abs().max_element() <= 1e-3 * a.max_element().max(1e-2)).count();
+    eprintln!("IC final render: {close} of {} pixels within 1e-3; lookups cpu {} gpu {}, misses cpu {} gpu {}", w * h, cpu.stats.ic_lookups, gpu.stats.ic_lookups, cpu.stats.ic_misses, gpu.stats.ic_misses);
+    assert!(close * 100 >= 99 * (w * h) as usize, "only {close} of {} pixels agree", w * h);
+    assert_eq!(cpu.stats.ic_lookups, gpu.stats.ic_lookups, "the same vertices look the cache up");
+    assert!((cpu.stats.ic_misses as i64 - gpu.stats.ic_misses as i64).abs() <= 2, "misses differ");
+}

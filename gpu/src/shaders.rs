@@ -13,6 +13,7 @@ pub const SOURCES: &[(&str, &str)] = &[
     ("lib/bsdf.wgsl", include_str!("../../shaders/lib/bsdf.wgsl")),
     ("lib/lights.wgsl", include_str!("../../shaders/lib/lights.wgsl")),
     ("lib/camera.wgsl", include_str!("../../shaders/lib/camera.wgsl")),
+    ("lib/cache.wgsl", include_str!("../../shaders/lib/cache.wgsl")),
     ("lib/pt.wgsl", include_str!("../../shaders/lib/pt.wgsl")),
     ("raycast.wgsl", include_str!("../../shaders/raycast.wgsl")),
     ("gbuffer.wgsl", include_str!("../../shaders/gbuffer.wgsl")),
@@ -40,6 +41,9 @@ pub fn prelude() -> String {
     c(&mut s, "DIM_LIGHT_SELECT", dims::LIGHT_SELECT);
     c(&mut s, "DIM_BSDF_LOBE", dims::BSDF_LOBE);
     c(&mut s, "DIM_ROULETTE", dims::ROULETTE);
+    c(&mut s, "OCT_LEAF", irrcache_reference::ic::octree::LEAF);
+    c(&mut s, "OCT_MAX_DEPTH", irrcache_reference::ic::octree::MAX_DEPTH);
+    s.push_str(&format!("const SQRT_1_MINUS_COS10: f32 = {:?};\n", irrcache_reference::ic::interpolate::SQRT_1_MINUS_COS10));
     s.push_str(&format!("const PI: f32 = {:?};\nconst INV_PI: f32 = {:?};\n", std::f32::consts::PI, std::f32::consts::FRAC_1_PI));
     s
 }

@@ -7,6 +7,7 @@ use crate::types::*;
 use crate::GpuError;
 use irrcache_reference::accel::Ray;
 use irrcache_reference::gbuffer::{GBuffer, GPixel};
+use irrcache_reference::ic::{octree::OctNode, IcRecord, IrradianceCache};
 use irrcache_reference::image::Image;
 use irrcache_reference::pt::PtParams;
 use irrcache_reference::scene::Camera;
@@ -20,16 +21,18 @@ pub struct Pipeline {
 
 impl GpuContext {
     pub fn pipeline(&self, entry: &str, scene: Option<&wgpu::BindGroupLayout>, stage_kinds: &str) -> Result<Pipeline, GpuError> {
-        self.pipeline_at(entry, "main", scene, stage_kinds)
+        self.pipeline_at(entry, "main", scene, stage_kinds, &[])
     }
 
-    pub fn pipeline_at(&self, entry: &str, function: &str, scene: Option<&wgpu::BindGroupLayout>, stage_kinds: &str) -> Result<Pipeline, GpuError> {
+    /// A pipeline with bind groups [scene?, stage, extra...].
+    pub fn pipeline_at(&self, entry: &str, function: &str, scene: Option<&wgpu::BindGroupLayout>, stage_kinds: &str, extra: &[&wgpu::BindGroupLayout]) -> Result<Pipeline, GpuError> {
         let module = self.shader(entry)?;
         let stage_layout = layout(self, entry, stage_kinds);
-        let layouts: Vec<Option<&wgpu::BindGroupLayout>> = match scene {
+        let mut layouts: Vec<Option<&wgpu::BindGroupLayout>> = match scene {
             Some(s) => vec![Some(s), Some(&stage_layout)],
             None => vec![Some(&stage_layout)],
         };
+        layouts.extend(extra.iter().map(|l| Some(*l)));
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let pl = self.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor { label: Some(entry), bind_group_layouts: &layouts, immediate_size: 0 });
         let pipeline = self.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
@@ -147,7 +150,7 @@ pub fn ray_rate(ctx: &GpuContext, gs: &GpuScene, rays: &[Ray], q: Query, repeats
         Query::Closest => "closest_only",
         Query::Occluded => "occluded_only",
     };
-    let p = ctx.pipeline_at("raycast.wgsl", f, Some(&gs.layout), "sw")?;
+    let p = ctx.pipeline_at("raycast.wgsl", f, Some(&gs.layout), "sw", &[])?;
     let gr: Vec<GpuRay> = rays.iter().map(|r| GpuRay { origin: r.origin.to_array(), tmin: r.tmin, dir: r.dir.to_array(), tmax: r.tmax.min(f32::MAX) }).collect();
     let rb = storage(ctx, "rays", &gr, rw())?;
     let hb = storage(ctx, "hits", &vec![GpuHit::default(); rays.len()], rw())?;
@@ -160,7 +163,7 @@ pub fn ray_rate(ctx: &GpuContext, gs: &GpuScene, rays: &[Ray], q: Query, repeats
 }
 
 fn raycast_with(ctx: &GpuContext, gs: &GpuScene, rays: &[Ray], function: &str) -> Result<(Vec<GpuHit>, f64), GpuError> {
-    let p = ctx.pipeline_at("raycast.wgsl", function, Some(&gs.layout), "sw")?;
+    let p = ctx.pipeline_at("raycast.wgsl", function, Some(&gs.layout), "sw", &[])?;
     let gr: Vec<GpuRay> = rays.iter().map(|r| GpuRay { origin: r.origin.to_array(), tmin: r.tmin, dir: r.dir.to_array(), tmax: r.tmax.min(f32::MAX) }).collect();
     let rb = storage(ctx, "rays", &gr, rw())?;
     let hb = storage(ctx, "hits", &vec![GpuHit::default(); rays.len()], rw())?;
@@ -191,6 +194,35 @@ pub struct GpuPtStats {
     pub rays_shadow: u64,
     pub rays_per_second: f64,
     pub samples_per_second: f64,
+    pub ic_lookups: u64,
+    pub ic_misses: u64,
+}
+
+/// The irradiance cache on the GPU: records, flattened octree nodes and references as uploaded Pod arrays.
+pub struct GpuCache {
+    pub buffers: [wgpu::Buffer; 4],
+}
+
+impl GpuCache {
+    pub fn upload(ctx: &GpuContext, cache: Option<&IrradianceCache>) -> Result<GpuCache, GpuError> {
+        let u = wgpu::BufferUsages::empty();
+        let (records, nodes, refs, info) = match cache {
+            Some(c) => (
+                storage(ctx, "ic records", &c.records, u)?,
+                storage(ctx, "octree nodes", &c.octree.nodes, u)?,
+                storage(ctx, "octree refs", &c.octree.refs, u)?,
+                GpuCacheInfo { origin: c.octree.header.origin, size: c.octree.header.size, kappa: c.params.kappa, min_weight: c.params.min_weight, gradients: c.params.gradients as u32, enabled: 1 },
+            ),
+            None => (
+                storage::<IcRecord>(ctx, "ic records", &[], u)?,
+                storage(ctx, "octree nodes", &[OctNode { child_base: u32::MAX, ..Default::default() }], u)?,
+                storage::<u32>(ctx, "octree refs", &[], u)?,
+                GpuCacheInfo::default(),
+            ),
+        };
+        let ub = storage(ctx, "cache info", &[info], u)?;
+        Ok(GpuCache { buffers: [records, nodes, refs, ub] })
+    }
 }
 
 pub struct GpuRender {
@@ -202,15 +234,30 @@ pub struct GpuRender {
 /// Path trace `spp` samples per pixel (samples 0..spp of the shared stream), or until `seconds` pass, in dispatches
 /// sized to stay short. Same estimator and random numbers as `reference::pt`.
 pub fn pt(ctx: &GpuContext, gs: &GpuScene, cam: &Camera, w: u32, h: u32, params: &PtParams, spp: u32, seconds: Option<f64>) -> Result<GpuRender, GpuError> {
-    let p = ctx.pipeline("pt.wgsl", Some(&gs.layout), "uuwww")?;
+    pt_with_cache(ctx, gs, None, cam, w, h, params, spp, seconds)
+}
+
+/// The path tracer, or with `cache` the IC final render (§3.3), on the GPU.
+#[allow(clippy::too_many_arguments)]
+pub fn pt_with_cache(ctx: &GpuContext, gs: &GpuScene, cache: Option<&GpuCache>, cam: &Camera, w: u32, h: u32, params: &PtParams, spp: u32, seconds: Option<f64>) -> Result<GpuRender, GpuError> {
+    let none;
+    let cache = match cache {
+        Some(c) => c,
+        None => {
+            none = GpuCache::upload(ctx, None)?;
+            &none
+        }
+    };
+    let p = ctx.pipeline_at("pt.wgsl", "main", Some(&gs.layout), "uuwwwssss", &[])?;
     let n = (w * h) as usize;
     let cb = uniform(ctx, "camera", &camera(cam, w, h));
     let mut gp = GpuPtParams { seed: params.seed, max_diffuse_bounces: params.max_diffuse_bounces, max_depth: params.max_depth, rr_start: params.rr_start, sample_begin: 0, sample_count: 1, ..Default::default() };
     let pb = uniform(ctx, "pt params", &gp);
     let s1 = storage(ctx, "sums", &vec![[0f32; 4]; n], rw())?;
     let s2 = storage(ctx, "sums2", &vec![[0f32; 4]; n], rw())?;
-    let cnt = storage(ctx, "counts", &vec![[0u32; 2]; n], rw())?;
-    let bg = ctx.bind(&p, &[&cb, &pb, &s1, &s2, &cnt]);
+    let cnt = storage(ctx, "counts", &vec![[0u32; 4]; n], rw())?;
+    let [cr, cn, cf, ci] = &cache.buffers;
+    let bg = ctx.bind(&p, &[&cb, &pb, &s1, &s2, &cnt, cr, cn, cf, ci]);
     let mut st = GpuPtStats { width: w, height: h, ..Default::default() };
     let t0 = Instant::now();
     let mut done = 0u32;
@@ -237,7 +284,7 @@ pub fn pt(ctx: &GpuContext, gs: &GpuScene, cam: &Camera, w: u32, h: u32, params:
     st.spp = done;
     let a: Vec<[f32; 4]> = ctx.read(&s1, n)?;
     let b: Vec<[f32; 4]> = ctx.read(&s2, n)?;
-    let c: Vec<[u32; 2]> = ctx.read(&cnt, n)?;
+    let c: Vec<[u32; 4]> = ctx.read(&cnt, n)?;
     let mut image = Image::new(w, h);
     let mut variance = Image::new(w, h);
     for i in 0..n {
@@ -248,6 +295,8 @@ pub fn pt(ctx: &GpuContext, gs: &GpuScene, cam: &Camera, w: u32, h: u32, params:
         variance.data[i] = if k > 1.0 { ((m2 - m * m).max(glam::DVec3::ZERO) * (k / (k - 1.0)) / k).as_vec3() } else { Vec3::ZERO };
         st.rays_closest += c[i][0] as u64;
         st.rays_shadow += c[i][1] as u64;
+        st.ic_lookups += c[i][2] as u64;
+        st.ic_misses += c[i][3] as u64;
     }
     let secs = st.seconds_gpu.max(1e-9);
     st.rays_per_second = (st.rays_closest + st.rays_shadow) as f64 / secs;

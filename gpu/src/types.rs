@@ -98,9 +98,21 @@ pub struct GpuHit {
     pub _pad: u32,
 }
 
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuCacheInfo {
+    pub origin: [f32; 3],
+    pub size: f32,
+    pub kappa: f32,
+    pub min_weight: f32,
+    pub gradients: u32,
+    pub enabled: u32,
+}
+
 /// (WGSL struct name, size, [(member, offset)]) for every twin.
 pub fn fields() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
     use irrcache_reference::gbuffer::GPixel;
+    use irrcache_reference::ic::{octree::OctNode, IcRecord};
     use irrcache_reference::surface::TriShading;
     use obvhs::bvh2::node::Bvh2Node;
     macro_rules! t {
@@ -121,6 +133,9 @@ pub fn fields() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
         t!("PtParams", GpuPtParams, [seed => "seed", max_diffuse_bounces => "max_diffuse_bounces", max_depth => "max_depth", rr_start => "rr_start", sample_begin => "sample_begin", sample_count => "sample_count", _pad0 => "_pad0", _pad1 => "_pad1"]),
         t!("RayIn", GpuRay, [origin => "origin", tmin => "tmin", dir => "dir", tmax => "tmax"]),
         t!("HitOut", GpuHit, [t => "t", prim => "prim", occluded => "occluded", _pad => "_pad"]),
+        t!("IcRecord", IcRecord, [pos => "pos", radius => "radius", normal => "normal", r_unclamped => "r_unclamped", e => "e", r_min => "r_min", grad_t => "grad_t", grad_r => "grad_r", r_max => "r_max", samples => "samples", hmd => "hmd", error => "error"]),
+        t!("OctNode", OctNode, [child_base => "child_base", rec_begin => "rec_begin", rec_count => "rec_count", _pad => "_pad"]),
+        t!("CacheInfo", GpuCacheInfo, [origin => "origin", size => "size", kappa => "kappa", min_weight => "min_weight", gradients => "gradients", enabled => "enabled"]),
         t!("GPixel", GPixel, [pos => "pos", footprint => "footprint", normal => "normal", material => "material", depth => "depth", prim => "prim", _pad => "_pad"]),
     ]
 }

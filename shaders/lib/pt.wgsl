@@ -1,15 +1,18 @@
 // Twin of reference/src/pt.rs::PtContext::trace (camera paths): NEE + MIS, bounce limits, roulette.
-// Needs `pt_params: PtParams` bound by the entry file.
+// Needs `pt_params: PtParams` bound by the entry file, and lib/cache.wgsl (the IC final render, §3.3: indirect
+// diffuse at the first Lambertian vertex of a camera path comes from the cache when cache_info.enabled).
 
 struct PathResult {
     l: vec3<f32>,
     first_t: f32,
     closest: u32,
     shadow: u32,
+    lookups: u32,
+    misses: u32,
 }
 
 fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, rng: Rng, start_bounces: u32, count_first_emission: bool) -> PathResult {
-    var res = PathResult(vec3<f32>(0.0), f32_inf(), 0u, 0u);
+    var res = PathResult(vec3<f32>(0.0), f32_inf(), 0u, 0u, 0u, 0u);
     var o = o_in;
     var d = d_in;
     var l = vec3<f32>(0.0);
@@ -87,6 +90,18 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, rng: Rng, start_bounces: u32, co
             }
         }
 
+        var cached = false;
+        if (cache_info.enabled != 0u && bounces == 0u && bsdf.p_spec == 0.0) {
+            res.lookups += 1u;
+            let lk = ic_lookup(sh.p, ng);
+            if (lk.w >= cache_info.min_weight) {
+                l += beta * bsdf.albedo * INV_PI * lk.xyz;
+                cached = true;
+            } else {
+                res.misses += 1u;
+            }
+        }
+
         var rb = rng_at(rng, base + DIM_BSDF_LOBE);
         let u_lobe = rng_next(&rb);
         let u_d0 = rng_next(&rb);
@@ -96,7 +111,7 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, rng: Rng, start_bounces: u32, co
             break;
         }
         if (!s.delta) {
-            if (bounces >= pt_params.max_diffuse_bounces) {
+            if (cached || bounces >= pt_params.max_diffuse_bounces) {
                 emission_only = true;
             }
             bounces += 1u;

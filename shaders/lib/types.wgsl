@@ -108,3 +108,34 @@ struct GPixel {            // reference::gbuffer::GPixel
     prim: u32,
     _pad: vec2<u32>,
 }
+
+struct IcRecord {          // reference::ic::record::IcRecord
+    pos: vec3<f32>,
+    radius: f32,
+    normal: vec3<f32>,
+    r_unclamped: f32,
+    e: vec3<f32>,
+    r_min: f32,
+    grad_t: array<vec4<f32>, 3>,
+    grad_r: array<vec4<f32>, 3>,
+    r_max: f32,
+    samples: u32,
+    hmd: f32,
+    error: f32,
+}
+
+struct OctNode {           // reference::ic::octree::OctNode
+    child_base: u32,       // OCT_LEAF: no children
+    rec_begin: u32,
+    rec_count: u32,
+    _pad: u32,
+}
+
+struct CacheInfo {         // gpu::types::GpuCacheInfo (uniform): octree header + interpolation parameters
+    origin: vec3<f32>,
+    size: f32,
+    kappa: f32,
+    min_weight: f32,
+    gradients: u32,
+    enabled: u32,          // 0: no cache (plain path tracing)
+}
