@@ -238,3 +238,39 @@ fn ic_final_render_matches_the_cpu_sample_for_sample() {
     assert_eq!(cpu.stats.ic_lookups, gpu.stats.ic_lookups, "the same vertices look the cache up");
     assert!((cpu.stats.ic_misses as i64 - gpu.stats.ic_misses as i64).abs() <= 2, "misses differ");
 }
+
+#[test]
+fn auto_falls_back_to_the_cpu_without_an_adapter() {
+    // hide every Vulkan driver from the loader: no adapter at all
+    let d = std::env::temp_dir().join(format!("irrcache-noadapter-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    let run = |backend: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_irrcache"))
+            .env("VK_DRIVER_FILES", "/nonexistent/icd.json")
+            .env("VK_ICD_FILENAMES", "/nonexistent/icd.json")
+            .args(["render", "--backend", backend, "--width", "8", "--spp", "1", "-o"])
+            .arg(d.join(format!("{backend}.exr")))
+            .output()
+            .unwrap()
+    };
+    let o = run("auto");
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{e}");
+    assert!(e.contains("using the CPU renderer"), "{e}");
+    assert!(d.join("auto.exr").exists());
+    let o = run("gpu");
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(e.contains("no GPU adapter"), "{e}");
+    assert!(!d.join("gpu.exr").exists());
+}
+
+#[test]
+fn a_scene_too_big_for_the_device_is_a_named_error() {
+    let Some(mut ctx) = gpu() else { return };
+    ctx.limits.max_storage_buffer_binding_size = 1024; // pretend a tiny device
+    let s = common::load("teapot/cornell-box-teapot.gltf");
+    let e = GpuScene::upload(&ctx, &s).err().expect("must not fit");
+    let msg = e.to_string();
+    assert!(msg.contains("too big") && msg.contains("1024") && msg.contains("bytes"), "{msg}");
+}
