@@ -274,3 +274,42 @@ fn a_scene_too_big_for_the_device_is_a_named_error() {
     let msg = e.to_string();
     assert!(msg.contains("too big") && msg.contains("1024") && msg.contains("bytes"), "{msg}");
 }
+
+#[test]
+fn ic_record_evaluation_matches_the_cpu() {
+    use irrcache::reference::{
+        gbuffer::gbuffer,
+        ic::{evaluate::{evaluate, Content}, IcParams, IcRecord},
+        lights::Lights,
+        pt::PtContext,
+    };
+    let Some(ctx) = gpu() else { return };
+    let s = common::load("cornell-box/cornell-box.gltf");
+    let c = accel::build(&s, CasterKind::default_kind()).unwrap();
+    let l = Lights::new(&s);
+    let cam = s.camera(None).unwrap();
+    let g = gbuffer(&s, c.as_ref(), &cam, 12, 12);
+    let batch: Vec<IcRecord> = g.pixels.iter().filter(|p| p.hit()).step_by(3).map(|p| IcRecord::new(p.p(), p.n(), 0.01, 0.2)).collect();
+    let params = IcParams { initial_rays: 256, max_round_rays: 4096, accuracy: 0.02, ..Default::default() };
+    let pt_params = PtParams::default();
+    let mut cpu = batch.clone();
+    let pctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: pt_params, cache: None };
+    evaluate(&mut cpu, 100, &pctx, &params, Content::Indirect);
+    let gs = GpuScene::upload(&ctx, &s).unwrap();
+    let mut gpu = batch.clone();
+    let st = stages::ic_evaluate(&ctx, &gs, &mut gpu, 100, &params, &pt_params, l.scene_radius, Content::Indirect).unwrap();
+    assert!(st.rounds >= 2, "the test must exercise the active list ({} rounds)", st.rounds);
+    let mut close = 0;
+    for (i, (a, b)) in cpu.iter().zip(&gpu).enumerate() {
+        let rel = |x: f32, y: f32| (x - y).abs() / x.abs().max(1e-6);
+        let e_ok = (0..3).all(|k| rel(a.e[k], b.e[k]) <= 1e-3 || (a.e[k] - b.e[k]).abs() < 1e-5);
+        let ok = e_ok && a.samples == b.samples && rel(a.hmd, b.hmd) <= 1e-3 && rel(a.r_unclamped, b.r_unclamped) <= 1e-3;
+        if ok {
+            close += 1;
+        } else {
+            eprintln!("record {i}: cpu e {:?} n {} hmd {} r {} | gpu e {:?} n {} hmd {} r {}", a.e, a.samples, a.hmd, a.r_unclamped, b.e, b.samples, b.hmd, b.r_unclamped);
+        }
+    }
+    eprintln!("ic/evaluate: {close} of {} records agree, {} rounds", cpu.len(), st.rounds);
+    assert!(close * 100 >= 95 * cpu.len(), "only {close} of {} records agree", cpu.len());
+}

@@ -18,11 +18,12 @@ pub const SOURCES: &[(&str, &str)] = &[
     ("raycast.wgsl", include_str!("../../shaders/raycast.wgsl")),
     ("gbuffer.wgsl", include_str!("../../shaders/gbuffer.wgsl")),
     ("pt.wgsl", include_str!("../../shaders/pt.wgsl")),
+    ("ic_evaluate.wgsl", include_str!("../../shaders/ic_evaluate.wgsl")),
     ("test/rng_probe.wgsl", include_str!("../../shaders/test/rng_probe.wgsl")),
 ];
 
 /// The entry files (one per stage).
-pub const ENTRIES: &[&str] = &["raycast.wgsl", "gbuffer.wgsl", "pt.wgsl", "test/rng_probe.wgsl"];
+pub const ENTRIES: &[&str] = &["raycast.wgsl", "gbuffer.wgsl", "pt.wgsl", "ic_evaluate.wgsl", "test/rng_probe.wgsl"];
 
 pub const NO_HIT: u32 = u32::MAX;
 pub const BVH_STACK: u32 = 64;
@@ -42,6 +43,8 @@ pub fn prelude() -> String {
     c(&mut s, "DIM_BSDF_LOBE", dims::BSDF_LOBE);
     c(&mut s, "DIM_ROULETTE", dims::ROULETTE);
     c(&mut s, "OCT_LEAF", irrcache_reference::ic::octree::LEAF);
+    c(&mut s, "NCELL", irrcache_reference::ic::evaluate::NCELL as u32);
+    s.push_str(&format!("const HMD_MIN_COS: f32 = {:?};\n", irrcache_reference::ic::evaluate::HMD_MIN_COS));
     c(&mut s, "OCT_MAX_DEPTH", irrcache_reference::ic::octree::MAX_DEPTH);
     s.push_str(&format!("const SQRT_1_MINUS_COS10: f32 = {:?};\n", irrcache_reference::ic::interpolate::SQRT_1_MINUS_COS10));
     s.push_str(&format!("const PI: f32 = {:?};\nconst INV_PI: f32 = {:?};\n", std::f32::consts::PI, std::f32::consts::FRAC_1_PI));

@@ -7,7 +7,7 @@ use crate::types::*;
 use crate::GpuError;
 use irrcache_reference::accel::Ray;
 use irrcache_reference::gbuffer::{GBuffer, GPixel};
-use irrcache_reference::ic::{octree::OctNode, IcRecord, IrradianceCache};
+use irrcache_reference::ic::{evaluate::Content, octree::OctNode, IcParams, IcRecord, IrradianceCache};
 use irrcache_reference::image::Image;
 use irrcache_reference::pt::PtParams;
 use irrcache_reference::scene::Camera;
@@ -275,8 +275,10 @@ pub fn pt_with_cache(ctx: &GpuContext, gs: &GpuScene, cache: Option<&GpuCache>, 
                 break;
             }
         }
-        // keep dispatches around 50 ms (no watchdog on compute devices, but stay responsive)
-        if secs < 0.025 && batch < 256 {
+        // keep dispatches around 50 ms (no watchdog on compute devices, but stay responsive); on a CPU device
+        // (lavapipe) at most 32 paths per invocation: longer per-invocation loops stopped early there
+        let cap = if ctx.info.device_type == wgpu::DeviceType::Cpu { 32 } else { 256 };
+        if secs < 0.025 && batch < cap {
             batch *= 2;
         }
     }
@@ -285,6 +287,9 @@ pub fn pt_with_cache(ctx: &GpuContext, gs: &GpuScene, cache: Option<&GpuCache>, 
     let a: Vec<[f32; 4]> = ctx.read(&s1, n)?;
     let b: Vec<[f32; 4]> = ctx.read(&s2, n)?;
     let c: Vec<[u32; 4]> = ctx.read(&cnt, n)?;
+    if let Some(i) = a.iter().position(|v| v[3] as u32 != done) {
+        return Err(GpuError::Validation(format!("pt: pixel {i} got {} of {done} samples (the device dropped work)", a[i][3])));
+    }
     let mut image = Image::new(w, h);
     let mut variance = Image::new(w, h);
     for i in 0..n {
@@ -312,4 +317,96 @@ pub fn rng_probe(ctx: &GpuContext, keys: &[[u32; 4]]) -> Result<Vec<u32>, GpuErr
     let bg = ctx.bind(&p, &[&kb, &ob]);
     ctx.dispatch(&p, &[&bg], groups_1d(keys.len()), "rng")?;
     ctx.read(&ob, keys.len())
+}
+
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct GpuEvalStats {
+    pub records: usize,
+    pub rounds: u32,
+    pub rays_hemisphere: u64,
+    pub seconds_gpu: f64,
+    pub seconds_wall: f64,
+}
+
+/// Stage `ic/evaluate` on the GPU: the same rounds, sets, random numbers and convergence test as
+/// `reference::ic::evaluate::evaluate`; the GPU traces and sums (f32), the host decides convergence and finishes
+/// each record with the CPU's own `finish`. Parallel over records (one invocation per active record and round).
+#[allow(clippy::too_many_arguments)]
+pub fn ic_evaluate(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord], first_id: u32, params: &IcParams, pt: &PtParams, scene_radius: f32, content: Content) -> Result<GpuEvalStats, GpuError> {
+    use irrcache_reference::ic::evaluate::{finish, min_hit_distance, stream_seed, Acc, NCELL};
+    use irrcache_reference::ic::hemisphere::hammersley_set;
+    let t0 = Instant::now();
+    let n = records.len();
+    let mut st = GpuEvalStats { records: n, ..Default::default() };
+    if n == 0 {
+        return Ok(st);
+    }
+    let p = ctx.pipeline("ic_evaluate.wgsl", Some(&gs.layout), "usssssssswww")?;
+    let gp = GpuPtParams { seed: 0, max_diffuse_bounces: pt.max_diffuse_bounces, max_depth: pt.max_depth, rr_start: pt.rr_start, ..Default::default() };
+    let pb = uniform(ctx, "pt params", &gp);
+    let rec_b = storage(ctx, "records", records, rw())?;
+    let none = GpuCache::upload(ctx, None)?;
+    let accs_b = storage(ctx, "eval accumulators", &vec![GpuEvalAcc::default(); n], rw())?;
+    ctx.check_size("gradient cells", (n * NCELL * 16) as u64)?;
+    let cells_b = storage(ctx, "gradient cells", &vec![[0.0f32, 0.0, 0.0, f32::INFINITY]; n * NCELL], rw())?;
+    let counts_b = storage(ctx, "cell counts", &vec![0u32; n * NCELL], rw())?;
+    let seed = stream_seed(params.seed);
+    let eps_d = min_hit_distance(scene_radius);
+    let mut host: Vec<Acc> = (0..n).map(|_| Acc::new()).collect();
+    let mut round_rays = params.initial_rays.max(2 * params.group_rays).next_power_of_two();
+    let max_round = params.max_round_rays.max(round_rays);
+    let (mut ray_base, mut round) = (0u32, 0u32);
+    loop {
+        let half = round_rays / 2;
+        let mut dirs: Vec<[f32; 4]> = Vec::with_capacity(round_rays as usize);
+        for set in [2 * round, 2 * round + 1] {
+            let h = hammersley_set(half, params.group_rays, seed, set);
+            dirs.extend(h.dirs.iter().zip(&h.cell).map(|(d, &c)| [d.x, d.y, d.z, f32::from_bits(c as u32)]));
+        }
+        let active: Vec<u32> = host.iter().enumerate().filter(|(_, a)| a.active).map(|(i, _)| i as u32).collect();
+        let ab = storage(ctx, "active list", &active, rw())?;
+        let db = storage(ctx, "hemisphere sets", &dirs, rw())?;
+        let [c0, c1, c2, c3] = &none.buffers;
+        // slices of each set per dispatch: the per-record sums accumulate in ray order, as on the CPU
+        const SLICE: u32 = 128;
+        let mut k0 = 0;
+        while k0 < half {
+            let ep = GpuEvalParams { seed, first_id, ray_base, half, n_active: active.len() as u32, count_first_emission: (content == Content::Total) as u32, tmin0: eps_d * 10.0, eps_d, k_begin: k0, k_count: SLICE };
+            let epb = storage(ctx, "eval params", &[ep], rw())?;
+            let bg = ctx.bind(&p, &[&pb, &epb, &rec_b, &ab, &db, c0, c1, c2, c3, &accs_b, &cells_b, &counts_b]);
+            st.seconds_gpu += ctx.dispatch(&p, &[&gs.bind_group, &bg], ((active.len() as u32).div_ceil(64).max(1), 1, 1), "ic/evaluate")?;
+            k0 += SLICE;
+        }
+        let accs: Vec<GpuEvalAcc> = ctx.read(&accs_b, n)?;
+        for &i in &active {
+            let (a, g) = (&mut host[i as usize], &accs[i as usize]);
+            a.s = [Vec3::from(g.s0).as_dvec3(), Vec3::from(g.s1).as_dvec3()];
+            a.hmd_n = g.hmd_n;
+            a.hmd_inv = g.hmd_inv as f64;
+            a.rot = [Vec3::from(g.rot0).as_dvec3(), Vec3::from(g.rot1).as_dvec3(), Vec3::from(g.rot2).as_dvec3()];
+            a.n += round_rays;
+            a.update_error(params.accuracy);
+            st.rays_hemisphere += round_rays as u64;
+        }
+        st.rounds += 1;
+        ray_base += round_rays;
+        if round_rays >= max_round || !host.iter().any(|a| a.active) {
+            break;
+        }
+        round_rays *= 4;
+        round += 1;
+    }
+    let cells: Vec<[f32; 4]> = ctx.read(&cells_b, n * NCELL)?;
+    let counts: Vec<u32> = ctx.read(&counts_b, n * NCELL)?;
+    for (i, (rec, a)) in records.iter_mut().zip(host.iter_mut()).enumerate() {
+        for c in 0..NCELL {
+            let v = cells[i * NCELL + c];
+            a.cell_l[c] = Vec3::new(v[0], v[1], v[2]).as_dvec3();
+            a.cell_d[c] = v[3];
+            a.cell_n[c] = counts[i * NCELL + c];
+        }
+        finish(rec, a, params);
+    }
+    st.seconds_wall = t0.elapsed().as_secs_f64();
+    Ok(st)
 }

@@ -109,6 +109,36 @@ pub struct GpuCacheInfo {
     pub enabled: u32,
 }
 
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuEvalParams {
+    pub seed: u32,
+    pub first_id: u32,
+    pub ray_base: u32,
+    pub half: u32,
+    pub n_active: u32,
+    pub count_first_emission: u32,
+    pub tmin0: f32,
+    pub eps_d: f32,
+    pub k_begin: u32,
+    pub k_count: u32,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuEvalAcc {
+    pub s0: [f32; 3],
+    pub hmd_n: u32,
+    pub s1: [f32; 3],
+    pub hmd_inv: f32,
+    pub rot0: [f32; 3],
+    pub _pad0: u32,
+    pub rot1: [f32; 3],
+    pub _pad1: u32,
+    pub rot2: [f32; 3],
+    pub _pad2: u32,
+}
+
 /// (WGSL struct name, size, [(member, offset)]) for every twin.
 pub fn fields() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
     use irrcache_reference::gbuffer::GPixel;
@@ -136,6 +166,8 @@ pub fn fields() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
         t!("IcRecord", IcRecord, [pos => "pos", radius => "radius", normal => "normal", r_unclamped => "r_unclamped", e => "e", r_min => "r_min", grad_t => "grad_t", grad_r => "grad_r", r_max => "r_max", samples => "samples", hmd => "hmd", error => "error"]),
         t!("OctNode", OctNode, [child_base => "child_base", rec_begin => "rec_begin", rec_count => "rec_count", _pad => "_pad"]),
         t!("CacheInfo", GpuCacheInfo, [origin => "origin", size => "size", kappa => "kappa", min_weight => "min_weight", gradients => "gradients", enabled => "enabled"]),
+        t!("EvalParams", GpuEvalParams, [seed => "seed", first_id => "first_id", ray_base => "ray_base", half => "half", n_active => "n_active", count_first_emission => "count_first_emission", tmin0 => "tmin0", eps_d => "eps_d", k_begin => "k_begin", k_count => "k_count"]),
+        t!("EvalAcc", GpuEvalAcc, [s0 => "s0", hmd_n => "hmd_n", s1 => "s1", hmd_inv => "hmd_inv", rot0 => "rot0", _pad0 => "_pad0", rot1 => "rot1", _pad1 => "_pad1", rot2 => "rot2", _pad2 => "_pad2"]),
         t!("GPixel", GPixel, [pos => "pos", footprint => "footprint", normal => "normal", material => "material", depth => "depth", prim => "prim", _pad => "_pad"]),
     ]
 }

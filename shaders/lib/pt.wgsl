@@ -11,7 +11,8 @@ struct PathResult {
     misses: u32,
 }
 
-fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, rng: Rng, start_bounces: u32, count_first_emission: bool) -> PathResult {
+// tmin0: the first segment's tmin (record hemisphere rays start past t ≈ 0, see ic/evaluate.rs)
+fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_bounces: u32, count_first_emission: bool) -> PathResult {
     var res = PathResult(vec3<f32>(0.0), f32_inf(), 0u, 0u, 0u, 0u);
     var o = o_in;
     var d = d_in;
@@ -24,7 +25,7 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, rng: Rng, start_bounces: u32, co
     for (var depth = 0u; depth < pt_params.max_depth; depth++) {
         let base = dim_bounce(depth);
         res.closest += 1u;
-        let hit = closest(o, d, 0.0, f32_inf());
+        let hit = closest(o, d, select(0.0, tmin0, depth == 0u), f32_inf());
         let count_emission = depth > 0u || count_first_emission;
         if (hit.prim == NO_HIT) {
             if (count_emission && max3(scene_info.environment) > 0.0) {

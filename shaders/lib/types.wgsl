@@ -139,3 +139,29 @@ struct CacheInfo {         // gpu::types::GpuCacheInfo (uniform): octree header 
     gradients: u32,
     enabled: u32,          // 0: no cache (plain path tracing)
 }
+
+struct EvalParams {        // gpu::types::GpuEvalParams
+    seed: u32,             // the evaluation stream's seed (ic::evaluate::stream_seed)
+    first_id: u32,         // global id of record 0 of the batch
+    ray_base: u32,         // index of this round's first ray in each record's stream
+    half: u32,             // rays per set (two sets per round)
+    n_active: u32,
+    count_first_emission: u32,
+    tmin0: f32,
+    eps_d: f32,
+    k_begin: u32,          // this dispatch traces rays [k_begin, k_begin + k_count) of each set
+    k_count: u32,
+}
+
+struct EvalAcc {           // gpu::types::GpuEvalAcc: a record's sums (ic::evaluate::Acc)
+    s0: vec3<f32>,
+    hmd_n: u32,
+    s1: vec3<f32>,
+    hmd_inv: f32,
+    rot0: vec3<f32>,
+    _pad0: u32,
+    rot1: vec3<f32>,
+    _pad1: u32,
+    rot2: vec3<f32>,
+    _pad2: u32,
+}

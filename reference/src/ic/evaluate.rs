@@ -41,24 +41,44 @@ pub struct EvalStats {
     pub mean_samples_per_record: f64,
 }
 
-const NCELL: usize = GRAD_M * GRAD_N;
+pub const NCELL: usize = GRAD_M * GRAD_N;
+/// rays within 10° of the horizon do not count for the harmonic mean distance (cosθ > sin 10°)
+pub const HMD_MIN_COS: f32 = 0.173_648_18;
+/// hits closer than this do not count for the HMD (self-hits, cracks)
+pub fn min_hit_distance(scene_radius: f32) -> f32 {
+    1e-6 * scene_radius
+}
+/// the seed of the evaluation's random streams (distinct from the camera's)
+pub fn stream_seed(seed: u32) -> u32 {
+    seed ^ 0x1C1C_0000
+}
 
+/// A record's running sums over the rounds (the GPU stage fills the same fields).
 #[derive(Clone)]
-struct Acc {
-    s: [DVec3; 2],
-    n: u32,
-    hmd_n: u32,
-    hmd_inv: f64,
-    rot: [DVec3; 3],
-    cell_l: Vec<DVec3>,
-    cell_n: Vec<u32>,
-    cell_d: Vec<f32>,
-    active: bool,
-    error: f64,
+pub struct Acc {
+    pub s: [DVec3; 2],
+    pub n: u32,
+    pub hmd_n: u32,
+    pub hmd_inv: f64,
+    pub rot: [DVec3; 3],
+    pub cell_l: Vec<DVec3>,
+    pub cell_n: Vec<u32>,
+    pub cell_d: Vec<f32>,
+    pub active: bool,
+    pub error: f64,
 }
 
 impl Acc {
-    fn new() -> Acc {
+    /// The odd/even relative error estimate (luminance) and the convergence decision.
+    pub fn update_error(&mut self, accuracy: f32) {
+        let (la, lb) = (luminance(self.s[0].as_vec3()) as f64, luminance(self.s[1].as_vec3()) as f64);
+        self.error = if la + lb > 0.0 { (la - lb).abs() / (la + lb) } else { 0.0 };
+        if self.error <= accuracy as f64 {
+            self.active = false;
+        }
+    }
+
+    pub fn new() -> Acc {
         Acc { s: [DVec3::ZERO; 2], n: 0, hmd_n: 0, hmd_inv: 0.0, rot: [DVec3::ZERO; 3], cell_l: vec![DVec3::ZERO; NCELL], cell_n: vec![0; NCELL], cell_d: vec![f32::INFINITY; NCELL], active: true, error: 1.0 }
     }
 }
@@ -76,13 +96,13 @@ pub enum Content {
 pub fn evaluate(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, params: &IcParams, content: Content) -> EvalStats {
     let t0 = Instant::now();
     let mut accs: Vec<Acc> = (0..records.len()).map(|_| Acc::new()).collect();
-    let eps_d = 1e-6 * ctx.lights.scene_radius;
-    let cos_10 = 10f32.to_radians().sin(); // cosθ > sin 10°: more than 10° above the horizon
+    let eps_d = min_hit_distance(ctx.lights.scene_radius);
+    let cos_10 = HMD_MIN_COS;
     let start = match content {
         Content::Indirect => PathStart { diffuse_bounces: 1, count_first_emission: false },
         Content::Total => PathStart { diffuse_bounces: 1, count_first_emission: true },
     };
-    let seed = params.seed ^ 0x1C1C_0000;
+    let seed = stream_seed(params.seed);
     let mut stats = EvalStats { records: records.len(), ..Default::default() };
     let mut counters = Counters::default();
     let mut round_rays = params.initial_rays.max(2 * params.group_rays).next_power_of_two();
@@ -136,11 +156,7 @@ pub fn evaluate(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, params
                     }
                 }
                 a.n += round_rays;
-                let (la, lb) = (luminance(a.s[0].as_vec3()) as f64, luminance(a.s[1].as_vec3()) as f64);
-                a.error = if la + lb > 0.0 { (la - lb).abs() / (la + lb) } else { 0.0 };
-                if a.error <= params.accuracy as f64 {
-                    a.active = false;
-                }
+                a.update_error(params.accuracy);
                 c
             })
             .reduce(Counters::default, |mut x, y| {
@@ -168,7 +184,8 @@ pub fn evaluate(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, params
     stats
 }
 
-fn finish(rec: &mut IcRecord, a: &Acc, params: &IcParams) {
+/// Irradiance, radius, gradients of a record from its sums (shared by the CPU and GPU evaluations).
+pub fn finish(rec: &mut IcRecord, a: &Acc, params: &IcParams) {
     let n = a.n.max(1) as f64;
     let e = (a.s[0] + a.s[1]) * (PI / n);
     rec.e = e.as_vec3().to_array();
