@@ -9,7 +9,10 @@ use irrcache_reference::{
     image::{write_file_atomic, Image},
     lights::Lights,
     pt::{self, Budget, Progress, PtContext, PtParams, PtStats, RenderOutput},
-    ic::build::{create_ic, BuildParams, BuildStats},
+    ic::build::{create_ic, create_ic_with, BuildParams, BuildStats},
+    ic::cache::Evaluator,
+    ic::evaluate::{Content, EvalStats},
+    ic::{IcParams, IcRecord},
     ic::file as ic_file,
     scene::{LoadStats, Scene},
 };
@@ -97,6 +100,28 @@ pub struct Rendered {
     pub stats: RenderStats,
 }
 
+/// Stage `ic/evaluate` on the GPU, for the cache build. A GPU failure is kept and reported after the build.
+pub struct GpuEvaluator<'a> {
+    pub ctx: &'a irrcache_gpu::GpuContext,
+    pub scene: &'a GpuScene,
+    pub pt: PtParams,
+    pub scene_radius: f32,
+    pub error: std::sync::Mutex<Option<irrcache_gpu::GpuError>>,
+}
+
+impl Evaluator for GpuEvaluator<'_> {
+    fn evaluate(&self, records: &mut [IcRecord], first_id: u32, params: &IcParams) -> EvalStats {
+        let t = Instant::now();
+        match stages::ic_evaluate(self.ctx, self.scene, records, first_id, params, &self.pt, self.scene_radius, Content::Indirect) {
+            Ok(st) => EvalStats { records: st.records, rays_hemisphere: st.rays_hemisphere, seconds: t.elapsed().as_secs_f64(), mean_samples_per_record: st.rays_hemisphere as f64 / st.records.max(1) as f64, ..Default::default() },
+            Err(e) => {
+                *self.error.lock().unwrap() = Some(e);
+                EvalStats::default()
+            }
+        }
+    }
+}
+
 pub fn load_scene(path: Option<&Path>) -> Result<Scene> {
     match path {
         None => Ok(Scene::cornell_box()),
@@ -107,7 +132,7 @@ pub fn load_scene(path: Option<&Path>) -> Result<Scene> {
 pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> {
     let resolved = backend::resolve(req.backend, req.adapter.as_deref(), req.quiet)?;
     if req.method == Method::Ic && matches!(resolved, Resolved::Gpu(_)) && !req.quiet {
-        eprintln!("note: the cache is built on the CPU (its GPU stages are not in this build); the final render runs on the GPU");
+        eprintln!("note: records are evaluated and the final image rendered on the GPU; discontinuity maps, dithering, world-space candidates and insertion run on the CPU");
     }
     if matches!(resolved, Resolved::Gpu(_)) && matches!(req.budget, Budget::Accuracy { .. }) {
         bail!("--accuracy (adaptive sampling) is not on the GPU backend in this build; use --spp or --time with --backend gpu, or --backend cpu");
@@ -147,7 +172,18 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         cache = match &req.ic.load {
             Some(p) => ic_file::load(p, scene.hash)?,
             None => {
-                let (c, _g, st) = create_ic(&ctx, &camera, req.width, height, &bp, req.ic.dump.as_deref(), progress);
+                let (c, _g, st) = match &resolved {
+                    Resolved::Gpu(g) => {
+                        let gs = GpuScene::upload(g, &scene)?;
+                        let ev = GpuEvaluator { ctx: g, scene: &gs, pt: req.params, scene_radius: lights.scene_radius, error: std::sync::Mutex::new(None) };
+                        let r = create_ic_with(&ctx, &camera, req.width, height, &bp, req.ic.dump.as_deref(), progress, &ev);
+                        if let Some(e) = ev.error.into_inner().unwrap() {
+                            return Err(e.into());
+                        }
+                        r
+                    }
+                    Resolved::Cpu => create_ic(&ctx, &camera, req.width, height, &bp, req.ic.dump.as_deref(), progress),
+                };
                 build_stats = Some(st);
                 c
             }

@@ -313,3 +313,34 @@ fn ic_record_evaluation_matches_the_cpu() {
     eprintln!("ic/evaluate: {close} of {} records agree, {} rounds", cpu.len(), st.rounds);
     assert!(close * 100 >= 95 * cpu.len(), "only {close} of {} records agree", cpu.len());
 }
+
+#[test]
+fn ic_end_to_end_on_the_gpu_matches_the_cpu_and_the_reference() {
+    let Some(_ctx) = gpu() else { return };
+    let d = std::env::temp_dir().join(format!("irrcache-ic-gpu-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    let run = |b: &str| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_irrcache"))
+            .args(["render", "--method", "ic", "--backend", b, "--width", "32", "--spp", "64", "-q", "--ic-rays", "512", "--ic-max-rays", "2048", "-o"])
+            .arg(d.join(format!("{b}.exr")))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        irrcache::reference::image::Image::read_exr(&d.join(format!("{b}.exr"))).unwrap()
+    };
+    let (g, c) = (run("gpu"), run("cpu"));
+    let same = metrics::psnr_linear(&g, &c);
+    // against the Mitsuba reference, downsampled 64 -> 32 by 2x2 means
+    let m = irrcache::reference::image::Image::read_exr(&common::fixture("cornell-box/reference/mitsuba-64-mean.exr")).unwrap();
+    let mut r = irrcache::reference::image::Image::new(32, 32);
+    for y in 0..32 {
+        for x in 0..32 {
+            r.data[(y * 32 + x) as usize] = (m.get(2 * x, 2 * y) + m.get(2 * x + 1, 2 * y) + m.get(2 * x, 2 * y + 1) + m.get(2 * x + 1, 2 * y + 1)) * 0.25;
+        }
+    }
+    let vs_ref = metrics::psnr_linear(&g, &r);
+    eprintln!("GPU IC vs CPU IC {same:.1} dB, GPU IC vs Mitsuba {vs_ref:.1} dB");
+    assert!(same >= 50.0, "GPU and CPU IC differ: {same:.1} dB");
+    // measured 33.0 dB (64 spp of direct-light noise at 32 px); the CPU IC reaches the same, see ic_pipeline.rs for 1024 spp
+    assert!(vs_ref >= 30.0, "GPU IC vs reference {vs_ref:.1} dB");
+}

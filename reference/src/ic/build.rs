@@ -6,7 +6,7 @@
 //!    distinct normals, insertion).
 //! Every batch is evaluated and inserted at once (`IrradianceCache::insert`). With `dump`, each stage's images are
 //! written for inspection (the paper's Fig. 5 as `records_pass*.png`).
-use super::cache::{InsertStats, IrradianceCache};
+use super::cache::{CpuEvaluator, Evaluator, InsertStats, IrradianceCache};
 use super::discontinuity::{blend, geometry_pyramid, irradiance_pyramid, DiscParams, Map, Pyramid};
 use super::dither::{dither, DitherParams};
 use super::record::{IcParams, IcRecord};
@@ -124,8 +124,14 @@ fn dump_records(dir: &Path, name: &str, g: &GBuffer, cam: &Camera, cache: &Irrad
     let _ = img.write_png(&dir.join(format!("{name}.png")), 0.0);
 }
 
-/// Build the cache for the view `cam` at `w`×`h`.
+/// Build the cache for the view `cam` at `w`×`h`, evaluating records on the CPU.
 pub fn create_ic(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildParams, dump: Option<&Path>, progress: &dyn Progress) -> (IrradianceCache, GBuffer, BuildStats) {
+    create_ic_with(ctx, cam, w, h, bp, dump, progress, &CpuEvaluator(ctx))
+}
+
+/// The same with another record evaluator (the GPU's).
+#[allow(clippy::too_many_arguments)]
+pub fn create_ic_with(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildParams, dump: Option<&Path>, progress: &dyn Progress, eval: &dyn Evaluator) -> (IrradianceCache, GBuffer, BuildStats) {
     let t0 = Instant::now();
     let mut st = BuildStats { pixels: (w * h) as usize, ..Default::default() };
     let mut cache = IrradianceCache::new(bp.ic);
@@ -143,7 +149,7 @@ pub fn create_ic(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildParams
         if batch.is_empty() {
             return;
         }
-        let s = cache.insert(batch, ctx);
+        let s = cache.insert_with(batch, eval);
         st.seconds_evaluate += s.seconds_evaluate;
         st.seconds_insert += s.seconds_knn + s.seconds_validity_clamp + s.seconds_neighbour_clamp + s.seconds_octree;
         st.inserts.push(s);

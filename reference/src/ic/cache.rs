@@ -11,6 +11,19 @@ use crate::pt::PtContext;
 use glam::Vec3;
 use std::time::Instant;
 
+/// Who evaluates a batch of records (stage `ic/evaluate`): the CPU oracle, or the GPU (`irrcache-gpu`).
+pub trait Evaluator: Sync {
+    fn evaluate(&self, records: &mut [IcRecord], first_id: u32, params: &IcParams) -> EvalStats;
+}
+
+pub struct CpuEvaluator<'a, 'b>(pub &'a PtContext<'b>);
+
+impl Evaluator for CpuEvaluator<'_, '_> {
+    fn evaluate(&self, records: &mut [IcRecord], first_id: u32, params: &IcParams) -> EvalStats {
+        evaluate(records, first_id, self.0, params, Content::Indirect)
+    }
+}
+
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct InsertStats {
     pub records: usize,
@@ -54,9 +67,14 @@ impl IrradianceCache {
     }
 
     /// Evaluate and insert a batch (positions, normals, r_min/r_max set by the caller).
-    pub fn insert(&mut self, mut batch: Vec<IcRecord>, ctx: &PtContext) -> InsertStats {
+    pub fn insert(&mut self, batch: Vec<IcRecord>, ctx: &PtContext) -> InsertStats {
+        self.insert_with(batch, &CpuEvaluator(ctx))
+    }
+
+    /// The same, with the records evaluated by `eval` (the CPU or the GPU stage).
+    pub fn insert_with(&mut self, mut batch: Vec<IcRecord>, eval: &dyn Evaluator) -> InsertStats {
         let t = Instant::now();
-        let evaluate = evaluate(&mut batch, self.records.len() as u32, ctx, &self.params, Content::Indirect);
+        let evaluate = eval.evaluate(&mut batch, self.records.len() as u32, &self.params);
         let seconds_evaluate = t.elapsed().as_secs_f64();
         let mut st = self.insert_evaluated(batch);
         st.evaluate = evaluate;
