@@ -5,4 +5,11 @@ fn main() {
     if let Ok(d) = std::env::var("DEP_IRRCACHE_EMBREE_LIBDIR") {
         println!("cargo:rustc-link-arg=-Wl,-rpath,{d}");
     }
+    // OpenImageDenoise (feature denoise): the oidn crate links -lOpenImageDenoise from $OIDN_DIR/lib
+    println!("cargo:rerun-if-env-changed=OIDN_DIR");
+    if std::env::var_os("CARGO_FEATURE_DENOISE").is_some() {
+        if let Ok(d) = std::env::var("OIDN_DIR") {
+            println!("cargo:rustc-link-arg=-Wl,-rpath,{d}/lib");
+        }
+    }
 }

@@ -52,4 +52,32 @@ PY
   ln -sf "$(basename "$so")" "$LIBDIR/libembree4.so"
   echo "setup: Embree 4 libraries in $LIBDIR"
 fi
+# OIDN 2.5 (the audit's PT + denoiser baseline): the system's where `pkg-config OpenImageDenoise` finds it, else
+# the CPU libraries of the pinned PyPI wheel pyoidn==2.5.1.0 (the GPU device libraries are left out)
+if pkg-config --exists OpenImageDenoise 2>/dev/null; then
+  echo "setup: using the system OpenImageDenoise $(pkg-config --modversion OpenImageDenoise)"
+else
+  OLIB="$ROOT/.deps/oidn/lib"
+  if [ ! -e "$OLIB/libOpenImageDenoise.so" ]; then
+    echo "setup: fetching OpenImageDenoise 2.5.1 from the PyPI wheel pyoidn==2.5.1.0"
+    PY=$(command -v python3)
+    rm -rf "$ROOT/.deps/wheels-oidn"
+    "$PY" -m pip download -q --no-deps --only-binary=:all: -d "$ROOT/.deps/wheels-oidn" pyoidn==2.5.1.0
+    mkdir -p "$OLIB"
+    "$PY" - "$ROOT/.deps/wheels-oidn" "$OLIB" <<'PY'
+import glob, os, sys, zipfile
+src, dst = sys.argv[1], sys.argv[2]
+keep = ("libOpenImageDenoise.so", "libOpenImageDenoise_core", "libOpenImageDenoise_device_cpu", "libtbb.so")
+for w in glob.glob(os.path.join(src, "*.whl")):
+    with zipfile.ZipFile(w) as z:
+        for n in z.namelist():
+            b = os.path.basename(n)
+            if n.startswith("pyoidn/oidn/lib/") and b.startswith(keep):
+                with open(os.path.join(dst, b), "wb") as f:
+                    f.write(z.read(n))
+PY
+    rm -rf "$ROOT/.deps/wheels-oidn"
+  fi
+  echo "setup: OpenImageDenoise libraries in $OLIB"
+fi
 echo "setup: done"

@@ -5,7 +5,7 @@
 //! PSNR, acceleration, errors, samples per pixel and per record, CPU share of the IC build), the charts
 //! `psnr-vs-time` and `flip-vs-time` (SVG + PNG), equal-time crops (Fig. 3), the ×16 difference (Fig. 4), record
 //! positions (Fig. 5) and the time breakdown by stage (§3.9). Everything goes to `report.md` and `report.json`.
-//! PT + a denoiser (OIDN) is not built in yet: the report says so.
+//! PT + OIDN (feature `denoise`) runs on every PT image of the ladder: what users pick instead of a cache.
 use crate::backend::{self, Backend, Resolved};
 use crate::bench;
 use crate::machine::{describe, Machine};
@@ -209,7 +209,8 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
     let mut runs = Vec::new();
     let mut images: Vec<(String, f64, Image)> = Vec::new();
 
-    // PT ladder
+    // PT ladder (and PT + OIDN on the same images)
+    let (aov_albedo, aov_normal) = crate::denoise::aovs(scene, caster.as_ref(), &cam, w, h);
     for &spp in &p.pt_ladder {
         let t = Instant::now();
         let (img, rays_ps, sps) = match gpu {
@@ -226,10 +227,17 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
         let secs = t.elapsed().as_secs_f64();
         let (pl, ps, fl, rm, eh, ep) = score(&img, &reference)?;
         runs.push(Run { method: "pt".into(), setting: format!("{spp} spp"), seconds: secs, seconds_build: 0.0, seconds_render: secs, spp_mean: spp as f64, psnr_linear: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, records: None, samples_per_record: None, rays_per_second: rays_ps, samples_per_second: sps, insert_share: None, breakdown: None });
+        if crate::denoise::available() {
+            let td = Instant::now();
+            let dn = crate::denoise::denoise(&img, &aov_albedo, &aov_normal)?;
+            let secs_d = secs + td.elapsed().as_secs_f64();
+            let (pl, ps, fl, rm, eh, ep) = score(&dn, &reference)?;
+            runs.push(Run { method: "pt+oidn".into(), setting: format!("{spp} spp"), seconds: secs_d, seconds_build: 0.0, seconds_render: secs_d, spp_mean: spp as f64, psnr_linear: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, records: None, samples_per_record: None, rays_per_second: rays_ps, samples_per_second: sps, insert_share: None, breakdown: None });
+        }
         images.push((format!("pt {spp} spp"), secs, img));
     }
     // IC ladder (CPU)
-    let mut best_ic: Option<(usize, Image)> = None;
+    let mut best_ic: Option<(usize, Image, f32)> = None;
     for &(acc, spp) in &p.ic_ladder {
         let mut bp = BuildParams::default();
         bp.ic.accuracy = acc;
@@ -263,15 +271,15 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             breakdown: Some(Breakdown { evaluate: st.seconds_evaluate, insert: st.seconds_insert, other_build: st.seconds_other, render: r.stats.seconds_render, lookups: r.stats.ic_lookups, misses: r.stats.ic_misses }),
         });
         let idx = runs.len() - 1;
-        if best_ic.as_ref().is_none_or(|(i, _)| runs[*i].psnr_linear < pl) {
-            best_ic = Some((idx, r.image.clone()));
+        if best_ic.as_ref().is_none_or(|(i, _, _)| runs[*i].psnr_linear < pl) {
+            best_ic = Some((idx, r.image.clone(), acc));
         }
         images.push((format!("ic {acc}"), secs, r.image));
     }
     // Table 2 from the best IC run
     let pt_pts: Vec<(f64, f64, f64)> = runs.iter().filter(|r| r.method == "pt").map(|r| (r.seconds, r.psnr_linear, r.spp_mean)).collect();
     let pt_fast = runs.iter().filter(|r| r.method == "pt").last();
-    let table2 = best_ic.as_ref().map(|(i, _)| {
+    let table2 = best_ic.as_ref().map(|(i, _, _)| {
         let ic = &runs[*i];
         let (tp, spp, extra) = pt_time_for_psnr(&pt_pts, ic.psnr_linear).unwrap_or((f64::NAN, f64::NAN, true));
         Table2 {
@@ -294,7 +302,7 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
         }
     });
     // figures: equal-time crops (Fig. 3), ×16 difference (Fig. 4), record positions (Fig. 5)
-    if let Some((i, ic_img)) = &best_ic {
+    if let Some((i, ic_img, acc)) = &best_ic {
         let t_ic = runs[*i].seconds;
         let (_, _, pt_img) = images.iter().filter(|(n, _, _)| n.starts_with("pt")).min_by(|a, b| (a.1.ln() - t_ic.ln()).abs().total_cmp(&(b.1.ln() - t_ic.ln()).abs())).unwrap();
         let (cw, ch) = ((w / 2).max(1), (h / 2).max(1));
@@ -313,7 +321,6 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
         reference.write_png(&out.join(&f), 0.0)?;
         files.push(f);
         // the record positions of the best run's last pass
-        let acc = p.ic_ladder.iter().map(|x| x.0).nth(*i - p.pt_ladder.len()).unwrap_or(0.1);
         let dump = out.join(format!("dump-{name}-ic{acc}"));
         if let Some(last) = std::fs::read_dir(&dump).ok().and_then(|d| d.flatten().map(|e| e.file_name().to_string_lossy().into_owned()).filter(|n| n.starts_with("records_pass")).max_by_key(|n| n.trim_start_matches("records_pass").trim_end_matches(".png").parse::<u32>().unwrap_or(0))) {
             let f = format!("fig5-records-{name}.png");
@@ -364,7 +371,7 @@ pub fn audit(scenes: &[Option<PathBuf>], out: &Path, p: &AuditParams, backend_ch
         backend: resolved.backend(),
         params: p.clone(),
         scenes: audits,
-        denoiser: "PT + OIDN: not in this build (the oidn crate needs the pyoidn wheel's library; see issue 7)".into(),
+        denoiser: if crate::denoise::available() { "PT + OIDN 2.5 (RT filter, HDR, first-hit albedo + normal AOVs; time includes the denoise)".into() } else { "PT + OIDN: not in this build (feature `denoise`)".into() },
     };
     write_file_atomic(&out.join("report.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
     crate::charts::write_charts(&report, out)?;

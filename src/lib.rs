@@ -4,6 +4,7 @@ pub mod audit;
 pub mod backend;
 pub mod bench;
 pub mod charts;
+pub mod denoise;
 pub mod machine;
 pub mod progress;
 pub mod render;

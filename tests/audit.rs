@@ -22,7 +22,7 @@ fn audit_smoke() {
     for sc in scenes {
         let runs = sc["runs"].as_array().unwrap();
         let psnr = |m: &str| -> Vec<f64> { runs.iter().filter(|x| x["method"] == m).map(|x| x["psnr_linear"].as_f64().unwrap()).collect() };
-        for m in ["pt", "ic"] {
+        for m in ["pt", "pt+oidn", "ic"] {
             let v = psnr(m);
             assert!(v.len() >= 2 && v.iter().all(|x| x.is_finite() && *x > 10.0), "{m}: {v:?}");
             assert!(v.windows(2).all(|w| w[1] > w[0]), "{} {m}: PSNR must rise with the budget: {v:?}", sc["scene"]);
@@ -37,6 +37,10 @@ fn audit_smoke() {
         let t1 = &sc["table1"];
         assert!(t1["speedup"].as_f64().unwrap() > 1.0, "validity-radius clamping must speed lookups up: {t1}");
     }
+    // the denoiser helps at low spp (what users expect of it)
+    let sc = &scenes[0]["runs"];
+    let first = |m: &str| sc.as_array().unwrap().iter().find(|x| x["method"] == m).unwrap()["psnr_linear"].as_f64().unwrap();
+    assert!(first("pt+oidn") > first("pt"), "OIDN must improve the 4-spp image");
     let md = std::fs::read_to_string(d.join("report.md")).unwrap();
     assert!(md.contains("Table 1") && md.contains("Table 2") && md.contains("Machine:"));
     // the reference is cached: a second run reuses it
