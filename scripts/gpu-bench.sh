@@ -28,6 +28,9 @@ for s in cornell $SPONZA; do
   name=$(basename "$s" .glb)
   timeout 200 "$BIN" bench rays $arg --backend gpu --width 1920 --height 1200 --pt-spp 16 --json > "$OUT/rays-$name.json" || echo "gpu-bench: bench rays $name failed"
 done
+# IC vs PT (and PT + OIDN) time to equal PSNR on the GPU: records evaluated and final render on the GPU
+timeout 240 "$BIN" audit $SPONZA --backend gpu --out "$OUT/audit" --width 480 --ref-spp 2048 --pt-spp 64,256,1024 --ic 0.1:64,0.1:256 --lookups 0 -q || echo "gpu-bench: audit failed or timed out"
+[ -f "$OUT/audit/report.md" ] && grep -A6 "^## Table 2" "$OUT/audit/report.md"
 python3 - "$OUT" <<'PY'
 import glob, json, os, sys
 out = sys.argv[1]

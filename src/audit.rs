@@ -12,7 +12,7 @@ use crate::machine::{describe, Machine};
 use anyhow::{Context, Result};
 use irrcache_reference::{
     accel::{self, CasterKind},
-    ic::build::{create_ic, BuildParams},
+    ic::build::{create_ic, create_ic_with, BuildParams},
     image::{write_file_atomic, Image},
     lights::Lights,
     metrics,
@@ -244,10 +244,31 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
         bp.ic.seed = p.seed;
         let t = Instant::now();
         let dump = out.join(format!("dump-{name}-ic{acc}"));
-        let (cache, _g, st) = create_ic(&ctx, &cam, w, h, &bp, Some(&dump), progress);
-        let seconds_build = t.elapsed().as_secs_f64();
-        let rctx = PtContext { cache: Some(&cache), ..ctx_clone(&ctx) };
-        let r = pt::render(&rctx, &cam, w, h, Budget::Spp(spp), progress);
+        let (cache, _g, st, r) = match gpu {
+            Some(g) => {
+                // records evaluated and the final image rendered on the GPU
+                let gs = irrcache_gpu::GpuScene::upload(g, scene)?;
+                let ev = crate::render::GpuEvaluator { ctx: g, scene: &gs, pt: params, scene_radius: lights.scene_radius, error: std::sync::Mutex::new(None) };
+                let (cache, gb, st) = create_ic_with(&ctx, &cam, w, h, &bp, Some(&dump), progress, &ev);
+                if let Some(e) = ev.error.into_inner().unwrap() {
+                    return Err(e.into());
+                }
+                let gc = irrcache_gpu::stages::GpuCache::upload(g, Some(&cache))?;
+                let tr = Instant::now();
+                let gr = irrcache_gpu::stages::pt_with_cache(g, &gs, Some(&gc), &cam, w, h, &params, spp, None)?;
+                let stats = pt::PtStats { width: w, height: h, seconds_render: tr.elapsed().as_secs_f64(), rays_per_second: gr.stats.rays_per_second, samples_per_second: gr.stats.samples_per_second, spp_mean: spp as f64, ic_lookups: gr.stats.ic_lookups, ic_misses: gr.stats.ic_misses, ..Default::default() };
+                let n = (w * h) as usize;
+                (cache, gb, st, pt::RenderOutput { image: gr.image, variance: gr.variance, spp: vec![spp; n], stats })
+            }
+            None => {
+                let (cache, gb, st) = create_ic(&ctx, &cam, w, h, &bp, Some(&dump), progress);
+                let rctx = PtContext { cache: Some(&cache), ..ctx_clone(&ctx) };
+                let r = pt::render(&rctx, &cam, w, h, Budget::Spp(spp), progress);
+                (cache, gb, st, r)
+            }
+        };
+        let _ = &cache;
+        let seconds_build = st.seconds_total;
         let secs = t.elapsed().as_secs_f64();
         let (pl, ps, fl, rm, eh, ep) = score(&r.image, &reference)?;
         runs.push(Run {
