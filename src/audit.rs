@@ -199,7 +199,7 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             if !quiet {
                 eprintln!("audit {}: reference {w}x{h} at {} spp", scene.name, p.ref_spp);
             }
-            let r = pt::render(&PtContext { params: PtParams { seed: 0xEEF, ..params }, ..ctx_clone(&ctx) }, &cam, w, h, Budget::Spp(p.ref_spp), progress).image;
+            let r = pt::render(&PtContext { params: PtParams { seed: 0xEEF, ..params }, ..ctx }, &cam, w, h, Budget::Spp(p.ref_spp), progress).image;
             r.write_exr(&ref_path)?;
             (r, false)
         }
@@ -262,7 +262,7 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             }
             None => {
                 let (cache, gb, st) = create_ic(&ctx, &cam, w, h, &bp, Some(&dump), progress);
-                let rctx = PtContext { cache: Some(&cache), ..ctx_clone(&ctx) };
+                let rctx = PtContext { cache: Some(&cache), ..ctx };
                 let r = pt::render(&rctx, &cam, w, h, Budget::Spp(spp), progress);
                 (cache, gb, st, r)
             }
@@ -364,10 +364,6 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
         table2,
         files,
     })
-}
-
-fn ctx_clone<'a>(c: &PtContext<'a>) -> PtContext<'a> {
-    PtContext { scene: c.scene, lights: c.lights, caster: c.caster, params: c.params, cache: c.cache }
 }
 
 /// Run the audit over `scenes` (None: the built-in Cornell box) and write everything into `out`.

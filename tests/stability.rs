@@ -70,12 +70,8 @@ fn run(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams) -> Outcome {
     }
     let pctx = PtContext { params: PtParams { seed: 7, ..Default::default() }, scene: &s, lights: &l, caster: c.as_ref(), cache: None };
     let pt_img = pt::render(&pctx, &cam, W, W, Budget::Time { seconds: ic_seconds, max_spp: 1 << 20 }, &()).image;
-    let pt_spp: f64 = (0..5u32).map(|seed| metrics::psnr_linear(&pt::render(&PtContext { params: PtParams { seed, ..Default::default() }, ..pctx_clone(&pctx) }, &cam, W, W, Budget::Spp(ic_spp), &()).image, &reference)).sum::<f64>() / 5.0;
+    let pt_spp: f64 = (0..5u32).map(|seed| metrics::psnr_linear(&pt::render(&PtContext { params: PtParams { seed, ..Default::default() }, ..pctx }, &cam, W, W, Budget::Spp(ic_spp), &()).image, &reference)).sum::<f64>() / 5.0;
     Outcome { psnr, worst, ic_seconds, pt_equal_time_psnr: metrics::psnr_linear(&pt_img, &reference), pt_equal_spp_psnr: pt_spp, records }
-}
-
-fn pctx_clone<'a>(c: &PtContext<'a>) -> PtContext<'a> {
-    PtContext { scene: c.scene, lights: c.lights, caster: c.caster, params: c.params, cache: c.cache }
 }
 
 fn not_worse_than_pt(name: &str, o: &Outcome) {

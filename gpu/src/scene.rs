@@ -4,10 +4,9 @@
 use crate::context::GpuContext;
 use crate::types::*;
 use crate::GpuError;
-use glam::Vec3A;
 use irrcache_reference::lights::{LightRef, Lights};
 use irrcache_reference::scene::Scene;
-use obvhs::{bvh2::builder::build_bvh2_from_tris, triangle::Triangle, BvhBuildParams};
+use obvhs::{bvh2::builder::build_bvh2_from_tris, BvhBuildParams};
 use std::time::Duration;
 use wgpu::util::DeviceExt;
 
@@ -65,12 +64,7 @@ pub fn uniform<T: bytemuck::Pod>(ctx: &GpuContext, label: &str, v: &T) -> wgpu::
 
 impl GpuScene {
     pub fn upload(ctx: &GpuContext, scene: &Scene) -> Result<GpuScene, GpuError> {
-        let tris: Vec<Triangle> = (0..scene.triangles.len() as u32)
-            .map(|i| {
-                let v = scene.tri_vertices(i);
-                Triangle { v0: Vec3A::from(v[0]), v1: Vec3A::from(v[1]), v2: Vec3A::from(v[2]) }
-            })
-            .collect();
+        let tris = irrcache_reference::accel::obvhs::triangles(scene);
         let bvh = build_bvh2_from_tris(&tris, BvhBuildParams::medium_build(), &mut Duration::default());
         let mut nodes = bvh.nodes.clone();
         if nodes.is_empty() {

@@ -133,6 +133,10 @@ fn groups_1d(n: usize) -> (u32, u32, u32) {
     (g.min(65535), g.div_ceil(65535), 1)
 }
 
+fn gpu_rays(rays: &[Ray]) -> Vec<GpuRay> {
+    rays.iter().map(|r| GpuRay { origin: r.origin.to_array(), tmin: r.tmin, dir: r.dir.to_array(), tmax: r.tmax.min(f32::MAX) }).collect()
+}
+
 /// Closest hit and occlusion of each ray.
 pub fn raycast(ctx: &GpuContext, gs: &GpuScene, rays: &[Ray]) -> Result<(Vec<GpuHit>, f64), GpuError> {
     raycast_with(ctx, gs, rays, "main")
@@ -151,7 +155,7 @@ pub fn ray_rate(ctx: &GpuContext, gs: &GpuScene, rays: &[Ray], q: Query, repeats
         Query::Occluded => "occluded_only",
     };
     let p = ctx.pipeline_at("raycast.wgsl", f, Some(&gs.layout), "sw", &[])?;
-    let gr: Vec<GpuRay> = rays.iter().map(|r| GpuRay { origin: r.origin.to_array(), tmin: r.tmin, dir: r.dir.to_array(), tmax: r.tmax.min(f32::MAX) }).collect();
+    let gr = gpu_rays(rays);
     let rb = storage(ctx, "rays", &gr, rw())?;
     let hb = storage(ctx, "hits", &vec![GpuHit::default(); rays.len()], rw())?;
     let bg = ctx.bind(&p, &[&rb, &hb]);
@@ -164,7 +168,7 @@ pub fn ray_rate(ctx: &GpuContext, gs: &GpuScene, rays: &[Ray], q: Query, repeats
 
 fn raycast_with(ctx: &GpuContext, gs: &GpuScene, rays: &[Ray], function: &str) -> Result<(Vec<GpuHit>, f64), GpuError> {
     let p = ctx.pipeline_at("raycast.wgsl", function, Some(&gs.layout), "sw", &[])?;
-    let gr: Vec<GpuRay> = rays.iter().map(|r| GpuRay { origin: r.origin.to_array(), tmin: r.tmin, dir: r.dir.to_array(), tmax: r.tmax.min(f32::MAX) }).collect();
+    let gr = gpu_rays(rays);
     let rb = storage(ctx, "rays", &gr, rw())?;
     let hb = storage(ctx, "hits", &vec![GpuHit::default(); rays.len()], rw())?;
     let bg = ctx.bind(&p, &[&rb, &hb]);

@@ -73,6 +73,7 @@ impl std::ops::AddAssign for Counters {
     }
 }
 
+#[derive(Clone, Copy)]
 pub struct PtContext<'a> {
     pub scene: &'a Scene,
     pub lights: &'a Lights,

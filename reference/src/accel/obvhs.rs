@@ -12,14 +12,19 @@ pub struct ObvhsCaster {
     tris: Vec<[Vec3; 3]>,
 }
 
+/// The scene's triangles as obvhs builds them (the CPU CWBVH here, the GPU's BVH2 in irrcache-gpu).
+pub fn triangles(scene: &Scene) -> Vec<Triangle> {
+    (0..scene.triangles.len() as u32)
+        .map(|i| {
+            let v = scene.tri_vertices(i);
+            Triangle { v0: Vec3A::from(v[0]), v1: Vec3A::from(v[1]), v2: Vec3A::from(v[2]) }
+        })
+        .collect()
+}
+
 impl ObvhsCaster {
     pub fn new(scene: &Scene) -> Self {
-        let tris: Vec<Triangle> = (0..scene.triangles.len() as u32)
-            .map(|i| {
-                let v = scene.tri_vertices(i);
-                Triangle { v0: Vec3A::from(v[0]), v1: Vec3A::from(v[1]), v2: Vec3A::from(v[2]) }
-            })
-            .collect();
+        let tris = triangles(scene);
         let bvh = build_cwbvh_from_tris(&tris, BvhBuildParams::medium_build(), &mut Duration::default());
         let ordered = bvh.primitive_indices.iter().map(|&i| scene.tri_vertices(i)).collect();
         ObvhsCaster { bvh, tris: ordered }
