@@ -188,6 +188,9 @@ pub struct LookupRun {
     pub hit_rate: f64,
     /// PSNR (linear, [0,1]) of the interpolated indirect radiance ρ/π·E at the pixels against direct evaluation
     pub psnr_indirect: f64,
+    /// the same lookups on the GPU (timestamps), and the largest relative difference to the CPU's results
+    pub gpu_ns_per_lookup: Option<f64>,
+    pub gpu_max_rel_diff: Option<f64>,
 }
 
 #[derive(Clone, Debug, serde::Serialize)]
@@ -227,6 +230,12 @@ fn visible_points(scene: &Scene, cam: &Camera, caster: &dyn RayCaster, w: u32, h
 /// Records at every `stride`-th pixel (a dense batch, inserted at once), lookups at `lookups` jittered visible
 /// points, both caches built from the same evaluated records.
 pub fn lookups(scene: &Scene, cam: &Camera, w: u32, h: u32, stride: u32, lookups: usize, rays: u32, kind: CasterKind) -> anyhow::Result<LookupBench> {
+    lookups_on(scene, cam, w, h, stride, lookups, rays, kind, None)
+}
+
+/// The same, with the lookups also run on a GPU.
+#[allow(clippy::too_many_arguments)]
+pub fn lookups_on(scene: &Scene, cam: &Camera, w: u32, h: u32, stride: u32, lookups: usize, rays: u32, kind: CasterKind, gpu: Option<&irrcache_gpu::GpuContext>) -> anyhow::Result<LookupBench> {
     let caster = accel::build(scene, kind)?;
     let lights = Lights::new(scene);
     let ctx = PtContext { scene, lights: &lights, caster: caster.as_ref(), params: PtParams::default(), cache: None };
@@ -270,6 +279,19 @@ pub fn lookups(scene: &Scene, cam: &Camera, w: u32, h: u32, stride: u32, lookups
             .collect();
         let seconds = t.elapsed().as_secs_f64();
         let n = res.len().max(1) as f64;
+        let (mut gpu_ns, mut gpu_diff) = (None, None);
+        if let Some(g) = gpu {
+            let gc = irrcache_gpu::stages::GpuCache::upload(g, Some(&cache))?;
+            let (out, secs) = irrcache_gpu::stages::ic_lookups(g, &gc, &queries, 3)?;
+            gpu_ns = Some(secs * 1e9 / n);
+            let mut worst = 0.0f64;
+            for ((p, nn), o) in queries.iter().zip(&out).step_by(17) {
+                let c = cache.lookup(*p, *nn);
+                let d = ((c.e - irrcache_reference::glam::Vec3::new(o[0], o[1], o[2])).abs().max_element() / c.e.max_element().max(1e-3)) as f64;
+                worst = worst.max(d.max(((c.wsum - o[3]).abs() / c.wsum.max(1e-3)) as f64));
+            }
+            gpu_diff = Some(worst);
+        }
         // accuracy: interpolated vs direct indirect radiance at the pixel centres
         let mut a = irrcache_reference::image::Image::new(w, h);
         let mut b = irrcache_reference::image::Image::new(w, h);
@@ -295,6 +317,8 @@ pub fn lookups(scene: &Scene, cam: &Camera, w: u32, h: u32, stride: u32, lookups
             used_per_lookup: res.iter().map(|r| r.1 as f64).sum::<f64>() / n,
             hit_rate: res.iter().filter(|r| r.2).count() as f64 / n,
             psnr_indirect: irrcache_reference::metrics::psnr_linear(&a, &b),
+            gpu_ns_per_lookup: gpu_ns,
+            gpu_max_rel_diff: gpu_diff,
         });
     }
     Ok(LookupBench {

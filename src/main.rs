@@ -430,13 +430,15 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Cmd::Bench(BenchCmd::Lookups { scene, backend, width, height, camera, stride, lookups, rays, json }) => {
-            if backend == Backend::Gpu {
-                bail!("bench lookups --backend gpu: the GPU irradiance cache is not in this build yet (use --backend cpu)");
-            }
+            let resolved = irrcache::backend::resolve(backend, None, json)?;
+            let gctx = match &resolved {
+                irrcache::backend::Resolved::Gpu(c) => Some(c.as_ref()),
+                irrcache::backend::Resolved::Cpu => None,
+            };
             let scene = render::load_scene(scene.as_deref())?;
             let cam = scene.camera(camera.as_deref())?;
             let h = height.unwrap_or_else(|| cam.aspect.map_or(width, |a| ((width as f32 / a).round() as u32).max(1)));
-            let b = irrcache::bench::lookups(&scene, &cam, width, h, stride.max(1), lookups, rays.max(64).next_power_of_two(), CasterKind::default_kind())?;
+            let b = irrcache::bench::lookups_on(&scene, &cam, width, h, stride.max(1), lookups, rays.max(64).next_power_of_two(), CasterKind::default_kind(), gctx)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&serde_json::json!({ "bench": b, "machine": irrcache::machine::describe() }))?);
             } else {
@@ -446,6 +448,9 @@ fn run(cli: Cli) -> Result<()> {
                     println!("{:<10} {:>8} {:>9} {:>10.1} {:>10.0} {:>9.1} {:>9.1} {:>6.1}% {:>9.2}", if r.validity_clamping { "on" } else { "off" }, r.records, r.lookups, r.seconds * 1e3, r.ns_per_lookup, r.visited_per_lookup, r.used_per_lookup, 100.0 * r.hit_rate, r.psnr_indirect);
                 }
                 println!("lookup acceleration {:.2}x, PSNR cost {:.2} dB (indirect radiance vs direct evaluation)", b.speedup, b.psnr_cost_db);
+                if let (Some(a), Some(c)) = (b.runs[0].gpu_ns_per_lookup, b.runs[1].gpu_ns_per_lookup) {
+                    println!("GPU: off {a:.1} ns/lookup, on {c:.1} ns/lookup: {:.2}x (max relative difference to the CPU {:.1e} / {:.1e})", a / c, b.runs[0].gpu_max_rel_diff.unwrap_or(0.0), b.runs[1].gpu_max_rel_diff.unwrap_or(0.0));
+                }
             }
             Ok(())
         }

@@ -344,3 +344,16 @@ fn ic_end_to_end_on_the_gpu_matches_the_cpu_and_the_reference() {
     // measured 33.0 dB (64 spp of direct-light noise at 32 px); the CPU IC reaches the same, see ic_pipeline.rs for 1024 spp
     assert!(vs_ref >= 30.0, "GPU IC vs reference {vs_ref:.1} dB");
 }
+
+#[test]
+fn ic_lookups_on_the_gpu_match_the_cpu() {
+    let Some(ctx) = gpu() else { return };
+    let s = common::load("cornell-box/cornell-box.gltf");
+    let cam = s.camera(None).unwrap();
+    let b = irrcache::bench::lookups_on(&s, &cam, 48, 48, 2, 5000, 128, CasterKind::default_kind(), Some(&ctx)).unwrap();
+    for r in &b.runs {
+        let d = r.gpu_max_rel_diff.unwrap();
+        assert!(d < 1e-4, "clamping {}: GPU lookups differ from the CPU's by {d}", r.validity_clamping);
+        assert!(r.gpu_ns_per_lookup.unwrap() > 0.0);
+    }
+}
