@@ -37,6 +37,8 @@ fn worst_window(a: &Image, b: &Image) -> f64 {
 }
 
 struct Outcome {
+    /// PSNR of the GPU IC image (seed 0) against the CPU IC image (seed 0): the same samples, so ≥ 40 dB
+    gpu_vs_cpu: Option<f64>,
     psnr: Vec<f64>,
     worst: Vec<f64>,
     ic_seconds: f64,
@@ -55,6 +57,7 @@ fn run(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams) -> Outcome {
     let (mut psnr, mut worst) = (vec![], vec![]);
     let mut ic_seconds = 0.0;
     let mut records = 0;
+    let mut first_cpu: Option<Image> = None;
     for seed in 0..5u32 {
         let t = Instant::now();
         let ctx = PtContext { params: PtParams { seed, ..Default::default() }, ..PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None } };
@@ -67,11 +70,30 @@ fn run(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams) -> Outcome {
         ic_seconds += t.elapsed().as_secs_f64() / 5.0;
         psnr.push(metrics::psnr_linear(&img, &reference));
         worst.push(worst_window(&img, &reference));
+        if seed == 0 {
+            first_cpu = Some(img);
+        }
+    }
+    // the same case with records evaluated and the image rendered on the GPU (where there is one; CI: lavapipe)
+    let gpu_vs_cpu = irrcache_gpu::GpuContext::new(None).ok().map(|g| {
+        let gs = irrcache_gpu::GpuScene::upload(&g, &s).unwrap();
+        let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams { seed: 0, ..Default::default() }, cache: None };
+        let mut b = bp.clone();
+        b.ic.seed = 0;
+        let ev = irrcache::render::GpuEvaluator { ctx: &g, scene: &gs, pt: ctx.params, scene_radius: l.scene_radius, error: std::sync::Mutex::new(None) };
+        let (cache, _, _) = irrcache::reference::ic::build::create_ic_with(&ctx, &cam, W, W, &b, None, &(), &ev);
+        assert!(ev.error.into_inner().unwrap().is_none());
+        let gc = irrcache_gpu::stages::GpuCache::upload(&g, Some(&cache)).unwrap();
+        let img = irrcache_gpu::stages::pt_with_cache(&g, &gs, Some(&gc), &cam, W, W, &ctx.params, ic_spp, None).unwrap().image;
+        metrics::psnr_linear(&img, first_cpu.as_ref().unwrap())
+    });
+    if gpu_vs_cpu.is_none() {
+        assert!(std::env::var_os("CI").is_none(), "CI has no GPU adapter for the stability suite");
     }
     let pctx = PtContext { params: PtParams { seed: 7, ..Default::default() }, scene: &s, lights: &l, caster: c.as_ref(), cache: None };
     let pt_img = pt::render(&pctx, &cam, W, W, Budget::Time { seconds: ic_seconds, max_spp: 1 << 20 }, &()).image;
     let pt_spp: f64 = (0..5u32).map(|seed| metrics::psnr_linear(&pt::render(&PtContext { params: PtParams { seed, ..Default::default() }, ..pctx }, &cam, W, W, Budget::Spp(ic_spp), &()).image, &reference)).sum::<f64>() / 5.0;
-    Outcome { psnr, worst, ic_seconds, pt_equal_time_psnr: metrics::psnr_linear(&pt_img, &reference), pt_equal_spp_psnr: pt_spp, records }
+    Outcome { gpu_vs_cpu, psnr, worst, ic_seconds, pt_equal_time_psnr: metrics::psnr_linear(&pt_img, &reference), pt_equal_spp_psnr: pt_spp, records }
 }
 
 fn not_worse_than_pt(name: &str, o: &Outcome) {
@@ -84,6 +106,10 @@ fn check(name: &str, o: &Outcome, min_psnr: f64, max_worst: f64, max_spread: f64
     let hi = o.psnr.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let w = o.worst.iter().copied().fold(0.0, f64::max);
     eprintln!("{name}: PSNR {lo:.2}..{hi:.2} dB (spread {:.2}), worst window {w:.3}, {} records, IC {:.2} s; PT at equal time {:.2} dB, at equal spp {:.2} dB", hi - lo, o.records, o.ic_seconds, o.pt_equal_time_psnr, o.pt_equal_spp_psnr);
+    if let Some(g) = o.gpu_vs_cpu {
+        eprintln!("{name}: GPU IC vs CPU IC {g:.1} dB");
+        assert!(g >= 40.0, "{name}: the GPU IC image differs from the CPU's: {g:.1} dB");
+    }
     assert!(lo >= min_psnr, "{name}: PSNR {lo:.2} < {min_psnr}");
     assert!(w <= max_worst, "{name}: worst local error {w:.3} > {max_worst}");
     assert!(hi - lo <= max_spread, "{name}: PSNR spread over seeds {:.2} > {max_spread}", hi - lo);
