@@ -357,3 +357,35 @@ fn ic_lookups_on_the_gpu_match_the_cpu() {
         assert!(r.gpu_ns_per_lookup.unwrap() > 0.0);
     }
 }
+
+#[test]
+fn geometry_discontinuity_and_dithering_match_the_cpu() {
+    use irrcache::reference::ic::{build::BuildParams, discontinuity::{blend, geometry_pyramid}, dither::dither};
+    let Some(ctx) = gpu() else { return };
+    for f in ["cornell-box/cornell-box.gltf", "teapot/cornell-box-teapot.gltf"] {
+        let s = common::load(f);
+        let c = accel::build(&s, CasterKind::default_kind()).unwrap();
+        let cam = s.camera(None).unwrap();
+        let g = gbuffer(&s, c.as_ref(), &cam, 53, 41); // odd sizes: partial blocks at every level
+        let bp = BuildParams::default();
+        let mut dp = bp.geometry_dither.clone();
+        dp.density = 0.3;
+        let pyr = geometry_pyramid(&g, &bp.disc);
+        let b = blend(&pyr);
+        let all = vec![true; g.pixels.len()];
+        let sel = dither(&pyr, &b, &dp, &all, 9, 0);
+        let (gp, gb, gmask) = stages::ic_geometry_dither(&ctx, &g, &bp.disc, &dp, 9, 0).unwrap();
+        // maps: within 1e-5 (float rounding); masks: exact except where a value sits within 1e-5 of a threshold
+        for (l, (a, b2)) in pyr.levels.iter().zip(&gp.levels).enumerate() {
+            assert_eq!((a.width, a.height), (b2.width, b2.height));
+            let bad = a.data.iter().zip(&b2.data).filter(|(x, y)| (**x - **y).abs() > 1e-5).count();
+            assert_eq!(bad, 0, "{f}: level {l}: {bad} map values differ");
+        }
+        let bad = b.data.iter().zip(&gb.data).filter(|(x, y)| (**x - **y).abs() > 1e-5).count();
+        assert_eq!(bad, 0, "{f}: blended map differs at {bad} pixels");
+        let cpu_mask: Vec<bool> = (0..g.pixels.len()).map(|i| sel.binary_search(&(i as u32)).is_ok()).collect();
+        let diff = cpu_mask.iter().zip(&gmask).filter(|(a, b)| a != b).count();
+        assert!(diff <= 1, "{f}: {diff} dither selections differ ({} selected on the CPU)", sel.len());
+        assert!(sel.len() > 20);
+    }
+}

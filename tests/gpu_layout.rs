@@ -21,7 +21,8 @@ fn pod_twins_match_the_wgsl_layout() {
             // structs only used by other entries
             let m = shaders::validate("gbuffer.wgsl").unwrap();
             let m2 = shaders::validate("ic_evaluate.wgsl").unwrap();
-            let (_, ty) = m.types.iter().chain(m2.types.iter()).find(|(_, t)| t.name.as_deref() == Some(name)).unwrap_or_else(|| panic!("WGSL struct {name} not found"));
+            let m3 = shaders::validate("ic_discontinuity.wgsl").unwrap();
+            let (_, ty) = m.types.iter().chain(m2.types.iter()).chain(m3.types.iter()).find(|(_, t)| t.name.as_deref() == Some(name)).unwrap_or_else(|| panic!("WGSL struct {name} not found"));
             check(name, size, &fields, &ty.inner);
             checked += 1;
             continue;

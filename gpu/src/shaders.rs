@@ -20,11 +20,12 @@ pub const SOURCES: &[(&str, &str)] = &[
     ("pt.wgsl", include_str!("../../shaders/pt.wgsl")),
     ("ic_evaluate.wgsl", include_str!("../../shaders/ic_evaluate.wgsl")),
     ("ic_lookup.wgsl", include_str!("../../shaders/ic_lookup.wgsl")),
+    ("ic_discontinuity.wgsl", include_str!("../../shaders/ic_discontinuity.wgsl")),
     ("test/rng_probe.wgsl", include_str!("../../shaders/test/rng_probe.wgsl")),
 ];
 
 /// The entry files (one per stage).
-pub const ENTRIES: &[&str] = &["raycast.wgsl", "gbuffer.wgsl", "pt.wgsl", "ic_evaluate.wgsl", "ic_lookup.wgsl", "test/rng_probe.wgsl"];
+pub const ENTRIES: &[&str] = &["raycast.wgsl", "gbuffer.wgsl", "pt.wgsl", "ic_evaluate.wgsl", "ic_lookup.wgsl", "ic_discontinuity.wgsl", "test/rng_probe.wgsl"];
 
 pub const NO_HIT: u32 = u32::MAX;
 pub const BVH_STACK: u32 = 64;

@@ -139,6 +139,23 @@ pub struct GpuEvalAcc {
     pub _pad2: u32,
 }
 
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuDiscParams {
+    pub w: u32,
+    pub h: u32,
+    pub w2: u32,
+    pub h2: u32,
+    pub levels: u32,
+    pub k: f32,
+    pub density: f32,
+    pub seed: u32,
+    pub pass_index: u32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+    pub _pad2: u32,
+}
+
 /// (WGSL struct name, size, [(member, offset)]) for every twin.
 pub fn fields() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
     use irrcache_reference::gbuffer::GPixel;
@@ -168,6 +185,7 @@ pub fn fields() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
         t!("CacheInfo", GpuCacheInfo, [origin => "origin", size => "size", kappa => "kappa", min_weight => "min_weight", gradients => "gradients", enabled => "enabled"]),
         t!("EvalParams", GpuEvalParams, [seed => "seed", first_id => "first_id", ray_base => "ray_base", half => "half", n_active => "n_active", count_first_emission => "count_first_emission", tmin0 => "tmin0", eps_d => "eps_d", k_begin => "k_begin", k_count => "k_count"]),
         t!("EvalAcc", GpuEvalAcc, [s0 => "s0", hmd_n => "hmd_n", s1 => "s1", hmd_inv => "hmd_inv", rot0 => "rot0", _pad0 => "_pad0", rot1 => "rot1", _pad1 => "_pad1", rot2 => "rot2", _pad2 => "_pad2"]),
+        t!("DiscParams", GpuDiscParams, [w => "w", h => "h", w2 => "w2", h2 => "h2", levels => "levels", k => "k", density => "density", seed => "seed", pass_index => "pass_index", _pad0 => "_pad0", _pad1 => "_pad1", _pad2 => "_pad2"]),
         t!("GPixel", GPixel, [pos => "pos", footprint => "footprint", normal => "normal", material => "material", depth => "depth", prim => "prim", _pad => "_pad"]),
     ]
 }
