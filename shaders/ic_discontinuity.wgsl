@@ -1,6 +1,8 @@
 // Stage: ic/discontinuity, ic/dither · Twin: reference/src/ic/discontinuity.rs, reference/src/ic/dither.rs
 // Entry points: `down` (2×2 mean of valid pixels: one pyramid level from the one below), `geometry` (a level's
 // geometry discontinuity: max over the 4-neighbourhood of k·|Δn| + max(0, |Δp|/fp − 2)/8, 1 next to a miss),
+// `irradiance` (pos.x = interpolated luminance, nrm.x = cache-miss fraction: k·|ΔE|/(E+E') over the neighbourhood
+// plus the miss term; k is the irradiance gain here),
 // `blend` (all levels up-scaled, weights 2^-l), `dither` (F1 thresholds per level, F2 stochastic).
 //#include "lib/rng.wgsl"
 
@@ -106,6 +108,36 @@ fn geometry(@builtin(global_invocation_id) gid: vec3<u32>) {
         d = clamp(d, 0.0, 1.0);
     }
     maps[level_info[dp.pass_index].x + i] = d;
+}
+
+@compute @workgroup_size(8, 8)
+fn irradiance(@builtin(global_invocation_id) gid: vec3<u32>) {
+    if (gid.x >= dp.w || gid.y >= dp.h) {
+        return;
+    }
+    let i = gid.y * dp.w + gid.x;
+    var d = 0.0;
+    if (pos_in[i].w > 0.5) {
+        let offs = array<vec2<i32>, 4>(vec2<i32>(-1, 0), vec2<i32>(1, 0), vec2<i32>(0, -1), vec2<i32>(0, 1));
+        for (var k = 0u; k < 4u; k++) {
+            let nx = i32(gid.x) + offs[k].x;
+            let ny = i32(gid.y) + offs[k].y;
+            if (nx < 0 || ny < 0 || nx >= i32(dp.w) || ny >= i32(dp.h)) {
+                continue;
+            }
+            let j = u32(ny) * dp.w + u32(nx);
+            if (pos_in[j].w > 0.5) {
+                let s = pos_in[i].x + pos_in[j].x;
+                if (s > 0.0) {
+                    d = max(d, dp.k * abs(pos_in[i].x - pos_in[j].x) / s);
+                }
+            } else {
+                d = max(d, 1.0);
+            }
+        }
+        d = clamp(d, 0.0, 1.0);
+    }
+    maps[level_info[dp.pass_index].x + i] = min(d + nrm_in[i].x, 1.0);
 }
 
 fn map_at(l: u32, x: u32, y: u32) -> f32 {

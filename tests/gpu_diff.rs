@@ -389,3 +389,44 @@ fn geometry_discontinuity_and_dithering_match_the_cpu() {
         assert!(sel.len() > 20);
     }
 }
+
+#[test]
+fn irradiance_discontinuity_and_dithering_match_the_cpu() {
+    use irrcache::reference::{
+        ic::{build::{create_ic, BuildParams}, discontinuity::{blend, irradiance_pyramid}, dither::dither},
+        lights::Lights,
+        pt::PtContext,
+        sampling::luminance,
+    };
+    let Some(ctx) = gpu() else { return };
+    let s = common::load("cornell-box/cornell-box.gltf");
+    let c = accel::build(&s, CasterKind::default_kind()).unwrap();
+    let l = Lights::new(&s);
+    let cam = s.camera(None).unwrap();
+    let pctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
+    let (w, h) = (45, 37);
+    let mut bp = BuildParams { max_passes: 0, ..Default::default() };
+    bp.ic.initial_rays = 128;
+    bp.ic.max_round_rays = 128;
+    let (cache, g, _) = create_ic(&pctx, &cam, w, h, &bp, None, &());
+    let visible: Vec<bool> = g.pixels.iter().map(|p| p.hit()).collect();
+    let looks: Vec<(f32, bool)> = g.pixels.iter().map(|p| if p.hit() { let lk = cache.lookup(p.p(), p.n()); (luminance(lk.e), lk.hit(&cache.params)) } else { (0.0, false) }).collect();
+    let e: Vec<f32> = looks.iter().map(|x| x.0).collect();
+    let covered: Vec<bool> = looks.iter().map(|x| x.1).collect();
+    assert!(covered.iter().filter(|c| !**c).count() > 0, "the test wants some uncovered pixels");
+    let pyr = irradiance_pyramid(w, h, &e, &covered, &visible, &bp.disc);
+    let b = blend(&pyr);
+    let mut dp = bp.irradiance_dither.clone();
+    dp.density = 0.3;
+    let all = vec![true; g.pixels.len()];
+    let sel = dither(&pyr, &b, &dp, &all, 5, 2);
+    let (gp, gb, gmask) = stages::ic_irradiance_dither(&ctx, w, h, &e, &covered, &visible, &bp.disc, &dp, 5, 2).unwrap();
+    for (lv, (a, b2)) in pyr.levels.iter().zip(&gp.levels).enumerate() {
+        let bad = a.data.iter().zip(&b2.data).filter(|(x, y)| (**x - **y).abs() > 1e-5).count();
+        assert_eq!(bad, 0, "level {lv}: {bad} map values differ");
+    }
+    assert_eq!(b.data.iter().zip(&gb.data).filter(|(x, y)| (**x - **y).abs() > 1e-5).count(), 0, "blended maps differ");
+    let cpu_mask: Vec<bool> = (0..g.pixels.len()).map(|i| sel.binary_search(&(i as u32)).is_ok()).collect();
+    let diff = cpu_mask.iter().zip(&gmask).filter(|(a, b)| a != b).count();
+    assert!(diff <= 1, "{diff} dither selections differ ({} selected)", sel.len());
+}
