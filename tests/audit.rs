@@ -34,8 +34,10 @@ fn audit_smoke() {
         }
         let t2 = &sc["table2"];
         assert!(t2["ic_records"].as_u64().unwrap() > 0 && t2["pt_seconds_same_psnr"].as_f64().unwrap() > 0.0 && t2["acceleration"].as_f64().unwrap() > 0.0);
-        let t1 = &sc["table1"];
-        assert!(t1["speedup"].as_f64().unwrap() > 1.0, "validity-radius clamping must speed lookups up: {t1}");
+        // the lookup cost, by count rather than by time (timed assertions flake on shared machines)
+        let t1 = &sc["table1"]["runs"];
+        let (off, on) = (t1[0]["visited_per_lookup"].as_f64().unwrap(), t1[1]["visited_per_lookup"].as_f64().unwrap());
+        assert!(on < off, "validity-radius clamping must cut the records visited per lookup: {off} -> {on}");
     }
     // the denoiser helps at low spp (what users expect of it)
     let sc = &scenes[0]["runs"];
