@@ -82,32 +82,45 @@ fn pair(i: u32, j: u32) -> f32 {
     return dp.k * dn + dpos;
 }
 
-// writes this level's map at maps[level_info[pass_index].x ..]
+fn irradiance_pair(i: u32, j: u32) -> f32 {
+    let s = pos_in[i].x + pos_in[j].x;
+    if (s > 0.0) {
+        return dp.k * abs(pos_in[i].x - pos_in[j].x) / s;
+    }
+    return 0.0;
+}
+
+// max over the 4-neighbourhood of a pixel of a level: the pair term between valid pixels, 1 next to an invalid one
+fn neighbour_max(x: u32, y: u32, irradiance_map: bool) -> f32 {
+    let i = y * dp.w + x;
+    if (pos_in[i].w <= 0.5) {
+        return 0.0;
+    }
+    var d = 0.0;
+    let offs = array<vec2<i32>, 4>(vec2<i32>(-1, 0), vec2<i32>(1, 0), vec2<i32>(0, -1), vec2<i32>(0, 1));
+    for (var k = 0u; k < 4u; k++) {
+        let nx = i32(x) + offs[k].x;
+        let ny = i32(y) + offs[k].y;
+        if (nx < 0 || ny < 0 || nx >= i32(dp.w) || ny >= i32(dp.h)) {
+            continue;
+        }
+        let j = u32(ny) * dp.w + u32(nx);
+        if (pos_in[j].w > 0.5) {
+            d = max(d, select(pair(i, j), irradiance_pair(i, j), irradiance_map));
+        } else {
+            d = max(d, 1.0);
+        }
+    }
+    return clamp(d, 0.0, 1.0);
+}
+
+// each writes this level's map at maps[level_info[pass_index].x ..]
 @compute @workgroup_size(8, 8)
 fn geometry(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (gid.x >= dp.w || gid.y >= dp.h) {
         return;
     }
-    let i = gid.y * dp.w + gid.x;
-    var d = 0.0;
-    if (pos_in[i].w > 0.5) {
-        let offs = array<vec2<i32>, 4>(vec2<i32>(-1, 0), vec2<i32>(1, 0), vec2<i32>(0, -1), vec2<i32>(0, 1));
-        for (var k = 0u; k < 4u; k++) {
-            let nx = i32(gid.x) + offs[k].x;
-            let ny = i32(gid.y) + offs[k].y;
-            if (nx < 0 || ny < 0 || nx >= i32(dp.w) || ny >= i32(dp.h)) {
-                continue;
-            }
-            let j = u32(ny) * dp.w + u32(nx);
-            if (pos_in[j].w > 0.5) {
-                d = max(d, pair(i, j));
-            } else {
-                d = max(d, 1.0);
-            }
-        }
-        d = clamp(d, 0.0, 1.0);
-    }
-    maps[level_info[dp.pass_index].x + i] = d;
+    maps[level_info[dp.pass_index].x + gid.y * dp.w + gid.x] = neighbour_max(gid.x, gid.y, false);
 }
 
 @compute @workgroup_size(8, 8)
@@ -116,28 +129,7 @@ fn irradiance(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let i = gid.y * dp.w + gid.x;
-    var d = 0.0;
-    if (pos_in[i].w > 0.5) {
-        let offs = array<vec2<i32>, 4>(vec2<i32>(-1, 0), vec2<i32>(1, 0), vec2<i32>(0, -1), vec2<i32>(0, 1));
-        for (var k = 0u; k < 4u; k++) {
-            let nx = i32(gid.x) + offs[k].x;
-            let ny = i32(gid.y) + offs[k].y;
-            if (nx < 0 || ny < 0 || nx >= i32(dp.w) || ny >= i32(dp.h)) {
-                continue;
-            }
-            let j = u32(ny) * dp.w + u32(nx);
-            if (pos_in[j].w > 0.5) {
-                let s = pos_in[i].x + pos_in[j].x;
-                if (s > 0.0) {
-                    d = max(d, dp.k * abs(pos_in[i].x - pos_in[j].x) / s);
-                }
-            } else {
-                d = max(d, 1.0);
-            }
-        }
-        d = clamp(d, 0.0, 1.0);
-    }
-    maps[level_info[dp.pass_index].x + i] = min(d + nrm_in[i].x, 1.0);
+    maps[level_info[dp.pass_index].x + i] = min(neighbour_max(gid.x, gid.y, true) + nrm_in[i].x, 1.0);
 }
 
 fn map_at(l: u32, x: u32, y: u32) -> f32 {
