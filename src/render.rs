@@ -12,7 +12,7 @@ use irrcache_reference::{
     ic::build::{create_ic, create_ic_with, BuildParams, BuildStats},
     ic::cache::Evaluator,
     ic::evaluate::{Content, EvalStats},
-    ic::{IcParams, IcRecord},
+    ic::{discontinuity::{DiscParams, Map, Pyramid}, dither::DitherParams, IcParams, IcRecord},
     ic::file as ic_file,
     scene::{LoadStats, Scene},
 };
@@ -120,6 +120,41 @@ impl Evaluator for GpuEvaluator<'_> {
             }
         }
     }
+
+    fn geometry_dither(&self, g: &irrcache_reference::gbuffer::GBuffer, disc: &DiscParams, dp: &DitherParams, eligible: &[bool], seed: u32) -> (Pyramid, Map, Vec<u32>) {
+        let r = stages::ic_geometry_dither(self.ctx, g, disc, dp, seed, 0);
+        self.finish_dither(r, eligible, || {
+            let pyr = irrcache_reference::ic::discontinuity::geometry_pyramid(g, disc);
+            let b = irrcache_reference::ic::discontinuity::blend(&pyr);
+            (pyr, b)
+        })
+    }
+
+    fn irradiance_dither(&self, w: u32, h: u32, e: &[f32], covered: &[bool], visible: &[bool], disc: &DiscParams, dp: &DitherParams, eligible: &[bool], seed: u32, pass: u32) -> (Pyramid, Map, Vec<u32>) {
+        let r = stages::ic_irradiance_dither(self.ctx, w, h, e, covered, visible, disc, dp, seed, pass);
+        self.finish_dither(r, eligible, || {
+            let pyr = irrcache_reference::ic::discontinuity::irradiance_pyramid(w, h, e, covered, visible, disc);
+            let b = irrcache_reference::ic::discontinuity::blend(&pyr);
+            (pyr, b)
+        })
+    }
+}
+
+impl GpuEvaluator<'_> {
+    /// The GPU's mask restricted to the eligible pixels; on a GPU failure, keep the error and return empty maps.
+    fn finish_dither(&self, r: Result<(Pyramid, Map, Vec<bool>), irrcache_gpu::GpuError>, eligible: &[bool], empty: impl FnOnce() -> (Pyramid, Map)) -> (Pyramid, Map, Vec<u32>) {
+        match r {
+            Ok((pyr, b, mask)) => {
+                let sel = mask.iter().zip(eligible).enumerate().filter(|(_, (m, e))| **m && **e).map(|(i, _)| i as u32).collect();
+                (pyr, b, sel)
+            }
+            Err(e) => {
+                *self.error.lock().unwrap() = Some(e);
+                let (p, b) = empty();
+                (p, b, vec![])
+            }
+        }
+    }
 }
 
 pub fn load_scene(path: Option<&Path>) -> Result<Scene> {
@@ -132,7 +167,7 @@ pub fn load_scene(path: Option<&Path>) -> Result<Scene> {
 pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> {
     let resolved = backend::resolve(req.backend, req.adapter.as_deref(), req.quiet)?;
     if req.method == Method::Ic && matches!(resolved, Resolved::Gpu(_)) && !req.quiet {
-        eprintln!("note: records are evaluated and the final image rendered on the GPU; discontinuity maps, dithering, world-space candidates and insertion run on the CPU");
+        eprintln!("note: discontinuity maps, dithering, record evaluation and the final render run on the GPU; the interpolation of the screen-space passes, world-space candidates and insertion on the CPU");
     }
     if matches!(resolved, Resolved::Gpu(_)) && matches!(req.budget, Budget::Accuracy { .. }) {
         bail!("--accuracy (adaptive sampling) is not on the GPU backend in this build; use --spp or --time with --backend gpu, or --backend cpu");

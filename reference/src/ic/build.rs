@@ -7,8 +7,8 @@
 //! Every batch is evaluated and inserted at once (`IrradianceCache::insert`). With `dump`, each stage's images are
 //! written for inspection (the paper's Fig. 5 as `records_pass*.png`).
 use super::cache::{CpuEvaluator, Evaluator, InsertStats, IrradianceCache};
-use super::discontinuity::{blend, geometry_pyramid, irradiance_pyramid, DiscParams, Map, Pyramid};
-use super::dither::{dither, DitherParams};
+use super::discontinuity::{DiscParams, Map, Pyramid};
+use super::dither::DitherParams;
 use super::record::{IcParams, IcRecord};
 use super::world::{candidates, cluster, select, WorldParams};
 use crate::gbuffer::{gbuffer, GBuffer};
@@ -157,9 +157,7 @@ pub fn create_ic_with(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildP
 
     // the very first pass: geometry discontinuities
     let tp = Instant::now();
-    let pyr = geometry_pyramid(&g, &bp.disc);
-    let b = blend(&pyr);
-    let sel = dither(&pyr, &b, &bp.geometry_dither, &visible, seed, 0);
+    let (pyr, b, sel) = eval.geometry_dither(&g, &bp.disc, &bp.geometry_dither, &visible, seed);
     if let Some(d) = dump {
         let _ = std::fs::create_dir_all(d);
         let gb = Image { width: w, height: h, data: g.pixels.iter().map(|p| p.n() * 0.5 + Vec3::splat(0.5)).collect() };
@@ -198,12 +196,10 @@ pub fn create_ic_with(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildP
             .collect();
         let e: Vec<f32> = looks.iter().map(|x| x.0).collect();
         let covered: Vec<bool> = looks.iter().map(|x| x.1).collect();
-        let pyr = irradiance_pyramid(w, h, &e, &covered, &visible, &bp.disc);
-        let b = blend(&pyr);
         let eligible: Vec<bool> = visible.iter().zip(&has_record).map(|(&v, &r)| v && !r).collect();
         // F2's density decays with the pass: later passes refine only where F1's thresholds still fire
         let dp = DitherParams { density: bp.irradiance_dither.density / pass as f32, ..bp.irradiance_dither.clone() };
-        let sel = dither(&pyr, &b, &dp, &eligible, seed, pass);
+        let (pyr, b, sel) = eval.irradiance_dither(w, h, &e, &covered, &visible, &bp.disc, &dp, &eligible, seed, pass);
         // a selected pixel within R_min of an existing record adds nothing
         let sel: Vec<u32> = sel
             .into_iter()

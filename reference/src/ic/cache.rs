@@ -2,6 +2,8 @@
 //! auxiliary k-NN structure; validity-radius clamping of the new records; neighbour clamping over the cache; the
 //! final radius clamped to [R_min, R_max]; rebuild the main octree. Timed by phase for the IC statistics.
 use super::clamp::{neighbour_clamp, validity_radius_clamp};
+use super::discontinuity::{blend, geometry_pyramid, irradiance_pyramid, DiscParams, Map, Pyramid};
+use super::dither::{dither, DitherParams};
 use super::evaluate::{evaluate, Content, EvalStats};
 use super::interpolate::{interpolate, Lookup};
 use super::knn::PointSet;
@@ -11,9 +13,27 @@ use crate::pt::PtContext;
 use glam::Vec3;
 use std::time::Instant;
 
-/// Who evaluates a batch of records (stage `ic/evaluate`): the CPU oracle, or the GPU (`irrcache-gpu`).
+/// Who runs the build's heavy stages: `ic/evaluate` always, and optionally the discontinuity + dithering stages
+/// (default: the CPU oracle's). The CPU's, or the GPU's (`irrcache-gpu`, `irrcache::render::GpuEvaluator`).
 pub trait Evaluator: Sync {
     fn evaluate(&self, records: &mut [IcRecord], first_id: u32, params: &IcParams) -> EvalStats;
+
+    /// Geometry discontinuity pyramid, blend, dithering; the selected pixels (ascending) among `eligible`.
+    fn geometry_dither(&self, g: &crate::gbuffer::GBuffer, disc: &DiscParams, dp: &DitherParams, eligible: &[bool], seed: u32) -> (Pyramid, Map, Vec<u32>) {
+        let pyr = geometry_pyramid(g, disc);
+        let b = blend(&pyr);
+        let sel = dither(&pyr, &b, dp, eligible, seed, 0);
+        (pyr, b, sel)
+    }
+
+    /// The irradiance discontinuity of a screen-space pass, blend, dithering.
+    #[allow(clippy::too_many_arguments)]
+    fn irradiance_dither(&self, w: u32, h: u32, e: &[f32], covered: &[bool], visible: &[bool], disc: &DiscParams, dp: &DitherParams, eligible: &[bool], seed: u32, pass: u32) -> (Pyramid, Map, Vec<u32>) {
+        let pyr = irradiance_pyramid(w, h, e, covered, visible, disc);
+        let b = blend(&pyr);
+        let sel = dither(&pyr, &b, dp, eligible, seed, pass);
+        (pyr, b, sel)
+    }
 }
 
 pub struct CpuEvaluator<'a, 'b>(pub &'a PtContext<'b>);
