@@ -93,6 +93,8 @@ pub struct GpuReport {
     pub bvh_nodes: usize,
     pub seconds_upload: f64,
     pub pt: GpuPtStats,
+    /// GPU seconds per stage (timestamp queries where available): the §3.9 breakdown of the GPU's share
+    pub stage_seconds: std::collections::BTreeMap<String, f64>,
 }
 
 pub struct Rendered {
@@ -280,7 +282,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
                 ic_lookups: st.ic_lookups,
                 ic_misses: st.ic_misses,
             };
-            gpu_report = Some(GpuReport { device: gctx.describe(), scene_bytes: gs.bytes, bvh_nodes: gs.nodes, seconds_upload, pt: r.stats.clone() });
+            gpu_report = Some(GpuReport { device: gctx.describe(), scene_bytes: gs.bytes, bvh_nodes: gs.nodes, seconds_upload, pt: r.stats.clone(), stage_seconds: gctx.stage_seconds.lock().unwrap().clone() });
             RenderOutput { image: r.image, variance: r.variance, spp: vec![st.spp; n], stats }
         }
     };

@@ -209,6 +209,7 @@ fn cli_renders_on_the_gpu_and_auto_picks_it() {
         let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&st).unwrap()).unwrap();
         assert_eq!(v["backend"], "Gpu");
         assert!(v["gpu"]["device"].is_string() && v["pt"]["rays_per_second"].as_f64().unwrap() > 0.0);
+        assert!(v["gpu"]["stage_seconds"]["pt"].as_f64().unwrap() > 0.0, "per-stage GPU time: {}", v["gpu"]);
     }
 }
 

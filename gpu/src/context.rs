@@ -13,6 +13,8 @@ pub struct GpuContext {
     pub timestamps: bool,
     /// shader modules without bounds checks / loop bounding (benchmarks); tests keep the checks
     pub trusted: bool,
+    /// seconds per stage label, summed over every dispatch (timestamp queries where the device has them)
+    pub stage_seconds: std::sync::Mutex<std::collections::BTreeMap<String, f64>>,
 }
 
 fn rank(t: wgpu::DeviceType) -> u32 {
@@ -66,7 +68,7 @@ impl GpuContext {
             trace: wgpu::Trace::Off,
         }))
         .map_err(|e| GpuError::Device(e.to_string()))?;
-        Ok(GpuContext { instance, adapter, device, queue, info, limits, timestamps, trusted: false })
+        Ok(GpuContext { instance, adapter, device, queue, info, limits, timestamps, trusted: false, stage_seconds: Default::default() })
     }
 
     pub fn describe(&self) -> String {

@@ -54,8 +54,15 @@ impl GpuContext {
         self.device.create_bind_group(&wgpu::BindGroupDescriptor { label: None, layout: &p.stage_layout, entries: &entries })
     }
 
-    /// One compute pass; returns its duration in seconds (GPU timestamps when available).
+    /// One compute pass; returns its duration in seconds (GPU timestamps when available), also summed per label
+    /// into `stage_seconds`.
     pub fn dispatch(&self, p: &Pipeline, groups: &[&wgpu::BindGroup], wg: (u32, u32, u32), label: &str) -> Result<f64, GpuError> {
+        let secs = self.dispatch_once(p, groups, wg, label)?;
+        *self.stage_seconds.lock().unwrap().entry(label.to_string()).or_insert(0.0) += secs;
+        Ok(secs)
+    }
+
+    fn dispatch_once(&self, p: &Pipeline, groups: &[&wgpu::BindGroup], wg: (u32, u32, u32), label: &str) -> Result<f64, GpuError> {
         let qs = self.timestamps.then(|| self.device.create_query_set(&wgpu::QuerySetDescriptor { label: Some(label), ty: wgpu::QueryType::Timestamp, count: 2 }));
         let resolve = qs.as_ref().map(|_| self.device.create_buffer(&wgpu::BufferDescriptor { label: None, size: 16, usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC, mapped_at_creation: false }));
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
