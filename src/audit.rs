@@ -182,7 +182,7 @@ fn slug(s: &str) -> String {
 #[allow(clippy::too_many_arguments)]
 fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, gpu: Option<&irrcache_gpu::GpuContext>, progress: &dyn Progress, quiet: bool) -> Result<SceneAudit> {
     let cam = scene.camera(None)?;
-    let (w, h) = (p.width, cam.aspect.map_or(p.width, |a| ((p.width as f32 / a).round() as u32).max(1)));
+    let (w, h) = (p.width, cam.height_for(p.width));
     let caster = accel::build(scene, CasterKind::default_kind())?;
     let lights = Lights::new(scene);
     let params = PtParams { seed: p.seed, ..PtParams::default() };
@@ -209,14 +209,18 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
     let mut runs = Vec::new();
     let mut images: Vec<(String, f64, Image)> = Vec::new();
 
+    // the scene on the GPU once (its BVH build is not part of any run's time, as the CPU caster's is not)
+    let gpu_scene = match gpu {
+        Some(g) => Some(irrcache_gpu::GpuScene::upload(g, scene)?),
+        None => None,
+    };
     // PT ladder (and PT + OIDN on the same images)
     let (aov_albedo, aov_normal) = crate::denoise::aovs(scene, caster.as_ref(), &cam, w, h);
     for &spp in &p.pt_ladder {
         let t = Instant::now();
-        let (img, rays_ps, sps) = match gpu {
-            Some(g) => {
-                let gs = irrcache_gpu::GpuScene::upload(g, scene)?;
-                let r = irrcache_gpu::stages::pt(g, &gs, &cam, w, h, &params, spp, None)?;
+        let (img, rays_ps, sps) = match gpu.zip(gpu_scene.as_ref()) {
+            Some((g, gs)) => {
+                let r = irrcache_gpu::stages::pt(g, gs, &cam, w, h, &params, spp, None)?;
                 (r.image, r.stats.rays_per_second, r.stats.samples_per_second)
             }
             None => {
@@ -244,11 +248,10 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
         bp.ic.seed = p.seed;
         let t = Instant::now();
         let dump = out.join(format!("dump-{name}-ic{acc}"));
-        let (cache, _g, st, r) = match gpu {
-            Some(g) => {
+        let (_cache, _g, st, r) = match gpu.zip(gpu_scene.as_ref()) {
+            Some((g, gs)) => {
                 // records evaluated and the final image rendered on the GPU
-                let gs = irrcache_gpu::GpuScene::upload(g, scene)?;
-                let ev = crate::render::GpuEvaluator { ctx: g, scene: &gs, pt: params, scene_radius: lights.scene_radius, error: std::sync::Mutex::new(None) };
+                let ev = crate::render::GpuEvaluator { ctx: g, scene: gs, pt: params, scene_radius: lights.scene_radius, error: std::sync::Mutex::new(None) };
                 let (cache, gb, st) = create_ic_with(&ctx, &cam, w, h, &bp, Some(&dump), progress, &ev);
                 if let Some(e) = ev.error.into_inner().unwrap() {
                     return Err(e.into());
@@ -267,7 +270,6 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
                 (cache, gb, st, r)
             }
         };
-        let _ = &cache;
         let seconds_build = st.seconds_total;
         let secs = t.elapsed().as_secs_f64();
         let (pl, ps, fl, rm, eh, ep) = score(&r.image, &reference)?;

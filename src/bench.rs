@@ -221,7 +221,7 @@ fn visible_points(scene: &Scene, cam: &Camera, caster: &dyn RayCaster, w: u32, h
             let s = scene.surface(&ray, &hit);
             let n = if s.ng.dot(ray.dir) > 0.0 { -s.ng } else { s.ng };
             let m = &scene.materials[s.material as usize];
-            let fp = hit.t * 2.0 * (0.5 * cam.yfov).tan() / h as f32 / n.dot(-ray.dir).abs().max(0.2);
+            let fp = irrcache_reference::gbuffer::footprint(cam, h, hit.t, n.dot(ray.dir));
             Some(Visible { p: s.p, n, albedo: scene.albedo(m, s.uv), footprint: fp })
         })
         .collect()

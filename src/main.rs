@@ -3,7 +3,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use irrcache::backend::Backend;
 use irrcache::render::{self, Method, RenderRequest};
-use irrcache::reference::{accel::CasterKind, image::write_file_atomic, metrics, pt::{Budget, PtParams}};
+use irrcache::reference::{accel::CasterKind, metrics, pt::{Budget, PtParams}};
 use std::path::PathBuf;
 
 #[derive(Parser)]
@@ -356,12 +356,10 @@ fn run(cli: Cli) -> Result<()> {
             let resolved = irrcache::backend::resolve(backend, adapter.as_deref(), json)?;
             let scene = render::load_scene(scene.as_deref())?;
             let cam = scene.camera(camera.as_deref())?;
-            let h = height.unwrap_or_else(|| cam.aspect.map_or(width, |a| ((width as f32 / a).round() as u32).max(1)));
-            let gpu = match &resolved {
-                irrcache::backend::Resolved::Gpu(ctx) => {
-                    let mut c = irrcache_gpu::GpuContext::new(adapter.as_deref())?;
+            let h = height.unwrap_or_else(|| cam.height_for(width));
+            let gpu = match resolved {
+                irrcache::backend::Resolved::Gpu(mut c) => {
                     c.trusted = true; // benchmarks run without runtime checks; the tests run with them
-                    let _ = ctx;
                     Some(irrcache::bench::gpu_rates(&c, &scene, &cam, width, h, pt_spp)?)
                 }
                 irrcache::backend::Resolved::Cpu => None,
@@ -397,7 +395,6 @@ fn run(cli: Cli) -> Result<()> {
                     }
                 }
             }
-            let _ = write_file_atomic;
             Ok(())
         }
         Cmd::Audit(a) => {
@@ -437,7 +434,7 @@ fn run(cli: Cli) -> Result<()> {
             };
             let scene = render::load_scene(scene.as_deref())?;
             let cam = scene.camera(camera.as_deref())?;
-            let h = height.unwrap_or_else(|| cam.aspect.map_or(width, |a| ((width as f32 / a).round() as u32).max(1)));
+            let h = height.unwrap_or_else(|| cam.height_for(width));
             let b = irrcache::bench::lookups_on(&scene, &cam, width, h, stride.max(1), lookups, rays.max(64).next_power_of_two(), CasterKind::default_kind(), gctx)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&serde_json::json!({ "bench": b, "machine": irrcache::machine::describe() }))?);

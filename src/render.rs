@@ -193,7 +193,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         eprintln!("warning: {}: no camera in the scene; using a framing camera", scene.name);
     }
     let camera = scene.camera(req.camera.as_deref())?;
-    let height = req.height.unwrap_or_else(|| camera.aspect.map_or(req.width, |a| ((req.width as f32 / a).round() as u32).max(1)));
+    let height = req.height.unwrap_or_else(|| camera.height_for(req.width));
     let t1 = Instant::now();
     let caster = accel::build(&scene, req.caster).context("building the ray caster")?;
     let seconds_accel_build = t1.elapsed().as_secs_f64();

@@ -127,6 +127,11 @@ impl Camera {
         (self.right * sx + self.up * sy + self.forward).normalize()
     }
 
+    /// Image height for `width` from the glTF's aspect ratio (square when it states none).
+    pub fn height_for(&self, width: u32) -> u32 {
+        self.aspect.map_or(width, |a| ((width as f32 / a).round() as u32).max(1))
+    }
+
     /// A camera framing a bounding box, looking along −Z (used when the glTF has none).
     pub fn framing(lo: Vec3, hi: Vec3) -> Camera {
         let c = 0.5 * (lo + hi);

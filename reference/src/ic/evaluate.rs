@@ -19,7 +19,7 @@ use crate::accel::Ray;
 use crate::pt::{Counters, PathStart, PtContext};
 use crate::rng::Rng;
 use crate::sampling::{luminance, offset_ray_origin, Frame};
-use glam::{DVec3, Vec3};
+use glam::DVec3;
 use rayon::prelude::*;
 use std::f64::consts::PI;
 use std::time::Instant;
@@ -262,9 +262,4 @@ pub fn finish(rec: &mut IcRecord, a: &Acc, params: &IcParams) {
     }
     rec.r_unclamped = r;
     rec.radius = r.max(rec.r_min).min(rec.r_max);
-}
-
-/// Irradiance of record i, as a Vec3 (convenience for tests).
-pub fn irradiance(r: &IcRecord) -> Vec3 {
-    r.irradiance()
 }
