@@ -12,21 +12,10 @@ fn every_entry_point_validates() {
 
 #[test]
 fn pod_twins_match_the_wgsl_layout() {
-    let module = shaders::validate("raycast.wgsl").unwrap();
-    let module_pt = shaders::validate("pt.wgsl").unwrap();
+    let modules: Vec<naga::Module> = shaders::ENTRIES.iter().map(|e| shaders::validate(e).unwrap()).collect();
     let mut checked = 0;
     for (name, size, fields) in types::fields() {
-        let found = module.types.iter().chain(module_pt.types.iter()).find(|(_, t)| t.name.as_deref() == Some(name));
-        let Some((_, ty)) = found else {
-            // structs only used by other entries
-            let m = shaders::validate("gbuffer.wgsl").unwrap();
-            let m2 = shaders::validate("ic_evaluate.wgsl").unwrap();
-            let m3 = shaders::validate("ic_discontinuity.wgsl").unwrap();
-            let (_, ty) = m.types.iter().chain(m2.types.iter()).chain(m3.types.iter()).find(|(_, t)| t.name.as_deref() == Some(name)).unwrap_or_else(|| panic!("WGSL struct {name} not found"));
-            check(name, size, &fields, &ty.inner);
-            checked += 1;
-            continue;
-        };
+        let (_, ty) = modules.iter().flat_map(|m| m.types.iter()).find(|(_, t)| t.name.as_deref() == Some(name)).unwrap_or_else(|| panic!("WGSL struct {name} not found"));
         check(name, size, &fields, &ty.inner);
         checked += 1;
     }

@@ -15,6 +15,8 @@ pub struct GpuContext {
     pub trusted: bool,
     /// seconds per stage label, summed over every dispatch (timestamp queries where the device has them)
     pub stage_seconds: std::sync::Mutex<std::collections::BTreeMap<String, f64>>,
+    /// compiled pipelines by (entry, function, layout kinds)
+    pub pipelines: std::sync::Mutex<std::collections::HashMap<String, std::sync::Arc<crate::stages::Pipeline>>>,
 }
 
 fn rank(t: wgpu::DeviceType) -> u32 {
@@ -68,7 +70,7 @@ impl GpuContext {
             trace: wgpu::Trace::Off,
         }))
         .map_err(|e| GpuError::Device(e.to_string()))?;
-        Ok(GpuContext { instance, adapter, device, queue, info, limits, timestamps, trusted: false, stage_seconds: Default::default() })
+        Ok(GpuContext { instance, adapter, device, queue, info, limits, timestamps, trusted: false, stage_seconds: Default::default(), pipelines: Default::default() })
     }
 
     pub fn describe(&self) -> String {

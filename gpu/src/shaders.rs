@@ -21,14 +21,18 @@ pub const SOURCES: &[(&str, &str)] = &[
     ("ic_evaluate.wgsl", include_str!("../../shaders/ic_evaluate.wgsl")),
     ("ic_lookup.wgsl", include_str!("../../shaders/ic_lookup.wgsl")),
     ("ic_discontinuity.wgsl", include_str!("../../shaders/ic_discontinuity.wgsl")),
+    ("ic_world.wgsl", include_str!("../../shaders/ic_world.wgsl")),
+    ("sort.wgsl", include_str!("../../shaders/sort.wgsl")),
     ("test/rng_probe.wgsl", include_str!("../../shaders/test/rng_probe.wgsl")),
 ];
 
 /// The entry files (one per stage).
-pub const ENTRIES: &[&str] = &["raycast.wgsl", "gbuffer.wgsl", "pt.wgsl", "ic_evaluate.wgsl", "ic_lookup.wgsl", "ic_discontinuity.wgsl", "test/rng_probe.wgsl"];
+pub const ENTRIES: &[&str] = &["raycast.wgsl", "gbuffer.wgsl", "pt.wgsl", "ic_evaluate.wgsl", "ic_lookup.wgsl", "ic_discontinuity.wgsl", "ic_world.wgsl", "sort.wgsl", "test/rng_probe.wgsl"];
 
 pub const NO_HIT: u32 = u32::MAX;
 pub const BVH_STACK: u32 = 64;
+/// keys per radix-sort block (one workgroup), and invocations of the single-workgroup scan
+pub const SORT_BLOCK: u32 = 256;
 
 /// Constants every shader sees, from their Rust owners.
 pub fn prelude() -> String {
@@ -38,6 +42,7 @@ pub fn prelude() -> String {
     c(&mut s, "NO_TEXTURE", u32::MAX);
     c(&mut s, "NO_LIGHT", u32::MAX);
     c(&mut s, "BVH_STACK", BVH_STACK);
+    c(&mut s, "SORT_BLOCK", SORT_BLOCK);
     c(&mut s, "DIM_PIXEL_JITTER", dims::PIXEL_JITTER);
     c(&mut s, "DIM_FIRST_BOUNCE", dims::FIRST_BOUNCE);
     c(&mut s, "DIM_PER_BOUNCE", dims::PER_BOUNCE);

@@ -139,6 +139,32 @@ pub struct GpuEvalAcc {
     pub _pad2: u32,
 }
 
+/// The world-space stage's parameters (`ic_world.wgsl`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuWorldInfo {
+    pub lo: [f32; 3],
+    pub inv: f32,
+    pub seed: u32,
+    pub pass_index: u32,
+    pub n_paths: u32,
+    pub max_depth: u32,
+    pub cluster_px: f32,
+    pub cos_max: f32,
+    pub per_cluster: u32,
+    pub max_cluster: u32,
+}
+
+/// One dispatch's share of a multi-dispatch stage (radix sort passes, scans, pointer-jumping rounds).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuStep {
+    pub n: u32,
+    pub shift: u32,
+    pub nblocks: u32,
+    pub m: u32,
+}
+
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuDiscParams {
@@ -159,7 +185,7 @@ pub struct GpuDiscParams {
 /// (WGSL struct name, size, [(member, offset)]) for every twin.
 pub fn fields() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
     use irrcache_reference::gbuffer::GPixel;
-    use irrcache_reference::ic::{octree::OctNode, IcRecord};
+    use irrcache_reference::ic::{octree::OctNode, world::Candidate, IcRecord};
     use irrcache_reference::surface::TriShading;
     use obvhs::bvh2::node::Bvh2Node;
     macro_rules! t {
@@ -186,6 +212,9 @@ pub fn fields() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
         t!("EvalParams", GpuEvalParams, [seed => "seed", first_id => "first_id", ray_base => "ray_base", half => "half", n_active => "n_active", count_first_emission => "count_first_emission", tmin0 => "tmin0", eps_d => "eps_d", k_begin => "k_begin", k_count => "k_count"]),
         t!("EvalAcc", GpuEvalAcc, [s0 => "s0", hmd_n => "hmd_n", s1 => "s1", hmd_inv => "hmd_inv", rot0 => "rot0", _pad0 => "_pad0", rot1 => "rot1", _pad1 => "_pad1", rot2 => "rot2", _pad2 => "_pad2"]),
         t!("DiscParams", GpuDiscParams, [w => "w", h => "h", w2 => "w2", h2 => "h2", levels => "levels", k => "k", density => "density", seed => "seed", pass_index => "pass_index", _pad0 => "_pad0", _pad1 => "_pad1", _pad2 => "_pad2"]),
+        t!("Candidate", Candidate, [pos => "pos", footprint => "footprint", normal => "normal", key => "key"]),
+        t!("WorldInfo", GpuWorldInfo, [lo => "lo", inv => "inv", seed => "seed", pass_index => "pass_index", n_paths => "n_paths", max_depth => "max_depth", cluster_px => "cluster_px", cos_max => "cos_max", per_cluster => "per_cluster", max_cluster => "max_cluster"]),
+        t!("Step", GpuStep, [n => "n", shift => "shift", nblocks => "nblocks", m => "m"]),
         t!("GPixel", GPixel, [pos => "pos", footprint => "footprint", normal => "normal", material => "material", depth => "depth", prim => "prim", _pad => "_pad"]),
     ]
 }

@@ -165,3 +165,30 @@ struct EvalAcc {           // gpu::types::GpuEvalAcc: a record's sums (ic::evalu
     rot2: vec3<f32>,
     _pad2: u32,
 }
+
+struct Candidate {         // reference::ic::world::Candidate
+    pos: vec3<f32>,
+    footprint: f32,
+    normal: vec3<f32>,
+    key: u32,              // the eye path that made it: the canonical order
+}
+
+struct WorldInfo {         // gpu::types::GpuWorldInfo
+    lo: vec3<f32>,         // the Z-curve frame (ic::world::morton_frame, computed on the host)
+    inv: f32,
+    seed: u32,
+    pass_index: u32,
+    n_paths: u32,
+    max_depth: u32,
+    cluster_px: f32,
+    cos_max: f32,          // cos of the distinct-normal angle
+    per_cluster: u32,
+    max_cluster: u32,
+}
+
+struct Step {              // gpu::types::GpuStep (uniform): what one dispatch of a multi-dispatch stage works on
+    n: u32,
+    shift: u32,            // radix sort: the digit's bit offset; pointer jumping: the level
+    nblocks: u32,
+    m: u32,                // scan: the array length
+}

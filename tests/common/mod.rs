@@ -30,3 +30,32 @@ pub fn artifact_dir(test: &str) -> PathBuf {
     std::fs::create_dir_all(&d).unwrap();
     d
 }
+
+/// A differential test's failure evidence: both outputs and their difference under `target/diff/<stage>/`
+/// (JSON, one value per line of the arrays), so a person can see which elements differ. Returns the directory.
+pub fn dump_diff<T: serde::Serialize>(stage: &str, cpu: &[T], gpu: &[T], diff: &[serde_json::Value]) -> PathBuf {
+    let d = artifact_dir(stage);
+    let w = |name: &str, v: &serde_json::Value| std::fs::write(d.join(name), serde_json::to_string_pretty(v).unwrap()).unwrap();
+    w("cpu.json", &serde_json::to_value(cpu).unwrap());
+    w("gpu.json", &serde_json::to_value(gpu).unwrap());
+    w("diff.json", &serde_json::Value::Array(diff.to_vec()));
+    d
+}
+
+/// Element-by-element comparison of two lists with a rule; on any difference, dump both and the differing
+/// elements (index, cpu, gpu) and return how many differ.
+pub fn compare<T: serde::Serialize + std::fmt::Debug>(stage: &str, cpu: &[T], gpu: &[T], same: impl Fn(&T, &T) -> bool) -> usize {
+    let mut diff = Vec::new();
+    for i in 0..cpu.len().max(gpu.len()) {
+        let (a, b) = (cpu.get(i), gpu.get(i));
+        let ok = matches!((a, b), (Some(x), Some(y)) if same(x, y));
+        if !ok {
+            diff.push(serde_json::json!({ "index": i, "cpu": a.map(|x| format!("{x:?}")), "gpu": b.map(|x| format!("{x:?}")) }));
+        }
+    }
+    if !diff.is_empty() {
+        let d = dump_diff(stage, cpu, gpu, &diff);
+        eprintln!("{stage}: {} of {} elements differ; outputs in {}", diff.len(), cpu.len().max(gpu.len()), d.display());
+    }
+    diff.len()
+}

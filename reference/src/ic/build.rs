@@ -10,14 +10,12 @@ use super::cache::{CpuEvaluator, Evaluator, InsertStats, IrradianceCache};
 use super::discontinuity::{DiscParams, Map, Pyramid};
 use super::dither::DitherParams;
 use super::record::{IcParams, IcRecord};
-use super::world::{candidates, cluster, select, WorldParams};
+use super::world::{records, WorldParams};
 use crate::gbuffer::{gbuffer, GBuffer};
 use crate::image::Image;
 use crate::pt::{Progress, PtContext};
-use crate::sampling::luminance;
 use crate::scene::Camera;
 use glam::Vec3;
-use rayon::prelude::*;
 use std::path::Path;
 use std::time::Instant;
 
@@ -182,18 +180,7 @@ pub fn create_ic_with(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildP
     for pass in 1..=bp.max_passes {
         let tp = Instant::now();
         // screen-space stage: the cache's own interpolation at every pixel
-        let looks: Vec<(f32, bool, f32)> = g
-            .pixels
-            .par_iter()
-            .zip(&visible)
-            .map(|(px, &v)| {
-                if !v {
-                    return (0.0, false, f32::INFINITY);
-                }
-                let l = cache.lookup(px.p(), px.n());
-                (luminance(l.e), l.hit(&cache.params), 0.0)
-            })
-            .collect();
+        let looks = eval.interpolate_image(&cache, &g, &visible);
         let e: Vec<f32> = looks.iter().map(|x| x.0).collect();
         let covered: Vec<bool> = looks.iter().map(|x| x.1).collect();
         let eligible: Vec<bool> = visible.iter().zip(&has_record).map(|(&v, &r)| v && !r).collect();
@@ -223,9 +210,8 @@ pub fn create_ic_with(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildP
         let screen_records = sel.len();
         run_insert(&mut cache, sel.iter().map(|&i| record_at(i)).collect(), &mut st);
         // world-space stage
-        let cands = candidates(ctx, &cache, cam, w, h, &bp.world, seed, pass);
-        let cl = cluster(&cands, &bp.world);
-        let batch = select(&cands, &cl, &bp.world, bp.r_min_px, bp.r_max_px);
+        let wo = eval.world(ctx, &cache, cam, w, h, &bp.world, seed, pass);
+        let batch = records(&wo.chosen, bp.r_min_px, bp.r_max_px);
         let world_records = batch.len();
         run_insert(&mut cache, batch, &mut st);
         let total = screen_records + world_records;
@@ -233,8 +219,8 @@ pub fn create_ic_with(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildP
             pass,
             screen_selected: screen_records,
             screen_records,
-            world_candidates: cands.len(),
-            world_clusters: cl.starts.len().saturating_sub(1),
+            world_candidates: wo.candidates,
+            world_clusters: wo.clusters,
             world_records,
             candidates: total,
             seconds: tp.elapsed().as_secs_f64(),

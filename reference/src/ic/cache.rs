@@ -13,9 +13,33 @@ use crate::pt::PtContext;
 use glam::Vec3;
 use std::time::Instant;
 
-/// Who runs the build's heavy stages: `ic/evaluate` always, and optionally the discontinuity + dithering stages
-/// (default: the CPU oracle's). The CPU's, or the GPU's (`irrcache-gpu`, `irrcache::render::GpuEvaluator`).
+/// Who runs the build's heavy stages: `ic/evaluate` always, and optionally the discontinuity + dithering stages,
+/// the screen-space interpolation and the world-space stage (default: the CPU oracle's). The CPU's, or the GPU's
+/// (`irrcache-gpu`, `irrcache::render::GpuEvaluator`).
 pub trait Evaluator: Sync {
+    /// The cache's interpolation at every pixel of a screen-space pass: (luminance of E, lookup hit); `(0, false)`
+    /// where `visible` is false.
+    fn interpolate_image(&self, cache: &IrradianceCache, g: &crate::gbuffer::GBuffer, visible: &[bool]) -> Vec<(f32, bool)> {
+        use rayon::prelude::*;
+        g.pixels
+            .par_iter()
+            .zip(visible)
+            .map(|(px, &v)| {
+                if !v {
+                    return (0.0, false);
+                }
+                let l = cache.lookup(px.p(), px.n());
+                (crate::sampling::luminance(l.e), l.hit(&cache.params))
+            })
+            .collect()
+    }
+
+    /// The world-space stage of pass `pass` (ctx: the CPU's scene, for the default).
+    #[allow(clippy::too_many_arguments)]
+    fn world(&self, ctx: &PtContext, cache: &IrradianceCache, cam: &crate::scene::Camera, w: u32, h: u32, wp: &super::world::WorldParams, seed: u32, pass: u32) -> super::world::WorldOutput {
+        super::world::world_stage(ctx, cache, cam, w, h, wp, seed, pass)
+    }
+
     fn evaluate(&self, records: &mut [IcRecord], first_id: u32, params: &IcParams) -> EvalStats;
 
     /// Geometry discontinuity pyramid, blend, dithering; the selected pixels (ascending) among `eligible`.

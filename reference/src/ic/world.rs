@@ -18,13 +18,27 @@ use crate::scene::Camera;
 use glam::Vec3;
 use rayon::prelude::*;
 
-#[derive(Clone, Copy, Debug)]
+/// A world-space candidate: a path vertex whose lookup missed. 32 bytes, the WGSL twin's layout (the GPU stage
+/// appends these with an atomic counter).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable, serde::Serialize)]
 pub struct Candidate {
-    pub p: Vec3,
-    pub n: Vec3,
+    pub pos: [f32; 3],
     pub footprint: f32,
-    /// the sample that produced it (canonical order for GPU comparisons)
+    pub normal: [f32; 3],
+    /// the eye path that produced it: the canonical order (the GPU's appends come in any order)
     pub key: u32,
+}
+
+impl Candidate {
+    #[inline]
+    pub fn p(&self) -> Vec3 {
+        Vec3::from(self.pos)
+    }
+    #[inline]
+    pub fn n(&self) -> Vec3 {
+        Vec3::from(self.normal)
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -37,17 +51,25 @@ pub struct WorldParams {
     pub normal_angle_deg: f32,
     /// at most this many candidates per cluster
     pub per_cluster: u32,
+    /// a cluster closes after this many members even if its box is still small: bounds the work of one GPU
+    /// invocation in `cluster_next` (a dense miss region then gives several clusters, i.e. more records)
+    #[serde(default = "default_max_cluster")]
+    pub max_cluster: u32,
+}
+
+fn default_max_cluster() -> u32 {
+    256
 }
 
 impl Default for WorldParams {
     fn default() -> Self {
-        WorldParams { paths_per_pixel: 0.25, cluster_px: 8.0, normal_angle_deg: 30.0, per_cluster: 3 }
+        WorldParams { paths_per_pixel: 0.25, cluster_px: 8.0, normal_angle_deg: 30.0, per_cluster: 3, max_cluster: default_max_cluster() }
     }
 }
 
 /// Trace the eye paths of one pass; return the candidates in key order.
 pub fn candidates(ctx: &PtContext, cache: &IrradianceCache, cam: &Camera, w: u32, h: u32, wp: &WorldParams, seed: u32, pass: u32) -> Vec<Candidate> {
-    let n = ((w * h) as f32 * wp.paths_per_pixel).ceil() as u32;
+    let n = paths(w, h, wp);
     let scene = ctx.scene;
     (0..n)
         .into_par_iter()
@@ -73,7 +95,7 @@ pub fn candidates(ctx: &PtContext, cache: &IrradianceCache, cam: &Camera, w: u32
                     if l.hit(&cache.params) {
                         return None;
                     }
-                    return Some(Candidate { p: sh.p, n: ng, footprint: footprint(cam, h, dist, ng.dot(ray.dir)), key: k });
+                    return Some(Candidate { pos: sh.p.to_array(), normal: ng.to_array(), footprint: footprint(cam, h, dist, ng.dot(ray.dir)), key: k });
                 }
                 let frame = Frame::new(ns);
                 let bsdf = Bsdf::new(scene.albedo(mat, sh.uv), mat.metallic, mat.roughness, mat.ior);
@@ -91,14 +113,39 @@ pub fn candidates(ctx: &PtContext, cache: &IrradianceCache, cam: &Camera, w: u32
         .collect()
 }
 
-/// 30-bit Morton code of p within the box [lo, lo + size] (10 bits per axis).
+/// The number of eye paths of one pass.
+pub fn paths(w: u32, h: u32, wp: &WorldParams) -> u32 {
+    ((w * h) as f32 * wp.paths_per_pixel).ceil() as u32
+}
+
+/// The Z-curve's frame: the candidates' lower corner and 1023 / (largest extent). Computed once on the host for
+/// both devices, so the GPU quantizes with the same two numbers (a subtraction and a product, both correctly
+/// rounded: the codes are exact on either device).
+pub fn morton_frame(c: &[Candidate]) -> (Vec3, f32) {
+    let (lo, hi) = c.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(a, b), x| (a.min(x.p()), b.max(x.p())));
+    let size = (hi - lo).max_element().max(1e-12);
+    (lo, 1023.0 / size)
+}
+
+/// 30-bit Morton code of p in the frame (10 bits per axis, x in the lowest bit).
 #[inline]
-pub fn morton(p: Vec3, lo: Vec3, size: f32) -> u32 {
-    let q = ((p - lo) / size * 1023.0).clamp(Vec3::ZERO, Vec3::splat(1023.0));
+pub fn morton(p: Vec3, lo: Vec3, inv: f32) -> u32 {
+    let q = ((p - lo) * inv).clamp(Vec3::ZERO, Vec3::splat(1023.0));
     obvhs::ploc::morton::morton_encode_u32(q.x as u16, q.y as u16, q.z as u16)
 }
 
-#[derive(Clone, Debug, Default)]
+/// Candidate indices sorted on the Z-curve, ties in index order (what a stable radix sort of the codes gives).
+pub fn sort_order(c: &[Candidate]) -> Vec<u32> {
+    if c.is_empty() {
+        return vec![];
+    }
+    let (lo, inv) = morton_frame(c);
+    let mut order: Vec<(u32, u32)> = c.iter().enumerate().map(|(i, x)| (morton(x.p(), lo, inv), i as u32)).collect();
+    order.sort_unstable();
+    order.into_iter().map(|x| x.1).collect()
+}
+
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Clusters {
     /// candidate indices in Z-curve order
     pub order: Vec<u32>,
@@ -106,47 +153,56 @@ pub struct Clusters {
     pub starts: Vec<u32>,
 }
 
-/// Sort along the Z-curve and cut into clusters whose bounding box stays within `cluster_px` footprints.
-pub fn cluster(c: &[Candidate], wp: &WorldParams) -> Clusters {
-    if c.is_empty() {
-        return Clusters { order: vec![], starts: vec![0] };
-    }
-    let (lo, hi) = c.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(a, b), x| (a.min(x.p), b.max(x.p)));
-    let size = (hi - lo).max_element().max(1e-12);
-    let mut order: Vec<(u32, u32)> = c.iter().enumerate().map(|(i, x)| (morton(x.p, lo, size), i as u32)).collect();
-    order.sort_unstable();
-    let order: Vec<u32> = order.into_iter().map(|x| x.1).collect();
-    let mut starts = vec![0u32];
-    let (mut blo, mut bhi) = (c[order[0] as usize].p, c[order[0] as usize].p);
-    let mut limit = wp.cluster_px * c[order[0] as usize].footprint;
-    for (k, &i) in order.iter().enumerate().skip(1) {
-        let p = c[i as usize].p;
-        let (nlo, nhi) = (blo.min(p), bhi.max(p));
-        if (nhi - nlo).max_element() > limit {
-            starts.push(k as u32);
-            blo = p;
-            bhi = p;
-            limit = wp.cluster_px * c[i as usize].footprint;
-        } else {
-            blo = nlo;
-            bhi = nhi;
+/// Where a cluster opened at sorted position `i` closes: the first position whose point would push the box past
+/// `cluster_px` footprints of the opening point, or `max_cluster` members, or the end. The paper's greedy cut
+/// depends only on where the current cluster opened, so the cuts are the chain 0 → next(0) → … — which the GPU
+/// finds for all positions at once by pointer jumping.
+pub fn cluster_next(c: &[Candidate], order: &[u32], i: usize, wp: &WorldParams) -> usize {
+    let first = &c[order[i] as usize];
+    let limit = wp.cluster_px * first.footprint;
+    let (mut lo, mut hi) = (first.p(), first.p());
+    let end = order.len().min(i + wp.max_cluster.max(1) as usize);
+    for (j, &o) in order.iter().enumerate().take(end).skip(i + 1) {
+        let p = c[o as usize].p();
+        lo = lo.min(p);
+        hi = hi.max(p);
+        if (hi - lo).max_element() > limit {
+            return j;
         }
     }
-    starts.push(order.len() as u32);
+    end
+}
+
+/// Sort along the Z-curve and cut into clusters whose bounding box stays within `cluster_px` footprints.
+pub fn cluster(c: &[Candidate], wp: &WorldParams) -> Clusters {
+    let order = sort_order(c);
+    let starts = cluster_starts(c, &order, wp);
     Clusters { order, starts }
 }
 
-/// From each cluster, up to `per_cluster` candidates whose normals differ pairwise by more than the angle.
-pub fn select(c: &[Candidate], cl: &Clusters, wp: &WorldParams, r_min_px: f32, r_max_px: f32) -> Vec<IcRecord> {
+/// The cluster cuts along a sorted order (plus a final end).
+pub fn cluster_starts(c: &[Candidate], order: &[u32], wp: &WorldParams) -> Vec<u32> {
+    let mut starts = vec![0u32];
+    let mut i = 0;
+    while i < order.len() {
+        i = cluster_next(c, order, i, wp);
+        starts.push(i as u32);
+    }
+    starts
+}
+
+/// From each cluster, up to `per_cluster` candidates whose normals differ pairwise by more than the angle; the
+/// chosen candidate indices in cluster order.
+pub fn select_indices(c: &[Candidate], cl: &Clusters, wp: &WorldParams) -> Vec<u32> {
     let cos_max = wp.normal_angle_deg.to_radians().cos();
     let mut out = Vec::new();
     for w in cl.starts.windows(2) {
         let mut taken: Vec<Vec3> = Vec::new();
         for &i in &cl.order[w[0] as usize..w[1] as usize] {
             let x = &c[i as usize];
-            if taken.iter().all(|n| n.dot(x.n) < cos_max) {
-                taken.push(x.n);
-                out.push(IcRecord::new(x.p, x.n, r_min_px * x.footprint, r_max_px * x.footprint));
+            if taken.iter().all(|n| n.dot(x.n()) < cos_max) {
+                taken.push(x.n());
+                out.push(i);
                 if taken.len() as u32 >= wp.per_cluster {
                     break;
                 }
@@ -154,4 +210,33 @@ pub fn select(c: &[Candidate], cl: &Clusters, wp: &WorldParams, r_min_px: f32, r
         }
     }
     out
+}
+
+/// Chosen candidates as new records (radius bounds in pixel footprints).
+pub fn records(chosen: &[Candidate], r_min_px: f32, r_max_px: f32) -> Vec<IcRecord> {
+    chosen.iter().map(|x| IcRecord::new(x.p(), x.n(), r_min_px * x.footprint, r_max_px * x.footprint)).collect()
+}
+
+/// What the world-space stage of one pass gives the build.
+#[derive(Clone, Debug, Default)]
+pub struct WorldOutput {
+    /// the chosen candidates, cluster by cluster in Z-curve order
+    pub chosen: Vec<Candidate>,
+    pub candidates: usize,
+    pub clusters: usize,
+}
+
+/// The whole stage on the CPU: candidates, Z-curve clusters, distinct normals.
+#[allow(clippy::too_many_arguments)]
+pub fn world_stage(ctx: &PtContext, cache: &IrradianceCache, cam: &Camera, w: u32, h: u32, wp: &WorldParams, seed: u32, pass: u32) -> WorldOutput {
+    let c = candidates(ctx, cache, cam, w, h, wp, seed, pass);
+    let cl = cluster(&c, wp);
+    let chosen = select_indices(&c, &cl, wp).into_iter().map(|i| c[i as usize]).collect();
+    WorldOutput { chosen, candidates: c.len(), clusters: cl.starts.len().saturating_sub(1) }
+}
+
+/// `select_indices` then `records`.
+pub fn select(c: &[Candidate], cl: &Clusters, wp: &WorldParams, r_min_px: f32, r_max_px: f32) -> Vec<IcRecord> {
+    let chosen: Vec<Candidate> = select_indices(c, cl, wp).into_iter().map(|i| c[i as usize]).collect();
+    records(&chosen, r_min_px, r_max_px)
 }
