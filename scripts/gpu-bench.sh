@@ -28,9 +28,7 @@ for s in cornell $SPONZA; do
   name=$(basename "$s" .glb)
   timeout 200 "$BIN" bench rays $arg --backend gpu --width 1920 --height 1200 --pt-spp 16 --json > "$OUT/rays-$name.json" || echo "gpu-bench: bench rays $name failed"
 done
-# IC vs PT (and PT + OIDN) time to equal PSNR on the GPU: records evaluated and final render on the GPU
-timeout 240 "$BIN" audit $SPONZA --backend gpu --out "$OUT/audit" --width 480 --ref-spp 2048 --pt-spp 64,256,1024 --ic 0.1:64,0.1:256 --lookups 0 -q || echo "gpu-bench: audit failed or timed out"
-[ -f "$OUT/audit/report.md" ] && grep -A6 "^## Table 2" "$OUT/audit/report.md"
+
 python3 - "$OUT" <<'PY'
 import glob, json, os, sys
 out = sys.argv[1]
@@ -51,4 +49,16 @@ print("| scene | triangles | device | primary Mrays/s | diffuse Mrays/s | shadow
 print("|---|---|---|---|---|---|---|---|---|")
 for r in rows:
     print("| %s | %d | %s | %.1f | %.1f | %.1f | %.2f | %.1fx | %.1fx |" % r)
+lk = os.path.join(out, "lookups.json")
+if os.path.exists(lk):
+    try:
+        d = json.load(open(lk))
+        print()
+        print("| scene | records | clamping | CPU ns/lookup | GPU ns/lookup | GPU-CPU max rel diff |")
+        print("|---|---|---|---|---|---|")
+        for r in d["runs"]:
+            print("| %s | %d | %s | %.0f | %s | %s |" % (d["scene"], r["records"], "on" if r["validity_clamping"] else "off", r["ns_per_lookup"],
+                  "%.1f" % r["gpu_ns_per_lookup"] if r.get("gpu_ns_per_lookup") else "-", "%.1e" % r["gpu_max_rel_diff"] if r.get("gpu_max_rel_diff") is not None else "-"))
+    except Exception as e:
+        print("unreadable", lk, e)
 PY

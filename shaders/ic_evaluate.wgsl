@@ -3,7 +3,9 @@
 // sets of the round (tangent space, shared by the batch), rotated into the record's frame, each ray path traced as
 // on the CPU (same random stream), summed into the record's accumulators and gradient cells in ray order. The host
 // slices a round into several dispatches — long per-invocation loops of path tracing stopped early on Mesa 22.3's
-// lavapipe (after ~285 paths) — then checks convergence and finishes the records.
+// lavapipe (after ~285 paths). After the round, `converge` applies the odd/even test to every active record and
+// `compact` (after an exclusive scan of the flags, sort.wgsl) writes the next round's active list: the host reads
+// back only its length. The host finishes the records (gradients, radius) once, after the last round.
 //#include "lib/types.wgsl"
 //#include "lib/rng.wgsl"
 //#include "lib/sampling.wgsl"
@@ -25,6 +27,9 @@
 // per record and cell: Σ L (xyz), min hit distance (w)
 @group(1) @binding(10) var<storage, read_write> cells: array<vec4<f32>>;
 @group(1) @binding(11) var<storage, read_write> cell_counts: array<u32>;
+// converge / compact only: the flags (n_active + 1; exclusive scan in place between the two) and the next list
+@group(2) @binding(0) var<storage, read_write> keep: array<u32>;
+@group(2) @binding(1) var<storage, read_write> active_out: array<u32>;
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
@@ -73,4 +78,38 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     a.rot1 = rot[1];
     a.rot2 = rot[2];
     accs[i] = a;
+}
+
+// The odd/even convergence test of ic::evaluate::Acc::update_error (f32 here, f64 there: they can differ only for
+// an error within rounding of `accuracy`).
+@compute @workgroup_size(64)
+fn converge(@builtin(global_invocation_id) gid: vec3<u32>) {
+    if (gid.x >= eval.n_active) {
+        return;
+    }
+    let i = active_list[gid.x];
+    var a = accs[i];
+    a.n += eval.round_rays;
+    let la = luminance(a.s0);
+    let lb = luminance(a.s1);
+    var err = 0.0;
+    if (la + lb > 0.0) {
+        err = abs(la - lb) / (la + lb);
+    }
+    a.error = err;
+    a.live = select(0u, 1u, err > eval.accuracy);
+    accs[i] = a;
+    keep[gid.x] = a.live;
+}
+
+// Stream compaction: a record still active moves to its scanned offset (order kept: ascending record index).
+@compute @workgroup_size(64)
+fn compact(@builtin(global_invocation_id) gid: vec3<u32>) {
+    if (gid.x >= eval.n_active) {
+        return;
+    }
+    let o = keep[gid.x];
+    if (keep[gid.x + 1u] > o) {
+        active_out[o] = active_list[gid.x];
+    }
 }

@@ -71,6 +71,8 @@ pub struct Breakdown {
     pub render: f64,
     pub lookups: u64,
     pub misses: u64,
+    /// GPU seconds per stage (timestamp queries) of this run, on the GPU backend: the §3.9 breakdown on the GPU
+    pub gpu_stage_seconds: Option<std::collections::BTreeMap<String, f64>>,
 }
 
 #[derive(Clone, Debug, serde::Serialize)]
@@ -248,6 +250,7 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
         bp.ic.seed = p.seed;
         let t = Instant::now();
         let dump = out.join(format!("dump-{name}-ic{acc}"));
+        let before = gpu.map(|g| g.stage_seconds.lock().unwrap().clone());
         let (_cache, _g, st, r) = match gpu.zip(gpu_scene.as_ref()) {
             Some((g, gs)) => {
                 // records evaluated and the final image rendered on the GPU
@@ -272,6 +275,10 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
         };
         let seconds_build = st.seconds_total;
         let secs = t.elapsed().as_secs_f64();
+        let gpu_stage_seconds = gpu.zip(before).map(|(g, b)| {
+            let now = g.stage_seconds.lock().unwrap().clone();
+            now.into_iter().map(|(k, v)| { let d = v - b.get(&k).copied().unwrap_or(0.0); (k, d) }).filter(|(_, d)| *d > 0.0).collect()
+        });
         let (pl, ps, fl, rm, eh, ep) = score(&r.image, &reference)?;
         runs.push(Run {
             method: "ic".into(),
@@ -291,7 +298,7 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             rays_per_second: r.stats.rays_per_second,
             samples_per_second: r.stats.samples_per_second,
             insert_share: Some(st.seconds_insert / st.seconds_total.max(1e-9)),
-            breakdown: Some(Breakdown { evaluate: st.seconds_evaluate, insert: st.seconds_insert, other_build: st.seconds_other, render: r.stats.seconds_render, lookups: r.stats.ic_lookups, misses: r.stats.ic_misses }),
+            breakdown: Some(Breakdown { evaluate: st.seconds_evaluate, insert: st.seconds_insert, other_build: st.seconds_other, render: r.stats.seconds_render, lookups: r.stats.ic_lookups, misses: r.stats.ic_misses, gpu_stage_seconds }),
         });
         let idx = runs.len() - 1;
         if best_ic.as_ref().is_none_or(|(i, _, _)| runs[*i].psnr_linear < pl) {
@@ -433,6 +440,11 @@ pub fn markdown(r: &AuditReport) -> String {
             let b = run.breakdown.as_ref().unwrap();
             let tot = (b.evaluate + b.insert + b.other_build + b.render).max(1e-9);
             s.push_str(&format!("- {}: evaluate {:.0} %, insert {:.0} %, other {:.0} %, render {:.0} % of {:.2} s; {} lookups ({} misses)\n", run.setting, 100.0 * b.evaluate / tot, 100.0 * b.insert / tot, 100.0 * b.other_build / tot, 100.0 * b.render / tot, tot, b.lookups, b.misses));
+            if let Some(g) = &b.gpu_stage_seconds {
+                let total: f64 = g.values().sum::<f64>().max(1e-12);
+                let parts: Vec<String> = g.iter().map(|(k, v)| format!("{k} {v:.3} s ({:.0} %)", 100.0 * v / total)).collect();
+                s.push_str(&format!("  - GPU time by stage: {}\n", parts.join(", ")));
+            }
         }
         s.push('\n');
         for fl in &sc.files {

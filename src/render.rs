@@ -1,7 +1,8 @@
 //! `irrcache render`: load a scene (or the built-in Cornell box), build the ray caster, render with the chosen
 //! method and budget, write EXR/PNG/stats. Used by the CLI and the integration tests alike.
 use crate::backend::{self, Backend, Resolved};
-use irrcache_gpu::{stages::{self, GpuPtStats}, GpuScene};
+use irrcache_gpu::{ic_world::World, stages::{self, GpuPtStats}, GpuScene};
+use glam::Vec3;
 use crate::machine::{describe, Machine};
 use anyhow::{bail, Context, Result};
 use irrcache_reference::{
@@ -10,7 +11,11 @@ use irrcache_reference::{
     lights::Lights,
     pt::{self, Budget, Progress, PtContext, PtParams, PtStats, RenderOutput},
     ic::build::{create_ic, create_ic_with, BuildParams, BuildStats},
-    ic::cache::Evaluator,
+    ic::cache::{interpolate_image, Evaluator, IrradianceCache},
+    ic::world::{world_stage, WorldOutput, WorldParams},
+    gbuffer::GBuffer,
+    sampling::luminance,
+    scene::Camera,
     ic::evaluate::{Content, EvalStats},
     ic::{discontinuity::{DiscParams, Map, Pyramid}, dither::DitherParams, IcParams, IcRecord},
     ic::file as ic_file,
@@ -123,6 +128,36 @@ impl Evaluator for GpuEvaluator<'_> {
         }
     }
 
+    /// Stage `ic/interpolate` of a screen-space pass: the current cache uploaded, one GPU lookup per visible pixel.
+    fn interpolate_image(&self, cache: &IrradianceCache, g: &GBuffer, visible: &[bool]) -> Vec<(f32, bool)> {
+        let idx: Vec<usize> = (0..g.pixels.len()).filter(|&i| visible[i]).collect();
+        let r = stages::GpuCache::upload(self.ctx, Some(cache)).and_then(|gc| {
+            let q: Vec<(Vec3, Vec3)> = idx.iter().map(|&i| (g.pixels[i].p(), g.pixels[i].n())).collect();
+            stages::ic_lookups(self.ctx, &gc, &q, 1)
+        });
+        match r {
+            Ok((res, _)) => {
+                let mut out = vec![(0.0, false); g.pixels.len()];
+                for (&i, v) in idx.iter().zip(&res) {
+                    out[i] = (luminance(Vec3::new(v[0], v[1], v[2])), v[3] >= cache.params.min_weight);
+                }
+                out
+            }
+            Err(e) => self.fail(e, || interpolate_image(cache, g, visible)),
+        }
+    }
+
+    /// Stage `ic/world` on the GPU: candidates, Z-curve sort, clusters and distinct normals (gpu/src/ic_world.rs).
+    fn world(&self, ctx: &PtContext, cache: &IrradianceCache, cam: &Camera, w: u32, h: u32, wp: &WorldParams, seed: u32, pass: u32) -> WorldOutput {
+        let r = stages::GpuCache::upload(self.ctx, Some(cache))
+            .and_then(|gc| World::new(self.ctx, Some(self.scene), Some(gc)))
+            .and_then(|wo| wo.run_pass(cam, w, h, wp, self.pt.max_depth, seed, pass));
+        match r {
+            Ok((chosen, st)) => WorldOutput { chosen, candidates: st.candidates, clusters: st.clusters },
+            Err(e) => self.fail(e, || world_stage(ctx, cache, cam, w, h, wp, seed, pass)),
+        }
+    }
+
     fn geometry_dither(&self, g: &irrcache_reference::gbuffer::GBuffer, disc: &DiscParams, dp: &DitherParams, eligible: &[bool], seed: u32) -> (Pyramid, Map, Vec<u32>) {
         let r = stages::ic_geometry_dither(self.ctx, g, disc, dp, seed, 0);
         self.finish_dither(r, eligible, || {
@@ -143,6 +178,12 @@ impl Evaluator for GpuEvaluator<'_> {
 }
 
 impl GpuEvaluator<'_> {
+    /// Keep the first GPU error (reported after the build) and go on with the CPU's result.
+    fn fail<T>(&self, e: irrcache_gpu::GpuError, cpu: impl FnOnce() -> T) -> T {
+        self.error.lock().unwrap().get_or_insert(e);
+        cpu()
+    }
+
     /// The GPU's mask restricted to the eligible pixels; on a GPU failure, keep the error and return empty maps.
     fn finish_dither(&self, r: Result<(Pyramid, Map, Vec<bool>), irrcache_gpu::GpuError>, eligible: &[bool], empty: impl FnOnce() -> (Pyramid, Map)) -> (Pyramid, Map, Vec<u32>) {
         match r {
@@ -169,7 +210,7 @@ pub fn load_scene(path: Option<&Path>) -> Result<Scene> {
 pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> {
     let resolved = backend::resolve(req.backend, req.adapter.as_deref(), req.quiet)?;
     if req.method == Method::Ic && matches!(resolved, Resolved::Gpu(_)) && !req.quiet {
-        eprintln!("note: discontinuity maps, dithering, record evaluation and the final render run on the GPU; the interpolation of the screen-space passes, world-space candidates and insertion on the CPU");
+        eprintln!("note: every IC stage runs on the GPU except insertion (k-NN, radius clamping, octree build), which stays on the CPU as in the paper");
     }
     if matches!(resolved, Resolved::Gpu(_)) && matches!(req.budget, Budget::Accuracy { .. }) {
         bail!("--accuracy (adaptive sampling) is not on the GPU backend in this build; use --spp or --time with --backend gpu, or --backend cpu");
@@ -199,6 +240,13 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
     let seconds_accel_build = t1.elapsed().as_secs_f64();
     let lights = Lights::new(&scene);
     let mut ctx = PtContext { scene: &scene, lights: &lights, caster: caster.as_ref(), params: req.params, cache: None };
+    // one upload serves the IC build and the final render
+    let tu = Instant::now();
+    let gpu_scene = match &resolved {
+        Resolved::Gpu(g) => Some(GpuScene::upload(g, &scene)?),
+        Resolved::Cpu => None,
+    };
+    let seconds_upload = tu.elapsed().as_secs_f64();
     let mut ic_report = None;
     let cache;
     if req.method == Method::Ic {
@@ -211,8 +259,8 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
             None => {
                 let (c, _g, st) = match &resolved {
                     Resolved::Gpu(g) => {
-                        let gs = GpuScene::upload(g, &scene)?;
-                        let ev = GpuEvaluator { ctx: g, scene: &gs, pt: req.params, scene_radius: lights.scene_radius, error: std::sync::Mutex::new(None) };
+                        let gs = gpu_scene.as_ref().expect("uploaded above");
+                        let ev = GpuEvaluator { ctx: g, scene: gs, pt: req.params, scene_radius: lights.scene_radius, error: std::sync::Mutex::new(None) };
                         let r = create_ic_with(&ctx, &camera, req.width, height, &bp, req.ic.dump.as_deref(), progress, &ev);
                         if let Some(e) = ev.error.into_inner().unwrap() {
                             return Err(e.into());
@@ -248,9 +296,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
     let output = match &resolved {
         Resolved::Cpu => pt::render(&ctx, &camera, req.width, height, req.budget, progress),
         Resolved::Gpu(gctx) => {
-            let tu = Instant::now();
-            let gs = GpuScene::upload(gctx, &scene)?;
-            let seconds_upload = tu.elapsed().as_secs_f64();
+            let gs = gpu_scene.as_ref().expect("uploaded above");
             let (spp, secs) = match req.budget {
                 Budget::Spp(n) => (n.max(1), None),
                 Budget::Time { seconds, max_spp } => (max_spp.max(1), Some(seconds)),
@@ -261,7 +307,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
                 Some(c) => Some(stages::GpuCache::upload(gctx, Some(c))?),
                 None => None,
             };
-            let r = stages::pt_with_cache(gctx, &gs, gcache.as_ref(), &camera, req.width, height, &req.params, spp, secs)?;
+            let r = stages::pt_with_cache(gctx, gs, gcache.as_ref(), &camera, req.width, height, &req.params, spp, secs)?;
             progress.finish();
             let n = (req.width * height) as usize;
             let st = &r.stats;

@@ -295,11 +295,18 @@ fn ic_record_evaluation_matches_the_cpu() {
     let pt_params = PtParams::default();
     let mut cpu = batch.clone();
     let pctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: pt_params, cache: None };
-    evaluate(&mut cpu, 100, &pctx, &params, Content::Indirect);
+    let cst = evaluate(&mut cpu, 100, &pctx, &params, Content::Indirect);
     let gs = GpuScene::upload(&ctx, &s).unwrap();
     let mut gpu = batch.clone();
     let st = stages::ic_evaluate(&ctx, &gs, &mut gpu, 100, &params, &pt_params, l.scene_radius, Content::Indirect).unwrap();
     assert!(st.rounds >= 2, "the test must exercise the active list ({} rounds)", st.rounds);
+    // the active list compacted on the GPU: the same records stay active round by round (f32 vs f64 sums may flip
+    // a record whose error sits at the threshold: at most 2 per round)
+    let cpu_active: Vec<u32> = cst.rounds.iter().map(|r| r.active_records as u32).collect();
+    eprintln!("active per round: cpu {cpu_active:?} gpu {:?}", st.active_per_round);
+    assert_eq!(cpu_active.len(), st.active_per_round.len(), "rounds");
+    assert!(cpu_active.iter().zip(&st.active_per_round).all(|(a, b)| a.abs_diff(*b) <= 2), "active lists differ");
+    assert!(st.active_per_round.windows(2).any(|w| w[1] < w[0]), "no record converged: the compaction is not exercised");
     let mut close = 0;
     for (i, (a, b)) in cpu.iter().zip(&gpu).enumerate() {
         let rel = |x: f32, y: f32| (x - y).abs() / x.abs().max(1e-6);
@@ -312,6 +319,10 @@ fn ic_record_evaluation_matches_the_cpu() {
         }
     }
     eprintln!("ic/evaluate: {close} of {} records agree, {} rounds", cpu.len(), st.rounds);
+    if close * 100 < 95 * cpu.len() {
+        let v = |r: &[IcRecord]| r.iter().map(|x| (x.e, x.samples, x.hmd, x.r_unclamped)).collect::<Vec<_>>();
+        common::compare("ic_evaluate/records", &v(&cpu), &v(&gpu), |a, b| a == b);
+    }
     assert!(close * 100 >= 95 * cpu.len(), "only {close} of {} records agree", cpu.len());
 }
 
@@ -324,9 +335,19 @@ fn ic_end_to_end_on_the_gpu_matches_the_cpu_and_the_reference() {
         let o = std::process::Command::new(env!("CARGO_BIN_EXE_irrcache"))
             .args(["render", "--method", "ic", "--backend", b, "--width", "32", "--spp", "64", "-q", "--ic-rays", "512", "--ic-max-rays", "2048", "-o"])
             .arg(d.join(format!("{b}.exr")))
+            .arg("--stats")
+            .arg(d.join(format!("{b}.json")))
             .output()
             .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        if b == "gpu" {
+            // every stage of the chain ran on the GPU (timestamped), not on a CPU fallback
+            let v: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("gpu.json")).unwrap()).unwrap();
+            for stage in ["ic/discontinuity", "ic/dither", "ic/interpolate", "ic/world", "ic/evaluate", "pt"] {
+                assert!(v["gpu"]["stage_seconds"][stage].as_f64().is_some_and(|s| s > 0.0), "{stage} did not run on the GPU: {}", v["gpu"]["stage_seconds"]);
+            }
+            assert!(v["ic"]["build"]["passes"].as_array().unwrap().iter().any(|p| p["world_records"].as_u64().unwrap() > 0), "the world-space stage added no records");
+        }
         irrcache::reference::image::Image::read_exr(&d.join(format!("{b}.exr"))).unwrap()
     };
     let (g, c) = (run("gpu"), run("cpu"));
@@ -341,6 +362,10 @@ fn ic_end_to_end_on_the_gpu_matches_the_cpu_and_the_reference() {
     }
     let vs_ref = metrics::psnr_linear(&g, &r);
     eprintln!("GPU IC vs CPU IC {same:.1} dB, GPU IC vs Mitsuba {vs_ref:.1} dB");
+    if same < 50.0 {
+        let px = |im: &irrcache::reference::image::Image| im.data.iter().map(|v| v.to_array()).collect::<Vec<_>>();
+        common::compare("ic_end_to_end/image", &px(&c), &px(&g), |a, b| (0..3).all(|k| (a[k] - b[k]).abs() <= 1e-3 * a[k].abs().max(1e-2)));
+    }
     assert!(same >= 50.0, "GPU and CPU IC differ: {same:.1} dB");
     // measured 33.0 dB (64 spp of direct-light noise at 32 px); the CPU IC reaches the same, see ic_pipeline.rs for 1024 spp
     assert!(vs_ref >= 30.0, "GPU IC vs reference {vs_ref:.1} dB");
@@ -377,15 +402,16 @@ fn geometry_discontinuity_and_dithering_match_the_cpu() {
         let sel = dither(&pyr, &b, &dp, &all, 9, 0);
         let (gp, gb, gmask) = stages::ic_geometry_dither(&ctx, &g, &bp.disc, &dp, 9, 0).unwrap();
         // maps: within 1e-5 (float rounding); masks: exact except where a value sits within 1e-5 of a threshold
+        let close = |x: &f32, y: &f32| (x - y).abs() <= 1e-5;
         for (l, (a, b2)) in pyr.levels.iter().zip(&gp.levels).enumerate() {
             assert_eq!((a.width, a.height), (b2.width, b2.height));
-            let bad = a.data.iter().zip(&b2.data).filter(|(x, y)| (**x - **y).abs() > 1e-5).count();
+            let bad = common::compare(&format!("ic_discontinuity/geometry/level{l}"), &a.data, &b2.data, close);
             assert_eq!(bad, 0, "{f}: level {l}: {bad} map values differ");
         }
-        let bad = b.data.iter().zip(&gb.data).filter(|(x, y)| (**x - **y).abs() > 1e-5).count();
+        let bad = common::compare("ic_discontinuity/geometry/blend", &b.data, &gb.data, close);
         assert_eq!(bad, 0, "{f}: blended map differs at {bad} pixels");
         let cpu_mask: Vec<bool> = (0..g.pixels.len()).map(|i| sel.binary_search(&(i as u32)).is_ok()).collect();
-        let diff = cpu_mask.iter().zip(&gmask).filter(|(a, b)| a != b).count();
+        let diff = common::compare_within("ic_dither/geometry", &cpu_mask, &gmask, 1, |a, b| a == b);
         assert!(diff <= 1, "{f}: {diff} dither selections differ ({} selected on the CPU)", sel.len());
         assert!(sel.len() > 20);
     }
@@ -415,6 +441,17 @@ fn irradiance_discontinuity_and_dithering_match_the_cpu() {
     let e: Vec<f32> = looks.iter().map(|x| x.0).collect();
     let covered: Vec<bool> = looks.iter().map(|x| x.1).collect();
     assert!(covered.iter().filter(|c| !**c).count() > 0, "the test wants some uncovered pixels");
+    // stage ic/interpolate of the screen-space pass on the GPU (what the build calls): luminance within 1e-4
+    // relative, coverage exact except where Σw sits at the minimum weight
+    {
+        use irrcache::reference::ic::cache::Evaluator;
+        let gs = GpuScene::upload(&ctx, &s).unwrap();
+        let ev = irrcache::render::GpuEvaluator { ctx: &ctx, scene: &gs, pt: PtParams::default(), scene_radius: l.scene_radius, error: std::sync::Mutex::new(None) };
+        let gl = ev.interpolate_image(&cache, &g, &visible);
+        assert!(ev.error.into_inner().unwrap().is_none(), "the GPU interpolation failed");
+        let bad = common::compare_within("ic_interpolate/image", &looks, &gl, 1, |a, b| (a.0 - b.0).abs() <= 1e-4 * a.0.abs().max(1e-3) && a.1 == b.1);
+        assert!(bad <= 1, "{bad} interpolated pixels differ");
+    }
     let pyr = irradiance_pyramid(w, h, &e, &covered, &visible, &bp.disc);
     let b = blend(&pyr);
     let mut dp = bp.irradiance_dither.clone();
@@ -422,12 +459,13 @@ fn irradiance_discontinuity_and_dithering_match_the_cpu() {
     let all = vec![true; g.pixels.len()];
     let sel = dither(&pyr, &b, &dp, &all, 5, 2);
     let (gp, gb, gmask) = stages::ic_irradiance_dither(&ctx, w, h, &e, &covered, &visible, &bp.disc, &dp, 5, 2).unwrap();
+    let close = |x: &f32, y: &f32| (x - y).abs() <= 1e-5;
     for (lv, (a, b2)) in pyr.levels.iter().zip(&gp.levels).enumerate() {
-        let bad = a.data.iter().zip(&b2.data).filter(|(x, y)| (**x - **y).abs() > 1e-5).count();
+        let bad = common::compare(&format!("ic_discontinuity/irradiance/level{lv}"), &a.data, &b2.data, close);
         assert_eq!(bad, 0, "level {lv}: {bad} map values differ");
     }
-    assert_eq!(b.data.iter().zip(&gb.data).filter(|(x, y)| (**x - **y).abs() > 1e-5).count(), 0, "blended maps differ");
+    assert_eq!(common::compare("ic_discontinuity/irradiance/blend", &b.data, &gb.data, close), 0, "blended maps differ");
     let cpu_mask: Vec<bool> = (0..g.pixels.len()).map(|i| sel.binary_search(&(i as u32)).is_ok()).collect();
-    let diff = cpu_mask.iter().zip(&gmask).filter(|(a, b)| a != b).count();
+    let diff = common::compare_within("ic_dither/irradiance", &cpu_mask, &gmask, 1, |a, b| a == b);
     assert!(diff <= 1, "{diff} dither selections differ ({} selected)", sel.len());
 }

@@ -449,39 +449,55 @@ pub fn rng_probe(ctx: &GpuContext, keys: &[[u32; 4]]) -> Result<Vec<u32>, GpuErr
 pub struct GpuEvalStats {
     pub records: usize,
     pub rounds: u32,
+    /// records active at the start of each round (the CPU's `RoundStats::active_records`)
+    pub active_per_round: Vec<u32>,
     pub rays_hemisphere: u64,
     pub seconds_gpu: f64,
     pub seconds_wall: f64,
 }
 
 /// Stage `ic/evaluate` on the GPU: the same rounds, sets, random numbers and convergence test as
-/// `reference::ic::evaluate::evaluate`; the GPU traces and sums (f32), the host decides convergence and finishes
-/// each record with the CPU's own `finish`. Parallel over records (one invocation per active record and round).
+/// `reference::ic::evaluate::evaluate`. Per round: the traced slices of both sets (one invocation per active record
+/// and slice), then `converge` (odd/even test), a scan and `compact` build the next active list on the GPU; the
+/// host reads back its length only. After the last round the host finishes each record with the CPU's own
+/// `finish` (gradient formulas in f64, O(records · cells)).
 #[allow(clippy::too_many_arguments)]
 pub fn ic_evaluate(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord], first_id: u32, params: &IcParams, pt: &PtParams, scene_radius: f32, content: Content) -> Result<GpuEvalStats, GpuError> {
     use irrcache_reference::ic::evaluate::{finish, min_hit_distance, stream_seed, Acc, NCELL};
     use irrcache_reference::ic::hemisphere::hammersley_set;
+    const KINDS: &str = "usssssssswww";
+    const LABEL: &str = "ic/evaluate";
+    // slices of each set per dispatch: the per-record sums accumulate in ray order, as on the CPU
+    const SLICE: u32 = 128;
+    // dispatches per submission: bounded so that no single submission runs for long (watchdogs)
+    const PER_SUBMIT: usize = 64;
     let t0 = Instant::now();
     let n = records.len();
     let mut st = GpuEvalStats { records: n, ..Default::default() };
     if n == 0 {
         return Ok(st);
     }
-    let p = ctx.pipeline("ic_evaluate.wgsl", Some(&gs.layout), "usssssssswww")?;
+    let p = ctx.pipeline_at("ic_evaluate.wgsl", "main", Some(&gs.layout), KINDS, &[])?;
+    let pc = ctx.pipeline_at("ic_evaluate.wgsl", "converge", Some(&gs.layout), KINDS, &["ww"])?;
+    let pk = ctx.pipeline_at("ic_evaluate.wgsl", "compact", Some(&gs.layout), KINDS, &["ww"])?;
+    let sorter = crate::sort::Sorter::new(ctx, LABEL)?;
     let gp = GpuPtParams { seed: 0, max_diffuse_bounces: pt.max_diffuse_bounces, max_depth: pt.max_depth, rr_start: pt.rr_start, ..Default::default() };
     let pb = uniform(ctx, "pt params", &gp);
     let rec_b = storage(ctx, "records", records, rw())?;
     let none = GpuCache::upload(ctx, None)?;
-    let accs_b = storage(ctx, "eval accumulators", &vec![GpuEvalAcc::default(); n], rw())?;
+    let accs_b = storage(ctx, "eval accumulators", &vec![GpuEvalAcc { live: 1, ..Default::default() }; n], rw())?;
     ctx.check_size("gradient cells", (n * NCELL * 16) as u64)?;
     let cells_b = storage(ctx, "gradient cells", &vec![[0.0f32, 0.0, 0.0, f32::INFINITY]; n * NCELL], rw())?;
     let counts_b = storage(ctx, "cell counts", &vec![0u32; n * NCELL], rw())?;
+    // the active list, ping-ponged between rounds, and the flags + their scan
+    let lists = [storage(ctx, "active list", &(0..n as u32).collect::<Vec<u32>>(), rw())?, storage(ctx, "active list", &vec![0u32; n], rw())?];
+    let keep = storage(ctx, "active flags", &vec![0u32; n + 1], rw())?;
     let seed = stream_seed(params.seed);
     let eps_d = min_hit_distance(scene_radius);
-    let mut host: Vec<Acc> = (0..n).map(|_| Acc::new()).collect();
     let mut round_rays = params.initial_rays.max(2 * params.group_rays).next_power_of_two();
     let max_round = params.max_round_rays.max(round_rays);
-    let (mut ray_base, mut round) = (0u32, 0u32);
+    let (mut ray_base, mut round, mut cur, mut n_active) = (0u32, 0u32, 0usize, n as u32);
+    let [c0, c1, c2, c3] = &none.buffers;
     loop {
         let half = round_rays / 2;
         let mut dirs: Vec<[f32; 4]> = Vec::with_capacity(round_rays as usize);
@@ -489,49 +505,76 @@ pub fn ic_evaluate(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord], fi
             let h = hammersley_set(half, params.group_rays, seed, set);
             dirs.extend(h.dirs.iter().zip(&h.cell).map(|(d, &c)| [d.x, d.y, d.z, f32::from_bits(c as u32)]));
         }
-        let active: Vec<u32> = host.iter().enumerate().filter(|(_, a)| a.active).map(|(i, _)| i as u32).collect();
-        let ab = storage(ctx, "active list", &active, rw())?;
         let db = storage(ctx, "hemisphere sets", &dirs, rw())?;
-        let [c0, c1, c2, c3] = &none.buffers;
-        // slices of each set per dispatch: the per-record sums accumulate in ray order, as on the CPU
-        const SLICE: u32 = 128;
+        let wg = groups_1d(n_active as usize);
+        let ep = |k_begin: u32| GpuEvalParams {
+            seed,
+            first_id,
+            ray_base,
+            half,
+            n_active,
+            count_first_emission: (content == Content::Total) as u32,
+            tmin0: eps_d * 10.0,
+            eps_d,
+            k_begin,
+            k_count: SLICE,
+            round_rays,
+            accuracy: params.accuracy,
+        };
+        let list = &lists[cur];
+        let mut batch = ctx.batch(LABEL);
+        let mut in_batch = 0;
         let mut k0 = 0;
         while k0 < half {
-            let ep = GpuEvalParams { seed, first_id, ray_base, half, n_active: active.len() as u32, count_first_emission: (content == Content::Total) as u32, tmin0: eps_d * 10.0, eps_d, k_begin: k0, k_count: SLICE };
-            let epb = storage(ctx, "eval params", &[ep], rw())?;
-            let bg = ctx.bind(&p, &[&pb, &epb, &rec_b, &ab, &db, c0, c1, c2, c3, &accs_b, &cells_b, &counts_b]);
-            st.seconds_gpu += ctx.dispatch(&p, &[&gs.bind_group, &bg], ((active.len() as u32).div_ceil(64).max(1), 1, 1), "ic/evaluate")?;
+            let epb = storage(ctx, "eval params", &[ep(k0)], rw())?;
+            let bg = ctx.bind(&p, &[&pb, &epb, &rec_b, list, &db, c0, c1, c2, c3, &accs_b, &cells_b, &counts_b]);
+            batch.dispatch(&p, &[&gs.bind_group, &bg], wg, LABEL);
             k0 += SLICE;
+            in_batch += 1;
+            if in_batch == PER_SUBMIT {
+                st.seconds_gpu += std::mem::replace(&mut batch, ctx.batch(LABEL)).submit()?;
+                in_batch = 0;
+            }
         }
-        let accs: Vec<GpuEvalAcc> = ctx.read(&accs_b, n)?;
-        for &i in &active {
-            let (a, g) = (&mut host[i as usize], &accs[i as usize]);
-            a.s = [Vec3::from(g.s0).as_dvec3(), Vec3::from(g.s1).as_dvec3()];
-            a.hmd_n = g.hmd_n;
-            a.hmd_inv = g.hmd_inv as f64;
-            a.rot = [Vec3::from(g.rot0).as_dvec3(), Vec3::from(g.rot1).as_dvec3(), Vec3::from(g.rot2).as_dvec3()];
-            a.n += round_rays;
-            a.update_error(params.accuracy);
-            st.rays_hemisphere += round_rays as u64;
-        }
+        let epb = storage(ctx, "eval params", &[ep(0)], rw())?;
+        let bg = ctx.bind(&pc, &[&pb, &epb, &rec_b, list, &db, c0, c1, c2, c3, &accs_b, &cells_b, &counts_b]);
+        let bx = ctx.bind_extra(&pc, 0, &[&keep, &lists[1 - cur]]);
+        batch.dispatch(&pc, &[&gs.bind_group, &bg, &bx], wg, LABEL);
+        sorter.scan(ctx, &mut batch, &keep, n_active);
+        batch.dispatch(&pk, &[&gs.bind_group, &bg, &bx], wg, LABEL);
+        st.seconds_gpu += batch.submit()?;
+        let next = ctx.read_range::<u32>(&keep, n_active as usize, 1)?[0];
+        st.active_per_round.push(n_active);
+        st.rays_hemisphere += round_rays as u64 * n_active as u64;
         st.rounds += 1;
         ray_base += round_rays;
-        if round_rays >= max_round || !host.iter().any(|a| a.active) {
+        cur = 1 - cur;
+        n_active = next;
+        if round_rays >= max_round || n_active == 0 {
             break;
         }
         round_rays *= 4;
         round += 1;
     }
+    let accs: Vec<GpuEvalAcc> = ctx.read(&accs_b, n)?;
     let cells: Vec<[f32; 4]> = ctx.read(&cells_b, n * NCELL)?;
     let counts: Vec<u32> = ctx.read(&counts_b, n * NCELL)?;
-    for (i, (rec, a)) in records.iter_mut().zip(host.iter_mut()).enumerate() {
+    for (i, (rec, g)) in records.iter_mut().zip(&accs).enumerate() {
+        let mut a = Acc::new();
+        a.s = [Vec3::from(g.s0).as_dvec3(), Vec3::from(g.s1).as_dvec3()];
+        a.n = g.n;
+        a.hmd_n = g.hmd_n;
+        a.hmd_inv = g.hmd_inv as f64;
+        a.rot = [Vec3::from(g.rot0).as_dvec3(), Vec3::from(g.rot1).as_dvec3(), Vec3::from(g.rot2).as_dvec3()];
+        a.error = g.error as f64;
+        a.active = g.live != 0;
         for c in 0..NCELL {
             let v = cells[i * NCELL + c];
             a.cell_l[c] = Vec3::new(v[0], v[1], v[2]).as_dvec3();
             a.cell_d[c] = v[3];
             a.cell_n[c] = counts[i * NCELL + c];
         }
-        finish(rec, a, params);
+        finish(rec, &a, params);
     }
     st.seconds_wall = t0.elapsed().as_secs_f64();
     Ok(st)

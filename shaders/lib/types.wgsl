@@ -151,6 +151,8 @@ struct EvalParams {        // gpu::types::GpuEvalParams
     eps_d: f32,
     k_begin: u32,          // this dispatch traces rays [k_begin, k_begin + k_count) of each set
     k_count: u32,
+    round_rays: u32,       // rays per record this round (both sets)
+    accuracy: f32,         // odd/even error below which a record converges
 }
 
 struct EvalAcc {           // gpu::types::GpuEvalAcc: a record's sums (ic::evaluate::Acc)
@@ -159,11 +161,11 @@ struct EvalAcc {           // gpu::types::GpuEvalAcc: a record's sums (ic::evalu
     s1: vec3<f32>,
     hmd_inv: f32,
     rot0: vec3<f32>,
-    _pad0: u32,
+    n: u32,                // rays traced so far
     rot1: vec3<f32>,
-    _pad1: u32,
+    error: f32,            // odd/even error after the last round
     rot2: vec3<f32>,
-    _pad2: u32,
+    live: u32,             // 1 while active
 }
 
 struct Candidate {         // reference::ic::world::Candidate

@@ -20,18 +20,7 @@ pub trait Evaluator: Sync {
     /// The cache's interpolation at every pixel of a screen-space pass: (luminance of E, lookup hit); `(0, false)`
     /// where `visible` is false.
     fn interpolate_image(&self, cache: &IrradianceCache, g: &crate::gbuffer::GBuffer, visible: &[bool]) -> Vec<(f32, bool)> {
-        use rayon::prelude::*;
-        g.pixels
-            .par_iter()
-            .zip(visible)
-            .map(|(px, &v)| {
-                if !v {
-                    return (0.0, false);
-                }
-                let l = cache.lookup(px.p(), px.n());
-                (crate::sampling::luminance(l.e), l.hit(&cache.params))
-            })
-            .collect()
+        interpolate_image(cache, g, visible)
     }
 
     /// The world-space stage of pass `pass` (ctx: the CPU's scene, for the default).
@@ -58,6 +47,22 @@ pub trait Evaluator: Sync {
         let sel = dither(&pyr, &b, dp, eligible, seed, pass);
         (pyr, b, sel)
     }
+}
+
+/// The CPU's `Evaluator::interpolate_image` (also the GPU evaluator's fallback).
+pub fn interpolate_image(cache: &IrradianceCache, g: &crate::gbuffer::GBuffer, visible: &[bool]) -> Vec<(f32, bool)> {
+    use rayon::prelude::*;
+    g.pixels
+        .par_iter()
+        .zip(visible)
+        .map(|(px, &v)| {
+            if !v {
+                return (0.0, false);
+            }
+            let l = cache.lookup(px.p(), px.n());
+            (crate::sampling::luminance(l.e), l.hit(&cache.params))
+        })
+        .collect()
 }
 
 pub struct CpuEvaluator<'a, 'b>(pub &'a PtContext<'b>);
