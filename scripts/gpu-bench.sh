@@ -3,17 +3,24 @@
 # release binary), run the GPU differential tests, then print the table BENCHMARKS.md records — device, Mrays/s
 # primary/diffuse/shadow on Cornell and Sponza at 1920x1200, PT samples/s, GPU vs CPU ratios. Target: < 8 min.
 #   bash scripts/gpu-bench.sh [OUT_DIR]
+# SMALL=1 shrinks every size (a dry run of the whole script on lavapipe, minutes on 2 cores).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 OUT="${1:-${OUT:-target/gpu-bench}}"
 mkdir -p "$OUT"
+if [ "${SMALL:-0}" = 1 ]; then
+  RW=160 RH=100 PTSPP=2 AW=48 REF=256 PTL=4,16,64 ICL=0.2:4,0.1:16 NL=20000 LW=64
+else
+  RW=1920 RH=1200 PTSPP=16 AW=480 REF=2048 PTL=64,256,1024 ICL=0.1:64,0.1:256 NL=1000000 LW=256
+fi
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
 # the NVIDIA ICD where the machine has one (see docs: carry the loader, pin the ICD)
 for icd in /usr/local/nvidia/share/vulkan/icd.d/nvidia_icd.json /usr/share/vulkan/icd.d/nvidia_icd.json /etc/vulkan/icd.d/nvidia_icd.json; do
   [ -f "$icd" ] && export VK_DRIVER_FILES="$icd" && break
 done
 BIN=target/release/irrcache
-if [ ! -x "$BIN" ]; then
+# (re)build where cargo is here (a no-op when the carried binary is fresh); else use the carried binary as it is
+if command -v cargo >/dev/null 2>&1; then
   cargo build --release --offline --bin irrcache 2>&1 | tail -3 || cargo build --release --bin irrcache 2>&1 | tail -3
 fi
 [ -x "$BIN" ] || { echo "gpu-bench: no irrcache binary"; exit 1; }
@@ -26,9 +33,17 @@ for p in shared/scenes/dabrovic-sponza/sponza-notex.glb ../shared/scenes/dabrovi
 for s in cornell $SPONZA; do
   arg=""; [ "$s" != cornell ] && arg="$s"
   name=$(basename "$s" .glb)
-  timeout 200 "$BIN" bench rays $arg --backend gpu --width 1920 --height 1200 --pt-spp 16 --json > "$OUT/rays-$name.json" || echo "gpu-bench: bench rays $name failed"
+  timeout 200 "$BIN" bench rays $arg --backend gpu --width $RW --height $RH --pt-spp $PTSPP --json > "$OUT/rays-$name.json" || echo "gpu-bench: bench rays $name failed"
 done
-
+# IC vs PT (and PT + OIDN) time to equal PSNR on the GPU, Cornell and Sponza: every IC stage but insertion on the
+# GPU; the report's breakdown lists the GPU seconds per stage (§3.9) and the CPU's insertion share
+timeout 300 "$BIN" audit fixtures/cornell-box/cornell-box.gltf $SPONZA --backend gpu --out "$OUT/audit" --width $AW --ref-spp $REF --pt-spp $PTL --ic $ICL --lookups 0 -q || echo "gpu-bench: audit failed or timed out"
+if [ -f "$OUT/audit/report.md" ]; then
+  grep -A5 "^## Table 2" "$OUT/audit/report.md"
+  grep -E "^- accuracy|GPU time by stage" "$OUT/audit/report.md"
+fi
+# Table 1 on the GPU: 1M lookups with validity-radius clamping off vs on
+timeout 120 "$BIN" bench lookups $SPONZA --backend gpu --width $LW --lookups $NL --json > "$OUT/lookups.json" || echo "gpu-bench: bench lookups failed"
 python3 - "$OUT" <<'PY'
 import glob, json, os, sys
 out = sys.argv[1]

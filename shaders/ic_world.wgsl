@@ -68,15 +68,9 @@ fn candidates(@builtin(global_invocation_id) gid: vec3<u32>) {
         let sh = surface(o, d, hit.t, hit.prim);
         let mat = materials[sh.material];
         let wo_w = -d;
-        var ng = sh.ng;
-        var ns = sh.ns;
-        if (dot(sh.ng, wo_w) < 0.0) {
-            ng = -sh.ng;
-            ns = -sh.ns;
-        }
-        if (dot(ns, wo_w) <= 0.0) {
-            ns = ng;
-        }
+        let fs = facing(sh, wo_w);
+        let ng = fs.ng;
+        let ns = fs.ns;
         if (mat.metallic == 0.0 && mat.roughness >= 1.0) {
             // the final render looks the cache up here: a miss is a candidate
             let lk = ic_lookup(sh.p, ng);

@@ -17,23 +17,9 @@ use irrcache::reference::{
     rng::{hash_u32, Rng},
     sampling::uniform_sphere,
 };
-use irrcache_gpu::{stages, GpuContext, GpuScene};
+use irrcache_gpu::{stages, GpuScene};
 
-fn gpu() -> Option<GpuContext> {
-    match GpuContext::new(std::env::var("IRRCACHE_ADAPTER").ok().as_deref()) {
-        Ok(c) => {
-            eprintln!("GPU: {}", c.describe());
-            Some(c)
-        }
-        Err(e) => {
-            if std::env::var_os("CI").is_some() {
-                panic!("CI has no usable GPU adapter ({e}); install mesa-vulkan-drivers (scripts/setup.sh does)");
-            }
-            eprintln!("SKIP: no GPU adapter ({e})");
-            None
-        }
-    }
-}
+use common::gpu;
 
 #[test]
 fn rng_golden_vectors_on_the_gpu() {

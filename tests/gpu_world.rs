@@ -22,20 +22,9 @@ use irrcache::reference::{
     pt::{PtContext, PtParams},
     rng::Rng,
 };
-use irrcache_gpu::{ic_world::World, sort, stages::GpuCache, GpuContext, GpuScene};
+use irrcache_gpu::{ic_world::World, sort, stages::GpuCache, GpuScene};
 
-fn gpu() -> Option<GpuContext> {
-    match GpuContext::new(std::env::var("IRRCACHE_ADAPTER").ok().as_deref()) {
-        Ok(c) => Some(c),
-        Err(e) => {
-            if std::env::var_os("CI").is_some() {
-                panic!("CI has no usable GPU adapter ({e}); install mesa-vulkan-drivers (scripts/setup.sh does)");
-            }
-            eprintln!("SKIP: no GPU adapter ({e})");
-            None
-        }
-    }
-}
+use common::gpu;
 
 #[test]
 fn radix_sort_is_exact_and_stable() {

@@ -54,15 +54,9 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
             break;
         }
         let wo_w = -d;
-        var ng = sh.ng;
-        var ns = sh.ns;
-        if (dot(sh.ng, wo_w) < 0.0) {
-            ng = -sh.ng;
-            ns = -sh.ns;
-        }
-        if (dot(ns, wo_w) <= 0.0) {
-            ns = ng;
-        }
+        let fs = facing(sh, wo_w);
+        let ng = fs.ng;
+        let ns = fs.ns;
         let frame = frame_new(ns);
         let wo = to_local(frame, wo_w);
         let bsdf = bsdf_new(albedo(mat, sh.uv), mat.metallic, mat.roughness, mat.ior);

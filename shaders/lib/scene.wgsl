@@ -64,6 +64,20 @@ fn surface(o: vec3<f32>, d: vec3<f32>, t: f32, prim: u32) -> Surface {
     return Surface(p, ng, ns, uv, ts.material, prim, dot(ng, d) < 0.0, 0.5 * area2);
 }
 
+// The normals turned to the side `wo` leaves from; a shading normal still facing away falls back to the geometric
+// one (as reference/src/pt.rs does). Shared by the path tracer and the world-space candidates.
+fn facing(s: Surface, wo: vec3<f32>) -> Surface {
+    var r = s;
+    if (dot(s.ng, wo) < 0.0) {
+        r.ng = -s.ng;
+        r.ns = -s.ns;
+    }
+    if (dot(r.ns, wo) <= 0.0) {
+        r.ns = r.ng;
+    }
+    return r;
+}
+
 fn texel(ti: TexInfo, ix: i32, iy: i32) -> vec3<f32> {
     let w = i32(ti.width);
     let h = i32(ti.height);

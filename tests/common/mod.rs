@@ -8,6 +8,24 @@ use irrcache::reference::{
 };
 use std::path::PathBuf;
 
+/// The GPU of the GPU tests (`IRRCACHE_ADAPTER` picks one). They fail when CI (env CI) has no adapter; elsewhere
+/// they print SKIP and return.
+pub fn gpu() -> Option<irrcache_gpu::GpuContext> {
+    match irrcache_gpu::GpuContext::new(std::env::var("IRRCACHE_ADAPTER").ok().as_deref()) {
+        Ok(c) => {
+            eprintln!("GPU: {}", c.describe());
+            Some(c)
+        }
+        Err(e) => {
+            if std::env::var_os("CI").is_some() {
+                panic!("CI has no usable GPU adapter ({e}); install mesa-vulkan-drivers (scripts/setup.sh does)");
+            }
+            eprintln!("SKIP: no GPU adapter ({e})");
+            None
+        }
+    }
+}
+
 pub fn fixture(rel: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures").join(rel)
 }
