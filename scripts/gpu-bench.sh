@@ -68,6 +68,7 @@ lk = os.path.join(out, "lookups.json")
 if os.path.exists(lk):
     try:
         d = json.load(open(lk))
+        d = d.get("bench", d)
         print()
         print("| scene | records | clamping | CPU ns/lookup | GPU ns/lookup | GPU-CPU max rel diff |")
         print("|---|---|---|---|---|---|")

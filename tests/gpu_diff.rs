@@ -304,7 +304,7 @@ fn ic_record_evaluation_matches_the_cpu() {
             eprintln!("record {i}: cpu e {:?} n {} hmd {} r {} | gpu e {:?} n {} hmd {} r {}", a.e, a.samples, a.hmd, a.r_unclamped, b.e, b.samples, b.hmd, b.r_unclamped);
         }
     }
-    eprintln!("ic/evaluate: {close} of {} records agree, {} rounds", cpu.len(), st.rounds);
+    eprintln!("ic/evaluate: {close} of {} records agree, {} rounds, {} rays per invocation", cpu.len(), st.rounds, st.rays_per_invocation);
     if close * 100 < 95 * cpu.len() {
         let v = |r: &[IcRecord]| r.iter().map(|x| (x.e, x.samples, x.hmd, x.r_unclamped)).collect::<Vec<_>>();
         common::compare("ic_evaluate/records", &v(&cpu), &v(&gpu), |a, b| a == b);
@@ -355,6 +355,34 @@ fn ic_end_to_end_on_the_gpu_matches_the_cpu_and_the_reference() {
     assert!(same >= 50.0, "GPU and CPU IC differ: {same:.1} dB");
     // measured 33.0 dB (64 spp of direct-light noise at 32 px); the CPU IC reaches the same, see ic_pipeline.rs for 1024 spp
     assert!(vs_ref >= 30.0, "GPU IC vs reference {vs_ref:.1} dB");
+}
+
+#[test]
+fn ic_record_evaluation_survives_invocations_cut_short() {
+    // 1024 rays per set and invocation: lavapipe cuts such invocations short (it stops after a few hundred paths);
+    // the stage must notice (rays counted vs planned), redo the batch with smaller slices and still equal the CPU
+    use irrcache::reference::{
+        ic::{evaluate::{evaluate, Content}, IcParams, IcRecord},
+        lights::Lights,
+        pt::PtContext,
+    };
+    let Some(ctx) = gpu() else { return };
+    let s = common::load("cornell-box/cornell-box.gltf");
+    let c = accel::build(&s, CasterKind::default_kind()).unwrap();
+    let l = Lights::new(&s);
+    let cam = s.camera(None).unwrap();
+    let g = gbuffer(&s, c.as_ref(), &cam, 6, 6);
+    let batch: Vec<IcRecord> = g.pixels.iter().filter(|p| p.hit()).map(|p| IcRecord::new(p.p(), p.n(), 0.01, 0.2)).collect();
+    let params = IcParams { initial_rays: 2048, max_round_rays: 2048, accuracy: 0.02, ..Default::default() };
+    let pctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
+    let mut cpu = batch.clone();
+    evaluate(&mut cpu, 0, &pctx, &params, Content::Indirect);
+    let gs = GpuScene::upload(&ctx, &s).unwrap();
+    let mut gpu_r = batch.clone();
+    let st = stages::ic_evaluate_from(&ctx, &gs, &mut gpu_r, 0, &params, &PtParams::default(), l.scene_radius, Content::Indirect, 1024).unwrap();
+    eprintln!("{} rays per invocation after retries", st.rays_per_invocation);
+    let bad = common::compare_within("ic_evaluate/cut_short", &cpu.iter().map(|r| (r.e, r.samples)).collect::<Vec<_>>(), &gpu_r.iter().map(|r| (r.e, r.samples)).collect::<Vec<_>>(), cpu.len() / 20, |a, b| a.1 == b.1 && (0..3).all(|k| (a.0[k] - b.0[k]).abs() <= 1e-3 * a.0[k].abs().max(1e-3)));
+    assert!(bad <= cpu.len() / 20, "{bad} of {} records differ", cpu.len());
 }
 
 #[test]

@@ -451,6 +451,8 @@ pub struct GpuEvalStats {
     pub rounds: u32,
     /// records active at the start of each round (the CPU's `RoundStats::active_records`)
     pub active_per_round: Vec<u32>,
+    /// rays of each set per invocation and dispatch (after any retries)
+    pub rays_per_invocation: u32,
     pub rays_hemisphere: u64,
     pub seconds_gpu: f64,
     pub seconds_wall: f64,
@@ -463,19 +465,47 @@ pub struct GpuEvalStats {
 /// `finish` (gradient formulas in f64, O(records · cells)).
 #[allow(clippy::too_many_arguments)]
 pub fn ic_evaluate(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord], first_id: u32, params: &IcParams, pt: &PtParams, scene_radius: f32, content: Content) -> Result<GpuEvalStats, GpuError> {
+    // rays of each set per invocation and dispatch. Mesa 22.3's lavapipe cuts long invocations short (after a
+    // few hundred paths on the Cornell box, far fewer on Sponza), so CPU devices start small
+    let slice = if ctx.info.device_type == wgpu::DeviceType::Cpu { 16 } else { 128 };
+    ic_evaluate_from(ctx, gs, records, first_id, params, pt, scene_radius, content, slice)
+}
+
+/// `ic_evaluate` starting at `slice` rays per set and invocation: every evaluation is checked (rays counted on the
+/// GPU against rays planned) and one the device cut short is redone with a quarter of the slice.
+#[allow(clippy::too_many_arguments)]
+pub fn ic_evaluate_from(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord], first_id: u32, params: &IcParams, pt: &PtParams, scene_radius: f32, content: Content, slice: u32) -> Result<GpuEvalStats, GpuError> {
+    let mut slice = slice.max(1);
+    loop {
+        match ic_evaluate_sliced(ctx, gs, records, first_id, params, pt, scene_radius, content, slice)? {
+            Ok(st) => return Ok(st),
+            Err((traced, planned)) if slice > 1 => {
+                log::warn!("ic/evaluate: the device traced {traced} of {planned} rays at {slice} rays per invocation; retrying with {}", slice / 4);
+                slice /= 4;
+            }
+            Err((traced, planned)) => {
+                return Err(GpuError::Validation(format!("ic/evaluate: the device traced only {traced} of {planned} hemisphere rays even at one ray per invocation")));
+            }
+        }
+    }
+}
+
+/// One evaluation at `slice` rays per set and dispatch: the stats, or (rays traced, rays planned) where the device
+/// cut invocations short (the records are then left as they were).
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord], first_id: u32, params: &IcParams, pt: &PtParams, scene_radius: f32, content: Content, slice: u32) -> Result<Result<GpuEvalStats, (u64, u64)>, GpuError> {
     use irrcache_reference::ic::evaluate::{finish, min_hit_distance, stream_seed, Acc, NCELL};
     use irrcache_reference::ic::hemisphere::hammersley_set;
     const KINDS: &str = "usssssssswww";
     const LABEL: &str = "ic/evaluate";
-    // slices of each set per dispatch: the per-record sums accumulate in ray order, as on the CPU
-    const SLICE: u32 = 128;
-    // dispatches per submission: bounded so that no single submission runs for long (watchdogs)
-    const PER_SUBMIT: usize = 64;
+    // dispatches per submission: bounded so that no single submission runs for long (watchdogs); small enough
+    // that the differential test's rounds span several submissions
+    const PER_SUBMIT: usize = 8;
     let t0 = Instant::now();
     let n = records.len();
     let mut st = GpuEvalStats { records: n, ..Default::default() };
     if n == 0 {
-        return Ok(st);
+        return Ok(Ok(st));
     }
     let p = ctx.pipeline_at("ic_evaluate.wgsl", "main", Some(&gs.layout), KINDS, &[])?;
     let pc = ctx.pipeline_at("ic_evaluate.wgsl", "converge", Some(&gs.layout), KINDS, &["ww"])?;
@@ -517,7 +547,7 @@ pub fn ic_evaluate(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord], fi
             tmin0: eps_d * 10.0,
             eps_d,
             k_begin,
-            k_count: SLICE,
+            k_count: slice,
             round_rays,
             accuracy: params.accuracy,
         };
@@ -529,10 +559,12 @@ pub fn ic_evaluate(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord], fi
             let epb = storage(ctx, "eval params", &[ep(k0)], rw())?;
             let bg = ctx.bind(&p, &[&pb, &epb, &rec_b, list, &db, c0, c1, c2, c3, &accs_b, &cells_b, &counts_b]);
             batch.dispatch(&p, &[&gs.bind_group, &bg], wg, LABEL);
-            k0 += SLICE;
+            k0 += slice;
             in_batch += 1;
             if in_batch == PER_SUBMIT {
-                st.seconds_gpu += std::mem::replace(&mut batch, ctx.batch(LABEL)).submit()?;
+                // submit before opening the next batch: error scopes pop in reverse order of their push
+                st.seconds_gpu += batch.submit()?;
+                batch = ctx.batch(LABEL);
                 in_batch = 0;
             }
         }
@@ -559,6 +591,12 @@ pub fn ic_evaluate(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord], fi
     let accs: Vec<GpuEvalAcc> = ctx.read(&accs_b, n)?;
     let cells: Vec<[f32; 4]> = ctx.read(&cells_b, n * NCELL)?;
     let counts: Vec<u32> = ctx.read(&counts_b, n * NCELL)?;
+    // every planned ray traced? (each ray counts once in its gradient cell)
+    let traced: u64 = counts.iter().map(|&c| c as u64).sum();
+    let planned: u64 = accs.iter().map(|g| g.n as u64).sum();
+    if traced != planned {
+        return Ok(Err((traced, planned)));
+    }
     for (i, (rec, g)) in records.iter_mut().zip(&accs).enumerate() {
         let mut a = Acc::new();
         a.s = [Vec3::from(g.s0).as_dvec3(), Vec3::from(g.s1).as_dvec3()];
@@ -577,7 +615,8 @@ pub fn ic_evaluate(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord], fi
         finish(rec, &a, params);
     }
     st.seconds_wall = t0.elapsed().as_secs_f64();
-    Ok(st)
+    st.rays_per_invocation = slice;
+    Ok(Ok(st))
 }
 
 /// Stage `ic/interpolate` on the GPU: one lookup per query (p, n); returns (E, Σw) per query and the seconds of
