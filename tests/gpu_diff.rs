@@ -5,8 +5,15 @@
 //!   on ≥ 99.9 % of the rays (GPU float rounding may flip a ray that grazes an edge);
 //! - gbuffer: ids equal except at distance ties, positions and normals within 1e-4 (relative to the scene);
 //! - pt: with the same random numbers, ≥ 99 % of pixels within 1e-3 relative at 1 spp; and a per-pixel Z-test
-//!   against the CPU's mean and variance at 64 spp (≥ 99.7 % of pixel channels with |z| < 4).
-//! GPU tests fail when CI (env CI) has no adapter; elsewhere they print SKIP and return.
+//!   against the CPU's mean and variance at 64 spp (≥ 99.7 % of pixel channels with |z| < 4);
+//! - ic/discontinuity: pyramids and blends within 1e-5; ic/dither: masks equal but for ≤ 1 threshold flip;
+//! - ic/interpolate: lookups within 1e-4 relative, coverage equal but for ≤ 1 pixel at the minimum weight;
+//! - ic/evaluate: ≥ 95 % of records with E, HMD and radius within 1e-3 relative and equal sample counts; active
+//!   records per round within 2 (f32 vs f64 sums at the threshold); a device that cuts invocations short is caught;
+//! - the chain end to end: GPU IC ≥ 50 dB from the CPU IC, ≥ 30 dB from the Mitsuba reference, every stage timed.
+//!
+//! On a failure a stage test writes cpu.json, gpu.json and diff.json under target/diff/<stage>/. GPU tests fail
+//! when CI (env CI) has no adapter; elsewhere they print SKIP and return.
 mod common;
 use irrcache::reference::{
     accel::{self, intersect_triangle, CasterKind, Ray},

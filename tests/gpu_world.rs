@@ -9,6 +9,7 @@
 //! - distinct-normal selection: exact, except a candidate whose normal's dot with a taken one is within 1e-6 of
 //!   the threshold (a fused multiply-add on the GPU may round it to the other side) — counted, and none occur here;
 //! - the chained stage: exactly the CPU's clustering and selection of the GPU's own candidates.
+//!
 //! On a difference the test writes cpu.json, gpu.json and diff.json under target/diff/<stage>/.
 mod common;
 use irrcache::reference::{
