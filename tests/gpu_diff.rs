@@ -269,29 +269,39 @@ fn a_scene_too_big_for_the_device_is_a_named_error() {
     assert!(msg.contains("too big") && msg.contains("1024") && msg.contains("bytes"), "{msg}");
 }
 
-#[test]
-fn ic_record_evaluation_matches_the_cpu() {
+/// Records at every `step`-th hit pixel of a `px`² G-buffer of the Cornell box, evaluated on the CPU and on the GPU
+/// (from `slice` rays per invocation, or the device's default).
+fn evaluate_both(ctx: &irrcache_gpu::GpuContext, px: u32, step: usize, params: &irrcache::reference::ic::IcParams, slice: Option<u32>) -> (Vec<irrcache::reference::ic::IcRecord>, irrcache::reference::ic::evaluate::EvalStats, Vec<irrcache::reference::ic::IcRecord>, stages::GpuEvalStats) {
     use irrcache::reference::{
-        gbuffer::gbuffer,
-        ic::{evaluate::{evaluate, Content}, IcParams, IcRecord},
+        ic::{evaluate::{evaluate, Content}, IcRecord},
         lights::Lights,
         pt::PtContext,
     };
-    let Some(ctx) = gpu() else { return };
     let s = common::load("cornell-box/cornell-box.gltf");
     let c = accel::build(&s, CasterKind::default_kind()).unwrap();
     let l = Lights::new(&s);
     let cam = s.camera(None).unwrap();
-    let g = gbuffer(&s, c.as_ref(), &cam, 12, 12);
-    let batch: Vec<IcRecord> = g.pixels.iter().filter(|p| p.hit()).step_by(3).map(|p| IcRecord::new(p.p(), p.n(), 0.01, 0.2)).collect();
-    let params = IcParams { initial_rays: 256, max_round_rays: 4096, accuracy: 0.02, ..Default::default() };
+    let g = gbuffer(&s, c.as_ref(), &cam, px, px);
+    let batch: Vec<IcRecord> = g.pixels.iter().filter(|p| p.hit()).step_by(step).map(|p| IcRecord::new(p.p(), p.n(), 0.01, 0.2)).collect();
     let pt_params = PtParams::default();
     let mut cpu = batch.clone();
     let pctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: pt_params, cache: None };
-    let cst = evaluate(&mut cpu, 100, &pctx, &params, Content::Indirect);
-    let gs = GpuScene::upload(&ctx, &s).unwrap();
-    let mut gpu = batch.clone();
-    let st = stages::ic_evaluate(&ctx, &gs, &mut gpu, 100, &params, &pt_params, l.scene_radius, Content::Indirect).unwrap();
+    let cst = evaluate(&mut cpu, 100, &pctx, params, Content::Indirect);
+    let gs = GpuScene::upload(ctx, &s).unwrap();
+    let mut gpu = batch;
+    let st = match slice {
+        Some(k) => stages::ic_evaluate_from(ctx, &gs, &mut gpu, 100, params, &pt_params, l.scene_radius, Content::Indirect, k),
+        None => stages::ic_evaluate(ctx, &gs, &mut gpu, 100, params, &pt_params, l.scene_radius, Content::Indirect),
+    };
+    (cpu, cst, gpu, st.unwrap())
+}
+
+#[test]
+fn ic_record_evaluation_matches_the_cpu() {
+    use irrcache::reference::ic::{IcParams, IcRecord};
+    let Some(ctx) = gpu() else { return };
+    let params = IcParams { initial_rays: 256, max_round_rays: 4096, accuracy: 0.02, ..Default::default() };
+    let (cpu, cst, gpu, st) = evaluate_both(&ctx, 12, 3, &params, None);
     assert!(st.rounds >= 2, "the test must exercise the active list ({} rounds)", st.rounds);
     // the active list compacted on the GPU: the same records stay active round by round (f32 vs f64 sums may flip
     // a record whose error sits at the threshold: at most 2 per round)
@@ -368,25 +378,10 @@ fn ic_end_to_end_on_the_gpu_matches_the_cpu_and_the_reference() {
 fn ic_record_evaluation_survives_invocations_cut_short() {
     // 1024 rays per set and invocation: lavapipe cuts such invocations short (it stops after a few hundred paths);
     // the stage must notice (rays counted vs planned), redo the batch with smaller slices and still equal the CPU
-    use irrcache::reference::{
-        ic::{evaluate::{evaluate, Content}, IcParams, IcRecord},
-        lights::Lights,
-        pt::PtContext,
-    };
+    use irrcache::reference::ic::IcParams;
     let Some(ctx) = gpu() else { return };
-    let s = common::load("cornell-box/cornell-box.gltf");
-    let c = accel::build(&s, CasterKind::default_kind()).unwrap();
-    let l = Lights::new(&s);
-    let cam = s.camera(None).unwrap();
-    let g = gbuffer(&s, c.as_ref(), &cam, 6, 6);
-    let batch: Vec<IcRecord> = g.pixels.iter().filter(|p| p.hit()).map(|p| IcRecord::new(p.p(), p.n(), 0.01, 0.2)).collect();
     let params = IcParams { initial_rays: 2048, max_round_rays: 2048, accuracy: 0.02, ..Default::default() };
-    let pctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
-    let mut cpu = batch.clone();
-    evaluate(&mut cpu, 0, &pctx, &params, Content::Indirect);
-    let gs = GpuScene::upload(&ctx, &s).unwrap();
-    let mut gpu_r = batch.clone();
-    let st = stages::ic_evaluate_from(&ctx, &gs, &mut gpu_r, 0, &params, &PtParams::default(), l.scene_radius, Content::Indirect, 1024).unwrap();
+    let (cpu, _, gpu_r, st) = evaluate_both(&ctx, 6, 1, &params, Some(1024));
     eprintln!("{} rays per invocation after retries", st.rays_per_invocation);
     let bad = common::compare_within("ic_evaluate/cut_short", &cpu.iter().map(|r| (r.e, r.samples)).collect::<Vec<_>>(), &gpu_r.iter().map(|r| (r.e, r.samples)).collect::<Vec<_>>(), cpu.len() / 20, |a, b| a.1 == b.1 && (0..3).all(|k| (a.0[k] - b.0[k]).abs() <= 1e-3 * a.0[k].abs().max(1e-3)));
     assert!(bad <= cpu.len() / 20, "{bad} of {} records differ", cpu.len());
