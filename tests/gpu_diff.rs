@@ -270,8 +270,8 @@ fn a_scene_too_big_for_the_device_is_a_named_error() {
 }
 
 /// Records at every `step`-th hit pixel of a `px`² G-buffer of the Cornell box, evaluated on the CPU and on the GPU
-/// (from `slice` rays per invocation, or the device's default).
-fn evaluate_both(ctx: &irrcache_gpu::GpuContext, px: u32, step: usize, params: &irrcache::reference::ic::IcParams, slice: Option<u32>) -> (Vec<irrcache::reference::ic::IcRecord>, irrcache::reference::ic::evaluate::EvalStats, Vec<irrcache::reference::ic::IcRecord>, stages::GpuEvalStats) {
+/// (with a given work split, or the device's default).
+fn evaluate_both(ctx: &irrcache_gpu::GpuContext, px: u32, step: usize, params: &irrcache::reference::ic::IcParams, tuning: Option<stages::EvalTuning>) -> (Vec<irrcache::reference::ic::IcRecord>, irrcache::reference::ic::evaluate::EvalStats, Vec<irrcache::reference::ic::IcRecord>, stages::GpuEvalStats) {
     use irrcache::reference::{
         ic::{evaluate::{evaluate, Content}, IcRecord},
         lights::Lights,
@@ -289,8 +289,8 @@ fn evaluate_both(ctx: &irrcache_gpu::GpuContext, px: u32, step: usize, params: &
     let cst = evaluate(&mut cpu, 100, &pctx, params, Content::Indirect);
     let gs = GpuScene::upload(ctx, &s).unwrap();
     let mut gpu = batch;
-    let st = match slice {
-        Some(k) => stages::ic_evaluate_from(ctx, &gs, &mut gpu, 100, params, &pt_params, l.scene_radius, Content::Indirect, k),
+    let st = match tuning {
+        Some(t) => stages::ic_evaluate_tuned(ctx, &gs, &mut gpu, 100, params, &pt_params, l.scene_radius, Content::Indirect, t),
         None => stages::ic_evaluate(ctx, &gs, &mut gpu, 100, params, &pt_params, l.scene_radius, Content::Indirect),
     };
     (cpu, cst, gpu, st.unwrap())
@@ -301,32 +301,38 @@ fn ic_record_evaluation_matches_the_cpu() {
     use irrcache::reference::ic::{IcParams, IcRecord};
     let Some(ctx) = gpu() else { return };
     let params = IcParams { initial_rays: 256, max_round_rays: 4096, accuracy: 0.02, ..Default::default() };
-    let (cpu, cst, gpu, st) = evaluate_both(&ctx, 12, 3, &params, None);
-    assert!(st.rounds >= 2, "the test must exercise the active list ({} rounds)", st.rounds);
-    // the active list compacted on the GPU: the same records stay active round by round (f32 vs f64 sums may flip
-    // a record whose error sits at the threshold: at most 2 per round)
-    let cpu_active: Vec<u32> = cst.rounds.iter().map(|r| r.active_records as u32).collect();
-    eprintln!("active per round: cpu {cpu_active:?} gpu {:?}", st.active_per_round);
-    assert_eq!(cpu_active.len(), st.active_per_round.len(), "rounds");
-    assert!(cpu_active.iter().zip(&st.active_per_round).all(|(a, b)| a.abs_diff(*b) <= 2), "active lists differ");
-    assert!(st.active_per_round.windows(2).any(|w| w[1] < w[0]), "no record converged: the compaction is not exercised");
-    let mut close = 0;
-    for (i, (a, b)) in cpu.iter().zip(&gpu).enumerate() {
-        let rel = |x: f32, y: f32| (x - y).abs() / x.abs().max(1e-6);
-        let e_ok = (0..3).all(|k| rel(a.e[k], b.e[k]) <= 1e-3 || (a.e[k] - b.e[k]).abs() < 1e-5);
-        let ok = e_ok && a.samples == b.samples && rel(a.hmd, b.hmd) <= 1e-3 && rel(a.r_unclamped, b.r_unclamped) <= 1e-3;
-        if ok {
-            close += 1;
-        } else {
-            eprintln!("record {i}: cpu e {:?} n {} hmd {} r {} | gpu e {:?} n {} hmd {} r {}", a.e, a.samples, a.hmd, a.r_unclamped, b.e, b.samples, b.hmd, b.r_unclamped);
+    // the device's split, and one cell per chunk (a real GPU's split for small batches)
+    for tuning in [None, Some(stages::EvalTuning { slice: 32, invocations: 1 << 18 })] {
+        let (cpu, cst, gpu, st) = evaluate_both(&ctx, 12, 3, &params, tuning);
+        if tuning.is_some() {
+            assert!(st.chunks_per_record.iter().all(|&c| c == 512), "{:?}", st.chunks_per_record);
         }
+        assert!(st.rounds >= 2, "the test must exercise the active list ({} rounds)", st.rounds);
+        // the active list compacted on the GPU: the same records stay active round by round (f32 vs f64 sums may flip
+        // a record whose error sits at the threshold: at most 2 per round)
+        let cpu_active: Vec<u32> = cst.rounds.iter().map(|r| r.active_records as u32).collect();
+        eprintln!("active per round: cpu {cpu_active:?} gpu {:?}", st.active_per_round);
+        assert_eq!(cpu_active.len(), st.active_per_round.len(), "rounds");
+        assert!(cpu_active.iter().zip(&st.active_per_round).all(|(a, b)| a.abs_diff(*b) <= 2), "active lists differ");
+        assert!(st.active_per_round.windows(2).any(|w| w[1] < w[0]), "no record converged: the compaction is not exercised");
+        let mut close = 0;
+        for (i, (a, b)) in cpu.iter().zip(&gpu).enumerate() {
+            let rel = |x: f32, y: f32| (x - y).abs() / x.abs().max(1e-6);
+            let e_ok = (0..3).all(|k| rel(a.e[k], b.e[k]) <= 1e-3 || (a.e[k] - b.e[k]).abs() < 1e-5);
+            let ok = e_ok && a.samples == b.samples && rel(a.hmd, b.hmd) <= 1e-3 && rel(a.r_unclamped, b.r_unclamped) <= 1e-3;
+            if ok {
+                close += 1;
+            } else {
+                eprintln!("record {i}: cpu e {:?} n {} hmd {} r {} | gpu e {:?} n {} hmd {} r {}", a.e, a.samples, a.hmd, a.r_unclamped, b.e, b.samples, b.hmd, b.r_unclamped);
+            }
+        }
+        eprintln!("ic/evaluate: {close} of {} records agree, {} rounds, {} rays per invocation, chunks per record {:?}", cpu.len(), st.rounds, st.rays_per_invocation, st.chunks_per_record);
+        if close * 100 < 95 * cpu.len() {
+            let v = |r: &[IcRecord]| r.iter().map(|x| (x.e, x.samples, x.hmd, x.r_unclamped)).collect::<Vec<_>>();
+            common::compare("ic_evaluate/records", &v(&cpu), &v(&gpu), |a, b| a == b);
+        }
+        assert!(close * 100 >= 95 * cpu.len(), "only {close} of {} records agree", cpu.len());
     }
-    eprintln!("ic/evaluate: {close} of {} records agree, {} rounds, {} rays per invocation", cpu.len(), st.rounds, st.rays_per_invocation);
-    if close * 100 < 95 * cpu.len() {
-        let v = |r: &[IcRecord]| r.iter().map(|x| (x.e, x.samples, x.hmd, x.r_unclamped)).collect::<Vec<_>>();
-        common::compare("ic_evaluate/records", &v(&cpu), &v(&gpu), |a, b| a == b);
-    }
-    assert!(close * 100 >= 95 * cpu.len(), "only {close} of {} records agree", cpu.len());
 }
 
 #[test]
@@ -376,12 +382,14 @@ fn ic_end_to_end_on_the_gpu_matches_the_cpu_and_the_reference() {
 
 #[test]
 fn ic_record_evaluation_survives_invocations_cut_short() {
-    // 1024 rays per set and invocation: lavapipe cuts such invocations short (it stops after a few hundred paths);
-    // the stage must notice (rays counted vs planned), redo the batch with smaller slices and still equal the CPU
+    // one chunk per record (all its cells in one invocation) at 1024 rays per dispatch: lavapipe cuts such
+    // invocations short (it stops after a few hundred paths); the stage must notice (rays counted vs planned), redo
+    // the batch with smaller slices and still equal the CPU
     use irrcache::reference::ic::IcParams;
     let Some(ctx) = gpu() else { return };
     let params = IcParams { initial_rays: 2048, max_round_rays: 2048, accuracy: 0.02, ..Default::default() };
-    let (cpu, _, gpu_r, st) = evaluate_both(&ctx, 6, 1, &params, Some(1024));
+    let (cpu, _, gpu_r, st) = evaluate_both(&ctx, 6, 1, &params, Some(stages::EvalTuning { slice: 1024, invocations: 1 }));
+    assert_eq!(st.chunks_per_record, vec![1], "the test wants one chunk per record");
     eprintln!("{} rays per invocation after retries", st.rays_per_invocation);
     let bad = common::compare_within("ic_evaluate/cut_short", &cpu.iter().map(|r| (r.e, r.samples)).collect::<Vec<_>>(), &gpu_r.iter().map(|r| (r.e, r.samples)).collect::<Vec<_>>(), cpu.len() / 20, |a, b| a.1 == b.1 && (0..3).all(|k| (a.0[k] - b.0[k]).abs() <= 1e-3 * a.0[k].abs().max(1e-3)));
     assert!(bad <= cpu.len() / 20, "{bad} of {} records differ", cpu.len());

@@ -153,6 +153,8 @@ struct EvalParams {        // gpu::types::GpuEvalParams
     k_count: u32,
     round_rays: u32,       // rays per record this round (both sets)
     accuracy: f32,         // odd/even error below which a record converges
+    n_chunks: u32,         // chunks per record: chunk c traces the rays of its NCELL / n_chunks cells
+    _pad0: u32,
 }
 
 struct EvalAcc {           // gpu::types::GpuEvalAcc: a record's sums (ic::evaluate::Acc)
