@@ -254,9 +254,9 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
         let (_cache, _g, st, r) = match gpu.zip(gpu_scene.as_ref()) {
             Some((g, gs)) => {
                 // records evaluated and the final image rendered on the GPU
-                let ev = crate::render::GpuEvaluator { ctx: g, scene: gs, pt: params, scene_radius: lights.scene_radius, error: std::sync::Mutex::new(None) };
+                let ev = crate::render::GpuEvaluator::new(g, gs, params, lights.scene_radius);
                 let (cache, gb, st) = create_ic_with(&ctx, &cam, w, h, &bp, Some(&dump), progress, &ev);
-                if let Some(e) = ev.error.into_inner().unwrap() {
+                if let Some(e) = ev.into_error() {
                     return Err(e.into());
                 }
                 let gc = irrcache_gpu::stages::GpuCache::upload(g, Some(&cache))?;
@@ -277,7 +277,7 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
         let secs = t.elapsed().as_secs_f64();
         let gpu_stage_seconds = gpu.zip(before).map(|(g, b)| {
             let now = g.stage_seconds.lock().unwrap().clone();
-            now.into_iter().map(|(k, v)| { let d = v - b.get(&k).copied().unwrap_or(0.0); (k, d) }).filter(|(_, d)| *d > 0.0).collect()
+            now.into_iter().map(|(k, v)| (k.clone(), v - b.get(&k).copied().unwrap_or(0.0))).filter(|(_, d)| *d > 0.0).collect()
         });
         let (pl, ps, fl, rm, eh, ep) = score(&r.image, &reference)?;
         runs.push(Run {

@@ -121,10 +121,7 @@ impl Evaluator for GpuEvaluator<'_> {
         let t = Instant::now();
         match stages::ic_evaluate(self.ctx, self.scene, records, first_id, params, &self.pt, self.scene_radius, Content::Indirect) {
             Ok(st) => EvalStats { records: st.records, rays_hemisphere: st.rays_hemisphere, seconds: t.elapsed().as_secs_f64(), mean_samples_per_record: st.rays_hemisphere as f64 / st.records.max(1) as f64, ..Default::default() },
-            Err(e) => {
-                *self.error.lock().unwrap() = Some(e);
-                EvalStats::default()
-            }
+            Err(e) => self.fail(e, EvalStats::default),
         }
     }
 
@@ -177,7 +174,16 @@ impl Evaluator for GpuEvaluator<'_> {
     }
 }
 
-impl GpuEvaluator<'_> {
+impl<'a> GpuEvaluator<'a> {
+    pub fn new(ctx: &'a irrcache_gpu::GpuContext, scene: &'a GpuScene, pt: PtParams, scene_radius: f32) -> GpuEvaluator<'a> {
+        GpuEvaluator { ctx, scene, pt, scene_radius, error: std::sync::Mutex::new(None) }
+    }
+
+    /// The first GPU failure of the build, if any (its stage fell back to the CPU's result).
+    pub fn into_error(self) -> Option<irrcache_gpu::GpuError> {
+        self.error.into_inner().unwrap()
+    }
+
     /// Keep the first GPU error (reported after the build) and go on with the CPU's result.
     fn fail<T>(&self, e: irrcache_gpu::GpuError, cpu: impl FnOnce() -> T) -> T {
         self.error.lock().unwrap().get_or_insert(e);
@@ -191,11 +197,10 @@ impl GpuEvaluator<'_> {
                 let sel = mask.iter().zip(eligible).enumerate().filter(|(_, (m, e))| **m && **e).map(|(i, _)| i as u32).collect();
                 (pyr, b, sel)
             }
-            Err(e) => {
-                *self.error.lock().unwrap() = Some(e);
+            Err(e) => self.fail(e, || {
                 let (p, b) = empty();
                 (p, b, vec![])
-            }
+            }),
         }
     }
 }
@@ -260,9 +265,9 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
                 let (c, _g, st) = match &resolved {
                     Resolved::Gpu(g) => {
                         let gs = gpu_scene.as_ref().expect("uploaded above");
-                        let ev = GpuEvaluator { ctx: g, scene: gs, pt: req.params, scene_radius: lights.scene_radius, error: std::sync::Mutex::new(None) };
+                        let ev = GpuEvaluator::new(g, gs, req.params, lights.scene_radius);
                         let r = create_ic_with(&ctx, &camera, req.width, height, &bp, req.ic.dump.as_deref(), progress, &ev);
-                        if let Some(e) = ev.error.into_inner().unwrap() {
+                        if let Some(e) = ev.into_error() {
                             return Err(e.into());
                         }
                         r

@@ -470,9 +470,9 @@ fn irradiance_discontinuity_and_dithering_match_the_cpu() {
     {
         use irrcache::reference::ic::cache::Evaluator;
         let gs = GpuScene::upload(&ctx, &s).unwrap();
-        let ev = irrcache::render::GpuEvaluator { ctx: &ctx, scene: &gs, pt: PtParams::default(), scene_radius: l.scene_radius, error: std::sync::Mutex::new(None) };
+        let ev = irrcache::render::GpuEvaluator::new(&ctx, &gs, PtParams::default(), l.scene_radius);
         let gl = ev.interpolate_image(&cache, &g, &visible);
-        assert!(ev.error.into_inner().unwrap().is_none(), "the GPU interpolation failed");
+        assert!(ev.into_error().is_none(), "the GPU interpolation failed");
         let bad = common::compare_within("ic_interpolate/image", &looks, &gl, 1, |a, b| (a.0 - b.0).abs() <= 1e-4 * a.0.abs().max(1e-3) && a.1 == b.1);
         assert!(bad <= 1, "{bad} interpolated pixels differ");
     }

@@ -80,9 +80,9 @@ fn run(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams) -> Outcome {
         let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams { seed: 0, ..Default::default() }, cache: None };
         let mut b = bp.clone();
         b.ic.seed = 0;
-        let ev = irrcache::render::GpuEvaluator { ctx: &g, scene: &gs, pt: ctx.params, scene_radius: l.scene_radius, error: std::sync::Mutex::new(None) };
+        let ev = irrcache::render::GpuEvaluator::new(&g, &gs, ctx.params, l.scene_radius);
         let (cache, _, _) = irrcache::reference::ic::build::create_ic_with(&ctx, &cam, W, W, &b, None, &(), &ev);
-        assert!(ev.error.into_inner().unwrap().is_none());
+        assert!(ev.into_error().is_none());
         let gc = irrcache_gpu::stages::GpuCache::upload(&g, Some(&cache)).unwrap();
         let img = irrcache_gpu::stages::pt_with_cache(&g, &gs, Some(&gc), &cam, W, W, &ctx.params, ic_spp, None).unwrap().image;
         metrics::psnr_linear(&img, first_cpu.as_ref().unwrap())

@@ -60,19 +60,14 @@ pub fn dump_diff<T: serde::Serialize>(stage: &str, cpu: &[T], gpu: &[T], diff: &
     d
 }
 
-/// `compare`, dumping only when more than `allowed` elements differ (rules that tolerate a few threshold flips).
-pub fn compare_within<T: serde::Serialize + std::fmt::Debug>(stage: &str, cpu: &[T], gpu: &[T], allowed: usize, same: impl Fn(&T, &T) -> bool) -> usize {
-    let bad = (0..cpu.len().max(gpu.len())).filter(|&i| !matches!((cpu.get(i), gpu.get(i)), (Some(x), Some(y)) if same(x, y))).count();
-    if bad > allowed {
-        compare(stage, cpu, gpu, same)
-    } else {
-        bad
-    }
-}
-
 /// Element-by-element comparison of two lists with a rule; on any difference, dump both and the differing
 /// elements (index, cpu, gpu) and return how many differ.
 pub fn compare<T: serde::Serialize + std::fmt::Debug>(stage: &str, cpu: &[T], gpu: &[T], same: impl Fn(&T, &T) -> bool) -> usize {
+    compare_within(stage, cpu, gpu, 0, same)
+}
+
+/// `compare`, dumping only when more than `allowed` elements differ (rules that tolerate a few threshold flips).
+pub fn compare_within<T: serde::Serialize + std::fmt::Debug>(stage: &str, cpu: &[T], gpu: &[T], allowed: usize, same: impl Fn(&T, &T) -> bool) -> usize {
     let mut diff = Vec::new();
     for i in 0..cpu.len().max(gpu.len()) {
         let (a, b) = (cpu.get(i), gpu.get(i));
@@ -81,7 +76,7 @@ pub fn compare<T: serde::Serialize + std::fmt::Debug>(stage: &str, cpu: &[T], gp
             diff.push(serde_json::json!({ "index": i, "cpu": a.map(|x| format!("{x:?}")), "gpu": b.map(|x| format!("{x:?}")) }));
         }
     }
-    if !diff.is_empty() {
+    if diff.len() > allowed {
         let d = dump_diff(stage, cpu, gpu, &diff);
         eprintln!("{stage}: {} of {} elements differ; outputs in {}", diff.len(), cpu.len().max(gpu.len()), d.display());
     }
