@@ -39,6 +39,11 @@
 @group(2) @binding(0) var<storage, read_write> keep: array<u32>;
 @group(2) @binding(1) var<storage, read_write> active_out: array<u32>;
 
+// lib/pt.wgsl's ic/primary hook: hemisphere paths are not camera paths
+fn primary_reuse(pixel: u32, prim: u32, p: vec3<f32>, ng: vec3<f32>) -> vec4<f32> {
+    return vec4<f32>(0.0);
+}
+
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let inv = gid.x + gid.y * 65535u * 64u;
@@ -64,7 +69,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         let d = dv.xyz;
         let cell = bitcast<u32>(dv.w);
         let rid = ray_ids[r];
-        let res = trace_path(origin, to_world(frame, d), eval.tmin0, rng_new(eval.seed, id, eval.ray_base + rid), 1u, eval.count_first_emission != 0u);
+        let res = trace_path(origin, to_world(frame, d), eval.tmin0, rng_new(eval.seed, id, eval.ray_base + rid), 1u, eval.count_first_emission != 0u, NO_HIT);
         if (rid < eval.half) {
             a.s0 += res.l;
         } else {

@@ -15,7 +15,31 @@
 // per pixel: Σ L (xyz) and the sample count (w); Σ L² (xyz); counters (closest, shadow) per pixel
 @group(1) @binding(2) var<storage, read_write> sums: array<vec4<f32>>;
 @group(1) @binding(3) var<storage, read_write> sums2: array<vec4<f32>>;
-@group(1) @binding(4) var<storage, read_write> counts: array<vec4<u32>>;  // closest, shadow, lookups, misses
+// per pixel two entries: (closest, shadow, lookups, misses), (reused, 0, 0, 0)
+@group(1) @binding(4) var<storage, read_write> counts: array<vec4<u32>>;
+// bindings 5..8: the cache (lib/cache.wgsl); 9: ic/primary, one per pixel (read when pt_params.primary != 0)
+@group(1) @binding(9) var<storage, read> primary: array<PrimaryIrradiance>;
+
+// twin of reference/src/ic/primary.rs::PrimaryIrradiance::reuse: (E, 1) on the pixel's surface, else 0
+fn primary_reuse(pixel: u32, prim: u32, p: vec3<f32>, ng: vec3<f32>) -> vec4<f32> {
+    if (pt_params.primary == 0u) {
+        return vec4<f32>(0.0);
+    }
+    let pi = primary[pixel];
+    if (pi.valid == 0u) {
+        return vec4<f32>(0.0);
+    }
+    let d = p - pi.pos;
+    let lim = PRIMARY_MAX_OFFSET * pi.footprint;
+    if (dot(d, d) > lim * lim || dot(ng, pi.normal) < PRIMARY_SAME_NORMAL_COS) {
+        return vec4<f32>(0.0);
+    }
+    if (prim != pi.prim && abs(dot(d, pi.normal)) > PRIMARY_PLANE * pi.footprint) {
+        return vec4<f32>(0.0);
+    }
+    let e = vec3<f32>(pi.e.x + dot(d, pi.grad[0].xyz), pi.e.y + dot(d, pi.grad[1].xyz), pi.e.z + dot(d, pi.grad[2].xyz));
+    return vec4<f32>(max(e, vec3<f32>(0.0)), 1.0);
+}
 
 @compute @workgroup_size(8, 8)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
@@ -25,19 +49,22 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let pix = gid.y * cam.width + gid.x;
     var s1 = sums[pix];
     var s2 = sums2[pix];
-    var c = counts[pix];
+    var c = counts[2u * pix];
+    var c2 = counts[2u * pix + 1u];
     for (var k = 0u; k < pt_params.sample_count; k++) {
         let s = pt_params.sample_begin + k;
         var rj = rng_at(rng_new(pt_params.seed, pix, s), DIM_PIXEL_JITTER);
         let jx = rng_next(&rj);
         let jy = rng_next(&rj);
         let d = camera_dir(cam, f32(gid.x) + jx, f32(gid.y) + jy);
-        let r = trace_path(cam.position, d, 0.0, rng_new(pt_params.seed, pix, s), 0u, true);
+        let r = trace_path(cam.position, d, 0.0, rng_new(pt_params.seed, pix, s), 0u, true, pix);
         s1 += vec4<f32>(r.l, 1.0);
         s2 += vec4<f32>(r.l * r.l, 0.0);
         c += vec4<u32>(r.closest, r.shadow, r.lookups, r.misses);
+        c2.x += r.reused;
     }
     sums[pix] = s1;
     sums2[pix] = s2;
-    counts[pix] = c;
+    counts[2u * pix] = c;
+    counts[2u * pix + 1u] = c2;
 }

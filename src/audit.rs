@@ -13,6 +13,7 @@ use anyhow::{Context, Result};
 use irrcache_reference::{
     accel::{self, CasterKind},
     ic::build::{create_ic, create_ic_with, BuildParams},
+    ic::primary::{final_render, FinalParams},
     image::{write_file_atomic, Image},
     lights::Lights,
     metrics,
@@ -31,11 +32,13 @@ pub struct AuditParams {
     pub ic_ladder: Vec<(f32, u32)>,
     pub lookups: usize,
     pub seed: u32,
+    /// the IC final render's settings (ic/primary, light samples at a cached vertex)
+    pub final_params: FinalParams,
 }
 
 impl Default for AuditParams {
     fn default() -> Self {
-        AuditParams { width: 64, ref_spp: 2048, pt_ladder: vec![4, 16, 64, 256], ic_ladder: vec![(0.4, 4), (0.2, 16), (0.1, 64)], lookups: 100_000, seed: 0 }
+        AuditParams { width: 64, ref_spp: 2048, pt_ladder: vec![4, 16, 64, 256], ic_ladder: vec![(0.4, 4), (0.2, 16), (0.1, 64)], lookups: 100_000, seed: 0, final_params: FinalParams::default() }
     }
 }
 
@@ -261,15 +264,16 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
                 }
                 let gc = irrcache_gpu::stages::GpuCache::upload(g, Some(&cache))?;
                 let tr = Instant::now();
-                let gr = irrcache_gpu::stages::pt_with_cache(g, &gs, Some(&gc), &cam, w, h, &params, spp, None)?;
-                let stats = pt::PtStats { width: w, height: h, seconds_render: tr.elapsed().as_secs_f64(), rays_per_second: gr.stats.rays_per_second, samples_per_second: gr.stats.samples_per_second, spp_mean: spp as f64, ic_lookups: gr.stats.ic_lookups, ic_misses: gr.stats.ic_misses, ..Default::default() };
+                let gp = if p.final_params.primary { Some(irrcache_gpu::stages::ic_primary(g, gs, &gc, &cam, w, h)?) } else { None };
+                let fin = irrcache_gpu::stages::GpuFinal { cache: &gc, primary: gp.as_ref(), light_samples: p.final_params.light_samples };
+                let gr = irrcache_gpu::stages::pt_with_cache(g, gs, Some(&fin), &cam, w, h, &params, spp, None)?;
+                let stats = pt::PtStats { width: w, height: h, seconds_render: tr.elapsed().as_secs_f64(), rays_per_second: gr.stats.rays_per_second, samples_per_second: gr.stats.samples_per_second, spp_mean: spp as f64, ic_lookups: gr.stats.ic_lookups, ic_misses: gr.stats.ic_misses, ic_reused: gr.stats.ic_reused, ..Default::default() };
                 let n = (w * h) as usize;
                 (cache, gb, st, pt::RenderOutput { image: gr.image, variance: gr.variance, spp: vec![spp; n], stats })
             }
             None => {
                 let (cache, gb, st) = create_ic(&ctx, &cam, w, h, &bp, Some(&dump), progress);
-                let rctx = PtContext { cache: Some(&cache), ..ctx };
-                let r = pt::render(&rctx, &cam, w, h, Budget::Spp(spp), progress);
+                let r = final_render(&ctx, &cache, p.final_params, &cam, w, h, Budget::Spp(spp), progress);
                 (cache, gb, st, r)
             }
         };

@@ -53,8 +53,30 @@ struct AuditArgs {
     /// lookups for Table 1 (0: skip)
     #[arg(long, default_value_t = 100_000)]
     lookups: usize,
+    #[command(flatten)]
+    final_args: FinalArgs,
     #[arg(short, long)]
     quiet: bool,
+}
+
+/// The IC final render's settings (render and audit).
+#[derive(Args)]
+struct FinalArgs {
+    /// light samples (shadow rays) at a vertex whose indirect light comes from the cache (>= 1)
+    #[arg(long, default_value_t = 4)]
+    ic_light_samples: u32,
+    /// look the cache up at every camera sample instead of reusing the pixel's interpolation (ic/primary)
+    #[arg(long)]
+    ic_no_primary: bool,
+}
+
+impl FinalArgs {
+    fn params(&self) -> Result<irrcache_reference::ic::primary::FinalParams> {
+        if self.ic_light_samples == 0 || self.ic_light_samples > 1024 {
+            bail!("--ic-light-samples must be between 1 and 1024 (got {})", self.ic_light_samples);
+        }
+        Ok(irrcache_reference::ic::primary::FinalParams { primary: !self.ic_no_primary, light_samples: self.ic_light_samples })
+    }
 }
 
 #[derive(Args)]
@@ -168,6 +190,8 @@ struct IcArgs {
     /// load a cache instead of building one (refused if it was built for another scene)
     #[arg(long, conflicts_with = "ic_save")]
     ic_load: Option<PathBuf>,
+    #[command(flatten)]
+    final_args: FinalArgs,
 }
 
 impl IcArgs {
@@ -192,7 +216,7 @@ impl IcArgs {
         b.r_min_px = self.ic_min_spacing;
         b.r_max_px = self.ic_max_spacing;
         b.world.paths_per_pixel = self.ic_world_paths;
-        Ok(irrcache::render::IcOptions { build: b, save: self.ic_save.clone(), load: self.ic_load.clone(), dump: self.dump.clone() })
+        Ok(irrcache::render::IcOptions { build: b, save: self.ic_save.clone(), load: self.ic_load.clone(), dump: self.dump.clone(), final_params: self.final_args.params()? })
     }
 }
 
@@ -327,8 +351,8 @@ fn run(cli: Cli) -> Result<()> {
                 );
                 if let Some(ic) = &r.stats.ic {
                     eprintln!(
-                        "  irradiance cache: {} records ({:.0} samples each), build {:.2} s, render {:.2} s, {} lookups, {} misses",
-                        ic.records, ic.mean_samples_per_record, ic.seconds_build, ic.seconds_render, ic.lookups, ic.misses
+                        "  irradiance cache: {} records ({:.0} samples each), build {:.2} s, render {:.2} s, {} lookups, {} misses, {} reused (ic/primary)",
+                        ic.records, ic.mean_samples_per_record, ic.seconds_build, ic.seconds_render, ic.lookups, ic.misses, ic.reused
                     );
                 }
             }
@@ -403,7 +427,7 @@ fn run(cli: Cli) -> Result<()> {
                 let (acc, spp) = x.split_once(':').with_context(|| format!("--ic {x}: expected accuracy:spp, e.g. 0.1:64"))?;
                 ic.push((acc.parse::<f32>().with_context(|| format!("--ic {x}"))?, spp.parse::<u32>().with_context(|| format!("--ic {x}"))?));
             }
-            let params = irrcache::audit::AuditParams { width: a.width.max(8), ref_spp: a.ref_spp.max(1), pt_ladder: a.pt_spp.clone(), ic_ladder: ic, lookups: a.lookups, seed: 0 };
+            let params = irrcache::audit::AuditParams { width: a.width.max(8), ref_spp: a.ref_spp.max(1), pt_ladder: a.pt_spp.clone(), ic_ladder: ic, lookups: a.lookups, seed: 0, final_params: a.final_args.params()? };
             let scenes: Vec<Option<PathBuf>> = if a.scenes.is_empty() {
                 let fx = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/teapot/cornell-box-teapot.gltf");
                 let mut v = vec![None];

@@ -19,6 +19,8 @@ use irrcache_reference::{
     ic::evaluate::{Content, EvalStats},
     ic::{discontinuity::{DiscParams, Map, Pyramid}, dither::DitherParams, IcParams, IcRecord},
     ic::file as ic_file,
+    ic::primary::{primary_irradiance, FinalParams},
+    pt::FinalCache,
     scene::{LoadStats, Scene},
 };
 use std::path::{Path, PathBuf};
@@ -53,6 +55,8 @@ pub struct IcOptions {
     pub save: Option<PathBuf>,
     pub load: Option<PathBuf>,
     pub dump: Option<PathBuf>,
+    /// the final render's settings (ic/primary, light samples at a cached vertex)
+    pub final_params: FinalParams,
 }
 
 #[derive(Clone, Debug, serde::Serialize)]
@@ -65,6 +69,11 @@ pub struct IcReport {
     pub seconds_total: f64,
     pub lookups: u64,
     pub misses: u64,
+    /// cached vertices served by the pixel's ic/primary interpolation (no octree walk)
+    pub reused: u64,
+    /// the ic/primary stage (one lookup per pixel), part of the final render's time
+    pub seconds_primary: f64,
+    pub final_params: FinalParams,
     pub mean_samples_per_record: f64,
     pub mean_samples_per_pixel: f64,
     pub params: BuildParams,
@@ -254,6 +263,9 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
     let seconds_upload = tu.elapsed().as_secs_f64();
     let mut ic_report = None;
     let cache;
+    let fp = req.ic.final_params;
+    let mut primary = vec![];
+    let mut seconds_primary = 0.0;
     if req.method == Method::Ic {
         let tb = Instant::now();
         let mut build_stats = None;
@@ -292,10 +304,19 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
             seconds_total: 0.0,
             lookups: 0,
             misses: 0,
+            reused: 0,
+            seconds_primary: 0.0,
+            final_params: req.ic.final_params,
             mean_samples_per_pixel: 0.0,
             params: bp,
         });
-        ctx.cache = Some(&cache);
+        // ic/primary on the CPU (the GPU backend computes its own below)
+        let tq = Instant::now();
+        if fp.primary && matches!(resolved, Resolved::Cpu) {
+            primary = primary_irradiance(&ctx, &cache, &camera, req.width, height);
+        }
+        seconds_primary = tq.elapsed().as_secs_f64();
+        ctx.cache = Some(FinalCache { cache: &cache, primary: (!primary.is_empty()).then_some(&primary[..]), light_samples: fp.light_samples });
     }
     let mut gpu_report = None;
     let output = match &resolved {
@@ -309,10 +330,17 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
             };
             progress.start(1, "pt (gpu)");
             let gcache = match ctx.cache {
-                Some(c) => Some(stages::GpuCache::upload(gctx, Some(c))?),
+                Some(c) => Some(stages::GpuCache::upload(gctx, Some(c.cache))?),
                 None => None,
             };
-            let r = stages::pt_with_cache(gctx, gs, gcache.as_ref(), &camera, req.width, height, &req.params, spp, secs)?;
+            let tq = Instant::now();
+            let gprimary = match &gcache {
+                Some(gc) if fp.primary => Some(stages::ic_primary(gctx, gs, gc, &camera, req.width, height)?),
+                _ => None,
+            };
+            seconds_primary = tq.elapsed().as_secs_f64();
+            let fin = gcache.as_ref().map(|gc| stages::GpuFinal { cache: gc, primary: gprimary.as_ref(), light_samples: fp.light_samples });
+            let r = stages::pt_with_cache(gctx, gs, fin.as_ref(), &camera, req.width, height, &req.params, spp, secs)?;
             progress.finish();
             let n = (req.width * height) as usize;
             let st = &r.stats;
@@ -332,16 +360,19 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
                 threads: 0,
                 ic_lookups: st.ic_lookups,
                 ic_misses: st.ic_misses,
+                ic_reused: st.ic_reused,
             };
             gpu_report = Some(GpuReport { device: gctx.describe(), scene_bytes: gs.bytes, bvh_nodes: gs.nodes, seconds_upload, pt: r.stats.clone(), stage_seconds: gctx.stage_seconds.lock().unwrap().clone() });
             RenderOutput { image: r.image, variance: r.variance, spp: vec![st.spp; n], stats }
         }
     };
     if let Some(r) = ic_report.as_mut() {
-        r.seconds_render = output.stats.seconds_render;
+        r.seconds_primary = seconds_primary;
+        r.seconds_render = output.stats.seconds_render + seconds_primary;
         r.seconds_total = r.seconds_build + r.seconds_render;
         r.lookups = output.stats.ic_lookups;
         r.misses = output.stats.ic_misses;
+        r.reused = output.stats.ic_reused;
         r.mean_samples_per_pixel = output.stats.spp_mean;
     }
     let stats = RenderStats {

@@ -206,31 +206,96 @@ fn cli_renders_on_the_gpu_and_auto_picks_it() {
     }
 }
 
-#[test]
-fn ic_final_render_matches_the_cpu_sample_for_sample() {
-    use irrcache::reference::{ic::build::{create_ic, BuildParams}, lights::Lights, pt::{self, PtContext}};
-    let Some(ctx) = gpu() else { return };
+/// A small Cornell cache for the final-render tests: (scene, caster, lights, camera, cache).
+fn small_cornell_cache(seed: u32, w: u32, h: u32) -> (irrcache::reference::scene::Scene, Box<dyn accel::RayCaster>, irrcache::reference::lights::Lights, irrcache::reference::scene::Camera, irrcache::reference::ic::IrradianceCache) {
+    use irrcache::reference::{ic::build::{create_ic, BuildParams}, lights::Lights, pt::PtContext};
     let s = common::load("cornell-box/cornell-box.gltf");
     let c = accel::build(&s, CasterKind::default_kind()).unwrap();
     let l = Lights::new(&s);
     let cam = s.camera(None).unwrap();
-    let params = PtParams { seed: 4, ..Default::default() };
-    let pctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params, cache: None };
-    let (w, h) = (24, 24);
+    let params = PtParams { seed, ..Default::default() };
     let mut bp = BuildParams::default();
     bp.ic.initial_rays = 256;
     bp.ic.max_round_rays = 1024;
     bp.max_passes = 2;
-    let (cache, _, _) = create_ic(&pctx, &cam, w, h, &bp, None, &());
-    let cpu = pt::render(&PtContext { cache: Some(&cache), ..pctx }, &cam, w, h, Budget::Spp(1), &());
+    let (cache, _, _) = create_ic(&PtContext { scene: &s, lights: &l, caster: c.as_ref(), params, cache: None }, &cam, w, h, &bp, None, &());
+    (s, c, l, cam, cache)
+}
+
+#[test]
+fn ic_primary_matches_the_cpu_pixel_for_pixel() {
+    use irrcache::reference::{ic::primary::{primary_irradiance, PrimaryIrradiance}, pt::PtContext};
+    let Some(ctx) = gpu() else { return };
+    let (w, h) = (32, 32);
+    let (s, c, l, cam, cache) = small_cornell_cache(4, w, h);
+    let pctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
+    let cpu = primary_irradiance(&pctx, &cache, &cam, w, h);
     let gs = GpuScene::upload(&ctx, &s).unwrap();
     let gc = stages::GpuCache::upload(&ctx, Some(&cache)).unwrap();
-    let gpu = stages::pt_with_cache(&ctx, &gs, Some(&gc), &cam, w, h, &params, 1, None).unwrap();
+    let gb = stages::ic_primary(&ctx, &gs, &gc, &cam, w, h).unwrap();
+    let gpu: Vec<PrimaryIrradiance> = ctx.read(&gb, (w * h) as usize).unwrap();
+    let rel = |a: &[f32], b: &[f32], scale: f32| a.iter().zip(b).map(|(x, y)| (x - y).abs() / scale).fold(0.0f32, f32::max);
+    let bad = common::compare_within("ic_primary", &cpu, &gpu, 1, |a, b| {
+        let emax = a.e.iter().cloned().fold(1e-3f32, f32::max);
+        let gmax = a.grad.iter().flat_map(|g| g[..3].iter()).fold(1e-3f32, |m, v| m.max(v.abs()));
+        a.valid == b.valid
+            && (a.prim == b.prim || a.valid == 0)
+            && rel(&a.pos, &b.pos, 1.0) < 1e-4
+            && rel(&a.normal, &b.normal, 1.0) < 1e-4
+            && (a.footprint - b.footprint).abs() <= 1e-4 * a.footprint.max(1e-6)
+            && rel(&a.e, &b.e, emax) < 1e-4
+            && rel(&a.grad.concat(), &b.grad.concat(), gmax) < 1e-3
+    });
+    let valid = cpu.iter().filter(|p| p.valid == 1).count();
+    eprintln!("ic/primary: {valid} of {} pixels valid, {bad} differ", w * h);
+    // a pixel may differ only where a tie in the BVH or the minimum weight flips; the cache covers the box
+    assert!(bad <= 1, "{bad} pixels differ (dump under target/diff/ic_primary)");
+    assert!(valid * 10 >= 9 * (w * h) as usize, "only {valid} pixels valid");
+}
+
+/// The IC final render on the GPU against the CPU at 1 spp with the same random numbers: plain (one lookup per
+/// cached vertex, one light sample) and with ic/primary and 4 light samples.
+fn final_render_both(primary: bool, light_samples: u32) {
+    use irrcache::reference::{ic::primary::primary_irradiance, pt::{self, FinalCache, PtContext}};
+    let Some(ctx) = gpu() else { return };
+    let (w, h) = (24, 24);
+    let (s, c, l, cam, cache) = small_cornell_cache(4, w, h);
+    let params = PtParams { seed: 4, ..Default::default() };
+    let pctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params, cache: None };
+    let pr = primary_irradiance(&pctx, &cache, &cam, w, h);
+    let fc = FinalCache { cache: &cache, primary: primary.then_some(&pr[..]), light_samples };
+    let cpu = pt::render(&PtContext { cache: Some(fc), ..pctx }, &cam, w, h, Budget::Spp(1), &());
+    let gs = GpuScene::upload(&ctx, &s).unwrap();
+    let gc = stages::GpuCache::upload(&ctx, Some(&cache)).unwrap();
+    let gp = if primary { Some(stages::ic_primary(&ctx, &gs, &gc, &cam, w, h).unwrap()) } else { None };
+    let fin = stages::GpuFinal { cache: &gc, primary: gp.as_ref(), light_samples };
+    let gpu = stages::pt_with_cache(&ctx, &gs, Some(&fin), &cam, w, h, &params, 1, None).unwrap();
     let close = cpu.image.data.iter().zip(&gpu.image.data).filter(|(a, b)| (**a - **b).abs().max_element() <= 1e-3 * a.max_element().max(1e-2)).count();
-    eprintln!("IC final render: {close} of {} pixels within 1e-3; lookups cpu {} gpu {}, misses cpu {} gpu {}", w * h, cpu.stats.ic_lookups, gpu.stats.ic_lookups, cpu.stats.ic_misses, gpu.stats.ic_misses);
+    eprintln!(
+        "IC final render (primary {primary}, {light_samples} light samples): {close} of {} pixels within 1e-3; lookups cpu {} gpu {}, reused cpu {} gpu {}, misses cpu {} gpu {}, shadow rays cpu {} gpu {}",
+        w * h, cpu.stats.ic_lookups, gpu.stats.ic_lookups, cpu.stats.ic_reused, gpu.stats.ic_reused, cpu.stats.ic_misses, gpu.stats.ic_misses, cpu.stats.rays_shadow, gpu.stats.rays_shadow
+    );
     assert!(close * 100 >= 99 * (w * h) as usize, "only {close} of {} pixels agree", w * h);
-    assert_eq!(cpu.stats.ic_lookups, gpu.stats.ic_lookups, "the same vertices look the cache up");
+    // a sample on the border of the reuse test may flip between reuse and lookup under float rounding
+    assert!((cpu.stats.ic_lookups as i64 - gpu.stats.ic_lookups as i64).abs() <= 2, "the same vertices look the cache up");
+    assert!((cpu.stats.ic_reused as i64 - gpu.stats.ic_reused as i64).abs() <= 2, "the same vertices reuse the pixel's interpolation");
     assert!((cpu.stats.ic_misses as i64 - gpu.stats.ic_misses as i64).abs() <= 2, "misses differ");
+    assert!((cpu.stats.rays_shadow as i64 - gpu.stats.rays_shadow as i64).abs() <= 2 * light_samples as i64, "shadow rays differ");
+    if primary {
+        assert!(cpu.stats.ic_reused > 4 * cpu.stats.ic_lookups, "ic/primary serves most cached vertices (24 px: many edge pixels): {} reused, {} lookups", cpu.stats.ic_reused, cpu.stats.ic_lookups);
+    } else {
+        assert_eq!(cpu.stats.ic_reused, 0);
+    }
+}
+
+#[test]
+fn ic_final_render_matches_the_cpu_sample_for_sample() {
+    final_render_both(false, 1);
+}
+
+#[test]
+fn ic_final_render_with_primary_and_light_samples_matches_the_cpu() {
+    final_render_both(true, 4);
 }
 
 #[test]

@@ -4,6 +4,7 @@ use irrcache::reference::{
     accel::{self, CasterKind},
     gbuffer::gbuffer,
     ic::build::{create_ic, BuildParams},
+    ic::primary::{final_render, FinalParams},
     ic::discontinuity::{blend, geometry_pyramid},
     image::Image,
     lights::Lights,
@@ -18,7 +19,7 @@ fn cornell_ic_matches_the_converged_reference() {
     let c = accel::build(&s, CasterKind::default_kind()).unwrap();
     let l = Lights::new(&s);
     let cam = s.camera(None).unwrap();
-    let mut ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
+    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
     let (w, h) = (64, 64);
     let bp = BuildParams::default();
     let (cache, _g, st) = create_ic(&ctx, &cam, w, h, &bp, None, &());
@@ -27,11 +28,11 @@ fn cornell_ic_matches_the_converged_reference() {
     let cands: Vec<usize> = st.passes.iter().map(|p| p.candidates).collect();
     assert!(cands.windows(2).all(|p| p[1] < p[0]) || cands.len() == 1, "candidates per pass must fall: {cands:?}");
     assert!(st.passes.len() >= 2, "at least one refinement pass ran");
-    ctx.cache = Some(&cache);
-    let out = pt::render(&ctx, &cam, w, h, Budget::Spp(1024), &());
+    let out = final_render(&ctx, &cache, FinalParams::default(), &cam, w, h, Budget::Spp(1024), &());
     let reference = Image::read_exr(&common::fixture("cornell-box/reference/mitsuba-64-mean.exr")).unwrap();
     let psnr = metrics::psnr_linear(&out.image, &reference);
-    let miss_rate = out.stats.ic_misses as f64 / out.stats.ic_lookups.max(1) as f64;
+    // cached vertices: octree lookups (misses among them) and ic/primary reuses (hits by construction)
+    let miss_rate = out.stats.ic_misses as f64 / (out.stats.ic_lookups + out.stats.ic_reused).max(1) as f64;
     eprintln!("IC: {} records, passes {cands:?}, PSNR {psnr:.2} dB vs Mitsuba, miss rate {miss_rate:.4}", st.records);
     if psnr < 40.0 {
         let d = common::artifact_dir("ic_cornell");
@@ -40,6 +41,7 @@ fn cornell_ic_matches_the_converged_reference() {
     }
     assert!(psnr >= 40.0, "IC vs converged reference: {psnr:.2} dB");
     assert!(out.stats.ic_lookups > 0 && miss_rate < 0.02, "miss rate {miss_rate}");
+    assert!(out.stats.ic_reused > 10 * out.stats.ic_lookups, "ic/primary serves most cached vertices: {} reused, {} lookups", out.stats.ic_reused, out.stats.ic_lookups);
 }
 
 #[test]
@@ -82,12 +84,12 @@ fn without_indirect_light_ic_equals_pt() {
         let c = accel::build(&s, CasterKind::default_kind()).unwrap();
         let l = Lights::new(&s);
         let cam = s.camera(None).unwrap();
-        let mut ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
+        let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
         let pt_img = pt::render(&ctx, &cam, 16, 16, Budget::Spp(16), &());
         let (cache, _, _) = create_ic(&ctx, &cam, 16, 16, &BuildParams { max_passes: 2, ..Default::default() }, None, &());
         assert!(cache.records.iter().all(|r| r.e == [0.0; 3]), "{f}: a plane alone has no indirect light");
-        ctx.cache = Some(&cache);
-        let ic_img = pt::render(&ctx, &cam, 16, 16, Budget::Spp(16), &());
+        // one light sample: with an all-zero cache the IC final render is the path tracer, sample for sample
+        let ic_img = final_render(&ctx, &cache, FinalParams { primary: true, light_samples: 1 }, &cam, 16, 16, Budget::Spp(16), &());
         let pass = metrics::z_test_pass_fraction(&ic_img.image, &ic_img.variance, &pt_img.image, &pt_img.variance, 4.0);
         let md = ic_img.image.data.iter().zip(&pt_img.image.data).map(|(a, b)| ((*a - *b).abs() / b.max(irrcache::reference::glam::Vec3::splat(1e-6))).max_element()).fold(0.0f32, f32::max);
         assert!(pass >= 0.997 && md < 1e-3, "{f}: z-pass {pass}, max relative difference {md}");

@@ -9,6 +9,7 @@ mod common;
 use irrcache::reference::{
     accel::{self, CasterKind},
     ic::build::{create_ic, BuildParams},
+    ic::primary::{final_render, FinalParams},
     image::Image,
     lights::Lights,
     metrics,
@@ -65,8 +66,7 @@ fn run(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams) -> Outcome {
         b.ic.seed = seed;
         let (cache, _, st) = create_ic(&ctx, &cam, W, W, &b, None, &());
         records = st.records;
-        let rctx = PtContext { cache: Some(&cache), ..ctx };
-        let img = pt::render(&rctx, &cam, W, W, Budget::Spp(ic_spp), &()).image;
+        let img = final_render(&ctx, &cache, FinalParams::default(), &cam, W, W, Budget::Spp(ic_spp), &()).image;
         ic_seconds += t.elapsed().as_secs_f64() / 5.0;
         psnr.push(metrics::psnr_linear(&img, &reference));
         worst.push(worst_window(&img, &reference));
@@ -84,7 +84,10 @@ fn run(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams) -> Outcome {
         let (cache, _, _) = irrcache::reference::ic::build::create_ic_with(&ctx, &cam, W, W, &b, None, &(), &ev);
         assert!(ev.into_error().is_none());
         let gc = irrcache_gpu::stages::GpuCache::upload(&g, Some(&cache)).unwrap();
-        let img = irrcache_gpu::stages::pt_with_cache(&g, &gs, Some(&gc), &cam, W, W, &ctx.params, ic_spp, None).unwrap().image;
+        let fp = FinalParams::default();
+        let gp = irrcache_gpu::stages::ic_primary(&g, &gs, &gc, &cam, W, W).unwrap();
+        let fin = irrcache_gpu::stages::GpuFinal { cache: &gc, primary: Some(&gp), light_samples: fp.light_samples };
+        let img = irrcache_gpu::stages::pt_with_cache(&g, &gs, Some(&fin), &cam, W, W, &ctx.params, ic_spp, None).unwrap().image;
         metrics::psnr_linear(&img, first_cpu.as_ref().unwrap())
     });
     if gpu_vs_cpu.is_none() {

@@ -20,6 +20,7 @@ pub const SOURCES: &[(&str, &str)] = &[
     ("pt.wgsl", include_str!("../../shaders/pt.wgsl")),
     ("ic_evaluate.wgsl", include_str!("../../shaders/ic_evaluate.wgsl")),
     ("ic_lookup.wgsl", include_str!("../../shaders/ic_lookup.wgsl")),
+    ("ic_primary.wgsl", include_str!("../../shaders/ic_primary.wgsl")),
     ("ic_discontinuity.wgsl", include_str!("../../shaders/ic_discontinuity.wgsl")),
     ("ic_world.wgsl", include_str!("../../shaders/ic_world.wgsl")),
     ("sort.wgsl", include_str!("../../shaders/sort.wgsl")),
@@ -27,7 +28,7 @@ pub const SOURCES: &[(&str, &str)] = &[
 ];
 
 /// The entry files (one per stage).
-pub const ENTRIES: &[&str] = &["raycast.wgsl", "gbuffer.wgsl", "pt.wgsl", "ic_evaluate.wgsl", "ic_lookup.wgsl", "ic_discontinuity.wgsl", "ic_world.wgsl", "sort.wgsl", "test/rng_probe.wgsl"];
+pub const ENTRIES: &[&str] = &["raycast.wgsl", "gbuffer.wgsl", "pt.wgsl", "ic_evaluate.wgsl", "ic_lookup.wgsl", "ic_primary.wgsl", "ic_discontinuity.wgsl", "ic_world.wgsl", "sort.wgsl", "test/rng_probe.wgsl"];
 
 pub const NO_HIT: u32 = u32::MAX;
 pub const BVH_STACK: u32 = 64;
@@ -49,10 +50,15 @@ pub fn prelude() -> String {
     c(&mut s, "DIM_LIGHT_SELECT", dims::LIGHT_SELECT);
     c(&mut s, "DIM_BSDF_LOBE", dims::BSDF_LOBE);
     c(&mut s, "DIM_ROULETTE", dims::ROULETTE);
+    c(&mut s, "DIM_EXTRA_LIGHT", dims::EXTRA_LIGHT);
     c(&mut s, "OCT_LEAF", irrcache_reference::ic::octree::LEAF);
     c(&mut s, "NCELL", irrcache_reference::ic::evaluate::NCELL as u32);
     s.push_str(&format!("const HMD_MIN_COS: f32 = {:?};\n", irrcache_reference::ic::evaluate::HMD_MIN_COS));
     c(&mut s, "OCT_MAX_DEPTH", irrcache_reference::ic::octree::MAX_DEPTH);
+    {
+        use irrcache_reference::ic::primary as pr;
+        s.push_str(&format!("const PRIMARY_SAME_NORMAL_COS: f32 = {:?};\nconst PRIMARY_MAX_OFFSET: f32 = {:?};\nconst PRIMARY_PLANE: f32 = {:?};\n", pr::SAME_NORMAL_COS, pr::MAX_OFFSET_FOOTPRINTS, pr::PLANE_FOOTPRINTS));
+    }
     s.push_str(&format!("const SQRT_1_MINUS_COS10: f32 = {:?};\n", irrcache_reference::ic::interpolate::SQRT_1_MINUS_COS10));
     s.push_str(&format!("const PI: f32 = {:?};\nconst INV_PI: f32 = {:?};\n", std::f32::consts::PI, std::f32::consts::FRAC_1_PI));
     s

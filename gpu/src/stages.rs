@@ -7,7 +7,7 @@ use crate::types::*;
 use crate::GpuError;
 use irrcache_reference::accel::Ray;
 use irrcache_reference::gbuffer::{GBuffer, GPixel};
-use irrcache_reference::ic::{evaluate::Content, octree::OctNode, IcParams, IcRecord, IrradianceCache};
+use irrcache_reference::ic::{evaluate::Content, octree::OctNode, primary::PrimaryIrradiance, IcParams, IcRecord, IrradianceCache};
 use irrcache_reference::image::Image;
 use irrcache_reference::pt::PtParams;
 use irrcache_reference::scene::Camera;
@@ -322,6 +322,31 @@ pub struct GpuPtStats {
     pub samples_per_second: f64,
     pub ic_lookups: u64,
     pub ic_misses: u64,
+    /// cached vertices served by the pixel's ic/primary interpolation
+    pub ic_reused: u64,
+}
+
+/// What the GPU IC final render reads: the cache, the per-pixel `ic/primary` interpolation (None: every cached
+/// vertex walks the octree) and the light samples at a cached vertex (twin of `pt::FinalCache`).
+pub struct GpuFinal<'a> {
+    pub cache: &'a GpuCache,
+    pub primary: Option<&'a wgpu::Buffer>,
+    pub light_samples: u32,
+}
+
+/// Stage `ic/primary` on the GPU: the cache at every pixel centre's primary hit (one `PrimaryIrradiance` per
+/// pixel, left on the device for the final render; read it back with `ctx.read`).
+pub fn ic_primary(ctx: &GpuContext, gs: &GpuScene, cache: &GpuCache, cam: &Camera, w: u32, h: u32) -> Result<wgpu::Buffer, GpuError> {
+    let p = ctx.pipeline_at("ic_primary.wgsl", "main", Some(&gs.layout), "uwsssssss", &[])?;
+    let n = (w * h) as usize;
+    ctx.check_size("ic/primary", (n * std::mem::size_of::<PrimaryIrradiance>()) as u64)?;
+    let cb = uniform(ctx, "camera", &camera(cam, w, h));
+    let ob = storage(ctx, "ic/primary", &vec![PrimaryIrradiance::default(); n], rw())?;
+    let dummy = storage(ctx, "unused", &[0u32], rw())?;
+    let [c0, c1, c2, c3] = &cache.buffers;
+    let bg = ctx.bind(&p, &[&cb, &ob, &dummy, &dummy, &dummy, c0, c1, c2, c3]);
+    ctx.dispatch(&p, &[&gs.bind_group, &bg], (w.div_ceil(8), h.div_ceil(8), 1), "ic/primary")?;
+    Ok(ob)
 }
 
 /// The irradiance cache on the GPU: records, flattened octree nodes and references as uploaded Pod arrays.
@@ -365,25 +390,43 @@ pub fn pt(ctx: &GpuContext, gs: &GpuScene, cam: &Camera, w: u32, h: u32, params:
 
 /// The path tracer, or with `cache` the IC final render (§3.3), on the GPU.
 #[allow(clippy::too_many_arguments)]
-pub fn pt_with_cache(ctx: &GpuContext, gs: &GpuScene, cache: Option<&GpuCache>, cam: &Camera, w: u32, h: u32, params: &PtParams, spp: u32, seconds: Option<f64>) -> Result<GpuRender, GpuError> {
+pub fn pt_with_cache(ctx: &GpuContext, gs: &GpuScene, fin: Option<&GpuFinal>, cam: &Camera, w: u32, h: u32, params: &PtParams, spp: u32, seconds: Option<f64>) -> Result<GpuRender, GpuError> {
     let none;
-    let cache = match cache {
-        Some(c) => c,
+    let cache = match fin {
+        Some(f) => f.cache,
         None => {
             none = GpuCache::upload(ctx, None)?;
             &none
         }
     };
-    let p = ctx.pipeline_at("pt.wgsl", "main", Some(&gs.layout), "uuwwwssss", &[])?;
+    let p = ctx.pipeline_at("pt.wgsl", "main", Some(&gs.layout), "uuwwwsssss", &[])?;
     let n = (w * h) as usize;
     let cb = uniform(ctx, "camera", &camera(cam, w, h));
-    let mut gp = GpuPtParams { seed: params.seed, max_diffuse_bounces: params.max_diffuse_bounces, max_depth: params.max_depth, rr_start: params.rr_start, sample_begin: 0, sample_count: 1, ..Default::default() };
+    let primary = fin.and_then(|f| f.primary);
+    let mut gp = GpuPtParams {
+        seed: params.seed,
+        max_diffuse_bounces: params.max_diffuse_bounces,
+        max_depth: params.max_depth,
+        rr_start: params.rr_start,
+        sample_begin: 0,
+        sample_count: 1,
+        light_samples: fin.map_or(1, |f| f.light_samples.max(1)),
+        primary: primary.is_some() as u32,
+    };
     let pb = uniform(ctx, "pt params", &gp);
     let s1 = storage(ctx, "sums", &vec![[0f32; 4]; n], rw())?;
     let s2 = storage(ctx, "sums2", &vec![[0f32; 4]; n], rw())?;
-    let cnt = storage(ctx, "counts", &vec![[0u32; 4]; n], rw())?;
+    let cnt = storage(ctx, "counts", &vec![[0u32; 4]; 2 * n], rw())?;
+    let no_primary;
+    let primary = match primary {
+        Some(b) => b,
+        None => {
+            no_primary = storage(ctx, "ic/primary (unused)", &[PrimaryIrradiance::default()], rw())?;
+            &no_primary
+        }
+    };
     let [cr, cn, cf, ci] = &cache.buffers;
-    let bg = ctx.bind(&p, &[&cb, &pb, &s1, &s2, &cnt, cr, cn, cf, ci]);
+    let bg = ctx.bind(&p, &[&cb, &pb, &s1, &s2, &cnt, cr, cn, cf, ci, primary]);
     let mut st = GpuPtStats { width: w, height: h, ..Default::default() };
     let t0 = Instant::now();
     let mut done = 0u32;
@@ -412,7 +455,7 @@ pub fn pt_with_cache(ctx: &GpuContext, gs: &GpuScene, cache: Option<&GpuCache>, 
     st.spp = done;
     let a: Vec<[f32; 4]> = ctx.read(&s1, n)?;
     let b: Vec<[f32; 4]> = ctx.read(&s2, n)?;
-    let c: Vec<[u32; 4]> = ctx.read(&cnt, n)?;
+    let c: Vec<[u32; 4]> = ctx.read(&cnt, 2 * n)?;
     if let Some(i) = a.iter().position(|v| v[3] as u32 != done) {
         return Err(GpuError::Validation(format!("pt: pixel {i} got {} of {done} samples (the device dropped work)", a[i][3])));
     }
@@ -424,10 +467,12 @@ pub fn pt_with_cache(ctx: &GpuContext, gs: &GpuScene, cache: Option<&GpuCache>, 
         let m2 = Vec3::new(b[i][0], b[i][1], b[i][2]).as_dvec3() / k;
         image.data[i] = m.as_vec3();
         variance.data[i] = if k > 1.0 { ((m2 - m * m).max(glam::DVec3::ZERO) * (k / (k - 1.0)) / k).as_vec3() } else { Vec3::ZERO };
-        st.rays_closest += c[i][0] as u64;
-        st.rays_shadow += c[i][1] as u64;
-        st.ic_lookups += c[i][2] as u64;
-        st.ic_misses += c[i][3] as u64;
+        let (c, c2) = (c[2 * i], c[2 * i + 1]);
+        st.rays_closest += c[0] as u64;
+        st.rays_shadow += c[1] as u64;
+        st.ic_lookups += c[2] as u64;
+        st.ic_misses += c[3] as u64;
+        st.ic_reused += c2[0] as u64;
     }
     let secs = st.seconds_gpu.max(1e-9);
     st.rays_per_second = (st.rays_closest + st.rays_shadow) as f64 / secs;

@@ -76,8 +76,10 @@ pub struct GpuPtParams {
     pub rr_start: u32,
     pub sample_begin: u32,
     pub sample_count: u32,
-    pub _pad0: u32,
-    pub _pad1: u32,
+    /// light samples at a cached vertex (pt::FinalCache::light_samples)
+    pub light_samples: u32,
+    /// 1: camera samples reuse the pixel's ic/primary interpolation
+    pub primary: u32,
 }
 
 #[repr(C)]
@@ -195,7 +197,7 @@ pub struct GpuDiscParams {
 /// (WGSL struct name, size, [(member, offset)]) for every twin.
 pub fn fields() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
     use irrcache_reference::gbuffer::GPixel;
-    use irrcache_reference::ic::{octree::OctNode, world::Candidate, IcRecord};
+    use irrcache_reference::ic::{octree::OctNode, primary::PrimaryIrradiance, world::Candidate, IcRecord};
     use irrcache_reference::surface::TriShading;
     use obvhs::bvh2::node::Bvh2Node;
     macro_rules! t {
@@ -213,7 +215,7 @@ pub fn fields() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
         t!("Punctual", GpuPunctual, [v => "v", _pad0 => "_pad0", c => "c", _pad1 => "_pad1"]),
         t!("SceneInfo", GpuSceneInfo, [environment => "environment", n_lights => "n_lights", scene_radius => "scene_radius", n_suns => "n_suns", env_light => "env_light", n_tris => "n_tris"]),
         t!("Camera", GpuCamera, [position => "position", tan_half_fov => "tan_half_fov", right => "right", width => "width", up => "up", height => "height", forward => "forward", _pad => "_pad"]),
-        t!("PtParams", GpuPtParams, [seed => "seed", max_diffuse_bounces => "max_diffuse_bounces", max_depth => "max_depth", rr_start => "rr_start", sample_begin => "sample_begin", sample_count => "sample_count", _pad0 => "_pad0", _pad1 => "_pad1"]),
+        t!("PtParams", GpuPtParams, [seed => "seed", max_diffuse_bounces => "max_diffuse_bounces", max_depth => "max_depth", rr_start => "rr_start", sample_begin => "sample_begin", sample_count => "sample_count", light_samples => "light_samples", primary => "primary"]),
         t!("RayIn", GpuRay, [origin => "origin", tmin => "tmin", dir => "dir", tmax => "tmax"]),
         t!("HitOut", GpuHit, [t => "t", prim => "prim", occluded => "occluded", _pad => "_pad"]),
         t!("IcRecord", IcRecord, [pos => "pos", radius => "radius", normal => "normal", r_unclamped => "r_unclamped", e => "e", r_min => "r_min", grad_t => "grad_t", grad_r => "grad_r", r_max => "r_max", samples => "samples", hmd => "hmd", error => "error"]),
@@ -225,6 +227,7 @@ pub fn fields() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
         t!("Candidate", Candidate, [pos => "pos", footprint => "footprint", normal => "normal", key => "key"]),
         t!("WorldInfo", GpuWorldInfo, [lo => "lo", inv => "inv", seed => "seed", pass_index => "pass_index", n_paths => "n_paths", max_depth => "max_depth", cluster_px => "cluster_px", cos_max => "cos_max", per_cluster => "per_cluster", max_cluster => "max_cluster"]),
         t!("Step", GpuStep, [n => "n", shift => "shift", nblocks => "nblocks", m => "m"]),
+        t!("PrimaryIrradiance", PrimaryIrradiance, [pos => "pos", prim => "prim", normal => "normal", footprint => "footprint", e => "e", valid => "valid", grad => "grad"]),
         t!("GPixel", GPixel, [pos => "pos", footprint => "footprint", normal => "normal", material => "material", depth => "depth", prim => "prim", _pad => "_pad"]),
     ]
 }

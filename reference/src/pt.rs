@@ -9,6 +9,7 @@
 //! bit-identical at any thread count, and the GPU twin draws the same numbers.
 use crate::accel::{Ray, RayCaster};
 use crate::bsdf::Bsdf;
+use crate::ic::primary::PrimaryIrradiance;
 use crate::ic::IrradianceCache;
 use crate::image::Image;
 use crate::lights::Lights;
@@ -61,6 +62,8 @@ pub struct Counters {
     /// irradiance-cache lookups of the IC final render, and the misses among them (path traced instead)
     pub lookups: u64,
     pub misses: u64,
+    /// cached vertices served by `ic/primary` (the pixel's interpolation reused, no octree walk)
+    pub reused: u64,
 }
 
 impl std::ops::AddAssign for Counters {
@@ -70,6 +73,7 @@ impl std::ops::AddAssign for Counters {
         self.nonfinite += o.nonfinite;
         self.lookups += o.lookups;
         self.misses += o.misses;
+        self.reused += o.reused;
     }
 }
 
@@ -81,7 +85,26 @@ pub struct PtContext<'a> {
     pub params: PtParams,
     /// the IC final render (§3.3): at the first Lambertian vertex of a camera path, indirect diffuse light comes
     /// from this cache; direct light (NEE + the MIS'd BSDF ray), glossy and specular paths stay path traced
-    pub cache: Option<&'a IrradianceCache>,
+    pub cache: Option<FinalCache<'a>>,
+}
+
+/// What the IC final render reads besides the cache.
+#[derive(Clone, Copy)]
+pub struct FinalCache<'a> {
+    pub cache: &'a IrradianceCache,
+    /// `ic/primary`: per pixel, the cache at the pixel centre's primary hit, reused by camera samples on that
+    /// surface (None: every cached vertex walks the octree)
+    pub primary: Option<&'a [PrimaryIrradiance]>,
+    /// light samples (shadow rays) at a cached vertex, combined with its BSDF ray by multi-sample MIS (the paper
+    /// casts 4 with one area light): the cache removed the indirect noise there, so direct light is what is left
+    pub light_samples: u32,
+}
+
+impl<'a> FinalCache<'a> {
+    /// One lookup per cached vertex and one light sample: the plain final render.
+    pub fn plain(cache: &'a IrradianceCache) -> FinalCache<'a> {
+        FinalCache { cache, primary: None, light_samples: 1 }
+    }
 }
 
 /// Where a path starts: a camera ray counts everything; a hemisphere ray of an irradiance record has already
@@ -91,16 +114,21 @@ pub struct PtContext<'a> {
 pub struct PathStart {
     pub diffuse_bounces: u32,
     pub count_first_emission: bool,
+    /// a camera path's pixel (for `ic/primary`); None for other paths
+    pub pixel: Option<u32>,
 }
 
 impl PathStart {
-    pub const CAMERA: PathStart = PathStart { diffuse_bounces: 0, count_first_emission: true };
+    pub const CAMERA: PathStart = PathStart { diffuse_bounces: 0, count_first_emission: true, pixel: None };
+    pub fn camera(pixel: u32) -> PathStart {
+        PathStart { pixel: Some(pixel), ..PathStart::CAMERA }
+    }
 }
 
 impl PtContext<'_> {
     /// Radiance along one camera path; `rng` is positioned at (seed, pixel, sample).
     pub fn radiance(&self, ray: Ray, rng: Rng, c: &mut Counters) -> Vec3 {
-        self.trace(ray, rng, c, PathStart::CAMERA).0
+        self.trace(ray, rng, c, PathStart::camera(rng.index)).0
     }
 
     /// Radiance arriving along `ray` and the distance of its first hit (∞ on a miss).
@@ -110,6 +138,8 @@ impl PtContext<'_> {
         let mut beta = Vec3::ONE;
         let mut prev_pdf = 0.0f32;
         let mut prev_delta = true;
+        // light samples taken at the previous vertex (the BSDF ray's MIS weight counts them)
+        let mut prev_nl = 1.0f32;
         let mut diffuse_bounces = start.diffuse_bounces;
         let mut first_t = f32::INFINITY;
         // past the bounce limit the last BSDF ray is still traced, for the emission it finds (its MIS half of
@@ -122,7 +152,7 @@ impl PtContext<'_> {
             let count_emission = depth > 0 || start.count_first_emission;
             let Some(hit) = hit else {
                 if count_emission && scene.environment.max_element() > 0.0 {
-                    let w = if prev_delta { 1.0 } else { power_heuristic(prev_pdf, lights.pdf_environment()) };
+                    let w = if prev_delta { 1.0 } else { power_heuristic(prev_pdf, prev_nl * lights.pdf_environment()) };
                     l += beta * scene.environment * w;
                 }
                 break;
@@ -137,7 +167,7 @@ impl PtContext<'_> {
                     1.0
                 } else {
                     let pdf_l = lights.pdf_triangle(sh.prim, sh.area, -sh.ng.dot(ray.dir), hit.t * hit.t);
-                    power_heuristic(prev_pdf, pdf_l)
+                    power_heuristic(prev_pdf, prev_nl * pdf_l)
                 };
                 l += beta * mat.emission * w;
             }
@@ -155,38 +185,59 @@ impl PtContext<'_> {
             let bsdf = Bsdf::new(scene.albedo(mat, sh.uv), mat.metallic, mat.roughness, mat.ior);
             let origin = offset_ray_origin(sh.p, ng);
 
-            // next-event estimation
-            let mut r = rng.at(base + dims::LIGHT_SELECT);
-            let u_sel = r.next_f32();
-            let u_pt = r.next_2d();
-            if let Some(ls) = lights.sample(scene, origin, u_sel, u_pt) {
-                if ls.wi.dot(ng) > 0.0 {
-                    let (f, pdf_b) = bsdf.eval(wo, frame.to_local(ls.wi));
-                    if f.max_element() > 0.0 {
-                        // stop just short of the light point so the emitter itself does not occlude
-                        let tmax = if ls.dist.is_finite() { ls.dist * (1.0 - 1e-4) } else { f32::INFINITY };
-                        c.shadow += 1;
-                        if !self.caster.occluded(&Ray::segment(origin, ls.wi, tmax)) {
-                            let w = if ls.pdf == 0.0 { 1.0 } else { power_heuristic(ls.pdf, pdf_b) };
-                            l += beta * f * ls.weight * w;
+            // the IC final render: cached indirect diffuse at the first diffuse vertex, from the pixel's own
+            // interpolation (ic/primary) where the primary hit is on its surface, else from an octree lookup
+            let mut cached_e = None;
+            let mut n_light = 1u32;
+            if let Some(fc) = self.cache {
+                if diffuse_bounces == 0 && bsdf.is_lambertian() {
+                    let reuse = match (depth, start.pixel, fc.primary) {
+                        (0, Some(px), Some(pr)) => pr.get(px as usize).and_then(|pi| pi.reuse(hit.prim, sh.p, ng)),
+                        _ => None,
+                    };
+                    if let Some(e) = reuse {
+                        c.reused += 1;
+                        cached_e = Some(e);
+                    } else {
+                        c.lookups += 1;
+                        let lk = fc.cache.lookup(sh.p, ng);
+                        if lk.hit(&fc.cache.params) {
+                            cached_e = Some(lk.e);
+                        } else {
+                            c.misses += 1;
                         }
+                    }
+                    if cached_e.is_some() {
+                        n_light = fc.light_samples.max(1);
                     }
                 }
             }
 
-            // the IC final render: cached indirect diffuse at the first diffuse vertex
-            let mut cached = false;
-            if let Some(cache) = self.cache {
-                if diffuse_bounces == 0 && bsdf.is_lambertian() {
-                    c.lookups += 1;
-                    let lk = cache.lookup(sh.p, ng);
-                    if lk.hit(&cache.params) {
-                        l += beta * bsdf.albedo * std::f32::consts::FRAC_1_PI * lk.e;
-                        cached = true;
-                    } else {
-                        c.misses += 1;
+            // next-event estimation: n_light samples, each MIS-weighted against the one BSDF ray by the power
+            // heuristic over sample counts (n = 1: the usual one-sample weights, bit for bit)
+            let nl = n_light as f32;
+            for k in 0..n_light {
+                let mut r = rng.at(if k == 0 { base + dims::LIGHT_SELECT } else { dims::extra_light(k) });
+                let u_sel = r.next_f32();
+                let u_pt = r.next_2d();
+                if let Some(ls) = lights.sample(scene, origin, u_sel, u_pt) {
+                    if ls.wi.dot(ng) > 0.0 {
+                        let (f, pdf_b) = bsdf.eval(wo, frame.to_local(ls.wi));
+                        if f.max_element() > 0.0 {
+                            // stop just short of the light point so the emitter itself does not occlude
+                            let tmax = if ls.dist.is_finite() { ls.dist * (1.0 - 1e-4) } else { f32::INFINITY };
+                            c.shadow += 1;
+                            if !self.caster.occluded(&Ray::segment(origin, ls.wi, tmax)) {
+                                let w = if ls.pdf == 0.0 { 1.0 } else { power_heuristic(nl * ls.pdf, pdf_b) };
+                                l += beta * f * ls.weight * (w / nl);
+                            }
+                        }
                     }
                 }
+            }
+            let cached = cached_e.is_some();
+            if let Some(e) = cached_e {
+                l += beta * bsdf.albedo * std::f32::consts::FRAC_1_PI * e;
             }
 
             // continue the path by BSDF sampling
@@ -207,6 +258,7 @@ impl PtContext<'_> {
             beta *= s.weight;
             prev_pdf = s.pdf;
             prev_delta = s.delta;
+            prev_nl = nl;
             if depth + 1 >= self.params.rr_start {
                 let q = beta.max_element().min(0.95);
                 if rng.at(base + dims::ROULETTE).next_f32() >= q {
@@ -242,6 +294,8 @@ pub struct PtStats {
     pub threads: usize,
     pub ic_lookups: u64,
     pub ic_misses: u64,
+    /// cached vertices served by the pixel's `ic/primary` interpolation
+    pub ic_reused: u64,
 }
 
 pub struct RenderOutput {
@@ -379,6 +433,7 @@ pub fn render(ctx: &PtContext, camera: &Camera, width: u32, height: u32, budget:
         threads: rayon::current_num_threads(),
         ic_lookups: counters.lookups,
         ic_misses: counters.misses,
+        ic_reused: counters.reused,
     };
     RenderOutput { image, variance, spp, stats }
 }

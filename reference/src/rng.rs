@@ -90,6 +90,13 @@ pub mod dims {
     pub const fn bounce(k: u32) -> u32 {
         FIRST_BOUNCE + k * PER_BOUNCE
     }
+    /// Light samples 1.. of a vertex that takes several (the IC final render's cached vertex; sample 0 uses the
+    /// bounce's own LIGHT_SELECT/LIGHT_POINT): 3 dims each, far above any bounce's range.
+    pub const EXTRA_LIGHT: u32 = 1 << 20;
+    #[inline(always)]
+    pub const fn extra_light(k: u32) -> u32 {
+        EXTRA_LIGHT + 3 * (k - 1)
+    }
 }
 
 #[cfg(test)]

@@ -34,15 +34,32 @@ fn ic_extrapolate(r: IcRecord, p: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
         r.e.z + dot(rot, r.grad_r[2].xyz) + dot(dp, r.grad_t[2].xyz)), vec3<f32>(0.0));
 }
 
+struct IcLookupGrad {
+    e: vec4<f32>,                  // interpolated irradiance, Σw
+    grad: array<vec4<f32>, 3>,     // Σ w ∇ₜEᵢ / Σ w per channel (ic::interpolate::interpolate_with_gradient)
+}
+
 // (interpolated irradiance, Σw)
 fn ic_lookup(p: vec3<f32>, n: vec3<f32>) -> vec4<f32> {
+    return ic_lookup_impl(p, n, false).e;
+}
+
+fn ic_lookup_grad(p: vec3<f32>, n: vec3<f32>) -> IcLookupGrad {
+    return ic_lookup_impl(p, n, true);
+}
+
+fn ic_lookup_impl(p: vec3<f32>, n: vec3<f32>, with_grad: bool) -> IcLookupGrad {
+    var out = IcLookupGrad(vec4<f32>(0.0), array<vec4<f32>, 3>(vec4<f32>(0.0), vec4<f32>(0.0), vec4<f32>(0.0)));
     var lo = cache_info.origin;
     var size = cache_info.size;
     let rel = p - lo;
     if (min(rel.x, min(rel.y, rel.z)) < 0.0 || max(rel.x, max(rel.y, rel.z)) > size) {
-        return vec4<f32>(0.0);
+        return out;
     }
     var acc = vec3<f32>(0.0);
+    var g0 = vec3<f32>(0.0);
+    var g1 = vec3<f32>(0.0);
+    var g2 = vec3<f32>(0.0);
     var wsum = 0.0;
     var ni = 0u;
     for (var depth = 0u; depth <= OCT_MAX_DEPTH + 1u; depth++) {
@@ -52,6 +69,11 @@ fn ic_lookup(p: vec3<f32>, n: vec3<f32>) -> vec4<f32> {
             let w = ic_weight(r, p, n);
             if (w > 0.0) {
                 acc += ic_extrapolate(r, p, n) * w;
+                if (with_grad && cache_info.gradients != 0u) {
+                    g0 += r.grad_t[0].xyz * w;
+                    g1 += r.grad_t[1].xyz * w;
+                    g2 += r.grad_t[2].xyz * w;
+                }
                 wsum += w;
             }
         }
@@ -67,7 +89,8 @@ fn ic_lookup(p: vec3<f32>, n: vec3<f32>) -> vec4<f32> {
         ni = nd.child_base + bx + 2u * by + 4u * bz;
     }
     if (wsum > 0.0) {
-        return vec4<f32>(acc / wsum, wsum);
+        out.e = vec4<f32>(acc / wsum, wsum);
+        out.grad = array<vec4<f32>, 3>(vec4<f32>(g0 / wsum, 0.0), vec4<f32>(g1 / wsum, 0.0), vec4<f32>(g2 / wsum, 0.0));
     }
-    return vec4<f32>(0.0);
+    return out;
 }

@@ -1,6 +1,8 @@
 // Twin of reference/src/pt.rs::PtContext::trace (camera paths): NEE + MIS, bounce limits, roulette.
 // Needs `pt_params: PtParams` bound by the entry file, and lib/cache.wgsl (the IC final render, §3.3: indirect
-// diffuse at the first Lambertian vertex of a camera path comes from the cache when cache_info.enabled).
+// diffuse at the first Lambertian vertex of a camera path comes from the cache when cache_info.enabled), and
+// `fn primary_reuse(pixel, prim, p, ng) -> vec4<f32>` from the entry file (ic/primary: the pixel's interpolation
+// reused on its surface, w = 1; w = 0: look the cache up).
 
 struct PathResult {
     l: vec3<f32>,
@@ -9,17 +11,20 @@ struct PathResult {
     shadow: u32,
     lookups: u32,
     misses: u32,
+    reused: u32,
 }
 
 // tmin0: the first segment's tmin (record hemisphere rays start past t ≈ 0, see ic/evaluate.rs)
-fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_bounces: u32, count_first_emission: bool) -> PathResult {
-    var res = PathResult(vec3<f32>(0.0), f32_inf(), 0u, 0u, 0u, 0u);
+// pixel: a camera path's pixel (ic/primary), NO_HIT for other paths
+fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_bounces: u32, count_first_emission: bool, pixel: u32) -> PathResult {
+    var res = PathResult(vec3<f32>(0.0), f32_inf(), 0u, 0u, 0u, 0u, 0u);
     var o = o_in;
     var d = d_in;
     var l = vec3<f32>(0.0);
     var beta = vec3<f32>(1.0);
     var prev_pdf = 0.0;
     var prev_delta = true;
+    var prev_nl = 1.0;
     var bounces = start_bounces;
     var emission_only = false;
     for (var depth = 0u; depth < pt_params.max_depth; depth++) {
@@ -31,7 +36,7 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
             if (count_emission && max3(scene_info.environment) > 0.0) {
                 var w = 1.0;
                 if (!prev_delta) {
-                    w = power_heuristic(prev_pdf, pdf_environment());
+                    w = power_heuristic(prev_pdf, prev_nl * pdf_environment());
                 }
                 l += beta * scene_info.environment * w;
             }
@@ -46,7 +51,7 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
             var w = 1.0;
             if (!prev_delta) {
                 let pdf_l = pdf_triangle(sh.prim, sh.area, -dot(sh.ng, d), hit.t * hit.t);
-                w = power_heuristic(prev_pdf, pdf_l);
+                w = power_heuristic(prev_pdf, prev_nl * pdf_l);
             }
             l += beta * mat.emission * w;
         }
@@ -62,39 +67,65 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
         let bsdf = bsdf_new(albedo(mat, sh.uv), mat.metallic, mat.roughness, mat.ior);
         let origin = offset_ray_origin(sh.p, ng);
 
-        var r = rng_at(rng, base + DIM_LIGHT_SELECT);
-        let u_sel = rng_next(&r);
-        let u_pt0 = rng_next(&r);
-        let u_pt1 = rng_next(&r);
-        let ls = sample_light(origin, u_sel, vec2<f32>(u_pt0, u_pt1));
-        if (ls.ok && dot(ls.wi, ng) > 0.0) {
-            let e = bsdf_eval(bsdf, wo, to_local(frame, ls.wi));
-            if (max3(e.xyz) > 0.0) {
-                var tmax = f32_inf();
-                if (ls.dist >= 0.0) {
-                    tmax = ls.dist * (1.0 - 1e-4);
+        // the IC final render: the pixel's interpolation (ic/primary) or an octree lookup, before NEE (a cached
+        // vertex takes pt_params.light_samples light samples)
+        var cached = false;
+        var cached_e = vec3<f32>(0.0);
+        var n_light = 1u;
+        if (cache_info.enabled != 0u && bounces == 0u && bsdf.p_spec == 0.0) {
+            var reuse = vec4<f32>(0.0);
+            if (depth == 0u && pixel != NO_HIT) {
+                reuse = primary_reuse(pixel, hit.prim, sh.p, ng);
+            }
+            if (reuse.w > 0.0) {
+                res.reused += 1u;
+                cached_e = reuse.xyz;
+                cached = true;
+            } else {
+                res.lookups += 1u;
+                let lk = ic_lookup(sh.p, ng);
+                if (lk.w >= cache_info.min_weight) {
+                    cached_e = lk.xyz;
+                    cached = true;
+                } else {
+                    res.misses += 1u;
                 }
-                res.shadow += 1u;
-                if (!occluded(origin, ls.wi, 0.0, tmax)) {
-                    var w = 1.0;
-                    if (ls.pdf != 0.0) {
-                        w = power_heuristic(ls.pdf, e.w);
-                    }
-                    l += beta * e.xyz * ls.weight * w;
-                }
+            }
+            if (cached) {
+                n_light = max(pt_params.light_samples, 1u);
             }
         }
 
-        var cached = false;
-        if (cache_info.enabled != 0u && bounces == 0u && bsdf.p_spec == 0.0) {
-            res.lookups += 1u;
-            let lk = ic_lookup(sh.p, ng);
-            if (lk.w >= cache_info.min_weight) {
-                l += beta * bsdf.albedo * INV_PI * lk.xyz;
-                cached = true;
-            } else {
-                res.misses += 1u;
+        let nl = f32(n_light);
+        for (var k = 0u; k < n_light; k++) {
+            var r = rng_at(rng, base + DIM_LIGHT_SELECT);
+            if (k > 0u) {
+                r = rng_at(rng, DIM_EXTRA_LIGHT + 3u * (k - 1u));
             }
+            let u_sel = rng_next(&r);
+            let u_pt0 = rng_next(&r);
+            let u_pt1 = rng_next(&r);
+            let ls = sample_light(origin, u_sel, vec2<f32>(u_pt0, u_pt1));
+            if (ls.ok && dot(ls.wi, ng) > 0.0) {
+                let e = bsdf_eval(bsdf, wo, to_local(frame, ls.wi));
+                if (max3(e.xyz) > 0.0) {
+                    var tmax = f32_inf();
+                    if (ls.dist >= 0.0) {
+                        tmax = ls.dist * (1.0 - 1e-4);
+                    }
+                    res.shadow += 1u;
+                    if (!occluded(origin, ls.wi, 0.0, tmax)) {
+                        var w = 1.0;
+                        if (ls.pdf != 0.0) {
+                            w = power_heuristic(nl * ls.pdf, e.w);
+                        }
+                        l += beta * e.xyz * ls.weight * (w / nl);
+                    }
+                }
+            }
+        }
+        if (cached) {
+            l += beta * bsdf.albedo * INV_PI * cached_e;
         }
 
         var rb = rng_at(rng, base + DIM_BSDF_LOBE);
@@ -118,6 +149,7 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
         beta *= s.weight;
         prev_pdf = s.pdf;
         prev_delta = s.delta;
+        prev_nl = nl;
         if (depth + 1u >= pt_params.rr_start) {
             let q = min(max3(beta), 0.95);
             var rr = rng_at(rng, base + DIM_ROULETTE);

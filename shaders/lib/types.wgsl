@@ -81,8 +81,8 @@ struct PtParams {          // gpu::types::GpuPtParams (uniform)
     rr_start: u32,
     sample_begin: u32,
     sample_count: u32,
-    _pad0: u32,
-    _pad1: u32,
+    light_samples: u32,
+    primary: u32,
 }
 
 struct RayIn {             // gpu::types::GpuRay
@@ -97,6 +97,16 @@ struct HitOut {            // gpu::types::GpuHit
     prim: u32,             // 0xffffffff: miss
     occluded: u32,
     _pad: u32,
+}
+
+struct PrimaryIrradiance { // reference::ic::primary::PrimaryIrradiance
+    pos: vec3<f32>,
+    prim: u32,
+    normal: vec3<f32>,
+    footprint: f32,
+    e: vec3<f32>,
+    valid: u32,
+    grad: array<vec4<f32>, 3>,
 }
 
 struct GPixel {            // reference::gbuffer::GPixel

@@ -5,7 +5,7 @@ use super::clamp::{neighbour_clamp, validity_radius_clamp};
 use super::discontinuity::{blend, geometry_pyramid, irradiance_pyramid, DiscParams, Map, Pyramid};
 use super::dither::{dither, DitherParams};
 use super::evaluate::{evaluate, Content, EvalStats};
-use super::interpolate::{interpolate, Lookup};
+use super::interpolate::{interpolate, interpolate_with_gradient, Lookup};
 use super::knn::PointSet;
 use super::octree::Octree;
 use super::record::{IcParams, IcRecord};
@@ -168,5 +168,10 @@ impl IrradianceCache {
 
     pub fn lookup(&self, p: Vec3, n: Vec3) -> Lookup {
         interpolate(&self.octree, &self.records, p, n, &self.params)
+    }
+
+    /// A lookup with the translational gradient of the interpolated E (for `ic/primary`).
+    pub fn lookup_with_gradient(&self, p: Vec3, n: Vec3) -> (Lookup, [Vec3; 3]) {
+        interpolate_with_gradient(&self.octree, &self.records, p, n, &self.params)
     }
 }

@@ -61,13 +61,31 @@ pub fn extrapolate(r: &IcRecord, p: Vec3, n: Vec3, gradients: bool) -> Vec3 {
 }
 
 pub fn interpolate(octree: &Octree, records: &[IcRecord], p: Vec3, n: Vec3, params: &IcParams) -> Lookup {
+    interpolate_impl::<false>(octree, records, p, n, params).0
+}
+
+/// The same, with the translational gradient of the interpolated E: the weighted mean of the used records'
+/// gradients (the weights' own derivatives left out, as Křivánek's gradient-based extrapolation does); what
+/// `ic/primary` extrapolates over a pixel's footprint.
+pub fn interpolate_with_gradient(octree: &Octree, records: &[IcRecord], p: Vec3, n: Vec3, params: &IcParams) -> (Lookup, [Vec3; 3]) {
+    interpolate_impl::<true>(octree, records, p, n, params)
+}
+
+#[inline(always)]
+fn interpolate_impl<const GRAD: bool>(octree: &Octree, records: &[IcRecord], p: Vec3, n: Vec3, params: &IcParams) -> (Lookup, [Vec3; 3]) {
     let mut acc = Vec3::ZERO;
+    let mut grad = [Vec3::ZERO; 3];
     let mut out = Lookup::default();
     let ws = octree.walk(p, |i| {
         let r = &records[i as usize];
         let w = weight(r, p, n, params.kappa);
         if w > 0.0 {
             acc += extrapolate(r, p, n, params.gradients) * w;
+            if GRAD && params.gradients {
+                for (g, t) in grad.iter_mut().zip(&r.grad_t) {
+                    *g += Vec3::new(t[0], t[1], t[2]) * w;
+                }
+            }
             out.wsum += w;
             out.used += 1;
         }
@@ -76,6 +94,9 @@ pub fn interpolate(octree: &Octree, records: &[IcRecord], p: Vec3, n: Vec3, para
     out.nodes = ws.nodes;
     if out.wsum > 0.0 {
         out.e = acc / out.wsum;
+        for g in grad.iter_mut() {
+            *g /= out.wsum;
+        }
     }
-    out
+    (out, grad)
 }

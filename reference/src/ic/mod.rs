@@ -4,6 +4,7 @@
 //! - [`clamp`]: validity-radius clamping (the paper's heuristic) and Křivánek neighbour clamping (§3.6);
 //! - [`octree`]: the main multiple-reference octree, flattened into Pod arrays, stackless lookup (§3.6–3.7);
 //! - [`interpolate`]: Tabellion–Lamorlette weights with optional gradients (§3.7);
+//! - [`primary`]: the cache interpolated once per pixel for the final render's primary hits (§3.9);
 //! - [`cache`]: the paper's `Insert` procedure tying them together on a whole batch;
 //! - [`discontinuity`], [`dither`], [`world`], [`build`]: the multipass construction (`Create_IC`, §3.1–3.2);
 //! - [`file`]: the versioned cache file.
@@ -21,6 +22,7 @@ pub mod hemisphere;
 pub mod interpolate;
 pub mod knn;
 pub mod octree;
+pub mod primary;
 pub mod record;
 pub mod world;
 

@@ -1,0 +1,163 @@
+//! Stage `ic/primary`: screen-space irradiance for primary hits (the paper's §3.9: "screen space IC should be used
+//! for primary visible points"). Before the IC final render, the cache is interpolated once per pixel at the
+//! pixel centre's primary hit, with the translational gradient of the interpolated E. A camera sample whose
+//! primary hit lies on the same surface (same triangle, or the same plane, within two pixel footprints) reuses it,
+//! extrapolated by the gradient over its sub-pixel offset; only samples that leave that surface (edges,
+//! silhouettes, glossy continuations) walk the octree. Without it the final render made one octree lookup per
+//! sample (~100 records visited each), which cost more than the whole direct-lighting path tracer.
+use super::cache::IrradianceCache;
+use crate::accel::Ray;
+use crate::bsdf::Bsdf;
+use crate::gbuffer::footprint;
+use crate::pt::{Budget, FinalCache, Progress, PtContext, RenderOutput};
+use crate::scene::Camera;
+use glam::Vec3;
+use rayon::prelude::*;
+
+/// A reuse needs the sample's geometric normal within ~0.8° of the pixel's (cos ≥ this).
+pub const SAME_NORMAL_COS: f32 = 0.9999;
+/// ... its hit within this many footprints of the pixel's hit ...
+pub const MAX_OFFSET_FOOTPRINTS: f32 = 2.0;
+/// ... and, on another triangle, within this fraction of a footprint of the pixel's plane.
+pub const PLANE_FOOTPRINTS: f32 = 0.01;
+
+/// The IC final render's settings (`pt::FinalCache`).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FinalParams {
+    /// reuse the pixel's interpolation for camera samples on its surface (`--ic-no-primary` turns it off)
+    pub primary: bool,
+    /// light samples at a cached vertex (`--ic-light-samples`)
+    pub light_samples: u32,
+}
+
+impl Default for FinalParams {
+    fn default() -> Self {
+        FinalParams { primary: true, light_samples: 4 }
+    }
+}
+
+/// One per pixel; twin of `PrimaryIrradiance` in shaders/lib/types.wgsl. 96 bytes.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable, serde::Serialize)]
+pub struct PrimaryIrradiance {
+    /// the pixel centre's primary hit
+    pub pos: [f32; 3],
+    pub prim: u32,
+    /// its geometric normal, facing the camera (what the final render looks the cache up with)
+    pub normal: [f32; 3],
+    /// world units per pixel there (`gbuffer::footprint`)
+    pub footprint: f32,
+    /// the interpolated indirect irradiance
+    pub e: [f32; 3],
+    /// 1 when the hit is Lambertian and the lookup hit the cache (Σw ≥ min_weight); 0: every sample looks up
+    pub valid: u32,
+    /// ∂E/∂x of the R, G, B channels (xyz; w unused)
+    pub grad: [[f32; 4]; 3],
+}
+const _: () = assert!(std::mem::size_of::<PrimaryIrradiance>() == 96);
+
+impl PrimaryIrradiance {
+    #[inline]
+    pub fn p(&self) -> Vec3 {
+        Vec3::from(self.pos)
+    }
+    #[inline]
+    pub fn n(&self) -> Vec3 {
+        Vec3::from(self.normal)
+    }
+
+    /// The irradiance for a camera sample whose primary hit is (`prim`, `p`, geometric normal `ng` facing the
+    /// camera), or None when that hit is not on this pixel's surface (the sample looks the cache up itself).
+    #[inline]
+    pub fn reuse(&self, prim: u32, p: Vec3, ng: Vec3) -> Option<Vec3> {
+        if self.valid == 0 {
+            return None;
+        }
+        let d = p - self.p();
+        let n0 = self.n();
+        let fp = self.footprint;
+        let lim = MAX_OFFSET_FOOTPRINTS * fp;
+        if d.length_squared() > lim * lim || ng.dot(n0) < SAME_NORMAL_COS {
+            return None;
+        }
+        if prim != self.prim && d.dot(n0).abs() > PLANE_FOOTPRINTS * fp {
+            return None;
+        }
+        let g = |k: usize| Vec3::new(self.grad[k][0], self.grad[k][1], self.grad[k][2]);
+        Some(Vec3::new(self.e[0] + d.dot(g(0)), self.e[1] + d.dot(g(1)), self.e[2] + d.dot(g(2))).max(Vec3::ZERO))
+    }
+}
+
+/// The cache at every pixel centre's primary hit (rayon over pixels; one camera ray and one lookup each).
+pub fn primary_irradiance(ctx: &PtContext, cache: &IrradianceCache, cam: &Camera, w: u32, h: u32) -> Vec<PrimaryIrradiance> {
+    let scene = ctx.scene;
+    (0..w * h)
+        .into_par_iter()
+        .map(|i| {
+            let ray = Ray::new(cam.position, cam.direction((i % w) as f32 + 0.5, (i / w) as f32 + 0.5, w, h));
+            let Some(hit) = ctx.caster.closest(&ray) else { return PrimaryIrradiance::default() };
+            let sh = scene.surface(&ray, &hit);
+            let mat = &scene.materials[sh.material as usize];
+            // the facing rule of PtContext::trace
+            let ng = if sh.ng.dot(-ray.dir) < 0.0 { -sh.ng } else { sh.ng };
+            let bsdf = Bsdf::new(scene.albedo(mat, sh.uv), mat.metallic, mat.roughness, mat.ior);
+            let mut out = PrimaryIrradiance {
+                pos: sh.p.to_array(),
+                prim: hit.prim,
+                normal: ng.to_array(),
+                footprint: footprint(cam, h, hit.t, ng.dot(ray.dir)),
+                ..Default::default()
+            };
+            if bsdf.is_lambertian() {
+                let (lk, g) = cache.lookup_with_gradient(sh.p, ng);
+                if lk.hit(&cache.params) {
+                    out.e = lk.e.to_array();
+                    out.valid = 1;
+                    out.grad = [g[0].extend(0.0).to_array(), g[1].extend(0.0).to_array(), g[2].extend(0.0).to_array()];
+                }
+            }
+            out
+        })
+        .collect()
+}
+
+/// The IC final render on the CPU (§3.3): `ic/primary` (when `fp.primary`), then the path tracer reading the
+/// cache; the primary stage's time is counted in `stats.seconds_render`.
+#[allow(clippy::too_many_arguments)]
+pub fn final_render(ctx: &PtContext, cache: &IrradianceCache, fp: FinalParams, cam: &Camera, w: u32, h: u32, budget: Budget, progress: &dyn Progress) -> RenderOutput {
+    let t = std::time::Instant::now();
+    let primary = if fp.primary { primary_irradiance(ctx, cache, cam, w, h) } else { vec![] };
+    let seconds_primary = t.elapsed().as_secs_f64();
+    let fc = FinalCache { cache, primary: fp.primary.then_some(&primary[..]), light_samples: fp.light_samples };
+    let mut out = crate::pt::render(&PtContext { cache: Some(fc), ..*ctx }, cam, w, h, budget, progress);
+    out.stats.seconds_render += seconds_primary;
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn px() -> PrimaryIrradiance {
+        PrimaryIrradiance { pos: [0.0; 3], prim: 7, normal: [0.0, 0.0, 1.0], footprint: 0.01, e: [1.0, 2.0, 3.0], valid: 1, grad: [[10.0, 0.0, 0.0, 0.0], [0.0; 4], [0.0; 4]] }
+    }
+
+    #[test]
+    fn reuse_extrapolates_on_the_same_surface_only() {
+        let p = px();
+        let n = Vec3::Z;
+        // same triangle, half a footprint away: extrapolated by the gradient
+        let e = p.reuse(7, Vec3::new(0.005, 0.0, 0.0), n).unwrap();
+        assert!((e.x - 1.05).abs() < 1e-6 && e.y == 2.0 && e.z == 3.0, "{e}");
+        // another triangle in the same plane: reused
+        assert!(p.reuse(8, Vec3::new(0.0, 0.01, 0.0), n).is_some());
+        // another triangle off the plane, another normal, too far, or an invalid pixel: looked up
+        assert!(p.reuse(8, Vec3::new(0.0, 0.0, 0.001), n).is_none());
+        assert!(p.reuse(7, Vec3::ZERO, Vec3::new(0.0, 0.1, 1.0).normalize()).is_none());
+        assert!(p.reuse(7, Vec3::new(0.03, 0.0, 0.0), n).is_none());
+        assert!(PrimaryIrradiance { valid: 0, ..p }.reuse(7, Vec3::ZERO, n).is_none());
+        // never negative
+        let steep = PrimaryIrradiance { grad: [[100.0, 0.0, 0.0, 0.0], [0.0; 4], [0.0; 4]], ..p };
+        assert_eq!(steep.reuse(7, Vec3::new(-0.015, 0.0, 0.0), n).unwrap().x, 0.0);
+    }
+}
