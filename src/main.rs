@@ -172,8 +172,8 @@ struct IcArgs {
     /// turn irradiance gradients off
     #[arg(long)]
     ic_no_gradients: bool,
-    /// hemisphere rays of the first evaluation round
-    #[arg(long, default_value_t = 1024)]
+    /// hemisphere rays of the first evaluation round (the paper: 1024)
+    #[arg(long, default_value_t = 256)]
     ic_rays: u32,
     /// the largest evaluation round
     #[arg(long, default_value_t = 65536)]
