@@ -51,6 +51,8 @@ pub struct Run {
     pub seconds_render: f64,
     pub spp_mean: f64,
     pub psnr_linear: f64,
+    /// the same with the reference's own noise (estimated from its two independent halves) taken out of the MSE
+    pub psnr_linear_corrected: f64,
     pub psnr_srgb8: f64,
     pub flip: f64,
     pub rel_mse: f64,
@@ -108,6 +110,9 @@ pub struct SceneAudit {
     pub reference_spp: u32,
     pub reference_seconds: f64,
     pub reference_cached: bool,
+    /// PSNR of the reference's own noise: its halves' PSNR against each other + 6.02 dB (the mean of two halves has
+    /// a quarter of their difference's MSE)
+    pub reference_noise_psnr: f64,
     pub runs: Vec<Run>,
     pub table1: Option<bench::LookupBench>,
     pub table2: Option<Table2>,
@@ -195,22 +200,31 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
     let name = slug(&scene.name);
     let mut files = Vec::new();
 
-    // the reference, cached by scene and settings
-    let ref_path = out.join(format!("reference-{name}-{:016x}-{w}x{h}-{}spp-b{}.exr", scene.hash, p.ref_spp, params.max_diffuse_bounces));
+    // the reference, cached by scene and settings: two independent halves (seeds), averaged; their difference
+    // estimates the reference's own noise
     let t = Instant::now();
-    let (reference, cached) = match Image::read_exr(&ref_path) {
-        Ok(img) if img.width == w && img.height == h => (img, true),
-        _ => {
-            if !quiet {
-                eprintln!("audit {}: reference {w}x{h} at {} spp", scene.name, p.ref_spp);
+    let mut halves = Vec::new();
+    let mut cached = true;
+    for (k, seed) in [0xEEFu32, 0xEF0].into_iter().enumerate() {
+        let ref_path = out.join(format!("reference-{name}-{:016x}-{w}x{h}-{}spp-b{}-half{k}.exr", scene.hash, p.ref_spp, params.max_diffuse_bounces));
+        let img = match Image::read_exr(&ref_path) {
+            Ok(img) if img.width == w && img.height == h => img,
+            _ => {
+                if !quiet {
+                    eprintln!("audit {}: reference {w}x{h}, half {} of {} spp", scene.name, k + 1, p.ref_spp);
+                }
+                cached = false;
+                let r = pt::render(&PtContext { params: PtParams { seed, ..params }, ..ctx }, &cam, w, h, Budget::Spp((p.ref_spp / 2).max(1)), progress).image;
+                r.write_exr(&ref_path)?;
+                r
             }
-            let r = pt::render(&PtContext { params: PtParams { seed: 0xEEF, ..params }, ..ctx }, &cam, w, h, Budget::Spp(p.ref_spp), progress).image;
-            r.write_exr(&ref_path)?;
-            (r, false)
-        }
-    };
+        };
+        files.push(ref_path.file_name().unwrap().to_string_lossy().into_owned());
+        halves.push(img);
+    }
+    let reference = Image { width: w, height: h, data: halves[0].data.iter().zip(&halves[1].data).map(|(a, b)| (*a + *b) * 0.5).collect() };
+    let reference_noise_psnr = metrics::psnr_linear(&halves[0], &halves[1]) + 10.0 * 4f64.log10();
     let reference_seconds = t.elapsed().as_secs_f64();
-    files.push(ref_path.file_name().unwrap().to_string_lossy().into_owned());
     let mut runs = Vec::new();
     let mut images: Vec<(String, f64, Image)> = Vec::new();
 
@@ -235,13 +249,13 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
         };
         let secs = t.elapsed().as_secs_f64();
         let (pl, ps, fl, rm, eh, ep) = score(&img, &reference)?;
-        runs.push(Run { method: "pt".into(), setting: format!("{spp} spp"), seconds: secs, seconds_build: 0.0, seconds_render: secs, spp_mean: spp as f64, psnr_linear: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, records: None, samples_per_record: None, rays_per_second: rays_ps, samples_per_second: sps, insert_share: None, breakdown: None });
+        runs.push(Run { method: "pt".into(), setting: format!("{spp} spp"), seconds: secs, seconds_build: 0.0, seconds_render: secs, spp_mean: spp as f64, psnr_linear: pl, psnr_linear_corrected: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, records: None, samples_per_record: None, rays_per_second: rays_ps, samples_per_second: sps, insert_share: None, breakdown: None });
         if crate::denoise::available() {
             let td = Instant::now();
             let dn = crate::denoise::denoise(&img, &aov_albedo, &aov_normal)?;
             let secs_d = secs + td.elapsed().as_secs_f64();
             let (pl, ps, fl, rm, eh, ep) = score(&dn, &reference)?;
-            runs.push(Run { method: "pt+oidn".into(), setting: format!("{spp} spp"), seconds: secs_d, seconds_build: 0.0, seconds_render: secs_d, spp_mean: spp as f64, psnr_linear: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, records: None, samples_per_record: None, rays_per_second: rays_ps, samples_per_second: sps, insert_share: None, breakdown: None });
+            runs.push(Run { method: "pt+oidn".into(), setting: format!("{spp} spp"), seconds: secs_d, seconds_build: 0.0, seconds_render: secs_d, spp_mean: spp as f64, psnr_linear: pl, psnr_linear_corrected: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, records: None, samples_per_record: None, rays_per_second: rays_ps, samples_per_second: sps, insert_share: None, breakdown: None });
         }
         images.push((format!("pt {spp} spp"), secs, img));
     }
@@ -292,6 +306,7 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             seconds_render: r.stats.seconds_render,
             spp_mean: r.stats.spp_mean,
             psnr_linear: pl,
+            psnr_linear_corrected: pl,
             psnr_srgb8: ps,
             flip: fl,
             rel_mse: rm,
@@ -311,6 +326,12 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
         images.push((format!("ic {acc}"), secs, r.image));
     }
     // Table 2 from the best IC run
+    // MSE(X, ref) = MSE(X, truth) + MSE(ref noise) for independent noise: take the reference's share out
+    let noise_mse = 10f64.powf(-reference_noise_psnr / 10.0);
+    for r in runs.iter_mut() {
+        let mse = 10f64.powf(-r.psnr_linear / 10.0);
+        r.psnr_linear_corrected = -10.0 * (mse - noise_mse).max(mse * 1e-3).log10();
+    }
     let pt_pts: Vec<(f64, f64, f64)> = runs.iter().filter(|r| r.method == "pt").map(|r| (r.seconds, r.psnr_linear, r.spp_mean)).collect();
     let pt_fast = runs.iter().filter(|r| r.method == "pt").last();
     let table2 = best_ic.as_ref().map(|(i, _, _)| {
@@ -372,6 +393,7 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
         reference_spp: p.ref_spp,
         reference_seconds,
         reference_cached: cached,
+        reference_noise_psnr,
         runs,
         table1,
         table2,
@@ -435,9 +457,9 @@ pub fn markdown(r: &AuditReport) -> String {
         }
     }
     for sc in &r.scenes {
-        s.push_str(&format!("\n## {} ({} triangles, {}×{}; reference {} spp{})\n\n| method | setting | time s | PSNR lin dB | PSNR png dB | FLIP | relMSE | spp | records |\n|---|---|---|---|---|---|---|---|---|\n", sc.scene, sc.triangles, sc.width, sc.height, sc.reference_spp, if sc.reference_cached { ", cached" } else { "" }));
+        s.push_str(&format!("\n## {} ({} triangles, {}×{}; reference {} spp{}, its own noise {:.1} dB)\n\n| method | setting | time s | PSNR lin dB | PSNR lin dB, ref. noise removed | PSNR png dB | FLIP | relMSE | spp | records |\n|---|---|---|---|---|---|---|---|---|---|\n", sc.scene, sc.triangles, sc.width, sc.height, sc.reference_spp, if sc.reference_cached { ", cached" } else { "" }, sc.reference_noise_psnr));
         for run in &sc.runs {
-            s.push_str(&format!("| {} | {} | {} | {} | {} | {} | {} | {:.1} | {} |\n", run.method, run.setting, f(run.seconds, 3), f(run.psnr_linear, 2), f(run.psnr_srgb8, 2), f(run.flip, 4), f(run.rel_mse, 5), run.spp_mean, run.records.map_or("".into(), |n| n.to_string())));
+            s.push_str(&format!("| {} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {} |\n", run.method, run.setting, f(run.seconds, 3), f(run.psnr_linear, 2), f(run.psnr_linear_corrected, 2), f(run.psnr_srgb8, 2), f(run.flip, 4), f(run.rel_mse, 5), run.spp_mean, run.records.map_or("".into(), |n| n.to_string())));
         }
         s.push_str("\nTime breakdown of the IC runs (§3.9): evaluate / insert / other build / final render, lookups (misses)\n\n");
         for run in sc.runs.iter().filter(|r| r.breakdown.is_some()) {

@@ -174,7 +174,8 @@ fn a_record_under_a_constant_sky_sees_pi_times_the_radiance() {
     let (c, l) = ctx_parts(&s);
     let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
     let mut recs = vec![IcRecord::new(Vec3::new(0.1, 0.0, 0.2), Vec3::Y, 0.01, 1.0)];
-    let params = IcParams::default();
+    // the paper's sequence 1024, 4096, … (the default first round is 256)
+    let params = IcParams { initial_rays: 1024, ..Default::default() };
     evaluate(&mut recs, 0, &ctx, &params, Content::Total);
     let want = s.environment * std::f32::consts::PI;
     assert!(((recs[0].irradiance() - want) / want).abs().max_element() < 1e-4, "{:?} vs {want}", recs[0].e);
@@ -198,7 +199,7 @@ fn furnace_record_has_the_indirect_series_and_stops_at_its_accuracy() {
     let want = le * (rho + rho * rho) * std::f32::consts::PI;
     let mut prev_samples = 0;
     for acc in [0.1f32, 0.01, 0.002] {
-        let params = IcParams { accuracy: acc, max_round_rays: 16384, ..Default::default() };
+        let params = IcParams { accuracy: acc, initial_rays: 1024, max_round_rays: 16384, ..Default::default() };
         let mut recs = vec![IcRecord::new(Vec3::new(0.2, -1.0, 0.1), Vec3::Y, 0.01, 1.0), IcRecord::new(Vec3::new(-0.5, 0.3, 1.0), -Vec3::Z, 0.01, 1.0)];
         let st = evaluate(&mut recs, 0, &ctx, &params, Content::Indirect);
         for r in &recs {
@@ -220,7 +221,7 @@ fn harmonic_mean_distance_in_a_closed_box_matches_a_direct_computation() {
     let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
     let p = Vec3::new(0.3, -1.0, -0.2);
     let mut recs = vec![IcRecord::new(p, Vec3::Y, 0.01, 10.0)];
-    evaluate(&mut recs, 0, &ctx, &IcParams { accuracy: 0.0, max_round_rays: 4096, ..Default::default() }, Content::Indirect);
+    evaluate(&mut recs, 0, &ctx, &IcParams { accuracy: 0.0, initial_rays: 1024, max_round_rays: 4096, ..Default::default() }, Content::Indirect);
     // direct: E[1/d] over the cosine-weighted hemisphere restricted to θ < 80°, by midpoint quadrature on (sin²θ, φ)
     let caster = accel::build(&s, CasterKind::Brute).unwrap();
     let (nu, nv) = (200, 400);
@@ -250,7 +251,7 @@ fn gradients_predict_finite_differences() {
     let s = common::load("analytic/quad-light.gltf");
     let (c, l) = ctx_parts(&s);
     let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
-    let params = IcParams { accuracy: 0.0, max_round_rays: 65536, ..Default::default() };
+    let params = IcParams { accuracy: 0.0, initial_rays: 1024, max_round_rays: 65536, ..Default::default() };
     let p = Vec3::new(0.0, 0.0, 0.0);
     let h = 0.05f32;
     let ang = 0.15f32;
