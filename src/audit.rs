@@ -66,6 +66,11 @@ pub struct Run {
     /// share of the IC build spent in CPU insertion (k-NN, clamping, octree)
     pub insert_share: Option<f64>,
     pub breakdown: Option<Breakdown>,
+    /// IC runs: the time PT needs for the same PSNR (read off the PT ladder; IC + OIDN: off the PT + OIDN
+    /// ladder), whether that was extrapolated past the ladder, and that time over this run's
+    pub baseline_seconds_same_psnr: Option<f64>,
+    pub baseline_extrapolated: Option<bool>,
+    pub acceleration: Option<f64>,
 }
 
 #[derive(Clone, Debug, serde::Serialize)]
@@ -249,13 +254,13 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
         };
         let secs = t.elapsed().as_secs_f64();
         let (pl, ps, fl, rm, eh, ep) = score(&img, &reference)?;
-        runs.push(Run { method: "pt".into(), setting: format!("{spp} spp"), seconds: secs, seconds_build: 0.0, seconds_render: secs, spp_mean: spp as f64, psnr_linear: pl, psnr_linear_corrected: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, records: None, samples_per_record: None, rays_per_second: rays_ps, samples_per_second: sps, insert_share: None, breakdown: None });
+        runs.push(Run { method: "pt".into(), setting: format!("{spp} spp"), seconds: secs, seconds_build: 0.0, seconds_render: secs, spp_mean: spp as f64, psnr_linear: pl, psnr_linear_corrected: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, records: None, samples_per_record: None, rays_per_second: rays_ps, samples_per_second: sps, insert_share: None, breakdown: None, baseline_seconds_same_psnr: None, baseline_extrapolated: None, acceleration: None });
         if crate::denoise::available() {
             let td = Instant::now();
             let dn = crate::denoise::denoise(&img, &aov_albedo, &aov_normal)?;
             let secs_d = secs + td.elapsed().as_secs_f64();
             let (pl, ps, fl, rm, eh, ep) = score(&dn, &reference)?;
-            runs.push(Run { method: "pt+oidn".into(), setting: format!("{spp} spp"), seconds: secs_d, seconds_build: 0.0, seconds_render: secs_d, spp_mean: spp as f64, psnr_linear: pl, psnr_linear_corrected: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, records: None, samples_per_record: None, rays_per_second: rays_ps, samples_per_second: sps, insert_share: None, breakdown: None });
+            runs.push(Run { method: "pt+oidn".into(), setting: format!("{spp} spp"), seconds: secs_d, seconds_build: 0.0, seconds_render: secs_d, spp_mean: spp as f64, psnr_linear: pl, psnr_linear_corrected: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, records: None, samples_per_record: None, rays_per_second: rays_ps, samples_per_second: sps, insert_share: None, breakdown: None, baseline_seconds_same_psnr: None, baseline_extrapolated: None, acceleration: None });
         }
         images.push((format!("pt {spp} spp"), secs, img));
     }
@@ -318,8 +323,20 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             samples_per_second: r.stats.samples_per_second,
             insert_share: Some(st.seconds_insert / st.seconds_total.max(1e-9)),
             breakdown: Some(Breakdown { evaluate: st.seconds_evaluate, insert: st.seconds_insert, other_build: st.seconds_other, render: r.stats.seconds_render, lookups: r.stats.ic_lookups, misses: r.stats.ic_misses, gpu_stage_seconds }),
+            baseline_seconds_same_psnr: None,
+            baseline_extrapolated: None,
+            acceleration: None,
         });
         let idx = runs.len() - 1;
+        if crate::denoise::available() {
+            // IC + OIDN: the IC image denoised with the same first-hit AOVs as PT + OIDN
+            let td = Instant::now();
+            let dn = crate::denoise::denoise(&r.image, &aov_albedo, &aov_normal)?;
+            let secs_d = secs + td.elapsed().as_secs_f64();
+            let (pl, ps, fl, rm, eh, ep) = score(&dn, &reference)?;
+            let run = Run { method: "ic+oidn".into(), seconds: secs_d, seconds_render: r.stats.seconds_render + (secs_d - secs), psnr_linear: pl, psnr_linear_corrected: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, breakdown: None, ..runs[idx].clone() };
+            runs.push(run);
+        }
         if best_ic.as_ref().is_none_or(|(i, _, _)| runs[*i].psnr_linear < pl) {
             best_ic = Some((idx, r.image.clone(), acc));
         }
@@ -333,6 +350,19 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
         r.psnr_linear_corrected = -10.0 * (mse - noise_mse).max(mse * 1e-3).log10();
     }
     let pt_pts: Vec<(f64, f64, f64)> = runs.iter().filter(|r| r.method == "pt").map(|r| (r.seconds, r.psnr_linear, r.spp_mean)).collect();
+    let oidn_pts: Vec<(f64, f64, f64)> = runs.iter().filter(|r| r.method == "pt+oidn").map(|r| (r.seconds, r.psnr_linear, r.spp_mean)).collect();
+    for r in runs.iter_mut() {
+        let ladder = match r.method.as_str() {
+            "ic" => &pt_pts,
+            "ic+oidn" => &oidn_pts,
+            _ => continue,
+        };
+        if let Some((t, _, extra)) = pt_time_for_psnr(ladder, r.psnr_linear) {
+            r.baseline_seconds_same_psnr = Some(t);
+            r.baseline_extrapolated = Some(extra);
+            r.acceleration = Some(t / r.seconds);
+        }
+    }
     let pt_fast = runs.iter().filter(|r| r.method == "pt").last();
     let table2 = best_ic.as_ref().map(|(i, _, _)| {
         let ic = &runs[*i];
@@ -457,9 +487,11 @@ pub fn markdown(r: &AuditReport) -> String {
         }
     }
     for sc in &r.scenes {
-        s.push_str(&format!("\n## {} ({} triangles, {}×{}; reference {} spp{}, its own noise {:.1} dB)\n\n| method | setting | time s | PSNR lin dB | PSNR lin dB, ref. noise removed | PSNR png dB | FLIP | relMSE | spp | records |\n|---|---|---|---|---|---|---|---|---|---|\n", sc.scene, sc.triangles, sc.width, sc.height, sc.reference_spp, if sc.reference_cached { ", cached" } else { "" }, sc.reference_noise_psnr));
+        s.push_str(&format!("\n## {} ({} triangles, {}×{}; reference {} spp{}, its own noise {:.1} dB)\n\n| method | setting | time s | PSNR lin dB | PSNR lin dB, ref. noise removed | PSNR png dB | FLIP | relMSE | spp | records | baseline s to same PSNR | acceleration |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n", sc.scene, sc.triangles, sc.width, sc.height, sc.reference_spp, if sc.reference_cached { ", cached" } else { "" }, sc.reference_noise_psnr));
         for run in &sc.runs {
-            s.push_str(&format!("| {} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {} |\n", run.method, run.setting, f(run.seconds, 3), f(run.psnr_linear, 2), f(run.psnr_linear_corrected, 2), f(run.psnr_srgb8, 2), f(run.flip, 4), f(run.rel_mse, 5), run.spp_mean, run.records.map_or("".into(), |n| n.to_string())));
+            let base = run.baseline_seconds_same_psnr.map_or(String::new(), |t| format!("{}{}", f(t, 2), if run.baseline_extrapolated == Some(true) { " (extrapolated)" } else { "" }));
+            let acc = run.acceleration.map_or(String::new(), |a| format!("{a:.2}×"));
+            s.push_str(&format!("| {} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {} | {base} | {acc} |\n", run.method, run.setting, f(run.seconds, 3), f(run.psnr_linear, 2), f(run.psnr_linear_corrected, 2), f(run.psnr_srgb8, 2), f(run.flip, 4), f(run.rel_mse, 5), run.spp_mean, run.records.map_or("".into(), |n| n.to_string())));
         }
         s.push_str("\nTime breakdown of the IC runs (§3.9): evaluate / insert / other build / final render, lookups (misses)\n\n");
         for run in sc.runs.iter().filter(|r| r.breakdown.is_some()) {

@@ -22,7 +22,7 @@ fn audit_smoke() {
     for sc in scenes {
         let runs = sc["runs"].as_array().unwrap();
         let psnr = |m: &str| -> Vec<f64> { runs.iter().filter(|x| x["method"] == m).map(|x| x["psnr_linear"].as_f64().unwrap()).collect() };
-        for m in ["pt", "pt+oidn", "ic"] {
+        for m in ["pt", "pt+oidn", "ic", "ic+oidn"] {
             let v = psnr(m);
             assert!(v.len() >= 2 && v.iter().all(|x| x.is_finite() && *x > 10.0), "{m}: {v:?}");
             assert!(v.windows(2).all(|w| w[1] > w[0]), "{} {m}: PSNR must rise with the budget: {v:?}", sc["scene"]);
@@ -32,6 +32,14 @@ fn audit_smoke() {
                 assert!(run[k].as_f64().is_some_and(f64::is_finite), "{k} not finite in {run}");
             }
         }
+        // every IC run is scored against its baseline ladder (IC: PT; IC + OIDN: PT + OIDN)
+        for run in runs.iter().filter(|x| x["method"] == "ic" || x["method"] == "ic+oidn") {
+            assert!(run["acceleration"].as_f64().is_some_and(|a| a.is_finite() && a > 0.0), "no acceleration in {run}");
+        }
+        // the reference's own noise, from its two halves, and the PSNRs with it taken out (never lower)
+        let noise = sc["reference_noise_psnr"].as_f64().unwrap();
+        assert!(noise.is_finite() && noise > 20.0, "reference noise {noise}");
+        assert!(runs.iter().all(|x| x["psnr_linear_corrected"].as_f64().unwrap() >= x["psnr_linear"].as_f64().unwrap()));
         let t2 = &sc["table2"];
         assert!(t2["ic_records"].as_u64().unwrap() > 0 && t2["pt_seconds_same_psnr"].as_f64().unwrap() > 0.0 && t2["acceleration"].as_f64().unwrap() > 0.0);
         // the lookup cost, by count rather than by time (timed assertions flake on shared machines)
