@@ -53,10 +53,16 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     var c2 = counts[2u * pix + 1u];
     for (var k = 0u; k < pt_params.sample_count; k++) {
         let s = pt_params.sample_begin + k;
-        var rj = rng_at(rng_new(pt_params.seed, pix, s), DIM_PIXEL_JITTER);
-        let jx = rng_next(&rj);
-        let jy = rng_next(&rj);
-        let d = camera_dir(cam, f32(gid.x) + jx, f32(gid.y) + jy);
+        var j: vec2<f32>;
+        if (pt_params.stratified != 0u) {
+            j = qmc_2d(pt_params.seed, pix, s, QMC_JITTER);
+        } else {
+            var rj = rng_at(rng_new(pt_params.seed, pix, s), DIM_PIXEL_JITTER);
+            let jx = rng_next(&rj);
+            let jy = rng_next(&rj);
+            j = vec2<f32>(jx, jy);
+        }
+        let d = camera_dir(cam, f32(gid.x) + j.x, f32(gid.y) + j.y);
         let r = trace_path(cam.position, d, 0.0, rng_new(pt_params.seed, pix, s), 0u, true, pix);
         s1 += vec4<f32>(r.l, 1.0);
         s2 += vec4<f32>(r.l * r.l, 0.0);

@@ -29,6 +29,12 @@ enum Cmd {
     Audit(AuditArgs),
 }
 
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum Sampler {
+    Stratified,
+    Independent,
+}
+
 #[derive(Args)]
 struct AuditArgs {
     /// scenes (default: the fixture scenes)
@@ -118,6 +124,10 @@ struct RenderArgs {
     /// light reaches the camera after the primary hit plus this many diffuse bounces
     #[arg(long, default_value_t = 2)]
     max_diffuse_bounces: u32,
+    /// random numbers of a camera path's first vertex (jitter, light samples, BSDF direction): stratified
+    /// (Owen-scrambled Sobol per pixel) or independent (PCG4D, like every later vertex)
+    #[arg(long, value_enum, default_value = "stratified")]
+    sampler: Sampler,
     /// total path vertices (specular chains)
     #[arg(long, default_value_t = 16)]
     max_depth: u32,
@@ -324,7 +334,7 @@ fn run(cli: Cli) -> Result<()> {
                 width: a.width,
                 height: a.height,
                 budget,
-                params: PtParams { max_diffuse_bounces: a.max_diffuse_bounces, max_depth: a.max_depth.max(1), seed: a.seed, ..PtParams::default() },
+                params: PtParams { max_diffuse_bounces: a.max_diffuse_bounces, max_depth: a.max_depth.max(1), seed: a.seed, stratified: a.sampler == Sampler::Stratified, ..PtParams::default() },
                 quiet: a.quiet,
                 ic: a.ic.options()?,
             };

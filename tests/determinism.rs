@@ -67,3 +67,21 @@ fn time_budget_renders_progressively_and_stops() {
     let capped = common::render(&s, 8, 8, Budget::Time { seconds: 30.0, max_spp: 3 }, PtParams::default(), CasterKind::default_kind());
     assert_eq!(capped.stats.spp_max, 3, "max_spp caps a time budget");
 }
+
+#[test]
+fn stratified_first_vertex_converges_faster_and_stays_unbiased() {
+    // the same Cornell box at 16 spp with the first vertex stratified (rng::qmc) and independent, against a
+    // 1024-spp independent reference: the stratified image has the smaller error, and both have its mean
+    let s = common::load("cornell-box/cornell-box.gltf");
+    let r = |spp: u32, stratified: bool, seed: u32| common::render(&s, 32, 32, Budget::Spp(spp), PtParams { seed, stratified, ..Default::default() }, CasterKind::default_kind()).image;
+    let reference = r(1024, false, 11);
+    let mse = |a: &irrcache::reference::image::Image| a.data.iter().zip(&reference.data).map(|(x, y)| (*x - *y).length_squared() as f64).sum::<f64>() / a.data.len() as f64;
+    let mean = |a: &irrcache::reference::image::Image| a.data.iter().map(|x| (x.x + x.y + x.z) as f64).sum::<f64>() / a.data.len() as f64;
+    let (q, i) = (r(16, true, 1), r(16, false, 1));
+    let (mq, mi) = (mse(&q), mse(&i));
+    eprintln!("16 spp MSE: stratified {mq:.3e}, independent {mi:.3e} ({:.2}x)", mi / mq);
+    assert!(mq < 0.7 * mi, "stratification must cut the error: {mq:.3e} vs {mi:.3e}");
+    // unbiased: at 256 spp the stratified image's mean is the reference's (16-spp means still carry fireflies)
+    let (m, mq256) = (mean(&reference), mean(&r(256, true, 2)));
+    assert!((mq256 - m).abs() < 0.01 * m, "stratified image mean {mq256} vs reference {m}");
+}

@@ -51,6 +51,15 @@ pub fn prelude() -> String {
     c(&mut s, "DIM_BSDF_LOBE", dims::BSDF_LOBE);
     c(&mut s, "DIM_ROULETTE", dims::ROULETTE);
     c(&mut s, "DIM_EXTRA_LIGHT", dims::EXTRA_LIGHT);
+    {
+        use irrcache_reference::rng::qmc;
+        c(&mut s, "QMC_SEED_DIM", qmc::SEED_DIM);
+        c(&mut s, "QMC_JITTER", qmc::JITTER);
+        c(&mut s, "QMC_BSDF_LOBE", qmc::BSDF_LOBE);
+        c(&mut s, "QMC_BSDF_DIR", qmc::BSDF_DIR);
+        c(&mut s, "QMC_LIGHT_SELECT0", qmc::light_select(0));
+        c(&mut s, "QMC_LIGHT_POINT0", qmc::light_point(0));
+    }
     c(&mut s, "OCT_LEAF", irrcache_reference::ic::octree::LEAF);
     c(&mut s, "NCELL", irrcache_reference::ic::evaluate::NCELL as u32);
     s.push_str(&format!("const HMD_MIN_COS: f32 = {:?};\n", irrcache_reference::ic::evaluate::HMD_MIN_COS));

@@ -412,6 +412,8 @@ pub fn pt_with_cache(ctx: &GpuContext, gs: &GpuScene, fin: Option<&GpuFinal>, ca
         sample_count: 1,
         light_samples: fin.map_or(1, |f| f.light_samples.max(1)),
         primary: primary.is_some() as u32,
+        stratified: params.stratified as u32,
+        ..Default::default()
     };
     let pb = uniform(ctx, "pt params", &gp);
     let s1 = storage(ctx, "sums", &vec![[0f32; 4]; n], rw())?;

@@ -13,7 +13,7 @@ use crate::ic::primary::PrimaryIrradiance;
 use crate::ic::IrradianceCache;
 use crate::image::Image;
 use crate::lights::Lights;
-use crate::rng::{dims, Rng};
+use crate::rng::{dims, qmc, Rng};
 use crate::sampling::{offset_ray_origin, power_heuristic, Frame};
 use crate::scene::{Camera, Scene};
 use glam::{DVec3, Vec3};
@@ -28,11 +28,19 @@ pub struct PtParams {
     /// the first bounce at which Russian roulette may end a path
     pub rr_start: u32,
     pub seed: u32,
+    /// a camera path's first vertex (pixel jitter, light samples, BSDF direction) from the stratified streams of
+    /// `rng::qmc`; false: every dimension from the independent PCG4D stream
+    #[serde(default = "yes")]
+    pub stratified: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl Default for PtParams {
     fn default() -> Self {
-        PtParams { max_diffuse_bounces: 2, max_depth: 16, rr_start: 3, seed: 0 }
+        PtParams { max_diffuse_bounces: 2, max_depth: 16, rr_start: 3, seed: 0, stratified: true }
     }
 }
 
@@ -138,6 +146,8 @@ impl PtContext<'_> {
         let mut beta = Vec3::ONE;
         let mut prev_pdf = 0.0f32;
         let mut prev_delta = true;
+        // a camera path's first vertex draws from the stratified streams (rng::qmc)
+        let stratified = self.params.stratified && start.pixel.is_some();
         // light samples taken at the previous vertex (the BSDF ray's MIS weight counts them)
         let mut prev_nl = 1.0f32;
         let mut diffuse_bounces = start.diffuse_bounces;
@@ -217,9 +227,12 @@ impl PtContext<'_> {
             // heuristic over sample counts (n = 1: the usual one-sample weights, bit for bit)
             let nl = n_light as f32;
             for k in 0..n_light {
-                let mut r = rng.at(if k == 0 { base + dims::LIGHT_SELECT } else { dims::extra_light(k) });
-                let u_sel = r.next_f32();
-                let u_pt = r.next_2d();
+                let (u_sel, u_pt) = if stratified && depth == 0 {
+                    (qmc::sample_1d(rng.seed, rng.index, rng.sample, qmc::light_select(k)), qmc::sample_2d(rng.seed, rng.index, rng.sample, qmc::light_point(k)))
+                } else {
+                    let mut r = rng.at(if k == 0 { base + dims::LIGHT_SELECT } else { dims::extra_light(k) });
+                    (r.next_f32(), r.next_2d())
+                };
                 if let Some(ls) = lights.sample(scene, origin, u_sel, u_pt) {
                     if ls.wi.dot(ng) > 0.0 {
                         let (f, pdf_b) = bsdf.eval(wo, frame.to_local(ls.wi));
@@ -241,9 +254,12 @@ impl PtContext<'_> {
             }
 
             // continue the path by BSDF sampling
-            let mut r = rng.at(base + dims::BSDF_LOBE);
-            let u_lobe = r.next_f32();
-            let u_dir = r.next_2d();
+            let (u_lobe, u_dir) = if stratified && depth == 0 {
+                (qmc::sample_1d(rng.seed, rng.index, rng.sample, qmc::BSDF_LOBE), qmc::sample_2d(rng.seed, rng.index, rng.sample, qmc::BSDF_DIR))
+            } else {
+                let mut r = rng.at(base + dims::BSDF_LOBE);
+                (r.next_f32(), r.next_2d())
+            };
             let Some(s) = bsdf.sample(wo, u_lobe, u_dir) else { break };
             if !s.delta {
                 if cached || diffuse_bounces >= self.params.max_diffuse_bounces {
@@ -334,8 +350,7 @@ pub fn render(ctx: &PtContext, camera: &Camera, width: u32, height: u32, budget:
                 let mut a = Accum::default();
                 let mut s = s0;
                 loop {
-                    let mut rng = Rng::new(seed, pix, s).at(dims::PIXEL_JITTER);
-                    let j = rng.next_2d();
+                    let j = if ctx.params.stratified { qmc::sample_2d(seed, pix, s, qmc::JITTER) } else { Rng::new(seed, pix, s).at(dims::PIXEL_JITTER).next_2d() };
                     let dir = camera.direction(x as f32 + j[0], y as f32 + j[1], width, height);
                     let li = ctx.radiance(Ray::new(camera.position, dir), Rng::new(seed, pix, s), &mut c);
                     let d = li.as_dvec3();

@@ -99,6 +99,83 @@ pub mod dims {
     }
 }
 
+/// Stratified samples for a camera path's first vertex (pixel jitter, the light samples and the BSDF direction
+/// there): a Sobol (0,2)-sequence over a pixel's sample index, one independent stream per use, each with its
+/// index shuffled and its points Owen-scrambled by hashes of (seed, pixel, stream) (Burley, "Practical Hash-based
+/// Owen Scrambling", JCGT 2020). Every power-of-two prefix of a pixel's samples is stratified in each 2D stream;
+/// the streams are decorrelated from each other. Later vertices keep the PCG4D stream: past the first bounce the
+/// integrand's dimension is too high for stratification to pay. Same u32 operations as `shaders/lib/rng.wgsl`.
+pub mod qmc {
+    use super::hash_u32;
+
+    /// streams of a camera sample's first vertex
+    pub const JITTER: u32 = 0;
+    pub const BSDF_LOBE: u32 = 1;
+    pub const BSDF_DIR: u32 = 2;
+    /// light sample k: select (1D) at `light_select(k)`, point (2D) at `light_point(k)`
+    #[inline(always)]
+    pub const fn light_select(k: u32) -> u32 {
+        3 + 2 * k
+    }
+    #[inline(always)]
+    pub const fn light_point(k: u32) -> u32 {
+        4 + 2 * k
+    }
+    /// the hash's dimension slot for QMC seeds, far from the path dimensions
+    pub const SEED_DIM: u32 = 0x5142_0000;
+
+    #[inline(always)]
+    pub fn laine_karras(mut x: u32, seed: u32) -> u32 {
+        x = x.wrapping_add(seed);
+        x ^= x.wrapping_mul(0x6c50_b47c);
+        x ^= x.wrapping_mul(0xb82f_1e52);
+        x ^= x.wrapping_mul(0xc7af_e638);
+        x ^= x.wrapping_mul(0x8d22_f6e6);
+        x
+    }
+
+    /// Owen scrambling of a base-2 fraction (bit 31 first)
+    #[inline(always)]
+    pub fn owen(x: u32, seed: u32) -> u32 {
+        laine_karras(x.reverse_bits(), seed).reverse_bits()
+    }
+
+    /// Sobol dimensions 0 and 1 of index i, as 32-bit fractions
+    #[inline(always)]
+    pub fn sobol2(i: u32) -> (u32, u32) {
+        let x = i.reverse_bits();
+        let (mut y, mut v, mut i) = (0u32, 1u32 << 31, i);
+        while i != 0 {
+            if i & 1 != 0 {
+                y ^= v;
+            }
+            i >>= 1;
+            v ^= v >> 1;
+        }
+        (x, y)
+    }
+
+    #[inline(always)]
+    fn unit(x: u32) -> f32 {
+        super::to_unit_f32(x)
+    }
+
+    /// 2D point `sample` of `stream` for `pixel`.
+    #[inline(always)]
+    pub fn sample_2d(seed: u32, pixel: u32, sample: u32, stream: u32) -> [f32; 2] {
+        let h = |k: u32| hash_u32(seed, pixel, stream, SEED_DIM + k);
+        let (x, y) = sobol2(owen(sample, h(0)));
+        [unit(owen(x, h(1))), unit(owen(y, h(2)))]
+    }
+
+    /// 1D point `sample` of `stream` for `pixel` (the first coordinate of the 2D stream).
+    #[inline(always)]
+    pub fn sample_1d(seed: u32, pixel: u32, sample: u32, stream: u32) -> f32 {
+        let h = |k: u32| hash_u32(seed, pixel, stream, SEED_DIM + k);
+        unit(owen(owen(sample, h(0)).reverse_bits(), h(1)))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -137,6 +214,42 @@ mod tests {
         let chi2: f64 = bins.iter().map(|&b| (b as f64 - e).powi(2) / e).sum();
         assert!(chi2 < 110.0, "chi2 = {chi2}");
         assert_eq!(to_unit_f32(u32::MAX), 16_777_215.0 / 16_777_216.0);
+    }
+
+    #[test]
+    fn qmc_prefixes_are_stratified_and_streams_decorrelated() {
+        // every power-of-two prefix of a 2D stream puts one point in each cell of a 2^a × 2^b grid, a + b = k
+        for n_log in [2u32, 4, 6, 8] {
+            let n = 1u32 << n_log;
+            for a in 0..=n_log {
+                let (gx, gy) = (1u32 << a, 1u32 << (n_log - a));
+                let mut cells = vec![0u32; n as usize];
+                for s in 0..n {
+                    let [x, y] = qmc::sample_2d(7, 1234, s, qmc::light_point(0));
+                    assert!((0.0..1.0).contains(&x) && (0.0..1.0).contains(&y));
+                    cells[((x * gx as f32) as u32 * gy + (y * gy as f32) as u32) as usize] += 1;
+                }
+                assert!(cells.iter().all(|&c| c == 1), "{n} points, {gx}x{gy} grid: {cells:?}");
+            }
+            let mut strata = vec![0u32; n as usize];
+            for s in 0..n {
+                strata[(qmc::sample_1d(7, 99, s, qmc::BSDF_LOBE) * n as f32) as usize] += 1;
+            }
+            assert!(strata.iter().all(|&c| c == 1), "1D prefix of {n}");
+        }
+        // two streams of one pixel: uncorrelated over 4096 samples
+        let n = 4096;
+        let (mut sx, mut sy, mut sxy, mut sxx, mut syy) = (0.0f64, 0.0, 0.0, 0.0, 0.0);
+        for s in 0..n {
+            let x = qmc::sample_2d(3, 5, s, qmc::JITTER)[0] as f64;
+            let y = qmc::sample_2d(3, 5, s, qmc::light_point(0))[0] as f64;
+            sx += x; sy += y; sxy += x * y; sxx += x * x; syy += y * y;
+        }
+        let nf = n as f64;
+        let corr = (sxy / nf - sx * sy / nf / nf) / ((sxx / nf - (sx / nf).powi(2)) * (syy / nf - (sy / nf).powi(2))).sqrt();
+        assert!(corr.abs() < 0.05, "corr = {corr}");
+        // and two pixels get different points
+        assert_ne!(qmc::sample_2d(3, 5, 0, qmc::JITTER), qmc::sample_2d(3, 6, 0, qmc::JITTER));
     }
 
     #[test]

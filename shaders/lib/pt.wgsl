@@ -25,6 +25,8 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
     var prev_pdf = 0.0;
     var prev_delta = true;
     var prev_nl = 1.0;
+    // a camera path's first vertex draws from the stratified streams (rng::qmc)
+    let stratified = pt_params.stratified != 0u && pixel != NO_HIT;
     var bounces = start_bounces;
     var emission_only = false;
     for (var depth = 0u; depth < pt_params.max_depth; depth++) {
@@ -98,14 +100,23 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
 
         let nl = f32(n_light);
         for (var k = 0u; k < n_light; k++) {
-            var r = rng_at(rng, base + DIM_LIGHT_SELECT);
-            if (k > 0u) {
-                r = rng_at(rng, DIM_EXTRA_LIGHT + 3u * (k - 1u));
+            var u_sel: f32;
+            var u_pt: vec2<f32>;
+            if (stratified && depth == 0u) {
+                // qmc::light_select(k) = 3 + 2k, light_point(k) = 4 + 2k
+                u_sel = qmc_1d(rng.seed, rng.index, rng.sample, QMC_LIGHT_SELECT0 + 2u * k);
+                u_pt = qmc_2d(rng.seed, rng.index, rng.sample, QMC_LIGHT_POINT0 + 2u * k);
+            } else {
+                var r = rng_at(rng, base + DIM_LIGHT_SELECT);
+                if (k > 0u) {
+                    r = rng_at(rng, DIM_EXTRA_LIGHT + 3u * (k - 1u));
+                }
+                u_sel = rng_next(&r);
+                let u_pt0 = rng_next(&r);
+                let u_pt1 = rng_next(&r);
+                u_pt = vec2<f32>(u_pt0, u_pt1);
             }
-            let u_sel = rng_next(&r);
-            let u_pt0 = rng_next(&r);
-            let u_pt1 = rng_next(&r);
-            let ls = sample_light(origin, u_sel, vec2<f32>(u_pt0, u_pt1));
+            let ls = sample_light(origin, u_sel, u_pt);
             if (ls.ok && dot(ls.wi, ng) > 0.0) {
                 let e = bsdf_eval(bsdf, wo, to_local(frame, ls.wi));
                 if (max3(e.xyz) > 0.0) {
@@ -128,11 +139,19 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
             l += beta * bsdf.albedo * INV_PI * cached_e;
         }
 
-        var rb = rng_at(rng, base + DIM_BSDF_LOBE);
-        let u_lobe = rng_next(&rb);
-        let u_d0 = rng_next(&rb);
-        let u_d1 = rng_next(&rb);
-        let s = bsdf_sample(bsdf, wo, u_lobe, vec2<f32>(u_d0, u_d1));
+        var u_lobe: f32;
+        var u_dir: vec2<f32>;
+        if (stratified && depth == 0u) {
+            u_lobe = qmc_1d(rng.seed, rng.index, rng.sample, QMC_BSDF_LOBE);
+            u_dir = qmc_2d(rng.seed, rng.index, rng.sample, QMC_BSDF_DIR);
+        } else {
+            var rb = rng_at(rng, base + DIM_BSDF_LOBE);
+            u_lobe = rng_next(&rb);
+            let u_d0 = rng_next(&rb);
+            let u_d1 = rng_next(&rb);
+            u_dir = vec2<f32>(u_d0, u_d1);
+        }
+        let s = bsdf_sample(bsdf, wo, u_lobe, u_dir);
         if (!s.ok) {
             break;
         }

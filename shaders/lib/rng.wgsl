@@ -48,3 +48,42 @@ fn rng_next(r: ptr<function, Rng>) -> f32 {
 fn dim_bounce(k: u32) -> u32 {
     return DIM_FIRST_BOUNCE + k * DIM_PER_BOUNCE;
 }
+
+// Stratified samples for a camera path's first vertex: twin of reference/src/rng.rs::qmc (Sobol (0,2)-sequence,
+// index shuffled and points Owen-scrambled by hashes of (seed, pixel, stream), Burley 2020). QMC_* from the prelude.
+fn laine_karras(x_in: u32, seed: u32) -> u32 {
+    var x = x_in + seed;
+    x ^= x * 0x6c50b47cu;
+    x ^= x * 0xb82f1e52u;
+    x ^= x * 0xc7afe638u;
+    x ^= x * 0x8d22f6e6u;
+    return x;
+}
+
+fn owen(x: u32, seed: u32) -> u32 {
+    return reverseBits(laine_karras(reverseBits(x), seed));
+}
+
+fn sobol2(i_in: u32) -> vec2<u32> {
+    let x = reverseBits(i_in);
+    var y = 0u;
+    var v = 1u << 31u;
+    var i = i_in;
+    while (i != 0u) {
+        if ((i & 1u) != 0u) {
+            y ^= v;
+        }
+        i >>= 1u;
+        v ^= v >> 1u;
+    }
+    return vec2<u32>(x, y);
+}
+
+fn qmc_2d(seed: u32, pixel: u32, sample: u32, stream: u32) -> vec2<f32> {
+    let p = sobol2(owen(sample, hash_u32(seed, pixel, stream, QMC_SEED_DIM)));
+    return vec2<f32>(to_unit_f32(owen(p.x, hash_u32(seed, pixel, stream, QMC_SEED_DIM + 1u))), to_unit_f32(owen(p.y, hash_u32(seed, pixel, stream, QMC_SEED_DIM + 2u))));
+}
+
+fn qmc_1d(seed: u32, pixel: u32, sample: u32, stream: u32) -> f32 {
+    return to_unit_f32(owen(reverseBits(owen(sample, hash_u32(seed, pixel, stream, QMC_SEED_DIM))), hash_u32(seed, pixel, stream, QMC_SEED_DIM + 1u)));
+}

@@ -83,6 +83,10 @@ struct PtParams {          // gpu::types::GpuPtParams (uniform)
     sample_count: u32,
     light_samples: u32,
     primary: u32,
+    stratified: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 struct RayIn {             // gpu::types::GpuRay
