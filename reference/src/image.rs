@@ -1,8 +1,13 @@
 //! Linear RGB images, EXR (linear) and PNG (sRGB, exposure) I/O. Files are written whole or not at all:
-//! into a temporary file beside the target, then renamed over it.
+//! into a temporary file beside the target, then renamed over it, and only over a regular file
+//! ([`crate::files::atomic_write`]: symlinks are followed to a regular file, anything else is refused).
+//! An EXR is read only after its header: a size claim past [`MAX_SIDE`] or the memory limit is refused first.
 use crate::scene::linear_to_srgb;
 use glam::Vec3;
 use std::path::{Path, PathBuf};
+
+/// The largest image side the renderer makes or reads.
+pub const MAX_SIDE: u32 = 16384;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Image {
@@ -24,7 +29,7 @@ pub enum ImageError {
 
 impl Image {
     pub fn new(width: u32, height: u32) -> Image {
-        Image { width, height, data: vec![Vec3::ZERO; (width * height) as usize] }
+        Image { width, height, data: vec![Vec3::ZERO; width as usize * height as usize] }
     }
     #[inline]
     pub fn get(&self, x: u32, y: u32) -> Vec3 {
@@ -47,17 +52,49 @@ impl Image {
         .map_err(werr)
     }
 
-    pub fn read_exr(path: &Path) -> Result<Image, ImageError> {
+    /// Width and height of an EXR's largest layer, from its header alone (nothing of the pixels is read).
+    pub fn exr_size(path: &Path) -> Result<(u32, u32), ImageError> {
         let rerr = |msg: String| ImageError::Read { path: path.to_path_buf(), msg };
         if !path.exists() {
             return Err(rerr("no such file".into()));
         }
+        crate::files::check_regular(path).map_err(rerr)?;
+        let meta = exr::meta::MetaData::read_from_file(path, false).map_err(|e| rerr(e.to_string()))?;
+        let (mut w, mut h) = (0usize, 0usize);
+        for hd in meta.headers.iter() {
+            let s = hd.layer_size;
+            if s.width() * s.height() > w * h {
+                (w, h) = (s.width(), s.height());
+            }
+        }
+        if w > MAX_SIDE as usize || h > MAX_SIDE as usize {
+            return Err(rerr(format!("its header claims {w}x{h} pixels, over the limit of {MAX_SIDE} per side")));
+        }
+        Ok((w as u32, h as u32))
+    }
+
+    /// Read the first RGB(A) layer; the header is checked first ([`Image::exr_size`]) and the pixels must fit
+    /// [`crate::files::memory_limit`].
+    pub fn read_exr(path: &Path) -> Result<Image, ImageError> {
+        let rerr = |msg: String| ImageError::Read { path: path.to_path_buf(), msg };
+        let (w, h) = Self::exr_size(path)?;
+        let need = w as u64 * h as u64 * std::mem::size_of::<Vec3>() as u64;
+        let limit = crate::files::memory_limit();
+        if need > limit {
+            return Err(rerr(format!("{w}x{h} pixels need {}, over the memory limit of {} (--max-memory)", crate::files::human_bytes(need), crate::files::human_bytes(limit))));
+        }
         let img = exr::prelude::read_first_rgba_layer_from_file(
             path,
-            |res, _| Image::new(res.width() as u32, res.height() as u32),
+            move |res, _| {
+                // a layer other than the largest may be the RGBA one: never larger than the checked size
+                let (rw, rh) = (res.width().min(w as usize), res.height().min(h as usize));
+                Image::new(rw as u32, rh as u32)
+            },
             |img: &mut Image, pos, (r, g, b, _a): (f32, f32, f32, f32)| {
                 let w = img.width as usize;
-                img.data[pos.y() * w + pos.x()] = Vec3::new(r, g, b);
+                if let Some(v) = img.data.get_mut(pos.y() * w + pos.x()) {
+                    *v = Vec3::new(r, g, b);
+                }
             },
         )
         .map_err(|e| rerr(e.to_string()))?;
@@ -85,24 +122,10 @@ impl Image {
     }
 }
 
-/// Write through a temporary file in the same directory and rename it over `path`.
+/// Write through a temporary file beside the target and rename it over `path` (a regular file, absent, or a
+/// symlink to a regular file; see [`crate::files`]).
 pub fn atomic_write(path: &Path, write: impl FnOnce(&Path) -> Result<(), String>) -> Result<(), String> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    if !dir.is_dir() {
-        return Err(format!("directory {} does not exist", dir.display()));
-    }
-    let name = path.file_name().ok_or("not a file path")?.to_string_lossy();
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    match write(&tmp) {
-        Ok(()) => std::fs::rename(&tmp, path).map_err(|e| {
-            let _ = std::fs::remove_file(&tmp);
-            e.to_string()
-        }),
-        Err(e) => {
-            let _ = std::fs::remove_file(&tmp);
-            Err(e)
-        }
-    }
+    crate::files::atomic_write(path, write)
 }
 
 /// Atomic text/bytes file write (stats JSON, reports).

@@ -3,6 +3,7 @@
 //! The irradiance-cache stages join here, one module per stage, in later issues.
 pub mod accel;
 pub mod bsdf;
+pub mod files;
 pub mod gbuffer;
 pub mod ic;
 pub mod image;
