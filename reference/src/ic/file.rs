@@ -1,13 +1,18 @@
-//! `--ic-save` / `--ic-load`: a versioned cache file. Layout: magic "IRRCACHE", u32 version, u64 scene hash,
-//! u32 JSON length + the IC parameters as JSON, u32 record count + the records as their Pod bytes (the layout
-//! the GPU uploads). A file for another scene, another version or truncated is refused with a named error.
+//! `--ic-save` / `--ic-load`: a versioned cache file with integrity. Layout (little-endian): magic "IRRCACHE",
+//! u32 version, u64 scene hash, u32 JSON length + the IC parameters as JSON, u32 record count + the records as
+//! their Pod bytes (the layout the GPU uploads), then a CRC-32 of every byte before it. A file for another scene,
+//! another version, truncated, with trailing bytes, a wrong checksum, out-of-range parameters or an invalid record
+//! (non-finite position, irradiance or gradient, a normal that is not unit length, a radius that is not positive
+//! and finite, a translational gradient above the bound the build enforces) is refused with a named error.
 use super::cache::IrradianceCache;
 use super::record::{IcParams, IcRecord};
 use crate::image::write_file_atomic;
 use std::path::Path;
 
 pub const MAGIC: &[u8; 8] = b"IRRCACHE";
-pub const VERSION: u32 = 1;
+/// 2: CRC-32 trailer, records validated on load
+pub const VERSION: u32 = 2;
+const RECORD: usize = std::mem::size_of::<IcRecord>();
 
 #[derive(Debug, thiserror::Error)]
 pub enum CacheFileError {
@@ -23,47 +28,206 @@ pub enum CacheFileError {
     Corrupt(String, String),
 }
 
-pub fn save(path: &Path, cache: &IrradianceCache, scene_hash: u64) -> Result<(), CacheFileError> {
+/// The file's bytes for `cache` (what [`save`] writes).
+pub fn to_bytes(cache: &IrradianceCache, scene_hash: u64) -> Vec<u8> {
     let mut b = Vec::new();
     b.extend_from_slice(MAGIC);
     b.extend_from_slice(&VERSION.to_le_bytes());
     b.extend_from_slice(&scene_hash.to_le_bytes());
-    let js = serde_json::to_vec(&cache.params).map_err(|e| CacheFileError::Io(path.display().to_string(), e.to_string()))?;
+    let js = serde_json::to_vec(&cache.params).expect("IcParams serialise");
     b.extend_from_slice(&(js.len() as u32).to_le_bytes());
     b.extend_from_slice(&js);
     b.extend_from_slice(&(cache.records.len() as u32).to_le_bytes());
     b.extend_from_slice(bytemuck::cast_slice(&cache.records));
-    write_file_atomic(path, &b).map_err(|e| CacheFileError::Io(path.display().to_string(), e.to_string()))
+    let crc = crc32fast::hash(&b);
+    b.extend_from_slice(&crc.to_le_bytes());
+    b
+}
+
+pub fn save(path: &Path, cache: &IrradianceCache, scene_hash: u64) -> Result<(), CacheFileError> {
+    write_file_atomic(path, &to_bytes(cache, scene_hash)).map_err(|e| CacheFileError::Io(path.display().to_string(), e.to_string()))
 }
 
 pub fn load(path: &Path, scene_hash: u64) -> Result<IrradianceCache, CacheFileError> {
     let p = path.display().to_string();
-    let b = std::fs::read(path).map_err(|e| CacheFileError::Io(p.clone(), e.to_string()))?;
-    let corrupt = |m: &str| CacheFileError::Corrupt(p.clone(), m.to_string());
+    let b = crate::files::read_regular(path, crate::files::memory_limit()).map_err(|e| CacheFileError::Io(p.clone(), e))?;
+    from_bytes(&b, &p, scene_hash)
+}
+
+/// Parse and validate a cache file's bytes (`p` names it in errors).
+pub fn from_bytes(b: &[u8], p: &str, scene_hash: u64) -> Result<IrradianceCache, CacheFileError> {
+    let corrupt = |m: String| CacheFileError::Corrupt(p.to_string(), m);
     if b.len() < 8 || &b[..8] != MAGIC {
-        return Err(CacheFileError::Magic(p));
+        return Err(CacheFileError::Magic(p.to_string()));
     }
-    let u32_at = |o: usize| -> Result<u32, CacheFileError> { Ok(u32::from_le_bytes(b.get(o..o + 4).ok_or_else(|| corrupt("header"))?.try_into().unwrap())) };
+    let u32_at = |o: usize| -> Result<u32, CacheFileError> {
+        let s = b.get(o..o + 4).ok_or_else(|| corrupt("the header is cut short".into()))?;
+        Ok(u32::from_le_bytes([s[0], s[1], s[2], s[3]]))
+    };
     let version = u32_at(8)?;
     if version != VERSION {
-        return Err(CacheFileError::Version { path: p, found: version });
+        return Err(CacheFileError::Version { path: p.to_string(), found: version });
     }
-    let hash = u64::from_le_bytes(b.get(12..20).ok_or_else(|| corrupt("header"))?.try_into().unwrap());
+    // the checksum first: nothing of a damaged file is interpreted
+    if b.len() < 32 {
+        return Err(corrupt(format!("{} bytes is shorter than any cache", b.len())));
+    }
+    let (body, tail) = b.split_at(b.len() - 4);
+    let stored = u32::from_le_bytes([tail[0], tail[1], tail[2], tail[3]]);
+    let actual = crc32fast::hash(body);
+    if stored != actual {
+        return Err(corrupt(format!("checksum mismatch (stored {stored:08x}, computed {actual:08x})")));
+    }
+    let hash = u64::from_le_bytes(body[12..20].try_into().unwrap());
     if hash != scene_hash {
-        return Err(CacheFileError::Scene { path: p, found: hash, expected: scene_hash });
+        return Err(CacheFileError::Scene { path: p.to_string(), found: hash, expected: scene_hash });
     }
     let jl = u32_at(20)? as usize;
-    let params: IcParams = serde_json::from_slice(b.get(24..24 + jl).ok_or_else(|| corrupt("parameters"))?).map_err(|e| corrupt(&e.to_string()))?;
+    let js = body.get(24..24usize.saturating_add(jl)).ok_or_else(|| corrupt("the parameters are cut short".into()))?;
+    let params: IcParams = serde_json::from_slice(js).map_err(|e| corrupt(format!("parameters: {e}")))?;
+    check_params(&params).map_err(|m| corrupt(format!("parameters: {m}")))?;
     let n = u32_at(24 + jl)? as usize;
     let start = 28 + jl;
-    let bytes = b.get(start..start + n * std::mem::size_of::<IcRecord>()).ok_or_else(|| corrupt("records"))?;
-    let records: Vec<IcRecord> = bytes.chunks_exact(std::mem::size_of::<IcRecord>()).map(bytemuck::pod_read_unaligned).collect();
-    if records.iter().any(|r| !(r.radius > 0.0) || !r.e.iter().all(|v| v.is_finite())) {
-        return Err(corrupt("a record has a non-positive radius or a non-finite irradiance"));
+    let expected = (n as u64).checked_mul(RECORD as u64).and_then(|x| x.checked_add(start as u64));
+    if expected != Some(body.len() as u64) {
+        return Err(corrupt(format!("{n} records need {} bytes after the header, the file has {}", n as u64 * RECORD as u64, body.len().saturating_sub(start))));
+    }
+    let records: Vec<IcRecord> = body[start..].chunks_exact(RECORD).map(bytemuck::pod_read_unaligned).collect();
+    for (i, r) in records.iter().enumerate() {
+        check_record(r, &params).map_err(|m| corrupt(format!("record {i}: {m}")))?;
     }
     let mut cache = IrradianceCache::new(params);
     cache.validity_bound = vec![f32::INFINITY; records.len()];
     cache.records = records;
     cache.octree = super::octree::Octree::build(&cache.records, params.kappa);
     Ok(cache)
+}
+
+/// The parameters the lookups and the octree use must be usable numbers.
+fn check_params(q: &IcParams) -> Result<(), String> {
+    if !(q.kappa.is_finite() && q.kappa > 0.0) {
+        return Err(format!("kappa {} is not positive and finite", q.kappa));
+    }
+    if !(q.min_weight.is_finite() && q.min_weight >= 0.0) {
+        return Err(format!("min_weight {} is not finite and non-negative", q.min_weight));
+    }
+    if !(q.accuracy.is_finite() && q.accuracy > 0.0 && q.radius_scale.is_finite() && q.radius_scale > 0.0 && q.clamp_angle_deg.is_finite()) {
+        return Err("accuracy, radius_scale or clamp_angle_deg out of range".into());
+    }
+    Ok(())
+}
+
+/// One record as the build leaves it: finite position, irradiance ≥ 0 and gradients; unit normal; radius
+/// positive and finite, at most r_max; the translational gradient bounded as the build bounds it (the
+/// first-order change over the unclamped radius at most E: |∇ₜE|·r ≤ E per channel).
+pub fn check_record(r: &IcRecord, params: &IcParams) -> Result<(), String> {
+    let finite = |v: &[f32]| v.iter().all(|x| x.is_finite());
+    if !finite(&r.pos) {
+        return Err(format!("position {:?} is not finite", r.pos));
+    }
+    let nl = r.n().length();
+    if !(finite(&r.normal) && (nl - 1.0).abs() < 1e-3) {
+        return Err(format!("normal {:?} is not unit length", r.normal));
+    }
+    if !(r.e.iter().all(|x| x.is_finite() && *x >= 0.0)) {
+        return Err(format!("irradiance {:?} is not finite and non-negative", r.e));
+    }
+    if !(r.radius.is_finite() && r.radius > 0.0) {
+        return Err(format!("radius {} is not positive and finite", r.radius));
+    }
+    if !(r.radius <= r.r_max * (1.0 + 1e-5)) {
+        return Err(format!("radius {} is above its bound r_max {}", r.radius, r.r_max));
+    }
+    if r.r_unclamped.is_nan() || r.r_unclamped <= 0.0 {
+        return Err(format!("unclamped radius {} is not positive", r.r_unclamped));
+    }
+    for ch in 0..3 {
+        if !(finite(&r.grad_t[ch]) && finite(&r.grad_r[ch])) {
+            return Err(format!("gradient of channel {ch} is not finite"));
+        }
+        if !params.gradients && (r.grad_t[ch] != [0.0; 4] || r.grad_r[ch] != [0.0; 4]) {
+            return Err("gradients in a cache built without them".into());
+        }
+        let g = glam::Vec3::new(r.grad_t[ch][0], r.grad_t[ch][1], r.grad_t[ch][2]).length();
+        let bound = r.e[ch] * 1.001 + 1e-6 * r.e[ch].max(1e-30);
+        if g > 0.0 && !(g * r.r_unclamped <= bound) {
+            return Err(format!("translational gradient {g} of channel {ch} exceeds its bound (E {} over radius {})", r.e[ch], r.r_unclamped));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cache() -> IrradianceCache {
+        let mut c = IrradianceCache::new(IcParams::default());
+        for i in 0..4 {
+            let mut r = IcRecord::new(glam::Vec3::new(i as f32, 0.0, 0.0), glam::Vec3::Y, 0.1, 2.0);
+            r.e = [1.0, 0.5, 0.25];
+            r.radius = 0.5;
+            r.r_unclamped = 0.5;
+            r.grad_t = [[1.0, 0.0, 0.0, 0.0], [0.5, 0.0, 0.0, 0.0], [0.0; 4]];
+            r.grad_r = [[3.0, 0.0, 0.0, 0.0]; 3];
+            r.samples = 1024;
+            c.records.push(r);
+        }
+        c
+    }
+
+    #[test]
+    fn round_trips() {
+        let b = to_bytes(&cache(), 42);
+        let c = from_bytes(&b, "c", 42).unwrap();
+        assert_eq!(c.records, cache().records);
+    }
+
+    #[test]
+    fn every_flipped_byte_is_refused() {
+        let b = to_bytes(&cache(), 42);
+        for i in 0..b.len() {
+            for bit in [0x01u8, 0x80] {
+                let mut x = b.clone();
+                x[i] ^= bit;
+                assert!(from_bytes(&x, "c", 42).is_err(), "byte {i} bit {bit:#x} flipped and loaded");
+            }
+        }
+        // truncated anywhere, or with a byte appended
+        for n in 0..b.len() {
+            assert!(from_bytes(&b[..n], "c", 42).is_err(), "truncated to {n} bytes and loaded");
+        }
+        let mut x = b.clone();
+        x.push(0);
+        assert!(from_bytes(&x, "c", 42).is_err());
+    }
+
+    /// A file with a valid checksum but invalid records (written by hand, or by another program) is refused too.
+    #[test]
+    fn invalid_records_are_refused_even_with_a_valid_checksum() {
+        let bad: [(&str, fn(&mut IcRecord)); 8] = [
+            ("position", |r| r.pos[1] = f32::NAN),
+            ("normal", |r| r.normal = [0.0; 3]),
+            ("normal", |r| r.normal = [0.0, 2.0, 0.0]),
+            ("irradiance", |r| r.e[0] = f32::INFINITY),
+            ("radius", |r| r.radius = 0.0),
+            ("radius", |r| r.radius = f32::INFINITY),
+            ("gradient", |r| r.grad_r[2][1] = f32::NAN),
+            ("gradient", |r| r.grad_t[0][0] = 1e30),
+        ];
+        for (what, f) in bad {
+            let mut c = cache();
+            f(&mut c.records[2]);
+            let e = from_bytes(&to_bytes(&c, 42), "c.icache", 42).unwrap_err().to_string();
+            assert!(e.contains("record 2") && e.contains(what) && e.contains("c.icache"), "{e}");
+        }
+        let mut c = cache();
+        c.params.kappa = 0.0;
+        assert!(from_bytes(&to_bytes(&c, 42), "c", 42).unwrap_err().to_string().contains("kappa"));
+        // another scene, another version
+        assert!(matches!(from_bytes(&to_bytes(&cache(), 42), "c", 43), Err(CacheFileError::Scene { .. })));
+        let mut b = to_bytes(&cache(), 42);
+        b[8] = 1;
+        assert!(matches!(from_bytes(&b, "c", 42), Err(CacheFileError::Version { found: 1, .. })));
+    }
 }
