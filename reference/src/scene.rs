@@ -8,8 +8,14 @@
 //!   along the node's −Z; `point`: intensity [cd] read as W/sr;
 //! - `scenes[0].extras.environment.radiance` = [r,g,b] constant radiance of every escaping ray.
 //! Bad input never panics: a missing file, a broken glTF, an undecodable texture is a [`SceneError`] naming it;
-//! non-finite or degenerate triangles are dropped and counted in [`LoadStats`].
+//! non-finite or degenerate triangles are dropped and counted in [`LoadStats`]. Hostile input is refused before
+//! it costs memory or time ([`LoadLimits`]): the node graph is walked with an on-stack set and a depth limit (a
+//! cycle is an error naming the node) and its instancing counted before anything is flattened; every accessor is
+//! validated before it is read (type and component type per attribute, count, stride, range within its view;
+//! sparse accessors are applied); URIs stay inside the scene's folder and name regular files of bounded size;
+//! camera, light and emission values are range-checked (a base colour above 1 is a warning).
 use glam::{Mat3, Mat4, Quat, Vec2, Vec3};
+use crate::files::human_bytes;
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, thiserror::Error)]
@@ -26,6 +32,12 @@ pub enum SceneError {
     Mesh { path: String, mesh: usize, prim: usize, msg: String },
     #[error("glTF {path}: no camera named {name:?} (cameras: {available})")]
     NoSuchCamera { path: String, name: String, available: String },
+    #[error("glTF {path}: node {node}: {msg}")]
+    Node { path: String, node: String, msg: String },
+    #[error("glTF {path}: material {material}: {msg}")]
+    Material { path: String, material: String, msg: String },
+    #[error("glTF {path}: the scene is too large: {msg}")]
+    TooLarge { path: String, msg: String },
     #[error("glTF {path}: the scene has no triangles left to render ({dropped} dropped as degenerate or non-finite)")]
     Empty { path: String, dropped: usize },
 }
@@ -127,9 +139,32 @@ impl Camera {
         (self.right * sx + self.up * sy + self.forward).normalize()
     }
 
-    /// Image height for `width` from the glTF's aspect ratio (square when it states none).
+    /// Image height for `width` from the glTF's aspect ratio (square when it states none); saturating — use
+    /// [`Camera::resolution`] where the size is to be allocated.
     pub fn height_for(&self, width: u32) -> u32 {
         self.aspect.map_or(width, |a| ((width as f32 / a).round() as u32).max(1))
+    }
+
+    /// The image size for a width and an optional height (else from the aspect ratio, as [`Camera::height_for`]),
+    /// both sides checked against [`crate::image::MAX_SIDE`] before anything is allocated.
+    pub fn resolution(&self, width: u32, height: Option<u32>) -> Result<(u32, u32), String> {
+        let max = crate::image::MAX_SIDE;
+        if width == 0 || width > max {
+            return Err(format!("image width {width} is not between 1 and {max} pixels"));
+        }
+        match (height, self.aspect) {
+            (Some(h), _) if h == 0 || h > max => Err(format!("image height {h} is not between 1 and {max} pixels")),
+            (Some(h), _) => Ok((width, h)),
+            (None, Some(a)) => {
+                let h = (width as f32 / a).round().max(1.0);
+                if h.is_finite() && h <= max as f32 {
+                    Ok((width, h as u32))
+                } else {
+                    Err(format!("image height {h} from width {width} and camera {:?}'s aspect ratio {a} is over {max} pixels; pass --height or a smaller --width", self.name))
+                }
+            }
+            (None, None) => Ok((width, width)),
+        }
     }
 
     /// A camera framing a bounding box, looking along −Z (used when the glTF has none).
@@ -171,7 +206,8 @@ pub struct Scene {
     pub stats: LoadStats,
     /// per-triangle packed shading data (derived from the arrays above at load)
     pub shading: Vec<crate::surface::TriShading>,
-    /// FNV-1a over the geometry, materials and lights: caches built for a scene are refused for another
+    /// FNV-1a over everything a cache depends on (positions, normals, UVs, triangles, materials, textures, lights,
+    /// environment): caches built for a scene are refused for another
     pub hash: u64,
 }
 
@@ -180,14 +216,19 @@ pub const CORNELL_BOX_GLB: &[u8] = include_bytes!("../../fixtures/cornell-box/co
 
 impl Scene {
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
+        Self::load_with(path, &LoadLimits::default())
+    }
+
+    /// [`Scene::load`] under explicit limits.
+    pub fn load_with(path: &Path, limits: &LoadLimits) -> Result<Scene, SceneError> {
         if !path.exists() {
             return Err(SceneError::NotFound(path.to_path_buf()));
         }
         let pstr = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|e| SceneError::Gltf { path: pstr.clone(), msg: e.to_string() })?;
-        let base = path.parent().map(Path::to_path_buf);
+        let bytes = crate::files::read_regular(path, limits.max_file_bytes).map_err(|msg| SceneError::Gltf { path: pstr.clone(), msg })?;
+        let base = path.parent().map(|p| if p.as_os_str().is_empty() { PathBuf::from(".") } else { p.to_path_buf() });
         let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-        Self::from_slice(&bytes, base.as_deref(), &pstr, &name)
+        Self::from_slice_with(&bytes, base.as_deref(), &pstr, &name, limits)
     }
 
     pub fn cornell_box() -> Scene {
@@ -196,19 +237,34 @@ impl Scene {
 
     /// Load from glTF/GLB bytes; `base` resolves relative URIs (None: only embedded data).
     pub fn from_slice(bytes: &[u8], base: Option<&Path>, label: &str, name: &str) -> Result<Scene, SceneError> {
+        Self::from_slice_with(bytes, base, label, name, &LoadLimits::default())
+    }
+
+    /// [`Scene::from_slice`] under explicit limits.
+    pub fn from_slice_with(bytes: &[u8], base: Option<&Path>, label: &str, name: &str, limits: &LoadLimits) -> Result<Scene, SceneError> {
         let gerr = |msg: String| SceneError::Gltf { path: label.to_string(), msg };
+        let too_large = |msg: String| SceneError::TooLarge { path: label.to_string(), msg };
         let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| gerr(e.to_string()))?;
         let doc = gltf.document;
         let mut blob = gltf.blob;
+        let mut bytes_planned: u64 = 0;
         // buffers
         let mut buffers: Vec<Vec<u8>> = Vec::new();
         for b in doc.buffers() {
+            let berr = |msg: String| SceneError::Buffer { path: label.into(), index: b.index(), msg };
+            if b.length() as u64 > limits.max_file_bytes {
+                return Err(berr(format!("its byteLength {} is over the limit of {} bytes", b.length(), limits.max_file_bytes)));
+            }
             let data = match b.source() {
-                gltf::buffer::Source::Bin => blob.take().ok_or_else(|| SceneError::Buffer { path: label.into(), index: b.index(), msg: "GLB has no BIN chunk".into() })?,
-                gltf::buffer::Source::Uri(uri) => read_uri(uri, base).map_err(|msg| SceneError::Buffer { path: label.into(), index: b.index(), msg })?,
+                gltf::buffer::Source::Bin => blob.take().ok_or_else(|| berr("GLB has no BIN chunk".into()))?,
+                gltf::buffer::Source::Uri(uri) => read_uri(uri, base, limits.max_file_bytes).map_err(berr)?,
             };
             if data.len() < b.length() {
-                return Err(SceneError::Buffer { path: label.into(), index: b.index(), msg: format!("{} bytes, the glTF says {}", data.len(), b.length()) });
+                return Err(berr(format!("{} bytes, the glTF says {}", data.len(), b.length())));
+            }
+            bytes_planned += data.len() as u64;
+            if bytes_planned > limits.max_bytes {
+                return Err(too_large(format!("its buffers hold {}, over the memory limit of {}", human_bytes(bytes_planned), human_bytes(limits.max_bytes))));
             }
             buffers.push(data);
         }
@@ -216,37 +272,61 @@ impl Scene {
         let mut image_to_texture: Vec<Option<u32>> = vec![None; doc.images().len()];
         let mut textures = Vec::new();
         let mut materials = Vec::new();
+        let mut warnings = Vec::new();
         for m in doc.materials() {
+            let merr = |msg: String| SceneError::Material { path: label.into(), material: item_label(m.index().unwrap_or(0), m.name()), msg };
             let pbr = m.pbr_metallic_roughness();
             let bc = pbr.base_color_factor();
+            let base_color = Vec3::new(bc[0], bc[1], bc[2]);
+            if !(base_color.is_finite() && base_color.min_element() >= 0.0) {
+                return Err(merr(format!("baseColorFactor {:?} must be finite and non-negative", base_color.to_array())));
+            }
+            if base_color.max_element() > 1.0 {
+                warnings.push(format!("material {}: baseColorFactor {:?} is above 1 (reflects more light than it receives)", item_label(m.index().unwrap_or(0), m.name()), base_color.to_array()));
+            }
             let mut tex = None;
             if let Some(info) = pbr.base_color_texture() {
                 let img = info.texture().source();
                 let idx = img.index();
                 if image_to_texture[idx].is_none() {
-                    let t = decode_image(&img, &buffers, base).map_err(|msg| SceneError::Texture {
+                    let t = decode_image(&img, &buffers, base, limits.max_file_bytes).map_err(|msg| SceneError::Texture {
                         path: label.into(),
                         index: idx,
-                        name: img.name().map(str::to_string).or_else(|| match img.source() {
-                            gltf::image::Source::Uri { uri, .. } => Some(uri.to_string()),
+                        name: img.name().map(|n| short(n, 80)).or_else(|| match img.source() {
+                            gltf::image::Source::Uri { uri, .. } => Some(uri_label(uri)),
                             _ => None,
                         }).unwrap_or_else(|| "embedded".into()),
                         msg,
                     })?;
+                    bytes_planned += t.texels.len() as u64 * std::mem::size_of::<Vec3>() as u64;
+                    if bytes_planned > limits.max_bytes {
+                        return Err(too_large(format!("its buffers and textures need {}, over the memory limit of {}", human_bytes(bytes_planned), human_bytes(limits.max_bytes))));
+                    }
                     image_to_texture[idx] = Some(textures.len() as u32);
                     textures.push(t);
                 }
                 tex = image_to_texture[idx];
             }
             let strength = m.emissive_strength().unwrap_or(1.0);
-            let e = Vec3::from(m.emissive_factor()) * strength;
+            let ef = Vec3::from(m.emissive_factor());
+            if !(ef.is_finite() && ef.min_element() >= 0.0 && strength.is_finite() && strength >= 0.0) {
+                return Err(merr(format!("emission (emissiveFactor {:?} x strength {strength}) must be finite and non-negative", ef.to_array())));
+            }
+            let e = ef * strength;
+            if !e.is_finite() {
+                return Err(merr(format!("emission (emissiveFactor {:?} x strength {strength}) overflows", ef.to_array())));
+            }
+            let ior = m.ior().unwrap_or(1.5);
+            if !(ior.is_finite() && ior >= 1.0) {
+                return Err(merr(format!("ior {ior} must be a finite number >= 1")));
+            }
             materials.push(Material {
-                base_color: Vec3::new(bc[0], bc[1], bc[2]),
+                base_color,
                 base_color_texture: tex,
                 metallic: pbr.metallic_factor().clamp(0.0, 1.0),
                 roughness: pbr.roughness_factor().clamp(0.0, 1.0),
-                ior: m.ior().unwrap_or(1.5),
-                emission: if e.is_finite() { e.max(Vec3::ZERO) } else { Vec3::ZERO },
+                ior,
+                emission: e,
             });
         }
         let default_material = materials.len() as u32;
@@ -265,7 +345,7 @@ impl Scene {
             points: vec![],
             environment: Vec3::ZERO,
             cameras: vec![],
-            stats: LoadStats::default(),
+            stats: LoadStats { warnings, ..LoadStats::default() },
             shading: vec![],
             hash: 0,
         };
@@ -280,10 +360,44 @@ impl Scene {
                 }
             }
         }
-        // depth-first in file order (reverse push), so "the first camera node" is the first in the file
+        // the node graph: no cycles, bounded depth; how often each node is instanced (a DAG multiplies)
+        let instances = node_instances(&doc, &scene, limits).map_err(|(node, msg)| SceneError::Node { path: label.into(), node, msg })?;
+        // every mesh that is instanced, read and validated once (local space), before anything is flattened
+        let mut meshes: Vec<Option<Vec<PrimData>>> = vec![None; doc.meshes().len()];
+        let (mut total_tris, mut total_instances) = (0u64, 0u64);
+        for n in doc.nodes() {
+            let k = instances[n.index()];
+            total_instances = total_instances.saturating_add(k);
+            if k == 0 {
+                continue;
+            }
+            if let Some(mesh) = n.mesh() {
+                if meshes[mesh.index()].is_none() {
+                    let prims = read_mesh(&mesh, &buffers, default_material, limits.max_triangles.saturating_mul(3), &mut s.stats.warnings).map_err(|(prim, msg)| SceneError::Mesh { path: label.into(), mesh: mesh.index(), prim, msg })?;
+                    bytes_planned += prims.iter().map(PrimData::bytes).sum::<u64>();
+                    meshes[mesh.index()] = Some(prims);
+                }
+                let tris = meshes[mesh.index()].as_ref().map_or(0, |p| p.iter().map(|p| p.idx.len() as u64 / 3).sum::<u64>());
+                total_tris = total_tris.saturating_add(tris.saturating_mul(k));
+            }
+        }
+        if total_instances > limits.max_instances {
+            return Err(too_large(format!("the node graph instances {total_instances} nodes, over the limit of {}", limits.max_instances)));
+        }
+        if total_tris > limits.max_triangles {
+            return Err(too_large(format!("{total_tris} triangles after instancing, over the limit of {}", limits.max_triangles)));
+        }
+        let need = bytes_planned.saturating_add(total_tris.saturating_mul(BYTES_PER_TRIANGLE));
+        if need > limits.max_bytes {
+            return Err(too_large(format!("{total_tris} triangles after instancing need about {}, over the memory limit of {} (--max-memory)", human_bytes(need), human_bytes(limits.max_bytes))));
+        }
+        s.positions.reserve(total_tris as usize * 3);
+        // depth-first in file order (reverse push), so "the first camera node" is the first in the file; the graph
+        // is acyclic and its size bounded (checked above)
         let mut stack: Vec<(gltf::Node, Mat4)> = scene.nodes().map(|n| (n, Mat4::IDENTITY)).collect();
         stack.reverse();
         while let Some((node, parent)) = stack.pop() {
+            let nerr = |msg: String| SceneError::Node { path: label.into(), node: item_label(node.index(), node.name()), msg };
             let local = match node.transform() {
                 gltf::scene::Transform::Matrix { matrix } => Mat4::from_cols_array_2d(&matrix),
                 gltf::scene::Transform::Decomposed { translation, rotation, scale } => {
@@ -295,34 +409,38 @@ impl Scene {
             stack.extend(node.children().map(|c| (c, world)));
             stack[first..].reverse();
             if let Some(mesh) = node.mesh() {
-                s.add_mesh(&mesh, world, &buffers, default_material, label)?;
+                if let Some(prims) = &meshes[mesh.index()] {
+                    s.add_mesh(prims, world);
+                }
             }
             if let Some(cam) = node.camera() {
                 if let gltf::camera::Projection::Perspective(p) = cam.projection() {
-                    let (_, rot, pos) = world.to_scale_rotation_translation();
                     let name = node.name().or(cam.name()).unwrap_or("camera").to_string();
-                    s.cameras.push(Camera {
-                        name,
-                        position: pos,
-                        right: (rot * Vec3::X).normalize(),
-                        up: (rot * Vec3::Y).normalize(),
-                        forward: (rot * -Vec3::Z).normalize(),
-                        yfov: p.yfov(),
-                        aspect: p.aspect_ratio(),
-                    });
+                    s.cameras.push(perspective_camera(name, &p, world).map_err(nerr)?);
                 } else {
                     s.stats.warnings.push(format!("camera {:?} is orthographic; ignored", cam.name()));
                 }
             }
             if let Some(light) = node.light() {
-                let c = Vec3::from(light.color()) * light.intensity();
+                let (color, intensity) = (Vec3::from(light.color()), light.intensity());
+                let c = color * intensity;
+                if !(color.is_finite() && color.min_element() >= 0.0 && intensity.is_finite() && intensity >= 0.0 && c.is_finite()) {
+                    return Err(nerr(format!("light {}: color {:?} x intensity {intensity} must be finite and non-negative", item_label(light.index(), light.name()), color.to_array())));
+                }
                 match light.kind() {
                     gltf::khr_lights_punctual::Kind::Directional => {
                         let d = world.transform_vector3(-Vec3::Z).normalize();
+                        if !d.is_finite() {
+                            return Err(nerr("directional light: the node's world transform has no direction (zero or non-finite matrix)".into()));
+                        }
                         s.suns.push(DirectionalLight { direction: d, irradiance: c });
                     }
                     gltf::khr_lights_punctual::Kind::Point => {
-                        s.points.push(PointLight { position: world.transform_point3(Vec3::ZERO), intensity: c });
+                        let p = world.transform_point3(Vec3::ZERO);
+                        if !p.is_finite() {
+                            return Err(nerr("point light: the node's world position is not finite".into()));
+                        }
+                        s.points.push(PointLight { position: p, intensity: c });
                     }
                     gltf::khr_lights_punctual::Kind::Spot { .. } => s.stats.warnings.push("spot lights are not modelled; ignored".into()),
                 }
@@ -347,31 +465,13 @@ impl Scene {
         Ok(s)
     }
 
-    fn add_mesh(&mut self, mesh: &gltf::Mesh, world: Mat4, buffers: &[Vec<u8>], default_material: u32, label: &str) -> Result<(), SceneError> {
+    /// One instance of a mesh (read and validated by [`read_mesh`]) under `world`.
+    fn add_mesh(&mut self, prims: &[PrimData], world: Mat4) {
         let nmat = Mat3::from_mat4(world).inverse().transpose();
         let flip = Mat3::from_mat4(world).determinant() < 0.0; // mirrored instance: keep the front face CCW
-        for prim in mesh.primitives() {
-            let merr = |msg: String| SceneError::Mesh { path: label.into(), mesh: mesh.index(), prim: prim.index(), msg };
-            if prim.mode() != gltf::mesh::Mode::Triangles {
-                self.stats.warnings.push(format!("mesh {} primitive {}: mode {:?} is not triangles; skipped", mesh.index(), prim.index(), prim.mode()));
-                continue;
-            }
-            let reader = prim.reader(|b| buffers.get(b.index()).map(|v| v.as_slice()));
-            let pos: Vec<Vec3> = reader.read_positions().ok_or_else(|| merr("no POSITION attribute".into()))?.map(|p| world.transform_point3(Vec3::from(p))).collect();
-            let nrm: Option<Vec<Vec3>> = reader.read_normals().map(|it| it.map(|n| (nmat * Vec3::from(n)).normalize_or_zero()).collect());
-            let uv: Option<Vec<Vec2>> = reader.read_tex_coords(0).map(|t| t.into_f32().map(Vec2::from).collect());
-            let idx: Vec<u32> = match reader.read_indices() {
-                Some(i) => i.into_u32().collect(),
-                None => (0..pos.len() as u32).collect(),
-            };
-            if idx.len() % 3 != 0 {
-                return Err(merr(format!("{} indices is not a multiple of 3", idx.len())));
-            }
-            if let Some(&bad) = idx.iter().find(|&&i| i as usize >= pos.len()) {
-                return Err(merr(format!("index {bad} out of range ({} vertices)", pos.len())));
-            }
-            let mat = prim.material().index().map(|i| i as u32).unwrap_or(default_material);
-            for t in idx.chunks_exact(3) {
+        for prim in prims {
+            let pos: Vec<Vec3> = prim.pos.iter().map(|p| world.transform_point3(*p)).collect();
+            for t in prim.idx.chunks_exact(3) {
                 let (a, b, c) = if flip { (t[0], t[2], t[1]) } else { (t[0], t[1], t[2]) };
                 let (p0, p1, p2) = (pos[a as usize], pos[b as usize], pos[c as usize]);
                 if !(p0.is_finite() && p1.is_finite() && p2.is_finite()) {
@@ -389,15 +489,14 @@ impl Scene {
                 let base = self.positions.len() as u32;
                 for (k, &vi) in [a, b, c].iter().enumerate() {
                     self.positions.push([p0, p1, p2][k]);
-                    let n = nrm.as_ref().map(|n| n[vi as usize]).filter(|n| n.is_finite() && n.length_squared() > 0.5).unwrap_or(ngn);
+                    let n = prim.nrm.as_ref().map(|n| (nmat * n[vi as usize]).normalize_or_zero()).filter(|n| n.is_finite() && n.length_squared() > 0.5).unwrap_or(ngn);
                     self.normals.push(n);
-                    self.uvs.push(uv.as_ref().map(|u| u[vi as usize]).filter(|u| u.is_finite()).unwrap_or(Vec2::ZERO));
+                    self.uvs.push(prim.uv.as_ref().map(|u| u[vi as usize]).filter(|u| u.is_finite()).unwrap_or(Vec2::ZERO));
                 }
                 self.triangles.push([base, base + 1, base + 2]);
-                self.tri_material.push(mat);
+                self.tri_material.push(prim.material);
             }
         }
-        Ok(())
     }
 
     pub fn camera(&self, name: Option<&str>) -> Result<Camera, SceneError> {
@@ -442,10 +541,17 @@ impl Scene {
             }
         };
         eat(bytemuck::cast_slice(&self.positions.iter().map(|p| p.to_array()).collect::<Vec<_>>()));
+        eat(bytemuck::cast_slice(&self.normals.iter().map(|p| p.to_array()).collect::<Vec<_>>()));
+        eat(bytemuck::cast_slice(&self.uvs.iter().map(|p| p.to_array()).collect::<Vec<_>>()));
         eat(bytemuck::cast_slice(&self.triangles));
         eat(bytemuck::cast_slice(&self.tri_material));
         for m in &self.materials {
             eat(bytemuck::cast_slice(&[m.base_color.x, m.base_color.y, m.base_color.z, m.metallic, m.roughness, m.ior, m.emission.x, m.emission.y, m.emission.z]));
+            eat(&m.base_color_texture.map_or(u32::MAX, |t| t).to_le_bytes());
+        }
+        for t in &self.textures {
+            eat(bytemuck::cast_slice(&[t.width, t.height]));
+            eat(bytemuck::cast_slice(&t.texels.iter().map(|p| p.to_array()).collect::<Vec<_>>()));
         }
         for l in &self.suns {
             eat(bytemuck::cast_slice(&[l.direction.to_array(), l.irradiance.to_array()]));
@@ -458,19 +564,373 @@ impl Scene {
     }
 }
 
-fn read_uri(uri: &str, base: Option<&Path>) -> Result<Vec<u8>, String> {
+/// What one scene may ask for. A hostile file (a node graph that instances 2⁴⁰ meshes, an accessor that claims
+/// 2⁶² elements) is refused with [`SceneError::TooLarge`] before the memory is allocated.
+#[derive(Clone, Debug)]
+pub struct LoadLimits {
+    /// triangles after instancing
+    pub max_triangles: u64,
+    /// planned bytes: buffers, decoded textures and meshes, and [`BYTES_PER_TRIANGLE`] per instanced triangle
+    pub max_bytes: u64,
+    /// one scene, buffer or image file (and a data URI)
+    pub max_file_bytes: u64,
+    /// levels of the node hierarchy
+    pub max_depth: usize,
+    /// node visits after instancing
+    pub max_instances: u64,
+}
+
+/// Flattened arrays (positions, normals, UVs, indices, material: 128 B), the packed shading triangle (112 B)
+/// and the ray casters' copies and BVHs (about 160 B) of one instanced triangle.
+pub const BYTES_PER_TRIANGLE: u64 = 400;
+
+impl Default for LoadLimits {
+    fn default() -> Self {
+        let max_bytes = crate::files::memory_limit();
+        LoadLimits { max_triangles: 1 << 26, max_bytes, max_file_bytes: (2u64 << 30).min(max_bytes), max_depth: 256, max_instances: 1 << 24 }
+    }
+}
+
+/// `3 ("name")` or `3`, for messages (names shortened).
+fn item_label(index: usize, name: Option<&str>) -> String {
+    match name {
+        Some(n) => format!("{index} ({:?})", short(n, 64)),
+        None => index.to_string(),
+    }
+}
+
+/// At most `n` characters, control characters replaced: file-supplied strings in one-line messages.
+fn short(s: &str, n: usize) -> String {
+    let mut out: String = s.chars().take(n).map(|c| if c.is_control() { '?' } else { c }).collect();
+    if s.chars().count() > n {
+        out.push('…');
+    }
+    out
+}
+
+fn uri_label(uri: &str) -> String {
+    if uri.starts_with("data:") {
+        "<data URI>".into()
+    } else {
+        short(uri, 120)
+    }
+}
+
+/// How many times `scene` instances each node (0: unreachable), walking the graph depth-first with an on-stack
+/// set: a cycle is refused naming a node on it, and so is a hierarchy deeper than `limits.max_depth`. Counts
+/// saturate; the caller checks them against the caps.
+fn node_instances(doc: &gltf::Document, scene: &gltf::Scene, limits: &LoadLimits) -> Result<Vec<u64>, (String, String)> {
+    let nodes: Vec<gltf::Node> = doc.nodes().collect();
+    let label = |i: usize| item_label(i, nodes[i].name());
+    let children: Vec<Vec<usize>> = nodes.iter().map(|n| n.children().map(|c| c.index()).collect()).collect();
+    let deep = || format!("the node hierarchy below it is deeper than {} levels", limits.max_depth);
+    // 0 unvisited, 1 on the stack, 2 done
+    let mut state = vec![0u8; nodes.len()];
+    let mut height = vec![0usize; nodes.len()];
+    let mut post = Vec::with_capacity(nodes.len());
+    for root in scene.nodes() {
+        let r = root.index();
+        if state[r] != 0 {
+            continue;
+        }
+        state[r] = 1;
+        let mut stack: Vec<(usize, usize)> = vec![(r, 0)];
+        while let Some(top) = stack.last_mut() {
+            let v = top.0;
+            if let Some(&c) = children[v].get(top.1) {
+                top.1 += 1;
+                match state[c] {
+                    0 => {
+                        state[c] = 1;
+                        stack.push((c, 0));
+                        if stack.len() > limits.max_depth {
+                            return Err((label(r), deep()));
+                        }
+                    }
+                    1 => return Err((label(c), format!("is its own ancestor (a cycle in the node graph, through node {})", label(v)))),
+                    _ => {}
+                }
+            } else {
+                height[v] = 1 + children[v].iter().map(|&c| height[c]).max().unwrap_or(0);
+                if height[v] > limits.max_depth {
+                    return Err((label(v), deep()));
+                }
+                state[v] = 2;
+                post.push(v);
+                stack.pop();
+            }
+        }
+    }
+    // reverse post-order is topological: a node's count is final before it passes it to its children
+    let mut count = vec![0u64; nodes.len()];
+    for root in scene.nodes() {
+        count[root.index()] = count[root.index()].saturating_add(1);
+    }
+    for &v in post.iter().rev() {
+        let k = count[v];
+        for &c in &children[v] {
+            count[c] = count[c].saturating_add(k);
+        }
+    }
+    Ok(count)
+}
+
+/// One triangle primitive, read and validated, in the mesh's local space.
+#[derive(Clone, Debug)]
+struct PrimData {
+    pos: Vec<Vec3>,
+    nrm: Option<Vec<Vec3>>,
+    uv: Option<Vec<Vec2>>,
+    idx: Vec<u32>,
+    material: u32,
+}
+
+impl PrimData {
+    fn bytes(&self) -> u64 {
+        (self.pos.len() * 12 + self.nrm.as_ref().map_or(0, |n| n.len() * 12) + self.uv.as_ref().map_or(0, |u| u.len() * 8) + self.idx.len() * 4) as u64
+    }
+}
+
+use gltf::accessor::{DataType, Dimensions};
+
+/// The triangle primitives of a mesh; a bad one is `(primitive, message)`.
+fn read_mesh(mesh: &gltf::Mesh, buffers: &[Vec<u8>], default_material: u32, max_elems: u64, warnings: &mut Vec<String>) -> Result<Vec<PrimData>, (usize, String)> {
+    let mut out = Vec::new();
+    for prim in mesh.primitives() {
+        let e = |msg: String| (prim.index(), msg);
+        if prim.mode() != gltf::mesh::Mode::Triangles {
+            warnings.push(format!("mesh {} primitive {}: mode {:?} is not triangles; skipped", mesh.index(), prim.index(), prim.mode()));
+            continue;
+        }
+        const F32: &[(Dimensions, DataType, bool)] = &[(Dimensions::Vec3, DataType::F32, false)];
+        let v3 = |c: [f64; 4]| Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32);
+        let pa = prim.get(&gltf::Semantic::Positions).ok_or_else(|| e("no POSITION attribute".into()))?;
+        let pos = read_accessor(&pa, buffers, "POSITION", F32, max_elems, v3).map_err(e)?;
+        let same_len = |what: &str, n: usize| if n == pos.len() { Ok(()) } else { Err(e(format!("{what} has {n} elements, POSITION {}", pos.len()))) };
+        let nrm = match prim.get(&gltf::Semantic::Normals) {
+            Some(a) => Some(read_accessor(&a, buffers, "NORMAL", F32, max_elems, v3).map_err(e)?),
+            None => None,
+        };
+        if let Some(n) = &nrm {
+            same_len("NORMAL", n.len())?;
+        }
+        let uv = match prim.get(&gltf::Semantic::TexCoords(0)) {
+            Some(a) => {
+                let ok = &[(Dimensions::Vec2, DataType::F32, false), (Dimensions::Vec2, DataType::U8, true), (Dimensions::Vec2, DataType::U16, true)];
+                Some(read_accessor(&a, buffers, "TEXCOORD_0", ok, max_elems, |c| Vec2::new(c[0] as f32, c[1] as f32)).map_err(e)?)
+            }
+            None => None,
+        };
+        if let Some(u) = &uv {
+            same_len("TEXCOORD_0", u.len())?;
+        }
+        let idx: Vec<u32> = match prim.indices() {
+            Some(a) => {
+                let ok = &[(Dimensions::Scalar, DataType::U8, false), (Dimensions::Scalar, DataType::U16, false), (Dimensions::Scalar, DataType::U32, false)];
+                read_accessor(&a, buffers, "indices", ok, max_elems, |c| c[0] as u32).map_err(e)?
+            }
+            None => (0..pos.len() as u32).collect(),
+        };
+        if idx.len() % 3 != 0 {
+            return Err(e(format!("{} indices is not a multiple of 3", idx.len())));
+        }
+        if let Some(&bad) = idx.iter().find(|&&i| i as usize >= pos.len()) {
+            return Err(e(format!("index {bad} out of range ({} vertices)", pos.len())));
+        }
+        let material = prim.material().index().map(|i| i as u32).unwrap_or(default_material);
+        out.push(PrimData { pos, nrm, uv, idx, material });
+    }
+    Ok(out)
+}
+
+/// The bytes of a buffer view, checked to lie within its buffer.
+fn view_bytes<'b>(view: &gltf::buffer::View, buffers: &'b [Vec<u8>]) -> Result<&'b [u8], String> {
+    let buf = buffers.get(view.buffer().index()).ok_or_else(|| format!("buffer view {}: no buffer {}", view.index(), view.buffer().index()))?;
+    let (off, len) = (view.offset(), view.length());
+    off.checked_add(len).and_then(|end| buf.get(off..end)).ok_or_else(|| format!("buffer view {} (offset {off}, length {len}) runs past its buffer ({} bytes)", view.index(), buf.len()))
+}
+
+/// `n` components of type `ct` at the start of `b`, as f64; normalized integers map to [0, 1] / [−1, 1].
+fn decode_components(b: &[u8], ct: DataType, normalized: bool, n: usize) -> [f64; 4] {
+    let mut c = [0.0f64; 4];
+    let sz = ct.size();
+    for (j, out) in c.iter_mut().enumerate().take(n) {
+        let x = &b[j * sz..];
+        *out = match ct {
+            DataType::I8 => {
+                let v = x[0] as i8 as f64;
+                if normalized { (v / 127.0).max(-1.0) } else { v }
+            }
+            DataType::U8 => {
+                let v = x[0] as f64;
+                if normalized { v / 255.0 } else { v }
+            }
+            DataType::I16 => {
+                let v = i16::from_le_bytes([x[0], x[1]]) as f64;
+                if normalized { (v / 32767.0).max(-1.0) } else { v }
+            }
+            DataType::U16 => {
+                let v = u16::from_le_bytes([x[0], x[1]]) as f64;
+                if normalized { v / 65535.0 } else { v }
+            }
+            DataType::U32 => u32::from_le_bytes([x[0], x[1], x[2], x[3]]) as f64,
+            DataType::F32 => f32::from_le_bytes([x[0], x[1], x[2], x[3]]) as f64,
+        };
+    }
+    c
+}
+
+/// Read one accessor, validated before anything is read: its type and component type among `allowed`
+/// (type, component type, normalized); `count` from 1 to `max_elems`; a byteStride no smaller than the element;
+/// offset + stride × (count − 1) + element within its buffer view, and the view within its buffer. A sparse
+/// accessor's substitutions are applied (base values from its view, or zeros), with the sparse indices strictly
+/// increasing and below `count`. Each element's components go through `conv`.
+fn read_accessor<T: Clone>(acc: &gltf::Accessor, buffers: &[Vec<u8>], what: &str, allowed: &[(Dimensions, DataType, bool)], max_elems: u64, conv: impl Fn([f64; 4]) -> T) -> Result<Vec<T>, String> {
+    let err = |msg: String| format!("{what} accessor {}: {msg}", acc.index());
+    let (dims, ct, norm) = (acc.dimensions(), acc.data_type(), acc.normalized());
+    if !allowed.iter().any(|&(d, c, n)| d == dims && c == ct && n == norm) {
+        let want: Vec<String> = allowed.iter().map(|(d, c, n)| format!("{d:?} of {c:?}{}", if *n { " normalized" } else { "" })).collect();
+        return Err(err(format!("{dims:?} of {ct:?}{} is not allowed (expected {})", if norm { " normalized" } else { "" }, want.join(" or "))));
+    }
+    let ncomp = dims.multiplicity();
+    let esize = ncomp * ct.size();
+    let count = acc.count();
+    if count == 0 {
+        return Err(err("count is 0 (glTF needs at least 1)".into()));
+    }
+    if count as u64 > max_elems {
+        return Err(err(format!("count {count} is over the limit of {max_elems} elements")));
+    }
+    let mut out: Vec<T> = match acc.view() {
+        Some(view) => {
+            let data = view_bytes(&view, buffers).map_err(err)?;
+            let stride = view.stride().unwrap_or(esize);
+            if stride < esize {
+                return Err(err(format!("byteStride {stride} of buffer view {} is smaller than its {esize}-byte element", view.index())));
+            }
+            let off = acc.offset();
+            let end = ((count - 1) as u64).checked_mul(stride as u64).and_then(|x| x.checked_add(off as u64 + esize as u64));
+            if end.is_none_or(|e| e > data.len() as u64) {
+                return Err(err(format!("{count} elements of stride {stride} from offset {off} run past buffer view {} ({} bytes)", view.index(), data.len())));
+            }
+            (0..count).map(|i| conv(decode_components(&data[off + i * stride..], ct, norm, ncomp))).collect()
+        }
+        None if acc.sparse().is_some() => vec![conv([0.0; 4]); count],
+        None => return Err(err("has neither a buffer view nor sparse values".into())),
+    };
+    if let Some(sp) = acc.sparse() {
+        let n = sp.count();
+        if n == 0 || n > count {
+            return Err(err(format!("sparse count {n} is not between 1 and the accessor's count {count}")));
+        }
+        let (iv, vv) = (sp.indices(), sp.values());
+        let isz = iv.index_type().size();
+        let idata = view_bytes(&iv.view(), buffers).map_err(err)?;
+        let vdata = view_bytes(&vv.view(), buffers).map_err(err)?;
+        let fits = |off: usize, size: usize, len: usize| (n as u64).checked_mul(size as u64).and_then(|x| x.checked_add(off as u64)).is_some_and(|e| e <= len as u64);
+        if !fits(iv.offset(), isz, idata.len()) {
+            return Err(err(format!("{n} sparse indices from offset {} run past buffer view {}", iv.offset(), iv.view().index())));
+        }
+        if !fits(vv.offset(), esize, vdata.len()) {
+            return Err(err(format!("{n} sparse values from offset {} run past buffer view {}", vv.offset(), vv.view().index())));
+        }
+        let mut prev: Option<usize> = None;
+        for k in 0..n {
+            let at = iv.offset() + k * isz;
+            let b = &idata[at..at + isz];
+            let i = match isz {
+                1 => b[0] as usize,
+                2 => u16::from_le_bytes([b[0], b[1]]) as usize,
+                _ => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize,
+            };
+            if i >= count || prev.is_some_and(|p| i <= p) {
+                return Err(err(format!("sparse index {i} (entry {k}) is out of range or not increasing (count {count})")));
+            }
+            prev = Some(i);
+            out[i] = conv(decode_components(&vdata[vv.offset() + k * esize..], ct, norm, ncomp));
+        }
+    }
+    Ok(out)
+}
+
+/// A perspective camera at `world`, its values range-checked (the caller names the node).
+fn perspective_camera(name: String, p: &gltf::camera::Perspective, world: Mat4) -> Result<Camera, String> {
+    let yfov = p.yfov();
+    if !(yfov.is_finite() && yfov >= 1e-6 && yfov < std::f32::consts::PI) {
+        return Err(format!("camera yfov {yfov} is not an angle in (0, π) radians"));
+    }
+    let aspect = p.aspect_ratio();
+    let max = crate::image::MAX_SIDE as f32;
+    if let Some(a) = aspect {
+        if !(a.is_finite() && a >= 1.0 / max && a <= max) {
+            return Err(format!("camera aspectRatio {a} is not between 1/{max} and {max}"));
+        }
+    }
+    let det = Mat3::from_mat4(world).determinant();
+    let (_, rot, pos) = world.to_scale_rotation_translation();
+    let (right, up, forward) = ((rot * Vec3::X).normalize(), (rot * Vec3::Y).normalize(), (rot * -Vec3::Z).normalize());
+    if !(det != 0.0 && det.is_finite() && pos.is_finite() && right.is_finite() && up.is_finite() && forward.is_finite()) {
+        return Err("the camera's world transform is singular or not finite (a zero matrix or scale?)".into());
+    }
+    Ok(Camera { name, position: pos, right, up, forward, yfov, aspect })
+}
+
+/// `scheme:` at the start of a URI (RFC 3986: a letter, then letters, digits, `+`, `-`, `.`).
+fn has_scheme(uri: &str) -> bool {
+    match uri.find(':') {
+        Some(i) if i > 0 => {
+            let s = &uri[..i];
+            s.starts_with(|c: char| c.is_ascii_alphabetic()) && s.chars().all(|c| c.is_ascii_alphanumeric() || "+-.".contains(c))
+        }
+        _ => false,
+    }
+}
+
+/// A buffer or image URI: a base64 data URI, or a relative path that stays inside the scene's folder (no
+/// absolute paths, no `..` above it, no scheme such as `file:`, no symlink out of it), naming a regular file of at
+/// most `max` bytes. Messages name the URI, never the file's contents.
+fn read_uri(uri: &str, base: Option<&Path>, max: u64) -> Result<Vec<u8>, String> {
     if let Some(rest) = uri.strip_prefix("data:") {
         let comma = rest.find(',').ok_or("malformed data URI")?;
         let (meta, data) = (&rest[..comma], &rest[comma + 1..]);
         if !meta.ends_with(";base64") {
             return Err("only base64 data URIs are supported".into());
         }
+        if data.len() as u64 / 4 * 3 > max {
+            return Err(format!("data URI is over the limit of {max} bytes"));
+        }
         return base64_decode(data).ok_or_else(|| "invalid base64 in data URI".into());
+    }
+    let shown = uri_label(uri);
+    if has_scheme(uri) {
+        return Err(format!("URI {shown:?}: only data: URIs and paths relative to the scene's folder are allowed"));
     }
     let base = base.ok_or("external URI in a scene that has no directory")?;
     let decoded = percent_decode(uri);
-    let p = base.join(&decoded);
-    std::fs::read(&p).map_err(|e| format!("{}: {e}", p.display()))
+    let rel = Path::new(&decoded);
+    let mut depth = 0i64;
+    for c in rel.components() {
+        match c {
+            std::path::Component::Normal(_) => depth += 1,
+            std::path::Component::CurDir => {}
+            std::path::Component::ParentDir => {
+                depth -= 1;
+                if depth < 0 {
+                    return Err(format!("URI {shown:?} leaves the scene's folder (..)"));
+                }
+            }
+            std::path::Component::RootDir | std::path::Component::Prefix(_) => {
+                return Err(format!("URI {shown:?} is an absolute path; URIs must be relative to the scene's folder"));
+            }
+        }
+    }
+    let p = base.join(rel);
+    let root = std::fs::canonicalize(base).map_err(|e| format!("scene folder {}: {e}", base.display()))?;
+    let real = std::fs::canonicalize(&p).map_err(|e| format!("{}: {e}", p.display()))?;
+    if !real.starts_with(&root) {
+        return Err(format!("URI {shown:?} resolves outside the scene's folder (through a symlink)"));
+    }
+    crate::files::read_regular(&real, max).map_err(|e| format!("{}: {e}", p.display()))
 }
 
 fn percent_decode(s: &str) -> String {
@@ -524,13 +984,10 @@ fn base64_decode(s: &str) -> Option<Vec<u8>> {
     Some(out)
 }
 
-fn decode_image(img: &gltf::Image, buffers: &[Vec<u8>], base: Option<&Path>) -> Result<Texture, String> {
+fn decode_image(img: &gltf::Image, buffers: &[Vec<u8>], base: Option<&Path>, max: u64) -> Result<Texture, String> {
     let bytes = match img.source() {
-        gltf::image::Source::Uri { uri, .. } => read_uri(uri, base)?,
-        gltf::image::Source::View { view, .. } => {
-            let buf = buffers.get(view.buffer().index()).ok_or("buffer view out of range")?;
-            buf.get(view.offset()..view.offset() + view.length()).ok_or("buffer view out of range")?.to_vec()
-        }
+        gltf::image::Source::Uri { uri, .. } => read_uri(uri, base, max)?,
+        gltf::image::Source::View { view, .. } => view_bytes(&view, buffers)?.to_vec(),
     };
     let dynimg = image::load_from_memory(&bytes).map_err(|e| e.to_string())?;
     let rgb = dynimg.to_rgb8();
