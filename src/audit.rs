@@ -184,7 +184,7 @@ fn slug(s: &str) -> String {
 #[allow(clippy::too_many_arguments)]
 fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, gpu: Option<&irrcache_gpu::GpuContext>, progress: &dyn Progress, quiet: bool) -> Result<SceneAudit> {
     let cam = scene.camera(None)?;
-    let (w, h) = (p.width, cam.height_for(p.width));
+    let (w, h) = cam.resolution(p.width, None).map_err(anyhow::Error::msg)?;
     let caster = accel::build(scene, CasterKind::default_kind())?;
     let lights = Lights::new(scene);
     let params = PtParams { seed: p.seed, ..PtParams::default() };

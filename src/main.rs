@@ -4,7 +4,11 @@ use clap::{Args, Parser, Subcommand};
 use irrcache::backend::Backend;
 use irrcache::render::{self, Method, RenderRequest};
 use irrcache::reference::{accel::CasterKind, metrics, pt::{Budget, PtParams}};
+use irrcache::reference::{files::human_bytes, image::Image};
 use std::path::PathBuf;
+
+/// Two images, their difference and FLIP's working images: bytes per pixel of `compare`.
+const COMPARE_BYTES_PER_PIXEL: u64 = 64;
 
 #[derive(Parser)]
 #[command(name = "irrcache", version, about = "GPU-friendly irradiance caching renderer, with a CPU reference path tracer")]
@@ -12,6 +16,10 @@ struct Cli {
     /// worker threads (default: all cores)
     #[arg(long, global = true)]
     threads: Option<usize>,
+    /// memory a scene, an image or a cache may plan to use, e.g. 4G, 512M (default: 3/4 of the machine's memory
+    /// or address-space limit); larger inputs are refused before allocating
+    #[arg(long, global = true)]
+    max_memory: Option<String>,
     #[command(subcommand)]
     cmd: Cmd,
 }
@@ -265,7 +273,159 @@ fn caster_kind(s: Option<&str>) -> Result<CasterKind> {
     }
 }
 
+/// `4G`, `512M`, `64K` or bytes.
+fn parse_bytes(s: &str) -> Result<u64> {
+    let t = s.trim();
+    let (num, mul) = match t.char_indices().last() {
+        Some((i, c)) if c.is_ascii_alphabetic() => (&t[..i], match c.to_ascii_uppercase() {
+            'K' => 1u64 << 10,
+            'M' => 1 << 20,
+            'G' => 1 << 30,
+            'T' => 1 << 40,
+            _ => bail!("--max-memory {s:?}: expected a number of bytes with an optional K, M, G or T"),
+        }),
+        _ => (t, 1),
+    };
+    let v: f64 = num.trim().parse().map_err(|_| anyhow::anyhow!("--max-memory {s:?}: expected a number of bytes with an optional K, M, G or T"))?;
+    let b = v * mul as f64;
+    if !(b.is_finite() && b >= (1u64 << 20) as f64 && b < 1e18) {
+        bail!("--max-memory {s:?} is out of range (1M to 1e18 bytes)");
+    }
+    Ok(b as u64)
+}
+
+/// The largest image side, spp, ray counts the CLI accepts.
+const MAX_SIDE: u32 = irrcache::reference::image::MAX_SIDE;
+const MAX_SPP: u32 = 1 << 20;
+const MAX_RAYS: u32 = 1 << 20;
+
+fn within<T: PartialOrd + std::fmt::Display + Copy>(name: &str, v: T, lo: T, hi: T) -> Result<()> {
+    if !(v >= lo && v <= hi) {
+        bail!("{name} {v} is out of range ({lo} to {hi})");
+    }
+    Ok(())
+}
+
+/// A finite number in (lo, hi] (lo exclusive).
+fn above(name: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
+    if !(v.is_finite() && v > lo && v <= hi) {
+        bail!("{name} {v} is out of range (above {lo}, at most {hi})");
+    }
+    Ok(())
+}
+
+/// Every numeric flag, range-checked in one place before any work (one line, exit 1): nothing downstream
+/// overflows, divides by zero or allocates from an unchecked number.
+fn check_ranges(cli: &Cli) -> Result<()> {
+    if let Some(t) = cli.threads {
+        within("--threads", t, 1, 4096)?;
+    }
+    match &cli.cmd {
+        Cmd::Render(a) => {
+            within("--width", a.width, 1, MAX_SIDE)?;
+            if let Some(h) = a.height {
+                within("--height", h, 1, MAX_SIDE)?;
+            }
+            if let Some(n) = a.spp {
+                within("--spp", n, 1, MAX_SPP)?;
+            }
+            if let Some(t) = a.time {
+                above("--time", t, 0.0, 1e7)?;
+            }
+            if let Some(x) = a.accuracy {
+                if !(x > 0.0 && x < 1.0) {
+                    bail!("--accuracy {x} must be in (0, 1), e.g. 0.05");
+                }
+            }
+            within("--max-spp", a.max_spp, 1, MAX_SPP)?;
+            within("--min-spp", a.min_spp, 1, a.max_spp)?;
+            within("--max-diffuse-bounces", a.max_diffuse_bounces, 0, 64)?;
+            within("--max-depth", a.max_depth, 1, 1024)?;
+            if !a.exposure.is_finite() {
+                bail!("--exposure {} is not a finite number of stops", a.exposure);
+            }
+            within("--exposure", a.exposure, -64.0, 64.0)?;
+            let ic = &a.ic;
+            above("--ic-accuracy", ic.ic_accuracy as f64, 0.0, 1.0)?;
+            within("--ic-max-passes", ic.ic_max_passes, 1, 1000)?;
+            within("--ic-min-candidates", ic.ic_min_candidates, 0, 1 << 24)?;
+            above("--ic-kappa", ic.ic_kappa as f64, 0.0, 100.0)?;
+            above("--ic-radius-scale", ic.ic_radius_scale as f64, 0.0, 1000.0)?;
+            above("--ic-min-spacing", ic.ic_min_spacing as f64, 0.0, MAX_SIDE as f64)?;
+            above("--ic-max-spacing", ic.ic_max_spacing as f64, 0.0, MAX_SIDE as f64)?;
+            within("--ic-clamp-k", ic.ic_clamp_k, 0, 64)?;
+            if !ic.ic_clamp_angle.is_finite() {
+                bail!("--ic-clamp-angle {} is not a finite angle", ic.ic_clamp_angle);
+            }
+            within("--ic-clamp-angle", ic.ic_clamp_angle, 0.0, 180.0)?;
+            within("--ic-rays", ic.ic_rays, 1, MAX_RAYS)?;
+            within("--ic-max-rays", ic.ic_max_rays, 1, MAX_RAYS)?;
+            above("--ic-world-paths", ic.ic_world_paths as f64, 0.0, 64.0)?;
+        }
+        Cmd::Compare(c) => above("--scale", c.scale as f64, 0.0, 1e9)?,
+        Cmd::Bench(BenchCmd::Rays { width, height, pt_spp, .. }) => {
+            within("--width", *width, 1, MAX_SIDE)?;
+            if let Some(h) = height {
+                within("--height", *h, 1, MAX_SIDE)?;
+            }
+            within("--pt-spp", *pt_spp, 1, 4096)?;
+        }
+        Cmd::Bench(BenchCmd::Lookups { width, height, stride, lookups, rays, .. }) => {
+            within("--width", *width, 1, MAX_SIDE)?;
+            if let Some(h) = height {
+                within("--height", *h, 1, MAX_SIDE)?;
+            }
+            within("--stride", *stride, 1, MAX_SIDE)?;
+            within("--lookups", *lookups, 1, 1 << 30)?;
+            within("--rays", *rays, 1, MAX_RAYS)?;
+        }
+        Cmd::Audit(a) => {
+            within("--width", a.width, 8, 4096)?;
+            within("--ref-spp", a.ref_spp, 1, MAX_SPP)?;
+            for &n in &a.pt_spp {
+                within("--pt-spp", n, 1, MAX_SPP)?;
+            }
+            within("--lookups", a.lookups, 0, 1 << 30)?;
+        }
+    }
+    Ok(())
+}
+
+/// Output paths resolved and validated before any work (folder exists and is writable; target absent, a regular
+/// file or a symlink to one), and pairwise different: no output overwrites another or an input.
+fn check_outputs(outputs: &[(&str, Option<&std::path::Path>)], inputs: &[(&str, Option<&std::path::Path>)]) -> Result<()> {
+    let mut seen: Vec<(&str, PathBuf)> = Vec::new();
+    for (what, p) in outputs {
+        let Some(p) = p else { continue };
+        let r = irrcache::reference::files::resolve_output(p, true).map_err(|e| anyhow::anyhow!("{what}: {e}"))?;
+        if let Some((other, _)) = seen.iter().find(|(_, q)| *q == r) {
+            bail!("{what} {} is the same file as {other}; give each output its own path", p.display());
+        }
+        seen.push((what, r));
+    }
+    for (what, p) in inputs {
+        let Some(p) = p else { continue };
+        let Ok(r) = std::fs::canonicalize(p) else { continue };
+        if let Some((other, _)) = seen.iter().find(|(_, q)| *q == r) {
+            bail!("{other} would overwrite the {what} {}", p.display());
+        }
+    }
+    Ok(())
+}
+
+/// Standard output that ends quietly when the reader has gone (`irrcache compare … | head`).
+macro_rules! outln {
+    ($($t:tt)*) => {{
+        use std::io::Write;
+        writeln!(std::io::stdout().lock(), $($t)*).map_err(anyhow::Error::from)?
+    }};
+}
+
 fn run(cli: Cli) -> Result<()> {
+    check_ranges(&cli)?;
+    if let Some(m) = &cli.max_memory {
+        irrcache::reference::files::set_memory_limit(parse_bytes(m)?);
+    }
     if let Some(n) = cli.threads {
         rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).build_global().ok();
     }
@@ -307,6 +467,10 @@ fn run(cli: Cli) -> Result<()> {
             let stem = a.scene.as_ref().and_then(|p| p.file_stem()).map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "cornell-box".into());
             let exr = a.output.clone().unwrap_or_else(|| PathBuf::from(format!("{stem}.exr")));
             let png = a.png.clone().or_else(|| Some(exr.with_extension("png")));
+            check_outputs(
+                &[("the EXR output (-o)", Some(&exr)), ("the PNG output (--png)", png.as_deref()), ("--stats", a.stats.as_deref()), ("--ic-save", a.ic.ic_save.as_deref())],
+                &[("scene", a.scene.as_deref()), ("--ic-load cache", a.ic.ic_load.as_deref())],
+            )?;
             let progress = irrcache::progress::Reporter::new(a.quiet);
             let r = render::render(&req, &progress)?;
             render::write_outputs(&r, &exr, png.as_deref(), a.exposure, a.stats.as_deref())?;
@@ -335,6 +499,17 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Cmd::Compare(c) => {
+            check_outputs(&[("--diff", c.diff.as_deref())], &[("image", Some(&c.a)), ("reference image", Some(&c.b))])?;
+            // both headers before any pixels: sizes that differ or do not fit the memory limit are refused first
+            let (sa, sb) = (Image::exr_size(&c.a)?, Image::exr_size(&c.b)?);
+            if sa != sb {
+                bail!("image sizes differ: {}x{} ({}) vs {}x{} ({})", sa.0, sa.1, c.a.display(), sb.0, sb.1, c.b.display());
+            }
+            let need = sa.0 as u64 * sa.1 as u64 * COMPARE_BYTES_PER_PIXEL;
+            let limit = irrcache::reference::files::memory_limit();
+            if need > limit {
+                bail!("comparing {}x{} images needs about {}, over the memory limit of {} (--max-memory)", sa.0, sa.1, human_bytes(need), human_bytes(limit));
+            }
             let a = render::read_image(&c.a)?;
             let b = render::read_image(&c.b)?;
             let cmp = metrics::compare(&a, &b)?;
@@ -342,13 +517,13 @@ fn run(cli: Cli) -> Result<()> {
                 metrics::difference(&a, &b, c.scale)?.write_png(d, 0.0)?;
             }
             if c.json {
-                println!("{}", serde_json::to_string_pretty(&cmp)?);
+                outln!("{}", serde_json::to_string_pretty(&cmp)?);
             } else {
-                println!("PSNR (linear, clamped to [0,1]): {:.2} dB", cmp.psnr_linear);
-                println!("PSNR (8-bit sRGB):               {:.2} dB", cmp.psnr_srgb8);
-                println!("RMSE (linear):                   {:.6}", cmp.rmse);
-                println!("relative MSE:                    {:.6}", cmp.rel_mse);
-                println!("mean FLIP:                       {:.5}", cmp.flip);
+                outln!("PSNR (linear, clamped to [0,1]): {:.2} dB", cmp.psnr_linear);
+                outln!("PSNR (8-bit sRGB):               {:.2} dB", cmp.psnr_srgb8);
+                outln!("RMSE (linear):                   {:.6}", cmp.rmse);
+                outln!("relative MSE:                    {:.6}", cmp.rel_mse);
+                outln!("mean FLIP:                       {:.5}", cmp.flip);
             }
             Ok(())
         }
@@ -356,7 +531,7 @@ fn run(cli: Cli) -> Result<()> {
             let resolved = irrcache::backend::resolve(backend, adapter.as_deref(), json)?;
             let scene = render::load_scene(scene.as_deref())?;
             let cam = scene.camera(camera.as_deref())?;
-            let h = height.unwrap_or_else(|| cam.height_for(width));
+            let (_, h) = cam.resolution(width, height).map_err(anyhow::Error::msg)?;
             let gpu = match resolved {
                 irrcache::backend::Resolved::Gpu(mut c) => {
                     c.trusted = true; // benchmarks run without runtime checks; the tests run with them
@@ -373,25 +548,25 @@ fn run(cli: Cli) -> Result<()> {
             let report = serde_json::json!({ "scene": scene.name, "triangles": scene.triangles.len(), "width": width, "height": h,
                 "rates": rates, "pt_share": shares, "gpu": gpu, "machine": irrcache::machine::describe() });
             if json {
-                println!("{}", serde_json::to_string_pretty(&report)?);
+                outln!("{}", serde_json::to_string_pretty(&report)?);
             } else {
-                println!("{} ({} triangles), {}x{}, {} threads", scene.name, scene.triangles.len(), width, h, rayon::current_num_threads());
-                println!("{:<8} {:>10} {:>12} {:>12} {:>12}", "caster", "build s", "primary M/s", "diffuse M/s", "shadow M/s");
+                outln!("{} ({} triangles), {}x{}, {} threads", scene.name, scene.triangles.len(), width, h, rayon::current_num_threads());
+                outln!("{:<8} {:>10} {:>12} {:>12} {:>12}", "caster", "build s", "primary M/s", "diffuse M/s", "shadow M/s");
                 for r in &rates {
-                    println!("{:<8} {:>10.3} {:>12.2} {:>12.2} {:>12.2}", r.caster, r.build_seconds, r.primary_mrays_per_s, r.diffuse_mrays_per_s, r.shadow_mrays_per_s);
+                    outln!("{:<8} {:>10.3} {:>12.2} {:>12.2} {:>12.2}", r.caster, r.build_seconds, r.primary_mrays_per_s, r.diffuse_mrays_per_s, r.shadow_mrays_per_s);
                 }
                 if rates.len() == 2 {
-                    println!("embree/obvhs: primary {:.2}x, diffuse {:.2}x", rates[0].primary_mrays_per_s / rates[1].primary_mrays_per_s, rates[0].diffuse_mrays_per_s / rates[1].diffuse_mrays_per_s);
+                    outln!("embree/obvhs: primary {:.2}x, diffuse {:.2}x", rates[0].primary_mrays_per_s / rates[1].primary_mrays_per_s, rates[0].diffuse_mrays_per_s / rates[1].diffuse_mrays_per_s);
                 }
                 for s in &shares {
-                    println!("PT ({}, 1 thread, {}x{} @ {} spp): {:.3} s, rays alone {:.3} s -> {:.0}% of PT time outside ray queries, {:.0} samples/s",
+                    outln!("PT ({}, 1 thread, {}x{} @ {} spp): {:.3} s, rays alone {:.3} s -> {:.0}% of PT time outside ray queries, {:.0} samples/s",
                         s.caster, s.width, s.height, s.spp, s.pt_seconds, s.ray_seconds, 100.0 * s.share_outside_rays, s.samples_per_second);
                 }
                 if let Some(g) = &gpu {
-                    println!("gpu {}: primary {:.1} M/s, diffuse {:.1} M/s, shadow {:.1} M/s; PT {}x{} @ {} spp: {:.2} M samples/s, {:.1} Mrays/s",
+                    outln!("gpu {}: primary {:.1} M/s, diffuse {:.1} M/s, shadow {:.1} M/s; PT {}x{} @ {} spp: {:.2} M samples/s, {:.1} Mrays/s",
                         g.device, g.primary_mrays_per_s, g.diffuse_mrays_per_s, g.shadow_mrays_per_s, g.pt_width, g.pt_height, g.pt_spp, g.pt_samples_per_s / 1e6, g.pt_mrays_per_s);
                     if let Some(e) = rates.first() {
-                        println!("gpu/{}: primary {:.2}x, diffuse {:.2}x", e.caster, g.primary_mrays_per_s / e.primary_mrays_per_s, g.diffuse_mrays_per_s / e.diffuse_mrays_per_s);
+                        outln!("gpu/{}: primary {:.2}x, diffuse {:.2}x", e.caster, g.primary_mrays_per_s / e.primary_mrays_per_s, g.diffuse_mrays_per_s / e.diffuse_mrays_per_s);
                     }
                 }
             }
@@ -434,19 +609,19 @@ fn run(cli: Cli) -> Result<()> {
             };
             let scene = render::load_scene(scene.as_deref())?;
             let cam = scene.camera(camera.as_deref())?;
-            let h = height.unwrap_or_else(|| cam.height_for(width));
+            let (_, h) = cam.resolution(width, height).map_err(anyhow::Error::msg)?;
             let b = irrcache::bench::lookups_on(&scene, &cam, width, h, stride.max(1), lookups, rays.max(64).next_power_of_two(), CasterKind::default_kind(), gctx)?;
             if json {
-                println!("{}", serde_json::to_string_pretty(&serde_json::json!({ "bench": b, "machine": irrcache::machine::describe() }))?);
+                outln!("{}", serde_json::to_string_pretty(&serde_json::json!({ "bench": b, "machine": irrcache::machine::describe() }))?);
             } else {
-                println!("{} {}x{}, a record every {} px, {} threads", b.scene, b.width, b.height, b.record_stride, rayon::current_num_threads());
-                println!("{:<10} {:>8} {:>9} {:>10} {:>10} {:>9} {:>9} {:>7} {:>9}", "clamping", "records", "lookups", "time ms", "ns/lookup", "visited", "used", "hits", "PSNR dB");
+                outln!("{} {}x{}, a record every {} px, {} threads", b.scene, b.width, b.height, b.record_stride, rayon::current_num_threads());
+                outln!("{:<10} {:>8} {:>9} {:>10} {:>10} {:>9} {:>9} {:>7} {:>9}", "clamping", "records", "lookups", "time ms", "ns/lookup", "visited", "used", "hits", "PSNR dB");
                 for r in &b.runs {
-                    println!("{:<10} {:>8} {:>9} {:>10.1} {:>10.0} {:>9.1} {:>9.1} {:>6.1}% {:>9.2}", if r.validity_clamping { "on" } else { "off" }, r.records, r.lookups, r.seconds * 1e3, r.ns_per_lookup, r.visited_per_lookup, r.used_per_lookup, 100.0 * r.hit_rate, r.psnr_indirect);
+                    outln!("{:<10} {:>8} {:>9} {:>10.1} {:>10.0} {:>9.1} {:>9.1} {:>6.1}% {:>9.2}", if r.validity_clamping { "on" } else { "off" }, r.records, r.lookups, r.seconds * 1e3, r.ns_per_lookup, r.visited_per_lookup, r.used_per_lookup, 100.0 * r.hit_rate, r.psnr_indirect);
                 }
-                println!("lookup acceleration {:.2}x, PSNR cost {:.2} dB (indirect radiance vs direct evaluation)", b.speedup, b.psnr_cost_db);
+                outln!("lookup acceleration {:.2}x, PSNR cost {:.2} dB (indirect radiance vs direct evaluation)", b.speedup, b.psnr_cost_db);
                 if let (Some(a), Some(c)) = (b.runs[0].gpu_ns_per_lookup, b.runs[1].gpu_ns_per_lookup) {
-                    println!("GPU: off {a:.1} ns/lookup, on {c:.1} ns/lookup: {:.2}x (max relative difference to the CPU {:.1e} / {:.1e})", a / c, b.runs[0].gpu_max_rel_diff.unwrap_or(0.0), b.runs[1].gpu_max_rel_diff.unwrap_or(0.0));
+                    outln!("GPU: off {a:.1} ns/lookup, on {c:.1} ns/lookup: {:.2}x (max relative difference to the CPU {:.1e} / {:.1e})", a / c, b.runs[0].gpu_max_rel_diff.unwrap_or(0.0), b.runs[1].gpu_max_rel_diff.unwrap_or(0.0));
                 }
             }
             Ok(())
@@ -470,6 +645,10 @@ fn main() {
     }
     let cli = Cli::parse();
     if let Err(e) = run(cli) {
+        // the reader of standard output went away (`| head`, `| true`): nothing to say, nothing failed here
+        if e.chain().any(|c| c.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)) {
+            std::process::exit(0);
+        }
         // one clear line naming the problem (with its causes)
         let mut msg = format!("irrcache: error: {e}");
         for c in e.chain().skip(1) {

@@ -239,7 +239,8 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         eprintln!("warning: {}: no camera in the scene; using a framing camera", scene.name);
     }
     let camera = scene.camera(req.camera.as_deref())?;
-    let height = req.height.unwrap_or_else(|| camera.height_for(req.width));
+    let (_, height) = camera.resolution(req.width, req.height).map_err(anyhow::Error::msg)?;
+    crate::machine::check_render_memory(req.width, height, req.method == Method::Ic)?;
     let t1 = Instant::now();
     let caster = accel::build(&scene, req.caster).context("building the ray caster")?;
     let seconds_accel_build = t1.elapsed().as_secs_f64();
