@@ -386,6 +386,13 @@ fn check_ranges(cli: &Cli) -> Result<()> {
                 within("--pt-spp", n, 1, MAX_SPP)?;
             }
             within("--lookups", a.lookups, 0, 1 << 30)?;
+            for x in &a.ic {
+                let (acc, spp) = x.split_once(':').with_context(|| format!("--ic {x}: expected accuracy:spp, e.g. 0.1:64"))?;
+                let acc: f64 = acc.parse().with_context(|| format!("--ic {x}: accuracy"))?;
+                let spp: u32 = spp.parse().with_context(|| format!("--ic {x}: spp"))?;
+                above("--ic accuracy", acc, 0.0, 1.0)?;
+                within("--ic spp", spp, 1, MAX_SPP)?;
+            }
         }
     }
     Ok(())
@@ -630,21 +637,29 @@ fn run(cli: Cli) -> Result<()> {
 }
 
 fn main() {
+    let cli = Cli::parse();
     // Mesa's Vulkan loader complains on every device open when XDG_RUNTIME_DIR is unset (CI, cron): give it one,
-    // so error output stays one line
+    // so error output stays one line. A new folder of our own (create_dir fails on anything already there),
+    // removed again on exit.
+    let mut xdg = None;
     if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
         let d = std::env::temp_dir().join(format!("irrcache-xdg-{}", std::process::id()));
-        if std::fs::create_dir_all(&d).is_ok() {
-            #[cfg(unix)]
-            {
-                use std::os::unix::fs::PermissionsExt;
-                let _ = std::fs::set_permissions(&d, std::fs::Permissions::from_mode(0o700));
-            }
+        let mut b = std::fs::DirBuilder::new();
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::DirBuilderExt;
+            b.mode(0o700);
+        }
+        if b.create(&d).is_ok() {
             std::env::set_var("XDG_RUNTIME_DIR", &d);
+            xdg = Some(d);
         }
     }
-    let cli = Cli::parse();
-    if let Err(e) = run(cli) {
+    let r = run(cli);
+    if let Some(d) = &xdg {
+        let _ = std::fs::remove_dir_all(d);
+    }
+    if let Err(e) = r {
         // the reader of standard output went away (`| head`, `| true`): nothing to say, nothing failed here
         if e.chain().any(|c| c.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)) {
             std::process::exit(0);

@@ -63,7 +63,7 @@ impl Image {
         let (mut w, mut h) = (0usize, 0usize);
         for hd in meta.headers.iter() {
             let s = hd.layer_size;
-            if s.width() * s.height() > w * h {
+            if (s.width() as u64).saturating_mul(s.height() as u64) > (w as u64) * (h as u64) {
                 (w, h) = (s.width(), s.height());
             }
         }

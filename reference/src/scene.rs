@@ -373,7 +373,7 @@ impl Scene {
             }
             if let Some(mesh) = n.mesh() {
                 if meshes[mesh.index()].is_none() {
-                    let prims = read_mesh(&mesh, &buffers, default_material, limits.max_triangles.saturating_mul(3), &mut s.stats.warnings).map_err(|(prim, msg)| SceneError::Mesh { path: label.into(), mesh: mesh.index(), prim, msg })?;
+                    let prims = read_mesh(&mesh, &buffers, default_material, limits.max_bytes / 16, &mut s.stats.warnings).map_err(|(prim, msg)| SceneError::Mesh { path: label.into(), mesh: mesh.index(), prim, msg })?;
                     bytes_planned += prims.iter().map(PrimData::bytes).sum::<u64>();
                     meshes[mesh.index()] = Some(prims);
                 }
