@@ -4,8 +4,8 @@ use std::process::Command;
 
 #[test]
 fn audit_smoke() {
-    let d = std::env::temp_dir().join(format!("irrcache-audit-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path().to_path_buf();
     let o = Command::new(env!("CARGO_BIN_EXE_irrcache"))
         .args(["audit", "--width", "24", "--ref-spp", "512", "--pt-spp", "4,16,64", "--ic", "0.4:4,0.2:64", "--lookups", "5000", "-q", "--out"])
         .arg(&d)

@@ -8,8 +8,8 @@ fn irrcache() -> Command {
 
 #[test]
 fn render_compare_round_trip() {
-    let d = std::env::temp_dir().join(format!("irrcache-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path().to_path_buf();
     let (a, b) = (d.join("a.exr"), d.join("b.exr"));
     let st = d.join("a.json");
     let o = irrcache().args(["render", "--width", "32", "--spp", "8", "--seed", "1", "-q", "--stats"]).arg(&st).arg("-o").arg(&a).output().unwrap();

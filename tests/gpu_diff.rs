@@ -187,8 +187,8 @@ fn every_fixture_scene_renders_on_the_gpu() {
 #[test]
 fn cli_renders_on_the_gpu_and_auto_picks_it() {
     let Some(_ctx) = gpu() else { return };
-    let d = std::env::temp_dir().join(format!("irrcache-gpu-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path().to_path_buf();
     for b in ["gpu", "auto"] {
         let st = d.join(format!("{b}.json"));
         let o = std::process::Command::new(env!("CARGO_BIN_EXE_irrcache"))
@@ -236,8 +236,8 @@ fn ic_final_render_matches_the_cpu_sample_for_sample() {
 #[test]
 fn auto_falls_back_to_the_cpu_without_an_adapter() {
     // hide every Vulkan driver from the loader: no adapter at all
-    let d = std::env::temp_dir().join(format!("irrcache-noadapter-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path().to_path_buf();
     let run = |backend: &str| {
         std::process::Command::new(env!("CARGO_BIN_EXE_irrcache"))
             .env("VK_DRIVER_FILES", "/nonexistent/icd.json")
@@ -338,8 +338,8 @@ fn ic_record_evaluation_matches_the_cpu() {
 #[test]
 fn ic_end_to_end_on_the_gpu_matches_the_cpu_and_the_reference() {
     let Some(_ctx) = gpu() else { return };
-    let d = std::env::temp_dir().join(format!("irrcache-ic-gpu-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path().to_path_buf();
     let run = |b: &str| {
         let o = std::process::Command::new(env!("CARGO_BIN_EXE_irrcache"))
             .args(["render", "--method", "ic", "--backend", b, "--width", "32", "--spp", "64", "-q", "--ic-rays", "512", "--ic-max-rays", "2048", "-o"])

@@ -96,9 +96,8 @@ fn without_indirect_light_ic_equals_pt() {
 
 #[test]
 fn cli_ic_stats_dump_save_and_load() {
-    let d = std::env::temp_dir().join(format!("irrcache-ic-cli-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path().to_path_buf();
     let bin = env!("CARGO_BIN_EXE_irrcache");
     let cache = d.join("c.icache");
     let o = Command::new(bin)
