@@ -647,6 +647,7 @@ fn node_instances(doc: &gltf::Document, scene: &gltf::Scene, limits: &LoadLimits
                             return Err((label(r), deep()));
                         }
                     }
+                    1 if c == v => return Err((label(c), "is its own child (a cycle in the node graph)".into())),
                     1 => return Err((label(c), format!("is its own ancestor (a cycle in the node graph, through node {})", label(v)))),
                     _ => {}
                 }
