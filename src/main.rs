@@ -160,8 +160,8 @@ struct RenderArgs {
 /// Irradiance-cache parameters (`--method ic`)
 #[derive(Args)]
 struct IcArgs {
-    /// record evaluation accuracy (odd/even relative error)
-    #[arg(long, default_value_t = 0.1)]
+    /// record evaluation accuracy (odd/even relative error; the paper: 0.1)
+    #[arg(long, default_value_t = 0.2)]
     ic_accuracy: f32,
     #[arg(long, default_value_t = 20)]
     ic_max_passes: u32,

@@ -54,7 +54,9 @@ impl IcRecord {
 
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct IcParams {
-    /// record evaluation stops when the odd/even relative error estimate is below this (paper: 10 %)
+    /// record evaluation stops when the odd/even relative error estimate is below this (paper: 10 %; here 20 %:
+    /// a lookup averages ~10 records, and on Sibenik 10 % cost 3× the build for +0.5 dB at equal spp, on the
+    /// Cornell box 0.2 dB)
     pub accuracy: f32,
     /// rays of the first round (paper: 1024; here 256: at the equal-time PSNRs the audit measures, a 1024-ray first
     /// round cost 4× the build for ~0.5 dB on the Cornell box — records that need more still get them from
@@ -86,7 +88,7 @@ pub struct IcParams {
 impl Default for IcParams {
     fn default() -> Self {
         IcParams {
-            accuracy: 0.1,
+            accuracy: 0.2,
             initial_rays: 256,
             max_round_rays: 65536,
             group_rays: 32,
