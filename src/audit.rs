@@ -265,7 +265,7 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
         images.push((format!("pt {spp} spp"), secs, img));
     }
     // IC ladder (CPU)
-    let mut best_ic: Option<(usize, Image, f32)> = None;
+    let mut ic_runs: Vec<(usize, Image, f32)> = Vec::new();
     for &(acc, spp) in &p.ic_ladder {
         let mut bp = BuildParams::default();
         bp.ic.accuracy = acc;
@@ -337,9 +337,7 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             let run = Run { method: "ic+oidn".into(), seconds: secs_d, seconds_render: r.stats.seconds_render + (secs_d - secs), psnr_linear: pl, psnr_linear_corrected: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, breakdown: None, ..runs[idx].clone() };
             runs.push(run);
         }
-        if best_ic.as_ref().is_none_or(|(i, _, _)| runs[*i].psnr_linear < pl) {
-            best_ic = Some((idx, r.image.clone(), acc));
-        }
+        ic_runs.push((idx, r.image.clone(), acc));
         images.push((format!("ic {acc}"), secs, r.image));
     }
     // Table 2 from the best IC run
@@ -363,6 +361,10 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             r.acceleration = Some(t / r.seconds);
         }
     }
+    // Table 2 and the figures: the IC run that pays most (the highest acceleration; the highest PSNR if none
+    // could be scored)
+    let key = |i: usize| runs[i].acceleration.filter(|a| a.is_finite()).unwrap_or(0.0);
+    let best_ic = ic_runs.into_iter().max_by(|a, b| key(a.0).total_cmp(&key(b.0)).then(runs[a.0].psnr_linear.total_cmp(&runs[b.0].psnr_linear)));
     let pt_fast = runs.iter().filter(|r| r.method == "pt").last();
     let table2 = best_ic.as_ref().map(|(i, _, _)| {
         let ic = &runs[*i];
@@ -476,7 +478,7 @@ pub fn markdown(r: &AuditReport) -> String {
             s.push_str(&format!("| {} | {} | {:.0} | {:.0} | {:.1}× | {:.0} / {:.0} | {:.2} |\n", sc.scene, t.runs[0].records, t.runs[0].ns_per_lookup, t.runs[1].ns_per_lookup, t.speedup, t.runs[0].visited_per_lookup, t.runs[1].visited_per_lookup, t.psnr_cost_db));
         }
     }
-    s.push_str("\n## Table 2: IC against PT (best IC run of the ladder)\n\n| scene | triangles | PT rays/s / samples/s | IC records | IC time s | render s | total s | PT time to same PSNR s | acceleration | sq. error hdr×1e4 / png | PSNR (png) | PT spp for that PSNR | samples per record | CPU share (insertion) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    s.push_str("\n## Table 2: IC against PT (the IC run of the ladder with the highest acceleration)\n\n| scene | triangles | PT rays/s / samples/s | IC records | IC time s | render s | total s | PT time to same PSNR s | acceleration | sq. error hdr×1e4 / png | PSNR (png) | PT spp for that PSNR | samples per record | CPU share (insertion) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for sc in &r.scenes {
         if let Some(t) = &sc.table2 {
             s.push_str(&format!(

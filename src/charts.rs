@@ -27,7 +27,7 @@ type Series = (String, Vec<(f64, f64)>);
 fn series(r: &AuditReport, flip: bool) -> Vec<Series> {
     let mut out = Vec::new();
     for sc in &r.scenes {
-        for m in ["pt", "pt+oidn", "ic"] {
+        for m in ["pt", "pt+oidn", "ic", "ic+oidn"] {
             let mut pts: Vec<(f64, f64)> = sc.runs.iter().filter(|x| x.method == m).map(|x| (x.seconds.max(1e-4), if flip { x.flip } else { x.psnr_linear })).filter(|p| p.1.is_finite()).collect();
             pts.sort_by(|a, b| a.0.total_cmp(&b.0));
             if !pts.is_empty() {
