@@ -132,6 +132,9 @@ struct RenderArgs {
     /// light reaches the camera after the primary hit plus this many diffuse bounces
     #[arg(long, default_value_t = 2)]
     max_diffuse_bounces: u32,
+    /// denoise the final image with OpenImageDenoise (RT filter, first-hit albedo + normal AOVs): PT + OIDN, IC + OIDN
+    #[arg(long)]
+    denoise: bool,
     /// random numbers of a camera path's first vertex (jitter, light samples, BSDF direction): stratified
     /// (Owen-scrambled Sobol per pixel) or independent (PCG4D, like every later vertex)
     #[arg(long, value_enum, default_value = "stratified")]
@@ -504,6 +507,7 @@ fn run(cli: Cli) -> Result<()> {
                 params: PtParams { max_diffuse_bounces: a.max_diffuse_bounces, max_depth: a.max_depth.max(1), seed: a.seed, stratified: a.sampler == Sampler::Stratified, ..PtParams::default() },
                 quiet: a.quiet,
                 ic: a.ic.options()?,
+                denoise: a.denoise,
             };
             let stem = a.scene.as_ref().and_then(|p| p.file_stem()).map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "cornell-box".into());
             let exr = a.output.clone().unwrap_or_else(|| PathBuf::from(format!("{stem}.exr")));

@@ -46,6 +46,8 @@ pub struct RenderRequest {
     pub params: PtParams,
     pub quiet: bool,
     pub ic: IcOptions,
+    /// denoise the final image with OpenImageDenoise (PT + OIDN, IC + OIDN)
+    pub denoise: bool,
 }
 
 /// The irradiance-cache settings of `--method ic`.
@@ -94,6 +96,8 @@ pub struct RenderStats {
     pub load: LoadStats,
     pub seconds_load: f64,
     pub seconds_accel_build: f64,
+    /// OpenImageDenoise on the final image (with `--denoise`; 0 otherwise)
+    pub seconds_denoise: f64,
     pub pt: PtStats,
     pub gpu: Option<GpuReport>,
     pub ic: Option<IcReport>,
@@ -320,7 +324,10 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         ctx.cache = Some(FinalCache { cache: &cache, primary: (!primary.is_empty()).then_some(&primary[..]), light_samples: fp.light_samples });
     }
     let mut gpu_report = None;
-    let output = match &resolved {
+    if req.denoise && !crate::denoise::available() {
+        bail!("--denoise needs OpenImageDenoise: this build has no `denoise` feature");
+    }
+    let mut output = match &resolved {
         Resolved::Cpu => pt::render(&ctx, &camera, req.width, height, req.budget, progress),
         Resolved::Gpu(gctx) => {
             let gs = gpu_scene.as_ref().expect("uploaded above");
@@ -367,6 +374,15 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
             RenderOutput { image: r.image, variance: r.variance, spp: vec![st.spp; n], stats }
         }
     };
+    // the audit's PT + OIDN / IC + OIDN: the RT filter with first-hit albedo and normal AOVs (the variance image
+    // stays the noisy estimate's)
+    let mut seconds_denoise = 0.0;
+    if req.denoise {
+        let td = Instant::now();
+        let (albedo, normal) = crate::denoise::aovs(&scene, caster.as_ref(), &camera, req.width, height);
+        output.image = crate::denoise::denoise(&output.image, &albedo, &normal)?;
+        seconds_denoise = td.elapsed().as_secs_f64();
+    }
     if let Some(r) = ic_report.as_mut() {
         r.seconds_primary = seconds_primary;
         r.seconds_render = output.stats.seconds_render + seconds_primary;
@@ -390,6 +406,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         load: scene.stats.clone(),
         seconds_load,
         seconds_accel_build,
+        seconds_denoise,
         pt: output.stats.clone(),
         gpu: gpu_report,
         ic: ic_report,

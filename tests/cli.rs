@@ -54,3 +54,33 @@ fn bench_rays_reports_rates() {
     let share = v["pt_share"][0]["share_outside_rays"].as_f64().unwrap();
     assert!(share > -0.5 && share < 1.0, "share {share}");
 }
+
+#[test]
+fn denoise_runs_oidn_on_the_final_image_of_pt_and_ic() {
+    // PT + OIDN and IC + OIDN from `render`: against the converged Mitsuba reference, the denoised 4-spp PT image
+    // is better than the noisy one, and the stats time the denoiser
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let scene = common::fixture("cornell-box/cornell-box.gltf");
+    let reference = common::fixture("cornell-box/reference/mitsuba-64-mean.exr");
+    let psnr = |img: &std::path::Path| -> f64 {
+        let o = irrcache().arg("compare").arg(img).arg(&reference).arg("--json").output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()["psnr_linear"].as_f64().unwrap()
+    };
+    let run = |name: &str, extra: &[&str]| -> (std::path::PathBuf, serde_json::Value) {
+        let (exr, st) = (d.join(format!("{name}.exr")), d.join(format!("{name}.json")));
+        let o = irrcache().arg("render").arg(&scene).args(["--width", "64", "--spp", "4", "-q"]).args(extra).arg("--stats").arg(&st).arg("-o").arg(&exr).output().unwrap();
+        assert!(o.status.success(), "{name}: {}", String::from_utf8_lossy(&o.stderr));
+        (exr, serde_json::from_slice(&std::fs::read(&st).unwrap()).unwrap())
+    };
+    let (noisy, s0) = run("pt", &[]);
+    let (denoised, s1) = run("pt-oidn", &["--denoise"]);
+    let (ic, s2) = run("ic-oidn", &["--denoise", "--method", "ic", "--ic-max-passes", "1"]);
+    assert_eq!(s0["seconds_denoise"].as_f64().unwrap(), 0.0);
+    assert!(s1["seconds_denoise"].as_f64().unwrap() > 0.0 && s2["seconds_denoise"].as_f64().unwrap() > 0.0);
+    let (p0, p1, p2) = (psnr(&noisy), psnr(&denoised), psnr(&ic));
+    eprintln!("4 spp vs Mitsuba: PT {p0:.2} dB, PT + OIDN {p1:.2} dB, IC + OIDN {p2:.2} dB");
+    assert!(p1 > p0 + 3.0, "OIDN must improve the 4-spp PT image: {p0:.2} -> {p1:.2} dB");
+    assert!(p2 > 25.0, "IC + OIDN: {p2:.2} dB");
+}
