@@ -281,12 +281,8 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
                 if let Some(e) = ev.into_error() {
                     return Err(e.into());
                 }
-                let gc = irrcache_gpu::stages::GpuCache::upload(g, Some(&cache))?;
-                let tr = Instant::now();
-                let gp = if p.final_params.primary { Some(irrcache_gpu::stages::ic_primary(g, gs, &gc, &cam, w, h)?) } else { None };
-                let fin = irrcache_gpu::stages::GpuFinal { cache: &gc, primary: gp.as_ref(), light_samples: p.final_params.light_samples };
-                let gr = irrcache_gpu::stages::pt_with_cache(g, gs, Some(&fin), &cam, w, h, &params, spp, None)?;
-                let stats = pt::PtStats { width: w, height: h, seconds_render: tr.elapsed().as_secs_f64(), rays_per_second: gr.stats.rays_per_second, samples_per_second: gr.stats.samples_per_second, spp_mean: spp as f64, ic_lookups: gr.stats.ic_lookups, ic_misses: gr.stats.ic_misses, ic_reused: gr.stats.ic_reused, ..Default::default() };
+                let gr = irrcache_gpu::stages::ic_final_render(g, gs, &cache, &p.final_params, &cam, w, h, &params, spp, None)?;
+                let stats = pt::PtStats { width: w, height: h, seconds_render: gr.stats.seconds_wall + gr.stats.seconds_primary, seconds_primary: gr.stats.seconds_primary, rays_per_second: gr.stats.rays_per_second, samples_per_second: gr.stats.samples_per_second, spp_mean: spp as f64, ic_lookups: gr.stats.ic_lookups, ic_misses: gr.stats.ic_misses, ic_reused: gr.stats.ic_reused, ..Default::default() };
                 let n = (w * h) as usize;
                 (cache, gb, st, pt::RenderOutput { image: gr.image, variance: gr.variance, spp: vec![spp; n], stats })
             }

@@ -19,8 +19,7 @@ use irrcache_reference::{
     ic::evaluate::{Content, EvalStats},
     ic::{discontinuity::{DiscParams, Map, Pyramid}, dither::DitherParams, IcParams, IcRecord},
     ic::file as ic_file,
-    ic::primary::{primary_irradiance, FinalParams},
-    pt::FinalCache,
+    ic::primary::{final_render, FinalParams},
     scene::{LoadStats, Scene},
 };
 use std::path::{Path, PathBuf};
@@ -258,7 +257,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
     let caster = accel::build(&scene, req.caster).context("building the ray caster")?;
     let seconds_accel_build = t1.elapsed().as_secs_f64();
     let lights = Lights::new(&scene);
-    let mut ctx = PtContext { scene: &scene, lights: &lights, caster: caster.as_ref(), params: req.params, cache: None };
+    let ctx = PtContext { scene: &scene, lights: &lights, caster: caster.as_ref(), params: req.params, cache: None };
     // one upload serves the IC build and the final render
     let tu = Instant::now();
     let gpu_scene = match &resolved {
@@ -268,9 +267,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
     let seconds_upload = tu.elapsed().as_secs_f64();
     let mut ic_report = None;
     let cache;
-    let fp = req.ic.final_params;
-    let mut primary = vec![];
-    let mut seconds_primary = 0.0;
+    let mut ic_cache = None;
     if req.method == Method::Ic {
         let tb = Instant::now();
         let mut build_stats = None;
@@ -315,20 +312,18 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
             mean_samples_per_pixel: 0.0,
             params: bp,
         });
-        // ic/primary on the CPU (the GPU backend computes its own below)
-        let tq = Instant::now();
-        if fp.primary && matches!(resolved, Resolved::Cpu) {
-            primary = primary_irradiance(&ctx, &cache, &camera, req.width, height);
-        }
-        seconds_primary = tq.elapsed().as_secs_f64();
-        ctx.cache = Some(FinalCache { cache: &cache, primary: (!primary.is_empty()).then_some(&primary[..]), light_samples: fp.light_samples });
+        ic_cache = Some(&cache);
     }
+    let fp = req.ic.final_params;
     let mut gpu_report = None;
     if req.denoise && !crate::denoise::available() {
         bail!("--denoise needs OpenImageDenoise: this build has no `denoise` feature");
     }
     let mut output = match &resolved {
-        Resolved::Cpu => pt::render(&ctx, &camera, req.width, height, req.budget, progress),
+        Resolved::Cpu => match ic_cache {
+            Some(c) => final_render(&ctx, c, fp, &camera, req.width, height, req.budget, progress),
+            None => pt::render(&ctx, &camera, req.width, height, req.budget, progress),
+        },
         Resolved::Gpu(gctx) => {
             let gs = gpu_scene.as_ref().expect("uploaded above");
             let (spp, secs) = match req.budget {
@@ -337,18 +332,10 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
                 Budget::Accuracy { .. } => unreachable!("refused above"),
             };
             progress.start(1, "pt (gpu)");
-            let gcache = match ctx.cache {
-                Some(c) => Some(stages::GpuCache::upload(gctx, Some(c.cache))?),
-                None => None,
+            let r = match ic_cache {
+                Some(c) => stages::ic_final_render(gctx, gs, c, &fp, &camera, req.width, height, &req.params, spp, secs)?,
+                None => stages::pt(gctx, gs, &camera, req.width, height, &req.params, spp, secs)?,
             };
-            let tq = Instant::now();
-            let gprimary = match &gcache {
-                Some(gc) if fp.primary => Some(stages::ic_primary(gctx, gs, gc, &camera, req.width, height)?),
-                _ => None,
-            };
-            seconds_primary = tq.elapsed().as_secs_f64();
-            let fin = gcache.as_ref().map(|gc| stages::GpuFinal { cache: gc, primary: gprimary.as_ref(), light_samples: fp.light_samples });
-            let r = stages::pt_with_cache(gctx, gs, fin.as_ref(), &camera, req.width, height, &req.params, spp, secs)?;
             progress.finish();
             let n = (req.width * height) as usize;
             let st = &r.stats;
@@ -358,7 +345,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
                 rays_closest: st.rays_closest,
                 rays_shadow: st.rays_shadow,
                 rays_total: st.rays_closest + st.rays_shadow,
-                seconds_render: st.seconds_wall,
+                seconds_render: st.seconds_wall + st.seconds_primary,
                 rays_per_second: st.rays_per_second,
                 samples_per_second: st.samples_per_second,
                 spp_mean: st.spp as f64,
@@ -369,6 +356,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
                 ic_lookups: st.ic_lookups,
                 ic_misses: st.ic_misses,
                 ic_reused: st.ic_reused,
+                seconds_primary: st.seconds_primary,
             };
             gpu_report = Some(GpuReport { device: gctx.describe(), scene_bytes: gs.bytes, bvh_nodes: gs.nodes, seconds_upload, pt: r.stats.clone(), stage_seconds: gctx.stage_seconds.lock().unwrap().clone() });
             RenderOutput { image: r.image, variance: r.variance, spp: vec![st.spp; n], stats }
@@ -384,8 +372,8 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         seconds_denoise = td.elapsed().as_secs_f64();
     }
     if let Some(r) = ic_report.as_mut() {
-        r.seconds_primary = seconds_primary;
-        r.seconds_render = output.stats.seconds_render + seconds_primary;
+        r.seconds_primary = output.stats.seconds_primary;
+        r.seconds_render = output.stats.seconds_render;
         r.seconds_total = r.seconds_build + r.seconds_render;
         r.lookups = output.stats.ic_lookups;
         r.misses = output.stats.ic_misses;

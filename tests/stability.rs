@@ -83,11 +83,7 @@ fn run(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams) -> Outcome {
         let ev = irrcache::render::GpuEvaluator::new(&g, &gs, ctx.params, l.scene_radius);
         let (cache, _, _) = irrcache::reference::ic::build::create_ic_with(&ctx, &cam, W, W, &b, None, &(), &ev);
         assert!(ev.into_error().is_none());
-        let gc = irrcache_gpu::stages::GpuCache::upload(&g, Some(&cache)).unwrap();
-        let fp = FinalParams::default();
-        let gp = irrcache_gpu::stages::ic_primary(&g, &gs, &gc, &cam, W, W).unwrap();
-        let fin = irrcache_gpu::stages::GpuFinal { cache: &gc, primary: Some(&gp), light_samples: fp.light_samples };
-        let img = irrcache_gpu::stages::pt_with_cache(&g, &gs, Some(&fin), &cam, W, W, &ctx.params, ic_spp, None).unwrap().image;
+        let img = irrcache_gpu::stages::ic_final_render(&g, &gs, &cache, &FinalParams::default(), &cam, W, W, &ctx.params, ic_spp, None).unwrap().image;
         metrics::psnr_linear(&img, first_cpu.as_ref().unwrap())
     });
     if gpu_vs_cpu.is_none() {

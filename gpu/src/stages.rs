@@ -7,7 +7,7 @@ use crate::types::*;
 use crate::GpuError;
 use irrcache_reference::accel::Ray;
 use irrcache_reference::gbuffer::{GBuffer, GPixel};
-use irrcache_reference::ic::{evaluate::Content, octree::OctNode, primary::PrimaryIrradiance, IcParams, IcRecord, IrradianceCache};
+use irrcache_reference::ic::{evaluate::Content, octree::OctNode, primary::{FinalParams, PrimaryIrradiance}, IcParams, IcRecord, IrradianceCache};
 use irrcache_reference::image::Image;
 use irrcache_reference::pt::PtParams;
 use irrcache_reference::scene::Camera;
@@ -324,6 +324,8 @@ pub struct GpuPtStats {
     pub ic_misses: u64,
     /// cached vertices served by the pixel's ic/primary interpolation
     pub ic_reused: u64,
+    /// the IC final render's ic/primary stage (wall seconds, not in `seconds_wall`)
+    pub seconds_primary: f64,
 }
 
 /// What the GPU IC final render reads: the cache, the per-pixel `ic/primary` interpolation (None: every cached
@@ -347,6 +349,20 @@ pub fn ic_primary(ctx: &GpuContext, gs: &GpuScene, cache: &GpuCache, cam: &Camer
     let bg = ctx.bind(&p, &[&cb, &ob, &dummy, &dummy, &dummy, c0, c1, c2, c3]);
     ctx.dispatch(&p, &[&gs.bind_group, &bg], (w.div_ceil(8), h.div_ceil(8), 1), "ic/primary")?;
     Ok(ob)
+}
+
+/// The IC final render on the GPU (twin of `ic::primary::final_render`): the cache uploaded, `ic/primary` when
+/// `fp.primary`, then the path tracer reading both.
+#[allow(clippy::too_many_arguments)]
+pub fn ic_final_render(ctx: &GpuContext, gs: &GpuScene, cache: &IrradianceCache, fp: &FinalParams, cam: &Camera, w: u32, h: u32, params: &PtParams, spp: u32, seconds: Option<f64>) -> Result<GpuRender, GpuError> {
+    let gc = GpuCache::upload(ctx, Some(cache))?;
+    let t = Instant::now();
+    let primary = if fp.primary { Some(ic_primary(ctx, gs, &gc, cam, w, h)?) } else { None };
+    let seconds_primary = t.elapsed().as_secs_f64();
+    let fin = GpuFinal { cache: &gc, primary: primary.as_ref(), light_samples: fp.light_samples };
+    let mut r = pt_with_cache(ctx, gs, Some(&fin), cam, w, h, params, spp, seconds)?;
+    r.stats.seconds_primary = seconds_primary;
+    Ok(r)
 }
 
 /// The irradiance cache on the GPU: records, flattened octree nodes and references as uploaded Pod arrays.

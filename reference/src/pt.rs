@@ -312,6 +312,8 @@ pub struct PtStats {
     pub ic_misses: u64,
     /// cached vertices served by the pixel's `ic/primary` interpolation
     pub ic_reused: u64,
+    /// the IC final render's `ic/primary` stage, included in `seconds_render`
+    pub seconds_primary: f64,
 }
 
 pub struct RenderOutput {
@@ -449,6 +451,7 @@ pub fn render(ctx: &PtContext, camera: &Camera, width: u32, height: u32, budget:
         ic_lookups: counters.lookups,
         ic_misses: counters.misses,
         ic_reused: counters.reused,
+        seconds_primary: 0.0,
     };
     RenderOutput { image, variance, spp, stats }
 }

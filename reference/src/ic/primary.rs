@@ -131,6 +131,7 @@ pub fn final_render(ctx: &PtContext, cache: &IrradianceCache, fp: FinalParams, c
     let fc = FinalCache { cache, primary: fp.primary.then_some(&primary[..]), light_samples: fp.light_samples };
     let mut out = crate::pt::render(&PtContext { cache: Some(fc), ..*ctx }, cam, w, h, budget, progress);
     out.stats.seconds_render += seconds_primary;
+    out.stats.seconds_primary = seconds_primary;
     out
 }
 
