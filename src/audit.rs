@@ -195,7 +195,25 @@ fn slug(s: &str) -> String {
 }
 
 #[allow(clippy::too_many_arguments)]
-fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, gpu: Option<&irrcache_gpu::GpuContext>, progress: &dyn Progress, quiet: bool) -> Result<SceneAudit> {
+/// The audit's overall progress: one step per reference half, PT run, IC run and lookup table.
+struct Steps<'a> {
+    progress: &'a dyn Progress,
+    done: std::cell::Cell<u64>,
+    total: u64,
+}
+
+impl Steps<'_> {
+    fn per_scene(p: &AuditParams) -> u64 {
+        2 + p.pt_ladder.len() as u64 + p.ic_ladder.len() as u64 + u64::from(p.lookups > 0)
+    }
+    fn next(&self, what: String) {
+        self.progress.step(self.done.get(), self.total, &what);
+        self.done.set(self.done.get() + 1);
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, gpu: Option<&irrcache_gpu::GpuContext>, progress: &dyn Progress, steps: &Steps, quiet: bool) -> Result<SceneAudit> {
     let cam = scene.camera(None)?;
     let (w, h) = cam.resolution(p.width, None).map_err(anyhow::Error::msg)?;
     let caster = accel::build(scene, CasterKind::default_kind())?;
@@ -211,6 +229,7 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
     let mut halves = Vec::new();
     let mut cached = true;
     for (k, seed) in [0xEEFu32, 0xEF0].into_iter().enumerate() {
+        steps.next(format!("{}: reference half {} of {} spp", scene.name, k + 1, p.ref_spp));
         let ref_path = out.join(format!("reference-{name}-{:016x}-{w}x{h}-{}spp-b{}-half{k}.exr", scene.hash, p.ref_spp, params.max_diffuse_bounces));
         let img = match Image::read_exr(&ref_path) {
             Ok(img) if img.width == w && img.height == h => img,
@@ -241,6 +260,7 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
     // PT ladder (and PT + OIDN on the same images)
     let (aov_albedo, aov_normal) = crate::denoise::aovs(scene, caster.as_ref(), &cam, w, h);
     for &spp in &p.pt_ladder {
+        steps.next(format!("{}: PT {spp} spp", scene.name));
         let t = Instant::now();
         let (img, rays_ps, sps) = match gpu.zip(gpu_scene.as_ref()) {
             Some((g, gs)) => {
@@ -267,6 +287,7 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
     // IC ladder (CPU)
     let mut ic_runs: Vec<(usize, Image, f32)> = Vec::new();
     for &(acc, spp) in &p.ic_ladder {
+        steps.next(format!("{}: IC accuracy {acc}, {spp} spp", scene.name));
         let mut bp = BuildParams::default();
         bp.ic.accuracy = acc;
         bp.ic.seed = p.seed;
@@ -411,6 +432,9 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             files.push(f);
         }
     }
+    if p.lookups > 0 {
+        steps.next(format!("{}: Table 1, {} lookups", scene.name, p.lookups));
+    }
     let table1 = if p.lookups > 0 { Some(bench::lookups(scene, &cam, w.max(64), (h * w.max(64) / w).max(1), 2, p.lookups, 128, CasterKind::default_kind())?) } else { None };
     Ok(SceneAudit {
         scene: scene.name.clone(),
@@ -438,13 +462,15 @@ pub fn audit(scenes: &[Option<PathBuf>], out: &Path, p: &AuditParams, backend_ch
         Resolved::Cpu => None,
     };
     let mut audits = Vec::new();
+    let steps = Steps { progress, done: std::cell::Cell::new(0), total: Steps::per_scene(p) * scenes.len() as u64 };
     for s in scenes {
         let scene = crate::render::load_scene(s.as_deref())?;
         if !quiet {
             eprintln!("audit: {} ({} triangles)", scene.name, scene.triangles.len());
         }
-        audits.push(audit_scene(&scene, s.as_deref(), out, p, gpu, progress, quiet)?);
+        audits.push(audit_scene(&scene, s.as_deref(), out, p, gpu, progress, &steps, quiet)?);
     }
+    progress.step(steps.total, steps.total, "done");
     let report = AuditReport {
         machine: describe(),
         device: gpu.map_or_else(|| "CPU (rayon + Embree 4)".to_string(), |g| g.describe()),

@@ -1,12 +1,16 @@
 //! Backend selection (`--backend cpu|gpu|auto`): `gpu` needs a GPU adapter (a clear error otherwise); `auto` uses
-//! the GPU when there is one and says so, else the CPU renderer, with a message.
+//! a hardware GPU when there is one and says so, else the CPU renderer, with a message; a software adapter
+//! (llvmpipe) only when named with `--adapter`.
 use anyhow::{Context, Result};
 use irrcache_gpu::GpuContext;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
 pub enum Backend {
+    /// the CPU renderer (rayon, Embree)
     Cpu,
+    /// the wgpu renderer; an error without a GPU adapter
     Gpu,
+    /// a hardware GPU if there is one, else the CPU renderer (software adapters only when named with --adapter)
     Auto,
 }
 
@@ -25,26 +29,38 @@ impl Resolved {
     }
 }
 
+/// Open the backend. Unless `quiet`, the first line printed names the device that will run the work.
 pub fn resolve(b: Backend, adapter: Option<&str>, quiet: bool) -> Result<Resolved> {
+    let cpu_line = || {
+        let m = crate::machine::describe();
+        format!("CPU {} ({} threads)", m.cpu, m.threads)
+    };
     match b {
-        Backend::Cpu => Ok(Resolved::Cpu),
+        Backend::Cpu => {
+            if !quiet {
+                eprintln!("device: {}", cpu_line());
+            }
+            Ok(Resolved::Cpu)
+        }
         Backend::Gpu => {
             let c = GpuContext::new(adapter).context("--backend gpu")?;
             if !quiet {
-                eprintln!("backend gpu: {}", c.describe());
+                eprintln!("device: GPU {}{}", c.describe(), if irrcache_gpu::context::is_software(&c.info) { " (a software adapter)" } else { "" });
             }
             Ok(Resolved::Gpu(Box::new(c)))
         }
-        Backend::Auto => match GpuContext::new(adapter) {
+        // software adapters only when named: llvmpipe is a GPU to wgpu but far slower than the CPU renderer
+        Backend::Auto => match GpuContext::open(adapter, false) {
             Ok(c) => {
                 if !quiet {
-                    eprintln!("backend auto: using the GPU {}", c.describe());
+                    eprintln!("device: GPU {} (backend auto)", c.describe());
                 }
                 Ok(Resolved::Gpu(Box::new(c)))
             }
+            Err(e) if adapter.is_some() => Err(anyhow::Error::from(e).context("--backend auto --adapter")),
             Err(e) => {
                 if !quiet {
-                    eprintln!("backend auto: no GPU ({e}); using the CPU renderer");
+                    eprintln!("device: {} (backend auto: {e})", cpu_line());
                 }
                 Ok(Resolved::Cpu)
             }

@@ -4,8 +4,10 @@ pub mod audit;
 pub mod backend;
 pub mod bench;
 pub mod charts;
+pub mod cli;
 pub mod denoise;
 pub mod machine;
+pub mod merge;
 pub mod progress;
 pub mod render;
 

@@ -1,8 +1,8 @@
 //! The `irrcache` command line (docs/cli-contract.md in the shared docs lists the promised flags).
 use anyhow::{bail, Context, Result};
-use clap::{Args, Parser, Subcommand};
 use irrcache::backend::Backend;
-use irrcache::render::{self, Method, RenderRequest};
+use irrcache::cli::{check_ranges, parse_bytes, BenchCmd, Cli, Cmd, Sampler};
+use irrcache::render::{self, RenderRequest};
 use irrcache::reference::{accel::CasterKind, metrics, pt::{Budget, PtParams}};
 use irrcache::reference::{files::human_bytes, image::Image};
 use std::path::PathBuf;
@@ -10,429 +10,11 @@ use std::path::PathBuf;
 /// Two images, their difference and FLIP's working images: bytes per pixel of `compare`.
 const COMPARE_BYTES_PER_PIXEL: u64 = 64;
 
-#[derive(Parser)]
-#[command(name = "irrcache", version, about = "GPU-friendly irradiance caching renderer, with a CPU reference path tracer")]
-struct Cli {
-    /// worker threads (default: all cores)
-    #[arg(long, global = true)]
-    threads: Option<usize>,
-    /// memory a scene, an image or a cache may plan to use, e.g. 4G, 512M (default: 3/4 of the machine's memory
-    /// or address-space limit); larger inputs are refused before allocating
-    #[arg(long, global = true)]
-    max_memory: Option<String>,
-    #[command(subcommand)]
-    cmd: Cmd,
-}
-
-#[derive(Subcommand)]
-enum Cmd {
-    /// Render a glTF 2.0 scene (no SCENE: the built-in Cornell box)
-    Render(RenderArgs),
-    /// Compare two EXR images: PSNR (linear [0,1] and 8-bit sRGB), RMSE, relative MSE, mean FLIP
-    Compare(CompareArgs),
-    /// Benchmarks
-    #[command(subcommand)]
-    Bench(BenchCmd),
-    /// Speed against accuracy: PT and IC ladders against a converged reference; report.md/json and charts
-    Audit(AuditArgs),
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-enum Sampler {
-    Stratified,
-    Independent,
-}
-
-#[derive(Args)]
-struct AuditArgs {
-    /// scenes (default: the fixture scenes)
-    scenes: Vec<PathBuf>,
-    #[arg(long, value_enum, default_value = "cpu")]
-    backend: Backend,
-    #[arg(long)]
-    adapter: Option<String>,
-    #[arg(long)]
-    out: PathBuf,
-    #[arg(long, default_value_t = 64)]
-    width: u32,
-    /// spp of the converged PT reference (cached in OUT)
-    #[arg(long, default_value_t = 2048)]
-    ref_spp: u32,
-    /// PT ladder, spp
-    #[arg(long, value_delimiter = ',', default_value = "4,16,64,256")]
-    pt_spp: Vec<u32>,
-    /// IC ladder: record accuracy:final spp
-    #[arg(long, value_delimiter = ',', default_value = "0.4:4,0.2:16,0.1:64")]
-    ic: Vec<String>,
-    /// lookups for Table 1 (0: skip)
-    #[arg(long, default_value_t = 100_000)]
-    lookups: usize,
-    #[command(flatten)]
-    final_args: FinalArgs,
-    #[arg(short, long)]
-    quiet: bool,
-}
-
-/// The IC final render's settings (render and audit).
-#[derive(Args)]
-struct FinalArgs {
-    /// light samples (shadow rays) at a vertex whose indirect light comes from the cache (>= 1)
-    #[arg(long, default_value_t = 4)]
-    ic_light_samples: u32,
-    /// look the cache up at every camera sample instead of reusing the pixel's interpolation (ic/primary)
-    #[arg(long)]
-    ic_no_primary: bool,
-}
-
-impl FinalArgs {
-    fn params(&self) -> Result<irrcache_reference::ic::primary::FinalParams> {
-        if self.ic_light_samples == 0 || self.ic_light_samples > 1024 {
-            bail!("--ic-light-samples must be between 1 and 1024 (got {})", self.ic_light_samples);
-        }
-        Ok(irrcache_reference::ic::primary::FinalParams { primary: !self.ic_no_primary, light_samples: self.ic_light_samples })
-    }
-}
-
-#[derive(Args)]
-struct RenderArgs {
-    scene: Option<PathBuf>,
-    #[arg(long, value_enum, default_value = "pt")]
-    method: Method,
-    #[arg(long, value_enum, default_value = "cpu")]
-    backend: Backend,
-    /// GPU adapter name (GPU backend)
-    #[arg(long)]
-    adapter: Option<String>,
-    /// CPU ray caster: embree (default where built) or obvhs
-    #[arg(long)]
-    caster: Option<String>,
-    #[arg(long, default_value_t = 512)]
-    width: u32,
-    /// default: from the camera's aspect ratio, else square
-    #[arg(long)]
-    height: Option<u32>,
-    /// camera node name (default: the first camera node)
-    #[arg(long)]
-    camera: Option<String>,
-    #[arg(long, default_value_t = 0)]
-    seed: u32,
-    /// samples per pixel (default 32 when no other budget is given)
-    #[arg(long, conflicts_with_all = ["time", "accuracy"])]
-    spp: Option<u32>,
-    /// time budget in seconds (progressive passes)
-    #[arg(long, conflicts_with = "accuracy")]
-    time: Option<f64>,
-    /// adaptive: stop a pixel when its relative standard error is below A (e.g. 0.05)
-    #[arg(long)]
-    accuracy: Option<f32>,
-    #[arg(long, default_value_t = 4096)]
-    max_spp: u32,
-    #[arg(long, default_value_t = 16)]
-    min_spp: u32,
-    /// light reaches the camera after the primary hit plus this many diffuse bounces
-    #[arg(long, default_value_t = 2)]
-    max_diffuse_bounces: u32,
-    /// denoise the final image with OpenImageDenoise (RT filter, first-hit albedo + normal AOVs): PT + OIDN, IC + OIDN
-    #[arg(long)]
-    denoise: bool,
-    /// random numbers of a camera path's first vertex (jitter, light samples, BSDF direction): stratified
-    /// (Owen-scrambled Sobol per pixel) or independent (PCG4D, like every later vertex)
-    #[arg(long, value_enum, default_value = "stratified")]
-    sampler: Sampler,
-    /// total path vertices (specular chains)
-    #[arg(long, default_value_t = 16)]
-    max_depth: u32,
-    /// output EXR (linear); default: <scene>.exr
-    #[arg(short = 'o', long)]
-    output: Option<PathBuf>,
-    /// output PNG (sRGB); default: beside the EXR
-    #[arg(long)]
-    png: Option<PathBuf>,
-    /// exposure in stops for the PNG
-    #[arg(long, default_value_t = 0.0)]
-    exposure: f32,
-    /// stats JSON
-    #[arg(long)]
-    stats: Option<PathBuf>,
-    #[arg(short, long)]
-    quiet: bool,
-    #[command(flatten)]
-    ic: IcArgs,
-}
-
-/// Irradiance-cache parameters (`--method ic`)
-#[derive(Args)]
-struct IcArgs {
-    /// record evaluation accuracy (odd/even relative error; the paper: 0.1)
-    #[arg(long, default_value_t = 0.2)]
-    ic_accuracy: f32,
-    #[arg(long, default_value_t = 20)]
-    ic_max_passes: u32,
-    #[arg(long, default_value_t = 100)]
-    ic_min_candidates: u32,
-    /// Tabellion–Lamorlette κ
-    #[arg(long, default_value_t = 1.0)]
-    ic_kappa: f32,
-    /// T&L radius = this × harmonic mean distance (before clamping)
-    #[arg(long, default_value_t = 0.5)]
-    ic_radius_scale: f32,
-    /// radius bounds in pixel footprints
-    #[arg(long, default_value_t = 1.5)]
-    ic_min_spacing: f32,
-    #[arg(long, default_value_t = 20.0)]
-    ic_max_spacing: f32,
-    /// validity-radius clamping: k directional neighbours (0 = off)
-    #[arg(long, default_value_t = 5)]
-    ic_clamp_k: u32,
-    /// validity-radius clamping: minimum angle between neighbour directions [degrees]
-    #[arg(long, default_value_t = 30.0)]
-    ic_clamp_angle: f32,
-    /// turn Křivánek neighbour clamping off
-    #[arg(long)]
-    ic_no_neighbour_clamping: bool,
-    /// turn irradiance gradients off
-    #[arg(long)]
-    ic_no_gradients: bool,
-    /// hemisphere rays of the first evaluation round (the paper: 1024)
-    #[arg(long, default_value_t = 256)]
-    ic_rays: u32,
-    /// the largest evaluation round
-    #[arg(long, default_value_t = 65536)]
-    ic_max_rays: u32,
-    /// eye paths per pixel of the world-space stage
-    #[arg(long, default_value_t = 0.25)]
-    ic_world_paths: f32,
-    /// write the build's images (G-buffer, discontinuity pyramids, dither masks, record positions) here
-    #[arg(long)]
-    dump: Option<PathBuf>,
-    /// save the built cache
-    #[arg(long)]
-    ic_save: Option<PathBuf>,
-    /// load a cache instead of building one (refused if it was built for another scene)
-    #[arg(long, conflicts_with = "ic_save")]
-    ic_load: Option<PathBuf>,
-    #[command(flatten)]
-    final_args: FinalArgs,
-}
-
-impl IcArgs {
-    fn options(&self) -> Result<irrcache::render::IcOptions> {
-        use irrcache::reference::ic::build::BuildParams;
-        if !(self.ic_accuracy > 0.0) || !(self.ic_kappa > 0.0) || !(self.ic_radius_scale > 0.0) || !(self.ic_min_spacing > 0.0) || self.ic_max_spacing < self.ic_min_spacing {
-            bail!("IC parameters out of range: --ic-accuracy, --ic-kappa, --ic-radius-scale, --ic-min-spacing must be > 0 and --ic-max-spacing >= --ic-min-spacing");
-        }
-        let mut b = BuildParams::default();
-        b.ic.accuracy = self.ic_accuracy;
-        b.ic.kappa = self.ic_kappa;
-        b.ic.radius_scale = self.ic_radius_scale;
-        b.ic.validity_clamping = self.ic_clamp_k > 0;
-        b.ic.clamp_k = self.ic_clamp_k.max(1);
-        b.ic.clamp_angle_deg = self.ic_clamp_angle;
-        b.ic.neighbour_clamping = !self.ic_no_neighbour_clamping;
-        b.ic.gradients = !self.ic_no_gradients;
-        b.ic.initial_rays = self.ic_rays.max(64).next_power_of_two();
-        b.ic.max_round_rays = self.ic_max_rays.max(b.ic.initial_rays);
-        b.max_passes = self.ic_max_passes;
-        b.min_candidates = self.ic_min_candidates;
-        b.r_min_px = self.ic_min_spacing;
-        b.r_max_px = self.ic_max_spacing;
-        b.world.paths_per_pixel = self.ic_world_paths;
-        Ok(irrcache::render::IcOptions { build: b, save: self.ic_save.clone(), load: self.ic_load.clone(), dump: self.dump.clone(), final_params: self.final_args.params()? })
-    }
-}
-
-#[derive(Args)]
-struct CompareArgs {
-    a: PathBuf,
-    /// the reference
-    b: PathBuf,
-    /// write |A−B|×scale as a PNG
-    #[arg(long)]
-    diff: Option<PathBuf>,
-    #[arg(long, default_value_t = 16.0)]
-    scale: f32,
-    #[arg(long)]
-    json: bool,
-}
-
-#[derive(Subcommand)]
-enum BenchCmd {
-    /// Mrays/s (primary, diffuse, shadow) of each CPU ray caster, and the PT's share of time outside ray queries
-    Rays {
-        scene: Option<PathBuf>,
-        #[arg(long, value_enum, default_value = "cpu")]
-        backend: Backend,
-        #[arg(long, default_value_t = 512)]
-        width: u32,
-        #[arg(long)]
-        height: Option<u32>,
-        #[arg(long)]
-        camera: Option<String>,
-        /// spp of the single-threaded PT run used for the time-outside-rays share
-        #[arg(long, default_value_t = 4)]
-        pt_spp: u32,
-        #[arg(long)]
-        adapter: Option<String>,
-        /// skip the CPU casters (GPU runs on big images)
-        #[arg(long)]
-        gpu_only: bool,
-        #[arg(long)]
-        json: bool,
-    },
-    /// The paper's Table 1: 1M irradiance-cache lookups with validity-radius clamping off vs on
-    Lookups {
-        scene: Option<PathBuf>,
-        #[arg(long, value_enum, default_value = "cpu")]
-        backend: Backend,
-        #[arg(long, default_value_t = 256)]
-        width: u32,
-        #[arg(long)]
-        height: Option<u32>,
-        #[arg(long)]
-        camera: Option<String>,
-        /// a record at every N-th pixel in x and y (a dense batch, as the first pass inserts)
-        #[arg(long, default_value_t = 2)]
-        stride: u32,
-        #[arg(long, default_value_t = 1_000_000)]
-        lookups: usize,
-        /// hemisphere rays per record (radii only; the reference uses 4×)
-        #[arg(long, default_value_t = 256)]
-        rays: u32,
-        #[arg(long)]
-        json: bool,
-    },
-}
-
 fn caster_kind(s: Option<&str>) -> Result<CasterKind> {
     match s {
         None => Ok(CasterKind::default_kind()),
         Some(s) => CasterKind::parse(s).with_context(|| format!("unknown ray caster {s:?} (embree, obvhs, brute)")),
     }
-}
-
-/// `4G`, `512M`, `64K` or bytes.
-fn parse_bytes(s: &str) -> Result<u64> {
-    let t = s.trim();
-    let (num, mul) = match t.char_indices().last() {
-        Some((i, c)) if c.is_ascii_alphabetic() => (&t[..i], match c.to_ascii_uppercase() {
-            'K' => 1u64 << 10,
-            'M' => 1 << 20,
-            'G' => 1 << 30,
-            'T' => 1 << 40,
-            _ => bail!("--max-memory {s:?}: expected a number of bytes with an optional K, M, G or T"),
-        }),
-        _ => (t, 1),
-    };
-    let v: f64 = num.trim().parse().map_err(|_| anyhow::anyhow!("--max-memory {s:?}: expected a number of bytes with an optional K, M, G or T"))?;
-    let b = v * mul as f64;
-    if !(b.is_finite() && b >= (1u64 << 20) as f64 && b < 1e18) {
-        bail!("--max-memory {s:?} is out of range (1M to 1e18 bytes)");
-    }
-    Ok(b as u64)
-}
-
-/// The largest image side, spp, ray counts the CLI accepts.
-const MAX_SIDE: u32 = irrcache::reference::image::MAX_SIDE;
-const MAX_SPP: u32 = 1 << 20;
-const MAX_RAYS: u32 = 1 << 20;
-
-fn within<T: PartialOrd + std::fmt::Display + Copy>(name: &str, v: T, lo: T, hi: T) -> Result<()> {
-    if !(v >= lo && v <= hi) {
-        bail!("{name} {v} is out of range ({lo} to {hi})");
-    }
-    Ok(())
-}
-
-/// A finite number in (lo, hi] (lo exclusive).
-fn above(name: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
-    if !(v.is_finite() && v > lo && v <= hi) {
-        bail!("{name} {v} is out of range (above {lo}, at most {hi})");
-    }
-    Ok(())
-}
-
-/// Every numeric flag, range-checked in one place before any work (one line, exit 1): nothing downstream
-/// overflows, divides by zero or allocates from an unchecked number.
-fn check_ranges(cli: &Cli) -> Result<()> {
-    if let Some(t) = cli.threads {
-        within("--threads", t, 1, 4096)?;
-    }
-    match &cli.cmd {
-        Cmd::Render(a) => {
-            within("--width", a.width, 1, MAX_SIDE)?;
-            if let Some(h) = a.height {
-                within("--height", h, 1, MAX_SIDE)?;
-            }
-            if let Some(n) = a.spp {
-                within("--spp", n, 1, MAX_SPP)?;
-            }
-            if let Some(t) = a.time {
-                above("--time", t, 0.0, 1e7)?;
-            }
-            if let Some(x) = a.accuracy {
-                if !(x > 0.0 && x < 1.0) {
-                    bail!("--accuracy {x} must be in (0, 1), e.g. 0.05");
-                }
-            }
-            within("--max-spp", a.max_spp, 1, MAX_SPP)?;
-            within("--min-spp", a.min_spp, 1, a.max_spp)?;
-            within("--max-diffuse-bounces", a.max_diffuse_bounces, 0, 64)?;
-            within("--max-depth", a.max_depth, 1, 1024)?;
-            if !a.exposure.is_finite() {
-                bail!("--exposure {} is not a finite number of stops", a.exposure);
-            }
-            within("--exposure", a.exposure, -64.0, 64.0)?;
-            let ic = &a.ic;
-            above("--ic-accuracy", ic.ic_accuracy as f64, 0.0, 1.0)?;
-            within("--ic-max-passes", ic.ic_max_passes, 1, 1000)?;
-            within("--ic-min-candidates", ic.ic_min_candidates, 0, 1 << 24)?;
-            above("--ic-kappa", ic.ic_kappa as f64, 0.0, 100.0)?;
-            above("--ic-radius-scale", ic.ic_radius_scale as f64, 0.0, 1000.0)?;
-            above("--ic-min-spacing", ic.ic_min_spacing as f64, 0.0, MAX_SIDE as f64)?;
-            above("--ic-max-spacing", ic.ic_max_spacing as f64, 0.0, MAX_SIDE as f64)?;
-            within("--ic-clamp-k", ic.ic_clamp_k, 0, 64)?;
-            if !ic.ic_clamp_angle.is_finite() {
-                bail!("--ic-clamp-angle {} is not a finite angle", ic.ic_clamp_angle);
-            }
-            within("--ic-clamp-angle", ic.ic_clamp_angle, 0.0, 180.0)?;
-            within("--ic-rays", ic.ic_rays, 1, MAX_RAYS)?;
-            within("--ic-max-rays", ic.ic_max_rays, 1, MAX_RAYS)?;
-            above("--ic-world-paths", ic.ic_world_paths as f64, 0.0, 64.0)?;
-        }
-        Cmd::Compare(c) => above("--scale", c.scale as f64, 0.0, 1e9)?,
-        Cmd::Bench(BenchCmd::Rays { width, height, pt_spp, .. }) => {
-            within("--width", *width, 1, MAX_SIDE)?;
-            if let Some(h) = height {
-                within("--height", *h, 1, MAX_SIDE)?;
-            }
-            within("--pt-spp", *pt_spp, 1, 4096)?;
-        }
-        Cmd::Bench(BenchCmd::Lookups { width, height, stride, lookups, rays, .. }) => {
-            within("--width", *width, 1, MAX_SIDE)?;
-            if let Some(h) = height {
-                within("--height", *h, 1, MAX_SIDE)?;
-            }
-            within("--stride", *stride, 1, MAX_SIDE)?;
-            within("--lookups", *lookups, 1, 1 << 30)?;
-            within("--rays", *rays, 1, MAX_RAYS)?;
-        }
-        Cmd::Audit(a) => {
-            within("--width", a.width, 8, 4096)?;
-            within("--ref-spp", a.ref_spp, 1, MAX_SPP)?;
-            for &n in &a.pt_spp {
-                within("--pt-spp", n, 1, MAX_SPP)?;
-            }
-            within("--lookups", a.lookups, 0, 1 << 30)?;
-            for x in &a.ic {
-                let (acc, spp) = x.split_once(':').with_context(|| format!("--ic {x}: expected accuracy:spp, e.g. 0.1:64"))?;
-                let acc: f64 = acc.parse().with_context(|| format!("--ic {x}: accuracy"))?;
-                let spp: u32 = spp.parse().with_context(|| format!("--ic {x}: spp"))?;
-                above("--ic accuracy", acc, 0.0, 1.0)?;
-                within("--ic spp", spp, 1, MAX_SPP)?;
-            }
-        }
-    }
-    Ok(())
 }
 
 /// Output paths resolved and validated before any work (folder exists and is writable; target absent, a regular
@@ -465,7 +47,7 @@ macro_rules! outln {
     }};
 }
 
-fn run(cli: Cli) -> Result<()> {
+fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
     check_ranges(&cli)?;
     if let Some(m) = &cli.max_memory {
         irrcache::reference::files::set_memory_limit(parse_bytes(m)?);
@@ -508,7 +90,20 @@ fn run(cli: Cli) -> Result<()> {
                 quiet: a.quiet,
                 ic: a.ic.options()?,
                 denoise: a.denoise,
+                crop: a.crop.as_deref().map(irrcache::cli::parse_crop).transpose()?,
             };
+            if a.ic.ic_load.is_some() && a.method == render::Method::Ic {
+                let given = matches.subcommand_matches("render").map(irrcache::cli::build_flags_given).unwrap_or_default();
+                if !given.is_empty() {
+                    eprintln!("warning: --ic-load: {} ignored: the cache was built with its own settings (the stats report them)", given.join(", "));
+                }
+            }
+            if let Some(d) = &a.ic.dump {
+                if a.method != render::Method::Ic {
+                    bail!("--dump writes the irradiance cache build's images: it needs --method ic");
+                }
+                irrcache::cli::check_dump_dir(d)?;
+            }
             let stem = a.scene.as_ref().and_then(|p| p.file_stem()).map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "cornell-box".into());
             let exr = a.output.clone().unwrap_or_else(|| PathBuf::from(format!("{stem}.exr")));
             let png = a.png.clone().or_else(|| Some(exr.with_extension("png")));
@@ -535,11 +130,30 @@ fn run(cli: Cli) -> Result<()> {
                     png.map(|p| format!(", {}", p.display())).unwrap_or_default()
                 );
                 if let Some(ic) = &r.stats.ic {
+                    let origin = match &ic.loaded_from {
+                        Some(f) => format!("loaded from {f} in {:.2} s", ic.seconds_build),
+                        None => format!("build {:.2} s", ic.seconds_build),
+                    };
                     eprintln!(
-                        "  irradiance cache: {} records ({:.0} samples each), build {:.2} s, render {:.2} s, {} lookups, {} misses, {} reused (ic/primary)",
-                        ic.records, ic.mean_samples_per_record, ic.seconds_build, ic.seconds_render, ic.lookups, ic.misses, ic.reused
+                        "  irradiance cache: {} records ({:.0} samples each), {origin}, final render {:.2} s, {} lookups, {} misses, {} reused (ic/primary)",
+                        ic.records, ic.mean_samples_per_record, ic.seconds_render, ic.lookups, ic.misses, ic.reused
                     );
                 }
+                if let Some(c) = &r.stats.crop {
+                    eprintln!("  tile {},{},{},{} of the {}x{} frame (irrcache merge assembles the tiles)", c.x0, c.y0, c.x1, c.y1, r.stats.frame_width, r.stats.frame_height);
+                }
+            }
+            Ok(())
+        }
+        Cmd::Merge(m) => {
+            let png = m.png.clone().unwrap_or_else(|| m.output.with_extension("png"));
+            let inputs: Vec<(&str, Option<&std::path::Path>)> = m.tiles.iter().map(|t| ("tile", Some(t.as_path()))).collect();
+            check_outputs(&[("the EXR output (-o)", Some(&m.output)), ("the PNG output (--png)", Some(&png))], &inputs)?;
+            let merged = irrcache::merge::merge(&m.tiles)?;
+            merged.image.write_exr(&m.output)?;
+            merged.image.write_png(&png, m.exposure)?;
+            if !m.quiet {
+                eprintln!("merge: {} tiles -> {}x{} frame {}, {}", merged.tiles, merged.image.width, merged.image.height, m.output.display(), png.display());
             }
             Ok(())
         }
@@ -675,7 +289,11 @@ fn run(cli: Cli) -> Result<()> {
 }
 
 fn main() {
-    let cli = Cli::parse();
+    let matches = <Cli as clap::CommandFactory>::command().get_matches();
+    let cli = match <Cli as clap::FromArgMatches>::from_arg_matches(&matches) {
+        Ok(c) => c,
+        Err(e) => e.exit(),
+    };
     // Mesa's Vulkan loader complains on every device open when XDG_RUNTIME_DIR is unset (CI, cron): give it one,
     // so error output stays one line. A new folder of our own (create_dir fails on anything already there),
     // removed again on exit.
@@ -693,7 +311,7 @@ fn main() {
             xdg = Some(d);
         }
     }
-    let r = run(cli);
+    let r = run(cli, &matches);
     if let Some(d) = &xdg {
         let _ = std::fs::remove_dir_all(d);
     }

@@ -9,7 +9,8 @@ use irrcache_reference::{
     accel::{self, CasterKind},
     image::{write_file_atomic, Image},
     lights::Lights,
-    pt::{self, Budget, Progress, PtContext, PtParams, PtStats, RenderOutput},
+    pt::{self, Budget, Progress, PtContext, PtParams, PtStats, RenderOutput, Window},
+    image::TileInfo,
     ic::build::{create_ic, create_ic_with, BuildParams, BuildStats},
     ic::cache::{interpolate_image, Evaluator, IrradianceCache},
     ic::world::{world_stage, WorldOutput, WorldParams},
@@ -19,7 +20,7 @@ use irrcache_reference::{
     ic::evaluate::{Content, EvalStats},
     ic::{discontinuity::{DiscParams, Map, Pyramid}, dither::DitherParams, IcParams, IcRecord},
     ic::file as ic_file,
-    ic::primary::{final_render, FinalParams},
+    ic::primary::{final_render_window, FinalParams},
     scene::{LoadStats, Scene},
 };
 use std::path::{Path, PathBuf};
@@ -27,7 +28,9 @@ use std::time::Instant;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
 pub enum Method {
+    /// path tracing
     Pt,
+    /// irradiance cache build, then the final render with cached indirect diffuse light
     Ic,
 }
 
@@ -47,6 +50,8 @@ pub struct RenderRequest {
     pub ic: IcOptions,
     /// denoise the final image with OpenImageDenoise (PT + OIDN, IC + OIDN)
     pub denoise: bool,
+    /// render only this window of the frame (`--crop`): the same pixels, sample for sample
+    pub crop: Option<Window>,
 }
 
 /// The irradiance-cache settings of `--method ic`.
@@ -77,7 +82,10 @@ pub struct IcReport {
     pub final_params: FinalParams,
     pub mean_samples_per_record: f64,
     pub mean_samples_per_pixel: f64,
-    pub params: BuildParams,
+    /// the build's settings (None for a loaded cache: it was built with settings this run did not see)
+    pub params: Option<BuildParams>,
+    /// the cache's own record parameters (from the file for a loaded cache)
+    pub cache_params: IcParams,
 }
 
 #[derive(Clone, Debug, serde::Serialize)]
@@ -97,6 +105,10 @@ pub struct RenderStats {
     pub seconds_accel_build: f64,
     /// OpenImageDenoise on the final image (with `--denoise`; 0 otherwise)
     pub seconds_denoise: f64,
+    /// the frame's size; `pt.width` × `pt.height` is the image's, smaller with `--crop`
+    pub frame_width: u32,
+    pub frame_height: u32,
+    pub crop: Option<Window>,
     pub pt: PtStats,
     pub gpu: Option<GpuReport>,
     pub ic: Option<IcReport>,
@@ -117,6 +129,8 @@ pub struct GpuReport {
 pub struct Rendered {
     pub output: RenderOutput,
     pub stats: RenderStats,
+    /// a `--crop` tile's place in the frame and its settings (written into the tile's EXR)
+    pub tile: Option<TileInfo>,
 }
 
 /// Stage `ic/evaluate` on the GPU, for the cache build. A GPU failure is kept and reported after the build.
@@ -233,8 +247,11 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         bail!("--accuracy (adaptive sampling) is not on the GPU backend in this build; use --spp or --time with --backend gpu, or --backend cpu");
     }
     let backend = resolved.backend();
-    if req.method == Method::Pt && (req.ic.save.is_some() || req.ic.load.is_some()) {
-        bail!("--ic-save / --ic-load need --method ic");
+    if req.method == Method::Pt && (req.ic.save.is_some() || req.ic.load.is_some() || req.ic.dump.is_some()) {
+        bail!("--ic-save, --ic-load and --dump need --method ic");
+    }
+    if req.ic.load.is_some() && req.ic.dump.is_some() {
+        bail!("--dump writes the build's images, and --ic-load builds nothing: use one or the other");
     }
     if req.width == 0 || req.height == Some(0) || req.width > 16384 || req.height.unwrap_or(1) > 16384 {
         bail!("image size must be between 1 and 16384 pixels per side");
@@ -253,6 +270,28 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
     let camera = scene.camera(req.camera.as_deref())?;
     let (_, height) = camera.resolution(req.width, req.height).map_err(anyhow::Error::msg)?;
     crate::machine::check_render_memory(req.width, height, req.method == Method::Ic)?;
+    let win = match req.crop {
+        None => Window::full(req.width, height),
+        Some(w) => {
+            if !w.fits(req.width, height) {
+                bail!("--crop {},{},{},{} is not a non-empty window of the {}x{} frame (x0 < x1 <= width, y0 < y1 <= height)", w.x0, w.y0, w.x1, w.y1, req.width, height);
+            }
+            // a tile must be the frame's pixels exactly: budgets and stages that look at the whole frame cannot
+            if matches!(req.budget, Budget::Time { .. }) {
+                bail!("--crop needs --spp or --accuracy: a time budget gives each tile different samples");
+            }
+            if req.method == Method::Ic && req.ic.load.is_none() {
+                bail!("--crop with --method ic needs --ic-load: every tile must use the one cache built beforehand (render --method ic --ic-save FILE)");
+            }
+            if req.denoise {
+                bail!("--crop and --denoise: the denoiser looks at whole frames; denoise the merged image instead");
+            }
+            if matches!(resolved, Resolved::Gpu(_)) {
+                bail!("--crop runs on the CPU backend in this build (--backend cpu)");
+            }
+            w
+        }
+    };
     let t1 = Instant::now();
     let caster = accel::build(&scene, req.caster).context("building the ray caster")?;
     let seconds_accel_build = t1.elapsed().as_secs_f64();
@@ -268,13 +307,21 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
     let mut ic_report = None;
     let cache;
     let mut ic_cache = None;
+    let mut ic_fingerprint = None;
+    // with --method ic, --time covers the build and the final render: the clock starts here
+    let t_budget = Instant::now();
     if req.method == Method::Ic {
         let tb = Instant::now();
         let mut build_stats = None;
         let mut bp = req.ic.build.clone();
         bp.ic.seed = req.params.seed;
         cache = match &req.ic.load {
-            Some(p) => ic_file::load(p, scene.hash)?,
+            Some(p) => {
+                progress.start(1, "ic: loading the cache");
+                let c = ic_file::load(p, scene.hash)?;
+                progress.finish();
+                c
+            }
             None => {
                 let (c, _g, st) = match &resolved {
                     Resolved::Gpu(g) => {
@@ -310,28 +357,42 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
             seconds_primary: 0.0,
             final_params: req.ic.final_params,
             mean_samples_per_pixel: 0.0,
-            params: bp,
+            // a loaded cache was built with settings this run did not see: report the file's own
+            params: req.ic.load.is_none().then_some(bp),
+            cache_params: cache.params,
         });
         ic_cache = Some(&cache);
+        ic_fingerprint = req.crop.map(|_| ic_file::fingerprint(&cache, scene.hash));
     }
     let fp = req.ic.final_params;
+    // the final render gets what the build left of --time
+    let budget = match (req.method, req.budget) {
+        (Method::Ic, Budget::Time { seconds, max_spp }) => {
+            let used = t_budget.elapsed().as_secs_f64();
+            if used >= seconds {
+                bail!("the irradiance cache build took {used:.2} s, all of the --time {seconds} s budget (which covers the build and the final render): give more time, a cheaper build (--ic-accuracy, --ic-rays, --ic-max-passes) or --ic-load a saved cache");
+            }
+            Budget::Time { seconds: seconds - used, max_spp }
+        }
+        (_, b) => b,
+    };
     let mut gpu_report = None;
     if req.denoise && !crate::denoise::available() {
         bail!("--denoise needs OpenImageDenoise: this build has no `denoise` feature");
     }
     let mut output = match &resolved {
         Resolved::Cpu => match ic_cache {
-            Some(c) => final_render(&ctx, c, fp, &camera, req.width, height, req.budget, progress),
-            None => pt::render(&ctx, &camera, req.width, height, req.budget, progress),
+            Some(c) => final_render_window(&ctx, c, fp, &camera, req.width, height, win, budget, progress),
+            None => pt::render_window(&ctx, &camera, req.width, height, win, budget, progress),
         },
         Resolved::Gpu(gctx) => {
             let gs = gpu_scene.as_ref().expect("uploaded above");
-            let (spp, secs) = match req.budget {
+            let (spp, secs) = match budget {
                 Budget::Spp(n) => (n.max(1), None),
                 Budget::Time { seconds, max_spp } => (max_spp.max(1), Some(seconds)),
                 Budget::Accuracy { .. } => unreachable!("refused above"),
             };
-            progress.start(1, "pt (gpu)");
+            progress.start(1, if ic_cache.is_some() { "ic final render (gpu)" } else { "pt (gpu)" });
             let r = match ic_cache {
                 Some(c) => stages::ic_final_render(gctx, gs, c, &fp, &camera, req.width, height, &req.params, spp, secs)?,
                 None => stages::pt(gctx, gs, &camera, req.width, height, &req.params, spp, secs)?,
@@ -395,12 +456,27 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         seconds_load,
         seconds_accel_build,
         seconds_denoise,
+        frame_width: req.width,
+        frame_height: height,
+        crop: req.crop,
         pt: output.stats.clone(),
         gpu: gpu_report,
         ic: ic_report,
         machine: describe(),
     };
-    Ok(Rendered { output, stats })
+    let tile = req.crop.map(|w| TileInfo { x0: w.x0, y0: w.y0, frame_width: req.width, frame_height: height, settings: tile_settings(&stats, ic_fingerprint) });
+    Ok(Rendered { output, stats, tile })
+}
+
+/// What must be equal for tiles to belong to one frame: the scene, camera, method, budget, path-tracing and
+/// final-render settings, the caster and the cache's contents (the crop itself and the thread count are not).
+fn tile_settings(s: &RenderStats, cache: Option<u32>) -> String {
+    serde_json::json!({
+        "scene_hash": s.scene_hash, "camera": s.camera, "method": s.method, "backend": s.backend, "caster": s.caster,
+        "budget": s.budget, "params": s.params,
+        "final_params": s.ic.as_ref().map(|i| i.final_params), "cache_crc32": cache.map(|c| format!("{c:08x}")),
+    })
+    .to_string()
 }
 
 /// Write the outputs; each file whole or not at all. Outputs are validated before anything is written.
@@ -411,7 +487,10 @@ pub fn write_outputs(r: &Rendered, exr: &Path, png: Option<&Path>, exposure: f32
             bail!("output directory {} does not exist", dir.display());
         }
     }
-    r.output.image.write_exr(exr)?;
+    match &r.tile {
+        Some(t) => r.output.image.write_exr_tile(exr, t)?,
+        None => r.output.image.write_exr(exr)?,
+    }
     if let Some(p) = png {
         r.output.image.write_png(p, exposure)?;
     }

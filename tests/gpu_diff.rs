@@ -186,13 +186,21 @@ fn every_fixture_scene_renders_on_the_gpu() {
 
 #[test]
 fn cli_renders_on_the_gpu_and_auto_picks_it() {
-    let Some(_ctx) = gpu() else { return };
+    let Some(ctx) = gpu() else { return };
     let tmp = tempfile::tempdir().unwrap();
     let d = tmp.path().to_path_buf();
+    // auto takes a software adapter (the CI's lavapipe) only when it is named
+    let named = irrcache_gpu::context::is_software(&ctx.info).then(|| ctx.info.name.clone());
     for b in ["gpu", "auto"] {
         let st = d.join(format!("{b}.json"));
+        let adapter: Vec<String> = match (&named, b) {
+            (Some(n), "auto") => vec!["--adapter".into(), n.clone()],
+            _ => vec![],
+        };
         let o = std::process::Command::new(env!("CARGO_BIN_EXE_irrcache"))
-            .args(["render", "--backend", b, "--width", "16", "--spp", "4", "-q", "-o"])
+            .args(["render", "--backend", b, "--width", "16", "--spp", "4", "-q"])
+            .args(&adapter)
+            .arg("-o")
             .arg(d.join(format!("{b}.exr")))
             .arg("--stats")
             .arg(&st)
@@ -263,7 +271,7 @@ fn final_render_both(primary: bool, light_samples: u32) {
     let params = PtParams { seed: 4, ..Default::default() };
     let pctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params, cache: None };
     let pr = primary_irradiance(&pctx, &cache, &cam, w, h);
-    let fc = FinalCache { cache: &cache, primary: primary.then_some(&pr[..]), light_samples };
+    let fc = FinalCache { cache: &cache, primary: primary.then_some(&pr[..]), light_samples, window: None };
     let cpu = pt::render(&PtContext { cache: Some(fc), ..pctx }, &cam, w, h, Budget::Spp(1), &());
     let gs = GpuScene::upload(&ctx, &s).unwrap();
     let gc = stages::GpuCache::upload(&ctx, Some(&cache)).unwrap();
@@ -315,7 +323,7 @@ fn auto_falls_back_to_the_cpu_without_an_adapter() {
     let o = run("auto");
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{e}");
-    assert!(e.contains("using the CPU renderer"), "{e}");
+    assert!(e.starts_with("device: CPU") && e.contains("backend auto: no GPU adapter"), "{e}");
     assert!(d.join("auto.exr").exists());
     let o = run("gpu");
     let e = String::from_utf8_lossy(&o.stderr);

@@ -35,14 +35,34 @@ pub fn adapter_names() -> Vec<String> {
     pollster::block_on(instance.enumerate_adapters(wgpu::Backends::VULKAN)).iter().map(|a| a.get_info().name).collect()
 }
 
+/// A software rasteriser/compute device (Mesa llvmpipe/lavapipe, SwiftShader, WARP): far slower than the CPU
+/// renderer, so `--backend auto` never picks one unasked.
+pub fn is_software(info: &wgpu::AdapterInfo) -> bool {
+    let n = info.name.to_lowercase();
+    info.device_type == wgpu::DeviceType::Cpu || ["llvmpipe", "lavapipe", "swiftshader", "warp"].iter().any(|s| n.contains(s))
+}
+
 impl GpuContext {
     pub fn new(adapter_name: Option<&str>) -> Result<GpuContext, GpuError> {
+        GpuContext::open(adapter_name, true)
+    }
+
+    /// The named adapter, else the best one; with `allow_software` false and no name, hardware adapters only
+    /// (`GpuError::OnlySoftware` where there are none).
+    pub fn open(adapter_name: Option<&str>, allow_software: bool) -> Result<GpuContext, GpuError> {
         let instance = wgpu::Instance::new(wgpu::InstanceDescriptor { backends: wgpu::Backends::VULKAN, ..wgpu::InstanceDescriptor::new_without_display_handle() });
         let mut adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::VULKAN));
         if adapters.is_empty() {
             return Err(GpuError::NoAdapter);
         }
         adapters.sort_by_key(|a| rank(a.get_info().device_type));
+        if adapter_name.is_none() && !allow_software {
+            let names: Vec<String> = adapters.iter().map(|a| a.get_info().name).collect();
+            adapters.retain(|a| !is_software(&a.get_info()));
+            if adapters.is_empty() {
+                return Err(GpuError::OnlySoftware { available: names.join(", ") });
+            }
+        }
         let adapter = match adapter_name {
             Some(n) => {
                 let names: Vec<String> = adapters.iter().map(|a| a.get_info().name).collect();

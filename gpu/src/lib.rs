@@ -18,6 +18,8 @@ pub enum GpuError {
     NoAdapter,
     #[error("no GPU adapter matches {name:?} (available: {available})")]
     AdapterNotFound { name: String, available: String },
+    #[error("no hardware GPU adapter (only software ones: {available}; name one with --adapter to use it)")]
+    OnlySoftware { available: String },
     #[error("cannot open the GPU device: {0}")]
     Device(String),
     #[error("shader: {0}")]

@@ -9,6 +9,40 @@ use std::path::{Path, PathBuf};
 /// The largest image side the renderer makes or reads.
 pub const MAX_SIDE: u32 = 16384;
 
+/// The EXR attribute holding a tile's settings.
+const TILE_SETTINGS: &str = "irrcache.settings";
+
+/// A tile's place in its frame, and the settings it was rendered with (JSON; equal for tiles of one frame).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TileInfo {
+    pub x0: u32,
+    pub y0: u32,
+    pub frame_width: u32,
+    pub frame_height: u32,
+    pub settings: String,
+}
+
+struct ExrAttributes {
+    image: exr::meta::header::ImageAttributes,
+    layer: exr::meta::header::LayerAttributes,
+}
+
+/// EXR text attributes hold Latin-1 bytes: JSON with every other character as a \u escape (still valid JSON).
+fn ascii_escape(s: &str) -> String {
+    let mut o = String::with_capacity(s.len());
+    for c in s.chars() {
+        if c.is_ascii() {
+            o.push(c);
+        } else {
+            let mut b = [0u16; 2];
+            for u in c.encode_utf16(&mut b) {
+                o.push_str(&format!("\\u{u:04x}"));
+            }
+        }
+    }
+    o
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct Image {
     pub width: u32,
@@ -73,9 +107,50 @@ impl Image {
         Ok((w as u32, h as u32))
     }
 
+    /// Write a tile of a frame (`render --crop`): the EXR's data window is the tile's place in the frame, its
+    /// display window the frame (so viewers such as tev show it in place), and `irrcache.settings` holds what
+    /// the tile was rendered with, which `irrcache merge` compares.
+    pub fn write_exr_tile(&self, path: &Path, tile: &TileInfo) -> Result<(), ImageError> {
+        use exr::prelude::*;
+        let werr = |msg: String| ImageError::Write { path: path.to_path_buf(), msg };
+        let settings = Text::new_or_none(ascii_escape(&tile.settings)).ok_or_else(|| werr("settings are not ASCII".into()))?;
+        let channels = SpecificChannels::rgb(|p: Vec2<usize>| {
+            let v = self.data[p.y() * self.width as usize + p.x()];
+            (v.x, v.y, v.z)
+        });
+        let attrs = LayerAttributes { layer_position: Vec2(tile.x0 as i32, tile.y0 as i32), other: [(Text::from(TILE_SETTINGS), AttributeValue::Text(settings))].into(), ..Default::default() };
+        let layer = Layer::new((self.width as usize, self.height as usize), attrs, Encoding::SMALL_LOSSLESS, channels);
+        let img = exr::image::Image::new(ImageAttributes::new(IntegerBounds::new((0, 0), (tile.frame_width as usize, tile.frame_height as usize))), layer);
+        crate::files::atomic_write(path, |tmp| img.write().to_file(tmp).map_err(|e| e.to_string())).map_err(werr)
+    }
+
+    /// Read an EXR with its place in a frame: [`TileInfo`] when it was written by [`Image::write_exr_tile`], None
+    /// for a whole-frame image. Sizes are checked as in [`Image::read_exr`].
+    pub fn read_exr_tile(path: &Path) -> Result<(Image, Option<TileInfo>), ImageError> {
+        let (img, attrs) = Self::read_exr_with_attributes(path)?;
+        let rerr = |msg: String| ImageError::Read { path: path.to_path_buf(), msg };
+        let Some(exr::meta::attribute::AttributeValue::Text(t)) = attrs.layer.other.get(&exr::meta::attribute::Text::from(TILE_SETTINGS)) else {
+            return Ok((img, None));
+        };
+        let pos = attrs.layer.layer_position;
+        let disp = attrs.image.display_window;
+        if pos.x() < 0 || pos.y() < 0 || disp.position.x() != 0 || disp.position.y() != 0 {
+            return Err(rerr(format!("tile position {:?} or frame origin {:?} is negative or not at 0", pos, disp.position)));
+        }
+        let tile = TileInfo { x0: pos.x() as u32, y0: pos.y() as u32, frame_width: disp.size.width() as u32, frame_height: disp.size.height() as u32, settings: t.to_string() };
+        if tile.x0 as u64 + img.width as u64 > tile.frame_width as u64 || tile.y0 as u64 + img.height as u64 > tile.frame_height as u64 {
+            return Err(rerr(format!("the {}x{} tile at ({}, {}) does not fit its {}x{} frame", img.width, img.height, tile.x0, tile.y0, tile.frame_width, tile.frame_height)));
+        }
+        Ok((img, Some(tile)))
+    }
+
     /// Read the first RGB(A) layer; the header is checked first ([`Image::exr_size`]) and the pixels must fit
     /// [`crate::files::memory_limit`].
     pub fn read_exr(path: &Path) -> Result<Image, ImageError> {
+        Ok(Self::read_exr_with_attributes(path)?.0)
+    }
+
+    fn read_exr_with_attributes(path: &Path) -> Result<(Image, ExrAttributes), ImageError> {
         let rerr = |msg: String| ImageError::Read { path: path.to_path_buf(), msg };
         let (w, h) = Self::exr_size(path)?;
         let need = w as u64 * h as u64 * std::mem::size_of::<Vec3>() as u64;
@@ -98,7 +173,8 @@ impl Image {
             },
         )
         .map_err(|e| rerr(e.to_string()))?;
-        Ok(img.layer_data.channel_data.pixels)
+        let attrs = ExrAttributes { image: img.attributes.clone(), layer: img.layer_data.attributes.clone() };
+        Ok((img.layer_data.channel_data.pixels, attrs))
     }
 
     /// 8-bit sRGB after exposure (2^stops) and clamping.

@@ -59,6 +59,8 @@ pub trait Progress: Sync {
     fn start(&self, _total: u64, _what: &str) {}
     fn advance(&self, _n: u64) {}
     fn finish(&self) {}
+    /// A long job of several stages (the audit): step `done` of `total` is starting, named `what`.
+    fn step(&self, _done: u64, _total: u64, _what: &str) {}
 }
 impl Progress for () {}
 
@@ -106,12 +108,14 @@ pub struct FinalCache<'a> {
     /// light samples (shadow rays) at a cached vertex, combined with its BSDF ray by multi-sample MIS (the paper
     /// casts 4 with one area light): the cache removed the indirect noise there, so direct light is what is left
     pub light_samples: u32,
+    /// `primary` covers this window of a frame this wide (`render --crop`); None: the whole frame
+    pub window: Option<(Window, u32)>,
 }
 
 impl<'a> FinalCache<'a> {
     /// One lookup per cached vertex and one light sample: the plain final render.
     pub fn plain(cache: &'a IrradianceCache) -> FinalCache<'a> {
-        FinalCache { cache, primary: None, light_samples: 1 }
+        FinalCache { cache, primary: None, light_samples: 1, window: None }
     }
 }
 
@@ -202,7 +206,13 @@ impl PtContext<'_> {
             if let Some(fc) = self.cache {
                 if diffuse_bounces == 0 && bsdf.is_lambertian() {
                     let reuse = match (depth, start.pixel, fc.primary) {
-                        (0, Some(px), Some(pr)) => pr.get(px as usize).and_then(|pi| pi.reuse(hit.prim, sh.p, ng)),
+                        (0, Some(px), Some(pr)) => {
+                            let i = match fc.window {
+                                Some((w, fw)) => w.local(px, fw),
+                                None => Some(px as usize),
+                            };
+                            i.and_then(|i| pr.get(i)).and_then(|pi| pi.reuse(hit.prim, sh.p, ng))
+                        }
                         _ => None,
                     };
                     if let Some(e) = reuse {
@@ -333,12 +343,51 @@ struct Accum {
 
 const TILE: u32 = 16;
 
+/// A pixel window of a frame, x0 <= x < x1, y0 <= y < y1 (`render --crop`). Its pixels keep their frame index
+/// in the random streams, so a window renders the same pixels, sample for sample, as the whole frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Window {
+    pub x0: u32,
+    pub y0: u32,
+    pub x1: u32,
+    pub y1: u32,
+}
+
+impl Window {
+    pub fn full(width: u32, height: u32) -> Window {
+        Window { x0: 0, y0: 0, x1: width, y1: height }
+    }
+    pub fn width(&self) -> u32 {
+        self.x1 - self.x0
+    }
+    pub fn height(&self) -> u32 {
+        self.y1 - self.y0
+    }
+    /// Non-empty and inside a `width` × `height` frame.
+    pub fn fits(&self, width: u32, height: u32) -> bool {
+        self.x0 < self.x1 && self.y0 < self.y1 && self.x1 <= width && self.y1 <= height
+    }
+    /// The index, in a window-sized buffer, of frame pixel `pix` of a frame `frame_width` wide (None outside).
+    pub fn local(&self, pix: u32, frame_width: u32) -> Option<usize> {
+        let (x, y) = (pix % frame_width, pix / frame_width);
+        (x >= self.x0 && x < self.x1 && y >= self.y0 && y < self.y1).then(|| ((y - self.y0) * self.width() + (x - self.x0)) as usize)
+    }
+}
+
 /// Render an image with the given budget. Work is split in 16×16 tiles over rayon; every pixel's samples are
 /// summed in sample order, so the result does not depend on the thread count.
 pub fn render(ctx: &PtContext, camera: &Camera, width: u32, height: u32, budget: Budget, progress: &dyn Progress) -> RenderOutput {
+    render_window(ctx, camera, width, height, Window::full(width, height), budget, progress)
+}
+
+/// [`render`] restricted to a window of the `width` × `height` frame: the output images are the window's size.
+pub fn render_window(ctx: &PtContext, camera: &Camera, width: u32, height: u32, win: Window, budget: Budget, progress: &dyn Progress) -> RenderOutput {
+    assert!(win.fits(width, height), "window {win:?} outside the {width}x{height} frame");
     let t0 = Instant::now();
-    let mut acc = vec![Accum::default(); (width * height) as usize];
-    let tiles: Vec<(u32, u32)> = (0..height.div_ceil(TILE)).flat_map(|ty| (0..width.div_ceil(TILE)).map(move |tx| (tx * TILE, ty * TILE))).collect();
+    let (ww, wh) = (win.width(), win.height());
+    let mut acc = vec![Accum::default(); (ww * wh) as usize];
+    // tiles on the frame's 16-pixel grid (clipped to the window), so a tile's work is the same in any crop
+    let tiles: Vec<(u32, u32)> = (win.y0 / TILE..win.y1.div_ceil(TILE)).flat_map(|ty| (win.x0 / TILE..win.x1.div_ceil(TILE)).map(move |tx| (tx * TILE, ty * TILE))).collect();
     let mut counters = Counters::default();
     let seed = ctx.params.seed;
 
@@ -346,8 +395,8 @@ pub fn render(ctx: &PtContext, camera: &Camera, width: u32, height: u32, budget:
     let run_tile = |&(x0, y0): &(u32, u32), s0: u32, s1: u32, adaptive: Option<(f32, u32)>| -> (Vec<(u32, Accum)>, Counters) {
         let mut c = Counters::default();
         let mut out = Vec::with_capacity((TILE * TILE) as usize);
-        for y in y0..(y0 + TILE).min(height) {
-            for x in x0..(x0 + TILE).min(width) {
+        for y in y0.max(win.y0)..(y0 + TILE).min(win.y1) {
+            for x in x0.max(win.x0)..(x0 + TILE).min(win.x1) {
                 let pix = y * width + x;
                 let mut a = Accum::default();
                 let mut s = s0;
@@ -369,7 +418,7 @@ pub fn render(ctx: &PtContext, camera: &Camera, width: u32, height: u32, budget:
                         }
                     }
                 }
-                out.push((pix, a));
+                out.push(((y - win.y0) * ww + (x - win.x0), a));
             }
         }
         (out, c)
@@ -386,19 +435,21 @@ pub fn render(ctx: &PtContext, camera: &Camera, width: u32, height: u32, budget:
         }
     };
 
+    // the IC final render is this loop reading the cache: named as such in progress lines
+    let name = if ctx.cache.is_some() { "ic final render" } else { "pt" };
     match budget {
         Budget::Spp(n) => {
-            progress.start(tiles.len() as u64, "pt");
+            progress.start(tiles.len() as u64, name);
             let res: Vec<_> = tiles.par_iter().map(|t| { let r = run_tile(t, 0, n.max(1), None); progress.advance(1); r }).collect();
             merge(res, &mut acc);
         }
         Budget::Accuracy { accuracy, min_spp, max_spp } => {
-            progress.start(tiles.len() as u64, "pt (adaptive)");
+            progress.start(tiles.len() as u64, &format!("{name} (adaptive)"));
             let res: Vec<_> = tiles.par_iter().map(|t| { let r = run_tile(t, 0, max_spp.max(1), Some((accuracy, min_spp.max(2)))); progress.advance(1); r }).collect();
             merge(res, &mut acc);
         }
         Budget::Time { seconds, max_spp } => {
-            progress.start((seconds * 1000.0) as u64, "pt (time)");
+            progress.start((seconds * 1000.0) as u64, &format!("{name} (time)"));
             let mut s = 0u32;
             let mut k = 1u32;
             loop {
@@ -421,8 +472,8 @@ pub fn render(ctx: &PtContext, camera: &Camera, width: u32, height: u32, budget:
     }
     progress.finish();
     let secs = t0.elapsed().as_secs_f64();
-    let mut image = Image::new(width, height);
-    let mut variance = Image::new(width, height);
+    let mut image = Image::new(ww, wh);
+    let mut variance = Image::new(ww, wh);
     let mut spp = Vec::with_capacity(acc.len());
     for (i, a) in acc.iter().enumerate() {
         let n = a.n.max(1) as f64;
@@ -435,8 +486,8 @@ pub fn render(ctx: &PtContext, camera: &Camera, width: u32, height: u32, budget:
     let total_spp: u64 = spp.iter().map(|&n| n as u64).sum();
     let rays = counters.closest + counters.shadow;
     let stats = PtStats {
-        width,
-        height,
+        width: ww,
+        height: wh,
         rays_closest: counters.closest,
         rays_shadow: counters.shadow,
         rays_total: rays,

@@ -44,6 +44,14 @@ pub fn to_bytes(cache: &IrradianceCache, scene_hash: u64) -> Vec<u8> {
     b
 }
 
+/// A checksum of the cache's contents as saved: the file's own CRC-32 trailer (tiles of one frame must share
+/// their cache: `render --crop`). Not the CRC of the whole file: a CRC over a message and its own CRC is the
+/// same constant for every message.
+pub fn fingerprint(cache: &IrradianceCache, scene_hash: u64) -> u32 {
+    let b = to_bytes(cache, scene_hash);
+    u32::from_le_bytes(b[b.len() - 4..].try_into().expect("a 4-byte trailer"))
+}
+
 pub fn save(path: &Path, cache: &IrradianceCache, scene_hash: u64) -> Result<(), CacheFileError> {
     write_file_atomic(path, &to_bytes(cache, scene_hash)).map_err(|e| CacheFileError::Io(path.display().to_string(), e.to_string()))
 }

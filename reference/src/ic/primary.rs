@@ -9,7 +9,7 @@ use super::cache::IrradianceCache;
 use crate::accel::Ray;
 use crate::bsdf::Bsdf;
 use crate::gbuffer::footprint;
-use crate::pt::{Budget, FinalCache, Progress, PtContext, RenderOutput};
+use crate::pt::{Budget, FinalCache, Progress, PtContext, RenderOutput, Window};
 use crate::scene::Camera;
 use glam::Vec3;
 use rayon::prelude::*;
@@ -90,11 +90,18 @@ impl PrimaryIrradiance {
 
 /// The cache at every pixel centre's primary hit (rayon over pixels; one camera ray and one lookup each).
 pub fn primary_irradiance(ctx: &PtContext, cache: &IrradianceCache, cam: &Camera, w: u32, h: u32) -> Vec<PrimaryIrradiance> {
+    primary_irradiance_window(ctx, cache, cam, w, h, Window::full(w, h))
+}
+
+/// [`primary_irradiance`] over a window of the frame (window-sized output).
+pub fn primary_irradiance_window(ctx: &PtContext, cache: &IrradianceCache, cam: &Camera, w: u32, h: u32, win: Window) -> Vec<PrimaryIrradiance> {
     let scene = ctx.scene;
-    (0..w * h)
+    let ww = win.width();
+    (0..ww * win.height())
         .into_par_iter()
         .map(|i| {
-            let ray = Ray::new(cam.position, cam.direction((i % w) as f32 + 0.5, (i / w) as f32 + 0.5, w, h));
+            let (x, y) = (win.x0 + i % ww, win.y0 + i / ww);
+            let ray = Ray::new(cam.position, cam.direction(x as f32 + 0.5, y as f32 + 0.5, w, h));
             let Some(hit) = ctx.caster.closest(&ray) else { return PrimaryIrradiance::default() };
             let sh = scene.surface(&ray, &hit);
             let mat = &scene.materials[sh.material as usize];
@@ -125,11 +132,17 @@ pub fn primary_irradiance(ctx: &PtContext, cache: &IrradianceCache, cam: &Camera
 /// cache; the primary stage's time is counted in `stats.seconds_render`.
 #[allow(clippy::too_many_arguments)]
 pub fn final_render(ctx: &PtContext, cache: &IrradianceCache, fp: FinalParams, cam: &Camera, w: u32, h: u32, budget: Budget, progress: &dyn Progress) -> RenderOutput {
+    final_render_window(ctx, cache, fp, cam, w, h, Window::full(w, h), budget, progress)
+}
+
+/// [`final_render`] over a window of the frame: the same pixels, sample for sample (`render --crop`).
+#[allow(clippy::too_many_arguments)]
+pub fn final_render_window(ctx: &PtContext, cache: &IrradianceCache, fp: FinalParams, cam: &Camera, w: u32, h: u32, win: Window, budget: Budget, progress: &dyn Progress) -> RenderOutput {
     let t = std::time::Instant::now();
-    let primary = if fp.primary { primary_irradiance(ctx, cache, cam, w, h) } else { vec![] };
+    let primary = if fp.primary { primary_irradiance_window(ctx, cache, cam, w, h, win) } else { vec![] };
     let seconds_primary = t.elapsed().as_secs_f64();
-    let fc = FinalCache { cache, primary: fp.primary.then_some(&primary[..]), light_samples: fp.light_samples };
-    let mut out = crate::pt::render(&PtContext { cache: Some(fc), ..*ctx }, cam, w, h, budget, progress);
+    let fc = FinalCache { cache, primary: fp.primary.then_some(&primary[..]), light_samples: fp.light_samples, window: Some((win, w)) };
+    let mut out = crate::pt::render_window(&PtContext { cache: Some(fc), ..*ctx }, cam, w, h, win, budget, progress);
     out.stats.seconds_render += seconds_primary;
     out.stats.seconds_primary = seconds_primary;
     out

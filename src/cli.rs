@@ -1,0 +1,530 @@
+//! The command line's definition (clap) and its range checks, in the library so that tests (and the fuzz
+//! targets) see the same parser as the binary: `tests/cli.rs` walks it to check every flag has help.
+use anyhow::{bail, Context, Result};
+use clap::{Args, Parser, Subcommand};
+use crate::backend::Backend;
+use crate::render::Method;
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(name = "irrcache", version, about = "GPU-friendly irradiance caching renderer, with a CPU reference path tracer")]
+pub struct Cli {
+    /// worker threads of the CPU renderer, 1 to 4096 (default: all cores)
+    #[arg(long, global = true, value_name = "N")]
+    pub threads: Option<usize>,
+    /// memory a scene, an image or a cache may plan to use, e.g. 4G, 512M (default: 3/4 of the machine's memory
+    /// or address-space limit); larger inputs are refused before allocating
+    #[arg(long, global = true, value_name = "BYTES")]
+    pub max_memory: Option<String>,
+    #[command(subcommand)]
+    pub cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+pub enum Cmd {
+    /// Render a glTF 2.0 scene (no SCENE: the built-in Cornell box)
+    Render(RenderArgs),
+    /// Compare two EXR images: PSNR (linear [0,1] and 8-bit sRGB), RMSE, relative MSE, mean FLIP
+    Compare(CompareArgs),
+    /// Assemble the tiles of `render --crop` into the full frame (each pixel covered exactly once)
+    Merge(MergeArgs),
+    /// Benchmarks
+    #[command(subcommand)]
+    Bench(BenchCmd),
+    /// Speed against accuracy: PT and IC ladders against a converged reference; report.md/json and charts
+    Audit(AuditArgs),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Sampler {
+    /// Owen-scrambled Sobol streams per pixel for the first vertex (Burley 2020)
+    Stratified,
+    /// the independent PCG4D stream for every dimension
+    Independent,
+}
+
+#[derive(Args)]
+pub struct AuditArgs {
+    /// glTF scenes to audit (default: the built-in Cornell box and the teapot fixture)
+    #[arg(value_name = "SCENE")]
+    pub scenes: Vec<PathBuf>,
+    /// where PT and IC run: cpu, gpu (fails without a GPU adapter) or auto (a hardware GPU, else the CPU)
+    #[arg(long, value_enum, default_value = "cpu")]
+    pub backend: Backend,
+    /// GPU adapter by (part of) its name, e.g. llvmpipe; the only way to use a software adapter
+    #[arg(long, value_name = "NAME")]
+    pub adapter: Option<String>,
+    /// output folder: report.md, report.json, charts, figures and the cached reference images
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// image width in pixels, 8 to 4096 (the height follows each scene camera's aspect ratio)
+    #[arg(long, default_value_t = 64, value_name = "PIXELS")]
+    pub width: u32,
+    /// samples per pixel of the converged PT reference (cached in OUT)
+    #[arg(long, default_value_t = 2048, value_name = "SPP")]
+    pub ref_spp: u32,
+    /// PT ladder: samples per pixel of each run, comma-separated
+    #[arg(long, value_delimiter = ',', default_value = "4,16,64,256", value_name = "SPP,...")]
+    pub pt_spp: Vec<u32>,
+    /// IC ladder: record accuracy (0, 1] : final-render samples per pixel (>= 1) of each run, comma-separated
+    #[arg(long, value_delimiter = ',', default_value = "0.4:4,0.2:16,0.1:64", value_name = "ACC:SPP,...")]
+    pub ic: Vec<String>,
+    /// cache lookups for the paper's Table 1 (0: skip it)
+    #[arg(long, default_value_t = 100_000, value_name = "N")]
+    pub lookups: usize,
+    /// no progress or summary on standard error
+    #[arg(short, long)]
+    pub quiet: bool,
+    #[command(flatten)]
+    pub final_args: FinalArgs,
+}
+
+/// The IC final render's settings (render and audit).
+#[derive(Args)]
+#[command(next_help_heading = "IC final render (--method ic)")]
+pub struct FinalArgs {
+    /// light samples (shadow rays), 1 to 1024, at a vertex whose indirect light comes from the cache
+    #[arg(long, default_value_t = 4, value_name = "N")]
+    pub ic_light_samples: u32,
+    /// look the cache up at every camera sample instead of reusing the pixel's interpolation (ic/primary)
+    #[arg(long)]
+    pub ic_no_primary: bool,
+}
+
+impl FinalArgs {
+    pub fn params(&self) -> Result<irrcache_reference::ic::primary::FinalParams> {
+        if self.ic_light_samples == 0 || self.ic_light_samples > 1024 {
+            bail!("--ic-light-samples must be between 1 and 1024 (got {})", self.ic_light_samples);
+        }
+        Ok(irrcache_reference::ic::primary::FinalParams { primary: !self.ic_no_primary, light_samples: self.ic_light_samples })
+    }
+}
+
+#[derive(Args)]
+pub struct RenderArgs {
+    /// glTF 2.0 scene (.gltf or .glb); none: the built-in Cornell box
+    pub scene: Option<PathBuf>,
+    /// pt: path tracing; ic: irradiance cache build, then the final render with cached indirect diffuse light
+    #[arg(long, value_enum, default_value = "pt")]
+    pub method: Method,
+    /// where it runs: cpu, gpu (fails without a GPU adapter) or auto (a hardware GPU, else the CPU)
+    #[arg(long, value_enum, default_value = "cpu")]
+    pub backend: Backend,
+    /// GPU adapter by (part of) its name, e.g. llvmpipe; the only way to use a software adapter
+    #[arg(long, value_name = "NAME")]
+    pub adapter: Option<String>,
+    /// CPU ray caster: embree (default where built) or obvhs
+    #[arg(long, value_name = "NAME")]
+    pub caster: Option<String>,
+    /// image width in pixels, 1 to 16384
+    #[arg(long, default_value_t = 512, value_name = "PIXELS")]
+    pub width: u32,
+    /// image height in pixels (default: from the camera's aspect ratio, else square)
+    #[arg(long, value_name = "PIXELS")]
+    pub height: Option<u32>,
+    /// render only this window of the frame, pixels x0 <= x < x1, y0 <= y < y1: the same pixels, sample for
+    /// sample, as the full render (for `irrcache merge`); --spp or --accuracy budgets; IC needs --ic-load
+    #[arg(long, value_name = "X0,Y0,X1,Y1")]
+    pub crop: Option<String>,
+    /// camera node name (default: the first camera node)
+    #[arg(long, value_name = "NAME")]
+    pub camera: Option<String>,
+    /// random seed: the same seed gives the same image at any thread count
+    #[arg(long, default_value_t = 0)]
+    pub seed: u32,
+    /// samples per pixel, 1 to 2^20 (default 32 when no other budget is given)
+    #[arg(long, conflicts_with_all = ["time", "accuracy"])]
+    pub spp: Option<u32>,
+    /// time budget in seconds, progressive passes; with --method ic it covers the build and the final render
+    #[arg(long, conflicts_with = "accuracy", value_name = "SECONDS")]
+    pub time: Option<f64>,
+    /// adaptive: stop a pixel when its relative standard error is below A, in (0, 1), e.g. 0.05
+    #[arg(long, value_name = "A")]
+    pub accuracy: Option<f32>,
+    /// the most samples per pixel of --time and --accuracy
+    #[arg(long, default_value_t = 4096, value_name = "SPP")]
+    pub max_spp: u32,
+    /// the fewest samples per pixel of --accuracy (at most --max-spp)
+    #[arg(long, default_value_t = 16, value_name = "SPP")]
+    pub min_spp: u32,
+    /// light reaches the camera after the primary hit plus this many diffuse bounces, 0 to 64
+    #[arg(long, default_value_t = 2, value_name = "N")]
+    pub max_diffuse_bounces: u32,
+    /// denoise the final image with OpenImageDenoise (RT filter, first-hit albedo + normal AOVs): PT + OIDN, IC + OIDN
+    #[arg(long)]
+    pub denoise: bool,
+    /// random numbers of a camera path's first vertex (jitter, light samples, BSDF direction)
+    #[arg(long, value_enum, default_value = "stratified")]
+    pub sampler: Sampler,
+    /// total path vertices, 1 to 1024 (bounds specular chains)
+    #[arg(long, default_value_t = 16, value_name = "N")]
+    pub max_depth: u32,
+    /// output EXR (linear) (default: <scene>.exr in the current folder)
+    #[arg(short = 'o', long, value_name = "FILE")]
+    pub output: Option<PathBuf>,
+    /// output PNG (sRGB, tone mapped) (default: the EXR's path with .png)
+    #[arg(long, value_name = "FILE")]
+    pub png: Option<PathBuf>,
+    /// exposure of the PNG in stops, -64 to 64
+    #[arg(long, default_value_t = 0.0, value_name = "STOPS")]
+    pub exposure: f32,
+    /// write the render's statistics (times, rays, spp, cache figures, machine) as JSON here
+    #[arg(long, value_name = "FILE")]
+    pub stats: Option<PathBuf>,
+    /// no progress or summary on standard error (warnings and errors still print)
+    #[arg(short, long)]
+    pub quiet: bool,
+    #[command(flatten)]
+    pub ic: IcArgs,
+}
+
+/// Irradiance-cache parameters (`--method ic`)
+#[derive(Args)]
+#[command(next_help_heading = "Irradiance cache build (--method ic)")]
+pub struct IcArgs {
+    /// record evaluation accuracy, (0, 1]: odd/even relative error (the paper: 0.1)
+    #[arg(long, default_value_t = 0.2, value_name = "A")]
+    pub ic_accuracy: f32,
+    /// the most insertion passes (screen-space and world-space), 1 to 1000
+    #[arg(long, default_value_t = 20, value_name = "N")]
+    pub ic_max_passes: u32,
+    /// stop the build when a pass finds fewer new records than this
+    #[arg(long, default_value_t = 100, value_name = "N")]
+    pub ic_min_candidates: u32,
+    /// Tabellion–Lamorlette κ: larger records are used further from their centre
+    #[arg(long, default_value_t = 1.0, value_name = "K")]
+    pub ic_kappa: f32,
+    /// T&L radius = this × harmonic mean distance (before clamping)
+    #[arg(long, default_value_t = 0.5, value_name = "X")]
+    pub ic_radius_scale: f32,
+    /// the smallest record radius, in pixel footprints
+    #[arg(long, default_value_t = 1.5, value_name = "PIXELS")]
+    pub ic_min_spacing: f32,
+    /// the largest record radius, in pixel footprints (>= --ic-min-spacing)
+    #[arg(long, default_value_t = 20.0, value_name = "PIXELS")]
+    pub ic_max_spacing: f32,
+    /// validity-radius clamping: k directional neighbours, 0 to 64 (0 = off)
+    #[arg(long, default_value_t = 5, value_name = "K")]
+    pub ic_clamp_k: u32,
+    /// validity-radius clamping: minimum angle between neighbour directions, in degrees
+    #[arg(long, default_value_t = 30.0, value_name = "DEGREES")]
+    pub ic_clamp_angle: f32,
+    /// turn Křivánek neighbour clamping off
+    #[arg(long)]
+    pub ic_no_neighbour_clamping: bool,
+    /// turn irradiance gradients off
+    #[arg(long)]
+    pub ic_no_gradients: bool,
+    /// hemisphere rays of the first evaluation round, rounded up to a power of two, at least 64 (the paper: 1024)
+    #[arg(long, default_value_t = 256, value_name = "N")]
+    pub ic_rays: u32,
+    /// hemisphere rays of the largest evaluation round
+    #[arg(long, default_value_t = 65536, value_name = "N")]
+    pub ic_max_rays: u32,
+    /// eye paths per pixel of the world-space stage
+    #[arg(long, default_value_t = 0.25, value_name = "X")]
+    pub ic_world_paths: f32,
+    /// write the build's images (G-buffer, discontinuity pyramids, dither masks, record positions) into this folder
+    #[arg(long, value_name = "DIR")]
+    pub dump: Option<PathBuf>,
+    /// save the built cache to this file
+    #[arg(long, value_name = "FILE")]
+    pub ic_save: Option<PathBuf>,
+    /// load a cache instead of building one (refused if it was built for another scene; the --ic-* build flags
+    /// are then ignored)
+    #[arg(long, conflicts_with = "ic_save", value_name = "FILE")]
+    pub ic_load: Option<PathBuf>,
+    #[command(flatten)]
+    pub final_args: FinalArgs,
+}
+
+impl IcArgs {
+    pub fn options(&self) -> Result<crate::render::IcOptions> {
+        use crate::reference::ic::build::BuildParams;
+        if !(self.ic_accuracy > 0.0) || !(self.ic_kappa > 0.0) || !(self.ic_radius_scale > 0.0) || !(self.ic_min_spacing > 0.0) || self.ic_max_spacing < self.ic_min_spacing {
+            bail!("IC parameters out of range: --ic-accuracy, --ic-kappa, --ic-radius-scale, --ic-min-spacing must be > 0 and --ic-max-spacing >= --ic-min-spacing");
+        }
+        let mut b = BuildParams::default();
+        b.ic.accuracy = self.ic_accuracy;
+        b.ic.kappa = self.ic_kappa;
+        b.ic.radius_scale = self.ic_radius_scale;
+        b.ic.validity_clamping = self.ic_clamp_k > 0;
+        b.ic.clamp_k = self.ic_clamp_k.max(1);
+        b.ic.clamp_angle_deg = self.ic_clamp_angle;
+        b.ic.neighbour_clamping = !self.ic_no_neighbour_clamping;
+        b.ic.gradients = !self.ic_no_gradients;
+        b.ic.initial_rays = self.ic_rays.max(64).next_power_of_two();
+        b.ic.max_round_rays = self.ic_max_rays.max(b.ic.initial_rays);
+        b.max_passes = self.ic_max_passes;
+        b.min_candidates = self.ic_min_candidates;
+        b.r_min_px = self.ic_min_spacing;
+        b.r_max_px = self.ic_max_spacing;
+        b.world.paths_per_pixel = self.ic_world_paths;
+        Ok(crate::render::IcOptions { build: b, save: self.ic_save.clone(), load: self.ic_load.clone(), dump: self.dump.clone(), final_params: self.final_args.params()? })
+    }
+}
+
+#[derive(Args)]
+pub struct CompareArgs {
+    /// the image to judge (EXR, linear)
+    #[arg(value_name = "IMAGE")]
+    pub a: PathBuf,
+    /// the reference (EXR, linear, same size)
+    #[arg(value_name = "REFERENCE")]
+    pub b: PathBuf,
+    /// write |IMAGE − REFERENCE| × --scale as a PNG here
+    #[arg(long, value_name = "FILE")]
+    pub diff: Option<PathBuf>,
+    /// the difference PNG's scale factor, > 0
+    #[arg(long, default_value_t = 16.0, value_name = "X")]
+    pub scale: f32,
+    /// print the figures as JSON instead of text
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args)]
+pub struct MergeArgs {
+    /// the tiles: EXRs written by `render --crop` from the same scene and settings
+    #[arg(required = true, value_name = "TILE")]
+    pub tiles: Vec<PathBuf>,
+    /// the full frame's EXR (linear)
+    #[arg(short = 'o', long, value_name = "FILE")]
+    pub output: PathBuf,
+    /// the full frame's PNG (sRGB, tone mapped) (default: the EXR's path with .png)
+    #[arg(long, value_name = "FILE")]
+    pub png: Option<PathBuf>,
+    /// exposure of the PNG in stops, -64 to 64
+    #[arg(long, default_value_t = 0.0, value_name = "STOPS")]
+    pub exposure: f32,
+    /// no summary on standard error
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+#[derive(Subcommand)]
+pub enum BenchCmd {
+    /// Mrays/s (primary, diffuse, shadow) of each CPU ray caster, and the PT's share of time outside ray queries
+    Rays {
+        /// glTF 2.0 scene (none: the built-in Cornell box)
+        scene: Option<PathBuf>,
+        /// also time the GPU: cpu (CPU casters only), gpu or auto
+        #[arg(long, value_enum, default_value = "cpu")]
+        backend: Backend,
+        /// image width in pixels (camera rays), 1 to 16384
+        #[arg(long, default_value_t = 512, value_name = "PIXELS")]
+        width: u32,
+        /// image height in pixels (default: from the camera's aspect ratio)
+        #[arg(long, value_name = "PIXELS")]
+        height: Option<u32>,
+        /// camera node name (default: the first camera node)
+        #[arg(long, value_name = "NAME")]
+        camera: Option<String>,
+        /// spp of the single-threaded PT run used for the time-outside-rays share
+        #[arg(long, default_value_t = 4, value_name = "SPP")]
+        pt_spp: u32,
+        /// GPU adapter by (part of) its name; the only way to use a software adapter
+        #[arg(long, value_name = "NAME")]
+        adapter: Option<String>,
+        /// skip the CPU casters (GPU runs on big images)
+        #[arg(long)]
+        gpu_only: bool,
+        /// print the figures as JSON instead of a table
+        #[arg(long)]
+        json: bool,
+    },
+    /// The paper's Table 1: 1M irradiance-cache lookups with validity-radius clamping off vs on
+    Lookups {
+        /// glTF 2.0 scene (none: the built-in Cornell box)
+        scene: Option<PathBuf>,
+        /// also time the GPU lookups: cpu, gpu or auto
+        #[arg(long, value_enum, default_value = "cpu")]
+        backend: Backend,
+        /// G-buffer width in pixels, 1 to 16384
+        #[arg(long, default_value_t = 256, value_name = "PIXELS")]
+        width: u32,
+        /// G-buffer height in pixels (default: from the camera's aspect ratio)
+        #[arg(long, value_name = "PIXELS")]
+        height: Option<u32>,
+        /// camera node name (default: the first camera node)
+        #[arg(long, value_name = "NAME")]
+        camera: Option<String>,
+        /// a record at every N-th pixel in x and y (a dense batch, as the first pass inserts)
+        #[arg(long, default_value_t = 2, value_name = "N")]
+        stride: u32,
+        /// lookups to time, at random visible pixels
+        #[arg(long, default_value_t = 1_000_000, value_name = "N")]
+        lookups: usize,
+        /// hemisphere rays per record (radii only; the reference uses 4×)
+        #[arg(long, default_value_t = 256, value_name = "N")]
+        rays: u32,
+        /// print the figures as JSON instead of a table
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// `4G`, `512M`, `64K` or bytes.
+pub fn parse_bytes(s: &str) -> Result<u64> {
+    let t = s.trim();
+    let (num, mul) = match t.char_indices().last() {
+        Some((i, c)) if c.is_ascii_alphabetic() => (&t[..i], match c.to_ascii_uppercase() {
+            'K' => 1u64 << 10,
+            'M' => 1 << 20,
+            'G' => 1 << 30,
+            'T' => 1 << 40,
+            _ => bail!("--max-memory {s:?}: expected a number of bytes with an optional K, M, G or T"),
+        }),
+        _ => (t, 1),
+    };
+    let v: f64 = num.trim().parse().map_err(|_| anyhow::anyhow!("--max-memory {s:?}: expected a number of bytes with an optional K, M, G or T"))?;
+    let b = v * mul as f64;
+    if !(b.is_finite() && b >= (1u64 << 20) as f64 && b < 1e18) {
+        bail!("--max-memory {s:?} is out of range (1M to 1e18 bytes)");
+    }
+    Ok(b as u64)
+}
+
+/// The largest image side, spp, ray counts the CLI accepts.
+pub const MAX_SIDE: u32 = crate::reference::image::MAX_SIDE;
+pub const MAX_SPP: u32 = 1 << 20;
+pub const MAX_RAYS: u32 = 1 << 20;
+
+fn within<T: PartialOrd + std::fmt::Display + Copy>(name: &str, v: T, lo: T, hi: T) -> Result<()> {
+    if !(v >= lo && v <= hi) {
+        bail!("{name} {v} is out of range ({lo} to {hi})");
+    }
+    Ok(())
+}
+
+/// A finite number in (lo, hi] (lo exclusive).
+fn above(name: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
+    if !(v.is_finite() && v > lo && v <= hi) {
+        bail!("{name} {v} is out of range (above {lo}, at most {hi})");
+    }
+    Ok(())
+}
+
+/// Every numeric flag, range-checked in one place before any work (one line, exit 1): nothing downstream
+/// overflows, divides by zero or allocates from an unchecked number.
+pub fn check_ranges(cli: &Cli) -> Result<()> {
+    if let Some(t) = cli.threads {
+        within("--threads", t, 1, 4096)?;
+    }
+    match &cli.cmd {
+        Cmd::Render(a) => {
+            within("--width", a.width, 1, MAX_SIDE)?;
+            if let Some(h) = a.height {
+                within("--height", h, 1, MAX_SIDE)?;
+            }
+            if let Some(n) = a.spp {
+                within("--spp", n, 1, MAX_SPP)?;
+            }
+            if let Some(t) = a.time {
+                above("--time", t, 0.0, 1e7)?;
+            }
+            if let Some(x) = a.accuracy {
+                if !(x > 0.0 && x < 1.0) {
+                    bail!("--accuracy {x} must be in (0, 1), e.g. 0.05");
+                }
+            }
+            within("--max-spp", a.max_spp, 1, MAX_SPP)?;
+            within("--min-spp", a.min_spp, 1, a.max_spp)?;
+            within("--max-diffuse-bounces", a.max_diffuse_bounces, 0, 64)?;
+            within("--max-depth", a.max_depth, 1, 1024)?;
+            if !a.exposure.is_finite() {
+                bail!("--exposure {} is not a finite number of stops", a.exposure);
+            }
+            within("--exposure", a.exposure, -64.0, 64.0)?;
+            let ic = &a.ic;
+            above("--ic-accuracy", ic.ic_accuracy as f64, 0.0, 1.0)?;
+            within("--ic-max-passes", ic.ic_max_passes, 1, 1000)?;
+            within("--ic-min-candidates", ic.ic_min_candidates, 0, 1 << 24)?;
+            above("--ic-kappa", ic.ic_kappa as f64, 0.0, 100.0)?;
+            above("--ic-radius-scale", ic.ic_radius_scale as f64, 0.0, 1000.0)?;
+            above("--ic-min-spacing", ic.ic_min_spacing as f64, 0.0, MAX_SIDE as f64)?;
+            above("--ic-max-spacing", ic.ic_max_spacing as f64, 0.0, MAX_SIDE as f64)?;
+            within("--ic-clamp-k", ic.ic_clamp_k, 0, 64)?;
+            if !ic.ic_clamp_angle.is_finite() {
+                bail!("--ic-clamp-angle {} is not a finite angle", ic.ic_clamp_angle);
+            }
+            within("--ic-clamp-angle", ic.ic_clamp_angle, 0.0, 180.0)?;
+            within("--ic-rays", ic.ic_rays, 1, MAX_RAYS)?;
+            within("--ic-max-rays", ic.ic_max_rays, 1, MAX_RAYS)?;
+            above("--ic-world-paths", ic.ic_world_paths as f64, 0.0, 64.0)?;
+        }
+        Cmd::Compare(c) => above("--scale", c.scale as f64, 0.0, 1e9)?,
+        Cmd::Merge(m) => within("--exposure", m.exposure, -64.0, 64.0)?,
+        Cmd::Bench(BenchCmd::Rays { width, height, pt_spp, .. }) => {
+            within("--width", *width, 1, MAX_SIDE)?;
+            if let Some(h) = height {
+                within("--height", *h, 1, MAX_SIDE)?;
+            }
+            within("--pt-spp", *pt_spp, 1, 4096)?;
+        }
+        Cmd::Bench(BenchCmd::Lookups { width, height, stride, lookups, rays, .. }) => {
+            within("--width", *width, 1, MAX_SIDE)?;
+            if let Some(h) = height {
+                within("--height", *h, 1, MAX_SIDE)?;
+            }
+            within("--stride", *stride, 1, MAX_SIDE)?;
+            within("--lookups", *lookups, 1, 1 << 30)?;
+            within("--rays", *rays, 1, MAX_RAYS)?;
+        }
+        Cmd::Audit(a) => {
+            within("--width", a.width, 8, 4096)?;
+            within("--ref-spp", a.ref_spp, 1, MAX_SPP)?;
+            for &n in &a.pt_spp {
+                within("--pt-spp", n, 1, MAX_SPP)?;
+            }
+            within("--lookups", a.lookups, 0, 1 << 30)?;
+            for x in &a.ic {
+                let (acc, spp) = x.split_once(':').with_context(|| format!("--ic {x}: expected accuracy:spp, e.g. 0.1:64"))?;
+                let acc: f64 = acc.parse().with_context(|| format!("--ic {x}: accuracy"))?;
+                let spp: u32 = spp.parse().with_context(|| format!("--ic {x}: spp"))?;
+                above("--ic accuracy", acc, 0.0, 1.0)?;
+                within("--ic spp", spp, 1, MAX_SPP)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+
+/// `--crop X0,Y0,X1,Y1`: four pixel coordinates, x0 < x1 and y0 < y1 (the frame bound is checked once the
+/// height is known).
+pub fn parse_crop(s: &str) -> Result<crate::reference::pt::Window> {
+    let v: Vec<u32> = s.split(',').map(|t| t.trim().parse::<u32>()).collect::<Result<_, _>>().map_err(|_| anyhow::anyhow!("--crop {s:?}: expected four pixel coordinates X0,Y0,X1,Y1, e.g. 0,0,256,128"))?;
+    let [x0, y0, x1, y1] = v[..] else { bail!("--crop {s:?}: expected four pixel coordinates X0,Y0,X1,Y1, e.g. 0,0,256,128") };
+    if x0 >= x1 || y0 >= y1 {
+        bail!("--crop {s}: the window is empty (need x0 < x1 and y0 < y1)");
+    }
+    Ok(crate::reference::pt::Window { x0, y0, x1, y1 })
+}
+
+/// The irradiance-cache build flags a `render` command line sets: with `--ic-load` nothing is built, so these are
+/// ignored (and said to be).
+pub const IC_BUILD_FLAGS: [&str; 14] = [
+    "ic_accuracy", "ic_max_passes", "ic_min_candidates", "ic_kappa", "ic_radius_scale", "ic_min_spacing", "ic_max_spacing",
+    "ic_clamp_k", "ic_clamp_angle", "ic_no_neighbour_clamping", "ic_no_gradients", "ic_rays", "ic_max_rays", "ic_world_paths",
+];
+
+pub fn build_flags_given(render: &clap::ArgMatches) -> Vec<String> {
+    IC_BUILD_FLAGS
+        .iter()
+        .filter(|id| render.value_source(id) == Some(clap::parser::ValueSource::CommandLine))
+        .map(|id| format!("--{}", id.replace('_', "-")))
+        .collect()
+}
+
+/// `--dump DIR`: created if absent, and writable, before any work (the build's images are written late).
+pub fn check_dump_dir(d: &std::path::Path) -> Result<()> {
+    if d.exists() && !d.is_dir() {
+        bail!("--dump {}: not a folder", d.display());
+    }
+    std::fs::create_dir_all(d).with_context(|| format!("--dump {}: cannot create the folder", d.display()))?;
+    let probe = d.join(format!(".irrcache-write-test-{}", std::process::id()));
+    std::fs::write(&probe, b"").with_context(|| format!("--dump {}: the folder is not writable", d.display()))?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}

@@ -1,0 +1,174 @@
+//! The command line as its users meet it (issue 15): help on every flag, `--backend auto` never choosing a
+//! software adapter unasked, progress a log can read, and budgets and flag rules that mean what they say.
+mod common;
+use clap::CommandFactory;
+use std::process::{Command, Output};
+
+fn irrcache() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_irrcache"))
+}
+
+fn text(o: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+/// Every argument of every subcommand, by path, without help text.
+fn missing_help(cmd: &clap::Command, path: &str, out: &mut Vec<String>) {
+    for a in cmd.get_arguments() {
+        let id = a.get_id().as_str();
+        if id == "help" || id == "version" {
+            continue;
+        }
+        if a.get_help().is_none_or(|h| h.to_string().trim().is_empty()) {
+            out.push(format!("{path} {id}"));
+        }
+    }
+    for s in cmd.get_subcommands() {
+        if s.get_about().is_none() {
+            out.push(format!("{path} {} (the subcommand itself)", s.get_name()));
+        }
+        missing_help(s, &format!("{path} {}", s.get_name()), out);
+    }
+}
+
+#[test]
+fn every_flag_and_argument_has_help() {
+    let cmd = irrcache::cli::Cli::command();
+    cmd.clone().debug_assert();
+    let mut missing = Vec::new();
+    missing_help(&cmd, "irrcache", &mut missing);
+    assert!(missing.is_empty(), "arguments without help text: {missing:#?}");
+    // and `render --help` groups the IC flags under headings
+    let o = irrcache().args(["render", "--help"]).output().unwrap();
+    assert!(o.status.success());
+    let h = String::from_utf8_lossy(&o.stdout);
+    for heading in ["Irradiance cache build (--method ic):", "IC final render (--method ic):"] {
+        assert!(h.contains(heading), "no heading {heading:?} in render --help:\n{h}");
+    }
+    let ic = h.find("Irradiance cache build").unwrap();
+    assert!(h[ic..].contains("--ic-accuracy") && !h[..ic].contains("--ic-accuracy"), "--ic-accuracy listed under the IC heading");
+    assert!(h.contains("[default: 512]"), "defaults are shown:\n{h}");
+}
+
+#[test]
+fn backend_auto_never_picks_a_software_adapter_unasked() {
+    let d = tempfile::tempdir().unwrap();
+    let st = d.path().join("s.json");
+    let o = irrcache().args(["render", "--width", "16", "--spp", "1", "--backend", "auto", "--stats"]).arg(&st).arg("-o").arg(d.path().join("a.exr")).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    let first = err.lines().next().unwrap_or("");
+    assert!(first.starts_with("device: "), "the first line names the device: {err}");
+    let gpus = irrcache_gpu::context::adapter_names();
+    let hardware = gpus.iter().any(|n| !["llvmpipe", "lavapipe", "swiftshader", "warp"].iter().any(|s| n.to_lowercase().contains(s)));
+    let stats: serde_json::Value = serde_json::from_slice(&std::fs::read(&st).unwrap()).unwrap();
+    if !hardware {
+        // CI: lavapipe is the only adapter, and auto must not take it
+        assert!(first.starts_with("device: CPU"), "{first}");
+        assert_eq!(stats["backend"], "Cpu");
+    }
+    // named, a software adapter is used (this is how the CI "GPU" runs)
+    if std::env::var_os("CI").is_some() || gpus.iter().any(|n| n.to_lowercase().contains("llvmpipe")) {
+        let o = irrcache().args(["render", "--width", "16", "--spp", "1", "--backend", "auto", "--adapter", "llvmpipe", "-o"]).arg(d.path().join("b.exr")).output().unwrap();
+        assert!(o.status.success(), "{}", text(&o));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.lines().next().unwrap_or("").starts_with("device: GPU llvmpipe"), "{err}");
+    }
+    // --backend cpu says so too
+    let o = irrcache().args(["render", "--width", "8", "--spp", "1", "-o"]).arg(d.path().join("c.exr")).output().unwrap();
+    assert!(String::from_utf8_lossy(&o.stderr).starts_with("device: CPU"), "{}", text(&o));
+}
+
+#[test]
+fn progress_is_readable_in_a_log() {
+    let d = tempfile::tempdir().unwrap();
+    let cache = d.path().join("c.irc");
+    // stderr is a pipe here: plain lines, one per update with the interval at 0
+    let o = irrcache().env("IRRCACHE_PROGRESS_INTERVAL", "0").args(["render", "--width", "48", "--spp", "8", "--method", "ic", "--ic-save"]).arg(&cache).arg("-o").arg(d.path().join("a.exr")).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("ic final render: started") && err.contains("ic final render: done in"), "the IC final render named as such:\n{err}");
+    let line = err.lines().find(|l| l.starts_with("ic final render: ") && l.contains("% (") && l.contains("eta")).unwrap_or_else(|| panic!("a percent/ETA line:\n{err}"));
+    assert!(line.contains("elapsed"), "{line}");
+    assert!(!err.contains("\r") && !err.contains("\x1b["), "no terminal control characters in a log");
+    // a loaded cache is named as such, not a 0-second build
+    let o = irrcache().env("IRRCACHE_PROGRESS_INTERVAL", "0").args(["render", "--width", "48", "--spp", "2", "--method", "ic", "--ic-load"]).arg(&cache).arg("-o").arg(d.path().join("b.exr")).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("ic: loading the cache: started") && err.contains("loaded from"), "{err}");
+    assert!(!err.contains("build 0.00 s"), "{err}");
+}
+
+#[test]
+fn budget_rules_hold() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    let out = |n: &str| p.join(n);
+    // zero counts are refused (one rule: a count of samples, passes, threads or pixels must be >= 1)
+    for args in [&["--spp", "0"][..], &["--max-spp", "0", "--time", "1"], &["--min-spp", "8", "--max-spp", "4", "--accuracy", "0.1"], &["--threads", "0", "--spp", "1"], &["--width", "0"], &["--ic-rays", "0", "--method", "ic"]] {
+        let o = irrcache().arg("render").args(args).arg("-o").arg(out("z.exr")).output().unwrap();
+        assert_eq!(o.status.code(), Some(1), "{args:?} must be refused: {}", text(&o));
+        assert!(text(&o).contains("out of range"), "{args:?}: {}", text(&o));
+        assert!(!out("z.exr").exists());
+    }
+    // --dump without --method ic, and a dump path that is a file
+    let o = irrcache().args(["render", "--spp", "1", "--width", "8", "--dump"]).arg(out("dump")).arg("-o").arg(out("y.exr")).output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("--dump") && text(&o).contains("--method ic"), "{}", text(&o));
+    std::fs::write(out("file"), b"x").unwrap();
+    let o = irrcache().args(["render", "--spp", "1", "--width", "8", "--method", "ic", "--dump"]).arg(out("file")).arg("-o").arg(out("y.exr")).output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("not a folder"), "{}", text(&o));
+    assert!(!out("y.exr").exists());
+    // the audit refuses what render refuses
+    for ic in ["0:0", "NaN:1", "0.1:0"] {
+        let o = irrcache().args(["audit", "--width", "8", "--ic", ic, "--out"]).arg(out("audit")).output().unwrap();
+        assert_eq!(o.status.code(), Some(1), "--ic {ic}: {}", text(&o));
+    }
+    let o = irrcache().args(["audit", "--width", "4", "--out"]).arg(out("audit")).output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    // --time with --method ic covers the build and the final render
+    let st = out("t.json");
+    let o = irrcache().args(["render", "--width", "32", "--method", "ic", "--time", "3", "-q", "--stats"]).arg(&st).arg("-o").arg(out("t.exr")).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&st).unwrap()).unwrap();
+    let (build, render) = (s["ic"]["seconds_build"].as_f64().unwrap(), s["ic"]["seconds_render"].as_f64().unwrap());
+    assert!(build > 0.0 && render > 0.0);
+    // the final render stops once the time the build left is spent (one progressive pass may overshoot)
+    assert!(build + render < 3.0 * 1.5 + 0.5, "build {build} s + final render {render} s against --time 3");
+    // a build that cannot fit: an error naming the budget, and no output
+    let o = irrcache().args(["render", "--width", "32", "--method", "ic", "--time", "0.001", "-q", "-o"]).arg(out("u.exr")).output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("--time"), "{}", text(&o));
+    assert!(!out("u.exr").exists());
+    // --ic-load with build flags: warned, and the stats report the loaded cache's own parameters
+    let cache = out("c.irc");
+    let o = irrcache().args(["render", "--width", "32", "--spp", "1", "--method", "ic", "--ic-accuracy", "0.3", "-q", "--ic-save"]).arg(&cache).arg("-o").arg(out("c.exr")).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let st = out("l.json");
+    let o = irrcache().args(["render", "--width", "32", "--spp", "1", "--method", "ic", "--ic-accuracy", "0.05", "--ic-rays", "512", "--stats"]).arg(&st).arg("--ic-load").arg(&cache).arg("-o").arg(out("l.exr")).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("warning: --ic-load: --ic-accuracy, --ic-rays ignored"), "{err}");
+    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&st).unwrap()).unwrap();
+    assert!(s["ic"]["params"].is_null(), "no build settings for a loaded cache: {}", s["ic"]);
+    assert!((s["ic"]["cache_params"]["accuracy"].as_f64().unwrap() - 0.3).abs() < 1e-6, "the file's accuracy: {}", s["ic"]["cache_params"]);
+    // without build flags, no warning
+    let o = irrcache().args(["render", "--width", "32", "--spp", "1", "--method", "ic", "--ic-load"]).arg(&cache).arg("-o").arg(out("m.exr")).output().unwrap();
+    assert!(o.status.success() && !String::from_utf8_lossy(&o.stderr).contains("ignored"), "{}", text(&o));
+}
+
+#[test]
+fn audit_progress_names_each_scene_method_and_setting() {
+    let d = tempfile::tempdir().unwrap();
+    let scene = common::fixture("cornell-box/cornell-box.gltf");
+    let o = irrcache().arg("audit").arg(&scene).args(["--width", "16", "--ref-spp", "8", "--pt-spp", "1,2", "--ic", "0.4:1", "--lookups", "0", "--out"]).arg(d.path()).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    // 2 reference halves, 2 PT runs, 1 IC run
+    for (k, what) in ["reference half 1", "reference half 2", "PT 1 spp", "PT 2 spp", "IC accuracy 0.4, 1 spp"].iter().enumerate() {
+        let line = err.lines().find(|l| l.starts_with(&format!("[{}/5]", k + 1))).unwrap_or_else(|| panic!("no step {} line:\n{err}", k + 1));
+        assert!(line.contains(what) && line.contains("eta"), "step {}: {line}", k + 1);
+    }
+    assert!(err.contains("[5/5] all done"), "{err}");
+}
