@@ -9,15 +9,16 @@
 use crate::backend::{self, Backend, Resolved};
 use crate::bench;
 use crate::machine::{describe, Machine};
+use crate::pipeline::{self, Device};
 use anyhow::{Context, Result};
 use irrcache_reference::{
     accel::{self, CasterKind},
-    ic::build::{create_ic, create_ic_with, BuildParams},
-    ic::primary::{final_render, FinalParams},
+    ic::build::BuildParams,
+    ic::primary::FinalParams,
     image::{write_file_atomic, Image},
     lights::Lights,
     metrics,
-    pt::{self, Budget, Progress, PtContext, PtParams},
+    pt::{self, Budget, Progress, PtContext, PtParams, Window},
     scene::Scene,
 };
 use std::path::{Path, PathBuf};
@@ -257,21 +258,17 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
         Some(g) => Some(irrcache_gpu::GpuScene::upload(g, scene)?),
         None => None,
     };
+    let dev = match (gpu, gpu_scene.as_ref()) {
+        (Some(g), Some(gs)) => Device::Gpu { ctx: g, scene: gs },
+        _ => Device::Cpu,
+    };
     // PT ladder (and PT + OIDN on the same images)
     let (aov_albedo, aov_normal) = crate::denoise::aovs(scene, caster.as_ref(), &cam, w, h);
     for &spp in &p.pt_ladder {
         steps.next(format!("{}: PT {spp} spp", scene.name));
         let t = Instant::now();
-        let (img, rays_ps, sps) = match gpu.zip(gpu_scene.as_ref()) {
-            Some((g, gs)) => {
-                let r = irrcache_gpu::stages::pt(g, gs, &cam, w, h, &params, spp, None)?;
-                (r.image, r.stats.rays_per_second, r.stats.samples_per_second)
-            }
-            None => {
-                let r = pt::render(&ctx, &cam, w, h, Budget::Spp(spp), progress);
-                (r.image, r.stats.rays_per_second, r.stats.samples_per_second)
-            }
-        };
+        let (r, _) = pipeline::final_render(dev, &ctx, None, p.final_params, &cam, w, h, Window::full(w, h), Budget::Spp(spp), progress)?;
+        let (img, rays_ps, sps) = (r.image, r.stats.rays_per_second, r.stats.samples_per_second);
         let secs = t.elapsed().as_secs_f64();
         let (pl, ps, fl, rm, eh, ep) = score(&img, &reference)?;
         runs.push(Run { method: "pt".into(), setting: format!("{spp} spp"), seconds: secs, seconds_build: 0.0, seconds_render: secs, spp_mean: spp as f64, psnr_linear: pl, psnr_linear_corrected: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, records: None, samples_per_record: None, rays_per_second: rays_ps, samples_per_second: sps, insert_share: None, breakdown: None, baseline_seconds_same_psnr: None, baseline_extrapolated: None, acceleration: None });
@@ -294,25 +291,9 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
         let t = Instant::now();
         let dump = out.join(format!("dump-{name}-ic{acc}"));
         let before = gpu.map(|g| g.stage_seconds.lock().unwrap().clone());
-        let (_cache, _g, st, r) = match gpu.zip(gpu_scene.as_ref()) {
-            Some((g, gs)) => {
-                // records evaluated and the final image rendered on the GPU
-                let ev = crate::render::GpuEvaluator::new(g, gs, params, lights.scene_radius);
-                let (cache, gb, st) = create_ic_with(&ctx, &cam, w, h, &bp, Some(&dump), progress, &ev);
-                if let Some(e) = ev.into_error() {
-                    return Err(e.into());
-                }
-                let gr = irrcache_gpu::stages::ic_final_render(g, gs, &cache, &p.final_params, &cam, w, h, &params, spp, None)?;
-                let stats = pt::PtStats { width: w, height: h, seconds_render: gr.stats.seconds_wall + gr.stats.seconds_primary, seconds_primary: gr.stats.seconds_primary, rays_per_second: gr.stats.rays_per_second, samples_per_second: gr.stats.samples_per_second, spp_mean: spp as f64, ic_lookups: gr.stats.ic_lookups, ic_misses: gr.stats.ic_misses, ic_reused: gr.stats.ic_reused, ..Default::default() };
-                let n = (w * h) as usize;
-                (cache, gb, st, pt::RenderOutput { image: gr.image, variance: gr.variance, spp: vec![spp; n], stats })
-            }
-            None => {
-                let (cache, gb, st) = create_ic(&ctx, &cam, w, h, &bp, Some(&dump), progress);
-                let r = final_render(&ctx, &cache, p.final_params, &cam, w, h, Budget::Spp(spp), progress);
-                (cache, gb, st, r)
-            }
-        };
+        // the build and the final render on the audit's device (GPU: every stage but insertion)
+        let (cache, _g, st) = pipeline::build_cache(dev, &ctx, &cam, w, h, &bp, Some(&dump), progress)?;
+        let (r, _) = pipeline::final_render(dev, &ctx, Some(&cache), p.final_params, &cam, w, h, Window::full(w, h), Budget::Spp(spp), progress)?;
         let seconds_build = st.seconds_total;
         let secs = t.elapsed().as_secs_f64();
         let gpu_stage_seconds = gpu.zip(before).map(|(g, b)| {

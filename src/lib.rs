@@ -8,6 +8,7 @@ pub mod cli;
 pub mod denoise;
 pub mod machine;
 pub mod merge;
+pub mod pipeline;
 pub mod progress;
 pub mod render;
 

@@ -1,26 +1,19 @@
 //! `irrcache render`: load a scene (or the built-in Cornell box), build the ray caster, render with the chosen
 //! method and budget, write EXR/PNG/stats. Used by the CLI and the integration tests alike.
 use crate::backend::{self, Backend, Resolved};
-use irrcache_gpu::{ic_world::World, stages::{self, GpuPtStats}, GpuScene};
-use glam::Vec3;
 use crate::machine::{describe, Machine};
+use crate::pipeline::{self, Device};
 use anyhow::{bail, Context, Result};
+use irrcache_gpu::{stages::GpuPtStats, GpuScene};
 use irrcache_reference::{
     accel::{self, CasterKind},
-    image::{write_file_atomic, Image},
-    lights::Lights,
-    pt::{self, Budget, Progress, PtContext, PtParams, PtStats, RenderOutput, Window},
-    image::TileInfo,
-    ic::build::{create_ic, create_ic_with, BuildParams, BuildStats},
-    ic::cache::{interpolate_image, Evaluator, IrradianceCache},
-    ic::world::{world_stage, WorldOutput, WorldParams},
-    gbuffer::GBuffer,
-    sampling::luminance,
-    scene::Camera,
-    ic::evaluate::{Content, EvalStats},
-    ic::{discontinuity::{DiscParams, Map, Pyramid}, dither::DitherParams, IcParams, IcRecord},
+    ic::build::{BuildParams, BuildStats},
     ic::file as ic_file,
-    ic::primary::{final_render_window, FinalParams},
+    ic::primary::FinalParams,
+    ic::IcParams,
+    image::{write_file_atomic, Image, TileInfo},
+    lights::Lights,
+    pt::{Budget, Progress, PtContext, PtParams, PtStats, RenderOutput, Window},
     scene::{LoadStats, Scene},
 };
 use std::path::{Path, PathBuf};
@@ -133,104 +126,6 @@ pub struct Rendered {
     pub tile: Option<TileInfo>,
 }
 
-/// Stage `ic/evaluate` on the GPU, for the cache build. A GPU failure is kept and reported after the build.
-pub struct GpuEvaluator<'a> {
-    pub ctx: &'a irrcache_gpu::GpuContext,
-    pub scene: &'a GpuScene,
-    pub pt: PtParams,
-    pub scene_radius: f32,
-    pub error: std::sync::Mutex<Option<irrcache_gpu::GpuError>>,
-}
-
-impl Evaluator for GpuEvaluator<'_> {
-    fn evaluate(&self, records: &mut [IcRecord], first_id: u32, params: &IcParams) -> EvalStats {
-        let t = Instant::now();
-        match stages::ic_evaluate(self.ctx, self.scene, records, first_id, params, &self.pt, self.scene_radius, Content::Indirect) {
-            Ok(st) => EvalStats { records: st.records, rays_hemisphere: st.rays_hemisphere, seconds: t.elapsed().as_secs_f64(), mean_samples_per_record: st.rays_hemisphere as f64 / st.records.max(1) as f64, ..Default::default() },
-            Err(e) => self.fail(e, EvalStats::default),
-        }
-    }
-
-    /// Stage `ic/interpolate` of a screen-space pass: the current cache uploaded, one GPU lookup per visible pixel.
-    fn interpolate_image(&self, cache: &IrradianceCache, g: &GBuffer, visible: &[bool]) -> Vec<(f32, bool)> {
-        let idx: Vec<usize> = (0..g.pixels.len()).filter(|&i| visible[i]).collect();
-        let r = stages::GpuCache::upload(self.ctx, Some(cache)).and_then(|gc| {
-            let q: Vec<(Vec3, Vec3)> = idx.iter().map(|&i| (g.pixels[i].p(), g.pixels[i].n())).collect();
-            stages::ic_lookups(self.ctx, &gc, &q, 1)
-        });
-        match r {
-            Ok((res, _)) => {
-                let mut out = vec![(0.0, false); g.pixels.len()];
-                for (&i, v) in idx.iter().zip(&res) {
-                    out[i] = (luminance(Vec3::new(v[0], v[1], v[2])), v[3] >= cache.params.min_weight);
-                }
-                out
-            }
-            Err(e) => self.fail(e, || interpolate_image(cache, g, visible)),
-        }
-    }
-
-    /// Stage `ic/world` on the GPU: candidates, Z-curve sort, clusters and distinct normals (gpu/src/ic_world.rs).
-    fn world(&self, ctx: &PtContext, cache: &IrradianceCache, cam: &Camera, w: u32, h: u32, wp: &WorldParams, seed: u32, pass: u32) -> WorldOutput {
-        let r = stages::GpuCache::upload(self.ctx, Some(cache))
-            .and_then(|gc| World::new(self.ctx, Some(self.scene), Some(gc)))
-            .and_then(|wo| wo.run_pass(cam, w, h, wp, self.pt.max_depth, seed, pass));
-        match r {
-            Ok((chosen, st)) => WorldOutput { chosen, candidates: st.candidates, clusters: st.clusters },
-            Err(e) => self.fail(e, || world_stage(ctx, cache, cam, w, h, wp, seed, pass)),
-        }
-    }
-
-    fn geometry_dither(&self, g: &irrcache_reference::gbuffer::GBuffer, disc: &DiscParams, dp: &DitherParams, eligible: &[bool], seed: u32) -> (Pyramid, Map, Vec<u32>) {
-        let r = stages::ic_geometry_dither(self.ctx, g, disc, dp, seed, 0);
-        self.finish_dither(r, eligible, || {
-            let pyr = irrcache_reference::ic::discontinuity::geometry_pyramid(g, disc);
-            let b = irrcache_reference::ic::discontinuity::blend(&pyr);
-            (pyr, b)
-        })
-    }
-
-    fn irradiance_dither(&self, w: u32, h: u32, e: &[f32], covered: &[bool], visible: &[bool], disc: &DiscParams, dp: &DitherParams, eligible: &[bool], seed: u32, pass: u32) -> (Pyramid, Map, Vec<u32>) {
-        let r = stages::ic_irradiance_dither(self.ctx, w, h, e, covered, visible, disc, dp, seed, pass);
-        self.finish_dither(r, eligible, || {
-            let pyr = irrcache_reference::ic::discontinuity::irradiance_pyramid(w, h, e, covered, visible, disc);
-            let b = irrcache_reference::ic::discontinuity::blend(&pyr);
-            (pyr, b)
-        })
-    }
-}
-
-impl<'a> GpuEvaluator<'a> {
-    pub fn new(ctx: &'a irrcache_gpu::GpuContext, scene: &'a GpuScene, pt: PtParams, scene_radius: f32) -> GpuEvaluator<'a> {
-        GpuEvaluator { ctx, scene, pt, scene_radius, error: std::sync::Mutex::new(None) }
-    }
-
-    /// The first GPU failure of the build, if any (its stage fell back to the CPU's result).
-    pub fn into_error(self) -> Option<irrcache_gpu::GpuError> {
-        self.error.into_inner().unwrap()
-    }
-
-    /// Keep the first GPU error (reported after the build) and go on with the CPU's result.
-    fn fail<T>(&self, e: irrcache_gpu::GpuError, cpu: impl FnOnce() -> T) -> T {
-        self.error.lock().unwrap().get_or_insert(e);
-        cpu()
-    }
-
-    /// The GPU's mask restricted to the eligible pixels; on a GPU failure, keep the error and return empty maps.
-    fn finish_dither(&self, r: Result<(Pyramid, Map, Vec<bool>), irrcache_gpu::GpuError>, eligible: &[bool], empty: impl FnOnce() -> (Pyramid, Map)) -> (Pyramid, Map, Vec<u32>) {
-        match r {
-            Ok((pyr, b, mask)) => {
-                let sel = mask.iter().zip(eligible).enumerate().filter(|(_, (m, e))| **m && **e).map(|(i, _)| i as u32).collect();
-                (pyr, b, sel)
-            }
-            Err(e) => self.fail(e, || {
-                let (p, b) = empty();
-                (p, b, vec![])
-            }),
-        }
-    }
-}
-
 pub fn load_scene(path: Option<&Path>) -> Result<Scene> {
     match path {
         None => Ok(Scene::cornell_box()),
@@ -304,6 +199,10 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         Resolved::Cpu => None,
     };
     let seconds_upload = tu.elapsed().as_secs_f64();
+    let dev = match (&resolved, gpu_scene.as_ref()) {
+        (Resolved::Gpu(g), Some(gs)) => Device::Gpu { ctx: g, scene: gs },
+        _ => Device::Cpu,
+    };
     let mut ic_report = None;
     let cache;
     let mut ic_cache = None;
@@ -323,18 +222,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
                 c
             }
             None => {
-                let (c, _g, st) = match &resolved {
-                    Resolved::Gpu(g) => {
-                        let gs = gpu_scene.as_ref().expect("uploaded above");
-                        let ev = GpuEvaluator::new(g, gs, req.params, lights.scene_radius);
-                        let r = create_ic_with(&ctx, &camera, req.width, height, &bp, req.ic.dump.as_deref(), progress, &ev);
-                        if let Some(e) = ev.into_error() {
-                            return Err(e.into());
-                        }
-                        r
-                    }
-                    Resolved::Cpu => create_ic(&ctx, &camera, req.width, height, &bp, req.ic.dump.as_deref(), progress),
-                };
+                let (c, _g, st) = pipeline::build_cache(dev, &ctx, &camera, req.width, height, &bp, req.ic.dump.as_deref(), progress)?;
                 build_stats = Some(st);
                 c
             }
@@ -380,49 +268,10 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
     if req.denoise && !crate::denoise::available() {
         bail!("--denoise needs OpenImageDenoise: this build has no `denoise` feature");
     }
-    let mut output = match &resolved {
-        Resolved::Cpu => match ic_cache {
-            Some(c) => final_render_window(&ctx, c, fp, &camera, req.width, height, win, budget, progress),
-            None => pt::render_window(&ctx, &camera, req.width, height, win, budget, progress),
-        },
-        Resolved::Gpu(gctx) => {
-            let gs = gpu_scene.as_ref().expect("uploaded above");
-            let (spp, secs) = match budget {
-                Budget::Spp(n) => (n.max(1), None),
-                Budget::Time { seconds, max_spp } => (max_spp.max(1), Some(seconds)),
-                Budget::Accuracy { .. } => unreachable!("refused above"),
-            };
-            progress.start(1, if ic_cache.is_some() { "ic final render (gpu)" } else { "pt (gpu)" });
-            let r = match ic_cache {
-                Some(c) => stages::ic_final_render(gctx, gs, c, &fp, &camera, req.width, height, &req.params, spp, secs)?,
-                None => stages::pt(gctx, gs, &camera, req.width, height, &req.params, spp, secs)?,
-            };
-            progress.finish();
-            let n = (req.width * height) as usize;
-            let st = &r.stats;
-            let stats = PtStats {
-                width: req.width,
-                height,
-                rays_closest: st.rays_closest,
-                rays_shadow: st.rays_shadow,
-                rays_total: st.rays_closest + st.rays_shadow,
-                seconds_render: st.seconds_wall + st.seconds_primary,
-                rays_per_second: st.rays_per_second,
-                samples_per_second: st.samples_per_second,
-                spp_mean: st.spp as f64,
-                spp_min: st.spp,
-                spp_max: st.spp,
-                nonfinite_samples: 0,
-                threads: 0,
-                ic_lookups: st.ic_lookups,
-                ic_misses: st.ic_misses,
-                ic_reused: st.ic_reused,
-                seconds_primary: st.seconds_primary,
-            };
-            gpu_report = Some(GpuReport { device: gctx.describe(), scene_bytes: gs.bytes, bvh_nodes: gs.nodes, seconds_upload, pt: r.stats.clone(), stage_seconds: gctx.stage_seconds.lock().unwrap().clone() });
-            RenderOutput { image: r.image, variance: r.variance, spp: vec![st.spp; n], stats }
-        }
-    };
+    let (mut output, gpu_stats) = pipeline::final_render(dev, &ctx, ic_cache, fp, &camera, req.width, height, win, budget, progress)?;
+    if let (Some(st), Resolved::Gpu(gctx), Some(gs)) = (gpu_stats, &resolved, gpu_scene.as_ref()) {
+        gpu_report = Some(GpuReport { device: gctx.describe(), scene_bytes: gs.bytes, bvh_nodes: gs.nodes, seconds_upload, pt: st, stage_seconds: gctx.stage_seconds.lock().unwrap().clone() });
+    }
     // the audit's PT + OIDN / IC + OIDN: the RT filter with first-hit albedo and normal AOVs (the variance image
     // stays the noisy estimate's)
     let mut seconds_denoise = 0.0;

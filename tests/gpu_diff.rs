@@ -541,11 +541,10 @@ fn irradiance_discontinuity_and_dithering_match_the_cpu() {
     // stage ic/interpolate of the screen-space pass on the GPU (what the build calls): luminance within 1e-4
     // relative, coverage exact except where Σw sits at the minimum weight
     {
-        use irrcache::reference::ic::cache::Evaluator;
+        use irrcache::reference::ic::backend::IcBackend;
         let gs = GpuScene::upload(&ctx, &s).unwrap();
-        let ev = irrcache::render::GpuEvaluator::new(&ctx, &gs, PtParams::default(), l.scene_radius);
-        let gl = ev.interpolate_image(&cache, &g, &visible);
-        assert!(ev.into_error().is_none(), "the GPU interpolation failed");
+        let backend = irrcache_gpu::ic::build::GpuBackend { ctx: &ctx, scene: &gs, cpu: &pctx };
+        let gl = backend.interpolate_image(&cache, &g, &visible).expect("the GPU interpolation");
         let bad = common::compare_within("ic_interpolate/image", &looks, &gl, 1, |a, b| (a.0 - b.0).abs() <= 1e-4 * a.0.abs().max(1e-3) && a.1 == b.1);
         assert!(bad <= 1, "{bad} interpolated pixels differ");
     }

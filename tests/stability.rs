@@ -80,10 +80,10 @@ fn run(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams) -> Outcome {
         let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams { seed: 0, ..Default::default() }, cache: None };
         let mut b = bp.clone();
         b.ic.seed = 0;
-        let ev = irrcache::render::GpuEvaluator::new(&g, &gs, ctx.params, l.scene_radius);
-        let (cache, _, _) = irrcache::reference::ic::build::create_ic_with(&ctx, &cam, W, W, &b, None, &(), &ev);
-        assert!(ev.into_error().is_none());
-        let img = irrcache_gpu::stages::ic_final_render(&g, &gs, &cache, &FinalParams::default(), &cam, W, W, &ctx.params, ic_spp, None).unwrap().image;
+        let dev = irrcache::pipeline::Device::Gpu { ctx: &g, scene: &gs };
+        let (cache, _, _) = irrcache::pipeline::build_cache(dev, &ctx, &cam, W, W, &b, None, &()).unwrap();
+        let win = irrcache::reference::pt::Window::full(W, W);
+        let img = irrcache::pipeline::final_render(dev, &ctx, Some(&cache), FinalParams::default(), &cam, W, W, win, Budget::Spp(ic_spp), &()).unwrap().0.image;
         metrics::psnr_linear(&img, first_cpu.as_ref().unwrap())
     });
     if gpu_vs_cpu.is_none() {

@@ -1,6 +1,7 @@
 //! irrcache-gpu: the renderer's stages as wgpu compute pipelines over the WGSL in `shaders/`, each checked against
 //! its CPU twin in `irrcache-reference` (tests/gpu_*.rs). Vulkan only: a real GPU, or Mesa's lavapipe in CI.
 pub mod context;
+pub mod ic;
 pub mod ic_world;
 pub mod scene;
 pub mod shaders;

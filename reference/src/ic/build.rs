@@ -6,12 +6,13 @@
 //!    distinct normals, insertion).
 //! Every batch is evaluated and inserted at once (`IrradianceCache::insert`). With `dump`, each stage's images are
 //! written for inspection (the paper's Fig. 5 as `records_pass*.png`).
-use super::cache::{CpuEvaluator, Evaluator, InsertStats, IrradianceCache};
+use super::backend::{CpuBackend, IcBackend, StageError};
+use super::cache::{InsertStats, IrradianceCache};
 use super::discontinuity::{DiscParams, Map, Pyramid};
 use super::dither::DitherParams;
 use super::record::{IcParams, IcRecord};
 use super::world::{records, WorldParams};
-use crate::gbuffer::{gbuffer, GBuffer};
+use crate::gbuffer::GBuffer;
 use crate::image::Image;
 use crate::pt::{Progress, PtContext};
 use crate::scene::Camera;
@@ -124,16 +125,19 @@ fn dump_records(dir: &Path, name: &str, g: &GBuffer, cam: &Camera, cache: &Irrad
 
 /// Build the cache for the view `cam` at `w`×`h`, evaluating records on the CPU.
 pub fn create_ic(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildParams, dump: Option<&Path>, progress: &dyn Progress) -> (IrradianceCache, GBuffer, BuildStats) {
-    create_ic_with(ctx, cam, w, h, bp, dump, progress, &CpuEvaluator(ctx))
+    match create_ic_with(ctx, cam, w, h, bp, dump, progress, &CpuBackend(ctx)) {
+        Ok(r) => r,
+        Err(e) => unreachable!("the CPU backend has no failing stage: {e}"),
+    }
 }
 
-/// The same with another record evaluator (the GPU's).
+/// The same on a backend (the CPU's or the GPU's): the first stage that fails ends the build with its error.
 #[allow(clippy::too_many_arguments)]
-pub fn create_ic_with(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildParams, dump: Option<&Path>, progress: &dyn Progress, eval: &dyn Evaluator) -> (IrradianceCache, GBuffer, BuildStats) {
+pub fn create_ic_with(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildParams, dump: Option<&Path>, progress: &dyn Progress, backend: &dyn IcBackend) -> Result<(IrradianceCache, GBuffer, BuildStats), StageError> {
     let t0 = Instant::now();
     let mut st = BuildStats { pixels: (w * h) as usize, ..Default::default() };
     let mut cache = IrradianceCache::new(bp.ic);
-    let g = gbuffer(ctx.scene, ctx.caster, cam, w, h);
+    let g = backend.gbuffer(cam, w, h)?;
     let visible: Vec<bool> = g.pixels.iter().map(|p| p.hit() && ctx.scene.materials[p.material as usize].is_lambertian()).collect();
     let mut has_record = vec![false; (w * h) as usize];
     let seed = bp.ic.seed;
@@ -143,19 +147,20 @@ pub fn create_ic_with(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildP
         let px = &g.pixels[i as usize];
         IcRecord::new(px.p(), px.n(), bp.r_min_px * px.footprint, bp.r_max_px * px.footprint)
     };
-    let run_insert = |cache: &mut IrradianceCache, batch: Vec<IcRecord>, st: &mut BuildStats| {
+    let run_insert = |cache: &mut IrradianceCache, batch: Vec<IcRecord>, st: &mut BuildStats| -> Result<(), StageError> {
         if batch.is_empty() {
-            return;
+            return Ok(());
         }
-        let s = cache.insert_with(batch, eval);
+        let s = cache.insert_with(batch, backend)?;
         st.seconds_evaluate += s.seconds_evaluate;
         st.seconds_insert += s.seconds_knn + s.seconds_validity_clamp + s.seconds_neighbour_clamp + s.seconds_octree;
         st.inserts.push(s);
+        Ok(())
     };
 
     // the very first pass: geometry discontinuities
     let tp = Instant::now();
-    let (pyr, b, sel) = eval.geometry_dither(&g, &bp.disc, &bp.geometry_dither, &visible, seed);
+    let (pyr, b, sel) = backend.geometry_dither(&g, &bp.disc, &bp.geometry_dither, &visible, seed)?;
     if let Some(d) = dump {
         let _ = std::fs::create_dir_all(d);
         let gb = Image { width: w, height: h, data: g.pixels.iter().map(|p| p.n() * 0.5 + Vec3::splat(0.5)).collect() };
@@ -170,7 +175,7 @@ pub fn create_ic_with(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildP
         has_record[i as usize] = true;
     }
     st.first_pass_records = sel.len();
-    run_insert(&mut cache, sel.iter().map(|&i| record_at(i)).collect(), &mut st);
+    run_insert(&mut cache, sel.iter().map(|&i| record_at(i)).collect(), &mut st)?;
     st.passes.push(PassStats { pass: 0, screen_selected: sel.len(), screen_records: sel.len(), candidates: sel.len(), seconds: tp.elapsed().as_secs_f64(), ..Default::default() });
     if let Some(d) = dump {
         dump_records(d, "records_pass0", &g, cam, &cache);
@@ -180,13 +185,13 @@ pub fn create_ic_with(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildP
     for pass in 1..=bp.max_passes {
         let tp = Instant::now();
         // screen-space stage: the cache's own interpolation at every pixel
-        let looks = eval.interpolate_image(&cache, &g, &visible);
+        let looks = backend.interpolate_image(&cache, &g, &visible)?;
         let e: Vec<f32> = looks.iter().map(|x| x.0).collect();
         let covered: Vec<bool> = looks.iter().map(|x| x.1).collect();
         let eligible: Vec<bool> = visible.iter().zip(&has_record).map(|(&v, &r)| v && !r).collect();
         // F2's density decays with the pass: later passes refine only where F1's thresholds still fire
         let dp = DitherParams { density: bp.irradiance_dither.density / pass as f32, ..bp.irradiance_dither.clone() };
-        let (pyr, b, sel) = eval.irradiance_dither(w, h, &e, &covered, &visible, &bp.disc, &dp, &eligible, seed, pass);
+        let (pyr, b, sel) = backend.irradiance_dither(w, h, &e, &covered, &visible, &bp.disc, &dp, &eligible, seed, pass)?;
         // a selected pixel within R_min of an existing record adds nothing
         let sel: Vec<u32> = sel
             .into_iter()
@@ -208,12 +213,12 @@ pub fn create_ic_with(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildP
             has_record[i as usize] = true;
         }
         let screen_records = sel.len();
-        run_insert(&mut cache, sel.iter().map(|&i| record_at(i)).collect(), &mut st);
+        run_insert(&mut cache, sel.iter().map(|&i| record_at(i)).collect(), &mut st)?;
         // world-space stage
-        let wo = eval.world(ctx, &cache, cam, w, h, &bp.world, seed, pass);
+        let wo = backend.world(&cache, cam, w, h, &bp.world, seed, pass)?;
         let batch = records(&wo.chosen, bp.r_min_px, bp.r_max_px);
         let world_records = batch.len();
-        run_insert(&mut cache, batch, &mut st);
+        run_insert(&mut cache, batch, &mut st)?;
         let total = screen_records + world_records;
         st.passes.push(PassStats {
             pass,
@@ -238,5 +243,5 @@ pub fn create_ic_with(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildP
     st.seconds_total = t0.elapsed().as_secs_f64();
     st.seconds_other = (st.seconds_total - st.seconds_evaluate - st.seconds_insert).max(0.0);
     st.mean_samples_per_record = cache.records.iter().map(|r| r.samples as f64).sum::<f64>() / cache.records.len().max(1) as f64;
-    (cache, g, st)
+    Ok((cache, g, st))
 }

@@ -2,8 +2,6 @@
 //! auxiliary k-NN structure; validity-radius clamping of the new records; neighbour clamping over the cache; the
 //! final radius clamped to [R_min, R_max]; rebuild the main octree. Timed by phase for the IC statistics.
 use super::clamp::{neighbour_clamp, validity_radius_clamp};
-use super::discontinuity::{blend, geometry_pyramid, irradiance_pyramid, DiscParams, Map, Pyramid};
-use super::dither::{dither, DitherParams};
 use super::evaluate::{evaluate, Content, EvalStats};
 use super::interpolate::{interpolate, interpolate_with_gradient, Lookup};
 use super::knn::PointSet;
@@ -13,43 +11,7 @@ use crate::pt::PtContext;
 use glam::Vec3;
 use std::time::Instant;
 
-/// Who runs the build's heavy stages: `ic/evaluate` always, and optionally the discontinuity + dithering stages,
-/// the screen-space interpolation and the world-space stage (default: the CPU oracle's). The CPU's, or the GPU's
-/// (`irrcache-gpu`, `irrcache::render::GpuEvaluator`).
-pub trait Evaluator: Sync {
-    /// The cache's interpolation at every pixel of a screen-space pass: (luminance of E, lookup hit); `(0, false)`
-    /// where `visible` is false.
-    fn interpolate_image(&self, cache: &IrradianceCache, g: &crate::gbuffer::GBuffer, visible: &[bool]) -> Vec<(f32, bool)> {
-        interpolate_image(cache, g, visible)
-    }
-
-    /// The world-space stage of pass `pass` (ctx: the CPU's scene, for the default).
-    #[allow(clippy::too_many_arguments)]
-    fn world(&self, ctx: &PtContext, cache: &IrradianceCache, cam: &crate::scene::Camera, w: u32, h: u32, wp: &super::world::WorldParams, seed: u32, pass: u32) -> super::world::WorldOutput {
-        super::world::world_stage(ctx, cache, cam, w, h, wp, seed, pass)
-    }
-
-    fn evaluate(&self, records: &mut [IcRecord], first_id: u32, params: &IcParams) -> EvalStats;
-
-    /// Geometry discontinuity pyramid, blend, dithering; the selected pixels (ascending) among `eligible`.
-    fn geometry_dither(&self, g: &crate::gbuffer::GBuffer, disc: &DiscParams, dp: &DitherParams, eligible: &[bool], seed: u32) -> (Pyramid, Map, Vec<u32>) {
-        let pyr = geometry_pyramid(g, disc);
-        let b = blend(&pyr);
-        let sel = dither(&pyr, &b, dp, eligible, seed, 0);
-        (pyr, b, sel)
-    }
-
-    /// The irradiance discontinuity of a screen-space pass, blend, dithering.
-    #[allow(clippy::too_many_arguments)]
-    fn irradiance_dither(&self, w: u32, h: u32, e: &[f32], covered: &[bool], visible: &[bool], disc: &DiscParams, dp: &DitherParams, eligible: &[bool], seed: u32, pass: u32) -> (Pyramid, Map, Vec<u32>) {
-        let pyr = irradiance_pyramid(w, h, e, covered, visible, disc);
-        let b = blend(&pyr);
-        let sel = dither(&pyr, &b, dp, eligible, seed, pass);
-        (pyr, b, sel)
-    }
-}
-
-/// The CPU's `Evaluator::interpolate_image` (also the GPU evaluator's fallback).
+/// The CPU's stage `ic/interpolate` of a screen-space pass (`IcBackend::interpolate_image`).
 pub fn interpolate_image(cache: &IrradianceCache, g: &crate::gbuffer::GBuffer, visible: &[bool]) -> Vec<(f32, bool)> {
     use rayon::prelude::*;
     g.pixels
@@ -63,14 +25,6 @@ pub fn interpolate_image(cache: &IrradianceCache, g: &crate::gbuffer::GBuffer, v
             (crate::sampling::luminance(l.e), l.hit(&cache.params))
         })
         .collect()
-}
-
-pub struct CpuEvaluator<'a, 'b>(pub &'a PtContext<'b>);
-
-impl Evaluator for CpuEvaluator<'_, '_> {
-    fn evaluate(&self, records: &mut [IcRecord], first_id: u32, params: &IcParams) -> EvalStats {
-        evaluate(records, first_id, self.0, params, Content::Indirect)
-    }
 }
 
 #[derive(Clone, Debug, Default, serde::Serialize)]
@@ -116,14 +70,20 @@ impl IrradianceCache {
     }
 
     /// Evaluate and insert a batch (positions, normals, r_min/r_max set by the caller).
-    pub fn insert(&mut self, batch: Vec<IcRecord>, ctx: &PtContext) -> InsertStats {
-        self.insert_with(batch, &CpuEvaluator(ctx))
+    pub fn insert(&mut self, mut batch: Vec<IcRecord>, ctx: &PtContext) -> InsertStats {
+        let t = Instant::now();
+        let ev = evaluate(&mut batch, self.records.len() as u32, ctx, &self.params, Content::Indirect);
+        self.finish_insert(batch, ev, t)
     }
 
-    /// The same, with the records evaluated by `eval` (the CPU or the GPU stage).
-    pub fn insert_with(&mut self, mut batch: Vec<IcRecord>, eval: &dyn Evaluator) -> InsertStats {
+    /// The same, with the records evaluated by `backend` (the CPU's or the GPU's stage).
+    pub fn insert_with(&mut self, mut batch: Vec<IcRecord>, backend: &dyn super::backend::IcBackend) -> super::backend::StageResult<InsertStats> {
         let t = Instant::now();
-        let evaluate = eval.evaluate(&mut batch, self.records.len() as u32, &self.params);
+        let ev = backend.evaluate(&mut batch, self.records.len() as u32, &self.params)?;
+        Ok(self.finish_insert(batch, ev, t))
+    }
+
+    fn finish_insert(&mut self, batch: Vec<IcRecord>, evaluate: EvalStats, t: Instant) -> InsertStats {
         let seconds_evaluate = t.elapsed().as_secs_f64();
         let mut st = self.insert_evaluated(batch);
         st.evaluate = evaluate;

@@ -11,6 +11,7 @@
 //! The final render (§3.3) is the path tracer with a cache (`pt::PtContext::cache`).
 //! Data are flat arrays of `#[repr(C)]` Pod structs with u32 indices and f32 values, reduced in a fixed order,
 //! so the GPU stages can mirror them line by line.
+pub mod backend;
 pub mod build;
 pub mod cache;
 pub mod clamp;

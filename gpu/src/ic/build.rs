@@ -1,0 +1,86 @@
+//! The GPU backend of `Create_IC` (`irrcache_reference::ic::backend::IcBackend`): the G-buffer, discontinuity +
+//! dithering, the screen-space interpolation, the world-space stage and the record evaluation run as wgpu
+//! pipelines; insertion stays on the CPU (the build loop in `irrcache_reference::ic::build`). A GPU error ends
+//! the build with that error, named by stage: no stage falls back to the CPU mid-build.
+//!
+//! The G-buffer is still traced by the CPU caster (`cpu`): the GPU's (`stages::gbuffer`) agrees to 1e-4, but the
+//! build's thresholds amplify such differences into other record sets (the stability suite's GPU-vs-CPU image
+//! falls from >= 40 dB to 36 dB), so moving it waits for a build that is robust to them.
+use crate::ic_world::World;
+use crate::stages::{self, GpuCache};
+use crate::{GpuContext, GpuError, GpuScene};
+use glam::Vec3;
+use irrcache_reference::gbuffer::GBuffer;
+use irrcache_reference::ic::backend::{IcBackend, Selection, StageError, StageResult};
+use irrcache_reference::ic::cache::IrradianceCache;
+use irrcache_reference::ic::discontinuity::DiscParams;
+use irrcache_reference::ic::dither::DitherParams;
+use irrcache_reference::ic::evaluate::{Content, EvalStats};
+use irrcache_reference::ic::world::{WorldOutput, WorldParams};
+use irrcache_reference::ic::{IcParams, IcRecord};
+use irrcache_reference::sampling::luminance;
+use irrcache_reference::scene::Camera;
+use std::time::Instant;
+
+pub struct GpuBackend<'a> {
+    pub ctx: &'a GpuContext,
+    /// the CPU side of the scene: the G-buffer's caster
+    pub cpu: &'a irrcache_reference::pt::PtContext<'a>,
+    pub scene: &'a GpuScene,
+}
+
+fn fail(stage: &'static str) -> impl Fn(GpuError) -> StageError {
+    move |e| StageError { backend: "gpu", stage, msg: e.to_string() }
+}
+
+/// The mask restricted to the eligible pixels, as the CPU's `dither` returns it (ascending indices).
+fn selected(mask: &[bool], eligible: &[bool]) -> Vec<u32> {
+    mask.iter().zip(eligible).enumerate().filter(|(_, (m, e))| **m && **e).map(|(i, _)| i as u32).collect()
+}
+
+impl IcBackend for GpuBackend<'_> {
+    fn name(&self) -> &'static str {
+        "gpu"
+    }
+
+    fn gbuffer(&self, cam: &Camera, w: u32, h: u32) -> StageResult<GBuffer> {
+        Ok(irrcache_reference::gbuffer::gbuffer(self.cpu.scene, self.cpu.caster, cam, w, h))
+    }
+
+    fn geometry_dither(&self, g: &GBuffer, disc: &DiscParams, dp: &DitherParams, eligible: &[bool], seed: u32) -> StageResult<Selection> {
+        let (pyr, b, mask) = stages::ic_geometry_dither(self.ctx, g, disc, dp, seed, 0).map_err(fail("ic/dither (geometry)"))?;
+        Ok((pyr, b, selected(&mask, eligible)))
+    }
+
+    fn irradiance_dither(&self, w: u32, h: u32, e: &[f32], covered: &[bool], visible: &[bool], disc: &DiscParams, dp: &DitherParams, eligible: &[bool], seed: u32, pass: u32) -> StageResult<Selection> {
+        let (pyr, b, mask) = stages::ic_irradiance_dither(self.ctx, w, h, e, covered, visible, disc, dp, seed, pass).map_err(fail("ic/dither (irradiance)"))?;
+        Ok((pyr, b, selected(&mask, eligible)))
+    }
+
+    /// The current cache uploaded, one GPU lookup per visible pixel.
+    fn interpolate_image(&self, cache: &IrradianceCache, g: &GBuffer, visible: &[bool]) -> StageResult<Vec<(f32, bool)>> {
+        let idx: Vec<usize> = (0..g.pixels.len()).filter(|&i| visible[i]).collect();
+        let q: Vec<(Vec3, Vec3)> = idx.iter().map(|&i| (g.pixels[i].p(), g.pixels[i].n())).collect();
+        let (res, _) = GpuCache::upload(self.ctx, Some(cache)).and_then(|gc| stages::ic_lookups(self.ctx, &gc, &q, 1)).map_err(fail("ic/interpolate"))?;
+        let mut out = vec![(0.0, false); g.pixels.len()];
+        for (&i, v) in idx.iter().zip(&res) {
+            out[i] = (luminance(Vec3::new(v[0], v[1], v[2])), v[3] >= cache.params.min_weight);
+        }
+        Ok(out)
+    }
+
+    /// Candidates, Z-curve sort, clusters and distinct normals (`ic_world.rs`).
+    fn world(&self, cache: &IrradianceCache, cam: &Camera, w: u32, h: u32, wp: &WorldParams, seed: u32, pass: u32) -> StageResult<WorldOutput> {
+        let (chosen, st) = GpuCache::upload(self.ctx, Some(cache))
+            .and_then(|gc| World::new(self.ctx, Some(self.scene), Some(gc)))
+            .and_then(|wo| wo.run_pass(cam, w, h, wp, self.cpu.params.max_depth, seed, pass))
+            .map_err(fail("ic/world"))?;
+        Ok(WorldOutput { chosen, candidates: st.candidates, clusters: st.clusters })
+    }
+
+    fn evaluate(&self, records: &mut [IcRecord], first_id: u32, params: &IcParams) -> StageResult<EvalStats> {
+        let t = Instant::now();
+        let st = stages::ic_evaluate(self.ctx, self.scene, records, first_id, params, &self.cpu.params, self.cpu.lights.scene_radius, Content::Indirect).map_err(fail("ic/evaluate"))?;
+        Ok(EvalStats { records: st.records, rays_hemisphere: st.rays_hemisphere, seconds: t.elapsed().as_secs_f64(), mean_samples_per_record: st.rays_hemisphere as f64 / st.records.max(1) as f64, ..Default::default() })
+    }
+}

@@ -1,0 +1,88 @@
+//! One pipeline, two backends: the irradiance-cache build and the final render (PT, or PT reading the cache) on
+//! the CPU or the GPU, written once for `render`, `audit` and the tests. The stages live in `irrcache-reference`
+//! (`ic::build::create_ic_with` over an `ic::backend::IcBackend`) and `irrcache-gpu` (`ic::build::GpuBackend`,
+//! `stages::pt`, `stages::ic_final_render`); this module only chooses between them.
+use anyhow::{bail, Result};
+use irrcache_gpu::{ic::build::GpuBackend, stages::{self, GpuPtStats}, GpuContext, GpuScene};
+use irrcache_reference::{
+    gbuffer::GBuffer,
+    ic::build::{create_ic, create_ic_with, BuildParams, BuildStats},
+    ic::cache::IrradianceCache,
+    ic::primary::{final_render_window, FinalParams},
+    pt::{self, Budget, Progress, PtContext, PtStats, RenderOutput, Window},
+    scene::Camera,
+};
+
+/// Where the stages run.
+#[derive(Clone, Copy)]
+pub enum Device<'a> {
+    Cpu,
+    /// the scene already uploaded (its BVH build counts in no stage's time, as the CPU caster's does not)
+    Gpu { ctx: &'a GpuContext, scene: &'a GpuScene },
+}
+
+/// `Create_IC` on the device: every heavy stage there, insertion on the CPU; a GPU stage's failure ends the build.
+#[allow(clippy::too_many_arguments)]
+pub fn build_cache(dev: Device, ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildParams, dump: Option<&std::path::Path>, progress: &dyn Progress) -> Result<(IrradianceCache, GBuffer, BuildStats)> {
+    Ok(match dev {
+        Device::Cpu => create_ic(ctx, cam, w, h, bp, dump, progress),
+        Device::Gpu { ctx: g, scene } => {
+            let backend = GpuBackend { ctx: g, scene, cpu: ctx };
+            create_ic_with(ctx, cam, w, h, bp, dump, progress, &backend)?
+        }
+    })
+}
+
+/// The final image over window `win` of the `w` × `h` frame: PT, or with `cache` the IC final render (§3.3). On
+/// the GPU also its own statistics; the GPU renders whole frames with `--spp` or `--time` budgets.
+#[allow(clippy::too_many_arguments)]
+pub fn final_render(dev: Device, ctx: &PtContext, cache: Option<&IrradianceCache>, fp: FinalParams, cam: &Camera, w: u32, h: u32, win: Window, budget: Budget, progress: &dyn Progress) -> Result<(RenderOutput, Option<GpuPtStats>)> {
+    match dev {
+        Device::Cpu => Ok((
+            match cache {
+                Some(c) => final_render_window(ctx, c, fp, cam, w, h, win, budget, progress),
+                None => pt::render_window(ctx, cam, w, h, win, budget, progress),
+            },
+            None,
+        )),
+        Device::Gpu { ctx: g, scene } => {
+            if win != Window::full(w, h) {
+                bail!("the GPU backend renders whole frames (no --crop)");
+            }
+            let (spp, secs) = match budget {
+                Budget::Spp(n) => (n.max(1), None),
+                Budget::Time { seconds, max_spp } => (max_spp.max(1), Some(seconds)),
+                Budget::Accuracy { .. } => bail!("--accuracy (adaptive sampling) is not on the GPU backend in this build; use --spp or --time with --backend gpu, or --backend cpu"),
+            };
+            progress.start(1, if cache.is_some() { "ic final render (gpu)" } else { "pt (gpu)" });
+            let r = match cache {
+                Some(c) => stages::ic_final_render(g, scene, c, &fp, cam, w, h, &ctx.params, spp, secs)?,
+                None => stages::pt(g, scene, cam, w, h, &ctx.params, spp, secs)?,
+            };
+            progress.finish();
+            let st = &r.stats;
+            let stats = PtStats {
+                width: w,
+                height: h,
+                rays_closest: st.rays_closest,
+                rays_shadow: st.rays_shadow,
+                rays_total: st.rays_closest + st.rays_shadow,
+                seconds_render: st.seconds_wall + st.seconds_primary,
+                rays_per_second: st.rays_per_second,
+                samples_per_second: st.samples_per_second,
+                spp_mean: st.spp as f64,
+                spp_min: st.spp,
+                spp_max: st.spp,
+                nonfinite_samples: 0,
+                threads: 0,
+                ic_lookups: st.ic_lookups,
+                ic_misses: st.ic_misses,
+                ic_reused: st.ic_reused,
+                seconds_primary: st.seconds_primary,
+            };
+            let n = (w * h) as usize;
+            let gst = r.stats.clone();
+            Ok((RenderOutput { image: r.image, variance: r.variance, spp: vec![st.spp; n], stats }, Some(gst)))
+        }
+    }
+}
