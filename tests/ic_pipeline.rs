@@ -144,3 +144,52 @@ fn cli_ic_stats_dump_save_and_load() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("not an irrcache cache"));
 }
+
+/// A backend whose world-space stage fails at pass 2 (a GPU error, say): the build ends with that error, named by
+/// stage, instead of going on with a fallback.
+#[test]
+fn a_failing_backend_stage_ends_the_build_with_its_error() {
+    use irrcache::reference::ic::backend::{CpuBackend, IcBackend, Selection, StageError, StageResult};
+    use irrcache::reference::ic::{cache::IrradianceCache, discontinuity::DiscParams, dither::DitherParams, evaluate::EvalStats, world::{WorldOutput, WorldParams}, IcParams, IcRecord};
+    use irrcache::reference::{gbuffer::GBuffer, scene::Camera};
+    struct FailsAtPass2<'a, 'b>(CpuBackend<'a, 'b>, std::sync::atomic::AtomicU32);
+    impl IcBackend for FailsAtPass2<'_, '_> {
+        fn name(&self) -> &'static str {
+            "test"
+        }
+        fn gbuffer(&self, cam: &Camera, w: u32, h: u32) -> StageResult<GBuffer> {
+            self.0.gbuffer(cam, w, h)
+        }
+        fn geometry_dither(&self, g: &GBuffer, d: &DiscParams, dp: &DitherParams, e: &[bool], seed: u32) -> StageResult<Selection> {
+            self.0.geometry_dither(g, d, dp, e, seed)
+        }
+        fn irradiance_dither(&self, w: u32, h: u32, e: &[f32], c: &[bool], v: &[bool], d: &DiscParams, dp: &DitherParams, el: &[bool], seed: u32, pass: u32) -> StageResult<Selection> {
+            self.0.irradiance_dither(w, h, e, c, v, d, dp, el, seed, pass)
+        }
+        fn interpolate_image(&self, cache: &IrradianceCache, g: &GBuffer, v: &[bool]) -> StageResult<Vec<(f32, bool)>> {
+            self.0.interpolate_image(cache, g, v)
+        }
+        fn world(&self, cache: &IrradianceCache, cam: &Camera, w: u32, h: u32, wp: &WorldParams, seed: u32, pass: u32) -> StageResult<WorldOutput> {
+            self.1.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            if pass == 2 {
+                return Err(StageError { backend: "test", stage: "ic/world", msg: "device lost".into() });
+            }
+            self.0.world(cache, cam, w, h, wp, seed, pass)
+        }
+        fn evaluate(&self, r: &mut [IcRecord], first: u32, p: &IcParams) -> StageResult<EvalStats> {
+            self.0.evaluate(r, first, p)
+        }
+    }
+    let s = common::load("cornell-box/cornell-box.gltf");
+    let c = accel::build(&s, CasterKind::default_kind()).unwrap();
+    let l = Lights::new(&s);
+    let cam = s.camera(None).unwrap();
+    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
+    let bp = BuildParams { min_candidates: 0, ..Default::default() };
+    let b = FailsAtPass2(CpuBackend(&ctx), Default::default());
+    let r = irrcache::reference::ic::build::create_ic_with(&ctx, &cam, 32, 32, &bp, None, &(), &b);
+    let e = r.err().expect("the build must fail");
+    assert_eq!((e.stage, e.msg.as_str()), ("ic/world", "device lost"));
+    assert_eq!(b.1.load(std::sync::atomic::Ordering::Relaxed), 2, "no pass ran after the failure");
+    assert!(e.to_string().contains("ic/world"), "{e}");
+}
