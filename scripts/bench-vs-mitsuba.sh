@@ -12,7 +12,7 @@
 # rr_depth 3), box filter, independent sampler and thread count (2), prints a markdown table (seconds,
 # samples/s, ratio irrcache/Mitsuba, image agreement) and writes OUT/bench-vs-mitsuba.json and the EXRs.
 # OUT defaults to target/bench-vs-mitsuba.  Defaults: Cornell box 256x256 at 1024 spp (the issue's
-# setting), Sponza and Sibenik 480x270 at 256 spp; --quick: a smoke run of a few minutes.
+# setting), Sponza and Sibenik 480x270 at 512 spp (about a minute per render on 2 quiet cores); --quick: a smoke run of a few minutes.
 # Needs target/release/irrcache (cargo build --release) or --irrcache PATH.  Exit 3: an image mismatch.
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -39,7 +39,7 @@ SCENES = {
     "sibenik": os.path.join(SHARED, "sibenik", "sibenik-notex.glb"),
 }
 # (width, spp): the Cornell setting; Sponza/Sibenik sized to about a minute per render
-FULL = {"cornell": (256, 1024), "sponza": (480, 256), "sibenik": (480, 256)}
+FULL = {"cornell": (256, 1024), "sponza": (480, 512), "sibenik": (480, 512)}
 QUICK = {"cornell": (128, 32), "sponza": (192, 8), "sibenik": (192, 8)}
 
 
@@ -103,7 +103,7 @@ def main():
                     help="comma list of cornell, sponza, sibenik or glTF paths")
     ap.add_argument("--width", type=int, help="image width (height from the camera's aspect ratio); "
                     "default per scene: cornell 256, sponza/sibenik 480 (--quick: 128 / 192)")
-    ap.add_argument("--spp", type=int, help="samples per pixel (default: cornell 1024, sponza/sibenik 256; "
+    ap.add_argument("--spp", type=int, help="samples per pixel (default: cornell 1024, sponza/sibenik 512; "
                     "--quick: 32 / 8)")
     ap.add_argument("--rounds", type=int, default=2, help="interleaved rounds A B A B (>= 2 for the noise floor)")
     ap.add_argument("--quick", action="store_true", help="small settings: a smoke run of a few minutes")
@@ -117,6 +117,8 @@ def main():
                     help="Mitsuba path samples_per_pass (0: all spp in one pass, Mitsuba's default)")
     ap.add_argument("--no-light-weights", action="store_true",
                     help="Mitsuba's default uniform emitter selection instead of irrcache's power weights")
+    ap.add_argument("--glossy", default="diffuse", choices=["diffuse", "roughplastic"],
+                    help="Mitsuba stand-in for irrcache's glossy dielectric (mitsuba_scene.bsdf_dict)")
     ap.add_argument("--seed", type=int, default=1, help="seed of round 1 (round k: seed + k - 1)")
     args = ap.parse_args()
     assert args.rounds >= 1
@@ -147,7 +149,7 @@ def main():
         height = ms.height_for(desc["camera"], width)
         scene, info = ms.build_scene(mi, desc, width, height, max_depth, rr_depth, spp=spp,
                                      samples_per_pass=args.samples_per_pass or None,
-                                     light_weights_on=not args.no_light_weights)
+                                     light_weights_on=not args.no_light_weights, glossy=args.glossy)
         cam_err = ms.check_camera(mi, scene, desc["camera"], width, height)
         load_s = time.perf_counter() - t0
         # warm-up: compiles the render kernel (its hash does not depend on spp or seed)
@@ -233,7 +235,8 @@ def main():
                      integrator=f"path max_depth {max_depth} rr_depth {rr_depth} hide_emitters false",
                      sampler="independent", rfilter="box", threads=args.threads,
                      samples_per_pass=args.samples_per_pass or "all",
-                     emitter_selection="uniform" if args.no_light_weights else "sampling_weight = irrcache's power"),
+                     emitter_selection="uniform" if args.no_light_weights else "sampling_weight = irrcache's power",
+                     glossy_dielectric=args.glossy),
         irrcache=dict(version=irr_version, binary=args.irrcache, sampler=args.irrcache_sampler,
                       max_diffuse_bounces=args.max_diffuse_bounces, rr_start=3, threads=args.threads),
         settings=dict(rounds=args.rounds, quick=args.quick, seed=args.seed),

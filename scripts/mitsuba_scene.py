@@ -19,8 +19,8 @@ What is read, as irrcache reads it (scene.rs is the truth; shared/scenes/README.
   then the geometric CCW side in Mitsuba as in irrcache (the script checks their NORMALs agree).
 * Materials: metallic 0 and roughness 1 is Lambertian -> ``twosided(diffuse(baseColorFactor.rgb))``
   (irrcache reflects on both sides).  Anything else has irrcache's GGX + Schlick-Fresnel mixture, which
-  Mitsuba has no exact twin for: it becomes ``twosided(roughplastic(ggx, alpha = roughness^2, int_ior =
-  ior, diffuse = base))`` for dielectrics and ``twosided(roughconductor)`` for metals, and is listed in
+  Mitsuba has no exact twin for: a dielectric becomes ``twosided(diffuse(base))`` (or, asked,
+  ``roughplastic``; see bsdf_dict), a metal ``twosided(roughconductor)``; each is listed in
   ``approximations``.  Textures are refused (use the *-notex.glb files).
 * Emission: emissiveFactor x KHR_materials_emissive_strength -> ``area`` emitter (one-sided, CCW front).
 * KHR_lights_punctual: ``directional`` -> ``directional`` (travel direction = node world -Z, irradiance =
@@ -288,28 +288,36 @@ def light_weights(desc):
     return w
 
 
-def bsdf_dict(mat):
+def bsdf_dict(mat, glossy="diffuse"):
+    """(Mitsuba BSDF dict, None or a note of what was approximated) for one material.
+
+    irrcache's non-Lambertian dielectric (bsdf.rs: Lambert x (1 - Schlick F(v.h)) + GGX x F, F0 from the
+    ior) has no Mitsuba twin.  glossy="diffuse" (default) renders it as a Lambertian with its base colour:
+    at roughness 0.6 (Sponza's sp_00_svod, the only such material in the benchmark scenes) that matches
+    irrcache's image mean to 0.01 %; glossy="roughplastic" keeps a GGX lobe but loses energy to
+    roughplastic's internal-reflection model (Sponza 3.5 % darker than irrcache)."""
     base = {"type": "rgb", "value": mat["base"]}
     if mat["metallic"] == 0.0 and mat["roughness"] >= 1.0:
-        inner, approx = {"type": "diffuse", "reflectance": base}, None
-    elif mat["metallic"] >= 1.0:
+        return {"type": "twosided", "material": {"type": "diffuse", "reflectance": base}}, None
+    what = f"{mat['name']} (metallic {mat['metallic']}, roughness {mat['roughness']}; irrcache: GGX mixture)"
+    if mat["metallic"] >= 1.0:
         inner = {"type": "roughconductor", "distribution": "ggx", "material": "none",
                  "alpha": max(mat["roughness"] ** 2, 1e-3), "specular_reflectance": base}
-        approx = f"{mat['name']}: metal (irrcache: Schlick conductor GGX) -> roughconductor"
-    else:
+        return {"type": "twosided", "material": inner}, what + " -> roughconductor(ggx)"
+    if glossy == "roughplastic":
         inner = {"type": "roughplastic", "distribution": "ggx", "int_ior": mat["ior"], "ext_ior": 1.0,
                  "alpha": max(mat["roughness"] ** 2, 1e-3), "diffuse_reflectance": base,
                  "nonlinear": False}
-        approx = (f"{mat['name']}: metallic {mat['metallic']}, roughness {mat['roughness']} (irrcache: "
-                  f"Lambert x (1 - Schlick F) + GGX, F0 {((mat['ior'] - 1) / (mat['ior'] + 1)) ** 2:.3f}) "
-                  f"-> roughplastic(ggx, alpha {max(mat['roughness'] ** 2, 1e-3):.3f})")
-        if 0.0 < mat["metallic"] < 1.0:
-            approx += " (the metallic part is ignored)"
-    return {"type": "twosided", "material": inner}, approx
+        note = f" -> roughplastic(ggx, alpha {max(mat['roughness'] ** 2, 1e-3):.3f}, int_ior {mat['ior']})"
+    else:
+        inner, note = {"type": "diffuse", "reflectance": base}, " -> diffuse(baseColor)"
+    if 0.0 < mat["metallic"] < 1.0:
+        note += " (its metallic part ignored)"
+    return {"type": "twosided", "material": inner}, what + note
 
 
 def build_scene(mi, desc, width, height, max_depth, rr_depth, spp=1, samples_per_pass=None,
-                light_weights_on=True):
+                light_weights_on=True, glossy="diffuse"):
     """The Mitsuba scene (mi.Scene) and a dict of what was approximated."""
     cam = desc["camera"]
     integrator = {"type": "path", "max_depth": max_depth, "rr_depth": rr_depth, "hide_emitters": False}
@@ -338,7 +346,7 @@ def build_scene(mi, desc, width, height, max_depth, rr_depth, spp=1, samples_per
     approximations = []
     for k, m in enumerate(desc["meshes"]):
         mat = desc["materials"][m["material"]]
-        bsdf, approx = bsdf_dict(mat)
+        bsdf, approx = bsdf_dict(mat, glossy)
         if approx:
             approximations.append(approx)
         props = mi.Properties()
