@@ -40,7 +40,7 @@ SCENES = {
 }
 # (width, spp): the Cornell setting; Sponza/Sibenik sized to about a minute per render
 FULL = {"cornell": (256, 1024), "sponza": (480, 512), "sibenik": (480, 512)}
-QUICK = {"cornell": (128, 32), "sponza": (192, 8), "sibenik": (192, 8)}
+QUICK = {"cornell": (128, 128), "sponza": (240, 32), "sibenik": (240, 32)}
 
 
 def psnr_linear(a, b):
@@ -102,9 +102,9 @@ def main():
     ap.add_argument("--scenes", default="cornell,sponza,sibenik",
                     help="comma list of cornell, sponza, sibenik or glTF paths")
     ap.add_argument("--width", type=int, help="image width (height from the camera's aspect ratio); "
-                    "default per scene: cornell 256, sponza/sibenik 480 (--quick: 128 / 192)")
+                    "default per scene: cornell 256, sponza/sibenik 480 (--quick: 128 / 240)")
     ap.add_argument("--spp", type=int, help="samples per pixel (default: cornell 1024, sponza/sibenik 512; "
-                    "--quick: 32 / 8)")
+                    "--quick: 128 / 32)")
     ap.add_argument("--rounds", type=int, default=2, help="interleaved rounds A B A B (>= 2 for the noise floor)")
     ap.add_argument("--quick", action="store_true", help="small settings: a smoke run of a few minutes")
     ap.add_argument("--threads", type=int, default=2)
