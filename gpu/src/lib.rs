@@ -1,8 +1,13 @@
 //! irrcache-gpu: the renderer's stages as wgpu compute pipelines over the WGSL in `shaders/`, each checked against
 //! its CPU twin in `irrcache-reference` (tests/gpu_*.rs). Vulkan only: a real GPU, or Mesa's lavapipe in CI.
 pub mod context;
+pub mod dispatch;
+pub mod gbuffer;
 pub mod ic;
 pub mod ic_world;
+pub mod pt;
+pub mod raycast;
+pub mod rng;
 pub mod scene;
 pub mod shaders;
 pub mod sort;

@@ -1,3 +1,8 @@
-//! The irradiance cache's GPU side: `build` is the GPU backend of `irrcache_reference::ic::build::create_ic_with`
-//! (the stages themselves are in `stages.rs` and `ic_world.rs`, one WGSL entry file each under `shaders/`).
+//! The irradiance cache's GPU stages, one module per stage as in `reference/src/ic/` (the world-space stage is
+//! `crate::ic_world`), and `build`: the GPU backend of `irrcache_reference::ic::build::create_ic_with`.
 pub mod build;
+pub mod cache;
+pub mod discontinuity;
+pub mod evaluate;
+pub mod interpolate;
+pub mod primary;

@@ -1,0 +1,34 @@
+//! The irradiance cache uploaded to the GPU: records, flattened octree nodes and references, as `lib/cache.wgsl`
+//! reads them.
+use crate::context::GpuContext;
+use crate::scene::storage;
+use crate::types::*;
+use crate::GpuError;
+use irrcache_reference::ic::{octree::OctNode, IcRecord, IrradianceCache};
+
+/// The irradiance cache on the GPU: records, flattened octree nodes and references as uploaded Pod arrays.
+pub struct GpuCache {
+    pub buffers: [wgpu::Buffer; 4],
+}
+
+impl GpuCache {
+    pub fn upload(ctx: &GpuContext, cache: Option<&IrradianceCache>) -> Result<GpuCache, GpuError> {
+        let u = wgpu::BufferUsages::empty();
+        let (records, nodes, refs, info) = match cache {
+            Some(c) => (
+                storage(ctx, "ic records", &c.records, u)?,
+                storage(ctx, "octree nodes", &c.octree.nodes, u)?,
+                storage(ctx, "octree refs", &c.octree.refs, u)?,
+                GpuCacheInfo { origin: c.octree.header.origin, size: c.octree.header.size, kappa: c.params.kappa, min_weight: c.params.min_weight, gradients: c.params.gradients as u32, enabled: 1 },
+            ),
+            None => (
+                storage::<IcRecord>(ctx, "ic records", &[], u)?,
+                storage(ctx, "octree nodes", &[OctNode { child_base: u32::MAX, ..Default::default() }], u)?,
+                storage::<u32>(ctx, "octree refs", &[], u)?,
+                GpuCacheInfo::default(),
+            ),
+        };
+        let ub = storage(ctx, "cache info", &[info], u)?;
+        Ok(GpuCache { buffers: [records, nodes, refs, ub] })
+    }
+}

@@ -1,0 +1,234 @@
+//! Stage `ic/evaluate` on the GPU (`shaders/ic_evaluate.wgsl`): progressive hemisphere sampling of record
+//! batches with the active list compacted on the device, twin of `reference::ic::evaluate`.
+use crate::context::GpuContext;
+use crate::scene::{storage, uniform, GpuScene};
+use crate::types::*;
+use crate::GpuError;
+use irrcache_reference::ic::{evaluate::Content, IcParams, IcRecord};
+use irrcache_reference::pt::PtParams;
+use glam::Vec3;
+use std::time::Instant;
+use crate::dispatch::*;
+use crate::ic::cache::*;
+
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct GpuEvalStats {
+    pub records: usize,
+    pub rounds: u32,
+    /// records active at the start of each round (the CPU's `RoundStats::active_records`)
+    pub active_per_round: Vec<u32>,
+    /// rays per invocation and dispatch (after any retries)
+    pub rays_per_invocation: u32,
+    /// chunks per record, round by round
+    pub chunks_per_record: Vec<u32>,
+    pub rays_hemisphere: u64,
+    pub seconds_gpu: f64,
+    pub seconds_wall: f64,
+}
+
+/// Stage `ic/evaluate` on the GPU: the same rounds, sets, random numbers and convergence test as
+/// `reference::ic::evaluate::evaluate`. Per round: each active record's gradient cells are split into chunks and
+/// one invocation traces one (record, chunk) — records × chunks fill the GPU even when few records are active —
+/// then `converge` (partials summed in chunk order, odd/even test), a scan and `compact` build the next active
+/// list on the GPU; the host reads back its length only. After the last round the host finishes each record with
+/// the CPU's own `finish` (gradient formulas in f64, O(records · cells)).
+#[allow(clippy::too_many_arguments)]
+pub fn ic_evaluate(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord], first_id: u32, params: &IcParams, pt: &PtParams, scene_radius: f32, content: Content) -> Result<GpuEvalStats, GpuError> {
+    ic_evaluate_tuned(ctx, gs, records, first_id, params, pt, scene_radius, content, EvalTuning::for_device(ctx))
+}
+
+/// How `ic_evaluate` splits its work.
+#[derive(Clone, Copy, Debug)]
+pub struct EvalTuning {
+    /// rays per invocation and dispatch (a chunk's rays are traced over several dispatches)
+    pub slice: u32,
+    /// (record, chunk) invocations per round to aim for: enough to fill the device; each holds an 80-byte partial
+    pub invocations: usize,
+}
+
+impl EvalTuning {
+    /// Mesa 22.3's lavapipe cuts long invocations short (after a few hundred paths on the Cornell box, far fewer on
+    /// Sponza), so CPU devices take short slices.
+    pub fn for_device(ctx: &GpuContext) -> EvalTuning {
+        let cpu = ctx.info.device_type == wgpu::DeviceType::Cpu;
+        EvalTuning { slice: if cpu { 32 } else { 128 }, invocations: if cpu { 1 << 12 } else { 1 << 18 } }
+    }
+}
+
+/// `ic_evaluate` with a given split: every evaluation is checked (rays counted on the GPU against rays planned)
+/// and one the device cut short is redone with a quarter of the slice.
+#[allow(clippy::too_many_arguments)]
+pub fn ic_evaluate_tuned(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord], first_id: u32, params: &IcParams, pt: &PtParams, scene_radius: f32, content: Content, tuning: EvalTuning) -> Result<GpuEvalStats, GpuError> {
+    let mut t = EvalTuning { slice: tuning.slice.max(1), invocations: tuning.invocations.max(1) };
+    loop {
+        match ic_evaluate_sliced(ctx, gs, records, first_id, params, pt, scene_radius, content, t)? {
+            Ok(st) => return Ok(st),
+            Err((traced, planned)) if t.slice > 1 => {
+                log::warn!("ic/evaluate: the device traced {traced} of {planned} rays at {} rays per invocation; retrying with {}", t.slice, t.slice / 4);
+                t.slice /= 4;
+            }
+            Err((traced, planned)) => {
+                return Err(GpuError::Validation(format!("ic/evaluate: the device traced only {traced} of {planned} hemisphere rays even at one ray per invocation")));
+            }
+        }
+    }
+}
+
+/// One evaluation with a given split: the stats, or (rays traced, rays planned) where the device cut invocations
+/// short (the records are then left as they were).
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord], first_id: u32, params: &IcParams, pt: &PtParams, scene_radius: f32, content: Content, tuning: EvalTuning) -> Result<Result<GpuEvalStats, (u64, u64)>, GpuError> {
+    use irrcache_reference::ic::evaluate::{finish, min_hit_distance, stream_seed, Acc, NCELL};
+    use irrcache_reference::ic::hemisphere::hammersley_set;
+    const KINDS: &str = "usssssssswwwssw";
+    const LABEL: &str = "ic/evaluate";
+    let (slice, target) = (tuning.slice, tuning.invocations);
+    // dispatches per submission: bounded so that no single submission runs for long (watchdogs); small enough
+    // that the differential test's rounds span several submissions
+    const PER_SUBMIT: usize = 8;
+    let t0 = Instant::now();
+    let n = records.len();
+    let mut st = GpuEvalStats { records: n, ..Default::default() };
+    if n == 0 {
+        return Ok(Ok(st));
+    }
+    let p = ctx.pipeline_at("ic_evaluate.wgsl", "main", Some(&gs.layout), KINDS, &[])?;
+    let pc = ctx.pipeline_at("ic_evaluate.wgsl", "converge", Some(&gs.layout), KINDS, &["ww"])?;
+    let pk = ctx.pipeline_at("ic_evaluate.wgsl", "compact", Some(&gs.layout), KINDS, &["ww"])?;
+    let sorter = crate::sort::Sorter::new(ctx, LABEL)?;
+    let gp = GpuPtParams { seed: 0, max_diffuse_bounces: pt.max_diffuse_bounces, max_depth: pt.max_depth, rr_start: pt.rr_start, ..Default::default() };
+    let pb = uniform(ctx, "pt params", &gp);
+    let rec_b = storage(ctx, "records", records, rw())?;
+    let none = GpuCache::upload(ctx, None)?;
+    let accs_b = storage(ctx, "eval accumulators", &vec![GpuEvalAcc { live: 1, ..Default::default() }; n], rw())?;
+    ctx.check_size("gradient cells", (n * NCELL * 16) as u64)?;
+    let cells_b = storage(ctx, "gradient cells", &vec![[0.0f32, 0.0, 0.0, f32::INFINITY]; n * NCELL], rw())?;
+    let counts_b = storage(ctx, "cell counts", &vec![0u32; n * NCELL], rw())?;
+    // the active list, ping-ponged between rounds, and the flags + their scan
+    let lists = [storage(ctx, "active list", &(0..n as u32).collect::<Vec<u32>>(), rw())?, storage(ctx, "active list", &vec![0u32; n], rw())?];
+    let keep = storage(ctx, "active flags", &vec![0u32; n + 1], rw())?;
+    let parts_b = storage(ctx, "chunk partials", &vec![GpuEvalAcc::default(); (n * NCELL).min(target.max(n))], rw())?;
+    let seed = stream_seed(params.seed);
+    let eps_d = min_hit_distance(scene_radius);
+    let mut round_rays = params.initial_rays.max(2 * params.group_rays).next_power_of_two();
+    let max_round = params.max_round_rays.max(round_rays);
+    let (mut ray_base, mut round, mut cur, mut n_active) = (0u32, 0u32, 0usize, n as u32);
+    let mut chunks_per_record = vec![];
+    let [c0, c1, c2, c3] = &none.buffers;
+    loop {
+        let half = round_rays / 2;
+        let mut dirs: Vec<[f32; 4]> = Vec::with_capacity(round_rays as usize);
+        for set in [2 * round, 2 * round + 1] {
+            let h = hammersley_set(half, params.group_rays, seed, set);
+            dirs.extend(h.dirs.iter().zip(&h.cell).map(|(d, &c)| [d.x, d.y, d.z, f32::from_bits(c as u32)]));
+        }
+        // rays sorted by (cell, set, index) — a stable sort of the set-major order — and each cell's range
+        let cell = |r: &u32| dirs[*r as usize][3].to_bits();
+        let mut ray_ids: Vec<u32> = (0..round_rays).collect();
+        ray_ids.sort_by_key(cell);
+        let mut cell_off = vec![0u32; NCELL + 1];
+        for r in &ray_ids {
+            cell_off[cell(r) as usize + 1] += 1;
+        }
+        for c in 0..NCELL {
+            cell_off[c + 1] += cell_off[c];
+        }
+        let sorted: Vec<[f32; 4]> = ray_ids.iter().map(|&r| dirs[r as usize]).collect();
+        // chunks of whole cells per record: as many as fill the GPU, a power of two dividing NCELL
+        let mut n_chunks = NCELL;
+        while n_chunks > 1 && n_active as usize * n_chunks > target {
+            n_chunks /= 2;
+        }
+        chunks_per_record.push(n_chunks as u32);
+        let cpc = NCELL / n_chunks;
+        let longest = (0..n_chunks).map(|c| cell_off[(c + 1) * cpc] - cell_off[c * cpc]).max().unwrap_or(0);
+        let db = storage(ctx, "hemisphere sets", &sorted, rw())?;
+        let ib = storage(ctx, "ray ids", &ray_ids, rw())?;
+        let ob = storage(ctx, "cell offsets", &cell_off, rw())?;
+        let wg = groups_1d(n_active as usize);
+        let wg_chunks = groups_1d(n_active as usize * n_chunks);
+        let ep = |k_begin: u32| GpuEvalParams {
+            seed,
+            first_id,
+            ray_base,
+            half,
+            n_active,
+            count_first_emission: (content == Content::Total) as u32,
+            tmin0: eps_d * 10.0,
+            eps_d,
+            k_begin,
+            k_count: slice,
+            round_rays,
+            accuracy: params.accuracy,
+            n_chunks: n_chunks as u32,
+            _pad0: 0,
+        };
+        let list = &lists[cur];
+        let mut batch = ctx.batch(LABEL);
+        batch.clear(&parts_b);
+        let mut in_batch = 0;
+        let mut k0 = 0;
+        while k0 < longest {
+            let epb = storage(ctx, "eval params", &[ep(k0)], rw())?;
+            let bg = ctx.bind(&p, &[&pb, &epb, &rec_b, list, &db, c0, c1, c2, c3, &accs_b, &cells_b, &counts_b, &ib, &ob, &parts_b]);
+            batch.dispatch(&p, &[&gs.bind_group, &bg], wg_chunks, LABEL);
+            k0 += slice;
+            in_batch += 1;
+            if in_batch == PER_SUBMIT {
+                // submit before opening the next batch: error scopes pop in reverse order of their push
+                st.seconds_gpu += batch.submit()?;
+                batch = ctx.batch(LABEL);
+                in_batch = 0;
+            }
+        }
+        let epb = storage(ctx, "eval params", &[ep(0)], rw())?;
+        let bg = ctx.bind(&pc, &[&pb, &epb, &rec_b, list, &db, c0, c1, c2, c3, &accs_b, &cells_b, &counts_b, &ib, &ob, &parts_b]);
+        let bx = ctx.bind_extra(&pc, 0, &[&keep, &lists[1 - cur]]);
+        batch.dispatch(&pc, &[&gs.bind_group, &bg, &bx], wg, LABEL);
+        sorter.scan(ctx, &mut batch, &keep, n_active);
+        batch.dispatch(&pk, &[&gs.bind_group, &bg, &bx], wg, LABEL);
+        st.seconds_gpu += batch.submit()?;
+        let next = ctx.read_range::<u32>(&keep, n_active as usize, 1)?[0];
+        st.active_per_round.push(n_active);
+        st.rays_hemisphere += round_rays as u64 * n_active as u64;
+        st.rounds += 1;
+        ray_base += round_rays;
+        cur = 1 - cur;
+        n_active = next;
+        if round_rays >= max_round || n_active == 0 {
+            break;
+        }
+        round_rays *= 4;
+        round += 1;
+    }
+    let accs: Vec<GpuEvalAcc> = ctx.read(&accs_b, n)?;
+    let cells: Vec<[f32; 4]> = ctx.read(&cells_b, n * NCELL)?;
+    let counts: Vec<u32> = ctx.read(&counts_b, n * NCELL)?;
+    // every planned ray traced? (each ray counts once in its gradient cell)
+    let traced: u64 = counts.iter().map(|&c| c as u64).sum();
+    let planned: u64 = accs.iter().map(|g| g.n as u64).sum();
+    if traced != planned {
+        return Ok(Err((traced, planned)));
+    }
+    for (i, (rec, g)) in records.iter_mut().zip(&accs).enumerate() {
+        let mut a = Acc::new();
+        a.s = [Vec3::from(g.s0).as_dvec3(), Vec3::from(g.s1).as_dvec3()];
+        a.n = g.n;
+        a.hmd_n = g.hmd_n;
+        a.hmd_inv = g.hmd_inv as f64;
+        a.rot = [Vec3::from(g.rot0).as_dvec3(), Vec3::from(g.rot1).as_dvec3(), Vec3::from(g.rot2).as_dvec3()];
+        a.error = g.error as f64;
+        a.active = g.live != 0;
+        for c in 0..NCELL {
+            let v = cells[i * NCELL + c];
+            a.cell_l[c] = Vec3::new(v[0], v[1], v[2]).as_dvec3();
+            a.cell_d[c] = v[3];
+            a.cell_n[c] = counts[i * NCELL + c];
+        }
+        finish(rec, &a, params);
+    }
+    st.seconds_wall = t0.elapsed().as_secs_f64();
+    st.rays_per_invocation = slice;
+    st.chunks_per_record = chunks_per_record;
+    Ok(Ok(st))
+}

@@ -1,0 +1,148 @@
+//! The path tracer on the GPU (`shaders/pt.wgsl`), plain or as the IC final render reading a `GpuCache`: the
+//! same estimator and random numbers as `reference::pt`.
+use crate::context::GpuContext;
+use crate::scene::{storage, uniform, GpuScene};
+use crate::types::*;
+use crate::GpuError;
+use irrcache_reference::ic::primary::PrimaryIrradiance;
+use irrcache_reference::image::Image;
+use irrcache_reference::pt::PtParams;
+use irrcache_reference::scene::Camera;
+use glam::Vec3;
+use std::time::Instant;
+use crate::dispatch::*;
+use crate::ic::cache::*;
+
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct GpuPtStats {
+    pub width: u32,
+    pub height: u32,
+    pub spp: u32,
+    pub dispatches: u32,
+    pub seconds_gpu: f64,
+    pub seconds_wall: f64,
+    pub rays_closest: u64,
+    pub rays_shadow: u64,
+    pub rays_per_second: f64,
+    pub samples_per_second: f64,
+    pub ic_lookups: u64,
+    pub ic_misses: u64,
+    /// cached vertices served by the pixel's ic/primary interpolation
+    pub ic_reused: u64,
+    /// the IC final render's ic/primary stage (wall seconds, not in `seconds_wall`)
+    pub seconds_primary: f64,
+}
+
+/// What the GPU IC final render reads: the cache, the per-pixel `ic/primary` interpolation (None: every cached
+/// vertex walks the octree) and the light samples at a cached vertex (twin of `pt::FinalCache`).
+pub struct GpuFinal<'a> {
+    pub cache: &'a GpuCache,
+    pub primary: Option<&'a wgpu::Buffer>,
+    pub light_samples: u32,
+}
+
+pub struct GpuRender {
+    pub image: Image,
+    pub variance: Image,
+    pub stats: GpuPtStats,
+}
+
+/// Path trace `spp` samples per pixel (samples 0..spp of the shared stream), or until `seconds` pass, in dispatches
+/// sized to stay short. Same estimator and random numbers as `reference::pt`.
+pub fn pt(ctx: &GpuContext, gs: &GpuScene, cam: &Camera, w: u32, h: u32, params: &PtParams, spp: u32, seconds: Option<f64>) -> Result<GpuRender, GpuError> {
+    pt_with_cache(ctx, gs, None, cam, w, h, params, spp, seconds)
+}
+
+/// The path tracer, or with `cache` the IC final render (§3.3), on the GPU.
+#[allow(clippy::too_many_arguments)]
+pub fn pt_with_cache(ctx: &GpuContext, gs: &GpuScene, fin: Option<&GpuFinal>, cam: &Camera, w: u32, h: u32, params: &PtParams, spp: u32, seconds: Option<f64>) -> Result<GpuRender, GpuError> {
+    let none;
+    let cache = match fin {
+        Some(f) => f.cache,
+        None => {
+            none = GpuCache::upload(ctx, None)?;
+            &none
+        }
+    };
+    let p = ctx.pipeline_at("pt.wgsl", "main", Some(&gs.layout), "uuwwwsssss", &[])?;
+    let n = (w * h) as usize;
+    let cb = uniform(ctx, "camera", &camera(cam, w, h));
+    let primary = fin.and_then(|f| f.primary);
+    let mut gp = GpuPtParams {
+        seed: params.seed,
+        max_diffuse_bounces: params.max_diffuse_bounces,
+        max_depth: params.max_depth,
+        rr_start: params.rr_start,
+        sample_begin: 0,
+        sample_count: 1,
+        light_samples: fin.map_or(1, |f| f.light_samples.max(1)),
+        primary: primary.is_some() as u32,
+        stratified: params.stratified as u32,
+        ..Default::default()
+    };
+    let pb = uniform(ctx, "pt params", &gp);
+    let s1 = storage(ctx, "sums", &vec![[0f32; 4]; n], rw())?;
+    let s2 = storage(ctx, "sums2", &vec![[0f32; 4]; n], rw())?;
+    let cnt = storage(ctx, "counts", &vec![[0u32; 4]; 2 * n], rw())?;
+    let no_primary;
+    let primary = match primary {
+        Some(b) => b,
+        None => {
+            no_primary = storage(ctx, "ic/primary (unused)", &[PrimaryIrradiance::default()], rw())?;
+            &no_primary
+        }
+    };
+    let [cr, cn, cf, ci] = &cache.buffers;
+    let bg = ctx.bind(&p, &[&cb, &pb, &s1, &s2, &cnt, cr, cn, cf, ci, primary]);
+    let mut st = GpuPtStats { width: w, height: h, ..Default::default() };
+    let t0 = Instant::now();
+    let mut done = 0u32;
+    let mut batch = 1u32;
+    while done < spp {
+        gp.sample_begin = done;
+        gp.sample_count = batch.min(spp - done);
+        ctx.queue.write_buffer(&pb, 0, bytemuck::bytes_of(&gp));
+        let secs = ctx.dispatch(&p, &[&gs.bind_group, &bg], (w.div_ceil(8), h.div_ceil(8), 1), "pt")?;
+        st.seconds_gpu += secs;
+        st.dispatches += 1;
+        done += gp.sample_count;
+        if let Some(limit) = seconds {
+            if t0.elapsed().as_secs_f64() >= limit {
+                break;
+            }
+        }
+        // keep dispatches around 50 ms (no watchdog on compute devices, but stay responsive); on a CPU device
+        // (lavapipe) at most 32 paths per invocation: longer per-invocation loops stopped early there
+        let cap = if ctx.info.device_type == wgpu::DeviceType::Cpu { 32 } else { 256 };
+        if secs < 0.025 && batch < cap {
+            batch *= 2;
+        }
+    }
+    st.seconds_wall = t0.elapsed().as_secs_f64();
+    st.spp = done;
+    let a: Vec<[f32; 4]> = ctx.read(&s1, n)?;
+    let b: Vec<[f32; 4]> = ctx.read(&s2, n)?;
+    let c: Vec<[u32; 4]> = ctx.read(&cnt, 2 * n)?;
+    if let Some(i) = a.iter().position(|v| v[3] as u32 != done) {
+        return Err(GpuError::Validation(format!("pt: pixel {i} got {} of {done} samples (the device dropped work)", a[i][3])));
+    }
+    let mut image = Image::new(w, h);
+    let mut variance = Image::new(w, h);
+    for i in 0..n {
+        let k = a[i][3].max(1.0) as f64;
+        let m = Vec3::new(a[i][0], a[i][1], a[i][2]).as_dvec3() / k;
+        let m2 = Vec3::new(b[i][0], b[i][1], b[i][2]).as_dvec3() / k;
+        image.data[i] = m.as_vec3();
+        variance.data[i] = if k > 1.0 { ((m2 - m * m).max(glam::DVec3::ZERO) * (k / (k - 1.0)) / k).as_vec3() } else { Vec3::ZERO };
+        let (c, c2) = (c[2 * i], c[2 * i + 1]);
+        st.rays_closest += c[0] as u64;
+        st.rays_shadow += c[1] as u64;
+        st.ic_lookups += c[2] as u64;
+        st.ic_misses += c[3] as u64;
+        st.ic_reused += c2[0] as u64;
+    }
+    let secs = st.seconds_gpu.max(1e-9);
+    st.rays_per_second = (st.rays_closest + st.rays_shadow) as f64 / secs;
+    st.samples_per_second = (n as f64 * done as f64) / secs;
+    Ok(GpuRender { image, variance, stats: st })
+}
