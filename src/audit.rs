@@ -4,7 +4,8 @@
 //! validity-radius clamping off/on) and Table 2 (rays/s, records, IC / render / total time, PT time to the same
 //! PSNR, acceleration, errors, samples per pixel and per record, CPU share of the IC build), the charts
 //! `psnr-vs-time` and `flip-vs-time` (SVG + PNG), equal-time crops (Fig. 3), the ×16 difference (Fig. 4), record
-//! positions (Fig. 5) and the time breakdown by stage (§3.9). Everything goes to `report.md` and `report.json`.
+//! positions (Fig. 5) and the time breakdown by stage (§3.9). Everything goes to `report.md` and `report.json`, and
+//! every run's image (with its ×16 difference and FLIP map) under `view/` for `report.html` (`crate::report`).
 //! PT + OIDN (feature `denoise`) runs on every PT image of the ladder: what users pick instead of a cache.
 use crate::backend::{self, Backend, Resolved};
 use crate::bench;
@@ -191,7 +192,7 @@ fn side_by_side(panels: &[Image]) -> Image {
 }
 
 fn slug(s: &str) -> String {
-    s.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' }).collect()
+    crate::report::scene_slug(s)
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -230,6 +231,8 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
     let reference = Image { width: w, height: h, data: halves[0].data.iter().zip(&halves[1].data).map(|(a, b)| (*a + *b) * 0.5).collect() };
     let reference_noise_psnr = metrics::psnr_linear(&halves[0], &halves[1]) + 10.0 * 4f64.log10();
     let reference_seconds = t.elapsed().as_secs_f64();
+    // the viewer's images (report.html): the reference, and every run's image, ×16 difference and FLIP map
+    crate::report::write_reference_view(out, &scene.name, &reference)?;
     let mut runs = Vec::new();
     let mut images: Vec<(String, f64, Image)> = Vec::new();
 
@@ -254,12 +257,14 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
         };
         let secs = t.elapsed().as_secs_f64();
         let (pl, ps, fl, rm, eh, ep) = score(&img, &reference)?;
+        crate::report::write_views(out, &scene.name, "pt", &format!("{spp} spp"), &img, &reference)?;
         runs.push(Run { method: "pt".into(), setting: format!("{spp} spp"), seconds: secs, seconds_build: 0.0, seconds_render: secs, spp_mean: spp as f64, psnr_linear: pl, psnr_linear_corrected: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, records: None, samples_per_record: None, rays_per_second: rays_ps, samples_per_second: sps, insert_share: None, breakdown: None, baseline_seconds_same_psnr: None, baseline_extrapolated: None, acceleration: None });
         if crate::denoise::available() {
             let td = Instant::now();
             let dn = crate::denoise::denoise(&img, &aov_albedo, &aov_normal)?;
             let secs_d = secs + td.elapsed().as_secs_f64();
             let (pl, ps, fl, rm, eh, ep) = score(&dn, &reference)?;
+            crate::report::write_views(out, &scene.name, "pt+oidn", &format!("{spp} spp"), &dn, &reference)?;
             runs.push(Run { method: "pt+oidn".into(), setting: format!("{spp} spp"), seconds: secs_d, seconds_build: 0.0, seconds_render: secs_d, spp_mean: spp as f64, psnr_linear: pl, psnr_linear_corrected: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, records: None, samples_per_record: None, rays_per_second: rays_ps, samples_per_second: sps, insert_share: None, breakdown: None, baseline_seconds_same_psnr: None, baseline_extrapolated: None, acceleration: None });
         }
         images.push((format!("pt {spp} spp"), secs, img));
@@ -299,9 +304,11 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             now.into_iter().map(|(k, v)| (k.clone(), v - b.get(&k).copied().unwrap_or(0.0))).filter(|(_, d)| *d > 0.0).collect()
         });
         let (pl, ps, fl, rm, eh, ep) = score(&r.image, &reference)?;
+        let setting = format!("accuracy {acc}, {spp} spp");
+        crate::report::write_views(out, &scene.name, "ic", &setting, &r.image, &reference)?;
         runs.push(Run {
             method: "ic".into(),
-            setting: format!("accuracy {acc}, {spp} spp"),
+            setting: setting.clone(),
             seconds: secs,
             seconds_build,
             seconds_render: r.stats.seconds_render,
@@ -330,6 +337,7 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             let dn = crate::denoise::denoise(&r.image, &aov_albedo, &aov_normal)?;
             let secs_d = secs + td.elapsed().as_secs_f64();
             let (pl, ps, fl, rm, eh, ep) = score(&dn, &reference)?;
+            crate::report::write_views(out, &scene.name, "ic+oidn", &setting, &dn, &reference)?;
             let run = Run { method: "ic+oidn".into(), seconds: secs_d, seconds_render: r.stats.seconds_render + (secs_d - secs), psnr_linear: pl, psnr_linear_corrected: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, breakdown: None, ..runs[idx].clone() };
             runs.push(run);
         }
@@ -456,6 +464,8 @@ pub fn audit(scenes: &[Option<PathBuf>], out: &Path, p: &AuditParams, backend_ch
     write_file_atomic(&out.join("report.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
     crate::charts::write_charts(&report, out)?;
     write_file_atomic(&out.join("report.md"), markdown(&report).as_bytes())?;
+    // the HTML viewer, from the report.json just written (so `irrcache report OUT` writes the same page)
+    crate::report::write_html(out)?;
     Ok(report)
 }
 
@@ -467,6 +477,7 @@ pub fn markdown(r: &AuditReport) -> String {
     let mut s = String::new();
     s.push_str(&format!("# irrcache audit\n\nMachine: {} ({} logical CPUs, {} threads), {}. Device: {}. Backend: {:?}.\n\n", r.machine.cpu, r.machine.logical_cpus, r.machine.threads, r.machine.os, r.device, r.backend));
     s.push_str(&format!("Settings: width {} px, reference {} spp, PT ladder {:?} spp, IC ladder (record accuracy, final spp) {:?}. {}\n\n", r.params.width, r.params.ref_spp, r.params.pt_ladder, r.params.ic_ladder, r.denoiser));
+    s.push_str("Image viewer (every run beside the reference, split, zoom, exposure, ×16 difference and FLIP maps): [report.html](report.html).\n\n");
     s.push_str("Charts: [psnr-vs-time.svg](psnr-vs-time.svg) ([png](psnr-vs-time.png)), [flip-vs-time.svg](flip-vs-time.svg) ([png](flip-vs-time.png)).\n\n");
     s.push_str("## Table 1: 100k–1M lookups, validity-radius clamping off vs on (neighbour clamping on in both)\n\n| scene | records | off ns/lookup | on ns/lookup | acceleration | visited off/on | PSNR cost dB |\n|---|---|---|---|---|---|---|\n");
     for sc in &r.scenes {

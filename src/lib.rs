@@ -8,5 +8,6 @@ pub mod denoise;
 pub mod machine;
 pub mod progress;
 pub mod render;
+pub mod report;
 
 pub use irrcache_reference as reference;

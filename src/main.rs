@@ -35,6 +35,14 @@ enum Cmd {
     Bench(BenchCmd),
     /// Speed against accuracy: PT and IC ladders against a converged reference; report.md/json and charts
     Audit(AuditArgs),
+    /// Rebuild an audit's report.html from its report.json and the images beside it (no rendering)
+    Report(ReportArgs),
+}
+
+#[derive(Args)]
+struct ReportArgs {
+    /// the audit's output folder (the `--out` of `irrcache audit`): reads DIR/report.json, writes DIR/report.html
+    dir: PathBuf,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -431,6 +439,7 @@ fn check_ranges(cli: &Cli) -> Result<()> {
                 within("--ic spp", spp, 1, MAX_SPP)?;
             }
         }
+        Cmd::Report(_) => {}
     }
     Ok(())
 }
@@ -644,6 +653,11 @@ fn run(cli: Cli) -> Result<()> {
                 }
                 eprintln!("audit: wrote {}", a.out.join("report.md").display());
             }
+            Ok(())
+        }
+        Cmd::Report(a) => {
+            let p = irrcache::report::write_html(&a.dir)?;
+            eprintln!("report: wrote {}", p.display());
             Ok(())
         }
         Cmd::Bench(BenchCmd::Lookups { scene, backend, width, height, camera, stride, lookups, rays, json }) => {

@@ -97,6 +97,15 @@ pub fn luminance_image(a: &Image) -> Vec<f32> {
     a.data.iter().map(|v: &Vec3| crate::sampling::luminance(*v)).collect()
 }
 
+/// The ꟻLIP error map of `a` against `reference` as 8-bit RGB through ꟻLIP's magma colour map (black: no error,
+/// yellow-white: the largest), as the ꟻLIP tool writes it; the same viewing condition as [`flip`].
+pub fn flip_map_rgb8(a: &Image, reference: &Image) -> Result<Vec<u8>, ImageError> {
+    same_size(a, reference)?;
+    let r = nv_flip::FlipImageRgb8::with_data(reference.width, reference.height, &reference.to_srgb8(0.0));
+    let t = nv_flip::FlipImageRgb8::with_data(a.width, a.height, &a.to_srgb8(0.0));
+    Ok(nv_flip::flip(r, t, nv_flip::DEFAULT_PIXELS_PER_DEGREE).apply_color_lut(&nv_flip::magma_lut()).to_vec())
+}
+
 /// Mean LDR ꟻLIP error (0 = identical) between the sRGB renderings of `a` and the reference `b`, and the error
 /// map (per pixel, 0..1). 67 pixels per degree: nv-flip's default viewing condition.
 pub fn flip(a: &Image, reference: &Image) -> Result<(f64, Vec<f32>), ImageError> {
