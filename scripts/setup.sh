@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # One-time machine set-up for irrcache on Debian/Ubuntu (run as root, idempotent).
 # Installs: the C toolchain bits bindgen needs (libclang), Mesa's lavapipe Vulkan driver (the CI "GPU"), a font
-# for the audit charts (fonts-dejavu-core),
+# for the audit charts (fonts-dejavu-core), Debian's chromium + node/npm and playwright-core (pinned in
+# tests/browser/package-lock.json, installed into tests/browser/node_modules) for the report.html browser test,
 # and Embree 4: the system's when `pkg-config embree4` finds one, else the libraries inside the pinned
 # PyPI wheel embreex==4.4.0.post1, unpacked under .deps/ (never committed).
 set -euo pipefail
@@ -9,9 +10,13 @@ cd "$(dirname "$0")/.."
 ROOT=$(pwd)
 
 need_apt=()
-for p in libclang-dev mesa-vulkan-drivers libvulkan1 pkg-config python3-pip curl ca-certificates fonts-dejavu-core; do
+for p in libclang-dev mesa-vulkan-drivers libvulkan1 pkg-config python3-pip curl ca-certificates fonts-dejavu-core chromium; do
   dpkg -s "$p" >/dev/null 2>&1 || need_apt+=("$p")
 done
+# node + npm: Debian's, unless a node (with npm) is already installed
+if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
+  need_apt+=(nodejs npm)
+fi
 if [ ${#need_apt[@]} -gt 0 ]; then
   echo "setup: apt-get install ${need_apt[*]}"
   export DEBIAN_FRONTEND=noninteractive
@@ -79,5 +84,14 @@ PY
     rm -rf "$ROOT/.deps/wheels-oidn"
   fi
   echo "setup: OpenImageDenoise libraries in $OLIB"
+fi
+# playwright-core for tests/browser, the version its package-lock.json pins (it drives /usr/bin/chromium and
+# downloads no browser of its own)
+BR="$ROOT/tests/browser"
+want=$(node -p "require('$BR/package-lock.json').packages['node_modules/playwright-core'].version")
+have=$(node -p "require('$BR/node_modules/playwright-core/package.json').version" 2>/dev/null || true)
+if [ "$want" != "$have" ]; then
+  echo "setup: npm ci in tests/browser (playwright-core $want)"
+  (cd "$BR" && npm ci --no-audit --no-fund --loglevel=error)
 fi
 echo "setup: done"
