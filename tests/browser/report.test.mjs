@@ -61,8 +61,10 @@ async function run(context) {
   // every image decodes
   const imgs = await page.evaluate(async () => {
     const all = [...document.images].filter((i) => i.getAttribute('src'));
-    await Promise.all(all.map((i) => i.decode().catch(() => null)));
-    return { n: all.length, bad: all.filter((i) => !(i.complete && i.naturalWidth > 0)).map((i) => i.getAttribute('src')), preload: document.querySelectorAll('.preload img').length };
+    // decode() rejects a broken or truncated file (a truncated PNG still has its size)
+    const failed = await Promise.all(all.map((i) => i.decode().then(() => null, (e) => `${i.getAttribute('src')}: ${e.name}`)));
+    const bad = failed.filter(Boolean).concat(all.filter((i) => !(i.complete && i.naturalWidth > 0)).map((i) => `${i.getAttribute('src')}: no size`));
+    return { n: all.length, bad, preload: document.querySelectorAll('.preload img').length };
   });
   assert.deepEqual(imgs.bad, [], 'images that did not decode');
   const expected = report.scenes.reduce((n, s) => n + 1 + 3 * s.runs.length, 0);
