@@ -31,8 +31,17 @@ pub enum Cmd {
     /// Benchmarks
     #[command(subcommand)]
     Bench(BenchCmd),
-    /// Speed against accuracy: PT and IC ladders against a converged reference; report.md/json and charts
+    /// Speed against accuracy: PT and IC ladders against a converged reference; report.md/json/html and charts
     Audit(AuditArgs),
+    /// Rebuild an audit's report.html from its report.json and the images beside it (no rendering)
+    Report(ReportArgs),
+}
+
+#[derive(Args)]
+pub struct ReportArgs {
+    /// the audit's output folder (the `--out` of `irrcache audit`): reads DIR/report.json, writes DIR/report.html
+    #[arg(value_name = "DIR")]
+    pub dir: PathBuf,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -54,7 +63,7 @@ pub struct AuditArgs {
     /// GPU adapter by (part of) its name, e.g. llvmpipe; the only way to use a software adapter
     #[arg(long, value_name = "NAME")]
     pub adapter: Option<String>,
-    /// output folder: report.md, report.json, charts, figures and the cached reference images
+    /// output folder: report.md, report.json, report.html, charts, figures and the cached reference images
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
     /// image width in pixels, 8 to 4096 (the height follows each scene camera's aspect ratio)
@@ -455,6 +464,7 @@ pub fn check_ranges(cli: &Cli) -> Result<()> {
         }
         Cmd::Compare(c) => above("--scale", c.scale as f64, 0.0, 1e9)?,
         Cmd::Merge(m) => within("--exposure", m.exposure, -64.0, 64.0)?,
+        Cmd::Report(_) => {}
         Cmd::Bench(BenchCmd::Rays { width, height, pt_spp, .. }) => {
             within("--width", *width, 1, MAX_SIDE)?;
             if let Some(h) = height {

@@ -11,5 +11,6 @@ pub mod merge;
 pub mod pipeline;
 pub mod progress;
 pub mod render;
+pub mod report;
 
 pub use irrcache_reference as reference;

@@ -145,6 +145,11 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
             }
             Ok(())
         }
+        Cmd::Report(a) => {
+            let p = irrcache::report::write_html(&a.dir)?;
+            eprintln!("report: wrote {}", p.display());
+            Ok(())
+        }
         Cmd::Merge(m) => {
             let png = m.png.clone().unwrap_or_else(|| m.output.with_extension("png"));
             let inputs: Vec<(&str, Option<&std::path::Path>)> = m.tiles.iter().map(|t| ("tile", Some(t.as_path()))).collect();
