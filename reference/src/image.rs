@@ -59,18 +59,8 @@ impl Image {
             return Err(rerr("no such file".into()));
         }
         crate::files::check_regular(path).map_err(rerr)?;
-        let meta = exr::meta::MetaData::read_from_file(path, false).map_err(|e| rerr(e.to_string()))?;
-        let (mut w, mut h) = (0usize, 0usize);
-        for hd in meta.headers.iter() {
-            let s = hd.layer_size;
-            if (s.width() as u64).saturating_mul(s.height() as u64) > (w as u64) * (h as u64) {
-                (w, h) = (s.width(), s.height());
-            }
-        }
-        if w > MAX_SIDE as usize || h > MAX_SIDE as usize {
-            return Err(rerr(format!("its header claims {w}x{h} pixels, over the limit of {MAX_SIDE} per side")));
-        }
-        Ok((w as u32, h as u32))
+        let f = std::fs::File::open(path).map_err(|e| rerr(e.to_string()))?;
+        exr_header_size(std::io::BufReader::new(f)).map_err(rerr)
     }
 
     /// Read the first RGB(A) layer; the header is checked first ([`Image::exr_size`]) and the pixels must fit
@@ -78,27 +68,16 @@ impl Image {
     pub fn read_exr(path: &Path) -> Result<Image, ImageError> {
         let rerr = |msg: String| ImageError::Read { path: path.to_path_buf(), msg };
         let (w, h) = Self::exr_size(path)?;
-        let need = w as u64 * h as u64 * std::mem::size_of::<Vec3>() as u64;
-        let limit = crate::files::memory_limit();
-        if need > limit {
-            return Err(rerr(format!("{w}x{h} pixels need {}, over the memory limit of {} (--max-memory)", crate::files::human_bytes(need), crate::files::human_bytes(limit))));
-        }
-        let img = exr::prelude::read_first_rgba_layer_from_file(
-            path,
-            move |res, _| {
-                // a layer other than the largest may be the RGBA one: never larger than the checked size
-                let (rw, rh) = (res.width().min(w as usize), res.height().min(h as usize));
-                Image::new(rw as u32, rh as u32)
-            },
-            |img: &mut Image, pos, (r, g, b, _a): (f32, f32, f32, f32)| {
-                let w = img.width as usize;
-                if let Some(v) = img.data.get_mut(pos.y() * w + pos.x()) {
-                    *v = Vec3::new(r, g, b);
-                }
-            },
-        )
-        .map_err(|e| rerr(e.to_string()))?;
-        Ok(img.layer_data.channel_data.pixels)
+        let f = std::fs::File::open(path).map_err(|e| rerr(e.to_string()))?;
+        exr_pixels(std::io::BufReader::new(f), w, h).map_err(rerr)
+    }
+
+    /// [`Image::read_exr`] of an EXR in memory (`label` names it in errors): the same header check, memory limit
+    /// and decoder, so the fuzz target and its regression tests exercise exactly what `compare` runs.
+    pub fn read_exr_bytes(bytes: &[u8], label: &Path) -> Result<Image, ImageError> {
+        let rerr = |msg: String| ImageError::Read { path: label.to_path_buf(), msg };
+        let (w, h) = exr_header_size(std::io::Cursor::new(bytes)).map_err(rerr)?;
+        exr_pixels(std::io::Cursor::new(bytes), w, h).map_err(rerr)
     }
 
     /// 8-bit sRGB after exposure (2^stops) and clamping.
@@ -120,6 +99,53 @@ impl Image {
         })
         .map_err(|msg| ImageError::Write { path: path.to_path_buf(), msg })
     }
+}
+
+/// The largest layer's size from an EXR header; a claim past [`MAX_SIDE`] per side is refused.
+fn exr_header_size(input: impl std::io::Read) -> Result<(u32, u32), String> {
+    let meta = exr::meta::MetaData::read_from_buffered(input, false).map_err(|e| e.to_string())?;
+    let (mut w, mut h) = (0usize, 0usize);
+    for hd in meta.headers.iter() {
+        let s = hd.layer_size;
+        if (s.width() as u64).saturating_mul(s.height() as u64) > (w as u64) * (h as u64) {
+            (w, h) = (s.width(), s.height());
+        }
+    }
+    if w > MAX_SIDE as usize || h > MAX_SIDE as usize {
+        return Err(format!("its header claims {w}x{h} pixels, over the limit of {MAX_SIDE} per side"));
+    }
+    Ok((w as u32, h as u32))
+}
+
+/// The first RGB(A) layer's pixels, at most `w`×`h` (the checked header size), which must fit the memory limit.
+fn exr_pixels(input: impl std::io::Read + std::io::Seek, w: u32, h: u32) -> Result<Image, String> {
+    let need = w as u64 * h as u64 * std::mem::size_of::<Vec3>() as u64;
+    let limit = crate::files::memory_limit();
+    if need > limit {
+        return Err(format!("{w}x{h} pixels need {}, over the memory limit of {} (--max-memory)", crate::files::human_bytes(need), crate::files::human_bytes(limit)));
+    }
+    use exr::prelude::traits::*;
+    let img = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .rgba_channels(
+            move |res, _| {
+                // a layer other than the largest may be the RGBA one: never larger than the checked size
+                let (rw, rh) = (res.width().min(w as usize), res.height().min(h as usize));
+                Image::new(rw as u32, rh as u32)
+            },
+            |img: &mut Image, pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+                let w = img.width as usize;
+                if let Some(v) = img.data.get_mut(pos.y() * w + pos.x()) {
+                    *v = Vec3::new(r, g, b);
+                }
+            },
+        )
+        .first_valid_layer()
+        .all_attributes()
+        .from_buffered(input)
+        .map_err(|e| e.to_string())?;
+    Ok(img.layer_data.channel_data.pixels)
 }
 
 /// Write through a temporary file beside the target and rename it over `path` (a regular file, absent, or a
