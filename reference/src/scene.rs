@@ -244,9 +244,7 @@ impl Scene {
     pub fn from_slice_with(bytes: &[u8], base: Option<&Path>, label: &str, name: &str, limits: &LoadLimits) -> Result<Scene, SceneError> {
         let gerr = |msg: String| SceneError::Gltf { path: label.to_string(), msg };
         let too_large = |msg: String| SceneError::TooLarge { path: label.to_string(), msg };
-        let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| gerr(e.to_string()))?;
-        let doc = gltf.document;
-        let mut blob = gltf.blob;
+        let (doc, mut blob) = parse_gltf(bytes).map_err(gerr)?;
         let mut bytes_planned: u64 = 0;
         // buffers
         let mut buffers: Vec<Vec<u8>> = Vec::new();
@@ -589,6 +587,46 @@ impl Default for LoadLimits {
         let max_bytes = crate::files::memory_limit();
         LoadLimits { max_triangles: 1 << 26, max_bytes, max_file_bytes: (2u64 << 30).min(max_bytes), max_depth: 256, max_instances: 1 << 24 }
     }
+}
+
+/// `gltf::Gltf::from_slice` (GLB or JSON, validated) with the checks it misses, found by fuzzing: a GLB header
+/// whose length field is under its own 12 bytes (gltf 1.4.0 subtracts unchecked: an overflow panic where overflow
+/// checks are on), a primitive's POSITION accessor index past the end (gltf-json 1.4.1's validation indexes
+/// `accessors` with it before checking it), and an image with a bufferView but no mimeType, or with neither a
+/// bufferView nor a uri (`gltf::Image::source` unwraps both).
+fn parse_gltf(bytes: &[u8]) -> Result<(gltf::Document, Option<Vec<u8>>), String> {
+    if let (Some(b"glTF"), Some(len)) = (bytes.get(..4), bytes.get(8..12)) {
+        let len = u32::from_le_bytes([len[0], len[1], len[2], len[3]]);
+        if len < 12 {
+            return Err(format!("GLB header: total length {len} is shorter than the 12-byte header"));
+        }
+    }
+    let gltf = gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| e.to_string())?;
+    let json = gltf.document.into_json();
+    check_position_indices(&json)?;
+    for (i, img) in json.images.iter().enumerate() {
+        match (&img.buffer_view, &img.uri, &img.mime_type) {
+            (Some(_), _, None) => return Err(format!("images[{i}]: an image in a bufferView needs a mimeType")),
+            (None, None, _) => return Err(format!("images[{i}]: neither a uri nor a bufferView")),
+            _ => {}
+        }
+    }
+    Ok((gltf::Document::from_json(json).map_err(|e| e.to_string())?, gltf.blob))
+}
+
+/// Every primitive's POSITION accessor exists (what gltf-json's validation assumes before it checks indices).
+fn check_position_indices(json: &gltf::json::Root) -> Result<(), String> {
+    use gltf::json::validation::Checked;
+    for (m, mesh) in json.meshes.iter().enumerate() {
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            if let Some(i) = prim.attributes.get(&Checked::Valid(gltf::Semantic::Positions)) {
+                if i.value() >= json.accessors.len() {
+                    return Err(format!("meshes[{m}].primitives[{p}].attributes.POSITION: accessor {} does not exist (the file has {})", i.value(), json.accessors.len()));
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// `3 ("name")` or `3`, for messages (names shortened).
