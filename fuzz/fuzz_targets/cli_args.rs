@@ -7,8 +7,18 @@ use libfuzzer_sys::fuzz_target;
 mod cli {
     include!(concat!(env!("OUT_DIR"), "/cli_main.rs"));
 
+    /// `Cli::try_parse_from`, with the command built once: building it (and clap's debug assertions on the
+    /// definition, which are on in fuzz builds) per input would cost most of each run.
     pub fn parse_and_check(args: Vec<std::ffi::OsString>) {
-        match Cli::try_parse_from(std::iter::once("irrcache".into()).chain(args)) {
+        use clap::{CommandFactory, FromArgMatches};
+        static CMD: std::sync::OnceLock<clap::Command> = std::sync::OnceLock::new();
+        let mut cmd = CMD.get_or_init(|| {
+            let mut c = Cli::command();
+            c.build();
+            c
+        }).clone();
+        let parsed = cmd.try_get_matches_from_mut(std::iter::once("irrcache".into()).chain(args)).and_then(|mut m| Cli::from_arg_matches_mut(&mut m));
+        match parsed {
             Ok(cli) => {
                 let _ = check_ranges(&cli);
             }

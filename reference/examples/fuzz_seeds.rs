@@ -1,4 +1,4 @@
-//! Writes the fuzz seeds that are not fixtures (fuzz/README.md): `cargo run -p irrcache-reference --example
+//! Writes the fuzz seeds that are not fixtures (README, "Fuzzing"): `cargo run -p irrcache-reference --example
 //! fuzz_seeds -- fuzz/corpus`. cache_file/: a real IC cache of the built-in Cornell box (16×16, one pass), whole
 //! and without its CRC trailer (the body the target checksums itself); exr_read/: an 8×8 Cornell render as the
 //! renderer writes it, and the same pixels in every compression the exr crate writes, as f32 and f16, scan lines

@@ -142,7 +142,11 @@ fn exr_pixels(input: impl std::io::Read + std::io::Seek, w: u32, h: u32) -> Resu
             },
         )
         .first_valid_layer()
-        .all_attributes()
+        .all_attributes();
+    // exr decompresses in parallel on a thread pool it builds per read: worth it for large images only (the
+    // small ones, the fuzz target's among them, spent most of their time starting threads)
+    let img = if (w as u64) * (h as u64) >= 1 << 18 { img } else { img.non_parallel() };
+    let img = img
         .from_buffered(input)
         .map_err(|e| e.to_string())?;
     Ok(img.layer_data.channel_data.pixels)

@@ -84,7 +84,7 @@ fn cache_corpus_and_regressions_never_panic() {
 
 #[test]
 fn exr_corpus_and_regressions_never_panic() {
-    irrcache_reference::files::set_memory_limit(256 << 20);
+    irrcache_reference::files::set_memory_limit(16 << 20); // as the exr_read target
     for (name, b) in inputs("regressions", "exr_read") {
         assert!(Image::read_exr_bytes(&b, Path::new(&name)).is_err(), "{name} was read; it must be refused");
     }
