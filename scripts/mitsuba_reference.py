@@ -68,6 +68,10 @@ import time
 
 import numpy as np
 
+# node transforms as the shared reader computes them (scripts/mitsuba_scene.py, which follows scene.rs)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from mitsuba_scene import node_local  # noqa: E402
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 DEFAULT_GLTF = os.path.join(ROOT, "fixtures", "cornell-box", "cornell-box.gltf")
@@ -108,28 +112,6 @@ def read_accessor(doc, buffers, index):
     for i in range(count):
         out[i] = struct.unpack_from("<" + fmt * n, data, start + i * stride)
     return out if n > 1 else out[:, 0]
-
-
-def quat_to_mat(q):
-    x, y, z, w = q
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
-
-
-def node_local(node):
-    m = np.eye(4)
-    if "matrix" in node:
-        m = np.array(node["matrix"], dtype=np.float64).reshape(4, 4).T  # column-major
-        return m
-    t = np.array(node.get("translation", [0, 0, 0]), dtype=np.float64)
-    r = quat_to_mat(node.get("rotation", [0, 0, 0, 1]))
-    s = np.array(node.get("scale", [1, 1, 1]), dtype=np.float64)
-    m[:3, :3] = r @ np.diag(s)
-    m[:3, 3] = t
-    return m
 
 
 def walk_nodes(doc):

@@ -250,9 +250,6 @@ pub struct IcArgs {
 impl IcArgs {
     pub fn options(&self) -> Result<crate::render::IcOptions> {
         use crate::reference::ic::build::BuildParams;
-        if !(self.ic_accuracy > 0.0) || !(self.ic_kappa > 0.0) || !(self.ic_radius_scale > 0.0) || !(self.ic_min_spacing > 0.0) || self.ic_max_spacing < self.ic_min_spacing {
-            bail!("IC parameters out of range: --ic-accuracy, --ic-kappa, --ic-radius-scale, --ic-min-spacing must be > 0 and --ic-max-spacing >= --ic-min-spacing");
-        }
         let mut b = BuildParams::default();
         b.ic.accuracy = self.ic_accuracy;
         b.ic.kappa = self.ic_kappa;
@@ -453,6 +450,9 @@ pub fn check_ranges(cli: &Cli) -> Result<()> {
             above("--ic-radius-scale", ic.ic_radius_scale as f64, 0.0, 1000.0)?;
             above("--ic-min-spacing", ic.ic_min_spacing as f64, 0.0, MAX_SIDE as f64)?;
             above("--ic-max-spacing", ic.ic_max_spacing as f64, 0.0, MAX_SIDE as f64)?;
+            if ic.ic_max_spacing < ic.ic_min_spacing {
+                bail!("--ic-max-spacing {} is below --ic-min-spacing {}", ic.ic_max_spacing, ic.ic_min_spacing);
+            }
             within("--ic-clamp-k", ic.ic_clamp_k, 0, 64)?;
             if !ic.ic_clamp_angle.is_finite() {
                 bail!("--ic-clamp-angle {} is not a finite angle", ic.ic_clamp_angle);
@@ -488,13 +488,7 @@ pub fn check_ranges(cli: &Cli) -> Result<()> {
                 within("--pt-spp", n, 1, MAX_SPP)?;
             }
             within("--lookups", a.lookups, 0, 1 << 30)?;
-            for x in &a.ic {
-                let (acc, spp) = x.split_once(':').with_context(|| format!("--ic {x}: expected accuracy:spp, e.g. 0.1:64"))?;
-                let acc: f64 = acc.parse().with_context(|| format!("--ic {x}: accuracy"))?;
-                let spp: u32 = spp.parse().with_context(|| format!("--ic {x}: spp"))?;
-                above("--ic accuracy", acc, 0.0, 1.0)?;
-                within("--ic spp", spp, 1, MAX_SPP)?;
-            }
+            parse_ic_ladder(&a.ic)?;
         }
     }
     Ok(())
@@ -537,4 +531,18 @@ pub fn check_dump_dir(d: &std::path::Path) -> Result<()> {
     std::fs::write(&probe, b"").with_context(|| format!("--dump {}: the folder is not writable", d.display()))?;
     let _ = std::fs::remove_file(&probe);
     Ok(())
+}
+
+/// The audit's `--ic ACC:SPP,...` ladder, range-checked: accuracy in (0, 1], spp in [1, 2^20].
+pub fn parse_ic_ladder(v: &[String]) -> Result<Vec<(f32, u32)>> {
+    v.iter()
+        .map(|x| {
+            let (acc, spp) = x.split_once(':').with_context(|| format!("--ic {x}: expected accuracy:spp, e.g. 0.1:64"))?;
+            let acc: f32 = acc.parse().with_context(|| format!("--ic {x}: accuracy"))?;
+            let spp: u32 = spp.parse().with_context(|| format!("--ic {x}: spp"))?;
+            above("--ic accuracy", acc as f64, 0.0, 1.0)?;
+            within("--ic spp", spp, 1, MAX_SPP)?;
+            Ok((acc, spp))
+        })
+        .collect()
 }

@@ -62,18 +62,9 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
             }
             let budget = match (a.spp, a.time, a.accuracy) {
                 (Some(n), _, _) => Budget::Spp(n),
-                (_, Some(t), _) => {
-                    if !(t > 0.0 && t.is_finite()) {
-                        bail!("--time must be a positive number of seconds");
-                    }
-                    Budget::Time { seconds: t, max_spp: a.max_spp }
-                }
-                (_, _, Some(acc)) => {
-                    if !(acc > 0.0 && acc < 1.0) {
-                        bail!("--accuracy must be in (0, 1), e.g. 0.05");
-                    }
-                    Budget::Accuracy { accuracy: acc, min_spp: a.min_spp, max_spp: a.max_spp }
-                }
+                // values range-checked by check_ranges
+                (_, Some(t), _) => Budget::Time { seconds: t, max_spp: a.max_spp },
+                (_, _, Some(acc)) => Budget::Accuracy { accuracy: acc, min_spp: a.min_spp, max_spp: a.max_spp },
                 _ => Budget::Spp(32),
             };
             let req = RenderRequest {
@@ -86,7 +77,7 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
                 width: a.width,
                 height: a.height,
                 budget,
-                params: PtParams { max_diffuse_bounces: a.max_diffuse_bounces, max_depth: a.max_depth.max(1), seed: a.seed, stratified: a.sampler == Sampler::Stratified, ..PtParams::default() },
+                params: PtParams { max_diffuse_bounces: a.max_diffuse_bounces, max_depth: a.max_depth, seed: a.seed, stratified: a.sampler == Sampler::Stratified, ..PtParams::default() },
                 quiet: a.quiet,
                 ic: a.ic.options()?,
                 denoise: a.denoise,
@@ -237,12 +228,8 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
             Ok(())
         }
         Cmd::Audit(a) => {
-            let mut ic = Vec::new();
-            for x in &a.ic {
-                let (acc, spp) = x.split_once(':').with_context(|| format!("--ic {x}: expected accuracy:spp, e.g. 0.1:64"))?;
-                ic.push((acc.parse::<f32>().with_context(|| format!("--ic {x}"))?, spp.parse::<u32>().with_context(|| format!("--ic {x}"))?));
-            }
-            let params = irrcache::audit::AuditParams { width: a.width.max(8), ref_spp: a.ref_spp.max(1), pt_ladder: a.pt_spp.clone(), ic_ladder: ic, lookups: a.lookups, seed: 0, final_params: a.final_args.params()? };
+            let ic = irrcache::cli::parse_ic_ladder(&a.ic)?;
+            let params = irrcache::audit::AuditParams { width: a.width, ref_spp: a.ref_spp, pt_ladder: a.pt_spp.clone(), ic_ladder: ic, lookups: a.lookups, seed: 0, final_params: a.final_args.params()? };
             let scenes: Vec<Option<PathBuf>> = if a.scenes.is_empty() {
                 let fx = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/teapot/cornell-box-teapot.gltf");
                 let mut v = vec![None];

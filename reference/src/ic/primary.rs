@@ -141,7 +141,7 @@ pub fn final_render_window(ctx: &PtContext, cache: &IrradianceCache, fp: FinalPa
     let t = std::time::Instant::now();
     let primary = if fp.primary { primary_irradiance_window(ctx, cache, cam, w, h, win) } else { vec![] };
     let seconds_primary = t.elapsed().as_secs_f64();
-    let fc = FinalCache { cache, primary: fp.primary.then_some(&primary[..]), light_samples: fp.light_samples, window: Some((win, w)) };
+    let fc = FinalCache { cache, primary: fp.primary.then_some(&primary[..]), light_samples: fp.light_samples, window: (win != Window::full(w, h)).then_some((win, w)) };
     let mut out = crate::pt::render_window(&PtContext { cache: Some(fc), ..*ctx }, cam, w, h, win, budget, progress);
     out.stats.seconds_render += seconds_primary;
     out.stats.seconds_primary = seconds_primary;
