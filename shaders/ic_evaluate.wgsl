@@ -97,8 +97,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     parts[inv] = a;
 }
 
-// The odd/even convergence test of ic::evaluate::Acc::update_error (f32 here, f64 there: they can differ only for
-// an error within rounding of `accuracy`).
+// The odd/even convergence test of ic::evaluate::Acc::update_error, against max(S_A + S_B, floor · n) (f32 here,
+// f64 there: they can differ only for an error within rounding of `accuracy`). The first round of a build's first
+// batch runs it twice: with the partials and no floor, then, once the host has the floor, to judge only.
 @compute @workgroup_size(64)
 fn converge(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (gid.x >= eval.n_active) {
@@ -106,26 +107,29 @@ fn converge(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let i = active_list[gid.x];
     var a = accs[i];
-    // the round's partials, in chunk order
-    for (var ch = 0u; ch < eval.n_chunks; ch++) {
-        let p = parts[gid.x * eval.n_chunks + ch];
-        a.s0 += p.s0;
-        a.s1 += p.s1;
-        a.rot0 += p.rot0;
-        a.rot1 += p.rot1;
-        a.rot2 += p.rot2;
-        a.hmd_n += p.hmd_n;
-        a.hmd_inv += p.hmd_inv;
+    if (eval.add_partials != 0u) {
+        // the round's partials, in chunk order
+        for (var ch = 0u; ch < eval.n_chunks; ch++) {
+            let p = parts[gid.x * eval.n_chunks + ch];
+            a.s0 += p.s0;
+            a.s1 += p.s1;
+            a.rot0 += p.rot0;
+            a.rot1 += p.rot1;
+            a.rot2 += p.rot2;
+            a.hmd_n += p.hmd_n;
+            a.hmd_inv += p.hmd_inv;
+        }
+        a.n += eval.round_rays;
     }
-    a.n += eval.round_rays;
     let la = luminance(a.s0);
     let lb = luminance(a.s1);
+    let denom = max(la + lb, eval.error_floor * f32(a.n));
     var err = 0.0;
-    if (la + lb > 0.0) {
-        err = abs(la - lb) / (la + lb);
+    if (denom > 0.0) {
+        err = abs(la - lb) / denom;
     }
     a.error = err;
-    a.live = select(0u, 1u, err > eval.accuracy);
+    a.live = select(0u, 1u, err > eval.accuracy || eval.accuracy <= 0.0);
     accs[i] = a;
     keep[gid.x] = a.live;
 }

@@ -249,11 +249,11 @@ pub fn lookups_on(scene: &Scene, cam: &Camera, w: u32, h: u32, stride: u32, look
         }
     }
     let base = IcParams { initial_rays: rays, max_round_rays: rays, accuracy: 0.0, ..IcParams::default() };
-    irrcache_reference::ic::evaluate::evaluate(&mut batch, 0, &ctx, &base, irrcache_reference::ic::evaluate::Content::Indirect);
+    irrcache_reference::ic::evaluate::evaluate(&mut batch, 0, &ctx, &base, irrcache_reference::ic::evaluate::Content::Indirect, None);
     // the reference: direct evaluation at every pixel centre (4× the record rays)
     let mut direct: Vec<IcRecord> = vis.iter().flatten().map(|v| IcRecord::new(v.p, v.n, 0.0, f32::INFINITY)).collect();
     let ref_params = IcParams { initial_rays: 4 * rays, max_round_rays: 4 * rays, accuracy: 0.0, gradients: false, ..IcParams::default() };
-    irrcache_reference::ic::evaluate::evaluate(&mut direct, 1 << 30, &ctx, &ref_params, irrcache_reference::ic::evaluate::Content::Indirect);
+    irrcache_reference::ic::evaluate::evaluate(&mut direct, 1 << 30, &ctx, &ref_params, irrcache_reference::ic::evaluate::Content::Indirect, None);
     let mut queries = Vec::with_capacity(lookups);
     let mut s = 0u32;
     while queries.len() < lookups {

@@ -230,6 +230,13 @@ pub struct IcArgs {
     /// hemisphere rays of the largest evaluation round
     #[arg(long, default_value_t = 65536, value_name = "N")]
     pub ic_max_rays: u32,
+    /// each evaluation round traces this many times the rays of the previous one: 2, 4 or 8 (the paper: 4)
+    #[arg(long, default_value_t = crate::reference::ic::IcParams::default().round_growth, value_name = "G")]
+    pub ic_round_growth: u32,
+    /// absolute floor of the evaluation's error test, 0 to 100, as a fraction of the first batch's mean indirect
+    /// irradiance (0: the paper's purely relative test; dim records then get as many rays as bright ones)
+    #[arg(long, default_value_t = crate::reference::ic::IcParams::default().error_floor, value_name = "X")]
+    pub ic_error_floor: f32,
     /// eye paths per pixel of the world-space stage
     #[arg(long, default_value_t = 0.25, value_name = "X")]
     pub ic_world_paths: f32,
@@ -261,6 +268,8 @@ impl IcArgs {
         b.ic.gradients = !self.ic_no_gradients;
         b.ic.initial_rays = self.ic_rays.max(64).next_power_of_two();
         b.ic.max_round_rays = self.ic_max_rays.max(b.ic.initial_rays);
+        b.ic.round_growth = self.ic_round_growth;
+        b.ic.error_floor = self.ic_error_floor;
         b.max_passes = self.ic_max_passes;
         b.min_candidates = self.ic_min_candidates;
         b.r_min_px = self.ic_min_spacing;
@@ -460,6 +469,13 @@ pub fn check_ranges(cli: &Cli) -> Result<()> {
             within("--ic-clamp-angle", ic.ic_clamp_angle, 0.0, 180.0)?;
             within("--ic-rays", ic.ic_rays, 1, MAX_RAYS)?;
             within("--ic-max-rays", ic.ic_max_rays, 1, MAX_RAYS)?;
+            if ![2, 4, 8].contains(&ic.ic_round_growth) {
+                bail!("--ic-round-growth {} must be 2, 4 or 8", ic.ic_round_growth);
+            }
+            if !ic.ic_error_floor.is_finite() {
+                bail!("--ic-error-floor {} is not a finite number", ic.ic_error_floor);
+            }
+            within("--ic-error-floor", ic.ic_error_floor, 0.0, 100.0)?;
             above("--ic-world-paths", ic.ic_world_paths as f64, 0.0, 64.0)?;
         }
         Cmd::Compare(c) => above("--scale", c.scale as f64, 0.0, 1e9)?,
@@ -508,9 +524,9 @@ pub fn parse_crop(s: &str) -> Result<crate::reference::pt::Window> {
 
 /// The irradiance-cache build flags a `render` command line sets: with `--ic-load` nothing is built, so these are
 /// ignored (and said to be).
-pub const IC_BUILD_FLAGS: [&str; 14] = [
+pub const IC_BUILD_FLAGS: [&str; 16] = [
     "ic_accuracy", "ic_max_passes", "ic_min_candidates", "ic_kappa", "ic_radius_scale", "ic_min_spacing", "ic_max_spacing",
-    "ic_clamp_k", "ic_clamp_angle", "ic_no_neighbour_clamping", "ic_no_gradients", "ic_rays", "ic_max_rays", "ic_world_paths",
+    "ic_clamp_k", "ic_clamp_angle", "ic_no_neighbour_clamping", "ic_no_gradients", "ic_rays", "ic_max_rays", "ic_round_growth", "ic_error_floor", "ic_world_paths",
 ];
 
 pub fn build_flags_given(render: &clap::ArgMatches) -> Vec<String> {

@@ -344,7 +344,7 @@ fn a_scene_too_big_for_the_device_is_a_named_error() {
 
 /// Records at every `step`-th hit pixel of a `px`² G-buffer of the Cornell box, evaluated on the CPU and on the GPU
 /// (with a given work split, or the device's default).
-fn evaluate_both(ctx: &irrcache_gpu::GpuContext, px: u32, step: usize, params: &irrcache::reference::ic::IcParams, tuning: Option<stages::EvalTuning>) -> (Vec<irrcache::reference::ic::IcRecord>, irrcache::reference::ic::evaluate::EvalStats, Vec<irrcache::reference::ic::IcRecord>, stages::GpuEvalStats) {
+fn evaluate_both(ctx: &irrcache_gpu::GpuContext, px: u32, step: usize, params: &irrcache::reference::ic::IcParams, tuning: Option<stages::EvalTuning>, floor: Option<f64>) -> (Vec<irrcache::reference::ic::IcRecord>, irrcache::reference::ic::evaluate::EvalStats, Vec<irrcache::reference::ic::IcRecord>, stages::GpuEvalStats) {
     use irrcache::reference::{
         ic::{evaluate::{evaluate, Content}, IcRecord},
         lights::Lights,
@@ -359,12 +359,12 @@ fn evaluate_both(ctx: &irrcache_gpu::GpuContext, px: u32, step: usize, params: &
     let pt_params = PtParams::default();
     let mut cpu = batch.clone();
     let pctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: pt_params, cache: None };
-    let cst = evaluate(&mut cpu, 100, &pctx, params, Content::Indirect);
+    let cst = evaluate(&mut cpu, 100, &pctx, params, Content::Indirect, floor);
     let gs = GpuScene::upload(ctx, &s).unwrap();
     let mut gpu = batch;
     let st = match tuning {
-        Some(t) => stages::ic_evaluate_tuned(ctx, &gs, &mut gpu, 100, params, &pt_params, l.scene_radius, Content::Indirect, t),
-        None => stages::ic_evaluate(ctx, &gs, &mut gpu, 100, params, &pt_params, l.scene_radius, Content::Indirect),
+        Some(t) => stages::ic_evaluate_tuned(ctx, &gs, &mut gpu, 100, params, &pt_params, l.scene_radius, Content::Indirect, floor, t),
+        None => stages::ic_evaluate(ctx, &gs, &mut gpu, 100, params, &pt_params, l.scene_radius, Content::Indirect, floor),
     };
     (cpu, cst, gpu, st.unwrap())
 }
@@ -374,9 +374,18 @@ fn ic_record_evaluation_matches_the_cpu() {
     use irrcache::reference::ic::{IcParams, IcRecord};
     let Some(ctx) = gpu() else { return };
     let params = IcParams { initial_rays: 256, max_round_rays: 4096, accuracy: 0.02, ..Default::default() };
-    // the device's split, and one cell per chunk (a real GPU's split for small batches)
-    for tuning in [None, Some(stages::EvalTuning { slice: 32, invocations: 1 << 18 })] {
-        let (cpu, cst, gpu, st) = evaluate_both(&ctx, 12, 3, &params, tuning);
+    // the device's split, one cell per chunk (a real GPU's split for small batches), and a given error floor
+    // (a later batch of the build: 4× the floor the first case derived)
+    let mut derived = None;
+    for (tuning, factor) in [(None, None), (Some(stages::EvalTuning { slice: 32, invocations: 1 << 18 }), None), (None, Some(4.0))] {
+        let floor = factor.map(|f: f64| f * derived.expect("the first case derives the floor"));
+        let (cpu, cst, gpu, st) = evaluate_both(&ctx, 12, 3, &params, tuning, floor);
+        // the first round's sums set the same floor on both (f32 vs f64 sums)
+        assert!(cst.floor > 0.0 && (cst.floor - st.floor).abs() <= 1e-5 * cst.floor, "error floor: cpu {} gpu {}", cst.floor, st.floor);
+        if let Some(f) = floor {
+            assert_eq!(cst.floor, f, "a given floor is used as given");
+        }
+        derived.get_or_insert(cst.floor);
         if tuning.is_some() {
             assert!(st.chunks_per_record.iter().all(|&c| c == 512), "{:?}", st.chunks_per_record);
         }
@@ -461,7 +470,7 @@ fn ic_record_evaluation_survives_invocations_cut_short() {
     use irrcache::reference::ic::IcParams;
     let Some(ctx) = gpu() else { return };
     let params = IcParams { initial_rays: 2048, max_round_rays: 2048, accuracy: 0.02, ..Default::default() };
-    let (cpu, _, gpu_r, st) = evaluate_both(&ctx, 6, 1, &params, Some(stages::EvalTuning { slice: 1024, invocations: 1 }));
+    let (cpu, _, gpu_r, st) = evaluate_both(&ctx, 6, 1, &params, Some(stages::EvalTuning { slice: 1024, invocations: 1 }), None);
     assert_eq!(st.chunks_per_record, vec![1], "the test wants one chunk per record");
     eprintln!("{} rays per invocation after retries", st.rays_per_invocation);
     let bad = common::compare_within("ic_evaluate/cut_short", &cpu.iter().map(|r| (r.e, r.samples)).collect::<Vec<_>>(), &gpu_r.iter().map(|r| (r.e, r.samples)).collect::<Vec<_>>(), cpu.len() / 20, |a, b| a.1 == b.1 && (0..3).all(|k| (a.0[k] - b.0[k]).abs() <= 1e-3 * a.0[k].abs().max(1e-3)));

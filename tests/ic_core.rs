@@ -176,7 +176,7 @@ fn a_record_under_a_constant_sky_sees_pi_times_the_radiance() {
     let mut recs = vec![IcRecord::new(Vec3::new(0.1, 0.0, 0.2), Vec3::Y, 0.01, 1.0)];
     // the paper's sequence 1024, 4096, … (the default first round is 256)
     let params = IcParams { initial_rays: 1024, ..Default::default() };
-    evaluate(&mut recs, 0, &ctx, &params, Content::Total);
+    evaluate(&mut recs, 0, &ctx, &params, Content::Total, None);
     let want = s.environment * std::f32::consts::PI;
     assert!(((recs[0].irradiance() - want) / want).abs().max_element() < 1e-4, "{:?} vs {want}", recs[0].e);
     assert_eq!(recs[0].samples, 1024, "a noiseless record stops after the first round");
@@ -184,7 +184,7 @@ fn a_record_under_a_constant_sky_sees_pi_times_the_radiance() {
     assert_eq!(recs[0].radius, 1.0, "no hits: the radius is R_max");
     // the same record as the IC caches it: the sky is direct light, so no indirect irradiance
     let mut recs = vec![IcRecord::new(Vec3::new(0.1, 0.0, 0.2), Vec3::Y, 0.01, 1.0)];
-    evaluate(&mut recs, 0, &ctx, &params, Content::Indirect);
+    evaluate(&mut recs, 0, &ctx, &params, Content::Indirect, None);
     assert_eq!(recs[0].irradiance(), Vec3::ZERO);
 }
 
@@ -201,7 +201,7 @@ fn furnace_record_has_the_indirect_series_and_stops_at_its_accuracy() {
     for acc in [0.1f32, 0.01, 0.002] {
         let params = IcParams { accuracy: acc, initial_rays: 1024, max_round_rays: 16384, ..Default::default() };
         let mut recs = vec![IcRecord::new(Vec3::new(0.2, -1.0, 0.1), Vec3::Y, 0.01, 1.0), IcRecord::new(Vec3::new(-0.5, 0.3, 1.0), -Vec3::Z, 0.01, 1.0)];
-        let st = evaluate(&mut recs, 0, &ctx, &params, Content::Indirect);
+        let st = evaluate(&mut recs, 0, &ctx, &params, Content::Indirect, None);
         for r in &recs {
             let rel = ((r.irradiance() - want) / want).abs().max_element();
             // the odd/even estimate is ≈0.8 σ_rel; allow 5 of them (plus 1 % for the cut series' rounding)
@@ -221,7 +221,7 @@ fn harmonic_mean_distance_in_a_closed_box_matches_a_direct_computation() {
     let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
     let p = Vec3::new(0.3, -1.0, -0.2);
     let mut recs = vec![IcRecord::new(p, Vec3::Y, 0.01, 10.0)];
-    evaluate(&mut recs, 0, &ctx, &IcParams { accuracy: 0.0, initial_rays: 1024, max_round_rays: 4096, ..Default::default() }, Content::Indirect);
+    evaluate(&mut recs, 0, &ctx, &IcParams { accuracy: 0.0, initial_rays: 1024, max_round_rays: 4096, ..Default::default() }, Content::Indirect, None);
     // direct: E[1/d] over the cosine-weighted hemisphere restricted to θ < 80°, by midpoint quadrature on (sin²θ, φ)
     let caster = accel::build(&s, CasterKind::Brute).unwrap();
     let (nu, nv) = (200, 400);
@@ -251,31 +251,26 @@ fn gradients_predict_finite_differences() {
     let s = common::load("analytic/quad-light.gltf");
     let (c, l) = ctx_parts(&s);
     let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
-    let params = IcParams { accuracy: 0.0, initial_rays: 1024, max_round_rays: 65536, ..Default::default() };
     let p = Vec3::new(0.0, 0.0, 0.0);
     let h = 0.05f32;
     let ang = 0.15f32;
     let nrot = Vec3::new(ang.sin(), ang.cos(), 0.0); // rotated towards +x, the light's side
-    let mut recs = vec![
-        IcRecord::new(p, Vec3::Y, 0.01, 1.0),
-        IcRecord::new(p + Vec3::X * h, Vec3::Y, 0.01, 1.0),
-        IcRecord::new(p - Vec3::X * h, Vec3::Y, 0.01, 1.0),
-        IcRecord::new(p + Vec3::Z * h, Vec3::Y, 0.01, 1.0),
-        IcRecord::new(p, nrot, 0.01, 1.0),
-    ];
-    evaluate(&mut recs, 0, &ctx, &params, Content::Total);
-    let e = |i: usize| recs[i].irradiance().y;
+    let nrot_m = Vec3::new(-ang.sin(), ang.cos(), 0.0);
+    let at = [(p, Vec3::Y), (p + Vec3::X * h, Vec3::Y), (p - Vec3::X * h, Vec3::Y), (p + Vec3::Z * h, Vec3::Y), (p, nrot), (p, nrot_m)];
+    let mut recs: Vec<IcRecord> = at.iter().map(|&(q, n)| IcRecord::new(q, n, 0.01, 1.0)).collect();
+    evaluate(&mut recs, 0, &ctx, &IcParams { accuracy: 0.0, initial_rays: 1024, max_round_rays: 65536, ..Default::default() }, Content::Total, None);
+    let es: Vec<f32> = recs.iter().map(|r| r.irradiance().y).collect();
+    let (gt, gr) = (recs[0].grad_t[1], recs[0].grad_r[1]);
+    let e = |i: usize| es[i];
     let fd_x = (e(1) - e(2)) / (2.0 * h);
-    let gt = recs[0].grad_t[1];
-    let gr = recs[0].grad_r[1];
     assert!(fd_x > 0.0, "the light is towards +x: {fd_x}");
     assert!((gt[0] - fd_x).abs() < 0.25 * fd_x.abs(), "translational ∂E/∂x: gradient {} vs finite difference {fd_x}", gt[0]);
     // by symmetry of the light about z = 0 the z-derivative vanishes
     let fd_z = (e(3) - e(0)) / h;
     assert!(gt[2].abs() < 0.2 * fd_x.abs() && fd_z.abs() < 0.2 * fd_x.abs(), "∂E/∂z: {} / {fd_z}", gt[2]);
-    // rotation by 0.15 rad: first order is exact up to O(angle²) ≈ 2 %, plus the noise of two differently
-    // oriented direction sets
-    let fd_rot = e(4) - e(0);
+    // rotation by ±0.15 rad, central difference: the second-order term (20 % of the one-sided difference here:
+    // E ∝ cos(θ_light − θ), θ_light ≈ 25°) cancels
+    let fd_rot = (e(4) - e(5)) / 2.0;
     let pred = Vec3::Y.cross(nrot).dot(Vec3::new(gr[0], gr[1], gr[2]));
     eprintln!("E {} dE/dx fd {fd_x} grad {}; dz fd {fd_z} grad {}; rotation fd {fd_rot} predicted {pred}", e(0), gt[0], gt[2]);
     assert!(fd_rot > 0.0 && (pred - fd_rot).abs() < 0.15 * fd_rot, "rotation: predicted {pred} vs {fd_rot}");
@@ -318,4 +313,54 @@ fn batch_insertion_on_the_cornell_box() {
         assert!(lk.hit(&params), "record {i}: a lookup at the record itself misses");
     }
     assert!(st1.validity_clamped + st2.validity_clamped > 0, "a dense batch must clamp some radii");
+    // the first batch sets the build's error floor, later batches use it
+    assert!(st1.evaluate.floor > 0.0 && cache.eval_floor == Some(st1.evaluate.floor) && st2.evaluate.floor == st1.evaluate.floor);
+}
+
+/// Records on the Cornell box seen from the camera, `step` pixels apart on a w × w grid.
+fn cornell_records(s: &Scene, c: &dyn accel::RayCaster, w: u32, step: usize) -> Vec<IcRecord> {
+    let cam = s.camera(None).unwrap();
+    let mut out = vec![];
+    for i in (0..w * w).step_by(step) {
+        let (x, y) = (i % w, i / w);
+        let ray = Ray::new(cam.position, cam.direction(x as f32 + 0.5, y as f32 + 0.5, w, w));
+        if let Some(hit) = c.closest(&ray) {
+            let sh = s.surface(&ray, &hit);
+            let n = if sh.ng.dot(ray.dir) > 0.0 { -sh.ng } else { sh.ng };
+            out.push(IcRecord::new(sh.p, n, 0.01, 0.2));
+        }
+    }
+    out
+}
+
+#[test]
+fn the_error_floor_stops_dim_records_sooner() {
+    let s = common::load("cornell-box/cornell-box.gltf");
+    let (c, l) = ctx_parts(&s);
+    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
+    let batch = cornell_records(&s, c.as_ref(), 20, 3);
+    let base = IcParams { initial_rays: 128, max_round_rays: 8192, accuracy: 0.05, ..Default::default() };
+    let run = |error_floor: f32| {
+        let mut b = batch.clone();
+        let st = evaluate(&mut b, 0, &ctx, &IcParams { error_floor, ..base }, Content::Indirect, None);
+        (b, st)
+    };
+    let (plain, st0) = run(0.0);
+    let (floored, st1) = run(1.0);
+    assert_eq!(st0.floor, 0.0, "error_floor 0 is the paper's relative test");
+    // the floor: the batch's mean per-ray luminance after its first round
+    let lum = |r: &IcRecord| irrcache::reference::sampling::luminance(r.irradiance()) as f64 / std::f64::consts::PI;
+    let mean = plain.iter().map(lum).sum::<f64>() / plain.len() as f64;
+    assert!((st1.floor - mean).abs() < 0.2 * mean, "floor {} vs the batch's mean E/π {mean}", st1.floor);
+    // each record converged by its own rule (or ran out of rounds)
+    for (p, f) in plain.iter().zip(&floored) {
+        assert!(p.error <= base.accuracy || p.samples >= 8192, "plain: error {} after {} rays", p.error, p.samples);
+        assert!(f.error <= base.accuracy || f.samples >= 8192, "floored: error {} after {} rays", f.error, f.samples);
+    }
+    // dim records (below half the mean) get fewer rays with the floor; bright ones (above twice the mean) the same
+    let (dim, bright): (Vec<usize>, Vec<usize>) = ((0..plain.len()).filter(|&i| lum(&plain[i]) < 0.5 * mean).collect(), (0..plain.len()).filter(|&i| lum(&plain[i]) > 2.0 * mean).collect());
+    let rays = |v: &[IcRecord], ids: &[usize]| ids.iter().map(|&i| v[i].samples as u64).sum::<u64>();
+    eprintln!("{} dim records: {} rays plain, {} with the floor; {} bright: {} / {}", dim.len(), rays(&plain, &dim), rays(&floored, &dim), bright.len(), rays(&plain, &bright), rays(&floored, &bright));
+    assert!(dim.len() >= 5 && rays(&floored, &dim) * 10 < rays(&plain, &dim) * 7, "the floor must cut the dim records' rays by 30 %");
+    assert!(!bright.is_empty() && rays(&floored, &bright) == rays(&plain, &bright), "bright records keep the relative test");
 }

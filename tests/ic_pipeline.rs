@@ -176,8 +176,8 @@ fn a_failing_backend_stage_ends_the_build_with_its_error() {
             }
             self.0.world(cache, cam, w, h, wp, seed, pass)
         }
-        fn evaluate(&self, r: &mut [IcRecord], first: u32, p: &IcParams) -> StageResult<EvalStats> {
-            self.0.evaluate(r, first, p)
+        fn evaluate(&self, r: &mut [IcRecord], first: u32, p: &IcParams, floor: Option<f64>) -> StageResult<EvalStats> {
+            self.0.evaluate(r, first, p, floor)
         }
     }
     let s = common::load("cornell-box/cornell-box.gltf");

@@ -168,7 +168,10 @@ struct EvalParams {        // gpu::types::GpuEvalParams
     round_rays: u32,       // rays per record this round (both sets)
     accuracy: f32,         // odd/even error below which a record converges
     n_chunks: u32,         // chunks per record: chunk c traces the rays of its NCELL / n_chunks cells
+    error_floor: f32,      // per-ray luminance floor of the error test (ic::evaluate::error_floor)
+    add_partials: u32,     // converge: 1 adds the round's partials; 0 only judges (the first round, once the floor is known)
     _pad0: u32,
+    _pad1: u32,
 }
 
 struct EvalAcc {           // gpu::types::GpuEvalAcc: a record's sums (ic::evaluate::Acc)

@@ -24,6 +24,8 @@ pub struct GpuEvalStats {
     pub rays_hemisphere: u64,
     pub seconds_gpu: f64,
     pub seconds_wall: f64,
+    /// the error floor used (`EvalStats::floor`)
+    pub floor: f64,
 }
 
 /// Stage `ic/evaluate` on the GPU: the same rounds, sets, random numbers and convergence test as
@@ -33,8 +35,8 @@ pub struct GpuEvalStats {
 /// list on the GPU; the host reads back its length only. After the last round the host finishes each record with
 /// the CPU's own `finish` (gradient formulas in f64, O(records · cells)).
 #[allow(clippy::too_many_arguments)]
-pub fn ic_evaluate(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord], first_id: u32, params: &IcParams, pt: &PtParams, scene_radius: f32, content: Content) -> Result<GpuEvalStats, GpuError> {
-    ic_evaluate_tuned(ctx, gs, records, first_id, params, pt, scene_radius, content, EvalTuning::for_device(ctx))
+pub fn ic_evaluate(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord], first_id: u32, params: &IcParams, pt: &PtParams, scene_radius: f32, content: Content, floor: Option<f64>) -> Result<GpuEvalStats, GpuError> {
+    ic_evaluate_tuned(ctx, gs, records, first_id, params, pt, scene_radius, content, floor, EvalTuning::for_device(ctx))
 }
 
 /// How `ic_evaluate` splits its work.
@@ -58,10 +60,10 @@ impl EvalTuning {
 /// `ic_evaluate` with a given split: every evaluation is checked (rays counted on the GPU against rays planned)
 /// and one the device cut short is redone with a quarter of the slice.
 #[allow(clippy::too_many_arguments)]
-pub fn ic_evaluate_tuned(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord], first_id: u32, params: &IcParams, pt: &PtParams, scene_radius: f32, content: Content, tuning: EvalTuning) -> Result<GpuEvalStats, GpuError> {
+pub fn ic_evaluate_tuned(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord], first_id: u32, params: &IcParams, pt: &PtParams, scene_radius: f32, content: Content, floor: Option<f64>, tuning: EvalTuning) -> Result<GpuEvalStats, GpuError> {
     let mut t = EvalTuning { slice: tuning.slice.max(1), invocations: tuning.invocations.max(1) };
     loop {
-        match ic_evaluate_sliced(ctx, gs, records, first_id, params, pt, scene_radius, content, t)? {
+        match ic_evaluate_sliced(ctx, gs, records, first_id, params, pt, scene_radius, content, floor, t)? {
             Ok(st) => return Ok(st),
             Err((traced, planned)) if t.slice > 1 => {
                 log::warn!("ic/evaluate: the device traced {traced} of {planned} rays at {} rays per invocation; retrying with {}", t.slice, t.slice / 4);
@@ -77,8 +79,9 @@ pub fn ic_evaluate_tuned(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecor
 /// One evaluation with a given split: the stats, or (rays traced, rays planned) where the device cut invocations
 /// short (the records are then left as they were).
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
-fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord], first_id: u32, params: &IcParams, pt: &PtParams, scene_radius: f32, content: Content, tuning: EvalTuning) -> Result<Result<GpuEvalStats, (u64, u64)>, GpuError> {
-    use irrcache_reference::ic::evaluate::{finish, min_hit_distance, stream_seed, Acc, NCELL};
+fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord], first_id: u32, params: &IcParams, pt: &PtParams, scene_radius: f32, content: Content, floor: Option<f64>, tuning: EvalTuning) -> Result<Result<GpuEvalStats, (u64, u64)>, GpuError> {
+    use irrcache_reference::ic::evaluate::{error_floor, finish, min_hit_distance, stream_seed, Acc, NCELL};
+    let mut floor = floor;
     use irrcache_reference::ic::hemisphere::hammersley_set;
     const KINDS: &str = "usssssssswwwssw";
     const LABEL: &str = "ic/evaluate";
@@ -147,7 +150,7 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
         let ob = storage(ctx, "cell offsets", &cell_off, rw())?;
         let wg = groups_1d(n_active as usize);
         let wg_chunks = groups_1d(n_active as usize * n_chunks);
-        let ep = |k_begin: u32| GpuEvalParams {
+        let ep = |k_begin: u32, error_floor: f64, add_partials: bool| GpuEvalParams {
             seed,
             first_id,
             ray_base,
@@ -161,7 +164,10 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
             round_rays,
             accuracy: params.accuracy,
             n_chunks: n_chunks as u32,
+            error_floor: error_floor as f32,
+            add_partials: add_partials as u32,
             _pad0: 0,
+            _pad1: 0,
         };
         let list = &lists[cur];
         let mut batch = ctx.batch(LABEL);
@@ -169,7 +175,7 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
         let mut in_batch = 0;
         let mut k0 = 0;
         while k0 < longest {
-            let epb = storage(ctx, "eval params", &[ep(k0)], rw())?;
+            let epb = storage(ctx, "eval params", &[ep(k0, 0.0, true)], rw())?;
             let bg = ctx.bind(&p, &[&pb, &epb, &rec_b, list, &db, c0, c1, c2, c3, &accs_b, &cells_b, &counts_b, &ib, &ob, &parts_b]);
             batch.dispatch(&p, &[&gs.bind_group, &bg], wg_chunks, LABEL);
             k0 += slice;
@@ -181,10 +187,22 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
                 in_batch = 0;
             }
         }
-        let epb = storage(ctx, "eval params", &[ep(0)], rw())?;
-        let bg = ctx.bind(&pc, &[&pb, &epb, &rec_b, list, &db, c0, c1, c2, c3, &accs_b, &cells_b, &counts_b, &ib, &ob, &parts_b]);
         let bx = ctx.bind_extra(&pc, 0, &[&keep, &lists[1 - cur]]);
+        let epb = storage(ctx, "eval params", &[ep(0, floor.unwrap_or(0.0), true)], rw())?;
+        let bg = ctx.bind(&pc, &[&pb, &epb, &rec_b, list, &db, c0, c1, c2, c3, &accs_b, &cells_b, &counts_b, &ib, &ob, &parts_b]);
         batch.dispatch(&pc, &[&gs.bind_group, &bg, &bx], wg, LABEL);
+        if floor.is_none() {
+            // the first round of the build's first batch: its sums set the floor (as on the CPU), then converge
+            // judges again without adding
+            st.seconds_gpu += batch.submit()?;
+            let sums: Vec<GpuEvalAcc> = ctx.read(&accs_b, n)?;
+            let f = error_floor(params.error_floor, sums.iter().map(|g| (Vec3::from(g.s0) + Vec3::from(g.s1), g.n)));
+            floor = Some(f);
+            batch = ctx.batch(LABEL);
+            let epb = storage(ctx, "eval params", &[ep(0, f, false)], rw())?;
+            let bg = ctx.bind(&pc, &[&pb, &epb, &rec_b, list, &db, c0, c1, c2, c3, &accs_b, &cells_b, &counts_b, &ib, &ob, &parts_b]);
+            batch.dispatch(&pc, &[&gs.bind_group, &bg, &bx], wg, LABEL);
+        }
         sorter.scan(ctx, &mut batch, &keep, n_active);
         batch.dispatch(&pk, &[&gs.bind_group, &bg, &bx], wg, LABEL);
         st.seconds_gpu += batch.submit()?;
@@ -198,7 +216,7 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
         if round_rays >= max_round || n_active == 0 {
             break;
         }
-        round_rays *= 4;
+        round_rays = round_rays.saturating_mul(params.round_growth.max(2));
         round += 1;
     }
     let accs: Vec<GpuEvalAcc> = ctx.read(&accs_b, n)?;
@@ -230,5 +248,6 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
     st.seconds_wall = t0.elapsed().as_secs_f64();
     st.rays_per_invocation = slice;
     st.chunks_per_record = chunks_per_record;
+    st.floor = floor.unwrap_or(0.0);
     Ok(Ok(st))
 }

@@ -51,8 +51,9 @@ pub trait IcBackend: Sync {
     #[allow(clippy::too_many_arguments)]
     fn world(&self, cache: &IrradianceCache, cam: &Camera, w: u32, h: u32, wp: &WorldParams, seed: u32, pass: u32) -> StageResult<WorldOutput>;
 
-    /// Stage `ic/evaluate`: irradiance, gradients and harmonic-mean distances of a batch (ids from `first_id`).
-    fn evaluate(&self, records: &mut [IcRecord], first_id: u32, params: &IcParams) -> StageResult<EvalStats>;
+    /// Stage `ic/evaluate`: irradiance, gradients and harmonic-mean distances of a batch (ids from `first_id`);
+    /// `floor`: the build's error floor, None for its first batch (which derives it, `EvalStats::floor`).
+    fn evaluate(&self, records: &mut [IcRecord], first_id: u32, params: &IcParams, floor: Option<f64>) -> StageResult<EvalStats>;
 }
 
 /// The CPU oracle's stages (rayon, the CPU ray caster). It never fails.
@@ -83,7 +84,7 @@ impl IcBackend for CpuBackend<'_, '_> {
     fn world(&self, cache: &IrradianceCache, cam: &Camera, w: u32, h: u32, wp: &WorldParams, seed: u32, pass: u32) -> StageResult<WorldOutput> {
         Ok(world_stage(self.0, cache, cam, w, h, wp, seed, pass))
     }
-    fn evaluate(&self, records: &mut [IcRecord], first_id: u32, params: &IcParams) -> StageResult<EvalStats> {
-        Ok(evaluate(records, first_id, self.0, params, Content::Indirect))
+    fn evaluate(&self, records: &mut [IcRecord], first_id: u32, params: &IcParams, floor: Option<f64>) -> StageResult<EvalStats> {
+        Ok(evaluate(records, first_id, self.0, params, Content::Indirect, floor))
     }
 }

@@ -47,6 +47,8 @@ pub struct IrradianceCache {
     /// per record: the validity-clamp bound from its own insertion (∞ when unclamped)
     pub validity_bound: Vec<f32>,
     pub octree: Octree,
+    /// the error floor of the record evaluations, set by the first evaluated batch (`EvalStats::floor`)
+    pub eval_floor: Option<f64>,
 }
 
 /// Cap the translational gradient so that extrapolating over the record's final radius changes E by at most E
@@ -66,25 +68,28 @@ pub fn cap_gradient(r: &mut IcRecord) {
 
 impl IrradianceCache {
     pub fn new(params: IcParams) -> IrradianceCache {
-        IrradianceCache { params, records: vec![], validity_bound: vec![], octree: Octree::build(&[], params.kappa) }
+        IrradianceCache { params, records: vec![], validity_bound: vec![], octree: Octree::build(&[], params.kappa), eval_floor: None }
     }
 
     /// Evaluate and insert a batch (positions, normals, r_min/r_max set by the caller).
     pub fn insert(&mut self, mut batch: Vec<IcRecord>, ctx: &PtContext) -> InsertStats {
         let t = Instant::now();
-        let ev = evaluate(&mut batch, self.records.len() as u32, ctx, &self.params, Content::Indirect);
+        let ev = evaluate(&mut batch, self.records.len() as u32, ctx, &self.params, Content::Indirect, self.eval_floor);
         self.finish_insert(batch, ev, t)
     }
 
     /// The same, with the records evaluated by `backend` (the CPU's or the GPU's stage).
     pub fn insert_with(&mut self, mut batch: Vec<IcRecord>, backend: &dyn super::backend::IcBackend) -> super::backend::StageResult<InsertStats> {
         let t = Instant::now();
-        let ev = backend.evaluate(&mut batch, self.records.len() as u32, &self.params)?;
+        let ev = backend.evaluate(&mut batch, self.records.len() as u32, &self.params, self.eval_floor)?;
         Ok(self.finish_insert(batch, ev, t))
     }
 
     fn finish_insert(&mut self, batch: Vec<IcRecord>, evaluate: EvalStats, t: Instant) -> InsertStats {
         let seconds_evaluate = t.elapsed().as_secs_f64();
+        if !batch.is_empty() {
+            self.eval_floor.get_or_insert(evaluate.floor);
+        }
         let mut st = self.insert_evaluated(batch);
         st.evaluate = evaluate;
         st.seconds_evaluate = seconds_evaluate;

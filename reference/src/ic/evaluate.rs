@@ -2,10 +2,12 @@
 //! sampling with an active list.
 //!
 //! Round r traces, for every still-active record, two complete scrambled Hammersley sets (shared by the batch) of
-//! initial_rays·4^r / 2 rays each: 1024, 4096, 16384, 65536 rays per round up to `max_round_rays`. The sums of
-//! set A ("even") and set B ("odd") over all rounds so far give the error estimate
-//! r = |S_A − S_B| / (S_A + S_B) on luminance (≈ 0.8 × the relative standard error); a record whose r is below
-//! `accuracy` leaves the active list. Radiance along each ray is path traced with the PT's estimator and bounce
+//! initial_rays·g^r / 2 rays each (g = `round_growth`; the paper's 1024, 4096, 16384, 65536 is g = 4, here
+//! 256, 512, 1024, …) up to `max_round_rays`. The sums of set A ("even") and set B ("odd") over all rounds so far
+//! give the error estimate r = |S_A − S_B| / max(S_A + S_B, floor · n) on luminance (≈ 0.8 × the relative standard
+//! error where E is above the floor); a record whose r is below `accuracy` leaves the active list. The floor is
+//! `error_floor` × the mean per-ray luminance of the build's first batch after its first round (`error_floor`),
+//! so that dim records, whose absolute error is small, are not sampled to the relative accuracy of bright ones. Radiance along each ray is path traced with the PT's estimator and bounce
 //! limits (the record's own scattering counts as the first diffuse bounce; the emission of the first hit is
 //! direct light at the record and is not cached). The cosine-weighted estimate is E = π/N · Σ L.
 //!
@@ -19,7 +21,7 @@ use crate::accel::Ray;
 use crate::pt::{Counters, PathStart, PtContext};
 use crate::rng::Rng;
 use crate::sampling::{luminance, offset_ray_origin, Frame};
-use glam::DVec3;
+use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 use std::f64::consts::PI;
 use std::time::Instant;
@@ -39,6 +41,8 @@ pub struct EvalStats {
     pub rays_total: u64,
     pub seconds: f64,
     pub mean_samples_per_record: f64,
+    /// the absolute floor of the error test: per-ray luminance (Σ L / n), 0 when off
+    pub floor: f64,
 }
 
 pub const NCELL: usize = GRAD_M * GRAD_N;
@@ -68,12 +72,31 @@ pub struct Acc {
     pub error: f64,
 }
 
+/// The absolute error floor of a build's evaluations: `fraction` × the mean, over a batch's records after their
+/// first round, of their per-ray luminance Σ L / n (E/π). The CPU and the GPU evaluation both compute it here from
+/// their sums, in record order.
+pub fn error_floor(fraction: f32, sums: impl Iterator<Item = (Vec3, u32)>) -> f64 {
+    let (mut total, mut k) = (0.0f64, 0usize);
+    for (s, n) in sums {
+        total += luminance(s) as f64 / n.max(1) as f64;
+        k += 1;
+    }
+    if fraction > 0.0 && k > 0 {
+        fraction as f64 * total / k as f64
+    } else {
+        0.0
+    }
+}
+
 impl Acc {
-    /// The odd/even relative error estimate (luminance) and the convergence decision.
-    pub fn update_error(&mut self, accuracy: f32) {
+    /// The odd/even error estimate (luminance), relative to max(S_A + S_B, floor · n), and the convergence decision.
+    pub fn update_error(&mut self, accuracy: f32, floor: f64) {
         let (la, lb) = (luminance(self.s[0].as_vec3()) as f64, luminance(self.s[1].as_vec3()) as f64);
-        self.error = if la + lb > 0.0 { (la - lb).abs() / (la + lb) } else { 0.0 };
-        if self.error <= accuracy as f64 {
+        let denom = (la + lb).max(floor * self.n as f64);
+        self.error = if denom > 0.0 { (la - lb).abs() / denom } else { 0.0 };
+        // accuracy 0 traces every round (the closed-form tests): equal half sums — a small light hit by as many
+        // rays of each set — would otherwise stop a record after its first round
+        if accuracy > 0.0 && self.error <= accuracy as f64 {
             self.active = false;
         }
     }
@@ -92,8 +115,10 @@ pub enum Content {
 }
 
 /// Evaluate `records` (global ids `first_id..`) in place: e, samples, error, hmd, r_unclamped, radius
-/// (= r_unclamped clamped to [r_min, r_max]), gradients.
-pub fn evaluate(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, params: &IcParams, content: Content) -> EvalStats {
+/// (= r_unclamped clamped to [r_min, r_max]), gradients. `floor`: the build's error floor (`EvalStats::floor` of its
+/// first batch), or None to derive it from this batch's first round.
+pub fn evaluate(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, params: &IcParams, content: Content, floor: Option<f64>) -> EvalStats {
+    let mut floor = floor;
     let t0 = Instant::now();
     let mut accs: Vec<Acc> = (0..records.len()).map(|_| Acc::new()).collect();
     let eps_d = min_hit_distance(ctx.lights.scene_radius);
@@ -156,7 +181,9 @@ pub fn evaluate(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, params
                     }
                 }
                 a.n += round_rays;
-                a.update_error(params.accuracy);
+                if let Some(f) = floor {
+                    a.update_error(params.accuracy, f);
+                }
                 c
             })
             .reduce(Counters::default, |mut x, y| {
@@ -164,12 +191,18 @@ pub fn evaluate(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, params
                 x
             });
         counters += c;
+        // the first round of the build's first batch sets the floor, then judges its records
+        if floor.is_none() {
+            let f = error_floor(params.error_floor, accs.iter().map(|a| ((a.s[0] + a.s[1]).as_vec3(), a.n)));
+            floor = Some(f);
+            accs.iter_mut().for_each(|a| a.update_error(params.accuracy, f));
+        }
         stats.rounds.push(RoundStats { rays_per_record: round_rays, active_records: active, seconds: tr.elapsed().as_secs_f64() });
         ray_base += round_rays;
         if round_rays >= max_round || !accs.iter().any(|a| a.active) {
             break;
         }
-        round_rays *= 4;
+        round_rays = round_rays.saturating_mul(params.round_growth.max(2));
         round += 1;
     }
     let mut total_samples = 0u64;
@@ -181,6 +214,7 @@ pub fn evaluate(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, params
     stats.rays_total = counters.closest + counters.shadow;
     stats.seconds = t0.elapsed().as_secs_f64();
     stats.mean_samples_per_record = total_samples as f64 / records.len().max(1) as f64;
+    stats.floor = floor.unwrap_or(0.0);
     stats
 }
 

@@ -52,6 +52,13 @@ impl IcRecord {
     }
 }
 
+fn default_round_growth() -> u32 {
+    2
+}
+fn default_error_floor() -> f32 {
+    1.0
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct IcParams {
     /// record evaluation stops when the odd/even relative error estimate is below this (paper: 10 %; here 20 %:
@@ -64,6 +71,16 @@ pub struct IcParams {
     pub initial_rays: u32,
     /// the largest round (paper's sequence 1024, 4096, 16384, 65536)
     pub max_round_rays: u32,
+    /// each round traces this many times the rays of the one before (the paper: 4; here 2, so a record stops
+    /// nearer the samples it needs: on Sibenik and Sponza at 256 px, 2 took 31 % fewer samples per record at +0.2 dB)
+    #[serde(default = "default_round_growth")]
+    pub round_growth: u32,
+    /// absolute error floor, as a fraction of the first batch's mean indirect irradiance (0: the paper's purely
+    /// relative test): a record stops when |S_A − S_B| ≤ accuracy · max(S_A + S_B, floor · n), so dim records, whose
+    /// relative error is costly and whose absolute error is small, stop sooner. 1.0 took Sibenik and Sponza at 256 px
+    /// from ~1,000 to ~400 samples per record for −0.1 dB at 64 spp (BENCHMARKS.md, issue 11)
+    #[serde(default = "default_error_floor")]
+    pub error_floor: f32,
     /// rays per sector group: 32·k (coherent groups on the GPU)
     pub group_rays: u32,
     /// T&L quality κ: weight w = 1 − κ·max(d/R, angle term)
@@ -91,6 +108,8 @@ impl Default for IcParams {
             accuracy: 0.2,
             initial_rays: 256,
             max_round_rays: 65536,
+            round_growth: default_round_growth(),
+            error_floor: default_error_floor(),
             group_rays: 32,
             kappa: 1.0,
             radius_scale: 0.5,
