@@ -36,11 +36,13 @@ pub struct AuditParams {
     pub seed: u32,
     /// the IC final render's settings (ic/primary, light samples at a cached vertex)
     pub final_params: FinalParams,
+    /// further widths at which every scene's ladders run again (each into `OUT/width-W/`), for the resolution table
+    pub resolutions: Vec<u32>,
 }
 
 impl Default for AuditParams {
     fn default() -> Self {
-        AuditParams { width: 64, ref_spp: 2048, pt_ladder: vec![4, 16, 64, 256], ic_ladder: vec![(0.4, 4), (0.2, 16), (0.1, 64)], lookups: 100_000, seed: 0, final_params: FinalParams::default() }
+        AuditParams { width: 64, ref_spp: 2048, pt_ladder: vec![4, 16, 64, 256], ic_ladder: vec![(0.4, 4), (0.2, 16), (0.1, 64)], lookups: 100_000, seed: 0, final_params: FinalParams::default(), resolutions: vec![] }
     }
 }
 
@@ -89,6 +91,10 @@ pub struct Breakdown {
 
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Table2 {
+    /// the IC run's setting and linear PSNR (reference noise not removed: the figure PT's time is read at)
+    pub setting: String,
+    pub psnr_linear: f64,
+    pub psnr_linear_corrected: f64,
     pub triangles: usize,
     pub rays_per_second: f64,
     pub samples_per_second: f64,
@@ -133,6 +139,8 @@ pub struct AuditReport {
     pub backend: Backend,
     pub params: AuditParams,
     pub scenes: Vec<SceneAudit>,
+    /// the same audits at the further widths of `params.resolutions` (their files under `width-W/`)
+    pub resolutions: Vec<SceneAudit>,
     pub denoiser: String,
 }
 
@@ -376,6 +384,9 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
         let ic = &runs[*i];
         let (tp, spp, extra) = pt_time_for_psnr(&pt_pts, ic.psnr_linear).unwrap_or((f64::NAN, f64::NAN, true));
         Table2 {
+            setting: ic.setting.clone(),
+            psnr_linear: ic.psnr_linear,
+            psnr_linear_corrected: ic.psnr_linear_corrected,
             triangles: scene.triangles.len(),
             rays_per_second: pt_fast.map_or(0.0, |r| r.rays_per_second),
             samples_per_second: pt_fast.map_or(0.0, |r| r.samples_per_second),
@@ -451,13 +462,26 @@ pub fn audit(scenes: &[Option<PathBuf>], out: &Path, p: &AuditParams, backend_ch
         Resolved::Cpu => None,
     };
     let mut audits = Vec::new();
-    let steps = Steps { progress, done: std::cell::Cell::new(0), total: Steps::per_scene(p) * scenes.len() as u64 };
+    let mut at_widths = Vec::new();
+    let extra: Vec<u32> = p.resolutions.iter().copied().filter(|&w| w != p.width).collect();
+    // the further widths skip Table 1 (a lookup benchmark, not a function of the image size)
+    let sub = |w: u32| AuditParams { width: w, lookups: 0, resolutions: vec![], ..p.clone() };
+    let total = scenes.len() as u64 * (Steps::per_scene(p) + extra.iter().map(|&w| Steps::per_scene(&sub(w))).sum::<u64>());
+    let steps = Steps { progress, done: std::cell::Cell::new(0), total };
     for s in scenes {
         let scene = crate::render::load_scene(s.as_deref())?;
         if !quiet {
             eprintln!("audit: {} ({} triangles)", scene.name, scene.triangles.len());
         }
         audits.push(audit_scene(&scene, s.as_deref(), out, p, gpu, progress, &steps, quiet)?);
+        for &w in &extra {
+            let dir = out.join(format!("width-{w}"));
+            std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+            if !quiet {
+                eprintln!("audit: {} at {w} px wide (resolution table)", scene.name);
+            }
+            at_widths.push(audit_scene(&scene, s.as_deref(), &dir, &sub(w), gpu, progress, &steps, quiet)?);
+        }
     }
     progress.step(steps.total, steps.total, "done");
     let report = AuditReport {
@@ -466,6 +490,7 @@ pub fn audit(scenes: &[Option<PathBuf>], out: &Path, p: &AuditParams, backend_ch
         backend: resolved.backend(),
         params: p.clone(),
         scenes: audits,
+        resolutions: at_widths,
         denoiser: if crate::denoise::available() { "PT + OIDN 2.5 (RT filter, HDR, first-hit albedo + normal AOVs; time includes the denoise)".into() } else { "PT + OIDN: not in this build (feature `denoise`)".into() },
     };
     write_file_atomic(&out.join("report.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
@@ -474,6 +499,26 @@ pub fn audit(scenes: &[Option<PathBuf>], out: &Path, p: &AuditParams, backend_ch
     // the HTML viewer, from the report.json just written (so `irrcache report OUT` writes the same page)
     crate::report::write_html(out)?;
     Ok(report)
+}
+
+/// How the cache's cost grows with pixels: per scene and width, the IC run of that width's ladder that pays most
+/// (its Table 2 row), against the PT ladder at the same width.
+pub fn resolution_table(r: &AuditReport) -> String {
+    let mut s = String::from("\n## Resolution table: the best IC run of each width's ladder against PT at that width\n\n| scene | size | pixels | IC run | records | pixels per record | samples per record | build s | final render s | total s | PSNR lin dB (ref. noise removed) | reference noise dB | PT time to same PSNR s | acceleration |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for sc in &r.scenes {
+        let mut rows: Vec<&SceneAudit> = std::iter::once(sc).chain(r.resolutions.iter().filter(|x| x.scene == sc.scene)).collect();
+        rows.sort_by_key(|x| x.width);
+        for a in rows {
+            let Some(t) = &a.table2 else { continue };
+            let px = a.width as f64 * a.height as f64;
+            s.push_str(&format!(
+                "| {} | {}×{} | {} | {} | {} | {:.1} | {:.0} | {} | {} | {} | {} ({}) | {:.1} | {}{} | {}× |\n",
+                a.scene, a.width, a.height, px, t.setting, t.ic_records, px / t.ic_records.max(1) as f64, t.samples_per_record, f(t.ic_seconds, 2), f(t.render_seconds, 2), f(t.total_seconds, 2),
+                f(t.psnr_linear, 2), f(t.psnr_linear_corrected, 2), a.reference_noise_psnr, f(t.pt_seconds_same_psnr, 2), if t.pt_same_psnr_extrapolated { " (extrapolated)" } else { "" }, f(t.acceleration, 2)
+            ));
+        }
+    }
+    s
 }
 
 fn f(x: f64, d: usize) -> String {
@@ -501,6 +546,9 @@ pub fn markdown(r: &AuditReport) -> String {
                 f(t.pt_seconds_same_psnr, 2), if t.pt_same_psnr_extrapolated { " (extrapolated)" } else { "" }, f(t.acceleration, 2), f(t.sq_error_hdr, 2), f(t.sq_error_png, 2), f(t.psnr_srgb8, 2), f(t.pt_spp_same_psnr, 0), t.samples_per_record, 100.0 * t.cpu_share
             ));
         }
+    }
+    if !r.resolutions.is_empty() {
+        s.push_str(&resolution_table(r));
     }
     for sc in &r.scenes {
         s.push_str(&format!("\n## {} ({} triangles, {}×{}; reference {} spp{}, its own noise {:.1} dB)\n\n| method | setting | time s | PSNR lin dB | PSNR lin dB, ref. noise removed | PSNR png dB | FLIP | relMSE | spp | records | baseline s to same PSNR | acceleration |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n", sc.scene, sc.triangles, sc.width, sc.height, sc.reference_spp, if sc.reference_cached { ", cached" } else { "" }, sc.reference_noise_psnr));

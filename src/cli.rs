@@ -81,6 +81,10 @@ pub struct AuditArgs {
     /// cache lookups for the paper's Table 1 (0: skip it)
     #[arg(long, default_value_t = 100_000, value_name = "N")]
     pub lookups: usize,
+    /// further image widths, comma-separated, at which every scene's ladders run again (into OUT/width-W/) for the
+    /// resolution table: how records, build and final render grow with pixels
+    #[arg(long, value_delimiter = ',', value_name = "PIXELS,...")]
+    pub resolutions: Vec<u32>,
     /// no progress or summary on standard error
     #[arg(short, long)]
     pub quiet: bool,
@@ -504,6 +508,9 @@ pub fn check_ranges(cli: &Cli) -> Result<()> {
                 within("--pt-spp", n, 1, MAX_SPP)?;
             }
             within("--lookups", a.lookups, 0, 1 << 30)?;
+            for &w in &a.resolutions {
+                within("--resolutions", w, 8, 4096)?;
+            }
             parse_ic_ladder(&a.ic)?;
         }
     }

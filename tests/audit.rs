@@ -59,3 +59,34 @@ fn audit_smoke() {
     let r: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("report.json")).unwrap()).unwrap();
     assert_eq!(r["scenes"][0]["reference_cached"], true);
 }
+
+#[test]
+fn audit_resolution_table() {
+    // the ladders again at further widths, each into OUT/width-W/, and one table of how the cache grows with pixels
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path().to_path_buf();
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/cornell-box/cornell-box.gltf");
+    let o = Command::new(env!("CARGO_BIN_EXE_irrcache"))
+        .args(["audit", scene, "--width", "24", "--resolutions", "16,32,24", "--ref-spp", "256", "--pt-spp", "4,16", "--ic", "0.4:4", "--lookups", "0", "-q", "--out"])
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("report.json")).unwrap()).unwrap();
+    let widths: Vec<u64> = r["resolutions"].as_array().unwrap().iter().map(|a| a["width"].as_u64().unwrap()).collect();
+    assert_eq!(widths, vec![16, 32], "the main width is not run twice");
+    for (w, a) in [16, 32].iter().zip(r["resolutions"].as_array().unwrap()) {
+        assert!(a["table2"]["ic_records"].as_u64().unwrap() > 0 && a["table1"].is_null());
+        let refs = std::fs::read_dir(d.join(format!("width-{w}"))).unwrap().flatten().filter(|e| e.file_name().to_string_lossy().starts_with("reference-")).count();
+        assert!(refs >= 2, "width-{w}/ holds its own reference halves");
+    }
+    let md = std::fs::read_to_string(d.join("report.md")).unwrap();
+    let table = md.split("## Resolution table").nth(1).expect("report.md has the resolution table");
+    let rows: Vec<&str> = table.lines().filter(|l| l.starts_with("| cornell")).collect();
+    assert_eq!(rows.len(), 3, "one row per width: {rows:?}");
+    let sizes: Vec<&str> = rows.iter().map(|l| l.split('|').nth(2).unwrap().trim()).collect();
+    assert_eq!(sizes, vec!["16×16", "24×24", "32×32"], "rows by width");
+    // a wider image needs more records (the cache's cost grows with pixels)
+    let records: Vec<u64> = rows.iter().map(|l| l.split('|').nth(5).unwrap().trim().parse().unwrap()).collect();
+    assert!(records[2] > records[0], "records at 32 px {} vs 16 px {}", records[2], records[0]);
+}
