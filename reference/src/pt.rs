@@ -233,15 +233,22 @@ impl PtContext<'_> {
                 }
             }
 
+            // this vertex's numbers (rng::dims): two PCG4D calls, lanes [light select, light point ×2, BSDF lobe]
+            // and [BSDF direction ×2, roulette, -]
+            let qmc_vertex = stratified && depth == 0;
+            let (ua, ub) = if qmc_vertex { ([0.0; 4], [0.0; 4]) } else { (rng.unit4(base), rng.unit4(base + 4)) };
+
             // next-event estimation: n_light samples, each MIS-weighted against the one BSDF ray by the power
             // heuristic over sample counts (n = 1: the usual one-sample weights, bit for bit)
             let nl = n_light as f32;
             for k in 0..n_light {
-                let (u_sel, u_pt) = if stratified && depth == 0 {
+                let (u_sel, u_pt) = if qmc_vertex {
                     (qmc::sample_1d(rng.seed, rng.index, rng.sample, qmc::light_select(k)), qmc::sample_2d(rng.seed, rng.index, rng.sample, qmc::light_point(k)))
+                } else if k == 0 {
+                    (ua[dims::LIGHT_SELECT as usize], [ua[dims::LIGHT_POINT as usize], ua[dims::LIGHT_POINT as usize + 1]])
                 } else {
-                    let mut r = rng.at(if k == 0 { base + dims::LIGHT_SELECT } else { dims::extra_light(k) });
-                    (r.next_f32(), r.next_2d())
+                    let u = rng.unit4(dims::extra_light(k));
+                    (u[0], [u[1], u[2]])
                 };
                 if let Some(ls) = lights.sample(scene, origin, u_sel, u_pt) {
                     if ls.wi.dot(ng) > 0.0 {
@@ -264,11 +271,10 @@ impl PtContext<'_> {
             }
 
             // continue the path by BSDF sampling
-            let (u_lobe, u_dir) = if stratified && depth == 0 {
+            let (u_lobe, u_dir) = if qmc_vertex {
                 (qmc::sample_1d(rng.seed, rng.index, rng.sample, qmc::BSDF_LOBE), qmc::sample_2d(rng.seed, rng.index, rng.sample, qmc::BSDF_DIR))
             } else {
-                let mut r = rng.at(base + dims::BSDF_LOBE);
-                (r.next_f32(), r.next_2d())
+                (ua[dims::BSDF_LOBE as usize], [ub[(dims::BSDF_DIR - 4) as usize], ub[(dims::BSDF_DIR - 3) as usize]])
             };
             let Some(s) = bsdf.sample(wo, u_lobe, u_dir) else { break };
             if !s.delta {
@@ -287,7 +293,9 @@ impl PtContext<'_> {
             prev_nl = nl;
             if depth + 1 >= self.params.rr_start {
                 let q = beta.max_element().min(0.95);
-                if rng.at(base + dims::ROULETTE).next_f32() >= q {
+                // (on the stratified first vertex too: roulette is not a QMC stream)
+                let u_rr = if qmc_vertex { rng.at(base + dims::ROULETTE).next_f32() } else { ub[(dims::ROULETTE - 4) as usize] };
+                if u_rr >= q {
                     break;
                 }
                 beta /= q;

@@ -3,6 +3,9 @@
 //! samples no matter how work is scheduled. The mixer is PCG4D (Jarzynski & Olano, "Hash Functions for GPU
 //! Rendering", JCGT 2020): u32 multiply/add/xor/shift only, so `shaders/lib/rng.wgsl` is a line-by-line twin.
 //! Floats are `(h >> 8) * 2^-24`, exact in f32 on both sides and strictly below 1.
+//! One PCG4D call yields four u32: dimensions 4k..4k+3 of a key are the four lanes of PCG4D(seed, index, sample,
+//! 4k), so the path tracer draws a vertex's 8 numbers with two calls (`Rng::unit4`) instead of eight — the RNG was
+//! ~16 % of the CPU path tracer's instructions (BENCHMARKS.md).
 
 /// One round of PCG4D on a 4-vector of u32 (wrapping arithmetic, as in WGSL).
 #[inline(always)]
@@ -24,10 +27,17 @@ pub fn pcg4d(mut v: [u32; 4]) -> [u32; 4] {
     v
 }
 
-/// The random u32 for key (seed, index, sample, dim).
+/// The random u32 for key (seed, index, sample, dim): lane dim mod 4 of PCG4D(seed, index, sample, dim − dim mod 4).
 #[inline(always)]
 pub fn hash_u32(seed: u32, index: u32, sample: u32, dim: u32) -> u32 {
-    pcg4d([seed, index, sample, dim])[0]
+    pcg4d([seed, index, sample, dim & !3])[(dim & 3) as usize]
+}
+
+/// Dimensions dim..dim+3 of a key at once (dim a multiple of 4): one PCG4D call.
+#[inline(always)]
+pub fn hash4(seed: u32, index: u32, sample: u32, dim: u32) -> [u32; 4] {
+    debug_assert_eq!(dim & 3, 0, "hash4 takes a 4-aligned dimension");
+    pcg4d([seed, index, sample, dim])
 }
 
 /// u32 -> [0, 1) with 24 bits, exact in f32.
@@ -72,30 +82,40 @@ impl Rng {
         let a = self.next_f32();
         [a, self.next_f32()]
     }
+    /// Dimensions dim..dim+3 (dim a multiple of 4) as floats in [0, 1): one PCG4D call, the same numbers as
+    /// `at(dim)` and four `next_f32`.
+    #[inline(always)]
+    pub fn unit4(&self, dim: u32) -> [f32; 4] {
+        hash4(self.seed, self.index, self.sample, dim).map(to_unit_f32)
+    }
 }
 
 /// Dimension layout of a path-tracing sample. Each path vertex owns `PER_BOUNCE` dimensions, so the
 /// numbers used at bounce k are the same whichever lobes or lights earlier bounces picked.
 pub mod dims {
     pub const PIXEL_JITTER: u32 = 0; // 2 dims
-    pub const FIRST_BOUNCE: u32 = 2;
+    /// 4-aligned, as is every bounce: a vertex's numbers are the lanes of two PCG4D calls (`Rng::unit4`)
+    pub const FIRST_BOUNCE: u32 = 4;
     pub const PER_BOUNCE: u32 = 8;
-    // offsets within a bounce
+    // offsets within a bounce: the first call's lanes are light select, light point (2), BSDF lobe; the second's
+    // BSDF direction (2), roulette
     pub const LIGHT_SELECT: u32 = 0;
     pub const LIGHT_POINT: u32 = 1; // 2 dims
     pub const BSDF_LOBE: u32 = 3;
     pub const BSDF_DIR: u32 = 4; // 2 dims
     pub const ROULETTE: u32 = 6;
+    // the layout the two calls per vertex rely on (pt.rs, lib/pt.wgsl)
+    const _: () = assert!(FIRST_BOUNCE % 4 == 0 && PER_BOUNCE == 8 && LIGHT_POINT + 1 < 4 && BSDF_LOBE < 4 && BSDF_DIR == 4 && ROULETTE < 8 && EXTRA_LIGHT % 4 == 0);
     #[inline(always)]
     pub const fn bounce(k: u32) -> u32 {
         FIRST_BOUNCE + k * PER_BOUNCE
     }
     /// Light samples 1.. of a vertex that takes several (the IC final render's cached vertex; sample 0 uses the
-    /// bounce's own LIGHT_SELECT/LIGHT_POINT): 3 dims each, far above any bounce's range.
+    /// bounce's own LIGHT_SELECT/LIGHT_POINT): one 4-aligned block each (select, point), far above any bounce's range.
     pub const EXTRA_LIGHT: u32 = 1 << 20;
     #[inline(always)]
     pub const fn extra_light(k: u32) -> u32 {
-        EXTRA_LIGHT + 3 * (k - 1)
+        EXTRA_LIGHT + 4 * (k - 1)
     }
 }
 
@@ -106,7 +126,7 @@ pub mod dims {
 /// the streams are decorrelated from each other. Later vertices keep the PCG4D stream: past the first bounce the
 /// integrand's dimension is too high for stratification to pay. Same u32 operations as `shaders/lib/rng.wgsl`.
 pub mod qmc {
-    use super::hash_u32;
+    use super::hash4;
 
     /// streams of a camera sample's first vertex
     pub const JITTER: u32 = 0;
@@ -163,16 +183,17 @@ pub mod qmc {
     /// 2D point `sample` of `stream` for `pixel`.
     #[inline(always)]
     pub fn sample_2d(seed: u32, pixel: u32, sample: u32, stream: u32) -> [f32; 2] {
-        let h = |k: u32| hash_u32(seed, pixel, stream, SEED_DIM + k);
-        let (x, y) = sobol2(owen(sample, h(0)));
-        [unit(owen(x, h(1))), unit(owen(y, h(2)))]
+        // the three scrambling seeds: lanes of one PCG4D call (SEED_DIM is 4-aligned)
+        let h = hash4(seed, pixel, stream, SEED_DIM);
+        let (x, y) = sobol2(owen(sample, h[0]));
+        [unit(owen(x, h[1])), unit(owen(y, h[2]))]
     }
 
     /// 1D point `sample` of `stream` for `pixel` (the first coordinate of the 2D stream).
     #[inline(always)]
     pub fn sample_1d(seed: u32, pixel: u32, sample: u32, stream: u32) -> f32 {
-        let h = |k: u32| hash_u32(seed, pixel, stream, SEED_DIM + k);
-        unit(owen(owen(sample, h(0)).reverse_bits(), h(1)))
+        let h = hash4(seed, pixel, stream, SEED_DIM);
+        unit(owen(owen(sample, h[0]).reverse_bits(), h[1]))
     }
 }
 
@@ -196,7 +217,17 @@ mod tests {
     #[test]
     fn golden_vectors() {
         for &(s, i, n, d, want) in GOLDEN.iter() {
-            assert_eq!(hash_u32(s, i, n, d), want, "pcg4d({s}, {i}, {n}, {d})");
+            assert_eq!(pcg4d([s, i, n, d])[0], want, "pcg4d({s}, {i}, {n}, {d})");
+        }
+        // dimension d is lane d mod 4 of the call at d − d mod 4; hash4 and unit4 are the same numbers
+        for &(s, i, n, d, want) in GOLDEN.iter().filter(|g| g.3 % 4 == 0) {
+            assert_eq!(hash_u32(s, i, n, d), want);
+        }
+        for d in 0..64u32 {
+            let (b, l) = (d & !3, (d & 3) as usize);
+            assert_eq!(hash_u32(12345, 678, 9, d), pcg4d([12345, 678, 9, b])[l]);
+            assert_eq!(hash4(12345, 678, 9, b)[l], hash_u32(12345, 678, 9, d));
+            assert_eq!(Rng::new(12345, 678, 9).unit4(b)[l], Rng::new(12345, 678, 9).at(d).next_f32());
         }
     }
 

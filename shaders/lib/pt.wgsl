@@ -98,23 +98,31 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
             }
         }
 
+        // this vertex's numbers (rng::dims): two PCG4D calls, lanes [light select, light point x2, BSDF lobe] and
+        // [BSDF direction x2, roulette, -]
+        let qmc_vertex = stratified && depth == 0u;
+        var ua = vec4<f32>(0.0);
+        var ub = vec4<f32>(0.0);
+        if (!qmc_vertex) {
+            ua = rng_unit4(rng, base);
+            ub = rng_unit4(rng, base + 4u);
+        }
         let nl = f32(n_light);
         for (var k = 0u; k < n_light; k++) {
             var u_sel: f32;
             var u_pt: vec2<f32>;
-            if (stratified && depth == 0u) {
+            if (qmc_vertex) {
                 // qmc::light_select(k) = 3 + 2k, light_point(k) = 4 + 2k
                 u_sel = qmc_1d(rng.seed, rng.index, rng.sample, QMC_LIGHT_SELECT0 + 2u * k);
                 u_pt = qmc_2d(rng.seed, rng.index, rng.sample, QMC_LIGHT_POINT0 + 2u * k);
+            } else if (k == 0u) {
+                u_sel = ua.x;
+                u_pt = ua.yz;
             } else {
-                var r = rng_at(rng, base + DIM_LIGHT_SELECT);
-                if (k > 0u) {
-                    r = rng_at(rng, DIM_EXTRA_LIGHT + 3u * (k - 1u));
-                }
-                u_sel = rng_next(&r);
-                let u_pt0 = rng_next(&r);
-                let u_pt1 = rng_next(&r);
-                u_pt = vec2<f32>(u_pt0, u_pt1);
+                // rng::dims::extra_light(k): one 4-aligned block per extra light sample
+                let u = rng_unit4(rng, DIM_EXTRA_LIGHT + 4u * (k - 1u));
+                u_sel = u.x;
+                u_pt = u.yz;
             }
             let ls = sample_light(origin, u_sel, u_pt);
             if (ls.ok && dot(ls.wi, ng) > 0.0) {
@@ -141,15 +149,12 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
 
         var u_lobe: f32;
         var u_dir: vec2<f32>;
-        if (stratified && depth == 0u) {
+        if (qmc_vertex) {
             u_lobe = qmc_1d(rng.seed, rng.index, rng.sample, QMC_BSDF_LOBE);
             u_dir = qmc_2d(rng.seed, rng.index, rng.sample, QMC_BSDF_DIR);
         } else {
-            var rb = rng_at(rng, base + DIM_BSDF_LOBE);
-            u_lobe = rng_next(&rb);
-            let u_d0 = rng_next(&rb);
-            let u_d1 = rng_next(&rb);
-            u_dir = vec2<f32>(u_d0, u_d1);
+            u_lobe = ua.w;
+            u_dir = ub.xy;
         }
         let s = bsdf_sample(bsdf, wo, u_lobe, u_dir);
         if (!s.ok) {
@@ -171,8 +176,12 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
         prev_nl = nl;
         if (depth + 1u >= pt_params.rr_start) {
             let q = min(max3(beta), 0.95);
-            var rr = rng_at(rng, base + DIM_ROULETTE);
-            if (rng_next(&rr) >= q) {
+            var u_rr = ub.z;
+            if (qmc_vertex) {
+                var rr = rng_at(rng, base + DIM_ROULETTE);
+                u_rr = rng_next(&rr);
+            }
+            if (u_rr >= q) {
                 break;
             }
             beta /= q;

@@ -15,8 +15,9 @@ fn pcg4d(v_in: vec4<u32>) -> vec4<u32> {
     return v;
 }
 
+// dimension dim is lane dim mod 4 of PCG4D(seed, index, sample, dim - dim mod 4) (rng::hash_u32)
 fn hash_u32(seed: u32, index: u32, sample: u32, dim: u32) -> u32 {
-    return pcg4d(vec4<u32>(seed, index, sample, dim)).x;
+    return pcg4d(vec4<u32>(seed, index, sample, dim & ~3u))[dim & 3u];
 }
 
 fn to_unit_f32(h: u32) -> f32 {
@@ -36,6 +37,12 @@ fn rng_new(seed: u32, index: u32, sample: u32) -> Rng {
 
 fn rng_at(r: Rng, dim: u32) -> Rng {
     return Rng(r.seed, r.index, r.sample, dim);
+}
+
+// dimensions dim..dim+3 (dim 4-aligned) in one call (Rng::unit4)
+fn rng_unit4(r: Rng, dim: u32) -> vec4<f32> {
+    let h = pcg4d(vec4<u32>(r.seed, r.index, r.sample, dim));
+    return vec4<f32>(h >> vec4<u32>(8u)) * (1.0 / 16777216.0);
 }
 
 fn rng_next(r: ptr<function, Rng>) -> f32 {
@@ -79,11 +86,14 @@ fn sobol2(i_in: u32) -> vec2<u32> {
     return vec2<u32>(x, y);
 }
 
+// the scrambling seeds: lanes of one PCG4D call (QMC_SEED_DIM is 4-aligned)
 fn qmc_2d(seed: u32, pixel: u32, sample: u32, stream: u32) -> vec2<f32> {
-    let p = sobol2(owen(sample, hash_u32(seed, pixel, stream, QMC_SEED_DIM)));
-    return vec2<f32>(to_unit_f32(owen(p.x, hash_u32(seed, pixel, stream, QMC_SEED_DIM + 1u))), to_unit_f32(owen(p.y, hash_u32(seed, pixel, stream, QMC_SEED_DIM + 2u))));
+    let h = pcg4d(vec4<u32>(seed, pixel, stream, QMC_SEED_DIM));
+    let p = sobol2(owen(sample, h.x));
+    return vec2<f32>(to_unit_f32(owen(p.x, h.y)), to_unit_f32(owen(p.y, h.z)));
 }
 
 fn qmc_1d(seed: u32, pixel: u32, sample: u32, stream: u32) -> f32 {
-    return to_unit_f32(owen(reverseBits(owen(sample, hash_u32(seed, pixel, stream, QMC_SEED_DIM))), hash_u32(seed, pixel, stream, QMC_SEED_DIM + 1u)));
+    let h = pcg4d(vec4<u32>(seed, pixel, stream, QMC_SEED_DIM));
+    return to_unit_f32(owen(reverseBits(owen(sample, h.x)), h.y));
 }
