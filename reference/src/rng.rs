@@ -163,6 +163,15 @@ pub mod qmc {
     /// Sobol dimensions 0 and 1 of index i, as 32-bit fractions
     #[inline(always)]
     pub fn sobol2(i: u32) -> (u32, u32) {
+        // dimension 1 is linear over GF(2) in the bits of i: XOR of four byte tables. The index is a scrambled
+        // full-width u32, so the bit loop (`sobol2_loop`, as lib/rng.wgsl computes it) ran 32 rounds per point: ~6 %
+        // of the CPU path tracer's instructions
+        let y = SOBOL1_BYTES[0][(i & 0xff) as usize] ^ SOBOL1_BYTES[1][((i >> 8) & 0xff) as usize] ^ SOBOL1_BYTES[2][((i >> 16) & 0xff) as usize] ^ SOBOL1_BYTES[3][(i >> 24) as usize];
+        (i.reverse_bits(), y)
+    }
+
+    /// Sobol dimensions 0 and 1 by the direction-number loop (the WGSL twin's form; `sobol2` must equal it)
+    pub fn sobol2_loop(i: u32) -> (u32, u32) {
         let x = i.reverse_bits();
         let (mut y, mut v, mut i) = (0u32, 1u32 << 31, i);
         while i != 0 {
@@ -174,6 +183,37 @@ pub mod qmc {
         }
         (x, y)
     }
+
+    /// SOBOL1_BYTES[k][b]: Sobol dimension 1 of the index b << 8k
+    const SOBOL1_BYTES: [[u32; 256]; 4] = {
+        let mut dir = [0u32; 32];
+        let mut v = 1u32 << 31;
+        let mut k = 0;
+        while k < 32 {
+            dir[k] = v;
+            v ^= v >> 1;
+            k += 1;
+        }
+        let mut t = [[0u32; 256]; 4];
+        let mut byte = 0;
+        while byte < 4 {
+            let mut b = 0;
+            while b < 256 {
+                let mut y = 0u32;
+                let mut bit = 0;
+                while bit < 8 {
+                    if b & (1 << bit) != 0 {
+                        y ^= dir[8 * byte + bit];
+                    }
+                    bit += 1;
+                }
+                t[byte][b] = y;
+                b += 1;
+            }
+            byte += 1;
+        }
+        t
+    };
 
     #[inline(always)]
     fn unit(x: u32) -> f32 {
@@ -228,6 +268,13 @@ mod tests {
             assert_eq!(hash_u32(12345, 678, 9, d), pcg4d([12345, 678, 9, b])[l]);
             assert_eq!(hash4(12345, 678, 9, b)[l], hash_u32(12345, 678, 9, d));
             assert_eq!(Rng::new(12345, 678, 9).unit4(b)[l], Rng::new(12345, 678, 9).at(d).next_f32());
+        }
+    }
+
+    #[test]
+    fn sobol_tables_equal_the_direction_number_loop() {
+        for i in (0..1u32 << 16).chain((0..100_000u32).map(|k| hash_u32(5, k, 0, 0))).chain([u32::MAX, 1 << 31]) {
+            assert_eq!(qmc::sobol2(i), qmc::sobol2_loop(i), "index {i:#x}");
         }
     }
 
