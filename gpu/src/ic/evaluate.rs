@@ -32,7 +32,8 @@ pub struct GpuEvalStats {
 /// `reference::ic::evaluate::evaluate`. Per round: each active record's gradient cells are split into chunks and
 /// one invocation traces one (record, chunk) — records × chunks fill the GPU even when few records are active —
 /// then `converge` (partials summed in chunk order, odd/even test), a scan and `compact` build the next active
-/// list on the GPU; the host reads back its length only. After the last round the host finishes each record with
+/// list on the GPU; the host reads back its length only (and, in the build's first batch, the first round's sums,
+/// from which it derives the error floor as the CPU does). After the last round the host finishes each record with
 /// the CPU's own `finish` (gradient formulas in f64, O(records · cells)).
 #[allow(clippy::too_many_arguments)]
 pub fn ic_evaluate(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord], first_id: u32, params: &IcParams, pt: &PtParams, scene_radius: f32, content: Content, floor: Option<f64>) -> Result<GpuEvalStats, GpuError> {
@@ -81,8 +82,9 @@ pub fn ic_evaluate_tuned(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecor
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
 fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord], first_id: u32, params: &IcParams, pt: &PtParams, scene_radius: f32, content: Content, floor: Option<f64>, tuning: EvalTuning) -> Result<Result<GpuEvalStats, (u64, u64)>, GpuError> {
     use irrcache_reference::ic::evaluate::{error_floor, finish, min_hit_distance, stream_seed, Acc, NCELL};
-    let mut floor = floor;
     use irrcache_reference::ic::hemisphere::hammersley_set;
+    // None: this is the build's first batch, whose first round sets the error floor
+    let mut floor = floor;
     const KINDS: &str = "usssssssswwwssw";
     const LABEL: &str = "ic/evaluate";
     let (slice, target) = (tuning.slice, tuning.invocations);
