@@ -23,7 +23,7 @@ use irrcache::reference::{
     pt::{PtContext, PtParams},
     rng::Rng,
 };
-use irrcache_gpu::{ic_world::World, sort, stages::GpuCache, GpuScene};
+use irrcache_gpu::{ic::world::World, sort, stages::GpuCache, GpuScene};
 
 use common::gpu;
 

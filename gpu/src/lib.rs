@@ -4,7 +4,6 @@ pub mod context;
 pub mod dispatch;
 pub mod gbuffer;
 pub mod ic;
-pub mod ic_world;
 pub mod pt;
 pub mod raycast;
 pub mod rng;

@@ -18,17 +18,17 @@ pub const SOURCES: &[(&str, &str)] = &[
     ("raycast.wgsl", include_str!("../../shaders/raycast.wgsl")),
     ("gbuffer.wgsl", include_str!("../../shaders/gbuffer.wgsl")),
     ("pt.wgsl", include_str!("../../shaders/pt.wgsl")),
-    ("ic_evaluate.wgsl", include_str!("../../shaders/ic_evaluate.wgsl")),
-    ("ic_lookup.wgsl", include_str!("../../shaders/ic_lookup.wgsl")),
-    ("ic_primary.wgsl", include_str!("../../shaders/ic_primary.wgsl")),
-    ("ic_discontinuity.wgsl", include_str!("../../shaders/ic_discontinuity.wgsl")),
-    ("ic_world.wgsl", include_str!("../../shaders/ic_world.wgsl")),
+    ("ic/evaluate.wgsl", include_str!("../../shaders/ic/evaluate.wgsl")),
+    ("ic/interpolate.wgsl", include_str!("../../shaders/ic/interpolate.wgsl")),
+    ("ic/primary.wgsl", include_str!("../../shaders/ic/primary.wgsl")),
+    ("ic/discontinuity.wgsl", include_str!("../../shaders/ic/discontinuity.wgsl")),
+    ("ic/world.wgsl", include_str!("../../shaders/ic/world.wgsl")),
     ("sort.wgsl", include_str!("../../shaders/sort.wgsl")),
     ("test/rng_probe.wgsl", include_str!("../../shaders/test/rng_probe.wgsl")),
 ];
 
 /// The entry files (one per stage).
-pub const ENTRIES: &[&str] = &["raycast.wgsl", "gbuffer.wgsl", "pt.wgsl", "ic_evaluate.wgsl", "ic_lookup.wgsl", "ic_primary.wgsl", "ic_discontinuity.wgsl", "ic_world.wgsl", "sort.wgsl", "test/rng_probe.wgsl"];
+pub const ENTRIES: &[&str] = &["raycast.wgsl", "gbuffer.wgsl", "pt.wgsl", "ic/evaluate.wgsl", "ic/interpolate.wgsl", "ic/primary.wgsl", "ic/discontinuity.wgsl", "ic/world.wgsl", "sort.wgsl", "test/rng_probe.wgsl"];
 
 pub const NO_HIT: u32 = u32::MAX;
 pub const BVH_STACK: u32 = 64;

@@ -161,7 +161,7 @@ pub struct GpuEvalAcc {
     pub live: u32,
 }
 
-/// The world-space stage's parameters (`ic_world.wgsl`).
+/// The world-space stage's parameters (`ic/world.wgsl`).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuWorldInfo {

@@ -6,7 +6,7 @@
 //! The G-buffer is still traced by the CPU caster (`cpu`): the GPU's (`stages::gbuffer`) agrees to 1e-4, but the
 //! build's thresholds amplify such differences into other record sets (the stability suite's GPU-vs-CPU image
 //! falls from >= 40 dB to 36 dB), so moving it waits for a build that is robust to them.
-use crate::ic_world::World;
+use crate::ic::world::World;
 use crate::stages::{self, GpuCache};
 use crate::{GpuContext, GpuError, GpuScene};
 use glam::Vec3;
@@ -69,7 +69,7 @@ impl IcBackend for GpuBackend<'_> {
         Ok(out)
     }
 
-    /// Candidates, Z-curve sort, clusters and distinct normals (`ic_world.rs`).
+    /// Candidates, Z-curve sort, clusters and distinct normals (`ic/world.rs`).
     fn world(&self, cache: &IrradianceCache, cam: &Camera, w: u32, h: u32, wp: &WorldParams, seed: u32, pass: u32) -> StageResult<WorldOutput> {
         let (chosen, st) = GpuCache::upload(self.ctx, Some(cache))
             .and_then(|gc| World::new(self.ctx, Some(self.scene), Some(gc)))

@@ -1,5 +1,5 @@
 //! Stages `ic/discontinuity` (geometry and irradiance pyramids, blend) and `ic/dither` on the GPU
-//! (`shaders/ic_discontinuity.wgsl`).
+//! (`shaders/ic/discontinuity.wgsl`).
 use crate::context::GpuContext;
 use crate::scene::storage;
 use crate::types::*;
@@ -57,7 +57,7 @@ fn pyramid_dither(
     pass: u32,
 ) -> Result<(irrcache_reference::ic::discontinuity::Pyramid, irrcache_reference::ic::discontinuity::Map, Vec<bool>), GpuError> {
     use irrcache_reference::ic::discontinuity::{Map, Pyramid};
-    let entry = "ic_discontinuity.wgsl";
+    let entry = "ic/discontinuity.wgsl";
     let kinds = "ssswwwsww";
     let (pd, pg, pb, pdi) = (
         ctx.pipeline_at(entry, "down", None, kinds, &[])?,

@@ -1,4 +1,4 @@
-//! Stage `ic/evaluate` on the GPU (`shaders/ic_evaluate.wgsl`): progressive hemisphere sampling of record
+//! Stage `ic/evaluate` on the GPU (`shaders/ic/evaluate.wgsl`): progressive hemisphere sampling of record
 //! batches with the active list compacted on the device, twin of `reference::ic::evaluate`.
 use crate::context::GpuContext;
 use crate::scene::{storage, uniform, GpuScene};
@@ -97,9 +97,9 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
     if n == 0 {
         return Ok(Ok(st));
     }
-    let p = ctx.pipeline_at("ic_evaluate.wgsl", "main", Some(&gs.layout), KINDS, &[])?;
-    let pc = ctx.pipeline_at("ic_evaluate.wgsl", "converge", Some(&gs.layout), KINDS, &["ww"])?;
-    let pk = ctx.pipeline_at("ic_evaluate.wgsl", "compact", Some(&gs.layout), KINDS, &["ww"])?;
+    let p = ctx.pipeline_at("ic/evaluate.wgsl", "main", Some(&gs.layout), KINDS, &[])?;
+    let pc = ctx.pipeline_at("ic/evaluate.wgsl", "converge", Some(&gs.layout), KINDS, &["ww"])?;
+    let pk = ctx.pipeline_at("ic/evaluate.wgsl", "compact", Some(&gs.layout), KINDS, &["ww"])?;
     let sorter = crate::sort::Sorter::new(ctx, LABEL)?;
     let gp = GpuPtParams { seed: 0, max_diffuse_bounces: pt.max_diffuse_bounces, max_depth: pt.max_depth, rr_start: pt.rr_start, ..Default::default() };
     let pb = uniform(ctx, "pt params", &gp);

@@ -1,4 +1,4 @@
-//! Stage `ic/interpolate` on the GPU (`shaders/ic_lookup.wgsl`): cache lookups at given points.
+//! Stage `ic/interpolate` on the GPU (`shaders/ic/interpolate.wgsl`): cache lookups at given points.
 use crate::context::GpuContext;
 use crate::scene::{layout, storage};
 use crate::GpuError;
@@ -9,7 +9,7 @@ use crate::ic::cache::*;
 /// the best of `repeats` dispatches (timestamps).
 pub fn ic_lookups(ctx: &GpuContext, cache: &GpuCache, queries: &[(glam::Vec3, glam::Vec3)], repeats: u32) -> Result<(Vec<[f32; 4]>, f64), GpuError> {
     let empty = layout(ctx, "empty", "");
-    let p = ctx.pipeline_at("ic_lookup.wgsl", "main", Some(&empty), "swsssssss", &[])?;
+    let p = ctx.pipeline_at("ic/interpolate.wgsl", "main", Some(&empty), "swsssssss", &[])?;
     let q: Vec<[f32; 8]> = queries.iter().map(|(p, n)| [p.x, p.y, p.z, 0.0, n.x, n.y, n.z, 0.0]).collect();
     let qb = storage(ctx, "queries", &q, rw())?;
     let rb = storage(ctx, "results", &vec![[0f32; 4]; queries.len()], rw())?;

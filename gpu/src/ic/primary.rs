@@ -1,4 +1,4 @@
-//! Stage `ic/primary` (`shaders/ic_primary.wgsl`) and the IC final render on the GPU (twin of
+//! Stage `ic/primary` (`shaders/ic/primary.wgsl`) and the IC final render on the GPU (twin of
 //! `reference::ic::primary`).
 use crate::context::GpuContext;
 use crate::scene::{storage, uniform, GpuScene};
@@ -14,7 +14,7 @@ use crate::ic::cache::*;
 /// Stage `ic/primary` on the GPU: the cache at every pixel centre's primary hit (one `PrimaryIrradiance` per
 /// pixel, left on the device for the final render; read it back with `ctx.read`).
 pub fn ic_primary(ctx: &GpuContext, gs: &GpuScene, cache: &GpuCache, cam: &Camera, w: u32, h: u32) -> Result<wgpu::Buffer, GpuError> {
-    let p = ctx.pipeline_at("ic_primary.wgsl", "main", Some(&gs.layout), "uwsssssss", &[])?;
+    let p = ctx.pipeline_at("ic/primary.wgsl", "main", Some(&gs.layout), "uwsssssss", &[])?;
     let n = (w * h) as usize;
     ctx.check_size("ic/primary", (n * std::mem::size_of::<PrimaryIrradiance>()) as u64)?;
     let cb = uniform(ctx, "camera", &camera(cam, w, h));

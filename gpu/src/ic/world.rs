@@ -1,4 +1,4 @@
-//! Stage `ic/world` on the GPU (`shaders/ic_world.wgsl`), twin of `reference::ic::world`: eye paths append their
+//! Stage `ic/world` on the GPU (`shaders/ic/world.wgsl`), twin of `reference::ic::world`: eye paths append their
 //! cache misses with an atomic counter; the candidates are put in canonical (path) order by a radix sort on their
 //! path keys, sorted on the Z-curve (radix sort of the Morton codes, stable, so ties stay in canonical order),
 //! clustered (the paper's greedy cuts found by pointer jumping, compacted by a scan) and thinned to a few distinct
@@ -18,7 +18,7 @@ use irrcache_reference::scene::Camera;
 use std::sync::Arc;
 
 const KINDS: &str = "suwwwsssswwwwwwwww";
-const ENTRY: &str = "ic_world.wgsl";
+const ENTRY: &str = "ic/world.wgsl";
 const LABEL: &str = "ic/world";
 /// distinct-normal slots per cluster in the shader
 pub const MAX_PER_CLUSTER: u32 = 8;
@@ -54,7 +54,7 @@ fn zeros_c(ctx: &GpuContext, label: &str, n: usize) -> Result<wgpu::Buffer, GpuE
     storage(ctx, label, &vec![Candidate::default(); n.max(1)], rw())
 }
 
-/// The stage's buffers for `n` candidates (bindings 0..17 of ic_world.wgsl, plus the sort's scratch).
+/// The stage's buffers for `n` candidates (bindings 0..17 of ic/world.wgsl, plus the sort's scratch).
 struct Bufs {
     n: u32,
     info: wgpu::Buffer,

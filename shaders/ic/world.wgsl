@@ -1,4 +1,4 @@
-// Stage: ic/world · Twin: reference/src/ic/world.rs (§3.2, the world-space stage). Host side: gpu/src/ic_world.rs.
+// Stage: ic/world · Twin: reference/src/ic/world.rs (§3.2, the world-space stage). Host side: gpu/src/ic/world.rs.
 // `candidates` traces the pass's eye paths to the first Lambertian vertex and appends the vertices whose cache
 // lookup misses (atomic counter, any order); the host puts them in canonical (path) order with the radix sort
 // (`init_key_sort`, sort.wgsl, `gather`), reads their bounds (`bounds`) to fix the Z-curve frame, and sorts the
