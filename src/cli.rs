@@ -97,7 +97,7 @@ pub struct AuditArgs {
 #[command(next_help_heading = "IC final render (--method ic)")]
 pub struct FinalArgs {
     /// light samples (shadow rays), 1 to 1024, at a vertex whose indirect light comes from the cache
-    #[arg(long, default_value_t = 4, value_name = "N")]
+    #[arg(long, default_value_t = crate::reference::ic::primary::FinalParams::default().light_samples, value_name = "N")]
     pub ic_light_samples: u32,
     /// look the cache up at every camera sample instead of reusing the pixel's interpolation (ic/primary)
     #[arg(long)]
@@ -196,31 +196,31 @@ pub struct RenderArgs {
 #[command(next_help_heading = "Irradiance cache build (--method ic)")]
 pub struct IcArgs {
     /// record evaluation accuracy, (0, 1]: odd/even relative error (the paper: 0.1)
-    #[arg(long, default_value_t = 0.2, value_name = "A")]
+    #[arg(long, default_value_t = crate::reference::ic::IcParams::default().accuracy, value_name = "A")]
     pub ic_accuracy: f32,
     /// the most insertion passes (screen-space and world-space), 1 to 1000
-    #[arg(long, default_value_t = 20, value_name = "N")]
+    #[arg(long, default_value_t = crate::reference::ic::build::BuildParams::default().max_passes, value_name = "N")]
     pub ic_max_passes: u32,
     /// stop the build when a pass finds fewer new records than this
-    #[arg(long, default_value_t = 100, value_name = "N")]
+    #[arg(long, default_value_t = crate::reference::ic::build::BuildParams::default().min_candidates, value_name = "N")]
     pub ic_min_candidates: u32,
     /// Tabellion–Lamorlette κ: larger records are used further from their centre
-    #[arg(long, default_value_t = 1.0, value_name = "K")]
+    #[arg(long, default_value_t = crate::reference::ic::IcParams::default().kappa, value_name = "K")]
     pub ic_kappa: f32,
     /// T&L radius = this × harmonic mean distance (before clamping)
-    #[arg(long, default_value_t = 0.5, value_name = "X")]
+    #[arg(long, default_value_t = crate::reference::ic::IcParams::default().radius_scale, value_name = "X")]
     pub ic_radius_scale: f32,
     /// the smallest record radius, in pixel footprints
-    #[arg(long, default_value_t = 1.5, value_name = "PIXELS")]
+    #[arg(long, default_value_t = crate::reference::ic::build::BuildParams::default().r_min_px, value_name = "PIXELS")]
     pub ic_min_spacing: f32,
     /// the largest record radius, in pixel footprints (>= --ic-min-spacing)
-    #[arg(long, default_value_t = 20.0, value_name = "PIXELS")]
+    #[arg(long, default_value_t = crate::reference::ic::build::BuildParams::default().r_max_px, value_name = "PIXELS")]
     pub ic_max_spacing: f32,
     /// validity-radius clamping: k directional neighbours, 0 to 64 (0 = off)
-    #[arg(long, default_value_t = 5, value_name = "K")]
+    #[arg(long, default_value_t = crate::reference::ic::IcParams::default().clamp_k, value_name = "K")]
     pub ic_clamp_k: u32,
     /// validity-radius clamping: minimum angle between neighbour directions, in degrees
-    #[arg(long, default_value_t = 30.0, value_name = "DEGREES")]
+    #[arg(long, default_value_t = crate::reference::ic::IcParams::default().clamp_angle_deg, value_name = "DEGREES")]
     pub ic_clamp_angle: f32,
     /// turn Křivánek neighbour clamping off
     #[arg(long)]
@@ -229,10 +229,10 @@ pub struct IcArgs {
     #[arg(long)]
     pub ic_no_gradients: bool,
     /// hemisphere rays of the first evaluation round, rounded up to a power of two, at least 64 (the paper: 1024)
-    #[arg(long, default_value_t = 256, value_name = "N")]
+    #[arg(long, default_value_t = crate::reference::ic::IcParams::default().initial_rays, value_name = "N")]
     pub ic_rays: u32,
     /// hemisphere rays of the largest evaluation round
-    #[arg(long, default_value_t = 65536, value_name = "N")]
+    #[arg(long, default_value_t = crate::reference::ic::IcParams::default().max_round_rays, value_name = "N")]
     pub ic_max_rays: u32,
     /// each evaluation round traces this many times the rays of the previous one: 2, 4 or 8 (the paper: 4)
     #[arg(long, default_value_t = crate::reference::ic::IcParams::default().round_growth, value_name = "G")]
@@ -242,7 +242,7 @@ pub struct IcArgs {
     #[arg(long, default_value_t = crate::reference::ic::IcParams::default().error_floor, value_name = "X")]
     pub ic_error_floor: f32,
     /// eye paths per pixel of the world-space stage
-    #[arg(long, default_value_t = 0.25, value_name = "X")]
+    #[arg(long, default_value_t = crate::reference::ic::build::BuildParams::default().world.paths_per_pixel, value_name = "X")]
     pub ic_world_paths: f32,
     /// write the build's images (G-buffer, discontinuity pyramids, dither masks, record positions) into this folder
     #[arg(long, value_name = "DIR")]

@@ -172,3 +172,17 @@ fn audit_progress_names_each_scene_method_and_setting() {
     }
     assert!(err.contains("[5/5] all done"), "{err}");
 }
+
+#[test]
+fn ic_flag_defaults_are_the_library_defaults() {
+    // the CLI states no IC default of its own: `render --method ic` with no --ic-* flag builds with
+    // BuildParams::default() and renders with FinalParams::default()
+    use clap::Parser;
+    use irrcache::cli::{Cli, Cmd};
+    use irrcache::reference::ic::{build::BuildParams, primary::FinalParams};
+    let cli = Cli::try_parse_from(["irrcache", "render", "--method", "ic"]).unwrap();
+    let Cmd::Render(r) = cli.cmd else { panic!("not a render") };
+    let o = r.ic.options().unwrap();
+    assert_eq!(o.build, BuildParams::default());
+    assert_eq!(format!("{:?}", o.final_params), format!("{:?}", FinalParams::default()));
+}

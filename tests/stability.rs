@@ -46,6 +46,24 @@ struct Outcome {
     pt_equal_time_psnr: f64,
     pt_equal_spp_psnr: f64,
     records: usize,
+    /// the reference, each seed's IC image and the GPU's: written out when a check fails (`dump`)
+    images: Vec<(String, Image)>,
+}
+
+/// Write a failing case's images (EXR + PNG, and ×16 differences against the reference) under the test target's
+/// temporary folder, and return where.
+fn dump(name: &str, o: &Outcome) -> String {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("stability").join(name);
+    std::fs::create_dir_all(&dir).unwrap();
+    let reference = &o.images[0].1;
+    for (label, img) in &o.images {
+        img.write_exr(&dir.join(format!("{label}.exr"))).unwrap();
+        img.write_png(&dir.join(format!("{label}.png")), 0.0).unwrap();
+        if label != "reference" {
+            metrics::difference(img, reference, 16.0).unwrap().write_png(&dir.join(format!("{label}-diff16.png")), 0.0).unwrap();
+        }
+    }
+    dir.display().to_string()
 }
 
 fn run(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams) -> Outcome {
@@ -59,6 +77,7 @@ fn run(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams) -> Outcome {
     let mut ic_seconds = 0.0;
     let mut records = 0;
     let mut first_cpu: Option<Image> = None;
+    let mut images = vec![("reference".to_string(), reference.clone())];
     for seed in 0..5u32 {
         let t = Instant::now();
         let ctx = PtContext { params: PtParams { seed, ..Default::default() }, ..PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None } };
@@ -70,6 +89,7 @@ fn run(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams) -> Outcome {
         ic_seconds += t.elapsed().as_secs_f64() / 5.0;
         psnr.push(metrics::psnr_linear(&img, &reference));
         worst.push(worst_window(&img, &reference));
+        images.push((format!("ic-seed{seed}"), img.clone()));
         if seed == 0 {
             first_cpu = Some(img);
         }
@@ -84,7 +104,9 @@ fn run(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams) -> Outcome {
         let (cache, _, _) = irrcache::pipeline::build_cache(dev, &ctx, &cam, W, W, &b, None, &()).unwrap();
         let win = irrcache::reference::pt::Window::full(W, W);
         let img = irrcache::pipeline::final_render(dev, &ctx, Some(&cache), FinalParams::default(), &cam, W, W, win, Budget::Spp(ic_spp), &()).unwrap().0.image;
-        metrics::psnr_linear(&img, first_cpu.as_ref().unwrap())
+        let p = metrics::psnr_linear(&img, first_cpu.as_ref().unwrap());
+        images.push(("gpu-ic-seed0".to_string(), img));
+        p
     });
     if gpu_vs_cpu.is_none() {
         assert!(std::env::var_os("CI").is_none(), "CI has no GPU adapter for the stability suite");
@@ -95,12 +117,14 @@ fn run(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams) -> Outcome {
     // stratified first vertex took PT's 64-spp images to 45–48 dB, past the cache's own error in some cases;
     // equal-time figures are the audit's job)
     let pt_spp: f64 = (0..5u32).map(|seed| metrics::psnr_linear(&pt::render(&PtContext { params: PtParams { seed, stratified: false, ..Default::default() }, ..pctx }, &cam, W, W, Budget::Spp(ic_spp), &()).image, &reference)).sum::<f64>() / 5.0;
-    Outcome { gpu_vs_cpu, psnr, worst, ic_seconds, pt_equal_time_psnr: metrics::psnr_linear(&pt_img, &reference), pt_equal_spp_psnr: pt_spp, records }
+    Outcome { gpu_vs_cpu, psnr, worst, ic_seconds, pt_equal_time_psnr: metrics::psnr_linear(&pt_img, &reference), pt_equal_spp_psnr: pt_spp, records, images }
 }
 
 fn not_worse_than_pt(name: &str, o: &Outcome) {
     let ic = o.psnr.iter().sum::<f64>() / o.psnr.len() as f64;
-    assert!(ic >= o.pt_equal_spp_psnr - 0.5, "{name}: IC {ic:.2} dB is worse than PT with the same spp ({:.2} dB)", o.pt_equal_spp_psnr);
+    if ic < o.pt_equal_spp_psnr - 0.5 {
+        panic!("{name}: IC {ic:.2} dB is worse than PT with the same spp ({:.2} dB); images in {}", o.pt_equal_spp_psnr, dump(name, o));
+    }
 }
 
 fn check(name: &str, o: &Outcome, min_psnr: f64, max_worst: f64, max_spread: f64) {
@@ -108,16 +132,28 @@ fn check(name: &str, o: &Outcome, min_psnr: f64, max_worst: f64, max_spread: f64
     let hi = o.psnr.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let w = o.worst.iter().copied().fold(0.0, f64::max);
     eprintln!("{name}: PSNR {lo:.2}..{hi:.2} dB (spread {:.2}), worst window {w:.3}, {} records, IC {:.2} s; PT at equal time {:.2} dB, at equal spp {:.2} dB", hi - lo, o.records, o.ic_seconds, o.pt_equal_time_psnr, o.pt_equal_spp_psnr);
-    if let Some(g) = o.gpu_vs_cpu {
-        eprintln!("{name}: GPU IC vs CPU IC {g:.1} dB");
-        assert!(g >= 40.0, "{name}: the GPU IC image differs from the CPU's: {g:.1} dB");
-    }
-    assert!(lo >= min_psnr, "{name}: PSNR {lo:.2} < {min_psnr}");
-    assert!(w <= max_worst, "{name}: worst local error {w:.3} > {max_worst}");
     // the spread of the seeds below PT's quality at equal spp: seeds that beat PT are no stability problem (with
     // the stratified final render the best seeds reach 43–45 dB, where small record differences spread the dB)
     let spread = hi.min(o.pt_equal_spp_psnr.max(lo)) - lo;
-    assert!(spread <= max_spread, "{name}: PSNR spread over seeds {spread:.2} > {max_spread} (PSNR {lo:.2}..{hi:.2})");
+    let mut failed = vec![];
+    if let Some(g) = o.gpu_vs_cpu {
+        eprintln!("{name}: GPU IC vs CPU IC {g:.1} dB");
+        if g < 40.0 {
+            failed.push(format!("the GPU IC image differs from the CPU's: {g:.1} dB"));
+        }
+    }
+    if lo < min_psnr {
+        failed.push(format!("PSNR {lo:.2} < {min_psnr}"));
+    }
+    if w > max_worst {
+        failed.push(format!("worst local error {w:.3} > {max_worst}"));
+    }
+    if spread > max_spread {
+        failed.push(format!("PSNR spread over seeds {spread:.2} > {max_spread} (PSNR {lo:.2}..{hi:.2})"));
+    }
+    if !failed.is_empty() {
+        panic!("{name}: {}; images in {}", failed.join("; "), dump(name, o));
+    }
 }
 
 fn quick() -> BuildParams {
@@ -195,4 +231,18 @@ fn mostly_indirect_light() {
     let o = run("stability/indirect-only.gltf", 1024, 64, quick());
     check("indirect only", &o, 26.0, 1.6, 3.0); // measured 29.4..30.5, worst 1.06, spread 1.1 (12 dB spread before the gradient cap)
     not_worse_than_pt("indirect only", &o);
+}
+
+#[test]
+fn a_failing_case_leaves_its_images() {
+    // a made-up outcome that misses its PSNR threshold: the panic names the folder, which holds every image
+    let img = |v: f32| Image { width: 8, height: 8, data: vec![irrcache::reference::glam::Vec3::splat(v); 64] };
+    let o = Outcome { gpu_vs_cpu: None, psnr: vec![20.0; 5], worst: vec![0.0; 5], ic_seconds: 0.0, pt_equal_time_psnr: 0.0, pt_equal_spp_psnr: 0.0, records: 1, images: vec![("reference".into(), img(0.5)), ("ic-seed0".into(), img(0.4))] };
+    let err = std::panic::catch_unwind(|| check("failure-dump-self-test", &o, 30.0, 1.0, 10.0)).expect_err("20 dB < 30 dB must fail");
+    let msg = err.downcast_ref::<String>().cloned().unwrap_or_default();
+    assert!(msg.contains("PSNR 20.00 < 30") && msg.contains("images in"), "{msg}");
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("stability/failure-dump-self-test");
+    for f in ["reference.exr", "reference.png", "ic-seed0.exr", "ic-seed0.png", "ic-seed0-diff16.png"] {
+        assert!(dir.join(f).is_file(), "{f} not written");
+    }
 }
