@@ -168,9 +168,30 @@ pub fn pt_time_for_psnr(pt: &[(f64, f64, f64)], psnr: f64) -> Option<(f64, f64, 
             return Some((t, spp, false));
         }
     }
-    let last = *v.last().unwrap();
-    let k = 10f64.powf((psnr - last.1) / 10.0);
-    Some((last.0 * k, last.2 * k, psnr > last.1))
+    // outside the ladder: from its nearest end, with PT's MSE ∝ 1 / time, and marked as extrapolated (a PSNR
+    // below the ladder used to be read from its top end, which overstated PT's time there)
+    let lowest = v.iter().copied().min_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
+    let highest = v.iter().copied().max_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
+    let end = if psnr < lowest.1 { lowest } else { highest };
+    let k = 10f64.powf((psnr - end.1) / 10.0);
+    Some((end.0 * k, end.2 * k, true))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::pt_time_for_psnr;
+
+    #[test]
+    fn pt_time_is_read_off_the_ladder_and_extrapolated_from_its_nearest_end() {
+        // (seconds, PSNR, spp): each 4× the time is +6 dB
+        let ladder = [(1.0, 40.0, 16.0), (4.0, 46.0, 64.0), (16.0, 52.0, 256.0)];
+        let (t, spp, extra) = pt_time_for_psnr(&ladder, 43.0).unwrap();
+        assert!((t - 2.0).abs() < 1e-9 && (spp - 32.0).abs() < 1e-9 && !extra, "inside: log-time interpolation");
+        let (t, _, extra) = pt_time_for_psnr(&ladder, 55.0).unwrap();
+        assert!((t - 32.0).abs() < 0.1 && extra, "above: MSE ∝ 1/t from the top end ({t})");
+        let (t, _, extra) = pt_time_for_psnr(&ladder, 37.0).unwrap();
+        assert!((t - 0.5).abs() < 0.01 && extra, "below: from the bottom end, not the top ({t})");
+    }
 }
 
 fn crop(img: &Image, x0: u32, y0: u32, w: u32, h: u32, zoom: u32) -> Image {

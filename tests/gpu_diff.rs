@@ -217,8 +217,19 @@ fn cli_renders_on_the_gpu_and_auto_picks_it() {
 
 /// A small Cornell cache for the final-render tests: (scene, caster, lights, camera, cache).
 fn small_cornell_cache(seed: u32, w: u32, h: u32) -> (irrcache::reference::scene::Scene, Box<dyn accel::RayCaster>, irrcache::reference::lights::Lights, irrcache::reference::scene::Camera, irrcache::reference::ic::IrradianceCache) {
+    small_cache("cornell-box/cornell-box.gltf", None, seed, w, h)
+}
+
+/// The skylight room (sun through a roof opening) under a sky: a cache that holds the environment's light.
+const SKY: Option<[f32; 3]> = Some([0.4, 0.5, 0.7]);
+
+/// A small cache of `file` (with `env` as its constant environment, where given).
+fn small_cache(file: &str, env: Option<[f32; 3]>, seed: u32, w: u32, h: u32) -> (irrcache::reference::scene::Scene, Box<dyn accel::RayCaster>, irrcache::reference::lights::Lights, irrcache::reference::scene::Camera, irrcache::reference::ic::IrradianceCache) {
     use irrcache::reference::{ic::build::{create_ic, BuildParams}, lights::Lights, pt::PtContext};
-    let s = common::load("cornell-box/cornell-box.gltf");
+    let mut s = common::load(file);
+    if let Some(e) = env {
+        s.environment = Vec3::from(e);
+    }
     let c = accel::build(&s, CasterKind::default_kind()).unwrap();
     let l = Lights::new(&s);
     let cam = s.camera(None).unwrap();
@@ -227,6 +238,8 @@ fn small_cornell_cache(seed: u32, w: u32, h: u32) -> (irrcache::reference::scene
     bp.ic.initial_rays = 256;
     bp.ic.max_round_rays = 1024;
     bp.max_passes = 2;
+    // with a sky: a cache that holds its light (IcParams::cache_environment)
+    bp.ic.cache_environment = env.is_some();
     let (cache, _, _) = create_ic(&PtContext { scene: &s, lights: &l, caster: c.as_ref(), params, cache: None }, &cam, w, h, &bp, None, &());
     (s, c, l, cam, cache)
 }
@@ -265,10 +278,15 @@ fn ic_primary_matches_the_cpu_pixel_for_pixel() {
 /// The IC final render on the GPU against the CPU at 1 spp with the same random numbers: plain (one lookup per
 /// cached vertex, one light sample) and with ic/primary and 4 light samples.
 fn final_render_both(primary: bool, light_samples: u32) {
+    final_render_of("cornell-box/cornell-box.gltf", None, primary, light_samples);
+}
+
+fn final_render_of(file: &str, env: Option<[f32; 3]>, primary: bool, light_samples: u32) {
     use irrcache::reference::{ic::primary::primary_irradiance, pt::{self, FinalCache, PtContext}};
     let Some(ctx) = gpu() else { return };
     let (w, h) = (24, 24);
-    let (s, c, l, cam, cache) = small_cornell_cache(4, w, h);
+    let (s, c, l, cam, cache) = small_cache(file, env, 4, w, h);
+    assert_eq!(cache.params.cache_environment, env.is_some());
     let params = PtParams { seed: 4, ..Default::default() };
     let pctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params, cache: None };
     let pr = primary_irradiance(&pctx, &cache, &cam, w, h);
@@ -305,6 +323,15 @@ fn ic_final_render_matches_the_cpu_sample_for_sample() {
 #[test]
 fn ic_final_render_with_primary_and_light_samples_matches_the_cpu() {
     final_render_both(true, 4);
+}
+
+#[test]
+fn ic_final_render_with_a_cached_sky_matches_the_cpu() {
+    // the cache holds the sky's light: NEE at a cached vertex samples the sun only, its BSDF ray counts no sky
+    // (plain lookups: whether a border sample reuses its pixel's interpolation flips under float rounding, which
+    // the Cornell case covers; here 4 such flips on 24 px would change 9 pixels)
+    final_render_of("stability/skylight.gltf", SKY, false, 1);
+    final_render_of("stability/skylight.gltf", SKY, false, 4);
 }
 
 #[test]
@@ -346,12 +373,20 @@ fn a_scene_too_big_for_the_device_is_a_named_error() {
 /// Records at every `step`-th hit pixel of a `px`² G-buffer of the Cornell box, evaluated on the CPU and on the GPU
 /// (with a given work split, or the device's default).
 fn evaluate_both(ctx: &irrcache_gpu::GpuContext, px: u32, step: usize, params: &irrcache::reference::ic::IcParams, tuning: Option<stages::EvalTuning>, floor: Option<f64>) -> (Vec<irrcache::reference::ic::IcRecord>, irrcache::reference::ic::evaluate::EvalStats, Vec<irrcache::reference::ic::IcRecord>, stages::GpuEvalStats) {
+    evaluate_both_of("cornell-box/cornell-box.gltf", None, ctx, px, step, params, tuning, floor)
+}
+
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+fn evaluate_both_of(file: &str, env: Option<[f32; 3]>, ctx: &irrcache_gpu::GpuContext, px: u32, step: usize, params: &irrcache::reference::ic::IcParams, tuning: Option<stages::EvalTuning>, floor: Option<f64>) -> (Vec<irrcache::reference::ic::IcRecord>, irrcache::reference::ic::evaluate::EvalStats, Vec<irrcache::reference::ic::IcRecord>, stages::GpuEvalStats) {
     use irrcache::reference::{
         ic::{evaluate::{evaluate, Content}, IcRecord},
         lights::Lights,
         pt::PtContext,
     };
-    let s = common::load("cornell-box/cornell-box.gltf");
+    let mut s = common::load(file);
+    if let Some(e) = env {
+        s.environment = Vec3::from(e);
+    }
     let c = accel::build(&s, CasterKind::default_kind()).unwrap();
     let l = Lights::new(&s);
     let cam = s.camera(None).unwrap();
@@ -461,6 +496,22 @@ fn ic_end_to_end_on_the_gpu_matches_the_cpu_and_the_reference() {
     assert!(same >= 50.0, "GPU and CPU IC differ: {same:.1} dB");
     // measured 33.0 dB (64 spp of direct-light noise at 32 px); the CPU IC reaches the same, see ic_pipeline.rs for 1024 spp
     assert!(vs_ref >= 30.0, "GPU IC vs reference {vs_ref:.1} dB");
+}
+
+#[test]
+fn ic_record_evaluation_with_a_cached_sky_matches_the_cpu() {
+    // hemisphere rays that miss count the sky (IcParams::cache_environment); without it they count nothing
+    use irrcache::reference::ic::IcParams;
+    let Some(ctx) = gpu() else { return };
+    let mut e_sum = [0.0f64; 2];
+    for (k, cache_environment) in [true, false].into_iter().enumerate() {
+        let params = IcParams { initial_rays: 256, max_round_rays: 1024, accuracy: 0.05, cache_environment, ..Default::default() };
+        let (cpu, _, gpu_r, _) = evaluate_both_of("stability/skylight.gltf", SKY, &ctx, 12, 5, &params, None, None);
+        let bad = common::compare_within("ic_evaluate/sky", &cpu.iter().map(|r| (r.e, r.samples)).collect::<Vec<_>>(), &gpu_r.iter().map(|r| (r.e, r.samples)).collect::<Vec<_>>(), cpu.len() / 20, |a, b| a.1 == b.1 && (0..3).all(|c| (a.0[c] - b.0[c]).abs() <= 1e-3 * a.0[c].abs().max(1e-3)));
+        assert!(bad <= cpu.len() / 20, "{bad} of {} records differ (cache_environment {cache_environment})", cpu.len());
+        e_sum[k] = cpu.iter().map(|r| r.e[2] as f64).sum();
+    }
+    assert!(e_sum[0] > 1.2 * e_sum[1], "the sky adds light to the records: {} vs {}", e_sum[0], e_sum[1]);
 }
 
 #[test]

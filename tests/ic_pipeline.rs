@@ -193,3 +193,40 @@ fn a_failing_backend_stage_ends_the_build_with_its_error() {
     assert_eq!(b.1.load(std::sync::atomic::Ordering::Relaxed), 2, "no pass ran after the failure");
     assert!(e.to_string().contains("ic/world"), "{e}");
 }
+
+#[test]
+fn a_cache_holding_the_sky_renders_the_same_light_with_less_noise() {
+    // the sky plane (a plane under a constant sky, nothing else): with IcParams::cache_environment every record
+    // holds E = π·L_sky exactly (every hemisphere ray escapes), and the final render, whose NEE then has no light
+    // left to sample, is ρ·L_sky without noise; without it the records are zero and the sky is sampled by NEE.
+    // Both converge to the path tracer's image.
+    let s = common::load("analytic/sky-plane.gltf");
+    let c = accel::build(&s, CasterKind::default_kind()).unwrap();
+    let l = Lights::new(&s);
+    let cam = s.camera(None).unwrap();
+    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams { seed: 3, ..Default::default() }, cache: None };
+    let (w, h) = (16, 16);
+    let reference = pt::render(&ctx, &cam, w, h, Budget::Spp(2048), &()).image;
+    let mean = |im: &Image| im.data.iter().map(|v| irrcache::reference::sampling::luminance(*v) as f64).sum::<f64>() / im.data.len() as f64;
+    let mut out = vec![];
+    for cache_environment in [true, false] {
+        let mut bp = BuildParams { max_passes: 2, ..Default::default() };
+        bp.ic.cache_environment = cache_environment;
+        let ictx = PtContext { params: PtParams { seed: 5, ..Default::default() }, ..ctx };
+        let (cache, _, _) = create_ic(&ictx, &cam, w, h, &bp, None, &());
+        let pi_l = std::f32::consts::PI * s.environment;
+        for r in &cache.records {
+            let want = if cache_environment { pi_l } else { irrcache::reference::glam::Vec3::ZERO };
+            assert!((r.irradiance() - want).abs().max_element() <= 1e-4 * pi_l.max_element(), "cache_environment {cache_environment}: E {:?}, want {want:?}", r.e);
+        }
+        let img = final_render(&ictx, &cache, FinalParams::default(), &cam, w, h, Budget::Spp(16), &());
+        let (m, psnr) = (mean(&img.image), metrics::psnr_linear(&img.image, &reference));
+        eprintln!("cache_environment {cache_environment}: mean {m:.5} (reference {:.5}), PSNR {psnr:.2} dB, {} shadow rays", mean(&reference), img.stats.rays_shadow);
+        assert!((m - mean(&reference)).abs() < 0.01 * mean(&reference), "cache_environment {cache_environment}: mean {m} vs {}", mean(&reference));
+        if cache_environment {
+            assert_eq!(img.stats.rays_shadow, 0, "NEE at a cached vertex leaves the sky, the only light, out");
+        }
+        out.push(psnr);
+    }
+    assert!(out[0] > out[1] + 6.0, "the cached sky must be far less noisy: {:.2} dB vs {:.2} dB", out[0], out[1]);
+}

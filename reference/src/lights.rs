@@ -76,6 +76,8 @@ impl Lights {
         if let Some(last) = cdf.last_mut() {
             *last = 1.0;
         }
+        // the environment is the last light (`sample_ex` leaves it out by reading the CDF below its start)
+        debug_assert!(env_light.is_none_or(|e| e as usize == list.len() - 1));
         Lights { list, cdf, pmf, tri_light, env_light, scene_radius: r }
     }
 
@@ -92,11 +94,45 @@ impl Lights {
 
     /// Sample a light as seen from point `p` (normal not needed: the BSDF's cosine handles the horizon).
     pub fn sample(&self, scene: &Scene, p: Vec3, u_sel: f32, u: [f32; 2]) -> Option<LightSample> {
+        self.sample_ex(scene, p, u_sel, u, false)
+    }
+
+    /// The environment's selection probability (0 without one).
+    #[inline]
+    pub fn env_pmf(&self) -> f32 {
+        self.env_light.map_or(0.0, |i| self.pmf[i as usize])
+    }
+
+    /// How a light's selection probability scales when the environment is left out: 1 / (1 − env_pmf), or 0 when
+    /// nothing else is left (the MIS pdf of a triangle seen from such a vertex, `pdf_triangle` × this).
+    #[inline]
+    pub fn no_env_scale(&self) -> f32 {
+        let pe = self.env_pmf();
+        if pe >= 1.0 { 0.0 } else { 1.0 / (1.0 - pe) }
+    }
+
+    /// `sample`, or with `no_env` a light other than the environment (the IC final render's cached vertex, whose
+    /// cache holds the environment's light): the same CDF read over [0, 1 − env_pmf) — the environment is the last
+    /// light — and the selection pmf renormalised.
+    pub fn sample_ex(&self, scene: &Scene, p: Vec3, u_sel: f32, u: [f32; 2], no_env: bool) -> Option<LightSample> {
         if self.list.is_empty() {
             return None;
         }
-        let i = self.pick(u_sel);
-        let sel = self.pmf[i];
+        let (i, sel) = match self.env_light {
+            Some(e) if no_env => {
+                let pe = self.pmf[e as usize];
+                if pe >= 1.0 {
+                    return None;
+                }
+                let keep = 1.0 - pe;
+                let i = self.pick(u_sel * keep).min(e as usize - 1);
+                (i, self.pmf[i] / keep)
+            }
+            _ => {
+                let i = self.pick(u_sel);
+                (i, self.pmf[i])
+            }
+        };
         match self.list[i] {
             LightRef::Triangle(t) => {
                 let [a, b, c] = scene.tri_vertices(t);

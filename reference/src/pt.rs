@@ -126,12 +126,15 @@ impl<'a> FinalCache<'a> {
 pub struct PathStart {
     pub diffuse_bounces: u32,
     pub count_first_emission: bool,
+    /// count the environment where the first segment misses, even when `count_first_emission` is false (the
+    /// record evaluation of a cache that holds the environment's light)
+    pub count_first_environment: bool,
     /// a camera path's pixel (for `ic/primary`); None for other paths
     pub pixel: Option<u32>,
 }
 
 impl PathStart {
-    pub const CAMERA: PathStart = PathStart { diffuse_bounces: 0, count_first_emission: true, pixel: None };
+    pub const CAMERA: PathStart = PathStart { diffuse_bounces: 0, count_first_emission: true, count_first_environment: true, pixel: None };
     pub fn camera(pixel: u32) -> PathStart {
         PathStart { pixel: Some(pixel), ..PathStart::CAMERA }
     }
@@ -159,13 +162,17 @@ impl PtContext<'_> {
         // past the bounce limit the last BSDF ray is still traced, for the emission it finds (its MIS half of
         // the last NEE), but nothing is scattered from its hit
         let mut emission_only = false;
+        // the previous vertex was a cached one whose cache holds the environment: its BSDF ray counts no
+        // environment, and a light it hits is weighed with the selection pmf that left the environment out
+        let mut prev_no_env = false;
         for depth in 0..self.params.max_depth {
             let base = dims::bounce(depth);
             c.closest += 1;
             let hit = self.caster.closest(&ray);
             let count_emission = depth > 0 || start.count_first_emission;
             let Some(hit) = hit else {
-                if count_emission && scene.environment.max_element() > 0.0 {
+                let count_env = if depth == 0 { start.count_first_emission || start.count_first_environment } else { !prev_no_env };
+                if count_env && scene.environment.max_element() > 0.0 {
                     let w = if prev_delta { 1.0 } else { power_heuristic(prev_pdf, prev_nl * lights.pdf_environment()) };
                     l += beta * scene.environment * w;
                 }
@@ -180,7 +187,10 @@ impl PtContext<'_> {
                 let w = if prev_delta {
                     1.0
                 } else {
-                    let pdf_l = lights.pdf_triangle(sh.prim, sh.area, -sh.ng.dot(ray.dir), hit.t * hit.t);
+                    let mut pdf_l = lights.pdf_triangle(sh.prim, sh.area, -sh.ng.dot(ray.dir), hit.t * hit.t);
+                    if prev_no_env {
+                        pdf_l *= lights.no_env_scale();
+                    }
                     power_heuristic(prev_pdf, prev_nl * pdf_l)
                 };
                 l += beta * mat.emission * w;
@@ -236,6 +246,8 @@ impl PtContext<'_> {
             // this vertex's numbers (rng::dims): two PCG4D calls, lanes [light select, light point ×2, BSDF lobe]
             // and [BSDF direction ×2, roulette, -]
             let qmc_vertex = stratified && depth == 0;
+            // a cache that holds the environment's light: NEE here samples the other lights only
+            let no_env = cached_e.is_some() && self.cache.is_some_and(|fc| fc.cache.params.cache_environment);
             let (ua, ub) = if qmc_vertex { ([0.0; 4], [0.0; 4]) } else { (rng.unit4(base), rng.unit4(base + 4)) };
 
             // next-event estimation: n_light samples, each MIS-weighted against the one BSDF ray by the power
@@ -250,7 +262,7 @@ impl PtContext<'_> {
                     let u = rng.unit4(dims::extra_light(k));
                     (u[0], [u[1], u[2]])
                 };
-                if let Some(ls) = lights.sample(scene, origin, u_sel, u_pt) {
+                if let Some(ls) = lights.sample_ex(scene, origin, u_sel, u_pt, no_env) {
                     if ls.wi.dot(ng) > 0.0 {
                         let (f, pdf_b) = bsdf.eval(wo, frame.to_local(ls.wi));
                         if f.max_element() > 0.0 {
@@ -291,6 +303,7 @@ impl PtContext<'_> {
             prev_pdf = s.pdf;
             prev_delta = s.delta;
             prev_nl = nl;
+            prev_no_env = no_env;
             if depth + 1 >= self.params.rr_start {
                 let q = beta.max_element().min(0.95);
                 // (on the stratified first vertex too: roulette is not a QMC stream)

@@ -23,14 +23,40 @@ fn pick_light(u: f32) -> u32 {
     return min(lo, scene_info.n_lights - 1u);
 }
 
-fn sample_light(p: vec3<f32>, u_sel: f32, u: vec2<f32>) -> LightSample {
+// Lights::no_env_scale: 1 / (1 - env_pmf), 0 when the environment is the only light
+fn no_env_scale() -> f32 {
+    var pe = 0.0;
+    if (scene_info.env_light != NO_LIGHT) {
+        pe = lights[scene_info.env_light].pmf;
+    }
+    if (pe >= 1.0) {
+        return 0.0;
+    }
+    return 1.0 / (1.0 - pe);
+}
+
+// Lights::sample_ex: with no_env a light other than the environment (the last light), the CDF read over
+// [0, 1 - env_pmf) and the selection pmf renormalised
+fn sample_light_ex(p: vec3<f32>, u_sel: f32, u: vec2<f32>, no_env: bool) -> LightSample {
     var none = LightSample(vec3<f32>(0.0), 0.0, vec3<f32>(0.0), 0.0, false);
     if (scene_info.n_lights == 0u) {
         return none;
     }
-    let i = pick_light(u_sel);
+    var i = 0u;
+    var sel = 0.0;
+    if (no_env && scene_info.env_light != NO_LIGHT) {
+        let pe = lights[scene_info.env_light].pmf;
+        if (pe >= 1.0) {
+            return none;
+        }
+        let keep = 1.0 - pe;
+        i = min(pick_light(u_sel * keep), scene_info.env_light - 1u);
+        sel = lights[i].pmf / keep;
+    } else {
+        i = pick_light(u_sel);
+        sel = lights[i].pmf;
+    }
     let lr = lights[i];
-    let sel = lr.pmf;
     if (lr.kind == 0u) {
         let ts = tris[lr.index];
         let bb = uniform_triangle(u);

@@ -16,7 +16,8 @@ struct PathResult {
 
 // tmin0: the first segment's tmin (record hemisphere rays start past t ≈ 0, see ic/evaluate.rs)
 // pixel: a camera path's pixel (ic/primary), NO_HIT for other paths
-fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_bounces: u32, count_first_emission: bool, pixel: u32) -> PathResult {
+// count_first_env: count the environment where the first segment misses (PathStart::count_first_environment)
+fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_bounces: u32, count_first_emission: bool, count_first_env: bool, pixel: u32) -> PathResult {
     var res = PathResult(vec3<f32>(0.0), f32_inf(), 0u, 0u, 0u, 0u, 0u);
     var o = o_in;
     var d = d_in;
@@ -29,13 +30,19 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
     let stratified = pt_params.stratified != 0u && pixel != NO_HIT;
     var bounces = start_bounces;
     var emission_only = false;
+    // the previous vertex was cached by a cache holding the environment (pt.rs prev_no_env)
+    var prev_no_env = false;
     for (var depth = 0u; depth < pt_params.max_depth; depth++) {
         let base = dim_bounce(depth);
         res.closest += 1u;
         let hit = closest(o, d, select(0.0, tmin0, depth == 0u), f32_inf());
         let count_emission = depth > 0u || count_first_emission;
         if (hit.prim == NO_HIT) {
-            if (count_emission && max3(scene_info.environment) > 0.0) {
+            var count_env = !prev_no_env;
+            if (depth == 0u) {
+                count_env = count_first_emission || count_first_env;
+            }
+            if (count_env && max3(scene_info.environment) > 0.0) {
                 var w = 1.0;
                 if (!prev_delta) {
                     w = power_heuristic(prev_pdf, prev_nl * pdf_environment());
@@ -52,7 +59,10 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
         if (count_emission && sh.front && max3(mat.emission) > 0.0) {
             var w = 1.0;
             if (!prev_delta) {
-                let pdf_l = pdf_triangle(sh.prim, sh.area, -dot(sh.ng, d), hit.t * hit.t);
+                var pdf_l = pdf_triangle(sh.prim, sh.area, -dot(sh.ng, d), hit.t * hit.t);
+                if (prev_no_env) {
+                    pdf_l *= no_env_scale();
+                }
                 w = power_heuristic(prev_pdf, prev_nl * pdf_l);
             }
             l += beta * mat.emission * w;
@@ -101,6 +111,8 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
         // this vertex's numbers (rng::dims): two PCG4D calls, lanes [light select, light point x2, BSDF lobe] and
         // [BSDF direction x2, roulette, -]
         let qmc_vertex = stratified && depth == 0u;
+        // a cache holding the environment's light: NEE here samples the other lights only
+        let no_env = cached && cache_info.environment != 0u;
         var ua = vec4<f32>(0.0);
         var ub = vec4<f32>(0.0);
         if (!qmc_vertex) {
@@ -124,7 +136,7 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
                 u_sel = u.x;
                 u_pt = u.yz;
             }
-            let ls = sample_light(origin, u_sel, u_pt);
+            let ls = sample_light_ex(origin, u_sel, u_pt, no_env);
             if (ls.ok && dot(ls.wi, ng) > 0.0) {
                 let e = bsdf_eval(bsdf, wo, to_local(frame, ls.wi));
                 if (max3(e.xyz) > 0.0) {
@@ -174,6 +186,7 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
         prev_pdf = s.pdf;
         prev_delta = s.delta;
         prev_nl = nl;
+        prev_no_env = no_env;
         if (depth + 1u >= pt_params.rr_start) {
             let q = min(max3(beta), 0.95);
             var u_rr = ub.z;

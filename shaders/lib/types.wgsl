@@ -152,6 +152,10 @@ struct CacheInfo {         // gpu::types::GpuCacheInfo (uniform): octree header 
     min_weight: f32,
     gradients: u32,
     enabled: u32,          // 0: no cache (plain path tracing)
+    environment: u32,      // 1: the records hold the environment's light (IcParams::cache_environment)
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 struct EvalParams {        // gpu::types::GpuEvalParams
@@ -170,7 +174,7 @@ struct EvalParams {        // gpu::types::GpuEvalParams
     n_chunks: u32,         // chunks per record: chunk c traces the rays of its NCELL / n_chunks cells
     error_floor: f32,      // per-ray luminance floor of the error test (ic::evaluate::error_floor)
     add_partials: u32,     // converge: 1 adds the round's partials; 0 only judges (the first round, once the floor is known)
-    _pad0: u32,
+    count_first_env: u32,  // count the environment where a hemisphere ray misses (IcParams::cache_environment)
     _pad1: u32,
 }
 

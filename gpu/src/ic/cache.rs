@@ -19,7 +19,7 @@ impl GpuCache {
                 storage(ctx, "ic records", &c.records, u)?,
                 storage(ctx, "octree nodes", &c.octree.nodes, u)?,
                 storage(ctx, "octree refs", &c.octree.refs, u)?,
-                GpuCacheInfo { origin: c.octree.header.origin, size: c.octree.header.size, kappa: c.params.kappa, min_weight: c.params.min_weight, gradients: c.params.gradients as u32, enabled: 1 },
+                GpuCacheInfo { origin: c.octree.header.origin, size: c.octree.header.size, kappa: c.params.kappa, min_weight: c.params.min_weight, gradients: c.params.gradients as u32, enabled: 1, environment: c.params.cache_environment as u32, ..Default::default() },
             ),
             None => (
                 storage::<IcRecord>(ctx, "ic records", &[], u)?,

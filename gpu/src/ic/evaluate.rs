@@ -168,7 +168,7 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
             n_chunks: n_chunks as u32,
             error_floor: error_floor as f32,
             add_partials: add_partials as u32,
-            _pad0: 0,
+            count_first_env: (content == Content::Total || params.cache_environment) as u32,
             _pad1: 0,
         };
         let list = &lists[cur];

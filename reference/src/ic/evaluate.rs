@@ -124,8 +124,8 @@ pub fn evaluate(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, params
     let eps_d = min_hit_distance(ctx.lights.scene_radius);
     let cos_10 = HMD_MIN_COS;
     let start = match content {
-        Content::Indirect => PathStart { diffuse_bounces: 1, count_first_emission: false, pixel: None },
-        Content::Total => PathStart { diffuse_bounces: 1, count_first_emission: true, pixel: None },
+        Content::Indirect => PathStart { diffuse_bounces: 1, count_first_emission: false, count_first_environment: params.cache_environment, pixel: None },
+        Content::Total => PathStart { diffuse_bounces: 1, count_first_emission: true, count_first_environment: true, pixel: None },
     };
     let seed = stream_seed(params.seed);
     let mut stats = EvalStats { records: records.len(), ..Default::default() };

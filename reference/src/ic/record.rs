@@ -81,6 +81,14 @@ pub struct IcParams {
     /// from ~1,000 to ~400 samples per record for −0.1 dB at 64 spp (BENCHMARKS.md, issue 11)
     #[serde(default = "default_error_floor")]
     pub error_floor: f32,
+    /// the records hold the environment's light too (hemisphere rays that miss count the environment), and the
+    /// final render's NEE at a cached vertex leaves the environment out (`--ic-environment`). Off by default: on
+    /// Sponza at 256 px it gained 0.4–0.7 dB at equal spp, but a sky seen through an opening (the skylight
+    /// fixture) changes faster than the records' harmonic-mean radii assume, and interpolating it was 3.8 %
+    /// too bright at 64 px (0.7 % with 4× denser records). Caches written before this field hold indirect light
+    /// only (serde default false)
+    #[serde(default)]
+    pub cache_environment: bool,
     /// rays per sector group: 32·k (coherent groups on the GPU)
     pub group_rays: u32,
     /// T&L quality κ: weight w = 1 − κ·max(d/R, angle term)
@@ -110,6 +118,7 @@ impl Default for IcParams {
             max_round_rays: 65536,
             round_growth: default_round_growth(),
             error_floor: default_error_floor(),
+            cache_environment: false,
             group_rays: 32,
             kappa: 1.0,
             radius_scale: 0.5,
