@@ -73,6 +73,12 @@ pub struct BuildStats {
     pub seconds_evaluate: f64,
     pub seconds_insert: f64,
     pub seconds_other: f64,
+    /// parts of `seconds_other`: the G-buffer, the discontinuity pyramids + dithering, the screen-space
+    /// interpolation of every pass, the world-space stage
+    pub seconds_gbuffer: f64,
+    pub seconds_dither: f64,
+    pub seconds_interpolate: f64,
+    pub seconds_world: f64,
     pub mean_samples_per_record: f64,
     pub pixels: usize,
     pub inserts: Vec<InsertStats>,
@@ -137,7 +143,9 @@ pub fn create_ic_with(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildP
     let t0 = Instant::now();
     let mut st = BuildStats { pixels: (w * h) as usize, ..Default::default() };
     let mut cache = IrradianceCache::new(bp.ic);
+    let tg = Instant::now();
     let g = backend.gbuffer(cam, w, h)?;
+    st.seconds_gbuffer = tg.elapsed().as_secs_f64();
     let visible: Vec<bool> = g.pixels.iter().map(|p| p.hit() && ctx.scene.materials[p.material as usize].is_lambertian()).collect();
     let mut has_record = vec![false; (w * h) as usize];
     let seed = bp.ic.seed;
@@ -161,6 +169,7 @@ pub fn create_ic_with(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildP
     // the very first pass: geometry discontinuities
     let tp = Instant::now();
     let (pyr, b, sel) = backend.geometry_dither(&g, &bp.disc, &bp.geometry_dither, &visible, seed)?;
+    st.seconds_dither += tp.elapsed().as_secs_f64();
     if let Some(d) = dump {
         let _ = std::fs::create_dir_all(d);
         let gb = Image { width: w, height: h, data: g.pixels.iter().map(|p| p.n() * 0.5 + Vec3::splat(0.5)).collect() };
@@ -186,12 +195,15 @@ pub fn create_ic_with(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildP
         let tp = Instant::now();
         // screen-space stage: the cache's own interpolation at every pixel
         let looks = backend.interpolate_image(&cache, &g, &visible)?;
+        st.seconds_interpolate += tp.elapsed().as_secs_f64();
+        let td = Instant::now();
         let e: Vec<f32> = looks.iter().map(|x| x.0).collect();
         let covered: Vec<bool> = looks.iter().map(|x| x.1).collect();
         let eligible: Vec<bool> = visible.iter().zip(&has_record).map(|(&v, &r)| v && !r).collect();
         // F2's density decays with the pass: later passes refine only where F1's thresholds still fire
         let dp = DitherParams { density: bp.irradiance_dither.density / pass as f32, ..bp.irradiance_dither.clone() };
         let (pyr, b, sel) = backend.irradiance_dither(w, h, &e, &covered, &visible, &bp.disc, &dp, &eligible, seed, pass)?;
+        st.seconds_dither += td.elapsed().as_secs_f64();
         // a selected pixel within R_min of an existing record adds nothing
         let sel: Vec<u32> = sel
             .into_iter()
@@ -215,7 +227,9 @@ pub fn create_ic_with(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildP
         let screen_records = sel.len();
         run_insert(&mut cache, sel.iter().map(|&i| record_at(i)).collect(), &mut st)?;
         // world-space stage
+        let tw = Instant::now();
         let wo = backend.world(&cache, cam, w, h, &bp.world, seed, pass)?;
+        st.seconds_world += tw.elapsed().as_secs_f64();
         let batch = records(&wo.chosen, bp.r_min_px, bp.r_max_px);
         let world_records = batch.len();
         run_insert(&mut cache, batch, &mut st)?;
