@@ -364,3 +364,19 @@ fn the_error_floor_stops_dim_records_sooner() {
     assert!(dim.len() >= 5 && rays(&floored, &dim) * 10 < rays(&plain, &dim) * 7, "the floor must cut the dim records' rays by 30 %");
     assert!(!bright.is_empty() && rays(&floored, &bright) == rays(&plain, &bright), "bright records keep the relative test");
 }
+
+#[test]
+fn rounds_grow_by_the_growth_factor_up_to_the_largest_round() {
+    let s = common::load("cornell-box/cornell-box.gltf");
+    let (c, l) = ctx_parts(&s);
+    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
+    let batch = cornell_records(&s, c.as_ref(), 8, 7);
+    for (growth, want) in [(2u32, vec![256u32, 512, 1024, 2048, 4096]), (4, vec![256, 1024, 4096]), (8, vec![256, 2048, 4096])] {
+        let mut b = batch.clone();
+        // accuracy 0: every record runs every round
+        let st = evaluate(&mut b, 0, &ctx, &IcParams { accuracy: 0.0, initial_rays: 256, max_round_rays: 4096, round_growth: growth, ..Default::default() }, Content::Indirect, None);
+        let got: Vec<u32> = st.rounds.iter().map(|r| r.rays_per_record).collect();
+        assert_eq!(got, want, "growth {growth}");
+        assert!(b.iter().all(|r| r.samples == want.iter().sum::<u32>()));
+    }
+}

@@ -218,7 +218,8 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
         if round_rays >= max_round || n_active == 0 {
             break;
         }
-        round_rays = round_rays.saturating_mul(params.round_growth.max(2));
+        // capped at the largest round (rounded up to a power of two, as every round is)
+        round_rays = round_rays.saturating_mul(params.round_growth.max(2)).min(max_round.next_power_of_two());
         round += 1;
     }
     let accs: Vec<GpuEvalAcc> = ctx.read(&accs_b, n)?;

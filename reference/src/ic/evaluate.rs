@@ -202,7 +202,8 @@ pub fn evaluate(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, params
         if round_rays >= max_round || !accs.iter().any(|a| a.active) {
             break;
         }
-        round_rays = round_rays.saturating_mul(params.round_growth.max(2));
+        // capped at the largest round (rounded up to a power of two, as every round is)
+        round_rays = round_rays.saturating_mul(params.round_growth.max(2)).min(max_round.next_power_of_two());
         round += 1;
     }
     let mut total_samples = 0u64;
