@@ -230,3 +230,34 @@ fn a_cache_holding_the_sky_renders_the_same_light_with_less_noise() {
     }
     assert!(out[0] > out[1] + 6.0, "the cached sky must be far less noisy: {:.2} dB vs {:.2} dB", out[0], out[1]);
 }
+
+#[test]
+fn a_pass_relooks_every_pixel_whose_interpolation_changed() {
+    // the build re-interpolates only the pixels inside the supports of new records and of old ones whose radius
+    // the insertion lowered (with the old radius): every pixel whose lookup differs must be among them
+    use irrcache::reference::ic::{build::{changed_records, pixels_in_supports}, cache::interpolate_image, IcRecord, IrradianceCache};
+    let s = common::load("cornell-box/cornell-box.gltf");
+    let c = accel::build(&s, CasterKind::default_kind()).unwrap();
+    let l = Lights::new(&s);
+    let cam = s.camera(None).unwrap();
+    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
+    let (w, h) = (48, 48);
+    let g = gbuffer(&s, c.as_ref(), &cam, w, h);
+    let visible: Vec<bool> = g.pixels.iter().map(|p| p.hit()).collect();
+    let rec = |i: usize| IcRecord::new(g.pixels[i].p(), g.pixels[i].n(), 1.5 * g.pixels[i].footprint, 20.0 * g.pixels[i].footprint);
+    let hits: Vec<usize> = (0..g.pixels.len()).filter(|&i| visible[i]).collect();
+    let mut cache = IrradianceCache::new(BuildParams::default().ic);
+    cache.insert(hits.iter().step_by(97).map(|&i| rec(i)).collect(), &ctx);
+    let before = interpolate_image(&cache, &g, &visible);
+    let radii: Vec<f32> = cache.records.iter().map(|r| r.radius).collect();
+    cache.insert(hits.iter().skip(40).step_by(151).map(|&i| rec(i)).collect(), &ctx);
+    let after = interpolate_image(&cache, &g, &visible);
+    let changed = changed_records(&cache.records, &radii);
+    assert!(changed.len() > cache.records.len() - radii.len(), "the second batch must lower some old radii");
+    let dirty = pixels_in_supports(&g, &visible, &changed, cache.params.kappa);
+    let differ: Vec<usize> = (0..g.pixels.len()).filter(|&i| before[i] != after[i]).collect();
+    let missed: Vec<&usize> = differ.iter().filter(|&&i| !dirty[i]).collect();
+    eprintln!("{} pixels differ, {} marked, {} missed", differ.len(), dirty.iter().filter(|&&d| d).count(), missed.len());
+    assert!(!differ.is_empty() && missed.is_empty(), "pixels whose interpolation changed outside every changed support: {missed:?}");
+    assert!(dirty.iter().filter(|&&d| d).count() < hits.len(), "not every pixel needs a new lookup");
+}

@@ -79,6 +79,9 @@ pub struct BuildStats {
     pub seconds_dither: f64,
     pub seconds_interpolate: f64,
     pub seconds_world: f64,
+    /// pixels looked up again by the screen-space passes after the first, against visible pixels × those passes
+    pub pixels_relooked: usize,
+    pub pixels_visible_per_pass: usize,
     pub mean_samples_per_record: f64,
     pub pixels: usize,
     pub inserts: Vec<InsertStats>,
@@ -127,6 +130,42 @@ fn dump_records(dir: &Path, name: &str, g: &GBuffer, cam: &Camera, cache: &Irrad
         }
     }
     let _ = img.write_png(&dir.join(format!("{name}.png")), 0.0);
+}
+
+/// The records whose lookups may differ from before an insertion (`radii_before`: every record's radius then): the
+/// new ones, and the old ones whose radius changed, with the larger of their two radii (the old support).
+pub fn changed_records(records: &[IcRecord], radii_before: &[f32]) -> Vec<IcRecord> {
+    records
+        .iter()
+        .enumerate()
+        .filter_map(|(i, r)| match radii_before.get(i) {
+            None => Some(*r),
+            Some(&old) if old != r.radius => Some(IcRecord { radius: old.max(r.radius), ..*r }),
+            _ => None,
+        })
+        .collect()
+}
+
+/// The visible pixels inside the support (R/κ) of any of `recs`: where a pass's interpolation can have changed.
+pub fn pixels_in_supports(g: &GBuffer, visible: &[bool], recs: &[IcRecord], kappa: f32) -> Vec<bool> {
+    use rayon::prelude::*;
+    if recs.is_empty() {
+        return vec![false; visible.len()];
+    }
+    let oct = super::octree::Octree::build(recs, kappa);
+    g.pixels
+        .par_iter()
+        .zip(visible)
+        .map(|(px, &v)| {
+            let mut inside = false;
+            if v {
+                let p = px.p();
+                // a hair beyond the support: the lookup's own test is d < R/κ in f32
+                oct.walk(p, |j| inside |= (recs[j as usize].p() - p).length() <= recs[j as usize].support(kappa) * 1.0001);
+            }
+            inside
+        })
+        .collect()
 }
 
 /// Build the cache for the view `cam` at `w`×`h`, evaluating records on the CPU.
@@ -191,11 +230,29 @@ pub fn create_ic_with(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildP
     }
     progress.advance(1);
 
+    // the previous pass's interpolation, and the records whose lookups changed since (new ones, and old ones whose
+    // radius neighbour clamping lowered, with their old, larger support): only pixels inside one of those supports
+    // are looked up again (the rest would sum the same records again)
+    let mut prev_looks: Option<Vec<(f32, bool)>> = None;
+    let mut changed: Vec<IcRecord> = vec![];
     for pass in 1..=bp.max_passes {
         let tp = Instant::now();
         // screen-space stage: the cache's own interpolation at every pixel
-        let looks = backend.interpolate_image(&cache, &g, &visible)?;
+        let looks = match prev_looks.take() {
+            None => backend.interpolate_image(&cache, &g, &visible)?,
+            Some(mut prev) => {
+                let dirty = pixels_in_supports(&g, &visible, &changed, bp.ic.kappa);
+                st.pixels_relooked += dirty.iter().filter(|&&d| d).count();
+                st.pixels_visible_per_pass += visible.iter().filter(|&&v| v).count();
+                let fresh = backend.interpolate_image(&cache, &g, &dirty)?;
+                for (i, _) in dirty.iter().enumerate().filter(|(_, &d)| d) {
+                    prev[i] = fresh[i];
+                }
+                prev
+            }
+        };
         st.seconds_interpolate += tp.elapsed().as_secs_f64();
+        let radii_before: Vec<f32> = cache.records.iter().map(|r| r.radius).collect();
         let td = Instant::now();
         let e: Vec<f32> = looks.iter().map(|x| x.0).collect();
         let covered: Vec<bool> = looks.iter().map(|x| x.1).collect();
@@ -233,6 +290,8 @@ pub fn create_ic_with(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildP
         let batch = records(&wo.chosen, bp.r_min_px, bp.r_max_px);
         let world_records = batch.len();
         run_insert(&mut cache, batch, &mut st)?;
+        changed = changed_records(&cache.records, &radii_before);
+        prev_looks = Some(looks);
         let total = screen_records + world_records;
         st.passes.push(PassStats {
             pass,
