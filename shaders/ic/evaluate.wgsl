@@ -129,7 +129,7 @@ fn converge(@builtin(global_invocation_id) gid: vec3<u32>) {
         err = abs(la - lb) / denom;
     }
     a.error = err;
-    a.live = select(0u, 1u, err > eval.accuracy || eval.accuracy <= 0.0);
+    a.live = select(0u, 1u, err >= eval.accuracy);
     accs[i] = a;
     keep[gid.x] = a.live;
 }

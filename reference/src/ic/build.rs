@@ -79,9 +79,9 @@ pub struct BuildStats {
     pub seconds_dither: f64,
     pub seconds_interpolate: f64,
     pub seconds_world: f64,
-    /// pixels looked up again by the screen-space passes after the first, against visible pixels × those passes
+    /// pixels looked up again by the screen-space passes after the first (a full pass looks up `pixels_visible`)
     pub pixels_relooked: usize,
-    pub pixels_visible_per_pass: usize,
+    pub pixels_visible: usize,
     pub mean_samples_per_record: f64,
     pub pixels: usize,
     pub inserts: Vec<InsertStats>,
@@ -186,6 +186,7 @@ pub fn create_ic_with(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildP
     let g = backend.gbuffer(cam, w, h)?;
     st.seconds_gbuffer = tg.elapsed().as_secs_f64();
     let visible: Vec<bool> = g.pixels.iter().map(|p| p.hit() && ctx.scene.materials[p.material as usize].is_lambertian()).collect();
+    st.pixels_visible = visible.iter().filter(|&&v| v).count();
     let mut has_record = vec![false; (w * h) as usize];
     let seed = bp.ic.seed;
     progress.start(bp.max_passes as u64 + 1, "ic build");
@@ -243,7 +244,6 @@ pub fn create_ic_with(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildP
             Some(mut prev) => {
                 let dirty = pixels_in_supports(&g, &visible, &changed, bp.ic.kappa);
                 st.pixels_relooked += dirty.iter().filter(|&&d| d).count();
-                st.pixels_visible_per_pass += visible.iter().filter(|&&v| v).count();
                 let fresh = backend.interpolate_image(&cache, &g, &dirty)?;
                 for (i, _) in dirty.iter().enumerate().filter(|(_, &d)| d) {
                     prev[i] = fresh[i];

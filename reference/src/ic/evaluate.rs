@@ -94,9 +94,9 @@ impl Acc {
         let (la, lb) = (luminance(self.s[0].as_vec3()) as f64, luminance(self.s[1].as_vec3()) as f64);
         let denom = (la + lb).max(floor * self.n as f64);
         self.error = if denom > 0.0 { (la - lb).abs() / denom } else { 0.0 };
-        // accuracy 0 traces every round (the closed-form tests): equal half sums — a small light hit by as many
-        // rays of each set — would otherwise stop a record after its first round
-        if accuracy > 0.0 && self.error <= accuracy as f64 {
+        // strictly below: accuracy 0 then traces every round (the closed-form tests), even where the half sums are
+        // equal (a small light hit by as many rays of each set)
+        if self.error < accuracy as f64 {
             self.active = false;
         }
     }

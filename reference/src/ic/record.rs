@@ -76,7 +76,7 @@ pub struct IcParams {
     #[serde(default = "default_round_growth")]
     pub round_growth: u32,
     /// absolute error floor, as a fraction of the first batch's mean indirect irradiance (0: the paper's purely
-    /// relative test): a record stops when |S_A − S_B| ≤ accuracy · max(S_A + S_B, floor · n), so dim records, whose
+    /// relative test): a record stops when |S_A − S_B| < accuracy · max(S_A + S_B, floor · n), so dim records, whose
     /// relative error is costly and whose absolute error is small, stop sooner. 1.0 took Sibenik and Sponza at 256 px
     /// from ~1,000 to ~400 samples per record for −0.1 dB at 64 spp (BENCHMARKS.md, issue 11)
     #[serde(default = "default_error_floor")]
