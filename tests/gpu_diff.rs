@@ -249,30 +249,42 @@ fn ic_primary_matches_the_cpu_pixel_for_pixel() {
     use irrcache::reference::{ic::primary::{primary_irradiance, PrimaryIrradiance}, pt::PtContext};
     let Some(ctx) = gpu() else { return };
     let (w, h) = (32, 32);
-    let (s, c, l, cam, cache) = small_cornell_cache(4, w, h);
-    let pctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
-    let cpu = primary_irradiance(&pctx, &cache, &cam, w, h);
-    let gs = GpuScene::upload(&ctx, &s).unwrap();
-    let gc = stages::GpuCache::upload(&ctx, Some(&cache)).unwrap();
-    let gb = stages::ic_primary(&ctx, &gs, &gc, &cam, w, h).unwrap();
-    let gpu: Vec<PrimaryIrradiance> = ctx.read(&gb, (w * h) as usize).unwrap();
-    let rel = |a: &[f32], b: &[f32], scale: f32| a.iter().zip(b).map(|(x, y)| (x - y).abs() / scale).fold(0.0f32, f32::max);
-    let bad = common::compare_within("ic_primary", &cpu, &gpu, 1, |a, b| {
-        let emax = a.e.iter().cloned().fold(1e-3f32, f32::max);
-        let gmax = a.grad.iter().flat_map(|g| g[..3].iter()).fold(1e-3f32, |m, v| m.max(v.abs()));
-        a.valid == b.valid
-            && (a.prim == b.prim || a.valid == 0)
-            && rel(&a.pos, &b.pos, 1.0) < 1e-4
-            && rel(&a.normal, &b.normal, 1.0) < 1e-4
-            && (a.footprint - b.footprint).abs() <= 1e-4 * a.footprint.max(1e-6)
-            && rel(&a.e, &b.e, emax) < 1e-4
-            && rel(&a.grad.concat(), &b.grad.concat(), gmax) < 1e-3
-    });
-    let valid = cpu.iter().filter(|p| p.valid == 1).count();
-    eprintln!("ic/primary: {valid} of {} pixels valid, {bad} differ", w * h);
-    // a pixel may differ only where a tie in the BVH or the minimum weight flips; the cache covers the box
-    assert!(bad <= 1, "{bad} pixels differ (dump under target/diff/ic_primary)");
-    assert!(valid * 10 >= 9 * (w * h) as usize, "only {valid} pixels valid");
+    let (s, c, l, cam, cache0) = small_cornell_cache(4, w, h);
+    // both ways of extrapolating: the default (rotational gradient only, no translational gradient to reuse) and
+    // with the translational extrapolation (CacheInfo.gradients bit 1)
+    for trans in [false, true] {
+        let mut cache = cache0.clone();
+        cache.params.translational_extrapolation = trans;
+        let pctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
+        let cpu = primary_irradiance(&pctx, &cache, &cam, w, h);
+        let gs = GpuScene::upload(&ctx, &s).unwrap();
+        let gc = stages::GpuCache::upload(&ctx, Some(&cache)).unwrap();
+        let gb = stages::ic_primary(&ctx, &gs, &gc, &cam, w, h).unwrap();
+        let gpu: Vec<PrimaryIrradiance> = ctx.read(&gb, (w * h) as usize).unwrap();
+        let rel = |a: &[f32], b: &[f32], scale: f32| a.iter().zip(b).map(|(x, y)| (x - y).abs() / scale).fold(0.0f32, f32::max);
+        let bad = common::compare_within(&format!("ic_primary/translational-{trans}"), &cpu, &gpu, 1, |a, b| {
+            let emax = a.e.iter().cloned().fold(1e-3f32, f32::max);
+            let gmax = a.grad.iter().flat_map(|g| g[..3].iter()).fold(1e-3f32, |m, v| m.max(v.abs()));
+            a.valid == b.valid
+                && (a.prim == b.prim || a.valid == 0)
+                && rel(&a.pos, &b.pos, 1.0) < 1e-4
+                && rel(&a.normal, &b.normal, 1.0) < 1e-4
+                && (a.footprint - b.footprint).abs() <= 1e-4 * a.footprint.max(1e-6)
+                && rel(&a.e, &b.e, emax) < 1e-4
+                && rel(&a.grad.concat(), &b.grad.concat(), gmax) < 1e-3
+        });
+        let valid = cpu.iter().filter(|p| p.valid == 1).count();
+        let with_grad = cpu.iter().filter(|p| p.grad.iter().any(|g| g[..3].iter().any(|v| *v != 0.0))).count();
+        eprintln!("ic/primary (translational {trans}): {valid} of {} pixels valid, {with_grad} with a gradient, {bad} differ", w * h);
+        // a pixel may differ only where a tie in the BVH or the minimum weight flips; the cache covers the box
+        assert!(bad <= 1, "{bad} pixels differ (dump under target/diff/ic_primary)");
+        assert!(valid * 10 >= 9 * (w * h) as usize, "only {valid} pixels valid");
+        if trans {
+            assert!(with_grad * 2 >= valid, "the translational gradient is carried: {with_grad} of {valid}");
+        } else {
+            assert_eq!(with_grad, 0, "no translational gradient without its extrapolation");
+        }
+    }
 }
 
 /// The IC final render on the GPU against the CPU at 1 spp with the same random numbers: plain (one lookup per

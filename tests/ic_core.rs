@@ -247,6 +247,36 @@ fn harmonic_mean_distance_in_a_closed_box_matches_a_direct_computation() {
 }
 
 #[test]
+fn the_translational_gradient_extrapolates_only_when_asked() {
+    // one record on the y = 0 plane with ∇ₜE = (1, 0, 0) in every channel and a rotational gradient that a lookup
+    // with the record's own normal does not see
+    let mut rec = IcRecord::new(Vec3::ZERO, Vec3::Y, 0.5, 0.5);
+    rec.r_unclamped = 0.5;
+    rec.radius = 0.5;
+    rec.e = [1.0, 1.0, 1.0];
+    rec.grad_t = [[1.0, 0.0, 0.0, 0.0]; 3];
+    rec.grad_r = [[0.0, 0.0, 3.0, 0.0]; 3];
+    let recs = vec![rec];
+    let p = Vec3::new(0.2, 0.0, 0.0);
+    for (trans, want) in [(false, 1.0f32), (true, 1.2)] {
+        let params = IcParams { translational_extrapolation: trans, ..Default::default() };
+        let oct = Octree::build(&recs, params.kappa);
+        let l = interpolate(&oct, &recs, p, Vec3::Y, &params);
+        assert!(l.hit(&params));
+        assert!((l.e - Vec3::splat(want)).abs().max_element() < 1e-5, "translational {trans}: {} (want {want})", l.e);
+        let (_, g) = irrcache::reference::ic::interpolate::interpolate_with_gradient(&oct, &recs, p, Vec3::Y, &params);
+        assert_eq!(g[0].x, if trans { 1.0 } else { 0.0 }, "ic/primary reuses the translational gradient only with its extrapolation");
+    }
+    // the rotational gradient applies either way: a normal tilted towards +x, (nᵢ × n) along −z
+    let params = IcParams::default();
+    let oct = Octree::build(&recs, params.kappa);
+    let n = Vec3::new(0.05, 1.0, 0.0).normalize();
+    let l = interpolate(&oct, &recs, Vec3::ZERO, n, &params);
+    let want = 1.0 + Vec3::Y.cross(n).dot(Vec3::new(0.0, 0.0, 3.0));
+    assert!((l.e.x - want).abs() < 1e-5 && want < 0.9, "rotational: {} (want {want})", l.e.x);
+}
+
+#[test]
 fn gradients_predict_finite_differences() {
     let s = common::load("analytic/quad-light.gltf");
     let (c, l) = ctx_parts(&s);

@@ -26,7 +26,8 @@ fn ic_extrapolate(r: IcRecord, p: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
     if (cache_info.gradients == 0u) {
         return r.e;
     }
-    let dp = p - r.pos;
+    // bit 1: the translational extrapolation too (IcParams::translational_extrapolation)
+    let dp = select(vec3<f32>(0.0), p - r.pos, (cache_info.gradients & 2u) != 0u);
     let rot = cross(r.normal, n);
     return max(vec3<f32>(
         r.e.x + dot(rot, r.grad_r[0].xyz) + dot(dp, r.grad_t[0].xyz),
@@ -69,7 +70,7 @@ fn ic_lookup_impl(p: vec3<f32>, n: vec3<f32>, with_grad: bool) -> IcLookupGrad {
             let w = ic_weight(r, p, n);
             if (w > 0.0) {
                 acc += ic_extrapolate(r, p, n) * w;
-                if (with_grad && cache_info.gradients != 0u) {
+                if (with_grad && (cache_info.gradients & 2u) != 0u) {
                     g0 += r.grad_t[0].xyz * w;
                     g1 += r.grad_t[1].xyz * w;
                     g2 += r.grad_t[2].xyz * w;

@@ -150,7 +150,7 @@ struct CacheInfo {         // gpu::types::GpuCacheInfo (uniform): octree header 
     size: f32,
     kappa: f32,
     min_weight: f32,
-    gradients: u32,
+    gradients: u32,        // bit 0: rotational gradient, bit 1: translational extrapolation too
     enabled: u32,          // 0: no cache (plain path tracing)
     environment: u32,      // 1: the records hold the environment's light (IcParams::cache_environment)
     _pad0: u32,

@@ -19,7 +19,7 @@ impl GpuCache {
                 storage(ctx, "ic records", &c.records, u)?,
                 storage(ctx, "octree nodes", &c.octree.nodes, u)?,
                 storage(ctx, "octree refs", &c.octree.refs, u)?,
-                GpuCacheInfo { origin: c.octree.header.origin, size: c.octree.header.size, kappa: c.params.kappa, min_weight: c.params.min_weight, gradients: c.params.gradients as u32, enabled: 1, environment: c.params.cache_environment as u32, ..Default::default() },
+                GpuCacheInfo { origin: c.octree.header.origin, size: c.octree.header.size, kappa: c.params.kappa, min_weight: c.params.min_weight, gradients: gradient_flags(&c.params), enabled: 1, environment: c.params.cache_environment as u32, ..Default::default() },
             ),
             None => (
                 storage::<IcRecord>(ctx, "ic records", &[], u)?,
@@ -31,4 +31,10 @@ impl GpuCache {
         let ub = storage(ctx, "cache info", &[info], u)?;
         Ok(GpuCache { buffers: [records, nodes, refs, ub] })
     }
+}
+
+/// `CacheInfo.gradients`: bit 0 the rotational gradient, bit 1 the translational extrapolation too
+/// (`IcParams::translational_extrapolation`; shaders/lib/cache.wgsl reads the same bits).
+pub fn gradient_flags(p: &irrcache_reference::ic::IcParams) -> u32 {
+    (p.gradients as u32) | (((p.gradients && p.translational_extrapolation) as u32) << 1)
 }

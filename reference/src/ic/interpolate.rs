@@ -1,7 +1,8 @@
 //! Stage `ic/interpolate` (§3.7): Tabellion–Lamorlette weights over the records found by the stackless octree
 //! walk: w = 1 − κ·max(‖p−pᵢ‖/Rᵢ, √(1−n·nᵢ)/√(1−cos 10°)); records facing away (n·nᵢ ≤ 0) or in front of p
 //! are skipped. The "in front" test is scale-free: reject when (p−pᵢ)·(n+nᵢ)/2 < −0.05·Rᵢ (Mitsuba's absolute
-//! −0.05 becomes relative to the record's radius). With gradients: Eᵢ' = Eᵢ + (nᵢ×n)·∇ᵣEᵢ + (p−pᵢ)·∇ₜEᵢ, ≥ 0.
+//! −0.05 becomes relative to the record's radius). With gradients: Eᵢ' = Eᵢ + (nᵢ×n)·∇ᵣEᵢ, ≥ 0, plus
+//! (p−pᵢ)·∇ₜEᵢ with `translational_extrapolation` (off by default: see `IcParams`).
 //! E = Σ w Eᵢ' / Σ w; Σw below `min_weight` is a miss.
 use super::octree::Octree;
 use super::record::{IcParams, IcRecord};
@@ -44,12 +45,12 @@ pub fn weight(r: &IcRecord, p: Vec3, n: Vec3, kappa: f32) -> f32 {
 }
 
 #[inline]
-pub fn extrapolate(r: &IcRecord, p: Vec3, n: Vec3, gradients: bool) -> Vec3 {
+pub fn extrapolate(r: &IcRecord, p: Vec3, n: Vec3, params: &IcParams) -> Vec3 {
     let e = r.irradiance();
-    if !gradients {
+    if !params.gradients {
         return e;
     }
-    let dp = p - r.p();
+    let dp = if params.translational_extrapolation { p - r.p() } else { Vec3::ZERO };
     let rot = r.n().cross(n);
     let g = |a: [f32; 4]| Vec3::new(a[0], a[1], a[2]);
     Vec3::new(
@@ -66,7 +67,7 @@ pub fn interpolate(octree: &Octree, records: &[IcRecord], p: Vec3, n: Vec3, para
 
 /// The same, with the translational gradient of the interpolated E: the weighted mean of the used records'
 /// gradients (the weights' own derivatives left out, as Křivánek's gradient-based extrapolation does); what
-/// `ic/primary` extrapolates over a pixel's footprint.
+/// `ic/primary` extrapolates over a pixel's footprint. Zero unless `translational_extrapolation`.
 pub fn interpolate_with_gradient(octree: &Octree, records: &[IcRecord], p: Vec3, n: Vec3, params: &IcParams) -> (Lookup, [Vec3; 3]) {
     interpolate_impl::<true>(octree, records, p, n, params)
 }
@@ -80,8 +81,8 @@ fn interpolate_impl<const GRAD: bool>(octree: &Octree, records: &[IcRecord], p: 
         let r = &records[i as usize];
         let w = weight(r, p, n, params.kappa);
         if w > 0.0 {
-            acc += extrapolate(r, p, n, params.gradients) * w;
-            if GRAD && params.gradients {
+            acc += extrapolate(r, p, n, params) * w;
+            if GRAD && params.gradients && params.translational_extrapolation {
                 for (g, t) in grad.iter_mut().zip(&r.grad_t) {
                     *g += Vec3::new(t[0], t[1], t[2]) * w;
                 }

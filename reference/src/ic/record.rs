@@ -103,8 +103,17 @@ pub struct IcParams {
     pub clamp_angle_deg: f32,
     /// Křivánek neighbour clamping
     pub neighbour_clamping: bool,
-    /// translational + rotational gradients in evaluation and interpolation
+    /// gradients in evaluation (the translational one also limits the radius, R ≤ E/|∇ₜE|) and the rotational
+    /// one in interpolation
     pub gradients: bool,
+    /// interpolation also extrapolates along the translational gradient, (p − pᵢ)·∇ₜEᵢ (Ward–Heckbert, with
+    /// `gradients`). Off by default: the cell-boundary estimate on GRAD_M × GRAD_N cells from a few hundred rays
+    /// is too poor for it — against common-random-number finite differences at 4,096 rays its correlation is 0.89 on
+    /// the Cornell box and 0.63 on Sibenik, and it overestimates (slope 0.47 there) — so extrapolating with it cost
+    /// 0.4–1.1 dB on the Cornell box, Sibenik and Sponza at 256 px (BENCHMARKS.md, issue 11). Caches written before
+    /// this field get the default
+    #[serde(default)]
+    pub translational_extrapolation: bool,
     /// Σw below this is a lookup miss
     pub min_weight: f32,
     pub seed: u32,
@@ -127,6 +136,7 @@ impl Default for IcParams {
             clamp_angle_deg: 30.0,
             neighbour_clamping: true,
             gradients: true,
+            translational_extrapolation: false,
             min_weight: 0.1,
             seed: 0,
         }
