@@ -11,6 +11,10 @@ Samples/s = width x height x spp / render seconds, for both.  Every round uses i
 Image agreement: image means (per channel, irrcache relative to Mitsuba, with the round-to-round
 standard error), linear PSNR (metrics.rs: clamped to [0,1], peak 1) of irrcache against Mitsuba at
 equal spp, and the same PSNR between two Mitsuba rounds (the noise floor a perfect match would reach).
+Embree: irrcache always builds its Embree scene ROBUST (watertight: no lost hits on shared sloped edges);
+Mitsuba's default is not (`embree_use_robust_intersections` false). `--mitsuba-embree` picks Mitsuba's: `robust`
+(equal settings, the headline ratio), `default`, or `both` (each round renders both, robust first; the table gives
+the ratio against each).
 Writes OUT/bench-vs-mitsuba.json, the EXRs of every render, and prints a markdown table.
 """
 
@@ -120,6 +124,8 @@ def main():
     ap.add_argument("--glossy", default="diffuse", choices=["diffuse", "roughplastic"],
                     help="Mitsuba stand-in for irrcache's glossy dielectric (mitsuba_scene.bsdf_dict)")
     ap.add_argument("--seed", type=int, default=1, help="seed of round 1 (round k: seed + k - 1)")
+    ap.add_argument("--mitsuba-embree", default="both", choices=["robust", "default", "both"],
+                    help="Mitsuba's Embree triangle tests: robust (as irrcache's), Mitsuba's default, or both")
     args = ap.parse_args()
     assert args.rounds >= 1
     assert os.access(args.irrcache, os.X_OK), f"irrcache binary not found: {args.irrcache} (cargo build --release)"
@@ -147,13 +153,19 @@ def main():
         t0 = time.perf_counter()
         desc = ms.describe(path)
         height = ms.height_for(desc["camera"], width)
-        scene, info = ms.build_scene(mi, desc, width, height, max_depth, rr_depth, spp=spp,
-                                     samples_per_pass=args.samples_per_pass or None,
-                                     light_weights_on=not args.no_light_weights, glossy=args.glossy)
+        modes = {"robust": [True], "default": [False], "both": [True, False]}[args.mitsuba_embree]
+        scenes = {}
+        for robust in modes:
+            scenes[robust], info = ms.build_scene(mi, desc, width, height, max_depth, rr_depth, spp=spp,
+                                                  samples_per_pass=args.samples_per_pass or None,
+                                                  light_weights_on=not args.no_light_weights, glossy=args.glossy,
+                                                  robust=robust)
+        scene = scenes[modes[0]]
         cam_err = ms.check_camera(mi, scene, desc["camera"], width, height)
         load_s = time.perf_counter() - t0
         # warm-up: compiles the render kernel (its hash does not depend on spp or seed)
-        _, warm_s, warm_compile, _, _ = mitsuba_render(mi, dr, scene, 1, 0)
+        for s_ in scenes.values():
+            _, warm_s, warm_compile, _, _ = mitsuba_render(mi, dr, s_, 1, 0)
         print(f"## {key}: {desc['triangles']} triangles, camera {desc['camera']['name']}, {width}x{height}, "
               f"{spp} spp; Mitsuba load {load_s:.1f} s, warm-up {warm_s:.1f} s (compile {warm_compile:.1f} s); "
               f"camera dir err {cam_err:.1e}" + (f"; approximated: {info['approximations']}"
@@ -165,6 +177,11 @@ def main():
             m_exr = os.path.join(args.out, f"{key}-mitsuba-r{r + 1}.exr")
             mi.Bitmap(np.ascontiguousarray(img, dtype=np.float32), mi.Bitmap.PixelFormat.RGB).write(m_exr)
             m_s = wall - comp
+            other = None
+            if len(modes) > 1:
+                # the same seed through Mitsuba's default (non-robust) Embree scene
+                _, o_wall, o_comp, _, _ = mitsuba_render(mi, dr, scenes[modes[1]], spp, seed)
+                other = o_wall - o_comp
             i_exr = os.path.join(args.out, f"{key}-irrcache-r{r + 1}.exr")
             st, i_wall, i_cpu, cmd = irrcache_render(args, path, desc["camera"]["name"], width, height, spp,
                                                       seed, i_exr, os.path.join(args.out, f"{key}-irrcache-r{r + 1}.json"))
@@ -181,11 +198,17 @@ def main():
                                      process_wall_s=i_wall, process_cpu_s=i_cpu, rays_total=pt["rays_total"],
                                      rays_per_second=pt["rays_per_second"], threads=pt["threads"],
                                      exr=os.path.basename(i_exr)))
+            row["mitsuba"]["embree_robust"] = modes[0]
             row["ratio"] = row["irrcache"]["samples_per_second"] / row["mitsuba"]["samples_per_second"]
+            if other is not None:
+                row["mitsuba_default_embree"] = dict(seconds=other, samples_per_second=n / other)
+                row["ratio_default_embree"] = pt["seconds_render"] and other / pt["seconds_render"]
             rounds.append(row)
             print(f"  round {r + 1}: Mitsuba {m_s:.2f} s ({n / m_s / 1e6:.3f} M samples/s, cpu/wall "
                   f"{cpu / wall:.2f}, compile {comp:.2f} s), irrcache {pt['seconds_render']:.2f} s "
-                  f"({pt['samples_per_second'] / 1e6:.3f} M samples/s), ratio {row['ratio']:.2f}", flush=True)
+                  f"({pt['samples_per_second'] / 1e6:.3f} M samples/s), ratio {row['ratio']:.2f}"
+                  + (f"; Mitsuba with its default (non-robust) Embree {other:.2f} s, ratio "
+                     f"{row['ratio_default_embree']:.2f}" if other is not None else ""), flush=True)
         M, I = np.stack(m_imgs), np.stack(i_imgs)
         mm, im = M.mean(axis=(1, 2)), I.mean(axis=(1, 2))          # (rounds, 3) image means
         m_mean, i_mean = mm.mean(0), im.mean(0)
@@ -218,6 +241,11 @@ def main():
                    ratios=[x["ratio"] for x in rounds], agreement=agree,
                    irrcache_command=" ".join(cmd))
         res["ratio_median"] = res["irrcache_samples_per_second"] / res["mitsuba_samples_per_second"]
+        res["mitsuba_embree_robust"] = modes[0]
+        if len(modes) > 1:
+            od = [x["mitsuba_default_embree"]["seconds"] for x in rounds]
+            res["mitsuba_default_embree_seconds_median"] = float(np.median(od))
+            res["ratio_median_default_embree"] = float(np.median(od)) / float(np.median(ir_s))
         results.append(res)
         p = agree["psnr_irrcache_vs_mitsuba_per_round"]
         print(f"  images: mean RGB Mitsuba {np.round(m_mean, 4).tolist()} irrcache {np.round(i_mean, 4).tolist()} "
@@ -233,6 +261,7 @@ def main():
         loadavg_at_end=os.getloadavg(),
         mitsuba=dict(version=mi.__version__, drjit=dr.__version__, variant=mi.variant(),
                      integrator=f"path max_depth {max_depth} rr_depth {rr_depth} hide_emitters false",
+                     embree=args.mitsuba_embree,
                      sampler="independent", rfilter="box", threads=args.threads,
                      samples_per_pass=args.samples_per_pass or "all",
                      emitter_selection="uniform" if args.no_light_weights else "sampling_weight = irrcache's power",
@@ -247,8 +276,9 @@ def main():
         f.write("\n")
     print()
     print("| scene | resolution | spp | Mitsuba s | Mitsuba samples/s | irrcache s | irrcache samples/s "
-          "| irrcache / Mitsuba | mean luminance diff | PSNR irrcache vs Mitsuba (Mitsuba vs Mitsuba) |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+          "| irrcache / Mitsuba | mean luminance diff | PSNR irrcache vs Mitsuba (Mitsuba vs Mitsuba) "
+          "| Mitsuba s, default Embree | irrcache / Mitsuba, default Embree |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     def secs(r, who):
         return " / ".join(f"{x[who]['seconds']:.1f}" for x in r["rounds"])
 
@@ -263,7 +293,9 @@ def main():
               f"**{r['ratio_median']:.2f}×** ({' / '.join(f'{x:.2f}' for x in r['ratios'])}) | "
               f"{100 * a['rel_diff_luminance']:+.2f} % | "
               f"{np.mean(a['psnr_irrcache_vs_mitsuba_per_round']):.1f} dB "
-              f"({np.mean(mm_) if mm_ else float('nan'):.1f} dB) |")
+              f"({np.mean(mm_) if mm_ else float('nan'):.1f} dB) | "
+              + (secs(r, "mitsuba_default_embree") + f" | {r['ratio_median_default_embree']:.2f}× |"
+                 if "ratio_median_default_embree" in r else "- | - |"))
     print(f"\n{jpath}")
     return 0 if all(r["agreement"]["ok"] for r in results) else 3
 

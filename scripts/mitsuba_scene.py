@@ -317,8 +317,10 @@ def bsdf_dict(mat, glossy="diffuse"):
 
 
 def build_scene(mi, desc, width, height, max_depth, rr_depth, spp=1, samples_per_pass=None,
-                light_weights_on=True, glossy="diffuse"):
-    """The Mitsuba scene (mi.Scene) and a dict of what was approximated."""
+                light_weights_on=True, glossy="diffuse", robust=False):
+    """The Mitsuba scene (mi.Scene) and a dict of what was approximated. `robust`: Embree's robust
+    (watertight) triangle tests, as irrcache always builds its Embree scene (RTC_SCENE_FLAG_ROBUST);
+    Mitsuba's default is off."""
     cam = desc["camera"]
     integrator = {"type": "path", "max_depth": max_depth, "rr_depth": rr_depth, "hide_emitters": False}
     if samples_per_pass:
@@ -326,7 +328,7 @@ def build_scene(mi, desc, width, height, max_depth, rr_depth, spp=1, samples_per
     o, f, u = cam["origin"], cam["forward"], cam["up"]
     lo, hi = desc["bounds"]
     ext = float(np.linalg.norm(hi - lo))
-    scene = {"type": "scene", "integrator": integrator, "sensor": {
+    scene = {"type": "scene", "embree_use_robust_intersections": bool(robust), "integrator": integrator, "sensor": {
         "type": "perspective", "fov_axis": "y", "fov": math.degrees(cam["yfov"]),
         "near_clip": 1e-4 * max(ext, 1e-3), "far_clip": 10.0 * max(ext, 1.0) + float(np.linalg.norm(o)),
         "to_world": mi.ScalarTransform4f().look_at(origin=o.tolist(), target=(o + f).tolist(), up=u.tolist()),
