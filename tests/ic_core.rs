@@ -247,6 +247,57 @@ fn harmonic_mean_distance_in_a_closed_box_matches_a_direct_computation() {
 }
 
 #[test]
+fn nee_alone_at_the_last_vertex_keeps_the_expectation_with_fewer_rays() {
+    use irrcache::reference::{
+        pt::{Counters, PathStart},
+        sampling::{cosine_hemisphere, offset_ray_origin, Frame},
+    };
+    // the record evaluation's paths (a hemisphere ray from a camera-visible point, one diffuse bounce already
+    // counted) with MIS at the last vertex and with NEE alone there (PathStart::nee_only_last), in scenes without
+    // area lights (sun and sky: where the evaluation uses it): the same mean, fewer closest hits
+    for (file, area) in [("stability/skylight.gltf", false), ("cornell-box/cornell-box.gltf", true), ("analytic/furnace.gltf", true)] {
+        let mut s = common::load(file);
+        if file.contains("skylight") {
+            s.environment = Vec3::new(0.3, 0.4, 0.6); // sun and sky
+        }
+        let (c, l) = ctx_parts(&s);
+        assert_eq!(l.has_area_lights(), area, "{file}");
+        if area {
+            continue; // the evaluation keeps MIS there: NEE alone near an emitter is heavy-tailed (the furnace)
+        }
+        let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
+        let cam = s.camera(None).unwrap();
+        let cray = Ray::new(cam.position, cam.direction(0.5, 0.8, 1, 1));
+        let hit = c.closest(&cray).expect("the camera sees the scene");
+        let sh = s.surface(&cray, &hit);
+        let n = if sh.ng.dot(cray.dir) > 0.0 { -sh.ng } else { sh.ng };
+        let (frame, o) = (Frame::new(n), offset_ray_origin(sh.p, n));
+        let run = |nee_only_last: bool| {
+            let start = PathStart { diffuse_bounces: 1, count_first_emission: false, count_first_environment: false, pixel: None, nee_only_last };
+            let mut cn = Counters::default();
+            let (mut sum, mut sq) = (0.0f64, 0.0f64);
+            let m = 40_000u32;
+            for i in 0..m {
+                let mut r = Rng::new(11, i, 0);
+                let d = frame.to_world(cosine_hemisphere(r.next_2d()));
+                let (li, _) = ctx.trace(Ray::new(o, d), Rng::new(12, i, 0), &mut cn, start);
+                let y = li.x as f64 + li.y as f64 + li.z as f64;
+                sum += y;
+                sq += y * y;
+            }
+            let mean = sum / m as f64;
+            (mean, (sq / m as f64 - mean * mean).max(0.0) / m as f64, cn.closest)
+        };
+        let ((ma, va, ca), (mb, vb, cb)) = (run(false), run(true));
+        let z = (ma - mb) / (va + vb).sqrt();
+        eprintln!("{file}: MIS {ma:.5} ± {:.5} ({ca} closest), NEE alone {mb:.5} ± {:.5} ({cb} closest), z {z:.2}", va.sqrt(), vb.sqrt());
+        assert!(ma > 0.0 && z.abs() < 4.0, "{file}: the means differ: {ma} vs {mb} (z {z:.1})");
+        assert!(ma != mb, "{file}: NEE alone changed nothing");
+        assert!((cb as f64) < 0.85 * ca as f64, "{file}: no closest-hit ray saved: {cb} vs {ca}");
+    }
+}
+
+#[test]
 fn the_translational_gradient_extrapolates_only_when_asked() {
     // one record on the y = 0 plane with ∇ₜE = (1, 0, 0) in every channel and a rotational gradient that a lookup
     // with the record's own normal does not see

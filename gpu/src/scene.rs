@@ -15,6 +15,8 @@ pub struct GpuScene {
     pub bind_group: wgpu::BindGroup,
     pub nodes: usize,
     pub bytes: u64,
+    /// the scene has emissive triangles (`Lights::has_area_lights`)
+    pub area_lights: bool,
 }
 
 fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
@@ -132,6 +134,6 @@ impl GpuScene {
         entries.push(wgpu::BindGroupEntry { binding: 9, resource: ub.as_entire_binding() });
         let bind_group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("scene"), layout: &layout, entries: &entries });
         let bytes = bufs.iter().map(|b| b.size()).sum();
-        Ok(GpuScene { layout, bind_group, nodes: nodes.len(), bytes })
+        Ok(GpuScene { layout, bind_group, nodes: nodes.len(), bytes, area_lights: lights.has_area_lights() })
     }
 }

@@ -85,6 +85,13 @@ impl Lights {
         self.list.is_empty()
     }
 
+    /// Any emissive triangle among the lights. Without one, a path's last BSDF ray can only find the
+    /// environment, whose NEE is bounded (`PathStart::nee_only_last`); an area light seen from close by is where
+    /// NEE alone has heavy tails (1/r²) and MIS with the BSDF ray is needed.
+    pub fn has_area_lights(&self) -> bool {
+        self.list.iter().any(|l| matches!(l, LightRef::Triangle(_)))
+    }
+
     /// Pick a light by power with one uniform number (binary search over the CDF).
     #[inline]
     pub fn pick(&self, u: f32) -> usize {

@@ -131,10 +131,16 @@ pub struct PathStart {
     pub count_first_environment: bool,
     /// a camera path's pixel (for `ic/primary`); None for other paths
     pub pixel: Option<u32>,
+    /// at the path's last vertex (the diffuse-bounce limit reached, no mirror lobe to continue through) the light
+    /// samples take the whole weight and no BSDF ray is traced for the emission it would find: unbiased, one
+    /// closest-hit ray fewer per path, more noise only where BSDF sampling would have found a light better than
+    /// NEE does. The record evaluation sets it in scenes without area lights (`Lights::has_area_lights`: there
+    /// NEE alone has heavy tails near the emitter); camera paths keep MIS there (as Mitsuba's `path`)
+    pub nee_only_last: bool,
 }
 
 impl PathStart {
-    pub const CAMERA: PathStart = PathStart { diffuse_bounces: 0, count_first_emission: true, count_first_environment: true, pixel: None };
+    pub const CAMERA: PathStart = PathStart { diffuse_bounces: 0, count_first_emission: true, count_first_environment: true, pixel: None, nee_only_last: false };
     pub fn camera(pixel: u32) -> PathStart {
         PathStart { pixel: Some(pixel), ..PathStart::CAMERA }
     }
@@ -250,6 +256,8 @@ impl PtContext<'_> {
             let no_env = cached_e.is_some() && self.cache.is_some_and(|fc| fc.cache.params.cache_environment);
             let (ua, ub) = if qmc_vertex { ([0.0; 4], [0.0; 4]) } else { (rng.unit4(base), rng.unit4(base + 4)) };
 
+            // the path's last vertex, lit by NEE alone (PathStart::nee_only_last)
+            let last = start.nee_only_last && !bsdf.is_mirror() && (cached_e.is_some() || diffuse_bounces >= self.params.max_diffuse_bounces);
             // next-event estimation: n_light samples, each MIS-weighted against the one BSDF ray by the power
             // heuristic over sample counts (n = 1: the usual one-sample weights, bit for bit)
             let nl = n_light as f32;
@@ -270,7 +278,7 @@ impl PtContext<'_> {
                             let tmax = if ls.dist.is_finite() { ls.dist * (1.0 - 1e-4) } else { f32::INFINITY };
                             c.shadow += 1;
                             if !self.caster.occluded(&Ray::segment(origin, ls.wi, tmax)) {
-                                let w = if ls.pdf == 0.0 { 1.0 } else { power_heuristic(nl * ls.pdf, pdf_b) };
+                                let w = if ls.pdf == 0.0 || last { 1.0 } else { power_heuristic(nl * ls.pdf, pdf_b) };
                                 l += beta * f * ls.weight * (w / nl);
                             }
                         }
@@ -280,6 +288,9 @@ impl PtContext<'_> {
             let cached = cached_e.is_some();
             if let Some(e) = cached_e {
                 l += beta * bsdf.albedo * std::f32::consts::FRAC_1_PI * e;
+            }
+            if last {
+                break;
             }
 
             // continue the path by BSDF sampling

@@ -17,7 +17,8 @@ struct PathResult {
 // tmin0: the first segment's tmin (record hemisphere rays start past t ≈ 0, see ic/evaluate.rs)
 // pixel: a camera path's pixel (ic/primary), NO_HIT for other paths
 // count_first_env: count the environment where the first segment misses (PathStart::count_first_environment)
-fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_bounces: u32, count_first_emission: bool, count_first_env: bool, pixel: u32) -> PathResult {
+// nee_only_last: the last vertex is lit by NEE alone, no BSDF ray after it (PathStart::nee_only_last)
+fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_bounces: u32, count_first_emission: bool, count_first_env: bool, pixel: u32, nee_only_last: bool) -> PathResult {
     var res = PathResult(vec3<f32>(0.0), f32_inf(), 0u, 0u, 0u, 0u, 0u);
     var o = o_in;
     var d = d_in;
@@ -119,6 +120,8 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
             ua = rng_unit4(rng, base);
             ub = rng_unit4(rng, base + 4u);
         }
+        // the path's last vertex, lit by NEE alone (not through a mirror lobe: bsdf.alpha == 0)
+        let last = nee_only_last && bsdf.alpha != 0.0 && (cached || bounces >= pt_params.max_diffuse_bounces);
         let nl = f32(n_light);
         for (var k = 0u; k < n_light; k++) {
             var u_sel: f32;
@@ -147,7 +150,7 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
                     res.shadow += 1u;
                     if (!occluded(origin, ls.wi, 0.0, tmax)) {
                         var w = 1.0;
-                        if (ls.pdf != 0.0) {
+                        if (ls.pdf != 0.0 && !last) {
                             w = power_heuristic(nl * ls.pdf, e.w);
                         }
                         l += beta * e.xyz * ls.weight * (w / nl);
@@ -157,6 +160,9 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
         }
         if (cached) {
             l += beta * bsdf.albedo * INV_PI * cached_e;
+        }
+        if (last) {
+            break;
         }
 
         var u_lobe: f32;
