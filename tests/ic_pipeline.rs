@@ -88,11 +88,16 @@ fn without_indirect_light_ic_equals_pt() {
         let pt_img = pt::render(&ctx, &cam, 16, 16, Budget::Spp(16), &());
         let (cache, _, _) = create_ic(&ctx, &cam, 16, 16, &BuildParams { max_passes: 2, ..Default::default() }, None, &());
         assert!(cache.records.iter().all(|r| r.e == [0.0; 3]), "{f}: a plane alone has no indirect light");
-        // one light sample: with an all-zero cache the IC final render is the path tracer, sample for sample
+        // one light sample: with an all-zero cache the IC final render is the path tracer in expectation; under
+        // the sun alone sample for sample (a delta light's NEE weight is 1 either way), while under the sky its
+        // cached vertices take the sky from NEE alone (PtContext::final_nee_only_last) where the path tracer
+        // weighs NEE against the BSDF ray
         let ic_img = final_render(&ctx, &cache, FinalParams { primary: true, light_samples: 1 }, &cam, 16, 16, Budget::Spp(16), &());
         let pass = metrics::z_test_pass_fraction(&ic_img.image, &ic_img.variance, &pt_img.image, &pt_img.variance, 4.0);
         let md = ic_img.image.data.iter().zip(&pt_img.image.data).map(|(a, b)| ((*a - *b).abs() / b.max(irrcache::reference::glam::Vec3::splat(1e-6))).max_element()).fold(0.0f32, f32::max);
-        assert!(pass >= 0.997 && md < 1e-3, "{f}: z-pass {pass}, max relative difference {md}");
+        let sample_for_sample = f.contains("sun");
+        assert!(pass >= 0.997 && (md < 1e-3 || !sample_for_sample), "{f}: z-pass {pass}, max relative difference {md}");
+        assert!(ic_img.stats.rays_closest < pt_img.stats.rays_closest || sample_for_sample, "{f}: NEE alone at cached vertices traces fewer rays");
     }
 }
 

@@ -78,6 +78,8 @@ pub fn pt_with_cache(ctx: &GpuContext, gs: &GpuScene, fin: Option<&GpuFinal>, ca
         light_samples: fin.map_or(1, |f| f.light_samples.max(1)),
         primary: primary.is_some() as u32,
         stratified: params.stratified as u32,
+        // the CPU's rule (PtContext::final_nee_only_last): a cache, and no area light
+        nee_only_last: (fin.is_some() && !gs.area_lights) as u32,
         ..Default::default()
     };
     let pb = uniform(ctx, "pt params", &gp);

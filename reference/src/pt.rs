@@ -149,7 +149,15 @@ impl PathStart {
 impl PtContext<'_> {
     /// Radiance along one camera path; `rng` is positioned at (seed, pixel, sample).
     pub fn radiance(&self, ray: Ray, rng: Rng, c: &mut Counters) -> Vec3 {
-        self.trace(ray, rng, c, PathStart::camera(rng.index)).0
+        self.trace(ray, rng, c, PathStart { nee_only_last: self.final_nee_only_last(), ..PathStart::camera(rng.index) }).0
+    }
+
+    /// The IC final render in a scene without area lights lights its paths' last vertices (a cached vertex, or
+    /// one at the bounce limit) by NEE alone (`PathStart::nee_only_last`): one closest-hit ray fewer per camera
+    /// sample at a cached vertex, so at equal time more samples (Sponza 512 px: +0.5 dB at equal final-render
+    /// time, −0.66 dB at equal spp, BENCHMARKS.md). Plain path tracing keeps MIS there, as Mitsuba's `path` does.
+    pub fn final_nee_only_last(&self) -> bool {
+        self.cache.is_some() && !self.lights.has_area_lights()
     }
 
     /// Radiance arriving along `ray` and the distance of its first hit (∞ on a miss).

@@ -84,7 +84,7 @@ struct PtParams {          // gpu::types::GpuPtParams (uniform)
     light_samples: u32,
     primary: u32,
     stratified: u32,
-    _pad0: u32,
+    nee_only_last: u32,    // 1: the IC final render's last vertices lit by NEE alone (PtContext::final_nee_only_last)
     _pad1: u32,
     _pad2: u32,
 }
