@@ -253,18 +253,15 @@ fn nee_alone_at_the_last_vertex_keeps_the_expectation_with_fewer_rays() {
         sampling::{cosine_hemisphere, offset_ray_origin, Frame},
     };
     // the record evaluation's paths (a hemisphere ray from a camera-visible point, one diffuse bounce already
-    // counted) with MIS at the last vertex and with NEE alone there (PathStart::nee_only_last), in scenes without
-    // area lights (sun and sky: where the evaluation uses it): the same mean, fewer closest hits
-    for (file, area) in [("stability/skylight.gltf", false), ("cornell-box/cornell-box.gltf", true), ("analytic/furnace.gltf", true)] {
+    // counted) with MIS at the last vertex and with NEE alone there (PathStart::nee_only_last): the same mean,
+    // fewer closest hits — except in the furnace, whose every vertex is near an emitter (Lights::nee_alone_ok),
+    // where NEE alone would be heavy-tailed and MIS is kept
+    for (file, saves) in [("stability/skylight.gltf", true), ("cornell-box/cornell-box.gltf", true), ("analytic/furnace.gltf", false)] {
         let mut s = common::load(file);
         if file.contains("skylight") {
             s.environment = Vec3::new(0.3, 0.4, 0.6); // sun and sky
         }
         let (c, l) = ctx_parts(&s);
-        assert_eq!(l.has_area_lights(), area, "{file}");
-        if area {
-            continue; // the evaluation keeps MIS there: NEE alone near an emitter is heavy-tailed (the furnace)
-        }
         let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
         let cam = s.camera(None).unwrap();
         let cray = Ray::new(cam.position, cam.direction(0.5, 0.8, 1, 1));
@@ -289,12 +286,24 @@ fn nee_alone_at_the_last_vertex_keeps_the_expectation_with_fewer_rays() {
             (mean, (sq / m as f64 - mean * mean).max(0.0) / m as f64, cn.closest)
         };
         let ((ma, va, ca), (mb, vb, cb)) = (run(false), run(true));
-        let z = (ma - mb) / (va + vb).sqrt();
+        let z = (ma - mb) / (va + vb).sqrt().max(1e-30);
         eprintln!("{file}: MIS {ma:.5} ± {:.5} ({ca} closest), NEE alone {mb:.5} ± {:.5} ({cb} closest), z {z:.2}", va.sqrt(), vb.sqrt());
         assert!(ma > 0.0 && z.abs() < 4.0, "{file}: the means differ: {ma} vs {mb} (z {z:.1})");
-        assert!(ma != mb, "{file}: NEE alone changed nothing");
-        assert!((cb as f64) < 0.85 * ca as f64, "{file}: no closest-hit ray saved: {cb} vs {ca}");
+        if saves {
+            // (under the sky the BSDF ray's share is large; the Cornell box's small light leaves the MIS weights at 1
+            // in f32 far from it, so there the image is the same, for fewer rays)
+            assert!(ma != mb || file.contains("cornell"), "{file}: NEE alone changed nothing");
+            assert!((cb as f64) < 0.95 * ca as f64, "{file}: no closest-hit ray saved: {cb} vs {ca}");
+        } else {
+            assert_eq!((ma, ca), (mb, cb), "{file}: every vertex is near an emitter: MIS throughout, sample for sample");
+        }
     }
+    // the rule itself: no area light, or more than NEE_ALONE_RADII bounding radii from the emitters
+    let s = common::load("cornell-box/cornell-box.gltf");
+    let l = Lights::new(&s);
+    let (centre, r) = l.area_bound.expect("the Cornell box has an area light");
+    assert!(!l.nee_alone_ok(centre) && l.nee_alone_ok(centre + Vec3::X * (3.01 * r)) && !l.nee_alone_ok(centre + Vec3::X * (2.99 * r)));
+    assert!(Lights::new(&common::load("stability/skylight.gltf")).area_bound.is_none());
 }
 
 #[test]

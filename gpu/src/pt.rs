@@ -78,8 +78,8 @@ pub fn pt_with_cache(ctx: &GpuContext, gs: &GpuScene, fin: Option<&GpuFinal>, ca
         light_samples: fin.map_or(1, |f| f.light_samples.max(1)),
         primary: primary.is_some() as u32,
         stratified: params.stratified as u32,
-        // the CPU's rule (PtContext::final_nee_only_last): a cache, and no area light
-        nee_only_last: (fin.is_some() && !gs.area_lights) as u32,
+        // the CPU's rule (PtContext::final_nee_only_last; per vertex, nee_alone_ok in lib/lights.wgsl)
+        nee_only_last: fin.is_some() as u32,
         ..Default::default()
     };
     let pb = uniform(ctx, "pt params", &gp);
@@ -104,7 +104,7 @@ pub fn pt_with_cache(ctx: &GpuContext, gs: &GpuScene, fin: Option<&GpuFinal>, ca
         gp.sample_begin = done;
         gp.sample_count = batch.min(spp - done);
         ctx.queue.write_buffer(&pb, 0, bytemuck::bytes_of(&gp));
-        let secs = ctx.dispatch(&p, &[&gs.bind_group, &bg], (w.div_ceil(8), h.div_ceil(8), 1), "pt")?;
+        let secs = ctx.dispatch(&p, &[&gs.bind_group, &bg], (w.div_ceil(8), h.div_ceil(8), 1), irrcache_reference::stage::Stage::Pt.id())?;
         st.seconds_gpu += secs;
         st.dispatches += 1;
         done += gp.sample_count;

@@ -15,8 +15,6 @@ pub struct GpuScene {
     pub bind_group: wgpu::BindGroup,
     pub nodes: usize,
     pub bytes: u64,
-    /// the scene has emissive triangles (`Lights::has_area_lights`)
-    pub area_lights: bool,
 }
 
 fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
@@ -115,6 +113,8 @@ impl GpuScene {
             n_suns: scene.suns.len() as u32,
             env_light: lights.env_light.unwrap_or(u32::MAX),
             n_tris: scene.triangles.len() as u32,
+            area_center: lights.area_bound.map_or([0.0; 3], |b| b.0.to_array()),
+            area_radius: lights.area_bound.map_or(-1.0, |b| b.1),
         };
         let u = wgpu::BufferUsages::empty();
         let bufs = [
@@ -134,6 +134,6 @@ impl GpuScene {
         entries.push(wgpu::BindGroupEntry { binding: 9, resource: ub.as_entire_binding() });
         let bind_group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("scene"), layout: &layout, entries: &entries });
         let bytes = bufs.iter().map(|b| b.size()).sum();
-        Ok(GpuScene { layout, bind_group, nodes: nodes.len(), bytes, area_lights: lights.has_area_lights() })
+        Ok(GpuScene { layout, bind_group, nodes: nodes.len(), bytes })
     }
 }

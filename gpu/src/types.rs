@@ -52,6 +52,9 @@ pub struct GpuSceneInfo {
     pub n_suns: u32,
     pub env_light: u32,
     pub n_tris: u32,
+    /// `Lights::area_bound`: the emissive triangles' bounding sphere (radius < 0: none)
+    pub area_center: [f32; 3],
+    pub area_radius: f32,
 }
 
 #[repr(C)]
@@ -232,7 +235,7 @@ pub fn fields() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
         t!("TexInfo", GpuTexture, [offset => "offset", width => "width", height => "height", _pad => "_pad"]),
         t!("LightRef", GpuLight, [kind => "kind", index => "index", cdf => "cdf", pmf => "pmf"]),
         t!("Punctual", GpuPunctual, [v => "v", _pad0 => "_pad0", c => "c", _pad1 => "_pad1"]),
-        t!("SceneInfo", GpuSceneInfo, [environment => "environment", n_lights => "n_lights", scene_radius => "scene_radius", n_suns => "n_suns", env_light => "env_light", n_tris => "n_tris"]),
+        t!("SceneInfo", GpuSceneInfo, [environment => "environment", n_lights => "n_lights", scene_radius => "scene_radius", n_suns => "n_suns", env_light => "env_light", n_tris => "n_tris", area_center => "area_center", area_radius => "area_radius"]),
         t!("Camera", GpuCamera, [position => "position", tan_half_fov => "tan_half_fov", right => "right", width => "width", up => "up", height => "height", forward => "forward", _pad => "_pad"]),
         t!("PtParams", GpuPtParams, [seed => "seed", max_diffuse_bounces => "max_diffuse_bounces", max_depth => "max_depth", rr_start => "rr_start", sample_begin => "sample_begin", sample_count => "sample_count", light_samples => "light_samples", primary => "primary", stratified => "stratified", nee_only_last => "nee_only_last", _pad1 => "_pad1", _pad2 => "_pad2"]),
         t!("RayIn", GpuRay, [origin => "origin", tmin => "tmin", dir => "dir", tmax => "tmax"]),

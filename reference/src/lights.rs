@@ -24,7 +24,14 @@ pub struct Lights {
     pub tri_light: Vec<u32>,
     pub env_light: Option<u32>,
     pub scene_radius: f32,
+    /// a bounding sphere (centre, radius) of all emissive triangles, None without any (`nee_alone_ok`)
+    pub area_bound: Option<(Vec3, f32)>,
 }
+
+/// A path vertex this many bounding radii from every area light may take its light samples alone
+/// (`Lights::nee_alone_ok`): there an emitter of area ≤ π r² seen at distance ≥ 3 r weighs at most ~Le/9 per
+/// unit pmf, so NEE alone has bounded variance and the BSDF ray's MIS share of it is small.
+pub const NEE_ALONE_RADII: f32 = 3.0;
 
 /// A light sample as seen from a shading point.
 #[derive(Clone, Copy, Debug)]
@@ -45,10 +52,13 @@ impl Lights {
         let mut list = Vec::new();
         let mut power = Vec::new();
         let mut tri_light = vec![u32::MAX; scene.triangles.len()];
+        let (mut alo, mut ahi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
         for (i, &m) in scene.tri_material.iter().enumerate() {
             let e = scene.materials[m as usize].emission;
             if e.max_element() > 0.0 {
                 let [a, b, c] = scene.tri_vertices(i as u32);
+                alo = alo.min(a.min(b).min(c));
+                ahi = ahi.max(a.max(b).max(c));
                 let area = 0.5 * (b - a).cross(c - a).length();
                 tri_light[i] = list.len() as u32;
                 list.push(LightRef::Triangle(i as u32));
@@ -78,18 +88,24 @@ impl Lights {
         }
         // the environment is the last light (`sample_ex` leaves it out by reading the CDF below its start)
         debug_assert!(env_light.is_none_or(|e| e as usize == list.len() - 1));
-        Lights { list, cdf, pmf, tri_light, env_light, scene_radius: r }
+        let area_bound = (alo.x <= ahi.x).then(|| (0.5 * (alo + ahi), 0.5 * (ahi - alo).length()));
+        Lights { list, cdf, pmf, tri_light, env_light, scene_radius: r, area_bound }
     }
 
     pub fn is_empty(&self) -> bool {
         self.list.is_empty()
     }
 
-    /// Any emissive triangle among the lights. Without one, a path's last BSDF ray can only find the
-    /// environment, whose NEE is bounded (`PathStart::nee_only_last`); an area light seen from close by is where
-    /// NEE alone has heavy tails (1/r²) and MIS with the BSDF ray is needed.
-    pub fn has_area_lights(&self) -> bool {
-        self.list.iter().any(|l| matches!(l, LightRef::Triangle(_)))
+    /// Whether a path's last vertex at `p` may take its light samples alone (`PathStart::nee_only_last`): no
+    /// area light, or `p` more than `NEE_ALONE_RADII` bounding radii from the emissive triangles' bounding sphere's
+    /// centre. Close to an area light NEE alone has heavy tails (1/r²: the furnace fixture's closed form missed by
+    /// 3 %), and MIS with the BSDF ray is needed.
+    #[inline]
+    pub fn nee_alone_ok(&self, p: Vec3) -> bool {
+        match self.area_bound {
+            None => true,
+            Some((c, r)) => (p - c).length_squared() > (NEE_ALONE_RADII * r) * (NEE_ALONE_RADII * r),
+        }
     }
 
     /// Pick a light by power with one uniform number (binary search over the CDF).

@@ -134,8 +134,9 @@ pub struct PathStart {
     /// at the path's last vertex (the diffuse-bounce limit reached, no mirror lobe to continue through) the light
     /// samples take the whole weight and no BSDF ray is traced for the emission it would find: unbiased, one
     /// closest-hit ray fewer per path, more noise only where BSDF sampling would have found a light better than
-    /// NEE does. The record evaluation sets it in scenes without area lights (`Lights::has_area_lights`: there
-    /// NEE alone has heavy tails near the emitter); camera paths keep MIS there (as Mitsuba's `path`)
+    /// NEE does. Applied only where `Lights::nee_alone_ok` (far from every area light: near one NEE alone has
+    /// heavy tails). The record evaluation and the IC final render set it; plain path tracing keeps MIS there (as
+    /// Mitsuba's `path`)
     pub nee_only_last: bool,
 }
 
@@ -152,12 +153,12 @@ impl PtContext<'_> {
         self.trace(ray, rng, c, PathStart { nee_only_last: self.final_nee_only_last(), ..PathStart::camera(rng.index) }).0
     }
 
-    /// The IC final render in a scene without area lights lights its paths' last vertices (a cached vertex, or
-    /// one at the bounce limit) by NEE alone (`PathStart::nee_only_last`): one closest-hit ray fewer per camera
+    /// The IC final render lights its paths' last vertices (a cached vertex, or one at the bounce limit) by NEE
+    /// alone where `Lights::nee_alone_ok` (`PathStart::nee_only_last`): one closest-hit ray fewer per camera
     /// sample at a cached vertex, so at equal time more samples (Sponza 512 px: +0.5 dB at equal final-render
     /// time, −0.66 dB at equal spp, BENCHMARKS.md). Plain path tracing keeps MIS there, as Mitsuba's `path` does.
     pub fn final_nee_only_last(&self) -> bool {
-        self.cache.is_some() && !self.lights.has_area_lights()
+        self.cache.is_some()
     }
 
     /// Radiance arriving along `ray` and the distance of its first hit (∞ on a miss).
@@ -265,7 +266,7 @@ impl PtContext<'_> {
             let (ua, ub) = if qmc_vertex { ([0.0; 4], [0.0; 4]) } else { (rng.unit4(base), rng.unit4(base + 4)) };
 
             // the path's last vertex, lit by NEE alone (PathStart::nee_only_last)
-            let last = start.nee_only_last && !bsdf.is_mirror() && (cached_e.is_some() || diffuse_bounces >= self.params.max_diffuse_bounces);
+            let last = start.nee_only_last && !bsdf.is_mirror() && (cached_e.is_some() || diffuse_bounces >= self.params.max_diffuse_bounces) && lights.nee_alone_ok(sh.p);
             // next-event estimation: n_light samples, each MIS-weighted against the one BSDF ray by the power
             // heuristic over sample counts (n = 1: the usual one-sample weights, bit for bit)
             let nl = n_light as f32;

@@ -107,3 +107,14 @@ fn pdf_environment() -> f32 {
     }
     return lights[scene_info.env_light].pmf / (4.0 * PI);
 }
+
+// Lights::nee_alone_ok: a last path vertex at p may take its light samples alone (no area light, or p more than
+// NEE_ALONE_RADII bounding radii from the emissive triangles' bounding sphere's centre)
+fn nee_alone_ok(p: vec3<f32>) -> bool {
+    if (scene_info.area_radius < 0.0) {
+        return true;
+    }
+    let d = p - scene_info.area_center;
+    let k = NEE_ALONE_RADII * scene_info.area_radius;
+    return dot(d, d) > k * k;
+}

@@ -61,6 +61,8 @@ struct SceneInfo {         // gpu::types::GpuSceneInfo (uniform)
     n_suns: u32,
     env_light: u32,        // index into lights, or 0xffffffff
     n_tris: u32,
+    area_center: vec3<f32>, // Lights::area_bound: the emissive triangles' bounding sphere
+    area_radius: f32,      // < 0: no area light
 }
 
 struct Camera {            // gpu::types::GpuCamera (uniform)

@@ -86,7 +86,7 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
     // None: this is the build's first batch, whose first round sets the error floor
     let mut floor = floor;
     const KINDS: &str = "usssssssswwwssw";
-    const LABEL: &str = "ic/evaluate";
+    const LABEL: &str = irrcache_reference::stage::Stage::Evaluate.id();
     let (slice, target) = (tuning.slice, tuning.invocations);
     // dispatches per submission: bounded so that no single submission runs for long (watchdogs); small enough
     // that the differential test's rounds span several submissions
@@ -169,7 +169,7 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
             error_floor: error_floor as f32,
             add_partials: add_partials as u32,
             count_first_env: (content == Content::Total || params.cache_environment) as u32,
-            nee_only_last: !gs.area_lights as u32,
+            nee_only_last: 1,
         };
         let list = &lists[cur];
         let mut batch = ctx.batch(LABEL);

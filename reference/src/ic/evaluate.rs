@@ -123,9 +123,9 @@ pub fn evaluate(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, params
     let mut accs: Vec<Acc> = (0..records.len()).map(|_| Acc::new()).collect();
     let eps_d = min_hit_distance(ctx.lights.scene_radius);
     let cos_10 = HMD_MIN_COS;
-    // the last vertex of a hemisphere path is lit by NEE alone where no area light makes that heavy-tailed: one
-    // closest-hit ray fewer per hemisphere ray (the GPU stage reads the same rule, EvalParams.nee_only_last)
-    let nee_only_last = !ctx.lights.has_area_lights();
+    // the last vertex of a hemisphere path is lit by NEE alone where no area light nearby makes that heavy-tailed
+    // (Lights::nee_alone_ok): one closest-hit ray fewer per hemisphere ray (the GPU stage: EvalParams.nee_only_last)
+    let nee_only_last = true;
     let start = match content {
         Content::Indirect => PathStart { diffuse_bounces: 1, count_first_emission: false, count_first_environment: params.cache_environment, pixel: None, nee_only_last },
         Content::Total => PathStart { diffuse_bounces: 1, count_first_emission: true, count_first_environment: true, pixel: None, nee_only_last },
