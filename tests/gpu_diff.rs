@@ -15,6 +15,7 @@
 //! On a failure a stage test writes cpu.json, gpu.json and diff.json under target/diff/<stage>/. GPU tests fail
 //! when CI (env CI) has no adapter; elsewhere they print SKIP and return.
 mod common;
+use irrcache::reference::stage::Stage;
 use irrcache::reference::{
     accel::{self, intersect_triangle, CasterKind, Ray},
     gbuffer::gbuffer,
@@ -262,7 +263,7 @@ fn ic_primary_matches_the_cpu_pixel_for_pixel() {
         let gb = stages::ic_primary(&ctx, &gs, &gc, &cam, w, h).unwrap();
         let gpu: Vec<PrimaryIrradiance> = ctx.read(&gb, (w * h) as usize).unwrap();
         let rel = |a: &[f32], b: &[f32], scale: f32| a.iter().zip(b).map(|(x, y)| (x - y).abs() / scale).fold(0.0f32, f32::max);
-        let bad = common::compare_within(&format!("ic_primary/translational-{trans}"), &cpu, &gpu, 1, |a, b| {
+        let bad = common::compare_within(&common::at(Stage::Primary, &format!("translational-{trans}")), &cpu, &gpu, 1, |a, b| {
             let emax = a.e.iter().cloned().fold(1e-3f32, f32::max);
             let gmax = a.grad.iter().flat_map(|g| g[..3].iter()).fold(1e-3f32, |m, v| m.max(v.abs()));
             a.valid == b.valid
@@ -459,7 +460,7 @@ fn ic_record_evaluation_matches_the_cpu() {
         eprintln!("ic/evaluate: {close} of {} records agree, {} rounds, {} rays per invocation, chunks per record {:?}", cpu.len(), st.rounds, st.rays_per_invocation, st.chunks_per_record);
         if close * 100 < 95 * cpu.len() {
             let v = |r: &[IcRecord]| r.iter().map(|x| (x.e, x.samples, x.hmd, x.r_unclamped)).collect::<Vec<_>>();
-            common::compare("ic_evaluate/records", &v(&cpu), &v(&gpu), |a, b| a == b);
+            common::compare(&common::at(Stage::Evaluate, "records"), &v(&cpu), &v(&gpu), |a, b| a == b);
         }
         assert!(close * 100 >= 95 * cpu.len(), "only {close} of {} records agree", cpu.len());
     }
@@ -519,7 +520,7 @@ fn ic_record_evaluation_with_a_cached_sky_matches_the_cpu() {
     for (k, cache_environment) in [true, false].into_iter().enumerate() {
         let params = IcParams { initial_rays: 256, max_round_rays: 1024, accuracy: 0.05, cache_environment, ..Default::default() };
         let (cpu, _, gpu_r, _) = evaluate_both_of("stability/skylight.gltf", SKY, &ctx, 12, 5, &params, None, None);
-        let bad = common::compare_within("ic_evaluate/sky", &cpu.iter().map(|r| (r.e, r.samples)).collect::<Vec<_>>(), &gpu_r.iter().map(|r| (r.e, r.samples)).collect::<Vec<_>>(), cpu.len() / 20, |a, b| a.1 == b.1 && (0..3).all(|c| (a.0[c] - b.0[c]).abs() <= 1e-3 * a.0[c].abs().max(1e-3)));
+        let bad = common::compare_within(&common::at(Stage::Evaluate, "sky"), &cpu.iter().map(|r| (r.e, r.samples)).collect::<Vec<_>>(), &gpu_r.iter().map(|r| (r.e, r.samples)).collect::<Vec<_>>(), cpu.len() / 20, |a, b| a.1 == b.1 && (0..3).all(|c| (a.0[c] - b.0[c]).abs() <= 1e-3 * a.0[c].abs().max(1e-3)));
         assert!(bad <= cpu.len() / 20, "{bad} of {} records differ (cache_environment {cache_environment})", cpu.len());
         e_sum[k] = cpu.iter().map(|r| r.e[2] as f64).sum();
     }
@@ -537,7 +538,7 @@ fn ic_record_evaluation_survives_invocations_cut_short() {
     let (cpu, _, gpu_r, st) = evaluate_both(&ctx, 6, 1, &params, Some(stages::EvalTuning { slice: 1024, invocations: 1 }), None);
     assert_eq!(st.chunks_per_record, vec![1], "the test wants one chunk per record");
     eprintln!("{} rays per invocation after retries", st.rays_per_invocation);
-    let bad = common::compare_within("ic_evaluate/cut_short", &cpu.iter().map(|r| (r.e, r.samples)).collect::<Vec<_>>(), &gpu_r.iter().map(|r| (r.e, r.samples)).collect::<Vec<_>>(), cpu.len() / 20, |a, b| a.1 == b.1 && (0..3).all(|k| (a.0[k] - b.0[k]).abs() <= 1e-3 * a.0[k].abs().max(1e-3)));
+    let bad = common::compare_within(&common::at(Stage::Evaluate, "cut_short"), &cpu.iter().map(|r| (r.e, r.samples)).collect::<Vec<_>>(), &gpu_r.iter().map(|r| (r.e, r.samples)).collect::<Vec<_>>(), cpu.len() / 20, |a, b| a.1 == b.1 && (0..3).all(|k| (a.0[k] - b.0[k]).abs() <= 1e-3 * a.0[k].abs().max(1e-3)));
     assert!(bad <= cpu.len() / 20, "{bad} of {} records differ", cpu.len());
 }
 
@@ -575,13 +576,13 @@ fn geometry_discontinuity_and_dithering_match_the_cpu() {
         let close = |x: &f32, y: &f32| (x - y).abs() <= 1e-5;
         for (l, (a, b2)) in pyr.levels.iter().zip(&gp.levels).enumerate() {
             assert_eq!((a.width, a.height), (b2.width, b2.height));
-            let bad = common::compare(&format!("ic_discontinuity/geometry/level{l}"), &a.data, &b2.data, close);
+            let bad = common::compare(&common::at(Stage::Discontinuity, &format!("geometry/level{l}")), &a.data, &b2.data, close);
             assert_eq!(bad, 0, "{f}: level {l}: {bad} map values differ");
         }
-        let bad = common::compare("ic_discontinuity/geometry/blend", &b.data, &gb.data, close);
+        let bad = common::compare(&common::at(Stage::Discontinuity, "geometry/blend"), &b.data, &gb.data, close);
         assert_eq!(bad, 0, "{f}: blended map differs at {bad} pixels");
         let cpu_mask: Vec<bool> = (0..g.pixels.len()).map(|i| sel.binary_search(&(i as u32)).is_ok()).collect();
-        let diff = common::compare_within("ic_dither/geometry", &cpu_mask, &gmask, 1, |a, b| a == b);
+        let diff = common::compare_within(&common::at(Stage::Dither, "geometry"), &cpu_mask, &gmask, 1, |a, b| a == b);
         assert!(diff <= 1, "{f}: {diff} dither selections differ ({} selected on the CPU)", sel.len());
         assert!(sel.len() > 20);
     }
@@ -618,7 +619,7 @@ fn irradiance_discontinuity_and_dithering_match_the_cpu() {
         let gs = GpuScene::upload(&ctx, &s).unwrap();
         let backend = irrcache_gpu::ic::build::GpuBackend { ctx: &ctx, scene: &gs, cpu: &pctx };
         let gl = backend.interpolate_image(&cache, &g, &visible).expect("the GPU interpolation");
-        let bad = common::compare_within("ic_interpolate/image", &looks, &gl, 1, |a, b| (a.0 - b.0).abs() <= 1e-4 * a.0.abs().max(1e-3) && a.1 == b.1);
+        let bad = common::compare_within(&common::at(Stage::Interpolate, "image"), &looks, &gl, 1, |a, b| (a.0 - b.0).abs() <= 1e-4 * a.0.abs().max(1e-3) && a.1 == b.1);
         assert!(bad <= 1, "{bad} interpolated pixels differ");
     }
     let pyr = irradiance_pyramid(w, h, &e, &covered, &visible, &bp.disc);
@@ -630,11 +631,11 @@ fn irradiance_discontinuity_and_dithering_match_the_cpu() {
     let (gp, gb, gmask) = stages::ic_irradiance_dither(&ctx, w, h, &e, &covered, &visible, &bp.disc, &dp, 5, 2).unwrap();
     let close = |x: &f32, y: &f32| (x - y).abs() <= 1e-5;
     for (lv, (a, b2)) in pyr.levels.iter().zip(&gp.levels).enumerate() {
-        let bad = common::compare(&format!("ic_discontinuity/irradiance/level{lv}"), &a.data, &b2.data, close);
+        let bad = common::compare(&common::at(Stage::Discontinuity, &format!("irradiance/level{lv}")), &a.data, &b2.data, close);
         assert_eq!(bad, 0, "level {lv}: {bad} map values differ");
     }
-    assert_eq!(common::compare("ic_discontinuity/irradiance/blend", &b.data, &gb.data, close), 0, "blended maps differ");
+    assert_eq!(common::compare(&common::at(Stage::Discontinuity, "irradiance/blend"), &b.data, &gb.data, close), 0, "blended maps differ");
     let cpu_mask: Vec<bool> = (0..g.pixels.len()).map(|i| sel.binary_search(&(i as u32)).is_ok()).collect();
-    let diff = common::compare_within("ic_dither/irradiance", &cpu_mask, &gmask, 1, |a, b| a == b);
+    let diff = common::compare_within(&common::at(Stage::Dither, "irradiance"), &cpu_mask, &gmask, 1, |a, b| a == b);
     assert!(diff <= 1, "{diff} dither selections differ ({} selected)", sel.len());
 }

@@ -59,3 +59,34 @@ fn every_shader_file_is_embedded() {
         assert!(shaders::SOURCES.iter().any(|(p, _)| *p == f), "shaders/{f} is not listed in gpu/src/shaders.rs::SOURCES");
     }
 }
+
+#[test]
+fn every_stage_lives_under_its_name() {
+    // one name per stage (reference::stage::Stage): its CPU module, GPU module and shader exist where the id says,
+    // and every shader entry point belongs to a stage (or is a test probe)
+    use irrcache::reference::stage::Stage;
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut shaders_named = std::collections::BTreeSet::new();
+    for s in Stage::ALL {
+        let f = s.files();
+        for p in [f.cpu, f.gpu, f.shader].into_iter().flatten() {
+            assert!(root.join(p).is_file(), "{s}: {p} does not exist");
+        }
+        // the id is the module path, except where Stage::files documents why not
+        let named = [f.cpu == Some(&*format!("reference/src/{}.rs", s.id())), f.gpu == Some(&*format!("gpu/src/{}.rs", s.id())), f.shader == Some(&*format!("shaders/{}.wgsl", s.id()))];
+        let exceptions = match s {
+            Stage::Raycast => [false, true, true],  // the CPU casters are reference/src/accel/
+            Stage::Dither => [true, false, false],  // the GPU dithers in the discontinuity chain
+            Stage::Insert => [false, false, false], // CPU only, in ic/cache.rs
+            Stage::Sort => [false, true, true],     // GPU only
+            _ => [true, true, true],
+        };
+        assert_eq!(named, exceptions, "{s}: {f:?}");
+        if let Some(sh) = f.shader {
+            shaders_named.insert(sh.trim_start_matches("shaders/").to_string());
+        }
+    }
+    for e in shaders::ENTRIES {
+        assert!(shaders_named.contains(*e) || e.starts_with("test/"), "shader entry {e} belongs to no stage::Stage");
+    }
+}

@@ -12,6 +12,7 @@
 //!
 //! On a difference the test writes cpu.json, gpu.json and diff.json under target/diff/<stage>/.
 mod common;
+use irrcache::reference::stage::Stage;
 use irrcache::reference::{
     accel::{self, CasterKind},
     glam::Vec3,
@@ -37,8 +38,8 @@ fn radix_sort_is_exact_and_stable() {
         let mut cpu: Vec<(u32, u32)> = keys.iter().copied().zip(vals.iter().copied()).collect();
         cpu.sort(); // (key, index): what a stable sort gives
         let (ck, cv): (Vec<u32>, Vec<u32>) = cpu.into_iter().unzip();
-        assert_eq!(common::compare(&format!("sort/{n}"), &ck, &gk, |a, b| a == b), 0, "keys, n = {n}");
-        assert_eq!(common::compare(&format!("sort/{n}"), &cv, &gv, |a, b| a == b), 0, "values (stability), n = {n}");
+        assert_eq!(common::compare(&common::at(Stage::Sort, &format!("{n}")), &ck, &gk, |a, b| a == b), 0, "keys, n = {n}");
+        assert_eq!(common::compare(&common::at(Stage::Sort, &format!("{n}")), &cv, &gv, |a, b| a == b), 0, "values (stability), n = {n}");
     }
 }
 
@@ -50,7 +51,7 @@ fn exclusive_scan_is_exact() {
         let (g, total) = sort::exclusive_scan(&ctx, &v).unwrap();
         let mut run = 0;
         let cpu: Vec<u32> = v.iter().map(|&x| { let r = run; run += x; r }).collect();
-        assert_eq!(common::compare(&format!("scan/{n}"), &cpu, &g, |a, b| a == b), 0);
+        assert_eq!(common::compare(&common::at(Stage::Sort, &format!("scan/{n}")), &cpu, &g, |a, b| a == b), 0);
         assert_eq!(total, run);
     }
 }
@@ -108,7 +109,7 @@ fn candidates_match_the_cpu() {
             let union = cpu.len() + g.len() - both;
             eprintln!("{f}: {} CPU / {} GPU candidates, {both} on the same paths, {close} of them close", cpu.len(), g.len());
             if both * 100 < 99 * union || close != both {
-                common::compare("ic_world/candidates", &cpu, &g, |a, b| a.key == b.key && (a.p() - b.p()).length() <= 1e-4 * size);
+                common::compare(&common::at(Stage::World, "candidates"), &cpu, &g, |a, b| a.key == b.key && (a.p() - b.p()).length() <= 1e-4 * size);
             }
             assert!(both * 100 >= 99 * union, "{f}: only {both} of {union} candidate paths agree");
             assert_eq!(close, both, "{f}: matched candidates differ in position, normal or footprint");
@@ -151,14 +152,14 @@ fn morton_order_clusters_and_selection_match_the_cpu_exactly() {
     for (name, c, wp) in &cases {
         let order = world::sort_order(c);
         let g_order = w.sort_order(c).unwrap();
-        assert_eq!(common::compare(&format!("ic_world/morton/{name}"), &order, &g_order, |a, b| a == b), 0, "{name}: Z-curve order");
+        assert_eq!(common::compare(&common::at(Stage::World, &format!("morton/{name}")), &order, &g_order, |a, b| a == b), 0, "{name}: Z-curve order");
         let starts = world::cluster_starts(c, &order, wp);
         let g_starts = w.cluster_starts(c, &order, wp).unwrap();
-        assert_eq!(common::compare(&format!("ic_world/cluster/{name}"), &starts, &g_starts, |a, b| a == b), 0, "{name}: cluster starts");
+        assert_eq!(common::compare(&common::at(Stage::World, &format!("cluster/{name}")), &starts, &g_starts, |a, b| a == b), 0, "{name}: cluster starts");
         let cl = world::Clusters { order: order.clone(), starts: starts.clone() };
         let chosen: Vec<Candidate> = world::select_indices(c, &cl, wp).into_iter().map(|i| c[i as usize]).collect();
         let g_chosen = w.select_from(c, &order, &starts, wp).unwrap();
-        assert_eq!(common::compare(&format!("ic_world/select/{name}"), &chosen, &g_chosen, |a, b| a == b), 0, "{name}: chosen candidates");
+        assert_eq!(common::compare(&common::at(Stage::World, &format!("select/{name}")), &chosen, &g_chosen, |a, b| a == b), 0, "{name}: chosen candidates");
         eprintln!("{name}: {} candidates, {} clusters, {} chosen", c.len(), starts.len() - 1, chosen.len());
         if name == "synthetic-cap4" {
             assert!(starts.len() > 4000, "the cap must cut the chain into many clusters");
@@ -184,7 +185,7 @@ fn the_chained_world_stage_equals_the_cpu_stages_on_its_candidates() {
         eprintln!("chained: {} candidates, {} clusters, {} chosen", stats.candidates, stats.clusters, chosen.len());
         assert_eq!(stats.candidates, cands.len());
         assert_eq!(stats.clusters, cl.starts.len() - 1);
-        assert_eq!(common::compare("ic_world/chained", &cpu, &chosen, |a, b| a == b), 0);
+        assert_eq!(common::compare(&common::at(Stage::World, "chained"), &cpu, &chosen, |a, b| a == b), 0);
         assert!(chosen.len() >= 10);
         // the CPU's own stage on the same cache agrees statistically (its candidates differ by rounding only)
         let full = world::world_stage(pctx, cache, &st.cam, 48, 40, &wp, 3, 2);

@@ -177,7 +177,7 @@ fn a_failing_backend_stage_ends_the_build_with_its_error() {
         fn world(&self, cache: &IrradianceCache, cam: &Camera, w: u32, h: u32, wp: &WorldParams, seed: u32, pass: u32) -> StageResult<WorldOutput> {
             self.1.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             if pass == 2 {
-                return Err(StageError { backend: "test", stage: "ic/world", msg: "device lost".into() });
+                return Err(StageError { backend: "test", stage: irrcache::reference::stage::Stage::World, msg: "device lost".into() });
             }
             self.0.world(cache, cam, w, h, wp, seed, pass)
         }
@@ -194,7 +194,7 @@ fn a_failing_backend_stage_ends_the_build_with_its_error() {
     let b = FailsAtPass2(CpuBackend(&ctx), Default::default());
     let r = irrcache::reference::ic::build::create_ic_with(&ctx, &cam, 32, 32, &bp, None, &(), &b);
     let e = r.err().expect("the build must fail");
-    assert_eq!((e.stage, e.msg.as_str()), ("ic/world", "device lost"));
+    assert_eq!((e.stage.id(), e.msg.as_str()), ("ic/world", "device lost"));
     assert_eq!(b.1.load(std::sync::atomic::Ordering::Relaxed), 2, "no pass ran after the failure");
     assert!(e.to_string().contains("ic/world"), "{e}");
 }

@@ -12,6 +12,6 @@ pub fn gbuffer(ctx: &GpuContext, gs: &GpuScene, cam: &Camera, w: u32, h: u32) ->
     let n = (w * h) as usize;
     let gb = storage(ctx, "gbuffer", &vec![GPixel::default(); n], rw())?;
     let bg = ctx.bind(&p, &[&cb, &gb]);
-    let secs = ctx.dispatch(&p, &[&gs.bind_group, &bg], (w.div_ceil(8), h.div_ceil(8), 1), "gbuffer")?;
+    let secs = ctx.dispatch(&p, &[&gs.bind_group, &bg], (w.div_ceil(8), h.div_ceil(8), 1), irrcache_reference::stage::Stage::Gbuffer.id())?;
     Ok((GBuffer { width: w, height: h, pixels: ctx.read(&gb, n)? }, secs))
 }

@@ -34,7 +34,7 @@ pub fn ray_rate(ctx: &GpuContext, gs: &GpuScene, rays: &[Ray], q: Query, repeats
     let bg = ctx.bind(&p, &[&rb, &hb]);
     let mut best = f64::INFINITY;
     for _ in 0..repeats.max(1) {
-        best = best.min(ctx.dispatch(&p, &[&gs.bind_group, &bg], groups_1d(rays.len()), "raycast")?);
+        best = best.min(ctx.dispatch(&p, &[&gs.bind_group, &bg], groups_1d(rays.len()), irrcache_reference::stage::Stage::Raycast.id())?);
     }
     Ok(best)
 }
@@ -45,6 +45,6 @@ fn raycast_with(ctx: &GpuContext, gs: &GpuScene, rays: &[Ray], function: &str) -
     let rb = storage(ctx, "rays", &gr, rw())?;
     let hb = storage(ctx, "hits", &vec![GpuHit::default(); rays.len()], rw())?;
     let bg = ctx.bind(&p, &[&rb, &hb]);
-    let secs = ctx.dispatch(&p, &[&gs.bind_group, &bg], groups_1d(rays.len()), "raycast")?;
+    let secs = ctx.dispatch(&p, &[&gs.bind_group, &bg], groups_1d(rays.len()), irrcache_reference::stage::Stage::Raycast.id())?;
     Ok((ctx.read(&hb, rays.len())?, secs))
 }

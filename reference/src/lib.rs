@@ -1,6 +1,6 @@
 //! irrcache-reference: the CPU oracle. Scene model and loader, ray casting (Embree 4 + obvhs), the shared
 //! counter-based RNG, sampling, BSDFs and lights, the reference path tracer (`pt`), images and metrics.
-//! The irradiance-cache stages join here, one module per stage, in later issues.
+//! The irradiance-cache stages (`ic/`), one module per stage, named by `stage::Stage`.
 pub mod accel;
 pub mod bsdf;
 pub mod files;
@@ -13,6 +13,7 @@ pub mod pt;
 pub mod rng;
 pub mod sampling;
 pub mod scene;
+pub mod stage;
 pub mod surface;
 
 pub use glam;

@@ -49,6 +49,11 @@ pub fn artifact_dir(test: &str) -> PathBuf {
     d
 }
 
+/// The dump name of one check of a stage: `target/diff/<stage dir>/<what>` (`stage::Stage::dir`).
+pub fn at(stage: irrcache::reference::stage::Stage, what: &str) -> String {
+    format!("{}/{what}", stage.dir())
+}
+
 /// A differential test's failure evidence: both outputs and their difference under `target/diff/<stage>/`
 /// (JSON, one value per line of the arrays), so a person can see which elements differ. Returns the directory.
 pub fn dump_diff<T: serde::Serialize>(stage: &str, cpu: &[T], gpu: &[T], diff: &[serde_json::Value]) -> PathBuf {

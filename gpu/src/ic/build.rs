@@ -20,6 +20,7 @@ use irrcache_reference::ic::world::{WorldOutput, WorldParams};
 use irrcache_reference::ic::{IcParams, IcRecord};
 use irrcache_reference::sampling::luminance;
 use irrcache_reference::scene::Camera;
+use irrcache_reference::stage::Stage;
 use std::time::Instant;
 
 pub struct GpuBackend<'a> {
@@ -29,8 +30,8 @@ pub struct GpuBackend<'a> {
     pub scene: &'a GpuScene,
 }
 
-fn fail(stage: &'static str) -> impl Fn(GpuError) -> StageError {
-    move |e| StageError { backend: "gpu", stage, msg: e.to_string() }
+fn fail(stage: Stage, what: &'static str) -> impl Fn(GpuError) -> StageError {
+    move |e| StageError { backend: "gpu", stage, msg: if what.is_empty() { e.to_string() } else { format!("{what}: {e}") } }
 }
 
 /// The mask restricted to the eligible pixels, as the CPU's `dither` returns it (ascending indices).
@@ -48,12 +49,12 @@ impl IcBackend for GpuBackend<'_> {
     }
 
     fn geometry_dither(&self, g: &GBuffer, disc: &DiscParams, dp: &DitherParams, eligible: &[bool], seed: u32) -> StageResult<Selection> {
-        let (pyr, b, mask) = stages::ic_geometry_dither(self.ctx, g, disc, dp, seed, 0).map_err(fail("ic/dither (geometry)"))?;
+        let (pyr, b, mask) = stages::ic_geometry_dither(self.ctx, g, disc, dp, seed, 0).map_err(fail(Stage::Dither, "geometry"))?;
         Ok((pyr, b, selected(&mask, eligible)))
     }
 
     fn irradiance_dither(&self, w: u32, h: u32, e: &[f32], covered: &[bool], visible: &[bool], disc: &DiscParams, dp: &DitherParams, eligible: &[bool], seed: u32, pass: u32) -> StageResult<Selection> {
-        let (pyr, b, mask) = stages::ic_irradiance_dither(self.ctx, w, h, e, covered, visible, disc, dp, seed, pass).map_err(fail("ic/dither (irradiance)"))?;
+        let (pyr, b, mask) = stages::ic_irradiance_dither(self.ctx, w, h, e, covered, visible, disc, dp, seed, pass).map_err(fail(Stage::Dither, "irradiance"))?;
         Ok((pyr, b, selected(&mask, eligible)))
     }
 
@@ -61,7 +62,7 @@ impl IcBackend for GpuBackend<'_> {
     fn interpolate_image(&self, cache: &IrradianceCache, g: &GBuffer, visible: &[bool]) -> StageResult<Vec<(f32, bool)>> {
         let idx: Vec<usize> = (0..g.pixels.len()).filter(|&i| visible[i]).collect();
         let q: Vec<(Vec3, Vec3)> = idx.iter().map(|&i| (g.pixels[i].p(), g.pixels[i].n())).collect();
-        let (res, _) = GpuCache::upload(self.ctx, Some(cache)).and_then(|gc| stages::ic_lookups(self.ctx, &gc, &q, 1)).map_err(fail("ic/interpolate"))?;
+        let (res, _) = GpuCache::upload(self.ctx, Some(cache)).and_then(|gc| stages::ic_lookups(self.ctx, &gc, &q, 1)).map_err(fail(Stage::Interpolate, ""))?;
         let mut out = vec![(0.0, false); g.pixels.len()];
         for (&i, v) in idx.iter().zip(&res) {
             out[i] = (luminance(Vec3::new(v[0], v[1], v[2])), v[3] >= cache.params.min_weight);
@@ -74,13 +75,13 @@ impl IcBackend for GpuBackend<'_> {
         let (chosen, st) = GpuCache::upload(self.ctx, Some(cache))
             .and_then(|gc| World::new(self.ctx, Some(self.scene), Some(gc)))
             .and_then(|wo| wo.run_pass(cam, w, h, wp, self.cpu.params.max_depth, seed, pass))
-            .map_err(fail("ic/world"))?;
+            .map_err(fail(Stage::World, ""))?;
         Ok(WorldOutput { chosen, candidates: st.candidates, clusters: st.clusters })
     }
 
     fn evaluate(&self, records: &mut [IcRecord], first_id: u32, params: &IcParams, floor: Option<f64>) -> StageResult<EvalStats> {
         let t = Instant::now();
-        let st = stages::ic_evaluate(self.ctx, self.scene, records, first_id, params, &self.cpu.params, self.cpu.lights.scene_radius, Content::Indirect, floor).map_err(fail("ic/evaluate"))?;
+        let st = stages::ic_evaluate(self.ctx, self.scene, records, first_id, params, &self.cpu.params, self.cpu.lights.scene_radius, Content::Indirect, floor).map_err(fail(Stage::Evaluate, ""))?;
         Ok(EvalStats { records: st.records, rays_hemisphere: st.rays_hemisphere, seconds: t.elapsed().as_secs_f64(), mean_samples_per_record: st.rays_hemisphere as f64 / st.records.max(1) as f64, floor: st.floor, ..Default::default() })
     }
 }

@@ -1,5 +1,6 @@
 //! Stages `ic/discontinuity` (geometry and irradiance pyramids, blend) and `ic/dither` on the GPU
 //! (`shaders/ic/discontinuity.wgsl`).
+use irrcache_reference::stage::Stage;
 use crate::context::GpuContext;
 use crate::scene::storage;
 use crate::types::*;
@@ -90,14 +91,14 @@ fn pyramid_dither(
         let pb_ = storage(ctx, "disc params", &[params(w, h, 0, 0, l)], rw())?;
         let (np, nn) = (storage(ctx, "positions", &vec![[0f32; 4]; 1], rw())?, storage(ctx, "normals", &vec![[0f32; 4]; 1], rw())?);
         let bg = ctx.bind(&pg, &[&pb_, &cur_p, &cur_n, &np, &nn, &maps, &info_b, &out_u, &out_f]);
-        ctx.dispatch(&pg, &[&bg], (w.div_ceil(8), h.div_ceil(8), 1), "ic/discontinuity")?;
+        ctx.dispatch(&pg, &[&bg], (w.div_ceil(8), h.div_ceil(8), 1), Stage::Discontinuity.id())?;
         if l + 1 < levels {
             let (w2, h2) = (w.div_ceil(2), h.div_ceil(2));
             let np = storage(ctx, "positions", &vec![[0f32; 4]; (w2 * h2) as usize], rw())?;
             let nn = storage(ctx, "normals", &vec![[0f32; 4]; (w2 * h2) as usize], rw())?;
             let pb2 = storage(ctx, "disc params", &[params(w, h, w2, h2, l)], rw())?;
             let bg = ctx.bind(&pd, &[&pb2, &cur_p, &cur_n, &np, &nn, &maps, &info_b, &out_u, &out_f]);
-            ctx.dispatch(&pd, &[&bg], (w2.div_ceil(8), h2.div_ceil(8), 1), "ic/discontinuity down")?;
+            ctx.dispatch(&pd, &[&bg], (w2.div_ceil(8), h2.div_ceil(8), 1), Stage::Discontinuity.id())?;
             cur_p = np;
             cur_n = nn;
         }
@@ -106,9 +107,9 @@ fn pyramid_dither(
     let (d3, d4) = (storage(ctx, "unused", &[[0f32; 4]], rw())?, storage(ctx, "unused", &[[0f32; 4]], rw())?);
     let bg = ctx.bind(&pb, &[&pfull, &cur_p, &cur_n, &d3, &d4, &maps, &info_b, &out_u, &out_f]);
     let wg = (width.div_ceil(8), height.div_ceil(8), 1);
-    ctx.dispatch(&pb, &[&bg], wg, "ic/blend")?;
+    ctx.dispatch(&pb, &[&bg], wg, Stage::Discontinuity.id())?;
     let bg = ctx.bind(&pdi, &[&pfull, &cur_p, &cur_n, &d3, &d4, &maps, &info_b, &out_u, &out_f]);
-    ctx.dispatch(&pdi, &[&bg], wg, "ic/dither")?;
+    ctx.dispatch(&pdi, &[&bg], wg, Stage::Dither.id())?;
     let all: Vec<f32> = ctx.read(&maps, total)?;
     let pyr = Pyramid { levels: info.iter().map(|i| Map { width: i[1], height: i[2], data: all[i[0] as usize..(i[0] + i[1] * i[2]) as usize].to_vec() }).collect() };
     let blended = Map { width, height, data: ctx.read(&out_f, n0)? };

@@ -19,7 +19,7 @@ pub fn ic_lookups(ctx: &GpuContext, cache: &GpuCache, queries: &[(glam::Vec3, gl
     let eg = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("empty"), layout: &empty, entries: &[] });
     let mut best = f64::INFINITY;
     for _ in 0..repeats.max(1) {
-        best = best.min(ctx.dispatch(&p, &[&eg, &bg], groups_1d(queries.len()), "ic/interpolate")?);
+        best = best.min(ctx.dispatch(&p, &[&eg, &bg], groups_1d(queries.len()), irrcache_reference::stage::Stage::Interpolate.id())?);
     }
     Ok((ctx.read(&rb, queries.len())?, best))
 }

@@ -22,7 +22,7 @@ pub fn ic_primary(ctx: &GpuContext, gs: &GpuScene, cache: &GpuCache, cam: &Camer
     let dummy = storage(ctx, "unused", &[0u32], rw())?;
     let [c0, c1, c2, c3] = &cache.buffers;
     let bg = ctx.bind(&p, &[&cb, &ob, &dummy, &dummy, &dummy, c0, c1, c2, c3]);
-    ctx.dispatch(&p, &[&gs.bind_group, &bg], (w.div_ceil(8), h.div_ceil(8), 1), "ic/primary")?;
+    ctx.dispatch(&p, &[&gs.bind_group, &bg], (w.div_ceil(8), h.div_ceil(8), 1), irrcache_reference::stage::Stage::Primary.id())?;
     Ok(ob)
 }
 

@@ -19,7 +19,7 @@ use std::sync::Arc;
 
 const KINDS: &str = "suwwwsssswwwwwwwww";
 const ENTRY: &str = "ic/world.wgsl";
-const LABEL: &str = "ic/world";
+const LABEL: &str = irrcache_reference::stage::Stage::World.id();
 /// distinct-normal slots per cluster in the shader
 pub const MAX_PER_CLUSTER: u32 = 8;
 

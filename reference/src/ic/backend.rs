@@ -14,13 +14,14 @@ use super::world::{world_stage, WorldOutput, WorldParams};
 use crate::gbuffer::{gbuffer, GBuffer};
 use crate::pt::PtContext;
 use crate::scene::Camera;
+use crate::stage::Stage;
 
 /// A stage of the build that failed on its backend.
 #[derive(Debug, thiserror::Error)]
 #[error("{backend} stage {stage}: {msg}")]
 pub struct StageError {
     pub backend: &'static str,
-    pub stage: &'static str,
+    pub stage: Stage,
     pub msg: String,
 }
 
