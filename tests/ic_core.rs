@@ -307,6 +307,44 @@ fn nee_alone_at_the_last_vertex_keeps_the_expectation_with_fewer_rays() {
 }
 
 #[test]
+fn a_sharp_glossy_last_vertex_keeps_its_bsdf_ray() {
+    // camera paths that start at the bounce limit: their first hit is the last vertex. On the glossy floor (GGX α
+    // 0.09 < NEE_ALONE_MIN_ALPHA) NEE alone is refused and the BSDF ray is traced as under MIS; on a Lambertian
+    // surface far from the light it is not
+    use irrcache::reference::pt::{Counters, PathStart};
+    let s = common::load("stability/glossy-floor.gltf");
+    let (c, l) = ctx_parts(&s);
+    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
+    let cam = s.camera(None).unwrap();
+    let (mut glossy, mut matte) = (None, None);
+    for y in 0..32 {
+        for x in 0..32 {
+            let ray = Ray::new(cam.position, cam.direction(x as f32 + 0.5, y as f32 + 0.5, 32, 32));
+            if let Some(hit) = c.closest(&ray) {
+                let sh = s.surface(&ray, &hit);
+                let m = &s.materials[sh.material as usize];
+                if m.roughness < 0.5 && m.emission == Vec3::ZERO {
+                    glossy.get_or_insert(ray);
+                } else if m.roughness >= 1.0 && m.emission == Vec3::ZERO && l.nee_alone_ok(sh.p) {
+                    matte.get_or_insert(ray);
+                }
+            }
+        }
+    }
+    let closest = |ray: Ray, nee_only_last: bool| {
+        let start = PathStart { diffuse_bounces: ctx.params.max_diffuse_bounces, count_first_emission: true, count_first_environment: true, pixel: None, nee_only_last };
+        let mut cn = Counters::default();
+        for i in 0..256 {
+            ctx.trace(ray, Rng::new(3, 0, i), &mut cn, start);
+        }
+        cn.closest
+    };
+    let (g, m) = (glossy.expect("the fixture has a glossy floor"), matte.expect("and a matte surface far from its light"));
+    assert_eq!(closest(g, true), closest(g, false), "the sharp glossy vertex traces its BSDF ray");
+    assert!(closest(m, true) < closest(m, false), "the Lambertian vertex far from the light does not");
+}
+
+#[test]
 fn the_translational_gradient_extrapolates_only_when_asked() {
     // one record on the y = 0 plane with ∇ₜE = (1, 0, 0) in every channel and a rotational gradient that a lookup
     // with the record's own normal does not see

@@ -69,7 +69,7 @@ pub fn prelude() -> String {
         s.push_str(&format!("const PRIMARY_SAME_NORMAL_COS: f32 = {:?};\nconst PRIMARY_MAX_OFFSET: f32 = {:?};\nconst PRIMARY_PLANE: f32 = {:?};\n", pr::SAME_NORMAL_COS, pr::MAX_OFFSET_FOOTPRINTS, pr::PLANE_FOOTPRINTS));
     }
     s.push_str(&format!("const SQRT_1_MINUS_COS10: f32 = {:?};\n", irrcache_reference::ic::interpolate::SQRT_1_MINUS_COS10));
-    s.push_str(&format!("const NEE_ALONE_RADII: f32 = {:?};\n", irrcache_reference::lights::NEE_ALONE_RADII));
+    s.push_str(&format!("const NEE_ALONE_RADII: f32 = {:?};\nconst NEE_ALONE_MIN_ALPHA: f32 = {:?};\n", irrcache_reference::lights::NEE_ALONE_RADII, irrcache_reference::lights::NEE_ALONE_MIN_ALPHA));
     s.push_str(&format!("const PI: f32 = {:?};\nconst INV_PI: f32 = {:?};\n", std::f32::consts::PI, std::f32::consts::FRAC_1_PI));
     s
 }

@@ -33,6 +33,10 @@ pub struct Lights {
 /// unit pmf, so NEE alone has bounded variance and the BSDF ray's MIS share of it is small.
 pub const NEE_ALONE_RADII: f32 = 3.0;
 
+/// ... and only with a BSDF at least this rough (GGX α; Lambertian counts as 1): a sharp glossy lobe reflecting
+/// the sky or a light is found far better by its own BSDF ray than by NEE, whose samples it mostly rejects.
+pub const NEE_ALONE_MIN_ALPHA: f32 = 0.1;
+
 /// A light sample as seen from a shading point.
 #[derive(Clone, Copy, Debug)]
 pub struct LightSample {

@@ -131,7 +131,7 @@ pub struct PathStart {
     pub count_first_environment: bool,
     /// a camera path's pixel (for `ic/primary`); None for other paths
     pub pixel: Option<u32>,
-    /// at the path's last vertex (the diffuse-bounce limit reached, no mirror lobe to continue through) the light
+    /// at the path's last vertex (the diffuse-bounce limit reached; a BSDF no sharper than GGX α 0.1) the light
     /// samples take the whole weight and no BSDF ray is traced for the emission it would find: unbiased, one
     /// closest-hit ray fewer per path, more noise only where BSDF sampling would have found a light better than
     /// NEE does. Applied only where `Lights::nee_alone_ok` (far from every area light: near one NEE alone has
@@ -266,7 +266,10 @@ impl PtContext<'_> {
             let (ua, ub) = if qmc_vertex { ([0.0; 4], [0.0; 4]) } else { (rng.unit4(base), rng.unit4(base + 4)) };
 
             // the path's last vertex, lit by NEE alone (PathStart::nee_only_last)
-            let last = start.nee_only_last && !bsdf.is_mirror() && (cached_e.is_some() || diffuse_bounces >= self.params.max_diffuse_bounces) && lights.nee_alone_ok(sh.p);
+            let last = start.nee_only_last
+                && bsdf.alpha >= crate::lights::NEE_ALONE_MIN_ALPHA
+                && (cached_e.is_some() || diffuse_bounces >= self.params.max_diffuse_bounces)
+                && lights.nee_alone_ok(sh.p);
             // next-event estimation: n_light samples, each MIS-weighted against the one BSDF ray by the power
             // heuristic over sample counts (n = 1: the usual one-sample weights, bit for bit)
             let nl = n_light as f32;

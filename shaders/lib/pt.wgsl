@@ -120,8 +120,8 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
             ua = rng_unit4(rng, base);
             ub = rng_unit4(rng, base + 4u);
         }
-        // the path's last vertex, lit by NEE alone (not through a mirror lobe: bsdf.alpha == 0)
-        let last = nee_only_last && bsdf.alpha != 0.0 && (cached || bounces >= pt_params.max_diffuse_bounces) && nee_alone_ok(sh.p);
+        // the path's last vertex, lit by NEE alone (pt.rs: no sharp glossy lobe, far from the area lights)
+        let last = nee_only_last && bsdf.alpha >= NEE_ALONE_MIN_ALPHA && (cached || bounces >= pt_params.max_diffuse_bounces) && nee_alone_ok(sh.p);
         let nl = f32(n_light);
         for (var k = 0u; k < n_light; k++) {
             var u_sel: f32;
