@@ -202,7 +202,7 @@ def main():
             row["ratio"] = row["irrcache"]["samples_per_second"] / row["mitsuba"]["samples_per_second"]
             if other is not None:
                 row["mitsuba_default_embree"] = dict(seconds=other, samples_per_second=n / other)
-                row["ratio_default_embree"] = pt["seconds_render"] and other / pt["seconds_render"]
+                row["ratio_default_embree"] = other / pt["seconds_render"]
             rounds.append(row)
             print(f"  round {r + 1}: Mitsuba {m_s:.2f} s ({n / m_s / 1e6:.3f} M samples/s, cpu/wall "
                   f"{cpu / wall:.2f}, compile {comp:.2f} s), irrcache {pt['seconds_render']:.2f} s "

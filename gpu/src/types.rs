@@ -151,8 +151,7 @@ pub struct GpuEvalParams {
     pub add_partials: u32,
     /// count the environment where a hemisphere ray misses (`PathStart::count_first_environment`)
     pub count_first_env: u32,
-    /// the last path vertex lit by NEE alone (`PathStart::nee_only_last`, scenes without area lights)
-    pub nee_only_last: u32,
+    pub _pad1: u32,
 }
 
 #[repr(C)]
@@ -243,7 +242,7 @@ pub fn fields() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
         t!("IcRecord", IcRecord, [pos => "pos", radius => "radius", normal => "normal", r_unclamped => "r_unclamped", e => "e", r_min => "r_min", grad_t => "grad_t", grad_r => "grad_r", r_max => "r_max", samples => "samples", hmd => "hmd", error => "error"]),
         t!("OctNode", OctNode, [child_base => "child_base", rec_begin => "rec_begin", rec_count => "rec_count", _pad => "_pad"]),
         t!("CacheInfo", GpuCacheInfo, [origin => "origin", size => "size", kappa => "kappa", min_weight => "min_weight", gradients => "gradients", enabled => "enabled", environment => "environment", _pad0 => "_pad0", _pad1 => "_pad1", _pad2 => "_pad2"]),
-        t!("EvalParams", GpuEvalParams, [seed => "seed", first_id => "first_id", ray_base => "ray_base", half => "half", n_active => "n_active", count_first_emission => "count_first_emission", tmin0 => "tmin0", eps_d => "eps_d", k_begin => "k_begin", k_count => "k_count", round_rays => "round_rays", accuracy => "accuracy", n_chunks => "n_chunks", error_floor => "error_floor", add_partials => "add_partials", count_first_env => "count_first_env", nee_only_last => "nee_only_last"]),
+        t!("EvalParams", GpuEvalParams, [seed => "seed", first_id => "first_id", ray_base => "ray_base", half => "half", n_active => "n_active", count_first_emission => "count_first_emission", tmin0 => "tmin0", eps_d => "eps_d", k_begin => "k_begin", k_count => "k_count", round_rays => "round_rays", accuracy => "accuracy", n_chunks => "n_chunks", error_floor => "error_floor", add_partials => "add_partials", count_first_env => "count_first_env", _pad1 => "_pad1"]),
         t!("EvalAcc", GpuEvalAcc, [s0 => "s0", hmd_n => "hmd_n", s1 => "s1", hmd_inv => "hmd_inv", rot0 => "rot0", n => "n", rot1 => "rot1", error => "error", rot2 => "rot2", live => "live"]),
         t!("DiscParams", GpuDiscParams, [w => "w", h => "h", w2 => "w2", h2 => "h2", levels => "levels", k => "k", density => "density", seed => "seed", pass_index => "pass_index", _pad0 => "_pad0", _pad1 => "_pad1", _pad2 => "_pad2"]),
         t!("Candidate", Candidate, [pos => "pos", footprint => "footprint", normal => "normal", key => "key"]),

@@ -177,7 +177,7 @@ struct EvalParams {        // gpu::types::GpuEvalParams
     error_floor: f32,      // per-ray luminance floor of the error test (ic::evaluate::error_floor)
     add_partials: u32,     // converge: 1 adds the round's partials; 0 only judges (the first round, once the floor is known)
     count_first_env: u32,  // count the environment where a hemisphere ray misses (IcParams::cache_environment)
-    nee_only_last: u32,    // 1: the last vertex lit by NEE alone (PathStart::nee_only_last: no area lights)
+    _pad1: u32,
 }
 
 struct EvalAcc {           // gpu::types::GpuEvalAcc: a record's sums (ic::evaluate::Acc)

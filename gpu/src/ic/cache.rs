@@ -36,5 +36,5 @@ impl GpuCache {
 /// `CacheInfo.gradients`: bit 0 the rotational gradient, bit 1 the translational extrapolation too
 /// (`IcParams::translational_extrapolation`; shaders/lib/cache.wgsl reads the same bits).
 pub fn gradient_flags(p: &irrcache_reference::ic::IcParams) -> u32 {
-    (p.gradients as u32) | (((p.gradients && p.translational_extrapolation) as u32) << 1)
+    (p.gradients as u32) | ((p.extrapolates_translation() as u32) << 1)
 }

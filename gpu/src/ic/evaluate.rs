@@ -169,7 +169,7 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
             error_floor: error_floor as f32,
             add_partials: add_partials as u32,
             count_first_env: (content == Content::Total || params.cache_environment) as u32,
-            nee_only_last: 1,
+            _pad1: 0,
         };
         let list = &lists[cur];
         let mut batch = ctx.batch(LABEL);

@@ -124,11 +124,10 @@ pub fn evaluate(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, params
     let eps_d = min_hit_distance(ctx.lights.scene_radius);
     let cos_10 = HMD_MIN_COS;
     // the last vertex of a hemisphere path is lit by NEE alone where no area light nearby makes that heavy-tailed
-    // (Lights::nee_alone_ok): one closest-hit ray fewer per hemisphere ray (the GPU stage: EvalParams.nee_only_last)
-    let nee_only_last = true;
+    // (Lights::nee_alone_ok): one closest-hit ray fewer per hemisphere ray (the GPU stage passes the same `true`)
     let start = match content {
-        Content::Indirect => PathStart { diffuse_bounces: 1, count_first_emission: false, count_first_environment: params.cache_environment, pixel: None, nee_only_last },
-        Content::Total => PathStart { diffuse_bounces: 1, count_first_emission: true, count_first_environment: true, pixel: None, nee_only_last },
+        Content::Indirect => PathStart { diffuse_bounces: 1, count_first_emission: false, count_first_environment: params.cache_environment, pixel: None, nee_only_last: true },
+        Content::Total => PathStart { diffuse_bounces: 1, count_first_emission: true, count_first_environment: true, pixel: None, nee_only_last: true },
     };
     let seed = stream_seed(params.seed);
     let mut stats = EvalStats { records: records.len(), ..Default::default() };

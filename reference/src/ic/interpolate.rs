@@ -50,7 +50,7 @@ pub fn extrapolate(r: &IcRecord, p: Vec3, n: Vec3, params: &IcParams) -> Vec3 {
     if !params.gradients {
         return e;
     }
-    let dp = if params.translational_extrapolation { p - r.p() } else { Vec3::ZERO };
+    let dp = if params.extrapolates_translation() { p - r.p() } else { Vec3::ZERO };
     let rot = r.n().cross(n);
     let g = |a: [f32; 4]| Vec3::new(a[0], a[1], a[2]);
     Vec3::new(
@@ -82,7 +82,7 @@ fn interpolate_impl<const GRAD: bool>(octree: &Octree, records: &[IcRecord], p: 
         let w = weight(r, p, n, params.kappa);
         if w > 0.0 {
             acc += extrapolate(r, p, n, params) * w;
-            if GRAD && params.gradients && params.translational_extrapolation {
+            if GRAD && params.extrapolates_translation() {
                 for (g, t) in grad.iter_mut().zip(&r.grad_t) {
                     *g += Vec3::new(t[0], t[1], t[2]) * w;
                 }

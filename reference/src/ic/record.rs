@@ -119,6 +119,15 @@ pub struct IcParams {
     pub seed: u32,
 }
 
+impl IcParams {
+    /// Lookups extrapolate along the translational gradient (both flags: `gradients` and
+    /// `translational_extrapolation`).
+    #[inline]
+    pub fn extrapolates_translation(&self) -> bool {
+        self.gradients && self.translational_extrapolation
+    }
+}
+
 impl Default for IcParams {
     fn default() -> Self {
         IcParams {
