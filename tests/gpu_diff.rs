@@ -339,6 +339,14 @@ fn ic_final_render_with_primary_and_light_samples_matches_the_cpu() {
 }
 
 #[test]
+fn ic_final_render_with_a_cached_glossy_floor_matches_the_cpu() {
+    // the floor (GGX α 0.09 over a diffuse base) is cached: its diffuse lobe reads the cache, its BSDF ray counts
+    // emission with the whole BSDF and continues with the specular lobe's weight (pt.rs specular_beta)
+    // (plain lookups: see the cached-sky case below)
+    final_render_of("stability/glossy-floor.gltf", None, false, 1);
+}
+
+#[test]
 fn ic_final_render_with_a_cached_sky_matches_the_cpu() {
     // the cache holds the sky's light: NEE at a cached vertex samples the sun only, its BSDF ray counts no sky
     // (plain lookups: whether a border sample reuses its pixel's interpolation flips under float rounding, which

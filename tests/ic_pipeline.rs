@@ -266,3 +266,39 @@ fn a_pass_relooks_every_pixel_whose_interpolation_changed() {
     assert!(!differ.is_empty() && missed.is_empty(), "pixels whose interpolation changed outside every changed support: {missed:?}");
     assert!(dirty.iter().filter(|&&d| d).count() < hits.len(), "not every pixel needs a new lookup");
 }
+
+#[test]
+fn a_cached_glossy_floor_renders_the_path_traced_light() {
+    // The glossy floor (GGX α 0.09 over a diffuse base) is a cached vertex: the cache serves its diffuse lobe
+    // (E/π times the lobe's directional albedo) and the path goes on along its specular lobe. Over the floor's
+    // pixels the IC image must carry the path tracer's light: the mean within 1 % (measured −0.64 %), where
+    // leaving the specular lobe's indirect light out is −8 %. (Weighing E by the base colour instead of the
+    // lobe's albedo is +0.4 %, under the cache's own bias here: bsdf::tests checks the lobe's albedo.)
+    let s = common::load("stability/glossy-floor.gltf");
+    let c = accel::build(&s, CasterKind::default_kind()).unwrap();
+    let l = Lights::new(&s);
+    let cam = s.camera(None).unwrap();
+    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams { seed: 5, ..Default::default() }, cache: None };
+    let (w, h) = (32, 32);
+    let floor: Vec<usize> = (0..w * h)
+        .filter(|&i| {
+            let ray = irrcache::reference::accel::Ray::new(cam.position, cam.direction((i % w) as f32 + 0.5, (i / w) as f32 + 0.5, w, h));
+            c.closest(&ray).is_some_and(|hit| {
+                let m = &s.materials[s.surface(&ray, &hit).material as usize];
+                m.roughness < 0.5 && m.emission.max_element() == 0.0
+            })
+        })
+        .map(|i| i as usize)
+        .collect();
+    assert!(floor.len() > 100, "the camera sees the floor: {} pixels", floor.len());
+    let mean = |img: &Image| floor.iter().map(|&i| img.data[i].x + img.data[i].y + img.data[i].z).sum::<f32>() / floor.len() as f32;
+    let reference = pt::render(&ctx, &cam, w, h, Budget::Spp(4096), &()).image;
+    let bp = BuildParams { ic: irrcache::reference::ic::IcParams { accuracy: 0.1, ..Default::default() }, ..Default::default() };
+    let (cache, _, _) = create_ic(&ctx, &cam, w, h, &bp, None, &());
+    let out = final_render(&ctx, &cache, FinalParams::default(), &cam, w, h, Budget::Spp(1024), &());
+    let (m_ic, m_pt) = (mean(&out.image), mean(&reference));
+    let served = out.stats.ic_lookups + out.stats.ic_reused - out.stats.ic_misses;
+    eprintln!("glossy floor: {} pixels, mean IC {m_ic:.5} vs PT {m_pt:.5} ({:+.2} %), cached vertices {served}", floor.len(), 100.0 * (m_ic / m_pt - 1.0));
+    assert!(served as usize >= floor.len() * 1024, "the floor's vertices are cached: {served}");
+    assert!((m_ic / m_pt - 1.0).abs() < 0.01, "floor mean IC {m_ic} vs PT {m_pt}");
+}

@@ -70,6 +70,12 @@ pub fn prelude() -> String {
     }
     s.push_str(&format!("const SQRT_1_MINUS_COS10: f32 = {:?};\n", irrcache_reference::ic::interpolate::SQRT_1_MINUS_COS10));
     s.push_str(&format!("const NEE_ALONE_RADII: f32 = {:?};\nconst NEE_ALONE_MIN_ALPHA: f32 = {:?};\n", irrcache_reference::lights::NEE_ALONE_RADII, irrcache_reference::lights::NEE_ALONE_MIN_ALPHA));
+    {
+        let t = irrcache_reference::bsdf::DIFFUSE_FRESNEL_TABLE;
+        let n = t.len();
+        let v: Vec<String> = t.iter().map(|x| format!("{x:?}")).collect();
+        s.push_str(&format!("const DIFFUSE_FRESNEL_TABLE: array<f32, {n}> = array<f32, {n}>({});\n", v.join(", ")));
+    }
     s.push_str(&format!("const PI: f32 = {:?};\nconst INV_PI: f32 = {:?};\n", std::f32::consts::PI, std::f32::consts::FRAC_1_PI));
     s
 }

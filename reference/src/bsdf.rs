@@ -8,6 +8,26 @@ use crate::sampling::{cosine_hemisphere, luminance};
 use glam::Vec3;
 use std::f32::consts::{FRAC_1_PI, PI};
 
+/// G(μ) = ∫ (1 − wo·h)⁵ cosθi/π dωi for wo·n = μ = k/32, k = 0..=32: the part of the glTF mixture's diffuse lobe
+/// that Schlick's term at the half vector takes away, averaged over the cosine-weighted hemisphere (so the
+/// lobe's directional albedo is base·(1 − metallic)·(1 − f0)·(1 − G(μ)); quadrature on 2048² cosine-distributed
+/// points, re-derived by `bsdf::tests::the_diffuse_fresnel_table_is_the_integral`; shaders/lib/bsdf.wgsl holds
+/// the same numbers)
+pub const DIFFUSE_FRESNEL_TABLE: [f32; 33] = [
+    0.028156, 0.025753, 0.023505, 0.021407, 0.019453, 0.017637, 0.015953, 0.014395, 0.012955, 0.011627, 0.010404,
+    0.009281, 0.008252, 0.007310, 0.006450, 0.005668, 0.004957, 0.004313, 0.003731, 0.003208, 0.002739, 0.002319,
+    0.001946, 0.001616, 0.001325, 0.001071, 0.000850, 0.000660, 0.000498, 0.000361, 0.000248, 0.000155, 0.000082,
+];
+
+/// G(μ) of [`DIFFUSE_FRESNEL_TABLE`], linearly interpolated.
+#[inline]
+pub fn diffuse_fresnel(mu: f32) -> f32 {
+    let x = mu.clamp(0.0, 1.0) * 32.0;
+    let i = (x as usize).min(31);
+    let t = x - i as f32;
+    DIFFUSE_FRESNEL_TABLE[i] * (1.0 - t) + DIFFUSE_FRESNEL_TABLE[i + 1] * t
+}
+
 #[derive(Clone, Copy, Debug)]
 pub struct Bsdf {
     pub albedo: Vec3,
@@ -75,6 +95,40 @@ impl Bsdf {
     #[inline]
     pub fn is_mirror(&self) -> bool {
         self.alpha == 0.0
+    }
+    /// Has a diffuse lobe (metallic < 1): the irradiance cache serves it.
+    #[inline]
+    pub fn has_diffuse(&self) -> bool {
+        self.metallic < 1.0
+    }
+
+    /// Directional albedo of the diffuse lobe alone, ∫ f_diffuse cosθi dωi at wo·n = `cos_o`: what multiplies
+    /// E/π where the cache gives the irradiance E (exact for a uniform E; the lobe's Fresnel weight varies by
+    /// under 3 % over the hemisphere, so the error is a small fraction of that where light is not uniform).
+    #[inline]
+    pub fn diffuse_albedo(&self, cos_o: f32) -> Vec3 {
+        if self.is_lambertian() {
+            return self.albedo;
+        }
+        let keep = if self.is_mirror() {
+            // h = n under a mirror coat
+            1.0 - schlick1(self.f0_dielectric, cos_o)
+        } else {
+            (1.0 - self.f0_dielectric) * (1.0 - diffuse_fresnel(cos_o))
+        };
+        self.albedo * ((1.0 - self.metallic) * keep)
+    }
+
+    /// The specular lobe's f(wo, wi)·cosθi alone (0 for a Lambertian BSDF and for a mirror's delta lobe).
+    pub fn eval_specular(&self, wo: Vec3, wi: Vec3) -> Vec3 {
+        if wo.z <= 0.0 || wi.z <= 0.0 || self.is_lambertian() || self.is_mirror() {
+            return Vec3::ZERO;
+        }
+        let h = (wo + wi).normalize();
+        let (fs, _) = self.spec_color(wo.dot(h).max(0.0));
+        let a2 = self.alpha * self.alpha;
+        let g2 = 1.0 / (1.0 + smith_lambda(a2, wo) + smith_lambda(a2, wi));
+        fs * (ggx_d(a2, h.z) * g2 / (4.0 * wo.z))
     }
 
     /// Specular colour F(cos) of the mixture: dielectric scalar Fresnel and metal Schlick with F0 = base colour.
@@ -202,6 +256,55 @@ mod tests {
             assert!((a - c).abs().max_element() < 0.02, "{b:?}: sampled {a} vs integrated {c}");
             assert!(a.max_element() <= 1.0 + 1e-2, "energy gain {a}");
         }
+    }
+
+    #[test]
+    fn the_diffuse_fresnel_table_is_the_integral() {
+        // midpoint rule on a cosine-distributed grid, as the table was made (coarser: 512²)
+        let n = 512;
+        for k in [0usize, 5, 16, 27, 32] {
+            let mu = k as f32 / 32.0;
+            let wo = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
+            let mut sum = 0.0f64;
+            for i in 0..n {
+                for j in 0..n {
+                    let wi = cosine_hemisphere([(i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32]);
+                    let voh = wo.dot((wo + wi).normalize()).clamp(0.0, 1.0);
+                    sum += ((1.0 - voh) as f64).powi(5);
+                }
+            }
+            let g = (sum / (n * n) as f64) as f32;
+            assert!((g - DIFFUSE_FRESNEL_TABLE[k]).abs() < 3e-5, "mu {mu}: integral {g} vs table {}", DIFFUSE_FRESNEL_TABLE[k]);
+        }
+    }
+
+    #[test]
+    fn diffuse_albedo_and_specular_lobe_split_the_mixture() {
+        // ∫ f cos = diffuse albedo + ∫ f_spec cos, each estimated by uniform hemisphere integration
+        for b in [Bsdf::new(Vec3::new(0.9, 0.8, 0.7), 0.0, 0.6, 1.5), Bsdf::new(Vec3::new(0.5, 0.6, 0.7), 0.3, 0.4, 1.5)] {
+            for mu in [0.95f32, 0.5, 0.15] {
+                let wo = Vec3::new((1.0 - mu * mu).sqrt(), 0.0, mu);
+                let n = 400_000u32;
+                let (mut all, mut spec) = (Vec3::ZERO, Vec3::ZERO);
+                for i in 0..n {
+                    let mut r = Rng::new(3, i, 0);
+                    let u = r.next_2d();
+                    let z = u[0];
+                    let rr = (1.0 - z * z).max(0.0).sqrt();
+                    let wi = Vec3::new(rr * (2.0 * PI * u[1]).cos(), rr * (2.0 * PI * u[1]).sin(), z);
+                    all += b.eval(wo, wi).0 * (2.0 * PI);
+                    spec += b.eval_specular(wo, wi) * (2.0 * PI);
+                }
+                let (all, spec) = (all / n as f32, spec / n as f32);
+                let diff = b.diffuse_albedo(mu);
+                assert!((all - spec - diff).abs().max_element() < 4e-3, "{b:?} mu {mu}: total {all} − specular {spec} vs diffuse albedo {diff}");
+                assert!(diff.min_element() > 0.0 && spec.max_element() > 0.0);
+            }
+        }
+        let lam = Bsdf::new(Vec3::splat(0.5), 0.0, 1.0, 1.5);
+        assert_eq!(lam.diffuse_albedo(0.3), Vec3::splat(0.5));
+        assert_eq!(lam.eval_specular(Vec3::Z, Vec3::Z), Vec3::ZERO);
+        assert!(!Bsdf::new(Vec3::splat(0.5), 1.0, 0.3, 1.5).has_diffuse());
     }
 
     #[test]

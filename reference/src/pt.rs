@@ -93,8 +93,9 @@ pub struct PtContext<'a> {
     pub lights: &'a Lights,
     pub caster: &'a dyn RayCaster,
     pub params: PtParams,
-    /// the IC final render (§3.3): at the first Lambertian vertex of a camera path, indirect diffuse light comes
-    /// from this cache; direct light (NEE + the MIS'd BSDF ray), glossy and specular paths stay path traced
+    /// the IC final render (§3.3): at a camera path's first vertex with a diffuse lobe (through delta bounces
+    /// only), the diffuse lobe's indirect light comes from this cache; direct light (NEE + the MIS'd BSDF ray)
+    /// and the specular lobes' indirect light stay path traced
     pub cache: Option<FinalCache<'a>>,
 }
 
@@ -180,6 +181,10 @@ impl PtContext<'_> {
         // the previous vertex was a cached one whose cache holds the environment: its BSDF ray counts no
         // environment, and a light it hits is weighed with the selection pmf that left the environment out
         let mut prev_no_env = false;
+        // the previous vertex was a cached one with a specular lobe too (glTF mixture): its BSDF ray's hit counts
+        // emission with the whole BSDF's weight, then the path goes on with the specular lobe's weight alone
+        // (the cache served the diffuse lobe)
+        let mut specular_beta: Option<Vec3> = None;
         for depth in 0..self.params.max_depth {
             let base = dims::bounce(depth);
             c.closest += 1;
@@ -211,7 +216,13 @@ impl PtContext<'_> {
                 l += beta * mat.emission * w;
             }
             if emission_only {
-                break;
+                match specular_beta.take() {
+                    Some(b) if b.max_element() > 0.0 => {
+                        beta = b;
+                        emission_only = false;
+                    }
+                    _ => break,
+                }
             }
             // shade on the side the ray came from (surfaces are two-sided for reflection)
             let wo_w = -ray.dir;
@@ -229,7 +240,7 @@ impl PtContext<'_> {
             let mut cached_e = None;
             let mut n_light = 1u32;
             if let Some(fc) = self.cache {
-                if diffuse_bounces == 0 && bsdf.is_lambertian() {
+                if diffuse_bounces == 0 && bsdf.has_diffuse() {
                     let reuse = match (depth, start.pixel, fc.primary) {
                         (0, Some(px), Some(pr)) => {
                             let i = match fc.window {
@@ -266,9 +277,11 @@ impl PtContext<'_> {
             let (ua, ub) = if qmc_vertex { ([0.0; 4], [0.0; 4]) } else { (rng.unit4(base), rng.unit4(base + 4)) };
 
             // the path's last vertex, lit by NEE alone (PathStart::nee_only_last)
+            // (a cached vertex with a specular lobe keeps its BSDF ray: the path goes on along that lobe)
+            let cached_mixture = cached_e.is_some() && !bsdf.is_lambertian();
             let last = start.nee_only_last
                 && bsdf.alpha >= crate::lights::NEE_ALONE_MIN_ALPHA
-                && (cached_e.is_some() || diffuse_bounces >= self.params.max_diffuse_bounces)
+                && ((cached_e.is_some() && !cached_mixture) || diffuse_bounces >= self.params.max_diffuse_bounces)
                 && lights.nee_alone_ok(sh.p);
             // next-event estimation: n_light samples, each MIS-weighted against the one BSDF ray by the power
             // heuristic over sample counts (n = 1: the usual one-sample weights, bit for bit)
@@ -299,7 +312,7 @@ impl PtContext<'_> {
             }
             let cached = cached_e.is_some();
             if let Some(e) = cached_e {
-                l += beta * bsdf.albedo * std::f32::consts::FRAC_1_PI * e;
+                l += beta * bsdf.diffuse_albedo(wo.z) * std::f32::consts::FRAC_1_PI * e;
             }
             if last {
                 break;
@@ -322,6 +335,11 @@ impl PtContext<'_> {
             if wi.dot(ng) <= 0.0 {
                 break; // shading normal sent the ray under the surface
             }
+            if cached_mixture {
+                // the same ray estimates the specular lobe's indirect light: f_spec·cos / pdf of the mixture
+                let w_spec = if s.delta { s.weight } else { bsdf.eval_specular(wo, s.wi) / s.pdf };
+                specular_beta = Some(beta * w_spec);
+            }
             beta *= s.weight;
             prev_pdf = s.pdf;
             prev_delta = s.delta;
@@ -335,6 +353,9 @@ impl PtContext<'_> {
                     break;
                 }
                 beta /= q;
+                if let Some(b) = specular_beta.as_mut() {
+                    *b /= q;
+                }
             }
             ray = Ray::new(origin, wi);
         }

@@ -61,6 +61,10 @@ impl Material {
     pub fn is_lambertian(&self) -> bool {
         self.metallic == 0.0 && self.roughness >= 1.0
     }
+    /// Has a diffuse lobe (metallic < 1): where the irradiance cache serves indirect light (`Bsdf::has_diffuse`).
+    pub fn has_diffuse(&self) -> bool {
+        self.metallic < 1.0
+    }
     pub fn is_emissive(&self) -> bool {
         self.emission.max_element() > 0.0
     }

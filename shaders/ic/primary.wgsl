@@ -34,7 +34,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     // gbuffer::footprint
     let fp = h.t * 2.0 * cam.tan_half_fov / f32(cam.height) / max(abs(dot(ng, d)), 0.2);
     var r = PrimaryIrradiance(s.p, h.prim, ng, fp, vec3<f32>(0.0), 0u, zero);
-    if (bsdf.p_spec == 0.0) {
+    if (bsdf_has_diffuse(bsdf)) {
         let lk = ic_lookup_grad(s.p, ng);
         if (lk.e.w >= cache_info.min_weight) {
             r.e = lk.e.xyz;

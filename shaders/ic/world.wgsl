@@ -1,5 +1,5 @@
 // Stage: ic/world · Twin: reference/src/ic/world.rs (§3.2, the world-space stage). Host side: gpu/src/ic/world.rs.
-// `candidates` traces the pass's eye paths to the first Lambertian vertex and appends the vertices whose cache
+// `candidates` traces the pass's eye paths (delta bounces) to the first vertex with a diffuse lobe and appends the vertices whose cache
 // lookup misses (atomic counter, any order); the host puts them in canonical (path) order with the radix sort
 // (`init_key_sort`, sort.wgsl, `gather`), reads their bounds (`bounds`) to fix the Z-curve frame, and sorts the
 // `morton` codes. The paper's greedy clustering is a chain of cuts 0 → next(0) → …, each cut a function of where
@@ -71,7 +71,8 @@ fn candidates(@builtin(global_invocation_id) gid: vec3<u32>) {
         let fs = facing(sh, wo_w);
         let ng = fs.ng;
         let ns = fs.ns;
-        if (mat.metallic == 0.0 && mat.roughness >= 1.0) {
+        // world.rs: Material::has_diffuse
+        if (mat.metallic < 1.0) {
             // the final render looks the cache up here: a miss is a candidate
             let lk = ic_lookup(sh.p, ng);
             if (lk.w >= cache_info.min_weight) {
@@ -92,7 +93,8 @@ fn candidates(@builtin(global_invocation_id) gid: vec3<u32>) {
         let u0 = rng_next(&rb);
         let u1 = rng_next(&rb);
         let s = bsdf_sample(bsdf, to_local(frame, wo_w), u_lobe, vec2<f32>(u0, u1));
-        if (!s.ok) {
+        // world.rs: the final render looks the cache up only before a path's first non-delta bounce
+        if (!s.ok || !s.delta) {
             return;
         }
         let wi = to_world(frame, s.wi);

@@ -44,6 +44,21 @@ fn bsdf_new(albedo: vec3<f32>, metallic: f32, roughness: f32, ior: f32) -> Bsdf 
     return Bsdf(albedo, metallic, alpha, f0d, p_spec);
 }
 
+// DIFFUSE_FRESNEL_TABLE (bsdf.rs: G(mu) = mean (1 - wo.h)^5 over the cosine-weighted hemisphere, mu = k/32)
+// comes from the prelude (gpu/src/shaders.rs)
+fn diffuse_fresnel(mu: f32) -> f32 {
+    let x = clamp(mu, 0.0, 1.0) * 32.0;
+    let i = min(u32(x), 31u);
+    let t = x - f32(i);
+    // a local copy: a const array is not indexable by a runtime value everywhere
+    var tab = DIFFUSE_FRESNEL_TABLE;
+    return tab[i] * (1.0 - t) + tab[i + 1u] * t;
+}
+
+fn bsdf_has_diffuse(b: Bsdf) -> bool {
+    return b.metallic < 1.0;
+}
+
 fn schlick1(f0: f32, c: f32) -> f32 {
     let m = clamp(1.0 - c, 0.0, 1.0);
     return f0 + (1.0 - f0) * m * m * m * m * m;
@@ -150,4 +165,30 @@ fn bsdf_sample(b: Bsdf, wo: vec3<f32>, u_lobe: f32, u: vec2<f32>) -> BsdfSample 
         return none;
     }
     return BsdfSample(wi, e.xyz / e.w, e.w, false, true);
+}
+
+// bsdf.rs Bsdf::diffuse_albedo: the diffuse lobe's directional albedo (what multiplies E/pi at a cached vertex)
+fn bsdf_diffuse_albedo(b: Bsdf, cos_o: f32) -> vec3<f32> {
+    if (b.p_spec == 0.0) {
+        return b.albedo;
+    }
+    var keep: f32;
+    if (b.alpha == 0.0) {
+        keep = 1.0 - schlick1(b.f0d, cos_o);
+    } else {
+        keep = (1.0 - b.f0d) * (1.0 - diffuse_fresnel(cos_o));
+    }
+    return b.albedo * ((1.0 - b.metallic) * keep);
+}
+
+// bsdf.rs Bsdf::eval_specular: the GGX lobe's f·cosθi alone
+fn bsdf_eval_specular(b: Bsdf, wo: vec3<f32>, wi: vec3<f32>) -> vec3<f32> {
+    if (wo.z <= 0.0 || wi.z <= 0.0 || b.p_spec == 0.0 || b.alpha == 0.0) {
+        return vec3<f32>(0.0);
+    }
+    let h = normalize(wo + wi);
+    let sc = spec_color(b, max(dot(wo, h), 0.0));
+    let a2 = b.alpha * b.alpha;
+    let g2 = 1.0 / (1.0 + smith_lambda(a2, wo) + smith_lambda(a2, wi));
+    return sc.xyz * (ggx_d(a2, h.z) * g2 / (4.0 * wo.z));
 }

@@ -1,6 +1,6 @@
 // Twin of reference/src/pt.rs::PtContext::trace (camera paths): NEE + MIS, bounce limits, roulette.
 // Needs `pt_params: PtParams` bound by the entry file, and lib/cache.wgsl (the IC final render, §3.3: indirect
-// diffuse at the first Lambertian vertex of a camera path comes from the cache when cache_info.enabled), and
+// diffuse at the first vertex with a diffuse lobe of a camera path comes from the cache when cache_info.enabled), and
 // `fn primary_reuse(pixel, prim, p, ng) -> vec4<f32>` from the entry file (ic/primary: the pixel's interpolation
 // reused on its surface, w = 1; w = 0: look the cache up).
 
@@ -33,6 +33,9 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
     var emission_only = false;
     // the previous vertex was cached by a cache holding the environment (pt.rs prev_no_env)
     var prev_no_env = false;
+    // pt.rs specular_beta: after a cached vertex with a specular lobe, the path goes on with that lobe's weight
+    var specular_beta = vec3<f32>(0.0);
+    var has_specular_beta = false;
     for (var depth = 0u; depth < pt_params.max_depth; depth++) {
         let base = dim_bounce(depth);
         res.closest += 1u;
@@ -69,7 +72,13 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
             l += beta * mat.emission * w;
         }
         if (emission_only) {
-            break;
+            if (has_specular_beta && max3(specular_beta) > 0.0) {
+                beta = specular_beta;
+                has_specular_beta = false;
+                emission_only = false;
+            } else {
+                break;
+            }
         }
         let wo_w = -d;
         let fs = facing(sh, wo_w);
@@ -85,7 +94,7 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
         var cached = false;
         var cached_e = vec3<f32>(0.0);
         var n_light = 1u;
-        if (cache_info.enabled != 0u && bounces == 0u && bsdf.p_spec == 0.0) {
+        if (cache_info.enabled != 0u && bounces == 0u && bsdf_has_diffuse(bsdf)) {
             var reuse = vec4<f32>(0.0);
             if (depth == 0u && pixel != NO_HIT) {
                 reuse = primary_reuse(pixel, hit.prim, sh.p, ng);
@@ -121,7 +130,9 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
             ub = rng_unit4(rng, base + 4u);
         }
         // the path's last vertex, lit by NEE alone (pt.rs: no sharp glossy lobe, far from the area lights)
-        let last = nee_only_last && bsdf.alpha >= NEE_ALONE_MIN_ALPHA && (cached || bounces >= pt_params.max_diffuse_bounces) && nee_alone_ok(sh.p);
+        // (a cached vertex with a specular lobe keeps its BSDF ray: the path goes on along that lobe)
+        let cached_mixture = cached && bsdf.p_spec != 0.0;
+        let last = nee_only_last && bsdf.alpha >= NEE_ALONE_MIN_ALPHA && ((cached && !cached_mixture) || bounces >= pt_params.max_diffuse_bounces) && nee_alone_ok(sh.p);
         let nl = f32(n_light);
         for (var k = 0u; k < n_light; k++) {
             var u_sel: f32;
@@ -159,7 +170,7 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
             }
         }
         if (cached) {
-            l += beta * bsdf.albedo * INV_PI * cached_e;
+            l += beta * bsdf_diffuse_albedo(bsdf, wo.z) * INV_PI * cached_e;
         }
         if (last) {
             break;
@@ -188,6 +199,15 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
         if (dot(wi, ng) <= 0.0) {
             break;
         }
+        if (cached_mixture) {
+            // the same ray estimates the specular lobe's indirect light: f_spec·cos / pdf of the mixture
+            var w_spec = s.weight;
+            if (!s.delta) {
+                w_spec = bsdf_eval_specular(bsdf, wo, s.wi) / s.pdf;
+            }
+            specular_beta = beta * w_spec;
+            has_specular_beta = true;
+        }
         beta *= s.weight;
         prev_pdf = s.pdf;
         prev_delta = s.delta;
@@ -204,6 +224,7 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
                 break;
             }
             beta /= q;
+            specular_beta /= q;
         }
         o = origin;
         d = wi;

@@ -185,7 +185,7 @@ pub fn create_ic_with(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildP
     let tg = Instant::now();
     let g = backend.gbuffer(cam, w, h)?;
     st.seconds_gbuffer = tg.elapsed().as_secs_f64();
-    let visible: Vec<bool> = g.pixels.iter().map(|p| p.hit() && ctx.scene.materials[p.material as usize].is_lambertian()).collect();
+    let visible: Vec<bool> = g.pixels.iter().map(|p| p.hit() && ctx.scene.materials[p.material as usize].has_diffuse()).collect();
     st.pixels_visible = visible.iter().filter(|&&v| v).count();
     let mut has_record = vec![false; (w * h) as usize];
     let seed = bp.ic.seed;

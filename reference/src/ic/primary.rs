@@ -115,7 +115,7 @@ pub fn primary_irradiance_window(ctx: &PtContext, cache: &IrradianceCache, cam: 
                 footprint: footprint(cam, h, hit.t, ng.dot(ray.dir)),
                 ..Default::default()
             };
-            if bsdf.is_lambertian() {
+            if bsdf.has_diffuse() {
                 let (lk, g) = cache.lookup_with_gradient(sh.p, ng);
                 if lk.hit(&cache.params) {
                     out.e = lk.e.to_array();

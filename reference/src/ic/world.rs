@@ -2,8 +2,9 @@
 //! acceptable, sorted on a 3D Z-curve, grouped into clusters whose bounding box stays under a size limit, and a
 //! few candidates with distinct normals taken from each cluster (the paper's Cornell-corner argument).
 //!
-//! Rays follow the final render's paths: jittered through the pixels, through delta and glossy bounces, to the
-//! first Lambertian vertex — where the final render looks the cache up. A vertex whose lookup misses (Σw below
+//! Rays follow the final render's paths: jittered through the pixels, through delta bounces, to the first vertex
+//! with a diffuse lobe — where the final render looks the cache up (a path whose BSDF sample is not a delta
+//! lobe before that vertex never looks it up, so it gives no candidate). A vertex whose lookup misses (Σw below
 //! the minimum weight) becomes a candidate. (The paper keeps points "at every bounce"; our final render only ever
 //! looks up at that vertex, so records elsewhere would never be used.)
 use super::cache::IrradianceCache;
@@ -90,7 +91,7 @@ pub fn candidates(ctx: &PtContext, cache: &IrradianceCache, cam: &Camera, w: u32
                 if ns.dot(wo_w) <= 0.0 {
                     ns = ng;
                 }
-                if mat.is_lambertian() {
+                if mat.has_diffuse() {
                     let l = cache.lookup(sh.p, ng);
                     if l.hit(&cache.params) {
                         return None;
@@ -102,6 +103,10 @@ pub fn candidates(ctx: &PtContext, cache: &IrradianceCache, cam: &Camera, w: u32
                 let mut rr = rng.at(dims::bounce(depth) + dims::BSDF_LOBE);
                 let (u_lobe, u) = (rr.next_f32(), rr.next_2d());
                 let s = bsdf.sample(frame.to_local(wo_w), u_lobe, u)?;
+                if !s.delta {
+                    // the final render looks the cache up only before a path's first non-delta bounce
+                    return None;
+                }
                 let wi = frame.to_world(s.wi);
                 if wi.dot(ng) <= 0.0 {
                     return None;
