@@ -344,6 +344,8 @@ fn ic_final_render_with_a_cached_glossy_floor_matches_the_cpu() {
     // emission with the whole BSDF and continues with the specular lobe's weight (pt.rs specular_beta)
     // (plain lookups: see the cached-sky case below)
     final_render_of("stability/glossy-floor.gltf", None, false, 1);
+    // the teapot (roughness 0.5) under a cached white sky: the specular lobe's ray counts the sky
+    final_render_of("teapot/utah-teapot.gltf", Some([1.0, 1.0, 1.0]), false, 1);
 }
 
 #[test]

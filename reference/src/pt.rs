@@ -195,6 +195,10 @@ impl PtContext<'_> {
                 if count_env && scene.environment.max_element() > 0.0 {
                     let w = if prev_delta { 1.0 } else { power_heuristic(prev_pdf, prev_nl * lights.pdf_environment()) };
                     l += beta * scene.environment * w;
+                } else if let (true, Some(b)) = (prev_no_env, specular_beta) {
+                    // a cache holding the sky serves the diffuse lobe's share of it; the specular lobe's share is
+                    // this ray's alone (NEE there left the sky out)
+                    l += b * scene.environment;
                 }
                 break;
             };
@@ -215,8 +219,10 @@ impl PtContext<'_> {
                 };
                 l += beta * mat.emission * w;
             }
+            // (a weight left by a delta sample is the path's own beta, and not the next vertex's to use)
+            let spec_beta = specular_beta.take();
             if emission_only {
-                match specular_beta.take() {
+                match spec_beta {
                     Some(b) if b.max_element() > 0.0 => {
                         beta = b;
                         emission_only = false;

@@ -52,6 +52,9 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
                     w = power_heuristic(prev_pdf, prev_nl * pdf_environment());
                 }
                 l += beta * scene_info.environment * w;
+            } else if (prev_no_env && has_specular_beta) {
+                // pt.rs: the specular lobe's share of a cached sky is this ray's alone
+                l += specular_beta * scene_info.environment;
             }
             break;
         }
@@ -74,12 +77,13 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
         if (emission_only) {
             if (has_specular_beta && max3(specular_beta) > 0.0) {
                 beta = specular_beta;
-                has_specular_beta = false;
                 emission_only = false;
             } else {
                 break;
             }
         }
+        // (a weight left by a delta sample is the path's own beta, and not the next vertex's to use)
+        has_specular_beta = false;
         let wo_w = -d;
         let fs = facing(sh, wo_w);
         let ng = fs.ng;
