@@ -232,10 +232,10 @@ pub struct IcArgs {
     /// too noisy and cost 0.4–1.1 dB; the gradient still limits the radii)
     #[arg(long)]
     pub ic_translational_gradient: bool,
-    /// the records hold the environment's (sky's) light too, and NEE at a cached vertex samples the other lights
-    /// only: less noise under an open sky, but a sky seen through openings interpolates with a bias
+    /// the records hold indirect light only, and NEE at a cached vertex samples the sky too (by default the cache
+    /// holds the sky's light: far less noise under a sky, a small bias where it is seen through an opening)
     #[arg(long)]
-    pub ic_environment: bool,
+    pub ic_no_environment: bool,
     /// hemisphere rays of the first evaluation round, rounded up to a power of two, at least 64 (the paper: 1024)
     #[arg(long, default_value_t = crate::reference::ic::IcParams::default().initial_rays, value_name = "N")]
     pub ic_rays: u32,
@@ -279,7 +279,7 @@ impl IcArgs {
         b.ic.neighbour_clamping = !self.ic_no_neighbour_clamping;
         b.ic.gradients = !self.ic_no_gradients;
         b.ic.translational_extrapolation = self.ic_translational_gradient;
-        b.ic.cache_environment = self.ic_environment;
+        b.ic.cache_environment = !self.ic_no_environment;
         b.ic.initial_rays = self.ic_rays.max(64).next_power_of_two();
         b.ic.max_round_rays = self.ic_max_rays.max(b.ic.initial_rays);
         b.ic.round_growth = self.ic_round_growth;
@@ -543,7 +543,7 @@ pub fn parse_crop(s: &str) -> Result<crate::reference::pt::Window> {
 /// ignored (and said to be).
 pub const IC_BUILD_FLAGS: [&str; 18] = [
     "ic_accuracy", "ic_max_passes", "ic_min_candidates", "ic_kappa", "ic_radius_scale", "ic_min_spacing", "ic_max_spacing",
-    "ic_clamp_k", "ic_clamp_angle", "ic_no_neighbour_clamping", "ic_no_gradients", "ic_translational_gradient", "ic_environment", "ic_rays", "ic_max_rays", "ic_round_growth", "ic_error_floor", "ic_world_paths",
+    "ic_clamp_k", "ic_clamp_angle", "ic_no_neighbour_clamping", "ic_no_gradients", "ic_translational_gradient", "ic_no_environment", "ic_rays", "ic_max_rays", "ic_round_growth", "ic_error_floor", "ic_world_paths",
 ];
 
 pub fn build_flags_given(render: &clap::ArgMatches) -> Vec<String> {

@@ -175,14 +175,14 @@ fn a_record_under_a_constant_sky_sees_pi_times_the_radiance() {
     let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
     let mut recs = vec![IcRecord::new(Vec3::new(0.1, 0.0, 0.2), Vec3::Y, 0.01, 1.0)];
     // the paper's sequence 1024, 4096, … (the default first round is 256)
-    let params = IcParams { initial_rays: 1024, ..Default::default() };
+    let params = IcParams { initial_rays: 1024, cache_environment: false, ..Default::default() };
     evaluate(&mut recs, 0, &ctx, &params, Content::Total, None);
     let want = s.environment * std::f32::consts::PI;
     assert!(((recs[0].irradiance() - want) / want).abs().max_element() < 1e-4, "{:?} vs {want}", recs[0].e);
     assert_eq!(recs[0].samples, 1024, "a noiseless record stops after the first round");
     assert!(recs[0].hmd.is_infinite(), "no hits: infinite harmonic mean distance");
     assert_eq!(recs[0].radius, 1.0, "no hits: the radius is R_max");
-    // the same record as the IC caches it: the sky is direct light, so no indirect irradiance
+    // the same record as an IC that leaves the sky out caches it: the sky is direct light, no indirect irradiance
     let mut recs = vec![IcRecord::new(Vec3::new(0.1, 0.0, 0.2), Vec3::Y, 0.01, 1.0)];
     evaluate(&mut recs, 0, &ctx, &params, Content::Indirect, None);
     assert_eq!(recs[0].irradiance(), Vec3::ZERO);

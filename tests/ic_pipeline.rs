@@ -86,7 +86,9 @@ fn without_indirect_light_ic_equals_pt() {
         let cam = s.camera(None).unwrap();
         let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
         let pt_img = pt::render(&ctx, &cam, 16, 16, Budget::Spp(16), &());
-        let (cache, _, _) = create_ic(&ctx, &cam, 16, 16, &BuildParams { max_passes: 2, ..Default::default() }, None, &());
+        // (a cache that leaves the sky out: the sky-holding one is a_cache_holding_the_sky_renders_…)
+        let ic = irrcache::reference::ic::IcParams { cache_environment: false, ..Default::default() };
+        let (cache, _, _) = create_ic(&ctx, &cam, 16, 16, &BuildParams { max_passes: 2, ic, ..Default::default() }, None, &());
         assert!(cache.records.iter().all(|r| r.e == [0.0; 3]), "{f}: a plane alone has no indirect light");
         // one light sample: with an all-zero cache the IC final render is the path tracer in expectation; under
         // the sun alone sample for sample (a delta light's NEE weight is 1 either way), while under the sky its

@@ -82,11 +82,11 @@ pub struct IcParams {
     #[serde(default = "default_error_floor")]
     pub error_floor: f32,
     /// the records hold the environment's light too (hemisphere rays that miss count the environment), and the
-    /// final render's NEE at a cached vertex leaves the environment out (`--ic-environment`). Off by default: on
-    /// Sponza at 256 px it gained 0.4–0.7 dB at equal spp, but a sky seen through an opening (the skylight
-    /// fixture) changes faster than the records' harmonic-mean radii assume, and interpolating it was 3.8 %
-    /// too bright at 64 px (0.7 % with 4× denser records). Caches written before this field hold indirect light
-    /// only (serde default false)
+    /// final render's NEE at a cached vertex leaves the environment out (Radiance's way with glow sources; off with
+    /// `--ic-no-environment`). On by default: once Sponza's vault was cached it took Sponza 512 px from 40.05 to
+    /// 42.26 dB at 64 spp, in less time, and Sibenik +0.25 dB. The cost: a sky seen through a roof opening (the
+    /// skylight fixture with a sky) interpolates 3.4 % too bright at 64 px, against 0.7 % without. Caches written
+    /// before this field hold indirect light only (serde default false)
     #[serde(default)]
     pub cache_environment: bool,
     /// rays per sector group: 32·k (coherent groups on the GPU)
@@ -136,7 +136,7 @@ impl Default for IcParams {
             max_round_rays: 65536,
             round_growth: default_round_growth(),
             error_floor: default_error_floor(),
-            cache_environment: false,
+            cache_environment: true,
             group_rays: 32,
             kappa: 1.0,
             radius_scale: 0.5,
