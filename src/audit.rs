@@ -30,8 +30,8 @@ pub struct AuditParams {
     pub width: u32,
     pub ref_spp: u32,
     pub pt_ladder: Vec<u32>,
-    /// (record accuracy, final-render spp)
-    pub ic_ladder: Vec<(f32, u32)>,
+    /// (record accuracy, final-render spp, first-round rays if not the default)
+    pub ic_ladder: Vec<IcRung>,
     pub lookups: usize,
     pub seed: u32,
     /// the IC final render's settings (ic/primary, light samples at a cached vertex)
@@ -40,9 +40,38 @@ pub struct AuditParams {
     pub resolutions: Vec<u32>,
 }
 
+/// One IC run of the audit's ladder: `--ic ACC:SPP[:RAYS]`. Written to report.json as [acc, spp] or
+/// [acc, spp, rays].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IcRung {
+    pub accuracy: f32,
+    pub spp: u32,
+    /// rays of the first evaluation round (`IcParams::initial_rays`; None: the default)
+    pub rays: Option<u32>,
+}
+
+impl IcRung {
+    pub fn new(accuracy: f32, spp: u32) -> IcRung {
+        IcRung { accuracy, spp, rays: None }
+    }
+}
+
+impl serde::Serialize for IcRung {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeSeq;
+        let mut q = s.serialize_seq(Some(2 + self.rays.is_some() as usize))?;
+        q.serialize_element(&self.accuracy)?;
+        q.serialize_element(&self.spp)?;
+        if let Some(r) = self.rays {
+            q.serialize_element(&r)?;
+        }
+        q.end()
+    }
+}
+
 impl Default for AuditParams {
     fn default() -> Self {
-        AuditParams { width: 64, ref_spp: 2048, pt_ladder: vec![4, 16, 64, 256], ic_ladder: vec![(0.4, 4), (0.2, 16), (0.1, 64)], lookups: 100_000, seed: 0, final_params: FinalParams::default(), resolutions: vec![] }
+        AuditParams { width: 64, ref_spp: 2048, pt_ladder: vec![4, 16, 64, 256], ic_ladder: vec![IcRung::new(0.4, 4), IcRung::new(0.2, 16), IcRung::new(0.1, 64)], lookups: 100_000, seed: 0, final_params: FinalParams::default(), resolutions: vec![] }
     }
 }
 
@@ -317,13 +346,20 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
     }
     // IC ladder (CPU)
     let mut ic_runs: Vec<(usize, Image, f32)> = Vec::new();
-    for &(acc, spp) in &p.ic_ladder {
-        steps.next(format!("{}: IC accuracy {acc}, {spp} spp", scene.name));
+    for &IcRung { accuracy: acc, spp, rays } in &p.ic_ladder {
+        let rays_note = rays.map(|r| format!(", {r} rays")).unwrap_or_default();
+        steps.next(format!("{}: IC accuracy {acc}, {spp} spp{rays_note}", scene.name));
         let mut bp = BuildParams::default();
         bp.ic.accuracy = acc;
         bp.ic.seed = p.seed;
+        if let Some(r) = rays {
+            bp.ic.initial_rays = r;
+        }
         let t = Instant::now();
-        let dump = out.join(format!("dump-{name}-ic{acc}"));
+        let dump = out.join(match rays {
+            Some(r) => format!("dump-{name}-ic{acc}-r{r}"),
+            None => format!("dump-{name}-ic{acc}"),
+        });
         let before = gpu.map(|g| g.stage_seconds.lock().unwrap().clone());
         // the build and the final render on the audit's device (GPU: every stage but insertion)
         let (cache, _g, st) = pipeline::build_cache(dev, &ctx, &cam, w, h, &bp, Some(&dump), progress)?;
@@ -335,7 +371,7 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             now.into_iter().map(|(k, v)| (k.clone(), v - b.get(&k).copied().unwrap_or(0.0))).filter(|(_, d)| *d > 0.0).collect()
         });
         let (pl, ps, fl, rm, eh, ep) = score(&r.image, &reference)?;
-        let setting = format!("accuracy {acc}, {spp} spp");
+        let setting = format!("accuracy {acc}, {spp} spp{rays_note}");
         crate::report::write_views(out, &scene.name, "ic", &setting, &r.image, &reference)?;
         runs.push(Run {
             method: "ic".into(),
@@ -549,7 +585,7 @@ fn f(x: f64, d: usize) -> String {
 pub fn markdown(r: &AuditReport) -> String {
     let mut s = String::new();
     s.push_str(&format!("# irrcache audit\n\nMachine: {} ({} logical CPUs, {} threads), {}. Device: {}. Backend: {:?}.\n\n", r.machine.cpu, r.machine.logical_cpus, r.machine.threads, r.machine.os, r.device, r.backend));
-    s.push_str(&format!("Settings: width {} px, reference {} spp, PT ladder {:?} spp, IC ladder (record accuracy, final spp) {:?}. {}\n\n", r.params.width, r.params.ref_spp, r.params.pt_ladder, r.params.ic_ladder, r.denoiser));
+    s.push_str(&format!("Settings: width {} px, reference {} spp, PT ladder {:?} spp, IC ladder (record accuracy, final spp[, first-round rays]) {}. {}\n\n", r.params.width, r.params.ref_spp, r.params.pt_ladder, r.params.ic_ladder.iter().map(|g| format!("{}:{}{}", g.accuracy, g.spp, g.rays.map(|x| format!(":{x}")).unwrap_or_default())).collect::<Vec<_>>().join(", "), r.denoiser));
     s.push_str("Image viewer (every run beside the reference, split, zoom, exposure, ×16 difference and FLIP maps): [report.html](report.html).\n\n");
     s.push_str("Charts: [psnr-vs-time.svg](psnr-vs-time.svg) ([png](psnr-vs-time.png)), [flip-vs-time.svg](flip-vs-time.svg) ([png](flip-vs-time.png)).\n\n");
     s.push_str("## Table 1: 100k–1M lookups, validity-radius clamping off vs on (neighbour clamping on in both)\n\n| scene | records | off ns/lookup | on ns/lookup | acceleration | visited off/on | PSNR cost dB |\n|---|---|---|---|---|---|---|\n");

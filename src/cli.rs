@@ -75,8 +75,9 @@ pub struct AuditArgs {
     /// PT ladder: samples per pixel of each run, comma-separated
     #[arg(long, value_delimiter = ',', default_value = "4,16,64,256", value_name = "SPP,...")]
     pub pt_spp: Vec<u32>,
-    /// IC ladder: record accuracy (0, 1] : final-render samples per pixel (>= 1) of each run, comma-separated
-    #[arg(long, value_delimiter = ',', default_value = "0.4:4,0.2:16,0.1:64", value_name = "ACC:SPP,...")]
+    /// IC ladder: record accuracy (0, 1] : final-render samples per pixel (>= 1) [: first-round rays, as
+    /// --ic-rays] of each run, comma-separated
+    #[arg(long, value_delimiter = ',', default_value = "0.4:4,0.2:16,0.1:64", value_name = "ACC:SPP[:RAYS],...")]
     pub ic: Vec<String>,
     /// cache lookups for the paper's Table 1 (0: skip it)
     #[arg(long, default_value_t = 100_000, value_name = "N")]
@@ -566,16 +567,29 @@ pub fn check_dump_dir(d: &std::path::Path) -> Result<()> {
     Ok(())
 }
 
-/// The audit's `--ic ACC:SPP,...` ladder, range-checked: accuracy in (0, 1], spp in [1, 2^20].
-pub fn parse_ic_ladder(v: &[String]) -> Result<Vec<(f32, u32)>> {
+/// The audit's `--ic ACC:SPP[:RAYS],...` ladder, range-checked: accuracy in (0, 1], spp in [1, 2^20], the
+/// optional first-round rays as `--ic-rays` (rounded up to a power of two, at least 64).
+pub fn parse_ic_ladder(v: &[String]) -> Result<Vec<crate::audit::IcRung>> {
     v.iter()
         .map(|x| {
-            let (acc, spp) = x.split_once(':').with_context(|| format!("--ic {x}: expected accuracy:spp, e.g. 0.1:64"))?;
+            let mut it = x.split(':');
+            let (Some(acc), Some(spp)) = (it.next(), it.next()) else { bail!("--ic {x}: expected accuracy:spp[:rays], e.g. 0.1:64 or 0.2:64:1024") };
             let acc: f32 = acc.parse().with_context(|| format!("--ic {x}: accuracy"))?;
             let spp: u32 = spp.parse().with_context(|| format!("--ic {x}: spp"))?;
             above("--ic accuracy", acc as f64, 0.0, 1.0)?;
             within("--ic spp", spp, 1, MAX_SPP)?;
-            Ok((acc, spp))
+            let rays = match it.next() {
+                None => None,
+                Some(r) => {
+                    let r: u32 = r.parse().with_context(|| format!("--ic {x}: rays"))?;
+                    within("--ic rays", r, 1, MAX_RAYS)?;
+                    Some(r.max(64).next_power_of_two())
+                }
+            };
+            if it.next().is_some() {
+                bail!("--ic {x}: expected accuracy:spp[:rays]");
+            }
+            Ok(crate::audit::IcRung { accuracy: acc, spp, rays })
         })
         .collect()
 }

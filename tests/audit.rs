@@ -53,11 +53,20 @@ fn audit_smoke() {
     assert!(first("pt+oidn") > first("pt"), "OIDN must improve the 4-spp image");
     let md = std::fs::read_to_string(d.join("report.md")).unwrap();
     assert!(md.contains("Table 1") && md.contains("Table 2") && md.contains("Machine:"));
-    // the reference is cached: a second run reuses it
-    let o = Command::new(env!("CARGO_BIN_EXE_irrcache")).args(["audit", "--width", "24", "--ref-spp", "512", "--pt-spp", "4,16", "--ic", "0.4:4,0.2:16", "--lookups", "0", "-q", "--out"]).arg(&d).output().unwrap();
-    assert!(o.status.success());
+    // the reference is cached: a second run reuses it; a rung may set the first round's rays (ACC:SPP:RAYS)
+    let o = Command::new(env!("CARGO_BIN_EXE_irrcache")).args(["audit", "--width", "24", "--ref-spp", "512", "--pt-spp", "4,16", "--ic", "0.4:4,0.4:4:1000", "--lookups", "0", "-q", "--out"]).arg(&d).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let r: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("report.json")).unwrap()).unwrap();
     assert_eq!(r["scenes"][0]["reference_cached"], true);
+    let runs = r["scenes"][0]["runs"].as_array().unwrap();
+    let spr = |setting: &str| runs.iter().find(|x| x["method"] == "ic" && x["setting"] == setting).unwrap_or_else(|| panic!("no IC run {setting}"))["samples_per_record"].as_f64().unwrap();
+    let (plain, more) = (spr("accuracy 0.4, 4 spp"), spr("accuracy 0.4, 4 spp, 1024 rays"));
+    assert!(more >= 1024.0 && more > plain, "a 1024-ray first round: {more} samples per record against {plain}");
+    assert_eq!(r["params"]["ic_ladder"][1], serde_json::json!([0.4, 4, 1024]), "report.json writes the rung with its rays");
+    for bad in ["0.2", "0.2:16:64:1", "0.2:16:x"] {
+        let o = Command::new(env!("CARGO_BIN_EXE_irrcache")).args(["audit", "--ic", bad, "-q", "--out"]).arg(&d).output().unwrap();
+        assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--ic"), "--ic {bad} must be refused");
+    }
 }
 
 #[test]

@@ -65,9 +65,14 @@ pub struct IcParams {
     /// a lookup averages ~10 records, and on Sibenik 10 % cost 3× the build for +0.5 dB at equal spp, on the
     /// Cornell box 0.2 dB)
     pub accuracy: f32,
-    /// rays of the first round (paper: 1024; here 256: at the equal-time PSNRs the audit measures, a 1024-ray first
-    /// round cost 4× the build for ~0.5 dB on the Cornell box — records that need more still get them from
-    /// the later rounds); each later round uses 4× the previous
+    /// rays of the first round (paper: 1024; here 512). Once the cache held the sky and glossy mixtures, record
+    /// noise became Sibenik's largest error. At 512 px and equal time, 256 → 512 rays moved the three scenes
+    /// differently (BENCHMARKS.md, session 6):
+    /// - Sibenik: 5.5 → 6.2× sooner than PT.
+    /// - Sponza: 9.1 → 9.6×.
+    /// - the Cornell box (256²): 4.3 → 3.7×; 1024 rays would take it to 2.7×.
+    ///
+    /// Records that need more still get them from the later rounds (`round_growth`).
     pub initial_rays: u32,
     /// the largest round (paper's sequence 1024, 4096, 16384, 65536)
     pub max_round_rays: u32,
@@ -132,7 +137,7 @@ impl Default for IcParams {
     fn default() -> Self {
         IcParams {
             accuracy: 0.2,
-            initial_rays: 256,
+            initial_rays: 512,
             max_round_rays: 65536,
             round_growth: default_round_growth(),
             error_floor: default_error_floor(),
