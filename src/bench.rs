@@ -248,7 +248,8 @@ pub fn lookups_on(scene: &Scene, cam: &Camera, w: u32, h: u32, stride: u32, look
             }
         }
     }
-    let base = IcParams { initial_rays: rays, max_round_rays: rays, accuracy: 0.0, ..IcParams::default() };
+    // the paper's Table 1 setting: neighbour clamping on in both
+    let base = IcParams { initial_rays: rays, max_round_rays: rays, accuracy: 0.0, neighbour_clamping: true, ..IcParams::default() };
     irrcache_reference::ic::evaluate::evaluate(&mut batch, 0, &ctx, &base, irrcache_reference::ic::evaluate::Content::Indirect, None);
     // the reference: direct evaluation at every pixel centre (4× the record rays)
     let mut direct: Vec<IcRecord> = vis.iter().flatten().map(|v| IcRecord::new(v.p, v.n, 0.0, f32::INFINITY)).collect();

@@ -223,9 +223,9 @@ pub struct IcArgs {
     /// validity-radius clamping: minimum angle between neighbour directions, in degrees
     #[arg(long, default_value_t = crate::reference::ic::IcParams::default().clamp_angle_deg, value_name = "DEGREES")]
     pub ic_clamp_angle: f32,
-    /// turn Křivánek neighbour clamping off
+    /// turn Křivánek neighbour clamping on (R_i ≤ R_j + d_ij; off by default: it cost records and PSNR)
     #[arg(long)]
-    pub ic_no_neighbour_clamping: bool,
+    pub ic_neighbour_clamping: bool,
     /// turn irradiance gradients off
     #[arg(long)]
     pub ic_no_gradients: bool,
@@ -277,7 +277,7 @@ impl IcArgs {
         b.ic.validity_clamping = self.ic_clamp_k > 0;
         b.ic.clamp_k = self.ic_clamp_k.max(1);
         b.ic.clamp_angle_deg = self.ic_clamp_angle;
-        b.ic.neighbour_clamping = !self.ic_no_neighbour_clamping;
+        b.ic.neighbour_clamping = self.ic_neighbour_clamping;
         b.ic.gradients = !self.ic_no_gradients;
         b.ic.translational_extrapolation = self.ic_translational_gradient;
         b.ic.cache_environment = !self.ic_no_environment;
@@ -544,7 +544,7 @@ pub fn parse_crop(s: &str) -> Result<crate::reference::pt::Window> {
 /// ignored (and said to be).
 pub const IC_BUILD_FLAGS: [&str; 18] = [
     "ic_accuracy", "ic_max_passes", "ic_min_candidates", "ic_kappa", "ic_radius_scale", "ic_min_spacing", "ic_max_spacing",
-    "ic_clamp_k", "ic_clamp_angle", "ic_no_neighbour_clamping", "ic_no_gradients", "ic_translational_gradient", "ic_no_environment", "ic_rays", "ic_max_rays", "ic_round_growth", "ic_error_floor", "ic_world_paths",
+    "ic_clamp_k", "ic_clamp_angle", "ic_neighbour_clamping", "ic_no_gradients", "ic_translational_gradient", "ic_no_environment", "ic_rays", "ic_max_rays", "ic_round_growth", "ic_error_floor", "ic_world_paths",
 ];
 
 pub fn build_flags_given(render: &clap::ArgMatches) -> Vec<String> {

@@ -423,7 +423,8 @@ fn batch_insertion_on_the_cornell_box() {
             }
         }
     }
-    let params = IcParams { initial_rays: 256, max_round_rays: 256, ..Default::default() };
+    // (neighbour clamping on: the second batch's records may lower the first's radii)
+    let params = IcParams { initial_rays: 256, max_round_rays: 256, neighbour_clamping: true, ..Default::default() };
     let mut cache = IrradianceCache::new(params);
     let half = batch.split_off(batch.len() / 2);
     let st1 = cache.insert(batch, &ctx);

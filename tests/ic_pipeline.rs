@@ -253,7 +253,8 @@ fn a_pass_relooks_every_pixel_whose_interpolation_changed() {
     let visible: Vec<bool> = g.pixels.iter().map(|p| p.hit()).collect();
     let rec = |i: usize| IcRecord::new(g.pixels[i].p(), g.pixels[i].n(), 1.5 * g.pixels[i].footprint, 20.0 * g.pixels[i].footprint);
     let hits: Vec<usize> = (0..g.pixels.len()).filter(|&i| visible[i]).collect();
-    let mut cache = IrradianceCache::new(BuildParams::default().ic);
+    // (neighbour clamping on, which lowers old radii: the case the dirty region must cover)
+    let mut cache = IrradianceCache::new(irrcache::reference::ic::IcParams { neighbour_clamping: true, ..BuildParams::default().ic });
     cache.insert(hits.iter().step_by(97).map(|&i| rec(i)).collect(), &ctx);
     let before = interpolate_image(&cache, &g, &visible);
     let radii: Vec<f32> = cache.records.iter().map(|r| r.radius).collect();

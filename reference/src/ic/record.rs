@@ -106,7 +106,12 @@ pub struct IcParams {
     pub clamp_k: u32,
     /// a neighbour is skipped when its direction is within this angle of one already taken [degrees]
     pub clamp_angle_deg: f32,
-    /// Křivánek neighbour clamping
+    /// Křivánek neighbour clamping (R_i ≤ R_j + d_ij). Off by default (`--ic-neighbour-clamping` turns it on). Once
+    /// the records were less noisy (512-ray first round), it only cut radii and let the world passes fill holes.
+    /// At 512 px, interleaved, dropping it gave:
+    /// - Sibenik: 17,232 → 15,150 records, 38.24 → 38.65 dB, total 19.6 → 15.4 s;
+    /// - Sponza: 14,085 → 11,637 records, −0.38 dB in 22 % less time;
+    /// - the Cornell box: −0.12 dB in 6 % less time.
     pub neighbour_clamping: bool,
     /// gradients in evaluation (the translational one also limits the radius, R ≤ E/|∇ₜE|) and the rotational
     /// one in interpolation
@@ -148,7 +153,7 @@ impl Default for IcParams {
             validity_clamping: true,
             clamp_k: 5,
             clamp_angle_deg: 30.0,
-            neighbour_clamping: true,
+            neighbour_clamping: false,
             gradients: true,
             translational_extrapolation: false,
             min_weight: 0.1,
