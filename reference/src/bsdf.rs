@@ -11,8 +11,8 @@ use std::f32::consts::{FRAC_1_PI, PI};
 /// G(μ) = ∫ (1 − wo·h)⁵ cosθi/π dωi for wo·n = μ = k/32, k = 0..=32: the part of the glTF mixture's diffuse lobe
 /// that Schlick's term at the half vector takes away, averaged over the cosine-weighted hemisphere (so the
 /// lobe's directional albedo is base·(1 − metallic)·(1 − f0)·(1 − G(μ)); quadrature on 2048² cosine-distributed
-/// points, re-derived by `bsdf::tests::the_diffuse_fresnel_table_is_the_integral`; shaders/lib/bsdf.wgsl holds
-/// the same numbers)
+/// points, re-derived by `bsdf::tests::the_diffuse_fresnel_table_is_the_integral`; the shaders get these numbers
+/// through gpu/src/shaders.rs's prelude)
 pub const DIFFUSE_FRESNEL_TABLE: [f32; 33] = [
     0.028156, 0.025753, 0.023505, 0.021407, 0.019453, 0.017637, 0.015953, 0.014395, 0.012955, 0.011627, 0.010404,
     0.009281, 0.008252, 0.007310, 0.006450, 0.005668, 0.004957, 0.004313, 0.003731, 0.003208, 0.002739, 0.002319,
@@ -126,9 +126,16 @@ impl Bsdf {
         }
         let h = (wo + wi).normalize();
         let (fs, _) = self.spec_color(wo.dot(h).max(0.0));
+        self.ggx_lobe(wo, wi, h, fs).0
+    }
+
+    /// The GGX lobe's f·cosθi at half vector h with Fresnel colour fs, and its D(h) (for the lobe's pdf).
+    #[inline]
+    fn ggx_lobe(&self, wo: Vec3, wi: Vec3, h: Vec3, fs: Vec3) -> (Vec3, f32) {
         let a2 = self.alpha * self.alpha;
+        let d = ggx_d(a2, h.z);
         let g2 = 1.0 / (1.0 + smith_lambda(a2, wo) + smith_lambda(a2, wi));
-        fs * (ggx_d(a2, h.z) * g2 / (4.0 * wo.z))
+        (fs * (d * g2 / (4.0 * wo.z)), d)
     }
 
     /// Specular colour F(cos) of the mixture: dielectric scalar Fresnel and metal Schlick with F0 = base colour.
@@ -157,11 +164,8 @@ impl Bsdf {
             let (_, fd_n) = self.spec_color(wo.z);
             return (self.albedo * ((1.0 - self.metallic) * (1.0 - fd_n) * FRAC_1_PI * wi.z), pdf_diff);
         }
-        let a2 = self.alpha * self.alpha;
-        let d = ggx_d(a2, h.z);
-        let g2 = 1.0 / (1.0 + smith_lambda(a2, wo) + smith_lambda(a2, wi));
-        let spec = fs * (d * g2 / (4.0 * wo.z));
-        let g1 = 1.0 / (1.0 + smith_lambda(a2, wo));
+        let (spec, d) = self.ggx_lobe(wo, wi, h, fs);
+        let g1 = 1.0 / (1.0 + smith_lambda(self.alpha * self.alpha, wo));
         let pdf_spec = g1 * d / (4.0 * wo.z);
         (diffuse + spec, self.p_spec * pdf_spec + pdf_diff)
     }

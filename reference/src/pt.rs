@@ -284,10 +284,11 @@ impl PtContext<'_> {
 
             // the path's last vertex, lit by NEE alone (PathStart::nee_only_last)
             // (a cached vertex with a specular lobe keeps its BSDF ray: the path goes on along that lobe)
-            let cached_mixture = cached_e.is_some() && !bsdf.is_lambertian();
+            let cached = cached_e.is_some();
+            let cached_mixture = cached && !bsdf.is_lambertian();
             let last = start.nee_only_last
                 && bsdf.alpha >= crate::lights::NEE_ALONE_MIN_ALPHA
-                && ((cached_e.is_some() && !cached_mixture) || diffuse_bounces >= self.params.max_diffuse_bounces)
+                && ((cached && !cached_mixture) || diffuse_bounces >= self.params.max_diffuse_bounces)
                 && lights.nee_alone_ok(sh.p);
             // next-event estimation: n_light samples, each MIS-weighted against the one BSDF ray by the power
             // heuristic over sample counts (n = 1: the usual one-sample weights, bit for bit)
@@ -316,7 +317,6 @@ impl PtContext<'_> {
                     }
                 }
             }
-            let cached = cached_e.is_some();
             if let Some(e) = cached_e {
                 l += beta * bsdf.diffuse_albedo(wo.z) * std::f32::consts::FRAC_1_PI * e;
             }

@@ -81,6 +81,14 @@ fn smith_lambda(a2: f32, w: vec3<f32>) -> f32 {
     return 0.5 * (-1.0 + sqrt(1.0 + a2 * t2));
 }
 
+// bsdf.rs Bsdf::ggx_lobe: the GGX lobe's f·cosθi at half vector h with Fresnel colour fs (.xyz), and D(h) (.w)
+fn ggx_lobe(b: Bsdf, wo: vec3<f32>, wi: vec3<f32>, h: vec3<f32>, fs: vec3<f32>) -> vec4<f32> {
+    let a2 = b.alpha * b.alpha;
+    let d = ggx_d(a2, h.z);
+    let g2 = 1.0 / (1.0 + smith_lambda(a2, wo) + smith_lambda(a2, wi));
+    return vec4<f32>(fs * (d * g2 / (4.0 * wo.z)), d);
+}
+
 // (spec colour, dielectric Fresnel)
 fn spec_color(b: Bsdf, c: f32) -> vec4<f32> {
     let fd = schlick1(b.f0d, c);
@@ -105,11 +113,10 @@ fn bsdf_eval(b: Bsdf, wo: vec3<f32>, wi: vec3<f32>) -> vec4<f32> {
         let scn = spec_color(b, wo.z);
         return vec4<f32>(b.albedo * ((1.0 - b.metallic) * (1.0 - scn.w) * INV_PI * wi.z), pdf_diff);
     }
-    let a2 = b.alpha * b.alpha;
-    let d = ggx_d(a2, h.z);
-    let g2 = 1.0 / (1.0 + smith_lambda(a2, wo) + smith_lambda(a2, wi));
-    let spec = sc.xyz * (d * g2 / (4.0 * wo.z));
-    let g1 = 1.0 / (1.0 + smith_lambda(a2, wo));
+    let lobe = ggx_lobe(b, wo, wi, h, sc.xyz);
+    let spec = lobe.xyz;
+    let d = lobe.w;
+    let g1 = 1.0 / (1.0 + smith_lambda(b.alpha * b.alpha, wo));
     let pdf_spec = g1 * d / (4.0 * wo.z);
     return vec4<f32>(diffuse + spec, b.p_spec * pdf_spec + pdf_diff);
 }
@@ -188,7 +195,5 @@ fn bsdf_eval_specular(b: Bsdf, wo: vec3<f32>, wi: vec3<f32>) -> vec3<f32> {
     }
     let h = normalize(wo + wi);
     let sc = spec_color(b, max(dot(wo, h), 0.0));
-    let a2 = b.alpha * b.alpha;
-    let g2 = 1.0 / (1.0 + smith_lambda(a2, wo) + smith_lambda(a2, wi));
-    return sc.xyz * (ggx_d(a2, h.z) * g2 / (4.0 * wo.z));
+    return ggx_lobe(b, wo, wi, h, sc.xyz).xyz;
 }
