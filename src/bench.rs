@@ -22,6 +22,10 @@ pub struct RayRates {
     pub primary_mrays_per_s: f64,
     pub diffuse_mrays_per_s: f64,
     pub shadow_mrays_per_s: f64,
+    /// the same rays in packets of [`accel::PACKET`] (`RayCaster::closest_packet`)
+    pub primary_packet_mrays_per_s: f64,
+    pub diffuse_packet_mrays_per_s: f64,
+    pub shadow_packet_mrays_per_s: f64,
     pub threads: usize,
 }
 
@@ -48,11 +52,30 @@ pub fn ray_sets(scene: &Scene, cam: &Camera, w: u32, h: u32, reference: &dyn Ray
 }
 
 fn rate(caster: &dyn RayCaster, rays: &[Ray], occlusion: bool) -> f64 {
+    rate_with(caster, rays, occlusion, false)
+}
+
+/// Packets of [`accel::PACKET`] consecutive rays (camera rays of a row, diffuse rays of neighbouring pixels).
+fn rate_with(caster: &dyn RayCaster, rays: &[Ray], occlusion: bool, packets: bool) -> f64 {
     // best of 3: the machines are shared
     (0..3)
         .map(|_| {
             let t = Instant::now();
-            let hits: usize = if occlusion {
+            let hits: usize = if packets {
+                rays.par_chunks(accel::PACKET)
+                    .map(|c| {
+                        if occlusion {
+                            let mut o = [false; accel::PACKET];
+                            caster.occluded_packet(c, &mut o);
+                            o.iter().filter(|&&b| b).count()
+                        } else {
+                            let mut o = [None; accel::PACKET];
+                            caster.closest_packet(c, &mut o);
+                            o.iter().filter(|h| h.is_some()).count()
+                        }
+                    })
+                    .sum()
+            } else if occlusion {
                 rays.par_iter().filter(|r| caster.occluded(r)).count()
             } else {
                 rays.par_iter().filter(|r| caster.closest(r).is_some()).count()
@@ -79,6 +102,9 @@ pub fn ray_rates(scene: &Scene, cam: &Camera, w: u32, h: u32, kinds: &[CasterKin
             primary_mrays_per_s: rate(c.as_ref(), &primary, false),
             diffuse_mrays_per_s: rate(c.as_ref(), &diffuse, false),
             shadow_mrays_per_s: rate(c.as_ref(), &diffuse, true),
+            primary_packet_mrays_per_s: rate_with(c.as_ref(), &primary, false, true),
+            diffuse_packet_mrays_per_s: rate_with(c.as_ref(), &diffuse, false, true),
+            shadow_packet_mrays_per_s: rate_with(c.as_ref(), &diffuse, true, true),
             threads: rayon::current_num_threads(),
         });
     }

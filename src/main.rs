@@ -209,6 +209,7 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
                 outln!("{:<8} {:>10} {:>12} {:>12} {:>12}", "caster", "build s", "primary M/s", "diffuse M/s", "shadow M/s");
                 for r in &rates {
                     outln!("{:<8} {:>10.3} {:>12.2} {:>12.2} {:>12.2}", r.caster, r.build_seconds, r.primary_mrays_per_s, r.diffuse_mrays_per_s, r.shadow_mrays_per_s);
+                    outln!("{:<8} {:>10} {:>12.2} {:>12.2} {:>12.2}", "  x8", "packets", r.primary_packet_mrays_per_s, r.diffuse_packet_mrays_per_s, r.shadow_packet_mrays_per_s);
                 }
                 if rates.len() == 2 {
                     outln!("embree/obvhs: primary {:.2}x, diffuse {:.2}x", rates[0].primary_mrays_per_s / rates[1].primary_mrays_per_s, rates[0].diffuse_mrays_per_s / rates[1].diffuse_mrays_per_s);

@@ -92,3 +92,38 @@ fn embree_matches_obvhs() {
         cross_check(&s, e.as_ref(), o.as_ref(), 50_000);
     }
 }
+
+/// Packet queries (Embree's `rtcIntersect8` / `rtcOccluded8`, the trait's loop elsewhere) give each lane the answer
+/// of its single-ray query, bit for bit, in full packets and in short ones (the masked-off tail lanes).
+#[test]
+fn packet_queries_match_single_rays() {
+    let s = common::load("teapot/cornell-box-teapot.gltf");
+    let mut kinds = vec![CasterKind::Obvhs];
+    if cfg!(feature = "embree") {
+        kinds.push(CasterKind::Embree);
+    }
+    let rays = rays(&s, 4_000);
+    for k in kinds {
+        let c = accel::build(&s, k).unwrap();
+        let mut i = 0;
+        let mut hits = 0;
+        // packet sizes 8, 8, 3, 8, 1, 5, …: the masked lanes must not disturb the valid ones
+        for (n, len) in (0..).map(|n| (n, [8usize, 8, 3, 8, 1, 5][n % 6])) {
+            if i >= rays.len() {
+                break;
+            }
+            let chunk = &rays[i..(i + len).min(rays.len())];
+            let mut closest = [None; accel::PACKET];
+            let mut occluded = [false; accel::PACKET];
+            c.closest_packet(chunk, &mut closest);
+            c.occluded_packet(chunk, &mut occluded);
+            for (j, r) in chunk.iter().enumerate() {
+                assert_eq!(closest[j], c.closest(r), "{}: packet {n} lane {j}: closest differs", c.name());
+                assert_eq!(occluded[j], c.occluded(r), "{}: packet {n} lane {j}: occluded differs", c.name());
+                hits += closest[j].is_some() as usize;
+            }
+            i += len;
+        }
+        assert!(hits > rays.len() / 4, "{}: too few hits ({hits})", c.name());
+    }
+}

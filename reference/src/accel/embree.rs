@@ -100,4 +100,45 @@ impl RayCaster for EmbreeCaster {
         // Embree marks an occluded ray by setting tfar to -inf
         r.tfar == f32::NEG_INFINITY
     }
+    fn closest_packet(&self, rays: &[Ray], out: &mut [Option<Hit>]) {
+        let (valid, rh) = packet8(rays);
+        let mut rh = sys::RTCRayHit8 { ray: rh, hit: unsafe { std::mem::zeroed() } };
+        rh.hit.geomID = [sys::RTC_INVALID_GEOMETRY_ID; 8];
+        unsafe { sys::rtcIntersect8(valid.0.as_ptr(), self.scene, &mut rh, null_mut()) };
+        for (i, o) in out.iter_mut().enumerate().take(rays.len()) {
+            *o = (rh.hit.geomID[i] != sys::RTC_INVALID_GEOMETRY_ID).then_some(Hit { t: rh.ray.tfar[i], prim: rh.hit.primID[i] });
+        }
+    }
+    fn occluded_packet(&self, rays: &[Ray], out: &mut [bool]) {
+        let (valid, mut r) = packet8(rays);
+        unsafe { sys::rtcOccluded8(valid.0.as_ptr(), self.scene, &mut r, null_mut()) };
+        for (i, o) in out.iter_mut().enumerate().take(rays.len()) {
+            *o = r.tfar[i] == f32::NEG_INFINITY;
+        }
+    }
+}
+
+/// Embree's valid mask must be 32-byte aligned like the packet.
+#[repr(C, align(32))]
+struct Valid8([i32; 8]);
+
+/// Up to 8 rays as Embree's SoA packet; the lanes past `rays.len()` are masked off.
+#[inline]
+fn packet8(rays: &[Ray]) -> (Valid8, sys::RTCRay8) {
+    debug_assert!(rays.len() <= 8);
+    let mut v = Valid8([0; 8]);
+    let mut p: sys::RTCRay8 = unsafe { std::mem::zeroed() };
+    for (i, r) in rays.iter().enumerate().take(8) {
+        v.0[i] = -1;
+        p.org_x[i] = r.origin.x;
+        p.org_y[i] = r.origin.y;
+        p.org_z[i] = r.origin.z;
+        p.tnear[i] = r.tmin;
+        p.dir_x[i] = r.dir.x;
+        p.dir_y[i] = r.dir.y;
+        p.dir_z[i] = r.dir.z;
+        p.tfar[i] = r.tmax;
+        p.mask[i] = u32::MAX;
+    }
+    (v, p)
 }

@@ -42,7 +42,23 @@ pub trait RayCaster: Send + Sync {
     fn closest(&self, ray: &Ray) -> Option<Hit>;
     /// whether any hit has t in [tmin, tmax]
     fn occluded(&self, ray: &Ray) -> bool;
+    /// [`Self::closest`] for up to [`PACKET`] rays at once (`out[i]` for `rays[i]`). Casters with packet
+    /// traversal (Embree's `rtcIntersect8`) share the node visits of coherent rays; the rest loop.
+    fn closest_packet(&self, rays: &[Ray], out: &mut [Option<Hit>]) {
+        for (r, o) in rays.iter().zip(out.iter_mut()) {
+            *o = self.closest(r);
+        }
+    }
+    /// [`Self::occluded`] for up to [`PACKET`] rays at once.
+    fn occluded_packet(&self, rays: &[Ray], out: &mut [bool]) {
+        for (r, o) in rays.iter().zip(out.iter_mut()) {
+            *o = self.occluded(r);
+        }
+    }
 }
+
+/// The widest packet [`RayCaster::closest_packet`] takes: 8 lanes, one AVX2 register of f32.
+pub const PACKET: usize = 8;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum CasterKind {
@@ -110,3 +126,4 @@ pub fn intersect_triangle(ray: &Ray, v: &[Vec3; 3]) -> Option<(f32, f32, f32)> {
     let t = e2.dot(q) * inv;
     (t >= ray.tmin && t <= ray.tmax).then_some((t, u, w))
 }
+
