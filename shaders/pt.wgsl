@@ -63,7 +63,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             j = vec2<f32>(jx, jy);
         }
         let d = camera_dir(cam, f32(gid.x) + j.x, f32(gid.y) + j.y);
-        let r = trace_path(cam.position, d, 0.0, rng_new(pt_params.seed, pix, s), 0u, true, true, pix, pt_params.nee_only_last != 0u);
+        let r = trace_path(cam.position, d, 0.0, rng_new(pt_params.seed, pix, s), 0u, true, true, pix, pt_params.nee_only_last != 0u, true);
         s1 += vec4<f32>(r.l, 1.0);
         s2 += vec4<f32>(r.l * r.l, 0.0);
         c += vec4<u32>(r.closest, r.shadow, r.lookups, r.misses);

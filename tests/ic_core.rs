@@ -192,26 +192,37 @@ fn a_record_under_a_constant_sky_sees_pi_times_the_radiance() {
 fn furnace_record_has_the_indirect_series_and_stops_at_its_accuracy() {
     let s = common::load("analytic/furnace.gltf");
     let (c, l) = ctx_parts(&s);
-    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
     let rho = s.materials[0].base_color;
     let le = s.materials[0].emission;
     // indirect irradiance at a record with 2 diffuse bounces: π·Le·(ρ + ρ²)
     let want = le * (rho + rho * rho) * std::f32::consts::PI;
-    let mut prev_samples = 0;
-    for acc in [0.1f32, 0.01, 0.002] {
-        let params = IcParams { accuracy: acc, initial_rays: 1024, max_round_rays: 16384, ..Default::default() };
-        let mut recs = vec![IcRecord::new(Vec3::new(0.2, -1.0, 0.1), Vec3::Y, 0.01, 1.0), IcRecord::new(Vec3::new(-0.5, 0.3, 1.0), -Vec3::Z, 0.01, 1.0)];
-        let st = evaluate(&mut recs, 0, &ctx, &params, Content::Indirect, None);
-        for r in &recs {
-            let rel = ((r.irradiance() - want) / want).abs().max_element();
-            // the odd/even estimate is ≈0.8 σ_rel; allow 5 of them (plus 1 % for the cut series' rounding)
-            assert!(rel < 5.0 * r.error.max(acc) + 0.01, "accuracy {acc}: {:?} vs {want} (err {})", r.e, r.error);
-            assert!(r.error <= acc || r.samples == 1024 + 4096 + 16384, "stopped early without converging");
+    // independent streams at the hemisphere paths' first vertex, then the stratified ones (the default)
+    let mut samples = [[0u32; 3]; 2];
+    for (si, stratified) in [false, true].into_iter().enumerate() {
+        let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams { stratified, ..PtParams::default() }, cache: None };
+        let mut prev_samples = 0;
+        for (ai, acc) in [0.1f32, 0.01, 0.002].into_iter().enumerate() {
+            let params = IcParams { accuracy: acc, initial_rays: 1024, max_round_rays: 16384, ..Default::default() };
+            let mut recs = vec![IcRecord::new(Vec3::new(0.2, -1.0, 0.1), Vec3::Y, 0.01, 1.0), IcRecord::new(Vec3::new(-0.5, 0.3, 1.0), -Vec3::Z, 0.01, 1.0)];
+            let st = evaluate(&mut recs, 0, &ctx, &params, Content::Indirect, None);
+            for r in &recs {
+                let rel = ((r.irradiance() - want) / want).abs().max_element();
+                // the odd/even estimate is ≈0.8 σ_rel; allow 5 of them (plus 1 % for the cut series' rounding)
+                assert!(rel < 5.0 * r.error.max(acc) + 0.01, "stratified {stratified}, accuracy {acc}: {:?} vs {want} (err {})", r.e, r.error);
+                assert!(r.error <= acc || r.samples == 1024 + 4096 + 16384, "stopped early without converging");
+            }
+            assert!(st.mean_samples_per_record as u32 >= prev_samples, "a tighter accuracy must not take fewer rays");
+            prev_samples = st.mean_samples_per_record as u32;
+            samples[si][ai] = prev_samples;
         }
-        assert!(st.mean_samples_per_record as u32 >= prev_samples, "a tighter accuracy must not take fewer rays");
-        prev_samples = st.mean_samples_per_record as u32;
     }
-    assert!(prev_samples > 1024, "the tightest accuracy needed more than one round");
+    assert!(samples[0][2] > 1024, "with independent streams the tightest accuracy needed more than one round");
+    // in the furnace L is the same everywhere, so a record's only noise is its paths' light sampling: stratified,
+    // it converges to 0.2 % in the first round
+    for ai in 0..3 {
+        assert!(samples[1][ai] <= samples[0][ai], "the stratified first vertex took more rays ({:?})", samples);
+    }
+    assert_eq!(samples[1][2], 1024, "stratified light samples: one round reaches 0.2 % in the furnace ({:?})", samples);
 }
 
 #[test]
@@ -270,7 +281,7 @@ fn nee_alone_at_the_last_vertex_keeps_the_expectation_with_fewer_rays() {
         let n = if sh.ng.dot(cray.dir) > 0.0 { -sh.ng } else { sh.ng };
         let (frame, o) = (Frame::new(n), offset_ray_origin(sh.p, n));
         let run = |nee_only_last: bool| {
-            let start = PathStart { diffuse_bounces: 1, count_first_emission: false, count_first_environment: false, pixel: None, nee_only_last };
+            let start = PathStart { diffuse_bounces: 1, count_first_emission: false, count_first_environment: false, pixel: None, nee_only_last, stratified: false };
             let mut cn = Counters::default();
             let (mut sum, mut sq) = (0.0f64, 0.0f64);
             let m = 40_000u32;
@@ -332,7 +343,7 @@ fn a_sharp_glossy_last_vertex_keeps_its_bsdf_ray() {
         }
     }
     let closest = |ray: Ray, nee_only_last: bool| {
-        let start = PathStart { diffuse_bounces: ctx.params.max_diffuse_bounces, count_first_emission: true, count_first_environment: true, pixel: None, nee_only_last };
+        let start = PathStart { diffuse_bounces: ctx.params.max_diffuse_bounces, count_first_emission: true, count_first_environment: true, pixel: None, nee_only_last, stratified: false };
         let mut cn = Counters::default();
         for i in 0..256 {
             ctx.trace(ray, Rng::new(3, 0, i), &mut cn, start);

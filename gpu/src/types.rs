@@ -83,7 +83,7 @@ pub struct GpuPtParams {
     pub light_samples: u32,
     /// 1: camera samples reuse the pixel's ic/primary interpolation
     pub primary: u32,
-    /// 1: a camera path's first vertex from rng::qmc (PtParams::stratified)
+    /// 1: a camera path's or a record's first vertex from rng::qmc (PtParams::stratified)
     pub stratified: u32,
     /// 1: the IC final render's last path vertices lit by NEE alone (`PtContext::final_nee_only_last`)
     pub nee_only_last: u32,

@@ -139,12 +139,16 @@ pub struct PathStart {
     /// heavy tails). The record evaluation and the IC final render set it; plain path tracing keeps MIS there (as
     /// Mitsuba's `path`)
     pub nee_only_last: bool,
+    /// the first vertex draws from the stratified streams (`rng::qmc`, indexed by the rng's (index, sample)) when
+    /// `PtParams::stratified`: a camera path's (with `pixel`) and a record's hemisphere path (index = record,
+    /// sample = ray)
+    pub stratified: bool,
 }
 
 impl PathStart {
-    pub const CAMERA: PathStart = PathStart { diffuse_bounces: 0, count_first_emission: true, count_first_environment: true, pixel: None, nee_only_last: false };
+    pub const CAMERA: PathStart = PathStart { diffuse_bounces: 0, count_first_emission: true, count_first_environment: true, pixel: None, nee_only_last: false, stratified: false };
     pub fn camera(pixel: u32) -> PathStart {
-        PathStart { pixel: Some(pixel), ..PathStart::CAMERA }
+        PathStart { pixel: Some(pixel), stratified: true, ..PathStart::CAMERA }
     }
 }
 
@@ -169,8 +173,8 @@ impl PtContext<'_> {
         let mut beta = Vec3::ONE;
         let mut prev_pdf = 0.0f32;
         let mut prev_delta = true;
-        // a camera path's first vertex draws from the stratified streams (rng::qmc)
-        let stratified = self.params.stratified && start.pixel.is_some();
+        // a camera path's or a record's first vertex draws from the stratified streams (rng::qmc)
+        let stratified = self.params.stratified && start.stratified;
         // light samples taken at the previous vertex (the BSDF ray's MIS weight counts them)
         let mut prev_nl = 1.0f32;
         let mut diffuse_bounces = start.diffuse_bounces;

@@ -69,7 +69,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         let d = dv.xyz;
         let cell = bitcast<u32>(dv.w);
         let rid = ray_ids[r];
-        let res = trace_path(origin, to_world(frame, d), eval.tmin0, rng_new(eval.seed, id, eval.ray_base + rid), 1u, eval.count_first_emission != 0u, eval.count_first_env != 0u, NO_HIT, true);
+        let res = trace_path(origin, to_world(frame, d), eval.tmin0, rng_new(eval.seed, id, eval.ray_base + rid), 1u, eval.count_first_emission != 0u, eval.count_first_env != 0u, NO_HIT, true, true);
         if (rid < eval.half) {
             a.s0 += res.l;
         } else {

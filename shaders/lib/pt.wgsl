@@ -18,7 +18,8 @@ struct PathResult {
 // pixel: a camera path's pixel (ic/primary), NO_HIT for other paths
 // count_first_env: count the environment where the first segment misses (PathStart::count_first_environment)
 // nee_only_last: the last vertex is lit by NEE alone, no BSDF ray after it (PathStart::nee_only_last)
-fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_bounces: u32, count_first_emission: bool, count_first_env: bool, pixel: u32, nee_only_last: bool) -> PathResult {
+// stratified_first: the first vertex draws from rng::qmc when pt_params.stratified (PathStart::stratified)
+fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_bounces: u32, count_first_emission: bool, count_first_env: bool, pixel: u32, nee_only_last: bool, stratified_first: bool) -> PathResult {
     var res = PathResult(vec3<f32>(0.0), f32_inf(), 0u, 0u, 0u, 0u, 0u);
     var o = o_in;
     var d = d_in;
@@ -27,8 +28,8 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
     var prev_pdf = 0.0;
     var prev_delta = true;
     var prev_nl = 1.0;
-    // a camera path's first vertex draws from the stratified streams (rng::qmc)
-    let stratified = pt_params.stratified != 0u && pixel != NO_HIT;
+    // a camera path's or a record's first vertex draws from the stratified streams (rng::qmc)
+    let stratified = pt_params.stratified != 0u && stratified_first;
     var bounces = start_bounces;
     var emission_only = false;
     // the previous vertex was cached by a cache holding the environment (pt.rs prev_no_env)

@@ -101,7 +101,7 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
     let pc = ctx.pipeline_at("ic/evaluate.wgsl", "converge", Some(&gs.layout), KINDS, &["ww"])?;
     let pk = ctx.pipeline_at("ic/evaluate.wgsl", "compact", Some(&gs.layout), KINDS, &["ww"])?;
     let sorter = crate::sort::Sorter::new(ctx, LABEL)?;
-    let gp = GpuPtParams { seed: 0, max_diffuse_bounces: pt.max_diffuse_bounces, max_depth: pt.max_depth, rr_start: pt.rr_start, ..Default::default() };
+    let gp = GpuPtParams { seed: 0, max_diffuse_bounces: pt.max_diffuse_bounces, max_depth: pt.max_depth, rr_start: pt.rr_start, stratified: pt.stratified as u32, ..Default::default() };
     let pb = uniform(ctx, "pt params", &gp);
     let rec_b = storage(ctx, "records", records, rw())?;
     let none = GpuCache::upload(ctx, None)?;

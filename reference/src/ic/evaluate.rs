@@ -9,7 +9,10 @@
 //! `error_floor` × the mean per-ray luminance of the build's first batch after its first round (`error_floor`),
 //! so that dim records, whose absolute error is small, are not sampled to the relative accuracy of bright ones. Radiance along each ray is path traced with the PT's estimator and bounce
 //! limits (the record's own scattering counts as the first diffuse bounce; the emission of the first hit is
-//! direct light at the record and is not cached). The cosine-weighted estimate is E = π/N · Σ L.
+//! direct light at the record and is not cached). The path's first vertex (the ray's hit) takes its light sample and
+//! BSDF direction from the stratified streams (`rng::qmc`, index = record, sample = ray), as a camera path's first
+//! vertex does: any aligned power-of-two block of a record's rays is then a net, so each round's sets stay
+//! stratified (Sponza 512 px: 3 % fewer samples per record, +0.19 dB). The cosine-weighted estimate is E = π/N · Σ L.
 //!
 //! Radius: the harmonic mean of hit distances over rays more than 10° above the horizon, misses counting as ∞,
 //! hits closer than 1e-6 × the scene radius ignored (self-hits, cracks); R = radius_scale × HMD, limited by the
@@ -126,8 +129,8 @@ pub fn evaluate(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, params
     // the last vertex of a hemisphere path is lit by NEE alone where no area light nearby makes that heavy-tailed
     // (Lights::nee_alone_ok): one closest-hit ray fewer per hemisphere ray (the GPU stage passes the same `true`)
     let start = match content {
-        Content::Indirect => PathStart { diffuse_bounces: 1, count_first_emission: false, count_first_environment: params.cache_environment, pixel: None, nee_only_last: true },
-        Content::Total => PathStart { diffuse_bounces: 1, count_first_emission: true, count_first_environment: true, pixel: None, nee_only_last: true },
+        Content::Indirect => PathStart { diffuse_bounces: 1, count_first_emission: false, count_first_environment: params.cache_environment, pixel: None, nee_only_last: true, stratified: true },
+        Content::Total => PathStart { diffuse_bounces: 1, count_first_emission: true, count_first_environment: true, pixel: None, nee_only_last: true, stratified: true },
     };
     let seed = stream_seed(params.seed);
     let mut stats = EvalStats { records: records.len(), ..Default::default() };
