@@ -349,6 +349,36 @@ fn ic_final_render_with_a_cached_glossy_floor_matches_the_cpu() {
 }
 
 #[test]
+fn the_final_render_fronts_take_one_light_sample_for_a_lone_sun_on_both_backends() {
+    // Lights::cached_light_samples on the CPU front, GpuScene::cached_light_samples on the GPU's: with the sky
+    // cached, 4 asked light samples at the skylight room's cached vertices are one shadow ray to the sun
+    use irrcache::reference::ic::primary::{final_render, FinalParams};
+    use irrcache::reference::pt::PtContext;
+    let Some(ctx) = gpu() else { return };
+    let (w, h) = (24, 24);
+    for env in [SKY, None] {
+        let (s, c, l, cam, cache) = small_cache("stability/skylight.gltf", env, 4, w, h);
+        let params = PtParams { seed: 4, ..Default::default() };
+        let pctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params, cache: None };
+        let gs = GpuScene::upload(&ctx, &s).unwrap();
+        let mut rays = vec![];
+        for light_samples in [1, 4] {
+            let fp = FinalParams { light_samples, primary: false };
+            let cpu = final_render(&pctx, &cache, fp, &cam, w, h, Budget::Spp(1), &());
+            let gpu = stages::ic_final_render(&ctx, &gs, &cache, &fp, &cam, w, h, &params, 1, None).unwrap();
+            let cached = cpu.stats.ic_reused + cpu.stats.ic_lookups - cpu.stats.ic_misses;
+            eprintln!("env {env:?}, {light_samples} asked: {cached} cached vertices, shadow rays cpu {} gpu {}", cpu.stats.rays_shadow, gpu.stats.rays_shadow);
+            assert!(cached > (w * h / 2) as u64, "few cached vertices ({cached})");
+            assert!((cpu.stats.rays_shadow as i64 - gpu.stats.rays_shadow as i64).abs() <= 2, "shadow rays differ");
+            rays.push((cpu.stats.rays_shadow, gpu.stats.rays_shadow));
+        }
+        // with the sky cached (or absent) the sun is the only light NEE can pick: 4 asked are 1 taken, on both
+        assert_eq!(rays[0], rays[1], "env {env:?}: 4 light samples of a lone sun cast more shadow rays than 1");
+        assert!(rays[0].0 > 0, "the sun reaches some cached vertices");
+    }
+}
+
+#[test]
 fn ic_final_render_with_a_cached_sky_matches_the_cpu() {
     // the cache holds the sky's light: NEE at a cached vertex samples the sun only, its BSDF ray counts no sky
     // (plain lookups: whether a border sample reuses its pixel's interpolation flips under float rounding, which

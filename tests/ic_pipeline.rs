@@ -324,3 +324,37 @@ fn a_cached_glossy_teapot_under_a_cached_sky_renders_the_path_traced_light() {
     let (m_ic, m_pt, _) = cached_mixture_means("teapot/utah-teapot.gltf", true);
     assert!((m_ic / m_pt - 1.0).abs() < 0.01, "teapot mean IC {m_ic} vs PT {m_pt}");
 }
+
+#[test]
+fn a_lone_sun_takes_one_light_sample_at_a_cached_vertex() {
+    // the skylight room under a sky: with the sky in the cache, NEE at a cached vertex can pick only the sun, so
+    // the 4 asked light samples would be 4 identical shadow rays (Lights::cached_light_samples takes one); with
+    // the sky left to NEE they differ, and all 4 are taken
+    use irrcache::reference::glam::Vec3;
+    let mut s = common::load("stability/skylight.gltf");
+    s.environment = Vec3::new(0.4, 0.5, 0.7);
+    let c = accel::build(&s, CasterKind::default_kind()).unwrap();
+    let l = Lights::new(&s);
+    assert!(l.one_delta_light(true) && !l.one_delta_light(false));
+    assert_eq!((l.cached_light_samples(4, true), l.cached_light_samples(4, false)), (1, 4));
+    let cam = s.camera(None).unwrap();
+    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams { seed: 2, ..Default::default() }, cache: None };
+    let (w, h) = (16, 16);
+    for cache_environment in [true, false] {
+        let mut bp = BuildParams { max_passes: 2, ..Default::default() };
+        bp.ic.cache_environment = cache_environment;
+        bp.ic.initial_rays = 256;
+        let (cache, _, _) = create_ic(&ctx, &cam, w, h, &bp, None, &());
+        let one = final_render(&ctx, &cache, FinalParams { light_samples: 1, ..Default::default() }, &cam, w, h, Budget::Spp(4), &());
+        let four = final_render(&ctx, &cache, FinalParams { light_samples: 4, ..Default::default() }, &cam, w, h, Budget::Spp(4), &());
+        let cached = four.stats.ic_reused + four.stats.ic_lookups - four.stats.ic_misses;
+        assert!(cached > (w * h) as u64, "most samples reach a cached vertex ({cached})");
+        if cache_environment {
+            assert_eq!(four.image.data, one.image.data, "a lone sun: the same image, sample for sample");
+            assert_eq!(four.stats.rays_shadow, one.stats.rays_shadow, "a lone sun: one shadow ray per cached vertex");
+        } else {
+            // (fewer than 4×: a sample of the sun or the sky below the surface casts no ray)
+            assert!(four.stats.rays_shadow > 2 * one.stats.rays_shadow, "sun and sky: every light sample is taken ({} vs {} shadow rays)", four.stats.rays_shadow, one.stats.rays_shadow);
+        }
+    }
+}

@@ -15,6 +15,19 @@ pub struct GpuScene {
     pub bind_group: wgpu::BindGroup,
     pub nodes: usize,
     pub bytes: u64,
+    /// `Lights::one_delta_light(no_env)` for no_env = false, true (`Lights::cached_light_samples`)
+    pub one_delta_light: [bool; 2],
+}
+
+impl GpuScene {
+    /// `Lights::cached_light_samples` of the scene this was uploaded from.
+    pub fn cached_light_samples(&self, asked: u32, cache_environment: bool) -> u32 {
+        if self.one_delta_light[cache_environment as usize] {
+            1
+        } else {
+            asked.max(1)
+        }
+    }
 }
 
 fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
@@ -134,6 +147,6 @@ impl GpuScene {
         entries.push(wgpu::BindGroupEntry { binding: 9, resource: ub.as_entire_binding() });
         let bind_group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("scene"), layout: &layout, entries: &entries });
         let bytes = bufs.iter().map(|b| b.size()).sum();
-        Ok(GpuScene { layout, bind_group, nodes: nodes.len(), bytes })
+        Ok(GpuScene { layout, bind_group, nodes: nodes.len(), bytes, one_delta_light: [lights.one_delta_light(false), lights.one_delta_light(true)] })
     }
 }

@@ -100,6 +100,25 @@ impl Lights {
         self.list.is_empty()
     }
 
+    /// Whether NEE can pick only one delta light (a sun or a point light), the environment left out when `no_env`:
+    /// then every light sample is the same shadow ray.
+    pub fn one_delta_light(&self, no_env: bool) -> bool {
+        let mut it = self.list.iter().filter(|l| !(no_env && **l == LightRef::Environment));
+        matches!((it.next(), it.next()), (Some(LightRef::Sun(_) | LightRef::Point(_)), None))
+    }
+
+    /// The light samples a cached vertex of the IC final render takes of the `asked` ones
+    /// (`FinalParams::light_samples`): one where they would all be the same shadow ray. That is a sun alone, once a
+    /// cache that holds the environment's light leaves the sky out of NEE (Sponza, Classroom: 4 identical shadow
+    /// rays per cached vertex before).
+    pub fn cached_light_samples(&self, asked: u32, cache_environment: bool) -> u32 {
+        if self.one_delta_light(cache_environment) {
+            1
+        } else {
+            asked.max(1)
+        }
+    }
+
     /// Whether a path's last vertex at `p` may take its light samples alone (`PathStart::nee_only_last`): no
     /// area light, or `p` more than `NEE_ALONE_RADII` bounding radii from the emissive triangles' bounding sphere's
     /// centre. Close to an area light NEE alone has heavy tails (1/r²: the furnace fixture's closed form missed by

@@ -34,7 +34,7 @@ pub fn ic_final_render(ctx: &GpuContext, gs: &GpuScene, cache: &IrradianceCache,
     let t = Instant::now();
     let primary = if fp.primary { Some(ic_primary(ctx, gs, &gc, cam, w, h)?) } else { None };
     let seconds_primary = t.elapsed().as_secs_f64();
-    let fin = GpuFinal { cache: &gc, primary: primary.as_ref(), light_samples: fp.light_samples };
+    let fin = GpuFinal { cache: &gc, primary: primary.as_ref(), light_samples: gs.cached_light_samples(fp.light_samples, cache.params.cache_environment) };
     let mut r = pt_with_cache(ctx, gs, Some(&fin), cam, w, h, params, spp, seconds)?;
     r.stats.seconds_primary = seconds_primary;
     Ok(r)

@@ -26,7 +26,8 @@ pub const PLANE_FOOTPRINTS: f32 = 0.01;
 pub struct FinalParams {
     /// reuse the pixel's interpolation for camera samples on its surface (`--ic-no-primary` turns it off)
     pub primary: bool,
-    /// light samples at a cached vertex (`--ic-light-samples`)
+    /// light samples at a cached vertex (`--ic-light-samples`); one where NEE there can pick only one delta light
+    /// (`Lights::cached_light_samples`: all would be the same shadow ray)
     pub light_samples: u32,
 }
 
@@ -141,7 +142,7 @@ pub fn final_render_window(ctx: &PtContext, cache: &IrradianceCache, fp: FinalPa
     let t = std::time::Instant::now();
     let primary = if fp.primary { primary_irradiance_window(ctx, cache, cam, w, h, win) } else { vec![] };
     let seconds_primary = t.elapsed().as_secs_f64();
-    let fc = FinalCache { cache, primary: fp.primary.then_some(&primary[..]), light_samples: fp.light_samples, window: (win != Window::full(w, h)).then_some((win, w)) };
+    let fc = FinalCache { cache, primary: fp.primary.then_some(&primary[..]), light_samples: ctx.lights.cached_light_samples(fp.light_samples, cache.params.cache_environment), window: (win != Window::full(w, h)).then_some((win, w)) };
     let mut out = crate::pt::render_window(&PtContext { cache: Some(fc), ..*ctx }, cam, w, h, win, budget, progress);
     out.stats.seconds_render += seconds_primary;
     out.stats.seconds_primary = seconds_primary;
