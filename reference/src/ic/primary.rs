@@ -27,13 +27,15 @@ pub struct FinalParams {
     /// reuse the pixel's interpolation for camera samples on its surface (`--ic-no-primary` turns it off)
     pub primary: bool,
     /// light samples at a cached vertex (`--ic-light-samples`); one where NEE there can pick only one delta light
-    /// (`Lights::cached_light_samples`: all would be the same shadow ray)
+    /// (`Lights::cached_light_samples`: all would be the same shadow ray). 2, not the paper's 4: at equal
+    /// final-render time 2 beat 4 by ~0.2 dB on the Cornell box (256², 16–32 spp) and ~0.25 dB on Sibenik (512 px,
+    /// 48–96 spp), and 1 was no better than 2 (BENCHMARKS.md, session 7)
     pub light_samples: u32,
 }
 
 impl Default for FinalParams {
     fn default() -> Self {
-        FinalParams { primary: true, light_samples: 4 }
+        FinalParams { primary: true, light_samples: 2 }
     }
 }
 
