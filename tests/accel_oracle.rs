@@ -94,7 +94,8 @@ fn embree_matches_obvhs() {
 }
 
 /// Packet queries (Embree's `rtcIntersect8` / `rtcOccluded8`, the trait's loop elsewhere) give each lane the answer
-/// of its single-ray query, bit for bit, in full packets and in short ones (the masked-off tail lanes).
+/// of its single-ray query, bit for bit, in full packets, in short ones (the masked-off tail lanes) and in batches
+/// longer than a packet.
 #[test]
 fn packet_queries_match_single_rays() {
     let s = common::load("teapot/cornell-box-teapot.gltf");
@@ -107,14 +108,14 @@ fn packet_queries_match_single_rays() {
         let c = accel::build(&s, k).unwrap();
         let mut i = 0;
         let mut hits = 0;
-        // packet sizes 8, 8, 3, 8, 1, 5, …: the masked lanes must not disturb the valid ones
-        for (n, len) in (0..).map(|n| (n, [8usize, 8, 3, 8, 1, 5][n % 6])) {
+        // batch sizes 8, 8, 3, 8, 1, 5, 13, …: the masked lanes must not disturb the valid ones
+        for (n, len) in (0..).map(|n| (n, [8usize, 8, 3, 8, 1, 5, 13][n % 7])) {
             if i >= rays.len() {
                 break;
             }
             let chunk = &rays[i..(i + len).min(rays.len())];
-            let mut closest = [None; accel::PACKET];
-            let mut occluded = [false; accel::PACKET];
+            let mut closest = vec![None; chunk.len()];
+            let mut occluded = vec![false; chunk.len()];
             c.closest_packet(chunk, &mut closest);
             c.occluded_packet(chunk, &mut occluded);
             for (j, r) in chunk.iter().enumerate() {

@@ -1,4 +1,4 @@
-//! Embree 4 (`rtcIntersect1` / `rtcOccluded1`) through embree4-sys. embree4-rs 0.0.16 keeps the scene handle
+//! Embree 4 (`rtcIntersect1` / `rtcOccluded1`, and the 8-wide packets `bench rays` measures) through embree4-sys. embree4-rs 0.0.16 keeps the scene handle
 //! private, so occlusion rays cannot be cast through it, and its `intersect_1` polls the device error after every
 //! ray; this thin wrapper owns the three handles itself.
 use super::{AccelError, Hit, Ray, RayCaster};
@@ -101,19 +101,24 @@ impl RayCaster for EmbreeCaster {
         r.tfar == f32::NEG_INFINITY
     }
     fn closest_packet(&self, rays: &[Ray], out: &mut [Option<Hit>]) {
-        let (valid, rh) = packet8(rays);
-        let mut rh = sys::RTCRayHit8 { ray: rh, hit: unsafe { std::mem::zeroed() } };
-        rh.hit.geomID = [sys::RTC_INVALID_GEOMETRY_ID; 8];
-        unsafe { sys::rtcIntersect8(valid.0.as_ptr(), self.scene, &mut rh, null_mut()) };
-        for (i, o) in out.iter_mut().enumerate().take(rays.len()) {
-            *o = (rh.hit.geomID[i] != sys::RTC_INVALID_GEOMETRY_ID).then_some(Hit { t: rh.ray.tfar[i], prim: rh.hit.primID[i] });
+        // (more than 8 rays: one packet per 8)
+        for (rays, out) in rays.chunks(8).zip(out.chunks_mut(8)) {
+            let (valid, rh) = packet8(rays);
+            let mut rh = sys::RTCRayHit8 { ray: rh, hit: unsafe { std::mem::zeroed() } };
+            rh.hit.geomID = [sys::RTC_INVALID_GEOMETRY_ID; 8];
+            unsafe { sys::rtcIntersect8(valid.0.as_ptr(), self.scene, &mut rh, null_mut()) };
+            for (i, o) in out.iter_mut().enumerate().take(rays.len()) {
+                *o = (rh.hit.geomID[i] != sys::RTC_INVALID_GEOMETRY_ID).then_some(Hit { t: rh.ray.tfar[i], prim: rh.hit.primID[i] });
+            }
         }
     }
     fn occluded_packet(&self, rays: &[Ray], out: &mut [bool]) {
-        let (valid, mut r) = packet8(rays);
-        unsafe { sys::rtcOccluded8(valid.0.as_ptr(), self.scene, &mut r, null_mut()) };
-        for (i, o) in out.iter_mut().enumerate().take(rays.len()) {
-            *o = r.tfar[i] == f32::NEG_INFINITY;
+        for (rays, out) in rays.chunks(8).zip(out.chunks_mut(8)) {
+            let (valid, mut r) = packet8(rays);
+            unsafe { sys::rtcOccluded8(valid.0.as_ptr(), self.scene, &mut r, null_mut()) };
+            for (i, o) in out.iter_mut().enumerate().take(rays.len()) {
+                *o = r.tfar[i] == f32::NEG_INFINITY;
+            }
         }
     }
 }

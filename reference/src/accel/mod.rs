@@ -42,14 +42,15 @@ pub trait RayCaster: Send + Sync {
     fn closest(&self, ray: &Ray) -> Option<Hit>;
     /// whether any hit has t in [tmin, tmax]
     fn occluded(&self, ray: &Ray) -> bool;
-    /// [`Self::closest`] for up to [`PACKET`] rays at once (`out[i]` for `rays[i]`). Casters with packet
-    /// traversal (Embree's `rtcIntersect8`) share the node visits of coherent rays; the rest loop.
+    /// [`Self::closest`] for a batch of rays (`out[i]` for `rays[i]`), in packets of [`PACKET`]. Casters with
+    /// packet traversal (Embree's `rtcIntersect8`) share the node visits of coherent rays; the rest loop. On this
+    /// project's machines packets were no faster than single rays (BENCHMARKS.md), so the renderers cast single rays.
     fn closest_packet(&self, rays: &[Ray], out: &mut [Option<Hit>]) {
         for (r, o) in rays.iter().zip(out.iter_mut()) {
             *o = self.closest(r);
         }
     }
-    /// [`Self::occluded`] for up to [`PACKET`] rays at once.
+    /// [`Self::occluded`] for a batch of rays, in packets of [`PACKET`].
     fn occluded_packet(&self, rays: &[Ray], out: &mut [bool]) {
         for (r, o) in rays.iter().zip(out.iter_mut()) {
             *o = self.occluded(r);
