@@ -250,6 +250,10 @@ pub struct IcArgs {
     /// irradiance (0: the paper's purely relative test; dim records then get as many rays as bright ones)
     #[arg(long, default_value_t = crate::reference::ic::IcParams::default().error_floor, value_name = "X")]
     pub ic_error_floor: f32,
+    /// build the cache at this fraction of the image's width and height (above 0, at most 1): fewer, larger
+    /// records, a lower PSNR sooner; the final render stays at full size
+    #[arg(long, default_value_t = crate::reference::ic::build::BuildParams::default().resolution_scale, value_name = "S")]
+    pub ic_build_scale: f32,
     /// eye paths per pixel of the world-space stage
     #[arg(long, default_value_t = crate::reference::ic::build::BuildParams::default().world.paths_per_pixel, value_name = "X")]
     pub ic_world_paths: f32,
@@ -290,6 +294,7 @@ impl IcArgs {
         b.r_min_px = self.ic_min_spacing;
         b.r_max_px = self.ic_max_spacing;
         b.world.paths_per_pixel = self.ic_world_paths;
+        b.resolution_scale = self.ic_build_scale;
         Ok(crate::render::IcOptions { build: b, save: self.ic_save.clone(), load: self.ic_load.clone(), dump: self.dump.clone(), final_params: self.final_args.params()? })
     }
 }
@@ -492,6 +497,7 @@ pub fn check_ranges(cli: &Cli) -> Result<()> {
             }
             within("--ic-error-floor", ic.ic_error_floor, 0.0, 100.0)?;
             above("--ic-world-paths", ic.ic_world_paths as f64, 0.0, 64.0)?;
+            above("--ic-build-scale", ic.ic_build_scale as f64, 0.0, 1.0)?;
         }
         Cmd::Compare(c) => above("--scale", c.scale as f64, 0.0, 1e9)?,
         Cmd::Merge(m) => within("--exposure", m.exposure, -64.0, 64.0)?,
@@ -542,9 +548,9 @@ pub fn parse_crop(s: &str) -> Result<crate::reference::pt::Window> {
 
 /// The irradiance-cache build flags a `render` command line sets: with `--ic-load` nothing is built, so these are
 /// ignored (and said to be).
-pub const IC_BUILD_FLAGS: [&str; 18] = [
+pub const IC_BUILD_FLAGS: [&str; 19] = [
     "ic_accuracy", "ic_max_passes", "ic_min_candidates", "ic_kappa", "ic_radius_scale", "ic_min_spacing", "ic_max_spacing",
-    "ic_clamp_k", "ic_clamp_angle", "ic_neighbour_clamping", "ic_no_gradients", "ic_translational_gradient", "ic_no_environment", "ic_rays", "ic_max_rays", "ic_round_growth", "ic_error_floor", "ic_world_paths",
+    "ic_clamp_k", "ic_clamp_angle", "ic_neighbour_clamping", "ic_no_gradients", "ic_translational_gradient", "ic_no_environment", "ic_rays", "ic_max_rays", "ic_round_growth", "ic_error_floor", "ic_world_paths", "ic_build_scale",
 ];
 
 pub fn build_flags_given(render: &clap::ArgMatches) -> Vec<String> {
@@ -567,29 +573,38 @@ pub fn check_dump_dir(d: &std::path::Path) -> Result<()> {
     Ok(())
 }
 
-/// The audit's `--ic ACC:SPP[:RAYS],...` ladder, range-checked: accuracy in (0, 1], spp in [1, 2^20], the
-/// optional first-round rays as `--ic-rays` (rounded up to a power of two, at least 64).
+/// The audit's `--ic ACC:SPP[:RAYS[:SCALE]],...` ladder, range-checked: accuracy in (0, 1], spp in [1, 2^20], the
+/// optional first-round rays as `--ic-rays` (rounded up to a power of two, at least 64; empty: the default), the
+/// optional build scale as `--ic-build-scale` (in (0, 1]).
 pub fn parse_ic_ladder(v: &[String]) -> Result<Vec<crate::audit::IcRung>> {
     v.iter()
         .map(|x| {
             let mut it = x.split(':');
-            let (Some(acc), Some(spp)) = (it.next(), it.next()) else { bail!("--ic {x}: expected accuracy:spp[:rays], e.g. 0.1:64 or 0.2:64:1024") };
+            let (Some(acc), Some(spp)) = (it.next(), it.next()) else { bail!("--ic {x}: expected accuracy:spp[:rays[:scale]], e.g. 0.1:64, 0.2:64:1024 or 0.2:64::0.5") };
             let acc: f32 = acc.parse().with_context(|| format!("--ic {x}: accuracy"))?;
             let spp: u32 = spp.parse().with_context(|| format!("--ic {x}: spp"))?;
             above("--ic accuracy", acc as f64, 0.0, 1.0)?;
             within("--ic spp", spp, 1, MAX_SPP)?;
             let rays = match it.next() {
-                None => None,
+                None | Some("") => None,
                 Some(r) => {
                     let r: u32 = r.parse().with_context(|| format!("--ic {x}: rays"))?;
                     within("--ic rays", r, 1, MAX_RAYS)?;
                     Some(r.max(64).next_power_of_two())
                 }
             };
+            let scale = match it.next() {
+                None => None,
+                Some(v) => {
+                    let v: f32 = v.parse().with_context(|| format!("--ic {x}: build scale"))?;
+                    above("--ic build scale", v as f64, 0.0, 1.0)?;
+                    Some(v)
+                }
+            };
             if it.next().is_some() {
-                bail!("--ic {x}: expected accuracy:spp[:rays]");
+                bail!("--ic {x}: expected accuracy:spp[:rays[:scale]]");
             }
-            Ok(crate::audit::IcRung { accuracy: acc, spp, rays })
+            Ok(crate::audit::IcRung { accuracy: acc, spp, rays, scale })
         })
         .collect()
 }

@@ -53,8 +53,9 @@ fn audit_smoke() {
     assert!(first("pt+oidn") > first("pt"), "OIDN must improve the 4-spp image");
     let md = std::fs::read_to_string(d.join("report.md")).unwrap();
     assert!(md.contains("Table 1") && md.contains("Table 2") && md.contains("Machine:"));
-    // the reference is cached: a second run reuses it; a rung may set the first round's rays (ACC:SPP:RAYS)
-    let o = Command::new(env!("CARGO_BIN_EXE_irrcache")).args(["audit", "--width", "24", "--ref-spp", "512", "--pt-spp", "4,16", "--ic", "0.4:4,0.4:4:1000", "--lookups", "0", "-q", "--out"]).arg(&d).output().unwrap();
+    // the reference is cached: a second run reuses it; a rung may set the first round's rays (ACC:SPP:RAYS) and
+    // the build's resolution scale (ACC:SPP:RAYS:SCALE, RAYS may be empty)
+    let o = Command::new(env!("CARGO_BIN_EXE_irrcache")).args(["audit", "--width", "24", "--ref-spp", "512", "--pt-spp", "4,16", "--ic", "0.4:4,0.4:4:1000,0.4:4::0.5", "--lookups", "0", "-q", "--out"]).arg(&d).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let r: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("report.json")).unwrap()).unwrap();
     assert_eq!(r["scenes"][0]["reference_cached"], true);
@@ -63,7 +64,11 @@ fn audit_smoke() {
     let (plain, more) = (spr("accuracy 0.4, 4 spp"), spr("accuracy 0.4, 4 spp, 1024 rays"));
     assert!(more >= 1024.0 && more > plain, "a 1024-ray first round: {more} samples per record against {plain}");
     assert_eq!(r["params"]["ic_ladder"][1], serde_json::json!([0.4, 4, 1024]), "report.json writes the rung with its rays");
-    for bad in ["0.2", "0.2:16:64:1", "0.2:16:x"] {
+    assert_eq!(r["params"]["ic_ladder"][2], serde_json::json!([0.4, 4, null, 0.5]), "report.json writes the rung with its build scale");
+    let records = |setting: &str| runs.iter().find(|x| x["method"] == "ic" && x["setting"] == setting).unwrap_or_else(|| panic!("no IC run {setting}"))["records"].as_u64().unwrap();
+    let (full, half) = (records("accuracy 0.4, 4 spp"), records("accuracy 0.4, 4 spp, built at 0.5×"));
+    assert!(half < full, "a build at half the resolution places fewer records: {half} against {full}");
+    for bad in ["0.2", "0.2:16:64:1:1", "0.2:16:x", "0.2:16:64:2", "0.2:16::0"] {
         let o = Command::new(env!("CARGO_BIN_EXE_irrcache")).args(["audit", "--ic", bad, "-q", "--out"]).arg(&d).output().unwrap();
         assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--ic"), "--ic {bad} must be refused");
     }

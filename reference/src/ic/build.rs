@@ -32,6 +32,25 @@ pub struct BuildParams {
     /// radius bounds in pixel footprints
     pub r_min_px: f32,
     pub r_max_px: f32,
+    /// the build runs at this fraction of the image's width and height (G-buffer, discontinuities, dithering,
+    /// interpolation and world-space stage, and the pixel footprints of the radius bounds); the final render stays
+    /// at full size. Records come from world positions, so any view of the scene can use them. At 0.5 a 512-px
+    /// Sponza gets ~4,100 records instead of ~11,600, for a lower PSNR sooner (BENCHMARKS.md, session 7).
+    /// Default 1, as in the paper
+    #[serde(default = "default_resolution_scale")]
+    pub resolution_scale: f32,
+}
+
+fn default_resolution_scale() -> f32 {
+    1.0
+}
+
+impl BuildParams {
+    /// The build's image size for a `w` × `h` image (`resolution_scale`; at least 1 × 1).
+    pub fn build_size(&self, w: u32, h: u32) -> (u32, u32) {
+        let s = if self.resolution_scale.is_finite() && self.resolution_scale > 0.0 { self.resolution_scale.min(1.0) } else { 1.0 };
+        (((w as f32 * s).round() as u32).max(1), ((h as f32 * s).round() as u32).max(1))
+    }
 }
 
 impl Default for BuildParams {
@@ -48,6 +67,7 @@ impl Default for BuildParams {
             min_candidates: 100,
             r_min_px: 1.5,
             r_max_px: 20.0,
+            resolution_scale: default_resolution_scale(),
         }
     }
 }
@@ -177,8 +197,10 @@ pub fn create_ic(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildParams
 }
 
 /// The same on a backend (the CPU's or the GPU's): the first stage that fails ends the build with its error.
+/// `w` × `h` is the final image's size; the build runs at `bp.build_size(w, h)`, the size of the returned G-buffer.
 #[allow(clippy::too_many_arguments)]
 pub fn create_ic_with(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildParams, dump: Option<&Path>, progress: &dyn Progress, backend: &dyn IcBackend) -> Result<(IrradianceCache, GBuffer, BuildStats), StageError> {
+    let (w, h) = bp.build_size(w, h);
     let t0 = Instant::now();
     let mut st = BuildStats { pixels: (w * h) as usize, ..Default::default() };
     let mut cache = IrradianceCache::new(bp.ic);
