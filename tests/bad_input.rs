@@ -493,6 +493,9 @@ fn numeric_flags_are_range_checked() {
         ("--exposure", "inf"),
         ("--ic-kappa", "nan"),
         ("--ic-world-paths", "0"),
+        ("--ic-build-scale", "0"),
+        ("--ic-build-scale", "1.5"),
+        ("--ic-build-scale", "nan"),
     ] {
         cli_refuses(&["render", "--method", "ic", flag, v, "-q", "-o", o], &[flag]);
     }
