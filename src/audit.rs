@@ -30,7 +30,7 @@ pub struct AuditParams {
     pub width: u32,
     pub ref_spp: u32,
     pub pt_ladder: Vec<u32>,
-    /// (record accuracy, final-render spp, first-round rays if not the default)
+    /// (record accuracy, final-render spp, first-round rays and build scale if not the defaults)
     pub ic_ladder: Vec<IcRung>,
     pub lookups: usize,
     pub seed: u32,
@@ -40,8 +40,8 @@ pub struct AuditParams {
     pub resolutions: Vec<u32>,
 }
 
-/// One IC run of the audit's ladder: `--ic ACC:SPP[:RAYS]`. Written to report.json as [acc, spp] or
-/// [acc, spp, rays].
+/// One IC run of the audit's ladder: `--ic ACC:SPP[:RAYS[:SCALE]]`. Written to report.json as [acc, spp],
+/// [acc, spp, rays] or [acc, spp, rays or null, scale].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct IcRung {
     pub accuracy: f32,

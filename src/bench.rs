@@ -55,7 +55,8 @@ fn rate(caster: &dyn RayCaster, rays: &[Ray], occlusion: bool) -> f64 {
     rate_with(caster, rays, occlusion, false)
 }
 
-/// Packets of [`accel::PACKET`] consecutive rays (camera rays of a row, diffuse rays of neighbouring pixels).
+/// Mrays/s, best of 3; with `packets`, in packets of [`accel::PACKET`] consecutive rays (camera rays of a row,
+/// diffuse rays of neighbouring pixels).
 fn rate_with(caster: &dyn RayCaster, rays: &[Ray], occlusion: bool, packets: bool) -> f64 {
     // best of 3: the machines are shared
     (0..3)

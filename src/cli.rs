@@ -76,8 +76,8 @@ pub struct AuditArgs {
     #[arg(long, value_delimiter = ',', default_value = "4,16,64,256", value_name = "SPP,...")]
     pub pt_spp: Vec<u32>,
     /// IC ladder: record accuracy (0, 1] : final-render samples per pixel (>= 1) [: first-round rays, as
-    /// --ic-rays] of each run, comma-separated
-    #[arg(long, value_delimiter = ',', default_value = "0.4:4,0.2:16,0.1:64", value_name = "ACC:SPP[:RAYS],...")]
+    /// --ic-rays, may be empty [: build scale, as --ic-build-scale]] of each run, comma-separated
+    #[arg(long, value_delimiter = ',', default_value = "0.4:4,0.2:16,0.1:64", value_name = "ACC:SPP[:RAYS[:SCALE]],...")]
     pub ic: Vec<String>,
     /// cache lookups for the paper's Table 1 (0: skip it)
     #[arg(long, default_value_t = 100_000, value_name = "N")]
@@ -285,7 +285,7 @@ impl IcArgs {
         b.ic.gradients = !self.ic_no_gradients;
         b.ic.translational_extrapolation = self.ic_translational_gradient;
         b.ic.cache_environment = !self.ic_no_environment;
-        b.ic.initial_rays = self.ic_rays.max(64).next_power_of_two();
+        b.ic.initial_rays = crate::reference::ic::record::first_round_rays(self.ic_rays);
         b.ic.max_round_rays = self.ic_max_rays.max(b.ic.initial_rays);
         b.ic.round_growth = self.ic_round_growth;
         b.ic.error_floor = self.ic_error_floor;
@@ -590,7 +590,7 @@ pub fn parse_ic_ladder(v: &[String]) -> Result<Vec<crate::audit::IcRung>> {
                 Some(r) => {
                     let r: u32 = r.parse().with_context(|| format!("--ic {x}: rays"))?;
                     within("--ic rays", r, 1, MAX_RAYS)?;
-                    Some(r.max(64).next_power_of_two())
+                    Some(crate::reference::ic::record::first_round_rays(r))
                 }
             };
             let scale = match it.next() {

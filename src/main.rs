@@ -262,7 +262,7 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
             let scene = render::load_scene(scene.as_deref())?;
             let cam = scene.camera(camera.as_deref())?;
             let (_, h) = cam.resolution(width, height).map_err(anyhow::Error::msg)?;
-            let b = irrcache::bench::lookups_on(&scene, &cam, width, h, stride.max(1), lookups, rays.max(64).next_power_of_two(), CasterKind::default_kind(), gctx)?;
+            let b = irrcache::bench::lookups_on(&scene, &cam, width, h, stride.max(1), lookups, irrcache::reference::ic::record::first_round_rays(rays), CasterKind::default_kind(), gctx)?;
             if json {
                 outln!("{}", serde_json::to_string_pretty(&serde_json::json!({ "bench": b, "machine": irrcache::machine::describe() }))?);
             } else {

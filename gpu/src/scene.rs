@@ -22,11 +22,7 @@ pub struct GpuScene {
 impl GpuScene {
     /// `Lights::cached_light_samples` of the scene this was uploaded from.
     pub fn cached_light_samples(&self, asked: u32, cache_environment: bool) -> u32 {
-        if self.one_delta_light[cache_environment as usize] {
-            1
-        } else {
-            asked.max(1)
-        }
+        irrcache_reference::lights::light_samples_for(self.one_delta_light[cache_environment as usize], asked)
     }
 }
 

@@ -37,6 +37,16 @@ pub const NEE_ALONE_RADII: f32 = 3.0;
 /// the sky or a light is found far better by its own BSDF ray than by NEE, whose samples it mostly rejects.
 pub const NEE_ALONE_MIN_ALPHA: f32 = 0.1;
 
+/// The rule of [`Lights::cached_light_samples`] given [`Lights::one_delta_light`] (the GPU front keeps only that
+/// flag): one sample where all would be the same shadow ray, else the asked ones (at least one).
+pub fn light_samples_for(one_delta_light: bool, asked: u32) -> u32 {
+    if one_delta_light {
+        1
+    } else {
+        asked.max(1)
+    }
+}
+
 /// A light sample as seen from a shading point.
 #[derive(Clone, Copy, Debug)]
 pub struct LightSample {
@@ -112,11 +122,7 @@ impl Lights {
     /// cache that holds the environment's light leaves the sky out of NEE (Sponza, Classroom: 4 identical shadow
     /// rays per cached vertex before).
     pub fn cached_light_samples(&self, asked: u32, cache_environment: bool) -> u32 {
-        if self.one_delta_light(cache_environment) {
-            1
-        } else {
-            asked.max(1)
-        }
+        light_samples_for(self.one_delta_light(cache_environment), asked)
     }
 
     /// Whether a path's last vertex at `p` may take its light samples alone (`PathStart::nee_only_last`): no

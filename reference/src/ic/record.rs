@@ -129,6 +129,12 @@ pub struct IcParams {
     pub seed: u32,
 }
 
+/// A first-round ray count as the evaluation takes it: rounded up to a power of two, at least 64 (`--ic-rays`, the
+/// audit's rung RAYS, `bench lookups --rays`).
+pub fn first_round_rays(n: u32) -> u32 {
+    n.max(64).next_power_of_two()
+}
+
 impl IcParams {
     /// Lookups extrapolate along the translational gradient (both flags: `gradients` and
     /// `translational_extrapolation`).
