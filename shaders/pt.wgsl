@@ -17,8 +17,8 @@
 @group(1) @binding(3) var<storage, read_write> sums2: array<vec4<f32>>;
 // per pixel two entries: (closest, shadow, lookups, misses), (reused, 0, 0, 0)
 @group(1) @binding(4) var<storage, read_write> counts: array<vec4<u32>>;
-// bindings 5..8: the cache (lib/cache.wgsl); 9: ic/primary, one per pixel (read when pt_params.primary != 0)
-@group(1) @binding(9) var<storage, read> primary: array<PrimaryIrradiance>;
+// group 2: the cache (lib/cache.wgsl); binding 5: ic/primary, one per pixel (read when pt_params.primary != 0)
+@group(1) @binding(5) var<storage, read> primary: array<PrimaryIrradiance>;
 
 // twin of reference/src/ic/primary.rs::PrimaryIrradiance::reuse: (E, 1) on the pixel's surface, else 0
 fn primary_reuse(pixel: u32, prim: u32, p: vec3<f32>, ng: vec3<f32>) -> vec4<f32> {

@@ -5,13 +5,13 @@
 // sort by (key, index)).
 //#include "lib/types.wgsl"
 
-@group(0) @binding(0) var<uniform> step: Step;
-@group(0) @binding(1) var<storage, read> keys_in: array<u32>;
-@group(0) @binding(2) var<storage, read> vals_in: array<u32>;
-@group(0) @binding(3) var<storage, read_write> keys_out: array<u32>;
-@group(0) @binding(4) var<storage, read_write> vals_out: array<u32>;
+@group(1) @binding(0) var<uniform> step: Step;
+@group(1) @binding(1) var<storage, read> keys_in: array<u32>;
+@group(1) @binding(2) var<storage, read> vals_in: array<u32>;
+@group(1) @binding(3) var<storage, read_write> keys_out: array<u32>;
+@group(1) @binding(4) var<storage, read_write> vals_out: array<u32>;
 // histogram [digit * nblocks + block] (then its scan); `scan` works on it in place, total at [m]
-@group(0) @binding(5) var<storage, read_write> hist: array<u32>;
+@group(1) @binding(5) var<storage, read_write> hist: array<u32>;
 
 var<workgroup> wg_count: array<atomic<u32>, 16>;
 var<workgroup> wg_digit: array<u32, SORT_BLOCK>;

@@ -90,3 +90,45 @@ fn every_stage_lives_under_its_name() {
         assert!(shaders_named.contains(*e) || e.starts_with("test/"), "shader entry {e} belongs to no stage::Stage");
     }
 }
+
+#[test]
+fn bind_groups_come_from_the_shaders_and_keep_their_roles() {
+    // gpu/src/layout.rs: group 0 is the scene, 2 the cache, each the library's whole group wherever an entry point
+    // uses it (so one GpuScene / GpuCache bind group fits every pipeline); 1 the stage's own, 3 a step; no more
+    // than 4 groups (wgpu's default max_bind_groups)
+    use irrcache_gpu::layout::{self, Kind, CACHE, SCENE, STAGE, STEP};
+    let scene = layout::scene_group();
+    let cache = layout::cache_group();
+    assert_eq!(scene.len(), 10, "lib/scene.wgsl: {scene:?}");
+    assert!(scene[..9].iter().all(|b| b.kind == Kind::Storage) && scene[9].kind == Kind::Uniform && scene[9].name == "scene_info");
+    assert_eq!(cache.iter().map(|b| (b.binding, b.name.as_str())).collect::<Vec<_>>(), [(0, "ic_records"), (1, "oct_nodes"), (2, "oct_refs"), (3, "cache_info")]);
+    let mut uses = [0usize; 4];
+    for e in shaders::ENTRIES {
+        let (m, info) = shaders::analyse(e).unwrap();
+        let declared = layout::module_groups(&m).unwrap();
+        assert!(declared.len() <= 4, "{e}: {} groups", declared.len());
+        for ep in &m.entry_points {
+            let groups = layout::entry_groups(&m, &info, &ep.name).unwrap();
+            for (g, bindings) in groups.iter().enumerate() {
+                if bindings.is_empty() {
+                    continue;
+                }
+                uses[g] += 1;
+                assert_eq!(bindings, &declared[g], "{e}:{}: group {g} is the module's whole group", ep.name);
+                match g as u32 {
+                    SCENE => assert_eq!(bindings, scene, "{e}:{}: group 0 is the scene's", ep.name),
+                    CACHE => assert_eq!(bindings, cache, "{e}:{}: group 2 is the cache's", ep.name),
+                    STAGE | STEP => assert!(bindings.iter().all(|b| !scene.contains(b) && !cache.contains(b)), "{e}:{}: group {g} repeats a scene or cache binding", ep.name),
+                    _ => unreachable!(),
+                }
+            }
+        }
+    }
+    assert!(uses.iter().all(|&u| u > 0), "every role is used by some entry point: {uses:?}");
+    // an entry point that reads no scene gets an empty group 0: the lookups bind only their queries and the cache
+    let (m, info) = shaders::analyse("ic/interpolate.wgsl").unwrap();
+    let g = layout::entry_groups(&m, &info, "main").unwrap();
+    assert!(g[0].is_empty());
+    assert_eq!(g[1].iter().map(|b| (b.name.as_str(), b.kind)).collect::<Vec<_>>(), [("queries", Kind::Storage), ("results", Kind::StorageRw)]);
+    assert_eq!(&g[2], cache);
+}

@@ -1,6 +1,7 @@
 //! The headless wgpu device: adapter by name or the best available (discrete > integrated > virtual > CPU),
 //! requested with the adapter's own limits (wgpu's defaults cap storage bindings at 128 MiB) and timestamp queries
 //! where supported.
+use crate::layout::Group;
 use crate::GpuError;
 
 pub struct GpuContext {
@@ -15,8 +16,13 @@ pub struct GpuContext {
     pub trusted: bool,
     /// seconds per stage label, summed over every dispatch (timestamp queries where the device has them)
     pub stage_seconds: std::sync::Mutex<std::collections::BTreeMap<String, f64>>,
-    /// compiled pipelines by (entry, function, layout kinds)
+    /// compiled pipelines by (entry, function, trusted)
     pub pipelines: std::sync::Mutex<std::collections::HashMap<String, std::sync::Arc<crate::stages::Pipeline>>>,
+    /// bind-group layouts by their bindings, one object per distinct group, so that a scene's or a cache's bind
+    /// group fits every pipeline that declares the same group
+    pub layouts: std::sync::Mutex<std::collections::HashMap<Group, std::sync::Arc<wgpu::BindGroupLayout>>>,
+    /// the bind group of an empty layout: a group an entry point does not use
+    pub empty_group: wgpu::BindGroup,
 }
 
 fn rank(t: wgpu::DeviceType) -> u32 {
@@ -90,7 +96,28 @@ impl GpuContext {
             trace: wgpu::Trace::Off,
         }))
         .map_err(|e| GpuError::Device(e.to_string()))?;
-        Ok(GpuContext { instance, adapter, device, queue, info, limits, timestamps, trusted: false, stage_seconds: Default::default(), pipelines: Default::default() })
+        let empty_layout = std::sync::Arc::new(device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("empty"), entries: &[] }));
+        let empty_group = device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("empty"), layout: &empty_layout, entries: &[] });
+        let layouts = std::sync::Mutex::new(std::collections::HashMap::from([(Group::new(), empty_layout)]));
+        Ok(GpuContext { instance, adapter, device, queue, info, limits, timestamps, trusted: false, stage_seconds: Default::default(), pipelines: Default::default(), layouts, empty_group })
+    }
+
+    /// The one layout object of a group's bindings.
+    pub fn group_layout(&self, group: &Group) -> std::sync::Arc<wgpu::BindGroupLayout> {
+        let mut m = self.layouts.lock().unwrap();
+        m.entry(group.clone())
+            .or_insert_with(|| std::sync::Arc::new(self.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: None, entries: &crate::layout::entries(group) })))
+            .clone()
+    }
+
+    /// A bind group of `group`'s layout with `bufs` in binding order; a count that does not match is a named error.
+    pub fn bind_group(&self, label: &str, group: &Group, bufs: &[&wgpu::Buffer]) -> Result<wgpu::BindGroup, GpuError> {
+        if group.len() != bufs.len() {
+            let names: Vec<&str> = group.iter().map(|b| b.name.as_str()).collect();
+            return Err(GpuError::Validation(format!("{label}: {} buffers for the {} bindings [{}]", bufs.len(), group.len(), names.join(", "))));
+        }
+        let entries: Vec<wgpu::BindGroupEntry> = group.iter().zip(bufs).map(|(b, buf)| wgpu::BindGroupEntry { binding: b.binding, resource: buf.as_entire_binding() }).collect();
+        Ok(self.device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(label), layout: &self.group_layout(group), entries: &entries }))
     }
 
     pub fn describe(&self) -> String {

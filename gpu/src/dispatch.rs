@@ -2,43 +2,58 @@
 //! groups, timed dispatches and batches of them (timestamp queries where the device has them, else wall time),
 //! read-back, and the small helpers (camera uniform, 1-D dispatch sizes).
 use crate::context::GpuContext;
-use crate::scene::layout;
+pub use crate::layout::{CACHE, SCENE, STAGE, STEP};
+use crate::layout::Group;
 use crate::types::*;
 use crate::GpuError;
 use irrcache_reference::scene::Camera;
 use std::sync::Arc;
 use std::time::Instant;
 
+/// A compute pipeline with the layouts of its groups, read from the shader (`layout::entry_groups`).
 pub struct Pipeline {
     pub pipeline: wgpu::ComputePipeline,
-    pub stage_layout: wgpu::BindGroupLayout,
-    /// layouts of the groups after the stage's (from `pipeline_at`'s `extra` kinds)
-    pub extra_layouts: Vec<wgpu::BindGroupLayout>,
+    /// "entry:function", for errors
+    pub label: String,
+    /// the bindings of each group `0..`, empty where the entry point uses none of a group's
+    pub groups: Vec<Group>,
+    /// each group as the module declares it: what `GpuContext::bind` builds, so one bind group serves every
+    /// entry point of the file (those that use none of it bind the empty group instead)
+    pub declared: Vec<Group>,
+}
+
+impl Pipeline {
+    /// The bind groups to set, `groups` given by role ([scene, stage, cache, step], as many as the caller has):
+    /// the empty group where the entry point uses none of a group's bindings.
+    fn bound<'g>(&self, ctx: &'g GpuContext, groups: &[&'g wgpu::BindGroup]) -> Result<Vec<&'g wgpu::BindGroup>, GpuError> {
+        self.groups
+            .iter()
+            .enumerate()
+            .map(|(i, g)| match (g.is_empty(), groups.get(i)) {
+                (true, _) => Ok(&ctx.empty_group),
+                (false, Some(b)) => Ok(*b),
+                (false, None) => Err(GpuError::Validation(format!("{}: group {i} ({}) is not bound", self.label, g.iter().map(|b| b.name.as_str()).collect::<Vec<_>>().join(", ")))),
+            })
+            .collect()
+    }
 }
 
 impl GpuContext {
-    pub fn pipeline(&self, entry: &str, scene: Option<&wgpu::BindGroupLayout>, stage_kinds: &str) -> Result<Arc<Pipeline>, GpuError> {
-        self.pipeline_at(entry, "main", scene, stage_kinds, &[])
-    }
-
-    /// A pipeline with bind groups [scene?, stage, extra...] (kinds as in `scene::layout`), compiled once per
+    /// Entry point `function` of an entry file, its pipeline layout derived from the shader, compiled once per
     /// context: the IC build calls its stages every pass, and compiling is slow on lavapipe.
-    pub fn pipeline_at(&self, entry: &str, function: &str, scene: Option<&wgpu::BindGroupLayout>, stage_kinds: &str, extra: &[&str]) -> Result<Arc<Pipeline>, GpuError> {
-        // every scene layout has the same entries (wgpu deduplicates equal layouts), so the key need not name it
-        let key = format!("{entry}|{function}|{}|{stage_kinds}|{}|{}", scene.is_some(), extra.join(","), self.trusted);
+    pub fn pipeline(&self, entry: &str, function: &str) -> Result<Arc<Pipeline>, GpuError> {
+        let key = format!("{entry}|{function}|{}", self.trusted);
         if let Some(p) = self.pipelines.lock().unwrap().get(&key) {
             return Ok(p.clone());
         }
+        let (m, info) = crate::shaders::analyse(entry).map_err(GpuError::Shader)?;
+        let groups = crate::layout::entry_groups(&m, &info, function).map_err(|e| GpuError::Shader(format!("{entry}: {e}")))?;
+        let declared = crate::layout::module_groups(&m).map_err(|e| GpuError::Shader(format!("{entry}: {e}")))?;
         let module = self.shader(entry)?;
-        let stage_layout = layout(self, entry, stage_kinds);
-        let extra_layouts: Vec<wgpu::BindGroupLayout> = extra.iter().map(|k| layout(self, entry, k)).collect();
-        let mut layouts: Vec<Option<&wgpu::BindGroupLayout>> = match scene {
-            Some(s) => vec![Some(s), Some(&stage_layout)],
-            None => vec![Some(&stage_layout)],
-        };
-        layouts.extend(extra_layouts.iter().map(Some));
+        let layouts: Vec<Arc<wgpu::BindGroupLayout>> = groups.iter().map(|g| self.group_layout(g)).collect();
+        let refs: Vec<Option<&wgpu::BindGroupLayout>> = layouts.iter().map(|l| Some(l.as_ref())).collect();
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let pl = self.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor { label: Some(entry), bind_group_layouts: &layouts, immediate_size: 0 });
+        let pl = self.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor { label: Some(entry), bind_group_layouts: &refs, immediate_size: 0 });
         let pipeline = self.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
             label: Some(entry),
             layout: Some(&pl),
@@ -50,25 +65,20 @@ impl GpuContext {
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(GpuError::Shader(format!("{entry}: {e}")));
         }
-        let p = Arc::new(Pipeline { pipeline, stage_layout, extra_layouts });
+        let p = Arc::new(Pipeline { pipeline, label: format!("{entry}:{function}"), groups, declared });
         self.pipelines.lock().unwrap().insert(key, p.clone());
         Ok(p)
     }
 
-    /// Bind buffers to the `i`-th extra group of a pipeline.
-    pub fn bind_extra(&self, p: &Pipeline, i: usize, bufs: &[&wgpu::Buffer]) -> wgpu::BindGroup {
-        let entries: Vec<wgpu::BindGroupEntry> = bufs.iter().enumerate().map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() }).collect();
-        self.device.create_bind_group(&wgpu::BindGroupDescriptor { label: None, layout: &p.extra_layouts[i], entries: &entries })
+    /// Bind `bufs` (in binding order) to group `group` of a pipeline.
+    pub fn bind(&self, p: &Pipeline, group: u32, bufs: &[&wgpu::Buffer]) -> Result<wgpu::BindGroup, GpuError> {
+        let g = p.declared.get(group as usize).filter(|g| !g.is_empty()).ok_or_else(|| GpuError::Validation(format!("{}: the shader declares no group {group}", p.label)))?;
+        self.bind_group(&format!("{} group {group}", p.label), g, bufs)
     }
 
     /// Record several dispatches into one submission (one wait instead of one per dispatch).
     pub fn batch(&self, label: &str) -> Batch<'_> {
         Batch::new(self, label)
-    }
-
-    pub fn bind(&self, p: &Pipeline, bufs: &[&wgpu::Buffer]) -> wgpu::BindGroup {
-        let entries: Vec<wgpu::BindGroupEntry> = bufs.iter().enumerate().map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() }).collect();
-        self.device.create_bind_group(&wgpu::BindGroupDescriptor { label: None, layout: &p.stage_layout, entries: &entries })
     }
 
     /// One compute pass; returns its duration in seconds (GPU timestamps when available), also summed per label
@@ -89,8 +99,8 @@ impl GpuContext {
             let tw = qs.as_ref().map(|q| wgpu::ComputePassTimestampWrites { query_set: q, beginning_of_pass_write_index: Some(0), end_of_pass_write_index: Some(1) });
             let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(label), timestamp_writes: tw });
             pass.set_pipeline(&p.pipeline);
-            for (i, g) in groups.iter().enumerate() {
-                pass.set_bind_group(i as u32, Some(*g), &[]);
+            for (i, g) in p.bound(self, groups)?.into_iter().enumerate() {
+                pass.set_bind_group(i as u32, Some(g), &[]);
             }
             pass.dispatch_workgroups(wg.0, wg.1, wg.2);
         }
@@ -149,6 +159,8 @@ pub struct Batch<'a> {
     labels: Vec<String>,
     label: String,
     scope: Option<wgpu::ErrorScopeGuard>,
+    /// the first dispatch that could not be recorded, reported by `submit`
+    error: Option<String>,
 }
 
 const MAX_TIMED: u32 = 512;
@@ -158,7 +170,7 @@ impl<'a> Batch<'a> {
         let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let enc = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) });
         let qs = ctx.timestamps.then(|| ctx.device.create_query_set(&wgpu::QuerySetDescriptor { label: Some(label), ty: wgpu::QueryType::Timestamp, count: 2 * MAX_TIMED }));
-        Batch { ctx, enc, qs, labels: vec![], label: label.to_string(), scope: Some(scope) }
+        Batch { ctx, enc, qs, labels: vec![], label: label.to_string(), scope: Some(scope), error: None }
     }
 
     /// One compute pass of `p` with bind groups in order (scene?, stage, extra...).
@@ -167,10 +179,17 @@ impl<'a> Batch<'a> {
         let tw = self.qs.as_ref().filter(|_| k < MAX_TIMED).map(|q| wgpu::ComputePassTimestampWrites { query_set: q, beginning_of_pass_write_index: Some(2 * k), end_of_pass_write_index: Some(2 * k + 1) });
         let mut pass = self.enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(label), timestamp_writes: tw });
         pass.set_pipeline(&p.pipeline);
-        for (i, g) in groups.iter().enumerate() {
-            pass.set_bind_group(i as u32, Some(*g), &[]);
+        match p.bound(self.ctx, groups) {
+            Ok(bound) => {
+                for (i, g) in bound.into_iter().enumerate() {
+                    pass.set_bind_group(i as u32, Some(g), &[]);
+                }
+                pass.dispatch_workgroups(wg.0, wg.1, wg.2);
+            }
+            Err(e) => {
+                self.error.get_or_insert(e.to_string());
+            }
         }
-        pass.dispatch_workgroups(wg.0, wg.1, wg.2);
         drop(pass);
         self.labels.push(label.to_string());
     }
@@ -194,6 +213,10 @@ impl<'a> Batch<'a> {
             self.enc.resolve_query_set(q, 0..2 * n, &r, 0);
             r
         });
+        if let Some(e) = self.error.take() {
+            let _ = pollster::block_on(self.scope.take().unwrap().pop());
+            return Err(GpuError::Validation(e));
+        }
         let t0 = Instant::now();
         self.ctx.queue.submit([self.enc.finish()]);
         if let Some(e) = pollster::block_on(self.scope.take().unwrap().pop()) {

@@ -4,6 +4,7 @@ pub mod context;
 pub mod dispatch;
 pub mod gbuffer;
 pub mod ic;
+pub mod layout;
 pub mod pt;
 pub mod raycast;
 pub mod rng;

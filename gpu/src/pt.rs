@@ -64,7 +64,7 @@ pub fn pt_with_cache(ctx: &GpuContext, gs: &GpuScene, fin: Option<&GpuFinal>, ca
             &none
         }
     };
-    let p = ctx.pipeline_at("pt.wgsl", "main", Some(&gs.layout), "uuwwwsssss", &[])?;
+    let p = ctx.pipeline("pt.wgsl", "main")?;
     let n = (w * h) as usize;
     let cb = uniform(ctx, "camera", &camera(cam, w, h));
     let primary = fin.and_then(|f| f.primary);
@@ -94,8 +94,7 @@ pub fn pt_with_cache(ctx: &GpuContext, gs: &GpuScene, fin: Option<&GpuFinal>, ca
             &no_primary
         }
     };
-    let [cr, cn, cf, ci] = &cache.buffers;
-    let bg = ctx.bind(&p, &[&cb, &pb, &s1, &s2, &cnt, cr, cn, cf, ci, primary]);
+    let bg = ctx.bind(&p, STAGE, &[&cb, &pb, &s1, &s2, &cnt, primary])?;
     let mut st = GpuPtStats { width: w, height: h, ..Default::default() };
     let t0 = Instant::now();
     let mut done = 0u32;
@@ -104,7 +103,7 @@ pub fn pt_with_cache(ctx: &GpuContext, gs: &GpuScene, fin: Option<&GpuFinal>, ca
         gp.sample_begin = done;
         gp.sample_count = batch.min(spp - done);
         ctx.queue.write_buffer(&pb, 0, bytemuck::bytes_of(&gp));
-        let secs = ctx.dispatch(&p, &[&gs.bind_group, &bg], (w.div_ceil(8), h.div_ceil(8), 1), irrcache_reference::stage::Stage::Pt.id())?;
+        let secs = ctx.dispatch(&p, &[&gs.bind_group, &bg, &cache.bind_group], (w.div_ceil(8), h.div_ceil(8), 1), irrcache_reference::stage::Stage::Pt.id())?;
         st.seconds_gpu += secs;
         st.dispatches += 1;
         done += gp.sample_count;

@@ -27,11 +27,11 @@ pub fn ray_rate(ctx: &GpuContext, gs: &GpuScene, rays: &[Ray], q: Query, repeats
         Query::Closest => "closest_only",
         Query::Occluded => "occluded_only",
     };
-    let p = ctx.pipeline_at("raycast.wgsl", f, Some(&gs.layout), "sw", &[])?;
+    let p = ctx.pipeline("raycast.wgsl", f)?;
     let gr = gpu_rays(rays);
     let rb = storage(ctx, "rays", &gr, rw())?;
     let hb = storage(ctx, "hits", &vec![GpuHit::default(); rays.len()], rw())?;
-    let bg = ctx.bind(&p, &[&rb, &hb]);
+    let bg = ctx.bind(&p, STAGE, &[&rb, &hb])?;
     let mut best = f64::INFINITY;
     for _ in 0..repeats.max(1) {
         best = best.min(ctx.dispatch(&p, &[&gs.bind_group, &bg], groups_1d(rays.len()), irrcache_reference::stage::Stage::Raycast.id())?);
@@ -40,11 +40,11 @@ pub fn ray_rate(ctx: &GpuContext, gs: &GpuScene, rays: &[Ray], q: Query, repeats
 }
 
 fn raycast_with(ctx: &GpuContext, gs: &GpuScene, rays: &[Ray], function: &str) -> Result<(Vec<GpuHit>, f64), GpuError> {
-    let p = ctx.pipeline_at("raycast.wgsl", function, Some(&gs.layout), "sw", &[])?;
+    let p = ctx.pipeline("raycast.wgsl", function)?;
     let gr = gpu_rays(rays);
     let rb = storage(ctx, "rays", &gr, rw())?;
     let hb = storage(ctx, "hits", &vec![GpuHit::default(); rays.len()], rw())?;
-    let bg = ctx.bind(&p, &[&rb, &hb]);
+    let bg = ctx.bind(&p, STAGE, &[&rb, &hb])?;
     let secs = ctx.dispatch(&p, &[&gs.bind_group, &bg], groups_1d(rays.len()), irrcache_reference::stage::Stage::Raycast.id())?;
     Ok((ctx.read(&hb, rays.len())?, secs))
 }

@@ -11,7 +11,7 @@ use std::time::Duration;
 use wgpu::util::DeviceExt;
 
 pub struct GpuScene {
-    pub layout: wgpu::BindGroupLayout,
+    /// group 0 of every pipeline that traces rays (`layout::scene_group`)
     pub bind_group: wgpu::BindGroup,
     pub nodes: usize,
     pub bytes: u64,
@@ -24,38 +24,6 @@ impl GpuScene {
     pub fn cached_light_samples(&self, asked: u32, cache_environment: bool) -> u32 {
         irrcache_reference::lights::light_samples_for(self.one_delta_light[cache_environment as usize], asked)
     }
-}
-
-fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::COMPUTE,
-        ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Storage { read_only }, has_dynamic_offset: false, min_binding_size: None },
-        count: None,
-    }
-}
-
-fn uniform_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::COMPUTE,
-        ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: false, min_binding_size: None },
-        count: None,
-    }
-}
-
-/// Layout entries from a compact description: 's' read-only storage, 'w' read-write storage, 'u' uniform.
-pub fn layout(ctx: &GpuContext, label: &str, kinds: &str) -> wgpu::BindGroupLayout {
-    let entries: Vec<_> = kinds
-        .chars()
-        .enumerate()
-        .map(|(i, k)| match k {
-            's' => storage_entry(i as u32, true),
-            'w' => storage_entry(i as u32, false),
-            _ => uniform_entry(i as u32),
-        })
-        .collect();
-    ctx.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(label), entries: &entries })
 }
 
 /// A storage buffer with at least one element (zero-sized bindings are not allowed).
@@ -138,11 +106,10 @@ impl GpuScene {
             storage(ctx, "punctual lights", &punctual, u)?,
         ];
         let ub = uniform(ctx, "scene info", &info);
-        let layout = layout(ctx, "scene", "sssssssssu");
-        let mut entries: Vec<wgpu::BindGroupEntry> = bufs.iter().enumerate().map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() }).collect();
-        entries.push(wgpu::BindGroupEntry { binding: 9, resource: ub.as_entire_binding() });
-        let bind_group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("scene"), layout: &layout, entries: &entries });
+        let mut all: Vec<&wgpu::Buffer> = bufs.iter().collect();
+        all.push(&ub);
+        let bind_group = ctx.bind_group("scene", crate::layout::scene_group(), &all)?;
         let bytes = bufs.iter().map(|b| b.size()).sum();
-        Ok(GpuScene { layout, bind_group, nodes: nodes.len(), bytes, one_delta_light: [lights.one_delta_light(false), lights.one_delta_light(true)] })
+        Ok(GpuScene { bind_group, nodes: nodes.len(), bytes, one_delta_light: [lights.one_delta_light(false), lights.one_delta_light(true)] })
     }
 }

@@ -114,10 +114,15 @@ pub fn assemble(entry: &str) -> Result<String, String> {
 
 /// Parse and validate with naga (what wgpu will do), without a device.
 pub fn validate(entry: &str) -> Result<naga::Module, String> {
+    analyse(entry).map(|(m, _)| m)
+}
+
+/// The parsed module and naga's analysis of it (which globals each entry point uses: `layout::entry_groups`).
+pub fn analyse(entry: &str) -> Result<(naga::Module, naga::valid::ModuleInfo), String> {
     let src = assemble(entry)?;
     let module = naga::front::wgsl::parse_str(&src).map_err(|e| format!("{entry}: {}", e.emit_to_string(&src)))?;
-    naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
+    let info = naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
         .validate(&module)
         .map_err(|e| format!("{entry}: {}", e.emit_to_string(&src)))?;
-    Ok(module)
+    Ok((module, info))
 }

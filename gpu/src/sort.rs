@@ -29,34 +29,36 @@ pub fn passes(bits: u32) -> u32 {
 impl Sorter {
     /// `label`: the stage the GPU seconds count for.
     pub fn new(ctx: &GpuContext, label: &str) -> Result<Sorter, GpuError> {
-        let k = "usswww";
-        Ok(Sorter { label: label.to_string(), hist: ctx.pipeline_at("sort.wgsl", "histogram", None, k, &[])?, scan: ctx.pipeline_at("sort.wgsl", "scan", None, k, &[])?, scatter: ctx.pipeline_at("sort.wgsl", "scatter", None, k, &[])? })
+        Ok(Sorter { label: label.to_string(), hist: ctx.pipeline("sort.wgsl", "histogram")?, scan: ctx.pipeline("sort.wgsl", "scan")?, scatter: ctx.pipeline("sort.wgsl", "scatter")? })
     }
 
     /// Exclusive scan of `buf[0..m]` in place; `buf[m]` gets the total (`buf` holds ≥ m + 1 u32).
-    pub fn scan(&self, ctx: &GpuContext, b: &mut Batch, buf: &wgpu::Buffer, m: u32) {
+    pub fn scan(&self, ctx: &GpuContext, b: &mut Batch, buf: &wgpu::Buffer, m: u32) -> Result<(), GpuError> {
         let step = b.uniform(&GpuStep { m, ..Default::default() });
         let d: Vec<wgpu::Buffer> = (0..4).map(|_| scratch(ctx)).collect();
-        let bg = ctx.bind(&self.scan, &[&step, &d[0], &d[1], &d[2], &d[3], buf]);
-        b.dispatch(&self.scan, &[&bg], (1, 1, 1), &self.label);
+        let bg = ctx.bind(&self.scan, 1, &[&step, &d[0], &d[1], &d[2], &d[3], buf])?;
+        b.dispatch(&self.scan, &[&ctx.empty_group, &bg], (1, 1, 1), &self.label);
+        Ok(())
     }
 
     /// Sort `n` pairs (keys < 2^bits) held in `keys`/`vals`, using `keys2`/`vals2` (n each) and `hist`
     /// (16 · ⌈n / SORT_BLOCK⌉ + 1) as scratch. Stable: equal keys keep their order.
     #[allow(clippy::too_many_arguments)]
-    pub fn sort(&self, ctx: &GpuContext, b: &mut Batch, keys: &wgpu::Buffer, vals: &wgpu::Buffer, keys2: &wgpu::Buffer, vals2: &wgpu::Buffer, hist: &wgpu::Buffer, n: u32, bits: u32) {
+    pub fn sort(&self, ctx: &GpuContext, b: &mut Batch, keys: &wgpu::Buffer, vals: &wgpu::Buffer, keys2: &wgpu::Buffer, vals2: &wgpu::Buffer, hist: &wgpu::Buffer, n: u32, bits: u32) -> Result<(), GpuError> {
         let nblocks = n.div_ceil(SORT_BLOCK).max(1);
         let wg = blocks_2d(nblocks);
         for pass in 0..passes(bits) {
             let (ki, vi, ko, vo) = if pass % 2 == 0 { (keys, vals, keys2, vals2) } else { (keys2, vals2, keys, vals) };
             let step = b.uniform(&GpuStep { n, shift: 4 * pass, nblocks, m: 16 * nblocks });
-            let bg = ctx.bind(&self.hist, &[&step, ki, vi, ko, vo, hist]);
-            b.dispatch(&self.hist, &[&bg], wg, &self.label);
-            let bg = ctx.bind(&self.scan, &[&step, ki, vi, ko, vo, hist]);
-            b.dispatch(&self.scan, &[&bg], (1, 1, 1), &self.label);
-            let bg = ctx.bind(&self.scatter, &[&step, ki, vi, ko, vo, hist]);
-            b.dispatch(&self.scatter, &[&bg], wg, &self.label);
+            let e = &ctx.empty_group;
+            let bg = ctx.bind(&self.hist, 1, &[&step, ki, vi, ko, vo, hist])?;
+            b.dispatch(&self.hist, &[e, &bg], wg, &self.label);
+            let bg = ctx.bind(&self.scan, 1, &[&step, ki, vi, ko, vo, hist])?;
+            b.dispatch(&self.scan, &[e, &bg], (1, 1, 1), &self.label);
+            let bg = ctx.bind(&self.scatter, 1, &[&step, ki, vi, ko, vo, hist])?;
+            b.dispatch(&self.scatter, &[e, &bg], wg, &self.label);
         }
+        Ok(())
     }
 }
 
@@ -79,7 +81,7 @@ pub fn sort_pairs(ctx: &GpuContext, keys: &[u32], vals: &[u32], bits: u32) -> Re
     let hist = storage(ctx, "histogram", &vec![0u32; hist_len(n as u32)], u)?;
     let s = Sorter::new(ctx, "sort")?;
     let mut b = ctx.batch("sort");
-    s.sort(ctx, &mut b, &kb, &vb, &k2, &v2, &hist, n as u32, bits);
+    s.sort(ctx, &mut b, &kb, &vb, &k2, &v2, &hist, n as u32, bits)?;
     b.submit()?;
     Ok((ctx.read(&kb, n)?, ctx.read(&vb, n)?))
 }
@@ -93,7 +95,7 @@ pub fn exclusive_scan(ctx: &GpuContext, v: &[u32]) -> Result<(Vec<u32>, u32), Gp
     let buf = storage(ctx, "scan", &data, wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST)?;
     let s = Sorter::new(ctx, "sort")?;
     let mut b = ctx.batch("scan");
-    s.scan(ctx, &mut b, &buf, m as u32);
+    s.scan(ctx, &mut b, &buf, m as u32)?;
     b.submit()?;
     let out: Vec<u32> = ctx.read(&buf, m + 1)?;
     Ok((out[..m].to_vec(), out[m]))

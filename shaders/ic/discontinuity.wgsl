@@ -21,17 +21,17 @@ struct DiscParams {
     _pad2: u32,
 }
 
-@group(0) @binding(0) var<storage, read> dp: DiscParams;
+@group(1) @binding(0) var<storage, read> dp: DiscParams;
 // level input: position (xyz) + valid (w > 0.5); normal (xyz) + footprint (w)
-@group(0) @binding(1) var<storage, read> pos_in: array<vec4<f32>>;
-@group(0) @binding(2) var<storage, read> nrm_in: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read_write> pos_out: array<vec4<f32>>;
-@group(0) @binding(4) var<storage, read_write> nrm_out: array<vec4<f32>>;
+@group(1) @binding(1) var<storage, read> pos_in: array<vec4<f32>>;
+@group(1) @binding(2) var<storage, read> nrm_in: array<vec4<f32>>;
+@group(1) @binding(3) var<storage, read_write> pos_out: array<vec4<f32>>;
+@group(1) @binding(4) var<storage, read_write> nrm_out: array<vec4<f32>>;
 // maps of all levels, concatenated; offsets/sizes per level (x: offset, y: width, z: height, w: threshold bits)
-@group(0) @binding(5) var<storage, read_write> maps: array<f32>;
-@group(0) @binding(6) var<storage, read> level_info: array<vec4<u32>>;
-@group(0) @binding(7) var<storage, read_write> out_u32: array<u32>;
-@group(0) @binding(8) var<storage, read_write> out_f32: array<f32>;
+@group(1) @binding(5) var<storage, read_write> maps: array<f32>;
+@group(1) @binding(6) var<storage, read> level_info: array<vec4<u32>>;
+@group(1) @binding(7) var<storage, read_write> out_u32: array<u32>;
+@group(1) @binding(8) var<storage, read_write> out_f32: array<f32>;
 
 @compute @workgroup_size(8, 8)
 fn down(@builtin(global_invocation_id) gid: vec3<u32>) {

@@ -24,20 +24,20 @@
 @group(1) @binding(3) var<storage, read> active_list: array<u32>;
 // both sets sorted by (cell, set, index): xyz = tangent-space direction, w = bitcast gradient cell
 @group(1) @binding(4) var<storage, read> dirs: array<vec4<f32>>;
-// bindings 5..8: the cache (unused here; lib/pt.wgsl declares it)
-@group(1) @binding(9) var<storage, read_write> accs: array<EvalAcc>;
+// group 2: the cache (lib/pt.wgsl reads it; record paths run with it disabled)
+@group(1) @binding(5) var<storage, read_write> accs: array<EvalAcc>;
 // per record and cell: Σ L (xyz), min hit distance (w)
-@group(1) @binding(10) var<storage, read_write> cells: array<vec4<f32>>;
-@group(1) @binding(11) var<storage, read_write> cell_counts: array<u32>;
+@group(1) @binding(6) var<storage, read_write> cells: array<vec4<f32>>;
+@group(1) @binding(7) var<storage, read_write> cell_counts: array<u32>;
 // per sorted ray: its index in the round's stream (set · half + index)
-@group(1) @binding(12) var<storage, read> ray_ids: array<u32>;
+@group(1) @binding(8) var<storage, read> ray_ids: array<u32>;
 // the sorted rays of cell c: [cell_off[c], cell_off[c + 1])
-@group(1) @binding(13) var<storage, read> cell_off: array<u32>;
+@group(1) @binding(9) var<storage, read> cell_off: array<u32>;
 // per active record and chunk: the chunk's share of the sums (EvalAcc's n / error / live unused)
-@group(1) @binding(14) var<storage, read_write> parts: array<EvalAcc>;
+@group(1) @binding(10) var<storage, read_write> parts: array<EvalAcc>;
 // converge / compact only: the flags (n_active + 1; exclusive scan in place between the two) and the next list
-@group(2) @binding(0) var<storage, read_write> keep: array<u32>;
-@group(2) @binding(1) var<storage, read_write> active_out: array<u32>;
+@group(3) @binding(0) var<storage, read_write> keep: array<u32>;
+@group(3) @binding(1) var<storage, read_write> active_out: array<u32>;
 
 // lib/pt.wgsl's ic/primary hook: hemisphere paths are not camera paths
 fn primary_reuse(pixel: u32, prim: u32, p: vec3<f32>, ng: vec3<f32>) -> vec4<f32> {

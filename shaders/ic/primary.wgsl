@@ -10,7 +10,7 @@
 
 @group(1) @binding(0) var<uniform> cam: Camera;
 @group(1) @binding(1) var<storage, read_write> out: array<PrimaryIrradiance>;
-// bindings 5..8: the cache (lib/cache.wgsl)
+// group 2: the cache (lib/cache.wgsl)
 
 @compute @workgroup_size(8, 8)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {

@@ -22,23 +22,23 @@
 @group(1) @binding(3) var<storage, read_write> counter: array<atomic<u32>>;
 // sort values: candidate indices
 @group(1) @binding(4) var<storage, read_write> order: array<u32>;
-// bindings 5..8: the cache (lib/cache.wgsl)
+// group 2: the cache (lib/cache.wgsl)
 // sort keys: path keys, then Morton codes
-@group(1) @binding(9) var<storage, read_write> keys: array<u32>;
+@group(1) @binding(5) var<storage, read_write> keys: array<u32>;
 // next^(2^r)(i) at [r * (n + 1) + i]; position n is the end (a fixed point)
-@group(1) @binding(10) var<storage, read_write> jumps: array<u32>;
+@group(1) @binding(6) var<storage, read_write> jumps: array<u32>;
 // cluster openings (then their exclusive scan, total at [n])
-@group(1) @binding(11) var<storage, read_write> marks: array<atomic<u32>>;
-@group(1) @binding(12) var<storage, read_write> starts: array<u32>;
+@group(1) @binding(7) var<storage, read_write> marks: array<atomic<u32>>;
+@group(1) @binding(8) var<storage, read_write> starts: array<u32>;
 // per cluster: the chosen candidates' sorted indices, per_cluster slots each
-@group(1) @binding(13) var<storage, read_write> slots: array<u32>;
-@group(1) @binding(14) var<storage, read_write> chosen: array<Candidate>;
+@group(1) @binding(9) var<storage, read_write> slots: array<u32>;
+@group(1) @binding(10) var<storage, read_write> chosen: array<Candidate>;
 // candidates in canonical order
-@group(1) @binding(15) var<storage, read_write> sorted: array<Candidate>;
-@group(1) @binding(16) var<storage, read_write> bounds: array<vec4<f32>>;
+@group(1) @binding(11) var<storage, read_write> sorted: array<Candidate>;
+@group(1) @binding(12) var<storage, read_write> bounds: array<vec4<f32>>;
 // per cluster: how many were chosen (then their exclusive scan, total at [n])
-@group(1) @binding(17) var<storage, read_write> sel_counts: array<u32>;
-@group(2) @binding(0) var<uniform> step: Step;
+@group(1) @binding(13) var<storage, read_write> sel_counts: array<u32>;
+@group(3) @binding(0) var<uniform> step: Step;
 
 fn linear_id(gid: vec3<u32>) -> u32 {
     return gid.x + gid.y * 65535u * 64u;

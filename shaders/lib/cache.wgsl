@@ -1,12 +1,12 @@
 // Irradiance-cache lookup: twin of reference/src/ic/octree.rs (stackless multiple-reference walk) and
-// reference/src/ic/interpolate.rs (Tabellion–Lamorlette weights, gradients). Bindings: group 1, 5..8 of the stage.
+// reference/src/ic/interpolate.rs (Tabellion–Lamorlette weights, gradients). Bindings: group 2, its own (gpu/src/layout.rs).
 // cache_info is a storage buffer, not a uniform: a fourth uniform buffer in this shader crashed Mesa 22.3's lavapipe
 // (SIGSEGV while running pt.wgsl).
 
-@group(1) @binding(5) var<storage, read> ic_records: array<IcRecord>;
-@group(1) @binding(6) var<storage, read> oct_nodes: array<OctNode>;
-@group(1) @binding(7) var<storage, read> oct_refs: array<u32>;
-@group(1) @binding(8) var<storage, read> cache_info: CacheInfo;
+@group(2) @binding(0) var<storage, read> ic_records: array<IcRecord>;
+@group(2) @binding(1) var<storage, read> oct_nodes: array<OctNode>;
+@group(2) @binding(2) var<storage, read> oct_refs: array<u32>;
+@group(2) @binding(3) var<storage, read> cache_info: CacheInfo;
 
 fn ic_weight(r: IcRecord, p: vec3<f32>, n: vec3<f32>) -> f32 {
     let dn = dot(n, r.normal);

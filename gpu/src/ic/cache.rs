@@ -6,9 +6,11 @@ use crate::types::*;
 use crate::GpuError;
 use irrcache_reference::ic::{octree::OctNode, IcRecord, IrradianceCache};
 
-/// The irradiance cache on the GPU: records, flattened octree nodes and references as uploaded Pod arrays.
+/// The irradiance cache on the GPU: records, flattened octree nodes and references as uploaded Pod arrays, and
+/// their bind group (group 2 of every pipeline that includes `lib/cache.wgsl`).
 pub struct GpuCache {
     pub buffers: [wgpu::Buffer; 4],
+    pub bind_group: wgpu::BindGroup,
 }
 
 impl GpuCache {
@@ -29,7 +31,8 @@ impl GpuCache {
             ),
         };
         let ub = storage(ctx, "cache info", &[info], u)?;
-        Ok(GpuCache { buffers: [records, nodes, refs, ub] })
+        let bind_group = ctx.bind_group("cache", crate::layout::cache_group(), &[&records, &nodes, &refs, &ub])?;
+        Ok(GpuCache { buffers: [records, nodes, refs, ub], bind_group })
     }
 }
 

@@ -59,13 +59,7 @@ fn pyramid_dither(
 ) -> Result<(irrcache_reference::ic::discontinuity::Pyramid, irrcache_reference::ic::discontinuity::Map, Vec<bool>), GpuError> {
     use irrcache_reference::ic::discontinuity::{Map, Pyramid};
     let entry = "ic/discontinuity.wgsl";
-    let kinds = "ssswwwsww";
-    let (pd, pg, pb, pdi) = (
-        ctx.pipeline_at(entry, "down", None, kinds, &[])?,
-        ctx.pipeline_at(entry, map_fn, None, kinds, &[])?,
-        ctx.pipeline_at(entry, "blend", None, kinds, &[])?,
-        ctx.pipeline_at(entry, "dither", None, kinds, &[])?,
-    );
+    let (pd, pg, pb, pdi) = (ctx.pipeline(entry, "down")?, ctx.pipeline(entry, map_fn)?, ctx.pipeline(entry, "blend")?, ctx.pipeline(entry, "dither")?);
     let levels = levels.max(1);
     // level sizes and offsets into one map buffer
     let mut info: Vec<[u32; 4]> = Vec::new();
@@ -90,26 +84,26 @@ fn pyramid_dither(
         let [_, w, h, _] = info[l as usize];
         let pb_ = storage(ctx, "disc params", &[params(w, h, 0, 0, l)], rw())?;
         let (np, nn) = (storage(ctx, "positions", &vec![[0f32; 4]; 1], rw())?, storage(ctx, "normals", &vec![[0f32; 4]; 1], rw())?);
-        let bg = ctx.bind(&pg, &[&pb_, &cur_p, &cur_n, &np, &nn, &maps, &info_b, &out_u, &out_f]);
-        ctx.dispatch(&pg, &[&bg], (w.div_ceil(8), h.div_ceil(8), 1), Stage::Discontinuity.id())?;
+        let bg = ctx.bind(&pg, STAGE, &[&pb_, &cur_p, &cur_n, &np, &nn, &maps, &info_b, &out_u, &out_f])?;
+        ctx.dispatch(&pg, &[&ctx.empty_group, &bg], (w.div_ceil(8), h.div_ceil(8), 1), Stage::Discontinuity.id())?;
         if l + 1 < levels {
             let (w2, h2) = (w.div_ceil(2), h.div_ceil(2));
             let np = storage(ctx, "positions", &vec![[0f32; 4]; (w2 * h2) as usize], rw())?;
             let nn = storage(ctx, "normals", &vec![[0f32; 4]; (w2 * h2) as usize], rw())?;
             let pb2 = storage(ctx, "disc params", &[params(w, h, w2, h2, l)], rw())?;
-            let bg = ctx.bind(&pd, &[&pb2, &cur_p, &cur_n, &np, &nn, &maps, &info_b, &out_u, &out_f]);
-            ctx.dispatch(&pd, &[&bg], (w2.div_ceil(8), h2.div_ceil(8), 1), Stage::Discontinuity.id())?;
+            let bg = ctx.bind(&pd, STAGE, &[&pb2, &cur_p, &cur_n, &np, &nn, &maps, &info_b, &out_u, &out_f])?;
+            ctx.dispatch(&pd, &[&ctx.empty_group, &bg], (w2.div_ceil(8), h2.div_ceil(8), 1), Stage::Discontinuity.id())?;
             cur_p = np;
             cur_n = nn;
         }
     }
     let pfull = storage(ctx, "disc params", &[params(width, height, 0, 0, pass)], rw())?;
     let (d3, d4) = (storage(ctx, "unused", &[[0f32; 4]], rw())?, storage(ctx, "unused", &[[0f32; 4]], rw())?);
-    let bg = ctx.bind(&pb, &[&pfull, &cur_p, &cur_n, &d3, &d4, &maps, &info_b, &out_u, &out_f]);
+    let bg = ctx.bind(&pb, STAGE, &[&pfull, &cur_p, &cur_n, &d3, &d4, &maps, &info_b, &out_u, &out_f])?;
     let wg = (width.div_ceil(8), height.div_ceil(8), 1);
-    ctx.dispatch(&pb, &[&bg], wg, Stage::Discontinuity.id())?;
-    let bg = ctx.bind(&pdi, &[&pfull, &cur_p, &cur_n, &d3, &d4, &maps, &info_b, &out_u, &out_f]);
-    ctx.dispatch(&pdi, &[&bg], wg, Stage::Dither.id())?;
+    ctx.dispatch(&pb, &[&ctx.empty_group, &bg], wg, Stage::Discontinuity.id())?;
+    let bg = ctx.bind(&pdi, STAGE, &[&pfull, &cur_p, &cur_n, &d3, &d4, &maps, &info_b, &out_u, &out_f])?;
+    ctx.dispatch(&pdi, &[&ctx.empty_group, &bg], wg, Stage::Dither.id())?;
     let all: Vec<f32> = ctx.read(&maps, total)?;
     let pyr = Pyramid { levels: info.iter().map(|i| Map { width: i[1], height: i[2], data: all[i[0] as usize..(i[0] + i[1] * i[2]) as usize].to_vec() }).collect() };
     let blended = Map { width, height, data: ctx.read(&out_f, n0)? };

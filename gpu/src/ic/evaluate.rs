@@ -11,6 +11,7 @@ use std::time::Instant;
 use crate::dispatch::*;
 use crate::ic::cache::*;
 
+
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct GpuEvalStats {
     pub records: usize,
@@ -85,7 +86,6 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
     use irrcache_reference::ic::hemisphere::hammersley_set;
     // None: this is the build's first batch, whose first round sets the error floor
     let mut floor = floor;
-    const KINDS: &str = "usssssssswwwssw";
     const LABEL: &str = irrcache_reference::stage::Stage::Evaluate.id();
     let (slice, target) = (tuning.slice, tuning.invocations);
     // dispatches per submission: bounded so that no single submission runs for long (watchdogs); small enough
@@ -97,9 +97,9 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
     if n == 0 {
         return Ok(Ok(st));
     }
-    let p = ctx.pipeline_at("ic/evaluate.wgsl", "main", Some(&gs.layout), KINDS, &[])?;
-    let pc = ctx.pipeline_at("ic/evaluate.wgsl", "converge", Some(&gs.layout), KINDS, &["ww"])?;
-    let pk = ctx.pipeline_at("ic/evaluate.wgsl", "compact", Some(&gs.layout), KINDS, &["ww"])?;
+    let p = ctx.pipeline("ic/evaluate.wgsl", "main")?;
+    let pc = ctx.pipeline("ic/evaluate.wgsl", "converge")?;
+    let pk = ctx.pipeline("ic/evaluate.wgsl", "compact")?;
     let sorter = crate::sort::Sorter::new(ctx, LABEL)?;
     let gp = GpuPtParams { seed: 0, max_diffuse_bounces: pt.max_diffuse_bounces, max_depth: pt.max_depth, rr_start: pt.rr_start, stratified: pt.stratified as u32, ..Default::default() };
     let pb = uniform(ctx, "pt params", &gp);
@@ -119,7 +119,6 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
     let max_round = params.max_round_rays.max(round_rays);
     let (mut ray_base, mut round, mut cur, mut n_active) = (0u32, 0u32, 0usize, n as u32);
     let mut chunks_per_record = vec![];
-    let [c0, c1, c2, c3] = &none.buffers;
     loop {
         let half = round_rays / 2;
         let mut dirs: Vec<[f32; 4]> = Vec::with_capacity(round_rays as usize);
@@ -178,8 +177,8 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
         let mut k0 = 0;
         while k0 < longest {
             let epb = storage(ctx, "eval params", &[ep(k0, 0.0, true)], rw())?;
-            let bg = ctx.bind(&p, &[&pb, &epb, &rec_b, list, &db, c0, c1, c2, c3, &accs_b, &cells_b, &counts_b, &ib, &ob, &parts_b]);
-            batch.dispatch(&p, &[&gs.bind_group, &bg], wg_chunks, LABEL);
+            let bg = ctx.bind(&p, STAGE, &[&pb, &epb, &rec_b, list, &db, &accs_b, &cells_b, &counts_b, &ib, &ob, &parts_b])?;
+            batch.dispatch(&p, &[&gs.bind_group, &bg, &none.bind_group], wg_chunks, LABEL);
             k0 += slice;
             in_batch += 1;
             if in_batch == PER_SUBMIT {
@@ -189,10 +188,10 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
                 in_batch = 0;
             }
         }
-        let bx = ctx.bind_extra(&pc, 0, &[&keep, &lists[1 - cur]]);
+        let bx = ctx.bind(&pc, STEP, &[&keep, &lists[1 - cur]])?;
         let epb = storage(ctx, "eval params", &[ep(0, floor.unwrap_or(0.0), true)], rw())?;
-        let bg = ctx.bind(&pc, &[&pb, &epb, &rec_b, list, &db, c0, c1, c2, c3, &accs_b, &cells_b, &counts_b, &ib, &ob, &parts_b]);
-        batch.dispatch(&pc, &[&gs.bind_group, &bg, &bx], wg, LABEL);
+        let bg = ctx.bind(&pc, STAGE, &[&pb, &epb, &rec_b, list, &db, &accs_b, &cells_b, &counts_b, &ib, &ob, &parts_b])?;
+        batch.dispatch(&pc, &[&gs.bind_group, &bg, &none.bind_group, &bx], wg, LABEL);
         if floor.is_none() {
             // the first round of the build's first batch: its sums set the floor (as on the CPU), then converge
             // judges again without adding
@@ -202,11 +201,11 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
             floor = Some(f);
             batch = ctx.batch(LABEL);
             let epb = storage(ctx, "eval params", &[ep(0, f, false)], rw())?;
-            let bg = ctx.bind(&pc, &[&pb, &epb, &rec_b, list, &db, c0, c1, c2, c3, &accs_b, &cells_b, &counts_b, &ib, &ob, &parts_b]);
-            batch.dispatch(&pc, &[&gs.bind_group, &bg, &bx], wg, LABEL);
+            let bg = ctx.bind(&pc, STAGE, &[&pb, &epb, &rec_b, list, &db, &accs_b, &cells_b, &counts_b, &ib, &ob, &parts_b])?;
+            batch.dispatch(&pc, &[&gs.bind_group, &bg, &none.bind_group, &bx], wg, LABEL);
         }
-        sorter.scan(ctx, &mut batch, &keep, n_active);
-        batch.dispatch(&pk, &[&gs.bind_group, &bg, &bx], wg, LABEL);
+        sorter.scan(ctx, &mut batch, &keep, n_active)?;
+        batch.dispatch(&pk, &[&gs.bind_group, &bg, &none.bind_group, &bx], wg, LABEL);
         st.seconds_gpu += batch.submit()?;
         let next = ctx.read_range::<u32>(&keep, n_active as usize, 1)?[0];
         st.active_per_round.push(n_active);

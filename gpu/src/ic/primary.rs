@@ -14,15 +14,13 @@ use crate::ic::cache::*;
 /// Stage `ic/primary` on the GPU: the cache at every pixel centre's primary hit (one `PrimaryIrradiance` per
 /// pixel, left on the device for the final render; read it back with `ctx.read`).
 pub fn ic_primary(ctx: &GpuContext, gs: &GpuScene, cache: &GpuCache, cam: &Camera, w: u32, h: u32) -> Result<wgpu::Buffer, GpuError> {
-    let p = ctx.pipeline_at("ic/primary.wgsl", "main", Some(&gs.layout), "uwsssssss", &[])?;
+    let p = ctx.pipeline("ic/primary.wgsl", "main")?;
     let n = (w * h) as usize;
     ctx.check_size("ic/primary", (n * std::mem::size_of::<PrimaryIrradiance>()) as u64)?;
     let cb = uniform(ctx, "camera", &camera(cam, w, h));
     let ob = storage(ctx, "ic/primary", &vec![PrimaryIrradiance::default(); n], rw())?;
-    let dummy = storage(ctx, "unused", &[0u32], rw())?;
-    let [c0, c1, c2, c3] = &cache.buffers;
-    let bg = ctx.bind(&p, &[&cb, &ob, &dummy, &dummy, &dummy, c0, c1, c2, c3]);
-    ctx.dispatch(&p, &[&gs.bind_group, &bg], (w.div_ceil(8), h.div_ceil(8), 1), irrcache_reference::stage::Stage::Primary.id())?;
+    let bg = ctx.bind(&p, STAGE, &[&cb, &ob])?;
+    ctx.dispatch(&p, &[&gs.bind_group, &bg, &cache.bind_group], (w.div_ceil(8), h.div_ceil(8), 1), irrcache_reference::stage::Stage::Primary.id())?;
     Ok(ob)
 }
 

@@ -8,16 +8,16 @@
 //! Each phase can also run alone on uploaded inputs (`sort_order`, `cluster_starts`, `select`), so the tests feed
 //! it the CPU's output of the previous phase.
 use crate::context::GpuContext;
-use crate::scene::{layout, storage, uniform, GpuScene};
+use crate::scene::{storage, uniform, GpuScene};
 use crate::sort::{hist_len, Sorter};
-use crate::stages::{camera, Batch, GpuCache, Pipeline};
+use crate::stages::{camera, Batch, GpuCache, Pipeline, STAGE, STEP};
 use crate::types::{GpuStep, GpuWorldInfo};
+
 use crate::GpuError;
 use irrcache_reference::ic::world::{self as cpu, Candidate, WorldParams};
 use irrcache_reference::scene::Camera;
 use std::sync::Arc;
 
-const KINDS: &str = "suwwwsssswwwwwwwww";
 const ENTRY: &str = "ic/world.wgsl";
 const LABEL: &str = irrcache_reference::stage::Stage::World.id();
 /// distinct-normal slots per cluster in the shader
@@ -117,48 +117,39 @@ pub struct World<'a> {
     ctx: &'a GpuContext,
     gs: Option<&'a GpuScene>,
     cache: GpuCache,
-    empty_layout: wgpu::BindGroupLayout,
-    empty: wgpu::BindGroup,
     sorter: Sorter,
 }
 
 impl<'a> World<'a> {
     /// `gs` and `cache` are needed only to trace candidates; the other phases run on uploaded inputs.
     pub fn new(ctx: &'a GpuContext, gs: Option<&'a GpuScene>, cache: Option<GpuCache>) -> Result<World<'a>, GpuError> {
-        let empty_layout = layout(ctx, "empty", "");
-        let empty = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("empty"), layout: &empty_layout, entries: &[] });
         let cache = match cache {
             Some(c) => c,
             None => GpuCache::upload(ctx, None)?,
         };
-        Ok(World { ctx, gs, cache, empty_layout, empty, sorter: Sorter::new(ctx, LABEL)? })
+        Ok(World { ctx, gs, cache, sorter: Sorter::new(ctx, LABEL)? })
     }
 
     fn pipe(&self, f: &str) -> Result<Arc<Pipeline>, GpuError> {
-        if f == "candidates" {
-            let gs = self.gs.ok_or_else(|| GpuError::Validation("ic/world: tracing candidates needs the scene".into()))?;
-            self.ctx.pipeline_at(ENTRY, f, Some(&gs.layout), KINDS, &["u"])
-        } else {
-            self.ctx.pipeline_at(ENTRY, f, Some(&self.empty_layout), KINDS, &["u"])
+        if f == "candidates" && self.gs.is_none() {
+            return Err(GpuError::Validation("ic/world: tracing candidates needs the scene".into()));
         }
+        self.ctx.pipeline(ENTRY, f)
     }
 
-    fn stage_group(&self, p: &Pipeline, b: &Bufs) -> wgpu::BindGroup {
-        let [c0, c1, c2, c3] = &self.cache.buffers;
-        self.ctx.bind(p, &[&b.info, &b.cam, &b.cands, &b.counter, &b.order, c0, c1, c2, c3, &b.keys, &b.jumps, &b.marks, &b.starts, &b.slots, &b.chosen, &b.sorted, &b.bounds, &b.sel_counts])
+    fn stage_group(&self, p: &Pipeline, b: &Bufs) -> Result<wgpu::BindGroup, GpuError> {
+        self.ctx.bind(p, STAGE, &[&b.info, &b.cam, &b.cands, &b.counter, &b.order, &b.keys, &b.jumps, &b.marks, &b.starts, &b.slots, &b.chosen, &b.sorted, &b.bounds, &b.sel_counts])
     }
 
     /// Record one dispatch of entry `f` over `wg` workgroups with `step`.
     fn run(&self, batch: &mut Batch, f: &str, b: &Bufs, step: GpuStep, wg: (u32, u32, u32)) -> Result<(), GpuError> {
         let p = self.pipe(f)?;
-        let sg = self.stage_group(&p, b);
+        let sg = self.stage_group(&p, b)?;
         let su = batch.uniform(&step);
-        let eg = self.ctx.bind_extra(&p, 0, &[&su]);
-        let g0 = match (f, self.gs) {
-            ("candidates", Some(gs)) => &gs.bind_group,
-            _ => &self.empty,
-        };
-        batch.dispatch(&p, &[g0, &sg, &eg], wg, LABEL);
+        let eg = self.ctx.bind(&p, STEP, &[&su])?;
+        // the empty group stands in for the scene where a phase traces nothing (`Pipeline::bound`)
+        let g0 = self.gs.map_or(&self.ctx.empty_group, |gs| &gs.bind_group);
+        batch.dispatch(&p, &[g0, &sg, &self.cache.bind_group, &eg], wg, LABEL);
         Ok(())
     }
 
@@ -167,7 +158,7 @@ impl<'a> World<'a> {
         let n = b.n;
         let st = GpuStep { n, ..Default::default() };
         self.run(batch, "init_key_sort", b, st, groups(n))?;
-        self.sorter.sort(self.ctx, batch, &b.keys, &b.order, &b.keys2, &b.order2, &b.hist, n, key_bits);
+        self.sorter.sort(self.ctx, batch, &b.keys, &b.order, &b.keys2, &b.order2, &b.hist, n, key_bits)?;
         self.run(batch, "gather", b, st, groups(n))
     }
 
@@ -175,7 +166,7 @@ impl<'a> World<'a> {
     fn morton_sort(&self, batch: &mut Batch, b: &Bufs) -> Result<(), GpuError> {
         let n = b.n;
         self.run(batch, "morton", b, GpuStep { n, ..Default::default() }, groups(n))?;
-        self.sorter.sort(self.ctx, batch, &b.keys, &b.order, &b.keys2, &b.order2, &b.hist, n, 30);
+        self.sorter.sort(self.ctx, batch, &b.keys, &b.order, &b.keys2, &b.order2, &b.hist, n, 30)?;
         Ok(())
     }
 
@@ -193,7 +184,7 @@ impl<'a> World<'a> {
         for r in (0..lv).rev() {
             self.run(batch, "mark", b, st(r), groups(n))?;
         }
-        self.sorter.scan(self.ctx, batch, &b.marks, n);
+        self.sorter.scan(self.ctx, batch, &b.marks, n)?;
         self.run(batch, "starts_of", b, st(0), groups(n))
     }
 
@@ -202,7 +193,7 @@ impl<'a> World<'a> {
         let n = b.n;
         let st = GpuStep { n, ..Default::default() };
         self.run(batch, "select_normals", b, st, groups(n))?;
-        self.sorter.scan(self.ctx, batch, &b.sel_counts, n);
+        self.sorter.scan(self.ctx, batch, &b.sel_counts, n)?;
         self.run(batch, "gather_chosen", b, st, groups(n))
     }
 
