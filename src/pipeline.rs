@@ -27,7 +27,7 @@ pub fn build_cache(dev: Device, ctx: &PtContext, cam: &Camera, w: u32, h: u32, b
     Ok(match dev {
         Device::Cpu => create_ic(ctx, cam, w, h, bp, dump, progress),
         Device::Gpu { ctx: g, scene } => {
-            let backend = GpuBackend { ctx: g, scene, cpu: ctx };
+            let backend = GpuBackend::new(g, ctx, scene);
             create_ic_with(ctx, cam, w, h, bp, dump, progress, &backend)?
         }
     })

@@ -84,7 +84,8 @@ fn candidates_match_the_cpu() {
             let wp = WorldParams { paths_per_pixel: 1.0, ..Default::default() };
             let cpu = world::candidates(pctx, cache, &st.cam, 48, 40, &wp, 7, 1);
             let gs = GpuScene::upload(&ctx, &st.scene).unwrap();
-            let wgpu_ = World::new(&ctx, Some(&gs), Some(GpuCache::upload(&ctx, Some(cache)).unwrap())).unwrap();
+            let gc = GpuCache::upload(&ctx, Some(cache)).unwrap();
+            let wgpu_ = World::new(&ctx, Some(&gs), Some(&gc)).unwrap();
             let g = wgpu_.candidates(&st.cam, 48, 40, &wp, pctx.params.max_depth, 7, 1).unwrap();
             assert!(g.windows(2).all(|p| p[0].key < p[1].key), "{f}: GPU candidates are not in canonical order");
             assert!(cpu.len() > 20 && cpu.len() < 48 * 40, "{f}: the test wants hits and misses ({} candidates)", cpu.len());
@@ -177,7 +178,8 @@ fn the_chained_world_stage_equals_the_cpu_stages_on_its_candidates() {
     with_cache("cornell-box/cornell-box.gltf", 48, 40, |st, pctx, cache| {
         let wp = WorldParams { paths_per_pixel: 3.0, cluster_px: 1.0, ..Default::default() };
         let gs = GpuScene::upload(&ctx, &st.scene).unwrap();
-        let w = World::new(&ctx, Some(&gs), Some(GpuCache::upload(&ctx, Some(cache)).unwrap())).unwrap();
+        let gc = GpuCache::upload(&ctx, Some(cache)).unwrap();
+        let w = World::new(&ctx, Some(&gs), Some(&gc)).unwrap();
         let cands = w.candidates(&st.cam, 48, 40, &wp, pctx.params.max_depth, 3, 2).unwrap();
         let (chosen, stats) = w.run_pass(&st.cam, 48, 40, &wp, pctx.params.max_depth, 3, 2).unwrap();
         let cl = world::cluster(&cands, &wp);

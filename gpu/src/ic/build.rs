@@ -1,7 +1,8 @@
 //! The GPU backend of `Create_IC` (`irrcache_reference::ic::backend::IcBackend`): the G-buffer, discontinuity +
 //! dithering, the screen-space interpolation, the world-space stage and the record evaluation run as wgpu
 //! pipelines; insertion stays on the CPU (the build loop in `irrcache_reference::ic::build`). A GPU error ends
-//! the build with that error, named by stage: no stage falls back to the CPU mid-build.
+//! the build with that error, named by stage: no stage falls back to the CPU mid-build. The cache stays on the
+//! device through the build (`GpuCache::sync` writes what each insertion changed, not the whole cache per stage).
 //!
 //! The G-buffer is still traced by the CPU caster (`cpu`): the GPU's (`stages::gbuffer`) agrees to 1e-4, but the
 //! build's thresholds amplify such differences into other record sets (the stability suite's GPU-vs-CPU image
@@ -21,6 +22,7 @@ use irrcache_reference::ic::{IcParams, IcRecord};
 use irrcache_reference::sampling::luminance;
 use irrcache_reference::scene::Camera;
 use irrcache_reference::stage::Stage;
+use std::sync::Mutex;
 use std::time::Instant;
 
 pub struct GpuBackend<'a> {
@@ -28,6 +30,33 @@ pub struct GpuBackend<'a> {
     /// the CPU side of the scene: the G-buffer's caster
     pub cpu: &'a irrcache_reference::pt::PtContext<'a>,
     pub scene: &'a GpuScene,
+    /// the cache on the device through the build, brought up to date (`GpuCache::sync`: what insertion changed)
+    /// before each stage that reads it
+    resident: Mutex<Option<GpuCache>>,
+    /// bytes written to the device cache by each sync, in order (uploads and deltas)
+    pub cache_writes: Mutex<Vec<u64>>,
+}
+
+impl<'a> GpuBackend<'a> {
+    pub fn new(ctx: &'a GpuContext, cpu: &'a irrcache_reference::pt::PtContext<'a>, scene: &'a GpuScene) -> GpuBackend<'a> {
+        GpuBackend { ctx, cpu, scene, resident: Mutex::new(None), cache_writes: Mutex::new(vec![]) }
+    }
+
+    /// Run `f` with the resident cache brought to `cache`.
+    fn with_cache<T>(&self, cache: &IrradianceCache, stage: Stage, f: impl FnOnce(&GpuCache) -> Result<T, GpuError>) -> StageResult<T> {
+        let mut r = self.resident.lock().unwrap_or_else(|e| e.into_inner());
+        let bytes = match r.as_mut() {
+            Some(gc) => gc.sync(self.ctx, cache).map_err(fail(stage, "cache sync"))?.bytes,
+            None => {
+                let gc = GpuCache::upload(self.ctx, Some(cache)).map_err(fail(stage, "cache upload"))?;
+                let b = gc.bytes_written;
+                *r = Some(gc);
+                b
+            }
+        };
+        self.cache_writes.lock().unwrap_or_else(|e| e.into_inner()).push(bytes);
+        f(r.as_ref().expect("set above")).map_err(fail(stage, ""))
+    }
 }
 
 fn fail(stage: Stage, what: &'static str) -> impl Fn(GpuError) -> StageError {
@@ -62,7 +91,7 @@ impl IcBackend for GpuBackend<'_> {
     fn interpolate_image(&self, cache: &IrradianceCache, g: &GBuffer, visible: &[bool]) -> StageResult<Vec<(f32, bool)>> {
         let idx: Vec<usize> = (0..g.pixels.len()).filter(|&i| visible[i]).collect();
         let q: Vec<(Vec3, Vec3)> = idx.iter().map(|&i| (g.pixels[i].p(), g.pixels[i].n())).collect();
-        let (res, _) = GpuCache::upload(self.ctx, Some(cache)).and_then(|gc| stages::ic_lookups(self.ctx, &gc, &q, 1)).map_err(fail(Stage::Interpolate, ""))?;
+        let (res, _) = self.with_cache(cache, Stage::Interpolate, |gc| stages::ic_lookups(self.ctx, gc, &q, 1))?;
         let mut out = vec![(0.0, false); g.pixels.len()];
         for (&i, v) in idx.iter().zip(&res) {
             out[i] = (luminance(Vec3::new(v[0], v[1], v[2])), v[3] >= cache.params.min_weight);
@@ -72,10 +101,7 @@ impl IcBackend for GpuBackend<'_> {
 
     /// Candidates, Z-curve sort, clusters and distinct normals (`ic/world.rs`).
     fn world(&self, cache: &IrradianceCache, cam: &Camera, w: u32, h: u32, wp: &WorldParams, seed: u32, pass: u32) -> StageResult<WorldOutput> {
-        let (chosen, st) = GpuCache::upload(self.ctx, Some(cache))
-            .and_then(|gc| World::new(self.ctx, Some(self.scene), Some(gc)))
-            .and_then(|wo| wo.run_pass(cam, w, h, wp, self.cpu.params.max_depth, seed, pass))
-            .map_err(fail(Stage::World, ""))?;
+        let (chosen, st) = self.with_cache(cache, Stage::World, |gc| World::new(self.ctx, Some(self.scene), Some(gc))?.run_pass(cam, w, h, wp, self.cpu.params.max_depth, seed, pass))?;
         Ok(WorldOutput { chosen, candidates: st.candidates, clusters: st.clusters })
     }
 

@@ -116,18 +116,17 @@ impl Bufs {
 pub struct World<'a> {
     ctx: &'a GpuContext,
     gs: Option<&'a GpuScene>,
-    cache: GpuCache,
+    cache: Option<&'a GpuCache>,
+    /// the empty cache, where none is given
+    none: Option<GpuCache>,
     sorter: Sorter,
 }
 
 impl<'a> World<'a> {
     /// `gs` and `cache` are needed only to trace candidates; the other phases run on uploaded inputs.
-    pub fn new(ctx: &'a GpuContext, gs: Option<&'a GpuScene>, cache: Option<GpuCache>) -> Result<World<'a>, GpuError> {
-        let cache = match cache {
-            Some(c) => c,
-            None => GpuCache::upload(ctx, None)?,
-        };
-        Ok(World { ctx, gs, cache, sorter: Sorter::new(ctx, LABEL)? })
+    pub fn new(ctx: &'a GpuContext, gs: Option<&'a GpuScene>, cache: Option<&'a GpuCache>) -> Result<World<'a>, GpuError> {
+        let none = if cache.is_none() { Some(GpuCache::upload(ctx, None)?) } else { None };
+        Ok(World { ctx, gs, cache, none, sorter: Sorter::new(ctx, LABEL)? })
     }
 
     fn pipe(&self, f: &str) -> Result<Arc<Pipeline>, GpuError> {
@@ -149,7 +148,8 @@ impl<'a> World<'a> {
         let eg = self.ctx.bind(&p, STEP, &[&su])?;
         // the empty group stands in for the scene where a phase traces nothing (`Pipeline::bound`)
         let g0 = self.gs.map_or(&self.ctx.empty_group, |gs| &gs.bind_group);
-        batch.dispatch(&p, &[g0, &sg, &self.cache.bind_group, &eg], wg, LABEL);
+        let cache = self.cache.or(self.none.as_ref()).ok_or_else(|| GpuError::Validation("ic/world: no cache".into()))?;
+        batch.dispatch(&p, &[g0, &sg, &cache.bind_group, &eg], wg, LABEL);
         Ok(())
     }
 
