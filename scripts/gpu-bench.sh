@@ -26,7 +26,7 @@ fi
 [ -x "$BIN" ] || { echo "gpu-bench: no irrcache binary"; exit 1; }
 "$BIN" render --backend gpu --width 64 --spp 16 -q -o "$OUT/smoke.exr" --stats "$OUT/smoke.json" || { echo "gpu-bench: the GPU backend does not start"; exit 1; }
 if command -v cargo >/dev/null 2>&1 && [ -d "$HOME/.cargo/registry" ]; then
-  timeout 240 cargo test --release --offline --test gpu_diff --test gpu_layout 2>&1 | grep -E "test result|panicked|FAILED" | tee "$OUT/gpu-tests.txt"
+  timeout 240 cargo test --release --offline --test diff --test gpu_layout 2>&1 | grep -E "test result|panicked|FAILED" | tee "$OUT/gpu-tests.txt"
 fi
 SPONZA=""
 for p in shared/scenes/dabrovic-sponza/sponza-notex.glb ../shared/scenes/dabrovic-sponza/sponza-notex.glb; do [ -f "$p" ] && SPONZA="$p" && break; done

@@ -85,6 +85,13 @@ fn every_stage_lives_under_its_name() {
         if let Some(sh) = f.shader {
             shaders_named.insert(sh.trim_start_matches("shaders/").to_string());
         }
+        // and its GPU-vs-CPU tests under the same name: tests/diff/<dir>.rs (dither is checked in its chain)
+        let diff = root.join("tests/diff").join(format!("{}.rs", s.dir()));
+        match s {
+            Stage::Dither => assert!(root.join("tests/diff/ic_discontinuity.rs").is_file()),
+            Stage::Insert => assert!(f.gpu.is_none(), "ic/insert gained a GPU twin: give it tests/diff/ic_insert.rs"),
+            _ => assert!(diff.is_file(), "{s}: no {}", diff.display()),
+        }
     }
     for e in shaders::ENTRIES {
         assert!(shaders_named.contains(*e) || e.starts_with("test/"), "shader entry {e} belongs to no stage::Stage");

@@ -1,7 +1,7 @@
 //! CPU-only checks of the build's selection stages on hand-made inputs: `ic/dither` (the deterministic F1 test per
 //! level and the stochastic F2 test) and the world-space clustering (`ic/world`: Z-curve cuts that keep each box
 //! under its size limit, distinct normals within a cluster). The GPU twins are compared against these functions in
-//! `gpu_diff.rs` and `gpu_world.rs`; here the functions themselves are checked against what §3.2 says they do.
+//! `tests/diff/` (ic_discontinuity, ic_world); here the functions themselves are checked against what §3.2 says they do.
 use irrcache::reference::{
     glam::Vec3,
     ic::{

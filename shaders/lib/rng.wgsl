@@ -1,5 +1,5 @@
 // The shared counter-based random stream: twin of reference/src/rng.rs (PCG4D, Jarzynski & Olano 2020).
-// Golden vectors: reference/src/rng.rs tests, checked on the GPU by tests/gpu_diff.rs.
+// Golden vectors: reference/src/rng.rs tests, checked on the GPU by tests/diff/rng.rs.
 
 fn pcg4d(v_in: vec4<u32>) -> vec4<u32> {
     var v = v_in * 1664525u + 1013904223u;

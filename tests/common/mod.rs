@@ -87,3 +87,13 @@ pub fn compare_within<T: serde::Serialize + std::fmt::Debug>(stage: &str, cpu: &
     }
     diff.len()
 }
+
+/// One differential check of a stage: `cpu` and `gpu` element by element under `rule`, at most `allowed` of them
+/// differing (rules that tolerate a few threshold flips); past that, cpu.json, gpu.json and diff.json under
+/// `target/diff/<stage>/<what>/` and a failure that names them. Returns how many differ.
+pub fn check_stage<T: serde::Serialize + std::fmt::Debug>(stage: irrcache::reference::stage::Stage, what: &str, cpu: &[T], gpu: &[T], allowed: usize, rule: impl Fn(&T, &T) -> bool) -> usize {
+    let at = at(stage, what);
+    let bad = compare_within(&at, cpu, gpu, allowed, rule);
+    assert!(bad <= allowed, "{} ({what}): {bad} of {} elements differ, {allowed} allowed; cpu.json, gpu.json and diff.json are in target/diff/{at}", stage.id(), cpu.len().max(gpu.len()));
+    bad
+}

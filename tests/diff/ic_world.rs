@@ -1,4 +1,4 @@
-//! Stage `ic/world` on the GPU against `reference::ic::world`, phase by phase on the CPU's inputs, then chained.
+//! Stage `ic/world` (gpu/src/ic/world.rs, shaders/ic/world.wgsl) against `reference::ic::world`, phase by phase on the CPU's inputs, then chained.
 //! Rules:
 //! - radix sort, scan: exact (keys, values, stability);
 //! - candidates (appended in any order, compared after the canonical sort by path key): the same paths give
@@ -9,52 +9,13 @@
 //! - distinct-normal selection: exact, except a candidate whose normal's dot with a taken one is within 1e-6 of
 //!   the threshold (a fused multiply-add on the GPU may round it to the other side) — counted, and none occur here;
 //! - the chained stage: exactly the CPU's clustering and selection of the GPU's own candidates.
-//!
-//! On a difference the test writes cpu.json, gpu.json and diff.json under target/diff/<stage>/.
-mod common;
-use irrcache::reference::stage::Stage;
-use irrcache::reference::{
-    accel::{self, CasterKind},
-    glam::Vec3,
-    ic::{
-        build::{create_ic, BuildParams},
-        world::{self, Candidate, WorldParams},
-    },
-    lights::Lights,
-    pt::{PtContext, PtParams},
-    rng::Rng,
+use super::*;
+use irrcache::reference::ic::{
+    build::{create_ic, BuildParams},
+    world::{self, Candidate, WorldParams},
 };
-use irrcache_gpu::{ic::world::World, sort, stages::GpuCache, GpuScene};
-
-use common::gpu;
-
-#[test]
-fn radix_sort_is_exact_and_stable() {
-    let Some(ctx) = gpu() else { return };
-    for (n, bits) in [(1usize, 4u32), (255, 8), (257, 30), (70_001, 30), (5000, 3)] {
-        let keys: Vec<u32> = (0..n as u32).map(|i| Rng::new(1, i, bits).next_u32() & ((1u64 << bits) - 1) as u32).collect();
-        let vals: Vec<u32> = (0..n as u32).collect();
-        let (gk, gv) = sort::sort_pairs(&ctx, &keys, &vals, bits).unwrap();
-        let mut cpu: Vec<(u32, u32)> = keys.iter().copied().zip(vals.iter().copied()).collect();
-        cpu.sort(); // (key, index): what a stable sort gives
-        let (ck, cv): (Vec<u32>, Vec<u32>) = cpu.into_iter().unzip();
-        assert_eq!(common::compare(&common::at(Stage::Sort, &format!("{n}")), &ck, &gk, |a, b| a == b), 0, "keys, n = {n}");
-        assert_eq!(common::compare(&common::at(Stage::Sort, &format!("{n}")), &cv, &gv, |a, b| a == b), 0, "values (stability), n = {n}");
-    }
-}
-
-#[test]
-fn exclusive_scan_is_exact() {
-    let Some(ctx) = gpu() else { return };
-    for n in [1usize, 100, 256, 257, 100_000] {
-        let v: Vec<u32> = (0..n as u32).map(|i| Rng::new(2, i, 0).next_u32() % 7).collect();
-        let (g, total) = sort::exclusive_scan(&ctx, &v).unwrap();
-        let mut run = 0;
-        let cpu: Vec<u32> = v.iter().map(|&x| { let r = run; run += x; r }).collect();
-        assert_eq!(common::compare(&common::at(Stage::Sort, &format!("scan/{n}")), &cpu, &g, |a, b| a == b), 0);
-        assert_eq!(total, run);
-    }
-}
+use irrcache::reference::{lights::Lights, pt::PtContext};
+use irrcache_gpu::{ic::world::World, stages::GpuCache};
 
 struct Setup {
     scene: irrcache::reference::scene::Scene,
@@ -153,14 +114,14 @@ fn morton_order_clusters_and_selection_match_the_cpu_exactly() {
     for (name, c, wp) in &cases {
         let order = world::sort_order(c);
         let g_order = w.sort_order(c).unwrap();
-        assert_eq!(common::compare(&common::at(Stage::World, &format!("morton/{name}")), &order, &g_order, |a, b| a == b), 0, "{name}: Z-curve order");
+        common::check_stage(Stage::World, &format!("morton/{name}"), &order, &g_order, 0, |a, b| a == b);
         let starts = world::cluster_starts(c, &order, wp);
         let g_starts = w.cluster_starts(c, &order, wp).unwrap();
-        assert_eq!(common::compare(&common::at(Stage::World, &format!("cluster/{name}")), &starts, &g_starts, |a, b| a == b), 0, "{name}: cluster starts");
+        common::check_stage(Stage::World, &format!("cluster/{name}"), &starts, &g_starts, 0, |a, b| a == b);
         let cl = world::Clusters { order: order.clone(), starts: starts.clone() };
         let chosen: Vec<Candidate> = world::select_indices(c, &cl, wp).into_iter().map(|i| c[i as usize]).collect();
         let g_chosen = w.select_from(c, &order, &starts, wp).unwrap();
-        assert_eq!(common::compare(&common::at(Stage::World, &format!("select/{name}")), &chosen, &g_chosen, |a, b| a == b), 0, "{name}: chosen candidates");
+        common::check_stage(Stage::World, &format!("select/{name}"), &chosen, &g_chosen, 0, |a, b| a == b);
         eprintln!("{name}: {} candidates, {} clusters, {} chosen", c.len(), starts.len() - 1, chosen.len());
         if name == "synthetic-cap4" {
             assert!(starts.len() > 4000, "the cap must cut the chain into many clusters");
@@ -187,7 +148,7 @@ fn the_chained_world_stage_equals_the_cpu_stages_on_its_candidates() {
         eprintln!("chained: {} candidates, {} clusters, {} chosen", stats.candidates, stats.clusters, chosen.len());
         assert_eq!(stats.candidates, cands.len());
         assert_eq!(stats.clusters, cl.starts.len() - 1);
-        assert_eq!(common::compare(&common::at(Stage::World, "chained"), &cpu, &chosen, |a, b| a == b), 0);
+        common::check_stage(Stage::World, "chained", &cpu, &chosen, 0, |a, b| a == b);
         assert!(chosen.len() >= 10);
         // the CPU's own stage on the same cache agrees statistically (its candidates differ by rounding only)
         let full = world::world_stage(pctx, cache, &st.cam, 48, 40, &wp, 3, 2);

@@ -1,0 +1,139 @@
+//! The whole GPU pipeline (src/pipeline.rs, gpu/src/ic/build.rs): every fixture renders; the CLI picks the GPU and
+//! falls back to the CPU without an adapter; a scene too big is a named error; GPU IC end to end ≥ 50 dB from the
+//! CPU IC and ≥ 30 dB from the Mitsuba reference, with every stage timed on the GPU.
+use super::*;
+
+#[test]
+fn every_fixture_scene_renders_on_the_gpu() {
+    let Some(ctx) = gpu() else { return };
+    for f in [
+        "cornell-box/cornell-box.gltf",
+        "teapot/cornell-box-teapot.gltf",
+        "teapot/utah-teapot.gltf",
+        "analytic/sky-plane.gltf",
+        "analytic/sun-plane.gltf",
+        "analytic/point-plane.gltf",
+        "analytic/furnace.gltf",
+        "analytic/quad-light.gltf",
+    ] {
+        let s = common::load(f);
+        let gs = GpuScene::upload(&ctx, &s).unwrap();
+        let cam = s.camera(None).unwrap();
+        let cpu = common::render(&s, 12, 12, Budget::Spp(32), PtParams { seed: 5, ..Default::default() }, CasterKind::default_kind());
+        let gpu = stages::pt(&ctx, &gs, &cam, 12, 12, &PtParams { seed: 6, ..Default::default() }, 32, None).unwrap();
+        let pass = metrics::z_test_pass_fraction(&cpu.image, &cpu.variance, &gpu.image, &gpu.variance, 4.0);
+        assert!(gpu.image.data.iter().all(|v| v.is_finite()), "{f}: non-finite pixels");
+        assert!(pass >= 0.99, "{f}: z-test pass {pass}");
+    }
+}
+
+#[test]
+fn cli_renders_on_the_gpu_and_auto_picks_it() {
+    let Some(ctx) = gpu() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path().to_path_buf();
+    // auto takes a software adapter (the CI's lavapipe) only when it is named
+    let named = irrcache_gpu::context::is_software(&ctx.info).then(|| ctx.info.name.clone());
+    for b in ["gpu", "auto"] {
+        let st = d.join(format!("{b}.json"));
+        let adapter: Vec<String> = match (&named, b) {
+            (Some(n), "auto") => vec!["--adapter".into(), n.clone()],
+            _ => vec![],
+        };
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_irrcache"))
+            .args(["render", "--backend", b, "--width", "16", "--spp", "4", "-q"])
+            .args(&adapter)
+            .arg("-o")
+            .arg(d.join(format!("{b}.exr")))
+            .arg("--stats")
+            .arg(&st)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&st).unwrap()).unwrap();
+        assert_eq!(v["backend"], "Gpu");
+        assert!(v["gpu"]["device"].is_string() && v["pt"]["rays_per_second"].as_f64().unwrap() > 0.0);
+        assert!(v["gpu"]["stage_seconds"]["pt"].as_f64().unwrap() > 0.0, "per-stage GPU time: {}", v["gpu"]);
+    }
+}
+
+#[test]
+fn auto_falls_back_to_the_cpu_without_an_adapter() {
+    // hide every Vulkan driver from the loader: no adapter at all
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path().to_path_buf();
+    let run = |backend: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_irrcache"))
+            .env("VK_DRIVER_FILES", "/nonexistent/icd.json")
+            .env("VK_ICD_FILENAMES", "/nonexistent/icd.json")
+            .args(["render", "--backend", backend, "--width", "8", "--spp", "1", "-o"])
+            .arg(d.join(format!("{backend}.exr")))
+            .output()
+            .unwrap()
+    };
+    let o = run("auto");
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{e}");
+    assert!(e.starts_with("device: CPU") && e.contains("backend auto: no GPU adapter"), "{e}");
+    assert!(d.join("auto.exr").exists());
+    let o = run("gpu");
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(e.contains("no GPU adapter"), "{e}");
+    assert!(!d.join("gpu.exr").exists());
+}
+
+#[test]
+fn a_scene_too_big_for_the_device_is_a_named_error() {
+    let Some(mut ctx) = gpu() else { return };
+    ctx.limits.max_storage_buffer_binding_size = 1024; // pretend a tiny device
+    let s = common::load("teapot/cornell-box-teapot.gltf");
+    let e = GpuScene::upload(&ctx, &s).err().expect("must not fit");
+    let msg = e.to_string();
+    assert!(msg.contains("too big") && msg.contains("1024") && msg.contains("bytes"), "{msg}");
+}
+
+#[test]
+fn ic_end_to_end_on_the_gpu_matches_the_cpu_and_the_reference() {
+    let Some(_ctx) = gpu() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path().to_path_buf();
+    let run = |b: &str| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_irrcache"))
+            .args(["render", "--method", "ic", "--backend", b, "--width", "32", "--spp", "64", "-q", "--ic-rays", "512", "--ic-max-rays", "2048", "-o"])
+            .arg(d.join(format!("{b}.exr")))
+            .arg("--stats")
+            .arg(d.join(format!("{b}.json")))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        if b == "gpu" {
+            // every stage of the chain ran on the GPU (timestamped), not on a CPU fallback
+            let v: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("gpu.json")).unwrap()).unwrap();
+            for stage in ["ic/discontinuity", "ic/dither", "ic/interpolate", "ic/world", "ic/evaluate", "pt"] {
+                assert!(v["gpu"]["stage_seconds"][stage].as_f64().is_some_and(|s| s > 0.0), "{stage} did not run on the GPU: {}", v["gpu"]["stage_seconds"]);
+            }
+            assert!(v["ic"]["build"]["passes"].as_array().unwrap().iter().any(|p| p["world_records"].as_u64().unwrap() > 0), "the world-space stage added no records");
+        }
+        irrcache::reference::image::Image::read_exr(&d.join(format!("{b}.exr"))).unwrap()
+    };
+    let (g, c) = (run("gpu"), run("cpu"));
+    let same = metrics::psnr_linear(&g, &c);
+    // against the Mitsuba reference, downsampled 64 -> 32 by 2x2 means
+    let m = irrcache::reference::image::Image::read_exr(&common::fixture("cornell-box/reference/mitsuba-64-mean.exr")).unwrap();
+    let mut r = irrcache::reference::image::Image::new(32, 32);
+    for y in 0..32 {
+        for x in 0..32 {
+            r.data[(y * 32 + x) as usize] = (m.get(2 * x, 2 * y) + m.get(2 * x + 1, 2 * y) + m.get(2 * x, 2 * y + 1) + m.get(2 * x + 1, 2 * y + 1)) * 0.25;
+        }
+    }
+    let vs_ref = metrics::psnr_linear(&g, &r);
+    eprintln!("GPU IC vs CPU IC {same:.1} dB, GPU IC vs Mitsuba {vs_ref:.1} dB");
+    if same < 50.0 {
+        let px = |im: &irrcache::reference::image::Image| im.data.iter().map(|v| v.to_array()).collect::<Vec<_>>();
+        common::compare("ic_end_to_end/image", &px(&c), &px(&g), |a, b| (0..3).all(|k| (a[k] - b[k]).abs() <= 1e-3 * a[k].abs().max(1e-2)));
+    }
+    assert!(same >= 50.0, "GPU and CPU IC differ: {same:.1} dB");
+    // measured 33.0 dB (64 spp of direct-light noise at 32 px); the CPU IC reaches the same, see ic_pipeline.rs for 1024 spp
+    assert!(vs_ref >= 30.0, "GPU IC vs reference {vs_ref:.1} dB");
+}
