@@ -157,7 +157,7 @@ fn cli_ic_stats_dump_save_and_load() {
 #[test]
 fn a_failing_backend_stage_ends_the_build_with_its_error() {
     use irrcache::reference::ic::backend::{CpuBackend, IcBackend, Selection, StageError, StageResult};
-    use irrcache::reference::ic::{cache::IrradianceCache, discontinuity::DiscParams, dither::DitherParams, evaluate::EvalStats, world::{WorldOutput, WorldParams}, IcParams, IcRecord};
+    use irrcache::reference::ic::{cache::IrradianceCache, discontinuity::DiscParams, dither::DitherParams, evaluate::EvalStats, world::{WorldOutput, WorldParams}, IcParams, IcRecord, IrradianceImage, PassKey, View};
     use irrcache::reference::{gbuffer::GBuffer, scene::Camera};
     struct FailsAtPass2<'a, 'b>(CpuBackend<'a, 'b>, std::sync::atomic::AtomicU32);
     impl IcBackend for FailsAtPass2<'_, '_> {
@@ -170,18 +170,18 @@ fn a_failing_backend_stage_ends_the_build_with_its_error() {
         fn geometry_dither(&self, g: &GBuffer, d: &DiscParams, dp: &DitherParams, e: &[bool], seed: u32) -> StageResult<Selection> {
             self.0.geometry_dither(g, d, dp, e, seed)
         }
-        fn irradiance_dither(&self, w: u32, h: u32, e: &[f32], c: &[bool], v: &[bool], d: &DiscParams, dp: &DitherParams, el: &[bool], seed: u32, pass: u32) -> StageResult<Selection> {
-            self.0.irradiance_dither(w, h, e, c, v, d, dp, el, seed, pass)
+        fn irradiance_dither(&self, img: &IrradianceImage, d: &DiscParams, dp: &DitherParams, el: &[bool], key: PassKey) -> StageResult<Selection> {
+            self.0.irradiance_dither(img, d, dp, el, key)
         }
         fn interpolate_image(&self, cache: &IrradianceCache, g: &GBuffer, v: &[bool]) -> StageResult<Vec<(f32, bool)>> {
             self.0.interpolate_image(cache, g, v)
         }
-        fn world(&self, cache: &IrradianceCache, cam: &Camera, w: u32, h: u32, wp: &WorldParams, seed: u32, pass: u32) -> StageResult<WorldOutput> {
+        fn world(&self, cache: &IrradianceCache, view: View, wp: &WorldParams, key: PassKey) -> StageResult<WorldOutput> {
             self.1.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-            if pass == 2 {
+            if key.pass == 2 {
                 return Err(StageError { backend: "test", stage: irrcache::reference::stage::Stage::World, msg: "device lost".into() });
             }
-            self.0.world(cache, cam, w, h, wp, seed, pass)
+            self.0.world(cache, view, wp, key)
         }
         fn evaluate(&self, r: &mut [IcRecord], first: u32, p: &IcParams, floor: Option<f64>) -> StageResult<EvalStats> {
             self.0.evaluate(r, first, p, floor)

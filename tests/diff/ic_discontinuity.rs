@@ -72,7 +72,8 @@ fn irradiance_discontinuity_and_dithering_match_the_cpu() {
     dp.density = 0.3;
     let all = vec![true; g.pixels.len()];
     let sel = dither(&pyr, &b, &dp, &all, 5, 2);
-    let (gp, gb, gmask) = stages::ic_irradiance_dither(&ctx, w, h, &e, &covered, &visible, &bp.disc, &dp, 5, 2).unwrap();
+    let img = irrcache::reference::ic::IrradianceImage { width: w, height: h, e: &e, covered: &covered, visible: &visible };
+    let (gp, gb, gmask) = stages::ic_irradiance_dither(&ctx, &img, &bp.disc, &dp, irrcache::reference::ic::PassKey { seed: 5, pass: 2 }).unwrap();
     let close = |x: &f32, y: &f32| (x - y).abs() <= 1e-5;
     for (lv, (a, b2)) in pyr.levels.iter().zip(&gp.levels).enumerate() {
         common::check_stage(Stage::Discontinuity, &format!("irradiance/level{lv}"), &a.data, &b2.data, 0, close);

@@ -11,6 +11,7 @@
 //! - the chained stage: exactly the CPU's clustering and selection of the GPU's own candidates.
 use super::*;
 use irrcache::reference::ic::{
+    PassKey, View,
     build::{create_ic, BuildParams},
     world::{self, Candidate, WorldParams},
 };
@@ -43,11 +44,11 @@ fn candidates_match_the_cpu() {
     for f in ["cornell-box/cornell-box.gltf", "teapot/cornell-box-teapot.gltf", "stability/glossy-floor.gltf"] {
         with_cache(f, 48, 40, |st, pctx, cache| {
             let wp = WorldParams { paths_per_pixel: 1.0, ..Default::default() };
-            let cpu = world::candidates(pctx, cache, &st.cam, 48, 40, &wp, 7, 1);
+            let cpu = world::candidates(pctx, cache, View { cam: &st.cam, width: 48, height: 40 }, &wp, PassKey { seed: 7, pass: 1 });
             let gs = GpuScene::upload(&ctx, &st.scene).unwrap();
             let gc = GpuCache::upload(&ctx, Some(cache)).unwrap();
             let wgpu_ = World::new(&ctx, Some(&gs), Some(&gc)).unwrap();
-            let g = wgpu_.candidates(&st.cam, 48, 40, &wp, pctx.params.max_depth, 7, 1).unwrap();
+            let g = wgpu_.candidates(View { cam: &st.cam, width: 48, height: 40 }, &wp, pctx.params.max_depth, PassKey { seed: 7, pass: 1 }).unwrap();
             assert!(g.windows(2).all(|p| p[0].key < p[1].key), "{f}: GPU candidates are not in canonical order");
             assert!(cpu.len() > 20 && cpu.len() < 48 * 40, "{f}: the test wants hits and misses ({} candidates)", cpu.len());
             let size = (st.scene.bounds().1 - st.scene.bounds().0).max_element();
@@ -109,7 +110,7 @@ fn morton_order_clusters_and_selection_match_the_cpu_exactly() {
     ];
     with_cache("teapot/cornell-box-teapot.gltf", 48, 40, |st, pctx, cache| {
         let wp = WorldParams { paths_per_pixel: 1.0, ..Default::default() };
-        cases.push(("teapot".into(), world::candidates(pctx, cache, &st.cam, 48, 40, &wp, 7, 1), wp));
+        cases.push(("teapot".into(), world::candidates(pctx, cache, View { cam: &st.cam, width: 48, height: 40 }, &wp, PassKey { seed: 7, pass: 1 }), wp));
     });
     for (name, c, wp) in &cases {
         let order = world::sort_order(c);
@@ -141,8 +142,9 @@ fn the_chained_world_stage_equals_the_cpu_stages_on_its_candidates() {
         let gs = GpuScene::upload(&ctx, &st.scene).unwrap();
         let gc = GpuCache::upload(&ctx, Some(cache)).unwrap();
         let w = World::new(&ctx, Some(&gs), Some(&gc)).unwrap();
-        let cands = w.candidates(&st.cam, 48, 40, &wp, pctx.params.max_depth, 3, 2).unwrap();
-        let (chosen, stats) = w.run_pass(&st.cam, 48, 40, &wp, pctx.params.max_depth, 3, 2).unwrap();
+        let (view, key) = (View { cam: &st.cam, width: 48, height: 40 }, PassKey { seed: 3, pass: 2 });
+        let cands = w.candidates(view, &wp, pctx.params.max_depth, key).unwrap();
+        let (chosen, stats) = w.run_pass(view, &wp, pctx.params.max_depth, key).unwrap();
         let cl = world::cluster(&cands, &wp);
         let cpu: Vec<Candidate> = world::select_indices(&cands, &cl, &wp).into_iter().map(|i| cands[i as usize]).collect();
         eprintln!("chained: {} candidates, {} clusters, {} chosen", stats.candidates, stats.clusters, chosen.len());
@@ -151,7 +153,7 @@ fn the_chained_world_stage_equals_the_cpu_stages_on_its_candidates() {
         common::check_stage(Stage::World, "chained", &cpu, &chosen, 0, |a, b| a == b);
         assert!(chosen.len() >= 10);
         // the CPU's own stage on the same cache agrees statistically (its candidates differ by rounding only)
-        let full = world::world_stage(pctx, cache, &st.cam, 48, 40, &wp, 3, 2);
+        let full = world::world_stage(pctx, cache, view, &wp, key);
         let d = (full.candidates as f64 - cands.len() as f64).abs() / full.candidates as f64;
         assert!(d < 0.02, "CPU {} vs GPU {} candidates", full.candidates, cands.len());
     });

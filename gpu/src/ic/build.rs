@@ -18,7 +18,7 @@ use irrcache_reference::ic::discontinuity::DiscParams;
 use irrcache_reference::ic::dither::DitherParams;
 use irrcache_reference::ic::evaluate::{Content, EvalStats};
 use irrcache_reference::ic::world::{WorldOutput, WorldParams};
-use irrcache_reference::ic::{IcParams, IcRecord};
+use irrcache_reference::ic::{IcParams, IcRecord, IrradianceImage, PassKey, View};
 use irrcache_reference::sampling::luminance;
 use irrcache_reference::scene::Camera;
 use irrcache_reference::stage::Stage;
@@ -82,8 +82,8 @@ impl IcBackend for GpuBackend<'_> {
         Ok((pyr, b, selected(&mask, eligible)))
     }
 
-    fn irradiance_dither(&self, w: u32, h: u32, e: &[f32], covered: &[bool], visible: &[bool], disc: &DiscParams, dp: &DitherParams, eligible: &[bool], seed: u32, pass: u32) -> StageResult<Selection> {
-        let (pyr, b, mask) = stages::ic_irradiance_dither(self.ctx, w, h, e, covered, visible, disc, dp, seed, pass).map_err(fail(Stage::Dither, "irradiance"))?;
+    fn irradiance_dither(&self, img: &IrradianceImage, disc: &DiscParams, dp: &DitherParams, eligible: &[bool], key: PassKey) -> StageResult<Selection> {
+        let (pyr, b, mask) = stages::ic_irradiance_dither(self.ctx, img, disc, dp, key).map_err(fail(Stage::Dither, "irradiance"))?;
         Ok((pyr, b, selected(&mask, eligible)))
     }
 
@@ -100,8 +100,8 @@ impl IcBackend for GpuBackend<'_> {
     }
 
     /// Candidates, Z-curve sort, clusters and distinct normals (`ic/world.rs`).
-    fn world(&self, cache: &IrradianceCache, cam: &Camera, w: u32, h: u32, wp: &WorldParams, seed: u32, pass: u32) -> StageResult<WorldOutput> {
-        let (chosen, st) = self.with_cache(cache, Stage::World, |gc| World::new(self.ctx, Some(self.scene), Some(gc))?.run_pass(cam, w, h, wp, self.cpu.params.max_depth, seed, pass))?;
+    fn world(&self, cache: &IrradianceCache, view: View, wp: &WorldParams, key: PassKey) -> StageResult<WorldOutput> {
+        let (chosen, st) = self.with_cache(cache, Stage::World, |gc| World::new(self.ctx, Some(self.scene), Some(gc))?.run_pass(view, wp, self.cpu.params.max_depth, key))?;
         Ok(WorldOutput { chosen, candidates: st.candidates, clusters: st.clusters })
     }
 

@@ -25,22 +25,16 @@ pub fn ic_geometry_dither(
 
 /// The same for the screen-space passes: the irradiance discontinuity of the cache's interpolated luminance `e`
 /// (with `covered`: the lookup hit, `visible`: a Lambertian hit), then dithering.
-#[allow(clippy::too_many_arguments)]
 pub fn ic_irradiance_dither(
     ctx: &GpuContext,
-    w: u32,
-    h: u32,
-    e: &[f32],
-    covered: &[bool],
-    visible: &[bool],
+    img: &irrcache_reference::ic::IrradianceImage,
     disc: &irrcache_reference::ic::discontinuity::DiscParams,
     dither: &irrcache_reference::ic::dither::DitherParams,
-    seed: u32,
-    pass: u32,
+    key: irrcache_reference::ic::PassKey,
 ) -> Result<(irrcache_reference::ic::discontinuity::Pyramid, irrcache_reference::ic::discontinuity::Map, Vec<bool>), GpuError> {
-    let pos: Vec<[f32; 4]> = e.iter().zip(visible).map(|(&v, &ok)| [v, 0.0, 0.0, if ok { 1.0 } else { 0.0 }]).collect();
-    let nrm: Vec<[f32; 4]> = covered.iter().zip(visible).map(|(&c, &v)| [if v && !c { 1.0 } else { 0.0 }, 0.0, 0.0, 0.0]).collect();
-    pyramid_dither(ctx, w, h, &pos, &nrm, "irradiance", disc.irr_gain, disc.levels, dither, seed, pass)
+    let pos: Vec<[f32; 4]> = img.e.iter().zip(img.visible).map(|(&v, &ok)| [v, 0.0, 0.0, if ok { 1.0 } else { 0.0 }]).collect();
+    let nrm: Vec<[f32; 4]> = img.covered.iter().zip(img.visible).map(|(&c, &v)| [if v && !c { 1.0 } else { 0.0 }, 0.0, 0.0, 0.0]).collect();
+    pyramid_dither(ctx, img.width, img.height, &pos, &nrm, "irradiance", disc.irr_gain, disc.levels, dither, key.seed, key.pass)
 }
 
 #[allow(clippy::too_many_arguments)]

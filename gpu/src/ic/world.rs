@@ -15,7 +15,7 @@ use crate::types::{GpuStep, GpuWorldInfo};
 
 use crate::GpuError;
 use irrcache_reference::ic::world::{self as cpu, Candidate, WorldParams};
-use irrcache_reference::scene::Camera;
+use irrcache_reference::ic::{PassKey, View};
 use std::sync::Arc;
 
 const ENTRY: &str = "ic/world.wgsl";
@@ -236,8 +236,8 @@ impl<'a> World<'a> {
 
     /// The whole stage for one pass: the chosen candidates (in the CPU's order) and counts.
     #[allow(clippy::too_many_arguments)]
-    pub fn run_pass(&self, cam: &Camera, w: u32, h: u32, wp: &WorldParams, max_depth: u32, seed: u32, pass: u32) -> Result<(Vec<Candidate>, GpuWorldStats), GpuError> {
-        let (b, mut info, mut st) = self.trace(cam, w, h, wp, max_depth, seed, pass)?;
+    pub fn run_pass(&self, view: View, wp: &WorldParams, max_depth: u32, key: PassKey) -> Result<(Vec<Candidate>, GpuWorldStats), GpuError> {
+        let (b, mut info, mut st) = self.trace(view, wp, max_depth, key)?;
         if b.n == 0 {
             return Ok((vec![], st));
         }
@@ -257,7 +257,8 @@ impl<'a> World<'a> {
 
     /// Trace the eye paths and put the candidates in canonical order (in the returned buffers' `sorted`).
     #[allow(clippy::too_many_arguments)]
-    fn trace(&self, cam: &Camera, w: u32, h: u32, wp: &WorldParams, max_depth: u32, seed: u32, pass: u32) -> Result<(Bufs, GpuWorldInfo, GpuWorldStats), GpuError> {
+    fn trace(&self, view: View, wp: &WorldParams, max_depth: u32, key: PassKey) -> Result<(Bufs, GpuWorldInfo, GpuWorldStats), GpuError> {
+        let (cam, w, h, seed, pass) = (view.cam, view.width, view.height, key.seed, key.pass);
         let n_paths = cpu::paths(w, h, wp);
         let info = Self::info(wp, n_paths, max_depth, seed, pass)?;
         let camb = uniform(self.ctx, "camera", &camera(cam, w, h));
@@ -280,8 +281,8 @@ impl<'a> World<'a> {
 
     /// Phase 1 alone: the candidates of a pass in canonical order (the CPU's `candidates`).
     #[allow(clippy::too_many_arguments)]
-    pub fn candidates(&self, cam: &Camera, w: u32, h: u32, wp: &WorldParams, max_depth: u32, seed: u32, pass: u32) -> Result<Vec<Candidate>, GpuError> {
-        let (b, _, st) = self.trace(cam, w, h, wp, max_depth, seed, pass)?;
+    pub fn candidates(&self, view: View, wp: &WorldParams, max_depth: u32, key: PassKey) -> Result<Vec<Candidate>, GpuError> {
+        let (b, _, st) = self.trace(view, wp, max_depth, key)?;
         self.ctx.read(&b.sorted, st.candidates)
     }
 

@@ -11,6 +11,7 @@ use super::dither::{dither, DitherParams};
 use super::evaluate::{evaluate, Content, EvalStats};
 use super::record::{IcParams, IcRecord};
 use super::world::{world_stage, WorldOutput, WorldParams};
+use super::{IrradianceImage, PassKey, View};
 use crate::gbuffer::{gbuffer, GBuffer};
 use crate::pt::PtContext;
 use crate::scene::Camera;
@@ -40,17 +41,15 @@ pub trait IcBackend: Sync {
     /// Stages `ic/discontinuity` (geometry) + `ic/dither` of the first pass: the selected pixels among `eligible`.
     fn geometry_dither(&self, g: &GBuffer, disc: &DiscParams, dp: &DitherParams, eligible: &[bool], seed: u32) -> StageResult<Selection>;
 
-    /// Stages `ic/discontinuity` (irradiance) + `ic/dither` of screen-space pass `pass`.
-    #[allow(clippy::too_many_arguments)]
-    fn irradiance_dither(&self, w: u32, h: u32, e: &[f32], covered: &[bool], visible: &[bool], disc: &DiscParams, dp: &DitherParams, eligible: &[bool], seed: u32, pass: u32) -> StageResult<Selection>;
+    /// Stages `ic/discontinuity` (irradiance) + `ic/dither` of screen-space pass `key.pass`.
+    fn irradiance_dither(&self, img: &IrradianceImage, disc: &DiscParams, dp: &DitherParams, eligible: &[bool], key: PassKey) -> StageResult<Selection>;
 
     /// Stage `ic/interpolate` of a screen-space pass: (luminance of E, lookup hit) per pixel; `(0, false)` where
     /// `visible` is false.
     fn interpolate_image(&self, cache: &IrradianceCache, g: &GBuffer, visible: &[bool]) -> StageResult<Vec<(f32, bool)>>;
 
-    /// Stage `ic/world` of pass `pass`: candidates, Z-curve clusters, the chosen records.
-    #[allow(clippy::too_many_arguments)]
-    fn world(&self, cache: &IrradianceCache, cam: &Camera, w: u32, h: u32, wp: &WorldParams, seed: u32, pass: u32) -> StageResult<WorldOutput>;
+    /// Stage `ic/world` of pass `key.pass`: candidates, Z-curve clusters, the chosen records.
+    fn world(&self, cache: &IrradianceCache, view: View, wp: &WorldParams, key: PassKey) -> StageResult<WorldOutput>;
 
     /// Stage `ic/evaluate`: irradiance, gradients and harmonic-mean distances of a batch (ids from `first_id`);
     /// `floor`: the build's error floor, None for its first batch (which derives it, `EvalStats::floor`).
@@ -73,17 +72,17 @@ impl IcBackend for CpuBackend<'_, '_> {
         let sel = dither(&pyr, &b, dp, eligible, seed, 0);
         Ok((pyr, b, sel))
     }
-    fn irradiance_dither(&self, w: u32, h: u32, e: &[f32], covered: &[bool], visible: &[bool], disc: &DiscParams, dp: &DitherParams, eligible: &[bool], seed: u32, pass: u32) -> StageResult<Selection> {
-        let pyr = irradiance_pyramid(w, h, e, covered, visible, disc);
+    fn irradiance_dither(&self, img: &IrradianceImage, disc: &DiscParams, dp: &DitherParams, eligible: &[bool], key: PassKey) -> StageResult<Selection> {
+        let pyr = irradiance_pyramid(img.width, img.height, img.e, img.covered, img.visible, disc);
         let b = blend(&pyr);
-        let sel = dither(&pyr, &b, dp, eligible, seed, pass);
+        let sel = dither(&pyr, &b, dp, eligible, key.seed, key.pass);
         Ok((pyr, b, sel))
     }
     fn interpolate_image(&self, cache: &IrradianceCache, g: &GBuffer, visible: &[bool]) -> StageResult<Vec<(f32, bool)>> {
         Ok(interpolate_image(cache, g, visible))
     }
-    fn world(&self, cache: &IrradianceCache, cam: &Camera, w: u32, h: u32, wp: &WorldParams, seed: u32, pass: u32) -> StageResult<WorldOutput> {
-        Ok(world_stage(self.0, cache, cam, w, h, wp, seed, pass))
+    fn world(&self, cache: &IrradianceCache, view: View, wp: &WorldParams, key: PassKey) -> StageResult<WorldOutput> {
+        Ok(world_stage(self.0, cache, view, wp, key))
     }
     fn evaluate(&self, records: &mut [IcRecord], first_id: u32, params: &IcParams, floor: Option<f64>) -> StageResult<EvalStats> {
         Ok(evaluate(records, first_id, self.0, params, Content::Indirect, floor))

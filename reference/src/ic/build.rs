@@ -12,6 +12,7 @@ use super::discontinuity::{DiscParams, Map, Pyramid};
 use super::dither::DitherParams;
 use super::record::{IcParams, IcRecord};
 use super::world::{records, WorldParams};
+use super::{IrradianceImage, PassKey, View};
 use crate::gbuffer::GBuffer;
 use crate::image::Image;
 use crate::pt::{Progress, PtContext};
@@ -281,7 +282,8 @@ pub fn create_ic_with(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildP
         let eligible: Vec<bool> = visible.iter().zip(&has_record).map(|(&v, &r)| v && !r).collect();
         // F2's density decays with the pass: later passes refine only where F1's thresholds still fire
         let dp = DitherParams { density: bp.irradiance_dither.density / pass as f32, ..bp.irradiance_dither.clone() };
-        let (pyr, b, sel) = backend.irradiance_dither(w, h, &e, &covered, &visible, &bp.disc, &dp, &eligible, seed, pass)?;
+        let img = IrradianceImage { width: w, height: h, e: &e, covered: &covered, visible: &visible };
+        let (pyr, b, sel) = backend.irradiance_dither(&img, &bp.disc, &dp, &eligible, PassKey { seed, pass })?;
         st.seconds_dither += td.elapsed().as_secs_f64();
         // a selected pixel within R_min of an existing record adds nothing
         let sel: Vec<u32> = sel
@@ -307,7 +309,7 @@ pub fn create_ic_with(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildP
         run_insert(&mut cache, sel.iter().map(|&i| record_at(i)).collect(), &mut st)?;
         // world-space stage
         let tw = Instant::now();
-        let wo = backend.world(&cache, cam, w, h, &bp.world, seed, pass)?;
+        let wo = backend.world(&cache, View { cam, width: w, height: h }, &bp.world, PassKey { seed, pass })?;
         st.seconds_world += tw.elapsed().as_secs_f64();
         let batch = records(&wo.chosen, bp.r_min_px, bp.r_max_px);
         let world_records = batch.len();

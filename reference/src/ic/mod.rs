@@ -28,4 +28,32 @@ pub mod record;
 pub mod world;
 
 pub use cache::IrradianceCache;
+
+/// What a build pass looks through: the camera and the image size (the build's, `build::BuildParams::build_size`).
+#[derive(Clone, Copy, Debug)]
+pub struct View<'a> {
+    pub cam: &'a crate::scene::Camera,
+    pub width: u32,
+    pub height: u32,
+}
+
+/// Which random streams a pass draws from: the build's seed and the pass index (dithering and world-space paths).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PassKey {
+    pub seed: u32,
+    pub pass: u32,
+}
+
+/// A screen-space pass's interpolated cache: the irradiance discontinuity's input (`ic/discontinuity`).
+#[derive(Clone, Copy, Debug)]
+pub struct IrradianceImage<'a> {
+    pub width: u32,
+    pub height: u32,
+    /// luminance of the interpolated E per pixel
+    pub e: &'a [f32],
+    /// the lookup found records (Σw ≥ the minimum weight)
+    pub covered: &'a [bool],
+    /// a Lambertian primary hit
+    pub visible: &'a [bool],
+}
 pub use record::{IcParams, IcRecord};

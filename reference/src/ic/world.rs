@@ -15,7 +15,6 @@ use crate::gbuffer::footprint;
 use crate::pt::PtContext;
 use crate::rng::{dims, Rng};
 use crate::sampling::{offset_ray_origin, Frame};
-use crate::scene::Camera;
 use glam::Vec3;
 use rayon::prelude::*;
 
@@ -69,7 +68,8 @@ impl Default for WorldParams {
 }
 
 /// Trace the eye paths of one pass; return the candidates in key order.
-pub fn candidates(ctx: &PtContext, cache: &IrradianceCache, cam: &Camera, w: u32, h: u32, wp: &WorldParams, seed: u32, pass: u32) -> Vec<Candidate> {
+pub fn candidates(ctx: &PtContext, cache: &IrradianceCache, view: super::View, wp: &WorldParams, key: super::PassKey) -> Vec<Candidate> {
+    let (cam, w, h, seed, pass) = (view.cam, view.width, view.height, key.seed, key.pass);
     let n = paths(w, h, wp);
     let scene = ctx.scene;
     (0..n)
@@ -232,9 +232,8 @@ pub struct WorldOutput {
 }
 
 /// The whole stage on the CPU: candidates, Z-curve clusters, distinct normals.
-#[allow(clippy::too_many_arguments)]
-pub fn world_stage(ctx: &PtContext, cache: &IrradianceCache, cam: &Camera, w: u32, h: u32, wp: &WorldParams, seed: u32, pass: u32) -> WorldOutput {
-    let c = candidates(ctx, cache, cam, w, h, wp, seed, pass);
+pub fn world_stage(ctx: &PtContext, cache: &IrradianceCache, view: super::View, wp: &WorldParams, key: super::PassKey) -> WorldOutput {
+    let c = candidates(ctx, cache, view, wp, key);
     let cl = cluster(&c, wp);
     let chosen = select_indices(&c, &cl, wp).into_iter().map(|i| c[i as usize]).collect();
     WorldOutput { chosen, candidates: c.len(), clusters: cl.starts.len().saturating_sub(1) }
