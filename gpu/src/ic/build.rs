@@ -4,9 +4,11 @@
 //! the build with that error, named by stage: no stage falls back to the CPU mid-build. The cache stays on the
 //! device through the build (`GpuCache::sync` writes what each insertion changed, not the whole cache per stage).
 //!
-//! The G-buffer is still traced by the CPU caster (`cpu`): the GPU's (`stages::gbuffer`) agrees to 1e-4, but the
-//! build's thresholds amplify such differences into other record sets (the stability suite's GPU-vs-CPU image
-//! falls from >= 40 dB to 36 dB), so moving it waits for a build that is robust to them.
+//! The G-buffer's primary rays are traced on the GPU (`stages::gbuffer`); the pixels are then evaluated from the
+//! hit triangles by the CPU's rule (`gbuffer::from_hits`: the distance to the hit triangle's plane). The GPU's own
+//! pixels agree with the CPU's to 1e-4, but the build's thresholds turn such differences into other record sets
+//! (the stability suite's GPU-vs-CPU images fell from 73-89 dB to 41-57 dB with them), and from the same
+//! triangles both builds start from the same G-buffer.
 use crate::ic::world::World;
 use crate::stages::{self, GpuCache};
 use crate::{GpuContext, GpuError, GpuScene};
@@ -74,7 +76,11 @@ impl IcBackend for GpuBackend<'_> {
     }
 
     fn gbuffer(&self, cam: &Camera, w: u32, h: u32) -> StageResult<GBuffer> {
-        Ok(irrcache_reference::gbuffer::gbuffer(self.cpu.scene, self.cpu.caster, cam, w, h))
+        // the GPU traces; the pixels come from its hits by the CPU's rule (`gbuffer::from_hits`), so both builds
+        // see the same G-buffer wherever the two casters find the same triangle
+        let (g, _) = stages::gbuffer(self.ctx, self.scene, cam, w, h).map_err(fail(Stage::Gbuffer, ""))?;
+        let hits: Vec<(u32, f32)> = g.pixels.iter().map(|p| (p.prim, p.depth)).collect();
+        Ok(irrcache_reference::gbuffer::from_hits(self.cpu.scene, cam, w, h, &hits))
     }
 
     fn geometry_dither(&self, g: &GBuffer, disc: &DiscParams, dp: &DitherParams, eligible: &[bool], seed: u32) -> StageResult<Selection> {
