@@ -11,6 +11,7 @@ use crate::backend::{self, Backend, Resolved};
 use crate::bench;
 use crate::machine::{describe, Machine};
 use crate::pipeline::{self, Device};
+use irrcache_reference::ic::View;
 use anyhow::{Context, Result};
 use irrcache_reference::{
     accel::{self, CasterKind},
@@ -345,7 +346,7 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
     for &spp in &p.pt_ladder {
         steps.next(format!("{}: PT {spp} spp", scene.name));
         let t = Instant::now();
-        let (r, _) = pipeline::final_render(dev, &ctx, None, p.final_params, &cam, w, h, Window::full(w, h), Budget::Spp(spp), progress)?;
+        let (r, _) = pipeline::final_render(dev, &ctx, None, View::new(&cam, w, h), Window::full(w, h), Budget::Spp(spp), progress)?;
         let (img, rays_ps, sps) = (r.image, r.stats.rays_per_second, r.stats.samples_per_second);
         let secs = t.elapsed().as_secs_f64();
         let (pl, ps, fl, rm, eh, ep) = score(&img, &reference)?;
@@ -379,8 +380,8 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
         let dump = out.join(format!("dump-{name}-ic{acc}{}{}", rays.map(|r| format!("-r{r}")).unwrap_or_default(), scale.map(|x| format!("-s{x}")).unwrap_or_default()));
         let before = gpu.map(|g| g.stage_seconds.lock().unwrap().clone());
         // the build and the final render on the audit's device (GPU: every stage but insertion)
-        let (cache, _g, st) = pipeline::build_cache(dev, &ctx, &cam, w, h, &bp, Some(&dump), progress)?;
-        let (r, _) = pipeline::final_render(dev, &ctx, Some(&cache), p.final_params, &cam, w, h, Window::full(w, h), Budget::Spp(spp), progress)?;
+        let (cache, _g, st) = pipeline::build_cache(dev, &ctx, View::new(&cam, w, h), &bp, Some(&dump), progress)?;
+        let (r, _) = pipeline::final_render(dev, &ctx, Some((&cache, p.final_params)), View::new(&cam, w, h), Window::full(w, h), Budget::Spp(spp), progress)?;
         let seconds_build = st.seconds_total;
         let secs = t.elapsed().as_secs_f64();
         let gpu_stage_seconds = gpu.zip(before).map(|(g, b)| {

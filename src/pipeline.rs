@@ -10,7 +10,7 @@ use irrcache_reference::{
     ic::cache::IrradianceCache,
     ic::primary::{final_render_window, FinalParams},
     pt::{self, Budget, Progress, PtContext, PtStats, RenderOutput, Window},
-    scene::Camera,
+    ic::View,
 };
 
 /// Where the stages run.
@@ -22,25 +22,25 @@ pub enum Device<'a> {
 }
 
 /// `Create_IC` on the device: every heavy stage there, insertion on the CPU; a GPU stage's failure ends the build.
-#[allow(clippy::too_many_arguments)]
-pub fn build_cache(dev: Device, ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildParams, dump: Option<&std::path::Path>, progress: &dyn Progress) -> Result<(IrradianceCache, GBuffer, BuildStats)> {
+pub fn build_cache(dev: Device, ctx: &PtContext, view: View, bp: &BuildParams, dump: Option<&std::path::Path>, progress: &dyn Progress) -> Result<(IrradianceCache, GBuffer, BuildStats)> {
     Ok(match dev {
-        Device::Cpu => create_ic(ctx, cam, w, h, bp, dump, progress),
+        Device::Cpu => create_ic(ctx, view, bp, dump, progress),
         Device::Gpu { ctx: g, scene } => {
             let backend = GpuBackend::new(g, ctx, scene);
-            create_ic_with(ctx, cam, w, h, bp, dump, progress, &backend)?
+            create_ic_with(ctx, view, bp, dump, progress, &backend)?
         }
     })
 }
 
-/// The final image over window `win` of the `w` × `h` frame: PT, or with `cache` the IC final render (§3.3). On
-/// the GPU also its own statistics; the GPU renders whole frames with `--spp` or `--time` budgets.
-#[allow(clippy::too_many_arguments)]
-pub fn final_render(dev: Device, ctx: &PtContext, cache: Option<&IrradianceCache>, fp: FinalParams, cam: &Camera, w: u32, h: u32, win: Window, budget: Budget, progress: &dyn Progress) -> Result<(RenderOutput, Option<GpuPtStats>)> {
+/// The final image over window `win` of the view's frame: PT, or with `ic` (a cache and how to use it) the IC
+/// final render (§3.3). On the GPU also its own statistics; the GPU renders whole frames with `--spp` or `--time`
+/// budgets.
+pub fn final_render(dev: Device, ctx: &PtContext, ic: Option<(&IrradianceCache, FinalParams)>, view: View, win: Window, budget: Budget, progress: &dyn Progress) -> Result<(RenderOutput, Option<GpuPtStats>)> {
+    let (cam, w, h) = (view.cam, view.width, view.height);
     match dev {
         Device::Cpu => Ok((
-            match cache {
-                Some(c) => final_render_window(ctx, c, fp, cam, w, h, win, budget, progress),
+            match ic {
+                Some((c, fp)) => final_render_window(ctx, c, fp, view, win, budget, progress),
                 None => pt::render_window(ctx, cam, w, h, win, budget, progress),
             },
             None,
@@ -54,9 +54,9 @@ pub fn final_render(dev: Device, ctx: &PtContext, cache: Option<&IrradianceCache
                 Budget::Time { seconds, max_spp } => (max_spp.max(1), Some(seconds)),
                 Budget::Accuracy { .. } => bail!("--accuracy (adaptive sampling) is not on the GPU backend in this build; use --spp or --time with --backend gpu, or --backend cpu"),
             };
-            progress.start(1, if cache.is_some() { "ic final render (gpu)" } else { "pt (gpu)" });
-            let r = match cache {
-                Some(c) => stages::ic_final_render(g, scene, c, &fp, cam, w, h, &ctx.params, spp, secs)?,
+            progress.start(1, if ic.is_some() { "ic final render (gpu)" } else { "pt (gpu)" });
+            let r = match ic {
+                Some((c, fp)) => stages::ic_final_render(g, scene, c, &fp, cam, w, h, &ctx.params, spp, secs)?,
                 None => stages::pt(g, scene, cam, w, h, &ctx.params, spp, secs)?,
             };
             progress.finish();

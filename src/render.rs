@@ -3,6 +3,7 @@
 use crate::backend::{self, Backend, Resolved};
 use crate::machine::{describe, Machine};
 use crate::pipeline::{self, Device};
+use irrcache_reference::ic::View;
 use anyhow::{bail, Context, Result};
 use irrcache_gpu::{stages::GpuPtStats, GpuScene};
 use irrcache_reference::{
@@ -222,7 +223,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
                 c
             }
             None => {
-                let (c, _g, st) = pipeline::build_cache(dev, &ctx, &camera, req.width, height, &bp, req.ic.dump.as_deref(), progress)?;
+                let (c, _g, st) = pipeline::build_cache(dev, &ctx, View::new(&camera, req.width, height), &bp, req.ic.dump.as_deref(), progress)?;
                 build_stats = Some(st);
                 c
             }
@@ -268,7 +269,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
     if req.denoise && !crate::denoise::available() {
         bail!("--denoise needs OpenImageDenoise: this build has no `denoise` feature");
     }
-    let (mut output, gpu_stats) = pipeline::final_render(dev, &ctx, ic_cache, fp, &camera, req.width, height, win, budget, progress)?;
+    let (mut output, gpu_stats) = pipeline::final_render(dev, &ctx, ic_cache.map(|c| (c, fp)), View::new(&camera, req.width, height), win, budget, progress)?;
     if let (Some(st), Resolved::Gpu(gctx), Some(gs)) = (gpu_stats, &resolved, gpu_scene.as_ref()) {
         gpu_report = Some(GpuReport { device: gctx.describe(), scene_bytes: gs.bytes, bvh_nodes: gs.nodes, seconds_upload, pt: st, stage_seconds: gctx.stage_seconds.lock().unwrap().clone() });
     }

@@ -11,6 +11,7 @@ use irrcache::reference::{
     metrics,
     pt::{self, Budget, PtContext, PtParams},
 };
+use irrcache::reference::ic::View;
 use std::process::Command;
 
 #[test]
@@ -22,13 +23,13 @@ fn cornell_ic_matches_the_converged_reference() {
     let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
     let (w, h) = (64, 64);
     let bp = BuildParams::default();
-    let (cache, _g, st) = create_ic(&ctx, &cam, w, h, &bp, None, &());
+    let (cache, _g, st) = create_ic(&ctx, View::new(&cam, w, h), &bp, None, &());
     cache.octree.validate(cache.records.len()).unwrap();
     assert!(st.records <= (w * h / 10) as usize, "{} records for {} pixels", st.records, w * h);
     let cands: Vec<usize> = st.passes.iter().map(|p| p.candidates).collect();
     assert!(cands.windows(2).all(|p| p[1] < p[0]) || cands.len() == 1, "candidates per pass must fall: {cands:?}");
     assert!(st.passes.len() >= 2, "at least one refinement pass ran");
-    let out = final_render(&ctx, &cache, FinalParams::default(), &cam, w, h, Budget::Spp(1024), &());
+    let out = final_render(&ctx, &cache, FinalParams::default(), View::new(&cam, w, h), Budget::Spp(1024), &());
     let reference = Image::read_exr(&common::fixture("cornell-box/reference/mitsuba-64-mean.exr")).unwrap();
     let psnr = metrics::psnr_linear(&out.image, &reference);
     // cached vertices: octree lookups (misses among them) and ic/primary reuses (hits by construction)
@@ -53,7 +54,7 @@ fn first_pass_prefers_geometric_discontinuities() {
     let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
     let (w, h) = (96, 96);
     let bp = BuildParams { max_passes: 0, ..Default::default() };
-    let (cache, g, _) = create_ic(&ctx, &cam, w, h, &bp, None, &());
+    let (cache, g, _) = create_ic(&ctx, View::new(&cam, w, h), &bp, None, &());
     let b = blend(&geometry_pyramid(&gbuffer(&s, c.as_ref(), &cam, w, h), &bp.disc));
     // classify pixels by the blended geometry map; count first-pass records landing in each class
     let (mut edge_px, mut flat_px, mut edge_rec, mut flat_rec) = (0, 0, 0, 0);
@@ -88,13 +89,13 @@ fn without_indirect_light_ic_equals_pt() {
         let pt_img = pt::render(&ctx, &cam, 16, 16, Budget::Spp(16), &());
         // (a cache that leaves the sky out: the sky-holding one is a_cache_holding_the_sky_renders_…)
         let ic = irrcache::reference::ic::IcParams { cache_environment: false, ..Default::default() };
-        let (cache, _, _) = create_ic(&ctx, &cam, 16, 16, &BuildParams { max_passes: 2, ic, ..Default::default() }, None, &());
+        let (cache, _, _) = create_ic(&ctx, View::new(&cam, 16, 16), &BuildParams { max_passes: 2, ic, ..Default::default() }, None, &());
         assert!(cache.records.iter().all(|r| r.e == [0.0; 3]), "{f}: a plane alone has no indirect light");
         // one light sample: with an all-zero cache the IC final render is the path tracer in expectation; under
         // the sun alone sample for sample (a delta light's NEE weight is 1 either way), while under the sky its
         // cached vertices take the sky from NEE alone (PtContext::final_nee_only_last) where the path tracer
         // weighs NEE against the BSDF ray
-        let ic_img = final_render(&ctx, &cache, FinalParams { primary: true, light_samples: 1 }, &cam, 16, 16, Budget::Spp(16), &());
+        let ic_img = final_render(&ctx, &cache, FinalParams { primary: true, light_samples: 1 }, View::new(&cam, 16, 16), Budget::Spp(16), &());
         let pass = metrics::z_test_pass_fraction(&ic_img.image, &ic_img.variance, &pt_img.image, &pt_img.variance, 4.0);
         let md = ic_img.image.data.iter().zip(&pt_img.image.data).map(|(a, b)| ((*a - *b).abs() / b.max(irrcache::reference::glam::Vec3::splat(1e-6))).max_element()).fold(0.0f32, f32::max);
         let sample_for_sample = f.contains("sun");
@@ -194,7 +195,7 @@ fn a_failing_backend_stage_ends_the_build_with_its_error() {
     let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
     let bp = BuildParams { min_candidates: 0, ..Default::default() };
     let b = FailsAtPass2(CpuBackend(&ctx), Default::default());
-    let r = irrcache::reference::ic::build::create_ic_with(&ctx, &cam, 32, 32, &bp, None, &(), &b);
+    let r = irrcache::reference::ic::build::create_ic_with(&ctx, View::new(&cam, 32, 32), &bp, None, &(), &b);
     let e = r.err().expect("the build must fail");
     assert_eq!((e.stage.id(), e.msg.as_str()), ("ic/world", "device lost"));
     assert_eq!(b.1.load(std::sync::atomic::Ordering::Relaxed), 2, "no pass ran after the failure");
@@ -220,13 +221,13 @@ fn a_cache_holding_the_sky_renders_the_same_light_with_less_noise() {
         let mut bp = BuildParams { max_passes: 2, ..Default::default() };
         bp.ic.cache_environment = cache_environment;
         let ictx = PtContext { params: PtParams { seed: 5, ..Default::default() }, ..ctx };
-        let (cache, _, _) = create_ic(&ictx, &cam, w, h, &bp, None, &());
+        let (cache, _, _) = create_ic(&ictx, View::new(&cam, w, h), &bp, None, &());
         let pi_l = std::f32::consts::PI * s.environment;
         for r in &cache.records {
             let want = if cache_environment { pi_l } else { irrcache::reference::glam::Vec3::ZERO };
             assert!((r.irradiance() - want).abs().max_element() <= 1e-4 * pi_l.max_element(), "cache_environment {cache_environment}: E {:?}, want {want:?}", r.e);
         }
-        let img = final_render(&ictx, &cache, FinalParams::default(), &cam, w, h, Budget::Spp(16), &());
+        let img = final_render(&ictx, &cache, FinalParams::default(), View::new(&cam, w, h), Budget::Spp(16), &());
         let (m, psnr) = (mean(&img.image), metrics::psnr_linear(&img.image, &reference));
         eprintln!("cache_environment {cache_environment}: mean {m:.5} (reference {:.5}), PSNR {psnr:.2} dB, {} shadow rays", mean(&reference), img.stats.rays_shadow);
         assert!((m - mean(&reference)).abs() < 0.01 * mean(&reference), "cache_environment {cache_environment}: mean {m} vs {}", mean(&reference));
@@ -294,8 +295,8 @@ fn cached_mixture_means(file: &str, cache_environment: bool) -> (f32, f32, usize
     let reference = pt::render(&ctx, &cam, w, h, Budget::Spp(4096), &()).image;
     let mut bp = BuildParams { ic: irrcache::reference::ic::IcParams { accuracy: 0.1, ..Default::default() }, ..Default::default() };
     bp.ic.cache_environment = cache_environment;
-    let (cache, _, _) = create_ic(&ctx, &cam, w, h, &bp, None, &());
-    let out = final_render(&ctx, &cache, FinalParams::default(), &cam, w, h, Budget::Spp(1024), &());
+    let (cache, _, _) = create_ic(&ctx, View::new(&cam, w, h), &bp, None, &());
+    let out = final_render(&ctx, &cache, FinalParams::default(), View::new(&cam, w, h), Budget::Spp(1024), &());
     let served = out.stats.ic_lookups + out.stats.ic_reused - out.stats.ic_misses;
     let (m_ic, m_pt) = (mean(&out.image), mean(&reference));
     eprintln!("{file} (cache_environment {cache_environment}): {} pixels, mean IC {m_ic:.5} vs PT {m_pt:.5} ({:+.2} %), cached vertices {served}, misses {}", pixels.len(), 100.0 * (m_ic / m_pt - 1.0), out.stats.ic_misses);
@@ -344,9 +345,9 @@ fn a_lone_sun_takes_one_light_sample_at_a_cached_vertex() {
         let mut bp = BuildParams { max_passes: 2, ..Default::default() };
         bp.ic.cache_environment = cache_environment;
         bp.ic.initial_rays = 256;
-        let (cache, _, _) = create_ic(&ctx, &cam, w, h, &bp, None, &());
-        let one = final_render(&ctx, &cache, FinalParams { light_samples: 1, ..Default::default() }, &cam, w, h, Budget::Spp(4), &());
-        let four = final_render(&ctx, &cache, FinalParams { light_samples: 4, ..Default::default() }, &cam, w, h, Budget::Spp(4), &());
+        let (cache, _, _) = create_ic(&ctx, View::new(&cam, w, h), &bp, None, &());
+        let one = final_render(&ctx, &cache, FinalParams { light_samples: 1, ..Default::default() }, View::new(&cam, w, h), Budget::Spp(4), &());
+        let four = final_render(&ctx, &cache, FinalParams { light_samples: 4, ..Default::default() }, View::new(&cam, w, h), Budget::Spp(4), &());
         let cached = four.stats.ic_reused + four.stats.ic_lookups - four.stats.ic_misses;
         assert!(cached > (w * h) as u64, "most samples reach a cached vertex ({cached})");
         if cache_environment {
@@ -370,19 +371,19 @@ fn a_build_at_half_scale_is_the_build_of_the_half_size_image() {
     let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams { seed: 1, ..Default::default() }, cache: None };
     let mut bp = BuildParams { max_passes: 3, ..Default::default() };
     bp.ic.initial_rays = 256;
-    let (small, g16, _) = create_ic(&ctx, &cam, 16, 16, &bp, None, &());
+    let (small, g16, _) = create_ic(&ctx, View::new(&cam, 16, 16), &bp, None, &());
     let half = BuildParams { resolution_scale: 0.5, ..bp.clone() };
     assert_eq!(half.build_size(32, 32), (16, 16));
     assert_eq!(half.build_size(3, 1), (2, 1), "at least one pixel, rounded");
-    let (scaled, g, st) = create_ic(&ctx, &cam, 32, 32, &half, None, &());
+    let (scaled, g, st) = create_ic(&ctx, View::new(&cam, 32, 32), &half, None, &());
     assert_eq!((g.width, g.height, st.pixels), (16, 16, 256), "the build ran at 16²");
     assert_eq!(g.pixels.len(), g16.pixels.len());
     assert_eq!(scaled.records.len(), small.records.len());
     assert!(scaled.records.iter().zip(&small.records).all(|(a, b)| a.pos == b.pos && a.e == b.e && a.radius == b.radius), "the same records as the 16² build");
-    let (full, _, _) = create_ic(&ctx, &cam, 32, 32, &bp, None, &());
+    let (full, _, _) = create_ic(&ctx, View::new(&cam, 32, 32), &bp, None, &());
     assert!(scaled.records.len() < full.records.len(), "fewer records than the full-size build: {} vs {}", scaled.records.len(), full.records.len());
     let reference = pt::render(&ctx, &cam, 32, 32, Budget::Spp(256), &()).image;
-    let img = final_render(&ctx, &scaled, FinalParams::default(), &cam, 32, 32, Budget::Spp(64), &()).image;
+    let img = final_render(&ctx, &scaled, FinalParams::default(), View::new(&cam, 32, 32), Budget::Spp(64), &()).image;
     let mean = |im: &Image| im.data.iter().map(|v| irrcache::reference::sampling::luminance(*v) as f64).sum::<f64>() / im.data.len() as f64;
     assert!((mean(&img) - mean(&reference)).abs() < 0.02 * mean(&reference), "IC from the half-scale cache: mean {} vs PT {}", mean(&img), mean(&reference));
 }

@@ -16,6 +16,7 @@ use irrcache::reference::{
     pt::{self, Budget, PtContext, PtParams},
     sampling::luminance,
 };
+use irrcache::reference::ic::View;
 use std::time::Instant;
 
 const W: u32 = 32;
@@ -83,9 +84,9 @@ fn run(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams) -> Outcome {
         let ctx = PtContext { params: PtParams { seed, ..Default::default() }, ..PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None } };
         let mut b = bp.clone();
         b.ic.seed = seed;
-        let (cache, _, st) = create_ic(&ctx, &cam, W, W, &b, None, &());
+        let (cache, _, st) = create_ic(&ctx, View::new(&cam, W, W), &b, None, &());
         records = st.records;
-        let img = final_render(&ctx, &cache, FinalParams::default(), &cam, W, W, Budget::Spp(ic_spp), &()).image;
+        let img = final_render(&ctx, &cache, FinalParams::default(), View::new(&cam, W, W), Budget::Spp(ic_spp), &()).image;
         ic_seconds += t.elapsed().as_secs_f64() / 5.0;
         psnr.push(metrics::psnr_linear(&img, &reference));
         worst.push(worst_window(&img, &reference));
@@ -101,9 +102,9 @@ fn run(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams) -> Outcome {
         let mut b = bp.clone();
         b.ic.seed = 0;
         let dev = irrcache::pipeline::Device::Gpu { ctx: &g, scene: &gs };
-        let (cache, _, _) = irrcache::pipeline::build_cache(dev, &ctx, &cam, W, W, &b, None, &()).unwrap();
+        let (cache, _, _) = irrcache::pipeline::build_cache(dev, &ctx, View::new(&cam, W, W), &b, None, &()).unwrap();
         let win = irrcache::reference::pt::Window::full(W, W);
-        let img = irrcache::pipeline::final_render(dev, &ctx, Some(&cache), FinalParams::default(), &cam, W, W, win, Budget::Spp(ic_spp), &()).unwrap().0.image;
+        let img = irrcache::pipeline::final_render(dev, &ctx, Some((&cache, FinalParams::default())), View::new(&cam, W, W), win, Budget::Spp(ic_spp), &()).unwrap().0.image;
         let p = metrics::psnr_linear(&img, first_cpu.as_ref().unwrap());
         images.push(("gpu-ic-seed0".to_string(), img));
         p

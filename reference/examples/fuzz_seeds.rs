@@ -10,6 +10,7 @@ use irrcache_reference::{
     pt::{self, Budget, PtContext, PtParams},
     scene::Scene,
 };
+use irrcache_reference::ic::View;
 use std::path::PathBuf;
 
 fn main() {
@@ -22,7 +23,7 @@ fn main() {
 
     let dir = out.join("cache_file");
     std::fs::create_dir_all(&dir).unwrap();
-    let (cache, _, _) = create_ic(&ctx, &cam, 16, 16, &BuildParams { max_passes: 1, ..Default::default() }, None, &());
+    let (cache, _, _) = create_ic(&ctx, View::new(&cam, 16, 16), &BuildParams { max_passes: 1, ..Default::default() }, None, &());
     let b = irrcache_reference::ic::file::to_bytes(&cache, s.hash);
     std::fs::write(dir.join("seed-cornell-16.icache"), &b).unwrap();
     std::fs::write(dir.join("seed-cornell-16-body"), &b[..b.len() - 4]).unwrap();

@@ -51,7 +51,7 @@ fn irradiance_discontinuity_and_dithering_match_the_cpu() {
     let mut bp = BuildParams { max_passes: 0, ..Default::default() };
     bp.ic.initial_rays = 128;
     bp.ic.max_round_rays = 128;
-    let (cache, g, _) = create_ic(&pctx, &cam, w, h, &bp, None, &());
+    let (cache, g, _) = create_ic(&pctx, View::new(&cam, w, h), &bp, None, &());
     let visible: Vec<bool> = g.pixels.iter().map(|p| p.hit()).collect();
     let looks: Vec<(f32, bool)> = g.pixels.iter().map(|p| if p.hit() { let lk = cache.lookup(p.p(), p.n()); (luminance(lk.e), lk.hit(&cache.params)) } else { (0.0, false) }).collect();
     let e: Vec<f32> = looks.iter().map(|x| x.0).collect();

@@ -33,7 +33,7 @@ fn with_cache(f: &str, w: u32, h: u32, test: impl FnOnce(&Setup, &PtContext, &ir
     let mut bp = BuildParams { max_passes: 0, ..Default::default() };
     bp.ic.initial_rays = 128;
     bp.ic.max_round_rays = 128;
-    let (cache, _, _) = create_ic(&pctx, &cam, w, h, &bp, None, &());
+    let (cache, _, _) = create_ic(&pctx, View::new(&cam, w, h), &bp, None, &());
     let st = Setup { scene: s.clone(), cam };
     test(&st, &pctx, &cache);
 }

@@ -30,6 +30,7 @@ use irrcache::reference::{
     rng::{hash_u32, Rng},
     sampling::uniform_sphere,
 };
+use irrcache::reference::ic::View;
 use irrcache_gpu::{stages, GpuScene};
 
 use common::gpu;
@@ -59,7 +60,7 @@ fn small_cache(file: &str, env: Option<[f32; 3]>, seed: u32, w: u32, h: u32) -> 
     bp.max_passes = 2;
     // with a sky: a cache that holds its light (IcParams::cache_environment)
     bp.ic.cache_environment = env.is_some();
-    let (cache, _, _) = create_ic(&PtContext { scene: &s, lights: &l, caster: c.as_ref(), params, cache: None }, &cam, w, h, &bp, None, &());
+    let (cache, _, _) = create_ic(&PtContext { scene: &s, lights: &l, caster: c.as_ref(), params, cache: None }, View::new(&cam, w, h), &bp, None, &());
     (s, c, l, cam, cache)
 }
 

@@ -190,8 +190,8 @@ pub fn pixels_in_supports(g: &GBuffer, visible: &[bool], recs: &[IcRecord], kapp
 }
 
 /// Build the cache for the view `cam` at `w`×`h`, evaluating records on the CPU.
-pub fn create_ic(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildParams, dump: Option<&Path>, progress: &dyn Progress) -> (IrradianceCache, GBuffer, BuildStats) {
-    match create_ic_with(ctx, cam, w, h, bp, dump, progress, &CpuBackend(ctx)) {
+pub fn create_ic(ctx: &PtContext, view: View, bp: &BuildParams, dump: Option<&Path>, progress: &dyn Progress) -> (IrradianceCache, GBuffer, BuildStats) {
+    match create_ic_with(ctx, view, bp, dump, progress, &CpuBackend(ctx)) {
         Ok(r) => r,
         Err(e) => unreachable!("the CPU backend has no failing stage: {e}"),
     }
@@ -199,9 +199,9 @@ pub fn create_ic(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildParams
 
 /// The same on a backend (the CPU's or the GPU's): the first stage that fails ends the build with its error.
 /// `w` × `h` is the final image's size; the build runs at `bp.build_size(w, h)`, the size of the returned G-buffer.
-#[allow(clippy::too_many_arguments)]
-pub fn create_ic_with(ctx: &PtContext, cam: &Camera, w: u32, h: u32, bp: &BuildParams, dump: Option<&Path>, progress: &dyn Progress, backend: &dyn IcBackend) -> Result<(IrradianceCache, GBuffer, BuildStats), StageError> {
-    let (w, h) = bp.build_size(w, h);
+pub fn create_ic_with(ctx: &PtContext, view: View, bp: &BuildParams, dump: Option<&Path>, progress: &dyn Progress, backend: &dyn IcBackend) -> Result<(IrradianceCache, GBuffer, BuildStats), StageError> {
+    let cam = view.cam;
+    let (w, h) = bp.build_size(view.width, view.height);
     let t0 = Instant::now();
     let mut st = BuildStats { pixels: (w * h) as usize, ..Default::default() };
     let mut cache = IrradianceCache::new(bp.ic);

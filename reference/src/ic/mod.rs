@@ -37,6 +37,12 @@ pub struct View<'a> {
     pub height: u32,
 }
 
+impl<'a> View<'a> {
+    pub fn new(cam: &'a crate::scene::Camera, width: u32, height: u32) -> View<'a> {
+        View { cam, width, height }
+    }
+}
+
 /// Which random streams a pass draws from: the build's seed and the pass index (dithering and world-space paths).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct PassKey {

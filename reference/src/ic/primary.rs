@@ -6,6 +6,7 @@
 //! silhouettes, glossy continuations) walk the octree. Without it the final render made one octree lookup per
 //! sample (~100 records visited each), which cost more than the whole direct-lighting path tracer.
 use super::cache::IrradianceCache;
+use super::View;
 use crate::accel::Ray;
 use crate::bsdf::Bsdf;
 use crate::gbuffer::footprint;
@@ -133,14 +134,13 @@ pub fn primary_irradiance_window(ctx: &PtContext, cache: &IrradianceCache, cam: 
 
 /// The IC final render on the CPU (§3.3): `ic/primary` (when `fp.primary`), then the path tracer reading the
 /// cache; the primary stage's time is counted in `stats.seconds_render`.
-#[allow(clippy::too_many_arguments)]
-pub fn final_render(ctx: &PtContext, cache: &IrradianceCache, fp: FinalParams, cam: &Camera, w: u32, h: u32, budget: Budget, progress: &dyn Progress) -> RenderOutput {
-    final_render_window(ctx, cache, fp, cam, w, h, Window::full(w, h), budget, progress)
+pub fn final_render(ctx: &PtContext, cache: &IrradianceCache, fp: FinalParams, view: View, budget: Budget, progress: &dyn Progress) -> RenderOutput {
+    final_render_window(ctx, cache, fp, view, Window::full(view.width, view.height), budget, progress)
 }
 
 /// [`final_render`] over a window of the frame: the same pixels, sample for sample (`render --crop`).
-#[allow(clippy::too_many_arguments)]
-pub fn final_render_window(ctx: &PtContext, cache: &IrradianceCache, fp: FinalParams, cam: &Camera, w: u32, h: u32, win: Window, budget: Budget, progress: &dyn Progress) -> RenderOutput {
+pub fn final_render_window(ctx: &PtContext, cache: &IrradianceCache, fp: FinalParams, view: View, win: Window, budget: Budget, progress: &dyn Progress) -> RenderOutput {
+    let (cam, w, h) = (view.cam, view.width, view.height);
     let t = std::time::Instant::now();
     let primary = if fp.primary { primary_irradiance_window(ctx, cache, cam, w, h, win) } else { vec![] };
     let seconds_primary = t.elapsed().as_secs_f64();
