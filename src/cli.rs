@@ -257,6 +257,15 @@ pub struct IcArgs {
     /// eye paths per pixel of the world-space stage
     #[arg(long, default_value_t = crate::reference::ic::build::BuildParams::default().world.paths_per_pixel, value_name = "X")]
     pub ic_world_paths: f32,
+    /// the first pass's stochastic dithering (F2): a pixel gets a record with probability X × its blended geometry
+    /// discontinuity, 0 to 1
+    #[arg(long, default_value_t = crate::reference::ic::build::BuildParams::default().geometry_dither.density, value_name = "X")]
+    pub ic_first_density: f32,
+    /// the first pass's per-level thresholds (F1), finest level first: the centre of a 2^l-pixel block gets a
+    /// record where the block's geometry discontinuity reaches the level's threshold (0: every block); 1 to 16
+    /// values, each finite and >= 0
+    #[arg(long, value_delimiter = ',', default_values_t = crate::reference::ic::build::BuildParams::default().geometry_dither.thresholds, value_name = "T,...")]
+    pub ic_first_thresholds: Vec<f32>,
     /// write the build's images (G-buffer, discontinuity pyramids, dither masks, record positions) into this folder
     #[arg(long, value_name = "DIR")]
     pub dump: Option<PathBuf>,
@@ -295,6 +304,8 @@ impl IcArgs {
         b.r_max_px = self.ic_max_spacing;
         b.world.paths_per_pixel = self.ic_world_paths;
         b.resolution_scale = self.ic_build_scale;
+        b.geometry_dither.density = self.ic_first_density;
+        b.geometry_dither.thresholds = self.ic_first_thresholds.clone();
         Ok(crate::render::IcOptions { build: b, save: self.ic_save.clone(), load: self.ic_load.clone(), dump: self.dump.clone(), final_params: self.final_args.params()? })
     }
 }
@@ -498,6 +509,16 @@ pub fn check_ranges(cli: &Cli) -> Result<()> {
             within("--ic-error-floor", ic.ic_error_floor, 0.0, 100.0)?;
             above("--ic-world-paths", ic.ic_world_paths as f64, 0.0, 64.0)?;
             above("--ic-build-scale", ic.ic_build_scale as f64, 0.0, 1.0)?;
+            if !ic.ic_first_density.is_finite() {
+                bail!("--ic-first-density {} is not a finite number", ic.ic_first_density);
+            }
+            within("--ic-first-density", ic.ic_first_density, 0.0, 1.0)?;
+            if ic.ic_first_thresholds.is_empty() || ic.ic_first_thresholds.len() > 16 {
+                bail!("--ic-first-thresholds takes 1 to 16 values, not {}", ic.ic_first_thresholds.len());
+            }
+            if let Some(t) = ic.ic_first_thresholds.iter().find(|t| !t.is_finite() || **t < 0.0) {
+                bail!("--ic-first-thresholds: {t} is not a finite number >= 0");
+            }
         }
         Cmd::Compare(c) => above("--scale", c.scale as f64, 0.0, 1e9)?,
         Cmd::Merge(m) => within("--exposure", m.exposure, -64.0, 64.0)?,
@@ -548,9 +569,10 @@ pub fn parse_crop(s: &str) -> Result<crate::reference::pt::Window> {
 
 /// The irradiance-cache build flags a `render` command line sets: with `--ic-load` nothing is built, so these are
 /// ignored (and said to be).
-pub const IC_BUILD_FLAGS: [&str; 19] = [
+pub const IC_BUILD_FLAGS: [&str; 21] = [
     "ic_accuracy", "ic_max_passes", "ic_min_candidates", "ic_kappa", "ic_radius_scale", "ic_min_spacing", "ic_max_spacing",
     "ic_clamp_k", "ic_clamp_angle", "ic_neighbour_clamping", "ic_no_gradients", "ic_translational_gradient", "ic_no_environment", "ic_rays", "ic_max_rays", "ic_round_growth", "ic_error_floor", "ic_world_paths", "ic_build_scale",
+    "ic_first_density", "ic_first_thresholds",
 ];
 
 pub fn build_flags_given(render: &clap::ArgMatches) -> Vec<String> {

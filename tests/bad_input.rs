@@ -496,6 +496,10 @@ fn numeric_flags_are_range_checked() {
         ("--ic-build-scale", "0"),
         ("--ic-build-scale", "1.5"),
         ("--ic-build-scale", "nan"),
+        ("--ic-first-density", "1.5"),
+        ("--ic-first-density", "nan"),
+        ("--ic-first-thresholds", "2,-1,0"),
+        ("--ic-first-thresholds", "0.5,inf"),
     ] {
         cli_refuses(&["render", "--method", "ic", flag, v, "-q", "-o", o], &[flag]);
     }

@@ -84,3 +84,22 @@ fn denoise_runs_oidn_on_the_final_image_of_pt_and_ic() {
     assert!(p1 > p0 + 3.0, "OIDN must improve the 4-spp PT image: {p0:.2} -> {p1:.2} dB");
     assert!(p2 > 25.0, "IC + OIDN: {p2:.2} dB");
 }
+
+#[test]
+fn the_first_pass_dithering_flags_reach_the_build() {
+    // --ic-first-density / --ic-first-thresholds set BuildParams::geometry_dither: without F2 and with F1 on the
+    // 16-pixel grid only, the first pass places fewer records than the default, and the stats echo the settings
+    let tmp = tempfile::tempdir().unwrap();
+    let run = |extra: &[&str]| {
+        let st = tmp.path().join("s.json");
+        let o = irrcache().args(["render", "--method", "ic", "--width", "48", "--spp", "1", "--ic-rays", "64", "--ic-max-rays", "64", "-q", "--stats"]).arg(&st).arg("-o").arg(tmp.path().join("x.exr")).args(extra).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&st).unwrap()).unwrap();
+        v["ic"]["build"]["first_pass_records"].as_u64().unwrap()
+    };
+    let default = run(&[]);
+    let sparse = run(&["--ic-first-density", "0", "--ic-first-thresholds", "2,2,2,2,0"]);
+    assert!(sparse > 0 && sparse < default, "first pass: {sparse} records sparse, {default} by default");
+    // the 48 × 48 grid of 16-pixel blocks has 9 centres; the Cornell box's visible ones all get a record
+    assert!(sparse <= 9, "{sparse}");
+}
