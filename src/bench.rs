@@ -385,7 +385,7 @@ pub fn gpu_rates(ctx: &irrcache_gpu::GpuContext, scene: &Scene, cam: &Camera, w:
     let p = stages::ray_rate(ctx, &gs, &primary, Query::Closest, 3)?;
     let d = stages::ray_rate(ctx, &gs, &diffuse, Query::Closest, 3)?;
     let s = stages::ray_rate(ctx, &gs, &diffuse, Query::Occluded, 3)?;
-    let pt = stages::pt(ctx, &gs, cam, w, h, &PtParams::default(), pt_spp, None)?;
+    let pt = stages::pt(ctx, &gs, irrcache_reference::ic::View::new(cam, w, h), &PtParams::default(), pt_spp, None)?;
     Ok(GpuRates {
         device: ctx.describe(),
         trusted_shaders: ctx.trusted,

@@ -7,7 +7,7 @@ use crate::GpuError;
 use irrcache_reference::ic::primary::PrimaryIrradiance;
 use irrcache_reference::image::Image;
 use irrcache_reference::pt::PtParams;
-use irrcache_reference::scene::Camera;
+use irrcache_reference::ic::View;
 use glam::Vec3;
 use std::time::Instant;
 use crate::dispatch::*;
@@ -49,13 +49,13 @@ pub struct GpuRender {
 
 /// Path trace `spp` samples per pixel (samples 0..spp of the shared stream), or until `seconds` pass, in dispatches
 /// sized to stay short. Same estimator and random numbers as `reference::pt`.
-pub fn pt(ctx: &GpuContext, gs: &GpuScene, cam: &Camera, w: u32, h: u32, params: &PtParams, spp: u32, seconds: Option<f64>) -> Result<GpuRender, GpuError> {
-    pt_with_cache(ctx, gs, None, cam, w, h, params, spp, seconds)
+pub fn pt(ctx: &GpuContext, gs: &GpuScene, view: View, params: &PtParams, spp: u32, seconds: Option<f64>) -> Result<GpuRender, GpuError> {
+    pt_with_cache(ctx, gs, None, view, params, spp, seconds)
 }
 
 /// The path tracer, or with `cache` the IC final render (§3.3), on the GPU.
-#[allow(clippy::too_many_arguments)]
-pub fn pt_with_cache(ctx: &GpuContext, gs: &GpuScene, fin: Option<&GpuFinal>, cam: &Camera, w: u32, h: u32, params: &PtParams, spp: u32, seconds: Option<f64>) -> Result<GpuRender, GpuError> {
+pub fn pt_with_cache(ctx: &GpuContext, gs: &GpuScene, fin: Option<&GpuFinal>, view: View, params: &PtParams, spp: u32, seconds: Option<f64>) -> Result<GpuRender, GpuError> {
+    let (cam, w, h) = (view.cam, view.width, view.height);
     let none;
     let cache = match fin {
         Some(f) => f.cache,

@@ -68,7 +68,7 @@ fn final_render_of(file: &str, env: Option<[f32; 3]>, primary: bool, light_sampl
     let gc = stages::GpuCache::upload(&ctx, Some(&cache)).unwrap();
     let gp = if primary { Some(stages::ic_primary(&ctx, &gs, &gc, &cam, w, h).unwrap()) } else { None };
     let fin = stages::GpuFinal { cache: &gc, primary: gp.as_ref(), light_samples };
-    let gpu = stages::pt_with_cache(&ctx, &gs, Some(&fin), &cam, w, h, &params, 1, None).unwrap();
+    let gpu = stages::pt_with_cache(&ctx, &gs, Some(&fin), View::new(&cam, w, h), &params, 1, None).unwrap();
     let close = cpu.image.data.iter().zip(&gpu.image.data).filter(|(a, b)| (**a - **b).abs().max_element() <= 1e-3 * a.max_element().max(1e-2)).count();
     eprintln!(
         "IC final render (primary {primary}, {light_samples} light samples): {close} of {} pixels within 1e-3; lookups cpu {} gpu {}, reused cpu {} gpu {}, misses cpu {} gpu {}, shadow rays cpu {} gpu {}",
@@ -133,7 +133,7 @@ fn the_final_render_fronts_take_one_light_sample_for_a_lone_sun_on_both_backends
         for light_samples in [1, 4] {
             let fp = FinalParams { light_samples, primary: false };
             let cpu = final_render(&pctx, &cache, fp, View::new(&cam, w, h), Budget::Spp(1), &());
-            let gpu = stages::ic_final_render(&ctx, &gs, &cache, &fp, &cam, w, h, &params, 1, None).unwrap();
+            let gpu = stages::ic_final_render(&ctx, &gs, &cache, &fp, View::new(&cam, w, h), &params, 1, None).unwrap();
             let cached = cpu.stats.ic_reused + cpu.stats.ic_lookups - cpu.stats.ic_misses;
             eprintln!("env {env:?}, {light_samples} asked: {cached} cached vertices, shadow rays cpu {} gpu {}", cpu.stats.rays_shadow, gpu.stats.rays_shadow);
             assert!(cached > (w * h / 2) as u64, "few cached vertices ({cached})");

@@ -20,7 +20,7 @@ fn every_fixture_scene_renders_on_the_gpu() {
         let gs = GpuScene::upload(&ctx, &s).unwrap();
         let cam = s.camera(None).unwrap();
         let cpu = common::render(&s, 12, 12, Budget::Spp(32), PtParams { seed: 5, ..Default::default() }, CasterKind::default_kind());
-        let gpu = stages::pt(&ctx, &gs, &cam, 12, 12, &PtParams { seed: 6, ..Default::default() }, 32, None).unwrap();
+        let gpu = stages::pt(&ctx, &gs, View::new(&cam, 12, 12), &PtParams { seed: 6, ..Default::default() }, 32, None).unwrap();
         let pass = metrics::z_test_pass_fraction(&cpu.image, &cpu.variance, &gpu.image, &gpu.variance, 4.0);
         assert!(gpu.image.data.iter().all(|v| v.is_finite()), "{f}: non-finite pixels");
         assert!(pass >= 0.99, "{f}: z-test pass {pass}");

@@ -12,7 +12,7 @@ fn path_tracer_matches_the_cpu_sample_for_sample() {
         let (w, h) = (24, 24);
         let params = PtParams { seed: 3, ..Default::default() };
         let cpu = common::render(&s, w, h, Budget::Spp(1), params, CasterKind::default_kind());
-        let gpu = stages::pt(&ctx, &gs, &cam, w, h, &params, 1, None).unwrap();
+        let gpu = stages::pt(&ctx, &gs, View::new(&cam, w, h), &params, 1, None).unwrap();
         let close = cpu.image.data.iter().zip(&gpu.image.data).filter(|(a, b)| (**a - **b).abs().max_element() <= 1e-3 * a.max_element().max(1e-2)).count();
         eprintln!("{f}: {close} of {} pixels within 1e-3 at 1 spp", w * h);
         if close * 100 < 99 * (w * h) as usize {
@@ -35,7 +35,7 @@ fn path_tracer_passes_a_z_test_against_the_cpu() {
     let (w, h) = (24, 24);
     // different seeds: independent estimates of the same image
     let cpu = common::render(&s, w, h, Budget::Spp(64), PtParams { seed: 1, ..Default::default() }, CasterKind::default_kind());
-    let gpu = stages::pt(&ctx, &gs, &cam, w, h, &PtParams { seed: 2, ..Default::default() }, 64, None).unwrap();
+    let gpu = stages::pt(&ctx, &gs, View::new(&cam, w, h), &PtParams { seed: 2, ..Default::default() }, 64, None).unwrap();
     let pass = metrics::z_test_pass_fraction(&cpu.image, &cpu.variance, &gpu.image, &gpu.variance, 4.0);
     eprintln!("z-test pass {pass:.4}, rays/s {:.3e}", gpu.stats.rays_per_second);
     assert!(pass >= 0.997, "z-test pass fraction {pass}");

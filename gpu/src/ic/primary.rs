@@ -5,6 +5,7 @@ use crate::scene::{storage, uniform, GpuScene};
 use crate::GpuError;
 use irrcache_reference::ic::{primary::{FinalParams, PrimaryIrradiance}, IrradianceCache};
 use irrcache_reference::pt::PtParams;
+use irrcache_reference::ic::View;
 use irrcache_reference::scene::Camera;
 use std::time::Instant;
 use crate::dispatch::*;
@@ -27,13 +28,14 @@ pub fn ic_primary(ctx: &GpuContext, gs: &GpuScene, cache: &GpuCache, cam: &Camer
 /// The IC final render on the GPU (twin of `ic::primary::final_render`): the cache uploaded, `ic/primary` when
 /// `fp.primary`, then the path tracer reading both.
 #[allow(clippy::too_many_arguments)]
-pub fn ic_final_render(ctx: &GpuContext, gs: &GpuScene, cache: &IrradianceCache, fp: &FinalParams, cam: &Camera, w: u32, h: u32, params: &PtParams, spp: u32, seconds: Option<f64>) -> Result<GpuRender, GpuError> {
+pub fn ic_final_render(ctx: &GpuContext, gs: &GpuScene, cache: &IrradianceCache, fp: &FinalParams, view: View, params: &PtParams, spp: u32, seconds: Option<f64>) -> Result<GpuRender, GpuError> {
+    let (cam, w, h) = (view.cam, view.width, view.height);
     let gc = GpuCache::upload(ctx, Some(cache))?;
     let t = Instant::now();
     let primary = if fp.primary { Some(ic_primary(ctx, gs, &gc, cam, w, h)?) } else { None };
     let seconds_primary = t.elapsed().as_secs_f64();
     let fin = GpuFinal { cache: &gc, primary: primary.as_ref(), light_samples: gs.cached_light_samples(fp.light_samples, cache.params.cache_environment) };
-    let mut r = pt_with_cache(ctx, gs, Some(&fin), cam, w, h, params, spp, seconds)?;
+    let mut r = pt_with_cache(ctx, gs, Some(&fin), view, params, spp, seconds)?;
     r.stats.seconds_primary = seconds_primary;
     Ok(r)
 }
