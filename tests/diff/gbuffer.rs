@@ -1,17 +1,22 @@
 //! Stage `gbuffer` (gpu/src/gbuffer.rs, shaders/gbuffer.wgsl): ids equal except at distance ties, positions and
 //! normals within 1e-4 (relative to the scene).
 use super::*;
+use irrcache::reference::gbuffer::GBuffer;
+
+/// A fixture's G-buffer on the CPU caster and on the GPU (its own pixels).
+fn both(f: &str, ctx: &irrcache_gpu::GpuContext, w: u32, h: u32) -> (irrcache::reference::scene::Scene, GBuffer, GBuffer) {
+    let (s, cpu, _, cam) = fixture_scene(f, None);
+    let gs = GpuScene::upload(ctx, &s).unwrap();
+    let a = gbuffer(&s, cpu.as_ref(), &cam, w, h);
+    let (b, _) = stages::gbuffer(ctx, &gs, &cam, w, h).unwrap();
+    (s, a, b)
+}
 
 #[test]
 fn gbuffer_matches_the_cpu() {
     let Some(ctx) = gpu() else { return };
-    let s = common::load("teapot/cornell-box-teapot.gltf");
-    let gs = GpuScene::upload(&ctx, &s).unwrap();
-    let cpu = accel::build(&s, CasterKind::default_kind()).unwrap();
-    let cam = s.camera(None).unwrap();
     let (w, h) = (48, 48);
-    let a = gbuffer(&s, cpu.as_ref(), &cam, w, h);
-    let (b, _) = stages::gbuffer(&ctx, &gs, &cam, w, h).unwrap();
+    let (s, a, b) = both("teapot/cornell-box-teapot.gltf", &ctx, w, h);
     let (lo, hi) = s.bounds();
     let scale = (hi - lo).length();
     let mut bad = 0;
@@ -33,13 +38,9 @@ fn the_builds_gbuffer_from_gpu_hits_is_the_cpus_wherever_they_hit_the_same_trian
     // edge shared by two faces: the diagonal pixels of these symmetric rooms look exactly into their corners)
     let Some(ctx) = gpu() else { return };
     for f in ["stability/indirect-only.gltf", "stability/skylight.gltf", "stability/thin-slats.gltf", "cornell-box/cornell-box.gltf", "teapot/cornell-box-teapot.gltf"] {
-        let s = common::load(f);
-        let gs = GpuScene::upload(&ctx, &s).unwrap();
-        let cpu = accel::build(&s, CasterKind::default_kind()).unwrap();
-        let cam = s.camera(None).unwrap();
         let (w, h) = (64, 64);
-        let a = gbuffer(&s, cpu.as_ref(), &cam, w, h);
-        let (g, _) = stages::gbuffer(&ctx, &gs, &cam, w, h).unwrap();
+        let (s, a, g) = both(f, &ctx, w, h);
+        let cam = s.camera(None).unwrap();
         let hits: Vec<(u32, f32)> = g.pixels.iter().map(|p| (p.prim, p.depth)).collect();
         let b = irrcache::reference::gbuffer::from_hits(&s, &cam, w, h, &hits);
         let (lo, hi) = s.bounds();

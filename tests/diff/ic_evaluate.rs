@@ -13,16 +13,9 @@ fn evaluate_both(ctx: &irrcache_gpu::GpuContext, px: u32, step: usize, params: &
 fn evaluate_both_of(file: &str, env: Option<[f32; 3]>, ctx: &irrcache_gpu::GpuContext, px: u32, step: usize, params: &irrcache::reference::ic::IcParams, tuning: Option<stages::EvalTuning>, floor: Option<f64>) -> (Vec<irrcache::reference::ic::IcRecord>, irrcache::reference::ic::evaluate::EvalStats, Vec<irrcache::reference::ic::IcRecord>, stages::GpuEvalStats) {
     use irrcache::reference::{
         ic::{evaluate::{evaluate, Content}, IcRecord},
-        lights::Lights,
         pt::PtContext,
     };
-    let mut s = common::load(file);
-    if let Some(e) = env {
-        s.environment = Vec3::from(e);
-    }
-    let c = accel::build(&s, CasterKind::default_kind()).unwrap();
-    let l = Lights::new(&s);
-    let cam = s.camera(None).unwrap();
+    let (s, c, l, cam) = fixture_scene(file, env);
     let g = gbuffer(&s, c.as_ref(), &cam, px, px);
     let batch: Vec<IcRecord> = g.pixels.iter().filter(|p| p.hit()).step_by(step).map(|p| IcRecord::new(p.p(), p.n(), 0.01, 0.2)).collect();
     let pt_params = PtParams::default();

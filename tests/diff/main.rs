@@ -43,16 +43,22 @@ fn small_cornell_cache(seed: u32, w: u32, h: u32) -> (irrcache::reference::scene
 /// The skylight room (sun through a roof opening) under a sky: a cache that holds the environment's light.
 const SKY: Option<[f32; 3]> = Some([0.4, 0.5, 0.7]);
 
-/// A small cache of `file` (with `env` as its constant environment, where given).
-fn small_cache(file: &str, env: Option<[f32; 3]>, seed: u32, w: u32, h: u32) -> (irrcache::reference::scene::Scene, Box<dyn accel::RayCaster>, irrcache::reference::lights::Lights, irrcache::reference::scene::Camera, irrcache::reference::ic::IrradianceCache) {
-    use irrcache::reference::{ic::build::{create_ic, BuildParams}, lights::Lights, pt::PtContext};
+/// A fixture (with `env` as its constant environment, where given), its CPU caster, lights and camera.
+fn fixture_scene(file: &str, env: Option<[f32; 3]>) -> (irrcache::reference::scene::Scene, Box<dyn accel::RayCaster>, irrcache::reference::lights::Lights, irrcache::reference::scene::Camera) {
     let mut s = common::load(file);
     if let Some(e) = env {
         s.environment = Vec3::from(e);
     }
     let c = accel::build(&s, CasterKind::default_kind()).unwrap();
-    let l = Lights::new(&s);
+    let l = irrcache::reference::lights::Lights::new(&s);
     let cam = s.camera(None).unwrap();
+    (s, c, l, cam)
+}
+
+/// A small cache of `file` (with `env` as its constant environment, where given).
+fn small_cache(file: &str, env: Option<[f32; 3]>, seed: u32, w: u32, h: u32) -> (irrcache::reference::scene::Scene, Box<dyn accel::RayCaster>, irrcache::reference::lights::Lights, irrcache::reference::scene::Camera, irrcache::reference::ic::IrradianceCache) {
+    use irrcache::reference::{ic::build::{create_ic, BuildParams}, pt::PtContext};
+    let (s, c, l, cam) = fixture_scene(file, env);
     let params = PtParams { seed, ..Default::default() };
     let mut bp = BuildParams::default();
     bp.ic.initial_rays = 256;
