@@ -23,6 +23,8 @@ pub struct GpuContext {
     pub layouts: std::sync::Mutex<std::collections::HashMap<Group, std::sync::Arc<wgpu::BindGroupLayout>>>,
     /// the bind group of an empty layout: a group an entry point does not use
     pub empty_group: wgpu::BindGroup,
+    /// compiled entry files with their groups, by (entry, trusted): parsed once however many entry points a file has
+    pub modules: std::sync::Mutex<std::collections::HashMap<String, std::sync::Arc<crate::dispatch::EntryFile>>>,
 }
 
 fn rank(t: wgpu::DeviceType) -> u32 {
@@ -99,7 +101,7 @@ impl GpuContext {
         let empty_layout = std::sync::Arc::new(device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("empty"), entries: &[] }));
         let empty_group = device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("empty"), layout: &empty_layout, entries: &[] });
         let layouts = std::sync::Mutex::new(std::collections::HashMap::from([(Group::new(), empty_layout)]));
-        Ok(GpuContext { instance, adapter, device, queue, info, limits, timestamps, trusted: false, stage_seconds: Default::default(), pipelines: Default::default(), layouts, empty_group })
+        Ok(GpuContext { instance, adapter, device, queue, info, limits, timestamps, trusted: false, stage_seconds: Default::default(), pipelines: Default::default(), layouts, empty_group, modules: Default::default() })
     }
 
     /// The one layout object of a group's bindings.

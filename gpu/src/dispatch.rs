@@ -22,6 +22,13 @@ pub struct Pipeline {
     pub declared: Vec<Group>,
 }
 
+/// An entry file compiled for this context, with the groups it declares and those each entry point uses.
+pub struct EntryFile {
+    pub module: wgpu::ShaderModule,
+    pub declared: Vec<Group>,
+    pub functions: std::collections::HashMap<String, Vec<Group>>,
+}
+
 impl Pipeline {
     /// The bind groups to set, `groups` given by role ([scene, stage, cache, step], as many as the caller has):
     /// the empty group where the entry point uses none of a group's bindings.
@@ -46,10 +53,10 @@ impl GpuContext {
         if let Some(p) = self.pipelines.lock().unwrap().get(&key) {
             return Ok(p.clone());
         }
-        let (m, info) = crate::shaders::analyse(entry).map_err(GpuError::Shader)?;
-        let groups = crate::layout::entry_groups(&m, &info, function).map_err(|e| GpuError::Shader(format!("{entry}: {e}")))?;
-        let declared = crate::layout::module_groups(&m).map_err(|e| GpuError::Shader(format!("{entry}: {e}")))?;
-        let module = self.shader(entry)?;
+        let file = self.entry_file(entry)?;
+        let groups = file.functions.get(function).cloned().ok_or_else(|| GpuError::Shader(format!("{entry}: no entry point {function}")))?;
+        let declared = file.declared.clone();
+        let module = &file.module;
         let layouts: Vec<Arc<wgpu::BindGroupLayout>> = groups.iter().map(|g| self.group_layout(g)).collect();
         let refs: Vec<Option<&wgpu::BindGroupLayout>> = layouts.iter().map(|l| Some(l.as_ref())).collect();
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
@@ -57,7 +64,7 @@ impl GpuContext {
         let pipeline = self.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
             label: Some(entry),
             layout: Some(&pl),
-            module: &module,
+            module,
             entry_point: Some(function),
             compilation_options: Default::default(),
             cache: None,
@@ -68,6 +75,22 @@ impl GpuContext {
         let p = Arc::new(Pipeline { pipeline, label: format!("{entry}:{function}"), groups, declared });
         self.pipelines.lock().unwrap().insert(key, p.clone());
         Ok(p)
+    }
+
+    /// An entry file parsed (naga) and compiled (wgpu) once per context.
+    fn entry_file(&self, entry: &str) -> Result<Arc<EntryFile>, GpuError> {
+        // the module's runtime checks follow `trusted`, so that is part of the key
+        let key = format!("{entry}|{}", self.trusted);
+        if let Some(f) = self.modules.lock().unwrap().get(&key) {
+            return Ok(f.clone());
+        }
+        let (m, info) = crate::shaders::analyse(entry).map_err(GpuError::Shader)?;
+        let named = |e: String| GpuError::Shader(format!("{entry}: {e}"));
+        let declared = crate::layout::module_groups(&m).map_err(named)?;
+        let functions = m.entry_points.iter().map(|ep| Ok((ep.name.clone(), crate::layout::entry_groups(&m, &info, &ep.name).map_err(named)?))).collect::<Result<_, GpuError>>()?;
+        let f = Arc::new(EntryFile { module: self.shader(entry)?, declared, functions });
+        self.modules.lock().unwrap().insert(key, f.clone());
+        Ok(f)
     }
 
     /// Bind `bufs` (in binding order) to group `group` of a pipeline.
