@@ -128,3 +128,55 @@ fn packet_queries_match_single_rays() {
         assert!(hits > rays.len() / 4, "{}: too few hits ({hits})", c.name());
     }
 }
+
+/// `Scene::surface` reads the precomputed `TriHot` line (dual-basis barycentrics, unit normal, area) and the
+/// vertex normals and uvs only where they vary or a texture needs them. Rule: at every brute-force hit, the
+/// position, normals, uv and area equal a direct interpolation of the scene's own vertex arrays (f64, from
+/// Möller–Trumbore's barycentrics) to 1e-4; flat triangles get the facet normal exactly; the flags mark the
+/// teapot's smooth triangles and the checker floor's textured ones, and not the box walls.
+#[test]
+fn surface_hits_equal_a_direct_interpolation_of_the_vertex_arrays() {
+    use irrcache::reference::surface::{HOT_SMOOTH, HOT_TEXTURED};
+    // (the Cornell box's vertex normals are not all its facets' normals: it is checked, not its flags)
+    for (file, smooth_expected, textured_expected) in [("teapot/cornell-box-teapot.gltf", Some(true), false), ("stability/checker-floor.gltf", Some(false), true), ("cornell-box/cornell-box.gltf", None, false)] {
+        let scene = common::load(file);
+        let brute = accel::build(&scene, CasterKind::Brute).unwrap();
+        let (mut hits, mut smooth_hits) = (0, 0);
+        let any_smooth = scene.hot.iter().any(|h| h.flags & HOT_SMOOTH != 0);
+        assert!(smooth_expected.is_none_or(|e| e == any_smooth), "{file}: smooth flags");
+        assert_eq!(scene.hot.iter().any(|h| h.flags & HOT_TEXTURED != 0), textured_expected, "{file}: textured flags");
+        for ray in rays(&scene, 4000) {
+            let Some(h) = brute.closest(&ray) else { continue };
+            let s = scene.surface(&ray, &h);
+            let tri = scene.triangles[h.prim as usize];
+            let v = scene.tri_vertices(h.prim);
+            let (_, u, w) = intersect_triangle(&Ray { tmin: f32::NEG_INFINITY, tmax: f32::INFINITY, ..ray }, &v).unwrap();
+            let b = [1.0 - u as f64 - w as f64, u as f64, w as f64];
+            let lerp3 = |a: [Vec3; 3]| (0..3).fold(irrcache::reference::glam::DVec3::ZERO, |acc, k| acc + a[k].as_dvec3() * b[k]);
+            let p = lerp3(v);
+            let scale = 1.0 + p.length();
+            assert!((s.p.as_dvec3() - p).length() < 1e-4 * scale, "{file}: p {} vs {p}", s.p);
+            let ng = (v[1] - v[0]).as_dvec3().cross((v[2] - v[0]).as_dvec3());
+            assert!((s.ng.as_dvec3() - ng.normalize()).length() < 1e-5, "{file}: ng");
+            // bit for bit the GPU's f32 normal (shaders/lib/scene.wgsl: cross(e1, e2) / length)
+            let (e1, e2) = (v[1] - v[0], v[2] - v[0]);
+            assert_eq!(s.ng, e1.cross(e2) / e1.cross(e2).length(), "{file}: ng as the GPU computes it");
+            assert!((s.area as f64 - 0.5 * ng.length()).abs() < 1e-5 * (0.5 * ng.length()).max(1e-6), "{file}: area");
+            let flat = scene.hot[h.prim as usize].flags & HOT_SMOOTH == 0;
+            if flat {
+                assert_eq!(s.ns, s.ng, "{file}: a flat triangle shades with its facet normal");
+            } else {
+                smooth_hits += 1;
+                let ns = lerp3(tri.map(|k| scene.normals[k as usize])).normalize();
+                assert!((s.ns.as_dvec3() - ns).length() < 1e-4, "{file}: ns {} vs {ns}", s.ns);
+            }
+            if scene.hot[h.prim as usize].flags & HOT_TEXTURED != 0 {
+                let uv = (0..3).fold(irrcache::reference::glam::DVec2::ZERO, |acc, k| acc + scene.uvs[tri[k] as usize].as_dvec2() * b[k]);
+                assert!((s.uv.as_dvec2() - uv).length() < 1e-4, "{file}: uv {} vs {uv}", s.uv);
+            }
+            hits += 1;
+        }
+        assert!(hits > 1000, "{file}: {hits} hits");
+        assert!(smooth_expected.is_none_or(|e| e == (smooth_hits > 0)), "{file}: {smooth_hits} smooth hits");
+    }
+}

@@ -26,6 +26,22 @@ pub struct Lights {
     pub scene_radius: f32,
     /// a bounding sphere (centre, radius) of all emissive triangles, None without any (`nee_alone_ok`)
     pub area_bound: Option<(Vec3, f32)>,
+    /// what sampling an emissive triangle reads, one entry per `LightRef::Triangle` (they come first in `list`,
+    /// so `list[i]`'s is `area[i]`): one fetch instead of three vertex lookups, a cross product and a normalisation
+    /// per light sample
+    pub area: Vec<AreaTri>,
+}
+
+/// An emissive triangle as light sampling reads it.
+#[derive(Clone, Copy, Debug)]
+pub struct AreaTri {
+    pub p0: Vec3,
+    pub e1: Vec3,
+    pub e2: Vec3,
+    /// unit normal of the CCW front
+    pub ng: Vec3,
+    pub area: f32,
+    pub emission: Vec3,
 }
 
 /// A path vertex this many bounding radii from every area light may take its light samples alone
@@ -66,6 +82,7 @@ impl Lights {
         let mut list = Vec::new();
         let mut power = Vec::new();
         let mut tri_light = vec![u32::MAX; scene.triangles.len()];
+        let mut area_tris = Vec::new();
         let (mut alo, mut ahi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
         for (i, &m) in scene.tri_material.iter().enumerate() {
             let e = scene.materials[m as usize].emission;
@@ -73,7 +90,9 @@ impl Lights {
                 let [a, b, c] = scene.tri_vertices(i as u32);
                 alo = alo.min(a.min(b).min(c));
                 ahi = ahi.max(a.max(b).max(c));
-                let area = 0.5 * (b - a).cross(c - a).length();
+                let cr = (b - a).cross(c - a);
+                let area = 0.5 * cr.length();
+                area_tris.push(AreaTri { p0: a, e1: b - a, e2: c - a, ng: cr.normalize(), area, emission: e });
                 tri_light[i] = list.len() as u32;
                 list.push(LightRef::Triangle(i as u32));
                 power.push(PI * area * luminance(e).max(1e-6));
@@ -103,7 +122,7 @@ impl Lights {
         // the environment is the last light (`sample_ex` leaves it out by reading the CDF below its start)
         debug_assert!(env_light.is_none_or(|e| e as usize == list.len() - 1));
         let area_bound = (alo.x <= ahi.x).then(|| (0.5 * (alo + ahi), 0.5 * (ahi - alo).length()));
-        Lights { list, cdf, pmf, tri_light, env_light, scene_radius: r, area_bound }
+        Lights { list, cdf, pmf, tri_light, env_light, scene_radius: r, area_bound, area: area_tris }
     }
 
     pub fn is_empty(&self) -> bool {
@@ -186,13 +205,10 @@ impl Lights {
             }
         };
         match self.list[i] {
-            LightRef::Triangle(t) => {
-                let [a, b, c] = scene.tri_vertices(t);
+            LightRef::Triangle(_) => {
+                let AreaTri { p0, e1, e2, ng, area, emission: le } = self.area[i];
                 let (b1, b2) = uniform_triangle(u);
-                let q = a + (b - a) * b1 + (c - a) * b2;
-                let cr = (b - a).cross(c - a);
-                let area = 0.5 * cr.length();
-                let ng = cr.normalize();
+                let q = p0 + e1 * b1 + e2 * b2;
                 let d = q - p;
                 let dist2 = d.length_squared();
                 let dist = dist2.sqrt();
@@ -202,7 +218,6 @@ impl Lights {
                     return None; // back of a one-sided emitter
                 }
                 let pdf = sel * dist2 / (cos_l * area);
-                let le = scene.materials[scene.tri_material[t as usize] as usize].emission;
                 Some(LightSample { wi, dist, weight: le / pdf, pdf })
             }
             LightRef::Sun(s) => {

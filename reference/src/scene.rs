@@ -210,6 +210,8 @@ pub struct Scene {
     pub stats: LoadStats,
     /// per-triangle packed shading data (derived from the arrays above at load)
     pub shading: Vec<crate::surface::TriShading>,
+    /// per-triangle hit data the CPU reads first (`surface::TriHot`, derived at load)
+    pub hot: Vec<crate::surface::TriHot>,
     /// FNV-1a over everything a cache depends on (positions, normals, UVs, triangles, materials, textures, lights,
     /// environment): caches built for a scene are refused for another
     pub hash: u64,
@@ -349,6 +351,7 @@ impl Scene {
             cameras: vec![],
             stats: LoadStats { warnings, ..LoadStats::default() },
             shading: vec![],
+            hot: vec![],
             hash: 0,
         };
         let scene = doc.default_scene().or_else(|| doc.scenes().next()).ok_or_else(|| gerr("the glTF has no scene".into()))?;
@@ -463,6 +466,7 @@ impl Scene {
             s.stats.warnings.push("the scene has no lights: the image will be black".into());
         }
         s.shading = crate::surface::TriShading::build(&s);
+        s.hot = crate::surface::TriHot::build(&s);
         s.hash = s.compute_hash();
         Ok(s)
     }

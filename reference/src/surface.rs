@@ -41,6 +41,68 @@ impl TriShading {
     }
 }
 
+/// The part of a triangle every CPU hit reads, precomputed at load into one 64-byte line: the barycentric
+/// projections, the unit geometric normal and the area (the GPU derives them from `TriShading` on the fly). The
+/// vertex normals and uvs (`TriShading`) are read only where they matter: a triangle whose vertex normals are
+/// not all its facet normal, a material with a texture. Callgrind and perf put `Scene::surface` at 13–14 % of the
+/// path tracer before (cross product, square root, three divisions, two cache lines per hit).
+#[repr(C, align(64))]
+#[derive(Clone, Copy, Debug, Default)]
+pub struct TriHot {
+    pub p0: [f32; 3],
+    pub material: u32,
+    /// b1 = (p − p0)·a1, b2 = (p − p0)·a2 (the dual basis of e1, e2 in the triangle's plane)
+    pub a1: [f32; 3],
+    pub area: f32,
+    pub a2: [f32; 3],
+    /// HOT_SMOOTH | HOT_TEXTURED
+    pub flags: u32,
+    pub ng: [f32; 3],
+    pub _pad: u32,
+}
+const _: () = assert!(std::mem::size_of::<TriHot>() == 64);
+
+/// The vertex normals are not all the facet normal: interpolate them.
+pub const HOT_SMOOTH: u32 = 1;
+/// The material has a base-colour texture: interpolate the uvs.
+pub const HOT_TEXTURED: u32 = 2;
+
+impl TriHot {
+    pub fn build(scene: &Scene) -> Vec<TriHot> {
+        (0..scene.triangles.len())
+            .map(|i| {
+                let t = scene.triangles[i];
+                let [v0, v1, v2] = scene.tri_vertices(i as u32);
+                // the unit normal and area exactly as the GPU's `surface` computes them from TriShading (f32): the
+                // cache's weights take sqrt(1 − n·nᵢ), which turns a one-ulp difference into 3e-4
+                let (e1f, e2f) = (v1 - v0, v2 - v0);
+                let cf = e1f.cross(e2f);
+                let area2f = cf.length();
+                let ng = cf / area2f;
+                // the projections in f64 from the same f32 edges, so they are as exact as f32 allows
+                let (e1, e2) = (e1f.as_dvec3(), e2f.as_dvec3());
+                let c = e1.cross(e2);
+                let den = c.length_squared();
+                let (d00, d01, d11) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
+                let fin = |v: glam::DVec3| if v.is_finite() { v.as_vec3().to_array() } else { [0.0; 3] };
+                let smooth = t.iter().any(|&k| (scene.normals[k as usize] - ng).abs().max_element() > 1e-6);
+                let mat = scene.tri_material[i];
+                let textured = scene.materials.get(mat as usize).is_some_and(|m| m.base_color_texture.is_some());
+                TriHot {
+                    p0: v0.to_array(),
+                    material: mat,
+                    a1: fin((e1 * d11 - e2 * d01) / den),
+                    area: 0.5 * area2f,
+                    a2: fin((e2 * d00 - e1 * d01) / den),
+                    flags: if smooth { HOT_SMOOTH } else { 0 } | if textured { HOT_TEXTURED } else { 0 },
+                    ng: if ng.is_finite() { ng.to_array() } else { [0.0, 0.0, 1.0] },
+                    _pad: 0,
+                }
+            })
+            .collect()
+    }
+}
+
 #[derive(Clone, Copy, Debug)]
 pub struct SurfaceHit {
     pub p: Vec3,
@@ -59,36 +121,27 @@ pub struct SurfaceHit {
 impl Scene {
     #[inline]
     pub fn surface(&self, ray: &Ray, hit: &Hit) -> SurfaceHit {
-        let ts = &self.shading[hit.prim as usize];
-        let v0 = Vec3::from(ts.p0);
+        let h = &self.hot[hit.prim as usize];
         let p = ray.origin + ray.dir * hit.t;
-        let e1 = Vec3::from(ts.e1);
-        let e2 = Vec3::from(ts.e2);
-        let c = e1.cross(e2);
-        let area2 = c.length();
-        let ng = c / area2;
-        // barycentrics of p by projection (always defined, unlike re-intersecting); the denominator is |e1 × e2|²
-        // (Lagrange's identity) rather than d00·d11 − d01², which cancels to 0 on slivers
-        let d = p - v0;
-        let (d00, d01, d11) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
-        let (d20, d21) = (d.dot(e1), d.dot(e2));
-        let den = area2 * area2;
-        let fix = |x: f32| if x.is_finite() { x } else { 0.0 };
-        let b1 = fix((d11 * d20 - d01 * d21) / den).max(0.0).min(1.0);
-        let b2 = fix((d00 * d21 - d01 * d20) / den).max(0.0).min(1.0 - b1);
+        let ng = Vec3::from(h.ng);
+        // barycentrics of p by projection onto the triangle's plane (always defined, unlike re-intersecting)
+        let d = p - Vec3::from(h.p0);
+        let b1 = d.dot(Vec3::from(h.a1)).clamp(0.0, 1.0);
+        let b2 = d.dot(Vec3::from(h.a2)).clamp(0.0, 1.0 - b1);
         let b0 = 1.0 - b1 - b2;
-        let n = |i: usize| Vec3::from(ts.n[i]);
-        let ns = (n(0) * b0 + n(1) * b1 + n(2) * b2).normalize_or(ng);
-        let uv = |i: usize| Vec2::from(ts.uv[i]);
-        SurfaceHit {
-            p,
-            ng,
-            ns,
-            uv: uv(0) * b0 + uv(1) * b1 + uv(2) * b2,
-            material: ts.material,
-            prim: hit.prim,
-            front: ng.dot(ray.dir) < 0.0,
-            area: 0.5 * area2,
-        }
+        let (ns, uv) = if h.flags & (HOT_SMOOTH | HOT_TEXTURED) == 0 {
+            (ng, Vec2::ZERO)
+        } else {
+            let ts = &self.shading[hit.prim as usize];
+            let ns = if h.flags & HOT_SMOOTH != 0 {
+                let n = |i: usize| Vec3::from(ts.n[i]);
+                (n(0) * b0 + n(1) * b1 + n(2) * b2).normalize_or(ng)
+            } else {
+                ng
+            };
+            let uv = |i: usize| Vec2::from(ts.uv[i]);
+            (ns, uv(0) * b0 + uv(1) * b1 + uv(2) * b2)
+        };
+        SurfaceHit { p, ng, ns, uv, material: h.material, prim: hit.prim, front: ng.dot(ray.dir) < 0.0, area: h.area }
     }
 }
