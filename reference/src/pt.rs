@@ -465,6 +465,7 @@ pub fn render_window(ctx: &PtContext, camera: &Camera, width: u32, height: u32, 
     let tiles: Vec<(u32, u32)> = (win.y0 / TILE..win.y1.div_ceil(TILE)).flat_map(|ty| (win.x0 / TILE..win.x1.div_ceil(TILE)).map(move |tx| (tx * TILE, ty * TILE))).collect();
     let mut counters = Counters::default();
     let seed = ctx.params.seed;
+    let raster = camera.raster(width, height);
 
     // one tile for samples [s0, s1) of each pixel (or adaptively); returns the tile's accumulators
     let run_tile = |&(x0, y0): &(u32, u32), s0: u32, s1: u32, adaptive: Option<(f32, u32)>| -> (Vec<(u32, Accum)>, Counters) {
@@ -477,7 +478,7 @@ pub fn render_window(ctx: &PtContext, camera: &Camera, width: u32, height: u32, 
                 let mut s = s0;
                 loop {
                     let j = if ctx.params.stratified { qmc::sample_2d(seed, pix, s, qmc::JITTER) } else { Rng::new(seed, pix, s).at(dims::PIXEL_JITTER).next_2d() };
-                    let dir = camera.direction(x as f32 + j[0], y as f32 + j[1], width, height);
+                    let dir = raster.direction(x as f32 + j[0], y as f32 + j[1]);
                     let li = ctx.radiance(Ray::new(camera.position, dir), Rng::new(seed, pix, s), &mut c);
                     let d = li.as_dvec3();
                     a.sum += d;

@@ -118,6 +118,27 @@ pub struct PointLight {
     pub intensity: Vec3,
 }
 
+/// A camera's pixel-to-direction map for one image size ([`Camera::raster`]).
+#[derive(Clone, Copy, Debug)]
+pub struct Raster {
+    right: Vec3,
+    up: Vec3,
+    forward: Vec3,
+    /// tan(yfov / 2)
+    t: f32,
+    w: f32,
+    h: f32,
+}
+
+impl Raster {
+    #[inline]
+    pub fn direction(&self, px: f32, py: f32) -> Vec3 {
+        let sx = (2.0 * px / self.w - 1.0) * self.t * (self.w / self.h);
+        let sy = (1.0 - 2.0 * py / self.h) * self.t;
+        (self.right * sx + self.up * sy + self.forward).normalize()
+    }
+}
+
 /// A pinhole camera in world space.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Camera {
@@ -137,10 +158,14 @@ impl Camera {
     /// by every renderer we compare with (see scripts/mitsuba_reference.py).
     #[inline]
     pub fn direction(&self, px: f32, py: f32, w: u32, h: u32) -> Vec3 {
-        let t = (0.5 * self.yfov).tan();
-        let sx = (2.0 * px / w as f32 - 1.0) * t * (w as f32 / h as f32);
-        let sy = (1.0 - 2.0 * py / h as f32) * t;
-        (self.right * sx + self.up * sy + self.forward).normalize()
+        self.raster(w, h).direction(px, py)
+    }
+
+    /// [`Camera::direction`] for many samples of one w×h image: the tangent and aspect taken once (the same
+    /// operations, so the same bits).
+    #[inline]
+    pub fn raster(&self, w: u32, h: u32) -> Raster {
+        Raster { right: self.right, up: self.up, forward: self.forward, t: (0.5 * self.yfov).tan(), w: w as f32, h: h as f32 }
     }
 
     /// Image height for `width` from the glTF's aspect ratio (square when it states none); saturating — use
