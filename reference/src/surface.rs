@@ -126,8 +126,9 @@ impl Scene {
         let ng = Vec3::from(h.ng);
         // barycentrics of p by projection onto the triangle's plane (always defined, unlike re-intersecting)
         let d = p - Vec3::from(h.p0);
-        let b1 = d.dot(Vec3::from(h.a1)).clamp(0.0, 1.0);
-        let b2 = d.dot(Vec3::from(h.a2)).clamp(0.0, 1.0 - b1);
+        // (max/min, not clamp: a NaN from a non-finite hit becomes 0 instead of a panic)
+        let b1 = d.dot(Vec3::from(h.a1)).max(0.0).min(1.0);
+        let b2 = d.dot(Vec3::from(h.a2)).max(0.0).min(1.0 - b1);
         let b0 = 1.0 - b1 - b2;
         let (ns, uv) = if h.flags & (HOT_SMOOTH | HOT_TEXTURED) == 0 {
             (ng, Vec2::ZERO)
