@@ -27,7 +27,10 @@ pub fn build_cache(dev: Device, ctx: &PtContext, view: View, bp: &BuildParams, d
         Device::Cpu => create_ic(ctx, view, bp, dump, progress),
         Device::Gpu { ctx: g, scene } => {
             let backend = GpuBackend::new(g, ctx, scene);
-            create_ic_with(ctx, view, bp, dump, progress, &backend)?
+            let (cache, gb, mut st) = create_ic_with(ctx, view, bp, dump, progress, &backend)?;
+            st.device_cache_bytes = backend.cache_writes.into_inner().unwrap_or_else(|e| e.into_inner());
+            st.device_cache_full_bytes = irrcache_gpu::stages::GpuCache::upload_bytes(&cache);
+            (cache, gb, st)
         }
     })
 }

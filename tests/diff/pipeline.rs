@@ -114,6 +114,12 @@ fn ic_end_to_end_on_the_gpu_matches_the_cpu_and_the_reference() {
                 assert!(v["gpu"]["stage_seconds"][stage].as_f64().is_some_and(|s| s > 0.0), "{stage} did not run on the GPU: {}", v["gpu"]["stage_seconds"]);
             }
             assert!(v["ic"]["build"]["passes"].as_array().unwrap().iter().any(|p| p["world_records"].as_u64().unwrap() > 0), "the world-space stage added no records");
+            // the resident cache: one whole upload, then deltas, together less than a whole upload per sync
+            let b = &v["ic"]["build"];
+            let writes: Vec<u64> = b["device_cache_bytes"].as_array().expect("device_cache_bytes").iter().map(|x| x.as_u64().unwrap()).collect();
+            let full = b["device_cache_full_bytes"].as_u64().expect("device_cache_full_bytes");
+            assert!(writes.len() >= 2 && writes[0] > 0 && full > 0, "{writes:?}, full {full}");
+            assert!(writes.iter().sum::<u64>() < writes.len() as u64 * full, "syncs wrote {writes:?}, a whole upload is {full} bytes");
         }
         irrcache::reference::image::Image::read_exr(&d.join(format!("{b}.exr"))).unwrap()
     };

@@ -123,6 +123,12 @@ fn arrays(cache: Option<&IrradianceCache>) -> (&[IcRecord], Vec<OctNode>, &[u32]
 }
 
 impl GpuCache {
+    /// Bytes a whole upload of `cache` writes (what each sync would write without the resident copy).
+    pub fn upload_bytes(cache: &IrradianceCache) -> u64 {
+        let (records, nodes, refs, _) = arrays(Some(cache));
+        (std::mem::size_of_val(records) + std::mem::size_of_val(&nodes[..]) + std::mem::size_of_val(refs) + std::mem::size_of::<GpuCacheInfo>()) as u64
+    }
+
     pub fn upload(ctx: &GpuContext, cache: Option<&IrradianceCache>) -> Result<GpuCache, GpuError> {
         let (records, nodes, refs, info) = arrays(cache);
         let mut st = SyncStats::default();

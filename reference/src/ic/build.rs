@@ -106,6 +106,16 @@ pub struct BuildStats {
     pub mean_samples_per_record: f64,
     pub pixels: usize,
     pub inserts: Vec<InsertStats>,
+    /// the GPU build: bytes written to the device's resident cache by each sync before a stage that reads it (the
+    /// first is the whole upload), and what one whole upload of the finished cache writes; empty and 0 on the CPU
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub device_cache_bytes: Vec<u64>,
+    #[serde(skip_serializing_if = "is_zero")]
+    pub device_cache_full_bytes: u64,
+}
+
+fn is_zero(v: &u64) -> bool {
+    *v == 0
 }
 
 fn map_image(m: &Map) -> Image {
