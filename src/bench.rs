@@ -195,6 +195,75 @@ pub fn pt_share(scene: &Scene, cam: &Camera, w: u32, h: u32, spp: u32, kind: Cas
     })
 }
 
+/// The record evaluation (`ic/evaluate`, issue 14 item 4) measured like [`PtShare`]: records at every 8th visible
+/// pixel, one round of `rays` hemisphere rays each, single-threaded; then the same rays replayed alone.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct EvalShare {
+    pub caster: String,
+    pub records: usize,
+    pub rays_per_record: u32,
+    pub eval_seconds: f64,
+    pub ray_seconds: f64,
+    /// every ray query the evaluation cast (hemisphere rays, their paths' bounces and shadow rays)
+    pub rays: usize,
+    pub hemisphere_rays_per_second: f64,
+    pub share_outside_rays: f64,
+}
+
+pub fn eval_share(scene: &Scene, cam: &Camera, w: u32, h: u32, rays: u32, kind: CasterKind) -> anyhow::Result<EvalShare> {
+    use irrcache_reference::ic::evaluate::{evaluate, Content};
+    let caster = accel::build(scene, kind)?;
+    let lights = Lights::new(scene);
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
+    let params = PtParams::default();
+    let vis = visible_points(scene, cam, caster.as_ref(), w, h, false, 0);
+    let base: Vec<IcRecord> = (0..w * h)
+        .filter(|i| (i % w) % 8 == 4 && (i / w) % 8 == 4)
+        .filter_map(|i| vis[i as usize].as_ref().map(|v| IcRecord::new(v.p, v.n, v.footprint, 20.0 * v.footprint)))
+        .collect();
+    // one round per record: the largest round is the first
+    let ip = IcParams { initial_rays: rays, max_round_rays: rays, accuracy: f32::INFINITY, ..IcParams::default() };
+    let (eval_seconds, recorded) = pool.install(|| {
+        let ctx = PtContext { scene, lights: &lights, caster: caster.as_ref(), params, cache: None };
+        let eval_seconds = (0..3)
+            .map(|_| {
+                let mut recs = base.clone();
+                let t = Instant::now();
+                let _ = evaluate(&mut recs, 0, &ctx, &ip, Content::Indirect, None);
+                t.elapsed().as_secs_f64()
+            })
+            .fold(f64::INFINITY, f64::min);
+        let rec = Recorder { inner: caster.as_ref(), rays: Mutex::new(Vec::new()) };
+        let ctx = PtContext { scene, lights: &lights, caster: &rec, params, cache: None };
+        let mut recs = base.clone();
+        let _ = evaluate(&mut recs, 0, &ctx, &ip, Content::Indirect, None);
+        (eval_seconds, rec.rays.into_inner().unwrap())
+    });
+    let ray_seconds = (0..3)
+        .map(|_| {
+            let t = Instant::now();
+            let mut n = 0usize;
+            for (r, occ) in &recorded {
+                n += if *occ { caster.occluded(r) as usize } else { caster.closest(r).is_some() as usize };
+            }
+            std::hint::black_box(n);
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min);
+    // (the evaluation's first round: at least two sector groups, a power of two)
+    let per = rays.max(2 * ip.group_rays).next_power_of_two();
+    Ok(EvalShare {
+        caster: caster.name().into(),
+        records: base.len(),
+        rays_per_record: per,
+        eval_seconds,
+        ray_seconds,
+        rays: recorded.len(),
+        hemisphere_rays_per_second: (base.len() as u64 * per as u64) as f64 / eval_seconds,
+        share_outside_rays: 1.0 - ray_seconds / eval_seconds,
+    })
+}
+
 // ---------------------------------------------------------------------------------------------------------
 // `irrcache bench lookups`: the paper's Table 1 — time of 1M cache lookups with validity-radius clamping off vs
 // on (neighbour clamping on in both), records visited per lookup, and what clamping costs in accuracy.

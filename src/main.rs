@@ -200,8 +200,10 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
             }
             let rates = irrcache::bench::ray_rates(&scene, &cam, width, h, &kinds)?;
             let shares: Vec<_> = kinds.iter().map(|&k| irrcache::bench::pt_share(&scene, &cam, width.min(256), (h * width.min(256) / width).max(1), pt_spp, k)).collect::<Result<_>>()?;
+            let (ew, eh) = (width.min(256), (h * width.min(256) / width).max(1));
+            let evals: Vec<_> = kinds.iter().map(|&k| irrcache::bench::eval_share(&scene, &cam, ew, eh, 256, k)).collect::<Result<_>>()?;
             let report = serde_json::json!({ "scene": scene.name, "triangles": scene.triangles.len(), "width": width, "height": h,
-                "rates": rates, "pt_share": shares, "gpu": gpu, "machine": irrcache::machine::describe() });
+                "rates": rates, "pt_share": shares, "eval_share": evals, "gpu": gpu, "machine": irrcache::machine::describe() });
             if json {
                 outln!("{}", serde_json::to_string_pretty(&report)?);
             } else {
@@ -217,6 +219,10 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
                 for s in &shares {
                     outln!("PT ({}, 1 thread, {}x{} @ {} spp): {:.3} s, rays alone {:.3} s -> {:.0}% of PT time outside ray queries, {:.0} samples/s",
                         s.caster, s.width, s.height, s.spp, s.pt_seconds, s.ray_seconds, 100.0 * s.share_outside_rays, s.samples_per_second);
+                }
+                for e in &evals {
+                    outln!("IC evaluate ({}, 1 thread, {} records x {} rays): {:.3} s, rays alone {:.3} s -> {:.0}% outside ray queries, {:.2} M hemisphere rays/s",
+                        e.caster, e.records, e.rays_per_record, e.eval_seconds, e.ray_seconds, 100.0 * e.share_outside_rays, e.hemisphere_rays_per_second / 1e6);
                 }
                 if let Some(g) = &gpu {
                     outln!("gpu {}: primary {:.1} M/s, diffuse {:.1} M/s, shadow {:.1} M/s; PT {}x{} @ {} spp: {:.2} M samples/s, {:.1} Mrays/s",

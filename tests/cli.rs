@@ -53,6 +53,13 @@ fn bench_rays_reports_rates() {
     }
     let share = v["pt_share"][0]["share_outside_rays"].as_f64().unwrap();
     assert!(share > -0.5 && share < 1.0, "share {share}");
+    // the record evaluation's figure: every hemisphere ray is at least one query of the replay
+    let e = &v["eval_share"][0];
+    let (records, per, queries) = (e["records"].as_u64().unwrap(), e["rays_per_record"].as_u64().unwrap(), e["rays"].as_u64().unwrap());
+    assert!(records > 0 && per >= 64 && queries >= records * per, "{e}");
+    assert!(e["hemisphere_rays_per_second"].as_f64().unwrap() > 0.0);
+    let share = e["share_outside_rays"].as_f64().unwrap();
+    assert!(share > -0.5 && share < 1.0, "evaluation share {share}");
 }
 
 #[test]
