@@ -146,42 +146,33 @@ pub struct PtShare {
     pub share_outside_rays: f64,
 }
 
+/// `run` on one thread with `caster` (best of 3: the machines are shared and noisy), then once more through a
+/// recorder, and the recorded rays replayed alone in the same order through the same caster (best of 3): the
+/// work's seconds, the rays' seconds and the number of ray queries.
+fn timed_with_replay(caster: &dyn RayCaster, run: impl Fn(&dyn RayCaster) + Send + Sync) -> anyhow::Result<(f64, f64, usize)> {
+    let best = |f: &dyn Fn()| (0..3).map(|_| { let t = Instant::now(); f(); t.elapsed().as_secs_f64() }).fold(f64::INFINITY, f64::min);
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
+    let (work_seconds, recorded) = pool.install(|| {
+        let work_seconds = best(&|| run(caster));
+        let rec = Recorder { inner: caster, rays: Mutex::new(Vec::new()) };
+        run(&rec);
+        (work_seconds, rec.rays.into_inner().unwrap())
+    });
+    let ray_seconds = best(&|| {
+        let n: usize = recorded.iter().map(|(r, occ)| if *occ { caster.occluded(r) as usize } else { caster.closest(r).is_some() as usize }).sum();
+        std::hint::black_box(n);
+    });
+    Ok((work_seconds, ray_seconds, recorded.len()))
+}
+
 /// Single-threaded PT render, then the same rays replayed alone (in the same order) through the same caster.
 pub fn pt_share(scene: &Scene, cam: &Camera, w: u32, h: u32, spp: u32, kind: CasterKind) -> anyhow::Result<PtShare> {
     let caster = accel::build(scene, kind)?;
     let lights = Lights::new(scene);
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
     let params = PtParams::default();
-    let (pt_seconds, recorded) = pool.install(|| {
-        let ctx = PtContext { scene, lights: &lights, caster: caster.as_ref(), params, cache: None };
-        // best of 3 for both timings: the machines are shared and noisy
-        let pt_seconds = (0..3)
-            .map(|_| {
-                let t = Instant::now();
-                let _ = pt::render(&ctx, cam, w, h, Budget::Spp(spp), &());
-                t.elapsed().as_secs_f64()
-            })
-            .fold(f64::INFINITY, f64::min);
-        let rec = Recorder { inner: caster.as_ref(), rays: Mutex::new(Vec::new()) };
-        let ctx = PtContext { scene, lights: &lights, caster: &rec, params, cache: None };
-        let _ = pt::render(&ctx, cam, w, h, Budget::Spp(spp), &());
-        (pt_seconds, rec.rays.into_inner().unwrap())
-    });
-    let ray_seconds = (0..3)
-        .map(|_| {
-            let t = Instant::now();
-            let mut n = 0usize;
-            for (r, occ) in &recorded {
-                if *occ {
-                    n += caster.occluded(r) as usize;
-                } else {
-                    n += caster.closest(r).is_some() as usize;
-                }
-            }
-            std::hint::black_box(n);
-            t.elapsed().as_secs_f64()
-        })
-        .fold(f64::INFINITY, f64::min);
+    let (pt_seconds, ray_seconds, rays) = timed_with_replay(caster.as_ref(), |c| {
+        let _ = pt::render(&PtContext { scene, lights: &lights, caster: c, params, cache: None }, cam, w, h, Budget::Spp(spp), &());
+    })?;
     Ok(PtShare {
         caster: caster.name().into(),
         spp,
@@ -189,7 +180,7 @@ pub fn pt_share(scene: &Scene, cam: &Camera, w: u32, h: u32, spp: u32, kind: Cas
         height: h,
         pt_seconds,
         ray_seconds,
-        rays: recorded.len(),
+        rays,
         samples_per_second: (w * h * spp) as f64 / pt_seconds,
         share_outside_rays: 1.0 - ray_seconds / pt_seconds,
     })
@@ -214,7 +205,6 @@ pub fn eval_share(scene: &Scene, cam: &Camera, w: u32, h: u32, rays: u32, kind: 
     use irrcache_reference::ic::evaluate::{evaluate, Content};
     let caster = accel::build(scene, kind)?;
     let lights = Lights::new(scene);
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
     let params = PtParams::default();
     let vis = visible_points(scene, cam, caster.as_ref(), w, h, false, 0);
     let base: Vec<IcRecord> = (0..w * h)
@@ -223,33 +213,10 @@ pub fn eval_share(scene: &Scene, cam: &Camera, w: u32, h: u32, rays: u32, kind: 
         .collect();
     // one round per record: the largest round is the first
     let ip = IcParams { initial_rays: rays, max_round_rays: rays, accuracy: f32::INFINITY, ..IcParams::default() };
-    let (eval_seconds, recorded) = pool.install(|| {
-        let ctx = PtContext { scene, lights: &lights, caster: caster.as_ref(), params, cache: None };
-        let eval_seconds = (0..3)
-            .map(|_| {
-                let mut recs = base.clone();
-                let t = Instant::now();
-                let _ = evaluate(&mut recs, 0, &ctx, &ip, Content::Indirect, None);
-                t.elapsed().as_secs_f64()
-            })
-            .fold(f64::INFINITY, f64::min);
-        let rec = Recorder { inner: caster.as_ref(), rays: Mutex::new(Vec::new()) };
-        let ctx = PtContext { scene, lights: &lights, caster: &rec, params, cache: None };
+    let (eval_seconds, ray_seconds, queries) = timed_with_replay(caster.as_ref(), |c| {
         let mut recs = base.clone();
-        let _ = evaluate(&mut recs, 0, &ctx, &ip, Content::Indirect, None);
-        (eval_seconds, rec.rays.into_inner().unwrap())
-    });
-    let ray_seconds = (0..3)
-        .map(|_| {
-            let t = Instant::now();
-            let mut n = 0usize;
-            for (r, occ) in &recorded {
-                n += if *occ { caster.occluded(r) as usize } else { caster.closest(r).is_some() as usize };
-            }
-            std::hint::black_box(n);
-            t.elapsed().as_secs_f64()
-        })
-        .fold(f64::INFINITY, f64::min);
+        let _ = evaluate(&mut recs, 0, &PtContext { scene, lights: &lights, caster: c, params, cache: None }, &ip, Content::Indirect, None);
+    })?;
     // (the evaluation's first round: at least two sector groups, a power of two)
     let per = rays.max(2 * ip.group_rays).next_power_of_two();
     Ok(EvalShare {
@@ -258,7 +225,7 @@ pub fn eval_share(scene: &Scene, cam: &Camera, w: u32, h: u32, rays: u32, kind: 
         rays_per_record: per,
         eval_seconds,
         ray_seconds,
-        rays: recorded.len(),
+        rays: queries,
         hemisphere_rays_per_second: (base.len() as u64 * per as u64) as f64 / eval_seconds,
         share_outside_rays: 1.0 - ray_seconds / eval_seconds,
     })
