@@ -212,7 +212,7 @@ pub fn eval_share(scene: &Scene, cam: &Camera, w: u32, h: u32, rays: u32, kind: 
         .filter_map(|i| vis[i as usize].as_ref().map(|v| IcRecord::new(v.p, v.n, v.footprint, 20.0 * v.footprint)))
         .collect();
     // one round per record: the largest round is the first
-    let ip = IcParams { initial_rays: rays, max_round_rays: rays, accuracy: f32::INFINITY, ..IcParams::default() };
+    let ip = IcParams { initial_rays: rays, max_round_rays: rays, ..IcParams::default() };
     let (eval_seconds, ray_seconds, queries) = timed_with_replay(caster.as_ref(), |c| {
         let mut recs = base.clone();
         let _ = evaluate(&mut recs, 0, &PtContext { scene, lights: &lights, caster: c, params, cache: None }, &ip, Content::Indirect, None);

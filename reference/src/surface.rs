@@ -82,6 +82,7 @@ impl TriHot {
                 // the projections in f64 from the same f32 edges, so they are as exact as f32 allows
                 let (e1, e2) = (e1f.as_dvec3(), e2f.as_dvec3());
                 let c = e1.cross(e2);
+                // |e1 × e2|² (Lagrange's identity) rather than d00·d11 − d01², which cancels to 0 on slivers
                 let den = c.length_squared();
                 let (d00, d01, d11) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
                 let fin = |v: glam::DVec3| if v.is_finite() { v.as_vec3().to_array() } else { [0.0; 3] };

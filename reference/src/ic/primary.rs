@@ -101,11 +101,12 @@ pub fn primary_irradiance(ctx: &PtContext, cache: &IrradianceCache, cam: &Camera
 pub fn primary_irradiance_window(ctx: &PtContext, cache: &IrradianceCache, cam: &Camera, w: u32, h: u32, win: Window) -> Vec<PrimaryIrradiance> {
     let scene = ctx.scene;
     let ww = win.width();
+    let raster = cam.raster(w, h);
     (0..ww * win.height())
         .into_par_iter()
         .map(|i| {
             let (x, y) = (win.x0 + i % ww, win.y0 + i / ww);
-            let ray = Ray::new(cam.position, cam.direction(x as f32 + 0.5, y as f32 + 0.5, w, h));
+            let ray = Ray::new(cam.position, raster.direction(x as f32 + 0.5, y as f32 + 0.5));
             let Some(hit) = ctx.caster.closest(&ray) else { return PrimaryIrradiance::default() };
             let sh = scene.surface(&ray, &hit);
             let mat = &scene.materials[sh.material as usize];

@@ -72,6 +72,7 @@ pub fn candidates(ctx: &PtContext, cache: &IrradianceCache, view: super::View, w
     let (cam, w, h, seed, pass) = (view.cam, view.width, view.height, key.seed, key.pass);
     let n = paths(w, h, wp);
     let scene = ctx.scene;
+    let raster = cam.raster(w, h);
     (0..n)
         .into_par_iter()
         .filter_map(|k| {
@@ -79,7 +80,7 @@ pub fn candidates(ctx: &PtContext, cache: &IrradianceCache, view: super::View, w
             let pix = (r.next_f32() * (w * h) as f32) as u32 % (w * h);
             let j = r.next_2d();
             let rng = Rng::new(seed ^ 0x5753_0001, k, pass);
-            let mut ray = Ray::new(cam.position, cam.direction((pix % w) as f32 + j[0], (pix / w) as f32 + j[1], w, h));
+            let mut ray = Ray::new(cam.position, raster.direction((pix % w) as f32 + j[0], (pix / w) as f32 + j[1]));
             let mut dist = 0.0f32;
             for depth in 0..ctx.params.max_depth {
                 let hit = ctx.caster.closest(&ray)?;
