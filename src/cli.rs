@@ -229,10 +229,14 @@ pub struct IcArgs {
     /// turn irradiance gradients off
     #[arg(long)]
     pub ic_no_gradients: bool,
-    /// interpolation extrapolates along the records' translational gradients too (off by default: their estimate is
-    /// too noisy and cost 0.4–1.1 dB; the gradient still limits the radii)
+    /// interpolation extrapolates along the records' rotational gradients only (by default also along their
+    /// translational gradients, scaled by --ic-translational-scale; the gradient still limits the radii)
     #[arg(long)]
-    pub ic_translational_gradient: bool,
+    pub ic_no_translational_gradient: bool,
+    /// the factor s of the translational extrapolation (p − pᵢ)·s·∇ₜEᵢ, 0 to 1 (default 0.7: the cell estimate
+    /// overestimates the gradient in clutter; 1 was best on the Cornell box, 0.5 on Sponza and Sibenik)
+    #[arg(long, value_name = "S", default_value_t = crate::reference::ic::record::TRANSLATIONAL_SCALE)]
+    pub ic_translational_scale: f32,
     /// the records hold indirect light only, and NEE at a cached vertex samples the sky too (by default the cache
     /// holds the sky's light: far less noise under a sky, a small bias where it is seen through an opening)
     #[arg(long)]
@@ -292,7 +296,8 @@ impl IcArgs {
         b.ic.clamp_angle_deg = self.ic_clamp_angle;
         b.ic.neighbour_clamping = self.ic_neighbour_clamping;
         b.ic.gradients = !self.ic_no_gradients;
-        b.ic.translational_extrapolation = self.ic_translational_gradient;
+        b.ic.translational_extrapolation = !self.ic_no_translational_gradient;
+        b.ic.translational_scale = self.ic_translational_scale;
         b.ic.cache_environment = !self.ic_no_environment;
         b.ic.initial_rays = crate::reference::ic::record::first_round_rays(self.ic_rays);
         b.ic.max_round_rays = self.ic_max_rays.max(b.ic.initial_rays);
@@ -498,6 +503,7 @@ pub fn check_ranges(cli: &Cli) -> Result<()> {
                 bail!("--ic-clamp-angle {} is not a finite angle", ic.ic_clamp_angle);
             }
             within("--ic-clamp-angle", ic.ic_clamp_angle, 0.0, 180.0)?;
+            within("--ic-translational-scale", ic.ic_translational_scale, 0.0, 1.0)?;
             within("--ic-rays", ic.ic_rays, 1, MAX_RAYS)?;
             within("--ic-max-rays", ic.ic_max_rays, 1, MAX_RAYS)?;
             if ![2, 4, 8].contains(&ic.ic_round_growth) {
@@ -569,9 +575,9 @@ pub fn parse_crop(s: &str) -> Result<crate::reference::pt::Window> {
 
 /// The irradiance-cache build flags a `render` command line sets: with `--ic-load` nothing is built, so these are
 /// ignored (and said to be).
-pub const IC_BUILD_FLAGS: [&str; 21] = [
+pub const IC_BUILD_FLAGS: [&str; 22] = [
     "ic_accuracy", "ic_max_passes", "ic_min_candidates", "ic_kappa", "ic_radius_scale", "ic_min_spacing", "ic_max_spacing",
-    "ic_clamp_k", "ic_clamp_angle", "ic_neighbour_clamping", "ic_no_gradients", "ic_translational_gradient", "ic_no_environment", "ic_rays", "ic_max_rays", "ic_round_growth", "ic_error_floor", "ic_world_paths", "ic_build_scale",
+    "ic_clamp_k", "ic_clamp_angle", "ic_neighbour_clamping", "ic_no_gradients", "ic_no_translational_gradient", "ic_translational_scale", "ic_no_environment", "ic_rays", "ic_max_rays", "ic_round_growth", "ic_error_floor", "ic_world_paths", "ic_build_scale",
     "ic_first_density", "ic_first_thresholds",
 ];
 

@@ -367,14 +367,16 @@ fn the_translational_gradient_extrapolates_only_when_asked() {
     rec.grad_r = [[0.0, 0.0, 3.0, 0.0]; 3];
     let recs = vec![rec];
     let p = Vec3::new(0.2, 0.0, 0.0);
-    for (trans, want) in [(false, 1.0f32), (true, 1.2)] {
-        let params = IcParams { translational_extrapolation: trans, ..Default::default() };
+    // (the default extrapolates, with the gradient scaled by translational_scale)
+    assert!(IcParams::default().translational_extrapolation);
+    for (trans, scale, want) in [(false, 1.0f32, 1.0f32), (true, 1.0, 1.2), (true, 0.5, 1.1), (true, IcParams::default().translational_scale, 1.14)] {
+        let params = IcParams { translational_extrapolation: trans, translational_scale: scale, ..Default::default() };
         let oct = Octree::build(&recs, params.kappa);
         let l = interpolate(&oct, &recs, p, Vec3::Y, &params);
         assert!(l.hit(&params));
-        assert!((l.e - Vec3::splat(want)).abs().max_element() < 1e-5, "translational {trans}: {} (want {want})", l.e);
+        assert!((l.e - Vec3::splat(want)).abs().max_element() < 1e-5, "translational {trans} × {scale}: {} (want {want})", l.e);
         let (_, g) = irrcache::reference::ic::interpolate::interpolate_with_gradient(&oct, &recs, p, Vec3::Y, &params);
-        assert_eq!(g[0].x, if trans { 1.0 } else { 0.0 }, "ic/primary reuses the translational gradient only with its extrapolation");
+        assert_eq!(g[0].x, if trans { scale } else { 0.0 }, "ic/primary reuses the translational gradient (scaled) only with its extrapolation");
     }
     // the rotational gradient applies either way: a normal tilted towards +x, (nᵢ × n) along −z
     let params = IcParams::default();

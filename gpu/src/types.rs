@@ -121,7 +121,8 @@ pub struct GpuCacheInfo {
     pub enabled: u32,
     /// the records hold the environment's light (`IcParams::cache_environment`)
     pub environment: u32,
-    pub _pad0: u32,
+    /// s of the translational extrapolation (`IcParams::translational_scale`)
+    pub translational_scale: f32,
     pub _pad1: u32,
     pub _pad2: u32,
 }
@@ -241,7 +242,7 @@ pub fn fields() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
         t!("HitOut", GpuHit, [t => "t", prim => "prim", occluded => "occluded", _pad => "_pad"]),
         t!("IcRecord", IcRecord, [pos => "pos", radius => "radius", normal => "normal", r_unclamped => "r_unclamped", e => "e", r_min => "r_min", grad_t => "grad_t", grad_r => "grad_r", r_max => "r_max", samples => "samples", hmd => "hmd", error => "error"]),
         t!("OctNode", OctNode, [child_base => "child_base", rec_begin => "rec_begin", rec_count => "rec_count", _pad => "_pad"]),
-        t!("CacheInfo", GpuCacheInfo, [origin => "origin", size => "size", kappa => "kappa", min_weight => "min_weight", gradients => "gradients", enabled => "enabled", environment => "environment", _pad0 => "_pad0", _pad1 => "_pad1", _pad2 => "_pad2"]),
+        t!("CacheInfo", GpuCacheInfo, [origin => "origin", size => "size", kappa => "kappa", min_weight => "min_weight", gradients => "gradients", enabled => "enabled", environment => "environment", translational_scale => "translational_scale", _pad1 => "_pad1", _pad2 => "_pad2"]),
         t!("EvalParams", GpuEvalParams, [seed => "seed", first_id => "first_id", ray_base => "ray_base", half => "half", n_active => "n_active", count_first_emission => "count_first_emission", tmin0 => "tmin0", eps_d => "eps_d", k_begin => "k_begin", k_count => "k_count", round_rays => "round_rays", accuracy => "accuracy", n_chunks => "n_chunks", error_floor => "error_floor", add_partials => "add_partials", count_first_env => "count_first_env", _pad1 => "_pad1"]),
         t!("EvalAcc", GpuEvalAcc, [s0 => "s0", hmd_n => "hmd_n", s1 => "s1", hmd_inv => "hmd_inv", rot0 => "rot0", n => "n", rot1 => "rot1", error => "error", rot2 => "rot2", live => "live"]),
         t!("DiscParams", GpuDiscParams, [w => "w", h => "h", w2 => "w2", h2 => "h2", levels => "levels", k => "k", density => "density", seed => "seed", pass_index => "pass_index", _pad0 => "_pad0", _pad1 => "_pad1", _pad2 => "_pad2"]),

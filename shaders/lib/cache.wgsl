@@ -27,7 +27,7 @@ fn ic_extrapolate(r: IcRecord, p: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
         return r.e;
     }
     // bit 1: the translational extrapolation too (IcParams::translational_extrapolation)
-    let dp = select(vec3<f32>(0.0), p - r.pos, (cache_info.gradients & 2u) != 0u);
+    let dp = select(vec3<f32>(0.0), (p - r.pos) * cache_info.translational_scale, (cache_info.gradients & 2u) != 0u);
     let rot = cross(r.normal, n);
     return max(vec3<f32>(
         r.e.x + dot(rot, r.grad_r[0].xyz) + dot(dp, r.grad_t[0].xyz),
@@ -91,7 +91,8 @@ fn ic_lookup_impl(p: vec3<f32>, n: vec3<f32>, with_grad: bool) -> IcLookupGrad {
     }
     if (wsum > 0.0) {
         out.e = vec4<f32>(acc / wsum, wsum);
-        out.grad = array<vec4<f32>, 3>(vec4<f32>(g0 / wsum, 0.0), vec4<f32>(g1 / wsum, 0.0), vec4<f32>(g2 / wsum, 0.0));
+        let s = cache_info.translational_scale;
+        out.grad = array<vec4<f32>, 3>(vec4<f32>(g0 / wsum * s, 0.0), vec4<f32>(g1 / wsum * s, 0.0), vec4<f32>(g2 / wsum * s, 0.0));
     }
     return out;
 }

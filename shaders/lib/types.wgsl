@@ -155,7 +155,7 @@ struct CacheInfo {         // gpu::types::GpuCacheInfo (uniform): octree header 
     gradients: u32,        // bit 0: rotational gradient, bit 1: translational extrapolation too
     enabled: u32,          // 0: no cache (plain path tracing)
     environment: u32,      // 1: the records hold the environment's light (IcParams::cache_environment)
-    _pad0: u32,
+    translational_scale: f32, // s of (p − pᵢ)·s·∇ₜEᵢ (IcParams::translational_scale)
     _pad1: u32,
     _pad2: u32,
 }

@@ -10,8 +10,8 @@ fn ic_primary_matches_the_cpu_pixel_for_pixel() {
     let Some(ctx) = gpu() else { return };
     let (w, h) = (32, 32);
     let (s, c, l, cam, cache0) = small_cornell_cache(4, w, h);
-    // both ways of extrapolating: the default (rotational gradient only, no translational gradient to reuse) and
-    // with the translational extrapolation (CacheInfo.gradients bit 1)
+    // both ways of extrapolating: rotational gradient only (no translational gradient to reuse) and the default,
+    // with the translational extrapolation too (CacheInfo.gradients bit 1, scaled by CacheInfo.translational_scale)
     for trans in [false, true] {
         let mut cache = cache0.clone();
         cache.params.translational_extrapolation = trans;

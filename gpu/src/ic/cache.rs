@@ -116,7 +116,7 @@ fn arrays(cache: Option<&IrradianceCache>) -> (&[IcRecord], Vec<OctNode>, &[u32]
             &c.records,
             c.octree.nodes.clone(),
             &c.octree.refs,
-            GpuCacheInfo { origin: c.octree.header.origin, size: c.octree.header.size, kappa: c.params.kappa, min_weight: c.params.min_weight, gradients: gradient_flags(&c.params), enabled: 1, environment: c.params.cache_environment as u32, ..Default::default() },
+            GpuCacheInfo { origin: c.octree.header.origin, size: c.octree.header.size, kappa: c.params.kappa, min_weight: c.params.min_weight, gradients: gradient_flags(&c.params), enabled: 1, environment: c.params.cache_environment as u32, translational_scale: c.params.translational_scale, ..Default::default() },
         ),
         None => (&[], vec![OctNode { child_base: u32::MAX, ..Default::default() }], &[], GpuCacheInfo::default()),
     }

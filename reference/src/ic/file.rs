@@ -113,6 +113,9 @@ pub fn from_bytes(b: &[u8], p: &str, scene_hash: u64) -> Result<IrradianceCache,
 
 /// The parameters the lookups and the octree use must be usable numbers.
 fn check_params(q: &IcParams) -> Result<(), String> {
+    if !(q.translational_scale.is_finite() && (0.0..=1.0).contains(&q.translational_scale)) {
+        return Err(format!("translational_scale {} is not in [0, 1]", q.translational_scale));
+    }
     if !(q.kappa.is_finite() && q.kappa > 0.0) {
         return Err(format!("kappa {} is not positive and finite", q.kappa));
     }

@@ -50,7 +50,8 @@ pub fn extrapolate(r: &IcRecord, p: Vec3, n: Vec3, params: &IcParams) -> Vec3 {
     if !params.gradients {
         return e;
     }
-    let dp = if params.extrapolates_translation() { p - r.p() } else { Vec3::ZERO };
+    // (p − pᵢ)·s, then the dot: the WGSL twin's order
+    let dp = if params.extrapolates_translation() { (p - r.p()) * params.translational_scale } else { Vec3::ZERO };
     let rot = r.n().cross(n);
     let g = |a: [f32; 4]| Vec3::new(a[0], a[1], a[2]);
     Vec3::new(
@@ -67,7 +68,8 @@ pub fn interpolate(octree: &Octree, records: &[IcRecord], p: Vec3, n: Vec3, para
 
 /// The same, with the translational gradient of the interpolated E: the weighted mean of the used records'
 /// gradients (the weights' own derivatives left out, as Křivánek's gradient-based extrapolation does); what
-/// `ic/primary` extrapolates over a pixel's footprint. Zero unless `translational_extrapolation`.
+/// `ic/primary` extrapolates over a pixel's footprint; scaled by `translational_scale` as the lookups' own
+/// extrapolation is. Zero unless `translational_extrapolation`.
 pub fn interpolate_with_gradient(octree: &Octree, records: &[IcRecord], p: Vec3, n: Vec3, params: &IcParams) -> (Lookup, [Vec3; 3]) {
     interpolate_impl::<true>(octree, records, p, n, params)
 }
@@ -96,7 +98,7 @@ fn interpolate_impl<const GRAD: bool>(octree: &Octree, records: &[IcRecord], p: 
     if out.wsum > 0.0 {
         out.e = acc / out.wsum;
         for g in grad.iter_mut() {
-            *g /= out.wsum;
+            *g = *g / out.wsum * params.translational_scale;
         }
     }
     (out, grad)

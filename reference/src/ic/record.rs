@@ -58,6 +58,11 @@ fn default_round_growth() -> u32 {
 fn default_error_floor() -> f32 {
     1.0
 }
+fn default_translational_scale() -> f32 {
+    1.0
+}
+/// `IcParams::translational_scale` of a new build
+pub const TRANSLATIONAL_SCALE: f32 = 0.7;
 
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct IcParams {
@@ -116,14 +121,20 @@ pub struct IcParams {
     /// gradients in evaluation (the translational one also limits the radius, R ≤ E/|∇ₜE|) and the rotational
     /// one in interpolation
     pub gradients: bool,
-    /// interpolation also extrapolates along the translational gradient, (p − pᵢ)·∇ₜEᵢ (Ward–Heckbert, with
-    /// `gradients`). Off by default: the cell-boundary estimate on GRAD_M × GRAD_N cells from a few hundred rays
-    /// is too poor for it — against common-random-number finite differences at 4,096 rays its correlation is 0.89 on
-    /// the Cornell box and 0.63 on Sibenik, and it overestimates (slope 0.47 there) — so extrapolating with it cost
-    /// 0.4–1.1 dB on the Cornell box, Sibenik and Sponza at 256 px (BENCHMARKS.md, issue 11). Caches written before
-    /// this field get the default
+    /// interpolation also extrapolates along the translational gradient, scaled: (p − pᵢ)·s·∇ₜEᵢ with
+    /// s = `translational_scale` (Ward–Heckbert, with `gradients`). On by default since session 10: with the
+    /// 512-ray first round and the gradient cap, s = 0.7 gained 1.6 dB on the Cornell box (256², 64 spp; FLIP
+    /// 0.028 → 0.020) and 0.3–0.5 dB on Sponza and Sibenik at 512 px, −0.3 dB on Sibenik at 256 px (BENCHMARKS.md).
+    /// Caches written before this field (when it was off by default) read false
     #[serde(default)]
     pub translational_extrapolation: bool,
+    /// s above: the cell-boundary estimate on GRAD_M × GRAD_N cells overestimates in clutter (against
+    /// common-random-number finite differences at 4,096 rays: regression slope 0.47, correlation 0.63 on Sibenik;
+    /// correlation 0.89 on the Cornell box), so the extrapolation shrinks it. Measured: s = 1 is best on the Cornell
+    /// box, 0.5 on Sibenik and Sponza; 0.7 is within 0.15 dB of the best on all three at 512 px. Caches written before
+    /// this field extrapolated with s = 1
+    #[serde(default = "default_translational_scale")]
+    pub translational_scale: f32,
     /// Σw below this is a lookup miss
     pub min_weight: f32,
     pub seed: u32,
@@ -161,7 +172,8 @@ impl Default for IcParams {
             clamp_angle_deg: 30.0,
             neighbour_clamping: false,
             gradients: true,
-            translational_extrapolation: false,
+            translational_extrapolation: true,
+            translational_scale: TRANSLATIONAL_SCALE,
             min_weight: 0.1,
             seed: 0,
         }
