@@ -230,13 +230,15 @@ pub struct IcArgs {
     #[arg(long)]
     pub ic_no_gradients: bool,
     /// interpolation extrapolates along the records' rotational gradients only (by default also along their
-    /// translational gradients, scaled by --ic-translational-scale; the gradient still limits the radii)
+    /// translational gradients, scaled by a factor fitted to the records or --ic-translational-scale; the
+    /// gradient still limits the radii)
     #[arg(long)]
     pub ic_no_translational_gradient: bool,
-    /// the factor s of the translational extrapolation (p − pᵢ)·s·∇ₜEᵢ, 0 to 1 (default 0.7: the cell estimate
-    /// overestimates the gradient in clutter; 1 was best on the Cornell box, 0.5 on Sponza and Sibenik)
-    #[arg(long, value_name = "S", default_value_t = crate::reference::ic::record::TRANSLATIONAL_SCALE)]
-    pub ic_translational_scale: f32,
+    /// a fixed factor s of the translational extrapolation (p − pᵢ)·s·∇ₜEᵢ, 0 to 1 (default: fitted to the
+    /// records, the least-squares slope of their differences against the gradients' predictions; the cell estimate
+    /// overestimates the gradient in clutter: 1 was best on the Cornell box, 0.5 on Sponza and Sibenik)
+    #[arg(long, value_name = "S")]
+    pub ic_translational_scale: Option<f32>,
     /// the records hold indirect light only, and NEE at a cached vertex samples the sky too (by default the cache
     /// holds the sky's light: far less noise under a sky, a small bias where it is seen through an opening)
     #[arg(long)]
@@ -297,7 +299,10 @@ impl IcArgs {
         b.ic.neighbour_clamping = self.ic_neighbour_clamping;
         b.ic.gradients = !self.ic_no_gradients;
         b.ic.translational_extrapolation = !self.ic_no_translational_gradient;
-        b.ic.translational_scale = self.ic_translational_scale;
+        if let Some(s) = self.ic_translational_scale {
+            b.ic.translational_scale = s;
+            b.ic.translational_fit = false;
+        }
         b.ic.cache_environment = !self.ic_no_environment;
         b.ic.initial_rays = crate::reference::ic::record::first_round_rays(self.ic_rays);
         b.ic.max_round_rays = self.ic_max_rays.max(b.ic.initial_rays);
@@ -503,7 +508,9 @@ pub fn check_ranges(cli: &Cli) -> Result<()> {
                 bail!("--ic-clamp-angle {} is not a finite angle", ic.ic_clamp_angle);
             }
             within("--ic-clamp-angle", ic.ic_clamp_angle, 0.0, 180.0)?;
-            within("--ic-translational-scale", ic.ic_translational_scale, 0.0, 1.0)?;
+            if let Some(s) = ic.ic_translational_scale {
+                within("--ic-translational-scale", s, 0.0, 1.0)?;
+            }
             within("--ic-rays", ic.ic_rays, 1, MAX_RAYS)?;
             within("--ic-max-rays", ic.ic_max_rays, 1, MAX_RAYS)?;
             if ![2, 4, 8].contains(&ic.ic_round_growth) {

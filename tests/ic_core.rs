@@ -522,3 +522,49 @@ fn rounds_grow_by_the_growth_factor_up_to_the_largest_round() {
         assert!(b.iter().all(|r| r.samples == want.iter().sum::<u32>()));
     }
 }
+
+#[test]
+fn the_translational_scale_is_fitted_to_the_records() {
+    // records on the y = 0 plane where E = 1 + 0.5·x exactly, their stored gradients k × the true one: the fit's
+    // slope is 1/k (clamped to 1), in two batches as a build inserts them
+    let grid = |k: f32| -> Vec<IcRecord> {
+        (0..20 * 20)
+            .map(|i| {
+                let p = Vec3::new((i % 20) as f32 * 0.05, 0.0, (i / 20) as f32 * 0.05);
+                let mut r = IcRecord::new(p, Vec3::Y, 0.01, 1.0);
+                r.r_unclamped = 0.2;
+                r.e = [1.0 + 0.5 * p.x; 3];
+                r.grad_t = [[0.5 * k, 0.0, 0.0, 0.0]; 3];
+                r
+            })
+            .collect()
+    };
+    for (k, want) in [(2.0f32, 0.5f32), (1.0, 1.0), (4.0, 0.25), (0.5, 1.0)] {
+        let mut cache = IrradianceCache::new(IcParams::default());
+        let recs = grid(k);
+        cache.insert_evaluated(recs[..200].to_vec());
+        cache.insert_evaluated(recs[200..].to_vec());
+        assert!(cache.gradient_fit.pairs > 1000, "{} pairs", cache.gradient_fit.pairs);
+        assert_eq!(cache.params.translational_scale, IcParams::default().translational_scale, "insertion only sums the fit");
+        cache.apply_gradient_fit();
+        let s = cache.params.translational_scale;
+        assert!((s - want).abs() < 1e-3, "gradients ×{k}: fitted {s}, want {want}");
+        // the lookups use it: at a point between records the interpolation is the plane's E to first order
+        let p = Vec3::new(0.512, 0.0, 0.487);
+        let l = cache.lookup(p, Vec3::Y);
+        if k == 2.0 {
+            assert!((l.e.x - (1.0 + 0.5 * p.x)).abs() < 1e-4, "fitted lookup {} vs {}", l.e.x, 1.0 + 0.5 * p.x);
+        }
+    }
+    // no gradient: nothing to fit, the scale stays the default; a fixed scale (no fit) is kept as given
+    let mut flat = grid(0.0);
+    flat.iter_mut().for_each(|r| r.e = [1.0; 3]);
+    let mut cache = IrradianceCache::new(IcParams::default());
+    cache.insert_evaluated(flat);
+    cache.apply_gradient_fit();
+    assert_eq!(cache.params.translational_scale, IcParams::default().translational_scale);
+    let mut fixed = IrradianceCache::new(IcParams { translational_fit: false, translational_scale: 0.3, ..Default::default() });
+    fixed.insert_evaluated(grid(2.0));
+    fixed.apply_gradient_fit();
+    assert_eq!((fixed.params.translational_scale, fixed.gradient_fit.pairs), (0.3, 0));
+}

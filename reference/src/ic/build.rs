@@ -88,6 +88,10 @@ pub struct PassStats {
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct BuildStats {
     pub records: usize,
+    /// the translational extrapolation's scale the cache ended with (fitted with `IcParams::translational_fit`),
+    /// and the record pairs of its fit
+    pub translational_scale: f32,
+    pub gradient_fit_pairs: u64,
     pub first_pass_records: usize,
     pub passes: Vec<PassStats>,
     pub seconds_total: f64,
@@ -234,7 +238,7 @@ pub fn create_ic_with(ctx: &PtContext, view: View, bp: &BuildParams, dump: Optio
         }
         let s = cache.insert_with(batch, backend)?;
         st.seconds_evaluate += s.seconds_evaluate;
-        st.seconds_insert += s.seconds_knn + s.seconds_validity_clamp + s.seconds_neighbour_clamp + s.seconds_octree;
+        st.seconds_insert += s.seconds_knn + s.seconds_validity_clamp + s.seconds_neighbour_clamp + s.seconds_gradient_fit + s.seconds_octree;
         st.inserts.push(s);
         Ok(())
     };
@@ -346,7 +350,10 @@ pub fn create_ic_with(ctx: &PtContext, view: View, bp: &BuildParams, dump: Optio
         }
     }
     progress.finish();
+    cache.apply_gradient_fit();
     st.records = cache.records.len();
+    st.translational_scale = cache.params.translational_scale;
+    st.gradient_fit_pairs = cache.gradient_fit.pairs;
     st.seconds_total = t0.elapsed().as_secs_f64();
     st.seconds_other = (st.seconds_total - st.seconds_evaluate - st.seconds_insert).max(0.0);
     st.mean_samples_per_record = cache.records.iter().map(|r| r.samples as f64).sum::<f64>() / cache.records.len().max(1) as f64;

@@ -35,6 +35,8 @@ pub struct InsertStats {
     pub seconds_knn: f64,
     pub seconds_validity_clamp: f64,
     pub seconds_neighbour_clamp: f64,
+    /// the translational gradient's fit (`GradientFit`)
+    pub seconds_gradient_fit: f64,
     pub seconds_octree: f64,
     /// new records whose radius the validity clamp lowered
     pub validity_clamped: usize,
@@ -49,6 +51,67 @@ pub struct IrradianceCache {
     pub octree: Octree,
     /// the error floor of the record evaluations, set by the first evaluated batch (`EvalStats::floor`)
     pub eval_floor: Option<f64>,
+    /// the sums of the translational gradient's fit over the batches inserted so far
+    pub gradient_fit: GradientFit,
+}
+
+/// The fit of `IcParams::translational_scale` (a phase of insertion, on the CPU as the rest of insertion): over
+/// the pairs (i, j), i a record of a new batch and j any other record where i's weight w is positive, accumulate
+/// w·π·Δ and w·π², where π = lum((p_j − p_i)·∇ₜE_i) is what the translational extrapolation predicts and
+/// Δ = lum(E_j) − lum(E_i + (n_i × n_j)·∇ᵣE_i) what the records show. The slope
+/// Σwπ Δ / Σwπ² is the s that best predicts E_j from record i; the gradient's own noise lowers it (attenuation),
+/// which is the shrinkage that noise calls for. Record noise in E_j only adds variance: thousands of pairs average
+/// it out. Summed per batch in record order, so the result does not depend on threads.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct GradientFit {
+    pub pairs: u64,
+    pub sxy: f64,
+    pub sxx: f64,
+}
+
+impl GradientFit {
+    /// The fitted scale, clamped to [0, 1]; None before any pair with a non-zero prediction.
+    pub fn scale(&self) -> Option<f32> {
+        (self.sxx > 0.0).then(|| (self.sxy / self.sxx).clamp(0.0, 1.0) as f32)
+    }
+
+    /// The pairs of records `new` (indices into `records`) with every record in their supports.
+    pub fn add_batch(&mut self, records: &[IcRecord], new: std::ops::Range<usize>, knn: &PointSet, params: &IcParams) {
+        use crate::sampling::luminance;
+        use rayon::prelude::*;
+        let rot_only = IcParams { translational_extrapolation: false, ..*params };
+        let sums: Vec<(u64, f64, f64)> = new
+            .into_par_iter()
+            .map(|i| {
+                let ri = &records[i];
+                let mut acc = (0u64, 0.0f64, 0.0f64);
+                for (j, _) in knn.within(ri.p(), ri.support(params.kappa)) {
+                    let rj = &records[j as usize];
+                    if j as usize == i {
+                        continue;
+                    }
+                    let w = super::interpolate::weight(ri, rj.p(), rj.n(), params.kappa);
+                    if w <= 0.0 {
+                        continue;
+                    }
+                    let d = rj.p() - ri.p();
+                    let g = |c: usize| Vec3::new(ri.grad_t[c][0], ri.grad_t[c][1], ri.grad_t[c][2]).dot(d);
+                    let pred = luminance(Vec3::new(g(0), g(1), g(2))) as f64;
+                    let base = luminance(super::interpolate::extrapolate(ri, rj.p(), rj.n(), &rot_only)) as f64;
+                    let diff = luminance(rj.irradiance()) as f64 - base;
+                    acc.0 += 1;
+                    acc.1 += w as f64 * pred * diff;
+                    acc.2 += w as f64 * pred * pred;
+                }
+                acc
+            })
+            .collect();
+        for (n, xy, xx) in sums {
+            self.pairs += n;
+            self.sxy += xy;
+            self.sxx += xx;
+        }
+    }
 }
 
 /// Cap the translational gradient so that extrapolating over the record's final radius changes E by at most E
@@ -68,7 +131,7 @@ pub fn cap_gradient(r: &mut IcRecord) {
 
 impl IrradianceCache {
     pub fn new(params: IcParams) -> IrradianceCache {
-        IrradianceCache { params, records: vec![], validity_bound: vec![], octree: Octree::build(&[], params.kappa), eval_floor: None }
+        IrradianceCache { params, records: vec![], validity_bound: vec![], octree: Octree::build(&[], params.kappa), eval_floor: None, gradient_fit: GradientFit::default() }
     }
 
     /// Evaluate and insert a batch (positions, normals, r_min/r_max set by the caller).
@@ -126,9 +189,27 @@ impl IrradianceCache {
         }
         st.seconds_neighbour_clamp = t.elapsed().as_secs_f64();
         let t = Instant::now();
+        if self.params.translational_fit && self.params.extrapolates_translation() {
+            // (after the radii are final: the pairs are those of the lookups' supports)
+            self.gradient_fit.add_batch(&self.records, first..self.records.len(), &knn, &self.params);
+        }
+        st.seconds_gradient_fit = t.elapsed().as_secs_f64();
+        let t = Instant::now();
         self.octree = Octree::build(&self.records, self.params.kappa);
         st.seconds_octree = t.elapsed().as_secs_f64();
         st
+    }
+
+    /// Set `translational_scale` from the fit so far (with `translational_fit` and some pairs; else unchanged).
+    /// The build calls it once, after its last pass: a scale that changed between passes would change the
+    /// interpolation of every pixel, not only of those in the supports of new records, which the passes
+    /// re-interpolate (`build::pixels_in_supports`). So the passes interpolate at the initial scale.
+    pub fn apply_gradient_fit(&mut self) {
+        if self.params.translational_fit && self.params.extrapolates_translation() {
+            if let Some(s) = self.gradient_fit.scale() {
+                self.params.translational_scale = s;
+            }
+        }
     }
 
     pub fn lookup(&self, p: Vec3, n: Vec3) -> Lookup {

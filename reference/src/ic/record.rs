@@ -130,11 +130,19 @@ pub struct IcParams {
     pub translational_extrapolation: bool,
     /// s above: the cell-boundary estimate on GRAD_M × GRAD_N cells overestimates in clutter (against
     /// common-random-number finite differences at 4,096 rays: regression slope 0.47, correlation 0.63 on Sibenik;
-    /// correlation 0.89 on the Cornell box), so the extrapolation shrinks it. Measured: s = 1 is best on the Cornell
-    /// box, 0.5 on Sibenik and Sponza; 0.7 is within 0.15 dB of the best on all three at 512 px. Caches written before
-    /// this field extrapolated with s = 1
+    /// slope 0.84, correlation 0.89 on the Cornell box), so the extrapolation shrinks it. Measured: s = 1 is best on
+    /// the Cornell box, 0.5 on Sibenik and Sponza; a fixed 0.7 is within 0.15 dB of the best on all three at 512 px.
+    /// With `translational_fit` the insertion sets it from the records themselves. Caches written before this field
+    /// extrapolated with s = 1
     #[serde(default = "default_translational_scale")]
     pub translational_scale: f32,
+    /// fit `translational_scale` to the cache (`ic::cache::GradientFit`): the least-squares slope of the records'
+    /// differences E_j − E_i' against their predictions (p_j − p_i)·∇ₜE_i, over the pairs where j lies in i's
+    /// support, clamped to [0, 1], set at the end of the build (`IrradianceCache::apply_gradient_fit`; the build's
+    /// own passes interpolate with `TRANSLATIONAL_SCALE`). On by default; a fixed
+    /// `--ic-translational-scale` turns it off. Caches written before this field read false
+    #[serde(default)]
+    pub translational_fit: bool,
     /// Σw below this is a lookup miss
     pub min_weight: f32,
     pub seed: u32,
@@ -174,6 +182,7 @@ impl Default for IcParams {
             gradients: true,
             translational_extrapolation: true,
             translational_scale: TRANSLATIONAL_SCALE,
+            translational_fit: true,
             min_weight: 0.1,
             seed: 0,
         }
