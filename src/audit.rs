@@ -122,6 +122,11 @@ pub struct Run {
     pub baseline_seconds_same_psnr: Option<f64>,
     pub baseline_extrapolated: Option<bool>,
     pub acceleration: Option<f64>,
+    /// the same by FLIP: the time the baseline ladder needs for this run's FLIP (log-time interpolation between
+    /// the rungs around it; None outside the ladder, where FLIP has no model to extrapolate by), and that time over
+    /// this run's. The issue asks for IC + OIDN against PT + OIDN by PSNR and by FLIP
+    pub baseline_seconds_same_flip: Option<f64>,
+    pub acceleration_flip: Option<f64>,
 }
 
 #[derive(Clone, Debug, serde::Serialize)]
@@ -224,9 +229,38 @@ pub fn pt_time_for_psnr(pt: &[(f64, f64, f64)], psnr: f64) -> Option<(f64, f64, 
     Some((end.0 * k, end.2 * k, true))
 }
 
+/// The time a ladder of (seconds, FLIP) runs needs for `flip`: log-time interpolation, linear in FLIP, between the
+/// two rungs (in time order) whose FLIPs bracket it; None outside the ladder (FLIP has no 1/t law to extrapolate by).
+pub fn time_for_flip(ladder: &[(f64, f64)], flip: f64) -> Option<f64> {
+    let mut v: Vec<(f64, f64)> = ladder.iter().copied().filter(|p| p.0 > 0.0 && p.1.is_finite()).collect();
+    v.sort_by(|a, b| a.0.total_cmp(&b.0));
+    if !flip.is_finite() {
+        return None;
+    }
+    v.windows(2).find_map(|w| {
+        let (a, b) = (w[0], w[1]);
+        ((a.1 >= flip && flip >= b.1) || (a.1 <= flip && flip <= b.1)).then(|| {
+            let f = if (b.1 - a.1).abs() > 1e-12 { (flip - a.1) / (b.1 - a.1) } else { 0.0 };
+            (a.0.ln() + f * (b.0.ln() - a.0.ln())).exp()
+        })
+    })
+}
+
 #[cfg(test)]
 mod tests {
-    use super::pt_time_for_psnr;
+    use super::{pt_time_for_psnr, time_for_flip};
+
+    #[test]
+    fn flip_time_is_read_off_the_ladder_and_never_extrapolated() {
+        // (seconds, FLIP): FLIP falls with time
+        let ladder = [(4.0, 0.03), (1.0, 0.05), (16.0, 0.02)];
+        let t = time_for_flip(&ladder, 0.04).unwrap();
+        assert!((t - 2.0).abs() < 1e-9, "halfway in FLIP between 1 s and 4 s: 2 s in log time ({t})");
+        assert!((time_for_flip(&ladder, 0.02).unwrap() - 16.0).abs() < 1e-9);
+        assert_eq!(time_for_flip(&ladder, 0.01), None, "better than the best rung: outside the ladder");
+        assert_eq!(time_for_flip(&ladder, 0.06), None, "worse than the first rung");
+        assert_eq!(time_for_flip(&ladder, f64::NAN), None);
+    }
 
     #[test]
     fn pt_time_is_read_off_the_ladder_and_extrapolated_from_its_nearest_end() {
@@ -351,14 +385,14 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
         let secs = t.elapsed().as_secs_f64();
         let (pl, ps, fl, rm, eh, ep) = score(&img, &reference)?;
         crate::report::write_views(out, &scene.name, "pt", &format!("{spp} spp"), &img, &reference)?;
-        runs.push(Run { method: "pt".into(), setting: format!("{spp} spp"), seconds: secs, seconds_build: 0.0, seconds_render: secs, spp_mean: spp as f64, psnr_linear: pl, psnr_linear_corrected: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, records: None, samples_per_record: None, rays_per_second: rays_ps, samples_per_second: sps, insert_share: None, breakdown: None, baseline_seconds_same_psnr: None, baseline_extrapolated: None, acceleration: None });
+        runs.push(Run { method: "pt".into(), setting: format!("{spp} spp"), seconds: secs, seconds_build: 0.0, seconds_render: secs, spp_mean: spp as f64, psnr_linear: pl, psnr_linear_corrected: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, records: None, samples_per_record: None, rays_per_second: rays_ps, samples_per_second: sps, insert_share: None, breakdown: None, baseline_seconds_same_psnr: None, baseline_extrapolated: None, acceleration: None, baseline_seconds_same_flip: None, acceleration_flip: None });
         if crate::denoise::available() {
             let td = Instant::now();
             let dn = crate::denoise::denoise(&img, &aov_albedo, &aov_normal)?;
             let secs_d = secs + td.elapsed().as_secs_f64();
             let (pl, ps, fl, rm, eh, ep) = score(&dn, &reference)?;
             crate::report::write_views(out, &scene.name, "pt+oidn", &format!("{spp} spp"), &dn, &reference)?;
-            runs.push(Run { method: "pt+oidn".into(), setting: format!("{spp} spp"), seconds: secs_d, seconds_build: 0.0, seconds_render: secs_d, spp_mean: spp as f64, psnr_linear: pl, psnr_linear_corrected: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, records: None, samples_per_record: None, rays_per_second: rays_ps, samples_per_second: sps, insert_share: None, breakdown: None, baseline_seconds_same_psnr: None, baseline_extrapolated: None, acceleration: None });
+            runs.push(Run { method: "pt+oidn".into(), setting: format!("{spp} spp"), seconds: secs_d, seconds_build: 0.0, seconds_render: secs_d, spp_mean: spp as f64, psnr_linear: pl, psnr_linear_corrected: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, records: None, samples_per_record: None, rays_per_second: rays_ps, samples_per_second: sps, insert_share: None, breakdown: None, baseline_seconds_same_psnr: None, baseline_extrapolated: None, acceleration: None, baseline_seconds_same_flip: None, acceleration_flip: None });
         }
         images.push((format!("pt {spp} spp"), secs, img));
     }
@@ -414,6 +448,8 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             baseline_seconds_same_psnr: None,
             baseline_extrapolated: None,
             acceleration: None,
+            baseline_seconds_same_flip: None,
+            acceleration_flip: None,
         });
         let idx = runs.len() - 1;
         if crate::denoise::available() {
@@ -438,16 +474,22 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
     }
     let pt_pts: Vec<(f64, f64, f64)> = runs.iter().filter(|r| r.method == "pt").map(|r| (r.seconds, r.psnr_linear, r.spp_mean)).collect();
     let oidn_pts: Vec<(f64, f64, f64)> = runs.iter().filter(|r| r.method == "pt+oidn").map(|r| (r.seconds, r.psnr_linear, r.spp_mean)).collect();
+    let flip_ladder = |m: &str| -> Vec<(f64, f64)> { runs.iter().filter(|r| r.method == m).map(|r| (r.seconds, r.flip)).collect() };
+    let (pt_flip, oidn_flip) = (flip_ladder("pt"), flip_ladder("pt+oidn"));
     for r in runs.iter_mut() {
-        let ladder = match r.method.as_str() {
-            "ic" => &pt_pts,
-            "ic+oidn" => &oidn_pts,
+        let (ladder, flips) = match r.method.as_str() {
+            "ic" => (&pt_pts, &pt_flip),
+            "ic+oidn" => (&oidn_pts, &oidn_flip),
             _ => continue,
         };
         if let Some((t, _, extra)) = pt_time_for_psnr(ladder, r.psnr_linear) {
             r.baseline_seconds_same_psnr = Some(t);
             r.baseline_extrapolated = Some(extra);
             r.acceleration = Some(t / r.seconds);
+        }
+        if let Some(t) = time_for_flip(flips, r.flip) {
+            r.baseline_seconds_same_flip = Some(t);
+            r.acceleration_flip = Some(t / r.seconds);
         }
     }
     // Table 2 and the figures: the IC run that pays most (the highest acceleration; the highest PSNR if none
@@ -626,11 +668,17 @@ pub fn markdown(r: &AuditReport) -> String {
         s.push_str(&resolution_table(r));
     }
     for sc in &r.scenes {
-        s.push_str(&format!("\n## {} ({} triangles, {}×{}; reference {} spp{}, its own noise {:.1} dB)\n\n| method | setting | time s | PSNR lin dB | PSNR lin dB, ref. noise removed | PSNR png dB | FLIP | relMSE | spp | records | baseline s to same PSNR | acceleration |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n", sc.scene, sc.triangles, sc.width, sc.height, sc.reference_spp, if sc.reference_cached { ", cached" } else { "" }, sc.reference_noise_psnr));
+        s.push_str(&format!("\n## {} ({} triangles, {}×{}; reference {} spp{}, its own noise {:.1} dB)\n\n| method | setting | time s | PSNR lin dB | PSNR lin dB, ref. noise removed | PSNR png dB | FLIP | relMSE | spp | records | baseline s to same PSNR | acceleration | baseline s to same FLIP | acceleration by FLIP |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n", sc.scene, sc.triangles, sc.width, sc.height, sc.reference_spp, if sc.reference_cached { ", cached" } else { "" }, sc.reference_noise_psnr));
         for run in &sc.runs {
             let base = run.baseline_seconds_same_psnr.map_or(String::new(), |t| format!("{}{}", f(t, 2), if run.baseline_extrapolated == Some(true) { " (extrapolated)" } else { "" }));
             let acc = run.acceleration.map_or(String::new(), |a| format!("{a:.2}×"));
-            s.push_str(&format!("| {} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {} | {base} | {acc} |\n", run.method, run.setting, f(run.seconds, 3), f(run.psnr_linear, 2), f(run.psnr_linear_corrected, 2), f(run.psnr_srgb8, 2), f(run.flip, 4), f(run.rel_mse, 5), run.spp_mean, run.records.map_or("".into(), |n| n.to_string())));
+            // an IC run whose FLIP lies outside the baseline's ladder says so
+            let (bf, af) = match (run.baseline_seconds_same_flip, run.acceleration_flip) {
+                (Some(t), Some(a)) => (f(t, 2), format!("{a:.2}×")),
+                _ if run.method.starts_with("ic") => ("outside the ladder".to_string(), String::new()),
+                _ => (String::new(), String::new()),
+            };
+            s.push_str(&format!("| {} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {} | {base} | {acc} | {bf} | {af} |\n", run.method, run.setting, f(run.seconds, 3), f(run.psnr_linear, 2), f(run.psnr_linear_corrected, 2), f(run.psnr_srgb8, 2), f(run.flip, 4), f(run.rel_mse, 5), run.spp_mean, run.records.map_or("".into(), |n| n.to_string())));
         }
         s.push_str("\nTime breakdown of the IC runs (§3.9): evaluate / insert / other build / final render, lookups (misses)\n\n");
         for run in sc.runs.iter().filter(|r| r.breakdown.is_some()) {

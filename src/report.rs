@@ -398,7 +398,7 @@ pub fn page(report: &Value, dir: &Path) -> Result<String> {
             let _ = writeln!(b, "<p class=\"note\">This audit predates the viewer's per-run images: only the reference, the best IC run and its ×16 difference are shown. A new <code>irrcache audit</code> writes them all.</p>");
         }
         let _ = writeln!(b, "<div class=\"viewer\" data-scene=\"{si}\" tabindex=\"-1\"></div>");
-        let _ = writeln!(b, "<table class=\"runs\"><thead><tr><th>method</th><th>setting</th><th>time s</th><th>PSNR lin dB</th><th>PSNR lin dB, ref. noise removed</th><th>PSNR png dB</th><th>FLIP</th><th>relMSE</th><th>spp</th><th>records</th><th>baseline s to same PSNR</th><th>acceleration</th><th>files</th></tr></thead><tbody>");
+        let _ = writeln!(b, "<table class=\"runs\"><thead><tr><th>method</th><th>setting</th><th>time s</th><th>PSNR lin dB</th><th>PSNR lin dB, ref. noise removed</th><th>PSNR png dB</th><th>FLIP</th><th>relMSE</th><th>spp</th><th>records</th><th>baseline s to same PSNR</th><th>acceleration</th><th>baseline s to same FLIP</th><th>acceleration by FLIP</th><th>files</th></tr></thead><tbody>");
         let runs_v = v.get("runs").and_then(Value::as_array).cloned().unwrap_or_default();
         for (i, (r, rv)) in s.runs.iter().zip(&runs_v).enumerate() {
             let id = run_id(&s.slug, i);
@@ -410,6 +410,9 @@ pub fn page(report: &Value, dir: &Path) -> Result<String> {
             };
             let base = num(rv, "baseline_seconds_same_psnr").map_or(String::new(), |t| format!("{}{}", fmt(Some(t), 2), if rv.get("baseline_extrapolated").and_then(Value::as_bool) == Some(true) { " (extrapolated)" } else { "" }));
             let acc = num(rv, "acceleration").map_or(String::new(), |a| format!("{}×", fmt(Some(a), 2)));
+            // (audits before the FLIP columns have neither field: empty cells)
+            let base_f = num(rv, "baseline_seconds_same_flip").map_or(String::new(), |t| fmt(Some(t), 2));
+            let acc_f = num(rv, "acceleration_flip").map_or(String::new(), |a| format!("{}×", fmt(Some(a), 2)));
             let mut files = String::new();
             for (f, l) in [(&r.img, "image"), (&r.diff, "×16"), (&r.flip, "ꟻLIP")] {
                 if let Some(f) = f {
@@ -419,7 +422,7 @@ pub fn page(report: &Value, dir: &Path) -> Result<String> {
             let name = if r.img.is_some() { format!("<a href=\"#{id}\">{}</a>", esc(method_label(&r.method))) } else { esc(method_label(&r.method)) };
             let _ = writeln!(
                 b,
-                "<tr id=\"{id}\"{cls} data-scene=\"{si}\" data-run=\"{i}\"><td>{name}{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{base}</td><td>{acc}</td><td>{}</td></tr>",
+                "<tr id=\"{id}\"{cls} data-scene=\"{si}\" data-run=\"{i}\"><td>{name}{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{base}</td><td>{acc}</td><td>{base_f}</td><td>{acc_f}</td><td>{}</td></tr>",
                 if eq { " <span class=\"tag\" title=\"shown at equal time\">=t</span>" } else { "" },
                 esc(&r.setting),
                 fmt(r.seconds, 3),

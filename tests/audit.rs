@@ -35,6 +35,19 @@ fn audit_smoke() {
         // every IC run is scored against its baseline ladder (IC: PT; IC + OIDN: PT + OIDN)
         for run in runs.iter().filter(|x| x["method"] == "ic" || x["method"] == "ic+oidn") {
             assert!(run["acceleration"].as_f64().is_some_and(|a| a.is_finite() && a > 0.0), "no acceleration in {run}");
+            // by FLIP too: read off the same ladder where the run's FLIP lies within it, else null (never made up)
+            let base = if run["method"] == "ic" { "pt" } else { "pt+oidn" };
+            let flips: Vec<(f64, f64)> = runs.iter().filter(|x| x["method"] == base).map(|x| (x["seconds"].as_f64().unwrap(), x["flip"].as_f64().unwrap())).collect();
+            let f = run["flip"].as_f64().unwrap();
+            let (lo, hi) = flips.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
+            match run["acceleration_flip"].as_f64() {
+                Some(a) => {
+                    assert!(a.is_finite() && a > 0.0 && (lo..=hi).contains(&f), "FLIP acceleration {a} for FLIP {f} in [{lo}, {hi}]: {run}");
+                    let t = run["baseline_seconds_same_flip"].as_f64().unwrap();
+                    assert!((t / run["seconds"].as_f64().unwrap() - a).abs() < 1e-6 * a);
+                }
+                None => assert!(run["acceleration_flip"].is_null() && !(lo < f && f < hi), "FLIP {f} inside [{lo}, {hi}] but not scored: {run}"),
+            }
         }
         // the reference's own noise, from its two halves, and the PSNRs with it taken out (never lower)
         let noise = sc["reference_noise_psnr"].as_f64().unwrap();
