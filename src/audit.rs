@@ -231,6 +231,8 @@ pub fn pt_time_for_psnr(pt: &[(f64, f64, f64)], psnr: f64) -> Option<(f64, f64, 
 
 /// The time a ladder of (seconds, FLIP) runs needs for `flip`: log-time interpolation, linear in FLIP, between the
 /// two rungs (in time order) whose FLIPs bracket it; None outside the ladder (FLIP has no 1/t law to extrapolate by).
+/// FLIP need not fall monotonically along a noisy ladder: then the first bracketing pair in time order is taken,
+/// the earliest time that reaches the FLIP.
 pub fn time_for_flip(ladder: &[(f64, f64)], flip: f64) -> Option<f64> {
     let mut v: Vec<(f64, f64)> = ladder.iter().copied().filter(|p| p.0 > 0.0 && p.1.is_finite()).collect();
     v.sort_by(|a, b| a.0.total_cmp(&b.0));

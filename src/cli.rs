@@ -234,10 +234,15 @@ pub struct IcArgs {
     /// gradient still limits the radii)
     #[arg(long)]
     pub ic_no_translational_gradient: bool,
+    /// before session 10 this turned the translational extrapolation on; it is the default now, and the flag is
+    /// kept (hidden) so that old scripts still run
+    #[arg(long, hide = true, conflicts_with = "ic_no_translational_gradient")]
+    pub ic_translational_gradient: bool,
     /// a fixed factor s of the translational extrapolation (p − pᵢ)·s·∇ₜEᵢ, 0 to 1 (default: fitted to the
     /// records, the least-squares slope of their differences against the gradients' predictions; the cell estimate
-    /// overestimates the gradient in clutter: 1 was best on the Cornell box, 0.5 on Sponza and Sibenik)
-    #[arg(long, value_name = "S")]
+    /// overestimates the gradient in clutter: 1 was best on the Cornell box, 0.5 on Sponza and Sibenik); a
+    /// lookup-time factor, so it also applies to a cache read by --ic-load
+    #[arg(long, value_name = "S", conflicts_with_all = ["ic_no_translational_gradient", "ic_no_gradients"])]
     pub ic_translational_scale: Option<f32>,
     /// the records hold indirect light only, and NEE at a cached vertex samples the sky too (by default the cache
     /// holds the sky's light: far less noise under a sky, a small bias where it is seen through an opening)
@@ -316,7 +321,7 @@ impl IcArgs {
         b.resolution_scale = self.ic_build_scale;
         b.geometry_dither.density = self.ic_first_density;
         b.geometry_dither.thresholds = self.ic_first_thresholds.clone();
-        Ok(crate::render::IcOptions { build: b, save: self.ic_save.clone(), load: self.ic_load.clone(), dump: self.dump.clone(), final_params: self.final_args.params()? })
+        Ok(crate::render::IcOptions { build: b, save: self.ic_save.clone(), load: self.ic_load.clone(), dump: self.dump.clone(), final_params: self.final_args.params()?, translational_scale: self.ic_translational_scale })
     }
 }
 
@@ -582,9 +587,9 @@ pub fn parse_crop(s: &str) -> Result<crate::reference::pt::Window> {
 
 /// The irradiance-cache build flags a `render` command line sets: with `--ic-load` nothing is built, so these are
 /// ignored (and said to be).
-pub const IC_BUILD_FLAGS: [&str; 22] = [
+pub const IC_BUILD_FLAGS: [&str; 21] = [
     "ic_accuracy", "ic_max_passes", "ic_min_candidates", "ic_kappa", "ic_radius_scale", "ic_min_spacing", "ic_max_spacing",
-    "ic_clamp_k", "ic_clamp_angle", "ic_neighbour_clamping", "ic_no_gradients", "ic_no_translational_gradient", "ic_translational_scale", "ic_no_environment", "ic_rays", "ic_max_rays", "ic_round_growth", "ic_error_floor", "ic_world_paths", "ic_build_scale",
+    "ic_clamp_k", "ic_clamp_angle", "ic_neighbour_clamping", "ic_no_gradients", "ic_no_translational_gradient", "ic_no_environment", "ic_rays", "ic_max_rays", "ic_round_growth", "ic_error_floor", "ic_world_paths", "ic_build_scale",
     "ic_first_density", "ic_first_thresholds",
 ];
 

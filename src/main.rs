@@ -125,8 +125,18 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
                         Some(f) => format!("loaded from {f} in {:.2} s", ic.seconds_build),
                         None => format!("build {:.2} s", ic.seconds_build),
                     };
+                    let cp = &ic.cache_params;
+                    let scale = if !cp.extrapolates_translation() {
+                        "no translational extrapolation".to_string()
+                    } else {
+                        let fitted = ic.build.as_ref().filter(|b| b.gradient_fit_pairs > 0 && cp.translational_fit);
+                        match fitted {
+                            Some(b) => format!("translational scale {:.2} (fitted to {} record pairs)", cp.translational_scale, b.gradient_fit_pairs),
+                            None => format!("translational scale {:.2}", cp.translational_scale),
+                        }
+                    };
                     eprintln!(
-                        "  irradiance cache: {} records ({:.0} samples each), {origin}, final render {:.2} s, {} lookups, {} misses, {} reused (ic/primary)",
+                        "  irradiance cache: {} records ({:.0} samples each), {origin}, {scale}, final render {:.2} s, {} lookups, {} misses, {} reused (ic/primary)",
                         ic.records, ic.mean_samples_per_record, ic.seconds_render, ic.lookups, ic.misses, ic.reused
                     );
                 }

@@ -57,6 +57,8 @@ pub struct IcOptions {
     pub dump: Option<PathBuf>,
     /// the final render's settings (ic/primary, light samples at a cached vertex)
     pub final_params: FinalParams,
+    /// `--ic-translational-scale` given: a lookup-time factor, so it also overrides a loaded cache's own
+    pub translational_scale: Option<f32>,
 }
 
 #[derive(Clone, Debug, serde::Serialize)]
@@ -218,8 +220,12 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         cache = match &req.ic.load {
             Some(p) => {
                 progress.start(1, "ic: loading the cache");
-                let c = ic_file::load(p, scene.hash)?;
+                let mut c = ic_file::load(p, scene.hash)?;
                 progress.finish();
+                if let Some(s) = req.ic.translational_scale {
+                    c.params.translational_scale = s;
+                    c.params.translational_fit = false;
+                }
                 c
             }
             None => {

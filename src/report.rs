@@ -411,7 +411,10 @@ pub fn page(report: &Value, dir: &Path) -> Result<String> {
             let base = num(rv, "baseline_seconds_same_psnr").map_or(String::new(), |t| format!("{}{}", fmt(Some(t), 2), if rv.get("baseline_extrapolated").and_then(Value::as_bool) == Some(true) { " (extrapolated)" } else { "" }));
             let acc = num(rv, "acceleration").map_or(String::new(), |a| format!("{}×", fmt(Some(a), 2)));
             // (audits before the FLIP columns have neither field: empty cells)
-            let base_f = num(rv, "baseline_seconds_same_flip").map_or(String::new(), |t| fmt(Some(t), 2));
+            // an IC row of an audit with the FLIP columns, whose FLIP lies outside the baseline's ladder, says so
+            // (as report.md does)
+            let outside = r.method.starts_with("ic") && rv.get("acceleration_flip").is_some_and(Value::is_null);
+            let base_f = num(rv, "baseline_seconds_same_flip").map_or(if outside { "outside the ladder".to_string() } else { String::new() }, |t| fmt(Some(t), 2));
             let acc_f = num(rv, "acceleration_flip").map_or(String::new(), |a| format!("{}×", fmt(Some(a), 2)));
             let mut files = String::new();
             for (f, l) in [(&r.img, "image"), (&r.diff, "×16"), (&r.flip, "ꟻLIP")] {
@@ -532,7 +535,7 @@ mod tests {
             { "method": "pt", "setting": "64 spp", "seconds": 1.0, "psnr_linear": 30.0, "flip": 0.1 },
             { "method": "pt", "setting": "1024 spp", "seconds": 16.0, "psnr_linear": 42.0, "flip": 0.02 },
             { "method": "ic", "setting": "accuracy 0.2, 4 spp", "seconds": 0.4, "psnr_linear": 31.0, "acceleration": 2.5 },
-            { "method": "ic", "setting": "accuracy 0.2, 64 spp", "seconds": 1.2, "psnr_linear": 33.0, "acceleration": 1.5 },
+            { "method": "ic", "setting": "accuracy 0.2, 64 spp", "seconds": 1.2, "psnr_linear": 33.0, "acceleration": 1.5, "baseline_seconds_same_flip": null, "acceleration_flip": null },
             { "method": "ic+oidn", "setting": "accuracy 0.2, 4 spp", "seconds": 0.45, "psnr_linear": 34.0 },
             { "method": "ic+oidn", "setting": "accuracy 0.2, 64 spp", "seconds": 1.25, "psnr_linear": 35.0 }
         ]);
@@ -569,6 +572,8 @@ mod tests {
         let html = page(&r, d.path()).unwrap();
         assert!(!html.contains("box </script>"), "a scene name must not close the script or break the markup");
         assert!(html.contains("box &lt;/script&gt;"));
+        // the IC run with null FLIP fields lies outside the ladder; the one without them (an older audit) is blank
+        assert_eq!(html.matches("outside the ladder").count(), 1, "{html}");
         // 1 reference + 7 runs × 3 images, each in the preload list
         let pre = &html[html.find("class=\"preload\"").unwrap()..];
         assert_eq!(pre.matches("<img ").count(), 22);

@@ -156,6 +156,31 @@ fn budget_rules_hold() {
     // without build flags, no warning
     let o = irrcache().args(["render", "--width", "32", "--spp", "1", "--method", "ic", "--ic-load"]).arg(&cache).arg("-o").arg(out("m.exr")).output().unwrap();
     assert!(o.status.success() && !String::from_utf8_lossy(&o.stderr).contains("ignored"), "{}", text(&o));
+    // the translational scale: fitted by a build, fixed by --ic-translational-scale (which, being a lookup-time
+    // factor, also overrides a loaded cache's), printed in the summary, range-checked, and exclusive of the flags
+    // that turn the extrapolation off
+    let st = out("fit.json");
+    let o = irrcache().args(["render", "--width", "32", "--spp", "1", "--method", "ic", "--stats"]).arg(&st).arg("-o").arg(out("f.exr")).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&st).unwrap()).unwrap();
+    assert!(s["ic"]["build"]["gradient_fit_pairs"].as_u64().unwrap() > 0 && s["ic"]["cache_params"]["translational_fit"] == true, "{}", s["ic"]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("record pairs)"), "{}", text(&o));
+    for (extra, want) in [(&["--ic-translational-scale", "0.25"][..], 0.25), (&["--ic-translational-scale", "0.4", "--ic-load", cache.to_str().unwrap()][..], 0.4)] {
+        let o = irrcache().args(["render", "--width", "32", "--spp", "1", "--method", "ic", "--stats"]).arg(&st).args(extra).arg("-o").arg(out("g.exr")).output().unwrap();
+        assert!(o.status.success() && !String::from_utf8_lossy(&o.stderr).contains("ignored"), "{extra:?}: {}", text(&o));
+        let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&st).unwrap()).unwrap();
+        let cp = &s["ic"]["cache_params"];
+        assert!((cp["translational_scale"].as_f64().unwrap() - want).abs() < 1e-6 && cp["translational_fit"] == false, "{extra:?}: {cp}");
+        assert!(String::from_utf8_lossy(&o.stderr).contains(&format!("translational scale {want:.2},")), "{extra:?}: {}", text(&o));
+    }
+    for (extra, want) in [(&["--ic-translational-scale", "1.5"][..], "--ic-translational-scale"), (&["--ic-translational-scale", "0.5", "--ic-no-gradients"][..], "cannot be used with")] {
+        let o = irrcache().args(["render", "--width", "32", "--spp", "1", "--method", "ic", "-q"]).args(extra).arg("-o").arg(out("h.exr")).output().unwrap();
+        assert!(!o.status.success() && text(&o).contains(want), "{extra:?}: {}", text(&o));
+        assert!(!out("h.exr").exists());
+    }
+    // the pre-session-10 flag (then: turn the extrapolation on; now the default) still runs
+    let o = irrcache().args(["render", "--width", "16", "--spp", "1", "--method", "ic", "-q", "--ic-translational-gradient"]).arg("-o").arg(out("k.exr")).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
 }
 
 #[test]

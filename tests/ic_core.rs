@@ -121,6 +121,11 @@ fn octree_lookup_finds_exactly_the_records_whose_support_contains_the_point() {
     let kappa = 1.3;
     let oct = Octree::build(&recs, kappa);
     oct.validate(recs.len()).unwrap();
+    // validate() checks what CPU ≡ GPU relies on: insertion order within each node
+    let mut bad = oct.clone();
+    let n = bad.nodes.iter().find(|n| n.rec_count >= 2).copied().expect("a node with two records");
+    bad.refs.swap(n.rec_begin as usize, n.rec_begin as usize + 1);
+    assert!(bad.validate(recs.len()).unwrap_err().contains("out of order"));
     for q in 0..5000 {
         let mut r = Rng::new(6, q, 0);
         let p = Vec3::new(r.next_f32() * 1.2 - 0.1, r.next_f32() * 1.2 - 0.1, r.next_f32() * 1.2 - 0.1);

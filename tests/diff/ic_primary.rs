@@ -15,6 +15,8 @@ fn ic_primary_matches_the_cpu_pixel_for_pixel() {
     for trans in [false, true] {
         let mut cache = cache0.clone();
         cache.params.translational_extrapolation = trans;
+        // an odd scale, so that a shader that drops or squares it differs from the CPU
+        cache.params.translational_scale = 0.37;
         let pctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
         let cpu = primary_irradiance(&pctx, &cache, &cam, w, h);
         let gs = GpuScene::upload(&ctx, &s).unwrap();

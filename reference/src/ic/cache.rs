@@ -70,9 +70,10 @@ pub struct GradientFit {
 }
 
 impl GradientFit {
-    /// The fitted scale, clamped to [0, 1]; None before any pair with a non-zero prediction.
+    /// The fitted scale, clamped to [0, 1]; None before any pair with a non-zero prediction (or if the sums are
+    /// not finite: `clamp` passes NaN through).
     pub fn scale(&self) -> Option<f32> {
-        (self.sxx > 0.0).then(|| (self.sxy / self.sxx).clamp(0.0, 1.0) as f32)
+        (self.sxx > 0.0 && self.sxx.is_finite() && self.sxy.is_finite()).then(|| (self.sxy / self.sxx).clamp(0.0, 1.0) as f32)
     }
 
     /// The pairs of records `new` (indices into `records`) with every record in their supports.
@@ -99,6 +100,10 @@ impl GradientFit {
                     let pred = luminance(Vec3::new(g(0), g(1), g(2))) as f64;
                     let base = luminance(super::interpolate::extrapolate(ri, rj.p(), rj.n(), &rot_only)) as f64;
                     let diff = luminance(rj.irradiance()) as f64 - base;
+                    // one non-finite pair (a NaN record that slipped through) would poison the whole fit
+                    if !(pred.is_finite() && diff.is_finite()) {
+                        continue;
+                    }
                     acc.0 += 1;
                     acc.1 += w as f64 * pred * diff;
                     acc.2 += w as f64 * pred * pred;

@@ -187,6 +187,20 @@ mod tests {
         c
     }
 
+    /// Caches written before the translational fields were added read as they were built: no translational
+    /// extrapolation, and s = 1 / no fit should it be turned on.
+    #[test]
+    fn parameters_from_before_the_translational_fields_read_the_old_defaults() {
+        let mut v = serde_json::to_value(IcParams::default()).unwrap();
+        let m = v.as_object_mut().unwrap();
+        for k in ["translational_extrapolation", "translational_scale", "translational_fit"] {
+            assert!(m.remove(k).is_some(), "{k} is a field");
+        }
+        let q: IcParams = serde_json::from_value(v).unwrap();
+        assert_eq!((q.translational_extrapolation, q.translational_scale, q.translational_fit), (false, 1.0, false));
+        assert!(check_params(&q).is_ok());
+    }
+
     #[test]
     fn round_trips() {
         let b = to_bytes(&cache(), 42);
@@ -235,6 +249,13 @@ mod tests {
         let mut c = cache();
         c.params.kappa = 0.0;
         assert!(from_bytes(&to_bytes(&c, 42), "c", 42).unwrap_err().to_string().contains("kappa"));
+        // a translational scale outside [0, 1] (NaN is written as JSON null, refused when read)
+        for s in [1.5f32, -0.1, f32::NAN] {
+            let mut c = cache();
+            c.params.translational_scale = s;
+            let e = from_bytes(&to_bytes(&c, 42), "c", 42).unwrap_err().to_string();
+            assert!(e.contains("parameters"), "scale {s}: {e}");
+        }
         // another scene, another version
         assert!(matches!(from_bytes(&to_bytes(&cache(), 42), "c", 43), Err(CacheFileError::Scene { .. })));
         let mut b = to_bytes(&cache(), 42);

@@ -2,7 +2,8 @@
 //! walk: w = 1 − κ·max(‖p−pᵢ‖/Rᵢ, √(1−n·nᵢ)/√(1−cos 10°)); records facing away (n·nᵢ ≤ 0) or in front of p
 //! are skipped. The "in front" test is scale-free: reject when (p−pᵢ)·(n+nᵢ)/2 < −0.05·Rᵢ (Mitsuba's absolute
 //! −0.05 becomes relative to the record's radius). With gradients: Eᵢ' = Eᵢ + (nᵢ×n)·∇ᵣEᵢ, ≥ 0, plus
-//! (p−pᵢ)·∇ₜEᵢ with `translational_extrapolation` (off by default: see `IcParams`).
+//! (p−pᵢ)·s·∇ₜEᵢ with `translational_extrapolation` (on by default; s = `translational_scale`, fitted to the
+//! records at the end of a build: see `IcParams`).
 //! E = Σ w Eᵢ' / Σ w; Σw below `min_weight` is a miss.
 use super::octree::Octree;
 use super::record::{IcParams, IcRecord};

@@ -21,6 +21,8 @@ fn cell_unkey(k: u64) -> (u32, u32, u32, u32) {
 }
 
 pub const MAX_DEPTH: u32 = 16;
+// `cell_key` packs each coordinate of a level-l cell (< 2^l) in 16 bits
+const _: () = assert!(MAX_DEPTH <= 16);
 pub const LEAF: u32 = u32::MAX;
 
 #[repr(C)]
@@ -180,8 +182,13 @@ impl Octree {
             if (n.rec_begin + n.rec_count) as usize > self.refs.len() {
                 return Err(format!("node {i}: record range out of range"));
             }
-            for &r in &self.refs[n.rec_begin as usize..(n.rec_begin + n.rec_count) as usize] {
+            let refs = &self.refs[n.rec_begin as usize..(n.rec_begin + n.rec_count) as usize];
+            for &r in refs {
                 *seen.get_mut(r as usize).ok_or(format!("node {i}: record {r} out of range"))? = true;
+            }
+            // insertion order within a node: the lookups sum in walk order, and CPU and GPU must sum alike
+            if let Some(w) = refs.windows(2).find(|w| w[0] >= w[1]) {
+                return Err(format!("node {i}: records {} and {} out of order", w[0], w[1]));
             }
         }
         match seen.iter().position(|s| !s) {

@@ -132,7 +132,8 @@ pub struct IcParams {
     /// common-random-number finite differences at 4,096 rays: regression slope 0.47, correlation 0.63 on Sibenik;
     /// slope 0.84, correlation 0.89 on the Cornell box), so the extrapolation shrinks it. Measured: s = 1 is best on
     /// the Cornell box, 0.5 on Sibenik and Sponza; a fixed 0.7 is within 0.15 dB of the best on all three at 512 px.
-    /// With `translational_fit` the insertion sets it from the records themselves. Caches written before this field
+    /// With `translational_fit` the end of the build (`IrradianceCache::apply_gradient_fit`) sets it from the records
+    /// themselves. Caches written before this field
     /// extrapolated with s = 1
     #[serde(default = "default_translational_scale")]
     pub translational_scale: f32,
