@@ -125,6 +125,8 @@ fn octree_lookup_finds_exactly_the_records_whose_support_contains_the_point() {
     let mut bad = oct.clone();
     let n = bad.nodes.iter().find(|n| n.rec_count >= 2).copied().expect("a node with two records");
     bad.refs.swap(n.rec_begin as usize, n.rec_begin as usize + 1);
+    assert!(bad.validate(recs.len()).unwrap_err().contains("keys out of step"), "the keys follow the refs");
+    bad.keys.swap(n.rec_begin as usize, n.rec_begin as usize + 1);
     assert!(bad.validate(recs.len()).unwrap_err().contains("out of order"));
     for q in 0..5000 {
         let mut r = Rng::new(6, q, 0);
@@ -572,4 +574,43 @@ fn the_translational_scale_is_fitted_to_the_records() {
     fixed.insert_evaluated(grid(2.0));
     fixed.apply_gradient_fit();
     assert_eq!((fixed.params.translational_scale, fixed.gradient_fit.pairs), (0.3, 0));
+}
+
+/// The weight's early outs (no square root or division for a record whose w would be ≤ 0) change nothing: against
+/// the formula written out without them, bit for bit, on records and points chosen so that many land near the
+/// cut-offs (‖p−pᵢ‖ ≈ Rᵢ/κ, n·nᵢ ≈ 1 − (1−cos 10°)/κ²).
+#[test]
+fn the_weight_early_outs_change_no_weight() {
+    use irrcache::reference::ic::interpolate::SQRT_1_MINUS_COS10;
+    fn plain(r: &IcRecord, p: Vec3, n: Vec3, kappa: f32) -> f32 {
+        let dn = n.dot(r.n());
+        if dn <= 0.0 || (p - r.p()).dot(n + r.n()) * 0.5 < -0.05 * r.radius {
+            return 0.0;
+        }
+        let ep = (p - r.p()).length() / r.radius;
+        let en = (1.0 - dn.min(1.0)).max(0.0).sqrt() / SQRT_1_MINUS_COS10;
+        (1.0 - kappa * ep.max(en)).max(0.0)
+    }
+    let recs = random_records(400, 11);
+    let (mut near_cut, mut kept) = (0, 0);
+    for kappa in [0.5f32, 1.0, 1.3, 2.0] {
+        for (i, r) in recs.iter().enumerate() {
+            for q in 0..64u32 {
+                let mut g = Rng::new(12, i as u32, q);
+                // a distance around the support's edge and a normal around the angular cut-off
+                let d = r.radius / kappa * (0.98 + 0.04 * g.next_f32());
+                let t = uniform_sphere(g.next_2d());
+                let tangent = (t - r.n() * t.dot(r.n())).normalize_or_zero();
+                let p = r.p() + tangent * d * g.next_f32().sqrt() + r.n() * (0.01 * d * (g.next_f32() - 0.5));
+                let c = 1.0 - (SQRT_1_MINUS_COS10 * SQRT_1_MINUS_COS10) / (kappa * kappa) * (0.98 + 0.04 * g.next_f32());
+                let n = (r.n() * c.max(-1.0) + tangent.cross(r.n()) * (1.0 - c * c).max(0.0).sqrt()).normalize();
+                let (a, b) = (weight(r, p, n, kappa), plain(r, p, n, kappa));
+                assert_eq!(a.to_bits(), b.to_bits(), "κ {kappa}, record {i}, query {q}: {a} vs {b}");
+                near_cut += ((p - r.p()).length() * kappa / r.radius > 0.97) as u32;
+                kept += (a > 0.0) as u32;
+            }
+        }
+    }
+    // both sides of the cut-offs were exercised
+    assert!(near_cut > 4_000 && kept > 10_000 && kept < 4 * 400 * 64 - 10_000, "near the cut {near_cut}, kept {kept}");
 }

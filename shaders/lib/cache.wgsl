@@ -13,7 +13,15 @@ fn ic_weight(r: IcRecord, p: vec3<f32>, n: vec3<f32>) -> f32 {
     if (dn <= 0.0) {
         return 0.0;
     }
+    // interpolate.rs: the early outs for a weight ≤ 0, no square root or division, a margin above rounding
+    let k2 = cache_info.kappa * cache_info.kappa;
+    if ((1.0 - dn) * k2 > (SQRT_1_MINUS_COS10 * SQRT_1_MINUS_COS10) * 1.0001) {
+        return 0.0;
+    }
     let dp = p - r.pos;
+    if (dot(dp, dp) * k2 > r.radius * r.radius * 1.0001) {
+        return 0.0;
+    }
     if (dot(dp, n + r.normal) * 0.5 < -0.05 * r.radius) {
         return 0.0;
     }

@@ -5,7 +5,7 @@
 //! (p−pᵢ)·s·∇ₜEᵢ with `translational_extrapolation` (on by default; s = `translational_scale`, fitted to the
 //! records at the end of a build: see `IcParams`).
 //! E = Σ w Eᵢ' / Σ w; Σw below `min_weight` is a miss.
-use super::octree::Octree;
+use super::octree::{Octree, RefKey};
 use super::record::{IcParams, IcRecord};
 use glam::Vec3;
 
@@ -30,16 +30,31 @@ impl Lookup {
 
 #[inline]
 pub fn weight(r: &IcRecord, p: Vec3, n: Vec3, kappa: f32) -> f32 {
-    let ni = r.n();
+    weight_at(r.p(), r.n(), r.radius, p, n, kappa)
+}
+
+/// [`weight`] of a record at `pi` with normal `ni` and radius `radius` (what an octree key holds).
+#[inline(always)]
+pub fn weight_at(pi: Vec3, ni: Vec3, radius: f32, p: Vec3, n: Vec3, kappa: f32) -> f32 {
     let dn = n.dot(ni);
     if dn <= 0.0 {
         return 0.0;
     }
-    let dp = p - r.p();
-    if dp.dot(n + ni) * 0.5 < -0.05 * r.radius {
+    // early outs without a square root or a division, for the records whose w would be ≤ 0 anyway (most of the
+    // ~90 a lookup visits): κ·√(1−n·nᵢ)/√(1−cos 10°) ≥ 1 or κ‖p−pᵢ‖/Rᵢ ≥ 1, with a margin far above float
+    // rounding, so that what is kept is computed as before, bit for bit
+    let k2 = kappa * kappa;
+    if (1.0 - dn) * k2 > (SQRT_1_MINUS_COS10 * SQRT_1_MINUS_COS10) * 1.0001 {
         return 0.0;
     }
-    let ep = dp.length() / r.radius;
+    let dp = p - pi;
+    if dp.length_squared() * k2 > radius * radius * 1.0001 {
+        return 0.0;
+    }
+    if dp.dot(n + ni) * 0.5 < -0.05 * radius {
+        return 0.0;
+    }
+    let ep = dp.length() / radius;
     let en = (1.0 - dn.min(1.0)).max(0.0).sqrt() / SQRT_1_MINUS_COS10;
     let w = 1.0 - kappa * ep.max(en);
     w.max(0.0)
@@ -80,10 +95,11 @@ fn interpolate_impl<const GRAD: bool>(octree: &Octree, records: &[IcRecord], p: 
     let mut acc = Vec3::ZERO;
     let mut grad = [Vec3::ZERO; 3];
     let mut out = Lookup::default();
-    let ws = octree.walk(p, |i| {
-        let r = &records[i as usize];
-        let w = weight(r, p, n, params.kappa);
+    let ws = octree.walk_keys(p, |k| {
+        let w = weight_at(k.pos, k.normal, k.radius, p, n, params.kappa);
         if w > 0.0 {
+            let r = &records[k.id as usize];
+            debug_assert!(RefKey::of(r, k.id) == *k, "the octree's key of record {} is stale: rebuild the octree after changing records", k.id);
             acc += extrapolate(r, p, n, params) * w;
             if GRAD && params.extrapolates_translation() {
                 for (g, t) in grad.iter_mut().zip(&r.grad_t) {

@@ -20,6 +20,12 @@ fn cell_unkey(k: u64) -> (u32, u32, u32, u32) {
     ((k >> 48) as u32, ((k >> 32) & 0xffff) as u32, ((k >> 16) & 0xffff) as u32, (k & 0xffff) as u32)
 }
 
+impl RefKey {
+    pub fn of(r: &IcRecord, id: u32) -> RefKey {
+        RefKey { pos: r.p(), radius: r.radius, normal: r.n(), id }
+    }
+}
+
 pub const MAX_DEPTH: u32 = 16;
 // `cell_key` packs each coordinate of a level-l cell (< 2^l) in 16 bits
 const _: () = assert!(MAX_DEPTH <= 16);
@@ -52,6 +58,19 @@ pub struct Octree {
     pub header: OctHeader,
     pub nodes: Vec<OctNode>,
     pub refs: Vec<u32>,
+    /// `refs` with what the weight test reads of each record, in the same order (CPU only): a lookup visits ~100
+    /// records to use ~10, and reading them from the 160-byte records, scattered, was a cache miss each
+    pub keys: Vec<RefKey>,
+}
+
+/// A record's position, radius and normal beside its id: one 32-byte line per reference, contiguous per node.
+#[repr(C, align(32))]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RefKey {
+    pub pos: Vec3,
+    pub radius: f32,
+    pub normal: Vec3,
+    pub id: u32,
 }
 
 #[derive(Clone, Copy, Debug, Default)]
@@ -63,7 +82,7 @@ pub struct WalkStats {
 impl Octree {
     pub fn build(records: &[IcRecord], kappa: f32) -> Octree {
         if records.is_empty() {
-            return Octree { nodes: vec![OctNode { child_base: LEAF, ..Default::default() }], header: OctHeader { size: 1.0, node_count: 1, ..Default::default() }, refs: vec![] };
+            return Octree { nodes: vec![OctNode { child_base: LEAF, ..Default::default() }], header: OctHeader { size: 1.0, node_count: 1, ..Default::default() }, refs: vec![], keys: vec![] };
         }
         let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
         for r in records {
@@ -140,7 +159,39 @@ impl Octree {
             }
         }
         let header = OctHeader { origin: origin.to_array(), size, node_count: nodes.len() as u32, ref_count: refs.len() as u32, depth, _pad: 0 };
-        Octree { header, nodes, refs }
+        let keys = refs.iter().map(|&i| RefKey::of(&records[i as usize], i)).collect();
+        Octree { header, nodes, refs, keys }
+    }
+
+    /// The walk of [`Octree::walk`] over the references' keys (`interpolate` tests weights on these and reads a
+    /// record only when it is used).
+    #[inline]
+    pub fn walk_keys(&self, p: Vec3, mut f: impl FnMut(&RefKey)) -> WalkStats {
+        let mut st = WalkStats::default();
+        let mut lo = Vec3::from(self.header.origin);
+        let mut size = self.header.size;
+        if (p - lo).min_element() < 0.0 || (p - lo).max_element() > size {
+            return st;
+        }
+        let mut ni = 0usize;
+        loop {
+            let n = &self.nodes[ni];
+            st.nodes += 1;
+            let keys = &self.keys[n.rec_begin as usize..(n.rec_begin + n.rec_count) as usize];
+            st.records += keys.len() as u32;
+            for k in keys {
+                f(k);
+            }
+            if n.child_base == LEAF {
+                break;
+            }
+            size *= 0.5;
+            let c = lo + Vec3::splat(size);
+            let (bx, by, bz) = ((p.x >= c.x) as u32, (p.y >= c.y) as u32, (p.z >= c.z) as u32);
+            lo += Vec3::new(bx as f32, by as f32, bz as f32) * size;
+            ni = (n.child_base + bx + 2 * by + 4 * bz) as usize;
+        }
+        st
     }
 
     /// The stackless walk: calls `f` for every record referenced by a node on the path to `p`.
@@ -185,6 +236,9 @@ impl Octree {
             let refs = &self.refs[n.rec_begin as usize..(n.rec_begin + n.rec_count) as usize];
             for &r in refs {
                 *seen.get_mut(r as usize).ok_or(format!("node {i}: record {r} out of range"))? = true;
+            }
+            if self.keys.len() != self.refs.len() || self.keys[n.rec_begin as usize..(n.rec_begin + n.rec_count) as usize].iter().zip(refs).any(|(k, &r)| k.id != r) {
+                return Err(format!("node {i}: keys out of step with refs"));
             }
             // insertion order within a node: the lookups sum in walk order, and CPU and GPU must sum alike
             if let Some(w) = refs.windows(2).find(|w| w[0] >= w[1]) {
