@@ -171,7 +171,7 @@ impl Octree {
         let mut lo = Vec3::from(self.header.origin);
         let mut size = self.header.size;
         if (p - lo).min_element() < 0.0 || (p - lo).max_element() > size {
-            return st;
+            return st; // outside every support
         }
         let mut ni = 0usize;
         loop {
@@ -194,33 +194,11 @@ impl Octree {
         st
     }
 
-    /// The stackless walk: calls `f` for every record referenced by a node on the path to `p`.
+    /// The stackless walk: calls `f` for every record referenced by a node on the path to `p` (the ids of
+    /// [`Octree::walk_keys`], which are `refs` in order: `validate` checks it).
     #[inline]
     pub fn walk(&self, p: Vec3, mut f: impl FnMut(u32)) -> WalkStats {
-        let mut st = WalkStats::default();
-        let mut lo = Vec3::from(self.header.origin);
-        let mut size = self.header.size;
-        if (p - lo).min_element() < 0.0 || (p - lo).max_element() > size {
-            return st; // outside every support
-        }
-        let mut ni = 0usize;
-        loop {
-            let n = &self.nodes[ni];
-            st.nodes += 1;
-            for &r in &self.refs[n.rec_begin as usize..(n.rec_begin + n.rec_count) as usize] {
-                st.records += 1;
-                f(r);
-            }
-            if n.child_base == LEAF {
-                break;
-            }
-            size *= 0.5;
-            let c = lo + Vec3::splat(size);
-            let (bx, by, bz) = ((p.x >= c.x) as u32, (p.y >= c.y) as u32, (p.z >= c.z) as u32);
-            lo += Vec3::new(bx as f32, by as f32, bz as f32) * size;
-            ni = (n.child_base + bx + 2 * by + 4 * bz) as usize;
-        }
-        st
+        self.walk_keys(p, |k| f(k.id))
     }
 
     /// Structural invariants: every record is referenced at least once, children in range, CSR ranges in range.
