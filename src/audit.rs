@@ -385,16 +385,18 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
         let (r, _) = pipeline::final_render(dev, &ctx, None, View::new(&cam, w, h), Window::full(w, h), Budget::Spp(spp), progress)?;
         let (img, rays_ps, sps) = (r.image, r.stats.rays_per_second, r.stats.samples_per_second);
         let secs = t.elapsed().as_secs_f64();
-        let (pl, ps, fl, rm, eh, ep) = score(&img, &reference)?;
-        crate::report::write_views(out, &scene.name, "pt", &format!("{spp} spp"), &img, &reference)?;
-        runs.push(Run { method: "pt".into(), setting: format!("{spp} spp"), seconds: secs, seconds_build: 0.0, seconds_render: secs, spp_mean: spp as f64, psnr_linear: pl, psnr_linear_corrected: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, records: None, samples_per_record: None, rays_per_second: rays_ps, samples_per_second: sps, insert_share: None, breakdown: None, baseline_seconds_same_psnr: None, baseline_extrapolated: None, acceleration: None, baseline_seconds_same_flip: None, acceleration_flip: None });
+        // a baseline rung (PT, or PT + OIDN on the same image): scored, viewed, no IC fields
+        let mut baseline = |method: &str, image: &Image, seconds: f64| -> Result<()> {
+            let (pl, ps, fl, rm, eh, ep) = score(image, &reference)?;
+            crate::report::write_views(out, &scene.name, method, &format!("{spp} spp"), image, &reference)?;
+            runs.push(Run { method: method.into(), setting: format!("{spp} spp"), seconds, seconds_build: 0.0, seconds_render: seconds, spp_mean: spp as f64, psnr_linear: pl, psnr_linear_corrected: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, records: None, samples_per_record: None, rays_per_second: rays_ps, samples_per_second: sps, insert_share: None, breakdown: None, baseline_seconds_same_psnr: None, baseline_extrapolated: None, acceleration: None, baseline_seconds_same_flip: None, acceleration_flip: None });
+            Ok(())
+        };
+        baseline("pt", &img, secs)?;
         if crate::denoise::available() {
             let td = Instant::now();
             let dn = crate::denoise::denoise(&img, &aov_albedo, &aov_normal)?;
-            let secs_d = secs + td.elapsed().as_secs_f64();
-            let (pl, ps, fl, rm, eh, ep) = score(&dn, &reference)?;
-            crate::report::write_views(out, &scene.name, "pt+oidn", &format!("{spp} spp"), &dn, &reference)?;
-            runs.push(Run { method: "pt+oidn".into(), setting: format!("{spp} spp"), seconds: secs_d, seconds_build: 0.0, seconds_render: secs_d, spp_mean: spp as f64, psnr_linear: pl, psnr_linear_corrected: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, records: None, samples_per_record: None, rays_per_second: rays_ps, samples_per_second: sps, insert_share: None, breakdown: None, baseline_seconds_same_psnr: None, baseline_extrapolated: None, acceleration: None, baseline_seconds_same_flip: None, acceleration_flip: None });
+            baseline("pt+oidn", &dn, secs + td.elapsed().as_secs_f64())?;
         }
         images.push((format!("pt {spp} spp"), secs, img));
     }

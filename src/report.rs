@@ -410,9 +410,8 @@ pub fn page(report: &Value, dir: &Path) -> Result<String> {
             };
             let base = num(rv, "baseline_seconds_same_psnr").map_or(String::new(), |t| format!("{}{}", fmt(Some(t), 2), if rv.get("baseline_extrapolated").and_then(Value::as_bool) == Some(true) { " (extrapolated)" } else { "" }));
             let acc = num(rv, "acceleration").map_or(String::new(), |a| format!("{}×", fmt(Some(a), 2)));
-            // (audits before the FLIP columns have neither field: empty cells)
-            // an IC row of an audit with the FLIP columns, whose FLIP lies outside the baseline's ladder, says so
-            // (as report.md does)
+            // FLIP columns: empty cells for audits from before them (neither field); an IC row whose FLIP lies
+            // outside the baseline's ladder (the fields null) says so, as report.md does
             let outside = r.method.starts_with("ic") && rv.get("acceleration_flip").is_some_and(Value::is_null);
             let base_f = num(rv, "baseline_seconds_same_flip").map_or(if outside { "outside the ladder".to_string() } else { String::new() }, |t| fmt(Some(t), 2));
             let acc_f = num(rv, "acceleration_flip").map_or(String::new(), |a| format!("{}×", fmt(Some(a), 2)));

@@ -88,9 +88,7 @@ pub struct PassStats {
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct BuildStats {
     pub records: usize,
-    /// the translational extrapolation's scale the cache ended with (fitted with `IcParams::translational_fit`),
-    /// and the record pairs of its fit
-    pub translational_scale: f32,
+    /// the record pairs of the translational scale's fit (the scale itself: the cache's `IcParams`)
     pub gradient_fit_pairs: u64,
     pub first_pass_records: usize,
     pub passes: Vec<PassStats>,
@@ -352,7 +350,6 @@ pub fn create_ic_with(ctx: &PtContext, view: View, bp: &BuildParams, dump: Optio
     progress.finish();
     cache.apply_gradient_fit();
     st.records = cache.records.len();
-    st.translational_scale = cache.params.translational_scale;
     st.gradient_fit_pairs = cache.gradient_fit.pairs;
     st.seconds_total = t0.elapsed().as_secs_f64();
     st.seconds_other = (st.seconds_total - st.seconds_evaluate - st.seconds_insert).max(0.0);

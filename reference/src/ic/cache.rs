@@ -194,7 +194,7 @@ impl IrradianceCache {
         }
         st.seconds_neighbour_clamp = t.elapsed().as_secs_f64();
         let t = Instant::now();
-        if self.params.translational_fit && self.params.extrapolates_translation() {
+        if self.params.fits_translation() {
             // (after the radii are final: the pairs are those of the lookups' supports)
             self.gradient_fit.add_batch(&self.records, first..self.records.len(), &knn, &self.params);
         }
@@ -210,7 +210,7 @@ impl IrradianceCache {
     /// interpolation of every pixel, not only of those in the supports of new records, which the passes
     /// re-interpolate (`build::pixels_in_supports`). So the passes interpolate at the initial scale.
     pub fn apply_gradient_fit(&mut self) {
-        if self.params.translational_fit && self.params.extrapolates_translation() {
+        if self.params.fits_translation() {
             if let Some(s) = self.gradient_fit.scale() {
                 self.params.translational_scale = s;
             }

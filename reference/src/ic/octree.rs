@@ -20,12 +20,6 @@ fn cell_unkey(k: u64) -> (u32, u32, u32, u32) {
     ((k >> 48) as u32, ((k >> 32) & 0xffff) as u32, ((k >> 16) & 0xffff) as u32, (k & 0xffff) as u32)
 }
 
-impl RefKey {
-    pub fn of(r: &IcRecord, id: u32) -> RefKey {
-        RefKey { pos: r.p(), radius: r.radius, normal: r.n(), id }
-    }
-}
-
 pub const MAX_DEPTH: u32 = 16;
 // `cell_key` packs each coordinate of a level-l cell (< 2^l) in 16 bits
 const _: () = assert!(MAX_DEPTH <= 16);
@@ -71,6 +65,12 @@ pub struct RefKey {
     pub radius: f32,
     pub normal: Vec3,
     pub id: u32,
+}
+
+impl RefKey {
+    pub fn of(r: &IcRecord, id: u32) -> RefKey {
+        RefKey { pos: r.p(), radius: r.radius, normal: r.n(), id }
+    }
 }
 
 #[derive(Clone, Copy, Debug, Default)]
@@ -204,6 +204,9 @@ impl Octree {
     /// Structural invariants: every record is referenced at least once, children in range, CSR ranges in range.
     pub fn validate(&self, n_records: usize) -> Result<(), String> {
         let mut seen = vec![false; n_records];
+        if self.keys.len() != self.refs.len() {
+            return Err(format!("{} keys for {} refs", self.keys.len(), self.refs.len()));
+        }
         for (i, n) in self.nodes.iter().enumerate() {
             if n.child_base != LEAF && n.child_base as usize + 8 > self.nodes.len() {
                 return Err(format!("node {i}: children out of range"));
@@ -211,11 +214,12 @@ impl Octree {
             if (n.rec_begin + n.rec_count) as usize > self.refs.len() {
                 return Err(format!("node {i}: record range out of range"));
             }
-            let refs = &self.refs[n.rec_begin as usize..(n.rec_begin + n.rec_count) as usize];
+            let range = n.rec_begin as usize..(n.rec_begin + n.rec_count) as usize;
+            let refs = &self.refs[range.clone()];
             for &r in refs {
                 *seen.get_mut(r as usize).ok_or(format!("node {i}: record {r} out of range"))? = true;
             }
-            if self.keys.len() != self.refs.len() || self.keys[n.rec_begin as usize..(n.rec_begin + n.rec_count) as usize].iter().zip(refs).any(|(k, &r)| k.id != r) {
+            if self.keys[range].iter().zip(refs).any(|(k, &r)| k.id != r) {
                 return Err(format!("node {i}: keys out of step with refs"));
             }
             // insertion order within a node: the lookups sum in walk order, and CPU and GPU must sum alike

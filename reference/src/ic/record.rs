@@ -162,6 +162,12 @@ impl IcParams {
     pub fn extrapolates_translation(&self) -> bool {
         self.gradients && self.translational_extrapolation
     }
+
+    /// The build fits `translational_scale` to the records (`translational_fit`, and an extrapolation to scale).
+    #[inline]
+    pub fn fits_translation(&self) -> bool {
+        self.translational_fit && self.extrapolates_translation()
+    }
 }
 
 impl Default for IcParams {
