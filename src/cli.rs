@@ -339,6 +339,9 @@ pub struct CompareArgs {
     /// the difference PNG's scale factor, > 0
     #[arg(long, default_value_t = 16.0, value_name = "X")]
     pub scale: f32,
+    /// write the ꟻLIP error map here as a PNG (magma colour map: black no error, yellow-white the largest)
+    #[arg(long, value_name = "FILE")]
+    pub flip: Option<PathBuf>,
     /// print the figures as JSON instead of text
     #[arg(long)]
     pub json: bool,

@@ -164,7 +164,7 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
             Ok(())
         }
         Cmd::Compare(c) => {
-            check_outputs(&[("--diff", c.diff.as_deref())], &[("image", Some(&c.a)), ("reference image", Some(&c.b))])?;
+            check_outputs(&[("--diff", c.diff.as_deref()), ("--flip", c.flip.as_deref())], &[("image", Some(&c.a)), ("reference image", Some(&c.b))])?;
             // both headers before any pixels: sizes that differ or do not fit the memory limit are refused first
             let (sa, sb) = (Image::exr_size(&c.a)?, Image::exr_size(&c.b)?);
             if sa != sb {
@@ -180,6 +180,9 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
             let cmp = metrics::compare(&a, &b)?;
             if let Some(d) = &c.diff {
                 metrics::difference(&a, &b, c.scale)?.write_png(d, 0.0)?;
+            }
+            if let Some(f) = &c.flip {
+                irrcache::report::write_rgb8_png(f, &metrics::flip_map_rgb8(&a, &b)?, a.width, a.height)?;
             }
             if c.json {
                 outln!("{}", serde_json::to_string_pretty(&cmp)?);

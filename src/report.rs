@@ -67,7 +67,7 @@ pub fn reference_file(scene: &str) -> String {
     format!("view/{}/reference.png", scene_slug(scene))
 }
 
-fn write_rgb8_png(path: &Path, bytes: &[u8], w: u32, h: u32) -> Result<()> {
+pub fn write_rgb8_png(path: &Path, bytes: &[u8], w: u32, h: u32) -> Result<()> {
     atomic_write(path, |tmp| image::save_buffer_with_format(tmp, bytes, w, h, image::ColorType::Rgb8, image::ImageFormat::Png).map_err(|e| e.to_string())).map_err(anyhow::Error::msg).with_context(|| format!("writing {}", path.display()))
 }
 

@@ -635,6 +635,7 @@ fn compare_reads_headers_before_allocating() {
     cli_refuses(&["compare", t.path().to_str().unwrap(), small.to_str().unwrap()], &["not a regular file"]);
     // --diff onto an input
     cli_refuses(&["compare", small.to_str().unwrap(), small.to_str().unwrap(), "--diff", small.to_str().unwrap()], &["overwrite"]);
+    cli_refuses(&["compare", small.to_str().unwrap(), small.to_str().unwrap(), "--flip", small.to_str().unwrap()], &["overwrite"]);
 }
 
 #[test]

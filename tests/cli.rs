@@ -23,8 +23,8 @@ fn render_compare_round_trip() {
     assert!(stats["machine"]["cpu"].is_string());
     let o = irrcache().args(["render", common::fixture("cornell-box/cornell-box.gltf").to_str().unwrap(), "--width", "32", "--spp", "8", "--seed", "2", "-q", "--caster", "obvhs", "-o"]).arg(&b).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let diff = d.join("diff.png");
-    let o = irrcache().arg("compare").arg(&a).arg(&b).arg("--json").arg("--diff").arg(&diff).output().unwrap();
+    let (diff, flip) = (d.join("diff.png"), d.join("flip.png"));
+    let o = irrcache().arg("compare").arg(&a).arg(&b).arg("--json").arg("--diff").arg(&diff).arg("--flip").arg(&flip).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let c: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let psnr = c["psnr_linear"].as_f64().unwrap();
@@ -33,8 +33,17 @@ fn render_compare_round_trip() {
     assert!(c["psnr_srgb8"].as_f64().unwrap() > 15.0);
     assert!(c["flip"].as_f64().unwrap() > 0.0 && c["flip"].as_f64().unwrap() < 0.5);
     assert!(diff.exists());
+    // the ꟻLIP map: the image's size, and brighter than the map of an image against itself (magma's black)
+    let bright = |p: &std::path::Path| {
+        let m = image::open(p).unwrap().to_rgb8();
+        assert_eq!(m.dimensions(), (32, 32), "{}", p.display());
+        m.pixels().map(|q| q.0.iter().map(|&v| v as u64).sum::<u64>()).sum::<u64>()
+    };
+    let same = d.join("flip-same.png");
+    let o = irrcache().arg("compare").arg(&a).arg(&a).arg("--json").arg("--flip").arg(&same).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(bright(&flip) > 2 * bright(&same), "a map of two different renders must show error: {} vs {}", bright(&flip), bright(&same));
     // an image against itself
-    let o = irrcache().arg("compare").arg(&a).arg(&a).arg("--json").output().unwrap();
     let c: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(c["rmse"].as_f64().unwrap(), 0.0);
     assert!(c["psnr_linear"].is_null() || c["psnr_linear"].as_f64().is_none_or(|p| p.is_infinite()), "identical images: infinite PSNR, got {}", c["psnr_linear"]);
