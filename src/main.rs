@@ -135,8 +135,13 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
                             None => format!("translational scale {:.2}", cp.translational_scale),
                         }
                     };
+                    let reuse = match (cp.reuse_group, ic.build.as_ref()) {
+                        (g, Some(b)) if g > 1 => format!(", path reuse in groups of {g}: {:.2} s, {} shadow rays", b.seconds_reuse, b.reuse_rays),
+                        (g, None) if g > 1 => format!(", path reuse in groups of {g}"),
+                        _ => String::new(),
+                    };
                     eprintln!(
-                        "  irradiance cache: {} records ({:.0} samples each), {origin}, {scale}, final render {:.2} s, {} lookups, {} misses, {} reused (ic/primary)",
+                        "  irradiance cache: {} records ({:.0} samples each{reuse}), {origin}, {scale}, final render {:.2} s, {} lookups, {} misses, {} reused (ic/primary)",
                         ic.records, ic.mean_samples_per_record, ic.seconds_render, ic.lookups, ic.misses, ic.reused
                     );
                 }
@@ -249,7 +254,7 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
         }
         Cmd::Audit(a) => {
             let ic = irrcache::cli::parse_ic_ladder(&a.ic)?;
-            let params = irrcache::audit::AuditParams { width: a.width, ref_spp: a.ref_spp, pt_ladder: a.pt_spp.clone(), ic_ladder: ic, lookups: a.lookups, seed: 0, final_params: a.final_args.params()?, resolutions: a.resolutions.clone() };
+            let params = irrcache::audit::AuditParams { width: a.width, ref_spp: a.ref_spp, pt_ladder: a.pt_spp.clone(), ic_ladder: ic, lookups: a.lookups, seed: 0, final_params: a.final_args.params()?, resolutions: a.resolutions.clone(), reuse: a.ic_reuse };
             let scenes: Vec<Option<PathBuf>> = if a.scenes.is_empty() {
                 let fx = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/teapot/cornell-box-teapot.gltf");
                 let mut v = vec![None];

@@ -500,6 +500,7 @@ fn numeric_flags_are_range_checked() {
         ("--ic-first-density", "nan"),
         ("--ic-first-thresholds", "2,-1,0"),
         ("--ic-first-thresholds", "0.5,inf"),
+        ("--ic-reuse", "65"),
     ] {
         cli_refuses(&["render", "--method", "ic", flag, v, "-q", "-o", o], &[flag]);
     }

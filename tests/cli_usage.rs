@@ -201,13 +201,17 @@ fn audit_progress_names_each_scene_method_and_setting() {
 #[test]
 fn ic_flag_defaults_are_the_library_defaults() {
     // the CLI states no IC default of its own: `render --method ic` with no --ic-* flag builds with
-    // BuildParams::default() and renders with FinalParams::default()
+    // BuildParams::default() and renders with FinalParams::default(). The one exception is path reuse: the library's
+    // default is 0, which the GPU build can run, and the CLI's is record::REUSE_GROUP on the CPU
     use clap::Parser;
     use irrcache::cli::{Cli, Cmd};
     use irrcache::reference::ic::{build::BuildParams, primary::FinalParams};
     let cli = Cli::try_parse_from(["irrcache", "render", "--method", "ic"]).unwrap();
     let Cmd::Render(r) = cli.cmd else { panic!("not a render") };
     let o = r.ic.options().unwrap();
-    assert_eq!(o.build, BuildParams::default());
+    let mut want = BuildParams::default();
+    want.ic.reuse_group = irrcache::reference::ic::record::REUSE_GROUP;
+    assert_eq!(o.build, want);
+    assert!(!o.reuse_given && want.ic.reuse_group > 1 && BuildParams::default().ic.reuse_group == 0);
     assert_eq!(format!("{:?}", o.final_params), format!("{:?}", FinalParams::default()));
 }

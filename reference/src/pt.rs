@@ -167,7 +167,15 @@ impl PtContext<'_> {
     }
 
     /// Radiance arriving along `ray` and the distance of its first hit (∞ on a miss).
-    pub fn trace(&self, mut ray: Ray, rng: Rng, c: &mut Counters, start: PathStart) -> (Vec3, f32) {
+    #[inline(always)]
+    pub fn trace(&self, ray: Ray, rng: Rng, c: &mut Counters, start: PathStart) -> (Vec3, f32) {
+        let (l, t, _) = self.trace_first(ray, rng, c, start);
+        (l, t)
+    }
+
+    /// The same, with the first hit (point, geometric normal on the ray's side, Lambertian) for path reuse.
+    pub fn trace_first(&self, mut ray: Ray, rng: Rng, c: &mut Counters, start: PathStart) -> (Vec3, f32, Option<(Vec3, Vec3, Vec3, bool)>) {
+        let mut first_hit = None;
         let (scene, lights) = (self.scene, self.lights);
         let mut l = Vec3::ZERO;
         let mut beta = Vec3::ONE;
@@ -237,12 +245,16 @@ impl PtContext<'_> {
             // shade on the side the ray came from (surfaces are two-sided for reflection)
             let wo_w = -ray.dir;
             let (ng, mut ns) = if sh.ng.dot(wo_w) < 0.0 { (-sh.ng, -sh.ns) } else { (sh.ng, sh.ns) };
-            if ns.dot(wo_w) <= 0.0 {
+            let ns_flipped = ns.dot(wo_w) <= 0.0;
+            if ns_flipped {
                 ns = ng;
             }
             let frame = Frame::new(ns);
             let wo = frame.to_local(wo_w);
             let bsdf = Bsdf::new(scene.albedo(mat, sh.uv), mat.metallic, mat.roughness, mat.ior);
+            if depth == 0 {
+                first_hit = Some((sh.p, ng, ns, bsdf.is_lambertian() && !ns_flipped));
+            }
             let origin = offset_ray_origin(sh.p, ng);
 
             // the IC final render: cached indirect diffuse at the first diffuse vertex, from the pixel's own
@@ -370,10 +382,10 @@ impl PtContext<'_> {
             ray = Ray::new(origin, wi);
         }
         if l.is_finite() {
-            (l, first_t)
+            (l, first_t, first_hit)
         } else {
             c.nonfinite += 1;
-            (Vec3::ZERO, first_t)
+            (Vec3::ZERO, first_t, first_hit)
         }
     }
 }

@@ -25,6 +25,8 @@ pub enum Stage {
     Evaluate,
     /// ic/insert: k-NN, validity-radius and neighbour clamping, octree (§3.7–3.8); on the CPU on every backend
     Insert,
+    /// ic/reuse: path reuse between a batch's records (Bekaert et al. 2002), after the evaluation; CPU only so far
+    Reuse,
     /// ic/primary: screen-space IC for primary hits (§3.9)
     Primary,
     /// the GPU radix sort and scan that the world stage and the evaluation use
@@ -41,7 +43,7 @@ pub struct StageFiles {
 }
 
 impl Stage {
-    pub const ALL: [Stage; 11] = [
+    pub const ALL: [Stage; 12] = [
         Stage::Raycast,
         Stage::Gbuffer,
         Stage::Pt,
@@ -51,6 +53,7 @@ impl Stage {
         Stage::World,
         Stage::Evaluate,
         Stage::Insert,
+        Stage::Reuse,
         Stage::Primary,
         Stage::Sort,
     ];
@@ -66,6 +69,7 @@ impl Stage {
             Stage::World => "ic/world",
             Stage::Evaluate => "ic/evaluate",
             Stage::Insert => "ic/insert",
+            Stage::Reuse => "ic/reuse",
             Stage::Primary => "ic/primary",
             Stage::Sort => "sort",
         }
@@ -95,6 +99,8 @@ impl Stage {
             Stage::Evaluate => f("reference/src/ic/evaluate.rs", "gpu/src/ic/evaluate.rs", "shaders/ic/evaluate.wgsl"),
             // insertion stays on the CPU on every backend, as in the paper (k-NN, clamping and the octree rebuild)
             Stage::Insert => StageFiles { cpu: Some("reference/src/ic/cache.rs"), gpu: None, shader: None },
+            // the GPU evaluation keeps no paths to reuse yet: the GPU build refuses `IcParams::reuse_group` > 1
+            Stage::Reuse => StageFiles { cpu: Some("reference/src/ic/reuse.rs"), gpu: None, shader: None },
             Stage::Primary => f("reference/src/ic/primary.rs", "gpu/src/ic/primary.rs", "shaders/ic/primary.wgsl"),
             // a GPU building block: the CPU sorts with the standard library
             Stage::Sort => StageFiles { cpu: None, gpu: Some("gpu/src/sort.rs"), shader: Some("shaders/sort.wgsl") },

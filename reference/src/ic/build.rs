@@ -94,6 +94,9 @@ pub struct BuildStats {
     pub passes: Vec<PassStats>,
     pub seconds_total: f64,
     pub seconds_evaluate: f64,
+    /// the part of `seconds_evaluate` spent in `ic/reuse`, and its shadow rays (0 without path reuse)
+    pub seconds_reuse: f64,
+    pub reuse_rays: u64,
     pub seconds_insert: f64,
     pub seconds_other: f64,
     /// parts of `seconds_other`: the G-buffer, the discontinuity pyramids + dithering, the screen-space
@@ -236,6 +239,8 @@ pub fn create_ic_with(ctx: &PtContext, view: View, bp: &BuildParams, dump: Optio
         }
         let s = cache.insert_with(batch, backend)?;
         st.seconds_evaluate += s.seconds_evaluate;
+        st.seconds_reuse += s.evaluate.reuse.seconds;
+        st.reuse_rays += s.evaluate.reuse.rays;
         st.seconds_insert += s.seconds_knn + s.seconds_validity_clamp + s.seconds_neighbour_clamp + s.seconds_gradient_fit + s.seconds_octree;
         st.inserts.push(s);
         Ok(())

@@ -20,6 +20,7 @@
 //! translational by Mitsuba 0.6's stratified formulation (Křivánek et al. 2005) on GRAD_M × GRAD_N cells.
 use super::hemisphere::{hammersley_set, HemisphereSet, GRAD_M, GRAD_N};
 use super::record::{IcParams, IcRecord};
+use super::reuse::{reuse, ReuseSample, ReuseStats};
 use crate::accel::Ray;
 use crate::pt::{Counters, PathStart, PtContext};
 use crate::rng::Rng;
@@ -46,6 +47,8 @@ pub struct EvalStats {
     pub mean_samples_per_record: f64,
     /// the absolute floor of the error test: per-ray luminance (Σ L / n), 0 when off
     pub floor: f64,
+    /// `ic/reuse` (with `IcParams::reuse_group` > 1)
+    pub reuse: ReuseStats,
 }
 
 pub const NCELL: usize = GRAD_M * GRAD_N;
@@ -73,6 +76,8 @@ pub struct Acc {
     pub cell_d: Vec<f32>,
     pub active: bool,
     pub error: f64,
+    /// the first hits of the paths with non-zero radiance, kept for `ic/reuse` (with `IcParams::reuse_group`)
+    pub reuse: Vec<ReuseSample>,
 }
 
 /// The absolute error floor of a build's evaluations: `fraction` × the mean, over a batch's records after their
@@ -105,7 +110,7 @@ impl Acc {
     }
 
     pub fn new() -> Acc {
-        Acc { s: [DVec3::ZERO; 2], n: 0, hmd_n: 0, hmd_inv: 0.0, rot: [DVec3::ZERO; 3], cell_l: vec![DVec3::ZERO; NCELL], cell_n: vec![0; NCELL], cell_d: vec![f32::INFINITY; NCELL], active: true, error: 1.0 }
+        Acc { s: [DVec3::ZERO; 2], n: 0, hmd_n: 0, hmd_inv: 0.0, rot: [DVec3::ZERO; 3], cell_l: vec![DVec3::ZERO; NCELL], cell_n: vec![0; NCELL], cell_d: vec![f32::INFINITY; NCELL], active: true, error: 1.0, reuse: Vec::new() }
     }
 }
 
@@ -133,6 +138,7 @@ pub fn evaluate(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, params
         Content::Total => PathStart { diffuse_bounces: 1, count_first_emission: true, count_first_environment: true, pixel: None, nee_only_last: true, stratified: true },
     };
     let seed = stream_seed(params.seed);
+    let keep_paths = params.reuse_group > 1;
     let mut stats = EvalStats { records: records.len(), ..Default::default() };
     let mut counters = Counters::default();
     let mut round_rays = params.initial_rays.max(2 * params.group_rays).next_power_of_two();
@@ -163,7 +169,14 @@ pub fn evaluate(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, params
                         // otherwise hit the adjacent face at t ≈ 0 and shade its far side — a light leak found by
                         // tests/stability.rs (skylight: records on the wall/roof seam saw the sunlit roof top)
                         let ray = Ray { tmin: eps_d * 10.0, ..Ray::new(origin, frame.to_world(*d)) };
-                        let (l, t) = ctx.trace(ray, rng, &mut c, start);
+                        let (l, t, first) = ctx.trace_first(ray, rng, &mut c, start);
+                        if keep_paths && l.max_element() > 0.0 {
+                            a.reuse.push(match first {
+                                Some((x, ng, ns, true)) if t > eps_d => ReuseSample::Point { x, ng, ns, l },
+                                None if t == f32::INFINITY => ReuseSample::Sky { dir: ray.dir, l },
+                                _ => ReuseSample::Own { l },
+                            });
+                        }
                         let ld = l.as_dvec3();
                         a.s[si] += ld;
                         let cell = set.cell[k] as usize;
@@ -215,6 +228,12 @@ pub fn evaluate(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, params
     for (rec, a) in records.iter_mut().zip(&accs) {
         finish(rec, a, params);
         total_samples += a.n as u64;
+    }
+    if keep_paths {
+        let paths: Vec<Vec<ReuseSample>> = accs.iter_mut().map(|a| std::mem::take(&mut a.reuse)).collect();
+        let n: Vec<u32> = accs.iter().map(|a| a.n).collect();
+        stats.reuse = reuse(records, &paths, &n, ctx.caster, params.reuse_group as usize, eps_d * 10.0);
+        counters.shadow += stats.reuse.rays;
     }
     stats.rays_hemisphere = total_samples;
     stats.rays_total = counters.closest + counters.shadow;

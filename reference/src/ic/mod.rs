@@ -3,6 +3,7 @@
 //! - [`knn`]: the auxiliary point structure for k-nearest-neighbour and sphere queries (§3.6 phase 1);
 //! - [`clamp`]: validity-radius clamping (the paper's heuristic) and Křivánek neighbour clamping (§3.6);
 //! - [`octree`]: the main multiple-reference octree, flattened into Pod arrays, stackless lookup (§3.6–3.7);
+//! - [`reuse`]: path reuse between a batch's records (Bekaert et al. 2002), after the evaluation;
 //! - [`interpolate`]: Tabellion–Lamorlette weights with optional gradients (§3.7);
 //! - [`primary`]: the cache interpolated once per pixel for the final render's primary hits (§3.9);
 //! - [`cache`]: the paper's `Insert` procedure tying them together on a whole batch;
@@ -25,6 +26,7 @@ pub mod knn;
 pub mod octree;
 pub mod primary;
 pub mod record;
+pub mod reuse;
 pub mod world;
 
 pub use cache::IrradianceCache;

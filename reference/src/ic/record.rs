@@ -61,6 +61,9 @@ fn default_error_floor() -> f32 {
 fn default_translational_scale() -> f32 {
     1.0
 }
+/// `--ic-reuse`'s default on the CPU (`IcParams::reuse_group`; the library's default stays 0, which the GPU build
+/// can run, so that every GPU ≡ CPU comparison holds)
+pub const REUSE_GROUP: u32 = 16;
 /// `IcParams::translational_scale` of a new build
 pub const TRANSLATIONAL_SCALE: f32 = 0.7;
 
@@ -144,6 +147,13 @@ pub struct IcParams {
     /// `--ic-translational-scale` turns it off. Caches written before this field read false
     #[serde(default)]
     pub translational_fit: bool,
+    /// `ic/reuse`: the records of a batch share their hemisphere paths in groups of this many along the Z-curve
+    /// (path reuse, balance heuristic; 0 or 1: off). The CPU evaluation only (the GPU build refuses it for now);
+    /// `REUSE_GROUP` is the CLI's default on the CPU. At 256 px, 64 spp, 16 took Sponza's FLIP from 0.0533 to 0.0471
+    /// and Sibenik's from 0.0642 to 0.0523, +0.5 and +0.9 dB, for 15–25 % more build time (BENCHMARKS.md, session
+    /// 12). Caches written before this field read 0
+    #[serde(default)]
+    pub reuse_group: u32,
     /// Σw below this is a lookup miss
     pub min_weight: f32,
     pub seed: u32,
@@ -190,6 +200,7 @@ impl Default for IcParams {
             translational_extrapolation: true,
             translational_scale: TRANSLATIONAL_SCALE,
             translational_fit: true,
+            reuse_group: 0,
             min_weight: 0.1,
             seed: 0,
         }
