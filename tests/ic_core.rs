@@ -466,28 +466,13 @@ fn batch_insertion_on_the_cornell_box() {
     assert!(st1.evaluate.floor > 0.0 && cache.eval_floor == Some(st1.evaluate.floor) && st2.evaluate.floor == st1.evaluate.floor);
 }
 
-/// Records on the Cornell box seen from the camera, `step` pixels apart on a w × w grid.
-fn cornell_records(s: &Scene, c: &dyn accel::RayCaster, w: u32, step: usize) -> Vec<IcRecord> {
-    let cam = s.camera(None).unwrap();
-    let mut out = vec![];
-    for i in (0..w * w).step_by(step) {
-        let (x, y) = (i % w, i / w);
-        let ray = Ray::new(cam.position, cam.direction(x as f32 + 0.5, y as f32 + 0.5, w, w));
-        if let Some(hit) = c.closest(&ray) {
-            let sh = s.surface(&ray, &hit);
-            let n = if sh.ng.dot(ray.dir) > 0.0 { -sh.ng } else { sh.ng };
-            out.push(IcRecord::new(sh.p, n, 0.01, 0.2));
-        }
-    }
-    out
-}
 
 #[test]
 fn the_error_floor_stops_dim_records_sooner() {
     let s = common::load("cornell-box/cornell-box.gltf");
     let (c, l) = ctx_parts(&s);
     let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
-    let batch = cornell_records(&s, c.as_ref(), 20, 3);
+    let batch = common::cornell_records(&s, c.as_ref(), 20, 3);
     let base = IcParams { initial_rays: 128, max_round_rays: 8192, accuracy: 0.05, ..Default::default() };
     let run = |error_floor: f32| {
         let mut b = batch.clone();
@@ -519,7 +504,7 @@ fn rounds_grow_by_the_growth_factor_up_to_the_largest_round() {
     let s = common::load("cornell-box/cornell-box.gltf");
     let (c, l) = ctx_parts(&s);
     let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
-    let batch = cornell_records(&s, c.as_ref(), 8, 7);
+    let batch = common::cornell_records(&s, c.as_ref(), 8, 7);
     for (growth, want) in [(2u32, vec![256u32, 512, 1024, 2048, 4096]), (4, vec![256, 1024, 4096]), (8, vec![256, 2048, 4096])] {
         let mut b = batch.clone();
         // accuracy 0: every record runs every round

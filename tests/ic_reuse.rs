@@ -2,7 +2,7 @@
 //! evaluation of the same records), the noise falls, and the result does not depend on threads.
 mod common;
 use irrcache::reference::{
-    accel::{self, CasterKind, Ray},
+    accel::{self, CasterKind},
     glam::Vec3,
     ic::{
         evaluate::{evaluate, Content},
@@ -19,21 +19,6 @@ fn ctx_parts(s: &Scene) -> (Box<dyn accel::RayCaster>, Lights) {
     (accel::build(s, CasterKind::default_kind()).unwrap(), Lights::new(s))
 }
 
-/// Records on the Cornell box seen from the camera, `step` pixels apart on a w × w grid.
-fn cornell_records(s: &Scene, c: &dyn accel::RayCaster, w: u32, step: usize) -> Vec<IcRecord> {
-    let cam = s.camera(None).unwrap();
-    let mut out = vec![];
-    for i in (0..w * w).step_by(step) {
-        let (x, y) = (i % w, i / w);
-        let ray = Ray::new(cam.position, cam.direction(x as f32 + 0.5, y as f32 + 0.5, w, w));
-        if let Some(hit) = c.closest(&ray) {
-            let sh = s.surface(&ray, &hit);
-            let n = if sh.ng.dot(ray.dir) > 0.0 { -sh.ng } else { sh.ng };
-            out.push(IcRecord::new(sh.p, n, 0.01, 0.2));
-        }
-    }
-    out
-}
 
 /// `rays` per record, every record the same (one round, no early stop).
 fn fixed(rays: u32, reuse_group: u32) -> IcParams {
@@ -96,7 +81,7 @@ fn reuse_keeps_the_expectation_and_lowers_the_noise_on_the_cornell_box() {
     let s = common::load("cornell-box/cornell-box.gltf");
     let (c, l) = ctx_parts(&s);
     let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
-    let batch = cornell_records(&s, c.as_ref(), 24, 3);
+    let batch = common::cornell_records(&s, c.as_ref(), 24, 3);
     let run = |p: IcParams| {
         let mut b = batch.clone();
         let st = evaluate(&mut b, 0, &ctx, &IcParams { seed: 7, ..p }, Content::Indirect, None);
@@ -142,7 +127,7 @@ fn reuse_does_not_depend_on_threads() {
     let s = common::load("cornell-box/cornell-box.gltf");
     let (c, l) = ctx_parts(&s);
     let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
-    let batch = cornell_records(&s, c.as_ref(), 16, 2);
+    let batch = common::cornell_records(&s, c.as_ref(), 16, 2);
     let run = |threads: usize| {
         let mut b = batch.clone();
         rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(|| evaluate(&mut b, 0, &ctx, &fixed(128, 8), Content::Indirect, None));

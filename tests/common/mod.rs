@@ -97,3 +97,19 @@ pub fn check_stage<T: serde::Serialize + std::fmt::Debug>(stage: irrcache::refer
     assert!(bad <= allowed, "{} ({what}): {bad} of {} elements differ, {allowed} allowed; cpu.json, gpu.json and diff.json are in target/diff/{at}", stage.id(), cpu.len().max(gpu.len()));
     bad
 }
+
+/// Records on the Cornell box seen from the camera, `step` pixels apart on a w × w grid (radii 0.01 to 0.2).
+pub fn cornell_records(s: &Scene, c: &dyn accel::RayCaster, w: u32, step: usize) -> Vec<irrcache::reference::ic::IcRecord> {
+    let cam = s.camera(None).unwrap();
+    let mut out = vec![];
+    for i in (0..w * w).step_by(step) {
+        let (x, y) = (i % w, i / w);
+        let ray = accel::Ray::new(cam.position, cam.direction(x as f32 + 0.5, y as f32 + 0.5, w, w));
+        if let Some(hit) = c.closest(&ray) {
+            let sh = s.surface(&ray, &hit);
+            let n = if sh.ng.dot(ray.dir) > 0.0 { -sh.ng } else { sh.ng };
+            out.push(irrcache::reference::ic::IcRecord::new(sh.p, n, 0.01, 0.2));
+        }
+    }
+    out
+}
