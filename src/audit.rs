@@ -47,7 +47,7 @@ pub struct AuditParams {
 impl AuditParams {
     /// The IC runs' path-reuse group on this device.
     pub fn reuse_group(&self, gpu: bool) -> u32 {
-        self.reuse.unwrap_or(if gpu { 0 } else { irrcache_reference::ic::record::REUSE_GROUP })
+        self.reuse.unwrap_or_else(|| irrcache_reference::ic::record::default_reuse_group(gpu))
     }
 }
 

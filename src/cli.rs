@@ -322,7 +322,7 @@ impl IcArgs {
         b.ic.max_round_rays = self.ic_max_rays.max(b.ic.initial_rays);
         b.ic.round_growth = self.ic_round_growth;
         b.ic.error_floor = self.ic_error_floor;
-        b.ic.reuse_group = self.ic_reuse.unwrap_or(crate::reference::ic::record::REUSE_GROUP);
+        b.ic.reuse_group = self.ic_reuse.unwrap_or_else(|| crate::reference::ic::record::default_reuse_group(false));
         b.max_passes = self.ic_max_passes;
         b.min_candidates = self.ic_min_candidates;
         b.r_min_px = self.ic_min_spacing;

@@ -220,8 +220,8 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         let mut build_stats = None;
         let mut bp = req.ic.build.clone();
         bp.ic.seed = req.params.seed;
-        if matches!(dev, Device::Gpu { .. }) && !req.ic.reuse_given {
-            bp.ic.reuse_group = 0;
+        if !req.ic.reuse_given {
+            bp.ic.reuse_group = irrcache_reference::ic::record::default_reuse_group(matches!(dev, Device::Gpu { .. }));
         }
         cache = match &req.ic.load {
             Some(p) => {

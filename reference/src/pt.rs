@@ -145,6 +145,17 @@ pub struct PathStart {
     pub stratified: bool,
 }
 
+/// A path's first hit, for `ic/reuse`: the point, the geometric and shading normals on the side the ray came
+/// from, and whether the radiance leaving it is the same in every direction (a Lambertian BSDF whose shading normal
+/// was not replaced by the geometric one for this ray).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FirstHit {
+    pub p: Vec3,
+    pub ng: Vec3,
+    pub ns: Vec3,
+    pub lambertian: bool,
+}
+
 impl PathStart {
     pub const CAMERA: PathStart = PathStart { diffuse_bounces: 0, count_first_emission: true, count_first_environment: true, pixel: None, nee_only_last: false, stratified: false };
     pub fn camera(pixel: u32) -> PathStart {
@@ -167,14 +178,19 @@ impl PtContext<'_> {
     }
 
     /// Radiance arriving along `ray` and the distance of its first hit (∞ on a miss).
-    #[inline(always)]
     pub fn trace(&self, ray: Ray, rng: Rng, c: &mut Counters, start: PathStart) -> (Vec3, f32) {
-        let (l, t, _) = self.trace_first(ray, rng, c, start);
+        let (l, t, _) = self.trace_impl::<false>(ray, rng, c, start);
         (l, t)
     }
 
-    /// The same, with the first hit (point, geometric normal on the ray's side, Lambertian) for path reuse.
-    pub fn trace_first(&self, mut ray: Ray, rng: Rng, c: &mut Counters, start: PathStart) -> (Vec3, f32, Option<(Vec3, Vec3, Vec3, bool)>) {
+    /// The same, with the first hit as `ic/reuse` needs it (None on a miss).
+    pub fn trace_first(&self, ray: Ray, rng: Rng, c: &mut Counters, start: PathStart) -> (Vec3, f32, Option<FirstHit>) {
+        self.trace_impl::<true>(ray, rng, c, start)
+    }
+
+    /// (FIRST: keep the first hit; the plain `trace` compiles without it)
+    #[inline(always)]
+    fn trace_impl<const FIRST: bool>(&self, mut ray: Ray, rng: Rng, c: &mut Counters, start: PathStart) -> (Vec3, f32, Option<FirstHit>) {
         let mut first_hit = None;
         let (scene, lights) = (self.scene, self.lights);
         let mut l = Vec3::ZERO;
@@ -252,8 +268,8 @@ impl PtContext<'_> {
             let frame = Frame::new(ns);
             let wo = frame.to_local(wo_w);
             let bsdf = Bsdf::new(scene.albedo(mat, sh.uv), mat.metallic, mat.roughness, mat.ior);
-            if depth == 0 {
-                first_hit = Some((sh.p, ng, ns, bsdf.is_lambertian() && !ns_flipped));
+            if FIRST && depth == 0 {
+                first_hit = Some(FirstHit { p: sh.p, ng, ns, lambertian: bsdf.is_lambertian() && !ns_flipped });
             }
             let origin = offset_ray_origin(sh.p, ng);
 

@@ -22,7 +22,7 @@ use super::hemisphere::{hammersley_set, HemisphereSet, GRAD_M, GRAD_N};
 use super::record::{IcParams, IcRecord};
 use super::reuse::{reuse, ReuseSample, ReuseStats};
 use crate::accel::Ray;
-use crate::pt::{Counters, PathStart, PtContext};
+use crate::pt::{Counters, FirstHit, PathStart, PtContext};
 use crate::rng::Rng;
 use crate::sampling::{luminance, offset_ray_origin, Frame};
 use glam::{DVec3, Vec3};
@@ -172,7 +172,7 @@ pub fn evaluate(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, params
                         let (l, t, first) = ctx.trace_first(ray, rng, &mut c, start);
                         if keep_paths && l.max_element() > 0.0 {
                             a.reuse.push(match first {
-                                Some((x, ng, ns, true)) if t > eps_d => ReuseSample::Point { x, ng, ns, l },
+                                Some(FirstHit { p: x, ng, ns, lambertian: true }) if t > eps_d => ReuseSample::Point { x, ng, ns, l },
                                 None if t == f32::INFINITY => ReuseSample::Sky { dir: ray.dir, l },
                                 _ => ReuseSample::Own { l },
                             });

@@ -20,7 +20,7 @@
 //! gradients with it by the same factor (so ∇E/E stays the record's own); the harmonic mean distance, the radius and
 //! the odd/even error stay the record's own.
 use super::record::IcRecord;
-use super::world::morton;
+use super::world::{morton, morton_frame_of};
 use crate::accel::{Ray, RayCaster};
 use crate::sampling::offset_ray_origin;
 use glam::{DVec3, Vec3};
@@ -53,8 +53,7 @@ pub fn groups(records: &[IcRecord], g: usize) -> Vec<Vec<usize>> {
     if records.is_empty() || g == 0 {
         return vec![];
     }
-    let (lo, hi) = records.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(a, b), r| (a.min(r.p()), b.max(r.p())));
-    let inv = 1023.0 / (hi - lo).max_element().max(1e-12);
+    let (lo, inv) = morton_frame_of(records.iter().map(|r| r.p()));
     let mut order: Vec<(u32, usize)> = records.iter().enumerate().map(|(i, r)| (morton(r.p(), lo, inv), i)).collect();
     order.sort_unstable();
     order.chunks(g).map(|c| c.iter().map(|x| x.1).collect()).collect()

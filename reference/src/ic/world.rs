@@ -128,7 +128,12 @@ pub fn paths(w: u32, h: u32, wp: &WorldParams) -> u32 {
 /// both devices, so the GPU quantizes with the same two numbers (a subtraction and a product, both correctly
 /// rounded: the codes are exact on either device).
 pub fn morton_frame(c: &[Candidate]) -> (Vec3, f32) {
-    let (lo, hi) = c.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(a, b), x| (a.min(x.p()), b.max(x.p())));
+    morton_frame_of(c.iter().map(|x| x.p()))
+}
+
+/// The same frame around any points (the records of `ic/reuse`).
+pub fn morton_frame_of(points: impl Iterator<Item = Vec3>) -> (Vec3, f32) {
+    let (lo, hi) = points.fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(a, b), p| (a.min(p), b.max(p)));
     let size = (hi - lo).max_element().max(1e-12);
     (lo, 1023.0 / size)
 }
