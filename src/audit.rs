@@ -39,15 +39,14 @@ pub struct AuditParams {
     pub final_params: FinalParams,
     /// further widths at which every scene's ladders run again (each into `OUT/width-W/`), for the resolution table
     pub resolutions: Vec<u32>,
-    /// `--ic-reuse G` for every IC run (None: `record::REUSE_GROUP` on the CPU, 0 on the GPU, which has no path
-    /// reuse yet)
+    /// `--ic-reuse G` for every IC run (None: `record::REUSE_GROUP`)
     pub reuse: Option<u32>,
 }
 
 impl AuditParams {
-    /// The IC runs' path-reuse group on this device.
-    pub fn reuse_group(&self, gpu: bool) -> u32 {
-        self.reuse.unwrap_or_else(|| irrcache_reference::ic::record::default_reuse_group(gpu))
+    /// The IC runs' path-reuse group.
+    pub fn reuse_group(&self) -> u32 {
+        self.reuse.unwrap_or(irrcache_reference::ic::record::REUSE_GROUP)
     }
 }
 
@@ -418,7 +417,7 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
         let mut bp = BuildParams::default();
         bp.ic.accuracy = acc;
         bp.ic.seed = p.seed;
-        bp.ic.reuse_group = p.reuse_group(gpu.is_some());
+        bp.ic.reuse_group = p.reuse_group();
         if let Some(r) = rays {
             bp.ic.initial_rays = r;
         }
@@ -660,7 +659,7 @@ fn f(x: f64, d: usize) -> String {
 pub fn markdown(r: &AuditReport) -> String {
     let mut s = String::new();
     s.push_str(&format!("# irrcache audit\n\nMachine: {} ({} logical CPUs, {} threads), {}. Device: {}. Backend: {:?}.\n\n", r.machine.cpu, r.machine.logical_cpus, r.machine.threads, r.machine.os, r.device, r.backend));
-    s.push_str(&format!("Settings: width {} px, reference {} spp, PT ladder {:?} spp, IC ladder (record accuracy, final spp[, first-round rays[, build scale]]) {}, path reuse {}. {}\n\n", r.params.width, r.params.ref_spp, r.params.pt_ladder, r.params.ic_ladder.iter().map(IcRung::label).collect::<Vec<_>>().join(", "), match r.params.reuse_group(r.backend == Backend::Gpu) { 0 | 1 => "off".to_string(), g => format!("in groups of {g}") }, r.denoiser));
+    s.push_str(&format!("Settings: width {} px, reference {} spp, PT ladder {:?} spp, IC ladder (record accuracy, final spp[, first-round rays[, build scale]]) {}, path reuse {}. {}\n\n", r.params.width, r.params.ref_spp, r.params.pt_ladder, r.params.ic_ladder.iter().map(IcRung::label).collect::<Vec<_>>().join(", "), match r.params.reuse_group() { 0 | 1 => "off".to_string(), g => format!("in groups of {g}") }, r.denoiser));
     s.push_str("Image viewer (every run beside the reference, split, zoom, exposure, ×16 difference and FLIP maps): [report.html](report.html).\n\n");
     s.push_str("Charts: [psnr-vs-time.svg](psnr-vs-time.svg) ([png](psnr-vs-time.png)), [flip-vs-time.svg](flip-vs-time.svg) ([png](flip-vs-time.png)).\n\n");
     s.push_str("## Table 1: 100k–1M lookups, validity-radius clamping off vs on (neighbour clamping on in both)\n\n| scene | records | off ns/lookup | on ns/lookup | acceleration | visited off/on | PSNR cost dB |\n|---|---|---|---|---|---|---|\n");

@@ -82,8 +82,7 @@ pub struct AuditArgs {
     /// cache lookups for the paper's Table 1 (0: skip it)
     #[arg(long, default_value_t = 100_000, value_name = "N")]
     pub lookups: usize,
-    /// path reuse between records in groups of G for every IC run, 0 to 64 (default 16 on the CPU, 0 on the GPU;
-    /// as `render --ic-reuse`)
+    /// path reuse between records in groups of G for every IC run, 0 to 64 (default 16; as `render --ic-reuse`)
     #[arg(long, value_name = "G")]
     pub ic_reuse: Option<u32>,
     /// further image widths, comma-separated, at which every scene's ladders run again (into OUT/width-W/) for the
@@ -266,10 +265,9 @@ pub struct IcArgs {
     #[arg(long, default_value_t = crate::reference::ic::IcParams::default().error_floor, value_name = "X")]
     pub ic_error_floor: f32,
     /// ic/reuse: the records of a batch share their hemisphere paths in groups of G along the Z-curve (path reuse,
-    /// balance heuristic; 0 or 1: off), 0 to 64 (default 16 on the CPU; the GPU build has no path reuse yet, so
-    /// there the default is 0 and a G above 1 is refused)
-    #[arg(long, value_name = "G")]
-    pub ic_reuse: Option<u32>,
+    /// balance heuristic; 0 or 1: off), 0 to 64
+    #[arg(long, default_value_t = crate::reference::ic::record::REUSE_GROUP, value_name = "G")]
+    pub ic_reuse: u32,
     /// build the cache at this fraction of the image's width and height (above 0, at most 1): fewer, larger
     /// records, a lower PSNR sooner; the final render stays at full size
     #[arg(long, default_value_t = crate::reference::ic::build::BuildParams::default().resolution_scale, value_name = "S")]
@@ -322,7 +320,7 @@ impl IcArgs {
         b.ic.max_round_rays = self.ic_max_rays.max(b.ic.initial_rays);
         b.ic.round_growth = self.ic_round_growth;
         b.ic.error_floor = self.ic_error_floor;
-        b.ic.reuse_group = self.ic_reuse.unwrap_or_else(|| crate::reference::ic::record::default_reuse_group(false));
+        b.ic.reuse_group = self.ic_reuse;
         b.max_passes = self.ic_max_passes;
         b.min_candidates = self.ic_min_candidates;
         b.r_min_px = self.ic_min_spacing;
@@ -331,7 +329,7 @@ impl IcArgs {
         b.resolution_scale = self.ic_build_scale;
         b.geometry_dither.density = self.ic_first_density;
         b.geometry_dither.thresholds = self.ic_first_thresholds.clone();
-        Ok(crate::render::IcOptions { build: b, save: self.ic_save.clone(), load: self.ic_load.clone(), dump: self.dump.clone(), final_params: self.final_args.params()?, translational_scale: self.ic_translational_scale, reuse_given: self.ic_reuse.is_some() })
+        Ok(crate::render::IcOptions { build: b, save: self.ic_save.clone(), load: self.ic_load.clone(), dump: self.dump.clone(), final_params: self.final_args.params()?, translational_scale: self.ic_translational_scale })
     }
 }
 
@@ -538,9 +536,7 @@ pub fn check_ranges(cli: &Cli) -> Result<()> {
                 bail!("--ic-error-floor {} is not a finite number", ic.ic_error_floor);
             }
             within("--ic-error-floor", ic.ic_error_floor, 0.0, 100.0)?;
-            if let Some(g) = ic.ic_reuse {
-                within("--ic-reuse", g, 0, 64)?;
-            }
+            within("--ic-reuse", ic.ic_reuse, 0, 64)?;
             above("--ic-world-paths", ic.ic_world_paths as f64, 0.0, 64.0)?;
             above("--ic-build-scale", ic.ic_build_scale as f64, 0.0, 1.0)?;
             if !ic.ic_first_density.is_finite() {

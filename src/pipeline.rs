@@ -26,9 +26,6 @@ pub fn build_cache(dev: Device, ctx: &PtContext, view: View, bp: &BuildParams, d
     Ok(match dev {
         Device::Cpu => create_ic(ctx, view, bp, dump, progress),
         Device::Gpu { ctx: g, scene } => {
-            if bp.ic.reuse_group > 1 {
-                anyhow::bail!("path reuse (--ic-reuse {}) runs on the CPU only: the GPU evaluation keeps no paths to reuse yet; use --ic-reuse 0 with the GPU, or --backend cpu", bp.ic.reuse_group);
-            }
             let backend = GpuBackend::new(g, ctx, scene);
             let (cache, gb, mut st) = create_ic_with(ctx, view, bp, dump, progress, &backend)?;
             st.device_cache_bytes = backend.cache_writes.into_inner().unwrap_or_else(|e| e.into_inner());

@@ -59,9 +59,6 @@ pub struct IcOptions {
     pub final_params: FinalParams,
     /// `--ic-translational-scale` given: a lookup-time factor, so it also overrides a loaded cache's own
     pub translational_scale: Option<f32>,
-    /// `--ic-reuse` given: on the GPU, where path reuse does not run yet, an explicit G > 1 is refused, and the
-    /// default becomes 0
-    pub reuse_given: bool,
 }
 
 #[derive(Clone, Debug, serde::Serialize)]
@@ -220,9 +217,6 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         let mut build_stats = None;
         let mut bp = req.ic.build.clone();
         bp.ic.seed = req.params.seed;
-        if !req.ic.reuse_given {
-            bp.ic.reuse_group = irrcache_reference::ic::record::default_reuse_group(matches!(dev, Device::Gpu { .. }));
-        }
         cache = match &req.ic.load {
             Some(p) => {
                 progress.start(1, "ic: loading the cache");

@@ -202,7 +202,8 @@ fn audit_progress_names_each_scene_method_and_setting() {
 fn ic_flag_defaults_are_the_library_defaults() {
     // the CLI states no IC default of its own: `render --method ic` with no --ic-* flag builds with
     // BuildParams::default() and renders with FinalParams::default(). The one exception is path reuse: the library's
-    // default is 0, which the GPU build can run, and the CLI's is record::REUSE_GROUP on the CPU
+    // default is 0, the paper's plain evaluation (what the closed-form and stage tests are written for), and the
+    // CLI's is record::REUSE_GROUP on both backends
     use clap::Parser;
     use irrcache::cli::{Cli, Cmd};
     use irrcache::reference::ic::{build::BuildParams, primary::FinalParams};
@@ -212,6 +213,6 @@ fn ic_flag_defaults_are_the_library_defaults() {
     let mut want = BuildParams::default();
     want.ic.reuse_group = irrcache::reference::ic::record::REUSE_GROUP;
     assert_eq!(o.build, want);
-    assert!(!o.reuse_given && want.ic.reuse_group > 1 && BuildParams::default().ic.reuse_group == 0);
+    assert!(want.ic.reuse_group > 1 && BuildParams::default().ic.reuse_group == 0);
     assert_eq!(format!("{:?}", o.final_params), format!("{:?}", FinalParams::default()));
 }

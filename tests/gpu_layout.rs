@@ -78,7 +78,6 @@ fn every_stage_lives_under_its_name() {
             Stage::Raycast => [false, true, true],  // the CPU casters are reference/src/accel/
             Stage::Dither => [true, false, false],  // the GPU dithers in the discontinuity chain
             Stage::Insert => [false, false, false], // CPU only, in ic/cache.rs
-            Stage::Reuse => [true, false, false],   // CPU only so far
             Stage::Sort => [false, true, true],     // GPU only
             _ => [true, true, true],
         };
@@ -91,7 +90,6 @@ fn every_stage_lives_under_its_name() {
         match s {
             Stage::Dither => assert!(root.join("tests/diff/ic_discontinuity.rs").is_file()),
             Stage::Insert => assert!(f.gpu.is_none(), "ic/insert gained a GPU twin: give it tests/diff/ic_insert.rs"),
-            Stage::Reuse => assert!(f.gpu.is_none(), "ic/reuse gained a GPU twin: give it tests/diff/ic_reuse.rs"),
             _ => assert!(diff.is_file(), "{s}: no {}", diff.display()),
         }
     }

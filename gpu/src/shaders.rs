@@ -23,12 +23,13 @@ pub const SOURCES: &[(&str, &str)] = &[
     ("ic/primary.wgsl", include_str!("../../shaders/ic/primary.wgsl")),
     ("ic/discontinuity.wgsl", include_str!("../../shaders/ic/discontinuity.wgsl")),
     ("ic/world.wgsl", include_str!("../../shaders/ic/world.wgsl")),
+    ("ic/reuse.wgsl", include_str!("../../shaders/ic/reuse.wgsl")),
     ("sort.wgsl", include_str!("../../shaders/sort.wgsl")),
     ("test/rng_probe.wgsl", include_str!("../../shaders/test/rng_probe.wgsl")),
 ];
 
 /// The entry files (one per stage).
-pub const ENTRIES: &[&str] = &["raycast.wgsl", "gbuffer.wgsl", "pt.wgsl", "ic/evaluate.wgsl", "ic/interpolate.wgsl", "ic/primary.wgsl", "ic/discontinuity.wgsl", "ic/world.wgsl", "sort.wgsl", "test/rng_probe.wgsl"];
+pub const ENTRIES: &[&str] = &["raycast.wgsl", "gbuffer.wgsl", "pt.wgsl", "ic/evaluate.wgsl", "ic/interpolate.wgsl", "ic/primary.wgsl", "ic/discontinuity.wgsl", "ic/world.wgsl", "ic/reuse.wgsl", "sort.wgsl", "test/rng_probe.wgsl"];
 
 pub const NO_HIT: u32 = u32::MAX;
 pub const BVH_STACK: u32 = 64;
@@ -44,6 +45,13 @@ pub fn prelude() -> String {
     c(&mut s, "NO_LIGHT", u32::MAX);
     c(&mut s, "BVH_STACK", BVH_STACK);
     c(&mut s, "SORT_BLOCK", SORT_BLOCK);
+    {
+        use crate::ic::reuse::kind;
+        c(&mut s, "REUSE_NONE", kind::NONE);
+        c(&mut s, "REUSE_OWN", kind::OWN);
+        c(&mut s, "REUSE_POINT", kind::POINT);
+        c(&mut s, "REUSE_SKY", kind::SKY);
+    }
     c(&mut s, "DIM_PIXEL_JITTER", dims::PIXEL_JITTER);
     c(&mut s, "DIM_FIRST_BOUNCE", dims::FIRST_BOUNCE);
     c(&mut s, "DIM_PER_BOUNCE", dims::PER_BOUNCE);

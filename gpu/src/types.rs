@@ -152,7 +152,42 @@ pub struct GpuEvalParams {
     pub add_partials: u32,
     /// count the environment where a hemisphere ray misses (`PathStart::count_first_environment`)
     pub count_first_env: u32,
+    /// 1: `main` writes each ray's first hit for `ic/reuse` (`IcParams::reuse_group` > 1)
+    pub keep_paths: u32,
+}
+
+/// One hemisphere path as `ic/reuse` sees it (`reference::ic::reuse::ReuseSample`; `kind` one of
+/// `ic::reuse::kind`): `x` the Lambertian first hit (POINT) or the ray's world direction (SKY).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuReuseSample {
+    pub x: [f32; 3],
+    pub kind: u32,
+    pub ng: [f32; 3],
+    pub _pad0: u32,
+    pub ns: [f32; 3],
     pub _pad1: u32,
+    pub l: [f32; 3],
+    pub _pad2: u32,
+}
+
+/// One `ic/reuse.wgsl` dispatch's parameters.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuReuseParams {
+    pub n_records: u32,
+    /// sample slots per active record in this round
+    pub round_rays: u32,
+    /// active records (rows) this round
+    pub n_active: u32,
+    /// `gather`: the group position whose samples this dispatch adds
+    pub member: u32,
+    /// `gather`: slots [rid_begin, rid_begin + rid_count) of each row
+    pub rid_begin: u32,
+    pub rid_count: u32,
+    /// the shadow rays' tmin
+    pub tmin: f32,
+    pub _pad: u32,
 }
 
 #[repr(C)]
@@ -243,7 +278,9 @@ pub fn fields() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
         t!("IcRecord", IcRecord, [pos => "pos", radius => "radius", normal => "normal", r_unclamped => "r_unclamped", e => "e", r_min => "r_min", grad_t => "grad_t", grad_r => "grad_r", r_max => "r_max", samples => "samples", hmd => "hmd", error => "error"]),
         t!("OctNode", OctNode, [child_base => "child_base", rec_begin => "rec_begin", rec_count => "rec_count", _pad => "_pad"]),
         t!("CacheInfo", GpuCacheInfo, [origin => "origin", size => "size", kappa => "kappa", min_weight => "min_weight", gradients => "gradients", enabled => "enabled", environment => "environment", translational_scale => "translational_scale", _pad1 => "_pad1", _pad2 => "_pad2"]),
-        t!("EvalParams", GpuEvalParams, [seed => "seed", first_id => "first_id", ray_base => "ray_base", half => "half", n_active => "n_active", count_first_emission => "count_first_emission", tmin0 => "tmin0", eps_d => "eps_d", k_begin => "k_begin", k_count => "k_count", round_rays => "round_rays", accuracy => "accuracy", n_chunks => "n_chunks", error_floor => "error_floor", add_partials => "add_partials", count_first_env => "count_first_env", _pad1 => "_pad1"]),
+        t!("EvalParams", GpuEvalParams, [seed => "seed", first_id => "first_id", ray_base => "ray_base", half => "half", n_active => "n_active", count_first_emission => "count_first_emission", tmin0 => "tmin0", eps_d => "eps_d", k_begin => "k_begin", k_count => "k_count", round_rays => "round_rays", accuracy => "accuracy", n_chunks => "n_chunks", error_floor => "error_floor", add_partials => "add_partials", count_first_env => "count_first_env", keep_paths => "keep_paths"]),
+        t!("ReuseSample", GpuReuseSample, [x => "x", kind => "kind", ng => "ng", _pad0 => "_pad0", ns => "ns", _pad1 => "_pad1", l => "l", _pad2 => "_pad2"]),
+        t!("ReuseParams", GpuReuseParams, [n_records => "n_records", round_rays => "round_rays", n_active => "n_active", member => "member", rid_begin => "rid_begin", rid_count => "rid_count", tmin => "tmin", _pad => "_pad"]),
         t!("EvalAcc", GpuEvalAcc, [s0 => "s0", hmd_n => "hmd_n", s1 => "s1", hmd_inv => "hmd_inv", rot0 => "rot0", n => "n", rot1 => "rot1", error => "error", rot2 => "rot2", live => "live"]),
         t!("DiscParams", GpuDiscParams, [w => "w", h => "h", w2 => "w2", h2 => "h2", levels => "levels", k => "k", density => "density", seed => "seed", pass_index => "pass_index", _pad0 => "_pad0", _pad1 => "_pad1", _pad2 => "_pad2"]),
         t!("Candidate", Candidate, [pos => "pos", footprint => "footprint", normal => "normal", key => "key"]),

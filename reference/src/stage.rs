@@ -25,7 +25,7 @@ pub enum Stage {
     Evaluate,
     /// ic/insert: k-NN, validity-radius and neighbour clamping, octree (§3.7–3.8); on the CPU on every backend
     Insert,
-    /// ic/reuse: path reuse between a batch's records (Bekaert et al. 2002), after the evaluation; CPU only so far
+    /// ic/reuse: path reuse between a batch's records (Bekaert et al. 2002), after the evaluation
     Reuse,
     /// ic/primary: screen-space IC for primary hits (§3.9)
     Primary,
@@ -99,8 +99,7 @@ impl Stage {
             Stage::Evaluate => f("reference/src/ic/evaluate.rs", "gpu/src/ic/evaluate.rs", "shaders/ic/evaluate.wgsl"),
             // insertion stays on the CPU on every backend, as in the paper (k-NN, clamping and the octree rebuild)
             Stage::Insert => StageFiles { cpu: Some("reference/src/ic/cache.rs"), gpu: None, shader: None },
-            // the GPU evaluation keeps no paths to reuse yet: the GPU build refuses `IcParams::reuse_group` > 1
-            Stage::Reuse => StageFiles { cpu: Some("reference/src/ic/reuse.rs"), gpu: None, shader: None },
+            Stage::Reuse => f("reference/src/ic/reuse.rs", "gpu/src/ic/reuse.rs", "shaders/ic/reuse.wgsl"),
             Stage::Primary => f("reference/src/ic/primary.rs", "gpu/src/ic/primary.rs", "shaders/ic/primary.wgsl"),
             // a GPU building block: the CPU sorts with the standard library
             Stage::Sort => StageFiles { cpu: None, gpu: Some("gpu/src/sort.rs"), shader: Some("shaders/sort.wgsl") },

@@ -35,6 +35,9 @@
 @group(1) @binding(9) var<storage, read> cell_off: array<u32>;
 // per active record and chunk: the chunk's share of the sums (EvalAcc's n / error / live unused)
 @group(1) @binding(10) var<storage, read_write> parts: array<EvalAcc>;
+// with eval.keep_paths: per active record (row j of this round) and ray of the round (its stream index rid), the
+// path's first hit for ic/reuse (ic/reuse.wgsl reads the rows after the last round)
+@group(1) @binding(11) var<storage, read_write> reuse_samples: array<ReuseSample>;
 // converge / compact only: the flags (n_active + 1; exclusive scan in place between the two) and the next list
 @group(3) @binding(0) var<storage, read_write> keep: array<u32>;
 @group(3) @binding(1) var<storage, read_write> active_out: array<u32>;
@@ -69,7 +72,26 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         let d = dv.xyz;
         let cell = bitcast<u32>(dv.w);
         let rid = ray_ids[r];
-        let res = trace_path(origin, to_world(frame, d), eval.tmin0, rng_new(eval.seed, id, eval.ray_base + rid), 1u, eval.count_first_emission != 0u, eval.count_first_env != 0u, NO_HIT, true, true);
+        let dir = to_world(frame, d);
+        let res = trace_path(origin, dir, eval.tmin0, rng_new(eval.seed, id, eval.ray_base + rid), 1u, eval.count_first_emission != 0u, eval.count_first_env != 0u, NO_HIT, true, true);
+        if (eval.keep_paths != 0u) {
+            // as evaluate.rs keeps them: a Lambertian hit past the self-hit distance, an escape, else the record's own
+            var s = ReuseSample(vec3<f32>(0.0), REUSE_NONE, vec3<f32>(0.0), 0u, vec3<f32>(0.0), 0u, res.l, 0u);
+            if (max3(res.l) > 0.0) {
+                if (res.first_kind == REUSE_SKY) {
+                    s.kind = REUSE_SKY;
+                    s.x = dir;
+                } else if (res.first_kind == REUSE_POINT && res.first_t > eval.eps_d) {
+                    s.kind = REUSE_POINT;
+                    s.x = res.first_p;
+                    s.ng = res.first_ng;
+                    s.ns = res.first_ns;
+                } else {
+                    s.kind = REUSE_OWN;
+                }
+            }
+            reuse_samples[j * eval.round_rays + rid] = s;
+        }
         if (rid < eval.half) {
             a.s0 += res.l;
         } else {

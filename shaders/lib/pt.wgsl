@@ -12,6 +12,12 @@ struct PathResult {
     lookups: u32,
     misses: u32,
     reused: u32,
+    // the first hit as ic/reuse needs it (pt.rs FirstHit): REUSE_SKY on a miss, REUSE_POINT where the radiance
+    // leaving it is the same in every direction (a Lambertian BSDF, shading normal kept), else REUSE_OWN
+    first_kind: u32,
+    first_p: vec3<f32>,
+    first_ng: vec3<f32>,
+    first_ns: vec3<f32>,
 }
 
 // tmin0: the first segment's tmin (record hemisphere rays start past t ≈ 0, see ic/evaluate.rs)
@@ -20,7 +26,7 @@ struct PathResult {
 // nee_only_last: the last vertex is lit by NEE alone, no BSDF ray after it (PathStart::nee_only_last)
 // stratified_first: the first vertex draws from rng::qmc when pt_params.stratified (PathStart::stratified)
 fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_bounces: u32, count_first_emission: bool, count_first_env: bool, pixel: u32, nee_only_last: bool, stratified_first: bool) -> PathResult {
-    var res = PathResult(vec3<f32>(0.0), f32_inf(), 0u, 0u, 0u, 0u, 0u);
+    var res = PathResult(vec3<f32>(0.0), f32_inf(), 0u, 0u, 0u, 0u, 0u, REUSE_SKY, vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
     var o = o_in;
     var d = d_in;
     var l = vec3<f32>(0.0);
@@ -92,6 +98,15 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
         let frame = frame_new(ns);
         let wo = to_local(frame, wo_w);
         let bsdf = bsdf_new(albedo(mat, sh.uv), mat.metallic, mat.roughness, mat.ior);
+        if (depth == 0u) {
+            // facing() replaced the shading normal where it faced away from wo (pt.rs ns_flipped)
+            let ns_side = select(sh.ns, -sh.ns, dot(sh.ng, wo_w) < 0.0);
+            let kept = dot(ns_side, wo_w) > 0.0;
+            res.first_kind = select(REUSE_OWN, REUSE_POINT, bsdf.p_spec == 0.0 && kept);
+            res.first_p = sh.p;
+            res.first_ng = ng;
+            res.first_ns = ns;
+        }
         let origin = offset_ray_origin(sh.p, ng);
 
         // the IC final render: the pixel's interpolation (ic/primary) or an octree lookup, before NEE (a cached

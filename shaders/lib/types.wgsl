@@ -177,7 +177,7 @@ struct EvalParams {        // gpu::types::GpuEvalParams
     error_floor: f32,      // per-ray luminance floor of the error test (ic::evaluate::error_floor)
     add_partials: u32,     // converge: 1 adds the round's partials; 0 only judges (the first round, once the floor is known)
     count_first_env: u32,  // count the environment where a hemisphere ray misses (IcParams::cache_environment)
-    _pad1: u32,
+    keep_paths: u32,       // 1: write each ray's first hit to `reuse_samples` for ic/reuse (IcParams::reuse_group > 1)
 }
 
 struct EvalAcc {           // gpu::types::GpuEvalAcc: a record's sums (ic::evaluate::Acc)
@@ -191,6 +191,28 @@ struct EvalAcc {           // gpu::types::GpuEvalAcc: a record's sums (ic::evalu
     error: f32,            // odd/even error after the last round
     rot2: vec3<f32>,
     live: u32,             // 1 while active
+}
+
+struct ReuseSample {       // gpu::types::GpuReuseSample: one hemisphere path as ic/reuse sees it (ic::reuse::ReuseSample)
+    x: vec3<f32>,          // REUSE_POINT: the Lambertian first hit; REUSE_SKY: the ray's world direction
+    kind: u32,             // REUSE_NONE (zero radiance: no record counts it), REUSE_OWN, REUSE_POINT, REUSE_SKY
+    ng: vec3<f32>,         // REUSE_POINT: the geometric normal on the side the path came from
+    _pad0: u32,
+    ns: vec3<f32>,         // REUSE_POINT: its shading normal
+    _pad1: u32,
+    l: vec3<f32>,          // the path's radiance
+    _pad2: u32,
+}
+
+struct ReuseParams {       // gpu::types::GpuReuseParams (ic/reuse.wgsl, one per dispatch)
+    n_records: u32,        // records of the batch
+    round_rays: u32,       // sample slots per active record in this round
+    n_active: u32,         // active records (rows) this round
+    member: u32,           // gather: the group position whose samples this dispatch adds
+    rid_begin: u32,        // gather: this dispatch adds slots [rid_begin, rid_begin + rid_count) of each row
+    rid_count: u32,
+    tmin: f32,             // the shadow rays' tmin (the hemisphere rays')
+    _pad: u32,
 }
 
 struct Candidate {         // reference::ic::world::Candidate

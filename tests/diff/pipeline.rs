@@ -100,8 +100,8 @@ fn ic_end_to_end_on_the_gpu_matches_the_cpu_and_the_reference() {
     let d = tmp.path().to_path_buf();
     let run = |b: &str| {
         let o = std::process::Command::new(env!("CARGO_BIN_EXE_irrcache"))
-            // (no path reuse: the GPU has none yet, and the two builds must be the same)
-            .args(["render", "--method", "ic", "--backend", b, "--width", "32", "--spp", "64", "-q", "--ic-rays", "512", "--ic-max-rays", "2048", "--ic-reuse", "0", "-o"])
+            // (path reuse on, as by default: the GPU keeps its paths on the device)
+            .args(["render", "--method", "ic", "--backend", b, "--width", "32", "--spp", "64", "-q", "--ic-rays", "512", "--ic-max-rays", "2048", "--ic-reuse", "8", "-o"])
             .arg(d.join(format!("{b}.exr")))
             .arg("--stats")
             .arg(d.join(format!("{b}.json")))
@@ -111,7 +111,7 @@ fn ic_end_to_end_on_the_gpu_matches_the_cpu_and_the_reference() {
         if b == "gpu" {
             // every stage of the chain ran on the GPU (timestamped), not on a CPU fallback
             let v: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("gpu.json")).unwrap()).unwrap();
-            for stage in ["ic/discontinuity", "ic/dither", "ic/interpolate", "ic/world", "ic/evaluate", "pt"] {
+            for stage in ["ic/discontinuity", "ic/dither", "ic/interpolate", "ic/world", "ic/evaluate", "ic/reuse", "pt"] {
                 assert!(v["gpu"]["stage_seconds"][stage].as_f64().is_some_and(|s| s > 0.0), "{stage} did not run on the GPU: {}", v["gpu"]["stage_seconds"]);
             }
             assert!(v["ic"]["build"]["passes"].as_array().unwrap().iter().any(|p| p["world_records"].as_u64().unwrap() > 0), "the world-space stage added no records");
@@ -125,15 +125,6 @@ fn ic_end_to_end_on_the_gpu_matches_the_cpu_and_the_reference() {
         irrcache::reference::image::Image::read_exr(&d.join(format!("{b}.exr"))).unwrap()
     };
     let (g, c) = (run("gpu"), run("cpu"));
-    // an explicit path reuse on the GPU is refused with the reason, before any output
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_irrcache"))
-        .args(["render", "--method", "ic", "--backend", "gpu", "--width", "16", "--spp", "1", "-q", "--ic-reuse", "8", "-o"])
-        .arg(d.join("reuse.exr"))
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success() && err.contains("--ic-reuse 8") && err.contains("CPU only"), "{err}");
-    assert!(!d.join("reuse.exr").exists(), "no half-written output");
     let same = metrics::psnr_linear(&g, &c);
     // against the Mitsuba reference, downsampled 64 -> 32 by 2x2 means
     let m = irrcache::reference::image::Image::read_exr(&common::fixture("cornell-box/reference/mitsuba-64-mean.exr")).unwrap();

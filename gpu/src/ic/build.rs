@@ -114,6 +114,6 @@ impl IcBackend for GpuBackend<'_> {
     fn evaluate(&self, records: &mut [IcRecord], first_id: u32, params: &IcParams, floor: Option<f64>) -> StageResult<EvalStats> {
         let t = Instant::now();
         let st = stages::ic_evaluate(self.ctx, self.scene, records, first_id, params, &self.cpu.params, self.cpu.lights.scene_radius, Content::Indirect, floor).map_err(fail(Stage::Evaluate, ""))?;
-        Ok(EvalStats { records: st.records, rays_hemisphere: st.rays_hemisphere, seconds: t.elapsed().as_secs_f64(), mean_samples_per_record: st.rays_hemisphere as f64 / st.records.max(1) as f64, floor: st.floor, ..Default::default() })
+        Ok(EvalStats { records: st.records, rays_hemisphere: st.rays_hemisphere, seconds: t.elapsed().as_secs_f64(), mean_samples_per_record: st.rays_hemisphere as f64 / st.records.max(1) as f64, floor: st.floor, reuse: st.reuse, ..Default::default() })
     }
 }

@@ -27,6 +27,8 @@ pub struct GpuEvalStats {
     pub seconds_wall: f64,
     /// the error floor used (`EvalStats::floor`)
     pub floor: f64,
+    /// `ic/reuse` after the last round (with `IcParams::reuse_group` > 1)
+    pub reuse: irrcache_reference::ic::reuse::ReuseStats,
 }
 
 /// Stage `ic/evaluate` on the GPU: the same rounds, sets, random numbers and convergence test as
@@ -111,8 +113,12 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
     let counts_b = storage(ctx, "cell counts", &vec![0u32; n * NCELL], rw())?;
     // the active list, ping-ponged between rounds, and the flags + their scan
     let lists = [storage(ctx, "active list", &(0..n as u32).collect::<Vec<u32>>(), rw())?, storage(ctx, "active list", &vec![0u32; n], rw())?];
-    let keep = storage(ctx, "active flags", &vec![0u32; n + 1], rw())?;
+    let flags = storage(ctx, "active flags", &vec![0u32; n + 1], rw())?;
     let parts_b = storage(ctx, "chunk partials", &vec![GpuEvalAcc::default(); (n * NCELL).min(target.max(n))], rw())?;
+    // ic/reuse: each round's first hits stay on the device (a row of slots per active record) until the last round
+    let keep = params.reuse_group > 1;
+    let no_samples = storage(ctx, "no reuse samples", &[crate::types::GpuReuseSample::default()], rw())?;
+    let mut sample_rounds: Vec<crate::ic::reuse::SampleRound> = vec![];
     let seed = stream_seed(params.seed);
     let eps_d = min_hit_distance(scene_radius);
     let mut round_rays = params.initial_rays.max(2 * params.group_rays).next_power_of_two();
@@ -146,6 +152,13 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
         chunks_per_record.push(n_chunks as u32);
         let cpc = NCELL / n_chunks;
         let longest = (0..n_chunks).map(|c| cell_off[(c + 1) * cpc] - cell_off[c * cpc]).max().unwrap_or(0);
+        let samples_b = if keep {
+            let size = n_active as u64 * round_rays as u64 * std::mem::size_of::<crate::types::GpuReuseSample>() as u64;
+            ctx.check_size("path reuse samples (--ic-reuse 0 keeps none)", size)?;
+            ctx.device.create_buffer(&wgpu::BufferDescriptor { label: Some("reuse samples"), size, usage: wgpu::BufferUsages::STORAGE | rw(), mapped_at_creation: false })
+        } else {
+            no_samples.clone()
+        };
         let db = storage(ctx, "hemisphere sets", &sorted, rw())?;
         let ib = storage(ctx, "ray ids", &ray_ids, rw())?;
         let ob = storage(ctx, "cell offsets", &cell_off, rw())?;
@@ -168,7 +181,7 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
             error_floor: error_floor as f32,
             add_partials: add_partials as u32,
             count_first_env: (content == Content::Total || params.cache_environment) as u32,
-            _pad1: 0,
+            keep_paths: keep as u32,
         };
         let list = &lists[cur];
         let mut batch = ctx.batch(LABEL);
@@ -177,7 +190,7 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
         let mut k0 = 0;
         while k0 < longest {
             let epb = storage(ctx, "eval params", &[ep(k0, 0.0, true)], rw())?;
-            let bg = ctx.bind(&p, STAGE, &[&pb, &epb, &rec_b, list, &db, &accs_b, &cells_b, &counts_b, &ib, &ob, &parts_b])?;
+            let bg = ctx.bind(&p, STAGE, &[&pb, &epb, &rec_b, list, &db, &accs_b, &cells_b, &counts_b, &ib, &ob, &parts_b, &samples_b])?;
             batch.dispatch(&p, &[&gs.bind_group, &bg, &none.bind_group], wg_chunks, LABEL);
             k0 += slice;
             in_batch += 1;
@@ -188,9 +201,9 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
                 in_batch = 0;
             }
         }
-        let bx = ctx.bind(&pc, STEP, &[&keep, &lists[1 - cur]])?;
+        let bx = ctx.bind(&pc, STEP, &[&flags, &lists[1 - cur]])?;
         let epb = storage(ctx, "eval params", &[ep(0, floor.unwrap_or(0.0), true)], rw())?;
-        let bg = ctx.bind(&pc, STAGE, &[&pb, &epb, &rec_b, list, &db, &accs_b, &cells_b, &counts_b, &ib, &ob, &parts_b])?;
+        let bg = ctx.bind(&pc, STAGE, &[&pb, &epb, &rec_b, list, &db, &accs_b, &cells_b, &counts_b, &ib, &ob, &parts_b, &samples_b])?;
         batch.dispatch(&pc, &[&gs.bind_group, &bg, &none.bind_group, &bx], wg, LABEL);
         if floor.is_none() {
             // the first round of the build's first batch: its sums set the floor (as on the CPU), then converge
@@ -201,13 +214,16 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
             floor = Some(f);
             batch = ctx.batch(LABEL);
             let epb = storage(ctx, "eval params", &[ep(0, f, false)], rw())?;
-            let bg = ctx.bind(&pc, STAGE, &[&pb, &epb, &rec_b, list, &db, &accs_b, &cells_b, &counts_b, &ib, &ob, &parts_b])?;
+            let bg = ctx.bind(&pc, STAGE, &[&pb, &epb, &rec_b, list, &db, &accs_b, &cells_b, &counts_b, &ib, &ob, &parts_b, &samples_b])?;
             batch.dispatch(&pc, &[&gs.bind_group, &bg, &none.bind_group, &bx], wg, LABEL);
         }
-        sorter.scan(ctx, &mut batch, &keep, n_active)?;
+        sorter.scan(ctx, &mut batch, &flags, n_active)?;
         batch.dispatch(&pk, &[&gs.bind_group, &bg, &none.bind_group, &bx], wg, LABEL);
         st.seconds_gpu += batch.submit()?;
-        let next = ctx.read_range::<u32>(&keep, n_active as usize, 1)?[0];
+        let next = ctx.read_range::<u32>(&flags, n_active as usize, 1)?[0];
+        if keep {
+            sample_rounds.push(crate::ic::reuse::SampleRound { samples: samples_b, list: ctx.read(list, n_active as usize)?, round_rays });
+        }
         st.active_per_round.push(n_active);
         st.rays_hemisphere += round_rays as u64 * n_active as u64;
         st.rounds += 1;
@@ -246,6 +262,14 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
             a.cell_n[c] = counts[i * NCELL + c];
         }
         finish(rec, &a, params);
+    }
+    if keep {
+        let n_rays: Vec<u32> = accs.iter().map(|g| g.n).collect();
+        let (e, rst) = crate::ic::reuse::reuse_rounds(ctx, gs, &rec_b, records, &n_rays, &sample_rounds, params.reuse_group as usize, eps_d * 10.0)?;
+        for (r, e) in records.iter_mut().zip(e) {
+            irrcache_reference::ic::reuse::set_irradiance(r, e);
+        }
+        st.reuse = rst;
     }
     st.seconds_wall = t0.elapsed().as_secs_f64();
     st.rays_per_invocation = slice;

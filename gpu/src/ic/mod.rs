@@ -6,4 +6,5 @@ pub mod discontinuity;
 pub mod evaluate;
 pub mod interpolate;
 pub mod primary;
+pub mod reuse;
 pub mod world;

@@ -126,6 +126,25 @@ pub enum Content {
 /// (= r_unclamped clamped to [r_min, r_max]), gradients. `floor`: the build's error floor (`EvalStats::floor` of its
 /// first batch), or None to derive it from this batch's first round.
 pub fn evaluate(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, params: &IcParams, content: Content, floor: Option<f64>) -> EvalStats {
+    let keep_paths = params.reuse_group > 1;
+    let (mut stats, paths, n) = evaluate_rounds(records, first_id, ctx, params, content, floor, keep_paths);
+    if keep_paths {
+        let eps_d = min_hit_distance(ctx.lights.scene_radius);
+        stats.reuse = reuse(records, &paths, &n, ctx.caster, params.reuse_group as usize, eps_d * 10.0);
+        stats.rays_total += stats.reuse.rays;
+        stats.seconds += stats.reuse.seconds;
+    }
+    stats
+}
+
+/// `evaluate` without `ic/reuse`, returning what it would reuse: each record's paths with non-zero radiance (in
+/// ray order) and its ray count (the input of `reuse::reuse`, and of its GPU twin's stage test).
+pub fn evaluate_with_paths(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, params: &IcParams, content: Content, floor: Option<f64>) -> (EvalStats, Vec<Vec<ReuseSample>>, Vec<u32>) {
+    evaluate_rounds(records, first_id, ctx, params, content, floor, true)
+}
+
+#[allow(clippy::type_complexity)]
+fn evaluate_rounds(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, params: &IcParams, content: Content, floor: Option<f64>, keep_paths: bool) -> (EvalStats, Vec<Vec<ReuseSample>>, Vec<u32>) {
     let mut floor = floor;
     let t0 = Instant::now();
     let mut accs: Vec<Acc> = (0..records.len()).map(|_| Acc::new()).collect();
@@ -138,7 +157,6 @@ pub fn evaluate(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, params
         Content::Total => PathStart { diffuse_bounces: 1, count_first_emission: true, count_first_environment: true, pixel: None, nee_only_last: true, stratified: true },
     };
     let seed = stream_seed(params.seed);
-    let keep_paths = params.reuse_group > 1;
     let mut stats = EvalStats { records: records.len(), ..Default::default() };
     let mut counters = Counters::default();
     let mut round_rays = params.initial_rays.max(2 * params.group_rays).next_power_of_two();
@@ -229,18 +247,14 @@ pub fn evaluate(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, params
         finish(rec, a, params);
         total_samples += a.n as u64;
     }
-    if keep_paths {
-        let paths: Vec<Vec<ReuseSample>> = accs.iter_mut().map(|a| std::mem::take(&mut a.reuse)).collect();
-        let n: Vec<u32> = accs.iter().map(|a| a.n).collect();
-        stats.reuse = reuse(records, &paths, &n, ctx.caster, params.reuse_group as usize, eps_d * 10.0);
-        counters.shadow += stats.reuse.rays;
-    }
+    let paths: Vec<Vec<ReuseSample>> = accs.iter_mut().map(|a| std::mem::take(&mut a.reuse)).collect();
+    let n: Vec<u32> = accs.iter().map(|a| a.n).collect();
     stats.rays_hemisphere = total_samples;
     stats.rays_total = counters.closest + counters.shadow;
     stats.seconds = t0.elapsed().as_secs_f64();
     stats.mean_samples_per_record = total_samples as f64 / records.len().max(1) as f64;
     stats.floor = floor.unwrap_or(0.0);
-    stats
+    (stats, paths, n)
 }
 
 /// Irradiance, radius, gradients of a record from its sums (shared by the CPU and GPU evaluations).

@@ -61,19 +61,9 @@ fn default_error_floor() -> f32 {
 fn default_translational_scale() -> f32 {
     1.0
 }
-/// `--ic-reuse`'s default on the CPU (`IcParams::reuse_group`; the library's default stays 0, which the GPU build
-/// can run, so that every GPU ≡ CPU comparison holds)
+/// `--ic-reuse`'s default, on both backends (`IcParams::reuse_group`; the library's default stays 0, the paper's
+/// plain evaluation, which the closed-form and stage tests are written for)
 pub const REUSE_GROUP: u32 = 16;
-
-/// The path-reuse group of a build with no `--ic-reuse` given: `REUSE_GROUP` on the CPU, 0 on the GPU (which has
-/// no path reuse yet).
-pub fn default_reuse_group(gpu: bool) -> u32 {
-    if gpu {
-        0
-    } else {
-        REUSE_GROUP
-    }
-}
 /// `IcParams::translational_scale` of a new build
 pub const TRANSLATIONAL_SCALE: f32 = 0.7;
 

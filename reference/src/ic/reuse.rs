@@ -80,7 +80,7 @@ pub fn reuse(records: &mut [IcRecord], samples: &[Vec<ReuseSample>], n: &[u32], 
 
 /// A record's E from its group. Its gradients stay its own, except that the translational one is shortened where
 /// the new E is below the bound |∇ₜE|·R_unclamped ≤ E that `evaluate::finish` set (and a cache file is checked for).
-fn set_irradiance(r: &mut IcRecord, e: Vec3) {
+pub fn set_irradiance(r: &mut IcRecord, e: Vec3) {
     for c in 0..3 {
         r.e[c] = e[c];
         let g = &mut r.grad_t[c];

@@ -1,0 +1,113 @@
+//! Stage `ic/reuse` (gpu/src/ic/reuse.rs, shaders/ic/reuse.wgsl): on the CPU's own samples, ≥ 97 % of records
+//! with E within 1e-4 relative and every record within 1 % (f32 vs f64 sums; a shadow ray that grazes an edge can
+//! go either way between Embree and the GPU's BVH), shadow rays and counted samples within 0.5 %. Scenes that give
+//! all three kinds of sample: Lambertian hits, the sky, a glossy floor's own ones. End to end, the GPU evaluation
+//! with reuse (its first hits kept on the device) against the CPU's: ≥ 95 % of records within 1e-3.
+use super::*;
+use irrcache::reference::ic::{
+    evaluate::{evaluate, evaluate_with_paths, min_hit_distance, Content},
+    reuse::{reuse, ReuseSample},
+    IcParams, IcRecord,
+};
+use irrcache::reference::pt::PtContext;
+
+/// Records at every `step`-th hit pixel of a `px`² G-buffer.
+fn records_of(s: &irrcache::reference::scene::Scene, c: &dyn accel::RayCaster, cam: &irrcache::reference::scene::Camera, px: u32, step: usize) -> Vec<IcRecord> {
+    let g = gbuffer(s, c, cam, px, px);
+    g.pixels.iter().filter(|p| p.hit()).step_by(step).map(|p| IcRecord::new(p.p(), p.n(), 0.01, 0.2)).collect()
+}
+
+fn rel(a: f32, b: f32) -> f32 {
+    (a - b).abs() / a.abs().max(1e-6)
+}
+
+#[test]
+fn ic_reuse_matches_the_cpu_on_the_same_samples() {
+    let Some(ctx) = gpu() else { return };
+    let mut kinds = [0usize; 3];
+    for (file, env) in [("cornell-box/cornell-box.gltf", None), ("stability/skylight.gltf", SKY), ("stability/glossy-floor.gltf", None)] {
+        let (s, c, l, cam) = fixture_scene(file, env);
+        let pctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
+        let params = IcParams { initial_rays: 256, max_round_rays: 256, cache_environment: env.is_some(), ..Default::default() };
+        let mut recs = records_of(&s, c.as_ref(), &cam, 16, 3);
+        let (_, samples, n) = evaluate_with_paths(&mut recs, 0, &pctx, &params, Content::Indirect, None);
+        for v in &samples {
+            for x in v {
+                kinds[match x {
+                    ReuseSample::Point { .. } => 0,
+                    ReuseSample::Sky { .. } => 1,
+                    ReuseSample::Own { .. } => 2,
+                }] += 1;
+            }
+        }
+        let tmin = min_hit_distance(l.scene_radius) * 10.0;
+        let gs = GpuScene::upload(&ctx, &s).unwrap();
+        for g in [16usize, 5] {
+            let mut cpu = recs.clone();
+            let cst = reuse(&mut cpu, &samples, &n, c.as_ref(), g, tmin);
+            let mut gpu = recs.clone();
+            let gst = stages::ic_reuse(&ctx, &gs, &mut gpu, &samples, &n, g, tmin).unwrap();
+            eprintln!("{file} G {g}: {} records, cpu {cst:?}\n  gpu {gst:?}", cpu.len());
+            assert_eq!(cst.groups, gst.groups);
+            assert!(cst.rays > 0 && (cst.rays as f64 - gst.rays as f64).abs() <= 5e-3 * cst.rays as f64, "shadow rays: cpu {} gpu {}", cst.rays, gst.rays);
+            assert!((cst.mean_samples_per_record - gst.mean_samples_per_record).abs() <= 5e-3 * cst.mean_samples_per_record, "samples counted per record");
+            let mut close = 0;
+            for (i, (a, b)) in cpu.iter().zip(&gpu).enumerate() {
+                let d = (0..3).map(|k| if (a.e[k] - b.e[k]).abs() < 1e-6 { 0.0 } else { rel(a.e[k], b.e[k]) }).fold(0.0f32, f32::max);
+                if d <= 1e-4 {
+                    close += 1;
+                } else {
+                    eprintln!("  record {i}: cpu {:?} gpu {:?} ({d:.2e})", a.e, b.e);
+                }
+                assert!(d <= 1e-2, "{file}: record {i}: cpu {:?} gpu {:?}", a.e, b.e);
+                // the gradients follow the CPU's rule (shortened where E fell below their bound)
+                for k in 0..3 {
+                    for x in 0..3 {
+                        assert!((a.grad_t[k][x] - b.grad_t[k][x]).abs() <= 1e-2 * a.grad_t[k][x].abs().max(1e-3), "{file}: record {i} gradient");
+                    }
+                }
+            }
+            if close * 100 < 97 * cpu.len() {
+                let v = |r: &[IcRecord]| r.iter().map(|x| x.e).collect::<Vec<_>>();
+                common::compare(&common::at(Stage::Reuse, file), &v(&cpu), &v(&gpu), |a, b| a == b);
+            }
+            assert!(close * 100 >= 97 * cpu.len(), "{file}: only {close} of {} records agree", cpu.len());
+        }
+    }
+    assert!(kinds.iter().all(|&k| k > 0), "the scenes must give every kind of sample (point, sky, own): {kinds:?}");
+}
+
+#[test]
+fn ic_evaluate_with_reuse_matches_the_cpu() {
+    // the GPU keeps its rounds' first hits on the device and reuses them after the last round; two rounds, so
+    // that records converge between them (rows of different rounds)
+    let Some(ctx) = gpu() else { return };
+    let (s, c, l, cam) = fixture_scene("cornell-box/cornell-box.gltf", None);
+    let pctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
+    let params = IcParams { initial_rays: 256, max_round_rays: 1024, accuracy: 0.05, reuse_group: 8, ..Default::default() };
+    let batch = records_of(&s, c.as_ref(), &cam, 12, 3);
+    let mut cpu = batch.clone();
+    let cst = evaluate(&mut cpu, 100, &pctx, &params, Content::Indirect, None);
+    let gs = GpuScene::upload(&ctx, &s).unwrap();
+    let mut gpu = batch;
+    let st = stages::ic_evaluate(&ctx, &gs, &mut gpu, 100, &params, &pctx.params, l.scene_radius, Content::Indirect, None).unwrap();
+    eprintln!("cpu {:?} rounds {:?}\ngpu {:?} active {:?}", cst.reuse, cst.rounds.iter().map(|r| r.active_records).collect::<Vec<_>>(), st.reuse, st.active_per_round);
+    assert!(st.active_per_round.len() >= 2 && st.active_per_round.windows(2).any(|w| w[1] < w[0]), "the test must reuse rows of several rounds: {:?}", st.active_per_round);
+    assert_eq!(cst.reuse.groups, st.reuse.groups);
+    assert!(cst.reuse.rays > 0 && (cst.reuse.rays as f64 - st.reuse.rays as f64).abs() <= 0.02 * cst.reuse.rays as f64, "shadow rays: cpu {} gpu {}", cst.reuse.rays, st.reuse.rays);
+    let mut close = 0;
+    for (i, (a, b)) in cpu.iter().zip(&gpu).enumerate() {
+        let ok = a.samples == b.samples && (0..3).all(|k| rel(a.e[k], b.e[k]) <= 1e-3 || (a.e[k] - b.e[k]).abs() < 1e-5);
+        if ok {
+            close += 1;
+        } else {
+            eprintln!("record {i}: cpu e {:?} n {} | gpu e {:?} n {}", a.e, a.samples, b.e, b.samples);
+        }
+    }
+    eprintln!("ic/evaluate + ic/reuse: {close} of {} records agree", cpu.len());
+    assert!(close * 100 >= 95 * cpu.len(), "only {close} of {} records agree", cpu.len());
+    // and reuse changed them: the test compares the reused values, not the plain estimates
+    let mut plain = cpu.clone();
+    evaluate(&mut plain, 100, &pctx, &IcParams { reuse_group: 0, ..params }, Content::Indirect, None);
+    assert!(plain.iter().zip(&gpu).filter(|(a, b)| rel(a.e[1], b.e[1]) > 1e-2).count() * 2 > gpu.len(), "reuse changed too few records");
+}
