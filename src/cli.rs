@@ -268,6 +268,10 @@ pub struct IcArgs {
     /// balance heuristic; 0 or 1: off), 0 to 64
     #[arg(long, default_value_t = crate::reference::ic::record::REUSE_GROUP, value_name = "G")]
     pub ic_reuse: u32,
+    /// path reuse runs on a batch of records only where their mean relative standard error of irradiance is above
+    /// this, 0 to 1 (0: on every batch)
+    #[arg(long, default_value_t = crate::reference::ic::IcParams::default().reuse_min_error, value_name = "X")]
+    pub ic_reuse_min_error: f32,
     /// build the cache at this fraction of the image's width and height (above 0, at most 1): fewer, larger
     /// records, a lower PSNR sooner; the final render stays at full size
     #[arg(long, default_value_t = crate::reference::ic::build::BuildParams::default().resolution_scale, value_name = "S")]
@@ -321,6 +325,7 @@ impl IcArgs {
         b.ic.round_growth = self.ic_round_growth;
         b.ic.error_floor = self.ic_error_floor;
         b.ic.reuse_group = self.ic_reuse;
+        b.ic.reuse_min_error = self.ic_reuse_min_error;
         b.max_passes = self.ic_max_passes;
         b.min_candidates = self.ic_min_candidates;
         b.r_min_px = self.ic_min_spacing;
@@ -537,6 +542,10 @@ pub fn check_ranges(cli: &Cli) -> Result<()> {
             }
             within("--ic-error-floor", ic.ic_error_floor, 0.0, 100.0)?;
             within("--ic-reuse", ic.ic_reuse, 0, 64)?;
+            if !ic.ic_reuse_min_error.is_finite() {
+                bail!("--ic-reuse-min-error {} is not a finite number", ic.ic_reuse_min_error);
+            }
+            within("--ic-reuse-min-error", ic.ic_reuse_min_error, 0.0, 1.0)?;
             above("--ic-world-paths", ic.ic_world_paths as f64, 0.0, 64.0)?;
             above("--ic-build-scale", ic.ic_build_scale as f64, 0.0, 1.0)?;
             if !ic.ic_first_density.is_finite() {
@@ -602,9 +611,9 @@ pub fn parse_crop(s: &str) -> Result<crate::reference::pt::Window> {
 
 /// The irradiance-cache build flags a `render` command line sets: with `--ic-load` nothing is built, so these are
 /// ignored (and said to be).
-pub const IC_BUILD_FLAGS: [&str; 22] = [
+pub const IC_BUILD_FLAGS: [&str; 23] = [
     "ic_accuracy", "ic_max_passes", "ic_min_candidates", "ic_kappa", "ic_radius_scale", "ic_min_spacing", "ic_max_spacing",
-    "ic_clamp_k", "ic_clamp_angle", "ic_neighbour_clamping", "ic_no_gradients", "ic_no_translational_gradient", "ic_no_environment", "ic_rays", "ic_max_rays", "ic_round_growth", "ic_error_floor", "ic_reuse", "ic_world_paths", "ic_build_scale",
+    "ic_clamp_k", "ic_clamp_angle", "ic_neighbour_clamping", "ic_no_gradients", "ic_no_translational_gradient", "ic_no_environment", "ic_rays", "ic_max_rays", "ic_round_growth", "ic_error_floor", "ic_reuse", "ic_reuse_min_error", "ic_world_paths", "ic_build_scale",
     "ic_first_density", "ic_first_thresholds",
 ];
 

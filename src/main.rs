@@ -136,7 +136,14 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
                         }
                     };
                     let reuse = match (cp.reuse_group, ic.build.as_ref()) {
-                        (g, Some(b)) if g > 1 => format!(", path reuse in groups of {g}: {:.2} s, {} shadow rays", b.seconds_reuse, b.reuse_rays),
+                        (g, Some(b)) if g > 1 => format!(
+                            ", path reuse in groups of {g} on {} of {} batches (the rest quieter than {}): {:.2} s, {} shadow rays",
+                            b.reuse_batches,
+                            b.reuse_batches + b.reuse_batches_skipped,
+                            cp.reuse_min_error,
+                            b.seconds_reuse,
+                            b.reuse_rays
+                        ),
                         (g, None) if g > 1 => format!(", path reuse in groups of {g}"),
                         _ => String::new(),
                     };

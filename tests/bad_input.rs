@@ -501,6 +501,8 @@ fn numeric_flags_are_range_checked() {
         ("--ic-first-thresholds", "2,-1,0"),
         ("--ic-first-thresholds", "0.5,inf"),
         ("--ic-reuse", "65"),
+        ("--ic-reuse-min-error", "1.5"),
+        ("--ic-reuse-min-error", "nan"),
     ] {
         cli_refuses(&["render", "--method", "ic", flag, v, "-q", "-o", o], &[flag]);
     }

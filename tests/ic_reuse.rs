@@ -20,9 +20,9 @@ fn ctx_parts(s: &Scene) -> (Box<dyn accel::RayCaster>, Lights) {
 }
 
 
-/// `rays` per record, every record the same (one round, no early stop).
+/// `rays` per record, every record the same (one round, no early stop), reuse on every batch.
 fn fixed(rays: u32, reuse_group: u32) -> IcParams {
-    IcParams { initial_rays: rays, max_round_rays: rays, reuse_group, ..Default::default() }
+    IcParams { initial_rays: rays, max_round_rays: rays, reuse_group, reuse_min_error: 0.0, ..Default::default() }
 }
 
 #[test]
@@ -90,10 +90,19 @@ fn reuse_keeps_the_expectation_and_lowers_the_noise_on_the_cornell_box() {
     let (truth, _) = run(fixed(16384, 0));
     let (plain, _) = run(fixed(128, 0));
     let (reused, st) = run(fixed(128, 8));
+    // the batch's own noise figure, which decides whether it reuses (IcParams::reuse_min_error), and a batch
+    // quieter than the bound keeps its plain estimates
+    let (quiet, sq) = run(IcParams { reuse_min_error: (st.reuse.mean_rel_error * 1.01) as f32, ..fixed(128, 8) });
+    assert!(sq.reuse.skipped && sq.reuse.rays == 0 && !st.reuse.skipped);
+    assert_eq!(quiet, plain, "a skipped batch keeps the plain evaluation");
+    let (_, sn) = run(IcParams { reuse_min_error: (st.reuse.mean_rel_error * 0.99) as f32, ..fixed(128, 8) });
+    assert!(!sn.reuse.skipped && sn.reuse.rays == st.reuse.rays);
     let lum = |r: &IcRecord| luminance(r.irradiance()) as f64;
     let rms = |v: &[IcRecord]| (v.iter().zip(&truth).map(|(a, t)| ((lum(a) - lum(t)) / lum(t)).powi(2)).sum::<f64>() / v.len() as f64).sqrt();
     let mean_ratio = |v: &[IcRecord]| v.iter().map(lum).sum::<f64>() / truth.iter().map(lum).sum::<f64>();
     let (e0, e1) = (rms(&plain), rms(&reused));
+    // the noise figure estimates the records' real error (mean s.e. against the rms error to 16k rays)
+    assert!((0.6..1.5).contains(&(st.reuse.mean_rel_error / e0)), "mean relative s.e. {} vs rms relative error {e0}", st.reuse.mean_rel_error);
     eprintln!("{} records; rms relative error {e0:.4} plain, {e1:.4} reused ({} shadow rays); mean ratio {:.4} / {:.4}", batch.len(), st.reuse.rays, mean_ratio(&plain), mean_ratio(&reused));
     assert!(batch.len() > 100 && truth.iter().all(|t| lum(t) > 0.0));
     assert!(e1 < 0.75 * e0, "path reuse must cut the records' error: {e0} -> {e1}");

@@ -206,6 +206,11 @@ pub struct GpuEvalAcc {
     pub rot2: [f32; 3],
     /// 1 while active
     pub live: u32,
+    /// Σ luminance(L)² (`ic::evaluate::mean_rel_error`)
+    pub s2: f32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+    pub _pad2: u32,
 }
 
 /// The world-space stage's parameters (`ic/world.wgsl`).
@@ -281,7 +286,7 @@ pub fn fields() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
         t!("EvalParams", GpuEvalParams, [seed => "seed", first_id => "first_id", ray_base => "ray_base", half => "half", n_active => "n_active", count_first_emission => "count_first_emission", tmin0 => "tmin0", eps_d => "eps_d", k_begin => "k_begin", k_count => "k_count", round_rays => "round_rays", accuracy => "accuracy", n_chunks => "n_chunks", error_floor => "error_floor", add_partials => "add_partials", count_first_env => "count_first_env", keep_paths => "keep_paths"]),
         t!("ReuseSample", GpuReuseSample, [x => "x", kind => "kind", ng => "ng", _pad0 => "_pad0", ns => "ns", _pad1 => "_pad1", l => "l", _pad2 => "_pad2"]),
         t!("ReuseParams", GpuReuseParams, [n_records => "n_records", round_rays => "round_rays", n_active => "n_active", member => "member", rid_begin => "rid_begin", rid_count => "rid_count", tmin => "tmin", _pad => "_pad"]),
-        t!("EvalAcc", GpuEvalAcc, [s0 => "s0", hmd_n => "hmd_n", s1 => "s1", hmd_inv => "hmd_inv", rot0 => "rot0", n => "n", rot1 => "rot1", error => "error", rot2 => "rot2", live => "live"]),
+        t!("EvalAcc", GpuEvalAcc, [s0 => "s0", hmd_n => "hmd_n", s1 => "s1", hmd_inv => "hmd_inv", rot0 => "rot0", n => "n", rot1 => "rot1", error => "error", rot2 => "rot2", live => "live", s2 => "s2", _pad0 => "_pad0", _pad1 => "_pad1", _pad2 => "_pad2"]),
         t!("DiscParams", GpuDiscParams, [w => "w", h => "h", w2 => "w2", h2 => "h2", levels => "levels", k => "k", density => "density", seed => "seed", pass_index => "pass_index", _pad0 => "_pad0", _pad1 => "_pad1", _pad2 => "_pad2"]),
         t!("Candidate", Candidate, [pos => "pos", footprint => "footprint", normal => "normal", key => "key"]),
         t!("WorldInfo", GpuWorldInfo, [lo => "lo", inv => "inv", seed => "seed", pass_index => "pass_index", n_paths => "n_paths", max_depth => "max_depth", cluster_px => "cluster_px", cos_max => "cos_max", per_cluster => "per_cluster", max_cluster => "max_cluster"]),

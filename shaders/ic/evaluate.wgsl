@@ -92,6 +92,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             }
             reuse_samples[j * eval.round_rays + rid] = s;
         }
+        let lum = luminance(res.l);
+        a.s2 += lum * lum;
         if (rid < eval.half) {
             a.s0 += res.l;
         } else {
@@ -135,6 +137,7 @@ fn converge(@builtin(global_invocation_id) gid: vec3<u32>) {
             let p = parts[gid.x * eval.n_chunks + ch];
             a.s0 += p.s0;
             a.s1 += p.s1;
+            a.s2 += p.s2;
             a.rot0 += p.rot0;
             a.rot1 += p.rot1;
             a.rot2 += p.rot2;

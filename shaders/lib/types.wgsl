@@ -191,6 +191,10 @@ struct EvalAcc {           // gpu::types::GpuEvalAcc: a record's sums (ic::evalu
     error: f32,            // odd/even error after the last round
     rot2: vec3<f32>,
     live: u32,             // 1 while active
+    s2: f32,               // Σ luminance(L)² (ic::evaluate::mean_rel_error)
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 struct ReuseSample {       // gpu::types::GpuReuseSample: one hemisphere path as ic/reuse sees it (ic::reuse::ReuseSample)

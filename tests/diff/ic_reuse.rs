@@ -84,7 +84,7 @@ fn ic_evaluate_with_reuse_matches_the_cpu() {
     let Some(ctx) = gpu() else { return };
     let (s, c, l, cam) = fixture_scene("cornell-box/cornell-box.gltf", None);
     let pctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
-    let params = IcParams { initial_rays: 256, max_round_rays: 1024, accuracy: 0.05, reuse_group: 8, ..Default::default() };
+    let params = IcParams { initial_rays: 256, max_round_rays: 1024, accuracy: 0.05, reuse_group: 8, reuse_min_error: 0.0, ..Default::default() };
     let batch = records_of(&s, c.as_ref(), &cam, 12, 3);
     let mut cpu = batch.clone();
     let cst = evaluate(&mut cpu, 100, &pctx, &params, Content::Indirect, None);
@@ -106,6 +106,15 @@ fn ic_evaluate_with_reuse_matches_the_cpu() {
     }
     eprintln!("ic/evaluate + ic/reuse: {close} of {} records agree", cpu.len());
     assert!(close * 100 >= 95 * cpu.len(), "only {close} of {} records agree", cpu.len());
+    // both measure the batch's noise alike (f32 vs f64 sums), and so decide alike
+    assert!((cst.reuse.mean_rel_error - st.reuse.mean_rel_error).abs() <= 1e-4 * cst.reuse.mean_rel_error, "noise figure: cpu {} gpu {}", cst.reuse.mean_rel_error, st.reuse.mean_rel_error);
+    for bound in [0.5, 1.5] {
+        let p = IcParams { reuse_min_error: (bound * cst.reuse.mean_rel_error) as f32, ..params };
+        let mut g2 = records_of(&s, c.as_ref(), &cam, 12, 3);
+        let s2 = stages::ic_evaluate(&ctx, &gs, &mut g2, 100, &p, &pctx.params, l.scene_radius, Content::Indirect, None).unwrap();
+        assert_eq!(s2.reuse.skipped, bound > 1.0, "the GPU's decision at {bound} × the noise figure");
+        assert_eq!(s2.reuse.rays > 0, bound < 1.0);
+    }
     // and reuse changed them: the test compares the reused values, not the plain estimates
     let mut plain = cpu.clone();
     evaluate(&mut plain, 100, &pctx, &IcParams { reuse_group: 0, ..params }, Content::Indirect, None);

@@ -101,7 +101,7 @@ fn ic_end_to_end_on_the_gpu_matches_the_cpu_and_the_reference() {
     let run = |b: &str| {
         let o = std::process::Command::new(env!("CARGO_BIN_EXE_irrcache"))
             // (path reuse on, as by default: the GPU keeps its paths on the device)
-            .args(["render", "--method", "ic", "--backend", b, "--width", "32", "--spp", "64", "-q", "--ic-rays", "512", "--ic-max-rays", "2048", "--ic-reuse", "8", "-o"])
+            .args(["render", "--method", "ic", "--backend", b, "--width", "32", "--spp", "64", "-q", "--ic-rays", "512", "--ic-max-rays", "2048", "--ic-reuse", "8", "--ic-reuse-min-error", "0", "-o"])
             .arg(d.join(format!("{b}.exr")))
             .arg("--stats")
             .arg(d.join(format!("{b}.json")))

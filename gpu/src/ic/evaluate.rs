@@ -7,6 +7,8 @@ use crate::GpuError;
 use irrcache_reference::ic::{evaluate::Content, IcParams, IcRecord};
 use irrcache_reference::pt::PtParams;
 use glam::Vec3;
+use irrcache_reference::ic::reuse::ReuseStats;
+use irrcache_reference::sampling::luminance;
 use std::time::Instant;
 use crate::dispatch::*;
 use crate::ic::cache::*;
@@ -249,6 +251,7 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
     for (i, (rec, g)) in records.iter_mut().zip(&accs).enumerate() {
         let mut a = Acc::new();
         a.s = [Vec3::from(g.s0).as_dvec3(), Vec3::from(g.s1).as_dvec3()];
+        a.s2 = g.s2 as f64;
         a.n = g.n;
         a.hmd_n = g.hmd_n;
         a.hmd_inv = g.hmd_inv as f64;
@@ -263,13 +266,17 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
         }
         finish(rec, &a, params);
     }
-    if keep {
+    let err = irrcache_reference::ic::evaluate::mean_rel_error(accs.iter().map(|g| (luminance(Vec3::from(g.s0) + Vec3::from(g.s1)) as f64, g.s2 as f64, g.n)));
+    st.reuse.mean_rel_error = err;
+    if keep && !irrcache_reference::ic::evaluate::reuses(params, err) {
+        st.reuse.skipped = true;
+    } else if keep {
         let n_rays: Vec<u32> = accs.iter().map(|g| g.n).collect();
         let (e, rst) = crate::ic::reuse::reuse_rounds(ctx, gs, &rec_b, records, &n_rays, &sample_rounds, params.reuse_group as usize, eps_d * 10.0)?;
         for (r, e) in records.iter_mut().zip(e) {
             irrcache_reference::ic::reuse::set_irradiance(r, e);
         }
-        st.reuse = rst;
+        st.reuse = ReuseStats { mean_rel_error: err, ..rst };
     }
     st.seconds_wall = t0.elapsed().as_secs_f64();
     st.rays_per_invocation = slice;

@@ -97,6 +97,9 @@ pub struct BuildStats {
     /// the part of `seconds_evaluate` spent in `ic/reuse`, and its shadow rays (0 without path reuse)
     pub seconds_reuse: f64,
     pub reuse_rays: u64,
+    /// batches that reused their paths, and those skipped as quieter than `IcParams::reuse_min_error`
+    pub reuse_batches: usize,
+    pub reuse_batches_skipped: usize,
     pub seconds_insert: f64,
     pub seconds_other: f64,
     /// parts of `seconds_other`: the G-buffer, the discontinuity pyramids + dithering, the screen-space
@@ -241,6 +244,8 @@ pub fn create_ic_with(ctx: &PtContext, view: View, bp: &BuildParams, dump: Optio
         st.seconds_evaluate += s.seconds_evaluate;
         st.seconds_reuse += s.evaluate.reuse.seconds;
         st.reuse_rays += s.evaluate.reuse.rays;
+        st.reuse_batches += (s.evaluate.reuse.groups > 0) as usize;
+        st.reuse_batches_skipped += s.evaluate.reuse.skipped as usize;
         st.seconds_insert += s.seconds_knn + s.seconds_validity_clamp + s.seconds_neighbour_clamp + s.seconds_gradient_fit + s.seconds_octree;
         st.inserts.push(s);
         Ok(())

@@ -67,6 +67,8 @@ pub fn stream_seed(seed: u32) -> u32 {
 #[derive(Clone)]
 pub struct Acc {
     pub s: [DVec3; 2],
+    /// Σ luminance(L)² over all rays (the standard error of `mean_rel_error`)
+    pub s2: f64,
     pub n: u32,
     pub hmd_n: u32,
     pub hmd_inv: f64,
@@ -110,7 +112,7 @@ impl Acc {
     }
 
     pub fn new() -> Acc {
-        Acc { s: [DVec3::ZERO; 2], n: 0, hmd_n: 0, hmd_inv: 0.0, rot: [DVec3::ZERO; 3], cell_l: vec![DVec3::ZERO; NCELL], cell_n: vec![0; NCELL], cell_d: vec![f32::INFINITY; NCELL], active: true, error: 1.0, reuse: Vec::new() }
+        Acc { s: [DVec3::ZERO; 2], s2: 0.0, n: 0, hmd_n: 0, hmd_inv: 0.0, rot: [DVec3::ZERO; 3], cell_l: vec![DVec3::ZERO; NCELL], cell_n: vec![0; NCELL], cell_d: vec![f32::INFINITY; NCELL], active: true, error: 1.0, reuse: Vec::new() }
     }
 }
 
@@ -129,12 +131,43 @@ pub fn evaluate(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, params
     let keep_paths = params.reuse_group > 1;
     let (mut stats, paths, n) = evaluate_rounds(records, first_id, ctx, params, content, floor, keep_paths);
     if keep_paths {
-        let eps_d = min_hit_distance(ctx.lights.scene_radius);
-        stats.reuse = reuse(records, &paths, &n, ctx.caster, params.reuse_group as usize, eps_d * 10.0);
-        stats.rays_total += stats.reuse.rays;
-        stats.seconds += stats.reuse.seconds;
+        let err = stats.reuse.mean_rel_error;
+        if reuses(params, err) {
+            let eps_d = min_hit_distance(ctx.lights.scene_radius);
+            stats.reuse = reuse(records, &paths, &n, ctx.caster, params.reuse_group as usize, eps_d * 10.0);
+            stats.reuse.mean_rel_error = err;
+            stats.rays_total += stats.reuse.rays;
+            stats.seconds += stats.reuse.seconds;
+        } else {
+            stats.reuse.skipped = true;
+        }
     }
     stats
+}
+
+/// A batch's mean relative standard error of E, from each record's (Σ luminance, Σ luminance², rays); each record's
+/// capped at 1, so that one that saw no light counts as noisy, not infinitely so. The CPU and the GPU evaluation
+/// both decide path reuse by it (`reuses`), in record order.
+pub fn mean_rel_error(sums: impl Iterator<Item = (f64, f64, u32)>) -> f64 {
+    let (mut total, mut k) = (0.0f64, 0usize);
+    for (s, s2, n) in sums {
+        let n = n.max(1) as f64;
+        let m = s / n;
+        let e = if m > 0.0 { ((s2 / n - m * m).max(0.0) / n).sqrt() / m } else { 1.0 };
+        total += e.min(1.0);
+        k += 1;
+    }
+    if k > 0 {
+        total / k as f64
+    } else {
+        0.0
+    }
+}
+
+/// Whether a batch whose records have mean relative standard error `err` reuses its paths (a bound of 0: every
+/// batch, even a noiseless one).
+pub fn reuses(params: &IcParams, err: f64) -> bool {
+    params.reuse_group > 1 && err >= params.reuse_min_error as f64
 }
 
 /// `evaluate` without `ic/reuse`, returning what it would reuse: each record's paths with non-zero radiance (in
@@ -197,6 +230,7 @@ fn evaluate_rounds(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, par
                         }
                         let ld = l.as_dvec3();
                         a.s[si] += ld;
+                        a.s2 += (luminance(l) as f64).powi(2);
                         let cell = set.cell[k] as usize;
                         a.cell_l[cell] += ld;
                         a.cell_n[cell] += 1;
@@ -247,6 +281,7 @@ fn evaluate_rounds(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, par
         finish(rec, a, params);
         total_samples += a.n as u64;
     }
+    stats.reuse.mean_rel_error = mean_rel_error(accs.iter().map(|a| (luminance((a.s[0] + a.s[1]).as_vec3()) as f64, a.s2, a.n)));
     let paths: Vec<Vec<ReuseSample>> = accs.iter_mut().map(|a| std::mem::take(&mut a.reuse)).collect();
     let n: Vec<u32> = accs.iter().map(|a| a.n).collect();
     stats.rays_hemisphere = total_samples;
@@ -335,4 +370,22 @@ pub fn finish(rec: &mut IcRecord, a: &Acc, params: &IcParams) {
     }
     rec.r_unclamped = r;
     rec.radius = r.max(rec.r_min).min(rec.r_max);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_batch_noise_figure_is_the_mean_relative_standard_error() {
+        // constant radiance: no error; no light: counts as 1; L ∈ {0, 2} with equal odds over n = 4 rays:
+        // mean 1, variance 1, s.e. 1/√4 = 0.5
+        assert_eq!(mean_rel_error([(8.0, 16.0, 4)].into_iter()), 0.0);
+        assert_eq!(mean_rel_error([(0.0, 0.0, 4)].into_iter()), 1.0);
+        assert!((mean_rel_error([(4.0, 8.0, 4)].into_iter()) - 0.5).abs() < 1e-12);
+        assert!((mean_rel_error([(4.0, 8.0, 4), (8.0, 16.0, 4)].into_iter()) - 0.25).abs() < 1e-12);
+        assert_eq!(mean_rel_error(std::iter::empty()), 0.0);
+        let p = IcParams { reuse_group: 16, reuse_min_error: 0.1, ..Default::default() };
+        assert!(reuses(&p, 0.2) && !reuses(&p, 0.09) && reuses(&IcParams { reuse_min_error: 0.0, ..p }, 0.0) && !reuses(&IcParams { reuse_group: 1, ..p }, 0.2));
+    }
 }

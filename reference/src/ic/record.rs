@@ -64,6 +64,8 @@ fn default_translational_scale() -> f32 {
 /// `--ic-reuse`'s default, on both backends (`IcParams::reuse_group`; the library's default stays 0, the paper's
 /// plain evaluation, which the closed-form and stage tests are written for)
 pub const REUSE_GROUP: u32 = 16;
+/// `IcParams::reuse_min_error` of a new build
+pub const REUSE_MIN_ERROR: f32 = 0.1;
 /// `IcParams::translational_scale` of a new build
 pub const TRANSLATIONAL_SCALE: f32 = 0.7;
 
@@ -148,12 +150,19 @@ pub struct IcParams {
     #[serde(default)]
     pub translational_fit: bool,
     /// `ic/reuse`: the records of a batch share their hemisphere paths in groups of this many along the Z-curve
-    /// (path reuse, balance heuristic; 0 or 1: off). The CPU evaluation only (the GPU build refuses it for now);
-    /// `REUSE_GROUP` is the CLI's default on the CPU. At 256 px, 64 spp, 16 took Sponza's FLIP from 0.0533 to 0.0471
-    /// and Sibenik's from 0.0642 to 0.0523, +0.5 and +0.9 dB, for 15–25 % more build time (BENCHMARKS.md, session
-    /// 12). Caches written before this field read 0
+    /// (path reuse, balance heuristic; 0 or 1: off), on the CPU and the GPU; `REUSE_GROUP` is the CLI's default.
+    /// At 256 px, 64 spp, 16 took Sponza's FLIP from 0.0533 to 0.0471 and Sibenik's from 0.0642 to 0.0523, +0.5 and
+    /// +0.9 dB, for 15–25 % more build time (BENCHMARKS.md, session 12). Caches written before this field read 0
     #[serde(default)]
     pub reuse_group: u32,
+    /// `ic/reuse` runs on a batch only where its records are noisier than this: the batch's mean relative standard
+    /// error of E (`evaluate::mean_rel_error`). One figure per batch, not per group: a per-group choice would
+    /// depend on the very samples it keeps (a group that missed a rare bright path looks quiet and keeps its
+    /// underestimate: Sibenik lost 0.7 dB that way). Measured at 256 px, 512 rays: Cornell box 0.078 (reuse there
+    /// cost more than it gave), Sponza 0.20, Sibenik 0.17 (BENCHMARKS.md, session 13). Caches written before this
+    /// field read 0 (reuse wherever `reuse_group` asks)
+    #[serde(default)]
+    pub reuse_min_error: f32,
     /// Σw below this is a lookup miss
     pub min_weight: f32,
     pub seed: u32,
@@ -201,6 +210,7 @@ impl Default for IcParams {
             translational_scale: TRANSLATIONAL_SCALE,
             translational_fit: true,
             reuse_group: 0,
+            reuse_min_error: REUSE_MIN_ERROR,
             min_weight: 0.1,
             seed: 0,
         }

@@ -46,6 +46,10 @@ pub struct ReuseStats {
     /// samples counted per record, on average (own ones included; each valid connection counts one)
     pub mean_samples_per_record: f64,
     pub seconds: f64,
+    /// the batch's mean relative standard error of E before reuse (`evaluate::mean_rel_error`)
+    pub mean_rel_error: f64,
+    /// the batch's records were quieter than `IcParams::reuse_min_error`: no reuse
+    pub skipped: bool,
 }
 
 /// The records' groups: indices in Z-curve order (ties in index order), cut into runs of `g`.
@@ -75,7 +79,7 @@ pub fn reuse(records: &mut [IcRecord], samples: &[Vec<ReuseSample>], n: &[u32], 
             set_irradiance(&mut records[i], e);
         }
     }
-    ReuseStats { groups: groups.len(), rays, mean_samples_per_record: counted as f64 / records.len().max(1) as f64, seconds: t0.elapsed().as_secs_f64() }
+    ReuseStats { groups: groups.len(), rays, mean_samples_per_record: counted as f64 / records.len().max(1) as f64, seconds: t0.elapsed().as_secs_f64(), ..Default::default() }
 }
 
 /// A record's E from its group. Its gradients stay its own, except that the translational one is shortened where
