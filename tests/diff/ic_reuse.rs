@@ -2,7 +2,8 @@
 //! with E within 1e-4 relative and every record within 1 % (f32 vs f64 sums; a shadow ray that grazes an edge can
 //! go either way between Embree and the GPU's BVH), shadow rays and counted samples within 0.5 %. Scenes that give
 //! all three kinds of sample: Lambertian hits, the sky, a glossy floor's own ones. End to end, the GPU evaluation
-//! with reuse (its first hits kept on the device) against the CPU's: ≥ 95 % of records within 1e-3.
+//! with reuse (its first hits kept on the device) against the CPU's: ≥ 95 % of records within 1e-3, the same
+//! decision from the batch's noise figure, and a device too small for a round's paths falls back to no reuse.
 use super::*;
 use irrcache::reference::ic::{
     evaluate::{evaluate, evaluate_with_paths, min_hit_distance, Content},
@@ -119,4 +120,18 @@ fn ic_evaluate_with_reuse_matches_the_cpu() {
     let mut plain = cpu.clone();
     evaluate(&mut plain, 100, &pctx, &IcParams { reuse_group: 0, ..params }, Content::Indirect, None);
     assert!(plain.iter().zip(&gpu).filter(|(a, b)| rel(a.e[1], b.e[1]) > 1e-2).count() * 2 > gpu.len(), "reuse changed too few records");
+    // a device whose buffers cannot hold a round's paths (48 records × 256 rays × 64 bytes) evaluates the batch
+    // without reuse, as with reuse off, and says so
+    let mut small = common::gpu().unwrap();
+    small.limits.max_storage_buffer_binding_size = 600_000;
+    let gs = GpuScene::upload(&small, &s).unwrap();
+    let run = |p: &IcParams| {
+        let mut r = records_of(&s, c.as_ref(), &cam, 12, 3);
+        let st = stages::ic_evaluate(&small, &gs, &mut r, 100, p, &pctx.params, l.scene_radius, Content::Indirect, None).unwrap();
+        (r, st)
+    };
+    let (fallback, sf) = run(&params);
+    let (off, _) = run(&IcParams { reuse_group: 0, ..params });
+    assert!(sf.reuse.skipped && sf.reuse.rays == 0, "{:?}", sf.reuse);
+    assert_eq!(fallback, off);
 }

@@ -118,7 +118,9 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
     let flags = storage(ctx, "active flags", &vec![0u32; n + 1], rw())?;
     let parts_b = storage(ctx, "chunk partials", &vec![GpuEvalAcc::default(); (n * NCELL).min(target.max(n))], rw())?;
     // ic/reuse: each round's first hits stay on the device (a row of slots per active record) until the last round
-    let keep = params.reuse_group > 1;
+    let mut keep = params.reuse_group > 1;
+    // a round whose paths do not fit one device buffer: the batch goes without reuse (warned, `ReuseStats::skipped`)
+    let mut too_big = false;
     let no_samples = storage(ctx, "no reuse samples", &[crate::types::GpuReuseSample::default()], rw())?;
     let mut sample_rounds: Vec<crate::ic::reuse::SampleRound> = vec![];
     let seed = stream_seed(params.seed);
@@ -154,9 +156,13 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
         chunks_per_record.push(n_chunks as u32);
         let cpc = NCELL / n_chunks;
         let longest = (0..n_chunks).map(|c| cell_off[(c + 1) * cpc] - cell_off[c * cpc]).max().unwrap_or(0);
+        let size = n_active as u64 * round_rays as u64 * std::mem::size_of::<crate::types::GpuReuseSample>() as u64;
+        if keep && ctx.check_size("path reuse samples", size).is_err() {
+            log::warn!("ic/reuse: a round's paths ({n_active} records × {round_rays} rays, {size} bytes) exceed one device buffer; this batch of {n} records goes without path reuse");
+            (keep, too_big) = (false, true);
+            sample_rounds.clear();
+        }
         let samples_b = if keep {
-            let size = n_active as u64 * round_rays as u64 * std::mem::size_of::<crate::types::GpuReuseSample>() as u64;
-            ctx.check_size("path reuse samples (--ic-reuse 0 keeps none)", size)?;
             ctx.device.create_buffer(&wgpu::BufferDescriptor { label: Some("reuse samples"), size, usage: wgpu::BufferUsages::STORAGE | rw(), mapped_at_creation: false })
         } else {
             no_samples.clone()
@@ -268,7 +274,7 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
     }
     let err = irrcache_reference::ic::evaluate::mean_rel_error(accs.iter().map(|g| (luminance(Vec3::from(g.s0) + Vec3::from(g.s1)) as f64, g.s2 as f64, g.n)));
     st.reuse.mean_rel_error = err;
-    if keep && !irrcache_reference::ic::evaluate::reuses(params, err) {
+    if too_big || (keep && !irrcache_reference::ic::evaluate::reuses(params, err)) {
         st.reuse.skipped = true;
     } else if keep {
         let n_rays: Vec<u32> = accs.iter().map(|g| g.n).collect();
