@@ -137,7 +137,7 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
                     };
                     let reuse = match (cp.reuse_group, ic.build.as_ref()) {
                         (g, Some(b)) if g > 1 => format!(
-                            ", path reuse in groups of {g} on {} of {} batches (the rest quieter than {}): {:.2} s, {} shadow rays",
+                            ", path reuse in groups of {g} on {} of {} batches (the others quieter than {}, or too big for the device): {:.2} s, {} shadow rays",
                             b.reuse_batches,
                             b.reuse_batches + b.reuse_batches_skipped,
                             cp.reuse_min_error,

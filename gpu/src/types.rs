@@ -180,14 +180,15 @@ pub struct GpuReuseParams {
     pub round_rays: u32,
     /// active records (rows) this round
     pub n_active: u32,
-    /// `gather`: the group position whose samples this dispatch adds
+    /// `connect`: the first group position of this dispatch; `gather`: the one whose samples it adds
     pub member: u32,
+    /// `connect`: group positions [member, member + m_count)
+    pub m_count: u32,
     /// `gather`: slots [rid_begin, rid_begin + rid_count) of each row
     pub rid_begin: u32,
     pub rid_count: u32,
     /// the shadow rays' tmin
     pub tmin: f32,
-    pub _pad: u32,
 }
 
 #[repr(C)]
@@ -285,7 +286,7 @@ pub fn fields() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
         t!("CacheInfo", GpuCacheInfo, [origin => "origin", size => "size", kappa => "kappa", min_weight => "min_weight", gradients => "gradients", enabled => "enabled", environment => "environment", translational_scale => "translational_scale", _pad1 => "_pad1", _pad2 => "_pad2"]),
         t!("EvalParams", GpuEvalParams, [seed => "seed", first_id => "first_id", ray_base => "ray_base", half => "half", n_active => "n_active", count_first_emission => "count_first_emission", tmin0 => "tmin0", eps_d => "eps_d", k_begin => "k_begin", k_count => "k_count", round_rays => "round_rays", accuracy => "accuracy", n_chunks => "n_chunks", error_floor => "error_floor", add_partials => "add_partials", count_first_env => "count_first_env", keep_paths => "keep_paths"]),
         t!("ReuseSample", GpuReuseSample, [x => "x", kind => "kind", ng => "ng", _pad0 => "_pad0", ns => "ns", _pad1 => "_pad1", l => "l", _pad2 => "_pad2"]),
-        t!("ReuseParams", GpuReuseParams, [n_records => "n_records", round_rays => "round_rays", n_active => "n_active", member => "member", rid_begin => "rid_begin", rid_count => "rid_count", tmin => "tmin", _pad => "_pad"]),
+        t!("ReuseParams", GpuReuseParams, [n_records => "n_records", round_rays => "round_rays", n_active => "n_active", member => "member", m_count => "m_count", rid_begin => "rid_begin", rid_count => "rid_count", tmin => "tmin"]),
         t!("EvalAcc", GpuEvalAcc, [s0 => "s0", hmd_n => "hmd_n", s1 => "s1", hmd_inv => "hmd_inv", rot0 => "rot0", n => "n", rot1 => "rot1", error => "error", rot2 => "rot2", live => "live", s2 => "s2", _pad0 => "_pad0", _pad1 => "_pad1", _pad2 => "_pad2"]),
         t!("DiscParams", GpuDiscParams, [w => "w", h => "h", w2 => "w2", h2 => "h2", levels => "levels", k => "k", density => "density", seed => "seed", pass_index => "pass_index", _pad0 => "_pad0", _pad1 => "_pad1", _pad2 => "_pad2"]),
         t!("Candidate", Candidate, [pos => "pos", footprint => "footprint", normal => "normal", key => "key"]),

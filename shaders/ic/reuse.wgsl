@@ -2,9 +2,9 @@
 // The samples come in rounds: row j of a round holds active record list[j]'s `round_rays` slots (ic/evaluate.wgsl
 // wrote them, or the host uploaded the CPU's for the stage test). Two passes per round, so that each shadow ray is
 // traced once and each record sums alone, in a fixed order (no atomics on the sums):
-//  `connect`: one invocation per slot: the sample's density p_m for every member m of its record's group (a shadow
-//             ray for each other member), the balance heuristic's denominator Σ N_m p_m, and the bits of the
-//             members that can use it;
+//  `connect`: one invocation per slot and slice of group positions (dispatches in position order): the sample's
+//             density p_m for those members m of its record's group (a shadow ray for each other member), added to
+//             the balance heuristic's denominator Σ N_m p_m, and the bits of the members that can use it;
 //  `gather`:  one invocation per record i, one member position k of its group per dispatch (and a slice of the
 //             slots): adds π L p_i / Σ N_m p_m over the member's samples whose bit i is set, recomputing p_i.
 // Summed in the order rounds, group members, slots (the CPU: members, then rays): the same terms, f32 sums.
@@ -25,7 +25,7 @@
 // per record: (first member index into `members`, group size, its position in the group, -)
 @group(1) @binding(6) var<storage, read> groups: array<vec4<u32>>;
 @group(1) @binding(7) var<storage, read> members: array<u32>;
-// per slot, from connect: (bitcast Σ N_m p_m, member bits 0-31, member bits 32-63, 1)
+// per slot, from connect (zero before its first slice): (bitcast Σ N_m p_m, member bits 0-31, member bits 32-63, -)
 @group(1) @binding(8) var<storage, read_write> conn: array<vec4<u32>>;
 // per record: the new E (xyz)
 @group(1) @binding(9) var<storage, read_write> e_out: array<vec4<f32>>;
@@ -80,17 +80,21 @@ fn connect(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let s = samples[t];
-    var out = vec4<u32>(0u, 0u, 0u, 1u);
+    var out = conn[t];
     var rays = 0u;
     if (s.kind != REUSE_NONE) {
         let k = list[t / rp.round_rays];
         let g = groups[k];
+        let m_end = min(rp.member + rp.m_count, g.y);
         if (s.kind == REUSE_OWN) {
             // only the record that traced it counts it (gather adds π L / N there)
-            out[1u + g.z / 32u] = 1u << (g.z % 32u);
+            if (g.z >= rp.member && g.z < m_end) {
+                out[1u + g.z / 32u] = 1u << (g.z % 32u);
+            }
         } else {
-            var den = 0.0;
-            for (var m = 0u; m < g.y; m++) {
+            // (a member's bit is set only with p_m > 0, so a sample with any bit set has den > 0)
+            var den = bitcast<f32>(out.x);
+            for (var m = rp.member; m < m_end; m++) {
                 let rm = members[g.x + m];
                 let own = m == g.z;
                 let r = records[rm];
@@ -108,10 +112,6 @@ fn connect(@builtin(global_invocation_id) gid: vec3<u32>) {
                 out[1u + m / 32u] |= 1u << (m % 32u);
             }
             out.x = bitcast<u32>(den);
-            if (!(den > 0.0)) {
-                out.y = 0u;
-                out.z = 0u;
-            }
         }
     }
     conn[t] = out;

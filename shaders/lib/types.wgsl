@@ -212,11 +212,11 @@ struct ReuseParams {       // gpu::types::GpuReuseParams (ic/reuse.wgsl, one per
     n_records: u32,        // records of the batch
     round_rays: u32,       // sample slots per active record in this round
     n_active: u32,         // active records (rows) this round
-    member: u32,           // gather: the group position whose samples this dispatch adds
+    member: u32,           // connect: the first group position of this dispatch; gather: the one it adds
+    m_count: u32,          // connect: group positions [member, member + m_count) in this dispatch
     rid_begin: u32,        // gather: this dispatch adds slots [rid_begin, rid_begin + rid_count) of each row
     rid_count: u32,
     tmin: f32,             // the shadow rays' tmin (the hemisphere rays')
-    _pad: u32,
 }
 
 struct Candidate {         // reference::ic::world::Candidate

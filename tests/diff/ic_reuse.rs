@@ -32,6 +32,8 @@ fn ic_reuse_matches_the_cpu_on_the_same_samples() {
         let params = IcParams { initial_rays: 256, max_round_rays: 256, cache_environment: env.is_some(), ..Default::default() };
         let mut recs = records_of(&s, c.as_ref(), &cam, 16, 3);
         let (_, samples, n) = evaluate_with_paths(&mut recs, 0, &pctx, &params, Content::Indirect, None);
+        // unequal ray counts, so that each member's own N in the balance heuristic matters
+        let n: Vec<u32> = n.iter().enumerate().map(|(i, &x)| x * (1 + i as u32 % 3)).collect();
         for v in &samples {
             for x in v {
                 kinds[match x {
@@ -48,6 +50,10 @@ fn ic_reuse_matches_the_cpu_on_the_same_samples() {
             let cst = reuse(&mut cpu, &samples, &n, c.as_ref(), g, tmin);
             let mut gpu = recs.clone();
             let gst = stages::ic_reuse(&ctx, &gs, &mut gpu, &samples, &n, g, tmin).unwrap();
+            // any split of the work adds the same terms in the same order: bit for bit, and run to run
+            let mut sliced = recs.clone();
+            stages::ic_reuse_tuned(&ctx, &gs, &mut sliced, &samples, &n, g, tmin, Some(stages::ReuseTuning { members: 3, slots: 7 })).unwrap();
+            assert_eq!(sliced, gpu, "{file} G {g}: a finer split changed the sums");
             eprintln!("{file} G {g}: {} records, cpu {cst:?}\n  gpu {gst:?}", cpu.len());
             assert_eq!(cst.groups, gst.groups);
             assert!(cst.rays > 0 && (cst.rays as f64 - gst.rays as f64).abs() <= 5e-3 * cst.rays as f64, "shadow rays: cpu {} gpu {}", cst.rays, gst.rays);
@@ -83,6 +89,22 @@ fn ic_evaluate_with_reuse_matches_the_cpu() {
     // the GPU keeps its rounds' first hits on the device and reuses them after the last round; two rounds, so
     // that records converge between them (rows of different rounds)
     let Some(ctx) = gpu() else { return };
+    // the GPU's own classification of its paths: Lambertian hits (Cornell), the sky, a glossy floor's own ones
+    for (file, env) in [("stability/skylight.gltf", SKY), ("stability/glossy-floor.gltf", None)] {
+        let (s, c, l, cam) = fixture_scene(file, env);
+        let pctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
+        let params = IcParams { initial_rays: 256, max_round_rays: 256, reuse_group: 8, reuse_min_error: 0.0, cache_environment: env.is_some(), ..Default::default() };
+        let batch = records_of(&s, c.as_ref(), &cam, 12, 3);
+        let mut cpu = batch.clone();
+        let cst = evaluate(&mut cpu, 100, &pctx, &params, Content::Indirect, None);
+        let gs = GpuScene::upload(&ctx, &s).unwrap();
+        let mut gpu = batch;
+        let st = stages::ic_evaluate(&ctx, &gs, &mut gpu, 100, &params, &pctx.params, l.scene_radius, Content::Indirect, None).unwrap();
+        assert!((cst.reuse.rays as f64 - st.reuse.rays as f64).abs() <= 0.02 * cst.reuse.rays as f64, "{file}: shadow rays: cpu {} gpu {}", cst.reuse.rays, st.reuse.rays);
+        let close = cpu.iter().zip(&gpu).filter(|(a, b)| (0..3).all(|k| rel(a.e[k], b.e[k]) <= 1e-3 || (a.e[k] - b.e[k]).abs() < 1e-5)).count();
+        eprintln!("{file}: {close} of {} records agree", cpu.len());
+        assert!(close * 100 >= 95 * cpu.len(), "{file}: only {close} of {} records agree", cpu.len());
+    }
     let (s, c, l, cam) = fixture_scene("cornell-box/cornell-box.gltf", None);
     let pctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
     let params = IcParams { initial_rays: 256, max_round_rays: 1024, accuracy: 0.05, reuse_group: 8, reuse_min_error: 0.0, ..Default::default() };
@@ -120,18 +142,25 @@ fn ic_evaluate_with_reuse_matches_the_cpu() {
     let mut plain = cpu.clone();
     evaluate(&mut plain, 100, &pctx, &IcParams { reuse_group: 0, ..params }, Content::Indirect, None);
     assert!(plain.iter().zip(&gpu).filter(|(a, b)| rel(a.e[1], b.e[1]) > 1e-2).count() * 2 > gpu.len(), "reuse changed too few records");
-    // a device whose buffers cannot hold a round's paths (48 records × 256 rays × 64 bytes) evaluates the batch
-    // without reuse, as with reuse off, and says so
-    let mut small = common::gpu().unwrap();
-    small.limits.max_storage_buffer_binding_size = 600_000;
-    let gs = GpuScene::upload(&small, &s).unwrap();
-    let run = |p: &IcParams| {
-        let mut r = records_of(&s, c.as_ref(), &cam, 12, 3);
-        let st = stages::ic_evaluate(&small, &gs, &mut r, 100, p, &pctx.params, l.scene_radius, Content::Indirect, None).unwrap();
-        (r, st)
-    };
-    let (fallback, sf) = run(&params);
-    let (off, _) = run(&IcParams { reuse_group: 0, ..params });
-    assert!(sf.reuse.skipped && sf.reuse.rays == 0, "{:?}", sf.reuse);
-    assert_eq!(fallback, off);
+    // the same run again: the same records
+    let mut again = records_of(&s, c.as_ref(), &cam, 12, 3);
+    stages::ic_evaluate(&ctx, &gs, &mut again, 100, &params, &pctx.params, l.scene_radius, Content::Indirect, None).unwrap();
+    assert_eq!(again, gpu, "the GPU evaluation with reuse is deterministic");
+    // a device whose buffers cannot hold the batch's paths evaluates it without reuse, as with reuse off, and says
+    // so: at 600 kB already the first round's (48 records × 256 rays × 64 bytes); at 1 MB the second round's, after
+    // the first was kept
+    for limit in [600_000u64, 1_000_000] {
+        let mut small = common::gpu().unwrap();
+        small.limits.max_storage_buffer_binding_size = limit;
+        let gs = GpuScene::upload(&small, &s).unwrap();
+        let run = |p: &IcParams| {
+            let mut r = records_of(&s, c.as_ref(), &cam, 12, 3);
+            let st = stages::ic_evaluate(&small, &gs, &mut r, 100, p, &pctx.params, l.scene_radius, Content::Indirect, None).unwrap();
+            (r, st)
+        };
+        let (fallback, sf) = run(&params);
+        let (off, _) = run(&IcParams { reuse_group: 0, ..params });
+        assert!(sf.reuse.skipped && sf.reuse.rays == 0 && sf.active_per_round.len() >= 2, "{limit}: {:?}", sf.reuse);
+        assert_eq!(fallback, off, "{limit}");
+    }
 }

@@ -50,7 +50,7 @@ pub fn ic_evaluate(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord], fi
 pub struct EvalTuning {
     /// rays per invocation and dispatch (a chunk's rays are traced over several dispatches)
     pub slice: u32,
-    /// (record, chunk) invocations per round to aim for: enough to fill the device; each holds an 80-byte partial
+    /// (record, chunk) invocations per round to aim for: enough to fill the device; each holds a 96-byte partial
     pub invocations: usize,
 }
 
@@ -119,8 +119,11 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
     let parts_b = storage(ctx, "chunk partials", &vec![GpuEvalAcc::default(); (n * NCELL).min(target.max(n))], rw())?;
     // ic/reuse: each round's first hits stay on the device (a row of slots per active record) until the last round
     let mut keep = params.reuse_group > 1;
-    // a round whose paths do not fit one device buffer: the batch goes without reuse (warned, `ReuseStats::skipped`)
+    // a batch whose paths do not fit one device buffer's limit goes without reuse (warned, `ReuseStats::skipped`)
     let mut too_big = false;
+    if keep && params.reuse_group as usize > crate::ic::reuse::MAX_GROUP {
+        return Err(GpuError::Validation(format!("ic/reuse: groups of {} records; the GPU stage takes at most {}", params.reuse_group, crate::ic::reuse::MAX_GROUP)));
+    }
     let no_samples = storage(ctx, "no reuse samples", &[crate::types::GpuReuseSample::default()], rw())?;
     let mut sample_rounds: Vec<crate::ic::reuse::SampleRound> = vec![];
     let seed = stream_seed(params.seed);
@@ -157,8 +160,11 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
         let cpc = NCELL / n_chunks;
         let longest = (0..n_chunks).map(|c| cell_off[(c + 1) * cpc] - cell_off[c * cpc]).max().unwrap_or(0);
         let size = n_active as u64 * round_rays as u64 * std::mem::size_of::<crate::types::GpuReuseSample>() as u64;
-        if keep && ctx.check_size("path reuse samples", size).is_err() {
-            log::warn!("ic/reuse: a round's paths ({n_active} records × {round_rays} rays, {size} bytes) exceed one device buffer; this batch of {n} records goes without path reuse");
+        // the rounds' paths stay until the last round: all of them, with ic/reuse's connections, within one
+        // buffer's limit (a budget wgpu can check; running out of device memory would end the build)
+        let kept = crate::ic::reuse::reuse_bytes(sample_rounds.iter().map(|r| r.list.len() as u64 * r.round_rays as u64).chain([n_active as u64 * round_rays as u64]));
+        if keep && ctx.check_size("path reuse samples", kept).is_err() {
+            log::warn!("ic/reuse: the batch's paths up to this round ({n_active} records × {round_rays} rays; {kept} bytes in all) exceed one device buffer's limit; this batch of {n} records goes without path reuse");
             (keep, too_big) = (false, true);
             sample_rounds.clear();
         }

@@ -50,6 +50,12 @@ pub fn sample_of(s: &ReuseSample) -> GpuReuseSample {
 /// `reference::ic::reuse::reuse` on the GPU, on the host's samples (`samples[i]`: record i's paths with non-zero
 /// radiance, `n[i]` its ray count): each record's E replaced by its group's estimate, in place.
 pub fn ic_reuse(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord], samples: &[Vec<ReuseSample>], n: &[u32], g: usize, tmin: f32) -> Result<ReuseStats, GpuError> {
+    ic_reuse_tuned(ctx, gs, records, samples, n, g, tmin, None)
+}
+
+/// `ic_reuse` with a given split (None: the device's, with retries).
+#[allow(clippy::too_many_arguments)]
+pub fn ic_reuse_tuned(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord], samples: &[Vec<ReuseSample>], n: &[u32], g: usize, tmin: f32, tuning: Option<ReuseTuning>) -> Result<ReuseStats, GpuError> {
     let rows = samples.iter().map(|s| s.len()).max().unwrap_or(0).max(1);
     let mut flat = vec![GpuReuseSample::default(); records.len() * rows];
     for (i, s) in samples.iter().enumerate().take(records.len()) {
@@ -59,17 +65,67 @@ pub fn ic_reuse(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord], sampl
     }
     let rec_b = storage(ctx, "records", records, rw())?;
     let rounds = [SampleRound { samples: storage(ctx, "reuse samples", &flat, rw())?, list: (0..records.len() as u32).collect(), round_rays: rows as u32 }];
-    let (e, st) = reuse_rounds(ctx, gs, &rec_b, records, n, &rounds, g, tmin)?;
+    let (e, st) = match tuning {
+        None => reuse_rounds(ctx, gs, &rec_b, records, n, &rounds, g, tmin)?,
+        Some(t) => reuse_rounds_tuned(ctx, gs, &rec_b, records, n, &rounds, g, tmin, t)?.map_err(|w| GpuError::Validation(format!("ic/reuse: {w}")))?,
+    };
     for (r, e) in records.iter_mut().zip(e) {
         set_irradiance(r, e);
     }
     Ok(st)
 }
 
+/// How `reuse_rounds` splits its work: group positions per `connect` invocation (each one a shadow ray) and slots
+/// per `gather` invocation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReuseTuning {
+    pub members: u32,
+    pub slots: u32,
+}
+
+impl ReuseTuning {
+    /// Mesa's lavapipe cuts long invocations short: CPU devices take short slices.
+    pub fn for_device(ctx: &GpuContext) -> ReuseTuning {
+        if ctx.info.device_type == wgpu::DeviceType::Cpu {
+            ReuseTuning { members: 16, slots: 256 }
+        } else {
+            ReuseTuning { members: MAX_GROUP as u32, slots: 4096 }
+        }
+    }
+}
+
+/// The bytes `reuse_rounds` keeps on the device for rounds of these sizes (the samples, and one connection
+/// buffer for the largest round).
+pub fn reuse_bytes(slots_per_round: impl Iterator<Item = u64>) -> u64 {
+    let (mut total, mut largest) = (0u64, 0u64);
+    for s in slots_per_round {
+        total += s * std::mem::size_of::<GpuReuseSample>() as u64;
+        largest = largest.max(s);
+    }
+    total + largest * 16
+}
+
 /// The new E of every record from the rounds' samples (`records`: the batch as on the device in `rec_b`; `n`: each
-/// record's ray count). Errors if the device skipped work (its counters against the plan).
+/// record's ray count), with the device's split, retried with a quarter of it where the device cut invocations
+/// short (its counters against the plan).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn reuse_rounds(ctx: &GpuContext, gs: &GpuScene, rec_b: &wgpu::Buffer, records: &[IcRecord], n: &[u32], rounds: &[SampleRound], g: usize, tmin: f32) -> Result<(Vec<Vec3>, ReuseStats), GpuError> {
+    let mut t = ReuseTuning::for_device(ctx);
+    loop {
+        match reuse_rounds_tuned(ctx, gs, rec_b, records, n, rounds, g, tmin, t)? {
+            Ok(r) => return Ok(r),
+            Err(what) if t.members > 1 || t.slots > 1 => {
+                let next = ReuseTuning { members: (t.members / 4).max(1), slots: (t.slots / 4).max(1) };
+                log::warn!("ic/reuse: {what} at {t:?}; retrying with {next:?}");
+                t = next;
+            }
+            Err(what) => return Err(GpuError::Validation(format!("ic/reuse: {what}, even at one member and one slot per invocation"))),
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+pub(crate) fn reuse_rounds_tuned(ctx: &GpuContext, gs: &GpuScene, rec_b: &wgpu::Buffer, records: &[IcRecord], n: &[u32], rounds: &[SampleRound], g: usize, tmin: f32, tuning: ReuseTuning) -> Result<Result<(Vec<Vec3>, ReuseStats), String>, GpuError> {
     const LABEL: &str = Stage::Reuse.id();
     // dispatches per submission (no single submission runs long)
     const PER_SUBMIT: usize = 16;
@@ -78,10 +134,13 @@ pub(crate) fn reuse_rounds(ctx: &GpuContext, gs: &GpuScene, rec_b: &wgpu::Buffer
     if g > MAX_GROUP {
         return Err(GpuError::Validation(format!("ic/reuse: groups of {g} records; the GPU stage takes at most {MAX_GROUP}")));
     }
+    if n.len() != nr {
+        return Err(GpuError::Validation(format!("ic/reuse: {} ray counts for {nr} records", n.len())));
+    }
     let grps = groups(records, g);
     let mut st = ReuseStats { groups: grps.len(), ..Default::default() };
     if nr == 0 || grps.is_empty() {
-        return Ok((records.iter().map(|r| r.irradiance()).collect(), st));
+        return Ok(Ok((records.iter().map(|r| r.irradiance()).collect(), st)));
     }
     let pc = ctx.pipeline("ic/reuse.wgsl", "connect")?;
     let pg = ctx.pipeline("ic/reuse.wgsl", "gather")?;
@@ -101,9 +160,10 @@ pub(crate) fn reuse_rounds(ctx: &GpuContext, gs: &GpuScene, rec_b: &wgpu::Buffer
     let members_b = storage(ctx, "group members", &members, rw())?;
     let e_b = storage(ctx, "reused irradiance", &vec![[0.0f32; 4]; nr], rw())?;
     let counters_b = storage(ctx, "reuse counters", &[0u32; 4], rw())?;
-    // Mesa's lavapipe cuts long invocations short: CPU devices take short slices of a row per gather invocation
-    let slice = if ctx.info.device_type == wgpu::DeviceType::Cpu { 256 } else { 4096 };
-    let (mut planned_slots, mut planned_gathers) = (0u64, 0u64);
+    let max_slots = rounds.iter().map(|r| r.list.len() * r.round_rays as usize).max().unwrap_or(0);
+    let conn_b = storage(ctx, "reuse connections", &vec![[0u32; 4]; max_slots], rw())?;
+    let (ms, rs) = (tuning.members.max(1), tuning.slots.max(1));
+    let (mut rays, mut counted) = (0u64, 0u64);
     for round in rounds {
         let n_active = round.list.len() as u32;
         let slots = n_active as usize * round.round_rays as usize;
@@ -113,42 +173,52 @@ pub(crate) fn reuse_rounds(ctx: &GpuContext, gs: &GpuScene, rec_b: &wgpu::Buffer
         }
         let list_b = storage(ctx, "round rows", &round.list, rw())?;
         let pos_b = storage(ctx, "record rows", &pos, rw())?;
-        let conn_b = storage(ctx, "reuse connections", &vec![[0u32; 4]; slots], rw())?;
         let bufs = |params: &wgpu::Buffer| [params.clone(), rec_b.clone(), counts_b.clone(), round.samples.clone(), list_b.clone(), pos_b.clone(), info_b.clone(), members_b.clone(), conn_b.clone(), e_b.clone(), counters_b.clone()];
-        let rp = |member: u32, rid_begin: u32| GpuReuseParams { n_records: nr as u32, round_rays: round.round_rays, n_active, member, rid_begin, rid_count: slice, tmin, _pad: 0 };
+        let rp = |member: u32, m_count: u32, rid_begin: u32| GpuReuseParams { n_records: nr as u32, round_rays: round.round_rays, n_active, member, m_count, rid_begin, rid_count: rs, tmin };
         let mut batch = ctx.batch(LABEL);
-        let params = storage(ctx, "reuse params", &[rp(0, 0)], rw())?;
-        let b = bufs(&params);
-        let bg = ctx.bind(&pc, STAGE, &b.iter().collect::<Vec<_>>())?;
-        batch.dispatch(&pc, &[&gs.bind_group, &bg], groups_1d(slots), LABEL);
-        planned_slots += slots as u64;
-        let mut in_batch = 1;
+        batch.clear(&conn_b);
+        batch.clear(&counters_b);
+        let (mut in_batch, mut planned_slots, mut planned_gathers) = (0, 0u64, 0u64);
+        // both passes as (pipeline, params, work items) in order: connect over member slices, then gather
+        let mut steps = vec![];
+        let mut m0 = 0;
+        while m0 < largest {
+            steps.push((&pc, rp(m0, ms, 0), slots));
+            planned_slots += slots as u64;
+            m0 += ms;
+        }
         for member in 0..largest {
             let mut r0 = 0;
             while r0 < round.round_rays {
-                let params = storage(ctx, "reuse params", &[rp(member, r0)], rw())?;
-                let b = bufs(&params);
-                let bg = ctx.bind(&pg, STAGE, &b.iter().collect::<Vec<_>>())?;
-                batch.dispatch(&pg, &[&gs.bind_group, &bg], groups_1d(nr), LABEL);
+                steps.push((&pg, rp(member, 0, r0), nr));
                 planned_gathers += nr as u64;
-                r0 += slice;
-                in_batch += 1;
-                if in_batch == PER_SUBMIT {
-                    batch.submit()?;
-                    batch = ctx.batch(LABEL);
-                    in_batch = 0;
-                }
+                r0 += rs;
+            }
+        }
+        for (p, params, items) in steps {
+            let params = storage(ctx, "reuse params", &[params], rw())?;
+            let b = bufs(&params);
+            let bg = ctx.bind(p, STAGE, &b.iter().collect::<Vec<_>>())?;
+            batch.dispatch(p, &[&gs.bind_group, &bg], groups_1d(items), LABEL);
+            in_batch += 1;
+            if in_batch == PER_SUBMIT {
+                batch.submit()?;
+                batch = ctx.batch(LABEL);
+                in_batch = 0;
             }
         }
         batch.submit()?;
-    }
-    let c: Vec<u32> = ctx.read(&counters_b, 4)?;
-    if c[0] as u64 != planned_slots || c[2] as u64 != planned_gathers {
-        return Err(GpuError::Validation(format!("ic/reuse: the device connected {} of {planned_slots} samples and ran {} of {planned_gathers} sums (invocations cut short?)", c[0], c[2])));
+        // read per round, summed in u64: a batch's shadow rays can pass 2³²
+        let c: Vec<u32> = ctx.read(&counters_b, 4)?;
+        if c[0] as u64 != planned_slots || c[2] as u64 != planned_gathers {
+            return Ok(Err(format!("the device connected {} of {planned_slots} samples and ran {} of {planned_gathers} sums", c[0], c[2])));
+        }
+        rays += c[1] as u64;
+        counted += c[3] as u64;
     }
     let e: Vec<[f32; 4]> = ctx.read(&e_b, nr)?;
-    st.rays = c[1] as u64;
-    st.mean_samples_per_record = c[3] as f64 / nr as f64;
+    st.rays = rays;
+    st.mean_samples_per_record = counted as f64 / nr as f64;
     st.seconds = t0.elapsed().as_secs_f64();
-    Ok((e.iter().map(|v| Vec3::new(v[0], v[1], v[2])).collect(), st))
+    Ok(Ok((e.iter().map(|v| Vec3::new(v[0], v[1], v[2])).collect(), st)))
 }

@@ -1,6 +1,5 @@
 //! Stage `ic/reuse`: path reuse between the records of a batch (Bekaert, Sbert and Halton 2002, "Accelerating
-//! path tracing by re-using paths", applied to record evaluation). CPU only for now: the GPU evaluation does not
-//! keep its paths' first hits (`Stage::Reuse`).
+//! path tracing by re-using paths", applied to record evaluation). The GPU twin is `gpu/src/ic/reuse.rs`.
 //!
 //! Why: at 512 rays a record's irradiance has ~19 % rms relative error (Sponza 256 px), the plain Monte Carlo rate,
 //! and that frozen noise is all of IC's ꟻLIP deficit against PT + OIDN (BENCHMARKS.md, session 12). Smoothing the
