@@ -10,7 +10,7 @@ fn evaluate_both(ctx: &irrcache_gpu::GpuContext, px: u32, step: usize, params: &
 }
 
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
-fn evaluate_both_of(file: &str, env: Option<[f32; 3]>, ctx: &irrcache_gpu::GpuContext, px: u32, step: usize, params: &irrcache::reference::ic::IcParams, tuning: Option<stages::EvalTuning>, floor: Option<f64>) -> (Vec<irrcache::reference::ic::IcRecord>, irrcache::reference::ic::evaluate::EvalStats, Vec<irrcache::reference::ic::IcRecord>, stages::GpuEvalStats) {
+pub(crate) fn evaluate_both_of(file: &str, env: Option<[f32; 3]>, ctx: &irrcache_gpu::GpuContext, px: u32, step: usize, params: &irrcache::reference::ic::IcParams, tuning: Option<stages::EvalTuning>, floor: Option<f64>) -> (Vec<irrcache::reference::ic::IcRecord>, irrcache::reference::ic::evaluate::EvalStats, Vec<irrcache::reference::ic::IcRecord>, stages::GpuEvalStats) {
     use irrcache::reference::{
         ic::{evaluate::{evaluate, Content}, IcRecord},
         pt::PtContext,

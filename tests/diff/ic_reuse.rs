@@ -89,48 +89,32 @@ fn ic_evaluate_with_reuse_matches_the_cpu() {
     // the GPU keeps its rounds' first hits on the device and reuses them after the last round; two rounds, so
     // that records converge between them (rows of different rounds)
     let Some(ctx) = gpu() else { return };
-    // the GPU's own classification of its paths: Lambertian hits (Cornell), the sky, a glossy floor's own ones
-    for (file, env) in [("stability/skylight.gltf", SKY), ("stability/glossy-floor.gltf", None)] {
-        let (s, c, l, cam) = fixture_scene(file, env);
-        let pctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
-        let params = IcParams { initial_rays: 256, max_round_rays: 256, reuse_group: 8, reuse_min_error: 0.0, cache_environment: env.is_some(), ..Default::default() };
-        let batch = records_of(&s, c.as_ref(), &cam, 12, 3);
-        let mut cpu = batch.clone();
-        let cst = evaluate(&mut cpu, 100, &pctx, &params, Content::Indirect, None);
-        let gs = GpuScene::upload(&ctx, &s).unwrap();
-        let mut gpu = batch;
-        let st = stages::ic_evaluate(&ctx, &gs, &mut gpu, 100, &params, &pctx.params, l.scene_radius, Content::Indirect, None).unwrap();
-        assert!((cst.reuse.rays as f64 - st.reuse.rays as f64).abs() <= 0.02 * cst.reuse.rays as f64, "{file}: shadow rays: cpu {} gpu {}", cst.reuse.rays, st.reuse.rays);
-        let close = cpu.iter().zip(&gpu).filter(|(a, b)| (0..3).all(|k| rel(a.e[k], b.e[k]) <= 1e-3 || (a.e[k] - b.e[k]).abs() < 1e-5)).count();
+    let base = IcParams { initial_rays: 256, max_round_rays: 256, reuse_group: 8, reuse_min_error: 0.0, ..Default::default() };
+    // Cornell: two rounds and more; the sky and a glossy floor: the GPU's own classification of its paths
+    let params = IcParams { max_round_rays: 1024, accuracy: 0.05, ..base };
+    let cases = [("cornell-box/cornell-box.gltf", None, params), ("stability/skylight.gltf", SKY, IcParams { cache_environment: true, ..base }), ("stability/glossy-floor.gltf", None, base)];
+    for (file, env, p) in cases {
+        let (cpu, cst, gpu, st) = super::ic_evaluate::evaluate_both_of(file, env, &ctx, 12, 3, &p, None, None);
+        eprintln!("{file}: cpu {:?} rounds {:?}\n  gpu {:?} active {:?}", cst.reuse, cst.rounds.iter().map(|r| r.active_records).collect::<Vec<_>>(), st.reuse, st.active_per_round);
+        assert_eq!(cst.reuse.groups, st.reuse.groups);
+        assert!(cst.reuse.rays > 0 && (cst.reuse.rays as f64 - st.reuse.rays as f64).abs() <= 0.02 * cst.reuse.rays as f64, "{file}: shadow rays: cpu {} gpu {}", cst.reuse.rays, st.reuse.rays);
+        let close = cpu.iter().zip(&gpu).filter(|(a, b)| a.samples == b.samples && (0..3).all(|k| rel(a.e[k], b.e[k]) <= 1e-3 || (a.e[k] - b.e[k]).abs() < 1e-5)).count();
         eprintln!("{file}: {close} of {} records agree", cpu.len());
         assert!(close * 100 >= 95 * cpu.len(), "{file}: only {close} of {} records agree", cpu.len());
+        if file.starts_with("cornell") {
+            assert!(st.active_per_round.len() >= 2 && st.active_per_round.windows(2).any(|w| w[1] < w[0]), "the test must reuse rows of several rounds: {:?}", st.active_per_round);
+            // both measure the batch's noise alike (f32 vs f64 sums), and so decide alike
+            assert!((cst.reuse.mean_rel_error - st.reuse.mean_rel_error).abs() <= 1e-4 * cst.reuse.mean_rel_error, "noise figure: cpu {} gpu {}", cst.reuse.mean_rel_error, st.reuse.mean_rel_error);
+        }
     }
     let (s, c, l, cam) = fixture_scene("cornell-box/cornell-box.gltf", None);
     let pctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
-    let params = IcParams { initial_rays: 256, max_round_rays: 1024, accuracy: 0.05, reuse_group: 8, reuse_min_error: 0.0, ..Default::default() };
     let batch = records_of(&s, c.as_ref(), &cam, 12, 3);
     let mut cpu = batch.clone();
     let cst = evaluate(&mut cpu, 100, &pctx, &params, Content::Indirect, None);
     let gs = GpuScene::upload(&ctx, &s).unwrap();
     let mut gpu = batch;
-    let st = stages::ic_evaluate(&ctx, &gs, &mut gpu, 100, &params, &pctx.params, l.scene_radius, Content::Indirect, None).unwrap();
-    eprintln!("cpu {:?} rounds {:?}\ngpu {:?} active {:?}", cst.reuse, cst.rounds.iter().map(|r| r.active_records).collect::<Vec<_>>(), st.reuse, st.active_per_round);
-    assert!(st.active_per_round.len() >= 2 && st.active_per_round.windows(2).any(|w| w[1] < w[0]), "the test must reuse rows of several rounds: {:?}", st.active_per_round);
-    assert_eq!(cst.reuse.groups, st.reuse.groups);
-    assert!(cst.reuse.rays > 0 && (cst.reuse.rays as f64 - st.reuse.rays as f64).abs() <= 0.02 * cst.reuse.rays as f64, "shadow rays: cpu {} gpu {}", cst.reuse.rays, st.reuse.rays);
-    let mut close = 0;
-    for (i, (a, b)) in cpu.iter().zip(&gpu).enumerate() {
-        let ok = a.samples == b.samples && (0..3).all(|k| rel(a.e[k], b.e[k]) <= 1e-3 || (a.e[k] - b.e[k]).abs() < 1e-5);
-        if ok {
-            close += 1;
-        } else {
-            eprintln!("record {i}: cpu e {:?} n {} | gpu e {:?} n {}", a.e, a.samples, b.e, b.samples);
-        }
-    }
-    eprintln!("ic/evaluate + ic/reuse: {close} of {} records agree", cpu.len());
-    assert!(close * 100 >= 95 * cpu.len(), "only {close} of {} records agree", cpu.len());
-    // both measure the batch's noise alike (f32 vs f64 sums), and so decide alike
-    assert!((cst.reuse.mean_rel_error - st.reuse.mean_rel_error).abs() <= 1e-4 * cst.reuse.mean_rel_error, "noise figure: cpu {} gpu {}", cst.reuse.mean_rel_error, st.reuse.mean_rel_error);
+    stages::ic_evaluate(&ctx, &gs, &mut gpu, 100, &params, &pctx.params, l.scene_radius, Content::Indirect, None).unwrap();
     for bound in [0.5, 1.5] {
         let p = IcParams { reuse_min_error: (bound * cst.reuse.mean_rel_error) as f32, ..params };
         let mut g2 = records_of(&s, c.as_ref(), &cam, 12, 3);
