@@ -73,12 +73,8 @@ fn visible(s: ReuseSample, r: IcRecord) -> bool {
     return !occluded(o, s.x, rp.tmin, f32_inf());
 }
 
-@compute @workgroup_size(64)
-fn connect(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let t = gid.x + gid.y * 65535u * 64u;
-    if (t >= rp.n_active * rp.round_rays) {
-        return;
-    }
+// one slot's slice of members: its shadow rays
+fn connect_slot(t: u32) -> u32 {
     let s = samples[t];
     var out = conn[t];
     var rays = 0u;
@@ -115,18 +111,29 @@ fn connect(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
     }
     conn[t] = out;
-    atomicAdd(&counters[0], 1u);
-    if (rays > 0u) {
-        atomicAdd(&counters[1], rays);
+    return rays;
+}
+
+// the counters summed per workgroup first: one global atomic per workgroup, not per invocation
+var<workgroup> wg_counts: array<atomic<u32>, 2>;
+
+@compute @workgroup_size(64)
+fn connect(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) li: u32) {
+    let t = gid.x + gid.y * 65535u * 64u;
+    if (t < rp.n_active * rp.round_rays) {
+        let rays = connect_slot(t);
+        atomicAdd(&wg_counts[0], 1u);
+        atomicAdd(&wg_counts[1], rays);
+    }
+    workgroupBarrier();
+    if (li == 0u) {
+        atomicAdd(&counters[0], atomicLoad(&wg_counts[0]));
+        atomicAdd(&counters[1], atomicLoad(&wg_counts[1]));
     }
 }
 
-@compute @workgroup_size(64)
-fn gather(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = gid.x + gid.y * 65535u * 64u;
-    if (i >= rp.n_records) {
-        return;
-    }
+// record i's sum over one member's slice of slots: the samples it counted
+fn gather_record(i: u32) -> u32 {
     let g = groups[i];
     var counted = 0u;
     if (rp.member < g.y) {
@@ -156,8 +163,20 @@ fn gather(@builtin(global_invocation_id) gid: vec3<u32>) {
             e_out[i] = vec4<f32>(e, 0.0);
         }
     }
-    atomicAdd(&counters[2], 1u);
-    if (counted > 0u) {
-        atomicAdd(&counters[3], counted);
+    return counted;
+}
+
+@compute @workgroup_size(64)
+fn gather(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) li: u32) {
+    let i = gid.x + gid.y * 65535u * 64u;
+    if (i < rp.n_records) {
+        let counted = gather_record(i);
+        atomicAdd(&wg_counts[0], 1u);
+        atomicAdd(&wg_counts[1], counted);
+    }
+    workgroupBarrier();
+    if (li == 0u) {
+        atomicAdd(&counters[2], atomicLoad(&wg_counts[0]));
+        atomicAdd(&counters[3], atomicLoad(&wg_counts[1]));
     }
 }
