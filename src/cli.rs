@@ -85,6 +85,10 @@ pub struct AuditArgs {
     /// path reuse between records in groups of G for every IC run, 0 to 64 (default 16; as `render --ic-reuse`)
     #[arg(long, value_name = "G")]
     pub ic_reuse: Option<u32>,
+    /// the random seed of the PT and IC runs (the reference keeps its own two): audits at several seeds show how
+    /// far one IC build's frozen record noise moves its figures
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    pub seed: u32,
     /// further image widths, comma-separated, at which every scene's ladders run again (into OUT/width-W/) for the
     /// resolution table: how records, build and final render grow with pixels
     #[arg(long, value_delimiter = ',', value_name = "PIXELS,...")]

@@ -117,3 +117,29 @@ fn audit_resolution_table() {
     let records: Vec<u64> = rows.iter().map(|l| l.split('|').nth(5).unwrap().trim().parse().unwrap()).collect();
     assert!(records[2] > records[0], "records at 32 px {} vs 16 px {}", records[2], records[0]);
 }
+
+#[test]
+fn audit_seed_moves_the_runs_and_keeps_the_reference() {
+    // --seed reseeds the PT and IC runs (one IC build's frozen noise is one draw); the reference keeps its own seeds
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/cornell-box/cornell-box.gltf");
+    let run = |seed: &str| -> serde_json::Value {
+        let d = tmp.path().join(seed);
+        let o = Command::new(env!("CARGO_BIN_EXE_irrcache"))
+            .args(["audit", scene, "--width", "16", "--ref-spp", "256", "--pt-spp", "4,16", "--ic", "0.4:4", "--lookups", "0", "--seed", seed, "-q", "--out"])
+            .arg(&d)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(std::fs::read_to_string(d.join("report.md")).unwrap().contains(&format!("seed {seed}.")), "the settings line names the seed");
+        serde_json::from_slice(&std::fs::read(d.join("report.json")).unwrap()).unwrap()
+    };
+    let (a, b) = (run("0"), run("7"));
+    assert_eq!(b["params"]["seed"], 7);
+    let (sa, sb) = (&a["scenes"][0], &b["scenes"][0]);
+    assert_eq!(sa["reference_noise_psnr"], sb["reference_noise_psnr"], "the same reference");
+    let psnr = |s: &serde_json::Value, m: &str| -> Vec<f64> { s["runs"].as_array().unwrap().iter().filter(|x| x["method"] == m).map(|x| x["psnr_linear"].as_f64().unwrap()).collect() };
+    for m in ["pt", "ic"] {
+        assert_ne!(psnr(sa, m), psnr(sb, m), "{m}: another seed, other samples");
+    }
+}
