@@ -117,19 +117,27 @@ fn connect_slot(t: u32) -> u32 {
 // the counters summed per workgroup first: one global atomic per workgroup, not per invocation
 var<workgroup> wg_counts: array<atomic<u32>, 2>;
 
+// (every invocation, in uniform control flow) add this invocation's (items, count) to the workgroup's, then the
+// workgroup's to counters[first], counters[first + 1]
+fn count_work(li: u32, items: u32, count: u32, first: u32) {
+    atomicAdd(&wg_counts[0], items);
+    atomicAdd(&wg_counts[1], count);
+    workgroupBarrier();
+    if (li == 0u) {
+        atomicAdd(&counters[first], atomicLoad(&wg_counts[0]));
+        atomicAdd(&counters[first + 1u], atomicLoad(&wg_counts[1]));
+    }
+}
+
 @compute @workgroup_size(64)
 fn connect(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) li: u32) {
     let t = gid.x + gid.y * 65535u * 64u;
-    if (t < rp.n_active * rp.round_rays) {
-        let rays = connect_slot(t);
-        atomicAdd(&wg_counts[0], 1u);
-        atomicAdd(&wg_counts[1], rays);
+    var rays = 0u;
+    let live = t < rp.n_active * rp.round_rays;
+    if (live) {
+        rays = connect_slot(t);
     }
-    workgroupBarrier();
-    if (li == 0u) {
-        atomicAdd(&counters[0], atomicLoad(&wg_counts[0]));
-        atomicAdd(&counters[1], atomicLoad(&wg_counts[1]));
-    }
+    count_work(li, select(0u, 1u, live), rays, 0u);
 }
 
 // record i's sum over one member's slice of slots: the samples it counted
@@ -169,14 +177,10 @@ fn gather_record(i: u32) -> u32 {
 @compute @workgroup_size(64)
 fn gather(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) li: u32) {
     let i = gid.x + gid.y * 65535u * 64u;
-    if (i < rp.n_records) {
-        let counted = gather_record(i);
-        atomicAdd(&wg_counts[0], 1u);
-        atomicAdd(&wg_counts[1], counted);
+    var counted = 0u;
+    let live = i < rp.n_records;
+    if (live) {
+        counted = gather_record(i);
     }
-    workgroupBarrier();
-    if (li == 0u) {
-        atomicAdd(&counters[2], atomicLoad(&wg_counts[0]));
-        atomicAdd(&counters[3], atomicLoad(&wg_counts[1]));
-    }
+    count_work(li, select(0u, 1u, live), counted, 2u);
 }

@@ -93,6 +93,7 @@ fn ic_evaluate_with_reuse_matches_the_cpu() {
     // Cornell: two rounds and more; the sky and a glossy floor: the GPU's own classification of its paths
     let params = IcParams { max_round_rays: 1024, accuracy: 0.05, ..base };
     let cases = [("cornell-box/cornell-box.gltf", None, params), ("stability/skylight.gltf", SKY, IcParams { cache_environment: true, ..base }), ("stability/glossy-floor.gltf", None, base)];
+    let mut cornell = None;
     for (file, env, p) in cases {
         let (cpu, cst, gpu, st) = super::ic_evaluate::evaluate_both_of(file, env, &ctx, 12, 3, &p, None, None);
         eprintln!("{file}: cpu {:?} rounds {:?}\n  gpu {:?} active {:?}", cst.reuse, cst.rounds.iter().map(|r| r.active_records).collect::<Vec<_>>(), st.reuse, st.active_per_round);
@@ -105,16 +106,14 @@ fn ic_evaluate_with_reuse_matches_the_cpu() {
             assert!(st.active_per_round.len() >= 2 && st.active_per_round.windows(2).any(|w| w[1] < w[0]), "the test must reuse rows of several rounds: {:?}", st.active_per_round);
             // both measure the batch's noise alike (f32 vs f64 sums), and so decide alike
             assert!((cst.reuse.mean_rel_error - st.reuse.mean_rel_error).abs() <= 1e-4 * cst.reuse.mean_rel_error, "noise figure: cpu {} gpu {}", cst.reuse.mean_rel_error, st.reuse.mean_rel_error);
+            cornell = Some((cpu, cst, gpu));
         }
     }
+    // the Cornell pair (the same G-buffer records, records_of(.., 12, 3)) for the checks below
+    let (cpu, cst, gpu) = cornell.expect("the cases include the Cornell box");
     let (s, c, l, cam) = fixture_scene("cornell-box/cornell-box.gltf", None);
     let pctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
-    let batch = records_of(&s, c.as_ref(), &cam, 12, 3);
-    let mut cpu = batch.clone();
-    let cst = evaluate(&mut cpu, 100, &pctx, &params, Content::Indirect, None);
     let gs = GpuScene::upload(&ctx, &s).unwrap();
-    let mut gpu = batch;
-    stages::ic_evaluate(&ctx, &gs, &mut gpu, 100, &params, &pctx.params, l.scene_radius, Content::Indirect, None).unwrap();
     for bound in [0.5, 1.5] {
         let p = IcParams { reuse_min_error: (bound * cst.reuse.mean_rel_error) as f32, ..params };
         let mut g2 = records_of(&s, c.as_ref(), &cam, 12, 3);
