@@ -225,6 +225,37 @@ pub mod qmc {
     pub fn sample_2d(seed: u32, pixel: u32, sample: u32, stream: u32) -> [f32; 2] {
         // the three scrambling seeds: lanes of one PCG4D call (SEED_DIM is 4-aligned)
         let h = hash4(seed, pixel, stream, SEED_DIM);
+        // = [unit(owen(x, h1)), unit(owen(y, h2))] with (x, y) = sobol2(owen(sample, h0)) (`sample_2d_literal`),
+        // with the bit reversals that cancel left out: 4 instead of 7, each a dozen instructions on x86 (a
+        // camera path's first vertex draws 5 such points: ~2.5 % of the PT's instructions)
+        let t = laine_karras(sample.reverse_bits(), h[0]); // owen(sample, h0) = rev(t), and Sobol dimension 0 of it is t
+        let i = t.reverse_bits();
+        [unit(laine_karras(i, h[1]).reverse_bits()), unit(laine_karras(sobol1_reversed(i), h[2]).reverse_bits())]
+    }
+
+    /// Sobol dimension 1 of index i, bit-reversed (XOR of the byte tables' reversed entries)
+    #[inline(always)]
+    fn sobol1_reversed(i: u32) -> u32 {
+        SOBOL1_BYTES_REV[0][(i & 0xff) as usize] ^ SOBOL1_BYTES_REV[1][((i >> 8) & 0xff) as usize] ^ SOBOL1_BYTES_REV[2][((i >> 16) & 0xff) as usize] ^ SOBOL1_BYTES_REV[3][(i >> 24) as usize]
+    }
+
+    const SOBOL1_BYTES_REV: [[u32; 256]; 4] = {
+        let mut t = SOBOL1_BYTES;
+        let mut k = 0;
+        while k < 4 {
+            let mut b = 0;
+            while b < 256 {
+                t[k][b] = t[k][b].reverse_bits();
+                b += 1;
+            }
+            k += 1;
+        }
+        t
+    };
+
+    /// `sample_2d` as the plain composition of its steps (the WGSL twin's form; `sample_2d` must equal it)
+    pub fn sample_2d_literal(seed: u32, pixel: u32, sample: u32, stream: u32) -> [f32; 2] {
+        let h = hash4(seed, pixel, stream, SEED_DIM);
         let (x, y) = sobol2(owen(sample, h[0]));
         [unit(owen(x, h[1])), unit(owen(y, h[2]))]
     }
@@ -232,6 +263,14 @@ pub mod qmc {
     /// 1D point `sample` of `stream` for `pixel` (the first coordinate of the 2D stream).
     #[inline(always)]
     pub fn sample_1d(seed: u32, pixel: u32, sample: u32, stream: u32) -> f32 {
+        let h = hash4(seed, pixel, stream, SEED_DIM);
+        // = unit(owen(owen(sample, h0).reverse_bits(), h1)) (`sample_1d_literal`), 3 bit reversals instead of 5
+        let i = laine_karras(sample.reverse_bits(), h[0]).reverse_bits();
+        unit(laine_karras(i, h[1]).reverse_bits())
+    }
+
+    /// `sample_1d` as the plain composition (`sample_1d` must equal it)
+    pub fn sample_1d_literal(seed: u32, pixel: u32, sample: u32, stream: u32) -> f32 {
         let h = hash4(seed, pixel, stream, SEED_DIM);
         unit(owen(owen(sample, h[0]).reverse_bits(), h[1]))
     }
@@ -275,6 +314,16 @@ mod tests {
     fn sobol_tables_equal_the_direction_number_loop() {
         for i in (0..1u32 << 16).chain((0..100_000u32).map(|k| hash_u32(5, k, 0, 0))).chain([u32::MAX, 1 << 31]) {
             assert_eq!(qmc::sobol2(i), qmc::sobol2_loop(i), "index {i:#x}");
+        }
+    }
+
+    #[test]
+    fn qmc_samples_equal_the_plain_composition_of_their_steps() {
+        for k in 0..200_000u32 {
+            let h = hash4(9, k, 3, 0);
+            let (seed, pixel, sample, stream) = (h[0] & 0xff, h[1], if k < 70_000 { k } else { h[2] }, h[3] % 12);
+            assert_eq!(qmc::sample_2d(seed, pixel, sample, stream).map(f32::to_bits), qmc::sample_2d_literal(seed, pixel, sample, stream).map(f32::to_bits), "2D ({seed}, {pixel}, {sample}, {stream})");
+            assert_eq!(qmc::sample_1d(seed, pixel, sample, stream).to_bits(), qmc::sample_1d_literal(seed, pixel, sample, stream).to_bits(), "1D ({seed}, {pixel}, {sample}, {stream})");
         }
     }
 
