@@ -60,20 +60,28 @@ pub struct IcRung {
     pub rays: Option<u32>,
     /// the build's resolution scale (`BuildParams::resolution_scale`; None: the default)
     pub scale: Option<f32>,
+    /// the records' κ (`IcParams::kappa`, as `--ic-kappa`; None: the default). A larger κ narrows each record's
+    /// support, so the passes place more records: the cache's own error, not its noise, then falls. That pays on a
+    /// scene whose records are quiet (the Cornell box), with more rays at the top of the ladder (BENCHMARKS.md,
+    /// session 14)
+    pub kappa: Option<f32>,
 }
 
 impl IcRung {
     pub fn new(accuracy: f32, spp: u32) -> IcRung {
-        IcRung { accuracy, spp, rays: None, scale: None }
+        IcRung { accuracy, spp, rays: None, scale: None, kappa: None }
     }
-    /// `ACC:SPP[:RAYS[:SCALE]]`, as `--ic` takes it
+    /// `ACC:SPP[:RAYS[:SCALE[:KAPPA]]]`, as `--ic` takes it
     pub fn label(&self) -> String {
         let mut s = format!("{}:{}", self.accuracy, self.spp);
-        if self.rays.is_some() || self.scale.is_some() {
+        if self.rays.is_some() || self.scale.is_some() || self.kappa.is_some() {
             s += &format!(":{}", self.rays.map(|r| r.to_string()).unwrap_or_default());
         }
-        if let Some(x) = self.scale {
-            s += &format!(":{x}");
+        if self.scale.is_some() || self.kappa.is_some() {
+            s += &format!(":{}", self.scale.map(|x| x.to_string()).unwrap_or_default());
+        }
+        if let Some(k) = self.kappa {
+            s += &format!(":{k}");
         }
         s
     }
@@ -82,15 +90,27 @@ impl IcRung {
 impl serde::Serialize for IcRung {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         use serde::ser::SerializeSeq;
-        // [acc, spp], [acc, spp, rays], [acc, spp, rays or null, scale]
-        let mut q = s.serialize_seq(Some(2 + (self.rays.is_some() || self.scale.is_some()) as usize + self.scale.is_some() as usize))?;
+        // [acc, spp], [acc, spp, rays], [acc, spp, rays or null, scale], [acc, spp, rays or null, scale or null, κ]
+        let n = if self.kappa.is_some() {
+            5
+        } else if self.scale.is_some() {
+            4
+        } else if self.rays.is_some() {
+            3
+        } else {
+            2
+        };
+        let mut q = s.serialize_seq(Some(n))?;
         q.serialize_element(&self.accuracy)?;
         q.serialize_element(&self.spp)?;
-        if self.rays.is_some() || self.scale.is_some() {
+        if n >= 3 {
             q.serialize_element(&self.rays)?;
         }
-        if let Some(x) = self.scale {
-            q.serialize_element(&x)?;
+        if n >= 4 {
+            q.serialize_element(&self.scale)?;
+        }
+        if let Some(k) = self.kappa {
+            q.serialize_element(&k)?;
         }
         q.end()
     }
@@ -411,8 +431,8 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
     }
     // IC ladder (CPU)
     let mut ic_runs: Vec<(usize, Image, f32)> = Vec::new();
-    for &IcRung { accuracy: acc, spp, rays, scale } in &p.ic_ladder {
-        let rays_note = rays.map(|r| format!(", {r} rays")).unwrap_or_default() + &scale.map(|x| format!(", built at {x}×")).unwrap_or_default();
+    for &IcRung { accuracy: acc, spp, rays, scale, kappa } in &p.ic_ladder {
+        let rays_note = rays.map(|r| format!(", {r} rays")).unwrap_or_default() + &scale.map(|x| format!(", built at {x}×")).unwrap_or_default() + &kappa.map(|k| format!(", κ {k}")).unwrap_or_default();
         steps.next(format!("{}: IC accuracy {acc}, {spp} spp{rays_note}", scene.name));
         let mut bp = BuildParams::default();
         bp.ic.accuracy = acc;
@@ -424,8 +444,11 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
         if let Some(x) = scale {
             bp.resolution_scale = x;
         }
+        if let Some(k) = kappa {
+            bp.ic.kappa = k;
+        }
         let t = Instant::now();
-        let dump = out.join(format!("dump-{name}-ic{acc}{}{}", rays.map(|r| format!("-r{r}")).unwrap_or_default(), scale.map(|x| format!("-s{x}")).unwrap_or_default()));
+        let dump = out.join(format!("dump-{name}-ic{acc}{}{}{}", rays.map(|r| format!("-r{r}")).unwrap_or_default(), scale.map(|x| format!("-s{x}")).unwrap_or_default(), kappa.map(|k| format!("-k{k}")).unwrap_or_default()));
         let before = gpu.map(|g| g.stage_seconds.lock().unwrap().clone());
         // the build and the final render on the audit's device (GPU: every stage but insertion)
         let (cache, _g, st) = pipeline::build_cache(dev, &ctx, View::new(&cam, w, h), &bp, Some(&dump), progress)?;
@@ -659,7 +682,7 @@ fn f(x: f64, d: usize) -> String {
 pub fn markdown(r: &AuditReport) -> String {
     let mut s = String::new();
     s.push_str(&format!("# irrcache audit\n\nMachine: {} ({} logical CPUs, {} threads), {}. Device: {}. Backend: {:?}.\n\n", r.machine.cpu, r.machine.logical_cpus, r.machine.threads, r.machine.os, r.device, r.backend));
-    s.push_str(&format!("Settings: width {} px, reference {} spp, PT ladder {:?} spp, IC ladder (record accuracy, final spp[, first-round rays[, build scale]]) {}, path reuse {}, seed {}. {}\n\n", r.params.width, r.params.ref_spp, r.params.pt_ladder, r.params.ic_ladder.iter().map(IcRung::label).collect::<Vec<_>>().join(", "), match r.params.reuse_group() { 0 | 1 => "off".to_string(), g => format!("in groups of {g} on batches whose records' mean relative standard error is at least {}", irrcache_reference::ic::record::REUSE_MIN_ERROR) }, r.params.seed, r.denoiser));
+    s.push_str(&format!("Settings: width {} px, reference {} spp, PT ladder {:?} spp, IC ladder (record accuracy, final spp[, first-round rays[, build scale[, κ]]]) {}, path reuse {}, seed {}. {}\n\n", r.params.width, r.params.ref_spp, r.params.pt_ladder, r.params.ic_ladder.iter().map(IcRung::label).collect::<Vec<_>>().join(", "), match r.params.reuse_group() { 0 | 1 => "off".to_string(), g => format!("in groups of {g} on batches whose records' mean relative standard error is at least {}", irrcache_reference::ic::record::REUSE_MIN_ERROR) }, r.params.seed, r.denoiser));
     s.push_str("Image viewer (every run beside the reference, split, zoom, exposure, ×16 difference and FLIP maps): [report.html](report.html).\n\n");
     s.push_str("Charts: [psnr-vs-time.svg](psnr-vs-time.svg) ([png](psnr-vs-time.png)), [flip-vs-time.svg](flip-vs-time.svg) ([png](flip-vs-time.png)).\n\n");
     s.push_str("## Table 1: 100k–1M lookups, validity-radius clamping off vs on (neighbour clamping on in both)\n\n| scene | records | off ns/lookup | on ns/lookup | acceleration | visited off/on | PSNR cost dB |\n|---|---|---|---|---|---|---|\n");

@@ -76,8 +76,9 @@ pub struct AuditArgs {
     #[arg(long, value_delimiter = ',', default_value = "4,16,64,256", value_name = "SPP,...")]
     pub pt_spp: Vec<u32>,
     /// IC ladder: record accuracy (0, 1] : final-render samples per pixel (>= 1) [: first-round rays, as
-    /// --ic-rays, may be empty [: build scale, as --ic-build-scale]] of each run, comma-separated
-    #[arg(long, value_delimiter = ',', default_value = "0.4:4,0.2:16,0.1:64", value_name = "ACC:SPP[:RAYS[:SCALE]],...")]
+    /// --ic-rays [: build scale, as --ic-build-scale [: κ, as --ic-kappa]]] of each run, comma-separated; an empty
+    /// field keeps the default (0.2:128:2048::2)
+    #[arg(long, value_delimiter = ',', default_value = "0.4:4,0.2:16,0.1:64", value_name = "ACC:SPP[:RAYS[:SCALE[:KAPPA]]],...")]
     pub ic: Vec<String>,
     /// cache lookups for the paper's Table 1 (0: skip it)
     #[arg(long, default_value_t = 100_000, value_name = "N")]
@@ -641,14 +642,16 @@ pub fn check_dump_dir(d: &std::path::Path) -> Result<()> {
     Ok(())
 }
 
-/// The audit's `--ic ACC:SPP[:RAYS[:SCALE]],...` ladder, range-checked: accuracy in (0, 1], spp in [1, 2^20], the
-/// optional first-round rays as `--ic-rays` (rounded up to a power of two, at least 64; empty: the default), the
-/// optional build scale as `--ic-build-scale` (in (0, 1]).
+/// The audit's `--ic ACC:SPP[:RAYS[:SCALE[:KAPPA]]],...` ladder, range-checked: accuracy in (0, 1], spp in
+/// [1, 2^20], the optional first-round rays as `--ic-rays` (rounded up to a power of two, at least 64), the optional
+/// build scale as `--ic-build-scale` (in (0, 1]) and the optional κ as `--ic-kappa` (in (0, 100]); an empty field
+/// keeps the default.
 pub fn parse_ic_ladder(v: &[String]) -> Result<Vec<crate::audit::IcRung>> {
+    const FORM: &str = "accuracy:spp[:rays[:scale[:kappa]]], e.g. 0.1:64, 0.2:64:1024, 0.2:64::0.5 or 0.2:128:2048::2";
     v.iter()
         .map(|x| {
             let mut it = x.split(':');
-            let (Some(acc), Some(spp)) = (it.next(), it.next()) else { bail!("--ic {x}: expected accuracy:spp[:rays[:scale]], e.g. 0.1:64, 0.2:64:1024 or 0.2:64::0.5") };
+            let (Some(acc), Some(spp)) = (it.next(), it.next()) else { bail!("--ic {x}: expected {FORM}") };
             let acc: f32 = acc.parse().with_context(|| format!("--ic {x}: accuracy"))?;
             let spp: u32 = spp.parse().with_context(|| format!("--ic {x}: spp"))?;
             above("--ic accuracy", acc as f64, 0.0, 1.0)?;
@@ -662,17 +665,25 @@ pub fn parse_ic_ladder(v: &[String]) -> Result<Vec<crate::audit::IcRung>> {
                 }
             };
             let scale = match it.next() {
-                None => None,
+                None | Some("") => None,
                 Some(v) => {
                     let v: f32 = v.parse().with_context(|| format!("--ic {x}: build scale"))?;
                     above("--ic build scale", v as f64, 0.0, 1.0)?;
                     Some(v)
                 }
             };
+            let kappa = match it.next() {
+                None | Some("") => None,
+                Some(v) => {
+                    let v: f32 = v.parse().with_context(|| format!("--ic {x}: kappa"))?;
+                    above("--ic kappa", v as f64, 0.0, 100.0)?;
+                    Some(v)
+                }
+            };
             if it.next().is_some() {
-                bail!("--ic {x}: expected accuracy:spp[:rays[:scale]]");
+                bail!("--ic {x}: expected {FORM}");
             }
-            Ok(crate::audit::IcRung { accuracy: acc, spp, rays, scale })
+            Ok(crate::audit::IcRung { accuracy: acc, spp, rays, scale, kappa })
         })
         .collect()
 }

@@ -66,9 +66,9 @@ fn audit_smoke() {
     assert!(first("pt+oidn") > first("pt"), "OIDN must improve the 4-spp image");
     let md = std::fs::read_to_string(d.join("report.md")).unwrap();
     assert!(md.contains("Table 1") && md.contains("Table 2") && md.contains("Machine:"));
-    // the reference is cached: a second run reuses it; a rung may set the first round's rays (ACC:SPP:RAYS) and
-    // the build's resolution scale (ACC:SPP:RAYS:SCALE, RAYS may be empty)
-    let o = Command::new(env!("CARGO_BIN_EXE_irrcache")).args(["audit", "--width", "24", "--ref-spp", "512", "--pt-spp", "4,16", "--ic", "0.4:4,0.4:4:1000,0.4:4::0.5", "--lookups", "0", "-q", "--out"]).arg(&d).output().unwrap();
+    // the reference is cached: a second run reuses it; a rung may set the first round's rays (ACC:SPP:RAYS), the
+    // build's resolution scale (ACC:SPP:RAYS:SCALE) and the records' κ (ACC:SPP:RAYS:SCALE:KAPPA), any of them empty
+    let o = Command::new(env!("CARGO_BIN_EXE_irrcache")).args(["audit", "--width", "24", "--ref-spp", "512", "--pt-spp", "4,16", "--ic", "0.4:4,0.4:4:1000,0.4:4::0.5,0.4:4:::3", "--lookups", "0", "-q", "--out"]).arg(&d).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let r: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("report.json")).unwrap()).unwrap();
     assert_eq!(r["scenes"][0]["reference_cached"], true);
@@ -81,7 +81,13 @@ fn audit_smoke() {
     let records = |setting: &str| runs.iter().find(|x| x["method"] == "ic" && x["setting"] == setting).unwrap_or_else(|| panic!("no IC run {setting}"))["records"].as_u64().unwrap();
     let (full, half) = (records("accuracy 0.4, 4 spp"), records("accuracy 0.4, 4 spp, built at 0.5×"));
     assert!(half < full, "a build at half the resolution places fewer records: {half} against {full}");
-    for bad in ["0.2", "0.2:16:64:1:1", "0.2:16:x", "0.2:16:64:2", "0.2:16::0"] {
+    assert_eq!(r["params"]["ic_ladder"][3], serde_json::json!([0.4, 4, null, null, 3.0]), "report.json writes the rung with its κ");
+    // (at 24 px the first pass places every record, whatever κ; the lookups' narrower supports change the image)
+    let psnr = |setting: &str| runs.iter().find(|x| x["method"] == "ic" && x["setting"] == setting).unwrap_or_else(|| panic!("no IC run {setting}"))["psnr_linear"].as_f64().unwrap();
+    let (plain, narrow) = (psnr("accuracy 0.4, 4 spp"), psnr("accuracy 0.4, 4 spp, κ 3"));
+    assert!((plain - narrow).abs() > 0.05, "κ 3 must reach the build and the lookups: {narrow} dB against {plain} dB");
+    assert!(std::fs::read_to_string(d.join("report.md")).unwrap().contains("0.4:4:::3"), "the settings line names the rung as --ic takes it");
+    for bad in ["0.2", "0.2:16:64:1:1:1", "0.2:16:x", "0.2:16:64:2", "0.2:16::0", "0.2:16:::0", "0.2:16:::x", "0.2:16:::101"] {
         let o = Command::new(env!("CARGO_BIN_EXE_irrcache")).args(["audit", "--ic", bad, "-q", "--out"]).arg(&d).output().unwrap();
         assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--ic"), "--ic {bad} must be refused");
     }
