@@ -11,7 +11,7 @@ mkdir -p "$OUT"
 if [ "${SMALL:-0}" = 1 ]; then
   RW=160 RH=100 PTSPP=2 AW=48 REF=256 PTL=4,16,64 ICL=0.2:4,0.1:16 NL=20000 LW=64
 else
-  RW=1920 RH=1200 PTSPP=16 AW=480 REF=2048 PTL=64,256,1024 ICL=0.1:64,0.1:256 NL=1000000 LW=256
+  RW=1920 RH=1200 PTSPP=16 AW=480 REF=2048 PTL=64,256,1024 ICL=0.1:64,0.1:256,0.2:128:2048::2 NL=1000000 LW=256
 fi
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
 # the NVIDIA ICD where the machine has one (see docs: carry the loader, pin the ICD)
