@@ -119,3 +119,55 @@ fn camera_rays_follow_the_gltf_convention() {
     let h = caster.closest(&Ray::new(c.position, d)).unwrap();
     assert!((h.t - 1.0).abs() < 1e-5);
 }
+
+/// Lambert's formula: the form factor from a point on the plane y = 0 (normal +y) to a planar polygon.
+fn polygon_form_factor(p: [f64; 3], poly: &[[f64; 3]]) -> f64 {
+    let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+    let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let cross = |a: [f64; 3], b: [f64; 3]| [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+    let mut f = 0.0;
+    for i in 0..poly.len() {
+        let (a, b) = (sub(poly[i], p), sub(poly[(i + 1) % poly.len()], p));
+        let c = cross(a, b);
+        let lc = dot(c, c).sqrt();
+        f += lc.atan2(dot(a, b)) * c[1] / lc;
+    }
+    (f / (2.0 * std::f64::consts::PI)).abs()
+}
+
+#[test]
+fn diffuse_plane_under_an_area_light_matches_lamberts_form_factor() {
+    // NEE on an emissive quad, MIS-weighted against the BSDF rays that hit it: the floor's radiance is
+    // albedo · Le · F(p → quad) exactly (the emitter's base colour is black, so nothing else reflects), at any bounce
+    // limit. The quad as scripts/make_fixtures.py writes it: 0.6 × 0.6 at height 1, facing down
+    let s = common::load("analytic/quad-light.gltf");
+    let quad = [[0.2, 1.0, -0.3], [0.8, 1.0, -0.3], [0.8, 1.0, 0.3], [0.2, 1.0, 0.3]];
+    let le = s.materials.iter().map(|m| m.emission).find(|e| e.max_element() > 0.0).expect("the fixture's emitter");
+    let albedo = s.materials[0].base_color;
+    let (w, h) = (32u32, 32u32);
+    let cam = s.camera(None).unwrap();
+    // the analytic image mean, 8 × 8 sub-pixel positions per pixel (rays above the horizon see nothing)
+    let mut want = Vec3::ZERO;
+    for y in 0..h {
+        for x in 0..w {
+            for sy in 0..8 {
+                for sx in 0..8 {
+                    let d = cam.direction(x as f32 + (sx as f32 + 0.5) / 8.0, y as f32 + (sy as f32 + 0.5) / 8.0, w, h);
+                    if d.y < 0.0 {
+                        let p = cam.position + d * (-cam.position.y / d.y);
+                        want += albedo * le * polygon_form_factor([p.x as f64, 0.0, p.z as f64], &quad) as f32;
+                    }
+                }
+            }
+        }
+    }
+    want /= (w * h * 64) as f32;
+    assert!(want.min_element() > 0.0);
+    for bounces in [0u32, 2] {
+        let out = common::render(&s, w, h, Budget::Spp(256), PtParams { max_diffuse_bounces: bounces, ..Default::default() }, CasterKind::default_kind());
+        let (m, se) = mean_and_se(&out);
+        // slack: the sub-pixel grid's quadrature of a smooth field (well under 1e-3)
+        assert_close(&format!("area light over a plane, {bounces} bounces"), m, se, want, 1e-3);
+        eprintln!("area light, {bounces} bounces: got {m} want {want} se {se} (rel {})", (m - want) / want);
+    }
+}
