@@ -71,17 +71,32 @@ impl IcRung {
     pub fn new(accuracy: f32, spp: u32) -> IcRung {
         IcRung { accuracy, spp, rays: None, scale: None, kappa: None }
     }
+    /// how many of ACC, SPP, RAYS, SCALE, KAPPA the rung writes: up to its last field that is set (the ones before
+    /// it written empty or null)
+    fn fields(&self) -> usize {
+        if self.kappa.is_some() {
+            5
+        } else if self.scale.is_some() {
+            4
+        } else if self.rays.is_some() {
+            3
+        } else {
+            2
+        }
+    }
     /// `ACC:SPP[:RAYS[:SCALE[:KAPPA]]]`, as `--ic` takes it
     pub fn label(&self) -> String {
+        let opt = |x: Option<String>| format!(":{}", x.unwrap_or_default());
         let mut s = format!("{}:{}", self.accuracy, self.spp);
-        if self.rays.is_some() || self.scale.is_some() || self.kappa.is_some() {
-            s += &format!(":{}", self.rays.map(|r| r.to_string()).unwrap_or_default());
+        let n = self.fields();
+        if n >= 3 {
+            s += &opt(self.rays.map(|r| r.to_string()));
         }
-        if self.scale.is_some() || self.kappa.is_some() {
-            s += &format!(":{}", self.scale.map(|x| x.to_string()).unwrap_or_default());
+        if n >= 4 {
+            s += &opt(self.scale.map(|x| x.to_string()));
         }
-        if let Some(k) = self.kappa {
-            s += &format!(":{k}");
+        if n >= 5 {
+            s += &opt(self.kappa.map(|k| k.to_string()));
         }
         s
     }
@@ -91,15 +106,7 @@ impl serde::Serialize for IcRung {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         use serde::ser::SerializeSeq;
         // [acc, spp], [acc, spp, rays], [acc, spp, rays or null, scale], [acc, spp, rays or null, scale or null, κ]
-        let n = if self.kappa.is_some() {
-            5
-        } else if self.scale.is_some() {
-            4
-        } else if self.rays.is_some() {
-            3
-        } else {
-            2
-        };
+        let n = self.fields();
         let mut q = s.serialize_seq(Some(n))?;
         q.serialize_element(&self.accuracy)?;
         q.serialize_element(&self.spp)?;
@@ -109,8 +116,8 @@ impl serde::Serialize for IcRung {
         if n >= 4 {
             q.serialize_element(&self.scale)?;
         }
-        if let Some(k) = self.kappa {
-            q.serialize_element(&k)?;
+        if n >= 5 {
+            q.serialize_element(&self.kappa)?;
         }
         q.end()
     }

@@ -664,22 +664,19 @@ pub fn parse_ic_ladder(v: &[String]) -> Result<Vec<crate::audit::IcRung>> {
                     Some(crate::reference::ic::record::first_round_rays(r))
                 }
             };
-            let scale = match it.next() {
-                None | Some("") => None,
-                Some(v) => {
-                    let v: f32 = v.parse().with_context(|| format!("--ic {x}: build scale"))?;
-                    above("--ic build scale", v as f64, 0.0, 1.0)?;
-                    Some(v)
+            // an optional float field in (0, hi]: empty or absent is None
+            let float = |field: Option<&str>, what: &str, hi: f64| -> Result<Option<f32>> {
+                match field {
+                    None | Some("") => Ok(None),
+                    Some(v) => {
+                        let v: f32 = v.parse().with_context(|| format!("--ic {x}: {what}"))?;
+                        above(&format!("--ic {what}"), v as f64, 0.0, hi)?;
+                        Ok(Some(v))
+                    }
                 }
             };
-            let kappa = match it.next() {
-                None | Some("") => None,
-                Some(v) => {
-                    let v: f32 = v.parse().with_context(|| format!("--ic {x}: kappa"))?;
-                    above("--ic kappa", v as f64, 0.0, 100.0)?;
-                    Some(v)
-                }
-            };
+            let scale = float(it.next(), "build scale", 1.0)?;
+            let kappa = float(it.next(), "kappa", 100.0)?;
             if it.next().is_some() {
                 bail!("--ic {x}: expected {FORM}");
             }

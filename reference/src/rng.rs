@@ -227,7 +227,8 @@ pub mod qmc {
         let h = hash4(seed, pixel, stream, SEED_DIM);
         // = [unit(owen(x, h1)), unit(owen(y, h2))] with (x, y) = sobol2(owen(sample, h0)) (`sample_2d_literal`),
         // with the bit reversals that cancel left out: 4 instead of 7, each a dozen instructions on x86 (a
-        // camera path's first vertex draws 5 such points: ~2.5 % of the PT's instructions)
+        // camera path's first vertex draws 5 such points; with sample_1d's, −1.1 % of the PT's instructions on the
+        // Cornell box)
         let t = laine_karras(sample.reverse_bits(), h[0]); // owen(sample, h0) = rev(t), and Sobol dimension 0 of it is t
         let i = t.reverse_bits();
         [unit(laine_karras(i, h[1]).reverse_bits()), unit(laine_karras(sobol1_reversed(i), h[2]).reverse_bits())]
