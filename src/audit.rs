@@ -9,7 +9,7 @@
 //! PT + OIDN (feature `denoise`) runs on every PT image of the ladder: what users pick instead of a cache.
 use crate::backend::{self, Backend, Resolved};
 use crate::bench;
-use crate::machine::{describe, Machine};
+use crate::machine::{describe, CpuClock, Machine};
 use crate::pipeline::{self, Device};
 use irrcache_reference::ic::View;
 use anyhow::{Context, Result};
@@ -50,8 +50,8 @@ impl AuditParams {
     }
 }
 
-/// One IC run of the audit's ladder: `--ic ACC:SPP[:RAYS[:SCALE]]`. Written to report.json as [acc, spp],
-/// [acc, spp, rays] or [acc, spp, rays or null, scale].
+/// One IC run of the audit's ladder: `--ic ACC:SPP[:RAYS[:SCALE[:KAPPA]]]`. Written to report.json as [acc, spp],
+/// [acc, spp, rays], [acc, spp, rays or null, scale] or [acc, spp, rays or null, scale or null, κ].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct IcRung {
     pub accuracy: f32,
@@ -163,6 +163,29 @@ pub struct Run {
     /// this run's. The issue asks for IC + OIDN against PT + OIDN by PSNR and by FLIP
     pub baseline_seconds_same_flip: Option<f64>,
     pub acceleration_flip: Option<f64>,
+    /// the rung's place in the audit's interleaved schedule (`schedule`), from 0; a run and its + OIDN twin share it
+    pub order: usize,
+    /// the process's CPU seconds over the run, and the share of all CPUs' time the hypervisor stole meanwhile
+    /// (`machine::CpuClock`; None where /proc cannot be read)
+    pub cpu_seconds: Option<f64>,
+    pub steal: Option<f64>,
+}
+
+/// One rung of an audit's schedule.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Rung {
+    Pt(u32),
+    Ic(IcRung),
+}
+
+/// The order the audit runs its rungs in: PT 1, IC 1, PT 2, IC 2, …, then the longer ladder's rest.
+pub fn schedule(pt: &[u32], ic: &[IcRung]) -> Vec<Rung> {
+    let mut out = Vec::with_capacity(pt.len() + ic.len());
+    for i in 0..pt.len().max(ic.len()) {
+        out.extend(pt.get(i).map(|&s| Rung::Pt(s)));
+        out.extend(ic.get(i).map(|&r| Rung::Ic(r)));
+    }
+    out
 }
 
 #[derive(Clone, Debug, serde::Serialize)]
@@ -286,7 +309,23 @@ pub fn time_for_flip(ladder: &[(f64, f64)], flip: f64) -> Option<f64> {
 
 #[cfg(test)]
 mod tests {
-    use super::{pt_time_for_psnr, time_for_flip};
+    use super::{pt_time_for_psnr, run_clock_table, schedule, time_for_flip, IcRung, Rung, Run};
+
+    #[test]
+    fn rungs_run_interleaved_and_the_clock_table_warns_of_steal() {
+        let (a, b) = (IcRung::new(0.2, 16), IcRung::new(0.1, 64));
+        assert_eq!(schedule(&[4, 16, 64], &[a, b]), [Rung::Pt(4), Rung::Ic(a), Rung::Pt(16), Rung::Ic(b), Rung::Pt(64)]);
+        assert_eq!(schedule(&[4], &[a, b]), [Rung::Pt(4), Rung::Ic(a), Rung::Ic(b)]);
+        assert_eq!(schedule(&[], &[]), []);
+        let run = |method: &str, order: usize, steal: Option<f64>| Run { method: method.into(), setting: format!("s{order}"), seconds: 2.0, seconds_build: 0.0, seconds_render: 2.0, spp_mean: 1.0, psnr_linear: 30.0, psnr_linear_corrected: 30.0, psnr_srgb8: 30.0, flip: 0.1, rel_mse: 0.1, sq_error_hdr: 1.0, sq_error_png: 1.0, records: None, samples_per_record: None, rays_per_second: 1.0, samples_per_second: 1.0, insert_share: None, breakdown: None, baseline_seconds_same_psnr: None, baseline_extrapolated: None, acceleration: None, baseline_seconds_same_flip: None, acceleration_flip: None, order, cpu_seconds: steal.map(|_| 3.0), steal };
+        // listed by order, not by the report's PT-first order
+        let t = run_clock_table(&[run("pt", 0, Some(0.01)), run("pt", 2, Some(0.02)), run("ic", 1, Some(0.0))]);
+        let (p0, i1, p2) = (t.find("| 1 | pt | s0 |").unwrap(), t.find("| 2 | ic | s1 |").unwrap(), t.find("| 3 | pt | s2 |").unwrap());
+        assert!(p0 < i1 && i1 < p2, "{t}");
+        assert!(t.contains("| 1 | pt | s0 | 2.000 | 3.00 | 1.50 | 1.0 % |") && !t.contains("Steal reached"), "{t}");
+        let t = run_clock_table(&[run("pt", 0, Some(0.12)), run("ic", 1, Some(0.3)), run("pt", 2, None)]);
+        assert!(t.contains("**Steal reached 30 %** (during ic s1)") && t.contains("| 3 | pt | s2 | 2.000 |  |  |  |"), "{t}");
+    }
 
     #[test]
     fn flip_time_is_read_off_the_ladder_and_never_extrapolated() {
@@ -401,7 +440,9 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
     let reference_seconds = t.elapsed().as_secs_f64();
     // the viewer's images (report.html): the reference, and every run's image, ×16 difference and FLIP map
     crate::report::write_reference_view(out, &scene.name, &reference)?;
-    let mut runs = Vec::new();
+    // each ladder's runs in ladder order
+    let mut pt_runs: Vec<Run> = Vec::new();
+    let mut runs: Vec<Run> = Vec::new();
     let mut images: Vec<(String, f64, Image)> = Vec::new();
 
     // the scene on the GPU once (its BVH build is not part of any run's time, as the CPU caster's is not)
@@ -413,102 +454,119 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
         (Some(g), Some(gs)) => Device::Gpu { ctx: g, scene: gs },
         _ => Device::Cpu,
     };
-    // PT ladder (and PT + OIDN on the same images)
+    // PT rungs (and PT + OIDN on the same images) and IC rungs, interleaved (`schedule`): this machine's speed
+    // drifts over minutes, and one ladder run after the other would carry that drift into every ratio between them
     let (aov_albedo, aov_normal) = crate::denoise::aovs(scene, caster.as_ref(), &cam, w, h);
-    for &spp in &p.pt_ladder {
-        steps.next(format!("{}: PT {spp} spp", scene.name));
-        let t = Instant::now();
-        let (r, _) = pipeline::final_render(dev, &ctx, None, View::new(&cam, w, h), Window::full(w, h), Budget::Spp(spp), progress)?;
-        let (img, rays_ps, sps) = (r.image, r.stats.rays_per_second, r.stats.samples_per_second);
-        let secs = t.elapsed().as_secs_f64();
-        // a baseline rung (PT, or PT + OIDN on the same image): scored, viewed, no IC fields
-        let mut baseline = |method: &str, image: &Image, seconds: f64| -> Result<()> {
-            let (pl, ps, fl, rm, eh, ep) = score(image, &reference)?;
-            crate::report::write_views(out, &scene.name, method, &format!("{spp} spp"), image, &reference)?;
-            runs.push(Run { method: method.into(), setting: format!("{spp} spp"), seconds, seconds_build: 0.0, seconds_render: seconds, spp_mean: spp as f64, psnr_linear: pl, psnr_linear_corrected: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, records: None, samples_per_record: None, rays_per_second: rays_ps, samples_per_second: sps, insert_share: None, breakdown: None, baseline_seconds_same_psnr: None, baseline_extrapolated: None, acceleration: None, baseline_seconds_same_flip: None, acceleration_flip: None });
-            Ok(())
-        };
-        baseline("pt", &img, secs)?;
-        if crate::denoise::available() {
-            let td = Instant::now();
-            let dn = crate::denoise::denoise(&img, &aov_albedo, &aov_normal)?;
-            baseline("pt+oidn", &dn, secs + td.elapsed().as_secs_f64())?;
-        }
-        images.push((format!("pt {spp} spp"), secs, img));
-    }
-    // IC ladder (CPU)
     let mut ic_runs: Vec<(usize, Image, f32)> = Vec::new();
-    for &IcRung { accuracy: acc, spp, rays, scale, kappa } in &p.ic_ladder {
-        let rays_note = rays.map(|r| format!(", {r} rays")).unwrap_or_default() + &scale.map(|x| format!(", built at {x}×")).unwrap_or_default() + &kappa.map(|k| format!(", κ {k}")).unwrap_or_default();
-        steps.next(format!("{}: IC accuracy {acc}, {spp} spp{rays_note}", scene.name));
-        let mut bp = BuildParams::default();
-        bp.ic.accuracy = acc;
-        bp.ic.seed = p.seed;
-        bp.ic.reuse_group = p.reuse_group();
-        if let Some(r) = rays {
-            bp.ic.initial_rays = r;
+    for (order, job) in schedule(&p.pt_ladder, &p.ic_ladder).into_iter().enumerate() {
+        let clock = CpuClock::now();
+        // (process CPU seconds, steal share) from the rung's start to now
+        let used = || clock.zip(CpuClock::now()).map(|(a, b)| a.since(&b));
+        if let Rung::Pt(spp) = job {
+            steps.next(format!("{}: PT {spp} spp", scene.name));
+            let t = Instant::now();
+            let (r, _) = pipeline::final_render(dev, &ctx, None, View::new(&cam, w, h), Window::full(w, h), Budget::Spp(spp), progress)?;
+            let (img, rays_ps, sps) = (r.image, r.stats.rays_per_second, r.stats.samples_per_second);
+            let secs = t.elapsed().as_secs_f64();
+            let os_pt = used();
+            // a baseline rung (PT, or PT + OIDN on the same image): scored, viewed, no IC fields
+            let mut baseline = |method: &str, image: &Image, seconds: f64, os: Option<(f64, f64)>| -> Result<()> {
+                let (pl, ps, fl, rm, eh, ep) = score(image, &reference)?;
+                crate::report::write_views(out, &scene.name, method, &format!("{spp} spp"), image, &reference)?;
+                pt_runs.push(Run { method: method.into(), setting: format!("{spp} spp"), seconds, seconds_build: 0.0, seconds_render: seconds, spp_mean: spp as f64, psnr_linear: pl, psnr_linear_corrected: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, records: None, samples_per_record: None, rays_per_second: rays_ps, samples_per_second: sps, insert_share: None, breakdown: None, baseline_seconds_same_psnr: None, baseline_extrapolated: None, acceleration: None, baseline_seconds_same_flip: None, acceleration_flip: None, order, cpu_seconds: os.map(|o| o.0), steal: os.map(|o| o.1) });
+                Ok(())
+            };
+            baseline("pt", &img, secs, os_pt)?;
+            if crate::denoise::available() {
+                let td = Instant::now();
+                let dn = crate::denoise::denoise(&img, &aov_albedo, &aov_normal)?;
+                let secs_d = secs + td.elapsed().as_secs_f64();
+                baseline("pt+oidn", &dn, secs_d, used())?;
+            }
+            images.push((format!("pt {spp} spp"), secs, img));
         }
-        if let Some(x) = scale {
-            bp.resolution_scale = x;
+        if let Rung::Ic(IcRung { accuracy: acc, spp, rays, scale, kappa }) = job {
+            let rays_note = rays.map(|r| format!(", {r} rays")).unwrap_or_default() + &scale.map(|x| format!(", built at {x}×")).unwrap_or_default() + &kappa.map(|k| format!(", κ {k}")).unwrap_or_default();
+            steps.next(format!("{}: IC accuracy {acc}, {spp} spp{rays_note}", scene.name));
+            let mut bp = BuildParams::default();
+            bp.ic.accuracy = acc;
+            bp.ic.seed = p.seed;
+            bp.ic.reuse_group = p.reuse_group();
+            if let Some(r) = rays {
+                bp.ic.initial_rays = r;
+            }
+            if let Some(x) = scale {
+                bp.resolution_scale = x;
+            }
+            if let Some(k) = kappa {
+                bp.ic.kappa = k;
+            }
+            let t = Instant::now();
+            let dump = out.join(format!("dump-{name}-ic{acc}{}{}{}", rays.map(|r| format!("-r{r}")).unwrap_or_default(), scale.map(|x| format!("-s{x}")).unwrap_or_default(), kappa.map(|k| format!("-k{k}")).unwrap_or_default()));
+            let before = gpu.map(|g| g.stage_seconds.lock().unwrap().clone());
+            // the build and the final render on the audit's device (GPU: every stage but insertion)
+            let (cache, _g, st) = pipeline::build_cache(dev, &ctx, View::new(&cam, w, h), &bp, Some(&dump), progress)?;
+            let (r, _) = pipeline::final_render(dev, &ctx, Some((&cache, p.final_params)), View::new(&cam, w, h), Window::full(w, h), Budget::Spp(spp), progress)?;
+            let seconds_build = st.seconds_total;
+            let secs = t.elapsed().as_secs_f64();
+            let os_ic = used();
+            let gpu_stage_seconds = gpu.zip(before).map(|(g, b)| {
+                let now = g.stage_seconds.lock().unwrap().clone();
+                now.into_iter().map(|(k, v)| (k.clone(), v - b.get(&k).copied().unwrap_or(0.0))).filter(|(_, d)| *d > 0.0).collect()
+            });
+            let (pl, ps, fl, rm, eh, ep) = score(&r.image, &reference)?;
+            let setting = format!("accuracy {acc}, {spp} spp{rays_note}");
+            crate::report::write_views(out, &scene.name, "ic", &setting, &r.image, &reference)?;
+            runs.push(Run {
+                method: "ic".into(),
+                setting: setting.clone(),
+                seconds: secs,
+                seconds_build,
+                seconds_render: r.stats.seconds_render,
+                spp_mean: r.stats.spp_mean,
+                psnr_linear: pl,
+                psnr_linear_corrected: pl,
+                psnr_srgb8: ps,
+                flip: fl,
+                rel_mse: rm,
+                sq_error_hdr: eh,
+                sq_error_png: ep,
+                records: Some(st.records),
+                samples_per_record: Some(st.mean_samples_per_record),
+                rays_per_second: r.stats.rays_per_second,
+                samples_per_second: r.stats.samples_per_second,
+                insert_share: Some(st.seconds_insert / st.seconds_total.max(1e-9)),
+                breakdown: Some(Breakdown { evaluate: st.seconds_evaluate, insert: st.seconds_insert, other_build: st.seconds_other, render: r.stats.seconds_render, lookups: r.stats.ic_lookups, misses: r.stats.ic_misses, gpu_stage_seconds }),
+                baseline_seconds_same_psnr: None,
+                baseline_extrapolated: None,
+                acceleration: None,
+                baseline_seconds_same_flip: None,
+                acceleration_flip: None,
+                order,
+                cpu_seconds: os_ic.map(|o| o.0),
+                steal: os_ic.map(|o| o.1),
+            });
+            let idx = runs.len() - 1;
+            if crate::denoise::available() {
+                // IC + OIDN: the IC image denoised with the same first-hit AOVs as PT + OIDN
+                let td = Instant::now();
+                let dn = crate::denoise::denoise(&r.image, &aov_albedo, &aov_normal)?;
+                let secs_d = secs + td.elapsed().as_secs_f64();
+                let os_d = used();
+                let (pl, ps, fl, rm, eh, ep) = score(&dn, &reference)?;
+                crate::report::write_views(out, &scene.name, "ic+oidn", &setting, &dn, &reference)?;
+                let run = Run { method: "ic+oidn".into(), seconds: secs_d, seconds_render: r.stats.seconds_render + (secs_d - secs), psnr_linear: pl, psnr_linear_corrected: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, breakdown: None, cpu_seconds: os_d.map(|o| o.0), steal: os_d.map(|o| o.1), ..runs[idx].clone() };
+                runs.push(run);
+            }
+            ic_runs.push((idx, r.image.clone(), acc));
+            images.push((format!("ic {acc}"), secs, r.image));
         }
-        if let Some(k) = kappa {
-            bp.ic.kappa = k;
-        }
-        let t = Instant::now();
-        let dump = out.join(format!("dump-{name}-ic{acc}{}{}{}", rays.map(|r| format!("-r{r}")).unwrap_or_default(), scale.map(|x| format!("-s{x}")).unwrap_or_default(), kappa.map(|k| format!("-k{k}")).unwrap_or_default()));
-        let before = gpu.map(|g| g.stage_seconds.lock().unwrap().clone());
-        // the build and the final render on the audit's device (GPU: every stage but insertion)
-        let (cache, _g, st) = pipeline::build_cache(dev, &ctx, View::new(&cam, w, h), &bp, Some(&dump), progress)?;
-        let (r, _) = pipeline::final_render(dev, &ctx, Some((&cache, p.final_params)), View::new(&cam, w, h), Window::full(w, h), Budget::Spp(spp), progress)?;
-        let seconds_build = st.seconds_total;
-        let secs = t.elapsed().as_secs_f64();
-        let gpu_stage_seconds = gpu.zip(before).map(|(g, b)| {
-            let now = g.stage_seconds.lock().unwrap().clone();
-            now.into_iter().map(|(k, v)| (k.clone(), v - b.get(&k).copied().unwrap_or(0.0))).filter(|(_, d)| *d > 0.0).collect()
-        });
-        let (pl, ps, fl, rm, eh, ep) = score(&r.image, &reference)?;
-        let setting = format!("accuracy {acc}, {spp} spp{rays_note}");
-        crate::report::write_views(out, &scene.name, "ic", &setting, &r.image, &reference)?;
-        runs.push(Run {
-            method: "ic".into(),
-            setting: setting.clone(),
-            seconds: secs,
-            seconds_build,
-            seconds_render: r.stats.seconds_render,
-            spp_mean: r.stats.spp_mean,
-            psnr_linear: pl,
-            psnr_linear_corrected: pl,
-            psnr_srgb8: ps,
-            flip: fl,
-            rel_mse: rm,
-            sq_error_hdr: eh,
-            sq_error_png: ep,
-            records: Some(st.records),
-            samples_per_record: Some(st.mean_samples_per_record),
-            rays_per_second: r.stats.rays_per_second,
-            samples_per_second: r.stats.samples_per_second,
-            insert_share: Some(st.seconds_insert / st.seconds_total.max(1e-9)),
-            breakdown: Some(Breakdown { evaluate: st.seconds_evaluate, insert: st.seconds_insert, other_build: st.seconds_other, render: r.stats.seconds_render, lookups: r.stats.ic_lookups, misses: r.stats.ic_misses, gpu_stage_seconds }),
-            baseline_seconds_same_psnr: None,
-            baseline_extrapolated: None,
-            acceleration: None,
-            baseline_seconds_same_flip: None,
-            acceleration_flip: None,
-        });
-        let idx = runs.len() - 1;
-        if crate::denoise::available() {
-            // IC + OIDN: the IC image denoised with the same first-hit AOVs as PT + OIDN
-            let td = Instant::now();
-            let dn = crate::denoise::denoise(&r.image, &aov_albedo, &aov_normal)?;
-            let secs_d = secs + td.elapsed().as_secs_f64();
-            let (pl, ps, fl, rm, eh, ep) = score(&dn, &reference)?;
-            crate::report::write_views(out, &scene.name, "ic+oidn", &setting, &dn, &reference)?;
-            let run = Run { method: "ic+oidn".into(), seconds: secs_d, seconds_render: r.stats.seconds_render + (secs_d - secs), psnr_linear: pl, psnr_linear_corrected: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, breakdown: None, ..runs[idx].clone() };
-            runs.push(run);
-        }
-        ic_runs.push((idx, r.image.clone(), acc));
-        images.push((format!("ic {acc}"), secs, r.image));
     }
+    // the report lists PT's rungs first, then IC's, as before the interleaving
+    let offset = pt_runs.len();
+    pt_runs.append(&mut runs);
+    let mut runs = pt_runs;
+    let ic_runs: Vec<(usize, Image, f32)> = ic_runs.into_iter().map(|(i, img, a)| (i + offset, img, a)).collect();
     // Table 2 from the best IC run
     // MSE(X, ref) = MSE(X, truth) + MSE(ref noise) for independent noise: take the reference's share out
     let noise_mse = 10f64.powf(-reference_noise_psnr / 10.0);
@@ -686,6 +744,30 @@ fn f(x: f64, d: usize) -> String {
     if x.is_finite() { format!("{x:.d$}") } else { "—".into() }
 }
 
+/// Steal above this share of the machine's CPU time during a run is named in the report: its times are then
+/// slower than the machine's own speed.
+pub const STEAL_WARNING: f64 = 0.05;
+
+/// The runs in the order they ran (the interleaved schedule), with their CPU seconds and the steal meanwhile, and a
+/// warning line where steal reached `STEAL_WARNING`.
+pub fn run_clock_table(runs: &[Run]) -> String {
+    let mut order: Vec<&Run> = runs.iter().collect();
+    order.sort_by_key(|r| r.order);
+    let mut s = String::from("\nThe runs in the order they ran (PT and IC rungs interleaved), with the process's CPU time and the share of the machine's CPU time the hypervisor stole meanwhile:\n\n| order | method | setting | time s | CPU s | CPU / time | steal |\n|---|---|---|---|---|---|---|\n");
+    for r in &order {
+        let (cpu, ratio) = match r.cpu_seconds {
+            Some(c) => (f(c, 2), f(c / r.seconds.max(1e-9), 2)),
+            None => (String::new(), String::new()),
+        };
+        let steal = r.steal.map_or(String::new(), |x| format!("{:.1} %", 100.0 * x));
+        s.push_str(&format!("| {} | {} | {} | {} | {cpu} | {ratio} | {steal} |\n", r.order + 1, r.method, r.setting, f(r.seconds, 3)));
+    }
+    if let Some(worst) = runs.iter().filter(|r| r.steal.is_some_and(|x| x >= STEAL_WARNING)).max_by(|a, b| a.steal.unwrap().total_cmp(&b.steal.unwrap())) {
+        s.push_str(&format!("\n**Steal reached {:.0} %** (during {} {}): the times of this sitting are slower than the machine, and ratios between runs with different steal are uncertain.\n", 100.0 * worst.steal.unwrap(), worst.method, worst.setting));
+    }
+    s
+}
+
 pub fn markdown(r: &AuditReport) -> String {
     let mut s = String::new();
     s.push_str(&format!("# irrcache audit\n\nMachine: {} ({} logical CPUs, {} threads), {}. Device: {}. Backend: {:?}.\n\n", r.machine.cpu, r.machine.logical_cpus, r.machine.threads, r.machine.os, r.device, r.backend));
@@ -724,6 +806,7 @@ pub fn markdown(r: &AuditReport) -> String {
             };
             s.push_str(&format!("| {} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {} | {base} | {acc} | {bf} | {af} |\n", run.method, run.setting, f(run.seconds, 3), f(run.psnr_linear, 2), f(run.psnr_linear_corrected, 2), f(run.psnr_srgb8, 2), f(run.flip, 4), f(run.rel_mse, 5), run.spp_mean, run.records.map_or("".into(), |n| n.to_string())));
         }
+        s.push_str(&run_clock_table(&sc.runs));
         s.push_str("\nTime breakdown of the IC runs (§3.9): evaluate / insert / other build / final render, lookups (misses)\n\n");
         for run in sc.runs.iter().filter(|r| r.breakdown.is_some()) {
             let b = run.breakdown.as_ref().unwrap();

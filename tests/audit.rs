@@ -49,6 +49,17 @@ fn audit_smoke() {
                 None => assert!(run["acceleration_flip"].is_null() && !(lo < f && f < hi), "FLIP {f} inside [{lo}, {hi}] but not scored: {run}"),
             }
         }
+        // the rungs ran interleaved (PT 4, IC 0.4:4, PT 16, IC 0.2:64, PT 64), each + OIDN twin at its run's place,
+        // and every run has its process CPU time and the steal meanwhile (Linux /proc)
+        let order = |m: &str| -> Vec<u64> { runs.iter().filter(|x| x["method"] == m).map(|x| x["order"].as_u64().unwrap()).collect() };
+        assert_eq!(order("pt"), [0, 2, 4], "PT rungs at the schedule's even places");
+        assert_eq!(order("ic"), [1, 3], "IC rungs between them");
+        assert_eq!(order("pt+oidn"), order("pt"));
+        assert_eq!(order("ic+oidn"), order("ic"));
+        for run in runs {
+            let (cpu, steal) = (run["cpu_seconds"].as_f64().unwrap(), run["steal"].as_f64().unwrap());
+            assert!(cpu >= 0.0 && cpu.is_finite() && (0.0..=1.0).contains(&steal), "{run}");
+        }
         // the reference's own noise, from its two halves, and the PSNRs with it taken out (never lower)
         let noise = sc["reference_noise_psnr"].as_f64().unwrap();
         assert!(noise.is_finite() && noise > 20.0, "reference noise {noise}");
@@ -66,6 +77,7 @@ fn audit_smoke() {
     assert!(first("pt+oidn") > first("pt"), "OIDN must improve the 4-spp image");
     let md = std::fs::read_to_string(d.join("report.md")).unwrap();
     assert!(md.contains("Table 1") && md.contains("Table 2") && md.contains("Machine:"));
+    assert!(md.contains("| order | method | setting | time s | CPU s | CPU / time | steal |") && md.contains("| 2 | ic | accuracy 0.4, 4 spp |"), "the run-order table");
     // the reference is cached: a second run reuses it; a rung may set the first round's rays (ACC:SPP:RAYS), the
     // build's resolution scale (ACC:SPP:RAYS:SCALE) and the records' κ (ACC:SPP:RAYS:SCALE:KAPPA), any of them empty
     let o = Command::new(env!("CARGO_BIN_EXE_irrcache")).args(["audit", "--width", "24", "--ref-spp", "512", "--pt-spp", "4,16", "--ic", "0.4:4,0.4:4:1000,0.4:4::0.5,0.4:4:::3", "--lookups", "0", "-q", "--out"]).arg(&d).output().unwrap();

@@ -190,8 +190,8 @@ fn audit_progress_names_each_scene_method_and_setting() {
     let o = irrcache().arg("audit").arg(&scene).args(["--width", "16", "--ref-spp", "8", "--pt-spp", "1,2", "--ic", "0.4:1", "--lookups", "0", "--out"]).arg(d.path()).output().unwrap();
     assert!(o.status.success(), "{}", text(&o));
     let err = String::from_utf8_lossy(&o.stderr);
-    // 2 reference halves, 2 PT runs, 1 IC run
-    for (k, what) in ["reference half 1", "reference half 2", "PT 1 spp", "PT 2 spp", "IC accuracy 0.4, 1 spp"].iter().enumerate() {
+    // 2 reference halves, then the PT and IC rungs interleaved (PT 1, IC 1, PT 2)
+    for (k, what) in ["reference half 1", "reference half 2", "PT 1 spp", "IC accuracy 0.4, 1 spp", "PT 2 spp"].iter().enumerate() {
         let line = err.lines().find(|l| l.starts_with(&format!("[{}/5]", k + 1))).unwrap_or_else(|| panic!("no step {} line:\n{err}", k + 1));
         assert!(line.contains(what) && line.contains("eta"), "step {}: {line}", k + 1);
     }
