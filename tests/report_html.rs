@@ -111,3 +111,33 @@ fn report_html_in_chromium() {
         assert!(img.width() >= 400 && img.height() >= 200, "{f}: {}×{}", img.width(), img.height());
     }
 }
+
+/// Every committed audit page (`docs/*/report.html`) names only files that are committed beside it: an audit copied
+/// into docs/ without its `view/` images must have its page rebuilt there (`irrcache report DIR`), which then links
+/// what it has.
+#[test]
+fn committed_audit_pages_name_only_files_beside_them() {
+    let docs = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs");
+    let mut pages = 0;
+    for entry in std::fs::read_dir(&docs).unwrap().flatten() {
+        let page = entry.path().join("report.html");
+        let Ok(html) = std::fs::read_to_string(&page) else { continue };
+        pages += 1;
+        let mut missing = Vec::new();
+        for attr in ["src=\"", "href=\""] {
+            for piece in html.split(attr).skip(1) {
+                let target = piece.split('"').next().unwrap();
+                // local files only: not anchors, links out or data
+                if target.is_empty() || target.starts_with('#') || target.contains(':') {
+                    continue;
+                }
+                let path = entry.path().join(target.split('#').next().unwrap());
+                if !path.is_file() {
+                    missing.push(target.to_string());
+                }
+            }
+        }
+        assert!(missing.is_empty(), "{} names {} files that are not beside it (rebuild it with `irrcache report {}`): {:?}", page.display(), missing.len(), entry.path().display(), &missing[..missing.len().min(5)]);
+    }
+    assert!(pages >= 3, "the committed audits (docs/audit*) have their pages: {pages}");
+}
