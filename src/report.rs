@@ -398,7 +398,7 @@ pub fn page(report: &Value, dir: &Path) -> Result<String> {
             let _ = writeln!(b, "<p class=\"note\">This audit predates the viewer's per-run images: only the reference, the best IC run and its ×16 difference are shown. A new <code>irrcache audit</code> writes them all.</p>");
         }
         let _ = writeln!(b, "<div class=\"viewer\" data-scene=\"{si}\" tabindex=\"-1\"></div>");
-        let _ = writeln!(b, "<table class=\"runs\"><thead><tr><th>method</th><th>setting</th><th>time s</th><th>PSNR lin dB</th><th>PSNR lin dB, ref. noise removed</th><th>PSNR png dB</th><th>FLIP</th><th>relMSE</th><th>spp</th><th>records</th><th>baseline s to same PSNR</th><th>acceleration</th><th>baseline s to same FLIP</th><th>acceleration by FLIP</th><th>files</th></tr></thead><tbody>");
+        let _ = writeln!(b, "<table class=\"runs\"><thead><tr><th>method</th><th>setting</th><th>time s</th><th>PSNR lin dB</th><th>PSNR lin dB, ref. noise removed</th><th>PSNR png dB</th><th>FLIP</th><th>relMSE</th><th>spp</th><th>records</th><th>baseline s to same PSNR</th><th>acceleration</th><th>baseline s to same FLIP</th><th>acceleration by FLIP</th><th title=\"the rung's place in the audit's interleaved schedule\">ran</th><th title=\"the share of the machine's CPU time the hypervisor stole during the run\">steal</th><th>files</th></tr></thead><tbody>");
         let runs_v = v.get("runs").and_then(Value::as_array).cloned().unwrap_or_default();
         for (i, (r, rv)) in s.runs.iter().zip(&runs_v).enumerate() {
             let id = run_id(&s.slug, i);
@@ -415,6 +415,9 @@ pub fn page(report: &Value, dir: &Path) -> Result<String> {
             let outside = r.method.starts_with("ic") && rv.get("acceleration_flip").is_some_and(Value::is_null);
             let base_f = num(rv, "baseline_seconds_same_flip").map_or(if outside { "outside the ladder".to_string() } else { String::new() }, |t| fmt(Some(t), 2));
             let acc_f = num(rv, "acceleration_flip").map_or(String::new(), |a| format!("{}×", fmt(Some(a), 2)));
+            // the run's place in the interleaved schedule and the steal meanwhile (empty for audits from before them)
+            let ran = rv.get("order").and_then(Value::as_u64).map_or(String::new(), |o| (o + 1).to_string());
+            let steal = num(rv, "steal").map_or(String::new(), |x| format!("{:.1} %", 100.0 * x));
             let mut files = String::new();
             for (f, l) in [(&r.img, "image"), (&r.diff, "×16"), (&r.flip, "ꟻLIP")] {
                 if let Some(f) = f {
@@ -424,7 +427,7 @@ pub fn page(report: &Value, dir: &Path) -> Result<String> {
             let name = if r.img.is_some() { format!("<a href=\"#{id}\">{}</a>", esc(method_label(&r.method))) } else { esc(method_label(&r.method)) };
             let _ = writeln!(
                 b,
-                "<tr id=\"{id}\"{cls} data-scene=\"{si}\" data-run=\"{i}\"><td>{name}{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{base}</td><td>{acc}</td><td>{base_f}</td><td>{acc_f}</td><td>{}</td></tr>",
+                "<tr id=\"{id}\"{cls} data-scene=\"{si}\" data-run=\"{i}\"><td>{name}{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{base}</td><td>{acc}</td><td>{base_f}</td><td>{acc_f}</td><td>{ran}</td><td>{steal}</td><td>{}</td></tr>",
                 if eq { " <span class=\"tag\" title=\"shown at equal time\">=t</span>" } else { "" },
                 esc(&r.setting),
                 fmt(r.seconds, 3),
@@ -530,7 +533,7 @@ mod tests {
 
     fn report(dir: &Path, with_views: bool) -> Value {
         let runs = json!([
-            { "method": "pt", "setting": "4 spp", "seconds": 0.1, "psnr_linear": 20.0, "flip": 0.3 },
+            { "method": "pt", "setting": "4 spp", "seconds": 0.1, "psnr_linear": 20.0, "flip": 0.3, "order": 0, "steal": 0.125 },
             { "method": "pt", "setting": "64 spp", "seconds": 1.0, "psnr_linear": 30.0, "flip": 0.1 },
             { "method": "pt", "setting": "1024 spp", "seconds": 16.0, "psnr_linear": 42.0, "flip": 0.02 },
             { "method": "ic", "setting": "accuracy 0.2, 4 spp", "seconds": 0.4, "psnr_linear": 31.0, "acceleration": 2.5 },
@@ -580,6 +583,9 @@ mod tests {
             assert!(!html.contains(tag), "a template placeholder was left: {tag}");
         }
         assert!(html.contains("id=\"run-box___script_-3\" class=\"link eq\""));
+        // a run's place in the schedule and its steal (from 1, in %), blank where the audit has neither
+        assert!(html.contains("<td>1</td><td>12.5 %</td>"), "{html}");
+        assert_eq!(html.matches("<td></td><td></td><td><a href").count(), 6, "{html}");
     }
 
     #[test]
