@@ -480,8 +480,7 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             if crate::denoise::available() {
                 let td = Instant::now();
                 let dn = crate::denoise::denoise(&img, &aov_albedo, &aov_normal)?;
-                let secs_d = secs + td.elapsed().as_secs_f64();
-                baseline("pt+oidn", &dn, secs_d, used())?;
+                baseline("pt+oidn", &dn, secs + td.elapsed().as_secs_f64(), used())?;
             }
             images.push((format!("pt {spp} spp"), secs, img));
         }

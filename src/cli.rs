@@ -77,7 +77,7 @@ pub struct AuditArgs {
     pub pt_spp: Vec<u32>,
     /// IC ladder: record accuracy (0, 1] : final-render samples per pixel (>= 1) [: first-round rays, as
     /// --ic-rays [: build scale, as --ic-build-scale [: κ, as --ic-kappa]]] of each run, comma-separated; an empty
-    /// field keeps the default (0.2:128:2048::2)
+    /// field keeps the default (e.g. 0.2:128:2048::2: κ 2, the build scale left as it is)
     #[arg(long, value_delimiter = ',', default_value = "0.4:4,0.2:16,0.1:64", value_name = "ACC:SPP[:RAYS[:SCALE[:KAPPA]]],...")]
     pub ic: Vec<String>,
     /// cache lookups for the paper's Table 1 (0: skip it)
