@@ -41,12 +41,19 @@ pub struct AuditParams {
     pub resolutions: Vec<u32>,
     /// `--ic-reuse G` for every IC run (None: `record::REUSE_GROUP`)
     pub reuse: Option<u32>,
+    /// `--ic-brightness X` for every IC run (None: `record::BRIGHTNESS`)
+    pub brightness: Option<f32>,
 }
 
 impl AuditParams {
     /// The IC runs' path-reuse group.
     pub fn reuse_group(&self) -> u32 {
         self.reuse.unwrap_or(irrcache_reference::ic::record::REUSE_GROUP)
+    }
+
+    /// The IC runs' brightness weighting of the record density (`IcParams::brightness`).
+    pub fn brightness(&self) -> f32 {
+        self.brightness.unwrap_or(irrcache_reference::ic::record::BRIGHTNESS)
     }
 }
 
@@ -125,7 +132,7 @@ impl serde::Serialize for IcRung {
 
 impl Default for AuditParams {
     fn default() -> Self {
-        AuditParams { width: 64, ref_spp: 2048, pt_ladder: vec![4, 16, 64, 256], ic_ladder: vec![IcRung::new(0.4, 4), IcRung::new(0.2, 16), IcRung::new(0.1, 64)], lookups: 100_000, seed: 0, final_params: FinalParams::default(), resolutions: vec![], reuse: None }
+        AuditParams { width: 64, ref_spp: 2048, pt_ladder: vec![4, 16, 64, 256], ic_ladder: vec![IcRung::new(0.4, 4), IcRung::new(0.2, 16), IcRung::new(0.1, 64)], lookups: 100_000, seed: 0, final_params: FinalParams::default(), resolutions: vec![], reuse: None, brightness: None }
     }
 }
 
@@ -491,6 +498,7 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             bp.ic.accuracy = acc;
             bp.ic.seed = p.seed;
             bp.ic.reuse_group = p.reuse_group();
+            bp.ic.brightness = p.brightness();
             if let Some(r) = rays {
                 bp.ic.initial_rays = r;
             }
@@ -770,7 +778,7 @@ pub fn run_clock_table(runs: &[Run]) -> String {
 pub fn markdown(r: &AuditReport) -> String {
     let mut s = String::new();
     s.push_str(&format!("# irrcache audit\n\nMachine: {} ({} logical CPUs, {} threads), {}. Device: {}. Backend: {:?}.\n\n", r.machine.cpu, r.machine.logical_cpus, r.machine.threads, r.machine.os, r.device, r.backend));
-    s.push_str(&format!("Settings: width {} px, reference {} spp, PT ladder {:?} spp, IC ladder (record accuracy, final spp[, first-round rays[, build scale[, κ]]]) {}, path reuse {}, seed {}. {}\n\n", r.params.width, r.params.ref_spp, r.params.pt_ladder, r.params.ic_ladder.iter().map(IcRung::label).collect::<Vec<_>>().join(", "), match r.params.reuse_group() { 0 | 1 => "off".to_string(), g => format!("in groups of {g} on batches whose records' mean relative standard error is at least {}", irrcache_reference::ic::record::REUSE_MIN_ERROR) }, r.params.seed, r.denoiser));
+    s.push_str(&format!("Settings: width {} px, reference {} spp, PT ladder {:?} spp, IC ladder (record accuracy, final spp[, first-round rays[, build scale[, κ]]]) {}, path reuse {}, record density weighted by brightness^{}, seed {}. {}\n\n", r.params.width, r.params.ref_spp, r.params.pt_ladder, r.params.ic_ladder.iter().map(IcRung::label).collect::<Vec<_>>().join(", "), match r.params.reuse_group() { 0 | 1 => "off".to_string(), g => format!("in groups of {g} on batches whose records' mean relative standard error is at least {}", irrcache_reference::ic::record::REUSE_MIN_ERROR) }, r.params.brightness(), r.params.seed, r.denoiser));
     s.push_str("Image viewer (every run beside the reference, split, zoom, exposure, ×16 difference and FLIP maps): [report.html](report.html).\n\n");
     s.push_str("Charts: [psnr-vs-time.svg](psnr-vs-time.svg) ([png](psnr-vs-time.png)), [flip-vs-time.svg](flip-vs-time.svg) ([png](flip-vs-time.png)).\n\n");
     s.push_str("## Table 1: 100k–1M lookups, validity-radius clamping off vs on (neighbour clamping on in both)\n\n| scene | records | off ns/lookup | on ns/lookup | acceleration | visited off/on | PSNR cost dB |\n|---|---|---|---|---|---|---|\n");

@@ -86,6 +86,9 @@ pub struct AuditArgs {
     /// path reuse between records in groups of G for every IC run, 0 to 64 (default 16; as `render --ic-reuse`)
     #[arg(long, value_name = "G")]
     pub ic_reuse: Option<u32>,
+    /// the record density weighted by brightness for every IC run, 0 to 2 (default 0.5; as `render --ic-brightness`)
+    #[arg(long, value_name = "X")]
+    pub ic_brightness: Option<f32>,
     /// the random seed of the PT and IC runs (the reference keeps its own two): audits at several seeds show how
     /// far one IC build's frozen record noise moves its figures
     #[arg(long, default_value_t = 0, value_name = "N")]
@@ -277,6 +280,11 @@ pub struct IcArgs {
     /// this, 0 to 1 (0: on every batch)
     #[arg(long, default_value_t = crate::reference::ic::IcParams::default().reuse_min_error, value_name = "X")]
     pub ic_reuse_min_error: f32,
+    /// weight the density of records by brightness, for an absolute error (PSNR's): radii × (E / Ē)^-X and the
+    /// irradiance discontinuity × (E / Ē)^X, Ē the mean of the first records; 0 to 2 (0: the paper's relative
+    /// criteria)
+    #[arg(long, default_value_t = crate::reference::ic::record::BRIGHTNESS, value_name = "X")]
+    pub ic_brightness: f32,
     /// build the cache at this fraction of the image's width and height (above 0, at most 1): fewer, larger
     /// records, a lower PSNR sooner; the final render stays at full size
     #[arg(long, default_value_t = crate::reference::ic::build::BuildParams::default().resolution_scale, value_name = "S")]
@@ -331,6 +339,7 @@ impl IcArgs {
         b.ic.error_floor = self.ic_error_floor;
         b.ic.reuse_group = self.ic_reuse;
         b.ic.reuse_min_error = self.ic_reuse_min_error;
+        b.ic.brightness = self.ic_brightness;
         b.max_passes = self.ic_max_passes;
         b.min_candidates = self.ic_min_candidates;
         b.r_min_px = self.ic_min_spacing;
@@ -551,6 +560,10 @@ pub fn check_ranges(cli: &Cli) -> Result<()> {
                 bail!("--ic-reuse-min-error {} is not a finite number", ic.ic_reuse_min_error);
             }
             within("--ic-reuse-min-error", ic.ic_reuse_min_error, 0.0, 1.0)?;
+            if !ic.ic_brightness.is_finite() {
+                bail!("--ic-brightness {} is not a finite number", ic.ic_brightness);
+            }
+            within("--ic-brightness", ic.ic_brightness, 0.0, 2.0)?;
             above("--ic-world-paths", ic.ic_world_paths as f64, 0.0, 64.0)?;
             above("--ic-build-scale", ic.ic_build_scale as f64, 0.0, 1.0)?;
             if !ic.ic_first_density.is_finite() {
@@ -597,6 +610,12 @@ pub fn check_ranges(cli: &Cli) -> Result<()> {
             if let Some(g) = a.ic_reuse {
                 within("--ic-reuse", g, 0, 64)?;
             }
+            if let Some(b) = a.ic_brightness {
+                if !b.is_finite() {
+                    bail!("--ic-brightness {b} is not a finite number");
+                }
+                within("--ic-brightness", b, 0.0, 2.0)?;
+            }
         }
     }
     Ok(())
@@ -616,9 +635,9 @@ pub fn parse_crop(s: &str) -> Result<crate::reference::pt::Window> {
 
 /// The irradiance-cache build flags a `render` command line sets: with `--ic-load` nothing is built, so these are
 /// ignored (and said to be).
-pub const IC_BUILD_FLAGS: [&str; 23] = [
+pub const IC_BUILD_FLAGS: [&str; 24] = [
     "ic_accuracy", "ic_max_passes", "ic_min_candidates", "ic_kappa", "ic_radius_scale", "ic_min_spacing", "ic_max_spacing",
-    "ic_clamp_k", "ic_clamp_angle", "ic_neighbour_clamping", "ic_no_gradients", "ic_no_translational_gradient", "ic_no_environment", "ic_rays", "ic_max_rays", "ic_round_growth", "ic_error_floor", "ic_reuse", "ic_reuse_min_error", "ic_world_paths", "ic_build_scale",
+    "ic_clamp_k", "ic_clamp_angle", "ic_neighbour_clamping", "ic_no_gradients", "ic_no_translational_gradient", "ic_no_environment", "ic_rays", "ic_max_rays", "ic_round_growth", "ic_error_floor", "ic_reuse", "ic_reuse_min_error", "ic_brightness", "ic_world_paths", "ic_build_scale",
     "ic_first_density", "ic_first_thresholds",
 ];
 

@@ -261,7 +261,7 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
         }
         Cmd::Audit(a) => {
             let ic = irrcache::cli::parse_ic_ladder(&a.ic)?;
-            let params = irrcache::audit::AuditParams { width: a.width, ref_spp: a.ref_spp, pt_ladder: a.pt_spp.clone(), ic_ladder: ic, lookups: a.lookups, seed: a.seed, final_params: a.final_args.params()?, resolutions: a.resolutions.clone(), reuse: a.ic_reuse };
+            let params = irrcache::audit::AuditParams { width: a.width, ref_spp: a.ref_spp, pt_ladder: a.pt_spp.clone(), ic_ladder: ic, lookups: a.lookups, seed: a.seed, final_params: a.final_args.params()?, resolutions: a.resolutions.clone(), reuse: a.ic_reuse, brightness: a.ic_brightness };
             let scenes: Vec<Option<PathBuf>> = if a.scenes.is_empty() {
                 let fx = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/teapot/cornell-box-teapot.gltf");
                 let mut v = vec![None];

@@ -201,9 +201,10 @@ fn audit_progress_names_each_scene_method_and_setting() {
 #[test]
 fn ic_flag_defaults_are_the_library_defaults() {
     // the CLI states no IC default of its own: `render --method ic` with no --ic-* flag builds with
-    // BuildParams::default() and renders with FinalParams::default(). The one exception is path reuse: the library's
-    // default is 0, the paper's plain evaluation (what the closed-form and stage tests are written for), and the
-    // CLI's is record::REUSE_GROUP on both backends
+    // BuildParams::default() and renders with FinalParams::default(). The two exceptions are path reuse and the
+    // brightness weighting of the record density: the library's defaults are 0, the paper's plain evaluation and
+    // relative criteria (what the closed-form and stage tests are written for), and the CLI's are
+    // record::REUSE_GROUP and record::BRIGHTNESS on both backends
     use clap::Parser;
     use irrcache::cli::{Cli, Cmd};
     use irrcache::reference::ic::{build::BuildParams, primary::FinalParams};
@@ -212,7 +213,9 @@ fn ic_flag_defaults_are_the_library_defaults() {
     let o = r.ic.options().unwrap();
     let mut want = BuildParams::default();
     want.ic.reuse_group = irrcache::reference::ic::record::REUSE_GROUP;
+    want.ic.brightness = irrcache::reference::ic::record::BRIGHTNESS;
     assert_eq!(o.build, want);
     assert!(want.ic.reuse_group > 1 && BuildParams::default().ic.reuse_group == 0);
+    assert!(want.ic.brightness > 0.0 && BuildParams::default().ic.brightness == 0.0);
     assert_eq!(format!("{:?}", o.final_params), format!("{:?}", FinalParams::default()));
 }

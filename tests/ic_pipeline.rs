@@ -363,7 +363,9 @@ fn a_lone_sun_takes_one_light_sample_at_a_cached_vertex() {
 #[test]
 fn a_build_at_half_scale_is_the_build_of_the_half_size_image() {
     // BuildParams::resolution_scale: the whole build (G-buffer, passes, footprints) at the scaled size, so a 32²
-    // image built at 0.5 has the very records of a 16² build; its final render at 32² still matches the PT's light
+    // image built at 0.5 has the very records of a 16² build with the pass rule scaled to a quarter of the pixels
+    // (BuildParams::pass_rule: 4 × the passes, a quarter of the candidates); its final render at 32² still matches
+    // the PT's light
     let s = common::load("cornell-box/cornell-box.gltf");
     let c = accel::build(&s, CasterKind::default_kind()).unwrap();
     let l = Lights::new(&s);
@@ -371,12 +373,14 @@ fn a_build_at_half_scale_is_the_build_of_the_half_size_image() {
     let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams { seed: 1, ..Default::default() }, cache: None };
     let mut bp = BuildParams { max_passes: 3, ..Default::default() };
     bp.ic.initial_rays = 256;
-    let (small, g16, _) = create_ic(&ctx, View::new(&cam, 16, 16), &bp, None, &());
     let half = BuildParams { resolution_scale: 0.5, ..bp.clone() };
+    assert_eq!(half.pass_rule(32, 32), (12, 25));
+    let (small, g16, _) = create_ic(&ctx, View::new(&cam, 16, 16), &BuildParams { max_passes: 12, min_candidates: 25, ..bp.clone() }, None, &());
     assert_eq!(half.build_size(32, 32), (16, 16));
     assert_eq!(half.build_size(3, 1), (2, 1), "at least one pixel, rounded");
     let (scaled, g, st) = create_ic(&ctx, View::new(&cam, 32, 32), &half, None, &());
     assert_eq!((g.width, g.height, st.pixels), (16, 16, 256), "the build ran at 16²");
+    assert_eq!((st.max_passes, st.min_candidates), (12, 25));
     assert_eq!(g.pixels.len(), g16.pixels.len());
     assert_eq!(scaled.records.len(), small.records.len());
     assert!(scaled.records.iter().zip(&small.records).all(|(a, b)| a.pos == b.pos && a.e == b.e && a.radius == b.radius), "the same records as the 16² build");

@@ -252,8 +252,9 @@ pub struct GpuDiscParams {
     pub density: f32,
     pub seed: u32,
     pub pass_index: u32,
-    pub _pad0: u32,
-    pub _pad1: u32,
+    /// the irradiance map's brightness weighting (b, Ē): `discontinuity::brightness_weight`
+    pub brightness: f32,
+    pub e_ref: f32,
     pub _pad2: u32,
 }
 
@@ -288,7 +289,7 @@ pub fn fields() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
         t!("ReuseSample", GpuReuseSample, [x => "x", kind => "kind", ng => "ng", _pad0 => "_pad0", ns => "ns", _pad1 => "_pad1", l => "l", _pad2 => "_pad2"]),
         t!("ReuseParams", GpuReuseParams, [n_records => "n_records", round_rays => "round_rays", n_active => "n_active", member => "member", m_count => "m_count", rid_begin => "rid_begin", rid_count => "rid_count", tmin => "tmin"]),
         t!("EvalAcc", GpuEvalAcc, [s0 => "s0", hmd_n => "hmd_n", s1 => "s1", hmd_inv => "hmd_inv", rot0 => "rot0", n => "n", rot1 => "rot1", error => "error", rot2 => "rot2", live => "live", s2 => "s2", _pad0 => "_pad0", _pad1 => "_pad1", _pad2 => "_pad2"]),
-        t!("DiscParams", GpuDiscParams, [w => "w", h => "h", w2 => "w2", h2 => "h2", levels => "levels", k => "k", density => "density", seed => "seed", pass_index => "pass_index", _pad0 => "_pad0", _pad1 => "_pad1", _pad2 => "_pad2"]),
+        t!("DiscParams", GpuDiscParams, [w => "w", h => "h", w2 => "w2", h2 => "h2", levels => "levels", k => "k", density => "density", seed => "seed", pass_index => "pass_index", brightness => "brightness", e_ref => "e_ref", _pad2 => "_pad2"]),
         t!("Candidate", Candidate, [pos => "pos", footprint => "footprint", normal => "normal", key => "key"]),
         t!("WorldInfo", GpuWorldInfo, [lo => "lo", inv => "inv", seed => "seed", pass_index => "pass_index", n_paths => "n_paths", max_depth => "max_depth", cluster_px => "cluster_px", cos_max => "cos_max", per_cluster => "per_cluster", max_cluster => "max_cluster"]),
         t!("Step", GpuStep, [n => "n", shift => "shift", nblocks => "nblocks", m => "m"]),

@@ -2,7 +2,7 @@
 // Entry points: `down` (2×2 mean of valid pixels: one pyramid level from the one below), `geometry` (a level's
 // geometry discontinuity: max over the 4-neighbourhood of k·|Δn| + max(0, |Δp|/fp − 2)/8, 1 next to a miss),
 // `irradiance` (pos.x = interpolated luminance, nrm.x = cache-miss fraction: k·|ΔE|/(E+E') over the neighbourhood
-// plus the miss term; k is the irradiance gain here),
+// plus the miss term; k is the irradiance gain here; × ((E+E')/2Ē)^b with the brightness weighting),
 // `blend` (all levels up-scaled, weights 2^-l), `dither` (F1 thresholds per level, F2 stochastic).
 //#include "lib/rng.wgsl"
 
@@ -16,8 +16,8 @@ struct DiscParams {
     density: f32,
     seed: u32,
     pass_index: u32,
-    _pad0: u32,
-    _pad1: u32,
+    brightness: f32, // irradiance: the weight ((E + E') / 2Ē)^brightness where brightness and Ē are > 0
+    e_ref: f32,
     _pad2: u32,
 }
 
@@ -85,7 +85,11 @@ fn pair(i: u32, j: u32) -> f32 {
 fn irradiance_pair(i: u32, j: u32) -> f32 {
     let s = pos_in[i].x + pos_in[j].x;
     if (s > 0.0) {
-        return dp.k * abs(pos_in[i].x - pos_in[j].x) / s;
+        var w = 1.0;
+        if (dp.brightness > 0.0 && dp.e_ref > 0.0) {
+            w = pow(s / (2.0 * dp.e_ref), dp.brightness);
+        }
+        return dp.k * abs(pos_in[i].x - pos_in[j].x) / s * w;
     }
     return 0.0;
 }

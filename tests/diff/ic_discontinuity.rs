@@ -66,19 +66,26 @@ fn irradiance_discontinuity_and_dithering_match_the_cpu() {
         let gl = backend.interpolate_image(&cache, &g, &visible).expect("the GPU interpolation");
         common::check_stage(Stage::Interpolate, "image", &looks, &gl, 1, |a, b| (a.0 - b.0).abs() <= 1e-4 * a.0.abs().max(1e-3) && a.1 == b.1);
     }
-    let pyr = irradiance_pyramid(w, h, &e, &covered, &visible, &bp.disc);
-    let b = blend(&pyr);
-    let mut dp = bp.irradiance_dither.clone();
-    dp.density = 0.3;
-    let all = vec![true; g.pixels.len()];
-    let sel = dither(&pyr, &b, &dp, &all, 5, 2);
-    let img = irrcache::reference::ic::IrradianceImage { width: w, height: h, e: &e, covered: &covered, visible: &visible };
-    let (gp, gb, gmask) = stages::ic_irradiance_dither(&ctx, &img, &bp.disc, &dp, irrcache::reference::ic::PassKey { seed: 5, pass: 2 }).unwrap();
-    let close = |x: &f32, y: &f32| (x - y).abs() <= 1e-5;
-    for (lv, (a, b2)) in pyr.levels.iter().zip(&gp.levels).enumerate() {
-        common::check_stage(Stage::Discontinuity, &format!("irradiance/level{lv}"), &a.data, &b2.data, 0, close);
+    // the paper's relative discontinuity, then weighed by brightness (IcParams::brightness) against the mean
+    let mean = e.iter().zip(&visible).filter(|(_, v)| **v).map(|(x, _)| *x as f64).sum::<f64>() / visible.iter().filter(|v| **v).count() as f64;
+    let mut level0 = Vec::new();
+    for (brightness, e_ref, tag) in [(0.0, 0.0, ""), (0.5, mean as f32, "-bright")] {
+        let img = irrcache::reference::ic::IrradianceImage { width: w, height: h, e: &e, covered: &covered, visible: &visible, brightness, e_ref };
+        let pyr = irradiance_pyramid(&img, &bp.disc);
+        level0.push(pyr.levels[0].data.clone());
+        let b = blend(&pyr);
+        let mut dp = bp.irradiance_dither.clone();
+        dp.density = 0.3;
+        let all = vec![true; g.pixels.len()];
+        let sel = dither(&pyr, &b, &dp, &all, 5, 2);
+        let (gp, gb, gmask) = stages::ic_irradiance_dither(&ctx, &img, &bp.disc, &dp, irrcache::reference::ic::PassKey { seed: 5, pass: 2 }).unwrap();
+        let close = |x: &f32, y: &f32| (x - y).abs() <= 1e-5;
+        for (lv, (a, b2)) in pyr.levels.iter().zip(&gp.levels).enumerate() {
+            common::check_stage(Stage::Discontinuity, &format!("irradiance{tag}/level{lv}"), &a.data, &b2.data, 0, close);
+        }
+        common::check_stage(Stage::Discontinuity, &format!("irradiance{tag}/blend"), &b.data, &gb.data, 0, close);
+        let cpu_mask: Vec<bool> = (0..g.pixels.len()).map(|i| sel.binary_search(&(i as u32)).is_ok()).collect();
+        common::check_stage(Stage::Dither, &format!("irradiance{tag}"), &cpu_mask, &gmask, 1, |a, b| a == b);
     }
-    common::check_stage(Stage::Discontinuity, "irradiance/blend", &b.data, &gb.data, 0, close);
-    let cpu_mask: Vec<bool> = (0..g.pixels.len()).map(|i| sel.binary_search(&(i as u32)).is_ok()).collect();
-    common::check_stage(Stage::Dither, "irradiance", &cpu_mask, &gmask, 1, |a, b| a == b);
+    assert!(level0[0].iter().zip(&level0[1]).filter(|(a, b)| (*a - *b).abs() > 1e-3).count() > 20, "the brightness weighting changes the map");
 }

@@ -20,7 +20,7 @@ pub fn ic_geometry_dither(
 ) -> Result<(irrcache_reference::ic::discontinuity::Pyramid, irrcache_reference::ic::discontinuity::Map, Vec<bool>), GpuError> {
     let pos: Vec<[f32; 4]> = g.pixels.iter().map(|p| { let v = p.p(); [v.x, v.y, v.z, if p.hit() { 1.0 } else { 0.0 }] }).collect();
     let nrm: Vec<[f32; 4]> = g.pixels.iter().map(|p| { let v = p.n(); [v.x, v.y, v.z, p.footprint] }).collect();
-    pyramid_dither(ctx, g.width, g.height, &pos, &nrm, "geometry", disc.k, disc.levels, dither, seed, pass)
+    pyramid_dither(ctx, g.width, g.height, &pos, &nrm, "geometry", disc.k, (0.0, 0.0), disc.levels, dither, seed, pass)
 }
 
 /// The same for the screen-space passes: the irradiance discontinuity of the cache's interpolated luminance `e`
@@ -34,7 +34,7 @@ pub fn ic_irradiance_dither(
 ) -> Result<(irrcache_reference::ic::discontinuity::Pyramid, irrcache_reference::ic::discontinuity::Map, Vec<bool>), GpuError> {
     let pos: Vec<[f32; 4]> = img.e.iter().zip(img.visible).map(|(&v, &ok)| [v, 0.0, 0.0, if ok { 1.0 } else { 0.0 }]).collect();
     let nrm: Vec<[f32; 4]> = img.covered.iter().zip(img.visible).map(|(&c, &v)| [if v && !c { 1.0 } else { 0.0 }, 0.0, 0.0, 0.0]).collect();
-    pyramid_dither(ctx, img.width, img.height, &pos, &nrm, "irradiance", disc.irr_gain, disc.levels, dither, key.seed, key.pass)
+    pyramid_dither(ctx, img.width, img.height, &pos, &nrm, "irradiance", disc.irr_gain, (img.brightness, img.e_ref), disc.levels, dither, key.seed, key.pass)
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -46,6 +46,8 @@ fn pyramid_dither(
     nrm: &[[f32; 4]],
     map_fn: &str,
     k: f32,
+    // (b, Ē) of the irradiance map's brightness weighting
+    brightness: (f32, f32),
     levels: u32,
     dither: &irrcache_reference::ic::dither::DitherParams,
     seed: u32,
@@ -73,7 +75,7 @@ fn pyramid_dither(
     let info_b = storage(ctx, "levels", &info, rw())?;
     let out_u = storage(ctx, "mask", &vec![0u32; n0], rw())?;
     let out_f = storage(ctx, "blended", &vec![0f32; n0], rw())?;
-    let params = |w: u32, h: u32, w2: u32, h2: u32, pi: u32| GpuDiscParams { w, h, w2, h2, levels, k, density: dither.density, seed, pass_index: pi, ..Default::default() };
+    let params = |w: u32, h: u32, w2: u32, h2: u32, pi: u32| GpuDiscParams { w, h, w2, h2, levels, k, density: dither.density, seed, pass_index: pi, brightness: brightness.0, e_ref: brightness.1, ..Default::default() };
     for l in 0..levels {
         let [_, w, h, _] = info[l as usize];
         let pb_ = storage(ctx, "disc params", &[params(w, h, 0, 0, l)], rw())?;

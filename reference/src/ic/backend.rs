@@ -73,7 +73,7 @@ impl IcBackend for CpuBackend<'_, '_> {
         Ok((pyr, b, sel))
     }
     fn irradiance_dither(&self, img: &IrradianceImage, disc: &DiscParams, dp: &DitherParams, eligible: &[bool], key: PassKey) -> StageResult<Selection> {
-        let pyr = irradiance_pyramid(img.width, img.height, img.e, img.covered, img.visible, disc);
+        let pyr = irradiance_pyramid(img, disc);
         let b = blend(&pyr);
         let sel = dither(&pyr, &b, dp, eligible, key.seed, key.pass);
         Ok((pyr, b, sel))

@@ -1,6 +1,7 @@
 //! The multipass cache construction (the paper's `Create_IC`, §3.1–3.2):
 //! 1. G-buffer → geometry discontinuity pyramid → blend → dithering → first batch → Insert;
-//! 2. passes until `candidates < min_candidates` or `max_passes`: the screen-space stage (irradiance
+//! 2. passes until `candidates < min_candidates` or `max_passes` (both for the full-size image: `pass_rule`
+//!    scales them to a smaller build): the screen-space stage (irradiance
 //!    discontinuity from the cache's own interpolation at every pixel, pyramid, dithering, insertion of the
 //!    selected pixels that have no record yet), then the world-space stage (eye paths, misses, Z-curve clusters,
 //!    distinct normals, insertion).
@@ -28,6 +29,8 @@ pub struct BuildParams {
     pub geometry_dither: DitherParams,
     pub irradiance_dither: DitherParams,
     pub world: WorldParams,
+    /// the most passes after the first, and the fewest new records a pass must add for the next to run; both for a
+    /// build at the image's full size (`pass_rule` scales them)
     pub max_passes: u32,
     pub min_candidates: u32,
     /// radius bounds in pixel footprints
@@ -51,6 +54,25 @@ impl BuildParams {
     pub fn build_size(&self, w: u32, h: u32) -> (u32, u32) {
         let s = if self.resolution_scale.is_finite() && self.resolution_scale > 0.0 { self.resolution_scale.min(1.0) } else { 1.0 };
         (((w as f32 * s).round() as u32).max(1), ((h as f32 * s).round() as u32).max(1))
+    }
+}
+
+impl BuildParams {
+    /// `(max_passes, min_candidates)` for a build of a `w` × `h` image at `build_size`: a build with a share a of
+    /// the image's pixels finds about a as many candidates per pass (its paths and dithering are per build pixel),
+    /// so it stops below a·`min_candidates` new records (at least 1, unless 0), after at most `max_passes`/a passes
+    /// (at most 4 × `max_passes`). At full size the two are as given. Stopping by the full size's count instead
+    /// cut a 0.55× Sibenik build at 512 px off after 11 passes with 155k of its 9.4M camera samples missing the
+    /// cache, 1.3 dB below the 33 passes of this rule (BENCHMARKS.md, session 16).
+    pub fn pass_rule(&self, w: u32, h: u32) -> (u32, u32) {
+        let (bw, bh) = self.build_size(w, h);
+        let a = ((bw as f64 * bh as f64) / (w.max(1) as f64 * h.max(1) as f64)).min(1.0);
+        if a >= 1.0 {
+            return (self.max_passes, self.min_candidates);
+        }
+        let passes = ((self.max_passes as f64 / a).round() as u32).min(self.max_passes.saturating_mul(4));
+        let cands = if self.min_candidates == 0 { 0 } else { ((self.min_candidates as f64 * a).round() as u32).max(1) };
+        (passes, cands)
     }
 }
 
@@ -91,6 +113,10 @@ pub struct BuildStats {
     /// the record pairs of the translational scale's fit (the scale itself: the cache's `IcParams`)
     pub gradient_fit_pairs: u64,
     pub first_pass_records: usize,
+    /// the pass rule this build ran under (`BuildParams::pass_rule`): at most this many passes, each to add at least
+    /// this many records for the next to run
+    pub max_passes: u32,
+    pub min_candidates: u32,
     pub passes: Vec<PassStats>,
     pub seconds_total: f64,
     pub seconds_evaluate: f64,
@@ -220,8 +246,9 @@ pub fn create_ic(ctx: &PtContext, view: View, bp: &BuildParams, dump: Option<&Pa
 pub fn create_ic_with(ctx: &PtContext, view: View, bp: &BuildParams, dump: Option<&Path>, progress: &dyn Progress, backend: &dyn IcBackend) -> Result<(IrradianceCache, GBuffer, BuildStats), StageError> {
     let cam = view.cam;
     let (w, h) = bp.build_size(view.width, view.height);
+    let (max_passes, min_candidates) = bp.pass_rule(view.width, view.height);
     let t0 = Instant::now();
-    let mut st = BuildStats { pixels: (w * h) as usize, ..Default::default() };
+    let mut st = BuildStats { pixels: (w * h) as usize, max_passes, min_candidates, ..Default::default() };
     let mut cache = IrradianceCache::new(bp.ic);
     let tg = Instant::now();
     let g = backend.gbuffer(cam, w, h)?;
@@ -230,7 +257,7 @@ pub fn create_ic_with(ctx: &PtContext, view: View, bp: &BuildParams, dump: Optio
     st.pixels_visible = visible.iter().filter(|&&v| v).count();
     let mut has_record = vec![false; (w * h) as usize];
     let seed = bp.ic.seed;
-    progress.start(bp.max_passes as u64 + 1, "ic build");
+    progress.start(max_passes as u64 + 1, "ic build");
 
     let record_at = |i: u32| -> IcRecord {
         let px = &g.pixels[i as usize];
@@ -281,7 +308,7 @@ pub fn create_ic_with(ctx: &PtContext, view: View, bp: &BuildParams, dump: Optio
     // are looked up again (the rest would sum the same records again)
     let mut prev_looks: Option<Vec<(f32, bool)>> = None;
     let mut changed: Vec<IcRecord> = vec![];
-    for pass in 1..=bp.max_passes {
+    for pass in 1..=max_passes {
         let tp = Instant::now();
         // screen-space stage: the cache's own interpolation at every pixel
         let looks = match prev_looks.take() {
@@ -304,7 +331,7 @@ pub fn create_ic_with(ctx: &PtContext, view: View, bp: &BuildParams, dump: Optio
         let eligible: Vec<bool> = visible.iter().zip(&has_record).map(|(&v, &r)| v && !r).collect();
         // F2's density decays with the pass: later passes refine only where F1's thresholds still fire
         let dp = DitherParams { density: bp.irradiance_dither.density / pass as f32, ..bp.irradiance_dither.clone() };
-        let img = IrradianceImage { width: w, height: h, e: &e, covered: &covered, visible: &visible };
+        let img = IrradianceImage { width: w, height: h, e: &e, covered: &covered, visible: &visible, brightness: cache.params.brightness, e_ref: cache.brightness_ref.unwrap_or(0.0) as f32 };
         let (pyr, b, sel) = backend.irradiance_dither(&img, &bp.disc, &dp, &eligible, PassKey { seed, pass })?;
         st.seconds_dither += td.elapsed().as_secs_f64();
         // a selected pixel within R_min of an existing record adds nothing
@@ -353,7 +380,7 @@ pub fn create_ic_with(ctx: &PtContext, view: View, bp: &BuildParams, dump: Optio
             dump_records(d, &format!("records_pass{pass}"), &g, cam, &cache);
         }
         progress.advance(1);
-        if (total as u32) < bp.min_candidates {
+        if (total as u32) < min_candidates {
             break;
         }
     }
@@ -365,4 +392,26 @@ pub fn create_ic_with(ctx: &PtContext, view: View, bp: &BuildParams, dump: Optio
     st.seconds_other = (st.seconds_total - st.seconds_evaluate - st.seconds_insert).max(0.0);
     st.mean_samples_per_record = cache.records.iter().map(|r| r.samples as f64).sum::<f64>() / cache.records.len().max(1) as f64;
     Ok((cache, g, st))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_pass_rule_scales_with_the_build_size() {
+        let bp = BuildParams::default();
+        assert_eq!(bp.pass_rule(512, 288), (20, 100), "full size: as given");
+        // 0.5 × 0.5: a quarter of the pixels
+        let half = BuildParams { resolution_scale: 0.5, ..BuildParams::default() };
+        assert_eq!(half.pass_rule(512, 288), (80, 25));
+        // 0.55: 282 × 158 of 512 × 288, a = 0.3022
+        let b55 = BuildParams { resolution_scale: 0.55, ..BuildParams::default() };
+        assert_eq!(b55.build_size(512, 288), (282, 158));
+        assert_eq!(b55.pass_rule(512, 288), (66, 30));
+        // the pass cap at most 4 ×, a candidate count at least 1 unless 0
+        let tiny = BuildParams { resolution_scale: 0.1, min_candidates: 3, ..BuildParams::default() };
+        assert_eq!(tiny.pass_rule(512, 288), (80, 1));
+        assert_eq!(BuildParams { min_candidates: 0, ..tiny }.pass_rule(512, 288).1, 0);
+    }
 }

@@ -53,6 +53,9 @@ pub struct IrradianceCache {
     pub eval_floor: Option<f64>,
     /// the sums of the translational gradient's fit over the batches inserted so far
     pub gradient_fit: GradientFit,
+    /// Ē of `IcParams::brightness`: the mean luminance of E over the first inserted batch (set by it, kept for the
+    /// build, as `eval_floor` is)
+    pub brightness_ref: Option<f64>,
 }
 
 /// The fit of `IcParams::translational_scale` (a phase of insertion, on the CPU as the rest of insertion): over
@@ -123,6 +126,39 @@ impl GradientFit {
 /// (Radiance caps it so when the radius is raised to its minimum; Mitsuba scales by h_min/R_min). Without the cap,
 /// records near corners — tiny hit distances, huge 1/r gradient terms — extrapolate to bright blotches
 /// (found by tests/stability.rs: indirect-only, thin slats).
+/// `IcParams::brightness` b's factor on a record's radius: (lum E / Ē)^−b within [1/4, 4]; 1 where b or Ē is 0.
+pub fn brightness_radius_factor(e: Vec3, e_ref: f64, b: f32) -> f32 {
+    if b <= 0.0 || !(e_ref > 0.0) {
+        return 1.0;
+    }
+    let rel = (crate::sampling::luminance(e) as f64 / e_ref) as f32;
+    // (a black record: the widest, 4)
+    if rel > 0.0 { rel.powf(-b).clamp(0.25, 4.0) } else { 4.0 }
+}
+
+/// Scale the unclamped radius of records just evaluated by `brightness_radius_factor`, within the gradient limit
+/// the evaluation set (R ≤ E/|∇ₜE| per channel, `evaluate::finish`), which the cache file checks.
+pub fn apply_brightness(records: &mut [IcRecord], e_ref: f64, params: &IcParams) {
+    for r in records {
+        let f = brightness_radius_factor(r.irradiance(), e_ref, params.brightness);
+        if f == 1.0 {
+            continue;
+        }
+        let mut v = r.r_unclamped * f;
+        if f > 1.0 && params.gradients {
+            for c in 0..3 {
+                let g = r.grad_t[c];
+                let gl = Vec3::new(g[0], g[1], g[2]).length();
+                if gl > 0.0 && r.e[c] > 0.0 {
+                    v = v.min(r.e[c] / gl);
+                }
+            }
+            v = v.max(r.r_unclamped);
+        }
+        r.r_unclamped = v;
+    }
+}
+
 pub fn cap_gradient(r: &mut IcRecord) {
     for c in 0..3 {
         let g = r.grad_t[c];
@@ -136,7 +172,7 @@ pub fn cap_gradient(r: &mut IcRecord) {
 
 impl IrradianceCache {
     pub fn new(params: IcParams) -> IrradianceCache {
-        IrradianceCache { params, records: vec![], validity_bound: vec![], octree: Octree::build(&[], params.kappa), eval_floor: None, gradient_fit: GradientFit::default() }
+        IrradianceCache { params, records: vec![], validity_bound: vec![], octree: Octree::build(&[], params.kappa), eval_floor: None, gradient_fit: GradientFit::default(), brightness_ref: None }
     }
 
     /// Evaluate and insert a batch (positions, normals, r_min/r_max set by the caller).
@@ -169,6 +205,11 @@ impl IrradianceCache {
         let mut st = InsertStats { records: batch.len(), ..Default::default() };
         let first = self.records.len();
         self.records.extend(batch);
+        if self.params.brightness > 0.0 && first < self.records.len() {
+            let b = &self.records[first..];
+            let e_ref = *self.brightness_ref.get_or_insert_with(|| b.iter().map(|r| crate::sampling::luminance(r.irradiance()) as f64).sum::<f64>() / b.len() as f64);
+            apply_brightness(&mut self.records[first..], e_ref, &self.params);
+        }
         let t = Instant::now();
         let knn = PointSet::new(self.records.iter().map(|r| r.p()).collect());
         st.seconds_knn = t.elapsed().as_secs_f64();
@@ -224,5 +265,68 @@ impl IrradianceCache {
     /// A lookup with the translational gradient of the interpolated E (for `ic/primary`).
     pub fn lookup_with_gradient(&self, p: Vec3, n: Vec3) -> (Lookup, [Vec3; 3]) {
         interpolate_with_gradient(&self.octree, &self.records, p, n, &self.params)
+    }
+}
+
+#[cfg(test)]
+mod brightness_tests {
+    use super::*;
+
+    fn rec(p: Vec3, e: f32, hmd_r: f32) -> IcRecord {
+        let mut r = IcRecord::new(p, Vec3::Z, 1e-3, 10.0);
+        r.e = [e; 3];
+        r.r_unclamped = hmd_r;
+        r.radius = hmd_r;
+        r.samples = 64;
+        r
+    }
+
+    #[test]
+    fn the_radius_factor_follows_brightness_within_its_bounds() {
+        let e = |x: f32| Vec3::splat(x);
+        assert_eq!(brightness_radius_factor(e(4.0), 1.0, 0.0), 1.0, "b = 0: the paper's radius");
+        assert_eq!(brightness_radius_factor(e(4.0), 0.0, 0.5), 1.0, "no reference yet");
+        assert!((brightness_radius_factor(e(1.0), 1.0, 0.5) - 1.0).abs() < 1e-6);
+        assert!((brightness_radius_factor(e(4.0), 1.0, 0.5) - 0.5).abs() < 1e-6, "4 × as bright: half the radius");
+        assert!((brightness_radius_factor(e(0.25), 1.0, 0.5) - 2.0).abs() < 1e-6);
+        assert_eq!(brightness_radius_factor(e(1e6), 1.0, 0.5), 0.25);
+        assert_eq!(brightness_radius_factor(e(0.0), 1.0, 0.5), 4.0, "a black record: the widest");
+    }
+
+    #[test]
+    fn a_larger_radius_stops_at_the_gradient_limit() {
+        let p = IcParams { brightness: 0.5, ..Default::default() };
+        // dark (E = 1/16 of Ē: × 4), its gradient allows R ≤ E/|∇E| = 0.0625 / 0.25 = 0.25
+        let mut a = rec(Vec3::ZERO, 0.0625, 0.1);
+        a.grad_t = [[0.25, 0.0, 0.0, 0.0]; 3];
+        let mut b = rec(Vec3::ZERO, 16.0, 0.1);
+        let mut v = [a, b];
+        apply_brightness(&mut v, 1.0, &p);
+        (a, b) = (v[0], v[1]);
+        assert!((a.r_unclamped - 0.25).abs() < 1e-6, "{}", a.r_unclamped);
+        assert!((b.r_unclamped - 0.025).abs() < 1e-6, "{}", b.r_unclamped);
+        // without gradients there is no limit
+        let mut v = [rec(Vec3::ZERO, 0.0625, 0.1)];
+        v[0].grad_t = [[0.25, 0.0, 0.0, 0.0]; 3];
+        apply_brightness(&mut v, 1.0, &IcParams { gradients: false, ..p });
+        assert!((v[0].r_unclamped - 0.4).abs() < 1e-6);
+    }
+
+    #[test]
+    fn insertion_sets_the_reference_from_the_first_batch_and_keeps_it() {
+        let p = IcParams { brightness: 0.5, validity_clamping: false, gradients: false, ..Default::default() };
+        let mut c = IrradianceCache::new(p);
+        // the first batch: E = 1 and 3, mean luminance 2
+        c.insert_evaluated(vec![rec(Vec3::ZERO, 1.0, 1.0), rec(Vec3::X * 5.0, 3.0, 1.0)]);
+        assert!((c.brightness_ref.unwrap() - 2.0).abs() < 1e-6);
+        assert!((c.records[0].r_unclamped - 2f32.sqrt()).abs() < 1e-5 && (c.records[1].r_unclamped - (2.0f32 / 3.0).sqrt()).abs() < 1e-5);
+        // a later, brighter batch is measured against the same Ē
+        c.insert_evaluated(vec![rec(Vec3::Y * 5.0, 8.0, 1.0)]);
+        assert!((c.brightness_ref.unwrap() - 2.0).abs() < 1e-6);
+        assert!((c.records[2].r_unclamped - 0.5).abs() < 1e-5 && (c.records[2].radius - 0.5).abs() < 1e-5);
+        // b = 0: radii untouched, no reference
+        let mut c0 = IrradianceCache::new(IcParams { brightness: 0.0, ..p });
+        c0.insert_evaluated(vec![rec(Vec3::ZERO, 1.0, 1.0), rec(Vec3::X * 5.0, 3.0, 1.0)]);
+        assert!(c0.brightness_ref.is_none() && c0.records.iter().all(|r| r.r_unclamped == 1.0));
     }
 }

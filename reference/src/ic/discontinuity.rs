@@ -8,7 +8,9 @@
 //! scores 1.
 //!
 //! Irradiance: the same on the cache's interpolated irradiance (luminance): the relative difference
-//! |E(x) − E(y)| / (E(x) + E(y)), × `irr_gain`, plus 1 where the cache misses (no record covers the pixel).
+//! |E(x) − E(y)| / (E(x) + E(y)), × `irr_gain`, plus 1 where the cache misses (no record covers the pixel). With
+//! `IcParams::brightness` b the relative difference is weighed by ((E(x) + E(y)) / 2Ē)^b (`brightness_weight`): an
+//! absolute error wants records where the light is bright.
 //!
 //! Blending: every level up-scaled (nearest) to full resolution and averaged with weights 2^-l.
 use crate::gbuffer::GBuffer;
@@ -132,17 +134,27 @@ pub fn geometry_pyramid(g: &GBuffer, p: &DiscParams) -> Pyramid {
     Pyramid { levels }
 }
 
-/// Irradiance discontinuity pyramid from the interpolated irradiance luminance `e` and the cache-hit mask.
-pub fn irradiance_pyramid(width: u32, height: u32, e: &[f32], covered: &[bool], visible: &[bool], p: &DiscParams) -> Pyramid {
+/// `IcParams::brightness` b's weight on the relative irradiance difference of two luminances summing to `s`:
+/// (s / 2Ē)^b, Ē = `e_ref`; 1 where b or Ē is not positive. (The GPU twin: `irradiance_pair` in
+/// `ic/discontinuity.wgsl`.)
+#[inline]
+pub fn brightness_weight(s: f32, e_ref: f32, b: f32) -> f32 {
+    if b > 0.0 && e_ref > 0.0 { (s / (2.0 * e_ref)).powf(b) } else { 1.0 }
+}
+
+/// Irradiance discontinuity pyramid from a pass's interpolated irradiance: its luminance, the cache-hit mask and
+/// the brightness weighting.
+pub fn irradiance_pyramid(img: &super::IrradianceImage, p: &DiscParams) -> Pyramid {
+    let (e, covered, visible) = (img.e, img.covered, img.visible);
     let mut val: Vec<f32> = e.to_vec();
     let mut ok: Vec<bool> = visible.to_vec();
     let mut miss: Vec<f32> = covered.iter().zip(visible).map(|(&c, &v)| if v && !c { 1.0 } else { 0.0 }).collect();
-    let (mut w, mut h) = (width, height);
+    let (mut w, mut h) = (img.width, img.height);
     let mut levels = Vec::new();
     for l in 0..p.levels {
         let mut m = neighbour_max(w, h, &ok, |i, j| {
             let s = val[i] + val[j];
-            if s > 0.0 { p.irr_gain * (val[i] - val[j]).abs() / s } else { 0.0 }
+            if s > 0.0 { p.irr_gain * (val[i] - val[j]).abs() / s * brightness_weight(s, img.e_ref, img.brightness) } else { 0.0 }
         });
         for (d, &ms) in m.data.iter_mut().zip(&miss) {
             *d = (*d + ms).min(1.0);
@@ -176,4 +188,29 @@ pub fn blend(p: &Pyramid) -> Map {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ic::IrradianceImage;
+
+    #[test]
+    fn brightness_weighs_the_irradiance_discontinuity() {
+        // two 2 × 1 images with the same relative contrast (1 : 3), one 16 × as bright
+        let (covered, visible) = ([true; 2], [true; 2]);
+        let (dark, bright) = ([0.5, 1.5], [8.0, 24.0]);
+        // the paper's: relative (a gain of 1 keeps it under the clamp to 1)
+        let p = DiscParams { levels: 1, irr_gain: 1.0, ..Default::default() };
+        let map = |e: &[f32], b: f32| {
+            let img = IrradianceImage { width: 2, height: 1, e, covered: &covered, visible: &visible, brightness: b, e_ref: 1.0 };
+            irradiance_pyramid(&img, &p).levels[0].data[0]
+        };
+        assert!((map(&dark, 0.0) - 0.5).abs() < 1e-6 && (map(&bright, 0.0) - 0.5).abs() < 1e-6);
+        // b = 1/2: × ((E + E′) / 2Ē)^½ = 1 for the dark pair, 4 for the bright one (clamped to 1)
+        assert!((map(&dark, 0.5) - 0.5).abs() < 1e-6);
+        assert!(map(&bright, 0.5) > 0.99);
+        assert!((map(&[0.125, 0.375], 0.5) - 0.25).abs() < 1e-6, "a quarter as bright: half the weight");
+        assert!((brightness_weight(8.0, 1.0, 0.5) - 2.0).abs() < 1e-6 && brightness_weight(8.0, 0.0, 0.5) == 1.0 && brightness_weight(8.0, 1.0, 0.0) == 1.0);
+    }
 }

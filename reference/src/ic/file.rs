@@ -119,6 +119,9 @@ fn check_params(q: &IcParams) -> Result<(), String> {
     if !(q.kappa.is_finite() && q.kappa > 0.0) {
         return Err(format!("kappa {} is not positive and finite", q.kappa));
     }
+    if !(q.brightness.is_finite() && (0.0..=2.0).contains(&q.brightness)) {
+        return Err(format!("brightness {} is not within [0, 2]", q.brightness));
+    }
     if !(q.min_weight.is_finite() && q.min_weight >= 0.0) {
         return Err(format!("min_weight {} is not finite and non-negative", q.min_weight));
     }

@@ -63,5 +63,8 @@ pub struct IrradianceImage<'a> {
     pub covered: &'a [bool],
     /// a Lambertian primary hit
     pub visible: &'a [bool],
+    /// `IcParams::brightness`, and the cache's `brightness_ref` Ē (0: none yet)
+    pub brightness: f32,
+    pub e_ref: f32,
 }
 pub use record::{IcParams, IcRecord};

@@ -68,6 +68,8 @@ pub const REUSE_GROUP: u32 = 16;
 pub const REUSE_MIN_ERROR: f32 = 0.1;
 /// `IcParams::translational_scale` of a new build
 pub const TRANSLATIONAL_SCALE: f32 = 0.7;
+/// `IcParams::brightness` of the CLI (`--ic-brightness`)
+pub const BRIGHTNESS: f32 = 0.5;
 
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct IcParams {
@@ -163,6 +165,16 @@ pub struct IcParams {
     /// field read 0 (reuse wherever `reuse_group` asks)
     #[serde(default)]
     pub reuse_min_error: f32,
+    /// weight the density of records by brightness, for an absolute error (the one PSNR measures): a new record's
+    /// radius × (lum E / Ē)^−b, within [1/4, 4] and never past the gradient limit R ≤ E/|∇ₜE|, and the passes'
+    /// irradiance discontinuity × ((E + E′) / 2Ē)^b; Ē is the mean luminance of E over the build's first batch
+    /// (`IrradianceCache::brightness_ref`). The paper's criteria are relative, yet a record's interpolation error
+    /// grows with its E: on Sibenik at 512 px 1 % of the pixels, all in the lit apse, held 53 % of the squared
+    /// error. If that error goes as E·R, b = 1/2 minimises Σ (E·R)² for a given record count (∝ Σ 1/R²).
+    /// 0: the paper's criteria; the CLI's default is `BRIGHTNESS` (BENCHMARKS.md, session 16). Caches written
+    /// before this field read 0
+    #[serde(default)]
+    pub brightness: f32,
     /// Σw below this is a lookup miss
     pub min_weight: f32,
     pub seed: u32,
@@ -211,6 +223,7 @@ impl Default for IcParams {
             translational_fit: true,
             reuse_group: 0,
             reuse_min_error: REUSE_MIN_ERROR,
+            brightness: 0.0,
             min_weight: 0.1,
             seed: 0,
         }
