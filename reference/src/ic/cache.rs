@@ -122,43 +122,29 @@ impl GradientFit {
     }
 }
 
-/// Cap the translational gradient so that extrapolating over the record's final radius changes E by at most E
-/// (Radiance caps it so when the radius is raised to its minimum; Mitsuba scales by h_min/R_min). Without the cap,
-/// records near corners — tiny hit distances, huge 1/r gradient terms — extrapolate to bright blotches
-/// (found by tests/stability.rs: indirect-only, thin slats).
-/// `IcParams::brightness` b's factor on a record's radius: (lum E / Ē)^−b within [1/4, 4]; 1 where b or Ē is 0.
+/// `IcParams::brightness` b's factor on a record's radius: min(1, (lum E / Ē)^−b), at least 1/4; 1 where b or Ē is
+/// 0. Only records brighter than Ē shrink: letting the dark ones grow as well (up to 4×) cost Sponza 3 % in ꟻLIP
+/// (IC + OIDN, 16 spp; its sunlit scene spans a wide range of E), for under 0.15 dB on Sibenik.
 pub fn brightness_radius_factor(e: Vec3, e_ref: f64, b: f32) -> f32 {
     if b <= 0.0 || !(e_ref > 0.0) {
         return 1.0;
     }
     let rel = (crate::sampling::luminance(e) as f64 / e_ref) as f32;
-    // (a black record: the widest, 4)
-    if rel > 0.0 { rel.powf(-b).clamp(0.25, 4.0) } else { 4.0 }
+    if rel > 1.0 { rel.powf(-b).max(0.25) } else { 1.0 }
 }
 
-/// Scale the unclamped radius of records just evaluated by `brightness_radius_factor`, within the gradient limit
-/// the evaluation set (R ≤ E/|∇ₜE| per channel, `evaluate::finish`), which the cache file checks.
+/// Scale the unclamped radius of records just evaluated by `brightness_radius_factor` (at most 1, so the gradient
+/// limit R ≤ E/|∇ₜE| of `evaluate::finish`, which the cache file checks, still holds).
 pub fn apply_brightness(records: &mut [IcRecord], e_ref: f64, params: &IcParams) {
     for r in records {
-        let f = brightness_radius_factor(r.irradiance(), e_ref, params.brightness);
-        if f == 1.0 {
-            continue;
-        }
-        let mut v = r.r_unclamped * f;
-        if f > 1.0 && params.gradients {
-            for c in 0..3 {
-                let g = r.grad_t[c];
-                let gl = Vec3::new(g[0], g[1], g[2]).length();
-                if gl > 0.0 && r.e[c] > 0.0 {
-                    v = v.min(r.e[c] / gl);
-                }
-            }
-            v = v.max(r.r_unclamped);
-        }
-        r.r_unclamped = v;
+        r.r_unclamped *= brightness_radius_factor(r.irradiance(), e_ref, params.brightness);
     }
 }
 
+/// Cap the translational gradient so that extrapolating over the record's final radius changes E by at most E
+/// (Radiance caps it so when the radius is raised to its minimum; Mitsuba scales by h_min/R_min). Without the cap,
+/// records near corners — tiny hit distances, huge 1/r gradient terms — extrapolate to bright blotches
+/// (found by tests/stability.rs: indirect-only, thin slats).
 pub fn cap_gradient(r: &mut IcRecord) {
     for c in 0..3 {
         let g = r.grad_t[c];
@@ -282,34 +268,16 @@ mod brightness_tests {
     }
 
     #[test]
-    fn the_radius_factor_follows_brightness_within_its_bounds() {
+    fn the_radius_factor_shrinks_bright_records_within_its_bound() {
         let e = |x: f32| Vec3::splat(x);
         assert_eq!(brightness_radius_factor(e(4.0), 1.0, 0.0), 1.0, "b = 0: the paper's radius");
         assert_eq!(brightness_radius_factor(e(4.0), 0.0, 0.5), 1.0, "no reference yet");
-        assert!((brightness_radius_factor(e(1.0), 1.0, 0.5) - 1.0).abs() < 1e-6);
         assert!((brightness_radius_factor(e(4.0), 1.0, 0.5) - 0.5).abs() < 1e-6, "4 × as bright: half the radius");
-        assert!((brightness_radius_factor(e(0.25), 1.0, 0.5) - 2.0).abs() < 1e-6);
-        assert_eq!(brightness_radius_factor(e(1e6), 1.0, 0.5), 0.25);
-        assert_eq!(brightness_radius_factor(e(0.0), 1.0, 0.5), 4.0, "a black record: the widest");
-    }
-
-    #[test]
-    fn a_larger_radius_stops_at_the_gradient_limit() {
-        let p = IcParams { brightness: 0.5, ..Default::default() };
-        // dark (E = 1/16 of Ē: × 4), its gradient allows R ≤ E/|∇E| = 0.0625 / 0.25 = 0.25
-        let mut a = rec(Vec3::ZERO, 0.0625, 0.1);
-        a.grad_t = [[0.25, 0.0, 0.0, 0.0]; 3];
-        let mut b = rec(Vec3::ZERO, 16.0, 0.1);
-        let mut v = [a, b];
-        apply_brightness(&mut v, 1.0, &p);
-        (a, b) = (v[0], v[1]);
-        assert!((a.r_unclamped - 0.25).abs() < 1e-6, "{}", a.r_unclamped);
-        assert!((b.r_unclamped - 0.025).abs() < 1e-6, "{}", b.r_unclamped);
-        // without gradients there is no limit
-        let mut v = [rec(Vec3::ZERO, 0.0625, 0.1)];
-        v[0].grad_t = [[0.25, 0.0, 0.0, 0.0]; 3];
-        apply_brightness(&mut v, 1.0, &IcParams { gradients: false, ..p });
-        assert!((v[0].r_unclamped - 0.4).abs() < 1e-6);
+        assert!((brightness_radius_factor(e(16.0), 1.0, 1.0) - 0.25).abs() < 1e-6);
+        assert_eq!(brightness_radius_factor(e(1e6), 1.0, 0.5), 0.25, "at least a quarter");
+        for dark in [1.0, 0.25, 0.0] {
+            assert_eq!(brightness_radius_factor(e(dark), 1.0, 0.5), 1.0, "E = {dark} Ē: unchanged");
+        }
     }
 
     #[test]
@@ -319,7 +287,7 @@ mod brightness_tests {
         // the first batch: E = 1 and 3, mean luminance 2
         c.insert_evaluated(vec![rec(Vec3::ZERO, 1.0, 1.0), rec(Vec3::X * 5.0, 3.0, 1.0)]);
         assert!((c.brightness_ref.unwrap() - 2.0).abs() < 1e-6);
-        assert!((c.records[0].r_unclamped - 2f32.sqrt()).abs() < 1e-5 && (c.records[1].r_unclamped - (2.0f32 / 3.0).sqrt()).abs() < 1e-5);
+        assert!(c.records[0].r_unclamped == 1.0 && (c.records[1].r_unclamped - (2.0f32 / 3.0).sqrt()).abs() < 1e-5);
         // a later, brighter batch is measured against the same Ē
         c.insert_evaluated(vec![rec(Vec3::Y * 5.0, 8.0, 1.0)]);
         assert!((c.brightness_ref.unwrap() - 2.0).abs() < 1e-6);

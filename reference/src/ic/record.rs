@@ -165,14 +165,14 @@ pub struct IcParams {
     /// field read 0 (reuse wherever `reuse_group` asks)
     #[serde(default)]
     pub reuse_min_error: f32,
-    /// weight the density of records by brightness, for an absolute error (the one PSNR measures): a new record's
-    /// radius × (lum E / Ē)^−b, within [1/4, 4] and never past the gradient limit R ≤ E/|∇ₜE|, and the passes'
-    /// irradiance discontinuity × ((E + E′) / 2Ē)^b; Ē is the mean luminance of E over the build's first batch
-    /// (`IrradianceCache::brightness_ref`). The paper's criteria are relative, yet a record's interpolation error
-    /// grows with its E: on Sibenik at 512 px 1 % of the pixels, all in the lit apse, held 53 % of the squared
-    /// error. If that error goes as E·R, b = 1/2 minimises Σ (E·R)² for a given record count (∝ Σ 1/R²).
-    /// 0: the paper's criteria; the CLI's default is `BRIGHTNESS` (BENCHMARKS.md, session 16). Caches written
-    /// before this field read 0
+    /// weight the density of records by brightness, for an absolute error (the one PSNR measures): a new record
+    /// brighter than Ē has its radius × (lum E / Ē)^−b (at least 1/4; darker ones keep theirs:
+    /// `cache::brightness_radius_factor`), and the passes' irradiance discontinuity is × ((E + E′) / 2Ē)^b; Ē is
+    /// the mean luminance of E over the build's first batch (`IrradianceCache::brightness_ref`). The paper's
+    /// criteria are relative, yet a record's interpolation error grows with its E: on Sibenik at 512 px 1 % of the
+    /// pixels, all in the lit apse, held 53 % of the squared error. If that error goes as E·R, b = 1/2 minimises
+    /// Σ (E·R)² for a given record count (∝ Σ 1/R²). 0: the paper's criteria; the CLI's default is `BRIGHTNESS`
+    /// (BENCHMARKS.md, session 16). Caches written before this field read 0
     #[serde(default)]
     pub brightness: f32,
     /// Σw below this is a lookup miss
