@@ -141,8 +141,10 @@ fn check(name: &str, o: &Outcome, min_psnr: f64, max_worst: f64, max_spread: f64
         eprintln!("{name}: GPU IC vs CPU IC {g:.1} dB");
         // (the two builds may place or converge a record differently where a float comparison tips, and the
         // lookups' translational extrapolation carries a record's difference further: indirect only measured
-        // 40.6 dB with rotational gradients only, 38.8 dB with the default translational × 0.7)
-        if g < 37.0 {
+        // 40.6 dB with rotational gradients only, 38.8 dB with the default translational × 0.7, 36.9 dB with the
+        // brightness weighting too; there the first pass already tips: 231 candidates on the CPU, 232 on the GPU at
+        // 64 px, with or without it. A systematic difference between the two shows as 20–30 dB)
+        if g < 36.0 {
             failed.push(format!("the GPU IC image differs from the CPU's: {g:.1} dB"));
         }
     }
@@ -162,6 +164,8 @@ fn check(name: &str, o: &Outcome, min_psnr: f64, max_worst: f64, max_spread: f64
 
 fn quick() -> BuildParams {
     let mut b = BuildParams::default();
+    // the record density weighted by brightness, as the CLI builds by default (record::BRIGHTNESS)
+    b.ic.brightness = irrcache::reference::ic::record::BRIGHTNESS;
     b.ic.initial_rays = 512;
     b.ic.max_round_rays = 8192;
     b.max_passes = 6;
@@ -233,7 +237,7 @@ fn small_bright_light() {
 #[test]
 fn mostly_indirect_light() {
     let o = run("stability/indirect-only.gltf", 1024, 64, quick());
-    check("indirect only", &o, 26.0, 1.6, 3.0); // measured 29.4..30.5, worst 1.06, spread 1.1 (12 dB spread before the gradient cap)
+    check("indirect only", &o, 26.0, 1.6, 3.0); // measured 31.7..33.5 (30.8..32.9 without the brightness weighting), worst 0.89, spread 1.8 (12 dB spread before the gradient cap)
     not_worse_than_pt("indirect only", &o);
 }
 
