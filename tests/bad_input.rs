@@ -503,9 +503,12 @@ fn numeric_flags_are_range_checked() {
         ("--ic-reuse", "65"),
         ("--ic-reuse-min-error", "1.5"),
         ("--ic-reuse-min-error", "nan"),
+        ("--ic-brightness", "2.5"),
+        ("--ic-brightness", "nan"),
     ] {
         cli_refuses(&["render", "--method", "ic", flag, v, "-q", "-o", o], &[flag]);
     }
+    cli_refuses(&["audit", "--ic-brightness", "inf", "--out", t.path().join("audit").to_str().unwrap()], &["--ic-brightness"]);
     cli_refuses(&["--threads", "0", "render", "-q", "-o", o], &["--threads"]);
     cli_refuses(&["bench", "rays", "--width", "0"], &["--width 0"]);
     cli_refuses(&["bench", "rays", "--width", "100000", "--height", "100000"], &["--width 100000"]);

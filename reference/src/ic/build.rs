@@ -55,9 +55,7 @@ impl BuildParams {
         let s = if self.resolution_scale.is_finite() && self.resolution_scale > 0.0 { self.resolution_scale.min(1.0) } else { 1.0 };
         (((w as f32 * s).round() as u32).max(1), ((h as f32 * s).round() as u32).max(1))
     }
-}
 
-impl BuildParams {
     /// `(max_passes, min_candidates)` for a build of a `w` × `h` image at `build_size`: a build with a share a of
     /// the image's pixels finds about a as many candidates per pass (its paths and dithering are per build pixel),
     /// so it stops below a·`min_candidates` new records (at least 1, unless 0), after at most `max_passes`/a passes
