@@ -280,9 +280,9 @@ pub struct IcArgs {
     /// this, 0 to 1 (0: on every batch)
     #[arg(long, default_value_t = crate::reference::ic::IcParams::default().reuse_min_error, value_name = "X")]
     pub ic_reuse_min_error: f32,
-    /// weight the density of records by brightness, for an absolute error (PSNR's): radii × (E / Ē)^-X and the
-    /// irradiance discontinuity × (E / Ē)^X, Ē the mean of the first records; 0 to 2 (0: the paper's relative
-    /// criteria)
+    /// weight the density of records by brightness, for an absolute error (PSNR's): the radii of records brighter
+    /// than Ē × (E / Ē)^-X (at least 1/4) and the irradiance discontinuity × (E / Ē)^X, Ē the mean of the first
+    /// records; 0 to 2 (0: the paper's relative criteria)
     #[arg(long, default_value_t = crate::reference::ic::record::BRIGHTNESS, value_name = "X")]
     pub ic_brightness: f32,
     /// build the cache at this fraction of the image's width and height (above 0, at most 1): fewer, larger
