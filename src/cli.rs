@@ -488,6 +488,14 @@ fn within<T: PartialOrd + std::fmt::Display + Copy>(name: &str, v: T, lo: T, hi:
     Ok(())
 }
 
+/// A finite number in [lo, hi]: a NaN or an infinity is named as such, not as out of range.
+fn finite_within(name: &str, v: f32, lo: f32, hi: f32) -> Result<()> {
+    if !v.is_finite() {
+        bail!("{name} {v} is not a finite number");
+    }
+    within(name, v, lo, hi)
+}
+
 /// A finite number in (lo, hi] (lo exclusive).
 fn above(name: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
     if !(v.is_finite() && v > lo && v <= hi) {
@@ -551,25 +559,13 @@ pub fn check_ranges(cli: &Cli) -> Result<()> {
             if ![2, 4, 8].contains(&ic.ic_round_growth) {
                 bail!("--ic-round-growth {} must be 2, 4 or 8", ic.ic_round_growth);
             }
-            if !ic.ic_error_floor.is_finite() {
-                bail!("--ic-error-floor {} is not a finite number", ic.ic_error_floor);
-            }
-            within("--ic-error-floor", ic.ic_error_floor, 0.0, 100.0)?;
+            finite_within("--ic-error-floor", ic.ic_error_floor, 0.0, 100.0)?;
             within("--ic-reuse", ic.ic_reuse, 0, 64)?;
-            if !ic.ic_reuse_min_error.is_finite() {
-                bail!("--ic-reuse-min-error {} is not a finite number", ic.ic_reuse_min_error);
-            }
-            within("--ic-reuse-min-error", ic.ic_reuse_min_error, 0.0, 1.0)?;
-            if !ic.ic_brightness.is_finite() {
-                bail!("--ic-brightness {} is not a finite number", ic.ic_brightness);
-            }
-            within("--ic-brightness", ic.ic_brightness, 0.0, 2.0)?;
+            finite_within("--ic-reuse-min-error", ic.ic_reuse_min_error, 0.0, 1.0)?;
+            finite_within("--ic-brightness", ic.ic_brightness, 0.0, 2.0)?;
             above("--ic-world-paths", ic.ic_world_paths as f64, 0.0, 64.0)?;
             above("--ic-build-scale", ic.ic_build_scale as f64, 0.0, 1.0)?;
-            if !ic.ic_first_density.is_finite() {
-                bail!("--ic-first-density {} is not a finite number", ic.ic_first_density);
-            }
-            within("--ic-first-density", ic.ic_first_density, 0.0, 1.0)?;
+            finite_within("--ic-first-density", ic.ic_first_density, 0.0, 1.0)?;
             if ic.ic_first_thresholds.is_empty() || ic.ic_first_thresholds.len() > 16 {
                 bail!("--ic-first-thresholds takes 1 to 16 values, not {}", ic.ic_first_thresholds.len());
             }
@@ -611,10 +607,7 @@ pub fn check_ranges(cli: &Cli) -> Result<()> {
                 within("--ic-reuse", g, 0, 64)?;
             }
             if let Some(b) = a.ic_brightness {
-                if !b.is_finite() {
-                    bail!("--ic-brightness {b} is not a finite number");
-                }
-                within("--ic-brightness", b, 0.0, 2.0)?;
+                finite_within("--ic-brightness", b, 0.0, 2.0)?;
             }
         }
     }
