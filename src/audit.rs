@@ -57,8 +57,8 @@ impl AuditParams {
     }
 }
 
-/// One IC run of the audit's ladder: `--ic ACC:SPP[:RAYS[:SCALE[:KAPPA]]]`. Written to report.json as [acc, spp],
-/// [acc, spp, rays], [acc, spp, rays or null, scale] or [acc, spp, rays or null, scale or null, κ].
+/// One IC run of the audit's ladder: `--ic ACC:SPP[:RAYS[:SCALE[:KAPPA[:REFINE]]]]`. Written to report.json as
+/// [acc, spp] and up to its last field set: [acc, spp, rays or null, scale or null, κ or null, refine].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct IcRung {
     pub accuracy: f32,
@@ -72,16 +72,25 @@ pub struct IcRung {
     /// scene whose records are quiet (the Cornell box), with more rays at the top of the ladder (BENCHMARKS.md,
     /// session 14)
     pub kappa: Option<f32>,
+    /// the share of the time after the build that `ic/refine` takes (as `render --ic-refine`; None: the CLI's
+    /// default `REFINE_SHARE`, so the audit's IC is the default render's; 0: the paper's build, then render)
+    pub refine: Option<f32>,
 }
 
 impl IcRung {
     pub fn new(accuracy: f32, spp: u32) -> IcRung {
-        IcRung { accuracy, spp, rays: None, scale: None, kappa: None }
+        IcRung { accuracy, spp, rays: None, scale: None, kappa: None, refine: None }
     }
-    /// how many of ACC, SPP, RAYS, SCALE, KAPPA the rung writes: up to its last field that is set (the ones before
-    /// it written empty or null)
+    /// the refinement share this rung runs with
+    pub fn refine_share(&self) -> f32 {
+        self.refine.unwrap_or(irrcache_reference::ic::refine::REFINE_SHARE)
+    }
+    /// how many of ACC, SPP, RAYS, SCALE, KAPPA, REFINE the rung writes: up to its last field that is set (the ones
+    /// before it written empty or null)
     fn fields(&self) -> usize {
-        if self.kappa.is_some() {
+        if self.refine.is_some() {
+            6
+        } else if self.kappa.is_some() {
             5
         } else if self.scale.is_some() {
             4
@@ -105,6 +114,9 @@ impl IcRung {
         if n >= 5 {
             s += &opt(self.kappa.map(|k| k.to_string()));
         }
+        if n >= 6 {
+            s += &opt(self.refine.map(|k| k.to_string()));
+        }
         s
     }
 }
@@ -125,6 +137,9 @@ impl serde::Serialize for IcRung {
         }
         if n >= 5 {
             q.serialize_element(&self.kappa)?;
+        }
+        if n >= 6 {
+            q.serialize_element(&self.refine)?;
         }
         q.end()
     }
@@ -200,6 +215,8 @@ pub struct Breakdown {
     pub evaluate: f64,
     pub insert: f64,
     pub other_build: f64,
+    /// `ic/refine` after the build (0 without)
+    pub refine: f64,
     pub render: f64,
     pub lookups: u64,
     pub misses: u64,
@@ -491,8 +508,8 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             }
             images.push((format!("pt {spp} spp"), secs, img));
         }
-        if let Rung::Ic(IcRung { accuracy: acc, spp, rays, scale, kappa }) = job {
-            let rays_note = rays.map(|r| format!(", {r} rays")).unwrap_or_default() + &scale.map(|x| format!(", built at {x}×")).unwrap_or_default() + &kappa.map(|k| format!(", κ {k}")).unwrap_or_default();
+        if let Rung::Ic(rung @ IcRung { accuracy: acc, spp, rays, scale, kappa, refine }) = job {
+            let rays_note = rays.map(|r| format!(", {r} rays")).unwrap_or_default() + &scale.map(|x| format!(", built at {x}×")).unwrap_or_default() + &kappa.map(|k| format!(", κ {k}")).unwrap_or_default() + &refine.map(|k| format!(", refine {k}")).unwrap_or_default();
             steps.next(format!("{}: IC accuracy {acc}, {spp} spp{rays_note}", scene.name));
             let mut bp = BuildParams::default();
             bp.ic.accuracy = acc;
@@ -512,7 +529,15 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             let dump = out.join(format!("dump-{name}-ic{acc}{}{}{}", rays.map(|r| format!("-r{r}")).unwrap_or_default(), scale.map(|x| format!("-s{x}")).unwrap_or_default(), kappa.map(|k| format!("-k{k}")).unwrap_or_default()));
             let before = gpu.map(|g| g.stage_seconds.lock().unwrap().clone());
             // the build and the final render on the audit's device (GPU: every stage but insertion)
-            let (cache, _g, st) = pipeline::build_cache(dev, &ctx, View::new(&cam, w, h), &bp, Some(&dump), progress)?;
+            let (mut cache, _g, st) = pipeline::build_cache(dev, &ctx, View::new(&cam, w, h), &bp, Some(&dump), progress)?;
+            // the anytime cache's refinement, as `render --spp` runs it
+            let share = rung.refine_share();
+            let tr = Instant::now();
+            if share > 0.0 && !cache.records.is_empty() {
+                let rays = irrcache_reference::ic::refine::rays_for_spp(share, spp, w as u64 * h as u64, cache.records.len());
+                pipeline::refine_cache(dev, &ctx, &mut cache, pipeline::RefineBudget::Rays(rays), progress)?;
+            }
+            let seconds_refine = tr.elapsed().as_secs_f64();
             let (r, _) = pipeline::final_render(dev, &ctx, Some((&cache, p.final_params)), View::new(&cam, w, h), Window::full(w, h), Budget::Spp(spp), progress)?;
             let seconds_build = st.seconds_total;
             let secs = t.elapsed().as_secs_f64();
@@ -539,11 +564,11 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
                 sq_error_hdr: eh,
                 sq_error_png: ep,
                 records: Some(st.records),
-                samples_per_record: Some(st.mean_samples_per_record),
+                samples_per_record: Some(cache.records.iter().map(|r| r.samples as f64).sum::<f64>() / cache.records.len().max(1) as f64),
                 rays_per_second: r.stats.rays_per_second,
                 samples_per_second: r.stats.samples_per_second,
                 insert_share: Some(st.seconds_insert / st.seconds_total.max(1e-9)),
-                breakdown: Some(Breakdown { evaluate: st.seconds_evaluate, insert: st.seconds_insert, other_build: st.seconds_other, render: r.stats.seconds_render, lookups: r.stats.ic_lookups, misses: r.stats.ic_misses, gpu_stage_seconds }),
+                breakdown: Some(Breakdown { evaluate: st.seconds_evaluate, insert: st.seconds_insert, other_build: st.seconds_other, refine: seconds_refine, render: r.stats.seconds_render, lookups: r.stats.ic_lookups, misses: r.stats.ic_misses, gpu_stage_seconds }),
                 baseline_seconds_same_psnr: None,
                 baseline_extrapolated: None,
                 acceleration: None,
@@ -814,11 +839,11 @@ pub fn markdown(r: &AuditReport) -> String {
             s.push_str(&format!("| {} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {} | {base} | {acc} | {bf} | {af} |\n", run.method, run.setting, f(run.seconds, 3), f(run.psnr_linear, 2), f(run.psnr_linear_corrected, 2), f(run.psnr_srgb8, 2), f(run.flip, 4), f(run.rel_mse, 5), run.spp_mean, run.records.map_or("".into(), |n| n.to_string())));
         }
         s.push_str(&run_clock_table(&sc.runs));
-        s.push_str("\nTime breakdown of the IC runs (§3.9): evaluate / insert / other build / final render, lookups (misses)\n\n");
+        s.push_str("\nTime breakdown of the IC runs (§3.9): evaluate / insert / other build / refine / final render, lookups (misses)\n\n");
         for run in sc.runs.iter().filter(|r| r.breakdown.is_some()) {
             let b = run.breakdown.as_ref().unwrap();
-            let tot = (b.evaluate + b.insert + b.other_build + b.render).max(1e-9);
-            s.push_str(&format!("- {}: evaluate {:.0} %, insert {:.0} %, other {:.0} %, render {:.0} % of {:.2} s; {} lookups ({} misses)\n", run.setting, 100.0 * b.evaluate / tot, 100.0 * b.insert / tot, 100.0 * b.other_build / tot, 100.0 * b.render / tot, tot, b.lookups, b.misses));
+            let tot = (b.evaluate + b.insert + b.other_build + b.refine + b.render).max(1e-9);
+            s.push_str(&format!("- {}: evaluate {:.0} %, insert {:.0} %, other {:.0} %, refine {:.0} %, render {:.0} % of {:.2} s; {} lookups ({} misses)\n", run.setting, 100.0 * b.evaluate / tot, 100.0 * b.insert / tot, 100.0 * b.other_build / tot, 100.0 * b.refine / tot, 100.0 * b.render / tot, tot, b.lookups, b.misses));
             if let Some(g) = &b.gpu_stage_seconds {
                 let total: f64 = g.values().sum::<f64>().max(1e-12);
                 let parts: Vec<String> = g.iter().map(|(k, v)| format!("{k} {v:.3} s ({:.0} %)", 100.0 * v / total)).collect();

@@ -301,6 +301,11 @@ pub struct IcArgs {
     /// values, each finite and >= 0
     #[arg(long, value_delimiter = ',', default_values_t = crate::reference::ic::build::BuildParams::default().geometry_dither.thresholds, value_name = "T,...")]
     pub ic_first_thresholds: Vec<f32>,
+    /// the anytime cache: this share of the time after the build goes to refining the records (every record traces
+    /// more hemisphere rays, merged into its estimate; `ic/refine`), the rest to the final render; 0 to 0.9 (0: the
+    /// paper's build, then render). With --spp: share / (1 − share) × spp × pixels / records more rays per record
+    #[arg(long, default_value_t = crate::reference::ic::refine::REFINE_SHARE, value_name = "X")]
+    pub ic_refine: f32,
     /// write the build's images (G-buffer, discontinuity pyramids, dither masks, record positions) into this folder
     #[arg(long, value_name = "DIR")]
     pub dump: Option<PathBuf>,
@@ -348,7 +353,7 @@ impl IcArgs {
         b.resolution_scale = self.ic_build_scale;
         b.geometry_dither.density = self.ic_first_density;
         b.geometry_dither.thresholds = self.ic_first_thresholds.clone();
-        Ok(crate::render::IcOptions { build: b, save: self.ic_save.clone(), load: self.ic_load.clone(), dump: self.dump.clone(), final_params: self.final_args.params()?, translational_scale: self.ic_translational_scale })
+        Ok(crate::render::IcOptions { build: b, save: self.ic_save.clone(), load: self.ic_load.clone(), dump: self.dump.clone(), final_params: self.final_args.params()?, translational_scale: self.ic_translational_scale, refine_share: self.ic_refine })
     }
 }
 
@@ -563,6 +568,7 @@ pub fn check_ranges(cli: &Cli) -> Result<()> {
             within("--ic-reuse", ic.ic_reuse, 0, 64)?;
             finite_within("--ic-reuse-min-error", ic.ic_reuse_min_error, 0.0, 1.0)?;
             finite_within("--ic-brightness", ic.ic_brightness, 0.0, 2.0)?;
+            finite_within("--ic-refine", ic.ic_refine, 0.0, 0.9)?;
             above("--ic-world-paths", ic.ic_world_paths as f64, 0.0, 64.0)?;
             above("--ic-build-scale", ic.ic_build_scale as f64, 0.0, 1.0)?;
             finite_within("--ic-first-density", ic.ic_first_density, 0.0, 1.0)?;
@@ -659,7 +665,7 @@ pub fn check_dump_dir(d: &std::path::Path) -> Result<()> {
 /// build scale as `--ic-build-scale` (in (0, 1]) and the optional κ as `--ic-kappa` (in (0, 100]); an empty field
 /// keeps the default.
 pub fn parse_ic_ladder(v: &[String]) -> Result<Vec<crate::audit::IcRung>> {
-    const FORM: &str = "accuracy:spp[:rays[:scale[:kappa]]], e.g. 0.1:64, 0.2:64:1024, 0.2:64::0.5 or 0.2:128:2048::2";
+    const FORM: &str = "accuracy:spp[:rays[:scale[:kappa[:refine]]]], e.g. 0.1:64, 0.2:64:1024, 0.2:64::0.5, 0.2:128:2048::2 or 0.2:64::::0";
     v.iter()
         .map(|x| {
             let mut it = x.split(':');
@@ -689,10 +695,19 @@ pub fn parse_ic_ladder(v: &[String]) -> Result<Vec<crate::audit::IcRung>> {
             };
             let scale = float(it.next(), "build scale", 1.0)?;
             let kappa = float(it.next(), "kappa", 100.0)?;
+            // the refinement share may be 0 (the paper's build, then render)
+            let refine = match it.next() {
+                None | Some("") => None,
+                Some(v) => {
+                    let v: f32 = v.parse().with_context(|| format!("--ic {x}: refine"))?;
+                    finite_within("--ic refine", v, 0.0, 0.9)?;
+                    Some(v)
+                }
+            };
             if it.next().is_some() {
                 bail!("--ic {x}: expected {FORM}");
             }
-            Ok(crate::audit::IcRung { accuracy: acc, spp, rays, scale, kappa })
+            Ok(crate::audit::IcRung { accuracy: acc, spp, rays, scale, kappa, refine })
         })
         .collect()
 }

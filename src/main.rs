@@ -124,7 +124,7 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
                     let origin = match &ic.loaded_from {
                         Some(f) => format!("loaded from {f} in {:.2} s", ic.seconds_build),
                         None => format!("build {:.2} s", ic.seconds_build),
-                    };
+                    } + &ic.refine.as_ref().filter(|f| !f.generations.is_empty()).map(|f| format!(", refined {:.2} s ({} generations, {:.0} hemisphere rays per record in all)", f.seconds, f.generations.len(), f.mean_samples_per_record)).unwrap_or_default();
                     let cp = &ic.cache_params;
                     let scale = if !cp.extrapolates_translation() {
                         "no translational extrapolation".to_string()
@@ -148,8 +148,8 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
                         _ => String::new(),
                     };
                     eprintln!(
-                        "  irradiance cache: {} records ({:.0} samples each{reuse}), {origin}, {scale}, final render {:.2} s, {} lookups, {} misses, {} reused (ic/primary)",
-                        ic.records, ic.mean_samples_per_record, ic.seconds_render, ic.lookups, ic.misses, ic.reused
+                        "  irradiance cache: {} records ({:.0} samples each{reuse}), {origin}, {scale}, final render {:.2} s ({:.2} s in all), {} lookups, {} misses, {} reused (ic/primary)",
+                        ic.records, ic.mean_samples_per_record, ic.seconds_render, ic.seconds_total, ic.lookups, ic.misses, ic.reused
                     );
                 }
                 if let Some(c) = &r.stats.crop {

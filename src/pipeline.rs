@@ -7,7 +7,9 @@ use irrcache_gpu::{ic::build::GpuBackend, stages::{self, GpuPtStats}, GpuContext
 use irrcache_reference::{
     gbuffer::GBuffer,
     ic::build::{create_ic, create_ic_with, BuildParams, BuildStats},
+    ic::backend::CpuBackend,
     ic::cache::IrradianceCache,
+    ic::refine::{refine_for, refine_rays, RefineStats},
     ic::primary::{final_render_window, FinalParams},
     pt::{self, Budget, Progress, PtContext, PtStats, RenderOutput, Window},
     ic::View,
@@ -33,6 +35,33 @@ pub fn build_cache(dev: Device, ctx: &PtContext, view: View, bp: &BuildParams, d
             (cache, gb, st)
         }
     })
+}
+
+/// Stage `ic/refine` on the device (`ic::refine`): the records' new rays traced by the device's `ic/evaluate`,
+/// merged on the CPU.
+pub fn refine_cache(dev: Device, ctx: &PtContext, cache: &mut IrradianceCache, budget: RefineBudget, progress: &dyn Progress) -> Result<RefineStats> {
+    let run = |b: &dyn irrcache_reference::ic::backend::IcBackend, cache: &mut IrradianceCache| match budget {
+        RefineBudget::Seconds { seconds, seconds_per_ray } => refine_for(cache, b, seconds, seconds_per_ray, progress),
+        RefineBudget::Rays(r) => refine_rays(cache, b, r, progress),
+    };
+    Ok(match dev {
+        Device::Cpu => run(&CpuBackend(ctx), cache)?,
+        Device::Gpu { ctx: g, scene } => run(&GpuBackend::new(g, ctx, scene), cache)?,
+    })
+}
+
+/// How much `refine_cache` refines: for about so many seconds (a time budget), or by so many rays per record (an
+/// spp budget: deterministic).
+#[derive(Clone, Copy, Debug)]
+pub enum RefineBudget {
+    Seconds { seconds: f64, seconds_per_ray: Option<f64> },
+    Rays(u64),
+}
+
+/// The build's hemisphere rays per second of evaluation (None before any).
+pub fn evaluation_rate(st: &BuildStats) -> Option<f64> {
+    let rays: u64 = st.inserts.iter().map(|i| i.evaluate.rays_hemisphere).sum();
+    (rays > 0 && st.seconds_evaluate > 0.0).then(|| st.seconds_evaluate / rays as f64)
 }
 
 /// The final image over window `win` of the view's frame: PT, or with `ic` (a cache and how to use it) the IC

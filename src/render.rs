@@ -11,6 +11,7 @@ use irrcache_reference::{
     ic::build::{BuildParams, BuildStats},
     ic::file as ic_file,
     ic::primary::FinalParams,
+    ic::refine::RefineStats,
     ic::IcParams,
     image::{write_file_atomic, Image, TileInfo},
     lights::Lights,
@@ -59,6 +60,8 @@ pub struct IcOptions {
     pub final_params: FinalParams,
     /// `--ic-translational-scale` given: a lookup-time factor, so it also overrides a loaded cache's own
     pub translational_scale: Option<f32>,
+    /// `--ic-refine`: the share of the time after the build that `ic/refine` takes (0: none)
+    pub refine_share: f32,
 }
 
 #[derive(Clone, Debug, serde::Serialize)]
@@ -67,6 +70,8 @@ pub struct IcReport {
     pub records: usize,
     pub build: Option<BuildStats>,
     pub seconds_build: f64,
+    /// `ic/refine` after the build (None without `--ic-refine`)
+    pub refine: Option<RefineStats>,
     pub seconds_render: f64,
     pub seconds_total: f64,
     pub lookups: u64,
@@ -207,7 +212,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         _ => Device::Cpu,
     };
     let mut ic_report = None;
-    let cache;
+    let mut cache;
     let mut ic_cache = None;
     let mut ic_fingerprint = None;
     // with --method ic, --time covers the build and the final render: the clock starts here
@@ -235,6 +240,23 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
             }
         };
         let seconds_build = tb.elapsed().as_secs_f64();
+        // the anytime cache: refinement takes its share of what is left after the build (a crop's tiles must share
+        // one cache as loaded, so they refine nothing)
+        let mut refine = None;
+        let share = if req.crop.is_some() { 0.0 } else { req.ic.refine_share };
+        if share > 0.0 && !cache.records.is_empty() {
+            let rb = match req.budget {
+                Budget::Time { seconds, .. } => {
+                    let left = seconds - t_budget.elapsed().as_secs_f64();
+                    (left > 0.0).then(|| pipeline::RefineBudget::Seconds { seconds: share as f64 * left, seconds_per_ray: build_stats.as_ref().and_then(pipeline::evaluation_rate) })
+                }
+                Budget::Spp(n) => Some(pipeline::RefineBudget::Rays(irrcache_reference::ic::refine::rays_for_spp(share, n, req.width as u64 * height as u64, cache.records.len()))),
+                Budget::Accuracy { .. } => None,
+            };
+            if let Some(rb) = rb {
+                refine = Some(pipeline::refine_cache(dev, &ctx, &mut cache, rb, progress)?);
+            }
+        }
         if let Some(p) = &req.ic.save {
             ic_file::save(p, &cache, scene.hash)?;
         }
@@ -244,6 +266,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
             mean_samples_per_record: cache.records.iter().map(|r| r.samples as f64).sum::<f64>() / cache.records.len().max(1) as f64,
             build: build_stats,
             seconds_build,
+            refine,
             seconds_render: 0.0,
             seconds_total: 0.0,
             lookups: 0,
@@ -291,7 +314,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
     if let Some(r) = ic_report.as_mut() {
         r.seconds_primary = output.stats.seconds_primary;
         r.seconds_render = output.stats.seconds_render;
-        r.seconds_total = r.seconds_build + r.seconds_render;
+        r.seconds_total = r.seconds_build + r.refine.as_ref().map_or(0.0, |f| f.seconds) + r.seconds_render;
         r.lookups = output.stats.ic_lookups;
         r.misses = output.stats.ic_misses;
         r.reused = output.stats.ic_reused;

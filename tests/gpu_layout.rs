@@ -79,6 +79,7 @@ fn every_stage_lives_under_its_name() {
             Stage::Dither => [true, false, false],  // the GPU dithers in the discontinuity chain
             Stage::Insert => [false, false, false], // CPU only, in ic/cache.rs
             Stage::Sort => [false, true, true],     // GPU only
+            Stage::Refine => [true, false, false],  // the GPU refines through its ic/evaluate
             _ => [true, true, true],
         };
         assert_eq!(named, exceptions, "{s}: {f:?}");

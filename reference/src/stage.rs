@@ -29,6 +29,8 @@ pub enum Stage {
     Reuse,
     /// ic/primary: screen-space IC for primary hits (§3.9)
     Primary,
+    /// ic/refine: after the build, records keep sampling their hemispheres (merged estimates)
+    Refine,
     /// the GPU radix sort and scan that the world stage and the evaluation use
     Sort,
 }
@@ -43,7 +45,7 @@ pub struct StageFiles {
 }
 
 impl Stage {
-    pub const ALL: [Stage; 12] = [
+    pub const ALL: [Stage; 13] = [
         Stage::Raycast,
         Stage::Gbuffer,
         Stage::Pt,
@@ -55,6 +57,7 @@ impl Stage {
         Stage::Insert,
         Stage::Reuse,
         Stage::Primary,
+        Stage::Refine,
         Stage::Sort,
     ];
 
@@ -71,6 +74,7 @@ impl Stage {
             Stage::Insert => "ic/insert",
             Stage::Reuse => "ic/reuse",
             Stage::Primary => "ic/primary",
+            Stage::Refine => "ic/refine",
             Stage::Sort => "sort",
         }
     }
@@ -101,6 +105,9 @@ impl Stage {
             Stage::Insert => StageFiles { cpu: Some("reference/src/ic/cache.rs"), gpu: None, shader: None },
             Stage::Reuse => f("reference/src/ic/reuse.rs", "gpu/src/ic/reuse.rs", "shaders/ic/reuse.wgsl"),
             Stage::Primary => f("reference/src/ic/primary.rs", "gpu/src/ic/primary.rs", "shaders/ic/primary.wgsl"),
+            // the GPU refines by its own evaluation on the generation's stream; the merge is the CPU's on both
+            // backends, as the evaluation's `finish` is
+            Stage::Refine => f("reference/src/ic/refine.rs", "gpu/src/ic/evaluate.rs", "shaders/ic/evaluate.wgsl"),
             // a GPU building block: the CPU sorts with the standard library
             Stage::Sort => StageFiles { cpu: None, gpu: Some("gpu/src/sort.rs"), shader: Some("shaders/sort.wgsl") },
         }

@@ -1,6 +1,6 @@
 //! GPU stages against their CPU twins on the same inputs (lavapipe in CI; a real GPU where there is one), one
 //! module per stage under the stage's name (`reference::stage::Stage`): `rng`, `raycast`, `gbuffer`, `pt`,
-//! `ic_discontinuity` (with `ic/dither`), `ic_interpolate`, `ic_world`, `ic_evaluate`, `ic_reuse`, `ic_primary`, `sort`, and
+//! `ic_discontinuity` (with `ic/dither`), `ic_interpolate`, `ic_world`, `ic_evaluate`, `ic_refine`, `ic_reuse`, `ic_primary`, `sort`, and
 //! `pipeline` for the chain end to end. Each module states its rules. One test binary, not one per stage: each
 //! binary links wgpu and Embree, and CI builds them all.
 //!
@@ -13,6 +13,7 @@ mod ic_discontinuity;
 mod ic_evaluate;
 mod ic_interpolate;
 mod ic_primary;
+mod ic_refine;
 mod ic_reuse;
 mod ic_world;
 mod pipeline;

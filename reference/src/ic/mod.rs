@@ -6,6 +6,7 @@
 //! - [`reuse`]: path reuse between a batch's records (Bekaert et al. 2002), after the evaluation;
 //! - [`interpolate`]: Tabellion–Lamorlette weights with optional gradients (§3.7);
 //! - [`primary`]: the cache interpolated once per pixel for the final render's primary hits (§3.9);
+//! - [`refine`]: after the build, records keep sampling their hemispheres (the anytime cache);
 //! - [`cache`]: the paper's `Insert` procedure tying them together on a whole batch;
 //! - [`discontinuity`], [`dither`], [`world`], [`build`]: the multipass construction (`Create_IC`, §3.1–3.2);
 //! - [`file`]: the versioned cache file.
@@ -26,6 +27,7 @@ pub mod knn;
 pub mod octree;
 pub mod primary;
 pub mod record;
+pub mod refine;
 pub mod reuse;
 pub mod world;
 
