@@ -75,11 +75,18 @@ pub struct IcRung {
     /// the share of the time after the build that `ic/refine` takes (as `render --ic-refine`; None: the CLI's
     /// default `REFINE_SHARE`, so the audit's IC is the default render's; 0: the paper's build, then render)
     pub refine: Option<f32>,
+    /// the anytime cache under a time budget (`--ic tT`: `render --method ic --time T`, every other setting the
+    /// default): the build, densification and refinement, and the final render within T seconds
+    pub time: Option<f32>,
 }
 
 impl IcRung {
     pub fn new(accuracy: f32, spp: u32) -> IcRung {
-        IcRung { accuracy, spp, rays: None, scale: None, kappa: None, refine: None }
+        IcRung { accuracy, spp, rays: None, scale: None, kappa: None, refine: None, time: None }
+    }
+    /// `--ic tT`: the default render with `--time T`
+    pub fn timed(seconds: f32) -> IcRung {
+        IcRung { time: Some(seconds), ..IcRung::new(irrcache_reference::ic::IcParams::default().accuracy, 1 << 16) }
     }
     /// the refinement share this rung runs with
     pub fn refine_share(&self) -> f32 {
@@ -100,8 +107,11 @@ impl IcRung {
             2
         }
     }
-    /// `ACC:SPP[:RAYS[:SCALE[:KAPPA]]]`, as `--ic` takes it
+    /// `ACC:SPP[:RAYS[:SCALE[:KAPPA[:REFINE]]]]` or `tT`, as `--ic` takes it
     pub fn label(&self) -> String {
+        if let Some(t) = self.time {
+            return format!("t{t}");
+        }
         let opt = |x: Option<String>| format!(":{}", x.unwrap_or_default());
         let mut s = format!("{}:{}", self.accuracy, self.spp);
         let n = self.fields();
@@ -125,6 +135,9 @@ impl serde::Serialize for IcRung {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         use serde::ser::SerializeSeq;
         // [acc, spp], [acc, spp, rays], [acc, spp, rays or null, scale], [acc, spp, rays or null, scale or null, κ]
+        if let Some(t) = self.time {
+            return s.serialize_str(&format!("t{t}"));
+        }
         let n = self.fields();
         let mut q = s.serialize_seq(Some(n))?;
         q.serialize_element(&self.accuracy)?;
@@ -508,9 +521,12 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             }
             images.push((format!("pt {spp} spp"), secs, img));
         }
-        if let Rung::Ic(rung @ IcRung { accuracy: acc, spp, rays, scale, kappa, refine }) = job {
+        if let Rung::Ic(rung @ IcRung { accuracy: acc, spp, rays, scale, kappa, refine, time }) = job {
             let rays_note = rays.map(|r| format!(", {r} rays")).unwrap_or_default() + &scale.map(|x| format!(", built at {x}×")).unwrap_or_default() + &kappa.map(|k| format!(", κ {k}")).unwrap_or_default() + &refine.map(|k| format!(", refine {k}")).unwrap_or_default();
-            steps.next(format!("{}: IC accuracy {acc}, {spp} spp{rays_note}", scene.name));
+            steps.next(match time {
+                Some(t) => format!("{}: IC, time {t} s", scene.name),
+                None => format!("{}: IC accuracy {acc}, {spp} spp{rays_note}", scene.name),
+            });
             let mut bp = BuildParams::default();
             bp.ic.accuracy = acc;
             bp.ic.seed = p.seed;
@@ -526,19 +542,27 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
                 bp.ic.kappa = k;
             }
             let t = Instant::now();
-            let dump = out.join(format!("dump-{name}-ic{acc}{}{}{}", rays.map(|r| format!("-r{r}")).unwrap_or_default(), scale.map(|x| format!("-s{x}")).unwrap_or_default(), kappa.map(|k| format!("-k{k}")).unwrap_or_default()));
+            let t_start = t;
+            let dump = out.join(format!("dump-{name}-ic{acc}{}{}{}{}", rays.map(|r| format!("-r{r}")).unwrap_or_default(), scale.map(|x| format!("-s{x}")).unwrap_or_default(), kappa.map(|k| format!("-k{k}")).unwrap_or_default(), time.map(|k| format!("-t{k}")).unwrap_or_default()));
             let before = gpu.map(|g| g.stage_seconds.lock().unwrap().clone());
             // the build and the final render on the audit's device (GPU: every stage but insertion)
             let (mut cache, _g, st) = pipeline::build_cache(dev, &ctx, View::new(&cam, w, h), &bp, Some(&dump), progress)?;
-            // the anytime cache's refinement, as `render --spp` runs it
+            // the anytime cache's refinement, as `render --spp` (or `--time`) runs it
             let share = rung.refine_share();
             let tr = Instant::now();
-            if share > 0.0 && !cache.records.is_empty() {
+            let mut budget = Budget::Spp(spp);
+            if let Some(t) = time {
+                let left = t as f64 - t_start.elapsed().as_secs_f64();
+                if left > 0.0 && share > 0.0 && !cache.records.is_empty() {
+                    pipeline::improve_cache(dev, &ctx, View::new(&cam, w, h), &bp, &mut cache, share as f64 * left, st.seconds_total, irrcache_reference::ic::refine::DENSIFY_SHARE as f64, pipeline::evaluation_rate(&st), progress)?;
+                }
+                budget = Budget::Time { seconds: (t as f64 - t_start.elapsed().as_secs_f64()).max(1e-3), max_spp: spp };
+            } else if share > 0.0 && !cache.records.is_empty() {
                 let rays = irrcache_reference::ic::refine::rays_for_spp(share, spp, w as u64 * h as u64, cache.records.len());
                 pipeline::refine_cache(dev, &ctx, &mut cache, pipeline::RefineBudget::Rays(rays), progress)?;
             }
             let seconds_refine = tr.elapsed().as_secs_f64();
-            let (r, _) = pipeline::final_render(dev, &ctx, Some((&cache, p.final_params)), View::new(&cam, w, h), Window::full(w, h), Budget::Spp(spp), progress)?;
+            let (r, _) = pipeline::final_render(dev, &ctx, Some((&cache, p.final_params)), View::new(&cam, w, h), Window::full(w, h), budget, progress)?;
             let seconds_build = st.seconds_total;
             let secs = t.elapsed().as_secs_f64();
             let os_ic = used();
@@ -547,7 +571,10 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
                 now.into_iter().map(|(k, v)| (k.clone(), v - b.get(&k).copied().unwrap_or(0.0))).filter(|(_, d)| *d > 0.0).collect()
             });
             let (pl, ps, fl, rm, eh, ep) = score(&r.image, &reference)?;
-            let setting = format!("accuracy {acc}, {spp} spp{rays_note}");
+            let setting = match time {
+                Some(t) => format!("time {t} s"),
+                None => format!("accuracy {acc}, {spp} spp{rays_note}"),
+            };
             crate::report::write_views(out, &scene.name, "ic", &setting, &r.image, &reference)?;
             runs.push(Run {
                 method: "ic".into(),

@@ -76,9 +76,10 @@ pub struct AuditArgs {
     #[arg(long, value_delimiter = ',', default_value = "4,16,64,256", value_name = "SPP,...")]
     pub pt_spp: Vec<u32>,
     /// IC ladder: record accuracy (0, 1] : final-render samples per pixel (>= 1) [: first-round rays, as
-    /// --ic-rays [: build scale, as --ic-build-scale [: κ, as --ic-kappa]]] of each run, comma-separated; an empty
-    /// field keeps the default (e.g. 0.2:128:2048::2: κ 2, the build scale left as it is)
-    #[arg(long, value_delimiter = ',', default_value = "0.4:4,0.2:16,0.1:64", value_name = "ACC:SPP[:RAYS[:SCALE[:KAPPA]]],...")]
+    /// --ic-rays [: build scale, as --ic-build-scale [: κ, as --ic-kappa [: refine share, as --ic-refine]]]] of
+    /// each run, or tT: the default `render --method ic --time T` (the anytime cache: build, densify, refine,
+    /// render in T seconds); comma-separated; an empty field keeps the default (e.g. 0.2:128:2048::2: κ 2)
+    #[arg(long, value_delimiter = ',', default_value = "0.4:4,0.2:16,0.1:64", value_name = "ACC:SPP[:RAYS[:SCALE[:KAPPA[:REFINE]]]]|tT,...")]
     pub ic: Vec<String>,
     /// cache lookups for the paper's Table 1 (0: skip it)
     #[arg(long, default_value_t = 100_000, value_name = "N")]
@@ -306,6 +307,11 @@ pub struct IcArgs {
     /// paper's build, then render). With --spp: share / (1 − share) × spp × pixels / records more rays per record
     #[arg(long, default_value_t = crate::reference::ic::refine::REFINE_SHARE, value_name = "X")]
     pub ic_refine: f32,
+    /// with --time: densify the cache (κ × √2 and the build's passes again, more records where the narrower
+    /// supports leave gaps) while one more densification fits in this share of the refinement's time, 0 to 0.9
+    /// (0: refine the records only)
+    #[arg(long, default_value_t = crate::reference::ic::refine::DENSIFY_SHARE, value_name = "X")]
+    pub ic_densify: f32,
     /// write the build's images (G-buffer, discontinuity pyramids, dither masks, record positions) into this folder
     #[arg(long, value_name = "DIR")]
     pub dump: Option<PathBuf>,
@@ -353,7 +359,7 @@ impl IcArgs {
         b.resolution_scale = self.ic_build_scale;
         b.geometry_dither.density = self.ic_first_density;
         b.geometry_dither.thresholds = self.ic_first_thresholds.clone();
-        Ok(crate::render::IcOptions { build: b, save: self.ic_save.clone(), load: self.ic_load.clone(), dump: self.dump.clone(), final_params: self.final_args.params()?, translational_scale: self.ic_translational_scale, refine_share: self.ic_refine })
+        Ok(crate::render::IcOptions { build: b, save: self.ic_save.clone(), load: self.ic_load.clone(), dump: self.dump.clone(), final_params: self.final_args.params()?, translational_scale: self.ic_translational_scale, refine_share: self.ic_refine, densify_share: self.ic_densify })
     }
 }
 
@@ -569,6 +575,7 @@ pub fn check_ranges(cli: &Cli) -> Result<()> {
             finite_within("--ic-reuse-min-error", ic.ic_reuse_min_error, 0.0, 1.0)?;
             finite_within("--ic-brightness", ic.ic_brightness, 0.0, 2.0)?;
             finite_within("--ic-refine", ic.ic_refine, 0.0, 0.9)?;
+            finite_within("--ic-densify", ic.ic_densify, 0.0, 0.9)?;
             above("--ic-world-paths", ic.ic_world_paths as f64, 0.0, 64.0)?;
             above("--ic-build-scale", ic.ic_build_scale as f64, 0.0, 1.0)?;
             finite_within("--ic-first-density", ic.ic_first_density, 0.0, 1.0)?;
@@ -668,6 +675,12 @@ pub fn parse_ic_ladder(v: &[String]) -> Result<Vec<crate::audit::IcRung>> {
     const FORM: &str = "accuracy:spp[:rays[:scale[:kappa[:refine]]]], e.g. 0.1:64, 0.2:64:1024, 0.2:64::0.5, 0.2:128:2048::2 or 0.2:64::::0";
     v.iter()
         .map(|x| {
+            // tT: the default render with --time T
+            if let Some(t) = x.strip_prefix('t') {
+                let t: f32 = t.parse().with_context(|| format!("--ic {x}: tT takes a time in seconds, e.g. t8"))?;
+                above("--ic time", t as f64, 0.0, 1e6)?;
+                return Ok(crate::audit::IcRung::timed(t));
+            }
             let mut it = x.split(':');
             let (Some(acc), Some(spp)) = (it.next(), it.next()) else { bail!("--ic {x}: expected {FORM}") };
             let acc: f32 = acc.parse().with_context(|| format!("--ic {x}: accuracy"))?;
@@ -707,7 +720,7 @@ pub fn parse_ic_ladder(v: &[String]) -> Result<Vec<crate::audit::IcRung>> {
             if it.next().is_some() {
                 bail!("--ic {x}: expected {FORM}");
             }
-            Ok(crate::audit::IcRung { accuracy: acc, spp, rays, scale, kappa, refine })
+            Ok(crate::audit::IcRung { accuracy: acc, spp, rays, scale, kappa, refine, time: None })
         })
         .collect()
 }

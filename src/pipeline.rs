@@ -6,8 +6,8 @@ use anyhow::{bail, Result};
 use irrcache_gpu::{ic::build::GpuBackend, stages::{self, GpuPtStats}, GpuContext, GpuScene};
 use irrcache_reference::{
     gbuffer::GBuffer,
-    ic::build::{create_ic, create_ic_with, BuildParams, BuildStats},
-    ic::backend::CpuBackend,
+    ic::build::{create_ic, create_ic_with, densify_with, BuildParams, BuildStats},
+    ic::backend::{CpuBackend, IcBackend},
     ic::cache::IrradianceCache,
     ic::refine::{refine_for, refine_rays, RefineStats},
     ic::primary::{final_render_window, FinalParams},
@@ -40,14 +40,61 @@ pub fn build_cache(dev: Device, ctx: &PtContext, view: View, bp: &BuildParams, d
 /// Stage `ic/refine` on the device (`ic::refine`): the records' new rays traced by the device's `ic/evaluate`,
 /// merged on the CPU.
 pub fn refine_cache(dev: Device, ctx: &PtContext, cache: &mut IrradianceCache, budget: RefineBudget, progress: &dyn Progress) -> Result<RefineStats> {
-    let run = |b: &dyn irrcache_reference::ic::backend::IcBackend, cache: &mut IrradianceCache| match budget {
+    Ok(with_backend(dev, ctx, |b| match budget {
         RefineBudget::Seconds { seconds, seconds_per_ray } => refine_for(cache, b, seconds, seconds_per_ray, progress),
         RefineBudget::Rays(r) => refine_rays(cache, b, r, progress),
-    };
-    Ok(match dev {
-        Device::Cpu => run(&CpuBackend(ctx), cache)?,
-        Device::Gpu { ctx: g, scene } => run(&GpuBackend::new(g, ctx, scene), cache)?,
-    })
+    })?)
+}
+
+/// `f` on the device's `IcBackend`.
+fn with_backend<T>(dev: Device, ctx: &PtContext, f: impl FnOnce(&dyn IcBackend) -> T) -> T {
+    match dev {
+        Device::Cpu => f(&CpuBackend(ctx)),
+        Device::Gpu { ctx: g, scene } => f(&GpuBackend::new(g, ctx, scene)),
+    }
+}
+
+/// What `improve_cache` did: the densifications (κ after each, records added, seconds) and the refinement.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct ImproveStats {
+    pub densify: Vec<DensifyStep>,
+    pub refine: RefineStats,
+    pub seconds: f64,
+}
+
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct DensifyStep {
+    pub kappa: f32,
+    pub records_added: usize,
+    pub passes: usize,
+    pub seconds: f64,
+}
+
+/// The anytime cache with `seconds` to spend after the build (`build_seconds` long): densify (κ × √2, the passes
+/// again: `build::densify_with`) while one more densification is predicted to take at most `densify_share` of the
+/// time left (the first as long as the build, each later one twice the one before), then refine the records with
+/// what is left (`refine::refine_for`).
+#[allow(clippy::too_many_arguments)]
+pub fn improve_cache(dev: Device, ctx: &PtContext, view: View, bp: &BuildParams, cache: &mut IrradianceCache, seconds: f64, build_seconds: f64, densify_share: f64, seconds_per_ray: Option<f64>, progress: &dyn Progress) -> Result<ImproveStats> {
+    let t0 = std::time::Instant::now();
+    let mut st = ImproveStats::default();
+    let left = |t0: &std::time::Instant| seconds - t0.elapsed().as_secs_f64();
+    let mut predicted = build_seconds;
+    with_backend(dev, ctx, |b| -> Result<()> {
+        // each densification draws its passes from streams of its own
+        let mut k = 1u32;
+        while densify_share > 0.0 && !cache.records.is_empty() && predicted <= densify_share * left(&t0) {
+            let kappa = cache.params.kappa * std::f32::consts::SQRT_2;
+            let ds = densify_with(ctx, view, bp, cache, kappa, 1000 * k, progress, b)?;
+            st.densify.push(DensifyStep { kappa, records_added: ds.records, passes: ds.passes.len(), seconds: ds.seconds_total });
+            predicted = 2.0 * ds.seconds_total;
+            k += 1;
+        }
+        st.refine = refine_for(cache, b, left(&t0), seconds_per_ray, progress)?;
+        Ok(())
+    })?;
+    st.seconds = t0.elapsed().as_secs_f64();
+    Ok(st)
 }
 
 /// How much `refine_cache` refines: for about so many seconds (a time budget), or by so many rays per record (an

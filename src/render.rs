@@ -62,6 +62,8 @@ pub struct IcOptions {
     pub translational_scale: Option<f32>,
     /// `--ic-refine`: the share of the time after the build that `ic/refine` takes (0: none)
     pub refine_share: f32,
+    /// `--ic-densify`: with a time budget, the share of the refinement's time that densification may take
+    pub densify_share: f32,
 }
 
 #[derive(Clone, Debug, serde::Serialize)]
@@ -72,6 +74,8 @@ pub struct IcReport {
     pub seconds_build: f64,
     /// `ic/refine` after the build (None without `--ic-refine`)
     pub refine: Option<RefineStats>,
+    /// a time budget's densification and refinement (`pipeline::improve_cache`)
+    pub improve: Option<crate::pipeline::ImproveStats>,
     pub seconds_render: f64,
     pub seconds_total: f64,
     pub lookups: u64,
@@ -244,17 +248,25 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         // one cache as loaded, so they refine nothing)
         let mut refine = None;
         let share = if req.crop.is_some() { 0.0 } else { req.ic.refine_share };
+        let mut improve = None;
         if share > 0.0 && !cache.records.is_empty() {
-            let rb = match req.budget {
+            match req.budget {
+                // a time budget: densify and refine for the share of what the build left (`pipeline::improve_cache`)
                 Budget::Time { seconds, .. } => {
                     let left = seconds - t_budget.elapsed().as_secs_f64();
-                    (left > 0.0).then(|| pipeline::RefineBudget::Seconds { seconds: share as f64 * left, seconds_per_ray: build_stats.as_ref().and_then(pipeline::evaluation_rate) })
+                    if left > 0.0 {
+                        let bs = build_stats.as_ref();
+                        let build_seconds = bs.map_or(seconds_build, |b| b.seconds_total);
+                        let im = pipeline::improve_cache(dev, &ctx, View::new(&camera, req.width, height), &bp, &mut cache, share as f64 * left, build_seconds, req.ic.densify_share as f64, bs.and_then(pipeline::evaluation_rate), progress)?;
+                        refine = Some(im.refine.clone());
+                        improve = Some(im);
+                    }
                 }
-                Budget::Spp(n) => Some(pipeline::RefineBudget::Rays(irrcache_reference::ic::refine::rays_for_spp(share, n, req.width as u64 * height as u64, cache.records.len()))),
-                Budget::Accuracy { .. } => None,
-            };
-            if let Some(rb) = rb {
-                refine = Some(pipeline::refine_cache(dev, &ctx, &mut cache, rb, progress)?);
+                Budget::Spp(n) => {
+                    let rays = irrcache_reference::ic::refine::rays_for_spp(share, n, req.width as u64 * height as u64, cache.records.len());
+                    refine = Some(pipeline::refine_cache(dev, &ctx, &mut cache, pipeline::RefineBudget::Rays(rays), progress)?);
+                }
+                Budget::Accuracy { .. } => {}
             }
         }
         if let Some(p) = &req.ic.save {
@@ -267,6 +279,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
             build: build_stats,
             seconds_build,
             refine,
+            improve,
             seconds_render: 0.0,
             seconds_total: 0.0,
             lookups: 0,
@@ -314,7 +327,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
     if let Some(r) = ic_report.as_mut() {
         r.seconds_primary = output.stats.seconds_primary;
         r.seconds_render = output.stats.seconds_render;
-        r.seconds_total = r.seconds_build + r.refine.as_ref().map_or(0.0, |f| f.seconds) + r.seconds_render;
+        r.seconds_total = r.seconds_build + r.improve.as_ref().map(|i| i.seconds).or(r.refine.as_ref().map(|f| f.seconds)).unwrap_or(0.0) + r.seconds_render;
         r.lookups = output.stats.ic_lookups;
         r.misses = output.stats.ic_misses;
         r.reused = output.stats.ic_reused;

@@ -261,20 +261,6 @@ pub fn create_ic_with(ctx: &PtContext, view: View, bp: &BuildParams, dump: Optio
         let px = &g.pixels[i as usize];
         IcRecord::new(px.p(), px.n(), bp.r_min_px * px.footprint, bp.r_max_px * px.footprint)
     };
-    let run_insert = |cache: &mut IrradianceCache, batch: Vec<IcRecord>, st: &mut BuildStats| -> Result<(), StageError> {
-        if batch.is_empty() {
-            return Ok(());
-        }
-        let s = cache.insert_with(batch, backend)?;
-        st.seconds_evaluate += s.seconds_evaluate;
-        st.seconds_reuse += s.evaluate.reuse.seconds;
-        st.reuse_rays += s.evaluate.reuse.rays;
-        st.reuse_batches += (s.evaluate.reuse.groups > 0) as usize;
-        st.reuse_batches_skipped += s.evaluate.reuse.skipped as usize;
-        st.seconds_insert += s.seconds_knn + s.seconds_validity_clamp + s.seconds_neighbour_clamp + s.seconds_gradient_fit + s.seconds_octree;
-        st.inserts.push(s);
-        Ok(())
-    };
 
     // the very first pass: geometry discontinuities
     let tp = Instant::now();
@@ -294,27 +280,100 @@ pub fn create_ic_with(ctx: &PtContext, view: View, bp: &BuildParams, dump: Optio
         has_record[i as usize] = true;
     }
     st.first_pass_records = sel.len();
-    run_insert(&mut cache, sel.iter().map(|&i| record_at(i)).collect(), &mut st)?;
+    run_insert(&mut cache, sel.iter().map(|&i| record_at(i)).collect(), &mut st, backend)?;
     st.passes.push(PassStats { pass: 0, screen_selected: sel.len(), screen_records: sel.len(), candidates: sel.len(), seconds: tp.elapsed().as_secs_f64(), ..Default::default() });
     if let Some(d) = dump {
         dump_records(d, "records_pass0", &g, cam, &cache);
     }
     progress.advance(1);
 
+    run_passes(view, bp, backend, &mut cache, &g, &visible, &mut has_record, 0, &mut st, dump, progress)?;
+    progress.finish();
+    cache.apply_gradient_fit();
+    st.records = cache.records.len();
+    st.gradient_fit_pairs = cache.gradient_fit.pairs;
+    st.seconds_total = t0.elapsed().as_secs_f64();
+    st.seconds_other = (st.seconds_total - st.seconds_evaluate - st.seconds_insert).max(0.0);
+    st.mean_samples_per_record = cache.records.iter().map(|r| r.samples as f64).sum::<f64>() / cache.records.len().max(1) as f64;
+    Ok((cache, g, st))
+}
+
+/// Densify a built cache (the anytime cache's second lever, beside `refine`): κ becomes `kappa` (larger: every
+/// record's support R/κ narrows, and a lookup averages only nearer records), and the passes run again, as passes
+/// `pass_base + 1 ..` (other streams than the build's), to fill what the narrower supports leave uncovered and to
+/// follow the irradiance discontinuities the finer interpolation shows. The records stay; the interpolation error
+/// falls with their spacing. The statistics are this densification's alone.
+#[allow(clippy::too_many_arguments)]
+pub fn densify_with(ctx: &PtContext, view: View, bp: &BuildParams, cache: &mut IrradianceCache, kappa: f32, pass_base: u32, progress: &dyn Progress, backend: &dyn IcBackend) -> Result<BuildStats, StageError> {
+    let t0 = Instant::now();
+    let (w, h) = bp.build_size(view.width, view.height);
+    let (max_passes, min_candidates) = bp.pass_rule(view.width, view.height);
+    let mut st = BuildStats { pixels: (w * h) as usize, max_passes, min_candidates, ..Default::default() };
+    let tg = Instant::now();
+    let g = backend.gbuffer(view.cam, w, h)?;
+    st.seconds_gbuffer = tg.elapsed().as_secs_f64();
+    let visible: Vec<bool> = g.pixels.iter().map(|p| p.hit() && ctx.scene.materials[p.material as usize].has_diffuse()).collect();
+    st.pixels_visible = visible.iter().filter(|&&v| v).count();
+    cache.params.kappa = kappa;
+    cache.octree = super::octree::Octree::build(&cache.records, kappa);
+    // the build's own selection mask is gone: the R_min test keeps new records off the old ones
+    let mut has_record = vec![false; (w * h) as usize];
+    let before = cache.records.len();
+    progress.start(max_passes as u64, &format!("ic densify (κ {kappa:.2})"));
+    run_passes(view, bp, backend, cache, &g, &visible, &mut has_record, pass_base, &mut st, None, progress)?;
+    progress.finish();
+    cache.apply_gradient_fit();
+    st.records = cache.records.len() - before;
+    st.gradient_fit_pairs = cache.gradient_fit.pairs;
+    st.seconds_total = t0.elapsed().as_secs_f64();
+    st.seconds_other = (st.seconds_total - st.seconds_evaluate - st.seconds_insert).max(0.0);
+    st.mean_samples_per_record = cache.records.iter().map(|r| r.samples as f64).sum::<f64>() / cache.records.len().max(1) as f64;
+    Ok(st)
+}
+
+/// The build's insertion of one batch on `backend`, its time and counts added to `st`.
+fn run_insert(cache: &mut IrradianceCache, batch: Vec<IcRecord>, st: &mut BuildStats, backend: &dyn IcBackend) -> Result<(), StageError> {
+    if batch.is_empty() {
+        return Ok(());
+    }
+    let s = cache.insert_with(batch, backend)?;
+    st.seconds_evaluate += s.seconds_evaluate;
+    st.seconds_reuse += s.evaluate.reuse.seconds;
+    st.reuse_rays += s.evaluate.reuse.rays;
+    st.reuse_batches += (s.evaluate.reuse.groups > 0) as usize;
+    st.reuse_batches_skipped += s.evaluate.reuse.skipped as usize;
+    st.seconds_insert += s.seconds_knn + s.seconds_validity_clamp + s.seconds_neighbour_clamp + s.seconds_gradient_fit + s.seconds_octree;
+    st.inserts.push(s);
+    Ok(())
+}
+
+/// The multipass part of `Create_IC` on `cache` (passes `pass_base + 1 ..`, so a later call draws from other
+/// streams): screen-space and world-space stages until a pass adds fewer than the pass rule's records.
+#[allow(clippy::too_many_arguments)]
+fn run_passes(view: View, bp: &BuildParams, backend: &dyn IcBackend, cache: &mut IrradianceCache, g: &GBuffer, visible: &[bool], has_record: &mut [bool], pass_base: u32, st: &mut BuildStats, dump: Option<&Path>, progress: &dyn Progress) -> Result<(), StageError> {
+    let cam = view.cam;
+    let (w, h) = (g.width, g.height);
+    let (max_passes, min_candidates) = bp.pass_rule(view.width, view.height);
+    let seed = bp.ic.seed;
+    let record_at = |i: u32| -> IcRecord {
+        let px = &g.pixels[i as usize];
+        IcRecord::new(px.p(), px.n(), bp.r_min_px * px.footprint, bp.r_max_px * px.footprint)
+    };
     // the previous pass's interpolation, and the records whose lookups changed since (new ones, and old ones whose
     // radius neighbour clamping lowered, with their old, larger support): only pixels inside one of those supports
     // are looked up again (the rest would sum the same records again)
     let mut prev_looks: Option<Vec<(f32, bool)>> = None;
     let mut changed: Vec<IcRecord> = vec![];
-    for pass in 1..=max_passes {
+    for k in 1..=max_passes {
+        let pass = pass_base + k;
         let tp = Instant::now();
         // screen-space stage: the cache's own interpolation at every pixel
         let looks = match prev_looks.take() {
-            None => backend.interpolate_image(&cache, &g, &visible)?,
+            None => backend.interpolate_image(cache, g, visible)?,
             Some(mut prev) => {
-                let dirty = pixels_in_supports(&g, &visible, &changed, bp.ic.kappa);
+                let dirty = pixels_in_supports(g, visible, &changed, cache.params.kappa);
                 st.pixels_relooked += dirty.iter().filter(|&&d| d).count();
-                let fresh = backend.interpolate_image(&cache, &g, &dirty)?;
+                let fresh = backend.interpolate_image(cache, g, &dirty)?;
                 for (i, _) in dirty.iter().enumerate().filter(|(_, &d)| d) {
                     prev[i] = fresh[i];
                 }
@@ -326,9 +385,9 @@ pub fn create_ic_with(ctx: &PtContext, view: View, bp: &BuildParams, dump: Optio
         let td = Instant::now();
         let e: Vec<f32> = looks.iter().map(|x| x.0).collect();
         let covered: Vec<bool> = looks.iter().map(|x| x.1).collect();
-        let eligible: Vec<bool> = visible.iter().zip(&has_record).map(|(&v, &r)| v && !r).collect();
+        let eligible: Vec<bool> = visible.iter().zip(has_record.iter()).map(|(&v, &r)| v && !r).collect();
         // F2's density decays with the pass: later passes refine only where F1's thresholds still fire
-        let dp = DitherParams { density: bp.irradiance_dither.density / pass as f32, ..bp.irradiance_dither.clone() };
+        let dp = DitherParams { density: bp.irradiance_dither.density / k as f32, ..bp.irradiance_dither.clone() };
         let img = IrradianceImage { width: w, height: h, e: &e, covered: &covered, visible: &visible, brightness: cache.params.brightness, e_ref: cache.brightness_ref.unwrap_or(0.0) as f32 };
         let (pyr, b, sel) = backend.irradiance_dither(&img, &bp.disc, &dp, &eligible, PassKey { seed, pass })?;
         st.seconds_dither += td.elapsed().as_secs_f64();
@@ -353,14 +412,14 @@ pub fn create_ic_with(ctx: &PtContext, view: View, bp: &BuildParams, dump: Optio
             has_record[i as usize] = true;
         }
         let screen_records = sel.len();
-        run_insert(&mut cache, sel.iter().map(|&i| record_at(i)).collect(), &mut st)?;
+        run_insert(cache, sel.iter().map(|&i| record_at(i)).collect(), st, backend)?;
         // world-space stage
         let tw = Instant::now();
-        let wo = backend.world(&cache, View { cam, width: w, height: h }, &bp.world, PassKey { seed, pass })?;
+        let wo = backend.world(cache, View { cam, width: w, height: h }, &bp.world, PassKey { seed, pass })?;
         st.seconds_world += tw.elapsed().as_secs_f64();
         let batch = records(&wo.chosen, bp.r_min_px, bp.r_max_px);
         let world_records = batch.len();
-        run_insert(&mut cache, batch, &mut st)?;
+        run_insert(cache, batch, st, backend)?;
         changed = changed_records(&cache.records, &radii_before);
         prev_looks = Some(looks);
         let total = screen_records + world_records;
@@ -375,21 +434,14 @@ pub fn create_ic_with(ctx: &PtContext, view: View, bp: &BuildParams, dump: Optio
             seconds: tp.elapsed().as_secs_f64(),
         });
         if let Some(d) = dump {
-            dump_records(d, &format!("records_pass{pass}"), &g, cam, &cache);
+            dump_records(d, &format!("records_pass{pass}"), g, cam, cache);
         }
         progress.advance(1);
         if (total as u32) < min_candidates {
             break;
         }
     }
-    progress.finish();
-    cache.apply_gradient_fit();
-    st.records = cache.records.len();
-    st.gradient_fit_pairs = cache.gradient_fit.pairs;
-    st.seconds_total = t0.elapsed().as_secs_f64();
-    st.seconds_other = (st.seconds_total - st.seconds_evaluate - st.seconds_insert).max(0.0);
-    st.mean_samples_per_record = cache.records.iter().map(|r| r.samples as f64).sum::<f64>() / cache.records.len().max(1) as f64;
-    Ok((cache, g, st))
+    Ok(())
 }
 
 #[cfg(test)]

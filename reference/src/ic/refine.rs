@@ -22,6 +22,8 @@ use std::time::Instant;
 /// The CLI's share of the time after the build that refinement takes (`render --ic-refine`), the rest going to
 /// the final render (BENCHMARKS.md, "The anytime cache").
 pub const REFINE_SHARE: f32 = 0.5;
+/// The CLI's share of that time a time budget's densification may take (`render --ic-densify`)
+pub const DENSIFY_SHARE: f32 = 0.5;
 
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct GenerationStats {
