@@ -70,8 +70,14 @@ pub struct DensifyStep {
     pub seconds: f64,
 }
 
-/// The anytime cache with `seconds` to spend after the build (`build_seconds` long): densify (κ × √2, the passes
-/// again: `build::densify_with`) while one more densification is predicted to take at most `densify_share` of the
+/// The largest κ densification goes to: beyond it the supports R/κ of records at their minimum radius fall below
+/// the spacing the passes keep between records (R_min), holes open that no pass fills, and the final render path
+/// traces them (the Cornell box at 256², --time 32: κ 4 left 73 % of its octree lookups missing and lost 2.7 dB
+/// against κ 2√2 at --time 16; BENCHMARKS.md, "The anytime cache").
+pub const MAX_KAPPA: f32 = 2.0 * std::f32::consts::SQRT_2;
+
+/// The anytime cache with `seconds` to spend after the build (`build_seconds` long): densify (κ × √2 up to `MAX_KAPPA`, the
+/// passes again: `build::densify_with`) while one more densification is predicted to take at most `densify_share` of the
 /// time left (the first as long as the build, each later one twice the one before), then refine the records with
 /// what is left (`refine::refine_for`).
 #[allow(clippy::too_many_arguments)]
@@ -85,6 +91,9 @@ pub fn improve_cache(dev: Device, ctx: &PtContext, view: View, bp: &BuildParams,
         let mut k = 1u32;
         while densify_share > 0.0 && !cache.records.is_empty() && predicted <= densify_share * left(&t0) {
             let kappa = cache.params.kappa * std::f32::consts::SQRT_2;
+            if kappa > MAX_KAPPA * 1.001 {
+                break;
+            }
             let ds = densify_with(ctx, view, bp, cache, kappa, 1000 * k, progress, b)?;
             st.densify.push(DensifyStep { kappa, records_added: ds.records, passes: ds.passes.len(), seconds: ds.seconds_total });
             predicted = 2.0 * ds.seconds_total;

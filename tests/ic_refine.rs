@@ -1,0 +1,117 @@
+//! The anytime cache (`ic/refine`, `build::densify_with`): refining records keeps their expectation and cuts their
+//! error as the rays grow (against a 16k-ray evaluation of the same records), a refined cache still loads, the
+//! result does not depend on threads; densification raises κ, adds records and keeps every lookup's support valid.
+mod common;
+use irrcache::reference::{
+    accel::{self, CasterKind},
+    ic::{
+        backend::CpuBackend,
+        build::{create_ic, densify_with, BuildParams},
+        evaluate::{evaluate, Content},
+        refine::{refine_generation, refine_rays},
+        IcParams, IcRecord, IrradianceCache, View,
+    },
+    lights::Lights,
+    pt::{PtContext, PtParams},
+    sampling::luminance,
+};
+
+fn fixed(rays: u32) -> IcParams {
+    IcParams { initial_rays: rays, max_round_rays: rays, accuracy: 0.0, seed: 7, ..Default::default() }
+}
+
+#[test]
+fn refinement_keeps_the_mean_and_its_error_falls_with_the_rays() {
+    let s = common::load("cornell-box/cornell-box.gltf");
+    let (c, l) = (accel::build(&s, CasterKind::default_kind()).unwrap(), Lights::new(&s));
+    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
+    let batch = common::cornell_records(&s, c.as_ref(), 24, 3);
+    let mut truth = batch.clone();
+    evaluate(&mut truth, 0, &ctx, &IcParams { seed: 99, ..fixed(16384) }, Content::Indirect, None);
+    let mut records = batch.clone();
+    evaluate(&mut records, 0, &ctx, &fixed(128), Content::Indirect, None);
+    for r in &mut records {
+        r.radius = 0.05;
+        r.r_unclamped = 0.05;
+    }
+    let mut cache = IrradianceCache { records, params: fixed(128), ..Default::default() };
+    let lum = |r: &IcRecord| luminance(r.irradiance()) as f64;
+    let rms = |v: &[IcRecord]| (v.iter().zip(&truth).map(|(a, t)| ((lum(a) - lum(t)) / lum(t)).powi(2)).sum::<f64>() / v.len() as f64).sqrt();
+    let mean_ratio = |v: &[IcRecord]| v.iter().map(lum).sum::<f64>() / truth.iter().map(lum).sum::<f64>();
+    let e0 = rms(&cache.records);
+    let radii: Vec<f32> = cache.records.iter().map(|r| r.radius).collect();
+    // 128 → 1024 rays: three generations of 128, 256, 512 (doubling)
+    let st = refine_rays(&mut cache, &CpuBackend(&ctx), 896, &()).unwrap();
+    assert_eq!(st.generations.iter().map(|g| g.rays_per_record).collect::<Vec<_>>(), vec![128, 256, 512]);
+    assert!(cache.records.iter().all(|r| r.samples == 1024));
+    let e1 = rms(&cache.records);
+    eprintln!("{} records: rms relative error {e0:.4} at 128 rays, {e1:.4} refined to 1024; mean ratio {:.4}", cache.records.len(), mean_ratio(&cache.records));
+    assert!(cache.records.len() > 100);
+    // the Monte Carlo rate: √8 ≈ 2.8× less error (stratification within each set gives a little more)
+    assert!(e1 < 0.5 * e0, "refinement must cut the records' error: {e0} -> {e1}");
+    assert!((mean_ratio(&cache.records) - 1.0).abs() < 0.01, "refinement must keep the mean: {}", mean_ratio(&cache.records));
+    assert_eq!(radii, cache.records.iter().map(|r| r.radius).collect::<Vec<_>>(), "refinement changes values, not supports");
+    // the gradient bound a cache file is checked against still holds
+    for r in &cache.records {
+        for ch in 0..3 {
+            let g = r.grad_t[ch];
+            assert!((g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt() * r.r_unclamped.max(r.radius) <= r.e[ch] * 1.001 + 1e-6);
+        }
+    }
+}
+
+#[test]
+fn refinement_does_not_depend_on_threads_and_a_refined_cache_loads() {
+    let s = common::load("cornell-box/cornell-box.gltf");
+    let (c, l) = (accel::build(&s, CasterKind::default_kind()).unwrap(), Lights::new(&s));
+    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
+    let cam = s.camera(None).unwrap();
+    let mut bp = BuildParams::default();
+    bp.ic.initial_rays = 128;
+    bp.max_passes = 2;
+    let (base, _, _) = create_ic(&ctx, View::new(&cam, 24, 24), &bp, None, &());
+    let run = |threads: usize| {
+        let mut cc = base.clone();
+        rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(|| refine_generation(&mut cc, &CpuBackend(&ctx), 1, 128).unwrap());
+        cc
+    };
+    let (a, b) = (run(1), run(2));
+    assert_eq!(a.records, b.records);
+    assert!(a.records.iter().zip(&base.records).all(|(x, y)| x.samples == y.samples + 128));
+    let tmp = tempfile::tempdir().unwrap();
+    let f = tmp.path().join("refined.icache");
+    irrcache::reference::ic::file::save(&f, &a, s.hash).unwrap();
+    let back = irrcache::reference::ic::file::load(&f, s.hash).unwrap();
+    assert_eq!(back.records, a.records);
+}
+
+#[test]
+fn densification_narrows_the_supports_and_fills_them() {
+    let s = common::load("cornell-box/cornell-box.gltf");
+    let (c, l) = (accel::build(&s, CasterKind::default_kind()).unwrap(), Lights::new(&s));
+    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
+    let cam = s.camera(None).unwrap();
+    let mut bp = BuildParams::default();
+    bp.ic.initial_rays = 128;
+    bp.max_passes = 4;
+    let view = View::new(&cam, 32, 32);
+    let (mut cache, g, _) = create_ic(&ctx, view, &bp, None, &());
+    let n0 = cache.records.len();
+    let hits = |cache: &IrradianceCache| g.pixels.iter().filter(|p| p.hit()).filter(|p| cache.lookup(p.p(), p.n()).hit(&cache.params)).count();
+    let before = hits(&cache);
+    let st = densify_with(&ctx, view, &bp, &mut cache, 2.0, 1000, &(), &CpuBackend(&ctx)).unwrap();
+    assert_eq!(cache.params.kappa, 2.0);
+    assert!(st.records > 0 && cache.records.len() == n0 + st.records, "{n0} records, {} added", st.records);
+    // the octree is the one of κ 2: a brute-force lookup at κ 2 over all records agrees with it
+    let brute = |p: irrcache::reference::glam::Vec3, n: irrcache::reference::glam::Vec3| {
+        cache.records.iter().map(|r| irrcache::reference::ic::interpolate::weight(r, p, n, 2.0)).filter(|w| *w > 0.0).sum::<f32>()
+    };
+    for px in g.pixels.iter().filter(|p| p.hit()).step_by(7) {
+        let w = brute(px.p(), px.n());
+        assert!((cache.lookup(px.p(), px.n()).wsum - w).abs() <= 1e-4 * w.max(1.0), "octree lookup {} vs brute force {w}", cache.lookup(px.p(), px.n()).wsum);
+    }
+    // the passes refill what the narrower supports left: most pixels covered again
+    let after = hits(&cache);
+    eprintln!("{n0} records → {}; {before} → {after} pixels covered", cache.records.len());
+    assert!(after * 10 >= before * 9, "{before} → {after} covered pixels");
+}
