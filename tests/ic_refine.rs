@@ -94,12 +94,17 @@ fn densification_narrows_the_supports_and_fills_them() {
     let mut bp = BuildParams::default();
     bp.ic.initial_rays = 128;
     bp.max_passes = 4;
+    // a 32² build: the full-size pass rule (100 new records a pass) would stop every pass at once
+    bp.min_candidates = 1;
     let view = View::new(&cam, 32, 32);
+    let mut dense = bp.clone();
+    dense.max_passes = 16;
     let (mut cache, g, _) = create_ic(&ctx, view, &bp, None, &());
     let n0 = cache.records.len();
     let hits = |cache: &IrradianceCache| g.pixels.iter().filter(|p| p.hit()).filter(|p| cache.lookup(p.p(), p.n()).hit(&cache.params)).count();
     let before = hits(&cache);
-    let st = densify_with(&ctx, view, &bp, &mut cache, 2.0, 1000, &(), &CpuBackend(&ctx)).unwrap();
+    let st = densify_with(&ctx, view, &dense, &mut cache, 2.0, 1000, &(), &CpuBackend(&ctx)).unwrap();
+    eprintln!("densify passes: {:?}", st.passes.iter().map(|p| p.candidates).collect::<Vec<_>>());
     assert_eq!(cache.params.kappa, 2.0);
     assert!(st.records > 0 && cache.records.len() == n0 + st.records, "{n0} records, {} added", st.records);
     // the octree is the one of κ 2: a brute-force lookup at κ 2 over all records agrees with it
