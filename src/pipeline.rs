@@ -9,7 +9,7 @@ use irrcache_reference::{
     ic::build::{create_ic, create_ic_with, densify_with, BuildParams, BuildStats},
     ic::backend::{CpuBackend, IcBackend},
     ic::cache::IrradianceCache,
-    ic::refine::{refine_for, refine_rays, RefineStats},
+    ic::refine::{self, refine_for, refine_rays, RefineStats},
     ic::primary::{final_render_window, FinalParams},
     pt::{self, Budget, Progress, PtContext, PtStats, RenderOutput, Window},
     ic::View,
@@ -76,22 +76,35 @@ pub struct DensifyStep {
 /// against κ 2√2 at --time 16; BENCHMARKS.md, "The anytime cache").
 pub const MAX_KAPPA: f32 = 2.0 * std::f32::consts::SQRT_2;
 
-/// The anytime cache with `seconds` to spend after the build (`build_seconds` long): densify (κ × √2 up to `MAX_KAPPA`, the
-/// passes again: `build::densify_with`) while one more densification is predicted to take at most `densify_share` of the
-/// time left (the first as long as the build, each later one twice the one before), then refine the records with
-/// what is left (`refine::refine_for`).
+/// The anytime cache with `seconds` to spend after the build (`build_seconds` long): densify (κ × √2 up to
+/// `MAX_KAPPA`, the passes again: `build::densify_with`) while one more densification is predicted to take at most
+/// `densify_share` of the time left (the first as long as the build, each later one twice the one before) and the
+/// refinement it calls for (`refine::rays_to_hold_noise`) fits in the rest, then refine the records with what is left
+/// (`refine::refine_for`).
 #[allow(clippy::too_many_arguments)]
 pub fn improve_cache(dev: Device, ctx: &PtContext, view: View, bp: &BuildParams, cache: &mut IrradianceCache, seconds: f64, build_seconds: f64, densify_share: f64, seconds_per_ray: Option<f64>, progress: &dyn Progress) -> Result<ImproveStats> {
     let t0 = std::time::Instant::now();
     let mut st = ImproveStats::default();
     let left = |t0: &std::time::Instant| seconds - t0.elapsed().as_secs_f64();
     let mut predicted = build_seconds;
+    let (kappa0, n0) = (cache.params.kappa, mean_samples(cache));
     with_backend(dev, ctx, |b| -> Result<()> {
         // each densification draws its passes from streams of its own
         let mut k = 1u32;
         while densify_share > 0.0 && !cache.records.is_empty() && predicted <= densify_share * left(&t0) {
             let kappa = cache.params.kappa * std::f32::consts::SQRT_2;
             if kappa > MAX_KAPPA * 1.001 {
+                break;
+            }
+            // a lookup at κ averages (κ₀/κ)² as many records, so the records need (κ/κ₀)² the build's rays to keep
+            // the image's record noise (densifying without them lost 2–3 dB on the stability suite's skylight and
+            // tiny light): densify only if that refinement fits too, for about twice the records (each √2 step
+            // doubled them on the Cornell box and the teapot)
+            let need = refine::rays_to_hold_noise(n0, kappa0, kappa);
+            let Some(c) = seconds_per_ray else { break };
+            let n = cache.records.len() as f64;
+            let refine_after = c * (n * (need - mean_samples(cache)).max(0.0) + n * need);
+            if predicted + refine_after > left(&t0) {
                 break;
             }
             let ds = densify_with(ctx, view, bp, cache, kappa, 1000 * k, progress, b)?;
@@ -104,6 +117,10 @@ pub fn improve_cache(dev: Device, ctx: &PtContext, view: View, bp: &BuildParams,
     })?;
     st.seconds = t0.elapsed().as_secs_f64();
     Ok(st)
+}
+
+fn mean_samples(cache: &IrradianceCache) -> f64 {
+    cache.records.iter().map(|r| r.samples as f64).sum::<f64>() / cache.records.len().max(1) as f64
 }
 
 /// How much `refine_cache` refines: for about so many seconds (a time budget), or by so many rays per record (an

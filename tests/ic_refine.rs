@@ -118,5 +118,5 @@ fn densification_narrows_the_supports_and_fills_them() {
     // the passes refill what the narrower supports left: most pixels covered again
     let after = hits(&cache);
     eprintln!("{n0} records → {}; {before} → {after} pixels covered", cache.records.len());
-    assert!(after * 10 >= before * 9, "{before} → {after} covered pixels");
+    assert!(after * 100 >= before * 95, "{before} → {after} covered pixels");
 }

@@ -254,3 +254,78 @@ fn a_failing_case_leaves_its_images() {
         assert!(dir.join(f).is_file(), "{f} not written");
     }
 }
+
+/// The anytime cache on a case (`ic/refine` and densification, `build::densify_with`): the same build, then κ 2
+/// with the passes again and the records refined to 4× the build's mean rays, rendered with the same spp. Per seed: (PSNR, worst
+/// window) of the plain cache and of the improved one.
+fn run_anytime(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams) -> Vec<((f64, f64), (f64, f64))> {
+    run_anytime_with(file, ref_spp, ic_spp, bp.clone(), bp)
+}
+
+/// `run_anytime` with the densification's passes under `dense` (the build's under `bp`).
+fn run_anytime_with(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams, dense: BuildParams) -> Vec<((f64, f64), (f64, f64))> {
+    use irrcache::reference::ic::{backend::CpuBackend, build::densify_with, refine::{rays_to_hold_noise, refine_rays}};
+    let s = common::load(file);
+    let c = accel::build(&s, CasterKind::default_kind()).unwrap();
+    let l = Lights::new(&s);
+    let cam = s.camera(None).unwrap();
+    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams { seed: 99, ..Default::default() }, cache: None };
+    let reference = pt::render(&ctx, &cam, W, W, Budget::Spp(ref_spp), &()).image;
+    (0..2u32)
+        .map(|seed| {
+            let ctx = PtContext { params: PtParams { seed, ..Default::default() }, ..ctx };
+            let mut b = bp.clone();
+            b.ic.seed = seed;
+            b.min_candidates = 1; // a 32² build: the full-size pass rule would stop every densify pass at once
+            let view = View::new(&cam, W, W);
+            let (mut cache, _, _) = create_ic(&ctx, view, &b, None, &());
+            let score = |cache: &irrcache::reference::ic::IrradianceCache| {
+                let out = final_render(&ctx, cache, FinalParams::default(), view, Budget::Spp(ic_spp), &());
+                eprintln!("  {} records, {} lookups, {} misses, {} reused", cache.records.len(), out.stats.ic_lookups, out.stats.ic_misses, out.stats.ic_reused);
+                let img = out.image;
+                (metrics::psnr_linear(&img, &reference), worst_window(&img, &reference))
+            };
+            let plain = score(&cache);
+            let d = BuildParams { ic: b.ic, min_candidates: 1, ..dense.clone() };
+            // κ 1 → 2, and the records refined to the rays that keep the image's record noise (as the CLI pairs them)
+            let n0 = cache.records.iter().map(|r| r.samples as f64).sum::<f64>() / cache.records.len() as f64;
+            densify_with(&ctx, view, &d, &mut cache, 2.0, 1000, &(), &CpuBackend(&ctx)).unwrap();
+            let n1 = cache.records.iter().map(|r| r.samples as f64).sum::<f64>() / cache.records.len() as f64;
+            refine_rays(&mut cache, &CpuBackend(&ctx), (rays_to_hold_noise(n0, 1.0, 2.0) - n1).max(0.0) as u64, &()).unwrap();
+            (plain, score(&cache))
+        })
+        .collect()
+}
+
+fn anytime_holds(name: &str, r: &[((f64, f64), (f64, f64))]) {
+    for (seed, ((p0, w0), (p1, w1))) in r.iter().enumerate() {
+        eprintln!("{name} (anytime), seed {seed}: PSNR {p0:.2} → {p1:.2} dB, worst window {w0:.3} → {w1:.3}");
+        assert!(*p1 >= p0 - 0.5, "{name}, seed {seed}: the improved cache lost {:.2} dB ({p0:.2} → {p1:.2})", p0 - p1);
+        assert!(*w1 <= w0 * 1.25 + 0.05, "{name}, seed {seed}: a local error grew: {w0:.3} → {w1:.3}");
+    }
+    let gain = r.iter().map(|((p0, _), (p1, _))| p1 - p0).sum::<f64>() / r.len() as f64;
+    assert!(gain > 0.0, "{name}: the improved cache is no better on average ({gain:.2} dB)");
+}
+
+#[test]
+fn the_anytime_cache_grows_no_leak_through_a_small_gap() {
+    anytime_holds("small gap", &run_anytime("stability/small-gap.gltf", 1024, 64, quick()));
+}
+
+#[test]
+fn the_anytime_cache_finds_a_small_light_behind_an_opening() {
+    anytime_holds("skylight", &run_anytime("stability/skylight.gltf", 4096, 32, quick()));
+}
+
+#[test]
+fn the_anytime_cache_keeps_a_tiny_light_and_a_barely_sampled_region() {
+    // a 4-record cache (as `a_very_small_record_budget`): most of the image is barely sampled by the first build
+    let mut b = quick();
+    b.max_passes = 0;
+    b.geometry_dither.thresholds = vec![2.0, 2.0, 2.0, 2.0, 0.0];
+    b.geometry_dither.density = 0.0;
+    let mut dense = b.clone();
+    dense.max_passes = 6;
+    anytime_holds("tiny budget", &run_anytime_with("cornell-box/cornell-box.gltf", 1024, 64, b, dense));
+    anytime_holds("tiny light", &run_anytime("stability/tiny-light.gltf", 1024, 64, quick()));
+}

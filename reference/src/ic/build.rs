@@ -287,7 +287,7 @@ pub fn create_ic_with(ctx: &PtContext, view: View, bp: &BuildParams, dump: Optio
     }
     progress.advance(1);
 
-    run_passes(view, bp, backend, &mut cache, &g, &visible, &mut has_record, 0, &mut st, dump, progress)?;
+    run_passes(view, bp, backend, &mut cache, &g, &visible, &mut has_record, 0, bp.r_min_px, &mut st, dump, progress)?;
     progress.finish();
     cache.apply_gradient_fit();
     st.records = cache.records.len();
@@ -316,11 +316,15 @@ pub fn densify_with(ctx: &PtContext, view: View, bp: &BuildParams, cache: &mut I
     st.pixels_visible = visible.iter().filter(|&&v| v).count();
     cache.params.kappa = kappa;
     cache.octree = super::octree::Octree::build(&cache.records, kappa);
-    // the build's own selection mask is gone: the R_min test keeps new records off the old ones
+    // the build's own selection mask is gone: the spacing test keeps new records off the old ones. The spacing
+    // shrinks with the supports (R_min·κ_build/κ), or where records sit at their minimum radius (corners, edges)
+    // their supports would no longer reach each other, and no pass could fill the gap
+    let spacing_px = bp.r_min_px * (bp.ic.kappa / kappa).min(1.0);
     let mut has_record = vec![false; (w * h) as usize];
     let before = cache.records.len();
     progress.start(max_passes as u64, &format!("ic densify (κ {kappa:.2})"));
-    run_passes(view, bp, backend, cache, &g, &visible, &mut has_record, pass_base, &mut st, None, progress)?;
+    fill_coverage(bp, backend, cache, &g, &visible, &mut has_record, pass_base, spacing_px, &mut st)?;
+    run_passes(view, bp, backend, cache, &g, &visible, &mut has_record, pass_base, spacing_px, &mut st, None, progress)?;
     progress.finish();
     cache.apply_gradient_fit();
     st.records = cache.records.len() - before;
@@ -329,6 +333,74 @@ pub fn densify_with(ctx: &PtContext, view: View, bp: &BuildParams, cache: &mut I
     st.seconds_other = (st.seconds_total - st.seconds_evaluate - st.seconds_insert).max(0.0);
     st.mean_samples_per_record = cache.records.iter().map(|r| r.samples as f64).sum::<f64>() / cache.records.len().max(1) as f64;
     Ok(st)
+}
+
+/// The coverage pass of a densification: the visible pixels that the narrower supports left without records get
+/// records in rounds on coarse-to-fine blocks (8², 4², 2², single pixels): per block, the uncovered pixel nearest
+/// its centre (ties by index), kept off the records by `spacing_px`; after each round the image is looked up again,
+/// until fewer than 0.1 % of the visible pixels miss. Without it a densification left its gaps to the passes, whose
+/// dithering adds few records a pass: on the stability suite's tiny light (32²) 3,690 of 6,768 lookups missed at
+/// κ 2 and were path traced, −2.7 dB.
+#[allow(clippy::too_many_arguments)]
+fn fill_coverage(bp: &BuildParams, backend: &dyn IcBackend, cache: &mut IrradianceCache, g: &GBuffer, visible: &[bool], has_record: &mut [bool], pass_base: u32, spacing_px: f32, st: &mut BuildStats) -> Result<(), StageError> {
+    let (w, h) = (g.width, g.height);
+    let n_visible = visible.iter().filter(|&&v| v).count();
+    for (round, block) in [8u32, 4, 2, 1].into_iter().enumerate() {
+        let tp = Instant::now();
+        let looks = backend.interpolate_image(cache, g, visible)?;
+        st.seconds_interpolate += tp.elapsed().as_secs_f64();
+        let uncovered: Vec<bool> = visible.iter().zip(&looks).map(|(&v, l)| v && !l.1).collect();
+        let missing = uncovered.iter().filter(|&&u| u).count();
+        if missing * 1000 <= n_visible {
+            break;
+        }
+        let mut sel = vec![];
+        for by in (0..h).step_by(block as usize) {
+            for bx in (0..w).step_by(block as usize) {
+                let c = (bx as f32 + block as f32 * 0.5, by as f32 + block as f32 * 0.5);
+                let mut best: Option<(f32, u32)> = None;
+                for y in by..(by + block).min(h) {
+                    for x in bx..(bx + block).min(w) {
+                        let i = y * w + x;
+                        if uncovered[i as usize] && !has_record[i as usize] {
+                            let d = (x as f32 + 0.5 - c.0).powi(2) + (y as f32 + 0.5 - c.1).powi(2);
+                            if best.is_none_or(|(bd, _)| d < bd) {
+                                best = Some((d, i));
+                            }
+                        }
+                    }
+                }
+                sel.extend(best.map(|b| b.1));
+            }
+        }
+        let sel = far_from_records(cache, g, sel, spacing_px);
+        for &i in &sel {
+            has_record[i as usize] = true;
+        }
+        let batch: Vec<IcRecord> = sel
+            .iter()
+            .map(|&i| {
+                let px = &g.pixels[i as usize];
+                IcRecord::new(px.p(), px.n(), bp.r_min_px * px.footprint, bp.r_max_px * px.footprint)
+            })
+            .collect();
+        run_insert(cache, batch, st, backend)?;
+        st.passes.push(PassStats { pass: pass_base + 100 + round as u32, screen_selected: sel.len(), screen_records: sel.len(), candidates: sel.len(), seconds: tp.elapsed().as_secs_f64(), ..Default::default() });
+    }
+    Ok(())
+}
+
+/// The selected pixels farther than `spacing_px` footprints from every record (closer ones would add nothing).
+fn far_from_records(cache: &IrradianceCache, g: &GBuffer, sel: Vec<u32>, spacing_px: f32) -> Vec<u32> {
+    sel.into_iter()
+        .filter(|&i| {
+            let px = &g.pixels[i as usize];
+            let r = spacing_px * px.footprint;
+            let mut near = false;
+            cache.octree.walk(px.p(), |j| near |= (cache.records[j as usize].p() - px.p()).length() < r);
+            !near
+        })
+        .collect()
 }
 
 /// The build's insertion of one batch on `backend`, its time and counts added to `st`.
@@ -350,7 +422,7 @@ fn run_insert(cache: &mut IrradianceCache, batch: Vec<IcRecord>, st: &mut BuildS
 /// The multipass part of `Create_IC` on `cache` (passes `pass_base + 1 ..`, so a later call draws from other
 /// streams): screen-space and world-space stages until a pass adds fewer than the pass rule's records.
 #[allow(clippy::too_many_arguments)]
-fn run_passes(view: View, bp: &BuildParams, backend: &dyn IcBackend, cache: &mut IrradianceCache, g: &GBuffer, visible: &[bool], has_record: &mut [bool], pass_base: u32, st: &mut BuildStats, dump: Option<&Path>, progress: &dyn Progress) -> Result<(), StageError> {
+fn run_passes(view: View, bp: &BuildParams, backend: &dyn IcBackend, cache: &mut IrradianceCache, g: &GBuffer, visible: &[bool], has_record: &mut [bool], pass_base: u32, spacing_px: f32, st: &mut BuildStats, dump: Option<&Path>, progress: &dyn Progress) -> Result<(), StageError> {
     let cam = view.cam;
     let (w, h) = (g.width, g.height);
     let (max_passes, min_candidates) = bp.pass_rule(view.width, view.height);
@@ -392,16 +464,7 @@ fn run_passes(view: View, bp: &BuildParams, backend: &dyn IcBackend, cache: &mut
         let (pyr, b, sel) = backend.irradiance_dither(&img, &bp.disc, &dp, &eligible, PassKey { seed, pass })?;
         st.seconds_dither += td.elapsed().as_secs_f64();
         // a selected pixel within R_min of an existing record adds nothing
-        let sel: Vec<u32> = sel
-            .into_iter()
-            .filter(|&i| {
-                let px = &g.pixels[i as usize];
-                let r = bp.r_min_px * px.footprint;
-                let mut near = false;
-                cache.octree.walk(px.p(), |j| near |= (cache.records[j as usize].p() - px.p()).length() < r);
-                !near
-            })
-            .collect();
+        let sel = far_from_records(cache, g, sel, spacing_px);
         if let Some(d) = dump {
             dump_pyramid(d, &format!("irradiance_disc_pass{pass}"), &pyr, &b);
             dump_mask(d, &format!("dither_pass{pass}"), w, h, &sel);

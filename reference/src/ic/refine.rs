@@ -201,6 +201,13 @@ pub fn rays_for_spp(share: f32, spp: u32, pixels: u64, records: usize) -> u64 {
     (s / (1.0 - s) * spp as f64 * pixels as f64 / records as f64) as u64
 }
 
+/// Rays per record that keep an image's record noise when κ grows from `kappa0` (where records held `n0`) to
+/// `kappa`: a lookup's support has (κ₀/κ)² the area, so it averages that share of the records, and each record's
+/// variance must fall by as much: n0 · (κ/κ₀)².
+pub fn rays_to_hold_noise(n0: f64, kappa0: f32, kappa: f32) -> f64 {
+    n0 * (kappa as f64 / kappa0.max(1e-6) as f64).powi(2)
+}
+
 fn mean_samples(cache: &IrradianceCache) -> f64 {
     cache.records.iter().map(|r| r.samples as f64).sum::<f64>() / cache.records.len().max(1) as f64
 }
