@@ -78,11 +78,14 @@ pub struct IcRung {
     /// the anytime cache under a time budget (`--ic tT`: `render --method ic --time T`, every other setting the
     /// default): the build, densification and refinement, and the final render within T seconds
     pub time: Option<f32>,
+    /// with `time`: the share of the refinement's time densification may take (as `render --ic-densify`; None: the
+    /// CLI's default)
+    pub densify: Option<f32>,
 }
 
 impl IcRung {
     pub fn new(accuracy: f32, spp: u32) -> IcRung {
-        IcRung { accuracy, spp, rays: None, scale: None, kappa: None, refine: None, time: None }
+        IcRung { accuracy, spp, rays: None, scale: None, kappa: None, refine: None, time: None, densify: None }
     }
     /// `--ic tT`: the default render with `--time T`
     pub fn timed(seconds: f32) -> IcRung {
@@ -110,7 +113,12 @@ impl IcRung {
     /// `ACC:SPP[:RAYS[:SCALE[:KAPPA[:REFINE]]]]` or `tT`, as `--ic` takes it
     pub fn label(&self) -> String {
         if let Some(t) = self.time {
-            return format!("t{t}");
+            let f = |x: Option<f32>| x.map(|v| v.to_string()).unwrap_or_default();
+            return match (self.refine, self.densify) {
+                (None, None) => format!("t{t}"),
+                (r, None) => format!("t{t}:{}", f(r)),
+                (r, d) => format!("t{t}:{}:{}", f(r), f(d)),
+            };
         }
         let opt = |x: Option<String>| format!(":{}", x.unwrap_or_default());
         let mut s = format!("{}:{}", self.accuracy, self.spp);
@@ -135,8 +143,8 @@ impl serde::Serialize for IcRung {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         use serde::ser::SerializeSeq;
         // [acc, spp], [acc, spp, rays], [acc, spp, rays or null, scale], [acc, spp, rays or null, scale or null, κ]
-        if let Some(t) = self.time {
-            return s.serialize_str(&format!("t{t}"));
+        if self.time.is_some() {
+            return s.serialize_str(&self.label());
         }
         let n = self.fields();
         let mut q = s.serialize_seq(Some(n))?;
@@ -344,9 +352,56 @@ pub fn time_for_flip(ladder: &[(f64, f64)], flip: f64) -> Option<f64> {
     })
 }
 
+/// Each IC run (not denoised: the default render) against the strongest baseline, the PT + OIDN ladder: the time
+/// that ladder needs for the run's PSNR and for its FLIP, both read off the ladder (log time, linear in dB or FLIP)
+/// and never extrapolated: a denoised image's error has no 1/t law. Outside the ladder the ratio is a bound.
+pub fn vs_denoised_table(runs: &[Run]) -> String {
+    let ladder: Vec<&Run> = runs.iter().filter(|r| r.method == "pt+oidn").collect();
+    let ic: Vec<&Run> = runs.iter().filter(|r| r.method == "ic").collect();
+    if ladder.len() < 2 || ic.is_empty() {
+        return String::new();
+    }
+    let psnr_ladder: Vec<(f64, f64)> = ladder.iter().map(|r| (r.seconds, r.psnr_linear)).collect();
+    let flip_ladder: Vec<(f64, f64)> = ladder.iter().map(|r| (r.seconds, r.flip)).collect();
+    let (t_lo, t_hi) = ladder.iter().fold((f64::INFINITY, 0.0f64), |(a, b), r| (a.min(r.seconds), b.max(r.seconds)));
+    let (p_lo, p_hi) = ladder.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| (a.min(r.psnr_linear), b.max(r.psnr_linear)));
+    let (f_lo, f_hi) = ladder.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| (a.min(r.flip), b.max(r.flip)));
+    // (time, ratio) as text: read off the ladder, or the bound where the run is outside it
+    let cell = |t: Option<f64>, better: bool, worse: bool, secs: f64| -> (String, String) {
+        match t {
+            Some(t) => (format!("{t:.2}"), format!("{:.2}×", t / secs)),
+            None if better => (format!("> {t_hi:.2}"), format!("> {:.2}×", t_hi / secs)),
+            None if worse => (format!("< {t_lo:.2}"), format!("< {:.2}×", t_lo / secs)),
+            None => ("".into(), "".into()),
+        }
+    };
+    let mut s = String::from("\nThe IC runs against PT + OIDN, the strongest baseline (its time to the same PSNR and FLIP, read off its ladder, never extrapolated; a bound where the run is outside it):\n\n| IC setting | time s | PSNR lin dB | FLIP | PT + OIDN s to same PSNR | ratio | PT + OIDN s to same FLIP | ratio |\n|---|---|---|---|---|---|---|---|\n");
+    for r in ic {
+        let tp = time_for_flip(&psnr_ladder, r.psnr_linear);
+        let (a, b) = cell(tp, r.psnr_linear > p_hi, r.psnr_linear < p_lo, r.seconds);
+        let tf = time_for_flip(&flip_ladder, r.flip);
+        let (c, d) = cell(tf, r.flip < f_lo, r.flip > f_hi, r.seconds);
+        s.push_str(&format!("| {} | {:.3} | {:.2} | {:.4} | {a} | {b} | {c} | {d} |\n", r.setting, r.seconds, r.psnr_linear, r.flip));
+    }
+    s
+}
+
 #[cfg(test)]
 mod tests {
-    use super::{pt_time_for_psnr, run_clock_table, schedule, time_for_flip, IcRung, Rung, Run};
+    use super::{pt_time_for_psnr, run_clock_table, schedule, time_for_flip, vs_denoised_table, IcRung, Rung, Run};
+
+    #[test]
+    fn ic_runs_are_read_off_the_denoised_ladder() {
+        let run = |method: &str, seconds: f64, psnr: f64, flip: f64| Run { method: method.into(), setting: format!("{method} {seconds}"), seconds, seconds_build: 0.0, seconds_render: seconds, spp_mean: 1.0, psnr_linear: psnr, psnr_linear_corrected: psnr, psnr_srgb8: psnr, flip, rel_mse: 0.1, sq_error_hdr: 1.0, sq_error_png: 1.0, records: None, samples_per_record: None, rays_per_second: 1.0, samples_per_second: 1.0, insert_share: None, breakdown: None, baseline_seconds_same_psnr: None, baseline_extrapolated: None, acceleration: None, baseline_seconds_same_flip: None, acceleration_flip: None, order: 0, cpu_seconds: None, steal: None };
+        let runs = vec![run("pt", 1.0, 20.0, 0.2), run("pt+oidn", 1.0, 30.0, 0.10), run("pt+oidn", 4.0, 40.0, 0.05), run("ic", 1.0, 35.0, 0.075), run("ic", 2.0, 45.0, 0.2), run("ic+oidn", 2.0, 45.0, 0.2)];
+        let t = vs_denoised_table(&runs);
+        // 35 dB and FLIP 0.075 are half way along the ladder in log time: 2 s, twice the IC's 1 s
+        assert!(t.contains("| ic 1 | 1.000 | 35.00 | 0.0750 | 2.00 | 2.00× | 2.00 | 2.00× |"), "{t}");
+        // above the ladder's PSNR: a lower bound; worse than its first FLIP: an upper bound
+        assert!(t.contains("| ic 2 | 2.000 | 45.00 | 0.2000 | > 4.00 | > 2.00× | < 1.00 | < 0.50× |"), "{t}");
+        assert!(!t.contains("ic+oidn"), "only the plain IC runs: {t}");
+        assert_eq!(vs_denoised_table(&runs[..1]), "", "no ladder, no table");
+    }
 
     #[test]
     fn rungs_run_interleaved_and_the_clock_table_warns_of_steal() {
@@ -521,7 +576,7 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             }
             images.push((format!("pt {spp} spp"), secs, img));
         }
-        if let Rung::Ic(rung @ IcRung { accuracy: acc, spp, rays, scale, kappa, refine, time }) = job {
+        if let Rung::Ic(rung @ IcRung { accuracy: acc, spp, rays, scale, kappa, refine, time, densify }) = job {
             let rays_note = rays.map(|r| format!(", {r} rays")).unwrap_or_default() + &scale.map(|x| format!(", built at {x}×")).unwrap_or_default() + &kappa.map(|k| format!(", κ {k}")).unwrap_or_default() + &refine.map(|k| format!(", refine {k}")).unwrap_or_default();
             steps.next(match time {
                 Some(t) => format!("{}: IC, time {t} s", scene.name),
@@ -543,7 +598,7 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             }
             let t = Instant::now();
             let t_start = t;
-            let dump = out.join(format!("dump-{name}-ic{acc}{}{}{}{}", rays.map(|r| format!("-r{r}")).unwrap_or_default(), scale.map(|x| format!("-s{x}")).unwrap_or_default(), kappa.map(|k| format!("-k{k}")).unwrap_or_default(), time.map(|k| format!("-t{k}")).unwrap_or_default()));
+            let dump = out.join(format!("dump-{name}-ic{acc}{}{}{}{}", rays.map(|r| format!("-r{r}")).unwrap_or_default(), scale.map(|x| format!("-s{x}")).unwrap_or_default(), kappa.map(|k| format!("-k{k}")).unwrap_or_default(), time.map(|k| format!("-t{k}")).unwrap_or_default() + &refine.map(|k| format!("-f{k}")).unwrap_or_default() + &densify.map(|k| format!("-d{k}")).unwrap_or_default()));
             let before = gpu.map(|g| g.stage_seconds.lock().unwrap().clone());
             // the build and the final render on the audit's device (GPU: every stage but insertion)
             let (mut cache, _g, st) = pipeline::build_cache(dev, &ctx, View::new(&cam, w, h), &bp, Some(&dump), progress)?;
@@ -554,7 +609,7 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             if let Some(t) = time {
                 let left = t as f64 - t_start.elapsed().as_secs_f64();
                 if left > 0.0 && share > 0.0 && !cache.records.is_empty() {
-                    pipeline::improve_cache(dev, &ctx, View::new(&cam, w, h), &bp, &mut cache, share as f64 * left, st.seconds_total, irrcache_reference::ic::refine::DENSIFY_SHARE as f64, pipeline::evaluation_rate(&st), progress)?;
+                    pipeline::improve_cache(dev, &ctx, View::new(&cam, w, h), &bp, &mut cache, share as f64 * left, st.seconds_total, densify.unwrap_or(irrcache_reference::ic::refine::DENSIFY_SHARE) as f64, pipeline::evaluation_rate(&st), progress)?;
                 }
                 budget = Budget::Time { seconds: (t as f64 - t_start.elapsed().as_secs_f64()).max(1e-3), max_spp: spp };
             } else if share > 0.0 && !cache.records.is_empty() {
@@ -572,7 +627,7 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             });
             let (pl, ps, fl, rm, eh, ep) = score(&r.image, &reference)?;
             let setting = match time {
-                Some(t) => format!("time {t} s"),
+                Some(t) => format!("time {t} s{}{}", refine.map(|r| format!(", refine {r}")).unwrap_or_default(), densify.map(|d| format!(", densify {d}")).unwrap_or_default()),
                 None => format!("accuracy {acc}, {spp} spp{rays_note}"),
             };
             crate::report::write_views(out, &scene.name, "ic", &setting, &r.image, &reference)?;
@@ -865,6 +920,7 @@ pub fn markdown(r: &AuditReport) -> String {
             };
             s.push_str(&format!("| {} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {} | {base} | {acc} | {bf} | {af} |\n", run.method, run.setting, f(run.seconds, 3), f(run.psnr_linear, 2), f(run.psnr_linear_corrected, 2), f(run.psnr_srgb8, 2), f(run.flip, 4), f(run.rel_mse, 5), run.spp_mean, run.records.map_or("".into(), |n| n.to_string())));
         }
+        s.push_str(&vs_denoised_table(&sc.runs));
         s.push_str(&run_clock_table(&sc.runs));
         s.push_str("\nTime breakdown of the IC runs (§3.9): evaluate / insert / other build / refine / final render, lookups (misses)\n\n");
         for run in sc.runs.iter().filter(|r| r.breakdown.is_some()) {

@@ -77,8 +77,8 @@ pub struct AuditArgs {
     pub pt_spp: Vec<u32>,
     /// IC ladder: record accuracy (0, 1] : final-render samples per pixel (>= 1) [: first-round rays, as
     /// --ic-rays [: build scale, as --ic-build-scale [: κ, as --ic-kappa [: refine share, as --ic-refine]]]] of
-    /// each run, or tT: the default `render --method ic --time T` (the anytime cache: build, densify, refine,
-    /// render in T seconds); comma-separated; an empty field keeps the default (e.g. 0.2:128:2048::2: κ 2)
+    /// each run, or tT[:REFINE[:DENSIFY]]: the default `render --method ic --time T` (the anytime cache: build,
+    /// densify, refine, render in T seconds; as --ic-refine, --ic-densify); comma-separated; an empty field keeps the default (e.g. 0.2:128:2048::2: κ 2)
     #[arg(long, value_delimiter = ',', default_value = "0.4:4,0.2:16,0.1:64", value_name = "ACC:SPP[:RAYS[:SCALE[:KAPPA[:REFINE]]]]|tT,...")]
     pub ic: Vec<String>,
     /// cache lookups for the paper's Table 1 (0: skip it)
@@ -676,10 +676,26 @@ pub fn parse_ic_ladder(v: &[String]) -> Result<Vec<crate::audit::IcRung>> {
     v.iter()
         .map(|x| {
             // tT: the default render with --time T
+            // tT[:REFINE[:DENSIFY]]: the default render with --time T (and --ic-refine, --ic-densify)
             if let Some(t) = x.strip_prefix('t') {
-                let t: f32 = t.parse().with_context(|| format!("--ic {x}: tT takes a time in seconds, e.g. t8"))?;
+                let mut f = t.split(':');
+                let t: f32 = f.next().unwrap_or("").parse().with_context(|| format!("--ic {x}: tT takes a time in seconds, e.g. t8"))?;
                 above("--ic time", t as f64, 0.0, 1e6)?;
-                return Ok(crate::audit::IcRung::timed(t));
+                let mut share = |what: &str| -> Result<Option<f32>> {
+                    match f.next() {
+                        None | Some("") => Ok(None),
+                        Some(v) => {
+                            let v: f32 = v.parse().with_context(|| format!("--ic {x}: {what}"))?;
+                            finite_within(&format!("--ic {what}"), v, 0.0, 0.9)?;
+                            Ok(Some(v))
+                        }
+                    }
+                };
+                let (refine, densify) = (share("refine")?, share("densify")?);
+                if f.next().is_some() {
+                    bail!("--ic {x}: expected tT[:REFINE[:DENSIFY]], e.g. t8 or t8:0.5:0");
+                }
+                return Ok(crate::audit::IcRung { refine, densify, ..crate::audit::IcRung::timed(t) });
             }
             let mut it = x.split(':');
             let (Some(acc), Some(spp)) = (it.next(), it.next()) else { bail!("--ic {x}: expected {FORM}") };
@@ -720,7 +736,7 @@ pub fn parse_ic_ladder(v: &[String]) -> Result<Vec<crate::audit::IcRung>> {
             if it.next().is_some() {
                 bail!("--ic {x}: expected {FORM}");
             }
-            Ok(crate::audit::IcRung { accuracy: acc, spp, rays, scale, kappa, refine, time: None })
+            Ok(crate::audit::IcRung { accuracy: acc, spp, rays, scale, kappa, refine, time: None, densify: None })
         })
         .collect()
 }

@@ -34,3 +34,37 @@ fn refinement_matches_the_cpu() {
         });
     }
 }
+
+/// Densification (`build::densify_with`: κ × 2, the coverage pass, the passes again) on the GPU backend against
+/// the CPU's, from the same small cache: the same record count within 5 % (a float comparison may tip a selection,
+/// as in the build: `pipeline.rs`), and the two caches interpolate the G-buffer alike (≥ 95 % of the pixels within
+/// 2 % or both missing).
+#[test]
+fn densification_matches_the_cpu() {
+    use irrcache::reference::{
+        gbuffer::gbuffer,
+        ic::{backend::CpuBackend, build::{densify_with, BuildParams}},
+        pt::PtContext,
+    };
+    let Some(ctx) = gpu() else { return };
+    let (s, c, l, cam, base) = small_cache("cornell-box/cornell-box.gltf", None, 3, 16, 16);
+    let pctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams { seed: 3, ..Default::default() }, cache: None };
+    let gs = GpuScene::upload(&ctx, &s).unwrap();
+    let mut bp = BuildParams { ic: base.params, ..BuildParams::default() };
+    bp.max_passes = 2;
+    bp.min_candidates = 1;
+    let view = View::new(&cam, 16, 16);
+    let (mut cpu, mut gpu_cache) = (base.clone(), base.clone());
+    let cs = densify_with(&pctx, view, &bp, &mut cpu, 2.0, 1000, &(), &CpuBackend(&pctx)).unwrap();
+    let gst = densify_with(&pctx, view, &bp, &mut gpu_cache, 2.0, 1000, &(), &irrcache_gpu::ic::build::GpuBackend::new(&ctx, &pctx, &gs)).unwrap();
+    eprintln!("densify: {} records → cpu {} (+{}), gpu {} (+{})", base.records.len(), cpu.records.len(), cs.records, gpu_cache.records.len(), gst.records);
+    assert!(cs.records > 0, "the densification added no records");
+    assert!((cpu.records.len() as f64 - gpu_cache.records.len() as f64).abs() <= 0.05 * cpu.records.len() as f64);
+    assert_eq!((cpu.params.kappa, gpu_cache.params.kappa), (2.0, 2.0));
+    let g = gbuffer(&s, c.as_ref(), &cam, 32, 32);
+    let look = |cache: &irrcache::reference::ic::IrradianceCache| g.pixels.iter().filter(|p| p.hit()).map(|p| {
+        let l = cache.lookup(p.p(), p.n());
+        (irrcache::reference::sampling::luminance(l.e), l.hit(&cache.params))
+    }).collect::<Vec<_>>();
+    common::check_stage(Stage::Refine, "densify", &look(&cpu), &look(&gpu_cache), g.pixels.len() / 20, |a, b| (!a.1 && !b.1) || (a.1 == b.1 && (a.0 - b.0).abs() <= 0.02 * a.0.abs().max(1e-3)));
+}
