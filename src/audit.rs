@@ -212,6 +212,9 @@ pub struct Run {
     /// (`machine::CpuClock`; None where /proc cannot be read)
     pub cpu_seconds: Option<f64>,
     pub steal: Option<f64>,
+    /// the image's mean luminance against the reference's, relative: (mean − mean_ref) / mean_ref (a cache's bias
+    /// shows here; noise averages out over the image)
+    pub bias: Option<f64>,
 }
 
 /// One rung of an audit's schedule.
@@ -300,6 +303,13 @@ pub struct AuditReport {
     pub denoiser: String,
 }
 
+/// (mean luminance − the reference's) / the reference's.
+pub fn mean_bias(img: &Image, reference: &Image) -> f64 {
+    let mean = |im: &Image| im.data.iter().map(|v| irrcache_reference::sampling::luminance(*v) as f64).sum::<f64>() / im.data.len().max(1) as f64;
+    let r = mean(reference);
+    if r > 0.0 { (mean(img) - r) / r } else { 0.0 }
+}
+
 fn score(img: &Image, reference: &Image) -> Result<(f64, f64, f64, f64, f64, f64)> {
     let c = metrics::compare(img, reference)?;
     let mse_hdr = 10f64.powf(-c.psnr_linear / 10.0);
@@ -375,13 +385,14 @@ pub fn vs_denoised_table(runs: &[Run]) -> String {
             None => ("".into(), "".into()),
         }
     };
-    let mut s = String::from("\nThe IC runs against PT + OIDN, the strongest baseline (its time to the same PSNR and FLIP, read off its ladder, never extrapolated; a bound where the run is outside it):\n\n| IC setting | time s | PSNR lin dB | FLIP | PT + OIDN s to same PSNR | ratio | PT + OIDN s to same FLIP | ratio |\n|---|---|---|---|---|---|---|---|\n");
+    let mut s = String::from("\nThe IC runs against PT + OIDN, the strongest baseline (its time to the same PSNR and FLIP, read off its ladder, never extrapolated; a bound where the run is outside it):\n\n| IC setting | time s | PSNR lin dB | FLIP | mean bias | PT + OIDN s to same PSNR | ratio | PT + OIDN s to same FLIP | ratio |\n|---|---|---|---|---|---|---|---|---|\n");
     for r in ic {
         let tp = time_for_flip(&psnr_ladder, r.psnr_linear);
         let (a, b) = cell(tp, r.psnr_linear > p_hi, r.psnr_linear < p_lo, r.seconds);
         let tf = time_for_flip(&flip_ladder, r.flip);
         let (c, d) = cell(tf, r.flip < f_lo, r.flip > f_hi, r.seconds);
-        s.push_str(&format!("| {} | {:.3} | {:.2} | {:.4} | {a} | {b} | {c} | {d} |\n", r.setting, r.seconds, r.psnr_linear, r.flip));
+        let bias = r.bias.map(|b| format!("{:+.2} %", 100.0 * b)).unwrap_or_default();
+        s.push_str(&format!("| {} | {:.3} | {:.2} | {:.4} | {bias} | {a} | {b} | {c} | {d} |\n", r.setting, r.seconds, r.psnr_linear, r.flip));
     }
     s
 }
@@ -392,13 +403,14 @@ mod tests {
 
     #[test]
     fn ic_runs_are_read_off_the_denoised_ladder() {
-        let run = |method: &str, seconds: f64, psnr: f64, flip: f64| Run { method: method.into(), setting: format!("{method} {seconds}"), seconds, seconds_build: 0.0, seconds_render: seconds, spp_mean: 1.0, psnr_linear: psnr, psnr_linear_corrected: psnr, psnr_srgb8: psnr, flip, rel_mse: 0.1, sq_error_hdr: 1.0, sq_error_png: 1.0, records: None, samples_per_record: None, rays_per_second: 1.0, samples_per_second: 1.0, insert_share: None, breakdown: None, baseline_seconds_same_psnr: None, baseline_extrapolated: None, acceleration: None, baseline_seconds_same_flip: None, acceleration_flip: None, order: 0, cpu_seconds: None, steal: None };
-        let runs = vec![run("pt", 1.0, 20.0, 0.2), run("pt+oidn", 1.0, 30.0, 0.10), run("pt+oidn", 4.0, 40.0, 0.05), run("ic", 1.0, 35.0, 0.075), run("ic", 2.0, 45.0, 0.2), run("ic+oidn", 2.0, 45.0, 0.2)];
+        let run = |method: &str, seconds: f64, psnr: f64, flip: f64| Run { method: method.into(), setting: format!("{method} {seconds}"), seconds, seconds_build: 0.0, seconds_render: seconds, spp_mean: 1.0, psnr_linear: psnr, psnr_linear_corrected: psnr, psnr_srgb8: psnr, flip, rel_mse: 0.1, sq_error_hdr: 1.0, sq_error_png: 1.0, records: None, samples_per_record: None, rays_per_second: 1.0, samples_per_second: 1.0, insert_share: None, breakdown: None, baseline_seconds_same_psnr: None, baseline_extrapolated: None, acceleration: None, baseline_seconds_same_flip: None, acceleration_flip: None, order: 0, cpu_seconds: None, steal: None, bias: None };
+        let mut runs = vec![run("pt", 1.0, 20.0, 0.2), run("pt+oidn", 1.0, 30.0, 0.10), run("pt+oidn", 4.0, 40.0, 0.05), run("ic", 1.0, 35.0, 0.075), run("ic", 2.0, 45.0, 0.2), run("ic+oidn", 2.0, 45.0, 0.2)];
+        runs[3].bias = Some(0.0025);
         let t = vs_denoised_table(&runs);
         // 35 dB and FLIP 0.075 are half way along the ladder in log time: 2 s, twice the IC's 1 s
-        assert!(t.contains("| ic 1 | 1.000 | 35.00 | 0.0750 | 2.00 | 2.00× | 2.00 | 2.00× |"), "{t}");
+        assert!(t.contains("| ic 1 | 1.000 | 35.00 | 0.0750 | +0.25 % | 2.00 | 2.00× | 2.00 | 2.00× |"), "{t}");
         // above the ladder's PSNR: a lower bound; worse than its first FLIP: an upper bound
-        assert!(t.contains("| ic 2 | 2.000 | 45.00 | 0.2000 | > 4.00 | > 2.00× | < 1.00 | < 0.50× |"), "{t}");
+        assert!(t.contains("| ic 2 | 2.000 | 45.00 | 0.2000 |  | > 4.00 | > 2.00× | < 1.00 | < 0.50× |"), "{t}");
         assert!(!t.contains("ic+oidn"), "only the plain IC runs: {t}");
         assert_eq!(vs_denoised_table(&runs[..1]), "", "no ladder, no table");
     }
@@ -409,7 +421,7 @@ mod tests {
         assert_eq!(schedule(&[4, 16, 64], &[a, b]), [Rung::Pt(4), Rung::Ic(a), Rung::Pt(16), Rung::Ic(b), Rung::Pt(64)]);
         assert_eq!(schedule(&[4], &[a, b]), [Rung::Pt(4), Rung::Ic(a), Rung::Ic(b)]);
         assert_eq!(schedule(&[], &[]), []);
-        let run = |method: &str, order: usize, steal: Option<f64>| Run { method: method.into(), setting: format!("s{order}"), seconds: 2.0, seconds_build: 0.0, seconds_render: 2.0, spp_mean: 1.0, psnr_linear: 30.0, psnr_linear_corrected: 30.0, psnr_srgb8: 30.0, flip: 0.1, rel_mse: 0.1, sq_error_hdr: 1.0, sq_error_png: 1.0, records: None, samples_per_record: None, rays_per_second: 1.0, samples_per_second: 1.0, insert_share: None, breakdown: None, baseline_seconds_same_psnr: None, baseline_extrapolated: None, acceleration: None, baseline_seconds_same_flip: None, acceleration_flip: None, order, cpu_seconds: steal.map(|_| 3.0), steal };
+        let run = |method: &str, order: usize, steal: Option<f64>| Run { method: method.into(), setting: format!("s{order}"), seconds: 2.0, seconds_build: 0.0, seconds_render: 2.0, spp_mean: 1.0, psnr_linear: 30.0, psnr_linear_corrected: 30.0, psnr_srgb8: 30.0, flip: 0.1, rel_mse: 0.1, sq_error_hdr: 1.0, sq_error_png: 1.0, records: None, samples_per_record: None, rays_per_second: 1.0, samples_per_second: 1.0, insert_share: None, breakdown: None, baseline_seconds_same_psnr: None, baseline_extrapolated: None, acceleration: None, baseline_seconds_same_flip: None, acceleration_flip: None, order, cpu_seconds: steal.map(|_| 3.0), steal, bias: None };
         // listed by order, not by the report's PT-first order
         let t = run_clock_table(&[run("pt", 0, Some(0.01)), run("pt", 2, Some(0.02)), run("ic", 1, Some(0.0))]);
         let (p0, i1, p2) = (t.find("| 1 | pt | s0 |").unwrap(), t.find("| 2 | ic | s1 |").unwrap(), t.find("| 3 | pt | s2 |").unwrap());
@@ -565,7 +577,7 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             let mut baseline = |method: &str, image: &Image, seconds: f64, os: Option<(f64, f64)>| -> Result<()> {
                 let (pl, ps, fl, rm, eh, ep) = score(image, &reference)?;
                 crate::report::write_views(out, &scene.name, method, &format!("{spp} spp"), image, &reference)?;
-                pt_runs.push(Run { method: method.into(), setting: format!("{spp} spp"), seconds, seconds_build: 0.0, seconds_render: seconds, spp_mean: spp as f64, psnr_linear: pl, psnr_linear_corrected: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, records: None, samples_per_record: None, rays_per_second: rays_ps, samples_per_second: sps, insert_share: None, breakdown: None, baseline_seconds_same_psnr: None, baseline_extrapolated: None, acceleration: None, baseline_seconds_same_flip: None, acceleration_flip: None, order, cpu_seconds: os.map(|o| o.0), steal: os.map(|o| o.1) });
+                pt_runs.push(Run { method: method.into(), setting: format!("{spp} spp"), seconds, seconds_build: 0.0, seconds_render: seconds, spp_mean: spp as f64, psnr_linear: pl, psnr_linear_corrected: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, records: None, samples_per_record: None, rays_per_second: rays_ps, samples_per_second: sps, insert_share: None, breakdown: None, baseline_seconds_same_psnr: None, baseline_extrapolated: None, acceleration: None, baseline_seconds_same_flip: None, acceleration_flip: None, order, cpu_seconds: os.map(|o| o.0), steal: os.map(|o| o.1), bias: Some(mean_bias(image, &reference)) });
                 Ok(())
             };
             baseline("pt", &img, secs, os_pt)?;
@@ -659,6 +671,7 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
                 order,
                 cpu_seconds: os_ic.map(|o| o.0),
                 steal: os_ic.map(|o| o.1),
+                bias: Some(mean_bias(&r.image, &reference)),
             });
             let idx = runs.len() - 1;
             if crate::denoise::available() {
@@ -669,7 +682,7 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
                 let os_d = used();
                 let (pl, ps, fl, rm, eh, ep) = score(&dn, &reference)?;
                 crate::report::write_views(out, &scene.name, "ic+oidn", &setting, &dn, &reference)?;
-                let run = Run { method: "ic+oidn".into(), seconds: secs_d, seconds_render: r.stats.seconds_render + (secs_d - secs), psnr_linear: pl, psnr_linear_corrected: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, breakdown: None, cpu_seconds: os_d.map(|o| o.0), steal: os_d.map(|o| o.1), ..runs[idx].clone() };
+                let run = Run { method: "ic+oidn".into(), seconds: secs_d, seconds_render: r.stats.seconds_render + (secs_d - secs), psnr_linear: pl, psnr_linear_corrected: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, breakdown: None, cpu_seconds: os_d.map(|o| o.0), steal: os_d.map(|o| o.1), bias: Some(mean_bias(&dn, &reference)), ..runs[idx].clone() };
                 runs.push(run);
             }
             ic_runs.push((idx, r.image.clone(), acc));

@@ -300,10 +300,19 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
     let budget = match (req.method, req.budget) {
         (Method::Ic, Budget::Time { seconds, max_spp }) => {
             let used = t_budget.elapsed().as_secs_f64();
-            if used >= seconds {
+            let built_in = ic_report.as_ref().map_or(used, |r| r.seconds_build);
+            if used >= seconds && built_in < seconds {
+                // the cache's improvement overran its share (a densification took longer than predicted): one
+                // sample per pixel still makes the image, a little late, rather than no image
+                if !req.quiet {
+                    eprintln!("warning: the irradiance cache's build and improvement took {used:.2} s of the --time {seconds} s budget; the final render takes 1 sample per pixel");
+                }
+                Budget::Spp(1)
+            } else if used >= seconds {
                 bail!("the irradiance cache build took {used:.2} s, all of the --time {seconds} s budget (which covers the build and the final render): give more time, a cheaper build (--ic-accuracy, --ic-rays, --ic-max-passes) or --ic-load a saved cache");
+            } else {
+                Budget::Time { seconds: seconds - used, max_spp }
             }
-            Budget::Time { seconds: seconds - used, max_spp }
         }
         (_, b) => b,
     };
