@@ -608,6 +608,9 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             if let Some(k) = kappa {
                 bp.ic.kappa = k;
             }
+            if let Some(t) = time {
+                bp.max_seconds = Some(irrcache_reference::ic::build::TIME_BUILD_SHARE * t as f64);
+            }
             let t = Instant::now();
             let t_start = t;
             let dump = out.join(format!("dump-{name}-ic{acc}{}{}{}{}", rays.map(|r| format!("-r{r}")).unwrap_or_default(), scale.map(|x| format!("-s{x}")).unwrap_or_default(), kappa.map(|k| format!("-k{k}")).unwrap_or_default(), time.map(|k| format!("-t{k}")).unwrap_or_default() + &refine.map(|k| format!("-f{k}")).unwrap_or_default() + &densify.map(|k| format!("-d{k}")).unwrap_or_default()));

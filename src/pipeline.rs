@@ -107,7 +107,8 @@ pub fn improve_cache(dev: Device, ctx: &PtContext, view: View, bp: &BuildParams,
             if predicted + refine_after > left(&t0) {
                 break;
             }
-            let ds = densify_with(ctx, view, bp, cache, kappa, 1000 * k, progress, b)?;
+            // (its time is this function's to plan: no build deadline)
+            let ds = densify_with(ctx, view, &BuildParams { max_seconds: None, ..bp.clone() }, cache, kappa, 1000 * k, progress, b)?;
             st.densify.push(DensifyStep { kappa, records_added: ds.records, passes: ds.passes.len(), seconds: ds.seconds_total });
             predicted = 2.0 * ds.seconds_total;
             k += 1;

@@ -226,6 +226,10 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         let mut build_stats = None;
         let mut bp = req.ic.build.clone();
         bp.ic.seed = req.params.seed;
+        // a time budget: the passes stop by a share of it, so that a short budget still leaves the final render time
+        if let Budget::Time { seconds, .. } = req.budget {
+            bp.max_seconds = bp.max_seconds.or(Some(irrcache_reference::ic::build::TIME_BUILD_SHARE * seconds));
+        }
         cache = match &req.ic.load {
             Some(p) => {
                 progress.start(1, "ic: loading the cache");

@@ -16,14 +16,27 @@ use irrcache::reference::{
     sampling::luminance,
 };
 
+fn cornell() -> (irrcache::reference::scene::Scene, Box<dyn accel::RayCaster>, Lights) {
+    let s = common::load("cornell-box/cornell-box.gltf");
+    let (c, l) = (accel::build(&s, CasterKind::default_kind()).unwrap(), Lights::new(&s));
+    (s, c, l)
+}
+
+/// A quick build: 128-ray first rounds, at most `passes` passes.
+fn small_build(passes: u32) -> BuildParams {
+    let mut bp = BuildParams::default();
+    bp.ic.initial_rays = 128;
+    bp.max_passes = passes;
+    bp
+}
+
 fn fixed(rays: u32) -> IcParams {
     IcParams { initial_rays: rays, max_round_rays: rays, accuracy: 0.0, seed: 7, ..Default::default() }
 }
 
 #[test]
 fn refinement_keeps_the_mean_and_its_error_falls_with_the_rays() {
-    let s = common::load("cornell-box/cornell-box.gltf");
-    let (c, l) = (accel::build(&s, CasterKind::default_kind()).unwrap(), Lights::new(&s));
+    let (s, c, l) = cornell();
     let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
     let batch = common::cornell_records(&s, c.as_ref(), 24, 3);
     let mut truth = batch.clone();
@@ -62,13 +75,10 @@ fn refinement_keeps_the_mean_and_its_error_falls_with_the_rays() {
 
 #[test]
 fn refinement_does_not_depend_on_threads_and_a_refined_cache_loads() {
-    let s = common::load("cornell-box/cornell-box.gltf");
-    let (c, l) = (accel::build(&s, CasterKind::default_kind()).unwrap(), Lights::new(&s));
+    let (s, c, l) = cornell();
     let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
     let cam = s.camera(None).unwrap();
-    let mut bp = BuildParams::default();
-    bp.ic.initial_rays = 128;
-    bp.max_passes = 2;
+    let bp = small_build(2);
     let (base, _, _) = create_ic(&ctx, View::new(&cam, 24, 24), &bp, None, &());
     let run = |threads: usize| {
         let mut cc = base.clone();
@@ -87,13 +97,10 @@ fn refinement_does_not_depend_on_threads_and_a_refined_cache_loads() {
 
 #[test]
 fn densification_narrows_the_supports_and_fills_them() {
-    let s = common::load("cornell-box/cornell-box.gltf");
-    let (c, l) = (accel::build(&s, CasterKind::default_kind()).unwrap(), Lights::new(&s));
+    let (s, c, l) = cornell();
     let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
     let cam = s.camera(None).unwrap();
-    let mut bp = BuildParams::default();
-    bp.ic.initial_rays = 128;
-    bp.max_passes = 4;
+    let mut bp = small_build(4);
     // a 32² build: the full-size pass rule (100 new records a pass) would stop every pass at once
     bp.min_candidates = 1;
     let view = View::new(&cam, 32, 32);
@@ -119,4 +126,20 @@ fn densification_narrows_the_supports_and_fills_them() {
     let after = hits(&cache);
     eprintln!("{n0} records → {}; {before} → {after} pixels covered", cache.records.len());
     assert!(after * 100 >= before * 95, "{before} → {after} covered pixels");
+}
+
+#[test]
+fn a_build_under_a_deadline_stops_its_passes() {
+    let (s, c, l) = cornell();
+    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
+    let cam = s.camera(None).unwrap();
+    let mut bp = small_build(8);
+    bp.min_candidates = 1;
+    let view = View::new(&cam, 32, 32);
+    let (_, _, free) = create_ic(&ctx, view, &bp, None, &());
+    assert!(free.passes.len() > 2 && !free.stopped_by_deadline, "{} passes", free.passes.len());
+    // a deadline already past: the first pass and one more (the one that tells how long a pass takes), then stop
+    let (cache, _, st) = create_ic(&ctx, view, &BuildParams { max_seconds: Some(0.0), ..bp }, None, &());
+    assert!(st.stopped_by_deadline && st.passes.len() == 2, "{} passes", st.passes.len());
+    assert!(!cache.records.is_empty());
 }

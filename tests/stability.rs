@@ -67,13 +67,20 @@ fn dump(name: &str, o: &Outcome) -> String {
     dir.display().to_string()
 }
 
-fn run(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams) -> Outcome {
+/// A case's scene, caster, lights, camera and converged PT reference (`ref_spp`, seed 99).
+fn case(file: &str, ref_spp: u32) -> (irrcache::reference::scene::Scene, Box<dyn accel::RayCaster>, Lights, irrcache::reference::scene::Camera, Image) {
     let s = common::load(file);
     let c = accel::build(&s, CasterKind::default_kind()).unwrap();
     let l = Lights::new(&s);
     let cam = s.camera(None).unwrap();
     let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams { seed: 99, ..Default::default() }, cache: None };
     let reference = pt::render(&ctx, &cam, W, W, Budget::Spp(ref_spp), &()).image;
+    (s, c, l, cam, reference)
+}
+
+fn run(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams) -> Outcome {
+    let (s, c, l, cam, reference) = case(file, ref_spp);
+    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams { seed: 99, ..Default::default() }, cache: None };
     let (mut psnr, mut worst) = (vec![], vec![]);
     let mut ic_seconds = 0.0;
     let mut records = 0;
@@ -216,13 +223,18 @@ fn concave_corners_and_occluders_touching_walls() {
     check("cornell corners", &o, 29.0, 1.6, 3.5); // measured 32.7..34.9, worst 1.11, spread 2.3
 }
 
-#[test]
-fn a_very_small_record_budget() {
+/// A build of a handful of records: no passes, the first one's F1 at its coarsest level only, no F2.
+fn tiny_budget() -> BuildParams {
     let mut b = quick();
     b.max_passes = 0;
     b.geometry_dither.thresholds = vec![2.0, 2.0, 2.0, 2.0, 0.0];
     b.geometry_dither.density = 0.0;
-    let o = run("cornell-box/cornell-box.gltf", 1024, 64, b);
+    b
+}
+
+#[test]
+fn a_very_small_record_budget() {
+    let o = run("cornell-box/cornell-box.gltf", 1024, 64, tiny_budget());
     assert!(o.records <= 20, "{} records", o.records);
     check("tiny budget", &o, 29.0, 1.7, 3.5); // measured 32.6..34.5 with 4 records, worst 1.13, spread 1.9
 }
@@ -265,12 +277,8 @@ fn run_anytime(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams) -> Vec<((
 /// `run_anytime` with the densification's passes under `dense` (the build's under `bp`).
 fn run_anytime_with(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams, dense: BuildParams) -> Vec<((f64, f64), (f64, f64))> {
     use irrcache::reference::ic::{backend::CpuBackend, build::densify_with, refine::{rays_to_hold_noise, refine_rays}};
-    let s = common::load(file);
-    let c = accel::build(&s, CasterKind::default_kind()).unwrap();
-    let l = Lights::new(&s);
-    let cam = s.camera(None).unwrap();
+    let (s, c, l, cam, reference) = case(file, ref_spp);
     let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams { seed: 99, ..Default::default() }, cache: None };
-    let reference = pt::render(&ctx, &cam, W, W, Budget::Spp(ref_spp), &()).image;
     (0..2u32)
         .map(|seed| {
             let ctx = PtContext { params: PtParams { seed, ..Default::default() }, ..ctx };
@@ -320,12 +328,8 @@ fn the_anytime_cache_finds_a_small_light_behind_an_opening() {
 #[test]
 fn the_anytime_cache_keeps_a_tiny_light_and_a_barely_sampled_region() {
     // a 4-record cache (as `a_very_small_record_budget`): most of the image is barely sampled by the first build
-    let mut b = quick();
-    b.max_passes = 0;
-    b.geometry_dither.thresholds = vec![2.0, 2.0, 2.0, 2.0, 0.0];
-    b.geometry_dither.density = 0.0;
-    let mut dense = b.clone();
-    dense.max_passes = 6;
+    let b = tiny_budget();
+    let dense = BuildParams { max_passes: 6, ..b.clone() };
     anytime_holds("tiny budget", &run_anytime_with("cornell-box/cornell-box.gltf", 1024, 64, b, dense));
     anytime_holds("tiny light", &run_anytime("stability/tiny-light.gltf", 1024, 64, quick()));
 }

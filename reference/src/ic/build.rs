@@ -43,7 +43,16 @@ pub struct BuildParams {
     /// Default 1, as in the paper
     #[serde(default = "default_resolution_scale")]
     pub resolution_scale: f32,
+    /// stop the passes (never the first, geometric one) where the next would end more than this many seconds after
+    /// the build (or densification) began, judged by the pass before: `render --time T` gives the build half of T,
+    /// so that a short budget still leaves time for the final render (Sibenik at 256 px, --time 4: the full build
+    /// took 3.9 s and left the final render nothing). None: no deadline, as in the paper
+    #[serde(default)]
+    pub max_seconds: Option<f64>,
 }
+
+/// Under a time budget T the build's passes stop by `TIME_BUILD_SHARE` × T (`BuildParams::max_seconds`).
+pub const TIME_BUILD_SHARE: f64 = 0.5;
 
 fn default_resolution_scale() -> f32 {
     1.0
@@ -89,6 +98,7 @@ impl Default for BuildParams {
             r_min_px: 1.5,
             r_max_px: 20.0,
             resolution_scale: default_resolution_scale(),
+            max_seconds: None,
         }
     }
 }
@@ -107,6 +117,8 @@ pub struct PassStats {
 
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct BuildStats {
+    /// the passes stopped at `BuildParams::max_seconds`
+    pub stopped_by_deadline: bool,
     pub records: usize,
     /// the record pairs of the translational scale's fit (the scale itself: the cache's `IcParams`)
     pub gradient_fit_pairs: u64,
@@ -287,7 +299,7 @@ pub fn create_ic_with(ctx: &PtContext, view: View, bp: &BuildParams, dump: Optio
     }
     progress.advance(1);
 
-    run_passes(view, bp, backend, &mut cache, &g, &visible, &mut has_record, 0, bp.r_min_px, &mut st, dump, progress)?;
+    run_passes(view, bp, backend, &mut cache, &g, &visible, &mut has_record, 0, bp.r_min_px, &mut st, dump, progress, t0)?;
     progress.finish();
     cache.apply_gradient_fit();
     st.records = cache.records.len();
@@ -324,7 +336,7 @@ pub fn densify_with(ctx: &PtContext, view: View, bp: &BuildParams, cache: &mut I
     let before = cache.records.len();
     progress.start(max_passes as u64, &format!("ic densify (κ {kappa:.2})"));
     fill_coverage(bp, backend, cache, &g, &visible, &mut has_record, pass_base, spacing_px, &mut st)?;
-    run_passes(view, bp, backend, cache, &g, &visible, &mut has_record, pass_base, spacing_px, &mut st, None, progress)?;
+    run_passes(view, bp, backend, cache, &g, &visible, &mut has_record, pass_base, spacing_px, &mut st, None, progress, t0)?;
     progress.finish();
     cache.apply_gradient_fit();
     st.records = cache.records.len() - before;
@@ -422,7 +434,8 @@ fn run_insert(cache: &mut IrradianceCache, batch: Vec<IcRecord>, st: &mut BuildS
 /// The multipass part of `Create_IC` on `cache` (passes `pass_base + 1 ..`, so a later call draws from other
 /// streams): screen-space and world-space stages until a pass adds fewer than the pass rule's records.
 #[allow(clippy::too_many_arguments)]
-fn run_passes(view: View, bp: &BuildParams, backend: &dyn IcBackend, cache: &mut IrradianceCache, g: &GBuffer, visible: &[bool], has_record: &mut [bool], pass_base: u32, spacing_px: f32, st: &mut BuildStats, dump: Option<&Path>, progress: &dyn Progress) -> Result<(), StageError> {
+fn run_passes(view: View, bp: &BuildParams, backend: &dyn IcBackend, cache: &mut IrradianceCache, g: &GBuffer, visible: &[bool], has_record: &mut [bool], pass_base: u32, spacing_px: f32, st: &mut BuildStats, dump: Option<&Path>, progress: &dyn Progress, t0: Instant) -> Result<(), StageError> {
+    let deadline = bp.max_seconds.filter(|s| *s >= 0.0 && s.is_finite()).map(|s| t0 + std::time::Duration::from_secs_f64(s));
     let cam = view.cam;
     let (w, h) = (g.width, g.height);
     let (max_passes, min_candidates) = bp.pass_rule(view.width, view.height);
@@ -502,6 +515,13 @@ fn run_passes(view: View, bp: &BuildParams, backend: &dyn IcBackend, cache: &mut
         progress.advance(1);
         if (total as u32) < min_candidates {
             break;
+        }
+        // a deadline (`BuildParams::max_seconds`): no pass starts that would end past it, judged by the last one
+        if let Some(d) = deadline {
+            if Instant::now() + tp.elapsed() > d {
+                st.stopped_by_deadline = true;
+                break;
+            }
         }
     }
     Ok(())
