@@ -41,8 +41,8 @@ pub fn build_cache(dev: Device, ctx: &PtContext, view: View, bp: &BuildParams, d
 /// merged on the CPU.
 pub fn refine_cache(dev: Device, ctx: &PtContext, cache: &mut IrradianceCache, budget: RefineBudget, progress: &dyn Progress) -> Result<RefineStats> {
     Ok(with_backend(dev, ctx, |b| match budget {
-        RefineBudget::Seconds { seconds, seconds_per_ray } => refine_for(cache, b, seconds, seconds_per_ray, progress),
-        RefineBudget::Rays(r) => refine_rays(cache, b, r, progress),
+        RefineBudget::Seconds { seconds, seconds_per_ray } => refine_for(cache, b, seconds, seconds_per_ray, refine::REFINE_FOCUS, progress),
+        RefineBudget::Rays(r) => refine_rays(cache, b, r, refine::REFINE_FOCUS, progress),
     })?)
 }
 
@@ -113,7 +113,7 @@ pub fn improve_cache(dev: Device, ctx: &PtContext, view: View, bp: &BuildParams,
             predicted = 2.0 * ds.seconds_total;
             k += 1;
         }
-        st.refine = refine_for(cache, b, left(&t0), seconds_per_ray, progress)?;
+        st.refine = refine_for(cache, b, left(&t0), seconds_per_ray, refine::REFINE_FOCUS, progress)?;
         Ok(())
     })?;
     st.seconds = t0.elapsed().as_secs_f64();

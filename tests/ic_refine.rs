@@ -54,7 +54,7 @@ fn refinement_keeps_the_mean_and_its_error_falls_with_the_rays() {
     let e0 = rms(&cache.records);
     let radii: Vec<f32> = cache.records.iter().map(|r| r.radius).collect();
     // 128 → 1024 rays: three generations of 128, 256, 512 (doubling)
-    let st = refine_rays(&mut cache, &CpuBackend(&ctx), 896, &()).unwrap();
+    let st = refine_rays(&mut cache, &CpuBackend(&ctx), 896, 1.0, &()).unwrap();
     assert_eq!(st.generations.iter().map(|g| g.rays_per_record).collect::<Vec<_>>(), vec![128, 256, 512]);
     assert!(cache.records.iter().all(|r| r.samples == 1024));
     let e1 = rms(&cache.records);

@@ -299,7 +299,7 @@ fn run_anytime_with(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams, dens
             let n0 = cache.records.iter().map(|r| r.samples as f64).sum::<f64>() / cache.records.len() as f64;
             densify_with(&ctx, view, &d, &mut cache, 2.0, 1000, &(), &CpuBackend(&ctx)).unwrap();
             let n1 = cache.records.iter().map(|r| r.samples as f64).sum::<f64>() / cache.records.len() as f64;
-            refine_rays(&mut cache, &CpuBackend(&ctx), (rays_to_hold_noise(n0, 1.0, 2.0) - n1).max(0.0) as u64, &()).unwrap();
+            refine_rays(&mut cache, &CpuBackend(&ctx), (rays_to_hold_noise(n0, 1.0, 2.0) - n1).max(0.0) as u64, irrcache::reference::ic::refine::REFINE_FOCUS, &()).unwrap();
             (plain, score(&cache))
         })
         .collect()

@@ -22,6 +22,10 @@ use std::time::Instant;
 /// The CLI's share of the time after the build that refinement takes (`render --ic-refine`), the rest going to
 /// the final render (BENCHMARKS.md, "The anytime cache").
 pub const REFINE_SHARE: f32 = 0.5;
+/// The share of the records each refinement generation takes, those with the largest `noise_score` (1: all). All:
+/// half (the noisiest by absolute error) took Sponza's FLIP at --time 16 from 0.0429 to 0.0444–0.0448 and left
+/// Sibenik within its noise (two interleaved pairs at 256 px; BENCHMARKS.md, "The anytime cache")
+pub const REFINE_FOCUS: f32 = 1.0;
 /// The CLI's share of that time a time budget's densification may take (`render --ic-densify`)
 pub const DENSIFY_SHARE: f32 = 0.5;
 
@@ -110,9 +114,39 @@ pub fn order(records: &[IcRecord]) -> Vec<u32> {
 /// One generation `g` (≥ 1): every record traces `rays` more hemisphere rays (rounded as `generation_params`
 /// rounds them) on the generation's stream, evaluated by `backend` chunk by chunk and merged.
 pub fn refine_generation(cache: &mut IrradianceCache, backend: &dyn IcBackend, g: u32, rays: u32) -> StageResult<GenerationStats> {
+    refine_generation_focused(cache, backend, g, rays, 1.0)
+}
+
+/// A record's noise in the image per ray it would add: (odd/even error × luminance of E)² / rays, the variance of
+/// its absolute error over its rays (what one more ray removes most of where it is largest).
+pub fn noise_score(r: &IcRecord) -> f64 {
+    let a = r.error as f64 * crate::sampling::luminance(r.irradiance()) as f64;
+    if a.is_finite() { a * a / r.samples.max(1) as f64 } else { 0.0 }
+}
+
+/// The records a focused generation refines: the share `focus` (at least one) with the largest `noise_score`, ties
+/// in index order; all of them at `focus` ≥ 1. In index order.
+pub fn focus_set(records: &[IcRecord], focus: f32) -> Vec<u32> {
+    let n = records.len();
+    let k = focus_set_len(n, focus);
+    let mut by: Vec<(f64, u32)> = records.iter().enumerate().map(|(i, r)| (noise_score(r), i as u32)).collect();
+    by.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+    let mut ids: Vec<u32> = by.into_iter().take(k).map(|(_, i)| i).collect();
+    ids.sort_unstable();
+    ids
+}
+
+/// `refine_generation` on the `focus_set` of the records only.
+pub fn refine_generation_focused(cache: &mut IrradianceCache, backend: &dyn IcBackend, g: u32, rays: u32, focus: f32) -> StageResult<GenerationStats> {
     let t = Instant::now();
     let params = generation_params(&cache.params, g, rays);
-    let ids = order(&cache.records);
+    let ids: Vec<u32> = if focus >= 1.0 {
+        order(&cache.records)
+    } else {
+        let set = focus_set(&cache.records, focus);
+        let sub: Vec<IcRecord> = set.iter().map(|&i| cache.records[i as usize]).collect();
+        order(&sub).into_iter().map(|j| set[j as usize]).collect()
+    };
     let chunk = chunk_records(params.initial_rays);
     // with accuracy 0 no record stops early, so the floor only names the error; a loaded cache has none
     let floor = Some(cache.eval_floor.unwrap_or(0.0));
@@ -133,13 +167,13 @@ pub fn refine_generation(cache: &mut IrradianceCache, backend: &dyn IcBackend, g
 /// Refine for about `seconds`: generations of doubling rays (each as many as the records hold, at least 64),
 /// each sized so that its cost — predicted from the one before it, or from `seconds_per_ray` (the build's
 /// evaluation rate) before the first — fits in the time left. Stops when not even 64 rays per record fit.
-pub fn refine_for(cache: &mut IrradianceCache, backend: &dyn IcBackend, seconds: f64, seconds_per_ray: Option<f64>, progress: &dyn Progress) -> StageResult<RefineStats> {
+pub fn refine_for(cache: &mut IrradianceCache, backend: &dyn IcBackend, seconds: f64, seconds_per_ray: Option<f64>, focus: f32, progress: &dyn Progress) -> StageResult<RefineStats> {
     let t0 = Instant::now();
-    let n = cache.records.len() as f64;
+    let n = focus_set_len(cache.records.len(), focus) as f64;
     let mut per_ray = seconds_per_ray.filter(|s| *s > 0.0 && s.is_finite());
-    refine_while(cache, backend, progress, |doubling, min, last| {
+    refine_while(cache, backend, focus, progress, |doubling, min, last| {
         if let Some(g) = last {
-            per_ray = Some(g.seconds / (g.rays_per_record as f64 * n).max(1.0));
+            per_ray = Some(g.seconds / (g.rays_per_record as f64 * g.records as f64).max(1.0));
         }
         let left = seconds - t0.elapsed().as_secs_f64();
         // no rate known yet: a probe of the smallest generation first
@@ -154,10 +188,13 @@ pub fn refine_for(cache: &mut IrradianceCache, backend: &dyn IcBackend, seconds:
 
 /// Refine by `rays` more hemisphere rays per record (deterministic: an spp budget's refinement): generations of
 /// doubling rays, the last one the largest power of two that is left, down to 64.
-pub fn refine_rays(cache: &mut IrradianceCache, backend: &dyn IcBackend, rays: u64, progress: &dyn Progress) -> StageResult<RefineStats> {
-    let mut left = rays;
-    refine_while(cache, backend, progress, |doubling, min, last| {
-        left = left.saturating_sub(last.map_or(0, |g| g.rays_per_record as u64));
+pub fn refine_rays(cache: &mut IrradianceCache, backend: &dyn IcBackend, rays: u64, focus: f32, progress: &dyn Progress) -> StageResult<RefineStats> {
+    // the budget is per record of the whole cache: a focused generation spends its rays × its share
+    let share = focus_set_len(cache.records.len(), focus) as f64 / cache.records.len().max(1) as f64;
+    let mut left = rays as f64;
+    refine_while(cache, backend, focus, progress, |doubling, min, last| {
+        left -= last.map_or(0.0, |g| g.rays_per_record as f64 * share);
+        let left = left.max(0.0) as u64;
         let mut r = doubling as u64;
         while r > min as u64 && r > left {
             r /= 2;
@@ -169,7 +206,7 @@ pub fn refine_rays(cache: &mut IrradianceCache, backend: &dyn IcBackend, rays: u
 /// Generations while `next(doubling, min, last generation)` gives the rays of the next one (powers of two):
 /// `doubling` is as many rays as the records hold on average (a power of two, at least `min`, 64 or two sector
 /// groups).
-fn refine_while(cache: &mut IrradianceCache, backend: &dyn IcBackend, progress: &dyn Progress, mut next: impl FnMut(u32, u32, Option<&GenerationStats>) -> Option<u32>) -> StageResult<RefineStats> {
+fn refine_while(cache: &mut IrradianceCache, backend: &dyn IcBackend, focus: f32, progress: &dyn Progress, mut next: impl FnMut(u32, u32, Option<&GenerationStats>) -> Option<u32>) -> StageResult<RefineStats> {
     let t0 = Instant::now();
     let mut st = RefineStats::default();
     let n = cache.records.len();
@@ -179,10 +216,10 @@ fn refine_while(cache: &mut IrradianceCache, backend: &dyn IcBackend, progress: 
             let doubling = (mean_samples(cache) as u32).max(min).next_power_of_two();
             let Some(rays) = next(doubling, min, st.generations.last()) else { break };
             progress.start(1, &format!("ic: refine {g} (+{rays} rays)"));
-            let gs = refine_generation(cache, backend, g, rays)?;
+            let gs = refine_generation_focused(cache, backend, g, rays, focus)?;
             progress.advance(1);
             progress.finish();
-            st.rays_hemisphere += gs.rays_per_record as u64 * n as u64;
+            st.rays_hemisphere += gs.rays_per_record as u64 * gs.records as u64;
             st.generations.push(gs);
         }
     }
@@ -206,6 +243,11 @@ pub fn rays_for_spp(share: f32, spp: u32, pixels: u64, records: usize) -> u64 {
 /// variance must fall by as much: n0 · (κ/κ₀)².
 pub fn rays_to_hold_noise(n0: f64, kappa0: f32, kappa: f32) -> f64 {
     n0 * (kappa as f64 / kappa0.max(1e-6) as f64).powi(2)
+}
+
+fn focus_set_len(n: usize, focus: f32) -> usize {
+    // (less a hair: 0.4 as an f32 times 5 is 2.00000003, whose ceiling would be 3)
+    if focus >= 1.0 { n } else { ((n as f64 * focus.max(0.0) as f64 - 1e-6).ceil() as usize).clamp(1.min(n), n) }
 }
 
 fn mean_samples(cache: &IrradianceCache) -> f64 {
@@ -258,6 +300,19 @@ mod tests {
         let before = a;
         merge(&mut a, &IcRecord { samples: 0, ..b });
         assert_eq!(a, before);
+    }
+
+    #[test]
+    fn a_focused_generation_takes_the_noisiest_records() {
+        let rec = |e: f32, err: f32, n: u32| IcRecord { e: [e; 3], error: err, samples: n, ..IcRecord::new(Vec3::ZERO, Vec3::Z, 0.01, 1.0) };
+        // scores: (err·E)²/n = 0.01, 1.0, 0.25, 0.25 (ties by index), 0
+        let r = vec![rec(1.0, 0.1, 1), rec(10.0, 0.1, 1), rec(10.0, 0.1, 4), rec(5.0, 0.1, 1), rec(0.0, 0.5, 1)];
+        assert!((noise_score(&r[1]) - 1.0).abs() < 1e-6 && (noise_score(&r[2]) - 0.25).abs() < 1e-6);
+        assert_eq!(focus_set(&r, 0.4), vec![1, 2]);
+        assert_eq!(focus_set(&r, 0.6), vec![1, 2, 3]);
+        assert_eq!(focus_set(&r, 1.0), vec![0, 1, 2, 3, 4]);
+        assert_eq!(focus_set(&r, 0.0), vec![1], "at least one");
+        assert!(focus_set(&[], 0.5).is_empty());
     }
 
     #[test]
