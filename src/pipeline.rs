@@ -71,9 +71,9 @@ pub struct DensifyStep {
 }
 
 /// The largest κ densification goes to: beyond it the supports R/κ of records at their minimum radius fall below
-/// the spacing the passes keep between records (R_min), holes open that no pass fills, and the final render path
-/// traces them (the Cornell box at 256², --time 32: κ 4 left 73 % of its octree lookups missing and lost 2.7 dB
-/// against κ 2√2 at --time 16; BENCHMARKS.md, "The anytime cache").
+/// the spacing the passes keep between records, holes open that the passes fill slowly, and the final render path
+/// traces them (at 256², --time 32, κ 4 against κ 2√2: −2.6 dB on the Cornell box, −1.6 dB on the teapot;
+/// BENCHMARKS.md, "The anytime cache").
 pub const MAX_KAPPA: f32 = 2.0 * std::f32::consts::SQRT_2;
 
 /// The anytime cache with `seconds` to spend after the build (`build_seconds` long): densify (κ × √2 up to
@@ -87,7 +87,7 @@ pub fn improve_cache(dev: Device, ctx: &PtContext, view: View, bp: &BuildParams,
     let mut st = ImproveStats::default();
     let left = |t0: &std::time::Instant| seconds - t0.elapsed().as_secs_f64();
     let mut predicted = build_seconds;
-    let (kappa0, n0) = (cache.params.kappa, mean_samples(cache));
+    let (kappa0, n0) = (cache.params.kappa, refine::mean_samples(cache));
     with_backend(dev, ctx, |b| -> Result<()> {
         // each densification draws its passes from streams of its own
         let mut k = 1u32;
@@ -103,7 +103,7 @@ pub fn improve_cache(dev: Device, ctx: &PtContext, view: View, bp: &BuildParams,
             let need = refine::rays_to_hold_noise(n0, kappa0, kappa);
             let Some(c) = seconds_per_ray else { break };
             let n = cache.records.len() as f64;
-            let refine_after = c * (n * (need - mean_samples(cache)).max(0.0) + n * need);
+            let refine_after = c * (n * (need - refine::mean_samples(cache)).max(0.0) + n * need);
             if predicted + refine_after > left(&t0) {
                 break;
             }
@@ -120,10 +120,6 @@ pub fn improve_cache(dev: Device, ctx: &PtContext, view: View, bp: &BuildParams,
     Ok(st)
 }
 
-fn mean_samples(cache: &IrradianceCache) -> f64 {
-    cache.records.iter().map(|r| r.samples as f64).sum::<f64>() / cache.records.len().max(1) as f64
-}
-
 /// How much `refine_cache` refines: for about so many seconds (a time budget), or by so many rays per record (an
 /// spp budget: deterministic).
 #[derive(Clone, Copy, Debug)]
@@ -132,7 +128,7 @@ pub enum RefineBudget {
     Rays(u64),
 }
 
-/// The build's hemisphere rays per second of evaluation (None before any).
+/// The build's evaluation seconds per hemisphere ray (None before any ray).
 pub fn evaluation_rate(st: &BuildStats) -> Option<f64> {
     let rays: u64 = st.inserts.iter().map(|i| i.evaluate.rays_hemisphere).sum();
     (rays > 0 && st.seconds_evaluate > 0.0).then(|| st.seconds_evaluate / rays as f64)

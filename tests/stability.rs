@@ -80,7 +80,6 @@ fn case(file: &str, ref_spp: u32) -> (irrcache::reference::scene::Scene, Box<dyn
 
 fn run(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams) -> Outcome {
     let (s, c, l, cam, reference) = case(file, ref_spp);
-    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams { seed: 99, ..Default::default() }, cache: None };
     let (mut psnr, mut worst) = (vec![], vec![]);
     let mut ic_seconds = 0.0;
     let mut records = 0;
@@ -276,7 +275,7 @@ fn run_anytime(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams) -> Vec<((
 
 /// `run_anytime` with the densification's passes under `dense` (the build's under `bp`).
 fn run_anytime_with(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams, dense: BuildParams) -> Vec<((f64, f64), (f64, f64))> {
-    use irrcache::reference::ic::{backend::CpuBackend, build::densify_with, refine::{rays_to_hold_noise, refine_rays}};
+    use irrcache::reference::ic::{backend::CpuBackend, build::densify_with, refine::{mean_samples, rays_to_hold_noise, refine_rays}};
     let (s, c, l, cam, reference) = case(file, ref_spp);
     let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams { seed: 99, ..Default::default() }, cache: None };
     (0..2u32)
@@ -296,9 +295,9 @@ fn run_anytime_with(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams, dens
             let plain = score(&cache);
             let d = BuildParams { ic: b.ic, min_candidates: 1, ..dense.clone() };
             // κ 1 → 2, and the records refined to the rays that keep the image's record noise (as the CLI pairs them)
-            let n0 = cache.records.iter().map(|r| r.samples as f64).sum::<f64>() / cache.records.len() as f64;
+            let n0 = mean_samples(&cache);
             densify_with(&ctx, view, &d, &mut cache, 2.0, 1000, &(), &CpuBackend(&ctx)).unwrap();
-            let n1 = cache.records.iter().map(|r| r.samples as f64).sum::<f64>() / cache.records.len() as f64;
+            let n1 = mean_samples(&cache);
             refine_rays(&mut cache, &CpuBackend(&ctx), (rays_to_hold_noise(n0, 1.0, 2.0) - n1).max(0.0) as u64, irrcache::reference::ic::refine::REFINE_FOCUS, &()).unwrap();
             (plain, score(&cache))
         })

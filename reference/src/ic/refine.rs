@@ -250,7 +250,8 @@ fn focus_set_len(n: usize, focus: f32) -> usize {
     if focus >= 1.0 { n } else { ((n as f64 * focus.max(0.0) as f64 - 1e-6).ceil() as usize).clamp(1.min(n), n) }
 }
 
-fn mean_samples(cache: &IrradianceCache) -> f64 {
+/// The records' mean hemisphere rays.
+pub fn mean_samples(cache: &IrradianceCache) -> f64 {
     cache.records.iter().map(|r| r.samples as f64).sum::<f64>() / cache.records.len().max(1) as f64
 }
 
