@@ -609,7 +609,7 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
                 bp.ic.kappa = k;
             }
             if let Some(t) = time {
-                bp.max_seconds = Some(irrcache_reference::ic::build::TIME_BUILD_SHARE * t as f64);
+                bp = pipeline::build_params_for(&bp, Budget::Time { seconds: t as f64, max_spp: spp });
             }
             let t = Instant::now();
             let t_start = t;
@@ -617,20 +617,17 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             let before = gpu.map(|g| g.stage_seconds.lock().unwrap().clone());
             // the build and the final render on the audit's device (GPU: every stage but insertion)
             let (mut cache, _g, st) = pipeline::build_cache(dev, &ctx, View::new(&cam, w, h), &bp, Some(&dump), progress)?;
-            // the anytime cache's refinement, as `render --spp` (or `--time`) runs it
-            let share = rung.refine_share();
+            // the anytime cache's improvement, as `render --spp` (or `--time`) runs it
             let tr = Instant::now();
-            let mut budget = Budget::Spp(spp);
-            if let Some(t) = time {
-                let left = t as f64 - t_start.elapsed().as_secs_f64();
-                if left > 0.0 && share > 0.0 && !cache.records.is_empty() {
-                    pipeline::improve_cache(dev, &ctx, View::new(&cam, w, h), &bp, &mut cache, share as f64 * left, st.seconds_total, densify.unwrap_or(irrcache_reference::ic::refine::DENSIFY_SHARE) as f64, pipeline::evaluation_rate(&st), progress)?;
-                }
-                budget = Budget::Time { seconds: (t as f64 - t_start.elapsed().as_secs_f64()).max(1e-3), max_spp: spp };
-            } else if share > 0.0 && !cache.records.is_empty() {
-                let rays = irrcache_reference::ic::refine::rays_for_spp(share, spp, w as u64 * h as u64, cache.records.len());
-                pipeline::refine_cache(dev, &ctx, &mut cache, pipeline::RefineBudget::Rays(rays), progress)?;
-            }
+            let budget = match time {
+                Some(t) => Budget::Time { seconds: t as f64, max_spp: spp },
+                None => Budget::Spp(spp),
+            };
+            pipeline::improve_for_budget(dev, &ctx, View::new(&cam, w, h), &bp, &mut cache, budget, t_start, rung.refine_share(), densify.unwrap_or(irrcache_reference::ic::refine::DENSIFY_SHARE), st.seconds_total, pipeline::evaluation_rate(&st), progress)?;
+            let budget = match time {
+                Some(t) => Budget::Time { seconds: (t as f64 - t_start.elapsed().as_secs_f64()).max(1e-3), max_spp: spp },
+                None => Budget::Spp(spp),
+            };
             let seconds_refine = tr.elapsed().as_secs_f64();
             let (r, _) = pipeline::final_render(dev, &ctx, Some((&cache, p.final_params)), View::new(&cam, w, h), Window::full(w, h), budget, progress)?;
             let seconds_build = st.seconds_total;

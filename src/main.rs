@@ -125,7 +125,7 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
                         Some(f) => format!("loaded from {f} in {:.2} s", ic.seconds_build),
                         None => format!("build {:.2} s", ic.seconds_build),
                     } + &ic.improve.as_ref().and_then(|i| i.densify.last().map(|d| format!(", densified to κ {:.2} (+{} records, {:.2} s)", d.kappa, i.densify.iter().map(|x| x.records_added).sum::<usize>(), i.densify.iter().map(|x| x.seconds).sum::<f64>()))).unwrap_or_default()
-                        + &ic.refine.as_ref().filter(|f| !f.generations.is_empty()).map(|f| format!(", refined {:.2} s ({} generation{}, {:.0} hemisphere rays per record in all)", f.seconds, f.generations.len(), if f.generations.len() == 1 { "" } else { "s" }, f.mean_samples_per_record)).unwrap_or_default();
+                        + &ic.improve.as_ref().map(|i| &i.refine).filter(|f| !f.generations.is_empty()).map(|f| format!(", refined {:.2} s ({} generation{}, {:.0} hemisphere rays per record in all)", f.seconds, f.generations.len(), if f.generations.len() == 1 { "" } else { "s" }, f.mean_samples_per_record)).unwrap_or_default();
                     let cp = &ic.cache_params;
                     let scale = if !cp.extrapolates_translation() {
                         "no translational extrapolation".to_string()

@@ -54,7 +54,8 @@ fn with_backend<T>(dev: Device, ctx: &PtContext, f: impl FnOnce(&dyn IcBackend) 
     }
 }
 
-/// What `improve_cache` did: the densifications (κ after each, records added, seconds) and the refinement.
+/// What `improve_cache` (or an spp budget's refinement) did: the densifications (κ after each, records added,
+/// seconds) and the refinement.
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct ImproveStats {
     pub densify: Vec<DensifyStep>,
@@ -118,6 +119,43 @@ pub fn improve_cache(dev: Device, ctx: &PtContext, view: View, bp: &BuildParams,
     })?;
     st.seconds = t0.elapsed().as_secs_f64();
     Ok(st)
+}
+
+/// The anytime cache's improvement after the build, as the budget calls for it: under `Budget::Time` (started at
+/// `started`) densification and refinement for `share` of what the build left (`improve_cache`); under
+/// `Budget::Spp` refinement alone by `refine::rays_for_spp` rays per record (deterministic); nothing under
+/// `Budget::Accuracy`, at share 0, without records, or once the time is spent. `build_seconds` and
+/// `seconds_per_ray` (the build's, where there was one) size the first densification and refinement.
+#[allow(clippy::too_many_arguments)]
+pub fn improve_for_budget(dev: Device, ctx: &PtContext, view: View, bp: &BuildParams, cache: &mut IrradianceCache, budget: Budget, started: std::time::Instant, share: f32, densify_share: f32, build_seconds: f64, seconds_per_ray: Option<f64>, progress: &dyn Progress) -> Result<Option<ImproveStats>> {
+    if !(share > 0.0) || cache.records.is_empty() {
+        return Ok(None);
+    }
+    match budget {
+        Budget::Time { seconds, .. } => {
+            let left = seconds - started.elapsed().as_secs_f64();
+            if left <= 0.0 {
+                return Ok(None);
+            }
+            Ok(Some(improve_cache(dev, ctx, view, bp, cache, share as f64 * left, build_seconds, densify_share as f64, seconds_per_ray, progress)?))
+        }
+        Budget::Spp(n) => {
+            let rays = refine::rays_for_spp(share, n, view.width as u64 * view.height as u64, cache.records.len());
+            let refine = refine_cache(dev, ctx, cache, RefineBudget::Rays(rays), progress)?;
+            Ok(Some(ImproveStats { seconds: refine.seconds, densify: vec![], refine }))
+        }
+        Budget::Accuracy { .. } => Ok(None),
+    }
+}
+
+/// `bp` for a budget: under `Budget::Time` the build's passes stop by `build::TIME_BUILD_SHARE` of it (unless `bp`
+/// has a deadline of its own).
+pub fn build_params_for(bp: &BuildParams, budget: Budget) -> BuildParams {
+    let mut b = bp.clone();
+    if let Budget::Time { seconds, .. } = budget {
+        b.max_seconds = b.max_seconds.or(Some(irrcache_reference::ic::build::TIME_BUILD_SHARE * seconds));
+    }
+    b
 }
 
 /// How much `refine_cache` refines: for about so many seconds (a time budget), or by so many rays per record (an

@@ -11,7 +11,6 @@ use irrcache_reference::{
     ic::build::{BuildParams, BuildStats},
     ic::file as ic_file,
     ic::primary::FinalParams,
-    ic::refine::RefineStats,
     ic::IcParams,
     image::{write_file_atomic, Image, TileInfo},
     lights::Lights,
@@ -72,9 +71,7 @@ pub struct IcReport {
     pub records: usize,
     pub build: Option<BuildStats>,
     pub seconds_build: f64,
-    /// `ic/refine` after the build (None without `--ic-refine`)
-    pub refine: Option<RefineStats>,
-    /// a time budget's densification and refinement (`pipeline::improve_cache`)
+    /// the anytime cache's improvement after the build (`pipeline::improve_for_budget`; None without `--ic-refine`)
     pub improve: Option<crate::pipeline::ImproveStats>,
     pub seconds_render: f64,
     pub seconds_total: f64,
@@ -227,9 +224,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         let mut bp = req.ic.build.clone();
         bp.ic.seed = req.params.seed;
         // a time budget: the passes stop by a share of it, so that a short budget still leaves the final render time
-        if let Budget::Time { seconds, .. } = req.budget {
-            bp.max_seconds = bp.max_seconds.or(Some(irrcache_reference::ic::build::TIME_BUILD_SHARE * seconds));
-        }
+        bp = pipeline::build_params_for(&bp, req.budget);
         cache = match &req.ic.load {
             Some(p) => {
                 progress.start(1, "ic: loading the cache");
@@ -250,29 +245,9 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         let seconds_build = tb.elapsed().as_secs_f64();
         // the anytime cache: refinement takes its share of what is left after the build (a crop's tiles must share
         // one cache as loaded, so they refine nothing)
-        let mut refine = None;
         let share = if req.crop.is_some() { 0.0 } else { req.ic.refine_share };
-        let mut improve = None;
-        if share > 0.0 && !cache.records.is_empty() {
-            match req.budget {
-                // a time budget: densify and refine for the share of what the build left (`pipeline::improve_cache`)
-                Budget::Time { seconds, .. } => {
-                    let left = seconds - t_budget.elapsed().as_secs_f64();
-                    if left > 0.0 {
-                        let bs = build_stats.as_ref();
-                        let build_seconds = bs.map_or(seconds_build, |b| b.seconds_total);
-                        let im = pipeline::improve_cache(dev, &ctx, View::new(&camera, req.width, height), &bp, &mut cache, share as f64 * left, build_seconds, req.ic.densify_share as f64, bs.and_then(pipeline::evaluation_rate), progress)?;
-                        refine = Some(im.refine.clone());
-                        improve = Some(im);
-                    }
-                }
-                Budget::Spp(n) => {
-                    let rays = irrcache_reference::ic::refine::rays_for_spp(share, n, req.width as u64 * height as u64, cache.records.len());
-                    refine = Some(pipeline::refine_cache(dev, &ctx, &mut cache, pipeline::RefineBudget::Rays(rays), progress)?);
-                }
-                Budget::Accuracy { .. } => {}
-            }
-        }
+        let bs = build_stats.as_ref();
+        let improve = pipeline::improve_for_budget(dev, &ctx, View::new(&camera, req.width, height), &bp, &mut cache, req.budget, t_budget, share, req.ic.densify_share, bs.map_or(seconds_build, |b| b.seconds_total), bs.and_then(pipeline::evaluation_rate), progress)?;
         if let Some(p) = &req.ic.save {
             ic_file::save(p, &cache, scene.hash)?;
         }
@@ -282,7 +257,6 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
             mean_samples_per_record: cache.records.iter().map(|r| r.samples as f64).sum::<f64>() / cache.records.len().max(1) as f64,
             build: build_stats,
             seconds_build,
-            refine,
             improve,
             seconds_render: 0.0,
             seconds_total: 0.0,
@@ -340,7 +314,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
     if let Some(r) = ic_report.as_mut() {
         r.seconds_primary = output.stats.seconds_primary;
         r.seconds_render = output.stats.seconds_render;
-        r.seconds_total = r.seconds_build + r.improve.as_ref().map(|i| i.seconds).or(r.refine.as_ref().map(|f| f.seconds)).unwrap_or(0.0) + r.seconds_render;
+        r.seconds_total = r.seconds_build + r.improve.as_ref().map_or(0.0, |i| i.seconds) + r.seconds_render;
         r.lookups = output.stats.ic_lookups;
         r.misses = output.stats.ic_misses;
         r.reused = output.stats.ic_reused;

@@ -263,16 +263,12 @@ pub fn create_ic_with(ctx: &PtContext, view: View, bp: &BuildParams, dump: Optio
     let tg = Instant::now();
     let g = backend.gbuffer(cam, w, h)?;
     st.seconds_gbuffer = tg.elapsed().as_secs_f64();
-    let visible: Vec<bool> = g.pixels.iter().map(|p| p.hit() && ctx.scene.materials[p.material as usize].has_diffuse()).collect();
+    let visible = visible_pixels(ctx, &g);
     st.pixels_visible = visible.iter().filter(|&&v| v).count();
     let mut has_record = vec![false; (w * h) as usize];
     let seed = bp.ic.seed;
     progress.start(max_passes as u64 + 1, "ic build");
 
-    let record_at = |i: u32| -> IcRecord {
-        let px = &g.pixels[i as usize];
-        IcRecord::new(px.p(), px.n(), bp.r_min_px * px.footprint, bp.r_max_px * px.footprint)
-    };
 
     // the very first pass: geometry discontinuities
     let tp = Instant::now();
@@ -292,7 +288,7 @@ pub fn create_ic_with(ctx: &PtContext, view: View, bp: &BuildParams, dump: Optio
         has_record[i as usize] = true;
     }
     st.first_pass_records = sel.len();
-    run_insert(&mut cache, sel.iter().map(|&i| record_at(i)).collect(), &mut st, backend)?;
+    run_insert(&mut cache, sel.iter().map(|&i| record_at(&g, bp, i)).collect(), &mut st, backend)?;
     st.passes.push(PassStats { pass: 0, screen_selected: sel.len(), screen_records: sel.len(), candidates: sel.len(), seconds: tp.elapsed().as_secs_f64(), ..Default::default() });
     if let Some(d) = dump {
         dump_records(d, "records_pass0", &g, cam, &cache);
@@ -301,12 +297,7 @@ pub fn create_ic_with(ctx: &PtContext, view: View, bp: &BuildParams, dump: Optio
 
     run_passes(view, bp, backend, &mut cache, &g, &visible, &mut has_record, 0, bp.r_min_px, &mut st, dump, progress, t0)?;
     progress.finish();
-    cache.apply_gradient_fit();
-    st.records = cache.records.len();
-    st.gradient_fit_pairs = cache.gradient_fit.pairs;
-    st.seconds_total = t0.elapsed().as_secs_f64();
-    st.seconds_other = (st.seconds_total - st.seconds_evaluate - st.seconds_insert).max(0.0);
-    st.mean_samples_per_record = cache.records.iter().map(|r| r.samples as f64).sum::<f64>() / cache.records.len().max(1) as f64;
+    finish_stats(&mut cache, &mut st, 0, t0);
     Ok((cache, g, st))
 }
 
@@ -324,7 +315,7 @@ pub fn densify_with(ctx: &PtContext, view: View, bp: &BuildParams, cache: &mut I
     let tg = Instant::now();
     let g = backend.gbuffer(view.cam, w, h)?;
     st.seconds_gbuffer = tg.elapsed().as_secs_f64();
-    let visible: Vec<bool> = g.pixels.iter().map(|p| p.hit() && ctx.scene.materials[p.material as usize].has_diffuse()).collect();
+    let visible = visible_pixels(ctx, &g);
     st.pixels_visible = visible.iter().filter(|&&v| v).count();
     cache.params.kappa = kappa;
     cache.octree = super::octree::Octree::build(&cache.records, kappa);
@@ -338,12 +329,7 @@ pub fn densify_with(ctx: &PtContext, view: View, bp: &BuildParams, cache: &mut I
     fill_coverage(bp, backend, cache, &g, &visible, &mut has_record, pass_base, spacing_px, &mut st)?;
     run_passes(view, bp, backend, cache, &g, &visible, &mut has_record, pass_base, spacing_px, &mut st, None, progress, t0)?;
     progress.finish();
-    cache.apply_gradient_fit();
-    st.records = cache.records.len() - before;
-    st.gradient_fit_pairs = cache.gradient_fit.pairs;
-    st.seconds_total = t0.elapsed().as_secs_f64();
-    st.seconds_other = (st.seconds_total - st.seconds_evaluate - st.seconds_insert).max(0.0);
-    st.mean_samples_per_record = cache.records.iter().map(|r| r.samples as f64).sum::<f64>() / cache.records.len().max(1) as f64;
+    finish_stats(cache, &mut st, before, t0);
     Ok(st)
 }
 
@@ -389,14 +375,7 @@ fn fill_coverage(bp: &BuildParams, backend: &dyn IcBackend, cache: &mut Irradian
         for &i in &sel {
             has_record[i as usize] = true;
         }
-        let batch: Vec<IcRecord> = sel
-            .iter()
-            .map(|&i| {
-                let px = &g.pixels[i as usize];
-                IcRecord::new(px.p(), px.n(), bp.r_min_px * px.footprint, bp.r_max_px * px.footprint)
-            })
-            .collect();
-        run_insert(cache, batch, st, backend)?;
+        run_insert(cache, sel.iter().map(|&i| record_at(g, bp, i)).collect(), st, backend)?;
         st.passes.push(PassStats { pass: pass_base + 100 + round as u32, screen_selected: sel.len(), screen_records: sel.len(), candidates: sel.len(), seconds: tp.elapsed().as_secs_f64(), ..Default::default() });
     }
     Ok(())
@@ -413,6 +392,28 @@ fn far_from_records(cache: &IrradianceCache, g: &GBuffer, sel: Vec<u32>, spacing
             !near
         })
         .collect()
+}
+
+/// A record at build pixel `i`: its hit, with the radius bounds in its footprints.
+fn record_at(g: &GBuffer, bp: &BuildParams, i: u32) -> IcRecord {
+    let px = &g.pixels[i as usize];
+    IcRecord::new(px.p(), px.n(), bp.r_min_px * px.footprint, bp.r_max_px * px.footprint)
+}
+
+/// The pixels the cache serves: a primary hit on a material with a diffuse lobe.
+fn visible_pixels(ctx: &PtContext, g: &GBuffer) -> Vec<bool> {
+    g.pixels.iter().map(|p| p.hit() && ctx.scene.materials[p.material as usize].has_diffuse()).collect()
+}
+
+/// The end of a build or densification (started at `t0`, with `before` records): the translational scale fitted,
+/// the records added, the time split, the mean rays per record.
+fn finish_stats(cache: &mut IrradianceCache, st: &mut BuildStats, before: usize, t0: Instant) {
+    cache.apply_gradient_fit();
+    st.records = cache.records.len() - before;
+    st.gradient_fit_pairs = cache.gradient_fit.pairs;
+    st.seconds_total = t0.elapsed().as_secs_f64();
+    st.seconds_other = (st.seconds_total - st.seconds_evaluate - st.seconds_insert).max(0.0);
+    st.mean_samples_per_record = super::refine::mean_samples(cache);
 }
 
 /// The build's insertion of one batch on `backend`, its time and counts added to `st`.
@@ -440,10 +441,6 @@ fn run_passes(view: View, bp: &BuildParams, backend: &dyn IcBackend, cache: &mut
     let (w, h) = (g.width, g.height);
     let (max_passes, min_candidates) = bp.pass_rule(view.width, view.height);
     let seed = bp.ic.seed;
-    let record_at = |i: u32| -> IcRecord {
-        let px = &g.pixels[i as usize];
-        IcRecord::new(px.p(), px.n(), bp.r_min_px * px.footprint, bp.r_max_px * px.footprint)
-    };
     // the previous pass's interpolation, and the records whose lookups changed since (new ones, and old ones whose
     // radius neighbour clamping lowered, with their old, larger support): only pixels inside one of those supports
     // are looked up again (the rest would sum the same records again)
@@ -488,7 +485,7 @@ fn run_passes(view: View, bp: &BuildParams, backend: &dyn IcBackend, cache: &mut
             has_record[i as usize] = true;
         }
         let screen_records = sel.len();
-        run_insert(cache, sel.iter().map(|&i| record_at(i)).collect(), st, backend)?;
+        run_insert(cache, sel.iter().map(|&i| record_at(g, bp, i)).collect(), st, backend)?;
         // world-space stage
         let tw = Instant::now();
         let wo = backend.world(cache, View { cam, width: w, height: h }, &bp.world, PassKey { seed, pass })?;
