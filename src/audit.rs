@@ -81,11 +81,13 @@ pub struct IcRung {
     /// with `time`: the share of the refinement's time densification may take (as `render --ic-densify`; None: the
     /// CLI's default)
     pub densify: Option<f32>,
+    /// with `time`: the final gather's path-traced bounces (as `render --ic-gather`; None: the CLI's default)
+    pub gather: Option<u32>,
 }
 
 impl IcRung {
     pub fn new(accuracy: f32, spp: u32) -> IcRung {
-        IcRung { accuracy, spp, rays: None, scale: None, kappa: None, refine: None, time: None, densify: None }
+        IcRung { accuracy, spp, rays: None, scale: None, kappa: None, refine: None, time: None, densify: None, gather: None }
     }
     /// `--ic tT`: the default render with `--time T`
     pub fn timed(seconds: f32) -> IcRung {
@@ -93,7 +95,7 @@ impl IcRung {
     }
     /// the refinement share this rung runs with
     pub fn refine_share(&self) -> f32 {
-        self.refine.unwrap_or(irrcache_reference::ic::refine::REFINE_SHARE)
+        self.refine.unwrap_or(irrcache_reference::ic::refine::refine_share_for(self.gather.unwrap_or(0)))
     }
     /// how many of ACC, SPP, RAYS, SCALE, KAPPA, REFINE the rung writes: up to its last field that is set (the ones
     /// before it written empty or null)
@@ -114,10 +116,11 @@ impl IcRung {
     pub fn label(&self) -> String {
         if let Some(t) = self.time {
             let f = |x: Option<f32>| x.map(|v| v.to_string()).unwrap_or_default();
-            return match (self.refine, self.densify) {
-                (None, None) => format!("t{t}"),
-                (r, None) => format!("t{t}:{}", f(r)),
-                (r, d) => format!("t{t}:{}:{}", f(r), f(d)),
+            return match (self.refine, self.densify, self.gather) {
+                (None, None, None) => format!("t{t}"),
+                (r, None, None) => format!("t{t}:{}", f(r)),
+                (r, d, None) => format!("t{t}:{}:{}", f(r), f(d)),
+                (r, d, g) => format!("t{t}:{}:{}:{}", f(r), f(d), g.map(|v| v.to_string()).unwrap_or_default()),
             };
         }
         let opt = |x: Option<String>| format!(":{}", x.unwrap_or_default());
@@ -588,7 +591,7 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             }
             images.push((format!("pt {spp} spp"), secs, img));
         }
-        if let Rung::Ic(rung @ IcRung { accuracy: acc, spp, rays, scale, kappa, refine, time, densify }) = job {
+        if let Rung::Ic(rung @ IcRung { accuracy: acc, spp, rays, scale, kappa, refine, time, densify, gather }) = job {
             let rays_note = rays.map(|r| format!(", {r} rays")).unwrap_or_default() + &scale.map(|x| format!(", built at {x}×")).unwrap_or_default() + &kappa.map(|k| format!(", κ {k}")).unwrap_or_default() + &refine.map(|k| format!(", refine {k}")).unwrap_or_default();
             steps.next(match time {
                 Some(t) => format!("{}: IC, time {t} s", scene.name),
@@ -608,12 +611,15 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             if let Some(k) = kappa {
                 bp.ic.kappa = k;
             }
+            if let Some(g) = gather {
+                bp.ic.gather = g;
+            }
             if let Some(t) = time {
                 bp = pipeline::build_params_for(&bp, Budget::Time { seconds: t as f64, max_spp: spp });
             }
             let t = Instant::now();
             let t_start = t;
-            let dump = out.join(format!("dump-{name}-ic{acc}{}{}{}{}", rays.map(|r| format!("-r{r}")).unwrap_or_default(), scale.map(|x| format!("-s{x}")).unwrap_or_default(), kappa.map(|k| format!("-k{k}")).unwrap_or_default(), time.map(|k| format!("-t{k}")).unwrap_or_default() + &refine.map(|k| format!("-f{k}")).unwrap_or_default() + &densify.map(|k| format!("-d{k}")).unwrap_or_default()));
+            let dump = out.join(format!("dump-{name}-ic{acc}{}{}{}{}", rays.map(|r| format!("-r{r}")).unwrap_or_default(), scale.map(|x| format!("-s{x}")).unwrap_or_default(), kappa.map(|k| format!("-k{k}")).unwrap_or_default(), time.map(|k| format!("-t{k}")).unwrap_or_default() + &refine.map(|k| format!("-f{k}")).unwrap_or_default() + &densify.map(|k| format!("-d{k}")).unwrap_or_default() + &gather.map(|k| format!("-g{k}")).unwrap_or_default()));
             let before = gpu.map(|g| g.stage_seconds.lock().unwrap().clone());
             // the build and the final render on the audit's device (GPU: every stage but insertion)
             let (mut cache, _g, st) = pipeline::build_cache(dev, &ctx, View::new(&cam, w, h), &bp, Some(&dump), progress)?;
@@ -639,7 +645,7 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             });
             let (pl, ps, fl, rm, eh, ep) = score(&r.image, &reference)?;
             let setting = match time {
-                Some(t) => format!("time {t} s{}{}", refine.map(|r| format!(", refine {r}")).unwrap_or_default(), densify.map(|d| format!(", densify {d}")).unwrap_or_default()),
+                Some(t) => format!("time {t} s{}{}{}", refine.map(|r| format!(", refine {r}")).unwrap_or_default(), densify.map(|d| format!(", densify {d}")).unwrap_or_default(), gather.map(|g| format!(", gather {g}")).unwrap_or_default()),
                 None => format!("accuracy {acc}, {spp} spp{rays_note}"),
             };
             crate::report::write_views(out, &scene.name, "ic", &setting, &r.image, &reference)?;

@@ -260,6 +260,11 @@ pub struct IcArgs {
     /// holds the sky's light: far less noise under a sky, a small bias where it is seen through an opening)
     #[arg(long)]
     pub ic_no_environment: bool,
+    /// final gather: path trace N diffuse bounces, then read the cache (0: the cache at the first diffuse vertex,
+    /// the paper's); the records hold the bounces left, so the image sums the same light. Its error is the
+    /// gather's noise, which --denoise removes; N below --max-diffuse-bounces
+    #[arg(long, default_value_t = crate::reference::ic::IcParams::default().gather, value_name = "N")]
+    pub ic_gather: u32,
     /// hemisphere rays of the first evaluation round, rounded up to a power of two, at least 64 (the paper: 1024)
     #[arg(long, default_value_t = crate::reference::ic::IcParams::default().initial_rays, value_name = "N")]
     pub ic_rays: u32,
@@ -304,9 +309,10 @@ pub struct IcArgs {
     pub ic_first_thresholds: Vec<f32>,
     /// the anytime cache: this share of the time after the build goes to refining the records (every record traces
     /// more hemisphere rays, merged into its estimate; `ic/refine`), the rest to the final render; 0 to 0.9 (0: the
-    /// paper's build, then render). With --spp: share / (1 − share) × spp × pixels / records more rays per record
-    #[arg(long, default_value_t = crate::reference::ic::refine::REFINE_SHARE, value_name = "X")]
-    pub ic_refine: f32,
+    /// paper's build, then render). With --spp: share / (1 − share) × spp × pixels / records more rays per record.
+    /// Default 0.5, and 0 with --ic-gather
+    #[arg(long, value_name = "X")]
+    pub ic_refine: Option<f32>,
     /// with --time: densify the cache (κ × √2 and the build's passes again, more records where the narrower
     /// supports leave gaps) while one more densification fits in this share of the refinement's time, 0 to 0.9
     /// (0: refine the records only)
@@ -344,6 +350,7 @@ impl IcArgs {
             b.ic.translational_fit = false;
         }
         b.ic.cache_environment = !self.ic_no_environment;
+        b.ic.gather = self.ic_gather;
         b.ic.initial_rays = crate::reference::ic::record::first_round_rays(self.ic_rays);
         b.ic.max_round_rays = self.ic_max_rays.max(b.ic.initial_rays);
         b.ic.round_growth = self.ic_round_growth;
@@ -359,7 +366,7 @@ impl IcArgs {
         b.resolution_scale = self.ic_build_scale;
         b.geometry_dither.density = self.ic_first_density;
         b.geometry_dither.thresholds = self.ic_first_thresholds.clone();
-        Ok(crate::render::IcOptions { build: b, save: self.ic_save.clone(), load: self.ic_load.clone(), dump: self.dump.clone(), final_params: self.final_args.params()?, translational_scale: self.ic_translational_scale, refine_share: self.ic_refine, densify_share: self.ic_densify })
+        Ok(crate::render::IcOptions { build: b, save: self.ic_save.clone(), load: self.ic_load.clone(), dump: self.dump.clone(), final_params: self.final_args.params()?, translational_scale: self.ic_translational_scale, refine_share: self.ic_refine.unwrap_or(crate::reference::ic::refine::refine_share_for(self.ic_gather)), densify_share: self.ic_densify })
     }
 }
 
@@ -574,7 +581,13 @@ pub fn check_ranges(cli: &Cli) -> Result<()> {
             within("--ic-reuse", ic.ic_reuse, 0, 64)?;
             finite_within("--ic-reuse-min-error", ic.ic_reuse_min_error, 0.0, 1.0)?;
             finite_within("--ic-brightness", ic.ic_brightness, 0.0, 2.0)?;
-            finite_within("--ic-refine", ic.ic_refine, 0.0, 0.9)?;
+            if let Some(x) = ic.ic_refine {
+                finite_within("--ic-refine", x, 0.0, 0.9)?;
+            }
+            if ic.ic_gather > 0 && ic.ic_gather >= a.max_diffuse_bounces {
+                bail!("--ic-gather {} must be below --max-diffuse-bounces {}", ic.ic_gather, a.max_diffuse_bounces);
+            }
+            within("--ic-gather", ic.ic_gather, 0, crate::reference::ic::record::MAX_GATHER)?;
             finite_within("--ic-densify", ic.ic_densify, 0.0, 0.9)?;
             above("--ic-world-paths", ic.ic_world_paths as f64, 0.0, 64.0)?;
             above("--ic-build-scale", ic.ic_build_scale as f64, 0.0, 1.0)?;
@@ -641,10 +654,10 @@ pub fn parse_crop(s: &str) -> Result<crate::reference::pt::Window> {
 
 /// The irradiance-cache build flags a `render` command line sets: with `--ic-load` nothing is built, so these are
 /// ignored (and said to be).
-pub const IC_BUILD_FLAGS: [&str; 24] = [
+pub const IC_BUILD_FLAGS: [&str; 25] = [
     "ic_accuracy", "ic_max_passes", "ic_min_candidates", "ic_kappa", "ic_radius_scale", "ic_min_spacing", "ic_max_spacing",
     "ic_clamp_k", "ic_clamp_angle", "ic_neighbour_clamping", "ic_no_gradients", "ic_no_translational_gradient", "ic_no_environment", "ic_rays", "ic_max_rays", "ic_round_growth", "ic_error_floor", "ic_reuse", "ic_reuse_min_error", "ic_brightness", "ic_world_paths", "ic_build_scale",
-    "ic_first_density", "ic_first_thresholds",
+    "ic_first_density", "ic_first_thresholds", "ic_gather",
 ];
 
 pub fn build_flags_given(render: &clap::ArgMatches) -> Vec<String> {
@@ -676,7 +689,8 @@ pub fn parse_ic_ladder(v: &[String]) -> Result<Vec<crate::audit::IcRung>> {
     v.iter()
         .map(|x| {
             // tT: the default render with --time T
-            // tT[:REFINE[:DENSIFY]]: the default render with --time T (and --ic-refine, --ic-densify)
+            // tT[:REFINE[:DENSIFY[:GATHER]]]: the default render with --time T (and --ic-refine, --ic-densify,
+            // --ic-gather)
             if let Some(t) = x.strip_prefix('t') {
                 let mut f = t.split(':');
                 let t: f32 = f.next().unwrap_or("").parse().with_context(|| format!("--ic {x}: tT takes a time in seconds, e.g. t8"))?;
@@ -692,10 +706,18 @@ pub fn parse_ic_ladder(v: &[String]) -> Result<Vec<crate::audit::IcRung>> {
                     }
                 };
                 let (refine, densify) = (share("refine")?, share("densify")?);
+                let gather = match f.next() {
+                    None | Some("") => None,
+                    Some(v) => {
+                        let g: u32 = v.parse().with_context(|| format!("--ic {x}: gather"))?;
+                        within("--ic gather", g, 0, crate::reference::pt::PtParams::default().max_diffuse_bounces.saturating_sub(1))?;
+                        Some(g)
+                    }
+                };
                 if f.next().is_some() {
-                    bail!("--ic {x}: expected tT[:REFINE[:DENSIFY]], e.g. t8 or t8:0.5:0");
+                    bail!("--ic {x}: expected tT[:REFINE[:DENSIFY[:GATHER]]], e.g. t8, t8:0.5:0 or t8:::1");
                 }
-                return Ok(crate::audit::IcRung { refine, densify, ..crate::audit::IcRung::timed(t) });
+                return Ok(crate::audit::IcRung { refine, densify, gather, ..crate::audit::IcRung::timed(t) });
             }
             let mut it = x.split(':');
             let (Some(acc), Some(spp)) = (it.next(), it.next()) else { bail!("--ic {x}: expected {FORM}") };
@@ -736,7 +758,7 @@ pub fn parse_ic_ladder(v: &[String]) -> Result<Vec<crate::audit::IcRung>> {
             if it.next().is_some() {
                 bail!("--ic {x}: expected {FORM}");
             }
-            Ok(crate::audit::IcRung { accuracy: acc, spp, rays, scale, kappa, refine, time: None, densify: None })
+            Ok(crate::audit::IcRung { accuracy: acc, spp, rays, scale, kappa, refine, time: None, densify: None, gather: None })
         })
         .collect()
 }

@@ -153,7 +153,7 @@ pub fn improve_for_budget(dev: Device, ctx: &PtContext, view: View, bp: &BuildPa
 pub fn build_params_for(bp: &BuildParams, budget: Budget) -> BuildParams {
     let mut b = bp.clone();
     if let Budget::Time { seconds, .. } = budget {
-        b.max_seconds = b.max_seconds.or(Some(irrcache_reference::ic::build::TIME_BUILD_SHARE * seconds));
+        b.max_seconds = b.max_seconds.or(Some(irrcache_reference::ic::build::time_build_share(b.ic.gather) * seconds));
     }
     b
 }

@@ -234,6 +234,9 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
                     c.params.translational_scale = s;
                     c.params.translational_fit = false;
                 }
+                if c.params.gather > 0 && c.params.gather >= req.params.max_diffuse_bounces {
+                    bail!("{}: a final gather of {} bounces, and --max-diffuse-bounces is {}: the cache would add light the path tracer leaves out", p.display(), c.params.gather, req.params.max_diffuse_bounces);
+                }
                 c
             }
             None => {

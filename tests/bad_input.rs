@@ -505,10 +505,14 @@ fn numeric_flags_are_range_checked() {
         ("--ic-reuse-min-error", "nan"),
         ("--ic-brightness", "2.5"),
         ("--ic-brightness", "nan"),
+        ("--ic-refine", "0.95"),
+        // a gather as deep as the path tracer's bounces would add light the reference leaves out
+        ("--ic-gather", "2"),
     ] {
         cli_refuses(&["render", "--method", "ic", flag, v, "-q", "-o", o], &[flag]);
     }
     cli_refuses(&["audit", "--ic-brightness", "inf", "--out", t.path().join("audit").to_str().unwrap()], &["--ic-brightness"]);
+    cli_refuses(&["audit", "--ic", "t1:::2", "--out", t.path().join("audit").to_str().unwrap()], &["--ic gather"]);
     cli_refuses(&["--threads", "0", "render", "-q", "-o", o], &["--threads"]);
     cli_refuses(&["bench", "rays", "--width", "0"], &["--width 0"]);
     cli_refuses(&["bench", "rays", "--width", "100000", "--height", "100000"], &["--width 100000"]);

@@ -39,6 +39,8 @@ pub struct GpuFinal<'a> {
     pub cache: &'a GpuCache,
     pub primary: Option<&'a wgpu::Buffer>,
     pub light_samples: u32,
+    /// diffuse bounces path traced before the cache is read (`IcParams::gather`)
+    pub gather: u32,
 }
 
 pub struct GpuRender {
@@ -80,6 +82,7 @@ pub fn pt_with_cache(ctx: &GpuContext, gs: &GpuScene, fin: Option<&GpuFinal>, vi
         stratified: params.stratified as u32,
         // the CPU's rule (PtContext::final_nee_only_last; per vertex, nee_alone_ok in lib/lights.wgsl)
         nee_only_last: fin.is_some() as u32,
+        gather: fin.map_or(0, |f| f.gather),
         ..Default::default()
     };
     let pb = uniform(ctx, "pt params", &gp);

@@ -87,7 +87,9 @@ pub struct GpuPtParams {
     pub stratified: u32,
     /// 1: the IC final render's last path vertices lit by NEE alone (`PtContext::final_nee_only_last`)
     pub nee_only_last: u32,
-    pub _pad1: u32,
+    /// diffuse bounces path traced before the cache is read (`IcParams::gather`); in `ic/evaluate`, the records'
+    /// hemisphere paths start this many bounces deeper
+    pub gather: u32,
     pub _pad2: u32,
 }
 
@@ -279,7 +281,7 @@ pub fn fields() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
         t!("Punctual", GpuPunctual, [v => "v", _pad0 => "_pad0", c => "c", _pad1 => "_pad1"]),
         t!("SceneInfo", GpuSceneInfo, [environment => "environment", n_lights => "n_lights", scene_radius => "scene_radius", n_suns => "n_suns", env_light => "env_light", n_tris => "n_tris", area_center => "area_center", area_radius => "area_radius"]),
         t!("Camera", GpuCamera, [position => "position", tan_half_fov => "tan_half_fov", right => "right", width => "width", up => "up", height => "height", forward => "forward", _pad => "_pad"]),
-        t!("PtParams", GpuPtParams, [seed => "seed", max_diffuse_bounces => "max_diffuse_bounces", max_depth => "max_depth", rr_start => "rr_start", sample_begin => "sample_begin", sample_count => "sample_count", light_samples => "light_samples", primary => "primary", stratified => "stratified", nee_only_last => "nee_only_last", _pad1 => "_pad1", _pad2 => "_pad2"]),
+        t!("PtParams", GpuPtParams, [seed => "seed", max_diffuse_bounces => "max_diffuse_bounces", max_depth => "max_depth", rr_start => "rr_start", sample_begin => "sample_begin", sample_count => "sample_count", light_samples => "light_samples", primary => "primary", stratified => "stratified", nee_only_last => "nee_only_last", gather => "gather", _pad2 => "_pad2"]),
         t!("RayIn", GpuRay, [origin => "origin", tmin => "tmin", dir => "dir", tmax => "tmax"]),
         t!("HitOut", GpuHit, [t => "t", prim => "prim", occluded => "occluded", _pad => "_pad"]),
         t!("IcRecord", IcRecord, [pos => "pos", radius => "radius", normal => "normal", r_unclamped => "r_unclamped", e => "e", r_min => "r_min", grad_t => "grad_t", grad_r => "grad_r", r_max => "r_max", samples => "samples", hmd => "hmd", error => "error"]),

@@ -273,12 +273,13 @@ impl PtContext<'_> {
             }
             let origin = offset_ray_origin(sh.p, ng);
 
-            // the IC final render: cached indirect diffuse at the first diffuse vertex, from the pixel's own
-            // interpolation (ic/primary) where the primary hit is on its surface, else from an octree lookup
+            // the IC final render: cached indirect diffuse at the first diffuse vertex (or, gathering, after
+            // `IcParams::gather` path-traced diffuse bounces), from the pixel's own interpolation (ic/primary)
+            // where the primary hit is on its surface, else from an octree lookup
             let mut cached_e = None;
             let mut n_light = 1u32;
             if let Some(fc) = self.cache {
-                if diffuse_bounces == 0 && bsdf.has_diffuse() {
+                if diffuse_bounces == fc.cache.params.gather && bsdf.has_diffuse() {
                     let reuse = match (depth, start.pixel, fc.primary) {
                         (0, Some(px), Some(pr)) => {
                             let i = match fc.window {

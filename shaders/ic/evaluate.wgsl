@@ -73,7 +73,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         let cell = bitcast<u32>(dv.w);
         let rid = ray_ids[r];
         let dir = to_world(frame, d);
-        let res = trace_path(origin, dir, eval.tmin0, rng_new(eval.seed, id, eval.ray_base + rid), 1u, eval.count_first_emission != 0u, eval.count_first_env != 0u, NO_HIT, true, true);
+        let res = trace_path(origin, dir, eval.tmin0, rng_new(eval.seed, id, eval.ray_base + rid), 1u + pt_params.gather, eval.count_first_emission != 0u, eval.count_first_env != 0u, NO_HIT, true, true);
         if (eval.keep_paths != 0u) {
             // as evaluate.rs keeps them: a Lambertian hit past the self-hit distance, an escape, else the record's own
             var s = ReuseSample(vec3<f32>(0.0), REUSE_NONE, vec3<f32>(0.0), 0u, vec3<f32>(0.0), 0u, res.l, 0u);

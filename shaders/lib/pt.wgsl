@@ -110,11 +110,12 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
         let origin = offset_ray_origin(sh.p, ng);
 
         // the IC final render: the pixel's interpolation (ic/primary) or an octree lookup, before NEE (a cached
-        // vertex takes pt_params.light_samples light samples)
+        // vertex takes pt_params.light_samples light samples), at the first diffuse vertex or, gathering, after
+        // pt_params.gather path-traced diffuse bounces
         var cached = false;
         var cached_e = vec3<f32>(0.0);
         var n_light = 1u;
-        if (cache_info.enabled != 0u && bounces == 0u && bsdf_has_diffuse(bsdf)) {
+        if (cache_info.enabled != 0u && bounces == pt_params.gather && bsdf_has_diffuse(bsdf)) {
             var reuse = vec4<f32>(0.0);
             if (depth == 0u && pixel != NO_HIT) {
                 reuse = primary_reuse(pixel, hit.prim, sh.p, ng);

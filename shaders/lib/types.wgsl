@@ -87,7 +87,8 @@ struct PtParams {          // gpu::types::GpuPtParams (uniform)
     primary: u32,
     stratified: u32,
     nee_only_last: u32,    // 1: the IC final render's last vertices lit by NEE alone (PtContext::final_nee_only_last)
-    _pad1: u32,
+    gather: u32,           // diffuse bounces path traced before the cache is read (IcParams::gather); ic/evaluate: the
+                           // hemisphere paths start this many bounces deeper
     _pad2: u32,
 }
 

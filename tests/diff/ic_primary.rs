@@ -69,7 +69,7 @@ fn final_render_of(file: &str, env: Option<[f32; 3]>, primary: bool, light_sampl
     let gs = GpuScene::upload(&ctx, &s).unwrap();
     let gc = stages::GpuCache::upload(&ctx, Some(&cache)).unwrap();
     let gp = if primary { Some(stages::ic_primary(&ctx, &gs, &gc, &cam, w, h).unwrap()) } else { None };
-    let fin = stages::GpuFinal { cache: &gc, primary: gp.as_ref(), light_samples };
+    let fin = stages::GpuFinal { cache: &gc, primary: gp.as_ref(), light_samples, gather: cache.params.gather };
     let gpu = stages::pt_with_cache(&ctx, &gs, Some(&fin), View::new(&cam, w, h), &params, 1, None).unwrap();
     let close = cpu.image.data.iter().zip(&gpu.image.data).filter(|(a, b)| (**a - **b).abs().max_element() <= 1e-3 * a.max_element().max(1e-2)).count();
     eprintln!(
@@ -146,4 +146,45 @@ fn the_final_render_fronts_take_one_light_sample_for_a_lone_sun_on_both_backends
         assert_eq!(rays[0], rays[1], "env {env:?}: 4 light samples of a lone sun cast more shadow rays than 1");
         assert!(rays[0].0 > 0, "the sun reaches some cached vertices");
     }
+}
+
+/// The final gather on the GPU (`IcParams::gather` = 1): the records evaluated one bounce deeper (`ic/evaluate`,
+/// through a refinement generation on both backends) and the final render reading the cache at secondary
+/// vertices, sample for sample against the CPU at 1 spp; the gather must change both (not a no-op).
+#[test]
+fn a_final_gather_matches_the_cpu() {
+    use irrcache::reference::{
+        ic::{backend::CpuBackend, refine::refine_generation},
+        pt::{self, FinalCache, PtContext},
+    };
+    let Some(ctx) = gpu() else { return };
+    let (w, h) = (24, 24);
+    let (s, c, l, cam, mut cache) = small_cache("cornell-box/cornell-box.gltf", None, 5, w, h);
+    let params = PtParams { seed: 5, ..Default::default() };
+    let pctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params, cache: None };
+    let gs = GpuScene::upload(&ctx, &s).unwrap();
+    let before = cache.records.clone();
+    let mut paper = cache.clone();
+    refine_generation(&mut paper, &CpuBackend(&pctx), 1, 256).unwrap();
+    cache.params.gather = 1;
+    let (mut cpu_c, mut gpu_c) = (cache.clone(), cache.clone());
+    refine_generation(&mut cpu_c, &CpuBackend(&pctx), 1, 256).unwrap();
+    refine_generation(&mut gpu_c, &irrcache_gpu::ic::build::GpuBackend::new(&ctx, &pctx, &gs), 1, 256).unwrap();
+    let rel = |x: f32, y: f32| (x - y).abs() / x.abs().max(1e-6);
+    let v = |r: &irrcache::reference::ic::IrradianceCache| r.records.iter().map(|x| (x.e, x.samples)).collect::<Vec<_>>();
+    common::check_stage(Stage::Evaluate, "gather-1", &v(&cpu_c), &v(&gpu_c), cpu_c.records.len() / 20, |a, b| (0..3).all(|k| rel(a.0[k], b.0[k]) <= 1e-3 || (a.0[k] - b.0[k]).abs() < 1e-5) && a.1 == b.1);
+    // one bounce fewer in the records: dimmer than the paper's refinement of the same records on the same stream
+    let lum = |r: &irrcache::reference::ic::IrradianceCache| r.records.iter().map(|x| x.e.iter().sum::<f32>() as f64).sum::<f64>();
+    assert!(lum(&cpu_c) < 0.98 * lum(&paper), "gathered records {} against {} (records before: {})", lum(&cpu_c), lum(&paper), before.len());
+    let fc = FinalCache { cache: &cpu_c, primary: None, light_samples: 1, window: None };
+    let cpu = pt::render(&PtContext { cache: Some(fc), ..pctx }, &cam, w, h, Budget::Spp(1), &());
+    let gc = stages::GpuCache::upload(&ctx, Some(&cpu_c)).unwrap();
+    let fin = stages::GpuFinal { cache: &gc, primary: None, light_samples: 1, gather: 1 };
+    let gpu = stages::pt_with_cache(&ctx, &gs, Some(&fin), View::new(&cam, w, h), &params, 1, None).unwrap();
+    let close = cpu.image.data.iter().zip(&gpu.image.data).filter(|(a, b)| (**a - **b).abs().max_element() <= 1e-3 * a.max_element().max(1e-2)).count();
+    eprintln!("gathered final render: {close} of {} pixels within 1e-3; lookups cpu {} gpu {}, misses cpu {} gpu {}", w * h, cpu.stats.ic_lookups, gpu.stats.ic_lookups, cpu.stats.ic_misses, gpu.stats.ic_misses);
+    assert!(close * 100 >= 99 * (w * h) as usize, "only {close} of {} pixels agree", w * h);
+    assert!((cpu.stats.ic_lookups as i64 - gpu.stats.ic_lookups as i64).abs() <= 2, "the same vertices look the cache up");
+    // lookups at secondary vertices only: at most one per camera path, and none served by ic/primary
+    assert!(cpu.stats.ic_lookups > 0 && cpu.stats.ic_lookups <= (w * h) as u64 && cpu.stats.ic_reused == 0 && gpu.stats.ic_reused == 0, "{} lookups", cpu.stats.ic_lookups);
 }

@@ -105,7 +105,9 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
     let pc = ctx.pipeline("ic/evaluate.wgsl", "converge")?;
     let pk = ctx.pipeline("ic/evaluate.wgsl", "compact")?;
     let sorter = crate::sort::Sorter::new(ctx, LABEL)?;
-    let gp = GpuPtParams { seed: 0, max_diffuse_bounces: pt.max_diffuse_bounces, max_depth: pt.max_depth, rr_start: pt.rr_start, stratified: pt.stratified as u32, ..Default::default() };
+    // (the records' hemisphere paths start `gather` bounces deeper: ic::evaluate's PathStart)
+    let gather = if content == Content::Indirect { params.gather } else { 0 };
+    let gp = GpuPtParams { seed: 0, max_diffuse_bounces: pt.max_diffuse_bounces, max_depth: pt.max_depth, rr_start: pt.rr_start, stratified: pt.stratified as u32, gather, ..Default::default() };
     let pb = uniform(ctx, "pt params", &gp);
     let rec_b = storage(ctx, "records", records, rw())?;
     let none = GpuCache::upload(ctx, None)?;

@@ -32,9 +32,10 @@ pub fn ic_final_render(ctx: &GpuContext, gs: &GpuScene, cache: &IrradianceCache,
     let (cam, w, h) = (view.cam, view.width, view.height);
     let gc = GpuCache::upload(ctx, Some(cache))?;
     let t = Instant::now();
-    let primary = if fp.primary { Some(ic_primary(ctx, gs, &gc, cam, w, h)?) } else { None };
+    // (a final gather reads the cache at no primary hit)
+    let primary = if fp.primary && cache.params.gather == 0 { Some(ic_primary(ctx, gs, &gc, cam, w, h)?) } else { None };
     let seconds_primary = t.elapsed().as_secs_f64();
-    let fin = GpuFinal { cache: &gc, primary: primary.as_ref(), light_samples: gs.cached_light_samples(fp.light_samples, cache.params.cache_environment) };
+    let fin = GpuFinal { cache: &gc, primary: primary.as_ref(), light_samples: gs.cached_light_samples(fp.light_samples, cache.params.cache_environment), gather: cache.params.gather };
     let mut r = pt_with_cache(ctx, gs, Some(&fin), view, params, spp, seconds)?;
     r.stats.seconds_primary = seconds_primary;
     Ok(r)

@@ -54,6 +54,20 @@ pub struct BuildParams {
 /// Under a time budget T the build's passes stop by `TIME_BUILD_SHARE` × T (`BuildParams::max_seconds`).
 pub const TIME_BUILD_SHARE: f64 = 0.5;
 
+/// ... and by `GATHER_BUILD_SHARE` × T for a final gather, whose image gains from every final-render sample and
+/// whose records' errors are averaged over a hemisphere. Sponza 256 px, gather 1 + OIDN, at --time 4: 0.5 gave
+/// 39.5 dB, FLIP 0.0474; 0.25 gave 40.7 dB, 0.0431; 0.12 gave 40.3 dB, 0.0448 (at --time 16 the build ends first)
+pub const GATHER_BUILD_SHARE: f64 = 0.25;
+
+/// The build's share of a time budget for a cache read after `gather` path-traced bounces.
+pub fn time_build_share(gather: u32) -> f64 {
+    if gather > 0 {
+        GATHER_BUILD_SHARE
+    } else {
+        TIME_BUILD_SHARE
+    }
+}
+
 fn default_resolution_scale() -> f32 {
     1.0
 }

@@ -186,7 +186,7 @@ fn evaluate_rounds(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, par
     // the last vertex of a hemisphere path is lit by NEE alone where no area light nearby makes that heavy-tailed
     // (Lights::nee_alone_ok): one closest-hit ray fewer per hemisphere ray (the GPU stage passes the same `true`)
     let start = match content {
-        Content::Indirect => PathStart { diffuse_bounces: 1, count_first_emission: false, count_first_environment: params.cache_environment, pixel: None, nee_only_last: true, stratified: true },
+        Content::Indirect => PathStart { diffuse_bounces: 1 + params.gather, count_first_emission: false, count_first_environment: params.cache_environment, pixel: None, nee_only_last: true, stratified: true },
         Content::Total => PathStart { diffuse_bounces: 1, count_first_emission: true, count_first_environment: true, pixel: None, nee_only_last: true, stratified: true },
     };
     let seed = stream_seed(params.seed);

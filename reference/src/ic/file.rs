@@ -5,7 +5,7 @@
 //! (non-finite position, irradiance or gradient, a normal that is not unit length, a radius that is not positive
 //! and finite, a translational gradient above the bound the build enforces) is refused with a named error.
 use super::cache::IrradianceCache;
-use super::record::{IcParams, IcRecord};
+use super::record::{IcParams, IcRecord, MAX_GATHER};
 use crate::image::write_file_atomic;
 use std::path::Path;
 
@@ -121,6 +121,9 @@ fn check_params(q: &IcParams) -> Result<(), String> {
     }
     if !(q.brightness.is_finite() && (0.0..=2.0).contains(&q.brightness)) {
         return Err(format!("brightness {} is not within [0, 2]", q.brightness));
+    }
+    if q.gather > MAX_GATHER {
+        return Err(format!("gather {} is more than {MAX_GATHER} bounces", q.gather));
     }
     if !(q.min_weight.is_finite() && q.min_weight >= 0.0) {
         return Err(format!("min_weight {} is not finite and non-negative", q.min_weight));

@@ -143,9 +143,11 @@ pub fn final_render(ctx: &PtContext, cache: &IrradianceCache, fp: FinalParams, v
 pub fn final_render_window(ctx: &PtContext, cache: &IrradianceCache, fp: FinalParams, view: View, win: Window, budget: Budget, progress: &dyn Progress) -> RenderOutput {
     let (cam, w, h) = (view.cam, view.width, view.height);
     let t = std::time::Instant::now();
-    let primary = if fp.primary { primary_irradiance_window(ctx, cache, cam, w, h, win) } else { vec![] };
+    // (a final gather reads the cache at no primary hit)
+    let use_primary = fp.primary && cache.params.gather == 0;
+    let primary = if use_primary { primary_irradiance_window(ctx, cache, cam, w, h, win) } else { vec![] };
     let seconds_primary = t.elapsed().as_secs_f64();
-    let fc = FinalCache { cache, primary: fp.primary.then_some(&primary[..]), light_samples: ctx.lights.cached_light_samples(fp.light_samples, cache.params.cache_environment), window: (win != Window::full(w, h)).then_some((win, w)) };
+    let fc = FinalCache { cache, primary: use_primary.then_some(&primary[..]), light_samples: ctx.lights.cached_light_samples(fp.light_samples, cache.params.cache_environment), window: (win != Window::full(w, h)).then_some((win, w)) };
     let mut out = crate::pt::render_window(&PtContext { cache: Some(fc), ..*ctx }, cam, w, h, win, budget, progress);
     out.stats.seconds_render += seconds_primary;
     out.stats.seconds_primary = seconds_primary;

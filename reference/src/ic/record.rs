@@ -68,6 +68,8 @@ pub const REUSE_GROUP: u32 = 16;
 pub const REUSE_MIN_ERROR: f32 = 0.1;
 /// `IcParams::translational_scale` of a new build
 pub const TRANSLATIONAL_SCALE: f32 = 0.7;
+/// the most diffuse bounces a final gather may path trace before it reads the cache (`IcParams::gather`)
+pub const MAX_GATHER: u32 = 8;
 /// `IcParams::brightness` of the CLI (`--ic-brightness`)
 pub const BRIGHTNESS: f32 = 0.5;
 
@@ -106,6 +108,14 @@ pub struct IcParams {
     /// before this field hold indirect light only (serde default false)
     #[serde(default)]
     pub cache_environment: bool,
+    /// final gather: the final render path traces this many diffuse bounces before it reads the cache (0: the
+    /// paper's, the cache at the first diffuse vertex), and the records hold the light of the bounces left after
+    /// that many (their hemisphere paths start `gather` bounces deeper), so that the image sums the same bounces as
+    /// the path tracer. A gathered cache's error is averaged over a hemisphere before it reaches a pixel; what
+    /// reaches it is the gather's noise, which a denoiser removes (`render --ic-gather`). Caches written before
+    /// this field read 0
+    #[serde(default)]
+    pub gather: u32,
     /// rays per sector group: 32·k (coherent groups on the GPU)
     pub group_rays: u32,
     /// T&L quality κ: weight w = 1 − κ·max(d/R, angle term)
@@ -210,6 +220,7 @@ impl Default for IcParams {
             round_growth: default_round_growth(),
             error_floor: default_error_floor(),
             cache_environment: true,
+            gather: 0,
             group_rays: 32,
             kappa: 1.0,
             radius_scale: 0.5,

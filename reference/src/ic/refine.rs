@@ -22,6 +22,17 @@ use std::time::Instant;
 /// The CLI's share of the time after the build that refinement takes (`render --ic-refine`), the rest going to
 /// the final render (BENCHMARKS.md, "The anytime cache").
 pub const REFINE_SHARE: f32 = 0.5;
+
+/// The CLI's refinement share for a cache read after `gather` path-traced bounces: none for a final gather, whose
+/// image averages the records' noise over a hemisphere (Sponza 256 px, --time 8 and 32, gather 1 + OIDN: refine
+/// 0.2 lost 0.2–0.3 dB and FLIP 0.0002–0.0010 against 0; BENCHMARKS.md, "The final gather")
+pub fn refine_share_for(gather: u32) -> f32 {
+    if gather > 0 {
+        0.0
+    } else {
+        REFINE_SHARE
+    }
+}
 /// The share of the records each refinement generation takes, those with the largest `noise_score` (1: all). All:
 /// half (the noisiest by absolute error) took Sponza's FLIP at --time 16 from 0.0429 to 0.0444–0.0448 and left
 /// Sibenik within its noise (two interleaved pairs at 256 px; BENCHMARKS.md, "The anytime cache")
