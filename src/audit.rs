@@ -12,7 +12,7 @@ use crate::bench;
 use crate::machine::{describe, CpuClock, Machine};
 use crate::pipeline::{self, Device};
 use irrcache_reference::ic::View;
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use irrcache_reference::{
     accel::{self, CasterKind},
     ic::build::BuildParams,
@@ -365,12 +365,32 @@ pub fn time_for_flip(ladder: &[(f64, f64)], flip: f64) -> Option<f64> {
     })
 }
 
-/// Each IC run (not denoised: the default render) against the strongest baseline, the PT + OIDN ladder: the time
-/// that ladder needs for the run's PSNR and for its FLIP, both read off the ladder (log time, linear in dB or FLIP)
-/// and never extrapolated: a denoised image's error has no 1/t law. Outside the ladder the ratio is a bound.
+/// A name from a scene as Markdown text: HTML and the table's own syntax escaped, control characters shown
+/// escaped (report.md is rendered by whatever opens it).
+fn md(s: &str) -> String {
+    let mut o = String::new();
+    for c in irrcache_reference::files::printable(s).chars() {
+        match c {
+            '<' => o.push_str("&lt;"),
+            '>' => o.push_str("&gt;"),
+            '&' => o.push_str("&amp;"),
+            '|' | '*' | '_' | '`' | '[' | ']' | '\\' | '#' => {
+                o.push('\\');
+                o.push(c);
+            }
+            _ => o.push(c),
+        }
+    }
+    o
+}
+
+/// Each IC run (not denoised: the default render; and a final gather's denoised image, the way it is meant to be
+/// used) against the strongest baseline, the PT + OIDN ladder: the time that ladder needs for the run's PSNR and
+/// for its FLIP, both read off the ladder (log time, linear in dB or FLIP) and never extrapolated: a denoised
+/// image's error has no 1/t law. Outside the ladder the ratio is a bound.
 pub fn vs_denoised_table(runs: &[Run]) -> String {
     let ladder: Vec<&Run> = runs.iter().filter(|r| r.method == "pt+oidn").collect();
-    let ic: Vec<&Run> = runs.iter().filter(|r| r.method == "ic").collect();
+    let ic: Vec<&Run> = runs.iter().filter(|r| r.method == "ic" || (r.method == "ic+oidn" && r.setting.contains("gather"))).collect();
     if ladder.len() < 2 || ic.is_empty() {
         return String::new();
     }
@@ -395,7 +415,8 @@ pub fn vs_denoised_table(runs: &[Run]) -> String {
         let tf = time_for_flip(&flip_ladder, r.flip);
         let (c, d) = cell(tf, r.flip < f_lo, r.flip > f_hi, r.seconds);
         let bias = r.bias.map(|b| format!("{:+.2} %", 100.0 * b)).unwrap_or_default();
-        s.push_str(&format!("| {} | {:.3} | {:.2} | {:.4} | {bias} | {a} | {b} | {c} | {d} |\n", r.setting, r.seconds, r.psnr_linear, r.flip));
+        let label = if r.method == "ic+oidn" { format!("{} + OIDN", r.setting) } else { r.setting.clone() };
+        s.push_str(&format!("| {label} | {:.3} | {:.2} | {:.4} | {bias} | {a} | {b} | {c} | {d} |\n", r.seconds, r.psnr_linear, r.flip));
     }
     s
 }
@@ -414,7 +435,11 @@ mod tests {
         assert!(t.contains("| ic 1 | 1.000 | 35.00 | 0.0750 | +0.25 % | 2.00 | 2.00× | 2.00 | 2.00× |"), "{t}");
         // above the ladder's PSNR: a lower bound; worse than its first FLIP: an upper bound
         assert!(t.contains("| ic 2 | 2.000 | 45.00 | 0.2000 |  | > 4.00 | > 2.00× | < 1.00 | < 0.50× |"), "{t}");
-        assert!(!t.contains("ic+oidn"), "only the plain IC runs: {t}");
+        assert!(!t.contains("ic+oidn"), "only the plain IC runs, and a gather's denoised one: {t}");
+        let mut g = run("ic+oidn", 1.0, 35.0, 0.075);
+        g.setting = "time 1 s, gather 1".into();
+        runs.push(g);
+        assert!(vs_denoised_table(&runs).contains("| time 1 s, gather 1 + OIDN | 1.000 | 35.00 | 0.0750 |  | 2.00 | 2.00× |"), "a gather's denoised image is compared");
         assert_eq!(vs_denoised_table(&runs[..1]), "", "no ladder, no table");
     }
 
@@ -780,7 +805,14 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
         let dump = out.join(format!("dump-{name}-ic{acc}"));
         if let Some(last) = std::fs::read_dir(&dump).ok().and_then(|d| d.flatten().map(|e| e.file_name().to_string_lossy().into_owned()).filter(|n| n.starts_with("records_pass")).max_by_key(|n| n.trim_start_matches("records_pass").trim_end_matches(".png").parse::<u32>().unwrap_or(0))) {
             let f = format!("fig5-records-{name}.png");
-            std::fs::copy(dump.join(&last), out.join(&f)).context("copying the record positions")?;
+            // read as a regular file (a planted link to a device or a FIFO is refused) and written by the one
+            // temporary-then-rename writer
+            let src = dump.join(&last);
+            if !std::fs::symlink_metadata(&src).is_ok_and(|m| m.file_type().is_file()) {
+                bail!("{}: not a regular file the build wrote (a link or something planted); refusing to copy it into the report", src.display());
+            }
+            let bytes = irrcache_reference::files::read_regular(&src, irrcache_reference::files::memory_limit()).map_err(|e| anyhow::anyhow!("{}: {e}", src.display()))?;
+            irrcache_reference::image::write_file_atomic(&out.join(&f), &bytes)?;
             files.push(f);
         }
     }
@@ -820,10 +852,15 @@ pub fn audit(scenes: &[Option<PathBuf>], out: &Path, p: &AuditParams, backend_ch
     let sub = |w: u32| AuditParams { width: w, lookups: 0, resolutions: vec![], ..p.clone() };
     let total = scenes.len() as u64 * (Steps::per_scene(p) + extra.iter().map(|&w| Steps::per_scene(&sub(w))).sum::<u64>());
     let steps = Steps { progress, done: std::cell::Cell::new(0), total };
+    let mut slugs = std::collections::HashSet::new();
     for s in scenes {
         let scene = crate::render::load_scene(s.as_deref())?;
+        // two scenes of one name would write the same image files: refused before the second one's work
+        if !slugs.insert(slug(&scene.name)) {
+            bail!("two scenes are named {:?} ({}); the audit names its images after the scene", irrcache_reference::files::printable(&scene.name), s.as_deref().map_or("the built-in scene".into(), |p| irrcache_reference::files::printable(&p.display().to_string())));
+        }
         if !quiet {
-            eprintln!("audit: {} ({} triangles)", scene.name, scene.triangles.len());
+            eprintln!("audit: {} ({} triangles)", irrcache_reference::files::printable(&scene.name), scene.triangles.len());
         }
         audits.push(audit_scene(&scene, s.as_deref(), out, p, gpu, progress, &steps, quiet)?);
         for &w in &extra {
@@ -910,7 +947,7 @@ pub fn markdown(r: &AuditReport) -> String {
     s.push_str("## Table 1: 100k–1M lookups, validity-radius clamping off vs on (neighbour clamping on in both)\n\n| scene | records | off ns/lookup | on ns/lookup | acceleration | visited off/on | PSNR cost dB |\n|---|---|---|---|---|---|---|\n");
     for sc in &r.scenes {
         if let Some(t) = &sc.table1 {
-            s.push_str(&format!("| {} | {} | {:.0} | {:.0} | {:.1}× | {:.0} / {:.0} | {:.2} |\n", sc.scene, t.runs[0].records, t.runs[0].ns_per_lookup, t.runs[1].ns_per_lookup, t.speedup, t.runs[0].visited_per_lookup, t.runs[1].visited_per_lookup, t.psnr_cost_db));
+            s.push_str(&format!("| {} | {} | {:.0} | {:.0} | {:.1}× | {:.0} / {:.0} | {:.2} |\n", md(&sc.scene), t.runs[0].records, t.runs[0].ns_per_lookup, t.runs[1].ns_per_lookup, t.speedup, t.runs[0].visited_per_lookup, t.runs[1].visited_per_lookup, t.psnr_cost_db));
         }
     }
     s.push_str("\n## Table 2: IC against PT (the IC run of the ladder with the highest acceleration)\n\n| scene | triangles | PT rays/s / samples/s | IC records | IC time s | render s | total s | PT time to same PSNR s | acceleration | sq. error hdr×1e4 / png | PSNR (png) | PT spp for that PSNR | samples per record | CPU share (insertion) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
@@ -918,7 +955,7 @@ pub fn markdown(r: &AuditReport) -> String {
         if let Some(t) = &sc.table2 {
             s.push_str(&format!(
                 "| {} | {} | {:.2}M / {:.2}M | {} | {} | {} | {} | {}{} | {}× | {} / {} | {} | {} | {:.0} | {:.1} % |\n",
-                sc.scene, t.triangles, t.rays_per_second / 1e6, t.samples_per_second / 1e6, t.ic_records, f(t.ic_seconds, 2), f(t.render_seconds, 2), f(t.total_seconds, 2),
+                md(&sc.scene), t.triangles, t.rays_per_second / 1e6, t.samples_per_second / 1e6, t.ic_records, f(t.ic_seconds, 2), f(t.render_seconds, 2), f(t.total_seconds, 2),
                 f(t.pt_seconds_same_psnr, 2), if t.pt_same_psnr_extrapolated { " (extrapolated)" } else { "" }, f(t.acceleration, 2), f(t.sq_error_hdr, 2), f(t.sq_error_png, 2), f(t.psnr_srgb8, 2), f(t.pt_spp_same_psnr, 0), t.samples_per_record, 100.0 * t.cpu_share
             ));
         }
@@ -927,7 +964,7 @@ pub fn markdown(r: &AuditReport) -> String {
         s.push_str(&resolution_table(r));
     }
     for sc in &r.scenes {
-        s.push_str(&format!("\n## {} ({} triangles, {}×{}; reference {} spp{}, its own noise {:.1} dB)\n\n| method | setting | time s | PSNR lin dB | PSNR lin dB, ref. noise removed | PSNR png dB | FLIP | relMSE | spp | records | baseline s to same PSNR | acceleration | baseline s to same FLIP | acceleration by FLIP |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n", sc.scene, sc.triangles, sc.width, sc.height, sc.reference_spp, if sc.reference_cached { ", cached" } else { "" }, sc.reference_noise_psnr));
+        s.push_str(&format!("\n## {} ({} triangles, {}×{}; reference {} spp{}, its own noise {:.1} dB)\n\n| method | setting | time s | PSNR lin dB | PSNR lin dB, ref. noise removed | PSNR png dB | FLIP | relMSE | spp | records | baseline s to same PSNR | acceleration | baseline s to same FLIP | acceleration by FLIP |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n", md(&sc.scene), sc.triangles, sc.width, sc.height, sc.reference_spp, if sc.reference_cached { ", cached" } else { "" }, sc.reference_noise_psnr));
         for run in &sc.runs {
             let base = run.baseline_seconds_same_psnr.map_or(String::new(), |t| format!("{}{}", f(t, 2), if run.baseline_extrapolated == Some(true) { " (extrapolated)" } else { "" }));
             let acc = run.acceleration.map_or(String::new(), |a| format!("{a:.2}×"));

@@ -82,10 +82,9 @@ pub fn write_charts(r: &AuditReport, out: &Path) -> Result<()> {
     }
     for (name, flip, title, ylabel) in [("psnr-vs-time", false, "PSNR against time", "PSNR (linear, [0,1]) [dB]"), ("flip-vs-time", true, "mean FLIP against time (lower is better)", "mean FLIP")] {
         let s = series(r, flip);
+        // through the one temporary-then-rename writer: a file planted in the folder cannot redirect it
         let svg = out.join(format!("{name}.svg"));
-        let tmp = out.join(format!(".{name}.svg.tmp"));
-        draw(SVGBackend::new(&tmp, (800, 520)).into_drawing_area(), title, ylabel, &s)?;
-        std::fs::rename(&tmp, &svg)?;
+        irrcache_reference::image::atomic_write(&svg, |tmp| draw(SVGBackend::new(tmp, (800, 520)).into_drawing_area(), title, ylabel, &s).map_err(|e| e.to_string())).map_err(anyhow::Error::msg)?;
         {
             let (w, h) = (800u32, 520u32);
             let mut buf = vec![0u8; (w * h * 3) as usize];

@@ -546,7 +546,13 @@ pub fn check_ranges(cli: &Cli) -> Result<()> {
                 }
             }
             within("--max-spp", a.max_spp, 1, MAX_SPP)?;
-            within("--min-spp", a.min_spp, 1, a.max_spp)?;
+            // (--min-spp only bounds --accuracy; its default must not be blamed for a --max-spp the user chose)
+            if a.accuracy.is_some() {
+                within("--min-spp", a.min_spp, 1, MAX_SPP)?;
+                if a.min_spp > a.max_spp {
+                    bail!("--min-spp {} is out of range: the fewest samples of --accuracy, at most --max-spp {}", a.min_spp, a.max_spp);
+                }
+            }
             within("--max-diffuse-bounces", a.max_diffuse_bounces, 0, 64)?;
             within("--max-depth", a.max_depth, 1, 1024)?;
             if !a.exposure.is_finite() {
@@ -668,15 +674,21 @@ pub fn build_flags_given(render: &clap::ArgMatches) -> Vec<String> {
         .collect()
 }
 
+/// The images `--dump` always writes (the per-pass ones are checked as they are written).
+pub const DUMP_FIXED_NAMES: [&str; 2] = ["gbuffer_normals.png", "gbuffer_positions.png"];
+
 /// `--dump DIR`: created if absent, and writable, before any work (the build's images are written late).
 pub fn check_dump_dir(d: &std::path::Path) -> Result<()> {
     if d.exists() && !d.is_dir() {
         bail!("--dump {}: not a folder", d.display());
     }
     std::fs::create_dir_all(d).with_context(|| format!("--dump {}: cannot create the folder", d.display()))?;
-    let probe = d.join(format!(".irrcache-write-test-{}", std::process::id()));
-    std::fs::write(&probe, b"").with_context(|| format!("--dump {}: the folder is not writable", d.display()))?;
-    let _ = std::fs::remove_file(&probe);
+    // the probe is created exclusively under an unpredictable name: a link planted in the folder is never followed
+    crate::reference::files::resolve_output(&d.join(".irrcache-probe"), true).map_err(|e| anyhow::anyhow!("--dump {}: {e}", d.display()))?;
+    // the dump's fixed names, as outputs: a scene input of one of these names is refused at its read
+    for name in DUMP_FIXED_NAMES {
+        crate::reference::files::register_output(&d.join(name), "--dump").map_err(anyhow::Error::msg)?;
+    }
     Ok(())
 }
 

@@ -27,6 +27,8 @@ fn check_outputs(outputs: &[(&str, Option<&std::path::Path>)], inputs: &[(&str, 
         if let Some((other, _)) = seen.iter().find(|(_, q)| *q == r) {
             bail!("{what} {} is the same file as {other}; give each output its own path", p.display());
         }
+        // an input read later that is this file (the scene's own texture, buffer or cache) stops the run at its read
+        irrcache::reference::files::register_output(p, what).map_err(anyhow::Error::msg)?;
         seen.push((what, r));
     }
     for (what, p) in inputs {
@@ -53,7 +55,8 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
         irrcache::reference::files::set_memory_limit(parse_bytes(m)?);
     }
     if let Some(n) = cli.threads {
-        rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).build_global().ok();
+        // (threads the machine cannot start, e.g. under an address-space limit, are an error here, not a panic later)
+        rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).build_global().map_err(|e| anyhow::anyhow!("--threads {n}: cannot start the threads: {e}"))?;
     }
     match cli.cmd {
         Cmd::Render(a) => {
@@ -109,7 +112,7 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
                 let s = &r.stats.pt;
                 eprintln!(
                     "{}: {}x{}, {} triangles, {}, {:.2} s, {:.2} Mrays/s, {:.1} spp mean -> {}{}",
-                    r.stats.scene,
+                    irrcache::reference::files::printable(&r.stats.scene),
                     s.width,
                     s.height,
                     r.stats.triangles,
@@ -323,7 +326,7 @@ impl log::Log for Warnings {
     }
     fn log(&self, r: &log::Record) {
         if self.enabled(r.metadata()) {
-            eprintln!("warning: {}", r.args());
+            eprintln!("warning: {}", irrcache::reference::files::printable(&r.args().to_string()));
         }
     }
     fn flush(&self) {}
@@ -333,32 +336,29 @@ fn main() {
     if log::set_logger(&Warnings).is_ok() {
         log::set_max_level(log::LevelFilter::Warn);
     }
-    let matches = <Cli as clap::CommandFactory>::command().get_matches();
-    let cli = match <Cli as clap::FromArgMatches>::from_arg_matches(&matches) {
-        Ok(c) => c,
-        Err(e) => e.exit(),
+    // argument errors: one line and exit status 1, as every other error (clap's own are several lines, status 2);
+    // help and version print as clap prints them
+    let parsed = <Cli as clap::CommandFactory>::command().try_get_matches().and_then(|m| <Cli as clap::FromArgMatches>::from_arg_matches(&m).map(|c| (c, m)));
+    let (cli, matches) = match parsed {
+        Ok(x) => x,
+        Err(e) if matches!(e.kind(), clap::error::ErrorKind::DisplayHelp | clap::error::ErrorKind::DisplayVersion | clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand) => e.exit(),
+        Err(e) => {
+            let text = e.to_string();
+            let first = text.lines().next().unwrap_or("invalid arguments").trim_start_matches("error: ");
+            eprintln!("irrcache: error: {} (irrcache --help lists the flags)", irrcache::reference::files::printable(first));
+            std::process::exit(1);
+        }
     };
     // Mesa's Vulkan loader complains on every device open when XDG_RUNTIME_DIR is unset (CI, cron): give it one,
-    // so error output stays one line. A new folder of our own (create_dir fails on anything already there),
-    // removed again on exit.
-    let mut xdg = None;
+    // so error output stays one line. One folder per user, kept (so no exit, however abrupt, leaves one behind),
+    // used only if it is a real directory of ours with mode 0700.
     if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
-        let d = std::env::temp_dir().join(format!("irrcache-xdg-{}", std::process::id()));
-        let mut b = std::fs::DirBuilder::new();
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::DirBuilderExt;
-            b.mode(0o700);
-        }
-        if b.create(&d).is_ok() {
+        if let Some(d) = private_runtime_dir() {
             std::env::set_var("XDG_RUNTIME_DIR", &d);
-            xdg = Some(d);
         }
     }
+    irrcache::reference::files::guard_process();
     let r = run(cli, &matches);
-    if let Some(d) = &xdg {
-        let _ = std::fs::remove_dir_all(d);
-    }
     if let Err(e) = r {
         // the reader of standard output went away (`| head`, `| true`): nothing to say, nothing failed here
         if e.chain().any(|c| c.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)) {
@@ -369,7 +369,26 @@ fn main() {
         for c in e.chain().skip(1) {
             msg.push_str(&format!(": {c}"));
         }
-        eprintln!("{msg}");
+        // (control characters from inputs, names and paths shown escaped)
+        eprintln!("{}", irrcache::reference::files::printable(&msg));
         std::process::exit(1);
+    }
+}
+
+/// `$TMPDIR/irrcache-xdg-UID`, created 0700 if absent; None unless it is a directory (not a link) owned by us
+/// with no access for others.
+fn private_runtime_dir() -> Option<PathBuf> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::{DirBuilderExt, MetadataExt};
+        let uid = std::fs::metadata("/proc/self").ok()?.uid();
+        let d = std::env::temp_dir().join(format!("irrcache-xdg-{uid}"));
+        let _ = std::fs::DirBuilder::new().mode(0o700).create(&d);
+        let m = std::fs::symlink_metadata(&d).ok()?;
+        (m.is_dir() && m.uid() == uid && m.mode() & 0o077 == 0).then_some(d)
+    }
+    #[cfg(not(unix))]
+    {
+        None
     }
 }

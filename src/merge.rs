@@ -12,6 +12,13 @@ pub struct Merged {
     pub settings: String,
 }
 
+/// The merged frame (RGB f32), its owner map and the PNG's bytes, per pixel.
+const MERGE_BYTES_PER_PIXEL: u64 = 12 + 4 + 4;
+
+fn first_path<'a>(tiles: &[(&'a Path, Image, TileInfo)]) -> &'a Path {
+    tiles[0].0
+}
+
 pub fn merge(paths: &[PathBuf]) -> Result<Merged> {
     let mut tiles: Vec<(&Path, Image, TileInfo)> = Vec::with_capacity(paths.len());
     for p in paths {
@@ -31,6 +38,16 @@ pub fn merge(paths: &[PathBuf]) -> Result<Merged> {
     }
     let Some((_, _, first)) = tiles.first() else { bail!("no tiles to merge") };
     let (fw, fh) = (first.frame_width, first.frame_height);
+    // the frame a tile claims is checked before it is allocated (the merged image, its owners and the PNG)
+    let side = irrcache_reference::image::MAX_SIDE;
+    if fw == 0 || fh == 0 || fw > side || fh > side {
+        bail!("{} claims a {fw}x{fh} frame; a frame is 1 to {side} pixels per side", first_path(&tiles).display());
+    }
+    let need = fw as u64 * fh as u64 * MERGE_BYTES_PER_PIXEL;
+    let limit = irrcache_reference::files::memory_limit();
+    if need > limit {
+        bail!("{} claims a {fw}x{fh} frame, which needs about {}, over the memory limit of {} (--max-memory)", first_path(&tiles).display(), irrcache_reference::files::human_bytes(need), irrcache_reference::files::human_bytes(limit));
+    }
     let settings = first.settings.clone();
     // who wrote each pixel: an overlap or a hole names the tiles involved
     let mut owner: Vec<u32> = vec![u32::MAX; fw as usize * fh as usize];

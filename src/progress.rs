@@ -7,6 +7,8 @@ use std::io::IsTerminal;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
+/// The longest interval `IRRCACHE_PROGRESS_INTERVAL` may set (a day; 1e20 s is not a `Duration`).
+const MAX_INTERVAL_S: f64 = 86_400.0;
 /// Seconds between progress lines in a log (override: `IRRCACHE_PROGRESS_INTERVAL`, e.g. 0 for every update).
 const LOG_INTERVAL_S: f64 = 5.0;
 
@@ -32,7 +34,7 @@ pub struct Reporter {
 impl Reporter {
     pub fn new(quiet: bool) -> Reporter {
         let tty = std::io::stderr().is_terminal();
-        let interval = std::env::var("IRRCACHE_PROGRESS_INTERVAL").ok().and_then(|v| v.parse::<f64>().ok()).filter(|v| v.is_finite() && *v >= 0.0).unwrap_or(LOG_INTERVAL_S);
+        let interval = std::env::var("IRRCACHE_PROGRESS_INTERVAL").ok().and_then(|v| v.parse::<f64>().ok()).filter(|v| v.is_finite() && *v >= 0.0).unwrap_or(LOG_INTERVAL_S).min(MAX_INTERVAL_S);
         Reporter {
             multi: MultiProgress::with_draw_target(if tty && !quiet { ProgressDrawTarget::stderr() } else { ProgressDrawTarget::hidden() }),
             bar: Mutex::new(None),
@@ -65,6 +67,8 @@ fn human_seconds(s: f64) -> String {
 
 impl Progress for Reporter {
     fn start(&self, total: u64, what: &str) {
+        // (a step's name may carry a scene's: control characters shown escaped)
+        let what = &irrcache_reference::files::printable(what);
         if self.quiet {
             return;
         }
@@ -106,6 +110,7 @@ impl Progress for Reporter {
         if self.quiet {
             return;
         }
+        let what = &irrcache_reference::files::printable(what);
         if self.tty {
             let mut o = self.overall.lock().unwrap();
             let (b, _) = o.get_or_insert_with(|| {

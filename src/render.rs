@@ -165,7 +165,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
     let seconds_load = t0.elapsed().as_secs_f64();
     if !req.quiet {
         for w in &scene.stats.warnings {
-            eprintln!("warning: {}: {w}", scene.name);
+            eprintln!("warning: {}", crate::reference::files::printable(&format!("{}: {w}", scene.name)));
         }
     }
     if scene.cameras.is_empty() && req.camera.is_none() && !req.quiet {
@@ -234,6 +234,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
                     c.params.translational_scale = s;
                     c.params.translational_fit = false;
                 }
+                ic_file::check_against_scene(&c, lights.scene_radius).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
                 if c.params.gather > 0 && c.params.gather >= req.params.max_diffuse_bounces {
                     bail!("{}: a final gather of {} bounces, and --max-diffuse-bounces is {}: the cache would add light the path tracer leaves out", p.display(), c.params.gather, req.params.max_diffuse_bounces);
                 }

@@ -126,6 +126,16 @@ fn href(rel: &str) -> String {
     o
 }
 
+/// A value from report.json as page text, escaped (a number as written, a string as its text, "?" if absent):
+/// the file may come from anyone.
+fn jtext(v: Option<&Value>) -> String {
+    match v {
+        None | Some(Value::Null) => "?".into(),
+        Some(Value::String(s)) => esc(s),
+        Some(x) => esc(&x.to_string()),
+    }
+}
+
 fn num(v: &Value, k: &str) -> Option<f64> {
     v.get(k).and_then(Value::as_f64)
 }
@@ -280,8 +290,8 @@ pub fn page(report: &Value, dir: &Path) -> Result<String> {
         b,
         "<p>Machine: {} ({} logical CPUs, {} threads), {}. Device: {}. Backend: {}.</p>",
         esc(text(&machine, "cpu")),
-        machine.get("logical_cpus").map_or("?".into(), |v| v.to_string()),
-        machine.get("threads").map_or("?".into(), |v| v.to_string()),
+        jtext(machine.get("logical_cpus")),
+        jtext(machine.get("threads")),
         esc(text(&machine, "os")),
         esc(text(report, "device")),
         esc(&report.get("backend").map_or(String::new(), |v| v.as_str().map_or(v.to_string(), str::to_string)))
@@ -289,8 +299,8 @@ pub fn page(report: &Value, dir: &Path) -> Result<String> {
     let _ = writeln!(
         b,
         "<p>Settings: width {} px, reference {} spp, PT ladder {} spp, IC ladder (record accuracy:final spp) {}. {}</p>",
-        params.get("width").map_or("?".into(), |v| v.to_string()),
-        params.get("ref_spp").map_or("?".into(), |v| v.to_string()),
+        jtext(params.get("width")),
+        jtext(params.get("ref_spp")),
         esc(&ladder(params.get("pt_ladder"))),
         esc(&ladder(params.get("ic_ladder"))),
         esc(text(report, "denoiser"))
@@ -498,7 +508,38 @@ pub fn page(report: &Value, dir: &Path) -> Result<String> {
     // inside <script>: no "</" may close the element early
     let data = data.replace("</", "<\\/").replace("<!--", "<\\!--");
     let title = format!("irrcache audit: {}", scenes.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join(", "));
-    Ok(TEMPLATE.replace("{{TITLE}}", &esc(&title)).replace("{{CSS}}", CSS).replace("{{DATA}}", &data).replace("{{BODY}}", &b).replace("{{JS}}", JS))
+    Ok(fill(TEMPLATE, &[("TITLE", &esc(&title)), ("CSS", CSS), ("DATA", &data), ("BODY", &b), ("JS", JS), ("SCRIPT_HASH", &script_hash(JS))]))
+}
+
+/// The template with each `{{KEY}}` replaced once, in one pass: text put in (a scene name such as "{{JS}}")
+/// is never itself searched for placeholders.
+fn fill(template: &str, values: &[(&str, &str)]) -> String {
+    let mut out = String::with_capacity(template.len() + values.iter().map(|(_, v)| v.len()).sum::<usize>());
+    let mut rest = template;
+    while let Some(i) = rest.find("{{") {
+        out.push_str(&rest[..i]);
+        let after = &rest[i + 2..];
+        match after.find("}}").and_then(|j| values.iter().find(|(k, _)| *k == &after[..j]).map(|(_, v)| (j, v))) {
+            Some((j, v)) => {
+                out.push_str(v);
+                rest = &after[j + 2..];
+            }
+            None => {
+                out.push_str("{{");
+                rest = after;
+            }
+        }
+    }
+    out.push_str(rest);
+    out
+}
+
+/// The Content-Security-Policy source of the page's own script (its SHA-256): the browser runs that script and no
+/// other, so neither an injected `<script>` nor an inline handler (`onerror=`) can run, whatever report.json held.
+pub fn script_hash(js: &str) -> String {
+    use base64::Engine;
+    use sha2::Digest;
+    format!("sha256-{}", base64::engine::general_purpose::STANDARD.encode(sha2::Sha256::digest(js.as_bytes())))
 }
 
 /// Write `dir/report.html` for the audit `report` (the value `report.json` holds) whose files are in `dir`.
@@ -509,10 +550,14 @@ pub fn write_html_for(report: &Value, dir: &Path) -> Result<PathBuf> {
     Ok(p)
 }
 
+/// The largest report.json `irrcache report` reads (an audit of many scenes writes well under 1 MB).
+const MAX_REPORT_BYTES: u64 = 64 << 20;
+
 /// Rebuild `dir/report.html` from `dir/report.json` and the images beside it (`irrcache report DIR`).
 pub fn write_html(dir: &Path) -> Result<PathBuf> {
     let j = dir.join("report.json");
-    let bytes = std::fs::read(&j).with_context(|| format!("reading {}", j.display()))?;
+    // a regular file of bounded size: a FIFO or /dev/zero named report.json is refused, not read forever
+    let bytes = irrcache_reference::files::read_regular(&j, MAX_REPORT_BYTES).map_err(|e| anyhow::anyhow!("{}: {e}", j.display()))?;
     let v: Value = serde_json::from_slice(&bytes).with_context(|| format!("{}: not JSON", j.display()))?;
     write_html_for(&v, dir)
 }
@@ -520,6 +565,18 @@ pub fn write_html(dir: &Path) -> Result<PathBuf> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_template_is_filled_in_one_pass() {
+        // a value that looks like a placeholder stays text
+        assert_eq!(fill("<t>{{A}}</t><b>{{B}}</b>{{C}}", &[("A", "{{B}}"), ("B", "x")]), "<t>{{B}}</t><b>x</b>{{C}}");
+        assert_eq!(fill("{{", &[]), "{{");
+        assert_eq!(jtext(Some(&json!("<img src=x onerror=alert(1)>"))), "&lt;img src=x onerror=alert(1)&gt;");
+        assert_eq!(jtext(Some(&json!(12))), "12");
+        assert_eq!(jtext(None), "?");
+        // the CSP names the script by its SHA-256 (base64): the known digest of "abc"
+        assert_eq!(script_hash("abc"), "sha256-ungWv48Bz+pBQUDeXa4iI7ADYaOWF3qctBD/YfIAFa0=");
+    }
 
     #[test]
     fn file_names_are_plain() {

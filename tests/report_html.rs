@@ -110,6 +110,58 @@ fn report_html_in_chromium() {
         let img = image::open(shots.join(f)).unwrap_or_else(|e| panic!("screenshot {f}: {e}"));
         assert!(img.width() >= 400 && img.height() >= 200, "{f}: {}×{}", img.width(), img.height());
     }
+
+    // the same page rebuilt from a hostile report.json: no injected script may run, the page's own must
+    let hostile = hostile_copy(&audit, &out.join("hostile"));
+    let node = on_path("node").unwrap();
+    let o = Command::new(node).arg(browser.join("hostile.test.mjs")).arg(hostile.join("report.html")).env("CHROMIUM", &chromium).output().unwrap();
+    let log = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    eprintln!("hostile page: {log}");
+    assert!(o.status.success(), "the hostile page test failed:\n{log}");
+}
+
+/// Markup that runs a script if a page inlines it unescaped.
+const INJECT: &str = "<img src=x onerror=\"window.__pwned=1;alert(1)\"><script>window.__pwned=2</script>{{JS}}";
+
+/// A copy of the audit folder `from` whose report.json carries `INJECT` in every text and number field a page
+/// shows, rebuilt by `irrcache report`; the page's text is checked here (nothing raw), the browser checks the rest.
+fn hostile_copy(from: &Path, to: &Path) -> PathBuf {
+    let _ = std::fs::remove_dir_all(to);
+    std::fs::create_dir_all(to.join("view")).unwrap();
+    fn copy_dir(a: &Path, b: &Path) {
+        for e in std::fs::read_dir(a).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                std::fs::create_dir_all(b.join(e.file_name())).unwrap();
+                copy_dir(&p, &b.join(e.file_name()));
+            } else {
+                std::fs::copy(&p, b.join(e.file_name())).unwrap();
+            }
+        }
+    }
+    copy_dir(from, to);
+    let mut r: serde_json::Value = serde_json::from_slice(&std::fs::read(to.join("report.json")).unwrap()).unwrap();
+    for k in ["cpu", "os", "logical_cpus", "threads"] {
+        r["machine"][k] = serde_json::json!(INJECT);
+    }
+    for k in ["width", "ref_spp"] {
+        r["params"][k] = serde_json::json!(INJECT);
+    }
+    r["device"] = serde_json::json!(INJECT);
+    r["denoiser"] = serde_json::json!(INJECT);
+    for run in r["scenes"][0]["runs"].as_array_mut().unwrap() {
+        run["records"] = serde_json::json!(INJECT);
+    }
+    std::fs::write(to.join("report.json"), serde_json::to_vec(&r).unwrap()).unwrap();
+    let o = irrcache(&["report"], to);
+    assert!(o.status.success(), "report of the hostile copy: {}", String::from_utf8_lossy(&o.stderr));
+    let page = std::fs::read_to_string(to.join("report.html")).unwrap();
+    assert!(!page.contains("<img src=x") && !page.contains("<script>window.__pwned"), "a value from report.json reached the page as markup");
+    assert!(page.contains("&lt;img src=x"), "the hostile values are shown, escaped");
+    assert_eq!(page.matches("<script>").count(), 1, "one script: the page's own (the other is type=application/json)");
+    let csp = page.split("Content-Security-Policy\" content=\"").nth(1).and_then(|s| s.split('"').next()).expect("a CSP meta tag");
+    assert!(csp.contains(&irrcache::report::script_hash(include_str!("../src/report/viewer.js"))) && !csp.split("script-src").nth(1).unwrap().contains("unsafe-inline"), "the CSP runs only the page's own script: {csp}");
+    to.to_path_buf()
 }
 
 /// Every committed audit page (`docs/*/report.html`) names only files that are committed beside it: an audit copied

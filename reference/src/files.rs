@@ -11,12 +11,107 @@
 //! temporary file beside the (resolved) target, which is renamed over it only while it is still a regular file
 //! or absent, so a file is written whole or not at all.
 //!
+//! Inputs and outputs never meet: every file [`read_regular`] reads is noted by identity (device and inode, so
+//! symlinks and hard links compare equal); an output registered before the work ([`register_output`]) that is
+//! then read as an input is refused at that read, and [`atomic_write`] refuses to replace a file this process
+//! read. Temporary files have unpredictable names, are created exclusively (a planted link is never followed),
+//! are synced before the rename, and are removed if SIGINT or SIGTERM arrives meanwhile ([`install_signal_cleanup`]).
+//!
 //! [`memory_limit`]: the bytes a single load or image may plan to use (the machine's memory and the process's
 //! address-space limit, or `--max-memory`).
 use std::fs::{File, OpenOptions};
 use std::io::Read;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicPtr, AtomicU64, Ordering};
+use std::sync::Mutex;
+
+/// A file's identity: (device, inode) on Unix; elsewhere its canonical path's hash.
+type Identity = (u64, u64);
+
+fn identity_of(m: &std::fs::Metadata, path: &Path) -> Identity {
+    #[cfg(unix)]
+    {
+        let _ = path;
+        use std::os::unix::fs::MetadataExt;
+        (m.dev(), m.ino())
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = m;
+        use std::hash::{Hash, Hasher};
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf()).hash(&mut h);
+        (0, h.finish())
+    }
+}
+
+/// The files this process read as inputs, and the outputs it will write (registered before the work).
+static INPUTS: Mutex<Vec<(Identity, PathBuf)>> = Mutex::new(Vec::new());
+static OUTPUTS: Mutex<Vec<(Option<Identity>, PathBuf, String)>> = Mutex::new(Vec::new());
+
+/// Register an output path before the work (`what` names it in messages, e.g. "-o"): an input read later that is
+/// this file (through any link) is refused at the read, so the run stops before it could overwrite its input.
+/// Fails if the output is already one of the inputs read.
+pub fn register_output(path: &Path, what: &str) -> Result<(), String> {
+    let id = std::fs::metadata(path).ok().filter(|m| m.is_file()).map(|m| identity_of(&m, path));
+    if let Some(id) = id {
+        if let Some((_, inp)) = INPUTS.lock().unwrap_or_else(|e| e.into_inner()).iter().find(|(i, _)| *i == id) {
+            return Err(format!("{what} {} is the input {}; refusing to overwrite it", printable(&path.display().to_string()), printable(&inp.display().to_string())));
+        }
+    }
+    OUTPUTS.lock().unwrap_or_else(|e| e.into_inner()).push((id, path.to_path_buf(), what.to_string()));
+    Ok(())
+}
+
+/// Inputs are noted once the program asks for it ([`guard_process`]): a library caller that reads a file and then
+/// replaces it on purpose is not refused.
+static GUARD: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// The command line's protections for this process: inputs noted and never overwritten, and temporaries removed
+/// on SIGINT, SIGTERM and SIGHUP ([`install_signal_cleanup`]).
+pub fn guard_process() {
+    GUARD.store(true, Ordering::SeqCst);
+    install_signal_cleanup();
+}
+
+/// Note an input by identity; an error if it is a registered output.
+fn note_input(path: &Path, m: &std::fs::Metadata) -> Result<(), String> {
+    if !GUARD.load(Ordering::SeqCst) {
+        return Ok(());
+    }
+    let id = identity_of(m, path);
+    if let Some((_, out, what)) = OUTPUTS.lock().unwrap_or_else(|e| e.into_inner()).iter().find(|(i, _, _)| *i == Some(id)) {
+        return Err(format!("is also this run's output {what} {}; refusing to render over an input (choose another output name)", printable(&out.display().to_string())));
+    }
+    let mut v = INPUTS.lock().unwrap_or_else(|e| e.into_inner());
+    if !v.iter().any(|(i, _)| *i == id) {
+        v.push((id, path.to_path_buf()));
+    }
+    Ok(())
+}
+
+/// The input `path` is (by identity), if this process read it.
+pub fn input_at(path: &Path) -> Option<PathBuf> {
+    let m = std::fs::metadata(path).ok()?;
+    let id = identity_of(&m, path);
+    INPUTS.lock().unwrap_or_else(|e| e.into_inner()).iter().find(|(i, _)| *i == id).map(|(_, p)| p.clone())
+}
+
+/// Text from an input (a name, URI or path) made safe to print: control characters (escape sequences, newlines,
+/// carriage returns, bidirectional overrides) are shown escaped, so a file cannot retitle the terminal, erase
+/// lines or forge a line of output.
+pub fn printable(s: &str) -> String {
+    let mut o = String::with_capacity(s.len());
+    for c in s.chars() {
+        let bidi = matches!(c, '\u{202a}'..='\u{202e}' | '\u{2066}'..='\u{2069}' | '\u{200e}' | '\u{200f}');
+        if c.is_control() || bidi {
+            o.extend(c.escape_default());
+        } else {
+            o.push(c);
+        }
+    }
+    o
+}
 
 /// What kind of thing is at a path, for messages.
 pub fn describe_kind(ft: std::fs::FileType) -> &'static str {
@@ -62,6 +157,7 @@ pub fn read_regular(path: &Path, max: u64) -> Result<Vec<u8>, String> {
     if !m.is_file() {
         return Err(format!("is {}, not a regular file", describe_kind(m.file_type())));
     }
+    note_input(path, &m)?;
     if m.len() > max {
         return Err(format!("is {} bytes, over the limit of {max} bytes", m.len()));
     }
@@ -73,12 +169,28 @@ pub fn read_regular(path: &Path, max: u64) -> Result<Vec<u8>, String> {
     Ok(out)
 }
 
+/// The first `n` bytes of a regular file (all of it if shorter): a glTF buffer's declared bytes, so that a file
+/// much larger than its declaration (a sparse 2 GB file) costs only what was declared.
+pub fn read_regular_prefix(path: &Path, n: u64) -> Result<Vec<u8>, String> {
+    let f = open_nonblocking(path).map_err(|e| e.to_string())?;
+    let m = f.metadata().map_err(|e| e.to_string())?;
+    if !m.is_file() {
+        return Err(format!("is {}, not a regular file", describe_kind(m.file_type())));
+    }
+    note_input(path, &m)?;
+    let mut out = Vec::with_capacity(m.len().min(n) as usize);
+    f.take(n).read_to_end(&mut out).map_err(|e| e.to_string())?;
+    Ok(out)
+}
+
 /// Fail unless `path` is a regular file (following symlinks), without opening it in a way that can block.
 pub fn check_regular(path: &Path) -> Result<u64, String> {
     let m = std::fs::metadata(path).map_err(|e| e.to_string())?;
     if !m.is_file() {
         return Err(format!("is {}, not a regular file", describe_kind(m.file_type())));
     }
+    // (the check before an EXR is read: an input from here on)
+    note_input(path, &m)?;
     Ok(m.len())
 }
 
@@ -165,25 +277,98 @@ pub fn resolve_output(path: &Path, probe: bool) -> Result<PathBuf, String> {
 
 static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
 
+/// A temporary name beside the target that another user cannot predict (a per-process random key, hashed with a
+/// counter), so that nothing can be planted there in advance; it is still created exclusively.
 fn temp_beside(dir: &Path, name: &std::ffi::OsStr) -> PathBuf {
+    use std::hash::BuildHasher;
     let n = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
-    dir.join(format!(".{}.tmp{}-{n}", name.to_string_lossy(), std::process::id()))
+    let r = std::collections::hash_map::RandomState::new().hash_one((n, std::process::id()));
+    dir.join(format!(".{}.tmp-{r:016x}", name.to_string_lossy()))
+}
+
+/// Temporary files being written, for the signal handler (slots of leaked C strings: a handler may read a slot
+/// while another thread clears it, so a string is never freed).
+const MAX_LIVE: usize = 64;
+static LIVE: [AtomicPtr<std::ffi::c_char>; MAX_LIVE] = [const { AtomicPtr::new(std::ptr::null_mut()) }; MAX_LIVE];
+
+/// A temporary file the signal handler removes while it lives.
+struct Tracked(Option<usize>);
+
+impl Tracked {
+    fn new(tmp: &Path) -> Tracked {
+        #[cfg(unix)]
+        {
+            use std::os::unix::ffi::OsStrExt;
+            let Ok(c) = std::ffi::CString::new(tmp.as_os_str().as_bytes()) else { return Tracked(None) };
+            let p = c.into_raw();
+            for (i, slot) in LIVE.iter().enumerate() {
+                if slot.compare_exchange(std::ptr::null_mut(), p, Ordering::SeqCst, Ordering::SeqCst).is_ok() {
+                    return Tracked(Some(i));
+                }
+            }
+            // all slots busy: this one is not removed on a signal (64 writes at once: not this program)
+            drop(unsafe { std::ffi::CString::from_raw(p) });
+        }
+        #[cfg(not(unix))]
+        let _ = tmp;
+        Tracked(None)
+    }
+}
+
+impl Drop for Tracked {
+    fn drop(&mut self) {
+        if let Some(i) = self.0 {
+            LIVE[i].store(std::ptr::null_mut(), Ordering::SeqCst);
+        }
+    }
+}
+
+#[cfg(unix)]
+extern "C" fn on_signal(sig: libc::c_int) {
+    // async-signal-safe only: unlink, then die of the same signal (exit status 128 + sig, as before)
+    for slot in LIVE.iter() {
+        let p = slot.load(Ordering::SeqCst);
+        if !p.is_null() {
+            unsafe { libc::unlink(p) };
+        }
+    }
+    unsafe {
+        libc::signal(sig, libc::SIG_DFL);
+        libc::raise(sig);
+    }
+}
+
+/// On SIGINT, SIGTERM and SIGHUP, remove the temporary files being written (the outputs they would replace stay
+/// as they were), then end as the signal would have.
+pub fn install_signal_cleanup() {
+    #[cfg(unix)]
+    for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP] {
+        unsafe { libc::signal(sig, on_signal as extern "C" fn(libc::c_int) as libc::sighandler_t) };
+    }
 }
 
 /// Write through a new temporary file beside the resolved target and rename it over the target, only while the
 /// target is still absent or a regular file. `write` fills the (already created, empty) temporary path.
 pub fn atomic_write(path: &Path, write: impl FnOnce(&Path) -> Result<(), String>) -> Result<(), String> {
     let target = resolve_output(path, false)?;
+    if let Some(inp) = input_at(&target) {
+        return Err(format!("{} is the input {} of this run; refusing to overwrite it", printable(&path.display().to_string()), printable(&inp.display().to_string())));
+    }
     let dir = target.parent().unwrap_or(Path::new("."));
     let tmp = temp_beside(dir, target.file_name().unwrap_or_default());
     // create_new: O_EXCL, so a link planted at the temporary name is never followed
     OpenOptions::new().write(true).create_new(true).open(&tmp).map_err(|e| format!("cannot create a file in {}: {e}", dir.display()))?;
+    let _tracked = Tracked::new(&tmp);
     let fail = |e: String| {
         let _ = std::fs::remove_file(&tmp);
         Err(e)
     };
     if let Err(e) = write(&tmp) {
         return fail(e);
+    }
+    // on the disk before the rename, so that a crash leaves the old file or the new one, never a torn one
+    if let Err(e) = File::open(&tmp).and_then(|f| f.sync_all()) {
+        return fail(format!("syncing {}: {e}", tmp.display()));
     }
     match std::fs::symlink_metadata(&tmp) {
         Ok(m) if m.is_file() => {}
@@ -198,12 +383,30 @@ pub fn atomic_write(path: &Path, write: impl FnOnce(&Path) -> Result<(), String>
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
         Err(e) => return fail(format!("{}: {e}", target.display())),
     }
-    std::fs::rename(&tmp, &target).or_else(|e| fail(e.to_string()))
+    std::fs::rename(&tmp, &target).or_else(|e| fail(e.to_string()))?;
+    let _ = File::open(dir).and_then(|d| d.sync_all());
+    Ok(())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn printable_escapes_control_characters_only() {
+        assert_eq!(printable("plain/π.gltf"), "plain/π.gltf");
+        assert_eq!(printable("a\u{1b}]0;x\u{7}b\nc\rd"), "a\\u{1b}]0;x\\u{7}b\\nc\\rd");
+        assert!(!printable("\u{202e}evil").contains('\u{202e}'));
+    }
+
+    #[test]
+    fn a_prefix_read_takes_only_the_declared_bytes() {
+        let d = tempfile::tempdir().unwrap();
+        let f = d.path().join("big.bin");
+        std::fs::OpenOptions::new().create(true).write(true).open(&f).unwrap().set_len(1 << 20).unwrap();
+        assert_eq!(read_regular_prefix(&f, 160).unwrap().len(), 160);
+        assert_eq!(read_regular_prefix(&f, 1 << 21).unwrap().len(), 1 << 20, "a shorter file is read whole");
+    }
 
     #[test]
     fn reads_regular_files_under_the_cap_only() {

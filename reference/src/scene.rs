@@ -87,8 +87,10 @@ pub struct Texture {
 impl Texture {
     pub fn sample(&self, uv: Vec2) -> Vec3 {
         let (w, h) = (self.width as i64, self.height as i64);
-        let x = uv.x * self.width as f32 - 0.5;
-        let y = uv.y * self.height as f32 - 0.5;
+        // wrap first (the texture repeats): a huge UV would overflow the texel index
+        let wrap = |t: f32| if t.is_finite() { t - t.floor() } else { 0.0 };
+        let x = wrap(uv.x) * self.width as f32 - 0.5;
+        let y = wrap(uv.y) * self.height as f32 - 0.5;
         let (x0, y0) = (x.floor(), y.floor());
         let (fx, fy) = (x - x0, y - y0);
         let fetch = |ix: i64, iy: i64| {
@@ -286,7 +288,8 @@ impl Scene {
             }
             let data = match b.source() {
                 gltf::buffer::Source::Bin => blob.take().ok_or_else(|| berr("GLB has no BIN chunk".into()))?,
-                gltf::buffer::Source::Uri(uri) => read_uri(uri, base, limits.max_file_bytes).map_err(berr)?,
+                // only the declared bytes: a file far larger than its byteLength costs nothing more
+                gltf::buffer::Source::Uri(uri) => read_uri(uri, base, b.length() as u64, true).map_err(berr)?,
             };
             if data.len() < b.length() {
                 return Err(berr(format!("{} bytes, the glTF says {}", data.len(), b.length())));
@@ -961,14 +964,16 @@ fn has_scheme(uri: &str) -> bool {
 /// A buffer or image URI: a base64 data URI, or a relative path that stays inside the scene's folder (no
 /// absolute paths, no `..` above it, no scheme such as `file:`, no symlink out of it), naming a regular file of at
 /// most `max` bytes. Messages name the URI, never the file's contents.
-fn read_uri(uri: &str, base: Option<&Path>, max: u64) -> Result<Vec<u8>, String> {
+/// A URI's bytes: at most `max` (an error past it), or with `prefix` the first `max` bytes of the file.
+fn read_uri(uri: &str, base: Option<&Path>, max: u64, prefix: bool) -> Result<Vec<u8>, String> {
     if let Some(rest) = uri.strip_prefix("data:") {
         let comma = rest.find(',').ok_or("malformed data URI")?;
         let (meta, data) = (&rest[..comma], &rest[comma + 1..]);
         if !meta.ends_with(";base64") {
             return Err("only base64 data URIs are supported".into());
         }
-        if data.len() as u64 / 4 * 3 > max {
+        // (a buffer's data URI is already in memory, in the document: its byteLength needs no cap here)
+        if !prefix && data.len() as u64 / 4 * 3 > max {
             return Err(format!("data URI is over the limit of {max} bytes"));
         }
         return base64_decode(data).ok_or_else(|| "invalid base64 in data URI".into());
@@ -1002,7 +1007,8 @@ fn read_uri(uri: &str, base: Option<&Path>, max: u64) -> Result<Vec<u8>, String>
     if !real.starts_with(&root) {
         return Err(format!("URI {shown:?} resolves outside the scene's folder (through a symlink)"));
     }
-    crate::files::read_regular(&real, max).map_err(|e| format!("{}: {e}", p.display()))
+    let r = if prefix { crate::files::read_regular_prefix(&real, max) } else { crate::files::read_regular(&real, max) };
+    r.map_err(|e| format!("{}: {e}", crate::files::printable(&p.display().to_string())))
 }
 
 fn percent_decode(s: &str) -> String {
@@ -1010,9 +1016,11 @@ fn percent_decode(s: &str) -> String {
     let mut out = Vec::with_capacity(b.len());
     let mut i = 0;
     while i < b.len() {
+        // (on bytes: the two characters after '%' may be the start of a multi-byte character)
         if b[i] == b'%' && i + 2 < b.len() {
-            if let Ok(v) = u8::from_str_radix(&s[i + 1..i + 3], 16) {
-                out.push(v);
+            let hex = |c: u8| (c as char).to_digit(16);
+            if let (Some(h), Some(l)) = (hex(b[i + 1]), hex(b[i + 2])) {
+                out.push((h * 16 + l) as u8);
                 i += 3;
                 continue;
             }
@@ -1058,10 +1066,10 @@ fn base64_decode(s: &str) -> Option<Vec<u8>> {
 
 fn decode_image(img: &gltf::Image, buffers: &[Vec<u8>], base: Option<&Path>, max: u64) -> Result<Texture, String> {
     let bytes = match img.source() {
-        gltf::image::Source::Uri { uri, .. } => read_uri(uri, base, max)?,
+        gltf::image::Source::Uri { uri, .. } => read_uri(uri, base, max, false)?,
         gltf::image::Source::View { view, .. } => view_bytes(&view, buffers)?.to_vec(),
     };
-    let dynimg = image::load_from_memory(&bytes).map_err(|e| e.to_string())?;
+    let dynimg = decode_bounded(&bytes)?;
     let rgb = dynimg.to_rgb8();
     let lut: Vec<f32> = (0..256).map(|i| srgb_to_linear(i as f32 / 255.0)).collect();
     Ok(Texture {
@@ -1071,10 +1079,62 @@ fn decode_image(img: &gltf::Image, buffers: &[Vec<u8>], base: Option<&Path>, max
     })
 }
 
+/// Decoder working memory, the RGB8 copy and the linear texels, per pixel (a 16-bit RGBA PNG decodes to 8 bytes).
+const TEXTURE_BYTES_PER_PIXEL: u64 = 8 + 3 + 12;
+
+/// Decode a PNG or JPEG only after its header's size passed the side limit and the memory limit, with the
+/// decoder's own allocations capped as well: a small file that declares 23,170² pixels is refused, not decoded.
+fn decode_bounded(bytes: &[u8]) -> Result<image::DynamicImage, String> {
+    let reader = || image::ImageReader::new(std::io::Cursor::new(bytes)).with_guessed_format().map_err(|e| e.to_string());
+    let (w, h) = reader()?.into_dimensions().map_err(|e| e.to_string())?;
+    let side = crate::image::MAX_SIDE;
+    if w == 0 || h == 0 || w > side || h > side {
+        return Err(format!("its header claims {w}x{h} pixels; a texture is 1 to {side} pixels per side"));
+    }
+    let need = w as u64 * h as u64 * TEXTURE_BYTES_PER_PIXEL;
+    let limit = crate::files::memory_limit();
+    if need > limit {
+        return Err(format!("its {w}x{h} pixels need about {}, over the memory limit of {} (--max-memory)", crate::files::human_bytes(need), crate::files::human_bytes(limit)));
+    }
+    let mut r = reader()?;
+    let mut lim = image::Limits::default();
+    lim.max_image_width = Some(w);
+    lim.max_image_height = Some(h);
+    lim.max_alloc = Some(need);
+    r.limits(lim);
+    r.decode().map_err(|e| e.to_string())
+}
+
 pub fn srgb_to_linear(c: f32) -> f32 {
     if c <= 0.04045 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) }
 }
 
 pub fn linear_to_srgb(c: f32) -> f32 {
     if c <= 0.003_130_8 { c * 12.92 } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn texture_lookups_wrap_any_uv() {
+        let t = Texture { width: 2, height: 2, texels: vec![Vec3::X, Vec3::Y, Vec3::Z, Vec3::ONE] };
+        // a huge or non-finite UV would overflow the texel index; it wraps (or falls back to 0)
+        for uv in [1e30, -1e30, f32::MAX, f32::INFINITY, f32::NAN, 3.25, -0.75] {
+            let v = t.sample(Vec2::splat(uv));
+            assert!(v.is_finite() && v.max_element() <= 1.0, "{uv}: {v}");
+        }
+        // wrapping keeps the repeat: u and u + 3 fetch the same
+        assert!((t.sample(Vec2::new(0.3, 0.6)) - t.sample(Vec2::new(3.3, -1.4))).abs().max_element() < 1e-4);
+    }
+
+    #[test]
+    fn percent_escapes_decode_on_bytes() {
+        assert_eq!(percent_decode("a%20b"), "a b");
+        // the second digit is the first byte of a two-byte character: no escape, and no panic
+        assert_eq!(percent_decode("x%aé.bin"), "x%aé.bin");
+        assert_eq!(percent_decode("%e2%82%ac"), "€");
+        assert_eq!(percent_decode("100%"), "100%");
+    }
 }

@@ -8,6 +8,8 @@ use irrcache::reference::{
 };
 use std::path::PathBuf;
 
+pub mod hand;
+
 /// The GPU of the GPU tests (`IRRCACHE_ADAPTER` picks one). They fail when CI (env CI) has no adapter; elsewhere
 /// they print SKIP and return.
 pub fn gpu() -> Option<irrcache_gpu::GpuContext> {

@@ -51,6 +51,14 @@ pub struct BuildParams {
     pub max_seconds: Option<f64>,
 }
 
+/// A `--dump` image's write: a failure (a full disk, a name that is one of the run's inputs) is a warning, since
+/// the dump only shows the build; the render goes on.
+fn dumped(r: Result<(), crate::image::ImageError>) {
+    if let Err(e) = r {
+        log::warn!("--dump: {e}");
+    }
+}
+
 /// Under a time budget T the build's passes stop by `TIME_BUILD_SHARE` × T (`BuildParams::max_seconds`).
 pub const TIME_BUILD_SHARE: f64 = 0.5;
 
@@ -182,9 +190,9 @@ fn map_image(m: &Map) -> Image {
 
 fn dump_pyramid(dir: &Path, name: &str, p: &Pyramid, b: &Map) {
     for (l, m) in p.levels.iter().enumerate() {
-        let _ = map_image(m).write_png(&dir.join(format!("{name}_level{l}.png")), 0.0);
+        dumped(map_image(m).write_png(&dir.join(format!("{name}_level{l}.png")), 0.0));
     }
-    let _ = map_image(b).write_png(&dir.join(format!("{name}_blended.png")), 0.0);
+    dumped(map_image(b).write_png(&dir.join(format!("{name}_blended.png")), 0.0));
 }
 
 fn dump_mask(dir: &Path, name: &str, w: u32, h: u32, sel: &[u32]) {
@@ -192,7 +200,7 @@ fn dump_mask(dir: &Path, name: &str, w: u32, h: u32, sel: &[u32]) {
     for &i in sel {
         img.data[i as usize] = Vec3::ONE;
     }
-    let _ = img.write_png(&dir.join(format!("{name}.png")), 0.0);
+    dumped(img.write_png(&dir.join(format!("{name}.png")), 0.0));
 }
 
 /// Record positions over the image (the paper's Fig. 5): every record projected through the camera.
@@ -218,7 +226,7 @@ fn dump_records(dir: &Path, name: &str, g: &GBuffer, cam: &Camera, cache: &Irrad
             img.data[(y as u32 * w + x as u32) as usize] = Vec3::new(1.0, 0.2, 0.1);
         }
     }
-    let _ = img.write_png(&dir.join(format!("{name}.png")), 0.0);
+    dumped(img.write_png(&dir.join(format!("{name}.png")), 0.0));
 }
 
 /// The records whose lookups may differ from before an insertion (`radii_before`: every record's radius then): the
@@ -291,10 +299,10 @@ pub fn create_ic_with(ctx: &PtContext, view: View, bp: &BuildParams, dump: Optio
     if let Some(d) = dump {
         let _ = std::fs::create_dir_all(d);
         let gb = Image { width: w, height: h, data: g.pixels.iter().map(|p| p.n() * 0.5 + Vec3::splat(0.5)).collect() };
-        let _ = gb.write_png(&d.join("gbuffer_normals.png"), 0.0);
+        dumped(gb.write_png(&d.join("gbuffer_normals.png"), 0.0));
         let (lo, hi) = ctx.scene.bounds();
         let gp = Image { width: w, height: h, data: g.pixels.iter().map(|p| if p.hit() { (p.p() - lo) / (hi - lo).max(Vec3::splat(1e-9)) } else { Vec3::ZERO }).collect() };
-        let _ = gp.write_png(&d.join("gbuffer_positions.png"), 0.0);
+        dumped(gp.write_png(&d.join("gbuffer_positions.png"), 0.0));
         dump_pyramid(d, "geometry_disc", &pyr, &b);
         dump_mask(d, "dither_pass0", w, h, &sel);
     }
@@ -493,7 +501,7 @@ fn run_passes(view: View, bp: &BuildParams, backend: &dyn IcBackend, cache: &mut
             dump_pyramid(d, &format!("irradiance_disc_pass{pass}"), &pyr, &b);
             dump_mask(d, &format!("dither_pass{pass}"), w, h, &sel);
             let ei = Image { width: w, height: h, data: e.iter().map(|&v| Vec3::splat(v)).collect() };
-            let _ = ei.write_exr(&d.join(format!("interpolated_irradiance_pass{pass}.exr")));
+            dumped(ei.write_exr(&d.join(format!("interpolated_irradiance_pass{pass}.exr"))));
         }
         for &i in &sel {
             has_record[i as usize] = true;

@@ -56,6 +56,21 @@ pub fn save(path: &Path, cache: &IrradianceCache, scene_hash: u64) -> Result<(),
     write_file_atomic(path, &to_bytes(cache, scene_hash)).map_err(|e| CacheFileError::Io(path.display().to_string(), e.to_string()))
 }
 
+/// A loaded record's memory: the record, its octree entries (a record sits in every node its support overlaps;
+/// measured up to ~2 KB for the tiniest radii, so the bound is generous) and its validity bound.
+const LOADED_BYTES_PER_RECORD: u64 = std::mem::size_of::<IcRecord>() as u64 + 512;
+
+/// A loaded cache against the scene it is used with: no record's support may be far larger than the scene
+/// (`scene_radius`, the radius of its bounding sphere; a record of radius 10³⁰ would cover everything). The bound
+/// is 8 diameters: a grazing pixel's r_min can be larger than the scene, never that much.
+pub fn check_against_scene(cache: &IrradianceCache, scene_radius: f32) -> Result<(), String> {
+    let bound = 16.0 * scene_radius.max(1e-6);
+    match cache.records.iter().position(|r| !(r.radius <= bound)) {
+        Some(i) => Err(format!("record {i}'s radius {} is far larger than the scene (radius {scene_radius})", cache.records[i].radius)),
+        None => Ok(()),
+    }
+}
+
 pub fn load(path: &Path, scene_hash: u64) -> Result<IrradianceCache, CacheFileError> {
     let p = path.display().to_string();
     let b = crate::files::read_regular(path, crate::files::memory_limit()).map_err(|e| CacheFileError::Io(p.clone(), e))?;
@@ -99,6 +114,12 @@ pub fn from_bytes(b: &[u8], p: &str, scene_hash: u64) -> Result<IrradianceCache,
     let expected = (n as u64).checked_mul(RECORD as u64).and_then(|x| x.checked_add(start as u64));
     if expected != Some(body.len() as u64) {
         return Err(corrupt(format!("{n} records need {} bytes after the header, the file has {}", n as u64 * RECORD as u64, body.len().saturating_sub(start))));
+    }
+    // the records, their octree and the lookups' working sets, checked against the memory limit before any is built
+    let need = n as u64 * LOADED_BYTES_PER_RECORD;
+    let limit = crate::files::memory_limit();
+    if need > limit {
+        return Err(corrupt(format!("{n} records would need about {} loaded, over the memory limit of {} (--max-memory)", crate::files::human_bytes(need), crate::files::human_bytes(limit))));
     }
     let records: Vec<IcRecord> = body[start..].chunks_exact(RECORD).map(bytemuck::pod_read_unaligned).collect();
     for (i, r) in records.iter().enumerate() {
@@ -151,6 +172,9 @@ pub fn check_record(r: &IcRecord, params: &IcParams) -> Result<(), String> {
     }
     if !(r.radius.is_finite() && r.radius > 0.0) {
         return Err(format!("radius {} is not positive and finite", r.radius));
+    }
+    if !(r.r_max.is_finite() && r.r_max > 0.0) {
+        return Err(format!("r_max {} is not positive and finite", r.r_max));
     }
     if !(r.radius <= r.r_max * (1.0 + 1e-5)) {
         return Err(format!("radius {} is above its bound r_max {}", r.radius, r.r_max));
