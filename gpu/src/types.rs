@@ -230,6 +230,11 @@ pub struct GpuWorldInfo {
     pub cos_max: f32,
     pub per_cluster: u32,
     pub max_cluster: u32,
+    /// the eye paths take this many diffuse bounces before the lookup (`IcParams::gather`)
+    pub gather: u32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+    pub _pad2: u32,
 }
 
 /// One dispatch's share of a multi-dispatch stage (radix sort passes, scans, pointer-jumping rounds).
@@ -293,7 +298,7 @@ pub fn fields() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
         t!("EvalAcc", GpuEvalAcc, [s0 => "s0", hmd_n => "hmd_n", s1 => "s1", hmd_inv => "hmd_inv", rot0 => "rot0", n => "n", rot1 => "rot1", error => "error", rot2 => "rot2", live => "live", s2 => "s2", _pad0 => "_pad0", _pad1 => "_pad1", _pad2 => "_pad2"]),
         t!("DiscParams", GpuDiscParams, [w => "w", h => "h", w2 => "w2", h2 => "h2", levels => "levels", k => "k", density => "density", seed => "seed", pass_index => "pass_index", brightness => "brightness", e_ref => "e_ref", _pad2 => "_pad2"]),
         t!("Candidate", Candidate, [pos => "pos", footprint => "footprint", normal => "normal", key => "key"]),
-        t!("WorldInfo", GpuWorldInfo, [lo => "lo", inv => "inv", seed => "seed", pass_index => "pass_index", n_paths => "n_paths", max_depth => "max_depth", cluster_px => "cluster_px", cos_max => "cos_max", per_cluster => "per_cluster", max_cluster => "max_cluster"]),
+        t!("WorldInfo", GpuWorldInfo, [lo => "lo", inv => "inv", seed => "seed", pass_index => "pass_index", n_paths => "n_paths", max_depth => "max_depth", cluster_px => "cluster_px", cos_max => "cos_max", per_cluster => "per_cluster", max_cluster => "max_cluster", gather => "gather", _pad0 => "_pad0", _pad1 => "_pad1", _pad2 => "_pad2"]),
         t!("Step", GpuStep, [n => "n", shift => "shift", nblocks => "nblocks", m => "m"]),
         t!("PrimaryIrradiance", PrimaryIrradiance, [pos => "pos", prim => "prim", normal => "normal", footprint => "footprint", e => "e", valid => "valid", grad => "grad"]),
         t!("GPixel", GPixel, [pos => "pos", footprint => "footprint", normal => "normal", material => "material", depth => "depth", prim => "prim", _pad => "_pad"]),

@@ -59,6 +59,7 @@ fn candidates(@builtin(global_invocation_id) gid: vec3<u32>) {
     var o = cam.position;
     var d = camera_dir(cam, f32(pix % cam.width) + jx, f32(pix / cam.width) + jy);
     var dist = 0.0;
+    var bounces = 0u;
     for (var depth = 0u; depth < world.max_depth; depth++) {
         let hit = closest(o, d, 0.0, f32_inf());
         if (hit.prim == NO_HIT) {
@@ -72,7 +73,7 @@ fn candidates(@builtin(global_invocation_id) gid: vec3<u32>) {
         let ng = fs.ng;
         let ns = fs.ns;
         // world.rs: Material::has_diffuse
-        if (mat.metallic < 1.0) {
+        if (mat.metallic < 1.0 && bounces == world.gather) {
             // the final render looks the cache up here: a miss is a candidate
             let lk = ic_lookup(sh.p, ng);
             if (lk.w >= cache_info.min_weight) {
@@ -93,9 +94,15 @@ fn candidates(@builtin(global_invocation_id) gid: vec3<u32>) {
         let u0 = rng_next(&rb);
         let u1 = rng_next(&rb);
         let s = bsdf_sample(bsdf, to_local(frame, wo_w), u_lobe, vec2<f32>(u0, u1));
-        // world.rs: the final render looks the cache up only before a path's first non-delta bounce
-        if (!s.ok || !s.delta) {
+        // world.rs: the final render looks the cache up only at the vertex after `gather` non-delta bounces
+        if (!s.ok) {
             return;
+        }
+        if (!s.delta) {
+            bounces += 1u;
+            if (bounces > world.gather) {
+                return;
+            }
         }
         let wi = to_world(frame, s.wi);
         if (dot(wi, ng) <= 0.0) {

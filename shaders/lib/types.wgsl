@@ -238,6 +238,10 @@ struct WorldInfo {         // gpu::types::GpuWorldInfo
     cos_max: f32,          // cos of the distinct-normal angle
     per_cluster: u32,
     max_cluster: u32,
+    gather: u32,           // the cache is read after this many diffuse bounces (IcParams::gather)
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 struct Step {              // gpu::types::GpuStep (uniform): what one dispatch of a multi-dispatch stage works on

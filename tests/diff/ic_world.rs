@@ -41,14 +41,19 @@ fn with_cache(f: &str, w: u32, h: u32, test: impl FnOnce(&Setup, &PtContext, &ir
 #[test]
 fn candidates_match_the_cpu() {
     let Some(ctx) = gpu() else { return };
-    for f in ["cornell-box/cornell-box.gltf", "teapot/cornell-box-teapot.gltf", "stability/glossy-floor.gltf"] {
+    // and for a final gather (the eye paths take one diffuse bounce first): the Cornell box and the glossy floor
+    for (f, gather) in [("cornell-box/cornell-box.gltf", 0), ("teapot/cornell-box-teapot.gltf", 0), ("stability/glossy-floor.gltf", 0), ("cornell-box/cornell-box.gltf", 1), ("stability/glossy-floor.gltf", 1)] {
         with_cache(f, 48, 40, |st, pctx, cache| {
+            let mut cache = cache.clone();
+            cache.params.gather = gather;
+            let cache = &cache;
+            let f = format!("{f} (gather {gather})");
             let wp = WorldParams { paths_per_pixel: 1.0, ..Default::default() };
             let cpu = world::candidates(pctx, cache, View { cam: &st.cam, width: 48, height: 40 }, &wp, PassKey { seed: 7, pass: 1 });
             let gs = GpuScene::upload(&ctx, &st.scene).unwrap();
             let gc = GpuCache::upload(&ctx, Some(cache)).unwrap();
             let wgpu_ = World::new(&ctx, Some(&gs), Some(&gc)).unwrap();
-            let g = wgpu_.candidates(View { cam: &st.cam, width: 48, height: 40 }, &wp, pctx.params.max_depth, PassKey { seed: 7, pass: 1 }).unwrap();
+            let g = wgpu_.candidates(View { cam: &st.cam, width: 48, height: 40 }, &wp, pctx.params.max_depth, gather, PassKey { seed: 7, pass: 1 }).unwrap();
             assert!(g.windows(2).all(|p| p[0].key < p[1].key), "{f}: GPU candidates are not in canonical order");
             assert!(cpu.len() > 20 && cpu.len() < 48 * 40, "{f}: the test wants hits and misses ({} candidates)", cpu.len());
             let size = (st.scene.bounds().1 - st.scene.bounds().0).max_element();
@@ -143,8 +148,8 @@ fn the_chained_world_stage_equals_the_cpu_stages_on_its_candidates() {
         let gc = GpuCache::upload(&ctx, Some(cache)).unwrap();
         let w = World::new(&ctx, Some(&gs), Some(&gc)).unwrap();
         let (view, key) = (View { cam: &st.cam, width: 48, height: 40 }, PassKey { seed: 3, pass: 2 });
-        let cands = w.candidates(view, &wp, pctx.params.max_depth, key).unwrap();
-        let (chosen, stats) = w.run_pass(view, &wp, pctx.params.max_depth, key).unwrap();
+        let cands = w.candidates(view, &wp, pctx.params.max_depth, cache.params.gather, key).unwrap();
+        let (chosen, stats) = w.run_pass(view, &wp, pctx.params.max_depth, cache.params.gather, key).unwrap();
         let cl = world::cluster(&cands, &wp);
         let cpu: Vec<Candidate> = world::select_indices(&cands, &cl, &wp).into_iter().map(|i| cands[i as usize]).collect();
         eprintln!("chained: {} candidates, {} clusters, {} chosen", stats.candidates, stats.clusters, chosen.len());

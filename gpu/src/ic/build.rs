@@ -107,7 +107,7 @@ impl IcBackend for GpuBackend<'_> {
 
     /// Candidates, Z-curve sort, clusters and distinct normals (`ic/world.rs`).
     fn world(&self, cache: &IrradianceCache, view: View, wp: &WorldParams, key: PassKey) -> StageResult<WorldOutput> {
-        let (chosen, st) = self.with_cache(cache, Stage::World, |gc| World::new(self.ctx, Some(self.scene), Some(gc))?.run_pass(view, wp, self.cpu.params.max_depth, key))?;
+        let (chosen, st) = self.with_cache(cache, Stage::World, |gc| World::new(self.ctx, Some(self.scene), Some(gc))?.run_pass(view, wp, self.cpu.params.max_depth, cache.params.gather, key))?;
         Ok(WorldOutput { chosen, candidates: st.candidates, clusters: st.clusters })
     }
 

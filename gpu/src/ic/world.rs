@@ -217,7 +217,7 @@ impl<'a> World<'a> {
         }
     }
 
-    fn info(wp: &WorldParams, n_paths: u32, max_depth: u32, seed: u32, pass: u32) -> Result<GpuWorldInfo, GpuError> {
+    fn info(wp: &WorldParams, n_paths: u32, max_depth: u32, gather: u32, seed: u32, pass: u32) -> Result<GpuWorldInfo, GpuError> {
         if wp.per_cluster > MAX_PER_CLUSTER {
             return Err(GpuError::Validation(format!("ic/world: per_cluster = {} (the GPU stage keeps at most {MAX_PER_CLUSTER} per cluster)", wp.per_cluster)));
         }
@@ -230,14 +230,16 @@ impl<'a> World<'a> {
             cos_max: wp.normal_angle_deg.to_radians().cos(),
             per_cluster: wp.per_cluster,
             max_cluster: wp.max_cluster,
+            gather,
             ..Default::default()
         })
     }
 
     /// The whole stage for one pass: the chosen candidates (in the CPU's order) and counts.
     #[allow(clippy::too_many_arguments)]
-    pub fn run_pass(&self, view: View, wp: &WorldParams, max_depth: u32, key: PassKey) -> Result<(Vec<Candidate>, GpuWorldStats), GpuError> {
-        let (b, mut info, mut st) = self.trace(view, wp, max_depth, key)?;
+    /// `gather`: the cache's `IcParams::gather` (the eye paths take that many diffuse bounces before the lookup).
+    pub fn run_pass(&self, view: View, wp: &WorldParams, max_depth: u32, gather: u32, key: PassKey) -> Result<(Vec<Candidate>, GpuWorldStats), GpuError> {
+        let (b, mut info, mut st) = self.trace(view, wp, max_depth, gather, key)?;
         if b.n == 0 {
             return Ok((vec![], st));
         }
@@ -257,10 +259,10 @@ impl<'a> World<'a> {
 
     /// Trace the eye paths and put the candidates in canonical order (in the returned buffers' `sorted`).
     #[allow(clippy::too_many_arguments)]
-    fn trace(&self, view: View, wp: &WorldParams, max_depth: u32, key: PassKey) -> Result<(Bufs, GpuWorldInfo, GpuWorldStats), GpuError> {
+    fn trace(&self, view: View, wp: &WorldParams, max_depth: u32, gather: u32, key: PassKey) -> Result<(Bufs, GpuWorldInfo, GpuWorldStats), GpuError> {
         let (cam, w, h, seed, pass) = (view.cam, view.width, view.height, key.seed, key.pass);
         let n_paths = cpu::paths(w, h, wp);
-        let info = Self::info(wp, n_paths, max_depth, seed, pass)?;
+        let info = Self::info(wp, n_paths, max_depth, gather, seed, pass)?;
         let camb = uniform(self.ctx, "camera", &camera(cam, w, h));
         let mut st = GpuWorldStats { paths: n_paths, ..Default::default() };
         // candidates: at most one per path
@@ -281,13 +283,13 @@ impl<'a> World<'a> {
 
     /// Phase 1 alone: the candidates of a pass in canonical order (the CPU's `candidates`).
     #[allow(clippy::too_many_arguments)]
-    pub fn candidates(&self, view: View, wp: &WorldParams, max_depth: u32, key: PassKey) -> Result<Vec<Candidate>, GpuError> {
-        let (b, _, st) = self.trace(view, wp, max_depth, key)?;
+    pub fn candidates(&self, view: View, wp: &WorldParams, max_depth: u32, gather: u32, key: PassKey) -> Result<Vec<Candidate>, GpuError> {
+        let (b, _, st) = self.trace(view, wp, max_depth, gather, key)?;
         self.ctx.read(&b.sorted, st.candidates)
     }
 
     fn with_inputs(&self, c: &[Candidate], wp: &WorldParams) -> Result<(Bufs, GpuWorldInfo), GpuError> {
-        let info = Self::info(wp, 0, 0, 0, 0)?;
+        let info = Self::info(wp, 0, 0, 0, 0, 0)?;
         let camb = uniform(self.ctx, "camera", &crate::types::GpuCamera::default());
         let b = Bufs::new(self.ctx, c.len() as u32, &info, &camb, None, None)?;
         if !c.is_empty() {

@@ -6,7 +6,10 @@
 //! with a diffuse lobe — where the final render looks the cache up (a path whose BSDF sample is not a delta
 //! lobe before that vertex never looks it up, so it gives no candidate). A vertex whose lookup misses (Σw below
 //! the minimum weight) becomes a candidate. (The paper keeps points "at every bounce"; our final render only ever
-//! looks up at that vertex, so records elsewhere would never be used.)
+//! looks up at that vertex, so records elsewhere would never be used.) A final gather (`IcParams::gather`) looks the
+//! cache up `gather` diffuse bounces later: the eye paths then take those bounces (BSDF-sampled, as the final
+//! render does) and the candidates are where the gathered vertices miss — the surfaces the gather rays reach,
+//! which the screen-space passes never see.
 use super::cache::IrradianceCache;
 use super::record::IcRecord;
 use crate::accel::Ray;
@@ -82,6 +85,8 @@ pub fn candidates(ctx: &PtContext, cache: &IrradianceCache, view: super::View, w
             let rng = Rng::new(seed ^ 0x5753_0001, k, pass);
             let mut ray = Ray::new(cam.position, raster.direction((pix % w) as f32 + j[0], (pix / w) as f32 + j[1]));
             let mut dist = 0.0f32;
+            let mut bounces = 0u32;
+            let gather = cache.params.gather;
             for depth in 0..ctx.params.max_depth {
                 let hit = ctx.caster.closest(&ray)?;
                 dist += hit.t;
@@ -92,7 +97,7 @@ pub fn candidates(ctx: &PtContext, cache: &IrradianceCache, view: super::View, w
                 if ns.dot(wo_w) <= 0.0 {
                     ns = ng;
                 }
-                if mat.has_diffuse() {
+                if mat.has_diffuse() && bounces == gather {
                     let l = cache.lookup(sh.p, ng);
                     if l.hit(&cache.params) {
                         return None;
@@ -105,8 +110,11 @@ pub fn candidates(ctx: &PtContext, cache: &IrradianceCache, view: super::View, w
                 let (u_lobe, u) = (rr.next_f32(), rr.next_2d());
                 let s = bsdf.sample(frame.to_local(wo_w), u_lobe, u)?;
                 if !s.delta {
-                    // the final render looks the cache up only before a path's first non-delta bounce
-                    return None;
+                    // the final render looks the cache up only at the vertex after `gather` non-delta bounces
+                    bounces += 1;
+                    if bounces > gather {
+                        return None;
+                    }
                 }
                 let wi = frame.to_world(s.wi);
                 if wi.dot(ng) <= 0.0 {
