@@ -638,6 +638,9 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             }
             if let Some(g) = gather {
                 bp.ic.gather = g;
+                if rays.is_none() {
+                    bp.ic.initial_rays = irrcache_reference::ic::record::default_first_round_rays(g);
+                }
             }
             if let Some(t) = time {
                 bp = pipeline::build_params_for(&bp, Budget::Time { seconds: t as f64, max_spp: spp });

@@ -265,9 +265,10 @@ pub struct IcArgs {
     /// gather's noise, which --denoise removes; N below --max-diffuse-bounces
     #[arg(long, default_value_t = crate::reference::ic::IcParams::default().gather, value_name = "N")]
     pub ic_gather: u32,
-    /// hemisphere rays of the first evaluation round, rounded up to a power of two, at least 64 (the paper: 1024)
-    #[arg(long, default_value_t = crate::reference::ic::IcParams::default().initial_rays, value_name = "N")]
-    pub ic_rays: u32,
+    /// hemisphere rays of the first evaluation round, rounded up to a power of two, at least 64 (the paper: 1024);
+    /// default 512, and 128 with --ic-gather
+    #[arg(long, value_name = "N")]
+    pub ic_rays: Option<u32>,
     /// hemisphere rays of the largest evaluation round
     #[arg(long, default_value_t = crate::reference::ic::IcParams::default().max_round_rays, value_name = "N")]
     pub ic_max_rays: u32,
@@ -351,7 +352,7 @@ impl IcArgs {
         }
         b.ic.cache_environment = !self.ic_no_environment;
         b.ic.gather = self.ic_gather;
-        b.ic.initial_rays = crate::reference::ic::record::first_round_rays(self.ic_rays);
+        b.ic.initial_rays = crate::reference::ic::record::first_round_rays(self.ic_rays.unwrap_or(crate::reference::ic::record::default_first_round_rays(self.ic_gather)));
         b.ic.max_round_rays = self.ic_max_rays.max(b.ic.initial_rays);
         b.ic.round_growth = self.ic_round_growth;
         b.ic.error_floor = self.ic_error_floor;
@@ -578,7 +579,9 @@ pub fn check_ranges(cli: &Cli) -> Result<()> {
             if let Some(s) = ic.ic_translational_scale {
                 within("--ic-translational-scale", s, 0.0, 1.0)?;
             }
-            within("--ic-rays", ic.ic_rays, 1, MAX_RAYS)?;
+            if let Some(r) = ic.ic_rays {
+                within("--ic-rays", r, 1, MAX_RAYS)?;
+            }
             within("--ic-max-rays", ic.ic_max_rays, 1, MAX_RAYS)?;
             if ![2, 4, 8].contains(&ic.ic_round_growth) {
                 bail!("--ic-round-growth {} must be 2, 4 or 8", ic.ic_round_growth);

@@ -196,6 +196,21 @@ pub fn first_round_rays(n: u32) -> u32 {
     n.max(64).next_power_of_two()
 }
 
+/// A final gather's first-round rays: its records' noise is averaged over a hemisphere, and cheaper records let
+/// the build's world passes reach the surfaces the gather rays see before its deadline (256 px, --time 8, gather 1:
+/// 512 → 128 rays took Sibenik's misses at the gathered vertices from 35 % to 9 % and FLIP 0.0591 → 0.0564;
+/// Sponza's FLIP 0.0418 at 256 rays, 0.0405 at 128, 0.0423 at 64)
+pub const GATHER_FIRST_ROUND_RAYS: u32 = 128;
+
+/// The first round's default rays for a cache read after `gather` bounces.
+pub fn default_first_round_rays(gather: u32) -> u32 {
+    if gather > 0 {
+        GATHER_FIRST_ROUND_RAYS
+    } else {
+        IcParams::default().initial_rays
+    }
+}
+
 impl IcParams {
     /// Lookups extrapolate along the translational gradient (both flags: `gradients` and
     /// `translational_extrapolation`).
