@@ -245,6 +245,33 @@ fn small_bright_light() {
     not_worse_than_pt("tiny light", &o);
 }
 
+/// A final gather (`IcParams::gather` 1, 128-ray records, as `render --ic-gather 1` builds): the gathered vertex is
+/// where a cache leaks or misses a small light, so each case must hold as the paper's does, and the image must be
+/// no worse than PT at the same spp.
+fn gathered() -> BuildParams {
+    let mut b = quick();
+    b.ic.gather = 1;
+    b.ic.initial_rays = irrcache::reference::ic::record::GATHER_FIRST_ROUND_RAYS;
+    b
+}
+
+#[test]
+fn a_final_gather_through_a_thin_wall_and_a_small_gap() {
+    let o = run("stability/thin-wall.gltf", 1024, 64, gathered());
+    check("thin wall, gathered", &o, 23.0, 1.0, 2.5); // measured 25.6..26.8 dB, worst 0.63, spread 1.2
+    not_worse_than_pt("thin wall, gathered", &o);
+    let o = run("stability/small-gap.gltf", 1024, 64, gathered());
+    check("small gap, gathered", &o, 27.0, 0.8, 2.0); // measured 30.0..31.0, worst 0.45, spread 1.0
+    not_worse_than_pt("small gap, gathered", &o);
+}
+
+#[test]
+fn a_final_gather_of_a_small_bright_light() {
+    let o = run("stability/tiny-light.gltf", 1024, 64, gathered());
+    check("tiny light, gathered", &o, 43.0, 8.0, 4.0); // measured 46.6..48.4, worst 3.6 (29.5 for the paper's), spread 1.8
+    not_worse_than_pt("tiny light, gathered", &o);
+}
+
 #[test]
 fn mostly_indirect_light() {
     let o = run("stability/indirect-only.gltf", 1024, 64, quick());

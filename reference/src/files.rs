@@ -150,14 +150,20 @@ fn open_nonblocking(path: &Path) -> std::io::Result<File> {
     o.open(path)
 }
 
-/// Read a whole regular file of at most `max` bytes. Errors are one phrase (no path; the caller names the file).
-pub fn read_regular(path: &Path, max: u64) -> Result<Vec<u8>, String> {
+/// An input opened without blocking: a regular file, noted as this run's input.
+fn open_input(path: &Path) -> Result<(File, std::fs::Metadata), String> {
     let f = open_nonblocking(path).map_err(|e| e.to_string())?;
     let m = f.metadata().map_err(|e| e.to_string())?;
     if !m.is_file() {
         return Err(format!("is {}, not a regular file", describe_kind(m.file_type())));
     }
     note_input(path, &m)?;
+    Ok((f, m))
+}
+
+/// Read a whole regular file of at most `max` bytes. Errors are one phrase (no path; the caller names the file).
+pub fn read_regular(path: &Path, max: u64) -> Result<Vec<u8>, String> {
+    let (f, m) = open_input(path)?;
     if m.len() > max {
         return Err(format!("is {} bytes, over the limit of {max} bytes", m.len()));
     }
@@ -172,12 +178,7 @@ pub fn read_regular(path: &Path, max: u64) -> Result<Vec<u8>, String> {
 /// The first `n` bytes of a regular file (all of it if shorter): a glTF buffer's declared bytes, so that a file
 /// much larger than its declaration (a sparse 2 GB file) costs only what was declared.
 pub fn read_regular_prefix(path: &Path, n: u64) -> Result<Vec<u8>, String> {
-    let f = open_nonblocking(path).map_err(|e| e.to_string())?;
-    let m = f.metadata().map_err(|e| e.to_string())?;
-    if !m.is_file() {
-        return Err(format!("is {}, not a regular file", describe_kind(m.file_type())));
-    }
-    note_input(path, &m)?;
+    let (f, m) = open_input(path)?;
     let mut out = Vec::with_capacity(m.len().min(n) as usize);
     f.take(n).read_to_end(&mut out).map_err(|e| e.to_string())?;
     Ok(out)

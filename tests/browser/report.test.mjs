@@ -5,10 +5,9 @@
 // right of the split, the slider and the arrow keys move the split, the wheel zooms and a drag pans both panes
 // together, exposure brightens the image, M toggles the error map, and table rows select their run. Saves
 // OUT_DIR/report.png (the page) and OUT_DIR/viewer.png (the first viewer). CHROMIUM overrides /usr/bin/chromium.
-import { chromium } from 'playwright-core';
+import { inChromium } from './chromium.mjs';
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
-import os from 'node:os';
 import path from 'node:path';
 import { pathToFileURL } from 'node:url';
 
@@ -22,32 +21,7 @@ const out = path.resolve(outArg);
 fs.mkdirSync(out, { recursive: true });
 const report = JSON.parse(fs.readFileSync(path.join(path.dirname(html), 'report.json'), 'utf8'));
 const SLOTS = ['reference', 'pt', 'pt+oidn', 'ic', 'ic+oidn', 'diff', 'flip'];
-const watchdog = setTimeout(() => {
-  console.error('report.test.mjs: timed out after 120 s');
-  process.exit(1);
-}, 120_000);
-
-// this machine's network may be closed: without these flags chromium waits on connections it will never get
-const userDataDir = fs.mkdtempSync(path.join(os.tmpdir(), 'irrcache-chromium-'));
-const context = await chromium.launchPersistentContext(userDataDir, {
-  executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
-  headless: true,
-  args: ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync'],
-  viewport: { width: 1400, height: 1000 },
-});
-let failed = false;
-try {
-  await run(context);
-  console.log('report.test.mjs: ok');
-} catch (e) {
-  failed = true;
-  console.error(`report.test.mjs: FAILED: ${e && e.stack ? e.stack : e}`);
-} finally {
-  await context.close();
-  fs.rmSync(userDataDir, { recursive: true, force: true });
-  clearTimeout(watchdog);
-}
-process.exit(failed ? 1 : 0);
+await inChromium('report.test.mjs', 120, { viewport: { width: 1400, height: 1000 } }, run);
 
 async function run(context) {
   const page = context.pages()[0] || (await context.newPage());
