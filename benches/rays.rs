@@ -29,7 +29,11 @@ fn scenes() -> Vec<(String, Scene)> {
 }
 
 fn casters() -> Vec<CasterKind> {
-    if cfg!(feature = "embree") { vec![CasterKind::Embree, CasterKind::Obvhs] } else { vec![CasterKind::Obvhs] }
+    if cfg!(feature = "embree") {
+        vec![CasterKind::Embree, CasterKind::Obvhs]
+    } else {
+        vec![CasterKind::Obvhs]
+    }
 }
 
 fn bench_rays(c: &mut Criterion) {
@@ -43,9 +47,13 @@ fn bench_rays(c: &mut Criterion) {
         for k in casters() {
             let caster = accel::build(&scene, k).unwrap();
             g.throughput(Throughput::Elements(primary.len() as u64));
-            g.bench_function(format!("{}/primary", caster.name()), |b| b.iter(|| primary.par_iter().filter(|r| caster.closest(r).is_some()).count()));
+            g.bench_function(format!("{}/primary", caster.name()), |b| {
+                b.iter(|| primary.par_iter().filter(|r| caster.closest(r).is_some()).count())
+            });
             g.throughput(Throughput::Elements(diffuse.len() as u64));
-            g.bench_function(format!("{}/diffuse", caster.name()), |b| b.iter(|| diffuse.par_iter().filter(|r| caster.closest(r).is_some()).count()));
+            g.bench_function(format!("{}/diffuse", caster.name()), |b| {
+                b.iter(|| diffuse.par_iter().filter(|r| caster.closest(r).is_some()).count())
+            });
         }
         g.finish();
         let mut g = c.benchmark_group(format!("pt/{name}"));
@@ -53,10 +61,18 @@ fn bench_rays(c: &mut Criterion) {
         let lights = Lights::new(&scene);
         for k in casters() {
             let caster = accel::build(&scene, k).unwrap();
-            let ctx = PtContext { scene: &scene, lights: &lights, caster: caster.as_ref(), params: PtParams::default(), cache: None };
+            let ctx = PtContext {
+                scene: &scene,
+                lights: &lights,
+                caster: caster.as_ref(),
+                params: PtParams::default(),
+                cache: None,
+            };
             let (pw, ph) = (160, 100);
             g.throughput(Throughput::Elements((pw * ph) as u64));
-            g.bench_function(format!("{}/1spp", caster.name()), |b| b.iter(|| pt::render(&ctx, &cam, pw, ph, Budget::Spp(1), &()).image.data.len()));
+            g.bench_function(format!("{}/1spp", caster.name()), |b| {
+                b.iter(|| pt::render(&ctx, &cam, pw, ph, Budget::Spp(1), &()).image.data.len())
+            });
         }
         g.finish();
     }

@@ -31,6 +31,11 @@ if ! command -v cargo >/dev/null 2>&1; then
   # shellcheck disable=SC1091
   . "$HOME/.cargo/env"
 fi
+# rustfmt: the test script checks the house format (the minimal profile leaves it out)
+if ! cargo fmt --version >/dev/null 2>&1; then
+  echo "setup: adding rustfmt"
+  PATH="$HOME/.cargo/bin:$PATH" rustup component add rustfmt
+fi
 
 # Embree 4
 if pkg-config --exists embree4 2>/dev/null; then

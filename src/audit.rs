@@ -11,8 +11,8 @@ use crate::backend::{self, Backend, Resolved};
 use crate::bench;
 use crate::machine::{describe, CpuClock, Machine};
 use crate::pipeline::{self, Device};
-use irrcache_reference::ic::View;
 use anyhow::{bail, Context, Result};
+use irrcache_reference::ic::View;
 use irrcache_reference::{
     accel::{self, CasterKind},
     ic::build::BuildParams,
@@ -87,7 +87,17 @@ pub struct IcRung {
 
 impl IcRung {
     pub fn new(accuracy: f32, spp: u32) -> IcRung {
-        IcRung { accuracy, spp, rays: None, scale: None, kappa: None, refine: None, time: None, densify: None, gather: None }
+        IcRung {
+            accuracy,
+            spp,
+            rays: None,
+            scale: None,
+            kappa: None,
+            refine: None,
+            time: None,
+            densify: None,
+            gather: None,
+        }
     }
     /// `--ic tT`: the default render with `--time T`
     pub fn timed(seconds: f32) -> IcRung {
@@ -171,7 +181,18 @@ impl serde::Serialize for IcRung {
 
 impl Default for AuditParams {
     fn default() -> Self {
-        AuditParams { width: 64, ref_spp: 2048, pt_ladder: vec![4, 16, 64, 256], ic_ladder: vec![IcRung::new(0.4, 4), IcRung::new(0.2, 16), IcRung::new(0.1, 64)], lookups: 100_000, seed: 0, final_params: FinalParams::default(), resolutions: vec![], reuse: None, brightness: None }
+        AuditParams {
+            width: 64,
+            ref_spp: 2048,
+            pt_ladder: vec![4, 16, 64, 256],
+            ic_ladder: vec![IcRung::new(0.4, 4), IcRung::new(0.2, 16), IcRung::new(0.1, 64)],
+            lookups: 100_000,
+            seed: 0,
+            final_params: FinalParams::default(),
+            resolutions: vec![],
+            reuse: None,
+            brightness: None,
+        }
     }
 }
 
@@ -308,9 +329,16 @@ pub struct AuditReport {
 
 /// (mean luminance − the reference's) / the reference's.
 pub fn mean_bias(img: &Image, reference: &Image) -> f64 {
-    let mean = |im: &Image| im.data.iter().map(|v| irrcache_reference::sampling::luminance(*v) as f64).sum::<f64>() / im.data.len().max(1) as f64;
+    let mean = |im: &Image| {
+        im.data.iter().map(|v| irrcache_reference::sampling::luminance(*v) as f64).sum::<f64>()
+            / im.data.len().max(1) as f64
+    };
     let r = mean(reference);
-    if r > 0.0 { (mean(img) - r) / r } else { 0.0 }
+    if r > 0.0 {
+        (mean(img) - r) / r
+    } else {
+        0.0
+    }
 }
 
 fn score(img: &Image, reference: &Image) -> Result<(f64, f64, f64, f64, f64, f64)> {
@@ -390,15 +418,19 @@ fn md(s: &str) -> String {
 /// image's error has no 1/t law. Outside the ladder the ratio is a bound.
 pub fn vs_denoised_table(runs: &[Run]) -> String {
     let ladder: Vec<&Run> = runs.iter().filter(|r| r.method == "pt+oidn").collect();
-    let ic: Vec<&Run> = runs.iter().filter(|r| r.method == "ic" || (r.method == "ic+oidn" && r.setting.contains("gather"))).collect();
+    let ic: Vec<&Run> =
+        runs.iter().filter(|r| r.method == "ic" || (r.method == "ic+oidn" && r.setting.contains("gather"))).collect();
     if ladder.len() < 2 || ic.is_empty() {
         return String::new();
     }
     let psnr_ladder: Vec<(f64, f64)> = ladder.iter().map(|r| (r.seconds, r.psnr_linear)).collect();
     let flip_ladder: Vec<(f64, f64)> = ladder.iter().map(|r| (r.seconds, r.flip)).collect();
     let (t_lo, t_hi) = ladder.iter().fold((f64::INFINITY, 0.0f64), |(a, b), r| (a.min(r.seconds), b.max(r.seconds)));
-    let (p_lo, p_hi) = ladder.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| (a.min(r.psnr_linear), b.max(r.psnr_linear)));
-    let (f_lo, f_hi) = ladder.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| (a.min(r.flip), b.max(r.flip)));
+    let (p_lo, p_hi) = ladder
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| (a.min(r.psnr_linear), b.max(r.psnr_linear)));
+    let (f_lo, f_hi) =
+        ladder.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| (a.min(r.flip), b.max(r.flip)));
     // (time, ratio) as text: read off the ladder, or the bound where the run is outside it
     let cell = |t: Option<f64>, better: bool, worse: bool, secs: f64| -> (String, String) {
         match t {
@@ -416,19 +448,58 @@ pub fn vs_denoised_table(runs: &[Run]) -> String {
         let (c, d) = cell(tf, r.flip < f_lo, r.flip > f_hi, r.seconds);
         let bias = r.bias.map(|b| format!("{:+.2} %", 100.0 * b)).unwrap_or_default();
         let label = if r.method == "ic+oidn" { format!("{} + OIDN", r.setting) } else { r.setting.clone() };
-        s.push_str(&format!("| {label} | {:.3} | {:.2} | {:.4} | {bias} | {a} | {b} | {c} | {d} |\n", r.seconds, r.psnr_linear, r.flip));
+        s.push_str(&format!(
+            "| {label} | {:.3} | {:.2} | {:.4} | {bias} | {a} | {b} | {c} | {d} |\n",
+            r.seconds, r.psnr_linear, r.flip
+        ));
     }
     s
 }
 
 #[cfg(test)]
 mod tests {
-    use super::{pt_time_for_psnr, run_clock_table, schedule, time_for_flip, vs_denoised_table, IcRung, Rung, Run};
+    use super::{pt_time_for_psnr, run_clock_table, schedule, time_for_flip, vs_denoised_table, IcRung, Run, Rung};
 
     #[test]
     fn ic_runs_are_read_off_the_denoised_ladder() {
-        let run = |method: &str, seconds: f64, psnr: f64, flip: f64| Run { method: method.into(), setting: format!("{method} {seconds}"), seconds, seconds_build: 0.0, seconds_render: seconds, spp_mean: 1.0, psnr_linear: psnr, psnr_linear_corrected: psnr, psnr_srgb8: psnr, flip, rel_mse: 0.1, sq_error_hdr: 1.0, sq_error_png: 1.0, records: None, samples_per_record: None, rays_per_second: 1.0, samples_per_second: 1.0, insert_share: None, breakdown: None, baseline_seconds_same_psnr: None, baseline_extrapolated: None, acceleration: None, baseline_seconds_same_flip: None, acceleration_flip: None, order: 0, cpu_seconds: None, steal: None, bias: None };
-        let mut runs = vec![run("pt", 1.0, 20.0, 0.2), run("pt+oidn", 1.0, 30.0, 0.10), run("pt+oidn", 4.0, 40.0, 0.05), run("ic", 1.0, 35.0, 0.075), run("ic", 2.0, 45.0, 0.2), run("ic+oidn", 2.0, 45.0, 0.2)];
+        let run = |method: &str, seconds: f64, psnr: f64, flip: f64| Run {
+            method: method.into(),
+            setting: format!("{method} {seconds}"),
+            seconds,
+            seconds_build: 0.0,
+            seconds_render: seconds,
+            spp_mean: 1.0,
+            psnr_linear: psnr,
+            psnr_linear_corrected: psnr,
+            psnr_srgb8: psnr,
+            flip,
+            rel_mse: 0.1,
+            sq_error_hdr: 1.0,
+            sq_error_png: 1.0,
+            records: None,
+            samples_per_record: None,
+            rays_per_second: 1.0,
+            samples_per_second: 1.0,
+            insert_share: None,
+            breakdown: None,
+            baseline_seconds_same_psnr: None,
+            baseline_extrapolated: None,
+            acceleration: None,
+            baseline_seconds_same_flip: None,
+            acceleration_flip: None,
+            order: 0,
+            cpu_seconds: None,
+            steal: None,
+            bias: None,
+        };
+        let mut runs = vec![
+            run("pt", 1.0, 20.0, 0.2),
+            run("pt+oidn", 1.0, 30.0, 0.10),
+            run("pt+oidn", 4.0, 40.0, 0.05),
+            run("ic", 1.0, 35.0, 0.075),
+            run("ic", 2.0, 45.0, 0.2),
+            run("ic+oidn", 2.0, 45.0, 0.2),
+        ];
         runs[3].bias = Some(0.0025);
         let t = vs_denoised_table(&runs);
         // 35 dB and FLIP 0.075 are half way along the ladder in log time: 2 s, twice the IC's 1 s
@@ -439,24 +510,67 @@ mod tests {
         let mut g = run("ic+oidn", 1.0, 35.0, 0.075);
         g.setting = "time 1 s, gather 1".into();
         runs.push(g);
-        assert!(vs_denoised_table(&runs).contains("| time 1 s, gather 1 + OIDN | 1.000 | 35.00 | 0.0750 |  | 2.00 | 2.00× |"), "a gather's denoised image is compared");
+        assert!(
+            vs_denoised_table(&runs)
+                .contains("| time 1 s, gather 1 + OIDN | 1.000 | 35.00 | 0.0750 |  | 2.00 | 2.00× |"),
+            "a gather's denoised image is compared"
+        );
         assert_eq!(vs_denoised_table(&runs[..1]), "", "no ladder, no table");
     }
 
     #[test]
     fn rungs_run_interleaved_and_the_clock_table_warns_of_steal() {
         let (a, b) = (IcRung::new(0.2, 16), IcRung::new(0.1, 64));
-        assert_eq!(schedule(&[4, 16, 64], &[a, b]), [Rung::Pt(4), Rung::Ic(a), Rung::Pt(16), Rung::Ic(b), Rung::Pt(64)]);
+        assert_eq!(
+            schedule(&[4, 16, 64], &[a, b]),
+            [Rung::Pt(4), Rung::Ic(a), Rung::Pt(16), Rung::Ic(b), Rung::Pt(64)]
+        );
         assert_eq!(schedule(&[4], &[a, b]), [Rung::Pt(4), Rung::Ic(a), Rung::Ic(b)]);
         assert_eq!(schedule(&[], &[]), []);
-        let run = |method: &str, order: usize, steal: Option<f64>| Run { method: method.into(), setting: format!("s{order}"), seconds: 2.0, seconds_build: 0.0, seconds_render: 2.0, spp_mean: 1.0, psnr_linear: 30.0, psnr_linear_corrected: 30.0, psnr_srgb8: 30.0, flip: 0.1, rel_mse: 0.1, sq_error_hdr: 1.0, sq_error_png: 1.0, records: None, samples_per_record: None, rays_per_second: 1.0, samples_per_second: 1.0, insert_share: None, breakdown: None, baseline_seconds_same_psnr: None, baseline_extrapolated: None, acceleration: None, baseline_seconds_same_flip: None, acceleration_flip: None, order, cpu_seconds: steal.map(|_| 3.0), steal, bias: None };
+        let run = |method: &str, order: usize, steal: Option<f64>| Run {
+            method: method.into(),
+            setting: format!("s{order}"),
+            seconds: 2.0,
+            seconds_build: 0.0,
+            seconds_render: 2.0,
+            spp_mean: 1.0,
+            psnr_linear: 30.0,
+            psnr_linear_corrected: 30.0,
+            psnr_srgb8: 30.0,
+            flip: 0.1,
+            rel_mse: 0.1,
+            sq_error_hdr: 1.0,
+            sq_error_png: 1.0,
+            records: None,
+            samples_per_record: None,
+            rays_per_second: 1.0,
+            samples_per_second: 1.0,
+            insert_share: None,
+            breakdown: None,
+            baseline_seconds_same_psnr: None,
+            baseline_extrapolated: None,
+            acceleration: None,
+            baseline_seconds_same_flip: None,
+            acceleration_flip: None,
+            order,
+            cpu_seconds: steal.map(|_| 3.0),
+            steal,
+            bias: None,
+        };
         // listed by order, not by the report's PT-first order
         let t = run_clock_table(&[run("pt", 0, Some(0.01)), run("pt", 2, Some(0.02)), run("ic", 1, Some(0.0))]);
-        let (p0, i1, p2) = (t.find("| 1 | pt | s0 |").unwrap(), t.find("| 2 | ic | s1 |").unwrap(), t.find("| 3 | pt | s2 |").unwrap());
+        let (p0, i1, p2) = (
+            t.find("| 1 | pt | s0 |").unwrap(),
+            t.find("| 2 | ic | s1 |").unwrap(),
+            t.find("| 3 | pt | s2 |").unwrap(),
+        );
         assert!(p0 < i1 && i1 < p2, "{t}");
         assert!(t.contains("| 1 | pt | s0 | 2.000 | 3.00 | 1.50 | 1.0 % |") && !t.contains("Steal reached"), "{t}");
         let t = run_clock_table(&[run("pt", 0, Some(0.12)), run("ic", 1, Some(0.3)), run("pt", 2, None)]);
-        assert!(t.contains("**Steal reached 30 %** (during ic s1)") && t.contains("| 3 | pt | s2 | 2.000 |  |  |  |"), "{t}");
+        assert!(
+            t.contains("**Steal reached 30 %** (during ic s1)") && t.contains("| 3 | pt | s2 | 2.000 |  |  |  |"),
+            "{t}"
+        );
     }
 
     #[test]
@@ -488,7 +602,8 @@ fn crop(img: &Image, x0: u32, y0: u32, w: u32, h: u32, zoom: u32) -> Image {
     let mut out = Image::new(w * zoom, h * zoom);
     for y in 0..h * zoom {
         for x in 0..w * zoom {
-            out.data[(y * w * zoom + x) as usize] = img.get((x0 + x / zoom).min(img.width - 1), (y0 + y / zoom).min(img.height - 1));
+            out.data[(y * w * zoom + x) as usize] =
+                img.get((x0 + x / zoom).min(img.width - 1), (y0 + y / zoom).min(img.height - 1));
         }
     }
     out
@@ -534,7 +649,16 @@ impl Steps<'_> {
 }
 
 #[allow(clippy::too_many_arguments)]
-fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, gpu: Option<&irrcache_gpu::GpuContext>, progress: &dyn Progress, steps: &Steps, quiet: bool) -> Result<SceneAudit> {
+fn audit_scene(
+    scene: &Scene,
+    path: Option<&Path>,
+    out: &Path,
+    p: &AuditParams,
+    gpu: Option<&irrcache_gpu::GpuContext>,
+    progress: &dyn Progress,
+    steps: &Steps,
+    quiet: bool,
+) -> Result<SceneAudit> {
     let cam = scene.camera(None)?;
     let (w, h) = cam.resolution(p.width, None).map_err(anyhow::Error::msg)?;
     let caster = accel::build(scene, CasterKind::default_kind())?;
@@ -551,7 +675,10 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
     let mut cached = true;
     for (k, seed) in [0xEEFu32, 0xEF0].into_iter().enumerate() {
         steps.next(format!("{}: reference half {} of {} spp", scene.name, k + 1, p.ref_spp));
-        let ref_path = out.join(format!("reference-{name}-{:016x}-{w}x{h}-{}spp-b{}-half{k}.exr", scene.hash, p.ref_spp, params.max_diffuse_bounces));
+        let ref_path = out.join(format!(
+            "reference-{name}-{:016x}-{w}x{h}-{}spp-b{}-half{k}.exr",
+            scene.hash, p.ref_spp, params.max_diffuse_bounces
+        ));
         let img = match Image::read_exr(&ref_path) {
             Ok(img) if img.width == w && img.height == h => img,
             _ => {
@@ -559,7 +686,15 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
                     eprintln!("audit {}: reference {w}x{h}, half {} of {} spp", scene.name, k + 1, p.ref_spp);
                 }
                 cached = false;
-                let r = pt::render(&PtContext { params: PtParams { seed, ..params }, ..ctx }, &cam, w, h, Budget::Spp((p.ref_spp / 2).max(1)), progress).image;
+                let r = pt::render(
+                    &PtContext { params: PtParams { seed, ..params }, ..ctx },
+                    &cam,
+                    w,
+                    h,
+                    Budget::Spp((p.ref_spp / 2).max(1)),
+                    progress,
+                )
+                .image;
                 r.write_exr(&ref_path)?;
                 r
             }
@@ -567,7 +702,11 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
         files.push(ref_path.file_name().unwrap().to_string_lossy().into_owned());
         halves.push(img);
     }
-    let reference = Image { width: w, height: h, data: halves[0].data.iter().zip(&halves[1].data).map(|(a, b)| (*a + *b) * 0.5).collect() };
+    let reference = Image {
+        width: w,
+        height: h,
+        data: halves[0].data.iter().zip(&halves[1].data).map(|(a, b)| (*a + *b) * 0.5).collect(),
+    };
     let reference_noise_psnr = metrics::psnr_linear(&halves[0], &halves[1]) + 10.0 * 4f64.log10();
     let reference_seconds = t.elapsed().as_secs_f64();
     // the viewer's images (report.html): the reference, and every run's image, ×16 difference and FLIP map
@@ -597,7 +736,15 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
         if let Rung::Pt(spp) = job {
             steps.next(format!("{}: PT {spp} spp", scene.name));
             let t = Instant::now();
-            let (r, _) = pipeline::final_render(dev, &ctx, None, View::new(&cam, w, h), Window::full(w, h), Budget::Spp(spp), progress)?;
+            let (r, _) = pipeline::final_render(
+                dev,
+                &ctx,
+                None,
+                View::new(&cam, w, h),
+                Window::full(w, h),
+                Budget::Spp(spp),
+                progress,
+            )?;
             let (img, rays_ps, sps) = (r.image, r.stats.rays_per_second, r.stats.samples_per_second);
             let secs = t.elapsed().as_secs_f64();
             let os_pt = used();
@@ -605,7 +752,36 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             let mut baseline = |method: &str, image: &Image, seconds: f64, os: Option<(f64, f64)>| -> Result<()> {
                 let (pl, ps, fl, rm, eh, ep) = score(image, &reference)?;
                 crate::report::write_views(out, &scene.name, method, &format!("{spp} spp"), image, &reference)?;
-                pt_runs.push(Run { method: method.into(), setting: format!("{spp} spp"), seconds, seconds_build: 0.0, seconds_render: seconds, spp_mean: spp as f64, psnr_linear: pl, psnr_linear_corrected: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, records: None, samples_per_record: None, rays_per_second: rays_ps, samples_per_second: sps, insert_share: None, breakdown: None, baseline_seconds_same_psnr: None, baseline_extrapolated: None, acceleration: None, baseline_seconds_same_flip: None, acceleration_flip: None, order, cpu_seconds: os.map(|o| o.0), steal: os.map(|o| o.1), bias: Some(mean_bias(image, &reference)) });
+                pt_runs.push(Run {
+                    method: method.into(),
+                    setting: format!("{spp} spp"),
+                    seconds,
+                    seconds_build: 0.0,
+                    seconds_render: seconds,
+                    spp_mean: spp as f64,
+                    psnr_linear: pl,
+                    psnr_linear_corrected: pl,
+                    psnr_srgb8: ps,
+                    flip: fl,
+                    rel_mse: rm,
+                    sq_error_hdr: eh,
+                    sq_error_png: ep,
+                    records: None,
+                    samples_per_record: None,
+                    rays_per_second: rays_ps,
+                    samples_per_second: sps,
+                    insert_share: None,
+                    breakdown: None,
+                    baseline_seconds_same_psnr: None,
+                    baseline_extrapolated: None,
+                    acceleration: None,
+                    baseline_seconds_same_flip: None,
+                    acceleration_flip: None,
+                    order,
+                    cpu_seconds: os.map(|o| o.0),
+                    steal: os.map(|o| o.1),
+                    bias: Some(mean_bias(image, &reference)),
+                });
                 Ok(())
             };
             baseline("pt", &img, secs, os_pt)?;
@@ -617,7 +793,10 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             images.push((format!("pt {spp} spp"), secs, img));
         }
         if let Rung::Ic(rung @ IcRung { accuracy: acc, spp, rays, scale, kappa, refine, time, densify, gather }) = job {
-            let rays_note = rays.map(|r| format!(", {r} rays")).unwrap_or_default() + &scale.map(|x| format!(", built at {x}×")).unwrap_or_default() + &kappa.map(|k| format!(", κ {k}")).unwrap_or_default() + &refine.map(|k| format!(", refine {k}")).unwrap_or_default();
+            let rays_note = rays.map(|r| format!(", {r} rays")).unwrap_or_default()
+                + &scale.map(|x| format!(", built at {x}×")).unwrap_or_default()
+                + &kappa.map(|k| format!(", κ {k}")).unwrap_or_default()
+                + &refine.map(|k| format!(", refine {k}")).unwrap_or_default();
             steps.next(match time {
                 Some(t) => format!("{}: IC, time {t} s", scene.name),
                 None => format!("{}: IC accuracy {acc}, {spp} spp{rays_note}", scene.name),
@@ -647,33 +826,74 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             }
             let t = Instant::now();
             let t_start = t;
-            let dump = out.join(format!("dump-{name}-ic{acc}{}{}{}{}", rays.map(|r| format!("-r{r}")).unwrap_or_default(), scale.map(|x| format!("-s{x}")).unwrap_or_default(), kappa.map(|k| format!("-k{k}")).unwrap_or_default(), time.map(|k| format!("-t{k}")).unwrap_or_default() + &refine.map(|k| format!("-f{k}")).unwrap_or_default() + &densify.map(|k| format!("-d{k}")).unwrap_or_default() + &gather.map(|k| format!("-g{k}")).unwrap_or_default()));
+            let dump = out.join(format!(
+                "dump-{name}-ic{acc}{}{}{}{}",
+                rays.map(|r| format!("-r{r}")).unwrap_or_default(),
+                scale.map(|x| format!("-s{x}")).unwrap_or_default(),
+                kappa.map(|k| format!("-k{k}")).unwrap_or_default(),
+                time.map(|k| format!("-t{k}")).unwrap_or_default()
+                    + &refine.map(|k| format!("-f{k}")).unwrap_or_default()
+                    + &densify.map(|k| format!("-d{k}")).unwrap_or_default()
+                    + &gather.map(|k| format!("-g{k}")).unwrap_or_default()
+            ));
             let before = gpu.map(|g| g.stage_seconds.lock().unwrap().clone());
             // the build and the final render on the audit's device (GPU: every stage but insertion)
-            let (mut cache, _g, st) = pipeline::build_cache(dev, &ctx, View::new(&cam, w, h), &bp, Some(&dump), progress)?;
+            let (mut cache, _g, st) =
+                pipeline::build_cache(dev, &ctx, View::new(&cam, w, h), &bp, Some(&dump), progress)?;
             // the anytime cache's improvement, as `render --spp` (or `--time`) runs it
             let tr = Instant::now();
             let budget = match time {
                 Some(t) => Budget::Time { seconds: t as f64, max_spp: spp },
                 None => Budget::Spp(spp),
             };
-            pipeline::improve_for_budget(dev, &ctx, View::new(&cam, w, h), &bp, &mut cache, budget, t_start, rung.refine_share(), densify.unwrap_or(irrcache_reference::ic::refine::DENSIFY_SHARE), st.seconds_total, pipeline::evaluation_rate(&st), progress)?;
+            pipeline::improve_for_budget(
+                dev,
+                &ctx,
+                View::new(&cam, w, h),
+                &bp,
+                &mut cache,
+                budget,
+                t_start,
+                rung.refine_share(),
+                densify.unwrap_or(irrcache_reference::ic::refine::DENSIFY_SHARE),
+                st.seconds_total,
+                pipeline::evaluation_rate(&st),
+                progress,
+            )?;
             let budget = match time {
-                Some(t) => Budget::Time { seconds: (t as f64 - t_start.elapsed().as_secs_f64()).max(1e-3), max_spp: spp },
+                Some(t) => {
+                    Budget::Time { seconds: (t as f64 - t_start.elapsed().as_secs_f64()).max(1e-3), max_spp: spp }
+                }
                 None => Budget::Spp(spp),
             };
             let seconds_refine = tr.elapsed().as_secs_f64();
-            let (r, _) = pipeline::final_render(dev, &ctx, Some((&cache, p.final_params)), View::new(&cam, w, h), Window::full(w, h), budget, progress)?;
+            let (r, _) = pipeline::final_render(
+                dev,
+                &ctx,
+                Some((&cache, p.final_params)),
+                View::new(&cam, w, h),
+                Window::full(w, h),
+                budget,
+                progress,
+            )?;
             let seconds_build = st.seconds_total;
             let secs = t.elapsed().as_secs_f64();
             let os_ic = used();
             let gpu_stage_seconds = gpu.zip(before).map(|(g, b)| {
                 let now = g.stage_seconds.lock().unwrap().clone();
-                now.into_iter().map(|(k, v)| (k.clone(), v - b.get(&k).copied().unwrap_or(0.0))).filter(|(_, d)| *d > 0.0).collect()
+                now.into_iter()
+                    .map(|(k, v)| (k.clone(), v - b.get(&k).copied().unwrap_or(0.0)))
+                    .filter(|(_, d)| *d > 0.0)
+                    .collect()
             });
             let (pl, ps, fl, rm, eh, ep) = score(&r.image, &reference)?;
             let setting = match time {
-                Some(t) => format!("time {t} s{}{}{}", refine.map(|r| format!(", refine {r}")).unwrap_or_default(), densify.map(|d| format!(", densify {d}")).unwrap_or_default(), gather.map(|g| format!(", gather {g}")).unwrap_or_default()),
+                Some(t) => format!(
+                    "time {t} s{}{}{}",
+                    refine.map(|r| format!(", refine {r}")).unwrap_or_default(),
+                    densify.map(|d| format!(", densify {d}")).unwrap_or_default(),
+                    gather.map(|g| format!(", gather {g}")).unwrap_or_default()
+                ),
                 None => format!("accuracy {acc}, {spp} spp{rays_note}"),
             };
             crate::report::write_views(out, &scene.name, "ic", &setting, &r.image, &reference)?;
@@ -696,7 +916,16 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
                 rays_per_second: r.stats.rays_per_second,
                 samples_per_second: r.stats.samples_per_second,
                 insert_share: Some(st.seconds_insert / st.seconds_total.max(1e-9)),
-                breakdown: Some(Breakdown { evaluate: st.seconds_evaluate, insert: st.seconds_insert, other_build: st.seconds_other, refine: seconds_refine, render: r.stats.seconds_render, lookups: r.stats.ic_lookups, misses: r.stats.ic_misses, gpu_stage_seconds }),
+                breakdown: Some(Breakdown {
+                    evaluate: st.seconds_evaluate,
+                    insert: st.seconds_insert,
+                    other_build: st.seconds_other,
+                    refine: seconds_refine,
+                    render: r.stats.seconds_render,
+                    lookups: r.stats.ic_lookups,
+                    misses: r.stats.ic_misses,
+                    gpu_stage_seconds,
+                }),
                 baseline_seconds_same_psnr: None,
                 baseline_extrapolated: None,
                 acceleration: None,
@@ -716,7 +945,23 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
                 let os_d = used();
                 let (pl, ps, fl, rm, eh, ep) = score(&dn, &reference)?;
                 crate::report::write_views(out, &scene.name, "ic+oidn", &setting, &dn, &reference)?;
-                let run = Run { method: "ic+oidn".into(), seconds: secs_d, seconds_render: r.stats.seconds_render + (secs_d - secs), psnr_linear: pl, psnr_linear_corrected: pl, psnr_srgb8: ps, flip: fl, rel_mse: rm, sq_error_hdr: eh, sq_error_png: ep, breakdown: None, cpu_seconds: os_d.map(|o| o.0), steal: os_d.map(|o| o.1), bias: Some(mean_bias(&dn, &reference)), ..runs[idx].clone() };
+                let run = Run {
+                    method: "ic+oidn".into(),
+                    seconds: secs_d,
+                    seconds_render: r.stats.seconds_render + (secs_d - secs),
+                    psnr_linear: pl,
+                    psnr_linear_corrected: pl,
+                    psnr_srgb8: ps,
+                    flip: fl,
+                    rel_mse: rm,
+                    sq_error_hdr: eh,
+                    sq_error_png: ep,
+                    breakdown: None,
+                    cpu_seconds: os_d.map(|o| o.0),
+                    steal: os_d.map(|o| o.1),
+                    bias: Some(mean_bias(&dn, &reference)),
+                    ..runs[idx].clone()
+                };
                 runs.push(run);
             }
             ic_runs.push((idx, r.image.clone(), acc));
@@ -735,9 +980,12 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
         let mse = 10f64.powf(-r.psnr_linear / 10.0);
         r.psnr_linear_corrected = -10.0 * (mse - noise_mse).max(mse * 1e-3).log10();
     }
-    let pt_pts: Vec<(f64, f64, f64)> = runs.iter().filter(|r| r.method == "pt").map(|r| (r.seconds, r.psnr_linear, r.spp_mean)).collect();
-    let oidn_pts: Vec<(f64, f64, f64)> = runs.iter().filter(|r| r.method == "pt+oidn").map(|r| (r.seconds, r.psnr_linear, r.spp_mean)).collect();
-    let flip_ladder = |m: &str| -> Vec<(f64, f64)> { runs.iter().filter(|r| r.method == m).map(|r| (r.seconds, r.flip)).collect() };
+    let pt_pts: Vec<(f64, f64, f64)> =
+        runs.iter().filter(|r| r.method == "pt").map(|r| (r.seconds, r.psnr_linear, r.spp_mean)).collect();
+    let oidn_pts: Vec<(f64, f64, f64)> =
+        runs.iter().filter(|r| r.method == "pt+oidn").map(|r| (r.seconds, r.psnr_linear, r.spp_mean)).collect();
+    let flip_ladder =
+        |m: &str| -> Vec<(f64, f64)> { runs.iter().filter(|r| r.method == m).map(|r| (r.seconds, r.flip)).collect() };
     let (pt_flip, oidn_flip) = (flip_ladder("pt"), flip_ladder("pt+oidn"));
     for r in runs.iter_mut() {
         let (ladder, flips) = match r.method.as_str() {
@@ -758,7 +1006,9 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
     // Table 2 and the figures: the IC run that pays most (the highest acceleration; the highest PSNR if none
     // could be scored)
     let key = |i: usize| runs[i].acceleration.filter(|a| a.is_finite()).unwrap_or(0.0);
-    let best_ic = ic_runs.into_iter().max_by(|a, b| key(a.0).total_cmp(&key(b.0)).then(runs[a.0].psnr_linear.total_cmp(&runs[b.0].psnr_linear)));
+    let best_ic = ic_runs
+        .into_iter()
+        .max_by(|a, b| key(a.0).total_cmp(&key(b.0)).then(runs[a.0].psnr_linear.total_cmp(&runs[b.0].psnr_linear)));
     let pt_fast = runs.iter().filter(|r| r.method == "pt").last();
     let table2 = best_ic.as_ref().map(|(i, _, _)| {
         let ic = &runs[*i];
@@ -788,10 +1038,18 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
     // figures: equal-time crops (Fig. 3), ×16 difference (Fig. 4), record positions (Fig. 5)
     if let Some((i, ic_img, acc)) = &best_ic {
         let t_ic = runs[*i].seconds;
-        let (_, _, pt_img) = images.iter().filter(|(n, _, _)| n.starts_with("pt")).min_by(|a, b| (a.1.ln() - t_ic.ln()).abs().total_cmp(&(b.1.ln() - t_ic.ln()).abs())).unwrap();
+        let (_, _, pt_img) = images
+            .iter()
+            .filter(|(n, _, _)| n.starts_with("pt"))
+            .min_by(|a, b| (a.1.ln() - t_ic.ln()).abs().total_cmp(&(b.1.ln() - t_ic.ln()).abs()))
+            .unwrap();
         let (cw, ch) = ((w / 2).max(1), (h / 2).max(1));
         let zoom = (256 / cw.max(1)).clamp(1, 8);
-        let fig3 = side_by_side(&[crop(&reference, w / 4, h / 4, cw, ch, zoom), crop(pt_img, w / 4, h / 4, cw, ch, zoom), crop(ic_img, w / 4, h / 4, cw, ch, zoom)]);
+        let fig3 = side_by_side(&[
+            crop(&reference, w / 4, h / 4, cw, ch, zoom),
+            crop(pt_img, w / 4, h / 4, cw, ch, zoom),
+            crop(ic_img, w / 4, h / 4, cw, ch, zoom),
+        ]);
         let f = format!("fig3-equal-time-{name}.png");
         fig3.write_png(&out.join(&f), 0.0)?;
         files.push(f);
@@ -806,7 +1064,14 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
         files.push(f);
         // the record positions of the best run's last pass
         let dump = out.join(format!("dump-{name}-ic{acc}"));
-        if let Some(last) = std::fs::read_dir(&dump).ok().and_then(|d| d.flatten().map(|e| e.file_name().to_string_lossy().into_owned()).filter(|n| n.starts_with("records_pass")).max_by_key(|n| n.trim_start_matches("records_pass").trim_end_matches(".png").parse::<u32>().unwrap_or(0))) {
+        if let Some(last) = std::fs::read_dir(&dump).ok().and_then(|d| {
+            d.flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n.starts_with("records_pass"))
+                .max_by_key(|n| {
+                    n.trim_start_matches("records_pass").trim_end_matches(".png").parse::<u32>().unwrap_or(0)
+                })
+        }) {
             let f = format!("fig5-records-{name}.png");
             // read as a regular file (a planted link to a device or a FIFO is refused) and written by the one
             // temporary-then-rename writer
@@ -814,7 +1079,8 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
             if !std::fs::symlink_metadata(&src).is_ok_and(|m| m.file_type().is_file()) {
                 bail!("{}: not a regular file the build wrote (a link or something planted); refusing to copy it into the report", src.display());
             }
-            let bytes = irrcache_reference::files::read_regular(&src, irrcache_reference::files::memory_limit()).map_err(|e| anyhow::anyhow!("{}: {e}", src.display()))?;
+            let bytes = irrcache_reference::files::read_regular(&src, irrcache_reference::files::memory_limit())
+                .map_err(|e| anyhow::anyhow!("{}: {e}", src.display()))?;
             irrcache_reference::image::write_file_atomic(&out.join(&f), &bytes)?;
             files.push(f);
         }
@@ -822,7 +1088,20 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
     if p.lookups > 0 {
         steps.next(format!("{}: Table 1, {} lookups", scene.name, p.lookups));
     }
-    let table1 = if p.lookups > 0 { Some(bench::lookups(scene, &cam, w.max(64), (h * w.max(64) / w).max(1), 2, p.lookups, 128, CasterKind::default_kind())?) } else { None };
+    let table1 = if p.lookups > 0 {
+        Some(bench::lookups(
+            scene,
+            &cam,
+            w.max(64),
+            (h * w.max(64) / w).max(1),
+            2,
+            p.lookups,
+            128,
+            CasterKind::default_kind(),
+        )?)
+    } else {
+        None
+    };
     Ok(SceneAudit {
         scene: scene.name.clone(),
         path: path.map(|p| p.display().to_string()),
@@ -841,7 +1120,15 @@ fn audit_scene(scene: &Scene, path: Option<&Path>, out: &Path, p: &AuditParams, 
 }
 
 /// Run the audit over `scenes` (None: the built-in Cornell box) and write everything into `out`.
-pub fn audit(scenes: &[Option<PathBuf>], out: &Path, p: &AuditParams, backend_choice: Backend, adapter: Option<&str>, progress: &dyn Progress, quiet: bool) -> Result<AuditReport> {
+pub fn audit(
+    scenes: &[Option<PathBuf>],
+    out: &Path,
+    p: &AuditParams,
+    backend_choice: Backend,
+    adapter: Option<&str>,
+    progress: &dyn Progress,
+    quiet: bool,
+) -> Result<AuditReport> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let resolved = backend::resolve(backend_choice, adapter, quiet)?;
     let gpu = match &resolved {
@@ -853,17 +1140,28 @@ pub fn audit(scenes: &[Option<PathBuf>], out: &Path, p: &AuditParams, backend_ch
     let extra: Vec<u32> = p.resolutions.iter().copied().filter(|&w| w != p.width).collect();
     // the further widths skip Table 1 (a lookup benchmark, not a function of the image size)
     let sub = |w: u32| AuditParams { width: w, lookups: 0, resolutions: vec![], ..p.clone() };
-    let total = scenes.len() as u64 * (Steps::per_scene(p) + extra.iter().map(|&w| Steps::per_scene(&sub(w))).sum::<u64>());
+    let total =
+        scenes.len() as u64 * (Steps::per_scene(p) + extra.iter().map(|&w| Steps::per_scene(&sub(w))).sum::<u64>());
     let steps = Steps { progress, done: std::cell::Cell::new(0), total };
     let mut slugs = std::collections::HashSet::new();
     for s in scenes {
         let scene = crate::render::load_scene(s.as_deref())?;
         // two scenes of one name would write the same image files: refused before the second one's work
         if !slugs.insert(slug(&scene.name)) {
-            bail!("two scenes are named {:?} ({}); the audit names its images after the scene", irrcache_reference::files::printable(&scene.name), s.as_deref().map_or("the built-in scene".into(), |p| irrcache_reference::files::printable(&p.display().to_string())));
+            bail!(
+                "two scenes are named {:?} ({}); the audit names its images after the scene",
+                irrcache_reference::files::printable(&scene.name),
+                s.as_deref().map_or("the built-in scene".into(), |p| irrcache_reference::files::printable(
+                    &p.display().to_string()
+                ))
+            );
         }
         if !quiet {
-            eprintln!("audit: {} ({} triangles)", irrcache_reference::files::printable(&scene.name), scene.triangles.len());
+            eprintln!(
+                "audit: {} ({} triangles)",
+                irrcache_reference::files::printable(&scene.name),
+                scene.triangles.len()
+            );
         }
         audits.push(audit_scene(&scene, s.as_deref(), out, p, gpu, progress, &steps, quiet)?);
         for &w in &extra {
@@ -883,7 +1181,11 @@ pub fn audit(scenes: &[Option<PathBuf>], out: &Path, p: &AuditParams, backend_ch
         params: p.clone(),
         scenes: audits,
         resolutions: at_widths,
-        denoiser: if crate::denoise::available() { "PT + OIDN 2.5 (RT filter, HDR, first-hit albedo + normal AOVs; time includes the denoise)".into() } else { "PT + OIDN: not in this build (feature `denoise`)".into() },
+        denoiser: if crate::denoise::available() {
+            "PT + OIDN 2.5 (RT filter, HDR, first-hit albedo + normal AOVs; time includes the denoise)".into()
+        } else {
+            "PT + OIDN: not in this build (feature `denoise`)".into()
+        },
     };
     write_file_atomic(&out.join("report.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
     crate::charts::write_charts(&report, out)?;
@@ -898,15 +1200,31 @@ pub fn audit(scenes: &[Option<PathBuf>], out: &Path, p: &AuditParams, backend_ch
 pub fn resolution_table(r: &AuditReport) -> String {
     let mut s = String::from("\n## Resolution table: the best IC run of each width's ladder against PT at that width\n\n| scene | size | pixels | IC run | records | pixels per record | samples per record | build s | final render s | total s | PSNR lin dB (ref. noise removed) | reference noise dB | PT time to same PSNR s | acceleration |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for sc in &r.scenes {
-        let mut rows: Vec<&SceneAudit> = std::iter::once(sc).chain(r.resolutions.iter().filter(|x| x.scene == sc.scene)).collect();
+        let mut rows: Vec<&SceneAudit> =
+            std::iter::once(sc).chain(r.resolutions.iter().filter(|x| x.scene == sc.scene)).collect();
         rows.sort_by_key(|x| x.width);
         for a in rows {
             let Some(t) = &a.table2 else { continue };
             let px = a.width as f64 * a.height as f64;
             s.push_str(&format!(
                 "| {} | {}×{} | {} | {} | {} | {:.1} | {:.0} | {} | {} | {} | {} ({}) | {:.1} | {}{} | {}× |\n",
-                a.scene, a.width, a.height, px, t.setting, t.ic_records, px / t.ic_records.max(1) as f64, t.samples_per_record, f(t.ic_seconds, 2), f(t.render_seconds, 2), f(t.total_seconds, 2),
-                f(t.psnr_linear, 2), f(t.psnr_linear_corrected, 2), a.reference_noise_psnr, f(t.pt_seconds_same_psnr, 2), if t.pt_same_psnr_extrapolated { " (extrapolated)" } else { "" }, f(t.acceleration, 2)
+                a.scene,
+                a.width,
+                a.height,
+                px,
+                t.setting,
+                t.ic_records,
+                px / t.ic_records.max(1) as f64,
+                t.samples_per_record,
+                f(t.ic_seconds, 2),
+                f(t.render_seconds, 2),
+                f(t.total_seconds, 2),
+                f(t.psnr_linear, 2),
+                f(t.psnr_linear_corrected, 2),
+                a.reference_noise_psnr,
+                f(t.pt_seconds_same_psnr, 2),
+                if t.pt_same_psnr_extrapolated { " (extrapolated)" } else { "" },
+                f(t.acceleration, 2)
             ));
         }
     }
@@ -914,7 +1232,11 @@ pub fn resolution_table(r: &AuditReport) -> String {
 }
 
 fn f(x: f64, d: usize) -> String {
-    if x.is_finite() { format!("{x:.d$}") } else { "—".into() }
+    if x.is_finite() {
+        format!("{x:.d$}")
+    } else {
+        "—".into()
+    }
 }
 
 /// Steal above this share of the machine's CPU time during a run is named in the report: its times are then
@@ -933,9 +1255,19 @@ pub fn run_clock_table(runs: &[Run]) -> String {
             None => (String::new(), String::new()),
         };
         let steal = r.steal.map_or(String::new(), |x| format!("{:.1} %", 100.0 * x));
-        s.push_str(&format!("| {} | {} | {} | {} | {cpu} | {ratio} | {steal} |\n", r.order + 1, r.method, r.setting, f(r.seconds, 3)));
+        s.push_str(&format!(
+            "| {} | {} | {} | {} | {cpu} | {ratio} | {steal} |\n",
+            r.order + 1,
+            r.method,
+            r.setting,
+            f(r.seconds, 3)
+        ));
     }
-    if let Some(worst) = runs.iter().filter(|r| r.steal.is_some_and(|x| x >= STEAL_WARNING)).max_by(|a, b| a.steal.unwrap().total_cmp(&b.steal.unwrap())) {
+    if let Some(worst) = runs
+        .iter()
+        .filter(|r| r.steal.is_some_and(|x| x >= STEAL_WARNING))
+        .max_by(|a, b| a.steal.unwrap().total_cmp(&b.steal.unwrap()))
+    {
         s.push_str(&format!("\n**Steal reached {:.0} %** (during {} {}): the times of this sitting are slower than the machine, and ratios between runs with different steal are uncertain.\n", 100.0 * worst.steal.unwrap(), worst.method, worst.setting));
     }
     s
@@ -943,14 +1275,27 @@ pub fn run_clock_table(runs: &[Run]) -> String {
 
 pub fn markdown(r: &AuditReport) -> String {
     let mut s = String::new();
-    s.push_str(&format!("# irrcache audit\n\nMachine: {} ({} logical CPUs, {} threads), {}. Device: {}. Backend: {:?}.\n\n", r.machine.cpu, r.machine.logical_cpus, r.machine.threads, r.machine.os, r.device, r.backend));
+    s.push_str(&format!(
+        "# irrcache audit\n\nMachine: {} ({} logical CPUs, {} threads), {}. Device: {}. Backend: {:?}.\n\n",
+        r.machine.cpu, r.machine.logical_cpus, r.machine.threads, r.machine.os, r.device, r.backend
+    ));
     s.push_str(&format!("Settings: width {} px, reference {} spp, PT ladder {:?} spp, IC ladder (record accuracy, final spp[, first-round rays[, build scale[, κ]]]) {}, path reuse {}, record density weighted by brightness^{}, seed {}. {}\n\n", r.params.width, r.params.ref_spp, r.params.pt_ladder, r.params.ic_ladder.iter().map(IcRung::label).collect::<Vec<_>>().join(", "), match r.params.reuse_group() { 0 | 1 => "off".to_string(), g => format!("in groups of {g} on batches whose records' mean relative standard error is at least {}", irrcache_reference::ic::record::REUSE_MIN_ERROR) }, r.params.brightness(), r.params.seed, r.denoiser));
     s.push_str("Image viewer (every run beside the reference, split, zoom, exposure, ×16 difference and FLIP maps): [report.html](report.html).\n\n");
     s.push_str("Charts: [psnr-vs-time.svg](psnr-vs-time.svg) ([png](psnr-vs-time.png)), [flip-vs-time.svg](flip-vs-time.svg) ([png](flip-vs-time.png)).\n\n");
     s.push_str("## Table 1: 100k–1M lookups, validity-radius clamping off vs on (neighbour clamping on in both)\n\n| scene | records | off ns/lookup | on ns/lookup | acceleration | visited off/on | PSNR cost dB |\n|---|---|---|---|---|---|---|\n");
     for sc in &r.scenes {
         if let Some(t) = &sc.table1 {
-            s.push_str(&format!("| {} | {} | {:.0} | {:.0} | {:.1}× | {:.0} / {:.0} | {:.2} |\n", md(&sc.scene), t.runs[0].records, t.runs[0].ns_per_lookup, t.runs[1].ns_per_lookup, t.speedup, t.runs[0].visited_per_lookup, t.runs[1].visited_per_lookup, t.psnr_cost_db));
+            s.push_str(&format!(
+                "| {} | {} | {:.0} | {:.0} | {:.1}× | {:.0} / {:.0} | {:.2} |\n",
+                md(&sc.scene),
+                t.runs[0].records,
+                t.runs[0].ns_per_lookup,
+                t.runs[1].ns_per_lookup,
+                t.speedup,
+                t.runs[0].visited_per_lookup,
+                t.runs[1].visited_per_lookup,
+                t.psnr_cost_db
+            ));
         }
     }
     s.push_str("\n## Table 2: IC against PT (the IC run of the ladder with the highest acceleration)\n\n| scene | triangles | PT rays/s / samples/s | IC records | IC time s | render s | total s | PT time to same PSNR s | acceleration | sq. error hdr×1e4 / png | PSNR (png) | PT spp for that PSNR | samples per record | CPU share (insertion) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
@@ -969,7 +1314,9 @@ pub fn markdown(r: &AuditReport) -> String {
     for sc in &r.scenes {
         s.push_str(&format!("\n## {} ({} triangles, {}×{}; reference {} spp{}, its own noise {:.1} dB)\n\n| method | setting | time s | PSNR lin dB | PSNR lin dB, ref. noise removed | PSNR png dB | FLIP | relMSE | spp | records | baseline s to same PSNR | acceleration | baseline s to same FLIP | acceleration by FLIP |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n", md(&sc.scene), sc.triangles, sc.width, sc.height, sc.reference_spp, if sc.reference_cached { ", cached" } else { "" }, sc.reference_noise_psnr));
         for run in &sc.runs {
-            let base = run.baseline_seconds_same_psnr.map_or(String::new(), |t| format!("{}{}", f(t, 2), if run.baseline_extrapolated == Some(true) { " (extrapolated)" } else { "" }));
+            let base = run.baseline_seconds_same_psnr.map_or(String::new(), |t| {
+                format!("{}{}", f(t, 2), if run.baseline_extrapolated == Some(true) { " (extrapolated)" } else { "" })
+            });
             let acc = run.acceleration.map_or(String::new(), |a| format!("{a:.2}×"));
             // an IC run whose FLIP lies outside the baseline's ladder says so
             let (bf, af) = match (run.baseline_seconds_same_flip, run.acceleration_flip) {
@@ -977,7 +1324,19 @@ pub fn markdown(r: &AuditReport) -> String {
                 _ if run.method.starts_with("ic") => ("outside the ladder".to_string(), String::new()),
                 _ => (String::new(), String::new()),
             };
-            s.push_str(&format!("| {} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {} | {base} | {acc} | {bf} | {af} |\n", run.method, run.setting, f(run.seconds, 3), f(run.psnr_linear, 2), f(run.psnr_linear_corrected, 2), f(run.psnr_srgb8, 2), f(run.flip, 4), f(run.rel_mse, 5), run.spp_mean, run.records.map_or("".into(), |n| n.to_string())));
+            s.push_str(&format!(
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {} | {base} | {acc} | {bf} | {af} |\n",
+                run.method,
+                run.setting,
+                f(run.seconds, 3),
+                f(run.psnr_linear, 2),
+                f(run.psnr_linear_corrected, 2),
+                f(run.psnr_srgb8, 2),
+                f(run.flip, 4),
+                f(run.rel_mse, 5),
+                run.spp_mean,
+                run.records.map_or("".into(), |n| n.to_string())
+            ));
         }
         s.push_str(&vs_denoised_table(&sc.runs));
         s.push_str(&run_clock_table(&sc.runs));
@@ -988,7 +1347,8 @@ pub fn markdown(r: &AuditReport) -> String {
             s.push_str(&format!("- {}: evaluate {:.0} %, insert {:.0} %, other {:.0} %, refine {:.0} %, render {:.0} % of {:.2} s; {} lookups ({} misses)\n", run.setting, 100.0 * b.evaluate / tot, 100.0 * b.insert / tot, 100.0 * b.other_build / tot, 100.0 * b.refine / tot, 100.0 * b.render / tot, tot, b.lookups, b.misses));
             if let Some(g) = &b.gpu_stage_seconds {
                 let total: f64 = g.values().sum::<f64>().max(1e-12);
-                let parts: Vec<String> = g.iter().map(|(k, v)| format!("{k} {v:.3} s ({:.0} %)", 100.0 * v / total)).collect();
+                let parts: Vec<String> =
+                    g.iter().map(|(k, v)| format!("{k} {v:.3} s ({:.0} %)", 100.0 * v / total)).collect();
                 s.push_str(&format!("  - GPU time by stage: {}\n", parts.join(", ")));
             }
         }

@@ -45,7 +45,11 @@ pub fn resolve(b: Backend, adapter: Option<&str>, quiet: bool) -> Result<Resolve
         Backend::Gpu => {
             let c = GpuContext::new(adapter).context("--backend gpu")?;
             if !quiet {
-                eprintln!("device: GPU {}{}", c.describe(), if irrcache_gpu::context::is_software(&c.info) { " (a software adapter)" } else { "" });
+                eprintln!(
+                    "device: GPU {}{}",
+                    c.describe(),
+                    if irrcache_gpu::context::is_software(&c.info) { " (a software adapter)" } else { "" }
+                );
             }
             Ok(Resolved::Gpu(Box::new(c)))
         }

@@ -149,8 +149,19 @@ pub struct PtShare {
 /// `run` on one thread with `caster` (best of 3: the machines are shared and noisy), then once more through a
 /// recorder, and the recorded rays replayed alone in the same order through the same caster (best of 3): the
 /// work's seconds, the rays' seconds and the number of ray queries.
-fn timed_with_replay(caster: &dyn RayCaster, run: impl Fn(&dyn RayCaster) + Send + Sync) -> anyhow::Result<(f64, f64, usize)> {
-    let best = |f: &dyn Fn()| (0..3).map(|_| { let t = Instant::now(); f(); t.elapsed().as_secs_f64() }).fold(f64::INFINITY, f64::min);
+fn timed_with_replay(
+    caster: &dyn RayCaster,
+    run: impl Fn(&dyn RayCaster) + Send + Sync,
+) -> anyhow::Result<(f64, f64, usize)> {
+    let best = |f: &dyn Fn()| {
+        (0..3)
+            .map(|_| {
+                let t = Instant::now();
+                f();
+                t.elapsed().as_secs_f64()
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
     let (work_seconds, recorded) = pool.install(|| {
         let work_seconds = best(&|| run(caster));
@@ -159,7 +170,10 @@ fn timed_with_replay(caster: &dyn RayCaster, run: impl Fn(&dyn RayCaster) + Send
         (work_seconds, rec.rays.into_inner().unwrap())
     });
     let ray_seconds = best(&|| {
-        let n: usize = recorded.iter().map(|(r, occ)| if *occ { caster.occluded(r) as usize } else { caster.closest(r).is_some() as usize }).sum();
+        let n: usize = recorded
+            .iter()
+            .map(|(r, occ)| if *occ { caster.occluded(r) as usize } else { caster.closest(r).is_some() as usize })
+            .sum();
         std::hint::black_box(n);
     });
     Ok((work_seconds, ray_seconds, recorded.len()))
@@ -171,7 +185,14 @@ pub fn pt_share(scene: &Scene, cam: &Camera, w: u32, h: u32, spp: u32, kind: Cas
     let lights = Lights::new(scene);
     let params = PtParams::default();
     let (pt_seconds, ray_seconds, rays) = timed_with_replay(caster.as_ref(), |c| {
-        let _ = pt::render(&PtContext { scene, lights: &lights, caster: c, params, cache: None }, cam, w, h, Budget::Spp(spp), &());
+        let _ = pt::render(
+            &PtContext { scene, lights: &lights, caster: c, params, cache: None },
+            cam,
+            w,
+            h,
+            Budget::Spp(spp),
+            &(),
+        );
     })?;
     Ok(PtShare {
         caster: caster.name().into(),
@@ -201,7 +222,14 @@ pub struct EvalShare {
     pub share_outside_rays: f64,
 }
 
-pub fn eval_share(scene: &Scene, cam: &Camera, w: u32, h: u32, rays: u32, kind: CasterKind) -> anyhow::Result<EvalShare> {
+pub fn eval_share(
+    scene: &Scene,
+    cam: &Camera,
+    w: u32,
+    h: u32,
+    rays: u32,
+    kind: CasterKind,
+) -> anyhow::Result<EvalShare> {
     use irrcache_reference::ic::evaluate::{evaluate, Content};
     let caster = accel::build(scene, kind)?;
     let lights = Lights::new(scene);
@@ -215,7 +243,14 @@ pub fn eval_share(scene: &Scene, cam: &Camera, w: u32, h: u32, rays: u32, kind: 
     let ip = IcParams { initial_rays: rays, max_round_rays: rays, ..IcParams::default() };
     let (eval_seconds, ray_seconds, queries) = timed_with_replay(caster.as_ref(), |c| {
         let mut recs = base.clone();
-        let _ = evaluate(&mut recs, 0, &PtContext { scene, lights: &lights, caster: c, params, cache: None }, &ip, Content::Indirect, None);
+        let _ = evaluate(
+            &mut recs,
+            0,
+            &PtContext { scene, lights: &lights, caster: c, params, cache: None },
+            &ip,
+            Content::Indirect,
+            None,
+        );
     })?;
     // (the evaluation's first round: at least two sector groups, a power of two)
     let per = rays.max(2 * ip.group_rays).next_power_of_two();
@@ -274,7 +309,15 @@ struct Visible {
     footprint: f32,
 }
 
-fn visible_points(scene: &Scene, cam: &Camera, caster: &dyn RayCaster, w: u32, h: u32, jitter: bool, seed: u32) -> Vec<Option<Visible>> {
+fn visible_points(
+    scene: &Scene,
+    cam: &Camera,
+    caster: &dyn RayCaster,
+    w: u32,
+    h: u32,
+    jitter: bool,
+    seed: u32,
+) -> Vec<Option<Visible>> {
     (0..w * h)
         .into_par_iter()
         .map(|i| {
@@ -292,13 +335,32 @@ fn visible_points(scene: &Scene, cam: &Camera, caster: &dyn RayCaster, w: u32, h
 
 /// Records at every `stride`-th pixel (a dense batch, inserted at once), lookups at `lookups` jittered visible
 /// points, both caches built from the same evaluated records.
-pub fn lookups(scene: &Scene, cam: &Camera, w: u32, h: u32, stride: u32, lookups: usize, rays: u32, kind: CasterKind) -> anyhow::Result<LookupBench> {
+pub fn lookups(
+    scene: &Scene,
+    cam: &Camera,
+    w: u32,
+    h: u32,
+    stride: u32,
+    lookups: usize,
+    rays: u32,
+    kind: CasterKind,
+) -> anyhow::Result<LookupBench> {
     lookups_on(scene, cam, w, h, stride, lookups, rays, kind, None)
 }
 
 /// The same, with the lookups also run on a GPU.
 #[allow(clippy::too_many_arguments)]
-pub fn lookups_on(scene: &Scene, cam: &Camera, w: u32, h: u32, stride: u32, lookups: usize, rays: u32, kind: CasterKind, gpu: Option<&irrcache_gpu::GpuContext>) -> anyhow::Result<LookupBench> {
+pub fn lookups_on(
+    scene: &Scene,
+    cam: &Camera,
+    w: u32,
+    h: u32,
+    stride: u32,
+    lookups: usize,
+    rays: u32,
+    kind: CasterKind,
+    gpu: Option<&irrcache_gpu::GpuContext>,
+) -> anyhow::Result<LookupBench> {
     let caster = accel::build(scene, kind)?;
     let lights = Lights::new(scene);
     let ctx = PtContext { scene, lights: &lights, caster: caster.as_ref(), params: PtParams::default(), cache: None };
@@ -312,12 +374,38 @@ pub fn lookups_on(scene: &Scene, cam: &Camera, w: u32, h: u32, stride: u32, look
         }
     }
     // the paper's Table 1 setting: neighbour clamping on in both
-    let base = IcParams { initial_rays: rays, max_round_rays: rays, accuracy: 0.0, neighbour_clamping: true, ..IcParams::default() };
-    irrcache_reference::ic::evaluate::evaluate(&mut batch, 0, &ctx, &base, irrcache_reference::ic::evaluate::Content::Indirect, None);
+    let base = IcParams {
+        initial_rays: rays,
+        max_round_rays: rays,
+        accuracy: 0.0,
+        neighbour_clamping: true,
+        ..IcParams::default()
+    };
+    irrcache_reference::ic::evaluate::evaluate(
+        &mut batch,
+        0,
+        &ctx,
+        &base,
+        irrcache_reference::ic::evaluate::Content::Indirect,
+        None,
+    );
     // the reference: direct evaluation at every pixel centre (4× the record rays)
     let mut direct: Vec<IcRecord> = vis.iter().flatten().map(|v| IcRecord::new(v.p, v.n, 0.0, f32::INFINITY)).collect();
-    let ref_params = IcParams { initial_rays: 4 * rays, max_round_rays: 4 * rays, accuracy: 0.0, gradients: false, ..IcParams::default() };
-    irrcache_reference::ic::evaluate::evaluate(&mut direct, 1 << 30, &ctx, &ref_params, irrcache_reference::ic::evaluate::Content::Indirect, None);
+    let ref_params = IcParams {
+        initial_rays: 4 * rays,
+        max_round_rays: 4 * rays,
+        accuracy: 0.0,
+        gradients: false,
+        ..IcParams::default()
+    };
+    irrcache_reference::ic::evaluate::evaluate(
+        &mut direct,
+        1 << 30,
+        &ctx,
+        &ref_params,
+        irrcache_reference::ic::evaluate::Content::Indirect,
+        None,
+    );
     let mut queries = Vec::with_capacity(lookups);
     let mut s = 0u32;
     while queries.len() < lookups {
@@ -351,7 +439,8 @@ pub fn lookups_on(scene: &Scene, cam: &Camera, w: u32, h: u32, stride: u32, look
             let mut worst = 0.0f64;
             for ((p, nn), o) in queries.iter().zip(&out).step_by(17) {
                 let c = cache.lookup(*p, *nn);
-                let d = ((c.e - irrcache_reference::glam::Vec3::new(o[0], o[1], o[2])).abs().max_element() / c.e.max_element().max(1e-3)) as f64;
+                let d = ((c.e - irrcache_reference::glam::Vec3::new(o[0], o[1], o[2])).abs().max_element()
+                    / c.e.max_element().max(1e-3)) as f64;
                 worst = worst.max(d.max(((c.wsum - o[3]).abs() / c.wsum.max(1e-3)) as f64));
             }
             gpu_diff = Some(worst);
@@ -413,7 +502,14 @@ pub struct GpuRates {
 }
 
 /// The same ray sets through the GPU (timestamp queries, best of 3 dispatches), and a GPU PT run.
-pub fn gpu_rates(ctx: &irrcache_gpu::GpuContext, scene: &Scene, cam: &Camera, w: u32, h: u32, pt_spp: u32) -> anyhow::Result<GpuRates> {
+pub fn gpu_rates(
+    ctx: &irrcache_gpu::GpuContext,
+    scene: &Scene,
+    cam: &Camera,
+    w: u32,
+    h: u32,
+    pt_spp: u32,
+) -> anyhow::Result<GpuRates> {
     use irrcache_gpu::stages::{self, Query};
     let gs = irrcache_gpu::GpuScene::upload(ctx, scene)?;
     let reference = accel::build(scene, CasterKind::Obvhs)?;

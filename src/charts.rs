@@ -28,7 +28,13 @@ fn series(r: &AuditReport, flip: bool) -> Vec<Series> {
     let mut out = Vec::new();
     for sc in &r.scenes {
         for m in ["pt", "pt+oidn", "ic", "ic+oidn"] {
-            let mut pts: Vec<(f64, f64)> = sc.runs.iter().filter(|x| x.method == m).map(|x| (x.seconds.max(1e-4), if flip { x.flip } else { x.psnr_linear })).filter(|p| p.1.is_finite()).collect();
+            let mut pts: Vec<(f64, f64)> = sc
+                .runs
+                .iter()
+                .filter(|x| x.method == m)
+                .map(|x| (x.seconds.max(1e-4), if flip { x.flip } else { x.psnr_linear }))
+                .filter(|p| p.1.is_finite())
+                .collect();
             pts.sort_by(|a, b| a.0.total_cmp(&b.0));
             if !pts.is_empty() {
                 out.push((format!("{} {}", sc.scene, m.to_uppercase()), pts));
@@ -38,7 +44,12 @@ fn series(r: &AuditReport, flip: bool) -> Vec<Series> {
     out
 }
 
-fn draw<DB: DrawingBackend>(root: DrawingArea<DB, plotters::coord::Shift>, title: &str, ylabel: &str, s: &[Series]) -> Result<()>
+fn draw<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    ylabel: &str,
+    s: &[Series],
+) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
@@ -66,10 +77,19 @@ where
     chart.configure_mesh().x_desc("time [s] (log)").y_desc(ylabel).draw().map_err(|e| anyhow::anyhow!("{e:?}"))?;
     for (i, (name, pts)) in s.iter().enumerate() {
         let c = Palette99::pick(i).to_rgba();
-        chart.draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(2))).map_err(|e| anyhow::anyhow!("{e:?}"))?.label(name.clone()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], c.stroke_width(2)));
+        chart
+            .draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(2)))
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?
+            .label(name.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], c.stroke_width(2)));
         chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, c.filled()))).map_err(|e| anyhow::anyhow!("{e:?}"))?;
     }
-    chart.configure_series_labels().background_style(WHITE.mix(0.85)).border_style(BLACK).draw().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
     root.present().map_err(|e| anyhow::anyhow!("{e:?}"))?;
     Ok(())
 }
@@ -80,17 +100,27 @@ pub fn write_charts(r: &AuditReport, out: &Path) -> Result<()> {
         eprintln!("warning: no DejaVu Sans font found (apt-get install fonts-dejavu-core); charts not written");
         return Ok(());
     }
-    for (name, flip, title, ylabel) in [("psnr-vs-time", false, "PSNR against time", "PSNR (linear, [0,1]) [dB]"), ("flip-vs-time", true, "mean FLIP against time (lower is better)", "mean FLIP")] {
+    for (name, flip, title, ylabel) in [
+        ("psnr-vs-time", false, "PSNR against time", "PSNR (linear, [0,1]) [dB]"),
+        ("flip-vs-time", true, "mean FLIP against time (lower is better)", "mean FLIP"),
+    ] {
         let s = series(r, flip);
         // through the one temporary-then-rename writer: a file planted in the folder cannot redirect it
         let svg = out.join(format!("{name}.svg"));
-        irrcache_reference::image::atomic_write(&svg, |tmp| draw(SVGBackend::new(tmp, (800, 520)).into_drawing_area(), title, ylabel, &s).map_err(|e| e.to_string())).map_err(anyhow::Error::msg)?;
+        irrcache_reference::image::atomic_write(&svg, |tmp| {
+            draw(SVGBackend::new(tmp, (800, 520)).into_drawing_area(), title, ylabel, &s).map_err(|e| e.to_string())
+        })
+        .map_err(anyhow::Error::msg)?;
         {
             let (w, h) = (800u32, 520u32);
             let mut buf = vec![0u8; (w * h * 3) as usize];
             draw(BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area(), title, ylabel, &s)?;
             let png = out.join(format!("{name}.png"));
-            irrcache_reference::image::atomic_write(&png, |tmp| image::save_buffer_with_format(tmp, &buf, w, h, image::ColorType::Rgb8, image::ImageFormat::Png).map_err(|e| e.to_string())).map_err(anyhow::Error::msg)?;
+            irrcache_reference::image::atomic_write(&png, |tmp| {
+                image::save_buffer_with_format(tmp, &buf, w, h, image::ColorType::Rgb8, image::ImageFormat::Png)
+                    .map_err(|e| e.to_string())
+            })
+            .map_err(anyhow::Error::msg)?;
         }
     }
     Ok(())

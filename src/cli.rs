@@ -1,13 +1,17 @@
 //! The command line's definition (clap) and its range checks, in the library so that tests (and the fuzz
 //! targets) see the same parser as the binary: `tests/cli.rs` walks it to check every flag has help.
-use anyhow::{bail, Context, Result};
-use clap::{Args, Parser, Subcommand};
 use crate::backend::Backend;
 use crate::render::Method;
+use anyhow::{bail, Context, Result};
+use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
 
 #[derive(Parser)]
-#[command(name = "irrcache", version, about = "GPU-friendly irradiance caching renderer, with a CPU reference path tracer")]
+#[command(
+    name = "irrcache",
+    version,
+    about = "GPU-friendly irradiance caching renderer, with a CPU reference path tracer"
+)]
 pub struct Cli {
     /// worker threads of the CPU renderer, 1 to 4096 (default: all cores)
     #[arg(long, global = true, value_name = "N")]
@@ -79,7 +83,12 @@ pub struct AuditArgs {
     /// --ic-rays [: build scale, as --ic-build-scale [: κ, as --ic-kappa [: refine share, as --ic-refine]]]] of
     /// each run, or tT[:REFINE[:DENSIFY]]: the default `render --method ic --time T` (the anytime cache: build,
     /// densify, refine, render in T seconds; as --ic-refine, --ic-densify); comma-separated; an empty field keeps the default (e.g. 0.2:128:2048::2: κ 2)
-    #[arg(long, value_delimiter = ',', default_value = "0.4:4,0.2:16,0.1:64", value_name = "ACC:SPP[:RAYS[:SCALE[:KAPPA[:REFINE]]]]|tT,...")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "0.4:4,0.2:16,0.1:64",
+        value_name = "ACC:SPP[:RAYS[:SCALE[:KAPPA[:REFINE]]]]|tT,..."
+    )]
     pub ic: Vec<String>,
     /// cache lookups for the paper's Table 1 (0: skip it)
     #[arg(long, default_value_t = 100_000, value_name = "N")]
@@ -122,7 +131,10 @@ impl FinalArgs {
         if self.ic_light_samples == 0 || self.ic_light_samples > 1024 {
             bail!("--ic-light-samples must be between 1 and 1024 (got {})", self.ic_light_samples);
         }
-        Ok(irrcache_reference::ic::primary::FinalParams { primary: !self.ic_no_primary, light_samples: self.ic_light_samples })
+        Ok(irrcache_reference::ic::primary::FinalParams {
+            primary: !self.ic_no_primary,
+            light_samples: self.ic_light_samples,
+        })
     }
 }
 
@@ -352,7 +364,9 @@ impl IcArgs {
         }
         b.ic.cache_environment = !self.ic_no_environment;
         b.ic.gather = self.ic_gather;
-        b.ic.initial_rays = crate::reference::ic::record::first_round_rays(self.ic_rays.unwrap_or(crate::reference::ic::record::default_first_round_rays(self.ic_gather)));
+        b.ic.initial_rays = crate::reference::ic::record::first_round_rays(
+            self.ic_rays.unwrap_or(crate::reference::ic::record::default_first_round_rays(self.ic_gather)),
+        );
         b.ic.max_round_rays = self.ic_max_rays.max(b.ic.initial_rays);
         b.ic.round_growth = self.ic_round_growth;
         b.ic.error_floor = self.ic_error_floor;
@@ -367,7 +381,16 @@ impl IcArgs {
         b.resolution_scale = self.ic_build_scale;
         b.geometry_dither.density = self.ic_first_density;
         b.geometry_dither.thresholds = self.ic_first_thresholds.clone();
-        Ok(crate::render::IcOptions { build: b, save: self.ic_save.clone(), load: self.ic_load.clone(), dump: self.dump.clone(), final_params: self.final_args.params()?, translational_scale: self.ic_translational_scale, refine_share: self.ic_refine.unwrap_or(crate::reference::ic::refine::refine_share_for(self.ic_gather)), densify_share: self.ic_densify })
+        Ok(crate::render::IcOptions {
+            build: b,
+            save: self.ic_save.clone(),
+            load: self.ic_load.clone(),
+            dump: self.dump.clone(),
+            final_params: self.final_args.params()?,
+            translational_scale: self.ic_translational_scale,
+            refine_share: self.ic_refine.unwrap_or(crate::reference::ic::refine::refine_share_for(self.ic_gather)),
+            densify_share: self.ic_densify,
+        })
     }
 }
 
@@ -478,16 +501,22 @@ pub enum BenchCmd {
 pub fn parse_bytes(s: &str) -> Result<u64> {
     let t = s.trim();
     let (num, mul) = match t.char_indices().last() {
-        Some((i, c)) if c.is_ascii_alphabetic() => (&t[..i], match c.to_ascii_uppercase() {
-            'K' => 1u64 << 10,
-            'M' => 1 << 20,
-            'G' => 1 << 30,
-            'T' => 1 << 40,
-            _ => bail!("--max-memory {s:?}: expected a number of bytes with an optional K, M, G or T"),
-        }),
+        Some((i, c)) if c.is_ascii_alphabetic() => (
+            &t[..i],
+            match c.to_ascii_uppercase() {
+                'K' => 1u64 << 10,
+                'M' => 1 << 20,
+                'G' => 1 << 30,
+                'T' => 1 << 40,
+                _ => bail!("--max-memory {s:?}: expected a number of bytes with an optional K, M, G or T"),
+            },
+        ),
         _ => (t, 1),
     };
-    let v: f64 = num.trim().parse().map_err(|_| anyhow::anyhow!("--max-memory {s:?}: expected a number of bytes with an optional K, M, G or T"))?;
+    let v: f64 = num
+        .trim()
+        .parse()
+        .map_err(|_| anyhow::anyhow!("--max-memory {s:?}: expected a number of bytes with an optional K, M, G or T"))?;
     let b = v * mul as f64;
     if !(b.is_finite() && b >= (1u64 << 20) as f64 && b < 1e18) {
         bail!("--max-memory {s:?} is out of range (1M to 1e18 bytes)");
@@ -551,7 +580,11 @@ pub fn check_ranges(cli: &Cli) -> Result<()> {
             if a.accuracy.is_some() {
                 within("--min-spp", a.min_spp, 1, MAX_SPP)?;
                 if a.min_spp > a.max_spp {
-                    bail!("--min-spp {} is out of range: the fewest samples of --accuracy, at most --max-spp {}", a.min_spp, a.max_spp);
+                    bail!(
+                        "--min-spp {} is out of range: the fewest samples of --accuracy, at most --max-spp {}",
+                        a.min_spp,
+                        a.max_spp
+                    );
                 }
             }
             within("--max-diffuse-bounces", a.max_diffuse_bounces, 0, 64)?;
@@ -649,12 +682,16 @@ pub fn check_ranges(cli: &Cli) -> Result<()> {
     Ok(())
 }
 
-
 /// `--crop X0,Y0,X1,Y1`: four pixel coordinates, x0 < x1 and y0 < y1 (the frame bound is checked once the
 /// height is known).
 pub fn parse_crop(s: &str) -> Result<crate::reference::pt::Window> {
-    let v: Vec<u32> = s.split(',').map(|t| t.trim().parse::<u32>()).collect::<Result<_, _>>().map_err(|_| anyhow::anyhow!("--crop {s:?}: expected four pixel coordinates X0,Y0,X1,Y1, e.g. 0,0,256,128"))?;
-    let [x0, y0, x1, y1] = v[..] else { bail!("--crop {s:?}: expected four pixel coordinates X0,Y0,X1,Y1, e.g. 0,0,256,128") };
+    let v: Vec<u32> =
+        s.split(',').map(|t| t.trim().parse::<u32>()).collect::<Result<_, _>>().map_err(|_| {
+            anyhow::anyhow!("--crop {s:?}: expected four pixel coordinates X0,Y0,X1,Y1, e.g. 0,0,256,128")
+        })?;
+    let [x0, y0, x1, y1] = v[..] else {
+        bail!("--crop {s:?}: expected four pixel coordinates X0,Y0,X1,Y1, e.g. 0,0,256,128")
+    };
     if x0 >= x1 || y0 >= y1 {
         bail!("--crop {s}: the window is empty (need x0 < x1 and y0 < y1)");
     }
@@ -664,9 +701,31 @@ pub fn parse_crop(s: &str) -> Result<crate::reference::pt::Window> {
 /// The irradiance-cache build flags a `render` command line sets: with `--ic-load` nothing is built, so these are
 /// ignored (and said to be).
 pub const IC_BUILD_FLAGS: [&str; 25] = [
-    "ic_accuracy", "ic_max_passes", "ic_min_candidates", "ic_kappa", "ic_radius_scale", "ic_min_spacing", "ic_max_spacing",
-    "ic_clamp_k", "ic_clamp_angle", "ic_neighbour_clamping", "ic_no_gradients", "ic_no_translational_gradient", "ic_no_environment", "ic_rays", "ic_max_rays", "ic_round_growth", "ic_error_floor", "ic_reuse", "ic_reuse_min_error", "ic_brightness", "ic_world_paths", "ic_build_scale",
-    "ic_first_density", "ic_first_thresholds", "ic_gather",
+    "ic_accuracy",
+    "ic_max_passes",
+    "ic_min_candidates",
+    "ic_kappa",
+    "ic_radius_scale",
+    "ic_min_spacing",
+    "ic_max_spacing",
+    "ic_clamp_k",
+    "ic_clamp_angle",
+    "ic_neighbour_clamping",
+    "ic_no_gradients",
+    "ic_no_translational_gradient",
+    "ic_no_environment",
+    "ic_rays",
+    "ic_max_rays",
+    "ic_round_growth",
+    "ic_error_floor",
+    "ic_reuse",
+    "ic_reuse_min_error",
+    "ic_brightness",
+    "ic_world_paths",
+    "ic_build_scale",
+    "ic_first_density",
+    "ic_first_thresholds",
+    "ic_gather",
 ];
 
 pub fn build_flags_given(render: &clap::ArgMatches) -> Vec<String> {
@@ -687,7 +746,8 @@ pub fn check_dump_dir(d: &std::path::Path) -> Result<()> {
     }
     std::fs::create_dir_all(d).with_context(|| format!("--dump {}: cannot create the folder", d.display()))?;
     // the probe is created exclusively under an unpredictable name: a link planted in the folder is never followed
-    crate::reference::files::resolve_output(&d.join(".irrcache-probe"), true).map_err(|e| anyhow::anyhow!("--dump {}: {e}", d.display()))?;
+    crate::reference::files::resolve_output(&d.join(".irrcache-probe"), true)
+        .map_err(|e| anyhow::anyhow!("--dump {}: {e}", d.display()))?;
     // the dump's fixed names, as outputs: a scene input of one of these names is refused at its read
     for name in DUMP_FIXED_NAMES {
         crate::reference::files::register_output(&d.join(name), "--dump").map_err(anyhow::Error::msg)?;
@@ -708,7 +768,11 @@ pub fn parse_ic_ladder(v: &[String]) -> Result<Vec<crate::audit::IcRung>> {
             // --ic-gather)
             if let Some(t) = x.strip_prefix('t') {
                 let mut f = t.split(':');
-                let t: f32 = f.next().unwrap_or("").parse().with_context(|| format!("--ic {x}: tT takes a time in seconds, e.g. t8"))?;
+                let t: f32 = f
+                    .next()
+                    .unwrap_or("")
+                    .parse()
+                    .with_context(|| format!("--ic {x}: tT takes a time in seconds, e.g. t8"))?;
                 above("--ic time", t as f64, 0.0, 1e6)?;
                 let mut share = |what: &str| -> Result<Option<f32>> {
                     match f.next() {
@@ -725,7 +789,12 @@ pub fn parse_ic_ladder(v: &[String]) -> Result<Vec<crate::audit::IcRung>> {
                     None | Some("") => None,
                     Some(v) => {
                         let g: u32 = v.parse().with_context(|| format!("--ic {x}: gather"))?;
-                        within("--ic gather", g, 0, crate::reference::pt::PtParams::default().max_diffuse_bounces.saturating_sub(1))?;
+                        within(
+                            "--ic gather",
+                            g,
+                            0,
+                            crate::reference::pt::PtParams::default().max_diffuse_bounces.saturating_sub(1),
+                        )?;
                         Some(g)
                     }
                 };
@@ -773,7 +842,17 @@ pub fn parse_ic_ladder(v: &[String]) -> Result<Vec<crate::audit::IcRung>> {
             if it.next().is_some() {
                 bail!("--ic {x}: expected {FORM}");
             }
-            Ok(crate::audit::IcRung { accuracy: acc, spp, rays, scale, kappa, refine, time: None, densify: None, gather: None })
+            Ok(crate::audit::IcRung {
+                accuracy: acc,
+                spp,
+                rays,
+                scale,
+                kappa,
+                refine,
+                time: None,
+                densify: None,
+                gather: None,
+            })
         })
         .collect()
 }

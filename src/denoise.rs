@@ -50,7 +50,11 @@ pub fn denoise(color: &Image, albedo: &Image, normal: &Image) -> Result<Image> {
     if let Err(e) = device.get_error() {
         anyhow::bail!("OpenImageDenoise: {e:?}");
     }
-    Ok(Image { width: color.width, height: color.height, data: out.chunks_exact(3).map(|c| glam::Vec3::new(c[0], c[1], c[2])).collect() })
+    Ok(Image {
+        width: color.width,
+        height: color.height,
+        data: out.chunks_exact(3).map(|c| glam::Vec3::new(c[0], c[1], c[2])).collect(),
+    })
 }
 
 #[cfg(not(feature = "denoise"))]

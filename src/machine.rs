@@ -10,7 +10,12 @@ pub struct Machine {
 pub fn describe() -> Machine {
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with("model name")).and_then(|l| l.split(':').nth(1)).map(|s| s.trim().to_string()))
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|s| s.trim().to_string())
+        })
         .unwrap_or_else(|| "unknown".into());
     Machine {
         cpu,
@@ -33,7 +38,11 @@ pub fn check_render_memory(width: u32, height: u32, ic: bool) -> anyhow::Result<
     let need = width as u64 * height as u64 * per;
     let limit = memory_limit();
     if need > limit {
-        anyhow::bail!("a {width}x{height} render needs about {}, over the memory limit of {} (--max-memory)", human_bytes(need), human_bytes(limit));
+        anyhow::bail!(
+            "a {width}x{height} render needs about {}, over the memory limit of {} (--max-memory)",
+            human_bytes(need),
+            human_bytes(limit)
+        );
     }
     Ok(())
 }
@@ -62,7 +71,13 @@ impl CpuClock {
 
     /// From the texts of `/proc/stat` and `/proc/self/stat`.
     pub fn parse(stat: &str, own: &str) -> Option<CpuClock> {
-        let cpu: Vec<u64> = stat.lines().find(|l| l.starts_with("cpu "))?.split_whitespace().skip(1).map(|v| v.parse().ok()).collect::<Option<_>>()?;
+        let cpu: Vec<u64> = stat
+            .lines()
+            .find(|l| l.starts_with("cpu "))?
+            .split_whitespace()
+            .skip(1)
+            .map(|v| v.parse().ok())
+            .collect::<Option<_>>()?;
         // user nice system idle iowait irq softirq steal [guest guest_nice]: guest time is already in user and nice
         let total_ticks = cpu.iter().take(8).sum();
         let steal_ticks = *cpu.get(7)?;

@@ -2,9 +2,13 @@
 use anyhow::{bail, Context, Result};
 use irrcache::backend::Backend;
 use irrcache::cli::{check_ranges, parse_bytes, BenchCmd, Cli, Cmd, Sampler};
-use irrcache::render::{self, RenderRequest};
-use irrcache::reference::{accel::CasterKind, metrics, pt::{Budget, PtParams}};
+use irrcache::reference::{
+    accel::CasterKind,
+    metrics,
+    pt::{Budget, PtParams},
+};
 use irrcache::reference::{files::human_bytes, image::Image};
+use irrcache::render::{self, RenderRequest};
 use std::path::PathBuf;
 
 /// Two images, their difference and FLIP's working images: bytes per pixel of `compare`.
@@ -19,7 +23,10 @@ fn caster_kind(s: Option<&str>) -> Result<CasterKind> {
 
 /// Output paths resolved and validated before any work (folder exists and is writable; target absent, a regular
 /// file or a symlink to one), and pairwise different: no output overwrites another or an input.
-fn check_outputs(outputs: &[(&str, Option<&std::path::Path>)], inputs: &[(&str, Option<&std::path::Path>)]) -> Result<()> {
+fn check_outputs(
+    outputs: &[(&str, Option<&std::path::Path>)],
+    inputs: &[(&str, Option<&std::path::Path>)],
+) -> Result<()> {
     let mut seen: Vec<(&str, PathBuf)> = Vec::new();
     for (what, p) in outputs {
         let Some(p) = p else { continue };
@@ -56,7 +63,10 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
     }
     if let Some(n) = cli.threads {
         // (threads the machine cannot start, e.g. under an address-space limit, are an error here, not a panic later)
-        rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).build_global().map_err(|e| anyhow::anyhow!("--threads {n}: cannot start the threads: {e}"))?;
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n.max(1))
+            .build_global()
+            .map_err(|e| anyhow::anyhow!("--threads {n}: cannot start the threads: {e}"))?;
     }
     match cli.cmd {
         Cmd::Render(a) => {
@@ -80,14 +90,21 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
                 width: a.width,
                 height: a.height,
                 budget,
-                params: PtParams { max_diffuse_bounces: a.max_diffuse_bounces, max_depth: a.max_depth, seed: a.seed, stratified: a.sampler == Sampler::Stratified, ..PtParams::default() },
+                params: PtParams {
+                    max_diffuse_bounces: a.max_diffuse_bounces,
+                    max_depth: a.max_depth,
+                    seed: a.seed,
+                    stratified: a.sampler == Sampler::Stratified,
+                    ..PtParams::default()
+                },
                 quiet: a.quiet,
                 ic: a.ic.options()?,
                 denoise: a.denoise,
                 crop: a.crop.as_deref().map(irrcache::cli::parse_crop).transpose()?,
             };
             if a.ic.ic_load.is_some() && a.method == render::Method::Ic {
-                let given = matches.subcommand_matches("render").map(irrcache::cli::build_flags_given).unwrap_or_default();
+                let given =
+                    matches.subcommand_matches("render").map(irrcache::cli::build_flags_given).unwrap_or_default();
                 if !given.is_empty() {
                     eprintln!("warning: --ic-load: {} ignored: the cache was built with its own settings (the stats report them)", given.join(", "));
                 }
@@ -98,11 +115,21 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
                 }
                 irrcache::cli::check_dump_dir(d)?;
             }
-            let stem = a.scene.as_ref().and_then(|p| p.file_stem()).map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "cornell-box".into());
+            let stem = a
+                .scene
+                .as_ref()
+                .and_then(|p| p.file_stem())
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "cornell-box".into());
             let exr = a.output.clone().unwrap_or_else(|| PathBuf::from(format!("{stem}.exr")));
             let png = a.png.clone().or_else(|| Some(exr.with_extension("png")));
             check_outputs(
-                &[("the EXR output (-o)", Some(&exr)), ("the PNG output (--png)", png.as_deref()), ("--stats", a.stats.as_deref()), ("--ic-save", a.ic.ic_save.as_deref())],
+                &[
+                    ("the EXR output (-o)", Some(&exr)),
+                    ("the PNG output (--png)", png.as_deref()),
+                    ("--stats", a.stats.as_deref()),
+                    ("--ic-save", a.ic.ic_save.as_deref()),
+                ],
                 &[("scene", a.scene.as_deref()), ("--ic-load cache", a.ic.ic_load.as_deref())],
             )?;
             let progress = irrcache::progress::Reporter::new(a.quiet);
@@ -116,7 +143,11 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
                     s.width,
                     s.height,
                     r.stats.triangles,
-                    r.stats.gpu.as_ref().map(|g| format!("GPU {}", g.device)).unwrap_or_else(|| format!("CPU via {}", r.stats.caster)),
+                    r.stats
+                        .gpu
+                        .as_ref()
+                        .map(|g| format!("GPU {}", g.device))
+                        .unwrap_or_else(|| format!("CPU via {}", r.stats.caster)),
                     s.seconds_render,
                     s.rays_per_second / 1e6,
                     s.spp_mean,
@@ -127,15 +158,45 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
                     let origin = match &ic.loaded_from {
                         Some(f) => format!("loaded from {f} in {:.2} s", ic.seconds_build),
                         None => format!("build {:.2} s", ic.seconds_build),
-                    } + &ic.improve.as_ref().and_then(|i| i.densify.last().map(|d| format!(", densified to κ {:.2} (+{} records, {:.2} s)", d.kappa, i.densify.iter().map(|x| x.records_added).sum::<usize>(), i.densify.iter().map(|x| x.seconds).sum::<f64>()))).unwrap_or_default()
-                        + &ic.improve.as_ref().map(|i| &i.refine).filter(|f| !f.generations.is_empty()).map(|f| format!(", refined {:.2} s ({} generation{}, {:.0} hemisphere rays per record in all)", f.seconds, f.generations.len(), if f.generations.len() == 1 { "" } else { "s" }, f.mean_samples_per_record)).unwrap_or_default();
+                    } + &ic
+                        .improve
+                        .as_ref()
+                        .and_then(|i| {
+                            i.densify.last().map(|d| {
+                                format!(
+                                    ", densified to κ {:.2} (+{} records, {:.2} s)",
+                                    d.kappa,
+                                    i.densify.iter().map(|x| x.records_added).sum::<usize>(),
+                                    i.densify.iter().map(|x| x.seconds).sum::<f64>()
+                                )
+                            })
+                        })
+                        .unwrap_or_default()
+                        + &ic
+                            .improve
+                            .as_ref()
+                            .map(|i| &i.refine)
+                            .filter(|f| !f.generations.is_empty())
+                            .map(|f| {
+                                format!(
+                                    ", refined {:.2} s ({} generation{}, {:.0} hemisphere rays per record in all)",
+                                    f.seconds,
+                                    f.generations.len(),
+                                    if f.generations.len() == 1 { "" } else { "s" },
+                                    f.mean_samples_per_record
+                                )
+                            })
+                            .unwrap_or_default();
                     let cp = &ic.cache_params;
                     let scale = if !cp.extrapolates_translation() {
                         "no translational extrapolation".to_string()
                     } else {
                         let fitted = ic.build.as_ref().filter(|b| b.gradient_fit_pairs > 0 && cp.translational_fit);
                         match fitted {
-                            Some(b) => format!("translational scale {:.2} (fitted to {} record pairs)", cp.translational_scale, b.gradient_fit_pairs),
+                            Some(b) => format!(
+                                "translational scale {:.2} (fitted to {} record pairs)",
+                                cp.translational_scale, b.gradient_fit_pairs
+                            ),
                             None => format!("translational scale {:.2}", cp.translational_scale),
                         }
                     };
@@ -157,7 +218,10 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
                     );
                 }
                 if let Some(c) = &r.stats.crop {
-                    eprintln!("  tile {},{},{},{} of the {}x{} frame (irrcache merge assembles the tiles)", c.x0, c.y0, c.x1, c.y1, r.stats.frame_width, r.stats.frame_height);
+                    eprintln!(
+                        "  tile {},{},{},{} of the {}x{} frame (irrcache merge assembles the tiles)",
+                        c.x0, c.y0, c.x1, c.y1, r.stats.frame_width, r.stats.frame_height
+                    );
                 }
             }
             Ok(())
@@ -169,27 +233,55 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
         }
         Cmd::Merge(m) => {
             let png = m.png.clone().unwrap_or_else(|| m.output.with_extension("png"));
-            let inputs: Vec<(&str, Option<&std::path::Path>)> = m.tiles.iter().map(|t| ("tile", Some(t.as_path()))).collect();
-            check_outputs(&[("the EXR output (-o)", Some(&m.output)), ("the PNG output (--png)", Some(&png))], &inputs)?;
+            let inputs: Vec<(&str, Option<&std::path::Path>)> =
+                m.tiles.iter().map(|t| ("tile", Some(t.as_path()))).collect();
+            check_outputs(
+                &[("the EXR output (-o)", Some(&m.output)), ("the PNG output (--png)", Some(&png))],
+                &inputs,
+            )?;
             let merged = irrcache::merge::merge(&m.tiles)?;
             merged.image.write_exr(&m.output)?;
             merged.image.write_png(&png, m.exposure)?;
             if !m.quiet {
-                eprintln!("merge: {} tiles -> {}x{} frame {}, {}", merged.tiles, merged.image.width, merged.image.height, m.output.display(), png.display());
+                eprintln!(
+                    "merge: {} tiles -> {}x{} frame {}, {}",
+                    merged.tiles,
+                    merged.image.width,
+                    merged.image.height,
+                    m.output.display(),
+                    png.display()
+                );
             }
             Ok(())
         }
         Cmd::Compare(c) => {
-            check_outputs(&[("--diff", c.diff.as_deref()), ("--flip", c.flip.as_deref())], &[("image", Some(&c.a)), ("reference image", Some(&c.b))])?;
+            check_outputs(
+                &[("--diff", c.diff.as_deref()), ("--flip", c.flip.as_deref())],
+                &[("image", Some(&c.a)), ("reference image", Some(&c.b))],
+            )?;
             // both headers before any pixels: sizes that differ or do not fit the memory limit are refused first
             let (sa, sb) = (Image::exr_size(&c.a)?, Image::exr_size(&c.b)?);
             if sa != sb {
-                bail!("image sizes differ: {}x{} ({}) vs {}x{} ({})", sa.0, sa.1, c.a.display(), sb.0, sb.1, c.b.display());
+                bail!(
+                    "image sizes differ: {}x{} ({}) vs {}x{} ({})",
+                    sa.0,
+                    sa.1,
+                    c.a.display(),
+                    sb.0,
+                    sb.1,
+                    c.b.display()
+                );
             }
             let need = sa.0 as u64 * sa.1 as u64 * COMPARE_BYTES_PER_PIXEL;
             let limit = irrcache::reference::files::memory_limit();
             if need > limit {
-                bail!("comparing {}x{} images needs about {}, over the memory limit of {} (--max-memory)", sa.0, sa.1, human_bytes(need), human_bytes(limit));
+                bail!(
+                    "comparing {}x{} images needs about {}, over the memory limit of {} (--max-memory)",
+                    sa.0,
+                    sa.1,
+                    human_bytes(need),
+                    human_bytes(limit)
+                );
             }
             let a = render::read_image(&c.a)?;
             let b = render::read_image(&c.b)?;
@@ -228,22 +320,69 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
                 kinds.insert(0, CasterKind::Embree);
             }
             let rates = irrcache::bench::ray_rates(&scene, &cam, width, h, &kinds)?;
-            let shares: Vec<_> = kinds.iter().map(|&k| irrcache::bench::pt_share(&scene, &cam, width.min(256), (h * width.min(256) / width).max(1), pt_spp, k)).collect::<Result<_>>()?;
+            let shares: Vec<_> = kinds
+                .iter()
+                .map(|&k| {
+                    irrcache::bench::pt_share(
+                        &scene,
+                        &cam,
+                        width.min(256),
+                        (h * width.min(256) / width).max(1),
+                        pt_spp,
+                        k,
+                    )
+                })
+                .collect::<Result<_>>()?;
             let (ew, eh) = (width.min(256), (h * width.min(256) / width).max(1));
-            let evals: Vec<_> = kinds.iter().map(|&k| irrcache::bench::eval_share(&scene, &cam, ew, eh, 256, k)).collect::<Result<_>>()?;
+            let evals: Vec<_> = kinds
+                .iter()
+                .map(|&k| irrcache::bench::eval_share(&scene, &cam, ew, eh, 256, k))
+                .collect::<Result<_>>()?;
             let report = serde_json::json!({ "scene": scene.name, "triangles": scene.triangles.len(), "width": width, "height": h,
                 "rates": rates, "pt_share": shares, "eval_share": evals, "gpu": gpu, "machine": irrcache::machine::describe() });
             if json {
                 outln!("{}", serde_json::to_string_pretty(&report)?);
             } else {
-                outln!("{} ({} triangles), {}x{}, {} threads", scene.name, scene.triangles.len(), width, h, rayon::current_num_threads());
-                outln!("{:<8} {:>10} {:>12} {:>12} {:>12}", "caster", "build s", "primary M/s", "diffuse M/s", "shadow M/s");
+                outln!(
+                    "{} ({} triangles), {}x{}, {} threads",
+                    scene.name,
+                    scene.triangles.len(),
+                    width,
+                    h,
+                    rayon::current_num_threads()
+                );
+                outln!(
+                    "{:<8} {:>10} {:>12} {:>12} {:>12}",
+                    "caster",
+                    "build s",
+                    "primary M/s",
+                    "diffuse M/s",
+                    "shadow M/s"
+                );
                 for r in &rates {
-                    outln!("{:<8} {:>10.3} {:>12.2} {:>12.2} {:>12.2}", r.caster, r.build_seconds, r.primary_mrays_per_s, r.diffuse_mrays_per_s, r.shadow_mrays_per_s);
-                    outln!("{:<8} {:>10} {:>12.2} {:>12.2} {:>12.2}", "  x8", "packets", r.primary_packet_mrays_per_s, r.diffuse_packet_mrays_per_s, r.shadow_packet_mrays_per_s);
+                    outln!(
+                        "{:<8} {:>10.3} {:>12.2} {:>12.2} {:>12.2}",
+                        r.caster,
+                        r.build_seconds,
+                        r.primary_mrays_per_s,
+                        r.diffuse_mrays_per_s,
+                        r.shadow_mrays_per_s
+                    );
+                    outln!(
+                        "{:<8} {:>10} {:>12.2} {:>12.2} {:>12.2}",
+                        "  x8",
+                        "packets",
+                        r.primary_packet_mrays_per_s,
+                        r.diffuse_packet_mrays_per_s,
+                        r.shadow_packet_mrays_per_s
+                    );
                 }
                 if rates.len() == 2 {
-                    outln!("embree/obvhs: primary {:.2}x, diffuse {:.2}x", rates[0].primary_mrays_per_s / rates[1].primary_mrays_per_s, rates[0].diffuse_mrays_per_s / rates[1].diffuse_mrays_per_s);
+                    outln!(
+                        "embree/obvhs: primary {:.2}x, diffuse {:.2}x",
+                        rates[0].primary_mrays_per_s / rates[1].primary_mrays_per_s,
+                        rates[0].diffuse_mrays_per_s / rates[1].diffuse_mrays_per_s
+                    );
                 }
                 for s in &shares {
                     outln!("PT ({}, 1 thread, {}x{} @ {} spp): {:.3} s, rays alone {:.3} s -> {:.0}% of PT time outside ray queries, {:.0} samples/s",
@@ -257,7 +396,12 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
                     outln!("gpu {}: primary {:.1} M/s, diffuse {:.1} M/s, shadow {:.1} M/s; PT {}x{} @ {} spp: {:.2} M samples/s, {:.1} Mrays/s",
                         g.device, g.primary_mrays_per_s, g.diffuse_mrays_per_s, g.shadow_mrays_per_s, g.pt_width, g.pt_height, g.pt_spp, g.pt_samples_per_s / 1e6, g.pt_mrays_per_s);
                     if let Some(e) = rates.first() {
-                        outln!("gpu/{}: primary {:.2}x, diffuse {:.2}x", e.caster, g.primary_mrays_per_s / e.primary_mrays_per_s, g.diffuse_mrays_per_s / e.diffuse_mrays_per_s);
+                        outln!(
+                            "gpu/{}: primary {:.2}x, diffuse {:.2}x",
+                            e.caster,
+                            g.primary_mrays_per_s / e.primary_mrays_per_s,
+                            g.diffuse_mrays_per_s / e.diffuse_mrays_per_s
+                        );
                     }
                 }
             }
@@ -265,7 +409,18 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
         }
         Cmd::Audit(a) => {
             let ic = irrcache::cli::parse_ic_ladder(&a.ic)?;
-            let params = irrcache::audit::AuditParams { width: a.width, ref_spp: a.ref_spp, pt_ladder: a.pt_spp.clone(), ic_ladder: ic, lookups: a.lookups, seed: a.seed, final_params: a.final_args.params()?, resolutions: a.resolutions.clone(), reuse: a.ic_reuse, brightness: a.ic_brightness };
+            let params = irrcache::audit::AuditParams {
+                width: a.width,
+                ref_spp: a.ref_spp,
+                pt_ladder: a.pt_spp.clone(),
+                ic_ladder: ic,
+                lookups: a.lookups,
+                seed: a.seed,
+                final_params: a.final_args.params()?,
+                resolutions: a.resolutions.clone(),
+                reuse: a.ic_reuse,
+                brightness: a.ic_brightness,
+            };
             let scenes: Vec<Option<PathBuf>> = if a.scenes.is_empty() {
                 let fx = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/teapot/cornell-box-teapot.gltf");
                 let mut v = vec![None];
@@ -277,11 +432,15 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
                 a.scenes.iter().cloned().map(Some).collect()
             };
             let progress = irrcache::progress::Reporter::new(a.quiet);
-            let r = irrcache::audit::audit(&scenes, &a.out, &params, a.backend, a.adapter.as_deref(), &progress, a.quiet)?;
+            let r =
+                irrcache::audit::audit(&scenes, &a.out, &params, a.backend, a.adapter.as_deref(), &progress, a.quiet)?;
             if !a.quiet {
                 for sc in &r.scenes {
                     if let Some(t) = &sc.table2 {
-                        eprintln!("{}: IC {:.2} s at {:.2} dB (png), PT needs {:.2} s for that: {:.2}x", sc.scene, t.total_seconds, t.psnr_srgb8, t.pt_seconds_same_psnr, t.acceleration);
+                        eprintln!(
+                            "{}: IC {:.2} s at {:.2} dB (png), PT needs {:.2} s for that: {:.2}x",
+                            sc.scene, t.total_seconds, t.psnr_srgb8, t.pt_seconds_same_psnr, t.acceleration
+                        );
                     }
                 }
                 eprintln!("audit: wrote {}", a.out.join("report.md").display());
@@ -297,16 +456,64 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
             let scene = render::load_scene(scene.as_deref())?;
             let cam = scene.camera(camera.as_deref())?;
             let (_, h) = cam.resolution(width, height).map_err(anyhow::Error::msg)?;
-            let b = irrcache::bench::lookups_on(&scene, &cam, width, h, stride.max(1), lookups, irrcache::reference::ic::record::first_round_rays(rays), CasterKind::default_kind(), gctx)?;
+            let b = irrcache::bench::lookups_on(
+                &scene,
+                &cam,
+                width,
+                h,
+                stride.max(1),
+                lookups,
+                irrcache::reference::ic::record::first_round_rays(rays),
+                CasterKind::default_kind(),
+                gctx,
+            )?;
             if json {
-                outln!("{}", serde_json::to_string_pretty(&serde_json::json!({ "bench": b, "machine": irrcache::machine::describe() }))?);
+                outln!(
+                    "{}",
+                    serde_json::to_string_pretty(
+                        &serde_json::json!({ "bench": b, "machine": irrcache::machine::describe() })
+                    )?
+                );
             } else {
-                outln!("{} {}x{}, a record every {} px, {} threads", b.scene, b.width, b.height, b.record_stride, rayon::current_num_threads());
-                outln!("{:<10} {:>8} {:>9} {:>10} {:>10} {:>9} {:>9} {:>7} {:>9}", "clamping", "records", "lookups", "time ms", "ns/lookup", "visited", "used", "hits", "PSNR dB");
+                outln!(
+                    "{} {}x{}, a record every {} px, {} threads",
+                    b.scene,
+                    b.width,
+                    b.height,
+                    b.record_stride,
+                    rayon::current_num_threads()
+                );
+                outln!(
+                    "{:<10} {:>8} {:>9} {:>10} {:>10} {:>9} {:>9} {:>7} {:>9}",
+                    "clamping",
+                    "records",
+                    "lookups",
+                    "time ms",
+                    "ns/lookup",
+                    "visited",
+                    "used",
+                    "hits",
+                    "PSNR dB"
+                );
                 for r in &b.runs {
-                    outln!("{:<10} {:>8} {:>9} {:>10.1} {:>10.0} {:>9.1} {:>9.1} {:>6.1}% {:>9.2}", if r.validity_clamping { "on" } else { "off" }, r.records, r.lookups, r.seconds * 1e3, r.ns_per_lookup, r.visited_per_lookup, r.used_per_lookup, 100.0 * r.hit_rate, r.psnr_indirect);
+                    outln!(
+                        "{:<10} {:>8} {:>9} {:>10.1} {:>10.0} {:>9.1} {:>9.1} {:>6.1}% {:>9.2}",
+                        if r.validity_clamping { "on" } else { "off" },
+                        r.records,
+                        r.lookups,
+                        r.seconds * 1e3,
+                        r.ns_per_lookup,
+                        r.visited_per_lookup,
+                        r.used_per_lookup,
+                        100.0 * r.hit_rate,
+                        r.psnr_indirect
+                    );
                 }
-                outln!("lookup acceleration {:.2}x, PSNR cost {:.2} dB (indirect radiance vs direct evaluation)", b.speedup, b.psnr_cost_db);
+                outln!(
+                    "lookup acceleration {:.2}x, PSNR cost {:.2} dB (indirect radiance vs direct evaluation)",
+                    b.speedup,
+                    b.psnr_cost_db
+                );
                 if let (Some(a), Some(c)) = (b.runs[0].gpu_ns_per_lookup, b.runs[1].gpu_ns_per_lookup) {
                     outln!("GPU: off {a:.1} ns/lookup, on {c:.1} ns/lookup: {:.2}x (max relative difference to the CPU {:.1e} / {:.1e})", a / c, b.runs[0].gpu_max_rel_diff.unwrap_or(0.0), b.runs[1].gpu_max_rel_diff.unwrap_or(0.0));
                 }
@@ -338,14 +545,28 @@ fn main() {
     }
     // argument errors: one line and exit status 1, as every other error (clap's own are several lines, status 2);
     // help and version print as clap prints them
-    let parsed = <Cli as clap::CommandFactory>::command().try_get_matches().and_then(|m| <Cli as clap::FromArgMatches>::from_arg_matches(&m).map(|c| (c, m)));
+    let parsed = <Cli as clap::CommandFactory>::command()
+        .try_get_matches()
+        .and_then(|m| <Cli as clap::FromArgMatches>::from_arg_matches(&m).map(|c| (c, m)));
     let (cli, matches) = match parsed {
         Ok(x) => x,
-        Err(e) if matches!(e.kind(), clap::error::ErrorKind::DisplayHelp | clap::error::ErrorKind::DisplayVersion | clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand) => e.exit(),
+        Err(e)
+            if matches!(
+                e.kind(),
+                clap::error::ErrorKind::DisplayHelp
+                    | clap::error::ErrorKind::DisplayVersion
+                    | clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+            ) =>
+        {
+            e.exit()
+        }
         Err(e) => {
             let text = e.to_string();
             let first = text.lines().next().unwrap_or("invalid arguments").trim_start_matches("error: ");
-            eprintln!("irrcache: error: {} (irrcache --help lists the flags)", irrcache::reference::files::printable(first));
+            eprintln!(
+                "irrcache: error: {} (irrcache --help lists the flags)",
+                irrcache::reference::files::printable(first)
+            );
             std::process::exit(1);
         }
     };
@@ -361,7 +582,9 @@ fn main() {
     let r = run(cli, &matches);
     if let Err(e) = r {
         // the reader of standard output went away (`| head`, `| true`): nothing to say, nothing failed here
-        if e.chain().any(|c| c.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)) {
+        if e.chain()
+            .any(|c| c.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe))
+        {
             std::process::exit(0);
         }
         // one clear line naming the problem (with its causes)

@@ -28,10 +28,24 @@ pub fn merge(paths: &[PathBuf]) -> Result<Merged> {
         };
         if let Some((q, _, first)) = tiles.first() {
             if (info.frame_width, info.frame_height) != (first.frame_width, first.frame_height) {
-                bail!("{} is a tile of a {}x{} frame, {} of a {}x{} one", p.display(), info.frame_width, info.frame_height, q.display(), first.frame_width, first.frame_height);
+                bail!(
+                    "{} is a tile of a {}x{} frame, {} of a {}x{} one",
+                    p.display(),
+                    info.frame_width,
+                    info.frame_height,
+                    q.display(),
+                    first.frame_width,
+                    first.frame_height
+                );
             }
             if info.settings != first.settings {
-                bail!("{} was rendered with other settings than {}:\n  {}\n  {}", p.display(), q.display(), info.settings, first.settings);
+                bail!(
+                    "{} was rendered with other settings than {}:\n  {}\n  {}",
+                    p.display(),
+                    q.display(),
+                    info.settings,
+                    first.settings
+                );
             }
         }
         tiles.push((p, img, info));
@@ -46,7 +60,12 @@ pub fn merge(paths: &[PathBuf]) -> Result<Merged> {
     let need = fw as u64 * fh as u64 * MERGE_BYTES_PER_PIXEL;
     let limit = irrcache_reference::files::memory_limit();
     if need > limit {
-        bail!("{} claims a {fw}x{fh} frame, which needs about {}, over the memory limit of {} (--max-memory)", first_path(&tiles).display(), irrcache_reference::files::human_bytes(need), irrcache_reference::files::human_bytes(limit));
+        bail!(
+            "{} claims a {fw}x{fh} frame, which needs about {}, over the memory limit of {} (--max-memory)",
+            first_path(&tiles).display(),
+            irrcache_reference::files::human_bytes(need),
+            irrcache_reference::files::human_bytes(limit)
+        );
     }
     let settings = first.settings.clone();
     // who wrote each pixel: an overlap or a hole names the tiles involved
@@ -57,7 +76,13 @@ pub fn merge(paths: &[PathBuf]) -> Result<Merged> {
             for x in 0..img.width {
                 let i = ((t.y0 + y) * fw + t.x0 + x) as usize;
                 if owner[i] != u32::MAX {
-                    bail!("{} and {} both cover pixel ({}, {}): tiles must not overlap", tiles[owner[i] as usize].0.display(), p.display(), t.x0 + x, t.y0 + y);
+                    bail!(
+                        "{} and {} both cover pixel ({}, {}): tiles must not overlap",
+                        tiles[owner[i] as usize].0.display(),
+                        p.display(),
+                        t.x0 + x,
+                        t.y0 + y
+                    );
                 }
                 owner[i] = k as u32;
                 out.data[i] = img.data[(y * img.width + x) as usize];
@@ -66,7 +91,11 @@ pub fn merge(paths: &[PathBuf]) -> Result<Merged> {
     }
     if let Some(i) = owner.iter().position(|&o| o == u32::MAX) {
         let missing = owner.iter().filter(|&&o| o == u32::MAX).count();
-        bail!("the tiles leave {missing} pixels of the {fw}x{fh} frame uncovered, the first at ({}, {})", i as u32 % fw, i as u32 / fw);
+        bail!(
+            "the tiles leave {missing} pixels of the {fw}x{fh} frame uncovered, the first at ({}, {})",
+            i as u32 % fw,
+            i as u32 / fw
+        );
     }
     Ok(Merged { image: out, tiles: tiles.len(), settings })
 }

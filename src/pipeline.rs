@@ -3,16 +3,20 @@
 //! (`ic::build::create_ic_with` over an `ic::backend::IcBackend`) and `irrcache-gpu` (`ic::build::GpuBackend`,
 //! `stages::pt`, `stages::ic_final_render`); this module only chooses between them.
 use anyhow::{bail, Result};
-use irrcache_gpu::{ic::build::GpuBackend, stages::{self, GpuPtStats}, GpuContext, GpuScene};
+use irrcache_gpu::{
+    ic::build::GpuBackend,
+    stages::{self, GpuPtStats},
+    GpuContext, GpuScene,
+};
 use irrcache_reference::{
     gbuffer::GBuffer,
-    ic::build::{create_ic, create_ic_with, densify_with, BuildParams, BuildStats},
     ic::backend::{CpuBackend, IcBackend},
+    ic::build::{create_ic, create_ic_with, densify_with, BuildParams, BuildStats},
     ic::cache::IrradianceCache,
-    ic::refine::{self, refine_for, refine_rays, RefineStats},
     ic::primary::{final_render_window, FinalParams},
-    pt::{self, Budget, Progress, PtContext, PtStats, RenderOutput, Window},
+    ic::refine::{self, refine_for, refine_rays, RefineStats},
     ic::View,
+    pt::{self, Budget, Progress, PtContext, PtStats, RenderOutput, Window},
 };
 
 /// Where the stages run.
@@ -20,11 +24,21 @@ use irrcache_reference::{
 pub enum Device<'a> {
     Cpu,
     /// the scene already uploaded (its BVH build counts in no stage's time, as the CPU caster's does not)
-    Gpu { ctx: &'a GpuContext, scene: &'a GpuScene },
+    Gpu {
+        ctx: &'a GpuContext,
+        scene: &'a GpuScene,
+    },
 }
 
 /// `Create_IC` on the device: every heavy stage there, insertion on the CPU; a GPU stage's failure ends the build.
-pub fn build_cache(dev: Device, ctx: &PtContext, view: View, bp: &BuildParams, dump: Option<&std::path::Path>, progress: &dyn Progress) -> Result<(IrradianceCache, GBuffer, BuildStats)> {
+pub fn build_cache(
+    dev: Device,
+    ctx: &PtContext,
+    view: View,
+    bp: &BuildParams,
+    dump: Option<&std::path::Path>,
+    progress: &dyn Progress,
+) -> Result<(IrradianceCache, GBuffer, BuildStats)> {
     Ok(match dev {
         Device::Cpu => create_ic(ctx, view, bp, dump, progress),
         Device::Gpu { ctx: g, scene } => {
@@ -39,9 +53,17 @@ pub fn build_cache(dev: Device, ctx: &PtContext, view: View, bp: &BuildParams, d
 
 /// Stage `ic/refine` on the device (`ic::refine`): the records' new rays traced by the device's `ic/evaluate`,
 /// merged on the CPU.
-pub fn refine_cache(dev: Device, ctx: &PtContext, cache: &mut IrradianceCache, budget: RefineBudget, progress: &dyn Progress) -> Result<RefineStats> {
+pub fn refine_cache(
+    dev: Device,
+    ctx: &PtContext,
+    cache: &mut IrradianceCache,
+    budget: RefineBudget,
+    progress: &dyn Progress,
+) -> Result<RefineStats> {
     Ok(with_backend(dev, ctx, |b| match budget {
-        RefineBudget::Seconds { seconds, seconds_per_ray } => refine_for(cache, b, seconds, seconds_per_ray, refine::REFINE_FOCUS, progress),
+        RefineBudget::Seconds { seconds, seconds_per_ray } => {
+            refine_for(cache, b, seconds, seconds_per_ray, refine::REFINE_FOCUS, progress)
+        }
         RefineBudget::Rays(r) => refine_rays(cache, b, r, refine::REFINE_FOCUS, progress),
     })?)
 }
@@ -83,7 +105,18 @@ pub const MAX_KAPPA: f32 = 2.0 * std::f32::consts::SQRT_2;
 /// refinement it calls for (`refine::rays_to_hold_noise`) fits in the rest, then refine the records with what is left
 /// (`refine::refine_for`).
 #[allow(clippy::too_many_arguments)]
-pub fn improve_cache(dev: Device, ctx: &PtContext, view: View, bp: &BuildParams, cache: &mut IrradianceCache, seconds: f64, build_seconds: f64, densify_share: f64, seconds_per_ray: Option<f64>, progress: &dyn Progress) -> Result<ImproveStats> {
+pub fn improve_cache(
+    dev: Device,
+    ctx: &PtContext,
+    view: View,
+    bp: &BuildParams,
+    cache: &mut IrradianceCache,
+    seconds: f64,
+    build_seconds: f64,
+    densify_share: f64,
+    seconds_per_ray: Option<f64>,
+    progress: &dyn Progress,
+) -> Result<ImproveStats> {
     let t0 = std::time::Instant::now();
     let mut st = ImproveStats::default();
     let left = |t0: &std::time::Instant| seconds - t0.elapsed().as_secs_f64();
@@ -109,8 +142,22 @@ pub fn improve_cache(dev: Device, ctx: &PtContext, view: View, bp: &BuildParams,
                 break;
             }
             // (its time is this function's to plan: no build deadline)
-            let ds = densify_with(ctx, view, &BuildParams { max_seconds: None, ..bp.clone() }, cache, kappa, 1000 * k, progress, b)?;
-            st.densify.push(DensifyStep { kappa, records_added: ds.records, passes: ds.passes.len(), seconds: ds.seconds_total });
+            let ds = densify_with(
+                ctx,
+                view,
+                &BuildParams { max_seconds: None, ..bp.clone() },
+                cache,
+                kappa,
+                1000 * k,
+                progress,
+                b,
+            )?;
+            st.densify.push(DensifyStep {
+                kappa,
+                records_added: ds.records,
+                passes: ds.passes.len(),
+                seconds: ds.seconds_total,
+            });
             predicted = 2.0 * ds.seconds_total;
             k += 1;
         }
@@ -127,7 +174,20 @@ pub fn improve_cache(dev: Device, ctx: &PtContext, view: View, bp: &BuildParams,
 /// `Budget::Accuracy`, at share 0, without records, or once the time is spent. `build_seconds` and
 /// `seconds_per_ray` (the build's, where there was one) size the first densification and refinement.
 #[allow(clippy::too_many_arguments)]
-pub fn improve_for_budget(dev: Device, ctx: &PtContext, view: View, bp: &BuildParams, cache: &mut IrradianceCache, budget: Budget, started: std::time::Instant, share: f32, densify_share: f32, build_seconds: f64, seconds_per_ray: Option<f64>, progress: &dyn Progress) -> Result<Option<ImproveStats>> {
+pub fn improve_for_budget(
+    dev: Device,
+    ctx: &PtContext,
+    view: View,
+    bp: &BuildParams,
+    cache: &mut IrradianceCache,
+    budget: Budget,
+    started: std::time::Instant,
+    share: f32,
+    densify_share: f32,
+    build_seconds: f64,
+    seconds_per_ray: Option<f64>,
+    progress: &dyn Progress,
+) -> Result<Option<ImproveStats>> {
     if !(share > 0.0) || cache.records.is_empty() {
         return Ok(None);
     }
@@ -137,7 +197,18 @@ pub fn improve_for_budget(dev: Device, ctx: &PtContext, view: View, bp: &BuildPa
             if left <= 0.0 {
                 return Ok(None);
             }
-            Ok(Some(improve_cache(dev, ctx, view, bp, cache, share as f64 * left, build_seconds, densify_share as f64, seconds_per_ray, progress)?))
+            Ok(Some(improve_cache(
+                dev,
+                ctx,
+                view,
+                bp,
+                cache,
+                share as f64 * left,
+                build_seconds,
+                densify_share as f64,
+                seconds_per_ray,
+                progress,
+            )?))
         }
         Budget::Spp(n) => {
             let rays = refine::rays_for_spp(share, n, view.width as u64 * view.height as u64, cache.records.len());
@@ -175,7 +246,15 @@ pub fn evaluation_rate(st: &BuildStats) -> Option<f64> {
 /// The final image over window `win` of the view's frame: PT, or with `ic` (a cache and how to use it) the IC
 /// final render (§3.3). On the GPU also its own statistics; the GPU renders whole frames with `--spp` or `--time`
 /// budgets.
-pub fn final_render(dev: Device, ctx: &PtContext, ic: Option<(&IrradianceCache, FinalParams)>, view: View, win: Window, budget: Budget, progress: &dyn Progress) -> Result<(RenderOutput, Option<GpuPtStats>)> {
+pub fn final_render(
+    dev: Device,
+    ctx: &PtContext,
+    ic: Option<(&IrradianceCache, FinalParams)>,
+    view: View,
+    win: Window,
+    budget: Budget,
+    progress: &dyn Progress,
+) -> Result<(RenderOutput, Option<GpuPtStats>)> {
     let (cam, w, h) = (view.cam, view.width, view.height);
     match dev {
         Device::Cpu => Ok((
@@ -196,7 +275,9 @@ pub fn final_render(dev: Device, ctx: &PtContext, ic: Option<(&IrradianceCache, 
             };
             progress.start(1, if ic.is_some() { "ic final render (gpu)" } else { "pt (gpu)" });
             let r = match ic {
-                Some((c, fp)) => stages::ic_final_render(g, scene, c, &fp, View::new(cam, w, h), &ctx.params, spp, secs)?,
+                Some((c, fp)) => {
+                    stages::ic_final_render(g, scene, c, &fp, View::new(cam, w, h), &ctx.params, spp, secs)?
+                }
                 None => stages::pt(g, scene, View::new(cam, w, h), &ctx.params, spp, secs)?,
             };
             progress.finish();

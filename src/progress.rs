@@ -34,9 +34,18 @@ pub struct Reporter {
 impl Reporter {
     pub fn new(quiet: bool) -> Reporter {
         let tty = std::io::stderr().is_terminal();
-        let interval = std::env::var("IRRCACHE_PROGRESS_INTERVAL").ok().and_then(|v| v.parse::<f64>().ok()).filter(|v| v.is_finite() && *v >= 0.0).unwrap_or(LOG_INTERVAL_S).min(MAX_INTERVAL_S);
+        let interval = std::env::var("IRRCACHE_PROGRESS_INTERVAL")
+            .ok()
+            .and_then(|v| v.parse::<f64>().ok())
+            .filter(|v| v.is_finite() && *v >= 0.0)
+            .unwrap_or(LOG_INTERVAL_S)
+            .min(MAX_INTERVAL_S);
         Reporter {
-            multi: MultiProgress::with_draw_target(if tty && !quiet { ProgressDrawTarget::stderr() } else { ProgressDrawTarget::hidden() }),
+            multi: MultiProgress::with_draw_target(if tty && !quiet {
+                ProgressDrawTarget::stderr()
+            } else {
+                ProgressDrawTarget::hidden()
+            }),
             bar: Mutex::new(None),
             overall: Mutex::new(None),
             plain: Mutex::new(None),
@@ -74,7 +83,11 @@ impl Progress for Reporter {
         }
         if self.tty {
             let b = self.multi.add(ProgressBar::new(total));
-            b.set_style(ProgressStyle::with_template("{msg:>22} [{bar:40}] {percent:>3}% {elapsed_precise} eta {eta}").unwrap().progress_chars("=> "));
+            b.set_style(
+                ProgressStyle::with_template("{msg:>22} [{bar:40}] {percent:>3}% {elapsed_precise} eta {eta}")
+                    .unwrap()
+                    .progress_chars("=> "),
+            );
             b.set_message(what.to_string());
             if let Some(old) = self.bar.lock().unwrap().replace(b) {
                 old.finish_and_clear();
@@ -82,7 +95,8 @@ impl Progress for Reporter {
         } else {
             eprintln!("{what}: started");
             let now = Instant::now();
-            *self.plain.lock().unwrap() = Some(Plain { what: what.to_string(), total, done: 0, started: now, last_line: now });
+            *self.plain.lock().unwrap() =
+                Some(Plain { what: what.to_string(), total, done: 0, started: now, last_line: now });
         }
     }
     fn advance(&self, n: u64) {
@@ -94,7 +108,15 @@ impl Progress for Reporter {
             if p.last_line.elapsed() >= self.interval && p.done < p.total {
                 p.last_line = Instant::now();
                 let el = p.started.elapsed().as_secs_f64();
-                eprintln!("{}: {:.0}% ({}/{}), {} elapsed, eta {}", p.what, 100.0 * p.done as f64 / p.total.max(1) as f64, p.done, p.total, human_seconds(el), eta(el, p.done, p.total));
+                eprintln!(
+                    "{}: {:.0}% ({}/{}), {} elapsed, eta {}",
+                    p.what,
+                    100.0 * p.done as f64 / p.total.max(1) as f64,
+                    p.done,
+                    p.total,
+                    human_seconds(el),
+                    eta(el, p.done, p.total)
+                );
             }
         }
     }
@@ -115,7 +137,11 @@ impl Progress for Reporter {
             let mut o = self.overall.lock().unwrap();
             let (b, _) = o.get_or_insert_with(|| {
                 let b = self.multi.insert(0, ProgressBar::new(total));
-                b.set_style(ProgressStyle::with_template("audit {pos}/{len} [{bar:30}] {elapsed_precise} eta {eta}  {msg}").unwrap().progress_chars("#- "));
+                b.set_style(
+                    ProgressStyle::with_template("audit {pos}/{len} [{bar:30}] {elapsed_precise} eta {eta}  {msg}")
+                        .unwrap()
+                        .progress_chars("#- "),
+                );
                 (b, Instant::now())
             });
             b.set_length(total);
@@ -132,7 +158,13 @@ impl Progress for Reporter {
             if done >= total {
                 eprintln!("[{total}/{total}] all done in {}", human_seconds(el));
             } else {
-                eprintln!("[{}/{}] {} elapsed, eta {}: {what}", done + 1, total, human_seconds(el), eta(el, done, total));
+                eprintln!(
+                    "[{}/{}] {} elapsed, eta {}: {what}",
+                    done + 1,
+                    total,
+                    human_seconds(el),
+                    eta(el, done, total)
+                );
             }
         }
     }

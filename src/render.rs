@@ -3,9 +3,9 @@
 use crate::backend::{self, Backend, Resolved};
 use crate::machine::{describe, Machine};
 use crate::pipeline::{self, Device};
-use irrcache_reference::ic::View;
 use anyhow::{bail, Context, Result};
 use irrcache_gpu::{stages::GpuPtStats, GpuScene};
+use irrcache_reference::ic::View;
 use irrcache_reference::{
     accel::{self, CasterKind},
     ic::build::{BuildParams, BuildStats},
@@ -234,14 +234,22 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
                     c.params.translational_scale = s;
                     c.params.translational_fit = false;
                 }
-                ic_file::check_against_scene(&c, lights.scene_radius).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
+                ic_file::check_against_scene(&c, lights.scene_radius)
+                    .map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
                 if c.params.gather > 0 && c.params.gather >= req.params.max_diffuse_bounces {
                     bail!("{}: a final gather of {} bounces, and --max-diffuse-bounces is {}: the cache would add light the path tracer leaves out", p.display(), c.params.gather, req.params.max_diffuse_bounces);
                 }
                 c
             }
             None => {
-                let (c, _g, st) = pipeline::build_cache(dev, &ctx, View::new(&camera, req.width, height), &bp, req.ic.dump.as_deref(), progress)?;
+                let (c, _g, st) = pipeline::build_cache(
+                    dev,
+                    &ctx,
+                    View::new(&camera, req.width, height),
+                    &bp,
+                    req.ic.dump.as_deref(),
+                    progress,
+                )?;
                 build_stats = Some(st);
                 c
             }
@@ -251,14 +259,28 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         // one cache as loaded, so they refine nothing)
         let share = if req.crop.is_some() { 0.0 } else { req.ic.refine_share };
         let bs = build_stats.as_ref();
-        let improve = pipeline::improve_for_budget(dev, &ctx, View::new(&camera, req.width, height), &bp, &mut cache, req.budget, t_budget, share, req.ic.densify_share, bs.map_or(seconds_build, |b| b.seconds_total), bs.and_then(pipeline::evaluation_rate), progress)?;
+        let improve = pipeline::improve_for_budget(
+            dev,
+            &ctx,
+            View::new(&camera, req.width, height),
+            &bp,
+            &mut cache,
+            req.budget,
+            t_budget,
+            share,
+            req.ic.densify_share,
+            bs.map_or(seconds_build, |b| b.seconds_total),
+            bs.and_then(pipeline::evaluation_rate),
+            progress,
+        )?;
         if let Some(p) = &req.ic.save {
             ic_file::save(p, &cache, scene.hash)?;
         }
         ic_report = Some(IcReport {
             loaded_from: req.ic.load.as_ref().map(|p| p.display().to_string()),
             records: cache.records.len(),
-            mean_samples_per_record: cache.records.iter().map(|r| r.samples as f64).sum::<f64>() / cache.records.len().max(1) as f64,
+            mean_samples_per_record: cache.records.iter().map(|r| r.samples as f64).sum::<f64>()
+                / cache.records.len().max(1) as f64,
             build: build_stats,
             seconds_build,
             improve,
@@ -302,9 +324,24 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
     if req.denoise && !crate::denoise::available() {
         bail!("--denoise needs OpenImageDenoise: this build has no `denoise` feature");
     }
-    let (mut output, gpu_stats) = pipeline::final_render(dev, &ctx, ic_cache.map(|c| (c, fp)), View::new(&camera, req.width, height), win, budget, progress)?;
+    let (mut output, gpu_stats) = pipeline::final_render(
+        dev,
+        &ctx,
+        ic_cache.map(|c| (c, fp)),
+        View::new(&camera, req.width, height),
+        win,
+        budget,
+        progress,
+    )?;
     if let (Some(st), Resolved::Gpu(gctx), Some(gs)) = (gpu_stats, &resolved, gpu_scene.as_ref()) {
-        gpu_report = Some(GpuReport { device: gctx.describe(), scene_bytes: gs.bytes, bvh_nodes: gs.nodes, seconds_upload, pt: st, stage_seconds: gctx.stage_seconds.lock().unwrap().clone() });
+        gpu_report = Some(GpuReport {
+            device: gctx.describe(),
+            scene_bytes: gs.bytes,
+            bvh_nodes: gs.nodes,
+            seconds_upload,
+            pt: st,
+            stage_seconds: gctx.stage_seconds.lock().unwrap().clone(),
+        });
     }
     // the audit's PT + OIDN / IC + OIDN: the RT filter with first-hit albedo and normal AOVs (the variance image
     // stays the noisy estimate's)
@@ -347,7 +384,13 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         ic: ic_report,
         machine: describe(),
     };
-    let tile = req.crop.map(|w| TileInfo { x0: w.x0, y0: w.y0, frame_width: req.width, frame_height: height, settings: tile_settings(&stats, ic_fingerprint) });
+    let tile = req.crop.map(|w| TileInfo {
+        x0: w.x0,
+        y0: w.y0,
+        frame_width: req.width,
+        frame_height: height,
+        settings: tile_settings(&stats, ic_fingerprint),
+    });
     Ok(Rendered { output, stats, tile })
 }
 

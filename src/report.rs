@@ -68,7 +68,12 @@ pub fn reference_file(scene: &str) -> String {
 }
 
 pub fn write_rgb8_png(path: &Path, bytes: &[u8], w: u32, h: u32) -> Result<()> {
-    atomic_write(path, |tmp| image::save_buffer_with_format(tmp, bytes, w, h, image::ColorType::Rgb8, image::ImageFormat::Png).map_err(|e| e.to_string())).map_err(anyhow::Error::msg).with_context(|| format!("writing {}", path.display()))
+    atomic_write(path, |tmp| {
+        image::save_buffer_with_format(tmp, bytes, w, h, image::ColorType::Rgb8, image::ImageFormat::Png)
+            .map_err(|e| e.to_string())
+    })
+    .map_err(anyhow::Error::msg)
+    .with_context(|| format!("writing {}", path.display()))
 }
 
 fn ensure_parent(path: &Path) -> Result<()> {
@@ -84,7 +89,8 @@ pub fn write_views(out: &Path, scene: &str, method: &str, setting: &str, img: &I
     let p = out.join(view_file(scene, method, setting, ViewKind::Image));
     ensure_parent(&p)?;
     img.write_png(&p, 0.0)?;
-    metrics::difference(img, reference, 16.0)?.write_png(&out.join(view_file(scene, method, setting, ViewKind::Diff16)), 0.0)?;
+    metrics::difference(img, reference, 16.0)?
+        .write_png(&out.join(view_file(scene, method, setting, ViewKind::Diff16)), 0.0)?;
     let map = metrics::flip_map_rgb8(img, reference)?;
     write_rgb8_png(&out.join(view_file(scene, method, setting, ViewKind::Flip)), &map, img.width, img.height)
 }
@@ -159,7 +165,9 @@ fn short(x: f64) -> String {
 fn ladder(v: Option<&Value>) -> String {
     let Some(a) = v.and_then(Value::as_array) else { return "?".into() };
     let one = |x: &Value| match x {
-        Value::Array(p) => p.iter().map(|y| y.as_f64().map_or_else(|| y.to_string(), short)).collect::<Vec<_>>().join(":"),
+        Value::Array(p) => {
+            p.iter().map(|y| y.as_f64().map_or_else(|| y.to_string(), short)).collect::<Vec<_>>().join(":")
+        }
         _ => x.as_f64().map_or_else(|| x.to_string(), short),
     };
     a.iter().map(one).collect::<Vec<_>>().join(", ")
@@ -201,7 +209,9 @@ struct SceneView {
 fn best_ic(sc: &Value, runs: &[Value]) -> Option<usize> {
     let ic: Vec<usize> = (0..runs.len()).filter(|&i| text(&runs[i], "method") == "ic").collect();
     if let Some(t) = sc.get("table2").and_then(|t| num(t, "total_seconds")) {
-        if let Some(&i) = ic.iter().find(|&&i| num(&runs[i], "seconds").is_some_and(|s| (s - t).abs() <= 1e-9 * t.abs().max(1.0))) {
+        if let Some(&i) =
+            ic.iter().find(|&&i| num(&runs[i], "seconds").is_some_and(|s| (s - t).abs() <= 1e-9 * t.abs().max(1.0)))
+        {
             return Some(i);
         }
     }
@@ -265,7 +275,17 @@ fn scene_view(sc: &Value, dir: &Path) -> Result<SceneView> {
             equal_time.insert(m.to_string(), i);
         }
     }
-    Ok(SceneView { name, slug, width: sc.get("width").and_then(Value::as_u64).unwrap_or(0), height: sc.get("height").and_then(Value::as_u64).unwrap_or(0), reference, runs, equal_time, best_ic: best, legacy })
+    Ok(SceneView {
+        name,
+        slug,
+        width: sc.get("width").and_then(Value::as_u64).unwrap_or(0),
+        height: sc.get("height").and_then(Value::as_u64).unwrap_or(0),
+        reference,
+        runs,
+        equal_time,
+        best_ic: best,
+        legacy,
+    })
 }
 
 fn run_id(slug: &str, i: usize) -> String {
@@ -274,7 +294,8 @@ fn run_id(slug: &str, i: usize) -> String {
 
 /// The page for the audit `report` (its `report.json`, parsed) whose files are in `dir`.
 pub fn page(report: &Value, dir: &Path) -> Result<String> {
-    let scenes_v = report.get("scenes").and_then(Value::as_array).context("report.json has no \"scenes\": not an audit report")?;
+    let scenes_v =
+        report.get("scenes").and_then(Value::as_array).context("report.json has no \"scenes\": not an audit report")?;
     let scenes: Vec<SceneView> = scenes_v.iter().map(|s| scene_view(s, dir)).collect::<Result<_>>()?;
     let mut slugs = std::collections::HashSet::new();
     for s in &scenes {
@@ -309,7 +330,8 @@ pub fn page(report: &Value, dir: &Path) -> Result<String> {
     for s in &scenes {
         let _ = write!(b, " · <a href=\"#scene-{}\">{}</a>", esc(&s.slug), esc(&s.name));
     }
-    let _ = writeln!(b, " · <a href=\"report.md\">report.md</a> · <a href=\"report.json\">report.json</a></nav></header>");
+    let _ =
+        writeln!(b, " · <a href=\"report.md\">report.md</a> · <a href=\"report.json\">report.json</a></nav></header>");
 
     // charts
     let _ = writeln!(b, "<section id=\"charts\"><h2>Speed against accuracy</h2><div class=\"charts\">");
@@ -317,20 +339,31 @@ pub fn page(report: &Value, dir: &Path) -> Result<String> {
     for (f, alt) in [("psnr-vs-time", "PSNR against time"), ("flip-vs-time", "mean FLIP against time")] {
         let svg = format!("{f}.svg");
         let png = format!("{f}.png");
-        let src = if dir.join(&svg).is_file() { Some(svg) } else if dir.join(&png).is_file() { Some(png) } else { None };
+        let src = if dir.join(&svg).is_file() {
+            Some(svg)
+        } else if dir.join(&png).is_file() {
+            Some(png)
+        } else {
+            None
+        };
         if let Some(src) = src {
             any_chart = true;
             let _ = writeln!(b, "<figure><a href=\"{0}\"><img src=\"{0}\" alt=\"{1}\" width=\"800\" height=\"520\"></a><figcaption>{1} (time on a log axis)</figcaption></figure>", href(&src), esc(alt));
         }
     }
     if !any_chart {
-        let _ = writeln!(b, "<p class=\"note\">No charts in this folder (the audit found no font to draw them with).</p>");
+        let _ =
+            writeln!(b, "<p class=\"note\">No charts in this folder (the audit found no font to draw them with).</p>");
     }
     let _ = writeln!(b, "</div></section>");
 
     // Table 1
     let _ = writeln!(b, "<section id=\"table1\"><h2>Table 1: lookups, validity-radius clamping off vs on (neighbour clamping on in both)</h2>");
-    let t1: Vec<(&SceneView, &Value)> = scenes.iter().zip(scenes_v).filter_map(|(s, v)| v.get("table1").filter(|t| !t.is_null()).map(|t| (s, t))).collect();
+    let t1: Vec<(&SceneView, &Value)> = scenes
+        .iter()
+        .zip(scenes_v)
+        .filter_map(|(s, v)| v.get("table1").filter(|t| !t.is_null()).map(|t| (s, t)))
+        .collect();
     if t1.is_empty() {
         let _ = writeln!(b, "<p class=\"note\">Not measured in this audit (<code>--lookups 0</code>).</p>");
     } else {
@@ -357,13 +390,20 @@ pub fn page(report: &Value, dir: &Path) -> Result<String> {
     let _ = writeln!(b, "</section>");
 
     // Table 2
-    let _ = writeln!(b, "<section id=\"table2\"><h2>Table 2: IC against PT (the IC run with the highest acceleration)</h2>");
+    let _ = writeln!(
+        b,
+        "<section id=\"table2\"><h2>Table 2: IC against PT (the IC run with the highest acceleration)</h2>"
+    );
     let _ = writeln!(b, "<p class=\"note\">A row opens its scene's viewer on that IC run.</p>");
     let _ = writeln!(b, "<table><thead><tr><th>scene</th><th>triangles</th><th>PT Mrays/s / M samples/s</th><th>IC records</th><th>IC time s</th><th>render s</th><th>total s</th><th>PT time to same PSNR s</th><th>acceleration</th><th>sq. error hdr×1e4 / png</th><th>PSNR (png) dB</th><th>PT spp for that PSNR</th><th>samples per record</th><th>CPU share (insertion)</th></tr></thead><tbody>");
     for (s, v) in scenes.iter().zip(scenes_v) {
         let Some(t) = v.get("table2").filter(|t| !t.is_null()) else { continue };
         let target = s.best_ic.map_or(format!("scene-{}", s.slug), |i| run_id(&s.slug, i));
-        let extra = if t.get("pt_same_psnr_extrapolated").and_then(Value::as_bool) == Some(true) { " (extrapolated)" } else { "" };
+        let extra = if t.get("pt_same_psnr_extrapolated").and_then(Value::as_bool) == Some(true) {
+            " (extrapolated)"
+        } else {
+            ""
+        };
         let _ = writeln!(
             b,
             "<tr class=\"link\" data-href=\"#{0}\"><td><a href=\"#{0}\">{1}</a></td><td>{2}</td><td>{3} / {4}</td><td>{5}</td><td>{6}</td><td>{7}</td><td>{8}</td><td>{9}{10}</td><td>{11}×</td><td>{12} / {13}</td><td>{14}</td><td>{15}</td><td>{16}</td><td>{17} %</td></tr>",
@@ -418,12 +458,23 @@ pub fn page(report: &Value, dir: &Path) -> Result<String> {
                 (true, false) => " class=\"link\"",
                 _ => " class=\"noimg\"",
             };
-            let base = num(rv, "baseline_seconds_same_psnr").map_or(String::new(), |t| format!("{}{}", fmt(Some(t), 2), if rv.get("baseline_extrapolated").and_then(Value::as_bool) == Some(true) { " (extrapolated)" } else { "" }));
+            let base = num(rv, "baseline_seconds_same_psnr").map_or(String::new(), |t| {
+                format!(
+                    "{}{}",
+                    fmt(Some(t), 2),
+                    if rv.get("baseline_extrapolated").and_then(Value::as_bool) == Some(true) {
+                        " (extrapolated)"
+                    } else {
+                        ""
+                    }
+                )
+            });
             let acc = num(rv, "acceleration").map_or(String::new(), |a| format!("{}×", fmt(Some(a), 2)));
             // FLIP columns: empty cells for audits from before them (neither field); an IC row whose FLIP lies
             // outside the baseline's ladder (the fields null) says so, as report.md does
             let outside = r.method.starts_with("ic") && rv.get("acceleration_flip").is_some_and(Value::is_null);
-            let base_f = num(rv, "baseline_seconds_same_flip").map_or(if outside { "outside the ladder".to_string() } else { String::new() }, |t| fmt(Some(t), 2));
+            let base_f = num(rv, "baseline_seconds_same_flip")
+                .map_or(if outside { "outside the ladder".to_string() } else { String::new() }, |t| fmt(Some(t), 2));
             let acc_f = num(rv, "acceleration_flip").map_or(String::new(), |a| format!("{}×", fmt(Some(a), 2)));
             // the run's place in the interleaved schedule and the steal meanwhile (empty for audits from before them)
             let ran = rv.get("order").and_then(Value::as_u64).map_or(String::new(), |o| (o + 1).to_string());
@@ -434,7 +485,11 @@ pub fn page(report: &Value, dir: &Path) -> Result<String> {
                     let _ = write!(files, "<a href=\"{}\">{l}</a> ", href(f));
                 }
             }
-            let name = if r.img.is_some() { format!("<a href=\"#{id}\">{}</a>", esc(method_label(&r.method))) } else { esc(method_label(&r.method)) };
+            let name = if r.img.is_some() {
+                format!("<a href=\"#{id}\">{}</a>", esc(method_label(&r.method)))
+            } else {
+                esc(method_label(&r.method))
+            };
             let _ = writeln!(
                 b,
                 "<tr id=\"{id}\"{cls} data-scene=\"{si}\" data-run=\"{i}\"><td>{name}{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{base}</td><td>{acc}</td><td>{base_f}</td><td>{acc_f}</td><td>{ran}</td><td>{steal}</td><td>{}</td></tr>",
@@ -464,7 +519,11 @@ pub fn page(report: &Value, dir: &Path) -> Result<String> {
             })
             .collect();
         if !bd.is_empty() {
-            let _ = writeln!(b, "<details><summary>Time breakdown of the IC runs (§3.9)</summary><ul>{}</ul></details>", bd.join(""));
+            let _ = writeln!(
+                b,
+                "<details><summary>Time breakdown of the IC runs (§3.9)</summary><ul>{}</ul></details>",
+                bd.join("")
+            );
         }
         let figs: Vec<String> = v
             .get("files")
@@ -504,11 +563,23 @@ pub fn page(report: &Value, dir: &Path) -> Result<String> {
         let _ = write!(b, "<img src=\"{}\" alt=\"\">", href(f));
     }
     let _ = writeln!(b, "</div>");
-    let data = serde_json::to_string(&json!({ "scenes": data_scenes, "methods": METHODS.iter().map(|(k, l)| json!([k, l])).collect::<Vec<_>>() }))?;
+    let data = serde_json::to_string(
+        &json!({ "scenes": data_scenes, "methods": METHODS.iter().map(|(k, l)| json!([k, l])).collect::<Vec<_>>() }),
+    )?;
     // inside <script>: no "</" may close the element early
     let data = data.replace("</", "<\\/").replace("<!--", "<\\!--");
     let title = format!("irrcache audit: {}", scenes.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join(", "));
-    Ok(fill(TEMPLATE, &[("TITLE", &esc(&title)), ("CSS", CSS), ("DATA", &data), ("BODY", &b), ("JS", JS), ("SCRIPT_HASH", &script_hash(JS))]))
+    Ok(fill(
+        TEMPLATE,
+        &[
+            ("TITLE", &esc(&title)),
+            ("CSS", CSS),
+            ("DATA", &data),
+            ("BODY", &b),
+            ("JS", JS),
+            ("SCRIPT_HASH", &script_hash(JS)),
+        ],
+    ))
 }
 
 /// The template with each `{{KEY}}` replaced once, in one pass: text put in (a scene name such as "{{JS}}")
@@ -557,7 +628,8 @@ const MAX_REPORT_BYTES: u64 = 64 << 20;
 pub fn write_html(dir: &Path) -> Result<PathBuf> {
     let j = dir.join("report.json");
     // a regular file of bounded size: a FIFO or /dev/zero named report.json is refused, not read forever
-    let bytes = irrcache_reference::files::read_regular(&j, MAX_REPORT_BYTES).map_err(|e| anyhow::anyhow!("{}: {e}", j.display()))?;
+    let bytes = irrcache_reference::files::read_regular(&j, MAX_REPORT_BYTES)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", j.display()))?;
     let v: Value = serde_json::from_slice(&bytes).with_context(|| format!("{}: not JSON", j.display()))?;
     write_html_for(&v, dir)
 }
@@ -580,8 +652,14 @@ mod tests {
 
     #[test]
     fn file_names_are_plain() {
-        assert_eq!(view_file("cornell-box", "pt+oidn", "16 spp", ViewKind::Image), "view/cornell-box/pt-oidn_16-spp.png");
-        assert_eq!(view_file("cornell box", "ic", "accuracy 0.2, 16 spp", ViewKind::Flip), "view/cornell_box/ic_accuracy-0.2-16-spp-flip.png");
+        assert_eq!(
+            view_file("cornell-box", "pt+oidn", "16 spp", ViewKind::Image),
+            "view/cornell-box/pt-oidn_16-spp.png"
+        );
+        assert_eq!(
+            view_file("cornell box", "ic", "accuracy 0.2, 16 spp", ViewKind::Flip),
+            "view/cornell_box/ic_accuracy-0.2-16-spp-flip.png"
+        );
         assert_eq!(href("a b/ü.png"), "a%20b/%C3%BC.png");
         assert_eq!(ladder(Some(&json!([[0.4000000059604645, 4], [0.1, 64]]))), "0.4:4, 0.1:64");
         assert_eq!(ladder(Some(&json!([16, 1024]))), "16, 1024");
@@ -603,7 +681,15 @@ mod tests {
             let img = Image::new(4, 4);
             write_reference_view(dir, "box </script>", &img).unwrap();
             for x in r["scenes"][0]["runs"].as_array().unwrap() {
-                write_views(dir, "box </script>", x["method"].as_str().unwrap(), x["setting"].as_str().unwrap(), &img, &img).unwrap();
+                write_views(
+                    dir,
+                    "box </script>",
+                    x["method"].as_str().unwrap(),
+                    x["setting"].as_str().unwrap(),
+                    &img,
+                    &img,
+                )
+                .unwrap();
             }
         }
         r

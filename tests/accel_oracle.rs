@@ -45,7 +45,8 @@ fn rays(scene: &Scene, n: u32) -> Vec<Ray> {
 
 fn tie(scene: &Scene, ray: &Ray, prim: u32, t: f32) -> bool {
     let r = Ray { tmin: f32::NEG_INFINITY, tmax: f32::INFINITY, ..*ray };
-    intersect_triangle(&r, &scene.tri_vertices(prim)).is_some_and(|(t2, _, _)| (t2 - t).abs() <= 1e-4 * t.abs().max(1e-3))
+    intersect_triangle(&r, &scene.tri_vertices(prim))
+        .is_some_and(|(t2, _, _)| (t2 - t).abs() <= 1e-4 * t.abs().max(1e-3))
 }
 
 fn cross_check(scene: &Scene, a: &dyn RayCaster, b: &dyn RayCaster, n: u32) {
@@ -56,14 +57,32 @@ fn cross_check(scene: &Scene, a: &dyn RayCaster, b: &dyn RayCaster, n: u32) {
             (None, None) => {}
             (Some(x), Some(y)) => {
                 hits += 1;
-                assert!((x.t - y.t).abs() <= 1e-4 * x.t.abs().max(1e-3), "ray {i} {ray:?}: t {} ({}) vs {} ({})", x.t, a.name(), y.t, b.name());
+                assert!(
+                    (x.t - y.t).abs() <= 1e-4 * x.t.abs().max(1e-3),
+                    "ray {i} {ray:?}: t {} ({}) vs {} ({})",
+                    x.t,
+                    a.name(),
+                    y.t,
+                    b.name()
+                );
                 if x.prim != y.prim {
-                    assert!(tie(scene, ray, x.prim, y.t) && tie(scene, ray, y.prim, x.t), "ray {i}: prim {} vs {} without a tie", x.prim, y.prim);
+                    assert!(
+                        tie(scene, ray, x.prim, y.t) && tie(scene, ray, y.prim, x.t),
+                        "ray {i}: prim {} vs {} without a tie",
+                        x.prim,
+                        y.prim
+                    );
                 }
             }
             (x, y) => panic!("ray {i} {ray:?}: {} says {x:?}, {} says {y:?}", a.name(), b.name()),
         }
-        assert_eq!(a.occluded(ray), b.occluded(ray), "ray {i} {ray:?}: occlusion differs ({} vs {})", a.name(), b.name());
+        assert_eq!(
+            a.occluded(ray),
+            b.occluded(ray),
+            "ray {i} {ray:?}: occlusion differs ({} vs {})",
+            a.name(),
+            b.name()
+        );
         assert_eq!(a.occluded(ray), ha.is_some(), "ray {i}: {} occluded() disagrees with its closest()", a.name());
     }
     assert!(hits as u32 > n / 4, "too few hits ({hits}) to mean anything");
@@ -138,7 +157,11 @@ fn packet_queries_match_single_rays() {
 fn surface_hits_equal_a_direct_interpolation_of_the_vertex_arrays() {
     use irrcache::reference::surface::{HOT_SMOOTH, HOT_TEXTURED};
     // (the Cornell box's vertex normals are not all its facets' normals: it is checked, not its flags)
-    for (file, smooth_expected, textured_expected) in [("teapot/cornell-box-teapot.gltf", Some(true), false), ("stability/checker-floor.gltf", Some(false), true), ("cornell-box/cornell-box.gltf", None, false)] {
+    for (file, smooth_expected, textured_expected) in [
+        ("teapot/cornell-box-teapot.gltf", Some(true), false),
+        ("stability/checker-floor.gltf", Some(false), true),
+        ("cornell-box/cornell-box.gltf", None, false),
+    ] {
         let scene = common::load(file);
         let brute = accel::build(&scene, CasterKind::Brute).unwrap();
         let (mut hits, mut smooth_hits) = (0, 0);
@@ -150,9 +173,12 @@ fn surface_hits_equal_a_direct_interpolation_of_the_vertex_arrays() {
             let s = scene.surface(&ray, &h);
             let tri = scene.triangles[h.prim as usize];
             let v = scene.tri_vertices(h.prim);
-            let (_, u, w) = intersect_triangle(&Ray { tmin: f32::NEG_INFINITY, tmax: f32::INFINITY, ..ray }, &v).unwrap();
+            let (_, u, w) =
+                intersect_triangle(&Ray { tmin: f32::NEG_INFINITY, tmax: f32::INFINITY, ..ray }, &v).unwrap();
             let b = [1.0 - u as f64 - w as f64, u as f64, w as f64];
-            let lerp3 = |a: [Vec3; 3]| (0..3).fold(irrcache::reference::glam::DVec3::ZERO, |acc, k| acc + a[k].as_dvec3() * b[k]);
+            let lerp3 = |a: [Vec3; 3]| {
+                (0..3).fold(irrcache::reference::glam::DVec3::ZERO, |acc, k| acc + a[k].as_dvec3() * b[k])
+            };
             let p = lerp3(v);
             let scale = 1.0 + p.length();
             assert!((s.p.as_dvec3() - p).length() < 1e-4 * scale, "{file}: p {} vs {p}", s.p);
@@ -171,7 +197,9 @@ fn surface_hits_equal_a_direct_interpolation_of_the_vertex_arrays() {
                 assert!((s.ns.as_dvec3() - ns).length() < 1e-4, "{file}: ns {} vs {ns}", s.ns);
             }
             if scene.hot[h.prim as usize].flags & HOT_TEXTURED != 0 {
-                let uv = (0..3).fold(irrcache::reference::glam::DVec2::ZERO, |acc, k| acc + scene.uvs[tri[k] as usize].as_dvec2() * b[k]);
+                let uv = (0..3).fold(irrcache::reference::glam::DVec2::ZERO, |acc, k| {
+                    acc + scene.uvs[tri[k] as usize].as_dvec2() * b[k]
+                });
                 assert!((s.uv.as_dvec2() - uv).length() < 1e-4, "{file}: uv {} vs {uv}", s.uv);
             }
             hits += 1;

@@ -29,7 +29,13 @@ fn mean_and_se(out: &irrcache::reference::pt::RenderOutput) -> (Vec3, Vec3) {
 fn assert_close(what: &str, got: Vec3, se: Vec3, want: Vec3, rel_slack: f32) {
     for k in 0..3 {
         let tol = 4.0 * se[k] + rel_slack * want[k].abs() + 1e-6;
-        assert!((got[k] - want[k]).abs() <= tol, "{what}: channel {k}: got {} want {} (tolerance {tol}, se {})", got[k], want[k], se[k]);
+        assert!(
+            (got[k] - want[k]).abs() <= tol,
+            "{what}: channel {k}: got {} want {} (tolerance {tol}, se {})",
+            got[k],
+            want[k],
+            se[k]
+        );
     }
 }
 
@@ -38,7 +44,14 @@ fn diffuse_plane_under_constant_sky_reflects_albedo_times_radiance() {
     let s = common::load("analytic/sky-plane.gltf");
     let want = rgb(&expected("analytic/sky-plane.gltf")["radiance"]);
     for bounces in [0, 2] {
-        let out = common::render(&s, 16, 16, Budget::Spp(64), PtParams { max_diffuse_bounces: bounces, ..Default::default() }, CasterKind::default_kind());
+        let out = common::render(
+            &s,
+            16,
+            16,
+            Budget::Spp(64),
+            PtParams { max_diffuse_bounces: bounces, ..Default::default() },
+            CasterKind::default_kind(),
+        );
         let (m, se) = mean_and_se(&out);
         assert_close(&format!("sky plane, {bounces} bounces"), m, se, want, 1e-3);
     }
@@ -91,7 +104,14 @@ fn furnace_radiance_is_a_geometric_series_cut_at_the_bounce_limit() {
     for bounces in [0u32, 1, 2, 4] {
         // L = Le · Σ_{i=0}^{B+1} ρ^i : emission seen directly, plus B+1 reflections (the last one by NEE)
         let want = (0..=bounces + 1).fold(Vec3::ZERO, |a, i| a + le * rho.powf(i as f32));
-        let out = common::render(&s, 16, 16, Budget::Spp(64), PtParams { max_diffuse_bounces: bounces, rr_start: 100, ..Default::default() }, CasterKind::default_kind());
+        let out = common::render(
+            &s,
+            16,
+            16,
+            Budget::Spp(64),
+            PtParams { max_diffuse_bounces: bounces, rr_start: 100, ..Default::default() },
+            CasterKind::default_kind(),
+        );
         let (m, se) = mean_and_se(&out);
         assert_close(&format!("furnace, {bounces} bounces"), m, se, want, 1e-3);
     }
@@ -103,7 +123,14 @@ fn russian_roulette_is_unbiased_in_the_furnace() {
     let e = expected("analytic/furnace.gltf");
     let (rho, le) = (rgb(&e["albedo"]), rgb(&e["emission"]));
     let want = (0..=5).fold(Vec3::ZERO, |a, i| a + le * rho.powf(i as f32));
-    let out = common::render(&s, 16, 16, Budget::Spp(128), PtParams { max_diffuse_bounces: 4, rr_start: 1, ..Default::default() }, CasterKind::default_kind());
+    let out = common::render(
+        &s,
+        16,
+        16,
+        Budget::Spp(128),
+        PtParams { max_diffuse_bounces: 4, rr_start: 1, ..Default::default() },
+        CasterKind::default_kind(),
+    );
     let (m, se) = mean_and_se(&out);
     assert_close("furnace with roulette from bounce 1", m, se, want, 1e-3);
 }
@@ -124,7 +151,8 @@ fn camera_rays_follow_the_gltf_convention() {
 fn polygon_form_factor(p: [f64; 3], poly: &[[f64; 3]]) -> f64 {
     let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
     let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-    let cross = |a: [f64; 3], b: [f64; 3]| [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+    let cross =
+        |a: [f64; 3], b: [f64; 3]| [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
     let mut f = 0.0;
     for i in 0..poly.len() {
         let (a, b) = (sub(poly[i], p), sub(poly[(i + 1) % poly.len()], p));
@@ -164,7 +192,14 @@ fn diffuse_plane_under_an_area_light_matches_lamberts_form_factor() {
     want /= (w * h * 64) as f32;
     assert!(want.min_element() > 0.0);
     for bounces in [0u32, 2] {
-        let out = common::render(&s, w, h, Budget::Spp(256), PtParams { max_diffuse_bounces: bounces, ..Default::default() }, CasterKind::default_kind());
+        let out = common::render(
+            &s,
+            w,
+            h,
+            Budget::Spp(256),
+            PtParams { max_diffuse_bounces: bounces, ..Default::default() },
+            CasterKind::default_kind(),
+        );
         let (m, se) = mean_and_se(&out);
         // slack: the sub-pixel grid's quadrature of a smooth field (well under 1e-3)
         assert_close(&format!("area light over a plane, {bounces} bounces"), m, se, want, 1e-3);

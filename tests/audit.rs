@@ -7,12 +7,36 @@ fn audit_smoke() {
     let tmp = tempfile::tempdir().unwrap();
     let d = tmp.path().to_path_buf();
     let o = Command::new(env!("CARGO_BIN_EXE_irrcache"))
-        .args(["audit", "--width", "24", "--ref-spp", "512", "--pt-spp", "4,16,64", "--ic", "0.4:4,0.2:64", "--lookups", "5000", "-q", "--out"])
+        .args([
+            "audit",
+            "--width",
+            "24",
+            "--ref-spp",
+            "512",
+            "--pt-spp",
+            "4,16,64",
+            "--ic",
+            "0.4:4,0.2:64",
+            "--lookups",
+            "5000",
+            "-q",
+            "--out",
+        ])
         .arg(&d)
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    for f in ["report.md", "report.json", "psnr-vs-time.svg", "psnr-vs-time.png", "flip-vs-time.svg", "flip-vs-time.png", "fig3-equal-time-cornell-box.png", "fig4-diff16-cornell-box.png", "fig5-records-cornell-box.png"] {
+    for f in [
+        "report.md",
+        "report.json",
+        "psnr-vs-time.svg",
+        "psnr-vs-time.png",
+        "flip-vs-time.svg",
+        "flip-vs-time.png",
+        "fig3-equal-time-cornell-box.png",
+        "fig4-diff16-cornell-box.png",
+        "fig5-records-cornell-box.png",
+    ] {
         let p = d.join(f);
         assert!(p.exists() && std::fs::metadata(&p).unwrap().len() > 100, "missing or empty: {f}");
     }
@@ -21,7 +45,9 @@ fn audit_smoke() {
     assert_eq!(scenes.len(), 2, "the default audit covers the fixture scenes");
     for sc in scenes {
         let runs = sc["runs"].as_array().unwrap();
-        let psnr = |m: &str| -> Vec<f64> { runs.iter().filter(|x| x["method"] == m).map(|x| x["psnr_linear"].as_f64().unwrap()).collect() };
+        let psnr = |m: &str| -> Vec<f64> {
+            runs.iter().filter(|x| x["method"] == m).map(|x| x["psnr_linear"].as_f64().unwrap()).collect()
+        };
         for m in ["pt", "pt+oidn", "ic", "ic+oidn"] {
             let v = psnr(m);
             assert!(v.len() >= 2 && v.iter().all(|x| x.is_finite() && *x > 10.0), "{m}: {v:?}");
@@ -37,21 +63,33 @@ fn audit_smoke() {
             assert!(run["acceleration"].as_f64().is_some_and(|a| a.is_finite() && a > 0.0), "no acceleration in {run}");
             // by FLIP too: read off the same ladder where the run's FLIP lies within it, else null (never made up)
             let base = if run["method"] == "ic" { "pt" } else { "pt+oidn" };
-            let flips: Vec<(f64, f64)> = runs.iter().filter(|x| x["method"] == base).map(|x| (x["seconds"].as_f64().unwrap(), x["flip"].as_f64().unwrap())).collect();
+            let flips: Vec<(f64, f64)> = runs
+                .iter()
+                .filter(|x| x["method"] == base)
+                .map(|x| (x["seconds"].as_f64().unwrap(), x["flip"].as_f64().unwrap()))
+                .collect();
             let f = run["flip"].as_f64().unwrap();
             let (lo, hi) = flips.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
             match run["acceleration_flip"].as_f64() {
                 Some(a) => {
-                    assert!(a.is_finite() && a > 0.0 && (lo..=hi).contains(&f), "FLIP acceleration {a} for FLIP {f} in [{lo}, {hi}]: {run}");
+                    assert!(
+                        a.is_finite() && a > 0.0 && (lo..=hi).contains(&f),
+                        "FLIP acceleration {a} for FLIP {f} in [{lo}, {hi}]: {run}"
+                    );
                     let t = run["baseline_seconds_same_flip"].as_f64().unwrap();
                     assert!((t / run["seconds"].as_f64().unwrap() - a).abs() < 1e-6 * a);
                 }
-                None => assert!(run["acceleration_flip"].is_null() && !(lo < f && f < hi), "FLIP {f} inside [{lo}, {hi}] but not scored: {run}"),
+                None => assert!(
+                    run["acceleration_flip"].is_null() && !(lo < f && f < hi),
+                    "FLIP {f} inside [{lo}, {hi}] but not scored: {run}"
+                ),
             }
         }
         // the rungs ran interleaved (PT 4, IC 0.4:4, PT 16, IC 0.2:64, PT 64), each + OIDN twin at its run's place,
         // and every run has its process CPU time and the steal meanwhile (Linux /proc)
-        let order = |m: &str| -> Vec<u64> { runs.iter().filter(|x| x["method"] == m).map(|x| x["order"].as_u64().unwrap()).collect() };
+        let order = |m: &str| -> Vec<u64> {
+            runs.iter().filter(|x| x["method"] == m).map(|x| x["order"].as_u64().unwrap()).collect()
+        };
         assert_eq!(order("pt"), [0, 2, 4], "PT rungs at the schedule's even places");
         assert_eq!(order("ic"), [1, 3], "IC rungs between them");
         assert_eq!(order("pt+oidn"), order("pt"));
@@ -63,9 +101,15 @@ fn audit_smoke() {
         // the reference's own noise, from its two halves, and the PSNRs with it taken out (never lower)
         let noise = sc["reference_noise_psnr"].as_f64().unwrap();
         assert!(noise.is_finite() && noise > 20.0, "reference noise {noise}");
-        assert!(runs.iter().all(|x| x["psnr_linear_corrected"].as_f64().unwrap() >= x["psnr_linear"].as_f64().unwrap()));
+        assert!(runs
+            .iter()
+            .all(|x| x["psnr_linear_corrected"].as_f64().unwrap() >= x["psnr_linear"].as_f64().unwrap()));
         let t2 = &sc["table2"];
-        assert!(t2["ic_records"].as_u64().unwrap() > 0 && t2["pt_seconds_same_psnr"].as_f64().unwrap() > 0.0 && t2["acceleration"].as_f64().unwrap() > 0.0);
+        assert!(
+            t2["ic_records"].as_u64().unwrap() > 0
+                && t2["pt_seconds_same_psnr"].as_f64().unwrap() > 0.0
+                && t2["acceleration"].as_f64().unwrap() > 0.0
+        );
         // the lookup cost, by count rather than by time (timed assertions flake on shared machines)
         let t1 = &sc["table1"]["runs"];
         let (off, on) = (t1[0]["visited_per_lookup"].as_f64().unwrap(), t1[1]["visited_per_lookup"].as_f64().unwrap());
@@ -73,35 +117,100 @@ fn audit_smoke() {
     }
     // the denoiser helps at low spp (what users expect of it)
     let sc = &scenes[0]["runs"];
-    let first = |m: &str| sc.as_array().unwrap().iter().find(|x| x["method"] == m).unwrap()["psnr_linear"].as_f64().unwrap();
+    let first =
+        |m: &str| sc.as_array().unwrap().iter().find(|x| x["method"] == m).unwrap()["psnr_linear"].as_f64().unwrap();
     assert!(first("pt+oidn") > first("pt"), "OIDN must improve the 4-spp image");
     let md = std::fs::read_to_string(d.join("report.md")).unwrap();
     assert!(md.contains("Table 1") && md.contains("Table 2") && md.contains("Machine:"));
-    assert!(md.contains("| order | method | setting | time s | CPU s | CPU / time | steal |") && md.contains("| 2 | ic | accuracy 0.4, 4 spp |"), "the run-order table");
+    assert!(
+        md.contains("| order | method | setting | time s | CPU s | CPU / time | steal |")
+            && md.contains("| 2 | ic | accuracy 0.4, 4 spp |"),
+        "the run-order table"
+    );
     // the reference is cached: a second run reuses it; a rung may set the first round's rays (ACC:SPP:RAYS), the
     // build's resolution scale (ACC:SPP:RAYS:SCALE) and the records' κ (ACC:SPP:RAYS:SCALE:KAPPA), any of them empty
-    let o = Command::new(env!("CARGO_BIN_EXE_irrcache")).args(["audit", "--width", "24", "--ref-spp", "512", "--pt-spp", "4,16", "--ic", "0.4:4,0.4:4:1000,0.4:4::0.5,0.4:4:::3", "--lookups", "0", "-q", "--out"]).arg(&d).output().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_irrcache"))
+        .args([
+            "audit",
+            "--width",
+            "24",
+            "--ref-spp",
+            "512",
+            "--pt-spp",
+            "4,16",
+            "--ic",
+            "0.4:4,0.4:4:1000,0.4:4::0.5,0.4:4:::3",
+            "--lookups",
+            "0",
+            "-q",
+            "--out",
+        ])
+        .arg(&d)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let r: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("report.json")).unwrap()).unwrap();
     assert_eq!(r["scenes"][0]["reference_cached"], true);
     let runs = r["scenes"][0]["runs"].as_array().unwrap();
-    let spr = |setting: &str| runs.iter().find(|x| x["method"] == "ic" && x["setting"] == setting).unwrap_or_else(|| panic!("no IC run {setting}"))["samples_per_record"].as_f64().unwrap();
+    let spr = |setting: &str| {
+        runs.iter()
+            .find(|x| x["method"] == "ic" && x["setting"] == setting)
+            .unwrap_or_else(|| panic!("no IC run {setting}"))["samples_per_record"]
+            .as_f64()
+            .unwrap()
+    };
     let (plain, more) = (spr("accuracy 0.4, 4 spp"), spr("accuracy 0.4, 4 spp, 1024 rays"));
     assert!(more >= 1024.0 && more > plain, "a 1024-ray first round: {more} samples per record against {plain}");
-    assert_eq!(r["params"]["ic_ladder"][1], serde_json::json!([0.4, 4, 1024]), "report.json writes the rung with its rays");
-    assert_eq!(r["params"]["ic_ladder"][2], serde_json::json!([0.4, 4, null, 0.5]), "report.json writes the rung with its build scale");
-    let records = |setting: &str| runs.iter().find(|x| x["method"] == "ic" && x["setting"] == setting).unwrap_or_else(|| panic!("no IC run {setting}"))["records"].as_u64().unwrap();
+    assert_eq!(
+        r["params"]["ic_ladder"][1],
+        serde_json::json!([0.4, 4, 1024]),
+        "report.json writes the rung with its rays"
+    );
+    assert_eq!(
+        r["params"]["ic_ladder"][2],
+        serde_json::json!([0.4, 4, null, 0.5]),
+        "report.json writes the rung with its build scale"
+    );
+    let records = |setting: &str| {
+        runs.iter()
+            .find(|x| x["method"] == "ic" && x["setting"] == setting)
+            .unwrap_or_else(|| panic!("no IC run {setting}"))["records"]
+            .as_u64()
+            .unwrap()
+    };
     let (full, half) = (records("accuracy 0.4, 4 spp"), records("accuracy 0.4, 4 spp, built at 0.5×"));
     assert!(half < full, "a build at half the resolution places fewer records: {half} against {full}");
-    assert_eq!(r["params"]["ic_ladder"][3], serde_json::json!([0.4, 4, null, null, 3.0]), "report.json writes the rung with its κ");
+    assert_eq!(
+        r["params"]["ic_ladder"][3],
+        serde_json::json!([0.4, 4, null, null, 3.0]),
+        "report.json writes the rung with its κ"
+    );
     // (at 24 px the first pass places every record, whatever κ; the lookups' narrower supports change the image)
-    let psnr = |setting: &str| runs.iter().find(|x| x["method"] == "ic" && x["setting"] == setting).unwrap_or_else(|| panic!("no IC run {setting}"))["psnr_linear"].as_f64().unwrap();
+    let psnr = |setting: &str| {
+        runs.iter()
+            .find(|x| x["method"] == "ic" && x["setting"] == setting)
+            .unwrap_or_else(|| panic!("no IC run {setting}"))["psnr_linear"]
+            .as_f64()
+            .unwrap()
+    };
     let (plain, narrow) = (psnr("accuracy 0.4, 4 spp"), psnr("accuracy 0.4, 4 spp, κ 3"));
     assert!((plain - narrow).abs() > 0.05, "κ 3 must reach the build and the lookups: {narrow} dB against {plain} dB");
-    assert!(std::fs::read_to_string(d.join("report.md")).unwrap().contains("0.4:4:::3"), "the settings line names the rung as --ic takes it");
-    for bad in ["0.2", "0.2:16:64:1:1:1", "0.2:16:x", "0.2:16:64:2", "0.2:16::0", "0.2:16:::0", "0.2:16:::x", "0.2:16:::101"] {
-        let o = Command::new(env!("CARGO_BIN_EXE_irrcache")).args(["audit", "--ic", bad, "-q", "--out"]).arg(&d).output().unwrap();
-        assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--ic"), "--ic {bad} must be refused");
+    assert!(
+        std::fs::read_to_string(d.join("report.md")).unwrap().contains("0.4:4:::3"),
+        "the settings line names the rung as --ic takes it"
+    );
+    for bad in
+        ["0.2", "0.2:16:64:1:1:1", "0.2:16:x", "0.2:16:64:2", "0.2:16::0", "0.2:16:::0", "0.2:16:::x", "0.2:16:::101"]
+    {
+        let o = Command::new(env!("CARGO_BIN_EXE_irrcache"))
+            .args(["audit", "--ic", bad, "-q", "--out"])
+            .arg(&d)
+            .output()
+            .unwrap();
+        assert!(
+            !o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--ic"),
+            "--ic {bad} must be refused"
+        );
     }
 }
 
@@ -112,7 +221,24 @@ fn audit_resolution_table() {
     let d = tmp.path().to_path_buf();
     let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/cornell-box/cornell-box.gltf");
     let o = Command::new(env!("CARGO_BIN_EXE_irrcache"))
-        .args(["audit", scene, "--width", "24", "--resolutions", "16,32,24", "--ref-spp", "256", "--pt-spp", "4,16", "--ic", "0.4:4", "--lookups", "0", "-q", "--out"])
+        .args([
+            "audit",
+            scene,
+            "--width",
+            "24",
+            "--resolutions",
+            "16,32,24",
+            "--ref-spp",
+            "256",
+            "--pt-spp",
+            "4,16",
+            "--ic",
+            "0.4:4",
+            "--lookups",
+            "0",
+            "-q",
+            "--out",
+        ])
         .arg(&d)
         .output()
         .unwrap();
@@ -122,7 +248,11 @@ fn audit_resolution_table() {
     assert_eq!(widths, vec![16, 32], "the main width is not run twice");
     for (w, a) in [16, 32].iter().zip(r["resolutions"].as_array().unwrap()) {
         assert!(a["table2"]["ic_records"].as_u64().unwrap() > 0 && a["table1"].is_null());
-        let refs = std::fs::read_dir(d.join(format!("width-{w}"))).unwrap().flatten().filter(|e| e.file_name().to_string_lossy().starts_with("reference-")).count();
+        let refs = std::fs::read_dir(d.join(format!("width-{w}")))
+            .unwrap()
+            .flatten()
+            .filter(|e| e.file_name().to_string_lossy().starts_with("reference-"))
+            .count();
         assert!(refs >= 2, "width-{w}/ holds its own reference halves");
     }
     let md = std::fs::read_to_string(d.join("report.md")).unwrap();
@@ -144,19 +274,47 @@ fn audit_seed_moves_the_runs_and_keeps_the_reference() {
     let run = |seed: &str| -> serde_json::Value {
         let d = tmp.path().join(seed);
         let o = Command::new(env!("CARGO_BIN_EXE_irrcache"))
-            .args(["audit", scene, "--width", "16", "--ref-spp", "256", "--pt-spp", "4,16", "--ic", "0.4:4", "--lookups", "0", "--seed", seed, "-q", "--out"])
+            .args([
+                "audit",
+                scene,
+                "--width",
+                "16",
+                "--ref-spp",
+                "256",
+                "--pt-spp",
+                "4,16",
+                "--ic",
+                "0.4:4",
+                "--lookups",
+                "0",
+                "--seed",
+                seed,
+                "-q",
+                "--out",
+            ])
             .arg(&d)
             .output()
             .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        assert!(std::fs::read_to_string(d.join("report.md")).unwrap().contains(&format!("seed {seed}.")), "the settings line names the seed");
+        assert!(
+            std::fs::read_to_string(d.join("report.md")).unwrap().contains(&format!("seed {seed}.")),
+            "the settings line names the seed"
+        );
         serde_json::from_slice(&std::fs::read(d.join("report.json")).unwrap()).unwrap()
     };
     let (a, b) = (run("0"), run("7"));
     assert_eq!(b["params"]["seed"], 7);
     let (sa, sb) = (&a["scenes"][0], &b["scenes"][0]);
     assert_eq!(sa["reference_noise_psnr"], sb["reference_noise_psnr"], "the same reference");
-    let psnr = |s: &serde_json::Value, m: &str| -> Vec<f64> { s["runs"].as_array().unwrap().iter().filter(|x| x["method"] == m).map(|x| x["psnr_linear"].as_f64().unwrap()).collect() };
+    let psnr = |s: &serde_json::Value, m: &str| -> Vec<f64> {
+        s["runs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|x| x["method"] == m)
+            .map(|x| x["psnr_linear"].as_f64().unwrap())
+            .collect()
+    };
     for m in ["pt", "ic"] {
         assert_ne!(psnr(sa, m), psnr(sb, m), "{m}: another seed, other samples");
     }

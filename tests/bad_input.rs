@@ -45,7 +45,14 @@ fn non_finite_vertices_are_dropped_and_counted() {
     assert_eq!(s.stats.dropped_non_finite, 2);
     assert_eq!(s.triangles.len(), 2, "the plane's two triangles stay");
     assert!(s.stats.warnings.iter().any(|w| w.contains("NaN")));
-    let out = common::render(&s, 8, 8, irrcache::reference::pt::Budget::Spp(4), Default::default(), irrcache::reference::accel::CasterKind::default_kind());
+    let out = common::render(
+        &s,
+        8,
+        8,
+        irrcache::reference::pt::Budget::Spp(4),
+        Default::default(),
+        irrcache::reference::accel::CasterKind::default_kind(),
+    );
     assert!(out.image.data.iter().all(|v| v.is_finite()));
 }
 
@@ -61,7 +68,10 @@ fn degenerate_triangles_are_dropped_and_counted() {
 
 #[test]
 fn sliver_triangles_shade_without_nan() {
-    use irrcache::reference::{accel::{self, CasterKind, Ray}, glam::Vec3};
+    use irrcache::reference::{
+        accel::{self, CasterKind, Ray},
+        glam::Vec3,
+    };
     let s = common::load("bad/sliver.gltf");
     assert_eq!(s.triangles.len(), 3, "the sliver is kept");
     let c = accel::build(&s, CasterKind::Brute).unwrap();
@@ -76,7 +86,14 @@ fn sliver_triangles_shade_without_nan() {
 fn no_lights_warns_and_renders_black() {
     let s = common::load("bad/no-lights.gltf");
     assert!(s.stats.warnings.iter().any(|w| w.contains("no lights")), "{:?}", s.stats.warnings);
-    let out = common::render(&s, 8, 8, irrcache::reference::pt::Budget::Spp(2), Default::default(), irrcache::reference::accel::CasterKind::default_kind());
+    let out = common::render(
+        &s,
+        8,
+        8,
+        irrcache::reference::pt::Budget::Spp(2),
+        Default::default(),
+        irrcache::reference::accel::CasterKind::default_kind(),
+    );
     assert!(out.image.data.iter().all(|v| *v == irrcache::reference::glam::Vec3::ZERO));
 }
 
@@ -104,7 +121,11 @@ fn cli_errors_are_one_clear_line_and_write_nothing() {
         ("bad/only-degenerate.gltf", "no triangles"),
     ] {
         let out_exr = dir.join("out.exr");
-        let o = irrcache().args(["render", common::fixture(scene).to_str().unwrap(), "--width", "8", "--spp", "1", "-q", "-o"]).arg(&out_exr).output().unwrap();
+        let o = irrcache()
+            .args(["render", common::fixture(scene).to_str().unwrap(), "--width", "8", "--spp", "1", "-q", "-o"])
+            .arg(&out_exr)
+            .output()
+            .unwrap();
         let stderr = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(1), "{scene}: {stderr}");
         assert!(stderr.contains(needle), "{scene}: {stderr}");
@@ -113,17 +134,28 @@ fn cli_errors_are_one_clear_line_and_write_nothing() {
         assert!(!out_exr.exists(), "{scene}: an output was written");
     }
     // an output directory that does not exist: named, nothing written
-    let o = irrcache().args(["render", "--width", "8", "--spp", "1", "-q", "-o", "/nonexistent-dir/x.exr"]).output().unwrap();
+    let o = irrcache()
+        .args(["render", "--width", "8", "--spp", "1", "-q", "-o", "/nonexistent-dir/x.exr"])
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent-dir"));
     // adaptive sampling is CPU-only: a clear error on the GPU, not a silent CPU run
-    let o = irrcache().args(["render", "--accuracy", "0.05", "--backend", "gpu", "--width", "8", "-q", "-o"]).arg(dir.join("g.exr")).output().unwrap();
+    let o = irrcache()
+        .args(["render", "--accuracy", "0.05", "--backend", "gpu", "--width", "8", "-q", "-o"])
+        .arg(dir.join("g.exr"))
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(1));
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("GPU") && e.trim().lines().count() == 1, "{e}");
     assert!(!dir.join("g.exr").exists());
     // an adapter that does not exist is named
-    let o = irrcache().args(["render", "--backend", "gpu", "--adapter", "no-such-gpu-9000", "--width", "8", "--spp", "1", "-q", "-o"]).arg(dir.join("g.exr")).output().unwrap();
+    let o = irrcache()
+        .args(["render", "--backend", "gpu", "--adapter", "no-such-gpu-9000", "--width", "8", "--spp", "1", "-q", "-o"])
+        .arg(dir.join("g.exr"))
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(1));
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("no-such-gpu-9000") || e.contains("no GPU adapter"), "{e}");
@@ -146,7 +178,10 @@ fn node_cycles_are_refused_naming_the_node() {
     assert!(e.contains("node 0 (\"quad\")") && e.contains("cycle"), "{e}");
     // a two-node cycle below a root
     let e = hand::err(&with(|d| {
-        d["nodes"].as_array_mut().unwrap().extend([json!({ "children": [3], "name": "a" }), json!({ "children": [2], "name": "b" })]);
+        d["nodes"]
+            .as_array_mut()
+            .unwrap()
+            .extend([json!({ "children": [3], "name": "a" }), json!({ "children": [2], "name": "b" })]);
         d["scenes"][0]["nodes"] = json!([0, 1, 2]);
     }));
     assert!(e.contains("cycle") && e.contains("\"a\""), "{e}");
@@ -192,10 +227,18 @@ fn deep_hierarchies_are_refused() {
 #[test]
 fn accessors_are_validated_before_they_are_read() {
     for (what, f, needle) in [
-        ("count 0", (|d: &mut hand::Value| d["accessors"][0]["count"] = json!(0)) as fn(&mut hand::Value), "count is 0"),
+        (
+            "count 0",
+            (|d: &mut hand::Value| d["accessors"][0]["count"] = json!(0)) as fn(&mut hand::Value),
+            "count is 0",
+        ),
         ("count 2^62", |d| d["accessors"][1]["count"] = json!(1u64 << 62), "over the limit"),
         ("stride below the element", |d| d["bufferViews"][0]["byteStride"] = json!(8), "byteStride 8"),
-        ("NORMAL as VEC2", |d| d["accessors"][2]["type"] = json!("VEC2"), "NORMAL accessor 2: Vec2 of F32 is not allowed"),
+        (
+            "NORMAL as VEC2",
+            |d| d["accessors"][2]["type"] = json!("VEC2"),
+            "NORMAL accessor 2: Vec2 of F32 is not allowed",
+        ),
         ("TEXCOORD_0 as VEC3", |d| d["accessors"][3]["type"] = json!("VEC3"), "TEXCOORD_0 accessor 3: Vec3"),
         ("POSITION as u16", |d| d["accessors"][0]["componentType"] = json!(5123), "POSITION accessor 0"),
         ("float indices", |d| d["accessors"][1]["componentType"] = json!(5126), "indices accessor 1"),
@@ -203,7 +246,11 @@ fn accessors_are_validated_before_they_are_read() {
         ("view longer than its buffer", |d| d["bufferViews"][1]["byteLength"] = json!(200), "runs past its buffer"),
         ("offset past the view", |d| d["accessors"][0]["byteOffset"] = json!(4), "run past buffer view 0"),
         ("NORMAL shorter than POSITION", |d| d["accessors"][2]["count"] = json!(3), "NORMAL has 3 elements"),
-        ("index out of range", |d| d["accessors"][1] = json!({ "bufferView": 5, "componentType": 5121, "count": 3, "type": "SCALAR" }), "index 128 out of range"),
+        (
+            "index out of range",
+            |d| d["accessors"][1] = json!({ "bufferView": 5, "componentType": 5121, "count": 3, "type": "SCALAR" }),
+            "index 128 out of range",
+        ),
     ] {
         let e = hand::err(&with(f));
         assert!(e.contains(needle) && e.contains("mesh 0 primitive 0"), "{what}: {e}");
@@ -213,7 +260,11 @@ fn accessors_are_validated_before_they_are_read() {
 #[test]
 fn sparse_accessors_are_applied() {
     // vertex 2 of the quad moved to z = 0.5 by a sparse substitution
-    let s = hand::load(&with(|d| d["accessors"][0]["sparse"] = json!({ "count": 1, "indices": { "bufferView": 6, "componentType": 5121 }, "values": { "bufferView": 5 } }))).unwrap();
+    let s = hand::load(&with(|d| {
+        d["accessors"][0]["sparse"] =
+            json!({ "count": 1, "indices": { "bufferView": 6, "componentType": 5121 }, "values": { "bufferView": 5 } })
+    }))
+    .unwrap();
     assert_eq!(s.triangles.len(), 2);
     let moved = s.positions.iter().filter(|p| p.z == 0.5).count();
     assert_eq!(moved, 2, "vertex 2 is in both triangles: {:?}", s.positions);
@@ -221,22 +272,33 @@ fn sparse_accessors_are_applied() {
     let s = hand::load(&with(|d| {
         let a = &mut d["accessors"][0];
         a.as_object_mut().unwrap().remove("bufferView");
-        a["sparse"] = json!({ "count": 4, "indices": { "bufferView": 4, "componentType": 5121 }, "values": { "bufferView": 0 } });
+        a["sparse"] =
+            json!({ "count": 4, "indices": { "bufferView": 4, "componentType": 5121 }, "values": { "bufferView": 0 } });
     }))
     .unwrap();
     let plain = hand::load(&hand::doc()).unwrap();
     assert_eq!(s.positions, plain.positions);
     // indices out of order, or past the count, are refused
-    let e = hand::err(&with(|d| d["accessors"][0]["sparse"] = json!({ "count": 2, "indices": { "bufferView": 7, "componentType": 5121 }, "values": { "bufferView": 0 } })));
+    let e = hand::err(&with(|d| {
+        d["accessors"][0]["sparse"] =
+            json!({ "count": 2, "indices": { "bufferView": 7, "componentType": 5121 }, "values": { "bufferView": 0 } })
+    }));
     assert!(e.contains("not increasing"), "{e}");
-    let e = hand::err(&with(|d| d["accessors"][0]["sparse"] = json!({ "count": 5, "indices": { "bufferView": 4, "componentType": 5121 }, "values": { "bufferView": 0 } })));
+    let e = hand::err(&with(|d| {
+        d["accessors"][0]["sparse"] =
+            json!({ "count": 5, "indices": { "bufferView": 4, "componentType": 5121 }, "values": { "bufferView": 0 } })
+    }));
     assert!(e.contains("sparse count 5"), "{e}");
 }
 
 #[test]
 fn camera_values_are_range_checked() {
     for (what, f, needle) in [
-        ("aspectRatio 0", (|d: &mut hand::Value| d["cameras"][0]["perspective"]["aspectRatio"] = json!(0.0)) as fn(&mut hand::Value), "aspectRatio 0"),
+        (
+            "aspectRatio 0",
+            (|d: &mut hand::Value| d["cameras"][0]["perspective"]["aspectRatio"] = json!(0.0)) as fn(&mut hand::Value),
+            "aspectRatio 0",
+        ),
         ("aspectRatio 1e-9", |d| d["cameras"][0]["perspective"]["aspectRatio"] = json!(1e-9), "aspectRatio"),
         ("yfov 0", |d| d["cameras"][0]["perspective"]["yfov"] = json!(0.0), "yfov 0"),
         ("yfov pi", |d| d["cameras"][0]["perspective"]["yfov"] = json!(std::f64::consts::PI), "yfov"),
@@ -264,23 +326,34 @@ fn light_and_emission_values_are_range_checked() {
         assert!(e.contains("node 2 (\"lamp\")") && e.contains("bulb") && e.contains("non-negative"), "{i}: {e}");
     }
     for (what, f) in [
-        ("negative emission", (|d: &mut hand::Value| d["materials"][0]["emissiveFactor"] = json!([-1.0, 0.0, 0.0])) as fn(&mut hand::Value)),
+        (
+            "negative emission",
+            (|d: &mut hand::Value| d["materials"][0]["emissiveFactor"] = json!([-1.0, 0.0, 0.0]))
+                as fn(&mut hand::Value),
+        ),
         ("infinite emission", |d| d["materials"][0]["emissiveFactor"] = json!([1e39, 0.0, 0.0])),
         ("infinite strength", |d| {
             d["extensionsUsed"] = json!(["KHR_materials_emissive_strength"]);
-            d["materials"][0]["extensions"] = json!({ "KHR_materials_emissive_strength": { "emissiveStrength": 1e39 } });
+            d["materials"][0]["extensions"] =
+                json!({ "KHR_materials_emissive_strength": { "emissiveStrength": 1e39 } });
         }),
         ("negative strength", |d| {
             d["extensionsUsed"] = json!(["KHR_materials_emissive_strength"]);
-            d["materials"][0]["extensions"] = json!({ "KHR_materials_emissive_strength": { "emissiveStrength": -2.0 } });
+            d["materials"][0]["extensions"] =
+                json!({ "KHR_materials_emissive_strength": { "emissiveStrength": -2.0 } });
         }),
-        ("negative albedo", |d| d["materials"][0]["pbrMetallicRoughness"] = json!({ "baseColorFactor": [-0.5, 0.5, 0.5, 1.0] })),
+        ("negative albedo", |d| {
+            d["materials"][0]["pbrMetallicRoughness"] = json!({ "baseColorFactor": [-0.5, 0.5, 0.5, 1.0] })
+        }),
     ] {
         let e = hand::err(&with(f));
         assert!(e.contains("material 0 (\"glow\")"), "{what}: {e}");
     }
     // albedo above 1 loads, with a warning naming the material
-    let s = hand::load(&with(|d| d["materials"][0]["pbrMetallicRoughness"] = json!({ "baseColorFactor": [2.0, 0.5, 0.5, 1.0] }))).unwrap();
+    let s = hand::load(&with(|d| {
+        d["materials"][0]["pbrMetallicRoughness"] = json!({ "baseColorFactor": [2.0, 0.5, 0.5, 1.0] })
+    }))
+    .unwrap();
     assert!(s.stats.warnings.iter().any(|w| w.contains("\"glow\"") && w.contains("above 1")), "{:?}", s.stats.warnings);
 }
 
@@ -414,7 +487,10 @@ fn numeric_flags_are_range_checked() {
     ] {
         cli_refuses(&["render", "--method", "ic", flag, v, "-q", "-o", o], &[flag]);
     }
-    cli_refuses(&["audit", "--ic-brightness", "inf", "--out", t.path().join("audit").to_str().unwrap()], &["--ic-brightness"]);
+    cli_refuses(
+        &["audit", "--ic-brightness", "inf", "--out", t.path().join("audit").to_str().unwrap()],
+        &["--ic-brightness"],
+    );
     cli_refuses(&["audit", "--ic", "t1:::2", "--out", t.path().join("audit").to_str().unwrap()], &["--ic gather"]);
     cli_refuses(&["--threads", "0", "render", "-q", "-o", o], &["--threads"]);
     cli_refuses(&["bench", "rays", "--width", "0"], &["--width 0"]);
@@ -431,14 +507,37 @@ fn a_camera_aspect_that_derives_a_huge_height_is_refused_before_allocating() {
     let scene = t.path().join("tall.gltf");
     std::fs::write(&scene, with(|d| d["cameras"][0]["perspective"]["aspectRatio"] = json!(1e-4)).to_string()).unwrap();
     let out = t.path().join("x.exr");
-    cli_refuses(&["render", scene.to_str().unwrap(), "--width", "512", "-q", "-o", out.to_str().unwrap()], &["5120000", "aspect ratio", "--height"]);
+    cli_refuses(
+        &["render", scene.to_str().unwrap(), "--width", "512", "-q", "-o", out.to_str().unwrap()],
+        &["5120000", "aspect ratio", "--height"],
+    );
     // the same scene with an explicit height renders
-    let o = irrcache().args(["render", scene.to_str().unwrap(), "--width", "8", "--height", "8", "--spp", "1", "-q", "-o"]).arg(&out).output().unwrap();
+    let o = irrcache()
+        .args(["render", scene.to_str().unwrap(), "--width", "8", "--height", "8", "--spp", "1", "-q", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     // a render over the memory limit is refused before it starts
-    cli_refuses(&["--max-memory", "16M", "render", "--width", "4096", "-q", "-o", out.to_str().unwrap()], &["memory limit", "4096x4096"]);
+    cli_refuses(
+        &["--max-memory", "16M", "render", "--width", "4096", "-q", "-o", out.to_str().unwrap()],
+        &["memory limit", "4096x4096"],
+    );
     // so is a scene whose buffers and triangles would not fit
-    cli_refuses(&["--max-memory", "1M", "render", common::fixture("teapot/cornell-box-teapot.gltf").to_str().unwrap(), "--width", "8", "-q", "-o", out.to_str().unwrap()], &["too large", "memory limit"]);
+    cli_refuses(
+        &[
+            "--max-memory",
+            "1M",
+            "render",
+            common::fixture("teapot/cornell-box-teapot.gltf").to_str().unwrap(),
+            "--width",
+            "8",
+            "-q",
+            "-o",
+            out.to_str().unwrap(),
+        ],
+        &["too large", "memory limit"],
+    );
 }
 
 #[test]
@@ -492,7 +591,11 @@ fn outputs_that_are_not_regular_files_are_never_replaced() {
     assert!(e.contains("same file") && e.trim().lines().count() == 1, "{e}");
     assert!(!d.join("x.png").exists());
     // no temporary files left behind
-    let left: Vec<_> = std::fs::read_dir(d).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).filter(|n| n.contains(".tmp")).collect();
+    let left: Vec<_> = std::fs::read_dir(d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".tmp"))
+        .collect();
     assert!(left.is_empty(), "{left:?}");
 }
 
@@ -507,7 +610,12 @@ fn output_paths_are_checked_before_rendering() {
         vec!["--method".into(), "ic".into(), "--ic-save".into(), missing.join("c.icache").display().to_string()],
     ] {
         let t0 = std::time::Instant::now();
-        let o = irrcache().args(["render", "--width", "64", "--spp", "64", "-q", "-o"]).arg(&exr).args(&extra).output().unwrap();
+        let o = irrcache()
+            .args(["render", "--width", "64", "--spp", "64", "-q", "-o"])
+            .arg(&exr)
+            .args(&extra)
+            .output()
+            .unwrap();
         let e = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(1), "{extra:?}: {e}");
         assert!(e.contains("missing") && e.contains("does not exist"), "{extra:?}: {e}");
@@ -517,7 +625,10 @@ fn output_paths_are_checked_before_rendering() {
     // an output that is the scene
     let scene = t.path().join("s.gltf");
     std::fs::copy(common::fixture("cornell-box/cornell-box.glb"), &scene).unwrap();
-    cli_refuses(&["render", scene.to_str().unwrap(), "-q", "-o", exr.to_str().unwrap(), "--stats", scene.to_str().unwrap()], &["overwrite the scene"]);
+    cli_refuses(
+        &["render", scene.to_str().unwrap(), "-q", "-o", exr.to_str().unwrap(), "--stats", scene.to_str().unwrap()],
+        &["overwrite the scene"],
+    );
 }
 
 /// A tiny EXR whose header claims `w` × `h` pixels (data and display window patched).
@@ -542,13 +653,22 @@ fn compare_reads_headers_before_allocating() {
     let huge = exr_claiming(t.path(), 100_000, 100_000);
     cli_refuses(&["compare", huge.to_str().unwrap(), small.to_str().unwrap()], &["100000x100000", "16384"]);
     let big = exr_claiming(t.path(), 16384, 16384);
-    cli_refuses(&["--max-memory", "2G", "compare", big.to_str().unwrap(), big.to_str().unwrap()], &["memory limit", "16384x16384"]);
+    cli_refuses(
+        &["--max-memory", "2G", "compare", big.to_str().unwrap(), big.to_str().unwrap()],
+        &["memory limit", "16384x16384"],
+    );
     cli_refuses(&["compare", big.to_str().unwrap(), small.to_str().unwrap()], &["sizes differ"]);
     // a FIFO or a directory as an input
     cli_refuses(&["compare", t.path().to_str().unwrap(), small.to_str().unwrap()], &["not a regular file"]);
     // --diff onto an input
-    cli_refuses(&["compare", small.to_str().unwrap(), small.to_str().unwrap(), "--diff", small.to_str().unwrap()], &["overwrite"]);
-    cli_refuses(&["compare", small.to_str().unwrap(), small.to_str().unwrap(), "--flip", small.to_str().unwrap()], &["overwrite"]);
+    cli_refuses(
+        &["compare", small.to_str().unwrap(), small.to_str().unwrap(), "--diff", small.to_str().unwrap()],
+        &["overwrite"],
+    );
+    cli_refuses(
+        &["compare", small.to_str().unwrap(), small.to_str().unwrap(), "--flip", small.to_str().unwrap()],
+        &["overwrite"],
+    );
 }
 
 #[test]
@@ -575,7 +695,22 @@ fn a_closed_standard_output_ends_quietly() {
 fn corrupt_or_foreign_cache_files_are_refused() {
     let t = tempfile::tempdir().unwrap();
     let cache = t.path().join("c.icache");
-    let base = ["render", "--method", "ic", "--width", "16", "--spp", "1", "-q", "--ic-max-passes", "1", "--ic-rays", "64", "--ic-max-rays", "64"];
+    let base = [
+        "render",
+        "--method",
+        "ic",
+        "--width",
+        "16",
+        "--spp",
+        "1",
+        "-q",
+        "--ic-max-passes",
+        "1",
+        "--ic-rays",
+        "64",
+        "--ic-max-rays",
+        "64",
+    ];
     let o = irrcache().args(base).arg("--ic-save").arg(&cache).arg("-o").arg(t.path().join("a.exr")).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let good = std::fs::read(&cache).unwrap();
@@ -583,7 +718,23 @@ fn corrupt_or_foreign_cache_files_are_refused() {
         let p = t.path().join("x.icache");
         std::fs::write(&p, bytes).unwrap();
         let out = t.path().join("b.exr");
-        let e = cli_refuses(&["render", "--method", "ic", "--width", "16", "--spp", "1", "-q", "--ic-load", p.to_str().unwrap(), "-o", out.to_str().unwrap()], &["x.icache"]);
+        let e = cli_refuses(
+            &[
+                "render",
+                "--method",
+                "ic",
+                "--width",
+                "16",
+                "--spp",
+                "1",
+                "-q",
+                "--ic-load",
+                p.to_str().unwrap(),
+                "-o",
+                out.to_str().unwrap(),
+            ],
+            &["x.icache"],
+        );
         assert!(!out.exists());
         e
     };

@@ -12,7 +12,13 @@ fn render_compare_round_trip() {
     let d = tmp.path().to_path_buf();
     let (a, b) = (d.join("a.exr"), d.join("b.exr"));
     let st = d.join("a.json");
-    let o = irrcache().args(["render", "--width", "32", "--spp", "8", "--seed", "1", "-q", "--stats"]).arg(&st).arg("-o").arg(&a).output().unwrap();
+    let o = irrcache()
+        .args(["render", "--width", "32", "--spp", "8", "--seed", "1", "-q", "--stats"])
+        .arg(&st)
+        .arg("-o")
+        .arg(&a)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(a.exists() && d.join("a.png").exists(), "EXR and PNG beside it");
     let stats: serde_json::Value = serde_json::from_slice(&std::fs::read(&st).unwrap()).unwrap();
@@ -21,10 +27,37 @@ fn render_compare_round_trip() {
     assert!(stats["pt"]["rays_total"].as_u64().unwrap() > 32 * 32 * 8);
     assert!(stats["pt"]["rays_per_second"].as_f64().unwrap() > 0.0);
     assert!(stats["machine"]["cpu"].is_string());
-    let o = irrcache().args(["render", common::fixture("cornell-box/cornell-box.gltf").to_str().unwrap(), "--width", "32", "--spp", "8", "--seed", "2", "-q", "--caster", "obvhs", "-o"]).arg(&b).output().unwrap();
+    let o = irrcache()
+        .args([
+            "render",
+            common::fixture("cornell-box/cornell-box.gltf").to_str().unwrap(),
+            "--width",
+            "32",
+            "--spp",
+            "8",
+            "--seed",
+            "2",
+            "-q",
+            "--caster",
+            "obvhs",
+            "-o",
+        ])
+        .arg(&b)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let (diff, flip) = (d.join("diff.png"), d.join("flip.png"));
-    let o = irrcache().arg("compare").arg(&a).arg(&b).arg("--json").arg("--diff").arg(&diff).arg("--flip").arg(&flip).output().unwrap();
+    let o = irrcache()
+        .arg("compare")
+        .arg(&a)
+        .arg(&b)
+        .arg("--json")
+        .arg("--diff")
+        .arg(&diff)
+        .arg("--flip")
+        .arg(&flip)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let c: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let psnr = c["psnr_linear"].as_f64().unwrap();
@@ -42,11 +75,20 @@ fn render_compare_round_trip() {
     let same = d.join("flip-same.png");
     let o = irrcache().arg("compare").arg(&a).arg(&a).arg("--json").arg("--flip").arg(&same).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(bright(&flip) > 2 * bright(&same), "a map of two different renders must show error: {} vs {}", bright(&flip), bright(&same));
+    assert!(
+        bright(&flip) > 2 * bright(&same),
+        "a map of two different renders must show error: {} vs {}",
+        bright(&flip),
+        bright(&same)
+    );
     // an image against itself
     let c: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(c["rmse"].as_f64().unwrap(), 0.0);
-    assert!(c["psnr_linear"].is_null() || c["psnr_linear"].as_f64().is_none_or(|p| p.is_infinite()), "identical images: infinite PSNR, got {}", c["psnr_linear"]);
+    assert!(
+        c["psnr_linear"].is_null() || c["psnr_linear"].as_f64().is_none_or(|p| p.is_infinite()),
+        "identical images: infinite PSNR, got {}",
+        c["psnr_linear"]
+    );
 }
 
 #[test]
@@ -64,7 +106,8 @@ fn bench_rays_reports_rates() {
     assert!(share > -0.5 && share < 1.0, "share {share}");
     // the record evaluation's figure: every hemisphere ray is at least one query of the replay
     let e = &v["eval_share"][0];
-    let (records, per, queries) = (e["records"].as_u64().unwrap(), e["rays_per_record"].as_u64().unwrap(), e["rays"].as_u64().unwrap());
+    let (records, per, queries) =
+        (e["records"].as_u64().unwrap(), e["rays_per_record"].as_u64().unwrap(), e["rays"].as_u64().unwrap());
     assert!(records > 0 && per >= 64 && queries >= records * per, "{e}");
     assert!(e["hemisphere_rays_per_second"].as_f64().unwrap() > 0.0);
     let share = e["share_outside_rays"].as_f64().unwrap();
@@ -86,7 +129,17 @@ fn denoise_runs_oidn_on_the_final_image_of_pt_and_ic() {
     };
     let run = |name: &str, extra: &[&str]| -> (std::path::PathBuf, serde_json::Value) {
         let (exr, st) = (d.join(format!("{name}.exr")), d.join(format!("{name}.json")));
-        let o = irrcache().arg("render").arg(&scene).args(["--width", "64", "--spp", "4", "-q"]).args(extra).arg("--stats").arg(&st).arg("-o").arg(&exr).output().unwrap();
+        let o = irrcache()
+            .arg("render")
+            .arg(&scene)
+            .args(["--width", "64", "--spp", "4", "-q"])
+            .args(extra)
+            .arg("--stats")
+            .arg(&st)
+            .arg("-o")
+            .arg(&exr)
+            .output()
+            .unwrap();
         assert!(o.status.success(), "{name}: {}", String::from_utf8_lossy(&o.stderr));
         (exr, serde_json::from_slice(&std::fs::read(&st).unwrap()).unwrap())
     };
@@ -108,7 +161,28 @@ fn the_first_pass_dithering_flags_reach_the_build() {
     let tmp = tempfile::tempdir().unwrap();
     let run = |extra: &[&str]| {
         let st = tmp.path().join("s.json");
-        let o = irrcache().args(["render", "--method", "ic", "--width", "48", "--spp", "1", "--ic-rays", "64", "--ic-max-rays", "64", "-q", "--stats"]).arg(&st).arg("-o").arg(tmp.path().join("x.exr")).args(extra).output().unwrap();
+        let o = irrcache()
+            .args([
+                "render",
+                "--method",
+                "ic",
+                "--width",
+                "48",
+                "--spp",
+                "1",
+                "--ic-rays",
+                "64",
+                "--ic-max-rays",
+                "64",
+                "-q",
+                "--stats",
+            ])
+            .arg(&st)
+            .arg("-o")
+            .arg(tmp.path().join("x.exr"))
+            .args(extra)
+            .output()
+            .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&st).unwrap()).unwrap();
         v["ic"]["build"]["first_pass_records"].as_u64().unwrap()

@@ -46,7 +46,10 @@ fn every_flag_and_argument_has_help() {
         assert!(h.contains(heading), "no heading {heading:?} in render --help:\n{h}");
     }
     let ic = h.find("Irradiance cache build").unwrap();
-    assert!(h[ic..].contains("--ic-accuracy") && !h[..ic].contains("--ic-accuracy"), "--ic-accuracy listed under the IC heading");
+    assert!(
+        h[ic..].contains("--ic-accuracy") && !h[..ic].contains("--ic-accuracy"),
+        "--ic-accuracy listed under the IC heading"
+    );
     assert!(h.contains("[default: 512]"), "defaults are shown:\n{h}");
 }
 
@@ -54,13 +57,21 @@ fn every_flag_and_argument_has_help() {
 fn backend_auto_never_picks_a_software_adapter_unasked() {
     let d = tempfile::tempdir().unwrap();
     let st = d.path().join("s.json");
-    let o = irrcache().args(["render", "--width", "16", "--spp", "1", "--backend", "auto", "--stats"]).arg(&st).arg("-o").arg(d.path().join("a.exr")).output().unwrap();
+    let o = irrcache()
+        .args(["render", "--width", "16", "--spp", "1", "--backend", "auto", "--stats"])
+        .arg(&st)
+        .arg("-o")
+        .arg(d.path().join("a.exr"))
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", text(&o));
     let err = String::from_utf8_lossy(&o.stderr);
     let first = err.lines().next().unwrap_or("");
     assert!(first.starts_with("device: "), "the first line names the device: {err}");
     let gpus = irrcache_gpu::context::adapter_names();
-    let hardware = gpus.iter().any(|n| !["llvmpipe", "lavapipe", "swiftshader", "warp"].iter().any(|s| n.to_lowercase().contains(s)));
+    let hardware = gpus
+        .iter()
+        .any(|n| !["llvmpipe", "lavapipe", "swiftshader", "warp"].iter().any(|s| n.to_lowercase().contains(s)));
     let stats: serde_json::Value = serde_json::from_slice(&std::fs::read(&st).unwrap()).unwrap();
     if !hardware {
         // CI: lavapipe is the only adapter, and auto must not take it
@@ -69,13 +80,18 @@ fn backend_auto_never_picks_a_software_adapter_unasked() {
     }
     // named, a software adapter is used (this is how the CI "GPU" runs)
     if std::env::var_os("CI").is_some() || gpus.iter().any(|n| n.to_lowercase().contains("llvmpipe")) {
-        let o = irrcache().args(["render", "--width", "16", "--spp", "1", "--backend", "auto", "--adapter", "llvmpipe", "-o"]).arg(d.path().join("b.exr")).output().unwrap();
+        let o = irrcache()
+            .args(["render", "--width", "16", "--spp", "1", "--backend", "auto", "--adapter", "llvmpipe", "-o"])
+            .arg(d.path().join("b.exr"))
+            .output()
+            .unwrap();
         assert!(o.status.success(), "{}", text(&o));
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(err.lines().next().unwrap_or("").starts_with("device: GPU llvmpipe"), "{err}");
     }
     // --backend cpu says so too
-    let o = irrcache().args(["render", "--width", "8", "--spp", "1", "-o"]).arg(d.path().join("c.exr")).output().unwrap();
+    let o =
+        irrcache().args(["render", "--width", "8", "--spp", "1", "-o"]).arg(d.path().join("c.exr")).output().unwrap();
     assert!(String::from_utf8_lossy(&o.stderr).starts_with("device: CPU"), "{}", text(&o));
 }
 
@@ -84,15 +100,35 @@ fn progress_is_readable_in_a_log() {
     let d = tempfile::tempdir().unwrap();
     let cache = d.path().join("c.irc");
     // stderr is a pipe here: plain lines, one per update with the interval at 0
-    let o = irrcache().env("IRRCACHE_PROGRESS_INTERVAL", "0").args(["render", "--width", "48", "--spp", "8", "--method", "ic", "--ic-save"]).arg(&cache).arg("-o").arg(d.path().join("a.exr")).output().unwrap();
+    let o = irrcache()
+        .env("IRRCACHE_PROGRESS_INTERVAL", "0")
+        .args(["render", "--width", "48", "--spp", "8", "--method", "ic", "--ic-save"])
+        .arg(&cache)
+        .arg("-o")
+        .arg(d.path().join("a.exr"))
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", text(&o));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("ic final render: started") && err.contains("ic final render: done in"), "the IC final render named as such:\n{err}");
-    let line = err.lines().find(|l| l.starts_with("ic final render: ") && l.contains("% (") && l.contains("eta")).unwrap_or_else(|| panic!("a percent/ETA line:\n{err}"));
+    assert!(
+        err.contains("ic final render: started") && err.contains("ic final render: done in"),
+        "the IC final render named as such:\n{err}"
+    );
+    let line = err
+        .lines()
+        .find(|l| l.starts_with("ic final render: ") && l.contains("% (") && l.contains("eta"))
+        .unwrap_or_else(|| panic!("a percent/ETA line:\n{err}"));
     assert!(line.contains("elapsed"), "{line}");
     assert!(!err.contains("\r") && !err.contains("\x1b["), "no terminal control characters in a log");
     // a loaded cache is named as such, not a 0-second build
-    let o = irrcache().env("IRRCACHE_PROGRESS_INTERVAL", "0").args(["render", "--width", "48", "--spp", "2", "--method", "ic", "--ic-load"]).arg(&cache).arg("-o").arg(d.path().join("b.exr")).output().unwrap();
+    let o = irrcache()
+        .env("IRRCACHE_PROGRESS_INTERVAL", "0")
+        .args(["render", "--width", "48", "--spp", "2", "--method", "ic", "--ic-load"])
+        .arg(&cache)
+        .arg("-o")
+        .arg(d.path().join("b.exr"))
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", text(&o));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("ic: loading the cache: started") && err.contains("loaded from"), "{err}");
@@ -105,18 +141,37 @@ fn budget_rules_hold() {
     let p = d.path();
     let out = |n: &str| p.join(n);
     // zero counts are refused (one rule: a count of samples, passes, threads or pixels must be >= 1)
-    for args in [&["--spp", "0"][..], &["--max-spp", "0", "--time", "1"], &["--min-spp", "8", "--max-spp", "4", "--accuracy", "0.1"], &["--threads", "0", "--spp", "1"], &["--width", "0"], &["--ic-rays", "0", "--method", "ic"]] {
+    for args in [
+        &["--spp", "0"][..],
+        &["--max-spp", "0", "--time", "1"],
+        &["--min-spp", "8", "--max-spp", "4", "--accuracy", "0.1"],
+        &["--threads", "0", "--spp", "1"],
+        &["--width", "0"],
+        &["--ic-rays", "0", "--method", "ic"],
+    ] {
         let o = irrcache().arg("render").args(args).arg("-o").arg(out("z.exr")).output().unwrap();
         assert_eq!(o.status.code(), Some(1), "{args:?} must be refused: {}", text(&o));
         assert!(text(&o).contains("out of range"), "{args:?}: {}", text(&o));
         assert!(!out("z.exr").exists());
     }
     // --dump without --method ic, and a dump path that is a file
-    let o = irrcache().args(["render", "--spp", "1", "--width", "8", "--dump"]).arg(out("dump")).arg("-o").arg(out("y.exr")).output().unwrap();
+    let o = irrcache()
+        .args(["render", "--spp", "1", "--width", "8", "--dump"])
+        .arg(out("dump"))
+        .arg("-o")
+        .arg(out("y.exr"))
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     assert!(text(&o).contains("--dump") && text(&o).contains("--method ic"), "{}", text(&o));
     std::fs::write(out("file"), b"x").unwrap();
-    let o = irrcache().args(["render", "--spp", "1", "--width", "8", "--method", "ic", "--dump"]).arg(out("file")).arg("-o").arg(out("y.exr")).output().unwrap();
+    let o = irrcache()
+        .args(["render", "--spp", "1", "--width", "8", "--method", "ic", "--dump"])
+        .arg(out("file"))
+        .arg("-o")
+        .arg(out("y.exr"))
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     assert!(text(&o).contains("not a folder"), "{}", text(&o));
     assert!(!out("y.exr").exists());
@@ -129,7 +184,13 @@ fn budget_rules_hold() {
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     // --time with --method ic covers the build and the final render
     let st = out("t.json");
-    let o = irrcache().args(["render", "--width", "32", "--method", "ic", "--time", "3", "-q", "--stats"]).arg(&st).arg("-o").arg(out("t.exr")).output().unwrap();
+    let o = irrcache()
+        .args(["render", "--width", "32", "--method", "ic", "--time", "3", "-q", "--stats"])
+        .arg(&st)
+        .arg("-o")
+        .arg(out("t.exr"))
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", text(&o));
     let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&st).unwrap()).unwrap();
     let (build, render) = (s["ic"]["seconds_build"].as_f64().unwrap(), s["ic"]["seconds_render"].as_f64().unwrap());
@@ -137,49 +198,136 @@ fn budget_rules_hold() {
     // the final render stops once the time the build left is spent (one progressive pass may overshoot)
     assert!(build + render < 3.0 * 1.5 + 0.5, "build {build} s + final render {render} s against --time 3");
     // a build that cannot fit: an error naming the budget, and no output
-    let o = irrcache().args(["render", "--width", "32", "--method", "ic", "--time", "0.001", "-q", "-o"]).arg(out("u.exr")).output().unwrap();
+    let o = irrcache()
+        .args(["render", "--width", "32", "--method", "ic", "--time", "0.001", "-q", "-o"])
+        .arg(out("u.exr"))
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     assert!(text(&o).contains("--time"), "{}", text(&o));
     assert!(!out("u.exr").exists());
     // --ic-load with build flags: warned, and the stats report the loaded cache's own parameters
     let cache = out("c.irc");
-    let o = irrcache().args(["render", "--width", "32", "--spp", "1", "--method", "ic", "--ic-accuracy", "0.3", "-q", "--ic-save"]).arg(&cache).arg("-o").arg(out("c.exr")).output().unwrap();
+    let o = irrcache()
+        .args(["render", "--width", "32", "--spp", "1", "--method", "ic", "--ic-accuracy", "0.3", "-q", "--ic-save"])
+        .arg(&cache)
+        .arg("-o")
+        .arg(out("c.exr"))
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", text(&o));
     let st = out("l.json");
-    let o = irrcache().args(["render", "--width", "32", "--spp", "1", "--method", "ic", "--ic-accuracy", "0.05", "--ic-rays", "512", "--stats"]).arg(&st).arg("--ic-load").arg(&cache).arg("-o").arg(out("l.exr")).output().unwrap();
+    let o = irrcache()
+        .args([
+            "render",
+            "--width",
+            "32",
+            "--spp",
+            "1",
+            "--method",
+            "ic",
+            "--ic-accuracy",
+            "0.05",
+            "--ic-rays",
+            "512",
+            "--stats",
+        ])
+        .arg(&st)
+        .arg("--ic-load")
+        .arg(&cache)
+        .arg("-o")
+        .arg(out("l.exr"))
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", text(&o));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("warning: --ic-load: --ic-accuracy, --ic-rays ignored"), "{err}");
     let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&st).unwrap()).unwrap();
     assert!(s["ic"]["params"].is_null(), "no build settings for a loaded cache: {}", s["ic"]);
-    assert!((s["ic"]["cache_params"]["accuracy"].as_f64().unwrap() - 0.3).abs() < 1e-6, "the file's accuracy: {}", s["ic"]["cache_params"]);
+    assert!(
+        (s["ic"]["cache_params"]["accuracy"].as_f64().unwrap() - 0.3).abs() < 1e-6,
+        "the file's accuracy: {}",
+        s["ic"]["cache_params"]
+    );
     // without build flags, no warning
-    let o = irrcache().args(["render", "--width", "32", "--spp", "1", "--method", "ic", "--ic-load"]).arg(&cache).arg("-o").arg(out("m.exr")).output().unwrap();
+    let o = irrcache()
+        .args(["render", "--width", "32", "--spp", "1", "--method", "ic", "--ic-load"])
+        .arg(&cache)
+        .arg("-o")
+        .arg(out("m.exr"))
+        .output()
+        .unwrap();
     assert!(o.status.success() && !String::from_utf8_lossy(&o.stderr).contains("ignored"), "{}", text(&o));
     // the translational scale: fitted by a build, fixed by --ic-translational-scale (which, being a lookup-time
     // factor, also overrides a loaded cache's), printed in the summary, range-checked, and exclusive of the flags
     // that turn the extrapolation off
     let st = out("fit.json");
-    let o = irrcache().args(["render", "--width", "32", "--spp", "1", "--method", "ic", "--stats"]).arg(&st).arg("-o").arg(out("f.exr")).output().unwrap();
+    let o = irrcache()
+        .args(["render", "--width", "32", "--spp", "1", "--method", "ic", "--stats"])
+        .arg(&st)
+        .arg("-o")
+        .arg(out("f.exr"))
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", text(&o));
     let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&st).unwrap()).unwrap();
-    assert!(s["ic"]["build"]["gradient_fit_pairs"].as_u64().unwrap() > 0 && s["ic"]["cache_params"]["translational_fit"] == true, "{}", s["ic"]);
+    assert!(
+        s["ic"]["build"]["gradient_fit_pairs"].as_u64().unwrap() > 0
+            && s["ic"]["cache_params"]["translational_fit"] == true,
+        "{}",
+        s["ic"]
+    );
     assert!(String::from_utf8_lossy(&o.stderr).contains("record pairs)"), "{}", text(&o));
-    for (extra, want) in [(&["--ic-translational-scale", "0.25"][..], 0.25), (&["--ic-translational-scale", "0.4", "--ic-load", cache.to_str().unwrap()][..], 0.4)] {
-        let o = irrcache().args(["render", "--width", "32", "--spp", "1", "--method", "ic", "--stats"]).arg(&st).args(extra).arg("-o").arg(out("g.exr")).output().unwrap();
-        assert!(o.status.success() && !String::from_utf8_lossy(&o.stderr).contains("ignored"), "{extra:?}: {}", text(&o));
+    for (extra, want) in [
+        (&["--ic-translational-scale", "0.25"][..], 0.25),
+        (&["--ic-translational-scale", "0.4", "--ic-load", cache.to_str().unwrap()][..], 0.4),
+    ] {
+        let o = irrcache()
+            .args(["render", "--width", "32", "--spp", "1", "--method", "ic", "--stats"])
+            .arg(&st)
+            .args(extra)
+            .arg("-o")
+            .arg(out("g.exr"))
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success() && !String::from_utf8_lossy(&o.stderr).contains("ignored"),
+            "{extra:?}: {}",
+            text(&o)
+        );
         let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&st).unwrap()).unwrap();
         let cp = &s["ic"]["cache_params"];
-        assert!((cp["translational_scale"].as_f64().unwrap() - want).abs() < 1e-6 && cp["translational_fit"] == false, "{extra:?}: {cp}");
-        assert!(String::from_utf8_lossy(&o.stderr).contains(&format!("translational scale {want:.2},")), "{extra:?}: {}", text(&o));
+        assert!(
+            (cp["translational_scale"].as_f64().unwrap() - want).abs() < 1e-6 && cp["translational_fit"] == false,
+            "{extra:?}: {cp}"
+        );
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains(&format!("translational scale {want:.2},")),
+            "{extra:?}: {}",
+            text(&o)
+        );
     }
-    for (extra, want) in [(&["--ic-translational-scale", "1.5"][..], "--ic-translational-scale"), (&["--ic-translational-scale", "0.5", "--ic-no-gradients"][..], "cannot be used with")] {
-        let o = irrcache().args(["render", "--width", "32", "--spp", "1", "--method", "ic", "-q"]).args(extra).arg("-o").arg(out("h.exr")).output().unwrap();
+    for (extra, want) in [
+        (&["--ic-translational-scale", "1.5"][..], "--ic-translational-scale"),
+        (&["--ic-translational-scale", "0.5", "--ic-no-gradients"][..], "cannot be used with"),
+    ] {
+        let o = irrcache()
+            .args(["render", "--width", "32", "--spp", "1", "--method", "ic", "-q"])
+            .args(extra)
+            .arg("-o")
+            .arg(out("h.exr"))
+            .output()
+            .unwrap();
         assert!(!o.status.success() && text(&o).contains(want), "{extra:?}: {}", text(&o));
         assert!(!out("h.exr").exists());
     }
     // the pre-session-10 flag (then: turn the extrapolation on; now the default) still runs
-    let o = irrcache().args(["render", "--width", "16", "--spp", "1", "--method", "ic", "-q", "--ic-translational-gradient"]).arg("-o").arg(out("k.exr")).output().unwrap();
+    let o = irrcache()
+        .args(["render", "--width", "16", "--spp", "1", "--method", "ic", "-q", "--ic-translational-gradient"])
+        .arg("-o")
+        .arg(out("k.exr"))
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", text(&o));
 }
 
@@ -187,12 +335,23 @@ fn budget_rules_hold() {
 fn audit_progress_names_each_scene_method_and_setting() {
     let d = tempfile::tempdir().unwrap();
     let scene = common::fixture("cornell-box/cornell-box.gltf");
-    let o = irrcache().arg("audit").arg(&scene).args(["--width", "16", "--ref-spp", "8", "--pt-spp", "1,2", "--ic", "0.4:1", "--lookups", "0", "--out"]).arg(d.path()).output().unwrap();
+    let o = irrcache()
+        .arg("audit")
+        .arg(&scene)
+        .args(["--width", "16", "--ref-spp", "8", "--pt-spp", "1,2", "--ic", "0.4:1", "--lookups", "0", "--out"])
+        .arg(d.path())
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", text(&o));
     let err = String::from_utf8_lossy(&o.stderr);
     // 2 reference halves, then the PT and IC rungs interleaved (PT 1, IC 1, PT 2)
-    for (k, what) in ["reference half 1", "reference half 2", "PT 1 spp", "IC accuracy 0.4, 1 spp", "PT 2 spp"].iter().enumerate() {
-        let line = err.lines().find(|l| l.starts_with(&format!("[{}/5]", k + 1))).unwrap_or_else(|| panic!("no step {} line:\n{err}", k + 1));
+    for (k, what) in
+        ["reference half 1", "reference half 2", "PT 1 spp", "IC accuracy 0.4, 1 spp", "PT 2 spp"].iter().enumerate()
+    {
+        let line = err
+            .lines()
+            .find(|l| l.starts_with(&format!("[{}/5]", k + 1)))
+            .unwrap_or_else(|| panic!("no step {} line:\n{err}", k + 1));
         assert!(line.contains(what) && line.contains("eta"), "step {}: {line}", k + 1);
     }
     assert!(err.contains("[5/5] all done"), "{err}");

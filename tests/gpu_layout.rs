@@ -15,7 +15,11 @@ fn pod_twins_match_the_wgsl_layout() {
     let modules: Vec<naga::Module> = shaders::ENTRIES.iter().map(|e| shaders::validate(e).unwrap()).collect();
     let mut checked = 0;
     for (name, size, fields) in types::fields() {
-        let (_, ty) = modules.iter().flat_map(|m| m.types.iter()).find(|(_, t)| t.name.as_deref() == Some(name)).unwrap_or_else(|| panic!("WGSL struct {name} not found"));
+        let (_, ty) = modules
+            .iter()
+            .flat_map(|m| m.types.iter())
+            .find(|(_, t)| t.name.as_deref() == Some(name))
+            .unwrap_or_else(|| panic!("WGSL struct {name} not found"));
         check(name, size, &fields, &ty.inner);
         checked += 1;
     }
@@ -38,7 +42,10 @@ fn no_shader_redefines_a_prelude_constant() {
     assert!(names.len() > 5);
     for (path, src) in shaders::SOURCES {
         for n in &names {
-            assert!(!src.contains(&format!("const {n}:")) && !src.contains(&format!("const {n} ")), "{path} defines {n}, which the Rust prelude owns");
+            assert!(
+                !src.contains(&format!("const {n}:")) && !src.contains(&format!("const {n} ")),
+                "{path} defines {n}, which the Rust prelude owns"
+            );
         }
     }
 }
@@ -51,12 +58,19 @@ fn every_shader_file_is_embedded() {
         for e in std::fs::read_dir(dir.join(sub)).unwrap().flatten() {
             let p = e.path();
             if p.extension().is_some_and(|x| x == "wgsl") {
-                files.push(if sub.is_empty() { p.file_name().unwrap().to_string_lossy().into_owned() } else { format!("{sub}/{}", p.file_name().unwrap().to_string_lossy()) });
+                files.push(if sub.is_empty() {
+                    p.file_name().unwrap().to_string_lossy().into_owned()
+                } else {
+                    format!("{sub}/{}", p.file_name().unwrap().to_string_lossy())
+                });
             }
         }
     }
     for f in files {
-        assert!(shaders::SOURCES.iter().any(|(p, _)| *p == f), "shaders/{f} is not listed in gpu/src/shaders.rs::SOURCES");
+        assert!(
+            shaders::SOURCES.iter().any(|(p, _)| *p == f),
+            "shaders/{f} is not listed in gpu/src/shaders.rs::SOURCES"
+        );
     }
 }
 
@@ -73,7 +87,11 @@ fn every_stage_lives_under_its_name() {
             assert!(root.join(p).is_file(), "{s}: {p} does not exist");
         }
         // the id is the module path, except where Stage::files documents why not
-        let named = [f.cpu == Some(&*format!("reference/src/{}.rs", s.id())), f.gpu == Some(&*format!("gpu/src/{}.rs", s.id())), f.shader == Some(&*format!("shaders/{}.wgsl", s.id()))];
+        let named = [
+            f.cpu == Some(&*format!("reference/src/{}.rs", s.id())),
+            f.gpu == Some(&*format!("gpu/src/{}.rs", s.id())),
+            f.shader == Some(&*format!("shaders/{}.wgsl", s.id())),
+        ];
         let exceptions = match s {
             Stage::Raycast => [false, true, true],  // the CPU casters are reference/src/accel/
             Stage::Dither => [true, false, false],  // the GPU dithers in the discontinuity chain
@@ -108,8 +126,15 @@ fn bind_groups_come_from_the_shaders_and_keep_their_roles() {
     let scene = layout::scene_group();
     let cache = layout::cache_group();
     assert_eq!(scene.len(), 10, "lib/scene.wgsl: {scene:?}");
-    assert!(scene[..9].iter().all(|b| b.kind == Kind::Storage) && scene[9].kind == Kind::Uniform && scene[9].name == "scene_info");
-    assert_eq!(cache.iter().map(|b| (b.binding, b.name.as_str())).collect::<Vec<_>>(), [(0, "ic_records"), (1, "oct_nodes"), (2, "oct_refs"), (3, "cache_info")]);
+    assert!(
+        scene[..9].iter().all(|b| b.kind == Kind::Storage)
+            && scene[9].kind == Kind::Uniform
+            && scene[9].name == "scene_info"
+    );
+    assert_eq!(
+        cache.iter().map(|b| (b.binding, b.name.as_str())).collect::<Vec<_>>(),
+        [(0, "ic_records"), (1, "oct_nodes"), (2, "oct_refs"), (3, "cache_info")]
+    );
     let mut uses = [0usize; 4];
     for e in shaders::ENTRIES {
         let (m, info) = shaders::analyse(e).unwrap();
@@ -126,7 +151,11 @@ fn bind_groups_come_from_the_shaders_and_keep_their_roles() {
                 match g as u32 {
                     SCENE => assert_eq!(bindings, scene, "{e}:{}: group 0 is the scene's", ep.name),
                     CACHE => assert_eq!(bindings, cache, "{e}:{}: group 2 is the cache's", ep.name),
-                    STAGE | STEP => assert!(bindings.iter().all(|b| !scene.contains(b) && !cache.contains(b)), "{e}:{}: group {g} repeats a scene or cache binding", ep.name),
+                    STAGE | STEP => assert!(
+                        bindings.iter().all(|b| !scene.contains(b) && !cache.contains(b)),
+                        "{e}:{}: group {g} repeats a scene or cache binding",
+                        ep.name
+                    ),
                     _ => unreachable!(),
                 }
             }
@@ -137,6 +166,9 @@ fn bind_groups_come_from_the_shaders_and_keep_their_roles() {
     let (m, info) = shaders::analyse("ic/interpolate.wgsl").unwrap();
     let g = layout::entry_groups(&m, &info, "main").unwrap();
     assert!(g[0].is_empty());
-    assert_eq!(g[1].iter().map(|b| (b.name.as_str(), b.kind)).collect::<Vec<_>>(), [("queries", Kind::Storage), ("results", Kind::StorageRw)]);
+    assert_eq!(
+        g[1].iter().map(|b| (b.name.as_str(), b.kind)).collect::<Vec<_>>(),
+        [("queries", Kind::Storage), ("results", Kind::StorageRw)]
+    );
     assert_eq!(&g[2], cache);
 }

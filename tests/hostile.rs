@@ -31,7 +31,14 @@ fn refused(o: &Output, needles: &[&str]) -> String {
 /// texture `texture` (a PNG).
 fn textured_scene(dir: &Path, name: &str, texture: &str) -> PathBuf {
     std::fs::write(dir.join(format!("{name}.bin")), hand::buffer()).unwrap();
-    image::save_buffer(dir.join(texture), &[200u8, 10, 10, 10, 200, 10, 10, 10, 200, 200, 200, 200], 2, 2, image::ColorType::Rgb8).unwrap();
+    image::save_buffer(
+        dir.join(texture),
+        &[200u8, 10, 10, 10, 200, 10, 10, 10, 200, 200, 200, 200],
+        2,
+        2,
+        image::ColorType::Rgb8,
+    )
+    .unwrap();
     let d = with(|d| {
         d["buffers"][0]["uri"] = json!(format!("{name}.bin"));
         d["images"] = json!([{ "uri": texture }]);
@@ -99,13 +106,21 @@ fn planted_files_never_redirect_an_output() {
         })
         .unwrap();
     }
-    assert!(names[0] != names[1] && names[1] != names[2] && names.iter().all(|n| n.len() >= ".out.svg.tmp-".len() + 16), "{names:?}");
+    assert!(
+        names[0] != names[1] && names[1] != names[2] && names.iter().all(|n| n.len() >= ".out.svg.tmp-".len() + 16),
+        "{names:?}"
+    );
     assert_eq!(std::fs::read_to_string(dir.join("out.svg")).unwrap(), "chart 2");
     irrcache::cli::check_dump_dir(dir).unwrap();
     assert_eq!(std::fs::read_to_string(&victim).unwrap(), "precious", "a planted link was followed");
     // a failed write leaves no temporary behind
     assert!(atomic_write(&dir.join("out.svg"), |_| Err("no".into())).is_err());
-    let left: Vec<String> = std::fs::read_dir(dir).unwrap().flatten().map(|e| e.file_name().to_string_lossy().into_owned()).filter(|n| n.contains(".tmp-")).collect();
+    let left: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".tmp-"))
+        .collect();
     assert!(left.is_empty(), "temporaries left: {left:?}");
 }
 
@@ -120,16 +135,34 @@ fn interrupted_at(syscalls: &str) {
     std::fs::write(dir.join("out.png"), "OLD").unwrap();
     let scene = common::fixture("cornell-box/cornell-box.gltf");
     let o = Command::new("strace")
-        .args(["-f", "-o", "/dev/null", "-e", &format!("inject={syscalls}:signal=SIGTERM:error=EINTR:when=1"), env!("CARGO_BIN_EXE_irrcache"), "render"])
+        .args([
+            "-f",
+            "-o",
+            "/dev/null",
+            "-e",
+            &format!("inject={syscalls}:signal=SIGTERM:error=EINTR:when=1"),
+            env!("CARGO_BIN_EXE_irrcache"),
+            "render",
+        ])
         .arg(&scene)
         .args(["--width", "16", "--spp", "1", "-q", "-o"])
         .arg(dir.join("out.exr"))
         .output()
         .expect("strace runs (scripts/setup.sh installs it)");
-    assert!(o.status.code() == Some(143) || o.status.signal() == Some(15), "{syscalls}: ended {:?}: {}", o.status, stderr(&o));
+    assert!(
+        o.status.code() == Some(143) || o.status.signal() == Some(15),
+        "{syscalls}: ended {:?}: {}",
+        o.status,
+        stderr(&o)
+    );
     assert_eq!(std::fs::read(dir.join("out.exr")).unwrap(), b"OLD", "{syscalls}: the old output changed");
     assert_eq!(std::fs::read(dir.join("out.png")).unwrap(), b"OLD");
-    let left: Vec<String> = std::fs::read_dir(dir).unwrap().flatten().map(|e| e.file_name().to_string_lossy().into_owned()).filter(|n| n != "out.exr" && n != "out.png").collect();
+    let left: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n != "out.exr" && n != "out.png")
+        .collect();
     assert!(left.is_empty(), "{syscalls}: left behind {left:?}");
 }
 
@@ -178,19 +211,52 @@ fn decoders_are_bounded_before_they_allocate() {
     let scene = textured_scene(dir, "bomb", "tex.png");
     // a texture declaring 23,170² grey pixels, and one of 12,000² RGB under --max-memory 256M
     std::fs::write(dir.join("tex.png"), png_claiming(23_170, 23_170, 0)).unwrap();
-    refused(&irrcache().args(["--max-memory", "256M", "render"]).arg(&scene).args(["--width", "8", "--spp", "1", "-q", "-o"]).arg(dir.join("a.exr")).output().unwrap(), &["tex.png", "23170x23170", "16384"]);
+    refused(
+        &irrcache()
+            .args(["--max-memory", "256M", "render"])
+            .arg(&scene)
+            .args(["--width", "8", "--spp", "1", "-q", "-o"])
+            .arg(dir.join("a.exr"))
+            .output()
+            .unwrap(),
+        &["tex.png", "23170x23170", "16384"],
+    );
     std::fs::write(dir.join("tex.png"), png_claiming(12_000, 12_000, 2)).unwrap();
-    refused(&irrcache().args(["--max-memory", "256M", "render"]).arg(&scene).args(["--width", "8", "--spp", "1", "-q", "-o"]).arg(dir.join("a.exr")).output().unwrap(), &["tex.png", "12000x12000", "memory limit"]);
+    refused(
+        &irrcache()
+            .args(["--max-memory", "256M", "render"])
+            .arg(&scene)
+            .args(["--width", "8", "--spp", "1", "-q", "-o"])
+            .arg(dir.join("a.exr"))
+            .output()
+            .unwrap(),
+        &["tex.png", "12000x12000", "memory limit"],
+    );
     // a buffer file far larger than its byteLength (sparse): only the declared bytes are read
     image::save_buffer(dir.join("tex.png"), &[9u8; 12], 2, 2, image::ColorType::Rgb8).unwrap();
     std::fs::OpenOptions::new().write(true).open(dir.join("bomb.bin")).unwrap().set_len(2 << 30).unwrap();
-    let o = irrcache().args(["--max-memory", "64M", "render"]).arg(&scene).args(["--width", "8", "--spp", "1", "-q", "-o"]).arg(dir.join("b.exr")).output().unwrap();
+    let o = irrcache()
+        .args(["--max-memory", "64M", "render"])
+        .arg(&scene)
+        .args(["--width", "8", "--spp", "1", "-q", "-o"])
+        .arg(dir.join("b.exr"))
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     // a tile whose frame claims 100,000² pixels
     let img = irrcache::reference::image::Image::new(1, 1);
-    let tile = irrcache::reference::image::TileInfo { x0: 0, y0: 0, frame_width: 100_000, frame_height: 100_000, settings: "{}".into() };
+    let tile = irrcache::reference::image::TileInfo {
+        x0: 0,
+        y0: 0,
+        frame_width: 100_000,
+        frame_height: 100_000,
+        settings: "{}".into(),
+    };
     img.write_exr_tile(&dir.join("tile.exr"), &tile).unwrap();
-    refused(&irrcache().args(["merge", "-q", "-o"]).arg(dir.join("m.exr")).arg(dir.join("tile.exr")).output().unwrap(), &["100000x100000"]);
+    refused(
+        &irrcache().args(["merge", "-q", "-o"]).arg(dir.join("m.exr")).arg(dir.join("tile.exr")).output().unwrap(),
+        &["100000x100000"],
+    );
 }
 
 #[test]
@@ -213,7 +279,17 @@ fn caches_that_would_cover_everything_or_exhaust_memory_are_refused() {
         ic_file::save(&p, &c, scene.hash).unwrap();
         p
     };
-    let run = |cache: &Path, mem: &str| irrcache().args(["--max-memory", mem, "render"]).arg(&scene_path).args(["--method", "ic", "--width", "8", "--spp", "1", "-q", "--ic-load"]).arg(cache).arg("-o").arg(t.path().join("x.exr")).output().unwrap();
+    let run = |cache: &Path, mem: &str| {
+        irrcache()
+            .args(["--max-memory", mem, "render"])
+            .arg(&scene_path)
+            .args(["--method", "ic", "--width", "8", "--spp", "1", "-q", "--ic-load"])
+            .arg(cache)
+            .arg("-o")
+            .arg(t.path().join("x.exr"))
+            .output()
+            .unwrap()
+    };
     refused(&run(&write("inf.irc", vec![record(1e30, f32::INFINITY)]), "1G"), &["r_max"]);
     refused(&run(&write("huge.irc", vec![record(1e30, 1e30)]), "1G"), &["larger than the scene"]);
     refused(&run(&write("many.irc", vec![record(0.01, 0.02); 300_000]), "64M"), &["300000 records", "memory limit"]);
@@ -225,38 +301,78 @@ fn flags_environment_and_content_that_used_to_panic_end_in_one_line() {
     let t = tempfile::tempdir().unwrap();
     let o = |name: &str| t.path().join(name);
     // a progress interval no Duration can hold: the default interval instead
-    let r = irrcache().env("IRRCACHE_PROGRESS_INTERVAL", "1e20").args(["render", "--width", "8", "--spp", "1", "-o"]).arg(o("p.exr")).output().unwrap();
+    let r = irrcache()
+        .env("IRRCACHE_PROGRESS_INTERVAL", "1e20")
+        .args(["render", "--width", "8", "--spp", "1", "-o"])
+        .arg(o("p.exr"))
+        .output()
+        .unwrap();
     assert!(r.status.success(), "{}", stderr(&r));
     // more threads than the address space holds: an error naming --threads
-    let sh = format!("ulimit -v 4000000; exec {} --threads 4096 render --width 8 --spp 1 -q -o {}", env!("CARGO_BIN_EXE_irrcache"), o("t.exr").display());
+    let sh = format!(
+        "ulimit -v 4000000; exec {} --threads 4096 render --width 8 --spp 1 -q -o {}",
+        env!("CARGO_BIN_EXE_irrcache"),
+        o("t.exr").display()
+    );
     refused(&Command::new("bash").args(["-c", &sh]).output().unwrap(), &["--threads"]);
     // argument errors: one line, exit 1
     refused(&irrcache().args(["render", "--widht", "8"]).output().unwrap(), &["--widht"]);
     // --min-spp bounds --accuracy only: a long --time with --max-spp 1 renders
-    let r = irrcache().args(["render", "--width", "8", "--time", "1e7", "--max-spp", "1", "-q", "-o"]).arg(o("m.exr")).output().unwrap();
+    let r = irrcache()
+        .args(["render", "--width", "8", "--time", "1e7", "--max-spp", "1", "-q", "-o"])
+        .arg(o("m.exr"))
+        .output()
+        .unwrap();
     assert!(r.status.success(), "{}", stderr(&r));
     // a percent escape whose second digit starts a UTF-8 character
     let d = with(|d| d["buffers"][0]["uri"] = json!("x%aé.bin"));
     std::fs::write(o("pct.gltf"), d.to_string()).unwrap();
-    refused(&irrcache().args(["render"]).arg(o("pct.gltf")).args(["--width", "8", "--spp", "1", "-q", "-o"]).arg(o("q.exr")).output().unwrap(), &["x%a"]);
+    refused(
+        &irrcache()
+            .args(["render"])
+            .arg(o("pct.gltf"))
+            .args(["--width", "8", "--spp", "1", "-q", "-o"])
+            .arg(o("q.exr"))
+            .output()
+            .unwrap(),
+        &["x%a"],
+    );
 }
 
 #[test]
 fn text_from_inputs_reaches_the_terminal_escaped() {
     let t = tempfile::tempdir().unwrap();
     let dir = t.path();
-    let no_control = |e: &str| assert!(!e.trim_end().chars().any(|c| c.is_control()), "a control character reached the terminal: {e:?}");
+    let no_control = |e: &str| {
+        assert!(!e.trim_end().chars().any(|c| c.is_control()), "a control character reached the terminal: {e:?}")
+    };
     // the scene argument
-    let r = irrcache().args(["render", "\u{1b}]0;pwned\u{7}.gltf", "--width", "8", "-q", "-o"]).arg(dir.join("a.exr")).output().unwrap();
+    let r = irrcache()
+        .args(["render", "\u{1b}]0;pwned\u{7}.gltf", "--width", "8", "-q", "-o"])
+        .arg(dir.join("a.exr"))
+        .output()
+        .unwrap();
     no_control(&refused(&r, &["pwned"]));
     // a URI that decodes to an escape sequence and a newline
     let d = with(|d| d["buffers"][0]["uri"] = json!("%1b[31mred%0airrcache: forged.bin"));
     std::fs::write(dir.join("uri.gltf"), d.to_string()).unwrap();
-    let r = irrcache().arg("render").arg(dir.join("uri.gltf")).args(["--width", "8", "-q", "-o"]).arg(dir.join("b.exr")).output().unwrap();
+    let r = irrcache()
+        .arg("render")
+        .arg(dir.join("uri.gltf"))
+        .args(["--width", "8", "-q", "-o"])
+        .arg(dir.join("b.exr"))
+        .output()
+        .unwrap();
     no_control(&refused(&r, &["red"]));
     // camera names, listed when the asked one is missing
     let d = with(|d| d["nodes"][1]["name"] = json!("cam\u{1b}[2K\rirrcache: forged"));
     std::fs::write(dir.join("cam.gltf"), d.to_string()).unwrap();
-    let r = irrcache().arg("render").arg(dir.join("cam.gltf")).args(["--camera", "nope", "--width", "8", "-q", "-o"]).arg(dir.join("c.exr")).output().unwrap();
+    let r = irrcache()
+        .arg("render")
+        .arg(dir.join("cam.gltf"))
+        .args(["--camera", "nope", "--width", "8", "-q", "-o"])
+        .arg(dir.join("c.exr"))
+        .output()
+        .unwrap();
     no_control(&refused(&r, &["nope"]));
 }

@@ -85,7 +85,10 @@ fn validity_clamping_keeps_directional_neighbours_and_never_grows() {
             let d = (r.p() - recs[i].p()).length();
             if j != i && d < far && !nb.iter().any(|x| x.0 as usize == j) {
                 let dir = (r.p() - recs[i].p()) / d;
-                let blocked = nb.iter().filter(|x| x.1 <= d).any(|x| dir.dot((recs[x.0 as usize].p() - recs[i].p()).normalize()) >= cos_max - 1e-6);
+                let blocked = nb
+                    .iter()
+                    .filter(|x| x.1 <= d)
+                    .any(|x| dir.dot((recs[x.0 as usize].p() - recs[i].p()).normalize()) >= cos_max - 1e-6);
                 assert!(blocked, "record {i}: neighbour {j} at {d} was skipped without a reason");
             }
         }
@@ -110,7 +113,9 @@ fn neighbour_clamping_is_the_triangle_inequality_fixed_point() {
             assert!(nc[i] <= nc[j] + d + 1e-5, "R_{i} = {} > R_{j} + d = {}", nc[i], nc[j] + d);
         }
         // and it is the tightest such radius: attained by some record (itself or a neighbour)
-        let best = (0..recs.len()).map(|j| recs[j].r_unclamped + (recs[i].p() - recs[j].p()).length()).fold(f32::INFINITY, f32::min);
+        let best = (0..recs.len())
+            .map(|j| recs[j].r_unclamped + (recs[i].p() - recs[j].p()).length())
+            .fold(f32::INFINITY, f32::min);
         assert!((nc[i] - best).abs() < 1e-5);
     }
 }
@@ -141,7 +146,9 @@ fn octree_lookup_finds_exactly_the_records_whose_support_contains_the_point() {
         found.sort();
         found.dedup();
         assert_eq!(found.len(), n_found, "query {q}: a record was visited twice");
-        let brute: Vec<u32> = (0..recs.len() as u32).filter(|&i| (recs[i as usize].p() - p).length() <= recs[i as usize].support(kappa)).collect();
+        let brute: Vec<u32> = (0..recs.len() as u32)
+            .filter(|&i| (recs[i as usize].p() - p).length() <= recs[i as usize].support(kappa))
+            .collect();
         assert_eq!(found, brute, "query {q} at {p}");
     }
 }
@@ -206,16 +213,30 @@ fn furnace_record_has_the_indirect_series_and_stops_at_its_accuracy() {
     // independent streams at the hemisphere paths' first vertex, then the stratified ones (the default)
     let mut samples = [[0u32; 3]; 2];
     for (si, stratified) in [false, true].into_iter().enumerate() {
-        let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams { stratified, ..PtParams::default() }, cache: None };
+        let ctx = PtContext {
+            scene: &s,
+            lights: &l,
+            caster: c.as_ref(),
+            params: PtParams { stratified, ..PtParams::default() },
+            cache: None,
+        };
         let mut prev_samples = 0;
         for (ai, acc) in [0.1f32, 0.01, 0.002].into_iter().enumerate() {
             let params = IcParams { accuracy: acc, initial_rays: 1024, max_round_rays: 16384, ..Default::default() };
-            let mut recs = vec![IcRecord::new(Vec3::new(0.2, -1.0, 0.1), Vec3::Y, 0.01, 1.0), IcRecord::new(Vec3::new(-0.5, 0.3, 1.0), -Vec3::Z, 0.01, 1.0)];
+            let mut recs = vec![
+                IcRecord::new(Vec3::new(0.2, -1.0, 0.1), Vec3::Y, 0.01, 1.0),
+                IcRecord::new(Vec3::new(-0.5, 0.3, 1.0), -Vec3::Z, 0.01, 1.0),
+            ];
             let st = evaluate(&mut recs, 0, &ctx, &params, Content::Indirect, None);
             for r in &recs {
                 let rel = ((r.irradiance() - want) / want).abs().max_element();
                 // the odd/even estimate is ≈0.8 σ_rel; allow 5 of them (plus 1 % for the cut series' rounding)
-                assert!(rel < 5.0 * r.error.max(acc) + 0.01, "stratified {stratified}, accuracy {acc}: {:?} vs {want} (err {})", r.e, r.error);
+                assert!(
+                    rel < 5.0 * r.error.max(acc) + 0.01,
+                    "stratified {stratified}, accuracy {acc}: {:?} vs {want} (err {})",
+                    r.e,
+                    r.error
+                );
                 assert!(r.error <= acc || r.samples == 1024 + 4096 + 16384, "stopped early without converging");
             }
             assert!(st.mean_samples_per_record as u32 >= prev_samples, "a tighter accuracy must not take fewer rays");
@@ -239,7 +260,14 @@ fn harmonic_mean_distance_in_a_closed_box_matches_a_direct_computation() {
     let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
     let p = Vec3::new(0.3, -1.0, -0.2);
     let mut recs = vec![IcRecord::new(p, Vec3::Y, 0.01, 10.0)];
-    evaluate(&mut recs, 0, &ctx, &IcParams { accuracy: 0.0, initial_rays: 1024, max_round_rays: 4096, ..Default::default() }, Content::Indirect, None);
+    evaluate(
+        &mut recs,
+        0,
+        &ctx,
+        &IcParams { accuracy: 0.0, initial_rays: 1024, max_round_rays: 4096, ..Default::default() },
+        Content::Indirect,
+        None,
+    );
     // direct: E[1/d] over the cosine-weighted hemisphere restricted to θ < 80°, by midpoint quadrature on (sin²θ, φ)
     let caster = accel::build(&s, CasterKind::Brute).unwrap();
     let (nu, nv) = (200, 400);
@@ -261,7 +289,10 @@ fn harmonic_mean_distance_in_a_closed_box_matches_a_direct_computation() {
     }
     let hmd = (cnt / inv) as f32;
     assert!((recs[0].hmd - hmd).abs() < 0.02 * hmd, "hmd {} vs direct {hmd}", recs[0].hmd);
-    assert!((recs[0].r_unclamped - IcParams::default().radius_scale * hmd).abs() < 0.03 * hmd || recs[0].r_unclamped < hmd, "radius follows the HMD (or a gradient limit)");
+    assert!(
+        (recs[0].r_unclamped - IcParams::default().radius_scale * hmd).abs() < 0.03 * hmd || recs[0].r_unclamped < hmd,
+        "radius follows the HMD (or a gradient limit)"
+    );
 }
 
 #[test]
@@ -274,7 +305,9 @@ fn nee_alone_at_the_last_vertex_keeps_the_expectation_with_fewer_rays() {
     // counted) with MIS at the last vertex and with NEE alone there (PathStart::nee_only_last): the same mean,
     // fewer closest hits — except in the furnace, whose every vertex is near an emitter (Lights::nee_alone_ok),
     // where NEE alone would be heavy-tailed and MIS is kept
-    for (file, saves) in [("stability/skylight.gltf", true), ("cornell-box/cornell-box.gltf", true), ("analytic/furnace.gltf", false)] {
+    for (file, saves) in
+        [("stability/skylight.gltf", true), ("cornell-box/cornell-box.gltf", true), ("analytic/furnace.gltf", false)]
+    {
         let mut s = common::load(file);
         if file.contains("skylight") {
             s.environment = Vec3::new(0.3, 0.4, 0.6); // sun and sky
@@ -288,7 +321,14 @@ fn nee_alone_at_the_last_vertex_keeps_the_expectation_with_fewer_rays() {
         let n = if sh.ng.dot(cray.dir) > 0.0 { -sh.ng } else { sh.ng };
         let (frame, o) = (Frame::new(n), offset_ray_origin(sh.p, n));
         let run = |nee_only_last: bool| {
-            let start = PathStart { diffuse_bounces: 1, count_first_emission: false, count_first_environment: false, pixel: None, nee_only_last, stratified: false };
+            let start = PathStart {
+                diffuse_bounces: 1,
+                count_first_emission: false,
+                count_first_environment: false,
+                pixel: None,
+                nee_only_last,
+                stratified: false,
+            };
             let mut cn = Counters::default();
             let (mut sum, mut sq) = (0.0f64, 0.0f64);
             let m = 40_000u32;
@@ -305,7 +345,11 @@ fn nee_alone_at_the_last_vertex_keeps_the_expectation_with_fewer_rays() {
         };
         let ((ma, va, ca), (mb, vb, cb)) = (run(false), run(true));
         let z = (ma - mb) / (va + vb).sqrt().max(1e-30);
-        eprintln!("{file}: MIS {ma:.5} ± {:.5} ({ca} closest), NEE alone {mb:.5} ± {:.5} ({cb} closest), z {z:.2}", va.sqrt(), vb.sqrt());
+        eprintln!(
+            "{file}: MIS {ma:.5} ± {:.5} ({ca} closest), NEE alone {mb:.5} ± {:.5} ({cb} closest), z {z:.2}",
+            va.sqrt(),
+            vb.sqrt()
+        );
         assert!(ma > 0.0 && z.abs() < 4.0, "{file}: the means differ: {ma} vs {mb} (z {z:.1})");
         if saves {
             // (under the sky the BSDF ray's share is large; the Cornell box's small light leaves the MIS weights at 1
@@ -313,14 +357,22 @@ fn nee_alone_at_the_last_vertex_keeps_the_expectation_with_fewer_rays() {
             assert!(ma != mb || file.contains("cornell"), "{file}: NEE alone changed nothing");
             assert!((cb as f64) < 0.95 * ca as f64, "{file}: no closest-hit ray saved: {cb} vs {ca}");
         } else {
-            assert_eq!((ma, ca), (mb, cb), "{file}: every vertex is near an emitter: MIS throughout, sample for sample");
+            assert_eq!(
+                (ma, ca),
+                (mb, cb),
+                "{file}: every vertex is near an emitter: MIS throughout, sample for sample"
+            );
         }
     }
     // the rule itself: no area light, or more than NEE_ALONE_RADII bounding radii from the emitters
     let s = common::load("cornell-box/cornell-box.gltf");
     let l = Lights::new(&s);
     let (centre, r) = l.area_bound.expect("the Cornell box has an area light");
-    assert!(!l.nee_alone_ok(centre) && l.nee_alone_ok(centre + Vec3::X * (3.01 * r)) && !l.nee_alone_ok(centre + Vec3::X * (2.99 * r)));
+    assert!(
+        !l.nee_alone_ok(centre)
+            && l.nee_alone_ok(centre + Vec3::X * (3.01 * r))
+            && !l.nee_alone_ok(centre + Vec3::X * (2.99 * r))
+    );
     assert!(Lights::new(&common::load("stability/skylight.gltf")).area_bound.is_none());
 }
 
@@ -350,14 +402,22 @@ fn a_sharp_glossy_last_vertex_keeps_its_bsdf_ray() {
         }
     }
     let closest = |ray: Ray, nee_only_last: bool| {
-        let start = PathStart { diffuse_bounces: ctx.params.max_diffuse_bounces, count_first_emission: true, count_first_environment: true, pixel: None, nee_only_last, stratified: false };
+        let start = PathStart {
+            diffuse_bounces: ctx.params.max_diffuse_bounces,
+            count_first_emission: true,
+            count_first_environment: true,
+            pixel: None,
+            nee_only_last,
+            stratified: false,
+        };
         let mut cn = Counters::default();
         for i in 0..256 {
             ctx.trace(ray, Rng::new(3, 0, i), &mut cn, start);
         }
         cn.closest
     };
-    let (g, m) = (glossy.expect("the fixture has a glossy floor"), matte.expect("and a matte surface far from its light"));
+    let (g, m) =
+        (glossy.expect("the fixture has a glossy floor"), matte.expect("and a matte surface far from its light"));
     assert_eq!(closest(g, true), closest(g, false), "the sharp glossy vertex traces its BSDF ray");
     assert!(closest(m, true) < closest(m, false), "the Lambertian vertex far from the light does not");
 }
@@ -376,14 +436,27 @@ fn the_translational_gradient_extrapolates_only_when_asked() {
     let p = Vec3::new(0.2, 0.0, 0.0);
     // (the default extrapolates, with the gradient scaled by translational_scale)
     assert!(IcParams::default().translational_extrapolation);
-    for (trans, scale, want) in [(false, 1.0f32, 1.0f32), (true, 1.0, 1.2), (true, 0.5, 1.1), (true, IcParams::default().translational_scale, 1.14)] {
+    for (trans, scale, want) in [
+        (false, 1.0f32, 1.0f32),
+        (true, 1.0, 1.2),
+        (true, 0.5, 1.1),
+        (true, IcParams::default().translational_scale, 1.14),
+    ] {
         let params = IcParams { translational_extrapolation: trans, translational_scale: scale, ..Default::default() };
         let oct = Octree::build(&recs, params.kappa);
         let l = interpolate(&oct, &recs, p, Vec3::Y, &params);
         assert!(l.hit(&params));
-        assert!((l.e - Vec3::splat(want)).abs().max_element() < 1e-5, "translational {trans} × {scale}: {} (want {want})", l.e);
+        assert!(
+            (l.e - Vec3::splat(want)).abs().max_element() < 1e-5,
+            "translational {trans} × {scale}: {} (want {want})",
+            l.e
+        );
         let (_, g) = irrcache::reference::ic::interpolate::interpolate_with_gradient(&oct, &recs, p, Vec3::Y, &params);
-        assert_eq!(g[0].x, if trans { scale } else { 0.0 }, "ic/primary reuses the translational gradient (scaled) only with its extrapolation");
+        assert_eq!(
+            g[0].x,
+            if trans { scale } else { 0.0 },
+            "ic/primary reuses the translational gradient (scaled) only with its extrapolation"
+        );
     }
     // the rotational gradient applies either way: a normal tilted towards +x, (nᵢ × n) along −z
     let params = IcParams::default();
@@ -404,15 +477,33 @@ fn gradients_predict_finite_differences() {
     let ang = 0.15f32;
     let nrot = Vec3::new(ang.sin(), ang.cos(), 0.0); // rotated towards +x, the light's side
     let nrot_m = Vec3::new(-ang.sin(), ang.cos(), 0.0);
-    let at = [(p, Vec3::Y), (p + Vec3::X * h, Vec3::Y), (p - Vec3::X * h, Vec3::Y), (p + Vec3::Z * h, Vec3::Y), (p, nrot), (p, nrot_m)];
+    let at = [
+        (p, Vec3::Y),
+        (p + Vec3::X * h, Vec3::Y),
+        (p - Vec3::X * h, Vec3::Y),
+        (p + Vec3::Z * h, Vec3::Y),
+        (p, nrot),
+        (p, nrot_m),
+    ];
     let mut recs: Vec<IcRecord> = at.iter().map(|&(q, n)| IcRecord::new(q, n, 0.01, 1.0)).collect();
-    evaluate(&mut recs, 0, &ctx, &IcParams { accuracy: 0.0, initial_rays: 1024, max_round_rays: 65536, ..Default::default() }, Content::Total, None);
+    evaluate(
+        &mut recs,
+        0,
+        &ctx,
+        &IcParams { accuracy: 0.0, initial_rays: 1024, max_round_rays: 65536, ..Default::default() },
+        Content::Total,
+        None,
+    );
     let es: Vec<f32> = recs.iter().map(|r| r.irradiance().y).collect();
     let (gt, gr) = (recs[0].grad_t[1], recs[0].grad_r[1]);
     let e = |i: usize| es[i];
     let fd_x = (e(1) - e(2)) / (2.0 * h);
     assert!(fd_x > 0.0, "the light is towards +x: {fd_x}");
-    assert!((gt[0] - fd_x).abs() < 0.25 * fd_x.abs(), "translational ∂E/∂x: gradient {} vs finite difference {fd_x}", gt[0]);
+    assert!(
+        (gt[0] - fd_x).abs() < 0.25 * fd_x.abs(),
+        "translational ∂E/∂x: gradient {} vs finite difference {fd_x}",
+        gt[0]
+    );
     // by symmetry of the light about z = 0 the z-derivative vanishes
     let fd_z = (e(3) - e(0)) / h;
     assert!(gt[2].abs() < 0.2 * fd_x.abs() && fd_z.abs() < 0.2 * fd_x.abs(), "∂E/∂z: {} / {fd_z}", gt[2]);
@@ -420,7 +511,12 @@ fn gradients_predict_finite_differences() {
     // E ∝ cos(θ_light − θ), θ_light ≈ 25°) cancels
     let fd_rot = (e(4) - e(5)) / 2.0;
     let pred = Vec3::Y.cross(nrot).dot(Vec3::new(gr[0], gr[1], gr[2]));
-    eprintln!("E {} dE/dx fd {fd_x} grad {}; dz fd {fd_z} grad {}; rotation fd {fd_rot} predicted {pred}", e(0), gt[0], gt[2]);
+    eprintln!(
+        "E {} dE/dx fd {fd_x} grad {}; dz fd {fd_z} grad {}; rotation fd {fd_rot} predicted {pred}",
+        e(0),
+        gt[0],
+        gt[2]
+    );
     assert!(fd_rot > 0.0 && (pred - fd_rot).abs() < 0.15 * fd_rot, "rotation: predicted {pred} vs {fd_rot}");
 }
 
@@ -453,7 +549,13 @@ fn batch_insertion_on_the_cornell_box() {
     assert!(st1.records > 100 && st2.records > 100);
     cache.octree.validate(cache.records.len()).unwrap();
     for (i, r) in cache.records.iter().enumerate() {
-        assert!(r.radius >= r.r_min && r.radius <= r.r_max, "record {i}: radius {} outside [{}, {}]", r.radius, r.r_min, r.r_max);
+        assert!(
+            r.radius >= r.r_min && r.radius <= r.r_max,
+            "record {i}: radius {} outside [{}, {}]",
+            r.radius,
+            r.r_min,
+            r.r_max
+        );
         assert!(r.e.iter().all(|v| v.is_finite() && *v >= 0.0));
         if i < before.len() {
             assert!(r.r_unclamped <= before[i], "the second batch may only lower old radii (neighbour clamping)");
@@ -463,9 +565,12 @@ fn batch_insertion_on_the_cornell_box() {
     }
     assert!(st1.validity_clamped + st2.validity_clamped > 0, "a dense batch must clamp some radii");
     // the first batch sets the build's error floor, later batches use it
-    assert!(st1.evaluate.floor > 0.0 && cache.eval_floor == Some(st1.evaluate.floor) && st2.evaluate.floor == st1.evaluate.floor);
+    assert!(
+        st1.evaluate.floor > 0.0
+            && cache.eval_floor == Some(st1.evaluate.floor)
+            && st2.evaluate.floor == st1.evaluate.floor
+    );
 }
-
 
 #[test]
 fn the_error_floor_stops_dim_records_sooner() {
@@ -492,11 +597,28 @@ fn the_error_floor_stops_dim_records_sooner() {
         assert!(f.error <= base.accuracy || f.samples >= 8192, "floored: error {} after {} rays", f.error, f.samples);
     }
     // dim records (below half the mean) get fewer rays with the floor; bright ones (above twice the mean) the same
-    let (dim, bright): (Vec<usize>, Vec<usize>) = ((0..plain.len()).filter(|&i| lum(&plain[i]) < 0.5 * mean).collect(), (0..plain.len()).filter(|&i| lum(&plain[i]) > 2.0 * mean).collect());
+    let (dim, bright): (Vec<usize>, Vec<usize>) = (
+        (0..plain.len()).filter(|&i| lum(&plain[i]) < 0.5 * mean).collect(),
+        (0..plain.len()).filter(|&i| lum(&plain[i]) > 2.0 * mean).collect(),
+    );
     let rays = |v: &[IcRecord], ids: &[usize]| ids.iter().map(|&i| v[i].samples as u64).sum::<u64>();
-    eprintln!("{} dim records: {} rays plain, {} with the floor; {} bright: {} / {}", dim.len(), rays(&plain, &dim), rays(&floored, &dim), bright.len(), rays(&plain, &bright), rays(&floored, &bright));
-    assert!(dim.len() >= 5 && rays(&floored, &dim) * 10 < rays(&plain, &dim) * 7, "the floor must cut the dim records' rays by 30 %");
-    assert!(!bright.is_empty() && rays(&floored, &bright) == rays(&plain, &bright), "bright records keep the relative test");
+    eprintln!(
+        "{} dim records: {} rays plain, {} with the floor; {} bright: {} / {}",
+        dim.len(),
+        rays(&plain, &dim),
+        rays(&floored, &dim),
+        bright.len(),
+        rays(&plain, &bright),
+        rays(&floored, &bright)
+    );
+    assert!(
+        dim.len() >= 5 && rays(&floored, &dim) * 10 < rays(&plain, &dim) * 7,
+        "the floor must cut the dim records' rays by 30 %"
+    );
+    assert!(
+        !bright.is_empty() && rays(&floored, &bright) == rays(&plain, &bright),
+        "bright records keep the relative test"
+    );
 }
 
 #[test]
@@ -505,10 +627,25 @@ fn rounds_grow_by_the_growth_factor_up_to_the_largest_round() {
     let (c, l) = ctx_parts(&s);
     let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
     let batch = common::cornell_records(&s, c.as_ref(), 8, 7);
-    for (growth, want) in [(2u32, vec![256u32, 512, 1024, 2048, 4096]), (4, vec![256, 1024, 4096]), (8, vec![256, 2048, 4096])] {
+    for (growth, want) in
+        [(2u32, vec![256u32, 512, 1024, 2048, 4096]), (4, vec![256, 1024, 4096]), (8, vec![256, 2048, 4096])]
+    {
         let mut b = batch.clone();
         // accuracy 0: every record runs every round
-        let st = evaluate(&mut b, 0, &ctx, &IcParams { accuracy: 0.0, initial_rays: 256, max_round_rays: 4096, round_growth: growth, ..Default::default() }, Content::Indirect, None);
+        let st = evaluate(
+            &mut b,
+            0,
+            &ctx,
+            &IcParams {
+                accuracy: 0.0,
+                initial_rays: 256,
+                max_round_rays: 4096,
+                round_growth: growth,
+                ..Default::default()
+            },
+            Content::Indirect,
+            None,
+        );
         let got: Vec<u32> = st.rounds.iter().map(|r| r.rays_per_record).collect();
         assert_eq!(got, want, "growth {growth}");
         assert!(b.iter().all(|r| r.samples == want.iter().sum::<u32>()));
@@ -537,7 +674,11 @@ fn the_translational_scale_is_fitted_to_the_records() {
         cache.insert_evaluated(recs[..200].to_vec());
         cache.insert_evaluated(recs[200..].to_vec());
         assert!(cache.gradient_fit.pairs > 1000, "{} pairs", cache.gradient_fit.pairs);
-        assert_eq!(cache.params.translational_scale, IcParams::default().translational_scale, "insertion only sums the fit");
+        assert_eq!(
+            cache.params.translational_scale,
+            IcParams::default().translational_scale,
+            "insertion only sums the fit"
+        );
         cache.apply_gradient_fit();
         let s = cache.params.translational_scale;
         assert!((s - want).abs() < 1e-3, "gradients ×{k}: fitted {s}, want {want}");
@@ -555,7 +696,8 @@ fn the_translational_scale_is_fitted_to_the_records() {
     cache.insert_evaluated(flat);
     cache.apply_gradient_fit();
     assert_eq!(cache.params.translational_scale, IcParams::default().translational_scale);
-    let mut fixed = IrradianceCache::new(IcParams { translational_fit: false, translational_scale: 0.3, ..Default::default() });
+    let mut fixed =
+        IrradianceCache::new(IcParams { translational_fit: false, translational_scale: 0.3, ..Default::default() });
     fixed.insert_evaluated(grid(2.0));
     fixed.apply_gradient_fit();
     assert_eq!((fixed.params.translational_scale, fixed.gradient_fit.pairs), (0.3, 0));
@@ -587,7 +729,8 @@ fn the_weight_early_outs_change_no_weight() {
                 let t = uniform_sphere(g.next_2d());
                 let tangent = (t - r.n() * t.dot(r.n())).normalize_or_zero();
                 let p = r.p() + tangent * d * g.next_f32().sqrt() + r.n() * (0.01 * d * (g.next_f32() - 0.5));
-                let c = 1.0 - (SQRT_1_MINUS_COS10 * SQRT_1_MINUS_COS10) / (kappa * kappa) * (0.98 + 0.04 * g.next_f32());
+                let c =
+                    1.0 - (SQRT_1_MINUS_COS10 * SQRT_1_MINUS_COS10) / (kappa * kappa) * (0.98 + 0.04 * g.next_f32());
                 let n = (r.n() * c.max(-1.0) + tangent.cross(r.n()) * (1.0 - c * c).max(0.0).sqrt()).normalize();
                 let (a, b) = (weight(r, p, n, kappa), plain(r, p, n, kappa));
                 assert_eq!(a.to_bits(), b.to_bits(), "κ {kappa}, record {i}, query {q}: {a} vs {b}");

@@ -1,17 +1,17 @@
 //! The multipass cache construction and the IC final render (reference/src/ic/build.rs, pt.rs with a cache).
 mod common;
+use irrcache::reference::ic::View;
 use irrcache::reference::{
     accel::{self, CasterKind},
     gbuffer::gbuffer,
     ic::build::{create_ic, BuildParams},
-    ic::primary::{final_render, FinalParams},
     ic::discontinuity::{blend, geometry_pyramid},
+    ic::primary::{final_render, FinalParams},
     image::Image,
     lights::Lights,
     metrics,
     pt::{self, Budget, PtContext, PtParams},
 };
-use irrcache::reference::ic::View;
 use std::process::Command;
 
 #[test]
@@ -42,7 +42,12 @@ fn cornell_ic_matches_the_converged_reference() {
     }
     assert!(psnr >= 40.0, "IC vs converged reference: {psnr:.2} dB");
     assert!(out.stats.ic_lookups > 0 && miss_rate < 0.02, "miss rate {miss_rate}");
-    assert!(out.stats.ic_reused > 10 * out.stats.ic_lookups, "ic/primary serves most cached vertices: {} reused, {} lookups", out.stats.ic_reused, out.stats.ic_lookups);
+    assert!(
+        out.stats.ic_reused > 10 * out.stats.ic_lookups,
+        "ic/primary serves most cached vertices: {} reused, {} lookups",
+        out.stats.ic_reused,
+        out.stats.ic_lookups
+    );
 }
 
 #[test]
@@ -89,18 +94,40 @@ fn without_indirect_light_ic_equals_pt() {
         let pt_img = pt::render(&ctx, &cam, 16, 16, Budget::Spp(16), &());
         // (a cache that leaves the sky out: the sky-holding one is a_cache_holding_the_sky_renders_…)
         let ic = irrcache::reference::ic::IcParams { cache_environment: false, ..Default::default() };
-        let (cache, _, _) = create_ic(&ctx, View::new(&cam, 16, 16), &BuildParams { max_passes: 2, ic, ..Default::default() }, None, &());
+        let (cache, _, _) = create_ic(
+            &ctx,
+            View::new(&cam, 16, 16),
+            &BuildParams { max_passes: 2, ic, ..Default::default() },
+            None,
+            &(),
+        );
         assert!(cache.records.iter().all(|r| r.e == [0.0; 3]), "{f}: a plane alone has no indirect light");
         // one light sample: with an all-zero cache the IC final render is the path tracer in expectation; under
         // the sun alone sample for sample (a delta light's NEE weight is 1 either way), while under the sky its
         // cached vertices take the sky from NEE alone (PtContext::final_nee_only_last) where the path tracer
         // weighs NEE against the BSDF ray
-        let ic_img = final_render(&ctx, &cache, FinalParams { primary: true, light_samples: 1 }, View::new(&cam, 16, 16), Budget::Spp(16), &());
+        let ic_img = final_render(
+            &ctx,
+            &cache,
+            FinalParams { primary: true, light_samples: 1 },
+            View::new(&cam, 16, 16),
+            Budget::Spp(16),
+            &(),
+        );
         let pass = metrics::z_test_pass_fraction(&ic_img.image, &ic_img.variance, &pt_img.image, &pt_img.variance, 4.0);
-        let md = ic_img.image.data.iter().zip(&pt_img.image.data).map(|(a, b)| ((*a - *b).abs() / b.max(irrcache::reference::glam::Vec3::splat(1e-6))).max_element()).fold(0.0f32, f32::max);
+        let md = ic_img
+            .image
+            .data
+            .iter()
+            .zip(&pt_img.image.data)
+            .map(|(a, b)| ((*a - *b).abs() / b.max(irrcache::reference::glam::Vec3::splat(1e-6))).max_element())
+            .fold(0.0f32, f32::max);
         let sample_for_sample = f.contains("sun");
         assert!(pass >= 0.997 && (md < 1e-3 || !sample_for_sample), "{f}: z-pass {pass}, max relative difference {md}");
-        assert!(ic_img.stats.rays_closest < pt_img.stats.rays_closest || sample_for_sample, "{f}: NEE alone at cached vertices traces fewer rays");
+        assert!(
+            ic_img.stats.rays_closest < pt_img.stats.rays_closest || sample_for_sample,
+            "{f}: NEE alone at cached vertices traces fewer rays"
+        );
     }
 }
 
@@ -111,15 +138,39 @@ fn cli_ic_stats_dump_save_and_load() {
     let bin = env!("CARGO_BIN_EXE_irrcache");
     let cache = d.join("c.icache");
     let o = Command::new(bin)
-        .args(["render", "--method", "ic", "--width", "32", "--spp", "4", "-q", "--ic-max-passes", "3", "--ic-rays", "256", "--ic-max-rays", "1024"])
-        .arg("-o").arg(d.join("a.exr")).arg("--stats").arg(d.join("a.json")).arg("--dump").arg(d.join("dump")).arg("--ic-save").arg(&cache)
+        .args([
+            "render",
+            "--method",
+            "ic",
+            "--width",
+            "32",
+            "--spp",
+            "4",
+            "-q",
+            "--ic-max-passes",
+            "3",
+            "--ic-rays",
+            "256",
+            "--ic-max-rays",
+            "1024",
+        ])
+        .arg("-o")
+        .arg(d.join("a.exr"))
+        .arg("--stats")
+        .arg(d.join("a.json"))
+        .arg("--dump")
+        .arg(d.join("dump"))
+        .arg("--ic-save")
+        .arg(&cache)
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let st: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("a.json")).unwrap()).unwrap();
     let ic = &st["ic"];
     assert!(ic["records"].as_u64().unwrap() > 0);
-    for k in ["seconds_build", "seconds_render", "lookups", "misses", "mean_samples_per_record", "mean_samples_per_pixel"] {
+    for k in
+        ["seconds_build", "seconds_render", "lookups", "misses", "mean_samples_per_record", "mean_samples_per_pixel"]
+    {
         assert!(ic[k].is_number(), "stats lack ic.{k}");
     }
     let b = &ic["build"];
@@ -128,11 +179,27 @@ fn cli_ic_stats_dump_save_and_load() {
     }
     let p0 = &b["passes"][0];
     assert!(p0["screen_records"].as_u64().unwrap() > 0 && b["passes"][1]["world_candidates"].is_number());
-    for f in ["gbuffer_normals.png", "geometry_disc_level0.png", "geometry_disc_blended.png", "dither_pass0.png", "records_pass0.png", "irradiance_disc_pass1_level0.png", "dither_pass1.png"] {
+    for f in [
+        "gbuffer_normals.png",
+        "geometry_disc_level0.png",
+        "geometry_disc_blended.png",
+        "dither_pass0.png",
+        "records_pass0.png",
+        "irradiance_disc_pass1_level0.png",
+        "dither_pass1.png",
+    ] {
         assert!(d.join("dump").join(f).exists(), "dump lacks {f}");
     }
     // load the cache: same records, no build
-    let o = Command::new(bin).args(["render", "--method", "ic", "--width", "32", "--spp", "4", "-q", "--ic-load"]).arg(&cache).arg("-o").arg(d.join("b.exr")).arg("--stats").arg(d.join("b.json")).output().unwrap();
+    let o = Command::new(bin)
+        .args(["render", "--method", "ic", "--width", "32", "--spp", "4", "-q", "--ic-load"])
+        .arg(&cache)
+        .arg("-o")
+        .arg(d.join("b.exr"))
+        .arg("--stats")
+        .arg(d.join("b.json"))
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let st2: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("b.json")).unwrap()).unwrap();
     assert_eq!(st2["ic"]["records"], ic["records"]);
@@ -141,14 +208,37 @@ fn cli_ic_stats_dump_save_and_load() {
     let b2 = Image::read_exr(&d.join("b.exr")).unwrap();
     assert_eq!(a, b2, "a loaded cache renders the same image");
     // another scene: refused, named
-    let o = Command::new(bin).args(["render", common::fixture("analytic/furnace.gltf").to_str().unwrap(), "--method", "ic", "--width", "8", "--spp", "1", "-q", "--ic-load"]).arg(&cache).arg("-o").arg(d.join("c.exr")).output().unwrap();
+    let o = Command::new(bin)
+        .args([
+            "render",
+            common::fixture("analytic/furnace.gltf").to_str().unwrap(),
+            "--method",
+            "ic",
+            "--width",
+            "8",
+            "--spp",
+            "1",
+            "-q",
+            "--ic-load",
+        ])
+        .arg(&cache)
+        .arg("-o")
+        .arg(d.join("c.exr"))
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1));
     assert!(err.contains("another scene") && err.contains("c.icache"), "{err}");
     assert!(!d.join("c.exr").exists());
     // garbage: refused
     std::fs::write(d.join("junk.icache"), b"not a cache").unwrap();
-    let o = Command::new(bin).args(["render", "--method", "ic", "--width", "8", "--spp", "1", "-q", "--ic-load"]).arg(d.join("junk.icache")).arg("-o").arg(d.join("c.exr")).output().unwrap();
+    let o = Command::new(bin)
+        .args(["render", "--method", "ic", "--width", "8", "--spp", "1", "-q", "--ic-load"])
+        .arg(d.join("junk.icache"))
+        .arg("-o")
+        .arg(d.join("c.exr"))
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("not an irrcache cache"));
 }
@@ -158,7 +248,14 @@ fn cli_ic_stats_dump_save_and_load() {
 #[test]
 fn a_failing_backend_stage_ends_the_build_with_its_error() {
     use irrcache::reference::ic::backend::{CpuBackend, IcBackend, Selection, StageError, StageResult};
-    use irrcache::reference::ic::{cache::IrradianceCache, discontinuity::DiscParams, dither::DitherParams, evaluate::EvalStats, world::{WorldOutput, WorldParams}, IcParams, IcRecord, IrradianceImage, PassKey, View};
+    use irrcache::reference::ic::{
+        cache::IrradianceCache,
+        discontinuity::DiscParams,
+        dither::DitherParams,
+        evaluate::EvalStats,
+        world::{WorldOutput, WorldParams},
+        IcParams, IcRecord, IrradianceImage, PassKey, View,
+    };
     use irrcache::reference::{gbuffer::GBuffer, scene::Camera};
     struct FailsAtPass2<'a, 'b>(CpuBackend<'a, 'b>, std::sync::atomic::AtomicU32);
     impl IcBackend for FailsAtPass2<'_, '_> {
@@ -168,19 +265,43 @@ fn a_failing_backend_stage_ends_the_build_with_its_error() {
         fn gbuffer(&self, cam: &Camera, w: u32, h: u32) -> StageResult<GBuffer> {
             self.0.gbuffer(cam, w, h)
         }
-        fn geometry_dither(&self, g: &GBuffer, d: &DiscParams, dp: &DitherParams, e: &[bool], seed: u32) -> StageResult<Selection> {
+        fn geometry_dither(
+            &self,
+            g: &GBuffer,
+            d: &DiscParams,
+            dp: &DitherParams,
+            e: &[bool],
+            seed: u32,
+        ) -> StageResult<Selection> {
             self.0.geometry_dither(g, d, dp, e, seed)
         }
-        fn irradiance_dither(&self, img: &IrradianceImage, d: &DiscParams, dp: &DitherParams, el: &[bool], key: PassKey) -> StageResult<Selection> {
+        fn irradiance_dither(
+            &self,
+            img: &IrradianceImage,
+            d: &DiscParams,
+            dp: &DitherParams,
+            el: &[bool],
+            key: PassKey,
+        ) -> StageResult<Selection> {
             self.0.irradiance_dither(img, d, dp, el, key)
         }
         fn interpolate_image(&self, cache: &IrradianceCache, g: &GBuffer, v: &[bool]) -> StageResult<Vec<(f32, bool)>> {
             self.0.interpolate_image(cache, g, v)
         }
-        fn world(&self, cache: &IrradianceCache, view: View, wp: &WorldParams, key: PassKey) -> StageResult<WorldOutput> {
+        fn world(
+            &self,
+            cache: &IrradianceCache,
+            view: View,
+            wp: &WorldParams,
+            key: PassKey,
+        ) -> StageResult<WorldOutput> {
             self.1.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             if key.pass == 2 {
-                return Err(StageError { backend: "test", stage: irrcache::reference::stage::Stage::World, msg: "device lost".into() });
+                return Err(StageError {
+                    backend: "test",
+                    stage: irrcache::reference::stage::Stage::World,
+                    msg: "device lost".into(),
+                });
             }
             self.0.world(cache, view, wp, key)
         }
@@ -212,10 +333,18 @@ fn a_cache_holding_the_sky_renders_the_same_light_with_less_noise() {
     let c = accel::build(&s, CasterKind::default_kind()).unwrap();
     let l = Lights::new(&s);
     let cam = s.camera(None).unwrap();
-    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams { seed: 3, ..Default::default() }, cache: None };
+    let ctx = PtContext {
+        scene: &s,
+        lights: &l,
+        caster: c.as_ref(),
+        params: PtParams { seed: 3, ..Default::default() },
+        cache: None,
+    };
     let (w, h) = (16, 16);
     let reference = pt::render(&ctx, &cam, w, h, Budget::Spp(2048), &()).image;
-    let mean = |im: &Image| im.data.iter().map(|v| irrcache::reference::sampling::luminance(*v) as f64).sum::<f64>() / im.data.len() as f64;
+    let mean = |im: &Image| {
+        im.data.iter().map(|v| irrcache::reference::sampling::luminance(*v) as f64).sum::<f64>() / im.data.len() as f64
+    };
     let mut out = vec![];
     for cache_environment in [true, false] {
         let mut bp = BuildParams { max_passes: 2, ..Default::default() };
@@ -225,12 +354,24 @@ fn a_cache_holding_the_sky_renders_the_same_light_with_less_noise() {
         let pi_l = std::f32::consts::PI * s.environment;
         for r in &cache.records {
             let want = if cache_environment { pi_l } else { irrcache::reference::glam::Vec3::ZERO };
-            assert!((r.irradiance() - want).abs().max_element() <= 1e-4 * pi_l.max_element(), "cache_environment {cache_environment}: E {:?}, want {want:?}", r.e);
+            assert!(
+                (r.irradiance() - want).abs().max_element() <= 1e-4 * pi_l.max_element(),
+                "cache_environment {cache_environment}: E {:?}, want {want:?}",
+                r.e
+            );
         }
         let img = final_render(&ictx, &cache, FinalParams::default(), View::new(&cam, w, h), Budget::Spp(16), &());
         let (m, psnr) = (mean(&img.image), metrics::psnr_linear(&img.image, &reference));
-        eprintln!("cache_environment {cache_environment}: mean {m:.5} (reference {:.5}), PSNR {psnr:.2} dB, {} shadow rays", mean(&reference), img.stats.rays_shadow);
-        assert!((m - mean(&reference)).abs() < 0.01 * mean(&reference), "cache_environment {cache_environment}: mean {m} vs {}", mean(&reference));
+        eprintln!(
+            "cache_environment {cache_environment}: mean {m:.5} (reference {:.5}), PSNR {psnr:.2} dB, {} shadow rays",
+            mean(&reference),
+            img.stats.rays_shadow
+        );
+        assert!(
+            (m - mean(&reference)).abs() < 0.01 * mean(&reference),
+            "cache_environment {cache_environment}: mean {m} vs {}",
+            mean(&reference)
+        );
         if cache_environment {
             assert_eq!(img.stats.rays_shadow, 0, "NEE at a cached vertex leaves the sky, the only light, out");
         }
@@ -243,7 +384,11 @@ fn a_cache_holding_the_sky_renders_the_same_light_with_less_noise() {
 fn a_pass_relooks_every_pixel_whose_interpolation_changed() {
     // the build re-interpolates only the pixels inside the supports of new records and of old ones whose radius
     // the insertion lowered (with the old radius): every pixel whose lookup differs must be among them
-    use irrcache::reference::ic::{build::{changed_records, pixels_in_supports}, cache::interpolate_image, IcRecord, IrradianceCache};
+    use irrcache::reference::ic::{
+        build::{changed_records, pixels_in_supports},
+        cache::interpolate_image,
+        IcRecord, IrradianceCache,
+    };
     let s = common::load("cornell-box/cornell-box.gltf");
     let c = accel::build(&s, CasterKind::default_kind()).unwrap();
     let l = Lights::new(&s);
@@ -252,10 +397,15 @@ fn a_pass_relooks_every_pixel_whose_interpolation_changed() {
     let (w, h) = (48, 48);
     let g = gbuffer(&s, c.as_ref(), &cam, w, h);
     let visible: Vec<bool> = g.pixels.iter().map(|p| p.hit()).collect();
-    let rec = |i: usize| IcRecord::new(g.pixels[i].p(), g.pixels[i].n(), 1.5 * g.pixels[i].footprint, 20.0 * g.pixels[i].footprint);
+    let rec = |i: usize| {
+        IcRecord::new(g.pixels[i].p(), g.pixels[i].n(), 1.5 * g.pixels[i].footprint, 20.0 * g.pixels[i].footprint)
+    };
     let hits: Vec<usize> = (0..g.pixels.len()).filter(|&i| visible[i]).collect();
     // (neighbour clamping on, which lowers old radii: the case the dirty region must cover)
-    let mut cache = IrradianceCache::new(irrcache::reference::ic::IcParams { neighbour_clamping: true, ..BuildParams::default().ic });
+    let mut cache = IrradianceCache::new(irrcache::reference::ic::IcParams {
+        neighbour_clamping: true,
+        ..BuildParams::default().ic
+    });
     cache.insert(hits.iter().step_by(97).map(|&i| rec(i)).collect(), &ctx);
     let before = interpolate_image(&cache, &g, &visible);
     let radii: Vec<f32> = cache.records.iter().map(|r| r.radius).collect();
@@ -266,8 +416,16 @@ fn a_pass_relooks_every_pixel_whose_interpolation_changed() {
     let dirty = pixels_in_supports(&g, &visible, &changed, cache.params.kappa);
     let differ: Vec<usize> = (0..g.pixels.len()).filter(|&i| before[i] != after[i]).collect();
     let missed: Vec<&usize> = differ.iter().filter(|&&i| !dirty[i]).collect();
-    eprintln!("{} pixels differ, {} marked, {} missed", differ.len(), dirty.iter().filter(|&&d| d).count(), missed.len());
-    assert!(!differ.is_empty() && missed.is_empty(), "pixels whose interpolation changed outside every changed support: {missed:?}");
+    eprintln!(
+        "{} pixels differ, {} marked, {} missed",
+        differ.len(),
+        dirty.iter().filter(|&&d| d).count(),
+        missed.len()
+    );
+    assert!(
+        !differ.is_empty() && missed.is_empty(),
+        "pixels whose interpolation changed outside every changed support: {missed:?}"
+    );
     assert!(dirty.iter().filter(|&&d| d).count() < hits.len(), "not every pixel needs a new lookup");
 }
 
@@ -278,11 +436,20 @@ fn cached_mixture_means(file: &str, cache_environment: bool) -> (f32, f32, usize
     let c = accel::build(&s, CasterKind::default_kind()).unwrap();
     let l = Lights::new(&s);
     let cam = s.camera(None).unwrap();
-    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams { seed: 5, ..Default::default() }, cache: None };
+    let ctx = PtContext {
+        scene: &s,
+        lights: &l,
+        caster: c.as_ref(),
+        params: PtParams { seed: 5, ..Default::default() },
+        cache: None,
+    };
     let (w, h) = (32, 32);
     let pixels: Vec<usize> = (0..w * h)
         .filter(|&i| {
-            let ray = irrcache::reference::accel::Ray::new(cam.position, cam.direction((i % w) as f32 + 0.5, (i / w) as f32 + 0.5, w, h));
+            let ray = irrcache::reference::accel::Ray::new(
+                cam.position,
+                cam.direction((i % w) as f32 + 0.5, (i / w) as f32 + 0.5, w, h),
+            );
             c.closest(&ray).is_some_and(|hit| {
                 let m = &s.materials[s.surface(&ray, &hit).material as usize];
                 m.roughness < 1.0 && m.emission.max_element() == 0.0
@@ -291,9 +458,14 @@ fn cached_mixture_means(file: &str, cache_environment: bool) -> (f32, f32, usize
         .map(|i| i as usize)
         .collect();
     assert!(pixels.len() > 100, "{file}: the camera sees the glossy surface: {} pixels", pixels.len());
-    let mean = |img: &Image| pixels.iter().map(|&i| img.data[i].x + img.data[i].y + img.data[i].z).sum::<f32>() / pixels.len() as f32;
+    let mean = |img: &Image| {
+        pixels.iter().map(|&i| img.data[i].x + img.data[i].y + img.data[i].z).sum::<f32>() / pixels.len() as f32
+    };
     let reference = pt::render(&ctx, &cam, w, h, Budget::Spp(4096), &()).image;
-    let mut bp = BuildParams { ic: irrcache::reference::ic::IcParams { accuracy: 0.1, ..Default::default() }, ..Default::default() };
+    let mut bp = BuildParams {
+        ic: irrcache::reference::ic::IcParams { accuracy: 0.1, ..Default::default() },
+        ..Default::default()
+    };
     bp.ic.cache_environment = cache_environment;
     let (cache, _, _) = create_ic(&ctx, View::new(&cam, w, h), &bp, None, &());
     let out = final_render(&ctx, &cache, FinalParams::default(), View::new(&cam, w, h), Budget::Spp(1024), &());
@@ -339,15 +511,35 @@ fn a_lone_sun_takes_one_light_sample_at_a_cached_vertex() {
     assert!(l.one_delta_light(true) && !l.one_delta_light(false));
     assert_eq!((l.cached_light_samples(4, true), l.cached_light_samples(4, false)), (1, 4));
     let cam = s.camera(None).unwrap();
-    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams { seed: 2, ..Default::default() }, cache: None };
+    let ctx = PtContext {
+        scene: &s,
+        lights: &l,
+        caster: c.as_ref(),
+        params: PtParams { seed: 2, ..Default::default() },
+        cache: None,
+    };
     let (w, h) = (16, 16);
     for cache_environment in [true, false] {
         let mut bp = BuildParams { max_passes: 2, ..Default::default() };
         bp.ic.cache_environment = cache_environment;
         bp.ic.initial_rays = 256;
         let (cache, _, _) = create_ic(&ctx, View::new(&cam, w, h), &bp, None, &());
-        let one = final_render(&ctx, &cache, FinalParams { light_samples: 1, ..Default::default() }, View::new(&cam, w, h), Budget::Spp(4), &());
-        let four = final_render(&ctx, &cache, FinalParams { light_samples: 4, ..Default::default() }, View::new(&cam, w, h), Budget::Spp(4), &());
+        let one = final_render(
+            &ctx,
+            &cache,
+            FinalParams { light_samples: 1, ..Default::default() },
+            View::new(&cam, w, h),
+            Budget::Spp(4),
+            &(),
+        );
+        let four = final_render(
+            &ctx,
+            &cache,
+            FinalParams { light_samples: 4, ..Default::default() },
+            View::new(&cam, w, h),
+            Budget::Spp(4),
+            &(),
+        );
         let cached = four.stats.ic_reused + four.stats.ic_lookups - four.stats.ic_misses;
         assert!(cached > (w * h) as u64, "most samples reach a cached vertex ({cached})");
         if cache_environment {
@@ -355,7 +547,12 @@ fn a_lone_sun_takes_one_light_sample_at_a_cached_vertex() {
             assert_eq!(four.stats.rays_shadow, one.stats.rays_shadow, "a lone sun: one shadow ray per cached vertex");
         } else {
             // (fewer than 4×: a sample of the sun or the sky below the surface casts no ray)
-            assert!(four.stats.rays_shadow > 2 * one.stats.rays_shadow, "sun and sky: every light sample is taken ({} vs {} shadow rays)", four.stats.rays_shadow, one.stats.rays_shadow);
+            assert!(
+                four.stats.rays_shadow > 2 * one.stats.rays_shadow,
+                "sun and sky: every light sample is taken ({} vs {} shadow rays)",
+                four.stats.rays_shadow,
+                one.stats.rays_shadow
+            );
         }
     }
 }
@@ -370,12 +567,24 @@ fn a_build_at_half_scale_is_the_build_of_the_half_size_image() {
     let c = accel::build(&s, CasterKind::default_kind()).unwrap();
     let l = Lights::new(&s);
     let cam = s.camera(None).unwrap();
-    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams { seed: 1, ..Default::default() }, cache: None };
+    let ctx = PtContext {
+        scene: &s,
+        lights: &l,
+        caster: c.as_ref(),
+        params: PtParams { seed: 1, ..Default::default() },
+        cache: None,
+    };
     let mut bp = BuildParams { max_passes: 3, ..Default::default() };
     bp.ic.initial_rays = 256;
     let half = BuildParams { resolution_scale: 0.5, ..bp.clone() };
     assert_eq!(half.pass_rule(32, 32), (12, 25));
-    let (small, g16, _) = create_ic(&ctx, View::new(&cam, 16, 16), &BuildParams { max_passes: 12, min_candidates: 25, ..bp.clone() }, None, &());
+    let (small, g16, _) = create_ic(
+        &ctx,
+        View::new(&cam, 16, 16),
+        &BuildParams { max_passes: 12, min_candidates: 25, ..bp.clone() },
+        None,
+        &(),
+    );
     assert_eq!(half.build_size(32, 32), (16, 16));
     assert_eq!(half.build_size(3, 1), (2, 1), "at least one pixel, rounded");
     let (scaled, g, st) = create_ic(&ctx, View::new(&cam, 32, 32), &half, None, &());
@@ -383,13 +592,28 @@ fn a_build_at_half_scale_is_the_build_of_the_half_size_image() {
     assert_eq!((st.max_passes, st.min_candidates), (12, 25));
     assert_eq!(g.pixels.len(), g16.pixels.len());
     assert_eq!(scaled.records.len(), small.records.len());
-    assert!(scaled.records.iter().zip(&small.records).all(|(a, b)| a.pos == b.pos && a.e == b.e && a.radius == b.radius), "the same records as the 16² build");
+    assert!(
+        scaled.records.iter().zip(&small.records).all(|(a, b)| a.pos == b.pos && a.e == b.e && a.radius == b.radius),
+        "the same records as the 16² build"
+    );
     let (full, _, _) = create_ic(&ctx, View::new(&cam, 32, 32), &bp, None, &());
-    assert!(scaled.records.len() < full.records.len(), "fewer records than the full-size build: {} vs {}", scaled.records.len(), full.records.len());
+    assert!(
+        scaled.records.len() < full.records.len(),
+        "fewer records than the full-size build: {} vs {}",
+        scaled.records.len(),
+        full.records.len()
+    );
     let reference = pt::render(&ctx, &cam, 32, 32, Budget::Spp(256), &()).image;
     let img = final_render(&ctx, &scaled, FinalParams::default(), View::new(&cam, 32, 32), Budget::Spp(64), &()).image;
-    let mean = |im: &Image| im.data.iter().map(|v| irrcache::reference::sampling::luminance(*v) as f64).sum::<f64>() / im.data.len() as f64;
+    let mean = |im: &Image| {
+        im.data.iter().map(|v| irrcache::reference::sampling::luminance(*v) as f64).sum::<f64>() / im.data.len() as f64
+    };
     // (within 2 % with rotational gradients only; the translational extrapolation (× 0.7) over these records, which
     // at 16² span whole walls, measured 2.5 %)
-    assert!((mean(&img) - mean(&reference)).abs() < 0.03 * mean(&reference), "IC from the half-scale cache: mean {} vs PT {}", mean(&img), mean(&reference));
+    assert!(
+        (mean(&img) - mean(&reference)).abs() < 0.03 * mean(&reference),
+        "IC from the half-scale cache: mean {} vs PT {}",
+        mean(&img),
+        mean(&reference)
+    );
 }

@@ -49,7 +49,9 @@ fn refinement_keeps_the_mean_and_its_error_falls_with_the_rays() {
     }
     let mut cache = IrradianceCache { records, params: fixed(128), ..Default::default() };
     let lum = |r: &IcRecord| luminance(r.irradiance()) as f64;
-    let rms = |v: &[IcRecord]| (v.iter().zip(&truth).map(|(a, t)| ((lum(a) - lum(t)) / lum(t)).powi(2)).sum::<f64>() / v.len() as f64).sqrt();
+    let rms = |v: &[IcRecord]| {
+        (v.iter().zip(&truth).map(|(a, t)| ((lum(a) - lum(t)) / lum(t)).powi(2)).sum::<f64>() / v.len() as f64).sqrt()
+    };
     let mean_ratio = |v: &[IcRecord]| v.iter().map(lum).sum::<f64>() / truth.iter().map(lum).sum::<f64>();
     let e0 = rms(&cache.records);
     let radii: Vec<f32> = cache.records.iter().map(|r| r.radius).collect();
@@ -58,17 +60,32 @@ fn refinement_keeps_the_mean_and_its_error_falls_with_the_rays() {
     assert_eq!(st.generations.iter().map(|g| g.rays_per_record).collect::<Vec<_>>(), vec![128, 256, 512]);
     assert!(cache.records.iter().all(|r| r.samples == 1024));
     let e1 = rms(&cache.records);
-    eprintln!("{} records: rms relative error {e0:.4} at 128 rays, {e1:.4} refined to 1024; mean ratio {:.4}", cache.records.len(), mean_ratio(&cache.records));
+    eprintln!(
+        "{} records: rms relative error {e0:.4} at 128 rays, {e1:.4} refined to 1024; mean ratio {:.4}",
+        cache.records.len(),
+        mean_ratio(&cache.records)
+    );
     assert!(cache.records.len() > 100);
     // the Monte Carlo rate: √8 ≈ 2.8× less error (stratification within each set gives a little more)
     assert!(e1 < 0.5 * e0, "refinement must cut the records' error: {e0} -> {e1}");
-    assert!((mean_ratio(&cache.records) - 1.0).abs() < 0.01, "refinement must keep the mean: {}", mean_ratio(&cache.records));
-    assert_eq!(radii, cache.records.iter().map(|r| r.radius).collect::<Vec<_>>(), "refinement changes values, not supports");
+    assert!(
+        (mean_ratio(&cache.records) - 1.0).abs() < 0.01,
+        "refinement must keep the mean: {}",
+        mean_ratio(&cache.records)
+    );
+    assert_eq!(
+        radii,
+        cache.records.iter().map(|r| r.radius).collect::<Vec<_>>(),
+        "refinement changes values, not supports"
+    );
     // the gradient bound a cache file is checked against still holds
     for r in &cache.records {
         for ch in 0..3 {
             let g = r.grad_t[ch];
-            assert!((g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt() * r.r_unclamped.max(r.radius) <= r.e[ch] * 1.001 + 1e-6);
+            assert!(
+                (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt() * r.r_unclamped.max(r.radius)
+                    <= r.e[ch] * 1.001 + 1e-6
+            );
         }
     }
 }
@@ -82,7 +99,11 @@ fn refinement_does_not_depend_on_threads_and_a_refined_cache_loads() {
     let (base, _, _) = create_ic(&ctx, View::new(&cam, 24, 24), &bp, None, &());
     let run = |threads: usize| {
         let mut cc = base.clone();
-        rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(|| refine_generation(&mut cc, &CpuBackend(&ctx), 1, 128).unwrap());
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| refine_generation(&mut cc, &CpuBackend(&ctx), 1, 128).unwrap());
         cc
     };
     let (a, b) = (run(1), run(2));
@@ -108,7 +129,9 @@ fn densification_narrows_the_supports_and_fills_them() {
     dense.max_passes = 16;
     let (mut cache, g, _) = create_ic(&ctx, view, &bp, None, &());
     let n0 = cache.records.len();
-    let hits = |cache: &IrradianceCache| g.pixels.iter().filter(|p| p.hit()).filter(|p| cache.lookup(p.p(), p.n()).hit(&cache.params)).count();
+    let hits = |cache: &IrradianceCache| {
+        g.pixels.iter().filter(|p| p.hit()).filter(|p| cache.lookup(p.p(), p.n()).hit(&cache.params)).count()
+    };
     let before = hits(&cache);
     let st = densify_with(&ctx, view, &dense, &mut cache, 2.0, 1000, &(), &CpuBackend(&ctx)).unwrap();
     eprintln!("densify passes: {:?}", st.passes.iter().map(|p| p.candidates).collect::<Vec<_>>());
@@ -116,11 +139,20 @@ fn densification_narrows_the_supports_and_fills_them() {
     assert!(st.records > 0 && cache.records.len() == n0 + st.records, "{n0} records, {} added", st.records);
     // the octree is the one of κ 2: a brute-force lookup at κ 2 over all records agrees with it
     let brute = |p: irrcache::reference::glam::Vec3, n: irrcache::reference::glam::Vec3| {
-        cache.records.iter().map(|r| irrcache::reference::ic::interpolate::weight(r, p, n, 2.0)).filter(|w| *w > 0.0).sum::<f32>()
+        cache
+            .records
+            .iter()
+            .map(|r| irrcache::reference::ic::interpolate::weight(r, p, n, 2.0))
+            .filter(|w| *w > 0.0)
+            .sum::<f32>()
     };
     for px in g.pixels.iter().filter(|p| p.hit()).step_by(7) {
         let w = brute(px.p(), px.n());
-        assert!((cache.lookup(px.p(), px.n()).wsum - w).abs() <= 1e-4 * w.max(1.0), "octree lookup {} vs brute force {w}", cache.lookup(px.p(), px.n()).wsum);
+        assert!(
+            (cache.lookup(px.p(), px.n()).wsum - w).abs() <= 1e-4 * w.max(1.0),
+            "octree lookup {} vs brute force {w}",
+            cache.lookup(px.p(), px.n()).wsum
+        );
     }
     // the passes refill what the narrower supports left: most pixels covered again
     let after = hits(&cache);

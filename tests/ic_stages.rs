@@ -118,7 +118,11 @@ fn world_clusters_stay_within_their_box_and_are_cut_greedily() {
             lo = lo.min(c[o as usize].p());
             hi = hi.max(c[o as usize].p());
         }
-        assert!((hi - lo).max_element() <= limit, "cluster at {a}: box {} over the limit {limit}", (hi - lo).max_element());
+        assert!(
+            (hi - lo).max_element() <= limit,
+            "cluster at {a}: box {} over the limit {limit}",
+            (hi - lo).max_element()
+        );
         assert!(b - a <= wp.max_cluster as usize);
         // greedy: the next point would break the box, or the cluster is full, or the order ends
         if b < c.len() && b - a < wp.max_cluster as usize {
@@ -143,7 +147,12 @@ fn world_selection_takes_distinct_normals_per_cluster() {
         let members = &cl.order[s[0] as usize..s[1] as usize];
         let mine: Vec<u32> = chosen[k..].iter().take_while(|i| members.contains(i)).copied().collect();
         k += mine.len();
-        assert!(!mine.is_empty() && mine.len() <= wp.per_cluster as usize, "cluster at {}: {} chosen", s[0], mine.len());
+        assert!(
+            !mine.is_empty() && mine.len() <= wp.per_cluster as usize,
+            "cluster at {}: {} chosen",
+            s[0],
+            mine.len()
+        );
         assert_eq!(mine[0], members[0], "a cluster's first point is always taken");
         for (i, a) in mine.iter().enumerate() {
             for b in &mine[i + 1..] {
@@ -154,7 +163,10 @@ fn world_selection_takes_distinct_normals_per_cluster() {
         // a cluster with room left took every member whose normal differs from all taken ones
         if mine.len() < wp.per_cluster as usize {
             for m in members.iter().filter(|m| !mine.contains(m)) {
-                assert!(mine.iter().any(|t| c[*t as usize].n().dot(c[*m as usize].n()) >= cos_max), "member {m} has a distinct normal but was left out");
+                assert!(
+                    mine.iter().any(|t| c[*t as usize].n().dot(c[*m as usize].n()) >= cos_max),
+                    "member {m} has a distinct normal but was left out"
+                );
             }
         }
     }

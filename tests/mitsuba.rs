@@ -25,7 +25,8 @@ fn cornell_box_matches_mitsuba3() {
     let se_ours = out.variance.data.iter().fold(Vec3::ZERO, |a, v| a + *v).powf(0.5) / n;
     let se_m = var_m.data.iter().fold(Vec3::ZERO, |a, v| a + *v).powf(0.5) / n;
     let (a, b) = (out.image.mean(), mean.mean());
-    let report = format!("z-test pass {:.4}, PSNR {psnr:.2} dB, means ours {a} mitsuba {b} (se {se_ours} / {se_m})", pass);
+    let report =
+        format!("z-test pass {:.4}, PSNR {psnr:.2} dB, means ours {a} mitsuba {b} (se {se_ours} / {se_m})", pass);
     eprintln!("{report}");
     if pass < 0.997 || psnr < 40.0 {
         let d = common::artifact_dir("mitsuba");

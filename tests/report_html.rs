@@ -32,7 +32,21 @@ fn report_html_in_chromium() {
     let scene = root.join("fixtures/cornell-box/cornell-box.gltf");
     let t = Instant::now();
     let o = Command::new(env!("CARGO_BIN_EXE_irrcache"))
-        .args(["audit", "--width", "16", "--ref-spp", "64", "--pt-spp", "2,8,32", "--ic", "0.4:2,0.3:8", "--lookups", "0", "-q", "--out"])
+        .args([
+            "audit",
+            "--width",
+            "16",
+            "--ref-spp",
+            "64",
+            "--pt-spp",
+            "2,8,32",
+            "--ic",
+            "0.4:2,0.3:8",
+            "--lookups",
+            "0",
+            "-q",
+            "--out",
+        ])
         .arg(&audit)
         .arg(&scene)
         .output()
@@ -49,13 +63,24 @@ fn report_html_in_chromium() {
     assert_eq!(runs.len(), 10, "PT, PT + OIDN × 3 and IC, IC + OIDN × 2");
     let mut files = vec![irrcache::report::reference_file(name)];
     for run in runs {
-        for k in [irrcache::report::ViewKind::Image, irrcache::report::ViewKind::Diff16, irrcache::report::ViewKind::Flip] {
-            files.push(irrcache::report::view_file(name, run["method"].as_str().unwrap(), run["setting"].as_str().unwrap(), k));
+        for k in
+            [irrcache::report::ViewKind::Image, irrcache::report::ViewKind::Diff16, irrcache::report::ViewKind::Flip]
+        {
+            files.push(irrcache::report::view_file(
+                name,
+                run["method"].as_str().unwrap(),
+                run["setting"].as_str().unwrap(),
+                k,
+            ));
         }
     }
     for f in &files {
         let img = image::open(audit.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
-        assert_eq!((img.width(), img.height()), (sc["width"].as_u64().unwrap() as u32, sc["height"].as_u64().unwrap() as u32), "{f}");
+        assert_eq!(
+            (img.width(), img.height()),
+            (sc["width"].as_u64().unwrap() as u32, sc["height"].as_u64().unwrap() as u32),
+            "{f}"
+        );
         assert!(page.contains(&format!("src=\"{f}\"")), "report.html does not show {f}");
     }
     // the FLIP map of a 2-spp image is not black
@@ -70,16 +95,29 @@ fn report_html_in_chromium() {
     let o = irrcache(&["report"], &audit);
     assert!(o.status.success(), "report: {}", String::from_utf8_lossy(&o.stderr));
     let again = std::fs::read_to_string(&html).unwrap();
-    if let Some(i) = again.bytes().zip(page.bytes()).position(|(a, b)| a != b).or((again.len() != page.len()).then_some(again.len().min(page.len()))) {
+    if let Some(i) = again
+        .bytes()
+        .zip(page.bytes())
+        .position(|(a, b)| a != b)
+        .or((again.len() != page.len()).then_some(again.len().min(page.len())))
+    {
         let near = |s: &str| s.get(i.saturating_sub(80)..(i + 80).min(s.len())).unwrap_or("").to_string();
-        panic!("irrcache report must rebuild the audit's page: they differ at byte {i}:\n{}\n---\n{}", near(&page), near(&again));
+        panic!(
+            "irrcache report must rebuild the audit's page: they differ at byte {i}:\n{}\n---\n{}",
+            near(&page),
+            near(&again)
+        );
     }
     let o = irrcache(&["report"], &out.join("nothing-here"));
-    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("report.json"), "a folder without report.json is an error");
+    assert!(
+        !o.status.success() && String::from_utf8_lossy(&o.stderr).contains("report.json"),
+        "a folder without report.json is an error"
+    );
 
     // the browser
     let Some(node) = on_path("node") else { return missing("node") };
-    let chromium = std::env::var_os("CHROMIUM").map(PathBuf::from).unwrap_or_else(|| PathBuf::from("/usr/bin/chromium"));
+    let chromium =
+        std::env::var_os("CHROMIUM").map(PathBuf::from).unwrap_or_else(|| PathBuf::from("/usr/bin/chromium"));
     if !chromium.is_file() {
         return missing("chromium (apt-get install chromium)");
     }
@@ -89,7 +127,15 @@ fn report_html_in_chromium() {
     }
     let shots = out.join("screenshots");
     let t = Instant::now();
-    let mut child = Command::new(node).arg(browser.join("report.test.mjs")).arg(&html).arg(&shots).env("CHROMIUM", &chromium).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    let mut child = Command::new(node)
+        .arg(browser.join("report.test.mjs"))
+        .arg(&html)
+        .arg(&shots)
+        .env("CHROMIUM", &chromium)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
     let deadline = Instant::now() + Duration::from_secs(180);
     let status = loop {
         if let Some(s) = child.try_wait().unwrap() {
@@ -98,7 +144,11 @@ fn report_html_in_chromium() {
         if Instant::now() > deadline {
             let _ = child.kill();
             let o = child.wait_with_output().unwrap();
-            panic!("the browser test ran past 180 s: {}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+            panic!(
+                "the browser test ran past 180 s: {}{}",
+                String::from_utf8_lossy(&o.stdout),
+                String::from_utf8_lossy(&o.stderr)
+            );
         }
         std::thread::sleep(Duration::from_millis(100));
     };
@@ -114,7 +164,12 @@ fn report_html_in_chromium() {
     // the same page rebuilt from a hostile report.json: no injected script may run, the page's own must
     let hostile = hostile_copy(&audit, &out.join("hostile"));
     let node = on_path("node").unwrap();
-    let o = Command::new(node).arg(browser.join("hostile.test.mjs")).arg(hostile.join("report.html")).env("CHROMIUM", &chromium).output().unwrap();
+    let o = Command::new(node)
+        .arg(browser.join("hostile.test.mjs"))
+        .arg(hostile.join("report.html"))
+        .env("CHROMIUM", &chromium)
+        .output()
+        .unwrap();
     let log = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
     eprintln!("hostile page: {log}");
     assert!(o.status.success(), "the hostile page test failed:\n{log}");
@@ -156,11 +211,22 @@ fn hostile_copy(from: &Path, to: &Path) -> PathBuf {
     let o = irrcache(&["report"], to);
     assert!(o.status.success(), "report of the hostile copy: {}", String::from_utf8_lossy(&o.stderr));
     let page = std::fs::read_to_string(to.join("report.html")).unwrap();
-    assert!(!page.contains("<img src=x") && !page.contains("<script>window.__pwned"), "a value from report.json reached the page as markup");
+    assert!(
+        !page.contains("<img src=x") && !page.contains("<script>window.__pwned"),
+        "a value from report.json reached the page as markup"
+    );
     assert!(page.contains("&lt;img src=x"), "the hostile values are shown, escaped");
     assert_eq!(page.matches("<script>").count(), 1, "one script: the page's own (the other is type=application/json)");
-    let csp = page.split("Content-Security-Policy\" content=\"").nth(1).and_then(|s| s.split('"').next()).expect("a CSP meta tag");
-    assert!(csp.contains(&irrcache::report::script_hash(include_str!("../src/report/viewer.js"))) && !csp.split("script-src").nth(1).unwrap().contains("unsafe-inline"), "the CSP runs only the page's own script: {csp}");
+    let csp = page
+        .split("Content-Security-Policy\" content=\"")
+        .nth(1)
+        .and_then(|s| s.split('"').next())
+        .expect("a CSP meta tag");
+    assert!(
+        csp.contains(&irrcache::report::script_hash(include_str!("../src/report/viewer.js")))
+            && !csp.split("script-src").nth(1).unwrap().contains("unsafe-inline"),
+        "the CSP runs only the page's own script: {csp}"
+    );
     to.to_path_buf()
 }
 
@@ -189,7 +255,14 @@ fn committed_audit_pages_name_only_files_beside_them() {
                 }
             }
         }
-        assert!(missing.is_empty(), "{} names {} files that are not beside it (rebuild it with `irrcache report {}`): {:?}", page.display(), missing.len(), entry.path().display(), &missing[..missing.len().min(5)]);
+        assert!(
+            missing.is_empty(),
+            "{} names {} files that are not beside it (rebuild it with `irrcache report {}`): {:?}",
+            page.display(),
+            missing.len(),
+            entry.path().display(),
+            &missing[..missing.len().min(5)]
+        );
     }
     assert!(pages >= 3, "the committed audits (docs/audit*) have their pages: {pages}");
 }

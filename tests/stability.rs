@@ -6,6 +6,7 @@
 //! render pass is cheaper per sample; at these CI sizes the build dominates, so the equal-*time* figure is printed
 //! for the record but not asserted — see BENCHMARKS.md for equal-time audits at larger sizes).
 mod common;
+use irrcache::reference::ic::View;
 use irrcache::reference::{
     accel::{self, CasterKind},
     ic::build::{create_ic, BuildParams},
@@ -16,7 +17,6 @@ use irrcache::reference::{
     pt::{self, Budget, PtContext, PtParams},
     sampling::luminance,
 };
-use irrcache::reference::ic::View;
 use std::time::Instant;
 
 const W: u32 = 32;
@@ -29,7 +29,8 @@ fn worst_window(a: &Image, b: &Image) -> f64 {
             let mut e = 0.0;
             for y in 0..4 {
                 for x in 0..4 {
-                    e += (luminance(a.get(bx * 4 + x, by * 4 + y)) - luminance(b.get(bx * 4 + x, by * 4 + y))).abs() as f64;
+                    e += (luminance(a.get(bx * 4 + x, by * 4 + y)) - luminance(b.get(bx * 4 + x, by * 4 + y))).abs()
+                        as f64;
                 }
             }
             worst = worst.max(e / 16.0 / mean.max(1e-6));
@@ -61,19 +62,31 @@ fn dump(name: &str, o: &Outcome) -> String {
         img.write_exr(&dir.join(format!("{label}.exr"))).unwrap();
         img.write_png(&dir.join(format!("{label}.png")), 0.0).unwrap();
         if label != "reference" {
-            metrics::difference(img, reference, 16.0).unwrap().write_png(&dir.join(format!("{label}-diff16.png")), 0.0).unwrap();
+            metrics::difference(img, reference, 16.0)
+                .unwrap()
+                .write_png(&dir.join(format!("{label}-diff16.png")), 0.0)
+                .unwrap();
         }
     }
     dir.display().to_string()
 }
 
 /// A case's scene, caster, lights, camera and converged PT reference (`ref_spp`, seed 99).
-fn case(file: &str, ref_spp: u32) -> (irrcache::reference::scene::Scene, Box<dyn accel::RayCaster>, Lights, irrcache::reference::scene::Camera, Image) {
+fn case(
+    file: &str,
+    ref_spp: u32,
+) -> (irrcache::reference::scene::Scene, Box<dyn accel::RayCaster>, Lights, irrcache::reference::scene::Camera, Image) {
     let s = common::load(file);
     let c = accel::build(&s, CasterKind::default_kind()).unwrap();
     let l = Lights::new(&s);
     let cam = s.camera(None).unwrap();
-    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams { seed: 99, ..Default::default() }, cache: None };
+    let ctx = PtContext {
+        scene: &s,
+        lights: &l,
+        caster: c.as_ref(),
+        params: PtParams { seed: 99, ..Default::default() },
+        cache: None,
+    };
     let reference = pt::render(&ctx, &cam, W, W, Budget::Spp(ref_spp), &()).image;
     (s, c, l, cam, reference)
 }
@@ -87,12 +100,16 @@ fn run(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams) -> Outcome {
     let mut images = vec![("reference".to_string(), reference.clone())];
     for seed in 0..5u32 {
         let t = Instant::now();
-        let ctx = PtContext { params: PtParams { seed, ..Default::default() }, ..PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None } };
+        let ctx = PtContext {
+            params: PtParams { seed, ..Default::default() },
+            ..PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None }
+        };
         let mut b = bp.clone();
         b.ic.seed = seed;
         let (cache, _, st) = create_ic(&ctx, View::new(&cam, W, W), &b, None, &());
         records = st.records;
-        let img = final_render(&ctx, &cache, FinalParams::default(), View::new(&cam, W, W), Budget::Spp(ic_spp), &()).image;
+        let img =
+            final_render(&ctx, &cache, FinalParams::default(), View::new(&cam, W, W), Budget::Spp(ic_spp), &()).image;
         ic_seconds += t.elapsed().as_secs_f64() / 5.0;
         psnr.push(metrics::psnr_linear(&img, &reference));
         worst.push(worst_window(&img, &reference));
@@ -104,13 +121,30 @@ fn run(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams) -> Outcome {
     // the same case with records evaluated and the image rendered on the GPU (where there is one; CI: lavapipe)
     let gpu_vs_cpu = irrcache_gpu::GpuContext::new(None).ok().map(|g| {
         let gs = irrcache_gpu::GpuScene::upload(&g, &s).unwrap();
-        let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams { seed: 0, ..Default::default() }, cache: None };
+        let ctx = PtContext {
+            scene: &s,
+            lights: &l,
+            caster: c.as_ref(),
+            params: PtParams { seed: 0, ..Default::default() },
+            cache: None,
+        };
         let mut b = bp.clone();
         b.ic.seed = 0;
         let dev = irrcache::pipeline::Device::Gpu { ctx: &g, scene: &gs };
         let (cache, _, _) = irrcache::pipeline::build_cache(dev, &ctx, View::new(&cam, W, W), &b, None, &()).unwrap();
         let win = irrcache::reference::pt::Window::full(W, W);
-        let img = irrcache::pipeline::final_render(dev, &ctx, Some((&cache, FinalParams::default())), View::new(&cam, W, W), win, Budget::Spp(ic_spp), &()).unwrap().0.image;
+        let img = irrcache::pipeline::final_render(
+            dev,
+            &ctx,
+            Some((&cache, FinalParams::default())),
+            View::new(&cam, W, W),
+            win,
+            Budget::Spp(ic_spp),
+            &(),
+        )
+        .unwrap()
+        .0
+        .image;
         let p = metrics::psnr_linear(&img, first_cpu.as_ref().unwrap());
         images.push(("gpu-ic-seed0".to_string(), img));
         p
@@ -118,19 +152,54 @@ fn run(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams) -> Outcome {
     if gpu_vs_cpu.is_none() {
         assert!(std::env::var_os("CI").is_none(), "CI has no GPU adapter for the stability suite");
     }
-    let pctx = PtContext { params: PtParams { seed: 7, ..Default::default() }, scene: &s, lights: &l, caster: c.as_ref(), cache: None };
+    let pctx = PtContext {
+        params: PtParams { seed: 7, ..Default::default() },
+        scene: &s,
+        lights: &l,
+        caster: c.as_ref(),
+        cache: None,
+    };
     let pt_img = pt::render(&pctx, &cam, W, W, Budget::Time { seconds: ic_seconds, max_spp: 1 << 20 }, &()).image;
     // PT at the IC's spp with the independent sampler: the baseline these cases were calibrated on (the
     // stratified first vertex took PT's 64-spp images to 45–48 dB, past the cache's own error in some cases;
     // equal-time figures are the audit's job)
-    let pt_spp: f64 = (0..5u32).map(|seed| metrics::psnr_linear(&pt::render(&PtContext { params: PtParams { seed, stratified: false, ..Default::default() }, ..pctx }, &cam, W, W, Budget::Spp(ic_spp), &()).image, &reference)).sum::<f64>() / 5.0;
-    Outcome { gpu_vs_cpu, psnr, worst, ic_seconds, pt_equal_time_psnr: metrics::psnr_linear(&pt_img, &reference), pt_equal_spp_psnr: pt_spp, records, images }
+    let pt_spp: f64 = (0..5u32)
+        .map(|seed| {
+            metrics::psnr_linear(
+                &pt::render(
+                    &PtContext { params: PtParams { seed, stratified: false, ..Default::default() }, ..pctx },
+                    &cam,
+                    W,
+                    W,
+                    Budget::Spp(ic_spp),
+                    &(),
+                )
+                .image,
+                &reference,
+            )
+        })
+        .sum::<f64>()
+        / 5.0;
+    Outcome {
+        gpu_vs_cpu,
+        psnr,
+        worst,
+        ic_seconds,
+        pt_equal_time_psnr: metrics::psnr_linear(&pt_img, &reference),
+        pt_equal_spp_psnr: pt_spp,
+        records,
+        images,
+    }
 }
 
 fn not_worse_than_pt(name: &str, o: &Outcome) {
     let ic = o.psnr.iter().sum::<f64>() / o.psnr.len() as f64;
     if ic < o.pt_equal_spp_psnr - 0.5 {
-        panic!("{name}: IC {ic:.2} dB is worse than PT with the same spp ({:.2} dB); images in {}", o.pt_equal_spp_psnr, dump(name, o));
+        panic!(
+            "{name}: IC {ic:.2} dB is worse than PT with the same spp ({:.2} dB); images in {}",
+            o.pt_equal_spp_psnr,
+            dump(name, o)
+        );
     }
 }
 
@@ -194,7 +263,7 @@ fn light_through_a_small_gap() {
 fn bright_small_indirect_source() {
     let o = run("stability/skylight.gltf", 4096, 32, quick());
     check("skylight", &o, 32.0, 6.0, 5.0); // measured 35.6..39.0, worst 3.4, spread 3.5 (17–19 dB before the seam fix)
-    // path tracing struggles here (fireflies from the sunlit spot)
+                                           // path tracing struggles here (fireflies from the sunlit spot)
     not_worse_than_pt("skylight", &o);
 }
 
@@ -283,8 +352,18 @@ fn mostly_indirect_light() {
 fn a_failing_case_leaves_its_images() {
     // a made-up outcome that misses its PSNR threshold: the panic names the folder, which holds every image
     let img = |v: f32| Image { width: 8, height: 8, data: vec![irrcache::reference::glam::Vec3::splat(v); 64] };
-    let o = Outcome { gpu_vs_cpu: None, psnr: vec![20.0; 5], worst: vec![0.0; 5], ic_seconds: 0.0, pt_equal_time_psnr: 0.0, pt_equal_spp_psnr: 0.0, records: 1, images: vec![("reference".into(), img(0.5)), ("ic-seed0".into(), img(0.4))] };
-    let err = std::panic::catch_unwind(|| check("failure-dump-self-test", &o, 30.0, 1.0, 10.0)).expect_err("20 dB < 30 dB must fail");
+    let o = Outcome {
+        gpu_vs_cpu: None,
+        psnr: vec![20.0; 5],
+        worst: vec![0.0; 5],
+        ic_seconds: 0.0,
+        pt_equal_time_psnr: 0.0,
+        pt_equal_spp_psnr: 0.0,
+        records: 1,
+        images: vec![("reference".into(), img(0.5)), ("ic-seed0".into(), img(0.4))],
+    };
+    let err = std::panic::catch_unwind(|| check("failure-dump-self-test", &o, 30.0, 1.0, 10.0))
+        .expect_err("20 dB < 30 dB must fail");
     let msg = err.downcast_ref::<String>().cloned().unwrap_or_default();
     assert!(msg.contains("PSNR 20.00 < 30") && msg.contains("images in"), "{msg}");
     let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("stability/failure-dump-self-test");
@@ -301,10 +380,26 @@ fn run_anytime(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams) -> Vec<((
 }
 
 /// `run_anytime` with the densification's passes under `dense` (the build's under `bp`).
-fn run_anytime_with(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams, dense: BuildParams) -> Vec<((f64, f64), (f64, f64))> {
-    use irrcache::reference::ic::{backend::CpuBackend, build::densify_with, refine::{mean_samples, rays_to_hold_noise, refine_rays}};
+fn run_anytime_with(
+    file: &str,
+    ref_spp: u32,
+    ic_spp: u32,
+    bp: BuildParams,
+    dense: BuildParams,
+) -> Vec<((f64, f64), (f64, f64))> {
+    use irrcache::reference::ic::{
+        backend::CpuBackend,
+        build::densify_with,
+        refine::{mean_samples, rays_to_hold_noise, refine_rays},
+    };
     let (s, c, l, cam, reference) = case(file, ref_spp);
-    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams { seed: 99, ..Default::default() }, cache: None };
+    let ctx = PtContext {
+        scene: &s,
+        lights: &l,
+        caster: c.as_ref(),
+        params: PtParams { seed: 99, ..Default::default() },
+        cache: None,
+    };
     (0..2u32)
         .map(|seed| {
             let ctx = PtContext { params: PtParams { seed, ..Default::default() }, ..ctx };
@@ -315,7 +410,13 @@ fn run_anytime_with(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams, dens
             let (mut cache, _, _) = create_ic(&ctx, view, &b, None, &());
             let score = |cache: &irrcache::reference::ic::IrradianceCache| {
                 let out = final_render(&ctx, cache, FinalParams::default(), view, Budget::Spp(ic_spp), &());
-                eprintln!("  {} records, {} lookups, {} misses, {} reused", cache.records.len(), out.stats.ic_lookups, out.stats.ic_misses, out.stats.ic_reused);
+                eprintln!(
+                    "  {} records, {} lookups, {} misses, {} reused",
+                    cache.records.len(),
+                    out.stats.ic_lookups,
+                    out.stats.ic_misses,
+                    out.stats.ic_reused
+                );
                 let img = out.image;
                 (metrics::psnr_linear(&img, &reference), worst_window(&img, &reference))
             };
@@ -325,7 +426,14 @@ fn run_anytime_with(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams, dens
             let n0 = mean_samples(&cache);
             densify_with(&ctx, view, &d, &mut cache, 2.0, 1000, &(), &CpuBackend(&ctx)).unwrap();
             let n1 = mean_samples(&cache);
-            refine_rays(&mut cache, &CpuBackend(&ctx), (rays_to_hold_noise(n0, 1.0, 2.0) - n1).max(0.0) as u64, irrcache::reference::ic::refine::REFINE_FOCUS, &()).unwrap();
+            refine_rays(
+                &mut cache,
+                &CpuBackend(&ctx),
+                (rays_to_hold_noise(n0, 1.0, 2.0) - n1).max(0.0) as u64,
+                irrcache::reference::ic::refine::REFINE_FOCUS,
+                &(),
+            )
+            .unwrap();
             (plain, score(&cache))
         })
         .collect()

@@ -39,7 +39,10 @@ fn rank(t: wgpu::DeviceType) -> u32 {
 
 /// Names of the adapters wgpu can see (Vulkan).
 pub fn adapter_names() -> Vec<String> {
-    let instance = wgpu::Instance::new(wgpu::InstanceDescriptor { backends: wgpu::Backends::VULKAN, ..wgpu::InstanceDescriptor::new_without_display_handle() });
+    let instance = wgpu::Instance::new(wgpu::InstanceDescriptor {
+        backends: wgpu::Backends::VULKAN,
+        ..wgpu::InstanceDescriptor::new_without_display_handle()
+    });
     pollster::block_on(instance.enumerate_adapters(wgpu::Backends::VULKAN)).iter().map(|a| a.get_info().name).collect()
 }
 
@@ -47,7 +50,8 @@ pub fn adapter_names() -> Vec<String> {
 /// renderer, so `--backend auto` never picks one unasked.
 pub fn is_software(info: &wgpu::AdapterInfo) -> bool {
     let n = info.name.to_lowercase();
-    info.device_type == wgpu::DeviceType::Cpu || ["llvmpipe", "lavapipe", "swiftshader", "warp"].iter().any(|s| n.contains(s))
+    info.device_type == wgpu::DeviceType::Cpu
+        || ["llvmpipe", "lavapipe", "swiftshader", "warp"].iter().any(|s| n.contains(s))
 }
 
 impl GpuContext {
@@ -58,7 +62,10 @@ impl GpuContext {
     /// The named adapter, else the best one; with `allow_software` false and no name, hardware adapters only
     /// (`GpuError::OnlySoftware` where there are none).
     pub fn open(adapter_name: Option<&str>, allow_software: bool) -> Result<GpuContext, GpuError> {
-        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor { backends: wgpu::Backends::VULKAN, ..wgpu::InstanceDescriptor::new_without_display_handle() });
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor {
+            backends: wgpu::Backends::VULKAN,
+            ..wgpu::InstanceDescriptor::new_without_display_handle()
+        });
         let mut adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::VULKAN));
         if adapters.is_empty() {
             return Err(GpuError::NoAdapter);
@@ -98,17 +105,42 @@ impl GpuContext {
             trace: wgpu::Trace::Off,
         }))
         .map_err(|e| GpuError::Device(e.to_string()))?;
-        let empty_layout = std::sync::Arc::new(device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("empty"), entries: &[] }));
-        let empty_group = device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("empty"), layout: &empty_layout, entries: &[] });
+        let empty_layout = std::sync::Arc::new(
+            device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("empty"), entries: &[] }),
+        );
+        let empty_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("empty"),
+            layout: &empty_layout,
+            entries: &[],
+        });
         let layouts = std::sync::Mutex::new(std::collections::HashMap::from([(Group::new(), empty_layout)]));
-        Ok(GpuContext { instance, adapter, device, queue, info, limits, timestamps, trusted: false, stage_seconds: Default::default(), pipelines: Default::default(), layouts, empty_group, modules: Default::default() })
+        Ok(GpuContext {
+            instance,
+            adapter,
+            device,
+            queue,
+            info,
+            limits,
+            timestamps,
+            trusted: false,
+            stage_seconds: Default::default(),
+            pipelines: Default::default(),
+            layouts,
+            empty_group,
+            modules: Default::default(),
+        })
     }
 
     /// The one layout object of a group's bindings.
     pub fn group_layout(&self, group: &Group) -> std::sync::Arc<wgpu::BindGroupLayout> {
         let mut m = self.layouts.lock().unwrap();
         m.entry(group.clone())
-            .or_insert_with(|| std::sync::Arc::new(self.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: None, entries: &crate::layout::entries(group) })))
+            .or_insert_with(|| {
+                std::sync::Arc::new(self.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                    label: None,
+                    entries: &crate::layout::entries(group),
+                }))
+            })
             .clone()
     }
 
@@ -116,14 +148,30 @@ impl GpuContext {
     pub fn bind_group(&self, label: &str, group: &Group, bufs: &[&wgpu::Buffer]) -> Result<wgpu::BindGroup, GpuError> {
         if group.len() != bufs.len() {
             let names: Vec<&str> = group.iter().map(|b| b.name.as_str()).collect();
-            return Err(GpuError::Validation(format!("{label}: {} buffers for the {} bindings [{}]", bufs.len(), group.len(), names.join(", "))));
+            return Err(GpuError::Validation(format!(
+                "{label}: {} buffers for the {} bindings [{}]",
+                bufs.len(),
+                group.len(),
+                names.join(", ")
+            )));
         }
-        let entries: Vec<wgpu::BindGroupEntry> = group.iter().zip(bufs).map(|(b, buf)| wgpu::BindGroupEntry { binding: b.binding, resource: buf.as_entire_binding() }).collect();
-        Ok(self.device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(label), layout: &self.group_layout(group), entries: &entries }))
+        let entries: Vec<wgpu::BindGroupEntry> = group
+            .iter()
+            .zip(bufs)
+            .map(|(b, buf)| wgpu::BindGroupEntry { binding: b.binding, resource: buf.as_entire_binding() })
+            .collect();
+        Ok(self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(label),
+            layout: &self.group_layout(group),
+            entries: &entries,
+        }))
     }
 
     pub fn describe(&self) -> String {
-        format!("{} ({:?}, {}, driver {} {})", self.info.name, self.info.device_type, self.info.backend, self.info.driver, self.info.driver_info)
+        format!(
+            "{} ({:?}, {}, driver {} {})",
+            self.info.name, self.info.device_type, self.info.backend, self.info.driver, self.info.driver_info
+        )
     }
 
     /// Compile an entry file (prelude + includes), with or without runtime checks.

@@ -2,8 +2,8 @@
 //! groups, timed dispatches and batches of them (timestamp queries where the device has them, else wall time),
 //! read-back, and the small helpers (camera uniform, 1-D dispatch sizes).
 use crate::context::GpuContext;
-pub use crate::layout::{CACHE, SCENE, STAGE, STEP};
 use crate::layout::Group;
+pub use crate::layout::{CACHE, SCENE, STAGE, STEP};
 use crate::types::*;
 use crate::GpuError;
 use irrcache_reference::scene::Camera;
@@ -32,14 +32,22 @@ pub struct EntryFile {
 impl Pipeline {
     /// The bind groups to set, `groups` given by role ([scene, stage, cache, step], as many as the caller has):
     /// the empty group where the entry point uses none of a group's bindings.
-    fn bound<'g>(&self, ctx: &'g GpuContext, groups: &[&'g wgpu::BindGroup]) -> Result<Vec<&'g wgpu::BindGroup>, GpuError> {
+    fn bound<'g>(
+        &self,
+        ctx: &'g GpuContext,
+        groups: &[&'g wgpu::BindGroup],
+    ) -> Result<Vec<&'g wgpu::BindGroup>, GpuError> {
         self.groups
             .iter()
             .enumerate()
             .map(|(i, g)| match (g.is_empty(), groups.get(i)) {
                 (true, _) => Ok(&ctx.empty_group),
                 (false, Some(b)) => Ok(*b),
-                (false, None) => Err(GpuError::Validation(format!("{}: group {i} ({}) is not bound", self.label, g.iter().map(|b| b.name.as_str()).collect::<Vec<_>>().join(", ")))),
+                (false, None) => Err(GpuError::Validation(format!(
+                    "{}: group {i} ({}) is not bound",
+                    self.label,
+                    g.iter().map(|b| b.name.as_str()).collect::<Vec<_>>().join(", ")
+                ))),
             })
             .collect()
     }
@@ -54,13 +62,21 @@ impl GpuContext {
             return Ok(p.clone());
         }
         let file = self.entry_file(entry)?;
-        let groups = file.functions.get(function).cloned().ok_or_else(|| GpuError::Shader(format!("{entry}: no entry point {function}")))?;
+        let groups = file
+            .functions
+            .get(function)
+            .cloned()
+            .ok_or_else(|| GpuError::Shader(format!("{entry}: no entry point {function}")))?;
         let declared = file.declared.clone();
         let module = &file.module;
         let layouts: Vec<Arc<wgpu::BindGroupLayout>> = groups.iter().map(|g| self.group_layout(g)).collect();
         let refs: Vec<Option<&wgpu::BindGroupLayout>> = layouts.iter().map(|l| Some(l.as_ref())).collect();
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let pl = self.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor { label: Some(entry), bind_group_layouts: &refs, immediate_size: 0 });
+        let pl = self.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some(entry),
+            bind_group_layouts: &refs,
+            immediate_size: 0,
+        });
         let pipeline = self.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
             label: Some(entry),
             layout: Some(&pl),
@@ -87,7 +103,11 @@ impl GpuContext {
         let (m, info) = crate::shaders::analyse(entry).map_err(GpuError::Shader)?;
         let named = |e: String| GpuError::Shader(format!("{entry}: {e}"));
         let declared = crate::layout::module_groups(&m).map_err(named)?;
-        let functions = m.entry_points.iter().map(|ep| Ok((ep.name.clone(), crate::layout::entry_groups(&m, &info, &ep.name).map_err(named)?))).collect::<Result<_, GpuError>>()?;
+        let functions = m
+            .entry_points
+            .iter()
+            .map(|ep| Ok((ep.name.clone(), crate::layout::entry_groups(&m, &info, &ep.name).map_err(named)?)))
+            .collect::<Result<_, GpuError>>()?;
         let f = Arc::new(EntryFile { module: self.shader(entry)?, declared, functions });
         self.modules.lock().unwrap().insert(key, f.clone());
         Ok(f)
@@ -95,7 +115,11 @@ impl GpuContext {
 
     /// Bind `bufs` (in binding order) to group `group` of a pipeline.
     pub fn bind(&self, p: &Pipeline, group: u32, bufs: &[&wgpu::Buffer]) -> Result<wgpu::BindGroup, GpuError> {
-        let g = p.declared.get(group as usize).filter(|g| !g.is_empty()).ok_or_else(|| GpuError::Validation(format!("{}: the shader declares no group {group}", p.label)))?;
+        let g = p
+            .declared
+            .get(group as usize)
+            .filter(|g| !g.is_empty())
+            .ok_or_else(|| GpuError::Validation(format!("{}: the shader declares no group {group}", p.label)))?;
         self.bind_group(&format!("{} group {group}", p.label), g, bufs)
     }
 
@@ -106,21 +130,51 @@ impl GpuContext {
 
     /// One compute pass; returns its duration in seconds (GPU timestamps when available), also summed per label
     /// into `stage_seconds`.
-    pub fn dispatch(&self, p: &Pipeline, groups: &[&wgpu::BindGroup], wg: (u32, u32, u32), label: &str) -> Result<f64, GpuError> {
+    pub fn dispatch(
+        &self,
+        p: &Pipeline,
+        groups: &[&wgpu::BindGroup],
+        wg: (u32, u32, u32),
+        label: &str,
+    ) -> Result<f64, GpuError> {
         let secs = self.dispatch_once(p, groups, wg, label)?;
         *self.stage_seconds.lock().unwrap().entry(label.to_string()).or_insert(0.0) += secs;
         Ok(secs)
     }
 
-    fn dispatch_once(&self, p: &Pipeline, groups: &[&wgpu::BindGroup], wg: (u32, u32, u32), label: &str) -> Result<f64, GpuError> {
-        let qs = self.timestamps.then(|| self.device.create_query_set(&wgpu::QuerySetDescriptor { label: Some(label), ty: wgpu::QueryType::Timestamp, count: 2 }));
-        let resolve = qs.as_ref().map(|_| self.device.create_buffer(&wgpu::BufferDescriptor { label: None, size: 16, usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC, mapped_at_creation: false }));
+    fn dispatch_once(
+        &self,
+        p: &Pipeline,
+        groups: &[&wgpu::BindGroup],
+        wg: (u32, u32, u32),
+        label: &str,
+    ) -> Result<f64, GpuError> {
+        let qs = self.timestamps.then(|| {
+            self.device.create_query_set(&wgpu::QuerySetDescriptor {
+                label: Some(label),
+                ty: wgpu::QueryType::Timestamp,
+                count: 2,
+            })
+        });
+        let resolve = qs.as_ref().map(|_| {
+            self.device.create_buffer(&wgpu::BufferDescriptor {
+                label: None,
+                size: 16,
+                usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+                mapped_at_creation: false,
+            })
+        });
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let t0 = Instant::now();
         let mut enc = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) });
         {
-            let tw = qs.as_ref().map(|q| wgpu::ComputePassTimestampWrites { query_set: q, beginning_of_pass_write_index: Some(0), end_of_pass_write_index: Some(1) });
-            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(label), timestamp_writes: tw });
+            let tw = qs.as_ref().map(|q| wgpu::ComputePassTimestampWrites {
+                query_set: q,
+                beginning_of_pass_write_index: Some(0),
+                end_of_pass_write_index: Some(1),
+            });
+            let mut pass =
+                enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(label), timestamp_writes: tw });
             pass.set_pipeline(&p.pipeline);
             for (i, g) in p.bound(self, groups)?.into_iter().enumerate() {
                 pass.set_bind_group(i as u32, Some(g), &[]);
@@ -154,7 +208,12 @@ impl GpuContext {
     pub fn read_range<T: bytemuck::Pod>(&self, buf: &wgpu::Buffer, first: usize, n: usize) -> Result<Vec<T>, GpuError> {
         let size = (n * std::mem::size_of::<T>()) as u64;
         let offset = (first * std::mem::size_of::<T>()) as u64;
-        let staging = self.device.create_buffer(&wgpu::BufferDescriptor { label: Some("readback"), size: size.max(4), usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false });
+        let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
+            size: size.max(4),
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
         let mut enc = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback") });
         enc.copy_buffer_to_buffer(buf, offset, &staging, 0, size);
         self.queue.submit([enc.finish()]);
@@ -192,15 +251,26 @@ impl<'a> Batch<'a> {
     fn new(ctx: &'a GpuContext, label: &str) -> Batch<'a> {
         let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let enc = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) });
-        let qs = ctx.timestamps.then(|| ctx.device.create_query_set(&wgpu::QuerySetDescriptor { label: Some(label), ty: wgpu::QueryType::Timestamp, count: 2 * MAX_TIMED }));
+        let qs = ctx.timestamps.then(|| {
+            ctx.device.create_query_set(&wgpu::QuerySetDescriptor {
+                label: Some(label),
+                ty: wgpu::QueryType::Timestamp,
+                count: 2 * MAX_TIMED,
+            })
+        });
         Batch { ctx, enc, qs, labels: vec![], label: label.to_string(), scope: Some(scope), error: None }
     }
 
     /// One compute pass of `p` with bind groups in order (scene?, stage, extra...).
     pub fn dispatch(&mut self, p: &Pipeline, groups: &[&wgpu::BindGroup], wg: (u32, u32, u32), label: &str) {
         let k = self.labels.len() as u32;
-        let tw = self.qs.as_ref().filter(|_| k < MAX_TIMED).map(|q| wgpu::ComputePassTimestampWrites { query_set: q, beginning_of_pass_write_index: Some(2 * k), end_of_pass_write_index: Some(2 * k + 1) });
-        let mut pass = self.enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(label), timestamp_writes: tw });
+        let tw = self.qs.as_ref().filter(|_| k < MAX_TIMED).map(|q| wgpu::ComputePassTimestampWrites {
+            query_set: q,
+            beginning_of_pass_write_index: Some(2 * k),
+            end_of_pass_write_index: Some(2 * k + 1),
+        });
+        let mut pass =
+            self.enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(label), timestamp_writes: tw });
         pass.set_pipeline(&p.pipeline);
         match p.bound(self.ctx, groups) {
             Ok(bound) => {
@@ -225,14 +295,23 @@ impl<'a> Batch<'a> {
     /// A small uniform for one dispatch (its own buffer: queue writes would all land before the submission).
     pub fn uniform<T: bytemuck::Pod>(&self, v: &T) -> wgpu::Buffer {
         use wgpu::util::DeviceExt;
-        self.ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("step"), contents: bytemuck::bytes_of(v), usage: wgpu::BufferUsages::UNIFORM })
+        self.ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("step"),
+            contents: bytemuck::bytes_of(v),
+            usage: wgpu::BufferUsages::UNIFORM,
+        })
     }
 
     /// Submit, wait, and account the GPU seconds per label; returns the total.
     pub fn submit(mut self) -> Result<f64, GpuError> {
         let n = (self.labels.len() as u32).min(MAX_TIMED);
         let resolve = self.qs.as_ref().filter(|_| n > 0).map(|q| {
-            let r = self.ctx.device.create_buffer(&wgpu::BufferDescriptor { label: None, size: 16 * n as u64, usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC, mapped_at_creation: false });
+            let r = self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
+                label: None,
+                size: 16 * n as u64,
+                usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+                mapped_at_creation: false,
+            });
             self.enc.resolve_query_set(q, 0..2 * n, &r, 0);
             r
         });

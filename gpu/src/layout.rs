@@ -36,12 +36,25 @@ pub struct Binding {
 pub type Group = Vec<Binding>;
 
 /// Bindings of every group `0..=highest` that entry point `function` of `module` needs (see the module comment).
-pub fn entry_groups(module: &naga::Module, info: &naga::valid::ModuleInfo, function: &str) -> Result<Vec<Group>, String> {
-    let ep = module.entry_points.iter().position(|e| e.name == function).ok_or_else(|| format!("no entry point {function}"))?;
+pub fn entry_groups(
+    module: &naga::Module,
+    info: &naga::valid::ModuleInfo,
+    function: &str,
+) -> Result<Vec<Group>, String> {
+    let ep = module
+        .entry_points
+        .iter()
+        .position(|e| e.name == function)
+        .ok_or_else(|| format!("no entry point {function}"))?;
     let fi = info.get_entry_point(ep);
     let all = module_groups(module)?;
     let used: Vec<bool> = (0..all.len() as u32)
-        .map(|g| module.global_variables.iter().any(|(h, v)| v.binding.as_ref().is_some_and(|b| b.group == g) && !fi[h].is_empty()))
+        .map(|g| {
+            module
+                .global_variables
+                .iter()
+                .any(|(h, v)| v.binding.as_ref().is_some_and(|b| b.group == g) && !fi[h].is_empty())
+        })
         .collect();
     let mut out: Vec<Group> = all.into_iter().zip(&used).map(|(g, &u)| if u { g } else { vec![] }).collect();
     while out.last().is_some_and(|g| g.is_empty()) {

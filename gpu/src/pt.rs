@@ -1,17 +1,17 @@
 //! The path tracer on the GPU (`shaders/pt.wgsl`), plain or as the IC final render reading a `GpuCache`: the
 //! same estimator and random numbers as `reference::pt`.
 use crate::context::GpuContext;
+use crate::dispatch::*;
+use crate::ic::cache::*;
 use crate::scene::{storage, uniform, GpuScene};
 use crate::types::*;
 use crate::GpuError;
+use glam::Vec3;
 use irrcache_reference::ic::primary::PrimaryIrradiance;
+use irrcache_reference::ic::View;
 use irrcache_reference::image::Image;
 use irrcache_reference::pt::PtParams;
-use irrcache_reference::ic::View;
-use glam::Vec3;
 use std::time::Instant;
-use crate::dispatch::*;
-use crate::ic::cache::*;
 
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct GpuPtStats {
@@ -51,12 +51,27 @@ pub struct GpuRender {
 
 /// Path trace `spp` samples per pixel (samples 0..spp of the shared stream), or until `seconds` pass, in dispatches
 /// sized to stay short. Same estimator and random numbers as `reference::pt`.
-pub fn pt(ctx: &GpuContext, gs: &GpuScene, view: View, params: &PtParams, spp: u32, seconds: Option<f64>) -> Result<GpuRender, GpuError> {
+pub fn pt(
+    ctx: &GpuContext,
+    gs: &GpuScene,
+    view: View,
+    params: &PtParams,
+    spp: u32,
+    seconds: Option<f64>,
+) -> Result<GpuRender, GpuError> {
     pt_with_cache(ctx, gs, None, view, params, spp, seconds)
 }
 
 /// The path tracer, or with `cache` the IC final render (§3.3), on the GPU.
-pub fn pt_with_cache(ctx: &GpuContext, gs: &GpuScene, fin: Option<&GpuFinal>, view: View, params: &PtParams, spp: u32, seconds: Option<f64>) -> Result<GpuRender, GpuError> {
+pub fn pt_with_cache(
+    ctx: &GpuContext,
+    gs: &GpuScene,
+    fin: Option<&GpuFinal>,
+    view: View,
+    params: &PtParams,
+    spp: u32,
+    seconds: Option<f64>,
+) -> Result<GpuRender, GpuError> {
     let (cam, w, h) = (view.cam, view.width, view.height);
     let none;
     let cache = match fin {
@@ -106,7 +121,12 @@ pub fn pt_with_cache(ctx: &GpuContext, gs: &GpuScene, fin: Option<&GpuFinal>, vi
         gp.sample_begin = done;
         gp.sample_count = batch.min(spp - done);
         ctx.queue.write_buffer(&pb, 0, bytemuck::bytes_of(&gp));
-        let secs = ctx.dispatch(&p, &[&gs.bind_group, &bg, &cache.bind_group], (w.div_ceil(8), h.div_ceil(8), 1), irrcache_reference::stage::Stage::Pt.id())?;
+        let secs = ctx.dispatch(
+            &p,
+            &[&gs.bind_group, &bg, &cache.bind_group],
+            (w.div_ceil(8), h.div_ceil(8), 1),
+            irrcache_reference::stage::Stage::Pt.id(),
+        )?;
         st.seconds_gpu += secs;
         st.dispatches += 1;
         done += gp.sample_count;
@@ -128,7 +148,10 @@ pub fn pt_with_cache(ctx: &GpuContext, gs: &GpuScene, fin: Option<&GpuFinal>, vi
     let b: Vec<[f32; 4]> = ctx.read(&s2, n)?;
     let c: Vec<[u32; 4]> = ctx.read(&cnt, 2 * n)?;
     if let Some(i) = a.iter().position(|v| v[3] as u32 != done) {
-        return Err(GpuError::Validation(format!("pt: pixel {i} got {} of {done} samples (the device dropped work)", a[i][3])));
+        return Err(GpuError::Validation(format!(
+            "pt: pixel {i} got {} of {done} samples (the device dropped work)",
+            a[i][3]
+        )));
     }
     let mut image = Image::new(w, h);
     let mut variance = Image::new(w, h);
@@ -137,7 +160,8 @@ pub fn pt_with_cache(ctx: &GpuContext, gs: &GpuScene, fin: Option<&GpuFinal>, vi
         let m = Vec3::new(a[i][0], a[i][1], a[i][2]).as_dvec3() / k;
         let m2 = Vec3::new(b[i][0], b[i][1], b[i][2]).as_dvec3() / k;
         image.data[i] = m.as_vec3();
-        variance.data[i] = if k > 1.0 { ((m2 - m * m).max(glam::DVec3::ZERO) * (k / (k - 1.0)) / k).as_vec3() } else { Vec3::ZERO };
+        variance.data[i] =
+            if k > 1.0 { ((m2 - m * m).max(glam::DVec3::ZERO) * (k / (k - 1.0)) / k).as_vec3() } else { Vec3::ZERO };
         let (c, c2) = (c[2 * i], c[2 * i + 1]);
         st.rays_closest += c[0] as u64;
         st.rays_shadow += c[1] as u64;

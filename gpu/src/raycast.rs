@@ -1,13 +1,20 @@
 //! Stage `raycast`: closest hit and occlusion of given rays (`shaders/raycast.wgsl`), and the ray-rate benchmark.
 use crate::context::GpuContext;
+use crate::dispatch::*;
 use crate::scene::{storage, GpuScene};
 use crate::types::*;
 use crate::GpuError;
 use irrcache_reference::accel::Ray;
-use crate::dispatch::*;
 
 pub(crate) fn gpu_rays(rays: &[Ray]) -> Vec<GpuRay> {
-    rays.iter().map(|r| GpuRay { origin: r.origin.to_array(), tmin: r.tmin, dir: r.dir.to_array(), tmax: r.tmax.min(f32::MAX) }).collect()
+    rays.iter()
+        .map(|r| GpuRay {
+            origin: r.origin.to_array(),
+            tmin: r.tmin,
+            dir: r.dir.to_array(),
+            tmax: r.tmax.min(f32::MAX),
+        })
+        .collect()
 }
 
 /// Closest hit and occlusion of each ray.
@@ -34,7 +41,12 @@ pub fn ray_rate(ctx: &GpuContext, gs: &GpuScene, rays: &[Ray], q: Query, repeats
     let bg = ctx.bind(&p, STAGE, &[&rb, &hb])?;
     let mut best = f64::INFINITY;
     for _ in 0..repeats.max(1) {
-        best = best.min(ctx.dispatch(&p, &[&gs.bind_group, &bg], groups_1d(rays.len()), irrcache_reference::stage::Stage::Raycast.id())?);
+        best = best.min(ctx.dispatch(
+            &p,
+            &[&gs.bind_group, &bg],
+            groups_1d(rays.len()),
+            irrcache_reference::stage::Stage::Raycast.id(),
+        )?);
     }
     Ok(best)
 }
@@ -45,6 +57,11 @@ fn raycast_with(ctx: &GpuContext, gs: &GpuScene, rays: &[Ray], function: &str) -
     let rb = storage(ctx, "rays", &gr, rw())?;
     let hb = storage(ctx, "hits", &vec![GpuHit::default(); rays.len()], rw())?;
     let bg = ctx.bind(&p, STAGE, &[&rb, &hb])?;
-    let secs = ctx.dispatch(&p, &[&gs.bind_group, &bg], groups_1d(rays.len()), irrcache_reference::stage::Stage::Raycast.id())?;
+    let secs = ctx.dispatch(
+        &p,
+        &[&gs.bind_group, &bg],
+        groups_1d(rays.len()),
+        irrcache_reference::stage::Stage::Raycast.id(),
+    )?;
     Ok((ctx.read(&hb, rays.len())?, secs))
 }

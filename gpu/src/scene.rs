@@ -27,16 +27,29 @@ impl GpuScene {
 }
 
 /// A storage buffer with at least one element (zero-sized bindings are not allowed).
-pub fn storage<T: bytemuck::Pod + Default>(ctx: &GpuContext, label: &str, data: &[T], usage: wgpu::BufferUsages) -> Result<wgpu::Buffer, GpuError> {
+pub fn storage<T: bytemuck::Pod + Default>(
+    ctx: &GpuContext,
+    label: &str,
+    data: &[T],
+    usage: wgpu::BufferUsages,
+) -> Result<wgpu::Buffer, GpuError> {
     let one = [T::default()];
     let d: &[T] = if data.is_empty() { &one } else { data };
     let bytes: &[u8] = bytemuck::cast_slice(d);
     ctx.check_size(label, bytes.len() as u64)?;
-    Ok(ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents: bytes, usage: wgpu::BufferUsages::STORAGE | usage }))
+    Ok(ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some(label),
+        contents: bytes,
+        usage: wgpu::BufferUsages::STORAGE | usage,
+    }))
 }
 
 pub fn uniform<T: bytemuck::Pod>(ctx: &GpuContext, label: &str, v: &T) -> wgpu::Buffer {
-    ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents: bytemuck::bytes_of(v), usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST })
+    ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some(label),
+        contents: bytemuck::bytes_of(v),
+        usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+    })
 }
 
 impl GpuScene {
@@ -81,8 +94,16 @@ impl GpuScene {
                 GpuLight { kind, index, cdf: lights.cdf[i], pmf: lights.pmf[i] }
             })
             .collect();
-        let mut punctual: Vec<GpuPunctual> = scene.suns.iter().map(|s| GpuPunctual { v: s.direction.to_array(), c: s.irradiance.to_array(), ..Default::default() }).collect();
-        punctual.extend(scene.points.iter().map(|p| GpuPunctual { v: p.position.to_array(), c: p.intensity.to_array(), ..Default::default() }));
+        let mut punctual: Vec<GpuPunctual> = scene
+            .suns
+            .iter()
+            .map(|s| GpuPunctual { v: s.direction.to_array(), c: s.irradiance.to_array(), ..Default::default() })
+            .collect();
+        punctual.extend(scene.points.iter().map(|p| GpuPunctual {
+            v: p.position.to_array(),
+            c: p.intensity.to_array(),
+            ..Default::default()
+        }));
         let info = GpuSceneInfo {
             environment: scene.environment.to_array(),
             n_lights: glights.len() as u32,
@@ -110,6 +131,11 @@ impl GpuScene {
         all.push(&ub);
         let bind_group = ctx.bind_group("scene", crate::layout::scene_group(), &all)?;
         let bytes = bufs.iter().map(|b| b.size()).sum();
-        Ok(GpuScene { bind_group, nodes: nodes.len(), bytes, one_delta_light: [lights.one_delta_light(false), lights.one_delta_light(true)] })
+        Ok(GpuScene {
+            bind_group,
+            nodes: nodes.len(),
+            bytes,
+            one_delta_light: [lights.one_delta_light(false), lights.one_delta_light(true)],
+        })
     }
 }

@@ -29,7 +29,19 @@ pub const SOURCES: &[(&str, &str)] = &[
 ];
 
 /// The entry files (one per stage).
-pub const ENTRIES: &[&str] = &["raycast.wgsl", "gbuffer.wgsl", "pt.wgsl", "ic/evaluate.wgsl", "ic/interpolate.wgsl", "ic/primary.wgsl", "ic/discontinuity.wgsl", "ic/world.wgsl", "ic/reuse.wgsl", "sort.wgsl", "test/rng_probe.wgsl"];
+pub const ENTRIES: &[&str] = &[
+    "raycast.wgsl",
+    "gbuffer.wgsl",
+    "pt.wgsl",
+    "ic/evaluate.wgsl",
+    "ic/interpolate.wgsl",
+    "ic/primary.wgsl",
+    "ic/discontinuity.wgsl",
+    "ic/world.wgsl",
+    "ic/reuse.wgsl",
+    "sort.wgsl",
+    "test/rng_probe.wgsl",
+];
 
 pub const NO_HIT: u32 = u32::MAX;
 pub const BVH_STACK: u32 = 64;
@@ -76,25 +88,43 @@ pub fn prelude() -> String {
         use irrcache_reference::ic::primary as pr;
         s.push_str(&format!("const PRIMARY_SAME_NORMAL_COS: f32 = {:?};\nconst PRIMARY_MAX_OFFSET: f32 = {:?};\nconst PRIMARY_PLANE: f32 = {:?};\n", pr::SAME_NORMAL_COS, pr::MAX_OFFSET_FOOTPRINTS, pr::PLANE_FOOTPRINTS));
     }
-    s.push_str(&format!("const SQRT_1_MINUS_COS10: f32 = {:?};\n", irrcache_reference::ic::interpolate::SQRT_1_MINUS_COS10));
-    s.push_str(&format!("const NEE_ALONE_RADII: f32 = {:?};\nconst NEE_ALONE_MIN_ALPHA: f32 = {:?};\n", irrcache_reference::lights::NEE_ALONE_RADII, irrcache_reference::lights::NEE_ALONE_MIN_ALPHA));
+    s.push_str(&format!(
+        "const SQRT_1_MINUS_COS10: f32 = {:?};\n",
+        irrcache_reference::ic::interpolate::SQRT_1_MINUS_COS10
+    ));
+    s.push_str(&format!(
+        "const NEE_ALONE_RADII: f32 = {:?};\nconst NEE_ALONE_MIN_ALPHA: f32 = {:?};\n",
+        irrcache_reference::lights::NEE_ALONE_RADII,
+        irrcache_reference::lights::NEE_ALONE_MIN_ALPHA
+    ));
     {
         let t = irrcache_reference::bsdf::DIFFUSE_FRESNEL_TABLE;
         let n = t.len();
         let v: Vec<String> = t.iter().map(|x| format!("{x:?}")).collect();
         s.push_str(&format!("const DIFFUSE_FRESNEL_TABLE: array<f32, {n}> = array<f32, {n}>({});\n", v.join(", ")));
     }
-    s.push_str(&format!("const PI: f32 = {:?};\nconst INV_PI: f32 = {:?};\n", std::f32::consts::PI, std::f32::consts::FRAC_1_PI));
+    s.push_str(&format!(
+        "const PI: f32 = {:?};\nconst INV_PI: f32 = {:?};\n",
+        std::f32::consts::PI,
+        std::f32::consts::FRAC_1_PI
+    ));
     s
 }
 
 /// Names the prelude defines (no .wgsl file may define them itself).
 pub fn prelude_names() -> Vec<String> {
-    prelude().lines().filter_map(|l| l.strip_prefix("const ").and_then(|r| r.split(':').next()).map(str::to_string)).collect()
+    prelude()
+        .lines()
+        .filter_map(|l| l.strip_prefix("const ").and_then(|r| r.split(':').next()).map(str::to_string))
+        .collect()
 }
 
 fn source(path: &str) -> Result<&'static str, String> {
-    SOURCES.iter().find(|(p, _)| *p == path).map(|(_, s)| *s).ok_or_else(|| format!("shader file {path} is not in gpu/src/shaders.rs::SOURCES"))
+    SOURCES
+        .iter()
+        .find(|(p, _)| *p == path)
+        .map(|(_, s)| *s)
+        .ok_or_else(|| format!("shader file {path} is not in gpu/src/shaders.rs::SOURCES"))
 }
 
 /// The full WGSL of an entry file: prelude, then each included module once, then the entry's own code.

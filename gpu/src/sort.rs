@@ -29,7 +29,12 @@ pub fn passes(bits: u32) -> u32 {
 impl Sorter {
     /// `label`: the stage the GPU seconds count for.
     pub fn new(ctx: &GpuContext, label: &str) -> Result<Sorter, GpuError> {
-        Ok(Sorter { label: label.to_string(), hist: ctx.pipeline("sort.wgsl", "histogram")?, scan: ctx.pipeline("sort.wgsl", "scan")?, scatter: ctx.pipeline("sort.wgsl", "scatter")? })
+        Ok(Sorter {
+            label: label.to_string(),
+            hist: ctx.pipeline("sort.wgsl", "histogram")?,
+            scan: ctx.pipeline("sort.wgsl", "scan")?,
+            scatter: ctx.pipeline("sort.wgsl", "scatter")?,
+        })
     }
 
     /// Exclusive scan of `buf[0..m]` in place; `buf[m]` gets the total (`buf` holds ≥ m + 1 u32).
@@ -44,7 +49,18 @@ impl Sorter {
     /// Sort `n` pairs (keys < 2^bits) held in `keys`/`vals`, using `keys2`/`vals2` (n each) and `hist`
     /// (16 · ⌈n / SORT_BLOCK⌉ + 1) as scratch. Stable: equal keys keep their order.
     #[allow(clippy::too_many_arguments)]
-    pub fn sort(&self, ctx: &GpuContext, b: &mut Batch, keys: &wgpu::Buffer, vals: &wgpu::Buffer, keys2: &wgpu::Buffer, vals2: &wgpu::Buffer, hist: &wgpu::Buffer, n: u32, bits: u32) -> Result<(), GpuError> {
+    pub fn sort(
+        &self,
+        ctx: &GpuContext,
+        b: &mut Batch,
+        keys: &wgpu::Buffer,
+        vals: &wgpu::Buffer,
+        keys2: &wgpu::Buffer,
+        vals2: &wgpu::Buffer,
+        hist: &wgpu::Buffer,
+        n: u32,
+        bits: u32,
+    ) -> Result<(), GpuError> {
         let nblocks = n.div_ceil(SORT_BLOCK).max(1);
         let wg = blocks_2d(nblocks);
         for pass in 0..passes(bits) {
@@ -68,7 +84,12 @@ pub fn hist_len(n: u32) -> usize {
 }
 
 fn scratch(ctx: &GpuContext) -> wgpu::Buffer {
-    ctx.device.create_buffer(&wgpu::BufferDescriptor { label: Some("unused"), size: 16, usage: wgpu::BufferUsages::STORAGE, mapped_at_creation: false })
+    ctx.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("unused"),
+        size: 16,
+        usage: wgpu::BufferUsages::STORAGE,
+        mapped_at_creation: false,
+    })
 }
 
 /// Sort pairs on the GPU and read them back (tests and benchmarks): `(keys, values)` sorted by key, stable.

@@ -278,7 +278,18 @@ pub fn fields() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
     }
     vec![
         // Bvh2Node's Aabb is two Vec3A (16 bytes each): min_ / max_ are vec4 in WGSL
-        ("Bvh2Node", size_of::<Bvh2Node>(), vec![("min_", offset_of!(Bvh2Node, aabb)), ("max_", offset_of!(Bvh2Node, aabb) + 16), ("prim_count", offset_of!(Bvh2Node, prim_count)), ("first_index", offset_of!(Bvh2Node, first_index)), ("meta1", offset_of!(Bvh2Node, meta1)), ("meta2", offset_of!(Bvh2Node, meta2))]),
+        (
+            "Bvh2Node",
+            size_of::<Bvh2Node>(),
+            vec![
+                ("min_", offset_of!(Bvh2Node, aabb)),
+                ("max_", offset_of!(Bvh2Node, aabb) + 16),
+                ("prim_count", offset_of!(Bvh2Node, prim_count)),
+                ("first_index", offset_of!(Bvh2Node, first_index)),
+                ("meta1", offset_of!(Bvh2Node, meta1)),
+                ("meta2", offset_of!(Bvh2Node, meta2)),
+            ],
+        ),
         t!("TriShading", TriShading, [p0 => "p0", material => "material", e1 => "e1", _pad0 => "_pad0", e2 => "e2", _pad1 => "_pad1", n => "n", uv => "uv", _pad2 => "_pad2"]),
         t!("Material", GpuMaterial, [base_color => "base_color", texture => "texture", emission => "emission", metallic => "metallic", roughness => "roughness", ior => "ior", _pad0 => "_pad0", _pad1 => "_pad1"]),
         t!("TexInfo", GpuTexture, [offset => "offset", width => "width", height => "height", _pad => "_pad"]),

@@ -3,6 +3,7 @@
 //! and without its CRC trailer (the body the target checksums itself); exr_read/: an 8×8 Cornell render as the
 //! renderer writes it, and the same pixels in every compression the exr crate writes, as f32 and f16, scan lines
 //! and tiles, so the fuzzer starts inside each decompressor.
+use irrcache_reference::ic::View;
 use irrcache_reference::{
     accel::{self, CasterKind},
     ic::build::{create_ic, BuildParams},
@@ -10,7 +11,6 @@ use irrcache_reference::{
     pt::{self, Budget, PtContext, PtParams},
     scene::Scene,
 };
-use irrcache_reference::ic::View;
 use std::path::PathBuf;
 
 fn main() {
@@ -23,7 +23,8 @@ fn main() {
 
     let dir = out.join("cache_file");
     std::fs::create_dir_all(&dir).unwrap();
-    let (cache, _, _) = create_ic(&ctx, View::new(&cam, 16, 16), &BuildParams { max_passes: 1, ..Default::default() }, None, &());
+    let (cache, _, _) =
+        create_ic(&ctx, View::new(&cam, 16, 16), &BuildParams { max_passes: 1, ..Default::default() }, None, &());
     let b = irrcache_reference::ic::file::to_bytes(&cache, s.hash);
     std::fs::write(dir.join("seed-cornell-16.icache"), &b).unwrap();
     std::fs::write(dir.join("seed-cornell-16-body"), &b[..b.len() - 4]).unwrap();
@@ -48,14 +49,24 @@ fn main() {
     for (name, compression) in comps {
         for (bname, blocks) in [("lines", Blocks::ScanLines), ("tiles", Blocks::Tiles(Vec2(4, 4)))] {
             let enc = Encoding { compression, blocks, line_order: LineOrder::Increasing };
-            let f32_layer = Layer::new((8, 8), LayerAttributes::named("rgb"), enc, SpecificChannels::rgb(|p: Vec2<usize>| {
-                let v = px(p);
-                (v.x, v.y, v.z)
-            }));
-            let f16_layer = Layer::new((8, 8), LayerAttributes::named("rgba"), enc, SpecificChannels::rgba(|p: Vec2<usize>| {
-                let v = px(p);
-                (f16::from_f32(v.x), f16::from_f32(v.y), f16::from_f32(v.z), f16::ONE)
-            }));
+            let f32_layer = Layer::new(
+                (8, 8),
+                LayerAttributes::named("rgb"),
+                enc,
+                SpecificChannels::rgb(|p: Vec2<usize>| {
+                    let v = px(p);
+                    (v.x, v.y, v.z)
+                }),
+            );
+            let f16_layer = Layer::new(
+                (8, 8),
+                LayerAttributes::named("rgba"),
+                enc,
+                SpecificChannels::rgba(|p: Vec2<usize>| {
+                    let v = px(p);
+                    (f16::from_f32(v.x), f16::from_f32(v.y), f16::from_f32(v.z), f16::ONE)
+                }),
+            );
             let p32 = dir.join(format!("seed-{name}-{bname}-f32.exr"));
             let p16 = dir.join(format!("seed-{name}-{bname}-f16.exr"));
             if let Err(e) = Image::from_layer(f32_layer).write().to_file(&p32) {

@@ -84,8 +84,18 @@ impl Bsdf {
         let alpha = if roughness == 0.0 { 0.0 } else { (roughness * roughness).max(1e-3) };
         let w_spec = (1.0 - metallic) * f0d + metallic * luminance(albedo).max(1e-3);
         let w_diff = (1.0 - metallic) * (1.0 - f0d) * luminance(albedo);
-        let p_spec = if w_spec + w_diff > 0.0 { (w_spec / (w_spec + w_diff)).max(if metallic < 1.0 { 0.0 } else { 1.0 }) } else { 1.0 };
-        Bsdf { albedo, metallic, alpha, f0_dielectric: f0d, p_spec: if metallic >= 1.0 { 1.0 } else { p_spec.clamp(0.1, 0.9) } }
+        let p_spec = if w_spec + w_diff > 0.0 {
+            (w_spec / (w_spec + w_diff)).max(if metallic < 1.0 { 0.0 } else { 1.0 })
+        } else {
+            1.0
+        };
+        Bsdf {
+            albedo,
+            metallic,
+            alpha,
+            f0_dielectric: f0d,
+            p_spec: if metallic >= 1.0 { 1.0 } else { p_spec.clamp(0.1, 0.9) },
+        }
     }
 
     #[inline]
@@ -278,14 +288,20 @@ mod tests {
                 }
             }
             let g = (sum / (n * n) as f64) as f32;
-            assert!((g - DIFFUSE_FRESNEL_TABLE[k]).abs() < 3e-5, "mu {mu}: integral {g} vs table {}", DIFFUSE_FRESNEL_TABLE[k]);
+            assert!(
+                (g - DIFFUSE_FRESNEL_TABLE[k]).abs() < 3e-5,
+                "mu {mu}: integral {g} vs table {}",
+                DIFFUSE_FRESNEL_TABLE[k]
+            );
         }
     }
 
     #[test]
     fn diffuse_albedo_and_specular_lobe_split_the_mixture() {
         // ∫ f cos = diffuse albedo + ∫ f_spec cos, each estimated by uniform hemisphere integration
-        for b in [Bsdf::new(Vec3::new(0.9, 0.8, 0.7), 0.0, 0.6, 1.5), Bsdf::new(Vec3::new(0.5, 0.6, 0.7), 0.3, 0.4, 1.5)] {
+        for b in
+            [Bsdf::new(Vec3::new(0.9, 0.8, 0.7), 0.0, 0.6, 1.5), Bsdf::new(Vec3::new(0.5, 0.6, 0.7), 0.3, 0.4, 1.5)]
+        {
             for mu in [0.95f32, 0.5, 0.15] {
                 let wo = Vec3::new((1.0 - mu * mu).sqrt(), 0.0, mu);
                 let n = 400_000u32;
@@ -301,7 +317,10 @@ mod tests {
                 }
                 let (all, spec) = (all / n as f32, spec / n as f32);
                 let diff = b.diffuse_albedo(mu);
-                assert!((all - spec - diff).abs().max_element() < 4e-3, "{b:?} mu {mu}: total {all} − specular {spec} vs diffuse albedo {diff}");
+                assert!(
+                    (all - spec - diff).abs().max_element() < 4e-3,
+                    "{b:?} mu {mu}: total {all} − specular {spec} vs diffuse albedo {diff}"
+                );
                 assert!(diff.min_element() > 0.0 && spec.max_element() > 0.0);
             }
         }

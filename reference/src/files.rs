@@ -56,7 +56,11 @@ pub fn register_output(path: &Path, what: &str) -> Result<(), String> {
     let id = std::fs::metadata(path).ok().filter(|m| m.is_file()).map(|m| identity_of(&m, path));
     if let Some(id) = id {
         if let Some((_, inp)) = INPUTS.lock().unwrap_or_else(|e| e.into_inner()).iter().find(|(i, _)| *i == id) {
-            return Err(format!("{what} {} is the input {}; refusing to overwrite it", printable(&path.display().to_string()), printable(&inp.display().to_string())));
+            return Err(format!(
+                "{what} {} is the input {}; refusing to overwrite it",
+                printable(&path.display().to_string()),
+                printable(&inp.display().to_string())
+            ));
         }
     }
     OUTPUTS.lock().unwrap_or_else(|e| e.into_inner()).push((id, path.to_path_buf(), what.to_string()));
@@ -80,8 +84,13 @@ fn note_input(path: &Path, m: &std::fs::Metadata) -> Result<(), String> {
         return Ok(());
     }
     let id = identity_of(m, path);
-    if let Some((_, out, what)) = OUTPUTS.lock().unwrap_or_else(|e| e.into_inner()).iter().find(|(i, _, _)| *i == Some(id)) {
-        return Err(format!("is also this run's output {what} {}; refusing to render over an input (choose another output name)", printable(&out.display().to_string())));
+    if let Some((_, out, what)) =
+        OUTPUTS.lock().unwrap_or_else(|e| e.into_inner()).iter().find(|(i, _, _)| *i == Some(id))
+    {
+        return Err(format!(
+            "is also this run's output {what} {}; refusing to render over an input (choose another output name)",
+            printable(&out.display().to_string())
+        ));
     }
     let mut v = INPUTS.lock().unwrap_or_else(|e| e.into_inner());
     if !v.iter().any(|(i, _)| *i == id) {
@@ -245,15 +254,26 @@ pub fn resolve_output(path: &Path, probe: bool) -> Result<PathBuf, String> {
     let name = path.file_name().ok_or_else(|| format!("{} is not a file path", path.display()))?;
     let target = match std::fs::symlink_metadata(path) {
         Ok(m) if m.file_type().is_symlink() => {
-            let t = std::fs::canonicalize(path).map_err(|_| format!("{} is a symlink to nothing (a dangling link is not followed)", path.display()))?;
+            let t = std::fs::canonicalize(path)
+                .map_err(|_| format!("{} is a symlink to nothing (a dangling link is not followed)", path.display()))?;
             let tm = std::fs::metadata(&t).map_err(|e| format!("{}: {e}", t.display()))?;
             if !tm.is_file() {
-                return Err(format!("{} is a symlink to {}, not to a regular file; refusing to replace it", path.display(), describe_kind(tm.file_type())));
+                return Err(format!(
+                    "{} is a symlink to {}, not to a regular file; refusing to replace it",
+                    path.display(),
+                    describe_kind(tm.file_type())
+                ));
             }
             t
         }
         Ok(m) if m.is_file() => path.to_path_buf(),
-        Ok(m) => return Err(format!("{} is {}, not a regular file; refusing to replace it", path.display(), describe_kind(m.file_type()))),
+        Ok(m) => {
+            return Err(format!(
+                "{} is {}, not a regular file; refusing to replace it",
+                path.display(),
+                describe_kind(m.file_type())
+            ))
+        }
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => path.to_path_buf(),
         Err(e) => return Err(format!("{}: {e}", path.display())),
     };
@@ -353,12 +373,20 @@ pub fn install_signal_cleanup() {
 pub fn atomic_write(path: &Path, write: impl FnOnce(&Path) -> Result<(), String>) -> Result<(), String> {
     let target = resolve_output(path, false)?;
     if let Some(inp) = input_at(&target) {
-        return Err(format!("{} is the input {} of this run; refusing to overwrite it", printable(&path.display().to_string()), printable(&inp.display().to_string())));
+        return Err(format!(
+            "{} is the input {} of this run; refusing to overwrite it",
+            printable(&path.display().to_string()),
+            printable(&inp.display().to_string())
+        ));
     }
     let dir = target.parent().unwrap_or(Path::new("."));
     let tmp = temp_beside(dir, target.file_name().unwrap_or_default());
     // create_new: O_EXCL, so a link planted at the temporary name is never followed
-    OpenOptions::new().write(true).create_new(true).open(&tmp).map_err(|e| format!("cannot create a file in {}: {e}", dir.display()))?;
+    OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&tmp)
+        .map_err(|e| format!("cannot create a file in {}: {e}", dir.display()))?;
     let _tracked = Tracked::new(&tmp);
     let fail = |e: String| {
         let _ = std::fs::remove_file(&tmp);
@@ -380,7 +408,13 @@ pub fn atomic_write(path: &Path, write: impl FnOnce(&Path) -> Result<(), String>
         Ok(m) if m.is_file() => {
             let _ = std::fs::set_permissions(&tmp, m.permissions());
         }
-        Ok(m) => return fail(format!("{} is now {}, not a regular file; refusing to replace it", target.display(), describe_kind(m.file_type()))),
+        Ok(m) => {
+            return fail(format!(
+                "{} is now {}, not a regular file; refusing to replace it",
+                target.display(),
+                describe_kind(m.file_type())
+            ))
+        }
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
         Err(e) => return fail(format!("{}: {e}", target.display())),
     }

@@ -58,7 +58,10 @@ pub fn pixel_ray(cam: &Camera, width: u32, height: u32, i: u32) -> Ray {
 
 /// Stage `gbuffer` with the CPU caster.
 pub fn gbuffer(scene: &Scene, caster: &dyn RayCaster, cam: &Camera, width: u32, height: u32) -> GBuffer {
-    let hits: Vec<(u32, f32)> = (0..width * height).into_par_iter().map(|i| caster.closest(&pixel_ray(cam, width, height, i)).map_or((NO_HIT, f32::INFINITY), |h| (h.prim, h.t))).collect();
+    let hits: Vec<(u32, f32)> = (0..width * height)
+        .into_par_iter()
+        .map(|i| caster.closest(&pixel_ray(cam, width, height, i)).map_or((NO_HIT, f32::INFINITY), |h| (h.prim, h.t)))
+        .collect();
     from_hits(scene, cam, width, height, &hits)
 }
 
@@ -82,7 +85,15 @@ pub fn from_hits(scene: &Scene, cam: &Camera, width: u32, height: u32, hits: &[(
             let h = crate::accel::Hit { t, prim };
             let s = scene.surface(&ray, &h);
             let n = if s.ng.dot(ray.dir) > 0.0 { -s.ng } else { s.ng };
-            GPixel { pos: s.p.to_array(), footprint: footprint(cam, height, t, n.dot(ray.dir)), normal: n.to_array(), material: s.material, depth: t, prim, _pad: [0; 2] }
+            GPixel {
+                pos: s.p.to_array(),
+                footprint: footprint(cam, height, t, n.dot(ray.dir)),
+                normal: n.to_array(),
+                material: s.material,
+                depth: t,
+                prim,
+                _pad: [0; 2],
+            }
         })
         .collect();
     GBuffer { width, height, pixels }

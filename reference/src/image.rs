@@ -103,14 +103,22 @@ impl Image {
     pub fn write_exr_tile(&self, path: &Path, tile: &TileInfo) -> Result<(), ImageError> {
         use exr::prelude::*;
         let werr = |msg: String| ImageError::Write { path: path.to_path_buf(), msg };
-        let settings = Text::new_or_none(ascii_escape(&tile.settings)).ok_or_else(|| werr("settings are not ASCII".into()))?;
+        let settings =
+            Text::new_or_none(ascii_escape(&tile.settings)).ok_or_else(|| werr("settings are not ASCII".into()))?;
         let channels = SpecificChannels::rgb(|p: Vec2<usize>| {
             let v = self.data[p.y() * self.width as usize + p.x()];
             (v.x, v.y, v.z)
         });
-        let attrs = LayerAttributes { layer_position: Vec2(tile.x0 as i32, tile.y0 as i32), other: [(Text::from(TILE_SETTINGS), AttributeValue::Text(settings))].into(), ..Default::default() };
+        let attrs = LayerAttributes {
+            layer_position: Vec2(tile.x0 as i32, tile.y0 as i32),
+            other: [(Text::from(TILE_SETTINGS), AttributeValue::Text(settings))].into(),
+            ..Default::default()
+        };
         let layer = Layer::new((self.width as usize, self.height as usize), attrs, Encoding::SMALL_LOSSLESS, channels);
-        let img = exr::image::Image::new(ImageAttributes::new(IntegerBounds::new((0, 0), (tile.frame_width as usize, tile.frame_height as usize))), layer);
+        let img = exr::image::Image::new(
+            ImageAttributes::new(IntegerBounds::new((0, 0), (tile.frame_width as usize, tile.frame_height as usize))),
+            layer,
+        );
         crate::files::atomic_write(path, |tmp| img.write().to_file(tmp).map_err(|e| e.to_string())).map_err(werr)
     }
 
@@ -119,17 +127,33 @@ impl Image {
     pub fn read_exr_tile(path: &Path) -> Result<(Image, Option<TileInfo>), ImageError> {
         let (img, attrs) = Self::read_exr_with_attributes(path)?;
         let rerr = |msg: String| ImageError::Read { path: path.to_path_buf(), msg };
-        let Some(exr::meta::attribute::AttributeValue::Text(t)) = attrs.layer.other.get(&exr::meta::attribute::Text::from(TILE_SETTINGS)) else {
+        let Some(exr::meta::attribute::AttributeValue::Text(t)) =
+            attrs.layer.other.get(&exr::meta::attribute::Text::from(TILE_SETTINGS))
+        else {
             return Ok((img, None));
         };
         let pos = attrs.layer.layer_position;
         let disp = attrs.image.display_window;
         if pos.x() < 0 || pos.y() < 0 || disp.position.x() != 0 || disp.position.y() != 0 {
-            return Err(rerr(format!("tile position {:?} or frame origin {:?} is negative or not at 0", pos, disp.position)));
+            return Err(rerr(format!(
+                "tile position {:?} or frame origin {:?} is negative or not at 0",
+                pos, disp.position
+            )));
         }
-        let tile = TileInfo { x0: pos.x() as u32, y0: pos.y() as u32, frame_width: disp.size.width() as u32, frame_height: disp.size.height() as u32, settings: t.to_string() };
-        if tile.x0 as u64 + img.width as u64 > tile.frame_width as u64 || tile.y0 as u64 + img.height as u64 > tile.frame_height as u64 {
-            return Err(rerr(format!("the {}x{} tile at ({}, {}) does not fit its {}x{} frame", img.width, img.height, tile.x0, tile.y0, tile.frame_width, tile.frame_height)));
+        let tile = TileInfo {
+            x0: pos.x() as u32,
+            y0: pos.y() as u32,
+            frame_width: disp.size.width() as u32,
+            frame_height: disp.size.height() as u32,
+            settings: t.to_string(),
+        };
+        if tile.x0 as u64 + img.width as u64 > tile.frame_width as u64
+            || tile.y0 as u64 + img.height as u64 > tile.frame_height as u64
+        {
+            return Err(rerr(format!(
+                "the {}x{} tile at ({}, {}) does not fit its {}x{} frame",
+                img.width, img.height, tile.x0, tile.y0, tile.frame_width, tile.frame_height
+            )));
         }
         Ok((img, Some(tile)))
     }
@@ -170,7 +194,15 @@ impl Image {
     pub fn write_png(&self, path: &Path, exposure: f32) -> Result<(), ImageError> {
         let bytes = self.to_srgb8(exposure);
         atomic_write(path, |tmp| {
-            image::save_buffer_with_format(tmp, &bytes, self.width, self.height, image::ColorType::Rgb8, image::ImageFormat::Png).map_err(|e| e.to_string())
+            image::save_buffer_with_format(
+                tmp,
+                &bytes,
+                self.width,
+                self.height,
+                image::ColorType::Rgb8,
+                image::ImageFormat::Png,
+            )
+            .map_err(|e| e.to_string())
         })
         .map_err(|msg| ImageError::Write { path: path.to_path_buf(), msg })
     }
@@ -197,7 +229,11 @@ fn exr_pixels(input: impl std::io::Read + std::io::Seek, w: u32, h: u32) -> Resu
     let need = w as u64 * h as u64 * std::mem::size_of::<Vec3>() as u64;
     let limit = crate::files::memory_limit();
     if need > limit {
-        return Err(format!("{w}x{h} pixels need {}, over the memory limit of {} (--max-memory)", crate::files::human_bytes(need), crate::files::human_bytes(limit)));
+        return Err(format!(
+            "{w}x{h} pixels need {}, over the memory limit of {} (--max-memory)",
+            crate::files::human_bytes(need),
+            crate::files::human_bytes(limit)
+        ));
     }
     use exr::prelude::traits::*;
     let img = read()
@@ -221,9 +257,7 @@ fn exr_pixels(input: impl std::io::Read + std::io::Seek, w: u32, h: u32) -> Resu
     // exr decompresses in parallel on a thread pool it builds per read: worth it for large images only (the
     // small ones, the fuzz target's among them, spent most of their time starting threads)
     let img = if (w as u64) * (h as u64) >= 1 << 18 { img } else { img.non_parallel() };
-    let img = img
-        .from_buffered(input)
-        .map_err(|e| e.to_string())?;
+    let img = img.from_buffered(input).map_err(|e| e.to_string())?;
     let attrs = ExrAttributes { image: img.attributes.clone(), layer: img.layer_data.attributes.clone() };
     Ok((img.layer_data.channel_data.pixels, attrs))
 }
@@ -236,5 +270,6 @@ pub fn atomic_write(path: &Path, write: impl FnOnce(&Path) -> Result<(), String>
 
 /// Atomic text/bytes file write (stats JSON, reports).
 pub fn write_file_atomic(path: &Path, bytes: &[u8]) -> Result<(), ImageError> {
-    atomic_write(path, |tmp| std::fs::write(tmp, bytes).map_err(|e| e.to_string())).map_err(|msg| ImageError::Write { path: path.to_path_buf(), msg })
+    atomic_write(path, |tmp| std::fs::write(tmp, bytes).map_err(|e| e.to_string()))
+        .map_err(|msg| ImageError::Write { path: path.to_path_buf(), msg })
 }

@@ -115,7 +115,13 @@ impl Lights {
         let total: f64 = power.iter().map(|&p| p as f64).sum();
         let pmf: Vec<f32> = power.iter().map(|&p| (p as f64 / total) as f32).collect();
         let mut acc = 0.0f64;
-        let mut cdf: Vec<f32> = power.iter().map(|&p| { acc += p as f64 / total; acc as f32 }).collect();
+        let mut cdf: Vec<f32> = power
+            .iter()
+            .map(|&p| {
+                acc += p as f64 / total;
+                acc as f32
+            })
+            .collect();
         if let Some(last) = cdf.last_mut() {
             *last = 1.0;
         }
@@ -179,7 +185,11 @@ impl Lights {
     #[inline]
     pub fn no_env_scale(&self) -> f32 {
         let pe = self.env_pmf();
-        if pe >= 1.0 { 0.0 } else { 1.0 / (1.0 - pe) }
+        if pe >= 1.0 {
+            0.0
+        } else {
+            1.0 / (1.0 - pe)
+        }
     }
 
     /// `sample`, or with `no_env` a light other than the environment (the IC final render's cached vertex, whose

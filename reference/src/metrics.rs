@@ -27,12 +27,18 @@ fn same_size(a: &Image, b: &Image) -> Result<(), ImageError> {
 }
 
 fn psnr_from_mse(mse: f64, peak: f64) -> f64 {
-    if mse <= 0.0 { f64::INFINITY } else { 10.0 * (peak * peak / mse).log10() }
+    if mse <= 0.0 {
+        f64::INFINITY
+    } else {
+        10.0 * (peak * peak / mse).log10()
+    }
 }
 
 pub fn psnr_linear(a: &Image, b: &Image) -> f64 {
     let c = |v: f32| if v.is_finite() { v.clamp(0.0, 1.0) as f64 } else { 0.0 };
-    let mse = a.data.iter().zip(&b.data).map(|(x, y)| (0..3).map(|k| (c(x[k]) - c(y[k])).powi(2)).sum::<f64>()).sum::<f64>() / (3 * a.data.len()) as f64;
+    let mse =
+        a.data.iter().zip(&b.data).map(|(x, y)| (0..3).map(|k| (c(x[k]) - c(y[k])).powi(2)).sum::<f64>()).sum::<f64>()
+            / (3 * a.data.len()) as f64;
     psnr_from_mse(mse, 1.0)
 }
 
@@ -43,12 +49,18 @@ pub fn psnr_srgb8(a: &Image, b: &Image) -> f64 {
 }
 
 pub fn rmse(a: &Image, b: &Image) -> f64 {
-    let mse = a.data.iter().zip(&b.data).map(|(x, y)| (*x - *y).as_dvec3().length_squared()).sum::<f64>() / (3 * a.data.len()) as f64;
+    let mse = a.data.iter().zip(&b.data).map(|(x, y)| (*x - *y).as_dvec3().length_squared()).sum::<f64>()
+        / (3 * a.data.len()) as f64;
     mse.sqrt()
 }
 
 pub fn rel_mse(a: &Image, reference: &Image) -> f64 {
-    a.data.iter().zip(&reference.data).map(|(x, y)| (0..3).map(|k| ((x[k] - y[k]) as f64).powi(2) / ((y[k] as f64).powi(2) + 0.01)).sum::<f64>()).sum::<f64>() / (3 * a.data.len()) as f64
+    a.data
+        .iter()
+        .zip(&reference.data)
+        .map(|(x, y)| (0..3).map(|k| ((x[k] - y[k]) as f64).powi(2) / ((y[k] as f64).powi(2) + 0.01)).sum::<f64>())
+        .sum::<f64>()
+        / (3 * a.data.len()) as f64
 }
 
 pub fn compare(a: &Image, reference: &Image) -> Result<Comparison, ImageError> {
@@ -69,7 +81,11 @@ pub fn compare(a: &Image, reference: &Image) -> Result<Comparison, ImageError> {
 /// |a − b| × scale per channel (the paper's Fig. 4 difference image, ×16).
 pub fn difference(a: &Image, b: &Image, scale: f32) -> Result<Image, ImageError> {
     same_size(a, b)?;
-    Ok(Image { width: a.width, height: a.height, data: a.data.iter().zip(&b.data).map(|(x, y)| (*x - *y).abs() * scale).collect() })
+    Ok(Image {
+        width: a.width,
+        height: a.height,
+        data: a.data.iter().zip(&b.data).map(|(x, y)| (*x - *y).abs() * scale).collect(),
+    })
 }
 
 /// Per-pixel Z-test of image `a` (variance-of-mean `va`) against `b` (`vb`): the fraction of pixel channels whose

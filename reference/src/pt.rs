@@ -157,7 +157,14 @@ pub struct FirstHit {
 }
 
 impl PathStart {
-    pub const CAMERA: PathStart = PathStart { diffuse_bounces: 0, count_first_emission: true, count_first_environment: true, pixel: None, nee_only_last: false, stratified: false };
+    pub const CAMERA: PathStart = PathStart {
+        diffuse_bounces: 0,
+        count_first_emission: true,
+        count_first_environment: true,
+        pixel: None,
+        nee_only_last: false,
+        stratified: false,
+    };
     pub fn camera(pixel: u32) -> PathStart {
         PathStart { pixel: Some(pixel), stratified: true, ..PathStart::CAMERA }
     }
@@ -166,7 +173,8 @@ impl PathStart {
 impl PtContext<'_> {
     /// Radiance along one camera path; `rng` is positioned at (seed, pixel, sample).
     pub fn radiance(&self, ray: Ray, rng: Rng, c: &mut Counters) -> Vec3 {
-        self.trace(ray, rng, c, PathStart { nee_only_last: self.final_nee_only_last(), ..PathStart::camera(rng.index) }).0
+        self.trace(ray, rng, c, PathStart { nee_only_last: self.final_nee_only_last(), ..PathStart::camera(rng.index) })
+            .0
     }
 
     /// The IC final render lights its paths' last vertices (a cached vertex, or one at the bounce limit) by NEE
@@ -190,7 +198,13 @@ impl PtContext<'_> {
 
     /// (FIRST: keep the first hit; the plain `trace` compiles without it)
     #[inline(always)]
-    fn trace_impl<const FIRST: bool>(&self, mut ray: Ray, rng: Rng, c: &mut Counters, start: PathStart) -> (Vec3, f32, Option<FirstHit>) {
+    fn trace_impl<const FIRST: bool>(
+        &self,
+        mut ray: Ray,
+        rng: Rng,
+        c: &mut Counters,
+        start: PathStart,
+    ) -> (Vec3, f32, Option<FirstHit>) {
         let mut first_hit = None;
         let (scene, lights) = (self.scene, self.lights);
         let mut l = Vec3::ZERO;
@@ -219,9 +233,11 @@ impl PtContext<'_> {
             let hit = self.caster.closest(&ray);
             let count_emission = depth > 0 || start.count_first_emission;
             let Some(hit) = hit else {
-                let count_env = if depth == 0 { start.count_first_emission || start.count_first_environment } else { !prev_no_env };
+                let count_env =
+                    if depth == 0 { start.count_first_emission || start.count_first_environment } else { !prev_no_env };
                 if count_env && scene.environment.max_element() > 0.0 {
-                    let w = if prev_delta { 1.0 } else { power_heuristic(prev_pdf, prev_nl * lights.pdf_environment()) };
+                    let w =
+                        if prev_delta { 1.0 } else { power_heuristic(prev_pdf, prev_nl * lights.pdf_environment()) };
                     l += beta * scene.environment * w;
                 } else if let (true, Some(b)) = (prev_no_env, specular_beta) {
                     // a cache holding the sky serves the diffuse lobe's share of it; the specular lobe's share is
@@ -328,9 +344,15 @@ impl PtContext<'_> {
             let nl = n_light as f32;
             for k in 0..n_light {
                 let (u_sel, u_pt) = if qmc_vertex {
-                    (qmc::sample_1d(rng.seed, rng.index, rng.sample, qmc::light_select(k)), qmc::sample_2d(rng.seed, rng.index, rng.sample, qmc::light_point(k)))
+                    (
+                        qmc::sample_1d(rng.seed, rng.index, rng.sample, qmc::light_select(k)),
+                        qmc::sample_2d(rng.seed, rng.index, rng.sample, qmc::light_point(k)),
+                    )
                 } else if k == 0 {
-                    (ua[dims::LIGHT_SELECT as usize], [ua[dims::LIGHT_POINT as usize], ua[dims::LIGHT_POINT as usize + 1]])
+                    (
+                        ua[dims::LIGHT_SELECT as usize],
+                        [ua[dims::LIGHT_POINT as usize], ua[dims::LIGHT_POINT as usize + 1]],
+                    )
                 } else {
                     let u = rng.unit4(dims::extra_light(k));
                     (u[0], [u[1], u[2]])
@@ -359,7 +381,10 @@ impl PtContext<'_> {
 
             // continue the path by BSDF sampling
             let (u_lobe, u_dir) = if qmc_vertex {
-                (qmc::sample_1d(rng.seed, rng.index, rng.sample, qmc::BSDF_LOBE), qmc::sample_2d(rng.seed, rng.index, rng.sample, qmc::BSDF_DIR))
+                (
+                    qmc::sample_1d(rng.seed, rng.index, rng.sample, qmc::BSDF_LOBE),
+                    qmc::sample_2d(rng.seed, rng.index, rng.sample, qmc::BSDF_DIR),
+                )
             } else {
                 (ua[dims::BSDF_LOBE as usize], [ub[(dims::BSDF_DIR - 4) as usize], ub[(dims::BSDF_DIR - 3) as usize]])
             };
@@ -387,7 +412,11 @@ impl PtContext<'_> {
             if depth + 1 >= self.params.rr_start {
                 let q = beta.max_element().min(0.95);
                 // (on the stratified first vertex too: roulette is not a QMC stream)
-                let u_rr = if qmc_vertex { rng.at(base + dims::ROULETTE).next_f32() } else { ub[(dims::ROULETTE - 4) as usize] };
+                let u_rr = if qmc_vertex {
+                    rng.at(base + dims::ROULETTE).next_f32()
+                } else {
+                    ub[(dims::ROULETTE - 4) as usize]
+                };
                 if u_rr >= q {
                     break;
                 }
@@ -474,60 +503,83 @@ impl Window {
     /// The index, in a window-sized buffer, of frame pixel `pix` of a frame `frame_width` wide (None outside).
     pub fn local(&self, pix: u32, frame_width: u32) -> Option<usize> {
         let (x, y) = (pix % frame_width, pix / frame_width);
-        (x >= self.x0 && x < self.x1 && y >= self.y0 && y < self.y1).then(|| ((y - self.y0) * self.width() + (x - self.x0)) as usize)
+        (x >= self.x0 && x < self.x1 && y >= self.y0 && y < self.y1)
+            .then(|| ((y - self.y0) * self.width() + (x - self.x0)) as usize)
     }
 }
 
 /// Render an image with the given budget. Work is split in 16×16 tiles over rayon; every pixel's samples are
 /// summed in sample order, so the result does not depend on the thread count.
-pub fn render(ctx: &PtContext, camera: &Camera, width: u32, height: u32, budget: Budget, progress: &dyn Progress) -> RenderOutput {
+pub fn render(
+    ctx: &PtContext,
+    camera: &Camera,
+    width: u32,
+    height: u32,
+    budget: Budget,
+    progress: &dyn Progress,
+) -> RenderOutput {
     render_window(ctx, camera, width, height, Window::full(width, height), budget, progress)
 }
 
 /// [`render`] restricted to a window of the `width` × `height` frame: the output images are the window's size.
-pub fn render_window(ctx: &PtContext, camera: &Camera, width: u32, height: u32, win: Window, budget: Budget, progress: &dyn Progress) -> RenderOutput {
+pub fn render_window(
+    ctx: &PtContext,
+    camera: &Camera,
+    width: u32,
+    height: u32,
+    win: Window,
+    budget: Budget,
+    progress: &dyn Progress,
+) -> RenderOutput {
     assert!(win.fits(width, height), "window {win:?} outside the {width}x{height} frame");
     let t0 = Instant::now();
     let (ww, wh) = (win.width(), win.height());
     let mut acc = vec![Accum::default(); (ww * wh) as usize];
     // tiles on the frame's 16-pixel grid (clipped to the window), so a tile's work is the same in any crop
-    let tiles: Vec<(u32, u32)> = (win.y0 / TILE..win.y1.div_ceil(TILE)).flat_map(|ty| (win.x0 / TILE..win.x1.div_ceil(TILE)).map(move |tx| (tx * TILE, ty * TILE))).collect();
+    let tiles: Vec<(u32, u32)> = (win.y0 / TILE..win.y1.div_ceil(TILE))
+        .flat_map(|ty| (win.x0 / TILE..win.x1.div_ceil(TILE)).map(move |tx| (tx * TILE, ty * TILE)))
+        .collect();
     let mut counters = Counters::default();
     let seed = ctx.params.seed;
     let raster = camera.raster(width, height);
 
     // one tile for samples [s0, s1) of each pixel (or adaptively); returns the tile's accumulators
-    let run_tile = |&(x0, y0): &(u32, u32), s0: u32, s1: u32, adaptive: Option<(f32, u32)>| -> (Vec<(u32, Accum)>, Counters) {
-        let mut c = Counters::default();
-        let mut out = Vec::with_capacity((TILE * TILE) as usize);
-        for y in y0.max(win.y0)..(y0 + TILE).min(win.y1) {
-            for x in x0.max(win.x0)..(x0 + TILE).min(win.x1) {
-                let pix = y * width + x;
-                let mut a = Accum::default();
-                let mut s = s0;
-                loop {
-                    let j = if ctx.params.stratified { qmc::sample_2d(seed, pix, s, qmc::JITTER) } else { Rng::new(seed, pix, s).at(dims::PIXEL_JITTER).next_2d() };
-                    let dir = raster.direction(x as f32 + j[0], y as f32 + j[1]);
-                    let li = ctx.radiance(Ray::new(camera.position, dir), Rng::new(seed, pix, s), &mut c);
-                    let d = li.as_dvec3();
-                    a.sum += d;
-                    a.sum2 += d * d;
-                    a.n += 1;
-                    s += 1;
-                    if s >= s1 {
-                        break;
-                    }
-                    if let Some((accuracy, min_spp)) = adaptive {
-                        if a.n >= min_spp && a.n % 8 == 0 && converged(&a, accuracy) {
+    let run_tile =
+        |&(x0, y0): &(u32, u32), s0: u32, s1: u32, adaptive: Option<(f32, u32)>| -> (Vec<(u32, Accum)>, Counters) {
+            let mut c = Counters::default();
+            let mut out = Vec::with_capacity((TILE * TILE) as usize);
+            for y in y0.max(win.y0)..(y0 + TILE).min(win.y1) {
+                for x in x0.max(win.x0)..(x0 + TILE).min(win.x1) {
+                    let pix = y * width + x;
+                    let mut a = Accum::default();
+                    let mut s = s0;
+                    loop {
+                        let j = if ctx.params.stratified {
+                            qmc::sample_2d(seed, pix, s, qmc::JITTER)
+                        } else {
+                            Rng::new(seed, pix, s).at(dims::PIXEL_JITTER).next_2d()
+                        };
+                        let dir = raster.direction(x as f32 + j[0], y as f32 + j[1]);
+                        let li = ctx.radiance(Ray::new(camera.position, dir), Rng::new(seed, pix, s), &mut c);
+                        let d = li.as_dvec3();
+                        a.sum += d;
+                        a.sum2 += d * d;
+                        a.n += 1;
+                        s += 1;
+                        if s >= s1 {
                             break;
                         }
+                        if let Some((accuracy, min_spp)) = adaptive {
+                            if a.n >= min_spp && a.n % 8 == 0 && converged(&a, accuracy) {
+                                break;
+                            }
+                        }
                     }
+                    out.push(((y - win.y0) * ww + (x - win.x0), a));
                 }
-                out.push(((y - win.y0) * ww + (x - win.x0), a));
             }
-        }
-        (out, c)
-    };
+            (out, c)
+        };
     let mut merge = |results: Vec<(Vec<(u32, Accum)>, Counters)>, acc: &mut Vec<Accum>| {
         for (px, c) in results {
             counters += c;
@@ -545,12 +597,26 @@ pub fn render_window(ctx: &PtContext, camera: &Camera, width: u32, height: u32, 
     match budget {
         Budget::Spp(n) => {
             progress.start(tiles.len() as u64, name);
-            let res: Vec<_> = tiles.par_iter().map(|t| { let r = run_tile(t, 0, n.max(1), None); progress.advance(1); r }).collect();
+            let res: Vec<_> = tiles
+                .par_iter()
+                .map(|t| {
+                    let r = run_tile(t, 0, n.max(1), None);
+                    progress.advance(1);
+                    r
+                })
+                .collect();
             merge(res, &mut acc);
         }
         Budget::Accuracy { accuracy, min_spp, max_spp } => {
             progress.start(tiles.len() as u64, &format!("{name} (adaptive)"));
-            let res: Vec<_> = tiles.par_iter().map(|t| { let r = run_tile(t, 0, max_spp.max(1), Some((accuracy, min_spp.max(2)))); progress.advance(1); r }).collect();
+            let res: Vec<_> = tiles
+                .par_iter()
+                .map(|t| {
+                    let r = run_tile(t, 0, max_spp.max(1), Some((accuracy, min_spp.max(2))));
+                    progress.advance(1);
+                    r
+                })
+                .collect();
             merge(res, &mut acc);
         }
         Budget::Time { seconds, max_spp } => {
@@ -565,7 +631,9 @@ pub fn render_window(ctx: &PtContext, camera: &Camera, width: u32, height: u32, 
                 s = s1;
                 let pass = tp.elapsed().as_secs_f64();
                 let el = t0.elapsed().as_secs_f64();
-                progress.advance(((el * 1000.0) as u64).min((seconds * 1000.0) as u64).saturating_sub(((el - pass) * 1000.0) as u64));
+                progress.advance(
+                    ((el * 1000.0) as u64).min((seconds * 1000.0) as u64).saturating_sub(((el - pass) * 1000.0) as u64),
+                );
                 if s >= max_spp || el + pass * 0.5 >= seconds {
                     break;
                 }
@@ -623,4 +691,3 @@ fn converged(a: &Accum, accuracy: f32) -> bool {
     let se = (var_l / n).sqrt();
     se <= accuracy as f64 * lum(mean).max(1e-3)
 }
-

@@ -105,7 +105,15 @@ pub mod dims {
     pub const BSDF_DIR: u32 = 4; // 2 dims
     pub const ROULETTE: u32 = 6;
     // the layout the two calls per vertex rely on (pt.rs, lib/pt.wgsl)
-    const _: () = assert!(FIRST_BOUNCE % 4 == 0 && PER_BOUNCE == 8 && LIGHT_POINT + 1 < 4 && BSDF_LOBE < 4 && BSDF_DIR == 4 && ROULETTE < 8 && EXTRA_LIGHT % 4 == 0);
+    const _: () = assert!(
+        FIRST_BOUNCE % 4 == 0
+            && PER_BOUNCE == 8
+            && LIGHT_POINT + 1 < 4
+            && BSDF_LOBE < 4
+            && BSDF_DIR == 4
+            && ROULETTE < 8
+            && EXTRA_LIGHT % 4 == 0
+    );
     #[inline(always)]
     pub const fn bounce(k: u32) -> u32 {
         FIRST_BOUNCE + k * PER_BOUNCE
@@ -166,7 +174,10 @@ pub mod qmc {
         // dimension 1 is linear over GF(2) in the bits of i: XOR of four byte tables. The index is a scrambled
         // full-width u32, so the bit loop (`sobol2_loop`, as lib/rng.wgsl computes it) ran 32 rounds per point: ~6 %
         // of the CPU path tracer's instructions
-        let y = SOBOL1_BYTES[0][(i & 0xff) as usize] ^ SOBOL1_BYTES[1][((i >> 8) & 0xff) as usize] ^ SOBOL1_BYTES[2][((i >> 16) & 0xff) as usize] ^ SOBOL1_BYTES[3][(i >> 24) as usize];
+        let y = SOBOL1_BYTES[0][(i & 0xff) as usize]
+            ^ SOBOL1_BYTES[1][((i >> 8) & 0xff) as usize]
+            ^ SOBOL1_BYTES[2][((i >> 16) & 0xff) as usize]
+            ^ SOBOL1_BYTES[3][(i >> 24) as usize];
         (i.reverse_bits(), y)
     }
 
@@ -237,7 +248,10 @@ pub mod qmc {
     /// Sobol dimension 1 of index i, bit-reversed (XOR of the byte tables' reversed entries)
     #[inline(always)]
     fn sobol1_reversed(i: u32) -> u32 {
-        SOBOL1_BYTES_REV[0][(i & 0xff) as usize] ^ SOBOL1_BYTES_REV[1][((i >> 8) & 0xff) as usize] ^ SOBOL1_BYTES_REV[2][((i >> 16) & 0xff) as usize] ^ SOBOL1_BYTES_REV[3][(i >> 24) as usize]
+        SOBOL1_BYTES_REV[0][(i & 0xff) as usize]
+            ^ SOBOL1_BYTES_REV[1][((i >> 8) & 0xff) as usize]
+            ^ SOBOL1_BYTES_REV[2][((i >> 16) & 0xff) as usize]
+            ^ SOBOL1_BYTES_REV[3][(i >> 24) as usize]
     }
 
     const SOBOL1_BYTES_REV: [[u32; 256]; 4] = {
@@ -323,8 +337,16 @@ mod tests {
         for k in 0..200_000u32 {
             let h = hash4(9, k, 3, 0);
             let (seed, pixel, sample, stream) = (h[0] & 0xff, h[1], if k < 70_000 { k } else { h[2] }, h[3] % 12);
-            assert_eq!(qmc::sample_2d(seed, pixel, sample, stream).map(f32::to_bits), qmc::sample_2d_literal(seed, pixel, sample, stream).map(f32::to_bits), "2D ({seed}, {pixel}, {sample}, {stream})");
-            assert_eq!(qmc::sample_1d(seed, pixel, sample, stream).to_bits(), qmc::sample_1d_literal(seed, pixel, sample, stream).to_bits(), "1D ({seed}, {pixel}, {sample}, {stream})");
+            assert_eq!(
+                qmc::sample_2d(seed, pixel, sample, stream).map(f32::to_bits),
+                qmc::sample_2d_literal(seed, pixel, sample, stream).map(f32::to_bits),
+                "2D ({seed}, {pixel}, {sample}, {stream})"
+            );
+            assert_eq!(
+                qmc::sample_1d(seed, pixel, sample, stream).to_bits(),
+                qmc::sample_1d_literal(seed, pixel, sample, stream).to_bits(),
+                "1D ({seed}, {pixel}, {sample}, {stream})"
+            );
         }
     }
 
@@ -371,10 +393,15 @@ mod tests {
         for s in 0..n {
             let x = qmc::sample_2d(3, 5, s, qmc::JITTER)[0] as f64;
             let y = qmc::sample_2d(3, 5, s, qmc::light_point(0))[0] as f64;
-            sx += x; sy += y; sxy += x * y; sxx += x * x; syy += y * y;
+            sx += x;
+            sy += y;
+            sxy += x * y;
+            sxx += x * x;
+            syy += y * y;
         }
         let nf = n as f64;
-        let corr = (sxy / nf - sx * sy / nf / nf) / ((sxx / nf - (sx / nf).powi(2)) * (syy / nf - (sy / nf).powi(2))).sqrt();
+        let corr =
+            (sxy / nf - sx * sy / nf / nf) / ((sxx / nf - (sx / nf).powi(2)) * (syy / nf - (sy / nf).powi(2))).sqrt();
         assert!(corr.abs() < 0.05, "corr = {corr}");
         // and two pixels get different points
         assert_ne!(qmc::sample_2d(3, 5, 0, qmc::JITTER), qmc::sample_2d(3, 6, 0, qmc::JITTER));
@@ -388,7 +415,11 @@ mod tests {
         for i in 0..n {
             let mut r = Rng::new(1, i, 5);
             let (x, y) = (r.next_f32() as f64, r.next_f32() as f64);
-            sx += x; sy += y; sxy += x * y; sxx += x * x; syy += y * y;
+            sx += x;
+            sy += y;
+            sxy += x * y;
+            sxx += x * x;
+            syy += y * y;
         }
         let nf = n as f64;
         let cov = sxy / nf - sx * sy / nf / nf;

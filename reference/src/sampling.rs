@@ -17,7 +17,11 @@ impl Frame {
         let sign = 1.0f32.copysign(n.z);
         let a = -1.0 / (sign + n.z);
         let b = n.x * n.y * a;
-        Frame { t: Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x), b: Vec3::new(b, sign + n.y * n.y * a, -n.y), n }
+        Frame {
+            t: Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x),
+            b: Vec3::new(b, sign + n.y * n.y * a, -n.y),
+            n,
+        }
     }
     #[inline]
     pub fn to_local(&self, v: Vec3) -> Vec3 {
@@ -66,7 +70,11 @@ pub fn uniform_triangle(u: [f32; 2]) -> (f32, f32) {
 #[inline]
 pub fn power_heuristic(a: f32, b: f32) -> f32 {
     let (a2, b2) = (a * a, b * b);
-    if a2 + b2 == 0.0 { 0.0 } else { a2 / (a2 + b2) }
+    if a2 + b2 == 0.0 {
+        0.0
+    } else {
+        a2 / (a2 + b2)
+    }
 }
 
 #[inline]
@@ -82,7 +90,8 @@ pub fn offset_ray_origin(p: Vec3, n: Vec3) -> Vec3 {
     const FLOAT_SCALE: f32 = 1.0 / 65536.0;
     const INT_SCALE: f32 = 256.0;
     let of = [(INT_SCALE * n.x) as i32, (INT_SCALE * n.y) as i32, (INT_SCALE * n.z) as i32];
-    let step = |pc: f32, o: i32| -> f32 { f32::from_bits((pc.to_bits() as i32 + if pc < 0.0 { -o } else { o }) as u32) };
+    let step =
+        |pc: f32, o: i32| -> f32 { f32::from_bits((pc.to_bits() as i32 + if pc < 0.0 { -o } else { o }) as u32) };
     let pi = Vec3::new(step(p.x, of[0]), step(p.y, of[1]), step(p.z, of[2]));
     Vec3::new(
         if p.x.abs() < ORIGIN { p.x + FLOAT_SCALE * n.x } else { pi.x },
@@ -111,7 +120,10 @@ mod tests {
     fn cosine_hemisphere_has_mean_cosine_two_thirds() {
         // E[cosθ] under pdf cosθ/π is 2/3.
         let n = 1 << 16;
-        let m: f64 = (0..n).map(|i| cosine_hemisphere([(i as f32 + 0.5) / n as f32, ((i as f32) * 0.754_877_7).fract()]).z as f64).sum::<f64>() / n as f64;
+        let m: f64 = (0..n)
+            .map(|i| cosine_hemisphere([(i as f32 + 0.5) / n as f32, ((i as f32) * 0.754_877_7).fract()]).z as f64)
+            .sum::<f64>()
+            / n as f64;
         assert!((m - 2.0 / 3.0).abs() < 2e-3, "{m}");
     }
 

@@ -14,8 +14,8 @@
 //! validated before it is read (type and component type per attribute, count, stride, range within its view;
 //! sparse accessors are applied); URIs stay inside the scene's folder and name regular files of bounded size;
 //! camera, light and emission values are range-checked (a base colour above 1 is a warning).
-use glam::{Mat3, Mat4, Quat, Vec2, Vec3};
 use crate::files::human_bytes;
+use glam::{Mat3, Mat4, Quat, Vec2, Vec3};
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, thiserror::Error)]
@@ -72,7 +72,14 @@ impl Material {
 
 impl Default for Material {
     fn default() -> Self {
-        Material { base_color: Vec3::splat(0.8), base_color_texture: None, metallic: 0.0, roughness: 1.0, ior: 1.5, emission: Vec3::ZERO }
+        Material {
+            base_color: Vec3::splat(0.8),
+            base_color_texture: None,
+            metallic: 0.0,
+            roughness: 1.0,
+            ior: 1.5,
+            emission: Vec3::ZERO,
+        }
     }
 }
 
@@ -167,7 +174,14 @@ impl Camera {
     /// operations, so the same bits).
     #[inline]
     pub fn raster(&self, w: u32, h: u32) -> Raster {
-        Raster { right: self.right, up: self.up, forward: self.forward, t: (0.5 * self.yfov).tan(), w: w as f32, h: h as f32 }
+        Raster {
+            right: self.right,
+            up: self.up,
+            forward: self.forward,
+            t: (0.5 * self.yfov).tan(),
+            w: w as f32,
+            h: h as f32,
+        }
     }
 
     /// Image height for `width` from the glTF's aspect ratio (square when it states none); saturating — use
@@ -204,7 +218,15 @@ impl Camera {
         let r = 0.5 * (hi - lo).length().max(1e-3);
         let yfov = 45f32.to_radians();
         let dist = r / (0.5 * yfov).sin();
-        Camera { name: "framing".into(), position: c + Vec3::Z * dist, right: Vec3::X, up: Vec3::Y, forward: -Vec3::Z, yfov, aspect: None }
+        Camera {
+            name: "framing".into(),
+            position: c + Vec3::Z * dist,
+            right: Vec3::X,
+            up: Vec3::Y,
+            forward: -Vec3::Z,
+            yfov,
+            aspect: None,
+        }
     }
 }
 
@@ -258,14 +280,16 @@ impl Scene {
             return Err(SceneError::NotFound(path.to_path_buf()));
         }
         let pstr = path.display().to_string();
-        let bytes = crate::files::read_regular(path, limits.max_file_bytes).map_err(|msg| SceneError::Gltf { path: pstr.clone(), msg })?;
+        let bytes = crate::files::read_regular(path, limits.max_file_bytes)
+            .map_err(|msg| SceneError::Gltf { path: pstr.clone(), msg })?;
         let base = path.parent().map(|p| if p.as_os_str().is_empty() { PathBuf::from(".") } else { p.to_path_buf() });
         let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
         Self::from_slice_with(&bytes, base.as_deref(), &pstr, &name, limits)
     }
 
     pub fn cornell_box() -> Scene {
-        Self::from_slice(CORNELL_BOX_GLB, None, "<built-in cornell-box.glb>", "cornell-box").expect("built-in Cornell box loads")
+        Self::from_slice(CORNELL_BOX_GLB, None, "<built-in cornell-box.glb>", "cornell-box")
+            .expect("built-in Cornell box loads")
     }
 
     /// Load from glTF/GLB bytes; `base` resolves relative URIs (None: only embedded data).
@@ -274,7 +298,13 @@ impl Scene {
     }
 
     /// [`Scene::from_slice`] under explicit limits.
-    pub fn from_slice_with(bytes: &[u8], base: Option<&Path>, label: &str, name: &str, limits: &LoadLimits) -> Result<Scene, SceneError> {
+    pub fn from_slice_with(
+        bytes: &[u8],
+        base: Option<&Path>,
+        label: &str,
+        name: &str,
+        limits: &LoadLimits,
+    ) -> Result<Scene, SceneError> {
         let gerr = |msg: String| SceneError::Gltf { path: label.to_string(), msg };
         let too_large = |msg: String| SceneError::TooLarge { path: label.to_string(), msg };
         let (doc, mut blob) = parse_gltf(bytes).map_err(gerr)?;
@@ -284,7 +314,11 @@ impl Scene {
         for b in doc.buffers() {
             let berr = |msg: String| SceneError::Buffer { path: label.into(), index: b.index(), msg };
             if b.length() as u64 > limits.max_file_bytes {
-                return Err(berr(format!("its byteLength {} is over the limit of {} bytes", b.length(), limits.max_file_bytes)));
+                return Err(berr(format!(
+                    "its byteLength {} is over the limit of {} bytes",
+                    b.length(),
+                    limits.max_file_bytes
+                )));
             }
             let data = match b.source() {
                 gltf::buffer::Source::Bin => blob.take().ok_or_else(|| berr("GLB has no BIN chunk".into()))?,
@@ -296,7 +330,11 @@ impl Scene {
             }
             bytes_planned += data.len() as u64;
             if bytes_planned > limits.max_bytes {
-                return Err(too_large(format!("its buffers hold {}, over the memory limit of {}", human_bytes(bytes_planned), human_bytes(limits.max_bytes))));
+                return Err(too_large(format!(
+                    "its buffers hold {}, over the memory limit of {}",
+                    human_bytes(bytes_planned),
+                    human_bytes(limits.max_bytes)
+                )));
             }
             buffers.push(data);
         }
@@ -306,33 +344,54 @@ impl Scene {
         let mut materials = Vec::new();
         let mut warnings = Vec::new();
         for m in doc.materials() {
-            let merr = |msg: String| SceneError::Material { path: label.into(), material: item_label(m.index().unwrap_or(0), m.name()), msg };
+            let merr = |msg: String| SceneError::Material {
+                path: label.into(),
+                material: item_label(m.index().unwrap_or(0), m.name()),
+                msg,
+            };
             let pbr = m.pbr_metallic_roughness();
             let bc = pbr.base_color_factor();
             let base_color = Vec3::new(bc[0], bc[1], bc[2]);
             if !(base_color.is_finite() && base_color.min_element() >= 0.0) {
-                return Err(merr(format!("baseColorFactor {:?} must be finite and non-negative", base_color.to_array())));
+                return Err(merr(format!(
+                    "baseColorFactor {:?} must be finite and non-negative",
+                    base_color.to_array()
+                )));
             }
             if base_color.max_element() > 1.0 {
-                warnings.push(format!("material {}: baseColorFactor {:?} is above 1 (reflects more light than it receives)", item_label(m.index().unwrap_or(0), m.name()), base_color.to_array()));
+                warnings.push(format!(
+                    "material {}: baseColorFactor {:?} is above 1 (reflects more light than it receives)",
+                    item_label(m.index().unwrap_or(0), m.name()),
+                    base_color.to_array()
+                ));
             }
             let mut tex = None;
             if let Some(info) = pbr.base_color_texture() {
                 let img = info.texture().source();
                 let idx = img.index();
                 if image_to_texture[idx].is_none() {
-                    let t = decode_image(&img, &buffers, base, limits.max_file_bytes).map_err(|msg| SceneError::Texture {
-                        path: label.into(),
-                        index: idx,
-                        name: img.name().map(|n| short(n, 80)).or_else(|| match img.source() {
-                            gltf::image::Source::Uri { uri, .. } => Some(uri_label(uri)),
-                            _ => None,
-                        }).unwrap_or_else(|| "embedded".into()),
-                        msg,
+                    let t = decode_image(&img, &buffers, base, limits.max_file_bytes).map_err(|msg| {
+                        SceneError::Texture {
+                            path: label.into(),
+                            index: idx,
+                            name: img
+                                .name()
+                                .map(|n| short(n, 80))
+                                .or_else(|| match img.source() {
+                                    gltf::image::Source::Uri { uri, .. } => Some(uri_label(uri)),
+                                    _ => None,
+                                })
+                                .unwrap_or_else(|| "embedded".into()),
+                            msg,
+                        }
                     })?;
                     bytes_planned += t.texels.len() as u64 * std::mem::size_of::<Vec3>() as u64;
                     if bytes_planned > limits.max_bytes {
-                        return Err(too_large(format!("its buffers and textures need {}, over the memory limit of {}", human_bytes(bytes_planned), human_bytes(limits.max_bytes))));
+                        return Err(too_large(format!(
+                            "its buffers and textures need {}, over the memory limit of {}",
+                            human_bytes(bytes_planned),
+                            human_bytes(limits.max_bytes)
+                        )));
                     }
                     image_to_texture[idx] = Some(textures.len() as u32);
                     textures.push(t);
@@ -342,11 +401,17 @@ impl Scene {
             let strength = m.emissive_strength().unwrap_or(1.0);
             let ef = Vec3::from(m.emissive_factor());
             if !(ef.is_finite() && ef.min_element() >= 0.0 && strength.is_finite() && strength >= 0.0) {
-                return Err(merr(format!("emission (emissiveFactor {:?} x strength {strength}) must be finite and non-negative", ef.to_array())));
+                return Err(merr(format!(
+                    "emission (emissiveFactor {:?} x strength {strength}) must be finite and non-negative",
+                    ef.to_array()
+                )));
             }
             let e = ef * strength;
             if !e.is_finite() {
-                return Err(merr(format!("emission (emissiveFactor {:?} x strength {strength}) overflows", ef.to_array())));
+                return Err(merr(format!(
+                    "emission (emissiveFactor {:?} x strength {strength}) overflows",
+                    ef.to_array()
+                )));
             }
             let ior = m.ior().unwrap_or(1.5);
             if !(ior.is_finite() && ior >= 1.0) {
@@ -382,19 +447,28 @@ impl Scene {
             hot: vec![],
             hash: 0,
         };
-        let scene = doc.default_scene().or_else(|| doc.scenes().next()).ok_or_else(|| gerr("the glTF has no scene".into()))?;
-        if let Some(env) = scene.extras().as_ref().and_then(|raw| serde_json::from_str::<serde_json::Value>(raw.get()).ok()) {
+        let scene =
+            doc.default_scene().or_else(|| doc.scenes().next()).ok_or_else(|| gerr("the glTF has no scene".into()))?;
+        if let Some(env) =
+            scene.extras().as_ref().and_then(|raw| serde_json::from_str::<serde_json::Value>(raw.get()).ok())
+        {
             if let Some(r) = env.pointer("/environment/radiance").and_then(|v| v.as_array()) {
                 let v: Vec<f32> = r.iter().filter_map(|x| x.as_f64()).map(|x| x as f32).collect();
                 if v.len() == 3 && v.iter().all(|x| x.is_finite() && *x >= 0.0) {
                     s.environment = Vec3::new(v[0], v[1], v[2]);
                 } else {
-                    s.stats.warnings.push("scenes[0].extras.environment.radiance is not 3 finite non-negative numbers; ignored".into());
+                    s.stats.warnings.push(
+                        "scenes[0].extras.environment.radiance is not 3 finite non-negative numbers; ignored".into(),
+                    );
                 }
             }
         }
         // the node graph: no cycles, bounded depth; how often each node is instanced (a DAG multiplies)
-        let instances = node_instances(&doc, &scene, limits).map_err(|(node, msg)| SceneError::Node { path: label.into(), node, msg })?;
+        let instances = node_instances(&doc, &scene, limits).map_err(|(node, msg)| SceneError::Node {
+            path: label.into(),
+            node,
+            msg,
+        })?;
         // every mesh that is instanced, read and validated once (local space), before anything is flattened
         let mut meshes: Vec<Option<Vec<PrimData>>> = vec![None; doc.meshes().len()];
         let (mut total_tris, mut total_instances) = (0u64, 0u64);
@@ -406,23 +480,41 @@ impl Scene {
             }
             if let Some(mesh) = n.mesh() {
                 if meshes[mesh.index()].is_none() {
-                    let prims = read_mesh(&mesh, &buffers, default_material, limits.max_bytes / 16, &mut s.stats.warnings).map_err(|(prim, msg)| SceneError::Mesh { path: label.into(), mesh: mesh.index(), prim, msg })?;
+                    let prims =
+                        read_mesh(&mesh, &buffers, default_material, limits.max_bytes / 16, &mut s.stats.warnings)
+                            .map_err(|(prim, msg)| SceneError::Mesh {
+                                path: label.into(),
+                                mesh: mesh.index(),
+                                prim,
+                                msg,
+                            })?;
                     bytes_planned += prims.iter().map(PrimData::bytes).sum::<u64>();
                     meshes[mesh.index()] = Some(prims);
                 }
-                let tris = meshes[mesh.index()].as_ref().map_or(0, |p| p.iter().map(|p| p.idx.len() as u64 / 3).sum::<u64>());
+                let tris =
+                    meshes[mesh.index()].as_ref().map_or(0, |p| p.iter().map(|p| p.idx.len() as u64 / 3).sum::<u64>());
                 total_tris = total_tris.saturating_add(tris.saturating_mul(k));
             }
         }
         if total_instances > limits.max_instances {
-            return Err(too_large(format!("the node graph instances {total_instances} nodes, over the limit of {}", limits.max_instances)));
+            return Err(too_large(format!(
+                "the node graph instances {total_instances} nodes, over the limit of {}",
+                limits.max_instances
+            )));
         }
         if total_tris > limits.max_triangles {
-            return Err(too_large(format!("{total_tris} triangles after instancing, over the limit of {}", limits.max_triangles)));
+            return Err(too_large(format!(
+                "{total_tris} triangles after instancing, over the limit of {}",
+                limits.max_triangles
+            )));
         }
         let need = bytes_planned.saturating_add(total_tris.saturating_mul(BYTES_PER_TRIANGLE));
         if need > limits.max_bytes {
-            return Err(too_large(format!("{total_tris} triangles after instancing need about {}, over the memory limit of {} (--max-memory)", human_bytes(need), human_bytes(limits.max_bytes))));
+            return Err(too_large(format!(
+                "{total_tris} triangles after instancing need about {}, over the memory limit of {} (--max-memory)",
+                human_bytes(need),
+                human_bytes(limits.max_bytes)
+            )));
         }
         s.positions.reserve(total_tris as usize * 3);
         // depth-first in file order (reverse push), so "the first camera node" is the first in the file; the graph
@@ -430,11 +522,16 @@ impl Scene {
         let mut stack: Vec<(gltf::Node, Mat4)> = scene.nodes().map(|n| (n, Mat4::IDENTITY)).collect();
         stack.reverse();
         while let Some((node, parent)) = stack.pop() {
-            let nerr = |msg: String| SceneError::Node { path: label.into(), node: item_label(node.index(), node.name()), msg };
+            let nerr =
+                |msg: String| SceneError::Node { path: label.into(), node: item_label(node.index(), node.name()), msg };
             let local = match node.transform() {
                 gltf::scene::Transform::Matrix { matrix } => Mat4::from_cols_array_2d(&matrix),
                 gltf::scene::Transform::Decomposed { translation, rotation, scale } => {
-                    Mat4::from_scale_rotation_translation(Vec3::from(scale), Quat::from_array(rotation), Vec3::from(translation))
+                    Mat4::from_scale_rotation_translation(
+                        Vec3::from(scale),
+                        Quat::from_array(rotation),
+                        Vec3::from(translation),
+                    )
                 }
             };
             let world = parent * local;
@@ -457,8 +554,17 @@ impl Scene {
             if let Some(light) = node.light() {
                 let (color, intensity) = (Vec3::from(light.color()), light.intensity());
                 let c = color * intensity;
-                if !(color.is_finite() && color.min_element() >= 0.0 && intensity.is_finite() && intensity >= 0.0 && c.is_finite()) {
-                    return Err(nerr(format!("light {}: color {:?} x intensity {intensity} must be finite and non-negative", item_label(light.index(), light.name()), color.to_array())));
+                if !(color.is_finite()
+                    && color.min_element() >= 0.0
+                    && intensity.is_finite()
+                    && intensity >= 0.0
+                    && c.is_finite())
+                {
+                    return Err(nerr(format!(
+                        "light {}: color {:?} x intensity {intensity} must be finite and non-negative",
+                        item_label(light.index(), light.name()),
+                        color.to_array()
+                    )));
                 }
                 match light.kind() {
                     gltf::khr_lights_punctual::Kind::Directional => {
@@ -475,20 +581,27 @@ impl Scene {
                         }
                         s.points.push(PointLight { position: p, intensity: c });
                     }
-                    gltf::khr_lights_punctual::Kind::Spot { .. } => s.stats.warnings.push("spot lights are not modelled; ignored".into()),
+                    gltf::khr_lights_punctual::Kind::Spot { .. } => {
+                        s.stats.warnings.push("spot lights are not modelled; ignored".into())
+                    }
                 }
             }
         }
         s.stats.triangles = s.triangles.len();
         s.stats.emissive_triangles = s.tri_material.iter().filter(|&&m| s.materials[m as usize].is_emissive()).count();
         if s.triangles.is_empty() {
-            return Err(SceneError::Empty { path: label.into(), dropped: s.stats.dropped_degenerate + s.stats.dropped_non_finite });
+            return Err(SceneError::Empty {
+                path: label.into(),
+                dropped: s.stats.dropped_degenerate + s.stats.dropped_non_finite,
+            });
         }
         if s.stats.dropped_degenerate > 0 {
             s.stats.warnings.push(format!("{} degenerate triangles dropped", s.stats.dropped_degenerate));
         }
         if s.stats.dropped_non_finite > 0 {
-            s.stats.warnings.push(format!("{} triangles with NaN or infinite vertices dropped", s.stats.dropped_non_finite));
+            s.stats
+                .warnings
+                .push(format!("{} triangles with NaN or infinite vertices dropped", s.stats.dropped_non_finite));
         }
         if s.stats.emissive_triangles == 0 && s.suns.is_empty() && s.points.is_empty() && s.environment == Vec3::ZERO {
             s.stats.warnings.push("the scene has no lights: the image will be black".into());
@@ -523,9 +636,15 @@ impl Scene {
                 let base = self.positions.len() as u32;
                 for (k, &vi) in [a, b, c].iter().enumerate() {
                     self.positions.push([p0, p1, p2][k]);
-                    let n = prim.nrm.as_ref().map(|n| (nmat * n[vi as usize]).normalize_or_zero()).filter(|n| n.is_finite() && n.length_squared() > 0.5).unwrap_or(ngn);
+                    let n = prim
+                        .nrm
+                        .as_ref()
+                        .map(|n| (nmat * n[vi as usize]).normalize_or_zero())
+                        .filter(|n| n.is_finite() && n.length_squared() > 0.5)
+                        .unwrap_or(ngn);
                     self.normals.push(n);
-                    self.uvs.push(prim.uv.as_ref().map(|u| u[vi as usize]).filter(|u| u.is_finite()).unwrap_or(Vec2::ZERO));
+                    self.uvs
+                        .push(prim.uv.as_ref().map(|u| u[vi as usize]).filter(|u| u.is_finite()).unwrap_or(Vec2::ZERO));
                 }
                 self.triangles.push([base, base + 1, base + 2]);
                 self.tri_material.push(prim.material);
@@ -548,7 +667,9 @@ impl Scene {
     }
 
     pub fn bounds(&self) -> (Vec3, Vec3) {
-        self.positions.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), p| (lo.min(*p), hi.max(*p)))
+        self.positions
+            .iter()
+            .fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), p| (lo.min(*p), hi.max(*p)))
     }
 
     #[inline]
@@ -580,7 +701,17 @@ impl Scene {
         eat(bytemuck::cast_slice(&self.triangles));
         eat(bytemuck::cast_slice(&self.tri_material));
         for m in &self.materials {
-            eat(bytemuck::cast_slice(&[m.base_color.x, m.base_color.y, m.base_color.z, m.metallic, m.roughness, m.ior, m.emission.x, m.emission.y, m.emission.z]));
+            eat(bytemuck::cast_slice(&[
+                m.base_color.x,
+                m.base_color.y,
+                m.base_color.z,
+                m.metallic,
+                m.roughness,
+                m.ior,
+                m.emission.x,
+                m.emission.y,
+                m.emission.z,
+            ]));
             eat(&m.base_color_texture.map_or(u32::MAX, |t| t).to_le_bytes());
         }
         for t in &self.textures {
@@ -621,7 +752,13 @@ pub const BYTES_PER_TRIANGLE: u64 = 400;
 impl Default for LoadLimits {
     fn default() -> Self {
         let max_bytes = crate::files::memory_limit();
-        LoadLimits { max_triangles: 1 << 26, max_bytes, max_file_bytes: (2u64 << 30).min(max_bytes), max_depth: 256, max_instances: 1 << 24 }
+        LoadLimits {
+            max_triangles: 1 << 26,
+            max_bytes,
+            max_file_bytes: (2u64 << 30).min(max_bytes),
+            max_depth: 256,
+            max_instances: 1 << 24,
+        }
     }
 }
 
@@ -657,7 +794,11 @@ fn check_position_indices(json: &gltf::json::Root) -> Result<(), String> {
         for (p, prim) in mesh.primitives.iter().enumerate() {
             if let Some(i) = prim.attributes.get(&Checked::Valid(gltf::Semantic::Positions)) {
                 if i.value() >= json.accessors.len() {
-                    return Err(format!("meshes[{m}].primitives[{p}].attributes.POSITION: accessor {} does not exist (the file has {})", i.value(), json.accessors.len()));
+                    return Err(format!(
+                        "meshes[{m}].primitives[{p}].attributes.POSITION: accessor {} does not exist (the file has {})",
+                        i.value(),
+                        json.accessors.len()
+                    ));
                 }
             }
         }
@@ -693,7 +834,11 @@ fn uri_label(uri: &str) -> String {
 /// How many times `scene` instances each node (0: unreachable), walking the graph depth-first with an on-stack
 /// set: a cycle is refused naming a node on it, and so is a hierarchy deeper than `limits.max_depth`. Counts
 /// saturate; the caller checks them against the caps.
-fn node_instances(doc: &gltf::Document, scene: &gltf::Scene, limits: &LoadLimits) -> Result<Vec<u64>, (String, String)> {
+fn node_instances(
+    doc: &gltf::Document,
+    scene: &gltf::Scene,
+    limits: &LoadLimits,
+) -> Result<Vec<u64>, (String, String)> {
     let nodes: Vec<gltf::Node> = doc.nodes().collect();
     let label = |i: usize| item_label(i, nodes[i].name());
     let children: Vec<Vec<usize>> = nodes.iter().map(|n| n.children().map(|c| c.index()).collect()).collect();
@@ -722,7 +867,12 @@ fn node_instances(doc: &gltf::Document, scene: &gltf::Scene, limits: &LoadLimits
                         }
                     }
                     1 if c == v => return Err((label(c), "is its own child (a cycle in the node graph)".into())),
-                    1 => return Err((label(c), format!("is its own ancestor (a cycle in the node graph, through node {})", label(v)))),
+                    1 => {
+                        return Err((
+                            label(c),
+                            format!("is its own ancestor (a cycle in the node graph, through node {})", label(v)),
+                        ))
+                    }
                     _ => {}
                 }
             } else {
@@ -762,26 +912,46 @@ struct PrimData {
 
 impl PrimData {
     fn bytes(&self) -> u64 {
-        (self.pos.len() * 12 + self.nrm.as_ref().map_or(0, |n| n.len() * 12) + self.uv.as_ref().map_or(0, |u| u.len() * 8) + self.idx.len() * 4) as u64
+        (self.pos.len() * 12
+            + self.nrm.as_ref().map_or(0, |n| n.len() * 12)
+            + self.uv.as_ref().map_or(0, |u| u.len() * 8)
+            + self.idx.len() * 4) as u64
     }
 }
 
 use gltf::accessor::{DataType, Dimensions};
 
 /// The triangle primitives of a mesh; a bad one is `(primitive, message)`.
-fn read_mesh(mesh: &gltf::Mesh, buffers: &[Vec<u8>], default_material: u32, max_elems: u64, warnings: &mut Vec<String>) -> Result<Vec<PrimData>, (usize, String)> {
+fn read_mesh(
+    mesh: &gltf::Mesh,
+    buffers: &[Vec<u8>],
+    default_material: u32,
+    max_elems: u64,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<PrimData>, (usize, String)> {
     let mut out = Vec::new();
     for prim in mesh.primitives() {
         let e = |msg: String| (prim.index(), msg);
         if prim.mode() != gltf::mesh::Mode::Triangles {
-            warnings.push(format!("mesh {} primitive {}: mode {:?} is not triangles; skipped", mesh.index(), prim.index(), prim.mode()));
+            warnings.push(format!(
+                "mesh {} primitive {}: mode {:?} is not triangles; skipped",
+                mesh.index(),
+                prim.index(),
+                prim.mode()
+            ));
             continue;
         }
         const F32: &[(Dimensions, DataType, bool)] = &[(Dimensions::Vec3, DataType::F32, false)];
         let v3 = |c: [f64; 4]| Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32);
         let pa = prim.get(&gltf::Semantic::Positions).ok_or_else(|| e("no POSITION attribute".into()))?;
         let pos = read_accessor(&pa, buffers, "POSITION", F32, max_elems, v3).map_err(e)?;
-        let same_len = |what: &str, n: usize| if n == pos.len() { Ok(()) } else { Err(e(format!("{what} has {n} elements, POSITION {}", pos.len()))) };
+        let same_len = |what: &str, n: usize| {
+            if n == pos.len() {
+                Ok(())
+            } else {
+                Err(e(format!("{what} has {n} elements, POSITION {}", pos.len())))
+            }
+        };
         let nrm = match prim.get(&gltf::Semantic::Normals) {
             Some(a) => Some(read_accessor(&a, buffers, "NORMAL", F32, max_elems, v3).map_err(e)?),
             None => None,
@@ -791,8 +961,15 @@ fn read_mesh(mesh: &gltf::Mesh, buffers: &[Vec<u8>], default_material: u32, max_
         }
         let uv = match prim.get(&gltf::Semantic::TexCoords(0)) {
             Some(a) => {
-                let ok = &[(Dimensions::Vec2, DataType::F32, false), (Dimensions::Vec2, DataType::U8, true), (Dimensions::Vec2, DataType::U16, true)];
-                Some(read_accessor(&a, buffers, "TEXCOORD_0", ok, max_elems, |c| Vec2::new(c[0] as f32, c[1] as f32)).map_err(e)?)
+                let ok = &[
+                    (Dimensions::Vec2, DataType::F32, false),
+                    (Dimensions::Vec2, DataType::U8, true),
+                    (Dimensions::Vec2, DataType::U16, true),
+                ];
+                Some(
+                    read_accessor(&a, buffers, "TEXCOORD_0", ok, max_elems, |c| Vec2::new(c[0] as f32, c[1] as f32))
+                        .map_err(e)?,
+                )
             }
             None => None,
         };
@@ -801,7 +978,11 @@ fn read_mesh(mesh: &gltf::Mesh, buffers: &[Vec<u8>], default_material: u32, max_
         }
         let idx: Vec<u32> = match prim.indices() {
             Some(a) => {
-                let ok = &[(Dimensions::Scalar, DataType::U8, false), (Dimensions::Scalar, DataType::U16, false), (Dimensions::Scalar, DataType::U32, false)];
+                let ok = &[
+                    (Dimensions::Scalar, DataType::U8, false),
+                    (Dimensions::Scalar, DataType::U16, false),
+                    (Dimensions::Scalar, DataType::U32, false),
+                ];
                 read_accessor(&a, buffers, "indices", ok, max_elems, |c| c[0] as u32).map_err(e)?
             }
             None => (0..pos.len() as u32).collect(),
@@ -820,9 +1001,13 @@ fn read_mesh(mesh: &gltf::Mesh, buffers: &[Vec<u8>], default_material: u32, max_
 
 /// The bytes of a buffer view, checked to lie within its buffer.
 fn view_bytes<'b>(view: &gltf::buffer::View, buffers: &'b [Vec<u8>]) -> Result<&'b [u8], String> {
-    let buf = buffers.get(view.buffer().index()).ok_or_else(|| format!("buffer view {}: no buffer {}", view.index(), view.buffer().index()))?;
+    let buf = buffers
+        .get(view.buffer().index())
+        .ok_or_else(|| format!("buffer view {}: no buffer {}", view.index(), view.buffer().index()))?;
     let (off, len) = (view.offset(), view.length());
-    off.checked_add(len).and_then(|end| buf.get(off..end)).ok_or_else(|| format!("buffer view {} (offset {off}, length {len}) runs past its buffer ({} bytes)", view.index(), buf.len()))
+    off.checked_add(len).and_then(|end| buf.get(off..end)).ok_or_else(|| {
+        format!("buffer view {} (offset {off}, length {len}) runs past its buffer ({} bytes)", view.index(), buf.len())
+    })
 }
 
 /// `n` components of type `ct` at the start of `b`, as f64; normalized integers map to [0, 1] / [−1, 1].
@@ -834,19 +1019,35 @@ fn decode_components(b: &[u8], ct: DataType, normalized: bool, n: usize) -> [f64
         *out = match ct {
             DataType::I8 => {
                 let v = x[0] as i8 as f64;
-                if normalized { (v / 127.0).max(-1.0) } else { v }
+                if normalized {
+                    (v / 127.0).max(-1.0)
+                } else {
+                    v
+                }
             }
             DataType::U8 => {
                 let v = x[0] as f64;
-                if normalized { v / 255.0 } else { v }
+                if normalized {
+                    v / 255.0
+                } else {
+                    v
+                }
             }
             DataType::I16 => {
                 let v = i16::from_le_bytes([x[0], x[1]]) as f64;
-                if normalized { (v / 32767.0).max(-1.0) } else { v }
+                if normalized {
+                    (v / 32767.0).max(-1.0)
+                } else {
+                    v
+                }
             }
             DataType::U16 => {
                 let v = u16::from_le_bytes([x[0], x[1]]) as f64;
-                if normalized { v / 65535.0 } else { v }
+                if normalized {
+                    v / 65535.0
+                } else {
+                    v
+                }
             }
             DataType::U32 => u32::from_le_bytes([x[0], x[1], x[2], x[3]]) as f64,
             DataType::F32 => f32::from_le_bytes([x[0], x[1], x[2], x[3]]) as f64,
@@ -860,12 +1061,24 @@ fn decode_components(b: &[u8], ct: DataType, normalized: bool, n: usize) -> [f64
 /// offset + stride × (count − 1) + element within its buffer view, and the view within its buffer. A sparse
 /// accessor's substitutions are applied (base values from its view, or zeros), with the sparse indices strictly
 /// increasing and below `count`. Each element's components go through `conv`.
-fn read_accessor<T: Clone>(acc: &gltf::Accessor, buffers: &[Vec<u8>], what: &str, allowed: &[(Dimensions, DataType, bool)], max_elems: u64, conv: impl Fn([f64; 4]) -> T) -> Result<Vec<T>, String> {
+fn read_accessor<T: Clone>(
+    acc: &gltf::Accessor,
+    buffers: &[Vec<u8>],
+    what: &str,
+    allowed: &[(Dimensions, DataType, bool)],
+    max_elems: u64,
+    conv: impl Fn([f64; 4]) -> T,
+) -> Result<Vec<T>, String> {
     let err = |msg: String| format!("{what} accessor {}: {msg}", acc.index());
     let (dims, ct, norm) = (acc.dimensions(), acc.data_type(), acc.normalized());
     if !allowed.iter().any(|&(d, c, n)| d == dims && c == ct && n == norm) {
-        let want: Vec<String> = allowed.iter().map(|(d, c, n)| format!("{d:?} of {c:?}{}", if *n { " normalized" } else { "" })).collect();
-        return Err(err(format!("{dims:?} of {ct:?}{} is not allowed (expected {})", if norm { " normalized" } else { "" }, want.join(" or "))));
+        let want: Vec<String> =
+            allowed.iter().map(|(d, c, n)| format!("{d:?} of {c:?}{}", if *n { " normalized" } else { "" })).collect();
+        return Err(err(format!(
+            "{dims:?} of {ct:?}{} is not allowed (expected {})",
+            if norm { " normalized" } else { "" },
+            want.join(" or ")
+        )));
     }
     let ncomp = dims.multiplicity();
     let esize = ncomp * ct.size();
@@ -881,12 +1094,20 @@ fn read_accessor<T: Clone>(acc: &gltf::Accessor, buffers: &[Vec<u8>], what: &str
             let data = view_bytes(&view, buffers).map_err(err)?;
             let stride = view.stride().unwrap_or(esize);
             if stride < esize {
-                return Err(err(format!("byteStride {stride} of buffer view {} is smaller than its {esize}-byte element", view.index())));
+                return Err(err(format!(
+                    "byteStride {stride} of buffer view {} is smaller than its {esize}-byte element",
+                    view.index()
+                )));
             }
             let off = acc.offset();
-            let end = ((count - 1) as u64).checked_mul(stride as u64).and_then(|x| x.checked_add(off as u64 + esize as u64));
+            let end =
+                ((count - 1) as u64).checked_mul(stride as u64).and_then(|x| x.checked_add(off as u64 + esize as u64));
             if end.is_none_or(|e| e > data.len() as u64) {
-                return Err(err(format!("{count} elements of stride {stride} from offset {off} run past buffer view {} ({} bytes)", view.index(), data.len())));
+                return Err(err(format!(
+                    "{count} elements of stride {stride} from offset {off} run past buffer view {} ({} bytes)",
+                    view.index(),
+                    data.len()
+                )));
             }
             (0..count).map(|i| conv(decode_components(&data[off + i * stride..], ct, norm, ncomp))).collect()
         }
@@ -902,12 +1123,22 @@ fn read_accessor<T: Clone>(acc: &gltf::Accessor, buffers: &[Vec<u8>], what: &str
         let isz = iv.index_type().size();
         let idata = view_bytes(&iv.view(), buffers).map_err(err)?;
         let vdata = view_bytes(&vv.view(), buffers).map_err(err)?;
-        let fits = |off: usize, size: usize, len: usize| (n as u64).checked_mul(size as u64).and_then(|x| x.checked_add(off as u64)).is_some_and(|e| e <= len as u64);
+        let fits = |off: usize, size: usize, len: usize| {
+            (n as u64).checked_mul(size as u64).and_then(|x| x.checked_add(off as u64)).is_some_and(|e| e <= len as u64)
+        };
         if !fits(iv.offset(), isz, idata.len()) {
-            return Err(err(format!("{n} sparse indices from offset {} run past buffer view {}", iv.offset(), iv.view().index())));
+            return Err(err(format!(
+                "{n} sparse indices from offset {} run past buffer view {}",
+                iv.offset(),
+                iv.view().index()
+            )));
         }
         if !fits(vv.offset(), esize, vdata.len()) {
-            return Err(err(format!("{n} sparse values from offset {} run past buffer view {}", vv.offset(), vv.view().index())));
+            return Err(err(format!(
+                "{n} sparse values from offset {} run past buffer view {}",
+                vv.offset(),
+                vv.view().index()
+            )));
         }
         let mut prev: Option<usize> = None;
         for k in 0..n {
@@ -919,7 +1150,9 @@ fn read_accessor<T: Clone>(acc: &gltf::Accessor, buffers: &[Vec<u8>], what: &str
                 _ => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize,
             };
             if i >= count || prev.is_some_and(|p| i <= p) {
-                return Err(err(format!("sparse index {i} (entry {k}) is out of range or not increasing (count {count})")));
+                return Err(err(format!(
+                    "sparse index {i} (entry {k}) is out of range or not increasing (count {count})"
+                )));
             }
             prev = Some(i);
             out[i] = conv(decode_components(&vdata[vv.offset() + k * esize..], ct, norm, ncomp));
@@ -944,7 +1177,8 @@ fn perspective_camera(name: String, p: &gltf::camera::Perspective, world: Mat4) 
     let det = Mat3::from_mat4(world).determinant();
     let (_, rot, pos) = world.to_scale_rotation_translation();
     let (right, up, forward) = ((rot * Vec3::X).normalize(), (rot * Vec3::Y).normalize(), (rot * -Vec3::Z).normalize());
-    if !(det != 0.0 && det.is_finite() && pos.is_finite() && right.is_finite() && up.is_finite() && forward.is_finite()) {
+    if !(det != 0.0 && det.is_finite() && pos.is_finite() && right.is_finite() && up.is_finite() && forward.is_finite())
+    {
         return Err("the camera's world transform is singular or not finite (a zero matrix or scale?)".into());
     }
     Ok(Camera { name, position: pos, right, up, forward, yfov, aspect })
@@ -955,7 +1189,8 @@ fn has_scheme(uri: &str) -> bool {
     match uri.find(':') {
         Some(i) if i > 0 => {
             let s = &uri[..i];
-            s.starts_with(|c: char| c.is_ascii_alphabetic()) && s.chars().all(|c| c.is_ascii_alphanumeric() || "+-.".contains(c))
+            s.starts_with(|c: char| c.is_ascii_alphabetic())
+                && s.chars().all(|c| c.is_ascii_alphanumeric() || "+-.".contains(c))
         }
         _ => false,
     }
@@ -1085,7 +1320,8 @@ const TEXTURE_BYTES_PER_PIXEL: u64 = 8 + 3 + 12;
 /// Decode a PNG or JPEG only after its header's size passed the side limit and the memory limit, with the
 /// decoder's own allocations capped as well: a small file that declares 23,170² pixels is refused, not decoded.
 fn decode_bounded(bytes: &[u8]) -> Result<image::DynamicImage, String> {
-    let reader = || image::ImageReader::new(std::io::Cursor::new(bytes)).with_guessed_format().map_err(|e| e.to_string());
+    let reader =
+        || image::ImageReader::new(std::io::Cursor::new(bytes)).with_guessed_format().map_err(|e| e.to_string());
     let (w, h) = reader()?.into_dimensions().map_err(|e| e.to_string())?;
     let side = crate::image::MAX_SIDE;
     if w == 0 || h == 0 || w > side || h > side {
@@ -1094,7 +1330,11 @@ fn decode_bounded(bytes: &[u8]) -> Result<image::DynamicImage, String> {
     let need = w as u64 * h as u64 * TEXTURE_BYTES_PER_PIXEL;
     let limit = crate::files::memory_limit();
     if need > limit {
-        return Err(format!("its {w}x{h} pixels need about {}, over the memory limit of {} (--max-memory)", crate::files::human_bytes(need), crate::files::human_bytes(limit)));
+        return Err(format!(
+            "its {w}x{h} pixels need about {}, over the memory limit of {} (--max-memory)",
+            crate::files::human_bytes(need),
+            crate::files::human_bytes(limit)
+        ));
     }
     let mut r = reader()?;
     let mut lim = image::Limits::default();
@@ -1106,11 +1346,19 @@ fn decode_bounded(bytes: &[u8]) -> Result<image::DynamicImage, String> {
 }
 
 pub fn srgb_to_linear(c: f32) -> f32 {
-    if c <= 0.04045 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) }
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
 }
 
 pub fn linear_to_srgb(c: f32) -> f32 {
-    if c <= 0.003_130_8 { c * 12.92 } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 }
+    if c <= 0.003_130_8 {
+        c * 12.92
+    } else {
+        1.055 * c.powf(1.0 / 2.4) - 0.055
+    }
 }
 
 #[cfg(test)]

@@ -95,10 +95,16 @@ impl Stage {
             Stage::Raycast => f("reference/src/accel/mod.rs", "gpu/src/raycast.rs", "shaders/raycast.wgsl"),
             Stage::Gbuffer => f("reference/src/gbuffer.rs", "gpu/src/gbuffer.rs", "shaders/gbuffer.wgsl"),
             Stage::Pt => f("reference/src/pt.rs", "gpu/src/pt.rs", "shaders/pt.wgsl"),
-            Stage::Discontinuity => f("reference/src/ic/discontinuity.rs", "gpu/src/ic/discontinuity.rs", "shaders/ic/discontinuity.wgsl"),
+            Stage::Discontinuity => {
+                f("reference/src/ic/discontinuity.rs", "gpu/src/ic/discontinuity.rs", "shaders/ic/discontinuity.wgsl")
+            }
             // the GPU dithers in the discontinuity pass that blends the pyramid (one dispatch chain, one file)
-            Stage::Dither => f("reference/src/ic/dither.rs", "gpu/src/ic/discontinuity.rs", "shaders/ic/discontinuity.wgsl"),
-            Stage::Interpolate => f("reference/src/ic/interpolate.rs", "gpu/src/ic/interpolate.rs", "shaders/ic/interpolate.wgsl"),
+            Stage::Dither => {
+                f("reference/src/ic/dither.rs", "gpu/src/ic/discontinuity.rs", "shaders/ic/discontinuity.wgsl")
+            }
+            Stage::Interpolate => {
+                f("reference/src/ic/interpolate.rs", "gpu/src/ic/interpolate.rs", "shaders/ic/interpolate.wgsl")
+            }
             Stage::World => f("reference/src/ic/world.rs", "gpu/src/ic/world.rs", "shaders/ic/world.wgsl"),
             Stage::Evaluate => f("reference/src/ic/evaluate.rs", "gpu/src/ic/evaluate.rs", "shaders/ic/evaluate.wgsl"),
             // insertion stays on the CPU on every backend, as in the paper (k-NN, clamping and the octree rebuild)

@@ -13,7 +13,11 @@ fn fuzz_dir(kind: &str, target: &str) -> PathBuf {
 /// (name, bytes) of every file in a fuzz folder, sorted (an absent folder is an empty list).
 fn inputs(kind: &str, target: &str) -> Vec<(String, Vec<u8>)> {
     let Ok(rd) = std::fs::read_dir(fuzz_dir(kind, target)) else { return vec![] };
-    let mut v: Vec<_> = rd.map(|e| e.unwrap().path()).filter(|p| p.is_file()).map(|p| (p.file_name().unwrap().to_string_lossy().into_owned(), std::fs::read(&p).unwrap())).collect();
+    let mut v: Vec<_> = rd
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.is_file())
+        .map(|p| (p.file_name().unwrap().to_string_lossy().into_owned(), std::fs::read(&p).unwrap()))
+        .collect();
     v.sort();
     v
 }
@@ -30,7 +34,13 @@ fn gltf_base() -> tempfile::TempDir {
 }
 
 fn gltf_limits() -> LoadLimits {
-    LoadLimits { max_triangles: 1 << 20, max_bytes: 256 << 20, max_file_bytes: 16 << 20, max_depth: 256, max_instances: 1 << 20 }
+    LoadLimits {
+        max_triangles: 1 << 20,
+        max_bytes: 256 << 20,
+        max_file_bytes: 16 << 20,
+        max_depth: 256,
+        max_instances: 1 << 20,
+    }
 }
 
 #[test]
@@ -50,7 +60,10 @@ fn gltf_regressions_are_refused() {
 fn gltf_corpus_never_panics() {
     let base = gltf_base();
     let corpus = inputs("corpus", "gltf_load");
-    let loaded = corpus.iter().filter(|(name, b)| Scene::from_slice_with(b, Some(base.path()), name, "fuzz", &gltf_limits()).is_ok()).count();
+    let loaded = corpus
+        .iter()
+        .filter(|(name, b)| Scene::from_slice_with(b, Some(base.path()), name, "fuzz", &gltf_limits()).is_ok())
+        .count();
     // the corpus keeps the fixtures' seeds, valid scenes among them: the loader is reached, not only the parser
     assert!(loaded > 0, "none of the {} corpus scenes loaded", corpus.len());
 }

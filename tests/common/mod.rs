@@ -60,7 +60,9 @@ pub fn at(stage: irrcache::reference::stage::Stage, what: &str) -> String {
 /// (JSON, one value per line of the arrays), so a person can see which elements differ. Returns the directory.
 pub fn dump_diff<T: serde::Serialize>(stage: &str, cpu: &[T], gpu: &[T], diff: &[serde_json::Value]) -> PathBuf {
     let d = artifact_dir(stage);
-    let w = |name: &str, v: &serde_json::Value| std::fs::write(d.join(name), serde_json::to_string_pretty(v).unwrap()).unwrap();
+    let w = |name: &str, v: &serde_json::Value| {
+        std::fs::write(d.join(name), serde_json::to_string_pretty(v).unwrap()).unwrap()
+    };
     w("cpu.json", &serde_json::to_value(cpu).unwrap());
     w("gpu.json", &serde_json::to_value(gpu).unwrap());
     w("diff.json", &serde_json::Value::Array(diff.to_vec()));
@@ -69,12 +71,23 @@ pub fn dump_diff<T: serde::Serialize>(stage: &str, cpu: &[T], gpu: &[T], diff: &
 
 /// Element-by-element comparison of two lists with a rule; on any difference, dump both and the differing
 /// elements (index, cpu, gpu) and return how many differ.
-pub fn compare<T: serde::Serialize + std::fmt::Debug>(stage: &str, cpu: &[T], gpu: &[T], same: impl Fn(&T, &T) -> bool) -> usize {
+pub fn compare<T: serde::Serialize + std::fmt::Debug>(
+    stage: &str,
+    cpu: &[T],
+    gpu: &[T],
+    same: impl Fn(&T, &T) -> bool,
+) -> usize {
     compare_within(stage, cpu, gpu, 0, same)
 }
 
 /// `compare`, dumping only when more than `allowed` elements differ (rules that tolerate a few threshold flips).
-pub fn compare_within<T: serde::Serialize + std::fmt::Debug>(stage: &str, cpu: &[T], gpu: &[T], allowed: usize, same: impl Fn(&T, &T) -> bool) -> usize {
+pub fn compare_within<T: serde::Serialize + std::fmt::Debug>(
+    stage: &str,
+    cpu: &[T],
+    gpu: &[T],
+    allowed: usize,
+    same: impl Fn(&T, &T) -> bool,
+) -> usize {
     let mut diff = Vec::new();
     for i in 0..cpu.len().max(gpu.len()) {
         let (a, b) = (cpu.get(i), gpu.get(i));
@@ -85,7 +98,12 @@ pub fn compare_within<T: serde::Serialize + std::fmt::Debug>(stage: &str, cpu: &
     }
     if diff.len() > allowed {
         let d = dump_diff(stage, cpu, gpu, &diff);
-        eprintln!("{stage}: {} of {} elements differ; outputs in {}", diff.len(), cpu.len().max(gpu.len()), d.display());
+        eprintln!(
+            "{stage}: {} of {} elements differ; outputs in {}",
+            diff.len(),
+            cpu.len().max(gpu.len()),
+            d.display()
+        );
     }
     diff.len()
 }
@@ -93,7 +111,14 @@ pub fn compare_within<T: serde::Serialize + std::fmt::Debug>(stage: &str, cpu: &
 /// One differential check of a stage: `cpu` and `gpu` element by element under `rule`, at most `allowed` of them
 /// differing (rules that tolerate a few threshold flips); past that, cpu.json, gpu.json and diff.json under
 /// `target/diff/<stage>/<what>/` and a failure that names them. Returns how many differ.
-pub fn check_stage<T: serde::Serialize + std::fmt::Debug>(stage: irrcache::reference::stage::Stage, what: &str, cpu: &[T], gpu: &[T], allowed: usize, rule: impl Fn(&T, &T) -> bool) -> usize {
+pub fn check_stage<T: serde::Serialize + std::fmt::Debug>(
+    stage: irrcache::reference::stage::Stage,
+    what: &str,
+    cpu: &[T],
+    gpu: &[T],
+    allowed: usize,
+    rule: impl Fn(&T, &T) -> bool,
+) -> usize {
     let at = at(stage, what);
     let bad = compare_within(&at, cpu, gpu, allowed, rule);
     assert!(bad <= allowed, "{} ({what}): {bad} of {} elements differ, {allowed} allowed; cpu.json, gpu.json and diff.json are in target/diff/{at}", stage.id(), cpu.len().max(gpu.len()));
@@ -101,7 +126,12 @@ pub fn check_stage<T: serde::Serialize + std::fmt::Debug>(stage: irrcache::refer
 }
 
 /// Records on the Cornell box seen from the camera, `step` pixels apart on a w × w grid (radii 0.01 to 0.2).
-pub fn cornell_records(s: &Scene, c: &dyn accel::RayCaster, w: u32, step: usize) -> Vec<irrcache::reference::ic::IcRecord> {
+pub fn cornell_records(
+    s: &Scene,
+    c: &dyn accel::RayCaster,
+    w: u32,
+    step: usize,
+) -> Vec<irrcache::reference::ic::IcRecord> {
     let cam = s.camera(None).unwrap();
     let mut out = vec![];
     for i in (0..w * w).step_by(step) {

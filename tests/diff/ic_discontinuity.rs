@@ -5,7 +5,11 @@ use super::*;
 
 #[test]
 fn geometry_discontinuity_and_dithering_match_the_cpu() {
-    use irrcache::reference::ic::{build::BuildParams, discontinuity::{blend, geometry_pyramid}, dither::dither};
+    use irrcache::reference::ic::{
+        build::BuildParams,
+        discontinuity::{blend, geometry_pyramid},
+        dither::dither,
+    };
     let Some(ctx) = gpu() else { return };
     for f in ["cornell-box/cornell-box.gltf", "teapot/cornell-box-teapot.gltf"] {
         let s = common::load(f);
@@ -36,7 +40,11 @@ fn geometry_discontinuity_and_dithering_match_the_cpu() {
 #[test]
 fn irradiance_discontinuity_and_dithering_match_the_cpu() {
     use irrcache::reference::{
-        ic::{build::{create_ic, BuildParams}, discontinuity::{blend, irradiance_pyramid}, dither::dither},
+        ic::{
+            build::{create_ic, BuildParams},
+            discontinuity::{blend, irradiance_pyramid},
+            dither::dither,
+        },
         lights::Lights,
         pt::PtContext,
         sampling::luminance,
@@ -53,7 +61,18 @@ fn irradiance_discontinuity_and_dithering_match_the_cpu() {
     bp.ic.max_round_rays = 128;
     let (cache, g, _) = create_ic(&pctx, View::new(&cam, w, h), &bp, None, &());
     let visible: Vec<bool> = g.pixels.iter().map(|p| p.hit()).collect();
-    let looks: Vec<(f32, bool)> = g.pixels.iter().map(|p| if p.hit() { let lk = cache.lookup(p.p(), p.n()); (luminance(lk.e), lk.hit(&cache.params)) } else { (0.0, false) }).collect();
+    let looks: Vec<(f32, bool)> = g
+        .pixels
+        .iter()
+        .map(|p| {
+            if p.hit() {
+                let lk = cache.lookup(p.p(), p.n());
+                (luminance(lk.e), lk.hit(&cache.params))
+            } else {
+                (0.0, false)
+            }
+        })
+        .collect();
     let e: Vec<f32> = looks.iter().map(|x| x.0).collect();
     let covered: Vec<bool> = looks.iter().map(|x| x.1).collect();
     assert!(covered.iter().filter(|c| !**c).count() > 0, "the test wants some uncovered pixels");
@@ -64,13 +83,24 @@ fn irradiance_discontinuity_and_dithering_match_the_cpu() {
         let gs = GpuScene::upload(&ctx, &s).unwrap();
         let backend = irrcache_gpu::ic::build::GpuBackend::new(&ctx, &pctx, &gs);
         let gl = backend.interpolate_image(&cache, &g, &visible).expect("the GPU interpolation");
-        common::check_stage(Stage::Interpolate, "image", &looks, &gl, 1, |a, b| (a.0 - b.0).abs() <= 1e-4 * a.0.abs().max(1e-3) && a.1 == b.1);
+        common::check_stage(Stage::Interpolate, "image", &looks, &gl, 1, |a, b| {
+            (a.0 - b.0).abs() <= 1e-4 * a.0.abs().max(1e-3) && a.1 == b.1
+        });
     }
     // the paper's relative discontinuity, then weighed by brightness (IcParams::brightness) against the mean
-    let mean = e.iter().zip(&visible).filter(|(_, v)| **v).map(|(x, _)| *x as f64).sum::<f64>() / visible.iter().filter(|v| **v).count() as f64;
+    let mean = e.iter().zip(&visible).filter(|(_, v)| **v).map(|(x, _)| *x as f64).sum::<f64>()
+        / visible.iter().filter(|v| **v).count() as f64;
     let mut level0 = Vec::new();
     for (brightness, e_ref, tag) in [(0.0, 0.0, ""), (0.5, mean as f32, "-bright")] {
-        let img = irrcache::reference::ic::IrradianceImage { width: w, height: h, e: &e, covered: &covered, visible: &visible, brightness, e_ref };
+        let img = irrcache::reference::ic::IrradianceImage {
+            width: w,
+            height: h,
+            e: &e,
+            covered: &covered,
+            visible: &visible,
+            brightness,
+            e_ref,
+        };
         let pyr = irradiance_pyramid(&img, &bp.disc);
         level0.push(pyr.levels[0].data.clone());
         let b = blend(&pyr);
@@ -78,14 +108,31 @@ fn irradiance_discontinuity_and_dithering_match_the_cpu() {
         dp.density = 0.3;
         let all = vec![true; g.pixels.len()];
         let sel = dither(&pyr, &b, &dp, &all, 5, 2);
-        let (gp, gb, gmask) = stages::ic_irradiance_dither(&ctx, &img, &bp.disc, &dp, irrcache::reference::ic::PassKey { seed: 5, pass: 2 }).unwrap();
+        let (gp, gb, gmask) = stages::ic_irradiance_dither(
+            &ctx,
+            &img,
+            &bp.disc,
+            &dp,
+            irrcache::reference::ic::PassKey { seed: 5, pass: 2 },
+        )
+        .unwrap();
         let close = |x: &f32, y: &f32| (x - y).abs() <= 1e-5;
         for (lv, (a, b2)) in pyr.levels.iter().zip(&gp.levels).enumerate() {
-            common::check_stage(Stage::Discontinuity, &format!("irradiance{tag}/level{lv}"), &a.data, &b2.data, 0, close);
+            common::check_stage(
+                Stage::Discontinuity,
+                &format!("irradiance{tag}/level{lv}"),
+                &a.data,
+                &b2.data,
+                0,
+                close,
+            );
         }
         common::check_stage(Stage::Discontinuity, &format!("irradiance{tag}/blend"), &b.data, &gb.data, 0, close);
         let cpu_mask: Vec<bool> = (0..g.pixels.len()).map(|i| sel.binary_search(&(i as u32)).is_ok()).collect();
         common::check_stage(Stage::Dither, &format!("irradiance{tag}"), &cpu_mask, &gmask, 1, |a, b| a == b);
     }
-    assert!(level0[0].iter().zip(&level0[1]).filter(|(a, b)| (*a - *b).abs() > 1e-3).count() > 20, "the brightness weighting changes the map");
+    assert!(
+        level0[0].iter().zip(&level0[1]).filter(|(a, b)| (*a - *b).abs() > 1e-3).count() > 20,
+        "the brightness weighting changes the map"
+    );
 }

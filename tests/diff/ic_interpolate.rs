@@ -8,7 +8,8 @@ fn ic_lookups_on_the_gpu_match_the_cpu() {
     let Some(ctx) = gpu() else { return };
     let s = common::load("cornell-box/cornell-box.gltf");
     let cam = s.camera(None).unwrap();
-    let b = irrcache::bench::lookups_on(&s, &cam, 48, 48, 2, 5000, 128, CasterKind::default_kind(), Some(&ctx)).unwrap();
+    let b =
+        irrcache::bench::lookups_on(&s, &cam, 48, 48, 2, 5000, 128, CasterKind::default_kind(), Some(&ctx)).unwrap();
     for r in &b.runs {
         let d = r.gpu_max_rel_diff.unwrap();
         assert!(d < 1e-4, "clamping {}: GPU lookups differ from the CPU's by {d}", r.validity_clamping);
@@ -36,13 +37,17 @@ fn the_resident_cache_takes_insertion_deltas_and_equals_a_fresh_upload() {
         let recs: Vec<IcRecord> = ctx.read(r, cache.records.len()).unwrap();
         let nodes: Vec<OctNode> = ctx.read(n, cache.octree.nodes.len()).unwrap();
         let refs: Vec<u32> = ctx.read(f, cache.octree.refs.len()).unwrap();
-        bytemuck::cast_slice::<IcRecord, u8>(&recs) == bytemuck::cast_slice::<IcRecord, u8>(&cache.records) && bytemuck::cast_slice::<OctNode, u8>(&nodes) == bytemuck::cast_slice::<OctNode, u8>(&cache.octree.nodes) && refs == cache.octree.refs
+        bytemuck::cast_slice::<IcRecord, u8>(&recs) == bytemuck::cast_slice::<IcRecord, u8>(&cache.records)
+            && bytemuck::cast_slice::<OctNode, u8>(&nodes) == bytemuck::cast_slice::<OctNode, u8>(&cache.octree.nodes)
+            && refs == cache.octree.refs
     };
     assert!(device_equals(&gc, &cache));
     // the first insertion after the upload: at least the new records, less than the whole cache again
     cache.insert_evaluated(all[k1..k2].to_vec());
     let st = gc.sync(&ctx, &cache).unwrap();
-    let whole = cache.records.len() as u64 * size + std::mem::size_of_val(cache.octree.nodes.as_slice()) as u64 + 4 * cache.octree.refs.len() as u64;
+    let whole = cache.records.len() as u64 * size
+        + std::mem::size_of_val(cache.octree.nodes.as_slice()) as u64
+        + 4 * cache.octree.refs.len() as u64;
     eprintln!("sync of {} new records: {st:?}; a whole upload is {whole} bytes", k2 - k1);
     assert!(st.bytes >= (k2 - k1) as u64 * size && st.bytes < whole, "{st:?}");
     assert_eq!(gc.records(), k2);

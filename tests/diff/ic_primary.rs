@@ -6,7 +6,10 @@ use super::*;
 
 #[test]
 fn ic_primary_matches_the_cpu_pixel_for_pixel() {
-    use irrcache::reference::{ic::primary::{primary_irradiance, PrimaryIrradiance}, pt::PtContext};
+    use irrcache::reference::{
+        ic::primary::{primary_irradiance, PrimaryIrradiance},
+        pt::PtContext,
+    };
     let Some(ctx) = gpu() else { return };
     let (w, h) = (32, 32);
     let (s, c, l, cam, cache0) = small_cornell_cache(4, w, h);
@@ -23,7 +26,9 @@ fn ic_primary_matches_the_cpu_pixel_for_pixel() {
         let gc = stages::GpuCache::upload(&ctx, Some(&cache)).unwrap();
         let gb = stages::ic_primary(&ctx, &gs, &gc, &cam, w, h).unwrap();
         let gpu: Vec<PrimaryIrradiance> = ctx.read(&gb, (w * h) as usize).unwrap();
-        let rel = |a: &[f32], b: &[f32], scale: f32| a.iter().zip(b).map(|(x, y)| (x - y).abs() / scale).fold(0.0f32, f32::max);
+        let rel = |a: &[f32], b: &[f32], scale: f32| {
+            a.iter().zip(b).map(|(x, y)| (x - y).abs() / scale).fold(0.0f32, f32::max)
+        };
         let bad = common::check_stage(Stage::Primary, &format!("translational-{trans}"), &cpu, &gpu, 1, |a, b| {
             let emax = a.e.iter().cloned().fold(1e-3f32, f32::max);
             let gmax = a.grad.iter().flat_map(|g| g[..3].iter()).fold(1e-3f32, |m, v| m.max(v.abs()));
@@ -37,7 +42,10 @@ fn ic_primary_matches_the_cpu_pixel_for_pixel() {
         });
         let valid = cpu.iter().filter(|p| p.valid == 1).count();
         let with_grad = cpu.iter().filter(|p| p.grad.iter().any(|g| g[..3].iter().any(|v| *v != 0.0))).count();
-        eprintln!("ic/primary (translational {trans}): {valid} of {} pixels valid, {with_grad} with a gradient, {bad} differ", w * h);
+        eprintln!(
+            "ic/primary (translational {trans}): {valid} of {} pixels valid, {with_grad} with a gradient, {bad} differ",
+            w * h
+        );
         // a pixel may differ only where a tie in the BVH or the minimum weight flips; the cache covers the box
         assert!(bad <= 1, "{bad} pixels differ (dump under target/diff/ic_primary)");
         assert!(valid * 10 >= 9 * (w * h) as usize, "only {valid} pixels valid");
@@ -56,7 +64,10 @@ fn final_render_both(primary: bool, light_samples: u32) {
 }
 
 fn final_render_of(file: &str, env: Option<[f32; 3]>, primary: bool, light_samples: u32) {
-    use irrcache::reference::{ic::primary::primary_irradiance, pt::{self, FinalCache, PtContext}};
+    use irrcache::reference::{
+        ic::primary::primary_irradiance,
+        pt::{self, FinalCache, PtContext},
+    };
     let Some(ctx) = gpu() else { return };
     let (w, h) = (24, 24);
     let (s, c, l, cam, cache) = small_cache(file, env, 4, w, h);
@@ -71,19 +82,39 @@ fn final_render_of(file: &str, env: Option<[f32; 3]>, primary: bool, light_sampl
     let gp = if primary { Some(stages::ic_primary(&ctx, &gs, &gc, &cam, w, h).unwrap()) } else { None };
     let fin = stages::GpuFinal { cache: &gc, primary: gp.as_ref(), light_samples, gather: cache.params.gather };
     let gpu = stages::pt_with_cache(&ctx, &gs, Some(&fin), View::new(&cam, w, h), &params, 1, None).unwrap();
-    let close = cpu.image.data.iter().zip(&gpu.image.data).filter(|(a, b)| (**a - **b).abs().max_element() <= 1e-3 * a.max_element().max(1e-2)).count();
+    let close = cpu
+        .image
+        .data
+        .iter()
+        .zip(&gpu.image.data)
+        .filter(|(a, b)| (**a - **b).abs().max_element() <= 1e-3 * a.max_element().max(1e-2))
+        .count();
     eprintln!(
         "IC final render (primary {primary}, {light_samples} light samples): {close} of {} pixels within 1e-3; lookups cpu {} gpu {}, reused cpu {} gpu {}, misses cpu {} gpu {}, shadow rays cpu {} gpu {}",
         w * h, cpu.stats.ic_lookups, gpu.stats.ic_lookups, cpu.stats.ic_reused, gpu.stats.ic_reused, cpu.stats.ic_misses, gpu.stats.ic_misses, cpu.stats.rays_shadow, gpu.stats.rays_shadow
     );
     assert!(close * 100 >= 99 * (w * h) as usize, "only {close} of {} pixels agree", w * h);
     // a sample on the border of the reuse test may flip between reuse and lookup under float rounding
-    assert!((cpu.stats.ic_lookups as i64 - gpu.stats.ic_lookups as i64).abs() <= 2, "the same vertices look the cache up");
-    assert!((cpu.stats.ic_reused as i64 - gpu.stats.ic_reused as i64).abs() <= 2, "the same vertices reuse the pixel's interpolation");
+    assert!(
+        (cpu.stats.ic_lookups as i64 - gpu.stats.ic_lookups as i64).abs() <= 2,
+        "the same vertices look the cache up"
+    );
+    assert!(
+        (cpu.stats.ic_reused as i64 - gpu.stats.ic_reused as i64).abs() <= 2,
+        "the same vertices reuse the pixel's interpolation"
+    );
     assert!((cpu.stats.ic_misses as i64 - gpu.stats.ic_misses as i64).abs() <= 2, "misses differ");
-    assert!((cpu.stats.rays_shadow as i64 - gpu.stats.rays_shadow as i64).abs() <= 2 * light_samples as i64, "shadow rays differ");
+    assert!(
+        (cpu.stats.rays_shadow as i64 - gpu.stats.rays_shadow as i64).abs() <= 2 * light_samples as i64,
+        "shadow rays differ"
+    );
     if primary {
-        assert!(cpu.stats.ic_reused > 4 * cpu.stats.ic_lookups, "ic/primary serves most cached vertices (24 px: many edge pixels): {} reused, {} lookups", cpu.stats.ic_reused, cpu.stats.ic_lookups);
+        assert!(
+            cpu.stats.ic_reused > 4 * cpu.stats.ic_lookups,
+            "ic/primary serves most cached vertices (24 px: many edge pixels): {} reused, {} lookups",
+            cpu.stats.ic_reused,
+            cpu.stats.ic_lookups
+        );
     } else {
         assert_eq!(cpu.stats.ic_reused, 0);
     }
@@ -137,7 +168,10 @@ fn the_final_render_fronts_take_one_light_sample_for_a_lone_sun_on_both_backends
             let cpu = final_render(&pctx, &cache, fp, View::new(&cam, w, h), Budget::Spp(1), &());
             let gpu = stages::ic_final_render(&ctx, &gs, &cache, &fp, View::new(&cam, w, h), &params, 1, None).unwrap();
             let cached = cpu.stats.ic_reused + cpu.stats.ic_lookups - cpu.stats.ic_misses;
-            eprintln!("env {env:?}, {light_samples} asked: {cached} cached vertices, shadow rays cpu {} gpu {}", cpu.stats.rays_shadow, gpu.stats.rays_shadow);
+            eprintln!(
+                "env {env:?}, {light_samples} asked: {cached} cached vertices, shadow rays cpu {} gpu {}",
+                cpu.stats.rays_shadow, gpu.stats.rays_shadow
+            );
             assert!(cached > (w * h / 2) as u64, "few cached vertices ({cached})");
             assert!((cpu.stats.rays_shadow as i64 - gpu.stats.rays_shadow as i64).abs() <= 2, "shadow rays differ");
             rays.push((cpu.stats.rays_shadow, gpu.stats.rays_shadow));
@@ -171,20 +205,54 @@ fn a_final_gather_matches_the_cpu() {
     refine_generation(&mut cpu_c, &CpuBackend(&pctx), 1, 256).unwrap();
     refine_generation(&mut gpu_c, &irrcache_gpu::ic::build::GpuBackend::new(&ctx, &pctx, &gs), 1, 256).unwrap();
     let rel = |x: f32, y: f32| (x - y).abs() / x.abs().max(1e-6);
-    let v = |r: &irrcache::reference::ic::IrradianceCache| r.records.iter().map(|x| (x.e, x.samples)).collect::<Vec<_>>();
-    common::check_stage(Stage::Evaluate, "gather-1", &v(&cpu_c), &v(&gpu_c), cpu_c.records.len() / 20, |a, b| (0..3).all(|k| rel(a.0[k], b.0[k]) <= 1e-3 || (a.0[k] - b.0[k]).abs() < 1e-5) && a.1 == b.1);
+    let v =
+        |r: &irrcache::reference::ic::IrradianceCache| r.records.iter().map(|x| (x.e, x.samples)).collect::<Vec<_>>();
+    common::check_stage(Stage::Evaluate, "gather-1", &v(&cpu_c), &v(&gpu_c), cpu_c.records.len() / 20, |a, b| {
+        (0..3).all(|k| rel(a.0[k], b.0[k]) <= 1e-3 || (a.0[k] - b.0[k]).abs() < 1e-5) && a.1 == b.1
+    });
     // one bounce fewer in the records: dimmer than the paper's refinement of the same records on the same stream
-    let lum = |r: &irrcache::reference::ic::IrradianceCache| r.records.iter().map(|x| x.e.iter().sum::<f32>() as f64).sum::<f64>();
-    assert!(lum(&cpu_c) < 0.98 * lum(&paper), "gathered records {} against {} (records before: {})", lum(&cpu_c), lum(&paper), before.len());
+    let lum = |r: &irrcache::reference::ic::IrradianceCache| {
+        r.records.iter().map(|x| x.e.iter().sum::<f32>() as f64).sum::<f64>()
+    };
+    assert!(
+        lum(&cpu_c) < 0.98 * lum(&paper),
+        "gathered records {} against {} (records before: {})",
+        lum(&cpu_c),
+        lum(&paper),
+        before.len()
+    );
     let fc = FinalCache { cache: &cpu_c, primary: None, light_samples: 1, window: None };
     let cpu = pt::render(&PtContext { cache: Some(fc), ..pctx }, &cam, w, h, Budget::Spp(1), &());
     let gc = stages::GpuCache::upload(&ctx, Some(&cpu_c)).unwrap();
     let fin = stages::GpuFinal { cache: &gc, primary: None, light_samples: 1, gather: 1 };
     let gpu = stages::pt_with_cache(&ctx, &gs, Some(&fin), View::new(&cam, w, h), &params, 1, None).unwrap();
-    let close = cpu.image.data.iter().zip(&gpu.image.data).filter(|(a, b)| (**a - **b).abs().max_element() <= 1e-3 * a.max_element().max(1e-2)).count();
-    eprintln!("gathered final render: {close} of {} pixels within 1e-3; lookups cpu {} gpu {}, misses cpu {} gpu {}", w * h, cpu.stats.ic_lookups, gpu.stats.ic_lookups, cpu.stats.ic_misses, gpu.stats.ic_misses);
+    let close = cpu
+        .image
+        .data
+        .iter()
+        .zip(&gpu.image.data)
+        .filter(|(a, b)| (**a - **b).abs().max_element() <= 1e-3 * a.max_element().max(1e-2))
+        .count();
+    eprintln!(
+        "gathered final render: {close} of {} pixels within 1e-3; lookups cpu {} gpu {}, misses cpu {} gpu {}",
+        w * h,
+        cpu.stats.ic_lookups,
+        gpu.stats.ic_lookups,
+        cpu.stats.ic_misses,
+        gpu.stats.ic_misses
+    );
     assert!(close * 100 >= 99 * (w * h) as usize, "only {close} of {} pixels agree", w * h);
-    assert!((cpu.stats.ic_lookups as i64 - gpu.stats.ic_lookups as i64).abs() <= 2, "the same vertices look the cache up");
+    assert!(
+        (cpu.stats.ic_lookups as i64 - gpu.stats.ic_lookups as i64).abs() <= 2,
+        "the same vertices look the cache up"
+    );
     // lookups at secondary vertices only: at most one per camera path, and none served by ic/primary
-    assert!(cpu.stats.ic_lookups > 0 && cpu.stats.ic_lookups <= (w * h) as u64 && cpu.stats.ic_reused == 0 && gpu.stats.ic_reused == 0, "{} lookups", cpu.stats.ic_lookups);
+    assert!(
+        cpu.stats.ic_lookups > 0
+            && cpu.stats.ic_lookups <= (w * h) as u64
+            && cpu.stats.ic_reused == 0
+            && gpu.stats.ic_reused == 0,
+        "{} lookups",
+        cpu.stats.ic_lookups
+    );
 }

@@ -13,7 +13,13 @@ use irrcache::reference::ic::{
 use irrcache::reference::pt::PtContext;
 
 /// Records at every `step`-th hit pixel of a `px`² G-buffer.
-fn records_of(s: &irrcache::reference::scene::Scene, c: &dyn accel::RayCaster, cam: &irrcache::reference::scene::Camera, px: u32, step: usize) -> Vec<IcRecord> {
+fn records_of(
+    s: &irrcache::reference::scene::Scene,
+    c: &dyn accel::RayCaster,
+    cam: &irrcache::reference::scene::Camera,
+    px: u32,
+    step: usize,
+) -> Vec<IcRecord> {
     let g = gbuffer(s, c, cam, px, px);
     g.pixels.iter().filter(|p| p.hit()).step_by(step).map(|p| IcRecord::new(p.p(), p.n(), 0.01, 0.2)).collect()
 }
@@ -26,10 +32,15 @@ fn rel(a: f32, b: f32) -> f32 {
 fn ic_reuse_matches_the_cpu_on_the_same_samples() {
     let Some(ctx) = gpu() else { return };
     let mut kinds = [0usize; 3];
-    for (file, env) in [("cornell-box/cornell-box.gltf", None), ("stability/skylight.gltf", SKY), ("stability/glossy-floor.gltf", None)] {
+    for (file, env) in [
+        ("cornell-box/cornell-box.gltf", None),
+        ("stability/skylight.gltf", SKY),
+        ("stability/glossy-floor.gltf", None),
+    ] {
         let (s, c, l, cam) = fixture_scene(file, env);
         let pctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
-        let params = IcParams { initial_rays: 256, max_round_rays: 256, cache_environment: env.is_some(), ..Default::default() };
+        let params =
+            IcParams { initial_rays: 256, max_round_rays: 256, cache_environment: env.is_some(), ..Default::default() };
         let mut recs = records_of(&s, c.as_ref(), &cam, 16, 3);
         let (_, samples, n) = evaluate_with_paths(&mut recs, 0, &pctx, &params, Content::Indirect, None);
         // unequal ray counts, so that each member's own N in the balance heuristic matters
@@ -52,15 +63,35 @@ fn ic_reuse_matches_the_cpu_on_the_same_samples() {
             let gst = stages::ic_reuse(&ctx, &gs, &mut gpu, &samples, &n, g, tmin).unwrap();
             // any split of the work adds the same terms in the same order: bit for bit, and run to run
             let mut sliced = recs.clone();
-            stages::ic_reuse_tuned(&ctx, &gs, &mut sliced, &samples, &n, g, tmin, Some(stages::ReuseTuning { members: 3, slots: 7 })).unwrap();
+            stages::ic_reuse_tuned(
+                &ctx,
+                &gs,
+                &mut sliced,
+                &samples,
+                &n,
+                g,
+                tmin,
+                Some(stages::ReuseTuning { members: 3, slots: 7 }),
+            )
+            .unwrap();
             assert_eq!(sliced, gpu, "{file} G {g}: a finer split changed the sums");
             eprintln!("{file} G {g}: {} records, cpu {cst:?}\n  gpu {gst:?}", cpu.len());
             assert_eq!(cst.groups, gst.groups);
-            assert!(cst.rays > 0 && (cst.rays as f64 - gst.rays as f64).abs() <= 5e-3 * cst.rays as f64, "shadow rays: cpu {} gpu {}", cst.rays, gst.rays);
-            assert!((cst.mean_samples_per_record - gst.mean_samples_per_record).abs() <= 5e-3 * cst.mean_samples_per_record, "samples counted per record");
+            assert!(
+                cst.rays > 0 && (cst.rays as f64 - gst.rays as f64).abs() <= 5e-3 * cst.rays as f64,
+                "shadow rays: cpu {} gpu {}",
+                cst.rays,
+                gst.rays
+            );
+            assert!(
+                (cst.mean_samples_per_record - gst.mean_samples_per_record).abs() <= 5e-3 * cst.mean_samples_per_record,
+                "samples counted per record"
+            );
             let mut close = 0;
             for (i, (a, b)) in cpu.iter().zip(&gpu).enumerate() {
-                let d = (0..3).map(|k| if (a.e[k] - b.e[k]).abs() < 1e-6 { 0.0 } else { rel(a.e[k], b.e[k]) }).fold(0.0f32, f32::max);
+                let d = (0..3)
+                    .map(|k| if (a.e[k] - b.e[k]).abs() < 1e-6 { 0.0 } else { rel(a.e[k], b.e[k]) })
+                    .fold(0.0f32, f32::max);
                 if d <= 1e-4 {
                     close += 1;
                 } else {
@@ -70,7 +101,10 @@ fn ic_reuse_matches_the_cpu_on_the_same_samples() {
                 // the gradients follow the CPU's rule (shortened where E fell below their bound)
                 for k in 0..3 {
                     for x in 0..3 {
-                        assert!((a.grad_t[k][x] - b.grad_t[k][x]).abs() <= 1e-2 * a.grad_t[k][x].abs().max(1e-3), "{file}: record {i} gradient");
+                        assert!(
+                            (a.grad_t[k][x] - b.grad_t[k][x]).abs() <= 1e-2 * a.grad_t[k][x].abs().max(1e-3),
+                            "{file}: record {i} gradient"
+                        );
                     }
                 }
             }
@@ -89,23 +123,54 @@ fn ic_evaluate_with_reuse_matches_the_cpu() {
     // the GPU keeps its rounds' first hits on the device and reuses them after the last round; two rounds, so
     // that records converge between them (rows of different rounds)
     let Some(ctx) = gpu() else { return };
-    let base = IcParams { initial_rays: 256, max_round_rays: 256, reuse_group: 8, reuse_min_error: 0.0, ..Default::default() };
+    let base =
+        IcParams { initial_rays: 256, max_round_rays: 256, reuse_group: 8, reuse_min_error: 0.0, ..Default::default() };
     // Cornell: two rounds and more; the sky and a glossy floor: the GPU's own classification of its paths
     let params = IcParams { max_round_rays: 1024, accuracy: 0.05, ..base };
-    let cases = [("cornell-box/cornell-box.gltf", None, params), ("stability/skylight.gltf", SKY, IcParams { cache_environment: true, ..base }), ("stability/glossy-floor.gltf", None, base)];
+    let cases = [
+        ("cornell-box/cornell-box.gltf", None, params),
+        ("stability/skylight.gltf", SKY, IcParams { cache_environment: true, ..base }),
+        ("stability/glossy-floor.gltf", None, base),
+    ];
     let mut cornell = None;
     for (file, env, p) in cases {
         let (cpu, cst, gpu, st) = super::ic_evaluate::evaluate_both_of(file, env, &ctx, 12, 3, &p, None, None);
-        eprintln!("{file}: cpu {:?} rounds {:?}\n  gpu {:?} active {:?}", cst.reuse, cst.rounds.iter().map(|r| r.active_records).collect::<Vec<_>>(), st.reuse, st.active_per_round);
+        eprintln!(
+            "{file}: cpu {:?} rounds {:?}\n  gpu {:?} active {:?}",
+            cst.reuse,
+            cst.rounds.iter().map(|r| r.active_records).collect::<Vec<_>>(),
+            st.reuse,
+            st.active_per_round
+        );
         assert_eq!(cst.reuse.groups, st.reuse.groups);
-        assert!(cst.reuse.rays > 0 && (cst.reuse.rays as f64 - st.reuse.rays as f64).abs() <= 0.02 * cst.reuse.rays as f64, "{file}: shadow rays: cpu {} gpu {}", cst.reuse.rays, st.reuse.rays);
-        let close = cpu.iter().zip(&gpu).filter(|(a, b)| a.samples == b.samples && (0..3).all(|k| rel(a.e[k], b.e[k]) <= 1e-3 || (a.e[k] - b.e[k]).abs() < 1e-5)).count();
+        assert!(
+            cst.reuse.rays > 0 && (cst.reuse.rays as f64 - st.reuse.rays as f64).abs() <= 0.02 * cst.reuse.rays as f64,
+            "{file}: shadow rays: cpu {} gpu {}",
+            cst.reuse.rays,
+            st.reuse.rays
+        );
+        let close = cpu
+            .iter()
+            .zip(&gpu)
+            .filter(|(a, b)| {
+                a.samples == b.samples && (0..3).all(|k| rel(a.e[k], b.e[k]) <= 1e-3 || (a.e[k] - b.e[k]).abs() < 1e-5)
+            })
+            .count();
         eprintln!("{file}: {close} of {} records agree", cpu.len());
         assert!(close * 100 >= 95 * cpu.len(), "{file}: only {close} of {} records agree", cpu.len());
         if file.starts_with("cornell") {
-            assert!(st.active_per_round.len() >= 2 && st.active_per_round.windows(2).any(|w| w[1] < w[0]), "the test must reuse rows of several rounds: {:?}", st.active_per_round);
+            assert!(
+                st.active_per_round.len() >= 2 && st.active_per_round.windows(2).any(|w| w[1] < w[0]),
+                "the test must reuse rows of several rounds: {:?}",
+                st.active_per_round
+            );
             // both measure the batch's noise alike (f32 vs f64 sums), and so decide alike
-            assert!((cst.reuse.mean_rel_error - st.reuse.mean_rel_error).abs() <= 1e-4 * cst.reuse.mean_rel_error, "noise figure: cpu {} gpu {}", cst.reuse.mean_rel_error, st.reuse.mean_rel_error);
+            assert!(
+                (cst.reuse.mean_rel_error - st.reuse.mean_rel_error).abs() <= 1e-4 * cst.reuse.mean_rel_error,
+                "noise figure: cpu {} gpu {}",
+                cst.reuse.mean_rel_error,
+                st.reuse.mean_rel_error
+            );
             cornell = Some((cpu, cst, gpu));
         }
     }
@@ -117,17 +182,23 @@ fn ic_evaluate_with_reuse_matches_the_cpu() {
     for bound in [0.5, 1.5] {
         let p = IcParams { reuse_min_error: (bound * cst.reuse.mean_rel_error) as f32, ..params };
         let mut g2 = records_of(&s, c.as_ref(), &cam, 12, 3);
-        let s2 = stages::ic_evaluate(&ctx, &gs, &mut g2, 100, &p, &pctx.params, l.scene_radius, Content::Indirect, None).unwrap();
+        let s2 =
+            stages::ic_evaluate(&ctx, &gs, &mut g2, 100, &p, &pctx.params, l.scene_radius, Content::Indirect, None)
+                .unwrap();
         assert_eq!(s2.reuse.skipped, bound > 1.0, "the GPU's decision at {bound} × the noise figure");
         assert_eq!(s2.reuse.rays > 0, bound < 1.0);
     }
     // and reuse changed them: the test compares the reused values, not the plain estimates
     let mut plain = cpu.clone();
     evaluate(&mut plain, 100, &pctx, &IcParams { reuse_group: 0, ..params }, Content::Indirect, None);
-    assert!(plain.iter().zip(&gpu).filter(|(a, b)| rel(a.e[1], b.e[1]) > 1e-2).count() * 2 > gpu.len(), "reuse changed too few records");
+    assert!(
+        plain.iter().zip(&gpu).filter(|(a, b)| rel(a.e[1], b.e[1]) > 1e-2).count() * 2 > gpu.len(),
+        "reuse changed too few records"
+    );
     // the same run again: the same records
     let mut again = records_of(&s, c.as_ref(), &cam, 12, 3);
-    stages::ic_evaluate(&ctx, &gs, &mut again, 100, &params, &pctx.params, l.scene_radius, Content::Indirect, None).unwrap();
+    stages::ic_evaluate(&ctx, &gs, &mut again, 100, &params, &pctx.params, l.scene_radius, Content::Indirect, None)
+        .unwrap();
     assert_eq!(again, gpu, "the GPU evaluation with reuse is deterministic");
     // a device whose buffers cannot hold the batch's paths evaluates it without reuse, as with reuse off, and says
     // so: at 600 kB already the first round's (48 records × 256 rays × 64 bytes); at 1 MB the second round's, after
@@ -138,7 +209,9 @@ fn ic_evaluate_with_reuse_matches_the_cpu() {
         let gs = GpuScene::upload(&small, &s).unwrap();
         let run = |p: &IcParams| {
             let mut r = records_of(&s, c.as_ref(), &cam, 12, 3);
-            let st = stages::ic_evaluate(&small, &gs, &mut r, 100, p, &pctx.params, l.scene_radius, Content::Indirect, None).unwrap();
+            let st =
+                stages::ic_evaluate(&small, &gs, &mut r, 100, p, &pctx.params, l.scene_radius, Content::Indirect, None)
+                    .unwrap();
             (r, st)
         };
         let (fallback, sf) = run(&params);

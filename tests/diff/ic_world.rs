@@ -11,9 +11,9 @@
 //! - the chained stage: exactly the CPU's clustering and selection of the GPU's own candidates.
 use super::*;
 use irrcache::reference::ic::{
-    PassKey, View,
     build::{create_ic, BuildParams},
     world::{self, Candidate, WorldParams},
+    PassKey, View,
 };
 use irrcache::reference::{lights::Lights, pt::PtContext};
 use irrcache_gpu::{ic::world::World, stages::GpuCache};
@@ -24,7 +24,12 @@ struct Setup {
 }
 
 /// A scene and a cache from the first (geometry) pass, so a world-space pass has both hits and misses.
-fn with_cache(f: &str, w: u32, h: u32, test: impl FnOnce(&Setup, &PtContext, &irrcache::reference::ic::IrradianceCache)) {
+fn with_cache(
+    f: &str,
+    w: u32,
+    h: u32,
+    test: impl FnOnce(&Setup, &PtContext, &irrcache::reference::ic::IrradianceCache),
+) {
     let s = common::load(f);
     let c = accel::build(&s, CasterKind::default_kind()).unwrap();
     let l = Lights::new(&s);
@@ -42,20 +47,44 @@ fn with_cache(f: &str, w: u32, h: u32, test: impl FnOnce(&Setup, &PtContext, &ir
 fn candidates_match_the_cpu() {
     let Some(ctx) = gpu() else { return };
     // and for a final gather (the eye paths take one diffuse bounce first): the Cornell box and the glossy floor
-    for (f, gather) in [("cornell-box/cornell-box.gltf", 0), ("teapot/cornell-box-teapot.gltf", 0), ("stability/glossy-floor.gltf", 0), ("cornell-box/cornell-box.gltf", 1), ("stability/glossy-floor.gltf", 1)] {
+    for (f, gather) in [
+        ("cornell-box/cornell-box.gltf", 0),
+        ("teapot/cornell-box-teapot.gltf", 0),
+        ("stability/glossy-floor.gltf", 0),
+        ("cornell-box/cornell-box.gltf", 1),
+        ("stability/glossy-floor.gltf", 1),
+    ] {
         with_cache(f, 48, 40, |st, pctx, cache| {
             let mut cache = cache.clone();
             cache.params.gather = gather;
             let cache = &cache;
             let f = format!("{f} (gather {gather})");
             let wp = WorldParams { paths_per_pixel: 1.0, ..Default::default() };
-            let cpu = world::candidates(pctx, cache, View { cam: &st.cam, width: 48, height: 40 }, &wp, PassKey { seed: 7, pass: 1 });
+            let cpu = world::candidates(
+                pctx,
+                cache,
+                View { cam: &st.cam, width: 48, height: 40 },
+                &wp,
+                PassKey { seed: 7, pass: 1 },
+            );
             let gs = GpuScene::upload(&ctx, &st.scene).unwrap();
             let gc = GpuCache::upload(&ctx, Some(cache)).unwrap();
             let wgpu_ = World::new(&ctx, Some(&gs), Some(&gc)).unwrap();
-            let g = wgpu_.candidates(View { cam: &st.cam, width: 48, height: 40 }, &wp, pctx.params.max_depth, gather, PassKey { seed: 7, pass: 1 }).unwrap();
+            let g = wgpu_
+                .candidates(
+                    View { cam: &st.cam, width: 48, height: 40 },
+                    &wp,
+                    pctx.params.max_depth,
+                    gather,
+                    PassKey { seed: 7, pass: 1 },
+                )
+                .unwrap();
             assert!(g.windows(2).all(|p| p[0].key < p[1].key), "{f}: GPU candidates are not in canonical order");
-            assert!(cpu.len() > 20 && cpu.len() < 48 * 40, "{f}: the test wants hits and misses ({} candidates)", cpu.len());
+            assert!(
+                cpu.len() > 20 && cpu.len() < 48 * 40,
+                "{f}: the test wants hits and misses ({} candidates)",
+                cpu.len()
+            );
             let size = (st.scene.bounds().1 - st.scene.bounds().0).max_element();
             let (mut both, mut close) = (0, 0);
             let (mut i, mut j) = (0, 0);
@@ -63,7 +92,10 @@ fn candidates_match_the_cpu() {
                 if cpu[i].key == g[j].key {
                     both += 1;
                     let (a, b) = (&cpu[i], &g[j]);
-                    if (a.p() - b.p()).length() <= 1e-4 * size && (a.n() - b.n()).length() <= 1e-4 && (a.footprint - b.footprint).abs() <= 1e-4 * a.footprint {
+                    if (a.p() - b.p()).length() <= 1e-4 * size
+                        && (a.n() - b.n()).length() <= 1e-4
+                        && (a.footprint - b.footprint).abs() <= 1e-4 * a.footprint
+                    {
                         close += 1;
                     }
                     i += 1;
@@ -75,9 +107,15 @@ fn candidates_match_the_cpu() {
                 }
             }
             let union = cpu.len() + g.len() - both;
-            eprintln!("{f}: {} CPU / {} GPU candidates, {both} on the same paths, {close} of them close", cpu.len(), g.len());
+            eprintln!(
+                "{f}: {} CPU / {} GPU candidates, {both} on the same paths, {close} of them close",
+                cpu.len(),
+                g.len()
+            );
             if both * 100 < 99 * union || close != both {
-                common::compare(&common::at(Stage::World, "candidates"), &cpu, &g, |a, b| a.key == b.key && (a.p() - b.p()).length() <= 1e-4 * size);
+                common::compare(&common::at(Stage::World, "candidates"), &cpu, &g, |a, b| {
+                    a.key == b.key && (a.p() - b.p()).length() <= 1e-4 * size
+                });
             }
             assert!(both * 100 >= 99 * union, "{f}: only {both} of {union} candidate paths agree");
             assert_eq!(close, both, "{f}: matched candidates differ in position, normal or footprint");
@@ -110,12 +148,26 @@ fn morton_order_clusters_and_selection_match_the_cpu_exactly() {
     let mut cases: Vec<(String, Vec<Candidate>, WorldParams)> = vec![
         ("synthetic-3000".into(), synthetic(3000), WorldParams::default()),
         // a low member cap: long chains of short clusters exercise every pointer-jumping level
-        ("synthetic-cap4".into(), synthetic(20_000), WorldParams { max_cluster: 4, cluster_px: 40.0, ..Default::default() }),
+        (
+            "synthetic-cap4".into(),
+            synthetic(20_000),
+            WorldParams { max_cluster: 4, cluster_px: 40.0, ..Default::default() },
+        ),
         ("synthetic-1".into(), synthetic(1), WorldParams::default()),
     ];
     with_cache("teapot/cornell-box-teapot.gltf", 48, 40, |st, pctx, cache| {
         let wp = WorldParams { paths_per_pixel: 1.0, ..Default::default() };
-        cases.push(("teapot".into(), world::candidates(pctx, cache, View { cam: &st.cam, width: 48, height: 40 }, &wp, PassKey { seed: 7, pass: 1 }), wp));
+        cases.push((
+            "teapot".into(),
+            world::candidates(
+                pctx,
+                cache,
+                View { cam: &st.cam, width: 48, height: 40 },
+                &wp,
+                PassKey { seed: 7, pass: 1 },
+            ),
+            wp,
+        ));
     });
     for (name, c, wp) in &cases {
         let order = world::sort_order(c);
@@ -151,7 +203,8 @@ fn the_chained_world_stage_equals_the_cpu_stages_on_its_candidates() {
         let cands = w.candidates(view, &wp, pctx.params.max_depth, cache.params.gather, key).unwrap();
         let (chosen, stats) = w.run_pass(view, &wp, pctx.params.max_depth, cache.params.gather, key).unwrap();
         let cl = world::cluster(&cands, &wp);
-        let cpu: Vec<Candidate> = world::select_indices(&cands, &cl, &wp).into_iter().map(|i| cands[i as usize]).collect();
+        let cpu: Vec<Candidate> =
+            world::select_indices(&cands, &cl, &wp).into_iter().map(|i| cands[i as usize]).collect();
         eprintln!("chained: {} candidates, {} clusters, {} chosen", stats.candidates, stats.clusters, chosen.len());
         assert_eq!(stats.candidates, cands.len());
         assert_eq!(stats.clusters, cl.starts.len() - 1);

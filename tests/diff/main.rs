@@ -22,6 +22,7 @@ mod raycast;
 mod rng;
 mod sort;
 
+use irrcache::reference::ic::View;
 use irrcache::reference::stage::Stage;
 use irrcache::reference::{
     accel::{self, intersect_triangle, CasterKind, Ray},
@@ -32,13 +33,22 @@ use irrcache::reference::{
     rng::{hash_u32, Rng},
     sampling::uniform_sphere,
 };
-use irrcache::reference::ic::View;
 use irrcache_gpu::{stages, GpuScene};
 
 use common::gpu;
 
 /// A small Cornell cache for the final-render tests: (scene, caster, lights, camera, cache).
-fn small_cornell_cache(seed: u32, w: u32, h: u32) -> (irrcache::reference::scene::Scene, Box<dyn accel::RayCaster>, irrcache::reference::lights::Lights, irrcache::reference::scene::Camera, irrcache::reference::ic::IrradianceCache) {
+fn small_cornell_cache(
+    seed: u32,
+    w: u32,
+    h: u32,
+) -> (
+    irrcache::reference::scene::Scene,
+    Box<dyn accel::RayCaster>,
+    irrcache::reference::lights::Lights,
+    irrcache::reference::scene::Camera,
+    irrcache::reference::ic::IrradianceCache,
+) {
     small_cache("cornell-box/cornell-box.gltf", None, seed, w, h)
 }
 
@@ -46,7 +56,15 @@ fn small_cornell_cache(seed: u32, w: u32, h: u32) -> (irrcache::reference::scene
 const SKY: Option<[f32; 3]> = Some([0.4, 0.5, 0.7]);
 
 /// A fixture (with `env` as its constant environment, where given), its CPU caster, lights and camera.
-fn fixture_scene(file: &str, env: Option<[f32; 3]>) -> (irrcache::reference::scene::Scene, Box<dyn accel::RayCaster>, irrcache::reference::lights::Lights, irrcache::reference::scene::Camera) {
+fn fixture_scene(
+    file: &str,
+    env: Option<[f32; 3]>,
+) -> (
+    irrcache::reference::scene::Scene,
+    Box<dyn accel::RayCaster>,
+    irrcache::reference::lights::Lights,
+    irrcache::reference::scene::Camera,
+) {
     let mut s = common::load(file);
     if let Some(e) = env {
         s.environment = Vec3::from(e);
@@ -58,8 +76,23 @@ fn fixture_scene(file: &str, env: Option<[f32; 3]>) -> (irrcache::reference::sce
 }
 
 /// A small cache of `file` (with `env` as its constant environment, where given).
-fn small_cache(file: &str, env: Option<[f32; 3]>, seed: u32, w: u32, h: u32) -> (irrcache::reference::scene::Scene, Box<dyn accel::RayCaster>, irrcache::reference::lights::Lights, irrcache::reference::scene::Camera, irrcache::reference::ic::IrradianceCache) {
-    use irrcache::reference::{ic::build::{create_ic, BuildParams}, pt::PtContext};
+fn small_cache(
+    file: &str,
+    env: Option<[f32; 3]>,
+    seed: u32,
+    w: u32,
+    h: u32,
+) -> (
+    irrcache::reference::scene::Scene,
+    Box<dyn accel::RayCaster>,
+    irrcache::reference::lights::Lights,
+    irrcache::reference::scene::Camera,
+    irrcache::reference::ic::IrradianceCache,
+) {
+    use irrcache::reference::{
+        ic::build::{create_ic, BuildParams},
+        pt::PtContext,
+    };
     let (s, c, l, cam) = fixture_scene(file, env);
     let params = PtParams { seed, ..Default::default() };
     let mut bp = BuildParams::default();
@@ -68,7 +101,13 @@ fn small_cache(file: &str, env: Option<[f32; 3]>, seed: u32, w: u32, h: u32) -> 
     bp.max_passes = 2;
     // with a sky: a cache that holds its light (IcParams::cache_environment)
     bp.ic.cache_environment = env.is_some();
-    let (cache, _, _) = create_ic(&PtContext { scene: &s, lights: &l, caster: c.as_ref(), params, cache: None }, View::new(&cam, w, h), &bp, None, &());
+    let (cache, _, _) = create_ic(
+        &PtContext { scene: &s, lights: &l, caster: c.as_ref(), params, cache: None },
+        View::new(&cam, w, h),
+        &bp,
+        None,
+        &(),
+    );
     (s, c, l, cam, cache)
 }
 

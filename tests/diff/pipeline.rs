@@ -19,8 +19,16 @@ fn every_fixture_scene_renders_on_the_gpu() {
         let s = common::load(f);
         let gs = GpuScene::upload(&ctx, &s).unwrap();
         let cam = s.camera(None).unwrap();
-        let cpu = common::render(&s, 12, 12, Budget::Spp(32), PtParams { seed: 5, ..Default::default() }, CasterKind::default_kind());
-        let gpu = stages::pt(&ctx, &gs, View::new(&cam, 12, 12), &PtParams { seed: 6, ..Default::default() }, 32, None).unwrap();
+        let cpu = common::render(
+            &s,
+            12,
+            12,
+            Budget::Spp(32),
+            PtParams { seed: 5, ..Default::default() },
+            CasterKind::default_kind(),
+        );
+        let gpu = stages::pt(&ctx, &gs, View::new(&cam, 12, 12), &PtParams { seed: 6, ..Default::default() }, 32, None)
+            .unwrap();
         let pass = metrics::z_test_pass_fraction(&cpu.image, &cpu.variance, &gpu.image, &gpu.variance, 4.0);
         assert!(gpu.image.data.iter().all(|v| v.is_finite()), "{f}: non-finite pixels");
         assert!(pass >= 0.99, "{f}: z-test pass {pass}");
@@ -101,7 +109,27 @@ fn ic_end_to_end_on_the_gpu_matches_the_cpu_and_the_reference() {
     let run = |b: &str| {
         let o = std::process::Command::new(env!("CARGO_BIN_EXE_irrcache"))
             // (path reuse on, as by default: the GPU keeps its paths on the device)
-            .args(["render", "--method", "ic", "--backend", b, "--width", "32", "--spp", "64", "-q", "--ic-rays", "512", "--ic-max-rays", "2048", "--ic-reuse", "8", "--ic-reuse-min-error", "0", "-o"])
+            .args([
+                "render",
+                "--method",
+                "ic",
+                "--backend",
+                b,
+                "--width",
+                "32",
+                "--spp",
+                "64",
+                "-q",
+                "--ic-rays",
+                "512",
+                "--ic-max-rays",
+                "2048",
+                "--ic-reuse",
+                "8",
+                "--ic-reuse-min-error",
+                "0",
+                "-o",
+            ])
             .arg(d.join(format!("{b}.exr")))
             .arg("--stats")
             .arg(d.join(format!("{b}.json")))
@@ -111,34 +139,56 @@ fn ic_end_to_end_on_the_gpu_matches_the_cpu_and_the_reference() {
         if b == "gpu" {
             // every stage of the chain ran on the GPU (timestamped), not on a CPU fallback
             let v: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("gpu.json")).unwrap()).unwrap();
-            for stage in ["ic/discontinuity", "ic/dither", "ic/interpolate", "ic/world", "ic/evaluate", "ic/reuse", "pt"] {
-                assert!(v["gpu"]["stage_seconds"][stage].as_f64().is_some_and(|s| s > 0.0), "{stage} did not run on the GPU: {}", v["gpu"]["stage_seconds"]);
+            for stage in
+                ["ic/discontinuity", "ic/dither", "ic/interpolate", "ic/world", "ic/evaluate", "ic/reuse", "pt"]
+            {
+                assert!(
+                    v["gpu"]["stage_seconds"][stage].as_f64().is_some_and(|s| s > 0.0),
+                    "{stage} did not run on the GPU: {}",
+                    v["gpu"]["stage_seconds"]
+                );
             }
-            assert!(v["ic"]["build"]["passes"].as_array().unwrap().iter().any(|p| p["world_records"].as_u64().unwrap() > 0), "the world-space stage added no records");
+            assert!(
+                v["ic"]["build"]["passes"].as_array().unwrap().iter().any(|p| p["world_records"].as_u64().unwrap() > 0),
+                "the world-space stage added no records"
+            );
             // the resident cache: one whole upload, then deltas, together less than a whole upload per sync
             let b = &v["ic"]["build"];
-            let writes: Vec<u64> = b["device_cache_bytes"].as_array().expect("device_cache_bytes").iter().map(|x| x.as_u64().unwrap()).collect();
+            let writes: Vec<u64> = b["device_cache_bytes"]
+                .as_array()
+                .expect("device_cache_bytes")
+                .iter()
+                .map(|x| x.as_u64().unwrap())
+                .collect();
             let full = b["device_cache_full_bytes"].as_u64().expect("device_cache_full_bytes");
             assert!(writes.len() >= 2 && writes[0] > 0 && full > 0, "{writes:?}, full {full}");
-            assert!(writes.iter().sum::<u64>() < writes.len() as u64 * full, "syncs wrote {writes:?}, a whole upload is {full} bytes");
+            assert!(
+                writes.iter().sum::<u64>() < writes.len() as u64 * full,
+                "syncs wrote {writes:?}, a whole upload is {full} bytes"
+            );
         }
         irrcache::reference::image::Image::read_exr(&d.join(format!("{b}.exr"))).unwrap()
     };
     let (g, c) = (run("gpu"), run("cpu"));
     let same = metrics::psnr_linear(&g, &c);
     // against the Mitsuba reference, downsampled 64 -> 32 by 2x2 means
-    let m = irrcache::reference::image::Image::read_exr(&common::fixture("cornell-box/reference/mitsuba-64-mean.exr")).unwrap();
+    let m = irrcache::reference::image::Image::read_exr(&common::fixture("cornell-box/reference/mitsuba-64-mean.exr"))
+        .unwrap();
     let mut r = irrcache::reference::image::Image::new(32, 32);
     for y in 0..32 {
         for x in 0..32 {
-            r.data[(y * 32 + x) as usize] = (m.get(2 * x, 2 * y) + m.get(2 * x + 1, 2 * y) + m.get(2 * x, 2 * y + 1) + m.get(2 * x + 1, 2 * y + 1)) * 0.25;
+            r.data[(y * 32 + x) as usize] =
+                (m.get(2 * x, 2 * y) + m.get(2 * x + 1, 2 * y) + m.get(2 * x, 2 * y + 1) + m.get(2 * x + 1, 2 * y + 1))
+                    * 0.25;
         }
     }
     let vs_ref = metrics::psnr_linear(&g, &r);
     eprintln!("GPU IC vs CPU IC {same:.1} dB, GPU IC vs Mitsuba {vs_ref:.1} dB");
     if same < 50.0 {
         let px = |im: &irrcache::reference::image::Image| im.data.iter().map(|v| v.to_array()).collect::<Vec<_>>();
-        common::compare("ic_end_to_end/image", &px(&c), &px(&g), |a, b| (0..3).all(|k| (a[k] - b[k]).abs() <= 1e-3 * a[k].abs().max(1e-2)));
+        common::compare("ic_end_to_end/image", &px(&c), &px(&g), |a, b| {
+            (0..3).all(|k| (a[k] - b[k]).abs() <= 1e-3 * a[k].abs().max(1e-2))
+        });
     }
     assert!(same >= 50.0, "GPU and CPU IC differ: {same:.1} dB");
     // measured 33.0 dB (64 spp of direct-light noise at 32 px); the CPU IC reaches the same, see ic_pipeline.rs for 1024 spp

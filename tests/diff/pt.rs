@@ -5,7 +5,12 @@ use super::*;
 #[test]
 fn path_tracer_matches_the_cpu_sample_for_sample() {
     let Some(ctx) = gpu() else { return };
-    for f in ["cornell-box/cornell-box.gltf", "teapot/utah-teapot.gltf", "analytic/sun-plane.gltf", "analytic/point-plane.gltf"] {
+    for f in [
+        "cornell-box/cornell-box.gltf",
+        "teapot/utah-teapot.gltf",
+        "analytic/sun-plane.gltf",
+        "analytic/point-plane.gltf",
+    ] {
         let s = common::load(f);
         let gs = GpuScene::upload(&ctx, &s).unwrap();
         let cam = s.camera(None).unwrap();
@@ -13,7 +18,13 @@ fn path_tracer_matches_the_cpu_sample_for_sample() {
         let params = PtParams { seed: 3, ..Default::default() };
         let cpu = common::render(&s, w, h, Budget::Spp(1), params, CasterKind::default_kind());
         let gpu = stages::pt(&ctx, &gs, View::new(&cam, w, h), &params, 1, None).unwrap();
-        let close = cpu.image.data.iter().zip(&gpu.image.data).filter(|(a, b)| (**a - **b).abs().max_element() <= 1e-3 * a.max_element().max(1e-2)).count();
+        let close = cpu
+            .image
+            .data
+            .iter()
+            .zip(&gpu.image.data)
+            .filter(|(a, b)| (**a - **b).abs().max_element() <= 1e-3 * a.max_element().max(1e-2))
+            .count();
         eprintln!("{f}: {close} of {} pixels within 1e-3 at 1 spp", w * h);
         if close * 100 < 99 * (w * h) as usize {
             let d = common::artifact_dir("gpu_pt");
@@ -34,8 +45,16 @@ fn path_tracer_passes_a_z_test_against_the_cpu() {
     let cam = s.camera(None).unwrap();
     let (w, h) = (24, 24);
     // different seeds: independent estimates of the same image
-    let cpu = common::render(&s, w, h, Budget::Spp(64), PtParams { seed: 1, ..Default::default() }, CasterKind::default_kind());
-    let gpu = stages::pt(&ctx, &gs, View::new(&cam, w, h), &PtParams { seed: 2, ..Default::default() }, 64, None).unwrap();
+    let cpu = common::render(
+        &s,
+        w,
+        h,
+        Budget::Spp(64),
+        PtParams { seed: 1, ..Default::default() },
+        CasterKind::default_kind(),
+    );
+    let gpu =
+        stages::pt(&ctx, &gs, View::new(&cam, w, h), &PtParams { seed: 2, ..Default::default() }, 64, None).unwrap();
     let pass = metrics::z_test_pass_fraction(&cpu.image, &cpu.variance, &gpu.image, &gpu.variance, 4.0);
     eprintln!("z-test pass {pass:.4}, rays/s {:.3e}", gpu.stats.rays_per_second);
     assert!(pass >= 0.997, "z-test pass fraction {pass}");

@@ -42,7 +42,8 @@ fn raycast_matches_the_cpu_casters() {
                         && (g.t - h.t).abs() <= 1e-4 * h.t.abs().max(1e-3)
                         && (g.prim == h.prim || {
                             let all = Ray { tmin: f32::NEG_INFINITY, tmax: f32::INFINITY, ..*r };
-                            intersect_triangle(&all, &s.tri_vertices(g.prim)).is_some_and(|x| (x.0 - h.t).abs() <= 1e-4 * h.t.abs().max(1e-3))
+                            intersect_triangle(&all, &s.tri_vertices(g.prim))
+                                .is_some_and(|x| (x.0 - h.t).abs() <= 1e-4 * h.t.abs().max(1e-3))
                         })
                 }
             };
@@ -50,7 +51,11 @@ fn raycast_matches_the_cpu_casters() {
             if !(ok && occ_ok) {
                 bad += 1;
                 if bad < 5 {
-                    eprintln!("{f} ray {i} {r:?}: cpu {c:?} gpu {g:?} occluded cpu {} gpu {}", cpu.occluded(r), g.occluded);
+                    eprintln!(
+                        "{f} ray {i} {r:?}: cpu {c:?} gpu {g:?} occluded cpu {} gpu {}",
+                        cpu.occluded(r),
+                        g.occluded
+                    );
                 }
             }
         }

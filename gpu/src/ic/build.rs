@@ -40,12 +40,21 @@ pub struct GpuBackend<'a> {
 }
 
 impl<'a> GpuBackend<'a> {
-    pub fn new(ctx: &'a GpuContext, cpu: &'a irrcache_reference::pt::PtContext<'a>, scene: &'a GpuScene) -> GpuBackend<'a> {
+    pub fn new(
+        ctx: &'a GpuContext,
+        cpu: &'a irrcache_reference::pt::PtContext<'a>,
+        scene: &'a GpuScene,
+    ) -> GpuBackend<'a> {
         GpuBackend { ctx, cpu, scene, resident: Mutex::new(None), cache_writes: Mutex::new(vec![]) }
     }
 
     /// Run `f` with the resident cache brought to `cache`.
-    fn with_cache<T>(&self, cache: &IrradianceCache, stage: Stage, f: impl FnOnce(&GpuCache) -> Result<T, GpuError>) -> StageResult<T> {
+    fn with_cache<T>(
+        &self,
+        cache: &IrradianceCache,
+        stage: Stage,
+        f: impl FnOnce(&GpuCache) -> Result<T, GpuError>,
+    ) -> StageResult<T> {
         let mut r = self.resident.lock().unwrap_or_else(|e| e.into_inner());
         let bytes = match r.as_mut() {
             Some(gc) => gc.sync(self.ctx, cache).map_err(fail(stage, "cache sync"))?.bytes,
@@ -62,7 +71,11 @@ impl<'a> GpuBackend<'a> {
 }
 
 fn fail(stage: Stage, what: &'static str) -> impl Fn(GpuError) -> StageError {
-    move |e| StageError { backend: "gpu", stage, msg: if what.is_empty() { e.to_string() } else { format!("{what}: {e}") } }
+    move |e| StageError {
+        backend: "gpu",
+        stage,
+        msg: if what.is_empty() { e.to_string() } else { format!("{what}: {e}") },
+    }
 }
 
 /// The mask restricted to the eligible pixels, as the CPU's `dither` returns it (ascending indices).
@@ -83,18 +96,39 @@ impl IcBackend for GpuBackend<'_> {
         Ok(irrcache_reference::gbuffer::from_hits(self.cpu.scene, cam, w, h, &hits))
     }
 
-    fn geometry_dither(&self, g: &GBuffer, disc: &DiscParams, dp: &DitherParams, eligible: &[bool], seed: u32) -> StageResult<Selection> {
-        let (pyr, b, mask) = stages::ic_geometry_dither(self.ctx, g, disc, dp, seed, 0).map_err(fail(Stage::Dither, "geometry"))?;
+    fn geometry_dither(
+        &self,
+        g: &GBuffer,
+        disc: &DiscParams,
+        dp: &DitherParams,
+        eligible: &[bool],
+        seed: u32,
+    ) -> StageResult<Selection> {
+        let (pyr, b, mask) =
+            stages::ic_geometry_dither(self.ctx, g, disc, dp, seed, 0).map_err(fail(Stage::Dither, "geometry"))?;
         Ok((pyr, b, selected(&mask, eligible)))
     }
 
-    fn irradiance_dither(&self, img: &IrradianceImage, disc: &DiscParams, dp: &DitherParams, eligible: &[bool], key: PassKey) -> StageResult<Selection> {
-        let (pyr, b, mask) = stages::ic_irradiance_dither(self.ctx, img, disc, dp, key).map_err(fail(Stage::Dither, "irradiance"))?;
+    fn irradiance_dither(
+        &self,
+        img: &IrradianceImage,
+        disc: &DiscParams,
+        dp: &DitherParams,
+        eligible: &[bool],
+        key: PassKey,
+    ) -> StageResult<Selection> {
+        let (pyr, b, mask) =
+            stages::ic_irradiance_dither(self.ctx, img, disc, dp, key).map_err(fail(Stage::Dither, "irradiance"))?;
         Ok((pyr, b, selected(&mask, eligible)))
     }
 
     /// The current cache uploaded, one GPU lookup per visible pixel.
-    fn interpolate_image(&self, cache: &IrradianceCache, g: &GBuffer, visible: &[bool]) -> StageResult<Vec<(f32, bool)>> {
+    fn interpolate_image(
+        &self,
+        cache: &IrradianceCache,
+        g: &GBuffer,
+        visible: &[bool],
+    ) -> StageResult<Vec<(f32, bool)>> {
         let idx: Vec<usize> = (0..g.pixels.len()).filter(|&i| visible[i]).collect();
         let q: Vec<(Vec3, Vec3)> = idx.iter().map(|&i| (g.pixels[i].p(), g.pixels[i].n())).collect();
         let (res, _) = self.with_cache(cache, Stage::Interpolate, |gc| stages::ic_lookups(self.ctx, gc, &q, 1))?;
@@ -107,13 +141,46 @@ impl IcBackend for GpuBackend<'_> {
 
     /// Candidates, Z-curve sort, clusters and distinct normals (`ic/world.rs`).
     fn world(&self, cache: &IrradianceCache, view: View, wp: &WorldParams, key: PassKey) -> StageResult<WorldOutput> {
-        let (chosen, st) = self.with_cache(cache, Stage::World, |gc| World::new(self.ctx, Some(self.scene), Some(gc))?.run_pass(view, wp, self.cpu.params.max_depth, cache.params.gather, key))?;
+        let (chosen, st) = self.with_cache(cache, Stage::World, |gc| {
+            World::new(self.ctx, Some(self.scene), Some(gc))?.run_pass(
+                view,
+                wp,
+                self.cpu.params.max_depth,
+                cache.params.gather,
+                key,
+            )
+        })?;
         Ok(WorldOutput { chosen, candidates: st.candidates, clusters: st.clusters })
     }
 
-    fn evaluate(&self, records: &mut [IcRecord], first_id: u32, params: &IcParams, floor: Option<f64>) -> StageResult<EvalStats> {
+    fn evaluate(
+        &self,
+        records: &mut [IcRecord],
+        first_id: u32,
+        params: &IcParams,
+        floor: Option<f64>,
+    ) -> StageResult<EvalStats> {
         let t = Instant::now();
-        let st = stages::ic_evaluate(self.ctx, self.scene, records, first_id, params, &self.cpu.params, self.cpu.lights.scene_radius, Content::Indirect, floor).map_err(fail(Stage::Evaluate, ""))?;
-        Ok(EvalStats { records: st.records, rays_hemisphere: st.rays_hemisphere, seconds: t.elapsed().as_secs_f64(), mean_samples_per_record: st.rays_hemisphere as f64 / st.records.max(1) as f64, floor: st.floor, reuse: st.reuse, ..Default::default() })
+        let st = stages::ic_evaluate(
+            self.ctx,
+            self.scene,
+            records,
+            first_id,
+            params,
+            &self.cpu.params,
+            self.cpu.lights.scene_radius,
+            Content::Indirect,
+            floor,
+        )
+        .map_err(fail(Stage::Evaluate, ""))?;
+        Ok(EvalStats {
+            records: st.records,
+            rays_hemisphere: st.rays_hemisphere,
+            seconds: t.elapsed().as_secs_f64(),
+            mean_samples_per_record: st.rays_hemisphere as f64 / st.records.max(1) as f64,
+            floor: st.floor,
+            reuse: st.reuse,
+            ..Default::default()
+        })
     }
 }

@@ -21,7 +21,8 @@ fn same<T: bytemuck::Pod>(a: &T, b: &T) -> bool {
 impl<T: bytemuck::Pod> Resident<T> {
     /// Room for the data and as much again (a build's cache grows pass by pass), within the device's limit.
     fn new(ctx: &GpuContext, label: &str, data: &[T], stats: &mut SyncStats) -> Result<Resident<T>, GpuError> {
-        let limit = ((ctx.limits.max_storage_buffer_binding_size as u64).min(ctx.limits.max_buffer_size) / std::mem::size_of::<T>().max(1) as u64) as usize;
+        let limit = ((ctx.limits.max_storage_buffer_binding_size as u64).min(ctx.limits.max_buffer_size)
+            / std::mem::size_of::<T>().max(1) as u64) as usize;
         let capacity = (2 * data.len() + 64).min(limit).max(data.len()).max(1);
         let buffer = alloc::<T>(ctx, label, capacity)?;
         let mut r = Resident { buffer, capacity, mirror: vec![] };
@@ -41,7 +42,8 @@ impl<T: bytemuck::Pod> Resident<T> {
     /// Bring the buffer to `data`; true if it was reallocated (its bind group must be rebuilt).
     fn sync(&mut self, ctx: &GpuContext, label: &str, data: &[T], stats: &mut SyncStats) -> Result<bool, GpuError> {
         if data.len() > self.capacity {
-            let limit = ((ctx.limits.max_storage_buffer_binding_size as u64).min(ctx.limits.max_buffer_size) / std::mem::size_of::<T>().max(1) as u64) as usize;
+            let limit = ((ctx.limits.max_storage_buffer_binding_size as u64).min(ctx.limits.max_buffer_size)
+                / std::mem::size_of::<T>().max(1) as u64) as usize;
             self.capacity = (2 * self.capacity).min(limit).max(data.len());
             self.buffer = alloc::<T>(ctx, label, self.capacity)?;
             self.write_all(ctx, data, stats);
@@ -86,7 +88,12 @@ impl<T: bytemuck::Pod> Resident<T> {
 fn alloc<T>(ctx: &GpuContext, label: &str, n: usize) -> Result<wgpu::Buffer, GpuError> {
     let size = (n.max(1) * std::mem::size_of::<T>()) as u64;
     ctx.check_size(label, size)?;
-    Ok(ctx.device.create_buffer(&wgpu::BufferDescriptor { label: Some(label), size, usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::COPY_SRC, mapped_at_creation: false }))
+    Ok(ctx.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    }))
 }
 
 /// What one upload or sync wrote.
@@ -116,7 +123,17 @@ fn arrays(cache: Option<&IrradianceCache>) -> (&[IcRecord], Vec<OctNode>, &[u32]
             &c.records,
             c.octree.nodes.clone(),
             &c.octree.refs,
-            GpuCacheInfo { origin: c.octree.header.origin, size: c.octree.header.size, kappa: c.params.kappa, min_weight: c.params.min_weight, gradients: gradient_flags(&c.params), enabled: 1, environment: c.params.cache_environment as u32, translational_scale: c.params.translational_scale, ..Default::default() },
+            GpuCacheInfo {
+                origin: c.octree.header.origin,
+                size: c.octree.header.size,
+                kappa: c.params.kappa,
+                min_weight: c.params.min_weight,
+                gradients: gradient_flags(&c.params),
+                enabled: 1,
+                environment: c.params.cache_environment as u32,
+                translational_scale: c.params.translational_scale,
+                ..Default::default()
+            },
         ),
         None => (&[], vec![OctNode { child_base: u32::MAX, ..Default::default() }], &[], GpuCacheInfo::default()),
     }
@@ -126,7 +143,10 @@ impl GpuCache {
     /// Bytes a whole upload of `cache` writes (what each sync would write without the resident copy).
     pub fn upload_bytes(cache: &IrradianceCache) -> u64 {
         let (records, nodes, refs, _) = arrays(Some(cache));
-        (std::mem::size_of_val(records) + std::mem::size_of_val(&nodes[..]) + std::mem::size_of_val(refs) + std::mem::size_of::<GpuCacheInfo>()) as u64
+        (std::mem::size_of_val(records)
+            + std::mem::size_of_val(&nodes[..])
+            + std::mem::size_of_val(refs)
+            + std::mem::size_of::<GpuCacheInfo>()) as u64
     }
 
     pub fn upload(ctx: &GpuContext, cache: Option<&IrradianceCache>) -> Result<GpuCache, GpuError> {
@@ -174,7 +194,13 @@ impl GpuCache {
     }
 }
 
-fn bind(ctx: &GpuContext, r: &Resident<IcRecord>, n: &Resident<OctNode>, f: &Resident<u32>, i: &Resident<GpuCacheInfo>) -> Result<wgpu::BindGroup, GpuError> {
+fn bind(
+    ctx: &GpuContext,
+    r: &Resident<IcRecord>,
+    n: &Resident<OctNode>,
+    f: &Resident<u32>,
+    i: &Resident<GpuCacheInfo>,
+) -> Result<wgpu::BindGroup, GpuError> {
     ctx.bind_group("cache", crate::layout::cache_group(), &[&r.buffer, &n.buffer, &f.buffer, &i.buffer])
 }
 

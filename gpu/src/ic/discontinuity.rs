@@ -1,12 +1,12 @@
 //! Stages `ic/discontinuity` (geometry and irradiance pyramids, blend) and `ic/dither` on the GPU
 //! (`shaders/ic/discontinuity.wgsl`).
-use irrcache_reference::stage::Stage;
 use crate::context::GpuContext;
+use crate::dispatch::*;
 use crate::scene::storage;
 use crate::types::*;
 use crate::GpuError;
 use irrcache_reference::gbuffer::GBuffer;
-use crate::dispatch::*;
+use irrcache_reference::stage::Stage;
 
 /// Stages `ic/discontinuity` (geometry pyramid and blend) and `ic/dither` on the GPU, from a G-buffer: returns the
 /// pyramid, the blended map and the selection mask before eligibility (the CPU's `dither` applies `eligible`).
@@ -17,9 +17,26 @@ pub fn ic_geometry_dither(
     dither: &irrcache_reference::ic::dither::DitherParams,
     seed: u32,
     pass: u32,
-) -> Result<(irrcache_reference::ic::discontinuity::Pyramid, irrcache_reference::ic::discontinuity::Map, Vec<bool>), GpuError> {
-    let pos: Vec<[f32; 4]> = g.pixels.iter().map(|p| { let v = p.p(); [v.x, v.y, v.z, if p.hit() { 1.0 } else { 0.0 }] }).collect();
-    let nrm: Vec<[f32; 4]> = g.pixels.iter().map(|p| { let v = p.n(); [v.x, v.y, v.z, p.footprint] }).collect();
+) -> Result<
+    (irrcache_reference::ic::discontinuity::Pyramid, irrcache_reference::ic::discontinuity::Map, Vec<bool>),
+    GpuError,
+> {
+    let pos: Vec<[f32; 4]> = g
+        .pixels
+        .iter()
+        .map(|p| {
+            let v = p.p();
+            [v.x, v.y, v.z, if p.hit() { 1.0 } else { 0.0 }]
+        })
+        .collect();
+    let nrm: Vec<[f32; 4]> = g
+        .pixels
+        .iter()
+        .map(|p| {
+            let v = p.n();
+            [v.x, v.y, v.z, p.footprint]
+        })
+        .collect();
     pyramid_dither(ctx, g.width, g.height, &pos, &nrm, "geometry", disc.k, (0.0, 0.0), disc.levels, dither, seed, pass)
 }
 
@@ -31,10 +48,28 @@ pub fn ic_irradiance_dither(
     disc: &irrcache_reference::ic::discontinuity::DiscParams,
     dither: &irrcache_reference::ic::dither::DitherParams,
     key: irrcache_reference::ic::PassKey,
-) -> Result<(irrcache_reference::ic::discontinuity::Pyramid, irrcache_reference::ic::discontinuity::Map, Vec<bool>), GpuError> {
-    let pos: Vec<[f32; 4]> = img.e.iter().zip(img.visible).map(|(&v, &ok)| [v, 0.0, 0.0, if ok { 1.0 } else { 0.0 }]).collect();
-    let nrm: Vec<[f32; 4]> = img.covered.iter().zip(img.visible).map(|(&c, &v)| [if v && !c { 1.0 } else { 0.0 }, 0.0, 0.0, 0.0]).collect();
-    pyramid_dither(ctx, img.width, img.height, &pos, &nrm, "irradiance", disc.irr_gain, (img.brightness, img.e_ref), disc.levels, dither, key.seed, key.pass)
+) -> Result<
+    (irrcache_reference::ic::discontinuity::Pyramid, irrcache_reference::ic::discontinuity::Map, Vec<bool>),
+    GpuError,
+> {
+    let pos: Vec<[f32; 4]> =
+        img.e.iter().zip(img.visible).map(|(&v, &ok)| [v, 0.0, 0.0, if ok { 1.0 } else { 0.0 }]).collect();
+    let nrm: Vec<[f32; 4]> =
+        img.covered.iter().zip(img.visible).map(|(&c, &v)| [if v && !c { 1.0 } else { 0.0 }, 0.0, 0.0, 0.0]).collect();
+    pyramid_dither(
+        ctx,
+        img.width,
+        img.height,
+        &pos,
+        &nrm,
+        "irradiance",
+        disc.irr_gain,
+        (img.brightness, img.e_ref),
+        disc.levels,
+        dither,
+        key.seed,
+        key.pass,
+    )
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -52,10 +87,18 @@ fn pyramid_dither(
     dither: &irrcache_reference::ic::dither::DitherParams,
     seed: u32,
     pass: u32,
-) -> Result<(irrcache_reference::ic::discontinuity::Pyramid, irrcache_reference::ic::discontinuity::Map, Vec<bool>), GpuError> {
+) -> Result<
+    (irrcache_reference::ic::discontinuity::Pyramid, irrcache_reference::ic::discontinuity::Map, Vec<bool>),
+    GpuError,
+> {
     use irrcache_reference::ic::discontinuity::{Map, Pyramid};
     let entry = "ic/discontinuity.wgsl";
-    let (pd, pg, pb, pdi) = (ctx.pipeline(entry, "down")?, ctx.pipeline(entry, map_fn)?, ctx.pipeline(entry, "blend")?, ctx.pipeline(entry, "dither")?);
+    let (pd, pg, pb, pdi) = (
+        ctx.pipeline(entry, "down")?,
+        ctx.pipeline(entry, map_fn)?,
+        ctx.pipeline(entry, "blend")?,
+        ctx.pipeline(entry, "dither")?,
+    );
     let levels = levels.max(1);
     // level sizes and offsets into one map buffer
     let mut info: Vec<[u32; 4]> = Vec::new();
@@ -75,11 +118,27 @@ fn pyramid_dither(
     let info_b = storage(ctx, "levels", &info, rw())?;
     let out_u = storage(ctx, "mask", &vec![0u32; n0], rw())?;
     let out_f = storage(ctx, "blended", &vec![0f32; n0], rw())?;
-    let params = |w: u32, h: u32, w2: u32, h2: u32, pi: u32| GpuDiscParams { w, h, w2, h2, levels, k, density: dither.density, seed, pass_index: pi, brightness: brightness.0, e_ref: brightness.1, ..Default::default() };
+    let params = |w: u32, h: u32, w2: u32, h2: u32, pi: u32| GpuDiscParams {
+        w,
+        h,
+        w2,
+        h2,
+        levels,
+        k,
+        density: dither.density,
+        seed,
+        pass_index: pi,
+        brightness: brightness.0,
+        e_ref: brightness.1,
+        ..Default::default()
+    };
     for l in 0..levels {
         let [_, w, h, _] = info[l as usize];
         let pb_ = storage(ctx, "disc params", &[params(w, h, 0, 0, l)], rw())?;
-        let (np, nn) = (storage(ctx, "positions", &vec![[0f32; 4]; 1], rw())?, storage(ctx, "normals", &vec![[0f32; 4]; 1], rw())?);
+        let (np, nn) = (
+            storage(ctx, "positions", &vec![[0f32; 4]; 1], rw())?,
+            storage(ctx, "normals", &vec![[0f32; 4]; 1], rw())?,
+        );
         let bg = ctx.bind(&pg, STAGE, &[&pb_, &cur_p, &cur_n, &np, &nn, &maps, &info_b, &out_u, &out_f])?;
         ctx.dispatch(&pg, &[&ctx.empty_group, &bg], (w.div_ceil(8), h.div_ceil(8), 1), Stage::Discontinuity.id())?;
         if l + 1 < levels {
@@ -88,7 +147,12 @@ fn pyramid_dither(
             let nn = storage(ctx, "normals", &vec![[0f32; 4]; (w2 * h2) as usize], rw())?;
             let pb2 = storage(ctx, "disc params", &[params(w, h, w2, h2, l)], rw())?;
             let bg = ctx.bind(&pd, STAGE, &[&pb2, &cur_p, &cur_n, &np, &nn, &maps, &info_b, &out_u, &out_f])?;
-            ctx.dispatch(&pd, &[&ctx.empty_group, &bg], (w2.div_ceil(8), h2.div_ceil(8), 1), Stage::Discontinuity.id())?;
+            ctx.dispatch(
+                &pd,
+                &[&ctx.empty_group, &bg],
+                (w2.div_ceil(8), h2.div_ceil(8), 1),
+                Stage::Discontinuity.id(),
+            )?;
             cur_p = np;
             cur_n = nn;
         }
@@ -101,7 +165,16 @@ fn pyramid_dither(
     let bg = ctx.bind(&pdi, STAGE, &[&pfull, &cur_p, &cur_n, &d3, &d4, &maps, &info_b, &out_u, &out_f])?;
     ctx.dispatch(&pdi, &[&ctx.empty_group, &bg], wg, Stage::Dither.id())?;
     let all: Vec<f32> = ctx.read(&maps, total)?;
-    let pyr = Pyramid { levels: info.iter().map(|i| Map { width: i[1], height: i[2], data: all[i[0] as usize..(i[0] + i[1] * i[2]) as usize].to_vec() }).collect() };
+    let pyr = Pyramid {
+        levels: info
+            .iter()
+            .map(|i| Map {
+                width: i[1],
+                height: i[2],
+                data: all[i[0] as usize..(i[0] + i[1] * i[2]) as usize].to_vec(),
+            })
+            .collect(),
+    };
     let blended = Map { width, height, data: ctx.read(&out_f, n0)? };
     let mask: Vec<u32> = ctx.read(&out_u, n0)?;
     Ok((pyr, blended, mask.into_iter().map(|m| m != 0).collect()))

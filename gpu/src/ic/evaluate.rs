@@ -1,18 +1,17 @@
 //! Stage `ic/evaluate` on the GPU (`shaders/ic/evaluate.wgsl`): progressive hemisphere sampling of record
 //! batches with the active list compacted on the device, twin of `reference::ic::evaluate`.
 use crate::context::GpuContext;
+use crate::dispatch::*;
+use crate::ic::cache::*;
 use crate::scene::{storage, uniform, GpuScene};
 use crate::types::*;
 use crate::GpuError;
-use irrcache_reference::ic::{evaluate::Content, IcParams, IcRecord};
-use irrcache_reference::pt::PtParams;
 use glam::Vec3;
 use irrcache_reference::ic::reuse::ReuseStats;
+use irrcache_reference::ic::{evaluate::Content, IcParams, IcRecord};
+use irrcache_reference::pt::PtParams;
 use irrcache_reference::sampling::luminance;
 use std::time::Instant;
-use crate::dispatch::*;
-use crate::ic::cache::*;
-
 
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct GpuEvalStats {
@@ -41,7 +40,17 @@ pub struct GpuEvalStats {
 /// from which it derives the error floor as the CPU does). After the last round the host finishes each record with
 /// the CPU's own `finish` (gradient formulas in f64, O(records · cells)).
 #[allow(clippy::too_many_arguments)]
-pub fn ic_evaluate(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord], first_id: u32, params: &IcParams, pt: &PtParams, scene_radius: f32, content: Content, floor: Option<f64>) -> Result<GpuEvalStats, GpuError> {
+pub fn ic_evaluate(
+    ctx: &GpuContext,
+    gs: &GpuScene,
+    records: &mut [IcRecord],
+    first_id: u32,
+    params: &IcParams,
+    pt: &PtParams,
+    scene_radius: f32,
+    content: Content,
+    floor: Option<f64>,
+) -> Result<GpuEvalStats, GpuError> {
     ic_evaluate_tuned(ctx, gs, records, first_id, params, pt, scene_radius, content, floor, EvalTuning::for_device(ctx))
 }
 
@@ -66,7 +75,18 @@ impl EvalTuning {
 /// `ic_evaluate` with a given split: every evaluation is checked (rays counted on the GPU against rays planned)
 /// and one the device cut short is redone with a quarter of the slice.
 #[allow(clippy::too_many_arguments)]
-pub fn ic_evaluate_tuned(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord], first_id: u32, params: &IcParams, pt: &PtParams, scene_radius: f32, content: Content, floor: Option<f64>, tuning: EvalTuning) -> Result<GpuEvalStats, GpuError> {
+pub fn ic_evaluate_tuned(
+    ctx: &GpuContext,
+    gs: &GpuScene,
+    records: &mut [IcRecord],
+    first_id: u32,
+    params: &IcParams,
+    pt: &PtParams,
+    scene_radius: f32,
+    content: Content,
+    floor: Option<f64>,
+    tuning: EvalTuning,
+) -> Result<GpuEvalStats, GpuError> {
     let mut t = EvalTuning { slice: tuning.slice.max(1), invocations: tuning.invocations.max(1) };
     loop {
         match ic_evaluate_sliced(ctx, gs, records, first_id, params, pt, scene_radius, content, floor, t)? {
@@ -85,7 +105,18 @@ pub fn ic_evaluate_tuned(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecor
 /// One evaluation with a given split: the stats, or (rays traced, rays planned) where the device cut invocations
 /// short (the records are then left as they were).
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
-fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord], first_id: u32, params: &IcParams, pt: &PtParams, scene_radius: f32, content: Content, floor: Option<f64>, tuning: EvalTuning) -> Result<Result<GpuEvalStats, (u64, u64)>, GpuError> {
+fn ic_evaluate_sliced(
+    ctx: &GpuContext,
+    gs: &GpuScene,
+    records: &mut [IcRecord],
+    first_id: u32,
+    params: &IcParams,
+    pt: &PtParams,
+    scene_radius: f32,
+    content: Content,
+    floor: Option<f64>,
+    tuning: EvalTuning,
+) -> Result<Result<GpuEvalStats, (u64, u64)>, GpuError> {
     use irrcache_reference::ic::evaluate::{error_floor, finish, min_hit_distance, stream_seed, Acc, NCELL};
     use irrcache_reference::ic::hemisphere::hammersley_set;
     // None: this is the build's first batch, whose first round sets the error floor
@@ -107,7 +138,15 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
     let sorter = crate::sort::Sorter::new(ctx, LABEL)?;
     // (the records' hemisphere paths start `gather` bounces deeper: ic::evaluate's PathStart)
     let gather = if content == Content::Indirect { params.gather } else { 0 };
-    let gp = GpuPtParams { seed: 0, max_diffuse_bounces: pt.max_diffuse_bounces, max_depth: pt.max_depth, rr_start: pt.rr_start, stratified: pt.stratified as u32, gather, ..Default::default() };
+    let gp = GpuPtParams {
+        seed: 0,
+        max_diffuse_bounces: pt.max_diffuse_bounces,
+        max_depth: pt.max_depth,
+        rr_start: pt.rr_start,
+        stratified: pt.stratified as u32,
+        gather,
+        ..Default::default()
+    };
     let pb = uniform(ctx, "pt params", &gp);
     let rec_b = storage(ctx, "records", records, rw())?;
     let none = GpuCache::upload(ctx, None)?;
@@ -116,7 +155,10 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
     let cells_b = storage(ctx, "gradient cells", &vec![[0.0f32, 0.0, 0.0, f32::INFINITY]; n * NCELL], rw())?;
     let counts_b = storage(ctx, "cell counts", &vec![0u32; n * NCELL], rw())?;
     // the active list, ping-ponged between rounds, and the flags + their scan
-    let lists = [storage(ctx, "active list", &(0..n as u32).collect::<Vec<u32>>(), rw())?, storage(ctx, "active list", &vec![0u32; n], rw())?];
+    let lists = [
+        storage(ctx, "active list", &(0..n as u32).collect::<Vec<u32>>(), rw())?,
+        storage(ctx, "active list", &vec![0u32; n], rw())?,
+    ];
     let flags = storage(ctx, "active flags", &vec![0u32; n + 1], rw())?;
     let parts_b = storage(ctx, "chunk partials", &vec![GpuEvalAcc::default(); (n * NCELL).min(target.max(n))], rw())?;
     // ic/reuse: each round's first hits stay on the device (a row of slots per active record) until the last round
@@ -124,7 +166,11 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
     // a batch whose paths do not fit one device buffer's limit goes without reuse (warned, `ReuseStats::skipped`)
     let mut too_big = false;
     if keep && params.reuse_group as usize > crate::ic::reuse::MAX_GROUP {
-        return Err(GpuError::Validation(format!("ic/reuse: groups of {} records; the GPU stage takes at most {}", params.reuse_group, crate::ic::reuse::MAX_GROUP)));
+        return Err(GpuError::Validation(format!(
+            "ic/reuse: groups of {} records; the GPU stage takes at most {}",
+            params.reuse_group,
+            crate::ic::reuse::MAX_GROUP
+        )));
     }
     let no_samples = storage(ctx, "no reuse samples", &[crate::types::GpuReuseSample::default()], rw())?;
     let mut sample_rounds: Vec<crate::ic::reuse::SampleRound> = vec![];
@@ -164,14 +210,24 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
         let size = n_active as u64 * round_rays as u64 * std::mem::size_of::<crate::types::GpuReuseSample>() as u64;
         // the rounds' paths stay until the last round: all of them, with ic/reuse's connections, within one
         // buffer's limit (a budget wgpu can check; running out of device memory would end the build)
-        let kept = crate::ic::reuse::reuse_bytes(sample_rounds.iter().map(|r| r.list.len() as u64 * r.round_rays as u64).chain([n_active as u64 * round_rays as u64]));
+        let kept = crate::ic::reuse::reuse_bytes(
+            sample_rounds
+                .iter()
+                .map(|r| r.list.len() as u64 * r.round_rays as u64)
+                .chain([n_active as u64 * round_rays as u64]),
+        );
         if keep && ctx.check_size("path reuse samples", kept).is_err() {
             log::warn!("ic/reuse: the batch's paths up to this round ({n_active} records × {round_rays} rays; {kept} bytes in all) exceed one device buffer's limit; this batch of {n} records goes without path reuse");
             (keep, too_big) = (false, true);
             sample_rounds.clear();
         }
         let samples_b = if keep {
-            ctx.device.create_buffer(&wgpu::BufferDescriptor { label: Some("reuse samples"), size, usage: wgpu::BufferUsages::STORAGE | rw(), mapped_at_creation: false })
+            ctx.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("reuse samples"),
+                size,
+                usage: wgpu::BufferUsages::STORAGE | rw(),
+                mapped_at_creation: false,
+            })
         } else {
             no_samples.clone()
         };
@@ -206,7 +262,11 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
         let mut k0 = 0;
         while k0 < longest {
             let epb = storage(ctx, "eval params", &[ep(k0, 0.0, true)], rw())?;
-            let bg = ctx.bind(&p, STAGE, &[&pb, &epb, &rec_b, list, &db, &accs_b, &cells_b, &counts_b, &ib, &ob, &parts_b, &samples_b])?;
+            let bg = ctx.bind(
+                &p,
+                STAGE,
+                &[&pb, &epb, &rec_b, list, &db, &accs_b, &cells_b, &counts_b, &ib, &ob, &parts_b, &samples_b],
+            )?;
             batch.dispatch(&p, &[&gs.bind_group, &bg, &none.bind_group], wg_chunks, LABEL);
             k0 += slice;
             in_batch += 1;
@@ -219,7 +279,11 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
         }
         let bx = ctx.bind(&pc, STEP, &[&flags, &lists[1 - cur]])?;
         let epb = storage(ctx, "eval params", &[ep(0, floor.unwrap_or(0.0), true)], rw())?;
-        let bg = ctx.bind(&pc, STAGE, &[&pb, &epb, &rec_b, list, &db, &accs_b, &cells_b, &counts_b, &ib, &ob, &parts_b, &samples_b])?;
+        let bg = ctx.bind(
+            &pc,
+            STAGE,
+            &[&pb, &epb, &rec_b, list, &db, &accs_b, &cells_b, &counts_b, &ib, &ob, &parts_b, &samples_b],
+        )?;
         batch.dispatch(&pc, &[&gs.bind_group, &bg, &none.bind_group, &bx], wg, LABEL);
         if floor.is_none() {
             // the first round of the build's first batch: its sums set the floor (as on the CPU), then converge
@@ -230,7 +294,11 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
             floor = Some(f);
             batch = ctx.batch(LABEL);
             let epb = storage(ctx, "eval params", &[ep(0, f, false)], rw())?;
-            let bg = ctx.bind(&pc, STAGE, &[&pb, &epb, &rec_b, list, &db, &accs_b, &cells_b, &counts_b, &ib, &ob, &parts_b, &samples_b])?;
+            let bg = ctx.bind(
+                &pc,
+                STAGE,
+                &[&pb, &epb, &rec_b, list, &db, &accs_b, &cells_b, &counts_b, &ib, &ob, &parts_b, &samples_b],
+            )?;
             batch.dispatch(&pc, &[&gs.bind_group, &bg, &none.bind_group, &bx], wg, LABEL);
         }
         sorter.scan(ctx, &mut batch, &flags, n_active)?;
@@ -238,7 +306,11 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
         st.seconds_gpu += batch.submit()?;
         let next = ctx.read_range::<u32>(&flags, n_active as usize, 1)?[0];
         if keep {
-            sample_rounds.push(crate::ic::reuse::SampleRound { samples: samples_b, list: ctx.read(list, n_active as usize)?, round_rays });
+            sample_rounds.push(crate::ic::reuse::SampleRound {
+                samples: samples_b,
+                list: ctx.read(list, n_active as usize)?,
+                round_rays,
+            });
         }
         st.active_per_round.push(n_active);
         st.rays_hemisphere += round_rays as u64 * n_active as u64;
@@ -280,13 +352,24 @@ fn ic_evaluate_sliced(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
         }
         finish(rec, &a, params);
     }
-    let err = irrcache_reference::ic::evaluate::mean_rel_error(accs.iter().map(|g| (luminance(Vec3::from(g.s0) + Vec3::from(g.s1)) as f64, g.s2 as f64, g.n)));
+    let err = irrcache_reference::ic::evaluate::mean_rel_error(
+        accs.iter().map(|g| (luminance(Vec3::from(g.s0) + Vec3::from(g.s1)) as f64, g.s2 as f64, g.n)),
+    );
     st.reuse.mean_rel_error = err;
     if too_big || (keep && !irrcache_reference::ic::evaluate::reuses(params, err)) {
         st.reuse.skipped = true;
     } else if keep {
         let n_rays: Vec<u32> = accs.iter().map(|g| g.n).collect();
-        let (e, rst) = crate::ic::reuse::reuse_rounds(ctx, gs, &rec_b, records, &n_rays, &sample_rounds, params.reuse_group as usize, eps_d * 10.0)?;
+        let (e, rst) = crate::ic::reuse::reuse_rounds(
+            ctx,
+            gs,
+            &rec_b,
+            records,
+            &n_rays,
+            &sample_rounds,
+            params.reuse_group as usize,
+            eps_d * 10.0,
+        )?;
         for (r, e) in records.iter_mut().zip(e) {
             irrcache_reference::ic::reuse::set_irradiance(r, e);
         }

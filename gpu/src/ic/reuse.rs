@@ -42,20 +42,46 @@ pub fn sample_of(s: &ReuseSample) -> GpuReuseSample {
     let z = [0.0; 3];
     match *s {
         ReuseSample::Own { l } => GpuReuseSample { kind: kind::OWN, l: l.to_array(), ..Default::default() },
-        ReuseSample::Point { x, ng, ns, l } => GpuReuseSample { x: x.to_array(), kind: kind::POINT, ng: ng.to_array(), ns: ns.to_array(), l: l.to_array(), ..Default::default() },
-        ReuseSample::Sky { dir, l } => GpuReuseSample { x: dir.to_array(), kind: kind::SKY, ng: z, ns: z, l: l.to_array(), ..Default::default() },
+        ReuseSample::Point { x, ng, ns, l } => GpuReuseSample {
+            x: x.to_array(),
+            kind: kind::POINT,
+            ng: ng.to_array(),
+            ns: ns.to_array(),
+            l: l.to_array(),
+            ..Default::default()
+        },
+        ReuseSample::Sky { dir, l } => {
+            GpuReuseSample { x: dir.to_array(), kind: kind::SKY, ng: z, ns: z, l: l.to_array(), ..Default::default() }
+        }
     }
 }
 
 /// `reference::ic::reuse::reuse` on the GPU, on the host's samples (`samples[i]`: record i's paths with non-zero
 /// radiance, `n[i]` its ray count): each record's E replaced by its group's estimate, in place.
-pub fn ic_reuse(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord], samples: &[Vec<ReuseSample>], n: &[u32], g: usize, tmin: f32) -> Result<ReuseStats, GpuError> {
+pub fn ic_reuse(
+    ctx: &GpuContext,
+    gs: &GpuScene,
+    records: &mut [IcRecord],
+    samples: &[Vec<ReuseSample>],
+    n: &[u32],
+    g: usize,
+    tmin: f32,
+) -> Result<ReuseStats, GpuError> {
     ic_reuse_tuned(ctx, gs, records, samples, n, g, tmin, None)
 }
 
 /// `ic_reuse` with a given split (None: the device's, with retries).
 #[allow(clippy::too_many_arguments)]
-pub fn ic_reuse_tuned(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord], samples: &[Vec<ReuseSample>], n: &[u32], g: usize, tmin: f32, tuning: Option<ReuseTuning>) -> Result<ReuseStats, GpuError> {
+pub fn ic_reuse_tuned(
+    ctx: &GpuContext,
+    gs: &GpuScene,
+    records: &mut [IcRecord],
+    samples: &[Vec<ReuseSample>],
+    n: &[u32],
+    g: usize,
+    tmin: f32,
+    tuning: Option<ReuseTuning>,
+) -> Result<ReuseStats, GpuError> {
     let rows = samples.iter().map(|s| s.len()).max().unwrap_or(0).max(1);
     let mut flat = vec![GpuReuseSample::default(); records.len() * rows];
     for (i, s) in samples.iter().enumerate().take(records.len()) {
@@ -64,10 +90,15 @@ pub fn ic_reuse_tuned(ctx: &GpuContext, gs: &GpuScene, records: &mut [IcRecord],
         }
     }
     let rec_b = storage(ctx, "records", records, rw())?;
-    let rounds = [SampleRound { samples: storage(ctx, "reuse samples", &flat, rw())?, list: (0..records.len() as u32).collect(), round_rays: rows as u32 }];
+    let rounds = [SampleRound {
+        samples: storage(ctx, "reuse samples", &flat, rw())?,
+        list: (0..records.len() as u32).collect(),
+        round_rays: rows as u32,
+    }];
     let (e, st) = match tuning {
         None => reuse_rounds(ctx, gs, &rec_b, records, n, &rounds, g, tmin)?,
-        Some(t) => reuse_rounds_tuned(ctx, gs, &rec_b, records, n, &rounds, g, tmin, t)?.map_err(|w| GpuError::Validation(format!("ic/reuse: {w}")))?,
+        Some(t) => reuse_rounds_tuned(ctx, gs, &rec_b, records, n, &rounds, g, tmin, t)?
+            .map_err(|w| GpuError::Validation(format!("ic/reuse: {w}")))?,
     };
     for (r, e) in records.iter_mut().zip(e) {
         set_irradiance(r, e);
@@ -109,7 +140,16 @@ pub fn reuse_bytes(slots_per_round: impl Iterator<Item = u64>) -> u64 {
 /// record's ray count), with the device's split, retried with a quarter of it where the device cut invocations
 /// short (its counters against the plan).
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn reuse_rounds(ctx: &GpuContext, gs: &GpuScene, rec_b: &wgpu::Buffer, records: &[IcRecord], n: &[u32], rounds: &[SampleRound], g: usize, tmin: f32) -> Result<(Vec<Vec3>, ReuseStats), GpuError> {
+pub(crate) fn reuse_rounds(
+    ctx: &GpuContext,
+    gs: &GpuScene,
+    rec_b: &wgpu::Buffer,
+    records: &[IcRecord],
+    n: &[u32],
+    rounds: &[SampleRound],
+    g: usize,
+    tmin: f32,
+) -> Result<(Vec<Vec3>, ReuseStats), GpuError> {
     let mut t = ReuseTuning::for_device(ctx);
     loop {
         match reuse_rounds_tuned(ctx, gs, rec_b, records, n, rounds, g, tmin, t)? {
@@ -119,20 +159,36 @@ pub(crate) fn reuse_rounds(ctx: &GpuContext, gs: &GpuScene, rec_b: &wgpu::Buffer
                 log::warn!("ic/reuse: {what} at {t:?}; retrying with {next:?}");
                 t = next;
             }
-            Err(what) => return Err(GpuError::Validation(format!("ic/reuse: {what}, even at one member and one slot per invocation"))),
+            Err(what) => {
+                return Err(GpuError::Validation(format!(
+                    "ic/reuse: {what}, even at one member and one slot per invocation"
+                )))
+            }
         }
     }
 }
 
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
-pub(crate) fn reuse_rounds_tuned(ctx: &GpuContext, gs: &GpuScene, rec_b: &wgpu::Buffer, records: &[IcRecord], n: &[u32], rounds: &[SampleRound], g: usize, tmin: f32, tuning: ReuseTuning) -> Result<Result<(Vec<Vec3>, ReuseStats), String>, GpuError> {
+pub(crate) fn reuse_rounds_tuned(
+    ctx: &GpuContext,
+    gs: &GpuScene,
+    rec_b: &wgpu::Buffer,
+    records: &[IcRecord],
+    n: &[u32],
+    rounds: &[SampleRound],
+    g: usize,
+    tmin: f32,
+    tuning: ReuseTuning,
+) -> Result<Result<(Vec<Vec3>, ReuseStats), String>, GpuError> {
     const LABEL: &str = Stage::Reuse.id();
     // dispatches per submission (no single submission runs long)
     const PER_SUBMIT: usize = 16;
     let t0 = Instant::now();
     let nr = records.len();
     if g > MAX_GROUP {
-        return Err(GpuError::Validation(format!("ic/reuse: groups of {g} records; the GPU stage takes at most {MAX_GROUP}")));
+        return Err(GpuError::Validation(format!(
+            "ic/reuse: groups of {g} records; the GPU stage takes at most {MAX_GROUP}"
+        )));
     }
     if n.len() != nr {
         return Err(GpuError::Validation(format!("ic/reuse: {} ray counts for {nr} records", n.len())));
@@ -173,8 +229,31 @@ pub(crate) fn reuse_rounds_tuned(ctx: &GpuContext, gs: &GpuScene, rec_b: &wgpu::
         }
         let list_b = storage(ctx, "round rows", &round.list, rw())?;
         let pos_b = storage(ctx, "record rows", &pos, rw())?;
-        let bufs = |params: &wgpu::Buffer| [params.clone(), rec_b.clone(), counts_b.clone(), round.samples.clone(), list_b.clone(), pos_b.clone(), info_b.clone(), members_b.clone(), conn_b.clone(), e_b.clone(), counters_b.clone()];
-        let rp = |member: u32, m_count: u32, rid_begin: u32| GpuReuseParams { n_records: nr as u32, round_rays: round.round_rays, n_active, member, m_count, rid_begin, rid_count: rs, tmin };
+        let bufs = |params: &wgpu::Buffer| {
+            [
+                params.clone(),
+                rec_b.clone(),
+                counts_b.clone(),
+                round.samples.clone(),
+                list_b.clone(),
+                pos_b.clone(),
+                info_b.clone(),
+                members_b.clone(),
+                conn_b.clone(),
+                e_b.clone(),
+                counters_b.clone(),
+            ]
+        };
+        let rp = |member: u32, m_count: u32, rid_begin: u32| GpuReuseParams {
+            n_records: nr as u32,
+            round_rays: round.round_rays,
+            n_active,
+            member,
+            m_count,
+            rid_begin,
+            rid_count: rs,
+            tmin,
+        };
         let mut batch = ctx.batch(LABEL);
         batch.clear(&conn_b);
         batch.clear(&counters_b);
@@ -211,7 +290,10 @@ pub(crate) fn reuse_rounds_tuned(ctx: &GpuContext, gs: &GpuScene, rec_b: &wgpu::
         // read per round, summed in u64: a batch's shadow rays can pass 2³²
         let c: Vec<u32> = ctx.read(&counters_b, 4)?;
         if c[0] as u64 != planned_slots || c[2] as u64 != planned_gathers {
-            return Ok(Err(format!("the device connected {} of {planned_slots} samples and ran {} of {planned_gathers} sums", c[0], c[2])));
+            return Ok(Err(format!(
+                "the device connected {} of {planned_slots} samples and ran {} of {planned_gathers} sums",
+                c[0], c[2]
+            )));
         }
         rays += c[1] as u64;
         counted += c[3] as u64;

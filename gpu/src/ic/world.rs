@@ -77,7 +77,14 @@ struct Bufs {
 }
 
 impl Bufs {
-    fn new(ctx: &GpuContext, n: u32, info: &GpuWorldInfo, cam: &wgpu::Buffer, cands: Option<wgpu::Buffer>, counter: Option<wgpu::Buffer>) -> Result<Bufs, GpuError> {
+    fn new(
+        ctx: &GpuContext,
+        n: u32,
+        info: &GpuWorldInfo,
+        cam: &wgpu::Buffer,
+        cands: Option<wgpu::Buffer>,
+        counter: Option<wgpu::Buffer>,
+    ) -> Result<Bufs, GpuError> {
         let nu = n as usize;
         let pc = info.per_cluster.clamp(1, MAX_PER_CLUSTER) as usize;
         let lv = levels(n) as usize;
@@ -124,7 +131,11 @@ pub struct World<'a> {
 
 impl<'a> World<'a> {
     /// `gs` and `cache` are needed only to trace candidates; the other phases run on uploaded inputs.
-    pub fn new(ctx: &'a GpuContext, gs: Option<&'a GpuScene>, cache: Option<&'a GpuCache>) -> Result<World<'a>, GpuError> {
+    pub fn new(
+        ctx: &'a GpuContext,
+        gs: Option<&'a GpuScene>,
+        cache: Option<&'a GpuCache>,
+    ) -> Result<World<'a>, GpuError> {
         let none = if cache.is_none() { Some(GpuCache::upload(ctx, None)?) } else { None };
         Ok(World { ctx, gs, cache, none, sorter: Sorter::new(ctx, LABEL)? })
     }
@@ -137,7 +148,26 @@ impl<'a> World<'a> {
     }
 
     fn stage_group(&self, p: &Pipeline, b: &Bufs) -> Result<wgpu::BindGroup, GpuError> {
-        self.ctx.bind(p, STAGE, &[&b.info, &b.cam, &b.cands, &b.counter, &b.order, &b.keys, &b.jumps, &b.marks, &b.starts, &b.slots, &b.chosen, &b.sorted, &b.bounds, &b.sel_counts])
+        self.ctx.bind(
+            p,
+            STAGE,
+            &[
+                &b.info,
+                &b.cam,
+                &b.cands,
+                &b.counter,
+                &b.order,
+                &b.keys,
+                &b.jumps,
+                &b.marks,
+                &b.starts,
+                &b.slots,
+                &b.chosen,
+                &b.sorted,
+                &b.bounds,
+                &b.sel_counts,
+            ],
+        )
     }
 
     /// Record one dispatch of entry `f` over `wg` workgroups with `step`.
@@ -148,7 +178,8 @@ impl<'a> World<'a> {
         let eg = self.ctx.bind(&p, STEP, &[&su])?;
         // the empty group stands in for the scene where a phase traces nothing (`Pipeline::bound`)
         let g0 = self.gs.map_or(&self.ctx.empty_group, |gs| &gs.bind_group);
-        let cache = self.cache.or(self.none.as_ref()).ok_or_else(|| GpuError::Validation("ic/world: no cache".into()))?;
+        let cache =
+            self.cache.or(self.none.as_ref()).ok_or_else(|| GpuError::Validation("ic/world: no cache".into()))?;
         batch.dispatch(&p, &[g0, &sg, &cache.bind_group, &eg], wg, LABEL);
         Ok(())
     }
@@ -204,7 +235,10 @@ impl<'a> World<'a> {
         let secs = batch.submit()?;
         let bb: Vec<[f32; 4]> = self.ctx.read(&b.bounds, 2)?;
         let (lo, hi) = (glam::Vec3::new(bb[0][0], bb[0][1], bb[0][2]), glam::Vec3::new(bb[1][0], bb[1][1], bb[1][2]));
-        let (flo, inv) = cpu::morton_frame(&[Candidate { pos: lo.to_array(), ..Default::default() }, Candidate { pos: hi.to_array(), ..Default::default() }]);
+        let (flo, inv) = cpu::morton_frame(&[
+            Candidate { pos: lo.to_array(), ..Default::default() },
+            Candidate { pos: hi.to_array(), ..Default::default() },
+        ]);
         info.lo = flo.to_array();
         info.inv = inv;
         self.ctx.queue.write_buffer(&b.info, 0, bytemuck::bytes_of(info));
@@ -217,9 +251,19 @@ impl<'a> World<'a> {
         }
     }
 
-    fn info(wp: &WorldParams, n_paths: u32, max_depth: u32, gather: u32, seed: u32, pass: u32) -> Result<GpuWorldInfo, GpuError> {
+    fn info(
+        wp: &WorldParams,
+        n_paths: u32,
+        max_depth: u32,
+        gather: u32,
+        seed: u32,
+        pass: u32,
+    ) -> Result<GpuWorldInfo, GpuError> {
         if wp.per_cluster > MAX_PER_CLUSTER {
-            return Err(GpuError::Validation(format!("ic/world: per_cluster = {} (the GPU stage keeps at most {MAX_PER_CLUSTER} per cluster)", wp.per_cluster)));
+            return Err(GpuError::Validation(format!(
+                "ic/world: per_cluster = {} (the GPU stage keeps at most {MAX_PER_CLUSTER} per cluster)",
+                wp.per_cluster
+            )));
         }
         Ok(GpuWorldInfo {
             seed,
@@ -238,7 +282,14 @@ impl<'a> World<'a> {
     /// The whole stage for one pass: the chosen candidates (in the CPU's order) and counts.
     #[allow(clippy::too_many_arguments)]
     /// `gather`: the cache's `IcParams::gather` (the eye paths take that many diffuse bounces before the lookup).
-    pub fn run_pass(&self, view: View, wp: &WorldParams, max_depth: u32, gather: u32, key: PassKey) -> Result<(Vec<Candidate>, GpuWorldStats), GpuError> {
+    pub fn run_pass(
+        &self,
+        view: View,
+        wp: &WorldParams,
+        max_depth: u32,
+        gather: u32,
+        key: PassKey,
+    ) -> Result<(Vec<Candidate>, GpuWorldStats), GpuError> {
         let (b, mut info, mut st) = self.trace(view, wp, max_depth, gather, key)?;
         if b.n == 0 {
             return Ok((vec![], st));
@@ -259,14 +310,22 @@ impl<'a> World<'a> {
 
     /// Trace the eye paths and put the candidates in canonical order (in the returned buffers' `sorted`).
     #[allow(clippy::too_many_arguments)]
-    fn trace(&self, view: View, wp: &WorldParams, max_depth: u32, gather: u32, key: PassKey) -> Result<(Bufs, GpuWorldInfo, GpuWorldStats), GpuError> {
+    fn trace(
+        &self,
+        view: View,
+        wp: &WorldParams,
+        max_depth: u32,
+        gather: u32,
+        key: PassKey,
+    ) -> Result<(Bufs, GpuWorldInfo, GpuWorldStats), GpuError> {
         let (cam, w, h, seed, pass) = (view.cam, view.width, view.height, key.seed, key.pass);
         let n_paths = cpu::paths(w, h, wp);
         let info = Self::info(wp, n_paths, max_depth, gather, seed, pass)?;
         let camb = uniform(self.ctx, "camera", &camera(cam, w, h));
         let mut st = GpuWorldStats { paths: n_paths, ..Default::default() };
         // candidates: at most one per path
-        let first = Bufs::new(self.ctx, 0, &info, &camb, Some(zeros_c(self.ctx, "candidates", n_paths as usize)?), None)?;
+        let first =
+            Bufs::new(self.ctx, 0, &info, &camb, Some(zeros_c(self.ctx, "candidates", n_paths as usize)?), None)?;
         let mut batch = self.ctx.batch(LABEL);
         self.run(&mut batch, "candidates", &first, GpuStep::default(), groups(n_paths))?;
         st.seconds_gpu += batch.submit()?;
@@ -283,7 +342,14 @@ impl<'a> World<'a> {
 
     /// Phase 1 alone: the candidates of a pass in canonical order (the CPU's `candidates`).
     #[allow(clippy::too_many_arguments)]
-    pub fn candidates(&self, view: View, wp: &WorldParams, max_depth: u32, gather: u32, key: PassKey) -> Result<Vec<Candidate>, GpuError> {
+    pub fn candidates(
+        &self,
+        view: View,
+        wp: &WorldParams,
+        max_depth: u32,
+        gather: u32,
+        key: PassKey,
+    ) -> Result<Vec<Candidate>, GpuError> {
         let (b, _, st) = self.trace(view, wp, max_depth, gather, key)?;
         self.ctx.read(&b.sorted, st.candidates)
     }
@@ -326,7 +392,13 @@ impl<'a> World<'a> {
     }
 
     /// Phase 4 alone: the chosen candidates of the clusters `starts` along `order` (the CPU's `select_indices`).
-    pub fn select_from(&self, c: &[Candidate], order: &[u32], starts: &[u32], wp: &WorldParams) -> Result<Vec<Candidate>, GpuError> {
+    pub fn select_from(
+        &self,
+        c: &[Candidate],
+        order: &[u32],
+        starts: &[u32],
+        wp: &WorldParams,
+    ) -> Result<Vec<Candidate>, GpuError> {
         let (b, _) = self.with_inputs(c, wp)?;
         if c.is_empty() {
             return Ok(vec![]);

@@ -17,7 +17,11 @@ unsafe impl Sync for EmbreeCaster {}
 
 fn check(device: sys::RTCDevice, what: &str) -> Result<(), AccelError> {
     let e = unsafe { sys::rtcGetDeviceError(device) };
-    if e == sys::RTCError::NONE { Ok(()) } else { Err(AccelError::Embree(format!("{what}: {e:?}"))) }
+    if e == sys::RTCError::NONE {
+        Ok(())
+    } else {
+        Err(AccelError::Embree(format!("{what}: {e:?}")))
+    }
 }
 
 impl EmbreeCaster {
@@ -25,19 +29,24 @@ impl EmbreeCaster {
         unsafe {
             let device = sys::rtcNewDevice(null_mut());
             if device.is_null() {
-                return Err(AccelError::Embree(format!("rtcNewDevice failed: {:?}", sys::rtcGetDeviceError(null_mut()))));
+                return Err(AccelError::Embree(format!(
+                    "rtcNewDevice failed: {:?}",
+                    sys::rtcGetDeviceError(null_mut())
+                )));
             }
             let geom = sys::rtcNewGeometry(device, sys::RTCGeometryType::TRIANGLE);
             check(device, "rtcNewGeometry")?;
             let nv = scene.positions.len();
-            let vb = sys::rtcSetNewGeometryBuffer(geom, sys::RTCBufferType::VERTEX, 0, sys::RTCFormat::FLOAT3, 12, nv) as *mut f32;
+            let vb = sys::rtcSetNewGeometryBuffer(geom, sys::RTCBufferType::VERTEX, 0, sys::RTCFormat::FLOAT3, 12, nv)
+                as *mut f32;
             check(device, "vertex buffer")?;
             let vb = std::slice::from_raw_parts_mut(vb, 3 * nv);
             for (i, p) in scene.positions.iter().enumerate() {
                 vb[3 * i..3 * i + 3].copy_from_slice(&p.to_array());
             }
             let nt = scene.triangles.len();
-            let ib = sys::rtcSetNewGeometryBuffer(geom, sys::RTCBufferType::INDEX, 0, sys::RTCFormat::UINT3, 12, nt) as *mut u32;
+            let ib = sys::rtcSetNewGeometryBuffer(geom, sys::RTCBufferType::INDEX, 0, sys::RTCFormat::UINT3, 12, nt)
+                as *mut u32;
             check(device, "index buffer")?;
             let ib = std::slice::from_raw_parts_mut(ib, 3 * nt);
             for (i, t) in scene.triangles.iter().enumerate() {
@@ -89,7 +98,10 @@ impl RayCaster for EmbreeCaster {
     }
     #[inline]
     fn closest(&self, ray: &Ray) -> Option<Hit> {
-        let mut rh = sys::RTCRayHit { ray: Self::rtc_ray(ray), hit: sys::RTCHit { geomID: sys::RTC_INVALID_GEOMETRY_ID, ..Default::default() } };
+        let mut rh = sys::RTCRayHit {
+            ray: Self::rtc_ray(ray),
+            hit: sys::RTCHit { geomID: sys::RTC_INVALID_GEOMETRY_ID, ..Default::default() },
+        };
         unsafe { sys::rtcIntersect1(self.scene, &mut rh, null_mut()) };
         (rh.hit.geomID != sys::RTC_INVALID_GEOMETRY_ID).then_some(Hit { t: rh.ray.tfar, prim: rh.hit.primID })
     }
@@ -108,7 +120,8 @@ impl RayCaster for EmbreeCaster {
             rh.hit.geomID = [sys::RTC_INVALID_GEOMETRY_ID; 8];
             unsafe { sys::rtcIntersect8(valid.0.as_ptr(), self.scene, &mut rh, null_mut()) };
             for (i, o) in out.iter_mut().enumerate().take(rays.len()) {
-                *o = (rh.hit.geomID[i] != sys::RTC_INVALID_GEOMETRY_ID).then_some(Hit { t: rh.ray.tfar[i], prim: rh.hit.primID[i] });
+                *o = (rh.hit.geomID[i] != sys::RTC_INVALID_GEOMETRY_ID)
+                    .then_some(Hit { t: rh.ray.tfar[i], prim: rh.hit.primID[i] });
             }
         }
     }

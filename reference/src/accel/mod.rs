@@ -71,7 +71,11 @@ pub enum CasterKind {
 impl CasterKind {
     /// The default: Embree where it is built in, else obvhs.
     pub fn default_kind() -> CasterKind {
-        if cfg!(feature = "embree") { CasterKind::Embree } else { CasterKind::Obvhs }
+        if cfg!(feature = "embree") {
+            CasterKind::Embree
+        } else {
+            CasterKind::Obvhs
+        }
     }
     pub fn parse(s: &str) -> Option<CasterKind> {
         match s {
@@ -127,4 +131,3 @@ pub fn intersect_triangle(ray: &Ray, v: &[Vec3; 3]) -> Option<(f32, f32, f32)> {
     let t = e2.dot(q) * inv;
     (t >= ray.tmin && t <= ray.tmax).then_some((t, u, w))
 }
-

@@ -3,7 +3,12 @@
 use super::{intersect_triangle, Hit, Ray, RayCaster};
 use crate::scene::Scene;
 use glam::{Vec3, Vec3A};
-use obvhs::{cwbvh::{builder::build_cwbvh_from_tris, CwBvh}, ray::RayHit, triangle::Triangle, BvhBuildParams};
+use obvhs::{
+    cwbvh::{builder::build_cwbvh_from_tris, CwBvh},
+    ray::RayHit,
+    triangle::Triangle,
+    BvhBuildParams,
+};
 use std::time::Duration;
 
 pub struct ObvhsCaster {
@@ -61,12 +66,15 @@ impl RayCaster for ObvhsCaster {
         // report the unshifted triangle distance (recomputed, so no rounding from the shift leaks out)
         found.then(|| {
             let id = hit.primitive_id as usize;
-            let t = intersect_triangle(&Ray { tmin: f32::NEG_INFINITY, tmax: f32::INFINITY, ..r }, &self.tris[id]).map_or(hit.t - Self::SHIFT, |h| h.0);
+            let t = intersect_triangle(&Ray { tmin: f32::NEG_INFINITY, tmax: f32::INFINITY, ..r }, &self.tris[id])
+                .map_or(hit.t - Self::SHIFT, |h| h.0);
             Hit { t, prim: self.bvh.primitive_indices[id] }
         })
     }
     fn occluded(&self, ray: &Ray) -> bool {
         let r = *ray;
-        !self.bvh.ray_traverse_miss(Self::to_obvhs(ray), |_, id| intersect_triangle(&r, &self.tris[id]).map_or(f32::INFINITY, |h| h.0))
+        !self.bvh.ray_traverse_miss(Self::to_obvhs(ray), |_, id| {
+            intersect_triangle(&r, &self.tris[id]).map_or(f32::INFINITY, |h| h.0)
+        })
     }
 }

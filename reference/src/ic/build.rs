@@ -83,7 +83,11 @@ fn default_resolution_scale() -> f32 {
 impl BuildParams {
     /// The build's image size for a `w` × `h` image (`resolution_scale`; at least 1 × 1).
     pub fn build_size(&self, w: u32, h: u32) -> (u32, u32) {
-        let s = if self.resolution_scale.is_finite() && self.resolution_scale > 0.0 { self.resolution_scale.min(1.0) } else { 1.0 };
+        let s = if self.resolution_scale.is_finite() && self.resolution_scale > 0.0 {
+            self.resolution_scale.min(1.0)
+        } else {
+            1.0
+        };
         (((w as f32 * s).round() as u32).max(1), ((h as f32 * s).round() as u32).max(1))
     }
 
@@ -258,7 +262,9 @@ pub fn pixels_in_supports(g: &GBuffer, visible: &[bool], recs: &[IcRecord], kapp
             if v {
                 let p = px.p();
                 // a hair beyond the support: the lookup's own test is d < R/κ in f32
-                oct.walk(p, |j| inside |= (recs[j as usize].p() - p).length() <= recs[j as usize].support(kappa) * 1.0001);
+                oct.walk(p, |j| {
+                    inside |= (recs[j as usize].p() - p).length() <= recs[j as usize].support(kappa) * 1.0001
+                });
             }
             inside
         })
@@ -266,7 +272,13 @@ pub fn pixels_in_supports(g: &GBuffer, visible: &[bool], recs: &[IcRecord], kapp
 }
 
 /// Build the cache for the view `cam` at `w`×`h`, evaluating records on the CPU.
-pub fn create_ic(ctx: &PtContext, view: View, bp: &BuildParams, dump: Option<&Path>, progress: &dyn Progress) -> (IrradianceCache, GBuffer, BuildStats) {
+pub fn create_ic(
+    ctx: &PtContext,
+    view: View,
+    bp: &BuildParams,
+    dump: Option<&Path>,
+    progress: &dyn Progress,
+) -> (IrradianceCache, GBuffer, BuildStats) {
     match create_ic_with(ctx, view, bp, dump, progress, &CpuBackend(ctx)) {
         Ok(r) => r,
         Err(e) => unreachable!("the CPU backend has no failing stage: {e}"),
@@ -275,7 +287,14 @@ pub fn create_ic(ctx: &PtContext, view: View, bp: &BuildParams, dump: Option<&Pa
 
 /// The same on a backend (the CPU's or the GPU's): the first stage that fails ends the build with its error.
 /// `w` × `h` is the final image's size; the build runs at `bp.build_size(w, h)`, the size of the returned G-buffer.
-pub fn create_ic_with(ctx: &PtContext, view: View, bp: &BuildParams, dump: Option<&Path>, progress: &dyn Progress, backend: &dyn IcBackend) -> Result<(IrradianceCache, GBuffer, BuildStats), StageError> {
+pub fn create_ic_with(
+    ctx: &PtContext,
+    view: View,
+    bp: &BuildParams,
+    dump: Option<&Path>,
+    progress: &dyn Progress,
+    backend: &dyn IcBackend,
+) -> Result<(IrradianceCache, GBuffer, BuildStats), StageError> {
     let cam = view.cam;
     let (w, h) = bp.build_size(view.width, view.height);
     let (max_passes, min_candidates) = bp.pass_rule(view.width, view.height);
@@ -291,7 +310,6 @@ pub fn create_ic_with(ctx: &PtContext, view: View, bp: &BuildParams, dump: Optio
     let seed = bp.ic.seed;
     progress.start(max_passes as u64 + 1, "ic build");
 
-
     // the very first pass: geometry discontinuities
     let tp = Instant::now();
     let (pyr, b, sel) = backend.geometry_dither(&g, &bp.disc, &bp.geometry_dither, &visible, seed)?;
@@ -301,7 +319,15 @@ pub fn create_ic_with(ctx: &PtContext, view: View, bp: &BuildParams, dump: Optio
         let gb = Image { width: w, height: h, data: g.pixels.iter().map(|p| p.n() * 0.5 + Vec3::splat(0.5)).collect() };
         dumped(gb.write_png(&d.join("gbuffer_normals.png"), 0.0));
         let (lo, hi) = ctx.scene.bounds();
-        let gp = Image { width: w, height: h, data: g.pixels.iter().map(|p| if p.hit() { (p.p() - lo) / (hi - lo).max(Vec3::splat(1e-9)) } else { Vec3::ZERO }).collect() };
+        let gp = Image {
+            width: w,
+            height: h,
+            data: g
+                .pixels
+                .iter()
+                .map(|p| if p.hit() { (p.p() - lo) / (hi - lo).max(Vec3::splat(1e-9)) } else { Vec3::ZERO })
+                .collect(),
+        };
         dumped(gp.write_png(&d.join("gbuffer_positions.png"), 0.0));
         dump_pyramid(d, "geometry_disc", &pyr, &b);
         dump_mask(d, "dither_pass0", w, h, &sel);
@@ -311,13 +337,34 @@ pub fn create_ic_with(ctx: &PtContext, view: View, bp: &BuildParams, dump: Optio
     }
     st.first_pass_records = sel.len();
     run_insert(&mut cache, sel.iter().map(|&i| record_at(&g, bp, i)).collect(), &mut st, backend)?;
-    st.passes.push(PassStats { pass: 0, screen_selected: sel.len(), screen_records: sel.len(), candidates: sel.len(), seconds: tp.elapsed().as_secs_f64(), ..Default::default() });
+    st.passes.push(PassStats {
+        pass: 0,
+        screen_selected: sel.len(),
+        screen_records: sel.len(),
+        candidates: sel.len(),
+        seconds: tp.elapsed().as_secs_f64(),
+        ..Default::default()
+    });
     if let Some(d) = dump {
         dump_records(d, "records_pass0", &g, cam, &cache);
     }
     progress.advance(1);
 
-    run_passes(view, bp, backend, &mut cache, &g, &visible, &mut has_record, 0, bp.r_min_px, &mut st, dump, progress, t0)?;
+    run_passes(
+        view,
+        bp,
+        backend,
+        &mut cache,
+        &g,
+        &visible,
+        &mut has_record,
+        0,
+        bp.r_min_px,
+        &mut st,
+        dump,
+        progress,
+        t0,
+    )?;
     progress.finish();
     finish_stats(&mut cache, &mut st, 0, t0);
     Ok((cache, g, st))
@@ -329,7 +376,16 @@ pub fn create_ic_with(ctx: &PtContext, view: View, bp: &BuildParams, dump: Optio
 /// follow the irradiance discontinuities the finer interpolation shows. The records stay; the interpolation error
 /// falls with their spacing. The statistics are this densification's alone.
 #[allow(clippy::too_many_arguments)]
-pub fn densify_with(ctx: &PtContext, view: View, bp: &BuildParams, cache: &mut IrradianceCache, kappa: f32, pass_base: u32, progress: &dyn Progress, backend: &dyn IcBackend) -> Result<BuildStats, StageError> {
+pub fn densify_with(
+    ctx: &PtContext,
+    view: View,
+    bp: &BuildParams,
+    cache: &mut IrradianceCache,
+    kappa: f32,
+    pass_base: u32,
+    progress: &dyn Progress,
+    backend: &dyn IcBackend,
+) -> Result<BuildStats, StageError> {
     let t0 = Instant::now();
     let (w, h) = bp.build_size(view.width, view.height);
     let (max_passes, min_candidates) = bp.pass_rule(view.width, view.height);
@@ -349,7 +405,21 @@ pub fn densify_with(ctx: &PtContext, view: View, bp: &BuildParams, cache: &mut I
     let before = cache.records.len();
     progress.start(max_passes as u64, &format!("ic densify (κ {kappa:.2})"));
     fill_coverage(bp, backend, cache, &g, &visible, &mut has_record, pass_base, spacing_px, &mut st)?;
-    run_passes(view, bp, backend, cache, &g, &visible, &mut has_record, pass_base, spacing_px, &mut st, None, progress, t0)?;
+    run_passes(
+        view,
+        bp,
+        backend,
+        cache,
+        &g,
+        &visible,
+        &mut has_record,
+        pass_base,
+        spacing_px,
+        &mut st,
+        None,
+        progress,
+        t0,
+    )?;
     progress.finish();
     finish_stats(cache, &mut st, before, t0);
     Ok(st)
@@ -362,7 +432,17 @@ pub fn densify_with(ctx: &PtContext, view: View, bp: &BuildParams, cache: &mut I
 /// dithering adds few records a pass: on the stability suite's tiny light (32²) 3,690 of 6,768 lookups missed at
 /// κ 2 and were path traced, −2.7 dB.
 #[allow(clippy::too_many_arguments)]
-fn fill_coverage(bp: &BuildParams, backend: &dyn IcBackend, cache: &mut IrradianceCache, g: &GBuffer, visible: &[bool], has_record: &mut [bool], pass_base: u32, spacing_px: f32, st: &mut BuildStats) -> Result<(), StageError> {
+fn fill_coverage(
+    bp: &BuildParams,
+    backend: &dyn IcBackend,
+    cache: &mut IrradianceCache,
+    g: &GBuffer,
+    visible: &[bool],
+    has_record: &mut [bool],
+    pass_base: u32,
+    spacing_px: f32,
+    st: &mut BuildStats,
+) -> Result<(), StageError> {
     let (w, h) = (g.width, g.height);
     let n_visible = visible.iter().filter(|&&v| v).count();
     for (round, block) in [8u32, 4, 2, 1].into_iter().enumerate() {
@@ -398,7 +478,14 @@ fn fill_coverage(bp: &BuildParams, backend: &dyn IcBackend, cache: &mut Irradian
             has_record[i as usize] = true;
         }
         run_insert(cache, sel.iter().map(|&i| record_at(g, bp, i)).collect(), st, backend)?;
-        st.passes.push(PassStats { pass: pass_base + 100 + round as u32, screen_selected: sel.len(), screen_records: sel.len(), candidates: sel.len(), seconds: tp.elapsed().as_secs_f64(), ..Default::default() });
+        st.passes.push(PassStats {
+            pass: pass_base + 100 + round as u32,
+            screen_selected: sel.len(),
+            screen_records: sel.len(),
+            candidates: sel.len(),
+            seconds: tp.elapsed().as_secs_f64(),
+            ..Default::default()
+        });
     }
     Ok(())
 }
@@ -439,7 +526,12 @@ fn finish_stats(cache: &mut IrradianceCache, st: &mut BuildStats, before: usize,
 }
 
 /// The build's insertion of one batch on `backend`, its time and counts added to `st`.
-fn run_insert(cache: &mut IrradianceCache, batch: Vec<IcRecord>, st: &mut BuildStats, backend: &dyn IcBackend) -> Result<(), StageError> {
+fn run_insert(
+    cache: &mut IrradianceCache,
+    batch: Vec<IcRecord>,
+    st: &mut BuildStats,
+    backend: &dyn IcBackend,
+) -> Result<(), StageError> {
     if batch.is_empty() {
         return Ok(());
     }
@@ -449,7 +541,11 @@ fn run_insert(cache: &mut IrradianceCache, batch: Vec<IcRecord>, st: &mut BuildS
     st.reuse_rays += s.evaluate.reuse.rays;
     st.reuse_batches += (s.evaluate.reuse.groups > 0) as usize;
     st.reuse_batches_skipped += s.evaluate.reuse.skipped as usize;
-    st.seconds_insert += s.seconds_knn + s.seconds_validity_clamp + s.seconds_neighbour_clamp + s.seconds_gradient_fit + s.seconds_octree;
+    st.seconds_insert += s.seconds_knn
+        + s.seconds_validity_clamp
+        + s.seconds_neighbour_clamp
+        + s.seconds_gradient_fit
+        + s.seconds_octree;
     st.inserts.push(s);
     Ok(())
 }
@@ -457,8 +553,23 @@ fn run_insert(cache: &mut IrradianceCache, batch: Vec<IcRecord>, st: &mut BuildS
 /// The multipass part of `Create_IC` on `cache` (passes `pass_base + 1 ..`, so a later call draws from other
 /// streams): screen-space and world-space stages until a pass adds fewer than the pass rule's records.
 #[allow(clippy::too_many_arguments)]
-fn run_passes(view: View, bp: &BuildParams, backend: &dyn IcBackend, cache: &mut IrradianceCache, g: &GBuffer, visible: &[bool], has_record: &mut [bool], pass_base: u32, spacing_px: f32, st: &mut BuildStats, dump: Option<&Path>, progress: &dyn Progress, t0: Instant) -> Result<(), StageError> {
-    let deadline = bp.max_seconds.filter(|s| *s >= 0.0 && s.is_finite()).map(|s| t0 + std::time::Duration::from_secs_f64(s));
+fn run_passes(
+    view: View,
+    bp: &BuildParams,
+    backend: &dyn IcBackend,
+    cache: &mut IrradianceCache,
+    g: &GBuffer,
+    visible: &[bool],
+    has_record: &mut [bool],
+    pass_base: u32,
+    spacing_px: f32,
+    st: &mut BuildStats,
+    dump: Option<&Path>,
+    progress: &dyn Progress,
+    t0: Instant,
+) -> Result<(), StageError> {
+    let deadline =
+        bp.max_seconds.filter(|s| *s >= 0.0 && s.is_finite()).map(|s| t0 + std::time::Duration::from_secs_f64(s));
     let cam = view.cam;
     let (w, h) = (g.width, g.height);
     let (max_passes, min_candidates) = bp.pass_rule(view.width, view.height);
@@ -492,7 +603,15 @@ fn run_passes(view: View, bp: &BuildParams, backend: &dyn IcBackend, cache: &mut
         let eligible: Vec<bool> = visible.iter().zip(has_record.iter()).map(|(&v, &r)| v && !r).collect();
         // F2's density decays with the pass: later passes refine only where F1's thresholds still fire
         let dp = DitherParams { density: bp.irradiance_dither.density / k as f32, ..bp.irradiance_dither.clone() };
-        let img = IrradianceImage { width: w, height: h, e: &e, covered: &covered, visible: &visible, brightness: cache.params.brightness, e_ref: cache.brightness_ref.unwrap_or(0.0) as f32 };
+        let img = IrradianceImage {
+            width: w,
+            height: h,
+            e: &e,
+            covered: &covered,
+            visible: &visible,
+            brightness: cache.params.brightness,
+            e_ref: cache.brightness_ref.unwrap_or(0.0) as f32,
+        };
         let (pyr, b, sel) = backend.irradiance_dither(&img, &bp.disc, &dp, &eligible, PassKey { seed, pass })?;
         st.seconds_dither += td.elapsed().as_secs_f64();
         // a selected pixel within R_min of an existing record adds nothing

@@ -76,7 +76,8 @@ impl GradientFit {
     /// The fitted scale, clamped to [0, 1]; None before any pair with a non-zero prediction (or if the sums are
     /// not finite: `clamp` passes NaN through).
     pub fn scale(&self) -> Option<f32> {
-        (self.sxx > 0.0 && self.sxx.is_finite() && self.sxy.is_finite()).then(|| (self.sxy / self.sxx).clamp(0.0, 1.0) as f32)
+        (self.sxx > 0.0 && self.sxx.is_finite() && self.sxy.is_finite())
+            .then(|| (self.sxy / self.sxx).clamp(0.0, 1.0) as f32)
     }
 
     /// The pairs of records `new` (indices into `records`) with every record in their supports.
@@ -130,7 +131,11 @@ pub fn brightness_radius_factor(e: Vec3, e_ref: f64, b: f32) -> f32 {
         return 1.0;
     }
     let rel = (crate::sampling::luminance(e) as f64 / e_ref) as f32;
-    if rel > 1.0 { rel.powf(-b).max(0.25) } else { 1.0 }
+    if rel > 1.0 {
+        rel.powf(-b).max(0.25)
+    } else {
+        1.0
+    }
 }
 
 /// Scale the unclamped radius of records just evaluated by `brightness_radius_factor` (at most 1, so the gradient
@@ -158,7 +163,15 @@ pub fn cap_gradient(r: &mut IcRecord) {
 
 impl IrradianceCache {
     pub fn new(params: IcParams) -> IrradianceCache {
-        IrradianceCache { params, records: vec![], validity_bound: vec![], octree: Octree::build(&[], params.kappa), eval_floor: None, gradient_fit: GradientFit::default(), brightness_ref: None }
+        IrradianceCache {
+            params,
+            records: vec![],
+            validity_bound: vec![],
+            octree: Octree::build(&[], params.kappa),
+            eval_floor: None,
+            gradient_fit: GradientFit::default(),
+            brightness_ref: None,
+        }
     }
 
     /// Evaluate and insert a batch (positions, normals, r_min/r_max set by the caller).
@@ -169,7 +182,11 @@ impl IrradianceCache {
     }
 
     /// The same, with the records evaluated by `backend` (the CPU's or the GPU's stage).
-    pub fn insert_with(&mut self, mut batch: Vec<IcRecord>, backend: &dyn super::backend::IcBackend) -> super::backend::StageResult<InsertStats> {
+    pub fn insert_with(
+        &mut self,
+        mut batch: Vec<IcRecord>,
+        backend: &dyn super::backend::IcBackend,
+    ) -> super::backend::StageResult<InsertStats> {
         let t = Instant::now();
         let ev = backend.evaluate(&mut batch, self.records.len() as u32, &self.params, self.eval_floor)?;
         Ok(self.finish_insert(batch, ev, t))
@@ -193,7 +210,9 @@ impl IrradianceCache {
         self.records.extend(batch);
         if self.params.brightness > 0.0 && first < self.records.len() {
             let b = &self.records[first..];
-            let e_ref = *self.brightness_ref.get_or_insert_with(|| b.iter().map(|r| crate::sampling::luminance(r.irradiance()) as f64).sum::<f64>() / b.len() as f64);
+            let e_ref = *self.brightness_ref.get_or_insert_with(|| {
+                b.iter().map(|r| crate::sampling::luminance(r.irradiance()) as f64).sum::<f64>() / b.len() as f64
+            });
             apply_brightness(&mut self.records[first..], e_ref, &self.params);
         }
         let t = Instant::now();

@@ -16,7 +16,13 @@ use rayon::prelude::*;
 
 /// Directional k-nearest neighbours of `i` (indices and distances, nearest first); fewer than k if the cache
 /// runs out.
-pub fn directional_neighbours(records: &[IcRecord], knn: &PointSet, i: usize, k: usize, cos_max: f32) -> Vec<(u32, f32)> {
+pub fn directional_neighbours(
+    records: &[IcRecord],
+    knn: &PointSet,
+    i: usize,
+    k: usize,
+    cos_max: f32,
+) -> Vec<(u32, f32)> {
     let p = records[i].p();
     let mut kept: Vec<(u32, f32, Vec3)> = Vec::with_capacity(k);
     let mut want = (4 * k).max(16);
@@ -45,13 +51,22 @@ pub fn directional_neighbours(records: &[IcRecord], knn: &PointSet, i: usize, k:
 
 /// Validity-radius clamp of the records in `new`: returns, per record of `new`, the distance to its farthest
 /// directional neighbour (∞ when fewer than k exist).
-pub fn validity_radius_clamp(records: &[IcRecord], new: std::ops::Range<usize>, knn: &PointSet, params: &IcParams) -> Vec<f32> {
+pub fn validity_radius_clamp(
+    records: &[IcRecord],
+    new: std::ops::Range<usize>,
+    knn: &PointSet,
+    params: &IcParams,
+) -> Vec<f32> {
     let k = params.clamp_k.max(1) as usize;
     let cos_max = params.clamp_angle_deg.to_radians().cos();
     new.into_par_iter()
         .map(|i| {
             let nb = directional_neighbours(records, knn, i, k, cos_max);
-            if nb.len() == k { nb[k - 1].1 } else { f32::INFINITY }
+            if nb.len() == k {
+                nb[k - 1].1
+            } else {
+                f32::INFINITY
+            }
         })
         .collect()
 }
@@ -64,9 +79,18 @@ pub fn neighbour_clamp(records: &[IcRecord], knn: &PointSet) -> Vec<f32> {
             let ri = records[i].r_unclamped;
             if !ri.is_finite() {
                 // an infinite radius (no hits at all) is lowered by any finite neighbour: search all
-                return records.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, r)| r.r_unclamped + (r.p() - records[i].p()).length()).fold(ri, f32::min);
+                return records
+                    .iter()
+                    .enumerate()
+                    .filter(|(j, _)| *j != i)
+                    .map(|(_, r)| r.r_unclamped + (r.p() - records[i].p()).length())
+                    .fold(ri, f32::min);
             }
-            knn.within(records[i].p(), ri).into_iter().filter(|&(j, _)| j as usize != i).map(|(j, d)| records[j as usize].r_unclamped + d).fold(ri, f32::min)
+            knn.within(records[i].p(), ri)
+                .into_iter()
+                .filter(|&(j, _)| j as usize != i)
+                .map(|(j, d)| records[j as usize].r_unclamped + d)
+                .fold(ri, f32::min)
         })
         .collect()
 }

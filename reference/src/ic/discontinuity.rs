@@ -55,7 +55,12 @@ impl Default for DiscParams {
 }
 
 /// 2×2 downsample of a per-pixel attribute with validity; returns (value, valid).
-fn down<T: Copy + std::ops::Add<Output = T> + std::ops::Mul<f32, Output = T> + Default>(w: u32, h: u32, v: &[T], ok: &[bool]) -> (u32, u32, Vec<T>, Vec<bool>) {
+fn down<T: Copy + std::ops::Add<Output = T> + std::ops::Mul<f32, Output = T> + Default>(
+    w: u32,
+    h: u32,
+    v: &[T],
+    ok: &[bool],
+) -> (u32, u32, Vec<T>, Vec<bool>) {
     let (w2, h2) = (w.div_ceil(2), h.div_ceil(2));
     let mut out = vec![T::default(); (w2 * h2) as usize];
     let mut okk = vec![false; (w2 * h2) as usize];
@@ -139,7 +144,11 @@ pub fn geometry_pyramid(g: &GBuffer, p: &DiscParams) -> Pyramid {
 /// `ic/discontinuity.wgsl`.)
 #[inline]
 pub fn brightness_weight(s: f32, e_ref: f32, b: f32) -> f32 {
-    if b > 0.0 && e_ref > 0.0 { (s / (2.0 * e_ref)).powf(b) } else { 1.0 }
+    if b > 0.0 && e_ref > 0.0 {
+        (s / (2.0 * e_ref)).powf(b)
+    } else {
+        1.0
+    }
 }
 
 /// Irradiance discontinuity pyramid from a pass's interpolated irradiance: its luminance, the cache-hit mask and
@@ -154,7 +163,11 @@ pub fn irradiance_pyramid(img: &super::IrradianceImage, p: &DiscParams) -> Pyram
     for l in 0..p.levels {
         let mut m = neighbour_max(w, h, &ok, |i, j| {
             let s = val[i] + val[j];
-            if s > 0.0 { p.irr_gain * (val[i] - val[j]).abs() / s * brightness_weight(s, img.e_ref, img.brightness) } else { 0.0 }
+            if s > 0.0 {
+                p.irr_gain * (val[i] - val[j]).abs() / s * brightness_weight(s, img.e_ref, img.brightness)
+            } else {
+                0.0
+            }
         });
         for (d, &ms) in m.data.iter_mut().zip(&miss) {
             *d = (*d + ms).min(1.0);
@@ -203,7 +216,15 @@ mod tests {
         // the paper's: relative (a gain of 1 keeps it under the clamp to 1)
         let p = DiscParams { levels: 1, irr_gain: 1.0, ..Default::default() };
         let map = |e: &[f32], b: f32| {
-            let img = IrradianceImage { width: 2, height: 1, e, covered: &covered, visible: &visible, brightness: b, e_ref: 1.0 };
+            let img = IrradianceImage {
+                width: 2,
+                height: 1,
+                e,
+                covered: &covered,
+                visible: &visible,
+                brightness: b,
+                e_ref: 1.0,
+            };
             irradiance_pyramid(&img, &p).levels[0].data[0]
         };
         assert!((map(&dark, 0.0) - 0.5).abs() < 1e-6 && (map(&bright, 0.0) - 0.5).abs() < 1e-6);
@@ -211,6 +232,10 @@ mod tests {
         assert!((map(&dark, 0.5) - 0.5).abs() < 1e-6);
         assert!(map(&bright, 0.5) > 0.99);
         assert!((map(&[0.125, 0.375], 0.5) - 0.25).abs() < 1e-6, "a quarter as bright: half the weight");
-        assert!((brightness_weight(8.0, 1.0, 0.5) - 2.0).abs() < 1e-6 && brightness_weight(8.0, 0.0, 0.5) == 1.0 && brightness_weight(8.0, 1.0, 0.0) == 1.0);
+        assert!(
+            (brightness_weight(8.0, 1.0, 0.5) - 2.0).abs() < 1e-6
+                && brightness_weight(8.0, 0.0, 0.5) == 1.0
+                && brightness_weight(8.0, 1.0, 0.0) == 1.0
+        );
     }
 }

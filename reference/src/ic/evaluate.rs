@@ -112,7 +112,20 @@ impl Acc {
     }
 
     pub fn new() -> Acc {
-        Acc { s: [DVec3::ZERO; 2], s2: 0.0, n: 0, hmd_n: 0, hmd_inv: 0.0, rot: [DVec3::ZERO; 3], cell_l: vec![DVec3::ZERO; NCELL], cell_n: vec![0; NCELL], cell_d: vec![f32::INFINITY; NCELL], active: true, error: 1.0, reuse: Vec::new() }
+        Acc {
+            s: [DVec3::ZERO; 2],
+            s2: 0.0,
+            n: 0,
+            hmd_n: 0,
+            hmd_inv: 0.0,
+            rot: [DVec3::ZERO; 3],
+            cell_l: vec![DVec3::ZERO; NCELL],
+            cell_n: vec![0; NCELL],
+            cell_d: vec![f32::INFINITY; NCELL],
+            active: true,
+            error: 1.0,
+            reuse: Vec::new(),
+        }
     }
 }
 
@@ -127,7 +140,14 @@ pub enum Content {
 /// Evaluate `records` (global ids `first_id..`) in place: e, samples, error, hmd, r_unclamped, radius
 /// (= r_unclamped clamped to [r_min, r_max]), gradients. `floor`: the build's error floor (`EvalStats::floor` of its
 /// first batch), or None to derive it from this batch's first round.
-pub fn evaluate(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, params: &IcParams, content: Content, floor: Option<f64>) -> EvalStats {
+pub fn evaluate(
+    records: &mut [IcRecord],
+    first_id: u32,
+    ctx: &PtContext,
+    params: &IcParams,
+    content: Content,
+    floor: Option<f64>,
+) -> EvalStats {
     let keep_paths = params.reuse_group > 1;
     let (mut stats, paths, n) = evaluate_rounds(records, first_id, ctx, params, content, floor, keep_paths);
     if keep_paths {
@@ -172,12 +192,27 @@ pub fn reuses(params: &IcParams, err: f64) -> bool {
 
 /// `evaluate` without `ic/reuse`, returning what it would reuse: each record's paths with non-zero radiance (in
 /// ray order) and its ray count (the input of `reuse::reuse`, and of its GPU twin's stage test).
-pub fn evaluate_with_paths(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, params: &IcParams, content: Content, floor: Option<f64>) -> (EvalStats, Vec<Vec<ReuseSample>>, Vec<u32>) {
+pub fn evaluate_with_paths(
+    records: &mut [IcRecord],
+    first_id: u32,
+    ctx: &PtContext,
+    params: &IcParams,
+    content: Content,
+    floor: Option<f64>,
+) -> (EvalStats, Vec<Vec<ReuseSample>>, Vec<u32>) {
     evaluate_rounds(records, first_id, ctx, params, content, floor, true)
 }
 
 #[allow(clippy::type_complexity)]
-fn evaluate_rounds(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, params: &IcParams, content: Content, floor: Option<f64>, keep_paths: bool) -> (EvalStats, Vec<Vec<ReuseSample>>, Vec<u32>) {
+fn evaluate_rounds(
+    records: &mut [IcRecord],
+    first_id: u32,
+    ctx: &PtContext,
+    params: &IcParams,
+    content: Content,
+    floor: Option<f64>,
+    keep_paths: bool,
+) -> (EvalStats, Vec<Vec<ReuseSample>>, Vec<u32>) {
     let mut floor = floor;
     let t0 = Instant::now();
     let mut accs: Vec<Acc> = (0..records.len()).map(|_| Acc::new()).collect();
@@ -186,8 +221,22 @@ fn evaluate_rounds(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, par
     // the last vertex of a hemisphere path is lit by NEE alone where no area light nearby makes that heavy-tailed
     // (Lights::nee_alone_ok): one closest-hit ray fewer per hemisphere ray (the GPU stage passes the same `true`)
     let start = match content {
-        Content::Indirect => PathStart { diffuse_bounces: 1 + params.gather, count_first_emission: false, count_first_environment: params.cache_environment, pixel: None, nee_only_last: true, stratified: true },
-        Content::Total => PathStart { diffuse_bounces: 1, count_first_emission: true, count_first_environment: true, pixel: None, nee_only_last: true, stratified: true },
+        Content::Indirect => PathStart {
+            diffuse_bounces: 1 + params.gather,
+            count_first_emission: false,
+            count_first_environment: params.cache_environment,
+            pixel: None,
+            nee_only_last: true,
+            stratified: true,
+        },
+        Content::Total => PathStart {
+            diffuse_bounces: 1,
+            count_first_emission: true,
+            count_first_environment: true,
+            pixel: None,
+            nee_only_last: true,
+            stratified: true,
+        },
     };
     let seed = stream_seed(params.seed);
     let mut stats = EvalStats { records: records.len(), ..Default::default() };
@@ -199,7 +248,10 @@ fn evaluate_rounds(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, par
     loop {
         let tr = Instant::now();
         let half = round_rays / 2;
-        let sets: [HemisphereSet; 2] = [hammersley_set(half, params.group_rays, seed, 2 * round), hammersley_set(half, params.group_rays, seed, 2 * round + 1)];
+        let sets: [HemisphereSet; 2] = [
+            hammersley_set(half, params.group_rays, seed, 2 * round),
+            hammersley_set(half, params.group_rays, seed, 2 * round + 1),
+        ];
         let active = accs.iter().filter(|a| a.active).count();
         let c: Counters = records
             .par_iter()
@@ -223,7 +275,9 @@ fn evaluate_rounds(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, par
                         let (l, t, first) = ctx.trace_first(ray, rng, &mut c, start);
                         if keep_paths && l.max_element() > 0.0 {
                             a.reuse.push(match first {
-                                Some(FirstHit { p: x, ng, ns, lambertian: true }) if t > eps_d => ReuseSample::Point { x, ng, ns, l },
+                                Some(FirstHit { p: x, ng, ns, lambertian: true }) if t > eps_d => {
+                                    ReuseSample::Point { x, ng, ns, l }
+                                }
                                 None if t == f32::INFINITY => ReuseSample::Sky { dir: ray.dir, l },
                                 _ => ReuseSample::Own { l },
                             });
@@ -267,7 +321,11 @@ fn evaluate_rounds(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, par
             floor = Some(f);
             accs.iter_mut().for_each(|a| a.update_error(params.accuracy, f));
         }
-        stats.rounds.push(RoundStats { rays_per_record: round_rays, active_records: active, seconds: tr.elapsed().as_secs_f64() });
+        stats.rounds.push(RoundStats {
+            rays_per_record: round_rays,
+            active_records: active,
+            seconds: tr.elapsed().as_secs_f64(),
+        });
         ray_base += round_rays;
         if round_rays >= max_round || !accs.iter().any(|a| a.active) {
             break;
@@ -281,7 +339,8 @@ fn evaluate_rounds(records: &mut [IcRecord], first_id: u32, ctx: &PtContext, par
         finish(rec, a, params);
         total_samples += a.n as u64;
     }
-    stats.reuse.mean_rel_error = mean_rel_error(accs.iter().map(|a| (luminance((a.s[0] + a.s[1]).as_vec3()) as f64, a.s2, a.n)));
+    stats.reuse.mean_rel_error =
+        mean_rel_error(accs.iter().map(|a| (luminance((a.s[0] + a.s[1]).as_vec3()) as f64, a.s2, a.n)));
     let paths: Vec<Vec<ReuseSample>> = accs.iter_mut().map(|a| std::mem::take(&mut a.reuse)).collect();
     let n: Vec<u32> = accs.iter().map(|a| a.n).collect();
     stats.rays_hemisphere = total_samples;
@@ -386,6 +445,11 @@ mod tests {
         assert!((mean_rel_error([(4.0, 8.0, 4), (8.0, 16.0, 4)].into_iter()) - 0.25).abs() < 1e-12);
         assert_eq!(mean_rel_error(std::iter::empty()), 0.0);
         let p = IcParams { reuse_group: 16, reuse_min_error: 0.1, ..Default::default() };
-        assert!(reuses(&p, 0.2) && !reuses(&p, 0.09) && reuses(&IcParams { reuse_min_error: 0.0, ..p }, 0.0) && !reuses(&IcParams { reuse_group: 1, ..p }, 0.2));
+        assert!(
+            reuses(&p, 0.2)
+                && !reuses(&p, 0.09)
+                && reuses(&IcParams { reuse_min_error: 0.0, ..p }, 0.0)
+                && !reuses(&IcParams { reuse_group: 1, ..p }, 0.2)
+        );
     }
 }

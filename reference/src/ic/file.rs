@@ -53,7 +53,8 @@ pub fn fingerprint(cache: &IrradianceCache, scene_hash: u64) -> u32 {
 }
 
 pub fn save(path: &Path, cache: &IrradianceCache, scene_hash: u64) -> Result<(), CacheFileError> {
-    write_file_atomic(path, &to_bytes(cache, scene_hash)).map_err(|e| CacheFileError::Io(path.display().to_string(), e.to_string()))
+    write_file_atomic(path, &to_bytes(cache, scene_hash))
+        .map_err(|e| CacheFileError::Io(path.display().to_string(), e.to_string()))
 }
 
 /// A loaded record's memory: the record, its octree entries (a record sits in every node its support overlaps;
@@ -66,14 +67,18 @@ const LOADED_BYTES_PER_RECORD: u64 = std::mem::size_of::<IcRecord>() as u64 + 51
 pub fn check_against_scene(cache: &IrradianceCache, scene_radius: f32) -> Result<(), String> {
     let bound = 16.0 * scene_radius.max(1e-6);
     match cache.records.iter().position(|r| !(r.radius <= bound)) {
-        Some(i) => Err(format!("record {i}'s radius {} is far larger than the scene (radius {scene_radius})", cache.records[i].radius)),
+        Some(i) => Err(format!(
+            "record {i}'s radius {} is far larger than the scene (radius {scene_radius})",
+            cache.records[i].radius
+        )),
         None => Ok(()),
     }
 }
 
 pub fn load(path: &Path, scene_hash: u64) -> Result<IrradianceCache, CacheFileError> {
     let p = path.display().to_string();
-    let b = crate::files::read_regular(path, crate::files::memory_limit()).map_err(|e| CacheFileError::Io(p.clone(), e))?;
+    let b =
+        crate::files::read_regular(path, crate::files::memory_limit()).map_err(|e| CacheFileError::Io(p.clone(), e))?;
     from_bytes(&b, &p, scene_hash)
 }
 
@@ -113,13 +118,21 @@ pub fn from_bytes(b: &[u8], p: &str, scene_hash: u64) -> Result<IrradianceCache,
     let start = 28 + jl;
     let expected = (n as u64).checked_mul(RECORD as u64).and_then(|x| x.checked_add(start as u64));
     if expected != Some(body.len() as u64) {
-        return Err(corrupt(format!("{n} records need {} bytes after the header, the file has {}", n as u64 * RECORD as u64, body.len().saturating_sub(start))));
+        return Err(corrupt(format!(
+            "{n} records need {} bytes after the header, the file has {}",
+            n as u64 * RECORD as u64,
+            body.len().saturating_sub(start)
+        )));
     }
     // the records, their octree and the lookups' working sets, checked against the memory limit before any is built
     let need = n as u64 * LOADED_BYTES_PER_RECORD;
     let limit = crate::files::memory_limit();
     if need > limit {
-        return Err(corrupt(format!("{n} records would need about {} loaded, over the memory limit of {} (--max-memory)", crate::files::human_bytes(need), crate::files::human_bytes(limit))));
+        return Err(corrupt(format!(
+            "{n} records would need about {} loaded, over the memory limit of {} (--max-memory)",
+            crate::files::human_bytes(need),
+            crate::files::human_bytes(limit)
+        )));
     }
     let records: Vec<IcRecord> = body[start..].chunks_exact(RECORD).map(bytemuck::pod_read_unaligned).collect();
     for (i, r) in records.iter().enumerate() {
@@ -149,7 +162,12 @@ fn check_params(q: &IcParams) -> Result<(), String> {
     if !(q.min_weight.is_finite() && q.min_weight >= 0.0) {
         return Err(format!("min_weight {} is not finite and non-negative", q.min_weight));
     }
-    if !(q.accuracy.is_finite() && q.accuracy > 0.0 && q.radius_scale.is_finite() && q.radius_scale > 0.0 && q.clamp_angle_deg.is_finite()) {
+    if !(q.accuracy.is_finite()
+        && q.accuracy > 0.0
+        && q.radius_scale.is_finite()
+        && q.radius_scale > 0.0
+        && q.clamp_angle_deg.is_finite())
+    {
         return Err("accuracy, radius_scale or clamp_angle_deg out of range".into());
     }
     Ok(())
@@ -192,7 +210,10 @@ pub fn check_record(r: &IcRecord, params: &IcParams) -> Result<(), String> {
         let g = glam::Vec3::new(r.grad_t[ch][0], r.grad_t[ch][1], r.grad_t[ch][2]).length();
         let bound = r.e[ch] * 1.001 + 1e-6 * r.e[ch].max(1e-30);
         if g > 0.0 && !(g * r.r_unclamped <= bound) {
-            return Err(format!("translational gradient {g} of channel {ch} exceeds its bound (E {} over radius {})", r.e[ch], r.r_unclamped));
+            return Err(format!(
+                "translational gradient {g} of channel {ch} exceeds its bound (E {} over radius {})",
+                r.e[ch], r.r_unclamped
+            ));
         }
     }
     Ok(())

@@ -39,7 +39,8 @@ pub fn hammersley_set(n: u32, group: u32, seed: u32, set: u32) -> HemisphereSet 
             let u = (i as f32 + xi) / n as f32;
             let v = (i.reverse_bits() ^ scramble) as f32 * (1.0 / 4_294_967_296.0);
             let v = v.min(1.0 - f32::EPSILON / 2.0);
-            let sector = ((u * s_theta as f32) as u32).min(s_theta - 1) * s_phi + ((v * s_phi as f32) as u32).min(s_phi - 1);
+            let sector =
+                ((u * s_theta as f32) as u32).min(s_theta - 1) * s_phi + ((v * s_phi as f32) as u32).min(s_phi - 1);
             (sector, u, v)
         })
         .collect();

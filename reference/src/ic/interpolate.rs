@@ -86,12 +86,24 @@ pub fn interpolate(octree: &Octree, records: &[IcRecord], p: Vec3, n: Vec3, para
 /// gradients (the weights' own derivatives left out, as Křivánek's gradient-based extrapolation does); what
 /// `ic/primary` extrapolates over a pixel's footprint; scaled by `translational_scale` as the lookups' own
 /// extrapolation is. Zero unless `translational_extrapolation`.
-pub fn interpolate_with_gradient(octree: &Octree, records: &[IcRecord], p: Vec3, n: Vec3, params: &IcParams) -> (Lookup, [Vec3; 3]) {
+pub fn interpolate_with_gradient(
+    octree: &Octree,
+    records: &[IcRecord],
+    p: Vec3,
+    n: Vec3,
+    params: &IcParams,
+) -> (Lookup, [Vec3; 3]) {
     interpolate_impl::<true>(octree, records, p, n, params)
 }
 
 #[inline(always)]
-fn interpolate_impl<const GRAD: bool>(octree: &Octree, records: &[IcRecord], p: Vec3, n: Vec3, params: &IcParams) -> (Lookup, [Vec3; 3]) {
+fn interpolate_impl<const GRAD: bool>(
+    octree: &Octree,
+    records: &[IcRecord],
+    p: Vec3,
+    n: Vec3,
+    params: &IcParams,
+) -> (Lookup, [Vec3; 3]) {
     let mut acc = Vec3::ZERO;
     let mut grad = [Vec3::ZERO; 3];
     let mut out = Lookup::default();
@@ -99,7 +111,11 @@ fn interpolate_impl<const GRAD: bool>(octree: &Octree, records: &[IcRecord], p: 
         let w = weight_at(k.pos, k.normal, k.radius, p, n, params.kappa);
         if w > 0.0 {
             let r = &records[k.id as usize];
-            debug_assert!(RefKey::of(r, k.id) == *k, "the octree's key of record {} is stale: rebuild the octree after changing records", k.id);
+            debug_assert!(
+                RefKey::of(r, k.id) == *k,
+                "the octree's key of record {} is stale: rebuild the octree after changing records",
+                k.id
+            );
             acc += extrapolate(r, p, n, params) * w;
             if GRAD && params.extrapolates_translation() {
                 for (g, t) in grad.iter_mut().zip(&r.grad_t) {

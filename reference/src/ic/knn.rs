@@ -20,7 +20,12 @@ impl PointSet {
         if self.points.is_empty() || k == 0 {
             return vec![];
         }
-        let mut v: Vec<(u32, f32)> = self.tree.nearest_n::<SquaredEuclidean>(&p.to_array(), std::num::NonZero::new(k.min(self.points.len())).unwrap()).into_iter().map(|n| (n.item as u32, n.distance.sqrt())).collect();
+        let mut v: Vec<(u32, f32)> = self
+            .tree
+            .nearest_n::<SquaredEuclidean>(&p.to_array(), std::num::NonZero::new(k.min(self.points.len())).unwrap())
+            .into_iter()
+            .map(|n| (n.item as u32, n.distance.sqrt()))
+            .collect();
         v.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
         v
     }
@@ -30,7 +35,12 @@ impl PointSet {
         if self.points.is_empty() {
             return vec![];
         }
-        let mut v: Vec<(u32, f32)> = self.tree.within_unsorted::<SquaredEuclidean>(&p.to_array(), r * r).into_iter().map(|n| (n.item as u32, n.distance.sqrt())).collect();
+        let mut v: Vec<(u32, f32)> = self
+            .tree
+            .within_unsorted::<SquaredEuclidean>(&p.to_array(), r * r)
+            .into_iter()
+            .map(|n| (n.item as u32, n.distance.sqrt()))
+            .collect();
         // the tree's f32 distances may round across the boundary; recheck exactly
         v.retain(|&(i, _)| (self.points[i as usize] - p).length() <= r);
         v.iter_mut().for_each(|x| x.1 = (self.points[x.0 as usize] - p).length());

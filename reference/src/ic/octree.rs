@@ -82,7 +82,12 @@ pub struct WalkStats {
 impl Octree {
     pub fn build(records: &[IcRecord], kappa: f32) -> Octree {
         if records.is_empty() {
-            return Octree { nodes: vec![OctNode { child_base: LEAF, ..Default::default() }], header: OctHeader { size: 1.0, node_count: 1, ..Default::default() }, refs: vec![], keys: vec![] };
+            return Octree {
+                nodes: vec![OctNode { child_base: LEAF, ..Default::default() }],
+                header: OctHeader { size: 1.0, node_count: 1, ..Default::default() },
+                refs: vec![],
+                keys: vec![],
+            };
         }
         let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
         for r in records {
@@ -99,7 +104,8 @@ impl Octree {
         let mut cells: Vec<(u64, u32)> = Vec::with_capacity(records.len() * 2);
         for (i, r) in records.iter().enumerate() {
             let s = r.support(kappa);
-            let level = if s > 0.0 { ((size / (2.0 * s)).log2().floor().max(0.0) as u32).min(MAX_DEPTH) } else { MAX_DEPTH };
+            let level =
+                if s > 0.0 { ((size / (2.0 * s)).log2().floor().max(0.0) as u32).min(MAX_DEPTH) } else { MAX_DEPTH };
             let cell = size / (1u32 << level) as f32;
             let n = (1u32 << level) as i64;
             let a = ((r.p() - s - origin) / cell).floor();
@@ -145,7 +151,9 @@ impl Octree {
             nodes[ni].rec_begin = refs.len() as u32;
             nodes[ni].rec_count = (b - a) as u32;
             refs.extend(cells[a..b].iter().map(|c| c.1));
-            let has_children = l < MAX_DEPTH && (0..8).any(|c| has(cell_key(l + 1, 2 * x + (c & 1), 2 * y + ((c >> 1) & 1), 2 * z + ((c >> 2) & 1))));
+            let has_children = l < MAX_DEPTH
+                && (0..8)
+                    .any(|c| has(cell_key(l + 1, 2 * x + (c & 1), 2 * y + ((c >> 1) & 1), 2 * z + ((c >> 2) & 1))));
             if has_children {
                 let base = nodes.len();
                 nodes[ni].child_base = base as u32;
@@ -158,7 +166,14 @@ impl Octree {
                 }
             }
         }
-        let header = OctHeader { origin: origin.to_array(), size, node_count: nodes.len() as u32, ref_count: refs.len() as u32, depth, _pad: 0 };
+        let header = OctHeader {
+            origin: origin.to_array(),
+            size,
+            node_count: nodes.len() as u32,
+            ref_count: refs.len() as u32,
+            depth,
+            _pad: 0,
+        };
         let keys = refs.iter().map(|&i| RefKey::of(&records[i as usize], i)).collect();
         Octree { header, nodes, refs, keys }
     }

@@ -93,12 +93,25 @@ impl PrimaryIrradiance {
 }
 
 /// The cache at every pixel centre's primary hit (rayon over pixels; one camera ray and one lookup each).
-pub fn primary_irradiance(ctx: &PtContext, cache: &IrradianceCache, cam: &Camera, w: u32, h: u32) -> Vec<PrimaryIrradiance> {
+pub fn primary_irradiance(
+    ctx: &PtContext,
+    cache: &IrradianceCache,
+    cam: &Camera,
+    w: u32,
+    h: u32,
+) -> Vec<PrimaryIrradiance> {
     primary_irradiance_window(ctx, cache, cam, w, h, Window::full(w, h))
 }
 
 /// [`primary_irradiance`] over a window of the frame (window-sized output).
-pub fn primary_irradiance_window(ctx: &PtContext, cache: &IrradianceCache, cam: &Camera, w: u32, h: u32, win: Window) -> Vec<PrimaryIrradiance> {
+pub fn primary_irradiance_window(
+    ctx: &PtContext,
+    cache: &IrradianceCache,
+    cam: &Camera,
+    w: u32,
+    h: u32,
+    win: Window,
+) -> Vec<PrimaryIrradiance> {
     let scene = ctx.scene;
     let ww = win.width();
     let raster = cam.raster(w, h);
@@ -135,19 +148,39 @@ pub fn primary_irradiance_window(ctx: &PtContext, cache: &IrradianceCache, cam: 
 
 /// The IC final render on the CPU (§3.3): `ic/primary` (when `fp.primary`), then the path tracer reading the
 /// cache; the primary stage's time is counted in `stats.seconds_render`.
-pub fn final_render(ctx: &PtContext, cache: &IrradianceCache, fp: FinalParams, view: View, budget: Budget, progress: &dyn Progress) -> RenderOutput {
+pub fn final_render(
+    ctx: &PtContext,
+    cache: &IrradianceCache,
+    fp: FinalParams,
+    view: View,
+    budget: Budget,
+    progress: &dyn Progress,
+) -> RenderOutput {
     final_render_window(ctx, cache, fp, view, Window::full(view.width, view.height), budget, progress)
 }
 
 /// [`final_render`] over a window of the frame: the same pixels, sample for sample (`render --crop`).
-pub fn final_render_window(ctx: &PtContext, cache: &IrradianceCache, fp: FinalParams, view: View, win: Window, budget: Budget, progress: &dyn Progress) -> RenderOutput {
+pub fn final_render_window(
+    ctx: &PtContext,
+    cache: &IrradianceCache,
+    fp: FinalParams,
+    view: View,
+    win: Window,
+    budget: Budget,
+    progress: &dyn Progress,
+) -> RenderOutput {
     let (cam, w, h) = (view.cam, view.width, view.height);
     let t = std::time::Instant::now();
     // (a final gather reads the cache at no primary hit)
     let use_primary = fp.primary && cache.params.gather == 0;
     let primary = if use_primary { primary_irradiance_window(ctx, cache, cam, w, h, win) } else { vec![] };
     let seconds_primary = t.elapsed().as_secs_f64();
-    let fc = FinalCache { cache, primary: use_primary.then_some(&primary[..]), light_samples: ctx.lights.cached_light_samples(fp.light_samples, cache.params.cache_environment), window: (win != Window::full(w, h)).then_some((win, w)) };
+    let fc = FinalCache {
+        cache,
+        primary: use_primary.then_some(&primary[..]),
+        light_samples: ctx.lights.cached_light_samples(fp.light_samples, cache.params.cache_environment),
+        window: (win != Window::full(w, h)).then_some((win, w)),
+    };
     let mut out = crate::pt::render_window(&PtContext { cache: Some(fc), ..*ctx }, cam, w, h, win, budget, progress);
     out.stats.seconds_render += seconds_primary;
     out.stats.seconds_primary = seconds_primary;
@@ -159,7 +192,15 @@ mod tests {
     use super::*;
 
     fn px() -> PrimaryIrradiance {
-        PrimaryIrradiance { pos: [0.0; 3], prim: 7, normal: [0.0, 0.0, 1.0], footprint: 0.01, e: [1.0, 2.0, 3.0], valid: 1, grad: [[10.0, 0.0, 0.0, 0.0], [0.0; 4], [0.0; 4]] }
+        PrimaryIrradiance {
+            pos: [0.0; 3],
+            prim: 7,
+            normal: [0.0, 0.0, 1.0],
+            footprint: 0.01,
+            e: [1.0, 2.0, 3.0],
+            valid: 1,
+            grad: [[10.0, 0.0, 0.0, 0.0], [0.0; 4], [0.0; 4]],
+        }
     }
 
     #[test]

@@ -124,7 +124,12 @@ pub fn order(records: &[IcRecord]) -> Vec<u32> {
 
 /// One generation `g` (≥ 1): every record traces `rays` more hemisphere rays (rounded as `generation_params`
 /// rounds them) on the generation's stream, evaluated by `backend` chunk by chunk and merged.
-pub fn refine_generation(cache: &mut IrradianceCache, backend: &dyn IcBackend, g: u32, rays: u32) -> StageResult<GenerationStats> {
+pub fn refine_generation(
+    cache: &mut IrradianceCache,
+    backend: &dyn IcBackend,
+    g: u32,
+    rays: u32,
+) -> StageResult<GenerationStats> {
     refine_generation_focused(cache, backend, g, rays, 1.0)
 }
 
@@ -132,7 +137,11 @@ pub fn refine_generation(cache: &mut IrradianceCache, backend: &dyn IcBackend, g
 /// its absolute error over its rays (what one more ray removes most of where it is largest).
 pub fn noise_score(r: &IcRecord) -> f64 {
     let a = r.error as f64 * crate::sampling::luminance(r.irradiance()) as f64;
-    if a.is_finite() { a * a / r.samples.max(1) as f64 } else { 0.0 }
+    if a.is_finite() {
+        a * a / r.samples.max(1) as f64
+    } else {
+        0.0
+    }
 }
 
 /// The records a focused generation refines: the share `focus` (at least one) with the largest `noise_score`, ties
@@ -148,7 +157,13 @@ pub fn focus_set(records: &[IcRecord], focus: f32) -> Vec<u32> {
 }
 
 /// `refine_generation` on the `focus_set` of the records only.
-pub fn refine_generation_focused(cache: &mut IrradianceCache, backend: &dyn IcBackend, g: u32, rays: u32, focus: f32) -> StageResult<GenerationStats> {
+pub fn refine_generation_focused(
+    cache: &mut IrradianceCache,
+    backend: &dyn IcBackend,
+    g: u32,
+    rays: u32,
+    focus: f32,
+) -> StageResult<GenerationStats> {
     let t = Instant::now();
     let params = generation_params(&cache.params, g, rays);
     let ids: Vec<u32> = if focus >= 1.0 {
@@ -161,7 +176,12 @@ pub fn refine_generation_focused(cache: &mut IrradianceCache, backend: &dyn IcBa
     let chunk = chunk_records(params.initial_rays);
     // with accuracy 0 no record stops early, so the floor only names the error; a loaded cache has none
     let floor = Some(cache.eval_floor.unwrap_or(0.0));
-    let mut st = GenerationStats { generation: g, rays_per_record: params.initial_rays, records: ids.len(), ..Default::default() };
+    let mut st = GenerationStats {
+        generation: g,
+        rays_per_record: params.initial_rays,
+        records: ids.len(),
+        ..Default::default()
+    };
     for (k, part) in ids.chunks(chunk).enumerate() {
         let mut batch: Vec<IcRecord> = part.iter().map(|&i| cache.records[i as usize]).collect();
         let ev = backend.evaluate(&mut batch, (k * chunk) as u32, &params, floor)?;
@@ -178,7 +198,14 @@ pub fn refine_generation_focused(cache: &mut IrradianceCache, backend: &dyn IcBa
 /// Refine for about `seconds`: generations of doubling rays (each as many as the records hold, at least 64),
 /// each sized so that its cost — predicted from the one before it, or from `seconds_per_ray` (the build's
 /// evaluation rate) before the first — fits in the time left. Stops when not even 64 rays per record fit.
-pub fn refine_for(cache: &mut IrradianceCache, backend: &dyn IcBackend, seconds: f64, seconds_per_ray: Option<f64>, focus: f32, progress: &dyn Progress) -> StageResult<RefineStats> {
+pub fn refine_for(
+    cache: &mut IrradianceCache,
+    backend: &dyn IcBackend,
+    seconds: f64,
+    seconds_per_ray: Option<f64>,
+    focus: f32,
+    progress: &dyn Progress,
+) -> StageResult<RefineStats> {
     let t0 = Instant::now();
     let n = focus_set_len(cache.records.len(), focus) as f64;
     let mut per_ray = seconds_per_ray.filter(|s| *s > 0.0 && s.is_finite());
@@ -199,7 +226,13 @@ pub fn refine_for(cache: &mut IrradianceCache, backend: &dyn IcBackend, seconds:
 
 /// Refine by `rays` more hemisphere rays per record (deterministic: an spp budget's refinement): generations of
 /// doubling rays, the last one the largest power of two that is left, down to 64.
-pub fn refine_rays(cache: &mut IrradianceCache, backend: &dyn IcBackend, rays: u64, focus: f32, progress: &dyn Progress) -> StageResult<RefineStats> {
+pub fn refine_rays(
+    cache: &mut IrradianceCache,
+    backend: &dyn IcBackend,
+    rays: u64,
+    focus: f32,
+    progress: &dyn Progress,
+) -> StageResult<RefineStats> {
     // the budget is per record of the whole cache: a focused generation spends its rays × its share
     let share = focus_set_len(cache.records.len(), focus) as f64 / cache.records.len().max(1) as f64;
     let mut left = rays as f64;
@@ -217,7 +250,13 @@ pub fn refine_rays(cache: &mut IrradianceCache, backend: &dyn IcBackend, rays: u
 /// Generations while `next(doubling, min, last generation)` gives the rays of the next one (powers of two):
 /// `doubling` is as many rays as the records hold on average (a power of two, at least `min`, 64 or two sector
 /// groups).
-fn refine_while(cache: &mut IrradianceCache, backend: &dyn IcBackend, focus: f32, progress: &dyn Progress, mut next: impl FnMut(u32, u32, Option<&GenerationStats>) -> Option<u32>) -> StageResult<RefineStats> {
+fn refine_while(
+    cache: &mut IrradianceCache,
+    backend: &dyn IcBackend,
+    focus: f32,
+    progress: &dyn Progress,
+    mut next: impl FnMut(u32, u32, Option<&GenerationStats>) -> Option<u32>,
+) -> StageResult<RefineStats> {
     let t0 = Instant::now();
     let mut st = RefineStats::default();
     let n = cache.records.len();
@@ -258,7 +297,11 @@ pub fn rays_to_hold_noise(n0: f64, kappa0: f32, kappa: f32) -> f64 {
 
 fn focus_set_len(n: usize, focus: f32) -> usize {
     // (less a hair: 0.4 as an f32 times 5 is 2.00000003, whose ceiling would be 3)
-    if focus >= 1.0 { n } else { ((n as f64 * focus.max(0.0) as f64 - 1e-6).ceil() as usize).clamp(1.min(n), n) }
+    if focus >= 1.0 {
+        n
+    } else {
+        ((n as f64 * focus.max(0.0) as f64 - 1e-6).ceil() as usize).clamp(1.min(n), n)
+    }
 }
 
 /// The records' mean hemisphere rays.
@@ -316,7 +359,12 @@ mod tests {
 
     #[test]
     fn a_focused_generation_takes_the_noisiest_records() {
-        let rec = |e: f32, err: f32, n: u32| IcRecord { e: [e; 3], error: err, samples: n, ..IcRecord::new(Vec3::ZERO, Vec3::Z, 0.01, 1.0) };
+        let rec = |e: f32, err: f32, n: u32| IcRecord {
+            e: [e; 3],
+            error: err,
+            samples: n,
+            ..IcRecord::new(Vec3::ZERO, Vec3::Z, 0.01, 1.0)
+        };
         // scores: (err·E)²/n = 0.01, 1.0, 0.25, 0.25 (ties by index), 0
         let r = vec![rec(1.0, 0.1, 1), rec(10.0, 0.1, 1), rec(10.0, 0.1, 4), rec(5.0, 0.1, 1), rec(0.0, 0.5, 1)];
         assert!((noise_score(&r[1]) - 1.0).abs() < 1e-6 && (noise_score(&r[2]) - 0.25).abs() < 1e-6);

@@ -65,11 +65,19 @@ pub fn groups(records: &[IcRecord], g: usize) -> Vec<Vec<usize>> {
 /// Replace each record's irradiance by its group's estimate. `samples[i]` are record i's paths with non-zero
 /// radiance and `n[i]` the number of paths it traced (zero-radiance paths add nothing to any record). `tmin`: the
 /// shadow rays' start, as the hemisphere rays'. Deterministic: groups are independent and summed in sample order.
-pub fn reuse(records: &mut [IcRecord], samples: &[Vec<ReuseSample>], n: &[u32], caster: &dyn RayCaster, g: usize, tmin: f32) -> ReuseStats {
+pub fn reuse(
+    records: &mut [IcRecord],
+    samples: &[Vec<ReuseSample>],
+    n: &[u32],
+    caster: &dyn RayCaster,
+    g: usize,
+    tmin: f32,
+) -> ReuseStats {
     let t0 = std::time::Instant::now();
     let groups = groups(records, g);
     let recs: &[IcRecord] = records;
-    let out: Vec<(Vec<Vec3>, u64, u64)> = groups.par_iter().map(|grp| reuse_group(recs, grp, samples, n, caster, tmin)).collect();
+    let out: Vec<(Vec<Vec3>, u64, u64)> =
+        groups.par_iter().map(|grp| reuse_group(recs, grp, samples, n, caster, tmin)).collect();
     let (mut rays, mut counted) = (0u64, 0u64);
     for (grp, (e, r, c)) in groups.iter().zip(out) {
         rays += r;
@@ -78,7 +86,13 @@ pub fn reuse(records: &mut [IcRecord], samples: &[Vec<ReuseSample>], n: &[u32], 
             set_irradiance(&mut records[i], e);
         }
     }
-    ReuseStats { groups: groups.len(), rays, mean_samples_per_record: counted as f64 / records.len().max(1) as f64, seconds: t0.elapsed().as_secs_f64(), ..Default::default() }
+    ReuseStats {
+        groups: groups.len(),
+        rays,
+        mean_samples_per_record: counted as f64 / records.len().max(1) as f64,
+        seconds: t0.elapsed().as_secs_f64(),
+        ..Default::default()
+    }
 }
 
 /// A record's E from its group. Its gradients stay its own, except that the translational one is shortened where
@@ -97,7 +111,14 @@ pub fn set_irradiance(r: &mut IcRecord, e: Vec3) {
     }
 }
 
-fn reuse_group(recs: &[IcRecord], grp: &[usize], samples: &[Vec<ReuseSample>], n: &[u32], caster: &dyn RayCaster, tmin: f32) -> (Vec<Vec3>, u64, u64) {
+fn reuse_group(
+    recs: &[IcRecord],
+    grp: &[usize],
+    samples: &[Vec<ReuseSample>],
+    n: &[u32],
+    caster: &dyn RayCaster,
+    tmin: f32,
+) -> (Vec<Vec3>, u64, u64) {
     let p: Vec<Vec3> = grp.iter().map(|&i| recs[i].p()).collect();
     let nrm: Vec<Vec3> = grp.iter().map(|&i| recs[i].n()).collect();
     let origin: Vec<Vec3> = grp.iter().map(|&i| offset_ray_origin(recs[i].p(), recs[i].n())).collect();
@@ -188,7 +209,11 @@ mod tests {
         set_irradiance(&mut r, Vec3::new(1.0, 3.0, 0.5));
         assert_eq!(r.e, [1.0, 3.0, 0.5]);
         // channel 0: |g| R = 2 > 1, shortened to |g| = 0.5 in the same direction; channel 1: 2 ≤ 3, kept; 2: zero
-        assert!((Vec3::new(r.grad_t[0][0], r.grad_t[0][1], r.grad_t[0][2]) - Vec3::new(0.3, 0.0, 0.4)).length() < 1e-6, "{:?}", r.grad_t[0]);
+        assert!(
+            (Vec3::new(r.grad_t[0][0], r.grad_t[0][1], r.grad_t[0][2]) - Vec3::new(0.3, 0.0, 0.4)).length() < 1e-6,
+            "{:?}",
+            r.grad_t[0]
+        );
         assert_eq!(r.grad_t[1], [1.0, 0.0, 0.0, 0.0]);
         assert_eq!(r.grad_t[2], [0.0; 4]);
         assert_eq!(r.grad_r, [[5.0, 5.0, 5.0, 0.0]; 3], "the rotational gradient is the record's own");

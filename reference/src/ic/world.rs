@@ -66,12 +66,24 @@ fn default_max_cluster() -> u32 {
 
 impl Default for WorldParams {
     fn default() -> Self {
-        WorldParams { paths_per_pixel: 0.25, cluster_px: 8.0, normal_angle_deg: 30.0, per_cluster: 3, max_cluster: default_max_cluster() }
+        WorldParams {
+            paths_per_pixel: 0.25,
+            cluster_px: 8.0,
+            normal_angle_deg: 30.0,
+            per_cluster: 3,
+            max_cluster: default_max_cluster(),
+        }
     }
 }
 
 /// Trace the eye paths of one pass; return the candidates in key order.
-pub fn candidates(ctx: &PtContext, cache: &IrradianceCache, view: super::View, wp: &WorldParams, key: super::PassKey) -> Vec<Candidate> {
+pub fn candidates(
+    ctx: &PtContext,
+    cache: &IrradianceCache,
+    view: super::View,
+    wp: &WorldParams,
+    key: super::PassKey,
+) -> Vec<Candidate> {
     let (cam, w, h, seed, pass) = (view.cam, view.width, view.height, key.seed, key.pass);
     let n = paths(w, h, wp);
     let scene = ctx.scene;
@@ -102,7 +114,12 @@ pub fn candidates(ctx: &PtContext, cache: &IrradianceCache, view: super::View, w
                     if l.hit(&cache.params) {
                         return None;
                     }
-                    return Some(Candidate { pos: sh.p.to_array(), normal: ng.to_array(), footprint: footprint(cam, h, dist, ng.dot(ray.dir)), key: k });
+                    return Some(Candidate {
+                        pos: sh.p.to_array(),
+                        normal: ng.to_array(),
+                        footprint: footprint(cam, h, dist, ng.dot(ray.dir)),
+                        key: k,
+                    });
                 }
                 let frame = Frame::new(ns);
                 let bsdf = Bsdf::new(scene.albedo(mat, sh.uv), mat.metallic, mat.roughness, mat.ior);
@@ -246,7 +263,13 @@ pub struct WorldOutput {
 }
 
 /// The whole stage on the CPU: candidates, Z-curve clusters, distinct normals.
-pub fn world_stage(ctx: &PtContext, cache: &IrradianceCache, view: super::View, wp: &WorldParams, key: super::PassKey) -> WorldOutput {
+pub fn world_stage(
+    ctx: &PtContext,
+    cache: &IrradianceCache,
+    view: super::View,
+    wp: &WorldParams,
+    key: super::PassKey,
+) -> WorldOutput {
     let c = candidates(ctx, cache, view, wp, key);
     let cl = cluster(&c, wp);
     let chosen = select_indices(&c, &cl, wp).into_iter().map(|i| c[i as usize]).collect();
