@@ -13,7 +13,7 @@ fn every_entry_point_validates() {
 #[test]
 fn pod_twins_match_the_wgsl_layout() {
     let modules: Vec<naga::Module> = shaders::ENTRIES.iter().map(|e| shaders::validate(e).unwrap()).collect();
-    let mut checked = 0;
+    let mut checked = Vec::new();
     for (name, size, fields) in types::fields() {
         let (_, ty) = modules
             .iter()
@@ -21,9 +21,35 @@ fn pod_twins_match_the_wgsl_layout() {
             .find(|(_, t)| t.name.as_deref() == Some(name))
             .unwrap_or_else(|| panic!("WGSL struct {name} not found"));
         check(name, size, &fields, &ty.inner);
-        checked += 1;
+        checked.push(name);
     }
-    assert_eq!(checked, types::fields().len());
+    // every WGSL struct that names a Rust twin in its comment (`struct X {  // gpu::types::GpuX`, `// reference::…`,
+    // `// obvhs::…`) is one of those checked: a new shared struct cannot skip the check
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
+    let mut twins = Vec::new();
+    let mut stack = vec![dir];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.extension().is_some_and(|x| x == "wgsl") {
+                for line in std::fs::read_to_string(&p).unwrap().lines() {
+                    let Some(rest) = line.strip_prefix("struct ") else { continue };
+                    let name = rest.split([' ', '{']).next().unwrap().to_string();
+                    if rest.split("//").nth(1).is_some_and(|c| c.contains("::")) {
+                        twins.push(name);
+                    }
+                }
+            }
+        }
+    }
+    assert!(twins.len() >= 20, "the scan found the shared structs ({} of them)", twins.len());
+    let missed: Vec<&String> = twins.iter().filter(|t| !checked.contains(&t.as_str())).collect();
+    assert!(
+        missed.is_empty(),
+        "WGSL structs with a Rust twin whose layout no test checks (add them to gpu::types::fields): {missed:?}"
+    );
 }
 
 fn check(name: &str, size: usize, fields: &[(&str, usize)], inner: &naga::TypeInner) {
