@@ -31,10 +31,10 @@ if ! command -v cargo >/dev/null 2>&1; then
   # shellcheck disable=SC1091
   . "$HOME/.cargo/env"
 fi
-# rustfmt: the test script checks the house format (the minimal profile leaves it out)
-if ! cargo fmt --version >/dev/null 2>&1; then
-  echo "setup: adding rustfmt"
-  PATH="$HOME/.cargo/bin:$PATH" rustup component add rustfmt
+# rustfmt and clippy: the test script checks the house format and lints (the minimal profile leaves them out)
+if ! cargo fmt --version >/dev/null 2>&1 || ! cargo clippy --version >/dev/null 2>&1; then
+  echo "setup: adding rustfmt and clippy"
+  PATH="$HOME/.cargo/bin:$PATH" rustup component add rustfmt clippy
 fi
 
 # Embree 4

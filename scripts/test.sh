@@ -8,8 +8,10 @@ export CARGO_TERM_COLOR=never
 # GPU tests fail (not skip) without an adapter: setup.sh installed Mesa's lavapipe, so there must be one
 export CI="${CI:-true}"
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
-# the house format first (rustfmt.toml): a diff here fails in seconds, before any build
+# the house format first (rustfmt.toml): a diff here fails in seconds, before any build; then clippy, warnings as
+# errors (an allowance says why, beside the item it allows)
 cargo fmt --all --check
+cargo clippy --workspace --all-targets -- -D warnings
 # unit + integration tests of every crate, and the criterion benches once each in test mode (no timing)
 cargo test --workspace --no-fail-fast --all-targets
 # the obvhs-only build (no Embree) must keep working: it is the fallback where Embree 4 is unavailable

@@ -1,5 +1,7 @@
 //! irrcache: the command line's library front — backend selection, render/compare/bench drivers, reports.
 //! The renderers themselves live in `irrcache-reference` (CPU) and `irrcache-gpu` (wgpu).
+// `!(x > 0.0)` is how this code says "not a positive number, NaN included": deliberate, not a slip
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 pub mod audit;
 pub mod backend;
 pub mod bench;

@@ -373,8 +373,8 @@ fn load_with_uri(dir: &std::path::Path, uri: &str) -> Result<Scene, String> {
     let p = dir.join("scene.gltf");
     std::fs::write(&p, d.to_string()).unwrap();
     let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || tx.send(Scene::load(&p).map_err(|e| e.to_string())));
-    rx.recv_timeout(std::time::Duration::from_secs(20)).expect("the load hung")
+    std::thread::spawn(move || tx.send(Scene::load(&p).map(Box::new).map_err(|e| e.to_string())));
+    rx.recv_timeout(std::time::Duration::from_secs(20)).expect("the load hung").map(|s| *s)
 }
 
 #[test]
@@ -413,7 +413,7 @@ fn uris_stay_inside_the_scene_folder() {
         // and so is a FIFO or a device named as the scene itself
         let (tx, rx) = std::sync::mpsc::channel();
         let fifo = dir.join("fifo.bin");
-        std::thread::spawn(move || tx.send(Scene::load(&fifo).map_err(|e| e.to_string())));
+        std::thread::spawn(move || tx.send(Scene::load(&fifo).map(Box::new).map_err(|e| e.to_string())));
         let e = rx.recv_timeout(std::time::Duration::from_secs(20)).expect("the load hung").unwrap_err();
         assert!(e.contains("FIFO"), "{e}");
         let e = Scene::load(std::path::Path::new("/dev/zero")).unwrap_err().to_string();

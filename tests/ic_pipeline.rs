@@ -317,7 +317,7 @@ fn a_failing_backend_stage_ends_the_build_with_its_error() {
     let bp = BuildParams { min_candidates: 0, ..Default::default() };
     let b = FailsAtPass2(CpuBackend(&ctx), Default::default());
     let r = irrcache::reference::ic::build::create_ic_with(&ctx, View::new(&cam, 32, 32), &bp, None, &(), &b);
-    let e = r.err().expect("the build must fail");
+    let e = r.expect_err("the build must fail");
     assert_eq!((e.stage.id(), e.msg.as_str()), ("ic/world", "device lost"));
     assert_eq!(b.1.load(std::sync::atomic::Ordering::Relaxed), 2, "no pass ran after the failure");
     assert!(e.to_string().contains("ic/world"), "{e}");

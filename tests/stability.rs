@@ -372,21 +372,18 @@ fn a_failing_case_leaves_its_images() {
     }
 }
 
+/// Per seed: (PSNR, worst window) of the built cache, then of the improved one.
+type Anytime = ((f64, f64), (f64, f64));
+
 /// The anytime cache on a case (`ic/refine` and densification, `build::densify_with`): the same build, then κ 2
 /// with the passes again and the records refined to 4× the build's mean rays, rendered with the same spp. Per seed: (PSNR, worst
 /// window) of the plain cache and of the improved one.
-fn run_anytime(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams) -> Vec<((f64, f64), (f64, f64))> {
+fn run_anytime(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams) -> Vec<Anytime> {
     run_anytime_with(file, ref_spp, ic_spp, bp.clone(), bp)
 }
 
 /// `run_anytime` with the densification's passes under `dense` (the build's under `bp`).
-fn run_anytime_with(
-    file: &str,
-    ref_spp: u32,
-    ic_spp: u32,
-    bp: BuildParams,
-    dense: BuildParams,
-) -> Vec<((f64, f64), (f64, f64))> {
+fn run_anytime_with(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams, dense: BuildParams) -> Vec<Anytime> {
     use irrcache::reference::ic::{
         backend::CpuBackend,
         build::densify_with,
@@ -439,7 +436,7 @@ fn run_anytime_with(
         .collect()
 }
 
-fn anytime_holds(name: &str, r: &[((f64, f64), (f64, f64))]) {
+fn anytime_holds(name: &str, r: &[Anytime]) {
     for (seed, ((p0, w0), (p1, w1))) in r.iter().enumerate() {
         eprintln!("{name} (anytime), seed {seed}: PSNR {p0:.2} → {p1:.2} dB, worst window {w0:.3} → {w1:.3}");
         assert!(*p1 >= p0 - 0.5, "{name}, seed {seed}: the improved cache lost {:.2} dB ({p0:.2} → {p1:.2})", p0 - p1);

@@ -194,7 +194,7 @@ impl GpuContext {
 
     /// Fail with a named error if a buffer of `size` bytes for `what` exceeds the device's limits.
     pub fn check_size(&self, what: &str, size: u64) -> Result<(), GpuError> {
-        let limit = (self.limits.max_storage_buffer_binding_size as u64).min(self.limits.max_buffer_size);
+        let limit = self.limits.max_storage_buffer_binding_size.min(self.limits.max_buffer_size);
         if size > limit {
             return Err(GpuError::TooLarge { what: what.to_string(), size, limit, device: self.info.name.clone() });
         }

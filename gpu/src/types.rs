@@ -265,8 +265,11 @@ pub struct GpuDiscParams {
     pub _pad2: u32,
 }
 
-/// (WGSL struct name, size, [(member, offset)]) for every twin.
-pub fn fields() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
+/// One twin's layout: (WGSL struct name, size, [(member, offset)]).
+pub type Layout = (&'static str, usize, Vec<(&'static str, usize)>);
+
+/// The layout of every twin.
+pub fn fields() -> Vec<Layout> {
     use irrcache_reference::gbuffer::GPixel;
     use irrcache_reference::ic::{octree::OctNode, primary::PrimaryIrradiance, world::Candidate, IcRecord};
     use irrcache_reference::surface::TriShading;

@@ -3,6 +3,7 @@
 //! - otherwise glTF's `mix(fresnel_mix(ior, diffuse, ggx), conductor_fresnel(base, ggx), metallic)` with a
 //!   GGX lobe (height-correlated Smith G, VNDF sampling — Heitz 2018);
 //! - roughness 0: the GGX lobe becomes a perfect mirror (a delta lobe; never evaluated, only sampled).
+//!
 //! All directions are in the local shading frame (+Z = shading normal, on the side of the outgoing ray).
 use crate::sampling::{cosine_hemisphere, luminance};
 use glam::Vec3;

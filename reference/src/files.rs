@@ -438,7 +438,7 @@ mod tests {
     fn a_prefix_read_takes_only_the_declared_bytes() {
         let d = tempfile::tempdir().unwrap();
         let f = d.path().join("big.bin");
-        std::fs::OpenOptions::new().create(true).write(true).open(&f).unwrap().set_len(1 << 20).unwrap();
+        std::fs::OpenOptions::new().create(true).truncate(true).write(true).open(&f).unwrap().set_len(1 << 20).unwrap();
         assert_eq!(read_regular_prefix(&f, 160).unwrap().len(), 160);
         assert_eq!(read_regular_prefix(&f, 1 << 21).unwrap().len(), 1 << 20, "a shorter file is read whole");
     }

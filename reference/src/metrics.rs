@@ -1,6 +1,7 @@
 //! Image error metrics. Two PSNR definitions, both stated because papers mix them:
 //! - `psnr_linear`: on linear HDR values clamped to [0, 1], peak 1: 10·log10(1 / MSE);
 //! - `psnr_srgb8`: on 8-bit sRGB (the PNG a viewer sees, exposure 0), peak 255 — what the paper's PSNR (png) is.
+//!
 //! RMSE is on unclamped linear values; relative MSE is mean((a−b)² / (b² + 0.01)) with b the reference (pbrt-v4's
 //! imgtool definition); mean FLIP (LDR ꟻLIP, Andersson et al. 2020) through nv-flip on the sRGB images.
 use crate::image::{Image, ImageError};

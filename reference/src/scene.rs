@@ -7,6 +7,7 @@
 //! - KHR_lights_punctual `directional`: intensity × color = irradiance [W/m²] on a surface facing it, travelling
 //!   along the node's −Z; `point`: intensity [cd] read as W/sr;
 //! - `scenes[0].extras.environment.radiance` = [r,g,b] constant radiance of every escaping ray.
+//!
 //! Bad input never panics: a missing file, a broken glTF, an undecodable texture is a [`SceneError`] naming it;
 //! non-finite or degenerate triangles are dropped and counted in [`LoadStats`]. Hostile input is refused before
 //! it costs memory or time ([`LoadLimits`]): the node graph is walked with an on-stack set and a depth limit (a
@@ -1164,7 +1165,7 @@ fn read_accessor<T: Clone>(
 /// A perspective camera at `world`, its values range-checked (the caller names the node).
 fn perspective_camera(name: String, p: &gltf::camera::Perspective, world: Mat4) -> Result<Camera, String> {
     let yfov = p.yfov();
-    if !(yfov.is_finite() && yfov >= 1e-6 && yfov < std::f32::consts::PI) {
+    if !(yfov.is_finite() && (1e-6..std::f32::consts::PI).contains(&yfov)) {
         return Err(format!("camera yfov {yfov} is not an angle in (0, π) radians"));
     }
     let aspect = p.aspect_ratio();

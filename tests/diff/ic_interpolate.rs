@@ -28,7 +28,7 @@ fn the_resident_cache_takes_insertion_deltas_and_equals_a_fresh_upload() {
     let all = built.records.clone();
     assert!(all.len() >= 40, "{} records", all.len());
     let (k1, k2) = (all.len() / 3, 2 * all.len() / 3);
-    let mut cache = IrradianceCache::new(built.params.clone());
+    let mut cache = IrradianceCache::new(built.params);
     cache.insert_evaluated(all[..k1].to_vec());
     let mut gc = stages::GpuCache::upload(&ctx, Some(&cache)).unwrap();
     let size = std::mem::size_of::<IcRecord>() as u64;

@@ -21,7 +21,7 @@ fn same<T: bytemuck::Pod>(a: &T, b: &T) -> bool {
 impl<T: bytemuck::Pod> Resident<T> {
     /// Room for the data and as much again (a build's cache grows pass by pass), within the device's limit.
     fn new(ctx: &GpuContext, label: &str, data: &[T], stats: &mut SyncStats) -> Result<Resident<T>, GpuError> {
-        let limit = ((ctx.limits.max_storage_buffer_binding_size as u64).min(ctx.limits.max_buffer_size)
+        let limit = (ctx.limits.max_storage_buffer_binding_size.min(ctx.limits.max_buffer_size)
             / std::mem::size_of::<T>().max(1) as u64) as usize;
         let capacity = (2 * data.len() + 64).min(limit).max(data.len()).max(1);
         let buffer = alloc::<T>(ctx, label, capacity)?;
@@ -42,7 +42,7 @@ impl<T: bytemuck::Pod> Resident<T> {
     /// Bring the buffer to `data`; true if it was reallocated (its bind group must be rebuilt).
     fn sync(&mut self, ctx: &GpuContext, label: &str, data: &[T], stats: &mut SyncStats) -> Result<bool, GpuError> {
         if data.len() > self.capacity {
-            let limit = ((ctx.limits.max_storage_buffer_binding_size as u64).min(ctx.limits.max_buffer_size)
+            let limit = (ctx.limits.max_storage_buffer_binding_size.min(ctx.limits.max_buffer_size)
                 / std::mem::size_of::<T>().max(1) as u64) as usize;
             self.capacity = (2 * self.capacity).min(limit).max(data.len());
             self.buffer = alloc::<T>(ctx, label, self.capacity)?;

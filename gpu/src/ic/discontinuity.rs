@@ -135,10 +135,8 @@ fn pyramid_dither(
     for l in 0..levels {
         let [_, w, h, _] = info[l as usize];
         let pb_ = storage(ctx, "disc params", &[params(w, h, 0, 0, l)], rw())?;
-        let (np, nn) = (
-            storage(ctx, "positions", &vec![[0f32; 4]; 1], rw())?,
-            storage(ctx, "normals", &vec![[0f32; 4]; 1], rw())?,
-        );
+        let (np, nn) =
+            (storage(ctx, "positions", &[[0f32; 4]; 1], rw())?, storage(ctx, "normals", &[[0f32; 4]; 1], rw())?);
         let bg = ctx.bind(&pg, STAGE, &[&pb_, &cur_p, &cur_n, &np, &nn, &maps, &info_b, &out_u, &out_f])?;
         ctx.dispatch(&pg, &[&ctx.empty_group, &bg], (w.div_ceil(8), h.div_ceil(8), 1), Stage::Discontinuity.id())?;
         if l + 1 < levels {

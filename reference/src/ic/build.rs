@@ -5,6 +5,7 @@
 //!    discontinuity from the cache's own interpolation at every pixel, pyramid, dithering, insertion of the
 //!    selected pixels that have no record yet), then the world-space stage (eye paths, misses, Z-curve clusters,
 //!    distinct normals, insertion).
+//!
 //! Every batch is evaluated and inserted at once (`IrradianceCache::insert`). With `dump`, each stage's images are
 //! written for inspection (the paper's Fig. 5 as `records_pass*.png`).
 use super::backend::{CpuBackend, IcBackend, StageError};
@@ -608,7 +609,7 @@ fn run_passes(
             height: h,
             e: &e,
             covered: &covered,
-            visible: &visible,
+            visible,
             brightness: cache.params.brightness,
             e_ref: cache.brightness_ref.unwrap_or(0.0) as f32,
         };

@@ -98,6 +98,12 @@ pub fn error_floor(fraction: f32, sums: impl Iterator<Item = (Vec3, u32)>) -> f6
     }
 }
 
+impl Default for Acc {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 impl Acc {
     /// The odd/even error estimate (luminance), relative to max(S_A + S_B, floor · n), and the convergence decision.
     pub fn update_error(&mut self, accuracy: f32, floor: f64) {
@@ -363,9 +369,9 @@ pub fn finish(rec: &mut IcRecord, a: &Acc, params: &IcParams) {
     let frame = Frame::new(rec.n());
     // rotational gradient (world)
     let mut grad_r = [[0.0f32; 4]; 3];
-    for ch in 0..3 {
-        let g = frame.to_world((a.rot[ch] * (PI / n)).as_vec3());
-        grad_r[ch] = [g.x, g.y, g.z, 0.0];
+    for (g_out, rot) in grad_r.iter_mut().zip(&a.rot) {
+        let g = frame.to_world((*rot * (PI / n)).as_vec3());
+        *g_out = [g.x, g.y, g.z, 0.0];
     }
     // translational gradient on the cells (Křivánek et al. 2005 / Mitsuba 0.6 HemisphereSampler)
     let (m, nn) = (GRAD_M, GRAD_N);

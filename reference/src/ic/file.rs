@@ -281,7 +281,8 @@ mod tests {
     /// A file with a valid checksum but invalid records (written by hand, or by another program) is refused too.
     #[test]
     fn invalid_records_are_refused_even_with_a_valid_checksum() {
-        let bad: [(&str, fn(&mut IcRecord)); 8] = [
+        type Damage = (&'static str, fn(&mut IcRecord));
+        let bad: [Damage; 8] = [
             ("position", |r| r.pos[1] = f32::NAN),
             ("normal", |r| r.normal = [0.0; 3]),
             ("normal", |r| r.normal = [0.0, 2.0, 0.0]),

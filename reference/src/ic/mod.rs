@@ -10,6 +10,7 @@
 //! - [`cache`]: the paper's `Insert` procedure tying them together on a whole batch;
 //! - [`discontinuity`], [`dither`], [`world`], [`build`]: the multipass construction (`Create_IC`, §3.1–3.2);
 //! - [`file`]: the versioned cache file.
+//!
 //! The final render (§3.3) is the path tracer with a cache (`pt::PtContext::cache`).
 //! Data are flat arrays of `#[repr(C)]` Pod structs with u32 indices and f32 values, reduced in a fixed order,
 //! so the GPU stages can mirror them line by line.
