@@ -488,7 +488,6 @@ fn slug(s: &str) -> String {
     crate::report::scene_slug(s)
 }
 
-#[allow(clippy::too_many_arguments)]
 /// The audit's overall progress: one step per reference half, PT run, IC run and lookup table.
 struct Steps<'a> {
     progress: &'a dyn Progress,
@@ -506,7 +505,7 @@ impl Steps<'_> {
     }
 }
 
-#[allow(clippy::too_many_arguments)]
+#[expect(clippy::too_many_arguments)]
 fn audit_scene(
     scene: &Scene,
     path: Option<&Path>,

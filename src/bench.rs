@@ -335,7 +335,7 @@ fn visible_points(
 
 /// Records at every `stride`-th pixel (a dense batch, inserted at once), lookups at `lookups` jittered visible
 /// points, both caches built from the same evaluated records.
-#[allow(clippy::too_many_arguments)] // the bench's own knobs, each a CLI flag
+#[expect(clippy::too_many_arguments)] // the bench's own knobs, each a CLI flag
 pub fn lookups(
     scene: &Scene,
     cam: &Camera,
@@ -350,7 +350,7 @@ pub fn lookups(
 }
 
 /// The same, with the lookups also run on a GPU.
-#[allow(clippy::too_many_arguments)]
+#[expect(clippy::too_many_arguments)]
 pub fn lookups_on(
     scene: &Scene,
     cam: &Camera,

@@ -25,7 +25,7 @@ pub struct Cli {
 }
 
 #[derive(Subcommand)]
-#[allow(clippy::large_enum_variant)] // parsed once per process: the size does not matter
+#[expect(clippy::large_enum_variant)] // parsed once per process: the size does not matter
 pub enum Cmd {
     /// Render a glTF 2.0 scene (no SCENE: the built-in Cornell box)
     Render(RenderArgs),

@@ -104,7 +104,7 @@ pub const MAX_KAPPA: f32 = 2.0 * std::f32::consts::SQRT_2;
 /// `densify_share` of the time left (the first as long as the build, each later one twice the one before) and the
 /// refinement it calls for (`refine::rays_to_hold_noise`) fits in the rest, then refine the records with what is left
 /// (`refine::refine_for`).
-#[allow(clippy::too_many_arguments)]
+#[expect(clippy::too_many_arguments)]
 pub fn improve_cache(
     dev: Device,
     ctx: &PtContext,
@@ -173,7 +173,7 @@ pub fn improve_cache(
 /// `Budget::Spp` refinement alone by `refine::rays_for_spp` rays per record (deterministic); nothing under
 /// `Budget::Accuracy`, at share 0, without records, or once the time is spent. `build_seconds` and
 /// `seconds_per_ray` (the build's, where there was one) size the first densification and refinement.
-#[allow(clippy::too_many_arguments)]
+#[expect(clippy::too_many_arguments)]
 pub fn improve_for_budget(
     dev: Device,
     ctx: &PtContext,

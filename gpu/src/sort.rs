@@ -48,7 +48,7 @@ impl Sorter {
 
     /// Sort `n` pairs (keys < 2^bits) held in `keys`/`vals`, using `keys2`/`vals2` (n each) and `hist`
     /// (16 · ⌈n / SORT_BLOCK⌉ + 1) as scratch. Stable: equal keys keep their order.
-    #[allow(clippy::too_many_arguments)]
+    #[expect(clippy::too_many_arguments)]
     pub fn sort(
         &self,
         ctx: &GpuContext,

@@ -128,7 +128,7 @@ impl Scene {
         // barycentrics of p by projection onto the triangle's plane (always defined, unlike re-intersecting)
         let d = p - Vec3::from(h.p0);
         // (max/min, not clamp: a NaN from a non-finite hit becomes 0 instead of a panic)
-        #[allow(clippy::manual_clamp)]
+        #[expect(clippy::manual_clamp)]
         let b1 = d.dot(Vec3::from(h.a1)).max(0.0).min(1.0);
         let b2 = d.dot(Vec3::from(h.a2)).max(0.0).min(1.0 - b1);
         let b0 = 1.0 - b1 - b2;

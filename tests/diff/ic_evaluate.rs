@@ -21,7 +21,7 @@ fn evaluate_both(
     evaluate_both_of("cornell-box/cornell-box.gltf", None, ctx, px, step, params, tuning, floor)
 }
 
-#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+#[expect(clippy::too_many_arguments)]
 pub(crate) fn evaluate_both_of(
     file: &str,
     env: Option<[f32; 3]>,

@@ -72,7 +72,7 @@ pub fn ic_irradiance_dither(
     )
 }
 
-#[allow(clippy::too_many_arguments)]
+#[expect(clippy::too_many_arguments)]
 fn pyramid_dither(
     ctx: &GpuContext,
     width: u32,

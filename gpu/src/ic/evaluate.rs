@@ -39,7 +39,7 @@ pub struct GpuEvalStats {
 /// list on the GPU; the host reads back its length only (and, in the build's first batch, the first round's sums,
 /// from which it derives the error floor as the CPU does). After the last round the host finishes each record with
 /// the CPU's own `finish` (gradient formulas in f64, O(records · cells)).
-#[allow(clippy::too_many_arguments)]
+#[expect(clippy::too_many_arguments)]
 pub fn ic_evaluate(
     ctx: &GpuContext,
     gs: &GpuScene,
@@ -74,7 +74,7 @@ impl EvalTuning {
 
 /// `ic_evaluate` with a given split: every evaluation is checked (rays counted on the GPU against rays planned)
 /// and one the device cut short is redone with a quarter of the slice.
-#[allow(clippy::too_many_arguments)]
+#[expect(clippy::too_many_arguments)]
 pub fn ic_evaluate_tuned(
     ctx: &GpuContext,
     gs: &GpuScene,
@@ -104,7 +104,7 @@ pub fn ic_evaluate_tuned(
 
 /// One evaluation with a given split: the stats, or (rays traced, rays planned) where the device cut invocations
 /// short (the records are then left as they were).
-#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+#[expect(clippy::too_many_arguments)]
 fn ic_evaluate_sliced(
     ctx: &GpuContext,
     gs: &GpuScene,

@@ -42,7 +42,7 @@ pub fn ic_primary(
 
 /// The IC final render on the GPU (twin of `ic::primary::final_render`): the cache uploaded, `ic/primary` when
 /// `fp.primary`, then the path tracer reading both.
-#[allow(clippy::too_many_arguments)]
+#[expect(clippy::too_many_arguments)]
 pub fn ic_final_render(
     ctx: &GpuContext,
     gs: &GpuScene,

@@ -71,7 +71,7 @@ pub fn ic_reuse(
 }
 
 /// `ic_reuse` with a given split (None: the device's, with retries).
-#[allow(clippy::too_many_arguments)]
+#[expect(clippy::too_many_arguments)]
 pub fn ic_reuse_tuned(
     ctx: &GpuContext,
     gs: &GpuScene,
@@ -139,7 +139,7 @@ pub fn reuse_bytes(slots_per_round: impl Iterator<Item = u64>) -> u64 {
 /// The new E of every record from the rounds' samples (`records`: the batch as on the device in `rec_b`; `n`: each
 /// record's ray count), with the device's split, retried with a quarter of it where the device cut invocations
 /// short (its counters against the plan).
-#[allow(clippy::too_many_arguments)]
+#[expect(clippy::too_many_arguments)]
 pub(crate) fn reuse_rounds(
     ctx: &GpuContext,
     gs: &GpuScene,
@@ -168,7 +168,7 @@ pub(crate) fn reuse_rounds(
     }
 }
 
-#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+#[expect(clippy::too_many_arguments)]
 pub(crate) fn reuse_rounds_tuned(
     ctx: &GpuContext,
     gs: &GpuScene,

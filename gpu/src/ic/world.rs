@@ -280,7 +280,6 @@ impl<'a> World<'a> {
     }
 
     /// The whole stage for one pass: the chosen candidates (in the CPU's order) and counts.
-    #[allow(clippy::too_many_arguments)]
     /// `gather`: the cache's `IcParams::gather` (the eye paths take that many diffuse bounces before the lookup).
     pub fn run_pass(
         &self,
@@ -309,7 +308,6 @@ impl<'a> World<'a> {
     }
 
     /// Trace the eye paths and put the candidates in canonical order (in the returned buffers' `sorted`).
-    #[allow(clippy::too_many_arguments)]
     fn trace(
         &self,
         view: View,
@@ -341,7 +339,6 @@ impl<'a> World<'a> {
     }
 
     /// Phase 1 alone: the candidates of a pass in canonical order (the CPU's `candidates`).
-    #[allow(clippy::too_many_arguments)]
     pub fn candidates(
         &self,
         view: View,

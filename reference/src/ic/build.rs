@@ -376,7 +376,7 @@ pub fn create_ic_with(
 /// `pass_base + 1 ..` (other streams than the build's), to fill what the narrower supports leave uncovered and to
 /// follow the irradiance discontinuities the finer interpolation shows. The records stay; the interpolation error
 /// falls with their spacing. The statistics are this densification's alone.
-#[allow(clippy::too_many_arguments)]
+#[expect(clippy::too_many_arguments)]
 pub fn densify_with(
     ctx: &PtContext,
     view: View,
@@ -432,7 +432,7 @@ pub fn densify_with(
 /// until fewer than 0.1 % of the visible pixels miss. Without it a densification left its gaps to the passes, whose
 /// dithering adds few records a pass: on the stability suite's tiny light (32²) 3,690 of 6,768 lookups missed at
 /// κ 2 and were path traced, −2.7 dB.
-#[allow(clippy::too_many_arguments)]
+#[expect(clippy::too_many_arguments)]
 fn fill_coverage(
     bp: &BuildParams,
     backend: &dyn IcBackend,
@@ -553,7 +553,7 @@ fn run_insert(
 
 /// The multipass part of `Create_IC` on `cache` (passes `pass_base + 1 ..`, so a later call draws from other
 /// streams): screen-space and world-space stages until a pass adds fewer than the pass rule's records.
-#[allow(clippy::too_many_arguments)]
+#[expect(clippy::too_many_arguments)]
 fn run_passes(
     view: View,
     bp: &BuildParams,

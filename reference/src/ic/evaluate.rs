@@ -209,7 +209,6 @@ pub fn evaluate_with_paths(
     evaluate_rounds(records, first_id, ctx, params, content, floor, true)
 }
 
-#[allow(clippy::type_complexity)]
 fn evaluate_rounds(
     records: &mut [IcRecord],
     first_id: u32,
