@@ -21,6 +21,19 @@ fn caster_kind(s: Option<&str>) -> Result<CasterKind> {
     }
 }
 
+/// An output's extension must say what is written there (`-o out.jpg` would hold an OpenEXR otherwise).
+fn check_extension(what: &str, p: Option<&std::path::Path>, ext: &str) -> Result<()> {
+    let Some(p) = p else { return Ok(()) };
+    if !p.extension().is_some_and(|e| e.eq_ignore_ascii_case(ext)) {
+        bail!(
+            "{what} {}: irrcache writes {} here, so the name must end in .{ext}",
+            p.display(),
+            if ext == "exr" { "OpenEXR (linear)" } else { "8-bit PNG" }
+        );
+    }
+    Ok(())
+}
+
 /// Output paths resolved and validated before any work (folder exists and is writable; target absent, a regular
 /// file or a symlink to one), and pairwise different: no output overwrites another or an input.
 fn check_outputs(
@@ -123,6 +136,8 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
                 .unwrap_or_else(|| "cornell-box".into());
             let exr = a.output.clone().unwrap_or_else(|| PathBuf::from(format!("{stem}.exr")));
             let png = a.png.clone().or_else(|| Some(exr.with_extension("png")));
+            check_extension("-o", Some(&exr), "exr")?;
+            check_extension("--png", png.as_deref(), "png")?;
             check_outputs(
                 &[
                     ("the EXR output (-o)", Some(&exr)),
@@ -233,6 +248,8 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
         }
         Cmd::Merge(m) => {
             let png = m.png.clone().unwrap_or_else(|| m.output.with_extension("png"));
+            check_extension("-o", Some(&m.output), "exr")?;
+            check_extension("--png", Some(&png), "png")?;
             let inputs: Vec<(&str, Option<&std::path::Path>)> =
                 m.tiles.iter().map(|t| ("tile", Some(t.as_path()))).collect();
             check_outputs(
@@ -255,6 +272,8 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
             Ok(())
         }
         Cmd::Compare(c) => {
+            check_extension("--diff", c.diff.as_deref(), "png")?;
+            check_extension("--flip", c.flip.as_deref(), "png")?;
             check_outputs(
                 &[("--diff", c.diff.as_deref()), ("--flip", c.flip.as_deref())],
                 &[("image", Some(&c.a)), ("reference image", Some(&c.b))],

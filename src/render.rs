@@ -359,6 +359,16 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         r.lookups = output.stats.ic_lookups;
         r.misses = output.stats.ic_misses;
         r.reused = output.stats.ic_reused;
+        // a loaded cache that misses most lookups was built for another view: its records do not cover this one
+        if let Some(from) = &r.loaded_from {
+            if !req.quiet && r.lookups > 0 && r.misses * 2 > r.lookups {
+                eprintln!(
+                    "warning: {:.0} % of the cache's lookups missed (path traced instead): {} was built for another camera or image size, so it covers little of this view",
+                    100.0 * r.misses as f64 / r.lookups as f64,
+                    crate::reference::files::printable(from)
+                );
+            }
+        }
         r.mean_samples_per_pixel = output.stats.spp_mean;
     }
     let stats = RenderStats {

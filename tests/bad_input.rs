@@ -19,6 +19,15 @@ fn missing_file_is_named() {
 }
 
 #[test]
+fn another_format_is_named_as_such() {
+    let t = tempfile::tempdir().unwrap();
+    let obj = t.path().join("model.OBJ");
+    std::fs::write(&obj, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+    let e = Scene::load(&obj).unwrap_err().to_string();
+    assert!(e.contains(".obj file") && e.contains("glTF 2.0") && !e.contains("JSON"), "{e}");
+}
+
+#[test]
 fn broken_gltf_is_named() {
     let e = err("bad/broken.gltf");
     assert!(matches!(e, SceneError::Gltf { .. }), "{e:?}");
@@ -412,7 +421,8 @@ fn uris_stay_inside_the_scene_folder() {
         assert!(e.contains("FIFO"), "{e}");
         // and so is a FIFO or a device named as the scene itself
         let (tx, rx) = std::sync::mpsc::channel();
-        let fifo = dir.join("fifo.bin");
+        let fifo = dir.join("fifo.gltf");
+        assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
         std::thread::spawn(move || tx.send(Scene::load(&fifo).map(Box::new).map_err(|e| e.to_string())));
         let e = rx.recv_timeout(std::time::Duration::from_secs(20)).expect("the load hung").unwrap_err();
         assert!(e.contains("FIFO"), "{e}");
@@ -584,12 +594,21 @@ fn outputs_that_are_not_regular_files_are_never_replaced() {
         assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
         assert!(std::fs::metadata(&real).unwrap().len() > 100, "the target holds the EXR");
     }
-    // -o x.png: the EXR would land on the default PNG path
-    let o = render(&d.join("x.png"), &[]);
-    assert_eq!(o.status.code(), Some(1));
+    // -o x.png (an EXR under a PNG's name, where the default PNG would land too), -o x.jpg, -o without extension
+    for name in ["x.png", "x.jpg", "x"] {
+        let o = render(&d.join(name), &[]);
+        assert_eq!(o.status.code(), Some(1));
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(e.contains("must end in .exr") && e.trim().lines().count() == 1, "{e}");
+        assert!(!d.join(name).exists());
+    }
+    // --png x.webp; and two outputs that are one file
+    let o = render(&d.join("y.exr"), &["--png", d.join("y.webp").to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("must end in .png"), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = render(&d.join("z.exr"), &["--stats", d.join("z.exr").to_str().unwrap()]);
     let e = String::from_utf8_lossy(&o.stderr);
-    assert!(e.contains("same file") && e.trim().lines().count() == 1, "{e}");
-    assert!(!d.join("x.png").exists());
+    assert!(o.status.code() == Some(1) && e.contains("same file"), "{e}");
+    assert!(!d.join("y.exr").exists() && !d.join("z.exr").exists());
     // no temporary files left behind
     let left: Vec<_> = std::fs::read_dir(d)
         .unwrap()
@@ -660,14 +679,14 @@ fn compare_reads_headers_before_allocating() {
     cli_refuses(&["compare", big.to_str().unwrap(), small.to_str().unwrap()], &["sizes differ"]);
     // a FIFO or a directory as an input
     cli_refuses(&["compare", t.path().to_str().unwrap(), small.to_str().unwrap()], &["not a regular file"]);
-    // --diff onto an input
+    // --diff or --flip onto an input (an EXR: refused by its name before it could be overwritten)
     cli_refuses(
         &["compare", small.to_str().unwrap(), small.to_str().unwrap(), "--diff", small.to_str().unwrap()],
-        &["overwrite"],
+        &["--diff", "must end in .png"],
     );
     cli_refuses(
         &["compare", small.to_str().unwrap(), small.to_str().unwrap(), "--flip", small.to_str().unwrap()],
-        &["overwrite"],
+        &["--flip", "must end in .png"],
     );
 }
 

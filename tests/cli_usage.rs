@@ -133,6 +133,36 @@ fn progress_is_readable_in_a_log() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("ic: loading the cache: started") && err.contains("loaded from"), "{err}");
     assert!(!err.contains("build 0.00 s"), "{err}");
+    assert!(!err.contains("lookups missed"), "the same view: no warning about a foreign cache\n{err}");
+    // a cache built for another camera of the same scene (one that looks out of the box): most lookups of this
+    // view miss, and the render says so
+    let scene = d.path().join("two.gltf");
+    let mut g: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(common::fixture("cornell-box/cornell-box.gltf")).unwrap()).unwrap();
+    g["nodes"].as_array_mut().unwrap().push(
+        serde_json::json!({ "name": "out", "camera": 0, "translation": [0.05, 0.5, 0.05], "rotation": [0.0, 0.0, 0.0, 1.0] }),
+    );
+    let n = g["nodes"].as_array().unwrap().len() - 1;
+    g["scenes"][0]["nodes"].as_array_mut().unwrap().push(serde_json::json!(n));
+    std::fs::write(&scene, g.to_string()).unwrap();
+    std::fs::copy(common::fixture("cornell-box/cornell-box.bin"), d.path().join("cornell-box.bin")).unwrap();
+    let other = d.path().join("out.irc");
+    let run = |extra: &[&str], out: &str| {
+        irrcache()
+            .arg("render")
+            .arg(&scene)
+            .args(["--width", "32", "--spp", "1", "--method", "ic"])
+            .args(extra)
+            .arg("-o")
+            .arg(d.path().join(out))
+            .output()
+            .unwrap()
+    };
+    assert!(run(&["--camera", "out", "-q", "--ic-save", other.to_str().unwrap()], "o.exr").status.success());
+    let o = run(&["--ic-load", other.to_str().unwrap()], "m.exr");
+    assert!(o.status.success(), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("lookups missed") && err.contains("another camera"), "{err}");
 }
 
 #[test]

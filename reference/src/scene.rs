@@ -281,6 +281,15 @@ impl Scene {
             return Err(SceneError::NotFound(path.to_path_buf()));
         }
         let pstr = path.display().to_string();
+        // another format by its extension (.obj, .fbx, .usd…): said as such, not as a JSON parser's complaint
+        if let Some(ext) = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()) {
+            if ext != "gltf" && ext != "glb" {
+                return Err(SceneError::Gltf {
+                    path: pstr,
+                    msg: format!("a .{ext} file: irrcache reads glTF 2.0 scenes (.gltf or .glb; Blender exports them)"),
+                });
+            }
+        }
         let bytes = crate::files::read_regular(path, limits.max_file_bytes)
             .map_err(|msg| SceneError::Gltf { path: pstr.clone(), msg })?;
         let base = path.parent().map(|p| if p.as_os_str().is_empty() { PathBuf::from(".") } else { p.to_path_buf() });
