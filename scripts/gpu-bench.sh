@@ -16,6 +16,9 @@ else
   RW=1920 RH=1200 PTSPP=16 AW=480 REF=2048 PTL=64,256,1024 ICL=0.1:64,0.1:256,0.2:128:2048::2 NL=1000000 LW=256
 fi
 FAILED=()
+# a software adapter is used only when named: the rehearsal names lavapipe (ADAPTER=NAME overrides)
+ADAPTER="${ADAPTER:-$([ "${SMALL:-0}" = 1 ] && echo llvmpipe)}"
+GPU=(--backend gpu ${ADAPTER:+--adapter "$ADAPTER"})
 failed() { echo "gpu-bench: $1 failed"; FAILED+=("$1"); }
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
 # the NVIDIA ICD where the machine has one (see docs: carry the loader, pin the ICD)
@@ -29,7 +32,7 @@ if [ "$BIN" = target/release/irrcache ] && command -v cargo >/dev/null 2>&1; the
   cargo build --release --offline --bin irrcache 2>&1 | tail -3 || cargo build --release --bin irrcache 2>&1 | tail -3
 fi
 [ -x "$BIN" ] || { echo "gpu-bench: no irrcache binary"; exit 1; }
-"$BIN" render --backend gpu --width 64 --spp 16 -o "$OUT/smoke.exr" --stats "$OUT/smoke.json" 2> "$OUT/smoke.log" || { cat "$OUT/smoke.log"; echo "gpu-bench: the GPU backend does not start"; exit 1; }
+"$BIN" render "${GPU[@]}" --width 64 --spp 16 -o "$OUT/smoke.exr" --stats "$OUT/smoke.json" 2> "$OUT/smoke.log" || { cat "$OUT/smoke.log"; echo "gpu-bench: the GPU backend does not start"; exit 1; }
 grep "^device:" "$OUT/smoke.log"
 # the real run measures a hardware GPU: a software adapter there means the driver or its ICD is missing
 if [ "${SMALL:-0}" != 1 ] && grep -q "a software adapter" "$OUT/smoke.log"; then
@@ -48,17 +51,17 @@ fi
 for s in cornell $SPONZA; do
   arg=""; [ "$s" != cornell ] && arg="$s"
   name=$(basename "$s" .glb)
-  timeout 200 "$BIN" bench rays $arg --backend gpu --width $RW --height $RH --pt-spp $PTSPP --json > "$OUT/rays-$name.json" || failed "bench rays $name"
+  timeout 200 "$BIN" bench rays $arg "${GPU[@]}" --width $RW --height $RH --pt-spp $PTSPP --json > "$OUT/rays-$name.json" || failed "bench rays $name"
 done
 # IC vs PT (and PT + OIDN) time to equal PSNR on the GPU, Cornell and Sponza: every IC stage but insertion on the
 # GPU; the report's breakdown lists the GPU seconds per stage (§3.9) and the CPU's insertion share
-timeout 300 "$BIN" audit fixtures/cornell-box/cornell-box.gltf $SPONZA --backend gpu --out "$OUT/audit" --width $AW --ref-spp $REF --pt-spp $PTL --ic $ICL --lookups 0 -q || failed "the audit (or it timed out)"
+timeout 300 "$BIN" audit fixtures/cornell-box/cornell-box.gltf $SPONZA "${GPU[@]}" --out "$OUT/audit" --width $AW --ref-spp $REF --pt-spp $PTL --ic $ICL --lookups 0 -q || failed "the audit (or it timed out)"
 if [ -f "$OUT/audit/report.md" ]; then
   grep -A5 "^## Table 2" "$OUT/audit/report.md"
   grep -E "^- accuracy|GPU time by stage" "$OUT/audit/report.md"
 fi
 # Table 1 on the GPU: 1M lookups with validity-radius clamping off vs on
-timeout 120 "$BIN" bench lookups $SPONZA --backend gpu --width $LW --lookups $NL --json > "$OUT/lookups.json" || failed "bench lookups"
+timeout 120 "$BIN" bench lookups $SPONZA "${GPU[@]}" --width $LW --lookups $NL --json > "$OUT/lookups.json" || failed "bench lookups"
 python3 - "$OUT" <<'PY'
 import glob, json, os, sys
 out = sys.argv[1]

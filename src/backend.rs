@@ -43,7 +43,8 @@ pub fn resolve(b: Backend, adapter: Option<&str>, quiet: bool) -> Result<Resolve
             Ok(Resolved::Cpu)
         }
         Backend::Gpu => {
-            let c = GpuContext::new(adapter).context("--backend gpu")?;
+            // (a software adapter only when named, as with auto: llvmpipe is far slower than the CPU renderer)
+            let c = GpuContext::open(adapter, false).context("--backend gpu")?;
             if !quiet {
                 eprintln!(
                     "device: GPU {}{}",

@@ -77,6 +77,15 @@ fn backend_auto_never_picks_a_software_adapter_unasked() {
         // CI: lavapipe is the only adapter, and auto must not take it
         assert!(first.starts_with("device: CPU"), "{first}");
         assert_eq!(stats["backend"], "Cpu");
+        // nor may --backend gpu: an error naming the software adapter and --adapter, not a run 10× slower
+        let o = irrcache()
+            .args(["render", "--width", "8", "--spp", "1", "--backend", "gpu", "-q", "-o"])
+            .arg(d.path().join("g.exr"))
+            .output()
+            .unwrap();
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.code() == Some(1) && e.contains("no hardware GPU") && e.contains("--adapter"), "{e}");
+        assert!(!d.path().join("g.exr").exists());
     }
     // named, a software adapter is used (this is how the CI "GPU" runs)
     if std::env::var_os("CI").is_some() || gpus.iter().any(|n| n.to_lowercase().contains("llvmpipe")) {
