@@ -40,14 +40,11 @@ fn cli_renders_on_the_gpu_and_auto_picks_it() {
     let Some(ctx) = gpu() else { return };
     let tmp = tempfile::tempdir().unwrap();
     let d = tmp.path().to_path_buf();
-    // auto takes a software adapter (the CI's lavapipe) only when it is named
+    // gpu and auto take a software adapter (the CI's lavapipe) only when it is named
     let named = irrcache_gpu::context::is_software(&ctx.info).then(|| ctx.info.name.clone());
     for b in ["gpu", "auto"] {
         let st = d.join(format!("{b}.json"));
-        let adapter: Vec<String> = match (&named, b) {
-            (Some(n), "auto") => vec!["--adapter".into(), n.clone()],
-            _ => vec![],
-        };
+        let adapter: Vec<String> = named.iter().flat_map(|n| ["--adapter".to_string(), n.clone()]).collect();
         let o = std::process::Command::new(env!("CARGO_BIN_EXE_irrcache"))
             .args(["render", "--backend", b, "--width", "16", "--spp", "4", "-q"])
             .args(&adapter)
@@ -103,10 +100,17 @@ fn a_scene_too_big_for_the_device_is_a_named_error() {
 
 #[test]
 fn ic_end_to_end_on_the_gpu_matches_the_cpu_and_the_reference() {
-    let Some(_ctx) = gpu() else { return };
+    let Some(ctx) = gpu() else { return };
     let tmp = tempfile::tempdir().unwrap();
     let d = tmp.path().to_path_buf();
+    // (a software adapter, the CI's lavapipe, only when named)
+    let named: Vec<String> = irrcache_gpu::context::is_software(&ctx.info)
+        .then(|| ["--adapter".to_string(), ctx.info.name.clone()])
+        .into_iter()
+        .flatten()
+        .collect();
     let run = |b: &str| {
+        let adapter: &[String] = if b == "gpu" { &named } else { &[] };
         let o = std::process::Command::new(env!("CARGO_BIN_EXE_irrcache"))
             // (path reuse on, as by default: the GPU keeps its paths on the device)
             .args([
@@ -128,8 +132,9 @@ fn ic_end_to_end_on_the_gpu_matches_the_cpu_and_the_reference() {
                 "8",
                 "--ic-reuse-min-error",
                 "0",
-                "-o",
             ])
+            .args(adapter)
+            .arg("-o")
             .arg(d.join(format!("{b}.exr")))
             .arg("--stats")
             .arg(d.join(format!("{b}.json")))
