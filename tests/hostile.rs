@@ -209,39 +209,25 @@ fn decoders_are_bounded_before_they_allocate() {
     let t = tempfile::tempdir().unwrap();
     let dir = t.path();
     let scene = textured_scene(dir, "bomb", "tex.png");
+    // the scene rendered under a memory limit
+    let render = |mem: &str| {
+        irrcache()
+            .args(["--max-memory", mem, "render"])
+            .arg(&scene)
+            .args(["--width", "8", "--spp", "1", "-q", "-o"])
+            .arg(dir.join("a.exr"))
+            .output()
+            .unwrap()
+    };
     // a texture declaring 23,170² grey pixels, and one of 12,000² RGB under --max-memory 256M
     std::fs::write(dir.join("tex.png"), png_claiming(23_170, 23_170, 0)).unwrap();
-    refused(
-        &irrcache()
-            .args(["--max-memory", "256M", "render"])
-            .arg(&scene)
-            .args(["--width", "8", "--spp", "1", "-q", "-o"])
-            .arg(dir.join("a.exr"))
-            .output()
-            .unwrap(),
-        &["tex.png", "23170x23170", "16384"],
-    );
+    refused(&render("256M"), &["tex.png", "23170x23170", "16384"]);
     std::fs::write(dir.join("tex.png"), png_claiming(12_000, 12_000, 2)).unwrap();
-    refused(
-        &irrcache()
-            .args(["--max-memory", "256M", "render"])
-            .arg(&scene)
-            .args(["--width", "8", "--spp", "1", "-q", "-o"])
-            .arg(dir.join("a.exr"))
-            .output()
-            .unwrap(),
-        &["tex.png", "12000x12000", "memory limit"],
-    );
+    refused(&render("256M"), &["tex.png", "12000x12000", "memory limit"]);
     // a buffer file far larger than its byteLength (sparse): only the declared bytes are read
     image::save_buffer(dir.join("tex.png"), &[9u8; 12], 2, 2, image::ColorType::Rgb8).unwrap();
     std::fs::OpenOptions::new().write(true).open(dir.join("bomb.bin")).unwrap().set_len(2 << 30).unwrap();
-    let o = irrcache()
-        .args(["--max-memory", "64M", "render"])
-        .arg(&scene)
-        .args(["--width", "8", "--spp", "1", "-q", "-o"])
-        .arg(dir.join("b.exr"))
-        .output()
-        .unwrap();
+    let o = render("64M");
     assert!(o.status.success(), "{}", stderr(&o));
     // a tile whose frame claims 100,000² pixels
     let img = irrcache::reference::image::Image::new(1, 1);
