@@ -542,6 +542,8 @@ fn audit_scene(
                 if !quiet {
                     eprintln!("audit {}: reference {w}x{h}, half {} of {} spp", scene.name, k + 1, p.ref_spp);
                 }
+                // (a cached half that was unreadable is the audit's own file, to be written again, not an input)
+                irrcache_reference::files::forget_input(&ref_path);
                 cached = false;
                 let r = pt::render(
                     &PtContext { params: PtParams { seed, ..params }, ..ctx },

@@ -151,6 +151,39 @@ fn audit_smoke() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let r: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("report.json")).unwrap()).unwrap();
     assert_eq!(r["scenes"][0]["reference_cached"], true);
+    // a damaged cached half is rendered again and replaced (the audit's own file, though it read its header)
+    let half = std::fs::read_dir(&d)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .find(|p| p.file_name().unwrap().to_string_lossy().ends_with("half0.exr"))
+        .expect("a cached reference half");
+    let mut bytes = std::fs::read(&half).unwrap();
+    bytes.truncate(bytes.len() / 2);
+    let again = d.join("again");
+    std::fs::create_dir(&again).unwrap();
+    std::fs::write(again.join(half.file_name().unwrap()), &bytes).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_irrcache"))
+        .args([
+            "audit",
+            "--width",
+            "24",
+            "--ref-spp",
+            "512",
+            "--pt-spp",
+            "4",
+            "--ic",
+            "0.4:4",
+            "--lookups",
+            "0",
+            "-q",
+            "--out",
+        ])
+        .arg(&again)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "a damaged cached reference is rendered again: {}", String::from_utf8_lossy(&o.stderr));
+    assert!(std::fs::read(again.join(half.file_name().unwrap())).unwrap().len() > bytes.len(), "and replaced");
     let runs = r["scenes"][0]["runs"].as_array().unwrap();
     let spr = |setting: &str| {
         runs.iter()

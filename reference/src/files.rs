@@ -99,6 +99,15 @@ fn note_input(path: &Path, m: &std::fs::Metadata) -> Result<(), String> {
     Ok(())
 }
 
+/// Stop treating `path` as an input: for a program's own cache file that it read, found unusable and will write
+/// again (the audit's cached references).
+pub fn forget_input(path: &Path) {
+    if let Ok(m) = std::fs::metadata(path) {
+        let id = identity_of(&m, path);
+        INPUTS.lock().unwrap_or_else(|e| e.into_inner()).retain(|(i, _)| *i != id);
+    }
+}
+
 /// The input `path` is (by identity), if this process read it.
 pub fn input_at(path: &Path) -> Option<PathBuf> {
     let m = std::fs::metadata(path).ok()?;
