@@ -16,3 +16,8 @@ cargo clippy --workspace --all-targets -- -D warnings
 cargo test --workspace --no-fail-fast --all-targets
 # the obvhs-only build (no Embree) must keep working: it is the fallback where Embree 4 is unavailable
 cargo test -p irrcache-reference --no-default-features --lib
+# the device benchmark rehearsed as it runs there: the pack built (the dev profile reuses this build's artifacts;
+# the fixtures stand in for the scenes), then scripts/gpu-bench.sh from the pack with no cargo on PATH, on lavapipe,
+# at small sizes; it fails naming any step that failed
+PROFILE=dev STANDINS=1 bash scripts/gpu-pack.sh target/gpu-pack
+env PATH=/usr/local/bin:/usr/bin:/bin IRRCACHE_REHEARSAL=1 bash scripts/gpu-bench.sh target/gpu-pack target/gpu-rehearsal

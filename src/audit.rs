@@ -43,6 +43,9 @@ pub struct AuditParams {
     pub reuse: Option<u32>,
     /// `--ic-brightness X` for every IC run (None: `record::BRIGHTNESS`)
     pub brightness: Option<f32>,
+    /// the reference rendered by the GPU path tracer (`--ref-backend gpu`, with `--backend gpu`): on a device
+    /// machine whose CPU time is scarce. It is the same estimator as the CPU's, sample for sample (tests/diff/pt.rs)
+    pub reference_on_gpu: bool,
 }
 
 impl AuditParams {
@@ -192,6 +195,7 @@ impl Default for AuditParams {
             resolutions: vec![],
             reuse: None,
             brightness: None,
+            reference_on_gpu: false,
         }
     }
 }
@@ -525,6 +529,15 @@ fn audit_scene(
     let name = slug(&scene.name);
     let mut files = Vec::new();
 
+    // the scene on the GPU once (its BVH build is not part of any run's time, as the CPU caster's is not)
+    let gpu_scene = match gpu {
+        Some(g) => Some(irrcache_gpu::GpuScene::upload(g, scene)?),
+        None => None,
+    };
+    let dev = match (gpu, gpu_scene.as_ref()) {
+        (Some(g), Some(gs)) => Device::Gpu { ctx: g, scene: gs },
+        _ => Device::Cpu,
+    };
     // the reference, cached by scene and settings: two independent halves (seeds), averaged; their difference
     // estimates the reference's own noise
     let t = Instant::now();
@@ -545,15 +558,14 @@ fn audit_scene(
                 // (a cached half that was unreadable is the audit's own file, to be written again, not an input)
                 irrcache_reference::files::forget_input(&ref_path);
                 cached = false;
-                let r = pt::render(
-                    &PtContext { params: PtParams { seed, ..params }, ..ctx },
-                    &cam,
-                    w,
-                    h,
-                    Budget::Spp((p.ref_spp / 2).max(1)),
-                    progress,
-                )
-                .image;
+                let half_ctx = PtContext { params: PtParams { seed, ..params }, ..ctx };
+                let spp = Budget::Spp((p.ref_spp / 2).max(1));
+                let r = if p.reference_on_gpu {
+                    let view = View::new(&cam, w, h);
+                    pipeline::final_render(dev, &half_ctx, None, view, Window::full(w, h), spp, progress)?.0.image
+                } else {
+                    pt::render(&half_ctx, &cam, w, h, spp, progress).image
+                };
                 r.write_exr(&ref_path)?;
                 r
             }
@@ -575,15 +587,6 @@ fn audit_scene(
     let mut runs: Vec<Run> = Vec::new();
     let mut images: Vec<(String, f64, Image)> = Vec::new();
 
-    // the scene on the GPU once (its BVH build is not part of any run's time, as the CPU caster's is not)
-    let gpu_scene = match gpu {
-        Some(g) => Some(irrcache_gpu::GpuScene::upload(g, scene)?),
-        None => None,
-    };
-    let dev = match (gpu, gpu_scene.as_ref()) {
-        (Some(g), Some(gs)) => Device::Gpu { ctx: g, scene: gs },
-        _ => Device::Cpu,
-    };
     // PT rungs (and PT + OIDN on the same images) and IC rungs, interleaved (`schedule`): this machine's speed
     // drifts over minutes, and one ladder run after the other would carry that drift into every ratio between them
     let (aov_albedo, aov_normal) = crate::denoise::aovs(scene, caster.as_ref(), &cam, w, h);
@@ -994,6 +997,9 @@ pub fn audit(
         Resolved::Gpu(c) => Some(c.as_ref()),
         Resolved::Cpu => None,
     };
+    if p.reference_on_gpu && gpu.is_none() {
+        bail!("--ref-backend gpu needs the GPU backend (--backend gpu), and this audit runs on the CPU");
+    }
     let mut audits = Vec::new();
     let mut at_widths = Vec::new();
     let extra: Vec<u32> = p.resolutions.iter().copied().filter(|&w| w != p.width).collect();

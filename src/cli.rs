@@ -57,6 +57,12 @@ pub enum Sampler {
     Independent,
 }
 
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum RefBackend {
+    Cpu,
+    Gpu,
+}
+
 #[derive(Args)]
 pub struct AuditArgs {
     /// glTF scenes to audit (default: the built-in Cornell box and the teapot fixture)
@@ -77,6 +83,10 @@ pub struct AuditArgs {
     /// samples per pixel of the converged PT reference (cached in OUT)
     #[arg(long, default_value_t = 2048, value_name = "SPP")]
     pub ref_spp: u32,
+    /// where the reference is path traced: cpu (independent of the GPU code) or gpu (with --backend gpu: the same
+    /// estimator, sample for sample, for a machine whose CPU time is scarce)
+    #[arg(long, value_enum, default_value = "cpu")]
+    pub ref_backend: RefBackend,
     /// PT ladder: samples per pixel of each run, comma-separated
     #[arg(long, value_delimiter = ',', default_value = "4,16,64,256", value_name = "SPP,...")]
     pub pt_spp: Vec<u32>,
@@ -474,6 +484,9 @@ pub enum BenchCmd {
         /// also time the GPU lookups: cpu, gpu or auto
         #[arg(long, value_enum, default_value = "cpu")]
         backend: Backend,
+        /// GPU adapter by (part of) its name; the only way to use a software adapter
+        #[arg(long, value_name = "NAME")]
+        adapter: Option<String>,
         /// G-buffer width in pixels, 1 to 16384
         #[arg(long, default_value_t = 256, value_name = "PIXELS")]
         width: u32,

@@ -439,6 +439,7 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
                 resolutions: a.resolutions.clone(),
                 reuse: a.ic_reuse,
                 brightness: a.ic_brightness,
+                reference_on_gpu: a.ref_backend == irrcache::cli::RefBackend::Gpu,
             };
             let scenes: Vec<Option<PathBuf>> = if a.scenes.is_empty() {
                 let fx = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/teapot/cornell-box-teapot.gltf");
@@ -466,8 +467,19 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
             }
             Ok(())
         }
-        Cmd::Bench(BenchCmd::Lookups { scene, backend, width, height, camera, stride, lookups, rays, json }) => {
-            let resolved = irrcache::backend::resolve(backend, None, json)?;
+        Cmd::Bench(BenchCmd::Lookups {
+            scene,
+            backend,
+            adapter,
+            width,
+            height,
+            camera,
+            stride,
+            lookups,
+            rays,
+            json,
+        }) => {
+            let resolved = irrcache::backend::resolve(backend, adapter.as_deref(), json)?;
             let gctx = match &resolved {
                 irrcache::backend::Resolved::Gpu(c) => Some(c.as_ref()),
                 irrcache::backend::Resolved::Cpu => None,

@@ -28,8 +28,14 @@ pub fn gpu() -> Option<irrcache_gpu::GpuContext> {
     }
 }
 
+/// The checkout the tests read fixtures from: where they were built, or `IRRCACHE_ROOT` for a test binary carried
+/// to another machine (`scripts/gpu-pack.sh`; the device runs it from its copy of the tree).
+pub fn root() -> PathBuf {
+    std::env::var_os("IRRCACHE_ROOT").map(PathBuf::from).unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")))
+}
+
 pub fn fixture(rel: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures").join(rel)
+    root().join("fixtures").join(rel)
 }
 
 pub fn load(rel: &str) -> Scene {
@@ -46,7 +52,7 @@ pub fn render(scene: &Scene, w: u32, h: u32, budget: Budget, params: PtParams, k
 
 /// Where a failing image test leaves its images for a person to open.
 pub fn artifact_dir(test: &str) -> PathBuf {
-    let d = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/diff").join(test);
+    let d = root().join("target/diff").join(test);
     std::fs::create_dir_all(&d).unwrap();
     d
 }

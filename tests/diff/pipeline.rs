@@ -199,3 +199,65 @@ fn ic_end_to_end_on_the_gpu_matches_the_cpu_and_the_reference() {
     // measured 33.0 dB (64 spp of direct-light noise at 32 px); the CPU IC reaches the same, see ic_pipeline.rs for 1024 spp
     assert!(vs_ref >= 30.0, "GPU IC vs reference {vs_ref:.1} dB");
 }
+
+#[test]
+fn the_audit_reference_path_traced_on_the_gpu_equals_the_cpus() {
+    // `audit --ref-backend gpu` (the device benchmark's: CPU time is scarce there) renders the same two halves,
+    // sample for sample, as the CPU's reference; without the GPU backend it is refused
+    let Some(ctx) = gpu() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    let named: Vec<String> = irrcache_gpu::context::is_software(&ctx.info)
+        .then(|| ["--adapter".to_string(), ctx.info.name.clone()])
+        .into_iter()
+        .flatten()
+        .collect();
+    let scene = common::fixture("cornell-box/cornell-box.gltf");
+    let audit = |dir: &str, extra: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_irrcache"))
+            .arg("audit")
+            .arg(&scene)
+            .args(["--width", "16", "--ref-spp", "32", "--pt-spp", "2", "--ic", "0.4:2", "--lookups", "0", "-q"])
+            .args(extra)
+            .arg("--out")
+            .arg(tmp.path().join(dir))
+            .output()
+            .unwrap()
+    };
+    let o = audit("cpu", &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut gpu_args = vec!["--backend", "gpu", "--ref-backend", "gpu"];
+    gpu_args.extend(named.iter().map(String::as_str));
+    let o = audit("gpu", &gpu_args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(tmp.path().join("gpu/report.json")).unwrap()).unwrap();
+    assert_eq!(v["params"]["reference_on_gpu"], true);
+    let halves = |dir: &str| -> Vec<std::path::PathBuf> {
+        let mut v: Vec<_> = std::fs::read_dir(tmp.path().join(dir))
+            .unwrap()
+            .flatten()
+            .map(|e| e.path())
+            .filter(|p| p.file_name().unwrap().to_string_lossy().starts_with("reference-"))
+            .filter(|p| p.extension().is_some_and(|x| x == "exr"))
+            .collect();
+        v.sort();
+        v
+    };
+    let (c, g) = (halves("cpu"), halves("gpu"));
+    assert_eq!(c.len(), 2, "{c:?}");
+    assert_eq!(
+        c.iter().map(|p| p.file_name()).collect::<Vec<_>>(),
+        g.iter().map(|p| p.file_name()).collect::<Vec<_>>()
+    );
+    for (a, b) in c.iter().zip(&g) {
+        use irrcache::reference::image::Image;
+        let (a, b) = (Image::read_exr(a).unwrap(), Image::read_exr(b).unwrap());
+        // the same samples: only float rounding apart (lavapipe ~150 dB; an independent estimate at 16 spp is ~25)
+        let psnr = metrics::psnr_linear(&a, &b);
+        assert!(psnr >= 60.0, "GPU reference half vs CPU: {psnr:.1} dB");
+    }
+    let o = audit("refused", &["--ref-backend", "gpu"]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(e.contains("--ref-backend gpu") && e.contains("--backend gpu"), "{e}");
+}
