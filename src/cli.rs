@@ -223,6 +223,10 @@ pub struct RenderArgs {
     /// no progress or summary on standard error (warnings and errors still print)
     #[arg(short, long)]
     pub quiet: bool,
+    /// refuse a scene the loader warns about (a glTF feature it does not model, dropped triangles, no lights…)
+    /// instead of rendering it without
+    #[arg(long)]
+    pub strict: bool,
     #[command(flatten)]
     pub ic: IcArgs,
 }

@@ -111,6 +111,7 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
                     ..PtParams::default()
                 },
                 quiet: a.quiet,
+                strict: a.strict,
                 ic: a.ic.options()?,
                 denoise: a.denoise,
                 crop: a.crop.as_deref().map(irrcache::cli::parse_crop).transpose()?,

@@ -41,6 +41,8 @@ pub struct RenderRequest {
     pub budget: Budget,
     pub params: PtParams,
     pub quiet: bool,
+    /// refuse a scene with load warnings (`render --strict`)
+    pub strict: bool,
     pub ic: IcOptions,
     /// denoise the final image with OpenImageDenoise (PT + OIDN, IC + OIDN)
     pub denoise: bool,
@@ -163,13 +165,24 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
     let t0 = Instant::now();
     let scene = load_scene(req.scene.as_deref())?;
     let seconds_load = t0.elapsed().as_secs_f64();
-    if !req.quiet {
-        for w in &scene.stats.warnings {
-            eprintln!("warning: {}", crate::reference::files::printable(&format!("{}: {w}", scene.name)));
-        }
+    let mut warnings = scene.stats.warnings.clone();
+    if scene.cameras.is_empty() && req.camera.is_none() {
+        warnings.push("no camera in the scene; using a framing camera".into());
     }
-    if scene.cameras.is_empty() && req.camera.is_none() && !req.quiet {
-        eprintln!("warning: {}: no camera in the scene; using a framing camera", scene.name);
+    if req.strict && !warnings.is_empty() {
+        bail!(
+            "--strict: {}: {}{}",
+            crate::reference::files::printable(&scene.name),
+            crate::reference::files::printable(&warnings[0]),
+            match warnings.len() {
+                1 => String::new(),
+                n => format!(" (and {} more warnings; without --strict they print)", n - 1),
+            }
+        );
+    }
+    // (printed under --quiet too: a warning says what the image lacks)
+    for w in &warnings {
+        eprintln!("warning: {}", crate::reference::files::printable(&format!("{}: {w}", scene.name)));
     }
     let camera = scene.camera(req.camera.as_deref())?;
     let (_, height) = camera.resolution(req.width, req.height).map_err(anyhow::Error::msg)?;

@@ -182,6 +182,77 @@ fn hand_built_quad_loads() {
 }
 
 #[test]
+fn every_unmodelled_gltf_feature_is_one_named_warning() {
+    // what the renderer does not model is named, once per feature, with what is rendered instead
+    let d = with(|d| {
+        let m = &mut d["materials"][0];
+        m["normalTexture"] = json!({ "index": 0 });
+        m["emissiveTexture"] = json!({ "index": 0 });
+        m["pbrMetallicRoughness"] = json!({ "metallicRoughnessTexture": { "index": 0 } });
+        m["alphaMode"] = json!("MASK");
+        d["textures"] = json!([{ "source": 0, "sampler": 0 }]);
+        d["images"] = json!([{ "uri": "never-read.png" }]);
+        d["samplers"] = json!([{ "wrapS": 33071 }]);
+        let prim = &mut d["meshes"][0]["primitives"][0];
+        prim["attributes"]["COLOR_0"] = json!(2);
+        prim["targets"] = json!([{ "POSITION": 2 }]);
+        d["scenes"] = json!([{ "nodes": [0, 1] }, { "nodes": [] }]);
+        d["extensionsUsed"] = json!(["KHR_texture_transform", "KHR_materials_transmission", "KHR_lights_punctual"]);
+    });
+    let s = hand::load(&d).unwrap();
+    let w = &s.stats.warnings;
+    for (what, instead) in [
+        ("normal textures (1 material)", "vertex normals"),
+        ("metallic-roughness textures (1 material)", "factors alone"),
+        ("emissive textures (1 material)", "emissive factor alone"),
+        ("alpha MASK and BLEND (1 material)", "opaque"),
+        ("texture samplers that clamp or mirror (1 sampler)", "repeats"),
+        ("vertex colours (1 primitive)", "base colour alone"),
+        ("morph targets (1 primitive)", "base mesh"),
+        ("2 scenes", "default one"),
+        ("KHR_texture_transform", "untransformed UVs"),
+        ("KHR_materials_transmission", "opaque"),
+    ] {
+        let hits: Vec<&String> = w.iter().filter(|l| l.contains(what)).collect();
+        assert_eq!(hits.len(), 1, "{what}: {w:#?}");
+        assert!(hits[0].contains(instead), "{what}: {}", hits[0]);
+    }
+    assert_eq!(w.len(), 10, "one line per feature, none for the modelled KHR_lights_punctual: {w:#?}");
+}
+
+#[test]
+fn strict_refuses_a_scene_with_warnings_and_quiet_still_prints_them() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = tmp.path().join("normals.gltf");
+    let d = with(|d| {
+        d["materials"][0]["normalTexture"] = json!({ "index": 0 });
+        d["textures"] = json!([{ "source": 0 }]);
+        d["images"] = json!([{ "uri": "never-read.png" }]);
+    });
+    std::fs::write(&scene, d.to_string()).unwrap();
+    let run = |extra: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_irrcache"))
+            .arg("render")
+            .arg(&scene)
+            .args(["--width", "8", "--spp", "1", "-q"])
+            .args(extra)
+            .arg("-o")
+            .arg(tmp.path().join("out.exr"))
+            .output()
+            .unwrap()
+    };
+    let o = run(&["--strict"]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(e.contains("--strict") && e.contains("normal textures"), "{e}");
+    assert!(!tmp.path().join("out.exr").exists(), "nothing written");
+    let o = run(&[]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{e}");
+    assert!(e.contains("warning: normals: normal textures (1 material) are not modelled"), "{e}");
+}
+
+#[test]
 fn node_cycles_are_refused_naming_the_node() {
     let e = hand::err(&with(|d| d["nodes"][0]["children"] = json!([0])));
     assert!(e.contains("node 0 (\"quad\")") && e.contains("cycle"), "{e}");

@@ -1,4 +1,5 @@
-//! The scene model and its glTF 2.0 loader, modelled no further than the benchmark scenes need.
+//! The scene model and its glTF 2.0 loader. What a file uses and the renderer does not model is named, one
+//! warning per feature ([`features::unmodelled`]).
 //!
 //! Everything is flattened into world space at load time (node transforms, instancing), as flat arrays indexed
 //! by u32, so the same arrays feed Embree, obvhs and (later) GPU buffers. Conventions (shared/scenes/README.md):
@@ -15,6 +16,8 @@
 //! validated before it is read (type and component type per attribute, count, stride, range within its view;
 //! sparse accessors are applied); URIs stay inside the scene's folder and name regular files of bounded size;
 //! camera, light and emission values are range-checked (a base colour above 1 is a warning).
+
+pub mod features;
 use crate::files::human_bytes;
 use glam::{Mat3, Mat4, Quat, Vec2, Vec3};
 use std::path::{Path, PathBuf};
@@ -438,6 +441,8 @@ impl Scene {
         }
         let default_material = materials.len() as u32;
         materials.push(Material::default());
+        // every glTF feature the file uses that the renderer does not model, named (never silently dropped)
+        warnings.extend(features::unmodelled(&doc));
 
         let mut s = Scene {
             name: name.to_string(),
