@@ -4,7 +4,7 @@
 #   bash scripts/gpu-pack.sh [PACK]        (default pack/, ignored by git; carry it: `run carry=["pack"]`)
 # The pack holds:
 #   bin/irrcache   stripped, Embree 4 for the CPU baselines, no OIDN (its 50 MB of weights cannot travel: the
-#                  device's audit has no PT + OIDN rows; OUT keeps the images to denoise here)
+#                  device's audit has no PT + OIDN rows)
 #   bin/diff       the GPU ≡ CPU differential tests (tests/diff), run there with IRRCACHE_ROOT=<the tree>
 #   lib.tar.xz     the Embree and TBB libraries the binaries load (ldd's list), unpacked there into a temp folder
 #   deb/           the Vulkan loader (libvulkan1), unpacked there only where the machine has none

@@ -477,6 +477,9 @@ pub enum BenchCmd {
         /// skip the CPU casters (GPU runs on big images)
         #[arg(long)]
         gpu_only: bool,
+        /// time the GPU with its shaders' runtime bounds checks off (default: checked, as render and audit run)
+        #[arg(long)]
+        unchecked: bool,
         /// print the figures as JSON instead of a table
         #[arg(long)]
         json: bool,

@@ -75,7 +75,19 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
         irrcache::reference::files::set_memory_limit(parse_bytes(m)?);
     }
     if let Some(n) = cli.threads {
-        // (threads the machine cannot start, e.g. under an address-space limit, are an error here, not a panic later)
+        // (threads the machine cannot start, e.g. under an address-space limit, are an error here, not a panic later:
+        // each needs its stack and a signal stack, and one that gets the first but not the second aborts)
+        const PER_THREAD: u64 = (2 << 20) + (256 << 10);
+        if let Some(left) = irrcache::reference::files::address_space_left() {
+            let need = n as u64 * PER_THREAD;
+            if need > left / 2 {
+                bail!(
+                    "--threads {n}: their stacks need {} of address space, and the limit (ulimit -v) leaves {}",
+                    irrcache::reference::files::human_bytes(need),
+                    irrcache::reference::files::human_bytes(left)
+                );
+            }
+        }
         rayon::ThreadPoolBuilder::new()
             .num_threads(n.max(1))
             .build_global()
@@ -323,14 +335,26 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
             }
             Ok(())
         }
-        Cmd::Bench(BenchCmd::Rays { scene, backend, width, height, camera, pt_spp, adapter, gpu_only, json }) => {
+        Cmd::Bench(BenchCmd::Rays {
+            scene,
+            backend,
+            width,
+            height,
+            camera,
+            pt_spp,
+            adapter,
+            gpu_only,
+            unchecked,
+            json,
+        }) => {
             let resolved = irrcache::backend::resolve(backend, adapter.as_deref(), json)?;
             let scene = render::load_scene(scene.as_deref())?;
             let cam = scene.camera(camera.as_deref())?;
             let (_, h) = cam.resolution(width, height).map_err(anyhow::Error::msg)?;
             let gpu = match resolved {
                 irrcache::backend::Resolved::Gpu(mut c) => {
-                    c.trusted = true; // benchmarks run without runtime checks; the tests run with them
+                    // the shaders render and audit run (checked), unless asked for the unchecked ones' speed
+                    c.trusted = unchecked;
                     Some(irrcache::bench::gpu_rates(&c, &scene, &cam, width, h, pt_spp)?)
                 }
                 irrcache::backend::Resolved::Cpu => None,

@@ -36,4 +36,6 @@ pub enum GpuError {
     Map(String),
     #[error("the scene is too big for this GPU: {what} needs {size} bytes, {device} allows {limit} per buffer")]
     TooLarge { what: String, size: u64, limit: u64, device: String },
+    #[error("the scene's BVH is {depth} levels deep; the GPU traversal's stack holds {limit} (render it with --backend cpu)")]
+    BvhTooDeep { depth: usize, limit: usize },
 }

@@ -56,6 +56,8 @@ impl GpuScene {
     pub fn upload(ctx: &GpuContext, scene: &Scene) -> Result<GpuScene, GpuError> {
         let tris = irrcache_reference::accel::obvhs::triangles(scene);
         let bvh = build_bvh2_from_tris(&tris, BvhBuildParams::medium_build(), &mut Duration::default());
+        // the WGSL traversal's stack holds BVH_STACK far children: a deeper tree would lose subtrees silently
+        check_bvh_depth(&bvh.nodes, crate::shaders::BVH_STACK)?;
         let mut nodes = bvh.nodes.clone();
         if nodes.is_empty() {
             nodes.push(Default::default());
@@ -137,5 +139,73 @@ impl GpuScene {
             bytes,
             one_delta_light: [lights.one_delta_light(false), lights.one_delta_light(true)],
         })
+    }
+}
+
+/// The BVH2's depth: interior nodes on the longest root-to-leaf path (the traversal pushes at most one far child
+/// per interior level, so this is the most stack entries a ray needs).
+pub fn bvh2_depth(nodes: &[obvhs::bvh2::node::Bvh2Node]) -> usize {
+    if nodes.is_empty() {
+        return 0;
+    }
+    let (mut deepest, mut stack) = (0, vec![(0usize, 0usize)]);
+    while let Some((i, d)) = stack.pop() {
+        let n = &nodes[i];
+        if n.prim_count > 0 {
+            deepest = deepest.max(d);
+        } else {
+            let c = n.first_index as usize;
+            stack.extend([(c, d + 1), (c + 1, d + 1)]);
+        }
+    }
+    deepest
+}
+
+/// Refuse a tree deeper than the traversal's stack, naming both.
+pub fn check_bvh_depth(nodes: &[obvhs::bvh2::node::Bvh2Node], stack: u32) -> Result<(), GpuError> {
+    let depth = bvh2_depth(nodes);
+    if depth > stack as usize {
+        return Err(GpuError::BvhTooDeep { depth, limit: stack as usize });
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use obvhs::triangle::Triangle;
+
+    fn tris(n: usize, ratio: f32) -> Vec<Triangle> {
+        // small triangles at geometrically shrinking distances from the origin: SAH peels one off per level
+        (0..n)
+            .map(|k| {
+                let x = ratio.powi(k as i32);
+                let s = x * 0.01;
+                let v = |dx: f32, dy: f32| glam::Vec3A::new(x + dx, dy, 0.0);
+                Triangle { v0: v(0.0, 0.0), v1: v(s, 0.0), v2: v(0.0, s) }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_depth_check_names_a_tree_deeper_than_the_stack() {
+        let bvh = build_bvh2_from_tris(&tris(250, 0.75), BvhBuildParams::medium_build(), &mut Duration::default());
+        let depth = bvh2_depth(&bvh.nodes);
+        assert!(depth > 64, "this scene was built to be deep: depth {depth}");
+        let e = check_bvh_depth(&bvh.nodes, crate::shaders::BVH_STACK).unwrap_err().to_string();
+        assert!(e.contains(&format!("{depth} levels")) && e.contains("64"), "{e}");
+        assert!(check_bvh_depth(&bvh.nodes, depth as u32).is_ok());
+        // an ordinary tree passes, and its depth is about log2 of its leaves
+        let flat: Vec<Triangle> = (0..1024)
+            .map(|k| {
+                let (x, y) = ((k % 32) as f32, (k / 32) as f32);
+                let v = |dx: f32, dy: f32| glam::Vec3A::new(x + dx, y + dy, 0.0);
+                Triangle { v0: v(0.0, 0.0), v1: v(0.5, 0.0), v2: v(0.0, 0.5) }
+            })
+            .collect();
+        let bvh = build_bvh2_from_tris(&flat, BvhBuildParams::medium_build(), &mut Duration::default());
+        let d = bvh2_depth(&bvh.nodes);
+        assert!((8..=24).contains(&d), "depth {d}");
+        assert!(check_bvh_depth(&bvh.nodes, crate::shaders::BVH_STACK).is_ok());
     }
 }

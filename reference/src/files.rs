@@ -235,6 +235,14 @@ pub fn machine_memory() -> u64 {
     total.min(as_limit)
 }
 
+/// The address space this process may still map under `ulimit -v` (None: no limit): what a thread pool's stacks
+/// must fit in, checked before the threads start (a thread whose signal stack cannot be mapped aborts the process).
+pub fn address_space_left() -> Option<u64> {
+    let limit = proc_value("/proc/self/limits", "Max address space", 0)?;
+    let used = proc_value("/proc/self/status", "VmSize:", 0).map_or(0, |kb| kb * 1024);
+    Some(limit.saturating_sub(used))
+}
+
 /// Bytes one scene load, image or cache may plan to allocate: `--max-memory` if given, else 3/4 of
 /// [`machine_memory`] (the rest is code, threads, the ray caster's own structures).
 pub fn memory_limit() -> u64 {
