@@ -51,7 +51,7 @@ pub struct ReportArgs {
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Sampler {
-    /// Owen-scrambled Sobol streams per pixel for the first vertex (Burley 2020)
+    /// Owen-scrambled Sobol streams per pixel for every vertex (Burley 2020)
     Stratified,
     /// the independent PCG4D stream for every dimension
     Independent,
@@ -202,7 +202,7 @@ pub struct RenderArgs {
     /// denoise the final image with OpenImageDenoise (RT filter, first-hit albedo + normal AOVs): PT + OIDN, IC + OIDN
     #[arg(long)]
     pub denoise: bool,
-    /// random numbers of a camera path's first vertex (jitter, light samples, BSDF direction)
+    /// random numbers of a camera path's vertices (jitter, light samples, BSDF directions; roulette is independent)
     #[arg(long, value_enum, default_value = "stratified")]
     pub sampler: Sampler,
     /// total path vertices, 1 to 1024 (bounds specular chains)

@@ -79,6 +79,7 @@ pub fn prelude() -> String {
         c(&mut s, "QMC_BSDF_DIR", qmc::BSDF_DIR);
         c(&mut s, "QMC_LIGHT_SELECT0", qmc::light_select(0));
         c(&mut s, "QMC_LIGHT_POINT0", qmc::light_point(0));
+        c(&mut s, "QMC_VERTEX_STRIDE", qmc::VERTEX_STRIDE);
     }
     c(&mut s, "OCT_LEAF", irrcache_reference::ic::octree::LEAF);
     c(&mut s, "NCELL", irrcache_reference::ic::evaluate::NCELL as u32);

@@ -28,8 +28,8 @@ pub struct PtParams {
     /// the first bounce at which Russian roulette may end a path
     pub rr_start: u32,
     pub seed: u32,
-    /// a camera path's first vertex (pixel jitter, light samples, BSDF direction) from the stratified streams of
-    /// `rng::qmc`; false: every dimension from the independent PCG4D stream
+    /// a camera path's vertices (pixel jitter, light samples, BSDF directions) from the stratified streams of
+    /// `rng::qmc`, one set per vertex; false: every dimension from the independent PCG4D stream
     #[serde(default = "yes")]
     pub stratified: bool,
 }
@@ -139,7 +139,7 @@ pub struct PathStart {
     /// heavy tails). The record evaluation and the IC final render set it; plain path tracing keeps MIS there (as
     /// Mitsuba's `path`)
     pub nee_only_last: bool,
-    /// the first vertex draws from the stratified streams (`rng::qmc`, indexed by the rng's (index, sample)) when
+    /// the path's vertices draw from the stratified streams (`rng::qmc`, indexed by the rng's (index, sample)) when
     /// `PtParams::stratified`: a camera path's (with `pixel`) and a record's hemisphere path (index = record,
     /// sample = ray)
     pub stratified: bool,
@@ -211,7 +211,7 @@ impl PtContext<'_> {
         let mut beta = Vec3::ONE;
         let mut prev_pdf = 0.0f32;
         let mut prev_delta = true;
-        // a camera path's or a record's first vertex draws from the stratified streams (rng::qmc)
+        // a camera path's or a record's vertices draw from the stratified streams (rng::qmc)
         let stratified = self.params.stratified && start.stratified;
         // light samples taken at the previous vertex (the BSDF ray's MIS weight counts them)
         let mut prev_nl = 1.0f32;
@@ -326,7 +326,11 @@ impl PtContext<'_> {
 
             // this vertex's numbers (rng::dims): two PCG4D calls, lanes [light select, light point ×2, BSDF lobe]
             // and [BSDF direction ×2, roulette, -]
-            let qmc_vertex = stratified && depth == 0;
+            // a stratified camera path draws every vertex from the stratified streams, each vertex its own (padded);
+            // a record's hemisphere path its first vertex only (at every vertex, records' odd/even error estimates
+            // rose, and with them their rays: tests/ic_core.rs's furnace)
+            let qmc_vertex = stratified && (depth == 0 || start.pixel.is_some());
+            let qo = qmc::vertex(depth);
             // a cache that holds the environment's light: NEE here samples the other lights only
             let no_env = cached_e.is_some() && self.cache.is_some_and(|fc| fc.cache.params.cache_environment);
             let (ua, ub) = if qmc_vertex { ([0.0; 4], [0.0; 4]) } else { (rng.unit4(base), rng.unit4(base + 4)) };
@@ -345,8 +349,8 @@ impl PtContext<'_> {
             for k in 0..n_light {
                 let (u_sel, u_pt) = if qmc_vertex {
                     (
-                        qmc::sample_1d(rng.seed, rng.index, rng.sample, qmc::light_select(k)),
-                        qmc::sample_2d(rng.seed, rng.index, rng.sample, qmc::light_point(k)),
+                        qmc::sample_1d(rng.seed, rng.index, rng.sample, qo + qmc::light_select(k)),
+                        qmc::sample_2d(rng.seed, rng.index, rng.sample, qo + qmc::light_point(k)),
                     )
                 } else if k == 0 {
                     (
@@ -382,8 +386,8 @@ impl PtContext<'_> {
             // continue the path by BSDF sampling
             let (u_lobe, u_dir) = if qmc_vertex {
                 (
-                    qmc::sample_1d(rng.seed, rng.index, rng.sample, qmc::BSDF_LOBE),
-                    qmc::sample_2d(rng.seed, rng.index, rng.sample, qmc::BSDF_DIR),
+                    qmc::sample_1d(rng.seed, rng.index, rng.sample, qo + qmc::BSDF_LOBE),
+                    qmc::sample_2d(rng.seed, rng.index, rng.sample, qo + qmc::BSDF_DIR),
                 )
             } else {
                 (ua[dims::BSDF_LOBE as usize], [ub[(dims::BSDF_DIR - 4) as usize], ub[(dims::BSDF_DIR - 3) as usize]])

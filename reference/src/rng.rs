@@ -127,12 +127,12 @@ pub mod dims {
     }
 }
 
-/// Stratified samples for a camera path's first vertex (pixel jitter, the light samples and the BSDF direction
-/// there): a Sobol (0,2)-sequence over a pixel's sample index, one independent stream per use, each with its
-/// index shuffled and its points Owen-scrambled by hashes of (seed, pixel, stream) (Burley, "Practical Hash-based
-/// Owen Scrambling", JCGT 2020). Every power-of-two prefix of a pixel's samples is stratified in each 2D stream;
-/// the streams are decorrelated from each other. Later vertices keep the PCG4D stream: past the first bounce the
-/// integrand's dimension is too high for stratification to pay. Same u32 operations as `shaders/lib/rng.wgsl`.
+/// Stratified samples for a camera path's vertices (pixel jitter, the light samples and the BSDF direction at each
+/// vertex; a record's hemisphere path: its first vertex): a Sobol (0,2)-sequence over a pixel's sample index, one
+/// independent stream per use and vertex, each with its index shuffled and its points Owen-scrambled by hashes of
+/// (seed, pixel, stream) (Burley, "Practical Hash-based Owen Scrambling", JCGT 2020). Every power-of-two prefix of
+/// a pixel's samples is stratified in each 2D stream; the streams are decorrelated from each other (padding).
+/// Russian roulette keeps the PCG4D stream. Same u32 operations as `shaders/lib/rng.wgsl`.
 pub mod qmc {
     use super::hash4;
 
@@ -151,6 +151,15 @@ pub mod qmc {
     }
     /// the hash's dimension slot for QMC seeds, far from the path dimensions
     pub const SEED_DIM: u32 = 0x5142_0000;
+    /// vertex d's streams are `vertex(d) + s` (the streams above, padded per vertex: each vertex's 2D points are
+    /// stratified over a pixel's samples and decorrelated from the other vertices'); the stride holds the light
+    /// streams of the most light samples a vertex takes (`--ic-light-samples` ≤ 1024)
+    pub const VERTEX_STRIDE: u32 = 4096;
+    const _: () = assert!(light_point(1023) + 1 < VERTEX_STRIDE);
+    #[inline(always)]
+    pub const fn vertex(depth: u32) -> u32 {
+        depth * VERTEX_STRIDE
+    }
 
     #[inline(always)]
     pub fn laine_karras(mut x: u32, seed: u32) -> u32 {
@@ -405,6 +414,15 @@ mod tests {
         assert!(corr.abs() < 0.05, "corr = {corr}");
         // and two pixels get different points
         assert_ne!(qmc::sample_2d(3, 5, 0, qmc::JITTER), qmc::sample_2d(3, 6, 0, qmc::JITTER));
+        // a later vertex's stream is stratified too, and is not the first vertex's (padding, not reuse)
+        let n = 64u32;
+        let mut cells = vec![0u32; n as usize];
+        for s in 0..n {
+            let [x, y] = qmc::sample_2d(7, 1234, s, qmc::vertex(2) + qmc::BSDF_DIR);
+            cells[((x * 8.0) as u32 * 8 + (y * 8.0) as u32) as usize] += 1;
+            assert_ne!([x, y], qmc::sample_2d(7, 1234, s, qmc::BSDF_DIR));
+        }
+        assert!(cells.iter().all(|&c| c == 1), "vertex 2's BSDF directions, 8x8 grid: {cells:?}");
     }
 
     #[test]

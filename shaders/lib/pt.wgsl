@@ -24,7 +24,7 @@ struct PathResult {
 // pixel: a camera path's pixel (ic/primary), NO_HIT for other paths
 // count_first_env: count the environment where the first segment misses (PathStart::count_first_environment)
 // nee_only_last: the last vertex is lit by NEE alone, no BSDF ray after it (PathStart::nee_only_last)
-// stratified_first: the first vertex draws from rng::qmc when pt_params.stratified (PathStart::stratified)
+// stratified_first: every vertex draws from rng::qmc (its own streams) when pt_params.stratified (PathStart::stratified)
 fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_bounces: u32, count_first_emission: bool, count_first_env: bool, pixel: u32, nee_only_last: bool, stratified_first: bool) -> PathResult {
     var res = PathResult(vec3<f32>(0.0), f32_inf(), 0u, 0u, 0u, 0u, 0u, REUSE_SKY, vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
     var o = o_in;
@@ -34,7 +34,7 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
     var prev_pdf = 0.0;
     var prev_delta = true;
     var prev_nl = 1.0;
-    // a camera path's or a record's first vertex draws from the stratified streams (rng::qmc)
+    // a camera path's or a record's vertices draw from the stratified streams (rng::qmc)
     let stratified = pt_params.stratified != 0u && stratified_first;
     var bounces = start_bounces;
     var emission_only = false;
@@ -141,7 +141,10 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
 
         // this vertex's numbers (rng::dims): two PCG4D calls, lanes [light select, light point x2, BSDF lobe] and
         // [BSDF direction x2, roulette, -]
-        let qmc_vertex = stratified && depth == 0u;
+        // a stratified camera path draws every vertex from its own stratified streams (rng::qmc::vertex), a
+        // record's hemisphere path its first vertex only (pt.rs)
+        let qmc_vertex = stratified && (depth == 0u || pixel != NO_HIT);
+        let qo = depth * QMC_VERTEX_STRIDE;
         // a cache holding the environment's light: NEE here samples the other lights only
         let no_env = cached && cache_info.environment != 0u;
         var ua = vec4<f32>(0.0);
@@ -160,8 +163,8 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
             var u_pt: vec2<f32>;
             if (qmc_vertex) {
                 // qmc::light_select(k) = 3 + 2k, light_point(k) = 4 + 2k
-                u_sel = qmc_1d(rng.seed, rng.index, rng.sample, QMC_LIGHT_SELECT0 + 2u * k);
-                u_pt = qmc_2d(rng.seed, rng.index, rng.sample, QMC_LIGHT_POINT0 + 2u * k);
+                u_sel = qmc_1d(rng.seed, rng.index, rng.sample, qo + QMC_LIGHT_SELECT0 + 2u * k);
+                u_pt = qmc_2d(rng.seed, rng.index, rng.sample, qo + QMC_LIGHT_POINT0 + 2u * k);
             } else if (k == 0u) {
                 u_sel = ua.x;
                 u_pt = ua.yz;
@@ -200,8 +203,8 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
         var u_lobe: f32;
         var u_dir: vec2<f32>;
         if (qmc_vertex) {
-            u_lobe = qmc_1d(rng.seed, rng.index, rng.sample, QMC_BSDF_LOBE);
-            u_dir = qmc_2d(rng.seed, rng.index, rng.sample, QMC_BSDF_DIR);
+            u_lobe = qmc_1d(rng.seed, rng.index, rng.sample, qo + QMC_BSDF_LOBE);
+            u_dir = qmc_2d(rng.seed, rng.index, rng.sample, qo + QMC_BSDF_DIR);
         } else {
             u_lobe = ua.w;
             u_dir = ub.xy;
