@@ -178,6 +178,13 @@ pub struct RenderArgs {
     /// camera node name (default: the first camera node)
     #[arg(long, value_name = "NAME")]
     pub camera: Option<String>,
+    /// place the camera: eye and target, world coordinates, and optionally the up vector (default 0,1,0), e.g.
+    /// 0,1,3.5,0,1,0 (keeps the scene camera's field of view unless --fov)
+    #[arg(long, value_name = "EX,EY,EZ,TX,TY,TZ[,UX,UY,UZ]")]
+    pub lookat: Option<String>,
+    /// the camera's vertical field of view in degrees, above 0 and below 180
+    #[arg(long, value_name = "DEGREES")]
+    pub fov: Option<f32>,
     /// random seed: the same seed gives the same image at any thread count
     #[arg(long, default_value_t = 0)]
     pub seed: u32,
@@ -705,6 +712,39 @@ pub fn check_ranges(cli: &Cli) -> Result<()> {
 
 /// `--crop X0,Y0,X1,Y1`: four pixel coordinates, x0 < x1 and y0 < y1 (the frame bound is checked once the
 /// height is known).
+/// `--lookat EX,EY,EZ,TX,TY,TZ[,UX,UY,UZ]` and `--fov` applied to the scene's camera.
+pub fn camera_override(
+    cam: crate::reference::scene::Camera,
+    lookat: Option<&str>,
+    fov: Option<f32>,
+) -> Result<crate::reference::scene::Camera> {
+    use crate::reference::glam::Vec3;
+    let mut cam = cam;
+    if let Some(s) = lookat {
+        let v: Vec<f32> = s
+            .split(',')
+            .map(|t| t.trim().parse::<f32>())
+            .collect::<Result<_, _>>()
+            .map_err(|_| anyhow::anyhow!("--lookat {s:?}: expected 6 or 9 numbers EX,EY,EZ,TX,TY,TZ[,UX,UY,UZ]"))?;
+        let (eye, target, up) = match v[..] {
+            [a, b, c, d, e, f] => (Vec3::new(a, b, c), Vec3::new(d, e, f), Vec3::Y),
+            [a, b, c, d, e, f, g, h, i] => (Vec3::new(a, b, c), Vec3::new(d, e, f), Vec3::new(g, h, i)),
+            _ => bail!("--lookat {s:?}: expected 6 or 9 numbers EX,EY,EZ,TX,TY,TZ[,UX,UY,UZ], got {}", v.len()),
+        };
+        cam = cam.looking_at(eye, target, up).map_err(|e| anyhow::anyhow!("--lookat {s:?}: {e}"))?;
+        // (the name goes into the stats and a tile's settings: tiles of other views must not merge)
+        cam.name = format!("lookat {}", v.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(","));
+    }
+    if let Some(f) = fov {
+        if !(f > 0.0 && f < 180.0) {
+            bail!("--fov {f}: the vertical field of view must be above 0 and below 180 degrees");
+        }
+        cam.yfov = f.to_radians();
+        cam.name = format!("{} fov {f}", cam.name);
+    }
+    Ok(cam)
+}
+
 pub fn parse_crop(s: &str) -> Result<crate::reference::pt::Window> {
     let v: Vec<u32> =
         s.split(',').map(|t| t.trim().parse::<u32>()).collect::<Result<_, _>>().map_err(|_| {

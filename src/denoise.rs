@@ -28,6 +28,20 @@ pub fn available() -> bool {
     true
 }
 
+/// The linked OpenImageDenoise's version, e.g. "2.5.1" (`irrcache --version`; None without `denoise`).
+#[cfg(feature = "denoise")]
+pub fn version() -> Option<String> {
+    let d = oidn::Device::new().ok()?;
+    // SAFETY: a live device and a NUL-terminated parameter name
+    let v = unsafe { oidn::sys::oidnGetDeviceInt(d.raw(), c"version".as_ptr()) };
+    Some(format!("{}.{}.{}", v / 10000, (v / 100) % 100, v % 100))
+}
+
+#[cfg(not(feature = "denoise"))]
+pub fn version() -> Option<String> {
+    None
+}
+
 #[cfg(not(feature = "denoise"))]
 pub fn available() -> bool {
     false

@@ -108,6 +108,8 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
             let req = RenderRequest {
                 scene: a.scene.clone(),
                 camera: a.camera.clone(),
+                lookat: a.lookat.clone(),
+                fov: a.fov,
                 method: a.method,
                 backend: a.backend,
                 adapter: a.adapter.clone(),
@@ -595,15 +597,45 @@ impl log::Log for Warnings {
     fn flush(&self) {}
 }
 
+/// `0.1.0 (commit 1a2b3c4d5e; features embree, denoise; Embree 4.4.0, OpenImageDenoise 2.5.1)`
+fn version_line() -> String {
+    let mut features = Vec::new();
+    if cfg!(feature = "embree") {
+        features.push("embree");
+    }
+    if cfg!(feature = "denoise") {
+        features.push("denoise");
+    }
+    let mut libs = vec![];
+    if let Some(v) = irrcache::reference::accel::embree_version() {
+        libs.push(format!("Embree {v}"));
+    }
+    if let Some(v) = irrcache::denoise::version() {
+        libs.push(format!("OpenImageDenoise {v}"));
+    }
+    libs.push("wgpu 30".into());
+    format!(
+        "{} (commit {}; features {}; {})",
+        env!("CARGO_PKG_VERSION"),
+        env!("IRRCACHE_GIT_COMMIT"),
+        if features.is_empty() { "none".to_string() } else { features.join(", ") },
+        libs.join(", ")
+    )
+}
+
 fn main() {
     if log::set_logger(&Warnings).is_ok() {
         log::set_max_level(log::LevelFilter::Warn);
     }
     // argument errors: one line and exit status 1, as every other error (clap's own are several lines, status 2);
     // help and version print as clap prints them
-    let parsed = <Cli as clap::CommandFactory>::command()
-        .try_get_matches()
-        .and_then(|m| <Cli as clap::FromArgMatches>::from_arg_matches(&m).map(|c| (c, m)));
+    let mut command = <Cli as clap::CommandFactory>::command();
+    // (the libraries are asked for their versions only when the version is asked for: each answer opens a device)
+    if std::env::args().skip(1).any(|a| a == "--version" || a == "-V") {
+        command = command.version(&*Box::leak(version_line().into_boxed_str()));
+    }
+    let parsed =
+        command.try_get_matches().and_then(|m| <Cli as clap::FromArgMatches>::from_arg_matches(&m).map(|c| (c, m)));
     let (cli, matches) = match parsed {
         Ok(x) => x,
         Err(e)

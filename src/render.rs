@@ -32,6 +32,9 @@ pub enum Method {
 pub struct RenderRequest {
     pub scene: Option<PathBuf>,
     pub camera: Option<String>,
+    /// `--lookat EX,EY,EZ,TX,TY,TZ[,UX,UY,UZ]` (the camera moved) and `--fov DEGREES`
+    pub lookat: Option<String>,
+    pub fov: Option<f32>,
     pub method: Method,
     pub backend: Backend,
     pub adapter: Option<String>,
@@ -166,7 +169,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
     let scene = load_scene(req.scene.as_deref())?;
     let seconds_load = t0.elapsed().as_secs_f64();
     let mut warnings = scene.stats.warnings.clone();
-    if scene.cameras.is_empty() && req.camera.is_none() {
+    if scene.cameras.is_empty() && req.camera.is_none() && req.lookat.is_none() {
         warnings.push("no camera in the scene; using a framing camera".into());
     }
     if req.strict && !warnings.is_empty() {
@@ -184,7 +187,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
     for w in &warnings {
         eprintln!("warning: {}", crate::reference::files::printable(&format!("{}: {w}", scene.name)));
     }
-    let camera = scene.camera(req.camera.as_deref())?;
+    let camera = crate::cli::camera_override(scene.camera(req.camera.as_deref())?, req.lookat.as_deref(), req.fov)?;
     let (_, height) = camera.resolution(req.width, req.height).map_err(anyhow::Error::msg)?;
     crate::machine::check_render_memory(req.width, height, req.method == Method::Ic)?;
     let win = match req.crop {

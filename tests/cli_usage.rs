@@ -417,3 +417,76 @@ fn ic_flag_defaults_are_the_library_defaults() {
     assert!(want.ic.brightness > 0.0 && BuildParams::default().ic.brightness == 0.0);
     assert_eq!(format!("{:?}", o.final_params), format!("{:?}", FinalParams::default()));
 }
+
+#[test]
+fn version_names_the_commit_the_features_and_the_libraries() {
+    let o = irrcache().arg("--version").output().unwrap();
+    assert!(o.status.success());
+    let v = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(v.starts_with(&format!("irrcache {} (commit ", env!("CARGO_PKG_VERSION"))), "{v}");
+    // the checkout's commit (CI builds a clone), as git names it
+    let head = Command::new("git").args(["rev-parse", "--short=10", "HEAD"]).output().unwrap();
+    let head = String::from_utf8_lossy(&head.stdout).trim().to_string();
+    assert!(head.is_empty() || v.contains(&format!("commit {head};")), "{v} (HEAD {head})");
+    // the default build's features and the versions of what it links, read from the libraries themselves
+    assert!(v.contains("features embree, denoise"), "{v}");
+    let version_of = |lib: &str| -> Vec<u32> {
+        let rest = v.split(&format!("{lib} ")).nth(1).unwrap_or_else(|| panic!("{lib} missing: {v}"));
+        rest.split([',', ')']).next().unwrap().split('.').map(|x| x.trim().parse().unwrap()).collect()
+    };
+    assert_eq!(version_of("Embree")[0], 4, "{v}");
+    assert_eq!(version_of("OpenImageDenoise")[0], 2, "{v}");
+    assert_eq!(text(&irrcache().arg("-V").output().unwrap()), v, "-V is --version");
+}
+
+#[test]
+fn lookat_and_fov_move_the_camera_and_bad_ones_are_named() {
+    use irrcache::reference::image::Image;
+    let t = tempfile::tempdir().unwrap();
+    let render = |name: &str, extra: &[&str]| {
+        let o = irrcache()
+            .args(["render", "--width", "24", "--spp", "4", "-q"])
+            .args(extra)
+            .arg("-o")
+            .arg(t.path().join(name))
+            .arg("--stats")
+            .arg(t.path().join(format!("{name}.json")))
+            .output()
+            .unwrap();
+        (o.status.code(), text(&o))
+    };
+    // the built-in Cornell box's own camera, and the same view given by --lookat: the same image
+    let cam = irrcache::reference::scene::Scene::cornell_box().camera(None).unwrap();
+    let (p, f) = (cam.position, cam.position + cam.forward);
+    let same = format!("{},{},{},{},{},{},{},{},{}", p.x, p.y, p.z, f.x, f.y, f.z, cam.up.x, cam.up.y, cam.up.z);
+    assert_eq!(render("a.exr", &[]).0, Some(0));
+    assert_eq!(render("b.exr", &["--lookat", &same]).0, Some(0));
+    let (a, b) = (Image::read_exr(&t.path().join("a.exr")).unwrap(), Image::read_exr(&t.path().join("b.exr")).unwrap());
+    let psnr = irrcache::reference::metrics::psnr_linear(&a, &b);
+    assert!(psnr > 60.0, "the scene's view through --lookat: {psnr:.1} dB");
+    // another view, and a narrower field of view: other images, named in the stats
+    assert_eq!(
+        render("c.exr", &["--lookat", &format!("{},{},{},{},{},{}", p.x + 0.3, p.y, p.z, f.x, f.y, f.z)]).0,
+        Some(0)
+    );
+    assert_eq!(render("d.exr", &["--fov", "20"]).0, Some(0));
+    for n in ["c.exr", "d.exr"] {
+        let c = Image::read_exr(&t.path().join(n)).unwrap();
+        assert!(irrcache::reference::metrics::psnr_linear(&a, &c) < 30.0, "{n} is another view");
+    }
+    let st: serde_json::Value = serde_json::from_slice(&std::fs::read(t.path().join("d.exr.json")).unwrap()).unwrap();
+    assert!(st["camera"].as_str().unwrap().ends_with("fov 20"), "{}", st["camera"]);
+    // bad ones: one line naming the flag
+    for (args, needle) in [
+        (vec!["--lookat", "1,2,3"], "expected 6 or 9 numbers"),
+        (vec!["--lookat", "1,1,1,1,1,1"], "same point"),
+        (vec!["--lookat", "0,0,0,0,1,0"], "along the view"),
+        (vec!["--lookat", "0,0,NaN,0,0,1"], "finite"),
+        (vec!["--fov", "180"], "--fov 180"),
+    ] {
+        let (code, e) = render("bad.exr", &args);
+        assert_eq!(code, Some(1), "{args:?}: {e}");
+        assert!(e.contains(needle) && e.trim().lines().count() == 1, "{args:?}: {e}");
+    }
+    assert!(!t.path().join("bad.exr").exists());
+}

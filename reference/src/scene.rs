@@ -217,6 +217,26 @@ impl Camera {
     }
 
     /// A camera framing a bounding box, looking along −Z (used when the glTF has none).
+    /// A camera at `eye` looking at `target`, `up` giving the image's up (a command line's `--lookat`), keeping
+    /// this camera's field of view and aspect ratio; an error names what is wrong (not finite, eye = target, up
+    /// along the view).
+    pub fn looking_at(&self, eye: Vec3, target: Vec3, up: Vec3) -> Result<Camera, String> {
+        if !(eye.is_finite() && target.is_finite() && up.is_finite()) {
+            return Err("the eye, target and up must be finite".into());
+        }
+        let f = target - eye;
+        if !(f.length() > 1e-6 * eye.length().max(1.0)) {
+            return Err("the eye and the target are the same point".into());
+        }
+        let forward = f.normalize();
+        let right = forward.cross(up);
+        if !(right.length() > 1e-4 * up.length()) {
+            return Err(format!("up {:?} is along the view direction (or zero)", up.to_array()));
+        }
+        let right = right.normalize();
+        Ok(Camera { name: "lookat".into(), position: eye, right, up: right.cross(forward), forward, ..self.clone() })
+    }
+
     pub fn framing(lo: Vec3, hi: Vec3) -> Camera {
         let c = 0.5 * (lo + hi);
         let r = 0.5 * (hi - lo).length().max(1e-3);

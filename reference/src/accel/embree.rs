@@ -24,6 +24,19 @@ fn check(device: sys::RTCDevice, what: &str) -> Result<(), AccelError> {
     }
 }
 
+/// Embree's version, e.g. "4.4.0" (`irrcache --version`): a device is created to ask, and released.
+pub fn version() -> Option<String> {
+    unsafe {
+        let d = sys::rtcNewDevice(null_mut());
+        if d.is_null() {
+            return None;
+        }
+        let v = sys::rtcGetDeviceProperty(d, sys::RTCDeviceProperty::VERSION);
+        sys::rtcReleaseDevice(d);
+        Some(format!("{}.{}.{}", v / 10000, (v / 100) % 100, v % 100))
+    }
+}
+
 impl EmbreeCaster {
     pub fn new(scene: &Scene) -> Result<Self, AccelError> {
         unsafe {

@@ -7,6 +7,14 @@ use glam::Vec3;
 pub mod brute;
 #[cfg(feature = "embree")]
 pub mod embree;
+
+/// The linked Embree's version (None: a build without the `embree` feature, or no device).
+pub fn embree_version() -> Option<String> {
+    #[cfg(feature = "embree")]
+    return embree::version();
+    #[cfg(not(feature = "embree"))]
+    None
+}
 pub mod obvhs;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
