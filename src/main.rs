@@ -168,7 +168,7 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
             if !a.quiet {
                 let s = &r.stats.pt;
                 eprintln!(
-                    "{}: {}x{}, {} triangles, {}, {:.2} s, {:.2} Mrays/s, {:.1} spp mean -> {}{}",
+                    "{}: {}x{}, {} triangles, {}, {}, {:.2} Mrays/s, {:.1} spp mean -> {}{}",
                     irrcache::reference::files::printable(&r.stats.scene),
                     s.width,
                     s.height,
@@ -178,7 +178,28 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
                         .as_ref()
                         .map(|g| format!("GPU {}", g.device))
                         .unwrap_or_else(|| format!("CPU via {}", r.stats.caster)),
-                    s.seconds_render,
+                    // the whole run's time first: an IC run's build and refinement are most of it
+                    match &r.stats.ic {
+                        Some(ic) => format!(
+                            "{:.2} s (build {:.2} s, refinement {:.2} s, final render {:.2} s{})",
+                            ic.seconds_total + r.stats.seconds_denoise,
+                            ic.seconds_build,
+                            ic.improve.as_ref().map_or(0.0, |i| i.seconds),
+                            s.seconds_render,
+                            if r.stats.seconds_denoise > 0.0 {
+                                format!(", denoise {:.2} s", r.stats.seconds_denoise)
+                            } else {
+                                String::new()
+                            }
+                        ),
+                        None if r.stats.seconds_denoise > 0.0 => format!(
+                            "{:.2} s (render {:.2} s, denoise {:.2} s)",
+                            s.seconds_render + r.stats.seconds_denoise,
+                            s.seconds_render,
+                            r.stats.seconds_denoise
+                        ),
+                        None => format!("{:.2} s", s.seconds_render),
+                    },
                     s.rays_per_second / 1e6,
                     s.spp_mean,
                     exr.display(),

@@ -490,3 +490,26 @@ fn lookat_and_fov_move_the_camera_and_bad_ones_are_named() {
     }
     assert!(!t.path().join("bad.exr").exists());
 }
+
+#[test]
+fn the_ic_summary_line_gives_the_whole_time_and_its_parts() {
+    let t = tempfile::tempdir().unwrap();
+    let o = irrcache()
+        .args(["render", "--method", "ic", "--width", "24", "--time", "1.5", "-o"])
+        .arg(t.path().join("ic.exr"))
+        .output()
+        .unwrap();
+    let e = text(&o);
+    assert!(o.status.success(), "{e}");
+    let line = e.lines().find(|l| l.starts_with("cornell-box: 24x24")).unwrap_or_else(|| panic!("{e}"));
+    // "T s (build B s, refinement R s, final render F s)": T = B + R + F (to the printed rounding)
+    let num = |key: &str| -> f64 {
+        let rest = line.split(key).nth(1).unwrap_or_else(|| panic!("{key:?} in {line}"));
+        rest.trim_start().split(' ').next().unwrap().parse().unwrap()
+    };
+    let total: f64 =
+        line.split(", ").find(|p| p.contains(" s (build")).unwrap().split(' ').next().unwrap().parse().unwrap();
+    let parts = num("(build ") + num("refinement ") + num("final render ");
+    assert!((total - parts).abs() <= 0.02, "{line}");
+    assert!(total >= 1.0, "the whole --time 1.5 run, not its final render alone: {line}");
+}
