@@ -416,16 +416,33 @@ fn md(s: &str) -> String {
     o
 }
 
+/// One IC run against the PT + OIDN ladder (`vs_denoised_rows`): the ladder's time to the run's PSNR and to its
+/// FLIP, each as text (a bound, `> t` or `< t`, where the run is outside the ladder) and as a ratio to the run's
+/// time (the bound's where it is one: a ranking value, not a measurement).
+pub struct VsDenoised {
+    pub label: String,
+    pub seconds: f64,
+    pub psnr: f64,
+    pub flip: f64,
+    pub bias: Option<f64>,
+    pub psnr_time: String,
+    pub psnr_ratio: Option<f64>,
+    pub psnr_ratio_text: String,
+    pub flip_time: String,
+    pub flip_ratio: Option<f64>,
+    pub flip_ratio_text: String,
+}
+
 /// Each IC run (not denoised: the default render; and a final gather's denoised image, the way it is meant to be
 /// used) against the strongest baseline, the PT + OIDN ladder: the time that ladder needs for the run's PSNR and
 /// for its FLIP, both read off the ladder (log time, linear in dB or FLIP) and never extrapolated: a denoised
-/// image's error has no 1/t law. Outside the ladder the ratio is a bound.
-pub fn vs_denoised_table(runs: &[Run]) -> String {
+/// image's error has no 1/t law. Outside the ladder the ratio is a bound. Empty without a ladder of two rungs.
+pub fn vs_denoised_rows(runs: &[Run]) -> Vec<VsDenoised> {
     let ladder: Vec<&Run> = runs.iter().filter(|r| r.method == "pt+oidn").collect();
     let ic: Vec<&Run> =
         runs.iter().filter(|r| r.method == "ic" || (r.method == "ic+oidn" && r.setting.contains("gather"))).collect();
     if ladder.len() < 2 || ic.is_empty() {
-        return String::new();
+        return vec![];
     }
     let psnr_ladder: Vec<(f64, f64)> = ladder.iter().map(|r| (r.seconds, r.psnr_linear)).collect();
     let flip_ladder: Vec<(f64, f64)> = ladder.iter().map(|r| (r.seconds, r.flip)).collect();
@@ -435,29 +452,74 @@ pub fn vs_denoised_table(runs: &[Run]) -> String {
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| (a.min(r.psnr_linear), b.max(r.psnr_linear)));
     let (f_lo, f_hi) =
         ladder.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| (a.min(r.flip), b.max(r.flip)));
-    // (time, ratio) as text: read off the ladder, or the bound where the run is outside it
-    let cell = |t: Option<f64>, better: bool, worse: bool, secs: f64| -> (String, String) {
+    // (time, ratio text, ratio): read off the ladder, or the bound where the run is outside it
+    let cell = |t: Option<f64>, better: bool, worse: bool, secs: f64| -> (String, String, Option<f64>) {
         match t {
-            Some(t) => (format!("{t:.2}"), format!("{:.2}×", t / secs)),
-            None if better => (format!("> {t_hi:.2}"), format!("> {:.2}×", t_hi / secs)),
-            None if worse => (format!("< {t_lo:.2}"), format!("< {:.2}×", t_lo / secs)),
-            None => ("".into(), "".into()),
+            Some(t) => (format!("{t:.2}"), format!("{:.2}×", t / secs), Some(t / secs)),
+            None if better => (format!("> {t_hi:.2}"), format!("> {:.2}×", t_hi / secs), Some(t_hi / secs)),
+            None if worse => (format!("< {t_lo:.2}"), format!("< {:.2}×", t_lo / secs), Some(t_lo / secs)),
+            None => ("".into(), "".into(), None),
         }
     };
+    ic.into_iter()
+        .map(|r| {
+            let tp = time_for_flip(&psnr_ladder, r.psnr_linear);
+            let (psnr_time, psnr_ratio_text, psnr_ratio) =
+                cell(tp, r.psnr_linear > p_hi, r.psnr_linear < p_lo, r.seconds);
+            let tf = time_for_flip(&flip_ladder, r.flip);
+            let (flip_time, flip_ratio_text, flip_ratio) = cell(tf, r.flip < f_lo, r.flip > f_hi, r.seconds);
+            VsDenoised {
+                label: if r.method == "ic+oidn" { format!("{} + OIDN", r.setting) } else { r.setting.clone() },
+                seconds: r.seconds,
+                psnr: r.psnr_linear,
+                flip: r.flip,
+                bias: r.bias,
+                psnr_time,
+                psnr_ratio,
+                psnr_ratio_text,
+                flip_time,
+                flip_ratio,
+                flip_ratio_text,
+            }
+        })
+        .collect()
+}
+
+/// The table of [`vs_denoised_rows`] (report.md).
+pub fn vs_denoised_table(runs: &[Run]) -> String {
+    let rows = vs_denoised_rows(runs);
+    if rows.is_empty() {
+        return String::new();
+    }
     let mut s = String::from("\nThe IC runs against PT + OIDN, the strongest baseline (its time to the same PSNR and FLIP, read off its ladder, never extrapolated; a bound where the run is outside it):\n\n| IC setting | time s | PSNR lin dB | FLIP | mean bias | PT + OIDN s to same PSNR | ratio | PT + OIDN s to same FLIP | ratio |\n|---|---|---|---|---|---|---|---|---|\n");
-    for r in ic {
-        let tp = time_for_flip(&psnr_ladder, r.psnr_linear);
-        let (a, b) = cell(tp, r.psnr_linear > p_hi, r.psnr_linear < p_lo, r.seconds);
-        let tf = time_for_flip(&flip_ladder, r.flip);
-        let (c, d) = cell(tf, r.flip < f_lo, r.flip > f_hi, r.seconds);
+    for r in &rows {
         let bias = r.bias.map(|b| format!("{:+.2} %", 100.0 * b)).unwrap_or_default();
-        let label = if r.method == "ic+oidn" { format!("{} + OIDN", r.setting) } else { r.setting.clone() };
         s.push_str(&format!(
-            "| {label} | {:.3} | {:.2} | {:.4} | {bias} | {a} | {b} | {c} | {d} |\n",
-            r.seconds, r.psnr_linear, r.flip
+            "| {} | {:.3} | {:.2} | {:.4} | {bias} | {} | {} | {} | {} |\n",
+            r.label, r.seconds, r.psnr, r.flip, r.psnr_time, r.psnr_ratio_text, r.flip_time, r.flip_ratio_text
         ));
     }
+    s.push_str(&format!("\n{}\n", vs_denoised_verdict(&rows).unwrap_or_default()));
     s
+}
+
+/// One line: the IC runs that beat the strongest baseline most, by FLIP and by PSNR (None: no ladder).
+pub fn vs_denoised_verdict(rows: &[VsDenoised]) -> Option<String> {
+    let best = |key: fn(&VsDenoised) -> Option<f64>| {
+        // (among equals the first: `max_by` keeps the last, so over the reversed rows)
+        rows.iter().rev().filter(|r| key(r).is_some()).max_by(|a, b| key(a).unwrap().total_cmp(&key(b).unwrap()))
+    };
+    let (bf, bp) = (best(|r| r.flip_ratio)?, best(|r| r.psnr_ratio)?);
+    let word = |x: f64| if x >= 1.0 { "sooner" } else { "later (PT + OIDN wins)" };
+    Some(format!(
+        "**Against PT + OIDN** (the strongest baseline): by FLIP the best IC run, {}, reaches its FLIP {} {}; by PSNR the best, {}, reaches its PSNR {} {}.",
+        bf.label,
+        bf.flip_ratio_text,
+        word(bf.flip_ratio.unwrap()),
+        bp.label,
+        bp.psnr_ratio_text,
+        word(bp.psnr_ratio.unwrap())
+    ))
 }
 
 fn crop(img: &Image, x0: u32, y0: u32, w: u32, h: u32, zoom: u32) -> Image {
@@ -1288,6 +1350,16 @@ mod tests {
             "a gather's denoised image is compared"
         );
         assert_eq!(vs_denoised_table(&runs[..1]), "", "no ladder, no table");
+        // the verdict names the best run by each measure, and says who wins
+        let v = super::vs_denoised_verdict(&super::vs_denoised_rows(&runs)).unwrap();
+        assert!(v.contains("by FLIP the best IC run, ic 1, reaches its FLIP 2.00× sooner"), "{v}");
+        assert!(v.contains("by PSNR the best, ic 1, reaches its PSNR 2.00× sooner"), "{v}");
+        assert!(vs_denoised_table(&runs).contains(&v), "the table carries the verdict");
+        let losing =
+            vec![run("pt+oidn", 1.0, 30.0, 0.10), run("pt+oidn", 4.0, 40.0, 0.05), run("ic", 4.0, 35.0, 0.075)];
+        let v = super::vs_denoised_verdict(&super::vs_denoised_rows(&losing)).unwrap();
+        assert!(v.contains("0.50× later (PT + OIDN wins)"), "{v}");
+        assert!(super::vs_denoised_verdict(&super::vs_denoised_rows(&runs[..1])).is_none());
     }
 
     #[test]

@@ -504,9 +504,14 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
                 irrcache::audit::audit(&scenes, &a.out, &params, a.backend, a.adapter.as_deref(), &progress, a.quiet)?;
             if !a.quiet {
                 for sc in &r.scenes {
+                    // the verdict against the strongest baseline first (PT + OIDN, where this build has OIDN)
+                    if let Some(v) = irrcache::audit::vs_denoised_verdict(&irrcache::audit::vs_denoised_rows(&sc.runs))
+                    {
+                        eprintln!("{}: {}", sc.scene, v.replace("**", ""));
+                    }
                     if let Some(t) = &sc.table2 {
                         eprintln!(
-                            "{}: IC {:.2} s at {:.2} dB (png), PT needs {:.2} s for that: {:.2}x",
+                            "{}: against plain PT: IC {:.2} s at {:.2} dB (png), PT needs {:.2} s for that: {:.2}x",
                             sc.scene, t.total_seconds, t.psnr_srgb8, t.pt_seconds_same_psnr, t.acceleration
                         );
                     }
