@@ -176,7 +176,7 @@ fn ic_record_evaluation_with_a_cached_sky_matches_the_cpu() {
 fn ic_record_evaluation_survives_invocations_cut_short() {
     // one chunk per record (all its cells in one invocation) at 1024 rays per dispatch: lavapipe cuts such
     // invocations short (it stops after a few hundred paths); the stage must notice (rays counted vs planned), redo
-    // the batch with smaller slices and still equal the CPU
+    // the batch with smaller slices and still equal the CPU (a hardware GPU must not cut them short: an error there)
     use irrcache::reference::ic::IcParams;
     let Some(ctx) = gpu() else { return };
     let params = IcParams { initial_rays: 2048, max_round_rays: 2048, accuracy: 0.02, ..Default::default() };

@@ -88,18 +88,37 @@ pub fn ic_evaluate_tuned(
     tuning: EvalTuning,
 ) -> Result<GpuEvalStats, GpuError> {
     let mut t = EvalTuning { slice: tuning.slice.max(1), invocations: tuning.invocations.max(1) };
+    let software = crate::context::is_software(&ctx.info);
     loop {
         match ic_evaluate_sliced(ctx, gs, records, first_id, params, pt, scene_radius, content, floor, t)? {
             Ok(st) => return Ok(st),
-            Err((traced, planned)) if t.slice > 1 => {
-                log::warn!("ic/evaluate: the device traced {traced} of {planned} rays at {} rays per invocation; retrying with {}", t.slice, t.slice / 4);
-                t.slice /= 4;
-            }
-            Err((traced, planned)) => {
-                return Err(GpuError::Validation(format!("ic/evaluate: the device traced only {traced} of {planned} hemisphere rays even at one ray per invocation")));
-            }
+            Err((traced, planned)) => match on_cut_short(software, t.slice, traced, planned) {
+                Ok(slice) => {
+                    log::warn!("ic/evaluate: the device traced {traced} of {planned} rays at {} rays per invocation; retrying with {slice}", t.slice);
+                    t.slice = slice;
+                }
+                Err(e) => return Err(e),
+            },
         }
     }
+}
+
+/// What a cut-short evaluation (`traced` of `planned` rays) leads to: a retry at a quarter of the slice on a
+/// software adapter (lavapipe stops long invocations: a known limit), an error on a hardware GPU, where every
+/// invocation must run to its end (a shader bug or a watchdog there must not hide behind a warning and a 4×
+/// slow-down), and an error at one ray per invocation anywhere.
+pub fn on_cut_short(software: bool, slice: u32, traced: u64, planned: u64) -> Result<u32, GpuError> {
+    if !software {
+        return Err(GpuError::Validation(format!(
+            "ic/evaluate: the GPU traced {traced} of {planned} hemisphere rays at {slice} rays per invocation (a hardware adapter must trace them all: a shader bug or the driver's watchdog)"
+        )));
+    }
+    if slice <= 1 {
+        return Err(GpuError::Validation(format!(
+            "ic/evaluate: the device traced only {traced} of {planned} hemisphere rays even at one ray per invocation"
+        )));
+    }
+    Ok(slice / 4)
 }
 
 /// One evaluation with a given split: the stats, or (rays traced, rays planned) where the device cut invocations
@@ -380,4 +399,16 @@ fn ic_evaluate_sliced(
     st.chunks_per_record = chunks_per_record;
     st.floor = floor.unwrap_or(0.0);
     Ok(Ok(st))
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn a_cut_short_evaluation_is_retried_on_software_only() {
+        assert_eq!(super::on_cut_short(true, 128, 10, 100).unwrap(), 32);
+        let e = super::on_cut_short(true, 1, 10, 100).unwrap_err().to_string();
+        assert!(e.contains("even at one ray per invocation"), "{e}");
+        let e = super::on_cut_short(false, 128, 10, 100).unwrap_err().to_string();
+        assert!(e.contains("10 of 100") && e.contains("hardware adapter"), "{e}");
+    }
 }
