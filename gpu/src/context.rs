@@ -25,6 +25,9 @@ pub struct GpuContext {
     pub empty_group: wgpu::BindGroup,
     /// compiled entry files with their groups, by (entry, trusted): parsed once however many entry points a file has
     pub modules: std::sync::Mutex<std::collections::HashMap<String, std::sync::Arc<crate::dispatch::EntryFile>>>,
+    /// the first error no scope caught (out of memory, say) or the device's loss: wgpu's default handler panics;
+    /// this one keeps it for the next submit or readback to return (`check_faults`)
+    pub faults: std::sync::Arc<std::sync::Mutex<Option<String>>>,
 }
 
 fn rank(t: wgpu::DeviceType) -> u32 {
@@ -114,6 +117,25 @@ impl GpuContext {
             entries: &[],
         });
         let layouts = std::sync::Mutex::new(std::collections::HashMap::from([(Group::new(), empty_layout)]));
+        let faults: std::sync::Arc<std::sync::Mutex<Option<String>>> = Default::default();
+        let keep = |slot: &std::sync::Arc<std::sync::Mutex<Option<String>>>, what: String| {
+            let mut f = slot.lock().unwrap_or_else(|p| p.into_inner());
+            f.get_or_insert(what);
+        };
+        let slot = faults.clone();
+        device.on_uncaptured_error(std::sync::Arc::new(move |e: wgpu::Error| {
+            let what = match &e {
+                wgpu::Error::OutOfMemory { .. } => format!("the GPU ran out of memory: {e}"),
+                _ => format!("a GPU error no stage caught: {e}"),
+            };
+            keep(&slot, what)
+        }));
+        let slot = faults.clone();
+        device.set_device_lost_callback(move |reason, msg| {
+            if reason != wgpu::DeviceLostReason::Destroyed {
+                keep(&slot, format!("the GPU device was lost ({reason:?}): {msg}"))
+            }
+        });
         Ok(GpuContext {
             instance,
             adapter,
@@ -128,6 +150,7 @@ impl GpuContext {
             layouts,
             empty_group,
             modules: Default::default(),
+            faults,
         })
     }
 
@@ -190,6 +213,15 @@ impl GpuContext {
             return Err(GpuError::Shader(format!("{entry}: {e}")));
         }
         Ok(m)
+    }
+
+    /// The first uncaught GPU error or the device's loss, as an error naming it (the work since is not to be
+    /// trusted); Ok while there is none.
+    pub fn check_faults(&self) -> Result<(), GpuError> {
+        match self.faults.lock().unwrap_or_else(|p| p.into_inner()).clone() {
+            Some(f) => Err(GpuError::Fault(f)),
+            None => Ok(()),
+        }
     }
 
     /// Fail with a named error if a buffer of `size` bytes for `what` exceeds the device's limits.

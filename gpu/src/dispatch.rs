@@ -223,6 +223,8 @@ impl GpuContext {
             let _ = tx.send(r);
         });
         let _ = self.device.poll(wgpu::PollType::wait_indefinitely());
+        // a lost device or an uncaught error says what happened, not just that the readback failed
+        self.check_faults()?;
         rx.recv().map_err(|e| GpuError::Map(e.to_string()))?.map_err(|e| GpuError::Map(e.to_string()))?;
         let view = slice.get_mapped_range().map_err(|e| GpuError::Map(e.to_string()))?;
         let out = bytemuck::cast_slice::<u8, T>(&view).to_vec();
@@ -325,6 +327,7 @@ impl<'a> Batch<'a> {
             return Err(GpuError::Validation(format!("{}: {e}", self.label)));
         }
         let _ = self.ctx.device.poll(wgpu::PollType::wait_indefinitely());
+        self.ctx.check_faults()?;
         let wall = t0.elapsed().as_secs_f64();
         let mut per = vec![0.0f64; self.labels.len()];
         let mut timed = false;

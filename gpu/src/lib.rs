@@ -17,6 +17,7 @@ pub mod types;
 pub use context::GpuContext;
 pub use naga;
 pub use scene::GpuScene;
+pub use wgpu;
 
 #[derive(Debug, thiserror::Error)]
 pub enum GpuError {
@@ -28,6 +29,9 @@ pub enum GpuError {
     OnlySoftware { available: String },
     #[error("cannot open the GPU device: {0}")]
     Device(String),
+    /// an error no stage caught (out of memory) or the device's loss (`GpuContext::check_faults`)
+    #[error("{0}")]
+    Fault(String),
     #[error("shader: {0}")]
     Shader(String),
     #[error("GPU validation error in {0}")]

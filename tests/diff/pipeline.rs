@@ -261,3 +261,24 @@ fn the_audit_reference_path_traced_on_the_gpu_equals_the_cpus() {
     assert_eq!(o.status.code(), Some(1), "{e}");
     assert!(e.contains("--ref-backend gpu") && e.contains("--backend gpu"), "{e}");
 }
+
+#[test]
+fn an_error_no_stage_catches_is_returned_by_the_next_submit_not_a_panic() {
+    // wgpu's default handler panics on an uncaught error (out of memory outside a scope, say); the context keeps
+    // it and the next readback or submit returns it, named
+    let Some(ctx) = gpu() else { return };
+    assert!(ctx.check_faults().is_ok());
+    // an invalid buffer, outside any error scope: mapped for reading and used as storage
+    use irrcache_gpu::wgpu;
+    let _bad = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("invalid on purpose"),
+        size: 16,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::STORAGE,
+        mapped_at_creation: false,
+    });
+    let e = ctx.check_faults().unwrap_err().to_string();
+    assert!(e.contains("a GPU error no stage caught") && e.contains("invalid on purpose"), "{e}");
+    let ok = irrcache_gpu::scene::storage(&ctx, "fine", &[1u32, 2, 3, 4], wgpu::BufferUsages::COPY_SRC).unwrap();
+    let e = ctx.read::<u32>(&ok, 4).unwrap_err().to_string();
+    assert!(e.contains("no stage caught"), "a readback after the fault names it: {e}");
+}
