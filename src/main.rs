@@ -165,6 +165,16 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
             let progress = irrcache::progress::Reporter::new(a.quiet);
             let r = render::render(&req, &progress)?;
             render::write_outputs(&r, &exr, png.as_deref(), a.exposure, a.stats.as_deref())?;
+            if r.stats.interrupted {
+                // the image so far is written and flagged; the exit status is still an interrupt's
+                eprintln!(
+                    "irrcache: interrupted: wrote the image so far ({:.1} spp mean; `{}` in its header) to {}",
+                    r.stats.pt.spp_mean,
+                    render::INTERRUPTED_NOTE,
+                    irrcache::reference::files::printable(&exr.display().to_string())
+                );
+                std::process::exit(130);
+            }
             if !a.quiet {
                 let s = &r.stats.pt;
                 eprintln!(

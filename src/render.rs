@@ -120,6 +120,8 @@ pub struct RenderStats {
     pub gpu: Option<GpuReport>,
     pub ic: Option<IcReport>,
     pub machine: Machine,
+    /// a SIGINT stopped the final render: the image holds the samples it had (`pt.spp_mean`)
+    pub interrupted: bool,
 }
 
 #[derive(Clone, Debug, serde::Serialize)]
@@ -340,7 +342,11 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
     if req.denoise && !crate::denoise::available() {
         bail!("--denoise needs OpenImageDenoise: this build has no `denoise` feature");
     }
-    let (mut output, gpu_stats) = pipeline::final_render(
+    // Ctrl-C during the CPU's final render finishes the image with the samples so far (written, flagged, exit
+    // 130); not for a tile (tiles must be whole to merge) nor on the GPU (its dispatches do not poll)
+    let gentle = matches!(dev, pipeline::Device::Cpu) && req.crop.is_none();
+    crate::reference::files::stop_on_interrupt(gentle);
+    let rendered = pipeline::final_render(
         dev,
         &ctx,
         ic_cache.map(|c| (c, fp)),
@@ -348,7 +354,10 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         win,
         budget,
         progress,
-    )?;
+    );
+    crate::reference::files::stop_on_interrupt(false);
+    let (mut output, gpu_stats) = rendered?;
+    let interrupted = gentle && crate::reference::files::interrupted();
     if let (Some(st), Resolved::Gpu(gctx), Some(gs)) = (gpu_stats, &resolved, gpu_scene.as_ref()) {
         gpu_report = Some(GpuReport {
             device: gctx.describe(),
@@ -409,6 +418,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         gpu: gpu_report,
         ic: ic_report,
         machine: describe(),
+        interrupted,
     };
     let tile = req.crop.map(|w| TileInfo {
         x0: w.x0,
@@ -431,6 +441,9 @@ fn tile_settings(s: &RenderStats, cache: Option<u32>) -> String {
     .to_string()
 }
 
+/// The EXR attribute of an image a SIGINT cut short.
+pub const INTERRUPTED_NOTE: &str = "irrcache.interrupted";
+
 /// Write the outputs; each file whole or not at all. Outputs are validated before anything is written.
 pub fn write_outputs(r: &Rendered, exr: &Path, png: Option<&Path>, exposure: f32, stats: Option<&Path>) -> Result<()> {
     for p in [Some(exr), png, stats].into_iter().flatten() {
@@ -441,6 +454,11 @@ pub fn write_outputs(r: &Rendered, exr: &Path, png: Option<&Path>, exposure: f32
     }
     match &r.tile {
         Some(t) => r.output.image.write_exr_tile(exr, t)?,
+        // an interrupted image says so in its header (and in the stats)
+        None if r.stats.interrupted => r.output.image.write_exr_noted(
+            exr,
+            &[(INTERRUPTED_NOTE, &format!("stopped by SIGINT at {:.1} spp mean", r.stats.pt.spp_mean))],
+        )?,
         None => r.output.image.write_exr(exr)?,
     }
     if let Some(p) = png {

@@ -513,3 +513,39 @@ fn the_ic_summary_line_gives_the_whole_time_and_its_parts() {
     assert!((total - parts).abs() <= 0.02, "{line}");
     assert!(total >= 1.0, "the whole --time 1.5 run, not its final render alone: {line}");
 }
+
+#[test]
+fn ctrl_c_during_the_render_writes_the_image_so_far_flagged_and_exits_130() {
+    let t = tempfile::tempdir().unwrap();
+    let (exr, stats) = (t.path().join("i.exr"), t.path().join("i.json"));
+    let child = irrcache()
+        .args(["render", "--width", "32", "--spp", "1000000", "-q", "-o"])
+        .arg(&exr)
+        .arg("--stats")
+        .arg(&stats)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let kill = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(kill.success());
+    let o = child.wait_with_output().unwrap();
+    let e = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(130), "{e}");
+    assert!(e.contains("wrote the image so far"), "{e}");
+    let note = irrcache::reference::image::Image::read_exr_note(&exr, irrcache::render::INTERRUPTED_NOTE).unwrap();
+    assert!(note.is_some_and(|n| n.starts_with("stopped by SIGINT")), "the EXR says it was cut short");
+    let img = irrcache::reference::image::Image::read_exr(&exr).unwrap();
+    assert!(img.data.iter().all(|v| v.is_finite()) && img.mean().max_element() > 0.0);
+    let st: serde_json::Value = serde_json::from_slice(&std::fs::read(&stats).unwrap()).unwrap();
+    assert_eq!(st["interrupted"], true);
+    assert!(st["pt"]["spp_min"].as_u64().unwrap() >= 1, "every pixel has a sample: {}", st["pt"]);
+    assert!(st["pt"]["spp_mean"].as_f64().unwrap() < 1e6, "cut short");
+    // a finished render is not flagged
+    let o = irrcache().args(["render", "--width", "8", "--spp", "2", "-q", "-o"]).arg(&exr).output().unwrap();
+    assert!(o.status.success());
+    assert_eq!(
+        irrcache::reference::image::Image::read_exr_note(&exr, irrcache::render::INTERRUPTED_NOTE).unwrap(),
+        None
+    );
+}

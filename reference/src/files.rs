@@ -361,8 +361,31 @@ impl Drop for Tracked {
     }
 }
 
+/// SIGINT asks the render to stop (`stop_on_interrupt`) instead of ending the process: once, while armed
+static STOP_ON_INTERRUPT: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Arm (or disarm) the gentle SIGINT: while armed, the first SIGINT only sets [`interrupted`], which the CPU
+/// render loop reads to finish the image with the samples it has (every pixel gets at least one); a second
+/// SIGINT ends the process as before.
+pub fn stop_on_interrupt(armed: bool) {
+    STOP_ON_INTERRUPT.store(armed, Ordering::SeqCst);
+}
+
+/// A SIGINT arrived while [`stop_on_interrupt`] was armed.
+pub fn interrupted() -> bool {
+    INTERRUPTED.load(Ordering::Relaxed)
+}
+
 #[cfg(unix)]
 extern "C" fn on_signal(sig: libc::c_int) {
+    if sig == libc::SIGINT && STOP_ON_INTERRUPT.swap(false, Ordering::SeqCst) {
+        INTERRUPTED.store(true, Ordering::SeqCst);
+        const SAY: &[u8] =
+            b"\nirrcache: interrupted: finishing the image with the samples so far (Ctrl-C again to quit now)\n";
+        unsafe { libc::write(2, SAY.as_ptr().cast(), SAY.len()) };
+        return;
+    }
     // async-signal-safe only: unlink, then die of the same signal (exit status 128 + sig, as before)
     for slot in LIVE.iter() {
         let p = slot.load(Ordering::SeqCst);

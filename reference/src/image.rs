@@ -86,6 +86,34 @@ impl Image {
         .map_err(werr)
     }
 
+    /// [`Image::write_exr`] with text attributes (`irrcache.interrupted`, say) in the layer's header.
+    pub fn write_exr_noted(&self, path: &Path, notes: &[(&str, &str)]) -> Result<(), ImageError> {
+        use exr::prelude::*;
+        let werr = |msg: String| ImageError::Write { path: path.to_path_buf(), msg };
+        let mut other = std::collections::HashMap::new();
+        for (k, v) in notes {
+            let v = Text::new_or_none(ascii_escape(v)).ok_or_else(|| werr(format!("{k} is not ASCII")))?;
+            other.insert(Text::from(*k), AttributeValue::Text(v));
+        }
+        let channels = SpecificChannels::rgb(|p: Vec2<usize>| {
+            let v = self.data[p.y() * self.width as usize + p.x()];
+            (v.x, v.y, v.z)
+        });
+        let attrs = LayerAttributes { other, ..Default::default() };
+        let layer = Layer::new((self.width as usize, self.height as usize), attrs, Encoding::SMALL_LOSSLESS, channels);
+        let img = exr::image::Image::from_layer(layer);
+        crate::files::atomic_write(path, |tmp| img.write().to_file(tmp).map_err(|e| e.to_string())).map_err(werr)
+    }
+
+    /// A text attribute of an EXR's layer (None: not there), as [`Image::write_exr_noted`] wrote it.
+    pub fn read_exr_note(path: &Path, key: &str) -> Result<Option<String>, ImageError> {
+        let (_, attrs) = Self::read_exr_with_attributes(path)?;
+        Ok(match attrs.layer.other.get(&exr::meta::attribute::Text::from(key)) {
+            Some(exr::meta::attribute::AttributeValue::Text(t)) => Some(t.to_string()),
+            _ => None,
+        })
+    }
+
     /// Width and height of an EXR's largest layer, from its header alone (nothing of the pixels is read).
     pub fn exr_size(path: &Path) -> Result<(u32, u32), ImageError> {
         let rerr = |msg: String| ImageError::Read { path: path.to_path_buf(), msg };

@@ -570,7 +570,8 @@ pub fn render_window(
                         a.sum2 += d * d;
                         a.n += 1;
                         s += 1;
-                        if s >= s1 {
+                        // (a SIGINT asked for the image so far: every pixel keeps at least this one sample)
+                        if s >= s1 || crate::files::interrupted() {
                             break;
                         }
                         if let Some((accuracy, min_spp)) = adaptive {
@@ -638,7 +639,7 @@ pub fn render_window(
                 progress.advance(
                     ((el * 1000.0) as u64).min((seconds * 1000.0) as u64).saturating_sub(((el - pass) * 1000.0) as u64),
                 );
-                if s >= max_spp || el + pass * 0.5 >= seconds {
+                if s >= max_spp || el + pass * 0.5 >= seconds || crate::files::interrupted() {
                     break;
                 }
                 if pass < 0.1 {
