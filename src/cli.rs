@@ -209,6 +209,9 @@ pub struct RenderArgs {
     /// denoise the final image with OpenImageDenoise (RT filter, first-hit albedo + normal AOVs): PT + OIDN, IC + OIDN
     #[arg(long)]
     pub denoise: bool,
+    /// extra EXR layers of the pixel centres' first hits, comma-separated: albedo, normal, depth (not with --crop)
+    #[arg(long, value_delimiter = ',', value_name = "NAME,...")]
+    pub aov: Vec<String>,
     /// random numbers of a camera path's vertices (jitter, light samples, BSDF directions; roulette is independent)
     #[arg(long, value_enum, default_value = "stratified")]
     pub sampler: Sampler,

@@ -9,8 +9,16 @@ use irrcache_reference::{
 
 /// First-hit albedo and shading normal (facing the camera) through each pixel centre.
 pub fn aovs(scene: &Scene, caster: &dyn RayCaster, cam: &Camera, w: u32, h: u32) -> (Image, Image) {
+    let (albedo, normal, _) = first_hit(scene, caster, cam, w, h);
+    (albedo, normal)
+}
+
+/// The pixel centres' first hits: albedo (clamped to 1), the normal facing the camera, and the distance along
+/// the ray in x (0 where the ray escapes) — OIDN's auxiliary images and `render --aov`'s layers.
+pub fn first_hit(scene: &Scene, caster: &dyn RayCaster, cam: &Camera, w: u32, h: u32) -> (Image, Image, Image) {
     let mut albedo = Image::new(w, h);
     let mut normal = Image::new(w, h);
+    let mut depth = Image::new(w, h);
     for i in 0..w * h {
         let ray = Ray::new(cam.position, cam.direction((i % w) as f32 + 0.5, (i / w) as f32 + 0.5, w, h));
         if let Some(hit) = caster.closest(&ray) {
@@ -18,9 +26,10 @@ pub fn aovs(scene: &Scene, caster: &dyn RayCaster, cam: &Camera, w: u32, h: u32)
             let m = &scene.materials[s.material as usize];
             albedo.data[i as usize] = scene.albedo(m, s.uv).min(glam::Vec3::ONE);
             normal.data[i as usize] = if s.ns.dot(ray.dir) > 0.0 { -s.ns } else { s.ns };
+            depth.data[i as usize] = glam::Vec3::splat(hit.t);
         }
     }
-    (albedo, normal)
+    (albedo, normal, depth)
 }
 
 #[cfg(feature = "denoise")]

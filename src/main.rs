@@ -128,6 +128,7 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
                 strict: a.strict,
                 ic: a.ic.options()?,
                 denoise: a.denoise,
+                aov: a.aov.clone(),
                 crop: a.crop.as_deref().map(irrcache::cli::parse_crop).transpose()?,
             };
             if a.ic.ic_load.is_some() && a.method == render::Method::Ic {

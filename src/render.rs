@@ -49,6 +49,8 @@ pub struct RenderRequest {
     pub ic: IcOptions,
     /// denoise the final image with OpenImageDenoise (PT + OIDN, IC + OIDN)
     pub denoise: bool,
+    /// `--aov albedo,normal,depth`: first-hit layers written into the EXR beside the image
+    pub aov: Vec<String>,
     /// render only this window of the frame (`--crop`): the same pixels, sample for sample
     pub crop: Option<Window>,
 }
@@ -140,7 +142,12 @@ pub struct Rendered {
     pub stats: RenderStats,
     /// a `--crop` tile's place in the frame and its settings (written into the tile's EXR)
     pub tile: Option<TileInfo>,
+    /// `--aov` layers: (layer name, image, channel names)
+    pub aovs: Vec<(String, Image, &'static [&'static str])>,
 }
+
+/// The AOVs `render --aov` writes, with their EXR channels.
+pub const AOVS: &[(&str, &[&str])] = &[("albedo", &["R", "G", "B"]), ("normal", &["X", "Y", "Z"]), ("depth", &["Z"])];
 
 pub fn load_scene(path: Option<&Path>) -> Result<Scene> {
     match path {
@@ -166,6 +173,17 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
     }
     if req.width == 0 || req.height == Some(0) || req.width > 16384 || req.height.unwrap_or(1) > 16384 {
         bail!("image size must be between 1 and 16384 pixels per side");
+    }
+    for a in &req.aov {
+        if !AOVS.iter().any(|(n, _)| n == a) {
+            bail!(
+                "--aov {a:?}: not an AOV this renderer writes (it writes {})",
+                AOVS.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ")
+            );
+        }
+    }
+    if !req.aov.is_empty() && req.crop.is_some() {
+        bail!("--aov writes whole-frame layers: not with --crop");
     }
     let t0 = Instant::now();
     let scene = load_scene(req.scene.as_deref())?;
@@ -427,7 +445,21 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         frame_height: height,
         settings: tile_settings(&stats, ic_fingerprint),
     });
-    Ok(Rendered { output, stats, tile })
+    // the first-hit layers asked for, in the order asked
+    let mut aovs = Vec::new();
+    if !req.aov.is_empty() {
+        let (albedo, normal, depth) = crate::denoise::first_hit(&scene, caster.as_ref(), &camera, req.width, height);
+        for name in &req.aov {
+            let (_, chans) = AOVS.iter().find(|(n, _)| n == name).expect("checked before the render");
+            let img = match name.as_str() {
+                "albedo" => albedo.clone(),
+                "normal" => normal.clone(),
+                _ => depth.clone(),
+            };
+            aovs.push((name.clone(), img, *chans));
+        }
+    }
+    Ok(Rendered { output, stats, tile, aovs })
 }
 
 /// What must be equal for tiles to belong to one frame: the scene, camera, method, budget, path-tracing and
@@ -459,6 +491,10 @@ pub fn write_outputs(r: &Rendered, exr: &Path, png: Option<&Path>, exposure: f32
             exr,
             &[(INTERRUPTED_NOTE, &format!("stopped by SIGINT at {:.1} spp mean", r.stats.pt.spp_mean))],
         )?,
+        None if !r.aovs.is_empty() => {
+            let extra: Vec<(&str, &Image, &[&str])> = r.aovs.iter().map(|(n, i, c)| (n.as_str(), i, *c)).collect();
+            r.output.image.write_exr_layers(exr, &extra)?
+        }
         None => r.output.image.write_exr(exr)?,
     }
     if let Some(p) = png {

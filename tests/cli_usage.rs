@@ -549,3 +549,45 @@ fn ctrl_c_during_the_render_writes_the_image_so_far_flagged_and_exits_130() {
         None
     );
 }
+
+#[test]
+fn aov_layers_go_into_the_exr_beside_the_image() {
+    let t = tempfile::tempdir().unwrap();
+    let render = |name: &str, extra: &[&str]| {
+        irrcache()
+            .args(["render", "--width", "16", "--spp", "4", "-q"])
+            .args(extra)
+            .arg("-o")
+            .arg(t.path().join(name))
+            .output()
+            .unwrap()
+    };
+    assert!(render("plain.exr", &[]).status.success());
+    let o = render("aov.exr", &["--aov", "albedo,normal,depth"]);
+    assert!(o.status.success(), "{}", text(&o));
+    // the beauty image is the first layer, the same pixels as without AOVs
+    let read = |n: &str| irrcache::reference::image::Image::read_exr(&t.path().join(n)).unwrap();
+    assert_eq!(read("plain.exr").data, read("aov.exr").data);
+    let img = exr::prelude::read_all_flat_layers_from_file(t.path().join("aov.exr")).unwrap();
+    let names: Vec<String> = img
+        .layer_data
+        .iter()
+        .map(|l| l.attributes.layer_name.as_ref().map_or(String::new(), |n| n.to_string()))
+        .collect();
+    assert_eq!(names, ["beauty", "albedo", "normal", "depth"], "{names:?}");
+    let chan = |layer: usize, name: &str| -> Vec<f32> {
+        let c = img.layer_data[layer].channel_data.list.iter().find(|c| c.name.to_string() == name).unwrap();
+        c.sample_data.values_as_f32().collect()
+    };
+    // inside the closed Cornell box every centre ray hits: unit normals, positive depths, albedos in [0, 1]
+    let (nx, ny, nz) = (chan(2, "X"), chan(2, "Y"), chan(2, "Z"));
+    assert!(nx.iter().zip(&ny).zip(&nz).all(|((x, y), z)| ((x * x + y * y + z * z).sqrt() - 1.0).abs() < 1e-3));
+    assert!(chan(3, "Z").iter().all(|&d| d > 0.1 && d < 3.0), "depths in metres");
+    assert!(chan(1, "R").iter().all(|&a| (0.0..=1.0).contains(&a)) && chan(1, "G").iter().any(|&a| a > 0.4));
+    // what it cannot write, named
+    let o = render("bad.exr", &["--aov", "direct"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).contains("--aov \"direct\"") && text(&o).contains("albedo, normal, depth"), "{}", text(&o));
+    let o = render("bad.exr", &["--aov", "depth", "--crop", "0,0,8,8"]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+}

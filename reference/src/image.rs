@@ -105,6 +105,41 @@ impl Image {
         crate::files::atomic_write(path, |tmp| img.write().to_file(tmp).map_err(|e| e.to_string())).map_err(werr)
     }
 
+    /// [`Image::write_exr`] with further named layers after this one (`render --aov`): each with the channels it
+    /// names, taken from its image's x, y, z (e.g. `("normal", &n, &["X", "Y", "Z"])`, `("depth", &d, &["Z"])`).
+    /// Readers that take the first RGB layer (this crate's, most viewers') see the beauty image.
+    pub fn write_exr_layers(&self, path: &Path, extra: &[(&str, &Image, &[&str])]) -> Result<(), ImageError> {
+        use exr::prelude::{
+            AnyChannel, AnyChannels, Encoding, FlatSamples, ImageAttributes, IntegerBounds, Layer, LayerAttributes,
+            SmallVec, WritableImage,
+        };
+        let werr = |msg: String| ImageError::Write { path: path.to_path_buf(), msg };
+        let size = (self.width as usize, self.height as usize);
+        let chans = |img: &self::Image, names: &[&str]| -> AnyChannels<FlatSamples> {
+            let list = names
+                .iter()
+                .enumerate()
+                .map(|(k, n)| AnyChannel::new(*n, FlatSamples::F32(img.data.iter().map(|p| p[k]).collect())))
+                .collect();
+            AnyChannels::sort(list)
+        };
+        let mut layers: SmallVec<[Layer<AnyChannels<FlatSamples>>; 2]> = SmallVec::new();
+        // (a multi-part file names every part: the image is "beauty")
+        let beauty = LayerAttributes::named("beauty");
+        layers.push(Layer::new(size, beauty, Encoding::SMALL_LOSSLESS, chans(self, &["R", "G", "B"])));
+        for (name, img, names) in extra {
+            if (img.width, img.height) != (self.width, self.height) {
+                return Err(werr(format!(
+                    "layer {name} is {}x{}, the image {}x{}",
+                    img.width, img.height, self.width, self.height
+                )));
+            }
+            layers.push(Layer::new(size, LayerAttributes::named(*name), Encoding::SMALL_LOSSLESS, chans(img, names)));
+        }
+        let img = exr::image::Image::from_layers(ImageAttributes::new(IntegerBounds::from_dimensions(size)), layers);
+        crate::files::atomic_write(path, |tmp| img.write().to_file(tmp).map_err(|e| e.to_string())).map_err(werr)
+    }
+
     /// A text attribute of an EXR's layer (None: not there), as [`Image::write_exr_noted`] wrote it.
     pub fn read_exr_note(path: &Path, key: &str) -> Result<Option<String>, ImageError> {
         let (_, attrs) = Self::read_exr_with_attributes(path)?;
