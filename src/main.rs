@@ -192,8 +192,10 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
                     // the whole run's time first: an IC run's build and refinement are most of it
                     match &r.stats.ic {
                         Some(ic) => format!(
-                            "{:.2} s (build {:.2} s, refinement {:.2} s, final render {:.2} s{})",
+                            "{:.2} s ({} {:.2} s, refinement {:.2} s, final render {:.2} s{})",
                             ic.seconds_total + r.stats.seconds_denoise,
+                            // (a loaded cache is named as such, not as a build that took no time)
+                            if ic.loaded_from.is_some() { "cache loaded in" } else { "build" },
                             ic.seconds_build,
                             ic.improve.as_ref().map_or(0.0, |i| i.seconds),
                             s.seconds_render,
