@@ -13,7 +13,7 @@ if [ $# -eq 0 ]; then
   # the cache's image, then where the strongest baseline (PT + OIDN) gets in the same 10 s, to look at side by side
   "$here/target/debug/irrcache" render --method ic --time 10
   "$here/target/debug/irrcache" render --time 10 --denoise -o cornell-box-pt-oidn.exr
-  echo "render.sh: cornell-box.png is the irradiance cache's 10 s; cornell-box-pt-oidn.png is PT + OIDN's 10 s" >&2
+  echo "render.sh: cornell-box.png is the irradiance cache's 10 s; cornell-box-pt-oidn.png is PT + OIDN's (a 10 s render, then the denoise)" >&2
   exit 0
 fi
 exec "$here/target/debug/irrcache" render "$@"
