@@ -373,9 +373,8 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         budget,
         progress,
     );
-    crate::reference::files::stop_on_interrupt(false);
+    let interrupted = crate::reference::files::disarm_interrupt() && gentle;
     let (mut output, gpu_stats) = rendered?;
-    let interrupted = gentle && crate::reference::files::interrupted();
     if let (Some(st), Resolved::Gpu(gctx), Some(gs)) = (gpu_stats, &resolved, gpu_scene.as_ref()) {
         gpu_report = Some(GpuReport {
             device: gctx.describe(),

@@ -369,7 +369,18 @@ static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBoo
 /// render loop reads to finish the image with the samples it has (every pixel gets at least one); a second
 /// SIGINT ends the process as before.
 pub fn stop_on_interrupt(armed: bool) {
+    // (a new arming starts clean: an earlier render's interrupt must not stop this one)
+    if armed {
+        INTERRUPTED.store(false, Ordering::SeqCst);
+    }
     STOP_ON_INTERRUPT.store(armed, Ordering::SeqCst);
+}
+
+/// Disarm [`stop_on_interrupt`] and say whether a SIGINT came meanwhile (the flag is cleared, so renders after
+/// this one run to their budget).
+pub fn disarm_interrupt() -> bool {
+    STOP_ON_INTERRUPT.store(false, Ordering::SeqCst);
+    INTERRUPTED.swap(false, Ordering::SeqCst)
 }
 
 /// A SIGINT arrived while [`stop_on_interrupt`] was armed.
