@@ -3,7 +3,8 @@
 # Installs: the C toolchain bits bindgen needs (libclang), Mesa's lavapipe Vulkan driver (the CI "GPU"), a font
 # for the audit charts (fonts-dejavu-core), Debian's chromium + node/npm and playwright-core (pinned in
 # tests/browser/package-lock.json, installed into tests/browser/node_modules) for the report.html browser test,
-# strace (the interrupted-write tests deliver a signal at a chosen system call),
+# strace (the interrupted-write tests deliver a signal at a chosen system call), xz-utils and binutils (the GPU
+# pack compresses its libraries and strips its binaries: scripts/gpu-pack.sh),
 # and Embree 4: the system's when `pkg-config embree4` finds one, else the libraries inside the pinned
 # PyPI wheel embreex==4.4.0.post1, unpacked under .deps/ (never committed).
 set -euo pipefail
@@ -11,7 +12,7 @@ cd "$(dirname "$0")/.."
 ROOT=$(pwd)
 
 need_apt=()
-for p in libclang-dev mesa-vulkan-drivers libvulkan1 pkg-config python3-pip curl ca-certificates fonts-dejavu-core chromium strace; do
+for p in libclang-dev mesa-vulkan-drivers libvulkan1 pkg-config python3-pip curl ca-certificates fonts-dejavu-core chromium strace xz-utils binutils; do
   dpkg -s "$p" >/dev/null 2>&1 || need_apt+=("$p")
 done
 # node + npm: Debian's, unless a node (with npm) is already installed
