@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# irrcache's CPU path tracer against Mitsuba 3 (llvm_ad_rgb), side by side (issue 14, item 1).
+# irrcache's CPU path tracer against Mitsuba 3 (llvm_ad_rgb), side by side.
 #
 #   scripts/bench-vs-mitsuba.sh [OUT] [--quick] [--width W] [--spp N] [--rounds K]
 #                               [--scenes cornell,sponza,sibenik] [--irrcache PATH] [more: --help]
@@ -8,7 +8,7 @@
 # backend needs it), a venv in .deps/mitsuba-venv with pinned mitsuba + numpy from PyPI; exports
 # DRJIT_LIBLLVM_PATH.  Then scripts/bench_vs_mitsuba.py renders every scene with both renderers,
 # interleaved (Mitsuba, irrcache, Mitsuba, irrcache, ...), at equal resolution, spp, depth (irrcache
-# --max-diffuse-bounces 2 = Mitsuba path max_depth 4), Russian roulette (irrcache rr_start 3 = Mitsuba
+# --set pt.max_diffuse_bounces=2 = Mitsuba path max_depth 4), Russian roulette (irrcache rr_start 3 = Mitsuba
 # rr_depth 3), box filter, independent sampler and thread count (2), prints a markdown table (seconds,
 # samples/s, ratio irrcache/Mitsuba, image agreement) and writes OUT/bench-vs-mitsuba.json and the EXRs.
 # OUT defaults to target/bench-vs-mitsuba.  Defaults: Cornell box 256x256 at 1024 spp (the issue's

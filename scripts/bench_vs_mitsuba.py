@@ -90,7 +90,8 @@ def mitsuba_render(mi, dr, scene, spp, seed):
 def irrcache_render(args, path, camera, width, height, spp, seed, out_exr, stats_path):
     cmd = [args.irrcache, "render", path, "--method", "pt", "--backend", "cpu", "--threads", str(args.threads),
            "--width", str(width), "--height", str(height), "--spp", str(spp), "--seed", str(seed),
-           "--max-diffuse-bounces", str(args.max_diffuse_bounces), "--sampler", args.irrcache_sampler,
+           "--set", f"pt.max_diffuse_bounces={args.max_diffuse_bounces}",
+           "--set", f"pt.stratified={'true' if args.irrcache_sampler == 'stratified' else 'false'}",
            "--camera", camera, "-o", out_exr, "--stats", stats_path, "-q"]
     c0, t0 = child_cpu_seconds(), time.perf_counter()
     subprocess.run(cmd, check=True)
@@ -113,10 +114,10 @@ def main():
     ap.add_argument("--quick", action="store_true", help="small settings: a smoke run of a few minutes")
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--max-diffuse-bounces", type=int, default=2,
-                    help="irrcache --max-diffuse-bounces N; Mitsuba max_depth N + 2")
+                    help="irrcache --set pt.max_diffuse_bounces=N; Mitsuba max_depth N + 2")
     ap.add_argument("--irrcache", default=os.path.join(ROOT, "target", "release", "irrcache"))
     ap.add_argument("--irrcache-sampler", default="independent", choices=["independent", "stratified"],
-                    help="irrcache --sampler (Mitsuba uses `independent`)")
+                    help="irrcache pt.stratified: stratified or independent (Mitsuba uses `independent`)")
     ap.add_argument("--samples-per-pass", type=int, default=0,
                     help="Mitsuba path samples_per_pass (0: all spp in one pass, Mitsuba's default)")
     ap.add_argument("--no-light-weights", action="store_true",
@@ -141,7 +142,7 @@ def main():
     rr_depth = 3   # irrcache's rr_start (PtParams default 3, not a CLI flag): see BENCHMARKS.md
     print(f"# Mitsuba {mi.__version__} (drjit {dr.__version__}) {mi.variant()}, {irr_version}, "
           f"{args.threads} threads, path max_depth {max_depth} rr_depth {rr_depth}, "
-          f"irrcache --max-diffuse-bounces {args.max_diffuse_bounces} --sampler {args.irrcache_sampler}",
+          f"irrcache --set pt.max_diffuse_bounces={args.max_diffuse_bounces} (pt.stratified: {args.irrcache_sampler})",
           flush=True)
 
     results = []

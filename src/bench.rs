@@ -207,7 +207,7 @@ pub fn pt_share(scene: &Scene, cam: &Camera, w: u32, h: u32, spp: u32, kind: Cas
     })
 }
 
-/// The record evaluation (`ic/evaluate`, issue 14 item 4) measured like [`PtShare`]: records at every 8th visible
+/// The record evaluation (`ic/evaluate`) measured like [`PtShare`]: records at every 8th visible
 /// pixel, one round of `rays` hemisphere rays each, single-threaded; then the same rays replayed alone.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct EvalShare {

@@ -4,6 +4,7 @@ use crate::backend::Backend;
 use crate::render::Method;
 use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
+pub use irrcache_reference::config::Config;
 use std::path::PathBuf;
 
 #[derive(Parser)]
@@ -40,6 +41,20 @@ pub enum Cmd {
     Audit(AuditArgs),
     /// Rebuild an audit's report.html from its report.json and the images beside it (no rendering)
     Report(ReportArgs),
+    /// Print the parameters: the config that --preset, --config and --set make, as a TOML file --config reads
+    Config(ConfigCmdArgs),
+}
+
+#[derive(Args)]
+pub struct ConfigCmdArgs {
+    #[command(flatten)]
+    pub config: ConfigArgs,
+    /// every key with its value, range and meaning, one per line
+    #[arg(long, conflicts_with = "markdown")]
+    pub list: bool,
+    /// the reference table of every parameter (docs/parameters.md)
+    #[arg(long)]
+    pub markdown: bool,
 }
 
 #[derive(Args)]
@@ -162,9 +177,6 @@ pub struct RenderArgs {
     /// GPU adapter by (part of) its name, e.g. llvmpipe; the only way to use a software adapter
     #[arg(long, value_name = "NAME")]
     pub adapter: Option<String>,
-    /// CPU ray caster: embree (default where built) or obvhs
-    #[arg(long, value_name = "NAME")]
-    pub caster: Option<String>,
     /// image width in pixels, 1 to 16384
     #[arg(long, default_value_t = 512, value_name = "PIXELS")]
     pub width: u32,
@@ -197,27 +209,12 @@ pub struct RenderArgs {
     /// adaptive: stop a pixel when its relative standard error is below A, in (0, 1), e.g. 0.05
     #[arg(long, value_name = "A")]
     pub accuracy: Option<f32>,
-    /// the most samples per pixel of --time and --accuracy
-    #[arg(long, default_value_t = 4096, value_name = "SPP")]
-    pub max_spp: u32,
-    /// the fewest samples per pixel of --accuracy (at most --max-spp)
-    #[arg(long, default_value_t = 16, value_name = "SPP")]
-    pub min_spp: u32,
-    /// light reaches the camera after the primary hit plus this many diffuse bounces, 0 to 64
-    #[arg(long, default_value_t = 2, value_name = "N")]
-    pub max_diffuse_bounces: u32,
     /// denoise the final image with OpenImageDenoise (RT filter, first-hit albedo + normal AOVs): PT + OIDN, IC + OIDN
     #[arg(long)]
     pub denoise: bool,
     /// extra EXR layers of the pixel centres' first hits, comma-separated: albedo, normal, depth (not with --crop)
     #[arg(long, value_delimiter = ',', value_name = "NAME,...")]
     pub aov: Vec<String>,
-    /// random numbers of a camera path's vertices (jitter, light samples, BSDF directions; roulette is independent)
-    #[arg(long, value_enum, default_value = "stratified")]
-    pub sampler: Sampler,
-    /// total path vertices, 1 to 1024 (bounds specular chains)
-    #[arg(long, default_value_t = 16, value_name = "N")]
-    pub max_depth: u32,
     /// output EXR (linear) (default: <scene>.exr in the current folder)
     #[arg(short = 'o', long, value_name = "FILE")]
     pub output: Option<PathBuf>,
@@ -238,184 +235,78 @@ pub struct RenderArgs {
     #[arg(long)]
     pub strict: bool,
     #[command(flatten)]
-    pub ic: IcArgs,
+    pub ic: IcFiles,
+    #[command(flatten)]
+    pub config: ConfigArgs,
 }
 
-/// Irradiance-cache parameters (`--method ic`)
+/// Every renderer parameter, as one typed config (`irrcache_reference::config`; docs/parameters.md).
 #[derive(Args)]
-#[command(next_help_heading = "Irradiance cache build (--method ic)")]
-pub struct IcArgs {
-    /// record evaluation accuracy, (0, 1]: odd/even relative error (the paper: 0.1)
-    #[arg(long, default_value_t = crate::reference::ic::IcParams::default().accuracy, value_name = "A")]
-    pub ic_accuracy: f32,
-    /// the most insertion passes (screen-space and world-space), 1 to 1000
-    #[arg(long, default_value_t = crate::reference::ic::build::BuildParams::default().max_passes, value_name = "N")]
-    pub ic_max_passes: u32,
-    /// stop the build when a pass finds fewer new records than this
-    #[arg(long, default_value_t = crate::reference::ic::build::BuildParams::default().min_candidates, value_name = "N")]
-    pub ic_min_candidates: u32,
-    /// Tabellion–Lamorlette κ: larger records are used further from their centre
-    #[arg(long, default_value_t = crate::reference::ic::IcParams::default().kappa, value_name = "K")]
-    pub ic_kappa: f32,
-    /// T&L radius = this × harmonic mean distance (before clamping)
-    #[arg(long, default_value_t = crate::reference::ic::IcParams::default().radius_scale, value_name = "X")]
-    pub ic_radius_scale: f32,
-    /// the smallest record radius, in pixel footprints
-    #[arg(long, default_value_t = crate::reference::ic::build::BuildParams::default().r_min_px, value_name = "PIXELS")]
-    pub ic_min_spacing: f32,
-    /// the largest record radius, in pixel footprints (>= --ic-min-spacing)
-    #[arg(long, default_value_t = crate::reference::ic::build::BuildParams::default().r_max_px, value_name = "PIXELS")]
-    pub ic_max_spacing: f32,
-    /// validity-radius clamping: k directional neighbours, 0 to 64 (0 = off)
-    #[arg(long, default_value_t = crate::reference::ic::IcParams::default().clamp_k, value_name = "K")]
-    pub ic_clamp_k: u32,
-    /// validity-radius clamping: minimum angle between neighbour directions, in degrees
-    #[arg(long, default_value_t = crate::reference::ic::IcParams::default().clamp_angle_deg, value_name = "DEGREES")]
-    pub ic_clamp_angle: f32,
-    /// turn Křivánek neighbour clamping on (R_i ≤ R_j + d_ij; off by default: it cost records and PSNR)
-    #[arg(long)]
-    pub ic_neighbour_clamping: bool,
-    /// turn irradiance gradients off
-    #[arg(long)]
-    pub ic_no_gradients: bool,
-    /// interpolation extrapolates along the records' rotational gradients only (by default also along their
-    /// translational gradients, scaled by a factor fitted to the records or --ic-translational-scale; the
-    /// gradient still limits the radii)
-    #[arg(long)]
-    pub ic_no_translational_gradient: bool,
-    /// before session 10 this turned the translational extrapolation on; it is the default now, and the flag is
-    /// kept (hidden) so that old scripts still run
-    #[arg(long, hide = true, conflicts_with = "ic_no_translational_gradient")]
-    pub ic_translational_gradient: bool,
-    /// a fixed factor s of the translational extrapolation (p − pᵢ)·s·∇ₜEᵢ, 0 to 1 (default: fitted to the
-    /// records, the least-squares slope of their differences against the gradients' predictions; the cell estimate
-    /// overestimates the gradient in clutter: 1 was best on the Cornell box, 0.5 on Sponza and Sibenik); a
-    /// lookup-time factor, so it also applies to a cache read by --ic-load
-    #[arg(long, value_name = "S", conflicts_with_all = ["ic_no_translational_gradient", "ic_no_gradients"])]
-    pub ic_translational_scale: Option<f32>,
-    /// the records hold indirect light only, and NEE at a cached vertex samples the sky too (by default the cache
-    /// holds the sky's light: far less noise under a sky, a small bias where it is seen through an opening)
-    #[arg(long)]
-    pub ic_no_environment: bool,
-    /// final gather: path trace N diffuse bounces, then read the cache (0: the cache at the first diffuse vertex,
-    /// the paper's); the records hold the bounces left, so the image sums the same light. Its error is the
-    /// gather's noise, which --denoise removes; N below --max-diffuse-bounces
-    #[arg(long, default_value_t = crate::reference::ic::IcParams::default().gather, value_name = "N")]
-    pub ic_gather: u32,
-    /// hemisphere rays of the first evaluation round, rounded up to a power of two, at least 64 (the paper: 1024);
-    /// default 512, and 128 with --ic-gather
-    #[arg(long, value_name = "N")]
-    pub ic_rays: Option<u32>,
-    /// hemisphere rays of the largest evaluation round
-    #[arg(long, default_value_t = crate::reference::ic::IcParams::default().max_round_rays, value_name = "N")]
-    pub ic_max_rays: u32,
-    /// each evaluation round traces this many times the rays of the previous one: 2, 4 or 8 (the paper: 4)
-    #[arg(long, default_value_t = crate::reference::ic::IcParams::default().round_growth, value_name = "G")]
-    pub ic_round_growth: u32,
-    /// absolute floor of the evaluation's error test, 0 to 100, as a fraction of the first batch's mean indirect
-    /// irradiance (0: the paper's purely relative test; dim records then get as many rays as bright ones)
-    #[arg(long, default_value_t = crate::reference::ic::IcParams::default().error_floor, value_name = "X")]
-    pub ic_error_floor: f32,
-    /// ic/reuse: the records of a batch share their hemisphere paths in groups of G along the Z-curve (path reuse,
-    /// balance heuristic; 0 or 1: off), 0 to 64
-    #[arg(long, default_value_t = crate::reference::ic::record::REUSE_GROUP, value_name = "G")]
-    pub ic_reuse: u32,
-    /// path reuse runs on a batch of records only where their mean relative standard error of irradiance is above
-    /// this, 0 to 1 (0: on every batch)
-    #[arg(long, default_value_t = crate::reference::ic::IcParams::default().reuse_min_error, value_name = "X")]
-    pub ic_reuse_min_error: f32,
-    /// weight the density of records by brightness, for an absolute error (PSNR's): the radii of records brighter
-    /// than Ē × (E / Ē)^-X (at least 1/4) and the irradiance discontinuity × (E / Ē)^X, Ē the mean of the first
-    /// records; 0 to 2 (0: the paper's relative criteria)
-    #[arg(long, default_value_t = crate::reference::ic::record::BRIGHTNESS, value_name = "X")]
-    pub ic_brightness: f32,
-    /// build the cache at this fraction of the image's width and height (above 0, at most 1): fewer, larger
-    /// records, a lower PSNR sooner; the final render stays at full size
-    #[arg(long, default_value_t = crate::reference::ic::build::BuildParams::default().resolution_scale, value_name = "S")]
-    pub ic_build_scale: f32,
-    /// eye paths per pixel of the world-space stage
-    #[arg(long, default_value_t = crate::reference::ic::build::BuildParams::default().world.paths_per_pixel, value_name = "X")]
-    pub ic_world_paths: f32,
-    /// the first pass's stochastic dithering (F2): a pixel gets a record with probability X × its blended geometry
-    /// discontinuity, 0 to 1
-    #[arg(long, default_value_t = crate::reference::ic::build::BuildParams::default().geometry_dither.density, value_name = "X")]
-    pub ic_first_density: f32,
-    /// the first pass's per-level thresholds (F1), finest level first: the centre of a 2^l-pixel block gets a
-    /// record where the block's geometry discontinuity reaches the level's threshold (0: every block); 1 to 16
-    /// values, each finite and >= 0
-    #[arg(long, value_delimiter = ',', default_values_t = crate::reference::ic::build::BuildParams::default().geometry_dither.thresholds, value_name = "T,...")]
-    pub ic_first_thresholds: Vec<f32>,
-    /// the anytime cache: this share of the time after the build goes to refining the records (every record traces
-    /// more hemisphere rays, merged into its estimate; `ic/refine`), the rest to the final render; 0 to 0.9 (0: the
-    /// paper's build, then render). With --spp: share / (1 − share) × spp × pixels / records more rays per record.
-    /// Default 0.5, and 0 with --ic-gather
-    #[arg(long, value_name = "X")]
-    pub ic_refine: Option<f32>,
-    /// with --time: densify the cache (κ × √2 and the build's passes again, more records where the narrower
-    /// supports leave gaps) while one more densification fits in this share of the refinement's time, 0 to 0.9
-    /// (0: refine the records only)
-    #[arg(long, default_value_t = crate::reference::ic::refine::DENSIFY_SHARE, value_name = "X")]
-    pub ic_densify: f32,
+#[command(next_help_heading = "Parameters (every one: docs/parameters.md, `irrcache config --list`)")]
+pub struct ConfigArgs {
+    /// start from a preset: default (the measured best), paper (Frolov et al.'s settings), gather (one path-traced
+    /// bounce, then a coarser cache; best with --denoise)
+    #[arg(long, default_value = "default", value_name = "NAME")]
+    pub preset: String,
+    /// a TOML file of parameters over the preset (`irrcache config` prints one to start from)
+    #[arg(long, value_name = "FILE.toml")]
+    pub config: Option<PathBuf>,
+    /// one parameter over the file, e.g. --set ic.kappa=2 --set pt.max_diffuse_bounces=3 (repeatable)
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+}
+
+/// The largest config file read (a config is a few kB).
+const MAX_CONFIG_BYTES: u64 = 1 << 20;
+
+impl ConfigArgs {
+    /// The preset, then the file, then each `--set`, validated.
+    pub fn resolve(&self) -> Result<Config> {
+        let mut c = Config::preset(&self.preset).map_err(|e| anyhow::anyhow!("--preset: {e}"))?;
+        if let Some(p) = &self.config {
+            let shown = crate::reference::files::printable(&p.display().to_string());
+            let bytes = crate::reference::files::read_regular(p, MAX_CONFIG_BYTES)
+                .map_err(|e| anyhow::anyhow!("--config {shown}: {e}"))?;
+            let text = String::from_utf8(bytes).map_err(|_| anyhow::anyhow!("--config {shown}: not UTF-8 text"))?;
+            c.overlay_toml(&text, &format!("--config {shown}"))?;
+        }
+        for s in &self.set {
+            c.set(s).map_err(|e| anyhow::anyhow!("--set {e}"))?;
+        }
+        c.validate()?;
+        Ok(c)
+    }
+}
+
+/// The IC's files (`--method ic`)
+#[derive(Args)]
+#[command(next_help_heading = "Irradiance cache (--method ic)")]
+pub struct IcFiles {
     /// write the build's images (G-buffer, discontinuity pyramids, dither masks, record positions) into this folder
     #[arg(long, value_name = "DIR")]
     pub dump: Option<PathBuf>,
     /// save the built cache to this file
     #[arg(long, value_name = "FILE")]
     pub ic_save: Option<PathBuf>,
-    /// load a cache instead of building one (refused if it was built for another scene; the --ic-* build flags
-    /// are then ignored)
+    /// load a cache instead of building one (refused if it was built for another scene; the ic.* and build.*
+    /// parameters are then the cache's own)
     #[arg(long, conflicts_with = "ic_save", value_name = "FILE")]
     pub ic_load: Option<PathBuf>,
-    #[command(flatten)]
-    pub final_args: FinalArgs,
 }
 
-impl IcArgs {
-    pub fn options(&self) -> Result<crate::render::IcOptions> {
-        use crate::reference::ic::build::BuildParams;
-        let mut b = BuildParams::default();
-        b.ic.accuracy = self.ic_accuracy;
-        b.ic.kappa = self.ic_kappa;
-        b.ic.radius_scale = self.ic_radius_scale;
-        b.ic.validity_clamping = self.ic_clamp_k > 0;
-        b.ic.clamp_k = self.ic_clamp_k.max(1);
-        b.ic.clamp_angle_deg = self.ic_clamp_angle;
-        b.ic.neighbour_clamping = self.ic_neighbour_clamping;
-        b.ic.gradients = !self.ic_no_gradients;
-        b.ic.translational_extrapolation = !self.ic_no_translational_gradient;
-        if let Some(s) = self.ic_translational_scale {
-            b.ic.translational_scale = s;
-            b.ic.translational_fit = false;
-        }
-        b.ic.cache_environment = !self.ic_no_environment;
-        b.ic.gather = self.ic_gather;
-        b.ic.initial_rays = crate::reference::ic::record::first_round_rays(
-            self.ic_rays.unwrap_or(crate::reference::ic::record::default_first_round_rays(self.ic_gather)),
-        );
-        b.ic.max_round_rays = self.ic_max_rays.max(b.ic.initial_rays);
-        b.ic.round_growth = self.ic_round_growth;
-        b.ic.error_floor = self.ic_error_floor;
-        b.ic.reuse_group = self.ic_reuse;
-        b.ic.reuse_min_error = self.ic_reuse_min_error;
-        b.ic.brightness = self.ic_brightness;
-        b.max_passes = self.ic_max_passes;
-        b.min_candidates = self.ic_min_candidates;
-        b.r_min_px = self.ic_min_spacing;
-        b.r_max_px = self.ic_max_spacing;
-        b.world.paths_per_pixel = self.ic_world_paths;
-        b.resolution_scale = self.ic_build_scale;
-        b.geometry_dither.density = self.ic_first_density;
-        b.geometry_dither.thresholds = self.ic_first_thresholds.clone();
-        Ok(crate::render::IcOptions {
-            build: b,
+impl IcFiles {
+    /// The IC render's options: the config's parameters and these files.
+    pub fn options(&self, c: &Config, seed: u32) -> crate::render::IcOptions {
+        crate::render::IcOptions {
+            build: c.build_params(seed),
             save: self.ic_save.clone(),
             load: self.ic_load.clone(),
             dump: self.dump.clone(),
-            final_params: self.final_args.params()?,
-            translational_scale: self.ic_translational_scale,
-            refine_share: self.ic_refine.unwrap_or(crate::reference::ic::refine::refine_share_for(self.ic_gather)),
-            densify_share: self.ic_densify,
-        })
+            final_params: c.final_params(),
+            translational_scale: c.ic.translational_scale.value(),
+            refine_share: c.anytime.refine_share,
+            densify_share: c.anytime.densify_share,
+        }
     }
 }
 
@@ -606,75 +497,15 @@ pub fn check_ranges(cli: &Cli) -> Result<()> {
                     bail!("--accuracy {x} must be in (0, 1), e.g. 0.05");
                 }
             }
-            within("--max-spp", a.max_spp, 1, MAX_SPP)?;
-            // (--min-spp only bounds --accuracy; its default must not be blamed for a --max-spp the user chose)
-            if a.accuracy.is_some() {
-                within("--min-spp", a.min_spp, 1, MAX_SPP)?;
-                if a.min_spp > a.max_spp {
-                    bail!(
-                        "--min-spp {} is out of range: the fewest samples of --accuracy, at most --max-spp {}",
-                        a.min_spp,
-                        a.max_spp
-                    );
-                }
-            }
-            within("--max-diffuse-bounces", a.max_diffuse_bounces, 0, 64)?;
-            within("--max-depth", a.max_depth, 1, 1024)?;
             if !a.exposure.is_finite() {
                 bail!("--exposure {} is not a finite number of stops", a.exposure);
             }
             within("--exposure", a.exposure, -64.0, 64.0)?;
-            let ic = &a.ic;
-            above("--ic-accuracy", ic.ic_accuracy as f64, 0.0, 1.0)?;
-            within("--ic-max-passes", ic.ic_max_passes, 1, 1000)?;
-            within("--ic-min-candidates", ic.ic_min_candidates, 0, 1 << 24)?;
-            above("--ic-kappa", ic.ic_kappa as f64, 0.0, 100.0)?;
-            above("--ic-radius-scale", ic.ic_radius_scale as f64, 0.0, 1000.0)?;
-            above("--ic-min-spacing", ic.ic_min_spacing as f64, 0.0, MAX_SIDE as f64)?;
-            above("--ic-max-spacing", ic.ic_max_spacing as f64, 0.0, MAX_SIDE as f64)?;
-            if ic.ic_max_spacing < ic.ic_min_spacing {
-                bail!("--ic-max-spacing {} is below --ic-min-spacing {}", ic.ic_max_spacing, ic.ic_min_spacing);
-            }
-            within("--ic-clamp-k", ic.ic_clamp_k, 0, 64)?;
-            if !ic.ic_clamp_angle.is_finite() {
-                bail!("--ic-clamp-angle {} is not a finite angle", ic.ic_clamp_angle);
-            }
-            within("--ic-clamp-angle", ic.ic_clamp_angle, 0.0, 180.0)?;
-            if let Some(s) = ic.ic_translational_scale {
-                within("--ic-translational-scale", s, 0.0, 1.0)?;
-            }
-            if let Some(r) = ic.ic_rays {
-                within("--ic-rays", r, 1, MAX_RAYS)?;
-            }
-            within("--ic-max-rays", ic.ic_max_rays, 1, MAX_RAYS)?;
-            if ![2, 4, 8].contains(&ic.ic_round_growth) {
-                bail!("--ic-round-growth {} must be 2, 4 or 8", ic.ic_round_growth);
-            }
-            finite_within("--ic-error-floor", ic.ic_error_floor, 0.0, 100.0)?;
-            within("--ic-reuse", ic.ic_reuse, 0, 64)?;
-            finite_within("--ic-reuse-min-error", ic.ic_reuse_min_error, 0.0, 1.0)?;
-            finite_within("--ic-brightness", ic.ic_brightness, 0.0, 2.0)?;
-            if let Some(x) = ic.ic_refine {
-                finite_within("--ic-refine", x, 0.0, 0.9)?;
-            }
-            if ic.ic_gather > 0 && ic.ic_gather >= a.max_diffuse_bounces {
-                bail!("--ic-gather {} must be below --max-diffuse-bounces {}", ic.ic_gather, a.max_diffuse_bounces);
-            }
-            within("--ic-gather", ic.ic_gather, 0, crate::reference::ic::record::MAX_GATHER)?;
-            finite_within("--ic-densify", ic.ic_densify, 0.0, 0.9)?;
-            above("--ic-world-paths", ic.ic_world_paths as f64, 0.0, 64.0)?;
-            above("--ic-build-scale", ic.ic_build_scale as f64, 0.0, 1.0)?;
-            finite_within("--ic-first-density", ic.ic_first_density, 0.0, 1.0)?;
-            if ic.ic_first_thresholds.is_empty() || ic.ic_first_thresholds.len() > 16 {
-                bail!("--ic-first-thresholds takes 1 to 16 values, not {}", ic.ic_first_thresholds.len());
-            }
-            if let Some(t) = ic.ic_first_thresholds.iter().find(|t| !t.is_finite() || **t < 0.0) {
-                bail!("--ic-first-thresholds: {t} is not a finite number >= 0");
-            }
+            // (the parameters are checked by `Config::validate` as the config is resolved)
         }
         Cmd::Compare(c) => above("--scale", c.scale as f64, 0.0, 1e9)?,
         Cmd::Merge(m) => within("--exposure", m.exposure, -64.0, 64.0)?,
-        Cmd::Report(_) => {}
+        Cmd::Report(_) | Cmd::Config(_) => {}
         Cmd::Bench(BenchCmd::Rays { width, height, pt_spp, .. }) => {
             within("--width", *width, 1, MAX_SIDE)?;
             if let Some(h) = height {
@@ -715,39 +546,6 @@ pub fn check_ranges(cli: &Cli) -> Result<()> {
 
 /// `--crop X0,Y0,X1,Y1`: four pixel coordinates, x0 < x1 and y0 < y1 (the frame bound is checked once the
 /// height is known).
-/// `--lookat EX,EY,EZ,TX,TY,TZ[,UX,UY,UZ]` and `--fov` applied to the scene's camera.
-pub fn camera_override(
-    cam: crate::reference::scene::Camera,
-    lookat: Option<&str>,
-    fov: Option<f32>,
-) -> Result<crate::reference::scene::Camera> {
-    use crate::reference::glam::Vec3;
-    let mut cam = cam;
-    if let Some(s) = lookat {
-        let v: Vec<f32> = s
-            .split(',')
-            .map(|t| t.trim().parse::<f32>())
-            .collect::<Result<_, _>>()
-            .map_err(|_| anyhow::anyhow!("--lookat {s:?}: expected 6 or 9 numbers EX,EY,EZ,TX,TY,TZ[,UX,UY,UZ]"))?;
-        let (eye, target, up) = match v[..] {
-            [a, b, c, d, e, f] => (Vec3::new(a, b, c), Vec3::new(d, e, f), Vec3::Y),
-            [a, b, c, d, e, f, g, h, i] => (Vec3::new(a, b, c), Vec3::new(d, e, f), Vec3::new(g, h, i)),
-            _ => bail!("--lookat {s:?}: expected 6 or 9 numbers EX,EY,EZ,TX,TY,TZ[,UX,UY,UZ], got {}", v.len()),
-        };
-        cam = cam.looking_at(eye, target, up).map_err(|e| anyhow::anyhow!("--lookat {s:?}: {e}"))?;
-        // (the name goes into the stats and a tile's settings: tiles of other views must not merge)
-        cam.name = format!("lookat {}", v.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(","));
-    }
-    if let Some(f) = fov {
-        if !(f > 0.0 && f < 180.0) {
-            bail!("--fov {f}: the vertical field of view must be above 0 and below 180 degrees");
-        }
-        cam.yfov = f.to_radians();
-        cam.name = format!("{} fov {f}", cam.name);
-    }
-    Ok(cam)
-}
-
 pub fn parse_crop(s: &str) -> Result<crate::reference::pt::Window> {
     let v: Vec<u32> =
         s.split(',').map(|t| t.trim().parse::<u32>()).collect::<Result<_, _>>().map_err(|_| {
@@ -762,41 +560,12 @@ pub fn parse_crop(s: &str) -> Result<crate::reference::pt::Window> {
     Ok(crate::reference::pt::Window { x0, y0, x1, y1 })
 }
 
-/// The irradiance-cache build flags a `render` command line sets: with `--ic-load` nothing is built, so these are
-/// ignored (and said to be).
-pub const IC_BUILD_FLAGS: [&str; 25] = [
-    "ic_accuracy",
-    "ic_max_passes",
-    "ic_min_candidates",
-    "ic_kappa",
-    "ic_radius_scale",
-    "ic_min_spacing",
-    "ic_max_spacing",
-    "ic_clamp_k",
-    "ic_clamp_angle",
-    "ic_neighbour_clamping",
-    "ic_no_gradients",
-    "ic_no_translational_gradient",
-    "ic_no_environment",
-    "ic_rays",
-    "ic_max_rays",
-    "ic_round_growth",
-    "ic_error_floor",
-    "ic_reuse",
-    "ic_reuse_min_error",
-    "ic_brightness",
-    "ic_world_paths",
-    "ic_build_scale",
-    "ic_first_density",
-    "ic_first_thresholds",
-    "ic_gather",
-];
-
-pub fn build_flags_given(render: &clap::ArgMatches) -> Vec<String> {
-    IC_BUILD_FLAGS
-        .iter()
-        .filter(|id| render.value_source(id) == Some(clap::parser::ValueSource::CommandLine))
-        .map(|id| format!("--{}", id.replace('_', "-")))
+/// The build's parameters a config sets away from the default (`--ic-load` builds nothing, so they are ignored,
+/// and said to be); `ic.translational_scale` is a lookup-time factor, which a loaded cache takes too.
+pub fn build_keys_changed(c: &Config) -> Vec<&'static str> {
+    c.changed_from(&Config::default())
+        .into_iter()
+        .filter(|k| (k.starts_with("ic.") || k.starts_with("build.")) && *k != "ic.translational_scale")
         .collect()
 }
 

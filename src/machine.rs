@@ -48,7 +48,7 @@ pub fn check_render_memory(width: u32, height: u32, ic: bool) -> anyhow::Result<
 }
 
 /// What the operating system says about a stretch of work, beside its wall-clock time: the process's CPU seconds
-/// and the share of all CPUs' time the hypervisor took (steal). This machine's speed drifts between sittings, and
+/// and the share of all CPUs' time the hypervisor took (steal). This machine's speed drifts between hours, and
 /// steal is one visible cause, so the audit records both for every run (Linux `/proc`; None elsewhere).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CpuClock {

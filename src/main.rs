@@ -1,12 +1,8 @@
 //! The `irrcache` command line (docs/cli-contract.md in the shared docs lists the promised flags).
 use anyhow::{bail, Context, Result};
 use irrcache::backend::Backend;
-use irrcache::cli::{check_ranges, parse_bytes, BenchCmd, Cli, Cmd, Sampler};
-use irrcache::reference::{
-    accel::CasterKind,
-    metrics,
-    pt::{Budget, PtParams},
-};
+use irrcache::cli::{check_ranges, parse_bytes, BenchCmd, Cli, Cmd};
+use irrcache::reference::{accel::CasterKind, metrics, pt::Budget};
 use irrcache::reference::{files::human_bytes, image::Image};
 use irrcache::render::{self, RenderRequest};
 use std::path::PathBuf;
@@ -69,7 +65,7 @@ macro_rules! outln {
     }};
 }
 
-fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
+fn run(cli: Cli) -> Result<()> {
     check_ranges(&cli)?;
     if let Some(m) = &cli.max_memory {
         irrcache::reference::files::set_memory_limit(parse_bytes(m)?);
@@ -98,11 +94,22 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
             if a.adapter.is_some() && a.backend == Backend::Cpu && !a.quiet {
                 eprintln!("note: --adapter is ignored with --backend cpu");
             }
+            let cfg = a.config.resolve()?;
             let budget = match (a.spp, a.time, a.accuracy) {
                 (Some(n), _, _) => Budget::Spp(n),
-                // values range-checked by check_ranges
-                (_, Some(t), _) => Budget::Time { seconds: t, max_spp: a.max_spp },
-                (_, _, Some(acc)) => Budget::Accuracy { accuracy: acc, min_spp: a.min_spp, max_spp: a.max_spp },
+                // values range-checked by check_ranges and Config::validate
+                (_, Some(t), _) => Budget::Time { seconds: t, max_spp: cfg.budget.max_spp },
+                (_, _, Some(acc)) => {
+                    if cfg.budget.min_spp > cfg.budget.max_spp {
+                        bail!(
+                            "budget.min_spp={} is out of range: the fewest samples of --accuracy, at most \
+                             budget.max_spp={}",
+                            cfg.budget.min_spp,
+                            cfg.budget.max_spp
+                        );
+                    }
+                    Budget::Accuracy { accuracy: acc, min_spp: cfg.budget.min_spp, max_spp: cfg.budget.max_spp }
+                }
                 _ => Budget::Spp(32),
             };
             let req = RenderRequest {
@@ -113,27 +120,21 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
                 method: a.method,
                 backend: a.backend,
                 adapter: a.adapter.clone(),
-                caster: caster_kind(a.caster.as_deref())?,
+                caster: caster_kind(Some(cfg.pt.caster.as_str()).filter(|c| *c != "auto"))?,
                 width: a.width,
                 height: a.height,
                 budget,
-                params: PtParams {
-                    max_diffuse_bounces: a.max_diffuse_bounces,
-                    max_depth: a.max_depth,
-                    seed: a.seed,
-                    stratified: a.sampler == Sampler::Stratified,
-                    ..PtParams::default()
-                },
+                params: cfg.pt_params(a.seed),
                 quiet: a.quiet,
                 strict: a.strict,
-                ic: a.ic.options()?,
+                ic: a.ic.options(&cfg, a.seed),
                 denoise: a.denoise,
                 aov: a.aov.clone(),
                 crop: a.crop.as_deref().map(irrcache::cli::parse_crop).transpose()?,
+                config: cfg.clone(),
             };
             if a.ic.ic_load.is_some() && a.method == render::Method::Ic {
-                let given =
-                    matches.subcommand_matches("render").map(irrcache::cli::build_flags_given).unwrap_or_default();
+                let given = irrcache::cli::build_keys_changed(&cfg);
                 if !given.is_empty() {
                     eprintln!("warning: --ic-load: {} ignored: the cache was built with its own settings (the stats report them)", given.join(", "));
                 }
@@ -287,6 +288,19 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<()> {
                         c.x0, c.y0, c.x1, c.y1, r.stats.frame_width, r.stats.frame_height
                     );
                 }
+            }
+            Ok(())
+        }
+        Cmd::Config(a) => {
+            let c = a.config.resolve()?;
+            if a.markdown {
+                outln!("{}", irrcache::reference::config::Config::reference_table().trim_end());
+            } else if a.list {
+                for d in irrcache::reference::config::PARAMS {
+                    outln!("{} = {}    # {}", d.key, c.value_text(d.key).unwrap_or_default(), d.meaning);
+                }
+            } else {
+                outln!("{}", c.to_toml().trim_end());
             }
             Ok(())
         }
@@ -673,9 +687,8 @@ fn main() {
     if std::env::args().skip(1).any(|a| a == "--version" || a == "-V") {
         command = command.version(&*Box::leak(version_line().into_boxed_str()));
     }
-    let parsed =
-        command.try_get_matches().and_then(|m| <Cli as clap::FromArgMatches>::from_arg_matches(&m).map(|c| (c, m)));
-    let (cli, matches) = match parsed {
+    let parsed = command.try_get_matches().and_then(|m| <Cli as clap::FromArgMatches>::from_arg_matches(&m));
+    let cli = match parsed {
         Ok(x) => x,
         Err(e)
             if matches!(
@@ -706,7 +719,7 @@ fn main() {
         }
     }
     irrcache::reference::files::guard_process();
-    let r = run(cli, &matches);
+    let r = run(cli);
     if let Err(e) = r {
         // the reader of standard output went away (`| head`, `| true`): nothing to say, nothing failed here
         if e.chain()

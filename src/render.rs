@@ -53,6 +53,8 @@ pub struct RenderRequest {
     pub aov: Vec<String>,
     /// render only this window of the frame (`--crop`): the same pixels, sample for sample
     pub crop: Option<Window>,
+    /// the parameters these settings came from (`--preset`, `--config`, `--set`), as the stats report them
+    pub config: irrcache_reference::config::Config,
 }
 
 /// The irradiance-cache settings of `--method ic`.
@@ -64,11 +66,11 @@ pub struct IcOptions {
     pub dump: Option<PathBuf>,
     /// the final render's settings (ic/primary, light samples at a cached vertex)
     pub final_params: FinalParams,
-    /// `--ic-translational-scale` given: a lookup-time factor, so it also overrides a loaded cache's own
+    /// `ic.translational_scale` given: a lookup-time factor, so it also overrides a loaded cache's own
     pub translational_scale: Option<f32>,
-    /// `--ic-refine`: the share of the time after the build that `ic/refine` takes (0: none)
+    /// `anytime.refine_share`: the share of the time after the build that `ic/refine` takes (0: none)
     pub refine_share: f32,
-    /// `--ic-densify`: with a time budget, the share of the refinement's time that densification may take
+    /// `anytime.densify_share`: with a time budget, the share of the refinement's time that densification may take
     pub densify_share: f32,
 }
 
@@ -78,7 +80,7 @@ pub struct IcReport {
     pub records: usize,
     pub build: Option<BuildStats>,
     pub seconds_build: f64,
-    /// the anytime cache's improvement after the build (`pipeline::improve_for_budget`; None without `--ic-refine`)
+    /// the anytime cache's improvement after the build (`pipeline::improve_for_budget`; None without `anytime.refine_share`)
     pub improve: Option<crate::pipeline::ImproveStats>,
     pub seconds_render: f64,
     pub seconds_total: f64,
@@ -107,6 +109,8 @@ pub struct RenderStats {
     pub camera: String,
     pub budget: Budget,
     pub params: PtParams,
+    /// every parameter of the run (`irrcache config` prints the same as TOML)
+    pub config: irrcache_reference::config::Config,
     pub triangles: usize,
     pub lights: usize,
     pub load: LoadStats,
@@ -207,7 +211,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
     for w in &warnings {
         eprintln!("warning: {}", crate::reference::files::printable(&format!("{}: {w}", scene.name)));
     }
-    let camera = crate::cli::camera_override(scene.camera(req.camera.as_deref())?, req.lookat.as_deref(), req.fov)?;
+    let camera = camera_override(scene.camera(req.camera.as_deref())?, req.lookat.as_deref(), req.fov)?;
     let (_, height) = camera.resolution(req.width, req.height).map_err(anyhow::Error::msg)?;
     crate::machine::check_render_memory(req.width, height, req.method == Method::Ic)?;
     let win = match req.crop {
@@ -273,7 +277,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
                 ic_file::check_against_scene(&c, lights.scene_radius)
                     .map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
                 if c.params.gather > 0 && c.params.gather >= req.params.max_diffuse_bounces {
-                    bail!("{}: a final gather of {} bounces, and --max-diffuse-bounces is {}: the cache would add light the path tracer leaves out", p.display(), c.params.gather, req.params.max_diffuse_bounces);
+                    bail!("{}: a final gather of {} bounces, and pt.max_diffuse_bounces is {}: the cache would add light the path tracer leaves out", p.display(), c.params.gather, req.params.max_diffuse_bounces);
                 }
                 c
             }
@@ -349,7 +353,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
                 }
                 Budget::Spp(1)
             } else if used >= seconds {
-                bail!("the irradiance cache build took {used:.2} s, all of the --time {seconds} s budget (which covers the build and the final render): give more time, a cheaper build (--ic-accuracy, --ic-rays, --ic-max-passes) or --ic-load a saved cache");
+                bail!("the irradiance cache build took {used:.2} s, all of the --time {seconds} s budget (which covers the build and the final render): give more time, a cheaper build (ic.accuracy, ic.initial_rays, build.max_passes) or --ic-load a saved cache");
             } else {
                 Budget::Time { seconds: seconds - used, max_spp }
             }
@@ -422,6 +426,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         camera: camera.name.clone(),
         budget: req.budget,
         params: req.params,
+        config: req.config.clone(),
         triangles: scene.triangles.len(),
         lights: lights.list.len(),
         load: scene.stats.clone(),
@@ -507,4 +512,37 @@ pub fn write_outputs(r: &Rendered, exr: &Path, png: Option<&Path>, exposure: f32
 
 pub fn read_image(p: &Path) -> Result<Image> {
     Ok(Image::read_exr(p)?)
+}
+
+/// `--lookat EX,EY,EZ,TX,TY,TZ[,UX,UY,UZ]` and `--fov` applied to the scene's camera.
+pub fn camera_override(
+    cam: irrcache_reference::scene::Camera,
+    lookat: Option<&str>,
+    fov: Option<f32>,
+) -> Result<irrcache_reference::scene::Camera> {
+    use irrcache_reference::glam::Vec3;
+    let mut cam = cam;
+    if let Some(s) = lookat {
+        let v: Vec<f32> = s
+            .split(',')
+            .map(|t| t.trim().parse::<f32>())
+            .collect::<Result<_, _>>()
+            .map_err(|_| anyhow::anyhow!("--lookat {s:?}: expected 6 or 9 numbers EX,EY,EZ,TX,TY,TZ[,UX,UY,UZ]"))?;
+        let (eye, target, up) = match v[..] {
+            [a, b, c, d, e, f] => (Vec3::new(a, b, c), Vec3::new(d, e, f), Vec3::Y),
+            [a, b, c, d, e, f, g, h, i] => (Vec3::new(a, b, c), Vec3::new(d, e, f), Vec3::new(g, h, i)),
+            _ => bail!("--lookat {s:?}: expected 6 or 9 numbers EX,EY,EZ,TX,TY,TZ[,UX,UY,UZ], got {}", v.len()),
+        };
+        cam = cam.looking_at(eye, target, up).map_err(|e| anyhow::anyhow!("--lookat {s:?}: {e}"))?;
+        // (the name goes into the stats and a tile's settings: tiles of other views must not merge)
+        cam.name = format!("lookat {}", v.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(","));
+    }
+    if let Some(f) = fov {
+        if !(f > 0.0 && f < 180.0) {
+            bail!("--fov {f}: the vertical field of view must be above 0 and below 180 degrees");
+        }
+        cam.yfov = f.to_radians();
+        cam.name = format!("{} fov {f}", cam.name);
+    }
+    Ok(cam)
 }

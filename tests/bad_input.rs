@@ -539,38 +539,40 @@ fn numeric_flags_are_range_checked() {
     let out = t.path().join("x.exr");
     let o = out.to_str().unwrap();
     for (flag, v) in [
-        ("--ic-rays", "4294967295"),
-        ("--ic-clamp-k", "4294967295"),
-        ("--ic-max-rays", "0"),
+        ("--set", "ic.initial_rays=4294967295"),
+        ("--set", "ic.clamp_k=4294967295"),
+        ("--set", "ic.max_round_rays=0"),
         ("--width", "0"),
         ("--width", "100000"),
         ("--height", "0"),
         ("--spp", "0"),
-        ("--max-depth", "0"),
+        ("--set", "pt.max_depth=0"),
         ("--exposure", "inf"),
-        ("--ic-kappa", "nan"),
-        ("--ic-world-paths", "0"),
-        ("--ic-build-scale", "0"),
-        ("--ic-build-scale", "1.5"),
-        ("--ic-build-scale", "nan"),
-        ("--ic-first-density", "1.5"),
-        ("--ic-first-density", "nan"),
-        ("--ic-first-thresholds", "2,-1,0"),
-        ("--ic-first-thresholds", "0.5,inf"),
-        ("--ic-reuse", "65"),
-        ("--ic-reuse-min-error", "1.5"),
-        ("--ic-reuse-min-error", "nan"),
-        ("--ic-brightness", "2.5"),
-        ("--ic-brightness", "nan"),
-        ("--ic-refine", "0.95"),
+        ("--set", "ic.kappa=nan"),
+        ("--set", "build.world.paths_per_pixel=0"),
+        ("--set", "build.resolution_scale=0"),
+        ("--set", "build.resolution_scale=1.5"),
+        ("--set", "build.resolution_scale=nan"),
+        ("--set", "build.geometry_dither.density=1.5"),
+        ("--set", "build.geometry_dither.density=nan"),
+        ("--set", "build.geometry_dither.thresholds=2,-1,0"),
+        ("--set", "build.geometry_dither.thresholds=0.5,inf"),
+        ("--set", "ic.reuse_group=65"),
+        ("--set", "ic.reuse_min_error=1.5"),
+        ("--set", "ic.reuse_min_error=nan"),
+        ("--set", "ic.brightness=2.5"),
+        ("--set", "ic.brightness=nan"),
+        ("--set", "anytime.refine_share=0.95"),
         // a gather as deep as the path tracer's bounces would add light the reference leaves out
-        ("--ic-gather", "2"),
+        ("--set", "ic.gather=2"),
     ] {
-        cli_refuses(&["render", "--method", "ic", flag, v, "-q", "-o", o], &[flag]);
+        // (a parameter's error names its key)
+        let needle = if flag == "--set" { v.split('=').next().unwrap() } else { flag };
+        cli_refuses(&["render", "--method", "ic", flag, v, "-q", "-o", o], &[needle]);
     }
     cli_refuses(
-        &["audit", "--ic-brightness", "inf", "--out", t.path().join("audit").to_str().unwrap()],
-        &["--ic-brightness"],
+        &["audit", "--set", "ic.brightness=inf", "--out", t.path().join("audit").to_str().unwrap()],
+        &["ic.brightness=inf"],
     );
     cli_refuses(&["audit", "--ic", "t1:::2", "--out", t.path().join("audit").to_str().unwrap()], &["--ic gather"]);
     cli_refuses(&["--threads", "0", "render", "-q", "-o", o], &["--threads"]);
@@ -794,12 +796,12 @@ fn corrupt_or_foreign_cache_files_are_refused() {
         "--spp",
         "1",
         "-q",
-        "--ic-max-passes",
-        "1",
-        "--ic-rays",
-        "64",
-        "--ic-max-rays",
-        "64",
+        "--set",
+        "build.max_passes=1",
+        "--set",
+        "ic.initial_rays=64",
+        "--set",
+        "ic.max_round_rays=64",
     ];
     let o = irrcache().args(base).arg("--ic-save").arg(&cache).arg("-o").arg(t.path().join("a.exr")).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

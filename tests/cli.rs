@@ -38,8 +38,8 @@ fn render_compare_round_trip() {
             "--seed",
             "2",
             "-q",
-            "--caster",
-            "obvhs",
+            "--set",
+            "pt.caster=obvhs",
             "-o",
         ])
         .arg(&b)
@@ -145,7 +145,7 @@ fn denoise_runs_oidn_on_the_final_image_of_pt_and_ic() {
     };
     let (noisy, s0) = run("pt", &[]);
     let (denoised, s1) = run("pt-oidn", &["--denoise"]);
-    let (ic, s2) = run("ic-oidn", &["--denoise", "--method", "ic", "--ic-max-passes", "1"]);
+    let (ic, s2) = run("ic-oidn", &["--denoise", "--method", "ic", "--set", "build.max_passes=1"]);
     assert_eq!(s0["seconds_denoise"].as_f64().unwrap(), 0.0);
     assert!(s1["seconds_denoise"].as_f64().unwrap() > 0.0 && s2["seconds_denoise"].as_f64().unwrap() > 0.0);
     let (p0, p1, p2) = (psnr(&noisy), psnr(&denoised), psnr(&ic));
@@ -156,7 +156,7 @@ fn denoise_runs_oidn_on_the_final_image_of_pt_and_ic() {
 
 #[test]
 fn the_first_pass_dithering_flags_reach_the_build() {
-    // --ic-first-density / --ic-first-thresholds set BuildParams::geometry_dither: without F2 and with F1 on the
+    // build.geometry_dither.density / build.geometry_dither.thresholds set BuildParams::geometry_dither: without F2 and with F1 on the
     // 16-pixel grid only, the first pass places fewer records than the default, and the stats echo the settings
     let tmp = tempfile::tempdir().unwrap();
     let run = |extra: &[&str]| {
@@ -170,10 +170,10 @@ fn the_first_pass_dithering_flags_reach_the_build() {
                 "48",
                 "--spp",
                 "1",
-                "--ic-rays",
-                "64",
-                "--ic-max-rays",
-                "64",
+                "--set",
+                "ic.initial_rays=64",
+                "--set",
+                "ic.max_round_rays=64",
                 "-q",
                 "--stats",
             ])
@@ -188,7 +188,8 @@ fn the_first_pass_dithering_flags_reach_the_build() {
         v["ic"]["build"]["first_pass_records"].as_u64().unwrap()
     };
     let default = run(&[]);
-    let sparse = run(&["--ic-first-density", "0", "--ic-first-thresholds", "2,2,2,2,0"]);
+    let sparse =
+        run(&["--set", "build.geometry_dither.density=0", "--set", "build.geometry_dither.thresholds=2,2,2,2,0"]);
     assert!(sparse > 0 && sparse < default, "first pass: {sparse} records sparse, {default} by default");
     // the 48 × 48 grid of 16-pixel blocks has 9 centres; the Cornell box's visible ones all get a record
     assert!(sparse <= 9, "{sparse}");

@@ -1,4 +1,4 @@
-//! The command line as its users meet it (issue 15): help on every flag, `--backend auto` never choosing a
+//! The command line as its users meet it: help on every flag, `--backend auto` never choosing a
 //! software adapter unasked, progress a log can read, and budgets and flag rules that mean what they say.
 mod common;
 use clap::CommandFactory;
@@ -38,18 +38,20 @@ fn every_flag_and_argument_has_help() {
     let mut missing = Vec::new();
     missing_help(&cmd, "irrcache", &mut missing);
     assert!(missing.is_empty(), "arguments without help text: {missing:#?}");
-    // and `render --help` groups the IC flags under headings
+    // `render --help` lists what a user needs, at most 30 flags, under headings; the parameters are keys of one
+    // config (docs/parameters.md), reached through --preset, --config and --set
     let o = irrcache().args(["render", "--help"]).output().unwrap();
     assert!(o.status.success());
     let h = String::from_utf8_lossy(&o.stdout);
-    for heading in ["Irradiance cache build (--method ic):", "IC final render (--method ic):"] {
+    let flags = h.lines().filter(|l| l.trim_start().starts_with("--") || l.trim_start().starts_with("-h")).count()
+        + h.lines().filter(|l| l.trim_start().starts_with("-q") || l.trim_start().starts_with("-o")).count();
+    assert!((20..=30).contains(&flags), "render --help lists {flags} flags:\n{h}");
+    for heading in ["Irradiance cache (--method ic):", "Parameters (every one: docs/parameters.md"] {
         assert!(h.contains(heading), "no heading {heading:?} in render --help:\n{h}");
     }
-    let ic = h.find("Irradiance cache build").unwrap();
-    assert!(
-        h[ic..].contains("--ic-accuracy") && !h[..ic].contains("--ic-accuracy"),
-        "--ic-accuracy listed under the IC heading"
-    );
+    let p = h.find("Parameters (every one").unwrap();
+    assert!(h[p..].contains("--set <KEY=VALUE>") && !h[..p].contains("--set"), "--set under its heading:\n{h}");
+    assert!(!h.contains("--ic-accuracy") && !h.contains("--max-depth"), "no parameter has a flag of its own:\n{h}");
     assert!(h.contains("[default: 512]"), "defaults are shown:\n{h}");
 }
 
@@ -182,11 +184,11 @@ fn budget_rules_hold() {
     // zero counts are refused (one rule: a count of samples, passes, threads or pixels must be >= 1)
     for args in [
         &["--spp", "0"][..],
-        &["--max-spp", "0", "--time", "1"],
-        &["--min-spp", "8", "--max-spp", "4", "--accuracy", "0.1"],
+        &["--set", "budget.max_spp=0", "--time", "1"],
+        &["--set", "budget.min_spp=8", "--set", "budget.max_spp=4", "--accuracy", "0.1"],
         &["--threads", "0", "--spp", "1"],
         &["--width", "0"],
-        &["--ic-rays", "0", "--method", "ic"],
+        &["--set", "ic.initial_rays=0", "--method", "ic"],
     ] {
         let o = irrcache().arg("render").args(args).arg("-o").arg(out("z.exr")).output().unwrap();
         assert_eq!(o.status.code(), Some(1), "{args:?} must be refused: {}", text(&o));
@@ -248,7 +250,19 @@ fn budget_rules_hold() {
     // --ic-load with build flags: warned, and the stats report the loaded cache's own parameters
     let cache = out("c.irc");
     let o = irrcache()
-        .args(["render", "--width", "32", "--spp", "1", "--method", "ic", "--ic-accuracy", "0.3", "-q", "--ic-save"])
+        .args([
+            "render",
+            "--width",
+            "32",
+            "--spp",
+            "1",
+            "--method",
+            "ic",
+            "--set",
+            "ic.accuracy=0.3",
+            "-q",
+            "--ic-save",
+        ])
         .arg(&cache)
         .arg("-o")
         .arg(out("c.exr"))
@@ -265,10 +279,10 @@ fn budget_rules_hold() {
             "1",
             "--method",
             "ic",
-            "--ic-accuracy",
-            "0.05",
-            "--ic-rays",
-            "512",
+            "--set",
+            "ic.accuracy=0.05",
+            "--set",
+            "ic.initial_rays=256",
             "--stats",
         ])
         .arg(&st)
@@ -280,7 +294,7 @@ fn budget_rules_hold() {
         .unwrap();
     assert!(o.status.success(), "{}", text(&o));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("warning: --ic-load: --ic-accuracy, --ic-rays ignored"), "{err}");
+    assert!(err.contains("warning: --ic-load: ic.accuracy, ic.initial_rays ignored"), "{err}");
     let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&st).unwrap()).unwrap();
     assert!(s["ic"]["params"].is_null(), "no build settings for a loaded cache: {}", s["ic"]);
     assert!(
@@ -297,7 +311,7 @@ fn budget_rules_hold() {
         .output()
         .unwrap();
     assert!(o.status.success() && !String::from_utf8_lossy(&o.stderr).contains("ignored"), "{}", text(&o));
-    // the translational scale: fitted by a build, fixed by --ic-translational-scale (which, being a lookup-time
+    // the translational scale: fitted by a build, fixed by ic.translational_scale (which, being a lookup-time
     // factor, also overrides a loaded cache's), printed in the summary, range-checked, and exclusive of the flags
     // that turn the extrapolation off
     let st = out("fit.json");
@@ -318,8 +332,8 @@ fn budget_rules_hold() {
     );
     assert!(String::from_utf8_lossy(&o.stderr).contains("record pairs)"), "{}", text(&o));
     for (extra, want) in [
-        (&["--ic-translational-scale", "0.25"][..], 0.25),
-        (&["--ic-translational-scale", "0.4", "--ic-load", cache.to_str().unwrap()][..], 0.4),
+        (&["--set", "ic.translational_scale=0.25"][..], 0.25),
+        (&["--set", "ic.translational_scale=0.4", "--ic-load", cache.to_str().unwrap()][..], 0.4),
     ] {
         let o = irrcache()
             .args(["render", "--width", "32", "--spp", "1", "--method", "ic", "--stats"])
@@ -347,8 +361,8 @@ fn budget_rules_hold() {
         );
     }
     for (extra, want) in [
-        (&["--ic-translational-scale", "1.5"][..], "--ic-translational-scale"),
-        (&["--ic-translational-scale", "0.5", "--ic-no-gradients"][..], "cannot be used with"),
+        (&["--set", "ic.translational_scale=1.5"][..], "ic.translational_scale=1.5 is out of range"),
+        (&["--set", "ic.translational_scale=0.5", "--set", "ic.gradients=false"][..], "needs ic.gradients=true"),
     ] {
         let o = irrcache()
             .args(["render", "--width", "32", "--spp", "1", "--method", "ic", "-q"])
@@ -360,14 +374,41 @@ fn budget_rules_hold() {
         assert!(!o.status.success() && text(&o).contains(want), "{extra:?}: {}", text(&o));
         assert!(!out("h.exr").exists());
     }
-    // the pre-session-10 flag (then: turn the extrapolation on; now the default) still runs
+    // a config file: read, each key checked (a misspelt one is named), and --set wins over it
+    std::fs::write(out("c.toml"), "[ic]\nkappa = 1.5\n[final_render]\nlight_samples = 3\n").unwrap();
+    let st = out("cf.json");
     let o = irrcache()
-        .args(["render", "--width", "16", "--spp", "1", "--method", "ic", "-q", "--ic-translational-gradient"])
+        .args(["render", "--width", "16", "--spp", "1", "--method", "ic", "-q", "--preset", "paper", "--config"])
+        .arg(out("c.toml"))
+        .args(["--set", "ic.kappa=2", "--stats"])
+        .arg(&st)
         .arg("-o")
-        .arg(out("k.exr"))
+        .arg(out("cf.exr"))
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", text(&o));
+    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&st).unwrap()).unwrap();
+    let c = &s["config"];
+    assert_eq!((c["ic"]["kappa"].as_f64(), c["final_render"]["light_samples"].as_u64()), (Some(2.0), Some(3)), "{c}");
+    assert_eq!(c["ic"]["initial_rays"].as_u64(), Some(1024), "the paper preset under the file: {c}");
+    assert!((s["ic"]["params"]["kappa"].as_f64().unwrap() - 2.0).abs() < 1e-6, "the build took it: {}", s["ic"]);
+    std::fs::write(out("bad.toml"), "[ic]\nkapa = 1.5\n").unwrap();
+    let o = irrcache()
+        .args(["render", "--width", "8", "-q", "--config"])
+        .arg(out("bad.toml"))
+        .arg("-o")
+        .arg(out("b.exr"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("unknown parameter \"ic.kapa\" (did you mean ic.kappa?"), "{}", text(&o));
+    assert!(!out("b.exr").exists());
+    // `irrcache config` prints a file that --config reads back to the same parameters
+    let o = irrcache().args(["config", "--preset", "gather", "--set", "ic.kappa=3"]).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    std::fs::write(out("g.toml"), &o.stdout).unwrap();
+    let o2 = irrcache().args(["config", "--config"]).arg(out("g.toml")).output().unwrap();
+    assert_eq!(String::from_utf8_lossy(&o2.stdout), String::from_utf8_lossy(&o.stdout), "{}", text(&o2));
 }
 
 #[test]
@@ -397,25 +438,55 @@ fn audit_progress_names_each_scene_method_and_setting() {
 }
 
 #[test]
-fn ic_flag_defaults_are_the_library_defaults() {
-    // the CLI states no IC default of its own: `render --method ic` with no --ic-* flag builds with
-    // BuildParams::default() and renders with FinalParams::default(). The two exceptions are path reuse and the
-    // brightness weighting of the record density: the library's defaults are 0, the paper's plain evaluation and
-    // relative criteria (what the closed-form and stage tests are written for), and the CLI's are
-    // record::REUSE_GROUP and record::BRIGHTNESS on both backends
+fn the_default_config_is_the_library_defaults_with_two_exceptions() {
+    // `render --method ic` with no parameter builds with BuildParams::default() and renders with
+    // FinalParams::default(), but for path reuse and the brightness weighting of the record density: the library's
+    // are 0, the paper's plain evaluation and relative criteria (what the closed-form and stage tests are written
+    // for), and the config's are record::REUSE_GROUP and record::BRIGHTNESS on both backends
     use clap::Parser;
     use irrcache::cli::{Cli, Cmd};
-    use irrcache::reference::ic::{build::BuildParams, primary::FinalParams};
-    let cli = Cli::try_parse_from(["irrcache", "render", "--method", "ic"]).unwrap();
-    let Cmd::Render(r) = cli.cmd else { panic!("not a render") };
-    let o = r.ic.options().unwrap();
+    use irrcache::reference::ic::{build::BuildParams, primary::FinalParams, record, refine};
+    let options = |args: &[&str]| {
+        let cli = Cli::try_parse_from(["irrcache", "render", "--method", "ic"].iter().chain(args)).unwrap();
+        let Cmd::Render(r) = cli.cmd else { panic!("not a render") };
+        r.ic.options(&r.config.resolve().unwrap(), 0)
+    };
+    let o = options(&[]);
     let mut want = BuildParams::default();
-    want.ic.reuse_group = irrcache::reference::ic::record::REUSE_GROUP;
-    want.ic.brightness = irrcache::reference::ic::record::BRIGHTNESS;
+    want.ic.reuse_group = record::REUSE_GROUP;
+    want.ic.brightness = record::BRIGHTNESS;
     assert_eq!(o.build, want);
     assert!(want.ic.reuse_group > 1 && BuildParams::default().ic.reuse_group == 0);
     assert!(want.ic.brightness > 0.0 && BuildParams::default().ic.brightness == 0.0);
     assert_eq!(format!("{:?}", o.final_params), format!("{:?}", FinalParams::default()));
+    assert_eq!(
+        (o.refine_share, o.densify_share, o.translational_scale),
+        (refine::REFINE_SHARE, refine::DENSIFY_SHARE, None)
+    );
+    // the gather preset: 128-ray records, no refinement
+    let g = options(&["--preset", "gather"]);
+    assert_eq!((g.build.ic.gather, g.build.ic.initial_rays, g.refine_share), (1, record::GATHER_FIRST_ROUND_RAYS, 0.0));
+    assert_eq!(BuildParams { ic: want.ic, ..g.build.clone() }, want, "the gather preset changes only the records");
+}
+
+#[test]
+fn the_parameter_reference_is_generated_from_the_definitions() {
+    // docs/parameters.md is `irrcache config --markdown`; every key is in it, with its default
+    let committed = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/parameters.md")).unwrap();
+    let generated = irrcache::reference::config::Config::reference_table();
+    assert_eq!(
+        committed.trim_end(),
+        generated.trim_end(),
+        "docs/parameters.md is stale: irrcache config --markdown > docs/parameters.md"
+    );
+    let d = irrcache::reference::config::Config::default();
+    for p in irrcache::reference::config::PARAMS {
+        let row = committed
+            .lines()
+            .find(|l| l.starts_with(&format!("| `{}` |", p.key)))
+            .unwrap_or_else(|| panic!("{} missing", p.key));
+        assert!(row.contains(&format!("| {} |", d.value_text(p.key).unwrap())), "{row}");
+    }
 }
 
 #[test]

@@ -303,9 +303,9 @@ fn flags_environment_and_content_that_used_to_panic_end_in_one_line() {
     refused(&Command::new("bash").args(["-c", &sh]).output().unwrap(), &["--threads"]);
     // argument errors: one line, exit 1
     refused(&irrcache().args(["render", "--widht", "8"]).output().unwrap(), &["--widht"]);
-    // --min-spp bounds --accuracy only: a long --time with --max-spp 1 renders
+    // budget.min_spp bounds --accuracy only: a long --time with budget.max_spp=1 renders
     let r = irrcache()
-        .args(["render", "--width", "8", "--time", "1e7", "--max-spp", "1", "-q", "-o"])
+        .args(["render", "--width", "8", "--time", "1e7", "--set", "budget.max_spp=1", "-q", "-o"])
         .arg(o("m.exr"))
         .output()
         .unwrap();

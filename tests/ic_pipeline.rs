@@ -147,12 +147,12 @@ fn cli_ic_stats_dump_save_and_load() {
             "--spp",
             "4",
             "-q",
-            "--ic-max-passes",
-            "3",
-            "--ic-rays",
-            "256",
-            "--ic-max-rays",
-            "1024",
+            "--set",
+            "build.max_passes=3",
+            "--set",
+            "ic.initial_rays=256",
+            "--set",
+            "ic.max_round_rays=1024",
         ])
         .arg("-o")
         .arg(d.join("a.exr"))

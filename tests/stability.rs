@@ -314,7 +314,7 @@ fn small_bright_light() {
     not_worse_than_pt("tiny light", &o);
 }
 
-/// A final gather (`IcParams::gather` 1, 128-ray records, as `render --ic-gather 1` builds): the gathered vertex is
+/// A final gather (`IcParams::gather` 1, 128-ray records, as `--preset gather` builds): the gathered vertex is
 /// where a cache leaks or misses a small light, so each case must hold as the paper's does, and the image must be
 /// no worse than PT at the same spp.
 fn gathered() -> BuildParams {

@@ -1,4 +1,4 @@
-//! Tiles for a batch scheduler (issue 15): `render --crop` renders a window of the frame, `irrcache merge`
+//! Tiles for a batch scheduler: `render --crop` renders a window of the frame, `irrcache merge`
 //! assembles the tiles, and 4 merged tiles equal the full render bit for bit, for PT and for IC with a loaded cache.
 use irrcache::reference::image::Image;
 use std::path::{Path, PathBuf};

@@ -25,6 +25,8 @@ fn parse_and_check(args: Vec<std::ffi::OsString>) {
                 if let Some(c) = &a.crop {
                     let _ = irrcache::cli::parse_crop(c);
                 }
+                // --preset, --config and --set, as the render resolves them
+                let _ = a.config.resolve();
             }
             if let Some(m) = &cli.max_memory {
                 let _ = irrcache::cli::parse_bytes(m);

@@ -38,7 +38,7 @@ pub enum GpuError {
     Validation(String),
     #[error("GPU readback failed: {0}")]
     Map(String),
-    #[error("too big for this GPU: {what} needs {size} bytes, {device} allows {limit} per buffer (a smaller scene or image, --ic-build-scale, or --backend cpu)")]
+    #[error("too big for this GPU: {what} needs {size} bytes, {device} allows {limit} per buffer (a smaller scene or image, build.resolution_scale, or --backend cpu)")]
     TooLarge { what: String, size: u64, limit: u64, device: String },
     #[error("the scene's BVH is {depth} levels deep; the GPU traversal's stack holds {limit} (render it with --backend cpu)")]
     BvhTooDeep { depth: usize, limit: usize },

@@ -5,6 +5,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 pub mod accel;
 pub mod bsdf;
+pub mod config;
 pub mod files;
 pub mod gbuffer;
 pub mod ic;

@@ -153,7 +153,7 @@ pub mod qmc {
     pub const SEED_DIM: u32 = 0x5142_0000;
     /// vertex d's streams are `vertex(d) + s` (the streams above, padded per vertex: each vertex's 2D points are
     /// stratified over a pixel's samples and decorrelated from the other vertices'); the stride holds the light
-    /// streams of the most light samples a vertex takes (`--ic-light-samples` ≤ 1024)
+    /// streams of the most light samples a vertex takes (`final_render.light_samples` ≤ 1024)
     pub const VERTEX_STRIDE: u32 = 4096;
     const _: () = assert!(light_point(1023) + 1 < VERTEX_STRIDE);
     #[inline(always)]

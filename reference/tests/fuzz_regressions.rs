@@ -111,3 +111,24 @@ fn exr_corpus_and_regressions_never_panic() {
     }
     assert!(read > 0, "none of the {} corpus EXRs was read", corpus.len());
 }
+
+#[test]
+fn config_corpus_never_panics_and_printed_configs_read_back() {
+    use irrcache_reference::config::Config;
+    let corpus = inputs("corpus", "config_toml");
+    let mut read = 0;
+    for (name, b) in &corpus {
+        let Ok(text) = std::str::from_utf8(b) else { continue };
+        let mut c = Config::default();
+        if c.overlay_toml(text, name).is_ok() {
+            let mut back = Config::default();
+            back.overlay_toml(&c.to_toml(), "printed").unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert_eq!(back, c, "{name}");
+            read += 1;
+        } else {
+            // an error names the file
+            assert!(c.overlay_toml(text, name).unwrap_err().to_string().starts_with(name.as_str()), "{name}");
+        }
+    }
+    assert!(read > 0 && read < corpus.len(), "{read} of {} corpus configs read: both kinds are kept", corpus.len());
+}

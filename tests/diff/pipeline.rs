@@ -124,14 +124,14 @@ fn ic_end_to_end_on_the_gpu_matches_the_cpu_and_the_reference() {
                 "--spp",
                 "64",
                 "-q",
-                "--ic-rays",
-                "512",
-                "--ic-max-rays",
-                "2048",
-                "--ic-reuse",
-                "8",
-                "--ic-reuse-min-error",
-                "0",
+                "--set",
+                "ic.initial_rays=512",
+                "--set",
+                "ic.max_round_rays=2048",
+                "--set",
+                "ic.reuse_group=8",
+                "--set",
+                "ic.reuse_min_error=0",
             ])
             .args(adapter)
             .arg("-o")

@@ -40,7 +40,7 @@ pub struct BuildParams {
     /// the build runs at this fraction of the image's width and height (G-buffer, discontinuities, dithering,
     /// interpolation and world-space stage, and the pixel footprints of the radius bounds); the final render stays
     /// at full size. Records come from world positions, so any view of the scene can use them. At 0.5 a 512-px
-    /// Sponza gets ~4,100 records instead of ~11,600, for a lower PSNR sooner (BENCHMARKS.md, session 7).
+    /// Sponza gets ~4,100 records instead of ~11,600, for a lower PSNR sooner (BENCHMARKS.md, "Ablation").
     /// Default 1, as in the paper
     #[serde(default = "default_resolution_scale")]
     pub resolution_scale: f32,
@@ -97,7 +97,7 @@ impl BuildParams {
     /// so it stops below a·`min_candidates` new records (at least 1, unless 0), after at most `max_passes`/a passes
     /// (at most 4 × `max_passes`). At full size the two are as given. Stopping by the full size's count instead
     /// cut a 0.55× Sibenik build at 512 px off after 11 passes with 155k of its 9.4M camera samples missing the
-    /// cache, 1.3 dB below the 33 passes of this rule (BENCHMARKS.md, session 16).
+    /// cache, 1.3 dB below the 33 passes of this rule (BENCHMARKS.md, "Ablation").
     pub fn pass_rule(&self, w: u32, h: u32) -> (u32, u32) {
         let (bw, bh) = self.build_size(w, h);
         let a = ((bw as f64 * bh as f64) / (w.max(1) as f64 * h.max(1) as f64)).min(1.0);

@@ -25,12 +25,12 @@ pub const PLANE_FOOTPRINTS: f32 = 0.01;
 /// The IC final render's settings (`pt::FinalCache`).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FinalParams {
-    /// reuse the pixel's interpolation for camera samples on its surface (`--ic-no-primary` turns it off)
+    /// reuse the pixel's interpolation for camera samples on its surface (`final_render.primary=false` turns it off)
     pub primary: bool,
-    /// light samples at a cached vertex (`--ic-light-samples`); one where NEE there can pick only one delta light
+    /// light samples at a cached vertex (`final_render.light_samples`); one where NEE there can pick only one delta light
     /// (`Lights::cached_light_samples`: all would be the same shadow ray). 2, not the paper's 4: at equal
     /// final-render time 2 beat 4 by ~0.2 dB on the Cornell box (256², 16–32 spp) and ~0.25 dB on Sibenik (512 px,
-    /// 48–96 spp), and 1 was no better than 2 (BENCHMARKS.md, session 7)
+    /// 48–96 spp), and 1 was no better than 2 (BENCHMARKS.md, "Ablation")
     pub light_samples: u32,
 }
 

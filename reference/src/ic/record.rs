@@ -61,7 +61,7 @@ fn default_error_floor() -> f32 {
 fn default_translational_scale() -> f32 {
     1.0
 }
-/// `--ic-reuse`'s default, on both backends (`IcParams::reuse_group`; the library's default stays 0, the paper's
+/// `ic.reuse_group`'s default, on both backends (`IcParams::reuse_group`; the library's default stays 0, the paper's
 /// plain evaluation, which the closed-form and stage tests are written for)
 pub const REUSE_GROUP: u32 = 16;
 /// `IcParams::reuse_min_error` of a new build
@@ -70,7 +70,7 @@ pub const REUSE_MIN_ERROR: f32 = 0.1;
 pub const TRANSLATIONAL_SCALE: f32 = 0.7;
 /// the most diffuse bounces a final gather may path trace before it reads the cache (`IcParams::gather`)
 pub const MAX_GATHER: u32 = 8;
-/// `IcParams::brightness` of the CLI (`--ic-brightness`)
+/// `IcParams::brightness` of the CLI (`ic.brightness`)
 pub const BRIGHTNESS: f32 = 0.5;
 
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -81,7 +81,7 @@ pub struct IcParams {
     pub accuracy: f32,
     /// rays of the first round (paper: 1024; here 512). Once the cache held the sky and glossy mixtures, record
     /// noise became Sibenik's largest error. At 512 px and equal time, 256 → 512 rays moved the three scenes
-    /// differently (BENCHMARKS.md, session 6):
+    /// differently (BENCHMARKS.md, "Ablation"):
     /// - Sibenik: 5.5 → 6.2× sooner than PT.
     /// - Sponza: 9.1 → 9.6×.
     /// - the Cornell box (256²): 4.3 → 3.7×; 1024 rays would take it to 2.7×.
@@ -97,12 +97,12 @@ pub struct IcParams {
     /// absolute error floor, as a fraction of the first batch's mean indirect irradiance (0: the paper's purely
     /// relative test): a record stops when |S_A − S_B| < accuracy · max(S_A + S_B, floor · n), so dim records, whose
     /// relative error is costly and whose absolute error is small, stop sooner. 1.0 took Sibenik and Sponza at 256 px
-    /// from ~1,000 to ~400 samples per record for −0.1 dB at 64 spp (BENCHMARKS.md, issue 11)
+    /// from ~1,000 to ~400 samples per record for −0.1 dB at 64 spp (BENCHMARKS.md, "Ablation")
     #[serde(default = "default_error_floor")]
     pub error_floor: f32,
     /// the records hold the environment's light too (hemisphere rays that miss count the environment), and the
     /// final render's NEE at a cached vertex leaves the environment out (Radiance's way with glow sources; off with
-    /// `--ic-no-environment`). On by default: once Sponza's vault was cached it took Sponza 512 px from 40.05 to
+    /// `ic.cache_environment=false`). On by default: once Sponza's vault was cached it took Sponza 512 px from 40.05 to
     /// 42.26 dB at 64 spp, in less time, and Sibenik +0.25 dB. The cost: a sky seen through a roof opening (the
     /// skylight fixture with a sky) interpolates 3.4 % too bright at 64 px, against 0.7 % without. Caches written
     /// before this field hold indirect light only (serde default false)
@@ -112,7 +112,7 @@ pub struct IcParams {
     /// paper's, the cache at the first diffuse vertex), and the records hold the light of the bounces left after
     /// that many (their hemisphere paths start `gather` bounces deeper), so that the image sums the same bounces as
     /// the path tracer. A gathered cache's error is averaged over a hemisphere before it reaches a pixel; what
-    /// reaches it is the gather's noise, which a denoiser removes (`render --ic-gather`). Caches written before
+    /// reaches it is the gather's noise, which a denoiser removes (`ic.gather`). Caches written before
     /// this field read 0
     #[serde(default)]
     pub gather: u32,
@@ -128,7 +128,7 @@ pub struct IcParams {
     pub clamp_k: u32,
     /// a neighbour is skipped when its direction is within this angle of one already taken [degrees]
     pub clamp_angle_deg: f32,
-    /// Křivánek neighbour clamping (R_i ≤ R_j + d_ij). Off by default (`--ic-neighbour-clamping` turns it on). Once
+    /// Křivánek neighbour clamping (R_i ≤ R_j + d_ij). Off by default (`ic.neighbour_clamping` turns it on). Once
     /// the records were less noisy (512-ray first round), it only cut radii and let the world passes fill holes.
     /// At 512 px, interleaved, dropping it gave:
     /// - Sibenik: 17,232 → 15,150 records, 38.24 → 38.65 dB, total 19.6 → 15.4 s;
@@ -139,7 +139,7 @@ pub struct IcParams {
     /// one in interpolation
     pub gradients: bool,
     /// interpolation also extrapolates along the translational gradient, scaled: (p − pᵢ)·s·∇ₜEᵢ with
-    /// s = `translational_scale` (Ward–Heckbert, with `gradients`). On by default since session 10: with the
+    /// s = `translational_scale` (Ward–Heckbert, with `gradients`). On by default: with the
     /// 512-ray first round and the gradient cap, s = 0.7 gained 1.6 dB on the Cornell box (256², 64 spp; FLIP
     /// 0.028 → 0.020) and 0.3–0.5 dB on Sponza and Sibenik at 512 px, −0.3 dB on Sibenik at 256 px (BENCHMARKS.md).
     /// Caches written before this field (when it was off by default) read false
@@ -158,20 +158,20 @@ pub struct IcParams {
     /// differences E_j − E_i' against their predictions (p_j − p_i)·∇ₜE_i, over the pairs where j lies in i's
     /// support, clamped to [0, 1], set at the end of the build (`IrradianceCache::apply_gradient_fit`; the build's
     /// own passes interpolate with `TRANSLATIONAL_SCALE`). On by default; a fixed
-    /// `--ic-translational-scale` turns it off. Caches written before this field read false
+    /// `ic.translational_scale` turns it off. Caches written before this field read false
     #[serde(default)]
     pub translational_fit: bool,
     /// `ic/reuse`: the records of a batch share their hemisphere paths in groups of this many along the Z-curve
     /// (path reuse, balance heuristic; 0 or 1: off), on the CPU and the GPU; `REUSE_GROUP` is the CLI's default.
     /// At 256 px, 64 spp, 16 took Sponza's FLIP from 0.0533 to 0.0471 and Sibenik's from 0.0642 to 0.0523, +0.5 and
-    /// +0.9 dB, for 15–25 % more build time (BENCHMARKS.md, session 12). Caches written before this field read 0
+    /// +0.9 dB, for 15–25 % more build time (BENCHMARKS.md, "Ablation"). Caches written before this field read 0
     #[serde(default)]
     pub reuse_group: u32,
     /// `ic/reuse` runs on a batch only where its records are noisier than this: the batch's mean relative standard
     /// error of E (`evaluate::mean_rel_error`). One figure per batch, not per group: a per-group choice would
     /// depend on the very samples it keeps (a group that missed a rare bright path looks quiet and keeps its
     /// underestimate: Sibenik lost 0.7 dB that way). Measured at 256 px, 512 rays: Cornell box 0.078 (reuse there
-    /// cost more than it gave), Sponza 0.20, Sibenik 0.17 (BENCHMARKS.md, session 13). Caches written before this
+    /// cost more than it gave), Sponza 0.20, Sibenik 0.17 (BENCHMARKS.md, "Ablation"). Caches written before this
     /// field read 0 (reuse wherever `reuse_group` asks)
     #[serde(default)]
     pub reuse_min_error: f32,
@@ -182,7 +182,7 @@ pub struct IcParams {
     /// criteria are relative, yet a record's interpolation error grows with its E: on Sibenik at 512 px 1 % of the
     /// pixels, all in the lit apse, held 53 % of the squared error. If that error goes as E·R, b = 1/2 minimises
     /// Σ (E·R)² for a given record count (∝ Σ 1/R²). 0: the paper's criteria; the CLI's default is `BRIGHTNESS`
-    /// (BENCHMARKS.md, session 16). Caches written before this field read 0
+    /// (BENCHMARKS.md, "Ablation"). Caches written before this field read 0
     #[serde(default)]
     pub brightness: f32,
     /// Σw below this is a lookup miss
@@ -190,7 +190,7 @@ pub struct IcParams {
     pub seed: u32,
 }
 
-/// A first-round ray count as the evaluation takes it: rounded up to a power of two, at least 64 (`--ic-rays`, the
+/// A first-round ray count as the evaluation takes it: rounded up to a power of two, at least 64 (`ic.initial_rays`, the
 /// audit's rung RAYS, `bench lookups --rays`).
 pub fn first_round_rays(n: u32) -> u32 {
     n.max(64).next_power_of_two()

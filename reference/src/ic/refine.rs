@@ -19,7 +19,7 @@ use super::world::{morton, morton_frame_of};
 use crate::pt::Progress;
 use std::time::Instant;
 
-/// The CLI's share of the time after the build that refinement takes (`render --ic-refine`), the rest going to
+/// The CLI's share of the time after the build that refinement takes (`anytime.refine_share`), the rest going to
 /// the final render (BENCHMARKS.md, "The anytime cache").
 pub const REFINE_SHARE: f32 = 0.5;
 
@@ -37,7 +37,7 @@ pub fn refine_share_for(gather: u32) -> f32 {
 /// half (the noisiest by absolute error) took Sponza's FLIP at --time 16 from 0.0429 to 0.0444–0.0448 and left
 /// Sibenik within its noise (two interleaved pairs at 256 px; BENCHMARKS.md, "The anytime cache")
 pub const REFINE_FOCUS: f32 = 1.0;
-/// The CLI's share of that time a time budget's densification may take (`render --ic-densify`)
+/// The CLI's share of that time a time budget's densification may take (`anytime.densify_share`)
 pub const DENSIFY_SHARE: f32 = 0.5;
 
 #[derive(Clone, Debug, Default, serde::Serialize)]

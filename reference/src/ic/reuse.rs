@@ -2,7 +2,7 @@
 //! path tracing by re-using paths", applied to record evaluation). The GPU twin is `gpu/src/ic/reuse.rs`.
 //!
 //! Why: at 512 rays a record's irradiance has ~19 % rms relative error (Sponza 256 px), the plain Monte Carlo rate,
-//! and that frozen noise is all of IC's ꟻLIP deficit against PT + OIDN (BENCHMARKS.md, session 12). Smoothing the
+//! and that frozen noise is all of IC's ꟻLIP deficit against PT + OIDN (BENCHMARKS.md, "Ablation"). Smoothing the
 //! records' values does not help: neighbours' extrapolations differ from a record's E as much as its noise does.
 //! Reusing their *paths* does, without that bias: a path's first hit x on a Lambertian surface leaves x with the
 //! same radiance in every direction, so any record that sees x can count it, weighted by its own geometry.

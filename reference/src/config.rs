@@ -1,0 +1,882 @@
+//! Every parameter of a render, typed and documented in one place.
+//!
+//! [`Config`] holds the path tracer's, the irradiance cache's, the build's, the anytime cache's and the final
+//! render's settings in sections whose keys are the engine structs' field names (`ic.kappa` is
+//! `IcParams::kappa`, `build.r_min_px` is `BuildParams::r_min_px`), so a concept has one name in the config file,
+//! in `--set`, in the code and in the docs. [`PARAMS`] defines each key once: its meaning, unit and range;
+//! `validate` checks every key against it, and `reference_table` renders it (docs/parameters.md, tested).
+//!
+//! A config is made from a preset ([`PRESETS`]: `default`, the measured best; `paper`, Frolov et al.'s values;
+//! `gather`, the final gather), then a TOML file (`--config`), then `key=value` settings (`--set`), each
+//! overriding the one before. Keys are checked as they are read: an unknown key or a wrong type is an error that
+//! names it, never silently ignored.
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+/// The path tracer's settings (the plain render, the reference, the records' hemisphere paths and the IC final
+/// render all use them).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PtConfig {
+    pub max_diffuse_bounces: u32,
+    pub max_depth: u32,
+    pub rr_start: u32,
+    pub stratified: bool,
+    pub caster: String,
+}
+
+/// The most and fewest samples per pixel of the adaptive budgets (`--time`, `--accuracy`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BudgetConfig {
+    pub max_spp: u32,
+    pub min_spp: u32,
+}
+
+/// A value the renderer may choose itself: `"auto"` in a file, or a number.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Auto {
+    Value(f32),
+    Word(AutoWord),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum AutoWord {
+    Auto,
+}
+
+impl Auto {
+    pub const AUTO: Auto = Auto::Word(AutoWord::Auto);
+    pub fn value(self) -> Option<f32> {
+        match self {
+            Auto::Value(v) => Some(v),
+            Auto::Word(_) => None,
+        }
+    }
+}
+
+/// The records and their interpolation (`IcParams`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IcConfig {
+    pub accuracy: f32,
+    pub initial_rays: u32,
+    pub max_round_rays: u32,
+    pub round_growth: u32,
+    pub error_floor: f32,
+    pub cache_environment: bool,
+    pub gather: u32,
+    pub kappa: f32,
+    pub radius_scale: f32,
+    pub validity_clamping: bool,
+    pub clamp_k: u32,
+    pub clamp_angle_deg: f32,
+    pub neighbour_clamping: bool,
+    pub gradients: bool,
+    pub translational_extrapolation: bool,
+    pub translational_scale: Auto,
+    pub reuse_group: u32,
+    pub reuse_min_error: f32,
+    pub brightness: f32,
+    pub min_weight: f32,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorldConfig {
+    pub paths_per_pixel: f32,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DitherConfig {
+    pub density: f32,
+    pub thresholds: Vec<f32>,
+}
+
+/// The multipass build (`BuildParams`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BuildConfig {
+    pub max_passes: u32,
+    pub min_candidates: u32,
+    pub r_min_px: f32,
+    pub r_max_px: f32,
+    pub resolution_scale: f32,
+    pub world: WorldConfig,
+    pub geometry_dither: DitherConfig,
+}
+
+/// The anytime cache: what share of the time after the build improves the cache.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AnytimeConfig {
+    pub refine_share: f32,
+    pub densify_share: f32,
+}
+
+/// The IC final render (`FinalParams`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FinalConfig {
+    pub primary: bool,
+    pub light_samples: u32,
+}
+
+/// Every parameter of a render; see the module's comment.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    pub pt: PtConfig,
+    pub budget: BudgetConfig,
+    pub ic: IcConfig,
+    pub build: BuildConfig,
+    pub anytime: AnytimeConfig,
+    pub final_render: FinalConfig,
+}
+
+/// A key's values.
+#[derive(Clone, Copy, Debug)]
+pub enum Range {
+    /// an integer, lo ≤ x ≤ hi
+    Int(i64, i64),
+    /// one of these integers
+    OneOf(&'static [i64]),
+    /// a finite number, lo < x ≤ hi (`open`) or lo ≤ x ≤ hi
+    Real {
+        lo: f64,
+        hi: f64,
+        open: bool,
+    },
+    /// as `Real`, or the word "auto"
+    RealOrAuto {
+        lo: f64,
+        hi: f64,
+    },
+    /// 1 to `max_len` finite numbers, each lo ≤ x ≤ hi
+    RealList {
+        lo: f64,
+        hi: f64,
+        max_len: usize,
+    },
+    Bool,
+    /// one of these words
+    Word(&'static [&'static str]),
+}
+
+/// One parameter's definition: the docs table, `--set` and `validate` read it.
+#[derive(Clone, Copy, Debug)]
+pub struct ParamDef {
+    pub key: &'static str,
+    pub range: Range,
+    pub unit: &'static str,
+    pub meaning: &'static str,
+}
+
+const fn def(key: &'static str, range: Range, unit: &'static str, meaning: &'static str) -> ParamDef {
+    ParamDef { key, range, unit, meaning }
+}
+
+const fn real(lo: f64, hi: f64) -> Range {
+    Range::Real { lo, hi, open: false }
+}
+
+/// lo < x ≤ hi
+const fn above(lo: f64, hi: f64) -> Range {
+    Range::Real { lo, hi, open: true }
+}
+
+/// The largest record ray count a key accepts (`ic.initial_rays`, `ic.max_round_rays`).
+pub const MAX_RAYS: i64 = 1 << 20;
+
+/// Every key of [`Config`], once. `tests::every_key_is_defined_once` holds the two together.
+pub const PARAMS: &[ParamDef] = &[
+    def(
+        "pt.max_diffuse_bounces",
+        Range::Int(0, 64),
+        "bounces",
+        "light reaches the camera after the primary hit plus this many diffuse bounces",
+    ),
+    def("pt.max_depth", Range::Int(1, 1024), "vertices", "total path vertices (bounds specular chains)"),
+    def("pt.rr_start", Range::Int(0, 1024), "bounce", "the first bounce at which Russian roulette may end a path"),
+    def(
+        "pt.stratified",
+        Range::Bool,
+        "",
+        "a camera path's vertices from Owen-scrambled Sobol streams (Burley 2020); false: the independent PCG4D stream",
+    ),
+    def(
+        "pt.caster",
+        Range::Word(&["auto", "embree", "obvhs", "brute"]),
+        "",
+        "CPU ray caster (auto: Embree where built, else obvhs)",
+    ),
+    def("budget.max_spp", Range::Int(1, 1 << 20), "spp", "the most samples per pixel of --time and --accuracy"),
+    def("budget.min_spp", Range::Int(1, 1 << 20), "spp", "the fewest samples per pixel of --accuracy"),
+    def(
+        "ic.accuracy",
+        above(0.0, 1.0),
+        "",
+        "a record's evaluation stops when its odd/even relative error is below this",
+    ),
+    def(
+        "ic.initial_rays",
+        Range::Int(1, MAX_RAYS),
+        "rays",
+        "hemisphere rays of a record's first evaluation round (rounded up to a power of two, at least 64)",
+    ),
+    def("ic.max_round_rays", Range::Int(1, MAX_RAYS), "rays", "hemisphere rays of the largest evaluation round"),
+    def(
+        "ic.round_growth",
+        Range::OneOf(&[2, 4, 8]),
+        "×",
+        "each evaluation round traces this many times the one before",
+    ),
+    def(
+        "ic.error_floor",
+        real(0.0, 100.0),
+        "× Ē",
+        "absolute floor of the evaluation's error test, a fraction of the first batch's mean irradiance (0: relative)",
+    ),
+    def(
+        "ic.cache_environment",
+        Range::Bool,
+        "",
+        "the records hold the sky's light too, and NEE at a cached vertex leaves the sky out",
+    ),
+    def(
+        "ic.gather",
+        Range::Int(0, crate::ic::record::MAX_GATHER as i64),
+        "bounces",
+        "final gather: path trace this many diffuse bounces, then read the cache (below pt.max_diffuse_bounces)",
+    ),
+    def("ic.kappa", above(0.0, 100.0), "", "Tabellion–Lamorlette κ: larger values use a record nearer its centre"),
+    def("ic.radius_scale", above(0.0, 1000.0), "", "a record's radius: this × its harmonic mean distance"),
+    def("ic.validity_clamping", Range::Bool, "", "validity-radius clamping against directional neighbours (§3.6)"),
+    def("ic.clamp_k", Range::Int(1, 64), "records", "validity-radius clamping: directional neighbours considered"),
+    def(
+        "ic.clamp_angle_deg",
+        real(0.0, 180.0),
+        "degrees",
+        "validity-radius clamping: the least angle between two neighbours' directions",
+    ),
+    def("ic.neighbour_clamping", Range::Bool, "", "Křivánek neighbour clamping, R_i ≤ R_j + d_ij"),
+    def(
+        "ic.gradients",
+        Range::Bool,
+        "",
+        "irradiance gradients: evaluated, used in lookups (rotational) and to bound radii (translational)",
+    ),
+    def(
+        "ic.translational_extrapolation",
+        Range::Bool,
+        "",
+        "lookups also extrapolate along the translational gradient, × ic.translational_scale",
+    ),
+    def(
+        "ic.translational_scale",
+        Range::RealOrAuto { lo: 0.0, hi: 1.0 },
+        "",
+        "the factor s of (p − pᵢ)·s·∇ₜEᵢ (auto: fitted to the records at the end of the build)",
+    ),
+    def(
+        "ic.reuse_group",
+        Range::Int(0, 64),
+        "records",
+        "path reuse: a batch's records share hemisphere paths in groups of this many along the Z-curve (0, 1: off)",
+    ),
+    def(
+        "ic.reuse_min_error",
+        real(0.0, 1.0),
+        "",
+        "path reuse runs on a batch only where its mean relative standard error of E is above this",
+    ),
+    def(
+        "ic.brightness",
+        real(0.0, 2.0),
+        "",
+        "record density by brightness: radii × (E/Ē)^−b for records brighter than Ē, discontinuity × (E/Ē)^b",
+    ),
+    def("ic.min_weight", above(0.0, 1000.0), "", "a lookup whose records' weights sum below this is a miss"),
+    def("build.max_passes", Range::Int(1, 1000), "passes", "the most insertion passes after the first"),
+    def(
+        "build.min_candidates",
+        Range::Int(0, 1 << 24),
+        "records",
+        "the build stops when a pass finds fewer new records than this",
+    ),
+    def("build.r_min_px", above(0.0, 16384.0), "pixels", "the smallest record radius, in pixel footprints"),
+    def("build.r_max_px", above(0.0, 16384.0), "pixels", "the largest record radius, in pixel footprints"),
+    def(
+        "build.resolution_scale",
+        above(0.0, 1.0),
+        "",
+        "the build runs at this fraction of the image's width and height (fewer, larger records)",
+    ),
+    def(
+        "build.world.paths_per_pixel",
+        above(0.0, 64.0),
+        "paths",
+        "eye paths per pixel of the world-space stage (ic/world)",
+    ),
+    def(
+        "build.geometry_dither.density",
+        real(0.0, 1.0),
+        "",
+        "the first pass's dithering: a pixel gets a record with this × its geometry discontinuity",
+    ),
+    def(
+        "build.geometry_dither.thresholds",
+        Range::RealList { lo: 0.0, hi: 1e6, max_len: 16 },
+        "",
+        "the first pass's per-level thresholds, finest first: a 2^l block's centre gets a record at this discontinuity",
+    ),
+    def(
+        "anytime.refine_share",
+        real(0.0, 0.9),
+        "",
+        "this share of the time after the build refines the records (with --spp: share/(1 − share) × spp rays/pixel)",
+    ),
+    def(
+        "anytime.densify_share",
+        real(0.0, 0.9),
+        "",
+        "with --time: densify the cache (κ × √2, the passes again) while one more fits this share of the refinement",
+    ),
+    def(
+        "final_render.primary",
+        Range::Bool,
+        "",
+        "camera samples reuse their pixel's interpolation (ic/primary) instead of one lookup each",
+    ),
+    def("final_render.light_samples", Range::Int(1, 1024), "rays", "shadow rays at a vertex that reads the cache"),
+];
+
+/// The presets: a name and what it is.
+pub const PRESETS: &[(&str, &str)] = &[
+    ("default", "the measured best: path reuse, brightness weighting, the anytime cache"),
+    ("paper", "Frolov et al.'s settings: 1,024-ray records at 10 %, rounds ×4, relative criteria, no refinement"),
+    ("gather", "the final gather: one path-traced bounce, then a coarser cache (128-ray records); best with --denoise"),
+];
+
+impl Default for Config {
+    /// The measured best (the `default` preset): what `render`, `audit` and the tests use.
+    fn default() -> Self {
+        use crate::ic::build::BuildParams;
+        let b = BuildParams::default();
+        let ic = b.ic;
+        let fin = crate::ic::primary::FinalParams::default();
+        let pt = crate::pt::PtParams::default();
+        Config {
+            pt: PtConfig {
+                max_diffuse_bounces: pt.max_diffuse_bounces,
+                max_depth: pt.max_depth,
+                rr_start: pt.rr_start,
+                stratified: pt.stratified,
+                caster: "auto".into(),
+            },
+            budget: BudgetConfig { max_spp: 4096, min_spp: 16 },
+            ic: IcConfig {
+                accuracy: ic.accuracy,
+                initial_rays: ic.initial_rays,
+                max_round_rays: ic.max_round_rays,
+                round_growth: ic.round_growth,
+                error_floor: ic.error_floor,
+                cache_environment: ic.cache_environment,
+                gather: ic.gather,
+                kappa: ic.kappa,
+                radius_scale: ic.radius_scale,
+                validity_clamping: ic.validity_clamping,
+                clamp_k: ic.clamp_k,
+                clamp_angle_deg: ic.clamp_angle_deg,
+                neighbour_clamping: ic.neighbour_clamping,
+                gradients: ic.gradients,
+                translational_extrapolation: ic.translational_extrapolation,
+                translational_scale: Auto::AUTO,
+                // the engine's own default is the paper's plain evaluation (its closed-form tests are written
+                // for it); the product's is path reuse and brightness weighting (BENCHMARKS.md, the ablation)
+                reuse_group: crate::ic::record::REUSE_GROUP,
+                reuse_min_error: ic.reuse_min_error,
+                brightness: crate::ic::record::BRIGHTNESS,
+                min_weight: ic.min_weight,
+            },
+            build: BuildConfig {
+                max_passes: b.max_passes,
+                min_candidates: b.min_candidates,
+                r_min_px: b.r_min_px,
+                r_max_px: b.r_max_px,
+                resolution_scale: b.resolution_scale,
+                world: WorldConfig { paths_per_pixel: b.world.paths_per_pixel },
+                geometry_dither: DitherConfig {
+                    density: b.geometry_dither.density,
+                    thresholds: b.geometry_dither.thresholds.clone(),
+                },
+            },
+            anytime: AnytimeConfig {
+                refine_share: crate::ic::refine::REFINE_SHARE,
+                densify_share: crate::ic::refine::DENSIFY_SHARE,
+            },
+            final_render: FinalConfig { primary: fin.primary, light_samples: fin.light_samples },
+        }
+    }
+}
+
+/// A config error: the key (or file) and what is wrong, in one line.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct ConfigError(pub String);
+
+fn err(s: impl Into<String>) -> ConfigError {
+    ConfigError(s.into())
+}
+
+impl Config {
+    /// A preset by name ([`PRESETS`]).
+    pub fn preset(name: &str) -> Result<Config, ConfigError> {
+        let mut c = Config::default();
+        match name {
+            "default" => {}
+            "paper" => {
+                let ic = &mut c.ic;
+                ic.accuracy = 0.1;
+                ic.initial_rays = 1024;
+                ic.round_growth = 4;
+                ic.error_floor = 0.0;
+                ic.cache_environment = false;
+                ic.translational_extrapolation = false;
+                ic.reuse_group = 0;
+                ic.brightness = 0.0;
+                c.anytime = AnytimeConfig { refine_share: 0.0, densify_share: 0.0 };
+                c.final_render.light_samples = 4;
+            }
+            "gather" => {
+                c.ic.gather = 1;
+                c.ic.initial_rays = crate::ic::record::GATHER_FIRST_ROUND_RAYS;
+                c.anytime.refine_share = crate::ic::refine::refine_share_for(1);
+            }
+            _ => {
+                let names: Vec<&str> = PRESETS.iter().map(|p| p.0).collect();
+                return Err(err(format!("unknown preset {name:?} (one of: {})", names.join(", "))));
+            }
+        }
+        Ok(c)
+    }
+
+    /// The definition of a key; an unknown key is an error naming the nearest known one.
+    pub fn def(key: &str) -> Result<&'static ParamDef, ConfigError> {
+        PARAMS.iter().find(|d| d.key == key).ok_or_else(|| {
+            let near = PARAMS.iter().min_by_key(|d| edit_distance(d.key, key)).map(|d| d.key).unwrap_or("");
+            err(format!("unknown parameter {key:?} (did you mean {near}? `irrcache config --list` lists them)"))
+        })
+    }
+
+    /// `--set KEY=VALUE`: the value parsed as the key's type (a list: comma-separated numbers).
+    pub fn set(&mut self, assignment: &str) -> Result<(), ConfigError> {
+        let Some((key, text)) = assignment.split_once('=') else {
+            return Err(err(format!("--set {assignment:?}: expected KEY=VALUE, e.g. ic.kappa=2")));
+        };
+        let (key, text) = (key.trim(), text.trim());
+        let d = Config::def(key)?;
+        let bad = |what: &str| err(format!("{key}={text}: {what}"));
+        let v = match d.range {
+            Range::Int(..) | Range::OneOf(_) => {
+                Value::from(text.parse::<i64>().map_err(|_| bad("expected a whole number"))?)
+            }
+            Range::Real { .. } => number(text).ok_or_else(|| bad("expected a finite number"))?,
+            Range::RealOrAuto { .. } if text == "auto" => Value::from("auto"),
+            Range::RealOrAuto { .. } => number(text).ok_or_else(|| bad("expected a finite number or auto"))?,
+            Range::RealList { .. } => Value::Array(
+                text.split(',')
+                    .map(|t| number(t.trim()))
+                    .collect::<Option<_>>()
+                    .ok_or_else(|| bad("expected comma-separated finite numbers"))?,
+            ),
+            Range::Bool => Value::from(match text {
+                "true" | "on" | "yes" | "1" => true,
+                "false" | "off" | "no" | "0" => false,
+                _ => return Err(bad("expected true or false")),
+            }),
+            Range::Word(_) => Value::from(text),
+        };
+        self.put(d, v, key)
+    }
+
+    /// A TOML file's settings over this config (`--config`): every key must be known and of its type.
+    pub fn overlay_toml(&mut self, text: &str, source: &str) -> Result<(), ConfigError> {
+        let t: toml::Table = toml::from_str(text).map_err(|e| err(format!("{source}: not valid TOML: {e}")))?;
+        let tree = serde_json::to_value(t).map_err(|e| err(format!("{source}: {e}")))?;
+        let mut leaves = Vec::new();
+        flatten("", &tree, &mut leaves);
+        for (key, v) in leaves {
+            let d = Config::def(&key).map_err(|e| err(format!("{source}: {e}")))?;
+            self.put(d, v, &format!("{source}: {key}"))?;
+        }
+        Ok(())
+    }
+
+    /// One key's value into the config, checked against its type (the range is `validate`'s).
+    fn put(&mut self, d: &ParamDef, v: Value, what: &str) -> Result<(), ConfigError> {
+        let ok = match d.range {
+            Range::Int(..) | Range::OneOf(_) => v.as_i64().is_some(),
+            Range::Real { .. } => v.is_number(),
+            Range::RealOrAuto { .. } => v.is_number() || v.as_str() == Some("auto"),
+            Range::RealList { .. } => v.as_array().is_some_and(|a| a.iter().all(Value::is_number)),
+            Range::Bool => v.is_boolean(),
+            Range::Word(_) => v.is_string(),
+        };
+        if !ok {
+            return Err(err(format!("{what}: expected {}, got {v}", type_name(d.range))));
+        }
+        let mut tree = serde_json::to_value(&*self).expect("a Config serializes");
+        let slot = d.key.split('.').try_fold(&mut tree, |t, k| t.get_mut(k)).expect("every PARAMS key is in Config");
+        *slot = v;
+        *self = serde_json::from_value(tree).map_err(|e| err(format!("{what}: {e}")))?;
+        Ok(())
+    }
+
+    /// Every key within its range, and the rules between keys.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let tree = serde_json::to_value(self).expect("a Config serializes");
+        for d in PARAMS {
+            let v = lookup(&tree, d.key).expect("every PARAMS key is in Config");
+            if !in_range(d.range, v) {
+                return Err(err(format!("{}={} is out of range: {}", d.key, show(v), range_text(d.range))));
+            }
+        }
+        if self.build.r_max_px < self.build.r_min_px {
+            return Err(err(format!(
+                "build.r_max_px={} is below build.r_min_px={}",
+                self.build.r_max_px, self.build.r_min_px
+            )));
+        }
+        if self.ic.gather > 0 && self.ic.gather >= self.pt.max_diffuse_bounces {
+            return Err(err(format!(
+                "ic.gather={} must be below pt.max_diffuse_bounces={}: the cache would add light the path tracer \
+                 leaves out",
+                self.ic.gather, self.pt.max_diffuse_bounces
+            )));
+        }
+        if self.ic.translational_scale.value().is_some() && !(self.ic.gradients && self.ic.translational_extrapolation)
+        {
+            return Err(err(format!(
+                "ic.translational_scale={} needs ic.gradients=true and ic.translational_extrapolation=true (it scales \
+                 their extrapolation)",
+                show(&serde_json::to_value(self.ic.translational_scale).expect("serializes"))
+            )));
+        }
+        // (budget.min_spp ≤ budget.max_spp is checked where --accuracy uses them: the default min_spp must not be
+        // blamed for a max_spp the user chose for --time)
+        Ok(())
+    }
+
+    /// The keys whose values differ from `base`'s, in `PARAMS` order.
+    pub fn changed_from(&self, base: &Config) -> Vec<&'static str> {
+        let (a, b) = (serde_json::to_value(self).expect("serializes"), serde_json::to_value(base).expect("serializes"));
+        PARAMS.iter().filter(|d| lookup(&a, d.key) != lookup(&b, d.key)).map(|d| d.key).collect()
+    }
+
+    /// A key's value as the docs and `irrcache config` print it.
+    pub fn value_text(&self, key: &str) -> Option<String> {
+        let tree = serde_json::to_value(self).ok()?;
+        lookup(&tree, key).map(show)
+    }
+
+    /// The config as a TOML file `--config` reads back.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a Config is TOML")
+    }
+
+    /// The path tracer's parameters.
+    pub fn pt_params(&self, seed: u32) -> crate::pt::PtParams {
+        crate::pt::PtParams {
+            max_diffuse_bounces: self.pt.max_diffuse_bounces,
+            max_depth: self.pt.max_depth,
+            rr_start: self.pt.rr_start,
+            seed,
+            stratified: self.pt.stratified,
+        }
+    }
+
+    /// The cache build's parameters (seed: the render's).
+    pub fn build_params(&self, seed: u32) -> crate::ic::build::BuildParams {
+        let mut b = crate::ic::build::BuildParams::default();
+        let (c, ic) = (&self.ic, &mut b.ic);
+        ic.accuracy = c.accuracy;
+        ic.initial_rays = crate::ic::record::first_round_rays(c.initial_rays);
+        ic.max_round_rays = c.max_round_rays.max(ic.initial_rays);
+        ic.round_growth = c.round_growth;
+        ic.error_floor = c.error_floor;
+        ic.cache_environment = c.cache_environment;
+        ic.gather = c.gather;
+        ic.kappa = c.kappa;
+        ic.radius_scale = c.radius_scale;
+        ic.validity_clamping = c.validity_clamping;
+        ic.clamp_k = c.clamp_k;
+        ic.clamp_angle_deg = c.clamp_angle_deg;
+        ic.neighbour_clamping = c.neighbour_clamping;
+        ic.gradients = c.gradients;
+        ic.translational_extrapolation = c.translational_extrapolation;
+        match c.translational_scale.value() {
+            Some(s) => {
+                ic.translational_scale = s;
+                ic.translational_fit = false;
+            }
+            None => ic.translational_fit = true,
+        }
+        ic.reuse_group = c.reuse_group;
+        ic.reuse_min_error = c.reuse_min_error;
+        ic.brightness = c.brightness;
+        ic.min_weight = c.min_weight;
+        ic.seed = seed;
+        let c = &self.build;
+        b.max_passes = c.max_passes;
+        b.min_candidates = c.min_candidates;
+        b.r_min_px = c.r_min_px;
+        b.r_max_px = c.r_max_px;
+        b.resolution_scale = c.resolution_scale;
+        b.world.paths_per_pixel = c.world.paths_per_pixel;
+        b.geometry_dither.density = c.geometry_dither.density;
+        b.geometry_dither.thresholds = c.geometry_dither.thresholds.clone();
+        b
+    }
+
+    /// The IC final render's parameters.
+    pub fn final_params(&self) -> crate::ic::primary::FinalParams {
+        crate::ic::primary::FinalParams {
+            primary: self.final_render.primary,
+            light_samples: self.final_render.light_samples,
+        }
+    }
+
+    /// docs/parameters.md: every key with its meaning, unit, range, default and paper value, generated from
+    /// [`PARAMS`] and the presets (`tests/config.rs` checks the committed file against it).
+    pub fn reference_table() -> String {
+        let (d, p) = (Config::default(), Config::preset("paper").expect("a preset"));
+        let mut s = String::from(
+            "# Parameters\n\nEvery parameter of `irrcache render` and `irrcache audit`, set by `--preset NAME`, then \
+             `--config FILE.toml`, then `--set KEY=VALUE` (repeatable), each over the one before. `irrcache config` \
+             prints the resulting file. Generated from `reference/src/config.rs` (`irrcache config --markdown`).\n\n\
+             Presets:\n\n",
+        );
+        for (name, what) in PRESETS {
+            s += &format!("- `{name}`: {what}\n");
+        }
+        s += "\n| key | meaning | unit | range | default | paper |\n|---|---|---|---|---|---|\n";
+        for def in PARAMS {
+            let (dv, pv) = (d.value_text(def.key).unwrap_or_default(), p.value_text(def.key).unwrap_or_default());
+            s += &format!(
+                "| `{}` | {} | {} | {} | {} | {} |\n",
+                def.key,
+                def.meaning,
+                def.unit,
+                range_text(def.range),
+                dv,
+                if pv == dv { "=".to_string() } else { pv }
+            );
+        }
+        s
+    }
+}
+
+/// A finite number (JSON has no NaN or infinity: they would read as null).
+fn number(text: &str) -> Option<Value> {
+    text.parse::<f64>().ok().filter(|x| x.is_finite()).map(Value::from)
+}
+
+fn flatten(prefix: &str, v: &Value, out: &mut Vec<(String, Value)>) {
+    match v {
+        Value::Object(m) => {
+            for (k, v) in m {
+                let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                flatten(&key, v, out);
+            }
+        }
+        _ => out.push((prefix.to_string(), v.clone())),
+    }
+}
+
+fn lookup<'a>(tree: &'a Value, key: &str) -> Option<&'a Value> {
+    key.split('.').try_fold(tree, |t, k| t.get(k))
+}
+
+fn show(v: &Value) -> String {
+    match v {
+        Value::String(s) => s.clone(),
+        Value::Array(a) => a.iter().map(show).collect::<Vec<_>>().join(","),
+        Value::Number(n) => match n.as_f64() {
+            // an f32 through f64 prints its shortest f32 form (0.3, not 0.30000001192092896)
+            Some(f) if n.is_f64() => format!("{}", f as f32),
+            _ => n.to_string(),
+        },
+        _ => v.to_string(),
+    }
+}
+
+fn in_range(r: Range, v: &Value) -> bool {
+    let real = |v: &Value, lo: f64, hi: f64, open: bool| {
+        v.as_f64().is_some_and(|x| x.is_finite() && x <= hi && if open { x > lo } else { x >= lo })
+    };
+    match r {
+        Range::Int(lo, hi) => v.as_i64().is_some_and(|x| (lo..=hi).contains(&x)),
+        Range::OneOf(set) => v.as_i64().is_some_and(|x| set.contains(&x)),
+        Range::Real { lo, hi, open } => real(v, lo, hi, open),
+        Range::RealOrAuto { lo, hi } => v.as_str() == Some("auto") || real(v, lo, hi, false),
+        Range::RealList { lo, hi, max_len } => v
+            .as_array()
+            .is_some_and(|a| !a.is_empty() && a.len() <= max_len && a.iter().all(|x| real(x, lo, hi, false))),
+        Range::Bool => v.is_boolean(),
+        Range::Word(words) => v.as_str().is_some_and(|s| words.contains(&s)),
+    }
+}
+
+fn range_text(r: Range) -> String {
+    match r {
+        Range::Int(lo, hi) => format!("{lo} to {hi}"),
+        Range::OneOf(set) => set.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", "),
+        Range::Real { lo, hi, open: true } => format!("above {lo}, at most {hi}"),
+        Range::Real { lo, hi, open: false } => format!("{lo} to {hi}"),
+        Range::RealOrAuto { lo, hi } => format!("auto, or {lo} to {hi}"),
+        Range::RealList { lo, hi, max_len } => format!("1 to {max_len} numbers, each {lo} to {hi}"),
+        Range::Bool => "true, false".into(),
+        Range::Word(words) => words.join(", "),
+    }
+}
+
+fn type_name(r: Range) -> &'static str {
+    match r {
+        Range::Int(..) | Range::OneOf(_) => "a whole number",
+        Range::Real { .. } => "a number",
+        Range::RealOrAuto { .. } => "a number or \"auto\"",
+        Range::RealList { .. } => "a list of numbers",
+        Range::Bool => "true or false",
+        Range::Word(_) => "a word",
+    }
+}
+
+/// Levenshtein distance, for the nearest key to a misspelt one.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut prev = row[0];
+        row[0] = i + 1;
+        for (j, &cb) in b.iter().enumerate() {
+            let cur = row[j + 1];
+            row[j + 1] = (prev + usize::from(ca != cb)).min(row[j] + 1).min(cur + 1);
+            prev = cur;
+        }
+    }
+    row[b.len()]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn leaves(c: &Config) -> Vec<String> {
+        let mut out = Vec::new();
+        flatten("", &serde_json::to_value(c).unwrap(), &mut out);
+        out.into_iter().map(|(k, _)| k).collect()
+    }
+
+    #[test]
+    fn every_key_is_defined_once() {
+        // (serde_json's maps are sorted, so the two lists are compared sorted; PARAMS keeps the docs' order)
+        let keys = leaves(&Config::default());
+        let mut defs: Vec<String> = PARAMS.iter().map(|d| d.key.to_string()).collect();
+        defs.sort();
+        let n = defs.len();
+        defs.dedup();
+        assert_eq!(defs.len(), n, "a key defined twice");
+        assert_eq!(keys, defs, "PARAMS lists every key of Config, and only those");
+    }
+
+    #[test]
+    fn presets_are_valid_and_distinct() {
+        for (name, _) in PRESETS {
+            Config::preset(name).unwrap().validate().unwrap_or_else(|e| panic!("preset {name}: {e}"));
+        }
+        let paper = Config::preset("paper").unwrap();
+        assert_eq!((paper.ic.accuracy, paper.ic.initial_rays, paper.ic.reuse_group), (0.1, 1024, 0));
+        assert_ne!(Config::preset("gather").unwrap(), Config::default());
+        assert!(Config::preset("fast").unwrap_err().to_string().contains("default, paper, gather"));
+    }
+
+    #[test]
+    fn every_range_is_enforced() {
+        // for each numeric key: a value just outside its range is refused naming the key, the default passes
+        for d in PARAMS {
+            let outside = match d.range {
+                Range::Int(_, hi) => Some(format!("{}", hi + 1)),
+                Range::OneOf(_) => Some("3".into()),
+                Range::Real { hi, .. } | Range::RealOrAuto { hi, .. } => Some(format!("{}", hi * 2.0 + 1.0)),
+                Range::RealList { hi, .. } => Some(format!("{}", hi * 2.0)),
+                Range::Word(_) => Some("nonsense".into()),
+                Range::Bool => None,
+            };
+            let Some(outside) = outside else { continue };
+            let mut c = Config::default();
+            c.set(&format!("{}={outside}", d.key)).unwrap();
+            let e = c.validate().expect_err(d.key).to_string();
+            assert!(e.contains(d.key), "{e}");
+        }
+        Config::default().validate().unwrap();
+    }
+
+    #[test]
+    fn set_parses_each_type_and_names_mistakes() {
+        let mut c = Config::default();
+        c.set("ic.kappa=2").unwrap();
+        c.set("ic.gradients=false").unwrap();
+        c.set("ic.translational_scale=0.5").unwrap();
+        c.set("build.geometry_dither.thresholds=0.1,0.2").unwrap();
+        c.set("pt.caster=obvhs").unwrap();
+        assert_eq!(c.ic.kappa, 2.0);
+        assert!(!c.ic.gradients);
+        assert_eq!(c.ic.translational_scale, Auto::Value(0.5));
+        assert_eq!(c.build.geometry_dither.thresholds, vec![0.1, 0.2]);
+        assert_eq!(c.build_params(0).ic.translational_fit, false);
+        c.set("ic.translational_scale=auto").unwrap();
+        assert!(c.build_params(0).ic.translational_fit);
+        let e = c.set("ic.kapa=2").unwrap_err().to_string();
+        assert!(e.contains("did you mean ic.kappa"), "{e}");
+        assert!(c.set("ic.kappa=big").unwrap_err().to_string().contains("ic.kappa=big: expected a finite number"));
+        assert!(c.set("ic.kappa=nan").unwrap_err().to_string().contains("ic.kappa=nan: expected a finite number"));
+        assert!(c.set("build.geometry_dither.thresholds=0.5,inf").is_err());
+        assert!(c.set("ic.clamp_k=2.5").is_err());
+        assert!(c.set("kappa").unwrap_err().to_string().contains("KEY=VALUE"));
+        assert_eq!(
+            c.changed_from(&Config::default()),
+            ["pt.caster", "ic.kappa", "ic.gradients", "build.geometry_dither.thresholds"]
+        );
+    }
+
+    #[test]
+    fn toml_round_trips_and_refuses_unknown_keys() {
+        let mut c = Config::preset("paper").unwrap();
+        c.set("build.r_min_px=3").unwrap();
+        let mut back = Config::default();
+        back.overlay_toml(&c.to_toml(), "x.toml").unwrap();
+        assert_eq!(back, c);
+        let mut d = Config::default();
+        d.overlay_toml("[ic]\nkappa = 3\n[final_render]\nlight_samples = 8\n", "f.toml").unwrap();
+        assert_eq!((d.ic.kappa, d.final_render.light_samples), (3.0, 8));
+        let e = d.overlay_toml("[ic]\nkapa = 3\n", "f.toml").unwrap_err().to_string();
+        assert!(e.starts_with("f.toml: unknown parameter \"ic.kapa\""), "{e}");
+        let e = d.overlay_toml("[ic]\nkappa = \"3\"\n", "f.toml").unwrap_err().to_string();
+        assert!(e.contains("ic.kappa: expected a number"), "{e}");
+        assert!(d.overlay_toml("[ic\n", "f.toml").unwrap_err().to_string().contains("not valid TOML"));
+    }
+
+    #[test]
+    fn the_rules_between_keys_hold() {
+        let mut c = Config::preset("gather").unwrap();
+        c.set("pt.max_diffuse_bounces=1").unwrap();
+        assert!(c.validate().unwrap_err().to_string().contains("ic.gather=1 must be below"));
+        let mut c = Config::default();
+        c.set("build.r_max_px=0.5").unwrap();
+        assert!(c.validate().unwrap_err().to_string().contains("build.r_max_px"));
+    }
+}
