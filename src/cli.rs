@@ -26,7 +26,6 @@ pub struct Cli {
 }
 
 #[derive(Subcommand)]
-#[expect(clippy::large_enum_variant)] // parsed once per process: the size does not matter
 pub enum Cmd {
     /// Render a glTF 2.0 scene (no SCENE: the built-in Cornell box)
     Render(RenderArgs),
@@ -119,12 +118,6 @@ pub struct AuditArgs {
     /// cache lookups for the paper's Table 1 (0: skip it)
     #[arg(long, default_value_t = 100_000, value_name = "N")]
     pub lookups: usize,
-    /// path reuse between records in groups of G for every IC run, 0 to 64 (default 16; as `render --ic-reuse`)
-    #[arg(long, value_name = "G")]
-    pub ic_reuse: Option<u32>,
-    /// the record density weighted by brightness for every IC run, 0 to 2 (default 0.5; as `render --ic-brightness`)
-    #[arg(long, value_name = "X")]
-    pub ic_brightness: Option<f32>,
     /// the random seed of the PT and IC runs (the reference keeps its own two): audits at several seeds show how
     /// far one IC build's frozen record noise moves its figures
     #[arg(long, default_value_t = 0, value_name = "N")]
@@ -137,31 +130,7 @@ pub struct AuditArgs {
     #[arg(short, long)]
     pub quiet: bool,
     #[command(flatten)]
-    pub final_args: FinalArgs,
-}
-
-/// The IC final render's settings (render and audit).
-#[derive(Args)]
-#[command(next_help_heading = "IC final render (--method ic)")]
-pub struct FinalArgs {
-    /// light samples (shadow rays), 1 to 1024, at a vertex whose indirect light comes from the cache
-    #[arg(long, default_value_t = crate::reference::ic::primary::FinalParams::default().light_samples, value_name = "N")]
-    pub ic_light_samples: u32,
-    /// look the cache up at every camera sample instead of reusing the pixel's interpolation (ic/primary)
-    #[arg(long)]
-    pub ic_no_primary: bool,
-}
-
-impl FinalArgs {
-    pub fn params(&self) -> Result<irrcache_reference::ic::primary::FinalParams> {
-        if self.ic_light_samples == 0 || self.ic_light_samples > 1024 {
-            bail!("--ic-light-samples must be between 1 and 1024 (got {})", self.ic_light_samples);
-        }
-        Ok(irrcache_reference::ic::primary::FinalParams {
-            primary: !self.ic_no_primary,
-            light_samples: self.ic_light_samples,
-        })
-    }
+    pub config: ConfigArgs,
 }
 
 #[derive(Args)]
@@ -533,12 +502,6 @@ pub fn check_ranges(cli: &Cli) -> Result<()> {
                 within("--resolutions", w, 8, 4096)?;
             }
             parse_ic_ladder(&a.ic)?;
-            if let Some(g) = a.ic_reuse {
-                within("--ic-reuse", g, 0, 64)?;
-            }
-            if let Some(b) = a.ic_brightness {
-                finite_within("--ic-brightness", b, 0.0, 2.0)?;
-            }
         }
     }
     Ok(())

@@ -510,10 +510,8 @@ fn run(cli: Cli) -> Result<()> {
                 ic_ladder: ic,
                 lookups: a.lookups,
                 seed: a.seed,
-                final_params: a.final_args.params()?,
+                config: a.config.resolve()?,
                 resolutions: a.resolutions.clone(),
-                reuse: a.ic_reuse,
-                brightness: a.ic_brightness,
                 reference_on_gpu: a.ref_backend == irrcache::cli::RefBackend::Gpu,
             };
             let scenes: Vec<Option<PathBuf>> = if a.scenes.is_empty() {

@@ -330,8 +330,10 @@ fn audit_seed_moves_the_runs_and_keeps_the_reference() {
             .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         assert!(
-            std::fs::read_to_string(d.join("report.md")).unwrap().contains(&format!("seed {seed}.")),
-            "the settings line names the seed"
+            std::fs::read_to_string(d.join("report.md"))
+                .unwrap()
+                .contains(&format!("seed {seed}; parameters the default config")),
+            "the settings line names the seed and the parameters"
         );
         serde_json::from_slice(&std::fs::read(d.join("report.json")).unwrap()).unwrap()
     };

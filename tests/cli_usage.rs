@@ -391,7 +391,7 @@ fn budget_rules_hold() {
     let c = &s["config"];
     assert_eq!((c["ic"]["kappa"].as_f64(), c["final_render"]["light_samples"].as_u64()), (Some(2.0), Some(3)), "{c}");
     assert_eq!(c["ic"]["initial_rays"].as_u64(), Some(1024), "the paper preset under the file: {c}");
-    assert!((s["ic"]["params"]["kappa"].as_f64().unwrap() - 2.0).abs() < 1e-6, "the build took it: {}", s["ic"]);
+    assert!((s["ic"]["params"]["ic"]["kappa"].as_f64().unwrap() - 2.0).abs() < 1e-6, "the build took it: {}", s["ic"]);
     std::fs::write(out("bad.toml"), "[ic]\nkapa = 1.5\n").unwrap();
     let o = irrcache()
         .args(["render", "--width", "8", "-q", "--config"])

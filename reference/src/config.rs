@@ -837,7 +837,7 @@ mod tests {
         assert!(!c.ic.gradients);
         assert_eq!(c.ic.translational_scale, Auto::Value(0.5));
         assert_eq!(c.build.geometry_dither.thresholds, vec![0.1, 0.2]);
-        assert_eq!(c.build_params(0).ic.translational_fit, false);
+        assert!(!c.build_params(0).ic.translational_fit);
         c.set("ic.translational_scale=auto").unwrap();
         assert!(c.build_params(0).ic.translational_fit);
         let e = c.set("ic.kapa=2").unwrap_err().to_string();

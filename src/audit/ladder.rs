@@ -11,21 +11,20 @@ pub struct IcRung {
     pub rays: Option<u32>,
     /// the build's resolution scale (`BuildParams::resolution_scale`; None: the default)
     pub scale: Option<f32>,
-    /// the records' κ (`IcParams::kappa`, as `--ic-kappa`; None: the default). A larger κ narrows each record's
-    /// support, so the passes place more records: the cache's own error, not its noise, then falls. That pays on a
-    /// scene whose records are quiet (the Cornell box), with more rays at the top of the ladder (BENCHMARKS.md,
-    /// session 14)
+    /// the records' κ (`ic.kappa`; None: the config's). A larger κ narrows each record's support, so the passes
+    /// place more records: the cache's own error, not its noise, then falls. That pays on a scene whose records are
+    /// quiet (the Cornell box), with more rays at the top of the ladder (BENCHMARKS.md, "Ablation")
     pub kappa: Option<f32>,
-    /// the share of the time after the build that `ic/refine` takes (as `render --ic-refine`; None: the CLI's
-    /// default `REFINE_SHARE`, so the audit's IC is the default render's; 0: the paper's build, then render)
+    /// the share of the time after the build that `ic/refine` takes (`anytime.refine_share`; None: the config's,
+    /// so the audit's IC is the default render's; 0: the paper's build, then render)
     pub refine: Option<f32>,
     /// the anytime cache under a time budget (`--ic tT`: `render --method ic --time T`, every other setting the
     /// default): the build, densification and refinement, and the final render within T seconds
     pub time: Option<f32>,
-    /// with `time`: the share of the refinement's time densification may take (as `render --ic-densify`; None: the
-    /// CLI's default)
+    /// with `time`: the share of the refinement's time densification may take (`anytime.densify_share`; None: the
+    /// config's)
     pub densify: Option<f32>,
-    /// with `time`: the final gather's path-traced bounces (as `render --ic-gather`; None: the CLI's default)
+    /// with `time`: the final gather's path-traced bounces (`ic.gather`; None: the config's)
     pub gather: Option<u32>,
 }
 
@@ -47,9 +46,13 @@ impl IcRung {
     pub fn timed(seconds: f32) -> IcRung {
         IcRung { time: Some(seconds), ..IcRung::new(irrcache_reference::ic::IcParams::default().accuracy, 1 << 16) }
     }
-    /// the refinement share this rung runs with
-    pub fn refine_share(&self) -> f32 {
-        self.refine.unwrap_or(irrcache_reference::ic::refine::refine_share_for(self.gather.unwrap_or(0)))
+    /// the refinement share this rung runs with: its own, else none for a final gather (as `--preset gather`),
+    /// else the config's
+    pub fn refine_share(&self, c: &irrcache_reference::config::Config) -> f32 {
+        self.refine.unwrap_or(match self.gather {
+            Some(g) if g > 0 => irrcache_reference::ic::refine::refine_share_for(g),
+            _ => c.anytime.refine_share,
+        })
     }
     /// how many of ACC, SPP, RAYS, SCALE, KAPPA, REFINE the rung writes: up to its last field that is set (the ones
     /// before it written empty or null)

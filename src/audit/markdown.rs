@@ -123,7 +123,7 @@ pub fn markdown(r: &AuditReport) -> String {
         "# irrcache audit\n\nMachine: {} ({} logical CPUs, {} threads), {}. Device: {}. Backend: {:?}.\n\n",
         r.machine.cpu, r.machine.logical_cpus, r.machine.threads, r.machine.os, r.device, r.backend
     ));
-    s.push_str(&format!("Settings: width {} px, reference {} spp, PT ladder {:?} spp, IC ladder (record accuracy, final spp[, first-round rays[, build scale[, κ]]]) {}, path reuse {}, record density weighted by brightness^{}, seed {}. {}\n\n", r.params.width, r.params.ref_spp, r.params.pt_ladder, r.params.ic_ladder.iter().map(IcRung::label).collect::<Vec<_>>().join(", "), match r.params.reuse_group() { 0 | 1 => "off".to_string(), g => format!("in groups of {g} on batches whose records' mean relative standard error is at least {}", irrcache_reference::ic::record::REUSE_MIN_ERROR) }, r.params.brightness(), r.params.seed, r.denoiser));
+    s.push_str(&format!("Settings: width {} px, reference {} spp, PT ladder {:?} spp, IC ladder (record accuracy, final spp[, first-round rays[, build scale[, κ]]]) {}, path reuse {}, record density weighted by brightness^{}, seed {}; parameters {} (docs/parameters.md). {}\n\n", r.params.width, r.params.ref_spp, r.params.pt_ladder, r.params.ic_ladder.iter().map(IcRung::label).collect::<Vec<_>>().join(", "), match r.params.config.ic.reuse_group { 0 | 1 => "off".to_string(), g => format!("in groups of {g} on batches whose records' mean relative standard error is at least {}", r.params.config.ic.reuse_min_error) }, r.params.config.ic.brightness, r.params.seed, changed_keys(&r.params.config), r.denoiser));
     s.push_str("Image viewer (every run beside the reference, split, zoom, exposure, ×16 difference and FLIP maps): [report.html](report.html).\n\n");
     s.push_str("Charts: [psnr-vs-time.svg](psnr-vs-time.svg) ([png](psnr-vs-time.png)), [flip-vs-time.svg](flip-vs-time.svg) ([png](flip-vs-time.png)).\n\n");
     s.push_str("## Table 1: 100k–1M lookups, validity-radius clamping off vs on (neighbour clamping on in both)\n\n| scene | records | off ns/lookup | on ns/lookup | acceleration | visited off/on | PSNR cost dB |\n|---|---|---|---|---|---|---|\n");
@@ -205,4 +205,14 @@ pub fn markdown(r: &AuditReport) -> String {
         s.push('\n');
     }
     s
+}
+
+/// The parameters an audit ran with, as the keys that differ from the default config (`--set` form).
+fn changed_keys(c: &irrcache_reference::config::Config) -> String {
+    let keys = c.changed_from(&irrcache_reference::config::Config::default());
+    if keys.is_empty() {
+        return "the default config".into();
+    }
+    let set: Vec<String> = keys.iter().map(|k| format!("`{k}={}`", c.value_text(k).unwrap_or_default())).collect();
+    format!("the default config with {}", set.join(", "))
 }

@@ -28,7 +28,7 @@ use crate::backend::{self, Backend, Resolved};
 use crate::bench;
 use crate::machine::{describe, Machine};
 use anyhow::{bail, Context, Result};
-use irrcache_reference::{ic::primary::FinalParams, image::write_file_atomic, pt::Progress};
+use irrcache_reference::{config::Config, image::write_file_atomic, pt::Progress};
 use scene::{audit_scene, Steps};
 use std::path::{Path, PathBuf};
 
@@ -41,29 +41,14 @@ pub struct AuditParams {
     pub ic_ladder: Vec<IcRung>,
     pub lookups: usize,
     pub seed: u32,
-    /// the IC final render's settings (ic/primary, light samples at a cached vertex)
-    pub final_params: FinalParams,
+    /// every parameter of the PT and IC runs (`--preset`, `--config`, `--set`); an IC rung's fields override its
+    /// keys for that rung
+    pub config: Config,
     /// further widths at which every scene's ladders run again (each into `OUT/width-W/`), for the resolution table
     pub resolutions: Vec<u32>,
-    /// `--ic-reuse G` for every IC run (None: `record::REUSE_GROUP`)
-    pub reuse: Option<u32>,
-    /// `--ic-brightness X` for every IC run (None: `record::BRIGHTNESS`)
-    pub brightness: Option<f32>,
     /// the reference rendered by the GPU path tracer (`--ref-backend gpu`, with `--backend gpu`): on a device
     /// machine whose CPU time is scarce. It is the same estimator as the CPU's, sample for sample (tests/diff/pt.rs)
     pub reference_on_gpu: bool,
-}
-
-impl AuditParams {
-    /// The IC runs' path-reuse group.
-    pub fn reuse_group(&self) -> u32 {
-        self.reuse.unwrap_or(irrcache_reference::ic::record::REUSE_GROUP)
-    }
-
-    /// The IC runs' brightness weighting of the record density (`IcParams::brightness`).
-    pub fn brightness(&self) -> f32 {
-        self.brightness.unwrap_or(irrcache_reference::ic::record::BRIGHTNESS)
-    }
 }
 
 impl Default for AuditParams {
@@ -75,10 +60,8 @@ impl Default for AuditParams {
             ic_ladder: vec![IcRung::new(0.4, 4), IcRung::new(0.2, 16), IcRung::new(0.1, 64)],
             lookups: 100_000,
             seed: 0,
-            final_params: FinalParams::default(),
+            config: Config::default(),
             resolutions: vec![],
-            reuse: None,
-            brightness: None,
             reference_on_gpu: false,
         }
     }

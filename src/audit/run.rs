@@ -215,8 +215,8 @@ impl SceneRuns<'_> {
             &mut cache,
             budget,
             t_start,
-            rung.refine_share(),
-            densify.unwrap_or(irrcache_reference::ic::refine::DENSIFY_SHARE),
+            rung.refine_share(&p.config),
+            densify.unwrap_or(p.config.anytime.densify_share),
             st.seconds_total,
             pipeline::evaluation_rate(&st),
             progress,
@@ -229,7 +229,7 @@ impl SceneRuns<'_> {
         let (r, _) = pipeline::final_render(
             dev,
             &ctx,
-            Some((&cache, p.final_params)),
+            Some((&cache, p.config.final_params())),
             View::new(cam, w, h),
             Window::full(w, h),
             budget,
@@ -351,11 +351,11 @@ fn rays_note(rung: &IcRung) -> String {
 /// The build's parameters for an IC rung of the audit `p`.
 fn build_params(rung: &IcRung, p: &AuditParams) -> BuildParams {
     let IcRung { accuracy: acc, spp, rays, scale, kappa, time, gather, .. } = *rung;
-    let mut bp = BuildParams::default();
-    bp.ic.accuracy = acc;
-    bp.ic.seed = p.seed;
-    bp.ic.reuse_group = p.reuse_group();
-    bp.ic.brightness = p.brightness();
+    let mut bp = p.config.build_params(p.seed);
+    // (a timed rung is the default render's, whose accuracy is the config's)
+    if time.is_none() {
+        bp.ic.accuracy = acc;
+    }
     if let Some(r) = rays {
         bp.ic.initial_rays = r;
     }

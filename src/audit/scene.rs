@@ -9,7 +9,7 @@ use irrcache_reference::{
     accel::{self, CasterKind},
     image::Image,
     lights::Lights,
-    pt::{Progress, PtContext, PtParams},
+    pt::{Progress, PtContext},
     scene::Scene,
 };
 use std::path::Path;
@@ -46,7 +46,7 @@ pub(super) fn audit_scene(
     let (w, h) = cam.resolution(p.width, None).map_err(anyhow::Error::msg)?;
     let caster = accel::build(scene, CasterKind::default_kind())?;
     let lights = Lights::new(scene);
-    let params = PtParams { seed: p.seed, ..PtParams::default() };
+    let params = p.config.pt_params(p.seed);
     let ctx = PtContext { scene, lights: &lights, caster: caster.as_ref(), params, cache: None };
     let name = slug(&scene.name);
 
