@@ -1,7 +1,8 @@
 //! The `irrcache` command line (docs/cli-contract.md in the shared docs lists the promised flags).
 use anyhow::{bail, Context, Result};
 use irrcache::backend::Backend;
-use irrcache::cli::{check_ranges, parse_bytes, BenchCmd, Cli, Cmd};
+use irrcache::cli::{check_ranges, parse_bytes, Cli, Cmd};
+use irrcache::outln;
 use irrcache::reference::{accel::CasterKind, metrics, pt::Budget};
 use irrcache::reference::{files::human_bytes, image::Image};
 use irrcache::render::{self, RenderRequest};
@@ -57,14 +58,6 @@ fn check_outputs(
     Ok(())
 }
 
-/// Standard output that ends quietly when the reader has gone (`irrcache compare … | head`).
-macro_rules! outln {
-    ($($t:tt)*) => {{
-        use std::io::Write;
-        writeln!(std::io::stdout().lock(), $($t)*).map_err(anyhow::Error::from)?
-    }};
-}
-
 fn run(cli: Cli) -> Result<()> {
     check_ranges(&cli)?;
     if let Some(m) = &cli.max_memory {
@@ -90,545 +83,13 @@ fn run(cli: Cli) -> Result<()> {
             .map_err(|e| anyhow::anyhow!("--threads {n}: cannot start the threads: {e}"))?;
     }
     match cli.cmd {
-        Cmd::Render(a) => {
-            if a.adapter.is_some() && a.backend == Backend::Cpu && !a.quiet {
-                eprintln!("note: --adapter is ignored with --backend cpu");
-            }
-            let cfg = a.config.resolve()?;
-            let budget = match (a.spp, a.time, a.accuracy) {
-                (Some(n), _, _) => Budget::Spp(n),
-                // values range-checked by check_ranges and Config::validate
-                (_, Some(t), _) => Budget::Time { seconds: t, max_spp: cfg.budget.max_spp },
-                (_, _, Some(acc)) => {
-                    if cfg.budget.min_spp > cfg.budget.max_spp {
-                        bail!(
-                            "budget.min_spp={} is out of range: the fewest samples of --accuracy, at most \
-                             budget.max_spp={}",
-                            cfg.budget.min_spp,
-                            cfg.budget.max_spp
-                        );
-                    }
-                    Budget::Accuracy { accuracy: acc, min_spp: cfg.budget.min_spp, max_spp: cfg.budget.max_spp }
-                }
-                _ => Budget::Spp(32),
-            };
-            let req = RenderRequest {
-                scene: a.scene.clone(),
-                camera: a.camera.clone(),
-                lookat: a.lookat.clone(),
-                fov: a.fov,
-                method: a.method,
-                backend: a.backend,
-                adapter: a.adapter.clone(),
-                caster: caster_kind(Some(cfg.pt.caster.as_str()).filter(|c| *c != "auto"))?,
-                width: a.width,
-                height: a.height,
-                budget,
-                params: cfg.pt_params(a.seed),
-                quiet: a.quiet,
-                strict: a.strict,
-                ic: a.ic.options(&cfg, a.seed),
-                denoise: a.denoise,
-                aov: a.aov.clone(),
-                crop: a.crop.as_deref().map(irrcache::cli::parse_crop).transpose()?,
-                config: cfg.clone(),
-            };
-            if a.ic.ic_load.is_some() && a.method == render::Method::Ic {
-                let given = irrcache::cli::build_keys_changed(&cfg);
-                if !given.is_empty() {
-                    eprintln!("warning: --ic-load: {} ignored: the cache was built with its own settings (the stats report them)", given.join(", "));
-                }
-            }
-            if let Some(d) = &a.ic.dump {
-                if a.method != render::Method::Ic {
-                    bail!("--dump writes the irradiance cache build's images: it needs --method ic");
-                }
-                irrcache::cli::check_dump_dir(d)?;
-            }
-            let stem = a
-                .scene
-                .as_ref()
-                .and_then(|p| p.file_stem())
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_else(|| "cornell-box".into());
-            let exr = a.output.clone().unwrap_or_else(|| PathBuf::from(format!("{stem}.exr")));
-            let png = a.png.clone().or_else(|| Some(exr.with_extension("png")));
-            check_extension("-o", Some(&exr), "exr")?;
-            check_extension("--png", png.as_deref(), "png")?;
-            check_outputs(
-                &[
-                    ("the EXR output (-o)", Some(&exr)),
-                    ("the PNG output (--png)", png.as_deref()),
-                    ("--stats", a.stats.as_deref()),
-                    ("--ic-save", a.ic.ic_save.as_deref()),
-                ],
-                &[("scene", a.scene.as_deref()), ("--ic-load cache", a.ic.ic_load.as_deref())],
-            )?;
-            let progress = irrcache::progress::Reporter::new(a.quiet);
-            let r = render::render(&req, &progress)?;
-            render::write_outputs(&r, &exr, png.as_deref(), a.exposure, a.stats.as_deref())?;
-            if r.stats.interrupted {
-                // the image so far is written and flagged; the exit status is still an interrupt's
-                eprintln!(
-                    "irrcache: interrupted: wrote the image so far ({:.1} spp mean; `{}` in its header) to {}",
-                    r.stats.pt.spp_mean,
-                    render::INTERRUPTED_NOTE,
-                    irrcache::reference::files::printable(&exr.display().to_string())
-                );
-                std::process::exit(130);
-            }
-            if !a.quiet {
-                let s = &r.stats.pt;
-                eprintln!(
-                    "{}: {}x{}, {} triangles, {}, {}, {:.2} Mrays/s, {:.1} spp mean -> {}{}",
-                    irrcache::reference::files::printable(&r.stats.scene),
-                    s.width,
-                    s.height,
-                    r.stats.triangles,
-                    r.stats
-                        .gpu
-                        .as_ref()
-                        .map(|g| format!("GPU {}", g.device))
-                        .unwrap_or_else(|| format!("CPU via {}", r.stats.caster)),
-                    // the whole run's time first: an IC run's build and refinement are most of it
-                    match &r.stats.ic {
-                        Some(ic) => format!(
-                            "{:.2} s ({} {:.2} s, refinement {:.2} s, final render {:.2} s{})",
-                            ic.seconds_total + r.stats.seconds_denoise,
-                            // (a loaded cache is named as such, not as a build that took no time)
-                            if ic.loaded_from.is_some() { "cache loaded in" } else { "build" },
-                            ic.seconds_build,
-                            ic.improve.as_ref().map_or(0.0, |i| i.seconds),
-                            s.seconds_render,
-                            if r.stats.seconds_denoise > 0.0 {
-                                format!(", denoise {:.2} s", r.stats.seconds_denoise)
-                            } else {
-                                String::new()
-                            }
-                        ),
-                        None if r.stats.seconds_denoise > 0.0 => format!(
-                            "{:.2} s (render {:.2} s, denoise {:.2} s)",
-                            s.seconds_render + r.stats.seconds_denoise,
-                            s.seconds_render,
-                            r.stats.seconds_denoise
-                        ),
-                        None => format!("{:.2} s", s.seconds_render),
-                    },
-                    s.rays_per_second / 1e6,
-                    s.spp_mean,
-                    exr.display(),
-                    png.map(|p| format!(", {}", p.display())).unwrap_or_default()
-                );
-                if let Some(ic) = &r.stats.ic {
-                    let origin = match &ic.loaded_from {
-                        Some(f) => format!("loaded from {f} in {:.2} s", ic.seconds_build),
-                        None => format!("build {:.2} s", ic.seconds_build),
-                    } + &ic
-                        .improve
-                        .as_ref()
-                        .and_then(|i| {
-                            i.densify.last().map(|d| {
-                                format!(
-                                    ", densified to κ {:.2} (+{} records, {:.2} s)",
-                                    d.kappa,
-                                    i.densify.iter().map(|x| x.records_added).sum::<usize>(),
-                                    i.densify.iter().map(|x| x.seconds).sum::<f64>()
-                                )
-                            })
-                        })
-                        .unwrap_or_default()
-                        + &ic
-                            .improve
-                            .as_ref()
-                            .map(|i| &i.refine)
-                            .filter(|f| !f.generations.is_empty())
-                            .map(|f| {
-                                format!(
-                                    ", refined {:.2} s ({} generation{}, {:.0} hemisphere rays per record in all)",
-                                    f.seconds,
-                                    f.generations.len(),
-                                    if f.generations.len() == 1 { "" } else { "s" },
-                                    f.mean_samples_per_record
-                                )
-                            })
-                            .unwrap_or_default();
-                    let cp = &ic.cache_params;
-                    let scale = if !cp.extrapolates_translation() {
-                        "no translational extrapolation".to_string()
-                    } else {
-                        let fitted = ic.build.as_ref().filter(|b| b.gradient_fit_pairs > 0 && cp.translational_fit);
-                        match fitted {
-                            Some(b) => format!(
-                                "translational scale {:.2} (fitted to {} record pairs)",
-                                cp.translational_scale, b.gradient_fit_pairs
-                            ),
-                            None => format!("translational scale {:.2}", cp.translational_scale),
-                        }
-                    };
-                    let reuse = match (cp.reuse_group, ic.build.as_ref()) {
-                        (g, Some(b)) if g > 1 => format!(
-                            ", path reuse in groups of {g} on {} of {} batches (the others quieter than {}, or too big for the device): {:.2} s, {} shadow rays",
-                            b.reuse_batches,
-                            b.reuse_batches + b.reuse_batches_skipped,
-                            cp.reuse_min_error,
-                            b.seconds_reuse,
-                            b.reuse_rays
-                        ),
-                        (g, None) if g > 1 => format!(", path reuse in groups of {g}"),
-                        _ => String::new(),
-                    };
-                    eprintln!(
-                        "  irradiance cache: {} records ({:.0} samples each{reuse}), {origin}, {scale}, final render {:.2} s ({:.2} s in all), {} lookups, {} misses, {} reused (ic/primary)",
-                        ic.records, ic.mean_samples_per_record, ic.seconds_render, ic.seconds_total, ic.lookups, ic.misses, ic.reused
-                    );
-                }
-                if let Some(c) = &r.stats.crop {
-                    eprintln!(
-                        "  tile {},{},{},{} of the {}x{} frame (irrcache merge assembles the tiles)",
-                        c.x0, c.y0, c.x1, c.y1, r.stats.frame_width, r.stats.frame_height
-                    );
-                }
-            }
-            Ok(())
-        }
-        Cmd::Config(a) => {
-            let c = a.config.resolve()?;
-            if a.markdown {
-                outln!("{}", irrcache::reference::config::Config::reference_table().trim_end());
-            } else if a.list {
-                for d in irrcache::reference::config::PARAMS {
-                    outln!("{} = {}    # {}", d.key, c.value_text(d.key).unwrap_or_default(), d.meaning);
-                }
-            } else {
-                outln!("{}", c.to_toml().trim_end());
-            }
-            Ok(())
-        }
-        Cmd::Report(a) => {
-            let p = irrcache::report::write_html(&a.dir)?;
-            eprintln!("report: wrote {}", p.display());
-            Ok(())
-        }
-        Cmd::Merge(m) => {
-            let png = m.png.clone().unwrap_or_else(|| m.output.with_extension("png"));
-            check_extension("-o", Some(&m.output), "exr")?;
-            check_extension("--png", Some(&png), "png")?;
-            let inputs: Vec<(&str, Option<&std::path::Path>)> =
-                m.tiles.iter().map(|t| ("tile", Some(t.as_path()))).collect();
-            check_outputs(
-                &[("the EXR output (-o)", Some(&m.output)), ("the PNG output (--png)", Some(&png))],
-                &inputs,
-            )?;
-            let merged = irrcache::merge::merge(&m.tiles)?;
-            merged.image.write_exr(&m.output)?;
-            merged.image.write_png(&png, m.exposure)?;
-            if !m.quiet {
-                eprintln!(
-                    "merge: {} tiles -> {}x{} frame {}, {}",
-                    merged.tiles,
-                    merged.image.width,
-                    merged.image.height,
-                    m.output.display(),
-                    png.display()
-                );
-            }
-            Ok(())
-        }
-        Cmd::Compare(c) => {
-            check_extension("--diff", c.diff.as_deref(), "png")?;
-            check_extension("--flip", c.flip.as_deref(), "png")?;
-            check_outputs(
-                &[("--diff", c.diff.as_deref()), ("--flip", c.flip.as_deref())],
-                &[("image", Some(&c.a)), ("reference image", Some(&c.b))],
-            )?;
-            // both headers before any pixels: sizes that differ or do not fit the memory limit are refused first
-            let (sa, sb) = (Image::exr_size(&c.a)?, Image::exr_size(&c.b)?);
-            if sa != sb {
-                bail!(
-                    "image sizes differ: {}x{} ({}) vs {}x{} ({})",
-                    sa.0,
-                    sa.1,
-                    c.a.display(),
-                    sb.0,
-                    sb.1,
-                    c.b.display()
-                );
-            }
-            let need = sa.0 as u64 * sa.1 as u64 * COMPARE_BYTES_PER_PIXEL;
-            let limit = irrcache::reference::files::memory_limit();
-            if need > limit {
-                bail!(
-                    "comparing {}x{} images needs about {}, over the memory limit of {} (--max-memory)",
-                    sa.0,
-                    sa.1,
-                    human_bytes(need),
-                    human_bytes(limit)
-                );
-            }
-            let a = render::read_image(&c.a)?;
-            let b = render::read_image(&c.b)?;
-            let cmp = metrics::compare(&a, &b)?;
-            if let Some(d) = &c.diff {
-                metrics::difference(&a, &b, c.scale)?.write_png(d, 0.0)?;
-            }
-            if let Some(f) = &c.flip {
-                irrcache::report::write_rgb8_png(f, &metrics::flip_map_rgb8(&a, &b)?, a.width, a.height)?;
-            }
-            if c.json {
-                outln!("{}", serde_json::to_string_pretty(&cmp)?);
-            } else {
-                outln!("PSNR (linear, clamped to [0,1]): {:.2} dB", cmp.psnr_linear);
-                outln!("PSNR (8-bit sRGB):               {:.2} dB", cmp.psnr_srgb8);
-                outln!("RMSE (linear):                   {:.6}", cmp.rmse);
-                outln!("relative MSE:                    {:.6}", cmp.rel_mse);
-                outln!("mean FLIP:                       {:.5}", cmp.flip);
-            }
-            Ok(())
-        }
-        Cmd::Bench(BenchCmd::Rays {
-            scene,
-            backend,
-            width,
-            height,
-            camera,
-            pt_spp,
-            adapter,
-            gpu_only,
-            unchecked,
-            json,
-        }) => {
-            let resolved = irrcache::backend::resolve(backend, adapter.as_deref(), json)?;
-            let scene = render::load_scene(scene.as_deref())?;
-            let cam = scene.camera(camera.as_deref())?;
-            let (_, h) = cam.resolution(width, height).map_err(anyhow::Error::msg)?;
-            let gpu = match resolved {
-                irrcache::backend::Resolved::Gpu(mut c) => {
-                    // the shaders render and audit run (checked), unless asked for the unchecked ones' speed
-                    c.trusted = unchecked;
-                    Some(irrcache::bench::gpu_rates(&c, &scene, &cam, width, h, pt_spp)?)
-                }
-                irrcache::backend::Resolved::Cpu => None,
-            };
-            let mut kinds = if gpu_only { vec![] } else { vec![CasterKind::Obvhs] };
-            if cfg!(feature = "embree") && !gpu_only {
-                kinds.insert(0, CasterKind::Embree);
-            }
-            let rates = irrcache::bench::ray_rates(&scene, &cam, width, h, &kinds)?;
-            let shares: Vec<_> = kinds
-                .iter()
-                .map(|&k| {
-                    irrcache::bench::pt_share(
-                        &scene,
-                        &cam,
-                        width.min(256),
-                        (h * width.min(256) / width).max(1),
-                        pt_spp,
-                        k,
-                    )
-                })
-                .collect::<Result<_>>()?;
-            let (ew, eh) = (width.min(256), (h * width.min(256) / width).max(1));
-            let evals: Vec<_> = kinds
-                .iter()
-                .map(|&k| irrcache::bench::eval_share(&scene, &cam, ew, eh, 256, k))
-                .collect::<Result<_>>()?;
-            let report = serde_json::json!({ "scene": scene.name, "triangles": scene.triangles.len(), "width": width, "height": h,
-                "rates": rates, "pt_share": shares, "eval_share": evals, "gpu": gpu, "machine": irrcache::machine::describe() });
-            if json {
-                outln!("{}", serde_json::to_string_pretty(&report)?);
-            } else {
-                outln!(
-                    "{} ({} triangles), {}x{}, {} threads",
-                    scene.name,
-                    scene.triangles.len(),
-                    width,
-                    h,
-                    rayon::current_num_threads()
-                );
-                outln!(
-                    "{:<8} {:>10} {:>12} {:>12} {:>12}",
-                    "caster",
-                    "build s",
-                    "primary M/s",
-                    "diffuse M/s",
-                    "shadow M/s"
-                );
-                for r in &rates {
-                    outln!(
-                        "{:<8} {:>10.3} {:>12.2} {:>12.2} {:>12.2}",
-                        r.caster,
-                        r.build_seconds,
-                        r.primary_mrays_per_s,
-                        r.diffuse_mrays_per_s,
-                        r.shadow_mrays_per_s
-                    );
-                    outln!(
-                        "{:<8} {:>10} {:>12.2} {:>12.2} {:>12.2}",
-                        "  x8",
-                        "packets",
-                        r.primary_packet_mrays_per_s,
-                        r.diffuse_packet_mrays_per_s,
-                        r.shadow_packet_mrays_per_s
-                    );
-                }
-                if rates.len() == 2 {
-                    outln!(
-                        "embree/obvhs: primary {:.2}x, diffuse {:.2}x",
-                        rates[0].primary_mrays_per_s / rates[1].primary_mrays_per_s,
-                        rates[0].diffuse_mrays_per_s / rates[1].diffuse_mrays_per_s
-                    );
-                }
-                for s in &shares {
-                    outln!("PT ({}, 1 thread, {}x{} @ {} spp): {:.3} s, rays alone {:.3} s -> {:.0}% of PT time outside ray queries, {:.0} samples/s",
-                        s.caster, s.width, s.height, s.spp, s.pt_seconds, s.ray_seconds, 100.0 * s.share_outside_rays, s.samples_per_second);
-                }
-                for e in &evals {
-                    outln!("IC evaluate ({}, 1 thread, {} records x {} rays): {:.3} s, rays alone {:.3} s -> {:.0}% outside ray queries, {:.2} M hemisphere rays/s",
-                        e.caster, e.records, e.rays_per_record, e.eval_seconds, e.ray_seconds, 100.0 * e.share_outside_rays, e.hemisphere_rays_per_second / 1e6);
-                }
-                if let Some(g) = &gpu {
-                    outln!("gpu {}: primary {:.1} M/s, diffuse {:.1} M/s, shadow {:.1} M/s; PT {}x{} @ {} spp: {:.2} M samples/s, {:.1} Mrays/s",
-                        g.device, g.primary_mrays_per_s, g.diffuse_mrays_per_s, g.shadow_mrays_per_s, g.pt_width, g.pt_height, g.pt_spp, g.pt_samples_per_s / 1e6, g.pt_mrays_per_s);
-                    if let Some(e) = rates.first() {
-                        outln!(
-                            "gpu/{}: primary {:.2}x, diffuse {:.2}x",
-                            e.caster,
-                            g.primary_mrays_per_s / e.primary_mrays_per_s,
-                            g.diffuse_mrays_per_s / e.diffuse_mrays_per_s
-                        );
-                    }
-                }
-            }
-            Ok(())
-        }
-        Cmd::Audit(a) => {
-            let ic = irrcache::cli::parse_ic_ladder(&a.ic)?;
-            let params = irrcache::audit::AuditParams {
-                width: a.width,
-                ref_spp: a.ref_spp,
-                pt_ladder: a.pt_spp.clone(),
-                ic_ladder: ic,
-                lookups: a.lookups,
-                seed: a.seed,
-                config: a.config.resolve()?,
-                resolutions: a.resolutions.clone(),
-                reference_on_gpu: a.ref_backend == irrcache::cli::RefBackend::Gpu,
-            };
-            let scenes: Vec<Option<PathBuf>> = if a.scenes.is_empty() {
-                let fx = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/teapot/cornell-box-teapot.gltf");
-                let mut v = vec![None];
-                if fx.exists() {
-                    v.push(Some(fx));
-                }
-                v
-            } else {
-                a.scenes.iter().cloned().map(Some).collect()
-            };
-            let progress = irrcache::progress::Reporter::new(a.quiet);
-            let r =
-                irrcache::audit::audit(&scenes, &a.out, &params, a.backend, a.adapter.as_deref(), &progress, a.quiet)?;
-            if !a.quiet {
-                for sc in &r.scenes {
-                    // the verdict against the strongest baseline first (PT + OIDN, where this build has OIDN)
-                    if let Some(v) = irrcache::audit::vs_denoised_verdict(&irrcache::audit::vs_denoised_rows(&sc.runs))
-                    {
-                        eprintln!("{}: {}", sc.scene, v.replace("**", ""));
-                    }
-                    if let Some(t) = &sc.table2 {
-                        eprintln!(
-                            "{}: against plain PT: IC {:.2} s at {:.2} dB (png), PT needs {:.2} s for that: {:.2}x",
-                            sc.scene, t.total_seconds, t.psnr_srgb8, t.pt_seconds_same_psnr, t.acceleration
-                        );
-                    }
-                }
-                eprintln!("audit: wrote {}", a.out.join("report.md").display());
-            }
-            Ok(())
-        }
-        Cmd::Bench(BenchCmd::Lookups {
-            scene,
-            backend,
-            adapter,
-            width,
-            height,
-            camera,
-            stride,
-            lookups,
-            rays,
-            json,
-        }) => {
-            let resolved = irrcache::backend::resolve(backend, adapter.as_deref(), json)?;
-            let gctx = match &resolved {
-                irrcache::backend::Resolved::Gpu(c) => Some(c.as_ref()),
-                irrcache::backend::Resolved::Cpu => None,
-            };
-            let scene = render::load_scene(scene.as_deref())?;
-            let cam = scene.camera(camera.as_deref())?;
-            let (_, h) = cam.resolution(width, height).map_err(anyhow::Error::msg)?;
-            let b = irrcache::bench::lookups_on(
-                &scene,
-                &cam,
-                width,
-                h,
-                stride.max(1),
-                lookups,
-                irrcache::reference::ic::record::first_round_rays(rays),
-                CasterKind::default_kind(),
-                gctx,
-            )?;
-            if json {
-                outln!(
-                    "{}",
-                    serde_json::to_string_pretty(
-                        &serde_json::json!({ "bench": b, "machine": irrcache::machine::describe() })
-                    )?
-                );
-            } else {
-                outln!(
-                    "{} {}x{}, a record every {} px, {} threads",
-                    b.scene,
-                    b.width,
-                    b.height,
-                    b.record_stride,
-                    rayon::current_num_threads()
-                );
-                outln!(
-                    "{:<10} {:>8} {:>9} {:>10} {:>10} {:>9} {:>9} {:>7} {:>9}",
-                    "clamping",
-                    "records",
-                    "lookups",
-                    "time ms",
-                    "ns/lookup",
-                    "visited",
-                    "used",
-                    "hits",
-                    "PSNR dB"
-                );
-                for r in &b.runs {
-                    outln!(
-                        "{:<10} {:>8} {:>9} {:>10.1} {:>10.0} {:>9.1} {:>9.1} {:>6.1}% {:>9.2}",
-                        if r.validity_clamping { "on" } else { "off" },
-                        r.records,
-                        r.lookups,
-                        r.seconds * 1e3,
-                        r.ns_per_lookup,
-                        r.visited_per_lookup,
-                        r.used_per_lookup,
-                        100.0 * r.hit_rate,
-                        r.psnr_indirect
-                    );
-                }
-                outln!(
-                    "lookup acceleration {:.2}x, PSNR cost {:.2} dB (indirect radiance vs direct evaluation)",
-                    b.speedup,
-                    b.psnr_cost_db
-                );
-                if let (Some(a), Some(c)) = (b.runs[0].gpu_ns_per_lookup, b.runs[1].gpu_ns_per_lookup) {
-                    outln!("GPU: off {a:.1} ns/lookup, on {c:.1} ns/lookup: {:.2}x (max relative difference to the CPU {:.1e} / {:.1e})", a / c, b.runs[0].gpu_max_rel_diff.unwrap_or(0.0), b.runs[1].gpu_max_rel_diff.unwrap_or(0.0));
-                }
-            }
-            Ok(())
-        }
+        Cmd::Render(a) => render_cmd(a),
+        Cmd::Config(a) => config_cmd(a),
+        Cmd::Merge(m) => merge_cmd(m),
+        Cmd::Compare(c) => compare_cmd(c),
+        Cmd::Bench(b) => irrcache::research::bench(b),
+        Cmd::Audit(a) => irrcache::research::audit(a),
+        Cmd::Report(a) => irrcache::research::report(a),
     }
 }
 
@@ -646,6 +107,291 @@ impl log::Log for Warnings {
         }
     }
     fn flush(&self) {}
+}
+
+fn render_cmd(a: irrcache::cli::RenderArgs) -> Result<()> {
+    if a.adapter.is_some() && a.backend == Backend::Cpu && !a.quiet {
+        eprintln!("note: --adapter is ignored with --backend cpu");
+    }
+    let cfg = a.config.resolve()?;
+    let budget = match (a.spp, a.time, a.accuracy) {
+        (Some(n), _, _) => Budget::Spp(n),
+        // values range-checked by check_ranges and Config::validate
+        (_, Some(t), _) => Budget::Time { seconds: t, max_spp: cfg.budget.max_spp },
+        (_, _, Some(acc)) => {
+            if cfg.budget.min_spp > cfg.budget.max_spp {
+                bail!(
+                    "budget.min_spp={} is out of range: the fewest samples of --accuracy, at most \
+                             budget.max_spp={}",
+                    cfg.budget.min_spp,
+                    cfg.budget.max_spp
+                );
+            }
+            Budget::Accuracy { accuracy: acc, min_spp: cfg.budget.min_spp, max_spp: cfg.budget.max_spp }
+        }
+        _ => Budget::Spp(32),
+    };
+    let req = RenderRequest {
+        scene: a.scene.clone(),
+        camera: a.camera.clone(),
+        lookat: a.lookat.clone(),
+        fov: a.fov,
+        method: a.method,
+        backend: a.backend,
+        adapter: a.adapter.clone(),
+        caster: caster_kind(Some(cfg.pt.caster.as_str()).filter(|c| *c != "auto"))?,
+        width: a.width,
+        height: a.height,
+        budget,
+        params: cfg.pt_params(a.seed),
+        quiet: a.quiet,
+        strict: a.strict,
+        ic: a.ic.options(&cfg, a.seed),
+        denoise: a.denoise,
+        aov: a.aov.clone(),
+        crop: a.crop.as_deref().map(irrcache::cli::parse_crop).transpose()?,
+        config: cfg.clone(),
+    };
+    if a.ic.ic_load.is_some() && a.method == render::Method::Ic {
+        let given = irrcache::cli::build_keys_changed(&cfg);
+        if !given.is_empty() {
+            eprintln!(
+                "warning: --ic-load: {} ignored: the cache was built with its own settings (the stats report them)",
+                given.join(", ")
+            );
+        }
+    }
+    if let Some(d) = &a.ic.dump {
+        if a.method != render::Method::Ic {
+            bail!("--dump writes the irradiance cache build's images: it needs --method ic");
+        }
+        irrcache::cli::check_dump_dir(d)?;
+    }
+    let stem = a
+        .scene
+        .as_ref()
+        .and_then(|p| p.file_stem())
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "cornell-box".into());
+    let exr = a.output.clone().unwrap_or_else(|| PathBuf::from(format!("{stem}.exr")));
+    let png = a.png.clone().or_else(|| Some(exr.with_extension("png")));
+    check_extension("-o", Some(&exr), "exr")?;
+    check_extension("--png", png.as_deref(), "png")?;
+    check_outputs(
+        &[
+            ("the EXR output (-o)", Some(&exr)),
+            ("the PNG output (--png)", png.as_deref()),
+            ("--stats", a.stats.as_deref()),
+            ("--ic-save", a.ic.ic_save.as_deref()),
+        ],
+        &[("scene", a.scene.as_deref()), ("--ic-load cache", a.ic.ic_load.as_deref())],
+    )?;
+    let progress = irrcache::progress::Reporter::new(a.quiet);
+    let r = render::render(&req, &progress)?;
+    render::write_outputs(&r, &exr, png.as_deref(), a.exposure, a.stats.as_deref())?;
+    if r.stats.interrupted {
+        // the image so far is written and flagged; the exit status is still an interrupt's
+        eprintln!(
+            "irrcache: interrupted: wrote the image so far ({:.1} spp mean; `{}` in its header) to {}",
+            r.stats.pt.spp_mean,
+            render::INTERRUPTED_NOTE,
+            irrcache::reference::files::printable(&exr.display().to_string())
+        );
+        std::process::exit(130);
+    }
+    if !a.quiet {
+        let s = &r.stats.pt;
+        eprintln!(
+            "{}: {}x{}, {} triangles, {}, {}, {:.2} Mrays/s, {:.1} spp mean -> {}{}",
+            irrcache::reference::files::printable(&r.stats.scene),
+            s.width,
+            s.height,
+            r.stats.triangles,
+            r.stats
+                .gpu
+                .as_ref()
+                .map(|g| format!("GPU {}", g.device))
+                .unwrap_or_else(|| format!("CPU via {}", r.stats.caster)),
+            // the whole run's time first: an IC run's build and refinement are most of it
+            match &r.stats.ic {
+                Some(ic) => format!(
+                    "{:.2} s ({} {:.2} s, refinement {:.2} s, final render {:.2} s{})",
+                    ic.seconds_total + r.stats.seconds_denoise,
+                    // (a loaded cache is named as such, not as a build that took no time)
+                    if ic.loaded_from.is_some() { "cache loaded in" } else { "build" },
+                    ic.seconds_build,
+                    ic.improve.as_ref().map_or(0.0, |i| i.seconds),
+                    s.seconds_render,
+                    if r.stats.seconds_denoise > 0.0 {
+                        format!(", denoise {:.2} s", r.stats.seconds_denoise)
+                    } else {
+                        String::new()
+                    }
+                ),
+                None if r.stats.seconds_denoise > 0.0 => format!(
+                    "{:.2} s (render {:.2} s, denoise {:.2} s)",
+                    s.seconds_render + r.stats.seconds_denoise,
+                    s.seconds_render,
+                    r.stats.seconds_denoise
+                ),
+                None => format!("{:.2} s", s.seconds_render),
+            },
+            s.rays_per_second / 1e6,
+            s.spp_mean,
+            exr.display(),
+            png.map(|p| format!(", {}", p.display())).unwrap_or_default()
+        );
+        if let Some(ic) = &r.stats.ic {
+            let origin = match &ic.loaded_from {
+                Some(f) => format!("loaded from {f} in {:.2} s", ic.seconds_build),
+                None => format!("build {:.2} s", ic.seconds_build),
+            } + &ic
+                .improve
+                .as_ref()
+                .and_then(|i| {
+                    i.densify.last().map(|d| {
+                        format!(
+                            ", densified to κ {:.2} (+{} records, {:.2} s)",
+                            d.kappa,
+                            i.densify.iter().map(|x| x.records_added).sum::<usize>(),
+                            i.densify.iter().map(|x| x.seconds).sum::<f64>()
+                        )
+                    })
+                })
+                .unwrap_or_default()
+                + &ic
+                    .improve
+                    .as_ref()
+                    .map(|i| &i.refine)
+                    .filter(|f| !f.generations.is_empty())
+                    .map(|f| {
+                        format!(
+                            ", refined {:.2} s ({} generation{}, {:.0} hemisphere rays per record in all)",
+                            f.seconds,
+                            f.generations.len(),
+                            if f.generations.len() == 1 { "" } else { "s" },
+                            f.mean_samples_per_record
+                        )
+                    })
+                    .unwrap_or_default();
+            let cp = &ic.cache_params;
+            let scale = if !cp.extrapolates_translation() {
+                "no translational extrapolation".to_string()
+            } else {
+                let fitted = ic.build.as_ref().filter(|b| b.gradient_fit_pairs > 0 && cp.translational_fit);
+                match fitted {
+                    Some(b) => format!(
+                        "translational scale {:.2} (fitted to {} record pairs)",
+                        cp.translational_scale, b.gradient_fit_pairs
+                    ),
+                    None => format!("translational scale {:.2}", cp.translational_scale),
+                }
+            };
+            let reuse = match (cp.reuse_group, ic.build.as_ref()) {
+                        (g, Some(b)) if g > 1 => format!(
+                            ", path reuse in groups of {g} on {} of {} batches (the others quieter than {}, or too big for the device): {:.2} s, {} shadow rays",
+                            b.reuse_batches,
+                            b.reuse_batches + b.reuse_batches_skipped,
+                            cp.reuse_min_error,
+                            b.seconds_reuse,
+                            b.reuse_rays
+                        ),
+                        (g, None) if g > 1 => format!(", path reuse in groups of {g}"),
+                        _ => String::new(),
+                    };
+            eprintln!(
+                        "  irradiance cache: {} records ({:.0} samples each{reuse}), {origin}, {scale}, final render {:.2} s ({:.2} s in all), {} lookups, {} misses, {} reused (ic/primary)",
+                        ic.records, ic.mean_samples_per_record, ic.seconds_render, ic.seconds_total, ic.lookups, ic.misses, ic.reused
+                    );
+        }
+        if let Some(c) = &r.stats.crop {
+            eprintln!(
+                "  tile {},{},{},{} of the {}x{} frame (irrcache merge assembles the tiles)",
+                c.x0, c.y0, c.x1, c.y1, r.stats.frame_width, r.stats.frame_height
+            );
+        }
+    }
+    Ok(())
+}
+
+fn config_cmd(a: irrcache::cli::ConfigCmdArgs) -> Result<()> {
+    let c = a.config.resolve()?;
+    if a.markdown {
+        outln!("{}", irrcache::reference::config::Config::reference_table().trim_end());
+    } else if a.list {
+        for d in irrcache::reference::config::PARAMS {
+            outln!("{} = {}    # {}", d.key, c.value_text(d.key).unwrap_or_default(), d.meaning);
+        }
+    } else {
+        outln!("{}", c.to_toml().trim_end());
+    }
+    Ok(())
+}
+
+fn merge_cmd(m: irrcache::cli::MergeArgs) -> Result<()> {
+    let png = m.png.clone().unwrap_or_else(|| m.output.with_extension("png"));
+    check_extension("-o", Some(&m.output), "exr")?;
+    check_extension("--png", Some(&png), "png")?;
+    let inputs: Vec<(&str, Option<&std::path::Path>)> = m.tiles.iter().map(|t| ("tile", Some(t.as_path()))).collect();
+    check_outputs(&[("the EXR output (-o)", Some(&m.output)), ("the PNG output (--png)", Some(&png))], &inputs)?;
+    let merged = irrcache::merge::merge(&m.tiles)?;
+    merged.image.write_exr(&m.output)?;
+    merged.image.write_png(&png, m.exposure)?;
+    if !m.quiet {
+        eprintln!(
+            "merge: {} tiles -> {}x{} frame {}, {}",
+            merged.tiles,
+            merged.image.width,
+            merged.image.height,
+            m.output.display(),
+            png.display()
+        );
+    }
+    Ok(())
+}
+
+fn compare_cmd(c: irrcache::cli::CompareArgs) -> Result<()> {
+    check_extension("--diff", c.diff.as_deref(), "png")?;
+    check_extension("--flip", c.flip.as_deref(), "png")?;
+    check_outputs(
+        &[("--diff", c.diff.as_deref()), ("--flip", c.flip.as_deref())],
+        &[("image", Some(&c.a)), ("reference image", Some(&c.b))],
+    )?;
+    // both headers before any pixels: sizes that differ or do not fit the memory limit are refused first
+    let (sa, sb) = (Image::exr_size(&c.a)?, Image::exr_size(&c.b)?);
+    if sa != sb {
+        bail!("image sizes differ: {}x{} ({}) vs {}x{} ({})", sa.0, sa.1, c.a.display(), sb.0, sb.1, c.b.display());
+    }
+    let need = sa.0 as u64 * sa.1 as u64 * COMPARE_BYTES_PER_PIXEL;
+    let limit = irrcache::reference::files::memory_limit();
+    if need > limit {
+        bail!(
+            "comparing {}x{} images needs about {}, over the memory limit of {} (--max-memory)",
+            sa.0,
+            sa.1,
+            human_bytes(need),
+            human_bytes(limit)
+        );
+    }
+    let a = render::read_image(&c.a)?;
+    let b = render::read_image(&c.b)?;
+    let cmp = metrics::compare(&a, &b)?;
+    if let Some(d) = &c.diff {
+        metrics::difference(&a, &b, c.scale)?.write_png(d, 0.0)?;
+    }
+    if let Some(f) = &c.flip {
+        irrcache::report::write_rgb8_png(f, &metrics::flip_map_rgb8(&a, &b)?, a.width, a.height)?;
+    }
+    if c.json {
+        outln!("{}", serde_json::to_string_pretty(&cmp)?);
+    } else {
+        outln!("PSNR (linear, clamped to [0,1]): {:.2} dB", cmp.psnr_linear);
+        outln!("PSNR (8-bit sRGB):               {:.2} dB", cmp.psnr_srgb8);
+        outln!("RMSE (linear):                   {:.6}", cmp.rmse);
+        outln!("relative MSE:                    {:.6}", cmp.rel_mse);
+        outln!("mean FLIP:                       {:.5}", cmp.flip);
+    }
+    Ok(())
 }
 
 /// `0.1.0 (commit 1a2b3c4d5e; features embree, denoise; Embree 4.4.0, OpenImageDenoise 2.5.1)`

@@ -1,6 +1,8 @@
 //! report.md: the audit's tables (Table 1, Table 2, the resolution table, each scene's runs, the IC runs against PT +
 //! OIDN, the runs in the order they ran) and the time breakdowns, as Markdown.
-use super::{vs_denoised_rows, vs_denoised_verdict, AuditReport, IcRung, Run, SceneAudit};
+use super::ladder::IcRung;
+use super::score::{vs_denoised_rows, vs_denoised_verdict};
+use super::types::{AuditReport, Run, SceneAudit};
 
 /// A name from a scene as Markdown text: HTML and the table's own syntax escaped, control characters shown
 /// escaped (report.md is rendered by whatever opens it).

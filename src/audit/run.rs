@@ -2,9 +2,9 @@
 //! (and PT + OIDN on the same image) and an IC rung (the build, the anytime cache's improvement, the final render;
 //! and IC + OIDN), each timed with the process's CPU time and the steal meanwhile, scored against the reference
 //! and written for the viewer.
-use super::scene::Steps;
+use super::ladder::IcRung;
 use super::score::{mean_bias, score};
-use super::{AuditParams, Breakdown, IcRung, Run};
+use super::types::{AuditParams, Breakdown, Run, Steps};
 use crate::machine::CpuClock;
 use crate::pipeline::{self, Device};
 use anyhow::Result;

@@ -1,7 +1,10 @@
 //! One scene's audit, step by step: the reference, the rungs interleaved (`schedule`), the baselines' times to each
 //! IC run's PSNR and FLIP, Table 2 and the figures of the IC run that pays most, and Table 1.
+use super::figures;
+use super::ladder::{schedule, Rung};
 use super::run::{Reference, SceneRuns};
-use super::{figures, schedule, score, slug, AuditParams, Run, Rung, SceneAudit};
+use super::score;
+use super::types::{AuditContext, Run, SceneAudit};
 use crate::bench;
 use crate::pipeline::Device;
 use anyhow::Result;
@@ -9,46 +12,20 @@ use irrcache_reference::{
     accel::{self, CasterKind},
     image::Image,
     lights::Lights,
-    pt::{Progress, PtContext},
+    pt::PtContext,
     scene::Scene,
 };
 use std::path::Path;
 
-/// The audit's overall progress: one step per reference half, PT run, IC run and lookup table.
-pub(super) struct Steps<'a> {
-    pub progress: &'a dyn Progress,
-    pub done: std::cell::Cell<u64>,
-    pub total: u64,
-}
-
-impl Steps<'_> {
-    pub fn per_scene(p: &AuditParams) -> u64 {
-        2 + p.pt_ladder.len() as u64 + p.ic_ladder.len() as u64 + u64::from(p.lookups > 0)
-    }
-    pub fn next(&self, what: String) {
-        self.progress.step(self.done.get(), self.total, &what);
-        self.done.set(self.done.get() + 1);
-    }
-}
-
-#[expect(clippy::too_many_arguments)]
-pub(super) fn audit_scene(
-    scene: &Scene,
-    path: Option<&Path>,
-    out: &Path,
-    p: &AuditParams,
-    gpu: Option<&irrcache_gpu::GpuContext>,
-    progress: &dyn Progress,
-    steps: &Steps,
-    quiet: bool,
-) -> Result<SceneAudit> {
+pub(super) fn audit_scene(scene: &Scene, path: Option<&Path>, a: &AuditContext) -> Result<SceneAudit> {
+    let AuditContext { out, p, gpu, progress, steps, quiet } = *a;
     let cam = scene.camera(None)?;
     let (w, h) = cam.resolution(p.width, None).map_err(anyhow::Error::msg)?;
     let caster = accel::build(scene, CasterKind::default_kind())?;
     let lights = Lights::new(scene);
     let params = p.config.pt_params(p.seed);
     let ctx = PtContext { scene, lights: &lights, caster: caster.as_ref(), params, cache: None };
-    let name = slug(&scene.name);
+    let name = crate::report::scene_slug(&scene.name);
 
     // the scene on the GPU once (its BVH build is not part of any run's time, as the CPU caster's is not)
     let gpu_scene = match gpu {

@@ -1,7 +1,7 @@
 //! Scoring: a run's image against the reference (PSNR ×2, FLIP, relMSE, squared errors, mean bias), the time a
 //! baseline ladder needs for a PSNR or a FLIP (`pt_time_for_psnr`, `time_for_flip`), every IC run against its
 //! baseline, Table 2, and the IC runs against PT + OIDN (`vs_denoised_rows`, `vs_denoised_verdict`).
-use super::{Run, Table2};
+use super::types::{Run, Table2};
 use anyhow::Result;
 use irrcache_reference::{image::Image, metrics};
 

@@ -1,6 +1,6 @@
 //! The audit's charts: PSNR and FLIP against time, one curve per method and scene, time on a log axis; SVG always,
 //! and PNG; both need a font for text layout (DejaVu Sans from fonts-dejavu-core, which scripts/setup.sh installs).
-use crate::audit::AuditReport;
+use super::types::AuditReport;
 use anyhow::Result;
 use plotters::prelude::*;
 use std::path::Path;
