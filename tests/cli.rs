@@ -102,16 +102,27 @@ fn bench_rays_reports_rates() {
         assert!(r["primary_mrays_per_s"].as_f64().unwrap() > 0.0);
         assert!(r["diffuse_mrays_per_s"].as_f64().unwrap() > 0.0);
     }
-    let share = v["pt_share"][0]["share_outside_rays"].as_f64().unwrap();
-    assert!(share > -0.5 && share < 1.0, "share {share}");
+    // the share outside ray queries is 1 − (the rays replayed alone) / (the whole render): both timed, positive, and
+    // the share their ratio (at 32 px timer noise may take it a little below 0, never to 1)
+    let pt = &v["pt_share"][0];
+    let (secs, rays, share) = (
+        pt["pt_seconds"].as_f64().unwrap(),
+        pt["ray_seconds"].as_f64().unwrap(),
+        pt["share_outside_rays"].as_f64().unwrap(),
+    );
+    assert!(secs > 0.0 && rays > 0.0 && (share - (1.0 - rays / secs)).abs() < 1e-9 && share < 1.0, "{pt}");
     // the record evaluation's figure: every hemisphere ray is at least one query of the replay
     let e = &v["eval_share"][0];
     let (records, per, queries) =
         (e["records"].as_u64().unwrap(), e["rays_per_record"].as_u64().unwrap(), e["rays"].as_u64().unwrap());
     assert!(records > 0 && per >= 64 && queries >= records * per, "{e}");
     assert!(e["hemisphere_rays_per_second"].as_f64().unwrap() > 0.0);
-    let share = e["share_outside_rays"].as_f64().unwrap();
-    assert!(share > -0.5 && share < 1.0, "evaluation share {share}");
+    let (secs, rays, share) = (
+        e["eval_seconds"].as_f64().unwrap(),
+        e["ray_seconds"].as_f64().unwrap(),
+        e["share_outside_rays"].as_f64().unwrap(),
+    );
+    assert!(secs > 0.0 && rays > 0.0 && (share - (1.0 - rays / secs)).abs() < 1e-9 && share < 1.0, "{e}");
 }
 
 #[test]

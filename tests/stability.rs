@@ -45,7 +45,6 @@ struct Outcome {
     psnr: Vec<f64>,
     worst: Vec<f64>,
     ic_seconds: f64,
-    pt_equal_time_psnr: f64,
     pt_equal_spp_psnr: f64,
     records: usize,
     /// the reference, each seed's IC image and the GPU's: written out when a check fails (`dump`)
@@ -159,7 +158,6 @@ fn run(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams) -> Outcome {
         caster: c.as_ref(),
         cache: None,
     };
-    let pt_img = pt::render(&pctx, &cam, W, W, Budget::Time { seconds: ic_seconds, max_spp: 1 << 20 }, &()).image;
     // PT at the IC's spp with the independent sampler: the baseline these cases were calibrated on (the
     // stratified first vertex took PT's 64-spp images to 45–48 dB, past the cache's own error in some cases;
     // equal-time figures are the audit's job)
@@ -180,16 +178,7 @@ fn run(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams) -> Outcome {
         })
         .sum::<f64>()
         / 5.0;
-    Outcome {
-        gpu_vs_cpu,
-        psnr,
-        worst,
-        ic_seconds,
-        pt_equal_time_psnr: metrics::psnr_linear(&pt_img, &reference),
-        pt_equal_spp_psnr: pt_spp,
-        records,
-        images,
-    }
+    Outcome { gpu_vs_cpu, psnr, worst, ic_seconds, pt_equal_spp_psnr: pt_spp, records, images }
 }
 
 fn not_worse_than_pt(name: &str, o: &Outcome) {
@@ -207,7 +196,7 @@ fn check(name: &str, o: &Outcome, min_psnr: f64, max_worst: f64, max_spread: f64
     let lo = o.psnr.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = o.psnr.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let w = o.worst.iter().copied().fold(0.0, f64::max);
-    eprintln!("{name}: PSNR {lo:.2}..{hi:.2} dB (spread {:.2}), worst window {w:.3}, {} records, IC {:.2} s; PT at equal time {:.2} dB, at equal spp {:.2} dB", hi - lo, o.records, o.ic_seconds, o.pt_equal_time_psnr, o.pt_equal_spp_psnr);
+    eprintln!("{name}: PSNR {lo:.2}..{hi:.2} dB (spread {:.2}), worst window {w:.3}, {} records, IC {:.2} s; PT at equal spp {:.2} dB (equal-time figures are the audit's)", hi - lo, o.records, o.ic_seconds, o.pt_equal_spp_psnr);
     // the spread of the seeds below PT's quality at equal spp: seeds that beat PT are no stability problem (with
     // the stratified final render the best seeds reach 43–45 dB, where small record differences spread the dB)
     let spread = hi.min(o.pt_equal_spp_psnr.max(lo)) - lo;
@@ -357,7 +346,6 @@ fn a_failing_case_leaves_its_images() {
         psnr: vec![20.0; 5],
         worst: vec![0.0; 5],
         ic_seconds: 0.0,
-        pt_equal_time_psnr: 0.0,
         pt_equal_spp_psnr: 0.0,
         records: 1,
         images: vec![("reference".into(), img(0.5)), ("ic-seed0".into(), img(0.4))],
