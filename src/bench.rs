@@ -333,35 +333,29 @@ fn visible_points(
         .collect()
 }
 
+/// The lookup benchmark's settings (`bench lookups`' flags; the audit's Table 1).
+#[derive(Clone, Copy, Debug)]
+pub struct LookupSetup {
+    pub width: u32,
+    pub height: u32,
+    /// a record at every `stride`-th pixel
+    pub stride: u32,
+    /// lookups at this many jittered visible points
+    pub lookups: usize,
+    /// each record's hemisphere rays
+    pub rays: u32,
+    pub caster: CasterKind,
+}
+
 /// Records at every `stride`-th pixel (a dense batch, inserted at once), lookups at `lookups` jittered visible
-/// points, both caches built from the same evaluated records.
-#[expect(clippy::too_many_arguments)] // the bench's own knobs, each a CLI flag
+/// points, both caches built from the same evaluated records; with `gpu`, the lookups also run there.
 pub fn lookups(
     scene: &Scene,
     cam: &Camera,
-    w: u32,
-    h: u32,
-    stride: u32,
-    lookups: usize,
-    rays: u32,
-    kind: CasterKind,
-) -> anyhow::Result<LookupBench> {
-    lookups_on(scene, cam, w, h, stride, lookups, rays, kind, None)
-}
-
-/// The same, with the lookups also run on a GPU.
-#[expect(clippy::too_many_arguments)]
-pub fn lookups_on(
-    scene: &Scene,
-    cam: &Camera,
-    w: u32,
-    h: u32,
-    stride: u32,
-    lookups: usize,
-    rays: u32,
-    kind: CasterKind,
+    setup: &LookupSetup,
     gpu: Option<&irrcache_gpu::GpuContext>,
 ) -> anyhow::Result<LookupBench> {
+    let LookupSetup { width: w, height: h, stride, lookups, rays, caster: kind } = *setup;
     let caster = accel::build(scene, kind)?;
     let lights = Lights::new(scene);
     let ctx = PtContext { scene, lights: &lights, caster: caster.as_ref(), params: PtParams::default(), cache: None };

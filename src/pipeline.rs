@@ -99,24 +99,44 @@ pub struct DensifyStep {
 /// BENCHMARKS.md, "The anytime cache").
 pub const MAX_KAPPA: f32 = 2.0 * std::f32::consts::SQRT_2;
 
+/// A time budget's improvement: `seconds` to spend, at most `densify_share` of it densifying; the build's time and
+/// seconds per hemisphere ray size the first steps.
+#[derive(Clone, Copy, Debug)]
+pub struct TimePlan {
+    pub seconds: f64,
+    pub build_seconds: f64,
+    pub densify_share: f64,
+    pub seconds_per_ray: Option<f64>,
+}
+
+/// What the anytime cache's improvement after the build is given (`improve_for_budget`): the render's budget and
+/// when it started, the share of what the build left that goes to the cache and the share of that densification
+/// may take, and the build's time and seconds per hemisphere ray (None without a build).
+#[derive(Clone, Copy, Debug)]
+pub struct ImprovePlan {
+    pub budget: Budget,
+    pub started: std::time::Instant,
+    pub share: f32,
+    pub densify_share: f32,
+    pub build_seconds: f64,
+    pub seconds_per_ray: Option<f64>,
+}
+
 /// The anytime cache with `seconds` to spend after the build (`build_seconds` long): densify (κ × √2 up to
 /// `MAX_KAPPA`, the passes again: `build::densify_with`) while one more densification is predicted to take at most
 /// `densify_share` of the time left (the first as long as the build, each later one twice the one before) and the
 /// refinement it calls for (`refine::rays_to_hold_noise`) fits in the rest, then refine the records with what is left
 /// (`refine::refine_for`).
-#[expect(clippy::too_many_arguments)]
 pub fn improve_cache(
     dev: Device,
     ctx: &PtContext,
     view: View,
     bp: &BuildParams,
     cache: &mut IrradianceCache,
-    seconds: f64,
-    build_seconds: f64,
-    densify_share: f64,
-    seconds_per_ray: Option<f64>,
+    plan: &TimePlan,
     progress: &dyn Progress,
 ) -> Result<ImproveStats> {
+    let TimePlan { seconds, build_seconds, densify_share, seconds_per_ray } = *plan;
     let t0 = std::time::Instant::now();
     let mut st = ImproveStats::default();
     let left = |t0: &std::time::Instant| seconds - t0.elapsed().as_secs_f64();
@@ -168,26 +188,21 @@ pub fn improve_cache(
     Ok(st)
 }
 
-/// The anytime cache's improvement after the build, as the budget calls for it: under `Budget::Time` (started at
-/// `started`) densification and refinement for `share` of what the build left (`improve_cache`); under
+/// The anytime cache's improvement after the build, as the budget calls for it (`plan`): under `Budget::Time`
+/// (started at `started`) densification and refinement for `share` of what the build left (`improve_cache`); under
 /// `Budget::Spp` refinement alone by `refine::rays_for_spp` rays per record (deterministic); nothing under
 /// `Budget::Accuracy`, at share 0, without records, or once the time is spent. `build_seconds` and
 /// `seconds_per_ray` (the build's, where there was one) size the first densification and refinement.
-#[expect(clippy::too_many_arguments)]
 pub fn improve_for_budget(
     dev: Device,
     ctx: &PtContext,
     view: View,
     bp: &BuildParams,
     cache: &mut IrradianceCache,
-    budget: Budget,
-    started: std::time::Instant,
-    share: f32,
-    densify_share: f32,
-    build_seconds: f64,
-    seconds_per_ray: Option<f64>,
+    plan: &ImprovePlan,
     progress: &dyn Progress,
 ) -> Result<Option<ImproveStats>> {
+    let ImprovePlan { budget, started, share, densify_share, build_seconds, seconds_per_ray } = *plan;
     if !(share > 0.0) || cache.records.is_empty() {
         return Ok(None);
     }
@@ -197,18 +212,13 @@ pub fn improve_for_budget(
             if left <= 0.0 {
                 return Ok(None);
             }
-            Ok(Some(improve_cache(
-                dev,
-                ctx,
-                view,
-                bp,
-                cache,
-                share as f64 * left,
+            let plan = TimePlan {
+                seconds: share as f64 * left,
                 build_seconds,
-                densify_share as f64,
+                densify_share: densify_share as f64,
                 seconds_per_ray,
-                progress,
-            )?))
+            };
+            Ok(Some(improve_cache(dev, ctx, view, bp, cache, &plan, progress)?))
         }
         Budget::Spp(n) => {
             let rays = refine::rays_for_spp(share, n, view.width as u64 * view.height as u64, cache.records.len());

@@ -299,18 +299,21 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         // one cache as loaded, so they refine nothing)
         let share = if req.crop.is_some() { 0.0 } else { req.ic.refine_share };
         let bs = build_stats.as_ref();
+        let plan = pipeline::ImprovePlan {
+            budget: req.budget,
+            started: t_budget,
+            share,
+            densify_share: req.ic.densify_share,
+            build_seconds: bs.map_or(seconds_build, |b| b.seconds_total),
+            seconds_per_ray: bs.and_then(pipeline::evaluation_rate),
+        };
         let improve = pipeline::improve_for_budget(
             dev,
             &ctx,
             View::new(&camera, req.width, height),
             &bp,
             &mut cache,
-            req.budget,
-            t_budget,
-            share,
-            req.ic.densify_share,
-            bs.map_or(seconds_build, |b| b.seconds_total),
-            bs.and_then(pipeline::evaluation_rate),
+            &plan,
             progress,
         )?;
         if let Some(p) = &req.ic.save {

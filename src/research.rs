@@ -114,17 +114,15 @@ pub fn bench(cmd: BenchCmd) -> Result<()> {
             let scene = render::load_scene(scene.as_deref())?;
             let cam = scene.camera(camera.as_deref())?;
             let (_, h) = cam.resolution(width, height).map_err(anyhow::Error::msg)?;
-            let b = crate::bench::lookups_on(
-                &scene,
-                &cam,
+            let setup = crate::bench::LookupSetup {
                 width,
-                h,
-                stride.max(1),
+                height: h,
+                stride: stride.max(1),
                 lookups,
-                crate::reference::ic::record::first_round_rays(rays),
-                CasterKind::default_kind(),
-                gctx,
-            )?;
+                rays: crate::reference::ic::record::first_round_rays(rays),
+                caster: CasterKind::default_kind(),
+            };
+            let b = crate::bench::lookups(&scene, &cam, &setup, gctx)?;
             if json {
                 outln!(
                     "{}",

@@ -207,20 +207,15 @@ impl SceneRuns<'_> {
             Some(t) => Budget::Time { seconds: t as f64, max_spp: spp },
             None => Budget::Spp(spp),
         };
-        pipeline::improve_for_budget(
-            dev,
-            &ctx,
-            View::new(cam, w, h),
-            &bp,
-            &mut cache,
+        let plan = pipeline::ImprovePlan {
             budget,
-            t_start,
-            rung.refine_share(&p.config),
-            densify.unwrap_or(p.config.anytime.densify_share),
-            st.seconds_total,
-            pipeline::evaluation_rate(&st),
-            progress,
-        )?;
+            started: t_start,
+            share: rung.refine_share(&p.config),
+            densify_share: densify.unwrap_or(p.config.anytime.densify_share),
+            build_seconds: st.seconds_total,
+            seconds_per_ray: pipeline::evaluation_rate(&st),
+        };
+        pipeline::improve_for_budget(dev, &ctx, View::new(cam, w, h), &bp, &mut cache, &plan, progress)?;
         let budget = match time {
             Some(t) => Budget::Time { seconds: (t as f64 - t_start.elapsed().as_secs_f64()).max(1e-3), max_spp: spp },
             None => Budget::Spp(spp),

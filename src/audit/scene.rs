@@ -86,16 +86,15 @@ pub(super) fn audit_scene(scene: &Scene, path: Option<&Path>, a: &AuditContext) 
         steps.next(format!("{}: Table 1, {} lookups", scene.name, p.lookups));
     }
     let table1 = if p.lookups > 0 {
-        Some(bench::lookups(
-            scene,
-            &cam,
-            w.max(64),
-            (h * w.max(64) / w).max(1),
-            2,
-            p.lookups,
-            128,
-            CasterKind::default_kind(),
-        )?)
+        let setup = bench::LookupSetup {
+            width: w.max(64),
+            height: (h * w.max(64) / w).max(1),
+            stride: 2,
+            lookups: p.lookups,
+            rays: 128,
+            caster: CasterKind::default_kind(),
+        };
+        Some(bench::lookups(scene, &cam, &setup, None)?)
     } else {
         None
     };

@@ -8,8 +8,20 @@ fn ic_lookups_on_the_gpu_match_the_cpu() {
     let Some(ctx) = gpu() else { return };
     let s = common::load("cornell-box/cornell-box.gltf");
     let cam = s.camera(None).unwrap();
-    let b =
-        irrcache::bench::lookups_on(&s, &cam, 48, 48, 2, 5000, 128, CasterKind::default_kind(), Some(&ctx)).unwrap();
+    let b = irrcache::bench::lookups(
+        &s,
+        &cam,
+        &irrcache::bench::LookupSetup {
+            width: 48,
+            height: 48,
+            stride: 2,
+            lookups: 5000,
+            rays: 128,
+            caster: CasterKind::default_kind(),
+        },
+        Some(&ctx),
+    )
+    .unwrap();
     for r in &b.runs {
         let d = r.gpu_max_rel_diff.unwrap();
         assert!(d < 1e-4, "clamping {}: GPU lookups differ from the CPU's by {d}", r.validity_clamping);
