@@ -167,11 +167,11 @@ SPONZA="$(scene sponza)" CLASSROOM="$(scene classroom)"
 [ -f "$SPONZA" ] && [ -f "$CLASSROOM" ] || { echo "gpu-bench: $PACK/scenes lacks sponza/ or classroom/"; exit 1; }
 
 # 1. smoke: the GPU backend starts, on a hardware adapter unless rehearsing
-if ! step "smoke render" 120 20 "$BIN" render "${GPU[@]}" --width 64 --spp 16 -o "$WORK/smoke.exr" --stats "$WORK/smoke.json" 2> "$WORK/smoke.log"; then
+if ! step "smoke render" 120 20 "$BIN" render --method pt "${GPU[@]}" --width 64 --spp 16 -o "$WORK/smoke.exr" --stats "$WORK/smoke.json" 2> "$WORK/smoke.log"; then
   # what the loader saw, so that one failed run says why
   cat "$WORK/smoke.log"; echo "ICD ${VK_DRIVER_FILES:-none}:"; cat "${VK_DRIVER_FILES:-/dev/null}"
   echo "LD_LIBRARY_PATH=$LD_LIBRARY_PATH"
-  VK_LOADER_DEBUG=error,warn,driver timeout -k 5 60 "$BIN" render "${GPU[@]}" --width 8 --spp 1 -o "$WORK/d.exr" -q 2>&1 | tail -60
+  VK_LOADER_DEBUG=error,warn,driver timeout -k 5 60 "$BIN" render --method pt "${GPU[@]}" --width 8 --spp 1 -o "$WORK/d.exr" -q 2>&1 | tail -60
   echo "gpu-bench: the GPU backend does not start"; exit 1
 fi
 grep "^device:" "$WORK/smoke.log"

@@ -131,7 +131,18 @@ fn cli_errors_are_one_clear_line_and_write_nothing() {
     ] {
         let out_exr = dir.join("out.exr");
         let o = irrcache()
-            .args(["render", common::fixture(scene).to_str().unwrap(), "--width", "8", "--spp", "1", "-q", "-o"])
+            .args([
+                "render",
+                "--method",
+                "pt",
+                common::fixture(scene).to_str().unwrap(),
+                "--width",
+                "8",
+                "--spp",
+                "1",
+                "-q",
+                "-o",
+            ])
             .arg(&out_exr)
             .output()
             .unwrap();
@@ -144,14 +155,14 @@ fn cli_errors_are_one_clear_line_and_write_nothing() {
     }
     // an output directory that does not exist: named, nothing written
     let o = irrcache()
-        .args(["render", "--width", "8", "--spp", "1", "-q", "-o", "/nonexistent-dir/x.exr"])
+        .args(["render", "--method", "pt", "--width", "8", "--spp", "1", "-q", "-o", "/nonexistent-dir/x.exr"])
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent-dir"));
     // adaptive sampling is CPU-only: a clear error on the GPU, not a silent CPU run
     let o = irrcache()
-        .args(["render", "--accuracy", "0.05", "--backend", "gpu", "--width", "8", "-q", "-o"])
+        .args(["render", "--method", "pt", "--accuracy", "0.05", "--backend", "gpu", "--width", "8", "-q", "-o"])
         .arg(dir.join("g.exr"))
         .output()
         .unwrap();
@@ -161,7 +172,21 @@ fn cli_errors_are_one_clear_line_and_write_nothing() {
     assert!(!dir.join("g.exr").exists());
     // an adapter that does not exist is named
     let o = irrcache()
-        .args(["render", "--backend", "gpu", "--adapter", "no-such-gpu-9000", "--width", "8", "--spp", "1", "-q", "-o"])
+        .args([
+            "render",
+            "--method",
+            "pt",
+            "--backend",
+            "gpu",
+            "--adapter",
+            "no-such-gpu-9000",
+            "--width",
+            "8",
+            "--spp",
+            "1",
+            "-q",
+            "-o",
+        ])
         .arg(dir.join("g.exr"))
         .output()
         .unwrap();
@@ -232,7 +257,7 @@ fn strict_refuses_a_scene_with_warnings_and_quiet_still_prints_them() {
     std::fs::write(&scene, d.to_string()).unwrap();
     let run = |extra: &[&str]| {
         std::process::Command::new(env!("CARGO_BIN_EXE_irrcache"))
-            .arg("render")
+            .args(["render", "--method", "pt"])
             .arg(&scene)
             .args(["--width", "8", "--spp", "1", "-q"])
             .args(extra)
@@ -575,12 +600,12 @@ fn numeric_flags_are_range_checked() {
         &["ic.brightness=inf"],
     );
     cli_refuses(&["audit", "--ic", "t1:::2", "--out", t.path().join("audit").to_str().unwrap()], &["--ic gather"]);
-    cli_refuses(&["--threads", "0", "render", "-q", "-o", o], &["--threads"]);
+    cli_refuses(&["--threads", "0", "render", "--method", "pt", "-q", "-o", o], &["--threads"]);
     cli_refuses(&["bench", "rays", "--width", "0"], &["--width 0"]);
     cli_refuses(&["bench", "rays", "--width", "100000", "--height", "100000"], &["--width 100000"]);
     cli_refuses(&["bench", "lookups", "--width", "100000", "--height", "100000"], &["--width 100000"]);
     cli_refuses(&["bench", "lookups", "--rays", "4294967295"], &["--rays"]);
-    cli_refuses(&["--max-memory", "lots", "render", "-q", "-o", o], &["--max-memory"]);
+    cli_refuses(&["--max-memory", "lots", "render", "--method", "pt", "-q", "-o", o], &["--max-memory"]);
     assert!(!out.exists());
 }
 
@@ -591,19 +616,32 @@ fn a_camera_aspect_that_derives_a_huge_height_is_refused_before_allocating() {
     std::fs::write(&scene, with(|d| d["cameras"][0]["perspective"]["aspectRatio"] = json!(1e-4)).to_string()).unwrap();
     let out = t.path().join("x.exr");
     cli_refuses(
-        &["render", scene.to_str().unwrap(), "--width", "512", "-q", "-o", out.to_str().unwrap()],
+        &["render", "--method", "pt", scene.to_str().unwrap(), "--width", "512", "-q", "-o", out.to_str().unwrap()],
         &["5120000", "aspect ratio", "--height"],
     );
     // the same scene with an explicit height renders
     let o = irrcache()
-        .args(["render", scene.to_str().unwrap(), "--width", "8", "--height", "8", "--spp", "1", "-q", "-o"])
+        .args([
+            "render",
+            "--method",
+            "pt",
+            scene.to_str().unwrap(),
+            "--width",
+            "8",
+            "--height",
+            "8",
+            "--spp",
+            "1",
+            "-q",
+            "-o",
+        ])
         .arg(&out)
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     // a render over the memory limit is refused before it starts
     cli_refuses(
-        &["--max-memory", "16M", "render", "--width", "4096", "-q", "-o", out.to_str().unwrap()],
+        &["--max-memory", "16M", "render", "--method", "pt", "--width", "4096", "-q", "-o", out.to_str().unwrap()],
         &["memory limit", "4096x4096"],
     );
     // so is a scene whose buffers and triangles would not fit
@@ -612,6 +650,8 @@ fn a_camera_aspect_that_derives_a_huge_height_is_refused_before_allocating() {
             "--max-memory",
             "1M",
             "render",
+            "--method",
+            "pt",
             common::fixture("teapot/cornell-box-teapot.gltf").to_str().unwrap(),
             "--width",
             "8",
@@ -629,7 +669,7 @@ fn outputs_that_are_not_regular_files_are_never_replaced() {
     let d = t.path();
     let render = |out: &std::path::Path, extra: &[&str]| {
         let mut c = irrcache();
-        c.args(["render", "--width", "8", "--spp", "1", "-q"]).args(extra).arg("-o").arg(out);
+        c.args(["render", "--method", "pt", "--width", "8", "--spp", "1", "-q"]).args(extra).arg("-o").arg(out);
         c.output().unwrap()
     };
     // a directory
@@ -703,7 +743,7 @@ fn output_paths_are_checked_before_rendering() {
     ] {
         let t0 = std::time::Instant::now();
         let o = irrcache()
-            .args(["render", "--width", "64", "--spp", "64", "-q", "-o"])
+            .args(["render", "--method", "pt", "--width", "64", "--spp", "64", "-q", "-o"])
             .arg(&exr)
             .args(&extra)
             .output()
@@ -718,7 +758,17 @@ fn output_paths_are_checked_before_rendering() {
     let scene = t.path().join("s.gltf");
     std::fs::copy(common::fixture("cornell-box/cornell-box.glb"), &scene).unwrap();
     cli_refuses(
-        &["render", scene.to_str().unwrap(), "-q", "-o", exr.to_str().unwrap(), "--stats", scene.to_str().unwrap()],
+        &[
+            "render",
+            "--method",
+            "pt",
+            scene.to_str().unwrap(),
+            "-q",
+            "-o",
+            exr.to_str().unwrap(),
+            "--stats",
+            scene.to_str().unwrap(),
+        ],
         &["overwrite the scene"],
     );
 }

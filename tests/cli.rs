@@ -13,7 +13,7 @@ fn render_compare_round_trip() {
     let (a, b) = (d.join("a.exr"), d.join("b.exr"));
     let st = d.join("a.json");
     let o = irrcache()
-        .args(["render", "--width", "32", "--spp", "8", "--seed", "1", "-q", "--stats"])
+        .args(["render", "--method", "pt", "--width", "32", "--spp", "8", "--seed", "1", "-q", "--stats"])
         .arg(&st)
         .arg("-o")
         .arg(&a)
@@ -30,6 +30,8 @@ fn render_compare_round_trip() {
     let o = irrcache()
         .args([
             "render",
+            "--method",
+            "pt",
             common::fixture("cornell-box/cornell-box.gltf").to_str().unwrap(),
             "--width",
             "32",
@@ -141,7 +143,7 @@ fn denoise_runs_oidn_on_the_final_image_of_pt_and_ic() {
     let run = |name: &str, extra: &[&str]| -> (std::path::PathBuf, serde_json::Value) {
         let (exr, st) = (d.join(format!("{name}.exr")), d.join(format!("{name}.json")));
         let o = irrcache()
-            .arg("render")
+            .args(["render", "--method", "pt"])
             .arg(&scene)
             .args(["--width", "64", "--spp", "4", "-q"])
             .args(extra)

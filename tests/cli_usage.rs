@@ -60,7 +60,7 @@ fn backend_auto_never_picks_a_software_adapter_unasked() {
     let d = tempfile::tempdir().unwrap();
     let st = d.path().join("s.json");
     let o = irrcache()
-        .args(["render", "--width", "16", "--spp", "1", "--backend", "auto", "--stats"])
+        .args(["render", "--method", "pt", "--width", "16", "--spp", "1", "--backend", "auto", "--stats"])
         .arg(&st)
         .arg("-o")
         .arg(d.path().join("a.exr"))
@@ -81,7 +81,7 @@ fn backend_auto_never_picks_a_software_adapter_unasked() {
         assert_eq!(stats["backend"], "Cpu");
         // nor may --backend gpu: an error naming the software adapter and --adapter, not a run 10× slower
         let o = irrcache()
-            .args(["render", "--width", "8", "--spp", "1", "--backend", "gpu", "-q", "-o"])
+            .args(["render", "--method", "pt", "--width", "8", "--spp", "1", "--backend", "gpu", "-q", "-o"])
             .arg(d.path().join("g.exr"))
             .output()
             .unwrap();
@@ -92,7 +92,20 @@ fn backend_auto_never_picks_a_software_adapter_unasked() {
     // named, a software adapter is used (this is how the CI "GPU" runs)
     if std::env::var_os("CI").is_some() || gpus.iter().any(|n| n.to_lowercase().contains("llvmpipe")) {
         let o = irrcache()
-            .args(["render", "--width", "16", "--spp", "1", "--backend", "auto", "--adapter", "llvmpipe", "-o"])
+            .args([
+                "render",
+                "--method",
+                "pt",
+                "--width",
+                "16",
+                "--spp",
+                "1",
+                "--backend",
+                "auto",
+                "--adapter",
+                "llvmpipe",
+                "-o",
+            ])
             .arg(d.path().join("b.exr"))
             .output()
             .unwrap();
@@ -101,8 +114,11 @@ fn backend_auto_never_picks_a_software_adapter_unasked() {
         assert!(err.lines().next().unwrap_or("").starts_with("device: GPU llvmpipe"), "{err}");
     }
     // --backend cpu says so too
-    let o =
-        irrcache().args(["render", "--width", "8", "--spp", "1", "-o"]).arg(d.path().join("c.exr")).output().unwrap();
+    let o = irrcache()
+        .args(["render", "--method", "pt", "--width", "8", "--spp", "1", "-o"])
+        .arg(d.path().join("c.exr"))
+        .output()
+        .unwrap();
     assert!(String::from_utf8_lossy(&o.stderr).starts_with("device: CPU"), "{}", text(&o));
 }
 
@@ -190,14 +206,14 @@ fn budget_rules_hold() {
         &["--width", "0"],
         &["--set", "ic.initial_rays=0", "--method", "ic"],
     ] {
-        let o = irrcache().arg("render").args(args).arg("-o").arg(out("z.exr")).output().unwrap();
+        let o = irrcache().args(["render", "--method", "pt"]).args(args).arg("-o").arg(out("z.exr")).output().unwrap();
         assert_eq!(o.status.code(), Some(1), "{args:?} must be refused: {}", text(&o));
         assert!(text(&o).contains("out of range"), "{args:?}: {}", text(&o));
         assert!(!out("z.exr").exists());
     }
     // --dump without --method ic, and a dump path that is a file
     let o = irrcache()
-        .args(["render", "--spp", "1", "--width", "8", "--dump"])
+        .args(["render", "--method", "pt", "--spp", "1", "--width", "8", "--dump"])
         .arg(out("dump"))
         .arg("-o")
         .arg(out("y.exr"))
@@ -394,7 +410,7 @@ fn budget_rules_hold() {
     assert!((s["ic"]["params"]["ic"]["kappa"].as_f64().unwrap() - 2.0).abs() < 1e-6, "the build took it: {}", s["ic"]);
     std::fs::write(out("bad.toml"), "[ic]\nkapa = 1.5\n").unwrap();
     let o = irrcache()
-        .args(["render", "--width", "8", "-q", "--config"])
+        .args(["render", "--method", "pt", "--width", "8", "-q", "--config"])
         .arg(out("bad.toml"))
         .arg("-o")
         .arg(out("b.exr"))
@@ -451,6 +467,10 @@ fn the_default_config_is_the_library_defaults_with_two_exceptions() {
         let Cmd::Render(r) = cli.cmd else { panic!("not a render") };
         r.ic.options(&r.config.resolve().unwrap(), 0)
     };
+    // the cache is the default method
+    let cli = Cli::try_parse_from(["irrcache", "render"]).unwrap();
+    let Cmd::Render(r) = cli.cmd else { panic!("not a render") };
+    assert_eq!(r.method, irrcache::render::Method::Ic);
     let o = options(&[]);
     let mut want = BuildParams::default();
     want.ic.reuse_group = record::REUSE_GROUP;
@@ -516,7 +536,7 @@ fn lookat_and_fov_move_the_camera_and_bad_ones_are_named() {
     let t = tempfile::tempdir().unwrap();
     let render = |name: &str, extra: &[&str]| {
         let o = irrcache()
-            .args(["render", "--width", "24", "--spp", "4", "-q"])
+            .args(["render", "--method", "pt", "--width", "24", "--spp", "4", "-q"])
             .args(extra)
             .arg("-o")
             .arg(t.path().join(name))
@@ -590,7 +610,7 @@ fn ctrl_c_during_the_render_writes_the_image_so_far_flagged_and_exits_130() {
     let t = tempfile::tempdir().unwrap();
     let (exr, stats) = (t.path().join("i.exr"), t.path().join("i.json"));
     let child = irrcache()
-        .args(["render", "--width", "32", "--spp", "1000000", "-q", "-o"])
+        .args(["render", "--method", "pt", "--width", "32", "--spp", "1000000", "-q", "-o"])
         .arg(&exr)
         .arg("--stats")
         .arg(&stats)
@@ -613,7 +633,11 @@ fn ctrl_c_during_the_render_writes_the_image_so_far_flagged_and_exits_130() {
     assert!(st["pt"]["spp_min"].as_u64().unwrap() >= 1, "every pixel has a sample: {}", st["pt"]);
     assert!(st["pt"]["spp_mean"].as_f64().unwrap() < 1e6, "cut short");
     // a finished render is not flagged
-    let o = irrcache().args(["render", "--width", "8", "--spp", "2", "-q", "-o"]).arg(&exr).output().unwrap();
+    let o = irrcache()
+        .args(["render", "--method", "pt", "--width", "8", "--spp", "2", "-q", "-o"])
+        .arg(&exr)
+        .output()
+        .unwrap();
     assert!(o.status.success());
     assert_eq!(
         irrcache::reference::image::Image::read_exr_note(&exr, irrcache::render::INTERRUPTED_NOTE).unwrap(),
@@ -626,7 +650,7 @@ fn aov_layers_go_into_the_exr_beside_the_image() {
     let t = tempfile::tempdir().unwrap();
     let render = |name: &str, extra: &[&str]| {
         irrcache()
-            .args(["render", "--width", "16", "--spp", "4", "-q"])
+            .args(["render", "--method", "pt", "--width", "16", "--spp", "4", "-q"])
             .args(extra)
             .arg("-o")
             .arg(t.path().join(name))

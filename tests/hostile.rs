@@ -51,7 +51,12 @@ fn textured_scene(dir: &Path, name: &str, texture: &str) -> PathBuf {
 }
 
 fn render_in(dir: &Path, args: &[&str]) -> Output {
-    irrcache().current_dir(dir).args(["render", "--width", "8", "--spp", "1", "-q"]).args(args).output().unwrap()
+    irrcache()
+        .current_dir(dir)
+        .args(["render", "--method", "pt", "--width", "8", "--spp", "1", "-q"])
+        .args(args)
+        .output()
+        .unwrap()
 }
 
 #[test]
@@ -143,6 +148,8 @@ fn interrupted_at(syscalls: &str) {
             &format!("inject={syscalls}:signal=SIGTERM:error=EINTR:when=1"),
             env!("CARGO_BIN_EXE_irrcache"),
             "render",
+            "--method",
+            "pt",
         ])
         .arg(&scene)
         .args(["--width", "16", "--spp", "1", "-q", "-o"])
@@ -212,7 +219,7 @@ fn decoders_are_bounded_before_they_allocate() {
     // the scene rendered under a memory limit
     let render = |mem: &str| {
         irrcache()
-            .args(["--max-memory", mem, "render"])
+            .args(["--max-memory", mem, "render", "--method", "pt"])
             .arg(&scene)
             .args(["--width", "8", "--spp", "1", "-q", "-o"])
             .arg(dir.join("a.exr"))
@@ -289,7 +296,7 @@ fn flags_environment_and_content_that_used_to_panic_end_in_one_line() {
     // a progress interval no Duration can hold: the default interval instead
     let r = irrcache()
         .env("IRRCACHE_PROGRESS_INTERVAL", "1e20")
-        .args(["render", "--width", "8", "--spp", "1", "-o"])
+        .args(["render", "--method", "pt", "--width", "8", "--spp", "1", "-o"])
         .arg(o("p.exr"))
         .output()
         .unwrap();
@@ -302,10 +309,10 @@ fn flags_environment_and_content_that_used_to_panic_end_in_one_line() {
     );
     refused(&Command::new("bash").args(["-c", &sh]).output().unwrap(), &["--threads"]);
     // argument errors: one line, exit 1
-    refused(&irrcache().args(["render", "--widht", "8"]).output().unwrap(), &["--widht"]);
+    refused(&irrcache().args(["render", "--method", "pt", "--widht", "8"]).output().unwrap(), &["--widht"]);
     // budget.min_spp bounds --accuracy only: a long --time with budget.max_spp=1 renders
     let r = irrcache()
-        .args(["render", "--width", "8", "--time", "1e7", "--set", "budget.max_spp=1", "-q", "-o"])
+        .args(["render", "--method", "pt", "--width", "8", "--time", "1e7", "--set", "budget.max_spp=1", "-q", "-o"])
         .arg(o("m.exr"))
         .output()
         .unwrap();
@@ -315,7 +322,7 @@ fn flags_environment_and_content_that_used_to_panic_end_in_one_line() {
     std::fs::write(o("pct.gltf"), d.to_string()).unwrap();
     refused(
         &irrcache()
-            .args(["render"])
+            .args(["render", "--method", "pt"])
             .arg(o("pct.gltf"))
             .args(["--width", "8", "--spp", "1", "-q", "-o"])
             .arg(o("q.exr"))
@@ -334,7 +341,7 @@ fn text_from_inputs_reaches_the_terminal_escaped() {
     };
     // the scene argument
     let r = irrcache()
-        .args(["render", "\u{1b}]0;pwned\u{7}.gltf", "--width", "8", "-q", "-o"])
+        .args(["render", "--method", "pt", "\u{1b}]0;pwned\u{7}.gltf", "--width", "8", "-q", "-o"])
         .arg(dir.join("a.exr"))
         .output()
         .unwrap();
@@ -343,7 +350,7 @@ fn text_from_inputs_reaches_the_terminal_escaped() {
     let d = with(|d| d["buffers"][0]["uri"] = json!("%1b[31mred%0airrcache: forged.bin"));
     std::fs::write(dir.join("uri.gltf"), d.to_string()).unwrap();
     let r = irrcache()
-        .arg("render")
+        .args(["render", "--method", "pt"])
         .arg(dir.join("uri.gltf"))
         .args(["--width", "8", "-q", "-o"])
         .arg(dir.join("b.exr"))
@@ -354,7 +361,7 @@ fn text_from_inputs_reaches_the_terminal_escaped() {
     let d = with(|d| d["nodes"][1]["name"] = json!("cam\u{1b}[2K\rirrcache: forged"));
     std::fs::write(dir.join("cam.gltf"), d.to_string()).unwrap();
     let r = irrcache()
-        .arg("render")
+        .args(["render", "--method", "pt"])
         .arg(dir.join("cam.gltf"))
         .args(["--camera", "nope", "--width", "8", "-q", "-o"])
         .arg(dir.join("c.exr"))

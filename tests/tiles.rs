@@ -27,7 +27,7 @@ const H: u32 = 40;
 const TILES: [[u32; 4]; 4] = [[0, 0, 23, 17], [23, 0, 40, 17], [0, 17, 23, 40], [23, 17, 40, 40]];
 
 fn render_tiles(dir: &Path, tag: &str, extra: &[&str]) -> (PathBuf, Vec<PathBuf>) {
-    let base = ["render", "--width", "40", "--height", "40", "--spp", "6", "--seed", "3", "-q"];
+    let base = ["render", "--method", "pt", "--width", "40", "--height", "40", "--spp", "6", "--seed", "3", "-q"];
     let full = dir.join(format!("{tag}-full.exr"));
     ok(irrcache().args(base).args(extra).arg("-o").arg(&full));
     let mut tiles = Vec::new();
@@ -81,6 +81,8 @@ fn four_merged_tiles_equal_the_full_pt_render() {
     ok(irrcache()
         .args([
             "render",
+            "--method",
+            "pt",
             "--width",
             "40",
             "--height",
@@ -102,7 +104,7 @@ fn four_merged_tiles_equal_the_full_pt_render() {
     fails(irrcache().arg("merge").args(&tiles[1..]).arg(&full).arg("-o").arg(d.path().join("x.exr")), "not a tile");
     assert!(!d.path().join("x.exr").exists(), "no output from a failed merge");
     // crops that cannot be the frame's pixels are refused before rendering
-    let r = ["render", "--width", "40", "--height", "40", "-q", "-o"];
+    let r = ["render", "--method", "pt", "--width", "40", "--height", "40", "-q", "-o"];
     fails(irrcache().args(r).arg(d.path().join("y.exr")).args(["--crop", "0,0,41,10"]), "--crop");
     fails(irrcache().args(r).arg(d.path().join("y.exr")).args(["--crop", "5,5,5,10"]), "empty");
     fails(irrcache().args(r).arg(d.path().join("y.exr")).args(["--crop", "0,0,10"]), "four pixel coordinates");

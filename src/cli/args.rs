@@ -136,8 +136,9 @@ pub struct AuditArgs {
 pub struct RenderArgs {
     /// glTF 2.0 scene (.gltf or .glb); none: the built-in Cornell box
     pub scene: Option<PathBuf>,
-    /// pt: path tracing; ic: irradiance cache build, then the final render with cached indirect diffuse light
-    #[arg(long, value_enum, default_value = "pt")]
+    /// ic (the default): the irradiance cache, built, refined, then the final render with cached indirect diffuse
+    /// light; pt: path tracing alone
+    #[arg(long, value_enum, default_value = "ic")]
     pub method: Method,
     /// where it runs: cpu, gpu (fails without a GPU adapter) or auto (a hardware GPU, else the CPU)
     #[arg(long, value_enum, default_value = "cpu")]

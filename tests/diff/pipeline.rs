@@ -46,7 +46,7 @@ fn cli_renders_on_the_gpu_and_auto_picks_it() {
         let st = d.join(format!("{b}.json"));
         let adapter: Vec<String> = named.iter().flat_map(|n| ["--adapter".to_string(), n.clone()]).collect();
         let o = std::process::Command::new(env!("CARGO_BIN_EXE_irrcache"))
-            .args(["render", "--backend", b, "--width", "16", "--spp", "4", "-q"])
+            .args(["render", "--method", "pt", "--backend", b, "--width", "16", "--spp", "4", "-q"])
             .args(&adapter)
             .arg("-o")
             .arg(d.join(format!("{b}.exr")))
@@ -71,7 +71,7 @@ fn auto_falls_back_to_the_cpu_without_an_adapter() {
         std::process::Command::new(env!("CARGO_BIN_EXE_irrcache"))
             .env("VK_DRIVER_FILES", "/nonexistent/icd.json")
             .env("VK_ICD_FILENAMES", "/nonexistent/icd.json")
-            .args(["render", "--backend", backend, "--width", "8", "--spp", "1", "-o"])
+            .args(["render", "--method", "pt", "--backend", backend, "--width", "8", "--spp", "1", "-o"])
             .arg(d.join(format!("{backend}.exr")))
             .output()
             .unwrap()
