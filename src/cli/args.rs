@@ -137,8 +137,8 @@ pub struct RenderArgs {
     /// glTF 2.0 scene (.gltf or .glb); none: the built-in Cornell box
     pub scene: Option<PathBuf>,
     /// ic (the default): the irradiance cache, built, refined, then the final render with cached indirect diffuse
-    /// light; pt: path tracing alone
-    #[arg(long, value_enum, default_value = "ic")]
+    /// light; pt: path tracing alone. The last one given wins (a script's default can be overridden)
+    #[arg(long, value_enum, default_value = "ic", overrides_with = "method")]
     pub method: Method,
     /// where it runs: cpu, gpu (fails without a GPU adapter) or auto (a hardware GPU, else the CPU)
     #[arg(long, value_enum, default_value = "cpu")]
