@@ -1,7 +1,7 @@
 //! The headless wgpu device: adapter by name or the best available (discrete > integrated > virtual > CPU),
 //! requested with the adapter's own limits (wgpu's defaults cap storage bindings at 128 MiB) and timestamp queries
 //! where supported.
-use crate::layout::Group;
+use crate::layout::{EntryFile, Group, Pipeline};
 use crate::GpuError;
 
 pub struct GpuContext {
@@ -17,14 +17,14 @@ pub struct GpuContext {
     /// seconds per stage label, summed over every dispatch (timestamp queries where the device has them)
     pub stage_seconds: std::sync::Mutex<std::collections::BTreeMap<String, f64>>,
     /// compiled pipelines by (entry, function, trusted)
-    pub pipelines: std::sync::Mutex<std::collections::HashMap<String, std::sync::Arc<crate::stages::Pipeline>>>,
+    pub pipelines: std::sync::Mutex<std::collections::HashMap<String, std::sync::Arc<Pipeline>>>,
     /// bind-group layouts by their bindings, one object per distinct group, so that a scene's or a cache's bind
     /// group fits every pipeline that declares the same group
     pub layouts: std::sync::Mutex<std::collections::HashMap<Group, std::sync::Arc<wgpu::BindGroupLayout>>>,
     /// the bind group of an empty layout: a group an entry point does not use
     pub empty_group: wgpu::BindGroup,
     /// compiled entry files with their groups, by (entry, trusted): parsed once however many entry points a file has
-    pub modules: std::sync::Mutex<std::collections::HashMap<String, std::sync::Arc<crate::dispatch::EntryFile>>>,
+    pub modules: std::sync::Mutex<std::collections::HashMap<String, std::sync::Arc<EntryFile>>>,
     /// the first error no scope caught (out of memory, say) or the device's loss: wgpu's default handler panics;
     /// this one keeps it for the next submit or readback to return (`check_faults`)
     pub faults: std::sync::Arc<std::sync::Mutex<Option<String>>>,

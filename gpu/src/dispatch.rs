@@ -2,56 +2,13 @@
 //! groups, timed dispatches and batches of them (timestamp queries where the device has them, else wall time),
 //! read-back, and the small helpers (camera uniform, 1-D dispatch sizes).
 use crate::context::GpuContext;
-use crate::layout::Group;
+use crate::layout::{EntryFile, Pipeline};
 pub use crate::layout::{CACHE, SCENE, STAGE, STEP};
 use crate::types::*;
 use crate::GpuError;
 use irrcache_reference::scene::Camera;
 use std::sync::Arc;
 use std::time::Instant;
-
-/// A compute pipeline with the layouts of its groups, read from the shader (`layout::entry_groups`).
-pub struct Pipeline {
-    pub pipeline: wgpu::ComputePipeline,
-    /// "entry:function", for errors
-    pub label: String,
-    /// the bindings of each group `0..`, empty where the entry point uses none of a group's
-    pub groups: Vec<Group>,
-    /// each group as the module declares it: what `GpuContext::bind` builds, so one bind group serves every
-    /// entry point of the file (those that use none of it bind the empty group instead)
-    pub declared: Vec<Group>,
-}
-
-/// An entry file compiled for this context, with the groups it declares and those each entry point uses.
-pub struct EntryFile {
-    pub module: wgpu::ShaderModule,
-    pub declared: Vec<Group>,
-    pub functions: std::collections::HashMap<String, Vec<Group>>,
-}
-
-impl Pipeline {
-    /// The bind groups to set, `groups` given by role ([scene, stage, cache, step], as many as the caller has):
-    /// the empty group where the entry point uses none of a group's bindings.
-    fn bound<'g>(
-        &self,
-        ctx: &'g GpuContext,
-        groups: &[&'g wgpu::BindGroup],
-    ) -> Result<Vec<&'g wgpu::BindGroup>, GpuError> {
-        self.groups
-            .iter()
-            .enumerate()
-            .map(|(i, g)| match (g.is_empty(), groups.get(i)) {
-                (true, _) => Ok(&ctx.empty_group),
-                (false, Some(b)) => Ok(*b),
-                (false, None) => Err(GpuError::Validation(format!(
-                    "{}: group {i} ({}) is not bound",
-                    self.label,
-                    g.iter().map(|b| b.name.as_str()).collect::<Vec<_>>().join(", ")
-                ))),
-            })
-            .collect()
-    }
-}
 
 impl GpuContext {
     /// Entry point `function` of an entry file, its pipeline layout derived from the shader, compiled once per
@@ -176,7 +133,7 @@ impl GpuContext {
             let mut pass =
                 enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(label), timestamp_writes: tw });
             pass.set_pipeline(&p.pipeline);
-            for (i, g) in p.bound(self, groups)?.into_iter().enumerate() {
+            for (i, g) in p.bound(&self.empty_group, groups)?.into_iter().enumerate() {
                 pass.set_bind_group(i as u32, Some(g), &[]);
             }
             pass.dispatch_workgroups(wg.0, wg.1, wg.2);
@@ -274,7 +231,7 @@ impl<'a> Batch<'a> {
         let mut pass =
             self.enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(label), timestamp_writes: tw });
         pass.set_pipeline(&p.pipeline);
-        match p.bound(self.ctx, groups) {
+        match p.bound(&self.ctx.empty_group, groups) {
             Ok(bound) => {
                 for (i, g) in bound.into_iter().enumerate() {
                     pass.set_bind_group(i as u32, Some(g), &[]);

@@ -7,7 +7,11 @@
 //! A group's layout holds every buffer the module declares in it when the entry point uses any of them, and is
 //! empty when it uses none (bound to `GpuContext::empty_group`); so the scene and cache layouts are always the
 //! whole library's, and one scene or cache bind group serves every pipeline.
+//!
+//! The compiled objects that carry these groups (`Pipeline`, `EntryFile`) live here too, below the context that
+//! caches them (`GpuContext::pipeline` in `dispatch`).
 use crate::shaders;
+use crate::GpuError;
 use std::sync::OnceLock;
 
 pub const SCENE: u32 = 0;
@@ -122,4 +126,47 @@ pub fn entries(group: &Group) -> Vec<wgpu::BindGroupLayoutEntry> {
             count: None,
         })
         .collect()
+}
+
+/// A compute pipeline with the layouts of its groups, read from the shader (`layout::entry_groups`).
+pub struct Pipeline {
+    pub pipeline: wgpu::ComputePipeline,
+    /// "entry:function", for errors
+    pub label: String,
+    /// the bindings of each group `0..`, empty where the entry point uses none of a group's
+    pub groups: Vec<Group>,
+    /// each group as the module declares it: what `GpuContext::bind` builds, so one bind group serves every
+    /// entry point of the file (those that use none of it bind the empty group instead)
+    pub declared: Vec<Group>,
+}
+
+/// An entry file compiled for one context (`GpuContext::modules`), with the groups it declares and those each entry point uses.
+pub struct EntryFile {
+    pub module: wgpu::ShaderModule,
+    pub declared: Vec<Group>,
+    pub functions: std::collections::HashMap<String, Vec<Group>>,
+}
+
+impl Pipeline {
+    /// The bind groups to set, `groups` given by role ([scene, stage, cache, step], as many as the caller has):
+    /// `empty` (`GpuContext::empty_group`) where the entry point uses none of a group's bindings.
+    pub(crate) fn bound<'g>(
+        &self,
+        empty: &'g wgpu::BindGroup,
+        groups: &[&'g wgpu::BindGroup],
+    ) -> Result<Vec<&'g wgpu::BindGroup>, GpuError> {
+        self.groups
+            .iter()
+            .enumerate()
+            .map(|(i, g)| match (g.is_empty(), groups.get(i)) {
+                (true, _) => Ok(empty),
+                (false, Some(b)) => Ok(*b),
+                (false, None) => Err(GpuError::Validation(format!(
+                    "{}: group {i} ({}) is not bound",
+                    self.label,
+                    g.iter().map(|b| b.name.as_str()).collect::<Vec<_>>().join(", ")
+                ))),
+            })
+            .collect()
+    }
 }

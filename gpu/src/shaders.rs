@@ -58,7 +58,7 @@ pub fn prelude() -> String {
     c(&mut s, "BVH_STACK", BVH_STACK);
     c(&mut s, "SORT_BLOCK", SORT_BLOCK);
     {
-        use crate::ic::reuse::kind;
+        use crate::types::reuse_kind as kind;
         c(&mut s, "REUSE_NONE", kind::NONE);
         c(&mut s, "REUSE_OWN", kind::OWN);
         c(&mut s, "REUSE_POINT", kind::POINT);

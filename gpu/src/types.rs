@@ -158,8 +158,17 @@ pub struct GpuEvalParams {
     pub keep_paths: u32,
 }
 
+/// `GpuReuseSample::kind` (the shaders' REUSE_* constants: here, below the prelude that writes them).
+pub mod reuse_kind {
+    /// a path with zero radiance: no record counts it
+    pub const NONE: u32 = 0;
+    pub const OWN: u32 = 1;
+    pub const POINT: u32 = 2;
+    pub const SKY: u32 = 3;
+}
+
 /// One hemisphere path as `ic/reuse` sees it (`reference::ic::reuse::ReuseSample`; `kind` one of
-/// `ic::reuse::kind`): `x` the Lambertian first hit (POINT) or the ray's world direction (SKY).
+/// `reuse_kind`): `x` the Lambertian first hit (POINT) or the ray's world direction (SKY).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuReuseSample {

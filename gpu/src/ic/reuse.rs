@@ -10,22 +10,13 @@
 use crate::context::GpuContext;
 use crate::dispatch::*;
 use crate::scene::{storage, GpuScene};
-use crate::types::{GpuReuseParams, GpuReuseSample};
+use crate::types::{reuse_kind as kind, GpuReuseParams, GpuReuseSample};
 use crate::GpuError;
 use glam::Vec3;
 use irrcache_reference::ic::reuse::{groups, set_irradiance, ReuseSample, ReuseStats};
 use irrcache_reference::ic::IcRecord;
 use irrcache_reference::stage::Stage;
 use std::time::Instant;
-
-/// `GpuReuseSample::kind` (the shaders' REUSE_* constants).
-pub mod kind {
-    /// a path with zero radiance: no record counts it
-    pub const NONE: u32 = 0;
-    pub const OWN: u32 = 1;
-    pub const POINT: u32 = 2;
-    pub const SKY: u32 = 3;
-}
 
 /// The largest group: `connect` keeps a sample's member bits in two words.
 pub const MAX_GROUP: usize = 64;
