@@ -2,9 +2,9 @@
 //! 4 bits per pass (histogram per block of `SORT_BLOCK` keys → scan → stable scatter), and a single-workgroup
 //! exclusive scan used by the sort and by the compactions. Both record into a `Batch`.
 use crate::context::GpuContext;
+use crate::dispatch::Batch;
 use crate::layout::Pipeline;
 use crate::shaders::SORT_BLOCK;
-use crate::stages::Batch;
 use crate::types::GpuStep;
 use crate::GpuError;
 use std::sync::Arc;

@@ -1,7 +1,8 @@
 //! The GPU stages under one name, each a function from plain data to plain data (upload, dispatch, read back), so
 //! a test can feed one stage the CPU's input and compare its output with the CPU stage's. Each lives in the module
 //! named after its stage (`raycast`, `gbuffer`, `pt`, `rng`, `ic::{primary, cache, evaluate, reuse,
-//! interpolate, discontinuity}`; device plumbing in `dispatch`); this module re-exports them for callers that want one path.
+//! interpolate, discontinuity}`; device plumbing in `dispatch`); this module re-exports them for other crates,
+//! which want one path. The crate's own modules import from the defining module, so nothing inside leans on it.
 pub use crate::dispatch::*;
 pub use crate::gbuffer::*;
 pub use crate::ic::cache::*;

@@ -4,13 +4,17 @@
 //! the build with that error, named by stage: no stage falls back to the CPU mid-build. The cache stays on the
 //! device through the build (`GpuCache::sync` writes what each insertion changed, not the whole cache per stage).
 //!
-//! The G-buffer's primary rays are traced on the GPU (`stages::gbuffer`); the pixels are then evaluated from the
+//! The G-buffer's primary rays are traced on the GPU (`crate::gbuffer`); the pixels are then evaluated from the
 //! hit triangles by the CPU's rule (`gbuffer::from_hits`: the distance to the hit triangle's plane). The GPU's own
 //! pixels agree with the CPU's to 1e-4, but the build's thresholds turn such differences into other record sets
 //! (the stability suite's GPU-vs-CPU images fell from 73-89 dB to 41-57 dB with them), and from the same
 //! triangles both builds start from the same G-buffer.
+use crate::gbuffer::gbuffer;
+use crate::ic::cache::GpuCache;
+use crate::ic::discontinuity::{ic_geometry_dither, ic_irradiance_dither};
+use crate::ic::evaluate::ic_evaluate;
+use crate::ic::interpolate::ic_lookups;
 use crate::ic::world::World;
-use crate::stages::{self, GpuCache};
 use crate::{GpuContext, GpuError, GpuScene};
 use glam::Vec3;
 use irrcache_reference::gbuffer::GBuffer;
@@ -91,7 +95,7 @@ impl IcBackend for GpuBackend<'_> {
     fn gbuffer(&self, cam: &Camera, w: u32, h: u32) -> StageResult<GBuffer> {
         // the GPU traces; the pixels come from its hits by the CPU's rule (`gbuffer::from_hits`), so both builds
         // see the same G-buffer wherever the two casters find the same triangle
-        let (g, _) = stages::gbuffer(self.ctx, self.scene, cam, w, h).map_err(fail(Stage::Gbuffer, ""))?;
+        let (g, _) = gbuffer(self.ctx, self.scene, cam, w, h).map_err(fail(Stage::Gbuffer, ""))?;
         let hits: Vec<(u32, f32)> = g.pixels.iter().map(|p| (p.prim, p.depth)).collect();
         Ok(irrcache_reference::gbuffer::from_hits(self.cpu.scene, cam, w, h, &hits))
     }
@@ -105,7 +109,7 @@ impl IcBackend for GpuBackend<'_> {
         seed: u32,
     ) -> StageResult<Selection> {
         let (pyr, b, mask) =
-            stages::ic_geometry_dither(self.ctx, g, disc, dp, seed, 0).map_err(fail(Stage::Dither, "geometry"))?;
+            ic_geometry_dither(self.ctx, g, disc, dp, seed, 0).map_err(fail(Stage::Dither, "geometry"))?;
         Ok((pyr, b, selected(&mask, eligible)))
     }
 
@@ -118,7 +122,7 @@ impl IcBackend for GpuBackend<'_> {
         key: PassKey,
     ) -> StageResult<Selection> {
         let (pyr, b, mask) =
-            stages::ic_irradiance_dither(self.ctx, img, disc, dp, key).map_err(fail(Stage::Dither, "irradiance"))?;
+            ic_irradiance_dither(self.ctx, img, disc, dp, key).map_err(fail(Stage::Dither, "irradiance"))?;
         Ok((pyr, b, selected(&mask, eligible)))
     }
 
@@ -131,7 +135,7 @@ impl IcBackend for GpuBackend<'_> {
     ) -> StageResult<Vec<(f32, bool)>> {
         let idx: Vec<usize> = (0..g.pixels.len()).filter(|&i| visible[i]).collect();
         let q: Vec<(Vec3, Vec3)> = idx.iter().map(|&i| (g.pixels[i].p(), g.pixels[i].n())).collect();
-        let (res, _) = self.with_cache(cache, Stage::Interpolate, |gc| stages::ic_lookups(self.ctx, gc, &q, 1))?;
+        let (res, _) = self.with_cache(cache, Stage::Interpolate, |gc| ic_lookups(self.ctx, gc, &q, 1))?;
         let mut out = vec![(0.0, false); g.pixels.len()];
         for (&i, v) in idx.iter().zip(&res) {
             out[i] = (luminance(Vec3::new(v[0], v[1], v[2])), v[3] >= cache.params.min_weight);
@@ -161,7 +165,7 @@ impl IcBackend for GpuBackend<'_> {
         floor: Option<f64>,
     ) -> StageResult<EvalStats> {
         let t = Instant::now();
-        let st = stages::ic_evaluate(
+        let st = ic_evaluate(
             self.ctx,
             self.scene,
             records,

@@ -8,10 +8,11 @@
 //! Each phase can also run alone on uploaded inputs (`sort_order`, `cluster_starts`, `select`), so the tests feed
 //! it the CPU's output of the previous phase.
 use crate::context::GpuContext;
-use crate::layout::Pipeline;
+use crate::dispatch::{camera, Batch};
+use crate::ic::cache::GpuCache;
+use crate::layout::{Pipeline, STAGE, STEP};
 use crate::scene::{storage, uniform, GpuScene};
 use crate::sort::{hist_len, Sorter};
-use crate::stages::{camera, Batch, GpuCache, STAGE, STEP};
 use crate::types::{GpuStep, GpuWorldInfo};
 
 use crate::GpuError;
