@@ -16,6 +16,21 @@ pub struct Sorter {
     scatter: Arc<Pipeline>,
 }
 
+/// The buffers of one `Sorter::sort`: the pairs, sorted in place, and the scratch its passes scatter through.
+#[derive(Clone, Copy)]
+pub struct SortBuffers<'a> {
+    /// the `n` keys (each below 2^bits), sorted in place
+    pub keys: &'a wgpu::Buffer,
+    /// the `n` values, moved with their keys
+    pub vals: &'a wgpu::Buffer,
+    /// scratch for `n` keys: the odd passes write here (the passes are even, so the result lands in `keys`)
+    pub keys2: &'a wgpu::Buffer,
+    /// scratch for `n` values
+    pub vals2: &'a wgpu::Buffer,
+    /// the per-block digit counts and their scan, `hist_len(n)` u32
+    pub hist: &'a wgpu::Buffer,
+}
+
 /// Workgroups for `blocks` blocks, split over x and y (x ≤ 65535).
 pub fn blocks_2d(blocks: u32) -> (u32, u32, u32) {
     let b = blocks.max(1);
@@ -47,21 +62,9 @@ impl Sorter {
         Ok(())
     }
 
-    /// Sort `n` pairs (keys < 2^bits) held in `keys`/`vals`, using `keys2`/`vals2` (n each) and `hist`
-    /// (16 · ⌈n / SORT_BLOCK⌉ + 1) as scratch. Stable: equal keys keep their order.
-    #[expect(clippy::too_many_arguments)]
-    pub fn sort(
-        &self,
-        ctx: &GpuContext,
-        b: &mut Batch,
-        keys: &wgpu::Buffer,
-        vals: &wgpu::Buffer,
-        keys2: &wgpu::Buffer,
-        vals2: &wgpu::Buffer,
-        hist: &wgpu::Buffer,
-        n: u32,
-        bits: u32,
-    ) -> Result<(), GpuError> {
+    /// Sort the `n` pairs (keys < 2^bits) of `bufs` in place. Stable: equal keys keep their order.
+    pub fn sort(&self, ctx: &GpuContext, b: &mut Batch, bufs: &SortBuffers, n: u32, bits: u32) -> Result<(), GpuError> {
+        let SortBuffers { keys, vals, keys2, vals2, hist } = *bufs;
         let nblocks = n.div_ceil(SORT_BLOCK).max(1);
         let wg = blocks_2d(nblocks);
         for pass in 0..passes(bits) {
@@ -103,7 +106,7 @@ pub fn sort_pairs(ctx: &GpuContext, keys: &[u32], vals: &[u32], bits: u32) -> Re
     let hist = storage(ctx, "histogram", &vec![0u32; hist_len(n as u32)], u)?;
     let s = Sorter::new(ctx, "sort")?;
     let mut b = ctx.batch("sort");
-    s.sort(ctx, &mut b, &kb, &vb, &k2, &v2, &hist, n as u32, bits)?;
+    s.sort(ctx, &mut b, &SortBuffers { keys: &kb, vals: &vb, keys2: &k2, vals2: &v2, hist: &hist }, n as u32, bits)?;
     b.submit()?;
     Ok((ctx.read(&kb, n)?, ctx.read(&vb, n)?))
 }

@@ -12,7 +12,7 @@ use crate::dispatch::{camera, Batch};
 use crate::ic::cache::GpuCache;
 use crate::layout::{Pipeline, STAGE, STEP};
 use crate::scene::{storage, uniform, GpuScene};
-use crate::sort::{hist_len, Sorter};
+use crate::sort::{hist_len, SortBuffers, Sorter};
 use crate::types::{GpuStep, GpuWorldInfo};
 
 use crate::GpuError;
@@ -119,6 +119,11 @@ impl Bufs {
             hist: zeros(ctx, "histogram", hist_len(n))?,
         })
     }
+
+    /// What the radix sorts order: `keys` with `order` as the values.
+    fn sort_buffers(&self) -> SortBuffers<'_> {
+        SortBuffers { keys: &self.keys, vals: &self.order, keys2: &self.keys2, vals2: &self.order2, hist: &self.hist }
+    }
 }
 
 /// The stage's pipelines and the cache it looks up.
@@ -191,7 +196,7 @@ impl<'a> World<'a> {
         let n = b.n;
         let st = GpuStep { n, ..Default::default() };
         self.run(batch, "init_key_sort", b, st, groups(n))?;
-        self.sorter.sort(self.ctx, batch, &b.keys, &b.order, &b.keys2, &b.order2, &b.hist, n, key_bits)?;
+        self.sorter.sort(self.ctx, batch, &b.sort_buffers(), n, key_bits)?;
         self.run(batch, "gather", b, st, groups(n))
     }
 
@@ -199,7 +204,7 @@ impl<'a> World<'a> {
     fn morton_sort(&self, batch: &mut Batch, b: &Bufs) -> Result<(), GpuError> {
         let n = b.n;
         self.run(batch, "morton", b, GpuStep { n, ..Default::default() }, groups(n))?;
-        self.sorter.sort(self.ctx, batch, &b.keys, &b.order, &b.keys2, &b.order2, &b.hist, n, 30)?;
+        self.sorter.sort(self.ctx, batch, &b.sort_buffers(), n, 30)?;
         Ok(())
     }
 
