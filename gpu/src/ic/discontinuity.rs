@@ -37,7 +37,17 @@ pub fn ic_geometry_dither(
             [v.x, v.y, v.z, p.footprint]
         })
         .collect();
-    pyramid_dither(ctx, g.width, g.height, &pos, &nrm, "geometry", disc.k, (0.0, 0.0), disc.levels, dither, seed, pass)
+    let input = PyramidInput {
+        width: g.width,
+        height: g.height,
+        pos: &pos,
+        nrm: &nrm,
+        map_fn: "geometry",
+        k: disc.k,
+        brightness: (0.0, 0.0),
+        levels: disc.levels,
+    };
+    pyramid_dither(ctx, &input, dither, seed, pass)
 }
 
 /// The same for the screen-space passes: the irradiance discontinuity of the cache's interpolated luminance `e`
@@ -56,34 +66,40 @@ pub fn ic_irradiance_dither(
         img.e.iter().zip(img.visible).map(|(&v, &ok)| [v, 0.0, 0.0, if ok { 1.0 } else { 0.0 }]).collect();
     let nrm: Vec<[f32; 4]> =
         img.covered.iter().zip(img.visible).map(|(&c, &v)| [if v && !c { 1.0 } else { 0.0 }, 0.0, 0.0, 0.0]).collect();
-    pyramid_dither(
-        ctx,
-        img.width,
-        img.height,
-        &pos,
-        &nrm,
-        "irradiance",
-        disc.irr_gain,
-        (img.brightness, img.e_ref),
-        disc.levels,
-        dither,
-        key.seed,
-        key.pass,
-    )
+    let input = PyramidInput {
+        width: img.width,
+        height: img.height,
+        pos: &pos,
+        nrm: &nrm,
+        map_fn: "irradiance",
+        k: disc.irr_gain,
+        brightness: (img.brightness, img.e_ref),
+        levels: disc.levels,
+    };
+    pyramid_dither(ctx, &input, dither, key.seed, key.pass)
 }
 
-#[expect(clippy::too_many_arguments)]
-fn pyramid_dither(
-    ctx: &GpuContext,
+/// One discontinuity map's inputs at full resolution, from which `pyramid_dither` builds its pyramid.
+struct PyramidInput<'a> {
     width: u32,
     height: u32,
-    pos: &[[f32; 4]],
-    nrm: &[[f32; 4]],
-    map_fn: &str,
+    /// per pixel: the position and hit flag (geometry), or the luminance and visibility (irradiance)
+    pos: &'a [[f32; 4]],
+    /// per pixel: the normal and footprint (geometry), or 1 where a visible pixel's lookup missed (irradiance)
+    nrm: &'a [[f32; 4]],
+    /// the entry point that computes a level's map: `geometry` or `irradiance`
+    map_fn: &'a str,
+    /// the map's gain (`DiscParams::k` or `irr_gain`)
     k: f32,
-    // (b, Ē) of the irradiance map's brightness weighting
+    /// (b, Ē) of the irradiance map's brightness weighting
     brightness: (f32, f32),
+    /// pyramid levels (`DiscParams::levels`)
     levels: u32,
+}
+
+fn pyramid_dither(
+    ctx: &GpuContext,
+    input: &PyramidInput,
     dither: &irrcache_reference::ic::dither::DitherParams,
     seed: u32,
     pass: u32,
@@ -92,6 +108,7 @@ fn pyramid_dither(
     GpuError,
 > {
     use irrcache_reference::ic::discontinuity::{Map, Pyramid};
+    let PyramidInput { width, height, pos, nrm, map_fn, k, brightness, levels } = *input;
     let entry = "ic/discontinuity.wgsl";
     let (pd, pg, pb, pdi) = (
         ctx.pipeline(entry, "down")?,
