@@ -18,16 +18,31 @@ fn evaluate_both(
     Vec<irrcache::reference::ic::IcRecord>,
     stages::GpuEvalStats,
 ) {
-    evaluate_both_of("cornell-box/cornell-box.gltf", None, ctx, px, step, params, tuning, floor)
+    evaluate_both_of(
+        ctx,
+        RecordsAt { file: "cornell-box/cornell-box.gltf", env: None, px, step },
+        params,
+        tuning,
+        floor,
+    )
 }
 
-#[expect(clippy::too_many_arguments)]
+/// Where a test's records lie: at every `step`-th hit pixel of a `px`² G-buffer of a fixture.
+#[derive(Clone, Copy)]
+pub(crate) struct RecordsAt<'a> {
+    /// the fixture, under fixtures/
+    pub file: &'a str,
+    /// its constant environment, where given (`fixture_scene`)
+    pub env: Option<[f32; 3]>,
+    /// the G-buffer's side in pixels
+    pub px: u32,
+    /// one record per `step` hit pixels
+    pub step: usize,
+}
+
 pub(crate) fn evaluate_both_of(
-    file: &str,
-    env: Option<[f32; 3]>,
     ctx: &irrcache_gpu::GpuContext,
-    px: u32,
-    step: usize,
+    at: RecordsAt,
     params: &irrcache::reference::ic::IcParams,
     tuning: Option<stages::EvalTuning>,
     floor: Option<f64>,
@@ -44,6 +59,7 @@ pub(crate) fn evaluate_both_of(
         },
         pt::PtContext,
     };
+    let RecordsAt { file, env, px, step } = at;
     let (s, c, l, cam) = fixture_scene(file, env);
     let g = gbuffer(&s, c.as_ref(), &cam, px, px);
     let batch: Vec<IcRecord> =
@@ -54,22 +70,17 @@ pub(crate) fn evaluate_both_of(
     let cst = evaluate(&mut cpu, 100, &pctx, params, Content::Indirect, floor);
     let gs = GpuScene::upload(ctx, &s).unwrap();
     let mut gpu = batch;
+    let input = stages::EvalInput {
+        first_id: 100,
+        params,
+        pt: &pt_params,
+        scene_radius: l.scene_radius,
+        content: Content::Indirect,
+        floor,
+    };
     let st = match tuning {
-        Some(t) => stages::ic_evaluate_tuned(
-            ctx,
-            &gs,
-            &mut gpu,
-            100,
-            params,
-            &pt_params,
-            l.scene_radius,
-            Content::Indirect,
-            floor,
-            t,
-        ),
-        None => {
-            stages::ic_evaluate(ctx, &gs, &mut gpu, 100, params, &pt_params, l.scene_radius, Content::Indirect, floor)
-        }
+        Some(t) => stages::ic_evaluate_tuned(ctx, &gs, &mut gpu, &input, t),
+        None => stages::ic_evaluate(ctx, &gs, &mut gpu, &input),
     };
     (cpu, cst, gpu, st.unwrap())
 }
@@ -158,7 +169,13 @@ fn ic_record_evaluation_with_a_cached_sky_matches_the_cpu() {
             cache_environment,
             ..Default::default()
         };
-        let (cpu, _, gpu_r, _) = evaluate_both_of("stability/skylight.gltf", SKY, &ctx, 12, 5, &params, None, None);
+        let (cpu, _, gpu_r, _) = evaluate_both_of(
+            &ctx,
+            RecordsAt { file: "stability/skylight.gltf", env: SKY, px: 12, step: 5 },
+            &params,
+            None,
+            None,
+        );
         common::check_stage(
             Stage::Evaluate,
             "sky",

@@ -4,6 +4,7 @@
 //! all three kinds of sample: Lambertian hits, the sky, a glossy floor's own ones. End to end, the GPU evaluation
 //! with reuse (its first hits kept on the device) against the CPU's: ≥ 95 % of records within 1e-3, the same
 //! decision from the batch's noise figure, and a device too small for a round's paths falls back to no reuse.
+use super::ic_evaluate::{evaluate_both_of, RecordsAt};
 use super::*;
 use irrcache::reference::ic::{
     evaluate::{evaluate, evaluate_with_paths, min_hit_distance, Content},
@@ -134,7 +135,7 @@ fn ic_evaluate_with_reuse_matches_the_cpu() {
     ];
     let mut cornell = None;
     for (file, env, p) in cases {
-        let (cpu, cst, gpu, st) = super::ic_evaluate::evaluate_both_of(file, env, &ctx, 12, 3, &p, None, None);
+        let (cpu, cst, gpu, st) = evaluate_both_of(&ctx, RecordsAt { file, env, px: 12, step: 3 }, &p, None, None);
         eprintln!(
             "{file}: cpu {:?} rounds {:?}\n  gpu {:?} active {:?}",
             cst.reuse,
@@ -179,12 +180,19 @@ fn ic_evaluate_with_reuse_matches_the_cpu() {
     let (s, c, l, cam) = fixture_scene("cornell-box/cornell-box.gltf", None);
     let pctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
     let gs = GpuScene::upload(&ctx, &s).unwrap();
+    // the records at ids 100.., as evaluate_both_of evaluates them
+    let input = stages::EvalInput {
+        first_id: 100,
+        params: &params,
+        pt: &pctx.params,
+        scene_radius: l.scene_radius,
+        content: Content::Indirect,
+        floor: None,
+    };
     for bound in [0.5, 1.5] {
         let p = IcParams { reuse_min_error: (bound * cst.reuse.mean_rel_error) as f32, ..params };
         let mut g2 = records_of(&s, c.as_ref(), &cam, 12, 3);
-        let s2 =
-            stages::ic_evaluate(&ctx, &gs, &mut g2, 100, &p, &pctx.params, l.scene_radius, Content::Indirect, None)
-                .unwrap();
+        let s2 = stages::ic_evaluate(&ctx, &gs, &mut g2, &stages::EvalInput { params: &p, ..input }).unwrap();
         assert_eq!(s2.reuse.skipped, bound > 1.0, "the GPU's decision at {bound} × the noise figure");
         assert_eq!(s2.reuse.rays > 0, bound < 1.0);
     }
@@ -197,8 +205,7 @@ fn ic_evaluate_with_reuse_matches_the_cpu() {
     );
     // the same run again: the same records
     let mut again = records_of(&s, c.as_ref(), &cam, 12, 3);
-    stages::ic_evaluate(&ctx, &gs, &mut again, 100, &params, &pctx.params, l.scene_radius, Content::Indirect, None)
-        .unwrap();
+    stages::ic_evaluate(&ctx, &gs, &mut again, &input).unwrap();
     assert_eq!(again, gpu, "the GPU evaluation with reuse is deterministic");
     // a device whose buffers cannot hold the batch's paths evaluates it without reuse, as with reuse off, and says
     // so: at 600 kB already the first round's (48 records × 256 rays × 64 bytes); at 1 MB the second round's, after
@@ -209,9 +216,7 @@ fn ic_evaluate_with_reuse_matches_the_cpu() {
         let gs = GpuScene::upload(&small, &s).unwrap();
         let run = |p: &IcParams| {
             let mut r = records_of(&s, c.as_ref(), &cam, 12, 3);
-            let st =
-                stages::ic_evaluate(&small, &gs, &mut r, 100, p, &pctx.params, l.scene_radius, Content::Indirect, None)
-                    .unwrap();
+            let st = stages::ic_evaluate(&small, &gs, &mut r, &stages::EvalInput { params: p, ..input }).unwrap();
             (r, st)
         };
         let (fallback, sf) = run(&params);

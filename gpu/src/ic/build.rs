@@ -12,7 +12,7 @@
 use crate::gbuffer::gbuffer;
 use crate::ic::cache::GpuCache;
 use crate::ic::discontinuity::{ic_geometry_dither, ic_irradiance_dither};
-use crate::ic::evaluate::ic_evaluate;
+use crate::ic::evaluate::{ic_evaluate, EvalInput};
 use crate::ic::interpolate::ic_lookups;
 use crate::ic::world::World;
 use crate::{GpuContext, GpuError, GpuScene};
@@ -165,18 +165,15 @@ impl IcBackend for GpuBackend<'_> {
         floor: Option<f64>,
     ) -> StageResult<EvalStats> {
         let t = Instant::now();
-        let st = ic_evaluate(
-            self.ctx,
-            self.scene,
-            records,
+        let input = EvalInput {
             first_id,
             params,
-            &self.cpu.params,
-            self.cpu.lights.scene_radius,
-            Content::Indirect,
+            pt: &self.cpu.params,
+            scene_radius: self.cpu.lights.scene_radius,
+            content: Content::Indirect,
             floor,
-        )
-        .map_err(fail(Stage::Evaluate, ""))?;
+        };
+        let st = ic_evaluate(self.ctx, self.scene, records, &input).map_err(fail(Stage::Evaluate, ""))?;
         Ok(EvalStats {
             records: st.records,
             rays_hemisphere: st.rays_hemisphere,

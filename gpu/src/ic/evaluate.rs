@@ -32,6 +32,24 @@ pub struct GpuEvalStats {
     pub reuse: irrcache_reference::ic::reuse::ReuseStats,
 }
 
+/// What `ic_evaluate` evaluates a batch of records with (the CPU's `evaluate` reads the scene's part from its
+/// `PtContext`).
+#[derive(Clone, Copy)]
+pub struct EvalInput<'a> {
+    /// the global id of the batch's first record: record i's random numbers are keyed by `first_id + i`
+    pub first_id: u32,
+    /// the rounds, their convergence test and path reuse
+    pub params: &'a IcParams,
+    /// the hemisphere paths' bounces, roulette and sampler
+    pub pt: &'a PtParams,
+    /// the scene's bounding radius, which sets the rays' minimum hit distance
+    pub scene_radius: f32,
+    /// what a record's E counts (indirect light for the cache)
+    pub content: Content,
+    /// the error floor; None in the build's first batch, whose first round derives it
+    pub floor: Option<f64>,
+}
+
 /// Stage `ic/evaluate` on the GPU: the same rounds, sets, random numbers and convergence test as
 /// `reference::ic::evaluate::evaluate`. Per round: each active record's gradient cells are split into chunks and
 /// one invocation traces one (record, chunk) — records × chunks fill the GPU even when few records are active —
@@ -39,19 +57,13 @@ pub struct GpuEvalStats {
 /// list on the GPU; the host reads back its length only (and, in the build's first batch, the first round's sums,
 /// from which it derives the error floor as the CPU does). After the last round the host finishes each record with
 /// the CPU's own `finish` (gradient formulas in f64, O(records · cells)).
-#[expect(clippy::too_many_arguments)]
 pub fn ic_evaluate(
     ctx: &GpuContext,
     gs: &GpuScene,
     records: &mut [IcRecord],
-    first_id: u32,
-    params: &IcParams,
-    pt: &PtParams,
-    scene_radius: f32,
-    content: Content,
-    floor: Option<f64>,
+    input: &EvalInput,
 ) -> Result<GpuEvalStats, GpuError> {
-    ic_evaluate_tuned(ctx, gs, records, first_id, params, pt, scene_radius, content, floor, EvalTuning::for_device(ctx))
+    ic_evaluate_tuned(ctx, gs, records, input, EvalTuning::for_device(ctx))
 }
 
 /// How `ic_evaluate` splits its work.
@@ -74,23 +86,17 @@ impl EvalTuning {
 
 /// `ic_evaluate` with a given split: every evaluation is checked (rays counted on the GPU against rays planned)
 /// and one the device cut short is redone with a quarter of the slice.
-#[expect(clippy::too_many_arguments)]
 pub fn ic_evaluate_tuned(
     ctx: &GpuContext,
     gs: &GpuScene,
     records: &mut [IcRecord],
-    first_id: u32,
-    params: &IcParams,
-    pt: &PtParams,
-    scene_radius: f32,
-    content: Content,
-    floor: Option<f64>,
+    input: &EvalInput,
     tuning: EvalTuning,
 ) -> Result<GpuEvalStats, GpuError> {
     let mut t = EvalTuning { slice: tuning.slice.max(1), invocations: tuning.invocations.max(1) };
     let software = crate::context::is_software(&ctx.info);
     loop {
-        match ic_evaluate_sliced(ctx, gs, records, first_id, params, pt, scene_radius, content, floor, t)? {
+        match ic_evaluate_sliced(ctx, gs, records, input, t)? {
             Ok(st) => return Ok(st),
             Err((traced, planned)) => match on_cut_short(software, t.slice, traced, planned) {
                 Ok(slice) => {
@@ -123,21 +129,16 @@ pub fn on_cut_short(software: bool, slice: u32, traced: u64, planned: u64) -> Re
 
 /// One evaluation with a given split: the stats, or (rays traced, rays planned) where the device cut invocations
 /// short (the records are then left as they were).
-#[expect(clippy::too_many_arguments)]
 fn ic_evaluate_sliced(
     ctx: &GpuContext,
     gs: &GpuScene,
     records: &mut [IcRecord],
-    first_id: u32,
-    params: &IcParams,
-    pt: &PtParams,
-    scene_radius: f32,
-    content: Content,
-    floor: Option<f64>,
+    input: &EvalInput,
     tuning: EvalTuning,
 ) -> Result<Result<GpuEvalStats, (u64, u64)>, GpuError> {
     use irrcache_reference::ic::evaluate::{error_floor, finish, min_hit_distance, stream_seed, Acc, NCELL};
     use irrcache_reference::ic::hemisphere::hammersley_set;
+    let EvalInput { first_id, params, pt, scene_radius, content, floor } = *input;
     // None: this is the build's first batch, whose first round sets the error floor
     let mut floor = floor;
     const LABEL: &str = irrcache_reference::stage::Stage::Evaluate.id();
