@@ -61,20 +61,12 @@ fn ic_reuse_matches_the_cpu_on_the_same_samples() {
             let mut cpu = recs.clone();
             let cst = reuse(&mut cpu, &samples, &n, c.as_ref(), g, tmin);
             let mut gpu = recs.clone();
-            let gst = stages::ic_reuse(&ctx, &gs, &mut gpu, &samples, &n, g, tmin).unwrap();
+            let input = stages::ReuseSamples { samples: &samples, rays: &n, group: g, tmin };
+            let gst = stages::ic_reuse(&ctx, &gs, &mut gpu, &input).unwrap();
             // any split of the work adds the same terms in the same order: bit for bit, and run to run
             let mut sliced = recs.clone();
-            stages::ic_reuse_tuned(
-                &ctx,
-                &gs,
-                &mut sliced,
-                &samples,
-                &n,
-                g,
-                tmin,
-                Some(stages::ReuseTuning { members: 3, slots: 7 }),
-            )
-            .unwrap();
+            stages::ic_reuse_tuned(&ctx, &gs, &mut sliced, &input, Some(stages::ReuseTuning { members: 3, slots: 7 }))
+                .unwrap();
             assert_eq!(sliced, gpu, "{file} G {g}: a finer split changed the sums");
             eprintln!("{file} G {g}: {} records, cpu {cst:?}\n  gpu {gst:?}", cpu.len());
             assert_eq!(cst.groups, gst.groups);

@@ -380,16 +380,15 @@ fn ic_evaluate_sliced(
         st.reuse.skipped = true;
     } else if keep {
         let n_rays: Vec<u32> = accs.iter().map(|g| g.n).collect();
-        let (e, rst) = crate::ic::reuse::reuse_rounds(
-            ctx,
-            gs,
-            &rec_b,
+        let kept = crate::ic::reuse::ReuseRounds {
             records,
-            &n_rays,
-            &sample_rounds,
-            params.reuse_group as usize,
-            eps_d * 10.0,
-        )?;
+            rec_b: &rec_b,
+            rays: &n_rays,
+            rounds: &sample_rounds,
+            group: params.reuse_group as usize,
+            tmin: eps_d * 10.0,
+        };
+        let (e, rst) = crate::ic::reuse::reuse_rounds(ctx, gs, &kept)?;
         for (r, e) in records.iter_mut().zip(e) {
             irrcache_reference::ic::reuse::set_irradiance(r, e);
         }

@@ -47,32 +47,40 @@ pub fn sample_of(s: &ReuseSample) -> GpuReuseSample {
     }
 }
 
-/// `reference::ic::reuse::reuse` on the GPU, on the host's samples (`samples[i]`: record i's paths with non-zero
-/// radiance, `n[i]` its ray count): each record's E replaced by its group's estimate, in place.
+/// A batch's paths as the host holds them, for `ic_reuse` (the CPU's `reuse` takes the same, with its records and
+/// caster).
+#[derive(Clone, Copy)]
+pub struct ReuseSamples<'a> {
+    /// `samples[i]`: record i's paths with non-zero radiance
+    pub samples: &'a [Vec<ReuseSample>],
+    /// each record's ray count (its own N in the balance heuristic)
+    pub rays: &'a [u32],
+    /// records per group (`IcParams::reuse_group`)
+    pub group: usize,
+    /// the shadow rays' minimum distance
+    pub tmin: f32,
+}
+
+/// `reference::ic::reuse::reuse` on the GPU, on the host's samples: each record's E replaced by its group's
+/// estimate, in place.
 pub fn ic_reuse(
     ctx: &GpuContext,
     gs: &GpuScene,
     records: &mut [IcRecord],
-    samples: &[Vec<ReuseSample>],
-    n: &[u32],
-    g: usize,
-    tmin: f32,
+    input: &ReuseSamples,
 ) -> Result<ReuseStats, GpuError> {
-    ic_reuse_tuned(ctx, gs, records, samples, n, g, tmin, None)
+    ic_reuse_tuned(ctx, gs, records, input, None)
 }
 
 /// `ic_reuse` with a given split (None: the device's, with retries).
-#[expect(clippy::too_many_arguments)]
 pub fn ic_reuse_tuned(
     ctx: &GpuContext,
     gs: &GpuScene,
     records: &mut [IcRecord],
-    samples: &[Vec<ReuseSample>],
-    n: &[u32],
-    g: usize,
-    tmin: f32,
+    input: &ReuseSamples,
     tuning: Option<ReuseTuning>,
 ) -> Result<ReuseStats, GpuError> {
+    let ReuseSamples { samples, rays, group, tmin } = *input;
     let rows = samples.iter().map(|s| s.len()).max().unwrap_or(0).max(1);
     let mut flat = vec![GpuReuseSample::default(); records.len() * rows];
     for (i, s) in samples.iter().enumerate().take(records.len()) {
@@ -86,10 +94,12 @@ pub fn ic_reuse_tuned(
         list: (0..records.len() as u32).collect(),
         round_rays: rows as u32,
     }];
+    let kept = ReuseRounds { records, rec_b: &rec_b, rays, rounds: &rounds, group, tmin };
     let (e, st) = match tuning {
-        None => reuse_rounds(ctx, gs, &rec_b, records, n, &rounds, g, tmin)?,
-        Some(t) => reuse_rounds_tuned(ctx, gs, &rec_b, records, n, &rounds, g, tmin, t)?
-            .map_err(|w| GpuError::Validation(format!("ic/reuse: {w}")))?,
+        None => reuse_rounds(ctx, gs, &kept)?,
+        Some(t) => {
+            reuse_rounds_tuned(ctx, gs, &kept, t)?.map_err(|w| GpuError::Validation(format!("ic/reuse: {w}")))?
+        }
     };
     for (r, e) in records.iter_mut().zip(e) {
         set_irradiance(r, e);
@@ -127,23 +137,33 @@ pub fn reuse_bytes(slots_per_round: impl Iterator<Item = u64>) -> u64 {
     total + largest * 16
 }
 
-/// The new E of every record from the rounds' samples (`records`: the batch as on the device in `rec_b`; `n`: each
-/// record's ray count), with the device's split, retried with a quarter of it where the device cut invocations
-/// short (its counters against the plan).
-#[expect(clippy::too_many_arguments)]
+/// A batch's paths as `reuse_rounds` reuses them: its records and their samples on the device, round by round.
+#[derive(Clone, Copy)]
+pub(crate) struct ReuseRounds<'a> {
+    /// the batch's records
+    pub records: &'a [IcRecord],
+    /// the same records on the device (the evaluation's buffer, or uploaded for host samples)
+    pub rec_b: &'a wgpu::Buffer,
+    /// each record's ray count (its own N in the balance heuristic)
+    pub rays: &'a [u32],
+    /// the samples, one `SampleRound` per evaluation round
+    pub rounds: &'a [SampleRound],
+    /// records per group (`IcParams::reuse_group`)
+    pub group: usize,
+    /// the shadow rays' minimum distance
+    pub tmin: f32,
+}
+
+/// The new E of every record from the rounds' samples, with the device's split, retried with a quarter of it
+/// where the device cut invocations short (its counters against the plan).
 pub(crate) fn reuse_rounds(
     ctx: &GpuContext,
     gs: &GpuScene,
-    rec_b: &wgpu::Buffer,
-    records: &[IcRecord],
-    n: &[u32],
-    rounds: &[SampleRound],
-    g: usize,
-    tmin: f32,
+    input: &ReuseRounds,
 ) -> Result<(Vec<Vec3>, ReuseStats), GpuError> {
     let mut t = ReuseTuning::for_device(ctx);
     loop {
-        match reuse_rounds_tuned(ctx, gs, rec_b, records, n, rounds, g, tmin, t)? {
+        match reuse_rounds_tuned(ctx, gs, input, t)? {
             Ok(r) => return Ok(r),
             Err(what) if t.members > 1 || t.slots > 1 => {
                 let next = ReuseTuning { members: (t.members / 4).max(1), slots: (t.slots / 4).max(1) };
@@ -159,21 +179,16 @@ pub(crate) fn reuse_rounds(
     }
 }
 
-#[expect(clippy::too_many_arguments)]
 pub(crate) fn reuse_rounds_tuned(
     ctx: &GpuContext,
     gs: &GpuScene,
-    rec_b: &wgpu::Buffer,
-    records: &[IcRecord],
-    n: &[u32],
-    rounds: &[SampleRound],
-    g: usize,
-    tmin: f32,
+    input: &ReuseRounds,
     tuning: ReuseTuning,
 ) -> Result<Result<(Vec<Vec3>, ReuseStats), String>, GpuError> {
     const LABEL: &str = Stage::Reuse.id();
     // dispatches per submission (no single submission runs long)
     const PER_SUBMIT: usize = 16;
+    let ReuseRounds { records, rec_b, rays: n, rounds, group: g, tmin } = *input;
     let t0 = Instant::now();
     let nr = records.len();
     if g > MAX_GROUP {
