@@ -275,9 +275,15 @@ pub fn final_render(
             };
             progress.start(1, if ic.is_some() { "ic final render (gpu)" } else { "pt (gpu)" });
             let r = match ic {
-                Some((c, fp)) => {
-                    stages::ic_final_render(g, scene, c, &fp, View::new(cam, w, h), &ctx.params, spp, secs)?
-                }
+                Some((c, fp)) => stages::ic_final_render(
+                    g,
+                    scene,
+                    &stages::IcFinal { cache: c, params: fp },
+                    View::new(cam, w, h),
+                    &ctx.params,
+                    spp,
+                    secs,
+                )?,
                 None => stages::pt(g, scene, View::new(cam, w, h), &ctx.params, spp, secs)?,
             };
             progress.finish();

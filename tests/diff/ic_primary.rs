@@ -166,7 +166,8 @@ fn the_final_render_fronts_take_one_light_sample_for_a_lone_sun_on_both_backends
         for light_samples in [1, 4] {
             let fp = FinalParams { light_samples, primary: false };
             let cpu = final_render(&pctx, &cache, fp, View::new(&cam, w, h), Budget::Spp(1), &());
-            let gpu = stages::ic_final_render(&ctx, &gs, &cache, &fp, View::new(&cam, w, h), &params, 1, None).unwrap();
+            let fin = stages::IcFinal { cache: &cache, params: fp };
+            let gpu = stages::ic_final_render(&ctx, &gs, &fin, View::new(&cam, w, h), &params, 1, None).unwrap();
             let cached = cpu.stats.ic_reused + cpu.stats.ic_lookups - cpu.stats.ic_misses;
             eprintln!(
                 "env {env:?}, {light_samples} asked: {cached} cached vertices, shadow rays cpu {} gpu {}",

@@ -40,19 +40,28 @@ pub fn ic_primary(
     Ok(ob)
 }
 
+/// The cache the IC final render reads and how, as the host holds them (`ic_final_render` uploads them into a
+/// `GpuFinal`; the CPU's `final_render` takes the same pair).
+#[derive(Clone, Copy)]
+pub struct IcFinal<'a> {
+    /// the built cache
+    pub cache: &'a IrradianceCache,
+    /// `ic/primary` on or off, and the light samples at a cached vertex
+    pub params: FinalParams,
+}
+
 /// The IC final render on the GPU (twin of `ic::primary::final_render`): the cache uploaded, `ic/primary` when
-/// `fp.primary`, then the path tracer reading both.
-#[expect(clippy::too_many_arguments)]
+/// `fin.params.primary`, then the path tracer reading both.
 pub fn ic_final_render(
     ctx: &GpuContext,
     gs: &GpuScene,
-    cache: &IrradianceCache,
-    fp: &FinalParams,
+    fin: &IcFinal,
     view: View,
     params: &PtParams,
     spp: u32,
     seconds: Option<f64>,
 ) -> Result<GpuRender, GpuError> {
+    let IcFinal { cache, params: fp } = *fin;
     let (cam, w, h) = (view.cam, view.width, view.height);
     let gc = GpuCache::upload(ctx, Some(cache))?;
     let t = Instant::now();
