@@ -1,8 +1,8 @@
 //! The headless wgpu device: adapter by name or the best available (discrete > integrated > virtual > CPU),
 //! requested with the adapter's own limits (wgpu's defaults cap storage bindings at 128 MiB) and timestamp queries
 //! where supported.
+use crate::error::GpuError;
 use crate::layout::{EntryFile, Group, Pipeline};
-use crate::GpuError;
 
 pub struct GpuContext {
     pub instance: wgpu::Instance,

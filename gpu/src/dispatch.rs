@@ -2,10 +2,10 @@
 //! groups, timed dispatches and batches of them (timestamp queries where the device has them, else wall time),
 //! read-back, and the small helpers (camera uniform, 1-D dispatch sizes).
 use crate::context::GpuContext;
+use crate::error::GpuError;
 use crate::layout::{EntryFile, Pipeline};
 pub use crate::layout::{CACHE, SCENE, STAGE, STEP};
 use crate::types::*;
-use crate::GpuError;
 use irrcache_reference::scene::Camera;
 use std::sync::Arc;
 use std::time::Instant;

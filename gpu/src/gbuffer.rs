@@ -1,8 +1,8 @@
 //! Stage `gbuffer` (`shaders/gbuffer.wgsl`): the primary hit at every pixel centre, twin of `reference::gbuffer`.
 use crate::context::GpuContext;
 use crate::dispatch::*;
+use crate::error::GpuError;
 use crate::scene::{storage, uniform, GpuScene};
-use crate::GpuError;
 use irrcache_reference::gbuffer::{GBuffer, GPixel};
 use irrcache_reference::scene::Camera;
 

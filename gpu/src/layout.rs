@@ -10,8 +10,8 @@
 //!
 //! The compiled objects that carry these groups (`Pipeline`, `EntryFile`) live here too, below the context that
 //! caches them (`GpuContext::pipeline` in `dispatch`).
+use crate::error::GpuError;
 use crate::shaders;
-use crate::GpuError;
 use std::sync::OnceLock;
 
 pub const SCENE: u32 = 0;

@@ -1,7 +1,9 @@
 //! irrcache-gpu: the renderer's stages as wgpu compute pipelines over the WGSL in `shaders/`, each checked against
 //! its CPU twin in `irrcache-reference` (tests/gpu_*.rs). Vulkan only: a real GPU, or Mesa's lavapipe in CI.
+pub mod cache;
 pub mod context;
 pub mod dispatch;
+pub mod error;
 pub mod gbuffer;
 pub mod ic;
 pub mod layout;
@@ -15,31 +17,7 @@ pub mod stages;
 pub mod types;
 
 pub use context::GpuContext;
+pub use error::GpuError;
 pub use naga;
 pub use scene::GpuScene;
 pub use wgpu;
-
-#[derive(Debug, thiserror::Error)]
-pub enum GpuError {
-    #[error("no GPU adapter found (Vulkan; in CI this is Mesa lavapipe from mesa-vulkan-drivers)")]
-    NoAdapter,
-    #[error("no GPU adapter matches {name:?} (available: {available})")]
-    AdapterNotFound { name: String, available: String },
-    #[error("no hardware GPU adapter (only software ones: {available}; name one with --adapter to use it)")]
-    OnlySoftware { available: String },
-    #[error("cannot open the GPU device: {0}")]
-    Device(String),
-    /// an error no stage caught (out of memory) or the device's loss (`GpuContext::check_faults`)
-    #[error("{0}")]
-    Fault(String),
-    #[error("shader: {0}")]
-    Shader(String),
-    #[error("GPU validation error in {0}")]
-    Validation(String),
-    #[error("GPU readback failed: {0}")]
-    Map(String),
-    #[error("too big for this GPU: {what} needs {size} bytes, {device} allows {limit} per buffer (a smaller scene or image, build.resolution_scale, or --backend cpu)")]
-    TooLarge { what: String, size: u64, limit: u64, device: String },
-    #[error("the scene's BVH is {depth} levels deep; the GPU traversal's stack holds {limit} (render it with --backend cpu)")]
-    BvhTooDeep { depth: usize, limit: usize },
-}

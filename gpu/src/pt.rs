@@ -1,11 +1,11 @@
 //! The path tracer on the GPU (`shaders/pt.wgsl`), plain or as the IC final render reading a `GpuCache`: the
 //! same estimator and random numbers as `reference::pt`.
+use crate::cache::*;
 use crate::context::GpuContext;
 use crate::dispatch::*;
-use crate::ic::cache::*;
+use crate::error::GpuError;
 use crate::scene::{storage, uniform, GpuScene};
 use crate::types::*;
-use crate::GpuError;
 use glam::Vec3;
 use irrcache_reference::ic::primary::PrimaryIrradiance;
 use irrcache_reference::ic::View;

@@ -1,9 +1,9 @@
 //! Stage `raycast`: closest hit and occlusion of given rays (`shaders/raycast.wgsl`), and the ray-rate benchmark.
 use crate::context::GpuContext;
 use crate::dispatch::*;
+use crate::error::GpuError;
 use crate::scene::{storage, GpuScene};
 use crate::types::*;
-use crate::GpuError;
 use irrcache_reference::accel::Ray;
 
 pub(crate) fn gpu_rays(rays: &[Ray]) -> Vec<GpuRay> {

@@ -1,8 +1,8 @@
 //! The RNG probe: the shared counter-based stream (`shaders/lib/rng.wgsl`) evaluated on the GPU for given keys.
 use crate::context::GpuContext;
 use crate::dispatch::*;
+use crate::error::GpuError;
 use crate::scene::storage;
-use crate::GpuError;
 
 /// The shared RNG on the GPU, for the golden vectors.
 pub fn rng_probe(ctx: &GpuContext, keys: &[[u32; 4]]) -> Result<Vec<u32>, GpuError> {

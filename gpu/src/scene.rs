@@ -2,8 +2,8 @@
 //! stack, the layout we start from), the packed triangles (`surface::TriShading`), materials, textures, lights —
 //! all as Pod twins of `shaders/lib/types.wgsl`, bound as group 0 of every stage.
 use crate::context::GpuContext;
+use crate::error::GpuError;
 use crate::types::*;
-use crate::GpuError;
 use irrcache_reference::lights::{LightRef, Lights};
 use irrcache_reference::scene::Scene;
 use obvhs::{bvh2::builder::build_bvh2_from_tris, BvhBuildParams};

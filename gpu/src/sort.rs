@@ -3,10 +3,10 @@
 //! exclusive scan used by the sort and by the compactions. Both record into a `Batch`.
 use crate::context::GpuContext;
 use crate::dispatch::Batch;
+use crate::error::GpuError;
 use crate::layout::Pipeline;
 use crate::shaders::SORT_BLOCK;
 use crate::types::GpuStep;
-use crate::GpuError;
 use std::sync::Arc;
 
 pub struct Sorter {

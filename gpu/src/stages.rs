@@ -3,9 +3,9 @@
 //! named after its stage (`raycast`, `gbuffer`, `pt`, `rng`, `ic::{primary, cache, evaluate, reuse,
 //! interpolate, discontinuity}`; device plumbing in `dispatch`); this module re-exports them for other crates,
 //! which want one path. The crate's own modules import from the defining module, so nothing inside leans on it.
+pub use crate::cache::*;
 pub use crate::dispatch::*;
 pub use crate::gbuffer::*;
-pub use crate::ic::cache::*;
 pub use crate::ic::discontinuity::*;
 pub use crate::ic::evaluate::*;
 pub use crate::ic::interpolate::*;

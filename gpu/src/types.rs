@@ -118,7 +118,7 @@ pub struct GpuCacheInfo {
     pub size: f32,
     pub kappa: f32,
     pub min_weight: f32,
-    /// bit 0: rotational gradient, bit 1: translational extrapolation too (`ic::cache::gradient_flags`)
+    /// bit 0: rotational gradient, bit 1: translational extrapolation too (`cache::gradient_flags`)
     pub gradients: u32,
     pub enabled: u32,
     /// the records hold the environment's light (`IcParams::cache_environment`)

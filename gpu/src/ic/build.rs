@@ -9,13 +9,15 @@
 //! pixels agree with the CPU's to 1e-4, but the build's thresholds turn such differences into other record sets
 //! (the stability suite's GPU-vs-CPU images fell from 73-89 dB to 41-57 dB with them), and from the same
 //! triangles both builds start from the same G-buffer.
+use crate::cache::GpuCache;
+use crate::context::GpuContext;
+use crate::error::GpuError;
 use crate::gbuffer::gbuffer;
-use crate::ic::cache::GpuCache;
 use crate::ic::discontinuity::{ic_geometry_dither, ic_irradiance_dither};
 use crate::ic::evaluate::{ic_evaluate, EvalInput};
 use crate::ic::interpolate::ic_lookups;
 use crate::ic::world::World;
-use crate::{GpuContext, GpuError, GpuScene};
+use crate::scene::GpuScene;
 use glam::Vec3;
 use irrcache_reference::gbuffer::GBuffer;
 use irrcache_reference::ic::backend::{IcBackend, Selection, StageError, StageResult};

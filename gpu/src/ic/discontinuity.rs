@@ -2,9 +2,9 @@
 //! (`shaders/ic/discontinuity.wgsl`).
 use crate::context::GpuContext;
 use crate::dispatch::*;
+use crate::error::GpuError;
 use crate::scene::storage;
 use crate::types::*;
-use crate::GpuError;
 use irrcache_reference::gbuffer::GBuffer;
 use irrcache_reference::stage::Stage;
 

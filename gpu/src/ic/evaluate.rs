@@ -1,11 +1,11 @@
 //! Stage `ic/evaluate` on the GPU (`shaders/ic/evaluate.wgsl`): progressive hemisphere sampling of record
 //! batches with the active list compacted on the device, twin of `reference::ic::evaluate`.
+use crate::cache::*;
 use crate::context::GpuContext;
 use crate::dispatch::*;
-use crate::ic::cache::*;
+use crate::error::GpuError;
 use crate::scene::{storage, uniform, GpuScene};
 use crate::types::*;
-use crate::GpuError;
 use glam::Vec3;
 use irrcache_reference::ic::reuse::ReuseStats;
 use irrcache_reference::ic::{evaluate::Content, IcParams, IcRecord};

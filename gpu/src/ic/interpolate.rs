@@ -1,9 +1,9 @@
 //! Stage `ic/interpolate` on the GPU (`shaders/ic/interpolate.wgsl`): cache lookups at given points.
+use crate::cache::*;
 use crate::context::GpuContext;
 use crate::dispatch::*;
-use crate::ic::cache::*;
+use crate::error::GpuError;
 use crate::scene::storage;
-use crate::GpuError;
 
 /// Stage `ic/interpolate` on the GPU: one lookup per query (p, n); returns (E, Σw) per query and the seconds of
 /// the best of `repeats` dispatches (timestamps).

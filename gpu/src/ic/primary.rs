@@ -1,11 +1,11 @@
 //! Stage `ic/primary` (`shaders/ic/primary.wgsl`) and the IC final render on the GPU (twin of
 //! `reference::ic::primary`).
+use crate::cache::*;
 use crate::context::GpuContext;
 use crate::dispatch::*;
-use crate::ic::cache::*;
+use crate::error::GpuError;
 use crate::pt::*;
 use crate::scene::{storage, uniform, GpuScene};
-use crate::GpuError;
 use irrcache_reference::ic::View;
 use irrcache_reference::ic::{
     primary::{FinalParams, PrimaryIrradiance},

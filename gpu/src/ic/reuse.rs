@@ -9,9 +9,9 @@
 //! CPU's (`reuse::groups`, computed here on the host), so both sides pair the same records.
 use crate::context::GpuContext;
 use crate::dispatch::*;
+use crate::error::GpuError;
 use crate::scene::{storage, GpuScene};
 use crate::types::{reuse_kind as kind, GpuReuseParams, GpuReuseSample};
-use crate::GpuError;
 use glam::Vec3;
 use irrcache_reference::ic::reuse::{groups, set_irradiance, ReuseSample, ReuseStats};
 use irrcache_reference::ic::IcRecord;

@@ -7,15 +7,15 @@
 //!
 //! Each phase can also run alone on uploaded inputs (`sort_order`, `cluster_starts`, `select`), so the tests feed
 //! it the CPU's output of the previous phase.
+use crate::cache::GpuCache;
 use crate::context::GpuContext;
 use crate::dispatch::{camera, Batch};
-use crate::ic::cache::GpuCache;
 use crate::layout::{Pipeline, STAGE, STEP};
 use crate::scene::{storage, uniform, GpuScene};
 use crate::sort::{hist_len, SortBuffers, Sorter};
 use crate::types::{GpuStep, GpuWorldInfo};
 
-use crate::GpuError;
+use crate::error::GpuError;
 use irrcache_reference::ic::world::{self as cpu, Candidate, WorldParams};
 use irrcache_reference::ic::{PassKey, View};
 use std::sync::Arc;

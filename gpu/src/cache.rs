@@ -1,10 +1,10 @@
-//! The irradiance cache on the GPU: records, flattened octree nodes and references, as `lib/cache.wgsl` reads
+//! The irradiance cache on the device (bind group 2, as `scene.rs` holds group 0; no stage of its own): records, flattened octree nodes and references, as `lib/cache.wgsl` reads
 //! them (group 2). It can stay resident through a build: `sync` writes only what insertion changed since the last
 //! sync (the new records, the records whose radius or gradient a clamp changed, the octree's changed ranges),
 //! growing a buffer by doubling when it fills.
 use crate::context::GpuContext;
+use crate::error::GpuError;
 use crate::types::*;
-use crate::GpuError;
 use irrcache_reference::ic::{octree::OctNode, IcRecord, IrradianceCache};
 
 /// A device buffer that mirrors a host array: a copy of what it holds, to write only what differs.
