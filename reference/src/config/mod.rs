@@ -87,19 +87,6 @@ pub struct IcConfig {
     pub min_weight: f32,
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct WorldConfig {
-    pub paths_per_pixel: f32,
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct DitherConfig {
-    pub density: f32,
-    pub thresholds: Vec<f32>,
-}
-
 /// The multipass build (`BuildParams`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -109,8 +96,11 @@ pub struct BuildConfig {
     pub r_min_px: f32,
     pub r_max_px: f32,
     pub resolution_scale: f32,
-    pub world: WorldConfig,
-    pub geometry_dither: DitherConfig,
+    /// the engine's own structs: their fields are the keys
+    pub disc: crate::ic::discontinuity::DiscParams,
+    pub geometry_dither: crate::ic::dither::DitherParams,
+    pub irradiance_dither: crate::ic::dither::DitherParams,
+    pub world: crate::ic::world::WorldParams,
 }
 
 /// The anytime cache: what share of the time after the build improves the cache.
@@ -195,11 +185,10 @@ impl Default for Config {
                 r_min_px: b.r_min_px,
                 r_max_px: b.r_max_px,
                 resolution_scale: b.resolution_scale,
-                world: WorldConfig { paths_per_pixel: b.world.paths_per_pixel },
-                geometry_dither: DitherConfig {
-                    density: b.geometry_dither.density,
-                    thresholds: b.geometry_dither.thresholds.clone(),
-                },
+                disc: b.disc,
+                geometry_dither: b.geometry_dither.clone(),
+                irradiance_dither: b.irradiance_dither.clone(),
+                world: b.world,
             },
             anytime: AnytimeConfig {
                 refine_share: crate::ic::refine::REFINE_SHARE,
@@ -423,9 +412,10 @@ impl Config {
         b.r_min_px = c.r_min_px;
         b.r_max_px = c.r_max_px;
         b.resolution_scale = c.resolution_scale;
-        b.world.paths_per_pixel = c.world.paths_per_pixel;
-        b.geometry_dither.density = c.geometry_dither.density;
-        b.geometry_dither.thresholds = c.geometry_dither.thresholds.clone();
+        b.disc = c.disc;
+        b.geometry_dither = c.geometry_dither.clone();
+        b.irradiance_dither = c.irradiance_dither.clone();
+        b.world = c.world;
         b
     }
 
