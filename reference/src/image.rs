@@ -2,12 +2,29 @@
 //! into a temporary file beside the target, then renamed over it, and only over a regular file
 //! ([`crate::files::atomic_write`]: symlinks are followed to a regular file, anything else is refused).
 //! An EXR is read only after its header: a size claim past [`MAX_SIDE`] or the memory limit is refused first.
-use crate::scene::linear_to_srgb;
 use glam::Vec3;
 use std::path::{Path, PathBuf};
 
 /// The largest image side the renderer makes or reads.
 pub const MAX_SIDE: u32 = 16384;
+
+/// sRGB-encoded to linear (the loader decodes 8-bit textures so).
+pub fn srgb_to_linear(c: f32) -> f32 {
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// Linear to sRGB-encoded (PNG output, [`Image::to_srgb8`]).
+pub fn linear_to_srgb(c: f32) -> f32 {
+    if c <= 0.003_130_8 {
+        c * 12.92
+    } else {
+        1.055 * c.powf(1.0 / 2.4) - 0.055
+    }
+}
 
 /// The EXR attribute holding a tile's settings.
 const TILE_SETTINGS: &str = "irrcache.settings";

@@ -20,7 +20,9 @@
 pub mod features;
 mod loader;
 mod uri;
+use crate::accel::ray::{Hit, Ray};
 use crate::files::human_bytes;
+use crate::surface::{SurfaceHit, TriHot, TriShading};
 use glam::{Mat3, Mat4, Quat, Vec2, Vec3};
 use std::path::{Path, PathBuf};
 
@@ -284,9 +286,9 @@ pub struct Scene {
     pub cameras: Vec<Camera>,
     pub stats: LoadStats,
     /// per-triangle packed shading data (derived from the arrays above at load)
-    pub shading: Vec<crate::surface::TriShading>,
+    pub shading: Vec<TriShading>,
     /// per-triangle hit data the CPU reads first (`surface::TriHot`, derived at load)
-    pub hot: Vec<crate::surface::TriHot>,
+    pub hot: Vec<TriHot>,
     /// FNV-1a over everything a cache depends on (positions, normals, UVs, triangles, materials, textures, lights,
     /// environment): caches built for a scene are refused for another
     pub hash: u64,
@@ -322,6 +324,12 @@ impl Scene {
         [self.positions[t[0] as usize], self.positions[t[1] as usize], self.positions[t[2] as usize]]
     }
 
+    /// What `hit` on `ray` means (`surface`): the same shading inputs whichever caster found it.
+    #[inline]
+    pub fn surface(&self, ray: &Ray, hit: &Hit) -> SurfaceHit {
+        SurfaceHit::new(&self.hot, &self.shading, ray, hit)
+    }
+
     /// Base colour at a surface point (factor × texture).
     #[inline]
     pub fn albedo(&self, mat: &Material, uv: Vec2) -> Vec3 {
@@ -329,6 +337,20 @@ impl Scene {
             Some(t) => mat.base_color * self.textures[t as usize].sample(uv),
             None => mat.base_color,
         }
+    }
+
+    /// Derive `shading` and `hot` from the arrays above them (the loader's last step, before the hash).
+    fn pack_triangles(&mut self) {
+        (self.shading, self.hot) = (0..self.triangles.len())
+            .map(|i| {
+                let t = self.triangles[i];
+                let v = self.tri_vertices(i as u32);
+                let n = t.map(|k| self.normals[k as usize]);
+                let mat = self.tri_material[i];
+                let textured = self.materials.get(mat as usize).is_some_and(|m| m.base_color_texture.is_some());
+                (TriShading::new(v, n, t.map(|k| self.uvs[k as usize]), mat), TriHot::new(v, n, mat, textured))
+            })
+            .unzip();
     }
 
     fn compute_hash(&self) -> u64 {
@@ -403,22 +425,6 @@ impl Default for LoadLimits {
             max_depth: 256,
             max_instances: 1 << 24,
         }
-    }
-}
-
-pub fn srgb_to_linear(c: f32) -> f32 {
-    if c <= 0.04045 {
-        c / 12.92
-    } else {
-        ((c + 0.055) / 1.055).powf(2.4)
-    }
-}
-
-pub fn linear_to_srgb(c: f32) -> f32 {
-    if c <= 0.003_130_8 {
-        c * 12.92
-    } else {
-        1.055 * c.powf(1.0 / 2.4) - 0.055
     }
 }
 

@@ -1,7 +1,7 @@
 //! What a hit means: position, geometric and shading normals, uv, material — computed from (ray, t, prim)
-//! alone, so every ray caster (and the GPU) yields the same shading inputs.
-use crate::accel::{Hit, Ray};
-use crate::scene::Scene;
+//! alone, so every ray caster (and the GPU) yields the same shading inputs. The scene holds the packed triangles
+//! (`Scene::shading`, `Scene::hot`, packed at load) and asks here what a hit means (`Scene::surface`).
+use crate::accel::ray::{Hit, Ray};
 use glam::{Vec2, Vec3};
 
 /// Everything shading needs about one triangle, packed in 112 bytes (two cache lines), so a hit costs one
@@ -22,22 +22,18 @@ pub struct TriShading {
 const _: () = assert!(std::mem::size_of::<TriShading>() == 112);
 
 impl TriShading {
-    pub fn build(scene: &Scene) -> Vec<TriShading> {
-        (0..scene.triangles.len())
-            .map(|i| {
-                let t = scene.triangles[i];
-                let [v0, v1, v2] = scene.tri_vertices(i as u32);
-                TriShading {
-                    p0: v0.to_array(),
-                    material: scene.tri_material[i],
-                    e1: (v1 - v0).to_array(),
-                    e2: (v2 - v0).to_array(),
-                    n: t.map(|k| scene.normals[k as usize].to_array()),
-                    uv: t.map(|k| scene.uvs[k as usize].to_array()),
-                    ..Default::default()
-                }
-            })
-            .collect()
+    /// One triangle's line from its vertices, vertex normals and uvs.
+    pub fn new(v: [Vec3; 3], n: [Vec3; 3], uv: [Vec2; 3], material: u32) -> TriShading {
+        let [v0, v1, v2] = v;
+        TriShading {
+            p0: v0.to_array(),
+            material,
+            e1: (v1 - v0).to_array(),
+            e2: (v2 - v0).to_array(),
+            n: n.map(|k| k.to_array()),
+            uv: uv.map(|k| k.to_array()),
+            ..Default::default()
+        }
     }
 }
 
@@ -68,39 +64,33 @@ pub const HOT_SMOOTH: u32 = 1;
 pub const HOT_TEXTURED: u32 = 2;
 
 impl TriHot {
-    pub fn build(scene: &Scene) -> Vec<TriHot> {
-        (0..scene.triangles.len())
-            .map(|i| {
-                let t = scene.triangles[i];
-                let [v0, v1, v2] = scene.tri_vertices(i as u32);
-                // the unit normal and area exactly as the GPU's `surface` computes them from TriShading (f32): the
-                // cache's weights take sqrt(1 − n·nᵢ), which turns a one-ulp difference into 3e-4
-                let (e1f, e2f) = (v1 - v0, v2 - v0);
-                let cf = e1f.cross(e2f);
-                let area2f = cf.length();
-                let ng = cf / area2f;
-                // the projections in f64 from the same f32 edges, so they are as exact as f32 allows
-                let (e1, e2) = (e1f.as_dvec3(), e2f.as_dvec3());
-                let c = e1.cross(e2);
-                // |e1 × e2|² (Lagrange's identity) rather than d00·d11 − d01², which cancels to 0 on slivers
-                let den = c.length_squared();
-                let (d00, d01, d11) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
-                let fin = |v: glam::DVec3| if v.is_finite() { v.as_vec3().to_array() } else { [0.0; 3] };
-                let smooth = t.iter().any(|&k| (scene.normals[k as usize] - ng).abs().max_element() > 1e-6);
-                let mat = scene.tri_material[i];
-                let textured = scene.materials.get(mat as usize).is_some_and(|m| m.base_color_texture.is_some());
-                TriHot {
-                    p0: v0.to_array(),
-                    material: mat,
-                    a1: fin((e1 * d11 - e2 * d01) / den),
-                    area: 0.5 * area2f,
-                    a2: fin((e2 * d00 - e1 * d01) / den),
-                    flags: if smooth { HOT_SMOOTH } else { 0 } | if textured { HOT_TEXTURED } else { 0 },
-                    ng: if ng.is_finite() { ng.to_array() } else { [0.0, 0.0, 1.0] },
-                    _pad: 0,
-                }
-            })
-            .collect()
+    /// One triangle's line from its vertices and vertex normals; `textured`: its material has a base-colour texture.
+    pub fn new(v: [Vec3; 3], n: [Vec3; 3], material: u32, textured: bool) -> TriHot {
+        let [v0, v1, v2] = v;
+        // the unit normal and area exactly as the GPU's `surface` computes them from TriShading (f32): the
+        // cache's weights take sqrt(1 − n·nᵢ), which turns a one-ulp difference into 3e-4
+        let (e1f, e2f) = (v1 - v0, v2 - v0);
+        let cf = e1f.cross(e2f);
+        let area2f = cf.length();
+        let ng = cf / area2f;
+        // the projections in f64 from the same f32 edges, so they are as exact as f32 allows
+        let (e1, e2) = (e1f.as_dvec3(), e2f.as_dvec3());
+        let c = e1.cross(e2);
+        // |e1 × e2|² (Lagrange's identity) rather than d00·d11 − d01², which cancels to 0 on slivers
+        let den = c.length_squared();
+        let (d00, d01, d11) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
+        let fin = |v: glam::DVec3| if v.is_finite() { v.as_vec3().to_array() } else { [0.0; 3] };
+        let smooth = n.iter().any(|&k| (k - ng).abs().max_element() > 1e-6);
+        TriHot {
+            p0: v0.to_array(),
+            material,
+            a1: fin((e1 * d11 - e2 * d01) / den),
+            area: 0.5 * area2f,
+            a2: fin((e2 * d00 - e1 * d01) / den),
+            flags: if smooth { HOT_SMOOTH } else { 0 } | if textured { HOT_TEXTURED } else { 0 },
+            ng: if ng.is_finite() { ng.to_array() } else { [0.0, 0.0, 1.0] },
+            _pad: 0,
+        }
     }
 }
 
@@ -119,10 +109,11 @@ pub struct SurfaceHit {
     pub area: f32,
 }
 
-impl Scene {
+impl SurfaceHit {
+    /// What `hit` on `ray` means, from the hit triangle's lines in a scene's `hot` and `shading` arrays.
     #[inline]
-    pub fn surface(&self, ray: &Ray, hit: &Hit) -> SurfaceHit {
-        let h = &self.hot[hit.prim as usize];
+    pub fn new(hot: &[TriHot], shading: &[TriShading], ray: &Ray, hit: &Hit) -> SurfaceHit {
+        let h = &hot[hit.prim as usize];
         let p = ray.origin + ray.dir * hit.t;
         let ng = Vec3::from(h.ng);
         // barycentrics of p by projection onto the triangle's plane (always defined, unlike re-intersecting)
@@ -135,7 +126,7 @@ impl Scene {
         let (ns, uv) = if h.flags & (HOT_SMOOTH | HOT_TEXTURED) == 0 {
             (ng, Vec2::ZERO)
         } else {
-            let ts = &self.shading[hit.prim as usize];
+            let ts = &shading[hit.prim as usize];
             let ns = if h.flags & HOT_SMOOTH != 0 {
                 let n = |i: usize| Vec3::from(ts.n[i]);
                 (n(0) * b0 + n(1) * b1 + n(2) * b2).normalize_or(ng)

@@ -16,32 +16,9 @@ pub fn embree_version() -> Option<String> {
     None
 }
 pub mod obvhs;
+pub mod ray;
 
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Ray {
-    pub origin: Vec3,
-    /// unit length
-    pub dir: Vec3,
-    pub tmin: f32,
-    pub tmax: f32,
-}
-
-impl Ray {
-    #[inline]
-    pub fn new(origin: Vec3, dir: Vec3) -> Ray {
-        Ray { origin, dir, tmin: 0.0, tmax: f32::INFINITY }
-    }
-    #[inline]
-    pub fn segment(origin: Vec3, dir: Vec3, tmax: f32) -> Ray {
-        Ray { origin, dir, tmin: 0.0, tmax }
-    }
-}
-
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Hit {
-    pub t: f32,
-    pub prim: u32,
-}
+pub use ray::{Hit, Ray};
 
 /// A closest-hit + any-hit query engine over a static triangle scene. Thread-safe.
 pub trait RayCaster: Send + Sync {

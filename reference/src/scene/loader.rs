@@ -2,6 +2,7 @@
 //! instancing, textures' headers), every glTF feature it does not model named (`super::features`).
 use super::uri::{read_uri, uri_label};
 use super::*;
+use crate::image::srgb_to_linear;
 
 impl Scene {
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
@@ -351,8 +352,7 @@ impl Scene {
         if s.stats.emissive_triangles == 0 && s.suns.is_empty() && s.points.is_empty() && s.environment == Vec3::ZERO {
             s.stats.warnings.push("the scene has no lights: the image will be black".into());
         }
-        s.shading = crate::surface::TriShading::build(&s);
-        s.hot = crate::surface::TriHot::build(&s);
+        s.pack_triangles();
         s.hash = s.compute_hash();
         Ok(s)
     }
