@@ -9,8 +9,6 @@
 //! bit-identical at any thread count, and the GPU twin draws the same numbers.
 use crate::accel::{Ray, RayCaster};
 use crate::bsdf::Bsdf;
-use crate::ic::primary::PrimaryIrradiance;
-use crate::ic::IrradianceCache;
 use crate::image::Image;
 use crate::lights::Lights;
 use crate::rng::{dims, qmc, Rng};
@@ -96,28 +94,23 @@ pub struct PtContext<'a> {
     /// the IC final render (§3.3): at a camera path's first vertex with a diffuse lobe (through delta bounces
     /// only), the diffuse lobe's indirect light comes from this cache; direct light (NEE + the MIS'd BSDF ray)
     /// and the specular lobes' indirect light stay path traced
-    pub cache: Option<FinalCache<'a>>,
+    pub cache: Option<&'a dyn FinalLookup>,
 }
 
-/// What the IC final render reads besides the cache.
-#[derive(Clone, Copy)]
-pub struct FinalCache<'a> {
-    pub cache: &'a IrradianceCache,
-    /// `ic/primary`: per pixel, the cache at the pixel centre's primary hit, reused by camera samples on that
-    /// surface (None: every cached vertex walks the octree)
-    pub primary: Option<&'a [PrimaryIrradiance]>,
-    /// light samples (shadow rays) at a cached vertex, combined with its BSDF ray by multi-sample MIS (the paper
-    /// casts 4 with one area light): the cache removed the indirect noise there, so direct light is what is left
-    pub light_samples: u32,
-    /// `primary` covers this window of a frame this wide (`render --crop`); None: the whole frame
-    pub window: Option<(Window, u32)>,
-}
-
-impl<'a> FinalCache<'a> {
-    /// One lookup per cached vertex and one light sample: the plain final render.
-    pub fn plain(cache: &'a IrradianceCache) -> FinalCache<'a> {
-        FinalCache { cache, primary: None, light_samples: 1, window: None }
-    }
+/// The irradiance cache as the IC final render's paths read it (`ic::primary::FinalCache` implements it): the path
+/// tracer asks this for the cached indirect irradiance at a vertex and knows none of the cache's own types, so the
+/// cache's stages, which trace paths, build on the path tracer and not the other way round.
+pub trait FinalLookup: Sync {
+    /// the diffuse bounces path traced before the cache is read (`IcParams::gather`)
+    fn gather(&self) -> u32;
+    /// the cache holds the environment's light (`IcParams::cache_environment`): NEE at a cached vertex leaves it out
+    fn holds_environment(&self) -> bool;
+    /// light samples (shadow rays) at a cached vertex, combined with its BSDF ray by multi-sample MIS
+    fn light_samples(&self) -> u32;
+    /// The cached indirect irradiance at a path vertex on triangle `prim` at `p`, geometric normal `ng` facing the
+    /// ray; `pixel`: a camera path's pixel at its primary hit (for `ic/primary`), else None. None where the cache
+    /// has no answer there (the path goes on path traced). Counts its lookups, misses and reuses in `c`.
+    fn irradiance(&self, pixel: Option<u32>, prim: u32, p: Vec3, ng: Vec3, c: &mut Counters) -> Option<Vec3>;
 }
 
 /// Where a path starts: a camera ray counts everything; a hemisphere ray of an irradiance record has already
@@ -295,31 +288,11 @@ impl PtContext<'_> {
             let mut cached_e = None;
             let mut n_light = 1u32;
             if let Some(fc) = self.cache {
-                if diffuse_bounces == fc.cache.params.gather && bsdf.has_diffuse() {
-                    let reuse = match (depth, start.pixel, fc.primary) {
-                        (0, Some(px), Some(pr)) => {
-                            let i = match fc.window {
-                                Some((w, fw)) => w.local(px, fw),
-                                None => Some(px as usize),
-                            };
-                            i.and_then(|i| pr.get(i)).and_then(|pi| pi.reuse(hit.prim, sh.p, ng))
-                        }
-                        _ => None,
-                    };
-                    if let Some(e) = reuse {
-                        c.reused += 1;
-                        cached_e = Some(e);
-                    } else {
-                        c.lookups += 1;
-                        let lk = fc.cache.lookup(sh.p, ng);
-                        if lk.hit(&fc.cache.params) {
-                            cached_e = Some(lk.e);
-                        } else {
-                            c.misses += 1;
-                        }
-                    }
+                if diffuse_bounces == fc.gather() && bsdf.has_diffuse() {
+                    let pixel = if depth == 0 { start.pixel } else { None };
+                    cached_e = fc.irradiance(pixel, hit.prim, sh.p, ng, c);
                     if cached_e.is_some() {
-                        n_light = fc.light_samples.max(1);
+                        n_light = fc.light_samples().max(1);
                     }
                 }
             }
@@ -332,7 +305,7 @@ impl PtContext<'_> {
             let qmc_vertex = stratified && (depth == 0 || start.pixel.is_some());
             let qo = qmc::vertex(depth);
             // a cache that holds the environment's light: NEE here samples the other lights only
-            let no_env = cached_e.is_some() && self.cache.is_some_and(|fc| fc.cache.params.cache_environment);
+            let no_env = cached_e.is_some() && self.cache.is_some_and(|fc| fc.holds_environment());
             let (ua, ub) = if qmc_vertex { ([0.0; 4], [0.0; 4]) } else { (rng.unit4(base), rng.unit4(base + 4)) };
 
             // the path's last vertex, lit by NEE alone (PathStart::nee_only_last)

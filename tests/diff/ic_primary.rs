@@ -65,8 +65,8 @@ fn final_render_both(primary: bool, light_samples: u32) {
 
 fn final_render_of(file: &str, env: Option<[f32; 3]>, primary: bool, light_samples: u32) {
     use irrcache::reference::{
-        ic::primary::primary_irradiance,
-        pt::{self, FinalCache, PtContext},
+        ic::primary::{primary_irradiance, FinalCache},
+        pt::{self, PtContext},
     };
     let Some(ctx) = gpu() else { return };
     let (w, h) = (24, 24);
@@ -76,7 +76,7 @@ fn final_render_of(file: &str, env: Option<[f32; 3]>, primary: bool, light_sampl
     let pctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params, cache: None };
     let pr = primary_irradiance(&pctx, &cache, &cam, w, h);
     let fc = FinalCache { cache: &cache, primary: primary.then_some(&pr[..]), light_samples, window: None };
-    let cpu = pt::render(&PtContext { cache: Some(fc), ..pctx }, &cam, w, h, Budget::Spp(1), &());
+    let cpu = pt::render(&PtContext { cache: Some(&fc), ..pctx }, &cam, w, h, Budget::Spp(1), &());
     let gs = GpuScene::upload(&ctx, &s).unwrap();
     let gc = stages::GpuCache::upload(&ctx, Some(&cache)).unwrap();
     let gp = if primary { Some(stages::ic_primary(&ctx, &gs, &gc, &cam, w, h).unwrap()) } else { None };
@@ -188,8 +188,8 @@ fn the_final_render_fronts_take_one_light_sample_for_a_lone_sun_on_both_backends
 #[test]
 fn a_final_gather_matches_the_cpu() {
     use irrcache::reference::{
-        ic::{backend::CpuBackend, refine::refine_generation},
-        pt::{self, FinalCache, PtContext},
+        ic::{backend::CpuBackend, primary::FinalCache, refine::refine_generation},
+        pt::{self, PtContext},
     };
     let Some(ctx) = gpu() else { return };
     let (w, h) = (24, 24);
@@ -222,7 +222,7 @@ fn a_final_gather_matches_the_cpu() {
         before.len()
     );
     let fc = FinalCache { cache: &cpu_c, primary: None, light_samples: 1, window: None };
-    let cpu = pt::render(&PtContext { cache: Some(fc), ..pctx }, &cam, w, h, Budget::Spp(1), &());
+    let cpu = pt::render(&PtContext { cache: Some(&fc), ..pctx }, &cam, w, h, Budget::Spp(1), &());
     let gc = stages::GpuCache::upload(&ctx, Some(&cpu_c)).unwrap();
     let fin = stages::GpuFinal { cache: &gc, primary: None, light_samples: 1, gather: 1 };
     let gpu = stages::pt_with_cache(&ctx, &gs, Some(&fin), View::new(&cam, w, h), &params, 1, None).unwrap();

@@ -536,7 +536,7 @@ fn run_insert(
     if batch.is_empty() {
         return Ok(());
     }
-    let s = cache.insert_with(batch, backend)?;
+    let s = cache.insert_with(batch, |b, first_id, params, floor| backend.evaluate(b, first_id, params, floor))?;
     st.seconds_evaluate += s.seconds_evaluate;
     st.seconds_reuse += s.evaluate.reuse.seconds;
     st.reuse_rays += s.evaluate.reuse.rays;

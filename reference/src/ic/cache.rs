@@ -181,14 +181,15 @@ impl IrradianceCache {
         self.finish_insert(batch, ev, t)
     }
 
-    /// The same, with the records evaluated by `backend` (the CPU's or the GPU's stage).
-    pub fn insert_with(
+    /// The same, with the records evaluated by `eval` (the batch, its first id, the cache's params and error floor):
+    /// a backend's stage `ic/evaluate` (`IcBackend::evaluate`, the CPU's or the GPU's), whose error it passes on.
+    pub fn insert_with<E>(
         &mut self,
         mut batch: Vec<IcRecord>,
-        backend: &dyn super::backend::IcBackend,
-    ) -> super::backend::StageResult<InsertStats> {
+        eval: impl FnOnce(&mut [IcRecord], u32, &IcParams, Option<f64>) -> Result<EvalStats, E>,
+    ) -> Result<InsertStats, E> {
         let t = Instant::now();
-        let ev = backend.evaluate(&mut batch, self.records.len() as u32, &self.params, self.eval_floor)?;
+        let ev = eval(&mut batch, self.records.len() as u32, &self.params, self.eval_floor)?;
         Ok(self.finish_insert(batch, ev, t))
     }
 

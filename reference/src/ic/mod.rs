@@ -11,7 +11,8 @@
 //! - [`discontinuity`], [`dither`], [`world`], [`build`]: the multipass construction (`Create_IC`, §3.1–3.2);
 //! - [`file`]: the versioned cache file.
 //!
-//! The final render (§3.3) is the path tracer with a cache (`pt::PtContext::cache`).
+//! The final render (§3.3) is the path tracer with a cache (`pt::PtContext::cache`), which it reads through
+//! `pt::FinalLookup` ([`primary::FinalCache`] implements it): the path tracer knows no type of the cache's.
 //! Data are flat arrays of `#[repr(C)]` Pod structs with u32 indices and f32 values, reduced in a fixed order,
 //! so the GPU stages can mirror them line by line.
 pub mod backend;
@@ -25,6 +26,7 @@ pub mod file;
 pub mod hemisphere;
 pub mod interpolate;
 pub mod knn;
+pub mod morton;
 pub mod octree;
 pub mod primary;
 pub mod record;

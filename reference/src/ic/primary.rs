@@ -10,7 +10,7 @@ use super::View;
 use crate::accel::Ray;
 use crate::bsdf::Bsdf;
 use crate::gbuffer::footprint;
-use crate::pt::{Budget, FinalCache, Progress, PtContext, RenderOutput, Window};
+use crate::pt::{Budget, Counters, FinalLookup, Progress, PtContext, RenderOutput, Window};
 use crate::scene::Camera;
 use glam::Vec3;
 use rayon::prelude::*;
@@ -22,7 +22,7 @@ pub const MAX_OFFSET_FOOTPRINTS: f32 = 2.0;
 /// ... and, on another triangle, within this fraction of a footprint of the pixel's plane.
 pub const PLANE_FOOTPRINTS: f32 = 0.01;
 
-/// The IC final render's settings (`pt::FinalCache`).
+/// The IC final render's settings ([`FinalCache`]).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FinalParams {
     /// reuse the pixel's interpolation for camera samples on its surface (`final_render.primary=false` turns it off)
@@ -37,6 +37,64 @@ pub struct FinalParams {
 impl Default for FinalParams {
     fn default() -> Self {
         FinalParams { primary: true, light_samples: 2 }
+    }
+}
+
+/// What the IC final render reads besides the cache; the path tracer reads it as a [`FinalLookup`].
+#[derive(Clone, Copy)]
+pub struct FinalCache<'a> {
+    pub cache: &'a IrradianceCache,
+    /// `ic/primary`: per pixel, the cache at the pixel centre's primary hit, reused by camera samples on that
+    /// surface (None: every cached vertex walks the octree)
+    pub primary: Option<&'a [PrimaryIrradiance]>,
+    /// light samples (shadow rays) at a cached vertex, combined with its BSDF ray by multi-sample MIS (the paper
+    /// casts 4 with one area light): the cache removed the indirect noise there, so direct light is what is left
+    pub light_samples: u32,
+    /// `primary` covers this window of a frame this wide (`render --crop`); None: the whole frame
+    pub window: Option<(Window, u32)>,
+}
+
+impl<'a> FinalCache<'a> {
+    /// One lookup per cached vertex and one light sample: the plain final render.
+    pub fn plain(cache: &'a IrradianceCache) -> FinalCache<'a> {
+        FinalCache { cache, primary: None, light_samples: 1, window: None }
+    }
+}
+
+impl FinalLookup for FinalCache<'_> {
+    fn gather(&self) -> u32 {
+        self.cache.params.gather
+    }
+    fn holds_environment(&self) -> bool {
+        self.cache.params.cache_environment
+    }
+    fn light_samples(&self) -> u32 {
+        self.light_samples
+    }
+    /// The pixel's own interpolation where the primary hit is on its surface, else an octree lookup.
+    fn irradiance(&self, pixel: Option<u32>, prim: u32, p: Vec3, ng: Vec3, c: &mut Counters) -> Option<Vec3> {
+        let reuse = match (pixel, self.primary) {
+            (Some(px), Some(pr)) => {
+                let i = match self.window {
+                    Some((w, fw)) => w.local(px, fw),
+                    None => Some(px as usize),
+                };
+                i.and_then(|i| pr.get(i)).and_then(|pi| pi.reuse(prim, p, ng))
+            }
+            _ => None,
+        };
+        if let Some(e) = reuse {
+            c.reused += 1;
+            return Some(e);
+        }
+        c.lookups += 1;
+        let lk = self.cache.lookup(p, ng);
+        if lk.hit(&self.cache.params) {
+            Some(lk.e)
+        } else {
+            c.misses += 1;
+            None
+        }
     }
 }
 
@@ -181,7 +239,7 @@ pub fn final_render_window(
         light_samples: ctx.lights.cached_light_samples(fp.light_samples, cache.params.cache_environment),
         window: (win != Window::full(w, h)).then_some((win, w)),
     };
-    let mut out = crate::pt::render_window(&PtContext { cache: Some(fc), ..*ctx }, cam, w, h, win, budget, progress);
+    let mut out = crate::pt::render_window(&PtContext { cache: Some(&fc), ..*ctx }, cam, w, h, win, budget, progress);
     out.stats.seconds_render += seconds_primary;
     out.stats.seconds_primary = seconds_primary;
     out

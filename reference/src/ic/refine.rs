@@ -14,8 +14,8 @@
 //! both backends, as `evaluate::finish` is.
 use super::backend::{IcBackend, StageResult};
 use super::cache::{cap_gradient, IrradianceCache};
+use super::morton::{morton, morton_frame_of};
 use super::record::{IcParams, IcRecord};
-use super::world::{morton, morton_frame_of};
 use crate::pt::Progress;
 use std::time::Instant;
 

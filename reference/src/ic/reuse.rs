@@ -18,8 +18,8 @@
 //! may use (a glossy surface, or a shading normal that flipped) keep weight 1 there. Only E changes, and the
 //! gradients with it by the same factor (so ∇E/E stays the record's own); the harmonic mean distance, the radius and
 //! the odd/even error stay the record's own.
+use super::morton::{morton, morton_frame_of};
 use super::record::IcRecord;
-use super::world::{morton, morton_frame_of};
 use crate::accel::{Ray, RayCaster};
 use crate::sampling::offset_ray_origin;
 use glam::{DVec3, Vec3};

@@ -11,6 +11,7 @@
 //! render does) and the candidates are where the gathered vertices miss — the surfaces the gather rays reach,
 //! which the screen-space passes never see.
 use super::cache::IrradianceCache;
+pub use super::morton::{morton, morton_frame_of};
 use super::record::IcRecord;
 use crate::accel::Ray;
 use crate::bsdf::Bsdf;
@@ -154,20 +155,6 @@ pub fn paths(w: u32, h: u32, wp: &WorldParams) -> u32 {
 /// rounded: the codes are exact on either device).
 pub fn morton_frame(c: &[Candidate]) -> (Vec3, f32) {
     morton_frame_of(c.iter().map(|x| x.p()))
-}
-
-/// The same frame around any points (the records of `ic/reuse`).
-pub fn morton_frame_of(points: impl Iterator<Item = Vec3>) -> (Vec3, f32) {
-    let (lo, hi) = points.fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(a, b), p| (a.min(p), b.max(p)));
-    let size = (hi - lo).max_element().max(1e-12);
-    (lo, 1023.0 / size)
-}
-
-/// 30-bit Morton code of p in the frame (10 bits per axis, x in the lowest bit).
-#[inline]
-pub fn morton(p: Vec3, lo: Vec3, inv: f32) -> u32 {
-    let q = ((p - lo) * inv).clamp(Vec3::ZERO, Vec3::splat(1023.0));
-    obvhs::ploc::morton::morton_encode_u32(q.x as u16, q.y as u16, q.z as u16)
 }
 
 /// Candidate indices sorted on the Z-curve, ties in index order (what a stable radix sort of the codes gives).
