@@ -428,6 +428,14 @@ impl Default for LoadLimits {
     }
 }
 
+/// `3 ("name")` or `3`, for messages (names shortened).
+fn item_label(index: usize, name: Option<&str>) -> String {
+    match name {
+        Some(n) => format!("{index} ({:?})", short(n, 64)),
+        None => index.to_string(),
+    }
+}
+
 /// At most `n` characters, control characters replaced: file-supplied strings in one-line messages.
 fn short(s: &str, n: usize) -> String {
     let mut out: String = s.chars().take(n).map(|c| if c.is_control() { '?' } else { c }).collect();
