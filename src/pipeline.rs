@@ -11,7 +11,7 @@ use irrcache_gpu::{
 use irrcache_reference::{
     gbuffer::GBuffer,
     ic::backend::{CpuBackend, IcBackend},
-    ic::build::{create_ic, create_ic_with, densify_with, BuildParams, BuildStats},
+    ic::build::{create_ic, create_ic_with, densify_with, BuildParams, BuildStats, Densify},
     ic::cache::IrradianceCache,
     ic::primary::{final_render_window, FinalParams},
     ic::refine::{self, refine_for, refine_rays, RefineStats},
@@ -147,8 +147,7 @@ pub fn improve_cache(
                 view,
                 &BuildParams { max_seconds: None, ..bp.clone() },
                 cache,
-                kappa,
-                1000 * k,
+                Densify { kappa, pass_base: 1000 * k },
                 progress,
                 b,
             )?;

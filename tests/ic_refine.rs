@@ -6,7 +6,7 @@ use irrcache::reference::{
     accel::{self, CasterKind},
     ic::{
         backend::CpuBackend,
-        build::{create_ic, densify_with, BuildParams},
+        build::{create_ic, densify_with, BuildParams, Densify},
         evaluate::{evaluate, Content},
         refine::{refine_generation, refine_rays},
         IcParams, IcRecord, IrradianceCache, View,
@@ -133,7 +133,9 @@ fn densification_narrows_the_supports_and_fills_them() {
         g.pixels.iter().filter(|p| p.hit()).filter(|p| cache.lookup(p.p(), p.n()).hit(&cache.params)).count()
     };
     let before = hits(&cache);
-    let st = densify_with(&ctx, view, &dense, &mut cache, 2.0, 1000, &(), &CpuBackend(&ctx)).unwrap();
+    let st =
+        densify_with(&ctx, view, &dense, &mut cache, Densify { kappa: 2.0, pass_base: 1000 }, &(), &CpuBackend(&ctx))
+            .unwrap();
     eprintln!("densify passes: {:?}", st.passes.iter().map(|p| p.candidates).collect::<Vec<_>>());
     assert_eq!(cache.params.kappa, 2.0);
     assert!(st.records > 0 && cache.records.len() == n0 + st.records, "{n0} records, {} added", st.records);

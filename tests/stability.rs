@@ -386,7 +386,7 @@ fn run_anytime(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams) -> Vec<An
 fn run_anytime_with(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams, dense: BuildParams) -> Vec<Anytime> {
     use irrcache::reference::ic::{
         backend::CpuBackend,
-        build::densify_with,
+        build::{densify_with, Densify},
         refine::{mean_samples, rays_to_hold_noise, refine_rays},
     };
     let (s, c, l, cam, reference) = case(file, ref_spp);
@@ -421,7 +421,8 @@ fn run_anytime_with(file: &str, ref_spp: u32, ic_spp: u32, bp: BuildParams, dens
             let d = BuildParams { ic: b.ic, min_candidates: 1, ..dense.clone() };
             // κ 1 → 2, and the records refined to the rays that keep the image's record noise (as the CLI pairs them)
             let n0 = mean_samples(&cache);
-            densify_with(&ctx, view, &d, &mut cache, 2.0, 1000, &(), &CpuBackend(&ctx)).unwrap();
+            densify_with(&ctx, view, &d, &mut cache, Densify { kappa: 2.0, pass_base: 1000 }, &(), &CpuBackend(&ctx))
+                .unwrap();
             let n1 = mean_samples(&cache);
             refine_rays(
                 &mut cache,

@@ -68,7 +68,7 @@ fn densification_matches_the_cpu() {
         gbuffer::gbuffer,
         ic::{
             backend::CpuBackend,
-            build::{densify_with, BuildParams},
+            build::{densify_with, BuildParams, Densify},
         },
         pt::PtContext,
     };
@@ -87,14 +87,14 @@ fn densification_matches_the_cpu() {
     bp.min_candidates = 1;
     let view = View::new(&cam, 16, 16);
     let (mut cpu, mut gpu_cache) = (base.clone(), base.clone());
-    let cs = densify_with(&pctx, view, &bp, &mut cpu, 2.0, 1000, &(), &CpuBackend(&pctx)).unwrap();
+    let cs = densify_with(&pctx, view, &bp, &mut cpu, Densify { kappa: 2.0, pass_base: 1000 }, &(), &CpuBackend(&pctx))
+        .unwrap();
     let gst = densify_with(
         &pctx,
         view,
         &bp,
         &mut gpu_cache,
-        2.0,
-        1000,
+        Densify { kappa: 2.0, pass_base: 1000 },
         &(),
         &irrcache_gpu::ic::build::GpuBackend::new(&ctx, &pctx, &gs),
     )

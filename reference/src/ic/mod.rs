@@ -8,7 +8,9 @@
 //! - [`primary`]: the cache interpolated once per pixel for the final render's primary hits (§3.9);
 //! - [`refine`]: after the build, records keep sampling their hemispheres (the anytime cache);
 //! - [`cache`]: the paper's `Insert` procedure tying them together on a whole batch;
-//! - [`discontinuity`], [`dither`], [`world`], [`build`]: the multipass construction (`Create_IC`, §3.1–3.2);
+//! - [`discontinuity`], [`dither`], [`world`], [`build`]: the multipass construction (`Create_IC`, §3.1–3.2), and
+//!   the densification of a built cache (the anytime cache's other lever);
+//! - [`morton`]: the 3D Z-curve that the world stage, path reuse and refinement order points on;
 //! - [`file`]: the versioned cache file.
 //!
 //! The final render (§3.3) is the path tracer with a cache (`pt::PtContext::cache`), which it reads through
@@ -33,6 +35,12 @@ pub mod record;
 pub mod refine;
 pub mod reuse;
 pub mod world;
+
+// the build's parts (`build` names their public items)
+mod build_params;
+mod densify;
+mod dump;
+mod passes;
 
 pub use cache::IrradianceCache;
 
