@@ -1,7 +1,14 @@
 //! The glTF 2.0 loader: bytes to a [`Scene`], validated before anything is allocated (accessors, node graph,
-//! instancing, textures' headers), every glTF feature it does not model named (`super::features`).
-use super::uri::{read_uri, uri_label};
+//! instancing, textures' headers), every glTF feature it does not model named (`super::features`). Here the
+//! buffers, the node-graph walk, cameras and lights; meshes from their accessors in `loader/accessor.rs`,
+//! materials and textures in `loader/material.rs`.
+use super::uri::read_uri;
 use super::*;
+use accessor::{read_mesh, PrimData};
+use material::{read_materials, Materials};
+
+mod accessor;
+mod material;
 
 impl Scene {
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
@@ -81,94 +88,8 @@ impl Scene {
             }
             buffers.push(data);
         }
-        // textures (only those used as base colour), decoded as sRGB
-        let mut image_to_texture: Vec<Option<u32>> = vec![None; doc.images().len()];
-        let mut textures = Vec::new();
-        let mut materials = Vec::new();
-        let mut warnings = Vec::new();
-        for m in doc.materials() {
-            let merr = |msg: String| SceneError::Material {
-                path: label.into(),
-                material: item_label(m.index().unwrap_or(0), m.name()),
-                msg,
-            };
-            let pbr = m.pbr_metallic_roughness();
-            let bc = pbr.base_color_factor();
-            let base_color = Vec3::new(bc[0], bc[1], bc[2]);
-            if !(base_color.is_finite() && base_color.min_element() >= 0.0) {
-                return Err(merr(format!(
-                    "baseColorFactor {:?} must be finite and non-negative",
-                    base_color.to_array()
-                )));
-            }
-            if base_color.max_element() > 1.0 {
-                warnings.push(format!(
-                    "material {}: baseColorFactor {:?} is above 1 (reflects more light than it receives)",
-                    item_label(m.index().unwrap_or(0), m.name()),
-                    base_color.to_array()
-                ));
-            }
-            let mut tex = None;
-            if let Some(info) = pbr.base_color_texture() {
-                let img = info.texture().source();
-                let idx = img.index();
-                if image_to_texture[idx].is_none() {
-                    let t = decode_image(&img, &buffers, base, limits.max_file_bytes).map_err(|msg| {
-                        SceneError::Texture {
-                            path: label.into(),
-                            index: idx,
-                            name: img
-                                .name()
-                                .map(|n| short(n, 80))
-                                .or_else(|| match img.source() {
-                                    gltf::image::Source::Uri { uri, .. } => Some(uri_label(uri)),
-                                    _ => None,
-                                })
-                                .unwrap_or_else(|| "embedded".into()),
-                            msg,
-                        }
-                    })?;
-                    bytes_planned += t.texels.len() as u64 * std::mem::size_of::<Vec3>() as u64;
-                    if bytes_planned > limits.max_bytes {
-                        return Err(too_large(format!(
-                            "its buffers and textures need {}, over the memory limit of {}",
-                            human_bytes(bytes_planned),
-                            human_bytes(limits.max_bytes)
-                        )));
-                    }
-                    image_to_texture[idx] = Some(textures.len() as u32);
-                    textures.push(t);
-                }
-                tex = image_to_texture[idx];
-            }
-            let strength = m.emissive_strength().unwrap_or(1.0);
-            let ef = Vec3::from(m.emissive_factor());
-            if !(ef.is_finite() && ef.min_element() >= 0.0 && strength.is_finite() && strength >= 0.0) {
-                return Err(merr(format!(
-                    "emission (emissiveFactor {:?} x strength {strength}) must be finite and non-negative",
-                    ef.to_array()
-                )));
-            }
-            let e = ef * strength;
-            if !e.is_finite() {
-                return Err(merr(format!(
-                    "emission (emissiveFactor {:?} x strength {strength}) overflows",
-                    ef.to_array()
-                )));
-            }
-            let ior = m.ior().unwrap_or(1.5);
-            if !(ior.is_finite() && ior >= 1.0) {
-                return Err(merr(format!("ior {ior} must be a finite number >= 1")));
-            }
-            materials.push(Material {
-                base_color,
-                base_color_texture: tex,
-                metallic: pbr.metallic_factor().clamp(0.0, 1.0),
-                roughness: pbr.roughness_factor().clamp(0.0, 1.0),
-                ior,
-                emission: e,
-            });
-        }
+        let Materials { mut materials, textures, mut warnings } =
+            read_materials(&doc, &buffers, base, label, limits, &mut bytes_planned)?;
         let default_material = materials.len() as u32;
         materials.push(Material::default());
         // every glTF feature the file uses that the renderer does not model, named (never silently dropped)
@@ -351,8 +272,7 @@ impl Scene {
         if s.stats.emissive_triangles == 0 && s.suns.is_empty() && s.points.is_empty() && s.environment == Vec3::ZERO {
             s.stats.warnings.push("the scene has no lights: the image will be black".into());
         }
-        s.shading = crate::surface::TriShading::build(&s);
-        s.hot = crate::surface::TriHot::build(&s);
+        s.pack_triangles();
         s.hash = s.compute_hash();
         Ok(s)
     }
@@ -442,14 +362,6 @@ fn check_position_indices(json: &gltf::json::Root) -> Result<(), String> {
     Ok(())
 }
 
-/// `3 ("name")` or `3`, for messages (names shortened).
-fn item_label(index: usize, name: Option<&str>) -> String {
-    match name {
-        Some(n) => format!("{index} ({:?})", short(n, 64)),
-        None => index.to_string(),
-    }
-}
-
 /// How many times `scene` instances each node (0: unreachable), walking the graph depth-first with an on-stack
 /// set: a cycle is refused naming a node on it, and so is a hierarchy deeper than `limits.max_depth`. Counts
 /// saturate; the caller checks them against the caps.
@@ -519,267 +431,6 @@ fn node_instances(
     Ok(count)
 }
 
-/// One triangle primitive, read and validated, in the mesh's local space.
-#[derive(Clone, Debug)]
-struct PrimData {
-    pos: Vec<Vec3>,
-    nrm: Option<Vec<Vec3>>,
-    uv: Option<Vec<Vec2>>,
-    idx: Vec<u32>,
-    material: u32,
-}
-
-impl PrimData {
-    fn bytes(&self) -> u64 {
-        (self.pos.len() * 12
-            + self.nrm.as_ref().map_or(0, |n| n.len() * 12)
-            + self.uv.as_ref().map_or(0, |u| u.len() * 8)
-            + self.idx.len() * 4) as u64
-    }
-}
-
-use gltf::accessor::{DataType, Dimensions};
-
-/// The triangle primitives of a mesh; a bad one is `(primitive, message)`.
-fn read_mesh(
-    mesh: &gltf::Mesh,
-    buffers: &[Vec<u8>],
-    default_material: u32,
-    max_elems: u64,
-    warnings: &mut Vec<String>,
-) -> Result<Vec<PrimData>, (usize, String)> {
-    let mut out = Vec::new();
-    for prim in mesh.primitives() {
-        let e = |msg: String| (prim.index(), msg);
-        if prim.mode() != gltf::mesh::Mode::Triangles {
-            warnings.push(format!(
-                "mesh {} primitive {}: mode {:?} is not triangles; skipped",
-                mesh.index(),
-                prim.index(),
-                prim.mode()
-            ));
-            continue;
-        }
-        const F32: &[(Dimensions, DataType, bool)] = &[(Dimensions::Vec3, DataType::F32, false)];
-        let v3 = |c: [f64; 4]| Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32);
-        let pa = prim.get(&gltf::Semantic::Positions).ok_or_else(|| e("no POSITION attribute".into()))?;
-        let pos = read_accessor(&pa, buffers, "POSITION", F32, max_elems, v3).map_err(e)?;
-        let same_len = |what: &str, n: usize| {
-            if n == pos.len() {
-                Ok(())
-            } else {
-                Err(e(format!("{what} has {n} elements, POSITION {}", pos.len())))
-            }
-        };
-        let nrm = match prim.get(&gltf::Semantic::Normals) {
-            Some(a) => Some(read_accessor(&a, buffers, "NORMAL", F32, max_elems, v3).map_err(e)?),
-            None => None,
-        };
-        if let Some(n) = &nrm {
-            same_len("NORMAL", n.len())?;
-        }
-        let uv = match prim.get(&gltf::Semantic::TexCoords(0)) {
-            Some(a) => {
-                let ok = &[
-                    (Dimensions::Vec2, DataType::F32, false),
-                    (Dimensions::Vec2, DataType::U8, true),
-                    (Dimensions::Vec2, DataType::U16, true),
-                ];
-                Some(
-                    read_accessor(&a, buffers, "TEXCOORD_0", ok, max_elems, |c| Vec2::new(c[0] as f32, c[1] as f32))
-                        .map_err(e)?,
-                )
-            }
-            None => None,
-        };
-        if let Some(u) = &uv {
-            same_len("TEXCOORD_0", u.len())?;
-        }
-        let idx: Vec<u32> = match prim.indices() {
-            Some(a) => {
-                let ok = &[
-                    (Dimensions::Scalar, DataType::U8, false),
-                    (Dimensions::Scalar, DataType::U16, false),
-                    (Dimensions::Scalar, DataType::U32, false),
-                ];
-                read_accessor(&a, buffers, "indices", ok, max_elems, |c| c[0] as u32).map_err(e)?
-            }
-            None => (0..pos.len() as u32).collect(),
-        };
-        if idx.len() % 3 != 0 {
-            return Err(e(format!("{} indices is not a multiple of 3", idx.len())));
-        }
-        if let Some(&bad) = idx.iter().find(|&&i| i as usize >= pos.len()) {
-            return Err(e(format!("index {bad} out of range ({} vertices)", pos.len())));
-        }
-        let material = prim.material().index().map(|i| i as u32).unwrap_or(default_material);
-        out.push(PrimData { pos, nrm, uv, idx, material });
-    }
-    Ok(out)
-}
-
-/// The bytes of a buffer view, checked to lie within its buffer.
-fn view_bytes<'b>(view: &gltf::buffer::View, buffers: &'b [Vec<u8>]) -> Result<&'b [u8], String> {
-    let buf = buffers
-        .get(view.buffer().index())
-        .ok_or_else(|| format!("buffer view {}: no buffer {}", view.index(), view.buffer().index()))?;
-    let (off, len) = (view.offset(), view.length());
-    off.checked_add(len).and_then(|end| buf.get(off..end)).ok_or_else(|| {
-        format!("buffer view {} (offset {off}, length {len}) runs past its buffer ({} bytes)", view.index(), buf.len())
-    })
-}
-
-/// `n` components of type `ct` at the start of `b`, as f64; normalized integers map to [0, 1] / [−1, 1].
-fn decode_components(b: &[u8], ct: DataType, normalized: bool, n: usize) -> [f64; 4] {
-    let mut c = [0.0f64; 4];
-    let sz = ct.size();
-    for (j, out) in c.iter_mut().enumerate().take(n) {
-        let x = &b[j * sz..];
-        *out = match ct {
-            DataType::I8 => {
-                let v = x[0] as i8 as f64;
-                if normalized {
-                    (v / 127.0).max(-1.0)
-                } else {
-                    v
-                }
-            }
-            DataType::U8 => {
-                let v = x[0] as f64;
-                if normalized {
-                    v / 255.0
-                } else {
-                    v
-                }
-            }
-            DataType::I16 => {
-                let v = i16::from_le_bytes([x[0], x[1]]) as f64;
-                if normalized {
-                    (v / 32767.0).max(-1.0)
-                } else {
-                    v
-                }
-            }
-            DataType::U16 => {
-                let v = u16::from_le_bytes([x[0], x[1]]) as f64;
-                if normalized {
-                    v / 65535.0
-                } else {
-                    v
-                }
-            }
-            DataType::U32 => u32::from_le_bytes([x[0], x[1], x[2], x[3]]) as f64,
-            DataType::F32 => f32::from_le_bytes([x[0], x[1], x[2], x[3]]) as f64,
-        };
-    }
-    c
-}
-
-/// Read one accessor, validated before anything is read: its type and component type among `allowed`
-/// (type, component type, normalized); `count` from 1 to `max_elems`; a byteStride no smaller than the element;
-/// offset + stride × (count − 1) + element within its buffer view, and the view within its buffer. A sparse
-/// accessor's substitutions are applied (base values from its view, or zeros), with the sparse indices strictly
-/// increasing and below `count`. Each element's components go through `conv`.
-fn read_accessor<T: Clone>(
-    acc: &gltf::Accessor,
-    buffers: &[Vec<u8>],
-    what: &str,
-    allowed: &[(Dimensions, DataType, bool)],
-    max_elems: u64,
-    conv: impl Fn([f64; 4]) -> T,
-) -> Result<Vec<T>, String> {
-    let err = |msg: String| format!("{what} accessor {}: {msg}", acc.index());
-    let (dims, ct, norm) = (acc.dimensions(), acc.data_type(), acc.normalized());
-    if !allowed.iter().any(|&(d, c, n)| d == dims && c == ct && n == norm) {
-        let want: Vec<String> =
-            allowed.iter().map(|(d, c, n)| format!("{d:?} of {c:?}{}", if *n { " normalized" } else { "" })).collect();
-        return Err(err(format!(
-            "{dims:?} of {ct:?}{} is not allowed (expected {})",
-            if norm { " normalized" } else { "" },
-            want.join(" or ")
-        )));
-    }
-    let ncomp = dims.multiplicity();
-    let esize = ncomp * ct.size();
-    let count = acc.count();
-    if count == 0 {
-        return Err(err("count is 0 (glTF needs at least 1)".into()));
-    }
-    if count as u64 > max_elems {
-        return Err(err(format!("count {count} is over the limit of {max_elems} elements")));
-    }
-    let mut out: Vec<T> = match acc.view() {
-        Some(view) => {
-            let data = view_bytes(&view, buffers).map_err(err)?;
-            let stride = view.stride().unwrap_or(esize);
-            if stride < esize {
-                return Err(err(format!(
-                    "byteStride {stride} of buffer view {} is smaller than its {esize}-byte element",
-                    view.index()
-                )));
-            }
-            let off = acc.offset();
-            let end =
-                ((count - 1) as u64).checked_mul(stride as u64).and_then(|x| x.checked_add(off as u64 + esize as u64));
-            if end.is_none_or(|e| e > data.len() as u64) {
-                return Err(err(format!(
-                    "{count} elements of stride {stride} from offset {off} run past buffer view {} ({} bytes)",
-                    view.index(),
-                    data.len()
-                )));
-            }
-            (0..count).map(|i| conv(decode_components(&data[off + i * stride..], ct, norm, ncomp))).collect()
-        }
-        None if acc.sparse().is_some() => vec![conv([0.0; 4]); count],
-        None => return Err(err("has neither a buffer view nor sparse values".into())),
-    };
-    if let Some(sp) = acc.sparse() {
-        let n = sp.count();
-        if n == 0 || n > count {
-            return Err(err(format!("sparse count {n} is not between 1 and the accessor's count {count}")));
-        }
-        let (iv, vv) = (sp.indices(), sp.values());
-        let isz = iv.index_type().size();
-        let idata = view_bytes(&iv.view(), buffers).map_err(err)?;
-        let vdata = view_bytes(&vv.view(), buffers).map_err(err)?;
-        let fits = |off: usize, size: usize, len: usize| {
-            (n as u64).checked_mul(size as u64).and_then(|x| x.checked_add(off as u64)).is_some_and(|e| e <= len as u64)
-        };
-        if !fits(iv.offset(), isz, idata.len()) {
-            return Err(err(format!(
-                "{n} sparse indices from offset {} run past buffer view {}",
-                iv.offset(),
-                iv.view().index()
-            )));
-        }
-        if !fits(vv.offset(), esize, vdata.len()) {
-            return Err(err(format!(
-                "{n} sparse values from offset {} run past buffer view {}",
-                vv.offset(),
-                vv.view().index()
-            )));
-        }
-        let mut prev: Option<usize> = None;
-        for k in 0..n {
-            let at = iv.offset() + k * isz;
-            let b = &idata[at..at + isz];
-            let i = match isz {
-                1 => b[0] as usize,
-                2 => u16::from_le_bytes([b[0], b[1]]) as usize,
-                _ => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize,
-            };
-            if i >= count || prev.is_some_and(|p| i <= p) {
-                return Err(err(format!(
-                    "sparse index {i} (entry {k}) is out of range or not increasing (count {count})"
-                )));
-            }
-            prev = Some(i);
-            out[i] = conv(decode_components(&vdata[vv.offset() + k * esize..], ct, norm, ncomp));
-        }
-    }
-    Ok(out)
-}
-
 /// A perspective camera at `world`, its values range-checked (the caller names the node).
 fn perspective_camera(name: String, p: &gltf::camera::Perspective, world: Mat4) -> Result<Camera, String> {
     let yfov = p.yfov();
@@ -801,50 +452,4 @@ fn perspective_camera(name: String, p: &gltf::camera::Perspective, world: Mat4) 
         return Err("the camera's world transform is singular or not finite (a zero matrix or scale?)".into());
     }
     Ok(Camera { name, position: pos, right, up, forward, yfov, aspect })
-}
-
-fn decode_image(img: &gltf::Image, buffers: &[Vec<u8>], base: Option<&Path>, max: u64) -> Result<Texture, String> {
-    let bytes = match img.source() {
-        gltf::image::Source::Uri { uri, .. } => read_uri(uri, base, max, false)?,
-        gltf::image::Source::View { view, .. } => view_bytes(&view, buffers)?.to_vec(),
-    };
-    let dynimg = decode_bounded(&bytes)?;
-    let rgb = dynimg.to_rgb8();
-    let lut: Vec<f32> = (0..256).map(|i| srgb_to_linear(i as f32 / 255.0)).collect();
-    Ok(Texture {
-        width: rgb.width(),
-        height: rgb.height(),
-        texels: rgb.pixels().map(|p| Vec3::new(lut[p[0] as usize], lut[p[1] as usize], lut[p[2] as usize])).collect(),
-    })
-}
-
-/// Decoder working memory, the RGB8 copy and the linear texels, per pixel (a 16-bit RGBA PNG decodes to 8 bytes).
-const TEXTURE_BYTES_PER_PIXEL: u64 = 8 + 3 + 12;
-
-/// Decode a PNG or JPEG only after its header's size passed the side limit and the memory limit, with the
-/// decoder's own allocations capped as well: a small file that declares 23,170² pixels is refused, not decoded.
-fn decode_bounded(bytes: &[u8]) -> Result<image::DynamicImage, String> {
-    let reader =
-        || image::ImageReader::new(std::io::Cursor::new(bytes)).with_guessed_format().map_err(|e| e.to_string());
-    let (w, h) = reader()?.into_dimensions().map_err(|e| e.to_string())?;
-    let side = crate::image::MAX_SIDE;
-    if w == 0 || h == 0 || w > side || h > side {
-        return Err(format!("its header claims {w}x{h} pixels; a texture is 1 to {side} pixels per side"));
-    }
-    let need = w as u64 * h as u64 * TEXTURE_BYTES_PER_PIXEL;
-    let limit = crate::files::memory_limit();
-    if need > limit {
-        return Err(format!(
-            "its {w}x{h} pixels need about {}, over the memory limit of {} (--max-memory)",
-            crate::files::human_bytes(need),
-            crate::files::human_bytes(limit)
-        ));
-    }
-    let mut r = reader()?;
-    let mut lim = image::Limits::default();
-    lim.max_image_width = Some(w);
-    lim.max_image_height = Some(h);
-    lim.max_alloc = Some(need);
-    r.limits(lim);
-    r.decode().map_err(|e| e.to_string())
 }
