@@ -34,7 +34,7 @@ pub struct GpuPtStats {
 }
 
 /// What the GPU IC final render reads: the cache, the per-pixel `ic/primary` interpolation (None: every cached
-/// vertex walks the octree) and the light samples at a cached vertex (twin of `pt::FinalCache`).
+/// vertex walks the octree) and the light samples at a cached vertex (twin of `ic::primary::FinalCache`).
 pub struct GpuFinal<'a> {
     pub cache: &'a GpuCache,
     pub primary: Option<&'a wgpu::Buffer>,

@@ -79,7 +79,7 @@ pub struct GpuPtParams {
     pub rr_start: u32,
     pub sample_begin: u32,
     pub sample_count: u32,
-    /// light samples at a cached vertex (pt::FinalCache::light_samples)
+    /// light samples at a cached vertex (ic::primary::FinalCache::light_samples)
     pub light_samples: u32,
     /// 1: camera samples reuse the pixel's ic/primary interpolation
     pub primary: u32,
