@@ -328,7 +328,7 @@ impl PtContext<'_> {
             // and [BSDF direction ×2, roulette, -]
             // a stratified camera path draws every vertex from the stratified streams, each vertex its own (padded);
             // a record's hemisphere path its first vertex only (at every vertex, records' odd/even error estimates
-            // rose, and with them their rays: tests/ic_core.rs's furnace)
+            // rose, and with them their rays: tests/ic_core/evaluate.rs's furnace)
             let qmc_vertex = stratified && (depth == 0 || start.pixel.is_some());
             let qo = qmc::vertex(depth);
             // a cache that holds the environment's light: NEE here samples the other lights only

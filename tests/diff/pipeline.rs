@@ -196,7 +196,8 @@ fn ic_end_to_end_on_the_gpu_matches_the_cpu_and_the_reference() {
         });
     }
     assert!(same >= 50.0, "GPU and CPU IC differ: {same:.1} dB");
-    // measured 33.0 dB (64 spp of direct-light noise at 32 px); the CPU IC reaches the same, see ic_pipeline.rs for 1024 spp
+    // measured 33.0 dB (64 spp of direct-light noise at 32 px); the CPU IC reaches the same, see
+    // ic_pipeline/render.rs for 1024 spp
     assert!(vs_ref >= 30.0, "GPU IC vs reference {vs_ref:.1} dB");
 }
 

@@ -1,6 +1,6 @@
 //! Stage `ic/knn` (§3.6 phase 1): records as points in an auxiliary spatial structure for k-nearest and sphere
 //! queries. A kiddo immutable k-d tree (any k-NN structure will do, says the issue; this one is tested against
-//! brute force in `tests/ic_core.rs`), rebuilt per batch over all records.
+//! brute force in `tests/ic_core/clamp.rs`), rebuilt per batch over all records.
 use glam::Vec3;
 use kiddo::{immutable::float::kdtree::ImmutableKdTree, SquaredEuclidean};
 
