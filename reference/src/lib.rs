@@ -13,6 +13,7 @@ pub mod image;
 pub mod lights;
 pub mod metrics;
 pub mod pt;
+pub mod ray;
 pub mod rng;
 pub mod sampling;
 pub mod scene;

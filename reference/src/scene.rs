@@ -20,8 +20,8 @@
 pub mod features;
 mod loader;
 mod uri;
-use crate::accel::ray::{Hit, Ray};
 use crate::files::human_bytes;
+use crate::ray::{Hit, Ray};
 use crate::surface::{SurfaceHit, TriHot, TriShading};
 use glam::{Mat3, Mat4, Quat, Vec2, Vec3};
 use std::path::{Path, PathBuf};

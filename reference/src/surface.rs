@@ -1,7 +1,7 @@
 //! What a hit means: position, geometric and shading normals, uv, material — computed from (ray, t, prim)
 //! alone, so every ray caster (and the GPU) yields the same shading inputs. The scene holds the packed triangles
 //! (`Scene::shading`, `Scene::hot`, packed at load) and asks here what a hit means (`Scene::surface`).
-use crate::accel::ray::{Hit, Ray};
+use crate::ray::{Hit, Ray};
 use glam::{Vec2, Vec3};
 
 /// Everything shading needs about one triangle, packed in 112 bytes (two cache lines), so a hit costs one

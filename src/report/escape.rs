@@ -1,8 +1,10 @@
 //! Values from report.json as page text: escaped for HTML (`esc`, `jtext`), as relative links (`href`), and the
 //! numbers and ladders as a person writes them. The file may come from anyone.
-use super::METHODS;
 use serde_json::Value;
 use std::fmt::Write as _;
+
+/// The audit's methods in the viewer's order (after the reference), with their labels.
+pub const METHODS: [(&str, &str); 4] = [("pt", "PT"), ("pt+oidn", "PT + OIDN"), ("ic", "IC"), ("ic+oidn", "IC + OIDN")];
 
 pub(super) fn esc(s: &str) -> String {
     let mut o = String::with_capacity(s.len());

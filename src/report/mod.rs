@@ -20,6 +20,7 @@ mod section;
 mod tests;
 mod views;
 
+pub use escape::METHODS;
 pub use page::{page, script_hash};
 pub use views::{reference_file, scene_slug, view_file, write_reference_view, write_rgb8_png, write_views, ViewKind};
 
@@ -27,9 +28,6 @@ use anyhow::{Context, Result};
 use irrcache_reference::image::write_file_atomic;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-
-/// The audit's methods in the viewer's order (after the reference), with their labels.
-pub const METHODS: [(&str, &str); 4] = [("pt", "PT"), ("pt+oidn", "PT + OIDN"), ("ic", "IC"), ("ic+oidn", "IC + OIDN")];
 
 /// Write `dir/report.html` for the audit `report` (the value `report.json` holds) whose files are in `dir`.
 pub fn write_html_for(report: &Value, dir: &Path) -> Result<PathBuf> {

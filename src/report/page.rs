@@ -1,10 +1,9 @@
 //! The page: report.json's values and the images beside it as HTML, section by section (the header, the charts,
 //! Table 1, Table 2, each scene's viewer and tables, the preload list), filled into the template with the viewer's
 //! style, script and data, under a Content-Security-Policy that runs only that script.
-use super::escape::{esc, fmt, href, jtext, ladder, num, text};
+use super::escape::{esc, fmt, href, jtext, ladder, num, text, METHODS};
 use super::scene::{scene_view, SceneView};
 use super::section::{run_id, scene_section};
-use super::METHODS;
 use anyhow::{bail, Context, Result};
 use serde_json::{json, Value};
 use std::fmt::Write as _;

@@ -1,8 +1,8 @@
 //! A scene of report.json as the viewer shows it: each run with the images its folder holds (an audit from before
 //! the viewer images: the figures it has), the IC run Table 2 is about, and the run of each method shown at equal
 //! time.
-use super::escape::{num, text};
-use super::{reference_file, scene_slug, view_file, ViewKind, METHODS};
+use super::escape::{num, text, METHODS};
+use super::views::{reference_file, scene_slug, view_file, ViewKind};
 use anyhow::{Context, Result};
 use serde_json::Value;
 use std::collections::BTreeMap;

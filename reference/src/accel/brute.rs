@@ -1,5 +1,6 @@
 //! Every ray against every triangle: the bottom of the oracle ladder, for tests on small scenes only.
-use super::{intersect_triangle, Hit, Ray, RayCaster};
+use super::caster::RayCaster;
+use crate::ray::{intersect_triangle, Hit, Ray};
 use crate::scene::Scene;
 use glam::Vec3;
 

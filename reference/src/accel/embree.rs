@@ -1,7 +1,8 @@
 //! Embree 4 (`rtcIntersect1` / `rtcOccluded1`, and the 8-wide packets `bench rays` measures) through embree4-sys. embree4-rs 0.0.16 keeps the scene handle
 //! private, so occlusion rays cannot be cast through it, and its `intersect_1` polls the device error after every
 //! ray; this thin wrapper owns the three handles itself.
-use super::{AccelError, Hit, Ray, RayCaster};
+use super::caster::{AccelError, RayCaster};
+use crate::ray::{Hit, Ray};
 use crate::scene::Scene;
 use embree4_sys as sys;
 use std::ptr::null_mut;

@@ -1,6 +1,7 @@
 //! obvhs: a PLOC-built compressed wide BVH (CWBVH, Ylitie et al. 2017), pure Rust, always built. The same
 //! node array is what the GPU traversal uploads, so this caster is the GPU's CPU twin.
-use super::{intersect_triangle, Hit, Ray, RayCaster};
+use super::caster::RayCaster;
+use crate::ray::{intersect_triangle, Hit, Ray};
 use crate::scene::Scene;
 use glam::{Vec3, Vec3A};
 use obvhs::{
