@@ -228,12 +228,12 @@ pub fn improve_for_budget(
     }
 }
 
-/// `bp` for a budget: under `Budget::Time` the build's passes stop by `build::TIME_BUILD_SHARE` of it (unless `bp`
-/// has a deadline of its own).
-pub fn build_params_for(bp: &BuildParams, budget: Budget) -> BuildParams {
+/// `bp` for a budget: under `Budget::Time` the build's passes stop by `share` of it (`anytime.build_share`; unless
+/// `bp` has a deadline of its own).
+pub fn build_params_for(bp: &BuildParams, budget: Budget, share: f64) -> BuildParams {
     let mut b = bp.clone();
     if let Budget::Time { seconds, .. } = budget {
-        b.max_seconds = b.max_seconds.or(Some(irrcache_reference::ic::build::time_build_share(b.ic.gather) * seconds));
+        b.max_seconds = b.max_seconds.or(Some(share * seconds));
     }
     b
 }

@@ -68,6 +68,8 @@ pub struct IcOptions {
     pub final_params: FinalParams,
     /// `ic.translational_scale` given: a lookup-time factor, so it also overrides a loaded cache's own
     pub translational_scale: Option<f32>,
+    /// `anytime.build_share`: under a time budget, the share of it by which the build's passes stop
+    pub build_share: f64,
     /// `anytime.refine_share`: the share of the time after the build that `ic/refine` takes (0: none)
     pub refine_share: f32,
     /// `anytime.densify_share`: with a time budget, the share of the refinement's time that densification may take
@@ -264,7 +266,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         let mut bp = req.ic.build.clone();
         bp.ic.seed = req.params.seed;
         // a time budget: the passes stop by a share of it, so that a short budget still leaves the final render time
-        bp = pipeline::build_params_for(&bp, req.budget);
+        bp = pipeline::build_params_for(&bp, req.budget, req.ic.build_share);
         cache = match &req.ic.load {
             Some(p) => {
                 progress.start(1, "ic: loading the cache");

@@ -114,7 +114,7 @@ pub fn run_clock_table(runs: &[Run]) -> String {
         .filter(|r| r.steal.is_some_and(|x| x >= STEAL_WARNING))
         .max_by(|a, b| a.steal.unwrap().total_cmp(&b.steal.unwrap()))
     {
-        s.push_str(&format!("\n**Steal reached {:.0} %** (during {} {}): the times of this sitting are slower than the machine, and ratios between runs with different steal are uncertain.\n", 100.0 * worst.steal.unwrap(), worst.method, worst.setting));
+        s.push_str(&format!("\n**Steal reached {:.0} %** (during {} {}): this run's times are slower than the machine's, and ratios between runs with different steal are uncertain.\n", 100.0 * worst.steal.unwrap(), worst.method, worst.setting));
     }
     s
 }

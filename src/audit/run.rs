@@ -367,7 +367,12 @@ fn build_params(rung: &IcRung, p: &AuditParams) -> BuildParams {
         }
     }
     if let Some(t) = time {
-        bp = pipeline::build_params_for(&bp, Budget::Time { seconds: t as f64, max_spp: spp });
+        // a gather rung's build stops sooner, as `--preset gather`'s
+        let share = match gather {
+            Some(g) if g > 0 => irrcache_reference::ic::build::time_build_share(g),
+            _ => p.config.anytime.build_share as f64,
+        };
+        bp = pipeline::build_params_for(&bp, Budget::Time { seconds: t as f64, max_spp: spp }, share);
     }
     bp
 }

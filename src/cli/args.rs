@@ -273,6 +273,7 @@ impl IcFiles {
             dump: self.dump.clone(),
             final_params: c.final_params(),
             translational_scale: c.ic.translational_scale.value(),
+            build_share: c.anytime.build_share as f64,
             refine_share: c.anytime.refine_share,
             densify_share: c.anytime.densify_share,
         }

@@ -27,12 +27,13 @@ fn the_default_config_is_the_library_defaults_with_two_exceptions() {
     assert!(want.ic.brightness > 0.0 && BuildParams::default().ic.brightness == 0.0);
     assert_eq!(format!("{:?}", o.final_params), format!("{:?}", FinalParams::default()));
     assert_eq!(
-        (o.refine_share, o.densify_share, o.translational_scale),
-        (refine::REFINE_SHARE, refine::DENSIFY_SHARE, None)
+        (o.build_share, o.refine_share, o.densify_share, o.translational_scale),
+        (irrcache::reference::ic::build::TIME_BUILD_SHARE, refine::REFINE_SHARE, refine::DENSIFY_SHARE, None)
     );
-    // the gather preset: 128-ray records, no refinement
+    // the gather preset: 128-ray records, no refinement, the build stopped sooner under --time
     let g = options(&["--preset", "gather"]);
     assert_eq!((g.build.ic.gather, g.build.ic.initial_rays, g.refine_share), (1, record::GATHER_FIRST_ROUND_RAYS, 0.0));
+    assert_eq!(g.build_share, irrcache::reference::ic::build::GATHER_BUILD_SHARE);
     assert_eq!(BuildParams { ic: want.ic, ..g.build.clone() }, want, "the gather preset changes only the records");
 }
 

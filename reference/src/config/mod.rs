@@ -107,6 +107,7 @@ pub struct BuildConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct AnytimeConfig {
+    pub build_share: f32,
     pub refine_share: f32,
     pub densify_share: f32,
 }
@@ -191,6 +192,7 @@ impl Default for Config {
                 world: b.world,
             },
             anytime: AnytimeConfig {
+                build_share: crate::ic::build::TIME_BUILD_SHARE as f32,
                 refine_share: crate::ic::refine::REFINE_SHARE,
                 densify_share: crate::ic::refine::DENSIFY_SHARE,
             },
@@ -224,13 +226,15 @@ impl Config {
                 ic.translational_extrapolation = false;
                 ic.reuse_group = 0;
                 ic.brightness = 0.0;
-                c.anytime = AnytimeConfig { refine_share: 0.0, densify_share: 0.0 };
+                c.anytime.refine_share = 0.0;
+                c.anytime.densify_share = 0.0;
                 c.final_render.light_samples = 4;
             }
             "gather" => {
                 c.ic.gather = 1;
                 c.ic.initial_rays = crate::ic::record::GATHER_FIRST_ROUND_RAYS;
                 c.anytime.refine_share = crate::ic::refine::refine_share_for(1);
+                c.anytime.build_share = crate::ic::build::GATHER_BUILD_SHARE as f32;
             }
             _ => {
                 let names: Vec<&str> = PRESETS.iter().map(|p| p.0).collect();

@@ -232,6 +232,12 @@ pub const PARAMS: &[ParamDef] = &[
         "a cluster closes after this many members (bounds one GPU invocation's work)",
     ),
     def(
+        "anytime.build_share",
+        above(0.0, 1.0),
+        "",
+        "under --time T the build's passes stop by this share of T, so that a short budget leaves the final render time",
+    ),
+    def(
         "anytime.refine_share",
         real(0.0, 0.9),
         "",
