@@ -104,9 +104,10 @@ pub struct AuditArgs {
     #[arg(long, value_delimiter = ',', default_value = "4,16,64,256", value_name = "SPP,...")]
     pub pt_spp: Vec<u32>,
     /// IC ladder: record accuracy (0, 1] : final-render samples per pixel (>= 1) [: first-round rays, as
-    /// --ic-rays [: build scale, as --ic-build-scale [: κ, as --ic-kappa [: refine share, as --ic-refine]]]] of
-    /// each run, or tT[:REFINE[:DENSIFY]]: the default `render --method ic --time T` (the anytime cache: build,
-    /// densify, refine, render in T seconds; as --ic-refine, --ic-densify); comma-separated; an empty field keeps the default (e.g. 0.2:128:2048::2: κ 2)
+    /// ic.initial_rays [: build scale, as build.resolution_scale [: κ, as ic.kappa [: refine share, as
+    /// anytime.refine_share]]]] of each run, or tT[:REFINE[:DENSIFY[:GATHER]]]: the default `render --time T` (the
+    /// anytime cache: build, densify, refine, render in T seconds; as anytime.refine_share, anytime.densify_share,
+    /// ic.gather); comma-separated; an empty field keeps the config's (e.g. 0.2:128:2048::2: κ 2)
     #[arg(
         long,
         value_delimiter = ',',

@@ -167,16 +167,16 @@ pub fn check_dump_dir(d: &std::path::Path) -> Result<()> {
 }
 
 /// The audit's `--ic ACC:SPP[:RAYS[:SCALE[:KAPPA]]],...` ladder, range-checked: accuracy in (0, 1], spp in
-/// [1, 2^20], the optional first-round rays as `--ic-rays` (rounded up to a power of two, at least 64), the optional
-/// build scale as `--ic-build-scale` (in (0, 1]) and the optional κ as `--ic-kappa` (in (0, 100]); an empty field
+/// [1, 2^20], the optional first-round rays as `ic.initial_rays` (rounded up to a power of two, at least 64), the optional
+/// build scale as `build.resolution_scale` (in (0, 1]) and the optional κ as `ic.kappa` (in (0, 100]); an empty field
 /// keeps the default.
 pub fn parse_ic_ladder(v: &[String]) -> Result<Vec<crate::audit::IcRung>> {
     const FORM: &str = "accuracy:spp[:rays[:scale[:kappa[:refine]]]], e.g. 0.1:64, 0.2:64:1024, 0.2:64::0.5, 0.2:128:2048::2 or 0.2:64::::0";
     v.iter()
         .map(|x| {
             // tT: the default render with --time T
-            // tT[:REFINE[:DENSIFY[:GATHER]]]: the default render with --time T (and --ic-refine, --ic-densify,
-            // --ic-gather)
+            // tT[:REFINE[:DENSIFY[:GATHER]]]: the default render with --time T (and anytime.refine_share,
+            // anytime.densify_share, ic.gather)
             if let Some(t) = x.strip_prefix('t') {
                 let mut f = t.split(':');
                 let t: f32 = f
