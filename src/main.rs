@@ -319,8 +319,8 @@ fn config_cmd(a: irrcache::cli::ConfigCmdArgs) -> Result<()> {
     if a.markdown {
         outln!("{}", irrcache::reference::config::Config::reference_table().trim_end());
     } else if a.list {
-        for d in irrcache::reference::config::PARAMS {
-            outln!("{} = {}    # {}", d.key, c.value_text(d.key).unwrap_or_default(), d.meaning);
+        for (d, v) in c.values() {
+            outln!("{} = {v}    # {}", d.key, d.meaning);
         }
     } else {
         outln!("{}", c.to_toml().trim_end());

@@ -46,14 +46,6 @@ impl IcRung {
     pub fn timed(seconds: f32) -> IcRung {
         IcRung { time: Some(seconds), ..IcRung::new(irrcache_reference::ic::IcParams::default().accuracy, 1 << 16) }
     }
-    /// the refinement share this rung runs with: its own, else none for a final gather (as `--preset gather`),
-    /// else the config's
-    pub fn refine_share(&self, c: &irrcache_reference::config::Config) -> f32 {
-        self.refine.unwrap_or(match self.gather {
-            Some(g) if g > 0 => irrcache_reference::ic::refine::refine_share_for(g),
-            _ => c.anytime.refine_share,
-        })
-    }
     /// how many of ACC, SPP, RAYS, SCALE, KAPPA, REFINE the rung writes: up to its last field that is set (the ones
     /// before it written empty or null)
     fn fields(&self) -> usize {

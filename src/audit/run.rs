@@ -8,6 +8,7 @@ use super::types::{AuditParams, Breakdown, Run, Steps};
 use crate::machine::CpuClock;
 use crate::pipeline::{self, Device};
 use anyhow::Result;
+use irrcache_reference::config::Config;
 use irrcache_reference::ic::View;
 use irrcache_reference::{
     ic::build::BuildParams,
@@ -194,7 +195,8 @@ impl SceneRuns<'_> {
             Some(t) => format!("{}: IC, time {t} s", scene.name),
             None => format!("{}: IC accuracy {acc}, {spp} spp{rays_note}", scene.name),
         });
-        let bp = build_params(&rung, p);
+        let c = rung_config(&rung, &p.config);
+        let bp = build_params(&rung, &c, p.seed);
         let t = Instant::now();
         let t_start = t;
         let dump = out.join(dump_dir(name, &rung));
@@ -210,8 +212,8 @@ impl SceneRuns<'_> {
         let plan = pipeline::ImprovePlan {
             budget,
             started: t_start,
-            share: rung.refine_share(&p.config),
-            densify_share: densify.unwrap_or(p.config.anytime.densify_share),
+            share: c.anytime.refine_share,
+            densify_share: c.anytime.densify_share,
             build_seconds: st.seconds_total,
             seconds_per_ray: pipeline::evaluation_rate(&st),
         };
@@ -343,38 +345,37 @@ fn rays_note(rung: &IcRung) -> String {
         + &refine.map(|k| format!(", refine {k}")).unwrap_or_default()
 }
 
-/// The build's parameters for an IC rung of the audit `p`.
-fn build_params(rung: &IcRung, p: &AuditParams) -> BuildParams {
-    let IcRung { accuracy: acc, spp, rays, scale, kappa, time, gather, .. } = *rung;
-    let mut bp = p.config.build_params(p.seed);
+/// An IC rung's config: the audit's, with the rung's fields as its keys (a gather rung as `Config::with_gather`:
+/// the settings of `--preset gather` unless the rung names them).
+fn rung_config(rung: &IcRung, config: &Config) -> Config {
+    let IcRung { accuracy, rays, scale, kappa, refine, time, densify, gather, .. } = *rung;
+    let mut c = match gather {
+        Some(g) => config.clone().with_gather(g),
+        None => config.clone(),
+    };
     // (a timed rung is the default render's, whose accuracy is the config's)
     if time.is_none() {
-        bp.ic.accuracy = acc;
+        c.ic.accuracy = accuracy;
     }
-    if let Some(r) = rays {
-        bp.ic.initial_rays = r;
+    c.ic.initial_rays = rays.unwrap_or(c.ic.initial_rays);
+    c.build.resolution_scale = scale.unwrap_or(c.build.resolution_scale);
+    c.ic.kappa = kappa.unwrap_or(c.ic.kappa);
+    c.anytime.refine_share = refine.unwrap_or(c.anytime.refine_share);
+    c.anytime.densify_share = densify.unwrap_or(c.anytime.densify_share);
+    c
+}
+
+/// The build's parameters for an IC rung whose config is `c`; a timed rung's build stops by its share of the time.
+fn build_params(rung: &IcRung, c: &Config, seed: u32) -> BuildParams {
+    let bp = c.build_params(seed);
+    match rung.time {
+        Some(t) => pipeline::build_params_for(
+            &bp,
+            Budget::Time { seconds: t as f64, max_spp: rung.spp },
+            c.anytime.build_share as f64,
+        ),
+        None => bp,
     }
-    if let Some(x) = scale {
-        bp.resolution_scale = x;
-    }
-    if let Some(k) = kappa {
-        bp.ic.kappa = k;
-    }
-    if let Some(g) = gather {
-        bp.ic.gather = g;
-        if rays.is_none() {
-            bp.ic.initial_rays = irrcache_reference::ic::record::default_first_round_rays(g);
-        }
-    }
-    if let Some(t) = time {
-        // a gather rung's build stops sooner, as `--preset gather`'s
-        let share = match gather {
-            Some(g) if g > 0 => irrcache_reference::ic::build::time_build_share(g),
-            _ => p.config.anytime.build_share as f64,
-        };
-        bp = pipeline::build_params_for(&bp, Budget::Time { seconds: t as f64, max_spp: spp }, share);
-    }
-    bp
 }
 
 /// The folder (in the output directory) an IC rung's build dumps its passes into, on the scene with slug `name`.

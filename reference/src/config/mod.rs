@@ -230,18 +230,26 @@ impl Config {
                 c.anytime.densify_share = 0.0;
                 c.final_render.light_samples = 4;
             }
-            "gather" => {
-                c.ic.gather = 1;
-                c.ic.initial_rays = crate::ic::record::GATHER_FIRST_ROUND_RAYS;
-                c.anytime.refine_share = crate::ic::refine::refine_share_for(1);
-                c.anytime.build_share = crate::ic::build::GATHER_BUILD_SHARE as f32;
-            }
+            "gather" => c = c.with_gather(1),
             _ => {
                 let names: Vec<&str> = PRESETS.iter().map(|p| p.0).collect();
                 return Err(err(format!("unknown preset {name:?} (one of: {})", names.join(", "))));
             }
         }
         Ok(c)
+    }
+
+    /// This config with a final gather of `g` bounces and, for g > 0, the settings a gather is measured best with
+    /// (the `gather` preset, and the audit's gather rungs): 128-ray records, no refinement, and the build stopped by
+    /// a quarter of a time budget.
+    pub fn with_gather(mut self, g: u32) -> Config {
+        self.ic.gather = g;
+        if g > 0 {
+            self.ic.initial_rays = crate::ic::record::GATHER_FIRST_ROUND_RAYS;
+            self.anytime.refine_share = crate::ic::refine::refine_share_for(g);
+            self.anytime.build_share = crate::ic::build::time_build_share(g) as f32;
+        }
+        self
     }
 
     /// The definition of a key; an unknown key is an error naming the nearest known one.
@@ -280,7 +288,9 @@ impl Config {
             }),
             Range::Word(_) => Value::from(text),
         };
-        self.put(d, v, key)
+        let mut tree = self.tree();
+        put(&mut tree, d, v, key)?;
+        self.replace_with(tree, key)
     }
 
     /// A TOML file's settings over this config (`--config`): every key must be known and of its type.
@@ -289,36 +299,29 @@ impl Config {
         let tree = serde_json::to_value(t).map_err(|e| err(format!("{source}: {e}")))?;
         let mut leaves = Vec::new();
         flatten("", &tree, &mut leaves);
+        // every key into one tree, read back once: a file with a bad key changes nothing
+        let mut into = self.tree();
         for (key, v) in leaves {
             let d = Config::def(&key).map_err(|e| err(format!("{source}: {e}")))?;
-            self.put(d, v, &format!("{source}: {key}"))?;
+            put(&mut into, d, v, &format!("{source}: {key}"))?;
         }
-        Ok(())
+        self.replace_with(into, source)
     }
 
-    /// One key's value into the config, checked against its type (the range is `validate`'s).
-    fn put(&mut self, d: &ParamDef, v: Value, what: &str) -> Result<(), ConfigError> {
-        let ok = match d.range {
-            Range::Int(..) | Range::OneOf(_) => v.as_i64().is_some(),
-            Range::Real { .. } => v.is_number(),
-            Range::RealOrAuto { .. } => v.is_number() || v.as_str() == Some("auto"),
-            Range::RealList { .. } => v.as_array().is_some_and(|a| a.iter().all(Value::is_number)),
-            Range::Bool => v.is_boolean(),
-            Range::Word(_) => v.is_string(),
-        };
-        if !ok {
-            return Err(err(format!("{what}: expected {}, got {v}", type_name(d.range))));
-        }
-        let mut tree = serde_json::to_value(&*self).expect("a Config serializes");
-        let slot = d.key.split('.').try_fold(&mut tree, |t, k| t.get_mut(k)).expect("every PARAMS key is in Config");
-        *slot = v;
+    /// The config as the JSON tree the keys address.
+    fn tree(&self) -> Value {
+        serde_json::to_value(self).expect("a Config serializes")
+    }
+
+    /// The config read back from `tree` (each value already checked against its key's type by `put`).
+    fn replace_with(&mut self, tree: Value, what: &str) -> Result<(), ConfigError> {
         *self = serde_json::from_value(tree).map_err(|e| err(format!("{what}: {e}")))?;
         Ok(())
     }
 
     /// Every key within its range, and the rules between keys.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let tree = serde_json::to_value(self).expect("a Config serializes");
+        let tree = self.tree();
         for d in PARAMS {
             let v = lookup(&tree, d.key).expect("every PARAMS key is in Config");
             if !in_range(d.range, v) {
@@ -353,14 +356,19 @@ impl Config {
 
     /// The keys whose values differ from `base`'s, in `PARAMS` order.
     pub fn changed_from(&self, base: &Config) -> Vec<&'static str> {
-        let (a, b) = (serde_json::to_value(self).expect("serializes"), serde_json::to_value(base).expect("serializes"));
+        let (a, b) = (self.tree(), base.tree());
         PARAMS.iter().filter(|d| lookup(&a, d.key) != lookup(&b, d.key)).map(|d| d.key).collect()
     }
 
     /// A key's value as the docs and `irrcache config` print it.
     pub fn value_text(&self, key: &str) -> Option<String> {
-        let tree = serde_json::to_value(self).ok()?;
-        lookup(&tree, key).map(show)
+        lookup(&self.tree(), key).map(show)
+    }
+
+    /// Every key's value as [`Self::value_text`] gives it, in `PARAMS` order.
+    pub fn values(&self) -> Vec<(&'static ParamDef, String)> {
+        let tree = self.tree();
+        PARAMS.iter().map(|d| (d, lookup(&tree, d.key).map(show).unwrap_or_default())).collect()
     }
 
     /// The config as a TOML file `--config` reads back.
@@ -445,8 +453,7 @@ impl Config {
             s += &format!("- `{name}`: {what}\n");
         }
         s += "\n| key | meaning | unit | range | default | paper |\n|---|---|---|---|---|---|\n";
-        for def in PARAMS {
-            let (dv, pv) = (d.value_text(def.key).unwrap_or_default(), p.value_text(def.key).unwrap_or_default());
+        for ((def, dv), (_, pv)) in d.values().into_iter().zip(p.values()) {
             s += &format!(
                 "| `{}` | {} | {} | {} | {} | {} |\n",
                 def.key,
@@ -459,6 +466,24 @@ impl Config {
         }
         s
     }
+}
+
+/// One key's value into `tree`, checked against the key's type (the range is `validate`'s). Every whole-number key
+/// is a u32.
+fn put(tree: &mut Value, d: &ParamDef, v: Value, what: &str) -> Result<(), ConfigError> {
+    let ok = match d.range {
+        Range::Int(..) | Range::OneOf(_) => v.as_u64().is_some_and(|x| x <= u32::MAX as u64),
+        Range::Real { .. } => v.is_number(),
+        Range::RealOrAuto { .. } => v.is_number() || v.as_str() == Some("auto"),
+        Range::RealList { .. } => v.as_array().is_some_and(|a| a.iter().all(Value::is_number)),
+        Range::Bool => v.is_boolean(),
+        Range::Word(_) => v.is_string(),
+    };
+    if !ok {
+        return Err(err(format!("{what}: expected {}, got {v}", type_name(d.range))));
+    }
+    *d.key.split('.').try_fold(tree, |t, k| t.get_mut(k)).expect("every PARAMS key is in Config") = v;
+    Ok(())
 }
 
 /// A finite number (JSON has no NaN or infinity: they would read as null).
