@@ -19,6 +19,12 @@
 @group(1) @binding(4) var<storage, read_write> counts: array<vec4<u32>>;
 // group 2: the cache (lib/cache.wgsl); binding 5: ic/primary, one per pixel (read when pt_params.primary != 0)
 @group(1) @binding(5) var<storage, read> primary: array<PrimaryIrradiance>;
+// per pixel four entries (pt.rs Accum's deferred part): Σk, then per channel c Σ k_c · offset (w unused)
+@group(1) @binding(6) var<storage, read_write> deferred: array<vec4<f32>>;
+
+fn primary_pos(pixel: u32) -> vec3<f32> {
+    return primary[pixel].pos;
+}
 
 // twin of reference/src/ic/primary.rs::PrimaryIrradiance::reuse: (E, 1) on the pixel's surface, else 0
 fn primary_reuse(pixel: u32, prim: u32, p: vec3<f32>, ng: vec3<f32>) -> vec4<f32> {
@@ -38,7 +44,8 @@ fn primary_reuse(pixel: u32, prim: u32, p: vec3<f32>, ng: vec3<f32>) -> vec4<f32
         return vec4<f32>(0.0);
     }
     let e = vec3<f32>(pi.e.x + dot(d, pi.grad[0].xyz), pi.e.y + dot(d, pi.grad[1].xyz), pi.e.z + dot(d, pi.grad[2].xyz));
-    return vec4<f32>(max(e, vec3<f32>(0.0)), 1.0);
+    // w = 2: a channel clamped at 0, so the value is not linear in the pixel's (E, ∇E) (no deferred part)
+    return vec4<f32>(max(e, vec3<f32>(0.0)), select(2.0, 1.0, min(e.x, min(e.y, e.z)) >= 0.0));
 }
 
 @compute @workgroup_size(8, 8)
@@ -51,6 +58,10 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     var s2 = sums2[pix];
     var c = counts[2u * pix];
     var c2 = counts[2u * pix + 1u];
+    var dk = deferred[4u * pix];
+    var dr = deferred[4u * pix + 1u];
+    var dg = deferred[4u * pix + 2u];
+    var db = deferred[4u * pix + 3u];
     for (var k = 0u; k < pt_params.sample_count; k++) {
         let s = pt_params.sample_begin + k;
         var j: vec2<f32>;
@@ -68,7 +79,15 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         s2 += vec4<f32>(r.l * r.l, 0.0);
         c += vec4<u32>(r.closest, r.shadow, r.lookups, r.misses);
         c2.x += r.reused;
+        dk += vec4<f32>(r.def_k, 0.0);
+        dr += vec4<f32>(r.def_d * r.def_k.x, 0.0);
+        dg += vec4<f32>(r.def_d * r.def_k.y, 0.0);
+        db += vec4<f32>(r.def_d * r.def_k.z, 0.0);
     }
+    deferred[4u * pix] = dk;
+    deferred[4u * pix + 1u] = dr;
+    deferred[4u * pix + 2u] = dg;
+    deferred[4u * pix + 3u] = db;
     sums[pix] = s1;
     sums2[pix] = s2;
     counts[2u * pix] = c;

@@ -13,10 +13,10 @@ use irrcache_reference::{
     ic::backend::{CpuBackend, IcBackend},
     ic::build::{create_ic, create_ic_with, densify_with, BuildParams, BuildStats, Densify},
     ic::cache::IrradianceCache,
-    ic::primary::{final_render_window, FinalParams},
+    ic::primary::{final_pass, final_render_window, primary_irradiance, FinalParams, PrimaryIrradiance},
     ic::refine::{self, refine_for, refine_rays, RefineStats},
     ic::View,
-    pt::{self, Budget, Progress, PtContext, PtStats, RenderOutput, Window},
+    pt::{self, Budget, Progress, PtContext, PtStats, RenderOutput, Sums, Window},
 };
 
 /// Where the stages run.
@@ -83,6 +83,19 @@ pub struct ImproveStats {
     pub densify: Vec<DensifyStep>,
     pub refine: RefineStats,
     pub seconds: f64,
+    /// the progressive render's images, one per cycle (empty for a refinement before the final render)
+    pub images: Vec<AnytimeImage>,
+}
+
+/// One image of the progressive render: when it was ready (seconds since the budget started), its samples per
+/// pixel, the records' mean rays then, and the share of the image's cached vertices whose light was brought to
+/// the cache of that moment (the rest are octree lookups, which keep the values they were traced with).
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct AnytimeImage {
+    pub seconds: f64,
+    pub spp: u32,
+    pub rays_per_record: f64,
+    pub current_share: f64,
 }
 
 #[derive(Clone, Debug, Default, serde::Serialize)]
@@ -136,9 +149,29 @@ pub fn improve_cache(
     plan: &TimePlan,
     progress: &dyn Progress,
 ) -> Result<ImproveStats> {
+    let t0 = std::time::Instant::now();
+    let mut st =
+        ImproveStats { densify: densify_for(dev, ctx, view, bp, cache, plan, progress)?, ..Default::default() };
+    let left = plan.seconds - t0.elapsed().as_secs_f64();
+    st.refine =
+        with_backend(dev, ctx, |b| refine_for(cache, b, left, plan.seconds_per_ray, refine::REFINE_FOCUS, progress))?;
+    st.seconds = t0.elapsed().as_secs_f64();
+    Ok(st)
+}
+
+/// `improve_cache`'s densification: κ × √2 steps while one more is predicted to fit (see there).
+fn densify_for(
+    dev: Device,
+    ctx: &PtContext,
+    view: View,
+    bp: &BuildParams,
+    cache: &mut IrradianceCache,
+    plan: &TimePlan,
+    progress: &dyn Progress,
+) -> Result<Vec<DensifyStep>> {
     let TimePlan { seconds, build_seconds, densify_share, seconds_per_ray } = *plan;
     let t0 = std::time::Instant::now();
-    let mut st = ImproveStats::default();
+    let mut steps = Vec::new();
     let left = |t0: &std::time::Instant| seconds - t0.elapsed().as_secs_f64();
     let mut predicted = build_seconds;
     let (kappa0, n0) = (cache.params.kappa, refine::mean_samples(cache));
@@ -171,7 +204,7 @@ pub fn improve_cache(
                 progress,
                 b,
             )?;
-            st.densify.push(DensifyStep {
+            steps.push(DensifyStep {
                 kappa,
                 records_added: ds.records,
                 passes: ds.passes.len(),
@@ -180,11 +213,222 @@ pub fn improve_cache(
             predicted = 2.0 * ds.seconds_total;
             k += 1;
         }
-        st.refine = refine_for(cache, b, left(&t0), seconds_per_ray, refine::REFINE_FOCUS, progress)?;
         Ok(())
     })?;
-    st.seconds = t0.elapsed().as_secs_f64();
-    Ok(st)
+    Ok(steps)
+}
+
+/// What the progressive render is given: the view, the build's parameters (densification runs its passes), the
+/// final render's settings and the time plan (`plan.budget` a time budget).
+#[derive(Clone, Copy)]
+pub struct AnytimeJob<'a> {
+    pub view: View<'a>,
+    pub bp: &'a BuildParams,
+    pub fp: FinalParams,
+    pub plan: ImprovePlan,
+}
+
+/// The progressive IC final render under a time budget (`anytime.progressive`): the densification that
+/// `improve_cache` plans, then cycles that each refine the records by one generation and add passes of camera
+/// samples, the earlier samples brought to the refined cache (`ic::progressive`). The cycles double in length
+/// (the first two equal), so the images after each come at about 1×, 2×, 4×, … the first's time; refinement
+/// takes `plan.share` of each cycle after the first. `on_image` sees the image after each cycle (the seconds since
+/// `plan.started`, the cycle, the image), and the last one is returned.
+pub fn anytime_render(
+    dev: Device,
+    ctx: &PtContext,
+    cache: &mut IrradianceCache,
+    job: &AnytimeJob,
+    on_image: &mut dyn FnMut(f64, usize, &RenderOutput),
+    progress: &dyn Progress,
+) -> Result<(RenderOutput, ImproveStats)> {
+    let AnytimeJob { view, bp, fp, ref plan } = *job;
+    let Budget::Time { seconds, max_spp } = plan.budget else { bail!("the progressive render takes a time budget") };
+    let started = plan.started;
+    let elapsed = || started.elapsed().as_secs_f64();
+    let t_improve = std::time::Instant::now();
+    let mut st = ImproveStats::default();
+    // densification first, as improve_cache plans it (its refinement is the cycles')
+    let left = seconds - elapsed();
+    if plan.share > 0.0 && left > 0.0 && !cache.records.is_empty() {
+        let tp = TimePlan {
+            seconds: plan.share as f64 * left,
+            build_seconds: plan.build_seconds,
+            densify_share: plan.densify_share as f64,
+            seconds_per_ray: plan.seconds_per_ray,
+        };
+        st.densify = densify_for(dev, ctx, view, bp, cache, &tp, progress)?;
+    }
+    let (w, h) = (view.width, view.height);
+    let mut sums = Sums::new(w, h, Window::full(w, h));
+    let mut per_ray = plan.seconds_per_ray.filter(|c| *c > 0.0 && c.is_finite());
+    let min_rays = (2 * cache.params.group_rays).max(64).next_power_of_two();
+    let n_rec = cache.records.len() as f64;
+    // cycles: lengths r/2^J, r/2^J, r/2^(J−1), …, r/2 of the time r left, the shortest about 0.25 s
+    let r = (seconds - elapsed()).max(0.0);
+    let cycles = ((r / 0.25).max(1.0).log2().floor() as u32).min(6);
+    let mut deadline = seconds - r;
+    let (mut state, mut primary) = FinalState::new(dev, ctx, cache, view, fp)?;
+    let mut baked = primary.clone();
+    let mut spp = 0u32;
+    let mut batch = 1u32;
+    let mut g = 1u32;
+    let mut seconds_primary = 0.0;
+    for cycle in 0..=cycles {
+        let len = r / 2f64.powi((cycles - cycle.max(1) + 1) as i32);
+        deadline += len;
+        if cycle > 0 && plan.share > 0.0 && !cache.records.is_empty() {
+            // one generation, as many rays as the records hold (or fewer, down to min_rays, to fit its share)
+            let allow = plan.share as f64 * len;
+            let mut rays = (refine::mean_samples(cache) as u32).max(min_rays).next_power_of_two();
+            if let Some(c) = per_ray {
+                while rays > min_rays && c * rays as f64 * n_rec > allow {
+                    rays /= 2;
+                }
+            }
+            if per_ray.is_none_or(|c| c * rays as f64 * n_rec <= 1.5 * allow) {
+                progress.start(1, &format!("ic: refine {g} (+{rays} rays), cycle {cycle} of {cycles}"));
+                let gs = with_backend(dev, ctx, |b| {
+                    refine::refine_generation_focused(cache, b, g, rays, refine::REFINE_FOCUS)
+                })?;
+                progress.finish();
+                per_ray = Some(gs.seconds / (gs.rays_per_record as f64 * gs.records as f64).max(1.0));
+                st.refine.rays_hemisphere += gs.rays_per_record as u64 * gs.records as u64;
+                st.refine.seconds += gs.seconds;
+                st.refine.generations.push(gs);
+                g += 1;
+                let tp = std::time::Instant::now();
+                (state, primary) = FinalState::new(dev, ctx, cache, view, fp)?;
+                irrcache_reference::ic::progressive::recompose(&mut sums.acc, &mut baked, &primary);
+                seconds_primary += tp.elapsed().as_secs_f64();
+            }
+        }
+        // passes of camera samples until the cycle's deadline (each twice the last while they are short)
+        progress.start(1, &format!("ic final render, cycle {cycle} of {cycles} ({spp} spp so far)"));
+        loop {
+            let tp = std::time::Instant::now();
+            let s1 = (spp + batch).min(max_spp.max(1));
+            state.pass(ctx, (cache, fp), view, &primary, &mut sums, (spp, s1))?;
+            spp = s1;
+            let pass = tp.elapsed().as_secs_f64();
+            if spp >= max_spp || elapsed() + 0.5 * pass >= deadline || irrcache_reference::files::interrupted() {
+                break;
+            }
+            if pass < 0.1 {
+                batch *= 2;
+            }
+        }
+        progress.finish();
+        let mut out = sums.output();
+        out.stats.seconds_primary = seconds_primary;
+        let cached = (out.stats.ic_reused + out.stats.ic_lookups - out.stats.ic_misses).max(1) as f64;
+        st.images.push(AnytimeImage {
+            seconds: elapsed(),
+            spp,
+            rays_per_record: refine::mean_samples(cache),
+            current_share: out.stats.ic_reused as f64 / cached,
+        });
+        on_image(elapsed(), cycle as usize, &out);
+        if spp >= max_spp || irrcache_reference::files::interrupted() {
+            break;
+        }
+    }
+    st.refine.mean_samples_per_record = refine::mean_samples(cache);
+    st.seconds = t_improve.elapsed().as_secs_f64() - sums.seconds - seconds_primary;
+    let mut out = sums.output();
+    out.stats.seconds_primary = seconds_primary;
+    out.stats.seconds_render += seconds_primary;
+    Ok((out, st))
+}
+
+/// The progressive render's device state: on the GPU the cache and its `ic/primary` stay on the device between
+/// passes (uploaded again after each refinement).
+enum FinalState<'a> {
+    Cpu,
+    Gpu {
+        ctx: &'a GpuContext,
+        scene: &'a GpuScene,
+        // (boxed: the CPU variant carries nothing)
+        cache: Box<stages::GpuCache>,
+        primary: Option<irrcache_gpu::wgpu::Buffer>,
+    },
+}
+
+impl<'a> FinalState<'a> {
+    /// The state for `cache` on `dev`, and the cache at every pixel centre's primary hit (`ic/primary`; empty
+    /// where the final render does not reuse it), read back for `ic::progressive::recompose`.
+    fn new(
+        dev: Device<'a>,
+        ctx: &PtContext,
+        cache: &IrradianceCache,
+        view: View,
+        fp: FinalParams,
+    ) -> Result<(FinalState<'a>, Vec<PrimaryIrradiance>)> {
+        let use_primary = fp.primary && cache.params.gather == 0;
+        let (cam, w, h) = (view.cam, view.width, view.height);
+        Ok(match dev {
+            Device::Cpu => {
+                let p = if use_primary { primary_irradiance(ctx, cache, cam, w, h) } else { vec![] };
+                (FinalState::Cpu, p)
+            }
+            Device::Gpu { ctx: g, scene } => {
+                let gc = stages::GpuCache::upload(g, Some(cache))?;
+                let (buf, p) = if use_primary {
+                    let b = stages::ic_primary(g, scene, &gc, cam, w, h)?;
+                    let p: Vec<PrimaryIrradiance> = g.read(&b, (w * h) as usize)?;
+                    (Some(b), p)
+                } else {
+                    (None, vec![])
+                };
+                (FinalState::Gpu { ctx: g, scene, cache: Box::new(gc), primary: buf }, p)
+            }
+        })
+    }
+
+    /// Samples [s0, s1) of the IC final render added to `sums`.
+    fn pass(
+        &self,
+        ctx: &PtContext,
+        fin: (&IrradianceCache, FinalParams),
+        view: View,
+        primary: &[PrimaryIrradiance],
+        sums: &mut Sums,
+        range: (u32, u32),
+    ) -> Result<()> {
+        let (cache, fp) = fin;
+        match self {
+            FinalState::Cpu => final_pass(ctx, cache, fp, view.cam, primary, sums, range),
+            FinalState::Gpu { ctx: g, scene, cache: gc, primary: buf } => {
+                let t = std::time::Instant::now();
+                let gf = stages::GpuFinal {
+                    cache: gc,
+                    primary: buf.as_ref(),
+                    light_samples: scene.cached_light_samples(fp.light_samples, cache.params.cache_environment),
+                    gather: cache.params.gather,
+                };
+                let r = stages::pt_pass(g, scene, Some(&gf), view, &ctx.params, range)?;
+                for (i, a) in sums.acc.iter_mut().enumerate() {
+                    let v = |x: [f32; 4]| glam::DVec3::new(x[0] as f64, x[1] as f64, x[2] as f64);
+                    a.sum += v(r.sums[i]);
+                    a.sum2 += v(r.sums2[i]);
+                    a.n += r.sums[i][3] as u32;
+                    a.k += v(r.deferred[4 * i]);
+                    for c in 0..3 {
+                        a.kd[c] += v(r.deferred[4 * i + 1 + c]);
+                    }
+                    let (c, c2) = (r.counts[2 * i], r.counts[2 * i + 1]);
+                    a.lookups += c[2];
+                    sums.counters.closest += c[0] as u64;
+                    sums.counters.shadow += c[1] as u64;
+                    sums.counters.lookups += c[2] as u64;
+                    sums.counters.misses += c[3] as u64;
+                    sums.counters.reused += c2[0] as u64;
+                }
+                sums.seconds += t.elapsed().as_secs_f64();
+            }
+        }
+        Ok(())
+    }
 }
 
 /// The anytime cache's improvement after the build, as the budget calls for it (`plan`): under `Budget::Time`
@@ -222,7 +466,7 @@ pub fn improve_for_budget(
         Budget::Spp(n) => {
             let rays = refine::rays_for_spp(share, n, view.width as u64 * view.height as u64, cache.records.len());
             let refine = refine_cache(dev, ctx, cache, RefineBudget::Rays(rays), progress)?;
-            Ok(Some(ImproveStats { seconds: refine.seconds, densify: vec![], refine }))
+            Ok(Some(ImproveStats { seconds: refine.seconds, densify: vec![], refine, images: vec![] }))
         }
         Budget::Accuracy { .. } => Ok(None),
     }

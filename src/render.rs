@@ -74,6 +74,9 @@ pub struct IcOptions {
     pub refine_share: f32,
     /// `anytime.densify_share`: with a time budget, the share of the refinement's time that densification may take
     pub densify_share: f32,
+    /// `anytime.progressive`: under a time budget, refinement alternates with final-render passes
+    /// (`pipeline::anytime_render`)
+    pub progressive: bool,
 }
 
 #[derive(Clone, Debug, serde::Serialize)]
@@ -255,8 +258,9 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         _ => Device::Cpu,
     };
     let mut ic_report = None;
-    let mut cache;
     let mut ic_cache = None;
+    // the progressive render (anytime.progressive) improves the cache while it renders
+    let mut progressive = None;
     let mut ic_fingerprint = None;
     // with --method ic, --time covers the build and the final render: the clock starts here
     let t_budget = Instant::now();
@@ -267,7 +271,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         bp.ic.seed = req.params.seed;
         // a time budget: the passes stop by a share of it, so that a short budget still leaves the final render time
         bp = pipeline::build_params_for(&bp, req.budget, req.ic.build_share);
-        cache = match &req.ic.load {
+        let mut c = match &req.ic.load {
             Some(p) => {
                 progress.start(1, "ic: loading the cache");
                 let mut c = ic_file::load(p, scene.hash)?;
@@ -301,6 +305,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         // one cache as loaded, so they refine nothing)
         let share = if req.crop.is_some() { 0.0 } else { req.ic.refine_share };
         let bs = build_stats.as_ref();
+        let cache = &mut c;
         let plan = pipeline::ImprovePlan {
             budget: req.budget,
             started: t_budget,
@@ -309,17 +314,19 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
             build_seconds: bs.map_or(seconds_build, |b| b.seconds_total),
             seconds_per_ray: bs.and_then(pipeline::evaluation_rate),
         };
-        let improve = pipeline::improve_for_budget(
-            dev,
-            &ctx,
-            View::new(&camera, req.width, height),
-            &bp,
-            &mut cache,
-            &plan,
-            progress,
-        )?;
-        if let Some(p) = &req.ic.save {
-            ic_file::save(p, &cache, scene.hash)?;
+        let anytime = req.ic.progressive
+            && share > 0.0
+            && matches!(req.budget, Budget::Time { .. })
+            && cache.params.gather == 0
+            && req.ic.final_params.primary;
+        let improve = if anytime {
+            progressive = Some((plan, bp.clone()));
+            None
+        } else {
+            pipeline::improve_for_budget(dev, &ctx, View::new(&camera, req.width, height), &bp, cache, &plan, progress)?
+        };
+        if let (Some(p), false) = (&req.ic.save, anytime) {
+            ic_file::save(p, cache, scene.hash)?;
         }
         ic_report = Some(IcReport {
             loaded_from: req.ic.load.as_ref().map(|p| p.display().to_string()),
@@ -341,8 +348,8 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
             params: req.ic.load.is_none().then_some(bp),
             cache_params: cache.params,
         });
-        ic_cache = Some(&cache);
-        ic_fingerprint = req.crop.map(|_| ic_file::fingerprint(&cache, scene.hash));
+        ic_fingerprint = req.crop.map(|_| ic_file::fingerprint(cache, scene.hash));
+        ic_cache = Some(c);
     }
     let fp = req.ic.final_params;
     // the final render gets what the build left of --time
@@ -373,15 +380,42 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
     // 130); not for a tile (tiles must be whole to merge) nor on the GPU (its dispatches do not poll)
     let gentle = matches!(dev, pipeline::Device::Cpu) && req.crop.is_none();
     crate::reference::files::stop_on_interrupt(gentle);
-    let rendered = pipeline::final_render(
-        dev,
-        &ctx,
-        ic_cache.map(|c| (c, fp)),
-        View::new(&camera, req.width, height),
-        win,
-        budget,
-        progress,
-    );
+    let view = View::new(&camera, req.width, height);
+    let was_progressive = progressive.is_some();
+    let rendered = match (progressive, ic_cache.as_mut()) {
+        (Some((plan, bp)), Some(c)) => {
+            let job = pipeline::AnytimeJob { view, bp: &bp, fp, plan };
+            let r = pipeline::anytime_render(dev, &ctx, c, &job, &mut |_, _, _| {}, progress);
+            r.map(|(out, improve)| {
+                if let Some(rep) = ic_report.as_mut() {
+                    rep.improve = Some(improve);
+                    rep.mean_samples_per_record =
+                        c.records.iter().map(|r| r.samples as f64).sum::<f64>() / c.records.len().max(1) as f64;
+                }
+                // the passes' own statistics, as a GPU render reports them
+                let gst = matches!(dev, Device::Gpu { .. }).then(|| irrcache_gpu::stages::GpuPtStats {
+                    width: out.stats.width,
+                    height: out.stats.height,
+                    spp: out.stats.spp_min,
+                    seconds_wall: out.stats.seconds_render - out.stats.seconds_primary,
+                    rays_closest: out.stats.rays_closest,
+                    rays_shadow: out.stats.rays_shadow,
+                    rays_per_second: out.stats.rays_per_second,
+                    samples_per_second: out.stats.samples_per_second,
+                    ic_lookups: out.stats.ic_lookups,
+                    ic_misses: out.stats.ic_misses,
+                    ic_reused: out.stats.ic_reused,
+                    seconds_primary: out.stats.seconds_primary,
+                    ..Default::default()
+                });
+                (out, gst)
+            })
+        }
+        (_, c) => pipeline::final_render(dev, &ctx, c.map(|c| (&*c, fp)), view, win, budget, progress),
+    };
+    if let (Some(p), Some(c), true) = (&req.ic.save, ic_cache.as_ref(), rendered.is_ok() && was_progressive) {
+        ic_file::save(p, c, scene.hash)?;
+    }
     let interrupted = crate::reference::files::disarm_interrupt() && gentle;
     let (mut output, gpu_stats) = rendered?;
     if let (Some(st), Resolved::Gpu(gctx), Some(gs)) = (gpu_stats, &resolved, gpu_scene.as_ref()) {

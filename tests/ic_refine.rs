@@ -177,3 +177,56 @@ fn a_build_under_a_deadline_stops_its_passes() {
     assert!(st.stopped_by_deadline && st.passes.len() == 2, "{} passes", st.passes.len());
     assert!(!cache.records.is_empty());
 }
+
+/// The progressive render (`ic::progressive`): samples traced with a cache, then brought to the cache a
+/// refinement made, equal samples traced with the refined cache from the start, wherever their cached light came
+/// from the pixel's `ic/primary` interpolation (the pixels whose samples made no octree lookup: exactly, up to
+/// float rounding); without the recomposition they keep the first cache's error.
+#[test]
+fn progressive_passes_equal_a_render_with_the_refined_cache() {
+    use irrcache::reference::{
+        ic::primary::{final_pass, primary_irradiance, FinalParams},
+        ic::progressive::recompose,
+        pt::{Sums, Window},
+    };
+    let (s, c, l) = cornell();
+    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
+    let cam = s.camera(None).unwrap();
+    let (w, h) = (32, 32);
+    let n = (w * h) as usize;
+    let (mut cache, _, _) = create_ic(&ctx, View::new(&cam, w, h), &small_build(3), None, &());
+    let fp = FinalParams::default();
+    let before = primary_irradiance(&ctx, &cache, &cam, w, h);
+    let mut prog = Sums::new(w, h, Window::full(w, h));
+    final_pass(&ctx, &cache, fp, &cam, &before, &mut prog, (0, 8));
+    let first = prog.acc.clone();
+    refine_generation(&mut cache, &CpuBackend(&ctx), 1, 256).unwrap();
+    let after = primary_irradiance(&ctx, &cache, &cam, w, h);
+    let mut baked = before.clone();
+    let moved = recompose(&mut prog.acc, &mut baked, &after);
+    let mut stale = first.clone();
+    final_pass(&ctx, &cache, fp, &cam, &after, &mut prog, (8, 16));
+    let mut rest = Sums::new(w, h, Window::full(w, h));
+    final_pass(&ctx, &cache, fp, &cam, &after, &mut rest, (8, 16));
+    for (a, r) in stale.iter_mut().zip(&rest.acc) {
+        a.sum += r.sum;
+    }
+    let mut fresh = Sums::new(w, h, Window::full(w, h));
+    final_pass(&ctx, &cache, fp, &cam, &after, &mut fresh, (0, 16));
+    let (mut exact, mut err_prog, mut err_stale) = (0, 0.0f64, 0.0f64);
+    for i in 0..n {
+        let (p, f) = (&prog.acc[i], &fresh.acc[i]);
+        assert_eq!((p.n, p.k, p.kd, p.lookups), (f.n, f.k, f.kd, f.lookups), "pixel {i}: the same paths");
+        let scale = f.sum.max_element().max(1e-3);
+        let d = (p.sum - f.sum).abs().max_element() / scale;
+        if first[i].lookups == 0 {
+            assert!(d < 1e-5, "pixel {i}: {:?} brought to the refined cache, {:?} traced with it", p.sum, f.sum);
+            exact += 1;
+        }
+        err_prog += (p.sum - f.sum).abs().element_sum();
+        err_stale += (stale[i].sum - f.sum).abs().element_sum();
+    }
+    eprintln!("progressive: {moved} pixels moved, {exact} of {n} without octree lookups, error {err_prog:.3e} recomposed vs {err_stale:.3e} stale");
+    assert!(exact * 10 >= 7 * n && moved * 10 >= 7 * n, "{exact} exact, {moved} moved of {n}");
+    assert!(err_prog * 10.0 < err_stale, "the recomposition removes most of the first cache's error");
+}

@@ -72,6 +72,69 @@ pub fn pt_with_cache(
     spp: u32,
     seconds: Option<f64>,
 ) -> Result<GpuRender, GpuError> {
+    let (w, h) = (view.width, view.height);
+    let n = (w * h) as usize;
+    let raw = run(ctx, gs, fin, view, params, (0, spp), seconds)?;
+    let (a, b, c) = (&raw.sums, &raw.sums2, &raw.counts);
+    let mut st = raw.stats;
+    let mut image = Image::new(w, h);
+    let mut variance = Image::new(w, h);
+    for i in 0..n {
+        let k = a[i][3].max(1.0) as f64;
+        let m = Vec3::new(a[i][0], a[i][1], a[i][2]).as_dvec3() / k;
+        let m2 = Vec3::new(b[i][0], b[i][1], b[i][2]).as_dvec3() / k;
+        image.data[i] = m.as_vec3();
+        variance.data[i] =
+            if k > 1.0 { ((m2 - m * m).max(glam::DVec3::ZERO) * (k / (k - 1.0)) / k).as_vec3() } else { Vec3::ZERO };
+        let (c, c2) = (c[2 * i], c[2 * i + 1]);
+        st.rays_closest += c[0] as u64;
+        st.rays_shadow += c[1] as u64;
+        st.ic_lookups += c[2] as u64;
+        st.ic_misses += c[3] as u64;
+        st.ic_reused += c2[0] as u64;
+    }
+    let secs = st.seconds_gpu.max(1e-9);
+    st.rays_per_second = (st.rays_closest + st.rays_shadow) as f64 / secs;
+    st.samples_per_second = (n as f64 * st.spp as f64) / secs;
+    Ok(GpuRender { image, variance, stats: st })
+}
+
+/// One pass's per-pixel sums as the shader leaves them: Σ L and the count (w), Σ L², the counters (two entries
+/// per pixel: closest, shadow, lookups, misses; reused), and the deferred part (four entries: Σk, then Σ k_c ·
+/// offset per channel; `pt::Accum`).
+pub struct GpuSums {
+    pub sums: Vec<[f32; 4]>,
+    pub sums2: Vec<[f32; 4]>,
+    pub counts: Vec<[u32; 4]>,
+    pub deferred: Vec<[f32; 4]>,
+    /// timing and the samples traced (`spp`); the ray counters are in `counts`
+    pub stats: GpuPtStats,
+}
+
+/// Samples [s0, s1) of every pixel of the IC final render (or of plain PT without `fin`): the raw sums, which the
+/// progressive render adds to its own (`ic::progressive`).
+pub fn pt_pass(
+    ctx: &GpuContext,
+    gs: &GpuScene,
+    fin: Option<&GpuFinal>,
+    view: View,
+    params: &PtParams,
+    range: (u32, u32),
+) -> Result<GpuSums, GpuError> {
+    run(ctx, gs, fin, view, params, range, None)
+}
+
+/// Samples [s0, s1) per pixel (or until `seconds` pass), in dispatches sized to stay short; the raw sums.
+fn run(
+    ctx: &GpuContext,
+    gs: &GpuScene,
+    fin: Option<&GpuFinal>,
+    view: View,
+    params: &PtParams,
+    (s0, s1): (u32, u32),
+    seconds: Option<f64>,
+) -> Result<GpuSums, GpuError> {
+    let spp = s1.saturating_sub(s0);
     let (cam, w, h) = (view.cam, view.width, view.height);
     let none;
     let cache = match fin {
@@ -101,9 +164,10 @@ pub fn pt_with_cache(
         ..Default::default()
     };
     let pb = uniform(ctx, "pt params", &gp);
-    let s1 = storage(ctx, "sums", &vec![[0f32; 4]; n], rw())?;
-    let s2 = storage(ctx, "sums2", &vec![[0f32; 4]; n], rw())?;
+    let sb1 = storage(ctx, "sums", &vec![[0f32; 4]; n], rw())?;
+    let sb2 = storage(ctx, "sums2", &vec![[0f32; 4]; n], rw())?;
     let cnt = storage(ctx, "counts", &vec![[0u32; 4]; 2 * n], rw())?;
+    let def = storage(ctx, "deferred", &vec![[0f32; 4]; 4 * n], rw())?;
     let no_primary;
     let primary = match primary {
         Some(b) => b,
@@ -112,13 +176,13 @@ pub fn pt_with_cache(
             &no_primary
         }
     };
-    let bg = ctx.bind(&p, STAGE, &[&cb, &pb, &s1, &s2, &cnt, primary])?;
+    let bg = ctx.bind(&p, STAGE, &[&cb, &pb, &sb1, &sb2, &cnt, primary, &def])?;
     let mut st = GpuPtStats { width: w, height: h, ..Default::default() };
     let t0 = Instant::now();
     let mut done = 0u32;
     let mut batch = 1u32;
     while done < spp {
-        gp.sample_begin = done;
+        gp.sample_begin = s0 + done;
         gp.sample_count = batch.min(spp - done);
         ctx.queue.write_buffer(&pb, 0, bytemuck::bytes_of(&gp));
         let secs = ctx.dispatch(
@@ -144,33 +208,18 @@ pub fn pt_with_cache(
     }
     st.seconds_wall = t0.elapsed().as_secs_f64();
     st.spp = done;
-    let a: Vec<[f32; 4]> = ctx.read(&s1, n)?;
-    let b: Vec<[f32; 4]> = ctx.read(&s2, n)?;
-    let c: Vec<[u32; 4]> = ctx.read(&cnt, 2 * n)?;
-    if let Some(i) = a.iter().position(|v| v[3] as u32 != done) {
+    let sums: Vec<[f32; 4]> = ctx.read(&sb1, n)?;
+    if let Some(i) = sums.iter().position(|v| v[3] as u32 != done) {
         return Err(GpuError::Validation(format!(
             "pt: pixel {i} got {} of {done} samples (the device dropped work)",
-            a[i][3]
+            sums[i][3]
         )));
     }
-    let mut image = Image::new(w, h);
-    let mut variance = Image::new(w, h);
-    for i in 0..n {
-        let k = a[i][3].max(1.0) as f64;
-        let m = Vec3::new(a[i][0], a[i][1], a[i][2]).as_dvec3() / k;
-        let m2 = Vec3::new(b[i][0], b[i][1], b[i][2]).as_dvec3() / k;
-        image.data[i] = m.as_vec3();
-        variance.data[i] =
-            if k > 1.0 { ((m2 - m * m).max(glam::DVec3::ZERO) * (k / (k - 1.0)) / k).as_vec3() } else { Vec3::ZERO };
-        let (c, c2) = (c[2 * i], c[2 * i + 1]);
-        st.rays_closest += c[0] as u64;
-        st.rays_shadow += c[1] as u64;
-        st.ic_lookups += c[2] as u64;
-        st.ic_misses += c[3] as u64;
-        st.ic_reused += c2[0] as u64;
-    }
-    let secs = st.seconds_gpu.max(1e-9);
-    st.rays_per_second = (st.rays_closest + st.rays_shadow) as f64 / secs;
-    st.samples_per_second = (n as f64 * done as f64) / secs;
-    Ok(GpuRender { image, variance, stats: st })
+    Ok(GpuSums {
+        sums,
+        sums2: ctx.read(&sb2, n)?,
+        counts: ctx.read(&cnt, 2 * n)?,
+        deferred: ctx.read(&def, 4 * n)?,
+        stats: st,
+    })
 }

@@ -13,5 +13,5 @@
 mod integrator;
 mod render;
 
-pub use integrator::{Counters, FinalLookup, FirstHit, PathStart, PtContext, PtParams};
-pub use render::{render, render_window, Budget, Progress, PtStats, RenderOutput, Window};
+pub use integrator::{Cached, Counters, Deferred, FinalLookup, FirstHit, PathStart, PtContext, PtParams};
+pub use render::{render, render_window, Accum, Budget, Progress, PtStats, RenderOutput, Sums, Window};

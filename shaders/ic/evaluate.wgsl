@@ -46,6 +46,9 @@
 fn primary_reuse(pixel: u32, prim: u32, p: vec3<f32>, ng: vec3<f32>) -> vec4<f32> {
     return vec4<f32>(0.0);
 }
+fn primary_pos(pixel: u32) -> vec3<f32> {
+    return vec3<f32>(0.0);
+}
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {

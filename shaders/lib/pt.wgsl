@@ -2,7 +2,8 @@
 // Needs `pt_params: PtParams` bound by the entry file, and lib/cache.wgsl (the IC final render, §3.3: indirect
 // diffuse at the first vertex with a diffuse lobe of a camera path comes from the cache when cache_info.enabled), and
 // `fn primary_reuse(pixel, prim, p, ng) -> vec4<f32>` from the entry file (ic/primary: the pixel's interpolation
-// reused on its surface, w = 1; w = 0: look the cache up).
+// reused on its surface, w = 1, or w = 2 where a channel was clamped at 0; w = 0: look the cache up) and
+// `fn primary_pos(pixel) -> vec3<f32>` (the pixel's primary hit, from which a linear reuse's offset is taken).
 
 struct PathResult {
     l: vec3<f32>,
@@ -18,6 +19,10 @@ struct PathResult {
     first_p: vec3<f32>,
     first_ng: vec3<f32>,
     first_ns: vec3<f32>,
+    // pt.rs Deferred: a camera sample's cached light at its primary hit, linear in the pixel's ic/primary
+    // (E, ∇E) (an unclamped reuse): k = β · diffuse albedo / π and the offset from the pixel's hit; k = 0: none
+    def_k: vec3<f32>,
+    def_d: vec3<f32>,
 }
 
 // tmin0: the first segment's tmin (record hemisphere rays start past t ≈ 0, see ic/evaluate.rs)
@@ -26,7 +31,7 @@ struct PathResult {
 // nee_only_last: the last vertex is lit by NEE alone, no BSDF ray after it (PathStart::nee_only_last)
 // stratified_first: every vertex draws from rng::qmc (its own streams) when pt_params.stratified (PathStart::stratified)
 fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_bounces: u32, count_first_emission: bool, count_first_env: bool, pixel: u32, nee_only_last: bool, stratified_first: bool) -> PathResult {
-    var res = PathResult(vec3<f32>(0.0), f32_inf(), 0u, 0u, 0u, 0u, 0u, REUSE_SKY, vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
+    var res = PathResult(vec3<f32>(0.0), f32_inf(), 0u, 0u, 0u, 0u, 0u, REUSE_SKY, vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
     var o = o_in;
     var d = d_in;
     var l = vec3<f32>(0.0);
@@ -113,6 +118,7 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
         // vertex takes pt_params.light_samples light samples), at the first diffuse vertex or, gathering, after
         // pt_params.gather path-traced diffuse bounces
         var cached = false;
+        var cached_linear = false;
         var cached_e = vec3<f32>(0.0);
         var n_light = 1u;
         if (cache_info.enabled != 0u && bounces == pt_params.gather && bsdf_has_diffuse(bsdf)) {
@@ -124,6 +130,7 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
                 res.reused += 1u;
                 cached_e = reuse.xyz;
                 cached = true;
+                cached_linear = reuse.w == 1.0;
             } else {
                 res.lookups += 1u;
                 let lk = ic_lookup(sh.p, ng);
@@ -194,7 +201,12 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
             }
         }
         if (cached) {
-            l += beta * bsdf_diffuse_albedo(bsdf, wo.z) * INV_PI * cached_e;
+            let k = beta * bsdf_diffuse_albedo(bsdf, wo.z) * INV_PI;
+            l += k * cached_e;
+            if (cached_linear && depth == 0u) {
+                res.def_k = k;
+                res.def_d = sh.p - primary_pos(pixel);
+            }
         }
         if (last) {
             break;
@@ -258,6 +270,7 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
         res.l = l;
     } else {
         res.l = vec3<f32>(0.0);
+        res.def_k = vec3<f32>(0.0);
     }
     return res;
 }

@@ -277,6 +277,7 @@ impl IcFiles {
             build_share: c.anytime.build_share as f64,
             refine_share: c.anytime.refine_share,
             densify_share: c.anytime.densify_share,
+            progressive: c.anytime.progressive,
         }
     }
 }

@@ -110,6 +110,7 @@ pub struct AnytimeConfig {
     pub build_share: f32,
     pub refine_share: f32,
     pub densify_share: f32,
+    pub progressive: bool,
 }
 
 /// The IC final render (`FinalParams`).
@@ -195,6 +196,7 @@ impl Default for Config {
                 build_share: crate::ic::build::TIME_BUILD_SHARE as f32,
                 refine_share: crate::ic::refine::REFINE_SHARE,
                 densify_share: crate::ic::refine::DENSIFY_SHARE,
+                progressive: true,
             },
             final_render: FinalConfig { primary: fin.primary, light_samples: fin.light_samples },
         }

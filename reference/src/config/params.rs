@@ -250,6 +250,12 @@ pub const PARAMS: &[ParamDef] = &[
         "with --time: densify the cache (κ × √2, the passes again) while one more fits this share of the refinement",
     ),
     def(
+        "anytime.progressive",
+        Range::Bool,
+        "",
+        "with --time: refinement alternates with passes of the final render, earlier samples brought to the refined cache (false: refine, then render)",
+    ),
+    def(
         "final_render.primary",
         Range::Bool,
         "",

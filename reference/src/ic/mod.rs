@@ -7,6 +7,7 @@
 //! - [`interpolate`]: Tabellion–Lamorlette weights with optional gradients (§3.7);
 //! - [`primary`]: the cache interpolated once per pixel for the final render's primary hits (§3.9);
 //! - [`refine`]: after the build, records keep sampling their hemispheres (the anytime cache);
+//! - [`progressive`]: the final render's samples brought to a refined cache (passes alternating with refinement);
 //! - [`cache`]: the paper's `Insert` procedure tying them together on a whole batch;
 //! - [`discontinuity`], [`dither`], [`world`], [`build`]: the multipass construction (`Create_IC`, §3.1–3.2), and
 //!   the densification of a built cache (the anytime cache's other lever);
@@ -31,6 +32,7 @@ pub mod knn;
 pub mod morton;
 pub mod octree;
 pub mod primary;
+pub mod progressive;
 pub mod record;
 pub mod refine;
 pub mod reuse;

@@ -10,7 +10,7 @@ use super::View;
 use crate::accel::Ray;
 use crate::bsdf::Bsdf;
 use crate::gbuffer::footprint;
-use crate::pt::{Budget, Counters, FinalLookup, Progress, PtContext, RenderOutput, Window};
+use crate::pt::{Budget, Cached, Counters, FinalLookup, Progress, PtContext, RenderOutput, Sums, Window};
 use crate::scene::Camera;
 use glam::Vec3;
 use rayon::prelude::*;
@@ -72,25 +72,25 @@ impl FinalLookup for FinalCache<'_> {
         self.light_samples
     }
     /// The pixel's own interpolation where the primary hit is on its surface, else an octree lookup.
-    fn irradiance(&self, pixel: Option<u32>, prim: u32, p: Vec3, ng: Vec3, c: &mut Counters) -> Option<Vec3> {
+    fn irradiance(&self, pixel: Option<u32>, prim: u32, p: Vec3, ng: Vec3, c: &mut Counters) -> Option<Cached> {
         let reuse = match (pixel, self.primary) {
             (Some(px), Some(pr)) => {
                 let i = match self.window {
                     Some((w, fw)) => w.local(px, fw),
                     None => Some(px as usize),
                 };
-                i.and_then(|i| pr.get(i)).and_then(|pi| pi.reuse(prim, p, ng))
+                i.and_then(|i| pr.get(i)).and_then(|pi| pi.reuse_linear(prim, p, ng))
             }
             _ => None,
         };
-        if let Some(e) = reuse {
+        if let Some(r) = reuse {
             c.reused += 1;
-            return Some(e);
+            return Some(r);
         }
         c.lookups += 1;
         let lk = self.cache.lookup(p, ng);
         if lk.hit(&self.cache.params) {
-            Some(lk.e)
+            Some(Cached { e: lk.e, offset: None })
         } else {
             c.misses += 1;
             None
@@ -132,6 +132,13 @@ impl PrimaryIrradiance {
     /// camera), or None when that hit is not on this pixel's surface (the sample looks the cache up itself).
     #[inline]
     pub fn reuse(&self, prim: u32, p: Vec3, ng: Vec3) -> Option<Vec3> {
+        self.reuse_linear(prim, p, ng).map(|c| c.e)
+    }
+
+    /// [`PrimaryIrradiance::reuse`], with the sample's offset from the pixel's hit where no channel was clamped
+    /// at 0 (then the value is linear in this pixel's (E, ∇E): `ic::progressive` recomposes it).
+    #[inline]
+    pub fn reuse_linear(&self, prim: u32, p: Vec3, ng: Vec3) -> Option<Cached> {
         if self.valid == 0 {
             return None;
         }
@@ -145,8 +152,15 @@ impl PrimaryIrradiance {
         if prim != self.prim && d.dot(n0).abs() > PLANE_FOOTPRINTS * fp {
             return None;
         }
+        let e = self.extrapolate(d);
+        Some(Cached { e: e.max(Vec3::ZERO), offset: (e.min_element() >= 0.0).then_some(d) })
+    }
+
+    /// E + d·∇E, per channel (unclamped).
+    #[inline]
+    pub fn extrapolate(&self, d: Vec3) -> Vec3 {
         let g = |k: usize| Vec3::new(self.grad[k][0], self.grad[k][1], self.grad[k][2]);
-        Some(Vec3::new(self.e[0] + d.dot(g(0)), self.e[1] + d.dot(g(1)), self.e[2] + d.dot(g(2))).max(Vec3::ZERO))
+        Vec3::new(self.e[0] + d.dot(g(0)), self.e[1] + d.dot(g(1)), self.e[2] + d.dot(g(2)))
     }
 }
 
@@ -243,6 +257,27 @@ pub fn final_render_window(
     out.stats.seconds_render += seconds_primary;
     out.stats.seconds_primary = seconds_primary;
     out
+}
+
+/// Samples [s0, s1) of the IC final render over the whole frame added to `sums`, camera samples reusing the
+/// interpolations `primary` (empty: every cached vertex walks the octree): one pass of the progressive render
+/// (`ic::progressive`).
+pub fn final_pass(
+    ctx: &PtContext,
+    cache: &IrradianceCache,
+    fp: FinalParams,
+    cam: &Camera,
+    primary: &[PrimaryIrradiance],
+    sums: &mut Sums,
+    (s0, s1): (u32, u32),
+) {
+    let fc = FinalCache {
+        cache,
+        primary: (!primary.is_empty()).then_some(primary),
+        light_samples: ctx.lights.cached_light_samples(fp.light_samples, cache.params.cache_environment),
+        window: None,
+    };
+    sums.add_pass(&PtContext { cache: Some(&fc), ..*ctx }, cam, s0, s1);
 }
 
 #[cfg(test)]

@@ -81,7 +81,26 @@ pub trait FinalLookup: Sync {
     /// The cached indirect irradiance at a path vertex on triangle `prim` at `p`, geometric normal `ng` facing the
     /// ray; `pixel`: a camera path's pixel at its primary hit (for `ic/primary`), else None. None where the cache
     /// has no answer there (the path goes on path traced). Counts its lookups, misses and reuses in `c`.
-    fn irradiance(&self, pixel: Option<u32>, prim: u32, p: Vec3, ng: Vec3, c: &mut Counters) -> Option<Vec3>;
+    fn irradiance(&self, pixel: Option<u32>, prim: u32, p: Vec3, ng: Vec3, c: &mut Counters) -> Option<Cached>;
+}
+
+/// A cached vertex's irradiance as `FinalLookup::irradiance` gives it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cached {
+    pub e: Vec3,
+    /// where `e` is the pixel's `ic/primary` interpolation extrapolated linearly (no channel clamped at 0): the
+    /// vertex's offset from the pixel's primary hit, so `e` = E + offset·∇E is linear in the pixel's (E, ∇E) and
+    /// the sample's cached light can be brought to a refined cache later (`ic::progressive`)
+    pub offset: Option<Vec3>,
+}
+
+/// What a camera sample's cached light at its primary hit was made of, where it was linear in the pixel's
+/// `ic/primary` (E, ∇E) (`Cached::offset`): the sample added `k ⊙ (E + offset·∇E)`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Deferred {
+    /// β · diffuse albedo / π at the vertex
+    pub k: Vec3,
+    pub offset: Vec3,
 }
 
 /// Where a path starts: a camera ray counts everything; a hemisphere ray of an irradiance record has already
@@ -136,8 +155,16 @@ impl PathStart {
 impl PtContext<'_> {
     /// Radiance along one camera path; `rng` is positioned at (seed, pixel, sample).
     pub fn radiance(&self, ray: Ray, rng: Rng, c: &mut Counters) -> Vec3 {
-        self.trace(ray, rng, c, PathStart { nee_only_last: self.final_nee_only_last(), ..PathStart::camera(rng.index) })
-            .0
+        self.radiance_deferred(ray, rng, c).0
+    }
+
+    /// [`PtContext::radiance`], and the part of it that is linear in the pixel's `ic/primary` interpolation
+    /// (None where the sample did not reuse it, or clamped it).
+    pub fn radiance_deferred(&self, ray: Ray, rng: Rng, c: &mut Counters) -> (Vec3, Option<Deferred>) {
+        let start = PathStart { nee_only_last: self.final_nee_only_last(), ..PathStart::camera(rng.index) };
+        let mut deferred = None;
+        let (l, _, _) = self.trace_impl::<false>(ray, rng, c, start, &mut deferred);
+        (l, deferred)
     }
 
     /// The IC final render lights its paths' last vertices (a cached vertex, or one at the bounce limit) by NEE
@@ -150,13 +177,13 @@ impl PtContext<'_> {
 
     /// Radiance arriving along `ray` and the distance of its first hit (∞ on a miss).
     pub fn trace(&self, ray: Ray, rng: Rng, c: &mut Counters, start: PathStart) -> (Vec3, f32) {
-        let (l, t, _) = self.trace_impl::<false>(ray, rng, c, start);
+        let (l, t, _) = self.trace_impl::<false>(ray, rng, c, start, &mut None);
         (l, t)
     }
 
     /// The same, with the first hit as `ic/reuse` needs it (None on a miss).
     pub fn trace_first(&self, ray: Ray, rng: Rng, c: &mut Counters, start: PathStart) -> (Vec3, f32, Option<FirstHit>) {
-        self.trace_impl::<true>(ray, rng, c, start)
+        self.trace_impl::<true>(ray, rng, c, start, &mut None)
     }
 
     /// (FIRST: keep the first hit; the plain `trace` compiles without it)
@@ -167,6 +194,7 @@ impl PtContext<'_> {
         rng: Rng,
         c: &mut Counters,
         start: PathStart,
+        deferred: &mut Option<Deferred>,
     ) -> (Vec3, f32, Option<FirstHit>) {
         let mut first_hit = None;
         let (scene, lights) = (self.scene, self.lights);
@@ -319,8 +347,12 @@ impl PtContext<'_> {
                     }
                 }
             }
-            if let Some(e) = cached_e {
-                l += beta * bsdf.diffuse_albedo(wo.z) * std::f32::consts::FRAC_1_PI * e;
+            if let Some(ce) = cached_e {
+                let k = beta * bsdf.diffuse_albedo(wo.z) * std::f32::consts::FRAC_1_PI;
+                l += k * ce.e;
+                if let (0, Some(offset)) = (depth, ce.offset) {
+                    *deferred = Some(Deferred { k, offset });
+                }
             }
             if last {
                 break;
@@ -378,6 +410,7 @@ impl PtContext<'_> {
             (l, first_t, first_hit)
         } else {
             c.nonfinite += 1;
+            *deferred = None;
             (Vec3::ZERO, first_t, first_hit)
         }
     }

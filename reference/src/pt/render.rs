@@ -60,11 +60,43 @@ pub struct RenderOutput {
     pub stats: PtStats,
 }
 
-#[derive(Clone, Copy, Default)]
-struct Accum {
-    sum: DVec3,
-    sum2: DVec3,
-    n: u32,
+/// One pixel's sums over its samples, added in sample order; and the part of them that is linear in the pixel's
+/// `ic/primary` interpolation (`Deferred`): Σ k and, per channel c, Σ k_c · offset, so that the IC final render's
+/// samples can be brought to a refined cache (`ic::progressive`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Accum {
+    pub sum: DVec3,
+    pub sum2: DVec3,
+    pub n: u32,
+    pub k: DVec3,
+    pub kd: [DVec3; 3],
+    /// the octree lookups its samples made: their cached light keeps the values it was traced with
+    pub lookups: u32,
+}
+
+impl Accum {
+    fn add(&mut self, o: &Accum) {
+        self.sum += o.sum;
+        self.sum2 += o.sum2;
+        self.n += o.n;
+        self.lookups += o.lookups;
+        self.k += o.k;
+        for c in 0..3 {
+            self.kd[c] += o.kd[c];
+        }
+    }
+}
+
+/// A render's per-pixel sums over a window of a `width` × `height` frame, which passes of samples add to
+/// ([`Sums::add_pass`]) and an image is read from at any time ([`Sums::output`]).
+pub struct Sums {
+    pub acc: Vec<Accum>,
+    pub counters: Counters,
+    /// seconds spent adding passes
+    pub seconds: f64,
+    pub width: u32,
+    pub height: u32,
+    pub win: Window,
 }
 
 const TILE: u32 = 16;
@@ -124,94 +156,18 @@ pub fn render_window(
     budget: Budget,
     progress: &dyn Progress,
 ) -> RenderOutput {
-    assert!(win.fits(width, height), "window {win:?} outside the {width}x{height} frame");
     let t0 = Instant::now();
-    let (ww, wh) = (win.width(), win.height());
-    let mut acc = vec![Accum::default(); (ww * wh) as usize];
-    // tiles on the frame's 16-pixel grid (clipped to the window), so a tile's work is the same in any crop
-    let tiles: Vec<(u32, u32)> = (win.y0 / TILE..win.y1.div_ceil(TILE))
-        .flat_map(|ty| (win.x0 / TILE..win.x1.div_ceil(TILE)).map(move |tx| (tx * TILE, ty * TILE)))
-        .collect();
-    let mut counters = Counters::default();
-    let seed = ctx.params.seed;
-    let raster = camera.raster(width, height);
-
-    // one tile for samples [s0, s1) of each pixel (or adaptively); returns the tile's accumulators
-    let run_tile =
-        |&(x0, y0): &(u32, u32), s0: u32, s1: u32, adaptive: Option<(f32, u32)>| -> (Vec<(u32, Accum)>, Counters) {
-            let mut c = Counters::default();
-            let mut out = Vec::with_capacity((TILE * TILE) as usize);
-            for y in y0.max(win.y0)..(y0 + TILE).min(win.y1) {
-                for x in x0.max(win.x0)..(x0 + TILE).min(win.x1) {
-                    let pix = y * width + x;
-                    let mut a = Accum::default();
-                    let mut s = s0;
-                    loop {
-                        let j = if ctx.params.stratified {
-                            qmc::sample_2d(seed, pix, s, qmc::JITTER)
-                        } else {
-                            Rng::new(seed, pix, s).at(dims::PIXEL_JITTER).next_2d()
-                        };
-                        let dir = raster.direction(x as f32 + j[0], y as f32 + j[1]);
-                        let li = ctx.radiance(Ray::new(camera.position, dir), Rng::new(seed, pix, s), &mut c);
-                        let d = li.as_dvec3();
-                        a.sum += d;
-                        a.sum2 += d * d;
-                        a.n += 1;
-                        s += 1;
-                        // (a SIGINT asked for the image so far: every pixel keeps at least this one sample)
-                        if s >= s1 || crate::files::interrupted() {
-                            break;
-                        }
-                        if let Some((accuracy, min_spp)) = adaptive {
-                            if a.n >= min_spp && a.n % 8 == 0 && converged(&a, accuracy) {
-                                break;
-                            }
-                        }
-                    }
-                    out.push(((y - win.y0) * ww + (x - win.x0), a));
-                }
-            }
-            (out, c)
-        };
-    let mut merge = |results: Vec<(Vec<(u32, Accum)>, Counters)>, acc: &mut Vec<Accum>| {
-        for (px, c) in results {
-            counters += c;
-            for (p, a) in px {
-                let t = &mut acc[p as usize];
-                t.sum += a.sum;
-                t.sum2 += a.sum2;
-                t.n += a.n;
-            }
-        }
-    };
-
+    let mut sums = Sums::new(width, height, win);
     // the IC final render is this loop reading the cache: named as such in progress lines
     let name = if ctx.cache.is_some() { "ic final render" } else { "pt" };
     match budget {
         Budget::Spp(n) => {
-            progress.start(tiles.len() as u64, name);
-            let res: Vec<_> = tiles
-                .par_iter()
-                .map(|t| {
-                    let r = run_tile(t, 0, n.max(1), None);
-                    progress.advance(1);
-                    r
-                })
-                .collect();
-            merge(res, &mut acc);
+            progress.start(sums.tiles().len() as u64, name);
+            sums.add_tiles(ctx, camera, 0, n.max(1), None, progress);
         }
         Budget::Accuracy { accuracy, min_spp, max_spp } => {
-            progress.start(tiles.len() as u64, &format!("{name} (adaptive)"));
-            let res: Vec<_> = tiles
-                .par_iter()
-                .map(|t| {
-                    let r = run_tile(t, 0, max_spp.max(1), Some((accuracy, min_spp.max(2))));
-                    progress.advance(1);
-                    r
-                })
-                .collect();
-            merge(res, &mut acc);
+            progress.start(sums.tiles().len() as u64, &format!("{name} (adaptive)"));
+            sums.add_tiles(ctx, camera, 0, max_spp.max(1), Some((accuracy, min_spp.max(2))), progress);
         }
         Budget::Time { seconds, max_spp } => {
             progress.start((seconds * 1000.0) as u64, &format!("{name} (time)"));
@@ -220,8 +176,7 @@ pub fn render_window(
             loop {
                 let tp = Instant::now();
                 let s1 = (s + k).min(max_spp.max(1));
-                let res: Vec<_> = tiles.par_iter().map(|t| run_tile(t, s, s1, None)).collect();
-                merge(res, &mut acc);
+                sums.add_pass(ctx, camera, s, s1);
                 s = s1;
                 let pass = tp.elapsed().as_secs_f64();
                 let el = t0.elapsed().as_secs_f64();
@@ -238,40 +193,159 @@ pub fn render_window(
         }
     }
     progress.finish();
-    let secs = t0.elapsed().as_secs_f64();
-    let mut image = Image::new(ww, wh);
-    let mut variance = Image::new(ww, wh);
-    let mut spp = Vec::with_capacity(acc.len());
-    for (i, a) in acc.iter().enumerate() {
-        let n = a.n.max(1) as f64;
-        let mean = a.sum / n;
-        let var = if a.n > 1 { (a.sum2 / n - mean * mean).max(DVec3::ZERO) * (n / (n - 1.0)) / n } else { DVec3::ZERO };
-        image.data[i] = mean.as_vec3();
-        variance.data[i] = var.as_vec3();
-        spp.push(a.n);
+    sums.seconds = t0.elapsed().as_secs_f64();
+    sums.output()
+}
+
+impl Sums {
+    /// No samples yet.
+    pub fn new(width: u32, height: u32, win: Window) -> Sums {
+        assert!(win.fits(width, height), "window {win:?} outside the {width}x{height} frame");
+        Sums {
+            acc: vec![Accum::default(); (win.width() * win.height()) as usize],
+            counters: Counters::default(),
+            seconds: 0.0,
+            width,
+            height,
+            win,
+        }
     }
-    let total_spp: u64 = spp.iter().map(|&n| n as u64).sum();
-    let rays = counters.closest + counters.shadow;
-    let stats = PtStats {
-        width: ww,
-        height: wh,
-        rays_closest: counters.closest,
-        rays_shadow: counters.shadow,
-        rays_total: rays,
-        seconds_render: secs,
-        rays_per_second: rays as f64 / secs.max(1e-9),
-        samples_per_second: total_spp as f64 / secs.max(1e-9),
-        spp_mean: total_spp as f64 / spp.len().max(1) as f64,
-        spp_min: spp.iter().copied().min().unwrap_or(0),
-        spp_max: spp.iter().copied().max().unwrap_or(0),
-        nonfinite_samples: counters.nonfinite,
-        threads: rayon::current_num_threads(),
-        ic_lookups: counters.lookups,
-        ic_misses: counters.misses,
-        ic_reused: counters.reused,
-        seconds_primary: 0.0,
-    };
-    RenderOutput { image, variance, spp, stats }
+
+    /// The window's tiles, on the frame's 16-pixel grid (clipped to the window), so a tile's work is the same in
+    /// any crop.
+    fn tiles(&self) -> Vec<(u32, u32)> {
+        let win = self.win;
+        (win.y0 / TILE..win.y1.div_ceil(TILE))
+            .flat_map(|ty| (win.x0 / TILE..win.x1.div_ceil(TILE)).map(move |tx| (tx * TILE, ty * TILE)))
+            .collect()
+    }
+
+    /// Samples [s0, s1) of every pixel (each pixel's in sample order, so the sums do not depend on the thread
+    /// count); the time it took counts in `seconds`.
+    pub fn add_pass(&mut self, ctx: &PtContext, camera: &Camera, s0: u32, s1: u32) {
+        let t = Instant::now();
+        self.add_tiles(ctx, camera, s0, s1, None, &());
+        self.seconds += t.elapsed().as_secs_f64();
+    }
+
+    /// Samples [s0, s1) per pixel, or adaptively (`(accuracy, min_spp)`: stop a pixel once converged), one
+    /// progress step per tile.
+    fn add_tiles(
+        &mut self,
+        ctx: &PtContext,
+        camera: &Camera,
+        s0: u32,
+        s1: u32,
+        adaptive: Option<(f32, u32)>,
+        progress: &dyn Progress,
+    ) {
+        let tiles = self.tiles();
+        let (width, win) = (self.width, self.win);
+        let raster = camera.raster(width, self.height);
+        let seed = ctx.params.seed;
+        let ww = win.width();
+        let run_tile = |&(x0, y0): &(u32, u32)| -> (Vec<(u32, Accum)>, Counters) {
+            let mut c = Counters::default();
+            let mut out = Vec::with_capacity((TILE * TILE) as usize);
+            for y in y0.max(win.y0)..(y0 + TILE).min(win.y1) {
+                for x in x0.max(win.x0)..(x0 + TILE).min(win.x1) {
+                    let pix = y * width + x;
+                    let mut a = Accum::default();
+                    let mut s = s0;
+                    while s < s1 {
+                        let j = if ctx.params.stratified {
+                            qmc::sample_2d(seed, pix, s, qmc::JITTER)
+                        } else {
+                            Rng::new(seed, pix, s).at(dims::PIXEL_JITTER).next_2d()
+                        };
+                        let dir = raster.direction(x as f32 + j[0], y as f32 + j[1]);
+                        let before = c.lookups;
+                        let (li, def) =
+                            ctx.radiance_deferred(Ray::new(camera.position, dir), Rng::new(seed, pix, s), &mut c);
+                        a.lookups += (c.lookups - before) as u32;
+                        let d = li.as_dvec3();
+                        a.sum += d;
+                        a.sum2 += d * d;
+                        a.n += 1;
+                        if let Some(df) = def {
+                            let k = df.k.as_dvec3();
+                            a.k += k;
+                            for ch in 0..3 {
+                                a.kd[ch] += df.offset.as_dvec3() * k[ch];
+                            }
+                        }
+                        s += 1;
+                        // (a SIGINT asked for the image so far: every pixel keeps at least this one sample)
+                        if crate::files::interrupted() {
+                            break;
+                        }
+                        if let Some((accuracy, min_spp)) = adaptive {
+                            if a.n >= min_spp && a.n % 8 == 0 && converged(&a, accuracy) {
+                                break;
+                            }
+                        }
+                    }
+                    out.push(((y - win.y0) * ww + (x - win.x0), a));
+                }
+            }
+            (out, c)
+        };
+        let res: Vec<_> = tiles
+            .par_iter()
+            .map(|t| {
+                let r = run_tile(t);
+                progress.advance(1);
+                r
+            })
+            .collect();
+        for (px, c) in res {
+            self.counters += c;
+            for (p, a) in px {
+                self.acc[p as usize].add(&a);
+            }
+        }
+    }
+
+    /// The image so far: each pixel's mean, the variance of that mean, the sample counts and the statistics.
+    pub fn output(&self) -> RenderOutput {
+        let (ww, wh) = (self.win.width(), self.win.height());
+        let secs = self.seconds;
+        let mut image = Image::new(ww, wh);
+        let mut variance = Image::new(ww, wh);
+        let mut spp = Vec::with_capacity(self.acc.len());
+        for (i, a) in self.acc.iter().enumerate() {
+            let n = a.n.max(1) as f64;
+            let mean = a.sum / n;
+            let var =
+                if a.n > 1 { (a.sum2 / n - mean * mean).max(DVec3::ZERO) * (n / (n - 1.0)) / n } else { DVec3::ZERO };
+            image.data[i] = mean.as_vec3();
+            variance.data[i] = var.as_vec3();
+            spp.push(a.n);
+        }
+        let counters = self.counters;
+        let total_spp: u64 = spp.iter().map(|&n| n as u64).sum();
+        let rays = counters.closest + counters.shadow;
+        let stats = PtStats {
+            width: ww,
+            height: wh,
+            rays_closest: counters.closest,
+            rays_shadow: counters.shadow,
+            rays_total: rays,
+            seconds_render: secs,
+            rays_per_second: rays as f64 / secs.max(1e-9),
+            samples_per_second: total_spp as f64 / secs.max(1e-9),
+            spp_mean: total_spp as f64 / spp.len().max(1) as f64,
+            spp_min: spp.iter().copied().min().unwrap_or(0),
+            spp_max: spp.iter().copied().max().unwrap_or(0),
+            nonfinite_samples: counters.nonfinite,
+            threads: rayon::current_num_threads(),
+            ic_lookups: counters.lookups,
+            ic_misses: counters.misses,
+            ic_reused: counters.reused,
+            seconds_primary: 0.0,
+        };
+        RenderOutput { image, variance, spp, stats }
+    }
 }
 
 /// Relative standard error of the luminance mean below `accuracy` (black pixels: absolute floor 1e-3).
