@@ -64,6 +64,34 @@ fn budget_rules_hold() {
     assert!(build > 0.0 && render > 0.0);
     // the final render stops once the time the build left is spent (one progressive pass may overshoot)
     assert!(build + render < 3.0 * 1.5 + 0.5, "build {build} s + final render {render} s against --time 3");
+    // the progressive render (anytime.progressive, the default): one image per cycle, each later and with more
+    // samples and better records than the one before, the last one the image written
+    let images = s["ic"]["improve"]["images"].as_array().expect("the progressive render's images");
+    let field = |i: &serde_json::Value, k: &str| i[k].as_f64().unwrap();
+    assert!(images.len() >= 2, "{images:?}");
+    for p in images.windows(2) {
+        assert!(
+            field(&p[1], "seconds") > field(&p[0], "seconds") && field(&p[1], "spp") > field(&p[0], "spp"),
+            "{p:?}"
+        );
+        assert!(field(&p[1], "rays_per_record") >= field(&p[0], "rays_per_record"), "{p:?}");
+    }
+    let last = images.last().unwrap();
+    assert_eq!(field(last, "spp"), s["pt"]["spp_min"].as_f64().unwrap());
+    assert!(field(last, "rays_per_record") > field(&images[0], "rays_per_record"), "the records were refined");
+    assert!(field(last, "current_share") > 0.8, "ic/primary serves most cached vertices: {last}");
+    // anytime.progressive=false: refinement, then the final render (no images on the way)
+    let o = irrcache()
+        .args(["render", "--width", "32", "--time", "3", "-q", "--set", "anytime.progressive=false", "--stats"])
+        .arg(&st)
+        .arg("-o")
+        .arg(out("t.exr"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&st).unwrap()).unwrap();
+    assert_eq!(s["ic"]["improve"]["images"].as_array().map(Vec::len), Some(0), "{}", s["ic"]["improve"]);
+    assert!(!s["ic"]["improve"]["refine"]["generations"].as_array().unwrap().is_empty());
     // a build that cannot fit: an error naming the budget, and no output
     let o = irrcache()
         .args(["render", "--width", "32", "--method", "ic", "--time", "0.001", "-q", "-o"])

@@ -257,3 +257,88 @@ fn a_final_gather_matches_the_cpu() {
         cpu.stats.ic_lookups
     );
 }
+
+/// One pass of the progressive render (`ic::progressive`) on the GPU against the CPU's: per pixel the sums, the
+/// deferred part (Σk and Σ k_c·offset, within 1e-3 of their scale) and the lookups, samples [3, 5) of the same
+/// streams; then both brought to a refined cache by the CPU's `recompose` from their own `ic/primary`.
+#[test]
+fn a_progressive_pass_and_its_deferred_sums_match_the_cpu() {
+    use irrcache::reference::{
+        ic::backend::CpuBackend,
+        ic::primary::{final_pass, primary_irradiance, FinalParams, PrimaryIrradiance},
+        ic::progressive::recompose,
+        ic::refine::refine_generation,
+        pt::{Accum, PtContext, Sums, Window},
+    };
+    let Some(ctx) = gpu() else { return };
+    let (w, h) = (24, 24);
+    let n = (w * h) as usize;
+    let (s, c, l, cam, mut cache) = small_cornell_cache(4, w, h);
+    let params = PtParams { seed: 4, ..Default::default() };
+    let pctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params, cache: None };
+    let fp = FinalParams::default();
+    let gs = GpuScene::upload(&ctx, &s).unwrap();
+    let gpu_pass = |cache: &irrcache::reference::ic::IrradianceCache, sums: &mut Sums| -> Vec<PrimaryIrradiance> {
+        let gc = stages::GpuCache::upload(&ctx, Some(cache)).unwrap();
+        let gp = stages::ic_primary(&ctx, &gs, &gc, &cam, w, h).unwrap();
+        let light_samples = gs.cached_light_samples(fp.light_samples, cache.params.cache_environment);
+        let fin = stages::GpuFinal { cache: &gc, primary: Some(&gp), light_samples, gather: cache.params.gather };
+        let r = stages::pt_pass(&ctx, &gs, Some(&fin), View::new(&cam, w, h), &params, (3, 5)).unwrap();
+        let v = |x: [f32; 4]| glam::DVec3::new(x[0] as f64, x[1] as f64, x[2] as f64);
+        for (i, a) in sums.acc.iter_mut().enumerate() {
+            a.sum += v(r.sums[i]);
+            a.n += r.sums[i][3] as u32;
+            a.k += v(r.deferred[4 * i]);
+            for ch in 0..3 {
+                a.kd[ch] += v(r.deferred[4 * i + 1 + ch]);
+            }
+            a.lookups += r.counts[2 * i][2];
+        }
+        ctx.read(&gp, n).unwrap()
+    };
+    let cpu_pass = |cache: &irrcache::reference::ic::IrradianceCache, sums: &mut Sums| -> Vec<PrimaryIrradiance> {
+        let p = primary_irradiance(&pctx, cache, &cam, w, h);
+        final_pass(&pctx, cache, fp, &cam, &p, sums, (3, 5));
+        p
+    };
+    // per pixel: Σ L (3), n, Σk (3), Σ k_c·offset (9), lookups
+    let flat = |s: &Sums| -> Vec<Vec<f64>> {
+        s.acc
+            .iter()
+            .map(|a: &Accum| {
+                let mut v = a.sum.to_array().to_vec();
+                v.push(a.n as f64);
+                v.extend(a.k.to_array());
+                a.kd.iter().for_each(|d| v.extend(d.to_array()));
+                v.push(a.lookups as f64);
+                v
+            })
+            .collect()
+    };
+    let close = |a: &Vec<f64>, b: &Vec<f64>| {
+        let near = |r: std::ops::Range<usize>, scale: f64| {
+            r.into_iter().all(|i| (a[i] - b[i]).abs() <= 1e-3 * scale.max(1e-3))
+        };
+        let ks = a[4..7].iter().cloned().fold(0.0, f64::max);
+        a[3] == b[3]
+            && near(0..3, a[..3].iter().cloned().fold(0.0, f64::max))
+            && near(4..7, ks)
+            && near(7..16, ks * 0.05)
+            && (a[16] - b[16]).abs() <= 1.0
+    };
+    let (mut cs, mut gsum) = (Sums::new(w, h, Window::full(w, h)), Sums::new(w, h, Window::full(w, h)));
+    let (mut cp, mut gp) = (cpu_pass(&cache, &mut cs), gpu_pass(&cache, &mut gsum));
+    let deferred = cs.acc.iter().filter(|a| a.k != glam::DVec3::ZERO).count();
+    assert!(deferred * 10 >= 8 * n, "most pixels reuse their interpolation: {deferred} of {n}");
+    // a sample on the border of the reuse test may flip between reuse and lookup under float rounding
+    let bad = common::check_stage(Stage::Primary, "progressive-pass", &flat(&cs), &flat(&gsum), n / 50, close);
+    eprintln!("progressive pass: {bad} of {n} pixels differ, {deferred} with a deferred part");
+    // refined, each side's samples brought to the new cache from its own ic/primary
+    refine_generation(&mut cache, &CpuBackend(&pctx), 1, 128).unwrap();
+    let cp2 = primary_irradiance(&pctx, &cache, &cam, w, h);
+    let gc = stages::GpuCache::upload(&ctx, Some(&cache)).unwrap();
+    let gp2: Vec<PrimaryIrradiance> = ctx.read(&stages::ic_primary(&ctx, &gs, &gc, &cam, w, h).unwrap(), n).unwrap();
+    let moved = (recompose(&mut cs.acc, &mut cp, &cp2), recompose(&mut gsum.acc, &mut gp, &gp2));
+    assert!(moved.0 * 10 >= 8 * n && moved.0.abs_diff(moved.1) <= n / 50, "pixels moved: {moved:?}");
+    common::check_stage(Stage::Primary, "progressive-recomposed", &flat(&cs), &flat(&gsum), n / 50, close);
+}
