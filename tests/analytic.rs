@@ -96,6 +96,105 @@ fn diffuse_plane_under_a_point_light_follows_inverse_square_cosine() {
     }
 }
 
+/// The spot fixture's light as its closed form reads it: intensity, position, axis, t(cos angle from the axis).
+fn spot_fixture() -> (Scene, Vec3, Vec3, Vec3, impl Fn(f32) -> f32) {
+    let s = common::load("analytic/spot-plane.gltf");
+    let e = expected("analytic/spot-plane.gltf");
+    let (i, pos, axis) = (rgb(&e["intensity"]), rgb(&e["position"]), rgb(&e["axis"]));
+    let (inner, outer) = (e["inner"].as_f64().unwrap() as f32, e["outer"].as_f64().unwrap() as f32);
+    assert_eq!((s.points.len(), s.suns.len()), (1, 0));
+    assert!(s.stats.warnings.is_empty(), "{:?}", s.stats.warnings);
+    let cone = s.points[0].spot.expect("the spot is modelled");
+    assert!((cone.direction - axis).length() < 1e-5, "the spot shines along its node's -Z: {}", cone.direction);
+    // KHR_lights_punctual's falloff, from the fixture's own numbers
+    let t_of = move |cos_a: f32| ((cos_a - outer.cos()) / (inner.cos() - outer.cos())).clamp(0.0, 1.0);
+    (s, i, pos, axis, t_of)
+}
+
+#[test]
+fn a_spot_light_gives_the_closed_form_irradiance_inside_its_falloff_and_none_outside() {
+    // E = I t² cos θp / d² at points along a line through the cone on the plane y = 0: one light, so a light
+    // sample's weight × cos θp is E exactly (up to rounding); outside the outer cone no sample at all
+    let (s, i, pos, axis, t_of) = spot_fixture();
+    let lights = irrcache::reference::lights::Lights::new(&s);
+    let centre = pos + axis * (-pos.y / axis.y);
+    let (mut inside, mut ramp, mut dark) = (0, 0, 0);
+    for k in 0..=400 {
+        let p = centre + Vec3::new(-2.5 + 5.0 * k as f32 / 400.0, 0.0, 0.3);
+        let l = pos - p;
+        let t = t_of(axis.dot(-l.normalize()));
+        let unlit = i * (l.y / l.length()) / l.length_squared();
+        let want = unlit * t * t;
+        match lights.sample(&s, p, 0.5, [0.5, 0.5]) {
+            None => {
+                assert_eq!(t, 0.0, "{p}: no light sample inside the cone (t {t})");
+                dark += 1;
+            }
+            Some(ls) => {
+                let got = ls.weight * ls.wi.y;
+                // relative to the uncut E: near the outer edge cos θ − cos outer cancels, in both
+                assert!(((got - want).abs() / unlit).max_element() < 1e-5, "{p}: E {got}, closed form {want} (t {t})");
+                if t == 1.0 {
+                    inside += 1;
+                } else {
+                    ramp += 1;
+                }
+            }
+        }
+    }
+    assert!(inside > 20 && ramp > 20 && dark > 20, "inside {inside}, falloff {ramp}, outside {dark}");
+}
+
+#[test]
+fn diffuse_plane_under_a_spot_light_follows_its_cone() {
+    // the path tracer's image of the same plane: each pixel against the closed form averaged over it (16×16
+    // sub-pixel positions). Pixels wholly inside the inner cone match to 2e-3; in the falloff the field varies
+    // across a pixel, so 16 samples match to 5 %, and the region's sum to 3e-3; outside the outer cone exactly 0
+    let (s, i, pos, axis, t_of) = spot_fixture();
+    let albedo = s.materials[0].base_color;
+    let (w, hgt) = (32u32, 32u32);
+    let out = common::render(&s, w, hgt, Budget::Spp(16), PtParams::default(), CasterKind::default_kind());
+    let cam = s.camera(None).unwrap();
+    let (mut inside, mut dark) = (0, 0);
+    let (mut ramp_got, mut ramp_want, mut ramp_n) = (Vec3::ZERO, Vec3::ZERO, 0);
+    let (mut all_got, mut all_want) = (Vec3::ZERO, Vec3::ZERO);
+    for y in 0..hgt {
+        for x in 0..w {
+            let (mut want, mut ts) = (Vec3::ZERO, Vec::new());
+            for sy in 0..16 {
+                for sx in 0..16 {
+                    let d =
+                        cam.direction(x as f32 + (sx as f32 + 0.5) / 16.0, y as f32 + (sy as f32 + 0.5) / 16.0, w, hgt);
+                    let p = cam.position + d * (-cam.position.y / d.y);
+                    let l = pos - p;
+                    let t = t_of(axis.dot(-l.normalize()));
+                    ts.push(t);
+                    want += albedo / std::f32::consts::PI * i * t * t * (l.y / l.length()) / l.length_squared();
+                }
+            }
+            want /= 256.0;
+            let got = out.image.get(x, y);
+            let rel = ((got - want).abs() / want.max(Vec3::splat(1e-30))).max_element();
+            (all_got, all_want) = (all_got + got, all_want + want);
+            if ts.iter().all(|&t| t == 0.0) {
+                dark += 1;
+                assert_eq!(got, Vec3::ZERO, "pixel ({x},{y}) lies outside the outer cone");
+            } else if ts.iter().all(|&t| t == 1.0) {
+                inside += 1;
+                assert!(rel < 2e-3, "pixel ({x},{y}) inside the inner cone: got {got} want {want}");
+            } else if ts.iter().all(|&t| t > 0.0 && t < 1.0) {
+                (ramp_got, ramp_want, ramp_n) = (ramp_got + got, ramp_want + want, ramp_n + 1);
+                assert!(rel < 5e-2, "pixel ({x},{y}) in the falloff: got {got} want {want}");
+            }
+        }
+    }
+    eprintln!("{inside} pixels inside the inner cone, {ramp_n} in the falloff, {dark} outside the outer cone");
+    assert!(inside >= 20 && ramp_n >= 50 && dark >= 50, "the fixture frames all three regions");
+    let rel = |a: Vec3, b: Vec3| ((a - b).abs() / b).max_element();
+    assert!(rel(ramp_got, ramp_want) < 3e-3, "the falloff's sum: got {ramp_got} want {ramp_want}");
+    assert!(rel(all_got, all_want) < 3e-3, "the image's sum: got {all_got} want {all_want}");
+}
+
 #[test]
 fn furnace_radiance_is_a_geometric_series_cut_at_the_bounce_limit() {
     let s = common::load("analytic/furnace.gltf");

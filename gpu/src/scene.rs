@@ -101,10 +101,11 @@ impl GpuScene {
             .iter()
             .map(|s| GpuPunctual { v: s.direction.to_array(), c: s.irradiance.to_array(), ..Default::default() })
             .collect();
-        punctual.extend(scene.points.iter().map(|p| GpuPunctual {
-            v: p.position.to_array(),
-            c: p.intensity.to_array(),
-            ..Default::default()
+        // a point light as a cone whose falloff is 1 everywhere: one code path in the shader
+        punctual.extend(scene.points.iter().map(|p| {
+            let (axis, cos_outer, scale) =
+                p.spot.map_or(([0.0; 3], -2.0, 1.0), |c| (c.direction.to_array(), c.cos_outer, c.scale));
+            GpuPunctual { v: p.position.to_array(), cos_outer, c: p.intensity.to_array(), scale, axis, _pad0: 0 }
         }));
         let info = GpuSceneInfo {
             environment: scene.environment.to_array(),

@@ -37,10 +37,14 @@ pub struct GpuLight {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuPunctual {
+    /// a sun's direction of travel, a point's or spot's position
     pub v: [f32; 3],
-    pub _pad0: u32,
+    /// a spot's cone, `scene::SpotCone` (a point light: −2, 1 and a zero axis, a falloff of exactly 1)
+    pub cos_outer: f32,
     pub c: [f32; 3],
-    pub _pad1: u32,
+    pub scale: f32,
+    pub axis: [f32; 3],
+    pub _pad0: u32,
 }
 
 #[repr(C)]
@@ -306,7 +310,7 @@ pub fn fields() -> Vec<Layout> {
         t!("Material", GpuMaterial, [base_color => "base_color", texture => "texture", emission => "emission", metallic => "metallic", roughness => "roughness", ior => "ior", _pad0 => "_pad0", _pad1 => "_pad1"]),
         t!("TexInfo", GpuTexture, [offset => "offset", width => "width", height => "height", _pad => "_pad"]),
         t!("LightRef", GpuLight, [kind => "kind", index => "index", cdf => "cdf", pmf => "pmf"]),
-        t!("Punctual", GpuPunctual, [v => "v", _pad0 => "_pad0", c => "c", _pad1 => "_pad1"]),
+        t!("Punctual", GpuPunctual, [v => "v", cos_outer => "cos_outer", c => "c", scale => "scale", axis => "axis", _pad0 => "_pad0"]),
         t!("SceneInfo", GpuSceneInfo, [environment => "environment", n_lights => "n_lights", scene_radius => "scene_radius", n_suns => "n_suns", env_light => "env_light", n_tris => "n_tris", area_center => "area_center", area_radius => "area_radius"]),
         t!("Camera", GpuCamera, [position => "position", tan_half_fov => "tan_half_fov", right => "right", width => "width", up => "up", height => "height", forward => "forward", _pad => "_pad"]),
         t!("PtParams", GpuPtParams, [seed => "seed", max_diffuse_bounces => "max_diffuse_bounces", max_depth => "max_depth", rr_start => "rr_start", sample_begin => "sample_begin", sample_count => "sample_count", light_samples => "light_samples", primary => "primary", stratified => "stratified", nee_only_last => "nee_only_last", gather => "gather", _pad2 => "_pad2"]),

@@ -1,7 +1,7 @@
 //! The scene's lights as one list for next-event estimation: emissive triangles (area lights, picked by power,
-//! a point by area), directional suns, point lights and the constant environment. Selection is by (estimated)
+//! a point by area), directional suns, point and spot lights and the constant environment. Selection is by (estimated)
 //! power Φ, as pbrt-v4's PowerLightSampler: area Φ = π·A·lum(Le), sun Φ = π r²·lum(E) over the scene's
-//! bounding disk, point Φ = 4π·lum(I), environment Φ = 4π²r²·lum(L).
+//! bounding disk, point Φ = 4π·lum(I) (a spot's: its cone's solid angle × lum(I)), environment Φ = 4π²r²·lum(L).
 use crate::sampling::{luminance, uniform_sphere, uniform_triangle};
 use crate::scene::Scene;
 use glam::Vec3;
@@ -104,7 +104,8 @@ impl Lights {
         }
         for (i, p) in scene.points.iter().enumerate() {
             list.push(LightRef::Point(i as u32));
-            power.push(4.0 * PI * luminance(p.intensity).max(1e-6));
+            let solid_angle = p.spot.map_or(4.0 * PI, |c| c.solid_angle());
+            power.push(solid_angle * luminance(p.intensity).max(1e-6));
         }
         let mut env_light = None;
         if scene.environment.max_element() > 0.0 {
@@ -242,7 +243,13 @@ impl Lights {
                     return None;
                 }
                 let dist = dist2.sqrt();
-                Some(LightSample { wi: d / dist, dist, weight: l.intensity / (dist2 * sel), pdf: 0.0 })
+                let wi = d / dist;
+                // a spot sends nothing outside its outer cone: no shadow ray (the GPU's twin skips it too)
+                let falloff = l.falloff(wi);
+                if falloff <= 0.0 {
+                    return None;
+                }
+                Some(LightSample { wi, dist, weight: l.intensity * falloff / (dist2 * sel), pdf: 0.0 })
             }
             LightRef::Environment => {
                 let wi = uniform_sphere(u);

@@ -6,7 +6,8 @@
 //! - emission = emissiveFactor × KHR_materials_emissive_strength [W/(sr m²)], front face only (the side of the
 //!   geometric normal of a counter-clockwise triangle);
 //! - KHR_lights_punctual `directional`: intensity × color = irradiance [W/m²] on a surface facing it, travelling
-//!   along the node's −Z; `point`: intensity [cd] read as W/sr;
+//!   along the node's −Z; `point`: intensity [cd] read as W/sr; `spot`: a point light shining along the node's −Z,
+//!   its intensity × the spec's cone falloff ([`SpotCone`]);
 //! - `scenes[0].extras.environment.radiance` = [r,g,b] constant radiance of every escaping ray.
 //!
 //! Bad input never panics: a missing file, a broken glTF, an undecodable texture is a [`SceneError`] naming it;
@@ -128,11 +129,72 @@ pub struct DirectionalLight {
     pub irradiance: Vec3,
 }
 
+/// A point light, or with a cone a spot light (`KHR_lights_punctual` `spot`: a point light whose intensity falls
+/// off with the angle from its axis).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PointLight {
     pub position: Vec3,
-    /// radiant intensity [W/sr]
+    /// radiant intensity [W/sr] (a spot's, inside its inner cone)
     pub intensity: Vec3,
+    pub spot: Option<SpotCone>,
+}
+
+impl PointLight {
+    /// The share of `intensity` sent along `wi` (the unit direction from a lit point towards the light): 1 for a
+    /// point light, a spot's cone falloff ([`SpotCone::falloff`]) for a spot.
+    #[inline]
+    pub fn falloff(&self, wi: Vec3) -> f32 {
+        match &self.spot {
+            None => 1.0,
+            Some(c) => c.falloff(-c.direction.dot(wi)),
+        }
+    }
+}
+
+/// A spot light's cone. The falloff is the KHR_lights_punctual README's: t = clamp((cos θ − cos outer) /
+/// (cos inner − cos outer), 0, 1), intensity × t², the divisor at least 0.001 as in its sample code (so a cone
+/// with inner = outer, as Blender writes a spot without blend, has a hard edge and no division by zero).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpotCone {
+    /// unit axis the light shines along (the node's −Z)
+    pub direction: Vec3,
+    pub cos_inner: f32,
+    pub cos_outer: f32,
+    /// 1 / max(0.001, cos inner − cos outer), computed once so that the GPU uses the same number
+    pub scale: f32,
+}
+
+impl SpotCone {
+    /// The cone of `KHR_lights_punctual`'s `innerConeAngle` and `outerConeAngle` (radians) around `direction`;
+    /// the spec's ranges (0 ≤ inner ≤ outer, 0 < outer ≤ π/2) are checked, an error names the bad value.
+    pub fn new(direction: Vec3, inner: f32, outer: f32) -> Result<SpotCone, String> {
+        let half_pi = std::f32::consts::FRAC_PI_2;
+        if !(outer.is_finite() && outer > 0.0 && outer <= half_pi + 1e-6) {
+            return Err(format!("spot outerConeAngle {outer} is not an angle in (0, π/2] radians"));
+        }
+        if !(inner.is_finite() && inner >= 0.0) {
+            return Err(format!("spot innerConeAngle {inner} is not an angle >= 0 radians"));
+        }
+        if inner > outer {
+            return Err(format!("spot innerConeAngle {inner} is larger than its outerConeAngle {outer}"));
+        }
+        let (cos_inner, cos_outer) = (inner.cos(), outer.min(half_pi).cos());
+        Ok(SpotCone { direction, cos_inner, cos_outer, scale: 1.0 / (cos_inner - cos_outer).max(1e-3) })
+    }
+
+    /// The share of the intensity sent at angle θ from the axis, from cos θ: 1 inside the inner cone, 0 outside
+    /// the outer one, t² between.
+    #[inline]
+    pub fn falloff(&self, cos_theta: f32) -> f32 {
+        let t = ((cos_theta - self.cos_outer) * self.scale).clamp(0.0, 1.0);
+        t * t
+    }
+
+    /// ∫ falloff dω over the sphere (light selection by power): 2π (1 − cos inner + (cos inner − cos outer)/3),
+    /// the inner cone plus the t² ramp in cos θ.
+    pub fn solid_angle(&self) -> f32 {
+        2.0 * std::f32::consts::PI * (1.0 - self.cos_inner + (self.cos_inner - self.cos_outer) / 3.0)
+    }
 }
 
 /// A camera's pixel-to-direction map for one image size ([`Camera::raster`]).
@@ -389,6 +451,10 @@ impl Scene {
         }
         for l in &self.points {
             eat(bytemuck::cast_slice(&[l.position.to_array(), l.intensity.to_array()]));
+            // only spots add bytes: the hash of a scene without them is what it was before spots were modelled
+            if let Some(c) = &l.spot {
+                eat(bytemuck::cast_slice(&[c.direction.x, c.direction.y, c.direction.z, c.cos_inner, c.cos_outer]));
+            }
         }
         eat(bytemuck::cast_slice(&self.environment.to_array()));
         h
@@ -448,6 +514,32 @@ fn short(s: &str, n: usize) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_spot_cone_falls_off_as_the_spec_says_and_refuses_bad_angles() {
+        let c = SpotCone::new(Vec3::NEG_Y, 0.2, 0.4).unwrap();
+        assert_eq!(c.falloff(1.0), 1.0);
+        assert_eq!(c.falloff(0.2f32.cos()), 1.0);
+        assert_eq!(c.falloff(0.4f32.cos()), 0.0);
+        assert_eq!(c.falloff(0.5f32.cos()), 0.0);
+        assert_eq!(c.falloff(-1.0), 0.0);
+        let mid = 0.5 * (0.2f32.cos() + 0.4f32.cos());
+        assert!((c.falloff(mid) - 0.25).abs() < 1e-4, "halfway in cos θ: t = 1/2, t² = 1/4: {}", c.falloff(mid));
+        // the spot's power: its cone's solid angle, between the inner and the outer cone's
+        let cone = |a: f32| 2.0 * std::f32::consts::PI * (1.0 - a.cos());
+        assert!(c.solid_angle() > cone(0.2) && c.solid_angle() < cone(0.4));
+        // a point light is a spot without a cone: exactly 1 in every direction
+        let p = PointLight { position: Vec3::ZERO, intensity: Vec3::ONE, spot: None };
+        assert_eq!(p.falloff(Vec3::X), 1.0);
+        // inner = outer: a hard edge, no division by zero
+        let hard = SpotCone::new(Vec3::NEG_Y, 0.3, 0.3).unwrap();
+        assert!(hard.scale.is_finite() && hard.falloff(0.29f32.cos()) == 1.0 && hard.falloff(0.31f32.cos()) == 0.0);
+        for (i, o) in
+            [(f32::NAN, 0.3), (0.1, f32::NAN), (0.5, 0.3), (-0.1, 0.3), (0.1, 0.0), (0.1, 1.6), (0.1, f32::INFINITY)]
+        {
+            assert!(SpotCone::new(Vec3::NEG_Y, i, o).is_err(), "inner {i} outer {o}");
+        }
+    }
 
     #[test]
     fn texture_lookups_wrap_any_uv() {

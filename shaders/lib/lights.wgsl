@@ -86,7 +86,14 @@ fn sample_light_ex(p: vec3<f32>, u_sel: f32, u: vec2<f32>, no_env: bool) -> Ligh
             return none;
         }
         let dist = sqrt(dist2);
-        return LightSample(d / dist, dist, pl.c / (dist2 * sel), 0.0, true);
+        let wi = d / dist;
+        // PointLight::falloff: a spot's cone (SpotCone::falloff); a point light's is exactly 1
+        let t = clamp((-dot(pl.axis, wi) - pl.cos_outer) * pl.scale, 0.0, 1.0);
+        let falloff = t * t;
+        if (falloff <= 0.0) {
+            return none;
+        }
+        return LightSample(wi, dist, pl.c * falloff / (dist2 * sel), 0.0, true);
     }
     let wi = uniform_sphere(u);
     let pdf = sel / (4.0 * PI);

@@ -47,11 +47,13 @@ struct LightRef {          // gpu::types::GpuLight
     pmf: f32,
 }
 
-struct Punctual {          // gpu::types::GpuPunctual: suns (direction, irradiance), then points (position, intensity)
+struct Punctual {          // gpu::types::GpuPunctual: suns (direction, irradiance), then points and spots (position, intensity, cone)
     v: vec3<f32>,
-    _pad0: u32,
+    cos_outer: f32,        // scene::SpotCone; a point light: -2, scale 1, axis 0 (a falloff of exactly 1)
     c: vec3<f32>,
-    _pad1: u32,
+    scale: f32,
+    axis: vec3<f32>,
+    _pad0: u32,
 }
 
 struct SceneInfo {         // gpu::types::GpuSceneInfo (uniform)

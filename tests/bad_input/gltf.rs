@@ -265,3 +265,38 @@ fn light_and_emission_values_are_range_checked() {
     .unwrap();
     assert!(s.stats.warnings.iter().any(|w| w.contains("\"glow\"") && w.contains("above 1")), "{:?}", s.stats.warnings);
 }
+
+#[test]
+fn spot_cones_are_range_checked() {
+    // KHR_lights_punctual: 0 <= innerConeAngle <= outerConeAngle, 0 < outerConeAngle <= pi/2; a bad cone names the
+    // node, the light and the value (never a panic, never a silent fallback)
+    let spot = |inner: f64, outer: f64| {
+        with(move |d| {
+            d["extensionsUsed"] = json!(["KHR_lights_punctual"]);
+            d["extensions"] = json!({ "KHR_lights_punctual": { "lights": [{ "type": "spot", "intensity": 5.0, "name": "cone",
+                "spot": { "innerConeAngle": inner, "outerConeAngle": outer } }] } });
+            d["nodes"].as_array_mut().unwrap().push(json!({ "name": "lamp", "translation": [0.0, 0.0, 1.0], "extensions": { "KHR_lights_punctual": { "light": 0 } } }));
+            d["scenes"][0]["nodes"] = json!([0, 1, 2]);
+        })
+    };
+    let s = hand::load(&spot(0.2, 0.5)).unwrap();
+    assert_eq!(s.points.len(), 1);
+    let c = s.points[0].spot.unwrap();
+    assert!((c.direction - irrcache::reference::glam::Vec3::NEG_Z).length() < 1e-6, "{c:?}");
+    assert!(!s.stats.warnings.iter().any(|w| w.contains("spot")), "{:?}", s.stats.warnings);
+    // inner = outer (Blender's spot without blend): a hard edge, loaded
+    assert!(hand::load(&spot(0.5, 0.5)).unwrap().points[0].spot.is_some());
+    for (inner, outer, needle) in [
+        (0.6, 0.3, "innerConeAngle 0.6 is larger than its outerConeAngle 0.3"),
+        (0.1, 2.0, "outerConeAngle 2 is not an angle in (0, π/2]"),
+        (0.0, 0.0, "outerConeAngle 0 is not an angle"),
+        (-0.1, 0.5, "innerConeAngle -0.1 is not an angle >= 0"),
+        (0.1, 1e39, "outerConeAngle inf"),
+    ] {
+        let e = hand::err(&spot(inner, outer));
+        assert!(
+            e.contains("node 2 (\"lamp\")") && e.contains("\"cone\"") && e.contains(needle),
+            "{inner} {outer}: {e}"
+        );
+    }
+}

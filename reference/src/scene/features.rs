@@ -71,6 +71,12 @@ pub fn unmodelled(doc: &Document) -> Vec<String> {
         "the material's base colour alone",
     );
     count("morph targets", p(&|x| x.morph_targets().next().is_some()), "primitive", "the base mesh is drawn");
+    count(
+        "light ranges",
+        doc.lights().map_or(0, |l| l.filter(|l| l.range().is_some()).count()),
+        "light",
+        "inverse-square falloff without a cutoff",
+    );
     count("skins", doc.skins().count(), "skin", "meshes are drawn in their bind pose");
     count("animations", doc.animations().count(), "animation", "the scene at rest");
     if doc.scenes().count() > 1 {

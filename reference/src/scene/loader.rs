@@ -245,10 +245,17 @@ impl Scene {
                         if !p.is_finite() {
                             return Err(nerr("point light: the node's world position is not finite".into()));
                         }
-                        s.points.push(PointLight { position: p, intensity: c });
+                        s.points.push(PointLight { position: p, intensity: c, spot: None });
                     }
-                    gltf::khr_lights_punctual::Kind::Spot { .. } => {
-                        s.stats.warnings.push("spot lights are not modelled; ignored".into())
+                    gltf::khr_lights_punctual::Kind::Spot { inner_cone_angle, outer_cone_angle } => {
+                        let p = world.transform_point3(Vec3::ZERO);
+                        let d = world.transform_vector3(-Vec3::Z).normalize();
+                        if !(p.is_finite() && d.is_finite()) {
+                            return Err(nerr("spot light: the node's world transform has no position or direction (zero or non-finite matrix)".into()));
+                        }
+                        let cone = SpotCone::new(d, inner_cone_angle, outer_cone_angle)
+                            .map_err(|m| nerr(format!("light {}: {m}", item_label(light.index(), light.name()))))?;
+                        s.points.push(PointLight { position: p, intensity: c, spot: Some(cone) });
                     }
                 }
             }
