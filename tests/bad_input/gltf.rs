@@ -300,3 +300,49 @@ fn spot_cones_are_range_checked() {
         );
     }
 }
+
+#[test]
+fn a_texture_transform_is_range_checked_and_a_missing_uv_set_is_named() {
+    // the hand quad with a base-colour texture (a 1×1 PNG); its KHR_texture_transform and texCoord vary
+    let textured = |info: hand::Value| {
+        with(move |d| {
+            let png = irrcache::reference::image::Image::new(1, 1);
+            let dir = tempfile::tempdir().unwrap();
+            let path = dir.path().join("t.png");
+            png.write_png(&path, 0.0).unwrap();
+            let bytes = std::fs::read(&path).unwrap();
+            d["images"] = json!([{ "uri": format!("data:image/png;base64,{}", hand::b64(&bytes)) }]);
+            d["textures"] = json!([{ "source": 0 }]);
+            d["materials"][0]["pbrMetallicRoughness"] = json!({ "baseColorTexture": info });
+            d["extensionsUsed"] = json!(["KHR_texture_transform"]);
+        })
+    };
+    let ok =
+        hand::load(&textured(json!({ "index": 0, "extensions": { "KHR_texture_transform": { "rotation": 0.5 } } })))
+            .unwrap();
+    assert!(ok.stats.warnings.iter().all(|w| !w.contains("KHR_texture_transform")), "{:?}", ok.stats.warnings);
+    for (what, tt) in [
+        ("infinite rotation", json!({ "rotation": 1e39 })),
+        ("infinite scale", json!({ "scale": [1.0, 1e39] })),
+        ("infinite offset", json!({ "offset": [-1e39, 0.0] })),
+    ] {
+        let e = hand::err(&textured(json!({ "index": 0, "extensions": { "KHR_texture_transform": tt } })));
+        assert!(e.contains("material 0 (\"glow\")") && e.contains("must be finite"), "{what}: {e}");
+    }
+    // a set the primitive lacks (the quad has TEXCOORD_0 only): loaded, the texture read at (0, 0), and said
+    for info in [
+        json!({ "index": 0, "texCoord": 1 }),
+        json!({ "index": 0, "extensions": { "KHR_texture_transform": { "texCoord": 2 } } }),
+    ] {
+        let s = hand::load(&textured(info.clone())).unwrap();
+        assert!(s.uvs.iter().all(|u| *u == irrcache::reference::glam::Vec2::ZERO), "{info}");
+        assert!(
+            s.stats
+                .warnings
+                .iter()
+                .any(|w| w.contains("mesh 0 primitive 0") && w.contains("TEXCOORD_") && w.contains("lacks")),
+            "{info}: {:?}",
+            s.stats.warnings
+        );
+    }
+}

@@ -4,13 +4,14 @@
 use gltf::{material::AlphaMode, texture::WrappingMode, Document};
 
 /// Extensions the loader models (everything else in `extensionsUsed` is named).
+/// (KHR_texture_transform on the base-colour texture, the one texture read; other textures are named as unmodelled
+/// themselves.)
 pub const MODELLED_EXTENSIONS: &[&str] =
-    &["KHR_lights_punctual", "KHR_materials_emissive_strength", "KHR_materials_ior"];
+    &["KHR_lights_punctual", "KHR_materials_emissive_strength", "KHR_materials_ior", "KHR_texture_transform"];
 
 /// What is rendered instead of an extension the loader does not model.
 fn instead(ext: &str) -> &'static str {
     match ext {
-        "KHR_texture_transform" => "textures are read at their untransformed UVs",
         "KHR_materials_unlit" => "unlit materials are shaded as lit ones",
         "KHR_materials_transmission" | "KHR_materials_volume" | "KHR_materials_diffuse_transmission" => {
             "transmissive materials are opaque"
@@ -53,12 +54,6 @@ pub fn unmodelled(doc: &Document) -> Vec<String> {
     );
     count("emissive textures", n(&|m| m.emissive_texture().is_some()), "material", "the emissive factor alone");
     count("alpha MASK and BLEND", n(&|m| m.alpha_mode() != AlphaMode::Opaque), "material", "every surface is opaque");
-    count(
-        "base-colour textures on a TEXCOORD other than 0",
-        n(&|m| m.pbr_metallic_roughness().base_color_texture().is_some_and(|t| t.tex_coord() != 0)),
-        "material",
-        "TEXCOORD_0 is used",
-    );
     let clamped =
         doc.samplers().filter(|s| s.wrap_s() != WrappingMode::Repeat || s.wrap_t() != WrappingMode::Repeat).count();
     count("texture samplers that clamp or mirror", clamped, "sampler", "every texture repeats");

@@ -5,7 +5,7 @@
 use super::uri::read_uri;
 use super::*;
 use accessor::{read_mesh, PrimData};
-use material::{read_materials, Materials};
+use material::{read_materials, Materials, UvMap};
 
 mod accessor;
 mod material;
@@ -88,10 +88,11 @@ impl Scene {
             }
             buffers.push(data);
         }
-        let Materials { mut materials, textures, mut warnings } =
+        let Materials { mut materials, mut uv_maps, textures, mut warnings } =
             read_materials(&doc, &buffers, base, label, limits, &mut bytes_planned)?;
         let default_material = materials.len() as u32;
         materials.push(Material::default());
+        uv_maps.push(UvMap::default());
         // every glTF feature the file uses that the renderer does not model, named (never silently dropped)
         warnings.extend(features::unmodelled(&doc));
 
@@ -146,14 +147,20 @@ impl Scene {
             }
             if let Some(mesh) = n.mesh() {
                 if meshes[mesh.index()].is_none() {
-                    let prims =
-                        read_mesh(&mesh, &buffers, default_material, limits.max_bytes / 16, &mut s.stats.warnings)
-                            .map_err(|(prim, msg)| SceneError::Mesh {
-                                path: label.into(),
-                                mesh: mesh.index(),
-                                prim,
-                                msg,
-                            })?;
+                    let prims = read_mesh(
+                        &mesh,
+                        &buffers,
+                        default_material,
+                        &uv_maps,
+                        limits.max_bytes / 16,
+                        &mut s.stats.warnings,
+                    )
+                    .map_err(|(prim, msg)| SceneError::Mesh {
+                        path: label.into(),
+                        mesh: mesh.index(),
+                        prim,
+                        msg,
+                    })?;
                     bytes_planned += prims.iter().map(PrimData::bytes).sum::<u64>();
                     meshes[mesh.index()] = Some(prims);
                 }

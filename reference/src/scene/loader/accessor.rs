@@ -27,6 +27,7 @@ pub(super) fn read_mesh(
     mesh: &gltf::Mesh,
     buffers: &[Vec<u8>],
     default_material: u32,
+    uv_maps: &[super::UvMap],
     max_elems: u64,
     warnings: &mut Vec<String>,
 ) -> Result<Vec<PrimData>, (usize, String)> {
@@ -60,22 +61,33 @@ pub(super) fn read_mesh(
         if let Some(n) = &nrm {
             same_len("NORMAL", n.len())?;
         }
-        let uv = match prim.get(&gltf::Semantic::TexCoords(0)) {
+        let material = prim.material().index().map(|i| i as u32).unwrap_or(default_material);
+        // the set the material's base-colour texture reads, through its KHR_texture_transform (baked here)
+        let map = uv_maps.get(material as usize).copied().unwrap_or_default();
+        let set_name = format!("TEXCOORD_{}", map.set);
+        let uv = match prim.get(&gltf::Semantic::TexCoords(map.set)) {
             Some(a) => {
                 let ok = &[
                     (Dimensions::Vec2, DataType::F32, false),
                     (Dimensions::Vec2, DataType::U8, true),
                     (Dimensions::Vec2, DataType::U16, true),
                 ];
-                Some(
-                    read_accessor(&a, buffers, "TEXCOORD_0", ok, max_elems, |c| Vec2::new(c[0] as f32, c[1] as f32))
-                        .map_err(e)?,
-                )
+                let conv = |c: [f64; 4]| map.apply(Vec2::new(c[0] as f32, c[1] as f32));
+                Some(read_accessor(&a, buffers, &set_name, ok, max_elems, conv).map_err(e)?)
             }
-            None => None,
+            None => {
+                if map.textured {
+                    warnings.push(format!(
+                        "mesh {} primitive {}: its material's base-colour texture reads {set_name}, which the primitive lacks; the texture is read at UV (0, 0)",
+                        mesh.index(),
+                        prim.index()
+                    ));
+                }
+                None
+            }
         };
         if let Some(u) = &uv {
-            same_len("TEXCOORD_0", u.len())?;
+            same_len(&set_name, u.len())?;
         }
         let idx: Vec<u32> = match prim.indices() {
             Some(a) => {
@@ -94,7 +106,6 @@ pub(super) fn read_mesh(
         if let Some(&bad) = idx.iter().find(|&&i| i as usize >= pos.len()) {
             return Err(e(format!("index {bad} out of range ({} vertices)", pos.len())));
         }
-        let material = prim.material().index().map(|i| i as u32).unwrap_or(default_material);
         out.push(PrimData { pos, nrm, uv, idx, material });
     }
     Ok(out)

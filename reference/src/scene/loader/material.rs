@@ -8,9 +8,58 @@ use crate::scene::{item_label, short, LoadLimits, Material, SceneError, Texture}
 use glam::Vec3;
 use std::path::Path;
 
+/// Which UVs a material's base-colour texture reads: the set its textureInfo names (`texCoord`, or
+/// KHR_texture_transform's override) through the extension's affine map. The loader bakes the map into the UVs
+/// the triangles store (it is affine, so it commutes with barycentric interpolation); the base colour is the only
+/// texture read, so a primitive never needs two sets.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct UvMap {
+    /// TEXCOORD_<set>
+    pub(crate) set: u32,
+    /// u' = m[0] u + m[1] v + m[2], v' = m[3] u + m[4] v + m[5]; None: the UVs as stored
+    pub(crate) m: Option<[f64; 6]>,
+    /// the material has a base-colour texture (its primitives need the set)
+    pub(crate) textured: bool,
+}
+
+impl Default for UvMap {
+    fn default() -> Self {
+        UvMap { set: 0, m: None, textured: false }
+    }
+}
+
+impl UvMap {
+    /// KHR_texture_transform's T · R · S. The README's GLSL matrix reads as rows (as its own example, "the lower left
+    /// quadrant … rotated clockwise 90°", and Khronos' sample viewer, three.js and Cesium have it):
+    /// u' = sx cos r · u + sy sin r · v + ox, v' = −sx sin r · u + sy cos r · v + oy.
+    fn transform(offset: [f32; 2], rotation: f32, scale: [f32; 2]) -> Result<[f64; 6], String> {
+        if !(offset.iter().chain(&scale).all(|x| x.is_finite()) && rotation.is_finite()) {
+            return Err(format!(
+                "KHR_texture_transform offset {offset:?}, rotation {rotation}, scale {scale:?} must be finite"
+            ));
+        }
+        let (s, c) = (rotation as f64).sin_cos();
+        let (sx, sy) = (scale[0] as f64, scale[1] as f64);
+        Ok([sx * c, sy * s, offset[0] as f64, -sx * s, sy * c, offset[1] as f64])
+    }
+
+    /// One stored UV through the map.
+    pub(crate) fn apply(&self, uv: glam::Vec2) -> glam::Vec2 {
+        match self.m {
+            None => uv,
+            Some(m) => {
+                let (u, v) = (uv.x as f64, uv.y as f64);
+                glam::Vec2::new((m[0] * u + m[1] * v + m[2]) as f32, (m[3] * u + m[4] * v + m[5]) as f32)
+            }
+        }
+    }
+}
+
 /// The file's materials, in its order (a primitive's material index is one of theirs).
 pub(super) struct Materials {
     pub(super) materials: Vec<Material>,
+    /// per material, the UVs its base-colour texture reads
+    pub(super) uv_maps: Vec<UvMap>,
     /// the decoded base-colour textures (`Material::base_color_texture` indexes them)
     pub(super) textures: Vec<Texture>,
     /// what the values raised (a base colour above 1)
@@ -32,6 +81,7 @@ pub(super) fn read_materials(
     let mut image_to_texture: Vec<Option<u32>> = vec![None; doc.images().len()];
     let mut textures = Vec::new();
     let mut materials = Vec::new();
+    let mut uv_maps = Vec::new();
     let mut warnings = Vec::new();
     for m in doc.materials() {
         let merr = |msg: String| SceneError::Material {
@@ -53,7 +103,14 @@ pub(super) fn read_materials(
             ));
         }
         let mut tex = None;
+        let mut uv_map = UvMap::default();
         if let Some(info) = pbr.base_color_texture() {
+            let tt = info.texture_transform();
+            uv_map = UvMap {
+                set: tt.as_ref().and_then(|t| t.tex_coord()).unwrap_or(info.tex_coord()),
+                m: tt.map(|t| UvMap::transform(t.offset(), t.rotation(), t.scale())).transpose().map_err(merr)?,
+                textured: true,
+            };
             let img = info.texture().source();
             let idx = img.index();
             if image_to_texture[idx].is_none() {
@@ -100,6 +157,7 @@ pub(super) fn read_materials(
         if !(ior.is_finite() && ior >= 1.0) {
             return Err(merr(format!("ior {ior} must be a finite number >= 1")));
         }
+        uv_maps.push(uv_map);
         materials.push(Material {
             base_color,
             base_color_texture: tex,
@@ -109,7 +167,7 @@ pub(super) fn read_materials(
             emission: e,
         });
     }
-    Ok(Materials { materials, textures, warnings })
+    Ok(Materials { materials, uv_maps, textures, warnings })
 }
 
 fn decode_image(img: &gltf::Image, buffers: &[Vec<u8>], base: Option<&Path>, max: u64) -> Result<Texture, String> {
