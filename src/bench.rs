@@ -328,7 +328,7 @@ fn visible_points(
             let n = if s.ng.dot(ray.dir) > 0.0 { -s.ng } else { s.ng };
             let m = &scene.materials[s.material as usize];
             let fp = irrcache_reference::gbuffer::footprint(cam, h, hit.t, n.dot(ray.dir));
-            Some(Visible { p: s.p, n, albedo: scene.albedo(m, s.uv), footprint: fp })
+            Some(Visible { p: s.p, n, albedo: scene.albedo(m, &s), footprint: fp })
         })
         .collect()
 }

@@ -24,7 +24,7 @@ pub fn first_hit(scene: &Scene, caster: &dyn RayCaster, cam: &Camera, w: u32, h:
         if let Some(hit) = caster.closest(&ray) {
             let s = scene.surface(&ray, &hit);
             let m = &scene.materials[s.material as usize];
-            albedo.data[i as usize] = scene.albedo(m, s.uv).min(glam::Vec3::ONE);
+            albedo.data[i as usize] = scene.albedo(m, &s).min(glam::Vec3::ONE);
             normal.data[i as usize] = if s.ns.dot(ray.dir) > 0.0 { -s.ns } else { s.ns };
             depth.data[i as usize] = glam::Vec3::splat(hit.t);
         }

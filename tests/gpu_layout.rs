@@ -151,11 +151,13 @@ fn bind_groups_come_from_the_shaders_and_keep_their_roles() {
     use irrcache_gpu::layout::{self, Kind, CACHE, SCENE, STAGE, STEP};
     let scene = layout::scene_group();
     let cache = layout::cache_group();
-    assert_eq!(scene.len(), 10, "lib/scene.wgsl: {scene:?}");
+    assert_eq!(scene.len(), 11, "lib/scene.wgsl: {scene:?}");
     assert!(
         scene[..9].iter().all(|b| b.kind == Kind::Storage)
             && scene[9].kind == Kind::Uniform
             && scene[9].name == "scene_info"
+            && scene[10].kind == Kind::Storage
+            && scene[10].name == "tri_colors"
     );
     assert_eq!(
         cache.iter().map(|b| (b.binding, b.name.as_str())).collect::<Vec<_>>(),

@@ -130,10 +130,12 @@ impl GpuScene {
             storage(ctx, "punctual lights", &punctual, u)?,
         ];
         let ub = uniform(ctx, "scene info", &info);
+        let colors = storage(ctx, "triangle vertex colours", &scene.tri_colors, u)?;
         let mut all: Vec<&wgpu::Buffer> = bufs.iter().collect();
         all.push(&ub);
+        all.push(&colors);
         let bind_group = ctx.bind_group("scene", crate::layout::scene_group(), &all)?;
-        let bytes = bufs.iter().map(|b| b.size()).sum();
+        let bytes = bufs.iter().map(|b| b.size()).sum::<u64>() + colors.size();
         Ok(GpuScene {
             bind_group,
             nodes: nodes.len(),

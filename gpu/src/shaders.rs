@@ -55,6 +55,7 @@ pub fn prelude() -> String {
     c(&mut s, "NO_HIT", NO_HIT);
     c(&mut s, "NO_TEXTURE", u32::MAX);
     c(&mut s, "NO_LIGHT", u32::MAX);
+    c(&mut s, "NO_COLOR", irrcache_reference::surface::NO_COLOR);
     c(&mut s, "BVH_STACK", BVH_STACK);
     c(&mut s, "SORT_BLOCK", SORT_BLOCK);
     {

@@ -306,7 +306,7 @@ pub fn fields() -> Vec<Layout> {
                 ("meta2", offset_of!(Bvh2Node, meta2)),
             ],
         ),
-        t!("TriShading", TriShading, [p0 => "p0", material => "material", e1 => "e1", _pad0 => "_pad0", e2 => "e2", _pad1 => "_pad1", n => "n", uv => "uv", _pad2 => "_pad2"]),
+        t!("TriShading", TriShading, [p0 => "p0", material => "material", e1 => "e1", _pad0 => "_pad0", e2 => "e2", _pad1 => "_pad1", n => "n", uv => "uv", color => "color"]),
         t!("Material", GpuMaterial, [base_color => "base_color", texture => "texture", emission => "emission", metallic => "metallic", roughness => "roughness", ior => "ior", _pad0 => "_pad0", _pad1 => "_pad1"]),
         t!("TexInfo", GpuTexture, [offset => "offset", width => "width", height => "height", _pad => "_pad"]),
         t!("LightRef", GpuLight, [kind => "kind", index => "index", cdf => "cdf", pmf => "pmf"]),

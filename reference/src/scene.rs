@@ -23,7 +23,7 @@ mod loader;
 mod uri;
 use crate::files::human_bytes;
 use crate::ray::{Hit, Ray};
-use crate::surface::{SurfaceHit, TriHot, TriShading};
+use crate::surface::{SurfaceHit, TriHot, TriShading, NO_COLOR};
 use glam::{Mat3, Mat4, Quat, Vec2, Vec3};
 use std::path::{Path, PathBuf};
 
@@ -337,6 +337,8 @@ pub struct Scene {
     /// per-vertex shading normals (flat when the glTF has none)
     pub normals: Vec<Vec3>,
     pub uvs: Vec<Vec2>,
+    /// per-vertex colours (COLOR_0, linear, 1 where a primitive has none); empty when no vertex has one but 1
+    pub colors: Vec<Vec3>,
     /// vertex indices, counter-clockwise seen from the front
     pub triangles: Vec<[u32; 3]>,
     pub tri_material: Vec<u32>,
@@ -351,6 +353,10 @@ pub struct Scene {
     pub shading: Vec<TriShading>,
     /// per-triangle hit data the CPU reads first (`surface::TriHot`, derived at load)
     pub hot: Vec<TriHot>,
+    /// the vertex colours of the triangles that have any other than 1, three entries (rgb, 0) per triangle in
+    /// `TriShading::color`'s order (derived at load; the GPU's `tri_colors`): a side array, so the 112-byte line
+    /// keeps its size and scenes without colours pay nothing
+    pub tri_colors: Vec<[f32; 4]>,
     /// FNV-1a over everything a cache depends on (positions, normals, UVs, triangles, materials, textures, lights,
     /// environment): caches built for a scene are refused for another
     pub hash: u64,
@@ -389,20 +395,22 @@ impl Scene {
     /// What `hit` on `ray` means (`surface`): the same shading inputs whichever caster found it.
     #[inline]
     pub fn surface(&self, ray: &Ray, hit: &Hit) -> SurfaceHit {
-        SurfaceHit::new(&self.hot, &self.shading, ray, hit)
+        SurfaceHit::new(&self.hot, &self.shading, &self.tri_colors, ray, hit)
     }
 
-    /// Base colour at a surface point (factor × texture).
+    /// Base colour at a surface point (factor × vertex colour × texture, glTF's product).
     #[inline]
-    pub fn albedo(&self, mat: &Material, uv: Vec2) -> Vec3 {
+    pub fn albedo(&self, mat: &Material, sh: &SurfaceHit) -> Vec3 {
+        let base = mat.base_color * sh.color;
         match mat.base_color_texture {
-            Some(t) => mat.base_color * self.textures[t as usize].sample(uv),
-            None => mat.base_color,
+            Some(t) => base * self.textures[t as usize].sample(sh.uv),
+            None => base,
         }
     }
 
     /// Derive `shading` and `hot` from the arrays above them (the loader's last step, before the hash).
     fn pack_triangles(&mut self) {
+        let mut tri_colors = Vec::new();
         (self.shading, self.hot) = (0..self.triangles.len())
             .map(|i| {
                 let t = self.triangles[i];
@@ -410,9 +418,20 @@ impl Scene {
                 let n = t.map(|k| self.normals[k as usize]);
                 let mat = self.tri_material[i];
                 let textured = self.materials.get(mat as usize).is_some_and(|m| m.base_color_texture.is_some());
-                (TriShading::new(v, n, t.map(|k| self.uvs[k as usize]), mat), TriHot::new(v, n, mat, textured))
+                let mut ts = TriShading::new(v, n, t.map(|k| self.uvs[k as usize]), mat);
+                // a colour of 1 is no factor: only triangles with another get an entry
+                let c = t.map(|k| self.colors.get(k as usize).copied().unwrap_or(Vec3::ONE));
+                let colored = c.iter().any(|&c| c != Vec3::ONE);
+                if colored {
+                    ts.color = (tri_colors.len() / 3) as u32;
+                    tri_colors.extend(c.map(|c| [c.x, c.y, c.z, 0.0]));
+                } else {
+                    ts.color = NO_COLOR;
+                }
+                (ts, TriHot::new(v, n, mat, textured, colored))
             })
             .unzip();
+        self.tri_colors = tri_colors;
     }
 
     fn compute_hash(&self) -> u64 {
@@ -426,6 +445,8 @@ impl Scene {
         eat(bytemuck::cast_slice(&self.positions.iter().map(|p| p.to_array()).collect::<Vec<_>>()));
         eat(bytemuck::cast_slice(&self.normals.iter().map(|p| p.to_array()).collect::<Vec<_>>()));
         eat(bytemuck::cast_slice(&self.uvs.iter().map(|p| p.to_array()).collect::<Vec<_>>()));
+        // (empty without vertex colours: such a scene's hash is what it was before they were modelled)
+        eat(bytemuck::cast_slice(&self.colors.iter().map(|p| p.to_array()).collect::<Vec<_>>()));
         eat(bytemuck::cast_slice(&self.triangles));
         eat(bytemuck::cast_slice(&self.tri_material));
         for m in &self.materials {
@@ -477,9 +498,9 @@ pub struct LoadLimits {
     pub max_instances: u64,
 }
 
-/// Flattened arrays (positions, normals, UVs, indices, material: 128 B), the packed shading triangle (112 B)
-/// and the ray casters' copies and BVHs (about 160 B) of one instanced triangle.
-pub const BYTES_PER_TRIANGLE: u64 = 400;
+/// Flattened arrays (positions, normals, UVs, vertex colours, indices, material: 164 B), the packed shading
+/// triangle (112 B) and the ray casters' copies and BVHs (about 160 B) of one instanced triangle.
+pub const BYTES_PER_TRIANGLE: u64 = 436;
 
 impl Default for LoadLimits {
     fn default() -> Self {

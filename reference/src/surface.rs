@@ -17,12 +17,16 @@ pub struct TriShading {
     pub _pad1: u32,
     pub n: [[f32; 3]; 3],
     pub uv: [[f32; 2]; 3],
-    pub _pad2: [u32; 1],
+    /// the triangle's vertex colours: entries 3k..3k+3 of `Scene::tri_colors` for k = this, or [`NO_COLOR`]
+    pub color: u32,
 }
 const _: () = assert!(std::mem::size_of::<TriShading>() == 112);
 
+/// `TriShading::color` of a triangle without vertex colours (its colour is 1).
+pub const NO_COLOR: u32 = u32::MAX;
+
 impl TriShading {
-    /// One triangle's line from its vertices, vertex normals and uvs.
+    /// One triangle's line from its vertices, vertex normals and uvs (no vertex colours).
     pub fn new(v: [Vec3; 3], n: [Vec3; 3], uv: [Vec2; 3], material: u32) -> TriShading {
         let [v0, v1, v2] = v;
         TriShading {
@@ -32,6 +36,7 @@ impl TriShading {
             e2: (v2 - v0).to_array(),
             n: n.map(|k| k.to_array()),
             uv: uv.map(|k| k.to_array()),
+            color: NO_COLOR,
             ..Default::default()
         }
     }
@@ -62,10 +67,13 @@ const _: () = assert!(std::mem::size_of::<TriHot>() == 64);
 pub const HOT_SMOOTH: u32 = 1;
 /// The material has a base-colour texture: interpolate the uvs.
 pub const HOT_TEXTURED: u32 = 2;
+/// The triangle has vertex colours (`TriShading::color`): interpolate them.
+pub const HOT_COLORED: u32 = 4;
 
 impl TriHot {
-    /// One triangle's line from its vertices and vertex normals; `textured`: its material has a base-colour texture.
-    pub fn new(v: [Vec3; 3], n: [Vec3; 3], material: u32, textured: bool) -> TriHot {
+    /// One triangle's line from its vertices and vertex normals; `textured`: its material has a base-colour texture;
+    /// `colored`: it has vertex colours.
+    pub fn new(v: [Vec3; 3], n: [Vec3; 3], material: u32, textured: bool, colored: bool) -> TriHot {
         let [v0, v1, v2] = v;
         // the unit normal and area exactly as the GPU's `surface` computes them from TriShading (f32): the
         // cache's weights take sqrt(1 − n·nᵢ), which turns a one-ulp difference into 3e-4
@@ -87,7 +95,9 @@ impl TriHot {
             a1: fin((e1 * d11 - e2 * d01) / den),
             area: 0.5 * area2f,
             a2: fin((e2 * d00 - e1 * d01) / den),
-            flags: if smooth { HOT_SMOOTH } else { 0 } | if textured { HOT_TEXTURED } else { 0 },
+            flags: if smooth { HOT_SMOOTH } else { 0 }
+                | if textured { HOT_TEXTURED } else { 0 }
+                | if colored { HOT_COLORED } else { 0 },
             ng: if ng.is_finite() { ng.to_array() } else { [0.0, 0.0, 1.0] },
             _pad: 0,
         }
@@ -102,6 +112,8 @@ pub struct SurfaceHit {
     /// interpolated shading normal (unflipped)
     pub ns: Vec3,
     pub uv: Vec2,
+    /// the interpolated vertex colour (COLOR_0, linear; 1 without), a factor of the base colour
+    pub color: Vec3,
     pub material: u32,
     pub prim: u32,
     /// the ray arrived on the front side (the side `ng` points to)
@@ -110,9 +122,10 @@ pub struct SurfaceHit {
 }
 
 impl SurfaceHit {
-    /// What `hit` on `ray` means, from the hit triangle's lines in a scene's `hot` and `shading` arrays.
+    /// What `hit` on `ray` means, from the hit triangle's lines in a scene's `hot` and `shading` arrays and its
+    /// `tri_colors`.
     #[inline]
-    pub fn new(hot: &[TriHot], shading: &[TriShading], ray: &Ray, hit: &Hit) -> SurfaceHit {
+    pub fn new(hot: &[TriHot], shading: &[TriShading], colors: &[[f32; 4]], ray: &Ray, hit: &Hit) -> SurfaceHit {
         let h = &hot[hit.prim as usize];
         let p = ray.origin + ray.dir * hit.t;
         let ng = Vec3::from(h.ng);
@@ -123,8 +136,8 @@ impl SurfaceHit {
         let b1 = d.dot(Vec3::from(h.a1)).max(0.0).min(1.0);
         let b2 = d.dot(Vec3::from(h.a2)).max(0.0).min(1.0 - b1);
         let b0 = 1.0 - b1 - b2;
-        let (ns, uv) = if h.flags & (HOT_SMOOTH | HOT_TEXTURED) == 0 {
-            (ng, Vec2::ZERO)
+        let (ns, uv, color) = if h.flags & (HOT_SMOOTH | HOT_TEXTURED | HOT_COLORED) == 0 {
+            (ng, Vec2::ZERO, Vec3::ONE)
         } else {
             let ts = &shading[hit.prim as usize];
             let ns = if h.flags & HOT_SMOOTH != 0 {
@@ -134,8 +147,24 @@ impl SurfaceHit {
                 ng
             };
             let uv = |i: usize| Vec2::from(ts.uv[i]);
-            (ns, uv(0) * b0 + uv(1) * b1 + uv(2) * b2)
+            let color = if h.flags & HOT_COLORED != 0 {
+                let c = |i: usize| Vec3::from_slice(&colors[3 * ts.color as usize + i]);
+                c(0) * b0 + c(1) * b1 + c(2) * b2
+            } else {
+                Vec3::ONE
+            };
+            (ns, uv(0) * b0 + uv(1) * b1 + uv(2) * b2, color)
         };
-        SurfaceHit { p, ng, ns, uv, material: h.material, prim: hit.prim, front: ng.dot(ray.dir) < 0.0, area: h.area }
+        SurfaceHit {
+            p,
+            ng,
+            ns,
+            uv,
+            color,
+            material: h.material,
+            prim: hit.prim,
+            front: ng.dot(ray.dir) < 0.0,
+            area: h.area,
+        }
     }
 }

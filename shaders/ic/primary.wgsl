@@ -30,7 +30,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     // the facing rule of lib/pt.wgsl
     let fs = facing(s, -d);
     let ng = fs.ng;
-    let bsdf = bsdf_new(albedo(mat, s.uv), mat.metallic, mat.roughness, mat.ior);
+    let bsdf = bsdf_new(albedo(mat, s), mat.metallic, mat.roughness, mat.ior);
     // gbuffer::footprint
     let fp = h.t * 2.0 * cam.tan_half_fov / f32(cam.height) / max(abs(dot(ng, d)), 0.2);
     var r = PrimaryIrradiance(s.p, h.prim, ng, fp, vec3<f32>(0.0), 0u, zero);

@@ -88,7 +88,7 @@ fn candidates(@builtin(global_invocation_id) gid: vec3<u32>) {
             return;
         }
         let frame = frame_new(ns);
-        let bsdf = bsdf_new(albedo(mat, sh.uv), mat.metallic, mat.roughness, mat.ior);
+        let bsdf = bsdf_new(albedo(mat, sh), mat.metallic, mat.roughness, mat.ior);
         var rb = rng_at(rng, dim_bounce(depth) + DIM_BSDF_LOBE);
         let u_lobe = rng_next(&rb);
         let u0 = rng_next(&rb);

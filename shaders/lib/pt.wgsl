@@ -97,7 +97,7 @@ fn trace_path(o_in: vec3<f32>, d_in: vec3<f32>, tmin0: f32, rng: Rng, start_boun
         let ns = fs.ns;
         let frame = frame_new(ns);
         let wo = to_local(frame, wo_w);
-        let bsdf = bsdf_new(albedo(mat, sh.uv), mat.metallic, mat.roughness, mat.ior);
+        let bsdf = bsdf_new(albedo(mat, sh), mat.metallic, mat.roughness, mat.ior);
         if (depth == 0u) {
             // facing() replaced the shading normal where it faced away from wo (pt.rs ns_flipped)
             let ns_side = select(sh.ns, -sh.ns, dot(sh.ng, wo_w) < 0.0);

@@ -10,6 +10,8 @@
 @group(0) @binding(7) var<storage, read> tri_light: array<u32>;
 @group(0) @binding(8) var<storage, read> punctual: array<Punctual>;
 @group(0) @binding(9) var<uniform> scene_info: SceneInfo;
+// Scene::tri_colors: three (rgb, 0) per triangle with vertex colours (TriShading::color)
+@group(0) @binding(10) var<storage, read> tri_colors: array<vec4<f32>>;
 
 fn f32_inf() -> f32 {
     var bits = 0x7f800000u;
@@ -26,6 +28,7 @@ struct Surface {
     ng: vec3<f32>,
     ns: vec3<f32>,
     uv: vec2<f32>,
+    color: vec3<f32>,   // interpolated vertex colour, 1 without
     material: u32,
     prim: u32,
     front: bool,
@@ -61,7 +64,12 @@ fn surface(o: vec3<f32>, d: vec3<f32>, t: f32, prim: u32) -> Surface {
         ns = nsum * (1.0 / nl);
     }
     let uv = vec2<f32>(ts.uv[0], ts.uv[1]) * b0 + vec2<f32>(ts.uv[2], ts.uv[3]) * b1 + vec2<f32>(ts.uv[4], ts.uv[5]) * b2;
-    return Surface(p, ng, ns, uv, ts.material, prim, dot(ng, d) < 0.0, 0.5 * area2);
+    var color = vec3<f32>(1.0);
+    if (ts.color != NO_COLOR) {
+        let k = 3u * ts.color;
+        color = tri_colors[k].xyz * b0 + tri_colors[k + 1u].xyz * b1 + tri_colors[k + 2u].xyz * b2;
+    }
+    return Surface(p, ng, ns, uv, color, ts.material, prim, dot(ng, d) < 0.0, 0.5 * area2);
 }
 
 // The normals turned to the side `wo` leaves from; a shading normal still facing away falls back to the geometric
@@ -101,9 +109,11 @@ fn sample_texture(tex: u32, uv: vec2<f32>) -> vec3<f32> {
     return mix(a, b, vec3<f32>(fy));
 }
 
-fn albedo(m: Material, uv: vec2<f32>) -> vec3<f32> {
+// Scene::albedo: factor × vertex colour × texture
+fn albedo(m: Material, s: Surface) -> vec3<f32> {
+    let base = m.base_color * s.color;
     if (m.texture == NO_TEXTURE) {
-        return m.base_color;
+        return base;
     }
-    return m.base_color * sample_texture(m.texture, uv);
+    return base * sample_texture(m.texture, s.uv);
 }

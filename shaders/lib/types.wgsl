@@ -19,7 +19,7 @@ struct TriShading {        // reference::surface::TriShading
     _pad1: u32,
     n: array<f32, 9>,
     uv: array<f32, 6>,
-    _pad2: u32,
+    color: u32,            // vertex colours: tri_colors[3 color .. 3 color + 3], or NO_COLOR
 }
 
 struct Material {          // gpu::types::GpuMaterial

@@ -346,3 +346,38 @@ fn a_texture_transform_is_range_checked_and_a_missing_uv_set_is_named() {
         );
     }
 }
+
+#[test]
+fn a_vertex_colour_accessor_of_the_wrong_count_or_type_is_named() {
+    // the hand quad's normals (view 2: four VEC3 floats, (0, 0, 1)) as COLOR_0: loaded, blue
+    let coloured = |acc: hand::Value| {
+        with(move |d| {
+            d["accessors"].as_array_mut().unwrap().push(acc);
+            d["meshes"][0]["primitives"][0]["attributes"]["COLOR_0"] = json!(4);
+        })
+    };
+    let s =
+        hand::load(&coloured(json!({ "bufferView": 2, "componentType": 5126, "count": 4, "type": "VEC3" }))).unwrap();
+    assert!(s.colors.iter().all(|c| *c == irrcache::reference::glam::Vec3::Z), "{:?}", s.colors);
+    assert!(!s.stats.warnings.iter().any(|w| w.contains("colour")), "{:?}", s.stats.warnings);
+    for (what, acc, needle) in [
+        (
+            "3 colours for 4 vertices",
+            json!({ "bufferView": 2, "componentType": 5126, "count": 3, "type": "VEC3" }),
+            "COLOR_0 has 3 elements, POSITION 4",
+        ),
+        (
+            "VEC2",
+            json!({ "bufferView": 3, "componentType": 5126, "count": 4, "type": "VEC2" }),
+            "COLOR_0 accessor 4: Vec2 of F32 is not allowed",
+        ),
+        (
+            "u8 not normalized",
+            json!({ "bufferView": 2, "componentType": 5121, "count": 4, "type": "VEC4" }),
+            "COLOR_0 accessor 4: Vec4 of U8 is not allowed",
+        ),
+    ] {
+        let e = hand::err(&coloured(acc));
+        assert!(e.contains("mesh 0 primitive 0") && e.contains(needle), "{what}: {e}");
+    }
+}

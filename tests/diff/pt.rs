@@ -30,6 +30,12 @@ fn texture_transform_and_texcoord_render_as_on_the_cpu() {
     sample_for_sample(&ctx, "gltf-features/texcoord1.gltf");
 }
 
+#[test]
+fn vertex_colours_render_as_on_the_cpu() {
+    let Some(ctx) = gpu() else { return };
+    sample_for_sample(&ctx, "gltf-features/vertex-colors.gltf");
+}
+
 /// One scene's 24×24 image at 1 spp on both sides with the same random numbers: ≥ 99 % of pixels within 1e-3
 /// relative (images and their ×16 difference under target/diff/gpu_pt/ otherwise).
 pub(crate) fn sample_for_sample(ctx: &irrcache_gpu::GpuContext, f: &str) {

@@ -183,7 +183,7 @@ pub fn primary_irradiance_window(
             let mat = &scene.materials[sh.material as usize];
             // the facing rule of PtContext::trace
             let ng = if sh.ng.dot(-ray.dir) < 0.0 { -sh.ng } else { sh.ng };
-            let bsdf = Bsdf::new(scene.albedo(mat, sh.uv), mat.metallic, mat.roughness, mat.ior);
+            let bsdf = Bsdf::new(scene.albedo(mat, &sh), mat.metallic, mat.roughness, mat.ior);
             let mut out = PrimaryIrradiance {
                 pos: sh.p.to_array(),
                 prim: hit.prim,

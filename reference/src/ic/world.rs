@@ -123,7 +123,7 @@ pub fn candidates(
                     });
                 }
                 let frame = Frame::new(ns);
-                let bsdf = Bsdf::new(scene.albedo(mat, sh.uv), mat.metallic, mat.roughness, mat.ior);
+                let bsdf = Bsdf::new(scene.albedo(mat, &sh), mat.metallic, mat.roughness, mat.ior);
                 let mut rr = rng.at(dims::bounce(depth) + dims::BSDF_LOBE);
                 let (u_lobe, u) = (rr.next_f32(), rr.next_2d());
                 let s = bsdf.sample(frame.to_local(wo_w), u_lobe, u)?;

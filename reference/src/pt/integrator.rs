@@ -246,7 +246,7 @@ impl PtContext<'_> {
             }
             let frame = Frame::new(ns);
             let wo = frame.to_local(wo_w);
-            let bsdf = Bsdf::new(scene.albedo(mat, sh.uv), mat.metallic, mat.roughness, mat.ior);
+            let bsdf = Bsdf::new(scene.albedo(mat, &sh), mat.metallic, mat.roughness, mat.ior);
             if FIRST && depth == 0 {
                 first_hit = Some(FirstHit { p: sh.p, ng, ns, lambertian: bsdf.is_lambertian() && !ns_flipped });
             }

@@ -60,10 +60,10 @@ pub fn unmodelled(doc: &Document) -> Vec<String> {
     let prims: Vec<_> = doc.meshes().flat_map(|m| m.primitives()).collect();
     let p = |f: &dyn Fn(&gltf::Primitive) -> bool| prims.iter().filter(|x| f(x)).count();
     count(
-        "vertex colours",
-        p(&|x| x.get(&gltf::Semantic::Colors(0)).is_some()),
+        "vertex colour sets other than COLOR_0",
+        p(&|x| x.attributes().any(|(s, _)| matches!(s, gltf::Semantic::Colors(n) if n > 0))),
         "primitive",
-        "the material's base colour alone",
+        "COLOR_0 alone multiplies the base colour",
     );
     count("morph targets", p(&|x| x.morph_targets().next().is_some()), "primitive", "the base mesh is drawn");
     count(

@@ -101,6 +101,7 @@ impl Scene {
             positions: vec![],
             normals: vec![],
             uvs: vec![],
+            colors: vec![],
             triangles: vec![],
             tri_material: vec![],
             materials,
@@ -112,6 +113,7 @@ impl Scene {
             stats: LoadStats { warnings, ..LoadStats::default() },
             shading: vec![],
             hot: vec![],
+            tri_colors: vec![],
             hash: 0,
         };
         let scene =
@@ -286,6 +288,10 @@ impl Scene {
         if s.stats.emissive_triangles == 0 && s.suns.is_empty() && s.points.is_empty() && s.environment == Vec3::ZERO {
             s.stats.warnings.push("the scene has no lights: the image will be black".into());
         }
+        // all 1 (no primitive has COLOR_0): no colours, so the scene's arrays and hash are those of before
+        if s.colors.iter().all(|&c| c == Vec3::ONE) {
+            s.colors = vec![];
+        }
         s.pack_triangles();
         s.hash = s.compute_hash();
         Ok(s)
@@ -324,6 +330,7 @@ impl Scene {
                     self.normals.push(n);
                     self.uvs
                         .push(prim.uv.as_ref().map(|u| u[vi as usize]).filter(|u| u.is_finite()).unwrap_or(Vec2::ZERO));
+                    self.colors.push(prim.col.as_ref().map_or(Vec3::ONE, |c| c[vi as usize]));
                 }
                 self.triangles.push([base, base + 1, base + 2]);
                 self.tri_material.push(prim.material);

@@ -9,6 +9,8 @@ pub(super) struct PrimData {
     pub(super) pos: Vec<Vec3>,
     pub(super) nrm: Option<Vec<Vec3>>,
     pub(super) uv: Option<Vec<Vec2>>,
+    /// COLOR_0, linear rgb (alpha is not modelled: every surface is opaque)
+    pub(super) col: Option<Vec<Vec3>>,
     pub(super) idx: Vec<u32>,
     pub(super) material: u32,
 }
@@ -18,6 +20,7 @@ impl PrimData {
         (self.pos.len() * 12
             + self.nrm.as_ref().map_or(0, |n| n.len() * 12)
             + self.uv.as_ref().map_or(0, |u| u.len() * 8)
+            + self.col.as_ref().map_or(0, |c| c.len() * 12)
             + self.idx.len() * 4) as u64
     }
 }
@@ -89,6 +92,30 @@ pub(super) fn read_mesh(
         if let Some(u) = &uv {
             same_len(&set_name, u.len())?;
         }
+        let col = match prim.get(&gltf::Semantic::Colors(0)) {
+            Some(a) => {
+                // glTF's COLOR_0: vec3 or vec4 of float, or of normalized unsigned byte or short
+                let ok = &[
+                    (Dimensions::Vec3, DataType::F32, false),
+                    (Dimensions::Vec4, DataType::F32, false),
+                    (Dimensions::Vec3, DataType::U8, true),
+                    (Dimensions::Vec4, DataType::U8, true),
+                    (Dimensions::Vec3, DataType::U16, true),
+                    (Dimensions::Vec4, DataType::U16, true),
+                ];
+                let c = read_accessor(&a, buffers, "COLOR_0", ok, max_elems, v3).map_err(e)?;
+                if let Some((i, bad)) = c.iter().enumerate().find(|(_, c)| !(c.is_finite() && c.min_element() >= 0.0)) {
+                    return Err(e(format!(
+                        "COLOR_0 accessor {}: element {i} {:?} is not finite and non-negative",
+                        a.index(),
+                        bad.to_array()
+                    )));
+                }
+                same_len("COLOR_0", c.len())?;
+                Some(c)
+            }
+            None => None,
+        };
         let idx: Vec<u32> = match prim.indices() {
             Some(a) => {
                 let ok = &[
@@ -106,7 +133,7 @@ pub(super) fn read_mesh(
         if let Some(&bad) = idx.iter().find(|&&i| i as usize >= pos.len()) {
             return Err(e(format!("index {bad} out of range ({} vertices)", pos.len())));
         }
-        out.push(PrimData { pos, nrm, uv, idx, material });
+        out.push(PrimData { pos, nrm, uv, col, idx, material });
     }
     Ok(out)
 }
