@@ -1,6 +1,6 @@
 //! What the loader does not model, named: one warning per glTF feature the file uses and the renderer ignores,
 //! with what is rendered instead and how many materials, primitives or nodes it touches. A scene must never lose
-//! a feature silently (the README's "glTF support" table lists what is modelled).
+//! a feature silently (the README's "Supported glTF features" table lists what is modelled).
 use gltf::{material::AlphaMode, texture::WrappingMode, Document};
 
 /// Extensions the loader models (everything else in `extensionsUsed` is named).

@@ -12,7 +12,7 @@ use std::path::Path;
 /// KHR_texture_transform's override) through the extension's affine map. The loader bakes the map into the UVs
 /// the triangles store (it is affine, so it commutes with barycentric interpolation); the base colour is the only
 /// texture read, so a primitive never needs two sets.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub(crate) struct UvMap {
     /// TEXCOORD_<set>
     pub(crate) set: u32,
@@ -20,12 +20,6 @@ pub(crate) struct UvMap {
     pub(crate) m: Option<[f64; 6]>,
     /// the material has a base-colour texture (its primitives need the set)
     pub(crate) textured: bool,
-}
-
-impl Default for UvMap {
-    fn default() -> Self {
-        UvMap { set: 0, m: None, textured: false }
-    }
 }
 
 impl UvMap {
