@@ -23,10 +23,17 @@ fn every_unmodelled_gltf_feature_is_one_named_warning() {
         d["images"] = json!([{ "uri": "never-read.png" }]);
         d["samplers"] = json!([{ "wrapS": 33071 }]);
         let prim = &mut d["meshes"][0]["primitives"][0];
+        // COLOR_0 and KHR_texture_transform are modelled (not warned); a second colour set is not
         prim["attributes"]["COLOR_0"] = json!(2);
+        prim["attributes"]["COLOR_1"] = json!(2);
         prim["targets"] = json!([{ "POSITION": 2 }]);
         d["scenes"] = json!([{ "nodes": [0, 1] }, { "nodes": [] }]);
-        d["extensionsUsed"] = json!(["KHR_texture_transform", "KHR_materials_transmission", "KHR_lights_punctual"]);
+        d["extensionsUsed"] = json!([
+            "KHR_texture_transform",
+            "KHR_materials_unlit",
+            "KHR_materials_transmission",
+            "KHR_lights_punctual"
+        ]);
     });
     let s = hand::load(&d).unwrap();
     let w = &s.stats.warnings;
@@ -36,17 +43,21 @@ fn every_unmodelled_gltf_feature_is_one_named_warning() {
         ("emissive textures (1 material)", "emissive factor alone"),
         ("alpha MASK and BLEND (1 material)", "opaque"),
         ("texture samplers that clamp or mirror (1 sampler)", "repeats"),
-        ("vertex colours (1 primitive)", "base colour alone"),
+        ("vertex colour sets other than COLOR_0 (1 primitive)", "COLOR_0 alone"),
         ("morph targets (1 primitive)", "base mesh"),
         ("2 scenes", "default one"),
-        ("KHR_texture_transform", "untransformed UVs"),
+        ("KHR_materials_unlit", "shaded as lit"),
         ("KHR_materials_transmission", "opaque"),
     ] {
         let hits: Vec<&String> = w.iter().filter(|l| l.contains(what)).collect();
         assert_eq!(hits.len(), 1, "{what}: {w:#?}");
         assert!(hits[0].contains(instead), "{what}: {}", hits[0]);
     }
-    assert_eq!(w.len(), 10, "one line per feature, none for the modelled KHR_lights_punctual: {w:#?}");
+    assert_eq!(
+        w.len(),
+        10,
+        "one line per feature, none for the modelled KHR_lights_punctual, KHR_texture_transform, COLOR_0: {w:#?}"
+    );
 }
 
 #[test]
