@@ -6,7 +6,8 @@
 //! - emission = emissiveFactor × KHR_materials_emissive_strength [W/(sr m²)], front face only (the side of the
 //!   geometric normal of a counter-clockwise triangle);
 //! - KHR_lights_punctual `directional`: intensity × color = irradiance [W/m²] on a surface facing it, travelling
-//!   along the node's −Z; `point`: intensity [cd] read as W/sr;
+//!   along the node's −Z; `point`: intensity [cd] read as W/sr; `spot`: a point light shining along the node's −Z,
+//!   its intensity × the spec's cone falloff ([`SpotCone`]);
 //! - `scenes[0].extras.environment.radiance` = [r,g,b] constant radiance of every escaping ray.
 //!
 //! Bad input never panics: a missing file, a broken glTF, an undecodable texture is a [`SceneError`] naming it;
@@ -22,7 +23,7 @@ mod loader;
 mod uri;
 use crate::files::human_bytes;
 use crate::ray::{Hit, Ray};
-use crate::surface::{SurfaceHit, TriHot, TriShading};
+use crate::surface::{SurfaceHit, TriHot, TriShading, NO_COLOR};
 use glam::{Mat3, Mat4, Quat, Vec2, Vec3};
 use std::path::{Path, PathBuf};
 
@@ -128,11 +129,72 @@ pub struct DirectionalLight {
     pub irradiance: Vec3,
 }
 
+/// A point light, or with a cone a spot light (`KHR_lights_punctual` `spot`: a point light whose intensity falls
+/// off with the angle from its axis).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PointLight {
     pub position: Vec3,
-    /// radiant intensity [W/sr]
+    /// radiant intensity [W/sr] (a spot's, inside its inner cone)
     pub intensity: Vec3,
+    pub spot: Option<SpotCone>,
+}
+
+impl PointLight {
+    /// The share of `intensity` sent along `wi` (the unit direction from a lit point towards the light): 1 for a
+    /// point light, a spot's cone falloff ([`SpotCone::falloff`]) for a spot.
+    #[inline]
+    pub fn falloff(&self, wi: Vec3) -> f32 {
+        match &self.spot {
+            None => 1.0,
+            Some(c) => c.falloff(-c.direction.dot(wi)),
+        }
+    }
+}
+
+/// A spot light's cone. The falloff is the KHR_lights_punctual README's: t = clamp((cos θ − cos outer) /
+/// (cos inner − cos outer), 0, 1), intensity × t², the divisor at least 0.001 as in its sample code (so a cone
+/// with inner = outer, as Blender writes a spot without blend, has a hard edge and no division by zero).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpotCone {
+    /// unit axis the light shines along (the node's −Z)
+    pub direction: Vec3,
+    pub cos_inner: f32,
+    pub cos_outer: f32,
+    /// 1 / max(0.001, cos inner − cos outer), computed once so that the GPU uses the same number
+    pub scale: f32,
+}
+
+impl SpotCone {
+    /// The cone of `KHR_lights_punctual`'s `innerConeAngle` and `outerConeAngle` (radians) around `direction`;
+    /// the spec's ranges (0 ≤ inner ≤ outer, 0 < outer ≤ π/2) are checked, an error names the bad value.
+    pub fn new(direction: Vec3, inner: f32, outer: f32) -> Result<SpotCone, String> {
+        let half_pi = std::f32::consts::FRAC_PI_2;
+        if !(outer.is_finite() && outer > 0.0 && outer <= half_pi + 1e-6) {
+            return Err(format!("spot outerConeAngle {outer} is not an angle in (0, π/2] radians"));
+        }
+        if !(inner.is_finite() && inner >= 0.0) {
+            return Err(format!("spot innerConeAngle {inner} is not an angle >= 0 radians"));
+        }
+        if inner > outer {
+            return Err(format!("spot innerConeAngle {inner} is larger than its outerConeAngle {outer}"));
+        }
+        let (cos_inner, cos_outer) = (inner.cos(), outer.min(half_pi).cos());
+        Ok(SpotCone { direction, cos_inner, cos_outer, scale: 1.0 / (cos_inner - cos_outer).max(1e-3) })
+    }
+
+    /// The share of the intensity sent at angle θ from the axis, from cos θ: 1 inside the inner cone, 0 outside
+    /// the outer one, t² between.
+    #[inline]
+    pub fn falloff(&self, cos_theta: f32) -> f32 {
+        let t = ((cos_theta - self.cos_outer) * self.scale).clamp(0.0, 1.0);
+        t * t
+    }
+
+    /// ∫ falloff dω over the sphere (light selection by power): 2π (1 − cos inner + (cos inner − cos outer)/3),
+    /// the inner cone plus the t² ramp in cos θ.
+    pub fn solid_angle(&self) -> f32 {
+        2.0 * std::f32::consts::PI * (1.0 - self.cos_inner + (self.cos_inner - self.cos_outer) / 3.0)
+    }
 }
 
 /// A camera's pixel-to-direction map for one image size ([`Camera::raster`]).
@@ -275,6 +337,8 @@ pub struct Scene {
     /// per-vertex shading normals (flat when the glTF has none)
     pub normals: Vec<Vec3>,
     pub uvs: Vec<Vec2>,
+    /// per-vertex colours (COLOR_0, linear, 1 where a primitive has none); empty when no vertex has one but 1
+    pub colors: Vec<Vec3>,
     /// vertex indices, counter-clockwise seen from the front
     pub triangles: Vec<[u32; 3]>,
     pub tri_material: Vec<u32>,
@@ -289,6 +353,10 @@ pub struct Scene {
     pub shading: Vec<TriShading>,
     /// per-triangle hit data the CPU reads first (`surface::TriHot`, derived at load)
     pub hot: Vec<TriHot>,
+    /// the vertex colours of the triangles that have any other than 1, three entries (rgb, 0) per triangle in
+    /// `TriShading::color`'s order (derived at load; the GPU's `tri_colors`): a side array, so the 112-byte line
+    /// keeps its size and scenes without colours pay nothing
+    pub tri_colors: Vec<[f32; 4]>,
     /// FNV-1a over everything a cache depends on (positions, normals, UVs, triangles, materials, textures, lights,
     /// environment): caches built for a scene are refused for another
     pub hash: u64,
@@ -327,20 +395,22 @@ impl Scene {
     /// What `hit` on `ray` means (`surface`): the same shading inputs whichever caster found it.
     #[inline]
     pub fn surface(&self, ray: &Ray, hit: &Hit) -> SurfaceHit {
-        SurfaceHit::new(&self.hot, &self.shading, ray, hit)
+        SurfaceHit::new(&self.hot, &self.shading, &self.tri_colors, ray, hit)
     }
 
-    /// Base colour at a surface point (factor × texture).
+    /// Base colour at a surface point (factor × vertex colour × texture, glTF's product).
     #[inline]
-    pub fn albedo(&self, mat: &Material, uv: Vec2) -> Vec3 {
+    pub fn albedo(&self, mat: &Material, sh: &SurfaceHit) -> Vec3 {
+        let base = mat.base_color * sh.color;
         match mat.base_color_texture {
-            Some(t) => mat.base_color * self.textures[t as usize].sample(uv),
-            None => mat.base_color,
+            Some(t) => base * self.textures[t as usize].sample(sh.uv),
+            None => base,
         }
     }
 
     /// Derive `shading` and `hot` from the arrays above them (the loader's last step, before the hash).
     fn pack_triangles(&mut self) {
+        let mut tri_colors = Vec::new();
         (self.shading, self.hot) = (0..self.triangles.len())
             .map(|i| {
                 let t = self.triangles[i];
@@ -348,9 +418,20 @@ impl Scene {
                 let n = t.map(|k| self.normals[k as usize]);
                 let mat = self.tri_material[i];
                 let textured = self.materials.get(mat as usize).is_some_and(|m| m.base_color_texture.is_some());
-                (TriShading::new(v, n, t.map(|k| self.uvs[k as usize]), mat), TriHot::new(v, n, mat, textured))
+                let mut ts = TriShading::new(v, n, t.map(|k| self.uvs[k as usize]), mat);
+                // a colour of 1 is no factor: only triangles with another get an entry
+                let c = t.map(|k| self.colors.get(k as usize).copied().unwrap_or(Vec3::ONE));
+                let colored = c.iter().any(|&c| c != Vec3::ONE);
+                if colored {
+                    ts.color = (tri_colors.len() / 3) as u32;
+                    tri_colors.extend(c.map(|c| [c.x, c.y, c.z, 0.0]));
+                } else {
+                    ts.color = NO_COLOR;
+                }
+                (ts, TriHot::new(v, n, mat, textured, colored))
             })
             .unzip();
+        self.tri_colors = tri_colors;
     }
 
     fn compute_hash(&self) -> u64 {
@@ -364,6 +445,8 @@ impl Scene {
         eat(bytemuck::cast_slice(&self.positions.iter().map(|p| p.to_array()).collect::<Vec<_>>()));
         eat(bytemuck::cast_slice(&self.normals.iter().map(|p| p.to_array()).collect::<Vec<_>>()));
         eat(bytemuck::cast_slice(&self.uvs.iter().map(|p| p.to_array()).collect::<Vec<_>>()));
+        // (empty without vertex colours: such a scene's hash is what it was before they were modelled)
+        eat(bytemuck::cast_slice(&self.colors.iter().map(|p| p.to_array()).collect::<Vec<_>>()));
         eat(bytemuck::cast_slice(&self.triangles));
         eat(bytemuck::cast_slice(&self.tri_material));
         for m in &self.materials {
@@ -389,6 +472,10 @@ impl Scene {
         }
         for l in &self.points {
             eat(bytemuck::cast_slice(&[l.position.to_array(), l.intensity.to_array()]));
+            // only spots add bytes: the hash of a scene without them is what it was before spots were modelled
+            if let Some(c) = &l.spot {
+                eat(bytemuck::cast_slice(&[c.direction.x, c.direction.y, c.direction.z, c.cos_inner, c.cos_outer]));
+            }
         }
         eat(bytemuck::cast_slice(&self.environment.to_array()));
         h
@@ -411,9 +498,9 @@ pub struct LoadLimits {
     pub max_instances: u64,
 }
 
-/// Flattened arrays (positions, normals, UVs, indices, material: 128 B), the packed shading triangle (112 B)
-/// and the ray casters' copies and BVHs (about 160 B) of one instanced triangle.
-pub const BYTES_PER_TRIANGLE: u64 = 400;
+/// Flattened arrays (positions, normals, UVs, vertex colours, indices, material: 164 B), the packed shading
+/// triangle (112 B) and the ray casters' copies and BVHs (about 160 B) of one instanced triangle.
+pub const BYTES_PER_TRIANGLE: u64 = 436;
 
 impl Default for LoadLimits {
     fn default() -> Self {
@@ -448,6 +535,32 @@ fn short(s: &str, n: usize) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_spot_cone_falls_off_as_the_spec_says_and_refuses_bad_angles() {
+        let c = SpotCone::new(Vec3::NEG_Y, 0.2, 0.4).unwrap();
+        assert_eq!(c.falloff(1.0), 1.0);
+        assert_eq!(c.falloff(0.2f32.cos()), 1.0);
+        assert_eq!(c.falloff(0.4f32.cos()), 0.0);
+        assert_eq!(c.falloff(0.5f32.cos()), 0.0);
+        assert_eq!(c.falloff(-1.0), 0.0);
+        let mid = 0.5 * (0.2f32.cos() + 0.4f32.cos());
+        assert!((c.falloff(mid) - 0.25).abs() < 1e-4, "halfway in cos θ: t = 1/2, t² = 1/4: {}", c.falloff(mid));
+        // the spot's power: its cone's solid angle, between the inner and the outer cone's
+        let cone = |a: f32| 2.0 * std::f32::consts::PI * (1.0 - a.cos());
+        assert!(c.solid_angle() > cone(0.2) && c.solid_angle() < cone(0.4));
+        // a point light is a spot without a cone: exactly 1 in every direction
+        let p = PointLight { position: Vec3::ZERO, intensity: Vec3::ONE, spot: None };
+        assert_eq!(p.falloff(Vec3::X), 1.0);
+        // inner = outer: a hard edge, no division by zero
+        let hard = SpotCone::new(Vec3::NEG_Y, 0.3, 0.3).unwrap();
+        assert!(hard.scale.is_finite() && hard.falloff(0.29f32.cos()) == 1.0 && hard.falloff(0.31f32.cos()) == 0.0);
+        for (i, o) in
+            [(f32::NAN, 0.3), (0.1, f32::NAN), (0.5, 0.3), (-0.1, 0.3), (0.1, 0.0), (0.1, 1.6), (0.1, f32::INFINITY)]
+        {
+            assert!(SpotCone::new(Vec3::NEG_Y, i, o).is_err(), "inner {i} outer {o}");
+        }
+    }
 
     #[test]
     fn texture_lookups_wrap_any_uv() {

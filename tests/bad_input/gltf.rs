@@ -23,10 +23,17 @@ fn every_unmodelled_gltf_feature_is_one_named_warning() {
         d["images"] = json!([{ "uri": "never-read.png" }]);
         d["samplers"] = json!([{ "wrapS": 33071 }]);
         let prim = &mut d["meshes"][0]["primitives"][0];
+        // COLOR_0 and KHR_texture_transform are modelled (not warned); a second colour set is not
         prim["attributes"]["COLOR_0"] = json!(2);
+        prim["attributes"]["COLOR_1"] = json!(2);
         prim["targets"] = json!([{ "POSITION": 2 }]);
         d["scenes"] = json!([{ "nodes": [0, 1] }, { "nodes": [] }]);
-        d["extensionsUsed"] = json!(["KHR_texture_transform", "KHR_materials_transmission", "KHR_lights_punctual"]);
+        d["extensionsUsed"] = json!([
+            "KHR_texture_transform",
+            "KHR_materials_unlit",
+            "KHR_materials_transmission",
+            "KHR_lights_punctual"
+        ]);
     });
     let s = hand::load(&d).unwrap();
     let w = &s.stats.warnings;
@@ -36,17 +43,21 @@ fn every_unmodelled_gltf_feature_is_one_named_warning() {
         ("emissive textures (1 material)", "emissive factor alone"),
         ("alpha MASK and BLEND (1 material)", "opaque"),
         ("texture samplers that clamp or mirror (1 sampler)", "repeats"),
-        ("vertex colours (1 primitive)", "base colour alone"),
+        ("vertex colour sets other than COLOR_0 (1 primitive)", "COLOR_0 alone"),
         ("morph targets (1 primitive)", "base mesh"),
         ("2 scenes", "default one"),
-        ("KHR_texture_transform", "untransformed UVs"),
+        ("KHR_materials_unlit", "shaded as lit"),
         ("KHR_materials_transmission", "opaque"),
     ] {
         let hits: Vec<&String> = w.iter().filter(|l| l.contains(what)).collect();
         assert_eq!(hits.len(), 1, "{what}: {w:#?}");
         assert!(hits[0].contains(instead), "{what}: {}", hits[0]);
     }
-    assert_eq!(w.len(), 10, "one line per feature, none for the modelled KHR_lights_punctual: {w:#?}");
+    assert_eq!(
+        w.len(),
+        10,
+        "one line per feature, none for the modelled KHR_lights_punctual, KHR_texture_transform, COLOR_0: {w:#?}"
+    );
 }
 
 #[test]
@@ -264,4 +275,120 @@ fn light_and_emission_values_are_range_checked() {
     }))
     .unwrap();
     assert!(s.stats.warnings.iter().any(|w| w.contains("\"glow\"") && w.contains("above 1")), "{:?}", s.stats.warnings);
+}
+
+#[test]
+fn spot_cones_are_range_checked() {
+    // KHR_lights_punctual: 0 <= innerConeAngle <= outerConeAngle, 0 < outerConeAngle <= pi/2; a bad cone names the
+    // node, the light and the value (never a panic, never a silent fallback)
+    let spot = |inner: f64, outer: f64| {
+        with(move |d| {
+            d["extensionsUsed"] = json!(["KHR_lights_punctual"]);
+            d["extensions"] = json!({ "KHR_lights_punctual": { "lights": [{ "type": "spot", "intensity": 5.0, "name": "cone",
+                "spot": { "innerConeAngle": inner, "outerConeAngle": outer } }] } });
+            d["nodes"].as_array_mut().unwrap().push(json!({ "name": "lamp", "translation": [0.0, 0.0, 1.0], "extensions": { "KHR_lights_punctual": { "light": 0 } } }));
+            d["scenes"][0]["nodes"] = json!([0, 1, 2]);
+        })
+    };
+    let s = hand::load(&spot(0.2, 0.5)).unwrap();
+    assert_eq!(s.points.len(), 1);
+    let c = s.points[0].spot.unwrap();
+    assert!((c.direction - irrcache::reference::glam::Vec3::NEG_Z).length() < 1e-6, "{c:?}");
+    assert!(!s.stats.warnings.iter().any(|w| w.contains("spot")), "{:?}", s.stats.warnings);
+    // inner = outer (Blender's spot without blend): a hard edge, loaded
+    assert!(hand::load(&spot(0.5, 0.5)).unwrap().points[0].spot.is_some());
+    for (inner, outer, needle) in [
+        (0.6, 0.3, "innerConeAngle 0.6 is larger than its outerConeAngle 0.3"),
+        (0.1, 2.0, "outerConeAngle 2 is not an angle in (0, π/2]"),
+        (0.0, 0.0, "outerConeAngle 0 is not an angle"),
+        (-0.1, 0.5, "innerConeAngle -0.1 is not an angle >= 0"),
+        (0.1, 1e39, "outerConeAngle inf"),
+    ] {
+        let e = hand::err(&spot(inner, outer));
+        assert!(
+            e.contains("node 2 (\"lamp\")") && e.contains("\"cone\"") && e.contains(needle),
+            "{inner} {outer}: {e}"
+        );
+    }
+}
+
+#[test]
+fn a_texture_transform_is_range_checked_and_a_missing_uv_set_is_named() {
+    // the hand quad with a base-colour texture (a 1×1 PNG); its KHR_texture_transform and texCoord vary
+    let textured = |info: hand::Value| {
+        with(move |d| {
+            let png = irrcache::reference::image::Image::new(1, 1);
+            let dir = tempfile::tempdir().unwrap();
+            let path = dir.path().join("t.png");
+            png.write_png(&path, 0.0).unwrap();
+            let bytes = std::fs::read(&path).unwrap();
+            d["images"] = json!([{ "uri": format!("data:image/png;base64,{}", hand::b64(&bytes)) }]);
+            d["textures"] = json!([{ "source": 0 }]);
+            d["materials"][0]["pbrMetallicRoughness"] = json!({ "baseColorTexture": info });
+            d["extensionsUsed"] = json!(["KHR_texture_transform"]);
+        })
+    };
+    let ok =
+        hand::load(&textured(json!({ "index": 0, "extensions": { "KHR_texture_transform": { "rotation": 0.5 } } })))
+            .unwrap();
+    assert!(ok.stats.warnings.iter().all(|w| !w.contains("KHR_texture_transform")), "{:?}", ok.stats.warnings);
+    for (what, tt) in [
+        ("infinite rotation", json!({ "rotation": 1e39 })),
+        ("infinite scale", json!({ "scale": [1.0, 1e39] })),
+        ("infinite offset", json!({ "offset": [-1e39, 0.0] })),
+    ] {
+        let e = hand::err(&textured(json!({ "index": 0, "extensions": { "KHR_texture_transform": tt } })));
+        assert!(e.contains("material 0 (\"glow\")") && e.contains("must be finite"), "{what}: {e}");
+    }
+    // a set the primitive lacks (the quad has TEXCOORD_0 only): loaded, the texture read at (0, 0), and said
+    for info in [
+        json!({ "index": 0, "texCoord": 1 }),
+        json!({ "index": 0, "extensions": { "KHR_texture_transform": { "texCoord": 2 } } }),
+    ] {
+        let s = hand::load(&textured(info.clone())).unwrap();
+        assert!(s.uvs.iter().all(|u| *u == irrcache::reference::glam::Vec2::ZERO), "{info}");
+        assert!(
+            s.stats
+                .warnings
+                .iter()
+                .any(|w| w.contains("mesh 0 primitive 0") && w.contains("TEXCOORD_") && w.contains("lacks")),
+            "{info}: {:?}",
+            s.stats.warnings
+        );
+    }
+}
+
+#[test]
+fn a_vertex_colour_accessor_of_the_wrong_count_or_type_is_named() {
+    // the hand quad's normals (view 2: four VEC3 floats, (0, 0, 1)) as COLOR_0: loaded, blue
+    let coloured = |acc: hand::Value| {
+        with(move |d| {
+            d["accessors"].as_array_mut().unwrap().push(acc);
+            d["meshes"][0]["primitives"][0]["attributes"]["COLOR_0"] = json!(4);
+        })
+    };
+    let s =
+        hand::load(&coloured(json!({ "bufferView": 2, "componentType": 5126, "count": 4, "type": "VEC3" }))).unwrap();
+    assert!(s.colors.iter().all(|c| *c == irrcache::reference::glam::Vec3::Z), "{:?}", s.colors);
+    assert!(!s.stats.warnings.iter().any(|w| w.contains("colour")), "{:?}", s.stats.warnings);
+    for (what, acc, needle) in [
+        (
+            "3 colours for 4 vertices",
+            json!({ "bufferView": 2, "componentType": 5126, "count": 3, "type": "VEC3" }),
+            "COLOR_0 has 3 elements, POSITION 4",
+        ),
+        (
+            "VEC2",
+            json!({ "bufferView": 3, "componentType": 5126, "count": 4, "type": "VEC2" }),
+            "COLOR_0 accessor 4: Vec2 of F32 is not allowed",
+        ),
+        (
+            "u8 not normalized",
+            json!({ "bufferView": 2, "componentType": 5121, "count": 4, "type": "VEC4" }),
+            "COLOR_0 accessor 4: Vec4 of U8 is not allowed",
+        ),
+    ] {
+        let e = hand::err(&coloured(acc));
+        assert!(e.contains("mesh 0 primitive 0") && e.contains(needle), "{what}: {e}");
+    }
 }

@@ -1,16 +1,17 @@
 //! What the loader does not model, named: one warning per glTF feature the file uses and the renderer ignores,
 //! with what is rendered instead and how many materials, primitives or nodes it touches. A scene must never lose
-//! a feature silently (the README's "glTF support" table lists what is modelled).
+//! a feature silently (the README's "Supported glTF features" table lists what is modelled).
 use gltf::{material::AlphaMode, texture::WrappingMode, Document};
 
 /// Extensions the loader models (everything else in `extensionsUsed` is named).
+/// (KHR_texture_transform on the base-colour texture, the one texture read; other textures are named as unmodelled
+/// themselves.)
 pub const MODELLED_EXTENSIONS: &[&str] =
-    &["KHR_lights_punctual", "KHR_materials_emissive_strength", "KHR_materials_ior"];
+    &["KHR_lights_punctual", "KHR_materials_emissive_strength", "KHR_materials_ior", "KHR_texture_transform"];
 
 /// What is rendered instead of an extension the loader does not model.
 fn instead(ext: &str) -> &'static str {
     match ext {
-        "KHR_texture_transform" => "textures are read at their untransformed UVs",
         "KHR_materials_unlit" => "unlit materials are shaded as lit ones",
         "KHR_materials_transmission" | "KHR_materials_volume" | "KHR_materials_diffuse_transmission" => {
             "transmissive materials are opaque"
@@ -53,24 +54,24 @@ pub fn unmodelled(doc: &Document) -> Vec<String> {
     );
     count("emissive textures", n(&|m| m.emissive_texture().is_some()), "material", "the emissive factor alone");
     count("alpha MASK and BLEND", n(&|m| m.alpha_mode() != AlphaMode::Opaque), "material", "every surface is opaque");
-    count(
-        "base-colour textures on a TEXCOORD other than 0",
-        n(&|m| m.pbr_metallic_roughness().base_color_texture().is_some_and(|t| t.tex_coord() != 0)),
-        "material",
-        "TEXCOORD_0 is used",
-    );
     let clamped =
         doc.samplers().filter(|s| s.wrap_s() != WrappingMode::Repeat || s.wrap_t() != WrappingMode::Repeat).count();
     count("texture samplers that clamp or mirror", clamped, "sampler", "every texture repeats");
     let prims: Vec<_> = doc.meshes().flat_map(|m| m.primitives()).collect();
     let p = |f: &dyn Fn(&gltf::Primitive) -> bool| prims.iter().filter(|x| f(x)).count();
     count(
-        "vertex colours",
-        p(&|x| x.get(&gltf::Semantic::Colors(0)).is_some()),
+        "vertex colour sets other than COLOR_0",
+        p(&|x| x.attributes().any(|(s, _)| matches!(s, gltf::Semantic::Colors(n) if n > 0))),
         "primitive",
-        "the material's base colour alone",
+        "COLOR_0 alone multiplies the base colour",
     );
     count("morph targets", p(&|x| x.morph_targets().next().is_some()), "primitive", "the base mesh is drawn");
+    count(
+        "light ranges",
+        doc.lights().map_or(0, |l| l.filter(|l| l.range().is_some()).count()),
+        "light",
+        "inverse-square falloff without a cutoff",
+    );
     count("skins", doc.skins().count(), "skin", "meshes are drawn in their bind pose");
     count("animations", doc.animations().count(), "animation", "the scene at rest");
     if doc.scenes().count() > 1 {

@@ -5,7 +5,7 @@
 use super::uri::read_uri;
 use super::*;
 use accessor::{read_mesh, PrimData};
-use material::{read_materials, Materials};
+use material::{read_materials, Materials, UvMap};
 
 mod accessor;
 mod material;
@@ -88,10 +88,11 @@ impl Scene {
             }
             buffers.push(data);
         }
-        let Materials { mut materials, textures, mut warnings } =
+        let Materials { mut materials, mut uv_maps, textures, mut warnings } =
             read_materials(&doc, &buffers, base, label, limits, &mut bytes_planned)?;
         let default_material = materials.len() as u32;
         materials.push(Material::default());
+        uv_maps.push(UvMap::default());
         // every glTF feature the file uses that the renderer does not model, named (never silently dropped)
         warnings.extend(features::unmodelled(&doc));
 
@@ -100,6 +101,7 @@ impl Scene {
             positions: vec![],
             normals: vec![],
             uvs: vec![],
+            colors: vec![],
             triangles: vec![],
             tri_material: vec![],
             materials,
@@ -111,6 +113,7 @@ impl Scene {
             stats: LoadStats { warnings, ..LoadStats::default() },
             shading: vec![],
             hot: vec![],
+            tri_colors: vec![],
             hash: 0,
         };
         let scene =
@@ -146,14 +149,20 @@ impl Scene {
             }
             if let Some(mesh) = n.mesh() {
                 if meshes[mesh.index()].is_none() {
-                    let prims =
-                        read_mesh(&mesh, &buffers, default_material, limits.max_bytes / 16, &mut s.stats.warnings)
-                            .map_err(|(prim, msg)| SceneError::Mesh {
-                                path: label.into(),
-                                mesh: mesh.index(),
-                                prim,
-                                msg,
-                            })?;
+                    let prims = read_mesh(
+                        &mesh,
+                        &buffers,
+                        default_material,
+                        &uv_maps,
+                        limits.max_bytes / 16,
+                        &mut s.stats.warnings,
+                    )
+                    .map_err(|(prim, msg)| SceneError::Mesh {
+                        path: label.into(),
+                        mesh: mesh.index(),
+                        prim,
+                        msg,
+                    })?;
                     bytes_planned += prims.iter().map(PrimData::bytes).sum::<u64>();
                     meshes[mesh.index()] = Some(prims);
                 }
@@ -245,10 +254,17 @@ impl Scene {
                         if !p.is_finite() {
                             return Err(nerr("point light: the node's world position is not finite".into()));
                         }
-                        s.points.push(PointLight { position: p, intensity: c });
+                        s.points.push(PointLight { position: p, intensity: c, spot: None });
                     }
-                    gltf::khr_lights_punctual::Kind::Spot { .. } => {
-                        s.stats.warnings.push("spot lights are not modelled; ignored".into())
+                    gltf::khr_lights_punctual::Kind::Spot { inner_cone_angle, outer_cone_angle } => {
+                        let p = world.transform_point3(Vec3::ZERO);
+                        let d = world.transform_vector3(-Vec3::Z).normalize();
+                        if !(p.is_finite() && d.is_finite()) {
+                            return Err(nerr("spot light: the node's world transform has no position or direction (zero or non-finite matrix)".into()));
+                        }
+                        let cone = SpotCone::new(d, inner_cone_angle, outer_cone_angle)
+                            .map_err(|m| nerr(format!("light {}: {m}", item_label(light.index(), light.name()))))?;
+                        s.points.push(PointLight { position: p, intensity: c, spot: Some(cone) });
                     }
                 }
             }
@@ -271,6 +287,10 @@ impl Scene {
         }
         if s.stats.emissive_triangles == 0 && s.suns.is_empty() && s.points.is_empty() && s.environment == Vec3::ZERO {
             s.stats.warnings.push("the scene has no lights: the image will be black".into());
+        }
+        // all 1 (no primitive has COLOR_0): no colours, so the scene's arrays and hash are those of before
+        if s.colors.iter().all(|&c| c == Vec3::ONE) {
+            s.colors = vec![];
         }
         s.pack_triangles();
         s.hash = s.compute_hash();
@@ -310,6 +330,7 @@ impl Scene {
                     self.normals.push(n);
                     self.uvs
                         .push(prim.uv.as_ref().map(|u| u[vi as usize]).filter(|u| u.is_finite()).unwrap_or(Vec2::ZERO));
+                    self.colors.push(prim.col.as_ref().map_or(Vec3::ONE, |c| c[vi as usize]));
                 }
                 self.triangles.push([base, base + 1, base + 2]);
                 self.tri_material.push(prim.material);

@@ -9,6 +9,8 @@ pub(super) struct PrimData {
     pub(super) pos: Vec<Vec3>,
     pub(super) nrm: Option<Vec<Vec3>>,
     pub(super) uv: Option<Vec<Vec2>>,
+    /// COLOR_0, linear rgb (alpha is not modelled: every surface is opaque)
+    pub(super) col: Option<Vec<Vec3>>,
     pub(super) idx: Vec<u32>,
     pub(super) material: u32,
 }
@@ -18,6 +20,7 @@ impl PrimData {
         (self.pos.len() * 12
             + self.nrm.as_ref().map_or(0, |n| n.len() * 12)
             + self.uv.as_ref().map_or(0, |u| u.len() * 8)
+            + self.col.as_ref().map_or(0, |c| c.len() * 12)
             + self.idx.len() * 4) as u64
     }
 }
@@ -27,6 +30,7 @@ pub(super) fn read_mesh(
     mesh: &gltf::Mesh,
     buffers: &[Vec<u8>],
     default_material: u32,
+    uv_maps: &[super::UvMap],
     max_elems: u64,
     warnings: &mut Vec<String>,
 ) -> Result<Vec<PrimData>, (usize, String)> {
@@ -60,23 +64,58 @@ pub(super) fn read_mesh(
         if let Some(n) = &nrm {
             same_len("NORMAL", n.len())?;
         }
-        let uv = match prim.get(&gltf::Semantic::TexCoords(0)) {
+        let material = prim.material().index().map(|i| i as u32).unwrap_or(default_material);
+        // the set the material's base-colour texture reads, through its KHR_texture_transform (baked here)
+        let map = uv_maps.get(material as usize).copied().unwrap_or_default();
+        let set_name = format!("TEXCOORD_{}", map.set);
+        let uv = match prim.get(&gltf::Semantic::TexCoords(map.set)) {
             Some(a) => {
                 let ok = &[
                     (Dimensions::Vec2, DataType::F32, false),
                     (Dimensions::Vec2, DataType::U8, true),
                     (Dimensions::Vec2, DataType::U16, true),
                 ];
-                Some(
-                    read_accessor(&a, buffers, "TEXCOORD_0", ok, max_elems, |c| Vec2::new(c[0] as f32, c[1] as f32))
-                        .map_err(e)?,
-                )
+                let conv = |c: [f64; 4]| map.apply(Vec2::new(c[0] as f32, c[1] as f32));
+                Some(read_accessor(&a, buffers, &set_name, ok, max_elems, conv).map_err(e)?)
+            }
+            None => {
+                if map.textured {
+                    warnings.push(format!(
+                        "mesh {} primitive {}: its material's base-colour texture reads {set_name}, which the primitive lacks; the texture is read at UV (0, 0)",
+                        mesh.index(),
+                        prim.index()
+                    ));
+                }
+                None
+            }
+        };
+        if let Some(u) = &uv {
+            same_len(&set_name, u.len())?;
+        }
+        let col = match prim.get(&gltf::Semantic::Colors(0)) {
+            Some(a) => {
+                // glTF's COLOR_0: vec3 or vec4 of float, or of normalized unsigned byte or short
+                let ok = &[
+                    (Dimensions::Vec3, DataType::F32, false),
+                    (Dimensions::Vec4, DataType::F32, false),
+                    (Dimensions::Vec3, DataType::U8, true),
+                    (Dimensions::Vec4, DataType::U8, true),
+                    (Dimensions::Vec3, DataType::U16, true),
+                    (Dimensions::Vec4, DataType::U16, true),
+                ];
+                let c = read_accessor(&a, buffers, "COLOR_0", ok, max_elems, v3).map_err(e)?;
+                if let Some((i, bad)) = c.iter().enumerate().find(|(_, c)| !(c.is_finite() && c.min_element() >= 0.0)) {
+                    return Err(e(format!(
+                        "COLOR_0 accessor {}: element {i} {:?} is not finite and non-negative",
+                        a.index(),
+                        bad.to_array()
+                    )));
+                }
+                same_len("COLOR_0", c.len())?;
+                Some(c)
             }
             None => None,
         };
-        if let Some(u) = &uv {
-            same_len("TEXCOORD_0", u.len())?;
-        }
         let idx: Vec<u32> = match prim.indices() {
             Some(a) => {
                 let ok = &[
@@ -94,8 +133,7 @@ pub(super) fn read_mesh(
         if let Some(&bad) = idx.iter().find(|&&i| i as usize >= pos.len()) {
             return Err(e(format!("index {bad} out of range ({} vertices)", pos.len())));
         }
-        let material = prim.material().index().map(|i| i as u32).unwrap_or(default_material);
-        out.push(PrimData { pos, nrm, uv, idx, material });
+        out.push(PrimData { pos, nrm, uv, col, idx, material });
     }
     Ok(out)
 }
