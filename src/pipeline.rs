@@ -96,6 +96,11 @@ pub struct AnytimeImage {
     pub spp: u32,
     pub rays_per_record: f64,
     pub current_share: f64,
+    /// the squared change of the image (mean over pixels and channels) that this cycle's refinement made
+    /// (`ic::progressive::Recomposed::mean_sq_change`: about the records' noise left in the image), 0 without one
+    pub cache_change: f64,
+    /// the variance of the image's pixel means (mean over pixels and channels): the final render's noise
+    pub render_variance: f64,
 }
 
 #[derive(Clone, Debug, Default, serde::Serialize)]
@@ -133,6 +138,9 @@ pub struct ImprovePlan {
     pub densify_share: f32,
     pub build_seconds: f64,
     pub seconds_per_ray: Option<f64>,
+    /// the progressive render refines while a generation removes more of the image's squared error per second
+    /// than rendering does (`anytime.balanced`); else refinement takes `share` of every cycle
+    pub balanced: bool,
 }
 
 /// The anytime cache with `seconds` to spend after the build (`build_seconds` long): densify (κ × √2 up to
@@ -218,6 +226,21 @@ fn densify_for(
     Ok(steps)
 }
 
+/// Whether a render with this plan runs progressively (`anytime_render`): `anytime.progressive` asked for it, a
+/// time budget, refinement on, and a final render whose camera samples reuse `ic/primary` (what recomposition
+/// needs; a final gather reads no primary hit).
+pub fn runs_progressive(progressive: bool, plan: &ImprovePlan, cache: &IrradianceCache, fp: FinalParams) -> bool {
+    progressive
+        && plan.share > 0.0
+        && matches!(plan.budget, Budget::Time { .. })
+        && cache.params.gather == 0
+        && fp.primary
+        && !cache.records.is_empty()
+}
+
+/// The fewest rays per record of a progressive render's refinement generation.
+pub const MIN_GENERATION_RAYS: u32 = 256;
+
 /// What the progressive render is given: the view, the build's parameters (densification runs its passes), the
 /// final render's settings and the time plan (`plan.budget` a time budget).
 #[derive(Clone, Copy)]
@@ -262,7 +285,8 @@ pub fn anytime_render(
     let (w, h) = (view.width, view.height);
     let mut sums = Sums::new(w, h, Window::full(w, h));
     let mut per_ray = plan.seconds_per_ray.filter(|c| *c > 0.0 && c.is_finite());
-    let min_rays = (2 * cache.params.group_rays).max(64).next_power_of_two();
+    // (a generation has a fixed cost, ~0.15 s on Sponza at 256 px: none smaller than 256 rays)
+    let min_rays = (2 * cache.params.group_rays).max(MIN_GENERATION_RAYS).next_power_of_two();
     let n_rec = cache.records.len() as f64;
     // cycles: lengths r/2^J, r/2^J, r/2^(J−1), …, r/2 of the time r left, the shortest about 0.25 s
     let r = (seconds - elapsed()).max(0.0);
@@ -274,19 +298,38 @@ pub fn anytime_render(
     let mut batch = 1u32;
     let mut g = 1u32;
     let mut seconds_primary = 0.0;
+    // the records' noise left in the image (`recompose`'s measure, scaled), and the final render's variance
+    let mut cache_mse = None;
+    let mut render_variance = f64::INFINITY;
     for cycle in 0..=cycles {
+        let mut cache_change = 0.0;
         let len = r / 2f64.powi((cycles - cycle.max(1) + 1) as i32);
         deadline += len;
         if cycle > 0 && plan.share > 0.0 && !cache.records.is_empty() {
-            // one generation, as many rays as the records hold (or fewer, down to min_rays, to fit its share)
-            let allow = plan.share as f64 * len;
+            // one generation, as many rays as the records hold (or fewer, down to min_rays), so that refinement
+            // has had its share of the cycles' time by this cycle's end (a cycle too short for a generation leaves
+            // its share to the next)
+            let allow = plan.share as f64 * (deadline - (seconds - r)) - st.refine.seconds;
             let mut rays = (refine::mean_samples(cache) as u32).max(min_rays).next_power_of_two();
             if let Some(c) = per_ray {
                 while rays > min_rays && c * rays as f64 * n_rec > allow {
                     rays /= 2;
                 }
             }
-            if per_ray.is_none_or(|c| c * rays as f64 * n_rec <= 1.5 * allow) {
+            let n_before = refine::mean_samples(cache);
+            let go = match (plan.balanced, cache_mse, per_ray) {
+                // by the error each would remove per second: the generation takes the records' noise in the image
+                // from m to m·N/(N + rays); rendering as long as the final render has so far halves its variance
+                (true, Some(m), Some(c)) => {
+                    let gain_refine = m * rays as f64 / (n_before + rays as f64) / (c * rays as f64 * n_rec);
+                    let gain_render = 0.5 * render_variance / sums.seconds.max(1e-6);
+                    gain_refine > gain_render
+                }
+                // the first generation measures m
+                (true, None, _) => true,
+                _ => per_ray.is_none_or(|c| c * rays as f64 * n_rec <= 1.25 * allow),
+            };
+            if go {
                 progress.start(1, &format!("ic: refine {g} (+{rays} rays), cycle {cycle} of {cycles}"));
                 let gs = with_backend(dev, ctx, |b| {
                     refine::refine_generation_focused(cache, b, g, rays, refine::REFINE_FOCUS)
@@ -299,7 +342,11 @@ pub fn anytime_render(
                 g += 1;
                 let tp = std::time::Instant::now();
                 (state, primary) = FinalState::new(dev, ctx, cache, view, fp)?;
-                irrcache_reference::ic::progressive::recompose(&mut sums.acc, &mut baked, &primary);
+                cache_change =
+                    irrcache_reference::ic::progressive::recompose(&mut sums.acc, &mut baked, &primary).mean_sq_change;
+                // the change of a merge of a rays into N − a has a/(N − a) of the merged estimate's variance
+                let (n_after, a) = (refine::mean_samples(cache), rays as f64);
+                cache_mse = Some(cache_change * (n_after - a).max(0.0) / a);
                 seconds_primary += tp.elapsed().as_secs_f64();
             }
         }
@@ -327,7 +374,11 @@ pub fn anytime_render(
             spp,
             rays_per_record: refine::mean_samples(cache),
             current_share: out.stats.ic_reused as f64 / cached,
+            cache_change,
+            render_variance: out.variance.data.iter().map(|v| v.element_sum() as f64 / 3.0).sum::<f64>()
+                / out.variance.data.len().max(1) as f64,
         });
+        render_variance = st.images.last().map_or(f64::INFINITY, |i| i.render_variance);
         on_image(elapsed(), cycle as usize, &out);
         if spp >= max_spp || irrcache_reference::files::interrupted() {
             break;
@@ -445,7 +496,7 @@ pub fn improve_for_budget(
     plan: &ImprovePlan,
     progress: &dyn Progress,
 ) -> Result<Option<ImproveStats>> {
-    let ImprovePlan { budget, started, share, densify_share, build_seconds, seconds_per_ray } = *plan;
+    let ImprovePlan { budget, started, share, densify_share, build_seconds, seconds_per_ray, .. } = *plan;
     if !(share > 0.0) || cache.records.is_empty() {
         return Ok(None);
     }

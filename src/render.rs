@@ -77,6 +77,8 @@ pub struct IcOptions {
     /// `anytime.progressive`: under a time budget, refinement alternates with final-render passes
     /// (`pipeline::anytime_render`)
     pub progressive: bool,
+    /// `anytime.balanced`: the progressive render refines by the error it removes (`pipeline::ImprovePlan::balanced`)
+    pub balanced: bool,
 }
 
 #[derive(Clone, Debug, serde::Serialize)]
@@ -313,12 +315,9 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
             densify_share: req.ic.densify_share,
             build_seconds: bs.map_or(seconds_build, |b| b.seconds_total),
             seconds_per_ray: bs.and_then(pipeline::evaluation_rate),
+            balanced: req.ic.balanced,
         };
-        let anytime = req.ic.progressive
-            && share > 0.0
-            && matches!(req.budget, Budget::Time { .. })
-            && cache.params.gather == 0
-            && req.ic.final_params.primary;
+        let anytime = pipeline::runs_progressive(req.ic.progressive, &plan, cache, req.ic.final_params);
         let improve = if anytime {
             progressive = Some((plan, bp.clone()));
             None

@@ -203,7 +203,7 @@ fn progressive_passes_equal_a_render_with_the_refined_cache() {
     refine_generation(&mut cache, &CpuBackend(&ctx), 1, 256).unwrap();
     let after = primary_irradiance(&ctx, &cache, &cam, w, h);
     let mut baked = before.clone();
-    let moved = recompose(&mut prog.acc, &mut baked, &after);
+    let moved = recompose(&mut prog.acc, &mut baked, &after).moved;
     let mut stale = first.clone();
     final_pass(&ctx, &cache, fp, &cam, &after, &mut prog, (8, 16));
     let mut rest = Sums::new(w, h, Window::full(w, h));

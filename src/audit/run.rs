@@ -216,22 +216,29 @@ impl SceneRuns<'_> {
             densify_share: c.anytime.densify_share,
             build_seconds: st.seconds_total,
             seconds_per_ray: pipeline::evaluation_rate(&st),
+            balanced: c.anytime.balanced,
         };
-        pipeline::improve_for_budget(dev, &ctx, View::new(cam, w, h), &bp, &mut cache, &plan, progress)?;
-        let budget = match time {
-            Some(t) => Budget::Time { seconds: (t as f64 - t_start.elapsed().as_secs_f64()).max(1e-3), max_spp: spp },
-            None => Budget::Spp(spp),
+        let fp = p.config.final_params();
+        let (r, seconds_refine) = if pipeline::runs_progressive(c.anytime.progressive, &plan, &cache, fp) {
+            // the progressive render, as `render --time` runs it
+            let job = pipeline::AnytimeJob { view: View::new(cam, w, h), bp: &bp, fp, plan };
+            let (r, improve) = pipeline::anytime_render(dev, &ctx, &mut cache, &job, &mut |_, _, _| {}, progress)?;
+            (r, improve.seconds)
+        } else {
+            pipeline::improve_for_budget(dev, &ctx, View::new(cam, w, h), &bp, &mut cache, &plan, progress)?;
+            let budget = match time {
+                Some(t) => {
+                    Budget::Time { seconds: (t as f64 - t_start.elapsed().as_secs_f64()).max(1e-3), max_spp: spp }
+                }
+                None => Budget::Spp(spp),
+            };
+            let seconds_refine = tr.elapsed().as_secs_f64();
+            let view = View::new(cam, w, h);
+            (
+                pipeline::final_render(dev, &ctx, Some((&cache, fp)), view, Window::full(w, h), budget, progress)?.0,
+                seconds_refine,
+            )
         };
-        let seconds_refine = tr.elapsed().as_secs_f64();
-        let (r, _) = pipeline::final_render(
-            dev,
-            &ctx,
-            Some((&cache, p.config.final_params())),
-            View::new(cam, w, h),
-            Window::full(w, h),
-            budget,
-            progress,
-        )?;
         let seconds_build = st.seconds_total;
         let secs = t.elapsed().as_secs_f64();
         let os_ic = used(clock);

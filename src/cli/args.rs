@@ -278,6 +278,7 @@ impl IcFiles {
             refine_share: c.anytime.refine_share,
             densify_share: c.anytime.densify_share,
             progressive: c.anytime.progressive,
+            balanced: c.anytime.balanced,
         }
     }
 }

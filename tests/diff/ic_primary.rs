@@ -338,7 +338,7 @@ fn a_progressive_pass_and_its_deferred_sums_match_the_cpu() {
     let cp2 = primary_irradiance(&pctx, &cache, &cam, w, h);
     let gc = stages::GpuCache::upload(&ctx, Some(&cache)).unwrap();
     let gp2: Vec<PrimaryIrradiance> = ctx.read(&stages::ic_primary(&ctx, &gs, &gc, &cam, w, h).unwrap(), n).unwrap();
-    let moved = (recompose(&mut cs.acc, &mut cp, &cp2), recompose(&mut gsum.acc, &mut gp, &gp2));
+    let moved = (recompose(&mut cs.acc, &mut cp, &cp2).moved, recompose(&mut gsum.acc, &mut gp, &gp2).moved);
     assert!(moved.0 * 10 >= 8 * n && moved.0.abs_diff(moved.1) <= n / 50, "pixels moved: {moved:?}");
     common::check_stage(Stage::Primary, "progressive-recomposed", &flat(&cs), &flat(&gsum), n / 50, close);
 }

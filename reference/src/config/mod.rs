@@ -111,6 +111,7 @@ pub struct AnytimeConfig {
     pub refine_share: f32,
     pub densify_share: f32,
     pub progressive: bool,
+    pub balanced: bool,
 }
 
 /// The IC final render (`FinalParams`).
@@ -197,6 +198,7 @@ impl Default for Config {
                 refine_share: crate::ic::refine::REFINE_SHARE,
                 densify_share: crate::ic::refine::DENSIFY_SHARE,
                 progressive: true,
+                balanced: false,
             },
             final_render: FinalConfig { primary: fin.primary, light_samples: fin.light_samples },
         }

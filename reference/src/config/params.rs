@@ -256,6 +256,12 @@ pub const PARAMS: &[ParamDef] = &[
         "with --time: refinement alternates with passes of the final render, earlier samples brought to the refined cache (false: refine, then render)",
     ),
     def(
+        "anytime.balanced",
+        Range::Bool,
+        "",
+        "the progressive render refines while a generation removes more of the image's squared error per second than rendering (false: refine_share of every cycle)",
+    ),
+    def(
         "final_render.primary",
         Range::Bool,
         "",

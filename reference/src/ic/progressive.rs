@@ -19,11 +19,11 @@ use glam::DVec3;
 
 /// Bring the sums `acc` (whose deferred parts were traced with the interpolations `baked`) to the interpolations
 /// `now`; `baked` becomes `now` where the change was applied. A pixel valid in both moves to `now`; one valid only
-/// in `now` had no deferred samples and adopts it; one that `now` lost keeps its baked values. Returns the
-/// pixels that moved.
-pub fn recompose(acc: &mut [Accum], baked: &mut [PrimaryIrradiance], now: &[PrimaryIrradiance]) -> usize {
+/// in `now` had no deferred samples and adopts it; one that `now` lost keeps its baked values.
+pub fn recompose(acc: &mut [Accum], baked: &mut [PrimaryIrradiance], now: &[PrimaryIrradiance]) -> Recomposed {
     assert!(acc.len() == baked.len() && baked.len() == now.len(), "one interpolation per pixel");
     let mut moved = 0;
+    let mut sq = 0.0;
     for ((a, b), n) in acc.iter_mut().zip(baked.iter_mut()).zip(now) {
         if n.valid == 0 {
             continue;
@@ -38,6 +38,8 @@ pub fn recompose(acc: &mut [Accum], baked: &mut [PrimaryIrradiance], now: &[Prim
             }
             if d != DVec3::ZERO {
                 moved += 1;
+                let m = d / a.n.max(1) as f64;
+                sq += m.length_squared() / 3.0;
             }
             a.sum += d;
         } else if a.k != DVec3::ZERO {
@@ -46,7 +48,19 @@ pub fn recompose(acc: &mut [Accum], baked: &mut [PrimaryIrradiance], now: &[Prim
         }
         *b = *n;
     }
-    moved
+    Recomposed { moved, mean_sq_change: sq / acc.len().max(1) as f64 }
+}
+
+/// What a recomposition changed.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Recomposed {
+    /// pixels whose sums moved
+    pub moved: usize,
+    /// the mean over pixels and channels of the squared change of the pixel's mean. After a generation that
+    /// doubles the records' rays, the change of an unbiased record is as large as its remaining error (the two
+    /// halves' difference, halved, has the merged estimate's variance), so this estimates the image's squared
+    /// error due to the records' noise, as the refinement left it
+    pub mean_sq_change: f64,
 }
 
 #[cfg(test)]
@@ -76,7 +90,10 @@ mod tests {
         let mut baked = vec![old, PrimaryIrradiance::default()];
         let new = p(1.5, -1.0);
         let now = vec![new, p(4.0, 0.0)];
-        assert_eq!(recompose(&mut acc, &mut baked, &now), 1);
+        let r = recompose(&mut acc, &mut baked, &now);
+        assert_eq!(r.moved, 1);
+        let m = value(&new) - value(&old);
+        assert!((r.mean_sq_change - m.length_squared() / 3.0 / 2.0).abs() < 1e-9, "{r:?}");
         assert!((acc[0].sum - value(&new)).abs().max_element() < 1e-6, "{:?} vs {:?}", acc[0].sum, value(&new));
         // the pixel without deferred samples keeps its sum and adopts the new interpolation
         assert_eq!(acc[1].sum, DVec3::ONE);
