@@ -256,7 +256,8 @@ pub struct AnytimeJob<'a> {
 /// samples, the earlier samples brought to the refined cache (`ic::progressive`). The cycles double in length
 /// (the first two equal), so the images after each come at about 1×, 2×, 4×, … the first's time; refinement
 /// takes `plan.share` of each cycle after the first. `on_image` sees the image after each cycle (the seconds since
-/// `plan.started`, the cycle, the image), and the last one is returned.
+/// `plan.started`, the cycle, the image; its own time is left out of the budget's clock), and the last one is
+/// returned.
 pub fn anytime_render(
     dev: Device,
     ctx: &PtContext,
@@ -268,7 +269,9 @@ pub fn anytime_render(
     let AnytimeJob { view, bp, fp, ref plan } = *job;
     let Budget::Time { seconds, max_spp } = plan.budget else { bail!("the progressive render takes a time budget") };
     let started = plan.started;
-    let elapsed = || started.elapsed().as_secs_f64();
+    // the budget's clock, less the time `on_image` takes (an audit scoring each image must not slow the render)
+    let paused = std::cell::Cell::new(0.0f64);
+    let elapsed = || started.elapsed().as_secs_f64() - paused.get();
     let t_improve = std::time::Instant::now();
     let mut st = ImproveStats::default();
     // densification first, as improve_cache plans it (its refinement is the cycles')
@@ -379,13 +382,15 @@ pub fn anytime_render(
                 / out.variance.data.len().max(1) as f64,
         });
         render_variance = st.images.last().map_or(f64::INFINITY, |i| i.render_variance);
+        let tc = std::time::Instant::now();
         on_image(elapsed(), cycle as usize, &out);
+        paused.set(paused.get() + tc.elapsed().as_secs_f64());
         if spp >= max_spp || irrcache_reference::files::interrupted() {
             break;
         }
     }
     st.refine.mean_samples_per_record = refine::mean_samples(cache);
-    st.seconds = t_improve.elapsed().as_secs_f64() - sums.seconds - seconds_primary;
+    st.seconds = t_improve.elapsed().as_secs_f64() - paused.get() - sums.seconds - seconds_primary;
     let mut out = sums.output();
     out.stats.seconds_primary = seconds_primary;
     out.stats.seconds_render += seconds_primary;
