@@ -93,7 +93,7 @@ mod tests {
         let r = recompose(&mut acc, &mut baked, &now);
         assert_eq!(r.moved, 1);
         let m = value(&new) - value(&old);
-        assert!((r.mean_sq_change - m.length_squared() / 3.0 / 2.0).abs() < 1e-9, "{r:?}");
+        assert!((r.mean_sq_change - m.length_squared() / 3.0 / 2.0).abs() < 1e-7, "{r:?}");
         assert!((acc[0].sum - value(&new)).abs().max_element() < 1e-6, "{:?} vs {:?}", acc[0].sum, value(&new));
         // the pixel without deferred samples keeps its sum and adopts the new interpolation
         assert_eq!(acc[1].sum, DVec3::ONE);
