@@ -453,3 +453,57 @@ fn the_anytime_cache_keeps_a_tiny_light_and_a_barely_sampled_region() {
     anytime_holds("tiny budget", &run_anytime_with("cornell-box/cornell-box.gltf", 1024, 64, b, dense));
     anytime_holds("tiny light", &run_anytime("stability/tiny-light.gltf", 1024, 64, quick()));
 }
+
+/// The progressive render on a case: 32 spp with the built cache, one refinement generation doubling its rays, the
+/// first samples brought to it (`ic::progressive::recompose`), 32 spp more. Its image must hold against the one
+/// traced with the refined cache from the start (within 0.3 dB, no local error 10 % worse) and against the
+/// unrefined cache at 64 spp (no worse than 0.5 dB, no local error grown): a recomposition that moved light
+/// through a gap, or lost a small light's records, fails here. (PSNR, worst window): progressive, traced, unrefined.
+fn run_progressive(file: &str, ref_spp: u32) -> [(f64, f64); 3] {
+    use irrcache::reference::{
+        ic::backend::CpuBackend,
+        ic::primary::{final_pass, primary_irradiance},
+        ic::progressive::recompose,
+        ic::refine::{mean_samples, refine_generation},
+        pt::{Sums, Window},
+    };
+    let (s, c, l, cam, reference) = case(file, ref_spp);
+    let ctx = PtContext { scene: &s, lights: &l, caster: c.as_ref(), params: PtParams::default(), cache: None };
+    let mut b = quick();
+    b.min_candidates = 1;
+    let (mut cache, _, _) = create_ic(&ctx, View::new(&cam, W, W), &b, None, &());
+    let fp = FinalParams::default();
+    let score = |sums: &Sums| {
+        let img = sums.output().image;
+        (metrics::psnr_linear(&img, &reference), worst_window(&img, &reference))
+    };
+    let p0 = primary_irradiance(&ctx, &cache, &cam, W, W);
+    let mut prog = Sums::new(W, W, Window::full(W, W));
+    final_pass(&ctx, &cache, fp, &cam, &p0, &mut prog, (0, 32));
+    let mut plain = Sums::new(W, W, Window::full(W, W));
+    final_pass(&ctx, &cache, fp, &cam, &p0, &mut plain, (0, 64));
+    let rays = (mean_samples(&cache) as u32).next_power_of_two();
+    refine_generation(&mut cache, &CpuBackend(&ctx), 1, rays).unwrap();
+    let p1 = primary_irradiance(&ctx, &cache, &cam, W, W);
+    recompose(&mut prog.acc, &mut p0.clone(), &p1);
+    final_pass(&ctx, &cache, fp, &cam, &p1, &mut prog, (32, 64));
+    let mut traced = Sums::new(W, W, Window::full(W, W));
+    final_pass(&ctx, &cache, fp, &cam, &p1, &mut traced, (0, 64));
+    [score(&prog), score(&traced), score(&plain)]
+}
+
+fn progressive_holds(name: &str, r: [(f64, f64); 3]) {
+    let [(pp, wp), (pt, wt), (p0, w0)] = r;
+    eprintln!("{name} (progressive): PSNR {pp:.2} dB (traced with the refined cache {pt:.2}, unrefined {p0:.2}), worst window {wp:.3} ({wt:.3}, {w0:.3})");
+    assert!(pp >= pt - 0.3 && wp <= wt * 1.1 + 0.01, "{name}: the recomposed image strays from the traced one");
+    assert!(
+        pp >= p0 - 0.5 && wp <= w0 * 1.25 + 0.05,
+        "{name}: the progressive image is worse than the unrefined cache's"
+    );
+}
+
+#[test]
+fn the_progressive_render_grows_no_leak_and_keeps_a_small_light() {
+    progressive_holds("small gap", run_progressive("stability/small-gap.gltf", 1024));
+    progressive_holds("tiny light", run_progressive("stability/tiny-light.gltf", 1024));
+}
