@@ -333,7 +333,7 @@ pub fn anytime_render(
                 _ => per_ray.is_none_or(|c| c * rays as f64 * n_rec <= 1.25 * allow),
             };
             if go {
-                progress.start(1, &format!("ic: refine {g} (+{rays} rays), cycle {cycle} of {cycles}"));
+                progress.start(1, &format!("ic: refine {g} (+{rays} rays), cycle {} of {}", cycle + 1, cycles + 1));
                 let gs = with_backend(dev, ctx, |b| {
                     refine::refine_generation_focused(cache, b, g, rays, refine::REFINE_FOCUS)
                 })?;
@@ -354,13 +354,19 @@ pub fn anytime_render(
             }
         }
         // passes of camera samples until the cycle's deadline (each twice the last while they are short)
-        progress.start(1, &format!("ic final render, cycle {cycle} of {cycles} ({spp} spp so far)"));
+        // the bar counts the cycle's milliseconds; its name says which image comes next and how old the last one is
+        let (cycle_start, ms) = (elapsed(), ((deadline - elapsed()).max(0.0) * 1000.0) as u64);
+        let age =
+            if st.images.is_empty() { String::new() } else { format!(", image {} of {spp} spp", st.images.len()) };
+        progress.start(ms.max(1), &format!("ic final render, cycle {} of {}{age}", cycle + 1, cycles + 1));
         loop {
             let tp = std::time::Instant::now();
             let s1 = (spp + batch).min(max_spp.max(1));
             state.pass(ctx, (cache, fp), view, &primary, &mut sums, (spp, s1))?;
             spp = s1;
             let pass = tp.elapsed().as_secs_f64();
+            let into = elapsed() - cycle_start;
+            progress.advance(((into * 1000.0) as u64).saturating_sub(((into - pass).max(0.0) * 1000.0) as u64));
             if spp >= max_spp || elapsed() + 0.5 * pass >= deadline || irrcache_reference::files::interrupted() {
                 break;
             }
