@@ -128,7 +128,8 @@ fn audit_smoke() {
         "the run-order table"
     );
     // the reference is cached: a second run reuses it; a rung may set the first round's rays (ACC:SPP:RAYS), the
-    // build's resolution scale (ACC:SPP:RAYS:SCALE) and the records' κ (ACC:SPP:RAYS:SCALE:KAPPA), any of them empty
+    // build's resolution scale (ACC:SPP:RAYS:SCALE) and the records' κ (ACC:SPP:RAYS:SCALE:KAPPA), any of them empty;
+    // and one progressive render (pT) gives a run per image it delivered
     let o = Command::new(env!("CARGO_BIN_EXE_irrcache"))
         .args([
             "audit",
@@ -139,7 +140,7 @@ fn audit_smoke() {
             "--pt-spp",
             "4,16",
             "--ic",
-            "0.4:4,0.4:4:1000,0.4:4::0.5,0.4:4:::3",
+            "0.4:4,0.4:4:1000,0.4:4::0.5,0.4:4:::3,p2",
             "--lookups",
             "0",
             "-q",
@@ -232,9 +233,55 @@ fn audit_smoke() {
         std::fs::read_to_string(d.join("report.md")).unwrap().contains("0.4:4:::3"),
         "the settings line names the rung as --ic takes it"
     );
-    for bad in
-        ["0.2", "0.2:16:64:1:1:1", "0.2:16:x", "0.2:16:64:2", "0.2:16::0", "0.2:16:::0", "0.2:16:::x", "0.2:16:::101"]
-    {
+    assert_eq!(r["params"]["ic_ladder"][4], "p2", "report.json writes the progressive rung as --ic takes it");
+    for sc in r["scenes"].as_array().unwrap() {
+        let images: Vec<&serde_json::Value> = sc["runs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|x| x["method"] == "ic" && x["progressive"].is_object())
+            .collect();
+        assert!(images.len() >= 2, "{}: one progressive run, several images: {images:?}", sc["scene"]);
+        let n = images.len() as u64;
+        for (k, x) in images.iter().enumerate() {
+            let k = k as u64 + 1;
+            assert_eq!(x["progressive"], serde_json::json!({"run": 1, "image": k, "images": n}), "{x}");
+            assert_eq!(x["setting"], format!("progressive 2 s, image {k} of {n}"));
+            assert_eq!(x["order"], 6, "one rung of the schedule (PT 4, IC, PT 16, IC, IC, IC, then p2)");
+            assert!(x["acceleration"].as_f64().is_some_and(|a| a.is_finite() && a > 0.0), "scored against PT: {x}");
+        }
+        let (secs, spp): (Vec<f64>, Vec<f64>) =
+            images.iter().map(|x| (x["seconds"].as_f64().unwrap(), x["spp_mean"].as_f64().unwrap())).unzip();
+        assert!(secs.windows(2).all(|w| w[1] > w[0]) && secs[0] > 0.0, "times rise along the render: {secs:?}");
+        assert!(spp.windows(2).all(|w| w[1] > w[0]), "and samples: {spp:?}");
+        let runs = sc["runs"].as_array().unwrap();
+        let denoised = runs.iter().filter(|x| x["method"] == "ic+oidn" && x["progressive"].is_object()).count();
+        let oidn = runs.iter().any(|x| x["method"] == "pt+oidn");
+        assert_eq!(denoised, if oidn { images.len() } else { 0 }, "IC + OIDN per image where the build has OIDN");
+        assert!(
+            sc["runs"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .filter(|x| x["progressive"].is_null())
+                .all(|x| x.get("progressive").is_none()),
+            "every other run keeps report.json's old shape"
+        );
+    }
+    let md = std::fs::read_to_string(d.join("report.md")).unwrap();
+    assert!(md.contains("| ic | progressive 2 s, image 1 of ") && md.contains(", image 2 of "), "report.md names them");
+    for bad in [
+        "0.2",
+        "0.2:16:64:1:1:1",
+        "0.2:16:x",
+        "0.2:16:64:2",
+        "0.2:16::0",
+        "0.2:16:::0",
+        "0.2:16:::x",
+        "0.2:16:::101",
+        "p0",
+        "pNaN",
+    ] {
         let o = Command::new(env!("CARGO_BIN_EXE_irrcache"))
             .args(["audit", "--ic", bad, "-q", "--out"])
             .arg(&d)

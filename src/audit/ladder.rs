@@ -26,6 +26,9 @@ pub struct IcRung {
     pub densify: Option<f32>,
     /// with `time`: the final gather's path-traced bounces (`ic.gather`; None: the config's)
     pub gather: Option<u32>,
+    /// with `time` (`--ic pT`): one progressive `render --time T`, every image it delivers on the way (at about
+    /// 1×, 2×, 4×, … the first's time) scored as its own IC run, so the charts show one rising IC curve
+    pub progressive: bool,
 }
 
 impl IcRung {
@@ -40,11 +43,16 @@ impl IcRung {
             time: None,
             densify: None,
             gather: None,
+            progressive: false,
         }
     }
     /// `--ic tT`: the default render with `--time T`
     pub fn timed(seconds: f32) -> IcRung {
         IcRung { time: Some(seconds), ..IcRung::new(irrcache_reference::ic::IcParams::default().accuracy, 1 << 16) }
+    }
+    /// `--ic pT`: the default render with `--time T`, each of its progressive images a run of the report
+    pub fn progressive(seconds: f32) -> IcRung {
+        IcRung { progressive: true, ..IcRung::timed(seconds) }
     }
     /// how many of ACC, SPP, RAYS, SCALE, KAPPA, REFINE the rung writes: up to its last field that is set (the ones
     /// before it written empty or null)
@@ -61,8 +69,11 @@ impl IcRung {
             2
         }
     }
-    /// `ACC:SPP[:RAYS[:SCALE[:KAPPA[:REFINE]]]]` or `tT`, as `--ic` takes it
+    /// `ACC:SPP[:RAYS[:SCALE[:KAPPA[:REFINE]]]]`, `tT` or `pT`, as `--ic` takes it
     pub fn label(&self) -> String {
+        if let (Some(t), true) = (self.time, self.progressive) {
+            return format!("p{t}");
+        }
         if let Some(t) = self.time {
             let f = |x: Option<f32>| x.map(|v| v.to_string()).unwrap_or_default();
             return match (self.refine, self.densify, self.gather) {
@@ -125,7 +136,8 @@ pub enum Rung {
     Ic(IcRung),
 }
 
-/// The order the audit runs its rungs in: PT 1, IC 1, PT 2, IC 2, …, then the longer ladder's rest.
+/// The order the audit runs its rungs in: PT 1, IC 1, PT 2, IC 2, …, then the longer ladder's rest. A progressive
+/// rung (`pT`) is one rung: its images come from one run.
 pub fn schedule(pt: &[u32], ic: &[IcRung]) -> Vec<Rung> {
     let mut out = Vec::with_capacity(pt.len() + ic.len());
     for i in 0..pt.len().max(ic.len()) {

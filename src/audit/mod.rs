@@ -15,6 +15,7 @@ mod charts;
 mod figures;
 mod ladder;
 mod markdown;
+mod progressive;
 mod run;
 mod scene;
 mod score;
@@ -24,6 +25,7 @@ pub mod types;
 
 pub use ladder::{schedule, IcRung, Rung};
 pub use markdown::{markdown, resolution_table, run_clock_table, vs_denoised_table, STEAL_WARNING};
+pub use progressive::progressive_setting;
 pub use score::{mean_bias, pt_time_for_psnr, time_for_flip, vs_denoised_rows, vs_denoised_verdict, VsDenoised};
 pub use types::{AuditParams, AuditReport, Breakdown, Run, SceneAudit, Table2};
 

@@ -3,6 +3,7 @@
 //! and IC + OIDN), each timed with the process's CPU time and the steal meanwhile, scored against the reference
 //! and written for the viewer.
 use super::ladder::IcRung;
+use super::progressive::{ProgressiveRung, Shot};
 use super::score::{mean_bias, score};
 use super::types::{AuditParams, Breakdown, Run, Steps};
 use crate::machine::CpuClock;
@@ -50,15 +51,17 @@ pub(super) struct Reference {
     pub files: Vec<String>,
 }
 
-/// An IC rung's runs (the IC run, then IC + OIDN where the build has the denoiser), its image and its time.
+/// An IC rung's runs (the IC run, then IC + OIDN where the build has the denoiser; a progressive rung's pair per
+/// image), its image (the last), the index in `runs` of that image's IC run, and its time.
 pub(super) struct IcRungRuns {
     pub runs: Vec<Run>,
     pub image: Image,
+    pub main: usize,
     pub seconds: f64,
 }
 
 /// (process CPU seconds, steal share) from `clock` (a rung's start) to now
-fn used(clock: Option<CpuClock>) -> Option<(f64, f64)> {
+pub(super) fn used(clock: Option<CpuClock>) -> Option<(f64, f64)> {
     clock.zip(CpuClock::now()).map(|(a, b)| a.since(&b))
 }
 
@@ -172,6 +175,7 @@ impl SceneRuns<'_> {
                 cpu_seconds: os.map(|o| o.0),
                 steal: os.map(|o| o.1),
                 bias: Some(mean_bias(image, reference)),
+                progressive: None,
             });
             Ok(())
         };
@@ -185,13 +189,21 @@ impl SceneRuns<'_> {
     }
 
     /// The IC rung `rung`, the rung's place in the schedule `order`: the build and the final render on the audit's
-    /// device, scored against `reference`; with the denoiser also IC + OIDN (the first-hit AOVs `aovs`).
-    pub fn ic_rung(&self, order: usize, rung: IcRung, reference: &Image, aovs: &(Image, Image)) -> Result<IcRungRuns> {
+    /// device, scored against `reference`; with the denoiser also IC + OIDN (the first-hit AOVs `aovs`). A
+    /// progressive rung (`pT`, the scene's `progressive_run`-th) gives a pair of runs per image of its render.
+    pub fn ic_rung(
+        &self,
+        (order, progressive_run): (usize, usize),
+        rung: IcRung,
+        reference: &Image,
+        aovs: &(Image, Image),
+    ) -> Result<IcRungRuns> {
         let SceneRuns { scene, name, out, p, gpu, dev, ctx, cam, w, h, progress, steps, .. } = *self;
         let IcRung { accuracy: acc, spp, refine, time, densify, gather, .. } = rung;
         let clock = CpuClock::now();
         let rays_note = rays_note(&rung);
         steps.next(match time {
+            Some(t) if rung.progressive => format!("{}: IC progressive, time {t} s", scene.name),
             Some(t) => format!("{}: IC, time {t} s", scene.name),
             None => format!("{}: IC accuracy {acc}, {spp} spp{rays_note}", scene.name),
         });
@@ -219,10 +231,22 @@ impl SceneRuns<'_> {
             balanced: c.anytime.balanced,
         };
         let fp = p.config.final_params();
+        // a progressive rung's images as they come: only copied and noted here (scored after the run, so the
+        // render's budget is not spent on scoring)
+        let mut shots: Vec<Shot> = Vec::new();
         let (r, seconds_refine) = if pipeline::runs_progressive(c.anytime.progressive, &plan, &cache, fp) {
             // the progressive render, as `render --time` runs it
             let job = pipeline::AnytimeJob { view: View::new(cam, w, h), bp: &bp, fp, plan };
-            let (r, improve) = pipeline::anytime_render(dev, &ctx, &mut cache, &job, &mut |_, _, _| {}, progress)?;
+            let mut note = |seconds: f64, _: usize, o: &irrcache_reference::pt::RenderOutput| {
+                if rung.progressive {
+                    let stats = o.stats.clone();
+                    shots.push(Shot { seconds, image: o.image.clone(), stats, cpu: CpuClock::now(), rays: 0.0 });
+                }
+            };
+            let (r, improve) = pipeline::anytime_render(dev, &ctx, &mut cache, &job, &mut note, progress)?;
+            for (s, i) in shots.iter_mut().zip(&improve.images) {
+                s.rays = i.rays_per_record;
+            }
             (r, improve.seconds)
         } else {
             pipeline::improve_for_budget(dev, &ctx, View::new(cam, w, h), &bp, &mut cache, &plan, progress)?;
@@ -298,29 +322,35 @@ impl SceneRuns<'_> {
             cpu_seconds: os_ic.map(|o| o.0),
             steal: os_ic.map(|o| o.1),
             bias: Some(mean_bias(&r.image, reference)),
+            progressive: None,
         }];
-        if crate::denoise::available() {
-            runs.push(self.ic_denoised(&runs[0], &r.image, clock, reference, aovs)?);
+        if rung.progressive {
+            let base = runs.pop().expect("the rung's run");
+            let pr = ProgressiveRung { seconds: time.unwrap_or_default(), run: progressive_run, clock };
+            return self.progressive_runs(&base, shots, pr, r, reference, aovs);
         }
-        Ok(IcRungRuns { runs, image: r.image, seconds: secs })
+        if crate::denoise::available() {
+            runs.push(self.ic_denoised(&runs[0], &r.image, reference, aovs)?);
+        }
+        Ok(IcRungRuns { runs, image: r.image, main: 0, seconds: secs })
     }
 
-    /// IC + OIDN: the image of the IC run `ic` denoised with the same first-hit AOVs as PT + OIDN, its time the IC
-    /// run's and the denoise's from the rung's start `clock`.
-    fn ic_denoised(
-        &self,
-        ic: &Run,
-        image: &Image,
-        clock: Option<CpuClock>,
-        reference: &Image,
-        aovs: &(Image, Image),
-    ) -> Result<Run> {
+    /// IC + OIDN: the image of the IC run `ic` denoised with the same first-hit AOVs as PT + OIDN, its time (and
+    /// CPU time) the IC run's and the denoise's (a progressive rung's images are denoised after its render).
+    pub(super) fn ic_denoised(&self, ic: &Run, image: &Image, reference: &Image, aovs: &(Image, Image)) -> Result<Run> {
         let (aov_albedo, aov_normal) = aovs;
         let (secs, setting) = (ic.seconds, &ic.setting);
+        let clock = CpuClock::now();
         let td = Instant::now();
         let dn = crate::denoise::denoise(image, aov_albedo, aov_normal)?;
-        let secs_d = secs + td.elapsed().as_secs_f64();
-        let os_d = used(clock);
+        let dt = td.elapsed().as_secs_f64();
+        let secs_d = secs + dt;
+        // (steal is a share of the machine's time: the two spans' shares weighed by their lengths)
+        let os_d = ic
+            .cpu_seconds
+            .zip(ic.steal)
+            .zip(used(clock))
+            .map(|((c, s), (cd, sd))| (c + cd, (s * secs + sd * dt) / secs_d.max(1e-9)));
         let (pl, ps, fl, rm, eh, ep) = score(&dn, reference)?;
         crate::report::write_views(self.out, &self.scene.name, "ic+oidn", setting, &dn, reference)?;
         Ok(Run {

@@ -52,6 +52,8 @@ pub(super) fn audit_scene(scene: &Scene, path: Option<&Path>, a: &AuditContext) 
     // drifts over minutes, and one ladder run after the other would carry that drift into every ratio between them
     let aovs = crate::denoise::aovs(scene, caster.as_ref(), &cam, w, h);
     let mut ic_runs: Vec<(usize, Image, f32)> = Vec::new();
+    // the progressive rungs so far (each one's images are marked as its run)
+    let mut progressive = 0;
     for (order, job) in schedule(&p.pt_ladder, &p.ic_ladder).into_iter().enumerate() {
         match job {
             Rung::Pt(spp) => {
@@ -61,8 +63,9 @@ pub(super) fn audit_scene(scene: &Scene, path: Option<&Path>, a: &AuditContext) 
             }
             Rung::Ic(rung) => {
                 let acc = rung.accuracy;
-                let ic = s.ic_rung(order, rung, &reference, &aovs)?;
-                let idx = runs.len();
+                progressive += usize::from(rung.progressive);
+                let ic = s.ic_rung((order, progressive), rung, &reference, &aovs)?;
+                let idx = runs.len() + ic.main;
                 runs.extend(ic.runs);
                 ic_runs.push((idx, ic.image.clone(), acc));
                 images.push((format!("ic {acc}"), ic.seconds, ic.image));

@@ -31,6 +31,7 @@ fn ic_runs_are_read_off_the_denoised_ladder() {
         cpu_seconds: None,
         steal: None,
         bias: None,
+        progressive: None,
     };
     let mut runs = vec![
         run("pt", 1.0, 20.0, 0.2),
@@ -101,6 +102,7 @@ fn rungs_run_interleaved_and_the_clock_table_warns_of_steal() {
         cpu_seconds: steal.map(|_| 3.0),
         steal,
         bias: None,
+        progressive: None,
     };
     // listed by order, not by the report's PT-first order
     let t = run_clock_table(&[run("pt", 0, Some(0.01)), run("pt", 2, Some(0.02)), run("ic", 1, Some(0.0))]);
@@ -138,3 +140,59 @@ fn pt_time_is_read_off_the_ladder_and_extrapolated_from_its_nearest_end() {
     let (t, _, extra) = pt_time_for_psnr(&ladder, 37.0).unwrap();
     assert!((t - 0.5).abs() < 0.01 && extra, "below: from the bottom end, not the top ({t})");
 }
+
+/// A run with the given method, time and scores, every other field empty.
+fn bare_run(method: &str, seconds: f64, psnr: f64, flip: f64) -> Run {
+    Run {
+        method: method.into(),
+        setting: format!("{method} {seconds}"),
+        seconds,
+        seconds_build: 0.0,
+        seconds_render: seconds,
+        spp_mean: 1.0,
+        psnr_linear: psnr,
+        psnr_linear_corrected: psnr,
+        psnr_srgb8: psnr,
+        flip,
+        rel_mse: 0.1,
+        sq_error_hdr: 1.0,
+        sq_error_png: 1.0,
+        records: None,
+        samples_per_record: None,
+        rays_per_second: 1.0,
+        samples_per_second: 1.0,
+        insert_share: None,
+        breakdown: None,
+        baseline_seconds_same_psnr: None,
+        baseline_extrapolated: None,
+        acceleration: None,
+        baseline_seconds_same_flip: None,
+        acceleration_flip: None,
+        order: 0,
+        cpu_seconds: None,
+        steal: None,
+        bias: None,
+        progressive: None,
+    }
+}
+
+#[test]
+fn progressive_rung_parses_labels_and_is_one_rung_of_the_schedule() {
+    let parse = |s: &str| crate::cli::parse_ic_ladder(&[s.to_string()]);
+    let p = parse("p32").unwrap()[0];
+    assert_eq!(p, IcRung::progressive(32.0));
+    assert!(p.progressive && p.time == Some(32.0) && p.refine.is_none() && p.gather.is_none());
+    assert_eq!(parse("p0.5").unwrap()[0].time, Some(0.5));
+    assert_eq!(p.label(), "p32", "the label is the form --ic takes");
+    assert_eq!(serde_json::to_value(p).unwrap(), serde_json::json!("p32"), "report.json writes the label");
+    assert!(!parse("t32").unwrap()[0].progressive, "a time rung is one image");
+    for bad in ["p0", "pNaN", "pinf", "p-1", "p", "px", "p2:0.5", "p2:::1", "p1e7"] {
+        let e = parse(bad).expect_err(bad).to_string();
+        assert!(e.contains("--ic"), "{bad}: {e}");
+    }
+    // one progressive render is one rung, interleaved with PT's as any IC rung
+    let (a, q) = (IcRung::new(0.2, 16), IcRung::progressive(8.0));
+    assert_eq!(schedule(&[4, 16, 64], &[q, a]), [Rung::Pt(4), Rung::Ic(q), Rung::Pt(16), Rung::Ic(a), Rung::Pt(64)]);
+    assert_eq!(super::progressive_setting(32.0, 3, 6), "progressive 32 s, image 3 of 6");
+}
+

@@ -85,6 +85,19 @@ pub struct Run {
     /// the image's mean luminance against the reference's, relative: (mean − mean_ref) / mean_ref (a cache's bias
     /// shows here; noise averages out over the image)
     pub bias: Option<f64>,
+    /// one image of a progressive rung (`--ic pT`): which run and image it is. Absent on every other run (and in
+    /// report.json files from before the field: `irrcache report` reads report.json as JSON values, not as `Run`)
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub progressive: Option<Progressive>,
+}
+
+/// Where a run stands in a progressive rung: the `run`-th progressive rung of its scene's ladder (from 1), its
+/// `image`-th image (from 1) of `images`.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Progressive {
+    pub run: usize,
+    pub image: usize,
+    pub images: usize,
 }
 
 #[derive(Clone, Debug, serde::Serialize)]

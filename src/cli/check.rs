@@ -166,7 +166,7 @@ pub fn check_dump_dir(d: &std::path::Path) -> Result<()> {
     Ok(())
 }
 
-/// The audit's `--ic ACC:SPP[:RAYS[:SCALE[:KAPPA]]],...` ladder, range-checked: accuracy in (0, 1], spp in
+/// The audit's `--ic ACC:SPP[:RAYS[:SCALE[:KAPPA]]],...` ladder (or `tT[:…]`, `pT` rungs), range-checked: accuracy in (0, 1], spp in
 /// [1, 2^20], the optional first-round rays as `ic.initial_rays` (rounded up to a power of two, at least 64), the optional
 /// build scale as `build.resolution_scale` (in (0, 1]) and the optional κ as `ic.kappa` (in (0, 100]); an empty field
 /// keeps the default.
@@ -174,6 +174,15 @@ pub fn parse_ic_ladder(v: &[String]) -> Result<Vec<crate::audit::IcRung>> {
     const FORM: &str = "accuracy:spp[:rays[:scale[:kappa[:refine]]]], e.g. 0.1:64, 0.2:64:1024, 0.2:64::0.5, 0.2:128:2048::2 or 0.2:64::::0";
     v.iter()
         .map(|x| {
+            // pT: one progressive render --time T, each image it delivers a run (a refine share of 0 or a gather
+            // would make it one image, so it takes no other field)
+            if let Some(t) = x.strip_prefix('p') {
+                let t: f32 = t
+                    .parse()
+                    .with_context(|| format!("--ic {x}: pT takes a time in seconds and nothing else, e.g. p32"))?;
+                above("--ic time", t as f64, 0.0, 1e6)?;
+                return Ok(crate::audit::IcRung::progressive(t));
+            }
             // tT: the default render with --time T
             // tT[:REFINE[:DENSIFY[:GATHER]]]: the default render with --time T (and anytime.refine_share,
             // anytime.densify_share, ic.gather)
@@ -263,6 +272,7 @@ pub fn parse_ic_ladder(v: &[String]) -> Result<Vec<crate::audit::IcRung>> {
                 time: None,
                 densify: None,
                 gather: None,
+                progressive: false,
             })
         })
         .collect()
