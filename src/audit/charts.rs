@@ -1,6 +1,7 @@
-//! The audit's charts: PSNR and FLIP against time, one curve per method and scene, time on a log axis; SVG always,
-//! and PNG; both need a font for text layout (DejaVu Sans from fonts-dejavu-core, which scripts/setup.sh installs).
-use super::types::AuditReport;
+//! The audit's charts: PSNR and FLIP against time, one curve per method and scene (and per progressive rung: its
+//! images along time), time on a log axis; SVG always, and PNG; both need a font for text layout (DejaVu Sans from
+//! fonts-dejavu-core, which scripts/setup.sh installs).
+use super::types::{AuditReport, Run};
 use anyhow::Result;
 use plotters::prelude::*;
 use std::path::Path;
@@ -22,23 +23,38 @@ fn register_font() -> bool {
     })
 }
 
-type Series = (String, Vec<(f64, f64)>);
+pub(super) type Series = (String, Vec<(f64, f64)>);
 
 fn series(r: &AuditReport, flip: bool) -> Vec<Series> {
+    r.scenes.iter().flat_map(|sc| scene_series(&sc.scene, &sc.runs, flip)).collect()
+}
+
+/// One scene's curves: a line per method over its rungs, and a line per progressive rung (`--ic pT`) and method
+/// over that one render's images; each in time order, (seconds, PSNR or FLIP).
+pub(super) fn scene_series(scene: &str, runs: &[Run], flip: bool) -> Vec<Series> {
+    let line = |name: String, pick: &dyn Fn(&Run) -> bool| -> Option<Series> {
+        let mut pts: Vec<(f64, f64)> = runs
+            .iter()
+            .filter(|x| pick(x))
+            .map(|x| (x.seconds.max(1e-4), if flip { x.flip } else { x.psnr_linear }))
+            .filter(|p| p.1.is_finite())
+            .collect();
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        (!pts.is_empty()).then_some((name, pts))
+    };
     let mut out = Vec::new();
-    for sc in &r.scenes {
-        for m in ["pt", "pt+oidn", "ic", "ic+oidn"] {
-            let mut pts: Vec<(f64, f64)> = sc
-                .runs
-                .iter()
-                .filter(|x| x.method == m)
-                .map(|x| (x.seconds.max(1e-4), if flip { x.flip } else { x.psnr_linear }))
-                .filter(|p| p.1.is_finite())
-                .collect();
-            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-            if !pts.is_empty() {
-                out.push((format!("{} {}", sc.scene, m.to_uppercase()), pts));
-            }
+    for m in ["pt", "pt+oidn", "ic", "ic+oidn"] {
+        out.extend(line(format!("{scene} {}", m.to_uppercase()), &|x| x.method == m && x.progressive.is_none()));
+    }
+    let mut progressive: Vec<usize> = runs.iter().filter_map(|x| x.progressive.map(|p| p.run)).collect();
+    progressive.sort_unstable();
+    progressive.dedup();
+    for k in progressive {
+        // (numbered from the second: most audits have one)
+        let n = if k > 1 { format!(" {k}") } else { String::new() };
+        for m in ["ic", "ic+oidn"] {
+            let name = format!("{scene} {} progressive{n}", m.to_uppercase());
+            out.extend(line(name, &|x| x.method == m && x.progressive.is_some_and(|p| p.run == k)));
         }
     }
     out

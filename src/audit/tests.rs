@@ -196,3 +196,33 @@ fn progressive_rung_parses_labels_and_is_one_rung_of_the_schedule() {
     assert_eq!(super::progressive_setting(32.0, 3, 6), "progressive 32 s, image 3 of 6");
 }
 
+#[test]
+fn a_progressive_rung_is_one_line_of_the_charts() {
+    use super::types::Progressive;
+    let img = |run: usize, image: usize, seconds: f64, psnr: f64| {
+        let mut r = bare_run("ic", seconds, psnr, 0.1 / seconds);
+        r.progressive = Some(Progressive { run, image, images: 3 });
+        r
+    };
+    // images listed out of time order, a plain IC rung between them, and a second progressive rung
+    let runs = vec![
+        bare_run("pt", 1.0, 20.0, 0.2),
+        bare_run("pt", 4.0, 26.0, 0.1),
+        img(1, 2, 2.0, 31.0),
+        bare_run("ic", 3.0, 33.0, 0.05),
+        img(1, 1, 1.0, 30.0),
+        img(1, 3, 4.0, 32.0),
+        img(2, 1, 8.0, 35.0),
+        bare_run("ic+oidn", 3.0, f64::NAN, 0.05),
+    ];
+    let s = super::charts::scene_series("S", &runs, false);
+    let names: Vec<&str> = s.iter().map(|x| x.0.as_str()).collect();
+    assert_eq!(names, ["S PT", "S IC", "S IC progressive", "S IC progressive 2"], "a line per method, then per rung");
+    assert_eq!(s[1].1, [(3.0, 33.0)], "the plain IC rungs keep their line, without the progressive images");
+    assert_eq!(s[2].1, [(1.0, 30.0), (2.0, 31.0), (4.0, 32.0)], "one run's images, joined in time order");
+    assert_eq!(s[3].1, [(8.0, 35.0)]);
+    // (by FLIP the IC + OIDN rung, whose PSNR was not finite, has its line)
+    let f = super::charts::scene_series("S", &runs, true);
+    assert_eq!(f[3].0, "S IC progressive");
+    assert_eq!(f[3].1, [(1.0, 0.1), (2.0, 0.05), (4.0, 0.025)], "FLIP along the same times");
+}
