@@ -107,12 +107,14 @@ pub struct AuditArgs {
     /// ic.initial_rays [: build scale, as build.resolution_scale [: κ, as ic.kappa [: refine share, as
     /// anytime.refine_share]]]] of each run, or tT[:REFINE[:DENSIFY[:GATHER]]]: the default `render --time T` (the
     /// anytime cache: build, densify, refine, render in T seconds; as anytime.refine_share, anytime.densify_share,
-    /// ic.gather); comma-separated; an empty field keeps the config's (e.g. 0.2:128:2048::2: κ 2)
+    /// ic.gather), or pT: one default `render --time T` whose every progressive image (at about 1×, 2×, 4×, … the
+    /// first's time) is a run of its own, one curve in the charts; comma-separated; an empty field keeps the
+    /// config's (e.g. 0.2:128:2048::2: κ 2)
     #[arg(
         long,
         value_delimiter = ',',
         default_value = "0.4:4,0.2:16,0.1:64",
-        value_name = "ACC:SPP[:RAYS[:SCALE[:KAPPA[:REFINE]]]]|tT,..."
+        value_name = "ACC:SPP[:RAYS[:SCALE[:KAPPA[:REFINE]]]]|tT|pT,..."
     )]
     pub ic: Vec<String>,
     /// cache lookups for the paper's Table 1 (0: skip it)

@@ -43,7 +43,7 @@ fn budget_rules_hold() {
     assert!(text(&o).contains("not a folder"), "{}", text(&o));
     assert!(!out("y.exr").exists());
     // the audit refuses what render refuses
-    for ic in ["0:0", "NaN:1", "0.1:0"] {
+    for ic in ["0:0", "NaN:1", "0.1:0", "p0", "pNaN"] {
         let o = irrcache().args(["audit", "--width", "8", "--ic", ic, "--out"]).arg(out("audit")).output().unwrap();
         assert_eq!(o.status.code(), Some(1), "--ic {ic}: {}", text(&o));
     }
