@@ -17,15 +17,21 @@ shift 3
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 score() { # image reference-or-prefix
-  local refs=("$2")
+  local refs=("$2") files=() k=0
   [ -f "$2" ] || refs=("$2-half0.exr" "$2-half1.exr")
-  for r in "${refs[@]}"; do "$bin" compare --json "$1" "$r"; echo; done | python3 -c '
+  for r in "${refs[@]}"; do
+    "$bin" compare --json "$1" "$r" > "$out/c$k.json" || { echo "anytime-ab: cannot compare with $r" >&2; exit 1; }
+    files+=("$out/c$k.json")
+    k=$((k + 1))
+  done
+  python3 - "${files[@]}" <<'PY'
 import json, sys
-runs = [json.loads(l) for l in sys.stdin if l.strip()]
+runs = [json.load(open(f)) for f in sys.argv[1:]]
 lum = lambda m: 0.2126 * m[0] + 0.7152 * m[1] + 0.0722 * m[2]
 mi = lum(runs[0]["mean_a"]); mr = sum(lum(r["mean_b"]) for r in runs) / len(runs)
 p = sum(r["psnr_linear"] for r in runs) / len(runs); f = sum(r["flip"] for r in runs) / len(runs)
-print(f"PSNR {p:6.2f} dB  FLIP {f:.4f}  bias {100 * (mi / mr - 1):+.2f} %")'
+print(f"PSNR {p:6.2f} dB  FLIP {f:.4f}  bias {100 * (mi / mr - 1):+.2f} %")
+PY
 }
 printf '%-28s %5s %-2s %4s  %s\n' scene time AB rep figures
 for rep in $(seq "${REPS:-2}"); do
@@ -36,7 +42,8 @@ for rep in $(seq "${REPS:-2}"); do
         flags=$a; [ $which = B ] && flags=$b
         # shellcheck disable=SC2086
         "$bin" render "$scene" --width "${WIDTH:-256}" --height "${HEIGHT:-144}" --time "$t" $flags -q -o "$out/i.exr"
-        printf '%-28s %5s %-2s %4s  %s\n' "$(basename "$scene")" "$t" $which "$rep" "$(score "$out/i.exr" "$ref")"
+        res=$(score "$out/i.exr" "$ref") || exit 1
+        printf '%-28s %5s %-2s %4s  %s\n' "$(basename "$scene")" "$t" $which "$rep" "$res"
       done
     done
   done
