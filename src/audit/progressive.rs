@@ -2,32 +2,10 @@
 //! cycle, at about 1×, 2×, 4×, … the first's time) scored as its own IC run, and IC + OIDN, after the render.
 use super::run::{IcRungRuns, SceneRuns};
 use super::score::{mean_bias, score};
-use super::types::{Progressive, Run};
+use super::types::{Progressive, ProgressiveRung, Run, Shot};
 use crate::machine::CpuClock;
 use anyhow::{Context, Result};
-use irrcache_reference::{
-    image::Image,
-    pt::{PtStats, RenderOutput},
-};
-
-/// One image of a progressive render as its callback noted it: the seconds since the rung's start (the build
-/// included, the callback's own time not), the image and its stats, the CPU clock then, and the records' mean rays
-/// (`AnytimeImage::rays_per_record`, filled in after the render).
-pub(super) struct Shot {
-    pub seconds: f64,
-    pub image: Image,
-    pub stats: PtStats,
-    pub cpu: Option<CpuClock>,
-    pub rays: f64,
-}
-
-/// Which progressive rung: its time budget, its number among the scene's progressive rungs (from 1) and the CPU
-/// clock at its start.
-pub(super) struct ProgressiveRung {
-    pub seconds: f32,
-    pub run: usize,
-    pub clock: Option<CpuClock>,
-}
+use irrcache_reference::{image::Image, pt::RenderOutput};
 
 /// The setting (report.md, report.json, the viewer's file names) of image `image` of `images` of a progressive rung
 /// of `seconds`.

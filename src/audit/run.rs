@@ -3,9 +3,9 @@
 //! and IC + OIDN), each timed with the process's CPU time and the steal meanwhile, scored against the reference
 //! and written for the viewer.
 use super::ladder::IcRung;
-use super::progressive::{ProgressiveRung, Shot};
 use super::score::{mean_bias, score};
 use super::types::{AuditParams, Breakdown, Run, Steps};
+use super::types::{ProgressiveRung, Shot};
 use crate::machine::CpuClock;
 use crate::pipeline::{self, Device};
 use anyhow::Result;

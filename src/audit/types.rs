@@ -3,8 +3,12 @@
 use super::ladder::IcRung;
 use crate::backend::Backend;
 use crate::bench;
-use crate::machine::Machine;
-use irrcache_reference::{config::Config, pt::Progress};
+use crate::machine::{CpuClock, Machine};
+use irrcache_reference::{
+    config::Config,
+    image::Image,
+    pt::{Progress, PtStats},
+};
 use std::path::Path;
 
 #[derive(Clone, Debug, serde::Serialize)]
@@ -195,4 +199,23 @@ impl Steps<'_> {
         self.progress.step(self.done.get(), self.total, &what);
         self.done.set(self.done.get() + 1);
     }
+}
+
+/// One image of a progressive render as its callback noted it: the seconds since the rung's start (the build
+/// included, the callback's own time not), the image and its stats, the CPU clock then, and the records' mean rays
+/// (`AnytimeImage::rays_per_record`, filled in after the render).
+pub struct Shot {
+    pub seconds: f64,
+    pub image: Image,
+    pub stats: PtStats,
+    pub cpu: Option<CpuClock>,
+    pub rays: f64,
+}
+
+/// Which progressive rung: its time budget, its number among the scene's progressive rungs (from 1) and the CPU
+/// clock at its start.
+pub struct ProgressiveRung {
+    pub seconds: f32,
+    pub run: usize,
+    pub clock: Option<CpuClock>,
 }
