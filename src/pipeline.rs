@@ -251,10 +251,10 @@ pub struct AnytimeJob<'a> {
     pub plan: ImprovePlan,
 }
 
-/// The progressive IC final render under a time budget (`anytime.progressive`): the densification that
-/// `improve_cache` plans, then cycles that each refine the records by one generation and add passes of camera
-/// samples, the earlier samples brought to the refined cache (`ic::progressive`). The cycles double in length
-/// (the first two equal), so the images after each come at about 1×, 2×, 4×, … the first's time; refinement
+/// The progressive IC final render under a time budget (`anytime.progressive`): cycles that each refine the
+/// records by one generation and add passes of camera samples, the earlier samples brought to the refined cache
+/// (`ic::progressive`); the first cycle renders only, and the densification that `improve_cache` plans comes
+/// after it, so the first image comes soon after the build. The cycles double in length (the first two equal), so the images after each come at about 1×, 2×, 4×, … the first's time; refinement
 /// takes `plan.share` of each cycle after the first. `on_image` sees the image after each cycle (the seconds since
 /// `plan.started`, the cycle, the image; its own time is left out of the budget's clock), and the last one is
 /// returned.
@@ -274,23 +274,21 @@ pub fn anytime_render(
     let elapsed = || started.elapsed().as_secs_f64() - paused.get();
     let t_improve = std::time::Instant::now();
     let mut st = ImproveStats::default();
-    // densification first, as improve_cache plans it (its refinement is the cycles')
+    // densification as improve_cache plans it, after the first image (its refinement is the cycles')
     let left = seconds - elapsed();
-    if plan.share > 0.0 && left > 0.0 && !cache.records.is_empty() {
-        let tp = TimePlan {
-            seconds: plan.share as f64 * left,
-            build_seconds: plan.build_seconds,
-            densify_share: plan.densify_share as f64,
-            seconds_per_ray: plan.seconds_per_ray,
-        };
-        st.densify = densify_for(dev, ctx, view, bp, cache, &tp, progress)?;
-    }
+    let densify_plan = (plan.share > 0.0 && left > 0.0 && !cache.records.is_empty()).then_some(TimePlan {
+        seconds: plan.share as f64 * left,
+        build_seconds: plan.build_seconds,
+        densify_share: plan.densify_share as f64,
+        seconds_per_ray: plan.seconds_per_ray,
+    });
+    let mut densify_seconds = 0.0;
     let (w, h) = (view.width, view.height);
     let mut sums = Sums::new(w, h, Window::full(w, h));
     let mut per_ray = plan.seconds_per_ray.filter(|c| *c > 0.0 && c.is_finite());
     // (a generation has a fixed cost, ~0.15 s on Sponza at 256 px: none smaller than 256 rays)
     let min_rays = (2 * cache.params.group_rays).max(MIN_GENERATION_RAYS).next_power_of_two();
-    let n_rec = cache.records.len() as f64;
+    let mut n_rec = cache.records.len() as f64;
     // cycles: lengths r/2^J, r/2^J, r/2^(J−1), …, r/2 of the time r left, the shortest about 0.25 s
     let r = (seconds - elapsed()).max(0.0);
     let cycles = ((r / 0.25).max(1.0).log2().floor() as u32).min(6);
@@ -308,17 +306,30 @@ pub fn anytime_render(
         let mut cache_change = 0.0;
         let len = r / 2f64.powi((cycles - cycle.max(1) + 1) as i32);
         deadline += len;
+        if let (1, Some(tp)) = (cycle, densify_plan.as_ref()) {
+            let td = std::time::Instant::now();
+            st.densify = densify_for(dev, ctx, view, bp, cache, tp, progress)?;
+            densify_seconds = td.elapsed().as_secs_f64();
+            if !st.densify.is_empty() {
+                // new records and narrower supports: the first image's samples brought to them
+                let tp = std::time::Instant::now();
+                (state, primary) = FinalState::new(dev, ctx, cache, view, fp)?;
+                irrcache_reference::ic::progressive::recompose(&mut sums.acc, &mut baked, &primary);
+                seconds_primary += tp.elapsed().as_secs_f64();
+            }
+        }
         if cycle > 0 && plan.share > 0.0 && !cache.records.is_empty() {
             // one generation, as many rays as the records hold (or fewer, down to min_rays), so that refinement
             // has had its share of the cycles' time by this cycle's end (a cycle too short for a generation leaves
             // its share to the next)
-            let allow = plan.share as f64 * (deadline - (seconds - r)) - st.refine.seconds;
+            let allow = plan.share as f64 * (deadline - (seconds - r)) - st.refine.seconds - densify_seconds;
             let mut rays = (refine::mean_samples(cache) as u32).max(min_rays).next_power_of_two();
             if let Some(c) = per_ray {
                 while rays > min_rays && c * rays as f64 * n_rec > allow {
                     rays /= 2;
                 }
             }
+            n_rec = cache.records.len() as f64;
             let n_before = refine::mean_samples(cache);
             let go = match (plan.balanced, cache_mse, per_ray) {
                 // by the error each would remove per second: the generation takes the records' noise in the image
