@@ -226,6 +226,14 @@ fn densify_for(
     Ok(steps)
 }
 
+/// The progressive render's cycles for `r` seconds: r/2^J, r/2^J, r/2^(J−1), …, r/2 (J + 1 cycles summing to r,
+/// each twice the one before but the first two), the shortest at least ~0.25 s, J at most 6; one cycle of r when
+/// r is shorter than 0.5 s.
+pub fn cycle_lengths(r: f64) -> Vec<f64> {
+    let j = ((r / 0.25).max(1.0).log2().floor() as i32).clamp(0, 6);
+    (0..=j).map(|c| r / 2f64.powi(j - c.max(1) + 1)).collect()
+}
+
 /// Whether a render with this plan runs progressively (`anytime_render`): `anytime.progressive` asked for it, a
 /// time budget, refinement on, and a final render whose camera samples reuse `ic/primary` (what recomposition
 /// needs; a final gather reads no primary hit).
@@ -291,7 +299,8 @@ pub fn anytime_render(
     let mut n_rec = cache.records.len() as f64;
     // cycles: lengths r/2^J, r/2^J, r/2^(J−1), …, r/2 of the time r left, the shortest about 0.25 s
     let r = (seconds - elapsed()).max(0.0);
-    let cycles = ((r / 0.25).max(1.0).log2().floor() as u32).min(6);
+    let lengths = cycle_lengths(r);
+    let cycles = lengths.len() as u32 - 1;
     let mut deadline = seconds - r;
     let (mut state, mut primary) = FinalState::new(dev, ctx, cache, view, fp)?;
     let mut baked = primary.clone();
@@ -304,7 +313,7 @@ pub fn anytime_render(
     let mut render_variance = f64::INFINITY;
     for cycle in 0..=cycles {
         let mut cache_change = 0.0;
-        let len = r / 2f64.powi((cycles - cycle.max(1) + 1) as i32);
+        let len = lengths[cycle as usize];
         deadline += len;
         if let (1, Some(tp)) = (cycle, densify_plan.as_ref()) {
             let td = std::time::Instant::now();
@@ -637,5 +646,26 @@ pub fn final_render(
             let gst = r.stats.clone();
             Ok((RenderOutput { image: r.image, variance: r.variance, spp: vec![st.spp; n], stats }, Some(gst)))
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::cycle_lengths;
+
+    #[test]
+    fn cycles_double_and_sum_to_the_time_left() {
+        for r in [0.0, 0.1, 0.49, 0.5, 1.0, 3.7, 13.0, 1000.0] {
+            let l = cycle_lengths(r);
+            assert!(!l.is_empty() && l.len() <= 7, "{r}: {l:?}");
+            assert!((l.iter().sum::<f64>() - r).abs() <= 1e-9 * r.max(1.0), "{r}: {l:?} sums to r");
+            if l.len() > 1 {
+                assert_eq!(l[0], l[1], "{r}: the first two cycles are equal");
+                assert!(l.windows(2).skip(1).all(|p| (p[1] - 2.0 * p[0]).abs() < 1e-9 * r), "{r}: {l:?} doubles");
+                assert!(l[0] >= 0.25 || l.len() == 7, "{r}: the shortest cycle is at least 0.25 s: {l:?}");
+            }
+        }
+        assert_eq!(cycle_lengths(0.3), vec![0.3], "under 0.5 s: one cycle");
+        assert_eq!(cycle_lengths(13.0).len(), 6);
     }
 }
