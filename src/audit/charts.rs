@@ -90,7 +90,14 @@ where
         .y_label_area_size(56)
         .build_cartesian_2d((t0 * 0.8..t1 * 1.25).log_scale(), (y0 - pad)..(y1 + pad))
         .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-    chart.configure_mesh().x_desc("time [s] (log)").y_desc(ylabel).draw().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    chart
+        .configure_mesh()
+        .x_desc("time [s] (log)")
+        .y_desc(ylabel)
+        .x_label_formatter(&|v| log_tick(*v))
+        .y_label_formatter(&|v| short_number(*v))
+        .draw()
+        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
     for (i, (name, pts)) in s.iter().enumerate() {
         let c = Palette99::pick(i).to_rgba();
         chart
@@ -108,6 +115,34 @@ where
         .map_err(|e| anyhow::anyhow!("{e:?}"))?;
     root.present().map_err(|e| anyhow::anyhow!("{e:?}"))?;
     Ok(())
+}
+
+/// A log axis's tick label: only at 1, 2 and 5 × 10^k (plotters puts a tick at every integer multiple, whose labels
+/// ran into each other), in the fewest digits.
+pub fn log_tick(v: f64) -> String {
+    if !(v > 0.0) || !v.is_finite() {
+        return String::new();
+    }
+    let m = v / 10f64.powf(v.log10().floor());
+    if [1.0, 2.0, 5.0, 10.0].iter().any(|k| (m - k).abs() < 1e-6 * k) {
+        short_number(v)
+    } else {
+        String::new()
+    }
+}
+
+/// A number in at most four significant digits, without float noise or trailing zeros (0.30000000000000004 → 0.3).
+pub fn short_number(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{}", if v.is_finite() { 0.0 } else { v });
+    }
+    let digits = (3 - v.abs().log10().floor() as i32).clamp(0, 8) as usize;
+    let s = format!("{v:.digits$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
 }
 
 pub fn write_charts(r: &AuditReport, out: &Path) -> Result<()> {

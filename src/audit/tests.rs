@@ -226,3 +226,19 @@ fn a_progressive_rung_is_one_line_of_the_charts() {
     assert_eq!(f[3].0, "S IC progressive");
     assert_eq!(f[3].1, [(1.0, 0.1), (2.0, 0.05), (4.0, 0.025)], "FLIP along the same times");
 }
+
+#[test]
+fn chart_tick_labels_are_short_and_do_not_crowd_a_log_axis() {
+    use super::charts::{log_tick, short_number};
+    assert_eq!(short_number(0.30000000000000004), "0.3");
+    assert_eq!(short_number(40.0), "40");
+    assert_eq!(short_number(0.0352), "0.0352");
+    assert_eq!(short_number(12.3456), "12.35");
+    assert_eq!(short_number(0.0), "0");
+    let ticks: Vec<String> = (1..=10).map(|k| log_tick(k as f64)).collect();
+    assert_eq!(ticks, ["1", "2", "", "", "5", "", "", "", "", "10"]);
+    assert_eq!(
+        (log_tick(0.5), log_tick(20.0), log_tick(30.0), log_tick(0.0)),
+        ("0.5".into(), "20".into(), "".into(), "".into())
+    );
+}
