@@ -6,6 +6,9 @@ use anyhow::Result;
 use plotters::prelude::*;
 use std::path::Path;
 
+/// The legend's column to the right of the plot, in pixels (charts are 1000 × 520).
+const LEGEND_WIDTH: i32 = 260;
+
 const FONTS: &[&str] = &["/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf", "/usr/share/fonts/dejavu/DejaVuSans.ttf"];
 
 fn register_font() -> bool {
@@ -70,6 +73,8 @@ where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE).map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    // the legend beside the plot, never over its data
+    let (plot, legend) = root.split_horizontally(root.dim_in_pixel().0 as i32 - LEGEND_WIDTH);
     let (mut t0, mut t1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for (_, p) in s {
         for &(t, y) in p {
@@ -83,7 +88,7 @@ where
         (t0, t1, y0, y1) = (0.01, 1.0, 0.0, 1.0);
     }
     let pad = ((y1 - y0) * 0.08).max(1e-3);
-    let mut chart = ChartBuilder::on(&root)
+    let mut chart = ChartBuilder::on(&plot)
         .caption(title, ("sans-serif", 20))
         .margin(12)
         .x_label_area_size(40)
@@ -107,12 +112,14 @@ where
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], c.stroke_width(2)));
         chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, c.filled()))).map_err(|e| anyhow::anyhow!("{e:?}"))?;
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    for (i, (name, _)) in s.iter().enumerate() {
+        let c = Palette99::pick(i).to_rgba();
+        let y = 48 + 18 * i as i32;
+        legend
+            .draw(&PathElement::new(vec![(4, y), (24, y)], c.stroke_width(2)))
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        legend.draw(&Text::new(name.clone(), (30, y - 7), ("sans-serif", 13))).map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    }
     root.present().map_err(|e| anyhow::anyhow!("{e:?}"))?;
     Ok(())
 }
@@ -159,11 +166,11 @@ pub fn write_charts(r: &AuditReport, out: &Path) -> Result<()> {
         // through the one temporary-then-rename writer: a file planted in the folder cannot redirect it
         let svg = out.join(format!("{name}.svg"));
         irrcache_reference::image::atomic_write(&svg, |tmp| {
-            draw(SVGBackend::new(tmp, (800, 520)).into_drawing_area(), title, ylabel, &s).map_err(|e| e.to_string())
+            draw(SVGBackend::new(tmp, (1000, 520)).into_drawing_area(), title, ylabel, &s).map_err(|e| e.to_string())
         })
         .map_err(anyhow::Error::msg)?;
         {
-            let (w, h) = (800u32, 520u32);
+            let (w, h) = (1000u32, 520u32);
             let mut buf = vec![0u8; (w * h * 3) as usize];
             draw(BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area(), title, ylabel, &s)?;
             let png = out.join(format!("{name}.png"));

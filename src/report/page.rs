@@ -105,7 +105,7 @@ fn charts(b: &mut String, dir: &Path) {
         };
         if let Some(src) = src {
             any_chart = true;
-            let _ = writeln!(b, "<figure><a href=\"{0}\"><img src=\"{0}\" alt=\"{1}\" width=\"800\" height=\"520\"></a><figcaption>{1} (time on a log axis)</figcaption></figure>", href(&src), esc(alt));
+            let _ = writeln!(b, "<figure><a href=\"{0}\"><img src=\"{0}\" alt=\"{1}\" width=\"1000\" height=\"520\"></a><figcaption>{1} (time on a log axis)</figcaption></figure>", href(&src), esc(alt));
         }
     }
     if !any_chart {
