@@ -322,8 +322,7 @@ pub fn anytime_render(
             if !st.densify.is_empty() {
                 // new records and narrower supports: the first image's samples brought to them
                 let tp = std::time::Instant::now();
-                (state, primary) = FinalState::new(dev, ctx, cache, view, fp)?;
-                irrcache_reference::ic::progressive::recompose(&mut sums.acc, &mut baked, &primary);
+                (state, primary, _) = FinalState::refresh(dev, ctx, cache, (view, fp), &mut sums, &mut baked)?;
                 seconds_primary += tp.elapsed().as_secs_f64();
             }
         }
@@ -364,9 +363,9 @@ pub fn anytime_render(
                 st.refine.generations.push(gs);
                 g += 1;
                 let tp = std::time::Instant::now();
-                (state, primary) = FinalState::new(dev, ctx, cache, view, fp)?;
-                cache_change =
-                    irrcache_reference::ic::progressive::recompose(&mut sums.acc, &mut baked, &primary).mean_sq_change;
+                let recomposed;
+                (state, primary, recomposed) = FinalState::refresh(dev, ctx, cache, (view, fp), &mut sums, &mut baked)?;
+                cache_change = recomposed.mean_sq_change;
                 // the change of a merge of a rays into N − a has a/(N − a) of the merged estimate's variance
                 let (n_after, a) = (refine::mean_samples(cache), rays as f64);
                 cache_mse = Some(cache_change * (n_after - a).max(0.0) / a);
@@ -467,6 +466,21 @@ impl<'a> FinalState<'a> {
         })
     }
 
+    /// After the cache changed (a refinement, a densification): the state and `ic/primary` for it, and the samples
+    /// so far (traced with the interpolations `baked`) brought to it (`ic::progressive::recompose`).
+    fn refresh(
+        dev: Device<'a>,
+        ctx: &PtContext,
+        cache: &IrradianceCache,
+        (view, fp): (View, FinalParams),
+        sums: &mut Sums,
+        baked: &mut [PrimaryIrradiance],
+    ) -> Result<(FinalState<'a>, Vec<PrimaryIrradiance>, irrcache_reference::ic::progressive::Recomposed)> {
+        let (state, primary) = FinalState::new(dev, ctx, cache, view, fp)?;
+        let r = irrcache_reference::ic::progressive::recompose(&mut sums.acc, baked, &primary);
+        Ok((state, primary, r))
+    }
+
     /// Samples [s0, s1) of the IC final render added to `sums`.
     fn pass(
         &self,
@@ -488,24 +502,7 @@ impl<'a> FinalState<'a> {
                     light_samples: scene.cached_light_samples(fp.light_samples, cache.params.cache_environment),
                     gather: cache.params.gather,
                 };
-                let r = stages::pt_pass(g, scene, Some(&gf), view, &ctx.params, range)?;
-                for (i, a) in sums.acc.iter_mut().enumerate() {
-                    let v = |x: [f32; 4]| glam::DVec3::new(x[0] as f64, x[1] as f64, x[2] as f64);
-                    a.sum += v(r.sums[i]);
-                    a.sum2 += v(r.sums2[i]);
-                    a.n += r.sums[i][3] as u32;
-                    a.k += v(r.deferred[4 * i]);
-                    for c in 0..3 {
-                        a.kd[c] += v(r.deferred[4 * i + 1 + c]);
-                    }
-                    let (c, c2) = (r.counts[2 * i], r.counts[2 * i + 1]);
-                    a.lookups += c[2];
-                    sums.counters.closest += c[0] as u64;
-                    sums.counters.shadow += c[1] as u64;
-                    sums.counters.lookups += c[2] as u64;
-                    sums.counters.misses += c[3] as u64;
-                    sums.counters.reused += c2[0] as u64;
-                }
+                stages::pt_pass(g, scene, Some(&gf), view, &ctx.params, range)?.add_to(sums);
                 sums.seconds += t.elapsed().as_secs_f64();
             }
         }

@@ -330,8 +330,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
         ic_report = Some(IcReport {
             loaded_from: req.ic.load.as_ref().map(|p| p.display().to_string()),
             records: cache.records.len(),
-            mean_samples_per_record: cache.records.iter().map(|r| r.samples as f64).sum::<f64>()
-                / cache.records.len().max(1) as f64,
+            mean_samples_per_record: irrcache_reference::ic::refine::mean_samples(cache),
             build: build_stats,
             seconds_build,
             improve,
@@ -388,8 +387,7 @@ pub fn render(req: &RenderRequest, progress: &dyn Progress) -> Result<Rendered> 
             r.map(|(out, improve)| {
                 if let Some(rep) = ic_report.as_mut() {
                     rep.improve = Some(improve);
-                    rep.mean_samples_per_record =
-                        c.records.iter().map(|r| r.samples as f64).sum::<f64>() / c.records.len().max(1) as f64;
+                    rep.mean_samples_per_record = irrcache_reference::ic::refine::mean_samples(c);
                 }
                 // the passes' own statistics, as a GPU render reports them
                 let gst = matches!(dev, Device::Gpu { .. }).then(|| irrcache_gpu::stages::GpuPtStats {

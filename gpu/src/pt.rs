@@ -6,11 +6,10 @@ use crate::dispatch::*;
 use crate::error::GpuError;
 use crate::scene::{storage, uniform, GpuScene};
 use crate::types::*;
-use glam::Vec3;
 use irrcache_reference::ic::primary::PrimaryIrradiance;
 use irrcache_reference::ic::View;
 use irrcache_reference::image::Image;
-use irrcache_reference::pt::PtParams;
+use irrcache_reference::pt::{PtParams, Sums, Window};
 use std::time::Instant;
 
 #[derive(Clone, Debug, Default, serde::Serialize)]
@@ -75,28 +74,18 @@ pub fn pt_with_cache(
     let (w, h) = (view.width, view.height);
     let n = (w * h) as usize;
     let raw = run(ctx, gs, fin, view, params, (0, spp), seconds)?;
-    let (a, b, c) = (&raw.sums, &raw.sums2, &raw.counts);
+    // the image and its variance as the CPU reads its own sums (pt::Sums::output)
+    let mut sums = Sums::new(w, h, Window::full(w, h));
+    raw.add_to(&mut sums);
+    let out = sums.output();
+    let c = sums.counters;
     let mut st = raw.stats;
-    let mut image = Image::new(w, h);
-    let mut variance = Image::new(w, h);
-    for i in 0..n {
-        let k = a[i][3].max(1.0) as f64;
-        let m = Vec3::new(a[i][0], a[i][1], a[i][2]).as_dvec3() / k;
-        let m2 = Vec3::new(b[i][0], b[i][1], b[i][2]).as_dvec3() / k;
-        image.data[i] = m.as_vec3();
-        variance.data[i] =
-            if k > 1.0 { ((m2 - m * m).max(glam::DVec3::ZERO) * (k / (k - 1.0)) / k).as_vec3() } else { Vec3::ZERO };
-        let (c, c2) = (c[2 * i], c[2 * i + 1]);
-        st.rays_closest += c[0] as u64;
-        st.rays_shadow += c[1] as u64;
-        st.ic_lookups += c[2] as u64;
-        st.ic_misses += c[3] as u64;
-        st.ic_reused += c2[0] as u64;
-    }
+    (st.rays_closest, st.rays_shadow) = (c.closest, c.shadow);
+    (st.ic_lookups, st.ic_misses, st.ic_reused) = (c.lookups, c.misses, c.reused);
     let secs = st.seconds_gpu.max(1e-9);
     st.rays_per_second = (st.rays_closest + st.rays_shadow) as f64 / secs;
     st.samples_per_second = (n as f64 * st.spp as f64) / secs;
-    Ok(GpuRender { image, variance, stats: st })
+    Ok(GpuRender { image: out.image, variance: out.variance, stats: st })
 }
 
 /// One pass's per-pixel sums as the shader leaves them: Σ L and the count (w), Σ L², the counters (two entries
@@ -109,6 +98,30 @@ pub struct GpuSums {
     pub deferred: Vec<[f32; 4]>,
     /// timing and the samples traced (`spp`); the ray counters are in `counts`
     pub stats: GpuPtStats,
+}
+
+impl GpuSums {
+    /// Add this pass to the host's sums (a whole frame's): per pixel Σ L, Σ L², the count, the deferred part and
+    /// the lookups; the counters to `sums.counters`.
+    pub fn add_to(&self, sums: &mut Sums) {
+        let v = |x: [f32; 4]| glam::DVec3::new(x[0] as f64, x[1] as f64, x[2] as f64);
+        for (i, a) in sums.acc.iter_mut().enumerate() {
+            a.sum += v(self.sums[i]);
+            a.sum2 += v(self.sums2[i]);
+            a.n += self.sums[i][3] as u32;
+            a.k += v(self.deferred[4 * i]);
+            for c in 0..3 {
+                a.kd[c] += v(self.deferred[4 * i + 1 + c]);
+            }
+            let (c, c2) = (self.counts[2 * i], self.counts[2 * i + 1]);
+            a.lookups += c[2];
+            sums.counters.closest += c[0] as u64;
+            sums.counters.shadow += c[1] as u64;
+            sums.counters.lookups += c[2] as u64;
+            sums.counters.misses += c[3] as u64;
+            sums.counters.reused += c2[0] as u64;
+        }
+    }
 }
 
 /// Samples [s0, s1) of every pixel of the IC final render (or of plain PT without `fin`): the raw sums, which the

@@ -283,17 +283,8 @@ fn a_progressive_pass_and_its_deferred_sums_match_the_cpu() {
         let gp = stages::ic_primary(&ctx, &gs, &gc, &cam, w, h).unwrap();
         let light_samples = gs.cached_light_samples(fp.light_samples, cache.params.cache_environment);
         let fin = stages::GpuFinal { cache: &gc, primary: Some(&gp), light_samples, gather: cache.params.gather };
-        let r = stages::pt_pass(&ctx, &gs, Some(&fin), View::new(&cam, w, h), &params, (3, 5)).unwrap();
-        let v = |x: [f32; 4]| glam::DVec3::new(x[0] as f64, x[1] as f64, x[2] as f64);
-        for (i, a) in sums.acc.iter_mut().enumerate() {
-            a.sum += v(r.sums[i]);
-            a.n += r.sums[i][3] as u32;
-            a.k += v(r.deferred[4 * i]);
-            for ch in 0..3 {
-                a.kd[ch] += v(r.deferred[4 * i + 1 + ch]);
-            }
-            a.lookups += r.counts[2 * i][2];
-        }
+        // (the pipeline's own way of adding a GPU pass to the host's sums)
+        stages::pt_pass(&ctx, &gs, Some(&fin), View::new(&cam, w, h), &params, (3, 5)).unwrap().add_to(sums);
         ctx.read(&gp, n).unwrap()
     };
     let cpu_pass = |cache: &irrcache::reference::ic::IrradianceCache, sums: &mut Sums| -> Vec<PrimaryIrradiance> {
